@@ -1,0 +1,226 @@
+"""Strict CSV reading and atomic writing, with errors that name the file and the line.
+
+The session format's CSV files have one header line of column names (with units) followed by data
+rows. Readers map columns by name (order is free, unknown columns are ignored), so files written by
+other tools stay readable as long as they carry the required names.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import shutil
+import tempfile
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+
+from pocketnav.errors import InputError
+
+LINE = "__line__"
+"""Key of the per-row line numbers in :func:`read_table`'s result."""
+
+
+def _read_text(path: Path) -> str:
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise InputError("file not found", path) from None
+    except IsADirectoryError:
+        raise InputError("expected a file, found a directory", path) from None
+    except OSError as exc:
+        raise InputError(f"cannot read ({exc.strerror})", path) from None
+    if b"\x00" in raw:
+        raise InputError("binary data (NUL bytes) where CSV text was expected", path)
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = raw[: exc.start].count(b"\n") + 1
+        raise InputError("expected UTF-8 text", path, line) from None
+
+
+def read_table(
+    path: str | Path,
+    required: Sequence[str],
+    optional: Sequence[str] = (),
+    text_columns: Sequence[str] = (),
+    allow_empty: bool = False,
+) -> dict[str, np.ndarray]:
+    """Read a headed CSV into ``{column: array}``.
+
+    Parameters
+    ----------
+    path : path
+        The CSV file.
+    required : sequence of str
+        Column names that must be present.
+    optional : sequence of str
+        Column names read when present.
+    text_columns : sequence of str
+        Columns kept as strings; all others must parse as floats (``nan`` is accepted and left for
+        the caller's repair rules).
+    allow_empty : bool
+        Whether a file with a header and no rows is acceptable.
+
+    Returns
+    -------
+    dict
+        One array per column found, plus ``LINE`` (``"__line__"``): the 1-based line number of
+        each row, for error messages after filtering.
+
+    Raises
+    ------
+    InputError
+        Missing file or header, missing column, wrong number of fields or a non-numeric value, with
+        the file and 1-based line number.
+    """
+    path = Path(path)
+    text = _read_text(path)
+    lines = text.splitlines()
+    if not lines or not lines[0].strip():
+        raise InputError(f"empty file: expected a header line with columns {list(required)}", path, 1)
+    try:
+        header = next(csv.reader([lines[0]]))
+    except csv.Error as exc:
+        raise InputError(f"unreadable header ({exc})", path, 1) from None
+    header = [h.strip() for h in header]
+    missing = [c for c in required if c not in header]
+    if missing:
+        raise InputError(f"missing column(s) {missing}; expected a header with {list(required)}, "
+                         f"found {header}", path, 1)
+    wanted = [c for c in list(required) + list(optional) if c in header]
+    col_idx = {c: header.index(c) for c in wanted}
+    ncol = len(header)
+    rows: list[list[str]] = []
+    linenos: list[int] = []
+    for lineno, fields in _iter_rows(lines, path):
+        if len(fields) != ncol:
+            raise InputError(f"expected {ncol} comma-separated fields ({','.join(header)}), "
+                             f"found {len(fields)}", path, lineno)
+        rows.append(fields)
+        linenos.append(lineno)
+    if not rows and not allow_empty:
+        raise InputError("no data rows after the header", path, 2)
+    out: dict[str, np.ndarray] = {}
+    for c in wanted:
+        k = col_idx[c]
+        col = [r[k].strip() for r in rows]
+        if c in text_columns:
+            for j, v in enumerate(col):
+                if v == "":
+                    raise InputError(f"empty value in column {c!r}", path, _lineno_of(lines, j))
+            out[c] = np.array(col, dtype=str)
+        else:
+            out[c] = _parse_floats(col, c, path, lines)
+    out[LINE] = np.array(linenos, dtype=np.int64)
+    return out
+
+
+def _iter_rows(lines: list[str], path: Path) -> Iterator[tuple[int, list[str]]]:
+    for i, line in enumerate(lines[1:], start=2):
+        if not line.strip():
+            continue
+        if '"' in line:
+            try:
+                fields = next(csv.reader([line]))
+            except csv.Error as exc:
+                raise InputError(f"malformed CSV quoting ({exc})", path, i) from None
+        else:
+            fields = line.split(",")
+        yield i, fields
+
+
+def _lineno_of(lines: list[str], row: int) -> int:
+    """1-based line number of the ``row``-th non-blank data row."""
+    seen = -1
+    for i, line in enumerate(lines[1:], start=2):
+        if line.strip():
+            seen += 1
+            if seen == row:
+                return i
+    return len(lines)
+
+
+def _parse_floats(col: list[str], name: str, path: Path, lines: list[str]) -> np.ndarray:
+    try:
+        return np.array(col, dtype=np.float64) if col else np.zeros(0)
+    except ValueError:
+        pass
+    for j, v in enumerate(col):
+        try:
+            float(v)
+        except ValueError:
+            raise InputError(f"column {name!r}: expected a number, found {v[:40]!r}", path,
+                             _lineno_of(lines, j)) from None
+    raise InputError(f"column {name!r}: unparseable numbers", path)  # pragma: no cover
+
+
+def format_table(columns: dict[str, np.ndarray]) -> str:
+    """CSV text for ``{name: 1-D array}``; floats use the shortest repr that round-trips exactly."""
+    names = list(columns)
+    n = len(next(iter(columns.values()))) if columns else 0
+    cols = []
+    for c in names:
+        a = np.asarray(columns[c])
+        if a.dtype.kind in "fc":
+            cols.append([repr(float(v)) for v in a.tolist()])
+        elif a.dtype.kind in "iub":
+            cols.append([str(int(v)) for v in a.tolist()])
+        else:
+            vals = [str(v) for v in a.tolist()]
+            for v in vals:
+                if "," in v or '"' in v or "\n" in v:
+                    raise InputError(f"column {c!r}: value {v!r} contains a comma, quote or newline")
+            cols.append(vals)
+    buf = io.StringIO()
+    buf.write(",".join(names) + "\n")
+    for i in range(n):
+        buf.write(",".join(col[i] for col in cols))
+        buf.write("\n")
+    return buf.getvalue()
+
+
+@contextmanager
+def atomic_dir(dest: str | Path, overwrite: bool = False) -> Iterator[Path]:
+    """Build a directory in a temporary sibling and move it into place only on success.
+
+    A failure inside the block leaves no half-written output: the temporary folder is removed and
+    ``dest`` is untouched.
+    """
+    dest = Path(dest)
+    if dest.exists() and not overwrite:
+        raise InputError("output folder already exists (pass overwrite=True / --force)", dest)
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.tmp-", dir=dest.parent))
+    try:
+        yield tmp
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    if dest.exists():
+        old = dest.with_name(f".{dest.name}.old-{os.getpid()}")
+        dest.rename(old)
+        tmp.rename(dest)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        tmp.rename(dest)
+
+
+def atomic_write_text(dest: str | Path, text: str) -> None:
+    """Write a file via a temporary sibling and an atomic rename."""
+    dest = Path(dest)
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.tmp-", dir=dest.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
+            fh.write(text)
+        os.replace(tmp, dest)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
