@@ -6,10 +6,11 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from run import best_of
 
 from pocketnav.records import ImuLog
 from pocketnav.session import Session, new_meta, read_session, write_session
+
+from run import best_of
 
 
 def bench_read_hour_imu() -> dict:

@@ -30,7 +30,7 @@ def epoch_index(t_s: NDArray[np.float64], t0_s: float, epoch_s: float = EPOCH_S)
 
 def epoch_times(t0_s: float, n: int, epoch_s: float = EPOCH_S) -> NDArray[np.float64]:
     """Time stamp (end) of each of ``n`` epochs, s."""
-    return t0_s + epoch_s * (np.arange(n) + 1.0)
+    return np.asarray(t0_s + epoch_s * (np.arange(n) + 1.0), dtype=np.float64)
 
 
 def distinct_anchors_per_epoch(

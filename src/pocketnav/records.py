@@ -75,7 +75,7 @@ def _check_time(record: str, t_s: FloatArray, strict: bool) -> None:
         i = int(bad[0]) + 1
         what = "strictly increasing" if strict else "non-decreasing"
         raise InputError(
-            f"{record}.t_s: expected {what} times, sample {i} has {t_s[i]!r} after {t_s[i - 1]!r}"
+            f"{record}.t_s: expected {what} times, sample {i} has {float(t_s[i])!r} after {float(t_s[i - 1])!r}"
         )
 
 
@@ -225,7 +225,7 @@ class Anchors(_Record):
             raise InputError("Anchors: x_m / y_m contain NaN or inf")
         u, c = np.unique(self.anchor_id, return_counts=True)
         if np.any(c > 1):
-            raise InputError(f"Anchors.anchor_id: duplicate id {u[c > 1][0]!r}")
+            raise InputError(f"Anchors.anchor_id: duplicate id {str(u[c > 1][0])!r}")
 
     @property
     def xy_m(self) -> FloatArray:

@@ -207,7 +207,7 @@ def read_imu(path: str | Path, repairs: dict[str, int] | None = None, device: st
     d = np.diff(t)
     if np.any(d < 0):
         i = int(np.flatnonzero(d < 0)[0]) + 1
-        raise InputError(f"time goes backwards: t_s={t[i]!r} after {t[i - 1]!r} (expected "
+        raise InputError(f"time goes backwards: t_s={float(t[i])!r} after {float(t[i - 1])!r} (expected "
                          "increasing time stamps)", path, int(lines[i]))
     dup = np.concatenate([[False], d == 0])
     if np.any(dup):
@@ -264,11 +264,11 @@ def read_wifi(
     out_of_range = ~np.isfinite(rss) | (rss > 0) | (rss < -130)
     if np.any(out_of_range):
         i = int(np.flatnonzero(out_of_range)[0])
-        raise InputError(f"rss_dbm={rss[i]!r}: expected dBm in [-130, 0]", path, int(lines[i]))
+        raise InputError(f"rss_dbm={float(rss[i])!r}: expected dBm in [-130, 0]", path, int(lines[i]))
     back = np.flatnonzero(np.diff(t) < 0)
     if back.size:
         i = int(back[0]) + 1
-        raise InputError(f"time goes backwards: t_s={t[i]!r} after {t[i - 1]!r}", path, int(lines[i]))
+        raise InputError(f"time goes backwards: t_s={float(t[i])!r} after {float(t[i - 1])!r}", path, int(lines[i]))
     back = np.flatnonzero(np.diff(sid) < 0)
     if back.size:
         i = int(back[0]) + 1
@@ -305,7 +305,7 @@ def read_anchors(path: str | Path) -> Anchors:
     if np.any(cnt > 1):
         dupe = u[cnt > 1][0]
         line = int(cols[LINE][np.flatnonzero(cols["anchor_id"] == dupe)[1]])
-        raise InputError(f"duplicate anchor_id {dupe!r}", path, line)
+        raise InputError(f"duplicate anchor_id {str(dupe)!r}", path, line)
     floor = cols.get("floor")
     if floor is not None and (not np.all(np.isfinite(floor)) or np.any(floor != np.round(floor))):
         raise InputError("floor: expected integers", path)
@@ -409,7 +409,8 @@ def write_session(session: Session, folder: str | Path, overwrite: bool = False)
             (tmp / f"wifi_{dev}.csv").write_text(format_table(cols), encoding="utf-8")
         if session.anchors is not None:
             a = session.anchors
-            cols = {"anchor_id": a.anchor_id, "x_m": a.x_m, "y_m": a.y_m, "floor": a.floor}
+            cols = {"anchor_id": a.anchor_id, "x_m": a.x_m, "y_m": a.y_m,
+                    "floor": np.asarray(a.floor)}
             (tmp / "anchors.csv").write_text(format_table(cols), encoding="utf-8")
         if session.landmarks is not None:
             lm = session.landmarks

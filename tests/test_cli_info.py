@@ -1,0 +1,79 @@
+"""The CLI: --version, info (text and JSON), exit codes and one-line errors."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from pocketnav import __version__
+from pocketnav.cli import main
+from pocketnav.epochs import distinct_anchors_per_epoch
+from pocketnav.info import summarize
+from pocketnav.records import WifiScans
+from pocketnav.session import write_session
+
+from helpers import small_session
+
+
+def test_version(capsys) -> None:
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"pocketnav {__version__}"
+
+
+def test_info_json_schema(tmp_path: Path, capsys) -> None:
+    folder = write_session(small_session(), tmp_path / "s")
+    assert main(["info", str(folder), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for key in ("duration_s", "imu", "wifi", "anchors_per_epoch"):
+        assert key in out
+    assert set(out["imu"]) >= {"n", "rate_hz", "jitter_s", "gaps"}
+    for dev in ("phone", "watch"):
+        assert set(out["wifi"][dev]) >= {"scans", "measurements"}
+    for g in ("phone", "combined"):
+        h = out["anchors_per_epoch"][g]["hist"]
+        assert sum(h) == out["anchors_per_epoch"]["n_epochs"]
+        share = sum(h[3:]) / sum(h)
+        assert abs(out["anchors_per_epoch"][g]["ge3_share"] - share) < 1e-12
+    assert out["imu"]["n"] == 2000
+    assert 95 < out["imu"]["rate_hz"] < 105
+    assert 0.0003 < out["imu"]["jitter_s"] < 0.0008
+    # combined can only hear more
+    assert out["anchors_per_epoch"]["combined"]["ge3_share"] >= out["anchors_per_epoch"]["phone"]["ge3_share"]
+
+
+def test_info_text(tmp_path: Path, capsys) -> None:
+    folder = write_session(small_session(), tmp_path / "s")
+    assert main(["info", str(folder)]) == 0
+    out = capsys.readouterr().out
+    assert "phone+watch" in out and "Hz mean" in out
+
+
+def test_bad_input_exit_2_one_line(tmp_path: Path) -> None:
+    folder = write_session(small_session(), tmp_path / "s")
+    (folder / "imu_phone.csv").write_text("t_s,acc_x_mps2,acc_y_mps2,acc_z_mps2\n0,1,2\n")
+    r = subprocess.run([sys.executable, "-m", "pocketnav.cli", "info", str(folder)],
+                       capture_output=True, text=True)
+    assert r.returncode == 2
+    assert r.stderr.count("\n") == 1 and "imu_phone.csv:2" in r.stderr
+    assert "Traceback" not in r.stderr
+    r = subprocess.run([sys.executable, "-m", "pocketnav.cli", "--debug", "info", str(folder)],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "Traceback" in r.stderr
+
+
+def test_anchor_counts_pool_devices() -> None:
+    p = WifiScans([0.1, 0.1, 1.2], [0, 0, 1], ["a", "b", "a"], [-50, -60, -55], "phone")
+    w = WifiScans([0.6, 0.6, 1.5], [0, 0, 1], ["b", "c", "d"], [-50, -60, -55], "watch")
+    assert distinct_anchors_per_epoch([p], 0.0, 3).tolist() == [2, 1, 0]
+    assert distinct_anchors_per_epoch([p, w], 0.0, 3).tolist() == [3, 2, 0]
+
+
+def test_summary_counts_measurements(tmp_path: Path) -> None:
+    s = small_session()
+    out = summarize(s)
+    assert out["wifi"]["phone"]["measurements"] == len(s.wifi["phone"])
+    assert out["wifi"]["watch"]["scans"] == len(np.unique(s.wifi["watch"].scan_id))

@@ -1,0 +1,67 @@
+"""Records validate themselves, copy their inputs and never mutate the caller's arrays."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pocketnav.errors import InputError
+from pocketnav.frames import wrap_angle
+from pocketnav.records import Anchors, ImuLog, Landmarks, Trajectory, WifiScans
+
+
+def test_imu_copies_and_freezes() -> None:
+    t = np.arange(5) * 0.01
+    acc = np.zeros((5, 3))
+    imu = ImuLog(t, acc)
+    acc[0, 0] = 99.0
+    assert imu.acc_b_mps2[0, 0] == 0.0
+    with pytest.raises(ValueError):
+        imu.acc_b_mps2[0, 0] = 1.0
+    assert not imu.has_gyro
+
+
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        ({"t_s": [0.0, 0.0, 0.2]}, "strictly increasing"),
+        ({"acc_b_mps2": np.zeros((3, 2))}, r"shape \(N, 3\)"),
+        ({"acc_b_mps2": np.full((3, 3), np.nan)}, "NaN"),
+        ({"gyr_b_radps": np.zeros((2, 3))}, "length 2"),
+    ],
+)
+def test_imu_rejects(kwargs: dict, match: str) -> None:
+    base = {"t_s": [0.0, 0.1, 0.2], "acc_b_mps2": np.zeros((3, 3))}
+    base.update(kwargs)
+    with pytest.raises(InputError, match=match):
+        ImuLog(**base)
+
+
+def test_wifi_and_anchor_checks() -> None:
+    with pytest.raises(InputError, match=r"dBm in \[-130, 0\]"):
+        WifiScans([0.0], [0], ["a"], [10.0])
+    with pytest.raises(InputError, match="non-decreasing"):
+        WifiScans([1.0, 0.5], [0, 1], ["a", "b"], [-50.0, -60.0])
+    with pytest.raises(InputError, match="duplicate id"):
+        Anchors(["a", "a"], [0, 1], [0, 1])
+    a = Anchors(["b", "a", "c"], [0, 1, 2], [0, 0, 0])
+    assert a.index_of(["a", "zz", "c"]).tolist() == [1, -1, 2]
+    assert WifiScans.empty("watch").n_scans == 0
+
+
+def test_trajectory_allows_nan_rows_and_checks_cov() -> None:
+    tr = Trajectory([0, 1, 2], [0, np.nan, 2], [0, np.nan, 2], "wls-phone")
+    assert tr.has_fix.tolist() == [True, False, True]
+    with pytest.raises(InputError, match="cov_m2"):
+        Trajectory([0, 1], [0, 1], [0, 1], cov_m2=np.zeros((2, 3, 3)))
+    with pytest.raises(InputError, match="strictly increasing"):
+        Landmarks([0, 0], [0, 1], [0, 1])
+
+
+def test_wrap_angle() -> None:
+    a = np.array([0.0, np.pi, -np.pi, 3 * np.pi, -3 * np.pi / 2, 7.0])
+    w = wrap_angle(a)
+    assert np.all(w <= np.pi) and np.all(w > -np.pi)
+    assert np.allclose(np.cos(w), np.cos(a)) and np.allclose(np.sin(w), np.sin(a))
+    assert wrap_angle(-np.pi) == np.pi
+    assert isinstance(wrap_angle(0.5), float)
