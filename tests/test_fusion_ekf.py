@@ -1,0 +1,183 @@
+"""The EKF: equals filterpy's ExtendedKalmanFilter, streaming == batch, no-fix epochs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pocketnav.errors import ConfigError, InputError
+from pocketnav.frames import wrap_angle
+from pocketnav.fusion.ekf import Ekf, EkfConfig, measurement_arrays, run_ekf
+
+
+def _synthetic(n: int = 300, seed: int = 1, fix_share: float = 0.6):
+    """A walk turning slowly, noisy fixes in some epochs, noisy PDR speed/heading, jittered T."""
+    rng = np.random.default_rng(seed)
+    dt = 1.0 + rng.uniform(-0.05, 0.05, n)
+    dt[rng.integers(0, n, 5)] = 2.0  # a few missing epochs
+    t = 10.0 + np.cumsum(dt)
+    psi = np.cumsum(np.full(n, 0.03)) + 3.0  # crosses +pi: exercises the wrap
+    v = 1.2 + 0.1 * np.sin(np.arange(n) / 20.0)
+    x = np.cumsum(v * dt * np.cos(psi))
+    y = np.cumsum(v * dt * np.sin(psi))
+    fix = np.column_stack([x, y]) + rng.normal(0, 3.0, (n, 2))
+    fix[rng.random(n) > fix_share] = np.nan
+    v_m = v + rng.normal(0, 0.1, n)
+    h_m = wrap_angle(psi + rng.normal(0, 0.05, n))
+    return t, fix, v_m, h_m
+
+
+class _FilterpyPolar:
+    """filterpy's ExtendedKalmanFilter with our model plugged in (the reference)."""
+
+    def __init__(self, x0, P0, cfg: EkfConfig):
+        from filterpy.kalman import ExtendedKalmanFilter
+
+        class EKF(ExtendedKalmanFilter):
+            T = 1.0
+
+            def predict_x(self, u=0):
+                x = self.x
+                self.x = np.array([[x[0, 0] + self.T * x[2, 0] * np.cos(x[3, 0])],
+                                   [x[1, 0] + self.T * x[2, 0] * np.sin(x[3, 0])],
+                                   [x[2, 0]], [x[3, 0]]])
+
+        self.f = EKF(dim_x=4, dim_z=4)
+        self.f.x = np.asarray(x0, float).reshape(4, 1).copy()
+        self.f.P = np.asarray(P0, float).copy()
+        self.q = cfg.q_per_s
+
+    def predict(self, T):
+        f = self.f
+        v, psi = f.x[2, 0], f.x[3, 0]
+        f.F = np.array([[1, 0, T * np.cos(psi), -T * v * np.sin(psi)],
+                        [0, 1, T * np.sin(psi), T * v * np.cos(psi)],
+                        [0, 0, 1, 0], [0, 0, 0, 1]], float)
+        f.Q = np.diag(self.q * T)
+        f.T = T
+        f.predict()
+
+    def update(self, z, R, mask):
+        idx = np.flatnonzero(mask)
+        H = np.eye(4)[idx]
+
+        def residual(a, b):
+            r = a - b
+            if 3 in idx:
+                j = int(np.flatnonzero(idx == 3)[0])
+                r[j, 0] = wrap_angle(r[j, 0])
+            return r
+
+        self.f.update(z[idx].reshape(-1, 1), lambda x: H, lambda x: H @ x, R=R[np.ix_(idx, idx)],
+                      residual=residual)
+        self.f.x[3, 0] = wrap_angle(self.f.x[3, 0])
+        y = self.f.y
+        return float((y.T @ np.linalg.inv(self.f.S) @ y).item())
+
+
+@pytest.mark.parametrize("adaptive", [False, True])
+def test_ekf_equals_filterpy(adaptive):
+    cfg = EkfConfig(adaptive_r=adaptive)
+    t, fix, v, h = _synthetic()
+    n = len(t)
+    cov = np.broadcast_to(np.diag([4.0, 9.0]), (n, 2, 2)).copy()
+    z, R, mask = measurement_arrays(fix, v, h, cfg, cov)
+    x0 = np.array([0.0, 0.0, 1.0, 3.0])
+    t0 = 10.0
+    ours = Ekf(x0, cfg)
+    ref = _FilterpyPolar(x0, np.diag(cfg.p0_diag), cfg)
+    t_prev = t0
+    for k in range(n):
+        ours.predict(t[k] - t_prev)
+        ref.predict(t[k] - t_prev)
+        t_prev = t[k]
+        e1 = ours.update(z[k], R[k], mask[k])
+        e2 = ref.update(z[k], R[k], mask[k])
+        np.testing.assert_allclose(ours.x, ref.f.x.ravel(), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(ours.P, ref.f.P, rtol=0, atol=1e-9)
+        assert abs(e1 - e2) < 1e-9
+
+
+def test_streaming_equals_batch():
+    cfg = EkfConfig()
+    t, fix, v, h = _synthetic(seed=4)
+    z, R, mask = measurement_arrays(fix, v, h, cfg)
+    x0 = np.array([0.0, 0.0, 1.0, 3.0])
+    run = run_ekf(x0, 10.0, t, z, R, mask, cfg)
+    f = Ekf(x0, cfg)
+    t_prev = 10.0
+    for k in range(len(t)):
+        f.predict(t[k] - t_prev)
+        t_prev = t[k]
+        nis = f.update(z[k], R[k], mask[k])
+        assert np.array_equal(f.x, run.x[k])
+        assert np.array_equal(f.P, run.P[k])
+        assert (np.isnan(nis) and np.isnan(run.nis[k])) or nis == run.nis[k]
+        assert f.dof == run.dof[k]
+
+
+def test_epoch_without_fix_updates_speed_and_heading_only():
+    cfg = EkfConfig()
+    f = Ekf([0.0, 0.0, 1.0, 0.0], cfg)
+    f.predict(1.0)
+    x_prior, P_prior = f.state()
+    # diagonal prior covariance between position and (v, psi) is non-zero after a prediction;
+    # make the test sharp: with no fix, position changes only through that correlation, and the
+    # speed/heading rows are used (dof 2).
+    nis = f.update([np.nan, np.nan, 1.5, 0.2])
+    assert f.dof == 2 and np.isfinite(nis)
+    assert f.x[2] != x_prior[2] and f.x[3] != x_prior[3]
+    # the update equals a Kalman update with H = rows 2, 3 of the identity
+    H = np.eye(4)[2:]
+    Rm = np.diag(cfg.r_diag)[2:, 2:]
+    S = H @ P_prior @ H.T + Rm
+    K = P_prior @ H.T @ np.linalg.inv(S)
+    x_exp = x_prior + K @ (np.array([1.5, 0.2]) - x_prior[2:])
+    np.testing.assert_allclose(f.x, x_exp, atol=1e-12)
+    # a fix with a NaN coordinate counts as no fix
+    z, R, mask = measurement_arrays(np.array([[1.0, np.nan]]), [1.0], [0.0], cfg)
+    assert mask.tolist() == [[False, False, True, True]]
+    # with no prior cross-covariance, position is untouched
+    g = Ekf([0.0, 0.0, 1.0, 0.0], cfg)
+    g.update([np.nan, np.nan, 1.5, 0.2])
+    assert g.x[0] == 0.0 and g.x[1] == 0.0
+
+
+def test_update_none_and_heading_wrap():
+    f = Ekf([0.0, 0.0, 1.0, np.pi - 0.01], EkfConfig())
+    x, P = f.state()
+    assert np.isnan(f.update(None)) and f.dof == 0
+    assert np.array_equal(f.x, x)
+    # measured heading just across -pi: the residual is small, not ~2 pi
+    f.update([np.nan, np.nan, 1.0, -np.pi + 0.01])
+    assert abs(wrap_angle(f.x[3] - np.pi)) < 0.02
+    assert -np.pi < f.x[3] <= np.pi
+
+
+def test_covariance_stays_symmetric_positive():
+    cfg = EkfConfig()
+    t, fix, v, h = _synthetic(n=2000, seed=9, fix_share=0.3)
+    z, R, mask = measurement_arrays(fix, v, h, cfg)
+    run = run_ekf([0, 0, 1, 3], 10.0, t, z, R, mask, cfg)
+    assert np.array_equal(run.P, np.transpose(run.P, (0, 2, 1)))
+    assert np.all(np.linalg.eigvalsh(run.P) > 0)
+    # NIS consistent-ish on a well-modelled synthetic run: mean within a broad band of its dof
+    ok = run.dof > 0
+    assert 0.3 < np.mean(run.nis[ok]) / np.mean(run.dof[ok]) < 3.0
+
+
+def test_bad_inputs():
+    with pytest.raises(ConfigError, match="r_xy_m2"):
+        EkfConfig(r_xy_m2=-1.0)
+    with pytest.raises(ConfigError, match="unknown"):
+        EkfConfig.from_dict({"nope": 1})
+    with pytest.raises(InputError, match="x0"):
+        Ekf([0, 0, 1])
+    f = Ekf([0, 0, 1, 0])
+    with pytest.raises(InputError, match="T_s"):
+        f.predict(-1.0)
+    with pytest.raises(InputError, match="4 entries"):
+        f.update([1, 2])
+    with pytest.raises(InputError, match="non-decreasing"):
+        run_ekf([0, 0, 1, 0], 0.0, [2.0, 1.0], np.zeros((2, 4)), np.zeros((2, 4, 4)),
+                np.zeros((2, 4), bool))
