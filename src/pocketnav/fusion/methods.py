@@ -1,0 +1,249 @@
+"""The paper's five methods on one session, by name.
+
+=============  ===========================================================================
+``imu``        PDR only: step-and-heading positions (:func:`pocketnav.imu.run_imu`) sampled
+               on the 1 s epoch grid (``ImuResult.position_at``).
+``wls-phone``  WLS fixes from the phone alone, path-loss ranging
+               (:func:`pocketnav.rss.wls_fixes` method ``"wls-phone"``).
+``ekf-phone``  The EKF (:mod:`pocketnav.fusion.ekf`) fed with the ``wls-phone`` fixes and the
+               PDR speed and heading per epoch (``ImuResult.speed_heading``).
+``wls-smart``  WLS fixes from phone + watch, two-receiver GMM ranging (method ``"wls-smart"``).
+``ekf-smart``  The EKF fed with the ``wls-smart`` fixes and the PDR speed and heading.
+=============  ===========================================================================
+
+Every track is a :class:`~pocketnav.records.Trajectory` on the session's epoch grid
+(:func:`pocketnav.epochs.epoch_times`): WLS tracks have NaN rows where there was no fix; EKF tracks
+are complete and carry ``cov_m2``, ``v_mps``, ``heading_rad`` and, in ``extra``, the per-epoch
+``nis`` and ``nis_dof`` (measurement rows used: 4 with a fix, 2 without).
+
+The EKF starts from the session's start pose (``pocketnav.imu.start_pose_of``: the recorded start
+pose, else the first landmark and the direction to the second) at the session start ``t0``, with
+speed 0 and the configured initial covariance.
+
+What cannot be computed is never silently dropped: a session without WiFi still gets its IMU track,
+the WLS tracks are all-NaN and the EKF runs on speed and heading alone (dead reckoning through the
+filter); each such situation adds a line to ``MethodsResult.notes`` (and :func:`run_method` emits it
+as a :class:`FusionWarning`).
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pocketnav.epochs import EPOCH_S, epoch_times, n_epochs
+from pocketnav.errors import InputError
+from pocketnav.fusion.ekf import EkfConfig, EkfRun, measurement_arrays, run_ekf
+from pocketnav.records import Trajectory
+from pocketnav.session import Session
+
+FloatArray = NDArray[np.float64]
+
+METHODS = ("imu", "wls-phone", "ekf-phone", "wls-smart", "ekf-smart")
+"""The five methods of the paper, in its order."""
+
+_WLS_OF = {"ekf-phone": "wls-phone", "ekf-smart": "wls-smart"}
+_DEVICES_OF = {"wls-phone": ("phone",), "wls-smart": ("phone", "watch")}
+
+
+class FusionWarning(UserWarning):
+    """A method could only be computed partially (e.g. no WiFi: no fixes, EKF on PDR alone)."""
+
+
+@dataclass
+class FusionInputs:
+    """What the methods are built from, computed once per session.
+
+    Attributes
+    ----------
+    t0_s : float
+        Session start (time of the EKF's initial state), s.
+    t_s : (n,) float
+        Epoch time stamps (ends of the 1 s epochs), s.
+    start_pose : (x_m, y_m, heading_rad) or None
+        Start pose used by PDR and the EKF.
+    imu : ImuResult or None
+        The IMU block's result.
+    imu_xy_m : (n, 2) float or None
+        PDR position at each epoch.
+    v_mps, heading_rad : (n,) float or None
+        PDR speed and heading per epoch (the EKF's measurements).
+    fixes : dict name -> Trajectory
+        WLS fixes per WLS method (all-NaN when the method had no data).
+    notes : list of str
+        What could not be computed and why.
+    """
+
+    t0_s: float
+    t_s: FloatArray
+    start_pose: tuple[float, float, float] | None = None
+    imu: Any = None
+    imu_xy_m: FloatArray | None = None
+    v_mps: FloatArray | None = None
+    heading_rad: FloatArray | None = None
+    fixes: dict[str, Trajectory] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+
+
+@dataclass
+class MethodsResult:
+    """Tracks of the requested methods on one session (see :func:`run_methods`)."""
+
+    tracks: dict[str, Trajectory]
+    ekf_runs: dict[str, EkfRun]
+    inputs: FusionInputs
+    notes: list[str]
+    config: EkfConfig
+
+
+def _empty_fixes(t_s: FloatArray, name: str) -> Trajectory:
+    n = len(t_s)
+    nan = np.full(n, np.nan)
+    return Trajectory(t_s, nan, nan, name, cov_m2=np.full((n, 2, 2), np.nan),
+                      extra={"n_anchors": np.zeros(n), "degenerate": np.zeros(n)})
+
+
+def _check_method(name: str) -> None:
+    if name not in METHODS:
+        raise InputError(f"unknown method {name!r}; expected one of {', '.join(METHODS)}")
+
+
+def prepare_inputs(session: Session, model: Any, names: Sequence[str] = METHODS,
+                   epoch_s: float = EPOCH_S, strict: bool = False) -> FusionInputs:
+    """Run the IMU block and the WLS fixes needed by ``names`` once.
+
+    Parameters
+    ----------
+    session : Session
+    model : pocketnav.model.PositioningModel or None
+        Fitted RSS models (and step model); None allows only ``imu``.
+    names : sequence of str
+        Methods that will be built.
+    strict : bool
+        Raise :class:`InputError` when a requested method cannot be computed at all (no IMU for
+        ``imu``/``ekf-*``, no model for ``wls-*``/``ekf-*``) instead of noting it.
+    """
+    for nm in names:
+        _check_method(nm)
+    t0 = session.t_start_s
+    t = epoch_times(t0, n_epochs(t0, session.t_end_s, epoch_s), epoch_s)
+    inp = FusionInputs(t0_s=t0, t_s=t)
+    need_imu = any(nm == "imu" or nm.startswith("ekf") for nm in names)
+    if need_imu:
+        if session.imu is None or len(session.imu) < 2:
+            msg = "no phone IMU in the session: imu and ekf-* methods cannot be computed"
+            if strict:
+                raise InputError(msg, session.path)
+            inp.notes.append(msg)
+        else:
+            from pocketnav.imu import StepModel, run_imu, start_pose_of
+
+            inp.start_pose = start_pose_of(session)
+            step_model = getattr(model, "step_model", None) or StepModel.DEFAULT
+            if getattr(model, "step_model", None) is None:
+                inp.notes.append("no fitted step model in the model file: using StepModel.DEFAULT")
+            inp.imu = run_imu(session.imu, inp.start_pose, step_model=step_model)
+            inp.imu_xy_m = np.asarray(inp.imu.position_at(t), dtype=float).reshape(len(t), 2)
+            v, h = inp.imu.speed_heading(t)
+            inp.v_mps = np.asarray(v, dtype=float).reshape(-1)
+            inp.heading_rad = np.asarray(h, dtype=float).reshape(-1)
+    wls_needed = {(_WLS_OF.get(nm, nm)) for nm in names if nm != "imu"}
+    for w in sorted(wls_needed):
+        devs = [d for d in _DEVICES_OF[w] if d in session.wifi and len(session.wifi[d])]
+        if model is None:
+            msg = f"{w}: no positioning model given (pocketnav calibrate ...): no WLS fixes"
+            if strict:
+                raise InputError(msg)
+            inp.notes.append(msg)
+            inp.fixes[w] = _empty_fixes(t, w)
+        elif not devs or (w == "wls-phone" and "phone" not in devs) or session.anchors is None:
+            what = "no anchors table" if session.anchors is None else \
+                f"no WiFi from {' or '.join(_DEVICES_OF[w])}"
+            inp.notes.append(f"{w}: {what} in the session: no WLS fixes"
+                             + ("; the EKF runs on PDR speed and heading alone" if need_imu else ""))
+            inp.fixes[w] = _empty_fixes(t, w)
+        else:
+            from pocketnav.rss import wls_fixes
+
+            fx = wls_fixes(session, model, w)
+            if len(fx) != len(t) or not np.allclose(fx.t_s, t):
+                raise InputError(f"{w}: fixes are not on the session's epoch grid "
+                                 f"({len(fx)} rows for {len(t)} epochs)")
+            inp.fixes[w] = fx
+            n_fix = int(fx.has_fix.sum())
+            if n_fix == 0:
+                inp.notes.append(f"{w}: no epoch had a fix (fewer than 3 anchors everywhere)")
+    return inp
+
+
+def ekf_track(inputs: FusionInputs, name: str, config: EkfConfig | None = None) -> tuple[Trajectory, EkfRun]:
+    """The EKF method ``name`` (``ekf-phone`` / ``ekf-smart``) from prepared inputs."""
+    cfg = EkfConfig() if config is None else config
+    if inputs.imu is None or inputs.start_pose is None:
+        raise InputError(f"{name}: needs the phone IMU (speed and heading)")
+    fx = inputs.fixes[_WLS_OF[name]]
+    z, R, mask = measurement_arrays(fx.xy_m, inputs.v_mps, inputs.heading_rad, cfg, fx.cov_m2)
+    x0 = np.array([inputs.start_pose[0], inputs.start_pose[1], 0.0, inputs.start_pose[2]])
+    run = run_ekf(x0, inputs.t0_s, inputs.t_s, z, R, mask, cfg)
+    extra = {"nis": run.nis, "nis_dof": run.dof.astype(float)}
+    if "n_anchors" in fx.extra:
+        extra["n_anchors"] = fx.extra["n_anchors"]
+    if cfg.gate_nis > 0:
+        extra["gated"] = run.gated.astype(float)
+    tr = Trajectory(run.t_s, run.x[:, 0], run.x[:, 1], name, cov_m2=run.P[:, :2, :2],
+                    v_mps=run.x[:, 2], heading_rad=run.x[:, 3], extra=extra)
+    return tr, run
+
+
+def imu_track(inputs: FusionInputs) -> Trajectory:
+    """The ``imu`` method (PDR on the epoch grid) from prepared inputs."""
+    if inputs.imu_xy_m is None:
+        raise InputError("imu: needs the phone IMU")
+    return Trajectory(inputs.t_s, inputs.imu_xy_m[:, 0], inputs.imu_xy_m[:, 1], "imu",
+                      v_mps=inputs.v_mps, heading_rad=inputs.heading_rad)
+
+
+def run_methods(session: Session, model: Any, names: Sequence[str] = METHODS,
+                config: EkfConfig | None = None, epoch_s: float = EPOCH_S,
+                strict: bool = False, inputs: FusionInputs | None = None) -> MethodsResult:
+    """Tracks of several methods on one session, sharing the IMU and WLS work.
+
+    Methods that cannot be computed at all (no IMU for ``imu``/``ekf-*``) are left out with a note
+    (or raise with ``strict=True``).
+    """
+    cfg = EkfConfig() if config is None else config
+    inp = prepare_inputs(session, model, names, epoch_s, strict) if inputs is None else inputs
+    tracks: dict[str, Trajectory] = {}
+    runs: dict[str, EkfRun] = {}
+    for nm in names:
+        if nm == "imu":
+            if inp.imu_xy_m is not None:
+                tracks[nm] = imu_track(inp)
+        elif nm.startswith("wls"):
+            tracks[nm] = inp.fixes[nm]
+        elif inp.imu is not None:
+            tracks[nm], runs[nm] = ekf_track(inp, nm, cfg)
+    return MethodsResult(tracks, runs, inp, list(inp.notes), cfg)
+
+
+def run_method(session: Session, model: Any, name: str, config: EkfConfig | None = None,
+               epoch_s: float = EPOCH_S) -> Trajectory:
+    """The track of one of the five methods (see the module docstring).
+
+    Notes about what could not be computed are emitted as :class:`FusionWarning`.
+
+    Raises
+    ------
+    InputError
+        Unknown method, or a method that cannot be computed at all from this session.
+    """
+    _check_method(name)
+    res = run_methods(session, model, [name], config, epoch_s, strict=True)
+    for note in res.notes:
+        warnings.warn(note, FusionWarning, stacklevel=2)
+    return res.tracks[name]

@@ -1,0 +1,92 @@
+"""Evaluation: landmark reference path, error statistics, anchors, improvements."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pocketnav.errors import InputError
+from pocketnav.evaluate import (
+    anchor_stats,
+    error_stats,
+    evaluate_tracks,
+    improvement_pct,
+    reference_positions,
+)
+from pocketnav.records import Anchors, Landmarks, Trajectory, WifiScans
+from pocketnav.session import Session
+
+
+def test_reference_constant_speed_between_landmarks():
+    lm = Landmarks([10.0, 20.0, 40.0], [0.0, 10.0, 10.0], [0.0, 0.0, 20.0])
+    p = reference_positions(lm, [5.0, 10.0, 15.0, 20.0, 30.0, 40.0, 41.0])
+    assert np.all(np.isnan(p[0])) and np.all(np.isnan(p[-1]))
+    np.testing.assert_allclose(p[1:-1], [[0, 0], [5, 0], [10, 0], [10, 10], [10, 20]])
+    with pytest.raises(InputError, match="two landmark"):
+        reference_positions(Landmarks([1.0], [0.0], [0.0]), [1.0])
+
+
+def test_error_stats_known_values():
+    e = np.arange(1.0, 101.0)  # 1..100
+    st = error_stats(np.concatenate([e, [np.nan]]))
+    assert st["n_epochs"] == 100
+    assert st["rmse_m"] == pytest.approx(np.sqrt(np.mean(e**2)))
+    assert st["p90_m"] == pytest.approx(90.1)
+    assert st["p75_m"] == pytest.approx(75.25)
+    assert st["ce95_m"] == pytest.approx(95.05)
+    assert st["median_m"] == pytest.approx(50.5)
+    assert st["mean_m"] == pytest.approx(50.5)
+    assert st["max_m"] == 100.0
+    empty = error_stats([np.nan])
+    assert empty["n_epochs"] == 0 and empty["rmse_m"] is None
+    assert improvement_pct(1.0, 2.0) == pytest.approx(50.0)
+    assert improvement_pct(None, 2.0) is None
+
+
+def _session():
+    t = np.arange(0.0, 101.0, 0.01)
+    truth = Trajectory(t, t * 1.0, np.zeros_like(t), "truth", heading_rad=np.zeros_like(t))
+    # landmarks pressed 0.5 s late at x = 0, 50, 100 (the reference is then off by 0.5 m)
+    lm = Landmarks([0.5, 50.5, 100.5], [0.0, 50.0, 100.0], [0.0, 0.0, 0.0])
+    anchors = Anchors(["a", "b", "c", "d"], [0, 50, 100, 50], [10, 10, 10, -10])
+    # phone hears a, b each epoch; watch hears b, c in even epochs -> combined 3 in half the epochs
+    rows_p, rows_w = [], []
+    for k in range(100):
+        rows_p += [(k + 0.25, k, "a", -60.0), (k + 0.25, k, "b", -70.0)]
+        if k % 2 == 0:
+            rows_w += [(k + 0.75, k, "b", -65.0), (k + 0.75, k, "c", -75.0)]
+    mk = lambda rows, dev: WifiScans([r[0] for r in rows], [r[1] for r in rows],  # noqa: E731
+                                     [r[2] for r in rows], [r[3] for r in rows], dev)
+    return Session(meta={"name": "synthetic"}, anchors=anchors, landmarks=lm, truth=truth,
+                   wifi={"phone": mk(rows_p, "phone"), "watch": mk(rows_w, "watch")})
+
+
+def test_anchor_stats():
+    s = _session()
+    a = anchor_stats(s)
+    assert a["phone_ge3_share"] == 0.0
+    assert a["n_epochs"] == 100  # t 0.25 .. 99.75 s (binary-exact offsets)
+    assert a["combined_ge3_share"] == pytest.approx(50 / 100)
+    assert a["extra_measurements_pct"] == pytest.approx(100 * 50 / 200)
+
+
+def test_evaluate_tracks_reference_and_truth():
+    s = _session()
+    te = s.t_start_s + np.arange(1, 102)
+    good = Trajectory(te, te, np.zeros_like(te), "ekf-smart")  # exact truth
+    off = Trajectory(te, te, np.full_like(te, 2.0), "imu")
+    holes = np.where(np.arange(len(te)) % 4 == 0, np.nan, 0.0)
+    wls = Trajectory(te, te + holes, np.zeros_like(te) + holes, "wls-smart")
+    m = evaluate_tracks(s, {"ekf-smart": good, "imu": off, "wls-smart": wls})
+    inside = (te >= 0.5) & (te <= 100.5)
+    assert m["methods"]["ekf-smart"]["n_epochs"] == int(inside.sum())
+    # vs the reference, the exact truth is off by the 0.5 s press delay at 1 m/s
+    assert m["methods"]["ekf-smart"]["rmse_m"] == pytest.approx(0.5, abs=1e-9)
+    assert m["methods_vs_truth"]["ekf-smart"]["max_m"] == pytest.approx(0.0, abs=1e-9)
+    assert m["methods_vs_truth"]["imu"]["rmse_m"] == pytest.approx(2.0)
+    assert m["reference_vs_truth"]["median_m"] == pytest.approx(0.5, abs=1e-9)
+    assert m["methods"]["wls-smart"]["n_no_fix"] == int(np.sum(inside & np.isnan(holes)))
+    assert 0.7 < m["methods"]["wls-smart"]["fix_share"] < 0.8
+    assert "ekf-smart_vs_imu" in m["improvements_pct"]
+    assert m["improvements_pct"]["ekf-smart_vs_imu"]["rmse"] > 0
+    assert m["reference"]["length_m"] == pytest.approx(100.0)
