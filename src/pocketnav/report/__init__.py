@@ -1,0 +1,268 @@
+"""The experiment report: a self-contained HTML page (figures embedded as base64 PNG) and Markdown
+(figures alongside in ``figures/``).
+
+Content: Tables 1 and 2 (RMSE and p90 per path and method) with the paper's published values beside
+ours where the paper gives them (:mod:`pocketnav.report.paper`, the only typed-in numbers, labelled),
+the improvement percentages vs the paper's, the anchor statistics (Figure 4), per path the floor plan
+with anchors, reference path and tracks (Figures 5-7) and the error CDFs (Figures 8-10), truth-based
+errors when the sessions are simulated, the notes of the run, and its configuration, seed and
+version. Every other number is read from the run's results.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from pocketnav.records import Trajectory
+from pocketnav.report import paper
+from pocketnav.session import Session
+
+METHODS = ("imu", "wls-phone", "ekf-phone", "wls-smart", "ekf-smart")
+LABEL = {"imu": "IMU", "wls-phone": "WLS-phone", "ekf-phone": "EKF-phone", "wls-smart": "WLS-smart",
+         "ekf-smart": "EKF-smart"}
+
+
+@dataclass
+class PathRun:
+    """One evaluated session: its records, the methods' tracks and its metrics dict."""
+
+    name: str
+    session: Session
+    tracks: dict[str, Trajectory]
+    metrics: dict[str, Any]
+    notes: list[str] = field(default_factory=list)
+
+
+def _fmt(v: Any, nd: int = 2) -> str:
+    if v is None:
+        return "–"
+    if isinstance(v, float):
+        return f"{v:.{nd}f}"
+    return str(v)
+
+
+def table_rows(results: Mapping[str, Any], key: str) -> tuple[list[str], list[list[str]]]:
+    """Header and rows of a methods x paths table of ``key`` (``rmse_m`` or ``p90_m``), with the
+    paper's value beside ours where it is published."""
+    paths = list(results["paths"])
+    header = ["method"]
+    for p in paths:
+        header += [f"{p} ours"] + ([f"{p} paper"] if key == "p90_m" else [])
+    rows = []
+    for m in METHODS:
+        row = [LABEL[m]]
+        for p in paths:
+            st = results["paths"][p]["methods"].get(m, {})
+            row.append(_fmt(st.get(key)))
+            if key == "p90_m":
+                pv = paper.EKF_SMART_P90_M.get(p) if m == "ekf-smart" else None
+                row.append(_fmt(pv, 1) if pv is not None else "")
+        rows.append(row)
+    return header, rows
+
+
+def improvement_rows(results: Mapping[str, Any]) -> tuple[list[str], list[list[str]]]:
+    paths = list(results["paths"])
+    header = ["improvement (RMSE), %"] + [f"{p} {w}" for p in paths for w in ("ours", "paper")]
+    rows = []
+    for key in paper.IMPROVEMENT_PCT:
+        row = [key.replace("_vs_", " vs ")]
+        for p in paths:
+            v = results["paths"][p].get("improvements_pct", {}).get(key, {}).get("rmse")
+            row += [_fmt(v, 1), _fmt(paper.IMPROVEMENT_PCT[key].get(p), 1)]
+        rows.append(row)
+    return header, rows
+
+
+def anchor_rows(results: Mapping[str, Any]) -> tuple[list[str], list[list[str]]]:
+    header = ["path", ">=3 anchors phone", "paper", ">=3 phone+watch", "paper",
+              "extra measurements %", "paper"]
+    rows = []
+    for p, r in results["paths"].items():
+        a = r["anchors"]
+        rows.append([p, _fmt(100 * a["phone_ge3_share"], 1), _fmt(100 * paper.GE3_SHARE["phone"], 0),
+                     _fmt(100 * a["combined_ge3_share"], 1),
+                     _fmt(100 * paper.GE3_SHARE["combined"], 0),
+                     _fmt(a.get("extra_measurements_pct"), 1),
+                     _fmt(paper.EXTRA_MEASUREMENTS_PCT.get(p), 0)])
+    return header, rows
+
+
+def truth_rows(results: Mapping[str, Any]) -> tuple[list[str], list[list[str]]] | None:
+    paths = [p for p, r in results["paths"].items() if "methods_vs_truth" in r]
+    if not paths:
+        return None
+    header = ["method (vs exact truth)"] + [f"{p} {k}" for p in paths for k in ("RMSE", "p90")]
+    rows = []
+    for m in METHODS:
+        row = [LABEL[m]]
+        for p in paths:
+            st = results["paths"][p]["methods_vs_truth"].get(m, {})
+            row += [_fmt(st.get("rmse_m")), _fmt(st.get("p90_m"))]
+        rows.append(row)
+    row = ["landmark reference itself"]
+    for p in paths:
+        st = results["paths"][p].get("reference_vs_truth", {})
+        row += [_fmt(st.get("rmse_m")), _fmt(st.get("p90_m"))]
+    rows.append(row)
+    return header, rows
+
+
+def text_table(header: list[str], rows: list[list[str]]) -> str:
+    """Fixed-width text table (what the demo prints)."""
+    w = [max(len(str(c)) for c in col) for col in zip(header, *rows, strict=True)]
+    line = "  ".join(h.ljust(w[i]) if i == 0 else h.rjust(w[i]) for i, h in enumerate(header))
+    out = [line, "-" * len(line)]
+    for r in rows:
+        out.append("  ".join(c.ljust(w[i]) if i == 0 else c.rjust(w[i]) for i, c in enumerate(r)))
+    return "\n".join(out)
+
+
+def md_table(header: list[str], rows: list[list[str]]) -> str:
+    out = ["| " + " | ".join(header) + " |", "|" + "|".join(["---"] * len(header)) + "|"]
+    out += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(out)
+
+
+def html_table(header: list[str], rows: list[list[str]]) -> str:
+    h = "".join(f"<th>{html.escape(c)}</th>" for c in header)
+    b = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>" for r in rows)
+    return f"<table><thead><tr>{h}</tr></thead><tbody>{b}</tbody></table>"
+
+
+def format_tables(results: Mapping[str, Any]) -> str:
+    """Tables 1 and 2 and the improvements as text."""
+    parts = ["Table 1. RMSE (m) vs the landmark reference",
+             text_table(*table_rows(results, "rmse_m")), "",
+             "Table 2. 90th percentile of the error (m); paper: the published EKF-smart values",
+             text_table(*table_rows(results, "p90_m")), "",
+             text_table(*improvement_rows(results))]
+    return "\n".join(parts)
+
+
+def _png(fig: Any) -> bytes:
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def write_report(out_dir: str | Path, runs: Mapping[str, PathRun], results: Mapping[str, Any],
+                 floor: Mapping[str, Any] | None = None, title: str = "pocketnav experiment report",
+                 ) -> dict[str, Path]:
+    """Write ``report.html`` (self-contained), ``report.md`` and ``figures/*.png`` into ``out_dir``.
+
+    Parameters
+    ----------
+    out_dir : path
+        Existing (or new) folder.
+    runs : mapping path name -> PathRun
+        Sessions, tracks and metrics.
+    results : mapping
+        The run's results (``{"paths": {...}, "seed", "version", "config", ...}``).
+    floor : mapping, optional
+        Floor plan for the track figures (``{"outline": ..., "walls": [...]}``).
+
+    Returns
+    -------
+    dict name -> Path
+        ``html``, ``markdown`` and one entry per figure.
+    """
+    from pocketnav.report.figures import fig_anchor_hist, fig_cdf, fig_tracks, method_errors
+
+    out = Path(out_dir)
+    figdir = out / "figures"
+    figdir.mkdir(parents=True, exist_ok=True)
+    figs: dict[str, bytes] = {}
+    figs["anchors_hist"] = _png(fig_anchor_hist([r.metrics["anchors"] for r in runs.values()],
+                                                "Distinct anchors per epoch (all paths)",
+                                                paper.GE3_SHARE))
+    for p, r in runs.items():
+        figs[f"tracks_{p}"] = _png(fig_tracks(r.session, r.tracks, p, floor))
+        figs[f"cdf_{p}"] = _png(fig_cdf(method_errors(r.session, r.tracks), f"Error CDF, {p}",
+                                        paper.EKF_SMART_P90_M.get(p)))
+    written: dict[str, Path] = {}
+    for k, b in figs.items():
+        fp = figdir / f"{k}.png"
+        fp.write_bytes(b)
+        written[k] = fp
+
+    cfg_json = json.dumps({k: results.get(k) for k in ("version", "seed", "config", "inputs")},
+                          indent=2, default=str)
+    notes = [f"{p}: {n}" for p, r in runs.items() for n in r.notes]
+
+    def body(kind: str) -> str:
+        tab = md_table if kind == "md" else html_table
+
+        def img(k: str, alt: str) -> str:
+            if kind == "md":
+                return f"![{alt}](figures/{k}.png)"
+            b64 = base64.b64encode(figs[k]).decode("ascii")
+            return f'<figure><img alt="{html.escape(alt)}" src="data:image/png;base64,{b64}"/>' \
+                   f"<figcaption>{html.escape(alt)}</figcaption></figure>"
+
+        def h(level: int, text: str) -> str:
+            return ("#" * level + " " + text) if kind == "md" else f"<h{level}>{html.escape(text)}</h{level}>"
+
+        def para(text: str) -> str:
+            return text if kind == "md" else f"<p>{html.escape(text)}</p>"
+
+        parts = [h(1, title),
+                 para(f"pocketnav {results.get('version')}, seed {results.get('seed')}. "
+                      "All numbers are computed by this run, except the columns and lines marked "
+                      "'paper' (published values of Correa et al. 2016, Sensors 16(11):1903)."),
+                 h(2, "Table 1. RMSE (m) per path and method, vs the landmark reference"),
+                 tab(*table_rows(results, "rmse_m")),
+                 para(f"Paper: Table 1 values were not recoverable (image); the text gives the best "
+                      f"RMSE as {paper.BEST_RMSE_M} m (path not stated)."),
+                 h(2, "Table 2. 90th percentile of the error (m) per path and method"),
+                 tab(*table_rows(results, "p90_m")),
+                 h(2, "Improvement percentages (RMSE-based)"),
+                 tab(*improvement_rows(results)),
+                 h(2, "Anchors per epoch (Figure 4)"),
+                 tab(*anchor_rows(results)),
+                 img("anchors_hist", "Figure 4: distinct anchors per 1 s epoch, phone vs phone + watch")]
+        tr = truth_rows(results)
+        if tr is not None:
+            parts += [h(2, "Errors against the exact (simulated) truth"),
+                      para("The landmark reference assumes constant speed between presses; its own "
+                           "error against the truth is the last row."),
+                      tab(*tr)]
+        for p in runs:
+            parts += [h(2, f"{p}"),
+                      img(f"tracks_{p}", f"{p}: floor plan, anchors, reference path and tracks "
+                                          "(paper Figures 5-7)"),
+                      img(f"cdf_{p}", f"{p}: error CDFs (paper Figures 8-10)")]
+        parts.append(h(2, "Notes"))
+        if notes:
+            parts += [("- " + n) if kind == "md" else f"<p>{html.escape(n)}</p>" for n in notes]
+        else:
+            parts.append(para("none"))
+        parts += [h(2, "Configuration, seed and version"),
+                  ("```json\n" + cfg_json + "\n```") if kind == "md"
+                  else f"<pre>{html.escape(cfg_json)}</pre>"]
+        return "\n\n".join(parts) + "\n"
+
+    from pocketnav.csvio import atomic_write_text
+
+    md = body("md")
+    css = ("body{font-family:sans-serif;max-width:1200px;margin:2em auto;padding:0 1em}"
+           "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:3px 8px;"
+           "text-align:right}td:first-child,th:first-child{text-align:left}"
+           "img{max-width:100%}figcaption{font-size:90%;color:#555}pre{background:#f4f4f4;padding:1em}")
+    page = (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
+            f"<style>{css}</style></head><body>\n{body('html')}</body></html>\n")
+    atomic_write_text(out / "report.md", md)
+    atomic_write_text(out / "report.html", page)
+    written["markdown"] = out / "report.md"
+    written["html"] = out / "report.html"
+    return written

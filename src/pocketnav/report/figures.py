@@ -1,0 +1,165 @@
+"""Figures of the report (matplotlib, Agg backend): each function takes records and returns a Figure.
+
+- :func:`fig_tracks`: floor plan, anchors, landmarks, reference path and the methods' tracks
+  (the paper's Figures 5-7).
+- :func:`fig_cdf`: error CDFs of the methods on one path (Figures 8-10).
+- :func:`fig_anchor_hist`: distinct anchors per epoch, phone vs phone + watch (Figure 4).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from pocketnav.evaluate import error_cdf, reference_positions, track_errors
+from pocketnav.records import Trajectory
+from pocketnav.session import Session
+
+STYLE = {
+    "imu": dict(color="tab:orange", lw=1.2),
+    "wls-phone": dict(color="tab:blue", lw=0, marker=".", ms=3, alpha=0.55),
+    "ekf-phone": dict(color="tab:blue", lw=1.4),
+    "wls-smart": dict(color="tab:green", lw=0, marker=".", ms=3, alpha=0.55),
+    "ekf-smart": dict(color="tab:red", lw=1.6),
+}
+LABEL = {"imu": "IMU", "wls-phone": "WLS-phone", "ekf-phone": "EKF-phone", "wls-smart": "WLS-smart",
+         "ekf-smart": "EKF-smart"}
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def draw_floor(ax: Any, floor: Mapping[str, Any] | None) -> None:
+    """Draw a floor plan given as ``{"outline": (k, 2), "walls": [((x0, y0), (x1, y1)), ...]}``."""
+    if not floor:
+        return
+    outline = floor.get("outline")
+    if outline is not None and len(outline):
+        o = np.asarray(outline, float)
+        o = np.vstack([o, o[:1]])
+        ax.plot(o[:, 0], o[:, 1], color="0.3", lw=1.0, zorder=1)
+    for seg in floor.get("walls", []) or []:
+        s = np.asarray(seg, float).reshape(-1, 2)
+        ax.plot(s[:, 0], s[:, 1], color="0.6", lw=0.8, zorder=1)
+
+
+def _anchors(ax: Any, session: Session) -> None:
+    a = session.anchors
+    if a is None:
+        return
+    ax.plot(a.x_m, a.y_m, "k^", ms=6, mfc="gold", label="anchors", zorder=5)
+    for i, aid in enumerate(a.anchor_id):
+        ax.annotate(str(aid), (a.x_m[i], a.y_m[i]), fontsize=6, xytext=(3, 3),
+                    textcoords="offset points", zorder=6)
+
+
+def fig_tracks(session: Session, tracks: Mapping[str, Trajectory], title: str = "",
+               floor: Mapping[str, Any] | None = None):
+    """Two panels (phone only; phone + watch): reference path, IMU, WLS fixes and EKF track."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5.6), sharex=True, sharey=True)
+    lm = session.landmarks
+    groups = (("phone only", ("imu", "wls-phone", "ekf-phone")),
+              ("phone + watch", ("imu", "wls-smart", "ekf-smart")))
+    for ax, (gname, names) in zip(axes, groups, strict=True):
+        draw_floor(ax, floor)
+        _anchors(ax, session)
+        if session.truth is not None:
+            tr = session.truth
+            ax.plot(tr.x_m, tr.y_m, color="0.75", lw=3.0, label="truth", zorder=2)
+        if lm is not None and len(lm) >= 2:
+            ax.plot(lm.x_m, lm.y_m, "k--", lw=1.0, label="reference (landmarks)", zorder=3)
+            ax.plot(lm.x_m, lm.y_m, "ks", ms=3, zorder=3)
+        for nm in names:
+            if nm in tracks:
+                t = tracks[nm]
+                ax.plot(t.x_m, t.y_m, label=LABEL[nm], zorder=4, **STYLE[nm])
+        ax.set_title(f"{title} — {gname}" if title else gname)
+        ax.set_aspect("equal", adjustable="box")
+        ax.set_xlabel("x (m, east)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="best")
+    axes[0].set_ylabel("y (m, north)")
+    fig.tight_layout()
+    return fig
+
+
+def method_errors(session: Session, tracks: Mapping[str, Trajectory]) -> dict[str, np.ndarray]:
+    """Per-epoch errors against the landmark reference inside [first, last press]."""
+    lm = session.landmarks
+    out = {}
+    for nm, t in tracks.items():
+        inside = (t.t_s >= lm.t_s[0]) & (t.t_s <= lm.t_s[-1])
+        e = track_errors(t, reference_positions(lm, t.t_s))
+        out[nm] = e[inside & np.isfinite(e)]
+    return out
+
+
+def fig_cdf(errors: Mapping[str, np.ndarray], title: str = "", paper_p90_m: float | None = None):
+    """Empirical error CDF of each method (the paper's Figures 8-10)."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    for nm, e in errors.items():
+        x, p = error_cdf(e)
+        st = dict(STYLE.get(nm, {}))
+        st.pop("marker", None), st.pop("ms", None), st.pop("alpha", None)
+        st["lw"] = max(st.get("lw", 1.0), 1.2)
+        ls = ":" if nm.startswith("wls") else "-"
+        ax.step(x, p, where="post", ls=ls, label=LABEL.get(nm, nm), **st)
+    ax.axhline(0.9, color="0.5", lw=0.8, ls="--")
+    if paper_p90_m is not None:
+        ax.plot([paper_p90_m], [0.9], "kx", ms=8, label=f"paper EKF-smart p90 ({paper_p90_m:g} m)")
+    ax.set_xlabel("error (m) vs landmark reference")
+    ax.set_ylabel("CDF")
+    ax.set_ylim(0, 1.01)
+    ax.set_xlim(left=0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="lower right")
+    ax.set_title(title)
+    fig.tight_layout()
+    return fig
+
+
+def fig_anchor_hist(anchor_stats: Sequence[Mapping[str, Any]], title: str = "",
+                    paper_ge3: Mapping[str, float] | None = None):
+    """Normalised histogram of distinct anchors per epoch, phone vs phone + watch (Figure 4),
+    pooled over the given sessions' anchor statistics (:func:`pocketnav.evaluate.anchor_stats`)."""
+    plt = _plt()
+    hp = _pool([s["phone_hist"] for s in anchor_stats])
+    hc = _pool([s["combined_hist"] for s in anchor_stats])
+    m = max(len(hp), len(hc))
+    hp = np.pad(hp, (0, m - len(hp)))
+    hc = np.pad(hc, (0, m - len(hc)))
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    k = np.arange(m)
+    ax.bar(k - 0.2, hp / max(hp.sum(), 1), 0.4, label=f"phone (>=3: {100 * hp[3:].sum() / max(hp.sum(), 1):.0f} %)")
+    ax.bar(k + 0.2, hc / max(hc.sum(), 1), 0.4,
+           label=f"phone + watch (>=3: {100 * hc[3:].sum() / max(hc.sum(), 1):.0f} %)")
+    if paper_ge3:
+        ax.text(0.98, 0.75, f"paper: >=3 in {100 * paper_ge3['phone']:.0f} % (phone), "
+                f"{100 * paper_ge3['combined']:.0f} % (phone + watch)", transform=ax.transAxes,
+                ha="right", fontsize=8)
+    ax.set_xlabel("distinct anchors heard in a 1 s epoch")
+    ax.set_ylabel("share of epochs")
+    ax.set_xticks(k)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3, axis="y")
+    ax.set_title(title)
+    fig.tight_layout()
+    return fig
+
+
+def _pool(hists: Sequence[Sequence[int]]) -> np.ndarray:
+    m = max((len(h) for h in hists), default=1)
+    out = np.zeros(m)
+    for h in hists:
+        out[: len(h)] += np.asarray(h, float)
+    return out
