@@ -1,0 +1,172 @@
+"""Reader registry: load a :class:`~pocketnav.session.Session` from any registered format.
+
+A reader is a small object with
+
+``name``
+    a short id (``"session-folder"``, ``"getsensordata"``, ...),
+``sniff(path) -> bool``
+    a cheap test (a few bytes, a few lines or the folder layout; never a full parse) that says
+    whether the path is in this reader's format,
+``load(path) -> Session``
+    the full read, raising :class:`~pocketnav.errors.InputError` naming the file and line for bad
+    input.
+
+:func:`load_session` asks every registered reader, in registration order, whether it recognises the
+path and loads it with the first that does; when none does it raises an InputError listing the
+known formats. Built-in readers (one module per format in this package): the project's session
+folders, GetSensorData logfiles, and thin adapters over the loaders of the public datasets in
+:mod:`pocketnav.datasets` (registered only when that dataset module is installed). Add a reader with
+:func:`register` (see ``docs/readers.md``).
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from pocketnav.errors import ConfigError, InputError
+from pocketnav.session import Session
+
+__all__ = ["Reader", "register", "unregister", "readers", "find_reader", "load_session",
+           "PENDING"]
+
+
+@dataclass(frozen=True)
+class Reader:
+    """One registered format.
+
+    Parameters
+    ----------
+    name : str
+        Unique short id.
+    sniff : callable(Path) -> bool
+        Cheap recognition test; must not raise for paths of other formats.
+    load : callable(Path) -> Session
+        Full reader.
+    description : str
+        One line: what the input looks like (shown when nothing matches).
+    """
+
+    name: str
+    sniff: Callable[[Path], bool]
+    load: Callable[[Path], Session]
+    description: str = ""
+
+
+_REGISTRY: list[Reader] = []
+_BUILTINS_LOADED = False
+
+# (module in pocketnav.readers, dataset module it adapts); registered when importable.
+_BUILTIN_MODULES = (
+    ("session_folder", None),
+    ("getsensordata", None),
+    ("oxford_steps", "pocketnav.datasets.oxford_steps"),
+    ("sp_sw_har", "pocketnav.datasets.sp_sw_har"),
+    ("rtt_hku", "pocketnav.datasets.rtt_hku"),
+    ("ble_tetam", "pocketnav.datasets.ble_tetam"),
+)
+
+PENDING: list[str] = []
+"""Dataset adapters not registered because their dataset module is not installed (filled lazily)."""
+
+
+def register(reader: Reader, replace: bool = False) -> Reader:
+    """Add a reader to the registry (after the built-ins, so built-ins are asked first).
+
+    Parameters
+    ----------
+    reader : Reader
+        Any object with ``name``, ``sniff`` and ``load``.
+    replace : bool
+        Replace a registered reader of the same name instead of refusing.
+
+    Raises
+    ------
+    ConfigError
+        If the object lacks the interface or the name is taken (and ``replace`` is False).
+    """
+    for attr in ("name", "sniff", "load"):
+        if not hasattr(reader, attr):
+            raise ConfigError(f"a reader needs 'name', 'sniff' and 'load'; {reader!r} has no {attr!r}")
+    if not callable(reader.sniff) or not callable(reader.load):
+        raise ConfigError(f"reader {reader.name!r}: sniff and load must be callables")
+    for i, r in enumerate(_REGISTRY):
+        if r.name == reader.name:
+            if not replace:
+                raise ConfigError(f"a reader named {reader.name!r} is already registered")
+            _REGISTRY[i] = reader
+            return reader
+    _REGISTRY.append(reader)
+    return reader
+
+
+def unregister(name: str) -> None:
+    """Remove a reader by name (no error when absent)."""
+    _REGISTRY[:] = [r for r in _REGISTRY if r.name != name]
+
+
+def _load_builtins() -> None:
+    global _BUILTINS_LOADED
+    if _BUILTINS_LOADED:
+        return
+    _BUILTINS_LOADED = True
+    builtin: list[Reader] = []
+    for mod_name, dataset in _BUILTIN_MODULES:
+        if dataset is not None:
+            try:
+                importlib.import_module(dataset)
+            except ModuleNotFoundError as exc:
+                if exc.name == dataset:
+                    PENDING.append(mod_name)
+                    continue
+                raise
+        try:
+            mod = importlib.import_module(f"pocketnav.readers.{mod_name}")
+        except ModuleNotFoundError as exc:
+            if exc.name == f"pocketnav.readers.{mod_name}":
+                PENDING.append(mod_name)
+                continue
+            raise
+        builtin.append(mod.READER)
+    user = list(_REGISTRY)
+    _REGISTRY[:] = builtin + [r for r in user if r.name not in {b.name for b in builtin}]
+
+
+def readers() -> tuple[Reader, ...]:
+    """The registered readers, in the order :func:`load_session` asks them."""
+    _load_builtins()
+    return tuple(_REGISTRY)
+
+
+def find_reader(path: str | Path) -> Reader:
+    """The first registered reader whose ``sniff`` recognises ``path``.
+
+    Raises
+    ------
+    InputError
+        If the path does not exist or no reader recognises it (the message lists the formats).
+    """
+    p = Path(path)
+    if not p.exists():
+        raise InputError("not found", p)
+    for r in readers():
+        try:
+            ok = bool(r.sniff(p))
+        except OSError:
+            ok = False
+        if ok:
+            return r
+    known = "; ".join(f"{r.name} ({r.description})" if r.description else r.name
+                      for r in readers())
+    raise InputError(f"unrecognised input format; known formats: {known}", p)
+
+
+def load_session(path: str | Path) -> Session:
+    """Load a session from any registered format (see the module docstring)."""
+    p = Path(path)
+    s = find_reader(p).load(p)
+    if not isinstance(s, Session):  # a reader bug, not bad input
+        raise TypeError(f"reader returned {type(s).__name__}, expected Session")
+    return s
