@@ -65,6 +65,90 @@ def info(
     typer.echo(json.dumps(s, indent=2) if as_json else format_summary(s))
 
 
+@app.command()
+def track(
+    session: Annotated[Path, typer.Argument(help="Session folder (or any registered format).")],
+    model: Annotated[Path | None, typer.Option("--model", help="Positioning model (pocketnav calibrate); "
+                                               "needed by every method but imu.")] = None,
+    method: Annotated[str, typer.Option("--method", help="imu, wls-phone, ekf-phone, wls-smart or "
+                                        "ekf-smart.")] = "ekf-smart",
+    out: Annotated[Path, typer.Option("--out", help="Track CSV to write.")] = Path("track.csv"),
+    geojson: Annotated[Path | None, typer.Option("--geojson", help="Also write a GeoJSON.")] = None,
+    ekf_config: Annotated[Path | None, typer.Option("--ekf-config", help="JSON of EkfConfig values "
+                                                    "(or a results.json config block).")] = None,
+) -> None:
+    """Compute one method's track on a session and write it as a self-describing CSV."""
+    import warnings
+
+    from pocketnav.fusion.io import load_ekf_config, write_track_csv, write_track_geojson
+    from pocketnav.fusion.methods import FusionWarning, run_method
+
+    cfg = load_ekf_config(ekf_config)
+    s = load_any_session(session)
+    mdl = None
+    if model is not None:
+        from pocketnav.model import load_model
+
+        mdl = load_model(model)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", FusionWarning)
+        tr = run_method(s, mdl, method, cfg)
+    notes = [str(w.message) for w in caught if issubclass(w.category, FusionWarning)]
+    for n in notes:
+        typer.echo(f"pocketnav: note: {n}", err=True)
+    header = {"pocketnav": __version__, "method": method,
+              "config": cfg.to_dict() if method.startswith("ekf") else None,
+              "inputs": {"session": str(session), "model": None if model is None else str(model)},
+              "notes": notes, "frame": "floor frame n: x_m east, y_m north, heading from +x CCW"}
+    write_track_csv(out, tr, header)
+    if geojson is not None:
+        write_track_geojson(geojson, tr, s, {"pocketnav": __version__})
+    typer.echo(f"{out}: {len(tr)} epochs, {int(tr.has_fix.sum())} with a position ({method})")
+
+
+@app.command()
+def evaluate(
+    session: Annotated[Path, typer.Argument(help="Session with landmark presses.")],
+    model: Annotated[Path | None, typer.Option("--model", help="Positioning model (pocketnav "
+                                               "calibrate).")] = None,
+    out: Annotated[Path, typer.Option("--out", help="Output folder (metrics.json, tracks, report).")
+                   ] = Path("evaluation"),
+    ekf_config: Annotated[Path | None, typer.Option("--ekf-config", help="JSON of EkfConfig values.")
+                          ] = None,
+    report: Annotated[bool, typer.Option("--report/--no-report", help="Also write report.html/.md.")
+                      ] = True,
+) -> None:
+    """Run the five methods on a session and evaluate them against its landmark reference."""
+    from pocketnav.evaluate import evaluate_session
+
+    metrics = evaluate_session(session, model, out, ekf_config, report=report,
+                               load=load_any_session)
+    from pocketnav.report import text_table
+
+    rows = [[m, f"{v['rmse_m']:.2f}" if v["rmse_m"] is not None else "-",
+             f"{v['p90_m']:.2f}" if v["p90_m"] is not None else "-", str(v["n_epochs"])]
+            for m, v in metrics["methods"].items()]
+    typer.echo(text_table(["method", "RMSE m", "p90 m", "epochs"], rows))
+    for n in metrics.get("notes", []):
+        typer.echo(f"pocketnav: note: {n}", err=True)
+    typer.echo(f"{out / 'metrics.json'}")
+
+
+@app.command()
+def demo(
+    out: Annotated[Path, typer.Option("--out", help="Output folder (replaced).")] = Path("pocketnav-demo"),
+    seed: Annotated[int | None, typer.Option("--seed", help="Simulation seed (default: the "
+                                             "scenario's).")] = None,
+    tune: Annotated[bool, typer.Option("--tune/--no-tune", help="Tune the EKF Q/R on the calibration "
+                                       "walk.")] = True,
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
+) -> None:
+    """Replay the paper's experiment on the simulated replica and write the report."""
+    from pocketnav.demo import run_demo
+
+    run_demo(out, seed=seed, tune=tune, progress=not quiet, echo=typer.echo)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: run the app, turning pocketnav errors into one line and exit code 2."""
     args = sys.argv[1:] if argv is None else argv

@@ -32,7 +32,9 @@ When the session has exact (simulated) truth, the same statistics are computed a
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import json
+from collections.abc import Callable, Mapping
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -221,3 +223,54 @@ def improvements(methods: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str
                 "p90": improvement_pct(methods[a].get("p90_m"), methods[b].get("p90_m")),
             }
     return out
+
+
+def evaluate_session(
+    session_path: str | Path, model_path: str | Path | None, out_dir: str | Path,
+    ekf_config: str | Path | None = None, report: bool = True,
+    load: Callable[[Path], Session] | None = None,
+) -> dict[str, Any]:
+    """``pocketnav evaluate``: the five methods on one session, evaluated; writes ``out_dir``.
+
+    ``out_dir`` (replaced atomically) receives ``metrics.json`` (the schema of
+    :func:`evaluate_tracks` plus ``version``, ``config``, ``inputs``, ``notes``), one
+    ``track_<method>.csv`` per method and, with ``report``, ``report.html`` / ``report.md``.
+    """
+    from pocketnav import __version__
+    from pocketnav.csvio import atomic_dir
+    from pocketnav.fusion.io import load_ekf_config, write_track_csv
+    from pocketnav.fusion.methods import METHODS as ALL
+    from pocketnav.fusion.methods import run_methods
+    from pocketnav.session import read_session
+
+    cfg = load_ekf_config(ekf_config)
+    session_path = Path(session_path)
+    s = (load or read_session)(session_path)
+    if s.landmarks is None or len(s.landmarks) < 2:
+        raise InputError("evaluation needs landmark presses (landmarks.csv with >= 2 rows)",
+                         session_path)
+    model = None
+    if model_path is not None:
+        from pocketnav.model import load_model
+
+        model = load_model(model_path)
+    res = run_methods(s, model, ALL, cfg)
+    metrics = evaluate_tracks(s, res.tracks)
+    inputs = {"session": str(session_path), "model": None if model_path is None else str(model_path),
+              "ekf_config": None if ekf_config is None else str(ekf_config)}
+    metrics.update({"version": __version__, "config": {"ekf": cfg.to_dict()}, "inputs": inputs,
+                    "notes": res.notes, "seed": (s.meta.get("simulated") or {}).get("seed")})
+    with atomic_dir(out_dir, overwrite=True) as tmp:
+        (tmp / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
+        for m, tr in res.tracks.items():
+            write_track_csv(tmp / f"track_{m}.csv", tr, {
+                "pocketnav": __version__, "method": m, "inputs": inputs,
+                "config": cfg.to_dict() if m.startswith("ekf") else None})
+        if report:
+            from pocketnav.report import PathRun, write_report
+
+            write_report(tmp, {s.name: PathRun(s.name, s, res.tracks, metrics, res.notes)},
+                         {"paths": {s.name: metrics}, "version": __version__,
+                          "seed": metrics["seed"], "config": metrics["config"], "inputs": inputs},
+                         title=f"pocketnav evaluation of {s.name}")
+    return metrics

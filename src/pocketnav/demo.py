@@ -1,0 +1,157 @@
+"""The paper's experiment end to end (``pocketnav demo``, ``make demo``).
+
+1. simulate the packaged replica scenario (``pocketnav.sim.REPLICA``): the calibration walk and
+   Paths 1-3, each a session folder with exact truth;
+2. calibrate on the calibration walk only (:func:`pocketnav.rss.calibrate`: path-loss models, the
+   three GMMs and the step model) and save ``model.json``;
+3. tune the EKF's fixed Q/R on the same calibration walk (:mod:`pocketnav.fusion.tuning`);
+4. run the five methods on each path (:func:`pocketnav.fusion.methods.run_methods`);
+5. evaluate against the landmark reference (and the exact truth) (:mod:`pocketnav.evaluate`);
+6. write ``metrics.json`` and the tracks per path, ``results.json``, and the report
+   (``report.html`` self-contained, ``report.md`` + ``figures/``) and print Tables 1 and 2.
+
+Nothing from the evaluation paths is used for calibration or tuning.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from pocketnav import __version__
+from pocketnav.csvio import atomic_dir
+from pocketnav.errors import InputError
+
+
+class Progress:
+    """A minimal progress bar on stderr (one line per step with elapsed time; silent if disabled)."""
+
+    def __init__(self, total: int, enabled: bool = True, stream: Any = None) -> None:
+        self.total, self.done, self.enabled = total, 0, enabled
+        self.stream = sys.stderr if stream is None else stream
+        self.t0 = time.perf_counter()
+        self._t = self.t0
+
+    def step(self, what: str) -> None:
+        now = time.perf_counter()
+        self.done += 1
+        if self.enabled:
+            w = 24
+            fill = int(w * self.done / self.total)
+            bar = "#" * fill + "." * (w - fill)
+            print(f"[{bar}] {self.done}/{self.total} {what} ({now - self._t:.1f} s, total "
+                  f"{now - self.t0:.1f} s)", file=self.stream, flush=True)
+        self._t = now
+
+
+def floor_of(scenario: Any) -> dict[str, Any] | None:
+    """Floor plan of a simulator scenario as the report's ``{"outline", "walls"}`` mapping."""
+    fl = getattr(scenario, "floor", None)
+    if fl is None:
+        return None
+    return {"outline": list(getattr(fl, "outline_m", ())),
+            "walls": [list(w.points_m) for w in getattr(fl, "walls", ())]}
+
+
+def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
+             scenario_path: str | Path | None = None, tune: bool = True, progress: bool = True,
+             echo: Callable[[str], None] | None = print, force: bool = True) -> dict[str, Any]:
+    """Run the experiment (see the module docstring) into ``out_dir``; return ``results.json``'s dict.
+
+    Parameters
+    ----------
+    out_dir : path
+        Output folder (replaced atomically; with ``force=False`` an existing folder is refused).
+    seed : int, optional
+        Simulation seed (default: the scenario's own seed).
+    scenario_path : path, optional
+        Another scenario file with the same path names (default the packaged replica).
+    tune : bool
+        Tune the EKF's Q/R on the calibration walk (else :class:`EkfConfig` defaults).
+    progress : bool
+        Print the progress bar on stderr.
+    echo : callable or None
+        Where the tables go (default ``print``).
+    """
+    from pocketnav.evaluate import evaluate_tracks
+    from pocketnav.fusion.ekf import EkfConfig
+    from pocketnav.fusion.io import write_track_csv
+    from pocketnav.fusion.methods import METHODS, prepare_inputs, run_methods
+    from pocketnav.fusion.tuning import tune_on_calibration
+    from pocketnav.model import save_model
+    from pocketnav.report import PathRun, format_tables, write_report
+    from pocketnav.rss import calibrate
+    from pocketnav.session import read_session
+    from pocketnav.sim import REPLICA, load_scenario, simulate
+
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not force:
+        raise InputError("output folder exists (use --force)", out_dir)
+    if out_dir.exists() and any(out_dir.iterdir()) and not (out_dir / "results.json").is_file():
+        raise InputError("output folder exists and is not a previous demo output (no results.json);"
+                         " refusing to replace it", out_dir)
+    scen_file = Path(scenario_path) if scenario_path is not None else REPLICA
+    scenario = load_scenario(scen_file)
+    seed_used = int(scenario.seed if seed is None else seed)
+    n_eval = len([p for p in scenario.path_names if p != "calibration"])
+    bar = Progress(4 + n_eval, progress)
+    t_start = time.perf_counter()
+    with atomic_dir(out_dir, overwrite=True) as tmp:
+        folders = simulate(scenario, tmp / "sessions", seed=seed_used)
+        bar.step("simulate")
+        sessions = {name: read_session(p) for name, p in folders.items()}
+        if "calibration" not in sessions:
+            raise InputError(f"scenario {scen_file} has no 'calibration' walk")
+        eval_names = [n for n in sessions if n != "calibration"]
+        calib = sessions["calibration"]
+        model = calibrate([calib])
+        save_model(model, tmp / "model.json")
+        bar.step("calibrate")
+        if tune:
+            inp_cal = prepare_inputs(calib, model, ["ekf-phone", "ekf-smart"], strict=True)
+            tuning = tune_on_calibration(calib, model, inputs=inp_cal)
+            config = tuning.config
+            tuning_info: dict[str, Any] | None = tuning.to_dict()
+        else:
+            config, tuning_info = EkfConfig(), None
+        bar.step("tune EKF")
+        runs: dict[str, PathRun] = {}
+        paths_out: dict[str, Any] = {}
+        for name in eval_names:
+            s = sessions[name]
+            res = run_methods(s, model, METHODS, config)
+            metrics = evaluate_tracks(s, res.tracks)
+            metrics.update({"version": __version__, "seed": seed_used, "session": name,
+                            "notes": res.notes, "config": {"ekf": config.to_dict()}})
+            pdir = tmp / name
+            pdir.mkdir()
+            (pdir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
+            for m, tr in res.tracks.items():
+                write_track_csv(pdir / f"track_{m}.csv", tr, {
+                    "pocketnav": __version__, "method": m, "session": name, "seed": seed_used,
+                    "config": config.to_dict() if m.startswith("ekf") else None,
+                    "inputs": {"session": f"sessions/{name}", "model": "model.json"}})
+            runs[name] = PathRun(name, s, res.tracks, metrics, res.notes)
+            paths_out[name] = metrics
+            bar.step(name)
+        results: dict[str, Any] = {
+            "paths": paths_out, "seed": seed_used, "version": __version__,
+            "scenario": {"file": str(scen_file), "name": scenario.name,
+                         "sha256": getattr(scenario, "sha256", "")},
+            "config": {"ekf": config.to_dict(), "tuned_on": "calibration" if tune else None},
+            "tuning": tuning_info,
+            "inputs": {"calibration": "sessions/calibration", "paths": eval_names},
+        }
+        write_report(tmp, runs, results, floor_of(scenario),
+                     title=f"pocketnav: the paper's experiment on the simulated replica (seed {seed_used})")
+        results["elapsed_s"] = time.perf_counter() - t_start
+        (tmp / "results.json").write_text(json.dumps(results, indent=2) + "\n", encoding="utf-8")
+        bar.step("report")
+    if echo is not None:
+        echo(format_tables(results))
+        echo(f"\nreport: {out_dir / 'report.html'}  ({results['elapsed_s']:.1f} s)")
+    return results

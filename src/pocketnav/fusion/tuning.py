@@ -1,0 +1,98 @@
+"""Tuning the EKF's Q and R on a calibration walk (never on the evaluation paths).
+
+The paper hand-tuned one fixed Q/R for all paths and methods (values lost). We replace the hand by
+a small, documented grid search:
+
+- inputs: one calibration session (the simulator's calibration walk, or a real walk with landmarks)
+  and the positioning model calibrated on it;
+- the IMU track, the PDR speed/heading and both WLS fix sets are computed once
+  (:func:`pocketnav.fusion.methods.prepare_inputs`), then the EKF is re-run for every grid point;
+- score = mean over ``ekf-phone`` and ``ekf-smart`` of the RMSE on that walk, against the exact
+  truth when the session has it, else against the landmark reference (epochs inside the landmark
+  span); the one configuration with the lowest score is used for both methods and every path (the
+  paper's "general configuration").
+
+Caveat (stated in ``docs/fusion.md``): the RSS models were fitted on the same walk, so its WLS fixes
+are in-sample and slightly better than on new walks; the chosen R_pos is then on the optimistic side.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from pocketnav.errors import InputError
+from pocketnav.evaluate import reference_positions, truth_positions
+from pocketnav.fusion.ekf import EkfConfig
+from pocketnav.fusion.methods import FusionInputs, ekf_track, prepare_inputs
+from pocketnav.session import Session
+
+DEFAULT_GRID: dict[str, tuple[float, ...]] = {
+    "r_xy_m2": (4.0, 9.0, 16.0, 25.0, 49.0),
+    "q_xy_m2ps": (0.01, 0.05, 0.2),
+    "r_psi_rad2": (0.0025, 0.01, 0.04, 0.16),
+    "q_psi_rad2ps": (0.001, 0.01, 0.05),
+}
+"""The grid searched by default (every other value stays at the base configuration's)."""
+
+
+@dataclass
+class TuningResult:
+    """The chosen configuration, its score and every grid point's score."""
+
+    config: EkfConfig
+    score_m: float
+    scored_against: str
+    table: list[dict[str, Any]]
+
+    def to_dict(self) -> dict[str, Any]:
+        best = sorted(self.table, key=lambda r: r["score_m"])[:10]
+        return {"config": self.config.to_dict(), "score_m": self.score_m,
+                "scored_against": self.scored_against, "grid_size": len(self.table), "top10": best}
+
+
+def score_config(inputs: FusionInputs, ref_xy_m: np.ndarray, inside: np.ndarray, config: EkfConfig,
+                 methods: Sequence[str] = ("ekf-phone", "ekf-smart")) -> float:
+    """Mean RMSE (m) of the EKF methods against ``ref_xy_m`` over the ``inside`` epochs."""
+    rmses = []
+    for nm in methods:
+        tr, _ = ekf_track(inputs, nm, config)
+        d = tr.xy_m[inside] - ref_xy_m[inside]
+        rmses.append(float(np.sqrt(np.nanmean(np.sum(d * d, axis=1)))))
+    return float(np.mean(rmses))
+
+
+def tune_on_calibration(
+    session: Session, model: Any, base: EkfConfig | None = None,
+    grid: Mapping[str, Sequence[float]] | None = None,
+    methods: Sequence[str] = ("ekf-phone", "ekf-smart"), inputs: FusionInputs | None = None,
+) -> TuningResult:
+    """Grid search of the EKF noise values on one calibration session (see module docstring)."""
+    base = EkfConfig() if base is None else base
+    grid = DEFAULT_GRID if grid is None else grid
+    inp = prepare_inputs(session, model, list(methods), strict=True) if inputs is None else inputs
+    if session.truth is not None:
+        ref = truth_positions(session.truth, inp.t_s)
+        against = "truth"
+    elif session.landmarks is not None and len(session.landmarks) >= 2:
+        ref = reference_positions(session.landmarks, inp.t_s)
+        against = "landmark reference"
+    else:
+        raise InputError("tuning needs a calibration session with truth or landmarks", session.path)
+    inside = np.all(np.isfinite(ref), axis=1)
+    keys = list(grid)
+    table = []
+    best: tuple[float, EkfConfig] | None = None
+    for values in itertools.product(*(grid[k] for k in keys)):
+        cfg = base.replace(**dict(zip(keys, values, strict=True)))
+        s = score_config(inp, ref, inside, cfg, methods)
+        table.append({**dict(zip(keys, values, strict=True)), "score_m": s})
+        if best is None or s < best[0]:
+            best = (s, cfg)
+    if best is None:
+        raise InputError("tune_on_calibration: the grid is empty")
+    return TuningResult(best[1], best[0], against, table)
