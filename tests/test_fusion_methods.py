@@ -1,0 +1,98 @@
+"""The five methods: EKF fusion of synthetic fixes + drifting PDR; names; no-WiFi sessions."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from pocketnav.errors import InputError
+from pocketnav.frames import wrap_angle
+from pocketnav.fusion.ekf import EkfConfig
+from pocketnav.fusion.methods import (
+    METHODS,
+    FusionInputs,
+    FusionWarning,
+    ekf_track,
+    imu_track,
+    run_method,
+    run_methods,
+)
+from pocketnav.records import Trajectory
+
+
+def _inputs(seed: int = 3, n: int = 600):
+    """A square-ish walk; PDR heading drifts 0.01 deg/s (0.6 deg/min); WLS fixes with 3 m noise in 55 % epochs."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(1.0, n + 1.0)
+    psi = np.where((t // 60) % 2 == 0, 0.0, np.pi / 2) + 0.0
+    psi = wrap_angle(np.cumsum(np.where(np.diff(np.r_[0.0, psi]) != 0, 0, 0)) + psi)
+    v = np.full(n, 1.2)
+    xy = np.cumsum(np.column_stack([v * np.cos(psi), v * np.sin(psi)]), axis=0)
+    drift = np.deg2rad(0.01) * t
+    h_pdr = wrap_angle(psi + drift + rng.normal(0, 0.02, n))
+    v_pdr = v + rng.normal(0, 0.05, n)
+    imu_xy = np.cumsum(np.column_stack([v_pdr * np.cos(h_pdr), v_pdr * np.sin(h_pdr)]), axis=0)
+    fix = xy + rng.normal(0, 3.0, (n, 2))
+    fix[rng.random(n) > 0.55] = np.nan
+    fx = Trajectory(t, fix[:, 0], fix[:, 1], "wls-smart", cov_m2=np.broadcast_to(9 * np.eye(2), (n, 2, 2)),
+                    extra={"n_anchors": np.where(np.isfinite(fix[:, 0]), 3.0, 1.0)})
+    inp = FusionInputs(t0_s=0.0, t_s=t, start_pose=(0.0, 0.0, 0.0), imu=object(), imu_xy_m=imu_xy,
+                       v_mps=v_pdr, heading_rad=h_pdr, fixes={"wls-smart": fx, "wls-phone": fx})
+    return inp, xy
+
+
+def _rmse(track: Trajectory, xy: np.ndarray) -> float:
+    d = track.xy_m - xy
+    return float(np.sqrt(np.nanmean(np.sum(d * d, axis=1))))
+
+
+def test_ekf_beats_drifting_pdr_and_noisy_fixes():
+    inp, xy = _inputs()
+    ekf, run = ekf_track(inp, "ekf-smart", EkfConfig())
+    imu = imu_track(inp)
+    wls = inp.fixes["wls-smart"]
+    assert ekf.method == "ekf-smart" and np.all(ekf.has_fix)
+    r_ekf, r_imu, r_wls = _rmse(ekf, xy), _rmse(imu, xy), _rmse(wls, xy)
+    assert r_ekf < 0.6 * r_imu, (r_ekf, r_imu)
+    assert r_ekf < r_wls, (r_ekf, r_wls)
+    # epochs without a fix used speed and heading only
+    nofix = ~wls.has_fix
+    assert np.all(run.dof[nofix] == 2) and np.all(run.dof[~nofix] == 4)
+    assert np.array_equal(ekf.extra["nis_dof"], run.dof.astype(float))
+    assert ekf.cov_m2 is not None and ekf.cov_m2.shape == (len(ekf), 2, 2)
+
+
+def test_adaptive_r_uses_fix_covariance():
+    inp, xy = _inputs(seed=5)
+    fixed, _ = ekf_track(inp, "ekf-smart", EkfConfig(r_xy_m2=100.0))
+    adaptive, _ = ekf_track(inp, "ekf-smart", EkfConfig(r_xy_m2=100.0, adaptive_r=True))
+    # the fix covariance (9 m^2) is the right one here: adaptive must beat a badly mis-set fixed R
+    assert _rmse(adaptive, xy) < _rmse(fixed, xy)
+
+
+def test_method_names_are_checked():
+    assert METHODS == ("imu", "wls-phone", "ekf-phone", "wls-smart", "ekf-smart")
+    with pytest.raises(InputError, match="unknown method"):
+        run_method(None, None, "ekf-magic")  # type: ignore[arg-type]
+
+
+def test_no_wifi_session_gives_imu_track_and_a_note(replica_dir):
+    from pocketnav.session import read_session
+
+    s = read_session(replica_dir / "path3")
+    s.wifi = {}
+    res = run_methods(s, None, METHODS)
+    assert "imu" in res.tracks and np.all(res.tracks["imu"].has_fix)
+    assert not res.tracks["wls-smart"].has_fix.any()
+    assert any("no WLS fixes" in n or "no positioning model" in n for n in res.notes)
+    # the EKF still runs, on speed and heading alone
+    ekf = res.tracks["ekf-smart"]
+    assert np.all(ekf.has_fix)
+    assert np.all(ekf.extra["nis_dof"] <= 2)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        tr = run_method(s, None, "imu")
+    assert len(tr) == len(res.tracks["imu"])
+    assert all(issubclass(w.category, FusionWarning) for w in caught)
