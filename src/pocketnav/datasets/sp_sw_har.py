@@ -1,0 +1,290 @@
+"""``sp_sw_har``: pocket smartphone + smartwatch IMU with activity labels (Matey-Sanz et al. 2023).
+
+Dataset: github.com/GeoTecINIT/sp-sw-har-dataset, CC BY 4.0 ("Dataset of inertial measurements of
+smartphones and smartwatches for human activity recognition", Data in Brief 109809). Layout::
+
+    ROOT/DATA/executions_info.csv          execution_id, orientation, first_turn, second_turn
+    ROOT/DATA/sXX/sXX_YY_sp.csv            x_acc,y_acc,z_acc,x_gyro,y_gyro,z_gyro,timestamp,label
+
+(``ROOT`` may also be the ``DATA`` folder itself). Each execution is SEATED -> STANDING_UP ->
+WALKING -> TURNING (~180 deg) -> WALKING -> TURNING -> SITTING_DOWN -> SEATED with the phone in a
+trouser pocket in one of four placements: ``front``, ``back``, ``front_inv``, ``back_inv``.
+Time stamps are UNIX ms (converted to s); accelerometer m/s^2, gyroscope rad/s.
+
+Loader repairs (counted in :attr:`Execution.repairs`): rows whose time stamp repeats the previous
+one are dropped (the ms clock gives ties at 100 Hz).
+
+:func:`validate` runs the IMU block on every execution and checks, per execution, the issue's
+"Must show": steps during every WALKING segment at a cadence of 1.4-2.4 steps/s (both legs), no
+step while SEATED, and a heading change of 180 +- 45 deg across every TURNING segment.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pocketnav.errors import InputError
+from pocketnav.records import ImuLog
+
+NAME = "sp_sw_har"
+PLACEMENTS = ("front", "back", "front_inv", "back_inv")
+LABELS = ("SEATED", "STANDING_UP", "WALKING", "TURNING", "SITTING_DOWN")
+COLUMNS = ("x_acc", "y_acc", "z_acc", "x_gyro", "y_gyro", "z_gyro", "timestamp", "label")
+
+CADENCE_MIN_STEPS_PER_S = 1.4
+CADENCE_MAX_STEPS_PER_S = 2.4
+TURN_DEG = 180.0
+TURN_TOL_DEG = 45.0
+
+
+@dataclass(frozen=True)
+class ExecutionInfo:
+    """One execution found on disk.
+
+    Attributes
+    ----------
+    execution_id : str
+        ``sXX_YY``.
+    subject : str
+    placement : str
+        One of :data:`PLACEMENTS`.
+    first_turn, second_turn : str
+        ``"l"`` or ``"r"``.
+    path : Path
+        The pocket phone's file (``_sp.csv``).
+    """
+
+    execution_id: str
+    subject: str
+    placement: str
+    first_turn: str
+    second_turn: str
+    path: Path
+
+
+@dataclass(eq=False)
+class Execution:
+    """A loaded execution: the phone's IMU log and the activity label of every sample."""
+
+    info: ExecutionInfo
+    imu: ImuLog
+    labels: NDArray[np.str_]
+    repairs: dict[str, int] = field(default_factory=dict)
+
+    def segments(self) -> list[tuple[str, float, float]]:
+        """Contiguous label runs as ``(label, t_start_s, t_end_s)`` (end = first sample of the next)."""
+        lab = self.labels
+        t = self.imu.t_s
+        cut = np.flatnonzero(lab[1:] != lab[:-1]) + 1
+        starts = np.concatenate([[0], cut])
+        ends = np.concatenate([cut, [lab.size - 1]])
+        return [(str(lab[s]), float(t[s]), float(t[e])) for s, e in zip(starts, ends, strict=True)]
+
+
+def _data_folder(root: Path) -> Path:
+    root = Path(root)
+    for cand in (root / "DATA", root):
+        if (cand / "executions_info.csv").is_file():
+            return cand
+    raise InputError(f"{NAME}: no executions_info.csv under {root} (expected ROOT/DATA/executions_info.csv)")
+
+
+def discover(root: str | Path) -> list[ExecutionInfo]:
+    """Every execution whose pocket-phone file is present, with its placement, sorted by id.
+
+    Raises
+    ------
+    InputError
+        If the folder has no ``executions_info.csv`` or it lacks the expected columns.
+    """
+    data = _data_folder(Path(root))
+    info_path = data / "executions_info.csv"
+    with info_path.open(newline="", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    need = {"execution_id", "orientation", "first_turn", "second_turn"}
+    if not rows or not need <= set(rows[0]):
+        raise InputError(f"expected columns {sorted(need)}", info_path, 1)
+    meta = {r["execution_id"].strip(): r for r in rows}
+    out = []
+    for p in sorted(data.glob("s*/s*_*_sp.csv")):
+        eid = p.name[: -len("_sp.csv")]
+        r = meta.get(eid)
+        if r is None:
+            continue
+        placement = r["orientation"].strip()
+        if placement not in PLACEMENTS:
+            raise InputError(f"execution {eid}: unknown orientation {placement!r}, expected one of "
+                             f"{PLACEMENTS}", info_path)
+        out.append(ExecutionInfo(eid, eid.split("_")[0], placement, r["first_turn"].strip(),
+                                 r["second_turn"].strip(), p))
+    return out
+
+
+def load(info: ExecutionInfo) -> Execution:
+    """Read one execution's pocket-phone file.
+
+    Raises
+    ------
+    InputError
+        Naming the file and line on a malformed row or a time stamp going backwards.
+    """
+    p = info.path
+    with p.open(newline="", encoding="utf-8") as fh:
+        reader = csv.reader(fh)
+        header = next(reader, None)
+        if header is None or tuple(h.strip() for h in header) != COLUMNS:
+            raise InputError(f"expected header {','.join(COLUMNS)}, got {header}", p, 1)
+        num, lab = [], []
+        for i, row in enumerate(reader, start=2):
+            if len(row) != len(COLUMNS):
+                raise InputError(f"expected {len(COLUMNS)} fields, got {len(row)}", p, i)
+            try:
+                num.append([float(v) for v in row[:7]])
+            except ValueError:
+                raise InputError(f"expected numbers in the first 7 fields, got {row[:7]}", p, i) from None
+            if row[7] not in LABELS:
+                raise InputError(f"unknown label {row[7]!r}, expected one of {LABELS}", p, i)
+            lab.append(row[7])
+    a = np.asarray(num, dtype=float)
+    if a.shape[0] < 2:
+        raise InputError("fewer than 2 samples", p)
+    t_s = a[:, 6] / 1000.0
+    d = np.diff(t_s)
+    back = np.flatnonzero(d < 0)
+    if back.size:
+        raise InputError(f"time stamp goes backwards ({t_s[back[0]]} -> {t_s[back[0] + 1]} s)", p,
+                         int(back[0]) + 3)
+    keep = np.concatenate([[True], d > 0])
+    labels = np.asarray(lab)[keep]
+    a = a[keep]
+    if not np.all(np.isfinite(a)):
+        raise InputError("NaN or inf values", p)
+    imu = ImuLog(a[:, 6] / 1000.0, a[:, 0:3], a[:, 3:6], "phone")
+    return Execution(info, imu, labels, {"duplicate_t_dropped": int((~keep).sum())})
+
+
+def check_execution(ex: Execution, config: Any = None) -> dict[str, Any]:
+    """The issue's checks on one execution (see the module docstring).
+
+    Cadence during WALKING: ``2 / median(T_cycle)`` over the instrumented leg's cycles (consecutive
+    pitch maxima) whose interval midpoint lies in a WALKING segment, steps/s of both legs (a segment
+    holds only ~2-3 cycles, so counting steps per second would be quantised to ~0.9 steps/s).
+    Heading change across a TURNING segment ``[a, b)``: the mean thigh yaw over one gait cycle
+    after it, ``[b, b + W)``, minus the mean over one cycle before it, ``[a - W, a)``, with
+    ``W`` = :data:`pocketnav.imu.pdr.HEADING_WINDOW_S` (the walking directions on either side; the
+    labels mark the turn loosely, and the thigh's own yaw swing averages out over a cycle).
+    """
+    from pocketnav.imu import ImuConfig, run_imu
+    from pocketnav.imu.pdr import HEADING_WINDOW_S
+
+    cfg = ImuConfig() if config is None else config
+    res = run_imu(ex.imu, (0.0, 0.0, 0.0), config=cfg)
+    segs = ex.segments()
+    t_step = res.steps.t_s
+    t_max = res.cycles.t_max_s
+    walk = [(a, b) for lab, a, b in segs if lab == "WALKING" and b - a > 0.5]
+    seated = [(a, b) for lab, a, b in segs if lab == "SEATED"]
+    turns = [(a, b) for lab, a, b in segs if lab == "TURNING" and b - a > 0.3]
+    steps_per_walk = [int(np.sum((t_step >= a) & (t_step < b))) for a, b in walk]
+    mid = 0.5 * (t_max[1:] + t_max[:-1])
+    per = np.diff(t_max)
+    in_walk = np.zeros(mid.size, bool)
+    for a, b in walk:
+        in_walk |= (mid >= a) & (mid < b)
+    cadence = float(2.0 / np.median(per[in_walk])) if in_walk.any() else float("nan")
+    n_seated = int(sum(np.sum((t_step >= a) & (t_step < b)) for a, b in seated))
+    turn_deg: list[float] = []
+    turn_dir_ok: list[bool] = []
+    if res.attitude.yaw_rad is not None:
+        for k, (a, b) in enumerate(turns):
+            t, yaw = ex.imu.t_s, res.attitude.yaw_rad
+            before = (t >= a - HEADING_WINDOW_S) & (t < a)
+            after = (t >= b) & (t < b + HEADING_WINDOW_S)
+            if not (before.any() and after.any()):
+                turn_deg.append(float("nan"))
+                turn_dir_ok.append(False)
+                continue
+            d = float(np.degrees(yaw[after].mean() - yaw[before].mean()))
+            turn_deg.append(d)
+            want = (ex.info.first_turn, ex.info.second_turn)[k] if k < 2 else ""
+            turn_dir_ok.append((d > 0) == (want == "l") if want in ("l", "r") else True)
+    steps_ok = bool(walk) and all(n > 0 for n in steps_per_walk)
+    cadence_ok = bool(CADENCE_MIN_STEPS_PER_S <= cadence <= CADENCE_MAX_STEPS_PER_S)
+    turns_ok = bool(turn_deg) and all(abs(abs(d) - TURN_DEG) <= TURN_TOL_DEG for d in turn_deg)
+    return {
+        "placement": ex.info.placement,
+        "subject": ex.info.subject,
+        "n_steps": len(res.steps),
+        "steps_per_walking_segment": steps_per_walk,
+        "cadence_walking_steps_per_s": cadence,
+        "n_steps_seated": n_seated,
+        "turn_heading_change_deg": turn_deg,
+        "turn_direction_matches_info": turn_dir_ok,
+        "placement_skewness": res.placement.skewness,
+        "steps_ok": steps_ok,
+        "cadence_ok": cadence_ok,
+        "seated_ok": n_seated == 0,
+        "turns_ok": turns_ok,
+        "pass": bool(steps_ok and cadence_ok and n_seated == 0 and turns_ok),
+    }
+
+
+def validate(root: str | Path, config: Any = None) -> dict[str, Any]:
+    """Run :func:`check_execution` on every execution under ``root``; share passing per placement.
+
+    Returns
+    -------
+    dict
+        ``{"dataset", "units": {execution_id: {...}}, "summary": {"n_executions", "n_pass",
+        "per_placement": {placement: {"n", "n_pass", "share_pass", "share_steps_ok",
+        "share_cadence_ok", "share_seated_ok", "share_turns_ok", "median_cadence_steps_per_s",
+        "median_abs_turn_deg"}}, "thresholds": {...}}}``. Executions the IMU block cannot process
+        (too little walking) are listed with an ``"error"`` and count as failures.
+    """
+    execs = discover(root)
+    if not execs:
+        raise InputError(f"{NAME}: no execution (sXX/sXX_YY_sp.csv) under {root}")
+    units: dict[str, dict[str, Any]] = {}
+    for info in execs:
+        try:
+            units[info.execution_id] = check_execution(load(info), config)
+        except InputError as exc:
+            units[info.execution_id] = {"placement": info.placement, "subject": info.subject,
+                                        "error": str(exc), "pass": False}
+    per: dict[str, dict[str, Any]] = {}
+    for pl in PLACEMENTS:
+        us = [u for u in units.values() if u["placement"] == pl]
+        if not us:
+            continue
+        ok = [u for u in us if "error" not in u]
+
+        def share(key: str, us: list[dict[str, Any]] = us, ok: list[dict[str, Any]] = ok) -> float:
+            return sum(bool(u.get(key)) for u in ok) / len(us)
+
+        cad = [u["cadence_walking_steps_per_s"] for u in ok if np.isfinite(u["cadence_walking_steps_per_s"])]
+        turn = [abs(d) for u in ok for d in u["turn_heading_change_deg"]]
+        per[pl] = {
+            "n": len(us), "n_pass": sum(u["pass"] for u in us),
+            "share_pass": sum(u["pass"] for u in us) / len(us),
+            "share_steps_ok": share("steps_ok"), "share_cadence_ok": share("cadence_ok"),
+            "share_seated_ok": share("seated_ok"), "share_turns_ok": share("turns_ok"),
+            "median_cadence_steps_per_s": float(np.median(cad)) if cad else float("nan"),
+            "median_abs_turn_deg": float(np.median(turn)) if turn else float("nan"),
+            "subjects": sorted({u["subject"] for u in us}),
+        }
+    return {
+        "dataset": NAME,
+        "units": units,
+        "summary": {
+            "n_executions": len(units), "n_pass": sum(u["pass"] for u in units.values()),
+            "per_placement": per,
+            "thresholds": {"cadence_steps_per_s": [CADENCE_MIN_STEPS_PER_S, CADENCE_MAX_STEPS_PER_S],
+                           "turn_deg": TURN_DEG, "turn_tol_deg": TURN_TOL_DEG},
+        },
+    }

@@ -1,0 +1,177 @@
+"""Configuration of the IMU block: the step-length model and every threshold, with documented defaults.
+
+Step-length model (Correa et al. 2016, Sec. 2.1; SPEC "1. IMU processing")::
+
+    S = a * delta_theta + b
+
+``S`` is the length of ONE step (one foot), m; ``delta_theta = theta_max - theta_min`` is the
+thigh-pitch amplitude of the instrumented leg's cycle, rad. One pitch cycle of the instrumented leg
+holds two steps (one of each foot); :mod:`pocketnav.imu.steps` reports both, each of length ``S``.
+
+Universal defaults (the paper's values were lost): a line through two reference gaits taken from
+the typical published magnitudes the SPEC quotes ("step length 0.6-0.8 m; thigh pitch swings ~35-50
+deg peak to peak at normal speed, less when walking slowly"): a slow step of 0.6 m at 35 deg and a
+brisk step of 0.8 m at 50 deg. That gives ``a = 0.2 m / (15 deg) = 0.764 m/rad`` and
+``b = 0.6 m - a * 35 deg = 0.133 m`` (computed below from those four named numbers, not typed in).
+A pendulum check: a 0.9 m leg swinging 40 deg gives a step of ``2 * 0.9 * sin(20 deg) = 0.62 m``;
+the line gives 0.67 m. Fit ``(a, b)`` per walker with :func:`pocketnav.imu.fit_step_model`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+from typing import Any, ClassVar
+
+from pocketnav.errors import ConfigError
+
+REF_SLOW_STEP_M = 0.6
+"""Reference slow step length, m (SPEC gait magnitudes)."""
+REF_SLOW_PITCH_DEG = 35.0
+"""Thigh pitch peak to peak of the slow reference step, deg."""
+REF_BRISK_STEP_M = 0.8
+"""Reference brisk step length, m."""
+REF_BRISK_PITCH_DEG = 50.0
+"""Thigh pitch peak to peak of the brisk reference step, deg."""
+
+
+@dataclass(frozen=True)
+class StepModel:
+    """Linear step-length model ``S = a * delta_theta + b`` (length of one step of one foot).
+
+    Parameters
+    ----------
+    a_m_per_rad : float
+        Slope, m per rad of thigh-pitch amplitude.
+    b_m : float
+        Offset, m.
+    """
+
+    a_m_per_rad: float
+    b_m: float
+    DEFAULT: ClassVar[StepModel]
+
+    def __post_init__(self) -> None:
+        for f in ("a_m_per_rad", "b_m"):
+            v = getattr(self, f)
+            if not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ConfigError(f"StepModel.{f}: expected a finite number, got {v!r}")
+            object.__setattr__(self, f, float(v))
+
+    def length_m(self, delta_pitch_rad):  # noqa: ANN001, ANN201 - float or array in, same out
+        """Step length, m, for a pitch amplitude (float or array, rad); never negative."""
+        import numpy as np
+
+        s = self.a_m_per_rad * np.asarray(delta_pitch_rad, dtype=float) + self.b_m
+        s = np.maximum(s, 0.0)
+        return float(s) if s.ndim == 0 else s
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"a_m_per_rad": self.a_m_per_rad, "b_m": self.b_m}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> StepModel:
+        """Inverse of :meth:`to_dict` (also accepts the ``calibrate-steps`` output file's dict)."""
+        if not isinstance(d, dict):
+            raise ConfigError(f"StepModel: expected a mapping, got {type(d).__name__}")
+        if "step_model" in d and isinstance(d["step_model"], dict):
+            d = d["step_model"]
+        missing = [k for k in ("a_m_per_rad", "b_m") if k not in d]
+        if missing:
+            raise ConfigError(f"StepModel: missing key(s) {missing}")
+        return cls(d["a_m_per_rad"], d["b_m"])
+
+    @classmethod
+    def from_reference_gaits(
+        cls, s1_m: float, pitch1_deg: float, s2_m: float, pitch2_deg: float
+    ) -> StepModel:
+        """The line through two (pitch amplitude, step length) reference gaits."""
+        d1, d2 = math.radians(pitch1_deg), math.radians(pitch2_deg)
+        if d2 == d1:
+            raise ConfigError("StepModel.from_reference_gaits: the two pitch amplitudes must differ")
+        a = (s2_m - s1_m) / (d2 - d1)
+        return cls(a, s1_m - a * d1)
+
+
+StepModel.DEFAULT = StepModel.from_reference_gaits(
+    REF_SLOW_STEP_M, REF_SLOW_PITCH_DEG, REF_BRISK_STEP_M, REF_BRISK_PITCH_DEG
+)
+
+
+@dataclass(frozen=True)
+class ImuConfig:
+    """Every threshold of placement, step detection and PDR (attitude noises live in ``attitude``).
+
+    Attributes
+    ----------
+    motion_window_s : float
+        Window of the moving standard deviation that tells moving from still, s.
+    still_gyr_std_radps : float
+        Below this moving std of the gyro norm the phone is still (standing / seated), rad/s.
+    still_acc_std_mps2 : float
+        Below this moving std of the specific-force norm the phone is still (used when there is no
+        gyroscope), m/s^2.
+    walk_gyr_std_radps : float
+        Above this moving std of the gyro norm the thigh is swinging (samples used to find the
+        placement), rad/s.
+    walk_acc_std_mps2 : float
+        Same from the specific-force norm when there is no gyroscope, m/s^2.
+    pitch_lowpass_hz : float
+        Zero-phase low-pass cut-off applied to the thigh pitch before finding extrema, Hz
+        (removes heel-strike jolts; the gait fundamental is ~0.8-1 Hz).
+    acc_lowpass_hz : float
+        Low-pass cut-off of the specific force in accelerometer-only mode, Hz.
+    min_pitch_amplitude_deg : float
+        A thigh cycle with ``theta_max - theta_min`` below this is not a step, deg (shuffling,
+        fidgeting). A front pocket swings ~25-45 deg, but a phone in a back pocket rides on the
+        buttock and swings only ~10-20 deg (measured on ``sp_sw_har``, subject s10); 10 deg keeps
+        those and still rejects the small bumps of turning on the spot (chosen on the real data:
+        12 deg loses back-pocket steps, 8 deg adds false steps on ``oxford_steps``).
+    min_cycle_s : float
+        Minimum time between two maxima of the instrumented leg, s (2 steps; 0.55 s = 3.6 steps/s).
+    max_cycle_s : float
+        A cycle longer than this starts a new walking bout: its minimum is searched only within
+        this window before the maximum, s.
+    placement_min_walk_s : float
+        Minimum swinging time needed to estimate the placement, s.
+    seated_pitch_deg : float
+        Still samples whose thigh pitch (from gravity) is beyond this are a seated posture, deg
+        (a seated thigh is near 90 deg; standing near 0); they fix the sign of the pitch.
+    stop_after_s : float
+        The PDR speed drops to 0 when no step came for this long, s.
+    """
+
+    motion_window_s: float = 1.0
+    still_gyr_std_radps: float = 0.15
+    still_acc_std_mps2: float = 0.4
+    walk_gyr_std_radps: float = 0.5
+    walk_acc_std_mps2: float = 1.0
+    pitch_lowpass_hz: float = 3.0
+    acc_lowpass_hz: float = 3.0
+    min_pitch_amplitude_deg: float = 10.0
+    min_cycle_s: float = 0.55
+    max_cycle_s: float = 2.0
+    placement_min_walk_s: float = 2.0
+    seated_pitch_deg: float = 30.0
+    stop_after_s: float = 1.5
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+                raise ConfigError(f"ImuConfig.{f.name}: expected a positive number, got {v!r}")
+        if self.min_cycle_s >= self.max_cycle_s:
+            raise ConfigError("ImuConfig: min_cycle_s must be below max_cycle_s")
+        if self.still_gyr_std_radps >= self.walk_gyr_std_radps:
+            raise ConfigError("ImuConfig: still_gyr_std_radps must be below walk_gyr_std_radps")
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> ImuConfig:
+        known = {f.name for f in fields(cls)}
+        bad = sorted(set(d) - known)
+        if bad:
+            raise ConfigError(f"ImuConfig: unknown key(s) {bad}")
+        return cls(**d)

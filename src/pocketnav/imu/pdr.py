@@ -1,0 +1,496 @@
+"""Step-and-heading PDR, the whole IMU block (:func:`run_imu`) and the step-model fit.
+
+Model (Correa et al. 2016, Sec. 2.1; SPEC "1. IMU processing")
+---------------------------------------------------------------
+Pipeline of :func:`run_imu`:
+
+1. placement ``mat_tb`` from the data (:func:`pocketnav.imu.placement.estimate_placement`), the IMU
+   rotated into the thigh frame ("virtual IMU");
+2. thigh attitude: the attitude UKF (:mod:`pocketnav.imu.attitude`) on the virtual IMU; without a
+   gyroscope, pitch from the gravity direction of the low-passed specific force
+   (:func:`pocketnav.imu.attitude.attitude_from_accel`) and no heading;
+3. steps from the pitch (:mod:`pocketnav.imu.steps`), both feet, ``S_k = a delta_theta_k + b``;
+4. position by step and heading from the start pose ``(x_0, y_0, psi_0)``::
+
+       x_k = x_{k-1} + S_k cos(psi_k),   y_k = y_{k-1} + S_k sin(psi_k),
+       psi_k = psi_0 + (yaw(t_k) - yaw_ref)
+
+   where ``yaw`` is the thigh yaw, unwrapped and averaged over a centred window of
+   ``heading_window_s`` (one gait cycle: the thigh's own rotation about the vertical during the
+   swing averages out), and ``yaw_ref`` is that averaged yaw at the FIRST step: the start heading
+   is the direction of the first walked leg, so a walker who stands (and fidgets, or turns on
+   the spot) before walking does not offset the track. The UKF runs in a frame whose z axis is up
+   (yaw counter-clockwise like ``heading_rad``) and whose x axis is the thigh's backward
+   direction (see :data:`MAT_UT`), which makes the UKF pitch equal to the thigh pitch of
+   :mod:`pocketnav.frames` and its yaw the walking heading + pi (a constant that cancels in
+   ``yaw - yaw_ref``);
+5. speed and heading per epoch for the filter (:meth:`ImuResult.speed_heading`)::
+
+       v_k = |p_j - p_i| / (t_j - t_i)
+
+   with ``p_j`` the last PDR position at or before the epoch end ``T_k``, ``p_i`` the last one at
+   or before ``T_{k-1}``, and ``t_j, t_i`` THEIR OWN time stamps (step times): the irregular
+   IMU rate cannot bias it. Pauses are explicit rows of the track (the walker is at rest from one
+   median step interval after the last step until one before the next), so a stop is not smeared
+   into a slow walk. An epoch with no new position keeps the previous speed while the last step is
+   less than ``stop_after_s`` old, else 0. Heading: that of ``p_j``.
+
+Step-model fit (:func:`fit_step_model`)
+---------------------------------------
+For every segment ``j`` between consecutive landmark presses of a walk of known geometry, the walked
+length ``L_j`` (straight line between the two landmarks, or the true path length when the session
+has truth) equals ``a * A_j + b * N_j`` with ``A_j`` the sum of ``delta_theta`` and ``N_j`` the number
+of steps in the segment. ``(a, b)`` minimise ``sum_j ((L_j - a A_j - b N_j) / sigma_j)^2`` plus a weak
+Gaussian prior centred on :attr:`StepModel.DEFAULT` (std ``PRIOR_STD_A_M_PER_RAD``,
+``PRIOR_STD_B_M``) that only matters when the walks cannot separate ``a`` from ``b`` (a single speed);
+``sigma_j = FIT_SIGMA_M + FIT_SIGMA_REL * L_j`` (a boundary step split between two segments, a
+landmark press late by a step).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from pocketnav.errors import InputError
+from pocketnav.frames import wrap_angle
+from pocketnav.imu.config import ImuConfig, StepModel
+from pocketnav.imu.placement import Placement, estimate_placement, lowpass, motion_masks, to_thigh
+from pocketnav.imu.steps import Cycles, cycles_to_steps, detect_cycles
+from pocketnav.records import ImuLog, Steps, Trajectory
+
+FloatArray = NDArray[np.float64]
+
+MAT_UT = np.diag([-1.0, 1.0, -1.0])
+"""Thigh frame ``t`` (x fwd, y right, z down) -> the UKF's frame ``u`` (x back, y right, z up)."""
+
+HEADING_WINDOW_S = 1.0
+"""Centred window of the yaw average that gives each step's heading, s (one gait cycle)."""
+
+PRIOR_STD_A_M_PER_RAD = 0.4
+"""Prior std of ``a`` around the default in :func:`fit_step_model`, m/rad."""
+PRIOR_STD_B_M = 0.2
+"""Prior std of ``b`` around the default in :func:`fit_step_model`, m."""
+FIT_SIGMA_M = 0.3
+"""Per-segment length uncertainty in :func:`fit_step_model`, m (half a step at each end)."""
+FIT_SIGMA_REL = 0.01
+"""Relative per-segment length uncertainty in :func:`fit_step_model` (path not straight)."""
+
+
+@dataclass(frozen=True, eq=False)
+class ThighAttitude:
+    """Thigh attitude per IMU sample (in the UKF frame ``u``; pitch = thigh pitch).
+
+    Attributes
+    ----------
+    t_s : (N,) float
+    roll_rad, pitch_rad : (N,) float
+    yaw_rad : (N,) float or None
+        Unwrapped yaw (counter-clockwise, walking heading + const); None without a gyroscope.
+    source : str
+        ``"ukf"`` or ``"accel"``.
+    filter_output : object
+        The attitude module's own record (with biases etc.) when the UKF ran, else None.
+    """
+
+    t_s: FloatArray
+    roll_rad: FloatArray
+    pitch_rad: FloatArray
+    yaw_rad: FloatArray | None
+    source: str
+    filter_output: Any = None
+
+
+def _thigh_attitude(virt: ImuLog, config: ImuConfig, attitude_config: Any) -> ThighAttitude:
+    """Run the attitude estimator on the virtual IMU (already in the UKF frame ``u``)."""
+    try:
+        from pocketnav.imu import attitude as att
+    except ImportError:  # TEMPORARY stand-in until the attitude UKF lands
+        return _standin_attitude(virt, config)
+
+    if virt.gyr_b_radps is None:
+        a = att.attitude_from_accel(virt, cutoff_hz=config.acc_lowpass_hz)
+        return ThighAttitude(virt.t_s, _fill_nan(virt.t_s, a.roll_rad), _fill_nan(virt.t_s, a.pitch_rad),
+                             None, "accel", a)
+    cfg = att.AttitudeConfig() if attitude_config is None else attitude_config
+    a = att.estimate_attitude(virt, cfg)
+    yaw = getattr(a, "yaw_unwrapped_rad", None)
+    if yaw is None:
+        yaw = np.unwrap(np.asarray(a.yaw_rad))
+    return ThighAttitude(virt.t_s, np.asarray(a.roll_rad), np.asarray(a.pitch_rad),
+                         np.asarray(yaw, dtype=float), "ukf", a)
+
+
+def _fill_nan(t_s: FloatArray, x: FloatArray) -> FloatArray:
+    """Linear interpolation over NaN samples (attitude_from_accel's free-fall samples)."""
+    x = np.array(x, dtype=float)
+    bad = ~np.isfinite(x)
+    if bad.all():
+        raise InputError("imu: no sample with a usable specific force (all near free fall)")
+    if bad.any():
+        x[bad] = np.interp(t_s[bad], t_s[~bad], x[~bad])
+    return x
+
+
+def _standin_attitude(virt: ImuLog, config: ImuConfig) -> ThighAttitude:
+    """TEMPORARY: accel pitch + integrated vertical gyro, until :mod:`pocketnav.imu.attitude` lands."""
+    f = lowpass(virt.t_s, virt.acc_b_mps2, config.acc_lowpass_hz)
+    pitch = np.arctan2(-f[:, 0], np.hypot(f[:, 1], f[:, 2]))
+    roll = np.arctan2(f[:, 1], f[:, 2])
+    yaw = None
+    if virt.gyr_b_radps is not None:
+        up = f / np.linalg.norm(f, axis=1, keepdims=True)
+        wz = np.sum(virt.gyr_b_radps * up, axis=1)
+        dt = np.diff(virt.t_s, prepend=virt.t_s[0])
+        yaw = np.cumsum(wz * dt)
+    return ThighAttitude(virt.t_s, roll, pitch, yaw, "standin")
+
+
+def centred_mean(t_s: FloatArray, x: FloatArray, t_q: FloatArray, window_s: float) -> FloatArray:
+    """Mean of ``x`` over the samples with ``|t_s - t_q| <= window_s / 2`` for each query time."""
+    c = np.concatenate([[0.0], np.cumsum(x)])
+    lo = np.searchsorted(t_s, t_q - 0.5 * window_s, side="left")
+    hi = np.searchsorted(t_s, t_q + 0.5 * window_s, side="right")
+    hi = np.maximum(hi, lo + 1)
+    hi = np.minimum(hi, t_s.size)
+    lo = np.minimum(lo, hi - 1)
+    return (c[hi] - c[lo]) / (hi - lo)
+
+
+@njit(cache=True)
+def pdr_kernel(t_step, len_m, psi, x0, y0, psi0, t0, t_end, rest_dt, stop_after):  # noqa: ANN001, ANN201
+    """Dead-reckoned positions with explicit rest rows (compiled).
+
+    Returns ``t, x, y, heading, is_step`` of the track: the start pose at ``t0``, one row per step,
+    a pair of rest rows around every pause longer than ``stop_after`` s, and a rest row after
+    the last step when the log runs on (until ``t_end``) for longer than that.
+    """
+    n = t_step.size
+    cap = 1 + 3 * n + 1
+    t = np.empty(cap)
+    x = np.empty(cap)
+    y = np.empty(cap)
+    h = np.empty(cap)
+    st = np.zeros(cap)
+    t[0] = t0
+    x[0] = x0
+    y[0] = y0
+    h[0] = psi0
+    m = 1
+    for k in range(n):
+        t_prev = t[m - 1]
+        if t_step[k] - t_prev > stop_after:
+            # at rest from rest_dt after the previous row until rest_dt before this step
+            if k > 0:
+                t[m] = t_prev + rest_dt
+                x[m] = x[m - 1]
+                y[m] = y[m - 1]
+                h[m] = h[m - 1]
+                m += 1
+            ts = t_step[k] - rest_dt
+            if ts > t[m - 1]:
+                t[m] = ts
+                x[m] = x[m - 1]
+                y[m] = y[m - 1]
+                h[m] = h[m - 1]
+                m += 1
+        t[m] = t_step[k]
+        x[m] = x[m - 1] + len_m[k] * math.cos(psi[k])
+        y[m] = y[m - 1] + len_m[k] * math.sin(psi[k])
+        h[m] = psi[k]
+        st[m] = 1.0
+        m += 1
+    if n > 0 and t_end - t[m - 1] > stop_after:
+        t[m] = t[m - 1] + rest_dt
+        x[m] = x[m - 1]
+        y[m] = y[m - 1]
+        h[m] = h[m - 1]
+        m += 1
+    return t[:m].copy(), x[:m].copy(), y[:m].copy(), h[:m].copy(), st[:m].copy()
+
+
+def speed_heading_from_track(
+    track: Trajectory, t_epoch_s: FloatArray, stop_after_s: float
+) -> tuple[FloatArray, FloatArray]:
+    """Per-epoch speed and heading from PDR positions with their own time stamps (causal).
+
+    Parameters
+    ----------
+    track : Trajectory
+        PDR track (``heading_rad`` set).
+    t_epoch_s : (n,) float
+        Epoch END times, increasing, s.
+    stop_after_s : float
+        With no new position, the speed is held while the last position is younger than this, then 0.
+
+    Returns
+    -------
+    v_mps, heading_rad : (n,) float
+    """
+    te = np.asarray(t_epoch_s, dtype=float)
+    if te.ndim != 1:
+        raise InputError(f"t_epoch_s: expected a 1-D array, got shape {te.shape}")
+    if te.size > 1 and np.any(np.diff(te) <= 0):
+        raise InputError("t_epoch_s: expected strictly increasing epoch times")
+    t, xy, hd = track.t_s, track.xy_m, track.heading_rad
+    if hd is None:
+        raise InputError("speed_heading: the track has no heading_rad")
+    j_all = np.searchsorted(t, te, side="right") - 1
+    v = np.zeros(te.size)
+    head = np.empty(te.size)
+    t_prev = te[0] - (te[1] - te[0] if te.size > 1 else 1.0)
+    i = int(np.searchsorted(t, t_prev, side="right") - 1)
+    v_prev = 0.0
+    for k in range(te.size):
+        j = int(j_all[k])
+        if j < 0:
+            v[k], head[k] = 0.0, hd[0]
+            continue
+        head[k] = hd[j]
+        i_eff = max(i, 0)
+        if j > i_eff:
+            v_prev = float(np.hypot(*(xy[j] - xy[i_eff])) / (t[j] - t[i_eff]))
+            v[k] = v_prev
+        elif te[k] - t[j] <= stop_after_s:
+            v[k] = v_prev
+        else:
+            v[k] = v_prev = 0.0
+        i = j
+    return v, head
+
+
+@dataclass(frozen=True, eq=False)
+class ImuResult:
+    """Everything the IMU block produced for one log.
+
+    Attributes
+    ----------
+    attitude : ThighAttitude
+        Thigh roll / pitch / yaw per IMU sample.
+    steps : Steps
+        Steps of BOTH feet (two per pitch cycle, see :mod:`pocketnav.imu.steps`); ``step_len_m``
+        sums to the walked distance.
+    track : Trajectory
+        ``method="imu"``: the start pose, one row per step, plus rest rows around pauses;
+        ``heading_rad`` set, ``extra["is_step"]`` 1 on step rows.
+    cycles : Cycles
+        The instrumented leg's pitch cycles.
+    placement : Placement
+        The body -> thigh rotation found from the data.
+    heading_available : bool
+        False in accelerometer-only mode (the track then runs straight along the start heading).
+    config : ImuConfig
+    step_model : StepModel
+    """
+
+    attitude: ThighAttitude
+    steps: Steps
+    track: Trajectory
+    cycles: Cycles
+    placement: Placement
+    heading_available: bool
+    config: ImuConfig
+    step_model: StepModel
+    still: NDArray[np.bool_] = field(repr=False, default_factory=lambda: np.zeros(0, bool))
+
+    def speed_heading(self, t_epoch_s: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Per-epoch speed (m/s) and heading (rad) for the filter; see the module docstring."""
+        return speed_heading_from_track(self.track, t_epoch_s, self.config.stop_after_s)
+
+    def position_at(self, t_s: FloatArray) -> FloatArray:
+        """PDR position linearly interpolated in time at ``t_s`` (held before/after), (n, 2) m."""
+        tq = np.atleast_1d(np.asarray(t_s, dtype=float))
+        tr = self.track
+        return np.column_stack([np.interp(tq, tr.t_s, tr.x_m), np.interp(tq, tr.t_s, tr.y_m)])
+
+    @property
+    def distance_m(self) -> float:
+        return float(np.sum(self.steps.step_len_m))
+
+
+def _check_pose(start_pose: Any) -> tuple[float, float, float]:
+    try:
+        x0, y0, psi0 = (float(v) for v in start_pose)
+    except (TypeError, ValueError):
+        raise InputError(f"start_pose: expected (x_m, y_m, heading_rad), got {start_pose!r}") from None
+    if not all(math.isfinite(v) for v in (x0, y0, psi0)):
+        raise InputError(f"start_pose: expected finite numbers, got {start_pose!r}")
+    return x0, y0, psi0
+
+
+def run_imu(
+    imu: ImuLog,
+    start_pose: tuple[float, float, float],
+    step_model: StepModel = StepModel.DEFAULT,
+    config: ImuConfig = ImuConfig(),
+    attitude_config: Any = None,
+    placement: Placement | None = None,
+) -> ImuResult:
+    """The whole IMU block: placement, thigh attitude, steps, PDR track.
+
+    Parameters
+    ----------
+    imu : ImuLog
+        Phone IMU log (irregular time stamps are fine; accelerometer-only logs are accepted).
+    start_pose : (x_m, y_m, heading_rad)
+        Start position in the floor frame and the heading of the first walked leg.
+    step_model : StepModel
+    config : ImuConfig
+    attitude_config : AttitudeConfig, optional
+        Noise values of the attitude UKF (:mod:`pocketnav.imu.attitude`).
+    placement : Placement, optional
+        Skip the placement search and use this one.
+
+    Returns
+    -------
+    ImuResult
+
+    Raises
+    ------
+    InputError
+        Bad start pose, or too little walking to find the placement.
+    """
+    if not isinstance(imu, ImuLog):
+        raise InputError(f"imu: expected an ImuLog, got {type(imu).__name__}")
+    if not isinstance(step_model, StepModel):
+        raise InputError(f"step_model: expected a StepModel, got {type(step_model).__name__}")
+    x0, y0, psi0 = _check_pose(start_pose)
+    if len(imu) < 16:
+        raise InputError(f"imu: only {len(imu)} samples")
+    pl = estimate_placement(imu, config) if placement is None else placement
+    virt_t = to_thigh(imu, pl)
+    virt_u = ImuLog(virt_t.t_s, virt_t.acc_b_mps2 @ MAT_UT.T,
+                    None if virt_t.gyr_b_radps is None else virt_t.gyr_b_radps @ MAT_UT.T, imu.device)
+    att = _thigh_attitude(virt_u, config, attitude_config)
+    still, _ = motion_masks(imu, config)
+    pitch_lp = lowpass(imu.t_s, att.pitch_rad, config.pitch_lowpass_hz)
+    cycles = detect_cycles(imu.t_s, pitch_lp, still, config)
+    steps = cycles_to_steps(cycles, step_model)
+    if att.yaw_rad is not None and len(steps):
+        yaw_s = centred_mean(imu.t_s, att.yaw_rad, steps.t_s, HEADING_WINDOW_S)
+        psi = psi0 + (yaw_s - yaw_s[0])
+    else:
+        psi = np.full(len(steps), psi0)
+    d_steps = np.diff(steps.t_s)
+    rest_dt = float(np.clip(np.median(d_steps), 0.3, 1.0)) if d_steps.size else 0.5
+    t, x, y, h, is_step = pdr_kernel(np.ascontiguousarray(steps.t_s), np.ascontiguousarray(steps.step_len_m),
+                                     np.ascontiguousarray(psi), x0, y0, psi0, float(imu.t_s[0]), float(imu.t_s[-1]),
+                                     rest_dt, float(config.stop_after_s))
+    track = Trajectory(t, x, y, "imu", heading_rad=np.asarray(wrap_angle(h)), extra={"is_step": is_step})
+    return ImuResult(att, steps, track, cycles, pl, att.yaw_rad is not None, config, step_model, still)
+
+
+def start_pose_of(session: Any) -> tuple[float, float, float]:
+    """The start pose of a session: ``session.start_pose``, else the first landmark and the
+    direction from it to the second.
+
+    Raises
+    ------
+    InputError
+        If the session has neither a start pose nor two distinct landmarks.
+    """
+    sp = session.start_pose
+    if sp is not None:
+        return _check_pose(sp)
+    lm = session.landmarks
+    if lm is not None and len(lm) >= 2:
+        x, y = lm.x_m, lm.y_m
+        for k in range(1, len(lm)):
+            dx, dy = x[k] - x[0], y[k] - y[0]
+            if math.hypot(dx, dy) > 1e-6:
+                return float(x[0]), float(y[0]), math.atan2(dy, dx)
+    raise InputError("session has no start pose (meta.json start_pose) and no two distinct "
+                     "landmarks to derive one from", getattr(session, "path", None))
+
+
+def _segment_rows(session: Any, res: ImuResult) -> list[dict[str, Any]]:
+    """Per landmark segment: known length, sum of delta_theta, number of steps."""
+    lm = session.landmarks
+    rows = []
+    truth = session.truth
+    for k in range(len(lm) - 1):
+        t0, t1 = float(lm.t_s[k]), float(lm.t_s[k + 1])
+        if truth is not None and len(truth) > 1:
+            m = (truth.t_s >= t0) & (truth.t_s <= t1)
+            xy = truth.xy_m[m]
+            length = float(np.sum(np.hypot(*np.diff(xy, axis=0).T))) if len(xy) > 1 else 0.0
+            src = "truth"
+        else:
+            length = float(math.hypot(lm.x_m[k + 1] - lm.x_m[k], lm.y_m[k + 1] - lm.y_m[k]))
+            src = "landmarks"
+        sel = (res.steps.t_s > t0) & (res.steps.t_s <= t1)
+        d = res.steps.delta_pitch_rad
+        rows.append({"t0_s": t0, "t1_s": t1, "length_m": length, "length_source": src,
+                     "sum_delta_pitch_rad": float(np.sum(d[sel])) if d is not None else 0.0,
+                     "n_steps": int(sel.sum())})
+    return rows
+
+
+def fit_step_model_report(
+    sessions: list[Any], config: ImuConfig = ImuConfig(), prior: StepModel = StepModel.DEFAULT
+) -> tuple[StepModel, dict[str, Any]]:
+    """:func:`fit_step_model` plus a JSON-ready report (segments, residuals, inputs).
+
+    Returns
+    -------
+    model : StepModel
+    report : dict
+        ``{"n_sessions", "n_segments", "segments": [...], "rms_residual_m",
+        "total_length_m", "total_fitted_m", "prior": {...}}``.
+    """
+    if not sessions:
+        raise InputError("fit_step_model: no sessions given")
+    rows: list[dict[str, Any]] = []
+    for s in sessions:
+        if s.imu is None:
+            raise InputError("fit_step_model: session has no IMU log", getattr(s, "path", None))
+        if s.landmarks is None or len(s.landmarks) < 2:
+            raise InputError("fit_step_model: session needs at least two landmark presses",
+                             getattr(s, "path", None))
+        res = run_imu(s.imu, start_pose_of(s), StepModel.DEFAULT, config)
+        for r in _segment_rows(s, res):
+            r["session"] = s.name
+            rows.append(r)
+    rows = [r for r in rows if r["n_steps"] > 0 and r["length_m"] > 0]
+    if not rows:
+        raise InputError("fit_step_model: no landmark segment contains detected steps")
+    A = np.array([[r["sum_delta_pitch_rad"], r["n_steps"]] for r in rows], dtype=float)
+    L = np.array([r["length_m"] for r in rows])
+    sig = FIT_SIGMA_M + FIT_SIGMA_REL * L
+    M = np.vstack([A / sig[:, None], np.diag([1.0 / PRIOR_STD_A_M_PER_RAD, 1.0 / PRIOR_STD_B_M])])
+    z = np.concatenate([L / sig, [prior.a_m_per_rad / PRIOR_STD_A_M_PER_RAD, prior.b_m / PRIOR_STD_B_M]])
+    sol, *_ = np.linalg.lstsq(M, z, rcond=None)
+    model = StepModel(float(sol[0]), float(sol[1]))
+    fitted = A @ sol
+    for r, f in zip(rows, fitted, strict=True):
+        r["fitted_m"] = float(f)
+        r["residual_m"] = float(r["length_m"] - f)
+    report = {
+        "n_sessions": len(sessions), "n_segments": len(rows), "segments": rows,
+        "rms_residual_m": float(np.sqrt(np.mean((L - fitted) ** 2))),
+        "total_length_m": float(L.sum()), "total_fitted_m": float(fitted.sum()),
+        "prior": {"mean": prior.to_dict(), "std_a_m_per_rad": PRIOR_STD_A_M_PER_RAD,
+                  "std_b_m": PRIOR_STD_B_M, "sigma_m": FIT_SIGMA_M, "sigma_rel": FIT_SIGMA_REL},
+    }
+    return model, report
+
+
+def fit_step_model(sessions: list[Any], config: ImuConfig = ImuConfig()) -> StepModel:
+    """Fit ``(a, b)`` of ``S = a delta_theta + b`` from walks of known length (see module docstring).
+
+    Parameters
+    ----------
+    sessions : list of Session
+        Each with an IMU log and at least two landmark presses (truth, when present, gives the
+        exact segment lengths).
+
+    Returns
+    -------
+    StepModel
+    """
+    return fit_step_model_report(sessions, config)[0]

@@ -1,0 +1,250 @@
+"""Pocket placement from the data itself: the rotation from the phone body ``b`` to the thigh ``t``.
+
+The phone may sit in a front or back pocket, screen in or out, upside down; the user does not say
+which. The thigh frame (:mod:`pocketnav.frames`) has x forward, y to the right (the swing axis),
+z down along the thigh. Three physical cues fix it:
+
+1. **Long axis** ``z_t``: while walking the thigh's own accelerations average out, so the mean
+   specific force over the swinging samples points up the thigh: ``z_t = -mean(f_b) / |mean(f_b)|``.
+   (The mean thigh pitch over a gait cycle, a few degrees, is absorbed into the pitch offset; steps
+   use pitch *differences*.)
+2. **Swing axis** ``+-y_t``: the thigh swings about one axis, so the turn rate projected on the plane
+   normal to ``z_t`` is dominated by that axis: its principal eigenvector (the largest eigenvalue
+   of ``sum w w^T`` over the swinging samples). Without a gyroscope, the gravity direction swings in
+   the ``x_t z_t`` plane, so the principal axis of the variation of the normalised specific force
+   (normal to ``z_t``) is ``+-x_t`` instead.
+3. **Sign** (which way is forward): a 180 deg rotation about ``z_t`` is walking backwards, which
+   gravity and the swing axis cannot tell apart. Gait is asymmetric in time: the forward swing of
+   the thigh (hip flexion during the swing phase, ~40 % of the cycle) is fast, the backward motion
+   (hip extension during stance, ~60 %) is slow (Perry & Burnfield, *Gait Analysis*, 2010; Winter,
+   *Biomechanics of Human Movement*, 2009). So the pitch rate ``d theta / dt`` has a large positive
+   peak and a shallow negative lobe: its **skewness is positive** when the sign is right. We choose
+   the sign of ``y_t`` that makes the skewness of the pitch rate over the swinging samples positive.
+   ``|skewness|`` is reported as the confidence of the choice. When the log also holds a seated
+   posture (still samples whose gravity direction is more than ``seated_pitch_deg`` from the
+   walking one, about the swing axis), that cue wins: a seated thigh points forward, so its pitch
+   is positive. On the real ``sp_sw_har`` data the two cues agree on every front-pocket execution,
+   but the gait cue disagrees with the seated cue on some back-pocket subjects (the phone on the
+   buttock moves with the gluteal muscles, which spoils the temporal asymmetry); see docs/imu.md.
+
+Then ``x_t = y_t x z_t`` and ``mat_tb = [x_t; y_t; z_t]`` (rows) maps body vectors to the thigh:
+``f_t = mat_tb @ f_b``. :func:`to_thigh` returns the "virtual IMU" in the thigh frame, so that the
+attitude filter's pitch is the thigh pitch and its yaw is the walking direction (plus a constant).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pocketnav.errors import InputError
+from pocketnav.imu.config import ImuConfig
+from pocketnav.records import ImuLog
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class Placement:
+    """Where the phone sits on the thigh.
+
+    Attributes
+    ----------
+    mat_tb : (3, 3) float
+        Rotation mapping phone-body vectors to the thigh frame (``v_t = mat_tb @ v_b``), det +1.
+    skewness : float
+        Skewness of the thigh pitch rate over the swinging samples after the sign choice (> 0 when
+        the gait cue decided; small values mean the choice was uncertain).
+    n_walk_samples : int
+        How many swinging samples the estimate used.
+    source : str
+        ``"gyro"`` (swing axis from the turn rate) or ``"accel"`` (from the gravity direction).
+    sign_cue : str
+        Which cue chose the forward direction: ``"seated"`` or ``"gait"``.
+    gait_sign_agrees : bool or None
+        When the seated cue decided: whether the gait cue alone would have chosen the same.
+    """
+
+    mat_tb: FloatArray
+    skewness: float
+    n_walk_samples: int
+    source: str
+    sign_cue: str = "gait"
+    gait_sign_agrees: bool | None = None
+
+    def to_dict(self) -> dict[str, object]:
+        return {"mat_tb": self.mat_tb.tolist(), "skewness": self.skewness,
+                "n_walk_samples": self.n_walk_samples, "source": self.source,
+                "sign_cue": self.sign_cue, "gait_sign_agrees": self.gait_sign_agrees}
+
+
+def moving_std(x: FloatArray, n_win: int) -> FloatArray:
+    """Centred moving standard deviation over ``n_win`` samples (shrinking at the ends).
+
+    Parameters
+    ----------
+    x : (N,) float
+    n_win : int
+        Window length in samples (>= 1).
+
+    Returns
+    -------
+    (N,) float
+    """
+    x = np.asarray(x, dtype=float)
+    n = x.size
+    if n == 0:
+        return x.copy()
+    h = max(int(n_win) // 2, 1)
+    c1 = np.concatenate([[0.0], np.cumsum(x)])
+    c2 = np.concatenate([[0.0], np.cumsum(x * x)])
+    i = np.arange(n)
+    lo = np.clip(i - h, 0, n)
+    hi = np.clip(i + h + 1, 0, n)
+    m = hi - lo
+    mean = (c1[hi] - c1[lo]) / m
+    var = (c2[hi] - c2[lo]) / m - mean * mean
+    return np.sqrt(np.maximum(var, 0.0))
+
+
+def window_samples(t_s: FloatArray, window_s: float) -> int:
+    """Samples in ``window_s`` at the log's median rate (for masks only, never for rates)."""
+    if t_s.size < 2:
+        return 1
+    return max(int(round(window_s / float(np.median(np.diff(t_s))))), 1)
+
+
+def motion_masks(imu: ImuLog, config: ImuConfig = ImuConfig()) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """Which samples are still (standing / seated) and which are swinging (walking).
+
+    Uses the moving std (``config.motion_window_s``) of the gyro norm, or of the specific-force
+    norm when there is no gyroscope.
+
+    Returns
+    -------
+    still, swinging : (N,) bool
+    """
+    n_win = window_samples(imu.t_s, config.motion_window_s)
+    if imu.gyr_b_radps is not None:
+        s = moving_std(np.linalg.norm(imu.gyr_b_radps, axis=1), n_win)
+        return s < config.still_gyr_std_radps, s > config.walk_gyr_std_radps
+    s = moving_std(np.linalg.norm(imu.acc_b_mps2, axis=1), n_win)
+    return s < config.still_acc_std_mps2, s > config.walk_acc_std_mps2
+
+
+def lowpass(t_s: FloatArray, x: FloatArray, cutoff_hz: float) -> FloatArray:
+    """Zero-phase 2nd-order Butterworth low-pass along axis 0 (rate from the median interval).
+
+    Irregular sampling is tolerated: the filter is designed at the median rate, which only shifts
+    the cut-off by the rate's jitter (a few %).
+    """
+    from scipy.signal import butter, sosfiltfilt
+
+    x = np.asarray(x, dtype=float)
+    if x.shape[0] < 16 or t_s.size < 2:
+        return x.copy()
+    fs = 1.0 / float(np.median(np.diff(t_s)))
+    wn = min(cutoff_hz / (0.5 * fs), 0.99)
+    sos = butter(2, wn, output="sos")
+    padlen = min(3 * 2 * 2, x.shape[0] - 1)
+    return sosfiltfilt(sos, x, axis=0, padlen=padlen)
+
+
+def _skewness(x: FloatArray) -> float:
+    x = x - x.mean()
+    s = x.std()
+    if s <= 0:
+        return 0.0
+    return float(np.mean(x**3) / s**3)
+
+
+def _unit(v: FloatArray) -> FloatArray:
+    return v / np.linalg.norm(v)
+
+
+def _principal_axis(v: FloatArray) -> FloatArray:
+    w, vecs = np.linalg.eigh(v.T @ v)
+    return vecs[:, int(np.argmax(w))]
+
+
+def _pitch_from_acc(f_t: FloatArray) -> FloatArray:
+    """Thigh pitch from the specific force in ``t`` (x fwd, z down): atan2(f_x, |f_yz|)."""
+    return np.arctan2(f_t[:, 0], np.hypot(f_t[:, 1], f_t[:, 2]))
+
+
+def estimate_placement(imu: ImuLog, config: ImuConfig = ImuConfig()) -> Placement:
+    """Find ``mat_tb`` (body -> thigh) from the walking samples of the log.
+
+    Parameters
+    ----------
+    imu : ImuLog
+        The phone's log (accelerometer, and gyroscope when present).
+    config : ImuConfig
+
+    Returns
+    -------
+    Placement
+
+    Raises
+    ------
+    InputError
+        If the log has less than ``config.placement_min_walk_s`` of swinging samples.
+    """
+    _, swinging = motion_masks(imu, config)
+    need = window_samples(imu.t_s, config.placement_min_walk_s)
+    if int(swinging.sum()) < need:
+        raise InputError(
+            f"IMU log: cannot find the pocket placement: only {int(swinging.sum())} swinging samples, "
+            f"need {need} (~{config.placement_min_walk_s} s of walking)"
+        )
+    f_b = imu.acc_b_mps2[swinging]
+    z_t = _unit(-f_b.mean(axis=0))
+    proj = np.eye(3) - np.outer(z_t, z_t)
+    if imu.gyr_b_radps is not None:
+        w_p = imu.gyr_b_radps[swinging] @ proj
+        y_t = _unit(proj @ _principal_axis(w_p))
+        x_t = np.cross(y_t, z_t)
+        source = "gyro"
+    else:
+        u = lowpass(imu.t_s, imu.acc_b_mps2, config.acc_lowpass_hz)[swinging]
+        u = u / np.linalg.norm(u, axis=1, keepdims=True)
+        du = (u - u.mean(axis=0)) @ proj
+        x_t = _unit(proj @ _principal_axis(du))
+        y_t = np.cross(z_t, x_t)
+        source = "accel"
+    mat = np.vstack([x_t, y_t, z_t])
+    rate = _pitch_rate(imu, mat, swinging, config)
+    skew = _skewness(rate)
+    gait_forward = skew >= 0
+    still, _ = motion_masks(imu, config)
+    th = _pitch_from_acc(lowpass(imu.t_s, imu.acc_b_mps2, config.acc_lowpass_hz)[still] @ mat.T)
+    seated = np.abs(th) > np.radians(config.seated_pitch_deg)
+    cue, agrees = "gait", None
+    forward = gait_forward
+    if int(seated.sum()) >= window_samples(imu.t_s, config.motion_window_s):
+        forward = bool(np.median(th[seated]) > 0)
+        cue, agrees = "seated", bool(forward == gait_forward)
+    if not forward:
+        # 180 deg about z_t: x and y flip, z stays (keeps det = +1).
+        mat = np.vstack([-x_t, -y_t, z_t])
+        skew = -skew
+    return Placement(mat, skew, int(swinging.sum()), source, cue, agrees)
+
+
+def _pitch_rate(imu: ImuLog, mat_tb: FloatArray, mask: NDArray[np.bool_], config: ImuConfig) -> FloatArray:
+    """Thigh pitch rate over the masked samples: gyro about y_t, or d/dt of the accel pitch."""
+    if imu.gyr_b_radps is not None:
+        w_t = lowpass(imu.t_s, imu.gyr_b_radps @ mat_tb.T, config.pitch_lowpass_hz)
+        return w_t[mask, 1]
+    f_t = lowpass(imu.t_s, imu.acc_b_mps2, config.acc_lowpass_hz) @ mat_tb.T
+    th = _pitch_from_acc(f_t)
+    return np.gradient(th, imu.t_s)[mask]
+
+
+def to_thigh(imu: ImuLog, placement: Placement) -> ImuLog:
+    """The "virtual IMU": the same samples rotated into the thigh frame ``t``."""
+    m = placement.mat_tb
+    gyr = None if imu.gyr_b_radps is None else imu.gyr_b_radps @ m.T
+    return ImuLog(imu.t_s, imu.acc_b_mps2 @ m.T, gyr, imu.device)

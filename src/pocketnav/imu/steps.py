@@ -1,0 +1,195 @@
+"""Steps from the thigh pitch (Correa et al. 2016, Sec. 2.1; SPEC "1. IMU processing").
+
+Model
+-----
+Each maximum of the thigh pitch ``theta`` (maximum hip flexion, just before the instrumented foot
+lands) is one step of the instrumented leg. Its amplitude ``delta_theta = theta_max - theta_min``
+uses the minimum (maximum hip extension) between the previous maximum and this one; the step
+length is ``S = a * delta_theta + b`` (:class:`~pocketnav.imu.config.StepModel`).
+
+Detection (a compiled single pass over the samples, :func:`detect_cycles_kernel`):
+
+1. alternating extrema of the low-passed pitch with hysteresis ``h = min_amplitude / 2`` (a
+   maximum is confirmed once the pitch has fallen ``h`` below it, a minimum once it has risen
+   ``h`` above it);
+2. a maximum is a cycle if ``theta_max - theta_min >= min_pitch_amplitude``, the phone is not still
+   at that instant (moving std of the gyro / specific-force norm, see
+   :func:`pocketnav.imu.placement.motion_masks`), and it comes at least ``min_cycle_s`` after the
+   previous cycle (otherwise the higher of the two maxima is kept);
+3. a minimum older than ``max_cycle_s`` before its maximum (the walker stood still in between)
+   is replaced by the lowest pitch within ``max_cycle_s`` before the maximum; a minimum at the
+   first sample of the log is no valley and does not open a cycle.
+
+Reporting both feet
+-------------------
+One pitch cycle of the instrumented leg contains two steps, one of each foot. :func:`cycles_to_steps`
+reports BOTH, so step counts are "steps of both feet" (as foot-switch ground truth counts them):
+the other foot's step at the cycle's minimum (the instrumented hip is maximally extended when the
+other foot lands) and the instrumented foot's step at the maximum, each with the cycle's
+``delta_theta`` and length ``S``. The walked distance of a cycle is therefore ``2 S``.
+Exception: when the phone was still at the cycle's minimum (the walker set off from standing with
+the instrumented leg: the minimum is the standing posture, the other foot has not stepped), the
+cycle holds only the instrumented foot's step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from pocketnav.imu.config import ImuConfig, StepModel
+from pocketnav.records import Steps
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class Cycles:
+    """Detected pitch cycles of the instrumented leg.
+
+    Attributes
+    ----------
+    i_max, i_min : (C,) int
+        Sample index of the cycle's pitch maximum and of its preceding minimum.
+    t_max_s, t_min_s : (C,) float
+        Their times, s.
+    delta_pitch_rad : (C,) float
+        ``theta_max - theta_min``, rad.
+    from_rest : (C,) bool
+        The phone was still at the minimum: the cycle holds one step only.
+    """
+
+    i_max: NDArray[np.int64]
+    i_min: NDArray[np.int64]
+    t_max_s: FloatArray
+    t_min_s: FloatArray
+    delta_pitch_rad: FloatArray
+    from_rest: NDArray[np.bool_]
+
+    def __len__(self) -> int:
+        return int(self.i_max.size)
+
+
+@njit(cache=True)
+def detect_cycles_kernel(t_s, pitch_rad, still, min_amp_rad, min_cycle_s, max_cycle_s):  # noqa: ANN001, ANN201
+    """Compiled cycle detector (see the module docstring).
+
+    Parameters
+    ----------
+    t_s : (N,) float
+        Sample times, s.
+    pitch_rad : (N,) float
+        Low-passed thigh pitch, rad.
+    still : (N,) bool
+        True where the phone is still.
+    min_amp_rad, min_cycle_s, max_cycle_s : float
+
+    Returns
+    -------
+    i_max, i_min : (C,) int64
+    """
+    n = t_s.size
+    out_max = np.empty(n // 2 + 1, np.int64)
+    out_min = np.empty(n // 2 + 1, np.int64)
+    nc = 0
+    if n < 3:
+        return out_max[:0], out_min[:0]
+    h = 0.5 * min_amp_rad
+    # start by looking for a minimum, so that the first maximum has its preceding minimum
+    looking_max = False
+    cand = 0  # index of the running extremum candidate
+    last_min = 0
+    have_min = False
+    for k in range(1, n):
+        x = pitch_rad[k]
+        if looking_max:
+            if x > pitch_rad[cand]:
+                cand = k
+            elif x < pitch_rad[cand] - h:
+                # confirmed maximum at cand
+                im = cand
+                if have_min:
+                    i0 = last_min
+                    if t_s[im] - t_s[i0] > max_cycle_s:
+                        # walker paused: lowest pitch within max_cycle_s before the maximum
+                        j = im
+                        i0 = im
+                        while j > 0 and t_s[im] - t_s[j - 1] <= max_cycle_s:
+                            j -= 1
+                            if pitch_rad[j] < pitch_rad[i0]:
+                                i0 = j
+                    amp = pitch_rad[im] - pitch_rad[i0]
+                    if amp >= min_amp_rad and not still[im]:
+                        if nc > 0 and t_s[im] - t_s[out_max[nc - 1]] < min_cycle_s:
+                            if pitch_rad[im] > pitch_rad[out_max[nc - 1]]:
+                                out_max[nc - 1] = im
+                                # keep the earlier cycle's minimum (the lowest of the two)
+                                if pitch_rad[i0] < pitch_rad[out_min[nc - 1]]:
+                                    out_min[nc - 1] = i0
+                        else:
+                            out_max[nc] = im
+                            out_min[nc] = i0
+                            nc += 1
+                looking_max = False
+                cand = k
+        else:
+            if x < pitch_rad[cand]:
+                cand = k
+            elif x > pitch_rad[cand] + h:
+                last_min = cand
+                # a "minimum" at the first sample is only where the log starts, not a valley
+                have_min = cand > 0
+                looking_max = True
+                cand = k
+    return out_max[:nc].copy(), out_min[:nc].copy()
+
+
+def detect_cycles(
+    t_s: FloatArray, pitch_rad: FloatArray, still: NDArray[np.bool_], config: ImuConfig = ImuConfig()
+) -> Cycles:
+    """Pitch cycles of the instrumented leg from a (low-passed) thigh pitch.
+
+    Parameters
+    ----------
+    t_s : (N,) float
+        Sample times, s (irregular spacing is fine).
+    pitch_rad : (N,) float
+        Thigh pitch, rad (low-pass it first, e.g. with :func:`pocketnav.imu.placement.lowpass`).
+    still : (N,) bool
+        Still samples (no step is accepted there).
+    config : ImuConfig
+
+    Returns
+    -------
+    Cycles
+    """
+    t = np.ascontiguousarray(t_s, dtype=np.float64)
+    p = np.ascontiguousarray(pitch_rad, dtype=np.float64)
+    s = np.ascontiguousarray(still, dtype=np.bool_)
+    i_max, i_min = detect_cycles_kernel(t, p, s, np.radians(config.min_pitch_amplitude_deg),
+                                        float(config.min_cycle_s), float(config.max_cycle_s))
+    return Cycles(i_max, i_min, t[i_max], t[i_min], p[i_max] - p[i_min], s[i_min])
+
+
+def cycles_to_steps(cycles: Cycles, step_model: StepModel = StepModel.DEFAULT) -> Steps:
+    """Both feet's steps of the detected cycles (two per cycle, see the module docstring).
+
+    Returns
+    -------
+    Steps
+        ``2 C`` steps (minus one per cycle from rest) sorted by time; ``step_len_m`` each
+        ``S = a delta_theta + b``.
+    """
+    c = len(cycles)
+    t = np.empty(2 * c)
+    t[0::2] = cycles.t_min_s
+    t[1::2] = cycles.t_max_s
+    d = np.repeat(cycles.delta_pitch_rad, 2)
+    keep = np.ones(2 * c, dtype=bool)
+    keep[0::2] = ~cycles.from_rest
+    t, d = t[keep], d[keep]
+    s = np.asarray(step_model.length_m(d), dtype=float).reshape(-1)
+    return Steps(t, s, d)
