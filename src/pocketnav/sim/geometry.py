@@ -1,0 +1,156 @@
+"""Plane geometry of the simulator: walked paths with round turns, wall crossings.
+
+A walk is a polyline of waypoints; at each interior waypoint the walker follows a circular arc of
+radius ``r`` tangent to both segments (a fillet), so the heading is continuous and the turn rate is
+``v / r`` during the turn. The arc radius is reduced where the segments are short (each arc uses at
+most 45 % of an adjacent segment). With turn angle ``D`` the arc starts ``r tan(|D|/2)`` before the
+waypoint and cuts the corner by ``(2 tan(|D|/2) - |D|) r`` of length.
+
+Wall losses count the walls crossed by the straight segment device -> anchor (proper segment
+intersection, orientation test).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class PathGeometry:
+    """A walked path as a sequence of lines and arcs, sampled by arc length.
+
+    Attributes
+    ----------
+    s0_m : (K,) float
+        Arc length at the start of each primitive, m.
+    len_m : (K,) float
+        Length of each primitive, m.
+    p0_m : (K, 2) float
+        Start point of each primitive, m.
+    h0_rad : (K,) float
+        Heading at the start of each primitive (from +x, counter-clockwise), rad.
+    kappa_1pm : (K,) float
+        Curvature (0 for a line, +-1/r for an arc, positive = left turn), 1/m.
+    waypoint_s_m : (P,) float
+        Arc length at which the walker is closest to each waypoint (the middle of its arc; 0 and the
+        total length at the ends), m.
+    """
+
+    s0_m: FloatArray
+    len_m: FloatArray
+    p0_m: FloatArray
+    h0_rad: FloatArray
+    kappa_1pm: FloatArray
+    waypoint_s_m: FloatArray
+
+    @property
+    def length_m(self) -> float:
+        return float(self.s0_m[-1] + self.len_m[-1])
+
+    def at(self, s_m: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Position and heading at arc lengths ``s_m``.
+
+        Returns
+        -------
+        x_m, y_m, heading_rad : (N,) float
+            Heading unwrapped along the path (continuous).
+        """
+        s = np.clip(np.asarray(s_m, float), 0.0, self.length_m)
+        k = np.clip(np.searchsorted(self.s0_m, s, side="right") - 1, 0, len(self.s0_m) - 1)
+        u = s - self.s0_m[k]
+        h0, kap = self.h0_rad[k], self.kappa_1pm[k]
+        h = h0 + kap * u
+        line = kap == 0.0
+        safe = np.where(line, 1.0, kap)
+        dx = np.where(line, u * np.cos(h0), (np.sin(h) - np.sin(h0)) / safe)
+        dy = np.where(line, u * np.sin(h0), (np.cos(h0) - np.cos(h)) / safe)
+        return self.p0_m[k, 0] + dx, self.p0_m[k, 1] + dy, h
+
+
+def build_path(waypoints_m: FloatArray, turn_radius_m: float) -> PathGeometry:
+    """Lines and fillet arcs through ``waypoints_m`` ((P, 2), m)."""
+    p = np.asarray(waypoints_m, float)
+    d = np.diff(p, axis=0)
+    seg = np.hypot(d[:, 0], d[:, 1])
+    hd = np.arctan2(d[:, 1], d[:, 0])
+    n_wp = len(p)
+    turn = np.angle(np.exp(1j * np.diff(hd)))  # (P-2,) signed turn at interior waypoints
+    tang = np.zeros(n_wp)  # tangent length cut before/after each waypoint
+    rad = np.zeros(n_wp)
+    for i in range(1, n_wp - 1):
+        a = abs(turn[i - 1])
+        if a < 1e-9:
+            continue
+        t_half = np.tan(a / 2.0)
+        r = min(turn_radius_m, 0.45 * min(seg[i - 1], seg[i]) / t_half)
+        rad[i], tang[i] = r, r * t_half
+    s0, ln, p0, h0, kap = [], [], [], [], []
+    wp_s = np.zeros(n_wp)
+    s = 0.0
+    for i in range(n_wp - 1):
+        start = p[i] + tang[i] * np.array([np.cos(hd[i]), np.sin(hd[i])])
+        line_len = seg[i] - tang[i] - tang[i + 1]
+        s0.append(s), ln.append(line_len), p0.append(start), h0.append(hd[i]), kap.append(0.0)
+        s += line_len
+        if i + 1 < n_wp - 1:
+            j = i + 1
+            if rad[j] > 0:
+                arc = rad[j] * abs(turn[j - 1])
+                arc_start = p[j] - tang[j] * np.array([np.cos(hd[i]), np.sin(hd[i])])
+                s0.append(s), ln.append(arc), p0.append(arc_start), h0.append(hd[i])
+                kap.append(np.sign(turn[j - 1]) / rad[j])
+                wp_s[j] = s + arc / 2.0
+                s += arc
+            else:
+                wp_s[j] = s
+    wp_s[-1] = s
+    return PathGeometry(np.array(s0), np.array(ln), np.array(p0), np.unwrap(np.array(h0)),
+                        np.array(kap), wp_s)
+
+
+def walked_length_m(waypoints_m: FloatArray, turn_radius_m: float) -> float:
+    """Length of the walked path (lines + turn arcs) through the waypoints, m."""
+    return build_path(waypoints_m, turn_radius_m).length_m
+
+
+def wall_loss_db(
+    a_m: FloatArray, b_m: FloatArray, segments_m: FloatArray, loss_db: FloatArray
+) -> FloatArray:
+    """Total loss of the walls crossed by each segment ``a -> b``.
+
+    Parameters
+    ----------
+    a_m, b_m : (M, 2) float
+        Segment ends (device, anchor), m.
+    segments_m : (W, 4) float
+        Walls ``x0, y0, x1, y1``, m.
+    loss_db : (W,) float
+        Loss of each wall, dB.
+
+    Returns
+    -------
+    (M,) float
+        Sum of the losses of the crossed walls, dB.
+    """
+    a = np.asarray(a_m, float)
+    b = np.asarray(b_m, float)
+    if len(segments_m) == 0 or len(a) == 0:
+        return np.zeros(len(a))
+    c = segments_m[None, :, 0:2]
+    d = segments_m[None, :, 2:4]
+    a_, b_ = a[:, None, :], b[:, None, :]
+
+    def orient(p, q, r):  # noqa: ANN001, ANN202 - broadcasting helper
+        return (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0])
+
+    o1 = orient(a_, b_, c)
+    o2 = orient(a_, b_, d)
+    o3 = orient(c, d, a_)
+    o4 = orient(c, d, b_)
+    cross = (o1 * o2 < 0) & (o3 * o4 < 0)
+    return cross.astype(np.float64) @ np.asarray(loss_db, float)
