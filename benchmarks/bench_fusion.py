@@ -1,0 +1,163 @@
+"""Benchmark: the five methods on a simulated 1-hour session (IMU + phone and watch WiFi).
+
+Target (issue 6): <= 3 s on one core after compilation, peak memory reported (target <= 300 MB).
+Baseline measured in the same run: filterpy's ExtendedKalmanFilter loop for the EKF part on the same
+inputs (both EKF methods), against our compiled batch EKF.
+
+The 1-hour session is the replica's three paths and calibration walk simulated in memory and chained
+in time (each walk starts 1 s after the previous ends; positions restart at each walk's start, which
+is irrelevant for timing) until it lasts >= 3600 s. The model is calibrated on a separate calibration
+walk.
+"""
+
+from __future__ import annotations
+
+import resource
+import time
+import tracemalloc
+
+import numpy as np
+
+from pocketnav.records import ImuLog, WifiScans
+from pocketnav.session import Session
+
+from run import best_of
+
+
+def _chain(sessions: list[Session], min_duration_s: float) -> Session:
+    imu_t, imu_a, imu_g = [], [], []
+    wifi: dict[str, list[tuple]] = {"phone": [], "watch": []}
+    offset, scan_off = 0.0, {"phone": 0, "watch": 0}
+    k = 0
+    while True:
+        s = sessions[k % len(sessions)]
+        t0 = s.t_start_s
+        shift = offset - t0
+        imu_t.append(s.imu.t_s + shift)
+        imu_a.append(s.imu.acc_b_mps2)
+        imu_g.append(s.imu.gyr_b_radps)
+        for d in ("phone", "watch"):
+            w = s.wifi.get(d)
+            if w is not None and len(w):
+                wifi[d].append((w.t_s + shift, w.scan_id + scan_off[d], w.anchor_id, w.rss_dbm))
+                scan_off[d] += int(w.scan_id.max()) + 1
+        offset = s.t_end_s + shift + 1.0
+        k += 1
+        if offset >= min_duration_s:
+            break
+    first = sessions[0]
+    imu = ImuLog(np.concatenate(imu_t), np.concatenate(imu_a), np.concatenate(imu_g))
+    ws = {d: WifiScans(*(np.concatenate([p[i] for p in parts]) for i in range(4)), device=d)
+          for d, parts in wifi.items() if parts}
+    return Session(meta=dict(first.meta, name="chained-1h"), imu=imu, wifi=ws, anchors=first.anchors)
+
+
+def _setup():
+    from pocketnav.rss import calibrate
+    from pocketnav.sim import REPLICA, load_scenario, simulate_session
+
+    sc = load_scenario(REPLICA)
+    rng = np.random.default_rng(12345)
+    calib = simulate_session(sc, "calibration", rng)
+    model = calibrate([calib])
+    walks = [simulate_session(sc, p, rng) for p in sc.path_names]
+    return _chain(walks, 3600.0), model
+
+
+def bench_five_methods_1h() -> dict:
+    from pocketnav.fusion.ekf import EkfConfig
+    from pocketnav.fusion.methods import METHODS, run_methods
+
+    session, model = _setup()
+    cfg = EkfConfig()
+    run_methods(session, model, METHODS, cfg)  # compile / warm up
+    ours = best_of(lambda: run_methods(session, model, METHODS, cfg), repeat=3)
+    res = run_methods(session, model, METHODS, cfg)
+    # peak Python-heap memory of one run, and the process's max RSS
+    tracemalloc.start()
+    run_methods(session, model, METHODS, cfg)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    maxrss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    # baseline: filterpy EKF loops for both EKF methods on the same measurements
+    base_s, agree = _filterpy_ekf(res, cfg)
+    ekf_only = best_of(lambda: [_our_ekf(res, cfg, m) for m in ("ekf-phone", "ekf-smart")], repeat=3)
+    duration = session.t_end_s - session.t_start_s
+    return {
+        "name": "bench_fusion.five_methods_1h", "ours_s": ours,
+        "baseline": "filterpy EKF loop (EKF part only, both EKF methods)", "baseline_s": base_s,
+        "target": "<= 3 s, <= 300 MB", "met": bool(ours <= 3.0 and peak / 2**20 <= 300.0),
+        "session_s": duration, "epochs": len(res.tracks["imu"]), "imu_samples": len(session.imu),
+        "rss_rows": {d: len(w) for d, w in session.wifi.items()},
+        "ekf_only_s": ekf_only, "ekf_speedup_vs_filterpy": base_s / ekf_only,
+        "ekf_max_abs_diff_vs_filterpy_m": agree,
+        "peak_tracemalloc_mb": peak / 2**20, "process_maxrss_mb": maxrss_mb,
+    }
+
+
+def _our_ekf(res, cfg, name):
+    from pocketnav.fusion.methods import ekf_track
+
+    return ekf_track(res.inputs, name, cfg)
+
+
+def _filterpy_ekf(res, cfg) -> tuple[float, float]:
+    from filterpy.kalman import ExtendedKalmanFilter
+
+    from pocketnav.frames import wrap_angle
+    from pocketnav.fusion.ekf import measurement_arrays
+
+    inp = res.inputs
+
+    class Polar(ExtendedKalmanFilter):
+        T = 1.0
+
+        def predict_x(self, u=0):
+            x = self.x
+            self.x = np.array([[x[0, 0] + self.T * x[2, 0] * np.cos(x[3, 0])],
+                               [x[1, 0] + self.T * x[2, 0] * np.sin(x[3, 0])],
+                               [x[2, 0]], [x[3, 0]]])
+
+    eye = np.eye(4)
+
+    def run(name: str) -> np.ndarray:
+        fx = inp.fixes["wls-phone" if name == "ekf-phone" else "wls-smart"]
+        z, R, mask = measurement_arrays(fx.xy_m, inp.v_mps, inp.heading_rad, cfg, fx.cov_m2)
+        f = Polar(dim_x=4, dim_z=4)
+        f.x = np.array([[inp.start_pose[0]], [inp.start_pose[1]], [0.0], [inp.start_pose[2]]])
+        f.P = np.diag(cfg.p0_diag)
+        q = cfg.q_per_s
+        out = np.empty((len(inp.t_s), 2))
+        t_prev = inp.t0_s
+        for k, t in enumerate(inp.t_s):
+            T = t - t_prev
+            t_prev = t
+            v, psi = f.x[2, 0], f.x[3, 0]
+            f.F = np.array([[1, 0, T * np.cos(psi), -T * v * np.sin(psi)],
+                            [0, 1, T * np.sin(psi), T * v * np.cos(psi)], [0, 0, 1, 0], [0, 0, 0, 1]])
+            f.Q = np.diag(q * T)
+            f.T = T
+            f.predict()
+            idx = np.flatnonzero(mask[k])
+            H = eye[idx]
+
+            def resid(a, b, idx=idx):
+                r = a - b
+                if idx[-1] == 3:
+                    r[-1, 0] = wrap_angle(r[-1, 0])
+                return r
+
+            f.update(z[k, idx].reshape(-1, 1), lambda x, H=H: H, lambda x, H=H: H @ x,
+                     R=R[k][np.ix_(idx, idx)], residual=resid)
+            f.x[3, 0] = wrap_angle(f.x[3, 0])
+            out[k] = f.x[:2, 0]
+        return out
+
+    t0 = time.perf_counter()
+    ref = {m: run(m) for m in ("ekf-phone", "ekf-smart")}
+    base_s = time.perf_counter() - t0
+    diff = max(float(np.max(np.abs(ref[m] - res.tracks[m].xy_m))) for m in ref)
+    return base_s, diff
+
+
+BENCHMARKS = [bench_five_methods_1h]
