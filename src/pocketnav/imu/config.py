@@ -137,6 +137,8 @@ class ImuConfig:
     seated_pitch_deg : float
         Still samples whose thigh pitch (from gravity) is beyond this are a seated posture, deg
         (a seated thigh is near 90 deg; standing near 0); they fix the sign of the pitch.
+    seated_min_s : float
+        At least this much seated-posture time is needed for the seated cue to decide the sign, s.
     stop_after_s : float
         The PDR speed drops to 0 when no step came for this long, s.
     """
@@ -153,6 +155,7 @@ class ImuConfig:
     max_cycle_s: float = 2.0
     placement_min_walk_s: float = 2.0
     seated_pitch_deg: float = 30.0
+    seated_min_s: float = 0.2
     stop_after_s: float = 1.5
 
     def __post_init__(self) -> None:

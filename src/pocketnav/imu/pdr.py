@@ -19,11 +19,14 @@ Pipeline of :func:`run_imu`:
    ``heading_window_s`` (one gait cycle: the thigh's own rotation about the vertical during the
    swing averages out), and ``yaw_ref`` is that averaged yaw at the FIRST step: the start heading
    is the direction of the first walked leg, so a walker who stands (and fidgets, or turns on
-   the spot) before walking does not offset the track. The UKF runs in a frame whose z axis is up
-   (yaw counter-clockwise like ``heading_rad``) and whose x axis is the thigh's backward
-   direction (see :data:`MAT_UT`), which makes the UKF pitch equal to the thigh pitch of
-   :mod:`pocketnav.frames` and its yaw the walking heading + pi (a constant that cancels in
-   ``yaw - yaw_ref``);
+   the spot) before walking does not offset the track. The UKF runs on the virtual IMU in the
+   frame ``w`` (:data:`MAT_WT`: x along the swing axis, y forward, z up the thigh): the thigh
+   pitch of :mod:`pocketnav.frames` is then the UKF's ROLL, which is regular over the full
+   circle, and the UKF's pitch (the thigh's sideways tilt) stays small. (Had the thigh pitch been
+   the UKF's Euler pitch, a seated thigh at ~90 deg would sit on the Euler singularity and the
+   yaw would be destroyed; that happens on the real ``sp_sw_har`` front-pocket data.) The UKF yaw
+   (counter-clockwise, z up) is the heading of the swing axis = walking heading - pi/2, a
+   constant that cancels in ``yaw - yaw_ref``;
 5. speed and heading per epoch for the filter (:meth:`ImuResult.speed_heading`)::
 
        v_k = |p_j - p_i| / (t_j - t_i)
@@ -66,8 +69,9 @@ from pocketnav.records import ImuLog, Steps, Trajectory
 
 FloatArray = NDArray[np.float64]
 
-MAT_UT = np.diag([-1.0, 1.0, -1.0])
-"""Thigh frame ``t`` (x fwd, y right, z down) -> the UKF's frame ``u`` (x back, y right, z up)."""
+MAT_WT = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+"""Thigh frame ``t`` (x fwd, y right, z down) -> the UKF's frame ``w`` (x right = swing axis,
+y fwd, z up): ``v_w = MAT_WT @ v_t``. The UKF roll about ``x_w`` is the thigh pitch."""
 
 HEADING_WINDOW_S = 1.0
 """Centred window of the yaw average that gives each step's heading, s (one gait cycle)."""
@@ -84,12 +88,15 @@ FIT_SIGMA_REL = 0.01
 
 @dataclass(frozen=True, eq=False)
 class ThighAttitude:
-    """Thigh attitude per IMU sample (in the UKF frame ``u``; pitch = thigh pitch).
+    """Thigh attitude per IMU sample.
 
     Attributes
     ----------
     t_s : (N,) float
-    roll_rad, pitch_rad : (N,) float
+    roll_rad : (N,) float
+        Sideways tilt of the thigh (the UKF pitch in frame ``w``), rad.
+    pitch_rad : (N,) float
+        Thigh pitch, positive with the knee forward (the UKF roll in frame ``w``), rad.
     yaw_rad : (N,) float or None
         Unwrapped yaw (counter-clockwise, walking heading + const); None without a gyroscope.
     source : str
@@ -107,7 +114,7 @@ class ThighAttitude:
 
 
 def _thigh_attitude(virt: ImuLog, config: ImuConfig, attitude_config: Any) -> ThighAttitude:
-    """Run the attitude estimator on the virtual IMU (already in the UKF frame ``u``)."""
+    """Run the attitude estimator on the virtual IMU (already in the UKF frame ``w``)."""
     try:
         from pocketnav.imu import attitude as att
     except ImportError:  # TEMPORARY stand-in until the attitude UKF lands
@@ -115,14 +122,14 @@ def _thigh_attitude(virt: ImuLog, config: ImuConfig, attitude_config: Any) -> Th
 
     if virt.gyr_b_radps is None:
         a = att.attitude_from_accel(virt, cutoff_hz=config.acc_lowpass_hz)
-        return ThighAttitude(virt.t_s, _fill_nan(virt.t_s, a.roll_rad), _fill_nan(virt.t_s, a.pitch_rad),
+        return ThighAttitude(virt.t_s, _fill_nan(virt.t_s, a.pitch_rad), _fill_nan(virt.t_s, a.roll_rad),
                              None, "accel", a)
     cfg = att.AttitudeConfig() if attitude_config is None else attitude_config
     a = att.estimate_attitude(virt, cfg)
     yaw = getattr(a, "yaw_unwrapped_rad", None)
     if yaw is None:
         yaw = np.unwrap(np.asarray(a.yaw_rad))
-    return ThighAttitude(virt.t_s, np.asarray(a.roll_rad), np.asarray(a.pitch_rad),
+    return ThighAttitude(virt.t_s, np.asarray(a.pitch_rad), np.unwrap(np.asarray(a.roll_rad)),
                          np.asarray(yaw, dtype=float), "ukf", a)
 
 
@@ -140,8 +147,8 @@ def _fill_nan(t_s: FloatArray, x: FloatArray) -> FloatArray:
 def _standin_attitude(virt: ImuLog, config: ImuConfig) -> ThighAttitude:
     """TEMPORARY: accel pitch + integrated vertical gyro, until :mod:`pocketnav.imu.attitude` lands."""
     f = lowpass(virt.t_s, virt.acc_b_mps2, config.acc_lowpass_hz)
-    pitch = np.arctan2(-f[:, 0], np.hypot(f[:, 1], f[:, 2]))
-    roll = np.arctan2(f[:, 1], f[:, 2])
+    roll = np.arctan2(-f[:, 0], np.hypot(f[:, 1], f[:, 2]))
+    pitch = np.arctan2(f[:, 1], f[:, 2])
     yaw = None
     if virt.gyr_b_radps is not None:
         up = f / np.linalg.norm(f, axis=1, keepdims=True)
@@ -364,9 +371,9 @@ def run_imu(
         raise InputError(f"imu: only {len(imu)} samples")
     pl = estimate_placement(imu, config) if placement is None else placement
     virt_t = to_thigh(imu, pl)
-    virt_u = ImuLog(virt_t.t_s, virt_t.acc_b_mps2 @ MAT_UT.T,
-                    None if virt_t.gyr_b_radps is None else virt_t.gyr_b_radps @ MAT_UT.T, imu.device)
-    att = _thigh_attitude(virt_u, config, attitude_config)
+    virt_w = ImuLog(virt_t.t_s, virt_t.acc_b_mps2 @ MAT_WT.T,
+                    None if virt_t.gyr_b_radps is None else virt_t.gyr_b_radps @ MAT_WT.T, imu.device)
+    att = _thigh_attitude(virt_w, config, attitude_config)
     still, _ = motion_masks(imu, config)
     pitch_lp = lowpass(imu.t_s, att.pitch_rad, config.pitch_lowpass_hz)
     cycles = detect_cycles(imu.t_s, pitch_lp, still, config)

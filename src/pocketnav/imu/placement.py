@@ -223,7 +223,7 @@ def estimate_placement(imu: ImuLog, config: ImuConfig = ImuConfig()) -> Placemen
     seated = np.abs(th) > np.radians(config.seated_pitch_deg)
     cue, agrees = "gait", None
     forward = gait_forward
-    if int(seated.sum()) >= window_samples(imu.t_s, config.motion_window_s):
+    if int(seated.sum()) >= window_samples(imu.t_s, config.seated_min_s):
         forward = bool(np.median(th[seated]) > 0)
         cue, agrees = "seated", bool(forward == gait_forward)
     if not forward:
