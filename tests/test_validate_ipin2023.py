@@ -1,0 +1,70 @@
+"""ipin2023 checks: the hand-held step detector and vertical turn rate on synthetic signals, and the
+whole check on the real IPIN 2023 trials (skipped without ../shared/data/ipin2023)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from conftest import data_dir
+from pocketnav.datasets import ipin2023
+from pocketnav.frames import GRAVITY_MPS2
+from pocketnav.records import ImuLog
+
+
+def _walk_imu(cadence_hz: float, dur_s: float, tilt_rad: float, yaw_rate_radps: float,
+              rng: np.random.Generator) -> ImuLog:
+    t = np.arange(0.0, dur_s, 0.02)
+    up_b = np.array([0.0, np.sin(tilt_rad), np.cos(tilt_rad)])  # phone tilted towards the user
+    bounce = 1.5 * np.sin(2 * np.pi * cadence_hz * t)
+    acc = (GRAVITY_MPS2 + bounce)[:, None] * up_b + 0.05 * rng.standard_normal((len(t), 3))
+    gyr = yaw_rate_radps * up_b[None, :] + np.array([0.3, 0.0, 0.0]) * np.sin(2 * np.pi * 0.9 * t)[:, None]
+    return ImuLog(t, acc, gyr)
+
+
+def test_handheld_steps_count_each_bounce():
+    imu = _walk_imu(1.8, 20.0, 0.6, 0.0, np.random.default_rng(1))
+    st = ipin2023.handheld_steps(imu)
+    n_true = int(1.8 * 20.0)
+    assert abs(len(st["t_s"]) - n_true) <= 1
+    # Weinberg term: (a_max - a_min)^(1/4) of a 1.5 m/s^2 sine = 3^(1/4), up to filtering
+    np.testing.assert_allclose(np.median(st["weinberg"]), 3.0 ** 0.25, rtol=0.05)
+
+
+def test_no_steps_when_standing():
+    imu = _walk_imu(1.8, 20.0, 0.6, 0.0, np.random.default_rng(2))
+    still = ImuLog(imu.t_s, np.tile(imu.acc_b_mps2.mean(axis=0), (len(imu), 1))
+                   + 0.05 * np.random.default_rng(3).standard_normal((len(imu), 3)),
+                   imu.gyr_b_radps)
+    assert len(ipin2023.handheld_steps(still)["t_s"]) == 0
+
+
+def test_vertical_rate_is_the_yaw_rate_whatever_the_tilt():
+    for tilt in (0.0, 0.5, 1.2):
+        imu = _walk_imu(1.8, 20.0, tilt, 0.25, np.random.default_rng(4))
+        rate = ipin2023.vertical_rate(imu)
+        assert np.median(rate) == pytest.approx(0.25, abs=0.01)
+
+
+@pytest.mark.realdata
+def test_validate_on_the_real_trials():
+    root = data_dir("ipin2023")
+    res = ipin2023.validate(root)
+    json.dumps(res, allow_nan=False)  # JSON-ready, no NaN
+    assert res["dataset"] == "ipin2023"
+    trials = [t.trial_id for t in ipin2023.discover(root)]
+    assert sorted(res["units"]) == sorted(trials) and res["summary"]["n_errors"] == 0
+    for u in res["units"].values():
+        pdr = u["pdr"]
+        # walking at a hand-held cadence while between landmarks (standing pauses included)
+        assert 0.5 < pdr["cadence_steps_per_s"] < 2.5
+        # there and back along the same landmarks: ~180 deg of net heading change
+        assert abs(abs(pdr["heading_change_total_deg"]) - 180.0) < 45.0
+        assert pdr["final_error_pct_of_length"] < 20.0
+        w = u["ble"]["wls_test"]
+        assert w["n_epochs_total"] > 0 and 0 <= w["n_epochs_with_fix"] <= w["n_epochs_total"]
+        assert w["fix_share"] == pytest.approx(w["n_epochs_with_fix"] / w["n_epochs_total"])
+        if w["n_epochs_with_fix"] == 0:
+            assert w["max_beacons_per_epoch"] < 3 and "reason" in w
