@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from pocketnav.fusion.methods import METHODS
@@ -62,3 +63,57 @@ def test_ekf_smart_is_best_and_meets_the_papers_p90(demo_out, path):
     assert rmse["wls-smart"] < rmse["wls-phone"], msg
     assert rmse["ekf-smart"] < rmse["ekf-phone"], msg
     assert rmse["ekf-smart"] < rmse["imu"], msg
+
+
+def test_cli_track_writes_self_describing_csv_and_geojson(demo_out, tmp_path):
+    from pocketnav.cli import main
+    from pocketnav.csvio import read_table
+
+    out, _ = demo_out
+    csv_p, gj = tmp_path / "t.csv", tmp_path / "t.geojson"
+    rc = main(["track", str(out / "sessions" / "path3"), "--model", str(out / "model.json"),
+               "--method", "ekf-smart", "--out", str(csv_p), "--geojson", str(gj),
+               "--ekf-config", str(out / "results.json")])
+    assert rc == 0
+    lines = csv_p.read_text().splitlines()
+    comments = [ln for ln in lines if ln.startswith("#")]
+    assert any(ln.startswith("# pocketnav:") for ln in comments)
+    assert any(ln.startswith("# method:") and "ekf-smart" in ln for ln in comments)
+    assert any(ln.startswith("# config:") for ln in comments)
+    # the table after the comments equals the demo's own track of the same method
+    body = tmp_path / "body.csv"
+    body.write_text("\n".join(ln for ln in lines if not ln.startswith("#")) + "\n")
+    demo_body = tmp_path / "demo.csv"
+    demo_body.write_text("\n".join(ln for ln in (out / "path3" / "track_ekf-smart.csv").read_text()
+                                   .splitlines() if not ln.startswith("#")) + "\n")
+    a, b = read_table(body, ("t_s", "x_m", "y_m")), read_table(demo_body, ("t_s", "x_m", "y_m"))
+    assert np.array_equal(a["x_m"], b["x_m"]) and np.array_equal(a["t_s"], b["t_s"])
+    g = json.loads(gj.read_text())
+    assert g["type"] == "FeatureCollection" and g["features"][0]["geometry"]["type"] == "LineString"
+
+
+def test_cli_evaluate_reproduces_the_demo_metrics(demo_out, tmp_path):
+    from pocketnav.cli import main
+
+    out, res = demo_out
+    rc = main(["evaluate", str(out / "sessions" / "path2"), "--model", str(out / "model.json"),
+               "--out", str(tmp_path / "ev"), "--ekf-config", str(out / "results.json"),
+               "--no-report"])
+    assert rc == 0
+    m = json.loads((tmp_path / "ev" / "metrics.json").read_text())
+    assert m["methods"] == res["paths"]["path2"]["methods"]
+    assert m["anchors"] == res["paths"]["path2"]["anchors"]
+
+
+def test_cli_bad_inputs(demo_out, tmp_path, capsys):
+    from pocketnav.cli import main
+
+    out, _ = demo_out
+    s = str(out / "sessions" / "path1")
+    assert main(["track", s, "--method", "ekf-magic", "--out", str(tmp_path / "x.csv")]) == 2
+    assert "unknown method" in capsys.readouterr().err
+    assert main(["track", s, "--model", str(tmp_path / "nope.json"), "--method", "wls-smart",
+                 "--out", str(tmp_path / "x.csv")]) == 2
+    assert main(["track", s, "--method", "wls-smart", "--out", str(tmp_path / "x.csv")]) == 2
+    assert "model" in capsys.readouterr().err
+    assert not (tmp_path / "x.csv").exists()

@@ -96,8 +96,10 @@ def load_ekf_config(path: str | Path | None) -> EkfConfig:
         raise InputError("EKF configuration file not found", p) from None
     except json.JSONDecodeError as exc:
         raise InputError(f"malformed JSON ({exc.msg})", p, exc.lineno) from None
-    if isinstance(d, dict) and "ekf" in d and isinstance(d["ekf"], dict):
-        d = d["ekf"]  # accept a results.json / metrics.json "config" block
+    if isinstance(d, dict) and isinstance(d.get("config"), dict) and "ekf" in d["config"]:
+        d = d["config"]  # a results.json / metrics.json: take its "config" block
+    if isinstance(d, dict) and isinstance(d.get("ekf"), dict):
+        d = d["ekf"]
     if not isinstance(d, dict):
         raise InputError("expected a JSON object of EkfConfig values", p, 1)
     try:

@@ -32,10 +32,10 @@ from pocketnav.fusion.methods import FusionInputs, ekf_track, prepare_inputs
 from pocketnav.session import Session
 
 DEFAULT_GRID: dict[str, tuple[float, ...]] = {
-    "r_xy_m2": (4.0, 9.0, 16.0, 25.0, 49.0),
-    "q_xy_m2ps": (0.01, 0.05, 0.2),
+    "r_xy_m2": (4.0, 9.0, 16.0, 36.0, 64.0, 144.0),
+    "q_xy_m2ps": (0.01, 0.05, 0.2, 1.0),
     "r_psi_rad2": (0.0025, 0.01, 0.04, 0.16),
-    "q_psi_rad2ps": (0.001, 0.01, 0.05),
+    "q_psi_rad2ps": (0.001, 0.01, 0.05, 0.2),
 }
 """The grid searched by default (every other value stays at the base configuration's)."""
 
@@ -48,11 +48,13 @@ class TuningResult:
     score_m: float
     scored_against: str
     table: list[dict[str, Any]]
+    at_edge: list[str]
 
     def to_dict(self) -> dict[str, Any]:
         best = sorted(self.table, key=lambda r: r["score_m"])[:10]
         return {"config": self.config.to_dict(), "score_m": self.score_m,
-                "scored_against": self.scored_against, "grid_size": len(self.table), "top10": best}
+                "scored_against": self.scored_against, "grid_size": len(self.table),
+                "at_grid_edge": self.at_edge, "top10": best}
 
 
 def score_config(inputs: FusionInputs, ref_xy_m: np.ndarray, inside: np.ndarray, config: EkfConfig,
@@ -95,4 +97,6 @@ def tune_on_calibration(
             best = (s, cfg)
     if best is None:
         raise InputError("tune_on_calibration: the grid is empty")
-    return TuningResult(best[1], best[0], against, table)
+    edge = [k for k in keys if len(grid[k]) > 1
+            and getattr(best[1], k) in (min(grid[k]), max(grid[k]))]
+    return TuningResult(best[1], best[0], against, table, edge)
