@@ -98,6 +98,10 @@ StepModel.DEFAULT = StepModel.from_reference_gaits(
 )
 
 
+HEADING_SOURCES = ("tilt", "ukf")
+"""Where the PDR heading comes from (see :attr:`ImuConfig.heading_source`)."""
+
+
 @dataclass(frozen=True)
 class ImuConfig:
     """Every threshold of placement, step detection and PDR (attitude noises live in ``attitude``).
@@ -141,6 +145,14 @@ class ImuConfig:
         At least this much seated-posture time is needed for the seated cue to decide the sign, s.
     stop_after_s : float
         The PDR speed drops to 0 when no step came for this long, s.
+    heading_source : str
+        ``"tilt"`` (default): the heading integrates the measured turn rate about the vertical
+        that the UKF's roll and pitch give, ``psi_dot = (q sin(phi) + r cos(phi)) / cos(theta)``;
+        ``"ukf"``: the UKF's own yaw state. On the simulated replica the UKF's yaw (and z-bias)
+        is pulled by the accelerometer updates during walking (the thigh's own accelerations are
+        correlated with its attitude, and the Euler kinematics couple yaw to roll/pitch), drifting
+        by 30-230 deg over 5-9 min, while ``"tilt"`` follows the simulator's true gyro drift
+        within ~1-2 deg; see docs/imu.md.
     """
 
     motion_window_s: float = 1.0
@@ -157,9 +169,15 @@ class ImuConfig:
     seated_pitch_deg: float = 30.0
     seated_min_s: float = 0.2
     stop_after_s: float = 1.5
+    heading_source: str = "tilt"
 
     def __post_init__(self) -> None:
+        if self.heading_source not in HEADING_SOURCES:
+            raise ConfigError(f"ImuConfig.heading_source: expected one of {HEADING_SOURCES}, "
+                              f"got {self.heading_source!r}")
         for f in fields(self):
+            if f.name == "heading_source":
+                continue
             v = getattr(self, f.name)
             if not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
                 raise ConfigError(f"ImuConfig.{f.name}: expected a positive number, got {v!r}")

@@ -126,11 +126,41 @@ def _thigh_attitude(virt: ImuLog, config: ImuConfig, attitude_config: Any) -> Th
                              None, "accel", a)
     cfg = att.AttitudeConfig() if attitude_config is None else attitude_config
     a = att.estimate_attitude(virt, cfg)
-    yaw = getattr(a, "yaw_unwrapped_rad", None)
-    if yaw is None:
-        yaw = np.unwrap(np.asarray(a.yaw_rad))
-    return ThighAttitude(virt.t_s, np.asarray(a.pitch_rad), np.unwrap(np.asarray(a.roll_rad)),
-                         np.asarray(yaw, dtype=float), "ukf", a)
+    # thigh pitch = UKF roll in frame w; sideways tilt = UKF pitch
+    phi = np.asarray(a.roll_rad, dtype=float)
+    theta = np.asarray(a.pitch_rad, dtype=float)
+    if config.heading_source == "ukf":
+        yaw = np.asarray(a.yaw_unwrapped_rad, dtype=float)
+    else:
+        yaw = tilt_heading(virt.t_s, virt.gyr_b_radps, phi, theta)
+    return ThighAttitude(virt.t_s, theta, np.unwrap(phi), yaw, "ukf", a)
+
+
+def tilt_heading(t_s: FloatArray, gyr_radps: FloatArray, roll_rad: FloatArray,
+                 pitch_rad: FloatArray) -> FloatArray:
+    """Heading by integrating the turn rate about the vertical given by roll and pitch.
+
+    ``psi_dot = (q sin(phi) + r cos(phi)) / cos(theta)`` (ZYX Euler kinematics, z up), integrated
+    by the trapezoid rule with each sample's own time step; starts at 0.
+
+    Parameters
+    ----------
+    t_s : (N,) float
+    gyr_radps : (N, 3) float
+        Turn rate in the frame whose roll / pitch are given, rad/s.
+    roll_rad, pitch_rad : (N,) float
+
+    Returns
+    -------
+    (N,) float
+        Unwrapped heading change since the first sample, rad (counter-clockwise).
+    """
+    ct = np.cos(pitch_rad)
+    ct = np.where(np.abs(ct) < 1e-6, np.copysign(1e-6, ct), ct)
+    rate = (gyr_radps[:, 1] * np.sin(roll_rad) + gyr_radps[:, 2] * np.cos(roll_rad)) / ct
+    out = np.zeros(t_s.size)
+    out[1:] = np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(t_s))
+    return out
 
 
 def _fill_nan(t_s: FloatArray, x: FloatArray) -> FloatArray:
