@@ -72,6 +72,7 @@ def tune_on_calibration(
     session: Session, model: Any, base: EkfConfig | None = None,
     grid: Mapping[str, Sequence[float]] | None = None,
     methods: Sequence[str] = ("ekf-phone", "ekf-smart"), inputs: FusionInputs | None = None,
+    max_extend: int = 3,
 ) -> TuningResult:
     """Grid search of the EKF noise values on one calibration session (see module docstring)."""
     base = EkfConfig() if base is None else base
@@ -97,6 +98,25 @@ def tune_on_calibration(
             best = (s, cfg)
     if best is None:
         raise InputError("tune_on_calibration: the grid is empty")
-    edge = [k for k in keys if len(grid[k]) > 1
-            and getattr(best[1], k) in (min(grid[k]), max(grid[k]))]
+    # a best value on the grid's edge: extend that axis outwards (x4 / /4 per step, up to
+    # ``max_extend`` steps) with the other values held at the best point
+    bounds = {k: (min(grid[k]), max(grid[k])) for k in keys}
+    for _ in range(max_extend):
+        moved = False
+        for k in keys:
+            lo, hi = bounds[k]
+            v = getattr(best[1], k)
+            if len(grid[k]) < 2 or v not in (lo, hi) or v <= 0:
+                continue
+            cand = v * 4.0 if v == hi else v / 4.0
+            cfg = best[1].replace(**{k: cand})
+            sc = score_config(inp, ref, inside, cfg, methods)
+            table.append({**{kk: getattr(cfg, kk) for kk in keys}, "score_m": sc, "extended": k})
+            bounds[k] = (min(lo, cand), max(hi, cand))
+            if sc < best[0]:
+                best = (sc, cfg)
+                moved = True
+        if not moved:
+            break
+    edge = [k for k in keys if len(grid[k]) > 1 and getattr(best[1], k) in bounds[k]]
     return TuningResult(best[1], best[0], against, table, edge)
