@@ -149,6 +149,24 @@ def demo(
     run_demo(out, seed=seed, tune=tune, progress=not quiet, echo=typer.echo)
 
 
+@app.command()
+def simulate(
+    scenario: Annotated[Path, typer.Argument(help="Scenario TOML file (see docs/scenarios.md); "
+                                             "'replica' for the packaged paper replica.")],
+    out: Annotated[Path, typer.Option("--out", help="Parent folder of the session folders.")],
+    seed: Annotated[int | None, typer.Option("--seed", help="Seed (default: the scenario's).")] = None,
+    force: Annotated[bool, typer.Option("--force", help="Replace existing session folders.")] = False,
+) -> None:
+    """Simulate every walk of a scenario: one session folder per walk, with exact truth."""
+    from pocketnav.sim import REPLICA, load_scenario
+    from pocketnav.sim import simulate as run_simulation
+
+    sc = load_scenario(REPLICA if str(scenario) == "replica" else scenario)
+    paths = run_simulation(sc, out, seed=seed, overwrite=force)
+    for name, folder in paths.items():
+        typer.echo(f"{name}: {folder}")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: run the app, turning pocketnav errors into one line and exit code 2."""
     args = sys.argv[1:] if argv is None else argv
