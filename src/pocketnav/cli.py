@@ -167,6 +167,30 @@ def simulate(
         typer.echo(f"{name}: {folder}")
 
 
+@app.command()
+def validate(
+    data: Annotated[Path, typer.Option("--data", help="Folder holding the datasets, laid out as "
+                                       "shared/data (any subset).")] = Path("../shared/data"),
+    out: Annotated[Path, typer.Option("--out", help="Report folder to write (replaced "
+                                      "atomically).")] = Path("validation-report"),
+    jobs: Annotated[int, typer.Option("--jobs", help="Worker processes.")] = 2,
+    dataset: Annotated[list[str] | None, typer.Option("--dataset", help="Only this dataset "
+                                                      "(repeatable).")] = None,
+    force: Annotated[bool, typer.Option("--force", help="Replace OUT even if it is not a "
+                                        "previous report.")] = False,
+) -> None:
+    """Run every real-data check on the known datasets found under --data; write OUT/validation.json,
+    OUT/report.md and OUT/report.html (exit 1 if a check failed to run)."""
+    from pocketnav.validate import format_summary, run_validation
+
+    doc = run_validation(data, out, jobs=jobs, datasets=tuple(dataset) if dataset else None,
+                         force=force)
+    typer.echo(format_summary(doc))
+    typer.echo(f"wrote {out / 'validation.json'}, {out / 'report.md'}, {out / 'report.html'}")
+    if any(e["status"] == "error" for e in doc["datasets"].values()):
+        raise typer.Exit(1)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: run the app, turning pocketnav errors into one line and exit code 2."""
     args = sys.argv[1:] if argv is None else argv

@@ -111,6 +111,13 @@ class Ipin2023Config:
 
 DEFAULT = Ipin2023Config()
 
+REPORT_COLUMNS = ("phone", "floor", "n_landmarks", "pdr.n_steps", "pdr.along_reference.rmse_m",
+                  "pdr.along_reference_return.rmse_m", "pdr.final_error_m",
+                  "pdr.heading_change_total_deg", "ble.pathloss.alpha",
+                  "ble.ranging_test.median_abs_error_m", "ble.wls_test.rmse_m",
+                  "ble.wls_test.p90_m", "ble.wls_test.fix_share")
+"""Flattened unit keys shown in the validation report's table (all metrics stay in the JSON)."""
+
 
 @dataclass(frozen=True)
 class TrialInfo:
