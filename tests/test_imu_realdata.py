@@ -1,0 +1,72 @@
+"""The IMU block on real pocket recordings: ``oxford_steps`` and ``sp_sw_har`` (shared/data)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from conftest import data_dir
+from pocketnav.datasets import oxford_steps, sp_sw_har
+
+pytestmark = pytest.mark.realdata
+
+
+def test_oxford_steps_discovers_every_walk_and_loads_it() -> None:
+    root = data_dir("oxford_steps")
+    walks = oxford_steps.discover(root)
+    on_disk = sorted(p.parent for p in root.rglob("stepcounter.csv") if (p.parent / "accelerometer.csv").is_file())
+    assert [w.folder for w in walks] == on_disk and len(walks) >= 4
+    w = oxford_steps.load(walks[0])
+    assert not w.imu.has_gyro and len(w.truth_step_t_s) > 100
+    assert w.imu.t_s[0] <= w.truth_step_t_s[0] <= w.imu.t_s[-1]
+
+
+def test_oxford_steps_count_error_at_most_3_percent_on_every_walk() -> None:
+    r = oxford_steps.validate(data_dir("oxford_steps"))
+    json.dumps(r)  # JSON-ready
+    assert r["summary"]["n_walks"] == len(oxford_steps.discover(data_dir("oxford_steps")))
+    for walk_id, u in r["units"].items():
+        assert abs(u["count_error"]) <= 0.03, (walk_id, u)
+    assert r["summary"]["all_pass"]
+
+
+@pytest.fixture(scope="module")
+def sp_result() -> dict:
+    return sp_sw_har.validate(data_dir("sp_sw_har"))
+
+
+def test_sp_sw_har_discovers_every_subject_and_placement() -> None:
+    root = data_dir("sp_sw_har")
+    ex = sp_sw_har.discover(root)
+    subjects_on_disk = sorted(p.name for p in (root / "DATA").glob("s*") if p.is_dir() and any(p.glob("*_sp.csv")))
+    assert sorted({e.subject for e in ex}) == subjects_on_disk
+    assert {e.placement for e in ex} == set(sp_sw_har.PLACEMENTS)
+    e = sp_sw_har.load(ex[0])
+    assert e.imu.has_gyro and len(e.labels) == len(e.imu)
+    assert {lab for lab, _, _ in e.segments()} >= {"SEATED", "WALKING", "TURNING"}
+
+
+def test_sp_sw_har_steps_cadence_seated_and_turns_per_placement(sp_result: dict) -> None:
+    json.dumps(sp_result)
+    per = sp_result["summary"]["per_placement"]
+    assert set(per) == set(sp_sw_har.PLACEMENTS)
+    for pl, s in per.items():
+        # steps in every WALKING segment and none while SEATED: every execution, every placement
+        assert s["share_steps_ok"] == 1.0, (pl, s)
+        assert s["share_seated_ok"] == 1.0, (pl, s)
+        # heading change across each TURNING segment 180 +- 45 deg: every execution
+        assert s["share_turns_ok"] == 1.0, (pl, s)
+        # cadence 1.4-2.4 steps/s: measured 96-100 % per placement (a few slow executions at
+        # 1.34-1.36 steps/s and one with missed back-pocket cycles fail it)
+        assert s["share_cadence_ok"] >= 0.95, (pl, s)
+        assert 1.6 <= s["median_cadence_steps_per_s"] <= 2.0
+        assert s["share_pass"] >= 0.95, (pl, s)
+    n_pass = sum(s["n_pass"] for s in per.values())
+    assert n_pass == sp_result["summary"]["n_pass"]
+
+
+def test_sp_sw_har_turn_direction_matches_the_executions_info(sp_result: dict) -> None:
+    ok = [d for u in sp_result["units"].values() for d in u.get("turn_direction_matches_info", [])]
+    assert len(ok) >= 150 and np.mean(ok) >= 0.98
