@@ -115,10 +115,7 @@ class ThighAttitude:
 
 def _thigh_attitude(virt: ImuLog, config: ImuConfig, attitude_config: Any) -> ThighAttitude:
     """Run the attitude estimator on the virtual IMU (already in the UKF frame ``w``)."""
-    try:
-        from pocketnav.imu import attitude as att
-    except ImportError:  # TEMPORARY stand-in until the attitude UKF lands
-        return _standin_attitude(virt, config)
+    from pocketnav.imu import attitude as att
 
     if virt.gyr_b_radps is None:
         a = att.attitude_from_accel(virt, cutoff_hz=config.acc_lowpass_hz)
@@ -172,20 +169,6 @@ def _fill_nan(t_s: FloatArray, x: FloatArray) -> FloatArray:
     if bad.any():
         x[bad] = np.interp(t_s[bad], t_s[~bad], x[~bad])
     return x
-
-
-def _standin_attitude(virt: ImuLog, config: ImuConfig) -> ThighAttitude:
-    """TEMPORARY: accel pitch + integrated vertical gyro, until :mod:`pocketnav.imu.attitude` lands."""
-    f = lowpass(virt.t_s, virt.acc_b_mps2, config.acc_lowpass_hz)
-    roll = np.arctan2(-f[:, 0], np.hypot(f[:, 1], f[:, 2]))
-    pitch = np.arctan2(f[:, 1], f[:, 2])
-    yaw = None
-    if virt.gyr_b_radps is not None:
-        up = f / np.linalg.norm(f, axis=1, keepdims=True)
-        wz = np.sum(virt.gyr_b_radps * up, axis=1)
-        dt = np.diff(virt.t_s, prepend=virt.t_s[0])
-        yaw = np.cumsum(wz * dt)
-    return ThighAttitude(virt.t_s, roll, pitch, yaw, "standin")
 
 
 def centred_mean(t_s: FloatArray, x: FloatArray, t_q: FloatArray, window_s: float) -> FloatArray:
