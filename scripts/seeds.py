@@ -95,6 +95,12 @@ def main(argv: list[str] | None = None) -> int:
         fig.savefig(figdir / f"results_{key.split('_')[0]}.png", dpi=110)
         plt.close(fig)
 
+    # the default seed's report figures, for docs/results.md and docs/fusion.md
+    import shutil
+
+    for f in sorted((work / f"seed{seeds[0]}" / "figures").glob("*.png")):
+        shutil.copyfile(f, figdir / f"results_seed{seeds[0]}_{f.name}")
+
     def cell(a: np.ndarray) -> str:
         return f"{a.mean():.2f} ± {a.std(ddof=1):.2f}" if a.size > 1 else f"{a.mean():.2f}"
 
@@ -141,6 +147,11 @@ def main(argv: list[str] | None = None) -> int:
                        [[c, "yes" if v else "**NO**"] + ["yes" if checks_seed[s][c] else "**NO**"
                                                          for s in seeds]
                         for c, v in checks_mean.items()]), ""]
+    lines += [f"## Figures of the default seed ({seeds[0]})", ""]
+    for p in PATHS:
+        lines += [f"![{p} tracks](figures/results_seed{seeds[0]}_tracks_{p}.png)",
+                  f"![{p} CDF](figures/results_seed{seeds[0]}_cdf_{p}.png)", ""]
+    lines += [f"![anchors](figures/results_seed{seeds[0]}_anchors_hist.png)", ""]
     lines += ["## Per-seed values", ""]
     for key in ("rmse_m", "p90_m"):
         hdr = ["method / path"] + [f"seed {s}" for s in seeds]
