@@ -166,6 +166,10 @@ WALKER_KEYS: dict[str, Spec] = {
     "swing_fraction": _s(0.40, "", "Share of the stride with the thigh swinging forward.", 0.1, 0.9),
     "thigh_yaw_per_pitch": _s(0.10, "", "Thigh internal rotation per rad of pitch.", -1, 1),
     "thigh_roll_per_pitch": _s(0.08, "", "Thigh abduction per rad of pitch.", -1, 1),
+    "impact_rate_dps": _s(150.0, "deg/s", "Peak turn rate of the heel-strike transient on the thigh "
+                          "(damped oscillation after each heel strike; 0 = none).", 0, 1000),
+    "impact_freq_hz": _s(12.0, "Hz", "Frequency of the heel-strike transient.", 1, 45),
+    "impact_tau_s": _s(0.04, "s", "Decay time of the heel-strike transient.", 0.001, 1),
     "bounce_m": _s(0.025, "m", "Vertical excursion of the hip over a step.", 0, 0.2),
     "sway_m": _s(0.02, "m", "Lateral sway amplitude at the stride frequency.", 0, 0.2),
     "surge_m": _s(0.008, "m", "Forward surge amplitude at the step frequency.", 0, 0.1),
@@ -332,6 +336,9 @@ class Walker:
     swing_fraction: float
     thigh_yaw_per_pitch: float
     thigh_roll_per_pitch: float
+    impact_rate_dps: float
+    impact_freq_hz: float
+    impact_tau_s: float
     bounce_m: float
     sway_m: float
     surge_m: float

@@ -44,6 +44,8 @@ SMOOTH_S = 0.12
 """Gaussian smoothing of the body position and heading, s."""
 DS_M = 0.05
 """Arc-length step of the speed profile, m."""
+IMPACT_OTHER_LEG = 0.4
+"""Share of the other leg's heel-strike transient felt by the instrumented thigh."""
 
 
 @dataclass(frozen=True)
@@ -130,6 +132,29 @@ def _cosine_knots(t: FloatArray, kt: FloatArray, kv: FloatArray) -> FloatArray:
     u = np.clip((t - t0) / (t1 - t0), 0.0, 1.0)
     w = 0.5 * (1.0 - np.cos(np.pi * u))
     return kv[i] + (kv[i + 1] - kv[i]) * w
+
+
+def _impacts(t: FloatArray, ev: FloatArray, leg: NDArray[np.bool_], walker: Walker) -> FloatArray:
+    """Heel-strike transients on the thigh pitch: a damped oscillation after each heel strike.
+
+    ``A exp(-u / tau) sin(2 pi f u)`` for ``u = t - t_hs >= 0``; the other leg's strikes reach the
+    instrumented thigh attenuated (``IMPACT_OTHER_LEG``).
+    """
+    out = np.zeros_like(t)
+    if walker.impact_rate_dps <= 0 or len(ev) == 0:
+        return out
+    w = 2.0 * np.pi * walker.impact_freq_hz
+    amp = np.radians(walker.impact_rate_dps) / w
+    n_win = int(np.ceil(5.0 * walker.impact_tau_s / GRID_DT_S))
+    k = np.arange(n_win)
+    u = k * GRID_DT_S
+    kern = np.exp(-u / walker.impact_tau_s) * np.sin(w * u)
+    i0 = np.searchsorted(t, ev)
+    gain = np.where(leg, 1.0, IMPACT_OTHER_LEG) * amp
+    for i, a in zip(i0, gain, strict=True):
+        j = min(len(t), i + n_win)
+        out[i:j] += a * kern[: j - i]
+    return out
 
 
 def simulate_motion(walker: Walker, walk: Walk, rng: np.random.Generator) -> Motion:
@@ -256,14 +281,13 @@ def simulate_motion(walker: Walker, walk: Walk, rng: np.random.Generator) -> Mot
             prev_max_t = ev[k]
         last = ev[m[-1]]
         step_dur = last - (ev[m[-2]] if len(m) > 1 else t0b)
-        t_rest = last + 0.6 * step_dur
-        if b + 1 < len(bounds) - 1:
-            t_rest = min(t_rest, bounds[b + 1] - 0.02)
+        t_rest = last + max(0.6 * step_dur, 0.35)  # the thigh settles back to vertical
         knots_t.append(max(t_rest, knots_t[-1] + 0.02)), knots_v.append(0.0)
     knots_t.append(max(t[-1], knots_t[-1] + 0.01)), knots_v.append(0.0)
     kt, kv = np.array(knots_t), np.array(knots_v)
     keep = np.concatenate([[True], np.diff(kt) > 1e-6])
     pitch = _cosine_knots(t, kt[keep], kv[keep])
+    pitch += _impacts(t, ev, leg, walker)
     # the other leg's step carries the amplitude of the instrumented stride it belongs to
     idx = np.flatnonzero(np.isfinite(dpitch_ev))
     if idx.size:
