@@ -150,21 +150,42 @@ def demo(
 
 
 @app.command()
-def simulate(
-    scenario: Annotated[Path, typer.Argument(help="Scenario TOML file (see docs/scenarios.md); "
-                                             "'replica' for the packaged paper replica.")],
-    out: Annotated[Path, typer.Option("--out", help="Parent folder of the session folders.")],
-    seed: Annotated[int | None, typer.Option("--seed", help="Seed (default: the scenario's).")] = None,
-    force: Annotated[bool, typer.Option("--force", help="Replace existing session folders.")] = False,
+def calibrate(
+    sessions: Annotated[list[Path], typer.Argument(help="Session(s) with ground truth or landmark "
+                                                   "presses (e.g. the simulator's calibration walk).")],
+    out: Annotated[Path, typer.Option("--out", help="Model file to write (JSON).")] = Path("model.json"),
+    window_s: Annotated[float, typer.Option("--window-s", help="Quasi-simultaneous phone/watch "
+                                            "pairing window, s.")] = 1.0,
+    feature: Annotated[str, typer.Option("--feature", help="GMM distance feature: auto, log10d "
+                                         "or d.")] = "auto",
+    components: Annotated[int | None, typer.Option("--components", help="GMM components (default: "
+                                                   "by BIC).")] = None,
+    per_anchor: Annotated[bool, typer.Option("--per-anchor/--no-per-anchor", help="Also fit "
+                                             "per-anchor path-loss models.")] = False,
+    step_model: Annotated[bool, typer.Option("--step-model/--no-step-model", help="Fit the step "
+                                             "model when the sessions have IMU + landmarks.")] = True,
 ) -> None:
-    """Simulate every walk of a scenario: one session folder per walk, with exact truth."""
-    from pocketnav.sim import REPLICA, load_scenario
-    from pocketnav.sim import simulate as run_simulation
+    """Fit the path-loss models, the per-case GMMs (and the step model) into a model file."""
+    from pocketnav.model import save_model
+    from pocketnav.rss import CalibrationConfig
+    from pocketnav.rss import calibrate as _calibrate
 
-    sc = load_scenario(REPLICA if str(scenario) == "replica" else scenario)
-    paths = run_simulation(sc, out, seed=seed, overwrite=force)
-    for name, folder in paths.items():
-        typer.echo(f"{name}: {folder}")
+    cfg = CalibrationConfig(window_s=window_s, feature=feature, gmm_components=components,
+                            per_anchor=per_anchor, fit_step_model=step_model)
+    model = _calibrate([load_any_session(p) for p in sessions], cfg)
+    save_model(model, out)
+    st = model.fit_stats
+    for dev, pl in st.get("pathloss", {}).items():
+        typer.echo(f"path loss {dev}: P0 {pl['p0_dbm']:.1f} dBm, alpha {pl['alpha']:.2f}, "
+                   f"sigma {pl['sigma_db']:.1f} dB ({pl['n']} measurements)")
+    for key, g in st.get("gmm", {}).items():
+        typer.echo(f"GMM {key}: {g['n_components']} components, feature {g['feature']}, "
+                   f"{g['n']} observations, in-sample ranging MAE {g['ranging_in_sample']['mae_m']:.2f} m")
+    if model.step_model is not None:
+        typer.echo(f"step model: {model.step_model.to_dict()}")
+    for note in st.get("notes", []):
+        typer.echo(f"note: {note}")
+    typer.echo(f"wrote {out}")
 
 
 @app.command()
@@ -189,6 +210,24 @@ def validate(
     typer.echo(f"wrote {out / 'validation.json'}, {out / 'report.md'}, {out / 'report.html'}")
     if any(e["status"] == "error" for e in doc["datasets"].values()):
         raise typer.Exit(1)
+
+
+@app.command()
+def simulate(
+    scenario: Annotated[Path, typer.Argument(help="Scenario TOML file (see docs/scenarios.md); "
+                                             "'replica' for the packaged paper replica.")],
+    out: Annotated[Path, typer.Option("--out", help="Parent folder of the session folders.")],
+    seed: Annotated[int | None, typer.Option("--seed", help="Seed (default: the scenario's).")] = None,
+    force: Annotated[bool, typer.Option("--force", help="Replace existing session folders.")] = False,
+) -> None:
+    """Simulate every walk of a scenario: one session folder per walk, with exact truth."""
+    from pocketnav.sim import REPLICA, load_scenario
+    from pocketnav.sim import simulate as run_simulation
+
+    sc = load_scenario(REPLICA if str(scenario) == "replica" else scenario)
+    paths = run_simulation(sc, out, seed=seed, overwrite=force)
+    for name, folder in paths.items():
+        typer.echo(f"{name}: {folder}")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -23,10 +23,11 @@ quadratic in ``f``.
 - ``method="map"`` (the paper): ``f_hat = argmax_f ln p(r, f)``. The mixture in ``f`` is 1-D: we
   evaluate it on every component's conditional mean and on a grid of ``grid_size`` points spanning
   ``[min_k (m_k - 3 s_k), max_k (m_k + 3 s_k)]`` (vectorised over measurements), start from the
-  best and refine by the Gaussian-mixture mean-shift fixed point
+  best grid point and from every component's conditional mean, refine each by the Gaussian-mixture mean-shift fixed point
   ``f <- sum_k g_k(f) m_k / s_k^2 / sum_k g_k(f) / s_k^2`` (``g_k`` the responsibilities at ``f``),
   which increases the density monotonically and converges to the mode (Carreira-Perpinan 2000,
-  IEEE TPAMI 22(11)); tested against a brute-force dense grid. The argmax is taken in the model's
+  IEEE TPAMI 22(11)), then polish with a few safeguarded Newton steps (kept only where they
+  increase the density) and keep the best; tested against a brute-force dense grid. The argmax is taken in the model's
   own variable ``f`` (for ``log10d``, ``d_hat = 10 ** f_hat``).
 - ``method="mean"``: the conditional mean ``E[d | r]``.
 
@@ -50,6 +51,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.special import logsumexp
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.mixture import GaussianMixture
+from threadpoolctl import threadpool_limits
 
 from pocketnav.errors import ConfigError, InputError, NotFittedError
 
@@ -262,7 +264,9 @@ class GmmRanging:
         g = GaussianMixture(n_components=k, covariance_type="full", reg_covar=self.reg_covar,
                             n_init=self.n_init, max_iter=self.max_iter, tol=self.tol,
                             random_state=self.random_state)
-        with warnings.catch_warnings():
+        # EM on 2-3 features works on tiny matrices: BLAS threads only add overhead (and on a
+        # loaded machine, contention that made fits 10x slower), so run them single-threaded.
+        with warnings.catch_warnings(), threadpool_limits(limits=1):
             warnings.simplefilter("ignore", ConvergenceWarning)
             g.fit(x)
         return g
@@ -346,21 +350,36 @@ class GmmRanging:
             lw, mm = log_w[sl], m[sl]
             lo = np.maximum((mm - 3 * s).min(axis=1), f_min)
             hi = np.maximum((mm + 3 * s).max(axis=1), lo + 1e-9)
-            cand = np.concatenate([np.maximum(mm, f_min),
-                                   lo[:, None] + (hi - lo)[:, None] * u[None, :]], axis=1)
-            ll = self._loglik_f(lw, mm, s2, cand)
-            f = cand[np.arange(cand.shape[0]), np.argmax(ll, axis=1)]
+            grid = lo[:, None] + (hi - lo)[:, None] * u[None, :]
+            best_grid = grid[np.arange(grid.shape[0]), np.argmax(self._loglik_f(lw, mm, s2, grid), axis=1)]
+            # refine from every component's conditional mean and from the best grid point: each
+            # mode of a 1-D Gaussian mixture is reached from at least one of them
+            f = np.concatenate([np.maximum(mm, f_min), best_grid[:, None]], axis=1)  # (n, S)
             for _ in range(int(self.refine_iter)):
-                z = f[:, None] - mm
-                g = lw - 0.5 * (np.log(s2) + z * z / s2)
-                g = np.exp(g - g.max(axis=1, keepdims=True))
-                f_new = np.sum(g * mm / s2, axis=1) / np.sum(g / s2, axis=1)
-                f_new = np.maximum(f_new, f_min)
-                if np.max(np.abs(f_new - f)) < 1e-12:
-                    f = f_new
-                    break
+                z = f[:, :, None] - mm[:, None, :]
+                g = lw[:, None, :] - 0.5 * (np.log(s2) + z * z / s2)
+                g = np.exp(g - g.max(axis=2, keepdims=True))
+                f_new = np.maximum(np.sum(g * mm[:, None, :] / s2, axis=2) / np.sum(g / s2, axis=2), f_min)
+                done = np.max(np.abs(f_new - f)) < 1e-12
                 f = f_new
-            out[sl] = f
+                if done:
+                    break
+            # a few safeguarded Newton steps on ln g(f) polish the (linearly converging) fixed point
+            ll = self._loglik_f(lw, mm, s2, f)
+            for _ in range(4):
+                z = f[:, :, None] - mm[:, None, :]
+                t = lw[:, None, :] - 0.5 * (np.log(s2) + z * z / s2)
+                g = np.exp(t - logsumexp(t, axis=2, keepdims=True))
+                u1 = -z / s2
+                d1 = np.sum(g * u1, axis=2)
+                d2 = np.sum(g * (u1 * u1 - 1.0 / s2), axis=2) - d1 * d1
+                step = np.where(d2 < 0, -d1 / np.where(d2 < 0, d2, -1.0), 0.0)
+                f_new = np.maximum(f + step, f_min)
+                ll_new = self._loglik_f(lw, mm, s2, f_new)
+                better = ll_new >= ll
+                f = np.where(better, f_new, f)
+                ll = np.where(better, ll_new, ll)
+            out[sl] = f[np.arange(f.shape[0]), np.argmax(ll, axis=1)]
         return out
 
     def conditional_moments(self, rss_dbm: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
