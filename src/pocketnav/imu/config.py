@@ -143,6 +143,9 @@ class ImuConfig:
         (a seated thigh is near 90 deg; standing near 0); they fix the sign of the pitch.
     seated_min_s : float
         At least this much seated-posture time is needed for the seated cue to decide the sign, s.
+    standing_min_s : float
+        At least this much standing (still, not seated) time makes the standing posture the pitch
+        zero, s.
     stop_after_s : float
         The PDR speed drops to 0 when no step came for this long, s.
     heading_source : str
@@ -168,6 +171,7 @@ class ImuConfig:
     placement_min_walk_s: float = 2.0
     seated_pitch_deg: float = 30.0
     seated_min_s: float = 0.2
+    standing_min_s: float = 1.0
     stop_after_s: float = 1.5
     heading_source: str = "tilt"
 

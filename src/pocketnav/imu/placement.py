@@ -2,7 +2,7 @@
 
 The phone may sit in a front or back pocket, screen in or out, upside down; the user does not say
 which. The thigh frame (:mod:`pocketnav.frames`) has x forward, y to the right (the swing axis),
-z down along the thigh. Three physical cues fix it:
+z down along the thigh. Three physical cues fix it (and a fourth the pitch zero):
 
 1. **Long axis** ``z_t``: while walking the thigh's own accelerations average out, so the mean
    specific force over the swinging samples points up the thigh: ``z_t = -mean(f_b) / |mean(f_b)|``.
@@ -26,6 +26,10 @@ z down along the thigh. Three physical cues fix it:
    is positive. On the real ``sp_sw_har`` data the two cues agree on every front-pocket execution,
    but the gait cue disagrees with the seated cue on some back-pocket subjects (the phone on the
    buttock moves with the gluteal muscles, which spoils the temporal asymmetry); see docs/imu.md.
+
+4. **Pitch zero**: when the log holds at least ``standing_min_s`` of standing (still, not seated),
+   ``z_t`` is turned about ``y_t`` onto the mean standing gravity direction, so that pitch 0 is the
+   thigh vertical as it stands (else the walking mean pitch, a few degrees forward, is the zero).
 
 Then ``x_t = y_t x z_t`` and ``mat_tb = [x_t; y_t; z_t]`` (rows) maps body vectors to the thigh:
 ``f_t = mat_tb @ f_b``. :func:`to_thigh` returns the "virtual IMU" in the thigh frame, so that the
@@ -65,6 +69,9 @@ class Placement:
         Which cue chose the forward direction: ``"seated"`` or ``"gait"``.
     gait_sign_agrees : bool or None
         When the seated cue decided: whether the gait cue alone would have chosen the same.
+    standing_pitch_rad : float
+        Pitch of the standing posture relative to the walking-mean long axis (0 when the log had
+        too little standing and the walking mean is the pitch zero), rad.
     """
 
     mat_tb: FloatArray
@@ -73,6 +80,7 @@ class Placement:
     source: str
     sign_cue: str = "gait"
     gait_sign_agrees: bool | None = None
+    standing_pitch_rad: float = 0.0
 
     def to_dict(self) -> dict[str, object]:
         return {"mat_tb": self.mat_tb.tolist(), "skewness": self.skewness,
@@ -230,7 +238,19 @@ def estimate_placement(imu: ImuLog, config: ImuConfig = ImuConfig()) -> Placemen
         # 180 deg about z_t: x and y flip, z stays (keeps det = +1).
         mat = np.vstack([-x_t, -y_t, z_t])
         skew = -skew
-    return Placement(mat, skew, int(swinging.sum()), source, cue, agrees)
+    # pitch zero: the standing posture (thigh vertical) when the log has enough of it, else the
+    # walking mean. A rotation about the swing axis only: y_t stays.
+    standing = ~seated
+    pitch_offset = 0.0
+    if int(standing.sum()) >= window_samples(imu.t_s, config.standing_min_s):
+        f_st = lowpass(imu.t_s, imu.acc_b_mps2, config.acc_lowpass_hz)[still][standing]
+        up = f_st.mean(axis=0)
+        y = mat[1]
+        up = up - np.dot(up, y) * y
+        z_new = _unit(-up)
+        mat = np.vstack([np.cross(y, z_new), y, z_new])
+        pitch_offset = float(np.median(th[standing]))
+    return Placement(mat, skew, int(swinging.sum()), source, cue, agrees, pitch_offset)
 
 
 def _pitch_rate(imu: ImuLog, mat_tb: FloatArray, mask: NDArray[np.bool_], config: ImuConfig) -> FloatArray:

@@ -1,0 +1,82 @@
+"""The IMU block on the simulated paper replica (``replica_dir``): steps, distance, pitch, heading.
+
+Must show (issue 4): detected step count within 1 % of ``truth/steps.csv``; walked distance within
+2 % of the true length with ``(a, b)`` fitted on the calibration walk; pitch RMS error against the
+truth reported; heading error growth consistent with the configured gyro errors (the simulator's
+``heading_drift_rad`` truth column integrates the turn-rate error about the vertical).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pocketnav.imu import fit_step_model, run_imu, start_pose_of
+from pocketnav.imu.pdr import HEADING_WINDOW_S, centred_mean
+from pocketnav.session import read_session
+
+PATHS = ("path1", "path2", "path3")
+
+
+@pytest.fixture(scope="module")
+def replica(replica_dir):  # noqa: ANN001, ANN201
+    sessions = {p.name: read_session(p) for p in sorted(replica_dir.iterdir()) if p.is_dir()}
+    model = fit_step_model([sessions["calibration"]])
+    results = {n: run_imu(s.imu, start_pose_of(s), model) for n, s in sessions.items()}
+    return sessions, model, results
+
+
+def _true_length_m(s) -> float:  # noqa: ANN001
+    xy = s.truth.xy_m
+    return float(np.sum(np.hypot(*np.diff(xy, axis=0).T)))
+
+
+@pytest.mark.parametrize("name", PATHS)
+def test_step_count_within_1_percent(replica, name: str) -> None:  # noqa: ANN001
+    sessions, _, results = replica
+    n_true = len(sessions[name].truth_steps)
+    n = len(results[name].steps)
+    assert abs(n - n_true) <= 0.01 * n_true, (n, n_true)
+
+
+@pytest.mark.parametrize("name", PATHS)
+def test_distance_within_2_percent_with_the_calibrated_step_model(replica, name: str) -> None:  # noqa: ANN001
+    sessions, model, results = replica
+    true_m = _true_length_m(sessions[name])
+    assert results[name].distance_m == pytest.approx(true_m, rel=0.02)
+    # the fit is a real fit: it moved away from the default towards the walker's own model
+    assert model != type(model).DEFAULT
+
+
+@pytest.mark.parametrize("name", PATHS)
+def test_pitch_error_against_truth(replica, name: str, record_property) -> None:  # noqa: ANN001
+    sessions, _, results = replica
+    s, r = sessions[name], results[name]
+    truth = np.interp(s.imu.t_s, s.truth.t_s, s.truth.extra["pitch_rad"])
+    err = r.attitude.pitch_rad - truth
+    rms = float(np.degrees(np.sqrt(np.mean(err**2))))
+    sd = float(np.degrees(np.std(err)))
+    record_property("pitch_rms_deg", rms)
+    record_property("pitch_err_std_deg", sd)
+    # shape (what the step lengths use) within a few degrees; the constant offset is reported
+    assert sd < 4.0
+    assert rms < 10.0
+
+
+@pytest.mark.parametrize("name", ("calibration",) + PATHS)
+def test_heading_error_follows_the_true_gyro_drift(replica, name: str, record_property) -> None:  # noqa: ANN001
+    sessions, _, results = replica
+    s, r = sessions[name], results[name]
+    step_rows = r.track.extra["is_step"] == 1
+    t = r.track.t_s[step_rows]
+    true_h = centred_mean(s.truth.t_s, np.unwrap(s.truth.heading_rad), t, HEADING_WINDOW_S)
+    err = np.unwrap(r.track.heading_rad[step_rows]) - true_h
+    err = np.unwrap(err - err[0])
+    drift = np.interp(t, s.truth.t_s, s.truth.extra["heading_drift_rad"])
+    drift = drift - drift[0]
+    resid = np.degrees(err - drift)
+    record_property("heading_err_end_deg", float(np.degrees(err[-1])))
+    record_property("true_drift_end_deg", float(np.degrees(drift[-1])))
+    # the heading error IS the configured gyro drift, to within ~2 deg over the whole walk
+    assert np.sqrt(np.mean(resid**2)) < 2.0
+    assert np.abs(resid).max() < 4.0
