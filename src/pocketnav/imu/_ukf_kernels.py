@@ -111,14 +111,85 @@ def sigma_points(x, chol, c, out):
 @njit(cache=True)
 def euler_rates(phi, theta, p, q, r, min_cos):
     """ZYX Euler-angle rates (roll, pitch, yaw) from body rates (p, q, r), rad/s."""
-    sp = math.sin(phi)
-    cp = math.cos(phi)
-    st = math.sin(theta)
-    ct = math.cos(theta)
+    return _euler_rates_trig(math.sin(phi), math.cos(phi), math.sin(theta), math.cos(theta),
+                             p, q, r, min_cos)
+
+
+@njit(cache=True)
+def _euler_rates_trig(sp, cp, st, ct, p, q, r, min_cos):
+    """:func:`euler_rates` from the sines and cosines of roll and pitch."""
     if abs(ct) < min_cos:
         ct = min_cos if ct >= 0.0 else -min_cos
     a = q * sp + r * cp
-    return p + a * st / ct, q * cp - r * sp, a / ct
+    a_ct = a / ct
+    return p + a_ct * st, q * cp - r * sp, a_ct
+
+
+_S3, _S5, _S7, _S9 = 1.0 / 6.0, 1.0 / 120.0, 1.0 / 5040.0, 1.0 / 362880.0
+_C2, _C4, _C6, _C8 = 0.5, 1.0 / 24.0, 1.0 / 720.0, 1.0 / 40320.0
+TAYLOR_MAX = 0.05
+"""Largest |e| (rad) for which :func:`_shift_sincos` uses its polynomial (error < 1e-17)."""
+
+
+@njit(cache=True)
+def _shift_sincos(s, c, e):
+    """``sin(a + e), cos(a + e)`` from ``s = sin a``, ``c = cos a`` (angle addition).
+
+    For ``|e| < TAYLOR_MAX`` the sine and cosine of ``e`` come from their Taylor polynomials
+    (to ``e^9`` / ``e^8``: truncation below 1e-17), which saves two libm calls in the hot loop.
+    """
+    if abs(e) < TAYLOR_MAX:
+        e2 = e * e
+        # Horner form with constant reciprocals (multiplications, no divisions in the chain)
+        se = e * (1.0 - e2 * (_S3 - e2 * (_S5 - e2 * (_S7 - e2 * _S9))))
+        ce = 1.0 - e2 * (_C2 - e2 * (_C4 - e2 * (_C6 - e2 * _C8)))
+    else:
+        se = math.sin(e)
+        ce = math.cos(e)
+    return s * ce + c * se, c * ce - s * se
+
+
+@njit(cache=True)
+def _propagate(sig, i, out, w, h, nsub, decay, sp, cp, st, ct, min_cos):
+    """:func:`process_model` of row ``i`` of ``sig`` into row ``i`` of ``out``, with precomputed
+    step constants and the trig of the row's roll and pitch (rows, not views: no refcounting)."""
+    p = w[0] - sig[i, 3]
+    q = w[1] - sig[i, 4]
+    r = w[2] - sig[i, 5]
+    phi = sig[i, 0]
+    theta = sig[i, 1]
+    psi = sig[i, 2]
+    hh = 0.5 * h
+    for m in range(nsub):
+        if m > 0:
+            sp = math.sin(phi)
+            cp = math.cos(phi)
+            st = math.sin(theta)
+            ct = math.cos(theta)
+        # explicit midpoint rule (RK2): slope at the half step
+        d0, d1, d2 = _euler_rates_trig(sp, cp, st, ct, p, q, r, min_cos)
+        spm, cpm = _shift_sincos(sp, cp, hh * d0)
+        stm, ctm = _shift_sincos(st, ct, hh * d1)
+        d0, d1, d2 = _euler_rates_trig(spm, cpm, stm, ctm, p, q, r, min_cos)
+        phi += h * d0
+        theta += h * d1
+        psi += h * d2
+    out[i, 0] = phi
+    out[i, 1] = theta
+    out[i, 2] = psi
+    out[i, 3] = decay * sig[i, 3]
+    out[i, 4] = decay * sig[i, 4]
+    out[i, 5] = decay * sig[i, 5]
+
+
+@njit(cache=True)
+def _step_constants(dt, prm):
+    """Sub-step length, number of sub-steps and bias decay of a step of ``dt`` s."""
+    dt_rot = min(dt, prm[I_GAP_T])
+    nsub = int(math.ceil(dt_rot / prm[I_MAX_SUB]))
+    if nsub < 1:
+        nsub = 1
+    return dt_rot / nsub, nsub, math.exp(-dt / prm[I_TAU])
 
 
 @njit(cache=True)
@@ -131,33 +202,9 @@ def process_model(s, out, w, dt, prm):
     variance is added by :func:`process_noise`). Biases: AR(1) decay ``exp(-dt / tau)`` over the
     whole ``dt``.
     """
-    dt_rot = min(dt, prm[I_GAP_T])
-    nsub = int(math.ceil(dt_rot / prm[I_MAX_SUB]))
-    if nsub < 1:
-        nsub = 1
-    h = dt_rot / nsub
-    p = w[0] - s[3]
-    q = w[1] - s[4]
-    r = w[2] - s[5]
-    phi = s[0]
-    theta = s[1]
-    psi = s[2]
-    min_cos = prm[I_MIN_COS]
-    hh = 0.5 * h
-    for _ in range(nsub):
-        # explicit midpoint rule (RK2): slope at the half step
-        dphi, dtheta, dpsi = euler_rates(phi, theta, p, q, r, min_cos)
-        dphi, dtheta, dpsi = euler_rates(phi + hh * dphi, theta + hh * dtheta, p, q, r, min_cos)
-        phi += h * dphi
-        theta += h * dtheta
-        psi += h * dpsi
-    out[0] = phi
-    out[1] = theta
-    out[2] = psi
-    decay = math.exp(-dt / prm[I_TAU])
-    out[3] = decay * s[3]
-    out[4] = decay * s[4]
-    out[5] = decay * s[5]
+    h, nsub, decay = _step_constants(dt, prm)
+    _propagate(s.reshape(1, NX), 0, out.reshape(1, NX), w, h, nsub, decay, math.sin(s[0]),
+               math.cos(s[0]), math.sin(s[1]), math.cos(s[1]), prm[I_MIN_COS])
 
 
 @njit(cache=True)
@@ -207,32 +254,6 @@ def process_noise(x, dt, prm, q_out):
 
 
 @njit(cache=True)
-def gravity_direction(phi, theta, out):
-    """Unit specific-force direction at rest in the body frame: ``[-s th, s ph c th, c ph c th]``."""
-    ct = math.cos(theta)
-    out[0] = -math.sin(theta)
-    out[1] = math.sin(phi) * ct
-    out[2] = math.cos(phi) * ct
-
-
-@njit(cache=True)
-def acc_measurement(f, prm, z_out):
-    """Normalised accelerometer ``z = f / |f|`` and its variance ``r`` (per axis).
-
-    ``r = acc_var0 * (1 + gain * ((|f| - g) / g)^2)``. Returns ``r``, or NaN when
-    ``|f| < min_f`` (free fall: no gravity direction), in which case no update is done.
-    """
-    nf = math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
-    if not (nf >= prm[I_MIN_F]):
-        return math.nan
-    for i in range(3):
-        z_out[i] = f[i] / nf
-    g = prm[I_G]
-    dev = (nf - g) / g
-    return prm[I_ACC_VAR0] * (1.0 + prm[I_ACC_GAIN] * dev * dev)
-
-
-@njit(cache=True)
 def ukf_predict(x, P, w, dt, prm, wm, wc, work_l, work_t, sig, sig_f, q):
     """UKF time update in place: ``x``, ``P`` <- prediction over ``dt`` s with body rate ``w``.
 
@@ -242,18 +263,38 @@ def ukf_predict(x, P, w, dt, prm, wm, wc, work_l, work_t, sig, sig_f, q):
     status = cholesky_jitter(P, work_l, work_t)
     process_noise(x, dt, prm, q)
     sigma_points(x, work_l, prm[I_SIGMA_SCALE], sig)
+    h, nsub, decay = _step_constants(dt, prm)
+    min_cos = prm[I_MIN_COS]
+    sp0 = math.sin(x[0])
+    cp0 = math.cos(x[0])
+    st0 = math.sin(x[1])
+    ct0 = math.cos(x[1])
     for i in range(NS):
-        process_model(sig[i], sig_f[i], w, dt, prm)
+        # with a lower-triangular square root most sigma points share the mean's roll and
+        # pitch exactly (bitwise): reuse its sines and cosines there
+        if sig[i, 0] == x[0]:
+            sp, cp = sp0, cp0
+        else:
+            sp, cp = math.sin(sig[i, 0]), math.cos(sig[i, 0])
+        if sig[i, 1] == x[1]:
+            st, ct = st0, ct0
+        else:
+            st, ct = math.sin(sig[i, 1]), math.cos(sig[i, 1])
+        _propagate(sig, i, sig_f, w, h, nsub, decay, sp, cp, st, ct, min_cos)
     for j in range(NX):
         s = 0.0
         for i in range(NS):
             s += wm[i] * sig_f[i, j]
         x[j] = s
+    # deviations from the mean (sig is free now)
+    for i in range(NS):
+        for j in range(NX):
+            sig[i, j] = sig_f[i, j] - x[j]
     for j in range(NX):
         for k in range(j, NX):
             s = 0.0
             for i in range(NS):
-                s += wc[i] * (sig_f[i, j] - x[j]) * (sig_f[i, k] - x[k])
+                s += wc[i] * sig[i, j] * sig[i, k]
             s += 0.5 * (q[j, k] + q[k, j])
             P[j, k] = s
             P[k, j] = s
@@ -265,91 +306,114 @@ def ukf_update(x, P, f, prm, wm, wc, work_l, work_t, sig, sig_h, buf):
     """UKF measurement update in place from the specific force ``f`` (3,), m/s^2.
 
     The measurement is the normalised specific force ``f / |f|`` against the predicted gravity
-    direction of each sigma point, with ``R = r I_3`` from :func:`acc_measurement`. Sigma points
+    direction ``[-sin th, sin ph cos th, cos ph cos th]`` of each sigma point, with
+    ``R = r I_3``, ``r = acc_var0 (1 + gain ((|f| - g) / g)^2)``; no update (NaN returned) when
+    ``|f| < min_f`` (free fall: no gravity direction). Sigma points
     are redrawn from the prior ``(x, P)`` (as filterpy does). Work arrays: ``work_l``, ``work_t``
     (6, 6), ``sig`` (13, 6), ``sig_h`` (13, 3), ``buf`` (64,). Returns the normalised innovation
     squared ``y^T S^-1 y`` (NaN when the update was skipped), and writes the jitter status in
     ``buf[63]``.
     """
-    z = buf[0:3]
-    r = acc_measurement(f, prm, z)
-    if math.isnan(r):
+    return _update(x, P, f[0], f[1], f[2], prm, wm, wc, work_l, work_t, sig, sig_h, buf)
+
+
+@njit(cache=True)
+def _update(x, P, f0, f1, f2, prm, wm, wc, work_l, work_t, sig, sig_h, buf):
+    """:func:`ukf_update` with the specific force as three scalars (no array views in the loop).
+
+    ``buf`` layout: z [0:3], zp [3:6], S [6:15], S^-1 [15:24], Pxz [24:42], K [42:60],
+    y [60:63] (matrices row-major), jitter status [63].
+    """
+    nf = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
+    if not (nf >= prm[I_MIN_F]):
         buf[63] = 0.0
         return math.nan
+    buf[0] = f0 / nf
+    buf[1] = f1 / nf
+    buf[2] = f2 / nf
+    g = prm[I_G]
+    dev = (nf - g) / g
+    r = prm[I_ACC_VAR0] * (1.0 + prm[I_ACC_GAIN] * dev * dev)
     status = cholesky_jitter(P, work_l, work_t)
     buf[63] = status
     sigma_points(x, work_l, prm[I_SIGMA_SCALE], sig)
     for i in range(NS):
-        gravity_direction(sig[i, 0], sig[i, 1], sig_h[i])
-    zp = buf[3:6]
+        if i > 0 and sig[i, 0] == x[0] and sig[i, 1] == x[1]:
+            for j in range(3):  # same roll and pitch as the mean (bitwise): same h
+                sig_h[i, j] = sig_h[0, j]
+        else:
+            ct = math.cos(sig[i, 1])
+            sig_h[i, 0] = -math.sin(sig[i, 1])
+            sig_h[i, 1] = math.sin(sig[i, 0]) * ct
+            sig_h[i, 2] = math.cos(sig[i, 0]) * ct
     for j in range(3):
         s = 0.0
         for i in range(NS):
             s += wm[i] * sig_h[i, j]
-        zp[j] = s
-    # innovation covariance S (3x3), stored row-major in buf[6:15]
-    S = buf[6:15]
+        buf[3 + j] = s
+    # deviations: measurement sigma points (sig_h) and state sigma points (sig), in place
+    for i in range(NS):
+        for j in range(3):
+            sig_h[i, j] = sig_h[i, j] - buf[3 + j]
+        for j in range(NX):
+            sig[i, j] = sig[i, j] - x[j]
     for j in range(3):
         for k in range(j, 3):
             s = 0.0
             for i in range(NS):
-                s += wc[i] * (sig_h[i, j] - zp[j]) * (sig_h[i, k] - zp[k])
+                s += wc[i] * sig_h[i, j] * sig_h[i, k]
             if j == k:
                 s += r
-            S[3 * j + k] = s
-            S[3 * k + j] = s
-    # inverse of S by cofactors, buf[15:24]
-    Si = buf[15:24]
-    a, b, c = S[0], S[1], S[2]
-    d, e, ff = S[3], S[4], S[5]
-    g, h, k_ = S[6], S[7], S[8]
+            buf[6 + 3 * j + k] = s
+            buf[6 + 3 * k + j] = s
+    # inverse of S by cofactors
+    a, b, c = buf[6], buf[7], buf[8]
+    d, e, ff = buf[9], buf[10], buf[11]
+    gg, h, k_ = buf[12], buf[13], buf[14]
     c00 = e * k_ - ff * h
-    c01 = -(d * k_ - ff * g)
-    c02 = d * h - e * g
+    c01 = -(d * k_ - ff * gg)
+    c02 = d * h - e * gg
     det = a * c00 + b * c01 + c * c02
-    Si[0] = c00 / det
-    Si[1] = -(b * k_ - c * h) / det
-    Si[2] = (b * ff - c * e) / det
-    Si[3] = c01 / det
-    Si[4] = (a * k_ - c * g) / det
-    Si[5] = -(a * ff - c * d) / det
-    Si[6] = c02 / det
-    Si[7] = -(a * h - b * g) / det
-    Si[8] = (a * e - b * d) / det
-    # cross covariance Pxz (6x3), buf[24:42]
-    Pxz = buf[24:42]
+    buf[15] = c00 / det
+    buf[16] = -(b * k_ - c * h) / det
+    buf[17] = (b * ff - c * e) / det
+    buf[18] = c01 / det
+    buf[19] = (a * k_ - c * gg) / det
+    buf[20] = -(a * ff - c * d) / det
+    buf[21] = c02 / det
+    buf[22] = -(a * h - b * gg) / det
+    buf[23] = (a * e - b * d) / det
+    # cross covariance Pxz (6x3)
     for j in range(NX):
         for k in range(3):
             s = 0.0
             for i in range(NS):
-                s += wc[i] * (sig[i, j] - x[j]) * (sig_h[i, k] - zp[k])
-            Pxz[3 * j + k] = s
-    # gain K = Pxz Si (6x3), buf[42:60]
-    K = buf[42:60]
+                s += wc[i] * sig[i, j] * sig_h[i, k]
+            buf[24 + 3 * j + k] = s
+    # gain K = Pxz S^-1 (6x3)
     for j in range(NX):
         for k in range(3):
             s = 0.0
             for m in range(3):
-                s += Pxz[3 * j + m] * Si[3 * m + k]
-            K[3 * j + k] = s
-    y = buf[60:63]
+                s += buf[24 + 3 * j + m] * buf[15 + 3 * m + k]
+            buf[42 + 3 * j + k] = s
     for j in range(3):
-        y[j] = z[j] - zp[j]
+        buf[60 + j] = buf[j] - buf[3 + j]
     nis = 0.0
     for j in range(3):
         for k in range(3):
-            nis += y[j] * Si[3 * j + k] * y[k]
+            nis += buf[60 + j] * buf[15 + 3 * j + k] * buf[60 + k]
     for j in range(NX):
         s = 0.0
         for k in range(3):
-            s += K[3 * j + k] * y[k]
+            s += buf[42 + 3 * j + k] * buf[60 + k]
         x[j] += s
     # P <- P - K S K^T, kept exactly symmetric; K S = Pxz
     for j in range(NX):
         for k in range(j, NX):
             s = 0.0
             for m in range(3):
-                s += Pxz[3 * j + m] * K[3 * k + m]
+                s += buf[24 + 3 * j + m] * buf[42 + 3 * k + m]
             v = 0.5 * ((P[j, k] - s) + (P[k, j] - s))
             P[j, k] = v
             P[k, j] = v
@@ -387,7 +451,8 @@ def run_batch(t, acc, gyr, x0, P0, prm, wm, wc, out_x, out_pdiag, out_nis):
                 n_jitter += 1
                 if st < 0:
                     failed = True
-        out_nis[k] = ukf_update(x, P, acc[k], prm, wm, wc, work_l, work_t, sig, sig_h, buf)
+        out_nis[k] = _update(x, P, acc[k, 0], acc[k, 1], acc[k, 2], prm, wm, wc, work_l, work_t,
+                             sig, sig_h, buf)
         if buf[63] != 0.0:
             n_jitter += 1
             if buf[63] < 0.0:
