@@ -558,6 +558,13 @@ def validate(root: str | Path, config: Ipin2023Config | None = None) -> dict[str
                               for k, u in ok.items()},
         "ble_wls_pooled": _stats(np.concatenate(pooled)) if pooled else _stats(np.zeros(0)),
     }
+    rmse = [v for v in summary["pdr_rmse_m"].values() if v is not None]
+    summary["pdr_rmse_m_worst"] = max(rmse) if rmse else None
+    summary["ble_wls_rmse_m_all_trials"] = summary["ble_wls_pooled"]["rmse_m"]
+    summary["ble_wls_epochs_with_fix"] = sum(u["ble"].get("wls_test", {}).get(
+        "n_epochs_with_fix", 0) for u in ok.values())
+    summary["ble_wls_epochs_total"] = sum(u["ble"].get("wls_test", {}).get("n_epochs_total", 0)
+                                          for u in ok.values())
     return {"dataset": NAME, "units": units, "summary": summary, "config": asdict(config)}
 
 
