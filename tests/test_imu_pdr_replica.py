@@ -80,3 +80,24 @@ def test_heading_error_follows_the_true_gyro_drift(replica, name: str, record_pr
     # the heading error IS the configured gyro drift, to within ~2 deg over the whole walk
     assert np.sqrt(np.mean(resid**2)) < 2.0
     assert np.abs(resid).max() < 4.0
+
+
+def test_calibrate_steps_cli_writes_a_self_describing_model(replica, replica_dir, tmp_path) -> None:  # noqa: ANN001
+    import json
+
+    from pocketnav.cli import main
+    from pocketnav.imu.pdr import load_step_model
+
+    _, model, _ = replica
+    out = tmp_path / "steps.json"
+    assert main(["calibrate-steps", str(replica_dir / "calibration"), "--out", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    assert doc["format"] == "pocketnav-step-model" and doc["created_by"].startswith("pocketnav ")
+    assert doc["inputs"] == [str(replica_dir / "calibration")]
+    assert doc["fit"]["n_segments"] > 5 and "rms_residual_m" in doc["fit"]
+    assert load_step_model(out) == model
+    assert main(["calibrate-steps", str(tmp_path / "missing"), "--out", str(tmp_path / "x.json")]) == 2
+    assert not (tmp_path / "x.json").exists()
+    (tmp_path / "bad.json").write_text("{not json")
+    with pytest.raises(Exception, match="not JSON"):
+        load_step_model(tmp_path / "bad.json")

@@ -230,6 +230,26 @@ def simulate(
         typer.echo(f"{name}: {folder}")
 
 
+@app.command("calibrate-steps")
+def calibrate_steps(
+    sessions: Annotated[list[Path], typer.Argument(help="Session(s) with an IMU log and landmark "
+                                                   "presses (walks of known length).")],
+    out: Annotated[Path, typer.Option("--out", help="Step-model file to write (JSON).")
+                   ] = Path("steps.json"),
+) -> None:
+    """Fit the step-length model S = a * delta_pitch + b from walks of known length."""
+    from pocketnav.csvio import atomic_write_text
+    from pocketnav.imu.pdr import fit_step_model_report, step_model_document
+
+    loaded = [load_any_session(p) for p in sessions]
+    model, rep = fit_step_model_report(loaded)
+    doc = step_model_document(model, rep, [str(p) for p in sessions])
+    atomic_write_text(out, json.dumps(doc, indent=2) + "\n")
+    typer.echo(f"a = {model.a_m_per_rad:.4f} m/rad, b = {model.b_m:.4f} m from {rep['n_segments']} "
+               f"segments ({rep['total_length_m']:.1f} m), RMS residual {rep['rms_residual_m']:.2f} m")
+    typer.echo(f"wrote {out}")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: run the app, turning pocketnav errors into one line and exit code 2."""
     args = sys.argv[1:] if argv is None else argv

@@ -514,3 +514,45 @@ def fit_step_model(sessions: list[Any], config: ImuConfig = ImuConfig()) -> Step
     StepModel
     """
     return fit_step_model_report(sessions, config)[0]
+
+
+STEP_MODEL_FORMAT = "pocketnav-step-model"
+STEP_MODEL_VERSION = 1
+
+
+def step_model_document(model: StepModel, report: dict[str, Any], inputs: list[str],
+                        config: ImuConfig = ImuConfig()) -> dict[str, Any]:
+    """The self-describing JSON document ``pocketnav calibrate-steps`` writes."""
+    from pocketnav import __version__
+
+    return {"format": STEP_MODEL_FORMAT, "format_version": STEP_MODEL_VERSION,
+            "created_by": f"pocketnav {__version__}", "step_model": model.to_dict(),
+            "model_equation": "S = a_m_per_rad * delta_pitch_rad + b_m (one step of one foot)",
+            "default": StepModel.DEFAULT.to_dict(), "config": config.to_dict(), "inputs": inputs,
+            "fit": report}
+
+
+def load_step_model(path: Any) -> StepModel:
+    """Read a step model from a ``calibrate-steps`` file (or any JSON with ``step_model``).
+
+    Raises
+    ------
+    InputError
+        Missing / unreadable file, not JSON, or no valid ``step_model``.
+    """
+    import json
+    from pathlib import Path
+
+    from pocketnav.errors import ConfigError
+
+    p = Path(path)
+    try:
+        doc = json.loads(p.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise InputError(f"cannot read step model: {exc.strerror}", p) from None
+    except json.JSONDecodeError as exc:
+        raise InputError(f"not JSON ({exc.msg})", p, exc.lineno) from None
+    try:
+        return StepModel.from_dict(doc)
+    except ConfigError as exc:
+        raise InputError(str(exc), p) from None
