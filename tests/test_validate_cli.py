@@ -86,6 +86,7 @@ def test_report_structure_on_a_subset(subset, report):
     found = doc["inputs"]["datasets_found"]
     assert set(found) == {p.name for p in data.iterdir() if p.name in v.KNOWN_DATASETS}
     assert "not_a_known_dataset" not in doc["datasets"]
+    assert doc["inputs"]["ignored_folders"] == ["not_a_known_dataset"]
     for name, e in doc["datasets"].items():
         assert e["status"] in ("ok", "no-check"), (name, e.get("error"))
         if e["status"] == "ok":

@@ -18,7 +18,7 @@ run). The output folder is built in a temporary sibling and moved into place onl
 
     {"format": "pocketnav-validation", "format_version": 1, "version": "<pocketnav version>",
      "created_utc": "...", "inputs": {"data_dir", "datasets_found", "datasets_absent",
-     "files": {name: {"n_files", "n_bytes"}}}, "config": {"jobs", "datasets"},
+     "ignored_folders", "files": {name: {"n_files", "n_bytes"}}}, "config": {"jobs", "datasets"},
      "datasets": {name: {"status": "ok" | "error" | "no-check", "root", "elapsed_s",
                          "summary": {...}, "units": {unit_id: {metrics}}, "error": str | null,
                          "figures": ["figures/....png"], "extra": {other top-level keys}}},
@@ -470,6 +470,8 @@ def run_validation(
             "inputs": {"data_dir": str(data_dir), "datasets_found": list(found),
                        "datasets_absent": [n for n in (datasets or KNOWN_DATASETS)
                                            if n not in found],
+                       "ignored_folders": sorted(p.name for p in data_dir.iterdir()
+                                                 if p.is_dir() and p.name not in KNOWN_DATASETS),
                        "files": {n: _inventory(p) for n, p in found.items()}},
             "config": {"jobs": int(jobs), "datasets": list(datasets) if datasets else None},
             "datasets": {n: entries[n] for n in found},
