@@ -1,0 +1,183 @@
+"""IMU block benchmarks: the attitude UKF against filterpy, one hour of data, compile cache.
+
+1. ``bench_ukf_vs_filterpy``: per-sample time of the compiled batch UKF
+   (:func:`pocketnav.imu.attitude.estimate_attitude`) against filterpy's
+   ``UnscentedKalmanFilter`` + ``MerweScaledSigmaPoints`` running the same model (same sigma-point
+   parameters, Q and R per step) on a slice of the same data, in the same run. Target >= 100x.
+2. ``bench_attitude_hour``: one hour of 100 Hz data (360 000 samples) through
+   ``estimate_attitude`` after compilation; target <= 1 s on one core, measured as the process's
+   CPU time (the call is single-threaded; on a shared machine wall time also counts the waits for
+   a core, so it is reported too, with the load average). Baseline: the streaming class
+   :class:`pocketnav.imu.attitude.AttitudeUkf` (Python loop over the same compiled steps) on a
+   1-minute slice, scaled to the hour.
+3. ``bench_attitude_compile_cache``: import + first call of ``estimate_attitude`` in a fresh
+   Python process, twice (both reported): the second process must load the numba cache instead
+   of compiling. Baseline: the same measurement with a private empty ``NUMBA_CACHE_DIR``, i.e. a
+   forced compile.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+from pocketnav.frames import GRAVITY_MPS2
+from pocketnav.imu.attitude import AttitudeConfig, AttitudeUkf, estimate_attitude, initial_state
+from pocketnav.records import ImuLog
+
+from run import best_of
+
+
+def synthetic_imu(duration_s: float, seed: int = 0, fs_hz: float = 100.0) -> ImuLog:
+    """A swinging-thigh-like IMU signal (for timing: plausible magnitudes, jittered clock)."""
+    rng = np.random.default_rng(seed)
+    n = int(duration_s * fs_hz)
+    t = np.cumsum(np.clip(1.0 / fs_hz + rng.normal(0.0, 0.001, n), 0.002, None))
+    w = 2 * np.pi * 0.9
+    th = 0.1 + 0.35 * np.sin(w * t)
+    phi = 0.05 + 0.1 * np.sin(w * t + 1.0)
+    f = GRAVITY_MPS2 * np.stack([-np.sin(th), np.sin(phi) * np.cos(th), np.cos(phi) * np.cos(th)], 1)
+    f += rng.normal(0.0, 1.0, f.shape)  # the thigh's own acceleration, roughly
+    gyr = np.stack([0.1 * w * np.cos(w * t + 1.0), 0.35 * w * np.cos(w * t), 0.05 * np.sin(0.05 * t)], 1)
+    gyr += rng.normal(0.0, 0.002, gyr.shape) + np.array([0.005, -0.004, 0.003])
+    return ImuLog(t, f, gyr)
+
+
+def _filterpy_filter(imu: ImuLog, cfg: AttitudeConfig):
+    """filterpy's UKF with the attitude model (the same equations as tests/test_imu_attitude.py)."""
+    from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
+
+    def rates(phi, th, p, q, r):
+        a = q * math.sin(phi) + r * math.cos(phi)
+        return np.array([p + a * math.tan(th), q * math.cos(phi) - r * math.sin(phi), a / math.cos(th)])
+
+    def fx(x, dt, w):
+        dt_rot = min(dt, cfg.gap_threshold_s)
+        nsub = max(1, math.ceil(dt_rot / cfg.max_substep_s))
+        h = dt_rot / nsub
+        p, q, r = w - x[3:]
+        ang = x[:3].copy()
+        for _ in range(nsub):
+            mid = ang + 0.5 * h * rates(ang[0], ang[1], p, q, r)
+            ang = ang + h * rates(mid[0], mid[1], p, q, r)
+        return np.concatenate([ang, math.exp(-dt / cfg.bias_tau_s) * x[3:]])
+
+    def hx(x):
+        return np.array([-math.sin(x[1]), math.sin(x[0]) * math.cos(x[1]), math.cos(x[0]) * math.cos(x[1])])
+
+    def q_of(x, dt):
+        sp, cp, tt, ct = math.sin(x[0]), math.cos(x[0]), math.tan(x[1]), math.cos(x[1])
+        e = np.array([[1, sp * tt, cp * tt], [0, cp, -sp], [0, sp / ct, cp / ct]])
+        g = cfg.gyro_noise_radps_rthz ** 2 * min(dt, cfg.gap_threshold_s)
+        if dt > cfg.gap_threshold_s:
+            g += min((cfg.gap_rate_std_radps * (dt - cfg.gap_threshold_s)) ** 2, cfg.gap_max_std_rad ** 2)
+        q = np.zeros((6, 6))
+        q[:3, :3] = g * e @ e.T
+        q[3:, 3:] = cfg.bias_std_radps ** 2 * (1 - math.exp(-2 * dt / cfg.bias_tau_s)) * np.eye(3)
+        return q
+
+    def run() -> np.ndarray:
+        pts = MerweScaledSigmaPoints(6, alpha=cfg.alpha, beta=cfg.beta, kappa=cfg.kappa)
+        ukf = UnscentedKalmanFilter(dim_x=6, dim_z=3, dt=0.01, hx=hx, fx=fx, points=pts)
+        x0, P0 = initial_state(imu.acc_b_mps2[:1], cfg)
+        ukf.x, ukf.P = x0, P0
+        ukf.sigmas_f = pts.sigma_points(ukf.x, ukf.P)
+        t, acc, gyr = imu.t_s, imu.acc_b_mps2, imu.gyr_b_radps
+        out = np.empty((len(t), 6))
+        g0 = cfg.gravity_mps2
+        for k in range(len(t)):
+            if k:
+                dt = t[k] - t[k - 1]
+                ukf.Q = q_of(ukf.x, dt)
+                ukf.predict(dt=dt, w=0.5 * (gyr[k - 1] + gyr[k]))
+            nf = float(np.linalg.norm(acc[k]))
+            r = cfg.acc_noise_std ** 2 * (1 + cfg.acc_noise_gain * ((nf - g0) / g0) ** 2)
+            ukf.update(acc[k] / nf, R=r * np.eye(3))
+            out[k] = ukf.x
+        return out
+
+    return run
+
+
+def bench_ukf_vs_filterpy() -> dict:
+    cfg = AttitudeConfig(init_window_s=0.0)
+    imu = synthetic_imu(600.0, seed=1)
+    small = imu.slice_time(0.0, 10.0)  # 1000 samples for filterpy (~1 ms each)
+    estimate_attitude(small, cfg)  # compile / load cache
+    ours = best_of(lambda: estimate_attitude(imu, cfg), repeat=5) / len(imu)
+    ref = _filterpy_filter(small, cfg)
+    base = best_of(ref, repeat=2) / len(small)
+    x_ref = ref()
+    a = estimate_attitude(small, cfg)
+    agree = float(np.max(np.abs(np.c_[a.yaw_unwrapped_rad, a.bias_radps] - x_ref[:, 2:])))
+    return {"name": "imu.attitude_ukf_per_sample", "ours_s": ours,
+            "baseline": "filterpy UKF, same model", "baseline_s": base, "target": ">= 100x",
+            "met": base / ours >= 100.0, "samples_ours": len(imu), "samples_baseline": len(small),
+            "max_abs_diff_vs_filterpy": agree}
+
+
+def _best_cpu(fn, repeat: int = 3) -> float:
+    """Best CPU time (this process, s) of ``repeat`` calls: "on one core" even on a shared machine."""
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.process_time()
+        fn()
+        best = min(best, time.process_time() - t0)
+    return best
+
+
+def bench_attitude_hour() -> dict:
+    cfg = AttitudeConfig()
+    imu = synthetic_imu(3600.0, seed=2)
+    estimate_attitude(imu.slice_time(0.0, 5.0), cfg)
+    wall = best_of(lambda: estimate_attitude(imu, cfg), repeat=3)
+    ours = _best_cpu(lambda: estimate_attitude(imu, cfg), repeat=3)
+    minute = imu.slice_time(0.0, 60.0)
+
+    def stream() -> None:
+        ukf = AttitudeUkf(cfg)
+        for t, f, w in zip(minute.t_s, minute.acc_b_mps2, minute.gyr_b_radps, strict=True):
+            ukf.push(t, f, w)
+
+    base = _best_cpu(stream, repeat=2) * (len(imu) / len(minute))
+    return {"name": "imu.attitude_1h_100hz", "ours_s": ours,
+            "baseline": "AttitudeUkf.push loop (1 min, scaled)", "baseline_s": base,
+            "target": "<= 1 s", "met": ours <= 1.0, "samples": len(imu), "timing": "CPU time",
+            "wall_s": wall, "load_avg_1min": os.getloadavg()[0]}
+
+
+_CHILD = (
+    "import time; t0 = time.perf_counter(); "
+    "import numpy as np; from pocketnav.records import ImuLog; "
+    "from pocketnav.imu.attitude import estimate_attitude; "
+    "t = np.arange(200) * 0.01; f = np.tile([0.0, 0.0, 9.81], (200, 1)); "
+    "estimate_attitude(ImuLog(t, f, np.zeros((200, 3)))); print(time.perf_counter() - t0)"
+)
+
+
+def _child_time(env: dict[str, str]) -> float:
+    out = subprocess.run([sys.executable, "-c", _CHILD], env=env, capture_output=True, text=True,
+                         check=True)
+    return float(out.stdout.strip().splitlines()[-1])
+
+
+def bench_attitude_compile_cache() -> dict:
+    env = dict(os.environ)
+    first = _child_time(env)  # may compile (writes the cache) or already load it
+    second = _child_time(env)  # must load the cache
+    with tempfile.TemporaryDirectory() as d:
+        cold = dict(env, NUMBA_CACHE_DIR=d)
+        forced = _child_time(cold)  # empty private cache: a real compile
+    return {"name": "imu.attitude_import_first_call", "ours_s": second,
+            "baseline": "same, empty numba cache (compile)", "baseline_s": forced,
+            "target": "2nd process << compile", "met": second < 0.25 * forced,
+            "first_process_s": first, "second_process_s": second, "forced_compile_s": forced}
+
+
+BENCHMARKS = [bench_ukf_vs_filterpy, bench_attitude_hour, bench_attitude_compile_cache]
