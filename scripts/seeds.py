@@ -51,6 +51,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--n", type=int, default=5)
     ap.add_argument("--out", default="docs")
     ap.add_argument("--work", default=None, help="keep each seed's demo output here")
+    ap.add_argument("--reuse", action="store_true",
+                    help="reuse a seed's results.json already in --work instead of re-running it")
     args = ap.parse_args(argv)
     seed0 = load_scenario(REPLICA).seed
     seeds = [seed0 + i for i in range(args.n)]
@@ -58,15 +60,22 @@ def main(argv: list[str] | None = None) -> int:
     runs = {}
     t0 = time.perf_counter()
     for s in seeds:
+        prev = work / f"seed{s}" / "results.json"
+        if args.reuse and prev.is_file():
+            runs[s] = json.loads(prev.read_text())
+            continue
         print(f"seed {s} ...", file=sys.stderr, flush=True)
         runs[s] = run_demo(work / f"seed{s}", seed=s, progress=False, echo=None)
     elapsed = time.perf_counter() - t0
+    if args.reuse:  # the runs' own wall times
+        elapsed = float(sum(r.get("elapsed_s", 0.0) for r in runs.values()))
     vals = {key: {p: {m: np.array([runs[s]["paths"][p]["methods"][m][key] for s in seeds], float)
                       for m in METHODS} for p in PATHS} for key in ("rmse_m", "p90_m")}
     mean_paths = {p: {m: {k: float(vals[k][p][m].mean()) for k in ("rmse_m", "p90_m")}
                       for m in METHODS} for p in PATHS}
     checks_mean = ordering_checks(mean_paths)
-    checks_seed = {s: ordering_checks(runs[s]["paths"]) for s in seeds}
+    checks_seed = {s: ordering_checks({p: runs[s]["paths"][p]["methods"] for p in PATHS})
+                   for s in seeds}
 
     out = Path(args.out)
     figdir = out / "figures"

@@ -184,7 +184,8 @@ def prepare_inputs(session: Session, model: Any, names: Sequence[str] = METHODS,
 def ekf_track(inputs: FusionInputs, name: str, config: EkfConfig | None = None) -> tuple[Trajectory, EkfRun]:
     """The EKF method ``name`` (``ekf-phone`` / ``ekf-smart``) from prepared inputs."""
     cfg = EkfConfig() if config is None else config
-    if inputs.imu is None or inputs.start_pose is None:
+    if inputs.imu is None or inputs.start_pose is None or inputs.v_mps is None \
+            or inputs.heading_rad is None:
         raise InputError(f"{name}: needs the phone IMU (speed and heading)")
     fx = inputs.fixes[_WLS_OF[name]]
     z, R, mask = measurement_arrays(fx.xy_m, inputs.v_mps, inputs.heading_rad, cfg, fx.cov_m2)

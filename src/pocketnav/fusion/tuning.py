@@ -88,7 +88,7 @@ def tune_on_calibration(
         raise InputError("tuning needs a calibration session with truth or landmarks", session.path)
     inside = np.all(np.isfinite(ref), axis=1)
     keys = list(grid)
-    table = []
+    table: list[dict[str, Any]] = []
     best: tuple[float, EkfConfig] | None = None
     for values in itertools.product(*(grid[k] for k in keys)):
         cfg = base.replace(**dict(zip(keys, values, strict=True)))

@@ -95,6 +95,8 @@ def fig_tracks(session: Session, tracks: Mapping[str, Trajectory], title: str = 
 def method_errors(session: Session, tracks: Mapping[str, Trajectory]) -> dict[str, np.ndarray]:
     """Per-epoch errors against the landmark reference inside [first, last press]."""
     lm = session.landmarks
+    if lm is None:
+        return {}
     out = {}
     for nm, t in tracks.items():
         inside = (t.t_s >= lm.t_s[0]) & (t.t_s <= lm.t_s[-1])
@@ -109,9 +111,9 @@ def fig_cdf(errors: Mapping[str, np.ndarray], title: str = "", paper_p90_m: floa
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     for nm, e in errors.items():
         x, p = error_cdf(e)
-        st = dict(STYLE.get(nm, {}))
+        st: dict[str, Any] = dict(STYLE.get(nm, {}))
         st.pop("marker", None), st.pop("ms", None), st.pop("alpha", None)
-        st["lw"] = max(st.get("lw", 1.0), 1.2)
+        st["lw"] = max(float(st.get("lw", 1.0)), 1.2)
         ls = ":" if nm.startswith("wls") else "-"
         ax.step(x, p, where="post", ls=ls, label=LABEL.get(nm, nm), **st)
     ax.axhline(0.9, color="0.5", lw=0.8, ls="--")
