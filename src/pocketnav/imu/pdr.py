@@ -63,7 +63,13 @@ from numpy.typing import NDArray
 from pocketnav.errors import InputError
 from pocketnav.frames import wrap_angle
 from pocketnav.imu.config import ImuConfig, StepModel
-from pocketnav.imu.placement import Placement, estimate_placement, lowpass, motion_masks, to_thigh
+from pocketnav.imu.placement import (
+    Placement,
+    estimate_placement,
+    lowpass,
+    motion_masks,
+    rotate_rows,
+)
 from pocketnav.imu.steps import Cycles, cycles_to_steps, detect_cycles
 from pocketnav.records import ImuLog, Steps, Trajectory
 
@@ -382,12 +388,14 @@ def run_imu(
     x0, y0, psi0 = _check_pose(start_pose)
     if len(imu) < 16:
         raise InputError(f"imu: only {len(imu)} samples")
-    pl = estimate_placement(imu, config) if placement is None else placement
-    virt_t = to_thigh(imu, pl)
-    virt_w = ImuLog(virt_t.t_s, virt_t.acc_b_mps2 @ MAT_WT.T,
-                    None if virt_t.gyr_b_radps is None else virt_t.gyr_b_radps @ MAT_WT.T, imu.device)
+    still, swinging = motion_masks(imu, config)
+    pl = estimate_placement(imu, config, (still, swinging)) if placement is None else placement
+    # the virtual IMU in the UKF frame w, in one rotation (body -> thigh -> w)
+    mat_wb = MAT_WT @ pl.mat_tb
+    virt_w = ImuLog(imu.t_s, rotate_rows(imu.acc_b_mps2, mat_wb),
+                    None if imu.gyr_b_radps is None else rotate_rows(imu.gyr_b_radps, mat_wb),
+                    imu.device)
     att = _thigh_attitude(virt_w, config, attitude_config)
-    still, _ = motion_masks(imu, config)
     pitch_lp = lowpass(imu.t_s, att.pitch_rad, config.pitch_lowpass_hz)
     cycles = detect_cycles(imu.t_s, pitch_lp, still, config)
     steps = cycles_to_steps(cycles, step_model)

@@ -182,7 +182,16 @@ def _pitch_from_acc(f_t: FloatArray) -> FloatArray:
     return np.arctan2(f_t[:, 0], np.hypot(f_t[:, 1], f_t[:, 2]))
 
 
-def estimate_placement(imu: ImuLog, config: ImuConfig = ImuConfig()) -> Placement:
+MAX_PLACEMENT_SAMPLES = 60_000
+"""At most this many (evenly thinned) swinging samples enter the placement statistics (10 min
+at 100 Hz: plenty for a mean, a 3 x 3 scatter matrix and a skewness; keeps long logs fast)."""
+
+
+def estimate_placement(
+    imu: ImuLog,
+    config: ImuConfig = ImuConfig(),
+    masks: tuple[NDArray[np.bool_], NDArray[np.bool_]] | None = None,
+) -> Placement:
     """Find ``mat_tb`` (body -> thigh) from the walking samples of the log.
 
     Parameters
@@ -190,6 +199,8 @@ def estimate_placement(imu: ImuLog, config: ImuConfig = ImuConfig()) -> Placemen
     imu : ImuLog
         The phone's log (accelerometer, and gyroscope when present).
     config : ImuConfig
+    masks : (still, swinging), optional
+        :func:`motion_masks` of the log, when the caller already has them.
 
     Returns
     -------
@@ -200,13 +211,19 @@ def estimate_placement(imu: ImuLog, config: ImuConfig = ImuConfig()) -> Placemen
     InputError
         If the log has less than ``config.placement_min_walk_s`` of swinging samples.
     """
-    _, swinging = motion_masks(imu, config)
+    still, swinging = motion_masks(imu, config) if masks is None else masks
     need = window_samples(imu.t_s, config.placement_min_walk_s)
     if int(swinging.sum()) < need:
         raise InputError(
             f"IMU log: cannot find the pocket placement: only {int(swinging.sum())} swinging samples, "
             f"need {need} (~{config.placement_min_walk_s} s of walking)"
         )
+    n_sw = int(swinging.sum())
+    if n_sw > MAX_PLACEMENT_SAMPLES:
+        idx = np.flatnonzero(swinging)
+        thin = np.zeros_like(swinging)
+        thin[idx[:: int(np.ceil(n_sw / MAX_PLACEMENT_SAMPLES))]] = True
+        swinging = thin
     f_b = imu.acc_b_mps2[swinging]
     z_t = _unit(-f_b.mean(axis=0))
     proj = np.eye(3) - np.outer(z_t, z_t)
@@ -226,8 +243,9 @@ def estimate_placement(imu: ImuLog, config: ImuConfig = ImuConfig()) -> Placemen
     rate = _pitch_rate(imu, mat, swinging, config)
     skew = _skewness(rate)
     gait_forward = skew >= 0
-    still, _ = motion_masks(imu, config)
-    th = _pitch_from_acc(lowpass(imu.t_s, imu.acc_b_mps2, config.acc_lowpass_hz)[still] @ mat.T)
+    # still samples: the raw specific force is gravity (no need to filter)
+    f_still = imu.acc_b_mps2[still]
+    th = _pitch_from_acc(rotate_rows(f_still, mat))
     seated = np.abs(th) > np.radians(config.seated_pitch_deg)
     cue, agrees = "gait", None
     forward = gait_forward
@@ -243,28 +261,33 @@ def estimate_placement(imu: ImuLog, config: ImuConfig = ImuConfig()) -> Placemen
     standing = ~seated
     pitch_offset = 0.0
     if int(standing.sum()) >= window_samples(imu.t_s, config.standing_min_s):
-        f_st = lowpass(imu.t_s, imu.acc_b_mps2, config.acc_lowpass_hz)[still][standing]
+        f_st = f_still[standing]
         up = f_st.mean(axis=0)
         y = mat[1]
         up = up - np.dot(up, y) * y
         z_new = _unit(-up)
         mat = np.vstack([np.cross(y, z_new), y, z_new])
         pitch_offset = float(np.median(th[standing]))
-    return Placement(mat, skew, int(swinging.sum()), source, cue, agrees, pitch_offset)
+    return Placement(mat, skew, n_sw, source, cue, agrees, pitch_offset)
 
 
 def _pitch_rate(imu: ImuLog, mat_tb: FloatArray, mask: NDArray[np.bool_], config: ImuConfig) -> FloatArray:
     """Thigh pitch rate over the masked samples: gyro about y_t, or d/dt of the accel pitch."""
     if imu.gyr_b_radps is not None:
-        w_t = lowpass(imu.t_s, imu.gyr_b_radps @ mat_tb.T, config.pitch_lowpass_hz)
-        return w_t[mask, 1]
-    f_t = lowpass(imu.t_s, imu.acc_b_mps2, config.acc_lowpass_hz) @ mat_tb.T
+        w_y = lowpass(imu.t_s, imu.gyr_b_radps @ mat_tb[1], config.pitch_lowpass_hz)
+        return w_y[mask]
+    f_t = rotate_rows(lowpass(imu.t_s, imu.acc_b_mps2, config.acc_lowpass_hz), mat_tb)
     th = _pitch_from_acc(f_t)
     return np.gradient(th, imu.t_s)[mask]
+
+
+def rotate_rows(v: FloatArray, mat: FloatArray) -> FloatArray:
+    """``v @ mat.T`` for (N, 3) rows (einsum: much faster than BLAS for a 3 x 3 matrix)."""
+    return np.einsum("ij,kj->ik", v, mat)
 
 
 def to_thigh(imu: ImuLog, placement: Placement) -> ImuLog:
     """The "virtual IMU": the same samples rotated into the thigh frame ``t``."""
     m = placement.mat_tb
-    gyr = None if imu.gyr_b_radps is None else imu.gyr_b_radps @ m.T
-    return ImuLog(imu.t_s, imu.acc_b_mps2 @ m.T, gyr, imu.device)
+    gyr = None if imu.gyr_b_radps is None else rotate_rows(imu.gyr_b_radps, m)
+    return ImuLog(imu.t_s, rotate_rows(imu.acc_b_mps2, m), gyr, imu.device)
