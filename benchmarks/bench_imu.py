@@ -180,4 +180,29 @@ def bench_attitude_compile_cache() -> dict:
             "first_process_s": first, "second_process_s": second, "forced_compile_s": forced}
 
 
-BENCHMARKS = [bench_ukf_vs_filterpy, bench_attitude_hour, bench_attitude_compile_cache]
+def bench_imu_block_hour() -> dict:
+    """One hour of 100 Hz data through the whole IMU block (:func:`pocketnav.imu.run_imu`:
+    placement, attitude UKF, step detection, PDR) after compilation; target <= 1 s. Baseline: the
+    same call with the compiled step-detection and PDR loops replaced by their interpreted Python
+    (``.py_func``), in the same run."""
+    from pocketnav.imu import pdr as _pdr
+    from pocketnav.imu import run_imu
+    from pocketnav.imu import steps as _steps
+
+    imu = synthetic_imu(3600.0, seed=3)
+    res = run_imu(imu, (0.0, 0.0, 0.0))  # compile / load the cache
+    ours = best_of(lambda: run_imu(imu, (0.0, 0.0, 0.0)), repeat=3)
+    k_det, k_pdr = _steps.detect_cycles_kernel, _pdr.pdr_kernel
+    try:
+        _steps.detect_cycles_kernel = k_det.py_func
+        _pdr.pdr_kernel = k_pdr.py_func
+        base = best_of(lambda: run_imu(imu, (0.0, 0.0, 0.0)), repeat=1)
+    finally:
+        _steps.detect_cycles_kernel, _pdr.pdr_kernel = k_det, k_pdr
+    return {"name": "imu.block_1h_100hz", "ours_s": ours,
+            "baseline": "same, step/PDR loops interpreted", "baseline_s": base,
+            "target": "<= 1 s", "met": ours <= 1.0, "n_samples": len(imu), "n_steps": len(res.steps)}
+
+
+BENCHMARKS = [bench_ukf_vs_filterpy, bench_attitude_hour, bench_attitude_compile_cache,
+              bench_imu_block_hour]
