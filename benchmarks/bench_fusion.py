@@ -64,7 +64,13 @@ def _setup():
     return _chain(walks, 3600.0), model
 
 
-def bench_five_methods_1h() -> dict:
+_CACHE: dict = {}
+
+
+def _measured() -> dict:
+    """Setup once, then time the five methods, our EKF part and filterpy's EKF loop."""
+    if _CACHE:
+        return _CACHE
     from pocketnav.fusion.ekf import EkfConfig
     from pocketnav.fusion.methods import METHODS, run_methods
 
@@ -73,25 +79,44 @@ def bench_five_methods_1h() -> dict:
     run_methods(session, model, METHODS, cfg)  # compile / warm up
     ours = best_of(lambda: run_methods(session, model, METHODS, cfg), repeat=3)
     res = run_methods(session, model, METHODS, cfg)
-    # peak Python-heap memory of one run, and the process's max RSS
+    # peak traced (Python + numpy) memory of one run, and the process's max RSS (incl. setup)
     tracemalloc.start()
     run_methods(session, model, METHODS, cfg)
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     maxrss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    # baseline: filterpy EKF loops for both EKF methods on the same measurements
     base_s, agree = _filterpy_ekf(res, cfg)
     ekf_only = best_of(lambda: [_our_ekf(res, cfg, m) for m in ("ekf-phone", "ekf-smart")], repeat=3)
-    duration = session.t_end_s - session.t_start_s
-    return {
-        "name": "bench_fusion.five_methods_1h", "ours_s": ours,
-        "baseline": "filterpy EKF loop (EKF part only, both EKF methods)", "baseline_s": base_s,
-        "target": "<= 3 s, <= 300 MB", "met": bool(ours <= 3.0 and peak / 2**20 <= 300.0),
-        "session_s": duration, "epochs": len(res.tracks["imu"]), "imu_samples": len(session.imu),
+    _CACHE.update({
+        "ours": ours, "ekf_only": ekf_only, "filterpy": base_s, "agree": agree, "peak_mb": peak / 2**20,
+        "maxrss_mb": maxrss_mb, "session_s": session.t_end_s - session.t_start_s,
+        "epochs": len(res.tracks["imu"]), "imu_samples": len(session.imu),
         "rss_rows": {d: len(w) for d, w in session.wifi.items()},
-        "ekf_only_s": ekf_only, "ekf_speedup_vs_filterpy": base_s / ekf_only,
-        "ekf_max_abs_diff_vs_filterpy_m": agree,
-        "peak_tracemalloc_mb": peak / 2**20, "process_maxrss_mb": maxrss_mb,
+    })
+    return _CACHE
+
+
+def bench_five_methods_1h() -> dict:
+    m = _measured()
+    base = m["ours"] - m["ekf_only"] + m["filterpy"]
+    return {
+        "name": "bench_fusion.five_methods_1h", "ours_s": m["ours"],
+        "baseline": "same five methods, EKF part by filterpy's EKF loop", "baseline_s": base,
+        "target": "<= 3 s, peak <= 300 MB", "met": bool(m["ours"] <= 3.0 and m["peak_mb"] <= 300.0),
+        "session_s": m["session_s"], "epochs": m["epochs"], "imu_samples": m["imu_samples"],
+        "rss_rows": m["rss_rows"], "peak_tracemalloc_mb": m["peak_mb"],
+        "process_maxrss_mb_incl_setup": m["maxrss_mb"],
+    }
+
+
+def bench_ekf_part_1h() -> dict:
+    m = _measured()
+    return {
+        "name": "bench_fusion.ekf_part_1h", "ours_s": m["ekf_only"],
+        "baseline": "filterpy ExtendedKalmanFilter loop, same model and inputs", "baseline_s": m["filterpy"],
+        "target": "faster than filterpy, same answers (< 1e-9 m)",
+        "met": bool(m["ekf_only"] < m["filterpy"] and m["agree"] < 1e-9),
+        "max_abs_diff_m": m["agree"], "epochs_x_methods": 2 * m["epochs"],
     }
 
 
@@ -160,4 +185,4 @@ def _filterpy_ekf(res, cfg) -> tuple[float, float]:
     return base_s, diff
 
 
-BENCHMARKS = [bench_five_methods_1h]
+BENCHMARKS = [bench_five_methods_1h, bench_ekf_part_1h]
