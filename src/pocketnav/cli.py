@@ -267,9 +267,12 @@ def main(argv: list[str] | None = None) -> int:
         print("pocketnav: aborted", file=sys.stderr)
         return 130
     except Exception as exc:  # click usage errors and the unexpected
-        import click
+        try:
+            from click.exceptions import ClickException
+        except ImportError:  # typer >= 0.2x vendors click as typer._click
+            from typer._click.exceptions import ClickException  # type: ignore[no-redef]
 
-        if isinstance(exc, click.exceptions.ClickException):
+        if isinstance(exc, ClickException):
             exc.show()
             return exc.exit_code
         if debug:
