@@ -117,3 +117,12 @@ def test_cli_bad_inputs(demo_out, tmp_path, capsys):
     assert main(["track", s, "--method", "wls-smart", "--out", str(tmp_path / "x.csv")]) == 2
     assert "model" in capsys.readouterr().err
     assert not (tmp_path / "x.csv").exists()
+
+
+def test_demo_refuses_to_replace_a_foreign_folder(tmp_path):
+    from pocketnav.cli import main
+
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "thesis.tex").write_text("precious")
+    assert main(["demo", "--out", str(tmp_path / "mine"), "--quiet"]) == 2
+    assert (tmp_path / "mine" / "thesis.tex").read_text() == "precious"
