@@ -88,6 +88,9 @@ def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
     from pocketnav.session import read_session
     from pocketnav.sim import REPLICA, load_scenario, simulate
 
+    from pocketnav.report.figures import _plt
+
+    _plt()  # fail before simulating when matplotlib is missing
     out_dir = Path(out_dir)
     if out_dir.exists() and not force:
         raise InputError("output folder exists (use --force)", out_dir)

@@ -148,7 +148,7 @@ def format_tables(results: Mapping[str, Any]) -> str:
 
 
 def _png(fig: Any) -> bytes:
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # present: figures.py checked it
 
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
@@ -177,8 +177,9 @@ def write_report(out_dir: str | Path, runs: Mapping[str, PathRun], results: Mapp
     dict name -> Path
         ``html``, ``markdown`` and one entry per figure.
     """
-    from pocketnav.report.figures import fig_anchor_hist, fig_cdf, fig_tracks, method_errors
+    from pocketnav.report.figures import _plt, fig_anchor_hist, fig_cdf, fig_tracks, method_errors
 
+    _plt()  # a clear ConfigError before any work when matplotlib is missing
     out = Path(out_dir)
     figdir = out / "figures"
     figdir.mkdir(parents=True, exist_ok=True)

@@ -29,7 +29,13 @@ LABEL = {"imu": "IMU", "wls-phone": "WLS-phone", "ekf-phone": "EKF-phone", "wls-
 
 
 def _plt():
-    import matplotlib
+    try:
+        import matplotlib
+    except ImportError:
+        from pocketnav.errors import ConfigError
+
+        raise ConfigError("the report's figures need matplotlib: pip install 'pocketnav[plot]' "
+                          "(or pass --no-report)") from None
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
