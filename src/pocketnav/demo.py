@@ -84,11 +84,10 @@ def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
     from pocketnav.fusion.tuning import tune_on_calibration
     from pocketnav.model import save_model
     from pocketnav.report import PathRun, format_tables, write_report
+    from pocketnav.report.figures import _plt
     from pocketnav.rss import calibrate
     from pocketnav.session import read_session
     from pocketnav.sim import REPLICA, load_scenario, simulate
-
-    from pocketnav.report.figures import _plt
 
     _plt()  # fail before simulating when matplotlib is missing
     out_dir = Path(out_dir)
