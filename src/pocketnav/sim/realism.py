@@ -127,7 +127,8 @@ def gait_statistics(imu: ImuLog) -> dict[str, float]:
     Parameters
     ----------
     imu : ImuLog
-        A walking segment (at least ~4 s) with a gyroscope.
+        A walking segment (at least 1.5 s; spectra need ~5 s for a fine resolution) with a
+        gyroscope.
 
     Returns
     -------
@@ -138,8 +139,8 @@ def gait_statistics(imu: ImuLog) -> dict[str, float]:
     """
     if imu.gyr_b_radps is None:
         raise InputError("gait_statistics: the IMU log has no gyroscope")
-    if imu.t_s[-1] - imu.t_s[0] < 3.0:
-        raise InputError("gait_statistics: expected a walking segment of at least 3 s")
+    if imu.t_s[-1] - imu.t_s[0] < 1.5:
+        raise InputError("gait_statistics: expected a walking segment of at least 1.5 s")
     _, g = _resample(imu)
     g0 = g - g.mean(axis=0)
     _, _, vt = np.linalg.svd(g0, full_matrices=False)
@@ -213,11 +214,13 @@ def turn_windows(session: Session, window_s: float = 7.0) -> list[tuple[float, f
             if c - window_s / 2 >= lo and c + window_s / 2 <= hi]
 
 
-def real_gait_segments(root: str | Path, min_s: float = 4.0) -> list[tuple[str, str, ImuLog]]:
-    """The walking bouts of the real ``sp_sw_har`` pocket recordings.
+def real_gait_segments(root: str | Path, min_s: float = 4.0, mode: str = "bout"
+                       ) -> list[tuple[str, str, ImuLog]]:
+    """The walking segments of the real ``sp_sw_har`` pocket recordings.
 
-    One bout per execution: from the first to the last WALKING sample (walk, ~180 deg turn while
-    stepping, walk back; the WALKING runs alone last only ~2 s each, too short for a spectrum).
+    ``mode="bout"``: one per execution, from the first to the last WALKING sample (walk, ~180 deg
+    turn while stepping, walk back; 5-9 s). ``mode="runs"``: every WALKING run alone (straight
+    walking, ~2-3 s each; use ``min_s`` ~ 1.5).
 
     Returns
     -------
@@ -229,6 +232,9 @@ def real_gait_segments(root: str | Path, min_s: float = 4.0) -> list[tuple[str, 
     for info in sp_sw_har.discover(root):
         ex = sp_sw_har.load(info)
         walk = [(t0, t1) for label, t0, t1 in ex.segments() if label == "WALKING"]
-        if walk and walk[-1][1] - walk[0][0] >= min_s:
+        if mode == "runs":
+            out += [(info.execution_id, info.placement, ex.imu.slice_time(a, b))
+                    for a, b in walk if b - a >= min_s]
+        elif walk and walk[-1][1] - walk[0][0] >= min_s:
             out.append((info.execution_id, info.placement, ex.imu.slice_time(walk[0][0], walk[-1][1])))
     return out

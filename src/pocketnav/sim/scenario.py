@@ -164,8 +164,17 @@ WALKER_KEYS: dict[str, Spec] = {
     "pitch_max_fraction": _s(0.65, "", "Share of the pitch swing above the vertical (hip flexion).",
                              0, 1),
     "swing_fraction": _s(0.40, "", "Share of the stride with the thigh swinging forward.", 0.1, 0.9),
-    "thigh_yaw_per_pitch": _s(0.10, "", "Thigh internal rotation per rad of pitch.", -1, 1),
-    "thigh_roll_per_pitch": _s(0.08, "", "Thigh abduction per rad of pitch.", -1, 1),
+    "pitch_linear_share": _s(0.6, "", "Shape of the pitch between its extremes: 0 = half-cosine "
+                             "(smooth), 1 = linear (sharp reversals).", 0, 1),
+    "thigh_yaw_per_pitch": _s(0.25, "", "Thigh internal rotation per rad of pitch.", -1, 1),
+    "thigh_roll_per_pitch": _s(0.15, "", "Thigh abduction per rad of pitch.", -1, 1),
+    "pelvis_yaw_deg": _s(5.0, "deg", "Amplitude of the pelvis rotation at the stride frequency (adds "
+                         "to the thigh yaw).", 0, 45),
+    "pelvis_roll_deg": _s(4.0, "deg", "Amplitude of the pelvis obliquity at the stride frequency "
+                          "(adds to the thigh roll).", 0, 45),
+    "wobble_rate_dps": _s(35.0, "deg/s", "Std of the band-limited soft-tissue / loose-pocket wobble "
+                          "of the phone's turn rate, per axis, while walking.", 0, 500),
+    "wobble_band_hz": _s(None, "Hz", "[low, high] band of the wobble (default [1.5, 8]).", kind=list),
     "impact_rate_dps": _s(150.0, "deg/s", "Peak turn rate of the heel-strike transient on the thigh "
                           "(damped oscillation after each heel strike; 0 = none).", 0, 1000),
     "impact_freq_hz": _s(12.0, "Hz", "Frequency of the heel-strike transient.", 1, 45),
@@ -334,8 +343,13 @@ class Walker:
     step_model_sigma_m: float
     pitch_max_fraction: float
     swing_fraction: float
+    pitch_linear_share: float
     thigh_yaw_per_pitch: float
     thigh_roll_per_pitch: float
+    pelvis_yaw_deg: float
+    pelvis_roll_deg: float
+    wobble_rate_dps: float
+    wobble_band_hz: tuple[float, float]
     impact_rate_dps: float
     impact_freq_hz: float
     impact_tau_s: float
@@ -605,7 +619,15 @@ def parse_scenario(data: dict[str, Any], source: str = "<scenario>") -> Scenario
             imu = ImuModel(**_table(ctx, f"{key}.imu", {}, IMU_KEYS))
         devices[name] = Device(name, wifi, imu)
 
-    walker = Walker(**_table(ctx, "walker", data.get("walker"), WALKER_KEYS))
+    wv = _table(ctx, "walker", data.get("walker"), WALKER_KEYS)
+    band = wv["wobble_band_hz"] if wv["wobble_band_hz"] is not None else [1.5, 8.0]
+    if (not isinstance(band, list) or len(band) != 2
+            or not all(isinstance(b, (int, float)) and not isinstance(b, bool) for b in band)
+            or not 0 < band[0] < band[1] < 50):
+        raise ctx.err("walker.wobble_band_hz", f"expected [low, high] with 0 < low < high < 50 Hz, "
+                      f"got {band!r}")
+    wv["wobble_band_hz"] = (float(band[0]), float(band[1]))
+    walker = Walker(**wv)
     if walker.stop_min_s > walker.stop_max_s:
         raise ctx.err("walker.stop_min_s", "expected stop_min_s <= stop_max_s")
 

@@ -18,8 +18,12 @@ Model (all on a uniform grid of ``GRID_DT_S``; sensors later sample it at their 
   the heel strike, then falling (stance). Amplitude from the walker's own step model
   ``delta_theta = (S - b) / a + e``, ``e ~ N(0, (sigma_S / a)^2)``, with ``S`` the stride's mean step
   length, ``theta_max = f_max delta_theta``, ``theta_min = -(1 - f_max) delta_theta``: the
-  peak-to-peak of each cycle is exactly ``delta_theta``. Half-cosine interpolation between the
-  extremes (zero rate at each extreme). Thigh yaw / roll are small multiples of the pitch.
+  peak-to-peak of each cycle is ``delta_theta`` (up to the 20 ms smoothing of the reversals).
+  Interpolation between the extremes: a blend of half-cosine and linear (``pitch_linear_share``). Heel-strike transients (damped oscillation) on the pitch.
+  Thigh yaw / roll: multiples of the pitch plus the pelvis rotation / obliquity at the stride
+  frequency. A band-limited (``wobble_band_hz``) random wobble of all three angles stands for the
+  soft tissue and the loose pocket (its rate std ``wobble_rate_dps``); all gait terms fade out
+  when standing.
 - Body: hip bounce ``-A_b (1 + cos 2 pi phi) / 2`` (lowest at heel strike), lateral sway
   ``A_l sin(pi phi)`` (stride period), forward surge ``A_s sin(2 pi phi)``.
 """
@@ -31,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 from scipy.ndimage import gaussian_filter1d
-from scipy.signal import lfilter
+from scipy.signal import butter, lfilter, sosfiltfilt
 
 from pocketnav.sim.geometry import PathGeometry, build_path
 from pocketnav.sim.scenario import Walk, Walker
@@ -44,6 +48,8 @@ SMOOTH_S = 0.12
 """Gaussian smoothing of the body position and heading, s."""
 DS_M = 0.05
 """Arc-length step of the speed profile, m."""
+REVERSAL_S = 0.015
+"""Gaussian smoothing of the thigh pitch (finite angular acceleration at the reversals), s."""
 IMPACT_OTHER_LEG = 0.4
 """Share of the other leg's heel-strike transient felt by the instrumented thigh."""
 
@@ -125,12 +131,17 @@ def gauss_markov(rng: np.random.Generator, n: int, step: float, corr: float) -> 
     return np.concatenate([[g0], y])
 
 
-def _cosine_knots(t: FloatArray, kt: FloatArray, kv: FloatArray) -> FloatArray:
-    """Half-cosine interpolation through knots (zero slope at each knot)."""
+def _cosine_knots(t: FloatArray, kt: FloatArray, kv: FloatArray, linear_share: float = 0.0
+                  ) -> FloatArray:
+    """Interpolation through knots: a blend of half-cosine (zero slope at the knots) and linear.
+
+    ``w(u) = (1 - beta) (1 - cos(pi u)) / 2 + beta u``; ``beta > 0`` gives the sharp reversals at
+    the extremes seen in real thigh rates (smoothed afterwards to a finite angular acceleration).
+    """
     i = np.clip(np.searchsorted(kt, t, side="right") - 1, 0, len(kt) - 2)
     t0, t1 = kt[i], kt[i + 1]
     u = np.clip((t - t0) / (t1 - t0), 0.0, 1.0)
-    w = 0.5 * (1.0 - np.cos(np.pi * u))
+    w = (1.0 - linear_share) * 0.5 * (1.0 - np.cos(np.pi * u)) + linear_share * u
     return kv[i] + (kv[i + 1] - kv[i]) * w
 
 
@@ -155,6 +166,18 @@ def _impacts(t: FloatArray, ev: FloatArray, leg: NDArray[np.bool_], walker: Walk
         j = min(len(t), i + n_win)
         out[i:j] += a * kern[: j - i]
     return out
+
+
+def _wobble(rng: np.random.Generator, n: int, walker: Walker, walking: FloatArray) -> FloatArray:
+    """(3, n) band-limited wobble angles (pitch, yaw, roll) whose rate has std ``wobble_rate_dps``."""
+    if walker.wobble_rate_dps <= 0:
+        return np.zeros((3, n))
+    lo, hi = walker.wobble_band_hz
+    sos = butter(2, [lo, hi], btype="band", fs=1.0 / GRID_DT_S, output="sos")
+    a = sosfiltfilt(sos, rng.standard_normal((3, n)), axis=1)
+    rate = np.gradient(a, GRID_DT_S, axis=1)
+    a *= np.radians(walker.wobble_rate_dps) / np.std(rate, axis=1, keepdims=True)
+    return a * walking[None, :]
 
 
 def simulate_motion(walker: Walker, walk: Walk, rng: np.random.Generator) -> Motion:
@@ -286,7 +309,8 @@ def simulate_motion(walker: Walker, walk: Walk, rng: np.random.Generator) -> Mot
     knots_t.append(max(t[-1], knots_t[-1] + 0.01)), knots_v.append(0.0)
     kt, kv = np.array(knots_t), np.array(knots_v)
     keep = np.concatenate([[True], np.diff(kt) > 1e-6])
-    pitch = _cosine_knots(t, kt[keep], kv[keep])
+    pitch = _cosine_knots(t, kt[keep], kv[keep], walker.pitch_linear_share)
+    pitch = gaussian_filter1d(pitch, REVERSAL_S / GRID_DT_S, mode="nearest")
     pitch += _impacts(t, ev, leg, walker)
     # the other leg's step carries the amplitude of the instrumented stride it belongs to
     idx = np.flatnonzero(np.isfinite(dpitch_ev))
@@ -308,6 +332,11 @@ def simulate_motion(walker: Walker, walk: Walk, rng: np.random.Generator) -> Mot
     # the time the walker is at a landmark: arrival (first time s reaches it)
     lm_t = np.interp(s_lm, s + np.arange(len(s)) * 1e-12, t_of_s)
     lm_t[lm_idx == 0] = walker.start_still_s
-    return Motion(t, x, y, h, speed, phase, pitch, walker.thigh_yaw_per_pitch * pitch,
-                  walker.thigh_roll_per_pitch * pitch, hip_up, sway, surge, ev, lens, dpitch_ev, leg,
+    stride = np.pi * phase  # one stride = two steps
+    yaw = walker.thigh_yaw_per_pitch * pitch + np.radians(walker.pelvis_yaw_deg) * np.sin(stride) * walking
+    roll = walker.thigh_roll_per_pitch * pitch + np.radians(walker.pelvis_roll_deg) * np.cos(
+        stride) * walking
+    wob = _wobble(rng, len(t), walker, walking)
+    pitch, yaw, roll = pitch + wob[0], yaw + wob[1], roll + wob[2]
+    return Motion(t, x, y, h, speed, phase, pitch, yaw, roll, hip_up, sway, surge, ev, lens, dpitch_ev, leg,
                   lm_t, walk.xy_m[lm_idx], np.array(stops, float).reshape(-1, 2), geom)
