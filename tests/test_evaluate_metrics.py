@@ -90,3 +90,16 @@ def test_evaluate_tracks_reference_and_truth():
     assert "ekf-smart_vs_imu" in m["improvements_pct"]
     assert m["improvements_pct"]["ekf-smart_vs_imu"]["rmse"] > 0
     assert m["reference"]["length_m"] == pytest.approx(100.0)
+
+
+def test_nis_summary():
+    from pocketnav.evaluate import nis_summary
+
+    rng = np.random.default_rng(0)
+    dof = np.where(rng.random(20000) < 0.5, 4.0, 2.0)
+    nis = rng.chisquare(dof)
+    s = nis_summary(np.r_[nis, np.nan], np.r_[dof, 0.0])
+    assert s["n_updates"] == 20000
+    assert abs(s["mean_per_dof"] - 1.0) < 0.03
+    assert abs(s["share_above_chi2_95"] - 0.05) < 0.01
+    assert nis_summary([np.nan], [0])["mean_per_dof"] is None

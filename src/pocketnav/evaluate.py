@@ -26,6 +26,10 @@ alone and by phone + watch (:func:`pocketnav.epochs.distinct_anchors_per_epoch`)
 the share of epochs with >= 3 anchors, and the extra measurements the watch brings, counted as
 distinct (epoch, anchor) pairs: ``100 * (pairs(phone + watch) / pairs(phone) - 1)``.
 
+EKF tracks also get a consistency summary of their normalised innovations (``nis``: sum of NIS over
+sum of degrees of freedom, 1 when Q and R match the errors; share of updates above the chi-square
+95 % point, 0.05 when consistent).
+
 When the session has exact (simulated) truth, the same statistics are computed against the truth
 (interpolated at the epoch times), and the landmark reference's own error against the truth.
 """
@@ -195,6 +199,8 @@ def evaluate_tracks(
         have = int(np.sum(inside & tr.has_fix))
         st["fix_share"] = (have / n_in) if n_in else None
         st["n_no_fix"] = n_in - have
+        if "nis" in tr.extra and "nis_dof" in tr.extra:
+            st["nis"] = nis_summary(tr.extra["nis"], tr.extra["nis_dof"])
         out["methods"][name] = st
         if truth is not None:
             et = track_errors(tr, truth_positions(truth, tr.t_s))
@@ -211,6 +217,21 @@ def evaluate_tracks(
     out["anchors"] = anchor_stats(session, epoch_s)
     out["improvements_pct"] = improvements(out["methods"])
     return out
+
+
+def nis_summary(nis: ArrayLike, dof: ArrayLike) -> dict[str, float | None]:
+    """Filter consistency from the per-epoch NIS: ``sum(NIS) / sum(dof)`` (1 for a consistent
+    filter) and the share of updates whose NIS exceeds its chi-square 95 % point (0.05 expected)."""
+    from scipy.stats import chi2
+
+    e = np.asarray(nis, dtype=float)
+    d = np.asarray(dof, dtype=float)
+    ok = np.isfinite(e) & (d > 0)
+    if not ok.any():
+        return {"mean_per_dof": None, "share_above_chi2_95": None, "n_updates": 0}
+    return {"mean_per_dof": float(e[ok].sum() / d[ok].sum()),
+            "share_above_chi2_95": float(np.mean(e[ok] > chi2.ppf(0.95, d[ok]))),
+            "n_updates": int(ok.sum())}
 
 
 def improvements(methods: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, float | None]]:
