@@ -115,6 +115,22 @@ def truth_rows(results: Mapping[str, Any]) -> tuple[list[str], list[list[str]]] 
     return header, rows
 
 
+def nis_rows(results: Mapping[str, Any]) -> tuple[list[str], list[list[str]]] | None:
+    """EKF consistency per path: sum(NIS)/sum(dof) and the share above the chi2 95 % point."""
+    paths = list(results["paths"])
+    rows = []
+    for m in ("ekf-phone", "ekf-smart"):
+        row = [LABEL[m]]
+        for p in paths:
+            n = results["paths"][p]["methods"].get(m, {}).get("nis") or {}
+            row += [_fmt(n.get("mean_per_dof")), _fmt(n.get("share_above_chi2_95"), 3)]
+        rows.append(row)
+    if all(c == "–" for r in rows for c in r[1:]):
+        return None
+    header = ["EKF consistency"] + [f"{p} {k}" for p in paths for k in ("NIS/dof", "> chi2 95%")]
+    return header, rows
+
+
 def text_table(header: list[str], rows: list[list[str]]) -> str:
     """Fixed-width text table (what the demo prints)."""
     w = [max(len(str(c)) for c in col) for col in zip(header, *rows, strict=True)]
@@ -238,6 +254,13 @@ def write_report(out_dir: str | Path, runs: Mapping[str, PathRun], results: Mapp
                       para("The landmark reference assumes constant speed between presses; its own "
                            "error against the truth is the last row."),
                       tab(*tr)]
+        nr = nis_rows(results)
+        if nr is not None:
+            parts += [h(2, "EKF consistency (normalised innovations)"),
+                      para("NIS/dof is 1 and the share above the chi-square 95 % point is 0.05 "
+                           "when Q and R match the actual errors; larger values mean the filter "
+                           "is over-confident."),
+                      tab(*nr)]
         for p in runs:
             parts += [h(2, f"{p}"),
                       img(f"tracks_{p}", f"{p}: floor plan, anchors, reference path and tracks "
