@@ -131,40 +131,48 @@ def radio_fit(sessions, data: Path, out: Path) -> tuple[Path, dict]:  # noqa: AN
     return p, res
 
 
+def _table(rows: list[dict], key: str) -> list[float] | None:
+    v = np.array([x[key] for x in rows], float)
+    v = v[np.isfinite(v)]
+    if not v.size:
+        return None
+    return [float(v.min()), float(np.percentile(v, 5)), float(np.median(v)), float(np.percentile(v, 95)),
+            float(v.max())]
+
+
 def gait(sessions, data: Path, out: Path) -> tuple[Path, dict]:  # noqa: ANN001
-    sim_s, sim_t = [], []
+    """Two like-for-like comparisons: straight walking (real WALKING runs vs simulated 2.5 s
+    straight windows) and walking bouts with a turn (real walk-turn-walk vs 7 s around a turn)."""
+    sim_runs, sim_turn = [], []
     for pp in PATHS:
         s = sessions[pp]
-        sim_s += [gait_statistics(s.imu.slice_time(a, b)) for a, b in walking_windows(s)]
-        sim_t += [gait_statistics(s.imu.slice_time(a, b)) for a, b in turn_windows(s)]
+        sim_runs += [gait_statistics(s.imu.slice_time(a, b)) for a, b in walking_windows(s, 2.5)]
+        sim_turn += [gait_statistics(s.imu.slice_time(a, b)) for a, b in turn_windows(s, 7.0)]
     root = data / "sp_sw_har"
-    real = [gait_statistics(imu) for _, _, imu in real_gait_segments(root)] if root.is_dir() else []
-    keys = [k for k in sim_s[0] if k != "duration_s"]
-    summary = {}
-    for k in keys:
-        row = {}
-        for name, rows in (("real", real), ("sim_straight", sim_s), ("sim_turn", sim_t)):
-            v = np.array([x[k] for x in rows], float)
-            v = v[np.isfinite(v)]
-            if v.size:
-                row[name] = [float(v.min()), float(np.percentile(v, 5)), float(np.median(v)),
-                             float(np.percentile(v, 95)), float(v.max())]
-        summary[k] = row
-    fig, axes = plt.subplots(1, 4, figsize=(15, 3.8))
-    for ax, k in zip(axes, ("pitch_ptp_deg", "cadence_steps_per_s", "swing_rate_p99_dps",
-                            "gyro_rms_dps"), strict=True):
-        data_ = [np.array([x[k] for x in rows]) for rows in (real, sim_s, sim_t) if rows]
-        labels = [lab for lab, rows in (("real sp_sw_har", real), ("sim straight", sim_s),
-                                        ("sim turn", sim_t)) if rows]
-        ax.boxplot([d[np.isfinite(d)] for d in data_], tick_labels=labels, whis=(0, 100))
+    real_runs = real_bouts = []
+    if root.is_dir():
+        real_runs = [gait_statistics(imu) for _, _, imu in real_gait_segments(root, 1.5, "runs")]
+        real_bouts = [gait_statistics(imu) for _, _, imu in real_gait_segments(root, 4.0, "bout")]
+    keys = [k for k in sim_runs[0] if k != "duration_s"]
+    groups = (("real_runs", real_runs), ("sim_straight_2.5s", sim_runs), ("real_bouts", real_bouts),
+              ("sim_turn_7s", sim_turn))
+    summary = {k: {name: _table(rows, k) for name, rows in groups if rows} for k in keys}
+    show = ("pitch_ptp_deg", "cadence_steps_per_s", "swing_rate_p99_dps", "gyro_rms_dps",
+            "psd_share_0.5_1.5hz", "psd_share_1.5_3hz", "psd_share_3_6hz", "psd_share_6_15hz")
+    fig, axes = plt.subplots(2, 4, figsize=(16, 7))
+    for ax, k in zip(axes.ravel(), show, strict=True):
+        used = [(name, rows) for name, rows in groups if rows]
+        vals = [np.array([x[k] for x in rows], float) for _, rows in used]
+        ax.boxplot([v[np.isfinite(v)] for v in vals], tick_labels=[n for n, _ in used], whis=(0, 100))
         ax.set_title(k)
-        ax.tick_params(axis="x", labelsize=8)
+        ax.tick_params(axis="x", labelsize=7, rotation=20)
+    fig.suptitle("Pocket gait statistics, same code on real sp_sw_har and simulated replica walks "
+                 "(whiskers: min-max)")
     fig.tight_layout()
     p = out / "sim_gait.png"
     fig.savefig(p, dpi=110)
     plt.close(fig)
-    return p, {"n_real": len(real), "n_sim_straight": len(sim_s), "n_sim_turn": len(sim_t),
-               "stats": summary}
+    return p, {name: len(rows) for name, rows in groups} | {"stats": summary}
 
 
 def main() -> None:

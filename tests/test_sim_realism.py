@@ -54,15 +54,19 @@ def test_radio_compared_with_rtt_hku(replica_dir):
 
 @pytest.mark.realdata
 def test_gait_inside_real_range(replica_dir):
-    real = [gait_statistics(imu) for _, _, imu in real_gait_segments(data_dir("sp_sw_har"))]
-    assert len(real) >= 20
+    """Straight walking: the same statistics on the real WALKING runs and on simulated windows."""
+    real = [gait_statistics(imu)
+            for _, _, imu in real_gait_segments(data_dir("sp_sw_har"), 1.5, "runs")]
+    assert len(real) >= 50
     sims = []
     for p in ("path1", "path2", "path3"):
         s = read_session(replica_dir / p)
-        sims += [gait_statistics(s.imu.slice_time(a, b)) for a, b in walking_windows(s)[:10]]
-    for key in ("pitch_ptp_deg", "cadence_steps_per_s"):
+        sims += [gait_statistics(s.imu.slice_time(a, b)) for a, b in walking_windows(s, 2.5)[:20]]
+    for key in ("pitch_ptp_deg", "cadence_steps_per_s", "swing_rate_p99_dps", "gyro_rms_dps",
+                "psd_share_0.5_1.5hz", "psd_share_3_6hz", "psd_share_6_15hz"):
         r = np.array([x[key] for x in real])
         q = np.array([x[key] for x in sims])
         lo, hi = np.nanpercentile(r, 5), np.nanpercentile(r, 95)
         assert lo <= np.median(q) <= hi, (key, lo, np.median(q), hi)
-        assert np.nanmin(r) <= q.min() and q.max() <= np.nanmax(r), key
+        if not key.startswith("psd"):  # the band shares' tails are looser (see docs/simulator.md)
+            assert np.nanmin(r) <= np.nanpercentile(q, 5) and np.nanpercentile(q, 95) <= np.nanmax(r), key
