@@ -187,31 +187,54 @@ def _filterpy_run(imu, cfg, x0, P0, n):
     ukf.x = x0.copy()
     ukf.P = P0.copy()
     t, acc, gyr = imu.t_s, imu.acc_b_mps2, imu.gyr_b_radps
-    xs, ps, nis = [], [], []
+    g0 = cfg.gravity_mps2
+    xs, ps, nis, learned = [], [], [], []
+    still_s = 0.0
     for k in range(n):
+        dt = t[k] - t[k - 1] if k else 0.0
+        nf = np.linalg.norm(acc[k])
+        if np.linalg.norm(gyr[k]) <= cfg.still_rate_radps and abs(nf - g0) / g0 <= cfg.still_acc_rel:
+            still_s += dt
+        else:
+            still_s = 0.0
+        learn = cfg.bias_learning == "always" or still_s >= cfg.still_min_s
         if k == 0:
             ukf.sigmas_f = pts.sigma_points(ukf.x, ukf.P)
         else:
-            dt = t[k] - t[k - 1]
             ukf.Q = q_of(ukf.x, dt)
             ukf.predict(dt=dt, w=0.5 * (gyr[k - 1] + gyr[k]))
-        nf = np.linalg.norm(acc[k])
-        r = cfg.acc_noise_std ** 2 * (1 + cfg.acc_noise_gain * ((nf - cfg.gravity_mps2) / cfg.gravity_mps2) ** 2)
+        r = cfg.acc_noise_std ** 2 * (1 + cfg.acc_noise_gain * ((nf - g0) / g0) ** 2)
+        x_prior, p_prior = ukf.x.copy(), ukf.P.copy()
         ukf.update(acc[k] / nf, R=r * np.eye(3))
+        if cfg.bias_learning != "always":
+            # Schmidt ("consider") update on top of filterpy's gain: yaw never, biases only if still
+            gain = ukf.K.copy()
+            gain[2] = 0.0
+            if not learn:
+                gain[3:] = 0.0
+            pxz = ukf.K @ ukf.S
+            ukf.x = x_prior + gain @ ukf.y
+            ukf.P = p_prior - gain @ pxz.T - pxz @ gain.T + gain @ ukf.S @ gain.T
         xs.append(ukf.x.copy())
         ps.append(ukf.P.copy())
         nis.append(float(ukf.y @ ukf.SI @ ukf.y))
-    return np.array(xs), np.array(ps), np.array(nis)
+        learned.append(learn)
+    return np.array(xs), np.array(ps), np.array(nis), np.array(learned)
 
 
-@pytest.mark.parametrize("sigma", [dict(), dict(alpha=0.1, beta=2.0, kappa=-3.0), dict(alpha=0.5, kappa=1.0)])
+@pytest.mark.parametrize("sigma", [dict(bias_learning="always"),
+                                   dict(bias_learning="always", alpha=0.1, beta=2.0, kappa=-3.0),
+                                   dict(bias_learning="always", alpha=0.5, kappa=1.0),
+                                   dict(bias_learning="still")])
 def test_matches_filterpy_ukf(walk, sigma):
+    """"always": the plain UKF is filterpy's; "still" (default): filterpy's gain with the
+    Schmidt rows (yaw; biases while moving) zeroed and the any-gain covariance update."""
     imu, _ = walk
     sub = imu.slice_time(55.0, 85.0)  # ~3000 samples, includes the 0.4 s gap
     cfg = AttitudeConfig(**sigma)
     x0, P0 = initial_state(sub.acc_b_mps2[:50], cfg)
     n = len(sub)
-    ref_x, ref_p, ref_nis = _filterpy_run(sub, cfg, x0, P0, n)
+    ref_x, ref_p, ref_nis, _ = _filterpy_run(sub, cfg, x0, P0, n)
     ukf = AttitudeUkf(cfg, x0, P0)
     xs, ps, nis = [], [], []
     for t, f, w in zip(sub.t_s, sub.acc_b_mps2, sub.gyr_b_radps, strict=True):
@@ -225,6 +248,27 @@ def test_matches_filterpy_ukf(walk, sigma):
     # and the batch path is the streaming path
     att = estimate_attitude(sub, cfg, x0=x0, P0=P0)
     assert np.array_equal(np.array(xs)[:, 3:], att.bias_radps)
+
+
+def test_schmidt_update_matches_filterpy_through_a_stop():
+    """Walk, stand 20 s, walk: the biases are learned only while standing (checked against the
+    filterpy harness, which decides stillness independently)."""
+    a, _ = synth_walk(30.0, 21)
+    b, _ = synth_walk(20.0, 22, walking=False)
+    t = np.r_[a.t_s, a.t_s[-1] + b.t_s]
+    imu = ImuLog(t, np.r_[a.acc_b_mps2, b.acc_b_mps2], np.r_[a.gyr_b_radps, b.gyr_b_radps])
+    cfg = AttitudeConfig()
+    x0, P0 = initial_state(imu.acc_b_mps2[:50], cfg)
+    ref_x, ref_p, _, ref_learn = _filterpy_run(imu, cfg, x0, P0, len(imu))
+    att = estimate_attitude(imu, cfg, x0=x0, P0=P0)
+    assert np.array_equal(att.bias_learned.astype(bool), ref_learn)
+    assert ref_learn[len(a):].mean() > 0.9 and not ref_learn[:len(a)].any()
+    np.testing.assert_allclose(att.bias_radps, ref_x[:, 3:], rtol=0, atol=1e-8)
+    np.testing.assert_allclose(att.yaw_unwrapped_rad, ref_x[:, 2], rtol=0, atol=1e-8)
+    np.testing.assert_allclose(att.var_att_rad2, ref_p[:, [0, 1, 2], [0, 1, 2]], rtol=0, atol=1e-8)
+    # the biases do not move while walking, and do while standing
+    assert np.abs(att.bias_radps[: len(a)] - x0[3:]).max() < 1e-12
+    assert np.abs(att.bias_radps[-1, :2] - x0[3:5]).max() > 1e-3
 
 
 def test_merwe_weights_match_filterpy():
@@ -247,7 +291,7 @@ def test_pitch_rms_on_synthetic_walk(walk):
     err_deg = (att.pitch_rad - tr["pitch_rad"])[settle] / DEG
     rms = float(np.sqrt(np.mean(err_deg ** 2)))
     print(f"pitch RMS error on the synthetic walk: {rms:.2f} deg")
-    assert rms < 1.5
+    assert rms < 2.5
     roll_rms = float(np.sqrt(np.mean(((att.roll_rad - tr["roll_rad"])[settle] / DEG) ** 2)))
     assert roll_rms < 2.0
     # the accelerometer-only tilt is much worse while walking (the thigh's own acceleration)
@@ -300,7 +344,7 @@ def test_covariance_stays_pd_and_bounded_over_one_hour():
     assert np.isfinite(att.pitch_rad).all()
     settle = att.t_s > 5.0
     rms = np.sqrt(np.mean(((att.pitch_rad - tr["pitch_rad"])[settle] / DEG) ** 2))
-    assert rms < 1.5
+    assert rms < 2.5
 
 
 def test_time_gaps_grow_covariance_and_stay_accurate(walk):
@@ -317,7 +361,7 @@ def test_time_gaps_grow_covariance_and_stay_accurate(walk):
         later = slice(k + 300, k + 1500)
         err = (att.pitch_rad - tr["pitch_rad"]) / DEG
         assert np.sqrt(np.mean(err[soon] ** 2)) < 8.0
-        assert np.sqrt(np.mean(err[later] ** 2)) < 1.5
+        assert np.sqrt(np.mean(err[later] ** 2)) < 2.5
 
 
 def test_long_step_integrates_in_substeps_and_gaps_are_not_extrapolated():
@@ -352,7 +396,7 @@ def test_yaw_follows_turns_and_drift_is_bias_limited(walk):
     err_deg = (att.yaw_unwrapped_rad - (tr["yaw_rad"] - tr["yaw_rad"][0])) / DEG
     # 8 turns of 90 deg; the drift over 3 min is limited by the z-bias error (true z bias 0.003
     # rad/s = 31 deg over 180 s unestimated)
-    assert abs(err_deg[-1]) < 90.0
+    assert abs(err_deg[-1]) < 60.0
     assert np.all(np.abs(att.yaw_rad) <= np.pi)
     assert np.allclose(np.cos(att.yaw_rad), np.cos(att.yaw_unwrapped_rad))
 

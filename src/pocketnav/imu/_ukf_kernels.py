@@ -39,7 +39,11 @@ I_MIN_COS = 9  # smallest |cos(pitch)| used in the kinematics (gimbal-lock guard
 I_GAP_T = 10  # steps longer than this are gaps, s
 I_GAP_RATE_VAR = 11  # variance of the unknown body rate during a gap, (rad/s)^2
 I_GAP_MAX_VAR = 12  # cap of the extra angle variance of one gap, rad^2
-N_PRM = 13
+I_BIAS_ALWAYS = 13  # 1: the accelerometer always updates the biases; 0: only when still
+I_STILL_RATE = 14  # |gyro| at most this for "still", rad/s
+I_STILL_ACC = 15  # ||f| - g| / g at most this for "still"
+I_STILL_MIN = 16  # still for at least this long before the biases are updated, s
+N_PRM = 17
 
 JITTER_REL = 1e-12
 """First jitter added to the diagonal (relative to the mean variance) when Cholesky fails."""
@@ -314,12 +318,43 @@ def ukf_update(x, P, f, prm, wm, wc, work_l, work_t, sig, sig_h, buf):
     squared ``y^T S^-1 y`` (NaN when the update was skipped), and writes the jitter status in
     ``buf[63]``.
     """
-    return _update(x, P, f[0], f[1], f[2], prm, wm, wc, work_l, work_t, sig, sig_h, buf)
+    return _update(x, P, f[0], f[1], f[2], prm, wm, wc, work_l, work_t, sig, sig_h, buf, True)
 
 
 @njit(cache=True)
-def _update(x, P, f0, f1, f2, prm, wm, wc, work_l, work_t, sig, sig_h, buf):
-    """:func:`ukf_update` with the specific force as three scalars (no array views in the loop).
+def ukf_update_consider(x, P, f, prm, wm, wc, work_l, work_t, sig, sig_h, buf, estimate_bias):
+    """:func:`ukf_update`, or with ``estimate_bias=False`` a Schmidt ("consider") update that
+    leaves the biases unchanged: the bias rows of the gain are zero, and the covariance takes the
+    update valid for any gain ``K``: ``P - K Pxz^T - Pxz K^T + K S K^T`` (the bias uncertainty
+    still widens the tilt update through their correlation)."""
+    return _update(x, P, f[0], f[1], f[2], prm, wm, wc, work_l, work_t, sig, sig_h, buf,
+                   estimate_bias)
+
+
+@njit(cache=True)
+def stillness(state, w0, w1, w2, f0, f1, f2, dt, prm):
+    """Whether this sample may update the biases (see ``AttitudeConfig.bias_learning``).
+
+    ``state[0]`` is the time the phone has been still (|gyro| <= still_rate and
+    ||f| - g| / g <= still_acc on every sample), s; it grows by ``dt`` on a still sample and is
+    reset on any other. Returns True when biases are always learned, or when that time has
+    reached ``still_min``.
+    """
+    rate = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+    g = prm[I_G]
+    dev = abs(math.sqrt(f0 * f0 + f1 * f1 + f2 * f2) - g) / g
+    if rate <= prm[I_STILL_RATE] and dev <= prm[I_STILL_ACC]:
+        state[0] += dt
+    else:
+        state[0] = 0.0
+    if prm[I_BIAS_ALWAYS] != 0.0:
+        return True
+    return state[0] >= prm[I_STILL_MIN]
+
+
+@njit(cache=True)
+def _update(x, P, f0, f1, f2, prm, wm, wc, work_l, work_t, sig, sig_h, buf, estimate_bias):
+    """:func:`ukf_update_consider` with the specific force as three scalars (no array views).
 
     ``buf`` layout: z [0:3], zp [3:6], S [6:15], S^-1 [15:24], Pxz [24:42], K [42:60],
     y [60:63] (matrices row-major), jitter status [63].
@@ -403,29 +438,61 @@ def _update(x, P, f0, f1, f2, prm, wm, wc, work_l, work_t, sig, sig_h, buf):
     for j in range(3):
         for k in range(3):
             nis += buf[60 + j] * buf[15 + 3 * j + k] * buf[60 + k]
+    plain = estimate_bias and prm[I_BIAS_ALWAYS] != 0.0
+    if not plain:
+        # Schmidt ("consider") states: yaw is never corrected from gravity (it is unobservable:
+        # any gain on it only comes through the tilt correlation, and passes the coloured
+        # walking error into the heading); the biases only when estimate_bias
+        for k in range(3):
+            buf[42 + 3 * 2 + k] = 0.0
+        if not estimate_bias:
+            for j in range(3, NX):
+                for k in range(3):
+                    buf[42 + 3 * j + k] = 0.0
     for j in range(NX):
         s = 0.0
         for k in range(3):
             s += buf[42 + 3 * j + k] * buf[60 + k]
         x[j] += s
-    # P <- P - K S K^T, kept exactly symmetric; K S = Pxz
+    if plain:
+        # optimal gain: P <- P - K S K^T, kept exactly symmetric; K S = Pxz
+        for j in range(NX):
+            for k in range(j, NX):
+                s = 0.0
+                for m in range(3):
+                    s += buf[24 + 3 * j + m] * buf[42 + 3 * k + m]
+                v = 0.5 * ((P[j, k] - s) + (P[k, j] - s))
+                P[j, k] = v
+                P[k, j] = v
+        return nis
+    # any gain: P <- P - K Pxz^T - Pxz K^T + K S K^T; KS (6x3) goes to buf[24:42] afterwards
+    ks = work_t  # (6, 6) scratch, free after the Cholesky: columns 0..2 hold K S
+    for j in range(NX):
+        for k in range(3):
+            s = 0.0
+            for m in range(3):
+                s += buf[42 + 3 * j + m] * buf[6 + 3 * m + k]
+            ks[j, k] = s
     for j in range(NX):
         for k in range(j, NX):
             s = 0.0
             for m in range(3):
-                s += buf[24 + 3 * j + m] * buf[42 + 3 * k + m]
-            v = 0.5 * ((P[j, k] - s) + (P[k, j] - s))
+                s += (-buf[42 + 3 * j + m] * buf[24 + 3 * k + m] - buf[24 + 3 * j + m] * buf[42 + 3 * k + m]
+                      + ks[j, m] * buf[42 + 3 * k + m])
+            v = 0.5 * ((P[j, k] + s) + (P[k, j] + s))
             P[j, k] = v
             P[k, j] = v
     return nis
 
 
 @njit(cache=True)
-def run_batch(t, acc, gyr, x0, P0, prm, wm, wc, out_x, out_pdiag, out_nis):
+def run_batch(t, acc, gyr, x0, P0, prm, wm, wc, out_x, out_pdiag, out_nis, out_still):
     """The whole filter over a recording (the loop the streaming class does sample by sample).
 
     Sample 0: update from ``acc[0]``. Sample k >= 1: predict with the mean body rate
-    ``(gyr[k-1] + gyr[k]) / 2`` over ``dt = t[k] - t[k-1]``, then update from ``acc[k]``.
+    ``(gyr[k-1] + gyr[k]) / 2`` over ``dt = t[k] - t[k-1]``, then update from ``acc[k]``; the
+    update estimates the biases when :func:`stillness` says so (``out_still[k]``), else it is a
+    Schmidt update that leaves them unchanged.
     Writes the posterior state, the diagonal of ``P`` and the NIS per sample. Returns the number
     of steps that needed a Cholesky jitter (negative count if one failed).
     """
@@ -440,19 +507,24 @@ def run_batch(t, acc, gyr, x0, P0, prm, wm, wc, out_x, out_pdiag, out_nis):
     sig_h = np.zeros((NS, 3))
     buf = np.zeros(64)
     w = np.zeros(3)
+    still = np.zeros(1)
     n_jitter = 0
     failed = False
     for k in range(n):
+        dt = t[k] - t[k - 1] if k > 0 else 0.0
+        learn = stillness(still, gyr[k, 0], gyr[k, 1], gyr[k, 2], acc[k, 0], acc[k, 1], acc[k, 2],
+                          dt, prm)
+        out_still[k] = learn
         if k > 0:
             for j in range(3):
                 w[j] = 0.5 * (gyr[k - 1, j] + gyr[k, j])
-            st = ukf_predict(x, P, w, t[k] - t[k - 1], prm, wm, wc, work_l, work_t, sig, sig_f, q)
+            st = ukf_predict(x, P, w, dt, prm, wm, wc, work_l, work_t, sig, sig_f, q)
             if st != 0:
                 n_jitter += 1
                 if st < 0:
                     failed = True
         out_nis[k] = _update(x, P, acc[k, 0], acc[k, 1], acc[k, 2], prm, wm, wc, work_l, work_t,
-                             sig, sig_h, buf)
+                             sig, sig_h, buf, learn)
         if buf[63] != 0.0:
             n_jitter += 1
             if buf[63] < 0.0:

@@ -114,6 +114,10 @@ __all__ = [
 ]
 
 
+BIAS_LEARNING = ("still", "always")
+"""Values of :attr:`AttitudeConfig.bias_learning`."""
+
+
 @dataclass(frozen=True)
 class AttitudeConfig:
     """Noise model and tuning of the attitude UKF (all values with units; defaults documented).
@@ -174,6 +178,23 @@ class AttitudeConfig:
     init_window_s : float
         :func:`estimate_attitude` initialises roll and pitch from the mean specific force of the
         samples in the first ``init_window_s`` seconds (at least one sample), s. Default 0.5.
+    bias_learning : {"still", "always"}
+        When the accelerometer update may change the gyro biases. ``"still"`` (default): only
+        once the phone has been still for ``still_min_s``; otherwise the update is a Schmidt
+        ("consider") update that corrects roll and pitch (accounting for the bias uncertainty)
+        but leaves the biases as they are. While walking, the thigh's own acceleration is
+        coloured at the swing frequency and correlated with the attitude; through the
+        Euler-angle coupling it rectifies into a false bias (on the simulated replica walks the
+        ``"always"`` filter learns biases 10-30x the true ones and yaw drifts by hundreds of
+        degrees, against ~10 deg of true gyro drift). ``"always"``: the plain UKF (every update
+        estimates the biases; identical to filterpy's).
+    still_rate_radps : float
+        A sample is still when ``|gyro| <=`` this, rad/s. Default 0.1 (6 deg/s).
+    still_acc_rel : float
+        ... and ``||f| - g| / g <=`` this, dimensionless. Default 0.03.
+    still_min_s : float
+        The biases are learned once samples have been still for this long, s. Default 0.5
+        (excludes the instants of zero rate at the ends of each swing).
     alpha, beta, kappa : float
         Merwe scaled sigma-point parameters. Defaults ``alpha=1, beta=2, kappa=0``: spread
         ``sqrt(n) sigma`` and all covariance weights positive (``Wc0 = 2``, others ``1/12``), so
@@ -199,14 +220,23 @@ class AttitudeConfig:
     alpha: float = 1.0
     beta: float = 2.0
     kappa: float = 0.0
+    bias_learning: str = "still"
+    still_rate_radps: float = 0.1
+    still_acc_rel: float = 0.03
+    still_min_s: float = 0.5
 
     def __post_init__(self) -> None:
         positive = ("gyro_noise_radps_rthz", "bias_tau_s", "bias_std_radps", "init_tilt_std_rad",
                     "init_yaw_std_rad", "init_bias_std_radps", "acc_noise_std", "gravity_mps2",
                     "max_substep_s", "alpha", "gap_threshold_s")
         nonneg = ("acc_noise_gain", "min_specific_force_mps2", "init_window_s", "gap_rate_std_radps",
-                  "gap_max_std_rad")
+                  "gap_max_std_rad", "still_rate_radps", "still_acc_rel", "still_min_s")
+        if self.bias_learning not in BIAS_LEARNING:
+            raise ConfigError(f"AttitudeConfig.bias_learning: expected one of {BIAS_LEARNING}, "
+                              f"got {self.bias_learning!r}")
         for f in fields(self):
+            if f.name == "bias_learning":
+                continue
             v = getattr(self, f.name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ConfigError(f"AttitudeConfig.{f.name}: expected a finite number, got {v!r}")
@@ -217,9 +247,9 @@ class AttitudeConfig:
         if _k.NX + self.kappa <= 0:
             raise ConfigError(f"AttitudeConfig.kappa: expected > -{_k.NX}, got {self.kappa!r}")
 
-    def to_dict(self) -> dict[str, float]:
+    def to_dict(self) -> dict[str, float | str]:
         """Plain ``{name: value}`` (for result files)."""
-        return {k: float(v) for k, v in asdict(self).items()}
+        return {k: (v if isinstance(v, str) else float(v)) for k, v in asdict(self).items()}
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> AttitudeConfig:
@@ -266,6 +296,10 @@ def _params(config: AttitudeConfig) -> FloatArray:
     prm[_k.I_GAP_T] = config.gap_threshold_s
     prm[_k.I_GAP_RATE_VAR] = config.gap_rate_std_radps ** 2
     prm[_k.I_GAP_MAX_VAR] = config.gap_max_std_rad ** 2
+    prm[_k.I_BIAS_ALWAYS] = 1.0 if config.bias_learning == "always" else 0.0
+    prm[_k.I_STILL_RATE] = config.still_rate_radps
+    prm[_k.I_STILL_ACC] = config.still_acc_rel
+    prm[_k.I_STILL_MIN] = config.still_min_s
     return prm
 
 
@@ -385,10 +419,13 @@ class AttitudeUkf:
         self._sig_f = np.zeros((_k.NS, _k.NX))
         self._sig_h = np.zeros((_k.NS, 3))
         self._buf = np.zeros(64)
+        self._still = np.zeros(1)
         self._last_t_s: float | None = None
         self._last_gyr: FloatArray | None = None
         self.n_jitter = 0
         """Number of steps whose covariance needed a diagonal jitter to factorise."""
+        self.bias_learned = False
+        """Whether the last :meth:`push` estimated the biases (phone still long enough)."""
         self._x: FloatArray | None
         self._P: FloatArray | None
         if x0 is None:
@@ -455,36 +492,45 @@ class AttitudeUkf:
                             self._sig, self._sig_f, self._q)
         self._count(st)
 
-    def update(self, acc_b_mps2: ArrayLike) -> float:
+    def update(self, acc_b_mps2: ArrayLike, estimate_bias: bool = True) -> float:
         """Measurement update from the specific force ``acc_b_mps2`` (3,), m/s^2.
 
-        Initialises the state from this sample first if there is none. Returns the normalised
-        innovation squared ``y^T S^-1 y`` (3 degrees of freedom), NaN when the sample was not
-        used (``|f| < min_specific_force_mps2``).
+        Initialises the state from this sample first if there is none. With
+        ``estimate_bias=False`` the update is a Schmidt ("consider") update that leaves the
+        biases unchanged (see ``AttitudeConfig.bias_learning``; :meth:`push` decides this
+        itself). Returns the normalised innovation squared ``y^T S^-1 y`` (3 degrees of
+        freedom), NaN when the sample was not used (``|f| < min_specific_force_mps2``).
         """
         f = _vec3("acc_b_mps2", acc_b_mps2)
         if self._x is None:
             self._x, self._P = initial_state(f, self.config)
         x, P = self._need_state()
-        nis = _k.ukf_update(x, P, f, self._prm, self._wm, self._wc, self._l, self._t,
-                            self._sig, self._sig_h, self._buf)
+        nis = _k.ukf_update_consider(x, P, f, self._prm, self._wm, self._wc, self._l, self._t,
+                                     self._sig, self._sig_h, self._buf, bool(estimate_bias))
         self._count(self._buf[63])
         return float(nis)
 
     def push(self, t_s: float, acc_b_mps2: ArrayLike, gyr_b_radps: ArrayLike) -> float:
         """One IMU sample: predict from the previous sample (mean rate, own dt), then update.
 
-        Returns the NIS of the update (see :meth:`update`).
+        The update estimates the biases only when ``config.bias_learning`` allows it for this
+        sample (:attr:`bias_learned`). Returns the NIS of the update (see :meth:`update`).
         """
         t = float(t_s)
         w = _vec3("gyr_b_radps", gyr_b_radps)
+        f = _vec3("acc_b_mps2", acc_b_mps2)
         if not math.isfinite(t):
             raise InputError(f"t_s: expected a finite time, got {t_s!r}")
+        dt = 0.0
         if self._last_t_s is not None and self._last_gyr is not None:
             if not t > self._last_t_s:
                 raise InputError(f"t_s: expected increasing times, got {t!r} after {self._last_t_s!r}")
-            self.predict(0.5 * (self._last_gyr + w), t - self._last_t_s)
-        nis = self.update(acc_b_mps2)
+            dt = t - self._last_t_s
+        learn = _k.stillness(self._still, w[0], w[1], w[2], f[0], f[1], f[2], dt, self._prm)
+        if dt > 0.0:
+            self.predict(0.5 * (self._last_gyr + w), dt)
+        nis = self.update(f, estimate_bias=learn)
+        self.bias_learned = bool(learn)
         self._last_t_s = t
         self._last_gyr = w.copy()
         return nis
@@ -518,6 +564,9 @@ class Attitude(_Record):
         Posterior variances of the biases, (rad/s)^2.
     nis : (N,) float
         Normalised innovation squared of each accelerometer update (3 dof); NaN where skipped.
+    bias_learned : (N,) float
+        1 where that update also estimated the gyro biases (phone still, see
+        ``AttitudeConfig.bias_learning``), else 0; NaN in the accelerometer-only mode.
     method : str
         ``"ukf"`` or ``"accel"``.
     n_jitter : int
@@ -533,18 +582,20 @@ class Attitude(_Record):
     var_att_rad2: FloatArray
     var_bias_radps2: FloatArray
     nis: FloatArray
+    bias_learned: FloatArray
     method: str = "ukf"
     n_jitter: int = 0
 
     def __post_init__(self) -> None:
-        for name in ("t_s", "roll_rad", "pitch_rad", "yaw_rad", "yaw_unwrapped_rad", "nis"):
+        for name in ("t_s", "roll_rad", "pitch_rad", "yaw_rad", "yaw_unwrapped_rad", "nis",
+                     "bias_learned"):
             object.__setattr__(self, name, _float_array(f"Attitude.{name}", getattr(self, name)))
         for name in ("bias_radps", "var_att_rad2", "var_bias_radps2"):
             object.__setattr__(self, name, _float_array(f"Attitude.{name}", getattr(self, name), (3,)))
         _check_len("Attitude", len(self.t_s), roll_rad=self.roll_rad, pitch_rad=self.pitch_rad,
                    yaw_rad=self.yaw_rad, yaw_unwrapped_rad=self.yaw_unwrapped_rad,
                    bias_radps=self.bias_radps, var_att_rad2=self.var_att_rad2,
-                   var_bias_radps2=self.var_bias_radps2, nis=self.nis)
+                   var_bias_radps2=self.var_bias_radps2, nis=self.nis, bias_learned=self.bias_learned)
 
 
 def _check_imu(imu: object, need_gyro: bool) -> ImuLog:
@@ -611,14 +662,17 @@ def estimate_attitude(imu: ImuLog, config: AttitudeConfig = AttitudeConfig(), *,
     out_x = np.empty((n, _k.NX))
     out_p = np.empty((n, _k.NX))
     out_nis = np.empty(n)
-    n_jit = _k.run_batch(t, acc, gyr, x0_, P0_, _params(config), wm, wc, out_x, out_p, out_nis)
+    out_still = np.empty(n)
+    n_jit = _k.run_batch(t, acc, gyr, x0_, P0_, _params(config), wm, wc, out_x, out_p, out_nis,
+                         out_still)
     if n_jit < 0 or not np.all(np.isfinite(out_x)):
         raise InputError("estimate_attitude: the filter diverged (covariance not positive definite "
                          "even with jitter); check the IMU units (rad/s, m/s^2)")
     return Attitude(
         t_s=t, roll_rad=wrap_angle(out_x[:, 0]), pitch_rad=wrap_angle(out_x[:, 1]),
         yaw_rad=wrap_angle(out_x[:, 2]), yaw_unwrapped_rad=out_x[:, 2], bias_radps=out_x[:, 3:],
-        var_att_rad2=out_p[:, :3], var_bias_radps2=out_p[:, 3:], nis=out_nis, method="ukf",
+        var_att_rad2=out_p[:, :3], var_bias_radps2=out_p[:, 3:], nis=out_nis,
+        bias_learned=out_still, method="ukf",
         n_jitter=int(n_jit))
 
 
@@ -685,4 +739,4 @@ def attitude_from_accel(imu: ImuLog, cutoff_hz: float = 3.0, *, mat_sb: ArrayLik
     nan3 = np.full((n, 3), np.nan)
     return Attitude(t_s=t, roll_rad=wrap_angle(roll), pitch_rad=wrap_angle(pitch), yaw_rad=nan1,
                     yaw_unwrapped_rad=nan1, bias_radps=nan3, var_att_rad2=nan3,
-                    var_bias_radps2=nan3, nis=nan1, method="accel", n_jitter=0)
+                    var_bias_radps2=nan3, nis=nan1, bias_learned=nan1, method="accel", n_jitter=0)
