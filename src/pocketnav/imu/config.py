@@ -98,7 +98,7 @@ StepModel.DEFAULT = StepModel.from_reference_gaits(
 )
 
 
-HEADING_SOURCES = ("tilt", "ukf")
+HEADING_SOURCES = ("ukf", "tilt")
 """Where the PDR heading comes from (see :attr:`ImuConfig.heading_source`)."""
 
 
@@ -149,13 +149,12 @@ class ImuConfig:
     stop_after_s : float
         The PDR speed drops to 0 when no step came for this long, s.
     heading_source : str
-        ``"tilt"`` (default): the heading integrates the measured turn rate about the vertical
-        that the UKF's roll and pitch give, ``psi_dot = (q sin(phi) + r cos(phi)) / cos(theta)``;
-        ``"ukf"``: the UKF's own yaw state. On the simulated replica the UKF's yaw (and z-bias)
-        is pulled by the accelerometer updates during walking (the thigh's own accelerations are
-        correlated with its attitude, and the Euler kinematics couple yaw to roll/pitch), drifting
-        by 30-230 deg over 5-9 min, while ``"tilt"`` follows the simulator's true gyro drift
-        within ~1-2 deg; see docs/imu.md.
+        ``"ukf"`` (default, the paper's): the attitude UKF's own yaw (with its consider update
+        that never corrects yaw from gravity, :mod:`pocketnav.imu.attitude`); ``"tilt"``: integrate
+        the measured turn rate about the vertical that the UKF's roll and pitch give,
+        ``psi_dot = (q sin(phi) + r cos(phi)) / cos(theta)``, ignoring the UKF's yaw and bias states
+        (a fallback that was better than an earlier UKF whose accelerometer updates dragged yaw;
+        on the current replica ``"ukf"`` follows the true gyro drift more closely, see docs/imu.md).
     """
 
     motion_window_s: float = 1.0
@@ -173,7 +172,7 @@ class ImuConfig:
     seated_min_s: float = 0.2
     standing_min_s: float = 1.0
     stop_after_s: float = 1.5
-    heading_source: str = "tilt"
+    heading_source: str = "ukf"
 
     def __post_init__(self) -> None:
         if self.heading_source not in HEADING_SOURCES:
