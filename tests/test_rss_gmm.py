@@ -119,9 +119,23 @@ def test_errors_and_warnings():
 
 def test_select_feature_reports_both():
     r, d = _two_receivers(3000, seed=3)
-    hold = (np.arange(d.size) // 200) % 4 == 3
+    fold = (np.arange(d.size) // 200) % 3
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        best, scores = select_feature(r, d, hold, n_components=3)
-    assert best in ("log10d", "d") and set(scores) == {"log10d", "d"}
-    assert scores[best]["mae_m"] == min(s["mae_m"] for s in scores.values())
+        best, scores = select_feature(r, d, fold, n_components=2)
+    # multiplicative (log-normal) ranging noise: the log feature must win on predictive density
+    assert best == "log10d" and set(scores) == {"log10d", "d"}
+    assert scores["log10d"]["nll"] < scores["d"]["nll"] and scores["d"]["n"] == d.size
+    with pytest.raises(InputError):
+        select_feature(r, d, np.zeros(d.size, int))
+
+
+def test_conditional_logpdf_is_a_density(fitted):
+    g, _, _ = fitted
+    d = np.linspace(0.5, 400, 200001)
+    r = np.repeat([[-70.0, -72.0]], d.size, axis=0)
+    p = np.exp(g.conditional_logpdf(r, d))
+    assert np.trapezoid(p, d) == pytest.approx(1.0, abs=2e-3)
+    gd = GmmRanging(feature="d", n_components=2).fit(*_two_receivers(2000)[::1])
+    pd_ = np.exp(gd.conditional_logpdf(r, d))
+    assert np.trapezoid(pd_, d) == pytest.approx(1.0, abs=2e-2)

@@ -46,8 +46,14 @@ def test_calibration_recovers_path_loss_and_fits_every_case(model):
     assert abs(pl["phone"].alpha_ - 2.2) < 0.25
     assert 2.0 < pl["phone"].p0_dbm_ - pl["watch"].p0_dbm_ < 6.0
     assert set(model.rss.gmm) == {"A", "B", "C", "phone"}
-    fs = model.fit_stats["gmm"]["A"]["feature_selection"]
-    assert fs["chosen"] in ("log10d", "d") and set(fs["scores"]) == {"log10d", "d"}
+    fs = model.fit_stats["feature_selection"]
+    assert fs["chosen"] == min(fs["pooled_nll"], key=fs["pooled_nll"].get)
+    assert set(fs["pooled_nll"]) == {"log10d", "d"} and set(fs["per_case"]) == {"A", "B", "C", "phone"}
+    assert all(g.feature == fs["chosen"] for g in model.rss.gmm.values())
+    by = {k: g["components_by"] for k, g in model.fit_stats["gmm"].items()}
+    n = {k: g["n"] for k, g in model.fit_stats["gmm"].items()}
+    assert all((by[k] == "bic") == (n[k] >= 2000) for k in by)
+    assert CalibrationConfig(gmm_bic_min_count=0).gmm_bic_min_count == 0
     assert model.inputs[0]["positions"] == "truth"
 
 

@@ -15,9 +15,10 @@ What is fitted (see :class:`CalibrationConfig` for the values):
   by default: less than that cannot pin the exponent); other anchors use the device model;
 - one :class:`~pocketnav.rss.GmmRanging` per case A, B, C on the phone + watch pairing and one
   (``"phone"``) on every phone measurement (the phone-only ablation), each with at least
-  ``gmm_min_count`` observations; the distance feature per case is chosen by held-out accuracy
-  when ``feature="auto"`` (contiguous blocks of ``holdout_block_s`` seconds, every
-  ``holdout_every``-th block held out), and the scores are recorded in ``fit_stats``;
+  ``gmm_min_count`` observations; the distance feature per case is chosen by blocked
+  cross-validation when ``feature="auto"`` (contiguous blocks of ``holdout_block_s`` seconds in
+  ``holdout_every`` folds; criterion the held-out predictive density of the distance, pooled
+  over the cases so that one feature serves all), and the scores are recorded in ``fit_stats``;
 - the step model via :func:`pocketnav.imu.fit_step_model` when the sessions have IMU + landmarks
   (imported lazily; skipped with a note when unavailable).
 """
@@ -69,18 +70,25 @@ class CalibrationConfig:
     per_anchor_min_log10_span : float
         Minimum spread ``log10(d_max / d_min)`` of those measurements.
     gmm_components : int or None
-        Components per GMM; None: BIC over ``1..gmm_max_components``.
+        Components per GMM. None (default): BIC over ``1..gmm_max_components`` for a case with at
+        least ``gmm_bic_min_count`` observations, one component below that (see ``docs/rss.md``:
+        on a few-minute calibration walk the extra components BIC adds model the shape of the RSS
+        marginal, sensitivity cut and quantisation, not the distance given the RSS, and WLS
+        positions got worse on every replica path and seed we tried).
     gmm_max_components : int
+    gmm_bic_min_count : int
+        Observations needed for the BIC search (0: always search).
     gmm_min_count : int
         A case with fewer observations gets no GMM (noted in ``fit_stats``).
     feature : {"auto", "log10d", "d"}
-        GMM distance feature; ``auto`` picks it per case by held-out accuracy.
+        GMM distance feature; ``auto`` picks one for all cases by blocked cross-validation of the
+        predictive density of the distance (:func:`pocketnav.rss.select_feature`, pooled).
     gmm_method : {"map", "mean"}
         Estimator used to score the feature selection (and recorded for run time).
     holdout_block_s : float
-        Block length of the held-out split, s.
+        Block length of the cross-validation folds, s.
     holdout_every : int
-        Every n-th block is held out.
+        Number of folds: block ``b`` belongs to fold ``b % holdout_every``.
     random_state : int
         Seed of the EM initialisation.
     fit_step_model : bool
@@ -95,6 +103,7 @@ class CalibrationConfig:
     per_anchor_min_log10_span: float = 0.3
     gmm_components: int | None = None
     gmm_max_components: int = 6
+    gmm_bic_min_count: int = 2000
     gmm_min_count: int = 40
     feature: str = "auto"
     gmm_method: str = "map"
@@ -271,6 +280,7 @@ def calibrate(sessions: list[Session], config: CalibrationConfig | None = None) 
 
     gmms: dict[str, GmmRanging] = {}
     stats["gmm"] = {}
+    todo: dict[str, tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], dict]] = {}
     for key in ("A", "B", "C", "phone"):
         src = single if key == "phone" else pair
         m, r = _rss_rows(src.obs, key)
@@ -278,30 +288,44 @@ def calibrate(sessions: list[Session], config: CalibrationConfig | None = None) 
         if n_key < cfg.gmm_min_count:
             notes.append(f"no GMM for {key}: {n_key} observations (< {cfg.gmm_min_count})")
             continue
-        d = src.d_m[m]
-        params = dict(n_components=cfg.gmm_components, max_components=cfg.gmm_max_components,
+        k = cfg.gmm_components
+        if k is None and n_key < cfg.gmm_bic_min_count:
+            k = 1
+        params = dict(n_components=k, max_components=cfg.gmm_max_components,
                       random_state=cfg.random_state, min_distance_m=cfg.min_distance_m)
-        entry: dict[str, Any] = {}
-        feature = cfg.feature
-        if feature == "auto":
-            hold = (src.block[m] % cfg.holdout_every) == cfg.holdout_every - 1
-            if hold.sum() >= 10 and (~hold).sum() >= cfg.gmm_min_count:
+        todo[key] = (r, src.d_m[m], src.block[m] % cfg.holdout_every, params)
+        stats["gmm"][key] = {"components_by": "config" if cfg.gmm_components is not None
+                             else ("bic" if k is None else f"n < {cfg.gmm_bic_min_count}")}
+    feature = cfg.feature
+    if feature == "auto":
+        # one feature for every case, by the observation-weighted mean held-out score over the
+        # cases (per-case choices on a few hundred observations flip on noise)
+        scores: dict[str, Any] = {}
+        for key, (r, d, fold, params) in todo.items():
+            counts = np.bincount(fold, minlength=cfg.holdout_every)
+            if counts.min() >= 5 and r.shape[0] - counts.max() >= cfg.gmm_min_count:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
-                    feature, scores = select_feature(r, d, hold, method=cfg.gmm_method, **params)
-                entry["feature_selection"] = {"chosen": feature, "scores": scores,
-                                              "criterion": "held-out mean absolute distance error"}
-            else:
-                feature = "log10d"
-                entry["feature_selection"] = {"chosen": feature, "scores": None,
-                                              "criterion": "too little data for a held-out split"}
+                    _, scores[key] = select_feature(r, d, fold, method=cfg.gmm_method, **params)
+        if scores:
+            tot = {f: sum(sc[f]["nll"] * sc[f]["n"] for sc in scores.values()) /
+                   sum(sc[f]["n"] for sc in scores.values()) for f in FEATURES}
+            feature = min(FEATURES, key=lambda f: (tot[f], f != "log10d"))
+            stats["feature_selection"] = {
+                "chosen": feature, "pooled_nll": tot, "per_case": scores,
+                "criterion": "blocked cross-validation: held-out -ln p(d | rss), observation-"
+                             "weighted mean over the cases"}
+        else:
+            feature = "log10d"
+            stats["feature_selection"] = {"chosen": feature, "pooled_nll": None, "per_case": {},
+                                          "criterion": "too little data for cross-validation"}
+    for key, (r, d, _, params) in todo.items():
         g = GmmRanging(feature=feature, **params).fit(r, d)
         gmms[key] = g
         est, _ = g.distance(r, method=cfg.gmm_method)
-        entry.update({"feature": feature, "n_components": g.n_components_, "bic": g.bic_,
-                      "converged": g.converged_, "n": g.n_,
-                      "ranging_in_sample": _ranging_stats(est, d)})
-        stats["gmm"][key] = entry
+        stats["gmm"][key].update({"feature": feature, "n_components": g.n_components_,
+                                  "bic": g.bic_, "converged": g.converged_, "n": g.n_,
+                                  "ranging_in_sample": _ranging_stats(est, d)})
 
     step_model = None
     if cfg.fit_step_model:

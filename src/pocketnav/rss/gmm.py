@@ -37,8 +37,8 @@ from the mixture moments: for ``f = log10 d`` each component is log-normal in ``
 ``E[d] = m``, ``E[d^2] = m^2 + s^2``; then ``Var = sum w_k E_k[d^2] - (sum w_k E_k[d])^2``.
 
 The default feature is ``log10d``: it is the variable in which the path-loss model is linear and
-the noise homoscedastic, and it won on held-out data (numbers and the selection procedure in
-``docs/rss.md``; :func:`select_feature` reproduces them).
+the noise homoscedastic, and it won on held-out data (blocked cross-validation of the predictive
+density of the distance, :func:`select_feature`; numbers in ``docs/rss.md``).
 """
 
 from __future__ import annotations
@@ -235,10 +235,11 @@ class GmmRanging:
         n_par1 = dim + dim * (dim + 1) / 2  # parameters per component
         ks = ([int(self.n_components)] if self.n_components is not None
               else list(range(1, int(self.max_components) + 1)))
-        ks = [k for k in ks if k == 1 or x.shape[0] >= 2 * k * n_par1]
-        if x.shape[0] < 2 * n_par1:
-            raise InputError(f"GmmRanging.fit: {x.shape[0]} observations are too few for a "
-                             f"{dim}-D Gaussian (need at least {int(2 * n_par1)})")
+        if x.shape[0] < 2 * n_par1 * ks[0]:
+            raise InputError(f"GmmRanging.fit: {x.shape[0]} observations are too few for {ks[0]} "
+                             f"{dim}-D Gaussian component(s) (need at least {int(2 * n_par1 * ks[0])})")
+        # BIC search: only numbers of components with >= 2 observations per free parameter
+        ks = [k for k in ks if k == ks[0] or x.shape[0] >= 2 * k * n_par1]
         bic: dict[int, float] = {}
         xs = x
         if len(ks) > 1 and x.shape[0] > self.bic_max_samples:
@@ -326,6 +327,20 @@ class GmmRanging:
         log_w, m, s2, _ = self.conditional(rss_dbm)
         f = self.to_feature(np.asarray(d_m, dtype=float).ravel())
         return self._loglik_f(log_w, m, s2, f[:, None])[:, 0]
+
+    def conditional_logpdf(self, rss_dbm: ArrayLike, d_m: ArrayLike) -> NDArray[np.float64]:
+        """``ln p(d | r)``: predictive log density of the distance (per metre) given the RSS, (n,).
+
+        For ``feature="log10d"`` the Jacobian ``1 / (d ln 10)`` is included, so both features are
+        scored in the same variable (this is the held-out criterion of :func:`select_feature`).
+        """
+        log_w, m, s2, log_pr = self.conditional(rss_dbm)
+        d = np.maximum(np.asarray(d_m, dtype=float).ravel(), self.min_distance_m)
+        f = self.to_feature(d)
+        ll = self._loglik_f(log_w, m, s2, f[:, None])[:, 0] - log_pr
+        if self.feature == "log10d":
+            ll = ll - np.log(d * LN10)
+        return ll
 
     @staticmethod
     def _loglik_f(log_w: NDArray, m: NDArray, s2: NDArray, f: NDArray) -> NDArray:
@@ -498,22 +513,25 @@ def _restore_sklearn(w: NDArray, mu: NDArray, cov: NDArray) -> GaussianMixture:
 def select_feature(
     rss_dbm: ArrayLike,
     d_m: ArrayLike,
-    holdout: ArrayLike,
+    fold: ArrayLike,
     method: str = "map",
     **params: Any,
 ) -> tuple[str, dict[str, dict[str, float]]]:
-    """Choose the distance feature by held-out ranging accuracy.
+    """Choose the distance feature by blocked cross-validation.
 
-    Fits one :class:`GmmRanging` per feature on the rows where ``holdout`` is false and scores the
-    distance estimate on the held-out rows. The winner has the lowest mean absolute distance error
-    (m; the quantity WLS consumes), ties broken towards ``log10d``.
+    For each fold value ``j`` a :class:`GmmRanging` per feature is fitted on the rows with
+    ``fold != j`` and scored on the rows with ``fold == j``. The criterion is the mean held-out
+    negative log predictive density of the true distance, ``-ln p(d | r)`` (per metre, so both
+    features are scored in the same variable): a proper scoring rule that rewards both the
+    estimate and its stated uncertainty, which WLS uses as its weight. The mean absolute
+    distance error of the ``method`` estimate is reported too. Ties go to ``log10d``.
 
     Parameters
     ----------
     rss_dbm : (n, c) float
     d_m : (n,) float
-    holdout : (n,) bool
-        Held-out rows (use contiguous blocks of time, not random rows: successive RSS are
+    fold : (n,) int
+        Fold of each row; use contiguous blocks of time, not random rows (successive RSS are
         correlated).
     method : {"map", "mean"}
     **params
@@ -522,21 +540,26 @@ def select_feature(
     Returns
     -------
     best : str
-    scores : dict feature -> {"mae_m", "rmse_m", "median_m", "n_train", "n_test"}
+    scores : dict feature -> {"nll", "mae_m", "rmse_m", "median_m", "n", "folds"}
     """
     r = np.asarray(rss_dbm, dtype=float)
     r = r[:, None] if r.ndim == 1 else r
     d = np.asarray(d_m, dtype=float)
-    h = np.asarray(holdout, dtype=bool)
-    if h.all() or not h.any():
-        raise InputError("select_feature: holdout must mark some but not all rows")
+    fo = np.asarray(fold)
+    folds = np.unique(fo)
+    if folds.size < 2:
+        raise InputError("select_feature: need at least two folds")
     scores: dict[str, dict[str, float]] = {}
     for feat in FEATURES:
-        g = GmmRanging(feature=feat, **params).fit(r[~h], d[~h])
-        est, _ = g.distance(r[h], method=method)
-        e = np.abs(est - d[h])
-        scores[feat] = {"mae_m": float(e.mean()), "rmse_m": float(np.sqrt(np.mean(e**2))),
-                        "median_m": float(np.median(e)), "n_train": int((~h).sum()),
-                        "n_test": int(h.sum()), "n_components": g.n_components_}
-    best = min(FEATURES, key=lambda f: (scores[f]["mae_m"], f != "log10d"))
+        nll, err = [], []
+        for j in folds:
+            te = fo == j
+            g = GmmRanging(feature=feat, **params).fit(r[~te], d[~te])
+            nll.append(-g.conditional_logpdf(r[te], d[te]))
+            err.append(np.abs(g.distance(r[te], method=method)[0] - d[te]))
+        e = np.concatenate(err)
+        scores[feat] = {"nll": float(np.concatenate(nll).mean()), "mae_m": float(e.mean()),
+                        "rmse_m": float(np.sqrt(np.mean(e**2))), "median_m": float(np.median(e)),
+                        "n": int(e.size), "folds": int(folds.size)}
+    best = min(FEATURES, key=lambda f: (scores[f]["nll"], f != "log10d"))
     return best, scores

@@ -1,0 +1,135 @@
+"""Evaluation of the RSS block on sessions with known positions (the tables of ``docs/rss.md``).
+
+- :func:`ranging_errors`: distance error of each ranging model per observation (GMM cases A/B/C,
+  phone path loss, phone-only GMM) against the true distance;
+- :func:`fix_errors`: WLS fix error per epoch against the truth (or the landmark reference);
+- :func:`replica_results`: calibrate on ``ROOT/calibration`` only and evaluate the three WLS methods
+  and the ranging on every other session folder of ``ROOT`` (the simulator's replica layout).
+
+Statistics: RMSE and 90th percentile over the epochs that have a fix, the number of such epochs,
+and the RMSE over the epochs where *both* compared methods have a fix (``common``).
+"""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pocketnav.model import PositioningModel
+from pocketnav.records import Trajectory
+from pocketnav.rss.calibrate import CalibrationConfig, calibrate, labelled_observations, receiver_xy
+from pocketnav.rss.fixes import METHODS, WlsConfig, estimate_ranges, wls_fixes
+from pocketnav.rss.pairing import CASES
+from pocketnav.session import Session, read_session
+
+
+def error_stats(err_m: NDArray[np.float64]) -> dict[str, float | int | None]:
+    """RMSE, p90, mean, median and count of the finite errors (None when there are none)."""
+    e = np.asarray(err_m, dtype=float)
+    e = e[np.isfinite(e)]
+    if e.size == 0:
+        return {"rmse_m": None, "p90_m": None, "mean_m": None, "median_m": None, "n": 0}
+    return {"rmse_m": float(np.sqrt(np.mean(e**2))), "p90_m": float(np.quantile(e, 0.9)),
+            "mean_m": float(e.mean()), "median_m": float(np.median(e)), "n": int(e.size)}
+
+
+def fix_errors(track: Trajectory, session: Session) -> NDArray[np.float64]:
+    """Horizontal error of each epoch's fix, m (NaN without a fix or a reference)."""
+    ref, _ = receiver_xy(session, track.t_s)
+    return np.hypot(track.x_m - ref[:, 0], track.y_m - ref[:, 1])
+
+
+def ranging_errors(session: Session, model: PositioningModel,
+                   gmm_method: str = "map") -> dict[str, NDArray[np.float64]]:
+    """Signed distance errors (estimate - truth), m, per ranging model.
+
+    Keys: ``"A"``, ``"B"``, ``"C"`` (GMM on the phone + watch pairing), ``"pathloss-phone"``
+    (phone path-loss inversion on every phone observation), ``"gmm-phone"`` (phone-only GMM on
+    the same observations), and ``"B-pathloss"`` (path loss on the case-B observations, for a
+    like-for-like comparison with ``"B"``).
+    """
+    out: dict[str, NDArray[np.float64]] = {}
+    lo = labelled_observations(session, ("phone", "watch"), model.rss.window_s, model.rss.epoch_s)
+    d, _ = estimate_ranges(lo.obs, session.anchors, model.rss, "gmm", gmm_method=gmm_method)
+    for i, c in enumerate(CASES):
+        m = lo.obs.case == i
+        out[c] = d[m] - lo.d_m[m]
+    m = lo.obs.case == 1
+    dp, _ = estimate_ranges(lo.obs.select(m), session.anchors, model.rss, "pathloss")
+    out["B-pathloss"] = dp - lo.d_m[m]
+    lp = labelled_observations(session, ("phone",), model.rss.window_s, model.rss.epoch_s)
+    dp, _ = estimate_ranges(lp.obs, session.anchors, model.rss, "pathloss")
+    out["pathloss-phone"] = dp - lp.d_m
+    dg, _ = estimate_ranges(lp.obs, session.anchors, model.rss, "gmm", phone_only=True,
+                            gmm_method=gmm_method)
+    out["gmm-phone"] = dg - lp.d_m
+    return out
+
+
+def session_results(session: Session, model: PositioningModel,
+                    config: WlsConfig | None = None) -> dict[str, Any]:
+    """Fix statistics of the three WLS methods and ranging statistics on one session."""
+    tracks = {m: wls_fixes(session, model, m, config) for m in METHODS}
+    errs = {m: fix_errors(t, session) for m, t in tracks.items()}
+    n_ep = len(tracks["wls-phone"])
+    res: dict[str, Any] = {"epochs": n_ep, "methods": {}, "ranging": {}}
+    for m, e in errs.items():
+        st = error_stats(e)
+        st["epochs_with_fix"] = int(tracks[m].has_fix.sum())
+        st["degenerate"] = int(np.sum(tracks[m].extra["degenerate"] > 0))
+        res["methods"][m] = st
+    common = np.isfinite(errs["wls-phone"]) & np.isfinite(errs["wls-smart"])
+    res["common"] = {m: error_stats(errs[m][common]) for m in ("wls-phone", "wls-smart")}
+    r = ranging_errors(session, model, (config or WlsConfig()).gmm_method)
+    res["ranging"] = {k: error_stats(np.abs(v)) for k, v in r.items()}
+    res["_errors"] = errs
+    res["_ranging"] = r
+    return res
+
+
+def replica_results(root: str | Path, config: CalibrationConfig | None = None,
+                    wls_config: WlsConfig | None = None) -> dict[str, Any]:
+    """Calibrate on ``root/calibration`` only; evaluate on every other session folder of ``root``.
+
+    Returns
+    -------
+    dict
+        ``{"model": PositioningModel, "paths": {name: session_results(...)}}``; the per-epoch and
+        per-observation error arrays are under the private keys ``_errors`` / ``_ranging``.
+    """
+    root = Path(root)
+    cal = read_session(root / "calibration")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model = calibrate([cal], config or CalibrationConfig(fit_step_model=False))
+    paths = sorted(p for p in root.iterdir() if p.is_dir() and p.name != "calibration"
+                   and (p / "meta.json").is_file())
+    out = {"model": model, "paths": {}}
+    for p in paths:
+        out["paths"][p.name] = session_results(read_session(p), model, wls_config)
+    return out
+
+
+def markdown_tables(results: dict[str, Any]) -> str:
+    """The WLS and ranging tables of ``docs/rss.md`` as Markdown."""
+    def f(v: Any) -> str:
+        return "-" if v is None else f"{v:.2f}"
+
+    lines = ["| path | method | RMSE m | p90 m | epochs with fix / epochs | RMSE on common epochs m |",
+             "|---|---|---|---|---|---|"]
+    for name, r in results["paths"].items():
+        for m, st in r["methods"].items():
+            com = r["common"].get(m, {}).get("rmse_m")
+            lines.append(f"| {name} | {m} | {f(st['rmse_m'])} | {f(st['p90_m'])} | "
+                         f"{st['epochs_with_fix']} / {r['epochs']} | {f(com) if m in r['common'] else ''} |")
+    lines += ["", "| path | ranging | n | RMSE m | mean abs m | median abs m | p90 abs m |",
+              "|---|---|---|---|---|---|---|"]
+    for name, r in results["paths"].items():
+        for k, st in r["ranging"].items():
+            lines.append(f"| {name} | {k} | {st['n']} | {f(st['rmse_m'])} | {f(st['mean_m'])} | "
+                         f"{f(st['median_m'])} | {f(st['p90_m'])} |")
+    return "\n".join(lines) + "\n"
