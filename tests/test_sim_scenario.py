@@ -93,3 +93,13 @@ def test_wall_crossings():
     b = np.array([[10.0, 0.0], [4.0, 0.0], [6.0, 5.0]])
     got = wall_loss_db(a, b, walls, np.array([3.0, 5.0]))
     assert got.tolist() == [8.0, 0.0, 0.0]
+
+
+def test_schema_doc_is_current():
+    """docs/scenarios.md carries the key tables generated from the code."""
+    from pathlib import Path
+
+    from pocketnav.sim.scenario import schema_markdown
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "scenarios.md").read_text(encoding="utf-8")
+    assert schema_markdown() in doc
