@@ -106,11 +106,15 @@ def _filterpy_filter(imu: ImuLog, cfg: AttitudeConfig):
 
 
 def bench_ukf_vs_filterpy() -> dict:
-    cfg = AttitudeConfig(init_window_s=0.0)
+    """Same model: ``bias_learning="always"`` is the plain UKF that filterpy runs (the default
+    "still" mode's Schmidt update is timed too, as ``ours_default_s``)."""
+    cfg = AttitudeConfig(init_window_s=0.0, bias_learning="always")
+    default = AttitudeConfig(init_window_s=0.0)
     imu = synthetic_imu(600.0, seed=1)
     small = imu.slice_time(0.0, 10.0)  # 1000 samples for filterpy (~1 ms each)
     estimate_attitude(small, cfg)  # compile / load cache
     ours = best_of(lambda: estimate_attitude(imu, cfg), repeat=5) / len(imu)
+    ours_default = best_of(lambda: estimate_attitude(imu, default), repeat=5) / len(imu)
     ref = _filterpy_filter(small, cfg)
     base = best_of(ref, repeat=2) / len(small)
     x_ref = ref()
@@ -119,7 +123,7 @@ def bench_ukf_vs_filterpy() -> dict:
     return {"name": "imu.attitude_ukf_per_sample", "ours_s": ours,
             "baseline": "filterpy UKF, same model", "baseline_s": base, "target": ">= 100x",
             "met": base / ours >= 100.0, "samples_ours": len(imu), "samples_baseline": len(small),
-            "max_abs_diff_vs_filterpy": agree}
+            "max_abs_diff_vs_filterpy": agree, "ours_default_s": ours_default}
 
 
 def _best_cpu(fn, repeat: int = 3) -> float:
