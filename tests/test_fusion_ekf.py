@@ -181,3 +181,79 @@ def test_bad_inputs():
     with pytest.raises(InputError, match="non-decreasing"):
         run_ekf([0, 0, 1, 0], 0.0, [2.0, 1.0], np.zeros((2, 4)), np.zeros((2, 4, 4)),
                 np.zeros((2, 4), bool))
+
+
+class _FilterpyHb(_FilterpyPolar):
+    """filterpy's EKF with the 5-state heading-bias model."""
+
+    def __init__(self, x0, P0, cfg: EkfConfig):
+        from filterpy.kalman import ExtendedKalmanFilter
+
+        class EKF(ExtendedKalmanFilter):
+            T = 1.0
+
+            def predict_x(self, u=0):
+                x = self.x
+                self.x = np.array([[x[0, 0] + self.T * x[2, 0] * np.cos(x[3, 0])],
+                                   [x[1, 0] + self.T * x[2, 0] * np.sin(x[3, 0])],
+                                   [x[2, 0]], [x[3, 0]], [x[4, 0]]])
+
+        self.f = EKF(dim_x=5, dim_z=4)
+        self.f.x = np.asarray(x0, float).reshape(5, 1).copy()
+        self.f.P = np.asarray(P0, float).copy()
+        self.q = np.r_[cfg.q_per_s, cfg.q_bias_rad2ps]
+
+    def predict(self, T):
+        f = self.f
+        v, psi = f.x[2, 0], f.x[3, 0]
+        F = np.eye(5)
+        F[0, 2], F[0, 3] = T * np.cos(psi), -T * v * np.sin(psi)
+        F[1, 2], F[1, 3] = T * np.sin(psi), T * v * np.cos(psi)
+        f.F, f.Q, f.T = F, np.diag(self.q * T), T
+        f.predict()
+
+    def update(self, z, R, mask):
+        idx = np.flatnonzero(mask)
+        Hfull = np.zeros((4, 5))
+        Hfull[:4, :4] = np.eye(4)
+        Hfull[3, 4] = 1.0
+        H = Hfull[idx]
+
+        def residual(a, b):
+            r = a - b
+            if 3 in idx:
+                r[-1, 0] = wrap_angle(r[-1, 0])
+            return r
+
+        self.f.update(z[idx].reshape(-1, 1), lambda x: H, lambda x: H @ x, R=R[np.ix_(idx, idx)],
+                      residual=residual)
+        self.f.x[3, 0] = wrap_angle(self.f.x[3, 0])
+        self.f.x[4, 0] = wrap_angle(self.f.x[4, 0])
+        y = self.f.y
+        return float((y.T @ np.linalg.inv(self.f.S) @ y).item())
+
+
+def test_heading_bias_ekf_equals_filterpy_and_batch():
+    from pocketnav.fusion.ekf_hb import HeadingBiasEkf, run_ekf_hb
+
+    cfg = EkfConfig()
+    t, fix, v, h = _synthetic(seed=11)
+    h = wrap_angle(h + 0.2)  # a biased PDR heading
+    z, R, mask = measurement_arrays(fix, v, h, cfg)
+    x0 = np.array([0.0, 0.0, 1.0, 3.0])
+    ours = HeadingBiasEkf(x0, cfg)
+    ref = _FilterpyHb(np.r_[x0, 0.0], np.diag(np.r_[cfg.p0_diag, cfg.p0_bias_rad2]), cfg)
+    run = run_ekf_hb(x0, 10.0, t, z, R, mask, cfg)
+    t_prev = 10.0
+    for k in range(len(t)):
+        ours.predict(t[k] - t_prev)
+        ref.predict(t[k] - t_prev)
+        t_prev = t[k]
+        e1 = ours.update(z[k], R[k], mask[k])
+        e2 = ref.update(z[k], R[k], mask[k])
+        np.testing.assert_allclose(ours.x, ref.f.x.ravel(), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(ours.P, ref.f.P, rtol=0, atol=1e-9)
+        assert abs(e1 - e2) < 1e-9
+        assert np.array_equal(ours.x, run.x[k]) and np.array_equal(ours.P, run.P[k])
+    # the fixes make the 0.2 rad PDR heading bias observable
+    assert abs(run.x[-1, 4] - 0.2) < 0.1

@@ -80,8 +80,14 @@ def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
     from pocketnav.evaluate import evaluate_tracks
     from pocketnav.fusion.ekf import EkfConfig
     from pocketnav.fusion.io import write_track_csv
-    from pocketnav.fusion.methods import METHODS, prepare_inputs, run_methods
-    from pocketnav.fusion.tuning import tune_on_calibration
+    from pocketnav.fusion.methods import (
+        ALL_METHODS,
+        EXTRA_METHODS,
+        METHODS,
+        prepare_inputs,
+        run_methods,
+    )
+    from pocketnav.fusion.tuning import HB_GRID, tune_on_calibration
     from pocketnav.model import save_model
     from pocketnav.report import PathRun, format_tables, write_report
     from pocketnav.report.figures import _plt
@@ -116,35 +122,45 @@ def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
         if tune:
             inp_cal = prepare_inputs(calib, model, ["ekf-phone", "ekf-smart"], strict=True)
             tuning = tune_on_calibration(calib, model, inputs=inp_cal)
-            config = tuning.config
-            tuning_info: dict[str, Any] | None = tuning.to_dict()
+            tuning_hb = tune_on_calibration(calib, model, grid=HB_GRID, inputs=inp_cal,
+                                            methods=EXTRA_METHODS)
+            config, config_hb = tuning.config, tuning_hb.config
+            tuning_info: dict[str, Any] | None = {"ekf": tuning.to_dict(),
+                                                  "ekf_hb": tuning_hb.to_dict()}
         else:
-            config, tuning_info = EkfConfig(), None
+            config, config_hb, tuning_info = EkfConfig(), EkfConfig(), None
         bar.step("tune EKF")
         runs: dict[str, PathRun] = {}
         paths_out: dict[str, Any] = {}
         for name in eval_names:
             s = sessions[name]
-            res = run_methods(s, model, METHODS, config)
-            metrics = evaluate_tracks(s, res.tracks)
+            res = run_methods(s, model, ALL_METHODS, config, config_hb=config_hb)
+            five = {k: v for k, v in res.tracks.items() if k in METHODS}
+            metrics = evaluate_tracks(s, five)
+            extra = {k: v for k, v in res.tracks.items() if k in EXTRA_METHODS}
+            if extra:
+                metrics["beyond_paper"] = {"methods": evaluate_tracks(s, extra)["methods"]}
             metrics.update({"version": __version__, "seed": seed_used, "session": name,
-                            "notes": res.notes, "config": {"ekf": config.to_dict()}})
+                            "notes": res.notes,
+                            "config": {"ekf": config.to_dict(), "ekf_hb": config_hb.to_dict()}})
             pdir = tmp / name
             pdir.mkdir()
             (pdir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
             for m, tr in res.tracks.items():
                 write_track_csv(pdir / f"track_{m}.csv", tr, {
                     "pocketnav": __version__, "method": m, "session": name, "seed": seed_used,
-                    "config": config.to_dict() if m.startswith("ekf") else None,
+                    "config": (config_hb if m.endswith("-hb") else config).to_dict()
+                    if m.startswith("ekf") else None,
                     "inputs": {"session": f"sessions/{name}", "model": "model.json"}})
-            runs[name] = PathRun(name, s, res.tracks, metrics, res.notes)
+            runs[name] = PathRun(name, s, five, metrics, res.notes)
             paths_out[name] = metrics
             bar.step(name)
         results: dict[str, Any] = {
             "paths": paths_out, "seed": seed_used, "version": __version__,
             "scenario": {"file": str(scen_file), "name": scenario.name,
                          "sha256": getattr(scenario, "sha256", "")},
-            "config": {"ekf": config.to_dict(), "tuned_on": "calibration" if tune else None},
+            "config": {"ekf": config.to_dict(), "ekf_hb": config_hb.to_dict(),
+                       "tuned_on": "calibration" if tune else None},
             "tuning": tuning_info,
             "inputs": {"calibration": "sessions/calibration", "paths": eval_names},
         }

@@ -93,7 +93,7 @@ def truth_positions(truth: Trajectory, t_s: ArrayLike) -> FloatArray:
     return out
 
 
-def error_stats(err_m: ArrayLike) -> dict[str, float | int | None]:
+def error_stats(err_m: ArrayLike) -> dict[str, Any]:
     """Statistics of a set of position errors (NaN entries ignored), m.
 
     Returns
@@ -259,12 +259,11 @@ def evaluate_session(
     """
     from pocketnav import __version__
     from pocketnav.csvio import atomic_dir
-    from pocketnav.fusion.io import load_ekf_config, write_track_csv
-    from pocketnav.fusion.methods import METHODS as ALL
-    from pocketnav.fusion.methods import run_methods
+    from pocketnav.fusion.io import load_ekf_configs, write_track_csv
+    from pocketnav.fusion.methods import ALL_METHODS, EXTRA_METHODS, run_methods
     from pocketnav.session import read_session
 
-    cfg = load_ekf_config(ekf_config)
+    cfg, cfg_hb = load_ekf_configs(ekf_config)
     session_path = Path(session_path)
     s = (load or read_session)(session_path)
     if s.landmarks is None or len(s.landmarks) < 2:
@@ -275,18 +274,23 @@ def evaluate_session(
         from pocketnav.model import load_model
 
         model = load_model(model_path)
-    res = run_methods(s, model, ALL, cfg)
-    metrics = evaluate_tracks(s, res.tracks)
+    res = run_methods(s, model, ALL_METHODS, cfg, config_hb=cfg_hb)
+    metrics = evaluate_tracks(s, {k: v for k, v in res.tracks.items() if k in METHODS})
+    extra = {k: v for k, v in res.tracks.items() if k in EXTRA_METHODS}
+    if extra:
+        metrics["beyond_paper"] = {"methods": evaluate_tracks(s, extra)["methods"]}
     inputs = {"session": str(session_path), "model": None if model_path is None else str(model_path),
               "ekf_config": None if ekf_config is None else str(ekf_config)}
-    metrics.update({"version": __version__, "config": {"ekf": cfg.to_dict()}, "inputs": inputs,
+    metrics.update({"version": __version__,
+                    "config": {"ekf": cfg.to_dict(), "ekf_hb": cfg_hb.to_dict()}, "inputs": inputs,
                     "notes": res.notes, "seed": (s.meta.get("simulated") or {}).get("seed")})
     with atomic_dir(out_dir, overwrite=True) as tmp:
         (tmp / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
         for m, tr in res.tracks.items():
             write_track_csv(tmp / f"track_{m}.csv", tr, {
                 "pocketnav": __version__, "method": m, "inputs": inputs,
-                "config": cfg.to_dict() if m.startswith("ekf") else None})
+                "config": (cfg_hb if m.endswith("-hb") else cfg).to_dict() if m.startswith("ekf")
+                else None})
         if report:
             from pocketnav.report import PathRun, write_report
 

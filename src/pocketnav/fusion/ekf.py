@@ -93,6 +93,9 @@ class EkfConfig:
     gate_nis : float
         Beyond the paper: reject the position rows of an update whose position-only NIS exceeds
         this value (0 disables gating, the paper's behaviour and the default).
+    q_bias_rad2ps, p0_bias_rad2 : float
+        Beyond the paper, used only by the heading-bias variant (:mod:`pocketnav.fusion.ekf_hb`):
+        random-walk intensity of the PDR heading bias, rad^2/s, and its initial variance, rad^2.
     """
 
     q_xy_m2ps: float = 0.05
@@ -108,6 +111,8 @@ class EkfConfig:
     r_xy_min_m2: float = 1.0
     r_xy_max_m2: float = 400.0
     gate_nis: float = 0.0
+    q_bias_rad2ps: float = 1e-4
+    p0_bias_rad2: float = 0.01
 
     def __post_init__(self) -> None:
         for f in fields(self):

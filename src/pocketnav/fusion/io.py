@@ -87,8 +87,15 @@ def write_track_geojson(path: str | Path, track: Trajectory, session: Any = None
 
 def load_ekf_config(path: str | Path | None) -> EkfConfig:
     """An :class:`EkfConfig` from a JSON object of overrides (None -> the defaults)."""
+    return load_ekf_configs(path)[0]
+
+
+def load_ekf_configs(path: str | Path | None) -> tuple[EkfConfig, EkfConfig]:
+    """The paper's EKF configuration and the heading-bias variant's, from a JSON file: an object
+    of EkfConfig values (used for both), or a ``results.json`` / ``metrics.json`` whose ``config``
+    block has ``ekf`` and optionally ``ekf_hb``. None -> the defaults."""
     if path is None:
-        return EkfConfig()
+        return EkfConfig(), EkfConfig()
     p = Path(path)
     try:
         d = json.loads(p.read_text(encoding="utf-8"))
@@ -98,11 +105,14 @@ def load_ekf_config(path: str | Path | None) -> EkfConfig:
         raise InputError(f"malformed JSON ({exc.msg})", p, exc.lineno) from None
     if isinstance(d, dict) and isinstance(d.get("config"), dict) and "ekf" in d["config"]:
         d = d["config"]  # a results.json / metrics.json: take its "config" block
+    d_hb = None
     if isinstance(d, dict) and isinstance(d.get("ekf"), dict):
+        d_hb = d.get("ekf_hb") if isinstance(d.get("ekf_hb"), dict) else None
         d = d["ekf"]
     if not isinstance(d, dict):
         raise InputError("expected a JSON object of EkfConfig values", p, 1)
     try:
-        return EkfConfig.from_dict(d)
+        cfg = EkfConfig.from_dict(d)
+        return cfg, (EkfConfig.from_dict(d_hb) if d_hb is not None else cfg)
     except ConfigError as exc:
         raise ConfigError(f"{p}: {exc}") from None

@@ -47,7 +47,13 @@ FloatArray = NDArray[np.float64]
 METHODS = ("imu", "wls-phone", "ekf-phone", "wls-smart", "ekf-smart")
 """The five methods of the paper, in its order."""
 
-_WLS_OF = {"ekf-phone": "wls-phone", "ekf-smart": "wls-smart"}
+EXTRA_METHODS = ("ekf-phone-hb", "ekf-smart-hb")
+"""Beyond the paper: the EKF with a PDR heading-bias state (:mod:`pocketnav.fusion.ekf_hb`)."""
+
+ALL_METHODS = METHODS + EXTRA_METHODS
+
+_WLS_OF = {"ekf-phone": "wls-phone", "ekf-smart": "wls-smart", "ekf-phone-hb": "wls-phone",
+           "ekf-smart-hb": "wls-smart"}
 _DEVICES_OF = {"wls-phone": ("phone",), "wls-smart": ("phone", "watch")}
 
 
@@ -109,8 +115,8 @@ def _empty_fixes(t_s: FloatArray, name: str) -> Trajectory:
 
 
 def _check_method(name: str) -> None:
-    if name not in METHODS:
-        raise InputError(f"unknown method {name!r}; expected one of {', '.join(METHODS)}")
+    if name not in ALL_METHODS:
+        raise InputError(f"unknown method {name!r}; expected one of {', '.join(ALL_METHODS)}")
 
 
 def prepare_inputs(session: Session, model: Any, names: Sequence[str] = METHODS,
@@ -182,7 +188,8 @@ def prepare_inputs(session: Session, model: Any, names: Sequence[str] = METHODS,
 
 
 def ekf_track(inputs: FusionInputs, name: str, config: EkfConfig | None = None) -> tuple[Trajectory, EkfRun]:
-    """The EKF method ``name`` (``ekf-phone`` / ``ekf-smart``) from prepared inputs."""
+    """The EKF method ``name`` (``ekf-phone`` / ``ekf-smart``, or the heading-bias variants
+    ``ekf-phone-hb`` / ``ekf-smart-hb``) from prepared inputs."""
     cfg = EkfConfig() if config is None else config
     if inputs.imu is None or inputs.start_pose is None or inputs.v_mps is None \
             or inputs.heading_rad is None:
@@ -190,11 +197,18 @@ def ekf_track(inputs: FusionInputs, name: str, config: EkfConfig | None = None) 
     fx = inputs.fixes[_WLS_OF[name]]
     z, R, mask = measurement_arrays(fx.xy_m, inputs.v_mps, inputs.heading_rad, cfg, fx.cov_m2)
     x0 = np.array([inputs.start_pose[0], inputs.start_pose[1], 0.0, inputs.start_pose[2]])
-    run = run_ekf(x0, inputs.t0_s, inputs.t_s, z, R, mask, cfg)
+    if name.endswith("-hb"):
+        from pocketnav.fusion.ekf_hb import run_ekf_hb
+
+        run = run_ekf_hb(x0, inputs.t0_s, inputs.t_s, z, R, mask, cfg)
+    else:
+        run = run_ekf(x0, inputs.t0_s, inputs.t_s, z, R, mask, cfg)
     extra = {"nis": run.nis, "nis_dof": run.dof.astype(float)}
+    if name.endswith("-hb"):
+        extra["heading_bias_rad"] = run.x[:, 4]
     if "n_anchors" in fx.extra:
         extra["n_anchors"] = fx.extra["n_anchors"]
-    if cfg.gate_nis > 0:
+    if cfg.gate_nis > 0 and not name.endswith("-hb"):
         extra["gated"] = run.gated.astype(float)
     tr = Trajectory(run.t_s, run.x[:, 0], run.x[:, 1], name, cov_m2=run.P[:, :2, :2],
                     v_mps=run.x[:, 2], heading_rad=run.x[:, 3], extra=extra)
@@ -211,13 +225,16 @@ def imu_track(inputs: FusionInputs) -> Trajectory:
 
 def run_methods(session: Session, model: Any, names: Sequence[str] = METHODS,
                 config: EkfConfig | None = None, epoch_s: float = EPOCH_S,
-                strict: bool = False, inputs: FusionInputs | None = None) -> MethodsResult:
+                strict: bool = False, inputs: FusionInputs | None = None,
+                config_hb: EkfConfig | None = None) -> MethodsResult:
     """Tracks of several methods on one session, sharing the IMU and WLS work.
 
-    Methods that cannot be computed at all (no IMU for ``imu``/``ekf-*``) are left out with a note
-    (or raise with ``strict=True``).
+    ``config`` is used by the paper's EKF methods, ``config_hb`` (default: ``config``) by the
+    heading-bias variants. Methods that cannot be computed at all (no IMU for ``imu``/``ekf-*``)
+    are left out with a note (or raise with ``strict=True``).
     """
     cfg = EkfConfig() if config is None else config
+    cfg_hb = cfg if config_hb is None else config_hb
     inp = prepare_inputs(session, model, names, epoch_s, strict) if inputs is None else inputs
     tracks: dict[str, Trajectory] = {}
     runs: dict[str, EkfRun] = {}
@@ -228,7 +245,7 @@ def run_methods(session: Session, model: Any, names: Sequence[str] = METHODS,
         elif nm.startswith("wls"):
             tracks[nm] = inp.fixes[nm]
         elif inp.imu is not None:
-            tracks[nm], runs[nm] = ekf_track(inp, nm, cfg)
+            tracks[nm], runs[nm] = ekf_track(inp, nm, cfg_hb if nm.endswith("-hb") else cfg)
     return MethodsResult(tracks, runs, inp, list(inp.notes), cfg)
 
 

@@ -39,6 +39,15 @@ DEFAULT_GRID: dict[str, tuple[float, ...]] = {
 }
 """The grid searched by default (every other value stays at the base configuration's)."""
 
+HB_GRID: dict[str, tuple[float, ...]] = {
+    "r_xy_m2": (16.0, 36.0, 144.0, 576.0),
+    "q_xy_m2ps": (0.01, 0.05, 0.2),
+    "q_bias_rad2ps": (1e-6, 1e-5, 1e-4, 1e-3),
+    "q_psi_rad2ps": (0.2, 12.8),
+    "r_psi_rad2": (0.0025, 0.04),
+}
+"""The grid for the heading-bias variant (``methods=("ekf-phone-hb", "ekf-smart-hb")``)."""
+
 
 @dataclass
 class TuningResult:

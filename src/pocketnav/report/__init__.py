@@ -26,7 +26,8 @@ from pocketnav.session import Session
 
 METHODS = ("imu", "wls-phone", "ekf-phone", "wls-smart", "ekf-smart")
 LABEL = {"imu": "IMU", "wls-phone": "WLS-phone", "ekf-phone": "EKF-phone", "wls-smart": "WLS-smart",
-         "ekf-smart": "EKF-smart"}
+         "ekf-smart": "EKF-smart", "ekf-phone-hb": "EKF-phone + heading bias (beyond the paper)",
+         "ekf-smart-hb": "EKF-smart + heading bias (beyond the paper)"}
 
 
 @dataclass
@@ -112,6 +113,24 @@ def truth_rows(results: Mapping[str, Any]) -> tuple[list[str], list[list[str]]] 
         st = results["paths"][p].get("reference_vs_truth", {})
         row += [_fmt(st.get("rmse_m")), _fmt(st.get("p90_m"))]
     rows.append(row)
+    return header, rows
+
+
+def beyond_rows(results: Mapping[str, Any]) -> tuple[list[str], list[list[str]]] | None:
+    """RMSE / p90 of the beyond-the-paper methods, beside the paper's EKF-smart, per path."""
+    paths = [p for p, r in results["paths"].items() if "beyond_paper" in r]
+    if not paths:
+        return None
+    names = list(results["paths"][paths[0]]["beyond_paper"]["methods"])
+    header = ["method"] + [f"{p} {k}" for p in paths for k in ("RMSE", "p90")]
+    rows: list[list[str]] = []
+    for m in ["ekf-phone", "ekf-smart"] + names:
+        row: list[str] = [str(LABEL.get(m, m))]
+        for p in paths:
+            r = results["paths"][p]
+            st = r["methods"].get(m) or r["beyond_paper"]["methods"].get(m, {})
+            row += [_fmt(st.get("rmse_m")), _fmt(st.get("p90_m"))]
+        rows.append(row)
     return header, rows
 
 
@@ -254,6 +273,15 @@ def write_report(out_dir: str | Path, runs: Mapping[str, PathRun], results: Mapp
                       para("The landmark reference assumes constant speed between presses; its own "
                            "error against the truth is the last row."),
                       tab(*tr)]
+        br = beyond_rows(results)
+        if br is not None:
+            parts += [h(2, "Beyond the paper: EKF with a PDR heading-bias state"),
+                      para("The paper's EKF takes the PDR heading as a direct measurement, so gyro "
+                           "heading drift passes into the filter. The variant adds the PDR heading "
+                           "bias to the state (psi_pdr = psi + b), made observable by the WLS fixes; "
+                           "its Q/R are tuned separately on the same calibration walk. Errors vs "
+                           "the landmark reference, m."),
+                      tab(*br)]
         nr = nis_rows(results)
         if nr is not None:
             parts += [h(2, "EKF consistency (normalised innovations)"),

@@ -1,0 +1,206 @@
+"""Beyond the paper: the EKF with a PDR heading-bias state (methods ``ekf-phone-hb``, ``ekf-smart-hb``).
+
+The paper's EKF (:mod:`pocketnav.fusion.ekf`) measures the heading directly with the PDR heading,
+so the gyroscope's heading drift passes straight into the filter: WLS fixes pull the position back,
+but the predicted motion keeps pointing the drifted way. Here the PDR heading is modelled as the true
+heading plus a slowly varying bias ``b`` (the integrated residual gyro bias), which the position
+fixes make observable through the motion model:
+
+State ``s = [x_m, y_m, v_mps, psi_rad, b_rad]``::
+
+    x+ = x + T v cos(psi),   y+ = y + T v sin(psi),   v+ = v,   psi+ = psi,   b+ = b
+    P+ = F P F^T + Q T,      Q = diag(q_xy, q_xy, q_v, q_psi, q_bias)   (per second)
+
+Measurement ``z = [x_wls, y_wls, v_pdr, psi_pdr]`` with::
+
+    H = | 1 0 0 0 0 |
+        | 0 1 0 0 0 |
+        | 0 0 1 0 0 |
+        | 0 0 0 1 1 |      (psi_pdr = psi + b)
+
+position rows dropped without a fix, heading residual wrapped, Joseph-form update, NIS recorded, as
+in the paper's filter. The noise values are the same :class:`~pocketnav.fusion.ekf.EkfConfig`
+(plus ``q_bias_rad2ps`` and ``p0_bias_rad2``); the variant is tuned on the calibration walk
+separately from the paper's filter. Streaming :class:`HeadingBiasEkf` and batch
+:func:`run_ekf_hb` share the compiled kernels.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+from numpy.typing import ArrayLike, NDArray
+
+from pocketnav.errors import InputError
+from pocketnav.frames import wrap_angle
+from pocketnav.fusion.ekf import EkfConfig, EkfRun, _wrap
+
+FloatArray = NDArray[np.float64]
+
+
+@njit(cache=True)
+def _predict_hb(x: FloatArray, P: FloatArray, T_s: float, q_per_s: FloatArray) -> None:
+    v = x[2]
+    c = np.cos(x[3])
+    s = np.sin(x[3])
+    F = np.eye(5)
+    F[0, 2] = T_s * c
+    F[0, 3] = -T_s * v * s
+    F[1, 2] = T_s * s
+    F[1, 3] = T_s * v * c
+    x[0] = x[0] + T_s * v * c
+    x[1] = x[1] + T_s * v * s
+    Pn = F @ P @ F.T
+    for i in range(5):
+        Pn[i, i] += q_per_s[i] * T_s
+    for i in range(5):
+        for j in range(5):
+            P[i, j] = 0.5 * (Pn[i, j] + Pn[j, i])
+
+
+@njit(cache=True)
+def _update_hb(x: FloatArray, P: FloatArray, z: FloatArray, R: FloatArray,
+               mask: NDArray[np.bool_]) -> tuple[float, int]:
+    m = 0
+    for i in range(4):
+        if mask[i]:
+            m += 1
+    if m == 0:
+        return np.nan, 0
+    H = np.zeros((m, 5))
+    y = np.empty(m)
+    Rm = np.empty((m, m))
+    idx = np.empty(m, dtype=np.int64)
+    a = 0
+    for i in range(4):
+        if mask[i]:
+            idx[a] = i
+            a += 1
+    for a in range(m):
+        i = idx[a]
+        H[a, i] = 1.0
+        if i == 3:
+            H[a, 4] = 1.0
+            y[a] = _wrap(z[3] - (x[3] + x[4]))
+        else:
+            y[a] = z[i] - x[i]
+        for b in range(m):
+            Rm[a, b] = R[i, idx[b]]
+    PHT = P @ H.T
+    S = H @ PHT + Rm
+    SI = np.linalg.inv(S)
+    K = PHT @ SI
+    xn = x + K @ y
+    IKH = np.eye(5) - K @ H
+    Pn = IKH @ P @ IKH.T + K @ Rm @ K.T
+    for i in range(5):
+        x[i] = xn[i]
+    x[3] = _wrap(x[3])
+    x[4] = _wrap(x[4])
+    for i in range(5):
+        for j in range(5):
+            P[i, j] = 0.5 * (Pn[i, j] + Pn[j, i])
+    Sy = SI @ y
+    nis = 0.0
+    for a in range(m):
+        nis += y[a] * Sy[a]
+    return nis, m
+
+
+@njit(cache=True)
+def _run_hb(x0, P0, t0_s, t_s, z, R, mask, q_per_s):  # noqa: ANN001, ANN202
+    n = t_s.shape[0]
+    xs = np.empty((n, 5))
+    Ps = np.empty((n, 5, 5))
+    nis = np.empty(n)
+    dof = np.empty(n, dtype=np.int64)
+    x = x0.copy()
+    P = P0.copy()
+    t_prev = t0_s
+    for k in range(n):
+        T = t_s[k] - t_prev
+        if T > 0.0:
+            _predict_hb(x, P, T, q_per_s)
+        t_prev = t_s[k]
+        e, d = _update_hb(x, P, z[k], R[k], mask[k])
+        nis[k] = e
+        dof[k] = d
+        xs[k] = x
+        Ps[k] = P
+    return xs, Ps, nis, dof
+
+
+def _q(cfg: EkfConfig) -> FloatArray:
+    return np.array([cfg.q_xy_m2ps, cfg.q_xy_m2ps, cfg.q_v_m2ps3, cfg.q_psi_rad2ps, cfg.q_bias_rad2ps])
+
+
+def _p0(cfg: EkfConfig) -> FloatArray:
+    return np.diag(np.r_[cfg.p0_diag, cfg.p0_bias_rad2])
+
+
+class HeadingBiasEkf:
+    """Streaming 5-state EKF with a PDR heading bias (see the module docstring).
+
+    Parameters
+    ----------
+    x0 : (4,) or (5,) array_like
+        ``[x_m, y_m, v_mps, heading_rad]`` (bias 0) or with the bias ``b_rad`` appended.
+    config : EkfConfig
+    """
+
+    def __init__(self, x0: ArrayLike, config: EkfConfig | None = None) -> None:
+        self.config = EkfConfig() if config is None else config
+        x = np.array(x0, dtype=float, copy=True).reshape(-1)
+        if x.shape == (4,):
+            x = np.r_[x, 0.0]
+        if x.shape != (5,) or not np.all(np.isfinite(x)):
+            raise InputError(f"HeadingBiasEkf.x0: expected 4 or 5 finite numbers, got {x0!r}")
+        x[3] = wrap_angle(x[3])
+        self.x = x
+        self.P = _p0(self.config)
+        self._q = _q(self.config)
+        self._r = np.diag(self.config.r_diag)
+        self.nis, self.dof = np.nan, 0
+
+    def predict(self, T_s: float) -> None:
+        T = float(T_s)
+        if not np.isfinite(T) or T < 0:
+            raise InputError(f"HeadingBiasEkf.predict: T_s must be finite and >= 0, got {T_s!r}")
+        if T > 0:
+            _predict_hb(self.x, self.P, T, self._q)
+
+    def update(self, z: ArrayLike | None, R: ArrayLike | None = None,
+               mask: ArrayLike | None = None) -> float:
+        """Correct with ``z = [x_m, y_m, v_mps, heading_pdr_rad]`` (NaN = absent; None = nothing)."""
+        if z is None:
+            self.nis, self.dof = np.nan, 0
+            return self.nis
+        zz = np.array(z, dtype=float).reshape(-1)
+        if zz.shape != (4,):
+            raise InputError(f"HeadingBiasEkf.update: z must have 4 entries, got {zz.shape}")
+        m = np.isfinite(zz) if mask is None else (np.asarray(mask, bool).reshape(-1) & np.isfinite(zz))
+        RR = self._r if R is None else np.ascontiguousarray(np.array(R, dtype=float))
+        if RR.shape != (4, 4):
+            raise InputError(f"HeadingBiasEkf.update: R must be (4, 4), got {RR.shape}")
+        e, d = _update_hb(self.x, self.P, np.where(m, zz, 0.0), RR, m)
+        self.nis, self.dof = float(e), int(d)
+        return self.nis
+
+
+def run_ekf_hb(x0: ArrayLike, t0_s: float, t_s: ArrayLike, z: ArrayLike, R: ArrayLike,
+               mask: ArrayLike, config: EkfConfig | None = None) -> EkfRun:
+    """Batch heading-bias EKF (compiled loop of the streaming kernels). ``EkfRun.x`` is (n, 5),
+    ``EkfRun.P`` (n, 5, 5); ``gated`` is all zero (no gating in this variant)."""
+    cfg = EkfConfig() if config is None else config
+    t = np.ascontiguousarray(np.asarray(t_s, dtype=float).reshape(-1))
+    n = len(t)
+    zz = np.ascontiguousarray(np.asarray(z, dtype=float))
+    RR = np.ascontiguousarray(np.asarray(R, dtype=float))
+    mm = np.ascontiguousarray(np.asarray(mask, dtype=bool))
+    if zz.shape != (n, 4) or RR.shape != (n, 4, 4) or mm.shape != (n, 4):
+        raise InputError(f"run_ekf_hb: expected z (n, 4), R (n, 4, 4), mask (n, 4) with n={n}")
+    if n and (np.any(np.diff(t) < 0) or t[0] < t0_s):
+        raise InputError("run_ekf_hb: epoch times must be non-decreasing and >= t0_s")
+    f = HeadingBiasEkf(x0, cfg)
+    xs, Ps, nis, dof = _run_hb(f.x, f.P, float(t0_s), t, np.where(mm, zz, 0.0), RR, mm, f._q)
+    return EkfRun(t, xs, Ps, nis, dof, np.zeros(n, dtype=np.int64))
