@@ -128,7 +128,7 @@ def simulate_session(scenario: Scenario, path_name: str,
     }
     truth = Trajectory(t_imu, np.interp(t_imu, motion.t_s, motion.x_m),
                        np.interp(t_imu, motion.t_s, motion.y_m), "truth",
-                       heading_rad=wrap_angle(heading), extra={k: np.round(v, 9) for k, v in extra.items()})
+                       heading_rad=np.asarray(wrap_angle(heading)), extra={k: np.round(v, 9) for k, v in extra.items()})
     steps = Steps(motion.step_t_s, motion.step_len_m, motion.step_dpitch_rad)
 
     # landmark presses with human timing error
@@ -144,7 +144,7 @@ def simulate_session(scenario: Scenario, path_name: str,
     for name, dev in scenario.devices.items():
         if dev.wifi.enabled:
             wifi[name] = simulate_wifi(scenario, name, motion, fields, g(f"wifi-{name}"))
-    anchors = Anchors(scenario.anchor_ids, scenario.anchor_xy_m[:, 0], scenario.anchor_xy_m[:, 1])
+    anchors = Anchors(np.array(scenario.anchor_ids), scenario.anchor_xy_m[:, 0], scenario.anchor_xy_m[:, 1])
 
     h0 = float(motion.geometry.h0_rad[0])
     meta = new_meta(

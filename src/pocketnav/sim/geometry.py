@@ -95,14 +95,21 @@ def build_path(waypoints_m: FloatArray, turn_radius_m: float) -> PathGeometry:
     for i in range(n_wp - 1):
         start = p[i] + tang[i] * np.array([np.cos(hd[i]), np.sin(hd[i])])
         line_len = seg[i] - tang[i] - tang[i + 1]
-        s0.append(s), ln.append(line_len), p0.append(start), h0.append(hd[i]), kap.append(0.0)
+        s0.append(s)
+        ln.append(line_len)
+        p0.append(start)
+        h0.append(hd[i])
+        kap.append(0.0)
         s += line_len
         if i + 1 < n_wp - 1:
             j = i + 1
             if rad[j] > 0:
                 arc = rad[j] * abs(turn[j - 1])
                 arc_start = p[j] - tang[j] * np.array([np.cos(hd[i]), np.sin(hd[i])])
-                s0.append(s), ln.append(arc), p0.append(arc_start), h0.append(hd[i])
+                s0.append(s)
+                ln.append(arc)
+                p0.append(arc_start)
+                h0.append(hd[i])
                 kap.append(np.sign(turn[j - 1]) / rad[j])
                 wp_s[j] = s + arc / 2.0
                 s += arc

@@ -114,10 +114,10 @@ def rtt_hku_pairs(root: str | Path, scene: str = "Library") -> tuple[FloatArray,
 # --------------------------------------------------------------------------------------- gait
 
 
-def _resample(imu: ImuLog) -> tuple[FloatArray, FloatArray]:
+def _resample(imu: ImuLog, gyr: FloatArray) -> tuple[FloatArray, FloatArray]:
     t = imu.t_s
     tu = np.arange(t[0], t[-1], 1.0 / GAIT_RATE_HZ)
-    g = np.column_stack([np.interp(tu, t, imu.gyr_b_radps[:, k]) for k in range(3)])
+    g = np.column_stack([np.interp(tu, t, gyr[:, k]) for k in range(3)])
     return tu, g
 
 
@@ -141,7 +141,7 @@ def gait_statistics(imu: ImuLog) -> dict[str, float]:
         raise InputError("gait_statistics: the IMU log has no gyroscope")
     if imu.t_s[-1] - imu.t_s[0] < 1.5:
         raise InputError("gait_statistics: expected a walking segment of at least 1.5 s")
-    _, g = _resample(imu)
+    _, g = _resample(imu, imu.gyr_b_radps)
     g0 = g - g.mean(axis=0)
     _, _, vt = np.linalg.svd(g0, full_matrices=False)
     swing = g0 @ vt[0]
@@ -181,6 +181,8 @@ def walking_windows(session: Session, window_s: float = 7.0, min_speed_mps: floa
     if tr is None:
         raise InputError(f"session {session.name!r} has no truth")
     v = tr.extra["speed_mps"]
+    if tr.heading_rad is None:
+        raise InputError(f"session {session.name!r}: truth without heading_rad")
     yaw_rate = np.abs(np.gradient(np.unwrap(tr.heading_rad), tr.t_s))
     ok = (v > min_speed_mps) & (yaw_rate < 0.1)
     out = []

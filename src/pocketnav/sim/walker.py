@@ -223,7 +223,7 @@ def simulate_motion(walker: Walker, walk: Walk, rng: np.random.Generator) -> Mot
     t_walk_end = float(t_of_s[-1])
     t_end = t_walk_end + walker.end_still_s
     n_grid = int(np.floor(t_end / GRID_DT_S)) + 1
-    t = np.arange(n_grid) * GRID_DT_S
+    t: FloatArray = np.arange(n_grid, dtype=np.float64) * GRID_DT_S
     s_raw = np.interp(t, t_of_s, s)
     x_raw, y_raw, h_raw = geom.at(s_raw)
     sig = SMOOTH_S / GRID_DT_S
@@ -288,7 +288,8 @@ def simulate_motion(walker: Walker, walk: Walk, rng: np.random.Generator) -> Mot
     for b in np.unique(bout):
         m = np.flatnonzero(bout == b)
         t0b = bounds[b] if b == 0 else max(bounds[b], knots_t[-1] + 0.01)
-        knots_t.append(t0b), knots_v.append(0.0)
+        knots_t.append(t0b)
+        knots_v.append(0.0)
         prev_max_t = t0b
         for q, k in enumerate(m):
             if not leg[k]:
@@ -299,14 +300,18 @@ def simulate_motion(walker: Walker, walk: Walk, rng: np.random.Generator) -> Mot
             t_prev = ev[m[q - 2]] if q >= 2 else ev[k] - 2.0 * (ev[k] - (ev[m[q - 1]] if q else t0b))
             t_min = ev[k] - walker.swing_fraction * (ev[k] - t_prev)
             if t_min > prev_max_t + 0.02:
-                knots_t.append(t_min), knots_v.append(-(1.0 - walker.pitch_max_fraction) * dp)
-            knots_t.append(ev[k]), knots_v.append(walker.pitch_max_fraction * dp)
+                knots_t.append(t_min)
+                knots_v.append(-(1.0 - walker.pitch_max_fraction) * dp)
+            knots_t.append(ev[k])
+            knots_v.append(walker.pitch_max_fraction * dp)
             prev_max_t = ev[k]
         last = ev[m[-1]]
         step_dur = last - (ev[m[-2]] if len(m) > 1 else t0b)
         t_rest = last + max(0.6 * step_dur, 0.35)  # the thigh settles back to vertical
-        knots_t.append(max(t_rest, knots_t[-1] + 0.02)), knots_v.append(0.0)
-    knots_t.append(max(t[-1], knots_t[-1] + 0.01)), knots_v.append(0.0)
+        knots_t.append(max(t_rest, knots_t[-1] + 0.02))
+        knots_v.append(0.0)
+    knots_t.append(max(t[-1], knots_t[-1] + 0.01))
+    knots_v.append(0.0)
     kt, kv = np.array(knots_t), np.array(knots_v)
     keep = np.concatenate([[True], np.diff(kt) > 1e-6])
     pitch = _cosine_knots(t, kt[keep], kv[keep], walker.pitch_linear_share)
