@@ -131,6 +131,23 @@ def main(argv: list[str] | None = None) -> int:
             rows.append(["paper EKF-smart"] + [f"{paper.EKF_SMART_P90_M[p]}" for p in PATHS])
         lines += [f"## {title}", "", md_table(hdr, rows), "",
                   f"![{title}](figures/results_{key.split('_')[0]}.png)", ""]
+    # beyond the paper: the heading-bias EKF variants, beside the paper's EKF
+    extra = [m for m in ("ekf-phone-hb", "ekf-smart-hb")
+             if all("beyond_paper" in runs[s]["paths"][p] for s in seeds for p in PATHS)]
+    if extra:
+        hdr = ["method"] + [f"{p} {k}" for p in PATHS for k in ("RMSE", "p90")]
+        rows = []
+        for m in ["ekf-phone", "ekf-smart"] + extra:
+            row = [LABEL.get(m, m)]
+            for p in PATHS:
+                for key in ("rmse_m", "p90_m"):
+                    a = np.array([(runs[s]["paths"][p]["methods"].get(m)
+                                   or runs[s]["paths"][p]["beyond_paper"]["methods"][m])[key]
+                                  for s in seeds], float)
+                    row.append(cell(a))
+            rows.append(row)
+        lines += ["## Beyond the paper: EKF with a PDR heading-bias state (mean ± std, m)", "",
+                  md_table(hdr, rows), ""]
     imp_keys = list(paper.IMPROVEMENT_PCT)
     hdr = ["RMSE improvement, %"] + [f"{p} ours" for p in PATHS] + [f"{p} paper" for p in PATHS]
     rows = []
