@@ -69,6 +69,19 @@ def _sp_sw_har_excerpt(tmp: Path) -> Path | None:
     return dst
 
 
+def _rtt_hku_excerpt(tmp: Path) -> Path | None:
+    scene = SHARED_DATA / "rtt_hku" / "raw_data" / "Library"
+    walks = sorted(scene.glob("*/[0-9][0-9][0-9].csv"))
+    if not walks:
+        return None
+    d = tmp / "rtt_hku" / "raw_data" / "Library"
+    (d / walks[0].parent.name).mkdir(parents=True)
+    shutil.copy(scene / "AP_idx_Library.csv", d / "AP_idx_Library.csv")
+    dst = d / walks[0].parent.name / walks[0].name
+    _head(walks[0], dst, 80)
+    return dst
+
+
 @pytest.fixture(scope="module")
 def inputs(tmp_path_factory) -> dict[str, Path | None]:
     tmp = tmp_path_factory.mktemp("readers")
@@ -77,6 +90,7 @@ def inputs(tmp_path_factory) -> dict[str, Path | None]:
         "getsensordata": FIX / "trial21_window.txt",
         "oxford_steps": _oxford_excerpt(tmp),
         "sp_sw_har": _sp_sw_har_excerpt(tmp),
+        "rtt_hku": _rtt_hku_excerpt(tmp),
     }
 
 
@@ -87,7 +101,8 @@ def test_every_registered_reader_has_a_contract_input(inputs):
     assert not missing, f"add a contract input for reader(s) {missing}"
 
 
-@pytest.mark.parametrize("name", ["session-folder", "getsensordata", "oxford_steps", "sp_sw_har"])
+@pytest.mark.parametrize("name", ["session-folder", "getsensordata", "oxford_steps", "sp_sw_har",
+                                  "rtt_hku"])
 def test_reader_contract(inputs, name, tmp_path):
     reg = {r.name: r for r in readers()}
     if name not in reg:
