@@ -180,8 +180,17 @@ def main() -> None:
         doc["oxford_steps"] = {"units": ox["units"], "summary": ox["summary"]}
     if (args.data / "sp_sw_har").is_dir():
         sp = sp_sw_har_numbers(args.data / "sp_sw_har", args.out)
-        agree = [u.get("placement") for u in sp["units"].values()]
-        doc["sp_sw_har"] = {"summary": sp["summary"], "n_units": len(agree)}
+        cues: dict = {}
+        for u in sp["units"].values():
+            c = cues.setdefault(u["placement"], {"n": 0, "seated_cue": 0, "gait_agrees": 0})
+            c["n"] += 1
+            if u.get("sign_cue") == "seated":
+                c["seated_cue"] += 1
+                c["gait_agrees"] += bool(u.get("gait_sign_agrees"))
+        fails = {k: {kk: u.get(kk) for kk in ("placement", "cadence_walking_steps_per_s",
+                                                "steps_per_walking_segment", "turn_heading_change_deg")}
+                 for k, u in sp["units"].items() if not u["pass"]}
+        doc["sp_sw_har"] = {"summary": sp["summary"], "sign_cues": cues, "failures": fails}
     print(json.dumps(doc, indent=1, default=float))
 
 

@@ -227,6 +227,8 @@ def check_execution(ex: Execution, config: Any = None) -> dict[str, Any]:
         "turn_heading_change_deg": turn_deg,
         "turn_direction_matches_info": turn_dir_ok,
         "placement_skewness": res.placement.skewness,
+        "sign_cue": res.placement.sign_cue,
+        "gait_sign_agrees": res.placement.gait_sign_agrees,
         "steps_ok": steps_ok,
         "cadence_ok": cadence_ok,
         "seated_ok": n_seated == 0,
