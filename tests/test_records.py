@@ -54,6 +54,8 @@ def test_trajectory_allows_nan_rows_and_checks_cov() -> None:
     assert tr.has_fix.tolist() == [True, False, True]
     with pytest.raises(InputError, match="cov_m2"):
         Trajectory([0, 1], [0, 1], [0, 1], cov_m2=np.zeros((2, 3, 3)))
+    with pytest.raises(InputError, match="clash"):
+        Trajectory([0, 1], [0, 1], [0, 1], v_mps=[1, 1], extra={"v_mps": [1.0, 2.0]})
     with pytest.raises(InputError, match="strictly increasing"):
         Landmarks([0, 0], [0, 1], [0, 1])
 

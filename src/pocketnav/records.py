@@ -348,11 +348,16 @@ class Trajectory(_Record):
             v = getattr(self, name)
             if v is not None:
                 object.__setattr__(self, name, _float_array(f"Trajectory.{name}", v))
+        clash = sorted(set(self.extra) & ({f.name for f in fields(self)} | {"cov_xx_m2", "cov_xy_m2",
+                                                                               "cov_yy_m2"}))
+        if clash:
+            raise InputError(f"Trajectory.extra: column name(s) {clash} clash with the record's fields")
         object.__setattr__(
             self, "extra", {k: _float_array(f"Trajectory.extra[{k}]", v) for k, v in self.extra.items()}
         )
         _check_len("Trajectory", n, x_m=self.x_m, y_m=self.y_m, v_mps=self.v_mps,
-                   heading_rad=self.heading_rad, **self.extra)
+                   heading_rad=self.heading_rad)
+        _check_len("Trajectory.extra", n, **self.extra)
         _check_time("Trajectory", self.t_s, strict=False)
 
     @property
