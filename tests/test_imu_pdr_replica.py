@@ -81,11 +81,17 @@ def test_heading_error_follows_the_true_gyro_drift(replica, name: str, record_pr
     record_property("heading_err_end_deg", float(np.degrees(err[-1])))
     record_property("true_drift_end_deg", float(np.degrees(drift[-1])))
     record_property("heading_minus_drift_rms_deg", float(np.sqrt(np.mean(resid**2))))
+    t_min = (t - t[0]) / 60.0
+    slope_err = np.polyfit(t_min, np.degrees(err), 1)[0]
+    slope_drift = np.polyfit(t_min, np.degrees(drift), 1)[0]
+    record_property("heading_err_slope_deg_per_min", float(slope_err))
+    record_property("true_drift_slope_deg_per_min", float(slope_drift))
     # the heading error follows the configured gyro drift: measured RMS deviation 5-10 deg over
-    # 5-9 min walks whose true drift reaches 10-22 deg (docs/imu.md); the rest is the filter's
-    # tilt error leaking into yaw and the thigh's own yaw motion
+    # 5-9 min walks whose true drift reaches 10-22 deg, growth rates within ~3.5 deg/min of the true
+    # drift's (docs/imu.md); the rest is the filter's tilt error leaking into yaw and the thigh's own
+    # yaw motion
     assert np.sqrt(np.mean(resid**2)) < 12.0
-    assert abs(resid[-1]) < 15.0
+    assert abs(slope_err - slope_drift) < 5.0
 
 
 def test_calibrate_steps_cli_writes_a_self_describing_model(replica, replica_dir, tmp_path) -> None:  # noqa: ANN001
