@@ -280,8 +280,9 @@ class Steps(_Record):
     t_s : (S,) float
         Time of the step event, s.
     step_len_m : (S,) float
-        Length of the step, m (for pitch-based detection: one stride of the instrumented leg is
-        reported as the two steps it contains only if the caller asks; see :mod:`pocketnav.imu`).
+        Length of the step, m. Steps of BOTH feet: pitch-based detection reports each cycle of
+        the instrumented leg as the two steps it contains (see :mod:`pocketnav.imu.steps`), so the
+        lengths sum to the walked distance.
     delta_pitch_rad : (S,) float or None
         Thigh pitch amplitude of the step, rad.
     """
