@@ -193,17 +193,17 @@ def _filterpy_run(imu, cfg, x0, P0, n):
     for k in range(n):
         dt = t[k] - t[k - 1] if k else 0.0
         nf = np.linalg.norm(acc[k])
-        if np.linalg.norm(gyr[k]) <= cfg.still_rate_radps and abs(nf - g0) / g0 <= cfg.still_acc_rel:
-            still_s += dt
-        else:
-            still_s = 0.0
-        learn = cfg.bias_learning == "always" or still_s >= cfg.still_min_s
+        still = np.linalg.norm(gyr[k]) <= cfg.still_rate_radps and abs(nf - g0) / g0 <= cfg.still_acc_rel
+        still_s = still_s + dt if still else 0.0
+        learn = cfg.bias_learning == "always" or (still and still_s >= cfg.still_min_s)
         if k == 0:
             ukf.sigmas_f = pts.sigma_points(ukf.x, ukf.P)
         else:
             ukf.Q = q_of(ukf.x, dt)
             ukf.predict(dt=dt, w=0.5 * (gyr[k - 1] + gyr[k]))
         r = cfg.acc_noise_std ** 2 * (1 + cfg.acc_noise_gain * ((nf - g0) / g0) ** 2)
+        if still and cfg.bias_learning == "still":
+            r = cfg.acc_noise_still_std ** 2
         x_prior, p_prior = ukf.x.copy(), ukf.P.copy()
         ukf.update(acc[k] / nf, R=r * np.eye(3))
         if cfg.bias_learning != "always":
@@ -261,7 +261,7 @@ def test_schmidt_update_matches_filterpy_through_a_stop():
     x0, P0 = initial_state(imu.acc_b_mps2[:50], cfg)
     ref_x, ref_p, _, ref_learn = _filterpy_run(imu, cfg, x0, P0, len(imu))
     att = estimate_attitude(imu, cfg, x0=x0, P0=P0)
-    assert np.array_equal(att.bias_learned.astype(bool), ref_learn)
+    assert np.array_equal(att.bias_learned == 2, ref_learn)
     assert ref_learn[len(a):].mean() > 0.9 and not ref_learn[:len(a)].any()
     np.testing.assert_allclose(att.bias_radps, ref_x[:, 3:], rtol=0, atol=1e-8)
     np.testing.assert_allclose(att.yaw_unwrapped_rad, ref_x[:, 2], rtol=0, atol=1e-8)

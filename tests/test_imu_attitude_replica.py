@@ -32,7 +32,7 @@ def test_streaming_equals_batch_on_a_full_simulated_walk(sessions):
         nis[k] = ukf.push(imu.t_s[k], imu.acc_b_mps2[k], imu.gyr_b_radps[k])
         xs[k] = ukf.x
         var[k] = np.diag(ukf.P)
-        learned[k] = ukf.bias_learned
+        learned[k] = ukf.still_code
     assert n > 20_000
     assert np.array_equal(xs[:, 2], att.yaw_unwrapped_rad)
     assert np.array_equal(xs[:, 3:], att.bias_radps)
@@ -70,7 +70,21 @@ def test_biases_are_learned_only_while_standing(sessions):
         s = sessions[path]
         att = estimate_attitude(s.imu)
         speed = s.truth.extra["speed_mps"]
-        learned = att.bias_learned.astype(bool)
+        learned = att.bias_learned == 2
         assert not np.any(learned & (speed > 0.3)), path
         standing_start = (att.t_s < att.t_s[0] + 4.0) & (speed == 0.0)
         assert learned[standing_start].mean() > 0.5, path
+
+
+def test_bias_estimates_stay_near_the_true_gyro_bias(sessions):
+    """The horizontal-axis biases (phone x and z; y runs along the thigh, near gravity) learned
+    while standing stay within 1.5e-3 rad/s of the simulator's true bias on every sample."""
+    for path in PATHS:
+        s = sessions[path]
+        att = estimate_attitude(s.imu)
+        true = np.c_[s.truth.extra["gyr_bias_x_radps"], s.truth.extra["gyr_bias_y_radps"],
+                     s.truth.extra["gyr_bias_z_radps"]]
+        err = np.abs(att.bias_radps - true)[:, [0, 2]]
+        print(f"{path}: max |bias error| x/z {err.max():.2e} rad/s")
+        assert err.max() < 1.5e-3, path
+        assert np.all(att.var_bias_radps2 <= AttitudeConfig().bias_std_radps ** 2 * (1 + 1e-9))

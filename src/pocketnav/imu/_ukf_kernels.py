@@ -43,7 +43,8 @@ I_BIAS_ALWAYS = 13  # 1: the accelerometer always updates the biases; 0: only wh
 I_STILL_RATE = 14  # |gyro| at most this for "still", rad/s
 I_STILL_ACC = 15  # ||f| - g| / g at most this for "still"
 I_STILL_MIN = 16  # still for at least this long before the biases are updated, s
-N_PRM = 17
+I_ACC_VAR_STILL = 17  # variance of the normalised accelerometer while still (bias learning)
+N_PRM = 18
 
 JITTER_REL = 1e-12
 """First jitter added to the diagonal (relative to the mean variance) when Cholesky fails."""
@@ -322,38 +323,44 @@ def ukf_update(x, P, f, prm, wm, wc, work_l, work_t, sig, sig_h, buf):
 
 
 @njit(cache=True)
-def ukf_update_consider(x, P, f, prm, wm, wc, work_l, work_t, sig, sig_h, buf, estimate_bias):
-    """:func:`ukf_update`, or with ``estimate_bias=False`` a Schmidt ("consider") update that
-    leaves the biases unchanged: the bias rows of the gain are zero, and the covariance takes the
-    update valid for any gain ``K``: ``P - K Pxz^T - Pxz K^T + K S K^T`` (the bias uncertainty
-    still widens the tilt update through their correlation)."""
+def ukf_update_consider(x, P, f, prm, wm, wc, work_l, work_t, sig, sig_h, buf, estimate_bias,
+                        still):
+    """:func:`ukf_update` with the consider rules of ``bias_learning="still"`` (unless
+    ``prm[I_BIAS_ALWAYS]``): yaw is never corrected, the biases only with ``estimate_bias``
+    (their gain rows are zero otherwise), and the covariance takes the update valid for any gain
+    ``K``: ``P - K Pxz^T - Pxz K^T + K S K^T`` (the considered uncertainty still widens the tilt
+    update through the correlations). ``still``: use ``R = acc_var_still I_3``."""
     return _update(x, P, f[0], f[1], f[2], prm, wm, wc, work_l, work_t, sig, sig_h, buf,
-                   estimate_bias)
+                   estimate_bias, still)
 
 
 @njit(cache=True)
 def stillness(state, w0, w1, w2, f0, f1, f2, dt, prm):
-    """Whether this sample may update the biases (see ``AttitudeConfig.bias_learning``).
+    """Stillness code of this sample (see ``AttitudeConfig.bias_learning``).
 
     ``state[0]`` is the time the phone has been still (|gyro| <= still_rate and
     ||f| - g| / g <= still_acc on every sample), s; it grows by ``dt`` on a still sample and is
-    reset on any other. Returns True when biases are always learned, or when that time has
-    reached ``still_min``.
+    reset on any other. Returns 0 (moving), 1 (still: the tilt update uses the still R, the
+    biases are not learned yet) or 2 (still for at least ``still_min``: the biases are learned
+    too). With ``bias_learning="always"`` it returns 2 on every sample (the plain UKF).
     """
     rate = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
     g = prm[I_G]
     dev = abs(math.sqrt(f0 * f0 + f1 * f1 + f2 * f2) - g) / g
-    if rate <= prm[I_STILL_RATE] and dev <= prm[I_STILL_ACC]:
+    still = rate <= prm[I_STILL_RATE] and dev <= prm[I_STILL_ACC]
+    if still:
         state[0] += dt
     else:
         state[0] = 0.0
     if prm[I_BIAS_ALWAYS] != 0.0:
-        return True
-    return state[0] >= prm[I_STILL_MIN]
+        return 2
+    if not still:
+        return 0
+    return 2 if state[0] >= prm[I_STILL_MIN] else 1
 
 
 @njit(cache=True)
-def _update(x, P, f0, f1, f2, prm, wm, wc, work_l, work_t, sig, sig_h, buf, estimate_bias):
+def _update(x, P, f0, f1, f2, prm, wm, wc, work_l, work_t, sig, sig_h, buf, estimate_bias, still):
     """:func:`ukf_update_consider` with the specific force as three scalars (no array views).
 
     ``buf`` layout: z [0:3], zp [3:6], S [6:15], S^-1 [15:24], Pxz [24:42], K [42:60],
@@ -368,7 +375,11 @@ def _update(x, P, f0, f1, f2, prm, wm, wc, work_l, work_t, sig, sig_h, buf, esti
     buf[2] = f2 / nf
     g = prm[I_G]
     dev = (nf - g) / g
-    r = prm[I_ACC_VAR0] * (1.0 + prm[I_ACC_GAIN] * dev * dev)
+    plain = estimate_bias and prm[I_BIAS_ALWAYS] != 0.0
+    if still and not plain:
+        r = prm[I_ACC_VAR_STILL]  # still: the accelerometer sees gravity only
+    else:
+        r = prm[I_ACC_VAR0] * (1.0 + prm[I_ACC_GAIN] * dev * dev)
     status = cholesky_jitter(P, work_l, work_t)
     buf[63] = status
     sigma_points(x, work_l, prm[I_SIGMA_SCALE], sig)
@@ -438,7 +449,6 @@ def _update(x, P, f0, f1, f2, prm, wm, wc, work_l, work_t, sig, sig_h, buf, esti
     for j in range(3):
         for k in range(3):
             nis += buf[60 + j] * buf[15 + 3 * j + k] * buf[60 + k]
-    plain = estimate_bias and prm[I_BIAS_ALWAYS] != 0.0
     if not plain:
         # Schmidt ("consider") states: yaw is never corrected from gravity (it is unobservable:
         # any gain on it only comes through the tilt correlation, and passes the coloured
@@ -512,9 +522,9 @@ def run_batch(t, acc, gyr, x0, P0, prm, wm, wc, out_x, out_pdiag, out_nis, out_s
     failed = False
     for k in range(n):
         dt = t[k] - t[k - 1] if k > 0 else 0.0
-        learn = stillness(still, gyr[k, 0], gyr[k, 1], gyr[k, 2], acc[k, 0], acc[k, 1], acc[k, 2],
-                          dt, prm)
-        out_still[k] = learn
+        code = stillness(still, gyr[k, 0], gyr[k, 1], gyr[k, 2], acc[k, 0], acc[k, 1], acc[k, 2],
+                         dt, prm)
+        out_still[k] = code
         if k > 0:
             for j in range(3):
                 w[j] = 0.5 * (gyr[k - 1, j] + gyr[k, j])
@@ -524,7 +534,7 @@ def run_batch(t, acc, gyr, x0, P0, prm, wm, wc, out_x, out_pdiag, out_nis, out_s
                 if st < 0:
                     failed = True
         out_nis[k] = _update(x, P, acc[k, 0], acc[k, 1], acc[k, 2], prm, wm, wc, work_l, work_t,
-                             sig, sig_h, buf, learn)
+                             sig, sig_h, buf, code == 2, code >= 1)
         if buf[63] != 0.0:
             n_jitter += 1
             if buf[63] < 0.0:

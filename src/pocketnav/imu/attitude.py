@@ -74,11 +74,26 @@ so the accelerometer is trusted less while the thigh accelerates (:math:`|f|` fa
 :math:`g`); samples with :math:`|f| <` ``min_specific_force_mps2`` are not used. The streaming
 and batch paths normalise the same way (they run the same compiled code).
 
+Which states the accelerometer corrects (``bias_learning``). With ``"always"`` the update is the
+plain UKF update (gain :math:`K = P_{xz} S^{-1}` on all six states). With ``"still"`` (default)
+it is a Schmidt ("consider") update: the gain rows of yaw (never observable from gravity: a gain
+on it only arises through its correlation with the tilt) and, unless the phone has been still
+(:math:`|\omega| \le` ``still_rate_radps`` and :math:`||f| - g|/g \le` ``still_acc_rel`` for
+``still_min_s``), of the biases are set to zero; every still sample uses
+:math:`R = \sigma_{still}^2 I_3` instead (the accelerometer then sees gravity only; the tilt
+settles during the first ``still_min_s`` before the biases learn from it), and the covariance takes the update
+valid for any gain, :math:`P^+ = P - K P_{xz}^T - P_{xz} K^T + K S K^T`. Reason: while walking, the
+thigh's own acceleration is coloured at the swing frequency and correlated with the attitude;
+through the Euler-angle coupling the plain update rectifies it into false biases and heading
+(on the simulated replica walks, yaw drift 10-50x the true gyro drift); the consider update keeps
+the heading drift at the gyro's own error.
+
 Unscented transform: Merwe scaled sigma points (:math:`2n+1 = 13`, parameters alpha, beta,
 kappa, square root by Cholesky; on failure a growing diagonal jitter is added, counted in
 ``n_jitter``), additive Q and R, sigma points redrawn from the predicted mean and covariance
-for the update (exactly filterpy's ``UnscentedKalmanFilter`` + ``MerweScaledSigmaPoints``; a
-test runs it on the same inputs and agrees to 1e-8). Covariances are kept exactly symmetric.
+for the update (exactly filterpy's ``UnscentedKalmanFilter`` + ``MerweScaledSigmaPoints`` in
+the ``"always"`` mode, and filterpy's gain with the consider rows zeroed in the ``"still"`` mode;
+tests run both on the same inputs and agree to 1e-8). Covariances are kept exactly symmetric.
 Angles are never wrapped inside the filter: they evolve continuously, the measurement depends on
 them only through sines and cosines, and the sigma-point spread is far below :math:`\pi`, so
 plain means and differences are exact; outputs are wrapped with :func:`pocketnav.frames.wrap_angle`
@@ -189,12 +204,20 @@ class AttitudeConfig:
         degrees, against ~10 deg of true gyro drift). ``"always"``: the plain UKF (every update
         estimates the biases; identical to filterpy's).
     still_rate_radps : float
-        A sample is still when ``|gyro| <=`` this, rad/s. Default 0.1 (6 deg/s).
+        A sample is still when ``|gyro| <=`` this, rad/s. Default 0.05 (3 deg/s; standing
+        sway of the thigh is ~0.5-2 deg/s).
     still_acc_rel : float
         ... and ``||f| - g| / g <=`` this, dimensionless. Default 0.03.
     still_min_s : float
-        The biases are learned once samples have been still for this long, s. Default 0.5
-        (excludes the instants of zero rate at the ends of each swing).
+        The biases are learned once samples have been still for this long, s. Default 1.0
+        (excludes the instants of zero rate at the ends of each swing, and lets the tilt settle
+        on the still noise first: learning from an unsettled tilt at the start of a stop put
+        false biases of ~0.01 rad/s into the replica walks).
+    acc_noise_still_std : float
+        With ``bias_learning="still"``, the standard deviation of each component of ``f/|f|``
+        on the samples that learn the biases (still: the accelerometer sees gravity only), in
+        place of the walking R. Default 0.05 (~3 deg: body sway while standing, accelerometer
+        noise and bias; on the replica walks 0.02-0.1 all gave bias errors < 1e-3 rad/s).
     alpha, beta, kappa : float
         Merwe scaled sigma-point parameters. Defaults ``alpha=1, beta=2, kappa=0``: spread
         ``sqrt(n) sigma`` and all covariance weights positive (``Wc0 = 2``, others ``1/12``), so
@@ -221,14 +244,15 @@ class AttitudeConfig:
     beta: float = 2.0
     kappa: float = 0.0
     bias_learning: str = "still"
-    still_rate_radps: float = 0.1
+    still_rate_radps: float = 0.05
     still_acc_rel: float = 0.03
-    still_min_s: float = 0.5
+    still_min_s: float = 1.0
+    acc_noise_still_std: float = 0.05
 
     def __post_init__(self) -> None:
         positive = ("gyro_noise_radps_rthz", "bias_tau_s", "bias_std_radps", "init_tilt_std_rad",
                     "init_yaw_std_rad", "init_bias_std_radps", "acc_noise_std", "gravity_mps2",
-                    "max_substep_s", "alpha", "gap_threshold_s")
+                    "max_substep_s", "alpha", "gap_threshold_s", "acc_noise_still_std")
         nonneg = ("acc_noise_gain", "min_specific_force_mps2", "init_window_s", "gap_rate_std_radps",
                   "gap_max_std_rad", "still_rate_radps", "still_acc_rel", "still_min_s")
         if self.bias_learning not in BIAS_LEARNING:
@@ -300,6 +324,7 @@ def _params(config: AttitudeConfig) -> FloatArray:
     prm[_k.I_STILL_RATE] = config.still_rate_radps
     prm[_k.I_STILL_ACC] = config.still_acc_rel
     prm[_k.I_STILL_MIN] = config.still_min_s
+    prm[_k.I_ACC_VAR_STILL] = config.acc_noise_still_std ** 2
     return prm
 
 
@@ -426,6 +451,9 @@ class AttitudeUkf:
         """Number of steps whose covariance needed a diagonal jitter to factorise."""
         self.bias_learned = False
         """Whether the last :meth:`push` estimated the biases (phone still long enough)."""
+        self.still_code = 0
+        """Stillness of the last :meth:`push`: 0 moving, 1 still, 2 still long enough to learn
+        the biases."""
         self._x: FloatArray | None
         self._P: FloatArray | None
         if x0 is None:
@@ -492,13 +520,16 @@ class AttitudeUkf:
                             self._sig, self._sig_f, self._q)
         self._count(st)
 
-    def update(self, acc_b_mps2: ArrayLike, estimate_bias: bool = True) -> float:
+    def update(self, acc_b_mps2: ArrayLike, estimate_bias: bool = True,
+               still: bool | None = None) -> float:
         """Measurement update from the specific force ``acc_b_mps2`` (3,), m/s^2.
 
         Initialises the state from this sample first if there is none. With
         ``estimate_bias=False`` the update is a Schmidt ("consider") update that leaves the
-        biases unchanged (see ``AttitudeConfig.bias_learning``; :meth:`push` decides this
-        itself). Returns the normalised innovation squared ``y^T S^-1 y`` (3 degrees of
+        biases unchanged, and ``still`` (default: ``estimate_bias``) selects the still-phone
+        measurement noise ``acc_noise_still_std`` (see ``AttitudeConfig.bias_learning``;
+        :meth:`push` decides both itself; with ``bias_learning="always"`` both are ignored: plain
+        UKF). Returns the normalised innovation squared ``y^T S^-1 y`` (3 degrees of
         freedom), NaN when the sample was not used (``|f| < min_specific_force_mps2``).
         """
         f = _vec3("acc_b_mps2", acc_b_mps2)
@@ -506,7 +537,8 @@ class AttitudeUkf:
             self._x, self._P = initial_state(f, self.config)
         x, P = self._need_state()
         nis = _k.ukf_update_consider(x, P, f, self._prm, self._wm, self._wc, self._l, self._t,
-                                     self._sig, self._sig_h, self._buf, bool(estimate_bias))
+                                     self._sig, self._sig_h, self._buf, bool(estimate_bias),
+                                     bool(estimate_bias if still is None else still))
         self._count(self._buf[63])
         return float(nis)
 
@@ -526,11 +558,12 @@ class AttitudeUkf:
             if not t > self._last_t_s:
                 raise InputError(f"t_s: expected increasing times, got {t!r} after {self._last_t_s!r}")
             dt = t - self._last_t_s
-        learn = _k.stillness(self._still, w[0], w[1], w[2], f[0], f[1], f[2], dt, self._prm)
+        code = _k.stillness(self._still, w[0], w[1], w[2], f[0], f[1], f[2], dt, self._prm)
         if dt > 0.0:
             self.predict(0.5 * (self._last_gyr + w), dt)
-        nis = self.update(f, estimate_bias=learn)
-        self.bias_learned = bool(learn)
+        nis = self.update(f, estimate_bias=code == 2, still=code >= 1)
+        self.bias_learned = code == 2
+        self.still_code = int(code)
         self._last_t_s = t
         self._last_gyr = w.copy()
         return nis
@@ -565,8 +598,11 @@ class Attitude(_Record):
     nis : (N,) float
         Normalised innovation squared of each accelerometer update (3 dof); NaN where skipped.
     bias_learned : (N,) float
-        1 where that update also estimated the gyro biases (phone still, see
-        ``AttitudeConfig.bias_learning``), else 0; NaN in the accelerometer-only mode.
+        Stillness code of the update: 2 where it also estimated the gyro biases (phone still for
+        ``still_min_s``), 1 where the phone was still but not yet long enough (tilt corrected
+        with the still noise, biases kept), 0 while moving (see
+        ``AttitudeConfig.bias_learning``; always 2 in the ``"always"`` mode); NaN in the
+        accelerometer-only mode.
     method : str
         ``"ukf"`` or ``"accel"``.
     n_jitter : int
