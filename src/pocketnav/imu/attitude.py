@@ -160,12 +160,15 @@ class AttitudeConfig:
         Initial standard deviation of each gyro bias, rad/s. Default 0.01 (= ``bias_std_radps``).
     acc_noise_std : float
         Base standard deviation sigma_a of each component of the normalised specific force
-        ``f/|f|`` (a unit vector; for small angles, rad). Default 0.5. Large on purpose: while
-        walking, the thigh's own acceleration (several m/s^2, correlated with the swing) tilts
-        the measured gravity direction by ~10 deg at the swing frequency; a small sigma_a lets
-        that coloured error leak into the bias estimates (especially the weakly observable
-        one along gravity), which then makes yaw drift. At rest the filter still converges on
-        the horizontal biases within seconds (tested).
+        ``f/|f|`` (a unit vector; for small angles, rad) while moving. Default 0.4. Large on
+        purpose: while walking, the thigh's own acceleration (several m/s^2, correlated with the
+        swing) tilts the measured gravity direction by ~10 deg at the swing frequency, so the
+        accelerometer is a slow, averaged tilt reference and the gyro carries the swing. The
+        choice trades pitch against heading: on the simulated replica a smaller sigma_a gives a
+        better thigh pitch (error std 5.4 deg at 0.2 vs 5.8 at 0.4 and 6.0 at 0.5 on path2) but
+        lets more tilt error leak into yaw through the Euler kinematics (yaw excess over the
+        true gyro drift up to 20 deg at 0.2, 15 at 0.4, 14 at 0.5 in 5-8 min). Still samples
+        use ``acc_noise_still_std`` instead.
     acc_noise_gain : float
         Growth k of the measurement variance with the relative specific-force deviation:
         ``R = sigma_a^2 (1 + k ((|f| - g)/g)^2) I_3``, dimensionless. Default 300 (R is 13x
@@ -231,7 +234,7 @@ class AttitudeConfig:
     init_tilt_std_rad: float = 0.2
     init_yaw_std_rad: float = 0.01
     init_bias_std_radps: float = 0.01
-    acc_noise_std: float = 0.5
+    acc_noise_std: float = 0.4
     acc_noise_gain: float = 300.0
     min_specific_force_mps2: float = 1.0
     gravity_mps2: float = GRAVITY_MPS2
