@@ -3,7 +3,8 @@
     .venv/bin/python scripts/figures_imu_attitude.py [--out docs/figures]
 
 Uses the synthetic walk of ``tests/test_imu_attitude.py`` (exact truth) with its seed, prints the
-numbers quoted in the doc and writes ``imu_attitude_pitch.png`` and ``imu_attitude_yaw_bias.png``.
+numbers quoted in the doc and writes ``imu_attitude_pitch.png``; ``imu_attitude_yaw_bias.png`` is
+from the simulated paper replica (path1, the scenario's own seed).
 """
 
 from __future__ import annotations
@@ -71,20 +72,36 @@ def main(argv: list[str] | None = None) -> int:
     fig.savefig(p1, dpi=110)
     plt.close(fig)
 
+    # replica path1: heading error against the simulator's own gyro drift, biases against truth
+    from pocketnav.sim import REPLICA, load_scenario, simulate_session
+
+    sess = simulate_session(load_scenario(REPLICA), "path1", None)
+    ra = estimate_attitude(sess.imu, cfg)
+    k0 = int(np.searchsorted(ra.t_s, ra.t_s[0] + 5.0))
+    err = ra.yaw_unwrapped_rad - np.unwrap(sess.truth.heading_rad)
+    err = (err - err[k0]) / DEG
+    drift = (sess.truth.extra["heading_drift_rad"] - sess.truth.extra["heading_drift_rad"][k0]) / DEG
+    true_b = np.c_[sess.truth.extra["gyr_bias_x_radps"], sess.truth.extra["gyr_bias_y_radps"],
+                   sess.truth.extra["gyr_bias_z_radps"]]
+    print(f"replica path1: {len(sess.imu)} samples, yaw error at the end {err[-1]:.1f} deg, true gyro "
+          f"drift {drift[-1]:.1f} deg; max |bias error| x/z "
+          f"{np.abs(ra.bias_radps - true_b)[:, [0, 2]].max():.2e} rad/s; "
+          f"{np.mean(ra.bias_learned == 2) * 100:.1f} % of samples learned the biases")
     fig, ax = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
-    ax[0].plot(att.t_s, yaw_err, "C0", label="UKF yaw error")
-    ax[0].plot(att.t_s, raw, "C3--", label="true z bias integrated (no estimate)")
-    ax[0].fill_between(att.t_s, -3 * np.sqrt(att.var_att_rad2[:, 2]) / DEG,
-                       3 * np.sqrt(att.var_att_rad2[:, 2]) / DEG, color="C0", alpha=0.15, label="+-3 sigma")
-    ax[0].set_ylabel("yaw error, deg")
+    ax[0].plot(ra.t_s, err, "C0", label="UKF yaw error (vs truth heading)")
+    ax[0].plot(ra.t_s, drift, "C3--", label="simulator's own gyro drift (heading_drift_rad)")
+    ax[0].set_ylabel("deg")
     ax[0].legend(fontsize=8, loc="upper left")
+    ax[0].set_title("Simulated replica path1: heading error follows the gyro drift; biases")
     for j, c in enumerate("xyz"):
-        ax[1].plot(att.t_s, att.bias_radps[:, j] / DEG, f"C{j}", label=f"b_{c} estimate")
-        ax[1].axhline(bias[j] / DEG, color=f"C{j}", ls=":", lw=1)
-    ax[1].set_ylabel("gyro bias, deg/s")
+        ax[1].plot(ra.t_s, ra.bias_radps[:, j] / DEG, f"C{j}", label=f"b_{c} estimate")
+        ax[1].plot(ra.t_s, true_b[:, j] / DEG, f"C{j}:", lw=1)
+    learned = ra.bias_learned == 2
+    ax[1].fill_between(ra.t_s, 0, 1, where=learned, transform=ax[1].get_xaxis_transform(),
+                       color="0.8", label="biases learned (still)")
+    ax[1].set_ylabel("gyro bias, deg/s (dotted: truth)")
     ax[1].set_xlabel("t, s")
-    ax[1].legend(fontsize=8, ncol=3)
-    ax[0].set_title("Yaw (unobservable) and gyro biases while walking (dotted: truth)")
+    ax[1].legend(fontsize=8, ncol=4)
     fig.tight_layout()
     p2 = args.out / "imu_attitude_yaw_bias.png"
     fig.savefig(p2, dpi=110)

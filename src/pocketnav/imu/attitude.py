@@ -145,7 +145,11 @@ class AttitudeConfig:
         inflated to cover scale-factor errors (0.5-2 % of swing rates of several rad/s) and the
         integration error of the kinematics.
     bias_tau_s : float
-        Time constant of the first-order Gauss-Markov (AR(1)) gyro bias, s. Default 300.
+        Time constant of the first-order Gauss-Markov (AR(1)) gyro bias, s. Default 3600: a phone
+        gyro's bias is nearly constant over a walk, and a learned bias should outlast it (with
+        300 s it decayed back to zero within minutes and the replica yaw excess over the true
+        gyro drift was 7-15 deg instead of 7-10 deg); the variance stays bounded by
+        ``bias_std_radps``^2 all the same.
     bias_std_radps : float
         Steady-state standard deviation of each gyro bias, rad/s. Default ``0.01`` (0.57 deg/s:
         covers an uncalibrated turn-on bias up to ~1 deg/s at 2 sigma). Bounds the variance of
@@ -229,7 +233,7 @@ class AttitudeConfig:
     """
 
     gyro_noise_radps_rthz: float = 1e-3
-    bias_tau_s: float = 300.0
+    bias_tau_s: float = 3600.0
     bias_std_radps: float = 0.01
     init_tilt_std_rad: float = 0.2
     init_yaw_std_rad: float = 0.01
