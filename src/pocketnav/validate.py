@@ -240,7 +240,8 @@ def _generic_figures(name: str, res: dict[str, Any], fig_dir: Path) -> list[Path
         ax.bar(x + (j - (len(keys) - 1) / 2) * w, [leaves[i].get(k, np.nan) for i in ids], w,
                label=k)
     ax.set_xticks(x, ids, rotation=30, ha="right", fontsize=7)
-    ax.set_title(f"{name}: error metrics per unit", fontsize=9)
+    ax.set_ylabel("m")
+    ax.set_title(f"{name}: error metrics per unit (m)", fontsize=9)
     ax.legend(fontsize=6)
     fig.tight_layout()
     p = fig_dir / f"validation_{name}_metrics.png"
@@ -270,10 +271,7 @@ def _fmt(v: Any) -> str:
 def _flat(d: dict[str, Any], prefix: str = "", depth: int = 1) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for k, v in d.items():
-        if isinstance(v, dict) and depth > 0 and v and all(not isinstance(x, dict)
-                                                           for x in v.values()):
-            out.update(_flat(v, f"{prefix}{k}.", depth - 1))
-        elif isinstance(v, dict) and depth > 0:
+        if isinstance(v, dict) and depth > 0:
             out.update(_flat(v, f"{prefix}{k}.", depth - 1))
         else:
             out[f"{prefix}{k}"] = v
@@ -324,7 +322,7 @@ def _tables(doc: dict[str, Any]) -> list[tuple[str, Any]]:
             blocks.append(("p", e["what"] + "."))
         if e.get("error"):
             blocks.append(("p", f"Error: {e['error']}"))
-        summ = _flat(e.get("summary") or {}, depth=1)
+        summ = _flat(e.get("summary") or {}, depth=4)
         if summ:
             blocks.append(("table", (["summary", "value"], [[k, _fmt(v)] for k, v in summ.items()])))
         units = e.get("units") or {}
