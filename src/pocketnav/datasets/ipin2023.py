@@ -64,6 +64,7 @@ from pocketnav.epochs import epoch_times, n_epochs
 from pocketnav.errors import InputError
 from pocketnav.frames import GRAVITY_MPS2, wrap_angle
 from pocketnav.geo import LocalFrame
+from pocketnav.records import Anchors, Landmarks
 from pocketnav.session import Session
 
 NAME = "ipin2023"
@@ -169,9 +170,19 @@ def load(info: TrialInfo) -> Session:
 # ------------------------------------------------------------------------------------- helpers
 
 
+def _landmarks(session: Session) -> Landmarks:
+    if session.landmarks is None:
+        raise InputError(f"{NAME}: trial has no POSI landmarks", session.path)
+    return session.landmarks
+
+
+def _floors(anc: Anchors) -> NDArray[np.int64]:
+    return np.zeros(len(anc), np.int64) if anc.floor is None else np.asarray(anc.floor, np.int64)
+
+
 def _split_time(session: Session) -> tuple[float, float, float]:
-    lm = session.landmarks
-    if lm is None or len(lm) < 3:
+    lm = _landmarks(session)
+    if len(lm) < 3:
         raise InputError(f"{NAME}: trial needs at least 3 POSI landmarks", session.path)
     m = (len(lm) - 1) // 2
     return float(lm.t_s[0]), float(lm.t_s[m]), float(lm.t_s[-1])
@@ -215,12 +226,12 @@ def ble_ranges(session: Session, config: Ipin2023Config = DEFAULT) -> dict[str, 
     if ble is None or anc is None or not len(ble):
         return empty
     idx = anc.index_of(ble.anchor_id)
-    ref = reference_positions(session.landmarks, ble.t_s)
+    ref = reference_positions(_landmarks(session), ble.t_s)
     ok = (idx >= 0) & np.all(np.isfinite(ref), axis=1)
     if not ok.any():
         return empty
     i = idx[ok]
-    dz = config.level_height_m * (anc.floor[i] - _walk_floor(session))
+    dz = config.level_height_m * (_floors(anc)[i] - _walk_floor(session))
     dxy = ref[ok] - anc.xy_m[i]
     d = np.sqrt(np.sum(dxy * dxy, axis=1) + dz * dz)
     return {"t_s": ble.t_s[ok], "anchor": i.astype(float), "rss_dbm": ble.rss_dbm[ok], "d_m": d,
@@ -240,7 +251,7 @@ def _identity_check(session: Session, rg: dict[str, FloatArray], k: int,
     m = rg["anchor"] == k
     if m.sum() < 10:
         return {"corr_rss_log10d": None}
-    ref = reference_positions(session.landmarks, rg["t_s"][m])
+    ref = reference_positions(_landmarks(session), rg["t_s"][m])
     wf = _walk_floor(session)
     corr = {}
     for b in session.meta.get("ble_locations_local", []):
@@ -262,10 +273,12 @@ def _identity_check(session: Session, rg: dict[str, FloatArray], k: int,
 def _epoch_ranges(session: Session, model: Any, t_ep: FloatArray, config: Ipin2023Config):
     """CSR ranges per epoch from the median RSS per beacon in the window before each epoch end."""
     ble, anc = session.wifi["ble"], session.anchors
+    if anc is None:
+        raise InputError(f"{NAME}: no beacon table", session.path)
     idx = anc.index_of(ble.anchor_id)
     keep = idx >= 0
     t, a, r = ble.t_s[keep], idx[keep], ble.rss_dbm[keep]
-    dz_all = config.level_height_m * (anc.floor - _walk_floor(session))
+    dz_all = config.level_height_m * (_floors(anc) - _walk_floor(session))
     offsets, anchor, axy, dh, sh = [0], [], [], [], []
     lo = np.searchsorted(t, t_ep - config.window_s, side="left")
     hi = np.searchsorted(t, t_ep, side="right")
@@ -313,7 +326,7 @@ def check_ble(session: Session, config: Ipin2023Config = DEFAULT) -> tuple[dict[
         for k, aid in enumerate(anc.anchor_id.tolist()):
             m = rg["anchor"] == k
             out["beacons_heard"][session.meta["ble_beacons"][aid]["ble_id"] or aid] = {
-                "mac": aid, "floor": int(anc.floor[k]), "n": int(m.sum()),
+                "mac": aid, "floor": int(_floors(anc)[k]), "n": int(m.sum()),
                 "median_rss_dbm": float(np.median(rg["rss_dbm"][m])) if m.any() else None,
                 **_identity_check(session, rg, k, config)}
     fit = rg["t_s"] <= tm
@@ -348,7 +361,7 @@ def check_ble(session: Session, config: Ipin2023Config = DEFAULT) -> tuple[dict[
         return out, arrays
     off, anchor, axy, dh, sh = _epoch_ranges(session, model, t_ep, config)
     res = wls_csr(off, anchor, axy, dh, sh)
-    ref = reference_positions(session.landmarks, t_ep)
+    ref = reference_positions(_landmarks(session), t_ep)
     err = np.hypot(*(res.xy_m - ref).T)
     arrays.update(fix_xy_m=res.xy_m, ref_xy_m=ref)
     have = np.isfinite(err)
@@ -427,7 +440,7 @@ def check_pdr(session: Session, config: Ipin2023Config = DEFAULT) -> tuple[dict[
     and along the reference."""
     from pocketnav.evaluate import reference_positions
 
-    imu, lm = session.imu, session.landmarks
+    imu, lm = session.imu, _landmarks(session)
     if imu is None or imu.gyr_b_radps is None:
         return {"status": "no accelerometer + gyroscope"}, {}
     t0, tm, t1 = _split_time(session)
@@ -455,7 +468,7 @@ def check_pdr(session: Session, config: Ipin2023Config = DEFAULT) -> tuple[dict[
     psi0 = float(np.arctan2(lm.y_m[1] - lm.y_m[0], lm.x_m[1] - lm.x_m[0]))
     psi_at = lambda t: psi0 + np.interp(t, imu.t_s, psi_int) - np.interp(t0, imu.t_s, psi_int)  # noqa: E731
     psi_steps = psi_at(ts)
-    xy = np.vstack([[lm.x_m[0], lm.y_m[0]],
+    xy: FloatArray = np.vstack([np.array([[lm.x_m[0], lm.y_m[0]]]),
                     np.column_stack([lm.x_m[0] + np.cumsum(step_len * np.cos(psi_steps)),
                                      lm.y_m[0] + np.cumsum(step_len * np.sin(psi_steps))])])
     t_track = np.concatenate([[t0], ts])
@@ -463,8 +476,7 @@ def check_pdr(session: Session, config: Ipin2023Config = DEFAULT) -> tuple[dict[
     def pos(t: FloatArray) -> FloatArray:
         return np.column_stack([np.interp(t, t_track, xy[:, 0]), np.interp(t, t_track, xy[:, 1])])
 
-    e_lm = np.hypot(*(pos(lm.t_s) - lm.xy_m if hasattr(lm, "xy_m") else
-                      pos(lm.t_s) - np.column_stack([lm.x_m, lm.y_m])).T)
+    e_lm = np.hypot(*(pos(lm.t_s) - np.column_stack([lm.x_m, lm.y_m])).T)
     t_grid = epoch_times(t0, n_epochs(t0, t1))
     t_grid = t_grid[t_grid <= t1]
     ref = reference_positions(lm, t_grid)
@@ -503,7 +515,7 @@ def check_trial(session: Session, config: Ipin2023Config = DEFAULT) -> tuple[dic
     unit: dict[str, Any] = {
         "phone": session.meta["devices"]["phone"].get("model"),
         "floor": session.meta.get("floor"),
-        "n_landmarks": len(session.landmarks),
+        "n_landmarks": len(_landmarks(session)),
         "reference_s": [t0, t1], "split_at_s": tm,
         "line_counts": session.meta["source"]["line_counts"],
         "imu_rates_hz": {k: session.meta["source"]["clock"].get(k)
@@ -591,7 +603,7 @@ def figures(result: dict[str, Any], out_dir: str | Path, root: str | Path | None
         s = load(info)
         _, arrays = check_trial(s, config)
         fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 5))
-        lm = s.landmarks
+        lm = _landmarks(s)
         ax.plot(lm.x_m, lm.y_m, "k.-", lw=1, label="POSI reference")
         pdr = arrays["pdr"]
         if "xy_track" in pdr:
@@ -603,12 +615,13 @@ def figures(result: dict[str, Any], out_dir: str | Path, root: str | Path | None
                     label="BLE WLS (return half)")
         if s.anchors is not None:
             fl = _walk_floor(s)
+            afl = _floors(s.anchors)
             for k in range(len(s.anchors)):
-                same = s.anchors.floor[k] == fl
+                same = afl[k] == fl
                 ax.plot(s.anchors.x_m[k], s.anchors.y_m[k], "^", ms=9,
                         color="tab:green" if same else "tab:olive", mfc="none" if not same else None)
                 ax.annotate(f"{s.meta['ble_beacons'][s.anchors.anchor_id[k]]['ble_id']} "
-                            f"(L{s.anchors.floor[k]})", (s.anchors.x_m[k], s.anchors.y_m[k]),
+                            f"(L{afl[k]})", (s.anchors.x_m[k], s.anchors.y_m[k]),
                             fontsize=7)
         ax.set_aspect("equal")
         ax.set_xlabel("x east (m)")

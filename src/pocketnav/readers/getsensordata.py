@@ -549,8 +549,8 @@ def read_getsensordata(
         by_minor = {mi: m for m, mi in (ble.minor.items() if ble is not None else [])}
         ids, xs, ys, fl = [], [], [], []
         for b in ble_locations:
-            m = re.fullmatch(r"BLE(\d+)", b["ble_id"])
-            mac = by_minor.get(int(m.group(1))) if m else None
+            hit = re.fullmatch(r"BLE(\d+)", b["ble_id"])
+            mac = by_minor.get(int(hit.group(1))) if hit else None
             if mac is None:
                 continue
             x, y = frame.to_local(b["lat_deg"], b["lon_deg"])
