@@ -561,13 +561,15 @@ class AttitudeUkf:
         if not math.isfinite(t):
             raise InputError(f"t_s: expected a finite time, got {t_s!r}")
         dt = 0.0
+        w_mean = w
         if self._last_t_s is not None and self._last_gyr is not None:
             if not t > self._last_t_s:
                 raise InputError(f"t_s: expected increasing times, got {t!r} after {self._last_t_s!r}")
             dt = t - self._last_t_s
+            w_mean = 0.5 * (self._last_gyr + w)
         code = _k.stillness(self._still, w[0], w[1], w[2], f[0], f[1], f[2], dt, self._prm)
         if dt > 0.0:
-            self.predict(0.5 * (self._last_gyr + w), dt)
+            self.predict(w_mean, dt)
         nis = self.update(f, estimate_bias=code == 2, still=code >= 1)
         self.bias_learned = code == 2
         self.still_code = int(code)
@@ -641,6 +643,11 @@ class Attitude(_Record):
                    var_bias_radps2=self.var_bias_radps2, nis=self.nis, bias_learned=self.bias_learned)
 
 
+def _wrapped(angle_rad: FloatArray) -> FloatArray:
+    """:func:`pocketnav.frames.wrap_angle` of an array, typed as an array."""
+    return np.asarray(wrap_angle(angle_rad), dtype=np.float64)
+
+
 def _check_imu(imu: object, need_gyro: bool) -> ImuLog:
     if not isinstance(imu, ImuLog):
         raise InputError(f"imu: expected an ImuLog, got {type(imu).__name__}")
@@ -712,8 +719,8 @@ def estimate_attitude(imu: ImuLog, config: AttitudeConfig = AttitudeConfig(), *,
         raise InputError("estimate_attitude: the filter diverged (covariance not positive definite "
                          "even with jitter); check the IMU units (rad/s, m/s^2)")
     return Attitude(
-        t_s=t, roll_rad=wrap_angle(out_x[:, 0]), pitch_rad=wrap_angle(out_x[:, 1]),
-        yaw_rad=wrap_angle(out_x[:, 2]), yaw_unwrapped_rad=out_x[:, 2], bias_radps=out_x[:, 3:],
+        t_s=t, roll_rad=_wrapped(out_x[:, 0]), pitch_rad=_wrapped(out_x[:, 1]),
+        yaw_rad=_wrapped(out_x[:, 2]), yaw_unwrapped_rad=out_x[:, 2], bias_radps=out_x[:, 3:],
         var_att_rad2=out_p[:, :3], var_bias_radps2=out_p[:, 3:], nis=out_nis,
         bias_learned=out_still, method="ukf",
         n_jitter=int(n_jit))
@@ -780,6 +787,6 @@ def attitude_from_accel(imu: ImuLog, cutoff_hz: float = 3.0, *, mat_sb: ArrayLik
     n = len(t)
     nan1 = np.full(n, np.nan)
     nan3 = np.full((n, 3), np.nan)
-    return Attitude(t_s=t, roll_rad=wrap_angle(roll), pitch_rad=wrap_angle(pitch), yaw_rad=nan1,
+    return Attitude(t_s=t, roll_rad=_wrapped(roll), pitch_rad=_wrapped(pitch), yaw_rad=nan1,
                     yaw_unwrapped_rad=nan1, bias_radps=nan3, var_att_rad2=nan3,
                     var_bias_radps2=nan3, nis=nan1, bias_learned=nan1, method="accel", n_jitter=0)
