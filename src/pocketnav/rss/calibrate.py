@@ -302,6 +302,8 @@ def calibrate(sessions: list[Session], config: CalibrationConfig | None = None) 
         # cases (per-case choices on a few hundred observations flip on noise)
         scores: dict[str, Any] = {}
         for key, (r, d, fold, params) in todo.items():
+            if key == "B" and not np.isfinite(pair.obs.rss_watch_dbm).any():
+                continue  # identical to "phone" without watch data
             counts = np.bincount(fold, minlength=cfg.holdout_every)
             if counts.min() >= 5 and r.shape[0] - counts.max() >= cfg.gmm_min_count:
                 with warnings.catch_warnings():
@@ -319,13 +321,20 @@ def calibrate(sessions: list[Session], config: CalibrationConfig | None = None) 
             feature = "log10d"
             stats["feature_selection"] = {"chosen": feature, "pooled_nll": None, "per_case": {},
                                           "criterion": "too little data for cross-validation"}
+    no_watch = not np.isfinite(pair.obs.rss_watch_dbm).any()
     for key, (r, d, _, params) in todo.items():
+        if key == "B" and no_watch and "phone" in todo:
+            # without any watch data case B is every phone observation: the "phone" model
+            continue
         g = GmmRanging(feature=feature, **params).fit(r, d)
         gmms[key] = g
         est, _ = g.distance(r, method=cfg.gmm_method)
         stats["gmm"][key].update({"feature": feature, "n_components": g.n_components_,
                                   "bic": g.bic_, "converged": g.converged_, "n": g.n_,
                                   "ranging_in_sample": _ranging_stats(est, d)})
+    if "phone" in gmms and "B" in todo and "B" not in gmms:
+        gmms["B"] = gmms["phone"]
+        stats["gmm"]["B"] = dict(stats["gmm"]["phone"], same_as="phone")
 
     step_model = None
     if cfg.fit_step_model:

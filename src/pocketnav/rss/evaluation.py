@@ -133,3 +133,105 @@ def markdown_tables(results: dict[str, Any]) -> str:
             lines.append(f"| {name} | {k} | {st['n']} | {f(st['rmse_m'])} | {f(st['mean_m'])} | "
                          f"{f(st['median_m'])} | {f(st['p90_m'])} |")
     return "\n".join(lines) + "\n"
+
+
+PHONE_METHODS = ("wls-phone", "wls-phone-gmm")
+
+
+def cross_validate(
+    sessions: dict[str, Session],
+    groups: dict[str, str],
+    config: CalibrationConfig | None = None,
+    wls_config: WlsConfig | None = None,
+) -> tuple[dict[str, dict[str, Any]], dict[str, dict[str, NDArray[np.float64]]]]:
+    """Leave-one-group-out evaluation of the phone-only ranging and WLS on real recordings.
+
+    For every group (a walk / circle / track), the models are calibrated on the sessions of all
+    the *other* groups and evaluated on this group's sessions: ranging errors of the path-loss
+    inversion vs the phone-only GMM on the same observations, and the WLS fixes of
+    ``wls-phone`` (path loss) and ``wls-phone-gmm`` against the session's truth.
+
+    Parameters
+    ----------
+    sessions : dict unit_id -> Session
+        Each with anchors, phone RSS and truth.
+    groups : dict unit_id -> group
+    config, wls_config : optional
+
+    Returns
+    -------
+    metrics : dict unit_id -> JSON-ready metrics
+    errors : dict unit_id -> {"pathloss", "gmm", "wls-phone", "wls-phone-gmm"} error arrays, m
+    """
+    cfg = config or CalibrationConfig(fit_step_model=False)
+    metrics: dict[str, dict[str, Any]] = {}
+    errors: dict[str, dict[str, NDArray[np.float64]]] = {}
+    for g in sorted(set(groups.values())):
+        train = [s for u, s in sessions.items() if groups[u] != g]
+        test = [u for u in sessions if groups[u] == g]
+        if not train:
+            continue
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            model = calibrate(train, cfg)
+        for u in test:
+            s = sessions[u]
+            lp = labelled_observations(s, ("phone",), model.rss.window_s, model.rss.epoch_s)
+            dp, _ = estimate_ranges(lp.obs, s.anchors, model.rss, "pathloss")
+            dg, _ = estimate_ranges(lp.obs, s.anchors, model.rss, "gmm", phone_only=True,
+                                    gmm_method=(wls_config or WlsConfig()).gmm_method)
+            err = {"pathloss": np.abs(dp - lp.d_m), "gmm": np.abs(dg - lp.d_m)}
+            m: dict[str, Any] = {"group": g, "trained_on": [x for x in sessions if groups[x] != g],
+                                 "ranging": {k: error_stats(v) for k, v in err.items()},
+                                 "wls": {}}
+            for meth in PHONE_METHODS:
+                tr = wls_fixes(s, model, meth, wls_config)
+                e = fix_errors(tr, s)
+                err[meth] = e
+                st = error_stats(e)
+                st["epochs_with_fix"] = int(tr.has_fix.sum())
+                st["epochs"] = len(tr)
+                m["wls"][meth] = st
+            m["pathloss"] = {dev: {k: v for k, v in pl.items() if k != "ranging"}
+                             for dev, pl in model.fit_stats.get("pathloss", {}).items()}
+            metrics[u] = m
+            errors[u] = err
+    return metrics, errors
+
+
+def pooled_summary(errors: dict[str, dict[str, NDArray[np.float64]]]) -> dict[str, Any]:
+    """Error statistics pooled over units, per key (ranging models and WLS methods)."""
+    keys = sorted({k for e in errors.values() for k in e})
+    return {k: error_stats(np.concatenate([e[k] for e in errors.values() if k in e]))
+            for k in keys}
+
+
+def feature_by_groups(
+    sessions: dict[str, Session],
+    groups: dict[str, str],
+    config: CalibrationConfig | None = None,
+) -> tuple[str, dict[str, dict[str, float]]]:
+    """Distance feature of the phone-only GMM by leave-one-group-out cross-validation.
+
+    The folds are the groups (walks / circles / tracks), the criterion that of
+    :func:`pocketnav.rss.select_feature` (held-out ``-ln p(d | rss)``).
+    """
+    from pocketnav.rss.gmm import select_feature
+
+    cfg = config or CalibrationConfig(fit_step_model=False)
+    rss, d, fold = [], [], []
+    names = sorted(set(groups.values()))
+    for u, s in sessions.items():
+        lp = labelled_observations(s, ("phone",), cfg.window_s, cfg.epoch_s)
+        rss.append(lp.obs.rss_phone_dbm)
+        d.append(lp.d_m)
+        fold.append(np.full(len(lp.d_m), names.index(groups[u])))
+    r = np.concatenate(rss)
+    k = cfg.gmm_components
+    if k is None and r.size < cfg.gmm_bic_min_count:
+        k = 1
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return select_feature(r, np.concatenate(d), np.concatenate(fold), method=cfg.gmm_method,
+                              n_components=k, max_components=cfg.gmm_max_components,
+                              random_state=cfg.random_state, min_distance_m=cfg.min_distance_m)

@@ -47,6 +47,7 @@ import warnings
 from typing import Any
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 from scipy.special import logsumexp
 from sklearn.exceptions import ConvergenceWarning
@@ -352,50 +353,12 @@ class GmmRanging:
     def _f_bounds(self) -> float:
         return float(np.log10(self.min_distance_m)) if self.feature == "log10d" else self.min_distance_m
 
-    def map_feature(self, rss_dbm: ArrayLike, chunk: int = 4096) -> NDArray[np.float64]:
+    def map_feature(self, rss_dbm: ArrayLike) -> NDArray[np.float64]:
         """``argmax_f ln p(r, f)`` per row (see module docstring), feature units, (n,)."""
         log_w, m, s2, _ = self.conditional(rss_dbm)
-        n = m.shape[0]
-        out = np.empty(n)
-        s = np.sqrt(s2)
-        f_min = self._f_bounds()
-        u = np.linspace(0.0, 1.0, int(self.grid_size))
-        for i0 in range(0, n, chunk):
-            sl = slice(i0, min(i0 + chunk, n))
-            lw, mm = log_w[sl], m[sl]
-            lo = np.maximum((mm - 3 * s).min(axis=1), f_min)
-            hi = np.maximum((mm + 3 * s).max(axis=1), lo + 1e-9)
-            grid = lo[:, None] + (hi - lo)[:, None] * u[None, :]
-            best_grid = grid[np.arange(grid.shape[0]), np.argmax(self._loglik_f(lw, mm, s2, grid), axis=1)]
-            # refine from every component's conditional mean and from the best grid point: each
-            # mode of a 1-D Gaussian mixture is reached from at least one of them
-            f = np.concatenate([np.maximum(mm, f_min), best_grid[:, None]], axis=1)  # (n, S)
-            for _ in range(int(self.refine_iter)):
-                z = f[:, :, None] - mm[:, None, :]
-                g = lw[:, None, :] - 0.5 * (np.log(s2) + z * z / s2)
-                g = np.exp(g - g.max(axis=2, keepdims=True))
-                f_new = np.maximum(np.sum(g * mm[:, None, :] / s2, axis=2) / np.sum(g / s2, axis=2), f_min)
-                done = np.max(np.abs(f_new - f)) < 1e-12
-                f = f_new
-                if done:
-                    break
-            # a few safeguarded Newton steps on ln g(f) polish the (linearly converging) fixed point
-            ll = self._loglik_f(lw, mm, s2, f)
-            for _ in range(4):
-                z = f[:, :, None] - mm[:, None, :]
-                t = lw[:, None, :] - 0.5 * (np.log(s2) + z * z / s2)
-                g = np.exp(t - logsumexp(t, axis=2, keepdims=True))
-                u1 = -z / s2
-                d1 = np.sum(g * u1, axis=2)
-                d2 = np.sum(g * (u1 * u1 - 1.0 / s2), axis=2) - d1 * d1
-                step = np.where(d2 < 0, -d1 / np.where(d2 < 0, d2, -1.0), 0.0)
-                f_new = np.maximum(f + step, f_min)
-                ll_new = self._loglik_f(lw, mm, s2, f_new)
-                better = ll_new >= ll
-                f = np.where(better, f_new, f)
-                ll = np.where(better, ll_new, ll)
-            out[sl] = f[np.arange(f.shape[0]), np.argmax(ll, axis=1)]
-        return out
+        return _map_kernel(np.ascontiguousarray(log_w), np.ascontiguousarray(m),
+                           np.ascontiguousarray(s2), float(self._f_bounds()), int(self.grid_size),
+                           int(self.refine_iter))
 
     def conditional_moments(self, rss_dbm: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Conditional mean and standard deviation of ``d`` (m) given the RSS, (n,), (n,)."""
@@ -563,3 +526,101 @@ def select_feature(
                         "n": int(e.size), "folds": int(folds.size)}
     best = min(FEATURES, key=lambda f: (scores[f]["nll"], f != "log10d"))
     return best, scores
+
+
+@njit(cache=True)
+def _mix_ll(f, lw, m, s2, lg):
+    """ln sum_k exp(lw_k) N(f | m_k, s2_k) for one row (lg = ln(2 pi s2))."""
+    k_n = m.size
+    best = -np.inf
+    t = np.empty(k_n)
+    for k in range(k_n):
+        z = f - m[k]
+        t[k] = lw[k] - 0.5 * (lg[k] + z * z / s2[k])
+        if t[k] > best:
+            best = t[k]
+    acc = 0.0
+    for k in range(k_n):
+        acc += np.exp(t[k] - best)
+    return best + np.log(acc)
+
+
+@njit(cache=True)
+def _map_kernel(log_w, m, s2, f_min, grid_size, refine_iter):
+    """Row-wise MAP of a 1-D Gaussian mixture: grid, then mean-shift + safeguarded Newton from
+    every component mean and the best grid point (see the module docstring)."""
+    n, k_n = m.shape
+    out = np.empty(n)
+    lg = np.log(2.0 * np.pi * s2)
+    s = np.sqrt(s2)
+    g = np.empty(k_n)
+    for i in range(n):
+        lw = log_w[i]
+        mm = m[i]
+        lo = np.inf
+        hi = -np.inf
+        for k in range(k_n):
+            lo = min(lo, mm[k] - 3.0 * s[k])
+            hi = max(hi, mm[k] + 3.0 * s[k])
+        lo = max(lo, f_min)
+        hi = max(hi, lo + 1e-9)
+        best_f = lo
+        best_ll = -np.inf
+        for j in range(grid_size):
+            f = lo + (hi - lo) * j / (grid_size - 1)
+            ll = _mix_ll(f, lw, mm, s2, lg)
+            if ll > best_ll:
+                best_ll = ll
+                best_f = f
+        grid_best = best_f
+        for st in range(k_n + 1):
+            f = grid_best if st == k_n else max(mm[st], f_min)
+            for _ in range(refine_iter):
+                gmax = -np.inf
+                for k in range(k_n):
+                    z = f - mm[k]
+                    g[k] = lw[k] - 0.5 * (lg[k] + z * z / s2[k])
+                    gmax = max(gmax, g[k])
+                num = 0.0
+                den = 0.0
+                for k in range(k_n):
+                    e = np.exp(g[k] - gmax)
+                    num += e * mm[k] / s2[k]
+                    den += e / s2[k]
+                f_new = max(num / den, f_min)
+                done = abs(f_new - f) < 1e-12
+                f = f_new
+                if done:
+                    break
+            ll = _mix_ll(f, lw, mm, s2, lg)
+            for _ in range(4):  # safeguarded Newton polish
+                gmax = -np.inf
+                for k in range(k_n):
+                    z = f - mm[k]
+                    g[k] = lw[k] - 0.5 * (lg[k] + z * z / s2[k])
+                    gmax = max(gmax, g[k])
+                tot = 0.0
+                for k in range(k_n):
+                    g[k] = np.exp(g[k] - gmax)
+                    tot += g[k]
+                d1 = 0.0
+                d2 = 0.0
+                for k in range(k_n):
+                    u1 = -(f - mm[k]) / s2[k]
+                    d1 += g[k] / tot * u1
+                    d2 += g[k] / tot * (u1 * u1 - 1.0 / s2[k])
+                d2 -= d1 * d1
+                if not d2 < 0.0:
+                    break
+                f_new = max(f - d1 / d2, f_min)
+                ll_new = _mix_ll(f_new, lw, mm, s2, lg)
+                if ll_new >= ll:
+                    f = f_new
+                    ll = ll_new
+                else:
+                    break
+            if ll > best_ll:
+                best_ll = ll
+                best_f = f
+        out[i] = best_f
+    return out
