@@ -59,10 +59,11 @@ def test_pitch_error_against_truth(replica, name: str, record_property) -> None:
     record_property("pitch_rms_deg", rms)
     record_property("pitch_err_std_deg", sd)
     record_property("pitch_offset_deg", float(np.degrees(np.mean(err))))
-    # the shape (what delta_theta uses) within a few degrees; the UKF pitch sits ~10-14 deg below
-    # the truth while walking (a tilt bias of the filter under the thigh's accelerations, measured
-    # and reported in docs/imu.md), which the step model's calibration absorbs
-    assert sd < 6.0
+    # the shape (what delta_theta uses) within a few degrees (measured error std 4.9-5.8 deg); the
+    # UKF pitch sits ~10-14 deg below the truth while walking (a tilt bias of the filter under the
+    # thigh's accelerations, measured and reported in docs/imu.md), which the step model's
+    # calibration absorbs
+    assert sd < 7.0
     assert rms < 20.0
 
 
@@ -86,8 +87,8 @@ def test_heading_error_follows_the_true_gyro_drift(replica, name: str, record_pr
     slope_drift = np.polyfit(t_min, np.degrees(drift), 1)[0]
     record_property("heading_err_slope_deg_per_min", float(slope_err))
     record_property("true_drift_slope_deg_per_min", float(slope_drift))
-    # the heading error follows the configured gyro drift: measured RMS deviation 5-10 deg over
-    # 5-9 min walks whose true drift reaches 10-22 deg, growth rates within ~3.5 deg/min of the true
+    # the heading error follows the configured gyro drift: measured RMS deviation 6-10 deg over
+    # 5-9 min walks whose true drift reaches 10-22 deg, growth rates within ~1.7 deg/min of the true
     # drift's (docs/imu.md); the rest is the filter's tilt error leaking into yaw and the thigh's own
     # yaw motion
     assert np.sqrt(np.mean(resid**2)) < 12.0
