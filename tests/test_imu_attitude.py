@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from pocketnav.errors import ConfigError, InputError
 from pocketnav.frames import GRAVITY_MPS2
@@ -23,6 +25,7 @@ from pocketnav.imu.attitude import (
     estimate_attitude,
     initial_state,
     merwe_weights,
+    tilt_from_accel,
 )
 from pocketnav.records import ImuLog
 
@@ -508,3 +511,15 @@ def test_records_do_not_alias_inputs(walk):
     ukf.predict([0.1, 0, 0], 0.1)
     assert np.all(x0 == 0)
     assert Path(__file__).name.startswith("test_imu_attitude")
+
+
+@settings(max_examples=200, deadline=None)
+@given(roll=st.floats(-3.1, 3.1), pitch=st.floats(-1.55, 1.55), scale=st.floats(0.5, 30.0))
+def test_tilt_from_accel_inverts_the_measurement_model(roll, pitch, scale):
+    f = scale * np.array([-math.sin(pitch), math.sin(roll) * math.cos(pitch),
+                          math.cos(roll) * math.cos(pitch)])
+    r, p = tilt_from_accel(f)
+    assert float(p) == pytest.approx(pitch, abs=1e-9)
+    # roll is defined up to the gimbal lock; compare the gravity directions instead
+    back = np.array([-math.sin(p), math.sin(r) * math.cos(p), math.cos(r) * math.cos(p)])
+    np.testing.assert_allclose(back, f / np.linalg.norm(f), atol=1e-9)

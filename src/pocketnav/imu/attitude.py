@@ -126,6 +126,7 @@ __all__ = [
     "attitude_from_accel",
     "initial_state",
     "merwe_weights",
+    "tilt_from_accel",
 ]
 
 
