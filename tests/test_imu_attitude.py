@@ -523,3 +523,24 @@ def test_tilt_from_accel_inverts_the_measurement_model(roll, pitch, scale):
     # roll is defined up to the gimbal lock; compare the gravity directions instead
     back = np.array([-math.sin(p), math.sin(r) * math.cos(p), math.cos(r) * math.cos(p)])
     np.testing.assert_allclose(back, f / np.linalg.norm(f), atol=1e-9)
+
+
+def test_update_flags_consider_yaw_and_biases():
+    """Default config: update() never moves yaw, moves the biases only with estimate_bias=True;
+    bias_learning="always" is the plain UKF (flags ignored)."""
+
+    def run(cfg, **kw):
+        ukf = AttitudeUkf(cfg, np.array([0.2, -0.1, 0.0, 0.0, 0.0, 0.0]))
+        for _ in range(50):  # build tilt-yaw-bias correlations
+            ukf.predict([0.3, -0.2, 0.5], 0.01)
+        x = ukf.x
+        ukf.update([0.5, 0.3, 9.7], **kw)
+        return x, ukf.x
+
+    before, after = run(AttitudeConfig())
+    assert after[2] == before[2] and np.array_equal(after[3:], before[3:])
+    assert abs(after[0] - before[0]) > 1e-4  # the tilt is corrected
+    before, after = run(AttitudeConfig(), estimate_bias=True)
+    assert after[2] == before[2] and not np.array_equal(after[3:], before[3:])
+    before, after = run(AttitudeConfig(bias_learning="always"), estimate_bias=False)
+    assert after[2] != before[2] and not np.array_equal(after[3:], before[3:])

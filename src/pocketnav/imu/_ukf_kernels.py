@@ -375,7 +375,7 @@ def _update(x, P, f0, f1, f2, prm, wm, wc, work_l, work_t, sig, sig_h, buf, esti
     buf[2] = f2 / nf
     g = prm[I_G]
     dev = (nf - g) / g
-    plain = estimate_bias and prm[I_BIAS_ALWAYS] != 0.0
+    plain = prm[I_BIAS_ALWAYS] != 0.0  # "always": the plain UKF, the flags are ignored
     if still and not plain:
         r = prm[I_ACC_VAR_STILL]  # still: the accelerometer sees gravity only
     else:

@@ -528,17 +528,19 @@ class AttitudeUkf:
                             self._sig, self._sig_f, self._q)
         self._count(st)
 
-    def update(self, acc_b_mps2: ArrayLike, estimate_bias: bool = True,
+    def update(self, acc_b_mps2: ArrayLike, estimate_bias: bool = False,
                still: bool | None = None) -> float:
         """Measurement update from the specific force ``acc_b_mps2`` (3,), m/s^2.
 
         Initialises the state from this sample first if there is none. With
-        ``estimate_bias=False`` the update is a Schmidt ("consider") update that leaves the
-        biases unchanged, and ``still`` (default: ``estimate_bias``) selects the still-phone
-        measurement noise ``acc_noise_still_std`` (see ``AttitudeConfig.bias_learning``;
-        :meth:`push` decides both itself; with ``bias_learning="always"`` both are ignored: plain
-        UKF). Returns the normalised innovation squared ``y^T S^-1 y`` (3 degrees of
-        freedom), NaN when the sample was not used (``|f| < min_specific_force_mps2``).
+        ``bias_learning="still"`` (default config) this is the consider update: yaw is never
+        corrected, the biases only with ``estimate_bias=True``, and ``still`` (default:
+        ``estimate_bias``) selects the still-phone noise ``acc_noise_still_std`` instead of
+        the walking R. The defaults assume a moving phone (the safe choice); :meth:`push`
+        decides both flags itself from the stillness of the data. With
+        ``bias_learning="always"`` both flags are ignored (plain UKF). Returns the normalised
+        innovation squared ``y^T S^-1 y`` (3 degrees of freedom), NaN when the sample was not
+        used (``|f| < min_specific_force_mps2``).
         """
         f = _vec3("acc_b_mps2", acc_b_mps2)
         if self._x is None:
