@@ -10,7 +10,10 @@ do). Solved by Levenberg-Marquardt (damped Gauss-Newton with Marquardt's diagona
 residuals ``e_i = |p - a_i| - d_i`` and Jacobian rows ``J_i = (p - a_i)^T / |p - a_i|``, the step
 solves ``(J^T W J + lambda diag(J^T W J)) delta = -J^T W e``; lambda is divided by 10 on an
 accepted (cost-decreasing) step and multiplied by 10 on a rejected one; iteration stops when the
-step is below ``tol_m`` or after ``max_iter`` iterations.
+step is below ``tol_m`` or after ``max_iter`` iterations. Where the exact Hessian
+``J^T W J + sum_i w_i e_i (I - u_i u_i^T) / r_i`` (``u_i`` the unit vector from anchor to fix) is
+positive definite it replaces ``J^T W J`` in that system (a damped Newton step): with noisy ranges
+the residuals are large and plain Gauss-Newton converges only linearly in flat valleys.
 
 Initial guess: the inverse-variance weighted centroid of the heard anchors and, when the anchor
 geometry is not degenerate, the linearised closed-form solution (differences of the squared range
@@ -110,9 +113,11 @@ def _cost(px, py, ax, ay, d, w):
 
 @njit(cache=True)
 def _normal_eq(px, py, ax, ay, d, w):
-    """J^T W J (a, b, c as [[a, b], [b, c]]), J^T W e (gx, gy), and unweighted J^T J."""
+    """J^T W J ([[a, b], [b, c]]), J^T W e (gx, gy), unweighted J^T J, and the second-order term
+    S = sum w e (I - u u^T) / r of the exact Hessian ([[sa, sb], [sb, sc]])."""
     a = b = c = gx = gy = 0.0
     ua = ub = uc = 0.0
+    sa = sb = sc = 0.0
     for i in range(ax.size):
         dx = px - ax[i]
         dy = py - ay[i]
@@ -130,7 +135,11 @@ def _normal_eq(px, py, ax, ay, d, w):
         ua += jx * jx
         ub += jx * jy
         uc += jy * jy
-    return a, b, c, gx, gy, ua, ub, uc
+        q = w[i] * e / r
+        sa += q * (1.0 - jx * jx)
+        sb -= q * jx * jy
+        sc += q * (1.0 - jy * jy)
+    return a, b, c, gx, gy, ua, ub, uc, sa, sb, sc
 
 
 @njit(cache=True)
@@ -142,7 +151,13 @@ def _lm(px, py, ax, ay, d, w, max_iter, tol_m):
     converged = False
     while it < max_iter:
         it += 1
-        a, b, c, gx, gy, _, _, _ = _normal_eq(px, py, ax, ay, d, w)
+        a, b, c, gx, gy, _, _, _, sa, sb, sc = _normal_eq(px, py, ax, ay, d, w)
+        # exact Hessian (Gauss-Newton + second-order term) where it is positive definite: Newton
+        # steps converge quadratically in the flat valleys of large-residual epochs, where pure
+        # Gauss-Newton crawls; elsewhere the Gauss-Newton matrix
+        ha, hb, hc = a + sa, b + sb, c + sc
+        if ha > 0.0 and ha * hc - hb * hb > 1e-12 * (ha * hc + 1e-300):
+            a, b, c = ha, hb, hc
         accepted = False
         step = 0.0
         while lam < 1e12:
@@ -301,7 +316,7 @@ def _wls_csr(offsets, anchor, ax_all, ay_all, d_all, s_all, hint_x, hint_y, use_
                 if c1 < c0:
                     px, py, c0, cv = qx, qy, c1, cv1
                 it += it1
-        a, b, c, _, _, ua, ub, uc = _normal_eq(px, py, ax, ay, d, w)
+        a, b, c, _, _, ua, ub, uc, _, _, _ = _normal_eq(px, py, ax, ay, d, w)
         det = a * c - b * b
         n_it[e] = it
         if not (det > 1e-12 * (a * c + 1e-300)) or not np.isfinite(px):
