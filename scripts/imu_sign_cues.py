@@ -39,12 +39,14 @@ def main() -> None:
     ap.add_argument("--data", type=Path, default=(REPO / ".." / "shared" / "data" / "sp_sw_har").resolve())
     args = ap.parse_args()
     agg: dict[str, list[int]] = defaultdict(lambda: [0, 0, 0])
+    others = []
     for info in sp_sw_har.discover(args.data):
         ex = sp_sw_har.load(info)
         r = run_imu(ex.imu, (0.0, 0.0, 0.0))
-        if r.placement.sign_cue != "seated":
-            continue
         ratio = impact_ratio(ex.imu.t_s, ex.imu.acc_b_mps2, r.cycles.i_max, r.cycles.i_min)
+        if r.placement.sign_cue != "seated":
+            others.append((info.execution_id, info.placement, ratio))
+            continue
         a = agg[info.placement]
         a[0] += 1
         a[1] += bool(r.placement.gait_sign_agrees)
@@ -54,6 +56,9 @@ def main() -> None:
         if pl in agg:
             n, g, i = agg[pl]
             print(f"{pl:<10} {n:>13} {g:>16} {i:>18}")
+    print("\nexecutions decided by the gait cue: impact ratio (> 1: the impact cue agrees)")
+    for eid, pl, ratio in others:
+        print(f"{eid} {pl:<10} {ratio:.2f}")
 
 
 if __name__ == "__main__":
