@@ -88,3 +88,28 @@ def test_bias_estimates_stay_near_the_true_gyro_bias(sessions):
         print(f"{path}: max |bias error| x/z {err.max():.2e} rad/s")
         assert err.max() < 1.5e-3, path
         assert np.all(att.var_bias_radps2 <= AttitudeConfig().bias_std_radps ** 2 * (1 + 1e-9))
+
+
+def _yaw_excess_deg(s, att) -> float:
+    k0 = int(np.searchsorted(att.t_s, att.t_s[0] + 5.0))
+    err = att.yaw_unwrapped_rad - np.unwrap(s.truth.heading_rad)
+    drift = s.truth.extra["heading_drift_rad"]
+    return float(np.degrees((err[-1] - err[k0]) - (drift[-1] - drift[k0])))
+
+
+def test_plain_ukf_learns_false_biases_while_walking(sessions):
+    """Why the default is the consider update: the plain UKF (bias_learning="always") turns the
+    walking thigh's coloured acceleration into false biases and yaw drift."""
+    plain_cfg = AttitudeConfig(bias_learning="always")
+    worse = 0
+    for path in PATHS:
+        s = sessions[path]
+        plain = estimate_attitude(s.imu, plain_cfg)
+        default = estimate_attitude(s.imu)
+        true_max = max(float(np.abs(s.truth.extra[f"gyr_bias_{c}_radps"]).max()) for c in "xyz")
+        ex_plain, ex_default = _yaw_excess_deg(s, plain), _yaw_excess_deg(s, default)
+        print(f"{path}: plain UKF max |bias| {np.abs(plain.bias_radps).max():.4f} rad/s (true max "
+              f"{true_max:.4f}), yaw excess plain {ex_plain:.1f} deg vs default {ex_default:.1f} deg")
+        assert np.abs(plain.bias_radps).max() > 10 * true_max
+        worse += abs(ex_plain) > abs(ex_default)
+    assert worse >= 3
