@@ -147,10 +147,10 @@ class AttitudeConfig:
         integration error of the kinematics.
     bias_tau_s : float
         Time constant of the first-order Gauss-Markov (AR(1)) gyro bias, s. Default 3600: a phone
-        gyro's bias is nearly constant over a walk, and a learned bias should outlast it (with
-        300 s it decayed back to zero within minutes and the replica yaw excess over the true
-        gyro drift was 7-15 deg instead of 7-10 deg); the variance stays bounded by
-        ``bias_std_radps``^2 all the same.
+        gyro's bias is nearly constant over a walk, and a learned bias should outlast it (in
+        development runs with 300 s it decayed back to zero within minutes and the replica
+        yaw excess over the true gyro drift was 7-15 deg instead of 7-10 deg); the variance
+        stays bounded by ``bias_std_radps``^2 all the same.
     bias_std_radps : float
         Steady-state standard deviation of each gyro bias, rad/s. Default ``0.01`` (0.57 deg/s:
         covers an uncalibrated turn-on bias up to ~1 deg/s at 2 sigma). Bounds the variance of
@@ -169,11 +169,12 @@ class AttitudeConfig:
         purpose: while walking, the thigh's own acceleration (several m/s^2, correlated with the
         swing) tilts the measured gravity direction by ~10 deg at the swing frequency, so the
         accelerometer is a slow, averaged tilt reference and the gyro carries the swing. The
-        choice trades pitch against heading: on the simulated replica a smaller sigma_a gives a
-        better thigh pitch (error std 5.4 deg at 0.2 vs 5.8 at 0.4 and 6.0 at 0.5 on path2) but
-        lets more tilt error leak into yaw through the Euler kinematics (yaw excess over the
-        true gyro drift up to 20 deg at 0.2, 15 at 0.4, 14 at 0.5 in 5-8 min). Still samples
-        use ``acc_noise_still_std`` instead.
+        choice trades pitch against heading: in development runs on the simulated replica a
+        smaller sigma_a gave a better thigh pitch (error std 5.4 deg at 0.2 vs 5.8 at 0.4 and
+        6.0 at 0.5 on path2) but let more tilt error leak into yaw through the Euler kinematics
+        (yaw excess over the true gyro drift up to 20 deg at 0.2, 15 at 0.4, 14 at 0.5 in 5-8
+        min, with the earlier 300 s bias time constant). Still samples use
+        ``acc_noise_still_std`` instead.
     acc_noise_gain : float
         Growth k of the measurement variance with the relative specific-force deviation:
         ``R = sigma_a^2 (1 + k ((|f| - g)/g)^2) I_3``, dimensionless. Default 300 (R is 13x
@@ -219,13 +220,14 @@ class AttitudeConfig:
     still_min_s : float
         The biases are learned once samples have been still for this long, s. Default 1.0
         (excludes the instants of zero rate at the ends of each swing, and lets the tilt settle
-        on the still noise first: learning from an unsettled tilt at the start of a stop put
-        false biases of ~0.01 rad/s into the replica walks).
+        on the still noise first: in development runs, learning from an unsettled tilt at the
+        start of a stop put false biases of ~0.01 rad/s into the replica walks).
     acc_noise_still_std : float
         With ``bias_learning="still"``, the standard deviation of each component of ``f/|f|``
         on the samples that learn the biases (still: the accelerometer sees gravity only), in
         place of the walking R. Default 0.05 (~3 deg: body sway while standing, accelerometer
-        noise and bias; on the replica walks 0.02-0.1 all gave bias errors < 1e-3 rad/s).
+        noise and bias; in development runs on the replica walks 0.02-0.1 all gave bias errors
+        < 1e-3 rad/s).
     alpha, beta, kappa : float
         Merwe scaled sigma-point parameters. Defaults ``alpha=1, beta=2, kappa=0``: spread
         ``sqrt(n) sigma`` and all covariance weights positive (``Wc0 = 2``, others ``1/12``), so
