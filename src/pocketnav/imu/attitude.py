@@ -85,8 +85,9 @@ settles during the first ``still_min_s`` before the biases learn from it), and t
 valid for any gain, :math:`P^+ = P - K P_{xz}^T - P_{xz} K^T + K S K^T`. Reason: while walking, the
 thigh's own acceleration is coloured at the swing frequency and correlated with the attitude;
 through the Euler-angle coupling the plain update rectifies it into false biases and heading
-(on the simulated replica walks, yaw drift 10-50x the true gyro drift); the consider update keeps
-the heading drift at the gyro's own error.
+(on the four simulated replica walks the plain UKF learns biases 20-50x the true ones and its yaw
+drifts 34-837 deg beyond the true gyro drift, against 7-10 deg with the consider update; tested in
+``tests/test_imu_attitude_replica.py``).
 
 Unscented transform: Merwe scaled sigma points (:math:`2n+1 = 13`, parameters alpha, beta,
 kappa, square root by Cholesky; on failure a growing diagonal jitter is added, counted in
@@ -209,9 +210,11 @@ class AttitudeConfig:
         but leaves the biases as they are. While walking, the thigh's own acceleration is
         coloured at the swing frequency and correlated with the attitude; through the
         Euler-angle coupling it rectifies into a false bias (on the simulated replica walks the
-        ``"always"`` filter learns biases 10-30x the true ones and yaw drifts by hundreds of
-        degrees, against ~10 deg of true gyro drift). ``"always"``: the plain UKF (every update
-        estimates the biases; identical to filterpy's).
+        ``"always"`` filter learns biases 20-50x the true ones and yaw drifts up to hundreds of
+        degrees beyond the true gyro drift; tested). With ``"still"`` yaw is never corrected
+        from gravity either (no information; a gain on it only comes through the tilt
+        correlation). ``"always"``: the plain UKF (every update estimates all six states;
+        identical to filterpy's).
     still_rate_radps : float
         A sample is still when ``|gyro| <=`` this, rad/s. Default 0.05 (3 deg/s; standing
         sway of the thigh is ~0.5-2 deg/s).
