@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from pocketnav.rss import wls_fixes
 from pocketnav.rss.evaluation import markdown_tables, replica_results
 
 
@@ -42,3 +43,17 @@ def test_table_is_rendered_from_results(results):
     md = markdown_tables(results)
     rmse = results["paths"]["path1"]["methods"]["wls-smart"]["rmse_m"]
     assert f"| path1 | wls-smart | {rmse:.2f} |" in md
+
+
+def test_cli_calibrate_replica_with_step_model(replica_dir, tmp_path):
+    from pocketnav.cli import main
+    from pocketnav.model import load_model
+    from pocketnav.session import read_session
+
+    out = tmp_path / "model.json"
+    assert main(["calibrate", str(replica_dir / "calibration"), "--out", str(out)]) == 0
+    m = load_model(out)
+    assert m.step_model is not None and 0.2 < m.step_model.length_m(0.7) < 1.2
+    assert m.inputs[0]["positions"] == "truth" and m.config["window_s"] == 1.0
+    tr = wls_fixes(read_session(replica_dir / "path3"), m, "wls-smart")
+    assert tr.has_fix.sum() > 0.3 * len(tr)

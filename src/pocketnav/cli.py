@@ -179,7 +179,7 @@ def calibrate(
         typer.echo(f"path loss {dev}: P0 {pl['p0_dbm']:.1f} dBm, alpha {pl['alpha']:.2f}, "
                    f"sigma {pl['sigma_db']:.1f} dB ({pl['n']} measurements)")
     for key, g in st.get("gmm", {}).items():
-        typer.echo(f"GMM {key}: {g['n_components']} components, feature {g['feature']}, "
+        typer.echo(f"GMM {key}: {g['n_components']} component(s), feature {g['feature']}, "
                    f"{g['n']} observations, in-sample ranging MAE {g['ranging_in_sample']['mae_m']:.2f} m")
     if model.step_model is not None:
         typer.echo(f"step model: {model.step_model.to_dict()}")
