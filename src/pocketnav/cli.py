@@ -45,11 +45,9 @@ def _root(
 
 
 def load_any_session(path: Path):  # noqa: ANN201 - returns a Session
-    """Load a session from any registered format (see :mod:`pocketnav.readers` when present)."""
-    try:
-        from pocketnav.readers import load_session
-    except ImportError:
-        from pocketnav.session import read_session as load_session
+    """Load a session from any registered format (see :mod:`pocketnav.readers`)."""
+    from pocketnav.readers import load_session
+
     return load_session(path)
 
 
