@@ -42,8 +42,10 @@ def test_rtt_hku_library_gmm_beats_pathloss():
     assert lib["gmm_beats_pathloss_ranging"]
     assert set(lib["feature_scores"]) == {"log10d", "d"}
     assert len(r["units"]) == lib["walks"] == 8
-    for m in r["units"].values():
+    for u, m in r["units"].items():
+        assert m["group"] == u.split("/")[1]
         assert m["group"] not in {w.split("/")[1] for w in m["trained_on"]}  # held out
+        assert {w.split("/")[2] for w in m["trained_on"]} == {u.split("/")[2]}  # same phone
         assert m["wls"]["wls-phone-gmm"]["epochs_with_fix"] > 0.9 * m["wls"]["wls-phone-gmm"]["epochs"]
     assert lib["pooled"]["wls-phone-gmm"]["rmse_m"] < 6.0
 

@@ -18,7 +18,9 @@ skipped. The raw ``<n>_<n>_<hh>_<mm>_<ss>.csv`` files (RTT_RESULT lists) and the
 
 :func:`validate`: per scene, the GMM's distance feature is chosen by leave-one-circle-out
 cross-validation of the predictive density (scores reported), then, leave-one-circle-out again,
-the RSS models are calibrated on the walks of the other circles and tested on this circle's walks: ranging error of the log-distance inversion
+the RSS models are calibrated on the walks of the other circles *by the same phone* (M1 or M2:
+the two phones differ by several dB, and the paper fits one model per device) and tested on this
+circle's walk of that phone: ranging error of the log-distance inversion
 vs the phone-only GMM on the same observations, and WLS fixes (``wls-phone`` with path loss,
 ``wls-phone-gmm``) against the ground truth (1 s epochs). See ``docs/rss.md``.
 """
@@ -199,7 +201,8 @@ def validate(root: str | Path, config: Any = None, only: list[str] | None = None
             continue
         feature, scores = feature_by_groups(sessions, groups, base)
         cfg = dataclasses.replace(base, feature=feature)
-        metrics, errors = cross_validate(sessions, groups, cfg)
+        metrics, errors = cross_validate(sessions, groups, cfg,
+                                         device_of={w.walk_id: w.device for w in ws})
         units.update(metrics)
         pooled = pooled_summary(errors)
         scenes[scene] = {
@@ -214,4 +217,4 @@ def validate(root: str | Path, config: Any = None, only: list[str] | None = None
         if (root / "clean_data").is_dir() else []
     return {"dataset": NAME, "units": units,
             "summary": {"scenes": scenes, "walks": len(walks), "clean_data_files": clean,
-                        "protocol": "per scene, leave-one-circle-out calibration; 1 s epochs"}}
+                        "protocol": "per scene and phone, leave-one-circle-out calibration; 1 s epochs"}}

@@ -12,6 +12,7 @@ and the RMSE over the epochs where *both* compared methods have a fix (``common`
 
 from __future__ import annotations
 
+import itertools
 import warnings
 from pathlib import Path
 from typing import Any
@@ -143,6 +144,7 @@ def cross_validate(
     groups: dict[str, str],
     config: CalibrationConfig | None = None,
     wls_config: WlsConfig | None = None,
+    device_of: dict[str, str] | None = None,
 ) -> tuple[dict[str, dict[str, Any]], dict[str, dict[str, NDArray[np.float64]]]]:
     """Leave-one-group-out evaluation of the phone-only ranging and WLS on real recordings.
 
@@ -157,6 +159,10 @@ def cross_validate(
         Each with anchors, phone RSS and truth.
     groups : dict unit_id -> group
     config, wls_config : optional
+    device_of : dict unit_id -> receiver name, optional
+        When given, each unit is tested with models calibrated only on the other groups'
+        sessions *of the same receiver* (a per-device calibration, as the paper fits one model
+        per device); otherwise all other groups' sessions are pooled.
 
     Returns
     -------
@@ -166,14 +172,18 @@ def cross_validate(
     cfg = config or CalibrationConfig(fit_step_model=False)
     metrics: dict[str, dict[str, Any]] = {}
     errors: dict[str, dict[str, NDArray[np.float64]]] = {}
-    for g in sorted(set(groups.values())):
-        train = [s for u, s in sessions.items() if groups[u] != g]
-        test = [u for u in sessions if groups[u] == g]
-        if not train:
+    devices = sorted(set(device_of.values())) if device_of else [None]
+    for g, dev in itertools.product(sorted(set(groups.values())), devices):
+        def same(u: str, dev: str | None = dev) -> bool:
+            return dev is None or device_of[u] == dev  # type: ignore[index]
+
+        train_ids = [u for u in sessions if groups[u] != g and same(u)]
+        test = [u for u in sessions if groups[u] == g and same(u)]
+        if not train_ids or not test:
             continue
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            model = calibrate(train, cfg)
+            model = calibrate([sessions[u] for u in train_ids], cfg)
         for u in test:
             s = sessions[u]
             lp = labelled_observations(s, ("phone",), model.rss.window_s, model.rss.epoch_s)
@@ -181,7 +191,7 @@ def cross_validate(
             dg, _ = estimate_ranges(lp.obs, s.anchors, model.rss, "gmm", phone_only=True,
                                     gmm_method=(wls_config or WlsConfig()).gmm_method)
             err = {"pathloss": np.abs(dp - lp.d_m), "gmm": np.abs(dg - lp.d_m)}
-            m: dict[str, Any] = {"group": g, "trained_on": [x for x in sessions if groups[x] != g],
+            m: dict[str, Any] = {"group": g, "trained_on": train_ids,
                                  "ranging": {k: error_stats(v) for k, v in err.items()},
                                  "wls": {}}
             for meth in PHONE_METHODS:
