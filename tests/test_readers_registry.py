@@ -82,6 +82,20 @@ def _rtt_hku_excerpt(tmp: Path) -> Path | None:
     return dst
 
 
+def _ble_tetam_excerpt(tmp: Path) -> Path | None:
+    src = SHARED_DATA / "ble_tetam"
+    tracks = sorted((src / "trk").glob("straight_0*.mbd"))
+    if not tracks:
+        return None
+    d = tmp / "ble_tetam"
+    (d / "cnf").mkdir(parents=True)
+    (d / "trk").mkdir()
+    shutil.copy(src / "cnf" / "tetam.dev", d / "cnf" / "tetam.dev")
+    dst = d / "trk" / tracks[0].name
+    _head(tracks[0], dst, 300)
+    return dst
+
+
 @pytest.fixture(scope="module")
 def inputs(tmp_path_factory) -> dict[str, Path | None]:
     tmp = tmp_path_factory.mktemp("readers")
@@ -91,6 +105,7 @@ def inputs(tmp_path_factory) -> dict[str, Path | None]:
         "oxford_steps": _oxford_excerpt(tmp),
         "sp_sw_har": _sp_sw_har_excerpt(tmp),
         "rtt_hku": _rtt_hku_excerpt(tmp),
+        "ble_tetam": _ble_tetam_excerpt(tmp),
     }
 
 
@@ -102,7 +117,7 @@ def test_every_registered_reader_has_a_contract_input(inputs):
 
 
 @pytest.mark.parametrize("name", ["session-folder", "getsensordata", "oxford_steps", "sp_sw_har",
-                                  "rtt_hku"])
+                                  "rtt_hku", "ble_tetam"])
 def test_reader_contract(inputs, name, tmp_path):
     reg = {r.name: r for r in readers()}
     if name not in reg:
