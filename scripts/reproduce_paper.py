@@ -1,0 +1,218 @@
+"""Experiment harness for reproducing the paper's experiment on the replica (issue 6 follow-up).
+
+Simulates the packaged replica (optionally with scenario overrides), calibrates on the calibration
+walk only, tunes the EKF on the calibration walk only, runs the five methods on the three paths and
+prints RMSE / p90 against the landmark reference (and against the exact truth), plus the per-
+measurement ranging errors on the calibration walk and on path 1.
+
+Method variants (what the RSS / fusion code would do with the proposed changes) are switched by
+flags, so their effect can be measured before the owners' files change:
+
+- ``--per-anchor``: per-anchor path-loss models (``CalibrationConfig.per_anchor``);
+- ``--bound-m M``: reject WLS fixes further than M metres outside the anchors' bounding box;
+- ``--drop-degenerate``: fixes flagged degenerate are not used (no fix in that epoch);
+- ``--chi2-p P``: fixes whose chi-square exceeds the ``P`` quantile of chi2(n - 2) are dropped.
+
+Usage::
+
+    .venv/bin/python scripts/reproduce_paper.py [--seed N] [--set radio.exponent=2.5 ...]
+        [--per-anchor] [--bound-m 0] [--drop-degenerate] [--chi2-p 0.999] [--json OUT]
+
+Overrides: ``section.key=value`` for tables (``radio.shadowing_sigma_db=4``,
+``devices.phone.wifi.body_loss_db=8``), ``anchors.*.miss_prob=x`` for every anchor.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tomllib
+import warnings
+from typing import Any
+
+import numpy as np
+from scipy.stats import chi2
+
+from pocketnav.evaluate import evaluate_tracks
+from pocketnav.fusion import methods as fm
+from pocketnav.fusion.tuning import DEFAULT_GRID, tune_on_calibration
+from pocketnav.records import Trajectory
+from pocketnav.rss import calibrate
+from pocketnav.rss.calibrate import CalibrationConfig
+from pocketnav.rss.evaluation import ranging_errors
+from pocketnav.rss.fixes import wls_result
+from pocketnav.sim import REPLICA
+from pocketnav.sim.engine import simulate_session
+from pocketnav.sim.scenario import parse_scenario
+
+PATHS = ("path1", "path2", "path3")
+METHODS = ("imu", "wls-phone", "ekf-phone", "wls-smart", "ekf-smart")
+
+
+def _value(v: str) -> Any:
+    try:
+        return json.loads(v)
+    except json.JSONDecodeError:
+        return v
+
+
+def apply_overrides(data: dict[str, Any], sets: list[str]) -> dict[str, Any]:
+    for s in sets:
+        key, v = s.split("=", 1)
+        parts = key.split(".")
+        if parts[0] == "anchors":
+            for a in data["anchors"]:
+                if parts[1] in ("*", a["id"]):
+                    a[parts[2]] = _value(v)
+            continue
+        if parts[0] == "paths":
+            for p in data["paths"]:
+                if parts[1] in ("*", p["name"]):
+                    p[parts[2]] = _value(v)
+            continue
+        d = data
+        for p in parts[:-1]:
+            d = d[p]
+        if parts[-1] not in d:
+            raise KeyError(key)
+        d[parts[-1]] = _value(v)
+    return data
+
+
+def make_fix_filter(anchors_xy: np.ndarray, bound_m: float | None, drop_degenerate: bool,
+                    chi2_p: float | None):
+    """Replacement for :func:`pocketnav.rss.wls_fixes` applying the proposed fix rules."""
+    lo = anchors_xy.min(axis=0)
+    hi = anchors_xy.max(axis=0)
+
+    def wls_fixes(session, model, method, config=None):
+        t, res, _, _ = wls_result(session, model, method, config)
+        xy = res.xy_m.copy()
+        cov = res.cov_m2.copy()
+        bad = np.zeros(len(t), bool)
+        if bound_m is not None:
+            bad |= np.any(xy < lo - bound_m, axis=1) | np.any(xy > hi + bound_m, axis=1)
+        if drop_degenerate:
+            bad |= res.degenerate
+        if chi2_p is not None:
+            dof = np.maximum(res.n_anchors - 2, 1)
+            bad |= (res.n_anchors > 2) & (res.cost > chi2.ppf(chi2_p, dof))
+        xy[bad] = np.nan
+        cov[bad] = np.nan
+        return Trajectory(t, xy[:, 0], xy[:, 1], method, cov_m2=cov,
+                          extra={"n_anchors": res.n_anchors.astype(float),
+                                 "degenerate": res.degenerate.astype(float),
+                                 "converged": res.converged.astype(float)})
+
+    return wls_fixes
+
+
+def run(seed: int | None = None, sets: list[str] | None = None, base: str | None = None,
+        cal: CalibrationConfig | None = None, bound_m: float | None = None,
+        drop_degenerate: bool = False, chi2_p: float | None = None, tune: bool = True,
+        verbose: bool = True, ekf_base: dict[str, Any] | None = None,
+        grid: dict[str, tuple[float, ...]] | None = None) -> dict[str, Any]:
+    data = apply_overrides(tomllib.loads(open(base or REPLICA).read()), sets or [])
+    scen = parse_scenario(data, "replica+overrides")
+    seed = scen.seed if seed is None else seed
+    sessions = {n: simulate_session(scen, n, seed) for n in scen.path_names}
+    calib = sessions["calibration"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model = calibrate([calib], cal or CalibrationConfig())
+    import pocketnav.rss as prss
+
+    orig = prss.wls_fixes
+    prss.wls_fixes = make_fix_filter(calib.anchors.xy_m, bound_m, drop_degenerate, chi2_p)
+    try:
+        inp_cal = fm.prepare_inputs(calib, model, METHODS)
+        base_cfg = fm.EkfConfig().replace(**(ekf_base or {}))
+        if tune:
+            g = dict(DEFAULT_GRID, **(grid or {}))
+            config = tune_on_calibration(calib, model, base=base_cfg, grid=g, inputs=inp_cal).config
+        else:
+            config = base_cfg
+        out: dict[str, Any] = {"seed": seed, "sets": sets, "ekf": config.to_dict(), "paths": {}}
+        for p in PATHS:
+            res = fm.run_methods(sessions[p], model, METHODS, config)
+            m = evaluate_tracks(sessions[p], res.tracks)
+            out["paths"][p] = {
+                "ref": {k: (m["methods"][k]["rmse_m"], m["methods"][k]["p90_m"]) for k in METHODS},
+                "truth": {k: (m["methods_vs_truth"][k]["rmse_m"], m["methods_vs_truth"][k]["p90_m"])
+                          for k in METHODS},
+                "fix_share": {k: m["methods"][k]["fix_share"] for k in ("wls-phone", "wls-smart")},
+                "anchors": {k: m["anchors"][k] for k in ("phone_ge3_share", "combined_ge3_share",
+                                                         "extra_measurements_pct")},
+            }
+    finally:
+        prss.wls_fixes = orig
+    rng_err = {}
+    for p in ("calibration", "path1"):
+        e = ranging_errors(sessions[p], model)
+        rng_err[p] = {k: (len(v), float(np.nanmedian(np.abs(v))), float(np.sqrt(np.nanmean(v**2))))
+                      for k, v in e.items()}
+    out["ranging"] = rng_err
+    out["pathloss"] = {d: {k: model.fit_stats["pathloss"][d][k] for k in ("p0_dbm", "alpha", "sigma_db")}
+                       for d in model.fit_stats["pathloss"]}
+    if verbose:
+        print_result(out)
+    return out
+
+
+def print_result(out: dict[str, Any]) -> None:
+    print(f"seed {out['seed']} sets {out['sets']}")
+    print("  pathloss", {d: {k: round(v, 2) for k, v in s.items()} for d, s in out["pathloss"].items()})
+    for p, r in out["ranging"].items():
+        print(f"  ranging {p}", {k: (n, round(a, 1), round(b, 1)) for k, (n, a, b) in r.items()})
+    e = out["ekf"]
+    print("  ekf", {k: e[k] for k in ("r_xy_m2", "q_xy_m2ps", "r_psi_rad2", "q_psi_rad2ps")})
+    for p, r in out["paths"].items():
+        row = "  ".join(f"{k}={r['ref'][k][0]:.1f}/{r['ref'][k][1]:.1f}" for k in METHODS)
+        tru = "  ".join(f"{r['truth'][k][0]:.1f}/{r['truth'][k][1]:.1f}" for k in METHODS)
+        a = r["anchors"]
+        print(f"  {p} ref {row}\n         truth {tru}  fix {r['fix_share']}  "
+              f"ge3 {a['phone_ge3_share']:.2f}/{a['combined_ge3_share']:.2f} "
+              f"+{a['extra_measurements_pct']:.0f}%")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seed", type=int, default=None)
+    ap.add_argument("--seeds", type=int, default=1, help="run this many seeds from --seed")
+    ap.add_argument("--set", action="append", default=[])
+    ap.add_argument("--base", default=None, help="scenario TOML (default: the packaged replica)")
+    ap.add_argument("--per-anchor", action="store_true")
+    ap.add_argument("--per-anchor-min-count", type=int, default=60)
+    ap.add_argument("--bound-m", type=float, default=None)
+    ap.add_argument("--drop-degenerate", action="store_true")
+    ap.add_argument("--chi2-p", type=float, default=None)
+    ap.add_argument("--no-tune", action="store_true")
+    ap.add_argument("--json", default=None)
+    ap.add_argument("--ekf", action="append", default=[], help="EkfConfig key=value (base of the tuning)")
+    ap.add_argument("--grid", action="append", default=[], help="tuning grid key=v1,v2,...")
+    a = ap.parse_args(argv)
+    cal = CalibrationConfig(per_anchor=a.per_anchor, per_anchor_min_count=a.per_anchor_min_count)
+    outs = []
+    seed0 = a.seed
+    for i in range(a.seeds):
+        s = None if seed0 is None and i == 0 else (seed0 if seed0 is not None else 20161116) + i
+        ekf = {k: _value(v) for k, v in (e.split("=", 1) for e in a.ekf)}
+        grid = {k: tuple(float(x) for x in v.split(",")) for k, v in (g.split("=", 1) for g in a.grid)}
+        outs.append(run(s, a.set, a.base, cal, a.bound_m, a.drop_degenerate, a.chi2_p, not a.no_tune,
+                        ekf_base=ekf, grid=grid))
+    if a.seeds > 1:
+        print("mean over seeds (ref RMSE / p90):")
+        for p in PATHS:
+            cells = []
+            for k in METHODS:
+                r = np.array([o["paths"][p]["ref"][k] for o in outs])
+                cells.append(f"{k}={r[:, 0].mean():.1f}+-{r[:, 0].std():.1f}/{r[:, 1].mean():.1f}")
+            print(f"  {p} " + "  ".join(cells))
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump(outs, f, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
