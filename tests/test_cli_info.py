@@ -77,3 +77,26 @@ def test_summary_counts_measurements(tmp_path: Path) -> None:
     out = summarize(s)
     assert out["wifi"]["phone"]["measurements"] == len(s.wifi["phone"])
     assert out["wifi"]["watch"]["scans"] == len(np.unique(s.wifi["watch"].scan_id))
+
+
+def test_epoch_boundaries_survive_float_rounding() -> None:
+    from pocketnav.epochs import epoch_index
+
+    t0 = 0.2
+    k = np.arange(1000)
+    assert np.array_equal(epoch_index(t0 + k * 1.0, t0), k)
+    assert np.array_equal(epoch_index(k + 0.2, 0.2), k)
+
+
+def test_outputs_are_not_private(tmp_path: Path) -> None:
+    import os
+    import stat
+
+    from pocketnav.csvio import atomic_write_text
+
+    atomic_write_text(tmp_path / "a.txt", "x")
+    folder = write_session(small_session(), tmp_path / "s")
+    umask = os.umask(0)
+    os.umask(umask)
+    assert stat.S_IMODE((tmp_path / "a.txt").stat().st_mode) == 0o666 & ~umask
+    assert stat.S_IMODE(folder.stat().st_mode) == 0o777 & ~umask

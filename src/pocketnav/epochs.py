@@ -24,8 +24,12 @@ def n_epochs(t0_s: float, t1_s: float, epoch_s: float = EPOCH_S) -> int:
 
 
 def epoch_index(t_s: NDArray[np.float64], t0_s: float, epoch_s: float = EPOCH_S) -> NDArray[np.int64]:
-    """Epoch of each time stamp (see module docstring)."""
-    return np.floor((np.asarray(t_s, float) - t0_s) / epoch_s).astype(np.int64)
+    """Epoch of each time stamp (see module docstring).
+
+    A time within 1e-9 epochs of a boundary belongs to the later epoch, so that ``t0_s + k * epoch_s``
+    computed in floating point lands in epoch ``k`` and not ``k - 1``.
+    """
+    return np.floor((np.asarray(t_s, float) - t0_s) / epoch_s + 1e-9).astype(np.int64)
 
 
 def epoch_times(t0_s: float, n: int, epoch_s: float = EPOCH_S) -> NDArray[np.float64]:
