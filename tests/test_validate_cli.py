@@ -31,7 +31,7 @@ def _link(src: Path, dst: Path) -> None:
 @pytest.fixture(scope="module")
 def subset(tmp_path_factory) -> tuple[Path, dict[str, set[str]]]:
     """DATA/ (symlinked files) with one ipin2023 trial, one oxford walk, two sp_sw_har executions, one rtt_hku scene
-    with two circles, one ble_tetam track, and an unknown extra folder (ignored)."""
+    with two circles, two ble_tetam tracks, and an unknown extra folder (ignored)."""
     if not SHARED_DATA.is_dir():
         pytest.skip(f"shared data not found at {SHARED_DATA}")
     d = tmp_path_factory.mktemp("data")
@@ -64,8 +64,9 @@ def subset(tmp_path_factory) -> tuple[Path, dict[str, set[str]]]:
     tet = SHARED_DATA / "ble_tetam"
     if tet.is_dir():
         _link(tet / "cnf", d / "ble_tetam" / "cnf")
-        trk = sorted((tet / "trk").glob("straight_0*.mbd"))[0]
-        _link(trk, d / "ble_tetam" / "trk" / trk.name)
+        # the two smallest tracks (leave-one-track-out needs two)
+        for trk in sorted((tet / "trk").glob("*.mbd"), key=lambda p: p.stat().st_size)[:2]:
+            _link(trk, d / "ble_tetam" / "trk" / trk.name)
     (d / "not_a_known_dataset").mkdir()
     return d, expect
 

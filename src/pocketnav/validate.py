@@ -17,7 +17,7 @@ run). The output folder is built in a temporary sibling and moved into place onl
 ``validation.json``::
 
     {"format": "pocketnav-validation", "format_version": 1, "version": "<pocketnav version>",
-     "created_utc": "...", "inputs": {"data_dir", "datasets_found", "datasets_absent",
+     "code": {"git_commit", "local_changes"}, "created_utc": "...", "inputs": {"data_dir", "datasets_found", "datasets_absent",
      "ignored_folders", "files": {name: {"n_files", "n_bytes"}}}, "config": {"jobs", "datasets"},
      "datasets": {name: {"status": "ok" | "error" | "no-check", "root", "elapsed_s",
                          "summary": {...}, "units": {unit_id: {metrics}}, "error": str | null,
@@ -87,6 +87,21 @@ def to_json(obj: Any) -> Any:
     if obj is None or isinstance(obj, str):
         return obj
     return repr(obj)
+
+
+def code_revision() -> dict[str, Any]:
+    """The git commit of the package source and whether it has local changes (best effort)."""
+    import subprocess
+
+    src = Path(__file__).resolve().parent
+    try:
+        rev = subprocess.run(["git", "-C", str(src), "rev-parse", "HEAD"], capture_output=True,
+                             text=True, timeout=10, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(src), "status", "--porcelain", "--", "."],
+                               capture_output=True, text=True, timeout=10, check=True).stdout
+    except (OSError, subprocess.SubprocessError):
+        return {"git_commit": None, "local_changes": None}
+    return {"git_commit": rev or None, "local_changes": bool(dirty.strip())}
 
 
 def find_datasets(data_dir: str | Path, names: tuple[str, ...] | None = None) -> dict[str, Path]:
@@ -464,6 +479,7 @@ def run_validation(
                     entries[n] = futs[n].result()
         doc: dict[str, Any] = {
             "format": FORMAT_NAME, "format_version": FORMAT_VERSION, "version": __version__,
+            "code": code_revision(),
             "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
             "inputs": {"data_dir": str(data_dir), "datasets_found": list(found),
                        "datasets_absent": [n for n in (datasets or KNOWN_DATASETS)
