@@ -122,8 +122,13 @@ def load(info: WalkInfo) -> Session:
     gt = [j for j, h in enumerate(head) if h.endswith("Ground Truth")]
     if not rss_cols or not gt:
         raise InputError("expected 'APk RSS (dBm)' and '... Ground Truth' columns", info.path, 1)
-    t, x, y = [], [], []
-    w_t, w_sid, w_a, w_p = [], [], [], []
+    t: list[float] = []
+    x: list[float] = []
+    y: list[float] = []
+    w_t: list[float] = []
+    w_sid: list[int] = []
+    w_a: list[str] = []
+    w_p: list[float] = []
     known = set(anchors.anchor_id.tolist())
     for i, row in enumerate(rows[1:], start=2):
         if not row:

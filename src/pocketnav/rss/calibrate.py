@@ -291,8 +291,9 @@ def calibrate(sessions: list[Session], config: CalibrationConfig | None = None) 
         k = cfg.gmm_components
         if k is None and n_key < cfg.gmm_bic_min_count:
             k = 1
-        params = dict(n_components=k, max_components=cfg.gmm_max_components,
-                      random_state=cfg.random_state, min_distance_m=cfg.min_distance_m)
+        params: dict[str, Any] = dict(n_components=k, max_components=cfg.gmm_max_components,
+                                      random_state=cfg.random_state,
+                                      min_distance_m=cfg.min_distance_m)
         todo[key] = (r, src.d_m[m], src.block[m] % cfg.holdout_every, params)
         stats["gmm"][key] = {"components_by": "config" if cfg.gmm_components is not None
                              else ("bic" if k is None else f"n < {cfg.gmm_bic_min_count}")}

@@ -20,12 +20,19 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from pocketnav.errors import InputError
 from pocketnav.model import PositioningModel
-from pocketnav.records import Trajectory
+from pocketnav.records import Anchors, Trajectory
 from pocketnav.rss.calibrate import CalibrationConfig, calibrate, labelled_observations, receiver_xy
 from pocketnav.rss.fixes import METHODS, WlsConfig, estimate_ranges, wls_fixes
 from pocketnav.rss.pairing import CASES
 from pocketnav.session import Session, read_session
+
+
+def _anchors(session: Session) -> Anchors:
+    if session.anchors is None:
+        raise InputError("session has no anchors table (anchors.csv)", session.path)
+    return session.anchors
 
 
 def error_stats(err_m: NDArray[np.float64]) -> dict[str, float | int | None]:
@@ -55,17 +62,17 @@ def ranging_errors(session: Session, model: PositioningModel,
     """
     out: dict[str, NDArray[np.float64]] = {}
     lo = labelled_observations(session, ("phone", "watch"), model.rss.window_s, model.rss.epoch_s)
-    d, _ = estimate_ranges(lo.obs, session.anchors, model.rss, "gmm", gmm_method=gmm_method)
+    d, _ = estimate_ranges(lo.obs, _anchors(session), model.rss, "gmm", gmm_method=gmm_method)
     for i, c in enumerate(CASES):
         m = lo.obs.case == i
         out[c] = d[m] - lo.d_m[m]
     m = lo.obs.case == 1
-    dp, _ = estimate_ranges(lo.obs.select(m), session.anchors, model.rss, "pathloss")
+    dp, _ = estimate_ranges(lo.obs.select(m), _anchors(session), model.rss, "pathloss")
     out["B-pathloss"] = dp - lo.d_m[m]
     lp = labelled_observations(session, ("phone",), model.rss.window_s, model.rss.epoch_s)
-    dp, _ = estimate_ranges(lp.obs, session.anchors, model.rss, "pathloss")
+    dp, _ = estimate_ranges(lp.obs, _anchors(session), model.rss, "pathloss")
     out["pathloss-phone"] = dp - lp.d_m
-    dg, _ = estimate_ranges(lp.obs, session.anchors, model.rss, "gmm", phone_only=True,
+    dg, _ = estimate_ranges(lp.obs, _anchors(session), model.rss, "gmm", phone_only=True,
                             gmm_method=gmm_method)
     out["gmm-phone"] = dg - lp.d_m
     return out
@@ -109,7 +116,7 @@ def replica_results(root: str | Path, config: CalibrationConfig | None = None,
         model = calibrate([cal], config or CalibrationConfig(fit_step_model=False))
     paths = sorted(p for p in root.iterdir() if p.is_dir() and p.name != "calibration"
                    and (p / "meta.json").is_file())
-    out = {"model": model, "paths": {}}
+    out: dict[str, Any] = {"model": model, "paths": {}}
     for p in paths:
         out["paths"][p.name] = session_results(read_session(p), model, wls_config)
     return out
@@ -187,8 +194,8 @@ def cross_validate(
         for u in test:
             s = sessions[u]
             lp = labelled_observations(s, ("phone",), model.rss.window_s, model.rss.epoch_s)
-            dp, _ = estimate_ranges(lp.obs, s.anchors, model.rss, "pathloss")
-            dg, _ = estimate_ranges(lp.obs, s.anchors, model.rss, "gmm", phone_only=True,
+            dp, _ = estimate_ranges(lp.obs, _anchors(s), model.rss, "pathloss")
+            dg, _ = estimate_ranges(lp.obs, _anchors(s), model.rss, "gmm", phone_only=True,
                                     gmm_method=(wls_config or WlsConfig()).gmm_method)
             err = {"pathloss": np.abs(dp - lp.d_m), "gmm": np.abs(dg - lp.d_m)}
             m: dict[str, Any] = {"group": g, "trained_on": train_ids,

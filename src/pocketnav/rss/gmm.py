@@ -249,7 +249,7 @@ class GmmRanging:
         for k in ks:
             fits[k] = self._em(k, xs)
             bic[k] = float(fits[k].bic(xs))
-        k = min(bic, key=bic.get)
+        k = min(bic, key=bic.__getitem__)
         g = fits[k] if xs is x else self._em(k, x)
         if not g.converged_:
             warnings.warn(f"GmmRanging: EM did not converge for {k} components in {self.max_iter} "
