@@ -59,8 +59,9 @@ def ipin_detail(doc: dict) -> str:
         return ""
     rows = ["| trial | phone | level | steps | Weinberg K | PDR RMSE (m) | return-half RMSE (m) | "
             "final error (m, % of length) | net heading change (deg) | BLE alpha | ranging median "
-            "abs error (m) | WLS RMSE / p90 (m) | epochs with fix |",
-            "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+            "abs error (m) | WLS RMSE / p90 (m) | epochs with fix | weighted-centroid RMSE on those "
+            "epochs (m) |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     beac = ["| trial | beacon (level) | advertisements | corr(RSS, log10 d) at documented "
             "location | best location (corr) |", "|---|---|---|---|---|"]
     for tid, u in e["units"].items():
@@ -71,6 +72,8 @@ def ipin_detail(doc: dict) -> str:
         w = b.get("wls_test", {})
         wls = (f"{w['rmse_m']:.1f} / {w['p90_m']:.1f}" if w.get("rmse_m") is not None
                else w.get("reason", "-"))
+        c = b.get("centroid_test", {}).get("epochs_with_wls_fix", {}).get("rmse_m")
+        cen = "-" if c is None else f"{c:.1f}"
         rows.append(
             f"| {tid.replace('IPIN2023_T3_', '')} | {u['phone']} | {u['floor']} | {p['n_steps']} | "
             f"{p['weinberg_k']:.3f} | {p['along_reference']['rmse_m']:.2f} | "
@@ -78,7 +81,7 @@ def ipin_detail(doc: dict) -> str:
             f"({p['final_error_pct_of_length']:.1f} %) | {p['heading_change_total_deg']:.0f} | "
             f"{b.get('pathloss', {}).get('alpha', float('nan')):.2f} | "
             f"{b.get('ranging_test', {}).get('median_abs_error_m', float('nan')):.1f} | {wls} | "
-            f"{w.get('n_epochs_with_fix', 0)} / {w.get('n_epochs_total', 0)} |")
+            f"{w.get('n_epochs_with_fix', 0)} / {w.get('n_epochs_total', 0)} | {cen} |")
         for bid, h in b.get("beacons_heard", {}).items():
             c = h.get("corr_rss_log10d")
             best = (f"{h['best_location']} ({h['best_corr']:.2f}"

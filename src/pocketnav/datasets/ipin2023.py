@@ -33,7 +33,9 @@ BLE WLS
     second), inverted to a 3-D range ``d_hat`` (sigma ``sigma_d`` from the model), made horizontal
     ``d_h = sqrt(max(d_hat^2 - dz^2, min_h^2))`` with ``sigma_h = sigma_d * d_hat / d_h``, and solved by
     :func:`pocketnav.rss.wls.wls_csr` (>= 3 beacons). Errors against the reference at the epoch
-    ends, for the fits of the return half (model from the outbound half).
+    ends, for the fits of the return half (model from the outbound half). Baseline without a
+    ranging model: the power-weighted centroid of the heard beacons, ``p = sum w_k a_k / sum w_k``,
+    ``w_k = 10^(RSS_k / 10)`` (:func:`weighted_centroid`), on the same epochs.
 
 Hand-held PDR (acceleration-norm peaks + Weinberg length + gyro heading)
     ``a(t) = |f_b(t)|`` resampled to a uniform grid and low-passed (zero-phase 2nd-order
@@ -279,13 +281,14 @@ def _epoch_ranges(session: Session, model: Any, t_ep: FloatArray, config: Ipin20
     keep = idx >= 0
     t, a, r = ble.t_s[keep], idx[keep], ble.rss_dbm[keep]
     dz_all = config.level_height_m * (_floors(anc) - _walk_floor(session))
-    offsets, anchor, axy, dh, sh = [0], [], [], [], []
+    offsets, anchor, axy, dh, sh, rss_med = [0], [], [], [], [], []
     lo = np.searchsorted(t, t_ep - config.window_s, side="left")
     hi = np.searchsorted(t, t_ep, side="right")
     for e in range(len(t_ep)):
         aa, rr = a[lo[e]:hi[e]], r[lo[e]:hi[e]]
         for k in np.unique(aa):
             rss = float(np.median(rr[aa == k]))
+            rss_med.append(rss)
             d, s = model.distance(np.array([rss]))
             d3, s3 = float(d[0]), float(s[0])
             dzk = float(dz_all[k])
@@ -296,7 +299,23 @@ def _epoch_ranges(session: Session, model: Any, t_ep: FloatArray, config: Ipin20
             sh.append(max(s3 * d3 / h, 1e-3))
         offsets.append(len(anchor))
     return (np.array(offsets), np.array(anchor, dtype=np.int64), np.array(axy).reshape(-1, 2),
-            np.array(dh), np.array(sh))
+            np.array(dh), np.array(sh), np.array(rss_med))
+
+
+def weighted_centroid(offsets: NDArray[np.int64], anchor_xy_m: FloatArray,
+                      rss_dbm: FloatArray) -> FloatArray:
+    """Baseline fix per epoch: beacon positions weighted by received power ``10^(RSS/10)`` (mW).
+
+    Needs no ranging model, so it separates "the ranges are wrong" from "the beacons cannot place
+    the walker". NaN rows for epochs without a beacon.
+    """
+    out = np.full((len(offsets) - 1, 2), np.nan)
+    for e in range(len(offsets) - 1):
+        a, b = offsets[e], offsets[e + 1]
+        if b > a:
+            w = 10.0 ** (rss_dbm[a:b] / 10.0)
+            out[e] = (w[:, None] * anchor_xy_m[a:b]).sum(axis=0) / w.sum()
+    return out
 
 
 def check_ble(session: Session, config: Ipin2023Config = DEFAULT) -> tuple[dict[str, Any], dict]:
@@ -359,11 +378,17 @@ def check_ble(session: Session, config: Ipin2023Config = DEFAULT) -> tuple[dict[
     if len(t_ep) == 0:
         out["wls_test"] = {"n_epochs": 0}
         return out, arrays
-    off, anchor, axy, dh, sh = _epoch_ranges(session, model, t_ep, config)
+    off, anchor, axy, dh, sh, rss_med = _epoch_ranges(session, model, t_ep, config)
     res = wls_csr(off, anchor, axy, dh, sh)
     ref = reference_positions(_landmarks(session), t_ep)
     err = np.hypot(*(res.xy_m - ref).T)
     arrays.update(fix_xy_m=res.xy_m, ref_xy_m=ref)
+    cen = weighted_centroid(off, axy, rss_med)
+    e_cen = np.hypot(*(cen - ref).T)
+    out["centroid_test"] = {
+        "all_epochs_with_a_beacon": _stats(e_cen),
+        "epochs_with_wls_fix": _stats(np.where(np.isfinite(err), e_cen, np.nan)),
+    }
     have = np.isfinite(err)
     st = _stats(err)
     st.update({"n_epochs_total": int(len(t_ep)), "n_epochs_with_fix": int(have.sum()),
