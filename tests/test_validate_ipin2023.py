@@ -68,3 +68,13 @@ def test_validate_on_the_real_trials():
         assert w["fix_share"] == pytest.approx(w["n_epochs_with_fix"] / w["n_epochs_total"])
         if w["n_epochs_with_fix"] == 0:
             assert w["max_beacons_per_epoch"] < 3 and "reason" in w
+
+
+def test_weighted_centroid_baseline():
+    off = np.array([0, 2, 2, 5])
+    xy = np.array([[0.0, 0.0], [10.0, 0.0], [0.0, 0.0], [10.0, 0.0], [0.0, 10.0]])
+    rss = np.array([-70.0, -70.0, -50.0, -90.0, -90.0])
+    c = ipin2023.weighted_centroid(off, xy, rss)
+    np.testing.assert_allclose(c[0], [5.0, 0.0])
+    assert np.all(np.isnan(c[1]))  # an epoch without beacons has no fix
+    np.testing.assert_allclose(c[2], [0.0, 0.0], atol=0.01)  # 40 dB stronger dominates
