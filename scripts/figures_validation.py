@@ -52,6 +52,22 @@ def summary_table(doc: dict) -> str:
     return "\n".join(rows)
 
 
+def failures(doc: dict) -> str:
+    """Units whose ``pass`` is false, with the checks that failed (any dataset)."""
+    rows = ["| dataset | unit | failed checks | details |", "|---|---|---|---|"]
+    for name, e in doc["datasets"].items():
+        for uid, u in (e.get("units") or {}).items():
+            if not isinstance(u, dict) or u.get("pass", True):
+                continue
+            bad = [k for k, v in u.items() if k.endswith("_ok") and v is False]
+            det = {k: v for k, v in u.items() if k in ("placement", "cadence_walking_steps_per_s",
+                                                       "n_steps_seated", "count_error", "error")}
+            det_s = ", ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}"
+                              for k, v in det.items())
+            rows.append(f"| {name} | {uid} | {', '.join(bad) or '-'} | {det_s} |")
+    return "\n".join(rows) if len(rows) > 2 else "no failing unit"
+
+
 def ipin_detail(doc: dict) -> str:
     """Per-trial table of the ipin2023 checks and the beacon identity check."""
     e = doc["datasets"].get("ipin2023")
@@ -101,6 +117,8 @@ def main() -> None:
     doc = run_validation(a.data, a.out, jobs=a.jobs, force=False)
     print(format_summary(doc))
     print(summary_table(doc))
+    print()
+    print(failures(doc))
     print()
     print(ipin_detail(doc))
     dst = REPO / "docs" / "figures"
