@@ -146,3 +146,20 @@ def test_to_json_and_no_known_dataset(tmp_path):
     (tmp_path / "empty").mkdir()
     with pytest.raises(InputError, match="no known dataset"):
         v.run_validation(tmp_path / "empty", tmp_path / "o")
+
+
+def test_a_module_that_fails_to_import_is_an_error_not_a_crash(subset, tmp_path, monkeypatch):
+    data, _ = subset
+    if not (data / "ipin2023").is_dir():
+        pytest.skip("ipin2023 not in the shared data")
+    real = v.importlib.import_module
+
+    def fake(name, *a, **k):
+        if name == "pocketnav.datasets.ipin2023":
+            raise ImportError("a dependency of the check is missing")
+        return real(name, *a, **k)
+
+    monkeypatch.setattr(v.importlib, "import_module", fake)
+    entry = v.run_dataset("ipin2023", data / "ipin2023", None)
+    assert entry["status"] == "error" and "dependency" in entry["error"]
+    assert v.run_dataset("no_such_dataset", data, None)["status"] == "no-check"

@@ -137,10 +137,11 @@ def run_dataset(name: str, root: str | Path, fig_dir: str | Path | None) -> dict
                              "extra": {}}
     try:
         mod = importlib.import_module(f"pocketnav.datasets.{name}")
-    except ModuleNotFoundError as exc:
-        if exc.name != f"pocketnav.datasets.{name}":
-            raise
-        entry.update(status="no-check", error=f"pocketnav.datasets.{name} is not installed")
+    except Exception as exc:  # a module that is absent is "no-check"; one that breaks is "error"
+        absent = isinstance(exc, ModuleNotFoundError) and exc.name == f"pocketnav.datasets.{name}"
+        entry.update(status="no-check" if absent else "error",
+                     error=f"pocketnav.datasets.{name} is not installed" if absent
+                     else f"importing pocketnav.datasets.{name}: {type(exc).__name__}: {exc}")
         entry["elapsed_s"] = time.perf_counter() - t0
         return entry
     try:
@@ -298,7 +299,7 @@ def _unit_columns(name: str, units: dict[str, Any], max_cols: int = 9) -> list[s
     try:
         declared = getattr(importlib.import_module(f"pocketnav.datasets.{name}"),
                            "REPORT_COLUMNS", None)
-    except ImportError:
+    except Exception:  # noqa: BLE001 - an unimportable module already shows as an error entry
         declared = None
     if declared:
         return list(declared)
@@ -476,7 +477,13 @@ def run_validation(
             with ProcessPoolExecutor(max_workers=min(int(jobs), len(found))) as pool:
                 futs = {n: pool.submit(run_dataset, n, str(found[n]), str(fig_dir)) for n in order}
                 for n in order:
-                    entries[n] = futs[n].result()
+                    try:
+                        entries[n] = futs[n].result()
+                    except Exception as exc:  # the worker died (crash, out of memory)
+                        entries[n] = {"status": "error", "root": str(found[n]),
+                                      "what": WHAT.get(n, ""), "summary": {}, "units": {},
+                                      "figures": [], "extra": {},
+                                      "error": f"worker failed: {type(exc).__name__}: {exc}"}
         doc: dict[str, Any] = {
             "format": FORMAT_NAME, "format_version": FORMAT_VERSION, "version": __version__,
             "code": code_revision(),
