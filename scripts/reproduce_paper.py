@@ -19,7 +19,7 @@ Usage::
         [--per-anchor] [--bound-m 0] [--drop-degenerate] [--chi2-p 0.999] [--json OUT]
 
 Overrides: ``section.key=value`` for tables (``radio.shadowing_sigma_db=4``,
-``devices.phone.wifi.body_loss_db=8``), ``anchors.*.miss_prob=x`` for every anchor.
+``devices.phone.wifi.body_loss_db=8``), ``anchors.*.miss_prob=x`` for every anchor (``anchors.*.p0_dbm+=5`` adds), ``walls.corridor.loss_db=x`` for every wall of a kind.
 """
 
 from __future__ import annotations
@@ -61,9 +61,16 @@ def apply_overrides(data: dict[str, Any], sets: list[str]) -> dict[str, Any]:
         key, v = s.split("=", 1)
         parts = key.split(".")
         if parts[0] == "anchors":
+            add = parts[2].endswith("+")
+            k2 = parts[2].rstrip("+")
             for a in data["anchors"]:
                 if parts[1] in ("*", a["id"]):
-                    a[parts[2]] = _value(v)
+                    a[k2] = a[k2] + _value(v) if add else _value(v)
+            continue
+        if parts[0] == "walls":
+            for w in data["floor"]["walls"]:
+                if parts[1] in ("*", w["kind"]):
+                    w[parts[2]] = _value(v)
             continue
         if parts[0] == "paths":
             for p in data["paths"]:
@@ -142,7 +149,8 @@ def run(seed: int | None = None, sets: list[str] | None = None, base: str | None
                           for k in METHODS},
                 "fix_share": {k: m["methods"][k]["fix_share"] for k in ("wls-phone", "wls-smart")},
                 "anchors": {k: m["anchors"][k] for k in ("phone_ge3_share", "combined_ge3_share",
-                                                         "extra_measurements_pct")},
+                                                         "extra_measurements_pct", "n_epochs",
+                                                         "rss_rows")},
             }
     finally:
         prss.wls_fixes = orig
@@ -154,6 +162,15 @@ def run(seed: int | None = None, sets: list[str] | None = None, base: str | None
     out["ranging"] = rng_err
     out["pathloss"] = {d: {k: model.fit_stats["pathloss"][d][k] for k in ("p0_dbm", "alpha", "sigma_db")}
                        for d in model.fit_stats["pathloss"]}
+    n = sum(r["anchors"]["n_epochs"] for r in out["paths"].values())
+    out["figure4"] = {
+        "phone_ge3": sum(r["anchors"]["phone_ge3_share"] * r["anchors"]["n_epochs"]
+                         for r in out["paths"].values()) / n,
+        "combined_ge3": sum(r["anchors"]["combined_ge3_share"] * r["anchors"]["n_epochs"]
+                            for r in out["paths"].values()) / n,
+        "watch_over_phone_rows": sum(r["anchors"]["rss_rows"]["watch"] for r in out["paths"].values())
+        / sum(r["anchors"]["rss_rows"]["phone"] for r in out["paths"].values()),
+    }
     if verbose:
         print_result(out)
     return out
@@ -164,6 +181,9 @@ def print_result(out: dict[str, Any]) -> None:
     print("  pathloss", {d: {k: round(v, 2) for k, v in s.items()} for d, s in out["pathloss"].items()})
     for p, r in out["ranging"].items():
         print(f"  ranging {p}", {k: (n, round(a, 1), round(b, 1)) for k, (n, a, b) in r.items()})
+    f = out["figure4"]
+    print(f"  figure4 phone>=3 {f['phone_ge3']:.3f} (0.44+-0.05) combined>=3 {f['combined_ge3']:.3f} "
+          f"(0.61+-0.05) watch/phone rows {f['watch_over_phone_rows']:.3f} (0.25-0.35)")
     e = out["ekf"]
     print("  ekf", {k: e[k] for k in ("r_xy_m2", "q_xy_m2ps", "r_psi_rad2", "q_psi_rad2ps")})
     for p, r in out["paths"].items():

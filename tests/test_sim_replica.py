@@ -60,8 +60,11 @@ def test_radio_values_and_unsynchronised_scans(sessions):
     for w in s.wifi.values():
         assert np.all(w.rss_dbm == np.round(w.rss_dbm))
         assert w.rss_dbm.max() <= -1 and w.rss_dbm.min() >= -95
-        dt = np.diff(np.unique(w.t_s[np.r_[True, np.diff(w.scan_id) > 0]]))
-        assert 0.7 < np.median(dt) < 1.3
+        # scan period: time between the first rows of consecutive non-empty scans divided by the
+        # number of scans between them (scan ids count the scans that heard nothing too)
+        first = np.r_[True, np.diff(w.scan_id) > 0]
+        period = np.diff(w.t_s[first]) / np.diff(w.scan_id[first])
+        assert 0.7 < np.median(period) < 1.3
     tp = s.wifi["phone"].t_s[0]
     tw = s.wifi["watch"].t_s[0]
     assert tp != tw
