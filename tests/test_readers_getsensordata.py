@@ -260,3 +260,20 @@ def test_random_lines_raise_only_our_errors(lines):
     text = "\n".join(t + ";" + ";".join(f) if t not in ("%", "") else t + ";".join(f)
                      for t, f in lines)
     _try_read(text.encode("utf-8", "replace"))
+
+
+def test_wifi_lines_without_frequency_from_older_logfiles(tmp_path):
+    """Before the frequency field (the 2023 annex: "WIFI lines now include the frequency")."""
+    lines = (FIX / "trial01_wifi.txt").read_text(encoding="latin-1").splitlines()
+    old = [";".join(ln.split(";")[:5] + ln.split(";")[6:]) if ln.startswith("WIFI;") else ln
+           for ln in lines]
+    s = read_getsensordata(_write(tmp_path, "\n".join(old)), FRAME)
+    new = read_getsensordata(FIX / "trial01_wifi.txt", FRAME)
+    np.testing.assert_array_equal(s.wifi["wifi"].rss_dbm, new.wifi["wifi"].rss_dbm)
+    assert all(ap["freq_mhz"] is None for ap in s.meta["wifi_aps"].values())
+    mixed = old[:]
+    i = _first(mixed, "WIFI") + 3
+    mixed[i] = lines[i]
+    with pytest.raises(InputError, match="as the file's first WIFI line") as ei:
+        read_getsensordata(_write(tmp_path, "\n".join(mixed), "m.txt"), FRAME)
+    assert ei.value.line == i + 1

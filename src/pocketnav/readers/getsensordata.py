@@ -10,7 +10,7 @@ type   fields after the type                                        handling
 =====  ==========================================================  ==========================
 ACCE   AppTs; SensorTs; ax; ay; az (m/s^2); accuracy                read -> ``ImuLog.acc_b_mps2``
 GYRO   AppTs; SensorTs; gx; gy; gz (rad/s); accuracy                read -> ``ImuLog.gyr_b_radps``
-WIFI   AppTs; SensorTs; SSID; BSSID; frequency (MHz); RSS (dBm)     read -> ``wifi["wifi"]``
+WIFI   AppTs; SensorTs; SSID; BSSID; [frequency (MHz);] RSS (dBm)   read -> ``wifi["wifi"]``
 BLE4   AppTs; iBeacon; MAC; RSSI; power; major; minor; UUID         read -> ``wifi["ble"]``
 BLE4   AppTs; Eddystone; MAC; RSSI; instance id [; telemetry]       read -> ``wifi["ble"]``
 POSI   Ts; [counter;] lat; lon (deg); floor; building               read -> ``landmarks``
@@ -94,7 +94,7 @@ SKIPPED_TYPES = ("MAGN", "AHRS", "PRES", "LIGH", "PROX", "HUMI", "TEMP", "GNSS",
                  "RFID", "IMUX", "IMUL", "IMUI")
 """Line types of the format that are counted and skipped (no record holds them)."""
 
-FIELDS = {"ACCE": (7,), "GYRO": (7,), "WIFI": (7,), "POSI": (6, 7)}
+FIELDS = {"ACCE": (7,), "GYRO": (7,), "POSI": (6, 7)}
 """Accepted field counts, including the type (a final ``;`` is ignored)."""
 
 GYRO_GAP_S = 0.2
@@ -281,9 +281,17 @@ def _read_wifi(rows: dict[str, _Rows], path: Path, repairs: dict[str, int],
     r = rows.get("WIFI")
     if r is None:
         return None
-    _check_nfields("WIFI", r, path)
-    v = _floats("WIFI", r, [1, 5, 6], ["AppTs", "frequency", "RSS"], path)
-    t, freq, rss = v[:, 0], v[:, 1], v[:, 2]
+    n0 = len(r.fields[0])
+    for ln, f in zip(r.lines, r.fields, strict=True):
+        if len(f) != n0 or n0 not in (6, 7):
+            want = "7" if n0 not in (6, 7) else f"{n0} (as the file's first WIFI line)"
+            raise InputError(f"WIFI: expected {want} ';'-separated fields, found {len(f)}", path, ln)
+    if n0 == 7:
+        v = _floats("WIFI", r, [1, 5, 6], ["AppTs", "frequency", "RSS"], path)
+        t, freq, rss = v[:, 0], v[:, 1], v[:, 2]
+    else:  # logfiles before the frequency field was added: WIFI;AppTs;SensorTs;SSID;BSSID;RSS
+        v = _floats("WIFI", r, [1, 5], ["AppTs", "RSS"], path)
+        t, freq, rss = v[:, 0], np.full(len(v), np.nan), v[:, 1]
     _monotone("WIFI", t, r.lines, path, "AppTs")
     _check_rss("WIFI", rss, r.lines, path)
     bssid = np.array([f[4].strip().lower() for f in r.fields], dtype=str)
@@ -293,7 +301,7 @@ def _read_wifi(rows: dict[str, _Rows], path: Path, repairs: dict[str, int],
     aps: dict[str, dict[str, Any]] = {}
     for f, b, fr in zip(r.fields, bssid.tolist(), freq.tolist(), strict=True):
         if b not in aps:
-            aps[b] = {"ssid": f[3], "freq_mhz": fr}
+            aps[b] = {"ssid": f[3], "freq_mhz": fr if np.isfinite(fr) else None}
     meta["wifi_aps"] = aps
     _, sid = np.unique(t, return_inverse=True)
     t, sid, bssid, rss = _dedupe(t, sid.astype(np.int64), bssid, rss, "wifi_duplicate_rows_dropped",
