@@ -11,7 +11,9 @@ flags, so their effect can be measured before the owners' files change:
 - ``--per-anchor``: per-anchor path-loss models (``CalibrationConfig.per_anchor``);
 - ``--bound-m M``: reject WLS fixes further than M metres outside the anchors' bounding box;
 - ``--drop-degenerate``: fixes flagged degenerate are not used (no fix in that epoch);
-- ``--chi2-p P``: fixes whose chi-square exceeds the ``P`` quantile of chi2(n - 2) are dropped.
+- ``--chi2-p P``: fixes whose chi-square exceeds the ``P`` quantile of chi2(n - 2) are dropped;
+- ``--oracle-sigma-m S``: the WLS-smart fixes are replaced by truth + white noise (2-D RMS S m) at
+  the same epochs (calibration walk included), to see what the paper's EKF makes of ideal fixes.
 
 Usage::
 
@@ -33,7 +35,7 @@ from typing import Any
 import numpy as np
 from scipy.stats import chi2
 
-from pocketnav.evaluate import evaluate_tracks
+from pocketnav.evaluate import evaluate_tracks, truth_positions
 from pocketnav.fusion import methods as fm
 from pocketnav.fusion.tuning import DEFAULT_GRID, tune_on_calibration
 from pocketnav.records import Trajectory
@@ -118,7 +120,8 @@ def run(seed: int | None = None, sets: list[str] | None = None, base: str | None
         cal: CalibrationConfig | None = None, bound_m: float | None = None,
         drop_degenerate: bool = False, chi2_p: float | None = None, tune: bool = True,
         verbose: bool = True, ekf_base: dict[str, Any] | None = None,
-        grid: dict[str, tuple[float, ...]] | None = None) -> dict[str, Any]:
+        grid: dict[str, tuple[float, ...]] | None = None, oracle_sigma_m: float | None = None,
+        tune_methods: tuple[str, ...] = ("ekf-phone", "ekf-smart")) -> dict[str, Any]:
     data = apply_overrides(tomllib.loads(open(base or REPLICA).read()), sets or [])
     scen = parse_scenario(data, "replica+overrides")
     seed = scen.seed if seed is None else seed
@@ -132,16 +135,29 @@ def run(seed: int | None = None, sets: list[str] | None = None, base: str | None
     orig = prss.wls_fixes
     prss.wls_fixes = make_fix_filter(calib.anchors.xy_m, bound_m, drop_degenerate, chi2_p)
     try:
-        inp_cal = fm.prepare_inputs(calib, model, METHODS)
+        def inputs_of(sess):
+            inp = fm.prepare_inputs(sess, model, METHODS)
+            if oracle_sigma_m is not None:  # WLS-smart fixes replaced by truth + white noise
+                fx = inp.fixes["wls-smart"]
+                tru = truth_positions(sess.truth, inp.t_s)
+                rng = np.random.default_rng(0)
+                xy = tru + rng.normal(0.0, oracle_sigma_m / np.sqrt(2.0), tru.shape)
+                xy[~fx.has_fix] = np.nan
+                inp.fixes["wls-smart"] = Trajectory(fx.t_s, xy[:, 0], xy[:, 1], "wls-smart",
+                                                    cov_m2=fx.cov_m2, extra=fx.extra)
+            return inp
+
+        inp_cal = inputs_of(calib)
         base_cfg = fm.EkfConfig().replace(**(ekf_base or {}))
         if tune:
             g = dict(DEFAULT_GRID, **(grid or {}))
-            config = tune_on_calibration(calib, model, base=base_cfg, grid=g, inputs=inp_cal).config
+            config = tune_on_calibration(calib, model, base=base_cfg, grid=g, inputs=inp_cal,
+                                         methods=tune_methods).config
         else:
             config = base_cfg
         out: dict[str, Any] = {"seed": seed, "sets": sets, "ekf": config.to_dict(), "paths": {}}
         for p in PATHS:
-            res = fm.run_methods(sessions[p], model, METHODS, config)
+            res = fm.run_methods(sessions[p], model, METHODS, config, inputs=inputs_of(sessions[p]))
             m = evaluate_tracks(sessions[p], res.tracks)
             out["paths"][p] = {
                 "ref": {k: (m["methods"][k]["rmse_m"], m["methods"][k]["p90_m"]) for k in METHODS},
@@ -195,6 +211,19 @@ def print_result(out: dict[str, Any]) -> None:
               f"+{a['extra_measurements_pct']:.0f}%")
 
 
+def markdown(outs: list[dict[str, Any]], metric: int = 0, against: str = "ref") -> str:
+    """Markdown table of mean +- std over the runs (metric 0: RMSE, 1: p90), m."""
+    head = "| path | " + " | ".join(METHODS) + " |\n|---|" + "---|" * len(METHODS) + "\n"
+    rows = []
+    for p in PATHS:
+        cells = []
+        for k in METHODS:
+            v = np.array([o["paths"][p][against][k][metric] for o in outs])
+            cells.append(f"{v[0]:.1f}" if len(v) == 1 else f"{v.mean():.1f} +- {v.std():.1f}")
+        rows.append(f"| {p} | " + " | ".join(cells) + " |")
+    return head + "\n".join(rows) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=None)
@@ -207,10 +236,23 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--drop-degenerate", action="store_true")
     ap.add_argument("--chi2-p", type=float, default=None)
     ap.add_argument("--no-tune", action="store_true")
+    ap.add_argument("--tune-methods", default="ekf-phone,ekf-smart",
+                    help="EKF methods whose mean calibration-walk RMSE the tuning minimises")
+    ap.add_argument("--oracle-sigma-m", type=float, default=None,
+                    help="replace the WLS-smart fixes by truth + white noise of this 2-D RMS (m) at "
+                         "the same epochs: what the paper's EKF makes of ideal fixes")
     ap.add_argument("--json", default=None)
+    ap.add_argument("--table", default=None, help="print markdown tables of a --json file and exit")
     ap.add_argument("--ekf", action="append", default=[], help="EkfConfig key=value (base of the tuning)")
     ap.add_argument("--grid", action="append", default=[], help="tuning grid key=v1,v2,...")
     a = ap.parse_args(argv)
+    if a.table:
+        with open(a.table) as f:
+            outs = json.load(f)
+        for name, met in (("RMSE", 0), ("p90", 1)):
+            print(f"{name} (m) vs the landmark reference, {len(outs)} seed(s)\n")
+            print(markdown(outs, met))
+        return 0
     cal = CalibrationConfig(per_anchor=a.per_anchor, per_anchor_min_count=a.per_anchor_min_count)
     outs = []
     seed0 = a.seed
@@ -219,7 +261,8 @@ def main(argv: list[str] | None = None) -> int:
         ekf = {k: _value(v) for k, v in (e.split("=", 1) for e in a.ekf)}
         grid = {k: tuple(float(x) for x in v.split(",")) for k, v in (g.split("=", 1) for g in a.grid)}
         outs.append(run(s, a.set, a.base, cal, a.bound_m, a.drop_degenerate, a.chi2_p, not a.no_tune,
-                        ekf_base=ekf, grid=grid))
+                        ekf_base=ekf, grid=grid, oracle_sigma_m=a.oracle_sigma_m,
+                        tune_methods=tuple(a.tune_methods.split(","))))
     if a.seeds > 1:
         print("mean over seeds (ref RMSE / p90):")
         for p in PATHS:
