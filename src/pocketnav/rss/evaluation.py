@@ -51,6 +51,22 @@ def fix_errors(track: Trajectory, session: Session) -> NDArray[np.float64]:
     return np.hypot(track.x_m - ref[:, 0], track.y_m - ref[:, 1])
 
 
+def nees_stats(track: Trajectory, session: Session) -> dict[str, float | None]:
+    """Consistency of the fix covariance: normalised errors ``e^T C^-1 e`` over the fixes.
+
+    For a consistent 2-D covariance they follow chi-square(2): median ``2 ln 2 = 1.386``,
+    90 % below 4.605. Returns ``{"nees_median", "nees_frac_below_4.605"}``.
+    """
+    ref, _ = receiver_xy(session, track.t_s)
+    ok = track.has_fix & np.isfinite(ref[:, 0])
+    if not ok.any() or track.cov_m2 is None:
+        return {"nees_median": None, "nees_frac_below_4.605": None}
+    e = track.xy_m[ok] - ref[ok]
+    nees = np.einsum("ni,nij,nj->n", e, np.linalg.inv(track.cov_m2[ok]), e)
+    return {"nees_median": float(np.median(nees)),
+            "nees_frac_below_4.605": float(np.mean(nees < 4.605))}
+
+
 def ranging_errors(session: Session, model: PositioningModel,
                    gmm_method: str = "map") -> dict[str, NDArray[np.float64]]:
     """Signed distance errors (estimate - truth), m, per ranging model.
@@ -89,6 +105,7 @@ def session_results(session: Session, model: PositioningModel,
         st = error_stats(e)
         st["epochs_with_fix"] = int(tracks[m].has_fix.sum())
         st["degenerate"] = int(np.sum(tracks[m].extra["degenerate"] > 0))
+        st.update(nees_stats(tracks[m], session))
         res["methods"][m] = st
     common = np.isfinite(errs["wls-phone"]) & np.isfinite(errs["wls-smart"])
     res["common"] = {m: error_stats(errs[m][common]) for m in ("wls-phone", "wls-smart")}
@@ -127,13 +144,15 @@ def markdown_tables(results: dict[str, Any]) -> str:
     def f(v: Any) -> str:
         return "-" if v is None else f"{v:.2f}"
 
-    lines = ["| path | method | RMSE m | p90 m | epochs with fix / epochs | RMSE on common epochs m |",
-             "|---|---|---|---|---|---|"]
+    lines = ["| path | method | RMSE m | p90 m | epochs with fix / epochs | RMSE on common epochs m "
+             "| NEES median (1.39) | NEES < 4.6 (0.90) |",
+             "|---|---|---|---|---|---|---|---|"]
     for name, r in results["paths"].items():
         for m, st in r["methods"].items():
             com = r["common"].get(m, {}).get("rmse_m")
             lines.append(f"| {name} | {m} | {f(st['rmse_m'])} | {f(st['p90_m'])} | "
-                         f"{st['epochs_with_fix']} / {r['epochs']} | {f(com) if m in r['common'] else ''} |")
+                         f"{st['epochs_with_fix']} / {r['epochs']} | {f(com) if m in r['common'] else ''} "
+                         f"| {f(st.get('nees_median'))} | {f(st.get('nees_frac_below_4.605'))} |")
     lines += ["", "| path | ranging | n | RMSE m | mean abs m | median abs m | p90 abs m |",
               "|---|---|---|---|---|---|---|"]
     for name, r in results["paths"].items():
