@@ -21,9 +21,9 @@ def test_model_fitted_on_calibration_only(results):
 
 
 @pytest.mark.xfail(reason="on the current replica radio (phone fading 2.5 dB, watch 4 dB + body loss, "
-                   "common shadowing) the watch's RSS adds almost no distance information: even a "
-                   "GMM fitted on the evaluation paths themselves gains < 5 % (docs/rss.md)",
-                   strict=False)
+                   "shadowing and walls common to both) the watch's RSS adds little distance "
+                   "information: even GMMs fitted on the evaluation paths gain only a few percent "
+                   "from it (docs/rss.md, 'Case A')", strict=False)
 def test_case_a_ranging_beats_case_b(results):
     a = np.concatenate([np.abs(r["_ranging"]["A"]) for r in results["paths"].values()])
     b = np.concatenate([np.abs(r["_ranging"]["B"]) for r in results["paths"].values()])
