@@ -67,3 +67,12 @@ def test_ble_tetam_bad_row(tmp_path):
     (tmp_path / "trk" / "t.mbd").write_text("1.0,aa,bb,-60,1,1,1\n2.0,aa,bb,x,1,1,1\n")
     with pytest.raises(InputError, match=r"t.mbd:2"):
         ble_tetam.load(ble_tetam.discover(tmp_path)[0])
+
+
+def test_unit_figures_from_a_result(tmp_path):
+    st = {"rmse_m": 3.0, "p90_m": 5.0}
+    res = {"units": {f"u{i}": {"ranging": {"pathloss": st, "gmm": st},
+                               "wls": {"wls-phone": st, "wls-phone-gmm": st}} for i in range(3)}}
+    (p,) = ble_tetam.figures(res, tmp_path)
+    (q,) = rtt_hku.figures(res, tmp_path)
+    assert p.stat().st_size > 1000 and q.stat().st_size > 1000 and p != q

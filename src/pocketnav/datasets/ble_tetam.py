@@ -160,3 +160,11 @@ def validate(root: str | Path, config: Any = None) -> dict[str, Any]:
             "summary": {"tracks": len(tracks), "feature": feature, "feature_scores": scores,
                         "pooled": pooled,
                         "protocol": "leave-one-track-out calibration; 1 s epochs; horizontal ranges"}}
+
+
+def figures(result: dict[str, Any], out_dir: str | Path) -> list[Path]:
+    """Per-track ranging and WLS errors of a :func:`validate` result (one PNG)."""
+    from pocketnav.rss.evaluation import unit_figure
+
+    return [unit_figure(result, Path(out_dir) / "ble_tetam_units.png",
+                        "ble_tetam, leave-one-track-out: held-out tracks")]

@@ -223,3 +223,11 @@ def validate(root: str | Path, config: Any = None, only: list[str] | None = None
     return {"dataset": NAME, "units": units,
             "summary": {"scenes": scenes, "walks": len(walks), "clean_data_files": clean,
                         "protocol": "per scene and phone, leave-one-circle-out calibration; 1 s epochs"}}
+
+
+def figures(result: dict[str, Any], out_dir: str | Path) -> list[Path]:
+    """Per-walk ranging and WLS errors of a :func:`validate` result (one PNG)."""
+    from pocketnav.rss.evaluation import unit_figure
+
+    return [unit_figure(result, Path(out_dir) / "rtt_hku_units.png",
+                        "rtt_hku, leave-one-circle-out per phone: held-out walks")]

@@ -271,3 +271,35 @@ def feature_by_groups(
         return select_feature(r, np.concatenate(d), np.concatenate(fold), method=cfg.gmm_method,
                               n_components=k, max_components=cfg.gmm_max_components,
                               random_state=cfg.random_state, min_distance_m=cfg.min_distance_m)
+
+
+def unit_figure(result: dict[str, Any], out_path: str | Path, title: str) -> Path:
+    """Per-unit bars of a :func:`cross_validate`-style ``validate`` result: ranging RMSE (path loss
+    vs GMM) and WLS RMSE / p90 (``wls-phone`` vs ``wls-phone-gmm``). Returns the PNG path."""
+    import matplotlib.pyplot as plt
+
+    units = result["units"]
+    names = list(units)
+    x = np.arange(len(names))
+    fig, axs = plt.subplots(2, 1, figsize=(max(6.0, 0.45 * len(names) + 2), 6.5), sharex=True)
+    for off, key, lab in ((-0.2, "pathloss", "path loss"), (0.2, "gmm", "GMM (phone only)")):
+        axs[0].bar(x + off, [units[u]["ranging"][key]["rmse_m"] or np.nan for u in names], 0.4,
+                   label=lab)
+    axs[0].set_ylabel("ranging RMSE, m")
+    for off, m in ((-0.2, "wls-phone"), (0.2, "wls-phone-gmm")):
+        axs[1].bar(x + off, [units[u]["wls"][m]["rmse_m"] or np.nan for u in names], 0.4,
+                   label=f"{m} RMSE")
+        axs[1].plot(x + off, [units[u]["wls"][m]["p90_m"] or np.nan for u in names], "k_",
+                    markersize=10)
+    axs[1].set_ylabel("WLS error, m (bar RMSE, tick p90)")
+    axs[1].set_xticks(x, names, rotation=60, ha="right", fontsize=7)
+    for ax in axs:
+        ax.grid(alpha=0.3, axis="y")
+        ax.legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    out_path = Path(out_path)
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out_path, dpi=100)
+    plt.close(fig)
+    return out_path
