@@ -99,6 +99,7 @@ def model_selection_table(roots: dict[str, Path]) -> str:
     """WLS RMSE of the three methods per path and seed for a few GMM configurations."""
     configs = {
         "default (auto feature, 1 comp. below 2000 obs.)": CalibrationConfig(fit_step_model=False),
+        "BIC components, auto feature": CalibrationConfig(fit_step_model=False, gmm_bic_min_count=0),
         "BIC components, log10 d": CalibrationConfig(fit_step_model=False, gmm_bic_min_count=0,
                                                      feature="log10d"),
         "BIC components, d": CalibrationConfig(fit_step_model=False, gmm_bic_min_count=0,
@@ -107,18 +108,29 @@ def model_selection_table(roots: dict[str, Path]) -> str:
         "2 components, log10 d": CalibrationConfig(fit_step_model=False, gmm_components=2,
                                                    feature="log10d"),
     }
+    meths = ("wls-phone", "wls-smart", "wls-phone-gmm")
     lines = ["| GMM configuration | seed | path1 phone / smart / phone-gmm | path2 | path3 | "
              "smart < phone |", "|---|---|---|---|---|---|"]
+    summary = ["| GMM configuration | mean RMSE phone / smart / phone-gmm (paths x seeds) | "
+               "smart < phone |", "|---|---|---|"]
     for label, cfg in configs.items():
+        allr: dict[str, list[float]] = {m: [] for m in meths}
+        total_wins = total = 0
         for seed, root in roots.items():
             res = replica_results(root, cfg)
             cells, wins = [], 0
             for p in res["paths"].values():
-                r = {m: p["methods"][m]["rmse_m"] for m in ("wls-phone", "wls-smart", "wls-phone-gmm")}
+                r = {m: p["methods"][m]["rmse_m"] for m in meths}
+                for m in meths:
+                    allr[m].append(r[m])
                 wins += r["wls-smart"] < r["wls-phone"]
-                cells.append(" / ".join(fmt(r[m]) for m in ("wls-phone", "wls-smart", "wls-phone-gmm")))
+                cells.append(" / ".join(fmt(r[m]) for m in meths))
+            total_wins += wins
+            total += len(cells)
             lines.append(f"| {label} | {seed} | " + " | ".join(cells) + f" | {wins}/{len(cells)} |")
-    return "\n".join(lines) + "\n"
+        summary.append(f"| {label} | " + " / ".join(fmt(float(np.mean(allr[m]))) for m in meths)
+                       + f" | {total_wins}/{total} |")
+    return "\n".join(summary) + "\n\n" + "\n".join(lines) + "\n"
 
 
 def case_a_table(root: Path, window_s: float = 1.0) -> str:
