@@ -123,9 +123,12 @@ def main() -> None:
     print(ipin_detail(doc))
     dst = REPO / "docs" / "figures"
     dst.mkdir(parents=True, exist_ok=True)
-    for p in sorted((Path(a.out) / "figures").glob("validation_*.png")):
-        shutil.copy(p, dst / p.name)
-        print(f"copied {p.name}")
+    for e in doc["datasets"].values():
+        for rel in e.get("figures") or []:
+            p = Path(a.out) / rel
+            name = p.name if p.name.startswith("validation_") else f"validation_{p.name}"
+            shutil.copy(p, dst / name)
+            print(f"copied {rel} -> docs/figures/{name}")
 
 
 if __name__ == "__main__":
