@@ -76,3 +76,15 @@ def test_unit_figures_from_a_result(tmp_path):
     (p,) = ble_tetam.figures(res, tmp_path)
     (q,) = rtt_hku.figures(res, tmp_path)
     assert p.stat().st_size > 1000 and q.stat().st_size > 1000 and p != q
+
+
+def test_ble_tetam_single_track_is_reported_not_an_error(tmp_path):
+    root = data_dir("ble_tetam")
+    (tmp_path / "trk").mkdir()
+    (tmp_path / "cnf").symlink_to(root / "cnf")
+    one = sorted((root / "trk").glob("*.mbd"))[0]
+    (tmp_path / "trk" / one.name).symlink_to(one)
+    res = ble_tetam.validate(tmp_path)
+    assert res["units"] == {} and res["summary"]["tracks"] == 1
+    assert "needs two" in res["summary"]["note"]
+    assert ble_tetam.figures(res, tmp_path) == []

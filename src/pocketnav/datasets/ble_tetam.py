@@ -148,8 +148,10 @@ def validate(root: str | Path, config: Any = None) -> dict[str, Any]:
     from pocketnav.rss.evaluation import cross_validate, feature_by_groups, pooled_summary
 
     tracks = discover(root)
-    if len(tracks) < 2:
-        raise InputError(f"{NAME}: need at least two tracks for leave-one-track-out", root)
+    if len(tracks) < 2:  # like rtt_hku's single-circle scenes: reported, not an error
+        return {"dataset": NAME, "units": {},
+                "summary": {"tracks": len(tracks),
+                            "note": "only one track: leave-one-track-out needs two, nothing tested"}}
     sessions = {t.track_id: load(t) for t in tracks}
     groups = {t.track_id: t.track_id for t in tracks}
     base = config or CalibrationConfig(fit_step_model=False)
@@ -166,5 +168,7 @@ def figures(result: dict[str, Any], out_dir: str | Path) -> list[Path]:
     """Per-track ranging and WLS errors of a :func:`validate` result (one PNG)."""
     from pocketnav.rss.evaluation import unit_figure
 
+    if not result["units"]:
+        return []
     return [unit_figure(result, Path(out_dir) / "ble_tetam_units.png",
                         "ble_tetam, leave-one-track-out: held-out tracks")]
