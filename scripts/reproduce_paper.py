@@ -12,6 +12,11 @@ flags, so their effect can be measured before the owners' files change:
 - ``--bound-m M``: reject WLS fixes further than M metres outside the anchors' bounding box;
 - ``--drop-degenerate``: fixes flagged degenerate are not used (no fix in that epoch);
 - ``--chi2-p P``: fixes whose chi-square exceeds the ``P`` quantile of chi2(n - 2) are dropped;
+- ``--anchor-offsets N``: per-(device, anchor) RSS offsets (median residual about the pooled
+  path-loss model on the calibration walk, anchors with >= N measurements) removed before
+  calibration and ranging (a per-anchor P0 that the GMMs see too);
+- ``--prior-sigma-m S``: regularised WLS, a Gaussian prior of std S m centred on the epoch's
+  1/d^2-weighted anchor centroid (MAP fix, covariance with the prior's information);
 - ``--oracle-sigma-m S``: the WLS-smart fixes are replaced by truth + white noise (2-D RMS S m) at
   the same epochs (calibration walk included), to see what the paper's EKF makes of ideal fixes.
 
@@ -88,16 +93,50 @@ def apply_overrides(data: dict[str, Any], sets: list[str]) -> dict[str, Any]:
     return data
 
 
+def map_fixes(res, obs, d: np.ndarray, sd: np.ndarray, anchors_xy: np.ndarray,
+              prior_sigma_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Proposal: regularised WLS (MAP with an isotropic Gaussian prior of std ``prior_sigma_m``
+    centred on the epoch's 1/d^2-weighted anchor centroid), from the WLS fix; returns fixes and
+    covariances ``(J^T W J + I / s^2)^-1`` for the epochs where the WLS had a fix."""
+    from scipy.optimize import least_squares
+
+    xy = res.xy_m.copy()
+    cov = res.cov_m2.copy()
+    a_all = anchors_xy[obs.anchor]
+    for k in np.flatnonzero(np.isfinite(res.xy_m[:, 0])):
+        m = obs.epoch == k
+        a, dk, sk = a_all[m], d[m], sd[m]
+        w = 1.0 / np.maximum(dk, 1.0) ** 2
+        c = (a * w[:, None]).sum(axis=0) / w.sum()
+
+        def resid(p, a=a, dk=dk, sk=sk, c=c):
+            return np.concatenate([(np.hypot(*(p - a).T) - dk) / sk, (p - c) / prior_sigma_m])
+
+        sol = least_squares(resid, res.xy_m[k], method="lm")
+        xy[k] = sol.x
+        J = sol.jac
+        cov[k] = np.linalg.inv(J.T @ J)
+    return xy, cov
+
+
 def make_fix_filter(anchors_xy: np.ndarray, bound_m: float | None, drop_degenerate: bool,
-                    chi2_p: float | None):
+                    chi2_p: float | None, prior_sigma_m: float | None = None):
     """Replacement for :func:`pocketnav.rss.wls_fixes` applying the proposed fix rules."""
     lo = anchors_xy.min(axis=0)
     hi = anchors_xy.max(axis=0)
 
     def wls_fixes(session, model, method, config=None):
-        t, res, _, _ = wls_result(session, model, method, config)
+        t, res, obs, _ = wls_result(session, model, method, config)
         xy = res.xy_m.copy()
         cov = res.cov_m2.copy()
+        if prior_sigma_m is not None:
+            from pocketnav.rss.fixes import METHODS as WM
+            from pocketnav.rss.fixes import estimate_ranges
+
+            devices, ranging = WM[method]
+            d, sd = estimate_ranges(obs, session.anchors, model.rss, ranging,
+                                    phone_only=(devices == ("phone",)))
+            xy, cov = map_fixes(res, obs, d, sd, session.anchors.xy_m, prior_sigma_m)
         bad = np.zeros(len(t), bool)
         if bound_m is not None:
             bad |= np.any(xy < lo - bound_m, axis=1) | np.any(xy > hi + bound_m, axis=1)
@@ -116,12 +155,43 @@ def make_fix_filter(anchors_xy: np.ndarray, bound_m: float | None, drop_degenera
     return wls_fixes
 
 
+def anchor_offsets(calib, model, min_count: int = 30) -> dict[str, dict[str, float]]:
+    """Per (device, anchor) median RSS residual about the device's pooled path-loss model on the
+    calibration walk (with truth), dB; anchors with fewer than ``min_count`` measurements get 0."""
+    from pocketnav.sim.realism import session_radio_pairs
+
+    out: dict[str, dict[str, float]] = {}
+    for dev, pl in model.rss.pathloss.items():
+        out[dev] = {}
+        for aid in calib.anchors.anchor_id:
+            d, r = session_radio_pairs(calib, dev, [str(aid)])
+            if len(d) >= min_count:
+                out[dev][str(aid)] = float(np.median(r - pl.predict_rss(d)))
+    return out
+
+
+def normalised(session, offsets: dict[str, dict[str, float]]):
+    """The session with each RSS reduced by its (device, anchor) offset (proposal: per-anchor
+    RSS normalisation before path-loss and GMM ranging)."""
+    import dataclasses
+
+    from pocketnav.records import WifiScans
+
+    wifi = {}
+    for dev, w in session.wifi.items():
+        off = offsets.get(dev, {})
+        o = np.array([off.get(str(a), 0.0) for a in w.anchor_id])
+        wifi[dev] = WifiScans(w.t_s, w.scan_id, w.anchor_id, w.rss_dbm - o, w.device)
+    return dataclasses.replace(session, wifi=wifi)
+
+
 def run(seed: int | None = None, sets: list[str] | None = None, base: str | None = None,
         cal: CalibrationConfig | None = None, bound_m: float | None = None,
         drop_degenerate: bool = False, chi2_p: float | None = None, tune: bool = True,
         verbose: bool = True, ekf_base: dict[str, Any] | None = None,
         grid: dict[str, tuple[float, ...]] | None = None, oracle_sigma_m: float | None = None,
-        tune_methods: tuple[str, ...] = ("ekf-phone", "ekf-smart")) -> dict[str, Any]:
+        tune_methods: tuple[str, ...] = ("ekf-phone", "ekf-smart"),
+        anchor_offsets_min: int | None = None, prior_sigma_m: float | None = None) -> dict[str, Any]:
     data = apply_overrides(tomllib.loads(open(base or REPLICA).read()), sets or [])
     scen = parse_scenario(data, "replica+overrides")
     seed = scen.seed if seed is None else seed
@@ -130,10 +200,16 @@ def run(seed: int | None = None, sets: list[str] | None = None, base: str | None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         model = calibrate([calib], cal or CalibrationConfig())
+        if anchor_offsets_min is not None:
+            offs = anchor_offsets(calib, model, anchor_offsets_min)
+            sessions = {n: normalised(x, offs) for n, x in sessions.items()}
+            calib = sessions["calibration"]
+            model = calibrate([calib], cal or CalibrationConfig())
     import pocketnav.rss as prss
 
     orig = prss.wls_fixes
-    prss.wls_fixes = make_fix_filter(calib.anchors.xy_m, bound_m, drop_degenerate, chi2_p)
+    prss.wls_fixes = make_fix_filter(calib.anchors.xy_m, bound_m, drop_degenerate, chi2_p,
+                                     prior_sigma_m)
     try:
         def inputs_of(sess):
             inp = fm.prepare_inputs(sess, model, METHODS)
@@ -236,6 +312,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--drop-degenerate", action="store_true")
     ap.add_argument("--chi2-p", type=float, default=None)
     ap.add_argument("--no-tune", action="store_true")
+    ap.add_argument("--prior-sigma-m", type=float, default=None,
+                    help="regularised WLS: Gaussian prior of this std (m) on the weighted centroid")
+    ap.add_argument("--anchor-offsets", type=int, default=None, metavar="MIN_COUNT",
+                    help="normalise each (device, anchor) RSS by its median residual on the "
+                         "calibration walk (anchors with >= MIN_COUNT measurements), then calibrate")
     ap.add_argument("--tune-methods", default="ekf-phone,ekf-smart",
                     help="EKF methods whose mean calibration-walk RMSE the tuning minimises")
     ap.add_argument("--oracle-sigma-m", type=float, default=None,
@@ -262,7 +343,8 @@ def main(argv: list[str] | None = None) -> int:
         grid = {k: tuple(float(x) for x in v.split(",")) for k, v in (g.split("=", 1) for g in a.grid)}
         outs.append(run(s, a.set, a.base, cal, a.bound_m, a.drop_degenerate, a.chi2_p, not a.no_tune,
                         ekf_base=ekf, grid=grid, oracle_sigma_m=a.oracle_sigma_m,
-                        tune_methods=tuple(a.tune_methods.split(","))))
+                        tune_methods=tuple(a.tune_methods.split(",")),
+                        anchor_offsets_min=a.anchor_offsets, prior_sigma_m=a.prior_sigma_m))
     if a.seeds > 1:
         print("mean over seeds (ref RMSE / p90):")
         for p in PATHS:
