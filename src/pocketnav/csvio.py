@@ -24,17 +24,23 @@ LINE = "__line__"
 """Key of the per-row line numbers in :func:`read_table`'s result."""
 
 
-def _read_text(path: Path) -> str:
+def read_bytes(path: Path, what: str = "CSV text") -> bytes:
+    """A text file's bytes, or an InputError naming the file (missing, a folder, unreadable, binary)."""
     try:
         raw = path.read_bytes()
     except FileNotFoundError:
         raise InputError("file not found", path) from None
     except IsADirectoryError:
-        raise InputError("expected a file, found a directory", path) from None
+        raise InputError(f"expected {what}, found a directory", path) from None
     except OSError as exc:
         raise InputError(f"cannot read ({exc.strerror})", path) from None
     if b"\x00" in raw:
-        raise InputError("binary data (NUL bytes) where CSV text was expected", path)
+        raise InputError(f"binary data (NUL bytes) where {what} was expected", path)
+    return raw
+
+
+def _read_text(path: Path) -> str:
+    raw = read_bytes(path)
     try:
         return raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:

@@ -80,6 +80,7 @@ from typing import Any
 
 import numpy as np
 
+from pocketnav.csvio import read_bytes
 from pocketnav.errors import InputError
 from pocketnav.geo import LocalFrame
 from pocketnav.records import Anchors, ImuLog, Landmarks, WifiScans
@@ -477,18 +478,7 @@ def default_frame(path: str | Path) -> LocalFrame:
 
 
 def _read_text(path: Path) -> str:
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise InputError("file not found", path) from None
-    except IsADirectoryError:
-        raise InputError("expected a GetSensorData logfile, found a directory", path) from None
-    except OSError as exc:
-        raise InputError(f"cannot read ({exc.strerror})", path) from None
-    if b"\x00" in raw:
-        raise InputError("binary data (NUL bytes) where a GetSensorData text logfile was expected",
-                         path)
-    return _decode(raw)
+    return _decode(read_bytes(path, "a GetSensorData text logfile"))
 
 
 # --------------------------------------------------------------------------------------- public
