@@ -51,12 +51,26 @@ def test_demo_writes_everything(demo_out):
 
 
 TARGETS_XFAIL = (
-    "issue 6 targets not met with the current simulator/RSS blocks: on the replica the WLS fixes "
-    "are far less accurate than the PDR (WLS-smart RMSE ~13-17 m from RSS ranging with median error "
-    "~9-10 m at 6.5-7.4 dB shadowing+fading, vs IMU RMSE ~2.4-8 m), so the fixes cannot improve on "
-    "the PDR: even an oracle EKF-smart with Q/R searched on the evaluation path itself does not beat "
-    "IMU on every path (scripts/fusion_diagnostics.py); reported to the lead, not faked"
+    "issue 6 targets not met on the realistic replica (default seed, docs/simulator.md 'Replica radio "
+    "and calibration survey'): path1 meets the ordering but EKF-smart p90 is 7.0 m > 2.9 m; path2 "
+    "EKF-smart RMSE 8.2 m > EKF-phone 8.0 m and p90 11.8 m > 4.4 m; path3 the PDR alone (RMSE 2.4 m, "
+    "p90 3.6 m) beats EKF-smart (2.8 m, 4.2 m; p90 target 6.3 m met). Cause, measured: the WLS-smart "
+    "fixes are 12-14 m RMSE with spatially correlated, wall-induced errors shared by phone and watch; "
+    "the paper's EKF reaches the paper's p90 only with ~4 m independent fixes "
+    "(scripts/reproduce_paper.py --oracle-sigma-m 4 --tune-methods ekf-smart: 2.6/3.9/5.6 m)"
 )
+
+
+def test_the_met_part_of_the_targets_holds(demo_out):
+    """What the replica does reproduce (default seed): the second receiver's GMM ranging beats the
+    phone's path loss on every path, and EKF-smart beats the PDR on the two drifting paths."""
+    _, res = demo_out
+    for p in PATHS:
+        m = res["paths"][p]["methods"]
+        assert m["wls-smart"]["rmse_m"] < m["wls-phone"]["rmse_m"], p
+    for p in ("path1", "path2"):
+        m = res["paths"][p]["methods"]
+        assert m["ekf-smart"]["rmse_m"] < m["imu"]["rmse_m"], p
 
 
 @pytest.mark.xfail(reason=TARGETS_XFAIL, strict=False)
