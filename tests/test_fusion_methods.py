@@ -64,6 +64,26 @@ def test_ekf_beats_drifting_pdr_and_noisy_fixes():
     assert ekf.cov_m2 is not None and ekf.cov_m2.shape == (len(ekf), 2, 2)
 
 
+def test_degenerate_fixes_update_speed_and_heading_only():
+    inp, _ = _inputs(seed=4)
+    fx = inp.fixes["wls-smart"]
+    deg = np.zeros(len(fx))
+    deg[np.flatnonzero(fx.has_fix)[::3]] = 1.0
+    flagged = Trajectory(fx.t_s, fx.x_m, fx.y_m, fx.method, cov_m2=fx.cov_m2,
+                         extra={**fx.extra, "degenerate": deg})
+    inp.fixes["wls-smart"] = flagged
+    _, run = ekf_track(inp, "ekf-smart", EkfConfig())
+    used = fx.has_fix & (deg == 0)
+    assert np.all(run.dof[used] == 4) and np.all(run.dof[~used] == 2)
+    # the same as giving the EKF no fix at those epochs
+    nofix = fx.xy_m.copy()
+    nofix[deg > 0] = np.nan
+    inp.fixes["wls-smart"] = Trajectory(fx.t_s, nofix[:, 0], nofix[:, 1], fx.method, cov_m2=fx.cov_m2,
+                                        extra=fx.extra)
+    _, run2 = ekf_track(inp, "ekf-smart", EkfConfig())
+    assert np.array_equal(run.x, run2.x)
+
+
 def test_adaptive_r_uses_fix_covariance():
     inp, xy = _inputs(seed=5)
     fixed, _ = ekf_track(inp, "ekf-smart", EkfConfig(r_xy_m2=100.0))

@@ -14,7 +14,9 @@
 Every track is a :class:`~pocketnav.records.Trajectory` on the session's epoch grid
 (:func:`pocketnav.epochs.epoch_times`): WLS tracks have NaN rows where there was no fix; EKF tracks
 are complete and carry ``cov_m2``, ``v_mps``, ``heading_rad`` and, in ``extra``, the per-epoch
-``nis`` and ``nis_dof`` (measurement rows used: 4 with a fix, 2 without).
+``nis`` and ``nis_dof`` (measurement rows used: 4 with a fix, 2 without). The EKF methods take the
+WLS fixes as position measurements except those flagged degenerate (:func:`usable_fixes`); the WLS
+methods' own tracks keep every fix, flagged.
 
 The EKF starts from the session's start pose (``pocketnav.imu.start_pose_of``: the recorded start
 pose, else the first landmark and the direction to the second) at the session start ``t0``, with
@@ -187,6 +189,18 @@ def prepare_inputs(session: Session, model: Any, names: Sequence[str] = METHODS,
     return inp
 
 
+def usable_fixes(fixes: Trajectory) -> FloatArray:
+    """(n, 2) WLS fixes the EKF takes as position measurements: NaN where there is no fix and where
+    the fix is flagged degenerate (``extra["degenerate"]`` = 1: collinear anchors or parallel
+    directions, where the mirror ambiguity makes the fix unreliable), so such epochs update speed
+    and heading only (the rule stated in :mod:`pocketnav.fusion.ekf`)."""
+    xy = np.array(fixes.xy_m, dtype=float)
+    deg = fixes.extra.get("degenerate")
+    if deg is not None:
+        xy[np.asarray(deg, dtype=float) > 0] = np.nan
+    return xy
+
+
 def ekf_track(inputs: FusionInputs, name: str, config: EkfConfig | None = None) -> tuple[Trajectory, EkfRun]:
     """The EKF method ``name`` (``ekf-phone`` / ``ekf-smart``, or the heading-bias variants
     ``ekf-phone-hb`` / ``ekf-smart-hb``) from prepared inputs."""
@@ -195,7 +209,8 @@ def ekf_track(inputs: FusionInputs, name: str, config: EkfConfig | None = None) 
             or inputs.heading_rad is None:
         raise InputError(f"{name}: needs the phone IMU (speed and heading)")
     fx = inputs.fixes[_WLS_OF[name]]
-    z, R, mask = measurement_arrays(fx.xy_m, inputs.v_mps, inputs.heading_rad, cfg, fx.cov_m2)
+    z, R, mask = measurement_arrays(usable_fixes(fx), inputs.v_mps, inputs.heading_rad, cfg,
+                                    fx.cov_m2)
     x0 = np.array([inputs.start_pose[0], inputs.start_pose[1], 0.0, inputs.start_pose[2]])
     if name.endswith("-hb"):
         from pocketnav.fusion.ekf_hb import run_ekf_hb
