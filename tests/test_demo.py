@@ -53,11 +53,11 @@ def test_demo_writes_everything(demo_out):
 TARGETS_XFAIL = (
     "issue 6 targets not met on the realistic replica (default seed, docs/simulator.md 'Replica radio "
     "and calibration survey'): path1 meets the ordering but EKF-smart p90 is 7.0 m > 2.9 m; path2 "
-    "EKF-smart RMSE 8.2 m > EKF-phone 8.0 m and p90 11.8 m > 4.4 m; path3 the PDR alone (RMSE 2.4 m, "
-    "p90 3.6 m) beats EKF-smart (2.8 m, 4.2 m; p90 target 6.3 m met). Cause, measured: the WLS-smart "
-    "fixes are 12-14 m RMSE with spatially correlated, wall-induced errors shared by phone and watch; "
-    "the paper's EKF reaches the paper's p90 only with ~4 m independent fixes "
-    "(scripts/reproduce_paper.py --oracle-sigma-m 4 --tune-methods ekf-smart: 2.6/3.9/5.6 m)"
+    "EKF-smart RMSE 8.17 m > EKF-phone 7.97 m and p90 11.65 m > 4.4 m; path3 the PDR alone (RMSE "
+    "2.42 m, p90 3.62 m) beats EKF-smart (2.83 m, 4.24 m; p90 target 6.3 m met) and EKF-phone is "
+    "0.03 m better. Cause, measured: the WLS-smart fixes are 12-14 m RMSE with spatially correlated, "
+    "wall-induced errors shared by phone and watch; the paper's EKF reaches the paper's p90 only with "
+    "~4 m independent fixes (scripts/reproduce_paper.py --oracle-sigma-m 4 --tune-methods ekf-smart)"
 )
 
 
