@@ -100,6 +100,14 @@ def read_table(
     wanted = [c for c in list(required) + list(optional) if c in header]
     col_idx = {c: header.index(c) for c in wanted}
     ncol = len(header)
+    fast = _fast_numeric(lines, ncol, [col_idx[c] for c in wanted if c not in text_columns],
+                         bool(text_columns and any(c in header for c in text_columns)))
+    if fast is not None:
+        out = {c: fast[:, j] for j, c in enumerate(c for c in wanted if c not in text_columns)}
+        if not len(fast) and not allow_empty:
+            raise InputError("no data rows after the header", path, 2)
+        out[LINE] = np.arange(2, len(fast) + 2, dtype=np.int64)
+        return out
     rows: list[list[str]] = []
     linenos: list[int] = []
     for lineno, fields in _iter_rows(lines, path):
@@ -123,6 +131,23 @@ def read_table(
             out[c] = _parse_floats(col, c, path, lines)
     out[LINE] = np.array(linenos, dtype=np.int64)
     return out
+
+
+def _fast_numeric(lines: list[str], ncol: int, cols: list[int], has_text: bool) -> np.ndarray | None:
+    """numpy's C parser for the common case (all-numeric, no blank lines, no quotes); None to fall
+    back to the line-by-line reader, which finds and names the offending line."""
+    if has_text or len(lines) < 2:
+        return None
+    body = lines[1:]
+    if any(not ln.strip() or '"' in ln for ln in body):
+        return None
+    try:
+        a = np.loadtxt(body, delimiter=",", dtype=np.float64, ndmin=2, comments=None)
+    except ValueError:
+        return None
+    if a.shape[1] != ncol:
+        return None
+    return a[:, cols]
 
 
 def _iter_rows(lines: list[str], path: Path) -> Iterator[tuple[int, list[str]]]:
