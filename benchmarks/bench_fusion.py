@@ -131,6 +131,7 @@ def _filterpy_ekf(res, cfg) -> tuple[float, float]:
 
     from pocketnav.frames import wrap_angle
     from pocketnav.fusion.ekf import measurement_arrays
+    from pocketnav.fusion.methods import usable_fixes
 
     inp = res.inputs
 
@@ -147,7 +148,8 @@ def _filterpy_ekf(res, cfg) -> tuple[float, float]:
 
     def run(name: str) -> np.ndarray:
         fx = inp.fixes["wls-phone" if name == "ekf-phone" else "wls-smart"]
-        z, R, mask = measurement_arrays(fx.xy_m, inp.v_mps, inp.heading_rad, cfg, fx.cov_m2)
+        z, R, mask = measurement_arrays(usable_fixes(fx), inp.v_mps, inp.heading_rad, cfg,
+                                        fx.cov_m2)
         f = Polar(dim_x=4, dim_z=4)
         f.x = np.array([[inp.start_pose[0]], [inp.start_pose[1]], [0.0], [inp.start_pose[2]]])
         f.P = np.diag(cfg.p0_diag)
