@@ -47,6 +47,8 @@ def test_wifi_and_anchor_checks() -> None:
     a = Anchors(["b", "a", "c"], [0, 1, 2], [0, 0, 0])
     assert a.index_of(["a", "zz", "c"]).tolist() == [1, -1, 2]
     assert WifiScans.empty("watch").n_scans == 0
+    with pytest.raises(InputError, match="out of range"):
+        WifiScans([0.0], [1e300], ["a"], [-50.0])
 
 
 def test_trajectory_allows_nan_rows_and_checks_cov() -> None:

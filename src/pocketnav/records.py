@@ -55,6 +55,8 @@ def _int_array(name: str, value: ArrayLike) -> NDArray[np.int64]:
         f = f.reshape(1)
     if f.ndim != 1 or not np.all(np.isfinite(f)) or np.any(f != np.round(f)):
         raise InputError(f"{name}: expected a 1-D array of finite integers")
+    if f.size and np.max(np.abs(f)) >= 2.0**62:
+        raise InputError(f"{name}: integer out of range (|value| >= 2**62)")
     a = f.astype(np.int64)
     a.setflags(write=False)
     return a
