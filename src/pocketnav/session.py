@@ -253,7 +253,7 @@ def read_wifi(
     lines = cols[LINE]
     if not np.all(np.isfinite(t)):
         raise InputError("t_s: expected finite time stamps", path, _first_bad_line(t, lines, ~np.isfinite(t)))
-    bad_sid = ~np.isfinite(sid) | (sid != np.round(sid))
+    bad_sid = ~np.isfinite(sid) | (sid != np.round(sid)) | (np.abs(sid) >= 2.0**62)
     if np.any(bad_sid):
         raise InputError("scan_id: expected an integer", path, _first_bad_line(t, lines, bad_sid))
     nan = np.isnan(rss)
