@@ -78,10 +78,15 @@ def track(
     """Compute one method's track on a session and write it as a self-describing CSV."""
     import warnings
 
-    from pocketnav.fusion.io import load_ekf_config, write_track_csv, write_track_geojson
+    from pocketnav.fusion.io import (
+        ekf_config_source,
+        load_ekf_config,
+        write_track_csv,
+        write_track_geojson,
+    )
     from pocketnav.fusion.methods import FusionWarning, run_method
 
-    cfg = load_ekf_config(ekf_config)
+    cfg = load_ekf_config(ekf_config_source(ekf_config, model))
     s = load_any_session(session)
     mdl = None
     if model is not None:
@@ -118,8 +123,10 @@ def evaluate(
 ) -> None:
     """Run the five methods on a session and evaluate them against its landmark reference."""
     from pocketnav.evaluate import evaluate_session
+    from pocketnav.fusion.io import ekf_config_source
 
-    metrics = evaluate_session(session, model, out, ekf_config, report=report,
+    metrics = evaluate_session(session, model, out, ekf_config_source(ekf_config, model),
+                               report=report,
                                load=load_any_session)
     from pocketnav.report import text_table
 
@@ -162,15 +169,32 @@ def calibrate(
                                              "per-anchor path-loss models.")] = False,
     step_model: Annotated[bool, typer.Option("--step-model/--no-step-model", help="Fit the step "
                                              "model when the sessions have IMU + landmarks.")] = True,
+    tune_ekf: Annotated[bool, typer.Option("--tune-ekf/--no-tune-ekf", help="Tune the EKF's Q/R "
+                                           "on the first session (needs IMU, WiFi and truth or "
+                                           "landmarks) and store it in the model.")] = True,
 ) -> None:
-    """Fit the path-loss models, the per-case GMMs (and the step model) into a model file."""
+    """Fit the path-loss models, the per-case GMMs, the step model and the EKF's Q/R into a model file."""
     from pocketnav.model import save_model
     from pocketnav.rss import CalibrationConfig
     from pocketnav.rss import calibrate as _calibrate
 
     cfg = CalibrationConfig(window_s=window_s, feature=feature, gmm_components=components,
                             per_anchor=per_anchor, fit_step_model=step_model)
-    model = _calibrate([load_any_session(p) for p in sessions], cfg)
+    loaded = [load_any_session(p) for p in sessions]
+    model = _calibrate(loaded, cfg)
+    first = loaded[0]
+    if tune_ekf and first.imu is not None and first.wifi and (
+            first.truth is not None or (first.landmarks is not None and len(first.landmarks) >= 2)):
+        from pocketnav.fusion.tuning import tune_model_ekf
+
+        tuned = tune_model_ekf(first, model)
+        r = tuned["ekf"]
+        typer.echo(f"EKF Q/R tuned on {first.name} against its {r.scored_against}: mean RMSE of "
+                   f"ekf-phone/ekf-smart {r.score_m:.2f} m"
+                   + (f" (at the grid edge: {', '.join(r.at_edge)})" if r.at_edge else ""))
+    elif tune_ekf:
+        typer.echo("note: EKF not tuned (the first session needs IMU, WiFi and truth or landmarks); "
+                   "track/evaluate will use the EkfConfig defaults")
     save_model(model, out)
     st = model.fit_stats
     for dev, pl in st.get("pathloss", {}).items():

@@ -103,11 +103,11 @@ def read_table(
     fast = _fast_numeric(lines, ncol, [col_idx[c] for c in wanted if c not in text_columns],
                          bool(text_columns and any(c in header for c in text_columns)))
     if fast is not None:
-        out = {c: fast[:, j] for j, c in enumerate(c for c in wanted if c not in text_columns)}
+        fast_out = {c: fast[:, j] for j, c in enumerate(c for c in wanted if c not in text_columns)}
         if not len(fast) and not allow_empty:
             raise InputError("no data rows after the header", path, 2)
-        out[LINE] = np.arange(2, len(fast) + 2, dtype=np.int64)
-        return out
+        fast_out[LINE] = np.arange(2, len(fast) + 2, dtype=np.int64)
+        return fast_out
     rows: list[list[str]] = []
     linenos: list[int] = []
     for lineno, fields in _iter_rows(lines, path):

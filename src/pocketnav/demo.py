@@ -84,10 +84,9 @@ def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
         ALL_METHODS,
         EXTRA_METHODS,
         METHODS,
-        prepare_inputs,
         run_methods,
     )
-    from pocketnav.fusion.tuning import HB_GRID, tune_on_calibration
+    from pocketnav.fusion.tuning import tune_model_ekf
     from pocketnav.model import save_model
     from pocketnav.report import PathRun, format_tables, write_report
     from pocketnav.report.figures import _plt
@@ -117,18 +116,14 @@ def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
         eval_names = [n for n in sessions if n != "calibration"]
         calib = sessions["calibration"]
         model = calibrate([calib])
-        save_model(model, tmp / "model.json")
         bar.step("calibrate")
         if tune:
-            inp_cal = prepare_inputs(calib, model, ["ekf-phone", "ekf-smart"], strict=True)
-            tuning = tune_on_calibration(calib, model, inputs=inp_cal)
-            tuning_hb = tune_on_calibration(calib, model, grid=HB_GRID, inputs=inp_cal,
-                                            methods=EXTRA_METHODS)
-            config, config_hb = tuning.config, tuning_hb.config
-            tuning_info: dict[str, Any] | None = {"ekf": tuning.to_dict(),
-                                                  "ekf_hb": tuning_hb.to_dict()}
+            tuned = tune_model_ekf(calib, model)  # also stored in the model file
+            config, config_hb = tuned["ekf"].config, tuned["ekf_hb"].config
+            tuning_info: dict[str, Any] | None = {k: r.to_dict() for k, r in tuned.items()}
         else:
             config, config_hb, tuning_info = EkfConfig(), EkfConfig(), None
+        save_model(model, tmp / "model.json")
         bar.step("tune EKF")
         runs: dict[str, PathRun] = {}
         paths_out: dict[str, Any] = {}

@@ -116,3 +116,18 @@ def load_ekf_configs(path: str | Path | None) -> tuple[EkfConfig, EkfConfig]:
         return cfg, (EkfConfig.from_dict(d_hb) if d_hb is not None else cfg)
     except ConfigError as exc:
         raise ConfigError(f"{p}: {exc}") from None
+
+
+def ekf_config_source(ekf_config: str | Path | None, model: str | Path | None) -> Path | None:
+    """Where the EKF configuration comes from: ``--ekf-config`` when given, else the model file
+    when ``pocketnav calibrate`` tuned and stored one in it (``config.ekf``), else None (defaults)."""
+    if ekf_config is not None:
+        return Path(ekf_config)
+    if model is None:
+        return None
+    try:
+        d = json.loads(Path(model).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None  # the model loader reports unreadable files itself
+    cfg = d.get("config") if isinstance(d, dict) else None
+    return Path(model) if isinstance(cfg, dict) and isinstance(cfg.get("ekf"), dict) else None

@@ -129,3 +129,23 @@ def tune_on_calibration(
             break
     edge = [k for k in keys if len(grid[k]) > 1 and getattr(best[1], k) in bounds[k]]
     return TuningResult(best[1], best[0], against, table, edge)
+
+
+def tune_model_ekf(session: Session, model: Any) -> dict[str, TuningResult]:
+    """Tune the paper's EKF (``ekf-phone`` + ``ekf-smart``, one shared configuration as in the
+    paper) and the heading-bias variant on one calibration session, and store both configurations
+    in ``model.config["ekf"]`` / ``model.config["ekf_hb"]`` (and the tuning summaries in
+    ``model.fit_stats["ekf_tuning"]``), so that a model file carries the Q/R it was tuned with.
+
+    Returns ``{"ekf": TuningResult, "ekf_hb": TuningResult}``.
+    """
+    from pocketnav.fusion.methods import EXTRA_METHODS
+
+    inp = prepare_inputs(session, model, ["ekf-phone", "ekf-smart"], strict=True)
+    res = {"ekf": tune_on_calibration(session, model, inputs=inp),
+           "ekf_hb": tune_on_calibration(session, model, grid=HB_GRID, inputs=inp,
+                                         methods=EXTRA_METHODS)}
+    for key, r in res.items():
+        model.config[key] = r.config.to_dict()
+    model.fit_stats["ekf_tuning"] = {k: r.to_dict() for k, r in res.items()}
+    return res
