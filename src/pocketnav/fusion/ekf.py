@@ -173,11 +173,14 @@ def _wrap(a: float) -> float:
 
 @njit(cache=True)
 def _predict_kernel(x: FloatArray, P: FloatArray, T_s: float, q_per_s: FloatArray) -> None:
-    """In place: polar constant-velocity prediction over ``T_s`` (see module docstring)."""
+    """In place: polar constant-velocity prediction over ``T_s`` (see module docstring).
+
+    States beyond the first four (the heading-bias variant's bias) are constant (random walk)."""
+    n = x.shape[0]
     v = x[2]
     c = np.cos(x[3])
     s = np.sin(x[3])
-    F = np.eye(4)
+    F = np.eye(n)
     F[0, 2] = T_s * c
     F[0, 3] = -T_s * v * s
     F[1, 2] = T_s * s
@@ -185,11 +188,11 @@ def _predict_kernel(x: FloatArray, P: FloatArray, T_s: float, q_per_s: FloatArra
     x[0] = x[0] + T_s * v * c
     x[1] = x[1] + T_s * v * s
     Pn = F @ P @ F.T
-    for i in range(4):
+    for i in range(n):
         Pn[i, i] += q_per_s[i] * T_s
     # keep exactly symmetric
-    for i in range(4):
-        for j in range(4):
+    for i in range(n):
+        for j in range(n):
             P[i, j] = 0.5 * (Pn[i, j] + Pn[j, i])
 
 

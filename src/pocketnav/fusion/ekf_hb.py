@@ -33,29 +33,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from pocketnav.errors import InputError
 from pocketnav.frames import wrap_angle
-from pocketnav.fusion.ekf import EkfConfig, EkfRun, _wrap
+from pocketnav.fusion.ekf import EkfConfig, EkfRun, _predict_kernel, _wrap
 
 FloatArray = NDArray[np.float64]
-
-
-@njit(cache=True)
-def _predict_hb(x: FloatArray, P: FloatArray, T_s: float, q_per_s: FloatArray) -> None:
-    v = x[2]
-    c = np.cos(x[3])
-    s = np.sin(x[3])
-    F = np.eye(5)
-    F[0, 2] = T_s * c
-    F[0, 3] = -T_s * v * s
-    F[1, 2] = T_s * s
-    F[1, 3] = T_s * v * c
-    x[0] = x[0] + T_s * v * c
-    x[1] = x[1] + T_s * v * s
-    Pn = F @ P @ F.T
-    for i in range(5):
-        Pn[i, i] += q_per_s[i] * T_s
-    for i in range(5):
-        for j in range(5):
-            P[i, j] = 0.5 * (Pn[i, j] + Pn[j, i])
 
 
 @njit(cache=True)
@@ -120,7 +100,7 @@ def _run_hb(x0, P0, t0_s, t_s, z, R, mask, q_per_s):  # noqa: ANN001, ANN202
     for k in range(n):
         T = t_s[k] - t_prev
         if T > 0.0:
-            _predict_hb(x, P, T, q_per_s)
+            _predict_kernel(x, P, T, q_per_s)
         t_prev = t_s[k]
         e, d = _update_hb(x, P, z[k], R[k], mask[k])
         nis[k] = e
@@ -167,7 +147,7 @@ class HeadingBiasEkf:
         if not np.isfinite(T) or T < 0:
             raise InputError(f"HeadingBiasEkf.predict: T_s must be finite and >= 0, got {T_s!r}")
         if T > 0:
-            _predict_hb(self.x, self.P, T, self._q)
+            _predict_kernel(self.x, self.P, T, self._q)
 
     def update(self, z: ArrayLike | None, R: ArrayLike | None = None,
                mask: ArrayLike | None = None) -> float:
