@@ -127,61 +127,19 @@ def _our_ekf(res, cfg, name):
 
 
 def _filterpy_ekf(res, cfg) -> tuple[float, float]:
-    from filterpy.kalman import ExtendedKalmanFilter
-
-    from pocketnav.frames import wrap_angle
     from pocketnav.fusion.ekf import measurement_arrays
     from pocketnav.fusion.methods import usable_fixes
+    from pocketnav.fusion.reference import run_filterpy_ekf
 
     inp = res.inputs
-
-    class Polar(ExtendedKalmanFilter):
-        T = 1.0
-
-        def predict_x(self, u=0):
-            x = self.x
-            self.x = np.array([[x[0, 0] + self.T * x[2, 0] * np.cos(x[3, 0])],
-                               [x[1, 0] + self.T * x[2, 0] * np.sin(x[3, 0])],
-                               [x[2, 0]], [x[3, 0]]])
-
-    eye = np.eye(4)
-
-    def run(name: str) -> np.ndarray:
+    x0 = np.array([inp.start_pose[0], inp.start_pose[1], 0.0, inp.start_pose[2]])
+    args = {}
+    for name in ("ekf-phone", "ekf-smart"):
         fx = inp.fixes["wls-phone" if name == "ekf-phone" else "wls-smart"]
-        z, R, mask = measurement_arrays(usable_fixes(fx), inp.v_mps, inp.heading_rad, cfg,
+        args[name] = measurement_arrays(usable_fixes(fx), inp.v_mps, inp.heading_rad, cfg,
                                         fx.cov_m2)
-        f = Polar(dim_x=4, dim_z=4)
-        f.x = np.array([[inp.start_pose[0]], [inp.start_pose[1]], [0.0], [inp.start_pose[2]]])
-        f.P = np.diag(cfg.p0_diag)
-        q = cfg.q_per_s
-        out = np.empty((len(inp.t_s), 2))
-        t_prev = inp.t0_s
-        for k, t in enumerate(inp.t_s):
-            T = t - t_prev
-            t_prev = t
-            v, psi = f.x[2, 0], f.x[3, 0]
-            f.F = np.array([[1, 0, T * np.cos(psi), -T * v * np.sin(psi)],
-                            [0, 1, T * np.sin(psi), T * v * np.cos(psi)], [0, 0, 1, 0], [0, 0, 0, 1]])
-            f.Q = np.diag(q * T)
-            f.T = T
-            f.predict()
-            idx = np.flatnonzero(mask[k])
-            H = eye[idx]
-
-            def resid(a, b, idx=idx):
-                r = a - b
-                if idx[-1] == 3:
-                    r[-1, 0] = wrap_angle(r[-1, 0])
-                return r
-
-            f.update(z[k, idx].reshape(-1, 1), lambda x, H=H: H, lambda x, H=H: H @ x,
-                     R=R[k][np.ix_(idx, idx)], residual=resid)
-            f.x[3, 0] = wrap_angle(f.x[3, 0])
-            out[k] = f.x[:2, 0]
-        return out
-
     t0 = time.perf_counter()
-    ref = {m: run(m) for m in ("ekf-phone", "ekf-smart")}
+    ref = {m: run_filterpy_ekf(x0, cfg, inp.t0_s, inp.t_s, *args[m]) for m in args}
     base_s = time.perf_counter() - t0
     diff = max(float(np.max(np.abs(ref[m] - res.tracks[m].xy_m))) for m in ref)
     return base_s, diff

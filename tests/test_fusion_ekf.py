@@ -8,6 +8,7 @@ import pytest
 from pocketnav.errors import ConfigError, InputError
 from pocketnav.frames import wrap_angle
 from pocketnav.fusion.ekf import Ekf, EkfConfig, measurement_arrays, run_ekf
+from pocketnav.fusion.reference import FilterpyPolarEkf
 
 
 def _synthetic(n: int = 300, seed: int = 1, fix_share: float = 0.6):
@@ -27,52 +28,7 @@ def _synthetic(n: int = 300, seed: int = 1, fix_share: float = 0.6):
     return t, fix, v_m, h_m
 
 
-class _FilterpyPolar:
-    """filterpy's ExtendedKalmanFilter with our model plugged in (the reference)."""
-
-    def __init__(self, x0, P0, cfg: EkfConfig):
-        from filterpy.kalman import ExtendedKalmanFilter
-
-        class EKF(ExtendedKalmanFilter):
-            T = 1.0
-
-            def predict_x(self, u=0):
-                x = self.x
-                self.x = np.array([[x[0, 0] + self.T * x[2, 0] * np.cos(x[3, 0])],
-                                   [x[1, 0] + self.T * x[2, 0] * np.sin(x[3, 0])],
-                                   [x[2, 0]], [x[3, 0]]])
-
-        self.f = EKF(dim_x=4, dim_z=4)
-        self.f.x = np.asarray(x0, float).reshape(4, 1).copy()
-        self.f.P = np.asarray(P0, float).copy()
-        self.q = cfg.q_per_s
-
-    def predict(self, T):
-        f = self.f
-        v, psi = f.x[2, 0], f.x[3, 0]
-        f.F = np.array([[1, 0, T * np.cos(psi), -T * v * np.sin(psi)],
-                        [0, 1, T * np.sin(psi), T * v * np.cos(psi)],
-                        [0, 0, 1, 0], [0, 0, 0, 1]], float)
-        f.Q = np.diag(self.q * T)
-        f.T = T
-        f.predict()
-
-    def update(self, z, R, mask):
-        idx = np.flatnonzero(mask)
-        H = np.eye(4)[idx]
-
-        def residual(a, b):
-            r = a - b
-            if 3 in idx:
-                j = int(np.flatnonzero(idx == 3)[0])
-                r[j, 0] = wrap_angle(r[j, 0])
-            return r
-
-        self.f.update(z[idx].reshape(-1, 1), lambda x: H, lambda x: H @ x, R=R[np.ix_(idx, idx)],
-                      residual=residual)
-        self.f.x[3, 0] = wrap_angle(self.f.x[3, 0])
-        y = self.f.y
-        return float((y.T @ np.linalg.inv(self.f.S) @ y).item())
+_FilterpyPolar = FilterpyPolarEkf
 
 
 @pytest.mark.parametrize("adaptive", [False, True])

@@ -1,0 +1,96 @@
+"""The paper's EKF written on filterpy's ``ExtendedKalmanFilter``: the reference our compiled EKF
+is checked against (tests) and timed against (benchmarks). filterpy is a development dependency
+(the ``dev`` extra) and is imported only when a reference filter is built.
+
+Same model as :mod:`pocketnav.fusion.ekf`: polar constant velocity, ``Q = diag(q_per_s) * T``,
+measurement rows selected by the mask, heading residual and state heading wrapped.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from pocketnav.frames import wrap_angle
+from pocketnav.fusion.ekf import EkfConfig
+
+
+class FilterpyPolarEkf:
+    """filterpy's ExtendedKalmanFilter with the paper's 4-state model plugged in."""
+
+    dim_x = 4
+
+    def __init__(self, x0: ArrayLike, P0: ArrayLike, cfg: EkfConfig):
+        from filterpy.kalman import ExtendedKalmanFilter
+
+        n = self.dim_x
+
+        class _Ekf(ExtendedKalmanFilter):  # type: ignore[misc]
+            T = 1.0
+
+            def predict_x(self, u: Any = 0) -> None:
+                x = np.asarray(self.x)
+                nxt = x.copy()
+                nxt[0, 0] = x[0, 0] + self.T * x[2, 0] * np.cos(x[3, 0])
+                nxt[1, 0] = x[1, 0] + self.T * x[2, 0] * np.sin(x[3, 0])
+                self.x = nxt
+
+        self.f = _Ekf(dim_x=n, dim_z=4)
+        self.f.x = np.asarray(x0, float).reshape(n, 1).copy()
+        self.f.P = np.asarray(P0, float).copy()
+        self.q = self.process_noise_per_s(cfg)
+
+    @staticmethod
+    def process_noise_per_s(cfg: EkfConfig) -> NDArray[np.float64]:
+        return np.asarray(cfg.q_per_s, float)
+
+    def measurement_matrix(self, idx: NDArray[np.int64]) -> NDArray[np.float64]:
+        return np.eye(self.dim_x)[idx]
+
+    def predict(self, T: float) -> None:
+        f = self.f
+        v, psi = f.x[2, 0], f.x[3, 0]
+        F = np.eye(self.dim_x)
+        F[0, 2], F[0, 3] = T * np.cos(psi), -T * v * np.sin(psi)
+        F[1, 2], F[1, 3] = T * np.sin(psi), T * v * np.cos(psi)
+        f.F, f.Q, f.T = F, np.diag(self.q * T), T
+        f.predict()
+
+    def update(self, z: NDArray[np.float64], R: NDArray[np.float64], mask: NDArray[np.bool_]) -> float:
+        """Update with the masked rows of ``z`` (4,) and ``R`` (4, 4); returns the NIS."""
+        idx = np.flatnonzero(mask)
+        if idx.size == 0:
+            return float("nan")
+        H = self.measurement_matrix(idx)
+
+        def residual(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+            r = a - b
+            if 3 in idx:
+                j = int(np.flatnonzero(idx == 3)[0])
+                r[j, 0] = wrap_angle(r[j, 0])
+            return r
+
+        self.f.update(z[idx].reshape(-1, 1), lambda x: H, lambda x: H @ x, R=R[np.ix_(idx, idx)],
+                      residual=residual)
+        self.f.x[3, 0] = wrap_angle(self.f.x[3, 0])
+        y = self.f.y
+        return float((y.T @ np.linalg.inv(self.f.S) @ y).item())
+
+
+def run_filterpy_ekf(x0: ArrayLike, cfg: EkfConfig, t0_s: float, t_s: ArrayLike,
+                     z: NDArray[np.float64], R: NDArray[np.float64],
+                     mask: NDArray[np.bool_]) -> NDArray[np.float64]:
+    """The batch run of :class:`FilterpyPolarEkf` (same arguments as
+    :func:`pocketnav.fusion.ekf.run_ekf`); returns the (n, 2) positions, m."""
+    f = FilterpyPolarEkf(x0, np.diag(cfg.p0_diag), cfg)
+    t = np.asarray(t_s, float)
+    out = np.empty((len(t), 2))
+    t_prev = t0_s
+    for k in range(len(t)):
+        f.predict(float(t[k] - t_prev))
+        t_prev = float(t[k])
+        f.update(z[k], R[k], mask[k])
+        out[k] = f.f.x[:2, 0]
+    return out
