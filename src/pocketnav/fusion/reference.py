@@ -29,6 +29,7 @@ class FilterpyPolarEkf:
 
         class _Ekf(ExtendedKalmanFilter):  # type: ignore[misc]
             T = 1.0
+            x: Any
 
             def predict_x(self, u: Any = 0) -> None:
                 x = np.asarray(self.x)
