@@ -1,64 +1,131 @@
-"""Compare pitch-sign cues on real ``sp_sw_har`` data: ``.venv/bin/python scripts/imu_sign_cues.py``.
+"""Compare the pitch-sign cues (``ImuConfig.sign_cue``): ``.venv/bin/python scripts/imu_sign_cues.py``.
 
-For every execution whose sign the seated posture decided (the reference), print per placement how
-often (a) the gait-asymmetry cue used by :mod:`pocketnav.imu.placement` and (b) a heel-strike impact
-cue (not used by the library) agree with it. The impact cue: high-pass (8 Hz) energy of the
-specific-force norm in the 0.25 s after each pitch maximum vs after each minimum; the instrumented
-foot lands just after the maximum (correct sign), so its impact should dominate.
+Prints, for each cue of :data:`pocketnav.imu.config.SIGN_CUES`:
+
+1. real ``sp_sw_har``: per placement, on the executions whose sign the seated posture decided (the
+   reference), how often the gait cue and the impact cue (:func:`pocketnav.imu.placement.
+   impact_log_ratio`) agree with it; and the per-placement pass shares of
+   :func:`pocketnav.datasets.sp_sw_har.validate` with each ``sign_cue`` (what changes is the sign
+   of the executions without a still seated posture);
+2. the simulated replica (``pocketnav.sim.REPLICA``), every path in every pocket placement: whether
+   the chosen sign is right (the thigh pitch rate correlates positively with the true pitch rate);
+3. real ``oxford_steps`` (front pocket, accelerometer only): the step count errors per walk.
+
+Everything is computed here; docs/imu.md quotes this script's output.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
-from scipy.signal import butter, sosfiltfilt
 
-from pocketnav.datasets import sp_sw_har
-from pocketnav.imu import run_imu
+from pocketnav.datasets import oxford_steps, sp_sw_har
+from pocketnav.imu import ImuConfig, estimate_placement
+from pocketnav.imu.config import SIGN_CUES
+from pocketnav.imu.placement import _pitch_rate
 
 REPO = Path(__file__).resolve().parents[1]
 
 
-def impact_ratio(t_s: np.ndarray, acc: np.ndarray, i_max: np.ndarray, i_min: np.ndarray,
-                 window_s: float = 0.25) -> float:
-    fs = 1.0 / float(np.median(np.diff(t_s)))
-    sos = butter(2, 8.0 / (0.5 * fs), "high", output="sos")
-    e = sosfiltfilt(sos, np.linalg.norm(acc, axis=1)) ** 2
+def sp_agreement(root: Path) -> None:
+    agg: dict[str, list[int]] = defaultdict(lambda: [0, 0, 0, 0, 0])
+    margin = ImuConfig().impact_min_log_ratio
+    undecided = []
+    for info in sp_sw_har.discover(root):
+        pl = estimate_placement(sp_sw_har.load(info).imu, ImuConfig())
+        if pl.sign_cue != "seated":
+            undecided.append((info.execution_id, info.placement, pl.skewness, pl.impact_log_ratio))
+            continue
+        a = agg[info.placement]
+        a[0] += 1
+        a[1] += bool(pl.gait_sign_agrees)
+        a[2] += bool(pl.impact_sign_agrees)
+        a[3] += pl.impact_sign_agrees is None
+        # what sign_cue="impact" would choose without the seated posture: impact when measured
+        # beyond the margin, else the gait cue
+        decides = pl.impact_sign_agrees is not None and abs(pl.impact_log_ratio) >= margin
+        a[4] += bool(pl.impact_sign_agrees) if decides else bool(pl.gait_sign_agrees)
+    print("sp_sw_har, executions decided by the seated posture: agreement with it")
+    print("placement  n(seated)  gait agrees  impact agrees  impact not measured  "
+          "sign_cue='impact' agrees")
+    for p in sp_sw_har.PLACEMENTS:
+        if p in agg:
+            n, g, i, u, e = agg[p]
+            print(f"{p:<10} {n:>9} {g:>12} {i:>14} {u:>20} {e:>25}")
+    print("\nexecutions without a still seated posture (gait skewness / impact log ratio, "
+          "both for the gait-chosen sign; > 0: the cue says 'forward')")
+    for eid, p, sk, r in undecided:
+        print(f"  {eid} {p:<10} skew {sk:+.2f}  impact {r:+.2f}")
 
-    def energy(idx: np.ndarray) -> float:
-        return float(np.mean([e[(t_s >= t_s[i]) & (t_s < t_s[i] + window_s)].sum() for i in idx]))
 
-    return energy(i_max) / energy(i_min)
+def sp_pass(root: Path) -> None:
+    print("\nsp_sw_har validate: pass share per placement (n_pass / n)")
+    res = {c: sp_sw_har.validate(root, ImuConfig(sign_cue=c)) for c in SIGN_CUES}
+    print("placement  " + "  ".join(f"{c:>16}" for c in SIGN_CUES))
+    for p in sp_sw_har.PLACEMENTS:
+        cells = []
+        for c in SIGN_CUES:
+            s = res[c]["summary"]["per_placement"].get(p)
+            cells.append(f"{s['share_pass']:6.1%} ({s['n_pass']}/{s['n']})" if s else "-")
+        print(f"{p:<10} " + "  ".join(f"{x:>16}" for x in cells))
+    for c in SIGN_CUES:
+        fails = sorted(e for e, u in res[c]["units"].items() if not u["pass"])
+        cues = defaultdict(int)
+        for u in res[c]["units"].values():
+            cues[u.get("sign_cue", "error")] += 1
+        print(f"  {c}: failures {fails}; sign decided by {dict(cues)}")
+
+
+def sim_check() -> None:
+    from pocketnav.sim import PLACEMENTS, REPLICA, load_scenario
+    from pocketnav.sim.engine import simulate_session
+
+    print("\nsimulated replica: sign right (corr(thigh pitch rate, true pitch rate) > 0) per cue")
+    sc = load_scenario(REPLICA)
+    n_ok = dict.fromkeys(SIGN_CUES, 0)
+    n = 0
+    for name in sc.path_names:
+        for p in PLACEMENTS:
+            walk = dataclasses.replace(sc.path(name), placement=p)
+            sc_p = dataclasses.replace(sc, paths=tuple(walk if w.name == name else w for w in sc.paths))
+            s = simulate_session(sc_p, name, rng=1)
+            true_rate = np.gradient(s.truth.extra["pitch_rad"], s.truth.t_s)
+            true_rate = np.interp(s.imu.t_s, s.truth.t_s, true_rate)
+            n += 1
+            row = []
+            for c in SIGN_CUES:
+                cfg = ImuConfig(sign_cue=c)
+                pl = estimate_placement(s.imu, cfg)
+                ok = float(np.corrcoef(_pitch_rate(s.imu, pl.mat_tb, cfg), true_rate)[0, 1]) > 0
+                n_ok[c] += ok
+                row.append(f"{c}: {'right' if ok else 'WRONG'} (by {pl.sign_cue}, "
+                           f"impact {pl.impact_log_ratio:+.2f})")
+            print(f"  {name:<12} {p:<10} " + "; ".join(row))
+    print("  " + ", ".join(f"{c}: {n_ok[c]}/{n} right" for c in SIGN_CUES))
+
+
+def oxford(root: Path) -> None:
+    print("\noxford_steps validate: step count error per walk")
+    res = {c: oxford_steps.validate(root, ImuConfig(sign_cue=c)) for c in SIGN_CUES}
+    for wid in res[SIGN_CUES[0]]["units"]:
+        print(f"  {wid:<45} " + "  ".join(f"{c} {res[c]['units'][wid]['count_error']:+.2%}"
+                                         for c in SIGN_CUES))
+    for c in SIGN_CUES:
+        print(f"  {c}: all within 3 %: {res[c]['summary']['all_pass']}")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--data", type=Path, default=(REPO / ".." / "shared" / "data" / "sp_sw_har").resolve())
+    ap.add_argument("--data", type=Path, default=(REPO / ".." / "shared" / "data").resolve())
     args = ap.parse_args()
-    agg: dict[str, list[int]] = defaultdict(lambda: [0, 0, 0])
-    others = []
-    for info in sp_sw_har.discover(args.data):
-        ex = sp_sw_har.load(info)
-        r = run_imu(ex.imu, (0.0, 0.0, 0.0))
-        ratio = impact_ratio(ex.imu.t_s, ex.imu.acc_b_mps2, r.cycles.i_max, r.cycles.i_min)
-        if r.placement.sign_cue != "seated":
-            others.append((info.execution_id, info.placement, ratio))
-            continue
-        a = agg[info.placement]
-        a[0] += 1
-        a[1] += bool(r.placement.gait_sign_agrees)
-        a[2] += ratio > 1.0
-    print("placement  n(seated cue)  gait cue agrees  impact cue agrees")
-    for pl in sp_sw_har.PLACEMENTS:
-        if pl in agg:
-            n, g, i = agg[pl]
-            print(f"{pl:<10} {n:>13} {g:>16} {i:>18}")
-    print("\nexecutions decided by the gait cue: impact ratio (> 1: the impact cue agrees)")
-    for eid, pl, ratio in others:
-        print(f"{eid} {pl:<10} {ratio:.2f}")
+    sp_agreement(args.data / "sp_sw_har")
+    sp_pass(args.data / "sp_sw_har")
+    sim_check()
+    oxford(args.data / "oxford_steps")
 
 
 if __name__ == "__main__":

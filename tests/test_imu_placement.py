@@ -67,8 +67,15 @@ def synth_walk(
     jitter_s: float = 0.001,
     gyro: bool = True,
     gyro_bias_radps: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    swing_fraction: float = 0.4,
+    impact_mps2: float = 0.0,
+    impact_other_leg: float = 0.4,
 ) -> tuple[ImuLog, dict[str, np.ndarray]]:
     """A standing - walking - standing log seen by a phone at placement ``c_tb``.
+
+    ``impact_mps2`` > 0 adds heel-strike transients along the thigh: a 15 Hz damped oscillation
+    (40 ms decay) of that amplitude starting at each pitch maximum (the instrumented foot lands)
+    and ``impact_other_leg`` times it at each minimum (the other foot).
 
     Returns the log and the truth: ``t_s, pitch_rad, heading_rad`` (dense) and the cycle count.
     """
@@ -79,7 +86,7 @@ def synth_walk(
     t = np.unique(np.round(t, 6))
     # fine grid for exact derivatives
     tf = np.arange(-0.5, dur + 0.5, 1e-3)
-    th = pitch_waveform(tf, stand_s, stand_s + walk_s, cycle_s, np.radians(amp_deg))
+    th = pitch_waveform(tf, stand_s, stand_s + walk_s, cycle_s, np.radians(amp_deg), swing_fraction)
     rate = np.zeros_like(tf) if turn_rate_radps is None else turn_rate_radps(tf)
     psi = heading0_rad + np.cumsum(rate) * 1e-3
     thd = np.gradient(th, tf)
@@ -102,6 +109,13 @@ def synth_walk(
     w_t[:, 1] += thd
     f_t_s = np.column_stack([np.interp(t, tf, f_t[:, k]) for k in range(3)])
     w_t_s = np.column_stack([np.interp(t, tf, w_t[:, k]) for k in range(3)])
+    if impact_mps2 > 0:
+        k = np.arange(int(round(walk_s / cycle_s)))
+        t_min = stand_s + k * cycle_s
+        for t_ev, gain in ((t_min + swing_fraction * cycle_s, 1.0), (t_min[1:], impact_other_leg)):
+            u = t[:, None] - t_ev[None, :]
+            kern = np.where(u >= 0, np.exp(-np.maximum(u, 0) / 0.04) * np.sin(2 * np.pi * 15.0 * u), 0.0)
+            f_t_s[:, 2] += gain * impact_mps2 * kern.sum(axis=1)
     c_bt = c_tb.T
     f_b = f_t_s @ c_bt.T + rng.normal(0, 0.02, (t.size, 3))
     w_b = w_t_s @ c_bt.T + rng.normal(0, 0.002, (t.size, 3)) + np.asarray(gyro_bias_radps)

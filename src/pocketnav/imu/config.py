@@ -101,6 +101,11 @@ StepModel.DEFAULT = StepModel.from_reference_gaits(
 HEADING_SOURCES = ("ukf", "tilt")
 """Where the PDR heading comes from (see :attr:`ImuConfig.heading_source`)."""
 
+SIGN_CUES = ("gait", "impact")
+"""Which cue fixes the pitch sign when the log has no seated posture (see :attr:`ImuConfig.sign_cue`)."""
+
+STRING_FIELDS = ("heading_source", "sign_cue")
+
 
 @dataclass(frozen=True)
 class ImuConfig:
@@ -155,6 +160,28 @@ class ImuConfig:
         ``psi_dot = (q sin(phi) + r cos(phi)) / cos(theta)``, ignoring the UKF's yaw and bias states
         (a fallback that was better than an earlier UKF whose accelerometer updates dragged yaw;
         on the current replica ``"ukf"`` follows the true gyro drift more closely, see docs/imu.md).
+    sign_cue : str
+        Which cue fixes the sign of the pitch (forward vs backward) when the log has no still
+        seated posture (the seated posture always wins when present,
+        :mod:`pocketnav.imu.placement`): ``"gait"`` (default): the skewness of the pitch rate (fast
+        forward swing, slow stance); ``"impact"``: the instrumented foot's heel-strike impact, which
+        comes just after a pitch *maximum* (the leg has swung forward and lands), while the other
+        foot lands near the pitch minimum and reaches the pocket attenuated; the cue compares the
+        high-pass energy of the specific-force norm just after the maxima with that just after the
+        minima, and falls back to ``"gait"`` when the log's rate cannot carry the band or the
+        energy ratio is within ``impact_min_log_ratio`` of 1.
+    impact_highpass_hz : float
+        High-pass cut-off of the specific-force norm for the impact cue, Hz (above the gait
+        harmonics, below the heel-strike transient's ~10-30 Hz).
+    impact_min_rise_deg : float
+        Hysteresis of the pitch extrema the impact cue uses, deg (5 deg: a back pocket's swing is
+        often only 10-15 deg and its integrated-gyro pitch extrema are less clean than the
+        steps'; with 10 deg fewer than half the rises of some back-pocket executions survive. Chosen
+        on ``sp_sw_har``, see docs/imu.md).
+    impact_window_s : float
+        The impact energy is summed over this long after each pitch extremum, s.
+    impact_min_log_ratio : float
+        ``|ln(E_after_max / E_after_min)|`` below this leaves the sign to the gait cue.
     """
 
     motion_window_s: float = 1.0
@@ -173,13 +200,20 @@ class ImuConfig:
     standing_min_s: float = 1.0
     stop_after_s: float = 1.5
     heading_source: str = "ukf"
+    sign_cue: str = "gait"
+    impact_highpass_hz: float = 8.0
+    impact_min_rise_deg: float = 5.0
+    impact_window_s: float = 0.25
+    impact_min_log_ratio: float = 0.1
 
     def __post_init__(self) -> None:
         if self.heading_source not in HEADING_SOURCES:
             raise ConfigError(f"ImuConfig.heading_source: expected one of {HEADING_SOURCES}, "
                               f"got {self.heading_source!r}")
+        if self.sign_cue not in SIGN_CUES:
+            raise ConfigError(f"ImuConfig.sign_cue: expected one of {SIGN_CUES}, got {self.sign_cue!r}")
         for f in fields(self):
-            if f.name == "heading_source":
+            if f.name in STRING_FIELDS:
                 continue
             v = getattr(self, f.name)
             if not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:

@@ -27,6 +27,20 @@ z down along the thigh. Three physical cues fix it (and a fourth the pitch zero)
    but the gait cue disagrees with the seated cue on some back-pocket subjects (the phone on the
    buttock moves with the gluteal muscles, which spoils the temporal asymmetry); see docs/imu.md.
 
+   **Impact cue** (``ImuConfig.sign_cue = "impact"``): the instrumented leg's pitch maximum is the
+   end of its forward swing, and its heel strikes the ground right then; at the pitch minimum the
+   *other* foot lands, whose impact reaches the pocket through the pelvis, attenuated. So with the
+   right sign the high-pass energy ``e = hp(|f_b|)^2`` (``impact_highpass_hz``) summed over
+   ``impact_window_s`` after each pitch maximum exceeds that after each minimum:
+   ``r = ln(mean E_max / mean E_min) > 0``. Flipping the sign swaps maxima and minima, so
+   ``r -> -r``. Extrema are the sign changes of the low-passed pitch rate at not-still samples,
+   kept by a hysteresis of ``impact_min_rise_deg`` on the integrated pitch. The norm of the
+   specific force does not depend on the placement, so the cue is independent of the swing-axis
+   sign except through the extrema. When ``|r| < impact_min_log_ratio``, or the log's rate is
+   below ``2.5 * impact_highpass_hz``, or fewer than 3 rises are found, the gait cue decides. On
+   ``sp_sw_har`` the impact cue agrees with the seated posture more often than the gait cue in
+   the back pockets (docs/imu.md has the table and the command).
+
 4. **Pitch zero**: when the log holds at least ``standing_min_s`` of standing (still, not seated),
    ``z_t`` is turned about ``y_t`` onto the mean standing gravity direction, so that pitch 0 is the
    thigh vertical as it stands (else the walking mean pitch, a few degrees forward, is the zero).
@@ -66,9 +80,14 @@ class Placement:
     source : str
         ``"gyro"`` (swing axis from the turn rate) or ``"accel"`` (from the gravity direction).
     sign_cue : str
-        Which cue chose the forward direction: ``"seated"`` or ``"gait"``.
+        Which cue chose the forward direction: ``"seated"``, ``"impact"`` or ``"gait"``.
     gait_sign_agrees : bool or None
         When the seated cue decided: whether the gait cue alone would have chosen the same.
+    impact_log_ratio : float
+        ``ln(E_after_max / E_after_min)`` of the impact cue for the final sign (> 0: the impact cue
+        agrees with it); NaN when it could not be measured.
+    impact_sign_agrees : bool or None
+        When the seated cue decided and the impact cue was measured: whether it agrees.
     standing_pitch_rad : float
         Pitch of the standing posture relative to the walking-mean long axis (0 when the log had
         too little standing and the walking mean is the pitch zero), rad.
@@ -81,11 +100,16 @@ class Placement:
     sign_cue: str = "gait"
     gait_sign_agrees: bool | None = None
     standing_pitch_rad: float = 0.0
+    impact_log_ratio: float = float("nan")
+    impact_sign_agrees: bool | None = None
 
     def to_dict(self) -> dict[str, object]:
+        r = self.impact_log_ratio
         return {"mat_tb": self.mat_tb.tolist(), "skewness": self.skewness,
                 "n_walk_samples": self.n_walk_samples, "source": self.source,
-                "sign_cue": self.sign_cue, "gait_sign_agrees": self.gait_sign_agrees}
+                "sign_cue": self.sign_cue, "gait_sign_agrees": self.gait_sign_agrees,
+                "impact_log_ratio": r if np.isfinite(r) else None,
+                "impact_sign_agrees": self.impact_sign_agrees}
 
 
 def moving_std(x: FloatArray, n_win: int) -> FloatArray:
@@ -240,22 +264,29 @@ def estimate_placement(
         y_t = np.cross(z_t, x_t)
         source = "accel"
     mat = np.vstack([x_t, y_t, z_t])
-    rate = _pitch_rate(imu, mat, swinging, config)
-    skew = _skewness(rate)
+    rate_full = _pitch_rate(imu, mat, config)
+    skew = _skewness(rate_full[swinging])
     gait_forward = skew >= 0
+    impact_r = impact_log_ratio(imu, rate_full, ~still, config)
     # still samples: the raw specific force is gravity (no need to filter)
     f_still = imu.acc_b_mps2[still]
     th = _pitch_from_acc(rotate_rows(f_still, mat))
     seated = np.abs(th) > np.radians(config.seated_pitch_deg)
-    cue, agrees = "gait", None
+    cue, agrees, impact_agrees = "gait", None, None
     forward = gait_forward
+    impact_ok = bool(np.isfinite(impact_r))
     if int(seated.sum()) >= window_samples(imu.t_s, config.seated_min_s):
         forward = bool(np.median(th[seated]) > 0)
         cue, agrees = "seated", bool(forward == gait_forward)
+        impact_agrees = bool(forward == (impact_r > 0)) if impact_ok else None
+    elif config.sign_cue == "impact" and impact_ok and abs(impact_r) >= config.impact_min_log_ratio:
+        forward = bool(impact_r > 0)
+        cue = "impact"
     if not forward:
         # 180 deg about z_t: x and y flip, z stays (keeps det = +1).
         mat = np.vstack([-x_t, -y_t, z_t])
         skew = -skew
+        impact_r = -impact_r
     # pitch zero: the standing posture (thigh vertical) when the log has enough of it, else the
     # walking mean. A rotation about the swing axis only: y_t stays.
     standing = ~seated
@@ -268,17 +299,121 @@ def estimate_placement(
         z_new = _unit(-up)
         mat = np.vstack([np.cross(y, z_new), y, z_new])
         pitch_offset = float(np.median(th[standing]))
-    return Placement(mat, skew, n_sw, source, cue, agrees, pitch_offset)
+    return Placement(mat, skew, n_sw, source, cue, agrees, pitch_offset, impact_r, impact_agrees)
 
 
-def _pitch_rate(imu: ImuLog, mat_tb: FloatArray, mask: NDArray[np.bool_], config: ImuConfig) -> FloatArray:
-    """Thigh pitch rate over the masked samples: gyro about y_t, or d/dt of the accel pitch."""
+def _pitch_rate(imu: ImuLog, mat_tb: FloatArray, config: ImuConfig) -> FloatArray:
+    """Thigh pitch rate, (N,) rad/s: low-passed gyro about y_t, or d/dt of the accel pitch."""
     if imu.gyr_b_radps is not None:
-        w_y = lowpass(imu.t_s, imu.gyr_b_radps @ mat_tb[1], config.pitch_lowpass_hz)
-        return w_y[mask]
+        return lowpass(imu.t_s, imu.gyr_b_radps @ mat_tb[1], config.pitch_lowpass_hz)
     f_t = rotate_rows(lowpass(imu.t_s, imu.acc_b_mps2, config.acc_lowpass_hz), mat_tb)
     th = _pitch_from_acc(f_t)
-    return np.gradient(th, imu.t_s)[mask]
+    return np.gradient(th, imu.t_s)
+
+
+def pitch_extrema(
+    t_s: FloatArray, rate_radps: FloatArray, mask: NDArray[np.bool_], min_rise_rad: float
+) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """Pitch maxima and the preceding minima of the rises of at least ``min_rise_rad``.
+
+    The pitch is the trapezoid integral of ``rate_radps`` (its drift does not matter between two
+    neighbouring extrema). Candidates are the sign changes of the rate at samples where ``mask``
+    holds; a hysteresis of ``min_rise_rad`` keeps the significant ones (a maximum is confirmed
+    once the pitch has fallen ``min_rise_rad`` below it, a minimum once it has risen as much), so
+    a small wiggle of the rate inside a rise does not split it.
+
+    Parameters
+    ----------
+    t_s : (N,) float
+    rate_radps : (N,) float
+        Low-passed pitch rate, rad/s.
+    mask : (N,) bool
+        Samples where extrema may lie (the swinging ones).
+    min_rise_rad : float
+
+    Returns
+    -------
+    i_max, i_min : (K,) int
+        Sample indices of the maximum and of the preceding minimum of each kept rise.
+    """
+    th = np.concatenate([[0.0], np.cumsum(0.5 * (rate_radps[1:] + rate_radps[:-1]) * np.diff(t_s))])
+    pos = rate_radps > 0
+    ch = np.flatnonzero(pos[1:] != pos[:-1]) + 1
+    ch = ch[mask[ch]]
+    i_max: list[int] = []
+    i_min: list[int] = []
+    lo = hi = -1  # current minimum / maximum candidates
+    for i in ch:
+        if lo < 0:
+            lo = i
+            continue
+        if hi < 0:  # after a confirmed minimum, looking for the maximum
+            if th[i] < th[lo]:
+                lo = i
+            elif th[i] - th[lo] >= min_rise_rad:
+                hi = i
+            continue
+        if th[i] > th[hi]:
+            hi = i
+        elif th[hi] - th[i] >= min_rise_rad:  # fell enough: the maximum is confirmed
+            i_max.append(hi)
+            i_min.append(lo)
+            lo, hi = i, -1
+    return np.asarray(i_max, dtype=np.intp), np.asarray(i_min, dtype=np.intp)
+
+
+MIN_IMPACT_RISES = 3
+"""The impact cue needs at least this many pitch rises."""
+
+
+def impact_log_ratio(
+    imu: ImuLog, rate_radps: FloatArray, mask: NDArray[np.bool_], config: ImuConfig
+) -> float:
+    """The heel-strike impact cue: ``ln(mean E after pitch maxima / mean E after minima)``.
+
+    ``E`` is the energy of the high-passed specific-force norm, ``sum hp(|f|)^2`` over
+    ``config.impact_window_s`` after the extremum (see the module docstring). Positive when the
+    sign of the pitch behind ``rate_radps`` is right.
+
+    Parameters
+    ----------
+    imu : ImuLog
+    rate_radps : (N,) float
+        Low-passed pitch rate of the body -> thigh rotation whose sign is being tested (:func:`_pitch_rate`), rad/s.
+    mask : (N,) bool
+        Samples where extrema may lie (the not-still ones: a back pocket's small swing is often
+        below the "swinging" threshold).
+    config : ImuConfig
+
+    Returns
+    -------
+    float
+        NaN when the log's median rate is below ``2.5 * impact_highpass_hz``, there are fewer than
+        :data:`MIN_IMPACT_RISES` rises or an energy is zero.
+    """
+    from scipy.signal import butter, sosfiltfilt
+
+    t = imu.t_s
+    if t.size < 32:
+        return float("nan")
+    fs = 1.0 / float(np.median(np.diff(t)))
+    if fs < 2.5 * config.impact_highpass_hz:
+        return float("nan")
+    i_max, i_min = pitch_extrema(t, rate_radps, mask, np.radians(config.impact_min_rise_deg))
+    if i_max.size < MIN_IMPACT_RISES:
+        return float("nan")
+    sos = butter(2, config.impact_highpass_hz / (0.5 * fs), "high", output="sos")
+    e = sosfiltfilt(sos, np.linalg.norm(imu.acc_b_mps2, axis=1)) ** 2
+    c = np.concatenate([[0.0], np.cumsum(e)])
+
+    def energy(idx: NDArray[np.intp]) -> float:
+        end = np.searchsorted(t, t[idx] + config.impact_window_s, side="left")
+        return float(np.mean(c[end] - c[idx]))
+
+    e_max, e_min = energy(i_max), energy(i_min)
+    if not (e_max > 0 and e_min > 0):
+        return float("nan")
+    return float(np.log(e_max / e_min))
 
 
 def rotate_rows(v: FloatArray, mat: FloatArray) -> FloatArray:
