@@ -9,7 +9,8 @@ Prints, for each cue of :data:`pocketnav.imu.config.SIGN_CUES`:
    of the executions without a still seated posture);
 2. the simulated replica (``pocketnav.sim.REPLICA``), every path in every pocket placement: whether
    the chosen sign is right (the thigh pitch rate correlates positively with the true pitch rate);
-3. real ``oxford_steps`` (front pocket, accelerometer only): the step count errors per walk.
+3. real ``oxford_steps`` (front pocket, accelerometer only): the step count errors per walk, and
+   each cue's agreement with the seated posture where the walk has one.
 
 Everything is computed here; docs/imu.md quotes this script's output.
 """
@@ -35,11 +36,18 @@ def sp_agreement(root: Path) -> None:
     agg: dict[str, list[int]] = defaultdict(lambda: [0, 0, 0, 0, 0])
     margin = ImuConfig().impact_min_log_ratio
     undecided = []
+    # forward axis x_t (in the phone frame) of the seated-decided executions, per (subject,
+    # placement): the same subject wearing the phone the same way gives the same axis
+    ref: dict[tuple[str, str], list[np.ndarray]] = defaultdict(list)
     for info in sp_sw_har.discover(root):
-        pl = estimate_placement(sp_sw_har.load(info).imu, ImuConfig())
+        imu = sp_sw_har.load(info).imu
+        pl = estimate_placement(imu, ImuConfig())
         if pl.sign_cue != "seated":
-            undecided.append((info.execution_id, info.placement, pl.skewness, pl.impact_log_ratio))
+            x_imp = estimate_placement(imu, ImuConfig(sign_cue="impact")).mat_tb[0]
+            undecided.append((info.execution_id, info.subject, info.placement, pl.skewness,
+                              pl.impact_log_ratio, pl.mat_tb[0], x_imp))
             continue
+        ref[(info.subject, info.placement)].append(pl.mat_tb[0])
         a = agg[info.placement]
         a[0] += 1
         a[1] += bool(pl.gait_sign_agrees)
@@ -56,10 +64,24 @@ def sp_agreement(root: Path) -> None:
         if p in agg:
             n, g, i, u, e = agg[p]
             print(f"{p:<10} {n:>9} {g:>12} {i:>14} {u:>20} {e:>25}")
-    print("\nexecutions without a still seated posture (gait skewness / impact log ratio, "
-          "both for the gait-chosen sign; > 0: the cue says 'forward')")
-    for eid, p, sk, r in undecided:
-        print(f"  {eid} {p:<10} skew {sk:+.2f}  impact {r:+.2f}")
+    print("\nexecutions without a still seated posture: skewness and impact log ratio for the "
+          "gait-chosen sign (> 0: the cue says 'forward'); x_t . reference x_t (mean over the same "
+          "subject's seated-decided executions in the same placement) with sign_cue 'gait' / 'impact'")
+    n_ok = {"gait": 0, "impact": 0}
+    n_ref = 0
+    for eid, subj, p, sk, r, x_g, x_i in undecided:
+        xs = ref.get((subj, p))
+        if not xs:
+            print(f"  {eid} {p:<10} skew {sk:+.2f}  impact {r:+.2f}  (no reference)")
+            continue
+        m = np.mean(xs, axis=0)
+        m /= np.linalg.norm(m)
+        dg, di = float(x_g @ m), float(x_i @ m)
+        n_ref += 1
+        n_ok["gait"] += dg > 0
+        n_ok["impact"] += di > 0
+        print(f"  {eid} {p:<10} skew {sk:+.2f}  impact {r:+.2f}  gait {dg:+.2f}  impact {di:+.2f}")
+    print(f"  same sign as the reference: gait {n_ok['gait']}/{n_ref}, impact {n_ok['impact']}/{n_ref}")
 
 
 def sp_pass(root: Path) -> None:
@@ -116,6 +138,11 @@ def oxford(root: Path) -> None:
                                          for c in SIGN_CUES))
     for c in SIGN_CUES:
         print(f"  {c}: all within 3 %: {res[c]['summary']['all_pass']}")
+    print("oxford_steps placement (accelerometer only): sign cue, and agreement with the seated posture")
+    for w in oxford_steps.discover(root):
+        pl = estimate_placement(oxford_steps.load(w).imu, ImuConfig())
+        print(f"  {w.walk_id:<45} decided by {pl.sign_cue}; gait agrees {pl.gait_sign_agrees}; "
+              f"impact agrees {pl.impact_sign_agrees} (log ratio {pl.impact_log_ratio:+.2f})")
 
 
 def main() -> None:

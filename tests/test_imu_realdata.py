@@ -77,3 +77,37 @@ def test_sp_sw_har_steps_cadence_seated_and_turns_per_placement(sp_result: dict)
 def test_sp_sw_har_turn_direction_matches_the_executions_info(sp_result: dict) -> None:
     ok = [d for u in sp_result["units"].values() for d in u.get("turn_direction_matches_info", [])]
     assert len(ok) >= 150 and np.mean(ok) >= 0.98
+
+
+def test_sign_cues_against_the_seated_posture() -> None:
+    """Gait vs impact pitch-sign cue where the seated posture gives the reference (docs/imu.md).
+
+    Measured (scripts/imu_sign_cues.py): sp_sw_har gait 20/20 front, 16/23 back, 24/33 back_inv;
+    impact 20/20, 15/23, 30/33; oxford_steps (accelerometer only) gait 1/3, impact 3/3. The
+    floors below are those counts: a change that loses an agreement fails here.
+    """
+    from pocketnav.imu import ImuConfig, estimate_placement
+
+    agree: dict[str, list[int]] = {}
+    for info in sp_sw_har.discover(data_dir("sp_sw_har")):
+        pl = estimate_placement(sp_sw_har.load(info).imu, ImuConfig())
+        if pl.sign_cue == "seated":
+            a = agree.setdefault(info.placement, [0, 0, 0])
+            a[0] += 1
+            a[1] += bool(pl.gait_sign_agrees)
+            a[2] += bool(pl.impact_sign_agrees)
+    assert agree["front"][1] == agree["front"][2] == agree["front"][0]
+    assert agree["back"][1] >= 16 and agree["back"][2] >= 15
+    assert agree["back_inv"][1] >= 24 and agree["back_inv"][2] >= 30
+    ox = [estimate_placement(oxford_steps.load(w).imu, ImuConfig())
+          for w in oxford_steps.discover(data_dir("oxford_steps"))]
+    ox = [p for p in ox if p.sign_cue == "seated"]
+    assert len(ox) >= 3 and all(p.impact_sign_agrees for p in ox)
+
+
+def test_oxford_steps_with_the_impact_sign_cue() -> None:
+    from pocketnav.imu import ImuConfig
+
+    r = oxford_steps.validate(data_dir("oxford_steps"), ImuConfig(sign_cue="impact"))
+    for walk_id, u in r["units"].items():
+        assert abs(u["count_error"]) <= 0.03, (walk_id, u)
