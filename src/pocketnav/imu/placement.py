@@ -343,7 +343,7 @@ def pitch_extrema(
     i_max: list[int] = []
     i_min: list[int] = []
     lo = hi = -1  # current minimum / maximum candidates
-    for i in ch:
+    for i in ch.tolist():
         if lo < 0:
             lo = i
             continue
