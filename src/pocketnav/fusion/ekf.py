@@ -244,24 +244,35 @@ def _update_kernel(
         y[a] = r
         for b in range(m):
             Rm[a, b] = R[idx[a], idx[b]]
+    nis = _joseph_correct(x, P, H, y, Rm)
+    x[3] = _wrap(x[3])
+    return nis, m, gated
+
+
+@njit(cache=True)
+def _joseph_correct(x: FloatArray, P: FloatArray, H: FloatArray, y: FloatArray,
+                    Rm: FloatArray) -> float:
+    """In place: ``x += K y``, ``P = (I - K H) P (I - K H)^T + K R K^T`` (symmetrised), with
+    ``K = P H^T S^-1``, ``S = H P H^T + R``; returns the NIS ``y^T S^-1 y``. Shared by both EKFs
+    (the caller wraps its angle states afterwards)."""
+    n = x.shape[0]
     PHT = P @ H.T
     S = H @ PHT + Rm
     SI = np.linalg.inv(S)
     K = PHT @ SI
     xn = x + K @ y
-    IKH = np.eye(4) - K @ H
+    IKH = np.eye(n) - K @ H
     Pn = IKH @ P @ IKH.T + K @ Rm @ K.T
-    for i in range(4):
+    for i in range(n):
         x[i] = xn[i]
-    x[3] = _wrap(x[3])
-    for i in range(4):
-        for j in range(4):
+    for i in range(n):
+        for j in range(n):
             P[i, j] = 0.5 * (Pn[i, j] + Pn[j, i])
     nis = 0.0
     Sy = SI @ y
-    for a in range(m):
+    for a in range(y.shape[0]):
         nis += y[a] * Sy[a]
-    return nis, m, gated
+    return nis
 
 
 @njit(cache=True)

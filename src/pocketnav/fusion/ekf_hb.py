@@ -33,7 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from pocketnav.errors import InputError
 from pocketnav.frames import wrap_angle
-from pocketnav.fusion.ekf import EkfConfig, EkfRun, _predict_kernel, _wrap
+from pocketnav.fusion.ekf import EkfConfig, EkfRun, _joseph_correct, _predict_kernel, _wrap
 
 FloatArray = NDArray[np.float64]
 
@@ -66,24 +66,9 @@ def _update_hb(x: FloatArray, P: FloatArray, z: FloatArray, R: FloatArray,
             y[a] = z[i] - x[i]
         for b in range(m):
             Rm[a, b] = R[i, idx[b]]
-    PHT = P @ H.T
-    S = H @ PHT + Rm
-    SI = np.linalg.inv(S)
-    K = PHT @ SI
-    xn = x + K @ y
-    IKH = np.eye(5) - K @ H
-    Pn = IKH @ P @ IKH.T + K @ Rm @ K.T
-    for i in range(5):
-        x[i] = xn[i]
+    nis = _joseph_correct(x, P, H, y, Rm)
     x[3] = _wrap(x[3])
     x[4] = _wrap(x[4])
-    for i in range(5):
-        for j in range(5):
-            P[i, j] = 0.5 * (Pn[i, j] + Pn[j, i])
-    Sy = SI @ y
-    nis = 0.0
-    for a in range(m):
-        nis += y[a] * Sy[a]
     return nis, m
 
 
