@@ -18,7 +18,6 @@
 
 from __future__ import annotations
 
-import math
 import os
 import subprocess
 import sys
@@ -29,6 +28,7 @@ import numpy as np
 
 from pocketnav.frames import GRAVITY_MPS2
 from pocketnav.imu.attitude import AttitudeConfig, AttitudeUkf, estimate_attitude, initial_state
+from pocketnav.imu.reference import run_filterpy_attitude
 from pocketnav.records import ImuLog
 
 from run import best_of
@@ -49,62 +49,6 @@ def synthetic_imu(duration_s: float, seed: int = 0, fs_hz: float = 100.0) -> Imu
     return ImuLog(t, f, gyr)
 
 
-def _filterpy_filter(imu: ImuLog, cfg: AttitudeConfig):
-    """filterpy's UKF with the attitude model (the same equations as tests/test_imu_attitude.py)."""
-    from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
-
-    def rates(phi, th, p, q, r):
-        a = q * math.sin(phi) + r * math.cos(phi)
-        return np.array([p + a * math.tan(th), q * math.cos(phi) - r * math.sin(phi), a / math.cos(th)])
-
-    def fx(x, dt, w):
-        dt_rot = min(dt, cfg.gap_threshold_s)
-        nsub = max(1, math.ceil(dt_rot / cfg.max_substep_s))
-        h = dt_rot / nsub
-        p, q, r = w - x[3:]
-        ang = x[:3].copy()
-        for _ in range(nsub):
-            mid = ang + 0.5 * h * rates(ang[0], ang[1], p, q, r)
-            ang = ang + h * rates(mid[0], mid[1], p, q, r)
-        return np.concatenate([ang, math.exp(-dt / cfg.bias_tau_s) * x[3:]])
-
-    def hx(x):
-        return np.array([-math.sin(x[1]), math.sin(x[0]) * math.cos(x[1]), math.cos(x[0]) * math.cos(x[1])])
-
-    def q_of(x, dt):
-        sp, cp, tt, ct = math.sin(x[0]), math.cos(x[0]), math.tan(x[1]), math.cos(x[1])
-        e = np.array([[1, sp * tt, cp * tt], [0, cp, -sp], [0, sp / ct, cp / ct]])
-        g = cfg.gyro_noise_radps_rthz ** 2 * min(dt, cfg.gap_threshold_s)
-        if dt > cfg.gap_threshold_s:
-            g += min((cfg.gap_rate_std_radps * (dt - cfg.gap_threshold_s)) ** 2, cfg.gap_max_std_rad ** 2)
-        q = np.zeros((6, 6))
-        q[:3, :3] = g * e @ e.T
-        q[3:, 3:] = cfg.bias_std_radps ** 2 * (1 - math.exp(-2 * dt / cfg.bias_tau_s)) * np.eye(3)
-        return q
-
-    def run() -> np.ndarray:
-        pts = MerweScaledSigmaPoints(6, alpha=cfg.alpha, beta=cfg.beta, kappa=cfg.kappa)
-        ukf = UnscentedKalmanFilter(dim_x=6, dim_z=3, dt=0.01, hx=hx, fx=fx, points=pts)
-        x0, P0 = initial_state(imu.acc_b_mps2[:1], cfg)
-        ukf.x, ukf.P = x0, P0
-        ukf.sigmas_f = pts.sigma_points(ukf.x, ukf.P)
-        t, acc, gyr = imu.t_s, imu.acc_b_mps2, imu.gyr_b_radps
-        out = np.empty((len(t), 6))
-        g0 = cfg.gravity_mps2
-        for k in range(len(t)):
-            if k:
-                dt = t[k] - t[k - 1]
-                ukf.Q = q_of(ukf.x, dt)
-                ukf.predict(dt=dt, w=0.5 * (gyr[k - 1] + gyr[k]))
-            nf = float(np.linalg.norm(acc[k]))
-            r = cfg.acc_noise_std ** 2 * (1 + cfg.acc_noise_gain * ((nf - g0) / g0) ** 2)
-            ukf.update(acc[k] / nf, R=r * np.eye(3))
-            out[k] = ukf.x
-        return out
-
-    return run
-
-
 def bench_ukf_vs_filterpy() -> dict:
     """Same model: ``bias_learning="always"`` is the plain UKF that filterpy runs (the default
     "still" mode's Schmidt update is timed too, as ``ours_default_s``)."""
@@ -115,7 +59,11 @@ def bench_ukf_vs_filterpy() -> dict:
     estimate_attitude(small, cfg)  # compile / load cache
     ours = best_of(lambda: estimate_attitude(imu, cfg), repeat=5) / len(imu)
     ours_default = best_of(lambda: estimate_attitude(imu, default), repeat=5) / len(imu)
-    ref = _filterpy_filter(small, cfg)
+    x0, P0 = initial_state(small.acc_b_mps2[:1], cfg)
+
+    def ref() -> np.ndarray:
+        return run_filterpy_attitude(small, cfg, x0, P0, len(small))[0]
+
     base = best_of(ref, repeat=2) / len(small)
     x_ref = ref()
     a = estimate_attitude(small, cfg)
