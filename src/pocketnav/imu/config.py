@@ -105,6 +105,8 @@ SIGN_CUES = ("gait", "impact")
 """Which cue fixes the pitch sign when the log has no seated posture (see :attr:`ImuConfig.sign_cue`)."""
 
 STRING_FIELDS = ("heading_source", "sign_cue")
+NONNEGATIVE_FIELDS = ("lever_arm_m",)
+"""Fields where 0 is allowed (it switches the feature off)."""
 
 
 @dataclass(frozen=True)
@@ -182,6 +184,15 @@ class ImuConfig:
         The impact energy is summed over this long after each pitch extremum, s.
     impact_min_log_ratio : float
         ``|ln(E_after_max / E_after_min)|`` below this leaves the sign to the gait cue.
+    lever_arm_m : float
+        Distance from the hip joint to the phone along the thigh, m (0 disables the compensation).
+        On the swinging thigh the accelerometer also measures the lever-arm accelerations
+        ``alpha x r + omega x (omega x r)`` (``r`` the phone's position from the hip, ``omega`` and
+        ``alpha = d omega / dt`` the thigh's turn rate and angular acceleration); they are removed,
+        from the gyroscope's own rates, before the attitude filter, so that its tilt correction sees
+        gravity plus the hip's acceleration only. Beyond the paper; measured in docs/imu.md.
+    lever_arm_lowpass_hz : float
+        Low-pass of the turn rate before it is differentiated into the angular acceleration, Hz.
     """
 
     motion_window_s: float = 1.0
@@ -205,6 +216,8 @@ class ImuConfig:
     impact_min_rise_deg: float = 5.0
     impact_window_s: float = 0.25
     impact_min_log_ratio: float = 0.1
+    lever_arm_m: float = 0.0
+    lever_arm_lowpass_hz: float = 15.0
 
     def __post_init__(self) -> None:
         if self.heading_source not in HEADING_SOURCES:
@@ -216,8 +229,10 @@ class ImuConfig:
             if f.name in STRING_FIELDS:
                 continue
             v = getattr(self, f.name)
-            if not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-                raise ConfigError(f"ImuConfig.{f.name}: expected a positive number, got {v!r}")
+            floor_ok = (v >= 0) if f.name in NONNEGATIVE_FIELDS else (v > 0)
+            if not isinstance(v, (int, float)) or not math.isfinite(v) or not floor_ok:
+                what = "a non-negative" if f.name in NONNEGATIVE_FIELDS else "a positive"
+                raise ConfigError(f"ImuConfig.{f.name}: expected {what} number, got {v!r}")
         if self.min_cycle_s >= self.max_cycle_s:
             raise ConfigError("ImuConfig: min_cycle_s must be below max_cycle_s")
         if self.still_gyr_std_radps >= self.walk_gyr_std_radps:

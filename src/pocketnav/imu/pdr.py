@@ -119,6 +119,20 @@ class ThighAttitude:
     filter_output: Any = None
 
 
+def remove_lever_arm(virt_w: ImuLog, lever_arm_m: float, lowpass_hz: float) -> ImuLog:
+    """The virtual IMU (frame ``w``, z up along the thigh) without the lever-arm accelerations of a
+    phone ``lever_arm_m`` below the hip: ``f - (alpha x r + omega x (omega x r))``, ``r = (0, 0,
+    -lever_arm_m)``, with ``omega`` the low-passed gyro and ``alpha`` its time derivative (each
+    sample's own time stamp). See :class:`ImuConfig` ``lever_arm_m``."""
+    if virt_w.gyr_b_radps is None:
+        return virt_w
+    w = lowpass(virt_w.t_s, virt_w.gyr_b_radps, lowpass_hz)
+    alpha = np.gradient(w, virt_w.t_s, axis=0)
+    r = np.array([0.0, 0.0, -lever_arm_m])
+    lever = np.cross(alpha, r) + np.cross(w, np.cross(w, r))
+    return ImuLog(virt_w.t_s, virt_w.acc_b_mps2 - lever, virt_w.gyr_b_radps, virt_w.device)
+
+
 def _thigh_attitude(virt: ImuLog, config: ImuConfig, attitude_config: Any) -> ThighAttitude:
     """Run the attitude estimator on the virtual IMU (already in the UKF frame ``w``)."""
     from pocketnav.imu import attitude as att
@@ -395,6 +409,8 @@ def run_imu(
     virt_w = ImuLog(imu.t_s, rotate_rows(imu.acc_b_mps2, mat_wb),
                     None if imu.gyr_b_radps is None else rotate_rows(imu.gyr_b_radps, mat_wb),
                     imu.device)
+    if config.lever_arm_m > 0 and virt_w.gyr_b_radps is not None:
+        virt_w = remove_lever_arm(virt_w, config.lever_arm_m, config.lever_arm_lowpass_hz)
     att = _thigh_attitude(virt_w, config, attitude_config)
     pitch_lp = lowpass(imu.t_s, att.pitch_rad, config.pitch_lowpass_hz)
     cycles = detect_cycles(imu.t_s, pitch_lp, still, config)
