@@ -8,7 +8,7 @@ import pytest
 from pocketnav.errors import ConfigError, InputError
 from pocketnav.frames import wrap_angle
 from pocketnav.fusion.ekf import Ekf, EkfConfig, measurement_arrays, run_ekf
-from pocketnav.fusion.reference import FilterpyPolarEkf
+from pocketnav.fusion.reference import FilterpyHeadingBiasEkf, FilterpyPolarEkf
 
 
 def _synthetic(n: int = 300, seed: int = 1, fix_share: float = 0.6):
@@ -139,54 +139,7 @@ def test_bad_inputs():
                 np.zeros((2, 4), bool))
 
 
-class _FilterpyHb(_FilterpyPolar):
-    """filterpy's EKF with the 5-state heading-bias model."""
-
-    def __init__(self, x0, P0, cfg: EkfConfig):
-        from filterpy.kalman import ExtendedKalmanFilter
-
-        class EKF(ExtendedKalmanFilter):
-            T = 1.0
-
-            def predict_x(self, u=0):
-                x = self.x
-                self.x = np.array([[x[0, 0] + self.T * x[2, 0] * np.cos(x[3, 0])],
-                                   [x[1, 0] + self.T * x[2, 0] * np.sin(x[3, 0])],
-                                   [x[2, 0]], [x[3, 0]], [x[4, 0]]])
-
-        self.f = EKF(dim_x=5, dim_z=4)
-        self.f.x = np.asarray(x0, float).reshape(5, 1).copy()
-        self.f.P = np.asarray(P0, float).copy()
-        self.q = np.r_[cfg.q_per_s, cfg.q_bias_rad2ps]
-
-    def predict(self, T):
-        f = self.f
-        v, psi = f.x[2, 0], f.x[3, 0]
-        F = np.eye(5)
-        F[0, 2], F[0, 3] = T * np.cos(psi), -T * v * np.sin(psi)
-        F[1, 2], F[1, 3] = T * np.sin(psi), T * v * np.cos(psi)
-        f.F, f.Q, f.T = F, np.diag(self.q * T), T
-        f.predict()
-
-    def update(self, z, R, mask):
-        idx = np.flatnonzero(mask)
-        Hfull = np.zeros((4, 5))
-        Hfull[:4, :4] = np.eye(4)
-        Hfull[3, 4] = 1.0
-        H = Hfull[idx]
-
-        def residual(a, b):
-            r = a - b
-            if 3 in idx:
-                r[-1, 0] = wrap_angle(r[-1, 0])
-            return r
-
-        self.f.update(z[idx].reshape(-1, 1), lambda x: H, lambda x: H @ x, R=R[np.ix_(idx, idx)],
-                      residual=residual)
-        self.f.x[3, 0] = wrap_angle(self.f.x[3, 0])
-        self.f.x[4, 0] = wrap_angle(self.f.x[4, 0])
-        y = self.f.y
-        return float((y.T @ np.linalg.inv(self.f.S) @ y).item())
+_FilterpyHb = FilterpyHeadingBiasEkf
 
 
 def test_heading_bias_ekf_equals_filterpy_and_batch():
@@ -213,3 +166,15 @@ def test_heading_bias_ekf_equals_filterpy_and_batch():
         assert np.array_equal(ours.x, run.x[k]) and np.array_equal(ours.P, run.P[k])
     # the fixes make the 0.2 rad PDR heading bias observable
     assert abs(run.x[-1, 4] - 0.2) < 0.1
+
+
+def test_both_streaming_filters_check_their_inputs_alike():
+    from pocketnav.fusion.ekf_hb import HeadingBiasEkf
+
+    for f, name in ((Ekf([0, 0, 1, 0]), "Ekf.update"), (HeadingBiasEkf([0, 0, 1, 0]), "HeadingBiasEkf.update")):
+        with pytest.raises(InputError, match=f"{name}: z must have 4 entries"):
+            f.update([1, 2])
+        with pytest.raises(InputError, match=f"{name}: mask must have 4 entries"):
+            f.update([1, 2, 1, 0], mask=[True, True])
+        with pytest.raises(InputError, match=rf"{name}: R must be \(4, 4\)"):
+            f.update([1, 2, 1, 0], R=np.eye(2))

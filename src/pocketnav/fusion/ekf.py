@@ -306,6 +306,26 @@ def _run_kernel(
 # ------------------------------------------------------------------------------ streaming filter
 
 
+def checked_measurement(where: str, z: ArrayLike, R: ArrayLike | None, mask: ArrayLike | None,
+                        r_default: FloatArray) -> tuple[FloatArray, NDArray[np.bool_], FloatArray]:
+    """Validate one streaming update's inputs: ``z`` (4,), optional ``R`` (4, 4) (default
+    ``r_default``) and ``mask`` (4,) (default: the finite entries of ``z``; NaN entries are always
+    absent). Returns ``z`` with absent rows zeroed, the mask and a contiguous ``R``."""
+    zz = np.array(z, dtype=float).reshape(-1)
+    if zz.shape != (4,):
+        raise InputError(f"{where}: z must have 4 entries, got shape {zz.shape}")
+    m = np.isfinite(zz)
+    if mask is not None:
+        given = np.asarray(mask, dtype=bool).reshape(-1)
+        if given.shape != (4,):
+            raise InputError(f"{where}: mask must have 4 entries, got shape {given.shape}")
+        m &= given
+    RR = r_default if R is None else np.array(R, dtype=float)
+    if RR.shape != (4, 4):
+        raise InputError(f"{where}: R must be (4, 4), got shape {RR.shape}")
+    return np.where(m, zz, 0.0), m, np.ascontiguousarray(RR)
+
+
 class Ekf:
     """Streaming EKF (see the module docstring for the model).
 
@@ -381,18 +401,8 @@ class Ekf:
         if z is None:
             self.nis, self.dof, self.gated = np.nan, 0, False
             return self.nis
-        zz = np.array(z, dtype=float).reshape(-1)
-        if zz.shape != (4,):
-            raise InputError(f"Ekf.update: z must have 4 entries, got shape {zz.shape}")
-        m = np.isfinite(zz) if mask is None else (np.asarray(mask, dtype=bool).reshape(-1) & np.isfinite(zz))
-        if m.shape != (4,):
-            raise InputError(f"Ekf.update: mask must have 4 entries, got shape {m.shape}")
-        RR = self._r if R is None else np.array(R, dtype=float)
-        if RR.shape != (4, 4):
-            raise InputError(f"Ekf.update: R must be (4, 4), got shape {RR.shape}")
-        zz = np.where(m, zz, 0.0)
-        e, d, g = _update_kernel(self.x, self.P, zz, np.ascontiguousarray(RR), m,
-                                 float(self.config.gate_nis))
+        zz, m, RR = checked_measurement("Ekf.update", z, R, mask, self._r)
+        e, d, g = _update_kernel(self.x, self.P, zz, RR, m, float(self.config.gate_nis))
         self.nis, self.dof, self.gated = float(e), int(d), bool(g)
         return self.nis
 

@@ -33,7 +33,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from pocketnav.errors import InputError
 from pocketnav.frames import wrap_angle
-from pocketnav.fusion.ekf import EkfConfig, EkfRun, _joseph_correct, _predict_kernel, _wrap
+from pocketnav.fusion.ekf import (
+    EkfConfig,
+    EkfRun,
+    _joseph_correct,
+    _predict_kernel,
+    _wrap,
+    checked_measurement,
+)
 
 FloatArray = NDArray[np.float64]
 
@@ -140,14 +147,8 @@ class HeadingBiasEkf:
         if z is None:
             self.nis, self.dof = np.nan, 0
             return self.nis
-        zz = np.array(z, dtype=float).reshape(-1)
-        if zz.shape != (4,):
-            raise InputError(f"HeadingBiasEkf.update: z must have 4 entries, got {zz.shape}")
-        m = np.isfinite(zz) if mask is None else (np.asarray(mask, bool).reshape(-1) & np.isfinite(zz))
-        RR = self._r if R is None else np.ascontiguousarray(np.array(R, dtype=float))
-        if RR.shape != (4, 4):
-            raise InputError(f"HeadingBiasEkf.update: R must be (4, 4), got {RR.shape}")
-        e, d = _update_hb(self.x, self.P, np.where(m, zz, 0.0), RR, m)
+        zz, m, RR = checked_measurement("HeadingBiasEkf.update", z, R, mask, self._r)
+        e, d = _update_hb(self.x, self.P, zz, RR, m)
         self.nis, self.dof = float(e), int(d)
         return self.nis
 

@@ -21,6 +21,7 @@ class FilterpyPolarEkf:
     """filterpy's ExtendedKalmanFilter with the paper's 4-state model plugged in."""
 
     dim_x = 4
+    angle_states: tuple[int, ...] = (3,)
 
     def __init__(self, x0: ArrayLike, P0: ArrayLike, cfg: EkfConfig):
         from filterpy.kalman import ExtendedKalmanFilter
@@ -75,9 +76,28 @@ class FilterpyPolarEkf:
 
         self.f.update(z[idx].reshape(-1, 1), lambda x: H, lambda x: H @ x, R=R[np.ix_(idx, idx)],
                       residual=residual)
-        self.f.x[3, 0] = wrap_angle(self.f.x[3, 0])
+        for i in self.angle_states:
+            self.f.x[i, 0] = wrap_angle(self.f.x[i, 0])
         y = self.f.y
         return float((y.T @ np.linalg.inv(self.f.S) @ y).item())
+
+
+class FilterpyHeadingBiasEkf(FilterpyPolarEkf):
+    """The beyond-the-paper variant (:mod:`pocketnav.fusion.ekf_hb`): a fifth state, the PDR
+    heading bias ``b`` (random walk), measured through ``psi_pdr = psi + b``."""
+
+    dim_x = 5
+    angle_states = (3, 4)
+
+    @staticmethod
+    def process_noise_per_s(cfg: EkfConfig) -> NDArray[np.float64]:
+        return np.r_[cfg.q_per_s, cfg.q_bias_rad2ps]
+
+    def measurement_matrix(self, idx: NDArray[np.int64]) -> NDArray[np.float64]:
+        H = np.zeros((4, 5))
+        H[:4, :4] = np.eye(4)
+        H[3, 4] = 1.0
+        return H[idx]
 
 
 def run_filterpy_ekf(x0: ArrayLike, cfg: EkfConfig, t0_s: float, t_s: ArrayLike,
