@@ -193,6 +193,22 @@ def feature_table(model) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _save_cdf_pair(fig, axs, xmax_m: float, legend_size: int, title: str, path: Path) -> Path:
+    """Label, limit and save a (ranging, position) pair of error-CDF axes."""
+    axs[0].set_xlabel("absolute distance error, m")
+    axs[1].set_xlabel("position error, m")
+    for ax in axs:
+        ax.set_xlim(0, xmax_m)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=legend_size)
+    axs[0].set_ylabel("CDF")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def real_figures(rtt, ble, out: Path) -> list[Path]:
     from pocketnav.datasets import ble_tetam, rtt_hku
     from pocketnav.rss.evaluation import cross_validate, feature_by_groups
@@ -211,19 +227,8 @@ def real_figures(rtt, ble, out: Path) -> list[Path]:
         for key, ax in (("pathloss", axs[0]), ("gmm", axs[0]), ("wls-phone", axs[1]),
                         ("wls-phone-gmm", axs[1])):
             cdf(ax, np.concatenate([e[key] for e in errs.values()]), f"{scene} {key}")
-    axs[0].set_xlabel("absolute distance error, m")
-    axs[1].set_xlabel("position error, m")
-    for ax in axs:
-        ax.set_xlim(0, 25)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
-    axs[0].set_ylabel("CDF")
-    fig.suptitle("rtt_hku (leave-one-circle-out): ranging and WLS error CDFs")
-    f = out / "rss_rtt_hku_cdf.png"
-    fig.tight_layout()
-    fig.savefig(f, dpi=110)
-    plt.close(fig)
-    files.append(f)
+    files.append(_save_cdf_pair(fig, axs, 25, 7, "rtt_hku (leave-one-circle-out): ranging and WLS "
+                                "error CDFs", out / "rss_rtt_hku_cdf.png"))
     tracks = ble_tetam.discover(DATA / "ble_tetam")
     sessions = {t.track_id: ble_tetam.load(t) for t in tracks}
     groups = {t.track_id: t.track_id for t in tracks}
@@ -234,19 +239,8 @@ def real_figures(rtt, ble, out: Path) -> list[Path]:
     for key, ax in (("pathloss", axs[0]), ("gmm", axs[0]), ("wls-phone", axs[1]),
                     ("wls-phone-gmm", axs[1])):
         cdf(ax, np.concatenate([e[key] for e in errs.values()]), key)
-    axs[0].set_xlabel("absolute distance error, m")
-    axs[1].set_xlabel("position error, m")
-    for ax in axs:
-        ax.set_xlim(0, 20)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    axs[0].set_ylabel("CDF")
-    fig.suptitle("ble_tetam (leave-one-track-out): ranging and WLS error CDFs")
-    f = out / "rss_ble_tetam_cdf.png"
-    fig.tight_layout()
-    fig.savefig(f, dpi=110)
-    plt.close(fig)
-    files.append(f)
+    files.append(_save_cdf_pair(fig, axs, 20, 8, "ble_tetam (leave-one-track-out): ranging and WLS "
+                                "error CDFs", out / "rss_ble_tetam_cdf.png"))
     return files
 
 
