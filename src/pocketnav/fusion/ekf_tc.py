@@ -1,0 +1,802 @@
+"""Beyond the paper: a tightly-coupled EKF (methods ``ekf-phone-tc``, ``ekf-smart-tc``).
+
+The paper's EKF (:mod:`pocketnav.fusion.ekf`) is *loosely* coupled: each epoch's ranges are first
+turned into a WLS fix, which exists only when at least three distinct anchors were heard, and the
+fix enters the filter as a position measurement. Here the filter takes the individual ranges
+themselves, so an epoch with one or two anchors still corrects the position (along the directions
+to those anchors), and one bad range costs one scalar update, not a whole fix.
+
+Model
+-----
+State ``s = [x_m, y_m, v_mps, psi_rad, b_rad]`` and prediction exactly as the heading-bias EKF
+(:mod:`pocketnav.fusion.ekf_hb`; the same compiled kernel
+:func:`pocketnav.fusion.ekf._predict_kernel`)::
+
+    x+ = x + T v cos(psi),   y+ = y + T v sin(psi),   v+ = v,   psi+ = psi,   b+ = b
+    P+ = F P F^T + Q T,      Q = diag(q_xy, q_xy, q_v, q_psi, q_bias)   (per second)
+
+Measurements of one epoch, processed in this order:
+
+1. PDR speed and heading, ``z = [v_pdr, psi_pdr]`` with ``psi_pdr = psi + b`` (the heading-bias
+   EKF's rows, :func:`pocketnav.fusion.ekf_hb._update_hb`), ``R = diag(r_v, r_psi)``;
+2. each range ``d_i`` to an anchor ``a_i`` heard in the epoch, one scalar EKF update each
+   (sequential processing; the state and ``H_i`` are re-linearised after every range)::
+
+       h_i(s) = |p - a_i|,    H_i = [(p - a_i) / max(|p - a_i|, rho_min), 0, 0, 0]   (1 x 5)
+       R_i = (k sigma_i)^2 + r0
+
+   where ``p = (x, y)``, ``sigma_i`` is the ranging model's std of that observation (GMM
+   conditional std for ``wls-smart`` ranging, delta-method path-loss std for ``wls-phone``), ``k``
+   (``range_k``) and ``r0`` (``range_r0_m2``) are configuration, and ``rho_min``
+   (``min_dist_m``) keeps ``H_i`` finite when the estimate sits on an anchor.
+
+   - Gate: with the innovation ``y_i = d_i - h_i(s)`` and ``S_i = H_i P H_i^T + R_i``, range ``i``
+     is rejected when ``y_i^2 / S_i > gate_chi2`` (a 1-dof chi-square threshold; 0 disables the
+     gate). Rejected ranges are counted per epoch.
+   - Robust option (``huber_c > 0``): a range whose normalised innovation ``|nu_i| = |y_i| /
+     sqrt(S_i)`` exceeds ``huber_c`` is kept with ``R_i`` inflated by ``|nu_i| / huber_c`` (the
+     Huber weight ``huber_c / |nu_i|`` of an IRLS step), so it pulls less than a clean range.
+   - Order (``order``): ``"nearest"`` processes the epoch's ranges by increasing measured ``d_i``
+     (short ranges are the accurate ones, so later, longer ranges are linearised at a better
+     position); ``"given"`` keeps the observation order.
+
+Each scalar update is the Joseph form of :func:`pocketnav.fusion.ekf._joseph_correct`. The epoch's
+NIS is the sum of the scalar NIS of every measurement used, with ``dof`` = the number of rows used
+(2 + ranges used); under a consistent model it is ``chi2(dof)``.
+
+Streaming :class:`TcEkf` (``predict(T_s)``, ``update(v_mps, heading_rad, anchor_xy_m, d_m,
+sigma_m)``, or separately ``update_pdr`` / ``update_ranges``) and batch :func:`run_ekf_tc` run the
+same compiled kernels, bit for bit. :func:`epoch_ranges` builds the per-epoch ranges of a session
+from the RSS code (:func:`pocketnav.rss.fixes.wls_result` + :func:`pocketnav.rss.fixes.estimate_ranges`),
+:func:`tc_track` makes the method's :class:`~pocketnav.records.Trajectory` and
+:func:`tune_tc_on_calibration` tunes the configuration on a calibration walk. Results and the
+tuning are documented in ``docs/fusion_tc.md``.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any
+
+import numpy as np
+from numba import njit
+from numpy.typing import ArrayLike, NDArray
+
+from pocketnav.errors import ConfigError, InputError
+from pocketnav.frames import wrap_angle
+from pocketnav.fusion.ekf import _joseph_correct, _predict_kernel
+from pocketnav.fusion.ekf_hb import _update_hb
+from pocketnav.records import Trajectory
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+TC_METHODS = ("ekf-phone-tc", "ekf-smart-tc")
+"""The two tightly-coupled methods; each takes the ranges of the WLS method in :data:`RANGES_OF`."""
+
+RANGES_OF = {"ekf-phone-tc": "wls-phone", "ekf-smart-tc": "wls-smart"}
+"""method -> the WLS method whose devices and ranging give its ranges."""
+
+ORDERS = ("nearest", "given")
+
+
+@dataclass(frozen=True)
+class TcEkfConfig:
+    """Configuration of the tightly-coupled EKF (see the module docstring for the model).
+
+    Defaults: the choice of :func:`tune_tc_on_calibration` on the simulated replica's calibration
+    walk (default seed; ``docs/fusion_tc.md`` gives the grid, the score and the command). The
+    evaluation paths were never used.
+
+    Attributes
+    ----------
+    q_xy_m2ps, q_v_m2ps3, q_psi_rad2ps, q_bias_rad2ps : float
+        Process noise per second of prediction: position (m^2/s), speed ((m/s)^2/s), heading
+        (rad^2/s), PDR heading bias (random walk, rad^2/s).
+    r_v_m2ps2, r_psi_rad2 : float
+        Variance of the PDR speed ((m/s)^2) and of the PDR heading (rad^2).
+    range_k : float
+        Scale of the ranging model's std in the range variance ``R_i = (k sigma_i)^2 + r0``.
+    range_r0_m2 : float
+        Additive range variance, m^2 (a floor for ranges the model is over-confident about).
+    gate_chi2 : float
+        Reject a range whose ``y_i^2 / S_i`` exceeds this (1 dof; 0 disables: 6.63 is the 0.99
+        quantile, 10.83 the 0.999 quantile).
+    huber_c : float
+        Huber threshold on ``|y_i| / sqrt(S_i)`` above which ``R_i`` is inflated (0 disables).
+    order : {"nearest", "given"}
+        Order of the sequential range updates within an epoch.
+    min_dist_m : float
+        Floor of ``|p - a_i|`` in the Jacobian ``H_i``, m.
+    p0_xy_m2, p0_v_m2ps2, p0_psi_rad2, p0_bias_rad2 : float
+        Initial variances around the start pose.
+    """
+
+    q_xy_m2ps: float = 0.05
+    q_v_m2ps3: float = 0.05
+    q_psi_rad2ps: float = 0.2
+    q_bias_rad2ps: float = 1e-4
+    r_v_m2ps2: float = 0.04
+    r_psi_rad2: float = 0.04
+    range_k: float = 1.0
+    range_r0_m2: float = 4.0
+    gate_chi2: float = 10.83
+    huber_c: float = 0.0
+    order: str = "nearest"
+    min_dist_m: float = 0.5
+    p0_xy_m2: float = 1.0
+    p0_v_m2ps2: float = 0.25
+    p0_psi_rad2: float = 0.04
+    p0_bias_rad2: float = 0.01
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name == "order":
+                if v not in ORDERS:
+                    raise ConfigError(f"TcEkfConfig.order: expected one of {ORDERS}, got {v!r}")
+                continue
+            if isinstance(v, bool):
+                raise ConfigError(f"TcEkfConfig.{f.name}: expected a number, got {v!r}")
+            try:
+                fv = float(v)
+            except (TypeError, ValueError):
+                raise ConfigError(f"TcEkfConfig.{f.name}: expected a number, got {v!r}") from None
+            positive = f.name.startswith(("r_v", "r_psi", "p0_")) or f.name in ("range_k", "min_dist_m")
+            if not np.isfinite(fv) or fv < 0 or (fv == 0 and positive):
+                raise ConfigError(f"TcEkfConfig.{f.name}: expected a finite "
+                                  f"{'positive' if positive else 'non-negative'} number, got {v!r}")
+
+    @property
+    def q_per_s(self) -> FloatArray:
+        """(5,) diagonal of Q per second."""
+        return np.array([self.q_xy_m2ps, self.q_xy_m2ps, self.q_v_m2ps3, self.q_psi_rad2ps,
+                         self.q_bias_rad2ps])
+
+    @property
+    def p0_diag(self) -> FloatArray:
+        """(5,) diagonal of the initial covariance."""
+        return np.array([self.p0_xy_m2, self.p0_xy_m2, self.p0_v_m2ps2, self.p0_psi_rad2,
+                         self.p0_bias_rad2])
+
+    @property
+    def r_pdr(self) -> FloatArray:
+        """(4, 4) measurement covariance in the layout of the heading-bias EKF's update
+        (``[x, y, v, psi_pdr]``; only the speed and heading entries are used)."""
+        return np.diag([1.0, 1.0, self.r_v_m2ps2, self.r_psi_rad2])
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> TcEkfConfig:
+        known = {f.name for f in fields(cls)}
+        unknown = set(d) - known
+        if unknown:
+            raise ConfigError(f"TcEkfConfig: unknown key(s) {sorted(unknown)}; expected {sorted(known)}")
+        return cls(**d)
+
+    def replace(self, **kw: Any) -> TcEkfConfig:
+        d = self.to_dict()
+        d.update(kw)
+        return TcEkfConfig.from_dict(d)
+
+
+# ------------------------------------------------------------------------------ compiled kernels
+
+
+@njit(cache=True)
+def _update_ranges_kernel(
+    x: FloatArray, P: FloatArray, anchor_xy: FloatArray, d: FloatArray, sigma: FloatArray,
+    range_k: float, r0: float, gate_chi2: float, huber_c: float, nearest: bool,
+    min_dist: float, used: NDArray[np.bool_],
+) -> tuple[float, int, int]:
+    """In place: sequential scalar range updates (see the module docstring).
+
+    ``used[i]`` is set to whether range ``i`` was applied. Returns ``(nis_sum, n_used, n_gated)``.
+    """
+    m = d.shape[0]
+    order = np.argsort(d, kind="mergesort") if nearest else np.arange(m)
+    H = np.zeros((1, x.shape[0]))
+    y = np.empty(1)
+    Rm = np.empty((1, 1))
+    nis = 0.0
+    n_used = 0
+    n_gated = 0
+    for j in range(m):
+        i = order[j]
+        used[i] = False
+        dx = x[0] - anchor_xy[i, 0]
+        dy = x[1] - anchor_xy[i, 1]
+        rho = np.sqrt(dx * dx + dy * dy)
+        rf = max(rho, min_dist)
+        H[0, 0] = dx / rf
+        H[0, 1] = dy / rf
+        r = (range_k * sigma[i]) ** 2 + r0
+        y[0] = d[i] - rho
+        s = (H[0, 0] * (P[0, 0] * H[0, 0] + P[0, 1] * H[0, 1])
+             + H[0, 1] * (P[1, 0] * H[0, 0] + P[1, 1] * H[0, 1]) + r)
+        nu2 = y[0] * y[0] / s
+        if gate_chi2 > 0.0 and nu2 > gate_chi2:
+            n_gated += 1
+            continue
+        if huber_c > 0.0 and nu2 > huber_c * huber_c:
+            r = r * np.sqrt(nu2) / huber_c
+        Rm[0, 0] = r
+        nis += _joseph_correct(x, P, H, y, Rm)
+        used[i] = True
+        n_used += 1
+    return nis, n_used, n_gated
+
+
+@njit(cache=True)
+def _pdr_kernel(x: FloatArray, P: FloatArray, v: float, psi: float, R4: FloatArray) -> tuple[float, int]:
+    """In place: the heading-bias EKF's speed / heading rows (NaN = absent row)."""
+    z = np.zeros(4)
+    mask = np.zeros(4, dtype=np.bool_)
+    if np.isfinite(v):
+        z[2] = v
+        mask[2] = True
+    if np.isfinite(psi):
+        z[3] = psi
+        mask[3] = True
+    return _update_hb(x, P, z, R4, mask)
+
+
+@njit(cache=True)
+def _epoch_kernel(x, P, v, psi, R4, anchor_xy, d, sigma, range_k, r0, gate_chi2,  # noqa: ANN001, ANN202
+                  huber_c, nearest, min_dist, used):
+    """One epoch's update: PDR rows then the ranges. Returns ``(nis, dof, n_used, n_gated)``."""
+    e1, d1 = _pdr_kernel(x, P, v, psi, R4)
+    e2, nu, ng = _update_ranges_kernel(x, P, anchor_xy, d, sigma, range_k, r0, gate_chi2, huber_c,
+                                       nearest, min_dist, used)
+    dof = d1 + nu
+    nis = np.nan
+    if dof > 0:
+        nis = (e1 if d1 > 0 else 0.0) + e2
+    return nis, dof, nu, ng
+
+
+@njit(cache=True)
+def _run_tc(x0, P0, t0_s, t_s, v, psi, R4, q_per_s, offsets, anchor_xy, d, sigma,  # noqa: ANN001, ANN202
+            range_k, r0, gate_chi2, huber_c, nearest, min_dist):
+    n = t_s.shape[0]
+    xs = np.empty((n, 5))
+    Ps = np.empty((n, 5, 5))
+    nis = np.empty(n)
+    dof = np.empty(n, dtype=np.int64)
+    n_used = np.empty(n, dtype=np.int64)
+    n_gated = np.empty(n, dtype=np.int64)
+    used = np.zeros(d.shape[0], dtype=np.bool_)
+    x = x0.copy()
+    P = P0.copy()
+    t_prev = t0_s
+    for k in range(n):
+        T = t_s[k] - t_prev
+        if T > 0.0:
+            _predict_kernel(x, P, T, q_per_s)
+        t_prev = t_s[k]
+        a, b = offsets[k], offsets[k + 1]
+        e, dd, nu, ng = _epoch_kernel(x, P, v[k], psi[k], R4, anchor_xy[a:b], d[a:b], sigma[a:b],
+                                      range_k, r0, gate_chi2, huber_c, nearest, min_dist,
+                                      used[a:b])
+        nis[k] = e
+        dof[k] = dd
+        n_used[k] = nu
+        n_gated[k] = ng
+        xs[k] = x
+        Ps[k] = P
+    return xs, Ps, nis, dof, n_used, n_gated, used
+
+
+# ------------------------------------------------------------------------------ input checks
+
+
+def _checked_ranges(where: str, anchor_xy_m: ArrayLike | None, d_m: ArrayLike | None,
+                    sigma_m: ArrayLike | None) -> tuple[FloatArray, FloatArray, FloatArray]:
+    if anchor_xy_m is None and d_m is None and sigma_m is None:
+        return np.zeros((0, 2)), np.zeros(0), np.zeros(0)
+    if anchor_xy_m is None or d_m is None or sigma_m is None:
+        raise InputError(f"{where}: anchor_xy_m, d_m and sigma_m go together")
+    a = np.ascontiguousarray(np.asarray(anchor_xy_m, dtype=float).reshape(-1, 2)) \
+        if np.size(anchor_xy_m) else np.zeros((0, 2))
+    d = np.ascontiguousarray(np.asarray(d_m, dtype=float).reshape(-1))
+    s = np.ascontiguousarray(np.asarray(sigma_m, dtype=float).reshape(-1))
+    if a.shape != (len(d), 2) or s.shape != d.shape:
+        raise InputError(f"{where}: expected anchor_xy_m (M, 2), d_m (M,), sigma_m (M,), got "
+                         f"{np.shape(anchor_xy_m)}, {np.shape(d_m)}, {np.shape(sigma_m)}")
+    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(d)) and np.all(d >= 0)
+            and np.all(np.isfinite(s)) and np.all(s > 0)):
+        raise InputError(f"{where}: anchor positions must be finite, ranges finite and >= 0 m, "
+                         "sigmas finite and > 0 m")
+    return a, d, s
+
+
+def _checked_x0(where: str, x0: ArrayLike) -> FloatArray:
+    x = np.array(x0, dtype=float, copy=True).reshape(-1)
+    if x.shape == (4,):
+        x = np.r_[x, 0.0]
+    if x.shape != (5,) or not np.all(np.isfinite(x)):
+        raise InputError(f"{where}: expected 4 or 5 finite numbers [x_m, y_m, v_mps, heading_rad"
+                         f"(, bias_rad)], got {x0!r}")
+    x[3] = wrap_angle(x[3])
+    x[4] = wrap_angle(x[4])
+    return x
+
+
+# ------------------------------------------------------------------------------ streaming filter
+
+
+class TcEkf:
+    """Streaming tightly-coupled EKF (see the module docstring for the model).
+
+    Parameters
+    ----------
+    x0 : (4,) or (5,) array_like
+        ``[x_m, y_m, v_mps, heading_rad]`` (bias 0) or with the bias ``b_rad`` appended.
+    config : TcEkfConfig, optional
+
+    Attributes
+    ----------
+    x : (5,) ndarray
+        State ``[x_m, y_m, v_mps, heading_rad, heading_bias_rad]``.
+    P : (5, 5) ndarray
+        Covariance.
+    nis : float
+        NIS of the last :meth:`update` (sum over its rows; nan when no row was used).
+    dof : int
+        Rows used by the last update.
+    n_used, n_gated : int
+        Ranges applied / rejected by the gate in the last update.
+    """
+
+    def __init__(self, x0: ArrayLike, config: TcEkfConfig | None = None) -> None:
+        self.config = TcEkfConfig() if config is None else config
+        self.x = _checked_x0("TcEkf.x0", x0)
+        self.P = np.diag(self.config.p0_diag)
+        self._q = self.config.q_per_s
+        self._r4 = self.config.r_pdr
+        self.nis, self.dof, self.n_used, self.n_gated = np.nan, 0, 0, 0
+
+    def predict(self, T_s: float) -> None:
+        """Propagate over ``T_s`` seconds (finite, >= 0; 0 is a no-op)."""
+        T = float(T_s)
+        if not np.isfinite(T) or T < 0:
+            raise InputError(f"TcEkf.predict: T_s must be a finite non-negative time, got {T_s!r}")
+        if T > 0:
+            _predict_kernel(self.x, self.P, T, self._q)
+
+    def _ranges(self, a: FloatArray, d: FloatArray, s: FloatArray) -> tuple[float, int, int, NDArray[np.bool_]]:
+        c = self.config
+        used = np.zeros(len(d), dtype=np.bool_)
+        e, nu, ng = _update_ranges_kernel(self.x, self.P, a, d, s, float(c.range_k),
+                                          float(c.range_r0_m2), float(c.gate_chi2),
+                                          float(c.huber_c), c.order == "nearest",
+                                          float(c.min_dist_m), used)
+        return float(e), int(nu), int(ng), used
+
+    def update(self, v_mps: float = np.nan, heading_rad: float = np.nan,
+               anchor_xy_m: ArrayLike | None = None, d_m: ArrayLike | None = None,
+               sigma_m: ArrayLike | None = None) -> float:
+        """One epoch's correction: PDR speed / heading (NaN = absent), then the ranges.
+
+        Parameters
+        ----------
+        v_mps, heading_rad : float
+            PDR speed (m/s) and PDR heading (rad, measures ``psi + b``); NaN = not measured.
+        anchor_xy_m : (M, 2) array_like, optional
+            Position of the anchor of each range, m.
+        d_m, sigma_m : (M,) array_like, optional
+            Ranges and their model std, m.
+
+        Returns
+        -------
+        float
+            The epoch's NIS (nan when nothing was used); see also :attr:`dof`, :attr:`n_used`,
+            :attr:`n_gated`.
+        """
+        a, d, s = _checked_ranges("TcEkf.update", anchor_xy_m, d_m, sigma_m)
+        c = self.config
+        used = np.zeros(len(d), dtype=np.bool_)
+        e, dof, nu, ng = _epoch_kernel(self.x, self.P, float(v_mps), float(heading_rad), self._r4,
+                                       a, d, s, float(c.range_k), float(c.range_r0_m2),
+                                       float(c.gate_chi2), float(c.huber_c), c.order == "nearest",
+                                       float(c.min_dist_m), used)
+        self.nis, self.dof, self.n_used, self.n_gated = float(e), int(dof), int(nu), int(ng)
+        return self.nis
+
+    def update_pdr(self, v_mps: float, heading_rad: float) -> float:
+        """Only the PDR speed / heading rows (NaN = absent). Returns their NIS."""
+        e, dof = _pdr_kernel(self.x, self.P, float(v_mps), float(heading_rad), self._r4)
+        self.nis, self.dof, self.n_used, self.n_gated = float(e), int(dof), 0, 0
+        return self.nis
+
+    def update_ranges(self, anchor_xy_m: ArrayLike, d_m: ArrayLike,
+                      sigma_m: ArrayLike) -> tuple[float, int, int]:
+        """Only the ranges (see :meth:`update`). Returns ``(nis_sum, n_used, n_gated)``."""
+        a, d, s = _checked_ranges("TcEkf.update_ranges", anchor_xy_m, d_m, sigma_m)
+        e, nu, ng, _ = self._ranges(a, d, s)
+        self.nis = e if nu else np.nan
+        self.dof, self.n_used, self.n_gated = nu, nu, ng
+        return self.nis, nu, ng
+
+    def state(self) -> tuple[FloatArray, FloatArray]:
+        """Copies of ``(x, P)``."""
+        return self.x.copy(), self.P.copy()
+
+
+# ------------------------------------------------------------------------------ ranges per epoch
+
+
+@dataclass(frozen=True, eq=False)
+class EpochRanges:
+    """Ranges per epoch in compressed (CSR) layout on a session's epoch grid.
+
+    Attributes
+    ----------
+    t_s : (n,) float
+        Epoch times (:func:`pocketnav.epochs.epoch_times`), s.
+    offsets : (n + 1,) int
+        Ranges of epoch ``k`` are rows ``offsets[k]:offsets[k + 1]``.
+    anchor_xy_m : (M, 2) float
+        Position of each range's anchor, m.
+    d_m, sigma_m : (M,) float
+        Range and the ranging model's std, m.
+    anchor : (M,) int
+        Row of the anchor in the session's anchor table.
+    case : (M,) int
+        Observation case (0 = A, both devices; 1 = B, phone; 2 = C, watch).
+    method : str
+        The WLS method whose devices and ranging were used (``wls-smart`` / ``wls-phone``).
+    notes : list of str
+        Why there are no ranges, when there are none.
+    """
+
+    t_s: FloatArray
+    offsets: IntArray
+    anchor_xy_m: FloatArray
+    d_m: FloatArray
+    sigma_m: FloatArray
+    anchor: IntArray
+    case: IntArray
+    method: str
+    notes: list[str] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        n, m = len(self.t_s), len(self.d_m)
+        o = self.offsets
+        if (o.shape != (n + 1,) or o[0] != 0 or o[-1] != m or np.any(np.diff(o) < 0)
+                or self.anchor_xy_m.shape != (m, 2) or self.sigma_m.shape != (m,)):
+            raise InputError(f"EpochRanges: inconsistent CSR layout (offsets {o.shape}, {m} ranges, "
+                             f"{n} epochs)")
+
+    def __len__(self) -> int:
+        return len(self.d_m)
+
+    @property
+    def n_per_epoch(self) -> IntArray:
+        """(n,) ranges per epoch."""
+        return np.diff(self.offsets)
+
+    @property
+    def n_anchors(self) -> IntArray:
+        """(n,) distinct anchors per epoch."""
+        ep = np.repeat(np.arange(len(self.t_s)), self.n_per_epoch)
+        out = np.zeros(len(self.t_s), dtype=np.int64)
+        if len(self.d_m):
+            u = np.unique(np.column_stack([ep, self.anchor]), axis=0)
+            np.add.at(out, u[:, 0], 1)
+        return out
+
+    @classmethod
+    def empty(cls, t_s: ArrayLike, method: str, note: str) -> EpochRanges:
+        t = np.asarray(t_s, dtype=float)
+        return cls(t, np.zeros(len(t) + 1, dtype=np.int64), np.zeros((0, 2)), np.zeros(0),
+                   np.zeros(0), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), method,
+                   [note])
+
+
+def epoch_ranges(session: Any, model: Any, method: str = "wls-smart") -> EpochRanges:
+    """The ranges the tightly-coupled EKF uses on ``session``, per epoch.
+
+    The observations are those of the WLS method ``method`` (:func:`pocketnav.rss.fixes.wls_result`:
+    paired per epoch and anchor, rows without a ranging model dropped); each gets its range and std
+    from :func:`pocketnav.rss.fixes.estimate_ranges` with that method's ranging (``"wls-smart"``:
+    the per-case GMMs, MAP distance and conditional std; ``"wls-phone"``: the phone's path-loss
+    model).
+
+    Parameters
+    ----------
+    session : Session
+    model : PositioningModel or None
+    method : {"wls-smart", "wls-phone", "wls-phone-gmm"}
+
+    Returns
+    -------
+    EpochRanges
+        On the session's epoch grid; empty (with a note) when there is no model, no anchors table
+        or no WiFi from the method's devices.
+    """
+    from pocketnav.epochs import EPOCH_S, epoch_times, n_epochs
+    from pocketnav.rss.fixes import METHODS, WlsConfig, estimate_ranges, wls_result
+
+    if method not in METHODS:
+        raise ConfigError(f"epoch_ranges: unknown method {method!r} (expected one of {sorted(METHODS)})")
+    devices, ranging = METHODS[method]
+    t0 = session.t_start_s
+    epoch_s = model.rss.epoch_s if model is not None else EPOCH_S
+    t = epoch_times(t0, n_epochs(t0, session.t_end_s, epoch_s), epoch_s)
+    if model is None:
+        return EpochRanges.empty(t, method, f"{method}: no positioning model: no ranges")
+    if session.anchors is None or len(session.anchors) == 0:
+        return EpochRanges.empty(t, method, f"{method}: no anchors table in the session: no ranges")
+    if not any(d in session.wifi and len(session.wifi[d]) for d in devices) or \
+            (devices == ("phone",) and not ("phone" in session.wifi and len(session.wifi["phone"]))):
+        return EpochRanges.empty(t, method, f"{method}: no WiFi from {' or '.join(devices)} in the "
+                                            "session: no ranges")
+    t_w, _, obs, _ = wls_result(session, model, method)
+    d, s = estimate_ranges(obs, session.anchors, model.rss, ranging,
+                           phone_only=(devices == ("phone",)), gmm_method=WlsConfig().gmm_method)
+    offsets = np.searchsorted(obs.epoch, np.arange(len(t_w) + 1)).astype(np.int64)
+    notes = [] if len(d) else [f"{method}: no anchor was heard in any epoch"]
+    return EpochRanges(np.asarray(t_w, float), offsets,
+                       np.ascontiguousarray(session.anchors.xy_m[obs.anchor], dtype=float),
+                       np.ascontiguousarray(d, dtype=float), np.ascontiguousarray(s, dtype=float),
+                       obs.anchor.astype(np.int64), obs.case.astype(np.int64), method, notes)
+
+
+# ------------------------------------------------------------------------------ batch runner
+
+
+@dataclass(frozen=True, eq=False)
+class TcEkfRun:
+    """Result of :func:`run_ekf_tc`, one row per epoch.
+
+    Attributes
+    ----------
+    t_s : (n,) float
+    x : (n, 5) float
+        Posterior ``[x_m, y_m, v_mps, heading_rad, heading_bias_rad]``.
+    P : (n, 5, 5) float
+    nis : (n,) float
+        Sum of the scalar NIS of the epoch's rows (nan when none was used).
+    dof : (n,) int
+        Rows used (PDR rows + ranges used).
+    n_ranges_used, n_ranges_gated : (n,) int
+        Ranges applied / rejected by the gate.
+    range_used : (M,) bool
+        Per range of the input: applied or not.
+    """
+
+    t_s: FloatArray
+    x: FloatArray
+    P: FloatArray
+    nis: FloatArray
+    dof: IntArray
+    n_ranges_used: IntArray
+    n_ranges_gated: IntArray
+    range_used: NDArray[np.bool_]
+
+
+def run_ekf_tc(x0: ArrayLike, t0_s: float, t_s: ArrayLike, v_mps: ArrayLike, heading_rad: ArrayLike,
+               offsets: ArrayLike, anchor_xy_m: ArrayLike, d_m: ArrayLike, sigma_m: ArrayLike,
+               config: TcEkfConfig | None = None) -> TcEkfRun:
+    """Batch tightly-coupled EKF: per epoch ``k``, ``predict(t_s[k] - t_prev)`` then
+    :meth:`TcEkf.update` with ``v_mps[k]``, ``heading_rad[k]`` and the ranges
+    ``offsets[k]:offsets[k + 1]`` (the same compiled kernels as the streaming filter).
+
+    Parameters
+    ----------
+    x0 : (4,) or (5,) float
+        Initial state at ``t0_s``.
+    t0_s : float
+    t_s : (n,) float
+        Epoch times, finite, non-decreasing, ``>= t0_s``.
+    v_mps, heading_rad : (n,) float
+        PDR speed and heading per epoch (NaN = absent).
+    offsets : (n + 1,) int
+        CSR offsets of the ranges.
+    anchor_xy_m : (M, 2) float
+    d_m, sigma_m : (M,) float
+    config : TcEkfConfig, optional
+    """
+    cfg = TcEkfConfig() if config is None else config
+    t = np.ascontiguousarray(np.asarray(t_s, dtype=float).reshape(-1))
+    n = len(t)
+    v = np.ascontiguousarray(np.asarray(v_mps, dtype=float).reshape(-1))
+    h = np.ascontiguousarray(np.asarray(heading_rad, dtype=float).reshape(-1))
+    if v.shape != (n,) or h.shape != (n,):
+        raise InputError(f"run_ekf_tc: expected speed and heading of shape ({n},), got {v.shape}, {h.shape}")
+    o = np.ascontiguousarray(np.asarray(offsets).reshape(-1))
+    if not np.issubdtype(o.dtype, np.integer):
+        raise InputError("run_ekf_tc: offsets must be integers")
+    o = o.astype(np.int64)
+    a, d, s = _checked_ranges("run_ekf_tc", anchor_xy_m, d_m, sigma_m)
+    if o.shape != (n + 1,) or o[0] != 0 or o[-1] != len(d) or np.any(np.diff(o) < 0):
+        raise InputError(f"run_ekf_tc: offsets must be ({n + 1},), start at 0, be non-decreasing and "
+                         f"end at the number of ranges ({len(d)})")
+    if n and (not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0) or t[0] < t0_s):
+        raise InputError("run_ekf_tc: epoch times must be finite, non-decreasing and >= t0_s")
+    f = TcEkf(x0, cfg)
+    xs, Ps, nis, dof, nu, ng, used = _run_tc(
+        f.x, f.P, float(t0_s), t, v, h, f._r4, f._q, o, a, d, s, float(cfg.range_k),
+        float(cfg.range_r0_m2), float(cfg.gate_chi2), float(cfg.huber_c), cfg.order == "nearest",
+        float(cfg.min_dist_m))
+    return TcEkfRun(t, xs, Ps, nis, dof, nu, ng, used)
+
+
+def tc_track(inputs: Any, ranges: EpochRanges, name: str,
+             config: TcEkfConfig | None = None) -> tuple[Trajectory, TcEkfRun]:
+    """The tightly-coupled method ``name`` from prepared inputs.
+
+    Parameters
+    ----------
+    inputs : pocketnav.fusion.methods.FusionInputs
+        Gives the start pose, ``t0_s``, the epoch grid and the PDR speed / heading.
+    ranges : EpochRanges
+        From :func:`epoch_ranges` on the same session (same epoch grid).
+    name : str
+        Track name (``ekf-smart-tc`` / ``ekf-phone-tc``).
+    config : TcEkfConfig, optional
+
+    Returns
+    -------
+    (Trajectory, TcEkfRun)
+        The track on the epoch grid with ``cov_m2``, ``v_mps``, ``heading_rad`` and ``extra`` =
+        ``nis``, ``nis_dof``, ``n_ranges_used``, ``n_ranges_gated``, ``n_anchors``,
+        ``heading_bias_rad``.
+    """
+    cfg = TcEkfConfig() if config is None else config
+    if inputs.imu is None or inputs.start_pose is None or inputs.v_mps is None \
+            or inputs.heading_rad is None:
+        raise InputError(f"{name}: needs the phone IMU (speed and heading)")
+    if len(ranges.t_s) != len(inputs.t_s) or not np.allclose(ranges.t_s, inputs.t_s):
+        raise InputError(f"{name}: the ranges are not on the session's epoch grid "
+                         f"({len(ranges.t_s)} epochs for {len(inputs.t_s)})")
+    x0 = np.array([inputs.start_pose[0], inputs.start_pose[1], 0.0, inputs.start_pose[2]])
+    run = run_ekf_tc(x0, inputs.t0_s, inputs.t_s, inputs.v_mps, inputs.heading_rad,
+                     ranges.offsets, ranges.anchor_xy_m, ranges.d_m, ranges.sigma_m, cfg)
+    extra = {"nis": run.nis, "nis_dof": run.dof.astype(float),
+             "n_ranges_used": run.n_ranges_used.astype(float),
+             "n_ranges_gated": run.n_ranges_gated.astype(float),
+             "n_anchors": ranges.n_anchors.astype(float), "heading_bias_rad": run.x[:, 4]}
+    tr = Trajectory(run.t_s, run.x[:, 0], run.x[:, 1], name, cov_m2=run.P[:, :2, :2],
+                    v_mps=run.x[:, 2], heading_rad=run.x[:, 3], extra=extra)
+    return tr, run
+
+
+# ------------------------------------------------------------------------------ tuning
+
+TC_GRID: dict[str, tuple[Any, ...]] = {
+    "range_k": (1.0, 2.0, 4.0),
+    "range_r0_m2": (0.0, 4.0),
+    "gate_chi2": (0.0, 3.84, 6.63, 10.83),
+    "huber_c": (0.0, 1.5, 3.0),
+    "order": ("nearest", "given"),
+    "q_xy_m2ps": (0.003, 0.01, 0.05),
+    "q_bias_rad2ps": (1e-6, 1e-5, 1e-4),
+}
+"""The grid searched by :func:`tune_tc_on_calibration` by default (other values: the base).
+
+A numeric axis whose best value is on the grid's outer edge is extended geometrically (the ratio of
+its two outermost values) up to ``max_extend`` steps, the other values held at the best point; an
+axis whose lower edge is 0 ("off") is not extended below it."""
+
+
+@dataclass
+class TcTuningResult:
+    """The chosen configuration, its score and every grid point's score (as
+    :class:`pocketnav.fusion.tuning.TuningResult`)."""
+
+    config: TcEkfConfig
+    score_m: float
+    scored_against: str
+    table: list[dict[str, Any]]
+    at_edge: list[str]
+
+    def to_dict(self) -> dict[str, Any]:
+        best = sorted(self.table, key=lambda r: r["score_m"])[:10]
+        return {"config": self.config.to_dict(), "score_m": self.score_m,
+                "scored_against": self.scored_against, "grid_size": len(self.table),
+                "at_grid_edge": self.at_edge, "top10": best}
+
+
+def tune_tc_on_calibration(
+    session: Any, model: Any, grid: Mapping[str, Sequence[Any]] | None = None,
+    base: TcEkfConfig | None = None, methods: Sequence[str] = TC_METHODS,
+    inputs: Any = None, ranges: Mapping[str, EpochRanges] | None = None, max_extend: int = 3,
+) -> TcTuningResult:
+    """Grid search of the tightly-coupled EKF's configuration on one calibration session.
+
+    Mirrors :func:`pocketnav.fusion.tuning.tune_on_calibration`: the IMU track and the ranges are
+    computed once, the filter re-run for every grid point, score = mean over ``methods`` of the
+    RMSE on the walk against the exact truth when the session has it, else against the landmark
+    reference (epochs inside the landmark span). One configuration is chosen for all ``methods``.
+    Numeric axes whose best value is still on the (extended) grid's edge are reported in
+    ``at_edge``.
+
+    Parameters
+    ----------
+    session : Session
+        The calibration walk (never an evaluation path).
+    model : PositioningModel
+        Calibrated on that walk.
+    grid : mapping name -> values, optional
+        Default :data:`TC_GRID`.
+    base : TcEkfConfig, optional
+        Values of the keys not in the grid.
+    methods : sequence of str
+        Subset of :data:`TC_METHODS`.
+    inputs : FusionInputs, optional
+        Prepared inputs of ``session`` (computed when absent).
+    ranges : mapping method -> EpochRanges, optional
+        Ranges of ``session`` (computed when absent).
+    max_extend : int
+        Steps of the edge extension (see :data:`TC_GRID`).
+    """
+    from pocketnav.evaluate import reference_positions, truth_positions
+    from pocketnav.fusion.methods import prepare_inputs
+
+    base = TcEkfConfig() if base is None else base
+    grid = TC_GRID if grid is None else grid
+    for m in methods:
+        if m not in TC_METHODS:
+            raise ConfigError(f"tune_tc_on_calibration: unknown method {m!r} (expected {TC_METHODS})")
+    inp = prepare_inputs(session, model, ["imu"], strict=True) if inputs is None else inputs
+    rng_of = {m: (ranges[m] if ranges is not None and m in ranges
+                  else epoch_ranges(session, model, RANGES_OF[m])) for m in methods}
+    if session.truth is not None:
+        ref, against = truth_positions(session.truth, inp.t_s), "truth"
+    elif session.landmarks is not None and len(session.landmarks) >= 2:
+        ref, against = reference_positions(session.landmarks, inp.t_s), "landmark reference"
+    else:
+        raise InputError("tuning needs a calibration session with truth or landmarks", session.path)
+    inside = np.all(np.isfinite(ref), axis=1)
+    keys = list(grid)
+    table: list[dict[str, Any]] = []
+    best: tuple[float, TcEkfConfig] | None = None
+
+    def score(cfg: TcEkfConfig) -> tuple[float, dict[str, float]]:
+        rmses = {}
+        for m in methods:
+            tr, _ = tc_track(inp, rng_of[m], m, cfg)
+            e = tr.xy_m[inside] - ref[inside]
+            rmses[f"rmse_{m}"] = float(np.sqrt(np.mean(np.sum(e * e, axis=1))))
+        return float(np.mean(list(rmses.values()))), rmses
+
+    for values in itertools.product(*(grid[k] for k in keys)):
+        point = dict(zip(keys, values, strict=True))
+        cfg = base.replace(**point)
+        sc, rmses = score(cfg)
+        table.append({**point, "score_m": sc, **rmses})
+        if best is None or sc < best[0]:
+            best = (sc, cfg)
+    if best is None:
+        raise ConfigError("tune_tc_on_calibration: the grid is empty")
+    bounds = {k: sorted(grid[k]) for k in keys
+              if len(grid[k]) > 1 and not isinstance(grid[k][0], str)}
+    for _ in range(max_extend):
+        moved = False
+        for k, vals in bounds.items():
+            v = getattr(best[1], k)
+            if v == vals[-1] and vals[-2] > 0:
+                cand = v * v / vals[-2]
+            elif v == vals[0] and v > 0:
+                cand = v * v / vals[1]
+            else:
+                continue
+            cfg = best[1].replace(**{k: cand})
+            sc, rmses = score(cfg)
+            table.append({**{kk: getattr(cfg, kk) for kk in keys}, "score_m": sc, "extended": k,
+                          **rmses})
+            bounds[k] = sorted([*vals, cand])
+            if sc < best[0]:
+                best = (sc, cfg)
+                moved = True
+        if not moved:
+            break
+    edge = [k for k, vals in bounds.items() if getattr(best[1], k) in (vals[0], vals[-1])
+            and not (getattr(best[1], k) == 0 == vals[0])]
+    return TcTuningResult(best[1], best[0], against, table, edge)
