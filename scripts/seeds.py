@@ -23,7 +23,7 @@ import numpy as np
 
 from pocketnav import __version__
 from pocketnav.demo import run_demo
-from pocketnav.fusion.methods import METHODS
+from pocketnav.fusion.methods import EXTRA_METHODS, METHODS
 from pocketnav.report import LABEL, md_table, paper
 from pocketnav.sim import REPLICA, load_scenario
 
@@ -140,7 +140,7 @@ def main(argv: list[str] | None = None) -> int:
         lines += [f"## {title}", "", md_table(hdr, rows), "",
                   f"![{title}](figures/results_{key.split('_')[0]}.png)", ""]
     # beyond the paper: the heading-bias EKF variants, beside the paper's EKF
-    extra = [m for m in ("ekf-phone-hb", "ekf-smart-hb")
+    extra = [m for m in EXTRA_METHODS
              if all("beyond_paper" in runs[s]["paths"][p] for s in seeds for p in PATHS)]
     if extra:
         hdr = ["method"] + [f"{p} {k}" for p in PATHS for k in ("RMSE", "p90")]
@@ -154,7 +154,8 @@ def main(argv: list[str] | None = None) -> int:
                                   for s in seeds], float)
                     row.append(cell(a))
             rows.append(row)
-        lines += ["## Beyond the paper: EKF with a PDR heading-bias state (mean ± std, m)", "",
+        lines += ["## Beyond the paper: EKF with a PDR heading-bias state, offline RTS smoothing "
+                  "(mean ± std, m)", "",
                   md_table(hdr, rows), ""]
     imp_keys = list(paper.IMPROVEMENT_PCT)
     hdr = ["RMSE improvement, %"] + [f"{p} ours" for p in PATHS] + [f"{p} paper" for p in PATHS]

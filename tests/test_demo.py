@@ -116,6 +116,27 @@ def test_cli_track_writes_self_describing_csv_and_geojson(demo_out, tmp_path):
     assert g["type"] == "FeatureCollection" and g["features"][0]["geometry"]["type"] == "LineString"
 
 
+@pytest.mark.parametrize("method", ["ekf-smart-hb", "ekf-smart-hb-rts"])
+def test_cli_track_uses_the_models_heading_bias_config(demo_out, tmp_path, method):
+    """Without --ekf-config, track takes the configurations stored in the model file, the
+    heading-bias one for the -hb methods, so it reproduces the demo's track of that method."""
+    from pocketnav.cli import main
+    from pocketnav.csvio import read_table
+
+    out, _ = demo_out
+    csv_p = tmp_path / "t.csv"
+    assert main(["track", str(out / "sessions" / "path1"), "--model", str(out / "model.json"),
+                 "--method", method, "--out", str(csv_p)]) == 0
+    tables = []
+    for src in (csv_p, out / "path1" / f"track_{method}.csv"):
+        body = tmp_path / f"body_{src.parent.name}.csv"
+        body.write_text("\n".join(ln for ln in src.read_text().splitlines()
+                                  if not ln.startswith("#")) + "\n")
+        tables.append(read_table(body, ("t_s", "x_m", "y_m")))
+    assert np.array_equal(tables[0]["x_m"], tables[1]["x_m"])
+    assert np.array_equal(tables[0]["y_m"], tables[1]["y_m"])
+
+
 def test_cli_evaluate_reproduces_the_demo_metrics(demo_out, tmp_path):
     from pocketnav.cli import main
 

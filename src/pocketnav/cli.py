@@ -69,7 +69,9 @@ def track(
     model: Annotated[Path | None, typer.Option("--model", help="Positioning model (pocketnav calibrate); "
                                                "needed by every method but imu.")] = None,
     method: Annotated[str, typer.Option("--method", help="imu, wls-phone, ekf-phone, wls-smart or "
-                                        "ekf-smart.")] = "ekf-smart",
+                                        "ekf-smart (the paper's); beyond the paper: ekf-phone-hb, "
+                                        "ekf-smart-hb (heading-bias state) and ekf-smart-rts, "
+                                        "ekf-smart-hb-rts (offline RTS smoothing).")] = "ekf-smart",
     out: Annotated[Path, typer.Option("--out", help="Track CSV to write.")] = Path("track.csv"),
     geojson: Annotated[Path | None, typer.Option("--geojson", help="Also write a GeoJSON.")] = None,
     ekf_config: Annotated[Path | None, typer.Option("--ekf-config", help="JSON of EkfConfig values "
@@ -80,13 +82,15 @@ def track(
 
     from pocketnav.fusion.io import (
         ekf_config_source,
-        load_ekf_config,
+        load_ekf_configs,
         write_track_csv,
         write_track_geojson,
     )
-    from pocketnav.fusion.methods import FusionWarning, run_method
+    from pocketnav.fusion.methods import ALL_METHODS, FusionWarning, filter_method, run_method
 
-    cfg = load_ekf_config(ekf_config_source(ekf_config, model))
+    cfg_paper, cfg_hb = load_ekf_configs(ekf_config_source(ekf_config, model))
+    known_ekf = method in ALL_METHODS and method.startswith("ekf")
+    cfg = cfg_hb if known_ekf and filter_method(method).heading_bias else cfg_paper
     s = load_any_session(session)
     mdl = None
     if model is not None:

@@ -84,6 +84,7 @@ def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
         ALL_METHODS,
         EXTRA_METHODS,
         METHODS,
+        filter_method,
         run_methods,
     )
     from pocketnav.fusion.tuning import tune_model_ekf
@@ -144,7 +145,7 @@ def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
             for m, tr in res.tracks.items():
                 write_track_csv(pdir / f"track_{m}.csv", tr, {
                     "pocketnav": __version__, "method": m, "session": name, "seed": seed_used,
-                    "config": (config_hb if m.endswith("-hb") else config).to_dict()
+                    "config": (config_hb if filter_method(m).heading_bias else config).to_dict()
                     if m.startswith("ekf") else None,
                     "inputs": {"session": f"sessions/{name}", "model": "model.json"}})
             runs[name] = PathRun(name, s, five, metrics, res.notes)

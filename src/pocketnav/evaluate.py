@@ -260,7 +260,7 @@ def evaluate_session(
     from pocketnav import __version__
     from pocketnav.csvio import atomic_dir
     from pocketnav.fusion.io import load_ekf_configs, write_track_csv
-    from pocketnav.fusion.methods import ALL_METHODS, EXTRA_METHODS, run_methods
+    from pocketnav.fusion.methods import ALL_METHODS, EXTRA_METHODS, filter_method, run_methods
     from pocketnav.session import read_session
 
     cfg, cfg_hb = load_ekf_configs(ekf_config)
@@ -289,7 +289,7 @@ def evaluate_session(
         for m, tr in res.tracks.items():
             write_track_csv(tmp / f"track_{m}.csv", tr, {
                 "pocketnav": __version__, "method": m, "inputs": inputs,
-                "config": (cfg_hb if m.endswith("-hb") else cfg).to_dict() if m.startswith("ekf")
+                "config": (cfg_hb if filter_method(m).heading_bias else cfg).to_dict() if m.startswith("ekf")
                 else None})
         if report:
             from pocketnav.report import PathRun, write_report

@@ -172,10 +172,9 @@ def _wrap(a: float) -> float:
 
 
 @njit(cache=True)
-def _predict_kernel(x: FloatArray, P: FloatArray, T_s: float, q_per_s: FloatArray) -> None:
-    """In place: polar constant-velocity prediction over ``T_s`` (see module docstring).
-
-    States beyond the first four (the heading-bias variant's bias) are constant (random walk)."""
+def _cv_jacobian(x: FloatArray, T_s: float) -> FloatArray:
+    """Jacobian ``F`` of the polar constant-velocity model at ``x`` over ``T_s`` (states beyond the
+    first four: identity rows)."""
     n = x.shape[0]
     v = x[2]
     c = np.cos(x[3])
@@ -185,6 +184,19 @@ def _predict_kernel(x: FloatArray, P: FloatArray, T_s: float, q_per_s: FloatArra
     F[0, 3] = -T_s * v * s
     F[1, 2] = T_s * s
     F[1, 3] = T_s * v * c
+    return F
+
+
+@njit(cache=True)
+def _predict_kernel(x: FloatArray, P: FloatArray, T_s: float, q_per_s: FloatArray) -> None:
+    """In place: polar constant-velocity prediction over ``T_s`` (see module docstring).
+
+    States beyond the first four (the heading-bias variant's bias) are constant (random walk)."""
+    n = x.shape[0]
+    v = x[2]
+    c = np.cos(x[3])
+    s = np.sin(x[3])
+    F = _cv_jacobian(x, T_s)
     x[0] = x[0] + T_s * v * c
     x[1] = x[1] + T_s * v * s
     Pn = F @ P @ F.T

@@ -102,7 +102,9 @@ def _run_hb(x0, P0, t0_s, t_s, z, R, mask, q_per_s):  # noqa: ANN001, ANN202
     return xs, Ps, nis, dof
 
 
-def _q(cfg: EkfConfig) -> FloatArray:
+def q_per_s_hb(cfg: EkfConfig) -> FloatArray:
+    """Process-noise intensities of the 5-state filter, per second:
+    ``[q_xy, q_xy, q_v, q_psi, q_bias]``."""
     return np.array([cfg.q_xy_m2ps, cfg.q_xy_m2ps, cfg.q_v_m2ps3, cfg.q_psi_rad2ps, cfg.q_bias_rad2ps])
 
 
@@ -130,7 +132,7 @@ class HeadingBiasEkf:
         x[3] = wrap_angle(x[3])
         self.x = x
         self.P = _p0(self.config)
-        self._q = _q(self.config)
+        self._q = q_per_s_hb(self.config)
         self._r = np.diag(self.config.r_diag)
         self.nis, self.dof = np.nan, 0
 

@@ -85,11 +85,6 @@ def write_track_geojson(path: str | Path, track: Trajectory, session: Any = None
     return p
 
 
-def load_ekf_config(path: str | Path | None) -> EkfConfig:
-    """An :class:`EkfConfig` from a JSON object of overrides (None -> the defaults)."""
-    return load_ekf_configs(path)[0]
-
-
 def load_ekf_configs(path: str | Path | None) -> tuple[EkfConfig, EkfConfig]:
     """The paper's EKF configuration and the heading-bias variant's, from a JSON file: an object
     of EkfConfig values (used for both), or a ``results.json`` / ``metrics.json`` whose ``config``

@@ -49,13 +49,13 @@ FloatArray = NDArray[np.float64]
 METHODS = ("imu", "wls-phone", "ekf-phone", "wls-smart", "ekf-smart")
 """The five methods of the paper, in its order."""
 
-EXTRA_METHODS = ("ekf-phone-hb", "ekf-smart-hb")
-"""Beyond the paper: the EKF with a PDR heading-bias state (:mod:`pocketnav.fusion.ekf_hb`)."""
+EXTRA_METHODS = ("ekf-phone-hb", "ekf-smart-hb", "ekf-smart-rts", "ekf-smart-hb-rts")
+"""Beyond the paper: the EKF with a PDR heading-bias state (``*-hb``,
+:mod:`pocketnav.fusion.ekf_hb`) and the offline RTS-smoothed tracks of the EKFs (``*-rts``,
+:mod:`pocketnav.fusion.smoother`; an epoch's estimate also uses the later measurements)."""
 
 ALL_METHODS = METHODS + EXTRA_METHODS
 
-_WLS_OF = {"ekf-phone": "wls-phone", "ekf-smart": "wls-smart", "ekf-phone-hb": "wls-phone",
-           "ekf-smart-hb": "wls-smart"}
 _DEVICES_OF = {"wls-phone": ("phone",), "wls-smart": ("phone", "watch")}
 
 
@@ -121,6 +121,40 @@ def _check_method(name: str) -> None:
         raise InputError(f"unknown method {name!r}; expected one of {', '.join(ALL_METHODS)}")
 
 
+@dataclass(frozen=True)
+class FilterMethod:
+    """What an EKF method name means: ``ekf-<fixes>[-hb][-rts]``.
+
+    Attributes
+    ----------
+    wls : str
+        The WLS method whose fixes the filter takes (``wls-phone`` / ``wls-smart``).
+    heading_bias : bool
+        The 5-state heading-bias filter (``-hb``) instead of the paper's.
+    smoothed : bool
+        RTS-smoothed offline track (``-rts``).
+    """
+
+    wls: str
+    heading_bias: bool
+    smoothed: bool
+
+    @property
+    def config_key(self) -> str:
+        """Which tuned configuration the method uses: ``"ekf"`` or ``"ekf_hb"``."""
+        return "ekf_hb" if self.heading_bias else "ekf"
+
+
+def filter_method(name: str) -> FilterMethod:
+    """Parse an EKF method name (see :class:`FilterMethod`); InputError for other names."""
+    parts = name.split("-")
+    if len(parts) < 2 or parts[0] != "ekf" or f"wls-{parts[1]}" not in _DEVICES_OF \
+            or parts[2:] not in ([], ["hb"], ["rts"], ["hb", "rts"]):
+        raise InputError(f"not an EKF method name: {name!r} (expected ekf-phone|ekf-smart "
+                         "[-hb][-rts])")
+    return FilterMethod(f"wls-{parts[1]}", "hb" in parts[2:], "rts" in parts[2:])
+
+
 def prepare_inputs(session: Session, model: Any, names: Sequence[str] = METHODS,
                    epoch_s: float = EPOCH_S, strict: bool = False) -> FusionInputs:
     """Run the IMU block and the WLS fixes needed by ``names`` once.
@@ -160,7 +194,8 @@ def prepare_inputs(session: Session, model: Any, names: Sequence[str] = METHODS,
             v, h = inp.imu.speed_heading(t)
             inp.v_mps = np.asarray(v, dtype=float).reshape(-1)
             inp.heading_rad = np.asarray(h, dtype=float).reshape(-1)
-    wls_needed = {(_WLS_OF.get(nm, nm)) for nm in names if nm != "imu"}
+    wls_needed = {filter_method(nm).wls if nm.startswith("ekf") else nm for nm in names
+                  if nm != "imu"}
     for w in sorted(wls_needed):
         devs = [d for d in _DEVICES_OF[w] if d in session.wifi and len(session.wifi[d])]
         if model is None:
@@ -202,28 +237,35 @@ def usable_fixes(fixes: Trajectory) -> FloatArray:
 
 
 def ekf_track(inputs: FusionInputs, name: str, config: EkfConfig | None = None) -> tuple[Trajectory, EkfRun]:
-    """The EKF method ``name`` (``ekf-phone`` / ``ekf-smart``, or the heading-bias variants
-    ``ekf-phone-hb`` / ``ekf-smart-hb``) from prepared inputs."""
+    """The EKF method ``name`` (``ekf-phone`` / ``ekf-smart``, the heading-bias variants
+    ``ekf-*-hb`` and the smoothed ``*-rts``; :func:`filter_method`) from prepared inputs."""
+    fm = filter_method(name)
     cfg = EkfConfig() if config is None else config
     if inputs.imu is None or inputs.start_pose is None or inputs.v_mps is None \
             or inputs.heading_rad is None:
         raise InputError(f"{name}: needs the phone IMU (speed and heading)")
-    fx = inputs.fixes[_WLS_OF[name]]
+    fx = inputs.fixes[fm.wls]
     z, R, mask = measurement_arrays(usable_fixes(fx), inputs.v_mps, inputs.heading_rad, cfg,
                                     fx.cov_m2)
     x0 = np.array([inputs.start_pose[0], inputs.start_pose[1], 0.0, inputs.start_pose[2]])
-    if name.endswith("-hb"):
-        from pocketnav.fusion.ekf_hb import run_ekf_hb
+    if fm.heading_bias:
+        from pocketnav.fusion.ekf_hb import q_per_s_hb, run_ekf_hb
 
         run = run_ekf_hb(x0, inputs.t0_s, inputs.t_s, z, R, mask, cfg)
+        q = q_per_s_hb(cfg)
     else:
         run = run_ekf(x0, inputs.t0_s, inputs.t_s, z, R, mask, cfg)
+        q = cfg.q_per_s
+    if fm.smoothed:
+        from pocketnav.fusion.smoother import rts_smooth
+
+        run = rts_smooth(run, q)
     extra = {"nis": run.nis, "nis_dof": run.dof.astype(float)}
-    if name.endswith("-hb"):
+    if fm.heading_bias:
         extra["heading_bias_rad"] = run.x[:, 4]
     if "n_anchors" in fx.extra:
         extra["n_anchors"] = fx.extra["n_anchors"]
-    if cfg.gate_nis > 0 and not name.endswith("-hb"):
+    if cfg.gate_nis > 0 and not fm.heading_bias:
         extra["gated"] = run.gated.astype(float)
     tr = Trajectory(run.t_s, run.x[:, 0], run.x[:, 1], name, cov_m2=run.P[:, :2, :2],
                     v_mps=run.x[:, 2], heading_rad=run.x[:, 3], extra=extra)
@@ -260,7 +302,8 @@ def run_methods(session: Session, model: Any, names: Sequence[str] = METHODS,
         elif nm.startswith("wls"):
             tracks[nm] = inp.fixes[nm]
         elif inp.imu is not None:
-            tracks[nm], runs[nm] = ekf_track(inp, nm, cfg_hb if nm.endswith("-hb") else cfg)
+            tracks[nm], runs[nm] = ekf_track(inp, nm, cfg_hb if filter_method(nm).heading_bias
+                                             else cfg)
     return MethodsResult(tracks, runs, inp, list(inp.notes), cfg)
 
 

@@ -27,7 +27,9 @@ from pocketnav.session import Session
 METHODS = ("imu", "wls-phone", "ekf-phone", "wls-smart", "ekf-smart")
 LABEL = {"imu": "IMU", "wls-phone": "WLS-phone", "ekf-phone": "EKF-phone", "wls-smart": "WLS-smart",
          "ekf-smart": "EKF-smart", "ekf-phone-hb": "EKF-phone + heading bias (beyond the paper)",
-         "ekf-smart-hb": "EKF-smart + heading bias (beyond the paper)"}
+         "ekf-smart-hb": "EKF-smart + heading bias (beyond the paper)",
+         "ekf-smart-rts": "EKF-smart, RTS-smoothed (offline, beyond the paper)",
+         "ekf-smart-hb-rts": "EKF-smart + heading bias, RTS-smoothed (offline, beyond the paper)"}
 
 
 @dataclass

@@ -1,0 +1,110 @@
+"""Beyond the paper: Rauch-Tung-Striebel (RTS) smoothing of an EKF run, for offline tracks.
+
+The paper's EKF is causal: the estimate at epoch ``k`` uses the measurements up to ``k`` only. A
+recorded walk is usually evaluated offline, where every epoch may also use the fixes that come
+after it. The extended RTS smoother (Rauch, Tung and Striebel 1965; Sarkka, *Bayesian Filtering and
+Smoothing*, 2013, Alg. 9.5) runs backwards over the filter's posteriors ``x_k, P_k``, re-linearising
+the same polar constant-velocity model as the filter (:mod:`pocketnav.fusion.ekf`)::
+
+    T       = t_{k+1} - t_k
+    x^-_k+1 = f(x_k, T)                    F_k = df/dx at x_k        (the filter's prediction)
+    P^-_k+1 = F_k P_k F_k^T + Q T
+    C_k     = P_k F_k^T (P^-_k+1)^-1
+    x^s_k   = x_k + C_k (x^s_k+1 - x^-_k+1)      (angle components of the difference wrapped)
+    P^s_k   = P_k + C_k (P^s_k+1 - P^-_k+1) C_k^T
+
+starting from ``x^s_n-1 = x_n-1``, ``P^s_n-1 = P_n-1``. It applies to both filters (the paper's
+4-state EKF and the 5-state heading-bias EKF of :mod:`pocketnav.fusion.ekf_hb`, whose bias is an
+angle too) because both predict with the same kernel. ``Q`` must be the one the filter ran with.
+
+The smoothed track at epoch ``k`` depends on measurements after ``k``: it is an offline result
+(methods ``*-rts``), never a real-time one, and it is reported beside the causal filters, not in the
+paper's tables.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+from numpy.typing import ArrayLike, NDArray
+
+from pocketnav.errors import InputError
+from pocketnav.fusion.ekf import EkfRun, _cv_jacobian, _wrap
+
+FloatArray = NDArray[np.float64]
+
+
+@njit(cache=True)
+def _rts_kernel(xs: FloatArray, Ps: FloatArray, t_s: FloatArray,
+                q_per_s: FloatArray) -> tuple[FloatArray, FloatArray]:
+    n, m = xs.shape
+    xsm = xs.copy()
+    Psm = Ps.copy()
+    for k in range(n - 2, -1, -1):
+        T = t_s[k + 1] - t_s[k]
+        if T <= 0.0:
+            # no prediction between the two epochs (F = I, Q T = 0): the gain is the identity
+            # and the later smoothed estimate carries over unchanged
+            xsm[k] = xsm[k + 1]
+            Psm[k] = Psm[k + 1]
+            continue
+        x = xs[k]
+        F = _cv_jacobian(x, T)
+        xp = x.copy()
+        xp[0] = x[0] + T * x[2] * np.cos(x[3])
+        xp[1] = x[1] + T * x[2] * np.sin(x[3])
+        Pp = F @ Ps[k] @ F.T
+        for i in range(m):
+            Pp[i, i] += q_per_s[i] * T
+        C = Ps[k] @ F.T @ np.linalg.inv(Pp)
+        d = xsm[k + 1] - xp
+        d[3] = _wrap(d[3])
+        if m > 4:
+            d[4] = _wrap(d[4])
+        xn = x + C @ d
+        xn[3] = _wrap(xn[3])
+        if m > 4:
+            xn[4] = _wrap(xn[4])
+        xsm[k] = xn
+        Pn = Ps[k] + C @ (Psm[k + 1] - Pp) @ C.T
+        for i in range(m):
+            for j in range(m):
+                Psm[k, i, j] = 0.5 * (Pn[i, j] + Pn[j, i])
+    return xsm, Psm
+
+
+def rts_smooth(run: EkfRun, q_per_s: ArrayLike) -> EkfRun:
+    """Smoothed copy of a filter run (see the module docstring).
+
+    Parameters
+    ----------
+    run : EkfRun
+        A run of :func:`pocketnav.fusion.ekf.run_ekf` (4 states) or
+        :func:`pocketnav.fusion.ekf_hb.run_ekf_hb` (5 states).
+    q_per_s : (m,) float
+        The process-noise intensities the filter ran with (``EkfConfig.q_per_s`` for the 4-state
+        filter; with ``q_bias_rad2ps`` appended for the heading-bias filter).
+
+    Returns
+    -------
+    EkfRun
+        ``x``, ``P`` smoothed; ``t_s``, ``nis``, ``dof`` and ``gated`` are the filter's (the
+        innovations are the causal filter's own).
+    """
+    xs = np.ascontiguousarray(run.x, dtype=float)
+    Ps = np.ascontiguousarray(run.P, dtype=float)
+    t = np.ascontiguousarray(run.t_s, dtype=float)
+    q = np.ascontiguousarray(np.asarray(q_per_s, dtype=float).reshape(-1))
+    n = len(t)
+    if xs.ndim != 2 or xs.shape[0] != n or xs.shape[1] not in (4, 5) \
+            or Ps.shape != (n, xs.shape[1], xs.shape[1]) or q.shape != (xs.shape[1],):
+        raise InputError(f"rts_smooth: expected x (n, m), P (n, m, m), q (m,) with m in (4, 5) and "
+                         f"n = {n}, got {xs.shape}, {Ps.shape}, {q.shape}")
+    if not (np.all(np.isfinite(xs)) and np.all(np.isfinite(Ps)) and np.all(np.isfinite(t))):
+        raise InputError("rts_smooth: the filter run has non-finite states, covariances or times")
+    if n and np.any(np.diff(t) < 0):
+        raise InputError("rts_smooth: epoch times must be non-decreasing")
+    if n == 0:
+        return EkfRun(t, xs.copy(), Ps.copy(), run.nis, run.dof, run.gated)
+    xsm, Psm = _rts_kernel(xs, Ps, t, q)
+    return EkfRun(t, xsm, Psm, run.nis, run.dof, run.gated)
