@@ -46,7 +46,12 @@ HB_GRID: dict[str, tuple[float, ...]] = {
     "q_psi_rad2ps": (0.2, 12.8),
     "r_psi_rad2": (0.0025, 0.04),
 }
-"""The grid for the heading-bias variant (``methods=("ekf-phone-hb", "ekf-smart-hb")``)."""
+"""The grid for the heading-bias variant (``methods=HB_METHODS``)."""
+
+HB_METHODS = ("ekf-phone-hb", "ekf-smart-hb")
+"""The heading-bias filters tuned together (one configuration, as for the paper's two EKFs). The
+smoothed ``*-rts`` methods are not tuned: they smooth the run of their filter, with its
+configuration."""
 
 
 @dataclass
@@ -139,12 +144,10 @@ def tune_model_ekf(session: Session, model: Any) -> dict[str, TuningResult]:
 
     Returns ``{"ekf": TuningResult, "ekf_hb": TuningResult}``.
     """
-    from pocketnav.fusion.methods import EXTRA_METHODS
-
     inp = prepare_inputs(session, model, ["ekf-phone", "ekf-smart"], strict=True)
     res = {"ekf": tune_on_calibration(session, model, inputs=inp),
            "ekf_hb": tune_on_calibration(session, model, grid=HB_GRID, inputs=inp,
-                                         methods=EXTRA_METHODS)}
+                                         methods=HB_METHODS)}
     for key, r in res.items():
         model.config[key] = r.config.to_dict()
     model.fit_stats["ekf_tuning"] = {k: r.to_dict() for k, r in res.items()}
