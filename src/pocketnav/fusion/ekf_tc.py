@@ -40,7 +40,8 @@ Measurements of one epoch, processed in this order:
      (short ranges are the accurate ones, so later, longer ranges are linearised at a better
      position); ``"given"`` keeps the observation order.
 
-Each scalar update is the Joseph form of :func:`pocketnav.fusion.ekf._joseph_correct`. The epoch's
+Each scalar update is the Joseph form of :func:`pocketnav.fusion.ekf._joseph_correct`, the state
+heading and bias wrapped to (-pi, pi] after it. The epoch's
 NIS is the sum of the scalar NIS of every measurement used, with ``dof`` = the number of rows used
 (2 + ranges used); under a consistent model it is ``chi2(dof)``.
 
@@ -66,7 +67,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from pocketnav.errors import ConfigError, InputError
 from pocketnav.frames import wrap_angle
-from pocketnav.fusion.ekf import _joseph_correct, _predict_kernel
+from pocketnav.fusion.ekf import _joseph_correct, _predict_kernel, _wrap
 from pocketnav.fusion.ekf_hb import _update_hb
 from pocketnav.records import Trajectory
 
@@ -226,6 +227,8 @@ def _update_ranges_kernel(
             r = r * np.sqrt(nu2) / huber_c
         Rm[0, 0] = r
         nis += _joseph_correct(x, P, H, y, Rm)
+        x[3] = _wrap(x[3])
+        x[4] = _wrap(x[4])
         used[i] = True
         n_used += 1
     return nis, n_used, n_gated
