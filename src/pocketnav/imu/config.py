@@ -104,6 +104,9 @@ HEADING_SOURCES = ("ukf", "tilt")
 SIGN_CUES = ("gait", "impact")
 """Which cue fixes the pitch sign when the log has no seated posture (see :attr:`ImuConfig.sign_cue`)."""
 
+LEVER_ARM_AUTO = "auto"
+"""The value of :attr:`ImuConfig.lever_arm_m` that estimates the lever arm from each log."""
+
 STRING_FIELDS = ("heading_source", "sign_cue")
 NONNEGATIVE_FIELDS = ("lever_arm_m",)
 """Fields where 0 is allowed (it switches the feature off)."""
@@ -184,8 +187,17 @@ class ImuConfig:
         The impact energy is summed over this long after each pitch extremum, s.
     impact_min_log_ratio : float
         ``|ln(E_after_max / E_after_min)|`` below this leaves the sign to the gait cue.
-    lever_arm_m : float
-        Distance from the hip joint to the phone along the thigh, m (0 disables the compensation).
+    lever_arm_m : float or "auto"
+        Distance from the hip joint to the phone along the thigh, m (0 disables the compensation),
+        or ``"auto"``: the phone's position ``r`` relative to the hip (along the thigh AND
+        forward / backward of its axis, so a front and a back pocket get their own) is estimated
+        from the log's own walking samples by least squares
+        (:func:`pocketnav.imu.pdr.estimate_lever_arm`); its component along the thigh is then
+        removed as below (the forward component is estimated and reported in
+        ``ImuResult.lever_arm_estimate_t_m`` but not removed: on the replica's calibration walk
+        removing it as well raised the heading-minus-drift RMS from 5.7 to 6.5 deg, and even the
+        simulator's true 0.06 m forward offset gives 6.7 deg against 5.5 deg without it;
+        docs/imu.md). Without a gyroscope nothing is removed.
         On the swinging thigh the accelerometer also measures the lever-arm accelerations
         ``alpha x r + omega x (omega x r)`` (``r`` the phone's position from the hip, ``omega`` and
         ``alpha = d omega / dt`` the thigh's turn rate and angular acceleration); they are removed,
@@ -193,6 +205,15 @@ class ImuConfig:
         gravity plus the hip's acceleration only. Beyond the paper; measured in docs/imu.md.
     lever_arm_lowpass_hz : float
         Low-pass of the turn rate before it is differentiated into the angular acceleration, Hz.
+    lever_arm_fit_lowpass_hz : float
+        Low-pass of the specific force and the turn rate inside the ``"auto"`` estimate, Hz: the
+        regressor ``alpha`` is a differentiated gyro, whose high-frequency noise would bias the
+        least-squares lever arm towards 0 (errors in variables); 6 Hz keeps the gait harmonics
+        that separate ``alpha x r`` from gravity. Chosen on the replica's calibration walk (true
+        ``r`` = 0.30 m along, 0.06 m forward): 3 Hz gives 0.13 m, 6 Hz 0.28 m, 15 Hz 0.34 m
+        (docs/imu.md).
+    lever_arm_max_m : float
+        The ``"auto"`` estimate is clipped to this distance from the hip, m (a trouser pocket).
     """
 
     motion_window_s: float = 1.0
@@ -216,8 +237,10 @@ class ImuConfig:
     impact_min_rise_deg: float = 5.0
     impact_window_s: float = 0.25
     impact_min_log_ratio: float = 0.1
-    lever_arm_m: float = 0.0
+    lever_arm_m: float | str = 0.0
     lever_arm_lowpass_hz: float = 15.0
+    lever_arm_fit_lowpass_hz: float = 6.0
+    lever_arm_max_m: float = 0.5
 
     def __post_init__(self) -> None:
         if self.heading_source not in HEADING_SOURCES:
@@ -226,12 +249,18 @@ class ImuConfig:
         if self.sign_cue not in SIGN_CUES:
             raise ConfigError(f"ImuConfig.sign_cue: expected one of {SIGN_CUES}, got {self.sign_cue!r}")
         for f in fields(self):
-            if f.name in STRING_FIELDS:
+            if f.name in STRING_FIELDS or (f.name == "lever_arm_m" and self.lever_arm_m == LEVER_ARM_AUTO):
                 continue
             v = getattr(self, f.name)
-            floor_ok = (v >= 0) if f.name in NONNEGATIVE_FIELDS else (v > 0)
-            if not isinstance(v, (int, float)) or not math.isfinite(v) or not floor_ok:
+            if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v):
+                floor_ok = False
+            else:
+                floor_ok = (v >= 0) if f.name in NONNEGATIVE_FIELDS else (v > 0)
+            if not floor_ok:
                 what = "a non-negative" if f.name in NONNEGATIVE_FIELDS else "a positive"
+                if f.name == "lever_arm_m":
+                    what += f" number or {LEVER_ARM_AUTO!r}, got {v!r}"
+                    raise ConfigError(f"ImuConfig.{f.name}: expected {what}")
                 raise ConfigError(f"ImuConfig.{f.name}: expected {what} number, got {v!r}")
         if self.min_cycle_s >= self.max_cycle_s:
             raise ConfigError("ImuConfig: min_cycle_s must be below max_cycle_s")

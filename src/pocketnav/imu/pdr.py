@@ -62,7 +62,7 @@ from numpy.typing import NDArray
 
 from pocketnav.errors import InputError
 from pocketnav.frames import wrap_angle
-from pocketnav.imu.config import ImuConfig, StepModel
+from pocketnav.imu.config import LEVER_ARM_AUTO, ImuConfig, StepModel
 from pocketnav.imu.placement import (
     Placement,
     estimate_placement,
@@ -119,18 +119,106 @@ class ThighAttitude:
     filter_output: Any = None
 
 
-def remove_lever_arm(virt_w: ImuLog, lever_arm_m: float, lowpass_hz: float) -> ImuLog:
-    """The virtual IMU (frame ``w``, z up along the thigh) without the lever-arm accelerations of a
-    phone ``lever_arm_m`` below the hip: ``f - (alpha x r + omega x (omega x r))``, ``r = (0, 0,
-    -lever_arm_m)``, with ``omega`` the low-passed gyro and ``alpha`` its time derivative (each
-    sample's own time stamp). See :class:`ImuConfig` ``lever_arm_m``."""
+def _lever_r_w(lever_arm: float | FloatArray) -> FloatArray:
+    """``r`` in the UKF frame ``w`` from a distance below the hip (float) or a (3,) ``r_w``."""
+    r = np.asarray(lever_arm, dtype=float)
+    return np.array([0.0, 0.0, -float(r)]) if r.ndim == 0 else r.reshape(3)
+
+
+def remove_lever_arm(virt_w: ImuLog, lever_arm_m: float | FloatArray, lowpass_hz: float) -> ImuLog:
+    """The virtual IMU (frame ``w``, z up along the thigh) without the lever-arm accelerations of
+    the phone at ``r`` from the hip: ``f - (alpha x r + omega x (omega x r))``, with ``omega`` the
+    low-passed gyro and ``alpha`` its time derivative (each sample's own time stamp).
+
+    ``lever_arm_m`` is either a distance below the hip along the thigh, m (``r = (0, 0,
+    -lever_arm_m)``), or the (3,) vector ``r`` in ``w`` (x right, y forward, z up), m, e.g. from
+    :func:`estimate_lever_arm`. See :class:`ImuConfig` ``lever_arm_m``."""
     if virt_w.gyr_b_radps is None:
         return virt_w
     w = lowpass(virt_w.t_s, virt_w.gyr_b_radps, lowpass_hz)
     alpha = np.gradient(w, virt_w.t_s, axis=0)
-    r = np.array([0.0, 0.0, -lever_arm_m])
-    lever = np.cross(alpha, r) + np.cross(w, np.cross(w, r))
+    r = _lever_r_w(lever_arm_m)
+    # alpha x r + omega (omega . r) - |omega|^2 r, written out (np.cross is slower on (N, 3))
+    wx, wy, wz = w[:, 0], w[:, 1], w[:, 2]
+    wr = wx * r[0] + wy * r[1] + wz * r[2]
+    n2 = wx * wx + wy * wy + wz * wz
+    lever = np.empty_like(w)
+    lever[:, 0] = alpha[:, 1] * r[2] - alpha[:, 2] * r[1] + wx * wr - n2 * r[0]
+    lever[:, 1] = alpha[:, 2] * r[0] - alpha[:, 0] * r[2] + wy * wr - n2 * r[1]
+    lever[:, 2] = alpha[:, 0] * r[1] - alpha[:, 1] * r[0] + wz * wr - n2 * r[2]
     return ImuLog(virt_w.t_s, virt_w.acc_b_mps2 - lever, virt_w.gyr_b_radps, virt_w.device)
+
+
+LEVER_FIT_HIGHPASS_HZ = 0.3
+"""High-pass of the gyro-integrated swing angle in :func:`estimate_lever_arm`, Hz (removes the
+integration drift and each walking bout's mean; well below the ~0.9 Hz stride)."""
+MAX_LEVER_FIT_SAMPLES = 60_000
+""":func:`estimate_lever_arm` uses the log's first this many swinging samples (10 min at 100 Hz)."""
+
+
+def estimate_lever_arm(virt_w: ImuLog, swinging: NDArray[np.bool_], lowpass_hz: float,
+                       max_m: float) -> FloatArray:
+    """The phone's position ``r`` relative to the hip, from the log's own walking samples.
+
+    Model (frame ``w``: x the swing axis, y forward, z up the thigh; ``r = (0, r_y, r_z)``)::
+
+        f_y = c sin(th) + s cos(th) + [alpha x r + omega x (omega x r)]_y + b_y
+        f_z = c cos(th) - s sin(th) + [alpha x r + omega x (omega x r)]_z + b_z
+
+    ``th`` is the swing angle integrated from the gyro about ``x_w`` and high-passed at
+    :data:`LEVER_FIT_HIGHPASS_HZ` (so the gravity terms ``(c, s) = g (cos th_0, sin th_0)`` absorb
+    the unknown mean pitch ``th_0``), ``b`` the mean hip acceleration. The six unknowns
+    ``(c, s, r_y, r_z, b_y, b_z)`` are linear: one least-squares solve over the swinging samples
+    (both rows stacked). ``alpha x r`` is told from gravity by the gait's harmonics, so ``f`` and
+    ``omega`` are low-passed at ``lowpass_hz`` first (differentiated gyro noise in the regressor
+    would bias ``r`` towards 0). The result is clipped to ``|r| <= max_m``. Beyond the paper.
+
+    Parameters
+    ----------
+    virt_w : ImuLog
+        Virtual IMU in frame ``w`` (with a gyroscope).
+    swinging : (N,) bool
+        The walking samples (:func:`pocketnav.imu.placement.motion_masks`).
+    lowpass_hz : float
+        :attr:`ImuConfig.lever_arm_fit_lowpass_hz`.
+    max_m : float
+        :attr:`ImuConfig.lever_arm_max_m`.
+
+    Returns
+    -------
+    (3,) float
+        ``r`` in ``w``, m (x component 0); zeros when there is no gyroscope or too few samples.
+    """
+    from scipy.signal import butter, sosfiltfilt
+
+    k = np.flatnonzero(swinging)
+    if virt_w.gyr_b_radps is None or k.size < 32 or virt_w.t_s.size < 32:
+        return np.zeros(3)
+    # a long log: only the stretch holding its first MAX_LEVER_FIT_SAMPLES swinging samples is
+    # filtered and fitted (the pocket does not change within a log)
+    end = min(int(k[min(k.size, MAX_LEVER_FIT_SAMPLES) - 1]) + 1, virt_w.t_s.size)
+    k = k[k < end]
+    t = virt_w.t_s[:end]
+    f = lowpass(t, virt_w.acc_b_mps2[:end], lowpass_hz)
+    w = lowpass(t, virt_w.gyr_b_radps[:end], lowpass_hz)
+    ax = np.gradient(w[:, 0], t)
+    th = np.concatenate([[0.0], np.cumsum(0.5 * (w[1:, 0] + w[:-1, 0]) * np.diff(t))])
+    fs = 1.0 / float(np.median(np.diff(t)))
+    th = sosfiltfilt(butter(2, LEVER_FIT_HIGHPASS_HZ / (0.5 * fs), "high", output="sos"), th)
+    wx, wy, wz, a = w[k, 0], w[k, 1], w[k, 2], ax[k]
+    n2 = wx * wx + wy * wy + wz * wz
+    sn, cs = np.sin(th[k]), np.cos(th[k])
+    one, zero = np.ones(k.size), np.zeros(k.size)
+    # [alpha x r + w (w . r) - |w|^2 r]_{y,z} for r = (0, r_y, r_z), alpha ~ (alpha_x, 0, 0)
+    rows_y = np.column_stack([sn, cs, wy * wy - n2, -a + wy * wz, one, zero])
+    rows_z = np.column_stack([cs, -sn, a + wz * wy, wz * wz - n2, zero, one])
+    sol, *_ = np.linalg.lstsq(np.vstack([rows_y, rows_z]), np.concatenate([f[k, 1], f[k, 2]]),
+                              rcond=None)
+    r = np.array([0.0, sol[2], sol[3]])
+    d = float(np.linalg.norm(r))
+    if not np.isfinite(d):
+        return np.zeros(3)
+    return r * (max_m / d) if d > max_m else r
 
 
 def _thigh_attitude(virt: ImuLog, config: ImuConfig, attitude_config: Any) -> ThighAttitude:
@@ -326,6 +414,15 @@ class ImuResult:
         False in accelerometer-only mode (the track then runs straight along the start heading).
     config : ImuConfig
     step_model : StepModel
+    still : (N,) bool
+        The still samples.
+    lever_arm_t_m : (3,) float
+        The lever arm removed before the attitude filter, in the thigh frame (x forward, y right,
+        z down the thigh), m: zeros when off, ``(0, 0, lever_arm_m)`` for a fixed distance, the
+        along-thigh component of the per-log estimate for ``lever_arm_m="auto"``.
+    lever_arm_estimate_t_m : (3,) float
+        The full ``"auto"`` estimate (:func:`estimate_lever_arm`, forward component included) in
+        the thigh frame, m; NaN when ``lever_arm_m`` is not ``"auto"`` or there is no gyroscope.
     """
 
     attitude: ThighAttitude
@@ -337,6 +434,8 @@ class ImuResult:
     config: ImuConfig
     step_model: StepModel
     still: NDArray[np.bool_] = field(repr=False, default_factory=lambda: np.zeros(0, bool))
+    lever_arm_t_m: FloatArray = field(default_factory=lambda: np.zeros(3))
+    lever_arm_estimate_t_m: FloatArray = field(default_factory=lambda: np.full(3, np.nan))
 
     def speed_heading(self, t_epoch_s: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Per-epoch speed (m/s) and heading (rad) for the filter; see the module docstring."""
@@ -409,8 +508,18 @@ def run_imu(
     virt_w = ImuLog(imu.t_s, rotate_rows(imu.acc_b_mps2, mat_wb),
                     None if imu.gyr_b_radps is None else rotate_rows(imu.gyr_b_radps, mat_wb),
                     imu.device)
-    if config.lever_arm_m > 0 and virt_w.gyr_b_radps is not None:
-        virt_w = remove_lever_arm(virt_w, config.lever_arm_m, config.lever_arm_lowpass_hz)
+    lever_w = np.zeros(3)
+    estimate_w = np.full(3, np.nan)
+    if virt_w.gyr_b_radps is not None:
+        if config.lever_arm_m == LEVER_ARM_AUTO:
+            estimate_w = estimate_lever_arm(virt_w, swinging, config.lever_arm_fit_lowpass_hz,
+                                            config.lever_arm_max_m)
+            # only the component along the thigh is removed (see ImuConfig.lever_arm_m)
+            lever_w = np.array([0.0, 0.0, estimate_w[2]])
+        elif float(config.lever_arm_m) > 0:
+            lever_w = _lever_r_w(float(config.lever_arm_m))
+        if np.any(lever_w != 0):
+            virt_w = remove_lever_arm(virt_w, lever_w, config.lever_arm_lowpass_hz)
     att = _thigh_attitude(virt_w, config, attitude_config)
     pitch_lp = lowpass(imu.t_s, att.pitch_rad, config.pitch_lowpass_hz)
     cycles = detect_cycles(imu.t_s, pitch_lp, still, config)
@@ -426,7 +535,8 @@ def run_imu(
                                      np.ascontiguousarray(psi), x0, y0, psi0, float(imu.t_s[0]), float(imu.t_s[-1]),
                                      rest_dt, float(config.stop_after_s))
     track = Trajectory(t, x, y, "imu", heading_rad=np.asarray(wrap_angle(h)), extra={"is_step": is_step})
-    return ImuResult(att, steps, track, cycles, pl, att.yaw_rad is not None, config, step_model, still)
+    return ImuResult(att, steps, track, cycles, pl, att.yaw_rad is not None, config, step_model, still,
+                     MAT_WT.T @ lever_w, MAT_WT.T @ estimate_w)
 
 
 def start_pose_of(session: Any) -> tuple[float, float, float]:
