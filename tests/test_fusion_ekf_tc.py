@@ -186,7 +186,7 @@ def test_one_or_two_anchors_move_the_position(n_anchors):
 
 
 def test_gate_rejects_a_gross_outlier_and_huber_softens_it():
-    base = dict(p0_xy_m2=4.0)
+    base = dict(p0_xy_m2=4.0, range_k=1.0, range_r0_m2=0.0)
     f = TcEkf([0.0, 0.0, 1.0, 0.0], TcEkfConfig(gate_chi2=6.63, **base))
     x_before, P_before = f.state()
     a = np.array([[10.0, 0.0]])
@@ -196,7 +196,7 @@ def test_gate_rejects_a_gross_outlier_and_huber_softens_it():
     f.update_ranges(a, [11.0], [2.0])  # a consistent range passes the gate
     assert f.n_used == 1 and f.n_gated == 0
     # without the gate, Huber inflation pulls less than the plain update
-    plain = TcEkf([0.0, 0.0, 1.0, 0.0], TcEkfConfig(gate_chi2=0.0, **base))
+    plain = TcEkf([0.0, 0.0, 1.0, 0.0], TcEkfConfig(gate_chi2=0.0, huber_c=0.0, **base))
     hub = TcEkf([0.0, 0.0, 1.0, 0.0], TcEkfConfig(gate_chi2=0.0, huber_c=2.0, **base))
     plain.update_ranges(a, [40.0], [2.0])
     hub.update_ranges(a, [40.0], [2.0])
@@ -251,7 +251,8 @@ def test_tc_track_and_tuning_on_a_synthetic_calibration_walk():
     s = Session(meta={}, truth=truth,
                 landmarks=Landmarks(w["t"][[0, -1]], w["xy"][[0, -1], 0], w["xy"][[0, -1], 1]))
     grid = {"range_k": (0.25, 0.5), "gate_chi2": (0.0, 10.83)}  # k far too small: extended up
-    res = tune_tc_on_calibration(s, None, grid, methods=("ekf-smart-tc",), inputs=inp,
+    base = TcEkfConfig(huber_c=0.0, range_r0_m2=0.0)
+    res = tune_tc_on_calibration(s, None, grid, base, methods=("ekf-smart-tc",), inputs=inp,
                                  ranges={"ekf-smart-tc": rg})
     assert res.scored_against == "truth"
     assert res.config.range_k > 0.5 and any(r.get("extended") == "range_k" for r in res.table)

@@ -87,9 +87,12 @@ ORDERS = ("nearest", "given")
 class TcEkfConfig:
     """Configuration of the tightly-coupled EKF (see the module docstring for the model).
 
-    Defaults: the choice of :func:`tune_tc_on_calibration` on the simulated replica's calibration
-    walk (default seed; ``docs/fusion_tc.md`` gives the grid, the score and the command). The
-    evaluation paths were never used.
+    Defaults: the choice of :func:`tune_tc_on_calibration` (grid :data:`TC_GRID`, one configuration
+    shared by ``ekf-phone-tc`` and ``ekf-smart-tc``) on the simulated replica's calibration walk with
+    the scenario's seed (``docs/fusion_tc.md`` gives the command); the evaluation paths were never
+    used. ``q_v``, ``q_psi``, ``r_v``, ``r_psi`` and the initial variances are not searched: they
+    are the heading-bias EKF's values (``q_psi`` and ``r_psi`` from its grid
+    :data:`pocketnav.fusion.tuning.HB_GRID`).
 
     Attributes
     ----------
@@ -115,17 +118,17 @@ class TcEkfConfig:
         Initial variances around the start pose.
     """
 
-    q_xy_m2ps: float = 0.05
+    q_xy_m2ps: float = 0.01
     q_v_m2ps3: float = 0.05
     q_psi_rad2ps: float = 0.2
-    q_bias_rad2ps: float = 1e-4
+    q_bias_rad2ps: float = 1e-5
     r_v_m2ps2: float = 0.04
     r_psi_rad2: float = 0.04
-    range_k: float = 1.0
-    range_r0_m2: float = 4.0
-    gate_chi2: float = 10.83
-    huber_c: float = 0.0
-    order: str = "nearest"
+    range_k: float = 2.0
+    range_r0_m2: float = 0.0
+    gate_chi2: float = 3.84
+    huber_c: float = 1.5
+    order: str = "given"
     min_dist_m: float = 0.5
     p0_xy_m2: float = 1.0
     p0_v_m2ps2: float = 0.25
@@ -501,7 +504,8 @@ class EpochRanges:
                    [note])
 
 
-def epoch_ranges(session: Any, model: Any, method: str = "wls-smart") -> EpochRanges:
+def epoch_ranges(session: Any, model: Any, method: str = "wls-smart",
+                 gmm_method: str | None = None) -> EpochRanges:
     """The ranges the tightly-coupled EKF uses on ``session``, per epoch.
 
     The observations are those of the WLS method ``method`` (:func:`pocketnav.rss.fixes.wls_result`:
@@ -515,6 +519,10 @@ def epoch_ranges(session: Any, model: Any, method: str = "wls-smart") -> EpochRa
     session : Session
     model : PositioningModel or None
     method : {"wls-smart", "wls-phone", "wls-phone-gmm"}
+    gmm_method : {"map", "mean"}, optional
+        GMM distance estimator (default: the WLS fixes', :class:`pocketnav.rss.fixes.WlsConfig`,
+        i.e. the paper's MAP); ``"mean"`` gives the conditional mean ``E[d | r]``, the minimum-
+        variance estimate that goes with the conditional std. Ignored by path-loss ranging.
 
     Returns
     -------
@@ -541,7 +549,8 @@ def epoch_ranges(session: Any, model: Any, method: str = "wls-smart") -> EpochRa
                                             "session: no ranges")
     t_w, _, obs, _ = wls_result(session, model, method)
     d, s = estimate_ranges(obs, session.anchors, model.rss, ranging,
-                           phone_only=(devices == ("phone",)), gmm_method=WlsConfig().gmm_method)
+                           phone_only=(devices == ("phone",)),
+                           gmm_method=WlsConfig().gmm_method if gmm_method is None else gmm_method)
     offsets = np.searchsorted(obs.epoch, np.arange(len(t_w) + 1)).astype(np.int64)
     notes = [] if len(d) else [f"{method}: no anchor was heard in any epoch"]
     return EpochRanges(np.asarray(t_w, float), offsets,

@@ -1,0 +1,199 @@
+"""The tightly-coupled EKF (``ekf-*-tc``, :mod:`pocketnav.fusion.ekf_tc`) on the simulated replica.
+
+For each seed: simulate the packaged replica (calibration walk + Paths 1-3), calibrate the RSS and
+step models on the calibration walk (:func:`pocketnav.rss.calibrate`), tune the paper's EKF and the
+heading-bias EKF (:func:`pocketnav.fusion.tuning.tune_model_ekf`) and the tightly-coupled EKF
+(:func:`pocketnav.fusion.ekf_tc.tune_tc_on_calibration`) on the calibration walk only, run every
+method on Paths 1-3 and evaluate against the landmark reference
+(:func:`pocketnav.evaluate.evaluate_tracks`). Prints RMSE and p90 per path (mean +- sample std over
+the seeds) for ``imu``, ``ekf-smart``, ``ekf-smart-hb``, ``ekf-phone-tc``, ``ekf-smart-tc`` and the
+ablation ``ekf-smart-tc3`` (the same filter and configuration, ranges used only in epochs with >= 3
+distinct anchors, i.e. where the loosely-coupled filter has a fix), with the paper's EKF-smart p90.
+
+Usage::
+
+    .venv/bin/python scripts/tc_experiment.py [--seeds N] [--separate] [--json OUT]
+
+``--seeds N``: the replica's seed (20161116) and the next N-1; ``--separate``: tune
+``ekf-phone-tc`` and ``ekf-smart-tc`` each on its own instead of one shared configuration.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pocketnav import __version__
+from pocketnav.evaluate import evaluate_tracks
+from pocketnav.fusion.ekf_tc import (
+    RANGES_OF,
+    EpochRanges,
+    epoch_ranges,
+    tc_track,
+    tune_tc_on_calibration,
+)
+from pocketnav.fusion.methods import prepare_inputs, run_methods
+from pocketnav.fusion.tuning import tune_model_ekf
+from pocketnav.report import paper
+from pocketnav.rss import calibrate
+from pocketnav.session import read_session
+from pocketnav.sim import REPLICA, load_scenario, simulate
+
+PATHS = ("path1", "path2", "path3")
+SHOWN = ("imu", "ekf-smart", "ekf-smart-hb", "ekf-phone-tc", "ekf-smart-tc", "ekf-smart-tc3")
+
+
+def ranges_with_min_anchors(r: EpochRanges, min_anchors: int) -> EpochRanges:
+    """The ranges of the epochs with at least ``min_anchors`` distinct anchors (ablation)."""
+    keep_ep = r.n_anchors >= min_anchors
+    keep = np.repeat(keep_ep, r.n_per_epoch)
+    offsets = np.r_[0, np.cumsum(np.where(keep_ep, r.n_per_epoch, 0))].astype(np.int64)
+    return EpochRanges(r.t_s, offsets, r.anchor_xy_m[keep], r.d_m[keep], r.sigma_m[keep],
+                       r.anchor[keep], r.case[keep], r.method, list(r.notes))
+
+
+def robust_table(table: list[dict[str, Any]]) -> dict[str, float]:
+    """Best calibration score (m) for each combination of the robust options (gate on/off, Huber
+    on/off, order), the best over the other grid axes."""
+    out: dict[str, float] = {}
+    for row in table:
+        if "extended" in row:
+            continue
+        key = (f"gate {'on' if row['gate_chi2'] > 0 else 'off'}, "
+               f"huber {'on' if row['huber_c'] > 0 else 'off'}, {row['order']}")
+        out[key] = min(out.get(key, np.inf), row["score_m"])
+    return out
+
+
+def run_seed(seed: int, work: Path, separate: bool) -> dict[str, Any]:
+    scenario = load_scenario(REPLICA)
+    folders = simulate(scenario, work / f"seed{seed}", seed=seed, overwrite=True)
+    sessions = {n: read_session(p) for n, p in folders.items()}
+    calib = sessions["calibration"]
+    model = calibrate([calib])
+    tuned = tune_model_ekf(calib, model)
+    cfg, cfg_hb = tuned["ekf"].config, tuned["ekf_hb"].config
+    inp_c = prepare_inputs(calib, model, ["imu"], strict=True)
+    rng_c = {m: epoch_ranges(calib, model, w) for m, w in RANGES_OF.items()}
+    if separate:
+        tc = {m: tune_tc_on_calibration(calib, model, methods=(m,), inputs=inp_c, ranges=rng_c)
+              for m in RANGES_OF}
+    else:
+        joint = tune_tc_on_calibration(calib, model, inputs=inp_c, ranges=rng_c)
+        tc = {m: joint for m in RANGES_OF}
+    out: dict[str, Any] = {"seed": seed, "config": {"ekf": cfg.to_dict(), "ekf_hb": cfg_hb.to_dict()},
+                           "tc_config": {m: r.config.to_dict() for m, r in tc.items()},
+                           "tc_calibration_score_m": {m: r.score_m for m, r in tc.items()},
+                           "tc_at_grid_edge": {m: r.at_edge for m, r in tc.items()},
+                           "robust": {m: robust_table(r.table) for m, r in tc.items()}, "paths": {}}
+    for p in PATHS:
+        s = sessions[p]
+        inp = prepare_inputs(s, model, ["imu", "ekf-smart", "ekf-smart-hb"])
+        res = run_methods(s, model, ["imu", "ekf-smart", "ekf-smart-hb"], cfg, inputs=inp,
+                          config_hb=cfg_hb)
+        tracks = dict(res.tracks)
+        info: dict[str, Any] = {}
+        for m, w in RANGES_OF.items():
+            rg = epoch_ranges(s, model, w)
+            tracks[m], run = tc_track(inp, rg, m, tc[m].config)
+            na = rg.n_anchors
+            info[m] = {"ranges": len(rg), "gated": int(run.n_ranges_gated.sum()),
+                       "epochs_1_2_anchors_share": float(np.mean((na > 0) & (na < 3))),
+                       "epochs_ge3_share": float(np.mean(na >= 3))}
+            if m == "ekf-smart-tc":
+                tracks["ekf-smart-tc3"], _ = tc_track(inp, ranges_with_min_anchors(rg, 3),
+                                                      "ekf-smart-tc3", tc[m].config)
+        ev = evaluate_tracks(s, tracks)
+        out["paths"][p] = {
+            "methods": {m: {k: ev["methods"][m][k] for k in ("rmse_m", "p90_m")} for m in tracks},
+            "methods_vs_truth": {m: {k: ev["methods_vs_truth"][m][k] for k in ("rmse_m", "p90_m")}
+                                 for m in tracks} if "methods_vs_truth" in ev else None,
+            "ranges": info}
+    return out
+
+
+def cell(a: np.ndarray) -> str:
+    return f"{a.mean():.2f} ± {a.std(ddof=1):.2f}" if a.size > 1 else f"{a.mean():.2f}"
+
+
+def tables(runs: list[dict[str, Any]], key: str = "methods") -> str:
+    lines = []
+    hdr = "| method | " + " | ".join(f"{p} RMSE | {p} p90" for p in PATHS) + " |"
+    lines += [hdr, "|" + "---|" * (1 + 2 * len(PATHS))]
+    for m in SHOWN:
+        row = [m]
+        for p in PATHS:
+            for k in ("rmse_m", "p90_m"):
+                row.append(cell(np.array([r["paths"][p][key][m][k] for r in runs], float)))
+        lines.append("| " + " | ".join(row) + " |")
+    if key == "methods":
+        lines.append("| paper EKF-smart p90 | " + " | ".join(
+            f" | {paper.EKF_SMART_P90_M[p]}" for p in PATHS) + " |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=1)
+    ap.add_argument("--separate", action="store_true")
+    ap.add_argument("--json", default=None)
+    args = ap.parse_args(argv)
+    seed0 = load_scenario(REPLICA).seed
+    seeds = [seed0 + i for i in range(args.seeds)]
+    t0 = time.perf_counter()
+    runs = []
+    with tempfile.TemporaryDirectory(prefix="pocketnav-tc-") as tmp, warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for s in seeds:
+            print(f"seed {s} ...", file=sys.stderr, flush=True)
+            runs.append(run_seed(s, Path(tmp), args.separate))
+    elapsed = time.perf_counter() - t0
+    print(f"# tightly-coupled EKF on the replica, seeds {seeds} (pocketnav {__version__}, "
+          f"{'separate' if args.separate else 'shared'} TC tuning, {elapsed:.0f} s)\n")
+    print("## against the landmark reference (m)\n")
+    print(tables(runs))
+    if all(r["paths"][p]["methods_vs_truth"] for r in runs for p in PATHS):
+        print("\n## against the exact truth (m)\n")
+        print(tables(runs, "methods_vs_truth"))
+    print("\n## ranges (mean over seeds)\n")
+    print("| path | method | ranges | gated | epochs with 1-2 anchors | epochs with >= 3 |")
+    print("|---|---|---|---|---|---|")
+    for p in PATHS:
+        for m in RANGES_OF:
+            v = {k: np.mean([r["paths"][p]["ranges"][m][k] for r in runs])
+                 for k in ("ranges", "gated", "epochs_1_2_anchors_share", "epochs_ge3_share")}
+            print(f"| {p} | {m} | {v['ranges']:.0f} | {v['gated']:.1f} | "
+                  f"{100 * v['epochs_1_2_anchors_share']:.0f} % | {100 * v['epochs_ge3_share']:.0f} % |")
+    print("\n## robust options: best calibration-walk score (m, mean over seeds; the other axes at "
+          "their best)\n")
+    for m in (RANGES_OF if args.separate else list(RANGES_OF)[:1]):
+        label = m if args.separate else "shared"
+        for k in sorted(runs[0]["robust"][m]):
+            print(f"- {label}: {k}: {np.mean([r['robust'][m][k] for r in runs]):.3f}")
+    print("\n## TC configuration chosen on each seed's calibration walk\n")
+    for r in runs:
+        for m, c in r["tc_config"].items():
+            keys = ("range_k", "range_r0_m2", "gate_chi2", "huber_c", "order", "q_xy_m2ps",
+                    "q_bias_rad2ps")
+            print(f"seed {r['seed']} {m}: " + ", ".join(f"{k}={c[k]}" for k in keys)
+                  + f"; calibration RMSE {r['tc_calibration_score_m'][m]:.2f} m; at edge "
+                  + f"{r['tc_at_grid_edge'][m]}")
+            if not args.separate:
+                break
+    if args.json:
+        Path(args.json).write_text(json.dumps({"version": __version__, "seeds": seeds,
+                                               "separate": args.separate, "runs": runs},
+                                              indent=2) + "\n", encoding="utf-8")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
