@@ -9,7 +9,8 @@ heading error minus the true gyro drift (deg) and the step count. With ``--lever
 the same for the lever-arm compensation (``ImuConfig.lever_arm_m``: numbers in m, or ``auto``) at
 the default gain, printing the lever arm each walk got (thigh frame: forward, down the thigh, m).
 With ``--sp-sw-har DIR`` it also prints, for each lever arm, the real pocket recordings' pass
-counts per placement, the estimated lever arm per placement (``auto``), and the thigh-pitch error
+counts per placement, two placement cues per placement (which way the screen faces on the
+thigh, the pitch swing), the estimated lever arm per placement (``auto``), and the thigh-pitch error
 while WALKING against a gyro-only reference (:func:`gyro_pitch_reference`, on the executions that
 start and end with a still seated posture). With ``--oxford-steps DIR`` it prints the step-count
 errors (accelerometer only: the lever arm needs a gyroscope, so the counts must not move). Run:
@@ -117,6 +118,7 @@ def sp_sw_har_rows(root: Path, levers: list[float | str]) -> None:
     # per-execution lever-arm estimate and pitch error against the gyro-only reference
     err: dict[str, dict[str, list[float]]] = {}
     est: dict[str, list[np.ndarray]] = {}
+    cues: dict[str, list[tuple[float, float]]] = {}
     n_ref = 0
     for info in sp_sw_har.discover(root):
         ex = sp_sw_har.load(info)
@@ -128,6 +130,11 @@ def sp_sw_har_rows(root: Path, levers: list[float | str]) -> None:
                 break
             if lever == LEVER_ARM_AUTO:
                 est.setdefault(info.placement, []).append(res.lever_arm_estimate_t_m)
+            if lever == levers[0]:  # placement cues that might tell a front from a back pocket
+                screen_fwd = float(res.placement.mat_tb[0, 2])  # phone z (screen normal) on thigh x
+                amp = res.steps.delta_pitch_rad
+                cues.setdefault(info.placement, []).append(
+                    (screen_fwd, float(np.degrees(np.median(amp))) if amp is not None and amp.size else np.nan))
             if ref is None:
                 ref = gyro_pitch_reference(ex, res)
                 if ref is None:
@@ -138,6 +145,11 @@ def sp_sw_har_rows(root: Path, levers: list[float | str]) -> None:
             d = err.setdefault(str(lever), {})
             d.setdefault("mean", []).append(float(e.mean()))
             d.setdefault("std", []).append(float(e.std()))
+    for pl, cs in cues.items():
+        c = np.array(cs)
+        print(f"sp_sw_har cues, {pl} (n={len(c)}): screen normal forward on the thigh in "
+              f"{int(np.sum(c[:, 0] > 0))}, backward in {int(np.sum(c[:, 0] <= 0))}; median pitch swing "
+              f"per execution {np.nanmin(c[:, 1]):.1f}-{np.nanmax(c[:, 1]):.1f} deg")
     for pl, rs in est.items():
         r = np.array(rs)
         print(f"sp_sw_har auto lever arm, {pl} (n={len(r)}): fwd {np.median(r[:, 0]):+.3f} "

@@ -123,7 +123,7 @@ def test_auto_in_run_imu_reports_the_estimate(replica_dir) -> None:
 
 
 def test_config() -> None:
-    assert ImuConfig().lever_arm_m == 0.0  # off by default (measured trade-off: docs/imu.md)
+    assert ImuConfig().lever_arm_m == "auto"  # the default since it was measured better (docs/imu.md)
     assert ImuConfig(lever_arm_m=0.3).lever_arm_m == 0.3
     with pytest.raises(ConfigError, match="lever_arm_m"):
         ImuConfig(lever_arm_m=-0.1)

@@ -237,7 +237,7 @@ class ImuConfig:
     impact_min_rise_deg: float = 5.0
     impact_window_s: float = 0.25
     impact_min_log_ratio: float = 0.1
-    lever_arm_m: float | str = 0.0
+    lever_arm_m: float | str = LEVER_ARM_AUTO
     lever_arm_lowpass_hz: float = 15.0
     lever_arm_fit_lowpass_hz: float = 6.0
     lever_arm_max_m: float = 0.5

@@ -136,24 +136,48 @@ def remove_lever_arm(virt_w: ImuLog, lever_arm_m: float | FloatArray, lowpass_hz
     if virt_w.gyr_b_radps is None:
         return virt_w
     w = lowpass(virt_w.t_s, virt_w.gyr_b_radps, lowpass_hz)
-    alpha = np.gradient(w, virt_w.t_s, axis=0)
-    r = _lever_r_w(lever_arm_m)
-    # alpha x r + omega (omega . r) - |omega|^2 r, written out (np.cross is slower on (N, 3))
-    wx, wy, wz = w[:, 0], w[:, 1], w[:, 2]
-    wr = wx * r[0] + wy * r[1] + wz * r[2]
-    n2 = wx * wx + wy * wy + wz * wz
-    lever = np.empty_like(w)
-    lever[:, 0] = alpha[:, 1] * r[2] - alpha[:, 2] * r[1] + wx * wr - n2 * r[0]
-    lever[:, 1] = alpha[:, 2] * r[0] - alpha[:, 0] * r[2] + wy * wr - n2 * r[1]
-    lever[:, 2] = alpha[:, 0] * r[1] - alpha[:, 1] * r[0] + wz * wr - n2 * r[2]
-    return ImuLog(virt_w.t_s, virt_w.acc_b_mps2 - lever, virt_w.gyr_b_radps, virt_w.device)
+    acc = lever_arm_kernel(np.ascontiguousarray(virt_w.t_s), np.ascontiguousarray(w),
+                           np.ascontiguousarray(virt_w.acc_b_mps2), _lever_r_w(lever_arm_m))
+    return ImuLog(virt_w.t_s, acc, virt_w.gyr_b_radps, virt_w.device)
+
+
+@njit(cache=True)
+def lever_arm_kernel(t, w, f, r):  # noqa: ANN001, ANN201
+    """``f - (alpha x r + w x (w x r))`` per sample, ``alpha`` = ``numpy.gradient(w, t)`` (second
+    order inside, first order at the ends, non-uniform steps), in one compiled pass."""
+    n = t.size
+    out = np.empty_like(f)
+    al = np.zeros(3)
+    for i in range(n):
+        if n < 2:
+            c0 = c1 = c2 = 0.0
+            j0 = j1 = j2 = i
+        elif i == 0 or i == n - 1:
+            j = 1 if i == 0 else n - 1
+            h = t[j] - t[j - 1]
+            c0, c1, c2 = -1.0 / h, 1.0 / h, 0.0
+            j0, j1, j2 = j - 1, j, j
+        else:
+            hs, hd = t[i] - t[i - 1], t[i + 1] - t[i]
+            den = hs * hd * (hd + hs)
+            c0, c1, c2 = -hd * hd / den, (hd * hd - hs * hs) / den, hs * hs / den
+            j0, j1, j2 = i - 1, i, i + 1
+        for a in range(3):
+            al[a] = c0 * w[j0, a] + c1 * w[j1, a] + c2 * w[j2, a]
+        wx, wy, wz = w[i, 0], w[i, 1], w[i, 2]
+        wr = wx * r[0] + wy * r[1] + wz * r[2]
+        n2 = wx * wx + wy * wy + wz * wz
+        out[i, 0] = f[i, 0] - (al[1] * r[2] - al[2] * r[1] + wx * wr - n2 * r[0])
+        out[i, 1] = f[i, 1] - (al[2] * r[0] - al[0] * r[2] + wy * wr - n2 * r[1])
+        out[i, 2] = f[i, 2] - (al[0] * r[1] - al[1] * r[0] + wz * wr - n2 * r[2])
+    return out
 
 
 LEVER_FIT_HIGHPASS_HZ = 0.3
 """High-pass of the gyro-integrated swing angle in :func:`estimate_lever_arm`, Hz (removes the
 integration drift and each walking bout's mean; well below the ~0.9 Hz stride)."""
-MAX_LEVER_FIT_SAMPLES = 60_000
-""":func:`estimate_lever_arm` uses the log's first this many swinging samples (10 min at 100 Hz)."""
+MAX_LEVER_FIT_SAMPLES = 30_000
+""":func:`estimate_lever_arm` uses the log's first this many swinging samples (5 min at 100 Hz)."""
 
 
 def estimate_lever_arm(virt_w: ImuLog, swinging: NDArray[np.bool_], lowpass_hz: float,
@@ -208,12 +232,17 @@ def estimate_lever_arm(virt_w: ImuLog, swinging: NDArray[np.bool_], lowpass_hz: 
     wx, wy, wz, a = w[k, 0], w[k, 1], w[k, 2], ax[k]
     n2 = wx * wx + wy * wy + wz * wz
     sn, cs = np.sin(th[k]), np.cos(th[k])
-    one, zero = np.ones(k.size), np.zeros(k.size)
-    # [alpha x r + w (w . r) - |w|^2 r]_{y,z} for r = (0, r_y, r_z), alpha ~ (alpha_x, 0, 0)
-    rows_y = np.column_stack([sn, cs, wy * wy - n2, -a + wy * wz, one, zero])
-    rows_z = np.column_stack([cs, -sn, a + wz * wy, wz * wz - n2, zero, one])
-    sol, *_ = np.linalg.lstsq(np.vstack([rows_y, rows_z]), np.concatenate([f[k, 1], f[k, 2]]),
-                              rcond=None)
+    # [alpha x r + w (w . r) - |w|^2 r]_{y,z} for r = (0, r_y, r_z), alpha ~ (alpha_x, 0, 0);
+    # rows y then z, columns (c, s, r_y, r_z, b_y, b_z)
+    m = k.size
+    mat = np.zeros((2 * m, 6))
+    mat[:m, 0], mat[:m, 1], mat[:m, 2], mat[:m, 3], mat[:m, 4] = sn, cs, wy * wy - n2, wy * wz - a, 1.0
+    mat[m:, 0], mat[m:, 1], mat[m:, 2], mat[m:, 3], mat[m:, 5] = cs, -sn, wz * wy + a, wz * wz - n2, 1.0
+    rhs = np.concatenate([f[k, 1], f[k, 2]])
+    try:  # normal equations: 6 unknowns, well scaled (m/s^2 against rad/s^2 and m)
+        sol = np.linalg.solve(mat.T @ mat, mat.T @ rhs)
+    except np.linalg.LinAlgError:
+        sol = np.linalg.lstsq(mat, rhs, rcond=None)[0]
     r = np.array([0.0, sol[2], sol[3]])
     d = float(np.linalg.norm(r))
     if not np.isfinite(d):
