@@ -7,12 +7,14 @@ heading-bias EKF (:func:`pocketnav.fusion.tuning.tune_model_ekf`) and the tightl
 method on Paths 1-3 and evaluate against the landmark reference
 (:func:`pocketnav.evaluate.evaluate_tracks`). Prints RMSE and p90 per path (mean +- sample std over
 the seeds) for ``imu``, ``ekf-smart``, ``ekf-smart-hb``, ``ekf-phone-tc``, ``ekf-smart-tc`` and the
-ablation ``ekf-smart-tc3`` (the same filter and configuration, ranges used only in epochs with >= 3
-distinct anchors, i.e. where the loosely-coupled filter has a fix), with the paper's EKF-smart p90.
+ablations ``ekf-smart-tc3`` (the same filter and configuration, ranges used only in epochs with >= 3
+distinct anchors, i.e. where the loosely-coupled filter has a fix) and ``ekf-smart-tc-B`` (only the
+case-B rows: the phone-only observations that ``ekf-phone-tc`` also uses, ranged by the case-B GMM
+instead of the path-loss model), with the paper's EKF-smart p90.
 
 Usage::
 
-    .venv/bin/python scripts/tc_experiment.py [--seeds N] [--separate] [--json OUT]
+    .venv/bin/python scripts/tc_experiment.py [--seeds N] [--separate] [--json OUT] [--figures DIR]
 
 ``--seeds N``: the replica's seed (20161116) and the next N-1; ``--separate``: tune
 ``ekf-phone-tc`` and ``ekf-smart-tc`` each on its own instead of one shared configuration.
@@ -44,20 +46,27 @@ from pocketnav.fusion.methods import prepare_inputs, run_methods
 from pocketnav.fusion.tuning import tune_model_ekf
 from pocketnav.report import paper
 from pocketnav.rss import calibrate
+from pocketnav.rss.pairing import CASE_B
 from pocketnav.session import read_session
 from pocketnav.sim import REPLICA, load_scenario, simulate
 
 PATHS = ("path1", "path2", "path3")
-SHOWN = ("imu", "ekf-smart", "ekf-smart-hb", "ekf-phone-tc", "ekf-smart-tc", "ekf-smart-tc3")
+SHOWN = ("imu", "ekf-smart", "ekf-smart-hb", "ekf-phone-tc", "ekf-smart-tc", "ekf-smart-tc3",
+         "ekf-smart-tc-B")
+
+
+def subset_ranges(r: EpochRanges, keep: np.ndarray) -> EpochRanges:
+    """The ranges in the rows ``keep`` (bool, one per range), same epoch grid (ablations)."""
+    ep = np.repeat(np.arange(len(r.t_s)), r.n_per_epoch)
+    count = np.bincount(ep[keep], minlength=len(r.t_s))
+    return EpochRanges(r.t_s, np.r_[0, np.cumsum(count)].astype(np.int64), r.anchor_xy_m[keep],
+                       r.d_m[keep], r.sigma_m[keep], r.anchor[keep], r.case[keep], r.method,
+                       list(r.notes))
 
 
 def ranges_with_min_anchors(r: EpochRanges, min_anchors: int) -> EpochRanges:
     """The ranges of the epochs with at least ``min_anchors`` distinct anchors (ablation)."""
-    keep_ep = r.n_anchors >= min_anchors
-    keep = np.repeat(keep_ep, r.n_per_epoch)
-    offsets = np.r_[0, np.cumsum(np.where(keep_ep, r.n_per_epoch, 0))].astype(np.int64)
-    return EpochRanges(r.t_s, offsets, r.anchor_xy_m[keep], r.d_m[keep], r.sigma_m[keep],
-                       r.anchor[keep], r.case[keep], r.method, list(r.notes))
+    return subset_ranges(r, np.repeat(r.n_anchors >= min_anchors, r.n_per_epoch))
 
 
 def robust_table(table: list[dict[str, Any]]) -> dict[str, float]:
@@ -73,7 +82,8 @@ def robust_table(table: list[dict[str, Any]]) -> dict[str, float]:
     return out
 
 
-def run_seed(seed: int, work: Path, separate: bool) -> dict[str, Any]:
+def run_seed(seed: int, work: Path, separate: bool,
+             keep: dict[str, Any] | None = None) -> dict[str, Any]:
     scenario = load_scenario(REPLICA)
     folders = simulate(scenario, work / f"seed{seed}", seed=seed, overwrite=True)
     sessions = {n: read_session(p) for n, p in folders.items()}
@@ -111,13 +121,60 @@ def run_seed(seed: int, work: Path, separate: bool) -> dict[str, Any]:
             if m == "ekf-smart-tc":
                 tracks["ekf-smart-tc3"], _ = tc_track(inp, ranges_with_min_anchors(rg, 3),
                                                       "ekf-smart-tc3", tc[m].config)
+                tracks["ekf-smart-tc-B"], _ = tc_track(inp, subset_ranges(rg, rg.case == CASE_B),
+                                                       "ekf-smart-tc-B", tc[m].config)
         ev = evaluate_tracks(s, tracks)
+        if keep is not None:
+            keep[p] = {"session": s, "tracks": tracks}
         out["paths"][p] = {
             "methods": {m: {k: ev["methods"][m][k] for k in ("rmse_m", "p90_m")} for m in tracks},
             "methods_vs_truth": {m: {k: ev["methods_vs_truth"][m][k] for k in ("rmse_m", "p90_m")}
                                  for m in tracks} if "methods_vs_truth" in ev else None,
             "ranges": info}
     return out
+
+
+def figures(keep: dict[str, Any], out: Path, seed: int) -> None:
+    """Tracks and error CDFs of the first seed (``docs/figures/tc_tracks.png``, ``tc_cdf.png``)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from pocketnav.evaluate import error_cdf, reference_positions, track_errors
+
+    out.mkdir(parents=True, exist_ok=True)
+    shown = ("ekf-smart", "ekf-smart-hb", "ekf-phone-tc", "ekf-smart-tc")
+    fig, axes = plt.subplots(1, len(PATHS), figsize=(15, 4.8))
+    fig2, axes2 = plt.subplots(1, len(PATHS), figsize=(15, 4))
+    for ax, ax2, p in zip(axes, axes2, PATHS, strict=True):
+        s, tracks = keep[p]["session"], keep[p]["tracks"]
+        lm = s.landmarks
+        t = tracks["ekf-smart"].t_s
+        inside = (t >= lm.t_s[0]) & (t <= lm.t_s[-1])
+        ref = reference_positions(lm, t)
+        ax.plot(s.anchors.xy_m[:, 0], s.anchors.xy_m[:, 1], "k^", ms=5, label="anchors")
+        ax.plot(ref[inside, 0], ref[inside, 1], "k-", lw=2.5, alpha=0.35, label="landmark reference")
+        for m in shown:
+            ax.plot(tracks[m].xy_m[inside, 0], tracks[m].xy_m[inside, 1], lw=1, label=m)
+            ax2.plot(*error_cdf(track_errors(tracks[m], ref)[inside]), label=m)
+        ax.set_aspect("equal")
+        ax.set_title(f"{p} (seed {seed})")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax2.set_title(f"{p}: error CDF against the landmark reference")
+        ax2.set_xlabel("error (m)")
+        ax2.set_ylabel("share of epochs")
+        ax2.grid(alpha=0.3)
+        ax2.axvline(paper.EKF_SMART_P90_M[p], color="k", ls=":", label="paper EKF-smart p90")
+    axes[0].legend(fontsize=7)
+    axes2[0].legend(fontsize=7)
+    fig.tight_layout()
+    fig2.tight_layout()
+    fig.savefig(out / "tc_tracks.png", dpi=100)
+    fig2.savefig(out / "tc_cdf.png", dpi=100)
+    plt.close(fig)
+    plt.close(fig2)
 
 
 def cell(a: np.ndarray) -> str:
@@ -145,6 +202,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, default=1)
     ap.add_argument("--separate", action="store_true")
     ap.add_argument("--json", default=None)
+    ap.add_argument("--figures", default=None, help="write the first seed's tc_tracks.png / "
+                    "tc_cdf.png into this folder (e.g. docs/figures)")
     args = ap.parse_args(argv)
     seed0 = load_scenario(REPLICA).seed
     seeds = [seed0 + i for i in range(args.seeds)]
@@ -154,7 +213,10 @@ def main(argv: list[str] | None = None) -> int:
         warnings.simplefilter("ignore")
         for s in seeds:
             print(f"seed {s} ...", file=sys.stderr, flush=True)
-            runs.append(run_seed(s, Path(tmp), args.separate))
+            keep: dict[str, Any] | None = {} if (args.figures and s == seeds[0]) else None
+            runs.append(run_seed(s, Path(tmp), args.separate, keep))
+            if keep is not None:
+                figures(keep, Path(args.figures), s)
     elapsed = time.perf_counter() - t0
     print(f"# tightly-coupled EKF on the replica, seeds {seeds} (pocketnav {__version__}, "
           f"{'separate' if args.separate else 'shared'} TC tuning, {elapsed:.0f} s)\n")
