@@ -3,6 +3,8 @@ beats the loosely-coupled EKF on independent range noise, no-WiFi sessions, bad 
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -17,6 +19,7 @@ from pocketnav.fusion.ekf_tc import (
     epoch_ranges,
     run_ekf_tc,
     tc_track,
+    tune_model_tc,
     tune_tc_on_calibration,
 )
 from pocketnav.fusion.methods import FusionInputs
@@ -270,7 +273,12 @@ def test_epoch_ranges_of_the_replica_and_no_wifi_dead_reckoning(replica_dir):
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        model = calibrate([read_session(replica_dir / "calibration")])
+        calib = read_session(replica_dir / "calibration")
+        model = calibrate([calib])
+        res = tune_model_tc(calib, model, grid={"range_k": (1.0, 2.0), "gate_chi2": (0.0, 6.63)})
+        assert TcEkfConfig.from_dict(model.config["ekf_tc"]) == res.config
+        assert model.fit_stats["ekf_tc_tuning"]["score_m"] == res.score_m < 10.0
+        json.dumps(model.fit_stats["ekf_tc_tuning"])  # JSON-ready for the model file
         s = read_session(replica_dir / "path3")
         for method in ("wls-smart", "wls-phone"):
             rg = epoch_ranges(s, model, method)

@@ -812,3 +812,15 @@ def tune_tc_on_calibration(
     edge = [k for k, vals in bounds.items() if getattr(best[1], k) in (vals[0], vals[-1])
             and not (getattr(best[1], k) == 0 == vals[0])]
     return TcTuningResult(best[1], best[0], against, table, edge)
+
+
+def tune_model_tc(session: Any, model: Any, grid: Mapping[str, Sequence[Any]] | None = None,
+                  inputs: Any = None) -> TcTuningResult:
+    """Tune the tightly-coupled EKF on one calibration session (:func:`tune_tc_on_calibration`,
+    one configuration for both methods) and store it in ``model.config["ekf_tc"]`` (its summary in
+    ``model.fit_stats["ekf_tc_tuning"]``), as :func:`pocketnav.fusion.tuning.tune_model_ekf` does
+    for the loosely-coupled filters; read it back with ``TcEkfConfig.from_dict``."""
+    res = tune_tc_on_calibration(session, model, grid, inputs=inputs)
+    model.config["ekf_tc"] = res.config.to_dict()
+    model.fit_stats["ekf_tc_tuning"] = res.to_dict()
+    return res
