@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from pocketnav import __version__
-from pocketnav.evaluate import evaluate_tracks
+from pocketnav.evaluate import evaluate_tracks, truth_positions
 from pocketnav.fusion.ekf_tc import (
     RANGES_OF,
     EpochRanges,
@@ -67,6 +67,20 @@ def subset_ranges(r: EpochRanges, keep: np.ndarray) -> EpochRanges:
 def ranges_with_min_anchors(r: EpochRanges, min_anchors: int) -> EpochRanges:
     """The ranges of the epochs with at least ``min_anchors`` distinct anchors (ablation)."""
     return subset_ranges(r, np.repeat(r.n_anchors >= min_anchors, r.n_per_epoch))
+
+
+def range_error_stats(r: EpochRanges, truth_xy_m: np.ndarray) -> dict[str, float]:
+    """Errors of the ranges against the exact truth (m): median |e|, RMSE, mean (bias), median
+    |e| / sigma, and the lag-1 correlation of the error of the same anchor in consecutive epochs."""
+    ep = np.repeat(np.arange(len(r.t_s)), r.n_per_epoch)
+    e = r.d_m - np.hypot(*(truth_xy_m[ep] - r.anchor_xy_m).T)
+    ok = np.isfinite(e)
+    order = np.lexsort((ep, r.anchor))
+    a, k, ee = r.anchor[order], ep[order], e[order]
+    pair = (a[1:] == a[:-1]) & (k[1:] == k[:-1] + 1) & np.isfinite(ee[1:]) & np.isfinite(ee[:-1])
+    return {"median_abs_m": float(np.median(np.abs(e[ok]))), "rmse_m": float(np.sqrt(np.mean(e[ok] ** 2))),
+            "bias_m": float(np.mean(e[ok])), "median_abs_z": float(np.median(np.abs(e[ok] / r.sigma_m[ok]))),
+            "lag1_corr": float(np.corrcoef(ee[:-1][pair], ee[1:][pair])[0, 1])}
 
 
 def robust_table(table: list[dict[str, Any]]) -> dict[str, float]:
@@ -118,11 +132,16 @@ def run_seed(seed: int, work: Path, separate: bool,
             info[m] = {"ranges": len(rg), "gated": int(run.n_ranges_gated.sum()),
                        "epochs_1_2_anchors_share": float(np.mean((na > 0) & (na < 3))),
                        "epochs_ge3_share": float(np.mean(na >= 3))}
+            if s.truth is not None:
+                info[m]["errors"] = range_error_stats(rg, truth_positions(s.truth, rg.t_s))
             if m == "ekf-smart-tc":
                 tracks["ekf-smart-tc3"], _ = tc_track(inp, ranges_with_min_anchors(rg, 3),
                                                       "ekf-smart-tc3", tc[m].config)
-                tracks["ekf-smart-tc-B"], _ = tc_track(inp, subset_ranges(rg, rg.case == CASE_B),
-                                                       "ekf-smart-tc-B", tc[m].config)
+                rb = subset_ranges(rg, rg.case == CASE_B)
+                tracks["ekf-smart-tc-B"], _ = tc_track(inp, rb, "ekf-smart-tc-B", tc[m].config)
+                if s.truth is not None:
+                    info["ekf-smart-tc-B"] = {"errors": range_error_stats(
+                        rb, truth_positions(s.truth, rb.t_s))}
         ev = evaluate_tracks(s, tracks)
         if keep is not None:
             keep[p] = {"session": s, "tracks": tracks}
@@ -234,6 +253,17 @@ def main(argv: list[str] | None = None) -> int:
                  for k in ("ranges", "gated", "epochs_1_2_anchors_share", "epochs_ge3_share")}
             print(f"| {p} | {m} | {v['ranges']:.0f} | {v['gated']:.1f} | "
                   f"{100 * v['epochs_1_2_anchors_share']:.0f} % | {100 * v['epochs_ge3_share']:.0f} % |")
+    if all("errors" in r["paths"][p]["ranges"][m] for r in runs for p in PATHS
+           for m in (*RANGES_OF, "ekf-smart-tc-B")):
+        print("\n## range errors against the exact truth, Paths 1-3 (mean over paths and seeds)\n")
+        print("| ranges of | median abs (m) | RMSE (m) | bias (m) | median abs / sigma | "
+              "lag-1 corr (same anchor) |")
+        print("|---|---|---|---|---|---|")
+        for m in (*RANGES_OF, "ekf-smart-tc-B"):
+            st = {k: np.mean([r["paths"][p]["ranges"][m]["errors"][k] for r in runs for p in PATHS])
+                  for k in ("median_abs_m", "rmse_m", "bias_m", "median_abs_z", "lag1_corr")}
+            print(f"| {m} | {st['median_abs_m']:.2f} | {st['rmse_m']:.2f} | {st['bias_m']:+.2f} | "
+                  f"{st['median_abs_z']:.2f} | {st['lag1_corr']:.2f} |")
     print("\n## robust options: best calibration-walk score (m, mean over seeds; the other axes at "
           "their best)\n")
     for m in (RANGES_OF if args.separate else list(RANGES_OF)[:1]):
