@@ -23,55 +23,9 @@ from pocketnav.fusion.ekf_tc import (
     tune_tc_on_calibration,
 )
 from pocketnav.fusion.methods import FusionInputs
-from pocketnav.fusion.reference import FilterpyHeadingBiasEkf
+from pocketnav.fusion.reference import FilterpyTcEkf
 from pocketnav.records import Landmarks, Trajectory
 from pocketnav.session import Session
-
-
-class FilterpyTcEkf(FilterpyHeadingBiasEkf):
-    """Reference: filterpy's ExtendedKalmanFilter with the heading-bias model, PDR rows then one
-    scalar range update per range (gate / Huber inflation / order as in the module docstring)."""
-
-    def __init__(self, x0, cfg: TcEkfConfig):
-        q = EkfConfig(q_xy_m2ps=cfg.q_xy_m2ps, q_v_m2ps3=cfg.q_v_m2ps3,
-                      q_psi_rad2ps=cfg.q_psi_rad2ps, q_bias_rad2ps=cfg.q_bias_rad2ps)
-        super().__init__(np.r_[x0, 0.0] if len(x0) == 4 else x0, np.diag(cfg.p0_diag), q)
-        self.tc = cfg
-
-    def update_epoch(self, v, psi, a, d, s):
-        c = self.tc
-        z = np.array([0.0, 0.0, v, psi])
-        mask = np.array([False, False, np.isfinite(v), np.isfinite(psi)])
-        nis = 0.0
-        dof = int(mask.sum())
-        if dof:
-            nis += self.update(np.where(mask, z, 0.0), c.r_pdr, mask)
-        order = np.argsort(d, kind="stable") if c.order == "nearest" else np.arange(len(d))
-        n_used = n_gated = 0
-        for i in order:
-            f = self.f
-            ax, ay = a[i]
-            diff = f.x[:2, 0] - a[i]
-            rho = float(np.hypot(*diff))
-            H = np.zeros((1, 5))
-            H[0, :2] = diff / max(rho, c.min_dist_m)
-            r = (c.range_k * s[i]) ** 2 + c.range_r0_m2
-            y = d[i] - rho
-            S = float((H @ f.P @ H.T).item()) + r
-            if c.gate_chi2 > 0 and y * y / S > c.gate_chi2:
-                n_gated += 1
-                continue
-            if c.huber_c > 0 and y * y / S > c.huber_c ** 2:
-                r *= np.sqrt(y * y / S) / c.huber_c
-            f.update(np.array([[d[i]]]), lambda x, H=H: H,
-                     lambda x, ax=ax, ay=ay: np.array([[np.hypot(x[0, 0] - ax, x[1, 0] - ay)]]),
-                     R=np.array([[r]]))
-            for j in self.angle_states:
-                f.x[j, 0] = wrap_angle(f.x[j, 0])
-            nis += float((f.y.T @ np.linalg.inv(f.S) @ f.y).item())
-            n_used += 1
-        dof += n_used
-        return (nis if dof else np.nan), dof, n_used, n_gated
 
 
 def _walk(n: int = 400, seed: int = 0, sigma_d: float = 2.0, outlier_share: float = 0.0,

@@ -8,13 +8,16 @@ measurement rows selected by the mask, heading residual and state heading wrappe
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from pocketnav.frames import wrap_angle
 from pocketnav.fusion.ekf import EkfConfig
+
+if TYPE_CHECKING:
+    from pocketnav.fusion.ekf_tc import TcEkfConfig
 
 
 class FilterpyPolarEkf:
@@ -113,5 +116,78 @@ def run_filterpy_ekf(x0: ArrayLike, cfg: EkfConfig, t0_s: float, t_s: ArrayLike,
         f.predict(float(t[k] - t_prev))
         t_prev = float(t[k])
         f.update(z[k], R[k], mask[k])
+        out[k] = f.f.x[:2, 0]
+    return out
+
+
+class FilterpyTcEkf(FilterpyHeadingBiasEkf):
+    """The tightly-coupled variant (:mod:`pocketnav.fusion.ekf_tc`) on filterpy: the heading-bias
+    model, each epoch the PDR rows then one scalar filterpy update per range (``h = |p - a|``,
+    Jacobian with the floored distance; gate, Huber inflation and order as in that module)."""
+
+    def __init__(self, x0: ArrayLike, cfg: TcEkfConfig):
+        q = EkfConfig(q_xy_m2ps=cfg.q_xy_m2ps, q_v_m2ps3=cfg.q_v_m2ps3,
+                      q_psi_rad2ps=cfg.q_psi_rad2ps, q_bias_rad2ps=cfg.q_bias_rad2ps)
+        x = np.asarray(x0, float).reshape(-1)
+        super().__init__(np.r_[x, 0.0] if len(x) == 4 else x, np.diag(cfg.p0_diag), q)
+        self.tc = cfg
+
+    def update_epoch(self, v: float, psi: float, a: NDArray[np.float64], d: NDArray[np.float64],
+                     s: NDArray[np.float64]) -> tuple[float, int, int, int]:
+        """One epoch (speed, heading, ranges ``d`` to anchors ``a`` with std ``s``); returns
+        ``(nis, dof, n_used, n_gated)``."""
+        c = self.tc
+        z = np.array([0.0, 0.0, v, psi])
+        mask = np.array([False, False, np.isfinite(v), np.isfinite(psi)])
+        nis = 0.0
+        dof = int(mask.sum())
+        if dof:
+            nis += self.update(np.where(mask, z, 0.0), c.r_pdr, mask)
+        order = np.argsort(d, kind="stable") if c.order == "nearest" else np.arange(len(d))
+        n_used = n_gated = 0
+        for i in order:
+            f = self.f
+            ax, ay = a[i]
+            diff = f.x[:2, 0] - a[i]
+            rho = float(np.hypot(*diff))
+            H = np.zeros((1, 5))
+            H[0, :2] = diff / max(rho, c.min_dist_m)
+            r = (c.range_k * s[i]) ** 2 + c.range_r0_m2
+            y = d[i] - rho
+            S = float((H @ f.P @ H.T).item()) + r
+            if c.gate_chi2 > 0 and y * y / S > c.gate_chi2:
+                n_gated += 1
+                continue
+            if c.huber_c > 0 and y * y / S > c.huber_c ** 2:
+                r *= np.sqrt(y * y / S) / c.huber_c
+            f.update(np.array([[d[i]]]), lambda x, H=H: H,
+                     lambda x, ax=ax, ay=ay: np.array([[np.hypot(x[0, 0] - ax, x[1, 0] - ay)]]),
+                     R=np.array([[r]]))
+            for j in self.angle_states:
+                f.x[j, 0] = wrap_angle(f.x[j, 0])
+            nis += float((f.y.T @ np.linalg.inv(f.S) @ f.y).item())
+            n_used += 1
+        dof += n_used
+        return (nis if dof else np.nan), dof, n_used, n_gated
+
+
+def run_filterpy_tc(x0: ArrayLike, cfg: TcEkfConfig, t0_s: float, t_s: ArrayLike,
+                    v_mps: ArrayLike, heading_rad: ArrayLike, offsets: ArrayLike,
+                    anchor_xy_m: NDArray[np.float64], d_m: NDArray[np.float64],
+                    sigma_m: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The batch run of :class:`FilterpyTcEkf` (same arguments as
+    :func:`pocketnav.fusion.ekf_tc.run_ekf_tc`); returns the (n, 2) positions, m."""
+    f = FilterpyTcEkf(x0, cfg)
+    t = np.asarray(t_s, float)
+    v = np.asarray(v_mps, float)
+    h = np.asarray(heading_rad, float)
+    o = np.asarray(offsets)
+    out = np.empty((len(t), 2))
+    t_prev = t0_s
+    for k in range(len(t)):
+        f.predict(float(t[k] - t_prev))
+        t_prev = float(t[k])
+        a, b = o[k], o[k + 1]
+        f.update_epoch(float(v[k]), float(h[k]), anchor_xy_m[a:b], d_m[a:b], sigma_m[a:b])
         out[k] = f.f.x[:2, 0]
     return out
