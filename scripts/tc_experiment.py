@@ -275,7 +275,7 @@ def main(argv: list[str] | None = None) -> int:
         for m, c in r["tc_config"].items():
             keys = ("range_k", "range_r0_m2", "gate_chi2", "huber_c", "order", "q_xy_m2ps",
                     "q_bias_rad2ps")
-            print(f"seed {r['seed']} {m}: " + ", ".join(f"{k}={c[k]}" for k in keys)
+            print(f"seed {r['seed']} {m if args.separate else 'shared'}: " + ", ".join(f"{k}={c[k]}" for k in keys)
                   + f"; calibration RMSE {r['tc_calibration_score_m'][m]:.2f} m; at edge "
                   + f"{r['tc_at_grid_edge'][m]}")
             if not args.separate:

@@ -118,7 +118,7 @@ class TcEkfConfig:
         Initial variances around the start pose.
     """
 
-    q_xy_m2ps: float = 0.01
+    q_xy_m2ps: float = 0.003
     q_v_m2ps3: float = 0.05
     q_psi_rad2ps: float = 0.2
     q_bias_rad2ps: float = 1e-5
@@ -127,7 +127,7 @@ class TcEkfConfig:
     range_k: float = 2.0
     range_r0_m2: float = 0.0
     gate_chi2: float = 3.84
-    huber_c: float = 1.5
+    huber_c: float = 0.0
     order: str = "given"
     min_dist_m: float = 0.5
     p0_xy_m2: float = 1.0

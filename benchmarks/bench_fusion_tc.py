@@ -1,0 +1,62 @@
+"""Benchmark: the tightly-coupled EKF (``ekf-phone-tc`` + ``ekf-smart-tc``) on a simulated 1-hour
+session (the chained replica walks of ``bench_fusion``).
+
+Ours: :func:`pocketnav.fusion.ekf_tc.tc_track` for both methods (the compiled batch filter) on
+ranges prepared once by :func:`pocketnav.fusion.ekf_tc.epoch_ranges` (the ranging is timed
+separately). Baseline measured in the same run: the filterpy reference
+(:func:`pocketnav.fusion.reference.run_filterpy_tc`) on the same inputs; both must agree to 1e-9 m.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from run import best_of
+
+_CACHE: dict = {}
+
+
+def _measured() -> dict:
+    if _CACHE:
+        return _CACHE
+    from bench_fusion import _setup
+    from pocketnav.fusion.ekf_tc import RANGES_OF, TcEkfConfig, epoch_ranges, tc_track
+    from pocketnav.fusion.methods import prepare_inputs
+    from pocketnav.fusion.reference import run_filterpy_tc
+
+    session, model = _setup()
+    inp = prepare_inputs(session, model, ["imu"], strict=True)
+    cfg = TcEkfConfig()
+    rg = {m: epoch_ranges(session, model, w) for m, w in RANGES_OF.items()}
+    ranging_s = best_of(lambda: [epoch_ranges(session, model, w) for w in RANGES_OF.values()],
+                        repeat=1)
+    tracks = {m: tc_track(inp, rg[m], m, cfg)[0] for m in rg}  # compile / warm up
+    ours = best_of(lambda: [tc_track(inp, rg[m], m, cfg) for m in rg], repeat=3)
+    x0 = np.array([inp.start_pose[0], inp.start_pose[1], 0.0, inp.start_pose[2]])
+    t0 = time.perf_counter()
+    ref = {m: run_filterpy_tc(x0, cfg, inp.t0_s, inp.t_s, inp.v_mps, inp.heading_rad, r.offsets,
+                              r.anchor_xy_m, r.d_m, r.sigma_m) for m, r in rg.items()}
+    base_s = time.perf_counter() - t0
+    diff = max(float(np.max(np.abs(ref[m] - tracks[m].xy_m))) for m in rg)
+    _CACHE.update({"ours": ours, "filterpy": base_s, "agree": diff, "ranging_s": ranging_s,
+                   "epochs": len(inp.t_s), "ranges": {m: len(r) for m, r in rg.items()},
+                   "session_s": session.t_end_s - session.t_start_s})
+    return _CACHE
+
+
+def bench_tc_ekf_1h() -> dict:
+    m = _measured()
+    return {
+        "name": "bench_fusion_tc.tc_ekf_1h", "ours_s": m["ours"],
+        "baseline": "filterpy ExtendedKalmanFilter loop (pocketnav.fusion.reference.run_filterpy_tc), "
+                    "same model and inputs", "baseline_s": m["filterpy"],
+        "target": "<= 0.5 s for both methods on 1 h, faster than filterpy, same answers (< 1e-9 m)",
+        "met": bool(m["ours"] <= 0.5 and m["ours"] < m["filterpy"] and m["agree"] < 1e-9),
+        "max_abs_diff_m": m["agree"], "epochs": m["epochs"], "ranges": m["ranges"],
+        "session_s": m["session_s"], "ranging_both_methods_s": m["ranging_s"],
+    }
+
+
+BENCHMARKS = [bench_tc_ekf_1h]
