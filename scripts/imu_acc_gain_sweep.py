@@ -13,11 +13,15 @@ counts per placement, two placement cues per placement (which way the screen fac
 thigh, the pitch swing), the estimated lever arm per placement (``auto``), and the thigh-pitch error
 while WALKING against a gyro-only reference (:func:`gyro_pitch_reference`, on the executions that
 start and end with a still seated posture). With ``--oxford-steps DIR`` it prints the step-count
-errors (accelerometer only: the lever arm needs a gyroscope, so the counts must not move). Run:
+errors (accelerometer only: the lever arm needs a gyroscope, so the counts must not move). With
+``--fit-lowpass HZ...`` it prints the calibration walk's ``auto`` estimate for each fit low-pass
+(how ``ImuConfig.lever_arm_fit_lowpass_hz`` was chosen), and with ``--full-vector`` the walks with
+the forward component removed as well (the ``auto`` estimate's, and the simulator's true ``r``),
+which is why only the along-thigh component is removed. Run:
 
     .venv/bin/python scripts/imu_acc_gain_sweep.py [--gains 300 10 3 1 0]
     .venv/bin/python scripts/imu_acc_gain_sweep.py --gains --lever-arms 0 0.2 0.3 0.4 auto \
-        --sp-sw-har ../shared/data/sp_sw_har --oxford-steps ../shared/data/oxford_steps
+        --fit-lowpass 3 6 10 15 --full-vector --sp-sw-har ../shared/data/sp_sw_har --oxford-steps ../shared/data/oxford_steps
 """
 
 from __future__ import annotations
@@ -47,9 +51,9 @@ def lever_text(r_t: np.ndarray) -> str:
     return f"r fwd {r_t[0]:+.3f} down {r_t[2]:+.3f}"
 
 
-def walk_row(s, gain: float, lever_arm_m: float | str = 0.0) -> str:
+def walk_row(s, gain: float, lever_arm_m: float | str = 0.0, placement=None) -> str:
     r = run_imu(s.imu, start_pose_of(s), config=ImuConfig(lever_arm_m=lever_arm_m),
-                attitude_config=AttitudeConfig(acc_noise_gain=gain))
+                attitude_config=AttitudeConfig(acc_noise_gain=gain), placement=placement)
     t = r.attitude.t_s
     tp = np.interp(t, s.truth.t_s, s.truth.extra["pitch_rad"])
     walking = np.interp(t, s.truth.t_s, s.truth.extra["speed_mps"]) > 0.5
@@ -59,8 +63,43 @@ def walk_row(s, gain: float, lever_arm_m: float | str = 0.0) -> str:
     drift = np.interp(tr.t_s, s.truth.t_s, s.truth.extra["heading_drift_rad"])
     he = wrap_angle(wrap_angle(tr.heading_rad - true_heading) - drift)
     lever = f" ({lever_text(r.lever_arm_estimate_t_m)}, removed down {r.lever_arm_t_m[2]:+.3f})" if lever_arm_m == LEVER_ARM_AUTO else ""
+    walk_imu = np.interp(s.imu.t_s, s.truth.t_s, s.truth.extra["speed_mps"]) > 0.5
     return (f"{s.name}: pitch offset {e.mean():+.1f} std {e.std():.1f}, heading-drift RMS "
-            f"{np.degrees(np.sqrt(np.mean(he ** 2))):.1f}, steps {len(r.steps)}/{len(s.truth_steps)}{lever}")
+            f"{np.degrees(np.sqrt(np.mean(he ** 2))):.1f}, steps {len(r.steps)}/{len(s.truth_steps)}, "
+            f"walking |f|-g RMS {specific_force_excess(s.imu, walk_imu):.1f} m/s^2{lever}")
+
+
+def full_vector_row(s, r_t_m: np.ndarray | None) -> str:
+    """Like :func:`walk_row` (lever arm 0 inside ``run_imu``) on an IMU log from which the lever arm
+    ``r_t_m`` (thigh frame: forward, right, down; m), or the log's own full ``auto`` estimate when
+    None, was removed beforehand, forward component included."""
+    from pocketnav.imu.pdr import estimate_lever_arm, remove_lever_arm
+    from pocketnav.imu.placement import estimate_placement, motion_masks
+    from pocketnav.records import ImuLog
+
+    cfg = ImuConfig()
+    still, swinging = motion_masks(s.imu, cfg)
+    pl = estimate_placement(s.imu, cfg, (still, swinging))
+    mat_wb = MAT_WT @ pl.mat_tb
+    virt = ImuLog(s.imu.t_s, rotate_rows(s.imu.acc_b_mps2, mat_wb), rotate_rows(s.imu.gyr_b_radps, mat_wb))
+    r_w = (estimate_lever_arm(virt, swinging, cfg.lever_arm_fit_lowpass_hz, cfg.lever_arm_max_m)
+           if r_t_m is None else MAT_WT @ np.asarray(r_t_m, dtype=float))
+    comp = remove_lever_arm(virt, r_w, cfg.lever_arm_lowpass_hz)
+    body = ImuLog(s.imu.t_s, rotate_rows(comp.acc_b_mps2, mat_wb.T), s.imu.gyr_b_radps, s.imu.device)
+
+    class _S:  # the session with the compensated log
+        name, truth, truth_steps, imu = s.name, s.truth, s.truth_steps, body
+        start_pose, landmarks = s.start_pose, s.landmarks
+
+    row = walk_row(_S, AttitudeConfig().acc_noise_gain, 0.0, placement=pl)  # the raw log's placement
+    return f"{row} (removed {lever_text(MAT_WT.T @ r_w)})"
+
+
+def specific_force_excess(imu, mask: np.ndarray) -> float:
+    """RMS of ``|f| - g`` over the masked samples, m/s^2 (how hard the pocket accelerates)."""
+    from pocketnav.frames import GRAVITY_MPS2
+
+    return float(np.sqrt(np.mean((np.linalg.norm(imu.acc_b_mps2[mask], axis=1) - GRAVITY_MPS2) ** 2)))
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
@@ -118,7 +157,7 @@ def sp_sw_har_rows(root: Path, levers: list[float | str]) -> None:
     # per-execution lever-arm estimate and pitch error against the gyro-only reference
     err: dict[str, dict[str, list[float]]] = {}
     est: dict[str, list[np.ndarray]] = {}
-    cues: dict[str, list[tuple[float, float]]] = {}
+    cues: dict[str, list[tuple[float, float, float]]] = {}
     n_ref = 0
     for info in sp_sw_har.discover(root):
         ex = sp_sw_har.load(info)
@@ -134,7 +173,8 @@ def sp_sw_har_rows(root: Path, levers: list[float | str]) -> None:
                 screen_fwd = float(res.placement.mat_tb[0, 2])  # phone z (screen normal) on thigh x
                 amp = res.steps.delta_pitch_rad
                 cues.setdefault(info.placement, []).append(
-                    (screen_fwd, float(np.degrees(np.median(amp))) if amp is not None and amp.size else np.nan))
+                    (screen_fwd, float(np.degrees(np.median(amp))) if amp is not None and amp.size else np.nan,
+                     specific_force_excess(ex.imu, ex.labels == "WALKING")))
             if ref is None:
                 ref = gyro_pitch_reference(ex, res)
                 if ref is None:
@@ -149,7 +189,8 @@ def sp_sw_har_rows(root: Path, levers: list[float | str]) -> None:
         c = np.array(cs)
         print(f"sp_sw_har cues, {pl} (n={len(c)}): screen normal forward on the thigh in "
               f"{int(np.sum(c[:, 0] > 0))}, backward in {int(np.sum(c[:, 0] <= 0))}; median pitch swing "
-              f"per execution {np.nanmin(c[:, 1]):.1f}-{np.nanmax(c[:, 1]):.1f} deg")
+              f"per execution {np.nanmin(c[:, 1]):.1f}-{np.nanmax(c[:, 1]):.1f} deg; WALKING |f|-g RMS "
+              f"{c[:, 2].min():.1f}-{c[:, 2].max():.1f} m/s^2")
     for pl, rs in est.items():
         r = np.array(rs)
         print(f"sp_sw_har auto lever arm, {pl} (n={len(r)}): fwd {np.median(r[:, 0]):+.3f} "
@@ -179,6 +220,10 @@ def main() -> None:
     ap.add_argument("--sp-sw-har", type=Path, default=None)
     ap.add_argument("--oxford-steps", type=Path, default=None)
     ap.add_argument("--no-replica", action="store_true")
+    ap.add_argument("--full-vector", action="store_true",
+                    help="also remove the forward component: the auto estimate's, and the simulator's true r")
+    ap.add_argument("--fit-lowpass", type=float, nargs="*", default=[],
+                    help="print the calibration walk's auto lever arm for these fit low-passes, Hz")
     args = ap.parse_args()
     gain0 = AttitudeConfig().acc_noise_gain
     if not args.no_replica:
@@ -189,6 +234,16 @@ def main() -> None:
                 print(f"acc_noise_gain {gain:g}: " + " | ".join(walk_row(s, gain) for s in sessions))
             for lever in args.lever_arms:
                 print(f"lever_arm_m {lever}: " + " | ".join(walk_row(s, gain0, lever) for s in sessions))
+            if args.full_vector:
+                w = load_scenario(REPLICA).walker
+                r_true = np.array([w.phone_forward_m, 0.0, w.phone_along_thigh_m])
+                for name, r in (("auto, forward included", None), ("true r", r_true),
+                                ("true r, along only", r_true * [0.0, 0.0, 1.0])):
+                    print(f"{name}: " + " | ".join(full_vector_row(s, r) for s in sessions))
+            cal = sessions[0]
+            for hz in args.fit_lowpass:
+                r = run_imu(cal.imu, start_pose_of(cal), config=ImuConfig(lever_arm_fit_lowpass_hz=hz))
+                print(f"calibration walk, lever_arm_fit_lowpass_hz {hz:g}: {lever_text(r.lever_arm_estimate_t_m)}")
     levers = args.lever_arms or [ImuConfig().lever_arm_m]
     if args.sp_sw_har is not None:
         sp_sw_har_rows(args.sp_sw_har, levers)

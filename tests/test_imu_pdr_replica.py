@@ -59,12 +59,11 @@ def test_pitch_error_against_truth(replica, name: str, record_property) -> None:
     record_property("pitch_rms_deg", rms)
     record_property("pitch_err_std_deg", sd)
     record_property("pitch_offset_deg", float(np.degrees(np.mean(err))))
-    # the shape (what delta_theta uses) within a few degrees (measured error std 4.9-5.8 deg); the
-    # UKF pitch sits ~10-14 deg below the truth while walking (a tilt bias of the filter under the
-    # thigh's accelerations, measured and reported in docs/imu.md), which the step model's
-    # calibration absorbs
-    assert sd < 7.0
-    assert rms < 20.0
+    # with the default lever-arm compensation (ImuConfig.lever_arm_m="auto", docs/imu.md) the
+    # measured error std is 1.0-1.3 deg and the RMS 1.8-2.9 deg on paths 1-3; without it the UKF
+    # pitch sat ~12 deg below the truth while walking (std 5-6 deg, RMS 12.5-13.7 deg)
+    assert sd < 2.5
+    assert rms < 5.0
 
 
 @pytest.mark.parametrize("name", ("calibration",) + PATHS)
@@ -87,11 +86,11 @@ def test_heading_error_follows_the_true_gyro_drift(replica, name: str, record_pr
     slope_drift = np.polyfit(t_min, np.degrees(drift), 1)[0]
     record_property("heading_err_slope_deg_per_min", float(slope_err))
     record_property("true_drift_slope_deg_per_min", float(slope_drift))
-    # the heading error follows the configured gyro drift: measured RMS deviation 6-10 deg over
-    # 5-9 min walks whose true drift reaches 10-22 deg, growth rates within ~1.7 deg/min of the true
-    # drift's (docs/imu.md); the rest is the filter's tilt error leaking into yaw and the thigh's own
-    # yaw motion
-    assert np.sqrt(np.mean(resid**2)) < 12.0
+    # the heading error follows the configured gyro drift: measured RMS deviation 1.7-7.5 deg over
+    # 5-9 min walks whose true drift reaches 10-23 deg (docs/imu.md; 4.5-7.8 deg before the default
+    # lever-arm compensation); the rest is the filter's tilt error leaking into yaw and the thigh's
+    # own yaw motion
+    assert np.sqrt(np.mean(resid**2)) < 9.0
     assert abs(slope_err - slope_drift) < 5.0
 
 

@@ -195,23 +195,16 @@ class ImuConfig:
         (:func:`pocketnav.imu.pdr.estimate_lever_arm`); its component along the thigh is then
         removed as below (the forward component is estimated and reported in
         ``ImuResult.lever_arm_estimate_t_m`` but not removed: on the replica's calibration walk
-        removing it as well raised the heading-minus-drift RMS from 5.7 to 6.5 deg, and even the
-        simulator's true 0.06 m forward offset gives 6.7 deg against 5.5 deg without it;
-        docs/imu.md). Without a gyroscope nothing is removed.
-        On the swinging thigh the accelerometer also measures the lever-arm accelerations
-        ``alpha x r + omega x (omega x r)`` (``r`` the phone's position from the hip, ``omega`` and
-        ``alpha = d omega / dt`` the thigh's turn rate and angular acceleration); they are removed,
-        from the gyroscope's own rates, before the attitude filter, so that its tilt correction sees
-        gravity plus the hip's acceleration only. Beyond the paper; measured in docs/imu.md.
+        removing it as well raised the heading-minus-drift RMS from 5.5 to 6.8 deg, 6.7 deg even
+        with the simulator's true 0.06 m; docs/imu.md). Without a gyroscope nothing is removed.
+        The default: on the replica it removes the UKF's ~12 deg walking pitch bias, on the real
+        ``sp_sw_har`` recordings it estimates ~1 cm and changes almost nothing (docs/imu.md).
     lever_arm_lowpass_hz : float
         Low-pass of the turn rate before it is differentiated into the angular acceleration, Hz.
     lever_arm_fit_lowpass_hz : float
-        Low-pass of the specific force and the turn rate inside the ``"auto"`` estimate, Hz: the
-        regressor ``alpha`` is a differentiated gyro, whose high-frequency noise would bias the
-        least-squares lever arm towards 0 (errors in variables); 6 Hz keeps the gait harmonics
-        that separate ``alpha x r`` from gravity. Chosen on the replica's calibration walk (true
-        ``r`` = 0.30 m along, 0.06 m forward): 3 Hz gives 0.13 m, 6 Hz 0.28 m, 15 Hz 0.34 m
-        (docs/imu.md).
+        Low-pass of the specific force and the turn rate inside the ``"auto"`` estimate, Hz.
+        Chosen on the replica's calibration walk (true ``r`` 0.30 m down the thigh, 0.06 m
+        forward): 3 / 6 / 10 / 15 Hz give 0.13 / 0.28 / 0.29 / 0.30 m down (docs/imu.md).
     lever_arm_max_m : float
         The ``"auto"`` estimate is clipped to this distance from the hip, m (a trouser pocket).
     """
@@ -239,7 +232,7 @@ class ImuConfig:
     impact_min_log_ratio: float = 0.1
     lever_arm_m: float | str = LEVER_ARM_AUTO
     lever_arm_lowpass_hz: float = 15.0
-    lever_arm_fit_lowpass_hz: float = 6.0
+    lever_arm_fit_lowpass_hz: float = 15.0
     lever_arm_max_m: float = 0.5
 
     def __post_init__(self) -> None:

@@ -193,9 +193,10 @@ def estimate_lever_arm(virt_w: ImuLog, swinging: NDArray[np.bool_], lowpass_hz: 
     :data:`LEVER_FIT_HIGHPASS_HZ` (so the gravity terms ``(c, s) = g (cos th_0, sin th_0)`` absorb
     the unknown mean pitch ``th_0``), ``b`` the mean hip acceleration. The six unknowns
     ``(c, s, r_y, r_z, b_y, b_z)`` are linear: one least-squares solve over the swinging samples
-    (both rows stacked). ``alpha x r`` is told from gravity by the gait's harmonics, so ``f`` and
-    ``omega`` are low-passed at ``lowpass_hz`` first (differentiated gyro noise in the regressor
-    would bias ``r`` towards 0). The result is clipped to ``|r| <= max_m``. Beyond the paper.
+    (both rows stacked). ``alpha x r`` is told from gravity by the gait's harmonics (for a pure
+    sine swing the two regressors are collinear); ``f`` and ``omega`` are low-passed at
+    ``lowpass_hz`` first (noise in the differentiated-gyro regressor biases ``r`` towards 0). The
+    result is clipped to ``|r| <= max_m``. Beyond the paper; measured in docs/imu.md.
 
     Parameters
     ----------
