@@ -37,6 +37,7 @@ from pocketnav import __version__
 from pocketnav.evaluate import evaluate_tracks, truth_positions
 from pocketnav.fusion.ekf_tc import (
     RANGES_OF,
+    TC_GRID,
     EpochRanges,
     epoch_ranges,
     tc_track,
@@ -83,6 +84,10 @@ def range_error_stats(r: EpochRanges, truth_xy_m: np.ndarray) -> dict[str, float
             "lag1_corr": float(np.corrcoef(ee[:-1][pair], ee[1:][pair])[0, 1])}
 
 
+STUDY_GRID = {**TC_GRID, "huber_c": (0.0, 1.5, 3.0), "order": ("nearest", "given")}
+"""The study's grid: the default ``TC_GRID`` plus the robust options it measures (1296 points)."""
+
+
 def robust_table(table: list[dict[str, Any]]) -> dict[str, float]:
     """Best calibration score (m) for each combination of the robust options (gate on/off, Huber
     on/off, order), the best over the other grid axes."""
@@ -108,10 +113,11 @@ def run_seed(seed: int, work: Path, separate: bool,
     inp_c = prepare_inputs(calib, model, ["imu"], strict=True)
     rng_c = {m: epoch_ranges(calib, model, w) for m, w in RANGES_OF.items()}
     if separate:
-        tc = {m: tune_tc_on_calibration(calib, model, methods=(m,), inputs=inp_c, ranges=rng_c)
+        tc = {m: tune_tc_on_calibration(calib, model, grid=STUDY_GRID, methods=(m,),
+                                     inputs=inp_c, ranges=rng_c)
               for m in RANGES_OF}
     else:
-        joint = tune_tc_on_calibration(calib, model, inputs=inp_c, ranges=rng_c)
+        joint = tune_tc_on_calibration(calib, model, grid=STUDY_GRID, inputs=inp_c, ranges=rng_c)
         tc = {m: joint for m in RANGES_OF}
     out: dict[str, Any] = {"seed": seed, "config": {"ekf": cfg.to_dict(), "ekf_hb": cfg_hb.to_dict()},
                            "tc_config": {m: r.config.to_dict() for m, r in tc.items()},

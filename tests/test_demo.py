@@ -52,12 +52,12 @@ def test_demo_writes_everything(demo_out):
 
 TARGETS_XFAIL = (
     "issue 6 targets not met on the realistic replica (default seed, docs/simulator.md 'Replica radio "
-    "and calibration survey'): path1 meets the ordering but EKF-smart p90 is 7.0 m > 2.9 m; path2 "
-    "EKF-smart RMSE 8.17 m > EKF-phone 7.97 m and p90 11.65 m > 4.4 m; path3 the PDR alone (RMSE "
-    "2.42 m, p90 3.62 m) beats EKF-smart (2.83 m, 4.24 m; p90 target 6.3 m met) and EKF-phone is "
-    "0.03 m better. Cause, measured: the WLS-smart fixes are 12-14 m RMSE with spatially correlated, "
-    "wall-induced errors shared by phone and watch; the paper's EKF reaches the paper's p90 only with "
-    "~4 m independent fixes (scripts/reproduce_paper.py --oracle-sigma-m 4 --tune-methods ekf-smart)"
+    "and calibration survey'): path1 meets the ordering but EKF-smart p90 is 8.3 m > 2.9 m; path2 "
+    "EKF-smart RMSE 7.85 m > EKF-phone 7.57 m and p90 11.1 m > 4.4 m; path3 the PDR alone (RMSE "
+    "2.10 m, p90 3.02 m) beats EKF-smart (2.56 m, 4.22 m; p90 target 6.3 m met). Cause, measured: "
+    "the WLS-smart fixes are 12-14 m RMSE with spatially correlated, wall-induced errors shared by "
+    "phone and watch; the paper's EKF reaches the paper's p90 only with ~4 m independent fixes "
+    "(scripts/reproduce_paper.py --oracle-sigma-m 4 --tune-methods ekf-smart)"
 )
 
 
@@ -87,6 +87,21 @@ def test_ekf_smart_is_best_and_meets_the_papers_p90(demo_out, path):
     assert rmse["wls-smart"] < rmse["wls-phone"], msg
     assert rmse["ekf-smart"] < rmse["ekf-phone"], msg
     assert rmse["ekf-smart"] < rmse["imu"], msg
+
+
+def test_beyond_the_paper_tight_coupling_beats_the_papers_filter(demo_out):
+    """Beyond the paper (default seed): the tightly-coupled EKF-smart has a lower RMSE and p90 than
+    the paper's EKF-smart on every path, and its offline smoothing lowers its RMSE further. (Against
+    the heading-bias EKF it wins in the five-seed mean on every path, docs/results.md, but not on
+    this seed's path 3: 2.25 vs 2.18 m.)"""
+    _, res = demo_out
+    for p in PATHS:
+        r = res["paths"][p]
+        paper_ekf = r["methods"]["ekf-smart"]
+        b = r["beyond_paper"]["methods"]
+        assert b["ekf-smart-tc"]["rmse_m"] < paper_ekf["rmse_m"], p
+        assert b["ekf-smart-tc"]["p90_m"] < paper_ekf["p90_m"], p
+        assert b["ekf-smart-tc-rts"]["rmse_m"] < b["ekf-smart-tc"]["rmse_m"], p
 
 
 def test_cli_track_writes_self_describing_csv_and_geojson(demo_out, tmp_path):

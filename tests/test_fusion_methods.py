@@ -116,3 +116,45 @@ def test_no_wifi_session_gives_imu_track_and_a_note(replica_dir):
         tr = run_method(s, None, "imu")
     assert len(tr) == len(res.tracks["imu"])
     assert all(issubclass(w.category, FusionWarning) for w in caught)
+
+
+def test_every_extra_method_runs_and_the_smoothers_end_where_their_filters_end(replica_dir):
+    """The beyond-the-paper methods on a replica walk with a calibrated model: each is a complete
+    track; an -rts track equals its filter's at the last epoch (no future to use) and differs
+    before; the tightly-coupled filter also corrects in epochs with 1-2 anchors."""
+    from pocketnav.fusion.methods import ALL_METHODS, EXTRA_METHODS, filter_method
+    from pocketnav.rss import calibrate
+    from pocketnav.session import read_session
+
+    model = calibrate([read_session(replica_dir / "calibration")])
+    s = read_session(replica_dir / "path3")
+    res = run_methods(s, model, ALL_METHODS)
+    for m in EXTRA_METHODS:
+        tr = res.tracks[m]
+        assert np.all(tr.has_fix), m
+        fm = filter_method(m)
+        if fm.smoothed:
+            base = res.tracks[m.removesuffix("-rts")]
+            np.testing.assert_array_equal(tr.xy_m[-1], base.xy_m[-1])
+            assert np.nanmax(np.abs(tr.xy_m - base.xy_m)) > 0.1, m
+        if fm.tight and not fm.smoothed:
+            used = tr.extra["n_ranges_used"]
+            assert np.any((used > 0) & (tr.extra["n_anchors"] < 3)), m
+    # the tightly-coupled runs are the ones of the model's configuration (defaults here)
+    one = run_method(s, model, "ekf-smart-tc")
+    np.testing.assert_array_equal(one.xy_m, res.tracks["ekf-smart-tc"].xy_m)
+    with pytest.raises(InputError, match="expected a TcEkfConfig"):
+        run_method(s, model, "ekf-smart-tc", EkfConfig())
+
+
+def test_no_wifi_session_tightly_coupled_is_dead_reckoning(replica_dir):
+    from pocketnav.rss import calibrate
+    from pocketnav.session import read_session
+
+    model = calibrate([read_session(replica_dir / "calibration")])
+    s = read_session(replica_dir / "path3")
+    s.wifi = {}
+    res = run_methods(s, model, ["ekf-smart-tc", "ekf-smart-tc-rts", "ekf-phone-tc"])
+    for tr in res.tracks.values():
+        assert np.all(tr.has_fix) and np.all(tr.extra["n_ranges_used"] == 0)
+    assert any("no WiFi" in n for n in res.notes)

@@ -10,7 +10,7 @@ import json
 import sys
 import traceback
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -70,8 +70,10 @@ def track(
                                                "needed by every method but imu.")] = None,
     method: Annotated[str, typer.Option("--method", help="imu, wls-phone, ekf-phone, wls-smart or "
                                         "ekf-smart (the paper's); beyond the paper: ekf-phone-hb, "
-                                        "ekf-smart-hb (heading-bias state) and ekf-smart-rts, "
-                                        "ekf-smart-hb-rts (offline RTS smoothing).")] = "ekf-smart",
+                                        "ekf-smart-hb (heading-bias state), ekf-phone-tc, ekf-smart-tc "
+                                        "(tightly coupled: ranges into the filter) and the offline "
+                                        "RTS-smoothed ekf-smart-rts, ekf-smart-hb-rts, "
+                                        "ekf-phone-tc-rts, ekf-smart-tc-rts.")] = "ekf-smart",
     out: Annotated[Path, typer.Option("--out", help="Track CSV to write.")] = Path("track.csv"),
     geojson: Annotated[Path | None, typer.Option("--geojson", help="Also write a GeoJSON.")] = None,
     ekf_config: Annotated[Path | None, typer.Option("--ekf-config", help="JSON of EkfConfig values "
@@ -83,20 +85,31 @@ def track(
     from pocketnav.fusion.io import (
         ekf_config_source,
         load_ekf_configs,
+        load_tc_config,
         write_track_csv,
         write_track_geojson,
     )
-    from pocketnav.fusion.methods import ALL_METHODS, FusionWarning, filter_method, run_method
+    from pocketnav.fusion.methods import (
+        ALL_METHODS,
+        FusionWarning,
+        filter_method,
+        run_method,
+        tc_config_of,
+    )
 
-    cfg_paper, cfg_hb = load_ekf_configs(ekf_config_source(ekf_config, model))
-    known_ekf = method in ALL_METHODS and method.startswith("ekf")
-    cfg = cfg_hb if known_ekf and filter_method(method).heading_bias else cfg_paper
+    source = ekf_config_source(ekf_config, model)
+    cfg_paper, cfg_hb = load_ekf_configs(source)
     s = load_any_session(session)
     mdl = None
     if model is not None:
         from pocketnav.model import load_model
 
         mdl = load_model(model)
+    cfg: Any = cfg_paper
+    if method in ALL_METHODS and method.startswith("ekf"):
+        fm = filter_method(method)
+        cfg = (load_tc_config(source) or tc_config_of(mdl)) if fm.tight else \
+            cfg_hb if fm.heading_bias else cfg_paper
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", FusionWarning)
         tr = run_method(s, mdl, method, cfg)

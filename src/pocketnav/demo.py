@@ -86,6 +86,7 @@ def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
         METHODS,
         filter_method,
         run_methods,
+        tc_config_of,
     )
     from pocketnav.fusion.tuning import tune_model_ekf
     from pocketnav.model import save_model
@@ -124,13 +125,16 @@ def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
             tuning_info: dict[str, Any] | None = {k: r.to_dict() for k, r in tuned.items()}
         else:
             config, config_hb, tuning_info = EkfConfig(), EkfConfig(), None
+        config_tc = tc_config_of(model)  # tuned above, else the defaults
+        configs = {"ekf": config, "ekf_hb": config_hb, "ekf_tc": config_tc}
         save_model(model, tmp / "model.json")
         bar.step("tune EKF")
         runs: dict[str, PathRun] = {}
         paths_out: dict[str, Any] = {}
         for name in eval_names:
             s = sessions[name]
-            res = run_methods(s, model, ALL_METHODS, config, config_hb=config_hb)
+            res = run_methods(s, model, ALL_METHODS, config, config_hb=config_hb,
+                              config_tc=config_tc)
             five = {k: v for k, v in res.tracks.items() if k in METHODS}
             metrics = evaluate_tracks(s, five)
             extra = {k: v for k, v in res.tracks.items() if k in EXTRA_METHODS}
@@ -138,14 +142,14 @@ def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
                 metrics["beyond_paper"] = {"methods": evaluate_tracks(s, extra)["methods"]}
             metrics.update({"version": __version__, "seed": seed_used, "session": name,
                             "notes": res.notes,
-                            "config": {"ekf": config.to_dict(), "ekf_hb": config_hb.to_dict()}})
+                            "config": {k: c.to_dict() for k, c in configs.items()}})
             pdir = tmp / name
             pdir.mkdir()
             (pdir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
             for m, tr in res.tracks.items():
                 write_track_csv(pdir / f"track_{m}.csv", tr, {
                     "pocketnav": __version__, "method": m, "session": name, "seed": seed_used,
-                    "config": (config_hb if filter_method(m).heading_bias else config).to_dict()
+                    "config": configs[filter_method(m).config_key].to_dict()
                     if m.startswith("ekf") else None,
                     "inputs": {"session": f"sessions/{name}", "model": "model.json"}})
             runs[name] = PathRun(name, s, five, metrics, res.notes)
@@ -155,7 +159,7 @@ def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
             "paths": paths_out, "seed": seed_used, "version": __version__,
             "scenario": {"file": str(scen_file), "name": scenario.name,
                          "sha256": getattr(scenario, "sha256", "")},
-            "config": {"ekf": config.to_dict(), "ekf_hb": config_hb.to_dict(),
+            "config": {**{k: c.to_dict() for k, c in configs.items()},
                        "tuned_on": "calibration" if tune else None},
             "tuning": tuning_info,
             "inputs": {"calibration": "sessions/calibration", "paths": eval_names},

@@ -259,8 +259,14 @@ def evaluate_session(
     """
     from pocketnav import __version__
     from pocketnav.csvio import atomic_dir
-    from pocketnav.fusion.io import load_ekf_configs, write_track_csv
-    from pocketnav.fusion.methods import ALL_METHODS, EXTRA_METHODS, filter_method, run_methods
+    from pocketnav.fusion.io import load_ekf_configs, load_tc_config, write_track_csv
+    from pocketnav.fusion.methods import (
+        ALL_METHODS,
+        EXTRA_METHODS,
+        filter_method,
+        run_methods,
+        tc_config_of,
+    )
     from pocketnav.session import read_session
 
     cfg, cfg_hb = load_ekf_configs(ekf_config)
@@ -274,7 +280,9 @@ def evaluate_session(
         from pocketnav.model import load_model
 
         model = load_model(model_path)
-    res = run_methods(s, model, ALL_METHODS, cfg, config_hb=cfg_hb)
+    cfg_tc = load_tc_config(ekf_config) or tc_config_of(model)
+    configs = {"ekf": cfg, "ekf_hb": cfg_hb, "ekf_tc": cfg_tc}
+    res = run_methods(s, model, ALL_METHODS, cfg, config_hb=cfg_hb, config_tc=cfg_tc)
     metrics = evaluate_tracks(s, {k: v for k, v in res.tracks.items() if k in METHODS})
     extra = {k: v for k, v in res.tracks.items() if k in EXTRA_METHODS}
     if extra:
@@ -282,14 +290,14 @@ def evaluate_session(
     inputs = {"session": str(session_path), "model": None if model_path is None else str(model_path),
               "ekf_config": None if ekf_config is None else str(ekf_config)}
     metrics.update({"version": __version__,
-                    "config": {"ekf": cfg.to_dict(), "ekf_hb": cfg_hb.to_dict()}, "inputs": inputs,
+                    "config": {k: c.to_dict() for k, c in configs.items()}, "inputs": inputs,
                     "notes": res.notes, "seed": (s.meta.get("simulated") or {}).get("seed")})
     with atomic_dir(out_dir, overwrite=True) as tmp:
         (tmp / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
         for m, tr in res.tracks.items():
             write_track_csv(tmp / f"track_{m}.csv", tr, {
                 "pocketnav": __version__, "method": m, "inputs": inputs,
-                "config": (cfg_hb if filter_method(m).heading_bias else cfg).to_dict() if m.startswith("ekf")
+                "config": configs[filter_method(m).config_key].to_dict() if m.startswith("ekf")
                 else None})
         if report:
             from pocketnav.report import PathRun, write_report

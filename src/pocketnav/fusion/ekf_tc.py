@@ -685,12 +685,14 @@ TC_GRID: dict[str, tuple[Any, ...]] = {
     "range_k": (1.0, 2.0, 4.0),
     "range_r0_m2": (0.0, 4.0),
     "gate_chi2": (0.0, 3.84, 6.63, 10.83),
-    "huber_c": (0.0, 1.5, 3.0),
-    "order": ("nearest", "given"),
     "q_xy_m2ps": (0.003, 0.01, 0.05),
     "q_bias_rad2ps": (1e-6, 1e-5, 1e-4),
 }
 """The grid searched by :func:`tune_tc_on_calibration` by default (other values: the base).
+
+The robust options ``huber_c`` and ``order`` are not searched: over five seeds' calibration walks
+they changed the best score by less than 0.01 m (``docs/fusion_tc.md``), and leaving them out makes
+the search 6x shorter (216 points, ~2.5 s), short enough for every ``pocketnav calibrate``.
 
 A numeric axis whose best value is on the grid's outer edge is extended geometrically (the ratio of
 its two outermost values) up to ``max_extend`` steps, the other values held at the best point; an

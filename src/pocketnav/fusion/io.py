@@ -113,6 +113,31 @@ def load_ekf_configs(path: str | Path | None) -> tuple[EkfConfig, EkfConfig]:
         raise ConfigError(f"{p}: {exc}") from None
 
 
+def load_tc_config(path: str | Path | None) -> Any:
+    """The tightly-coupled EKF's configuration (``TcEkfConfig``) from the ``config.ekf_tc`` block
+    of a ``results.json`` / ``metrics.json`` / model file, or None when the file (or ``path``) has
+    none (the caller then uses the model's, :func:`pocketnav.fusion.methods.tc_config_of`)."""
+    if path is None:
+        return None
+    from pocketnav.fusion.ekf_tc import TcEkfConfig
+
+    p = Path(path)
+    try:
+        d = json.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError("EKF configuration file not found", p) from None
+    except json.JSONDecodeError as exc:
+        raise InputError(f"malformed JSON ({exc.msg})", p, exc.lineno) from None
+    block = d.get("config") if isinstance(d, dict) else None
+    tc = block.get("ekf_tc") if isinstance(block, dict) else None
+    if not isinstance(tc, dict):
+        return None
+    try:
+        return TcEkfConfig.from_dict(tc)
+    except ConfigError as exc:
+        raise ConfigError(f"{p}: {exc}") from None
+
+
 def ekf_config_source(ekf_config: str | Path | None, model: str | Path | None) -> Path | None:
     """Where the EKF configuration comes from: ``--ekf-config`` when given, else the model file
     when ``pocketnav calibrate`` tuned and stored one in it (``config.ekf``), else None (defaults)."""

@@ -49,10 +49,13 @@ FloatArray = NDArray[np.float64]
 METHODS = ("imu", "wls-phone", "ekf-phone", "wls-smart", "ekf-smart")
 """The five methods of the paper, in its order."""
 
-EXTRA_METHODS = ("ekf-phone-hb", "ekf-smart-hb", "ekf-smart-rts", "ekf-smart-hb-rts")
+EXTRA_METHODS = ("ekf-phone-hb", "ekf-smart-hb", "ekf-phone-tc", "ekf-smart-tc",
+                 "ekf-smart-rts", "ekf-smart-hb-rts", "ekf-phone-tc-rts", "ekf-smart-tc-rts")
 """Beyond the paper: the EKF with a PDR heading-bias state (``*-hb``,
-:mod:`pocketnav.fusion.ekf_hb`) and the offline RTS-smoothed tracks of the EKFs (``*-rts``,
-:mod:`pocketnav.fusion.smoother`; an epoch's estimate also uses the later measurements)."""
+:mod:`pocketnav.fusion.ekf_hb`), the tightly-coupled EKF that takes the ranges instead of the WLS
+fixes (``*-tc``, :mod:`pocketnav.fusion.ekf_tc`), and the offline RTS-smoothed tracks of the
+filters (``*-rts``, :mod:`pocketnav.fusion.smoother`; an epoch's estimate also uses the later
+measurements)."""
 
 ALL_METHODS = METHODS + EXTRA_METHODS
 
@@ -83,6 +86,9 @@ class FusionInputs:
         PDR speed and heading per epoch (the EKF's measurements).
     fixes : dict name -> Trajectory
         WLS fixes per WLS method (all-NaN when the method had no data).
+    ranges : dict name -> pocketnav.fusion.ekf_tc.EpochRanges
+        Per-epoch ranges per WLS method, for the tightly-coupled methods (empty with a note when
+        the method had no data).
     notes : list of str
         What could not be computed and why.
     """
@@ -95,6 +101,7 @@ class FusionInputs:
     v_mps: FloatArray | None = None
     heading_rad: FloatArray | None = None
     fixes: dict[str, Trajectory] = field(default_factory=dict)
+    ranges: dict[str, Any] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
 
 
@@ -128,31 +135,36 @@ class FilterMethod:
     Attributes
     ----------
     wls : str
-        The WLS method whose fixes the filter takes (``wls-phone`` / ``wls-smart``).
+        The WLS method whose fixes (or, tightly coupled, whose ranges) the filter takes
+        (``wls-phone`` / ``wls-smart``).
     heading_bias : bool
         The 5-state heading-bias filter (``-hb``) instead of the paper's.
+    tight : bool
+        The tightly-coupled filter (``-tc``; it has the heading-bias state too).
     smoothed : bool
         RTS-smoothed offline track (``-rts``).
     """
 
     wls: str
     heading_bias: bool
+    tight: bool
     smoothed: bool
 
     @property
     def config_key(self) -> str:
-        """Which tuned configuration the method uses: ``"ekf"`` or ``"ekf_hb"``."""
-        return "ekf_hb" if self.heading_bias else "ekf"
+        """Which tuned configuration the method uses: ``"ekf"``, ``"ekf_hb"`` or ``"ekf_tc"``."""
+        return "ekf_tc" if self.tight else "ekf_hb" if self.heading_bias else "ekf"
 
 
 def filter_method(name: str) -> FilterMethod:
-    """Parse an EKF method name (see :class:`FilterMethod`); InputError for other names."""
+    """Parse an EKF method name ``ekf-phone|ekf-smart[-hb|-tc][-rts]`` (see :class:`FilterMethod`);
+    InputError for other names."""
     parts = name.split("-")
     if len(parts) < 2 or parts[0] != "ekf" or f"wls-{parts[1]}" not in _DEVICES_OF \
-            or parts[2:] not in ([], ["hb"], ["rts"], ["hb", "rts"]):
+            or parts[2:] not in ([], ["hb"], ["tc"], ["rts"], ["hb", "rts"], ["tc", "rts"]):
         raise InputError(f"not an EKF method name: {name!r} (expected ekf-phone|ekf-smart "
-                         "[-hb][-rts])")
-    return FilterMethod(f"wls-{parts[1]}", "hb" in parts[2:], "rts" in parts[2:])
+                         "[-hb|-tc][-rts])")
+    return FilterMethod(f"wls-{parts[1]}", "hb" in parts[2:], "tc" in parts[2:], "rts" in parts[2:])
 
 
 def prepare_inputs(session: Session, model: Any, names: Sequence[str] = METHODS,
@@ -196,6 +208,9 @@ def prepare_inputs(session: Session, model: Any, names: Sequence[str] = METHODS,
             inp.heading_rad = np.asarray(h, dtype=float).reshape(-1)
     wls_needed = {filter_method(nm).wls if nm.startswith("ekf") else nm for nm in names
                   if nm != "imu"}
+    ranges_needed = {filter_method(nm).wls for nm in names if nm.startswith("ekf")
+                     and filter_method(nm).tight}
+    no_wifi_data: set[str] = set()
     for w in sorted(wls_needed):
         devs = [d for d in _DEVICES_OF[w] if d in session.wifi and len(session.wifi[d])]
         if model is None:
@@ -204,12 +219,14 @@ def prepare_inputs(session: Session, model: Any, names: Sequence[str] = METHODS,
                 raise InputError(msg)
             inp.notes.append(msg)
             inp.fixes[w] = _empty_fixes(t, w)
+            no_wifi_data.add(w)
         elif not devs or (w == "wls-phone" and "phone" not in devs) or session.anchors is None:
             what = "no anchors table" if session.anchors is None else \
                 f"no WiFi from {' or '.join(_DEVICES_OF[w])}"
             inp.notes.append(f"{w}: {what} in the session: no WLS fixes"
                              + ("; the EKF runs on PDR speed and heading alone" if need_imu else ""))
             inp.fixes[w] = _empty_fixes(t, w)
+            no_wifi_data.add(w)
         else:
             from pocketnav.rss import wls_fixes
 
@@ -221,6 +238,15 @@ def prepare_inputs(session: Session, model: Any, names: Sequence[str] = METHODS,
             n_fix = int(fx.has_fix.sum())
             if n_fix == 0:
                 inp.notes.append(f"{w}: no epoch had a fix (fewer than 3 anchors everywhere)")
+    for w in sorted(ranges_needed):
+        from pocketnav.fusion.ekf_tc import epoch_ranges
+
+        r = epoch_ranges(session, model, w)
+        if len(r.t_s) != len(t) or not np.allclose(r.t_s, t):
+            raise InputError(f"{w}: ranges are not on the session's epoch grid")
+        inp.ranges[w] = r
+        if w not in no_wifi_data:  # otherwise the fixes' note already says why
+            inp.notes += [f"tightly coupled: {n}" for n in r.notes]
     return inp
 
 
@@ -236,14 +262,24 @@ def usable_fixes(fixes: Trajectory) -> FloatArray:
     return xy
 
 
-def ekf_track(inputs: FusionInputs, name: str, config: EkfConfig | None = None) -> tuple[Trajectory, EkfRun]:
+def ekf_track(inputs: FusionInputs, name: str, config: Any = None) -> tuple[Trajectory, Any]:
     """The EKF method ``name`` (``ekf-phone`` / ``ekf-smart``, the heading-bias variants
-    ``ekf-*-hb`` and the smoothed ``*-rts``; :func:`filter_method`) from prepared inputs."""
+    ``ekf-*-hb``, the tightly-coupled ``ekf-*-tc`` and the smoothed ``*-rts``;
+    :func:`filter_method`) from prepared inputs.
+
+    ``config`` is an :class:`EkfConfig` (a :class:`pocketnav.fusion.ekf_tc.TcEkfConfig` for the
+    ``-tc`` methods); None gives the defaults. Returns the track and the filter's run (an
+    :class:`EkfRun`, or a ``TcEkfRun``), smoothed for ``-rts``.
+    """
     fm = filter_method(name)
-    cfg = EkfConfig() if config is None else config
     if inputs.imu is None or inputs.start_pose is None or inputs.v_mps is None \
             or inputs.heading_rad is None:
         raise InputError(f"{name}: needs the phone IMU (speed and heading)")
+    if fm.tight:
+        return _tc_track(inputs, name, fm, config)
+    cfg = EkfConfig() if config is None else config
+    if not isinstance(cfg, EkfConfig):
+        raise InputError(f"{name}: expected an EkfConfig, got {type(cfg).__name__}")
     fx = inputs.fixes[fm.wls]
     z, R, mask = measurement_arrays(usable_fixes(fx), inputs.v_mps, inputs.heading_rad, cfg,
                                     fx.cov_m2)
@@ -272,6 +308,26 @@ def ekf_track(inputs: FusionInputs, name: str, config: EkfConfig | None = None) 
     return tr, run
 
 
+def _tc_track(inputs: FusionInputs, name: str, fm: FilterMethod, config: Any) -> tuple[Trajectory, Any]:
+    from pocketnav.fusion.ekf_tc import TcEkfConfig, tc_track
+
+    cfg = TcEkfConfig() if config is None else config
+    if not isinstance(cfg, TcEkfConfig):
+        raise InputError(f"{name}: expected a TcEkfConfig, got {type(cfg).__name__}")
+    if fm.wls not in inputs.ranges:
+        raise InputError(f"{name}: the inputs have no {fm.wls} ranges (prepare_inputs with {name})")
+    tr, run = tc_track(inputs, inputs.ranges[fm.wls], name, cfg)
+    if not fm.smoothed:
+        return tr, run
+    from pocketnav.fusion.smoother import rts_smooth
+
+    run = rts_smooth(run, cfg.q_per_s)
+    extra = dict(tr.extra)
+    extra["heading_bias_rad"] = run.x[:, 4]
+    return Trajectory(run.t_s, run.x[:, 0], run.x[:, 1], name, cov_m2=run.P[:, :2, :2],
+                      v_mps=run.x[:, 2], heading_rad=run.x[:, 3], extra=extra), run
+
+
 def imu_track(inputs: FusionInputs) -> Trajectory:
     """The ``imu`` method (PDR on the epoch grid) from prepared inputs."""
     if inputs.imu_xy_m is None:
@@ -283,15 +339,18 @@ def imu_track(inputs: FusionInputs) -> Trajectory:
 def run_methods(session: Session, model: Any, names: Sequence[str] = METHODS,
                 config: EkfConfig | None = None, epoch_s: float = EPOCH_S,
                 strict: bool = False, inputs: FusionInputs | None = None,
-                config_hb: EkfConfig | None = None) -> MethodsResult:
+                config_hb: EkfConfig | None = None, config_tc: Any = None) -> MethodsResult:
     """Tracks of several methods on one session, sharing the IMU and WLS work.
 
     ``config`` is used by the paper's EKF methods, ``config_hb`` (default: ``config``) by the
-    heading-bias variants. Methods that cannot be computed at all (no IMU for ``imu``/``ekf-*``)
-    are left out with a note (or raise with ``strict=True``).
+    heading-bias variants, ``config_tc`` (a ``TcEkfConfig``; default: the one stored in the model
+    by :func:`pocketnav.fusion.ekf_tc.tune_model_tc`, else the defaults) by the tightly-coupled
+    ones. Methods that cannot be computed at all (no IMU for ``imu``/``ekf-*``) are left out with a
+    note (or raise with ``strict=True``).
     """
     cfg = EkfConfig() if config is None else config
     cfg_hb = cfg if config_hb is None else config_hb
+    cfg_tc = tc_config_of(model) if config_tc is None else config_tc
     inp = prepare_inputs(session, model, names, epoch_s, strict) if inputs is None else inputs
     tracks: dict[str, Trajectory] = {}
     runs: dict[str, EkfRun] = {}
@@ -302,15 +361,28 @@ def run_methods(session: Session, model: Any, names: Sequence[str] = METHODS,
         elif nm.startswith("wls"):
             tracks[nm] = inp.fixes[nm]
         elif inp.imu is not None:
-            tracks[nm], runs[nm] = ekf_track(inp, nm, cfg_hb if filter_method(nm).heading_bias
-                                             else cfg)
+            fm = filter_method(nm)
+            tracks[nm], runs[nm] = ekf_track(inp, nm, cfg_tc if fm.tight else cfg_hb
+                                             if fm.heading_bias else cfg)
     return MethodsResult(tracks, runs, inp, list(inp.notes), cfg)
 
 
-def run_method(session: Session, model: Any, name: str, config: EkfConfig | None = None,
-               epoch_s: float = EPOCH_S) -> Trajectory:
-    """The track of one of the five methods (see the module docstring).
+def tc_config_of(model: Any) -> Any:
+    """The tightly-coupled EKF's configuration stored in a positioning model
+    (``model.config["ekf_tc"]``, written by :func:`pocketnav.fusion.ekf_tc.tune_model_tc`), else
+    the defaults."""
+    from pocketnav.fusion.ekf_tc import TcEkfConfig
 
+    d = (getattr(model, "config", None) or {}).get("ekf_tc")
+    return TcEkfConfig.from_dict(d) if isinstance(d, dict) else TcEkfConfig()
+
+
+def run_method(session: Session, model: Any, name: str, config: Any = None,
+               epoch_s: float = EPOCH_S) -> Trajectory:
+    """The track of one method (the paper's five or one of :data:`EXTRA_METHODS`).
+
+    ``config``: an :class:`EkfConfig` for the EKF methods (for the ``-hb`` ones, the heading-bias
+    configuration), a ``TcEkfConfig`` for the ``-tc`` ones (None: the model's, else the defaults).
     Notes about what could not be computed are emitted as :class:`FusionWarning`.
 
     Raises
@@ -319,7 +391,9 @@ def run_method(session: Session, model: Any, name: str, config: EkfConfig | None
         Unknown method, or a method that cannot be computed at all from this session.
     """
     _check_method(name)
-    res = run_methods(session, model, [name], config, epoch_s, strict=True)
+    tight = name.startswith("ekf") and filter_method(name).tight
+    res = run_methods(session, model, [name], None if tight else config, epoch_s, strict=True,
+                      config_tc=config if tight else None)
     for note in res.notes:
         warnings.warn(note, FusionWarning, stacklevel=2)
     return res.tracks[name]

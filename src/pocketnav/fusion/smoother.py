@@ -24,14 +24,18 @@ paper's tables.
 
 from __future__ import annotations
 
+import dataclasses
+from typing import Any, TypeVar
+
 import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from pocketnav.errors import InputError
-from pocketnav.fusion.ekf import EkfRun, _cv_jacobian, _wrap
+from pocketnav.fusion.ekf import _cv_jacobian, _wrap
 
 FloatArray = NDArray[np.float64]
+RunT = TypeVar("RunT", bound=Any)
 
 
 @njit(cache=True)
@@ -73,23 +77,24 @@ def _rts_kernel(xs: FloatArray, Ps: FloatArray, t_s: FloatArray,
     return xsm, Psm
 
 
-def rts_smooth(run: EkfRun, q_per_s: ArrayLike) -> EkfRun:
+def rts_smooth(run: RunT, q_per_s: ArrayLike) -> RunT:
     """Smoothed copy of a filter run (see the module docstring).
 
     Parameters
     ----------
-    run : EkfRun
-        A run of :func:`pocketnav.fusion.ekf.run_ekf` (4 states) or
-        :func:`pocketnav.fusion.ekf_hb.run_ekf_hb` (5 states).
+    run : EkfRun or TcEkfRun
+        A dataclass with ``t_s`` (n,), ``x`` (n, m) and ``P`` (n, m, m): a run of
+        :func:`pocketnav.fusion.ekf.run_ekf` (4 states), :func:`pocketnav.fusion.ekf_hb.run_ekf_hb`
+        or :func:`pocketnav.fusion.ekf_tc.run_ekf_tc` (5 states, the same prediction model).
     q_per_s : (m,) float
         The process-noise intensities the filter ran with (``EkfConfig.q_per_s`` for the 4-state
-        filter; with ``q_bias_rad2ps`` appended for the heading-bias filter).
+        filter; ``pocketnav.fusion.ekf_hb.q_per_s_hb`` / ``TcEkfConfig.q_per_s`` for 5 states).
 
     Returns
     -------
-    EkfRun
-        ``x``, ``P`` smoothed; ``t_s``, ``nis``, ``dof`` and ``gated`` are the filter's (the
-        innovations are the causal filter's own).
+    same type as ``run``
+        ``x``, ``P`` smoothed; every other field (NIS, degrees of freedom, gate counts) is the
+        causal filter's own.
     """
     xs = np.ascontiguousarray(run.x, dtype=float)
     Ps = np.ascontiguousarray(run.P, dtype=float)
@@ -105,6 +110,6 @@ def rts_smooth(run: EkfRun, q_per_s: ArrayLike) -> EkfRun:
     if n and np.any(np.diff(t) < 0):
         raise InputError("rts_smooth: epoch times must be non-decreasing")
     if n == 0:
-        return EkfRun(t, xs.copy(), Ps.copy(), run.nis, run.dof, run.gated)
+        return dataclasses.replace(run, x=xs.copy(), P=Ps.copy())
     xsm, Psm = _rts_kernel(xs, Ps, t, q)
-    return EkfRun(t, xsm, Psm, run.nis, run.dof, run.gated)
+    return dataclasses.replace(run, x=xsm, P=Psm)

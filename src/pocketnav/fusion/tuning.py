@@ -136,18 +136,26 @@ def tune_on_calibration(
     return TuningResult(best[1], best[0], against, table, edge)
 
 
-def tune_model_ekf(session: Session, model: Any) -> dict[str, TuningResult]:
+def tune_model_ekf(session: Session, model: Any) -> dict[str, Any]:
     """Tune the paper's EKF (``ekf-phone`` + ``ekf-smart``, one shared configuration as in the
-    paper) and the heading-bias variant on one calibration session, and store both configurations
-    in ``model.config["ekf"]`` / ``model.config["ekf_hb"]`` (and the tuning summaries in
-    ``model.fit_stats["ekf_tuning"]``), so that a model file carries the Q/R it was tuned with.
+    paper), the heading-bias variant and the tightly-coupled filter
+    (:func:`pocketnav.fusion.ekf_tc.tune_tc_on_calibration`) on one calibration session, and
+    store the configurations in ``model.config["ekf"]`` / ``["ekf_hb"]`` / ``["ekf_tc"]`` (and the
+    tuning summaries in ``model.fit_stats["ekf_tuning"]``), so that a model file carries the
+    noise values it was tuned with.
 
-    Returns ``{"ekf": TuningResult, "ekf_hb": TuningResult}``.
+    Returns ``{"ekf": TuningResult, "ekf_hb": TuningResult, "ekf_tc": TcTuningResult}``.
     """
-    inp = prepare_inputs(session, model, ["ekf-phone", "ekf-smart"], strict=True)
-    res = {"ekf": tune_on_calibration(session, model, inputs=inp),
-           "ekf_hb": tune_on_calibration(session, model, grid=HB_GRID, inputs=inp,
-                                         methods=HB_METHODS)}
+    from pocketnav.fusion.ekf_tc import RANGES_OF, tune_tc_on_calibration
+
+    inp = prepare_inputs(session, model, ["ekf-phone", "ekf-smart", "ekf-phone-tc", "ekf-smart-tc"],
+                         strict=True)
+    res: dict[str, Any] = {
+        "ekf": tune_on_calibration(session, model, inputs=inp),
+        "ekf_hb": tune_on_calibration(session, model, grid=HB_GRID, inputs=inp,
+                                      methods=HB_METHODS),
+        "ekf_tc": tune_tc_on_calibration(session, model, inputs=inp,
+                                         ranges={m: inp.ranges[w] for m, w in RANGES_OF.items()})}
     for key, r in res.items():
         model.config[key] = r.config.to_dict()
     model.fit_stats["ekf_tuning"] = {k: r.to_dict() for k, r in res.items()}

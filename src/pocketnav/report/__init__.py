@@ -28,8 +28,12 @@ METHODS = ("imu", "wls-phone", "ekf-phone", "wls-smart", "ekf-smart")
 LABEL = {"imu": "IMU", "wls-phone": "WLS-phone", "ekf-phone": "EKF-phone", "wls-smart": "WLS-smart",
          "ekf-smart": "EKF-smart", "ekf-phone-hb": "EKF-phone + heading bias (beyond the paper)",
          "ekf-smart-hb": "EKF-smart + heading bias (beyond the paper)",
+         "ekf-phone-tc": "EKF-phone, tightly coupled (beyond the paper)",
+         "ekf-smart-tc": "EKF-smart, tightly coupled (beyond the paper)",
          "ekf-smart-rts": "EKF-smart, RTS-smoothed (offline, beyond the paper)",
-         "ekf-smart-hb-rts": "EKF-smart + heading bias, RTS-smoothed (offline, beyond the paper)"}
+         "ekf-smart-hb-rts": "EKF-smart + heading bias, RTS-smoothed (offline, beyond the paper)",
+         "ekf-phone-tc-rts": "EKF-phone, tightly coupled, RTS-smoothed (offline, beyond the paper)",
+         "ekf-smart-tc-rts": "EKF-smart, tightly coupled, RTS-smoothed (offline, beyond the paper)"}
 
 
 @dataclass
@@ -277,11 +281,16 @@ def write_report(out_dir: str | Path, runs: Mapping[str, PathRun], results: Mapp
                       tab(*tr)]
         br = beyond_rows(results)
         if br is not None:
-            parts += [h(2, "Beyond the paper: EKF with a PDR heading-bias state"),
+            parts += [h(2, "Beyond the paper: heading-bias state, tight coupling, smoothing"),
                       para("The paper's EKF takes the PDR heading as a direct measurement, so gyro "
-                           "heading drift passes into the filter. The variant adds the PDR heading "
-                           "bias to the state (psi_pdr = psi + b), made observable by the WLS fixes; "
-                           "its Q/R are tuned separately on the same calibration walk. Errors vs "
+                           "heading drift passes into the filter. The heading-bias variant (-hb) "
+                           "adds the PDR heading bias to the state (psi_pdr = psi + b), made "
+                           "observable by the WLS fixes. The tightly-coupled filter (-tc) has the "
+                           "same state but takes each range to an anchor as its own measurement "
+                           "instead of the WLS fix, so it also corrects with one or two anchors. "
+                           "Each is tuned separately on the same calibration walk. The -rts tracks "
+                           "are the filters' runs smoothed backwards (Rauch-Tung-Striebel): offline "
+                           "results, since an epoch then also uses later measurements. Errors vs "
                            "the landmark reference, m."),
                       tab(*br)]
         nr = nis_rows(results)
