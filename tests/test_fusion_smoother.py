@@ -116,6 +116,10 @@ def test_filter_method_names():
     assert (f.wls, f.heading_bias, f.smoothed, f.config_key) == ("wls-smart", True, True, "ekf_hb")
     f = filter_method("ekf-phone-rts")
     assert (f.wls, f.heading_bias, f.smoothed, f.config_key) == ("wls-phone", False, True, "ekf")
-    for bad in ("ekf", "ekf-watch", "ekf-smart-rts-hb", "ekf-smart-hb-hb", "wls-smart", "ekf-smart-x"):
+    f = filter_method("ekf-smart-pl-tc-rts")
+    assert (f.wls, f.tight, f.smoothed, f.config_key) == ("wls-smart-pl", True, True, "ekf_tc")
+    assert filter_method("ekf-smart-pl").wls == "wls-smart-pl"
+    for bad in ("ekf", "ekf-watch", "ekf-smart-rts-hb", "ekf-smart-hb-hb", "wls-smart", "ekf-smart-x",
+                "ekf-smart-tc-hb", "ekf-smart-pl-x", "ekf-smartpl", "ekf-", "ekf-smart-"):
         with pytest.raises(InputError, match="not an EKF method"):
             filter_method(bad)

@@ -39,6 +39,12 @@ def test_cases_merge_and_window():
     obs1 = pair_observations({"phone": phone, "watch": watch}, ANCHORS, 0.0, 3, window_s=1.0)
     assert obs1.counts() == {"A": 3, "B": 1, "C": 1}
     assert np.all(np.diff(obs1.epoch) >= 0)
+    # without pairing every device keeps its own observation (each A splits into a B and a C)
+    obs2 = pair_observations({"phone": phone, "watch": watch}, ANCHORS, 0.0, 3, window_s=1.0,
+                             pair=False)
+    assert obs2.counts() == {"A": 0, "B": 4, "C": 4}
+    i = np.flatnonzero((obs2.epoch == 0) & (obs2.anchor == 0) & (obs2.case == CASE_B))[0]
+    assert obs2.rss_phone_dbm[i] == -52 and np.isnan(obs2.rss_watch_dbm[i])
 
 
 def test_phone_only_and_outside_epochs():

@@ -74,10 +74,13 @@ from pocketnav.records import Trajectory
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
-TC_METHODS = ("ekf-phone-tc", "ekf-smart-tc")
-"""The two tightly-coupled methods; each takes the ranges of the WLS method in :data:`RANGES_OF`."""
+TC_METHODS = ("ekf-phone-tc", "ekf-smart-tc", "ekf-smart-pl-tc")
+"""The tightly-coupled methods; each takes the ranges of the WLS method in :data:`RANGES_OF`:
+the phone's path-loss ranges, the paper's two-receiver GMM ranges (cases A/B/C), and both
+receivers' measurements each ranged by its own path-loss model (no pairing, no GMM)."""
 
-RANGES_OF = {"ekf-phone-tc": "wls-phone", "ekf-smart-tc": "wls-smart"}
+RANGES_OF = {"ekf-phone-tc": "wls-phone", "ekf-smart-tc": "wls-smart",
+             "ekf-smart-pl-tc": "wls-smart-pl"}
 """method -> the WLS method whose devices and ranging give its ranges."""
 
 ORDERS = ("nearest", "given")
@@ -518,7 +521,7 @@ def epoch_ranges(session: Any, model: Any, method: str = "wls-smart",
     ----------
     session : Session
     model : PositioningModel or None
-    method : {"wls-smart", "wls-phone", "wls-phone-gmm"}
+    method : {"wls-smart", "wls-phone", "wls-phone-gmm", "wls-smart-pl"}
     gmm_method : {"map", "mean"}, optional
         GMM distance estimator (default: the WLS fixes', :class:`pocketnav.rss.fixes.WlsConfig`,
         i.e. the paper's MAP); ``"mean"`` gives the conditional mean ``E[d | r]``, the minimum-

@@ -49,17 +49,20 @@ FloatArray = NDArray[np.float64]
 METHODS = ("imu", "wls-phone", "ekf-phone", "wls-smart", "ekf-smart")
 """The five methods of the paper, in its order."""
 
-EXTRA_METHODS = ("ekf-phone-hb", "ekf-smart-hb", "ekf-phone-tc", "ekf-smart-tc",
-                 "ekf-smart-rts", "ekf-smart-hb-rts", "ekf-phone-tc-rts", "ekf-smart-tc-rts")
+EXTRA_METHODS = ("ekf-phone-hb", "ekf-smart-hb", "ekf-phone-tc", "ekf-smart-tc", "ekf-smart-pl-tc",
+                 "ekf-smart-rts", "ekf-smart-hb-rts", "ekf-phone-tc-rts", "ekf-smart-tc-rts",
+                 "ekf-smart-pl-tc-rts")
 """Beyond the paper: the EKF with a PDR heading-bias state (``*-hb``,
 :mod:`pocketnav.fusion.ekf_hb`), the tightly-coupled EKF that takes the ranges instead of the WLS
-fixes (``*-tc``, :mod:`pocketnav.fusion.ekf_tc`), and the offline RTS-smoothed tracks of the
+fixes (``*-tc``, :mod:`pocketnav.fusion.ekf_tc`; ``ekf-smart-pl-tc`` ranges each receiver's
+measurements with its own path-loss model instead of the GMM), and the offline RTS-smoothed tracks of the
 filters (``*-rts``, :mod:`pocketnav.fusion.smoother`; an epoch's estimate also uses the later
 measurements)."""
 
 ALL_METHODS = METHODS + EXTRA_METHODS
 
-_DEVICES_OF = {"wls-phone": ("phone",), "wls-smart": ("phone", "watch")}
+_DEVICES_OF = {"wls-phone": ("phone",), "wls-smart": ("phone", "watch"),
+               "wls-smart-pl": ("phone", "watch")}
 
 
 class FusionWarning(UserWarning):
@@ -157,14 +160,18 @@ class FilterMethod:
 
 
 def filter_method(name: str) -> FilterMethod:
-    """Parse an EKF method name ``ekf-phone|ekf-smart[-hb|-tc][-rts]`` (see :class:`FilterMethod`);
-    InputError for other names."""
-    parts = name.split("-")
-    if len(parts) < 2 or parts[0] != "ekf" or f"wls-{parts[1]}" not in _DEVICES_OF \
-            or parts[2:] not in ([], ["hb"], ["tc"], ["rts"], ["hb", "rts"], ["tc", "rts"]):
-        raise InputError(f"not an EKF method name: {name!r} (expected ekf-phone|ekf-smart "
-                         "[-hb|-tc][-rts])")
-    return FilterMethod(f"wls-{parts[1]}", "hb" in parts[2:], "tc" in parts[2:], "rts" in parts[2:])
+    """Parse an EKF method name ``ekf-<phone|smart|smart-pl>[-hb|-tc][-rts]`` (the part after
+    ``ekf-`` names the WLS method whose fixes or ranges the filter takes; see
+    :class:`FilterMethod`); InputError for other names."""
+    rest = name[4:] if name.startswith("ekf-") else ""
+    # longest WLS name first, so "smart-pl" is not read as "smart" + "-pl"
+    key = next((w[4:] for w in sorted(_DEVICES_OF, key=len, reverse=True)
+                if rest == w[4:] or rest.startswith(w[4:] + "-")), None)
+    suffix = [] if key is None or rest == key else rest[len(key) + 1:].split("-")
+    if key is None or suffix not in ([], ["hb"], ["tc"], ["rts"], ["hb", "rts"], ["tc", "rts"]):
+        raise InputError(f"not an EKF method name: {name!r} (expected ekf-phone|ekf-smart|"
+                         "ekf-smart-pl [-hb|-tc][-rts])")
+    return FilterMethod(f"wls-{key}", "hb" in suffix, "tc" in suffix, "rts" in suffix)
 
 
 def prepare_inputs(session: Session, model: Any, names: Sequence[str] = METHODS,

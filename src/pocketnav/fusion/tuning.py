@@ -146,10 +146,9 @@ def tune_model_ekf(session: Session, model: Any) -> dict[str, Any]:
 
     Returns ``{"ekf": TuningResult, "ekf_hb": TuningResult, "ekf_tc": TcTuningResult}``.
     """
-    from pocketnav.fusion.ekf_tc import RANGES_OF, tune_tc_on_calibration
+    from pocketnav.fusion.ekf_tc import RANGES_OF, TC_METHODS, tune_tc_on_calibration
 
-    inp = prepare_inputs(session, model, ["ekf-phone", "ekf-smart", "ekf-phone-tc", "ekf-smart-tc"],
-                         strict=True)
+    inp = prepare_inputs(session, model, ["ekf-phone", "ekf-smart", *TC_METHODS], strict=True)
     res: dict[str, Any] = {
         "ekf": tune_on_calibration(session, model, inputs=inp),
         "ekf_hb": tune_on_calibration(session, model, grid=HB_GRID, inputs=inp,

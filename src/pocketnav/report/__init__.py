@@ -30,10 +30,13 @@ LABEL = {"imu": "IMU", "wls-phone": "WLS-phone", "ekf-phone": "EKF-phone", "wls-
          "ekf-smart-hb": "EKF-smart + heading bias (beyond the paper)",
          "ekf-phone-tc": "EKF-phone, tightly coupled (beyond the paper)",
          "ekf-smart-tc": "EKF-smart, tightly coupled (beyond the paper)",
+         "ekf-smart-pl-tc": "EKF-smart, tightly coupled, path-loss ranges per receiver (beyond the paper)",
          "ekf-smart-rts": "EKF-smart, RTS-smoothed (offline, beyond the paper)",
          "ekf-smart-hb-rts": "EKF-smart + heading bias, RTS-smoothed (offline, beyond the paper)",
          "ekf-phone-tc-rts": "EKF-phone, tightly coupled, RTS-smoothed (offline, beyond the paper)",
-         "ekf-smart-tc-rts": "EKF-smart, tightly coupled, RTS-smoothed (offline, beyond the paper)"}
+         "ekf-smart-tc-rts": "EKF-smart, tightly coupled, RTS-smoothed (offline, beyond the paper)",
+         "ekf-smart-pl-tc-rts": "EKF-smart, tightly coupled, path-loss ranges per receiver, "
+                                "RTS-smoothed (offline, beyond the paper)"}
 
 
 @dataclass

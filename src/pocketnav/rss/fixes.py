@@ -7,7 +7,10 @@ Methods (the paper's names, Correa et al. 2016 Sec. 4):
 - ``"wls-smart"``: phone + watch, observations paired into cases A/B/C, ranges from the per-case
   GMM (the paper's contribution), sigma = conditional std of ``d`` given the RSS;
 - ``"wls-phone-gmm"``: phone only with the GMM fitted on every phone measurement (ablation:
-  what the GMM alone brings without the watch).
+  what the GMM alone brings without the watch);
+- ``"wls-smart-pl"``: phone + watch without pairing and without the GMM, each receiver's
+  measurement ranged by its own path-loss model (ablation: what the second receiver's extra
+  measurements bring without the GMM; beyond the paper, the ranges of ``ekf-smart-pl-tc``).
 
 Each epoch's ranges go to :func:`pocketnav.rss.wls.wls_csr` (weights ``1 / sigma^2``). Epochs with
 fewer than ``min_anchors`` distinct anchors are NaN rows; the trajectory's ``extra`` holds
@@ -35,6 +38,7 @@ METHODS: dict[str, tuple[tuple[str, ...], str]] = {
     "wls-phone": (("phone",), "pathloss"),
     "wls-smart": (("phone", "watch"), "gmm"),
     "wls-phone-gmm": (("phone",), "gmm"),
+    "wls-smart-pl": (("phone", "watch"), "pathloss"),
 }
 """method -> (devices, ranging)."""
 
@@ -153,7 +157,8 @@ def wls_result(
     t0 = session.t_start_s
     n = n_epochs(t0, session.t_end_s, rss.epoch_s)
     t = epoch_times(t0, n, rss.epoch_s)
-    obs = pair_observations(session.wifi, session.anchors, t0, n, rss.window_s, rss.epoch_s, devices)
+    obs = pair_observations(session.wifi, session.anchors, t0, n, rss.window_s, rss.epoch_s, devices,
+                            pair=ranging == "gmm")
     d, s = estimate_ranges(obs, session.anchors, rss, ranging, phone_only=(devices == ("phone",)),
                            gmm_method=cfg.gmm_method)
     ok = np.isfinite(d) & np.isfinite(s) & (s > 0)

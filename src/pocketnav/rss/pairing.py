@@ -120,6 +120,7 @@ def pair_observations(
     window_s: float = DEFAULT_WINDOW_S,
     epoch_s: float = EPOCH_S,
     devices: tuple[str, ...] = ("phone", "watch"),
+    pair: bool = True,
 ) -> Observations:
     """Build the per-epoch Case A/B/C observations of a session (rules in the module docstring).
 
@@ -139,6 +140,9 @@ def pair_observations(
         Epoch length, s.
     devices : tuple of str
         Which devices to use: ``("phone",)`` gives Case B only, ``("phone", "watch")`` all cases.
+    pair : bool
+        False: never form Case A; every device's measurement stays its own Case B / C observation
+        (for ranging each receiver with its own path-loss model).
 
     Returns
     -------
@@ -156,7 +160,7 @@ def pair_observations(
     kp, tp, pp, cp = _merge(ph, anchors, t0_s, n, epoch_s)
     kw, tw, pw, cw = _merge(wa, anchors, t0_s, n, epoch_s)
     both, ip, iw = np.intersect1d(kp, kw, assume_unique=True, return_indices=True)
-    close = np.abs(tp[ip] - tw[iw]) <= window_s
+    close = np.abs(tp[ip] - tw[iw]) <= window_s if pair else np.zeros(both.size, bool)
     ipa, iwa = ip[close], iw[close]
     only_p = np.ones(kp.size, bool)
     only_p[ipa] = False
