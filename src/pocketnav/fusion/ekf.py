@@ -42,8 +42,9 @@ a test proves them identical.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields
-from typing import Any
+from typing import Any, Self
 
 import numpy as np
 from numba import njit
@@ -58,8 +59,31 @@ STATE_NAMES = ("x_m", "y_m", "v_mps", "heading_rad")
 """Names of the four state / measurement components, in order."""
 
 
+class ConfigDict:
+    """Dict round trip of a frozen configuration dataclass: ``to_dict``, ``from_dict`` (unknown
+    keys refused with a :class:`ConfigError` naming them) and ``replace``. Shared by the filters'
+    configurations."""
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)  # type: ignore[call-overload]
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> Self:
+        known = {f.name for f in fields(cls)}  # type: ignore[arg-type]
+        unknown = set(d) - known
+        if unknown:
+            raise ConfigError(f"{cls.__name__}: unknown key(s) {sorted(unknown)}; expected "
+                              f"{sorted(known)}")
+        return cls(**d)
+
+    def replace(self, **kw: Any) -> Self:
+        d = self.to_dict()
+        d.update(kw)
+        return type(self).from_dict(d)
+
+
 @dataclass(frozen=True)
-class EkfConfig:
+class EkfConfig(ConfigDict):
     """Noise configuration of the EKF (all diagonal; the paper's values were not recoverable).
 
     Defaults were chosen by the grid search of :func:`pocketnav.fusion.tuning.tune_on_calibration`
@@ -144,22 +168,6 @@ class EkfConfig:
     def p0_diag(self) -> FloatArray:
         """(4,) diagonal of the initial covariance."""
         return np.array([self.p0_xy_m2, self.p0_xy_m2, self.p0_v_m2ps2, self.p0_psi_rad2])
-
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> EkfConfig:
-        known = {f.name for f in fields(cls)}
-        unknown = set(d) - known
-        if unknown:
-            raise ConfigError(f"EkfConfig: unknown key(s) {sorted(unknown)}; expected {sorted(known)}")
-        return cls(**d)
-
-    def replace(self, **kw: Any) -> EkfConfig:
-        d = self.to_dict()
-        d.update(kw)
-        return EkfConfig.from_dict(d)
 
 
 # ------------------------------------------------------------------------------ compiled kernels

@@ -58,7 +58,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -67,8 +67,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from pocketnav.errors import ConfigError, InputError
 from pocketnav.frames import wrap_angle
-from pocketnav.fusion.ekf import _joseph_correct, _predict_kernel, _wrap
+from pocketnav.fusion.ekf import ConfigDict, _joseph_correct, _predict_kernel, _wrap
 from pocketnav.fusion.ekf_hb import _update_hb
+from pocketnav.fusion.tuning import TuningResult
 from pocketnav.records import Trajectory
 
 FloatArray = NDArray[np.float64]
@@ -87,7 +88,7 @@ ORDERS = ("nearest", "given")
 
 
 @dataclass(frozen=True)
-class TcEkfConfig:
+class TcEkfConfig(ConfigDict):
     """Configuration of the tightly-coupled EKF (see the module docstring for the model).
 
     Defaults: the choice of :func:`tune_tc_on_calibration` (grid :data:`TC_GRID`, one configuration
@@ -173,22 +174,6 @@ class TcEkfConfig:
         """(4, 4) measurement covariance in the layout of the heading-bias EKF's update
         (``[x, y, v, psi_pdr]``; only the speed and heading entries are used)."""
         return np.diag([1.0, 1.0, self.r_v_m2ps2, self.r_psi_rad2])
-
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> TcEkfConfig:
-        known = {f.name for f in fields(cls)}
-        unknown = set(d) - known
-        if unknown:
-            raise ConfigError(f"TcEkfConfig: unknown key(s) {sorted(unknown)}; expected {sorted(known)}")
-        return cls(**d)
-
-    def replace(self, **kw: Any) -> TcEkfConfig:
-        d = self.to_dict()
-        d.update(kw)
-        return TcEkfConfig.from_dict(d)
 
 
 # ------------------------------------------------------------------------------ compiled kernels
@@ -702,22 +687,9 @@ its two outermost values) up to ``max_extend`` steps, the other values held at t
 axis whose lower edge is 0 ("off") is not extended below it."""
 
 
-@dataclass
-class TcTuningResult:
-    """The chosen configuration, its score and every grid point's score (as
-    :class:`pocketnav.fusion.tuning.TuningResult`)."""
-
-    config: TcEkfConfig
-    score_m: float
-    scored_against: str
-    table: list[dict[str, Any]]
-    at_edge: list[str]
-
-    def to_dict(self) -> dict[str, Any]:
-        best = sorted(self.table, key=lambda r: r["score_m"])[:10]
-        return {"config": self.config.to_dict(), "score_m": self.score_m,
-                "scored_against": self.scored_against, "grid_size": len(self.table),
-                "at_grid_edge": self.at_edge, "top10": best}
+TcTuningResult = TuningResult
+"""The tuning result type of :func:`tune_tc_on_calibration` (the loosely-coupled filters' own,
+with a :class:`TcEkfConfig` as its ``config``)."""
 
 
 def tune_tc_on_calibration(

@@ -85,6 +85,15 @@ def write_track_geojson(path: str | Path, track: Trajectory, session: Any = None
     return p
 
 
+def _read_config_json(p: Path) -> Any:
+    try:
+        return json.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError("EKF configuration file not found", p) from None
+    except json.JSONDecodeError as exc:
+        raise InputError(f"malformed JSON ({exc.msg})", p, exc.lineno) from None
+
+
 def load_ekf_configs(path: str | Path | None) -> tuple[EkfConfig, EkfConfig]:
     """The paper's EKF configuration and the heading-bias variant's, from a JSON file: an object
     of EkfConfig values (used for both), or a ``results.json`` / ``metrics.json`` whose ``config``
@@ -92,12 +101,7 @@ def load_ekf_configs(path: str | Path | None) -> tuple[EkfConfig, EkfConfig]:
     if path is None:
         return EkfConfig(), EkfConfig()
     p = Path(path)
-    try:
-        d = json.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError("EKF configuration file not found", p) from None
-    except json.JSONDecodeError as exc:
-        raise InputError(f"malformed JSON ({exc.msg})", p, exc.lineno) from None
+    d = _read_config_json(p)
     if isinstance(d, dict) and isinstance(d.get("config"), dict) and "ekf" in d["config"]:
         d = d["config"]  # a results.json / metrics.json: take its "config" block
     d_hb = None
@@ -122,12 +126,7 @@ def load_tc_config(path: str | Path | None) -> Any:
     from pocketnav.fusion.ekf_tc import TcEkfConfig
 
     p = Path(path)
-    try:
-        d = json.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError("EKF configuration file not found", p) from None
-    except json.JSONDecodeError as exc:
-        raise InputError(f"malformed JSON ({exc.msg})", p, exc.lineno) from None
+    d = _read_config_json(p)
     block = d.get("config") if isinstance(d, dict) else None
     tc = block.get("ekf_tc") if isinstance(block, dict) else None
     if not isinstance(tc, dict):

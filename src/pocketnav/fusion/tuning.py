@@ -56,9 +56,10 @@ configuration."""
 
 @dataclass
 class TuningResult:
-    """The chosen configuration, its score and every grid point's score."""
+    """The chosen configuration, its score and every grid point's score (``config`` is an
+    :class:`EkfConfig`, or a ``TcEkfConfig`` from the tightly-coupled filter's tuning)."""
 
-    config: EkfConfig
+    config: Any
     score_m: float
     scored_against: str
     table: list[dict[str, Any]]
