@@ -67,7 +67,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from pocketnav.errors import ConfigError, InputError
 from pocketnav.frames import wrap_angle
-from pocketnav.fusion.ekf import ConfigDict, _joseph_correct, _predict_kernel, _wrap
+from pocketnav.fusion.ekf import ConfigDict, _cv_jacobian, _joseph_correct, _predict_kernel, _wrap
 from pocketnav.fusion.ekf_hb import _update_hb
 from pocketnav.fusion.tuning import TuningResult
 from pocketnav.records import Trajectory
@@ -138,6 +138,8 @@ class TcEkfConfig(ConfigDict):
     p0_v_m2ps2: float = 0.25
     p0_psi_rad2: float = 0.04
     p0_bias_rad2: float = 0.01
+    range_bias_sigma_m: float = 0.0
+    range_bias_tau_s: float = 60.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -152,7 +154,8 @@ class TcEkfConfig(ConfigDict):
                 fv = float(v)
             except (TypeError, ValueError):
                 raise ConfigError(f"TcEkfConfig.{f.name}: expected a number, got {v!r}") from None
-            positive = f.name.startswith(("r_v", "r_psi", "p0_")) or f.name in ("range_k", "min_dist_m")
+            positive = f.name.startswith(("r_v", "r_psi", "p0_")) or f.name in ("range_k", "min_dist_m",
+                                                                      "range_bias_tau_s")
             if not np.isfinite(fv) or fv < 0 or (fv == 0 and positive):
                 raise ConfigError(f"TcEkfConfig.{f.name}: expected a finite "
                                   f"{'positive' if positive else 'non-negative'} number, got {v!r}")
@@ -168,6 +171,22 @@ class TcEkfConfig(ConfigDict):
         """(5,) diagonal of the initial covariance."""
         return np.array([self.p0_xy_m2, self.p0_xy_m2, self.p0_v_m2ps2, self.p0_psi_rad2,
                          self.p0_bias_rad2])
+
+    @property
+    def range_bias(self) -> bool:
+        """Whether the per-anchor range-bias states are on (``range_bias_sigma_m > 0``)."""
+        return self.range_bias_sigma_m > 0
+
+    def process_model(self, n_anchors: int = 0) -> tuple[FloatArray, FloatArray]:
+        """``(q_per_s, tau_s)``, each ``(5 + n_anchors,)``: the process model in the layout of
+        :func:`pocketnav.fusion.smoother.rts_smooth`. The first five states are random walks
+        (``tau = inf``, ``Q_ii = q_i T``); a bias state is a Gauss-Markov process with
+        ``tau = range_bias_tau_s`` and ``q = 2 sigma^2 / tau`` (so ``Q_ii = q tau / 2 (1 -
+        exp(-2 T / tau)) = sigma^2 (1 - exp(-2 T / tau))``)."""
+        nb = int(n_anchors) if self.range_bias else 0
+        q = np.r_[self.q_per_s, np.full(nb, 2.0 * self.range_bias_sigma_m ** 2 / self.range_bias_tau_s)]
+        tau = np.r_[np.full(5, np.inf), np.full(nb, float(self.range_bias_tau_s))]
+        return q, tau
 
     @property
     def r_pdr(self) -> FloatArray:
@@ -285,6 +304,195 @@ def _run_tc(x0, P0, t0_s, t_s, v, psi, R4, q_per_s, offsets, anchor_xy, d, sigma
     return xs, Ps, nis, dof, n_used, n_gated, used
 
 
+# ---------------------------------------------------- compiled kernels: with range-bias states
+# State [x, y, v, psi, b, beta_0 .. beta_{N-1}]; the 5-state kernels above stay untouched (and
+# bit-identical) for the filter without biases.
+
+
+@njit(cache=True)
+def _predict_bias_kernel(x: FloatArray, P: FloatArray, T: float, q_per_s: FloatArray,
+                         phi: float, q_b: float) -> None:
+    """In place: the 5-state prediction (exactly :func:`_predict_kernel` on the first block), the
+    biases' Gauss-Markov decay ``beta+ = phi beta`` with ``Q_b = q_b I``, and the cross block
+    ``F5 P_5b phi`` (the full ``F P F^T + Q`` with ``F = diag(F5, phi I)``)."""
+    n = x.shape[0]
+    F5 = _cv_jacobian(x[:5], T)
+    x5 = x[:5].copy()
+    P5 = P[:5, :5].copy()
+    _predict_kernel(x5, P5, T, q_per_s)
+    C = (F5 @ np.ascontiguousarray(P[:5, 5:])) * phi
+    for i in range(5):
+        x[i] = x5[i]
+        for j in range(5):
+            P[i, j] = P5[i, j]
+        for j in range(5, n):
+            P[i, j] = C[i, j - 5]
+            P[j, i] = C[i, j - 5]
+    phi2 = phi * phi
+    for i in range(5, n):
+        x[i] = phi * x[i]
+        for j in range(5, n):
+            P[i, j] = phi2 * P[i, j]
+        P[i, i] += q_b
+
+
+@njit(cache=True)
+def _predict_bias_step(x: FloatArray, P: FloatArray, T: float, q_per_s: FloatArray,
+                       inv_tau: float, var_b: float) -> None:
+    """:func:`_predict_bias_kernel` with ``phi = exp(-T / tau)``, ``q_b = var_b (1 - phi^2)``
+    (one compiled place for both drivers, so streaming == batch bit for bit)."""
+    phi = np.exp(-T * inv_tau)
+    _predict_bias_kernel(x, P, T, q_per_s, phi, var_b * (1.0 - phi * phi))
+
+
+@njit(cache=True)
+def _scalar_correct(x: FloatArray, P: FloatArray, idx: IntArray, hv: FloatArray, y: float,
+                    r: float) -> float:
+    """In place: scalar EKF update with a sparse row ``H`` (values ``hv`` at columns ``idx``).
+
+    The Joseph form ``(I - K H) P (I - K H)^T + K r K^T`` expanded for one row, ``P - K u^T - u
+    K^T + s K K^T`` with ``u = P H^T``, ``s = H u + r``, ``K = u / s`` (O(n^2) instead of the
+    dense O(n^3)), symmetrised. Returns the NIS ``y^2 / s``."""
+    n = x.shape[0]
+    u = np.zeros(n)
+    for i in range(n):
+        acc = 0.0
+        for a in range(idx.shape[0]):
+            acc += P[i, idx[a]] * hv[a]
+        u[i] = acc
+    hph = 0.0
+    for a in range(idx.shape[0]):
+        hph += hv[a] * u[idx[a]]
+    s = hph + r
+    K = u / s
+    for i in range(n):
+        x[i] = x[i] + K[i] * y
+    for i in range(n):
+        for j in range(i, n):
+            a1 = P[i, j] - K[i] * u[j] - u[i] * K[j] + s * K[i] * K[j]
+            a2 = P[j, i] - K[j] * u[i] - u[j] * K[i] + s * K[j] * K[i]
+            v = 0.5 * (a1 + a2)
+            P[i, j] = v
+            P[j, i] = v
+    return y * y / s
+
+
+@njit(cache=True)
+def _pdr_bias_kernel(x: FloatArray, P: FloatArray, v: float, psi: float, r_v: float,
+                     r_psi: float) -> tuple[float, int]:
+    """In place: the PDR speed and heading rows (``psi_pdr = psi + b``, residual wrapped) as two
+    sequential scalar updates (R is diagonal, so this is the joint update of :func:`_pdr_kernel`);
+    NaN = absent row. Returns ``(nis, rows)``."""
+    nis = 0.0
+    m = 0
+    if np.isfinite(v):
+        nis += _scalar_correct(x, P, np.array([2]), np.array([1.0]), v - x[2], r_v)
+        x[3] = _wrap(x[3])
+        x[4] = _wrap(x[4])
+        m += 1
+    if np.isfinite(psi):
+        nis += _scalar_correct(x, P, np.array([3, 4]), np.array([1.0, 1.0]),
+                               _wrap(psi - (x[3] + x[4])), r_psi)
+        x[3] = _wrap(x[3])
+        x[4] = _wrap(x[4])
+        m += 1
+    if m == 0:
+        return np.nan, 0
+    return nis, m
+
+
+@njit(cache=True)
+def _update_ranges_bias_kernel(
+    x: FloatArray, P: FloatArray, anchor_xy: FloatArray, anchor: IntArray, d: FloatArray,
+    sigma: FloatArray, range_k: float, r0: float, gate_chi2: float, huber_c: float, nearest: bool,
+    min_dist: float, used: NDArray[np.bool_],
+) -> tuple[float, int, int]:
+    """:func:`_update_ranges_kernel` with ``h_i = |p - a_i| + beta_anchor(i)`` (state
+    ``5 + anchor[i]``)."""
+    m = d.shape[0]
+    order = np.argsort(d, kind="mergesort") if nearest else np.arange(m)
+    idx = np.zeros(3, dtype=np.int64)
+    hv = np.zeros(3)
+    nis = 0.0
+    n_used = 0
+    n_gated = 0
+    for jj in range(m):
+        i = order[jj]
+        used[i] = False
+        b = 5 + anchor[i]
+        dx = x[0] - anchor_xy[i, 0]
+        dy = x[1] - anchor_xy[i, 1]
+        rho = np.sqrt(dx * dx + dy * dy)
+        rf = max(rho, min_dist)
+        idx[0], idx[1], idx[2] = 0, 1, b
+        hv[0], hv[1], hv[2] = dx / rf, dy / rf, 1.0
+        r = (range_k * sigma[i]) ** 2 + r0
+        y = d[i] - rho - x[b]
+        s = r
+        for a in range(3):
+            for c in range(3):
+                s += hv[a] * P[idx[a], idx[c]] * hv[c]
+        nu2 = y * y / s
+        if gate_chi2 > 0.0 and nu2 > gate_chi2:
+            n_gated += 1
+            continue
+        if huber_c > 0.0 and nu2 > huber_c * huber_c:
+            r = r * np.sqrt(nu2) / huber_c
+        nis += _scalar_correct(x, P, idx, hv, y, r)
+        x[3] = _wrap(x[3])
+        x[4] = _wrap(x[4])
+        used[i] = True
+        n_used += 1
+    return nis, n_used, n_gated
+
+
+@njit(cache=True)
+def _epoch_bias_kernel(x, P, v, psi, r_v, r_psi, anchor_xy, anchor, d, sigma, range_k, r0,  # noqa: ANN001, ANN202
+                       gate_chi2, huber_c, nearest, min_dist, used):
+    """:func:`_epoch_kernel` with the range-bias states."""
+    e1, d1 = _pdr_bias_kernel(x, P, v, psi, r_v, r_psi)
+    e2, nu, ng = _update_ranges_bias_kernel(x, P, anchor_xy, anchor, d, sigma, range_k, r0,
+                                            gate_chi2, huber_c, nearest, min_dist, used)
+    dof = d1 + nu
+    nis = np.nan
+    if dof > 0:
+        nis = (e1 if d1 > 0 else 0.0) + e2
+    return nis, dof, nu, ng
+
+
+@njit(cache=True)
+def _run_tc_bias(x0, P0, t0_s, t_s, v, psi, r_v, r_psi, q_per_s, inv_tau, q_b_stat, offsets,  # noqa: ANN001, ANN202
+                 anchor_xy, anchor, d, sigma, range_k, r0, gate_chi2, huber_c, nearest, min_dist):
+    n = t_s.shape[0]
+    m = x0.shape[0]
+    xs = np.empty((n, m))
+    Ps = np.empty((n, m, m))
+    nis = np.empty(n)
+    dof = np.empty(n, dtype=np.int64)
+    n_used = np.empty(n, dtype=np.int64)
+    n_gated = np.empty(n, dtype=np.int64)
+    used = np.zeros(d.shape[0], dtype=np.bool_)
+    x = x0.copy()
+    P = P0.copy()
+    t_prev = t0_s
+    for k in range(n):
+        T = t_s[k] - t_prev
+        if T > 0.0:
+            _predict_bias_step(x, P, T, q_per_s, inv_tau, q_b_stat)
+        t_prev = t_s[k]
+        a, b = offsets[k], offsets[k + 1]
+        e, dd, nu, ng = _epoch_bias_kernel(x, P, v[k], psi[k], r_v, r_psi, anchor_xy[a:b],
+                                           anchor[a:b], d[a:b], sigma[a:b], range_k, r0,
+                                           gate_chi2, huber_c, nearest, min_dist, used[a:b])
+        nis[k] = e
+        dof[k] = dd
+        n_used[k] = nu
+        n_gated[k] = ng
+        xs[k] = x
+        Ps[k] = P
+    return xs, Ps, nis, dof, n_used, n_gated, used
+
+
 # ------------------------------------------------------------------------------ input checks
 
 
@@ -308,16 +516,39 @@ def _checked_ranges(where: str, anchor_xy_m: ArrayLike | None, d_m: ArrayLike | 
     return a, d, s
 
 
-def _checked_x0(where: str, x0: ArrayLike) -> FloatArray:
+def _checked_x0(where: str, x0: ArrayLike, n_bias: int = 0) -> FloatArray:
     x = np.array(x0, dtype=float, copy=True).reshape(-1)
     if x.shape == (4,):
         x = np.r_[x, 0.0]
-    if x.shape != (5,) or not np.all(np.isfinite(x)):
-        raise InputError(f"{where}: expected 4 or 5 finite numbers [x_m, y_m, v_mps, heading_rad"
-                         f"(, bias_rad)], got {x0!r}")
+    if x.shape == (5,) and n_bias:
+        x = np.r_[x, np.zeros(n_bias)]
+    if x.shape != (5 + n_bias,) or not np.all(np.isfinite(x)):
+        extra = f" or {5 + n_bias} (with the range biases, m)" if n_bias else ""
+        raise InputError(f"{where}: expected 4 or 5{extra} finite numbers [x_m, y_m, v_mps, "
+                         f"heading_rad(, bias_rad)], got {x0!r}")
     x[3] = wrap_angle(x[3])
     x[4] = wrap_angle(x[4])
     return x
+
+
+def _checked_anchor(where: str, anchor: ArrayLike | None, m: int, n_anchors: int) -> IntArray:
+    """Anchor-table rows of ``m`` ranges, each in ``[0, n_anchors)`` (``None``: all 0 when
+    ``m == 0``, else an error)."""
+    if anchor is None:
+        if m:
+            raise InputError(f"{where}: the range-bias states need each range's anchor index "
+                             "(anchor=...)")
+        return np.zeros(0, dtype=np.int64)
+    a = np.asarray(anchor).reshape(-1)
+    if a.size and not np.issubdtype(a.dtype, np.integer):
+        raise InputError(f"{where}: anchor indices must be integers, got {a.dtype}")
+    a = np.ascontiguousarray(a, dtype=np.int64)
+    if a.shape != (m,):
+        raise InputError(f"{where}: expected {m} anchor indices (one per range), got {a.shape}")
+    if m and (a.min() < 0 or a.max() >= n_anchors):
+        raise InputError(f"{where}: anchor indices must be in [0, {n_anchors}) (the anchor table), "
+                         f"got {a.min()}..{a.max()}")
+    return a
 
 
 # ------------------------------------------------------------------------------ streaming filter
@@ -328,16 +559,22 @@ class TcEkf:
 
     Parameters
     ----------
-    x0 : (4,) or (5,) array_like
-        ``[x_m, y_m, v_mps, heading_rad]`` (bias 0) or with the bias ``b_rad`` appended.
+    x0 : (4,), (5,) or (5 + n_anchors,) array_like
+        ``[x_m, y_m, v_mps, heading_rad]`` (bias 0) or with the bias ``b_rad`` appended (and,
+        with the range-bias states, the ``n_anchors`` range biases in m; default 0).
     config : TcEkfConfig, optional
+    n_anchors : int, optional
+        Size of the anchor table; needed when ``config.range_bias_sigma_m > 0`` (one range-bias
+        state per anchor), ignored otherwise.
 
     Attributes
     ----------
-    x : (5,) ndarray
-        State ``[x_m, y_m, v_mps, heading_rad, heading_bias_rad]``.
-    P : (5, 5) ndarray
+    x : (5,) or (5 + n_anchors,) ndarray
+        State ``[x_m, y_m, v_mps, heading_rad, heading_bias_rad(, range_bias_m ...)]``.
+    P : (5, 5) or (5 + n_anchors, 5 + n_anchors) ndarray
         Covariance.
+    n_bias : int
+        Number of range-bias states (0 when the option is off).
     nis : float
         NIS of the last :meth:`update` (sum over its rows; nan when no row was used).
     dof : int
@@ -346,12 +583,18 @@ class TcEkf:
         Ranges applied / rejected by the gate in the last update.
     """
 
-    def __init__(self, x0: ArrayLike, config: TcEkfConfig | None = None) -> None:
+    def __init__(self, x0: ArrayLike, config: TcEkfConfig | None = None,
+                 n_anchors: int | None = None) -> None:
         self.config = TcEkfConfig() if config is None else config
-        self.x = _checked_x0("TcEkf.x0", x0)
-        self.P = np.diag(self.config.p0_diag)
-        self._q = self.config.q_per_s
-        self._r4 = self.config.r_pdr
+        c = self.config
+        if c.range_bias and (n_anchors is None or int(n_anchors) < 1):
+            raise InputError("TcEkf: range_bias_sigma_m > 0 needs n_anchors >= 1 (the size of the "
+                             f"anchor table), got {n_anchors!r}")
+        self.n_bias = int(n_anchors) if c.range_bias and n_anchors is not None else 0
+        self.x = _checked_x0("TcEkf.x0", x0, self.n_bias)
+        self.P = np.diag(np.r_[c.p0_diag, np.full(self.n_bias, c.range_bias_sigma_m ** 2)])
+        self._q = c.q_per_s
+        self._r4 = c.r_pdr
         self.nis, self.dof, self.n_used, self.n_gated = np.nan, 0, 0, 0
 
     def predict(self, T_s: float) -> None:
@@ -359,21 +602,33 @@ class TcEkf:
         T = float(T_s)
         if not np.isfinite(T) or T < 0:
             raise InputError(f"TcEkf.predict: T_s must be a finite non-negative time, got {T_s!r}")
-        if T > 0:
+        if T > 0 and self.n_bias:
+            c = self.config
+            _predict_bias_step(self.x, self.P, T, self._q, 1.0 / float(c.range_bias_tau_s),
+                               float(c.range_bias_sigma_m) ** 2)
+        elif T > 0:
             _predict_kernel(self.x, self.P, T, self._q)
 
-    def _ranges(self, a: FloatArray, d: FloatArray, s: FloatArray) -> tuple[float, int, int, NDArray[np.bool_]]:
+    def _ranges(self, a: FloatArray, d: FloatArray, s: FloatArray,
+                anchor: ArrayLike | None = None) -> tuple[float, int, int, NDArray[np.bool_]]:
         c = self.config
         used = np.zeros(len(d), dtype=np.bool_)
-        e, nu, ng = _update_ranges_kernel(self.x, self.P, a, d, s, float(c.range_k),
-                                          float(c.range_r0_m2), float(c.gate_chi2),
-                                          float(c.huber_c), c.order == "nearest",
-                                          float(c.min_dist_m), used)
+        if self.n_bias:
+            ai = _checked_anchor("TcEkf.update_ranges", anchor, len(d), self.n_bias)
+            e, nu, ng = _update_ranges_bias_kernel(self.x, self.P, a, ai, d, s, float(c.range_k),
+                                                   float(c.range_r0_m2), float(c.gate_chi2),
+                                                   float(c.huber_c), c.order == "nearest",
+                                                   float(c.min_dist_m), used)
+        else:
+            e, nu, ng = _update_ranges_kernel(self.x, self.P, a, d, s, float(c.range_k),
+                                              float(c.range_r0_m2), float(c.gate_chi2),
+                                              float(c.huber_c), c.order == "nearest",
+                                              float(c.min_dist_m), used)
         return float(e), int(nu), int(ng), used
 
     def update(self, v_mps: float = np.nan, heading_rad: float = np.nan,
                anchor_xy_m: ArrayLike | None = None, d_m: ArrayLike | None = None,
-               sigma_m: ArrayLike | None = None) -> float:
+               sigma_m: ArrayLike | None = None, anchor: ArrayLike | None = None) -> float:
         """One epoch's correction: PDR speed / heading (NaN = absent), then the ranges.
 
         Parameters
@@ -384,6 +639,9 @@ class TcEkf:
             Position of the anchor of each range, m.
         d_m, sigma_m : (M,) array_like, optional
             Ranges and their model std, m.
+        anchor : (M,) int array_like, optional
+            Row of each range's anchor in the anchor table; needed with the range-bias states
+            (ignored without them).
 
         Returns
         -------
@@ -394,6 +652,15 @@ class TcEkf:
         a, d, s = _checked_ranges("TcEkf.update", anchor_xy_m, d_m, sigma_m)
         c = self.config
         used = np.zeros(len(d), dtype=np.bool_)
+        if self.n_bias:
+            ai = _checked_anchor("TcEkf.update", anchor, len(d), self.n_bias)
+            e, dof, nu, ng = _epoch_bias_kernel(
+                self.x, self.P, float(v_mps), float(heading_rad), float(c.r_v_m2ps2),
+                float(c.r_psi_rad2), a, ai, d, s, float(c.range_k), float(c.range_r0_m2),
+                float(c.gate_chi2), float(c.huber_c), c.order == "nearest", float(c.min_dist_m),
+                used)
+            self.nis, self.dof, self.n_used, self.n_gated = float(e), int(dof), int(nu), int(ng)
+            return self.nis
         e, dof, nu, ng = _epoch_kernel(self.x, self.P, float(v_mps), float(heading_rad), self._r4,
                                        a, d, s, float(c.range_k), float(c.range_r0_m2),
                                        float(c.gate_chi2), float(c.huber_c), c.order == "nearest",
@@ -403,15 +670,20 @@ class TcEkf:
 
     def update_pdr(self, v_mps: float, heading_rad: float) -> float:
         """Only the PDR speed / heading rows (NaN = absent). Returns their NIS."""
-        e, dof = _pdr_kernel(self.x, self.P, float(v_mps), float(heading_rad), self._r4)
+        if self.n_bias:
+            c = self.config
+            e, dof = _pdr_bias_kernel(self.x, self.P, float(v_mps), float(heading_rad),
+                                      float(c.r_v_m2ps2), float(c.r_psi_rad2))
+        else:
+            e, dof = _pdr_kernel(self.x, self.P, float(v_mps), float(heading_rad), self._r4)
         self.nis, self.dof, self.n_used, self.n_gated = float(e), int(dof), 0, 0
         return self.nis
 
-    def update_ranges(self, anchor_xy_m: ArrayLike, d_m: ArrayLike,
-                      sigma_m: ArrayLike) -> tuple[float, int, int]:
+    def update_ranges(self, anchor_xy_m: ArrayLike, d_m: ArrayLike, sigma_m: ArrayLike,
+                      anchor: ArrayLike | None = None) -> tuple[float, int, int]:
         """Only the ranges (see :meth:`update`). Returns ``(nis_sum, n_used, n_gated)``."""
         a, d, s = _checked_ranges("TcEkf.update_ranges", anchor_xy_m, d_m, sigma_m)
-        e, nu, ng, _ = self._ranges(a, d, s)
+        e, nu, ng, _ = self._ranges(a, d, s, anchor)
         self.nis = e if nu else np.nan
         self.dof, self.n_used, self.n_gated = nu, nu, ng
         return self.nis, nu, ng
@@ -446,6 +718,9 @@ class EpochRanges:
         The WLS method whose devices and ranging were used (``wls-smart`` / ``wls-phone``).
     notes : list of str
         Why there are no ranges, when there are none.
+    n_anchor_table : int or None
+        Rows of the session's anchor table (the number of range-bias states); None: unknown
+        (``max(anchor) + 1`` is used).
     """
 
     t_s: FloatArray
@@ -457,6 +732,7 @@ class EpochRanges:
     case: IntArray
     method: str
     notes: list[str] = field(default_factory=list)
+    n_anchor_table: int | None = None
 
     def __post_init__(self) -> None:
         n, m = len(self.t_s), len(self.d_m)
@@ -465,6 +741,9 @@ class EpochRanges:
                 or self.anchor_xy_m.shape != (m, 2) or self.sigma_m.shape != (m,)):
             raise InputError(f"EpochRanges: inconsistent CSR layout (offsets {o.shape}, {m} ranges, "
                              f"{n} epochs)")
+        if self.n_anchor_table is not None and m and int(np.max(self.anchor)) >= self.n_anchor_table:
+            raise InputError(f"EpochRanges: anchor index {int(np.max(self.anchor))} outside the "
+                             f"anchor table ({self.n_anchor_table} rows)")
 
     def __len__(self) -> int:
         return len(self.d_m)
@@ -485,11 +764,12 @@ class EpochRanges:
         return out
 
     @classmethod
-    def empty(cls, t_s: ArrayLike, method: str, note: str) -> EpochRanges:
+    def empty(cls, t_s: ArrayLike, method: str, note: str,
+              n_anchor_table: int | None = None) -> EpochRanges:
         t = np.asarray(t_s, dtype=float)
         return cls(t, np.zeros(len(t) + 1, dtype=np.int64), np.zeros((0, 2)), np.zeros(0),
                    np.zeros(0), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), method,
-                   [note])
+                   [note], n_anchor_table)
 
 
 def epoch_ranges(session: Any, model: Any, method: str = "wls-smart",
@@ -534,7 +814,7 @@ def epoch_ranges(session: Any, model: Any, method: str = "wls-smart",
     if not any(d in session.wifi and len(session.wifi[d]) for d in devices) or \
             (devices == ("phone",) and not ("phone" in session.wifi and len(session.wifi["phone"]))):
         return EpochRanges.empty(t, method, f"{method}: no WiFi from {' or '.join(devices)} in the "
-                                            "session: no ranges")
+                                            "session: no ranges", len(session.anchors))
     t_w, _, obs, _ = wls_result(session, model, method)
     d, s = estimate_ranges(obs, session.anchors, model.rss, ranging,
                            phone_only=(devices == ("phone",)),
@@ -544,7 +824,8 @@ def epoch_ranges(session: Any, model: Any, method: str = "wls-smart",
     return EpochRanges(np.asarray(t_w, float), offsets,
                        np.ascontiguousarray(session.anchors.xy_m[obs.anchor], dtype=float),
                        np.ascontiguousarray(d, dtype=float), np.ascontiguousarray(s, dtype=float),
-                       obs.anchor.astype(np.int64), obs.case.astype(np.int64), method, notes)
+                       obs.anchor.astype(np.int64), obs.case.astype(np.int64), method, notes,
+                       len(session.anchors))
 
 
 # ------------------------------------------------------------------------------ batch runner
@@ -557,9 +838,10 @@ class TcEkfRun:
     Attributes
     ----------
     t_s : (n,) float
-    x : (n, 5) float
-        Posterior ``[x_m, y_m, v_mps, heading_rad, heading_bias_rad]``.
-    P : (n, 5, 5) float
+    x : (n, m) float
+        Posterior ``[x_m, y_m, v_mps, heading_rad, heading_bias_rad]`` (``m = 5``), followed by
+        the per-anchor range biases ``beta_j`` (m) with the range-bias states (``m = 5 + N``).
+    P : (n, m, m) float
     nis : (n,) float
         Sum of the scalar NIS of the epoch's rows (nan when none was used).
     dof : (n,) int
@@ -568,6 +850,10 @@ class TcEkfRun:
         Ranges applied / rejected by the gate.
     range_used : (M,) bool
         Per range of the input: applied or not.
+    process_q_per_s, process_tau_s : (m,) float
+        The process model the run used, in the layout of
+        :func:`pocketnav.fusion.smoother.rts_smooth` (:meth:`TcEkfConfig.process_model`), so that
+        ``rts_smooth(run)`` smooths it with the right model (the range biases decay).
     """
 
     t_s: FloatArray
@@ -578,11 +864,19 @@ class TcEkfRun:
     n_ranges_used: IntArray
     n_ranges_gated: IntArray
     range_used: NDArray[np.bool_]
+    process_q_per_s: FloatArray | None = None
+    process_tau_s: FloatArray | None = None
+
+    @property
+    def range_bias_m(self) -> FloatArray:
+        """(n, N) posterior range bias of each anchor of the table, m (N = 0 without them)."""
+        return self.x[:, 5:]
 
 
 def run_ekf_tc(x0: ArrayLike, t0_s: float, t_s: ArrayLike, v_mps: ArrayLike, heading_rad: ArrayLike,
                offsets: ArrayLike, anchor_xy_m: ArrayLike, d_m: ArrayLike, sigma_m: ArrayLike,
-               config: TcEkfConfig | None = None) -> TcEkfRun:
+               config: TcEkfConfig | None = None, anchor: ArrayLike | None = None,
+               n_anchors: int | None = None) -> TcEkfRun:
     """Batch tightly-coupled EKF: per epoch ``k``, ``predict(t_s[k] - t_prev)`` then
     :meth:`TcEkf.update` with ``v_mps[k]``, ``heading_rad[k]`` and the ranges
     ``offsets[k]:offsets[k + 1]`` (the same compiled kernels as the streaming filter).
@@ -601,6 +895,11 @@ def run_ekf_tc(x0: ArrayLike, t0_s: float, t_s: ArrayLike, v_mps: ArrayLike, hea
     anchor_xy_m : (M, 2) float
     d_m, sigma_m : (M,) float
     config : TcEkfConfig, optional
+    anchor : (M,) int, optional
+        Row of each range's anchor in the anchor table; needed with the range-bias states
+        (``config.range_bias_sigma_m > 0``), ignored otherwise.
+    n_anchors : int, optional
+        Size of the anchor table (the number of range-bias states); default ``max(anchor) + 1``.
     """
     cfg = TcEkfConfig() if config is None else config
     t = np.ascontiguousarray(np.asarray(t_s, dtype=float).reshape(-1))
@@ -619,12 +918,28 @@ def run_ekf_tc(x0: ArrayLike, t0_s: float, t_s: ArrayLike, v_mps: ArrayLike, hea
                          f"end at the number of ranges ({len(d)})")
     if n and (not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0) or t[0] < t0_s):
         raise InputError("run_ekf_tc: epoch times must be finite, non-decreasing and >= t0_s")
-    f = TcEkf(x0, cfg)
-    xs, Ps, nis, dof, nu, ng, used = _run_tc(
-        f.x, f.P, float(t0_s), t, v, h, f._r4, f._q, o, a, d, s, float(cfg.range_k),
-        float(cfg.range_r0_m2), float(cfg.gate_chi2), float(cfg.huber_c), cfg.order == "nearest",
-        float(cfg.min_dist_m))
-    return TcEkfRun(t, xs, Ps, nis, dof, nu, ng, used)
+    if not cfg.range_bias:
+        f = TcEkf(x0, cfg)
+        xs, Ps, nis, dof, nu, ng, used = _run_tc(
+            f.x, f.P, float(t0_s), t, v, h, f._r4, f._q, o, a, d, s, float(cfg.range_k),
+            float(cfg.range_r0_m2), float(cfg.gate_chi2), float(cfg.huber_c),
+            cfg.order == "nearest", float(cfg.min_dist_m))
+        q, tau = cfg.process_model()
+        return TcEkfRun(t, xs, Ps, nis, dof, nu, ng, used, q, tau)
+    if n_anchors is None:
+        if anchor is None or np.size(anchor) == 0:
+            raise InputError("run_ekf_tc: the range-bias states need anchor (one index per range) "
+                             "or n_anchors")
+        n_anchors = int(np.max(np.asarray(anchor))) + 1
+    f = TcEkf(x0, cfg, n_anchors)
+    ai = _checked_anchor("run_ekf_tc", anchor, len(d), f.n_bias)
+    xs, Ps, nis, dof, nu, ng, used = _run_tc_bias(
+        f.x, f.P, float(t0_s), t, v, h, float(cfg.r_v_m2ps2), float(cfg.r_psi_rad2), f._q,
+        1.0 / float(cfg.range_bias_tau_s), float(cfg.range_bias_sigma_m) ** 2, o, a, ai, d, s,
+        float(cfg.range_k), float(cfg.range_r0_m2), float(cfg.gate_chi2), float(cfg.huber_c),
+        cfg.order == "nearest", float(cfg.min_dist_m))
+    q, tau = cfg.process_model(f.n_bias)
+    return TcEkfRun(t, xs, Ps, nis, dof, nu, ng, used, q, tau)
 
 
 def tc_track(inputs: Any, ranges: EpochRanges, name: str,
@@ -646,7 +961,8 @@ def tc_track(inputs: Any, ranges: EpochRanges, name: str,
     (Trajectory, TcEkfRun)
         The track on the epoch grid with ``cov_m2``, ``v_mps``, ``heading_rad`` and ``extra`` =
         ``nis``, ``nis_dof``, ``n_ranges_used``, ``n_ranges_gated``, ``n_anchors``,
-        ``heading_bias_rad``.
+        ``heading_bias_rad`` (and, with the range-bias states, ``range_bias_rms_m``: the RMS of
+        the anchors' bias estimates per epoch; the biases themselves are ``run.range_bias_m``).
     """
     cfg = TcEkfConfig() if config is None else config
     if inputs.imu is None or inputs.start_pose is None or inputs.v_mps is None \
@@ -656,12 +972,18 @@ def tc_track(inputs: Any, ranges: EpochRanges, name: str,
         raise InputError(f"{name}: the ranges are not on the session's epoch grid "
                          f"({len(ranges.t_s)} epochs for {len(inputs.t_s)})")
     x0 = np.array([inputs.start_pose[0], inputs.start_pose[1], 0.0, inputs.start_pose[2]])
+    n_tab = ranges.n_anchor_table
+    if n_tab is None:
+        n_tab = int(ranges.anchor.max()) + 1 if len(ranges) else 1
     run = run_ekf_tc(x0, inputs.t0_s, inputs.t_s, inputs.v_mps, inputs.heading_rad,
-                     ranges.offsets, ranges.anchor_xy_m, ranges.d_m, ranges.sigma_m, cfg)
+                     ranges.offsets, ranges.anchor_xy_m, ranges.d_m, ranges.sigma_m, cfg,
+                     anchor=ranges.anchor, n_anchors=max(n_tab, 1))
     extra = {"nis": run.nis, "nis_dof": run.dof.astype(float),
              "n_ranges_used": run.n_ranges_used.astype(float),
              "n_ranges_gated": run.n_ranges_gated.astype(float),
              "n_anchors": ranges.n_anchors.astype(float), "heading_bias_rad": run.x[:, 4]}
+    if cfg.range_bias:
+        extra["range_bias_rms_m"] = np.sqrt(np.mean(run.range_bias_m ** 2, axis=1))
     tr = Trajectory(run.t_s, run.x[:, 0], run.x[:, 1], name, cov_m2=run.P[:, :2, :2],
                     v_mps=run.x[:, 2], heading_rad=run.x[:, 3], extra=extra)
     return tr, run

@@ -123,19 +123,51 @@ def run_filterpy_ekf(x0: ArrayLike, cfg: EkfConfig, t0_s: float, t_s: ArrayLike,
 class FilterpyTcEkf(FilterpyHeadingBiasEkf):
     """The tightly-coupled variant (:mod:`pocketnav.fusion.ekf_tc`) on filterpy: the heading-bias
     model, each epoch the PDR rows then one scalar filterpy update per range (``h = |p - a|``,
-    Jacobian with the floored distance; gate, Huber inflation and order as in that module)."""
+    Jacobian with the floored distance; gate, Huber inflation and order as in that module).
 
-    def __init__(self, x0: ArrayLike, cfg: TcEkfConfig):
+    With ``cfg.range_bias_sigma_m > 0`` the state carries ``n_anchors`` range biases: dense
+    ``F = diag(F_cv, exp(-T / tau) I)``, ``Q = diag(q T, sigma^2 (1 - exp(-2 T / tau)) I)``, the
+    PDR rows as one 2-row filterpy update, and ``h = |p - a_i| + beta_anchor(i)``."""
+
+    def __init__(self, x0: ArrayLike, cfg: TcEkfConfig, n_anchors: int = 0):
         q = EkfConfig(q_xy_m2ps=cfg.q_xy_m2ps, q_v_m2ps3=cfg.q_v_m2ps3,
                       q_psi_rad2ps=cfg.q_psi_rad2ps, q_bias_rad2ps=cfg.q_bias_rad2ps)
+        self.n_bias = int(n_anchors) if cfg.range_bias_sigma_m > 0 else 0
+        self.dim_x = 5 + self.n_bias
         x = np.asarray(x0, float).reshape(-1)
-        super().__init__(np.r_[x, 0.0] if len(x) == 4 else x, np.diag(cfg.p0_diag), q)
+        x = np.r_[x, 0.0] if len(x) == 4 else x
+        x = np.r_[x, np.zeros(self.n_bias)] if len(x) == 5 else x
+        P0 = np.diag(np.r_[cfg.p0_diag, np.full(self.n_bias, cfg.range_bias_sigma_m ** 2)])
+        super().__init__(x, P0, q)
         self.tc = cfg
 
+    def measurement_matrix(self, idx: NDArray[np.int64]) -> NDArray[np.float64]:
+        H = np.zeros((4, self.dim_x))
+        H[:4, :4] = np.eye(4)
+        H[3, 4] = 1.0
+        return H[idx]
+
+    def predict(self, T: float) -> None:
+        if not self.n_bias:
+            super().predict(T)
+            return
+        f, c = self.f, self.tc
+        v, psi = f.x[2, 0], f.x[3, 0]
+        phi = np.exp(-T / c.range_bias_tau_s)
+        F = np.eye(self.dim_x)
+        F[0, 2], F[0, 3] = T * np.cos(psi), -T * v * np.sin(psi)
+        F[1, 2], F[1, 3] = T * np.sin(psi), T * v * np.cos(psi)
+        F[5:, 5:] *= phi
+        qd = np.r_[self.q * T, np.full(self.n_bias, c.range_bias_sigma_m ** 2 * (1 - phi * phi))]
+        f.F, f.Q, f.T = F, np.diag(qd), T
+        f.x[5:, 0] *= phi  # the biases' decay; predict_x moves x and y
+        f.predict()
+
     def update_epoch(self, v: float, psi: float, a: NDArray[np.float64], d: NDArray[np.float64],
-                     s: NDArray[np.float64]) -> tuple[float, int, int, int]:
-        """One epoch (speed, heading, ranges ``d`` to anchors ``a`` with std ``s``); returns
-        ``(nis, dof, n_used, n_gated)``."""
+                     s: NDArray[np.float64],
+                     anchor: NDArray[np.int64] | None = None) -> tuple[float, int, int, int]:
+        """One epoch (speed, heading, ranges ``d`` to anchors ``a`` with std ``s``, anchor-table
+        rows ``anchor`` with the range biases); returns ``(nis, dof, n_used, n_gated)``."""
         c = self.tc
         z = np.array([0.0, 0.0, v, psi])
         mask = np.array([False, False, np.isfinite(v), np.isfinite(psi)])
@@ -148,21 +180,27 @@ class FilterpyTcEkf(FilterpyHeadingBiasEkf):
         for i in order:
             f = self.f
             ax, ay = a[i]
+            b = 5 + int(anchor[i]) if self.n_bias and anchor is not None else -1
             diff = f.x[:2, 0] - a[i]
             rho = float(np.hypot(*diff))
-            H = np.zeros((1, 5))
+            H = np.zeros((1, self.dim_x))
             H[0, :2] = diff / max(rho, c.min_dist_m)
+            if b >= 0:
+                H[0, b] = 1.0
             r = (c.range_k * s[i]) ** 2 + c.range_r0_m2
-            y = d[i] - rho
+            y = d[i] - rho - (f.x[b, 0] if b >= 0 else 0.0)
             S = float((H @ f.P @ H.T).item()) + r
             if c.gate_chi2 > 0 and y * y / S > c.gate_chi2:
                 n_gated += 1
                 continue
             if c.huber_c > 0 and y * y / S > c.huber_c ** 2:
                 r *= np.sqrt(y * y / S) / c.huber_c
-            f.update(np.array([[d[i]]]), lambda x, H=H: H,
-                     lambda x, ax=ax, ay=ay: np.array([[np.hypot(x[0, 0] - ax, x[1, 0] - ay)]]),
-                     R=np.array([[r]]))
+
+            def hx(x: NDArray[np.float64], ax: float = ax, ay: float = ay,
+                   b: int = b) -> NDArray[np.float64]:
+                return np.array([[np.hypot(x[0, 0] - ax, x[1, 0] - ay) + (x[b, 0] if b >= 0 else 0.0)]])
+
+            f.update(np.array([[d[i]]]), lambda x, H=H: H, hx, R=np.array([[r]]))
             for j in self.angle_states:
                 f.x[j, 0] = wrap_angle(f.x[j, 0])
             nis += float((f.y.T @ np.linalg.inv(f.S) @ f.y).item())
@@ -174,10 +212,11 @@ class FilterpyTcEkf(FilterpyHeadingBiasEkf):
 def run_filterpy_tc(x0: ArrayLike, cfg: TcEkfConfig, t0_s: float, t_s: ArrayLike,
                     v_mps: ArrayLike, heading_rad: ArrayLike, offsets: ArrayLike,
                     anchor_xy_m: NDArray[np.float64], d_m: NDArray[np.float64],
-                    sigma_m: NDArray[np.float64]) -> NDArray[np.float64]:
+                    sigma_m: NDArray[np.float64], anchor: NDArray[np.int64] | None = None,
+                    n_anchors: int = 0) -> NDArray[np.float64]:
     """The batch run of :class:`FilterpyTcEkf` (same arguments as
     :func:`pocketnav.fusion.ekf_tc.run_ekf_tc`); returns the (n, 2) positions, m."""
-    f = FilterpyTcEkf(x0, cfg)
+    f = FilterpyTcEkf(x0, cfg, n_anchors)
     t = np.asarray(t_s, float)
     v = np.asarray(v_mps, float)
     h = np.asarray(heading_rad, float)
@@ -188,6 +227,7 @@ def run_filterpy_tc(x0: ArrayLike, cfg: TcEkfConfig, t0_s: float, t_s: ArrayLike
         f.predict(float(t[k] - t_prev))
         t_prev = float(t[k])
         a, b = o[k], o[k + 1]
-        f.update_epoch(float(v[k]), float(h[k]), anchor_xy_m[a:b], d_m[a:b], sigma_m[a:b])
+        f.update_epoch(float(v[k]), float(h[k]), anchor_xy_m[a:b], d_m[a:b], sigma_m[a:b],
+                       None if anchor is None else anchor[a:b])
         out[k] = f.f.x[:2, 0]
     return out
