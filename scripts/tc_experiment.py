@@ -6,18 +6,25 @@ heading-bias EKF (:func:`pocketnav.fusion.tuning.tune_model_ekf`) and the tightl
 (:func:`pocketnav.fusion.ekf_tc.tune_tc_on_calibration`) on the calibration walk only, run every
 method on Paths 1-3 and evaluate against the landmark reference
 (:func:`pocketnav.evaluate.evaluate_tracks`). Prints RMSE and p90 per path (mean +- sample std over
-the seeds) for ``imu``, ``ekf-smart``, ``ekf-smart-hb``, ``ekf-phone-tc``, ``ekf-smart-tc`` and the
-ablations ``ekf-smart-tc3`` (the same filter and configuration, ranges used only in epochs with >= 3
+the seeds) for ``imu``, ``ekf-smart``, ``ekf-smart-hb``, ``ekf-phone-tc``, ``ekf-smart-tc``,
+``ekf-smart-pl-tc`` (and its RTS-smoothed ``ekf-smart-pl-tc-rts``) and the ablations ``ekf-smart-tc3`` (the same filter and configuration, ranges used only in epochs with >= 3
 distinct anchors, i.e. where the loosely-coupled filter has a fix) and ``ekf-smart-tc-B`` (only the
 case-B rows: the phone-only observations that ``ekf-phone-tc`` also uses, ranged by the case-B GMM
 instead of the path-loss model), with the paper's EKF-smart p90.
 
+``--range-bias`` adds the per-anchor range-bias states (``TcEkfConfig.range_bias_sigma_m > 0``):
+a second TC configuration is tuned on the calibration walk over :data:`BIAS_GRID` (the biases'
+std and time constant, forced on, jointly with ``range_k``, ``gate_chi2`` and ``q_xy_m2ps``; the
+other keys from the shared configuration) and the three TC methods run with it as ``*-tc-rb``
+(``ekf-smart-pl-tc-rb-rts`` smoothed), beside the same methods without the biases.
+
 Usage::
 
-    .venv/bin/python scripts/tc_experiment.py [--seeds N] [--separate] [--json OUT] [--figures DIR]
+    .venv/bin/python scripts/tc_experiment.py [--seeds N] [--separate] [--range-bias]
+        [--json OUT] [--figures DIR]
 
-``--seeds N``: the replica's seed (20161116) and the next N-1; ``--separate``: tune
-``ekf-phone-tc`` and ``ekf-smart-tc`` each on its own instead of one shared configuration.
+``--seeds N``: the replica's seed (20161116) and the next N-1; ``--separate``: tune each TC
+method on its own instead of one shared configuration.
 """
 
 from __future__ import annotations
@@ -44,7 +51,9 @@ from pocketnav.fusion.ekf_tc import (
     tune_tc_on_calibration,
 )
 from pocketnav.fusion.methods import prepare_inputs, run_methods
+from pocketnav.fusion.smoother import rts_smooth
 from pocketnav.fusion.tuning import tune_model_ekf
+from pocketnav.records import Trajectory
 from pocketnav.report import paper
 from pocketnav.rss import calibrate
 from pocketnav.rss.pairing import CASE_B
@@ -52,8 +61,19 @@ from pocketnav.session import read_session
 from pocketnav.sim import REPLICA, load_scenario, simulate
 
 PATHS = ("path1", "path2", "path3")
-SHOWN = ("imu", "ekf-smart", "ekf-smart-hb", "ekf-phone-tc", "ekf-smart-tc", "ekf-smart-tc3",
-         "ekf-smart-tc-B")
+SHOWN = ("imu", "ekf-smart", "ekf-smart-hb", "ekf-phone-tc", "ekf-smart-tc", "ekf-smart-pl-tc",
+         "ekf-smart-pl-tc-rts", "ekf-smart-tc3", "ekf-smart-tc-B")
+SHOWN_RB = ("ekf-phone-tc-rb", "ekf-smart-tc-rb", "ekf-smart-pl-tc-rb", "ekf-smart-pl-tc-rb-rts")
+
+BIAS_GRID: dict[str, tuple[Any, ...]] = {
+    "range_bias_sigma_m": (1.0, 2.0, 4.0),
+    "range_bias_tau_s": (10.0, 30.0, 120.0),
+    "range_k": (1.0, 2.0, 4.0),
+    "gate_chi2": (0.0, 3.84, 6.63, 10.83),
+    "q_xy_m2ps": (0.003, 0.01, 0.05),
+}
+"""The ``--range-bias`` search (324 points; the biases forced on, the edge extension may move
+``range_bias_sigma_m`` below 1 m)."""
 
 
 def subset_ranges(r: EpochRanges, keep: np.ndarray) -> EpochRanges:
@@ -101,8 +121,8 @@ def robust_table(table: list[dict[str, Any]]) -> dict[str, float]:
     return out
 
 
-def run_seed(seed: int, work: Path, separate: bool,
-             keep: dict[str, Any] | None = None) -> dict[str, Any]:
+def run_seed(seed: int, work: Path, separate: bool, keep: dict[str, Any] | None = None,
+             range_bias: bool = False) -> dict[str, Any]:
     scenario = load_scenario(REPLICA)
     folders = simulate(scenario, work / f"seed{seed}", seed=seed, overwrite=True)
     sessions = {n: read_session(p) for n, p in folders.items()}
@@ -124,6 +144,16 @@ def run_seed(seed: int, work: Path, separate: bool,
                            "tc_calibration_score_m": {m: r.score_m for m, r in tc.items()},
                            "tc_at_grid_edge": {m: r.at_edge for m, r in tc.items()},
                            "robust": {m: robust_table(r.table) for m, r in tc.items()}, "paths": {}}
+    tc_rb = None
+    if range_bias:
+        t_rb = time.perf_counter()
+        tc_rb = tune_tc_on_calibration(calib, model, grid=BIAS_GRID, base=tc["ekf-smart-pl-tc"].config,
+                                    inputs=inp_c, ranges=rng_c)
+        out["rb_config"] = tc_rb.config.to_dict()
+        out["rb_calibration_score_m"] = tc_rb.score_m
+        out["rb_at_grid_edge"] = tc_rb.at_edge
+        out["rb_tuning_s"] = time.perf_counter() - t_rb
+        out["rb_off_calibration_score_m"] = tc["ekf-smart-pl-tc"].score_m
     for p in PATHS:
         s = sessions[p]
         inp = prepare_inputs(s, model, ["imu", "ekf-smart", "ekf-smart-hb"])
@@ -134,6 +164,14 @@ def run_seed(seed: int, work: Path, separate: bool,
         for m, w in RANGES_OF.items():
             rg = epoch_ranges(s, model, w)
             tracks[m], run = tc_track(inp, rg, m, tc[m].config)
+            if m == "ekf-smart-pl-tc":
+                tracks[m + "-rts"] = smoothed_track(run, m + "-rts")
+            if tc_rb is not None:
+                tracks[m + "-rb"], run_rb = tc_track(inp, rg, m + "-rb", tc_rb.config)
+                info[m + "-rb"] = {"gated": int(run_rb.n_ranges_gated.sum()),
+                                   "bias_rms_m": float(np.sqrt(np.mean(run_rb.range_bias_m ** 2)))}
+                if m == "ekf-smart-pl-tc":
+                    tracks[m + "-rb-rts"] = smoothed_track(run_rb, m + "-rb-rts")
             na = rg.n_anchors
             info[m] = {"ranges": len(rg), "gated": int(run.n_ranges_gated.sum()),
                        "epochs_1_2_anchors_share": float(np.mean((na > 0) & (na < 3))),
@@ -157,6 +195,14 @@ def run_seed(seed: int, work: Path, separate: bool,
                                  for m in tracks} if "methods_vs_truth" in ev else None,
             "ranges": info}
     return out
+
+
+def smoothed_track(run: Any, name: str) -> Trajectory:
+    """The RTS-smoothed track of a TC run (:func:`pocketnav.fusion.smoother.rts_smooth` with the
+    run's own process model)."""
+    sm = rts_smooth(run)
+    return Trajectory(sm.t_s, sm.x[:, 0], sm.x[:, 1], name, cov_m2=sm.P[:, :2, :2],
+                      v_mps=sm.x[:, 2], heading_rad=sm.x[:, 3])
 
 
 def figures(keep: dict[str, Any], out: Path, seed: int) -> None:
@@ -208,9 +254,10 @@ def cell(a: np.ndarray) -> str:
 
 def tables(runs: list[dict[str, Any]], key: str = "methods") -> str:
     lines = []
+    shown = [*SHOWN, *(m for m in SHOWN_RB if m in runs[0]["paths"][PATHS[0]][key])]
     hdr = "| method | " + " | ".join(f"{p} RMSE | {p} p90" for p in PATHS) + " |"
     lines += [hdr, "|" + "---|" * (1 + 2 * len(PATHS))]
-    for m in SHOWN:
+    for m in shown:
         row = [m]
         for p in PATHS:
             for k in ("rmse_m", "p90_m"):
@@ -226,6 +273,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=1)
     ap.add_argument("--separate", action="store_true")
+    ap.add_argument("--range-bias", action="store_true",
+                    help="also tune and run the TC methods with per-anchor range-bias states")
     ap.add_argument("--json", default=None)
     ap.add_argument("--figures", default=None, help="write the first seed's tc_tracks.png / "
                     "tc_cdf.png into this folder (e.g. docs/figures)")
@@ -239,7 +288,7 @@ def main(argv: list[str] | None = None) -> int:
         for s in seeds:
             print(f"seed {s} ...", file=sys.stderr, flush=True)
             keep: dict[str, Any] | None = {} if (args.figures and s == seeds[0]) else None
-            runs.append(run_seed(s, Path(tmp), args.separate, keep))
+            runs.append(run_seed(s, Path(tmp), args.separate, keep, args.range_bias))
             if keep is not None:
                 figures(keep, Path(args.figures), s)
     elapsed = time.perf_counter() - t0
@@ -286,6 +335,20 @@ def main(argv: list[str] | None = None) -> int:
                   + f"{r['tc_at_grid_edge'][m]}")
             if not args.separate:
                 break
+    if args.range_bias:
+        print("\n## range-bias states: configuration chosen on each seed's calibration walk "
+              "(BIAS_GRID, forced on)\n")
+        for r in runs:
+            c = r["rb_config"]
+            keys = ("range_bias_sigma_m", "range_bias_tau_s", "range_k", "gate_chi2", "q_xy_m2ps")
+            print(f"seed {r['seed']}: " + ", ".join(f"{k}={c[k]}" for k in keys)
+                  + f"; calibration RMSE {r['rb_calibration_score_m']:.3f} m with the biases, "
+                  + f"{r['rb_off_calibration_score_m']:.3f} m without; at edge {r['rb_at_grid_edge']}"
+                  + f"; tuning {r['rb_tuning_s']:.1f} s")
+        for p in PATHS:
+            print(f"- {p}: bias RMS (mean over seeds) "
+                  + ", ".join(f"{m}-rb {np.mean([r['paths'][p]['ranges'][m + '-rb']['bias_rms_m'] for r in runs]):.2f} m"
+                              for m in RANGES_OF))
     if args.json:
         Path(args.json).write_text(json.dumps({"version": __version__, "seeds": seeds,
                                                "separate": args.separate, "runs": runs},

@@ -301,3 +301,144 @@ def test_bad_inputs_raise_pocketnav_errors():
         EpochRanges(w["t"], w["offsets"] + 1, w["axy"], w["d"], w["s"], w["anchor"], w["anchor"], "x")
     with pytest.raises(ConfigError):
         epoch_ranges(Session(meta={}), None, "wls-magic")
+
+
+# ------------------------------------------------------------------------ per-anchor range biases
+
+_BIAS_CFGS = [
+    TcEkfConfig(range_bias_sigma_m=3.0, range_bias_tau_s=40.0),
+    TcEkfConfig(range_bias_sigma_m=1.5, range_bias_tau_s=300.0, huber_c=2.0, order="nearest",
+                gate_chi2=6.63, range_r0_m2=1.0),
+]
+
+
+@pytest.mark.parametrize("cfg", _BIAS_CFGS)
+def test_range_bias_equals_filterpy(cfg):
+    w = _walk(n=200, seed=2, outlier_share=0.08)
+    w["v"][7] = np.nan
+    w["h"][9] = np.nan
+    ours = TcEkf(w["x0"], cfg, n_anchors=24)
+    ref = FilterpyTcEkf(w["x0"], cfg, n_anchors=24)
+    assert ours.x.shape == (29,) and ours.n_bias == 24
+    t_prev = 5.0
+    for k in range(len(w["t"])):
+        ours.predict(w["t"][k] - t_prev)
+        ref.predict(w["t"][k] - t_prev)
+        t_prev = w["t"][k]
+        a, b = w["offsets"][k], w["offsets"][k + 1]
+        e1 = ours.update(w["v"][k], w["h"][k], w["axy"][a:b], w["d"][a:b], w["s"][a:b],
+                         w["anchor"][a:b])
+        e2, dof, nu, ng = ref.update_epoch(w["v"][k], w["h"][k], w["axy"][a:b], w["d"][a:b],
+                                           w["s"][a:b], w["anchor"][a:b])
+        np.testing.assert_allclose(ours.x, ref.f.x.ravel(), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(ours.P, ref.f.P, rtol=0, atol=1e-9)
+        assert abs(e1 - e2) < 1e-9
+        assert (ours.dof, ours.n_used, ours.n_gated) == (dof, nu, ng)
+    assert np.any(np.abs(ours.x[5:]) > 0.1)  # the biases moved
+
+
+def test_range_bias_streaming_equals_batch():
+    cfg = _BIAS_CFGS[1]
+    w = _walk(seed=4, outlier_share=0.05)
+    run = run_ekf_tc(w["x0"], 5.0, w["t"], w["v"], w["h"], w["offsets"], w["axy"], w["d"], w["s"],
+                     cfg, anchor=w["anchor"], n_anchors=24)
+    assert run.x.shape == (len(w["t"]), 29) and run.range_bias_m.shape == (len(w["t"]), 24)
+    f = TcEkf(w["x0"], cfg, n_anchors=24)
+    t_prev = 5.0
+    for k in range(len(w["t"])):
+        f.predict(w["t"][k] - t_prev)
+        t_prev = w["t"][k]
+        a, b = w["offsets"][k], w["offsets"][k + 1]
+        nis = f.update(w["v"][k], w["h"][k], w["axy"][a:b], w["d"][a:b], w["s"][a:b],
+                       w["anchor"][a:b])
+        assert np.array_equal(f.x, run.x[k]) and np.array_equal(f.P, run.P[k])
+        assert (np.isnan(nis) and np.isnan(run.nis[k])) or nis == run.nis[k]
+        assert (f.dof, f.n_used, f.n_gated) == (run.dof[k], run.n_ranges_used[k], run.n_ranges_gated[k])
+    # the separate PDR / range calls are the combined update
+    g, h = TcEkf(w["x0"], cfg, 24), TcEkf(w["x0"], cfg, 24)
+    g.predict(1.0)
+    g.update_pdr(w["v"][0], w["h"][0])
+    g.update_ranges(w["axy"][:3], w["d"][:3], w["s"][:3], w["anchor"][:3])
+    h.predict(1.0)
+    h.update(w["v"][0], w["h"][0], w["axy"][:3], w["d"][:3], w["s"][:3], w["anchor"][:3])
+    assert np.array_equal(g.x, h.x) and np.array_equal(g.P, h.P)
+    # n_anchors defaults to max(anchor) + 1
+    r2 = run_ekf_tc(w["x0"], 5.0, w["t"], w["v"], w["h"], w["offsets"], w["axy"], w["d"], w["s"],
+                    cfg, anchor=w["anchor"])
+    assert r2.x.shape[1] == 5 + int(w["anchor"].max()) + 1
+
+
+def test_range_bias_learns_a_constant_bias_and_lowers_the_error():
+    w = _walk(n=600, seed=9, sigma_d=1.5, heard_p=(0.05, 0.15, 0.3, 0.25, 0.25))
+    j = int(np.bincount(w["anchor"]).argmax())
+    d = w["d"].copy()
+    d[w["anchor"] == j] += 5.0  # one anchor's ranges are all 5 m long (e.g. behind a wall)
+    base = dict(gate_chi2=0.0, range_k=1.0)
+    args = (w["x0"], 5.0, w["t"], w["v"], w["h"], w["offsets"], w["axy"], d, w["s"])
+    off = run_ekf_tc(*args, TcEkfConfig(**base))
+    on = run_ekf_tc(*args, TcEkfConfig(range_bias_sigma_m=3.0, range_bias_tau_s=1e4, **base),
+                    anchor=w["anchor"], n_anchors=24)
+    half = len(w["t"]) // 2
+    assert abs(on.range_bias_m[half:, j].mean() - 5.0) < 0.6
+    assert abs(on.range_bias_m[-1, j] - 5.0) < 0.6
+    others = np.delete(on.range_bias_m[-1], j)
+    assert np.max(np.abs(others)) < 1.5  # the unbiased anchors stay near 0
+    assert _rmse(on.x[:, :2], w["xy"]) < 0.9 * _rmse(off.x[:, :2], w["xy"])
+    assert _rmse(on.x[half:, :2], w["xy"][half:]) < 0.9 * _rmse(off.x[half:, :2], w["xy"][half:])
+
+
+def test_range_bias_off_is_the_five_state_filter_bit_for_bit():
+    from pocketnav.fusion.ekf_tc import _run_tc
+    from pocketnav.fusion.smoother import rts_smooth
+
+    w = _walk(seed=6, outlier_share=0.05)
+    cfg = TcEkfConfig(huber_c=2.0)
+    assert not cfg.range_bias and TcEkfConfig().range_bias_sigma_m == 0.0  # off by default
+    plain = run_ekf_tc(w["x0"], 5.0, w["t"], w["v"], w["h"], w["offsets"], w["axy"], w["d"],
+                       w["s"], cfg)
+    with_idx = run_ekf_tc(w["x0"], 5.0, w["t"], w["v"], w["h"], w["offsets"], w["axy"], w["d"],
+                          w["s"], cfg.replace(range_bias_tau_s=5.0), anchor=w["anchor"],
+                          n_anchors=24)
+    f = TcEkf(w["x0"], cfg)
+    direct = _run_tc(f.x, f.P, 5.0, w["t"], w["v"], w["h"], f._r4, f._q, w["offsets"], w["axy"],
+                     w["d"], w["s"], cfg.range_k, cfg.range_r0_m2, cfg.gate_chi2, cfg.huber_c,
+                     cfg.order == "nearest", cfg.min_dist_m)
+    for run in (plain, with_idx):
+        assert run.x.shape == (len(w["t"]), 5) and run.range_bias_m.shape == (len(w["t"]), 0)
+        for a, b in zip((run.x, run.P, run.nis, run.dof, run.n_ranges_used, run.range_used),
+                        (direct[0], direct[1], direct[2], direct[3], direct[4], direct[6]),
+                        strict=True):
+            assert np.array_equal(a, b, equal_nan=a.dtype.kind == "f")
+    # the smoother of such a run: the call methods.py makes equals the run's own model
+    s1, s2 = rts_smooth(plain, cfg.q_per_s), rts_smooth(plain)
+    assert np.array_equal(s1.x, s2.x) and np.array_equal(s1.P, s2.P)
+
+
+def test_range_bias_tc_track_and_bad_inputs():
+    w = _walk(n=120, seed=5)
+    cfg = TcEkfConfig(range_bias_sigma_m=2.0, range_bias_tau_s=60.0)
+    rg = EpochRanges(w["t"], w["offsets"], w["axy"], w["d"], w["s"], w["anchor"],
+                     np.ones(len(w["d"]), dtype=np.int64), "wls-smart", [], 30)
+    tr, run = tc_track(_inputs_of(w), rg, "ekf-smart-tc", cfg)
+    assert run.x.shape == (120, 35) and tr.extra["range_bias_rms_m"].shape == (120,)
+    assert set(_ranges_of(w).__dict__) == set(rg.__dict__)
+    tr0, run0 = tc_track(_inputs_of(w), _ranges_of(w), "ekf-smart-tc", TcEkfConfig())
+    assert run0.x.shape == (120, 5) and "range_bias_rms_m" not in tr0.extra
+    with pytest.raises(ConfigError):
+        TcEkfConfig(range_bias_tau_s=0.0)
+    with pytest.raises(ConfigError):
+        TcEkfConfig(range_bias_sigma_m=-1.0)
+    with pytest.raises(InputError, match="n_anchors"):
+        TcEkf(w["x0"], cfg)
+    f = TcEkf(w["x0"], cfg, n_anchors=3)
+    with pytest.raises(InputError, match="anchor index"):
+        f.update_ranges([[0.0, 0.0]], [1.0], [1.0])  # no anchor index
+    with pytest.raises(InputError, match=r"\[0, 3\)"):
+        f.update(1.0, 0.0, [[0.0, 0.0]], [1.0], [1.0], [3])
+    with pytest.raises(InputError, match="integers"):
+        f.update_ranges([[0.0, 0.0]], [1.0], [1.0], [0.5])
+    with pytest.raises(InputError):
+        run_ekf_tc(w["x0"], 5.0, w["t"], w["v"], w["h"], w["offsets"], w["axy"], w["d"], w["s"], cfg)
+    with pytest.raises(InputError, match="anchor table"):
+        EpochRanges(w["t"], w["offsets"], w["axy"], w["d"], w["s"], w["anchor"], w["anchor"], "x",
+                    [], 2)

@@ -123,3 +123,57 @@ def test_filter_method_names():
                 "ekf-smart-tc-hb", "ekf-smart-pl-x", "ekf-smartpl", "ekf-", "ekf-smart-"):
         with pytest.raises(InputError, match="not an EKF method"):
             filter_method(bad)
+
+
+def test_rts_with_gauss_markov_range_biases_equals_the_written_out_recursion():
+    """The tightly-coupled filter with per-anchor range biases: ``F`` has ``exp(-T / tau)`` on
+    the bias block and ``Q_b = sigma^2 (1 - exp(-2 T / tau))``; the run records that model."""
+    from pocketnav.fusion.ekf_tc import TcEkfConfig, run_ekf_tc
+
+    rng = np.random.default_rng(8)
+    t, truth, _, v, h = _walk(n=200, seed=8)
+    anchors = rng.uniform(truth.min(0) - 10, truth.max(0) + 10, (6, 2))
+    off, aidx, dd = [0], [], []
+    for k in range(len(t)):
+        for j in rng.choice(6, rng.integers(0, 4), replace=False):
+            aidx.append(j)
+            dd.append(np.hypot(*(anchors[j] - truth[k])) + rng.normal(0, 2.0) + (3.0 if j == 2 else 0))
+        off.append(len(aidx))
+    aidx = np.array(aidx, dtype=np.int64)
+    cfg = TcEkfConfig(range_bias_sigma_m=2.0, range_bias_tau_s=25.0, gate_chi2=0.0)
+    run = run_ekf_tc([0.0, 0.0, 0.0, 3.0], 5.0, t, v, h, np.array(off), anchors[aidx],
+                     np.array(dd), np.full(len(dd), 2.0), cfg, anchor=aidx, n_anchors=6)
+    sm = rts_smooth(run)
+    assert np.array_equal(sm.x, rts_smooth(run, cfg.q_per_s).x)  # methods.py's call
+    # written out: the polar CV model on the first 5 states, the decaying bias block
+    xs, Ps = run.x.copy(), run.P.copy()
+    for k in range(len(xs) - 2, -1, -1):
+        T = run.t_s[k + 1] - run.t_s[k]
+        if T <= 0:
+            xs[k], Ps[k] = xs[k + 1], Ps[k + 1]
+            continue
+        x = run.x[k]
+        phi = np.exp(-T / cfg.range_bias_tau_s)
+        F = np.eye(11)
+        F[0, 2], F[0, 3] = T * np.cos(x[3]), -T * x[2] * np.sin(x[3])
+        F[1, 2], F[1, 3] = T * np.sin(x[3]), T * x[2] * np.cos(x[3])
+        F[5:, 5:] *= phi
+        xp = F @ x
+        xp[:2] = x[:2] + T * x[2] * np.array([np.cos(x[3]), np.sin(x[3])])
+        Q = np.diag(np.r_[cfg.q_per_s * T, np.full(6, cfg.range_bias_sigma_m ** 2 * (1 - phi ** 2))])
+        Pp = F @ run.P[k] @ F.T + Q
+        C = run.P[k] @ F.T @ np.linalg.inv(Pp)
+        d = xs[k + 1] - xp
+        d[[3, 4]] = wrap_angle(d[[3, 4]])
+        xs[k] = x + C @ d
+        xs[k, [3, 4]] = wrap_angle(xs[k, [3, 4]])
+        Ps[k] = run.P[k] + C @ (Ps[k + 1] - Pp) @ C.T
+    np.testing.assert_allclose(sm.x, xs, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(sm.P, Ps, rtol=0, atol=1e-9)
+    # a random-walk bias block (tau = inf) would be a different, wrong smoother here
+    rw = rts_smooth(run, tau_s=np.full(11, np.inf))
+    assert np.max(np.abs(rw.x[:, 5:] - sm.x[:, 5:])) > 1e-3
+    with pytest.raises(InputError, match="not the process model"):
+        rts_smooth(run, np.ones(5))
+    with pytest.raises(InputError, match="tau_s"):
+        rts_smooth(run, tau_s=np.r_[1.0, np.full(10, np.inf)])
