@@ -21,7 +21,7 @@ other keys from the shared configuration) and the three TC methods run with it a
 Usage::
 
     .venv/bin/python scripts/tc_experiment.py [--seeds N] [--separate] [--range-bias]
-        [--json OUT] [--figures DIR]
+        [--bias-extend] [--grid-check] [--json OUT] [--figures DIR]
 
 ``--seeds N``: the replica's seed (20161116) and the next N-1; ``--separate``: tune each TC
 method on its own instead of one shared configuration.
@@ -72,8 +72,9 @@ BIAS_GRID: dict[str, tuple[Any, ...]] = {
     "gate_chi2": (0.0, 3.84, 6.63, 10.83),
     "q_xy_m2ps": (0.003, 0.01, 0.05),
 }
-"""The ``--range-bias`` search (324 points; the biases forced on, the edge extension may move
-``range_bias_sigma_m`` below 1 m)."""
+"""The ``--range-bias`` search (324 points, the biases forced on; no edge extension unless
+``--bias-extend``, which lets it move ``range_bias_sigma_m`` below 1 m and ``range_bias_tau_s``
+below 10 s, i.e. towards "off")."""
 
 
 def subset_ranges(r: EpochRanges, keep: np.ndarray) -> EpochRanges:
@@ -90,18 +91,38 @@ def ranges_with_min_anchors(r: EpochRanges, min_anchors: int) -> EpochRanges:
     return subset_ranges(r, np.repeat(r.n_anchors >= min_anchors, r.n_per_epoch))
 
 
+LAGS = (3, 10, 30)
+"""Lags (epochs) of the per-anchor error autocorrelation in :func:`range_error_stats`."""
+
+
 def range_error_stats(r: EpochRanges, truth_xy_m: np.ndarray) -> dict[str, float]:
     """Errors of the ranges against the exact truth (m): median |e|, RMSE, mean (bias), median
-    |e| / sigma, and the lag-1 correlation of the error of the same anchor in consecutive epochs."""
+    |e| / sigma, the lag-1 correlation of the error of the same anchor in consecutive epochs, the
+    share of the error variance explained by a constant per-anchor bias (the anchors' mean errors
+    on this walk), and the correlation of the per-anchor de-meaned errors at the lags
+    :data:`LAGS` (what a Gauss-Markov bias state per anchor could follow)."""
     ep = np.repeat(np.arange(len(r.t_s)), r.n_per_epoch)
     e = r.d_m - np.hypot(*(truth_xy_m[ep] - r.anchor_xy_m).T)
     ok = np.isfinite(e)
     order = np.lexsort((ep, r.anchor))
     a, k, ee = r.anchor[order], ep[order], e[order]
     pair = (a[1:] == a[:-1]) & (k[1:] == k[:-1] + 1) & np.isfinite(ee[1:]) & np.isfinite(ee[:-1])
-    return {"median_abs_m": float(np.median(np.abs(e[ok]))), "rmse_m": float(np.sqrt(np.mean(e[ok] ** 2))),
-            "bias_m": float(np.mean(e[ok])), "median_abs_z": float(np.median(np.abs(e[ok] / r.sigma_m[ok]))),
-            "lag1_corr": float(np.corrcoef(ee[:-1][pair], ee[1:][pair])[0, 1])}
+    out = {"median_abs_m": float(np.median(np.abs(e[ok]))), "rmse_m": float(np.sqrt(np.mean(e[ok] ** 2))),
+           "bias_m": float(np.mean(e[ok])), "median_abs_z": float(np.median(np.abs(e[ok] / r.sigma_m[ok]))),
+           "lag1_corr": float(np.corrcoef(ee[:-1][pair], ee[1:][pair])[0, 1])}
+    an, kk, eo = r.anchor[ok], ep[ok], e[ok]
+    n_a = int(an.max()) + 1
+    mean_a = np.bincount(an, eo, n_a) / np.maximum(np.bincount(an, minlength=n_a), 1)
+    dm = eo - mean_a[an]
+    out["anchor_mean_share"] = float(1.0 - np.mean(dm ** 2) / np.var(eo))
+    key = an.astype(np.int64) * (len(r.t_s) + 1) + kk
+    srt = np.argsort(key, kind="stable")
+    ks, ds = key[srt], dm[srt]
+    for lag in LAGS:
+        j = np.searchsorted(ks, ks + lag)
+        hit = (j < len(ks)) & (ks[np.minimum(j, len(ks) - 1)] == ks + lag)
+        out[f"lag{lag}_corr_demeaned"] = float(np.corrcoef(ds[hit], ds[j[hit]])[0, 1])
+    return out
 
 
 STUDY_GRID = {**TC_GRID, "huber_c": (0.0, 1.5, 3.0), "order": ("nearest", "given")}
@@ -122,7 +143,7 @@ def robust_table(table: list[dict[str, Any]]) -> dict[str, float]:
 
 
 def run_seed(seed: int, work: Path, separate: bool, keep: dict[str, Any] | None = None,
-             range_bias: bool = False) -> dict[str, Any]:
+             range_bias: bool = False, bias_extend: bool = False) -> dict[str, Any]:
     scenario = load_scenario(REPLICA)
     folders = simulate(scenario, work / f"seed{seed}", seed=seed, overwrite=True)
     sessions = {n: read_session(p) for n, p in folders.items()}
@@ -148,7 +169,8 @@ def run_seed(seed: int, work: Path, separate: bool, keep: dict[str, Any] | None 
     if range_bias:
         t_rb = time.perf_counter()
         tc_rb = tune_tc_on_calibration(calib, model, grid=BIAS_GRID, base=tc["ekf-smart-pl-tc"].config,
-                                    inputs=inp_c, ranges=rng_c)
+                                       inputs=inp_c, ranges=rng_c,
+                                       max_extend=3 if bias_extend else 0)
         out["rb_config"] = tc_rb.config.to_dict()
         out["rb_calibration_score_m"] = tc_rb.score_m
         out["rb_at_grid_edge"] = tc_rb.at_edge
@@ -195,6 +217,37 @@ def run_seed(seed: int, work: Path, separate: bool, keep: dict[str, Any] | None 
                                  for m in tracks} if "methods_vs_truth" in ev else None,
             "ranges": info}
     return out
+
+
+CANDIDATE_BIAS_AXES: dict[str, tuple[Any, ...]] = {"range_bias_sigma_m": (0.0, 2.0, 4.0),
+                                                   "range_bias_tau_s": (30.0, 120.0)}
+"""The two axes that ``--grid-check`` tries adding to :data:`TC_GRID` (0 = off)."""
+
+
+def grid_check(seed: int, work: Path) -> None:
+    """Would the default tuning pick the range-bias states? Time :func:`tune_tc_on_calibration`
+    over :data:`TC_GRID` and over ``TC_GRID`` x :data:`CANDIDATE_BIAS_AXES` on the calibration
+    walk of ``seed`` and print both choices and the best point with the biases on."""
+    folders = simulate(load_scenario(REPLICA), work / f"check{seed}", seed=seed, overwrite=True)
+    calib = read_session(folders["calibration"])
+    model = calibrate([calib])
+    inp = prepare_inputs(calib, model, ["imu"], strict=True)
+    rng = {m: epoch_ranges(calib, model, w) for m, w in RANGES_OF.items()}
+    tune_tc_on_calibration(calib, model, grid={"range_k": (2.0,)}, inputs=inp, ranges=rng)  # compile
+    for name, g in (("TC_GRID", TC_GRID), ("TC_GRID x range_bias_sigma_m {0, 2, 4} x "
+                                           "range_bias_tau_s {30, 120}",
+                                           {**TC_GRID, **CANDIDATE_BIAS_AXES})):
+        t0 = time.perf_counter()
+        r = tune_tc_on_calibration(calib, model, grid=g, inputs=inp, ranges=rng)
+        dt = time.perf_counter() - t0
+        print(f"- seed {seed}, {name}: {dt:.1f} s, {len(r.table)} points, best calibration RMSE "
+              f"{r.score_m:.3f} m with range_bias_sigma_m={r.config.range_bias_sigma_m}")
+        on = [row for row in r.table if row.get("range_bias_sigma_m", 0) > 0]
+        if on:
+            b = min(on, key=lambda row: row["score_m"])
+            print("  best with the biases on: " + ", ".join(
+                f"{k}={b[k]}" for k in (*CANDIDATE_BIAS_AXES, "range_k", "gate_chi2", "q_xy_m2ps"))
+                + f": {b['score_m']:.3f} m")
 
 
 def smoothed_track(run: Any, name: str) -> Trajectory:
@@ -275,12 +328,22 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--separate", action="store_true")
     ap.add_argument("--range-bias", action="store_true",
                     help="also tune and run the TC methods with per-anchor range-bias states")
+    ap.add_argument("--bias-extend", action="store_true",
+                    help="let the --range-bias search extend its axes beyond BIAS_GRID's edges")
+    ap.add_argument("--grid-check", action="store_true",
+                    help="only time the default tuning with and without the range-bias axes on "
+                         "the first seed's calibration walk (would it pick them?)")
     ap.add_argument("--json", default=None)
     ap.add_argument("--figures", default=None, help="write the first seed's tc_tracks.png / "
                     "tc_cdf.png into this folder (e.g. docs/figures)")
     args = ap.parse_args(argv)
     seed0 = load_scenario(REPLICA).seed
     seeds = [seed0 + i for i in range(args.seeds)]
+    if args.grid_check:
+        with tempfile.TemporaryDirectory(prefix="pocketnav-tc-") as tmp, warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            grid_check(seeds[0], Path(tmp))
+        return 0
     t0 = time.perf_counter()
     runs = []
     with tempfile.TemporaryDirectory(prefix="pocketnav-tc-") as tmp, warnings.catch_warnings():
@@ -288,7 +351,8 @@ def main(argv: list[str] | None = None) -> int:
         for s in seeds:
             print(f"seed {s} ...", file=sys.stderr, flush=True)
             keep: dict[str, Any] | None = {} if (args.figures and s == seeds[0]) else None
-            runs.append(run_seed(s, Path(tmp), args.separate, keep, args.range_bias))
+            runs.append(run_seed(s, Path(tmp), args.separate, keep, args.range_bias,
+                                 args.bias_extend))
             if keep is not None:
                 figures(keep, Path(args.figures), s)
     elapsed = time.perf_counter() - t0
@@ -319,6 +383,16 @@ def main(argv: list[str] | None = None) -> int:
                   for k in ("median_abs_m", "rmse_m", "bias_m", "median_abs_z", "lag1_corr")}
             print(f"| {m} | {st['median_abs_m']:.2f} | {st['rmse_m']:.2f} | {st['bias_m']:+.2f} | "
                   f"{st['median_abs_z']:.2f} | {st['lag1_corr']:.2f} |")
+        print("\n## structure of the range errors (mean over paths and seeds): share of the error "
+              "variance in constant per-anchor biases, correlation of the per-anchor de-meaned "
+              "errors at lags of 3 / 10 / 30 epochs\n")
+        print("| ranges of | per-anchor mean share | " + " | ".join(f"lag {g}" for g in LAGS) + " |")
+        print("|---|---|" + "---|" * len(LAGS))
+        for m in (*RANGES_OF, "ekf-smart-tc-B"):
+            st = {k: np.mean([r["paths"][p]["ranges"][m]["errors"][k] for r in runs for p in PATHS])
+                  for k in ("anchor_mean_share", *(f"lag{g}_corr_demeaned" for g in LAGS))}
+            print(f"| {m} | {st['anchor_mean_share']:.2f} | "
+                  + " | ".join(f"{st[f'lag{g}_corr_demeaned']:.2f}" for g in LAGS) + " |")
     print("\n## robust options: best calibration-walk score (m, mean over seeds; the other axes at "
           "their best)\n")
     for m in (RANGES_OF if args.separate else list(RANGES_OF)[:1]):

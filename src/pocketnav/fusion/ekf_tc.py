@@ -41,13 +41,34 @@ Measurements of one epoch, processed in this order:
      position); ``"given"`` keeps the observation order.
 
 Each scalar update is the Joseph form of :func:`pocketnav.fusion.ekf._joseph_correct`, the state
-heading and bias wrapped to (-pi, pi] after it. The epoch's
+heading and bias wrapped to (-pi, pi] after it.
+
+Option: per-anchor range biases (``range_bias_sigma_m > 0``; off by default)
+-------------------------------------------------------------------------------
+A standard remedy for correlated NLOS / shadowing range errors, modelled as first-order
+Gauss-Markov error states as in tightly-coupled GNSS / INS integration (e.g. Groves, *Principles of
+GNSS, Inertial, and Multisensor Integrated Navigation Systems*, 2nd ed., 2013): the state is augmented
+with one bias ``beta_j`` per row ``j`` of the session's anchor table, ``s = [x, y, v, psi, b,
+beta_0 .. beta_N-1]``, each a first-order Gauss-Markov process::
+
+    beta_j+ = phi beta_j,   phi = exp(-T / tau),   Q_bb = sigma_beta^2 (1 - phi^2) I
+    F = diag(F_5, phi I)   (the first five states predicted exactly as above)
+    h_i(s) = |p - a_i| + beta_anchor(i),   H_i = [(p - a_i) / max(|p - a_i|, rho_min), 0, 0, 0,
+                                                  e_anchor(i)]
+
+with ``sigma_beta = range_bias_sigma_m`` (stationary std; each bias starts at 0 with variance
+``sigma_beta^2``) and ``tau = range_bias_tau_s``. Gate and Huber use the augmented ``S_i``. The
+PDR rows are then two sequential scalar updates (``R`` is diagonal, so this equals the joint
+update), and every scalar update uses the Joseph form expanded for one sparse row (O(n^2)). The
+5-state code path is untouched when the option is off. On the replica the option did not help
+(``docs/fusion_tc.md``, "Per-anchor range-bias states"), so it stays off and is not in
+:data:`TC_GRID`. The epoch's
 NIS is the sum of the scalar NIS of every measurement used, with ``dof`` = the number of rows used
 (2 + ranges used); under a consistent model it is ``chi2(dof)``.
 
 Streaming :class:`TcEkf` (``predict(T_s)``, ``update(v_mps, heading_rad, anchor_xy_m, d_m,
-sigma_m)``, or separately ``update_pdr`` / ``update_ranges``) and batch :func:`run_ekf_tc` run the
-same compiled kernels, bit for bit. :func:`epoch_ranges` builds the per-epoch ranges of a session
+sigma_m, anchor=None)``, or separately ``update_pdr`` / ``update_ranges``) and batch
+:func:`run_ekf_tc` run the same compiled kernels, bit for bit. :func:`epoch_ranges` builds the per-epoch ranges of a session
 from the RSS code (:func:`pocketnav.rss.fixes.wls_result` + :func:`pocketnav.rss.fixes.estimate_ranges`),
 :func:`tc_track` makes the method's :class:`~pocketnav.records.Trajectory` and
 :func:`tune_tc_on_calibration` tunes the configuration on a calibration walk. Results and the
