@@ -234,12 +234,14 @@ def grid_check(seed: int, work: Path) -> None:
     inp = prepare_inputs(calib, model, ["imu"], strict=True)
     rng = {m: epoch_ranges(calib, model, w) for m, w in RANGES_OF.items()}
     tune_tc_on_calibration(calib, model, grid={"range_k": (2.0,)}, inputs=inp, ranges=rng)  # compile
+    chosen = None
     for name, g in (("TC_GRID", TC_GRID), ("TC_GRID x range_bias_sigma_m {0, 2, 4} x "
                                            "range_bias_tau_s {30, 120}",
                                            {**TC_GRID, **CANDIDATE_BIAS_AXES})):
         t0 = time.perf_counter()
         r = tune_tc_on_calibration(calib, model, grid=g, inputs=inp, ranges=rng)
         dt = time.perf_counter() - t0
+        chosen = r.config if chosen is None else chosen
         print(f"- seed {seed}, {name}: {dt:.1f} s, {len(r.table)} points, best calibration RMSE "
               f"{r.score_m:.3f} m with range_bias_sigma_m={r.config.range_bias_sigma_m}")
         on = [row for row in r.table if row.get("range_bias_sigma_m", 0) > 0]
@@ -248,6 +250,20 @@ def grid_check(seed: int, work: Path) -> None:
             print("  best with the biases on: " + ", ".join(
                 f"{k}={b[k]}" for k in (*CANDIDATE_BIAS_AXES, "range_k", "gate_chi2", "q_xy_m2ps"))
                 + f": {b['score_m']:.3f} m")
+    # sensitivity: ekf-smart-pl-tc on the same walk, TC_GRID's choice, biases of growing std
+    m = "ekf-smart-pl-tc"
+    ref = truth_positions(calib.truth, inp.t_s)
+    q = np.percentile(rng[m].sigma_m, [5, 50, 95])
+    print(f"- {m} ranging std on the walk: 5th / 50th / 95th percentile {q[0]:.2f} / {q[1]:.2f} / "
+          f"{q[2]:.2f} m")
+    for sig in (0.0, 0.1, 0.5, 1.0, 2.0):
+        cfg = chosen.replace(range_bias_sigma_m=sig, range_bias_tau_s=10.0)
+        tr, run = tc_track(inp, rng[m], m, cfg)
+        e = tr.xy_m - ref
+        rmse = float(np.sqrt(np.nanmean(np.sum(e * e, axis=1))))
+        print(f"  range_bias_sigma_m={sig}, tau 10 s: calibration RMSE {rmse:.3f} m, "
+              f"{int(run.n_ranges_gated.sum())} ranges gated, bias RMS "
+              f"{float(np.sqrt(np.mean(run.range_bias_m ** 2))) if sig else 0.0:.3f} m")
 
 
 def smoothed_track(run: Any, name: str) -> Trajectory:
