@@ -1,7 +1,7 @@
-"""Benchmark: the tightly-coupled EKF (``ekf-phone-tc`` + ``ekf-smart-tc``) on a simulated 1-hour
+"""Benchmark: the tightly-coupled EKF (``ekf-phone-tc``, ``ekf-smart-tc``, ``ekf-smart-pl-tc``) on a simulated 1-hour
 session (the chained replica walks of ``bench_fusion``).
 
-Ours: :func:`pocketnav.fusion.ekf_tc.tc_track` for both methods (the compiled batch filter) on
+Ours: :func:`pocketnav.fusion.ekf_tc.tc_track` for the three methods (the compiled batch filter) on
 ranges prepared once by :func:`pocketnav.fusion.ekf_tc.epoch_ranges` (the ranging is timed
 separately). Baseline measured in the same run: the filterpy reference
 (:func:`pocketnav.fusion.reference.run_filterpy_tc`) on the same inputs; both must agree to 1e-9 m.
@@ -56,7 +56,7 @@ def bench_tc_ekf_1h() -> dict:
         "name": "bench_fusion_tc.tc_ekf_1h", "ours_s": m["ours"],
         "baseline": "filterpy ExtendedKalmanFilter loop (pocketnav.fusion.reference.run_filterpy_tc), "
                     "same model and inputs", "baseline_s": m["filterpy"],
-        "target": "<= 0.5 s for both methods on 1 h, faster than filterpy, same answers (< 1e-9 m)",
+        "target": "<= 0.5 s for the three TC methods on 1 h, faster than filterpy, same answers (< 1e-9 m)",
         "met": bool(m["ours"] <= 0.5 and m["ours"] < m["filterpy"] and m["agree"] < 1e-9),
         "max_abs_diff_m": m["agree"], "epochs": m["epochs"], "ranges": m["ranges"],
         "session_s": m["session_s"], "ranging_both_methods_s": m["ranging_s"],

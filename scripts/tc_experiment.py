@@ -83,7 +83,7 @@ def subset_ranges(r: EpochRanges, keep: np.ndarray) -> EpochRanges:
     count = np.bincount(ep[keep], minlength=len(r.t_s))
     return EpochRanges(r.t_s, np.r_[0, np.cumsum(count)].astype(np.int64), r.anchor_xy_m[keep],
                        r.d_m[keep], r.sigma_m[keep], r.anchor[keep], r.case[keep], r.method,
-                       list(r.notes))
+                       list(r.notes), r.n_anchor_table)
 
 
 def ranges_with_min_anchors(r: EpochRanges, min_anchors: int) -> EpochRanges:
