@@ -112,10 +112,11 @@ ORDERS = ("nearest", "given")
 class TcEkfConfig(ConfigDict):
     """Configuration of the tightly-coupled EKF (see the module docstring for the model).
 
-    Defaults: the choice of :func:`tune_tc_on_calibration` (grid :data:`TC_GRID`, one configuration
-    shared by ``ekf-phone-tc`` and ``ekf-smart-tc``) on the simulated replica's calibration walk with
-    the scenario's seed (``docs/fusion_tc.md`` gives the command); the evaluation paths were never
-    used. ``q_v``, ``q_psi``, ``r_v``, ``r_psi`` and the initial variances are not searched: they
+    Defaults: the choice of :func:`tune_tc_on_calibration` (one configuration shared by
+    ``ekf-phone-tc`` and ``ekf-smart-tc``, the study's grid) on the simulated replica's calibration
+    walk with the scenario's seed (``docs/fusion_tc.md`` gives the command); the evaluation paths
+    were never used. ``pocketnav calibrate`` re-tunes them for every model (:data:`TC_GRID`, all of
+    :data:`TC_METHODS`) and the methods use the model's values. ``q_v``, ``q_psi``, ``r_v``, ``r_psi`` and the initial variances are not searched: they
     are the heading-bias EKF's values (``q_psi`` and ``r_psi`` from its grid
     :data:`pocketnav.fusion.tuning.HB_GRID`).
 
@@ -794,7 +795,7 @@ class EpochRanges:
 
 
 def epoch_ranges(session: Any, model: Any, method: str = "wls-smart",
-                 gmm_method: str | None = None) -> EpochRanges:
+                 gmm_method: str | None = None, ranged: Any = None) -> EpochRanges:
     """The ranges the tightly-coupled EKF uses on ``session``, per epoch.
 
     The observations are those of the WLS method ``method`` (:func:`pocketnav.rss.fixes.wls_result`:
@@ -812,6 +813,10 @@ def epoch_ranges(session: Any, model: Any, method: str = "wls-smart",
         GMM distance estimator (default: the WLS fixes', :class:`pocketnav.rss.fixes.WlsConfig`,
         i.e. the paper's MAP); ``"mean"`` gives the conditional mean ``E[d | r]``, the minimum-
         variance estimate that goes with the conditional std. Ignored by path-loss ranging.
+    ranged : pocketnav.rss.fixes.RangedObservations, optional
+        The session's ranged observations for ``method`` when already computed (the WLS fixes of
+        the same method use them too; :func:`pocketnav.fusion.methods.prepare_inputs` shares them);
+        ``gmm_method`` is then the one they were computed with.
 
     Returns
     -------
@@ -820,7 +825,7 @@ def epoch_ranges(session: Any, model: Any, method: str = "wls-smart",
         or no WiFi from the method's devices.
     """
     from pocketnav.epochs import EPOCH_S, epoch_times, n_epochs
-    from pocketnav.rss.fixes import METHODS, WlsConfig, estimate_ranges, wls_result
+    from pocketnav.rss.fixes import METHODS, WlsConfig, ranged_observations
 
     if method not in METHODS:
         raise ConfigError(f"epoch_ranges: unknown method {method!r} (expected one of {sorted(METHODS)})")
@@ -836,10 +841,10 @@ def epoch_ranges(session: Any, model: Any, method: str = "wls-smart",
             (devices == ("phone",) and not ("phone" in session.wifi and len(session.wifi["phone"]))):
         return EpochRanges.empty(t, method, f"{method}: no WiFi from {' or '.join(devices)} in the "
                                             "session: no ranges", len(session.anchors))
-    t_w, _, obs, _ = wls_result(session, model, method)
-    d, s = estimate_ranges(obs, session.anchors, model.rss, ranging,
-                           phone_only=(devices == ("phone",)),
-                           gmm_method=WlsConfig().gmm_method if gmm_method is None else gmm_method)
+    if ranged is None:
+        ranged = ranged_observations(session, model, method,
+                                     WlsConfig() if gmm_method is None else WlsConfig(gmm_method=gmm_method))
+    t_w, obs, d, s = ranged.t_s, ranged.obs, ranged.d_m, ranged.sigma_m
     offsets = np.searchsorted(obs.epoch, np.arange(len(t_w) + 1)).astype(np.int64)
     notes = [] if len(d) else [f"{method}: no anchor was heard in any epoch"]
     return EpochRanges(np.asarray(t_w, float), offsets,

@@ -218,6 +218,7 @@ def prepare_inputs(session: Session, model: Any, names: Sequence[str] = METHODS,
     ranges_needed = {filter_method(nm).wls for nm in names if nm.startswith("ekf")
                      and filter_method(nm).tight}
     no_wifi_data: set[str] = set()
+    ranged: dict[str, Any] = {}  # pairing + ranging of each WLS method, shared with its TC ranges
     for w in sorted(wls_needed):
         devs = [d for d in _DEVICES_OF[w] if d in session.wifi and len(session.wifi[d])]
         if model is None:
@@ -235,9 +236,10 @@ def prepare_inputs(session: Session, model: Any, names: Sequence[str] = METHODS,
             inp.fixes[w] = _empty_fixes(t, w)
             no_wifi_data.add(w)
         else:
-            from pocketnav.rss import wls_fixes
+            from pocketnav.rss.fixes import ranged_observations, wls_fixes
 
-            fx = wls_fixes(session, model, w)
+            ranged[w] = ranged_observations(session, model, w)
+            fx = wls_fixes(session, model, w, ranged=ranged[w])
             if len(fx) != len(t) or not np.allclose(fx.t_s, t):
                 raise InputError(f"{w}: fixes are not on the session's epoch grid "
                                  f"({len(fx)} rows for {len(t)} epochs)")
@@ -248,7 +250,7 @@ def prepare_inputs(session: Session, model: Any, names: Sequence[str] = METHODS,
     for w in sorted(ranges_needed):
         from pocketnav.fusion.ekf_tc import epoch_ranges
 
-        r = epoch_ranges(session, model, w)
+        r = epoch_ranges(session, model, w, ranged=ranged.get(w))
         if len(r.t_s) != len(t) or not np.allclose(r.t_s, t):
             raise InputError(f"{w}: ranges are not on the session's epoch grid")
         inp.ranges[w] = r
@@ -331,6 +333,8 @@ def _tc_track(inputs: FusionInputs, name: str, fm: FilterMethod, config: Any) ->
     run = rts_smooth(run, cfg.q_per_s)
     extra = dict(tr.extra)
     extra["heading_bias_rad"] = run.x[:, 4]
+    if "range_bias_rms_m" in extra:  # the smoothed biases, not the causal filter's
+        extra["range_bias_rms_m"] = np.sqrt(np.mean(run.range_bias_m ** 2, axis=1))
     return Trajectory(run.t_s, run.x[:, 0], run.x[:, 1], name, cov_m2=run.P[:, :2, :2],
                       v_mps=run.x[:, 2], heading_rad=run.x[:, 3], extra=extra), run
 

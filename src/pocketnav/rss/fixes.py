@@ -143,10 +143,36 @@ def estimate_ranges(
     return d, s
 
 
-def wls_result(
+@dataclass(frozen=True, eq=False)
+class RangedObservations:
+    """The observations of a WLS method on a session with their ranges (before any WLS solve).
+
+    Attributes
+    ----------
+    t_s : (n,) float
+        Epoch times of the session's grid.
+    obs : Observations
+        Paired observations that have a ranging model (rows without one dropped and counted).
+    d_m, sigma_m : (M,) float
+        Range and its standard deviation per row of ``obs``.
+    summary : dict
+        ``method``, ``observations`` (counts per case before the drop) and, when rows were dropped,
+        ``observations_without_model``.
+    """
+
+    t_s: NDArray[np.float64]
+    obs: Observations
+    d_m: NDArray[np.float64]
+    sigma_m: NDArray[np.float64]
+    summary: dict[str, Any]
+
+
+def ranged_observations(
     session: Session, model: PositioningModel, method: str, config: WlsConfig | None = None
-) -> tuple[NDArray[np.float64], WlsResult, Observations, dict[str, Any]]:
-    """Epoch times, the kernel's result, the observations used and a summary (see :func:`wls_fixes`)."""
+) -> RangedObservations:
+    """Pair the method's devices' measurements and range them (see the module docstring); the
+    shared first half of :func:`wls_result` and of the tightly-coupled filter's
+    :func:`pocketnav.fusion.ekf_tc.epoch_ranges`, so a caller that needs both computes it once."""
     cfg = WlsConfig() if config is None else config
     if method not in METHODS:
         raise ConfigError(f"unknown WLS method {method!r} (expected one of {sorted(METHODS)})")
@@ -167,20 +193,37 @@ def wls_result(
         dropped = obs.select(~ok).counts()
         summary["observations_without_model"] = dropped
         warnings.warn(f"{method}: {int((~ok).sum())} observations have no ranging model in the "
-                      f"positioning model and were dropped (per case: {dropped})", stacklevel=3)
-    obs_ok = obs.select(ok)
+                      f"positioning model and were dropped (per case: {dropped})", stacklevel=4)
+    return RangedObservations(t, obs.select(ok), d[ok], s[ok], summary)
+
+
+def wls_result(
+    session: Session, model: PositioningModel, method: str, config: WlsConfig | None = None,
+    ranged: RangedObservations | None = None,
+) -> tuple[NDArray[np.float64], WlsResult, Observations, dict[str, Any]]:
+    """Epoch times, the kernel's result, the observations used and a summary (see :func:`wls_fixes`).
+
+    ``ranged``: the session's :func:`ranged_observations` for this method, when already computed."""
+    cfg = WlsConfig() if config is None else config
+    r = ranged_observations(session, model, method, cfg) if ranged is None else ranged
+    if session.anchors is None:
+        raise InputError("session has no anchors table (anchors.csv): no WLS fixes", session.path)
+    n = len(r.t_s)
+    obs_ok = r.obs
     offsets = np.searchsorted(obs_ok.epoch, np.arange(n + 1)).astype(np.int64)
-    res = wls_csr(offsets, obs_ok.anchor, session.anchors.xy_m[obs_ok.anchor], d[ok], s[ok],
+    res = wls_csr(offsets, obs_ok.anchor, session.anchors.xy_m[obs_ok.anchor], r.d_m, r.sigma_m,
                   min_anchors=cfg.min_anchors, max_iter=cfg.max_iter, tol_m=cfg.tol_m,
                   min_spread_m=cfg.min_spread_m, min_spread_ratio=cfg.min_spread_ratio,
                   min_geometry_ratio=cfg.min_geometry_ratio, cov_scale=cfg.cov_scale)
+    summary = dict(r.summary)
     summary.update(res.summary())
     summary["too_few_anchors"] = int(np.sum(res.n_anchors < cfg.min_anchors))
-    return t, res, obs_ok, summary
+    return r.t_s, res, obs_ok, summary
 
 
 def wls_fixes(
-    session: Session, model: PositioningModel, method: str, config: WlsConfig | None = None
+    session: Session, model: PositioningModel, method: str, config: WlsConfig | None = None,
+    ranged: RangedObservations | None = None,
 ) -> Trajectory:
     """WLS fixes of ``session`` on its 1 s epoch grid.
 
@@ -192,6 +235,8 @@ def wls_fixes(
         From :func:`pocketnav.rss.calibrate` / :func:`pocketnav.model.load_model`.
     method : {"wls-phone", "wls-smart", "wls-phone-gmm"}
     config : WlsConfig, optional
+    ranged : RangedObservations, optional
+        The session's :func:`ranged_observations` for ``method``, when already computed.
 
     Returns
     -------
@@ -199,7 +244,7 @@ def wls_fixes(
         ``method`` = the given name; NaN rows where there is no fix; ``cov_m2`` (NaN without a
         fix); ``extra`` = ``n_anchors`` (float), ``degenerate`` (0/1), ``converged`` (0/1).
     """
-    t, res, _, _ = wls_result(session, model, method, config)
+    t, res, _, _ = wls_result(session, model, method, config, ranged)
     return Trajectory(t, res.xy_m[:, 0], res.xy_m[:, 1], method, cov_m2=res.cov_m2,
                       extra={"n_anchors": res.n_anchors.astype(float),
                              "degenerate": res.degenerate.astype(float),
