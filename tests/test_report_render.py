@@ -50,3 +50,19 @@ def test_report_numbers_come_from_the_results(tmp_path):
     assert ekf_row[hdr.index("path1 paper")] == "2.9"  # the paper's published value, labelled
     assert rows[METHODS.index("imu")][hdr.index("path1 paper")] == ""  # not published: left blank
     assert "123.46" in format_tables(res)
+
+
+def test_beyond_table_rows_come_from_the_results_and_the_paper_row_only_for_its_paths():
+    from pocketnav.report import beyond_rows
+
+    _, _, m = _runs()
+    extra = {"methods": {"ekf-smart-pl-tc": {"rmse_m": 1.234567, "p90_m": 2.345678}}}
+    res = {"paths": {p: {**m, "beyond_paper": extra} for p in ("path1", "path2", "path3")}}
+    header, rows = beyond_rows(res)
+    labels = [r[0] for r in rows]
+    assert "EKF-smart, tightly coupled, path-loss ranges per receiver (beyond the paper)" in labels
+    tc = rows[labels.index("EKF-smart, tightly coupled, path-loss ranges per receiver (beyond the paper)")]
+    assert tc[1:3] == ["1.23", "2.35"]
+    assert rows[-1] == ["paper, EKF-smart (published p90)", "", "2.90", "", "4.40", "", "6.30"]
+    other = {"paths": {"walk_a": {**m, "beyond_paper": extra}}}
+    assert not any(r[0].startswith("paper") for r in beyond_rows(other)[1])

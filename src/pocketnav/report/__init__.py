@@ -140,6 +140,9 @@ def beyond_rows(results: Mapping[str, Any]) -> tuple[list[str], list[list[str]]]
             st = r["methods"].get(m) or r["beyond_paper"]["methods"].get(m, {})
             row += [_fmt(st.get("rmse_m")), _fmt(st.get("p90_m"))]
         rows.append(row)
+    if all(p in paper.EKF_SMART_P90_M for p in paths):  # the replica's paths: the paper's figures
+        rows.append(["paper, EKF-smart (published p90)"]
+                    + [c for p in paths for c in ("", _fmt(paper.EKF_SMART_P90_M[p]))])
     return header, rows
 
 
