@@ -346,7 +346,34 @@ def checked_measurement(where: str, z: ArrayLike, R: ArrayLike | None, mask: Arr
     return np.where(m, zz, 0.0), m, np.ascontiguousarray(RR)
 
 
-class Ekf:
+class StreamingFilter:
+    """What the streaming filters share (:class:`Ekf`, the heading-bias and the tightly-coupled
+    EKF): the checked :meth:`predict` over the polar constant-velocity model and :meth:`state`.
+    A subclass sets ``x``, ``P`` and ``_q`` (process noise per second) and may override
+    :meth:`_propagate` (the tightly-coupled filter does, for its range-bias states)."""
+
+    x: FloatArray
+    P: FloatArray
+    _q: FloatArray
+
+    def predict(self, T_s: float) -> None:
+        """Propagate the state over ``T_s`` seconds (``T_s >= 0``; 0 is a no-op)."""
+        T = float(T_s)
+        if not np.isfinite(T) or T < 0:
+            raise InputError(f"{type(self).__name__}.predict: T_s must be a finite non-negative "
+                             f"time, got {T_s!r}")
+        if T > 0:
+            self._propagate(T)
+
+    def _propagate(self, T_s: float) -> None:
+        _predict_kernel(self.x, self.P, T_s, self._q)
+
+    def state(self) -> tuple[FloatArray, FloatArray]:
+        """Copies of ``(x, P)``."""
+        return self.x.copy(), self.P.copy()
+
+
+class Ekf(StreamingFilter):
     """Streaming EKF (see the module docstring for the model).
 
     Parameters
@@ -391,14 +418,6 @@ class Ekf:
         self.dof = 0
         self.gated = False
 
-    def predict(self, T_s: float) -> None:
-        """Propagate the state over ``T_s`` seconds (``T_s >= 0``; 0 is a no-op)."""
-        T = float(T_s)
-        if not np.isfinite(T) or T < 0:
-            raise InputError(f"Ekf.predict: T_s must be a finite non-negative time, got {T_s!r}")
-        if T > 0:
-            _predict_kernel(self.x, self.P, T, self._q)
-
     def update(self, z: ArrayLike | None, R: ArrayLike | None = None,
                mask: ArrayLike | None = None) -> float:
         """Correct with ``z = [x_m, y_m, v_mps, heading_rad]``.
@@ -425,11 +444,6 @@ class Ekf:
         e, d, g = _update_kernel(self.x, self.P, zz, RR, m, float(self.config.gate_nis))
         self.nis, self.dof, self.gated = float(e), int(d), bool(g)
         return self.nis
-
-    def state(self) -> tuple[FloatArray, FloatArray]:
-        """Copies of ``(x, P)``."""
-        return self.x.copy(), self.P.copy()
-
 
 # ------------------------------------------------------------------------------ batch runner
 

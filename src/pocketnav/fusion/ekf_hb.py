@@ -36,6 +36,7 @@ from pocketnav.frames import wrap_angle
 from pocketnav.fusion.ekf import (
     EkfConfig,
     EkfRun,
+    StreamingFilter,
     _joseph_correct,
     _predict_kernel,
     _wrap,
@@ -112,7 +113,7 @@ def _p0(cfg: EkfConfig) -> FloatArray:
     return np.diag(np.r_[cfg.p0_diag, cfg.p0_bias_rad2])
 
 
-class HeadingBiasEkf:
+class HeadingBiasEkf(StreamingFilter):
     """Streaming 5-state EKF with a PDR heading bias (see the module docstring).
 
     Parameters
@@ -135,13 +136,6 @@ class HeadingBiasEkf:
         self._q = q_per_s_hb(self.config)
         self._r = np.diag(self.config.r_diag)
         self.nis, self.dof = np.nan, 0
-
-    def predict(self, T_s: float) -> None:
-        T = float(T_s)
-        if not np.isfinite(T) or T < 0:
-            raise InputError(f"HeadingBiasEkf.predict: T_s must be finite and >= 0, got {T_s!r}")
-        if T > 0:
-            _predict_kernel(self.x, self.P, T, self._q)
 
     def update(self, z: ArrayLike | None, R: ArrayLike | None = None,
                mask: ArrayLike | None = None) -> float:

@@ -88,7 +88,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from pocketnav.errors import ConfigError, InputError
 from pocketnav.frames import wrap_angle
-from pocketnav.fusion.ekf import ConfigDict, _cv_jacobian, _joseph_correct, _predict_kernel, _wrap
+from pocketnav.fusion.ekf import (
+    ConfigDict,
+    StreamingFilter,
+    _cv_jacobian,
+    _joseph_correct,
+    _predict_kernel,
+    _wrap,
+)
 from pocketnav.fusion.ekf_hb import _update_hb
 from pocketnav.fusion.tuning import TuningResult
 from pocketnav.records import Trajectory
@@ -576,7 +583,7 @@ def _checked_anchor(where: str, anchor: ArrayLike | None, m: int, n_anchors: int
 # ------------------------------------------------------------------------------ streaming filter
 
 
-class TcEkf:
+class TcEkf(StreamingFilter):
     """Streaming tightly-coupled EKF (see the module docstring for the model).
 
     Parameters
@@ -619,17 +626,15 @@ class TcEkf:
         self._r4 = c.r_pdr
         self.nis, self.dof, self.n_used, self.n_gated = np.nan, 0, 0, 0
 
-    def predict(self, T_s: float) -> None:
-        """Propagate over ``T_s`` seconds (finite, >= 0; 0 is a no-op)."""
-        T = float(T_s)
-        if not np.isfinite(T) or T < 0:
-            raise InputError(f"TcEkf.predict: T_s must be a finite non-negative time, got {T_s!r}")
-        if T > 0 and self.n_bias:
+    def _propagate(self, T_s: float) -> None:
+        """The prediction of :meth:`StreamingFilter.predict`: with the range-bias states, the
+        decaying bias block too."""
+        if self.n_bias:
             c = self.config
-            _predict_bias_step(self.x, self.P, T, self._q, 1.0 / float(c.range_bias_tau_s),
+            _predict_bias_step(self.x, self.P, T_s, self._q, 1.0 / float(c.range_bias_tau_s),
                                float(c.range_bias_sigma_m) ** 2)
-        elif T > 0:
-            _predict_kernel(self.x, self.P, T, self._q)
+        else:
+            _predict_kernel(self.x, self.P, T_s, self._q)
 
     def _ranges(self, a: FloatArray, d: FloatArray, s: FloatArray,
                 anchor: ArrayLike | None = None) -> tuple[float, int, int, NDArray[np.bool_]]:
@@ -709,11 +714,6 @@ class TcEkf:
         self.nis = e if nu else np.nan
         self.dof, self.n_used, self.n_gated = nu, nu, ng
         return self.nis, nu, ng
-
-    def state(self) -> tuple[FloatArray, FloatArray]:
-        """Copies of ``(x, P)``."""
-        return self.x.copy(), self.P.copy()
-
 
 # ------------------------------------------------------------------------------ ranges per epoch
 
