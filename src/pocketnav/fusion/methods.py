@@ -133,13 +133,13 @@ def _check_method(name: str) -> None:
 
 @dataclass(frozen=True)
 class FilterMethod:
-    """What an EKF method name means: ``ekf-<fixes>[-hb][-rts]``.
+    """What an EKF method name means: ``ekf-<phone|smart|smart-pl>[-hb|-tc][-rts]``.
 
     Attributes
     ----------
     wls : str
         The WLS method whose fixes (or, tightly coupled, whose ranges) the filter takes
-        (``wls-phone`` / ``wls-smart``).
+        (``wls-phone`` / ``wls-smart`` / ``wls-smart-pl``).
     heading_bias : bool
         The 5-state heading-bias filter (``-hb``) instead of the paper's.
     tight : bool
@@ -213,12 +213,10 @@ def prepare_inputs(session: Session, model: Any, names: Sequence[str] = METHODS,
             v, h = inp.imu.speed_heading(t)
             inp.v_mps = np.asarray(v, dtype=float).reshape(-1)
             inp.heading_rad = np.asarray(h, dtype=float).reshape(-1)
-    wls_needed = {filter_method(nm).wls if nm.startswith("ekf") else nm for nm in names
-                  if nm != "imu"}
-    ranges_needed = {filter_method(nm).wls for nm in names if nm.startswith("ekf")
-                     and filter_method(nm).tight}
-    no_wifi_data: set[str] = set()
-    ranged: dict[str, Any] = {}  # pairing + ranging of each WLS method, shared with its TC ranges
+    filters = {nm: filter_method(nm) for nm in names if nm.startswith("ekf")}
+    wls_needed = {filters[nm].wls if nm in filters else nm for nm in names if nm != "imu"}
+    ranges_needed = {fm.wls for fm in filters.values() if fm.tight}
+    ranged: dict[str, Any] = {}  # pairing + ranging of each WLS method with data, shared with its TC ranges
     for w in sorted(wls_needed):
         devs = [d for d in _DEVICES_OF[w] if d in session.wifi and len(session.wifi[d])]
         if model is None:
@@ -227,14 +225,12 @@ def prepare_inputs(session: Session, model: Any, names: Sequence[str] = METHODS,
                 raise InputError(msg)
             inp.notes.append(msg)
             inp.fixes[w] = _empty_fixes(t, w)
-            no_wifi_data.add(w)
         elif not devs or (w == "wls-phone" and "phone" not in devs) or session.anchors is None:
             what = "no anchors table" if session.anchors is None else \
                 f"no WiFi from {' or '.join(_DEVICES_OF[w])}"
             inp.notes.append(f"{w}: {what} in the session: no WLS fixes"
                              + ("; the EKF runs on PDR speed and heading alone" if need_imu else ""))
             inp.fixes[w] = _empty_fixes(t, w)
-            no_wifi_data.add(w)
         else:
             from pocketnav.rss.fixes import ranged_observations, wls_fixes
 
@@ -254,7 +250,7 @@ def prepare_inputs(session: Session, model: Any, names: Sequence[str] = METHODS,
         if len(r.t_s) != len(t) or not np.allclose(r.t_s, t):
             raise InputError(f"{w}: ranges are not on the session's epoch grid")
         inp.ranges[w] = r
-        if w not in no_wifi_data:  # otherwise the fixes' note already says why
+        if w in ranged:  # without data the fixes' note already says why
             inp.notes += [f"tightly coupled: {n}" for n in r.notes]
     return inp
 
