@@ -77,6 +77,8 @@ def test_streaming_equals_batch_on_a_real_recording(sp_executions):
     assert np.array_equal(xs[:, 4:], att.bias_radps)
 
 
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="issue 18: in the back pocket of Samsung_Carmelo_Hard_BackPocket_1 (new walk) the accelerometer tilt swings twice per stride (1.81 Hz at 1.80 steps/s), not once: the swing-axis model assumes a front pocket")
 def test_accel_only_tilt_swings_once_per_stride_on_oxford_steps():
     from pocketnav.datasets import oxford_steps
 

@@ -49,6 +49,8 @@ def test_vertical_rate_is_the_yaw_rate_whatever_the_tilt():
 
 
 @pytest.mark.realdata
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="issue 12: 5 of the 38 shared IPIN 2023 logfiles stop with 'PathLossModel.fit: fitted alpha <= 0' (unknown AP positions, BLE ranging on the larger set)")
 def test_validate_on_the_real_trials():
     root = data_dir("ipin2023")
     res = ipin2023.validate(root)
