@@ -10,7 +10,7 @@ import json
 import sys
 import traceback
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated
 
 import typer
 
@@ -63,66 +63,39 @@ def info(
     typer.echo(json.dumps(s, indent=2) if as_json else format_summary(s))
 
 
+def _method_option(value: str) -> str:
+    from pocketnav.fusion.methods import method_spec
+
+    method_spec(value)  # an InputError (exit 2) naming the methods of the table
+    return value
+
+
+def _methods_help() -> str:
+    from pocketnav.fusion.methods import methods_help
+
+    return "The method (from the method table): " + methods_help() + "."
+
+
 @app.command()
 def track(
     session: Annotated[Path, typer.Argument(help="Session folder (or any registered format).")],
     model: Annotated[Path | None, typer.Option("--model", help="Positioning model (pocketnav calibrate); "
                                                "needed by every method but imu.")] = None,
-    method: Annotated[str, typer.Option("--method", help="imu, wls-phone, ekf-phone, wls-smart or "
-                                        "ekf-smart (the paper's); beyond the paper: ekf-phone-hb, "
-                                        "ekf-smart-hb (heading-bias state), ekf-phone-tc, ekf-smart-tc "
-                                        "(tightly coupled: ranges into the filter) and the offline "
-                                        "RTS-smoothed ekf-smart-rts, ekf-smart-hb-rts, "
-                                        "ekf-phone-tc-rts, ekf-smart-tc-rts.")] = "ekf-smart",
+    method: Annotated[str, typer.Option("--method", help=_methods_help(),
+                                        callback=_method_option)] = "ekf-smart",
     out: Annotated[Path, typer.Option("--out", help="Track CSV to write.")] = Path("track.csv"),
     geojson: Annotated[Path | None, typer.Option("--geojson", help="Also write a GeoJSON.")] = None,
-    ekf_config: Annotated[Path | None, typer.Option("--ekf-config", help="JSON of EkfConfig values "
-                                                    "(or a results.json config block).")] = None,
+    ekf_config: Annotated[Path | None, typer.Option("--ekf-config", help="Filter configurations "
+                                                    "replacing the model's: JSON of EkfConfig "
+                                                    "values, a results.json / metrics.json config "
+                                                    "block or a model file.")] = None,
 ) -> None:
     """Compute one method's track on a session and write it as a self-describing CSV."""
-    import warnings
+    from pocketnav.pipeline import track_session
 
-    from pocketnav.fusion.io import (
-        ekf_config_source,
-        load_ekf_configs,
-        load_tc_config,
-        write_track_csv,
-        write_track_geojson,
-    )
-    from pocketnav.fusion.methods import (
-        ALL_METHODS,
-        FusionWarning,
-        filter_method,
-        run_method,
-        tc_config_of,
-    )
-
-    source = ekf_config_source(ekf_config, model)
-    cfg_paper, cfg_hb = load_ekf_configs(source)
-    s = load_any_session(session)
-    mdl = None
-    if model is not None:
-        from pocketnav.model import load_model
-
-        mdl = load_model(model)
-    cfg: Any = cfg_paper
-    if method in ALL_METHODS and method.startswith("ekf"):
-        fm = filter_method(method)
-        cfg = (load_tc_config(source) or tc_config_of(mdl)) if fm.tight else \
-            cfg_hb if fm.heading_bias else cfg_paper
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", FusionWarning)
-        tr = run_method(s, mdl, method, cfg)
-    notes = [str(w.message) for w in caught if issubclass(w.category, FusionWarning)]
+    tr, notes = track_session(session, model, method, out, geojson, ekf_config, load=load_any_session)
     for n in notes:
         typer.echo(f"pocketnav: note: {n}", err=True)
-    header = {"pocketnav": __version__, "method": method,
-              "config": cfg.to_dict() if method.startswith("ekf") else None,
-              "inputs": {"session": str(session), "model": None if model is None else str(model)},
-              "notes": notes, "frame": "floor frame n: x_m east, y_m north, heading from +x CCW"}
-    write_track_csv(out, tr, header)
-    if geojson is not None:
-        write_track_geojson(geojson, tr, s, {"pocketnav": __version__})
     typer.echo(f"{out}: {len(tr)} epochs, {int(tr.has_fix.sum())} with a position ({method})")
 
 
@@ -133,22 +106,19 @@ def evaluate(
                                                "calibrate).")] = None,
     out: Annotated[Path, typer.Option("--out", help="Output folder (metrics.json, tracks, report).")
                    ] = Path("evaluation"),
-    ekf_config: Annotated[Path | None, typer.Option("--ekf-config", help="JSON of EkfConfig values.")
+    ekf_config: Annotated[Path | None, typer.Option("--ekf-config", help="Filter configurations "
+                                                    "replacing the model's (as for track).")
                           ] = None,
     report: Annotated[bool, typer.Option("--report/--no-report", help="Also write report.html/.md.")
                       ] = True,
 ) -> None:
-    """Run the five methods on a session and evaluate them against its landmark reference."""
-    from pocketnav.evaluate import evaluate_session
-    from pocketnav.fusion.io import ekf_config_source
-
-    metrics = evaluate_session(session, model, out, ekf_config_source(ekf_config, model),
-                               report=report,
-                               load=load_any_session)
+    """Run every method on a session and evaluate them against its landmark reference."""
+    from pocketnav.pipeline import evaluate_session
     from pocketnav.report import text_table
 
+    metrics = evaluate_session(session, model, out, ekf_config, report=report, load=load_any_session)
     rows = [[m, f"{v['rmse_m']:.2f}" if v["rmse_m"] is not None else "-",
-             f"{v['p90_m']:.2f}" if v["p90_m"] is not None else "-", str(v["n_epochs"])]
+             f"{v['p90_m']:.2f}" if v["p90_m"] is not None else "-", str(v["n"])]
             for m, v in metrics["methods"].items()]
     typer.echo(text_table(["method", "RMSE m", "p90 m", "epochs"], rows))
     for n in metrics.get("notes", []):
@@ -191,27 +161,22 @@ def calibrate(
                                            "landmarks) and store it in the model.")] = True,
 ) -> None:
     """Fit the path-loss models, the per-case GMMs, the step model and the EKF's Q/R into a model file."""
+    from pocketnav.calibration import CalibrationConfig
     from pocketnav.model import save_model
-    from pocketnav.rss import CalibrationConfig
-    from pocketnav.rss import calibrate as _calibrate
+    from pocketnav.pipeline import calibrate_and_tune
 
     cfg = CalibrationConfig(window_s=window_s, feature=feature, gmm_components=components,
                             per_anchor=per_anchor, fit_step_model=step_model)
     loaded = [load_any_session(p) for p in sessions]
-    model = _calibrate(loaded, cfg)
-    first = loaded[0]
-    if tune_ekf and first.imu is not None and first.wifi and (
-            first.truth is not None or (first.landmarks is not None and len(first.landmarks) >= 2)):
-        from pocketnav.fusion.tuning import tune_model_ekf
-
-        tuned = tune_model_ekf(first, model)
+    model, tuned = calibrate_and_tune(loaded, cfg, tune=tune_ekf)
+    if tuned:
         r = tuned["ekf"]
-        typer.echo(f"EKF Q/R tuned on {first.name} against its {r.scored_against}: mean RMSE of "
+        typer.echo(f"EKF Q/R tuned on {loaded[0].name} against its {r.scored_against}: mean RMSE of "
                    f"ekf-phone/ekf-smart {r.score_m:.2f} m"
                    + (f" (at the grid edge: {', '.join(r.at_edge)})" if r.at_edge else ""))
     elif tune_ekf:
         typer.echo("note: EKF not tuned (the first session needs IMU, WiFi and truth or landmarks); "
-                   "track/evaluate will use the EkfConfig defaults")
+                   "track/evaluate will use the filters' default configurations")
     save_model(model, out)
     st = model.fit_stats
     for dev, pl in st.get("pathloss", {}).items():

@@ -2,11 +2,12 @@
 
 1. simulate the packaged replica scenario (``pocketnav.sim.REPLICA``): the calibration walk and
    Paths 1-3, each a session folder with exact truth;
-2. calibrate on the calibration walk only (:func:`pocketnav.rss.calibrate`: path-loss models, the
+2. calibrate on the calibration walk only (:func:`pocketnav.calibration.calibrate`: path-loss models, the
    three GMMs and the step model) and save ``model.json``;
-3. tune the EKF's fixed Q/R on the same calibration walk (:mod:`pocketnav.fusion.tuning`);
-4. run the five methods on each path (:func:`pocketnav.fusion.methods.run_methods`);
-5. evaluate against the landmark reference (and the exact truth) (:mod:`pocketnav.evaluate`);
+3. tune every filter on the same calibration walk (:mod:`pocketnav.tuning`; steps 2-3 are
+   :func:`pocketnav.pipeline.calibrate_and_tune`);
+4. run every method of the method table on each path (:func:`pocketnav.fusion.methods.run_methods`);
+5. evaluate against the landmark reference (and the exact truth) (:func:`pocketnav.pipeline.evaluate_run`);
 6. write ``metrics.json`` and the tracks per path, ``results.json``, and the report
    (``report.html`` self-contained, ``report.md`` + ``figures/``) and print Tables 1 and 2.
 
@@ -77,22 +78,11 @@ def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
     echo : callable or None
         Where the tables go (default ``print``).
     """
-    from pocketnav.evaluate import evaluate_tracks
-    from pocketnav.fusion.ekf import EkfConfig
-    from pocketnav.fusion.io import write_track_csv
-    from pocketnav.fusion.methods import (
-        ALL_METHODS,
-        EXTRA_METHODS,
-        METHODS,
-        filter_method,
-        run_methods,
-        tc_config_of,
-    )
-    from pocketnav.fusion.tuning import tune_model_ekf
+    from pocketnav.fusion.methods import TABLE, method_spec, run_methods
     from pocketnav.model import save_model
+    from pocketnav.pipeline import calibrate_and_tune, evaluate_run, write_tracks
     from pocketnav.report import PathRun, format_tables, write_report
     from pocketnav.report.figures import _plt
-    from pocketnav.rss import calibrate
     from pocketnav.session import read_session
     from pocketnav.sim import REPLICA, load_scenario, simulate
 
@@ -117,41 +107,26 @@ def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
             raise InputError(f"scenario {scen_file} has no 'calibration' walk")
         eval_names = [n for n in sessions if n != "calibration"]
         calib = sessions["calibration"]
-        model = calibrate([calib])
+        model, tuned = calibrate_and_tune([calib], tune=tune)
         bar.step("calibrate")
-        if tune:
-            tuned = tune_model_ekf(calib, model)  # also stored in the model file
-            config, config_hb = tuned["ekf"].config, tuned["ekf_hb"].config
-            tuning_info: dict[str, Any] | None = {k: r.to_dict() for k, r in tuned.items()}
-        else:
-            config, config_hb, tuning_info = EkfConfig(), EkfConfig(), None
-        config_tc = tc_config_of(model)  # tuned above, else the defaults
-        configs = {"ekf": config, "ekf_hb": config_hb, "ekf_tc": config_tc}
+        fusion = model.fusion  # tuned above (also stored in the model file), else the defaults
+        tuning_info = {k: r.to_dict() for k, r in tuned.items()} if tuned else None
         save_model(model, tmp / "model.json")
         bar.step("tune EKF")
         runs: dict[str, PathRun] = {}
         paths_out: dict[str, Any] = {}
         for name in eval_names:
             s = sessions[name]
-            res = run_methods(s, model, ALL_METHODS, config, config_hb=config_hb,
-                              config_tc=config_tc)
-            five = {k: v for k, v in res.tracks.items() if k in METHODS}
-            metrics = evaluate_tracks(s, five)
-            extra = {k: v for k, v in res.tracks.items() if k in EXTRA_METHODS}
-            if extra:
-                metrics["beyond_paper"] = {"methods": evaluate_tracks(s, extra)["methods"]}
+            res = run_methods(s, model, list(TABLE), fusion)
+            metrics = evaluate_run(s, res)
             metrics.update({"version": __version__, "seed": seed_used, "session": name,
-                            "notes": res.notes,
-                            "config": {k: c.to_dict() for k, c in configs.items()}})
+                            "notes": res.notes, "config": fusion.to_dict()})
             pdir = tmp / name
             pdir.mkdir()
             (pdir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
-            for m, tr in res.tracks.items():
-                write_track_csv(pdir / f"track_{m}.csv", tr, {
-                    "pocketnav": __version__, "method": m, "session": name, "seed": seed_used,
-                    "config": configs[filter_method(m).config_key].to_dict()
-                    if m.startswith("ekf") else None,
-                    "inputs": {"session": f"sessions/{name}", "model": "model.json"}})
+            write_tracks(pdir, res, {"session": name, "seed": seed_used,
+                                     "inputs": {"session": f"sessions/{name}", "model": "model.json"}})
+            five = {k: v for k, v in res.tracks.items() if method_spec(k).paper}
             runs[name] = PathRun(name, s, five, metrics, res.notes)
             paths_out[name] = metrics
             bar.step(name)
@@ -159,8 +134,7 @@ def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
             "paths": paths_out, "seed": seed_used, "version": __version__,
             "scenario": {"file": str(scen_file), "name": scenario.name,
                          "sha256": getattr(scenario, "sha256", "")},
-            "config": {**{k: c.to_dict() for k, c in configs.items()},
-                       "tuned_on": "calibration" if tune else None},
+            "config": {**fusion.to_dict(), "tuned_on": "calibration" if tuned else None},
             "tuning": tuning_info,
             "inputs": {"calibration": "sessions/calibration", "paths": eval_names},
         }

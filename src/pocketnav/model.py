@@ -1,30 +1,34 @@
-"""The positioning model: everything calibration learns, in one versioned, self-describing JSON file.
+"""The positioning model: everything calibration and tuning learn, in one versioned,
+self-describing JSON file, read once per command.
 
 A :class:`PositioningModel` holds
 
-- ``rss``: :class:`RssModels`: the path-loss model of each device
-  (:class:`pocketnav.rss.PathLossModel`), optional per-anchor path-loss models, and the
-  Gaussian-mixture ranging models (:class:`pocketnav.rss.GmmRanging`) of the paper's cases
-  ``"A"`` (phone + watch), ``"B"`` (phone only, the anchor not heard by the watch), ``"C"`` (watch
-  only), plus ``"phone"`` (every phone observation: the phone-only GMM ablation, where no watch
-  exists to define case B);
-- ``step_model``: the walker's :class:`pocketnav.imu.StepModel` when it was fitted (None
-  otherwise; the IMU block is imported lazily so the RSS block works without it);
+- ``rss``: :class:`pocketnav.rss.models.RssModels`: the path-loss model of each device, optional
+  per-anchor path-loss models, and the Gaussian-mixture ranging models of the paper's cases;
+- ``step_model``: the walker's :class:`pocketnav.imu.StepModel` when it was fitted (None otherwise);
+- ``fusion``: the filters' tuned :class:`pocketnav.fusion.config.FusionConfig` (the defaults when the
+  model was not tuned: ``fusion_tuned`` says which);
 - metadata: the calibration ``config``, the ``inputs`` (sessions used) and ``fit_stats``.
 
-File format (``save_model`` / ``load_model``)::
+File format (``save_model`` / ``load_model``), version 2::
 
-    {"format": "pocketnav-model", "format_version": 1, "pocketnav_version": "...",
-     "created_utc": "...", "config": {...}, "inputs": [...], "fit_stats": {...},
+    {"format": "pocketnav-model", "format_version": 2, "pocketnav_version": "...",
+     "created_utc": "...", "config": {calibration...}, "inputs": [...], "fit_stats": {...},
      "rss": {"epoch_s": 1.0, "window_s": 1.0,
              "pathloss": {device: {params, p0_dbm, alpha, sigma_db, n}},
              "pathloss_per_anchor": {device: {anchor_id: {...}}},
              "gmm": {case: {params, n_rss, weights, means, covariances, bic, converged, n}}},
-     "step_model": {...} | null}
+     "step_model": {...} | null,
+     "fusion": {"ekf": {...}, "ekf_hb": {...}, "ekf_tc": {...}} | null}
+
+Version 1 files (pocketnav 0.x before the method table) still load: their tuned filter
+configurations sat in ``config["ekf"]`` / ``["ekf_hb"]`` / ``["ekf_tc"]`` (with the paper
+filter's gate named ``gate_nis``) and become the ``fusion`` section. Other versions get a clear
+error.
 
 GMM parameters are stored explicitly (weights, means, full covariances; JSON floats round-trip
-float64 exactly) and restored into :class:`GmmRanging` (and a ``sklearn`` ``GaussianMixture``)
-that give bit-identical results.
+float64 exactly) and restored into :class:`~pocketnav.rss.GmmRanging` (and a ``sklearn``
+``GaussianMixture``) that give bit-identical results.
 """
 
 from __future__ import annotations
@@ -33,87 +37,21 @@ import datetime as _dt
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from pocketnav import __version__
 from pocketnav.csvio import atomic_write_text
-from pocketnav.errors import InputError
-
-if TYPE_CHECKING:  # imported lazily at run time: pocketnav.rss imports this module
-    from pocketnav.rss.gmm import GmmRanging
-    from pocketnav.rss.pathloss import PathLossModel
+from pocketnav.errors import ConfigError, InputError
+from pocketnav.fusion.config import CONFIG_KEYS, FusionConfig
+from pocketnav.imu import StepModel
+from pocketnav.rss.models import GMM_KEYS, RssModels
 
 FORMAT_NAME = "pocketnav-model"
-FORMAT_VERSION = 1
-GMM_KEYS = ("A", "B", "C", "phone")
+FORMAT_VERSION = 2
+READS_VERSIONS = (1, 2)
 
-
-@dataclass
-class RssModels:
-    """Fitted RSS models.
-
-    Attributes
-    ----------
-    pathloss : dict device -> PathLossModel
-    pathloss_per_anchor : dict device -> dict anchor_id -> PathLossModel
-        Only anchors with enough calibration data (see :class:`pocketnav.rss.CalibrationConfig`).
-    gmm : dict case -> GmmRanging
-        Keys among ``"A"``, ``"B"``, ``"C"``, ``"phone"``.
-    window_s : float
-        Quasi-simultaneous pairing window the GMMs were fitted with, s.
-    epoch_s : float
-        Epoch length, s.
-    """
-
-    pathloss: dict[str, PathLossModel] = field(default_factory=dict)
-    pathloss_per_anchor: dict[str, dict[str, PathLossModel]] = field(default_factory=dict)
-    gmm: dict[str, GmmRanging] = field(default_factory=dict)
-    window_s: float = 1.0
-    epoch_s: float = 1.0
-
-    def pathloss_for(self, device: str, anchor_id: str) -> PathLossModel:
-        """The anchor's own model if fitted, else the device's."""
-        per = self.pathloss_per_anchor.get(device, {})
-        if anchor_id in per:
-            return per[anchor_id]
-        if device not in self.pathloss:
-            raise InputError(f"the model has no path-loss model for device {device!r} "
-                             f"(has {sorted(self.pathloss)})")
-        return self.pathloss[device]
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "epoch_s": self.epoch_s,
-            "window_s": self.window_s,
-            "pathloss": {k: v.to_dict() for k, v in self.pathloss.items()},
-            "pathloss_per_anchor": {dev: {a: m.to_dict() for a, m in per.items()}
-                                    for dev, per in self.pathloss_per_anchor.items()},
-            "gmm": {k: v.to_dict() for k, v in self.gmm.items()},
-        }
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> RssModels:
-        from pocketnav.rss.gmm import GmmRanging
-        from pocketnav.rss.pathloss import PathLossModel
-
-        try:
-            gmm = {}
-            for k, v in d["gmm"].items():
-                if k not in GMM_KEYS:
-                    raise InputError(f"rss.gmm: unknown case {k!r} (expected one of {GMM_KEYS})")
-                gmm[k] = GmmRanging.from_dict(v)
-            return cls(
-                pathloss={k: PathLossModel.from_dict(v) for k, v in d["pathloss"].items()},
-                pathloss_per_anchor={dev: {a: PathLossModel.from_dict(m) for a, m in per.items()}
-                                     for dev, per in d.get("pathloss_per_anchor", {}).items()},
-                gmm=gmm,
-                window_s=float(d["window_s"]),
-                epoch_s=float(d["epoch_s"]),
-            )
-        except KeyError as exc:
-            raise InputError(f"rss: missing key {exc}") from None
-        except (AttributeError, TypeError) as exc:
-            raise InputError(f"rss: malformed section ({exc})") from None
+__all__ = ["FORMAT_NAME", "FORMAT_VERSION", "GMM_KEYS", "PositioningModel", "RssModels",
+           "load_model", "save_model"]
 
 
 @dataclass
@@ -126,6 +64,10 @@ class PositioningModel:
     step_model : pocketnav.imu.StepModel or None
     config : dict
         The calibration configuration (JSON-ready).
+    fusion : FusionConfig
+        Every filter's configuration (tuned on the calibration walk when ``fusion_tuned``).
+    fusion_tuned : bool
+        Whether ``fusion`` was tuned (False: the defaults).
     inputs : list of dict
         The sessions the model was fitted on (name, path, what was used).
     fit_stats : dict
@@ -139,6 +81,8 @@ class PositioningModel:
     rss: RssModels
     step_model: Any = None
     config: dict[str, Any] = field(default_factory=dict)
+    fusion: FusionConfig = field(default_factory=FusionConfig)
+    fusion_tuned: bool = False
     inputs: list[dict[str, Any]] = field(default_factory=list)
     fit_stats: dict[str, Any] = field(default_factory=dict)
     version: str = __version__
@@ -156,6 +100,7 @@ class PositioningModel:
             "fit_stats": self.fit_stats,
             "rss": self.rss.to_dict(),
             "step_model": None if self.step_model is None else self.step_model.to_dict(),
+            "fusion": self.fusion.to_dict() if self.fusion_tuned else None,
         }
 
     @classmethod
@@ -166,20 +111,26 @@ class PositioningModel:
         if d.get("format") != FORMAT_NAME:
             raise InputError(f"not a pocketnav model file: format={d.get('format')!r} (expected "
                              f"{FORMAT_NAME!r})", path)
-        if d.get("format_version") != FORMAT_VERSION:
-            raise InputError(f"model format_version {d.get('format_version')!r} is not supported "
-                             f"(this pocketnav {__version__} reads version {FORMAT_VERSION})", path)
+        version = d.get("format_version")
+        if version not in READS_VERSIONS:
+            raise InputError(f"model format_version {version!r} is not supported "
+                             f"(this pocketnav {__version__} reads versions {READS_VERSIONS})", path)
         try:
             rss = RssModels.from_dict(d["rss"])
             step = None
             if d.get("step_model") is not None:
-                try:
-                    from pocketnav.imu import StepModel
-                except ImportError:
-                    raise InputError("the model has a step_model but pocketnav.imu is not "
-                                     "available", path) from None
                 step = StepModel.from_dict(d["step_model"])
-            return cls(rss=rss, step_model=step, config=dict(d.get("config", {})),
+            config = dict(d.get("config", {}))
+            if version == 1:  # the tuned filters lived in the calibration config
+                block = {k: config.pop(k) for k in CONFIG_KEYS if isinstance(config.get(k), dict)}
+            else:
+                block = d.get("fusion")
+            try:
+                fusion = FusionConfig.from_dict(block) if block else FusionConfig()
+            except ConfigError as exc:
+                raise InputError(f"model file: fusion section: {exc}", path) from None
+            return cls(rss=rss, step_model=step, config=config, fusion=fusion,
+                       fusion_tuned=bool(block),
                        inputs=list(d.get("inputs", [])), fit_stats=dict(d.get("fit_stats", {})),
                        version=str(d.get("pocketnav_version", "?")),
                        created_utc=str(d.get("created_utc", "")))

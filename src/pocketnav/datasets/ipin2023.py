@@ -14,7 +14,7 @@ apply, so this check uses a hand-held pedestrian dead reckoning defined here.
 
 Reference path
     The POSI presses, constant speed between consecutive presses
-    (:func:`pocketnav.evaluate.reference_positions`). Each training trial walks out along a list of
+    (:func:`pocketnav.reference.reference_positions`). Each training trial walks out along a list of
     landmarks and back along the same list, so the trial is split at its middle press ``m =
     (L - 1) // 2``: the **outbound** half ``[t_0, t_m]`` calibrates, the **return** half
     ``[t_m, t_{L-1}]`` tests (same places, opposite direction, never used for fitting).
@@ -66,7 +66,9 @@ from pocketnav.epochs import epoch_times, n_epochs
 from pocketnav.errors import InputError
 from pocketnav.frames import GRAVITY_MPS2, wrap_angle
 from pocketnav.geo import LocalFrame
+from pocketnav.metrics import error_stats
 from pocketnav.records import Anchors, Landmarks
+from pocketnav.reference import reference_positions
 from pocketnav.session import Session
 
 NAME = "ipin2023"
@@ -196,16 +198,12 @@ def _walk_floor(session: Session) -> int:
 
 
 def _path_length(landmarks: Any, t0: float, t1: float) -> float:
-    from pocketnav.evaluate import reference_positions
-
     t = np.union1d(landmarks.t_s[(landmarks.t_s >= t0) & (landmarks.t_s <= t1)], [t0, t1])
     p = reference_positions(landmarks, t)
     return float(np.sum(np.hypot(*np.diff(p, axis=0).T)))
 
 
 def _stats(e: FloatArray) -> dict[str, Any]:
-    from pocketnav.evaluate import error_stats
-
     return error_stats(e)
 
 
@@ -221,8 +219,6 @@ def ble_ranges(session: Session, config: Ipin2023Config = DEFAULT) -> dict[str, 
         ``t_s``, ``anchor`` (row in ``session.anchors``), ``rss_dbm``, ``d_m`` (3-D reference
         distance), ``dz_m`` (vertical offset).
     """
-    from pocketnav.evaluate import reference_positions
-
     ble, anc = session.wifi.get("ble"), session.anchors
     empty = {k: np.zeros(0) for k in ("t_s", "anchor", "rss_dbm", "d_m", "dz_m")}
     if ble is None or anc is None or not len(ble):
@@ -248,8 +244,6 @@ def _identity_check(session: Session, rg: dict[str, FloatArray], k: int,
     documented location and for every location of the beacon table; the best (most negative)
     location is reported, and ``ambiguous`` when the runner-up is within 0.1 of it.
     """
-    from pocketnav.evaluate import reference_positions
-
     m = rg["anchor"] == k
     if m.sum() < 10:
         return {"corr_rss_log10d": None}
@@ -329,7 +323,6 @@ def check_ble(session: Session, config: Ipin2023Config = DEFAULT) -> tuple[dict[
         ``ranges`` (from :func:`ble_ranges`), ``model``, ``t_ep``, ``fix_xy_m``, ``ref_xy_m`` (for
         figures).
     """
-    from pocketnav.evaluate import reference_positions
     from pocketnav.rss import PathLossModel
 
     t0, tm, t1 = _split_time(session)
@@ -463,8 +456,6 @@ def _still_mask(imu: Any, config: Ipin2023Config) -> NDArray[np.bool_]:
 def check_pdr(session: Session, config: Ipin2023Config = DEFAULT) -> tuple[dict[str, Any], dict]:
     """Hand-held PDR between the landmarks (K fitted on the outbound half); errors at the presses
     and along the reference."""
-    from pocketnav.evaluate import reference_positions
-
     imu, lm = session.imu, _landmarks(session)
     if imu is None or imu.gyr_b_radps is None:
         return {"status": "no accelerometer + gyroscope"}, {}

@@ -35,292 +35,28 @@ The normalised innovation squared (NIS) of every update is recorded with its deg
 when ``Q`` and ``R`` are right).
 
 Two equivalent drivers share the same compiled kernels (:func:`_predict_kernel`,
-:func:`_update_kernel`): the streaming :class:`Ekf` (``predict(T_s)`` / ``update(z, R, mask)``,
+:func:`_update_kernel`): the streaming :class:`Ekf` (``predict(dt_s)`` / ``update(z, R, mask)``,
 ``update(None)`` for "no measurement") and the batch :func:`run_ekf` (a compiled loop over epochs);
 a test proves them identical.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from dataclasses import asdict, dataclass, fields
-from typing import Any, Self
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
-from pocketnav.errors import ConfigError, InputError
+from pocketnav.errors import InputError
 from pocketnav.frames import wrap_angle
+from pocketnav.fusion import _kernels as K
+from pocketnav.fusion.config import EkfConfig
 
 FloatArray = NDArray[np.float64]
 
 STATE_NAMES = ("x_m", "y_m", "v_mps", "heading_rad")
 """Names of the four state / measurement components, in order."""
-
-
-class ConfigDict:
-    """Dict round trip of a frozen configuration dataclass: ``to_dict``, ``from_dict`` (unknown
-    keys refused with a :class:`ConfigError` naming them) and ``replace``. Shared by the filters'
-    configurations."""
-
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)  # type: ignore[call-overload]
-
-    @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> Self:
-        known = {f.name for f in fields(cls)}  # type: ignore[arg-type]
-        unknown = set(d) - known
-        if unknown:
-            raise ConfigError(f"{cls.__name__}: unknown key(s) {sorted(unknown)}; expected "
-                              f"{sorted(known)}")
-        return cls(**d)
-
-    def replace(self, **kw: Any) -> Self:
-        d = self.to_dict()
-        d.update(kw)
-        return type(self).from_dict(d)
-
-
-@dataclass(frozen=True)
-class EkfConfig(ConfigDict):
-    """Noise configuration of the EKF (all diagonal; the paper's values were not recoverable).
-
-    Defaults were chosen by the grid search of :func:`pocketnav.fusion.tuning.tune_on_calibration`
-    on the simulated replica's *calibration* walk only (never on the evaluation paths); see
-    ``docs/fusion.md`` for the grid, the score and the command.
-
-    Attributes
-    ----------
-    q_xy_m2ps : float
-        Process noise of x and of y, m^2 per second of prediction (model error of the
-        constant-velocity motion: turns, speed changes between epochs).
-    q_v_m2ps3 : float
-        Process noise of the speed, (m/s)^2 per second.
-    q_psi_rad2ps : float
-        Process noise of the heading, rad^2 per second.
-    r_xy_m2 : float
-        Variance of each WLS position coordinate, m^2 (the paper's fixed R; the same for every
-        method and path).
-    r_v_m2ps2 : float
-        Variance of the PDR speed, (m/s)^2.
-    r_psi_rad2 : float
-        Variance of the PDR heading, rad^2.
-    p0_xy_m2, p0_v_m2ps2, p0_psi_rad2 : float
-        Initial state variances around the start pose (position, speed, heading).
-    adaptive_r : bool
-        Beyond the paper: use the WLS fix covariance (``Trajectory.cov_m2``) for the position block
-        of ``R``, floored at ``r_xy_min_m2`` and capped at ``r_xy_max_m2`` per axis. False (the
-        paper's fixed R) by default.
-    r_xy_min_m2, r_xy_max_m2 : float
-        Floor and cap of the adaptive position variance, m^2.
-    gate_nis : float
-        Beyond the paper: reject the position rows of an update whose position-only NIS exceeds
-        this value (0 disables gating, the paper's behaviour and the default).
-    q_bias_rad2ps, p0_bias_rad2 : float
-        Beyond the paper, used only by the heading-bias variant (:mod:`pocketnav.fusion.ekf_hb`):
-        random-walk intensity of the PDR heading bias, rad^2/s, and its initial variance, rad^2.
-    """
-
-    q_xy_m2ps: float = 0.05
-    q_v_m2ps3: float = 0.05
-    q_psi_rad2ps: float = 0.01
-    r_xy_m2: float = 9.0
-    r_v_m2ps2: float = 0.04
-    r_psi_rad2: float = 0.01
-    p0_xy_m2: float = 1.0
-    p0_v_m2ps2: float = 0.25
-    p0_psi_rad2: float = 0.04
-    adaptive_r: bool = False
-    r_xy_min_m2: float = 1.0
-    r_xy_max_m2: float = 400.0
-    gate_nis: float = 0.0
-    q_bias_rad2ps: float = 1e-4
-    p0_bias_rad2: float = 0.01
-
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if f.name == "adaptive_r":
-                if not isinstance(v, bool):
-                    raise ConfigError(f"EkfConfig.adaptive_r: expected true/false, got {v!r}")
-                continue
-            try:
-                fv = float(v)
-            except (TypeError, ValueError):
-                raise ConfigError(f"EkfConfig.{f.name}: expected a number, got {v!r}") from None
-            if not np.isfinite(fv) or fv < 0 or (fv == 0 and f.name.startswith(("r_", "p0_"))):
-                raise ConfigError(f"EkfConfig.{f.name}: expected a finite positive number, got {v!r}")
-        if self.r_xy_min_m2 > self.r_xy_max_m2:
-            raise ConfigError("EkfConfig: r_xy_min_m2 must not exceed r_xy_max_m2")
-
-    @property
-    def q_per_s(self) -> FloatArray:
-        """(4,) diagonal of Q per second."""
-        return np.array([self.q_xy_m2ps, self.q_xy_m2ps, self.q_v_m2ps3, self.q_psi_rad2ps])
-
-    @property
-    def r_diag(self) -> FloatArray:
-        """(4,) diagonal of the fixed R."""
-        return np.array([self.r_xy_m2, self.r_xy_m2, self.r_v_m2ps2, self.r_psi_rad2])
-
-    @property
-    def p0_diag(self) -> FloatArray:
-        """(4,) diagonal of the initial covariance."""
-        return np.array([self.p0_xy_m2, self.p0_xy_m2, self.p0_v_m2ps2, self.p0_psi_rad2])
-
-
-# ------------------------------------------------------------------------------ compiled kernels
-
-
-@njit(cache=True)
-def _wrap(a: float) -> float:
-    # same formula as pocketnav.frames.wrap_angle: (-pi, pi]
-    return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
-
-
-@njit(cache=True)
-def _cv_jacobian(x: FloatArray, T_s: float) -> FloatArray:
-    """Jacobian ``F`` of the polar constant-velocity model at ``x`` over ``T_s`` (states beyond the
-    first four: identity rows)."""
-    n = x.shape[0]
-    v = x[2]
-    c = np.cos(x[3])
-    s = np.sin(x[3])
-    F = np.eye(n)
-    F[0, 2] = T_s * c
-    F[0, 3] = -T_s * v * s
-    F[1, 2] = T_s * s
-    F[1, 3] = T_s * v * c
-    return F
-
-
-@njit(cache=True)
-def _predict_kernel(x: FloatArray, P: FloatArray, T_s: float, q_per_s: FloatArray) -> None:
-    """In place: polar constant-velocity prediction over ``T_s`` (see module docstring).
-
-    States beyond the first four (the heading-bias variant's bias) are constant (random walk)."""
-    n = x.shape[0]
-    v = x[2]
-    c = np.cos(x[3])
-    s = np.sin(x[3])
-    F = _cv_jacobian(x, T_s)
-    x[0] = x[0] + T_s * v * c
-    x[1] = x[1] + T_s * v * s
-    Pn = F @ P @ F.T
-    for i in range(n):
-        Pn[i, i] += q_per_s[i] * T_s
-    # keep exactly symmetric
-    for i in range(n):
-        for j in range(n):
-            P[i, j] = 0.5 * (Pn[i, j] + Pn[j, i])
-
-
-@njit(cache=True)
-def _update_kernel(
-    x: FloatArray, P: FloatArray, z: FloatArray, R: FloatArray, mask: NDArray[np.bool_],
-    gate_nis: float,
-) -> tuple[float, int, int]:
-    """In place: Kalman update with H = I restricted to the rows in ``mask``.
-
-    Returns ``(nis, dof, gated)``; ``dof = 0`` (and ``nis = nan``) when no row is used;
-    ``gated = 1`` when the position rows were rejected by the NIS gate.
-    """
-    gated = 0
-    if gate_nis > 0.0 and mask[0] and mask[1]:
-        # position-only innovation test
-        dx = z[0] - x[0]
-        dy = z[1] - x[1]
-        s00 = P[0, 0] + R[0, 0]
-        s01 = P[0, 1] + R[0, 1]
-        s11 = P[1, 1] + R[1, 1]
-        det = s00 * s11 - s01 * s01
-        d2 = (s11 * dx * dx - 2.0 * s01 * dx * dy + s00 * dy * dy) / det
-        if d2 > gate_nis:
-            mask = mask.copy()
-            mask[0] = False
-            mask[1] = False
-            gated = 1
-    m = 0
-    for i in range(4):
-        if mask[i]:
-            m += 1
-    if m == 0:
-        return np.nan, 0, gated
-    idx = np.empty(m, dtype=np.int64)
-    k = 0
-    for i in range(4):
-        if mask[i]:
-            idx[k] = i
-            k += 1
-    H = np.zeros((m, 4))
-    y = np.empty(m)
-    Rm = np.empty((m, m))
-    for a in range(m):
-        H[a, idx[a]] = 1.0
-        r = z[idx[a]] - x[idx[a]]
-        if idx[a] == 3:
-            r = _wrap(r)
-        y[a] = r
-        for b in range(m):
-            Rm[a, b] = R[idx[a], idx[b]]
-    nis = _joseph_correct(x, P, H, y, Rm)
-    x[3] = _wrap(x[3])
-    return nis, m, gated
-
-
-@njit(cache=True)
-def _joseph_correct(x: FloatArray, P: FloatArray, H: FloatArray, y: FloatArray,
-                    Rm: FloatArray) -> float:
-    """In place: ``x += K y``, ``P = (I - K H) P (I - K H)^T + K R K^T`` (symmetrised), with
-    ``K = P H^T S^-1``, ``S = H P H^T + R``; returns the NIS ``y^T S^-1 y``. Shared by both EKFs
-    (the caller wraps its angle states afterwards)."""
-    n = x.shape[0]
-    PHT = P @ H.T
-    S = H @ PHT + Rm
-    SI = np.linalg.inv(S)
-    K = PHT @ SI
-    xn = x + K @ y
-    IKH = np.eye(n) - K @ H
-    Pn = IKH @ P @ IKH.T + K @ Rm @ K.T
-    for i in range(n):
-        x[i] = xn[i]
-    for i in range(n):
-        for j in range(n):
-            P[i, j] = 0.5 * (Pn[i, j] + Pn[j, i])
-    nis = 0.0
-    Sy = SI @ y
-    for a in range(y.shape[0]):
-        nis += y[a] * Sy[a]
-    return nis
-
-
-@njit(cache=True)
-def _run_kernel(
-    x0: FloatArray, P0: FloatArray, t0_s: float, t_s: FloatArray, z: FloatArray, R: FloatArray,
-    mask: NDArray[np.bool_], q_per_s: FloatArray, gate_nis: float,
-) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.int64], NDArray[np.int64]]:
-    n = t_s.shape[0]
-    xs = np.empty((n, 4))
-    Ps = np.empty((n, 4, 4))
-    nis = np.empty(n)
-    dof = np.empty(n, dtype=np.int64)
-    gated = np.empty(n, dtype=np.int64)
-    x = x0.copy()
-    P = P0.copy()
-    t_prev = t0_s
-    for k in range(n):
-        T = t_s[k] - t_prev
-        if T > 0.0:
-            _predict_kernel(x, P, T, q_per_s)
-        t_prev = t_s[k]
-        e, d, g = _update_kernel(x, P, z[k], R[k], mask[k], gate_nis)
-        nis[k] = e
-        dof[k] = d
-        gated[k] = g
-        xs[k] = x
-        Ps[k] = P
-    return xs, Ps, nis, dof, gated
 
 
 # ------------------------------------------------------------------------------ streaming filter
@@ -356,17 +92,17 @@ class StreamingFilter:
     P: FloatArray
     _q: FloatArray
 
-    def predict(self, T_s: float) -> None:
-        """Propagate the state over ``T_s`` seconds (``T_s >= 0``; 0 is a no-op)."""
-        T = float(T_s)
+    def predict(self, dt_s: float) -> None:
+        """Propagate the state over ``dt_s`` seconds (``dt_s >= 0``; 0 is a no-op)."""
+        T = float(dt_s)
         if not np.isfinite(T) or T < 0:
-            raise InputError(f"{type(self).__name__}.predict: T_s must be a finite non-negative "
-                             f"time, got {T_s!r}")
+            raise InputError(f"{type(self).__name__}.predict: dt_s must be a finite non-negative "
+                             f"time, got {dt_s!r}")
         if T > 0:
             self._propagate(T)
 
-    def _propagate(self, T_s: float) -> None:
-        _predict_kernel(self.x, self.P, T_s, self._q)
+    def _propagate(self, dt_s: float) -> None:
+        K.predict(self.x, self.P, dt_s, self._q)
 
     def state(self) -> tuple[FloatArray, FloatArray]:
         """Copies of ``(x, P)``."""
@@ -441,7 +177,7 @@ class Ekf(StreamingFilter):
             self.nis, self.dof, self.gated = np.nan, 0, False
             return self.nis
         zz, m, RR = checked_measurement("Ekf.update", z, R, mask, self._r)
-        e, d, g = _update_kernel(self.x, self.P, zz, RR, m, float(self.config.gate_nis))
+        e, d, g = K.update_paper(self.x, self.P, zz, RR, m, float(self.config.gate_chi2))
         self.nis, self.dof, self.gated = float(e), int(d), bool(g)
         return self.nis
 
@@ -554,6 +290,34 @@ def run_ekf(
         raise InputError("run_ekf: epoch times must be finite, non-decreasing and >= t0_s")
     zz = np.where(mm, zz, 0.0)
     filt = Ekf(x0, cfg, P0)
-    xs, Ps, nis, dof, gated = _run_kernel(filt.x, filt.P, float(t0_s), t, zz, RR, mm, cfg.q_per_s,
-                                          float(cfg.gate_nis))
+    xs, Ps, nis, dof, gated, _, _, _ = batch(K.PAPER, filt.x, filt.P, t0_s, t, zz, RR, mm, cfg.q_per_s,
+                                             gate_fix=float(cfg.gate_chi2))
     return EkfRun(t, xs, Ps, nis, dof, gated)
+
+
+_NO_RANGES = (np.zeros(1, dtype=np.int64), np.zeros((0, 2)), np.zeros(0, dtype=np.int64), np.zeros(0),
+              np.zeros(0))
+
+
+def batch(mode: int, x0: FloatArray, P0: FloatArray, t0_s: float, t_s: FloatArray, z: FloatArray,
+          R: FloatArray, mask: NDArray[np.bool_] | None, q_per_s: FloatArray,
+          ranges: tuple[Any, ...] | None = None, **par: float) -> tuple[Any, ...]:
+    """Run the one compiled batch loop (:func:`pocketnav.fusion._kernels.run_batch`) for the
+    filter ``mode`` (checked inputs; ``par`` by name: ``gate_fix``, ``range_k``, ``range_r0_m2``,
+    ``gate_chi2``, ``huber_c``, ``nearest``, ``min_dist_m``, ``r_v``, ``r_psi``, ``inv_tau``,
+    ``var_b``; absent ones are 0). ``ranges`` = ``(offsets, anchor_xy, anchor, d, sigma)`` for the
+    tightly-coupled filters."""
+    names = ("gate_fix", "range_k", "range_r0_m2", "gate_chi2", "huber_c", "nearest", "min_dist_m",
+             "r_v", "r_psi", "inv_tau", "var_b")
+    unknown = set(par) - set(names)
+    if unknown:
+        raise InputError(f"batch: unknown parameter(s) {sorted(unknown)}")
+    pv = np.array([float(par.get(k, 0.0)) for k in names])
+    n = len(t_s)
+    if ranges is None:
+        o, a, ai, d, s = _NO_RANGES
+        o = np.zeros(n + 1, dtype=np.int64)
+    else:
+        o, a, ai, d, s = ranges
+    mm = np.zeros((n, 4), dtype=np.bool_) if mask is None else mask
+    return K.run_batch(mode, x0, P0, float(t0_s), t_s, z, R, mm, q_per_s, pv, o, a, ai, d, s)

@@ -28,79 +28,15 @@ separately from the paper's filter. Streaming :class:`HeadingBiasEkf` and batch
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from pocketnav.errors import InputError
 from pocketnav.frames import wrap_angle
-from pocketnav.fusion.ekf import (
-    EkfConfig,
-    EkfRun,
-    StreamingFilter,
-    _joseph_correct,
-    _predict_kernel,
-    _wrap,
-    checked_measurement,
-)
+from pocketnav.fusion import _kernels as K
+from pocketnav.fusion.config import EkfConfig
+from pocketnav.fusion.ekf import EkfRun, StreamingFilter, batch, checked_measurement
 
 FloatArray = NDArray[np.float64]
-
-
-@njit(cache=True)
-def _update_hb(x: FloatArray, P: FloatArray, z: FloatArray, R: FloatArray,
-               mask: NDArray[np.bool_]) -> tuple[float, int]:
-    m = 0
-    for i in range(4):
-        if mask[i]:
-            m += 1
-    if m == 0:
-        return np.nan, 0
-    H = np.zeros((m, 5))
-    y = np.empty(m)
-    Rm = np.empty((m, m))
-    idx = np.empty(m, dtype=np.int64)
-    a = 0
-    for i in range(4):
-        if mask[i]:
-            idx[a] = i
-            a += 1
-    for a in range(m):
-        i = idx[a]
-        H[a, i] = 1.0
-        if i == 3:
-            H[a, 4] = 1.0
-            y[a] = _wrap(z[3] - (x[3] + x[4]))
-        else:
-            y[a] = z[i] - x[i]
-        for b in range(m):
-            Rm[a, b] = R[i, idx[b]]
-    nis = _joseph_correct(x, P, H, y, Rm)
-    x[3] = _wrap(x[3])
-    x[4] = _wrap(x[4])
-    return nis, m
-
-
-@njit(cache=True)
-def _run_hb(x0, P0, t0_s, t_s, z, R, mask, q_per_s):  # noqa: ANN001, ANN202
-    n = t_s.shape[0]
-    xs = np.empty((n, 5))
-    Ps = np.empty((n, 5, 5))
-    nis = np.empty(n)
-    dof = np.empty(n, dtype=np.int64)
-    x = x0.copy()
-    P = P0.copy()
-    t_prev = t0_s
-    for k in range(n):
-        T = t_s[k] - t_prev
-        if T > 0.0:
-            _predict_kernel(x, P, T, q_per_s)
-        t_prev = t_s[k]
-        e, d = _update_hb(x, P, z[k], R[k], mask[k])
-        nis[k] = e
-        dof[k] = d
-        xs[k] = x
-        Ps[k] = P
-    return xs, Ps, nis, dof
 
 
 def q_per_s_hb(cfg: EkfConfig) -> FloatArray:
@@ -144,7 +80,7 @@ class HeadingBiasEkf(StreamingFilter):
             self.nis, self.dof = np.nan, 0
             return self.nis
         zz, m, RR = checked_measurement("HeadingBiasEkf.update", z, R, mask, self._r)
-        e, d = _update_hb(self.x, self.P, zz, RR, m)
+        e, d = K.update_hb(self.x, self.P, zz, RR, m)
         self.nis, self.dof = float(e), int(d)
         return self.nis
 
@@ -164,5 +100,6 @@ def run_ekf_hb(x0: ArrayLike, t0_s: float, t_s: ArrayLike, z: ArrayLike, R: Arra
     if n and (np.any(np.diff(t) < 0) or t[0] < t0_s):
         raise InputError("run_ekf_hb: epoch times must be non-decreasing and >= t0_s")
     f = HeadingBiasEkf(x0, cfg)
-    xs, Ps, nis, dof = _run_hb(f.x, f.P, float(t0_s), t, np.where(mm, zz, 0.0), RR, mm, f._q)
-    return EkfRun(t, xs, Ps, nis, dof, np.zeros(n, dtype=np.int64))
+    xs, Ps, nis, dof, gated, _, _, _ = batch(K.HEADING_BIAS, f.x, f.P, t0_s, t, np.where(mm, zz, 0.0),
+                                             RR, mm, f._q)
+    return EkfRun(t, xs, Ps, nis, dof, gated)

@@ -37,61 +37,13 @@ import dataclasses
 from typing import Any, TypeVar
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from pocketnav.errors import InputError
-from pocketnav.fusion.ekf import _cv_jacobian, _wrap
+from pocketnav.fusion import _kernels as K
 
 FloatArray = NDArray[np.float64]
 RunT = TypeVar("RunT", bound=Any)
-
-
-@njit(cache=True)
-def _rts_kernel(xs: FloatArray, Ps: FloatArray, t_s: FloatArray, q_per_s: FloatArray,
-                tau_s: FloatArray) -> tuple[FloatArray, FloatArray]:
-    n, m = xs.shape
-    xsm = xs.copy()
-    Psm = Ps.copy()
-    for k in range(n - 2, -1, -1):
-        T = t_s[k + 1] - t_s[k]
-        if T <= 0.0:
-            # no prediction between the two epochs (F = I, Q T = 0): the gain is the identity
-            # and the later smoothed estimate carries over unchanged
-            xsm[k] = xsm[k + 1]
-            Psm[k] = Psm[k + 1]
-            continue
-        x = xs[k]
-        F = _cv_jacobian(x, T)
-        xp = x.copy()
-        xp[0] = x[0] + T * x[2] * np.cos(x[3])
-        xp[1] = x[1] + T * x[2] * np.sin(x[3])
-        for i in range(4, m):
-            if np.isfinite(tau_s[i]):
-                phi = np.exp(-T / tau_s[i])
-                F[i, i] = phi
-                xp[i] = phi * x[i]
-        Pp = F @ Ps[k] @ F.T
-        for i in range(m):
-            if np.isfinite(tau_s[i]):
-                Pp[i, i] += q_per_s[i] * tau_s[i] / 2.0 * (1.0 - np.exp(-2.0 * T / tau_s[i]))
-            else:
-                Pp[i, i] += q_per_s[i] * T
-        C = Ps[k] @ F.T @ np.linalg.inv(Pp)
-        d = xsm[k + 1] - xp
-        d[3] = _wrap(d[3])
-        if m > 4:
-            d[4] = _wrap(d[4])
-        xn = x + C @ d
-        xn[3] = _wrap(xn[3])
-        if m > 4:
-            xn[4] = _wrap(xn[4])
-        xsm[k] = xn
-        Pn = Ps[k] + C @ (Psm[k + 1] - Pp) @ C.T
-        for i in range(m):
-            for j in range(m):
-                Psm[k, i, j] = 0.5 * (Pn[i, j] + Pn[j, i])
-    return xsm, Psm
 
 
 def rts_smooth(run: RunT, q_per_s: ArrayLike | None = None,
@@ -161,5 +113,5 @@ def rts_smooth(run: RunT, q_per_s: ArrayLike | None = None,
         raise InputError("rts_smooth: epoch times must be non-decreasing")
     if n == 0:
         return dataclasses.replace(run, x=xs.copy(), P=Ps.copy())
-    xsm, Psm = _rts_kernel(xs, Ps, t, q, tau)
+    xsm, Psm = K.rts(xs, Ps, t, q, tau)
     return dataclasses.replace(run, x=xsm, P=Psm)

@@ -13,8 +13,9 @@ from typing import Any
 
 import numpy as np
 
-from pocketnav.evaluate import error_cdf, reference_positions, track_errors
+from pocketnav.metrics import error_cdf, track_errors
 from pocketnav.records import Trajectory
+from pocketnav.reference import reference_positions
 from pocketnav.session import Session
 
 STYLE = {
@@ -139,7 +140,7 @@ def fig_cdf(errors: Mapping[str, np.ndarray], title: str = "", paper_p90_m: floa
 def fig_anchor_hist(anchor_stats: Sequence[Mapping[str, Any]], title: str = "",
                     paper_ge3: Mapping[str, float] | None = None):
     """Normalised histogram of distinct anchors per epoch, phone vs phone + watch (Figure 4),
-    pooled over the given sessions' anchor statistics (:func:`pocketnav.evaluate.anchor_stats`)."""
+    pooled over the given sessions' anchor statistics (:func:`pocketnav.metrics.anchor_stats`)."""
     plt = _plt()
     hp = _pool([s["phone_hist"] for s in anchor_stats])
     hc = _pool([s["combined_hist"] for s in anchor_stats])

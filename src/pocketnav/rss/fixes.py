@@ -28,8 +28,8 @@ from numpy.typing import NDArray
 
 from pocketnav.epochs import epoch_times, n_epochs
 from pocketnav.errors import ConfigError, InputError
-from pocketnav.model import PositioningModel, RssModels
 from pocketnav.records import Anchors, Trajectory
+from pocketnav.rss.models import RssModels
 from pocketnav.rss.pairing import CASE_A, CASE_B, CASE_C, CASES, Observations, pair_observations
 from pocketnav.rss.wls import DEFAULT_MIN_ANCHORS, WlsResult, wls_csr
 from pocketnav.session import Session
@@ -168,7 +168,7 @@ class RangedObservations:
 
 
 def ranged_observations(
-    session: Session, model: PositioningModel, method: str, config: WlsConfig | None = None
+    session: Session, model: Any, method: str, config: WlsConfig | None = None
 ) -> RangedObservations:
     """Pair the method's devices' measurements and range them (see the module docstring); the
     shared first half of :func:`wls_result` and of the tightly-coupled filter's
@@ -198,7 +198,7 @@ def ranged_observations(
 
 
 def wls_result(
-    session: Session, model: PositioningModel, method: str, config: WlsConfig | None = None,
+    session: Session, model: Any, method: str, config: WlsConfig | None = None,
     ranged: RangedObservations | None = None,
 ) -> tuple[NDArray[np.float64], WlsResult, Observations, dict[str, Any]]:
     """Epoch times, the kernel's result, the observations used and a summary (see :func:`wls_fixes`).
@@ -222,7 +222,7 @@ def wls_result(
 
 
 def wls_fixes(
-    session: Session, model: PositioningModel, method: str, config: WlsConfig | None = None,
+    session: Session, model: Any, method: str, config: WlsConfig | None = None,
     ranged: RangedObservations | None = None,
 ) -> Trajectory:
     """WLS fixes of ``session`` on its 1 s epoch grid.
@@ -232,7 +232,8 @@ def wls_fixes(
     session : Session
         With anchors and WiFi (devices as the method needs).
     model : PositioningModel
-        From :func:`pocketnav.rss.calibrate` / :func:`pocketnav.model.load_model`.
+        From :func:`pocketnav.calibration.calibrate` / :func:`pocketnav.model.load_model` (a
+        :class:`pocketnav.model.PositioningModel`; only its ``rss`` section is used).
     method : {"wls-phone", "wls-smart", "wls-phone-gmm"}
     config : WlsConfig, optional
     ranged : RangedObservations, optional

@@ -19,8 +19,11 @@ What is fitted (see :class:`CalibrationConfig` for the values):
   cross-validation when ``feature="auto"`` (contiguous blocks of ``holdout_block_s`` seconds in
   ``holdout_every`` folds; criterion the held-out predictive density of the distance, pooled
   over the cases so that one feature serves all), and the scores are recorded in ``fit_stats``;
-- the step model via :func:`pocketnav.imu.fit_step_model` when the sessions have IMU + landmarks
-  (imported lazily; skipped with a note when unavailable).
+- the step model via :func:`pocketnav.imu.fit_step_model` when the sessions have IMU + landmarks.
+
+The receiver positions come from :func:`pocketnav.reference.best_positions`. The filters' noise
+values are tuned separately (:func:`pocketnav.tuning.tune_fusion`); the two together are
+:func:`pocketnav.pipeline.calibrate_and_tune`.
 """
 
 from __future__ import annotations
@@ -35,9 +38,11 @@ from numpy.typing import NDArray
 
 from pocketnav.epochs import EPOCH_S, n_epochs
 from pocketnav.errors import ConfigError, InputError, PocketnavError
-from pocketnav.model import PositioningModel, RssModels
-from pocketnav.records import Landmarks, Trajectory
+from pocketnav.imu import fit_step_model
+from pocketnav.model import PositioningModel
+from pocketnav.reference import best_positions
 from pocketnav.rss.gmm import FEATURES, GmmRanging, select_feature
+from pocketnav.rss.models import RssModels
 from pocketnav.rss.pairing import (
     CASE_A,
     CASE_B,
@@ -128,33 +133,6 @@ class CalibrationConfig:
         return dataclasses.asdict(self)
 
 
-def reference_xy(landmarks: Landmarks, t_s: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Landmark reference path at ``t_s`` (constant speed between presses), (n, 2) m; NaN outside."""
-    if landmarks is None or len(landmarks) < 2:
-        raise InputError("the landmark reference path needs at least two landmark presses")
-    out = np.column_stack([np.interp(t_s, landmarks.t_s, landmarks.x_m),
-                           np.interp(t_s, landmarks.t_s, landmarks.y_m)])
-    out[(t_s < landmarks.t_s[0]) | (t_s > landmarks.t_s[-1])] = np.nan
-    return out
-
-
-def truth_xy(truth: Trajectory, t_s: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Exact position interpolated at ``t_s``, (n, 2) m; NaN outside the truth's span."""
-    out = np.column_stack([np.interp(t_s, truth.t_s, truth.x_m), np.interp(t_s, truth.t_s, truth.y_m)])
-    out[(t_s < truth.t_s[0]) | (t_s > truth.t_s[-1])] = np.nan
-    return out
-
-
-def receiver_xy(session: Session, t_s: NDArray[np.float64]) -> tuple[NDArray[np.float64], str]:
-    """Receiver position at ``t_s`` from truth if present, else the landmark reference path."""
-    if session.truth is not None and len(session.truth):
-        return truth_xy(session.truth, t_s), "truth"
-    if session.landmarks is not None and len(session.landmarks) >= 2:
-        return reference_xy(session.landmarks, t_s), "landmarks"
-    raise InputError("calibration needs ground truth (truth/pose.csv) or at least two landmark "
-                     "presses", session.path)
-
-
 @dataclass
 class LabelledObservations:
     """Observations of one session with their true distances (rows without a position removed)."""
@@ -179,7 +157,7 @@ def labelled_observations(
     t0 = session.t_start_s
     n = n_epochs(t0, session.t_end_s, epoch_s)
     obs = pair_observations(session.wifi, session.anchors, t0, n, window_s, epoch_s, devices)
-    xy, source = receiver_xy(session, obs.t_s)
+    xy, source = best_positions(session, obs.t_s, "calibration")
     ok = np.isfinite(xy[:, 0])
     obs = obs.select(ok)
     xy = xy[ok]
@@ -343,14 +321,9 @@ def calibrate(sessions: list[Session], config: CalibrationConfig | None = None) 
                   and len(s.landmarks) >= 2]
         if len(usable) == len(sessions):
             try:
-                from pocketnav.imu import fit_step_model
-            except ImportError:
-                notes.append("step model not fitted: pocketnav.imu is not available")
-            else:
-                try:
-                    step_model = fit_step_model(usable)
-                except PocketnavError as exc:
-                    notes.append(f"step model not fitted: {exc}")
+                step_model = fit_step_model(usable)
+            except PocketnavError as exc:
+                notes.append(f"step model not fitted: {exc}")
         else:
             notes.append("step model not fitted: not every session has an IMU log and landmarks")
         if step_model is not None:
@@ -371,4 +344,4 @@ def _concat(parts: list[LabelledObservations]) -> LabelledObservations:
                                 ",".join(sorted({p.source for p in parts})))
 
 
-__all__ = ["CalibrationConfig", "calibrate", "labelled_observations", "receiver_xy", "CASES"]
+__all__ = ["CalibrationConfig", "calibrate", "labelled_observations", "CASES"]

@@ -8,16 +8,13 @@ measurement rows selected by the mask, heading residual and state heading wrappe
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from pocketnav.frames import wrap_angle
-from pocketnav.fusion.ekf import EkfConfig
-
-if TYPE_CHECKING:
-    from pocketnav.fusion.ekf_tc import TcEkfConfig
+from pocketnav.fusion.config import EkfConfig, TcEkfConfig
 
 
 class FilterpyPolarEkf:

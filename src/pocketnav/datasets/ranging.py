@@ -20,10 +20,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from pocketnav.calibration import CalibrationConfig, calibrate, labelled_observations
 from pocketnav.errors import InputError
+from pocketnav.metrics import error_stats
 from pocketnav.model import PositioningModel
 from pocketnav.records import Anchors, Trajectory
-from pocketnav.rss.calibrate import CalibrationConfig, calibrate, labelled_observations, receiver_xy
+from pocketnav.reference import best_positions
 from pocketnav.rss.fixes import METHODS, WlsConfig, estimate_ranges, wls_fixes
 from pocketnav.rss.pairing import CASES
 from pocketnav.session import Session, read_session
@@ -35,19 +37,9 @@ def _anchors(session: Session) -> Anchors:
     return session.anchors
 
 
-def error_stats(err_m: NDArray[np.float64]) -> dict[str, float | int | None]:
-    """RMSE, p90, mean, median and count of the finite errors (None when there are none)."""
-    e = np.asarray(err_m, dtype=float)
-    e = e[np.isfinite(e)]
-    if e.size == 0:
-        return {"rmse_m": None, "p90_m": None, "mean_m": None, "median_m": None, "n": 0}
-    return {"rmse_m": float(np.sqrt(np.mean(e**2))), "p90_m": float(np.quantile(e, 0.9)),
-            "mean_m": float(e.mean()), "median_m": float(np.median(e)), "n": int(e.size)}
-
-
 def fix_errors(track: Trajectory, session: Session) -> NDArray[np.float64]:
     """Horizontal error of each epoch's fix, m (NaN without a fix or a reference)."""
-    ref, _ = receiver_xy(session, track.t_s)
+    ref, _ = best_positions(session, track.t_s, "evaluation")
     return np.hypot(track.x_m - ref[:, 0], track.y_m - ref[:, 1])
 
 
@@ -57,7 +49,7 @@ def nees_stats(track: Trajectory, session: Session) -> dict[str, float | None]:
     For a consistent 2-D covariance they follow chi-square(2): median ``2 ln 2 = 1.386``,
     90 % below 4.605. Returns ``{"nees_median", "nees_frac_below_4.605"}``.
     """
-    ref, _ = receiver_xy(session, track.t_s)
+    ref, _ = best_positions(session, track.t_s, "evaluation")
     ok = track.has_fix & np.isfinite(ref[:, 0])
     if not ok.any() or track.cov_m2 is None:
         return {"nees_median": None, "nees_frac_below_4.605": None}

@@ -1,0 +1,144 @@
+"""Error statistics, one implementation and one key set for every user (evaluation, the
+validations, the studies, tuning).
+
+Errors are horizontal position (or range) errors in m. Statistics (:func:`error_stats`, keys
+:data:`STAT_KEYS`): RMSE ``sqrt(mean(e^2))`` (the paper's Table 1), the 90th percentile (Table 2),
+the 75th percentile (the indoor-positioning competitions' metric), mean, median, CE95 (95th
+percentile, ISO/IEC 18305), max and the count ``n``; percentiles use linear interpolation between
+order statistics (``numpy.percentile`` default).
+
+Improvement percentages (the paper's text quotes them for RMSE): ``100 * (1 - rmse_a / rmse_b)``
+for a = WLS-smart vs b = WLS-phone, EKF-smart vs EKF-phone, EKF-smart vs IMU; the same on p90 is
+reported alongside.
+
+Anchor statistics (the paper's Figure 4, :func:`anchor_stats`): the distinct anchors heard per 1 s
+epoch by the phone alone and by phone + watch (:func:`pocketnav.epochs.distinct_anchors_per_epoch`),
+their histograms, the share of epochs with >= 3 anchors, and the extra measurements the watch
+brings, counted as distinct (epoch, anchor) pairs: ``100 * (pairs(phone + watch) / pairs(phone) - 1)``.
+
+Filter consistency (:func:`nis_summary`): the sum of NIS over the sum of degrees of freedom (1 when
+Q and R match the errors) and the share of updates above the chi-square 95 % point (0.05 when
+consistent).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.stats import chi2
+
+from pocketnav.epochs import EPOCH_S, distinct_anchors_per_epoch, histogram, n_epochs
+from pocketnav.records import Trajectory
+from pocketnav.session import Session
+
+FloatArray = NDArray[np.float64]
+
+IMPROVEMENTS = (("wls-smart", "wls-phone"), ("ekf-smart", "ekf-phone"), ("ekf-smart", "imu"))
+"""(better, baseline) pairs whose improvement percentages the paper quotes."""
+
+STAT_KEYS = ("rmse_m", "p90_m", "p75_m", "mean_m", "median_m", "ce95_m", "max_m", "n")
+"""The keys of :func:`error_stats`."""
+
+
+def rmse(diff_m: ArrayLike) -> float:
+    """Root mean square of the norms of position differences ``(n, 2)`` (NaN rows ignored), m."""
+    d = np.asarray(diff_m, dtype=float)
+    return float(np.sqrt(np.nanmean(np.sum(d * d, axis=1))))
+
+
+def error_stats(err_m: ArrayLike) -> dict[str, Any]:
+    """Statistics of a set of position errors (NaN entries ignored), m.
+
+    Returns
+    -------
+    dict
+        ``rmse_m, p90_m, p75_m, mean_m, median_m, ce95_m, max_m`` (None when there is no error
+        value) and ``n`` (the number of finite errors).
+    """
+    e = np.asarray(err_m, dtype=float).reshape(-1)
+    e = e[np.isfinite(e)]
+    if e.size == 0:
+        return {k: (0 if k == "n" else None) for k in STAT_KEYS}
+    p75, p90, p95 = np.percentile(e, [75, 90, 95])
+    return {
+        "rmse_m": float(np.sqrt(np.mean(e * e))),
+        "p90_m": float(p90),
+        "p75_m": float(p75),
+        "mean_m": float(np.mean(e)),
+        "median_m": float(np.median(e)),
+        "ce95_m": float(p95),
+        "max_m": float(np.max(e)),
+        "n": int(e.size),
+    }
+
+
+def track_errors(track: Trajectory, ref_xy_m: FloatArray) -> FloatArray:
+    """Per-epoch error of ``track`` against reference positions at the track's epochs (NaN where
+    either is missing), m."""
+    d = track.xy_m - ref_xy_m
+    return np.hypot(d[:, 0], d[:, 1])
+
+
+def error_cdf(err_m: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """Empirical CDF: sorted finite errors and ``P(e <= value)`` for each."""
+    e = np.sort(np.asarray(err_m, dtype=float)[np.isfinite(err_m)])
+    return e, np.arange(1, e.size + 1) / max(e.size, 1)
+
+
+def improvement_pct(better: float | None, baseline: float | None) -> float | None:
+    """``100 * (1 - better / baseline)``; None when either is missing or the baseline is 0."""
+    if better is None or baseline is None or baseline == 0:
+        return None
+    return float(100.0 * (1.0 - better / baseline))
+
+
+def anchor_stats(session: Session, epoch_s: float = EPOCH_S) -> dict[str, Any]:
+    """Distinct anchors per epoch, phone alone and phone + watch (the paper's Figure 4)."""
+    t0, t1 = session.t_start_s, session.t_end_s
+    n = n_epochs(t0, t1, epoch_s)
+    phone = [session.wifi["phone"]] if "phone" in session.wifi else []
+    both = phone + ([session.wifi["watch"]] if "watch" in session.wifi else [])
+    c_phone = distinct_anchors_per_epoch(phone, t0, n, epoch_s)
+    c_both = distinct_anchors_per_epoch(both, t0, n, epoch_s)
+    pairs_phone, pairs_both = int(c_phone.sum()), int(c_both.sum())
+    rows = {d: len(w) for d, w in session.wifi.items()}
+    return {
+        "phone_ge3_share": float(np.mean(c_phone >= 3)),
+        "combined_ge3_share": float(np.mean(c_both >= 3)),
+        "phone_hist": histogram(c_phone),
+        "combined_hist": histogram(c_both),
+        "n_epochs": int(n),
+        "epoch_s": float(epoch_s),
+        "anchor_epoch_pairs_phone": pairs_phone,
+        "anchor_epoch_pairs_combined": pairs_both,
+        "extra_measurements_pct": (100.0 * (pairs_both / pairs_phone - 1.0)) if pairs_phone else None,
+        "rss_rows": rows,
+    }
+
+
+def nis_summary(nis: ArrayLike, dof: ArrayLike) -> dict[str, float | None]:
+    """Filter consistency from the per-epoch NIS: ``sum(NIS) / sum(dof)`` (1 for a consistent
+    filter) and the share of updates whose NIS exceeds its chi-square 95 % point (0.05 expected)."""
+    e = np.asarray(nis, dtype=float)
+    d = np.asarray(dof, dtype=float)
+    ok = np.isfinite(e) & (d > 0)
+    if not ok.any():
+        return {"mean_per_dof": None, "share_above_chi2_95": None, "n_updates": 0}
+    return {"mean_per_dof": float(e[ok].sum() / d[ok].sum()),
+            "share_above_chi2_95": float(np.mean(e[ok] > chi2.ppf(0.95, d[ok]))),
+            "n_updates": int(ok.sum())}
+
+
+def improvements(methods: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, float | None]]:
+    """The paper's improvement percentages from per-method stats (RMSE-based, and p90-based)."""
+    out: dict[str, dict[str, float | None]] = {}
+    for a, b in IMPROVEMENTS:
+        if a in methods and b in methods:
+            out[f"{a}_vs_{b}"] = {
+                "rmse": improvement_pct(methods[a].get("rmse_m"), methods[b].get("rmse_m")),
+                "p90": improvement_pct(methods[a].get("p90_m"), methods[b].get("p90_m")),
+            }
+    return out

@@ -1,0 +1,212 @@
+"""The pipeline: calibrate-and-tune, run methods, evaluate a session, write the outputs.
+
+``pocketnav demo``, ``evaluate``, ``track`` and ``calibrate`` and the study scripts call these
+functions instead of assembling the blocks themselves:
+
+- :func:`calibrate_and_tune`: the RSS models and the step model (:func:`pocketnav.calibration.calibrate`)
+  and every filter's tuned configuration (:func:`pocketnav.tuning.tune_fusion`), as one
+  :class:`~pocketnav.model.PositioningModel`;
+- :func:`resolve_fusion`: the filters' configuration of a command, from the model read once and an
+  optional ``--ekf-config`` file;
+- :func:`evaluate_tracks` / :func:`evaluate_run`: the tracks of a session against its landmark
+  reference (and its exact truth when simulated), the paper's five apart from the others;
+- :func:`write_tracks`: one self-describing CSV per method;
+- :func:`track_session`: the ``track`` command (``evaluate``, which also writes a report, is
+  :func:`pocketnav.evaluate.evaluate_session`).
+
+Evaluation as in the paper: the error of a method at epoch ``k`` is ``|p_hat(t_k) - p_ref(t_k)|``
+over the epochs inside the landmark span (:mod:`pocketnav.reference`) where the method has a
+position (WLS methods have none without a fix: those epochs are excluded from its statistics and
+counted as ``n_no_fix``; the availability is ``fix_share``); statistics by :mod:`pocketnav.metrics`.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pocketnav import __version__
+from pocketnav.calibration import CalibrationConfig, calibrate
+from pocketnav.epochs import EPOCH_S, n_epochs
+from pocketnav.errors import ConfigError, InputError
+from pocketnav.fusion.config import CONFIG_KEYS, EkfConfig, FusionConfig
+from pocketnav.fusion.methods import MethodsResult, method_spec, run_methods
+from pocketnav.metrics import anchor_stats, error_stats, improvements, nis_summary, track_errors
+from pocketnav.model import FORMAT_NAME, PositioningModel, load_model
+from pocketnav.records import Trajectory
+from pocketnav.reference import reference_positions, truth_positions
+from pocketnav.session import Session, read_session
+from pocketnav.trackio import write_track_csv, write_track_geojson
+from pocketnav.tuning import TuningResult, tune_fusion
+
+__all__ = ["calibrate_and_tune", "can_tune", "evaluate_run", "evaluate_tracks",
+           "read_fusion_file", "resolve_fusion", "track_session", "write_tracks"]
+
+
+def can_tune(session: Session) -> bool:
+    """Whether a session can tune the filters: IMU, WiFi, and truth or >= 2 landmarks."""
+    return session.imu is not None and bool(session.wifi) and (
+        session.truth is not None or (session.landmarks is not None and len(session.landmarks) >= 2))
+
+
+def calibrate_and_tune(sessions: Sequence[Session], config: CalibrationConfig | None = None,
+                       tune: bool = True) -> tuple[PositioningModel, dict[str, TuningResult] | None]:
+    """Fit the positioning model on ``sessions`` and, with ``tune`` and a first session that
+    :func:`can_tune`, tune every filter on the first session and store the configuration in the
+    model (``model.fusion``; the summaries in ``model.fit_stats["fusion_tuning"]``). Returns the
+    model and the tuning results (None when not tuned)."""
+    model = calibrate(list(sessions), config)
+    if not tune or not can_tune(sessions[0]):
+        return model, None
+    fusion, res = tune_fusion(sessions[0], model)
+    model.fusion, model.fusion_tuned = fusion, True
+    model.fit_stats["fusion_tuning"] = {k: r.to_dict() for k, r in res.items()}
+    return model, res
+
+
+def read_fusion_file(path: str | Path) -> dict[str, Any]:
+    """The filter configurations a file gives, by :class:`FusionConfig` key: a model file (its
+    ``fusion``), a ``results.json`` / ``metrics.json`` (its ``config`` block), an object of
+    ``FusionConfig`` keys, or an object of :class:`EkfConfig` values (then both loosely-coupled
+    filters use it). A results file without ``ekf_hb`` gives its ``ekf`` to the heading-bias filter
+    too."""
+    p = Path(path)
+    try:
+        d = json.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError("filter configuration file not found", p) from None
+    except json.JSONDecodeError as exc:
+        raise InputError(f"malformed JSON ({exc.msg})", p, exc.lineno) from None
+    except UnicodeDecodeError:
+        raise InputError("not a text (UTF-8) file", p) from None
+    if not isinstance(d, dict):
+        raise InputError("expected a JSON object of filter configuration values", p, 1)
+    try:
+        if d.get("format") == FORMAT_NAME:
+            m = PositioningModel.from_dict(d, p)
+            return {k: m.fusion.of(k) for k in CONFIG_KEYS} if m.fusion_tuned else {}
+        if isinstance(d.get("config"), dict) and "ekf" in d["config"]:
+            d = d["config"]
+        if isinstance(d.get("ekf"), dict):
+            block = {k: d[k] for k in CONFIG_KEYS if isinstance(d.get(k), dict)}
+            fc = FusionConfig.from_dict(block)
+            return {k: fc.of(k) for k in block} | {"ekf_hb": fc.ekf_hb}
+        cfg = EkfConfig.from_dict(d)
+        return {"ekf": cfg, "ekf_hb": cfg}
+    except ConfigError as exc:
+        raise ConfigError(f"{p}: {exc}") from None
+
+
+def resolve_fusion(model: PositioningModel | None, ekf_config: str | Path | None = None
+                   ) -> FusionConfig:
+    """The filters' configuration of a command: the model's (tuned by ``pocketnav calibrate``),
+    else the defaults, with what an ``--ekf-config`` file gives (:func:`read_fusion_file`)
+    replacing it."""
+    base = model.fusion if model is not None else FusionConfig()
+    return base.replace(**read_fusion_file(ekf_config)) if ekf_config is not None else base
+
+
+def evaluate_tracks(session: Session, tracks: Mapping[str, Trajectory], epoch_s: float = EPOCH_S,
+                    ) -> dict[str, Any]:
+    """Errors and statistics of each method's track on one session.
+
+    Returns
+    -------
+    dict
+        JSON-ready: ``methods`` (stats against the landmark reference, plus ``fix_share``,
+        ``n_no_fix`` and, for filters, ``nis``), ``anchors``, ``improvements_pct``, ``reference``
+        (landmark count, time span, length), and when truth exists ``methods_vs_truth`` and
+        ``reference_vs_truth``.
+    """
+    lm = session.landmarks
+    if lm is None or len(lm) < 2:
+        raise InputError("evaluation needs the session's landmark presses (at least two)",
+                         session.path)
+    out: dict[str, Any] = {"methods": {}}
+    truth = session.truth
+    if truth is not None:
+        out["methods_vs_truth"] = {}
+    for name, tr in tracks.items():
+        inside = (tr.t_s >= lm.t_s[0]) & (tr.t_s <= lm.t_s[-1])
+        e = track_errors(tr, reference_positions(lm, tr.t_s))
+        st = error_stats(e[inside])
+        n_in = int(inside.sum())
+        have = int(np.sum(inside & tr.has_fix))
+        st["fix_share"] = (have / n_in) if n_in else None
+        st["n_no_fix"] = n_in - have
+        if "nis" in tr.extra and "nis_dof" in tr.extra:
+            st["nis"] = nis_summary(tr.extra["nis"], tr.extra["nis_dof"])
+        out["methods"][name] = st
+        if truth is not None:
+            et = track_errors(tr, truth_positions(truth, tr.t_s))
+            out["methods_vs_truth"][name] = error_stats(et[inside])
+    seg = np.hypot(np.diff(lm.x_m), np.diff(lm.y_m))
+    out["reference"] = {"n_landmarks": len(lm), "t_first_s": float(lm.t_s[0]),
+                        "t_last_s": float(lm.t_s[-1]), "length_m": float(seg.sum())}
+    if truth is not None:
+        t0 = session.t_start_s
+        te = t0 + epoch_s * (np.arange(n_epochs(t0, session.t_end_s, epoch_s)) + 1.0)
+        te = te[(te >= lm.t_s[0]) & (te <= lm.t_s[-1])]
+        d = reference_positions(lm, te) - truth_positions(truth, te)
+        out["reference_vs_truth"] = error_stats(np.hypot(d[:, 0], d[:, 1]))
+    out["anchors"] = anchor_stats(session, epoch_s)
+    out["improvements_pct"] = improvements(out["methods"])
+    return out
+
+
+def evaluate_run(session: Session, res: MethodsResult) -> dict[str, Any]:
+    """:func:`evaluate_tracks` of the paper's methods, with the other methods' statistics under
+    ``beyond_paper.methods``."""
+    five = {k: v for k, v in res.tracks.items() if method_spec(k).paper}
+    metrics = evaluate_tracks(session, five)
+    extra = {k: v for k, v in res.tracks.items() if not method_spec(k).paper}
+    if extra:
+        metrics["beyond_paper"] = {"methods": evaluate_tracks(session, extra)["methods"]}
+    return metrics
+
+
+def method_config(name: str, fusion: FusionConfig) -> dict[str, Any] | None:
+    """The configuration a method ran with, as written in its track's header (None: no filter)."""
+    key = method_spec(name).config_key
+    return None if key is None else fusion.of(key).to_dict()
+
+
+def write_tracks(folder: Path, res: MethodsResult, header: Mapping[str, Any]) -> None:
+    """One ``track_<method>.csv`` per track of ``res`` in ``folder``, each with ``header`` plus
+    the method and its configuration."""
+    for m, tr in res.tracks.items():
+        write_track_csv(folder / f"track_{m}.csv", tr, {"pocketnav": __version__, "method": m,
+                                                        **header,
+                                                        "config": method_config(m, res.fusion)})
+
+
+def load_session_with(path: Path, load: Callable[[Path], Session] | None) -> Session:
+    return (load or read_session)(path)
+
+
+def track_session(session_path: str | Path, model_path: str | Path | None, method: str,
+                  out: str | Path, geojson: str | Path | None = None,
+                  ekf_config: str | Path | None = None,
+                  load: Callable[[Path], Session] | None = None) -> tuple[Trajectory, list[str]]:
+    """``pocketnav track``: one method's track on a session, written as a self-describing CSV
+    (and optionally a GeoJSON). The model is read once. Returns the track and the notes."""
+    spec = method_spec(method)
+    s = load_session_with(Path(session_path), load)
+    model = load_model(model_path) if model_path is not None else None
+    fusion = resolve_fusion(model, ekf_config)
+    res = run_methods(s, model, [method], fusion, strict=True)
+    tr = res.tracks[method]
+    header = {"pocketnav": __version__, "method": method,
+              "config": method_config(method, fusion) if spec.filter != "none" else None,
+              "inputs": {"session": str(session_path),
+                         "model": None if model_path is None else str(model_path)},
+              "notes": res.notes,
+              "frame": "floor frame n: x_m east, y_m north, heading from +x CCW"}
+    write_track_csv(out, tr, header)
+    if geojson is not None:
+        write_track_geojson(geojson, tr, s, {"pocketnav": __version__})
+    return tr, res.notes

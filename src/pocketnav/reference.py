@@ -1,0 +1,71 @@
+"""Where the walker really was: the landmark reference path and the exact (simulated) truth.
+
+One implementation for every user: evaluation (:mod:`pocketnav.pipeline`), calibration
+(:mod:`pocketnav.calibration`, the receiver positions of the survey walk) and tuning
+(:mod:`pocketnav.tuning`).
+
+Landmark reference (Correa et al. 2016, Section 6): the walker presses a button at each landmark;
+between two consecutive presses ``(t_i, p_i)`` and ``(t_{i+1}, p_{i+1})`` the walker is assumed to
+move at constant speed along the straight segment, so the reference position at ``t`` is::
+
+    p_ref(t) = p_i + (t - t_i) / (t_{i+1} - t_i) * (p_{i+1} - p_i),      t_i <= t <= t_{i+1}
+
+and it is undefined (NaN) outside ``[t_first, t_last]``. The truth of a simulated session is its
+per-sample pose, interpolated linearly, NaN outside its span.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from pocketnav.errors import InputError
+from pocketnav.records import Landmarks, Trajectory
+
+FloatArray = NDArray[np.float64]
+
+
+def _interp_xy(t_s: ArrayLike, tk: FloatArray, xk: FloatArray, yk: FloatArray) -> FloatArray:
+    t = np.asarray(t_s, dtype=float).reshape(-1)
+    out = np.column_stack([np.interp(t, tk, xk), np.interp(t, tk, yk)])
+    out[(t < tk[0]) | (t > tk[-1])] = np.nan
+    return out
+
+
+def reference_positions(landmarks: Landmarks, t_s: ArrayLike) -> FloatArray:
+    """Landmark reference position at each time (constant speed between consecutive presses).
+
+    Parameters
+    ----------
+    landmarks : Landmarks
+        At least two presses.
+    t_s : (n,) float
+        Query times, s.
+
+    Returns
+    -------
+    (n, 2) float
+        Reference ``(x_m, y_m)``; NaN rows outside ``[first press, last press]``.
+    """
+    if landmarks is None or len(landmarks) < 2:
+        raise InputError("the landmark reference path needs at least two landmark presses")
+    return _interp_xy(t_s, landmarks.t_s, landmarks.x_m, landmarks.y_m)
+
+
+def truth_positions(truth: Trajectory, t_s: ArrayLike) -> FloatArray:
+    """Exact position (linear interpolation of the per-sample truth) at each time; NaN outside."""
+    return _interp_xy(t_s, truth.t_s, truth.x_m, truth.y_m)
+
+
+def best_positions(session: object, t_s: ArrayLike, what: str = "this") -> tuple[FloatArray, str]:
+    """The best known position at each time: the exact truth when the session has it, else the
+    landmark reference. Returns ``(xy (n, 2), "truth" | "landmark reference")``; InputError (naming
+    ``what`` needs it) when the session has neither."""
+    truth = getattr(session, "truth", None)
+    if truth is not None and len(truth):
+        return truth_positions(truth, t_s), "truth"
+    lm = getattr(session, "landmarks", None)
+    if lm is not None and len(lm) >= 2:
+        return reference_positions(lm, t_s), "landmark reference"
+    raise InputError(f"{what} needs a session with ground truth (truth/pose.csv) or at least two "
+                     "landmark presses", getattr(session, "path", None))
