@@ -29,9 +29,14 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from pocketnav import __version__  # noqa: E402
-from pocketnav.rss import CalibrationConfig, GmmRanging, labelled_observations  # noqa: E402
-from pocketnav.rss.calibrate import _concat, _rss_rows  # noqa: E402
-from pocketnav.rss.evaluation import markdown_tables, replica_results  # noqa: E402
+from pocketnav.calibration import (  # noqa: E402
+    CalibrationConfig,
+    _concat,
+    _rss_rows,
+    labelled_observations,
+)
+from pocketnav.datasets.ranging import markdown_tables, replica_results  # noqa: E402
+from pocketnav.rss import GmmRanging  # noqa: E402
 from pocketnav.session import read_session  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
@@ -211,7 +216,7 @@ def _save_cdf_pair(fig, axs, xmax_m: float, legend_size: int, title: str, path: 
 
 def real_figures(rtt, ble, out: Path) -> list[Path]:
     from pocketnav.datasets import ble_tetam, rtt_hku
-    from pocketnav.rss.evaluation import cross_validate, feature_by_groups
+    from pocketnav.datasets.ranging import cross_validate, feature_by_groups
 
     files = []
     fig, axs = plt.subplots(1, 2, figsize=(10, 3.8))

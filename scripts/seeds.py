@@ -23,11 +23,12 @@ import numpy as np
 
 from pocketnav import __version__
 from pocketnav.demo import run_demo
-from pocketnav.fusion.methods import EXTRA_METHODS, METHODS
+from pocketnav.fusion.methods import METHODS, method_names
 from pocketnav.report import LABEL, md_table, paper
 from pocketnav.sim import REPLICA, load_scenario
 
 PATHS = ("path1", "path2", "path3")
+EXTRA_METHODS = method_names(paper=False)
 
 
 def ordering_checks(paths: dict) -> dict[str, bool]:

@@ -6,8 +6,8 @@ import json
 from pathlib import Path
 
 from pocketnav.cli import main
-from pocketnav.fusion.ekf import EkfConfig
-from pocketnav.fusion.io import ekf_config_source
+from pocketnav.fusion.config import EkfConfig, FusionConfig
+from pocketnav.model import load_model
 
 
 def _header_config(track_csv: Path) -> dict:
@@ -21,10 +21,11 @@ def test_calibrate_stores_tuned_ekf_and_track_uses_it(replica_dir: Path, tmp_pat
     model = tmp_path / "model.json"
     assert main(["calibrate", str(replica_dir / "calibration"), "--out", str(model)]) == 0
     doc = json.loads(model.read_text())
-    tuned = doc["config"]["ekf"]
+    tuned = doc["fusion"]["ekf"]
+    assert set(doc["fusion"]) == {"ekf", "ekf_hb", "ekf_tc"} and "ekf" not in doc["config"]
     assert set(tuned) == set(EkfConfig().to_dict()) and tuned != EkfConfig().to_dict()
-    assert doc["fit_stats"]["ekf_tuning"]["ekf"]["scored_against"] == "truth"
-    assert ekf_config_source(None, model) == model
+    assert doc["fit_stats"]["fusion_tuning"]["ekf"]["scored_against"] == "truth"
+    assert load_model(model).fusion.ekf.to_dict() == tuned
     out = tmp_path / "t.csv"
     assert main(["track", str(replica_dir / "path3"), "--model", str(model), "--method",
                  "ekf-smart", "--out", str(out)]) == 0
@@ -41,5 +42,7 @@ def test_untuned_model_falls_back_to_defaults(replica_dir: Path, tmp_path: Path)
     model = tmp_path / "model.json"
     assert main(["calibrate", str(replica_dir / "calibration"), "--out", str(model),
                  "--no-tune-ekf", "--no-step-model"]) == 0
-    assert "ekf" not in json.loads(model.read_text())["config"]
-    assert ekf_config_source(None, model) is None
+    doc = json.loads(model.read_text())
+    assert "ekf" not in doc["config"] and doc["fusion"] is None
+    m = load_model(model)
+    assert not m.fusion_tuned and m.fusion == FusionConfig()

@@ -8,7 +8,7 @@ import pytest
 from pocketnav.errors import ConfigError, InputError
 from pocketnav.frames import wrap_angle
 from pocketnav.fusion.ekf import Ekf, EkfConfig, measurement_arrays, run_ekf
-from pocketnav.fusion.reference import FilterpyHeadingBiasEkf, FilterpyPolarEkf
+from pocketnav.fusion.filterpy_models import FilterpyHeadingBiasEkf, FilterpyPolarEkf
 
 
 def _synthetic(n: int = 300, seed: int = 1, fix_share: float = 0.6):
@@ -130,7 +130,7 @@ def test_bad_inputs():
     with pytest.raises(InputError, match="x0"):
         Ekf([0, 0, 1])
     f = Ekf([0, 0, 1, 0])
-    with pytest.raises(InputError, match="T_s"):
+    with pytest.raises(InputError, match="dt_s"):
         f.predict(-1.0)
     with pytest.raises(InputError, match="4 entries"):
         f.update([1, 2])

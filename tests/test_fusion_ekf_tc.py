@@ -10,22 +10,16 @@ import pytest
 
 from pocketnav.errors import ConfigError, InputError, PocketnavError
 from pocketnav.frames import wrap_angle
-from pocketnav.fusion.ekf import EkfConfig, measurement_arrays
+from pocketnav.fusion.config import EkfConfig, TcEkfConfig
+from pocketnav.fusion.ekf import measurement_arrays
 from pocketnav.fusion.ekf_hb import HeadingBiasEkf, run_ekf_hb
-from pocketnav.fusion.ekf_tc import (
-    EpochRanges,
-    TcEkf,
-    TcEkfConfig,
-    epoch_ranges,
-    run_ekf_tc,
-    tc_track,
-    tune_model_tc,
-    tune_tc_on_calibration,
-)
+from pocketnav.fusion.ekf_tc import TcEkf, run_ekf_tc, tc_track
+from pocketnav.fusion.filterpy_models import FilterpyTcEkf
 from pocketnav.fusion.methods import FusionInputs
-from pocketnav.fusion.reference import FilterpyTcEkf
 from pocketnav.records import Landmarks, Trajectory
+from pocketnav.rss.ranges import EpochRanges, epoch_ranges
 from pocketnav.session import Session
+from pocketnav.tuning import tune_filter
 
 
 def _walk(n: int = 400, seed: int = 0, sigma_d: float = 2.0, outlier_share: float = 0.0,
@@ -209,8 +203,8 @@ def test_tc_track_and_tuning_on_a_synthetic_calibration_walk():
                 landmarks=Landmarks(w["t"][[0, -1]], w["xy"][[0, -1], 0], w["xy"][[0, -1], 1]))
     grid = {"range_k": (0.25, 0.5), "gate_chi2": (0.0, 10.83)}  # k far too small: extended up
     base = TcEkfConfig(huber_c=0.0, range_r0_m2=0.0)
-    res = tune_tc_on_calibration(s, None, grid, base, methods=("ekf-smart-tc",), inputs=inp,
-                                 ranges={"ekf-smart-tc": rg})
+    inp.ranges["wls-smart"] = rg
+    res = tune_filter(s, None, "ekf_tc", inputs=inp, grid=grid, base=base, methods=("ekf-smart-tc",))
     assert res.scored_against == "truth"
     assert res.config.range_k > 0.5 and any(r.get("extended") == "range_k" for r in res.table)
     assert res.score_m == min(r["score_m"] for r in res.table)
@@ -221,18 +215,20 @@ def test_tc_track_and_tuning_on_a_synthetic_calibration_walk():
 def test_epoch_ranges_of_the_replica_and_no_wifi_dead_reckoning(replica_dir):
     import warnings
 
-    from pocketnav.fusion.methods import ekf_track, prepare_inputs
-    from pocketnav.rss import calibrate, wls_fixes
+    from pocketnav.calibration import calibrate
+    from pocketnav.fusion.methods import filter_track, prepare_inputs
+    from pocketnav.rss import wls_fixes
     from pocketnav.session import read_session
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         calib = read_session(replica_dir / "calibration")
         model = calibrate([calib])
-        res = tune_model_tc(calib, model, grid={"range_k": (1.0, 2.0), "gate_chi2": (0.0, 6.63)})
-        assert TcEkfConfig.from_dict(model.config["ekf_tc"]) == res.config
-        assert model.fit_stats["ekf_tc_tuning"]["score_m"] == res.score_m < 10.0
-        json.dumps(model.fit_stats["ekf_tc_tuning"])  # JSON-ready for the model file
+        res = tune_filter(calib, model, "ekf_tc",
+                          grid={"range_k": (1.0, 2.0), "gate_chi2": (0.0, 6.63)})
+        assert res.score_m < 10.0 and res.scored_against == "truth"
+        assert TcEkfConfig.from_dict(res.to_dict()["config"]) == res.config
+        json.dumps(res.to_dict())  # JSON-ready for the model file
         s = read_session(replica_dir / "path3")
         for method in ("wls-smart", "wls-phone"):
             rg = epoch_ranges(s, model, method)
@@ -259,7 +255,7 @@ def test_epoch_ranges_of_the_replica_and_no_wifi_dead_reckoning(replica_dir):
                        q_bias_rad2ps=cfg.q_bias_rad2ps, r_v_m2ps2=cfg.r_v_m2ps2,
                        r_psi_rad2=cfg.r_psi_rad2, p0_xy_m2=cfg.p0_xy_m2, p0_v_m2ps2=cfg.p0_v_m2ps2,
                        p0_psi_rad2=cfg.p0_psi_rad2, p0_bias_rad2=cfg.p0_bias_rad2)
-        dr, _ = ekf_track(inp0, "ekf-smart-hb", hb)
+        dr, _ = filter_track(inp0, "ekf-smart-hb", hb)
         np.testing.assert_allclose(tr0.xy_m, dr.xy_m, rtol=0, atol=1e-9)
         assert epoch_ranges(s, None, "wls-smart").notes
 
@@ -388,7 +384,6 @@ def test_range_bias_learns_a_constant_bias_and_lowers_the_error():
 
 
 def test_range_bias_off_is_the_five_state_filter_bit_for_bit():
-    from pocketnav.fusion.ekf_tc import _run_tc
     from pocketnav.fusion.smoother import rts_smooth
 
     w = _walk(seed=6, outlier_share=0.05)
@@ -399,16 +394,25 @@ def test_range_bias_off_is_the_five_state_filter_bit_for_bit():
     with_idx = run_ekf_tc(w["x0"], 5.0, w["t"], w["v"], w["h"], w["offsets"], w["axy"], w["d"],
                           w["s"], cfg.replace(range_bias_tau_s=5.0), anchor=w["anchor"],
                           n_anchors=24)
+    # the reference: the 5-state streaming filter fed epoch by epoch (its own code path, not the
+    # batch loop that run_ekf_tc shares)
     f = TcEkf(w["x0"], cfg)
-    direct = _run_tc(f.x, f.P, 5.0, w["t"], w["v"], w["h"], f._r4, f._q, w["offsets"], w["axy"],
-                     w["d"], w["s"], cfg.range_k, cfg.range_r0_m2, cfg.gate_chi2, cfg.huber_c,
-                     cfg.order == "nearest", cfg.min_dist_m)
+    n = len(w["t"])
+    xs, Ps, nis, dof, nu = np.empty((n, 5)), np.empty((n, 5, 5)), np.empty(n), np.empty(n, int), \
+        np.empty(n, int)
+    t_prev = 5.0
+    for k in range(n):
+        f.predict(w["t"][k] - t_prev)
+        t_prev = w["t"][k]
+        a, b = w["offsets"][k], w["offsets"][k + 1]
+        nis[k] = f.update(w["v"][k], w["h"][k], w["axy"][a:b], w["d"][a:b], w["s"][a:b])
+        xs[k], Ps[k], dof[k], nu[k] = f.x, f.P, f.dof, f.n_used
     for run in (plain, with_idx):
-        assert run.x.shape == (len(w["t"]), 5) and run.range_bias_m.shape == (len(w["t"]), 0)
-        for a, b in zip((run.x, run.P, run.nis, run.dof, run.n_ranges_used, run.range_used),
-                        (direct[0], direct[1], direct[2], direct[3], direct[4], direct[6]),
+        assert run.x.shape == (n, 5) and run.range_bias_m.shape == (n, 0)
+        for a, b in zip((run.x, run.P, run.nis, run.dof, run.n_ranges_used), (xs, Ps, nis, dof, nu),
                         strict=True):
             assert np.array_equal(a, b, equal_nan=a.dtype.kind == "f")
+        assert run.range_used.sum() == nu.sum()
     # the smoother of such a run: the call methods.py makes equals the run's own model
     s1, s2 = rts_smooth(plain, cfg.q_per_s), rts_smooth(plain)
     assert np.array_equal(s1.x, s2.x) and np.array_equal(s1.P, s2.P)

@@ -9,13 +9,14 @@ import pytest
 
 from pocketnav.errors import InputError
 from pocketnav.frames import wrap_angle
-from pocketnav.fusion.ekf import EkfConfig
+from pocketnav.fusion.config import EkfConfig, FusionConfig
 from pocketnav.fusion.methods import (
     METHODS,
     FusionInputs,
     FusionWarning,
-    ekf_track,
+    filter_track,
     imu_track,
+    prepare_inputs,
     run_method,
     run_methods,
 )
@@ -50,7 +51,7 @@ def _rmse(track: Trajectory, xy: np.ndarray) -> float:
 
 def test_ekf_beats_drifting_pdr_and_noisy_fixes():
     inp, xy = _inputs()
-    ekf, run = ekf_track(inp, "ekf-smart", EkfConfig())
+    ekf, run = filter_track(inp, "ekf-smart", EkfConfig())
     imu = imu_track(inp)
     wls = inp.fixes["wls-smart"]
     assert ekf.method == "ekf-smart" and np.all(ekf.has_fix)
@@ -72,7 +73,7 @@ def test_degenerate_fixes_update_speed_and_heading_only():
     flagged = Trajectory(fx.t_s, fx.x_m, fx.y_m, fx.method, cov_m2=fx.cov_m2,
                          extra={**fx.extra, "degenerate": deg})
     inp.fixes["wls-smart"] = flagged
-    _, run = ekf_track(inp, "ekf-smart", EkfConfig())
+    _, run = filter_track(inp, "ekf-smart", EkfConfig())
     used = fx.has_fix & (deg == 0)
     assert np.all(run.dof[used] == 4) and np.all(run.dof[~used] == 2)
     # the same as giving the EKF no fix at those epochs
@@ -80,14 +81,14 @@ def test_degenerate_fixes_update_speed_and_heading_only():
     nofix[deg > 0] = np.nan
     inp.fixes["wls-smart"] = Trajectory(fx.t_s, nofix[:, 0], nofix[:, 1], fx.method, cov_m2=fx.cov_m2,
                                         extra=fx.extra)
-    _, run2 = ekf_track(inp, "ekf-smart", EkfConfig())
+    _, run2 = filter_track(inp, "ekf-smart", EkfConfig())
     assert np.array_equal(run.x, run2.x)
 
 
 def test_adaptive_r_uses_fix_covariance():
     inp, xy = _inputs(seed=5)
-    fixed, _ = ekf_track(inp, "ekf-smart", EkfConfig(r_xy_m2=100.0))
-    adaptive, _ = ekf_track(inp, "ekf-smart", EkfConfig(r_xy_m2=100.0, adaptive_r=True))
+    fixed, _ = filter_track(inp, "ekf-smart", EkfConfig(r_xy_m2=100.0))
+    adaptive, _ = filter_track(inp, "ekf-smart", EkfConfig(r_xy_m2=100.0, adaptive_r=True))
     # the fix covariance (9 m^2) is the right one here: adaptive must beat a badly mis-set fixed R
     assert _rmse(adaptive, xy) < _rmse(fixed, xy)
 
@@ -122,33 +123,39 @@ def test_every_extra_method_runs_and_the_smoothers_end_where_their_filters_end(r
     """The beyond-the-paper methods on a replica walk with a calibrated model: each is a complete
     track; an -rts track equals its filter's at the last epoch (no future to use) and differs
     before; the tightly-coupled filter also corrects in epochs with 1-2 anchors."""
-    from pocketnav.fusion.methods import ALL_METHODS, EXTRA_METHODS, filter_method
-    from pocketnav.rss import calibrate
+    from pocketnav.calibration import calibrate
+    from pocketnav.fusion.methods import TABLE, method_names
     from pocketnav.session import read_session
 
     model = calibrate([read_session(replica_dir / "calibration")])
     s = read_session(replica_dir / "path3")
-    res = run_methods(s, model, ALL_METHODS)
-    for m in EXTRA_METHODS:
+    res = run_methods(s, model, list(TABLE))
+    for m in method_names(paper=False):
         tr = res.tracks[m]
         assert np.all(tr.has_fix), m
-        fm = filter_method(m)
-        if fm.smoothed:
+        fm = TABLE[m]
+        if fm.smoother == "rts":
             base = res.tracks[m.removesuffix("-rts")]
             np.testing.assert_array_equal(tr.xy_m[-1], base.xy_m[-1])
             assert np.nanmax(np.abs(tr.xy_m - base.xy_m)) > 0.1, m
-        if fm.tight and not fm.smoothed:
+        if fm.filter == "tight" and fm.causal:
             used = tr.extra["n_ranges_used"]
             assert np.any((used > 0) & (tr.extra["n_anchors"] < 3)), m
     # the tightly-coupled runs are the ones of the model's configuration (defaults here)
     one = run_method(s, model, "ekf-smart-tc")
     np.testing.assert_array_equal(one.xy_m, res.tracks["ekf-smart-tc"].xy_m)
-    with pytest.raises(InputError, match="expected a TcEkfConfig"):
+    with pytest.raises(InputError, match="must be a FusionConfig"):
         run_method(s, model, "ekf-smart-tc", EkfConfig())
+    inp = prepare_inputs(s, model, ["ekf-smart-tc"])
+    with pytest.raises(InputError, match="expected a TcEkfConfig"):
+        filter_track(inp, "ekf-smart-tc", EkfConfig())
+    tuned = FusionConfig(ekf_tc=FusionConfig().ekf_tc.replace(range_k=4.0))
+    other = run_method(s, model, "ekf-smart-tc", tuned)
+    assert np.nanmax(np.abs(other.xy_m - one.xy_m)) > 0.01
 
 
 def test_no_wifi_session_tightly_coupled_is_dead_reckoning(replica_dir):
-    from pocketnav.rss import calibrate
+    from pocketnav.calibration import calibrate
     from pocketnav.session import read_session
 
     model = calibrate([read_session(replica_dir / "calibration")])

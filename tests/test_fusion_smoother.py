@@ -1,4 +1,4 @@
-"""RTS smoothing of the EKF runs: textbook equations, never worse than the filter, names parsed."""
+"""RTS smoothing of the EKF runs: textbook equations, never worse than the filter."""
 
 from __future__ import annotations
 
@@ -7,9 +7,9 @@ import pytest
 
 from pocketnav.errors import InputError
 from pocketnav.frames import wrap_angle
-from pocketnav.fusion.ekf import EkfConfig, EkfRun, measurement_arrays, run_ekf
+from pocketnav.fusion.config import EkfConfig, TcEkfConfig
+from pocketnav.fusion.ekf import EkfRun, measurement_arrays, run_ekf
 from pocketnav.fusion.ekf_hb import q_per_s_hb, run_ekf_hb
-from pocketnav.fusion.methods import filter_method
 from pocketnav.fusion.smoother import rts_smooth
 
 
@@ -110,25 +110,10 @@ def test_rts_refuses_bad_runs():
     assert len(rts_smooth(empty, q).x) == 0
 
 
-def test_filter_method_names():
-    assert filter_method("ekf-smart") == filter_method("ekf-smart")
-    f = filter_method("ekf-smart-hb-rts")
-    assert (f.wls, f.heading_bias, f.smoothed, f.config_key) == ("wls-smart", True, True, "ekf_hb")
-    f = filter_method("ekf-phone-rts")
-    assert (f.wls, f.heading_bias, f.smoothed, f.config_key) == ("wls-phone", False, True, "ekf")
-    f = filter_method("ekf-smart-pl-tc-rts")
-    assert (f.wls, f.tight, f.smoothed, f.config_key) == ("wls-smart-pl", True, True, "ekf_tc")
-    assert filter_method("ekf-smart-pl").wls == "wls-smart-pl"
-    for bad in ("ekf", "ekf-watch", "ekf-smart-rts-hb", "ekf-smart-hb-hb", "wls-smart", "ekf-smart-x",
-                "ekf-smart-tc-hb", "ekf-smart-pl-x", "ekf-smartpl", "ekf-", "ekf-smart-"):
-        with pytest.raises(InputError, match="not an EKF method"):
-            filter_method(bad)
-
-
 def test_rts_with_gauss_markov_range_biases_equals_the_written_out_recursion():
     """The tightly-coupled filter with per-anchor range biases: ``F`` has ``exp(-T / tau)`` on
     the bias block and ``Q_b = sigma^2 (1 - exp(-2 T / tau))``; the run records that model."""
-    from pocketnav.fusion.ekf_tc import TcEkfConfig, run_ekf_tc
+    from pocketnav.fusion.ekf_tc import run_ekf_tc
 
     rng = np.random.default_rng(8)
     t, truth, _, v, h = _walk(n=200, seed=8)

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from pocketnav.fusion.ekf import EkfConfig
-from pocketnav.fusion.tuning import tune_on_calibration
+from pocketnav.fusion.config import EkfConfig
 from pocketnav.records import Landmarks, Trajectory
 from pocketnav.session import Session
+from pocketnav.tuning import tune_filter
 from test_fusion_methods import _inputs
 
 
@@ -17,12 +17,12 @@ def test_tuning_prefers_the_right_fix_variance_and_extends_the_grid():
     truth = Trajectory(t, xy[:, 0], xy[:, 1], "truth", heading_rad=np.zeros(len(t)))
     s = Session(meta={}, truth=truth, landmarks=Landmarks(t[[0, -1]], xy[[0, -1], 0], xy[[0, -1], 1]))
     grid = {"r_xy_m2": (0.01, 0.04)}  # far too small for 3 m fix noise: must be extended upwards
-    res = tune_on_calibration(s, None, EkfConfig(), grid, methods=("ekf-smart",), inputs=inp)
+    res = tune_filter(s, None, "ekf", inputs=inp, grid=grid, base=EkfConfig(), methods=("ekf-smart",))
     assert res.scored_against == "truth"
     assert res.config.r_xy_m2 > 0.04
     assert any(r.get("extended") == "r_xy_m2" for r in res.table)
     assert res.score_m == min(r["score_m"] for r in res.table)
-    full = tune_on_calibration(s, None, methods=("ekf-smart",), inputs=inp)
+    full = tune_filter(s, None, "ekf", inputs=inp, methods=("ekf-smart",))
     assert full.score_m <= res.score_m + 1e-12 or full.score_m < 2.0
     d = full.to_dict()
     assert d["grid_size"] == len(full.table) and len(d["top10"]) == 10

@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from pocketnav.evaluate import evaluate_tracks
+from pocketnav.pipeline import evaluate_tracks
 from pocketnav.records import Trajectory
 from pocketnav.report import PathRun, format_tables, table_rows, write_report
-from test_evaluate_metrics import _session
+from test_metrics import _session
 
 METHODS = ("imu", "wls-phone", "ekf-phone", "wls-smart", "ekf-smart")
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from pocketnav.datasets.ranging import markdown_tables, replica_results
 from pocketnav.rss import wls_fixes
-from pocketnav.rss.evaluation import markdown_tables, replica_results
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""Evaluation: landmark reference path, error statistics, anchors, improvements."""
+"""Metrics and evaluation: landmark reference path, error statistics, anchors, improvements."""
 
 from __future__ import annotations
 
@@ -6,14 +6,10 @@ import numpy as np
 import pytest
 
 from pocketnav.errors import InputError
-from pocketnav.evaluate import (
-    anchor_stats,
-    error_stats,
-    evaluate_tracks,
-    improvement_pct,
-    reference_positions,
-)
+from pocketnav.metrics import anchor_stats, error_stats, improvement_pct
+from pocketnav.pipeline import evaluate_tracks
 from pocketnav.records import Anchors, Landmarks, Trajectory, WifiScans
+from pocketnav.reference import reference_positions
 from pocketnav.session import Session
 
 
@@ -29,7 +25,7 @@ def test_reference_constant_speed_between_landmarks():
 def test_error_stats_known_values():
     e = np.arange(1.0, 101.0)  # 1..100
     st = error_stats(np.concatenate([e, [np.nan]]))
-    assert st["n_epochs"] == 100
+    assert st["n"] == 100
     assert st["rmse_m"] == pytest.approx(np.sqrt(np.mean(e**2)))
     assert st["p90_m"] == pytest.approx(90.1)
     assert st["p75_m"] == pytest.approx(75.25)
@@ -38,7 +34,7 @@ def test_error_stats_known_values():
     assert st["mean_m"] == pytest.approx(50.5)
     assert st["max_m"] == 100.0
     empty = error_stats([np.nan])
-    assert empty["n_epochs"] == 0 and empty["rmse_m"] is None
+    assert empty["n"] == 0 and empty["rmse_m"] is None
     assert improvement_pct(1.0, 2.0) == pytest.approx(50.0)
     assert improvement_pct(None, 2.0) is None
 
@@ -79,7 +75,7 @@ def test_evaluate_tracks_reference_and_truth():
     wls = Trajectory(te, te + holes, np.zeros_like(te) + holes, "wls-smart")
     m = evaluate_tracks(s, {"ekf-smart": good, "imu": off, "wls-smart": wls})
     inside = (te >= 0.5) & (te <= 100.5)
-    assert m["methods"]["ekf-smart"]["n_epochs"] == int(inside.sum())
+    assert m["methods"]["ekf-smart"]["n"] == int(inside.sum())
     # vs the reference, the exact truth is off by the 0.5 s press delay at 1 m/s
     assert m["methods"]["ekf-smart"]["rmse_m"] == pytest.approx(0.5, abs=1e-9)
     assert m["methods_vs_truth"]["ekf-smart"]["max_m"] == pytest.approx(0.0, abs=1e-9)
@@ -93,7 +89,7 @@ def test_evaluate_tracks_reference_and_truth():
 
 
 def test_nis_summary():
-    from pocketnav.evaluate import nis_summary
+    from pocketnav.metrics import nis_summary
 
     rng = np.random.default_rng(0)
     dof = np.where(rng.random(20000) < 0.5, 4.0, 2.0)
