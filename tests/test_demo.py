@@ -38,7 +38,7 @@ def test_demo_writes_everything(demo_out):
         assert set(m["methods"]) == set(METHODS)
         for st in m["methods"].values():
             assert set(st) >= {"rmse_m", "p90_m", "p75_m", "mean_m", "median_m", "ce95_m", "max_m",
-                               "n_epochs"}
+                               "n"}
         assert set(m["anchors"]) >= {"phone_ge3_share", "combined_ge3_share"}
         assert m == on_disk["paths"][p]
         for meth in METHODS:

@@ -8,18 +8,12 @@ import warnings
 import numpy as np
 import pytest
 
+from pocketnav.calibration import CalibrationConfig, calibrate, labelled_observations
 from pocketnav.cli import main
 from pocketnav.errors import ConfigError, InputError
 from pocketnav.model import FORMAT_VERSION, load_model, save_model
 from pocketnav.records import Landmarks
-from pocketnav.rss import (
-    CASES,
-    CalibrationConfig,
-    calibrate,
-    estimate_ranges,
-    labelled_observations,
-    wls_fixes,
-)
+from pocketnav.rss import CASES, estimate_ranges, wls_fixes
 from pocketnav.session import write_session
 from rss_synth import make_session
 
@@ -134,7 +128,7 @@ def test_landmark_reference_when_no_truth():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         m = calibrate([s], CalibrationConfig(gmm_max_components=2, feature="log10d"))
-    assert m.inputs[0]["positions"] == "landmarks"
+    assert m.inputs[0]["positions"] == "landmark reference"
     assert abs(m.rss.pathloss["phone"].alpha_ - 2.2) < 0.4
     s.landmarks = None
     with pytest.raises(InputError, match="landmark"):

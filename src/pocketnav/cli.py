@@ -113,7 +113,7 @@ def evaluate(
                       ] = True,
 ) -> None:
     """Run every method on a session and evaluate them against its landmark reference."""
-    from pocketnav.pipeline import evaluate_session
+    from pocketnav.evaluate import evaluate_session
     from pocketnav.report import text_table
 
     metrics = evaluate_session(session, model, out, ekf_config, report=report, load=load_any_session)

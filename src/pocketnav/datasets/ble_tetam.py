@@ -144,8 +144,8 @@ def validate(root: str | Path, config: Any = None) -> dict[str, Any]:
     """
     import dataclasses
 
-    from pocketnav.rss.calibrate import CalibrationConfig
-    from pocketnav.rss.evaluation import cross_validate, feature_by_groups, pooled_summary
+    from pocketnav.calibration import CalibrationConfig
+    from pocketnav.datasets.ranging import cross_validate, feature_by_groups, pooled_summary
 
     tracks = discover(root)
     if len(tracks) < 2:  # like rtt_hku's single-circle scenes: reported, not an error
@@ -166,7 +166,7 @@ def validate(root: str | Path, config: Any = None) -> dict[str, Any]:
 
 def figures(result: dict[str, Any], out_dir: str | Path) -> list[Path]:
     """Per-track ranging and WLS errors of a :func:`validate` result (one PNG)."""
-    from pocketnav.rss.evaluation import unit_figure
+    from pocketnav.datasets.ranging import unit_figure
 
     if not result["units"]:
         return []

@@ -184,8 +184,8 @@ def validate(root: str | Path, config: Any = None, only: list[str] | None = None
     """
     import dataclasses
 
-    from pocketnav.rss.calibrate import CalibrationConfig
-    from pocketnav.rss.evaluation import cross_validate, feature_by_groups, pooled_summary
+    from pocketnav.calibration import CalibrationConfig
+    from pocketnav.datasets.ranging import cross_validate, feature_by_groups, pooled_summary
 
     base = config or CalibrationConfig(fit_step_model=False)
 
@@ -227,7 +227,7 @@ def validate(root: str | Path, config: Any = None, only: list[str] | None = None
 
 def figures(result: dict[str, Any], out_dir: str | Path) -> list[Path]:
     """Per-walk ranging and WLS errors of a :func:`validate` result (one PNG)."""
-    from pocketnav.rss.evaluation import unit_figure
+    from pocketnav.datasets.ranging import unit_figure
 
     return [unit_figure(result, Path(out_dir) / "rtt_hku_units.png",
                         "rtt_hku, leave-one-circle-out per phone: held-out walks")]

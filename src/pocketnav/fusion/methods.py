@@ -446,6 +446,8 @@ def run_methods(session: Session, model: Any, names: Sequence[str] = METHODS,
     (or raise with ``strict=True``).
     """
     fus = fusion if fusion is not None else getattr(model, "fusion", None) or FusionConfig()
+    if not isinstance(fus, FusionConfig):
+        raise InputError(f"run_methods: fusion must be a FusionConfig, got {type(fus).__name__}")
     inp = prepare_inputs(session, model, names, epoch_s, strict, imu_config, wls_config) \
         if inputs is None else inputs
     tracks: dict[str, Trajectory] = {}
