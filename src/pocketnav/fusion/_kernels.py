@@ -254,12 +254,20 @@ def update_epoch(x, P, v, psi, R4, anchor_xy, d, sigma, range_k, r0, gate_chi2, 
     """One epoch's update: PDR rows then the ranges. Returns ``(nis, dof, n_used, n_gated)``."""
     e1, d1 = update_pdr(x, P, v, psi, R4)
     e2, nu, ng = update_ranges(x, P, anchor_xy, d, sigma, range_k, r0, gate_chi2, huber_c,
-                                       nearest, min_dist, used)
-    dof = d1 + nu
+                               nearest, min_dist, used)
+    nis, dof = epoch_nis(e1, d1, e2, nu)
+    return nis, dof, nu, ng
+
+
+@njit(cache=True)
+def epoch_nis(e_pdr: float, rows_pdr: int, e_ranges: float, n_ranges: int) -> tuple[float, int]:
+    """The epoch's NIS and degrees of freedom from its PDR rows' and its ranges' (nan, 0 when
+    nothing was used)."""
+    dof = rows_pdr + n_ranges
     nis = np.nan
     if dof > 0:
-        nis = (e1 if d1 > 0 else 0.0) + e2
-    return nis, dof, nu, ng
+        nis = (e_pdr if rows_pdr > 0 else 0.0) + e_ranges
+    return nis, dof
 
 
 @njit(cache=True)
@@ -267,7 +275,7 @@ def predict_bias(x: FloatArray, P: FloatArray, dt_s: float, q_per_s: FloatArray,
                          phi: float, q_b: float) -> None:
     """In place: the 5-state prediction (exactly :func:`predict` on the first block), the
     biases' Gauss-Markov decay ``beta+ = phi beta`` with ``Q_b = q_b I``, and the cross block
-    ``F5 P_5b phi`` (the full ``F P F^dt_s + Q`` with ``F = diag(F5, phi I)``)."""
+    ``F5 P_5b phi`` (the full ``F P F^T + Q`` with ``F = diag(F5, phi I)``)."""
     n = x.shape[0]
     F5 = cv_jacobian(x[:5], dt_s)
     x5 = x[:5].copy()
@@ -405,11 +413,8 @@ def update_epoch_bias(x, P, v, psi, r_v, r_psi, anchor_xy, anchor, d, sigma, ran
     """:func:`update_epoch` with the range-bias states."""
     e1, d1 = update_pdr_bias(x, P, v, psi, r_v, r_psi)
     e2, nu, ng = update_ranges_bias(x, P, anchor_xy, anchor, d, sigma, range_k, r0,
-                                            gate_chi2, huber_c, nearest, min_dist, used)
-    dof = d1 + nu
-    nis = np.nan
-    if dof > 0:
-        nis = (e1 if d1 > 0 else 0.0) + e2
+                                    gate_chi2, huber_c, nearest, min_dist, used)
+    nis, dof = epoch_nis(e1, d1, e2, nu)
     return nis, dof, nu, ng
 
 

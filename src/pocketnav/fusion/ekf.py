@@ -278,21 +278,29 @@ def run_ekf(
         Rows used per epoch.
     """
     cfg = EkfConfig() if config is None else config
+    t, zz, RR, mm = checked_batch("run_ekf", t0_s, t_s, z, R, mask)
+    filt = Ekf(x0, cfg, P0)
+    xs, Ps, nis, dof, gated, _, _, _ = batch(K.PAPER, filt.x, filt.P, t0_s, t, zz, RR, mm, cfg.q_per_s,
+                                             gate_fix=float(cfg.gate_chi2))
+    return EkfRun(t, xs, Ps, nis, dof, gated)
+
+
+def checked_batch(where: str, t0_s: float, t_s: ArrayLike, z: ArrayLike, R: ArrayLike,
+                  mask: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.bool_]]:
+    """Validate a loosely-coupled batch run's inputs: epoch times (n,) finite, non-decreasing and
+    ``>= t0_s``; ``z`` (n, 4), ``R`` (n, 4, 4), ``mask`` (n, 4). Returns them contiguous, with the
+    values under a False mask zeroed."""
     t = np.ascontiguousarray(np.asarray(t_s, dtype=float).reshape(-1))
     n = len(t)
     zz = np.ascontiguousarray(np.asarray(z, dtype=float))
     RR = np.ascontiguousarray(np.asarray(R, dtype=float))
     mm = np.ascontiguousarray(np.asarray(mask, dtype=bool))
     if zz.shape != (n, 4) or RR.shape != (n, 4, 4) or mm.shape != (n, 4):
-        raise InputError(f"run_ekf: expected z (n, 4), R (n, 4, 4), mask (n, 4) with n={n}, got "
+        raise InputError(f"{where}: expected z (n, 4), R (n, 4, 4), mask (n, 4) with n={n}, got "
                          f"{zz.shape}, {RR.shape}, {mm.shape}")
     if n and (np.any(np.diff(t) < 0) or t[0] < t0_s or not np.all(np.isfinite(t))):
-        raise InputError("run_ekf: epoch times must be finite, non-decreasing and >= t0_s")
-    zz = np.where(mm, zz, 0.0)
-    filt = Ekf(x0, cfg, P0)
-    xs, Ps, nis, dof, gated, _, _, _ = batch(K.PAPER, filt.x, filt.P, t0_s, t, zz, RR, mm, cfg.q_per_s,
-                                             gate_fix=float(cfg.gate_chi2))
-    return EkfRun(t, xs, Ps, nis, dof, gated)
+        raise InputError(f"{where}: epoch times must be finite, non-decreasing and >= t0_s")
+    return t, np.where(mm, zz, 0.0), RR, mm
 
 
 _NO_RANGES = (np.zeros(1, dtype=np.int64), np.zeros((0, 2)), np.zeros(0, dtype=np.int64), np.zeros(0),

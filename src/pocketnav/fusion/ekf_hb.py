@@ -34,7 +34,7 @@ from pocketnav.errors import InputError
 from pocketnav.frames import wrap_angle
 from pocketnav.fusion import _kernels as K
 from pocketnav.fusion.config import EkfConfig
-from pocketnav.fusion.ekf import EkfRun, StreamingFilter, batch, checked_measurement
+from pocketnav.fusion.ekf import EkfRun, StreamingFilter, batch, checked_batch, checked_measurement
 
 FloatArray = NDArray[np.float64]
 
@@ -90,16 +90,7 @@ def run_ekf_hb(x0: ArrayLike, t0_s: float, t_s: ArrayLike, z: ArrayLike, R: Arra
     """Batch heading-bias EKF (compiled loop of the streaming kernels). ``EkfRun.x`` is (n, 5),
     ``EkfRun.P`` (n, 5, 5); ``gated`` is all zero (no gating in this variant)."""
     cfg = EkfConfig() if config is None else config
-    t = np.ascontiguousarray(np.asarray(t_s, dtype=float).reshape(-1))
-    n = len(t)
-    zz = np.ascontiguousarray(np.asarray(z, dtype=float))
-    RR = np.ascontiguousarray(np.asarray(R, dtype=float))
-    mm = np.ascontiguousarray(np.asarray(mask, dtype=bool))
-    if zz.shape != (n, 4) or RR.shape != (n, 4, 4) or mm.shape != (n, 4):
-        raise InputError(f"run_ekf_hb: expected z (n, 4), R (n, 4, 4), mask (n, 4) with n={n}")
-    if n and (np.any(np.diff(t) < 0) or t[0] < t0_s):
-        raise InputError("run_ekf_hb: epoch times must be non-decreasing and >= t0_s")
+    t, zz, RR, mm = checked_batch("run_ekf_hb", t0_s, t_s, z, R, mask)
     f = HeadingBiasEkf(x0, cfg)
-    xs, Ps, nis, dof, gated, _, _, _ = batch(K.HEADING_BIAS, f.x, f.P, t0_s, t, np.where(mm, zz, 0.0),
-                                             RR, mm, f._q)
+    xs, Ps, nis, dof, gated, _, _, _ = batch(K.HEADING_BIAS, f.x, f.P, t0_s, t, zz, RR, mm, f._q)
     return EkfRun(t, xs, Ps, nis, dof, gated)
