@@ -111,12 +111,12 @@ from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from pocketnav.errors import ConfigError, InputError
 from pocketnav.frames import GRAVITY_MPS2, wrap_angle
 from pocketnav.imu import _ukf_kernels as _k
+from pocketnav.imu._kernels import lowpass_zero_phase
 from pocketnav.records import FloatArray, ImuLog, _check_len, _float_array, _Record
 
 __all__ = [
@@ -734,22 +734,6 @@ def estimate_attitude(imu: ImuLog, config: AttitudeConfig = AttitudeConfig(), *,
         n_jitter=int(n_jit))
 
 
-@njit(cache=True)
-def _lowpass_zero_phase(t, v, tau_s):
-    """First-order low-pass with each sample's own dt, run forward then backward (zero phase)."""
-    n, m = v.shape
-    out = v.copy()
-    for k in range(1, n):
-        a = 1.0 - math.exp(-(t[k] - t[k - 1]) / tau_s)
-        for j in range(m):
-            out[k, j] = out[k - 1, j] + a * (out[k, j] - out[k - 1, j])
-    for k in range(n - 2, -1, -1):
-        a = 1.0 - math.exp(-(t[k + 1] - t[k]) / tau_s)
-        for j in range(m):
-            out[k, j] = out[k + 1, j] + a * (out[k, j] - out[k + 1, j])
-    return out
-
-
 def attitude_from_accel(imu: ImuLog, cutoff_hz: float = 3.0, *, mat_sb: ArrayLike | None = None,
                         config: AttitudeConfig = AttitudeConfig()) -> Attitude:
     """Roll and pitch from the accelerometer alone (recordings without a gyroscope).
@@ -787,7 +771,7 @@ def attitude_from_accel(imu: ImuLog, cutoff_hz: float = 3.0, *, mat_sb: ArrayLik
         raise ConfigError(f"cutoff_hz: expected a finite frequency > 0 Hz, got {cutoff_hz!r}")
     acc = _rotate("acc", mat_sb, np.ascontiguousarray(imu.acc_b_mps2))
     t = np.ascontiguousarray(imu.t_s)
-    f = _lowpass_zero_phase(t, acc, 1.0 / (2.0 * math.pi * fc))
+    f = lowpass_zero_phase(t, acc, 1.0 / (2.0 * math.pi * fc))
     roll, pitch = tilt_from_accel(f)
     weak = np.linalg.norm(f, axis=1) < config.min_specific_force_mps2
     roll[weak] = np.nan

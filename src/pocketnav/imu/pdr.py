@@ -57,11 +57,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
 from pocketnav.errors import InputError
 from pocketnav.frames import wrap_angle
+from pocketnav.imu._kernels import lever_arm_kernel, pdr_kernel
 from pocketnav.imu.config import LEVER_ARM_AUTO, ImuConfig, StepModel
 from pocketnav.imu.placement import (
     Placement,
@@ -139,38 +139,6 @@ def remove_lever_arm(virt_w: ImuLog, lever_arm_m: float | FloatArray, lowpass_hz
     acc = lever_arm_kernel(np.ascontiguousarray(virt_w.t_s), np.ascontiguousarray(w),
                            np.ascontiguousarray(virt_w.acc_b_mps2), _lever_r_w(lever_arm_m))
     return ImuLog(virt_w.t_s, acc, virt_w.gyr_b_radps, virt_w.device)
-
-
-@njit(cache=True)
-def lever_arm_kernel(t, w, f, r):  # noqa: ANN001, ANN201
-    """``f - (alpha x r + w x (w x r))`` per sample, ``alpha`` = ``numpy.gradient(w, t)`` (second
-    order inside, first order at the ends, non-uniform steps), in one compiled pass."""
-    n = t.size
-    out = np.empty_like(f)
-    al = np.zeros(3)
-    for i in range(n):
-        if n < 2:
-            c0 = c1 = c2 = 0.0
-            j0 = j1 = j2 = i
-        elif i == 0 or i == n - 1:
-            j = 1 if i == 0 else n - 1
-            h = t[j] - t[j - 1]
-            c0, c1, c2 = -1.0 / h, 1.0 / h, 0.0
-            j0, j1, j2 = j - 1, j, j
-        else:
-            hs, hd = t[i] - t[i - 1], t[i + 1] - t[i]
-            den = hs * hd * (hd + hs)
-            c0, c1, c2 = -hd * hd / den, (hd * hd - hs * hs) / den, hs * hs / den
-            j0, j1, j2 = i - 1, i, i + 1
-        for a in range(3):
-            al[a] = c0 * w[j0, a] + c1 * w[j1, a] + c2 * w[j2, a]
-        wx, wy, wz = w[i, 0], w[i, 1], w[i, 2]
-        wr = wx * r[0] + wy * r[1] + wz * r[2]
-        n2 = wx * wx + wy * wy + wz * wz
-        out[i, 0] = f[i, 0] - (al[1] * r[2] - al[2] * r[1] + wx * wr - n2 * r[0])
-        out[i, 1] = f[i, 1] - (al[2] * r[0] - al[0] * r[2] + wy * wr - n2 * r[1])
-        out[i, 2] = f[i, 2] - (al[0] * r[1] - al[1] * r[0] + wz * wr - n2 * r[2])
-    return out
 
 
 LEVER_FIT_HIGHPASS_HZ = 0.3
@@ -318,58 +286,6 @@ def centred_mean(t_s: FloatArray, x: FloatArray, t_q: FloatArray, window_s: floa
     hi = np.minimum(hi, t_s.size)
     lo = np.minimum(lo, hi - 1)
     return (c[hi] - c[lo]) / (hi - lo)
-
-
-@njit(cache=True)
-def pdr_kernel(t_step, len_m, psi, x0, y0, psi0, t0, t_end, rest_dt, stop_after):  # noqa: ANN001, ANN201
-    """Dead-reckoned positions with explicit rest rows (compiled).
-
-    Returns ``t, x, y, heading, is_step`` of the track: the start pose at ``t0``, one row per step,
-    a pair of rest rows around every pause longer than ``stop_after`` s, and a rest row after
-    the last step when the log runs on (until ``t_end``) for longer than that.
-    """
-    n = t_step.size
-    cap = 1 + 3 * n + 1
-    t = np.empty(cap)
-    x = np.empty(cap)
-    y = np.empty(cap)
-    h = np.empty(cap)
-    st = np.zeros(cap)
-    t[0] = t0
-    x[0] = x0
-    y[0] = y0
-    h[0] = psi0
-    m = 1
-    for k in range(n):
-        t_prev = t[m - 1]
-        if t_step[k] - t_prev > stop_after:
-            # at rest from rest_dt after the previous row until rest_dt before this step
-            if k > 0:
-                t[m] = t_prev + rest_dt
-                x[m] = x[m - 1]
-                y[m] = y[m - 1]
-                h[m] = h[m - 1]
-                m += 1
-            ts = t_step[k] - rest_dt
-            if ts > t[m - 1]:
-                t[m] = ts
-                x[m] = x[m - 1]
-                y[m] = y[m - 1]
-                h[m] = h[m - 1]
-                m += 1
-        t[m] = t_step[k]
-        x[m] = x[m - 1] + len_m[k] * math.cos(psi[k])
-        y[m] = y[m - 1] + len_m[k] * math.sin(psi[k])
-        h[m] = psi[k]
-        st[m] = 1.0
-        m += 1
-    if n > 0 and t_end - t[m - 1] > stop_after:
-        t[m] = t[m - 1] + rest_dt
-        x[m] = x[m - 1]
-        y[m] = y[m - 1]
-        h[m] = h[m - 1]
-        m += 1
-    return t[:m].copy(), x[:m].copy(), y[:m].copy(), h[:m].copy(), st[:m].copy()
 
 
 def speed_heading_from_track(

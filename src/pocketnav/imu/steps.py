@@ -7,7 +7,8 @@ lands) is one step of the instrumented leg. Its amplitude ``delta_theta = theta_
 uses the minimum (maximum hip extension) between the previous maximum and this one; the step
 length is ``S = a * delta_theta + b`` (:class:`~pocketnav.imu.config.StepModel`).
 
-Detection (a compiled single pass over the samples, :func:`detect_cycles_kernel`):
+Detection (a compiled single pass over the samples,
+:func:`pocketnav.imu._kernels.detect_cycles_kernel`):
 
 1. alternating extrema of the low-passed pitch with hysteresis ``h = min_amplitude / 2`` (a
    maximum is confirmed once the pitch has fallen ``h`` below it, a minimum once it has risen
@@ -37,9 +38,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
+from pocketnav.imu._kernels import detect_cycles_kernel
 from pocketnav.imu.config import ImuConfig, StepModel
 from pocketnav.records import Steps
 
@@ -71,80 +72,6 @@ class Cycles:
 
     def __len__(self) -> int:
         return int(self.i_max.size)
-
-
-@njit(cache=True)
-def detect_cycles_kernel(t_s, pitch_rad, still, min_amp_rad, min_cycle_s, max_cycle_s):  # noqa: ANN001, ANN201
-    """Compiled cycle detector (see the module docstring).
-
-    Parameters
-    ----------
-    t_s : (N,) float
-        Sample times, s.
-    pitch_rad : (N,) float
-        Low-passed thigh pitch, rad.
-    still : (N,) bool
-        True where the phone is still.
-    min_amp_rad, min_cycle_s, max_cycle_s : float
-
-    Returns
-    -------
-    i_max, i_min : (C,) int64
-    """
-    n = t_s.size
-    out_max = np.empty(n // 2 + 1, np.int64)
-    out_min = np.empty(n // 2 + 1, np.int64)
-    nc = 0
-    if n < 3:
-        return out_max[:0], out_min[:0]
-    h = 0.5 * min_amp_rad
-    # start by looking for a minimum, so that the first maximum has its preceding minimum
-    looking_max = False
-    cand = 0  # index of the running extremum candidate
-    last_min = 0
-    have_min = False
-    for k in range(1, n):
-        x = pitch_rad[k]
-        if looking_max:
-            if x > pitch_rad[cand]:
-                cand = k
-            elif x < pitch_rad[cand] - h:
-                # confirmed maximum at cand
-                im = cand
-                if have_min:
-                    i0 = last_min
-                    if t_s[im] - t_s[i0] > max_cycle_s:
-                        # walker paused: lowest pitch within max_cycle_s before the maximum
-                        j = im
-                        i0 = im
-                        while j > 0 and t_s[im] - t_s[j - 1] <= max_cycle_s:
-                            j -= 1
-                            if pitch_rad[j] < pitch_rad[i0]:
-                                i0 = j
-                    amp = pitch_rad[im] - pitch_rad[i0]
-                    if amp >= min_amp_rad and not still[im]:
-                        if nc > 0 and t_s[im] - t_s[out_max[nc - 1]] < min_cycle_s:
-                            if pitch_rad[im] > pitch_rad[out_max[nc - 1]]:
-                                out_max[nc - 1] = im
-                                # keep the earlier cycle's minimum (the lowest of the two)
-                                if pitch_rad[i0] < pitch_rad[out_min[nc - 1]]:
-                                    out_min[nc - 1] = i0
-                        else:
-                            out_max[nc] = im
-                            out_min[nc] = i0
-                            nc += 1
-                looking_max = False
-                cand = k
-        else:
-            if x < pitch_rad[cand]:
-                cand = k
-            elif x > pitch_rad[cand] + h:
-                last_min = cand
-                # a "minimum" at the first sample is only where the log starts, not a valley
-                have_min = cand > 0
-                looking_max = True
-                cand = k
-    return out_max[:nc].copy(), out_min[:nc].copy()
 
 
 def detect_cycles(

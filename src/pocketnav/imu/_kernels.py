@@ -1,0 +1,191 @@
+"""Compiled kernels of the IMU block (the attitude UKF's own are in :mod:`pocketnav.imu._ukf_kernels`).
+
+Every function here is ``@njit(cache=True)`` and works on plain arrays; the public drivers beside
+them validate the inputs and give the results their meaning:
+
+- :func:`detect_cycles_kernel`: :func:`pocketnav.imu.steps.detect_cycles`;
+- :func:`lowpass_zero_phase`: :func:`pocketnav.imu.attitude.attitude_from_accel`;
+- :func:`lever_arm_kernel`: :func:`pocketnav.imu.pdr.remove_lever_arm`;
+- :func:`pdr_kernel`: :func:`pocketnav.imu.pdr.run_imu`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def detect_cycles_kernel(t_s, pitch_rad, still, min_amp_rad, min_cycle_s, max_cycle_s):  # noqa: ANN001, ANN201
+    """Compiled cycle detector (see the module docstring).
+
+    Parameters
+    ----------
+    t_s : (N,) float
+        Sample times, s.
+    pitch_rad : (N,) float
+        Low-passed thigh pitch, rad.
+    still : (N,) bool
+        True where the phone is still.
+    min_amp_rad, min_cycle_s, max_cycle_s : float
+
+    Returns
+    -------
+    i_max, i_min : (C,) int64
+    """
+    n = t_s.size
+    out_max = np.empty(n // 2 + 1, np.int64)
+    out_min = np.empty(n // 2 + 1, np.int64)
+    nc = 0
+    if n < 3:
+        return out_max[:0], out_min[:0]
+    h = 0.5 * min_amp_rad
+    # start by looking for a minimum, so that the first maximum has its preceding minimum
+    looking_max = False
+    cand = 0  # index of the running extremum candidate
+    last_min = 0
+    have_min = False
+    for k in range(1, n):
+        x = pitch_rad[k]
+        if looking_max:
+            if x > pitch_rad[cand]:
+                cand = k
+            elif x < pitch_rad[cand] - h:
+                # confirmed maximum at cand
+                im = cand
+                if have_min:
+                    i0 = last_min
+                    if t_s[im] - t_s[i0] > max_cycle_s:
+                        # walker paused: lowest pitch within max_cycle_s before the maximum
+                        j = im
+                        i0 = im
+                        while j > 0 and t_s[im] - t_s[j - 1] <= max_cycle_s:
+                            j -= 1
+                            if pitch_rad[j] < pitch_rad[i0]:
+                                i0 = j
+                    amp = pitch_rad[im] - pitch_rad[i0]
+                    if amp >= min_amp_rad and not still[im]:
+                        if nc > 0 and t_s[im] - t_s[out_max[nc - 1]] < min_cycle_s:
+                            if pitch_rad[im] > pitch_rad[out_max[nc - 1]]:
+                                out_max[nc - 1] = im
+                                # keep the earlier cycle's minimum (the lowest of the two)
+                                if pitch_rad[i0] < pitch_rad[out_min[nc - 1]]:
+                                    out_min[nc - 1] = i0
+                        else:
+                            out_max[nc] = im
+                            out_min[nc] = i0
+                            nc += 1
+                looking_max = False
+                cand = k
+        else:
+            if x < pitch_rad[cand]:
+                cand = k
+            elif x > pitch_rad[cand] + h:
+                last_min = cand
+                # a "minimum" at the first sample is only where the log starts, not a valley
+                have_min = cand > 0
+                looking_max = True
+                cand = k
+    return out_max[:nc].copy(), out_min[:nc].copy()
+
+
+@njit(cache=True)
+def lowpass_zero_phase(t, v, tau_s):
+    """First-order low-pass with each sample's own dt, run forward then backward (zero phase)."""
+    n, m = v.shape
+    out = v.copy()
+    for k in range(1, n):
+        a = 1.0 - math.exp(-(t[k] - t[k - 1]) / tau_s)
+        for j in range(m):
+            out[k, j] = out[k - 1, j] + a * (out[k, j] - out[k - 1, j])
+    for k in range(n - 2, -1, -1):
+        a = 1.0 - math.exp(-(t[k + 1] - t[k]) / tau_s)
+        for j in range(m):
+            out[k, j] = out[k + 1, j] + a * (out[k, j] - out[k + 1, j])
+    return out
+
+
+@njit(cache=True)
+def lever_arm_kernel(t, w, f, r):  # noqa: ANN001, ANN201
+    """``f - (alpha x r + w x (w x r))`` per sample, ``alpha`` = ``numpy.gradient(w, t)`` (second
+    order inside, first order at the ends, non-uniform steps), in one compiled pass."""
+    n = t.size
+    out = np.empty_like(f)
+    al = np.zeros(3)
+    for i in range(n):
+        if n < 2:
+            c0 = c1 = c2 = 0.0
+            j0 = j1 = j2 = i
+        elif i == 0 or i == n - 1:
+            j = 1 if i == 0 else n - 1
+            h = t[j] - t[j - 1]
+            c0, c1, c2 = -1.0 / h, 1.0 / h, 0.0
+            j0, j1, j2 = j - 1, j, j
+        else:
+            hs, hd = t[i] - t[i - 1], t[i + 1] - t[i]
+            den = hs * hd * (hd + hs)
+            c0, c1, c2 = -hd * hd / den, (hd * hd - hs * hs) / den, hs * hs / den
+            j0, j1, j2 = i - 1, i, i + 1
+        for a in range(3):
+            al[a] = c0 * w[j0, a] + c1 * w[j1, a] + c2 * w[j2, a]
+        wx, wy, wz = w[i, 0], w[i, 1], w[i, 2]
+        wr = wx * r[0] + wy * r[1] + wz * r[2]
+        n2 = wx * wx + wy * wy + wz * wz
+        out[i, 0] = f[i, 0] - (al[1] * r[2] - al[2] * r[1] + wx * wr - n2 * r[0])
+        out[i, 1] = f[i, 1] - (al[2] * r[0] - al[0] * r[2] + wy * wr - n2 * r[1])
+        out[i, 2] = f[i, 2] - (al[0] * r[1] - al[1] * r[0] + wz * wr - n2 * r[2])
+    return out
+
+
+@njit(cache=True)
+def pdr_kernel(t_step, len_m, psi, x0, y0, psi0, t0, t_end, rest_dt, stop_after):  # noqa: ANN001, ANN201
+    """Dead-reckoned positions with explicit rest rows (compiled).
+
+    Returns ``t, x, y, heading, is_step`` of the track: the start pose at ``t0``, one row per step,
+    a pair of rest rows around every pause longer than ``stop_after`` s, and a rest row after
+    the last step when the log runs on (until ``t_end``) for longer than that.
+    """
+    n = t_step.size
+    cap = 1 + 3 * n + 1
+    t = np.empty(cap)
+    x = np.empty(cap)
+    y = np.empty(cap)
+    h = np.empty(cap)
+    st = np.zeros(cap)
+    t[0] = t0
+    x[0] = x0
+    y[0] = y0
+    h[0] = psi0
+    m = 1
+    for k in range(n):
+        t_prev = t[m - 1]
+        if t_step[k] - t_prev > stop_after:
+            # at rest from rest_dt after the previous row until rest_dt before this step
+            if k > 0:
+                t[m] = t_prev + rest_dt
+                x[m] = x[m - 1]
+                y[m] = y[m - 1]
+                h[m] = h[m - 1]
+                m += 1
+            ts = t_step[k] - rest_dt
+            if ts > t[m - 1]:
+                t[m] = ts
+                x[m] = x[m - 1]
+                y[m] = y[m - 1]
+                h[m] = h[m - 1]
+                m += 1
+        t[m] = t_step[k]
+        x[m] = x[m - 1] + len_m[k] * math.cos(psi[k])
+        y[m] = y[m - 1] + len_m[k] * math.sin(psi[k])
+        h[m] = psi[k]
+        st[m] = 1.0
+        m += 1
+    if n > 0 and t_end - t[m - 1] > stop_after:
+        t[m] = t[m - 1] + rest_dt
+        x[m] = x[m - 1]
+        y[m] = y[m - 1]
+        h[m] = h[m - 1]
+        m += 1
+    return t[:m].copy(), x[:m].copy(), y[:m].copy(), h[:m].copy(), st[:m].copy()
