@@ -73,7 +73,7 @@ def full_vector_row(s, r_t_m: np.ndarray | None) -> str:
     """Like :func:`walk_row` (lever arm 0 inside ``run_imu``) on an IMU log from which the lever arm
     ``r_t_m`` (thigh frame: forward, right, down; m), or the log's own full ``auto`` estimate when
     None, was removed beforehand, forward component included."""
-    from pocketnav.imu.pdr import estimate_lever_arm, remove_lever_arm
+    from pocketnav.imu.lever_arm import estimate_lever_arm, remove_lever_arm
     from pocketnav.imu.placement import estimate_placement, motion_masks
     from pocketnav.records import ImuLog
 

@@ -19,7 +19,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 
 from bench_imu import synthetic_imu  # noqa: E402
 from pocketnav.imu import ImuConfig, run_imu  # noqa: E402
-from pocketnav.imu.pdr import MAT_WT, estimate_lever_arm, remove_lever_arm  # noqa: E402
+from pocketnav.imu.lever_arm import estimate_lever_arm, remove_lever_arm  # noqa: E402
+from pocketnav.imu.pdr import MAT_WT  # noqa: E402
 from pocketnav.imu.placement import estimate_placement, motion_masks, rotate_rows  # noqa: E402
 from pocketnav.records import ImuLog  # noqa: E402
 

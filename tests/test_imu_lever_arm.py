@@ -7,7 +7,8 @@ import pytest
 
 from pocketnav.errors import ConfigError
 from pocketnav.imu import ImuConfig, run_imu
-from pocketnav.imu.pdr import MAT_WT, estimate_lever_arm, remove_lever_arm
+from pocketnav.imu.lever_arm import estimate_lever_arm, remove_lever_arm
+from pocketnav.imu.pdr import MAT_WT
 from pocketnav.records import ImuLog
 
 

@@ -9,7 +9,8 @@ import pytest
 
 from pocketnav.errors import InputError
 from pocketnav.imu import StepModel, fit_step_model, fit_step_model_report, run_imu, start_pose_of
-from pocketnav.imu.pdr import pdr_kernel, speed_heading_from_track
+from pocketnav.imu._kernels import pdr_kernel
+from pocketnav.imu.pdr import speed_heading_from_track
 from pocketnav.records import ImuLog, Landmarks, Trajectory
 from pocketnav.session import Session, new_meta
 from test_imu_placement import PLACEMENTS, synth_walk

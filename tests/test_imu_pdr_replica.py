@@ -98,7 +98,7 @@ def test_calibrate_steps_cli_writes_a_self_describing_model(replica, replica_dir
     import json
 
     from pocketnav.cli import main
-    from pocketnav.imu.pdr import load_step_model
+    from pocketnav.imu.step_model import load_step_model
 
     _, model, _ = replica
     out = tmp_path / "steps.json"

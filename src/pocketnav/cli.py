@@ -278,7 +278,7 @@ def calibrate_steps(
 ) -> None:
     """Fit the step-length model S = a * delta_pitch + b from walks of known length."""
     from pocketnav.csvio import atomic_write_text
-    from pocketnav.imu.pdr import fit_step_model_report, step_model_document
+    from pocketnav.imu.step_model import fit_step_model_report, step_model_document
 
     loaded = [load_any_session(p) for p in sessions]
     model, rep = fit_step_model_report(loaded)

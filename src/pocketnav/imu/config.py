@@ -192,7 +192,7 @@ class ImuConfig:
         or ``"auto"``: the phone's position ``r`` relative to the hip (along the thigh AND
         forward / backward of its axis, so a front and a back pocket get their own) is estimated
         from the log's own walking samples by least squares
-        (:func:`pocketnav.imu.pdr.estimate_lever_arm`); its component along the thigh is then
+        (:func:`pocketnav.imu.lever_arm.estimate_lever_arm`); its component along the thigh is then
         removed as below (the forward component is estimated and reported in
         ``ImuResult.lever_arm_estimate_t_m`` but not removed: on the replica's calibration walk
         removing it as well raised the heading-minus-drift RMS from 5.5 to 6.8 deg, 6.7 deg even

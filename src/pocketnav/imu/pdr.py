@@ -1,4 +1,4 @@
-"""Step-and-heading PDR, the whole IMU block (:func:`run_imu`) and the step-model fit.
+"""Step-and-heading PDR and the whole IMU block (:func:`run_imu`).
 
 Model (Correa et al. 2016, Sec. 2.1; SPEC "1. IMU processing")
 ---------------------------------------------------------------
@@ -38,16 +38,9 @@ Pipeline of :func:`run_imu`:
    into a slow walk. An epoch with no new position keeps the previous speed while the last step is
    less than ``stop_after_s`` old, else 0. Heading: that of ``p_j``.
 
-Step-model fit (:func:`fit_step_model`)
----------------------------------------
-For every segment ``j`` between consecutive landmark presses of a walk of known geometry, the walked
-length ``L_j`` (straight line between the two landmarks, or the true path length when the session
-has truth) equals ``a * A_j + b * N_j`` with ``A_j`` the sum of ``delta_theta`` and ``N_j`` the number
-of steps in the segment. ``(a, b)`` minimise ``sum_j ((L_j - a A_j - b N_j) / sigma_j)^2`` plus a weak
-Gaussian prior centred on :attr:`StepModel.DEFAULT` (std ``PRIOR_STD_A_M_PER_RAD``,
-``PRIOR_STD_B_M``) that only matters when the walks cannot separate ``a`` from ``b`` (a single speed);
-``sigma_j = FIT_SIGMA_M + FIT_SIGMA_REL * L_j`` (a boundary step split between two segments, a
-landmark press late by a step).
+The lever-arm accelerations removed before step 2 are estimated and removed by
+:mod:`pocketnav.imu.lever_arm`; the step-model fit and its file format are in
+:mod:`pocketnav.imu.step_model`.
 """
 
 from __future__ import annotations
@@ -61,8 +54,9 @@ from numpy.typing import NDArray
 
 from pocketnav.errors import InputError
 from pocketnav.frames import wrap_angle
-from pocketnav.imu._kernels import lever_arm_kernel, pdr_kernel
+from pocketnav.imu._kernels import pdr_kernel
 from pocketnav.imu.config import LEVER_ARM_AUTO, ImuConfig, StepModel
+from pocketnav.imu.lever_arm import estimate_lever_arm, lever_arm_vector, remove_lever_arm
 from pocketnav.imu.placement import (
     Placement,
     estimate_placement,
@@ -82,14 +76,6 @@ y fwd, z up): ``v_w = MAT_WT @ v_t``. The UKF roll about ``x_w`` is the thigh pi
 HEADING_WINDOW_S = 1.0
 """Centred window of the yaw average that gives each step's heading, s (one gait cycle)."""
 
-PRIOR_STD_A_M_PER_RAD = 0.4
-"""Prior std of ``a`` around the default in :func:`fit_step_model`, m/rad."""
-PRIOR_STD_B_M = 0.2
-"""Prior std of ``b`` around the default in :func:`fit_step_model`, m."""
-FIT_SIGMA_M = 0.3
-"""Per-segment length uncertainty in :func:`fit_step_model`, m (half a step at each end)."""
-FIT_SIGMA_REL = 0.01
-"""Relative per-segment length uncertainty in :func:`fit_step_model` (path not straight)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -117,106 +103,6 @@ class ThighAttitude:
     yaw_rad: FloatArray | None
     source: str
     filter_output: Any = None
-
-
-def _lever_r_w(lever_arm: float | FloatArray) -> FloatArray:
-    """``r`` in the UKF frame ``w`` from a distance below the hip (float) or a (3,) ``r_w``."""
-    r = np.asarray(lever_arm, dtype=float)
-    return np.array([0.0, 0.0, -float(r)]) if r.ndim == 0 else r.reshape(3)
-
-
-def remove_lever_arm(virt_w: ImuLog, lever_arm_m: float | FloatArray, lowpass_hz: float) -> ImuLog:
-    """The virtual IMU (frame ``w``, z up along the thigh) without the lever-arm accelerations of
-    the phone at ``r`` from the hip: ``f - (alpha x r + omega x (omega x r))``, with ``omega`` the
-    low-passed gyro and ``alpha`` its time derivative (each sample's own time stamp).
-
-    ``lever_arm_m`` is either a distance below the hip along the thigh, m (``r = (0, 0,
-    -lever_arm_m)``), or the (3,) vector ``r`` in ``w`` (x right, y forward, z up), m, e.g. from
-    :func:`estimate_lever_arm`. See :class:`ImuConfig` ``lever_arm_m``."""
-    if virt_w.gyr_b_radps is None:
-        return virt_w
-    w = lowpass(virt_w.t_s, virt_w.gyr_b_radps, lowpass_hz)
-    acc = lever_arm_kernel(np.ascontiguousarray(virt_w.t_s), np.ascontiguousarray(w),
-                           np.ascontiguousarray(virt_w.acc_b_mps2), _lever_r_w(lever_arm_m))
-    return ImuLog(virt_w.t_s, acc, virt_w.gyr_b_radps, virt_w.device)
-
-
-LEVER_FIT_HIGHPASS_HZ = 0.3
-"""High-pass of the gyro-integrated swing angle in :func:`estimate_lever_arm`, Hz (removes the
-integration drift and each walking bout's mean; well below the ~0.9 Hz stride)."""
-MAX_LEVER_FIT_SAMPLES = 30_000
-""":func:`estimate_lever_arm` uses the log's first this many swinging samples (5 min at 100 Hz)."""
-
-
-def estimate_lever_arm(virt_w: ImuLog, swinging: NDArray[np.bool_], lowpass_hz: float,
-                       max_m: float) -> FloatArray:
-    """The phone's position ``r`` relative to the hip, from the log's own walking samples.
-
-    Model (frame ``w``: x the swing axis, y forward, z up the thigh; ``r = (0, r_y, r_z)``)::
-
-        f_y = c sin(th) + s cos(th) + [alpha x r + omega x (omega x r)]_y + b_y
-        f_z = c cos(th) - s sin(th) + [alpha x r + omega x (omega x r)]_z + b_z
-
-    ``th`` is the swing angle integrated from the gyro about ``x_w`` and high-passed at
-    :data:`LEVER_FIT_HIGHPASS_HZ` (so the gravity terms ``(c, s) = g (cos th_0, sin th_0)`` absorb
-    the unknown mean pitch ``th_0``), ``b`` the mean hip acceleration. The six unknowns
-    ``(c, s, r_y, r_z, b_y, b_z)`` are linear: one least-squares solve over the swinging samples
-    (both rows stacked). ``alpha x r`` is told from gravity by the gait's harmonics (for a pure
-    sine swing the two regressors are collinear); ``f`` and ``omega`` are low-passed at
-    ``lowpass_hz`` first (noise in the differentiated-gyro regressor biases ``r`` towards 0). The
-    result is clipped to ``|r| <= max_m``. Beyond the paper; measured in docs/imu.md.
-
-    Parameters
-    ----------
-    virt_w : ImuLog
-        Virtual IMU in frame ``w`` (with a gyroscope).
-    swinging : (N,) bool
-        The walking samples (:func:`pocketnav.imu.placement.motion_masks`).
-    lowpass_hz : float
-        :attr:`ImuConfig.lever_arm_fit_lowpass_hz`.
-    max_m : float
-        :attr:`ImuConfig.lever_arm_max_m`.
-
-    Returns
-    -------
-    (3,) float
-        ``r`` in ``w``, m (x component 0); zeros when there is no gyroscope or too few samples.
-    """
-    from scipy.signal import butter, sosfiltfilt
-
-    k = np.flatnonzero(swinging)
-    if virt_w.gyr_b_radps is None or k.size < 32 or virt_w.t_s.size < 32:
-        return np.zeros(3)
-    # a long log: only the stretch holding its first MAX_LEVER_FIT_SAMPLES swinging samples is
-    # filtered and fitted (the pocket does not change within a log)
-    end = min(int(k[min(k.size, MAX_LEVER_FIT_SAMPLES) - 1]) + 1, virt_w.t_s.size)
-    k = k[k < end]
-    t = virt_w.t_s[:end]
-    f = lowpass(t, virt_w.acc_b_mps2[:end], lowpass_hz)
-    w = lowpass(t, virt_w.gyr_b_radps[:end], lowpass_hz)
-    ax = np.gradient(w[:, 0], t)
-    th = np.concatenate([[0.0], np.cumsum(0.5 * (w[1:, 0] + w[:-1, 0]) * np.diff(t))])
-    fs = 1.0 / float(np.median(np.diff(t)))
-    th = sosfiltfilt(butter(2, LEVER_FIT_HIGHPASS_HZ / (0.5 * fs), "high", output="sos"), th)
-    wx, wy, wz, a = w[k, 0], w[k, 1], w[k, 2], ax[k]
-    n2 = wx * wx + wy * wy + wz * wz
-    sn, cs = np.sin(th[k]), np.cos(th[k])
-    # [alpha x r + w (w . r) - |w|^2 r]_{y,z} for r = (0, r_y, r_z), alpha ~ (alpha_x, 0, 0);
-    # rows y then z, columns (c, s, r_y, r_z, b_y, b_z)
-    m = k.size
-    mat = np.zeros((2 * m, 6))
-    mat[:m, 0], mat[:m, 1], mat[:m, 2], mat[:m, 3], mat[:m, 4] = sn, cs, wy * wy - n2, wy * wz - a, 1.0
-    mat[m:, 0], mat[m:, 1], mat[m:, 2], mat[m:, 3], mat[m:, 5] = cs, -sn, wz * wy + a, wz * wz - n2, 1.0
-    rhs = np.concatenate([f[k, 1], f[k, 2]])
-    try:  # normal equations: 6 unknowns, well scaled (m/s^2 against rad/s^2 and m)
-        sol = np.linalg.solve(mat.T @ mat, mat.T @ rhs)
-    except np.linalg.LinAlgError:
-        sol = np.linalg.lstsq(mat, rhs, rcond=None)[0]
-    r = np.array([0.0, sol[2], sol[3]])
-    d = float(np.linalg.norm(r))
-    if not np.isfinite(d):
-        return np.zeros(3)
-    return r * (max_m / d) if d > max_m else r
 
 
 def _thigh_attitude(virt: ImuLog, config: ImuConfig, attitude_config: Any) -> ThighAttitude:
@@ -463,7 +349,7 @@ def run_imu(
             # only the component along the thigh is removed (see ImuConfig.lever_arm_m)
             lever_w = np.array([0.0, 0.0, estimate_w[2]])
         elif float(config.lever_arm_m) > 0:
-            lever_w = _lever_r_w(float(config.lever_arm_m))
+            lever_w = lever_arm_vector(float(config.lever_arm_m))
         if np.any(lever_w != 0):
             virt_w = remove_lever_arm(virt_w, lever_w, config.lever_arm_lowpass_hz)
     att = _thigh_attitude(virt_w, config, attitude_config)
@@ -506,133 +392,3 @@ def start_pose_of(session: Any) -> tuple[float, float, float]:
                 return float(x[0]), float(y[0]), math.atan2(dy, dx)
     raise InputError("session has no start pose (meta.json start_pose) and no two distinct "
                      "landmarks to derive one from", getattr(session, "path", None))
-
-
-def _segment_rows(session: Any, res: ImuResult) -> list[dict[str, Any]]:
-    """Per landmark segment: known length, sum of delta_theta, number of steps."""
-    lm = session.landmarks
-    rows = []
-    truth = session.truth
-    for k in range(len(lm) - 1):
-        t0, t1 = float(lm.t_s[k]), float(lm.t_s[k + 1])
-        if truth is not None and len(truth) > 1:
-            m = (truth.t_s >= t0) & (truth.t_s <= t1)
-            xy = truth.xy_m[m]
-            length = float(np.sum(np.hypot(*np.diff(xy, axis=0).T))) if len(xy) > 1 else 0.0
-            src = "truth"
-        else:
-            length = float(math.hypot(lm.x_m[k + 1] - lm.x_m[k], lm.y_m[k + 1] - lm.y_m[k]))
-            src = "landmarks"
-        sel = (res.steps.t_s > t0) & (res.steps.t_s <= t1)
-        d = res.steps.delta_pitch_rad
-        rows.append({"t0_s": t0, "t1_s": t1, "length_m": length, "length_source": src,
-                     "sum_delta_pitch_rad": float(np.sum(d[sel])) if d is not None else 0.0,
-                     "n_steps": int(sel.sum())})
-    return rows
-
-
-def fit_step_model_report(
-    sessions: list[Any], config: ImuConfig = ImuConfig(), prior: StepModel = StepModel.DEFAULT
-) -> tuple[StepModel, dict[str, Any]]:
-    """:func:`fit_step_model` plus a JSON-ready report (segments, residuals, inputs).
-
-    Returns
-    -------
-    model : StepModel
-    report : dict
-        ``{"n_sessions", "n_segments", "segments": [...], "rms_residual_m",
-        "total_length_m", "total_fitted_m", "prior": {...}}``.
-    """
-    if not sessions:
-        raise InputError("fit_step_model: no sessions given")
-    rows: list[dict[str, Any]] = []
-    for s in sessions:
-        if s.imu is None:
-            raise InputError("fit_step_model: session has no IMU log", getattr(s, "path", None))
-        if s.landmarks is None or len(s.landmarks) < 2:
-            raise InputError("fit_step_model: session needs at least two landmark presses",
-                             getattr(s, "path", None))
-        res = run_imu(s.imu, start_pose_of(s), StepModel.DEFAULT, config)
-        for r in _segment_rows(s, res):
-            r["session"] = s.name
-            rows.append(r)
-    rows = [r for r in rows if r["n_steps"] > 0 and r["length_m"] > 0]
-    if not rows:
-        raise InputError("fit_step_model: no landmark segment contains detected steps")
-    A = np.array([[r["sum_delta_pitch_rad"], r["n_steps"]] for r in rows], dtype=float)
-    L = np.array([r["length_m"] for r in rows])
-    sig = FIT_SIGMA_M + FIT_SIGMA_REL * L
-    M = np.vstack([A / sig[:, None], np.diag([1.0 / PRIOR_STD_A_M_PER_RAD, 1.0 / PRIOR_STD_B_M])])
-    z = np.concatenate([L / sig, [prior.a_m_per_rad / PRIOR_STD_A_M_PER_RAD, prior.b_m / PRIOR_STD_B_M]])
-    sol, *_ = np.linalg.lstsq(M, z, rcond=None)
-    model = StepModel(float(sol[0]), float(sol[1]))
-    fitted = A @ sol
-    for r, f in zip(rows, fitted, strict=True):
-        r["fitted_m"] = float(f)
-        r["residual_m"] = float(r["length_m"] - f)
-    report = {
-        "n_sessions": len(sessions), "n_segments": len(rows), "segments": rows,
-        "rms_residual_m": float(np.sqrt(np.mean((L - fitted) ** 2))),
-        "total_length_m": float(L.sum()), "total_fitted_m": float(fitted.sum()),
-        "prior": {"mean": prior.to_dict(), "std_a_m_per_rad": PRIOR_STD_A_M_PER_RAD,
-                  "std_b_m": PRIOR_STD_B_M, "sigma_m": FIT_SIGMA_M, "sigma_rel": FIT_SIGMA_REL},
-    }
-    return model, report
-
-
-def fit_step_model(sessions: list[Any], config: ImuConfig = ImuConfig()) -> StepModel:
-    """Fit ``(a, b)`` of ``S = a delta_theta + b`` from walks of known length (see module docstring).
-
-    Parameters
-    ----------
-    sessions : list of Session
-        Each with an IMU log and at least two landmark presses (truth, when present, gives the
-        exact segment lengths).
-
-    Returns
-    -------
-    StepModel
-    """
-    return fit_step_model_report(sessions, config)[0]
-
-
-STEP_MODEL_FORMAT = "pocketnav-step-model"
-STEP_MODEL_VERSION = 1
-
-
-def step_model_document(model: StepModel, report: dict[str, Any], inputs: list[str],
-                        config: ImuConfig = ImuConfig()) -> dict[str, Any]:
-    """The self-describing JSON document ``pocketnav calibrate-steps`` writes."""
-    from pocketnav import __version__
-
-    return {"format": STEP_MODEL_FORMAT, "format_version": STEP_MODEL_VERSION,
-            "created_by": f"pocketnav {__version__}", "step_model": model.to_dict(),
-            "model_equation": "S = a_m_per_rad * delta_pitch_rad + b_m (one step of one foot)",
-            "default": StepModel.DEFAULT.to_dict(), "config": config.to_dict(), "inputs": inputs,
-            "fit": report}
-
-
-def load_step_model(path: Any) -> StepModel:
-    """Read a step model from a ``calibrate-steps`` file (or any JSON with ``step_model``).
-
-    Raises
-    ------
-    InputError
-        Missing / unreadable file, not JSON, or no valid ``step_model``.
-    """
-    import json
-    from pathlib import Path
-
-    from pocketnav.errors import ConfigError
-
-    p = Path(path)
-    try:
-        doc = json.loads(p.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise InputError(f"cannot read step model: {exc.strerror}", p) from None
-    except json.JSONDecodeError as exc:
-        raise InputError(f"not JSON ({exc.msg})", p, exc.lineno) from None
-    try:
-        return StepModel.from_dict(doc)
-    except ConfigError as exc:
-        raise InputError(str(exc), p) from None
