@@ -27,7 +27,8 @@ import time
 import numpy as np
 
 from pocketnav.frames import GRAVITY_MPS2
-from pocketnav.imu.attitude import AttitudeConfig, AttitudeUkf, estimate_attitude, initial_state
+from pocketnav.imu.attitude import AttitudeConfig, estimate_attitude, initial_state
+from pocketnav.imu.attitude_stream import AttitudeUkf
 from pocketnav.imu.reference import run_filterpy_attitude
 from pocketnav.records import ImuLog
 

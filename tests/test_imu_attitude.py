@@ -20,13 +20,13 @@ from pocketnav.frames import GRAVITY_MPS2
 from pocketnav.imu.attitude import (
     Attitude,
     AttitudeConfig,
-    AttitudeUkf,
     attitude_from_accel,
     estimate_attitude,
     initial_state,
     merwe_weights,
     tilt_from_accel,
 )
+from pocketnav.imu.attitude_stream import AttitudeUkf
 from pocketnav.imu.reference import run_filterpy_attitude
 from pocketnav.records import ImuLog
 

@@ -16,10 +16,10 @@ import pytest
 from conftest import data_dir
 from pocketnav.imu.attitude import (
     AttitudeConfig,
-    AttitudeUkf,
     attitude_from_accel,
     estimate_attitude,
 )
+from pocketnav.imu.attitude_stream import AttitudeUkf
 
 pytestmark = pytest.mark.realdata
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pocketnav.imu.attitude import AttitudeConfig, AttitudeUkf, estimate_attitude, initial_state
+from pocketnav.imu.attitude import AttitudeConfig, estimate_attitude, initial_state
+from pocketnav.imu.attitude_stream import AttitudeUkf
 from pocketnav.session import read_session
 
 PATHS = ["calibration", "path1", "path2", "path3"]

@@ -1,7 +1,7 @@
 """Compiled kernels of the attitude UKF (see :mod:`pocketnav.imu.attitude` for the model).
 
 Every function here is ``@njit(cache=True)`` and works on preallocated arrays, so one filter step
-allocates nothing. The streaming class :class:`pocketnav.imu.attitude.AttitudeUkf` calls
+allocates nothing. The streaming class :class:`pocketnav.imu.attitude_stream.AttitudeUkf` calls
 :func:`ukf_predict` / :func:`ukf_update` once per sample; the batch driver
 :func:`run_batch` is a compiled loop over the very same two functions, which is why the two paths
 agree bit for bit (tested).

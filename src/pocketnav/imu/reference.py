@@ -23,7 +23,7 @@ def run_filterpy_attitude(imu: ImuLog, cfg: AttitudeConfig, x0: np.ndarray, P0: 
     samples of ``imu``: returns the states (n, 6), covariances (n, 6, 6), NIS (n,) and whether the
     biases were learned (n,). With ``bias_learning != "always"`` the consider update is applied on
     top of filterpy's gain (yaw never corrected, biases only while still), as in
-    :class:`pocketnav.imu.attitude.AttitudeUkf`."""
+    :class:`pocketnav.imu.attitude_stream.AttitudeUkf`."""
     from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 
     def euler_rates(phi, th, p, q, r):
