@@ -37,7 +37,7 @@ from pocketnav.frames import wrap_angle
 from pocketnav.imu import ImuConfig, run_imu, start_pose_of
 from pocketnav.imu.attitude import AttitudeConfig
 from pocketnav.imu.config import LEVER_ARM_AUTO
-from pocketnav.imu.pdr import MAT_WT
+from pocketnav.imu.pdr import MAT_UT
 from pocketnav.imu.placement import rotate_rows
 from pocketnav.session import read_session
 from pocketnav.sim import REPLICA, load_scenario, simulate
@@ -80,19 +80,19 @@ def full_vector_row(s, r_t_m: np.ndarray | None) -> str:
     cfg = ImuConfig()
     still, swinging = motion_masks(s.imu, cfg)
     pl = estimate_placement(s.imu, cfg, (still, swinging))
-    mat_wb = MAT_WT @ pl.mat_tb
-    virt = ImuLog(s.imu.t_s, rotate_rows(s.imu.acc_b_mps2, mat_wb), rotate_rows(s.imu.gyr_b_radps, mat_wb))
-    r_w = (estimate_lever_arm(virt, swinging, cfg.lever_arm_fit_lowpass_hz, cfg.lever_arm_max_m)
-           if r_t_m is None else MAT_WT @ np.asarray(r_t_m, dtype=float))
-    comp = remove_lever_arm(virt, r_w, cfg.lever_arm_lowpass_hz)
-    body = ImuLog(s.imu.t_s, rotate_rows(comp.acc_b_mps2, mat_wb.T), s.imu.gyr_b_radps, s.imu.device)
+    mat_ub = MAT_UT @ pl.mat_tb
+    virt = ImuLog(s.imu.t_s, rotate_rows(s.imu.acc_b_mps2, mat_ub), rotate_rows(s.imu.gyr_b_radps, mat_ub))
+    r_u = (estimate_lever_arm(virt, swinging, cfg.lever_arm_fit_lowpass_hz, cfg.lever_arm_max_m)
+           if r_t_m is None else MAT_UT @ np.asarray(r_t_m, dtype=float))
+    comp = remove_lever_arm(virt, r_u, cfg.lever_arm_lowpass_hz)
+    body = ImuLog(s.imu.t_s, rotate_rows(comp.acc_b_mps2, mat_ub.T), s.imu.gyr_b_radps, s.imu.device)
 
     class _S:  # the session with the compensated log
         name, truth, truth_steps, imu = s.name, s.truth, s.truth_steps, body
         start_pose, landmarks = s.start_pose, s.landmarks
 
     row = walk_row(_S, AttitudeConfig().acc_noise_gain, 0.0, placement=pl)  # the raw log's placement
-    return f"{row} (removed {lever_text(MAT_WT.T @ r_w)})"
+    return f"{row} (removed {lever_text(MAT_UT.T @ r_u)})"
 
 
 def specific_force_excess(imu, mask: np.ndarray) -> float:
@@ -110,14 +110,14 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
 def gyro_pitch_reference(ex, res, min_still: int = 50):
     """A gyro-only thigh pitch for a real execution, independent of the accelerometer while moving.
 
-    In the UKF frame ``w`` of ``res``'s placement: the gravity direction of the first still SEATED
+    In the UKF frame ``u`` of ``res``'s placement: the gravity direction of the first still SEATED
     run (at least ``min_still`` samples), carried through the execution by the gyro alone (its
-    bias = the mean gyro over that run; exact rotation per sample), the pitch (roll about ``x_w``)
+    bias = the mean gyro over that run; exact rotation per sample), the pitch (roll about ``x_u``)
     then corrected by a linear-in-time drift so that it matches the gravity direction of the LAST
     still seated run. Returns ``(pitch_rad (N,), NaN before the first run; closure_deg)`` or None.
     """
     imu = ex.imu
-    m = MAT_WT @ res.placement.mat_tb
+    m = MAT_UT @ res.placement.mat_tb
     f = rotate_rows(imu.acc_b_mps2, m)
     w = rotate_rows(imu.gyr_b_radps, m)
     rs = [r for r in _runs(res.still & (ex.labels == "SEATED")) if r[1] - r[0] >= min_still]

@@ -20,7 +20,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 from bench_imu import synthetic_imu  # noqa: E402
 from pocketnav.imu import ImuConfig, run_imu  # noqa: E402
 from pocketnav.imu.lever_arm import estimate_lever_arm, remove_lever_arm  # noqa: E402
-from pocketnav.imu.pdr import MAT_WT  # noqa: E402
+from pocketnav.imu.pdr import MAT_UT  # noqa: E402
 from pocketnav.imu.placement import estimate_placement, motion_masks, rotate_rows  # noqa: E402
 from pocketnav.records import ImuLog  # noqa: E402
 
@@ -32,7 +32,7 @@ def main() -> None:
     cfg = ImuConfig()
     still, swinging = motion_masks(imu, cfg)
     pl = estimate_placement(imu, cfg, (still, swinging))
-    m = MAT_WT @ pl.mat_tb
+    m = MAT_UT @ pl.mat_tb
     virt = ImuLog(imu.t_s, rotate_rows(imu.acc_b_mps2, m), rotate_rows(imu.gyr_b_radps, m))
     r = estimate_lever_arm(virt, swinging, cfg.lever_arm_fit_lowpass_hz, cfg.lever_arm_max_m)
     remove_lever_arm(virt, r, cfg.lever_arm_lowpass_hz)  # compile / load the cache

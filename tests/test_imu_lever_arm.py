@@ -8,12 +8,12 @@ import pytest
 from pocketnav.errors import ConfigError
 from pocketnav.imu import ImuConfig, run_imu
 from pocketnav.imu.lever_arm import estimate_lever_arm, remove_lever_arm
-from pocketnav.imu.pdr import MAT_WT
+from pocketnav.imu.pdr import MAT_UT
 from pocketnav.records import ImuLog
 
 
 def _swing(lever_m: float, n: int = 3000, fs: float = 100.0):
-    """A thigh swinging about the hip (x_w axis) at 0.9 Hz with the phone ``lever_m`` below it:
+    """A thigh swinging about the hip (x_u axis) at 0.9 Hz with the phone ``lever_m`` below it:
     the accelerometer reads gravity plus the lever-arm accelerations, exactly."""
     t = np.arange(n) / fs
     amp, w0 = np.radians(20.0), 2 * np.pi * 0.9
@@ -23,7 +23,7 @@ def _swing(lever_m: float, n: int = 3000, fs: float = 100.0):
     alpha = np.zeros((n, 3))
     alpha[:, 0] = -amp * w0**2 * np.sin(w0 * t)
     r = np.array([0.0, 0.0, -lever_m])
-    g = 9.80665 * np.column_stack([np.zeros(n), np.sin(theta), np.cos(theta)])  # gravity in w
+    g = 9.80665 * np.column_stack([np.zeros(n), np.sin(theta), np.cos(theta)])  # gravity in u
     lever = np.cross(alpha, r) + np.cross(omega, np.cross(omega, r))
     return ImuLog(t, g + lever, omega), g
 
@@ -47,9 +47,9 @@ def test_wrong_lever_arm_leaves_the_difference() -> None:
     assert 0.4 * full < left < 0.6 * full  # half the lever arm removes about half
 
 
-def _gait_swing(r_w: np.ndarray, n: int = 6000, fs: float = 100.0, noise: float = 0.0, rng=None):
+def _gait_swing(r_u: np.ndarray, n: int = 6000, fs: float = 100.0, noise: float = 0.0, rng=None):
     """A thigh swing with a second harmonic (a real gait's pitch is not a pure sine: the fast forward
-    swing and the slow stance), the phone at ``r_w`` (frame w: y forward, z up) from the hip; the
+    swing and the slow stance), the phone at ``r_u`` (frame u: y forward, z up) from the hip; the
     accelerometer reads gravity, a constant hip acceleration and the exact lever-arm terms."""
     t = np.arange(n) / fs
     w0 = 2 * np.pi * 0.9
@@ -60,23 +60,23 @@ def _gait_swing(r_w: np.ndarray, n: int = 6000, fs: float = 100.0, noise: float 
     alpha = np.zeros((n, 3))
     alpha[:, 0] = -a1 * w0**2 * np.sin(w0 * t) - 4 * a2 * w0**2 * np.sin(2 * w0 * t + ph)
     g = 9.80665 * np.column_stack([np.zeros(n), np.sin(theta), np.cos(theta)])
-    f = g + np.cross(alpha, r_w) + np.cross(omega, np.cross(omega, r_w)) + np.array([0.0, 0.1, -0.05])
+    f = g + np.cross(alpha, r_u) + np.cross(omega, np.cross(omega, r_u)) + np.array([0.0, 0.1, -0.05])
     gen = np.random.default_rng(rng)
     acc = f + noise * gen.standard_normal(f.shape)
     gyr = omega + 0.1 * noise * gen.standard_normal(omega.shape)
     return ImuLog(t, acc, gyr)
 
 
-@pytest.mark.parametrize("r_w", [np.array([0.0, 0.06, -0.30]),    # front pocket: forward, low
+@pytest.mark.parametrize("r_u", [np.array([0.0, 0.06, -0.30]),    # front pocket: forward, low
                                  np.array([0.0, -0.08, -0.12])])  # back pocket: behind, near the hip
-def test_estimate_recovers_the_phone_position(r_w) -> None:
-    imu = _gait_swing(r_w)
+def test_estimate_recovers_the_phone_position(r_u) -> None:
+    imu = _gait_swing(r_u)
     est = estimate_lever_arm(imu, np.ones(len(imu), bool), 6.0, 0.5)
     assert est[0] == 0.0
-    assert np.abs(est - r_w).max() < 0.01, est
-    noisy = _gait_swing(r_w, noise=0.3, rng=1)
+    assert np.abs(est - r_u).max() < 0.01, est
+    noisy = _gait_swing(r_u, noise=0.3, rng=1)
     est = estimate_lever_arm(noisy, np.ones(len(noisy), bool), 6.0, 0.5)
-    assert np.abs(est - r_w).max() < 0.02, est
+    assert np.abs(est - r_u).max() < 0.02, est
 
 
 def test_estimate_is_clipped_and_needs_a_gyro() -> None:
@@ -117,7 +117,7 @@ def test_auto_in_run_imu_reports_the_estimate(replica_dir) -> None:
     assert est[2] == pytest.approx(0.30, abs=0.05)  # down the thigh (thigh z is down)
     assert 0.0 < est[0] < 0.12  # forward of the thigh axis: a front pocket
     assert np.array_equal(res.lever_arm_t_m, np.array([0.0, 0.0, est[2]]))
-    assert np.allclose(MAT_WT @ res.lever_arm_t_m, [0.0, 0.0, -est[2]])
+    assert np.allclose(MAT_UT @ res.lever_arm_t_m, [0.0, 0.0, -est[2]])
     fixed = run_imu(s.imu, start_pose_of(s), config=ImuConfig(lever_arm_m=0.3))
     assert np.array_equal(fixed.lever_arm_t_m, [0.0, 0.0, 0.3])
     assert np.isnan(fixed.lever_arm_estimate_t_m).all()

@@ -108,9 +108,10 @@ def lowpass_zero_phase(t, v, tau_s):
 
 
 @njit(cache=True)
-def lever_arm_kernel(t, w, f, r):  # noqa: ANN001, ANN201
-    """``f - (alpha x r + w x (w x r))`` per sample, ``alpha`` = ``numpy.gradient(w, t)`` (second
-    order inside, first order at the ends, non-uniform steps), in one compiled pass."""
+def lever_arm_kernel(t, om, f, r):  # noqa: ANN001, ANN201
+    """``f - (alpha x r + om x (om x r))`` per sample (``om`` the turn rate), ``alpha`` =
+    ``numpy.gradient(om, t)`` (second order inside, first order at the ends, non-uniform steps),
+    in one compiled pass."""
     n = t.size
     out = np.empty_like(f)
     al = np.zeros(3)
@@ -129,13 +130,13 @@ def lever_arm_kernel(t, w, f, r):  # noqa: ANN001, ANN201
             c0, c1, c2 = -hd * hd / den, (hd * hd - hs * hs) / den, hs * hs / den
             j0, j1, j2 = i - 1, i, i + 1
         for a in range(3):
-            al[a] = c0 * w[j0, a] + c1 * w[j1, a] + c2 * w[j2, a]
-        wx, wy, wz = w[i, 0], w[i, 1], w[i, 2]
-        wr = wx * r[0] + wy * r[1] + wz * r[2]
-        n2 = wx * wx + wy * wy + wz * wz
-        out[i, 0] = f[i, 0] - (al[1] * r[2] - al[2] * r[1] + wx * wr - n2 * r[0])
-        out[i, 1] = f[i, 1] - (al[2] * r[0] - al[0] * r[2] + wy * wr - n2 * r[1])
-        out[i, 2] = f[i, 2] - (al[0] * r[1] - al[1] * r[0] + wz * wr - n2 * r[2])
+            al[a] = c0 * om[j0, a] + c1 * om[j1, a] + c2 * om[j2, a]
+        ox, oy, oz = om[i, 0], om[i, 1], om[i, 2]
+        omr = ox * r[0] + oy * r[1] + oz * r[2]
+        n2 = ox * ox + oy * oy + oz * oz
+        out[i, 0] = f[i, 0] - (al[1] * r[2] - al[2] * r[1] + ox * omr - n2 * r[0])
+        out[i, 1] = f[i, 1] - (al[2] * r[0] - al[0] * r[2] + oy * omr - n2 * r[1])
+        out[i, 2] = f[i, 2] - (al[0] * r[1] - al[1] * r[0] + oz * omr - n2 * r[2])
     return out
 
 

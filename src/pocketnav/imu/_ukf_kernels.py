@@ -155,12 +155,12 @@ def _shift_sincos(s, c, e):
 
 
 @njit(cache=True)
-def _propagate(sig, i, out, w, h, nsub, decay, sp, cp, st, ct, min_cos):
+def _propagate(sig, i, out, om, h, nsub, decay, sp, cp, st, ct, min_cos):
     """:func:`process_model` of row ``i`` of ``sig`` into row ``i`` of ``out``, with precomputed
     step constants and the trig of the row's roll and pitch (rows, not views: no refcounting)."""
-    p = w[0] - sig[i, 3]
-    q = w[1] - sig[i, 4]
-    r = w[2] - sig[i, 5]
+    p = om[0] - sig[i, 3]
+    q = om[1] - sig[i, 4]
+    r = om[2] - sig[i, 5]
     phi = sig[i, 0]
     theta = sig[i, 1]
     psi = sig[i, 2]
@@ -198,8 +198,8 @@ def _step_constants(dt, prm):
 
 
 @njit(cache=True)
-def process_model(s, out, w, dt, prm):
-    """One transition of one state vector ``s`` -> ``out`` with body rate ``w`` over ``dt`` s.
+def process_model(s, out, om, dt, prm):
+    """One transition of one state vector ``s`` -> ``out`` with body rate ``om`` over ``dt`` s.
 
     Angles: explicit-midpoint (RK2) integration of the ZYX kinematics with the bias-corrected
     rate held constant over ``dt_rot = min(dt, gap_t)``, in ``ceil(dt_rot / max_substep)`` equal
@@ -208,7 +208,7 @@ def process_model(s, out, w, dt, prm):
     whole ``dt``.
     """
     h, nsub, decay = _step_constants(dt, prm)
-    _propagate(s.reshape(1, NX), 0, out.reshape(1, NX), w, h, nsub, decay, math.sin(s[0]),
+    _propagate(s.reshape(1, NX), 0, out.reshape(1, NX), om, h, nsub, decay, math.sin(s[0]),
                math.cos(s[0]), math.sin(s[1]), math.cos(s[1]), prm[I_MIN_COS])
 
 
@@ -259,8 +259,8 @@ def process_noise(x, dt, prm, q_out):
 
 
 @njit(cache=True)
-def ukf_predict(x, P, w, dt, prm, wm, wc, work_l, work_t, sig, sig_f, q):
-    """UKF time update in place: ``x``, ``P`` <- prediction over ``dt`` s with body rate ``w``.
+def ukf_predict(x, P, om, dt, prm, wm, wc, work_l, work_t, sig, sig_f, q):
+    """UKF time update in place: ``x``, ``P`` <- prediction over ``dt`` s with body rate ``om``.
 
     Work arrays: ``work_l``, ``work_t``, ``q`` (6, 6); ``sig``, ``sig_f`` (13, 6). Returns the
     number of Cholesky jitter attempts (0 normally, -1 on failure).
@@ -285,7 +285,7 @@ def ukf_predict(x, P, w, dt, prm, wm, wc, work_l, work_t, sig, sig_f, q):
             st, ct = st0, ct0
         else:
             st, ct = math.sin(sig[i, 1]), math.cos(sig[i, 1])
-        _propagate(sig, i, sig_f, w, h, nsub, decay, sp, cp, st, ct, min_cos)
+        _propagate(sig, i, sig_f, om, h, nsub, decay, sp, cp, st, ct, min_cos)
     for j in range(NX):
         s = 0.0
         for i in range(NS):
@@ -335,7 +335,7 @@ def ukf_update_consider(x, P, f, prm, wm, wc, work_l, work_t, sig, sig_h, buf, e
 
 
 @njit(cache=True)
-def stillness(state, w0, w1, w2, f0, f1, f2, dt, prm):
+def stillness(state, om0, om1, om2, f0, f1, f2, dt, prm):
     """Stillness code of this sample (see ``AttitudeConfig.bias_learning``).
 
     ``state[0]`` is the time the phone has been still (|gyro| <= still_rate and
@@ -344,7 +344,7 @@ def stillness(state, w0, w1, w2, f0, f1, f2, dt, prm):
     biases are not learned yet) or 2 (still for at least ``still_min``: the biases are learned
     too). With ``bias_learning="always"`` it returns 2 on every sample (the plain UKF).
     """
-    rate = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+    rate = math.sqrt(om0 * om0 + om1 * om1 + om2 * om2)
     g = prm[I_G]
     dev = abs(math.sqrt(f0 * f0 + f1 * f1 + f2 * f2) - g) / g
     still = rate <= prm[I_STILL_RATE] and dev <= prm[I_STILL_ACC]
@@ -516,7 +516,7 @@ def run_batch(t, acc, gyr, x0, P0, prm, wm, wc, out_x, out_pdiag, out_nis, out_s
     sig_f = np.zeros((NS, NX))
     sig_h = np.zeros((NS, 3))
     buf = np.zeros(64)
-    w = np.zeros(3)
+    om = np.zeros(3)
     still = np.zeros(1)
     n_jitter = 0
     failed = False
@@ -527,8 +527,8 @@ def run_batch(t, acc, gyr, x0, P0, prm, wm, wc, out_x, out_pdiag, out_nis, out_s
         out_still[k] = code
         if k > 0:
             for j in range(3):
-                w[j] = 0.5 * (gyr[k - 1, j] + gyr[k, j])
-            st = ukf_predict(x, P, w, dt, prm, wm, wc, work_l, work_t, sig, sig_f, q)
+                om[j] = 0.5 * (gyr[k - 1, j] + gyr[k, j])
+            st = ukf_predict(x, P, om, dt, prm, wm, wc, work_l, work_t, sig, sig_f, q)
             if st != 0:
                 n_jitter += 1
                 if st < 0:

@@ -65,8 +65,8 @@ class AttitudeUkf:
     Examples
     --------
     >>> ukf = AttitudeUkf(AttitudeConfig())
-    >>> for t, f, w in zip(imu.t_s, imu.acc_b_mps2, imu.gyr_b_radps):  # doctest: +SKIP
-    ...     nis = ukf.push(t, f, w)
+    >>> for t, f, om in zip(imu.t_s, imu.acc_b_mps2, imu.gyr_b_radps):  # doctest: +SKIP
+    ...     nis = ukf.push(t, f, om)
     >>> ukf.pitch_rad  # doctest: +SKIP
     """
 
@@ -144,14 +144,14 @@ class AttitudeUkf:
     def predict(self, gyr_b_radps: ArrayLike, dt_s: float) -> None:
         """Time update over ``dt_s`` seconds with body rate ``gyr_b_radps`` (3,), rad/s."""
         x, P = self._need_state()
-        w = _vec3("gyr_b_radps", gyr_b_radps)
+        om = _vec3("gyr_b_radps", gyr_b_radps)
         try:
             dt = float(dt_s)
         except (TypeError, ValueError):
             raise InputError(f"dt_s: expected a number, got {type(dt_s).__name__}") from None
         if not (dt > 0.0 and math.isfinite(dt)):
             raise InputError(f"dt_s: expected a finite time step > 0 s, got {dt_s!r}")
-        st = _k.ukf_predict(x, P, w, dt, self._prm, self._wm, self._wc, self._l, self._t,
+        st = _k.ukf_predict(x, P, om, dt, self._prm, self._wm, self._wc, self._l, self._t,
                             self._sig, self._sig_f, self._q)
         self._count(st)
 
@@ -186,25 +186,25 @@ class AttitudeUkf:
         sample (:attr:`bias_learned`). Returns the NIS of the update (see :meth:`update`).
         """
         t = float(t_s)
-        w = _vec3("gyr_b_radps", gyr_b_radps)
+        om = _vec3("gyr_b_radps", gyr_b_radps)
         f = _vec3("acc_b_mps2", acc_b_mps2)
         if not math.isfinite(t):
             raise InputError(f"t_s: expected a finite time, got {t_s!r}")
         dt = 0.0
-        w_mean = w
+        om_mean = om
         if self._last_t_s is not None and self._last_gyr is not None:
             if not t > self._last_t_s:
                 raise InputError(f"t_s: expected increasing times, got {t!r} after {self._last_t_s!r}")
             dt = t - self._last_t_s
-            w_mean = 0.5 * (self._last_gyr + w)
-        code = _k.stillness(self._still, w[0], w[1], w[2], f[0], f[1], f[2], dt, self._prm)
+            om_mean = 0.5 * (self._last_gyr + om)
+        code = _k.stillness(self._still, om[0], om[1], om[2], f[0], f[1], f[2], dt, self._prm)
         if dt > 0.0:
-            self.predict(w_mean, dt)
+            self.predict(om_mean, dt)
         nis = self.update(f, estimate_bias=code == 2, still=code >= 1)
         self.bias_learned = code == 2
         self.still_code = int(code)
         self._last_t_s = t
-        self._last_gyr = w.copy()
+        self._last_gyr = om.copy()
         return nis
 
     def _count(self, status: float) -> None:

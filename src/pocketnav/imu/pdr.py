@@ -20,7 +20,7 @@ Pipeline of :func:`run_imu`:
    swing averages out), and ``yaw_ref`` is that averaged yaw at the FIRST step: the start heading
    is the direction of the first walked leg, so a walker who stands (and fidgets, or turns on
    the spot) before walking does not offset the track. The UKF runs on the virtual IMU in the
-   frame ``w`` (:data:`MAT_WT`: x along the swing axis, y forward, z up the thigh): the thigh
+   frame ``u`` (:data:`MAT_UT`: x along the swing axis, y forward, z up the thigh): the thigh
    pitch of :mod:`pocketnav.frames` is then the UKF's ROLL, which is regular over the full
    circle, and the UKF's pitch (the thigh's sideways tilt) stays small. (Had the thigh pitch been
    the UKF's Euler pitch, a seated thigh at ~90 deg would sit on the Euler singularity and the
@@ -37,6 +37,13 @@ Pipeline of :func:`run_imu`:
    median step interval after the last step until one before the next), so a stop is not smeared
    into a slow walk. An epoch with no new position keeps the previous speed while the last step is
    less than ``stop_after_s`` old, else 0. Heading: that of ``p_j``.
+
+Frames
+------
+Besides the frames of :mod:`pocketnav.frames` (``b`` phone body, ``t`` thigh, ``n`` floor; ``w``
+is the watch and is not used in this package), the IMU block names one more: ``u``, the frame of
+the UKF's virtual IMU (u for UKF): x right (the thigh's swing axis ``y_t``), y forward (``x_t``), z
+up the thigh (``-z_t``); ``v_u = MAT_UT @ v_t``.
 
 The lever-arm accelerations removed before step 2 are estimated and removed by
 :mod:`pocketnav.imu.lever_arm`; the step-model fit and its file format are in
@@ -69,9 +76,9 @@ from pocketnav.records import ImuLog, Steps, Trajectory
 
 FloatArray = NDArray[np.float64]
 
-MAT_WT = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
-"""Thigh frame ``t`` (x fwd, y right, z down) -> the UKF's frame ``w`` (x right = swing axis,
-y fwd, z up): ``v_w = MAT_WT @ v_t``. The UKF roll about ``x_w`` is the thigh pitch."""
+MAT_UT = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+"""Thigh frame ``t`` (x fwd, y right, z down) -> the UKF's frame ``u`` (x right = swing axis,
+y fwd, z up): ``v_u = MAT_UT @ v_t``. The UKF roll about ``x_u`` is the thigh pitch."""
 
 HEADING_WINDOW_S = 1.0
 """Centred window of the yaw average that gives each step's heading, s (one gait cycle)."""
@@ -86,9 +93,9 @@ class ThighAttitude:
     ----------
     t_s : (N,) float
     roll_rad : (N,) float
-        Sideways tilt of the thigh (the UKF pitch in frame ``w``), rad.
+        Sideways tilt of the thigh (the UKF pitch in frame ``u``), rad.
     pitch_rad : (N,) float
-        Thigh pitch, positive with the knee forward (the UKF roll in frame ``w``), rad.
+        Thigh pitch, positive with the knee forward (the UKF roll in frame ``u``), rad.
     yaw_rad : (N,) float or None
         Unwrapped yaw (counter-clockwise, walking heading + const); None without a gyroscope.
     source : str
@@ -106,7 +113,7 @@ class ThighAttitude:
 
 
 def _thigh_attitude(virt: ImuLog, config: ImuConfig, attitude_config: Any) -> ThighAttitude:
-    """Run the attitude estimator on the virtual IMU (already in the UKF frame ``w``)."""
+    """Run the attitude estimator on the virtual IMU (already in the UKF frame ``u``)."""
     from pocketnav.imu import attitude as att
 
     if virt.gyr_b_radps is None:
@@ -115,7 +122,7 @@ def _thigh_attitude(virt: ImuLog, config: ImuConfig, attitude_config: Any) -> Th
                              None, "accel", a)
     cfg = att.AttitudeConfig() if attitude_config is None else attitude_config
     a = att.estimate_attitude(virt, cfg)
-    # thigh pitch = UKF roll in frame w; sideways tilt = UKF pitch
+    # thigh pitch = UKF roll in frame u; sideways tilt = UKF pitch
     phi = np.asarray(a.roll_rad, dtype=float)
     theta = np.asarray(a.pitch_rad, dtype=float)
     if config.heading_source == "ukf":
@@ -335,24 +342,24 @@ def run_imu(
         raise InputError(f"imu: only {len(imu)} samples")
     still, swinging = motion_masks(imu, config)
     pl = estimate_placement(imu, config, (still, swinging)) if placement is None else placement
-    # the virtual IMU in the UKF frame w, in one rotation (body -> thigh -> w)
-    mat_wb = MAT_WT @ pl.mat_tb
-    virt_w = ImuLog(imu.t_s, rotate_rows(imu.acc_b_mps2, mat_wb),
-                    None if imu.gyr_b_radps is None else rotate_rows(imu.gyr_b_radps, mat_wb),
+    # the virtual IMU in the UKF frame u, in one rotation (body -> thigh -> u)
+    mat_ub = MAT_UT @ pl.mat_tb
+    virt_u = ImuLog(imu.t_s, rotate_rows(imu.acc_b_mps2, mat_ub),
+                    None if imu.gyr_b_radps is None else rotate_rows(imu.gyr_b_radps, mat_ub),
                     imu.device)
-    lever_w = np.zeros(3)
-    estimate_w = np.full(3, np.nan)
-    if virt_w.gyr_b_radps is not None:
+    lever_u = np.zeros(3)
+    estimate_u = np.full(3, np.nan)
+    if virt_u.gyr_b_radps is not None:
         if config.lever_arm_m == LEVER_ARM_AUTO:
-            estimate_w = estimate_lever_arm(virt_w, swinging, config.lever_arm_fit_lowpass_hz,
+            estimate_u = estimate_lever_arm(virt_u, swinging, config.lever_arm_fit_lowpass_hz,
                                             config.lever_arm_max_m)
             # only the component along the thigh is removed (see ImuConfig.lever_arm_m)
-            lever_w = np.array([0.0, 0.0, estimate_w[2]])
+            lever_u = np.array([0.0, 0.0, estimate_u[2]])
         elif float(config.lever_arm_m) > 0:
-            lever_w = lever_arm_vector(float(config.lever_arm_m))
-        if np.any(lever_w != 0):
-            virt_w = remove_lever_arm(virt_w, lever_w, config.lever_arm_lowpass_hz)
-    att = _thigh_attitude(virt_w, config, attitude_config)
+            lever_u = lever_arm_vector(float(config.lever_arm_m))
+        if np.any(lever_u != 0):
+            virt_u = remove_lever_arm(virt_u, lever_u, config.lever_arm_lowpass_hz)
+    att = _thigh_attitude(virt_u, config, attitude_config)
     pitch_lp = lowpass(imu.t_s, att.pitch_rad, config.pitch_lowpass_hz)
     cycles = detect_cycles(imu.t_s, pitch_lp, still, config)
     steps = cycles_to_steps(cycles, step_model)
@@ -368,7 +375,7 @@ def run_imu(
                                      rest_dt, float(config.stop_after_s))
     track = Trajectory(t, x, y, "imu", heading_rad=np.asarray(wrap_angle(h)), extra={"is_step": is_step})
     return ImuResult(att, steps, track, cycles, pl, att.yaw_rad is not None, config, step_model, still,
-                     MAT_WT.T @ lever_w, MAT_WT.T @ estimate_w)
+                     MAT_UT.T @ lever_u, MAT_UT.T @ estimate_u)
 
 
 def start_pose_of(session: Any) -> tuple[float, float, float]:

@@ -10,9 +10,9 @@ z down along the thigh. Three physical cues fix it (and a fourth the pitch zero)
    use pitch *differences*.)
 2. **Swing axis** ``+-y_t``: the thigh swings about one axis, so the turn rate projected on the plane
    normal to ``z_t`` is dominated by that axis: its principal eigenvector (the largest eigenvalue
-   of ``sum w w^T`` over the swinging samples). Without a gyroscope, the gravity direction swings in
-   the ``x_t z_t`` plane, so the principal axis of the variation of the normalised specific force
-   (normal to ``z_t``) is ``+-x_t`` instead.
+   of ``sum om om^T`` over the swinging samples, ``om`` that projected turn rate). Without a
+   gyroscope, the gravity direction swings in the ``x_t z_t`` plane, so the principal axis of the
+   variation of the normalised specific force (normal to ``z_t``) is ``+-x_t`` instead.
 3. **Sign** (which way is forward): a 180 deg rotation about ``z_t`` is walking backwards, which
    gravity and the swing axis cannot tell apart. Gait is asymmetric in time: the forward swing of
    the thigh (hip flexion during the swing phase, ~40 % of the cycle) is fast, the backward motion
@@ -197,8 +197,8 @@ def _unit(v: FloatArray) -> FloatArray:
 
 
 def _principal_axis(v: FloatArray) -> FloatArray:
-    w, vecs = np.linalg.eigh(v.T @ v)
-    return vecs[:, int(np.argmax(w))]
+    evals, vecs = np.linalg.eigh(v.T @ v)
+    return vecs[:, int(np.argmax(evals))]
 
 
 def _pitch_from_acc(f_t: FloatArray) -> FloatArray:
@@ -252,8 +252,8 @@ def estimate_placement(
     z_t = _unit(-f_b.mean(axis=0))
     proj = np.eye(3) - np.outer(z_t, z_t)
     if imu.gyr_b_radps is not None:
-        w_p = imu.gyr_b_radps[swinging] @ proj
-        y_t = _unit(proj @ _principal_axis(w_p))
+        om_p = imu.gyr_b_radps[swinging] @ proj
+        y_t = _unit(proj @ _principal_axis(om_p))
         x_t = np.cross(y_t, z_t)
         source = "gyro"
     else:

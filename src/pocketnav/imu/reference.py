@@ -30,11 +30,11 @@ def run_filterpy_attitude(imu: ImuLog, cfg: AttitudeConfig, x0: np.ndarray, P0: 
         a = q * np.sin(phi) + r * np.cos(phi)
         return np.array([p + a * np.tan(th), q * np.cos(phi) - r * np.sin(phi), a / np.cos(th)])
 
-    def fx(x, dt, w):
+    def fx(x, dt, om):
         dt_rot = min(dt, cfg.gap_threshold_s)
         nsub = max(1, math.ceil(dt_rot / cfg.max_substep_s))
         h = dt_rot / nsub
-        p, q, r = w - x[3:]
+        p, q, r = om - x[3:]
         ang = x[:3].copy()
         for _ in range(nsub):
             k1 = euler_rates(ang[0], ang[1], p, q, r)
@@ -76,7 +76,7 @@ def run_filterpy_attitude(imu: ImuLog, cfg: AttitudeConfig, x0: np.ndarray, P0: 
             ukf.sigmas_f = pts.sigma_points(ukf.x, ukf.P)
         else:
             ukf.Q = q_of(ukf.x, dt)
-            ukf.predict(dt=dt, w=0.5 * (gyr[k - 1] + gyr[k]))
+            ukf.predict(dt=dt, om=0.5 * (gyr[k - 1] + gyr[k]))
         r = cfg.acc_noise_std ** 2 * (1 + cfg.acc_noise_gain * ((nf - g0) / g0) ** 2)
         if still and cfg.bias_learning == "still":
             r = cfg.acc_noise_still_std ** 2
