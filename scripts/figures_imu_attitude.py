@@ -2,7 +2,7 @@
 
     .venv/bin/python scripts/figures_imu_attitude.py [--out docs/figures]
 
-Uses the synthetic walk of ``tests/test_imu_attitude.py`` (exact truth) with its seed, prints the
+Uses the synthetic walk of ``tests/imu/test_attitude.py`` (exact truth) with its seed, prints the
 numbers quoted in the doc and writes ``imu_attitude_pitch.png``; ``imu_attitude_yaw_bias.png`` is
 from the simulated paper replica (path1, the scenario's own seed).
 """
@@ -16,10 +16,11 @@ from pathlib import Path
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "tests"))
+sys.path.insert(0, str(REPO / "tests" / "imu"))
+
+from test_attitude import DEG, synth_walk  # noqa: E402
 
 from pocketnav.imu.attitude import AttitudeConfig, attitude_from_accel, estimate_attitude  # noqa: E402
-from test_imu_attitude import DEG, synth_walk  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -87,7 +87,7 @@ thigh's own acceleration is coloured at the swing frequency and correlated with 
 through the Euler-angle coupling the plain update rectifies it into false biases and heading
 (on the four simulated replica walks the plain UKF learns biases 20-50x the true ones and its yaw
 drifts 34-837 deg beyond the true gyro drift, against 7-10 deg with the consider update; tested in
-``tests/test_imu_attitude_replica.py``).
+``tests/imu/test_attitude_replica.py``).
 
 Unscented transform: Merwe scaled sigma points (:math:`2n+1 = 13`, parameters alpha, beta,
 kappa, square root by Cholesky; on failure a growing diagonal jitter is added, counted in

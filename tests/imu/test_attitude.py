@@ -440,7 +440,7 @@ def test_records_do_not_alias_inputs(walk):
     ukf = AttitudeUkf(AttitudeConfig(), x0)
     ukf.predict([0.1, 0, 0], 0.1)
     assert np.all(x0 == 0)
-    assert Path(__file__).name.startswith("test_imu_attitude")
+    assert Path(__file__).name.startswith("test_attitude")
 
 
 @settings(max_examples=200, deadline=None)

@@ -1,6 +1,6 @@
 """The heel-strike impact cue of the pitch sign (``ImuConfig.sign_cue = "impact"``).
 
-Synthetic walker of ``test_imu_placement`` with heel-strike transients, in every pocket placement,
+Synthetic walker of ``test_placement`` with heel-strike transients, in every pocket placement,
 and the simulator's replica walker (which models heel strikes on the thigh) in every placement.
 """
 
@@ -10,11 +10,11 @@ import dataclasses
 
 import numpy as np
 import pytest
+from test_placement import PLACEMENTS, _angle_deg, _rot, synth_walk
 
 from pocketnav.errors import ConfigError
 from pocketnav.imu import ImuConfig, estimate_placement
 from pocketnav.imu.placement import pitch_extrema
-from test_imu_placement import PLACEMENTS, _angle_deg, _rot, synth_walk
 
 IMPACT = ImuConfig(sign_cue="impact")
 
@@ -38,7 +38,7 @@ def test_impact_cue_agrees_with_the_gait_cue_on_a_normal_gait() -> None:
     # gyro only: without a gyroscope this synthetic walker's accelerometer pitch (tangential
     # acceleration ~ r * theta'' as large as the gravity swing) misplaces the extrema and the cue
     # fails; on the real accelerometer-only oxford_steps walks it agrees with the seated posture
-    # (tests/test_imu_realdata.py, docs/imu.md)
+    # (tests/imu/test_realdata.py, docs/imu.md)
     rng = np.random.default_rng(12)
     c_tb = PLACEMENTS["back"]
     imu, _ = synth_walk(c_tb, rng, impact_mps2=6.0)

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from test_placement import PLACEMENTS, synth_walk
 
 from pocketnav.errors import InputError
 from pocketnav.imu import StepModel, fit_step_model, fit_step_model_report, run_imu, start_pose_of
@@ -13,7 +14,6 @@ from pocketnav.imu._kernels import pdr_kernel
 from pocketnav.imu.pdr import speed_heading_from_track
 from pocketnav.records import ImuLog, Landmarks, Trajectory
 from pocketnav.session import Session, new_meta
-from test_imu_placement import PLACEMENTS, synth_walk
 
 
 def _track(t_step: np.ndarray, len_m: np.ndarray, psi: np.ndarray, t0: float, t_end: float) -> Trajectory:

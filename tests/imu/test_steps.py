@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from test_placement import PLACEMENTS, pitch_waveform, synth_walk
 
 from pocketnav.errors import ConfigError
 from pocketnav.imu import ImuConfig, StepModel, cycles_to_steps, detect_cycles, run_imu
@@ -15,7 +16,6 @@ from pocketnav.imu.config import (
     REF_SLOW_PITCH_DEG,
     REF_SLOW_STEP_M,
 )
-from test_imu_placement import PLACEMENTS, pitch_waveform, synth_walk
 
 
 def _clock(n: int, rng: np.random.Generator, rate_hz: float = 100.0) -> np.ndarray:
