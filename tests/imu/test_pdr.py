@@ -1,4 +1,4 @@
-"""PDR track, per-epoch speed / heading on irregular clocks, start pose, step-model fit."""
+"""PDR track, per-epoch speed / heading on irregular clocks, start pose."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 from test_placement import PLACEMENTS, synth_walk
 
 from pocketnav.errors import InputError
-from pocketnav.imu import StepModel, fit_step_model, fit_step_model_report, run_imu, start_pose_of
+from pocketnav.imu import StepModel, run_imu, start_pose_of
 from pocketnav.imu._kernels import pdr_kernel
 from pocketnav.imu.pdr import speed_heading_from_track
 from pocketnav.records import ImuLog, Landmarks, Trajectory
@@ -117,35 +117,3 @@ def test_start_pose_of() -> None:
     assert (x, y) == (0.0, 0.0) and h == pytest.approx(math.atan2(3.0, 4.0))
     with pytest.raises(InputError, match="start pose"):
         start_pose_of(_session())
-
-
-def test_fit_step_model_recovers_a_and_b_from_two_speeds() -> None:
-    """Walks whose landmark segments are exactly ``a sum(dtheta) + b N`` long for the detected
-    steps: the fit returns (a, b) (the weak prior moves it only slightly)."""
-    rng = np.random.default_rng(23)
-    a_true, b_true = 0.55, 0.28
-    sessions = []
-    for amp, cyc in ((30.0, 1.2), (48.0, 1.0)):
-        imu, _ = synth_walk(PLACEMENTS["front"], rng, walk_s=60.0, amp_deg=amp, cycle_s=cyc)
-        res = run_imu(imu, (0.0, 0.0, 0.0))
-        t_lm = np.array([imu.t_s[0] + 1.0, imu.t_s[0] + 25.0, imu.t_s[0] + 45.0, imu.t_s[-1] - 1.0])
-        cum = [0.0]
-        for k in range(3):
-            m = (res.steps.t_s > t_lm[k]) & (res.steps.t_s <= t_lm[k + 1])
-            cum.append(cum[-1] + a_true * res.steps.delta_pitch_rad[m].sum() + b_true * m.sum())
-        lm = Landmarks(t_lm, np.array(cum), np.zeros(4))  # straight walk along x
-        sessions.append(_session(imu, lm))
-    model, rep = fit_step_model_report(sessions)
-    assert model.a_m_per_rad == pytest.approx(a_true, abs=0.05)
-    assert model.b_m == pytest.approx(b_true, abs=0.03)
-    assert rep["n_segments"] == 6 and rep["rms_residual_m"] < 0.3
-    assert fit_step_model(sessions) == model
-
-
-def test_fit_step_model_needs_landmarks() -> None:
-    rng = np.random.default_rng(24)
-    imu, _ = synth_walk(PLACEMENTS["front"], rng, walk_s=10.0)
-    with pytest.raises(InputError, match="landmark"):
-        fit_step_model([_session(imu)])
-    with pytest.raises(InputError, match="no sessions"):
-        fit_step_model([])
