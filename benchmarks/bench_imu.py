@@ -8,7 +8,7 @@
    ``estimate_attitude`` after compilation; target <= 1 s on one core, measured as the process's
    CPU time (the call is single-threaded; on a shared machine wall time also counts the waits for
    a core, so it is reported too, with the load average). Baseline: the streaming class
-   :class:`pocketnav.imu.attitude.AttitudeUkf` (Python loop over the same compiled steps) on a
+   :class:`pocketnav.imu.attitude_stream.AttitudeUkf` (Python loop over the same compiled steps) on a
    1-minute slice, scaled to the hour.
 3. ``bench_attitude_compile_cache``: import + first call of ``estimate_attitude`` in a fresh
    Python process, twice (both reported): the second process must load the numba cache instead

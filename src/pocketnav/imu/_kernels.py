@@ -5,7 +5,7 @@ them validate the inputs and give the results their meaning:
 
 - :func:`detect_cycles_kernel`: :func:`pocketnav.imu.steps.detect_cycles`;
 - :func:`lowpass_zero_phase`: :func:`pocketnav.imu.attitude.attitude_from_accel`;
-- :func:`lever_arm_kernel`: :func:`pocketnav.imu.pdr.remove_lever_arm`;
+- :func:`lever_arm_kernel`: :func:`pocketnav.imu.lever_arm.remove_lever_arm`;
 - :func:`pdr_kernel`: :func:`pocketnav.imu.pdr.run_imu`.
 """
 
