@@ -45,8 +45,8 @@ is the watch and is not used in this package), the IMU block names one more: ``u
 the UKF's virtual IMU (u for UKF): x right (the thigh's swing axis ``y_t``), y forward (``x_t``), z
 up the thigh (``-z_t``); ``v_u = MAT_UT @ v_t``.
 
-The lever-arm accelerations removed before step 2 are estimated and removed by
-:mod:`pocketnav.imu.lever_arm`; the step-model fit and its file format are in
+Between steps 1 and 2 the phone's lever-arm accelerations are estimated and removed from the
+virtual IMU (:mod:`pocketnav.imu.lever_arm`). The step-model fit and its file format are in
 :mod:`pocketnav.imu.step_model`.
 """
 
