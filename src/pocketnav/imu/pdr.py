@@ -1,4 +1,4 @@
-"""Step-and-heading PDR, the whole IMU block (:func:`run_imu`) and the step-model fit.
+"""Step-and-heading PDR and the whole IMU block (:func:`run_imu`).
 
 Model (Correa et al. 2016, Sec. 2.1; SPEC "1. IMU processing")
 ---------------------------------------------------------------
@@ -20,7 +20,7 @@ Pipeline of :func:`run_imu`:
    swing averages out), and ``yaw_ref`` is that averaged yaw at the FIRST step: the start heading
    is the direction of the first walked leg, so a walker who stands (and fidgets, or turns on
    the spot) before walking does not offset the track. The UKF runs on the virtual IMU in the
-   frame ``w`` (:data:`MAT_WT`: x along the swing axis, y forward, z up the thigh): the thigh
+   frame ``u`` (:data:`MAT_UT`: x along the swing axis, y forward, z up the thigh): the thigh
    pitch of :mod:`pocketnav.frames` is then the UKF's ROLL, which is regular over the full
    circle, and the UKF's pitch (the thigh's sideways tilt) stays small. (Had the thigh pitch been
    the UKF's Euler pitch, a seated thigh at ~90 deg would sit on the Euler singularity and the
@@ -38,16 +38,16 @@ Pipeline of :func:`run_imu`:
    into a slow walk. An epoch with no new position keeps the previous speed while the last step is
    less than ``stop_after_s`` old, else 0. Heading: that of ``p_j``.
 
-Step-model fit (:func:`fit_step_model`)
----------------------------------------
-For every segment ``j`` between consecutive landmark presses of a walk of known geometry, the walked
-length ``L_j`` (straight line between the two landmarks, or the true path length when the session
-has truth) equals ``a * A_j + b * N_j`` with ``A_j`` the sum of ``delta_theta`` and ``N_j`` the number
-of steps in the segment. ``(a, b)`` minimise ``sum_j ((L_j - a A_j - b N_j) / sigma_j)^2`` plus a weak
-Gaussian prior centred on :attr:`StepModel.DEFAULT` (std ``PRIOR_STD_A_M_PER_RAD``,
-``PRIOR_STD_B_M``) that only matters when the walks cannot separate ``a`` from ``b`` (a single speed);
-``sigma_j = FIT_SIGMA_M + FIT_SIGMA_REL * L_j`` (a boundary step split between two segments, a
-landmark press late by a step).
+Frames
+------
+Besides the frames of :mod:`pocketnav.frames` (``b`` phone body, ``t`` thigh, ``n`` floor; ``w``
+is the watch and is not used in this package), the IMU block names one more: ``u``, the frame of
+the UKF's virtual IMU (u for UKF): x right (the thigh's swing axis ``y_t``), y forward (``x_t``), z
+up the thigh (``-z_t``); ``v_u = MAT_UT @ v_t``.
+
+Between steps 1 and 2 the phone's lever-arm accelerations are estimated and removed from the
+virtual IMU (:mod:`pocketnav.imu.lever_arm`). The step-model fit and its file format are in
+:mod:`pocketnav.imu.step_model`.
 """
 
 from __future__ import annotations
@@ -57,12 +57,13 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
 from pocketnav.errors import InputError
 from pocketnav.frames import wrap_angle
+from pocketnav.imu._kernels import pdr_kernel
 from pocketnav.imu.config import LEVER_ARM_AUTO, ImuConfig, StepModel
+from pocketnav.imu.lever_arm import estimate_lever_arm, lever_arm_vector, remove_lever_arm
 from pocketnav.imu.placement import (
     Placement,
     estimate_placement,
@@ -75,21 +76,13 @@ from pocketnav.records import ImuLog, Steps, Trajectory
 
 FloatArray = NDArray[np.float64]
 
-MAT_WT = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
-"""Thigh frame ``t`` (x fwd, y right, z down) -> the UKF's frame ``w`` (x right = swing axis,
-y fwd, z up): ``v_w = MAT_WT @ v_t``. The UKF roll about ``x_w`` is the thigh pitch."""
+MAT_UT = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+"""Thigh frame ``t`` (x fwd, y right, z down) -> the UKF's frame ``u`` (x right = swing axis,
+y fwd, z up): ``v_u = MAT_UT @ v_t``. The UKF roll about ``x_u`` is the thigh pitch."""
 
 HEADING_WINDOW_S = 1.0
 """Centred window of the yaw average that gives each step's heading, s (one gait cycle)."""
 
-PRIOR_STD_A_M_PER_RAD = 0.4
-"""Prior std of ``a`` around the default in :func:`fit_step_model`, m/rad."""
-PRIOR_STD_B_M = 0.2
-"""Prior std of ``b`` around the default in :func:`fit_step_model`, m."""
-FIT_SIGMA_M = 0.3
-"""Per-segment length uncertainty in :func:`fit_step_model`, m (half a step at each end)."""
-FIT_SIGMA_REL = 0.01
-"""Relative per-segment length uncertainty in :func:`fit_step_model` (path not straight)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -100,9 +93,9 @@ class ThighAttitude:
     ----------
     t_s : (N,) float
     roll_rad : (N,) float
-        Sideways tilt of the thigh (the UKF pitch in frame ``w``), rad.
+        Sideways tilt of the thigh (the UKF pitch in frame ``u``), rad.
     pitch_rad : (N,) float
-        Thigh pitch, positive with the knee forward (the UKF roll in frame ``w``), rad.
+        Thigh pitch, positive with the knee forward (the UKF roll in frame ``u``), rad.
     yaw_rad : (N,) float or None
         Unwrapped yaw (counter-clockwise, walking heading + const); None without a gyroscope.
     source : str
@@ -119,140 +112,8 @@ class ThighAttitude:
     filter_output: Any = None
 
 
-def _lever_r_w(lever_arm: float | FloatArray) -> FloatArray:
-    """``r`` in the UKF frame ``w`` from a distance below the hip (float) or a (3,) ``r_w``."""
-    r = np.asarray(lever_arm, dtype=float)
-    return np.array([0.0, 0.0, -float(r)]) if r.ndim == 0 else r.reshape(3)
-
-
-def remove_lever_arm(virt_w: ImuLog, lever_arm_m: float | FloatArray, lowpass_hz: float) -> ImuLog:
-    """The virtual IMU (frame ``w``, z up along the thigh) without the lever-arm accelerations of
-    the phone at ``r`` from the hip: ``f - (alpha x r + omega x (omega x r))``, with ``omega`` the
-    low-passed gyro and ``alpha`` its time derivative (each sample's own time stamp).
-
-    ``lever_arm_m`` is either a distance below the hip along the thigh, m (``r = (0, 0,
-    -lever_arm_m)``), or the (3,) vector ``r`` in ``w`` (x right, y forward, z up), m, e.g. from
-    :func:`estimate_lever_arm`. See :class:`ImuConfig` ``lever_arm_m``."""
-    if virt_w.gyr_b_radps is None:
-        return virt_w
-    w = lowpass(virt_w.t_s, virt_w.gyr_b_radps, lowpass_hz)
-    acc = lever_arm_kernel(np.ascontiguousarray(virt_w.t_s), np.ascontiguousarray(w),
-                           np.ascontiguousarray(virt_w.acc_b_mps2), _lever_r_w(lever_arm_m))
-    return ImuLog(virt_w.t_s, acc, virt_w.gyr_b_radps, virt_w.device)
-
-
-@njit(cache=True)
-def lever_arm_kernel(t, w, f, r):  # noqa: ANN001, ANN201
-    """``f - (alpha x r + w x (w x r))`` per sample, ``alpha`` = ``numpy.gradient(w, t)`` (second
-    order inside, first order at the ends, non-uniform steps), in one compiled pass."""
-    n = t.size
-    out = np.empty_like(f)
-    al = np.zeros(3)
-    for i in range(n):
-        if n < 2:
-            c0 = c1 = c2 = 0.0
-            j0 = j1 = j2 = i
-        elif i == 0 or i == n - 1:
-            j = 1 if i == 0 else n - 1
-            h = t[j] - t[j - 1]
-            c0, c1, c2 = -1.0 / h, 1.0 / h, 0.0
-            j0, j1, j2 = j - 1, j, j
-        else:
-            hs, hd = t[i] - t[i - 1], t[i + 1] - t[i]
-            den = hs * hd * (hd + hs)
-            c0, c1, c2 = -hd * hd / den, (hd * hd - hs * hs) / den, hs * hs / den
-            j0, j1, j2 = i - 1, i, i + 1
-        for a in range(3):
-            al[a] = c0 * w[j0, a] + c1 * w[j1, a] + c2 * w[j2, a]
-        wx, wy, wz = w[i, 0], w[i, 1], w[i, 2]
-        wr = wx * r[0] + wy * r[1] + wz * r[2]
-        n2 = wx * wx + wy * wy + wz * wz
-        out[i, 0] = f[i, 0] - (al[1] * r[2] - al[2] * r[1] + wx * wr - n2 * r[0])
-        out[i, 1] = f[i, 1] - (al[2] * r[0] - al[0] * r[2] + wy * wr - n2 * r[1])
-        out[i, 2] = f[i, 2] - (al[0] * r[1] - al[1] * r[0] + wz * wr - n2 * r[2])
-    return out
-
-
-LEVER_FIT_HIGHPASS_HZ = 0.3
-"""High-pass of the gyro-integrated swing angle in :func:`estimate_lever_arm`, Hz (removes the
-integration drift and each walking bout's mean; well below the ~0.9 Hz stride)."""
-MAX_LEVER_FIT_SAMPLES = 30_000
-""":func:`estimate_lever_arm` uses the log's first this many swinging samples (5 min at 100 Hz)."""
-
-
-def estimate_lever_arm(virt_w: ImuLog, swinging: NDArray[np.bool_], lowpass_hz: float,
-                       max_m: float) -> FloatArray:
-    """The phone's position ``r`` relative to the hip, from the log's own walking samples.
-
-    Model (frame ``w``: x the swing axis, y forward, z up the thigh; ``r = (0, r_y, r_z)``)::
-
-        f_y = c sin(th) + s cos(th) + [alpha x r + omega x (omega x r)]_y + b_y
-        f_z = c cos(th) - s sin(th) + [alpha x r + omega x (omega x r)]_z + b_z
-
-    ``th`` is the swing angle integrated from the gyro about ``x_w`` and high-passed at
-    :data:`LEVER_FIT_HIGHPASS_HZ` (so the gravity terms ``(c, s) = g (cos th_0, sin th_0)`` absorb
-    the unknown mean pitch ``th_0``), ``b`` the mean hip acceleration. The six unknowns
-    ``(c, s, r_y, r_z, b_y, b_z)`` are linear: one least-squares solve over the swinging samples
-    (both rows stacked). ``alpha x r`` is told from gravity by the gait's harmonics (for a pure
-    sine swing the two regressors are collinear); ``f`` and ``omega`` are low-passed at
-    ``lowpass_hz`` first (noise in the differentiated-gyro regressor biases ``r`` towards 0). The
-    result is clipped to ``|r| <= max_m``. Beyond the paper; measured in docs/imu.md.
-
-    Parameters
-    ----------
-    virt_w : ImuLog
-        Virtual IMU in frame ``w`` (with a gyroscope).
-    swinging : (N,) bool
-        The walking samples (:func:`pocketnav.imu.placement.motion_masks`).
-    lowpass_hz : float
-        :attr:`ImuConfig.lever_arm_fit_lowpass_hz`.
-    max_m : float
-        :attr:`ImuConfig.lever_arm_max_m`.
-
-    Returns
-    -------
-    (3,) float
-        ``r`` in ``w``, m (x component 0); zeros when there is no gyroscope or too few samples.
-    """
-    from scipy.signal import butter, sosfiltfilt
-
-    k = np.flatnonzero(swinging)
-    if virt_w.gyr_b_radps is None or k.size < 32 or virt_w.t_s.size < 32:
-        return np.zeros(3)
-    # a long log: only the stretch holding its first MAX_LEVER_FIT_SAMPLES swinging samples is
-    # filtered and fitted (the pocket does not change within a log)
-    end = min(int(k[min(k.size, MAX_LEVER_FIT_SAMPLES) - 1]) + 1, virt_w.t_s.size)
-    k = k[k < end]
-    t = virt_w.t_s[:end]
-    f = lowpass(t, virt_w.acc_b_mps2[:end], lowpass_hz)
-    w = lowpass(t, virt_w.gyr_b_radps[:end], lowpass_hz)
-    ax = np.gradient(w[:, 0], t)
-    th = np.concatenate([[0.0], np.cumsum(0.5 * (w[1:, 0] + w[:-1, 0]) * np.diff(t))])
-    fs = 1.0 / float(np.median(np.diff(t)))
-    th = sosfiltfilt(butter(2, LEVER_FIT_HIGHPASS_HZ / (0.5 * fs), "high", output="sos"), th)
-    wx, wy, wz, a = w[k, 0], w[k, 1], w[k, 2], ax[k]
-    n2 = wx * wx + wy * wy + wz * wz
-    sn, cs = np.sin(th[k]), np.cos(th[k])
-    # [alpha x r + w (w . r) - |w|^2 r]_{y,z} for r = (0, r_y, r_z), alpha ~ (alpha_x, 0, 0);
-    # rows y then z, columns (c, s, r_y, r_z, b_y, b_z)
-    m = k.size
-    mat = np.zeros((2 * m, 6))
-    mat[:m, 0], mat[:m, 1], mat[:m, 2], mat[:m, 3], mat[:m, 4] = sn, cs, wy * wy - n2, wy * wz - a, 1.0
-    mat[m:, 0], mat[m:, 1], mat[m:, 2], mat[m:, 3], mat[m:, 5] = cs, -sn, wz * wy + a, wz * wz - n2, 1.0
-    rhs = np.concatenate([f[k, 1], f[k, 2]])
-    try:  # normal equations: 6 unknowns, well scaled (m/s^2 against rad/s^2 and m)
-        sol = np.linalg.solve(mat.T @ mat, mat.T @ rhs)
-    except np.linalg.LinAlgError:
-        sol = np.linalg.lstsq(mat, rhs, rcond=None)[0]
-    r = np.array([0.0, sol[2], sol[3]])
-    d = float(np.linalg.norm(r))
-    if not np.isfinite(d):
-        return np.zeros(3)
-    return r * (max_m / d) if d > max_m else r
-
-
 def _thigh_attitude(virt: ImuLog, config: ImuConfig, attitude_config: Any) -> ThighAttitude:
-    """Run the attitude estimator on the virtual IMU (already in the UKF frame ``w``)."""
+    """Run the attitude estimator on the virtual IMU (already in the UKF frame ``u``)."""
     from pocketnav.imu import attitude as att
 
     if virt.gyr_b_radps is None:
@@ -261,7 +122,7 @@ def _thigh_attitude(virt: ImuLog, config: ImuConfig, attitude_config: Any) -> Th
                              None, "accel", a)
     cfg = att.AttitudeConfig() if attitude_config is None else attitude_config
     a = att.estimate_attitude(virt, cfg)
-    # thigh pitch = UKF roll in frame w; sideways tilt = UKF pitch
+    # thigh pitch = UKF roll in frame u; sideways tilt = UKF pitch
     phi = np.asarray(a.roll_rad, dtype=float)
     theta = np.asarray(a.pitch_rad, dtype=float)
     if config.heading_source == "ukf":
@@ -318,58 +179,6 @@ def centred_mean(t_s: FloatArray, x: FloatArray, t_q: FloatArray, window_s: floa
     hi = np.minimum(hi, t_s.size)
     lo = np.minimum(lo, hi - 1)
     return (c[hi] - c[lo]) / (hi - lo)
-
-
-@njit(cache=True)
-def pdr_kernel(t_step, len_m, psi, x0, y0, psi0, t0, t_end, rest_dt, stop_after):  # noqa: ANN001, ANN201
-    """Dead-reckoned positions with explicit rest rows (compiled).
-
-    Returns ``t, x, y, heading, is_step`` of the track: the start pose at ``t0``, one row per step,
-    a pair of rest rows around every pause longer than ``stop_after`` s, and a rest row after
-    the last step when the log runs on (until ``t_end``) for longer than that.
-    """
-    n = t_step.size
-    cap = 1 + 3 * n + 1
-    t = np.empty(cap)
-    x = np.empty(cap)
-    y = np.empty(cap)
-    h = np.empty(cap)
-    st = np.zeros(cap)
-    t[0] = t0
-    x[0] = x0
-    y[0] = y0
-    h[0] = psi0
-    m = 1
-    for k in range(n):
-        t_prev = t[m - 1]
-        if t_step[k] - t_prev > stop_after:
-            # at rest from rest_dt after the previous row until rest_dt before this step
-            if k > 0:
-                t[m] = t_prev + rest_dt
-                x[m] = x[m - 1]
-                y[m] = y[m - 1]
-                h[m] = h[m - 1]
-                m += 1
-            ts = t_step[k] - rest_dt
-            if ts > t[m - 1]:
-                t[m] = ts
-                x[m] = x[m - 1]
-                y[m] = y[m - 1]
-                h[m] = h[m - 1]
-                m += 1
-        t[m] = t_step[k]
-        x[m] = x[m - 1] + len_m[k] * math.cos(psi[k])
-        y[m] = y[m - 1] + len_m[k] * math.sin(psi[k])
-        h[m] = psi[k]
-        st[m] = 1.0
-        m += 1
-    if n > 0 and t_end - t[m - 1] > stop_after:
-        t[m] = t[m - 1] + rest_dt
-        x[m] = x[m - 1]
-        y[m] = y[m - 1]
-        h[m] = h[m - 1]
-        m += 1
-    return t[:m].copy(), x[:m].copy(), y[:m].copy(), h[:m].copy(), st[:m].copy()
 
 
 def speed_heading_from_track(
@@ -533,24 +342,24 @@ def run_imu(
         raise InputError(f"imu: only {len(imu)} samples")
     still, swinging = motion_masks(imu, config)
     pl = estimate_placement(imu, config, (still, swinging)) if placement is None else placement
-    # the virtual IMU in the UKF frame w, in one rotation (body -> thigh -> w)
-    mat_wb = MAT_WT @ pl.mat_tb
-    virt_w = ImuLog(imu.t_s, rotate_rows(imu.acc_b_mps2, mat_wb),
-                    None if imu.gyr_b_radps is None else rotate_rows(imu.gyr_b_radps, mat_wb),
+    # the virtual IMU in the UKF frame u, in one rotation (body -> thigh -> u)
+    mat_ub = MAT_UT @ pl.mat_tb
+    virt_u = ImuLog(imu.t_s, rotate_rows(imu.acc_b_mps2, mat_ub),
+                    None if imu.gyr_b_radps is None else rotate_rows(imu.gyr_b_radps, mat_ub),
                     imu.device)
-    lever_w = np.zeros(3)
-    estimate_w = np.full(3, np.nan)
-    if virt_w.gyr_b_radps is not None:
+    lever_u = np.zeros(3)
+    estimate_u = np.full(3, np.nan)
+    if virt_u.gyr_b_radps is not None:
         if config.lever_arm_m == LEVER_ARM_AUTO:
-            estimate_w = estimate_lever_arm(virt_w, swinging, config.lever_arm_fit_lowpass_hz,
+            estimate_u = estimate_lever_arm(virt_u, swinging, config.lever_arm_fit_lowpass_hz,
                                             config.lever_arm_max_m)
             # only the component along the thigh is removed (see ImuConfig.lever_arm_m)
-            lever_w = np.array([0.0, 0.0, estimate_w[2]])
+            lever_u = np.array([0.0, 0.0, estimate_u[2]])
         elif float(config.lever_arm_m) > 0:
-            lever_w = _lever_r_w(float(config.lever_arm_m))
-        if np.any(lever_w != 0):
-            virt_w = remove_lever_arm(virt_w, lever_w, config.lever_arm_lowpass_hz)
-    att = _thigh_attitude(virt_w, config, attitude_config)
+            lever_u = lever_arm_vector(float(config.lever_arm_m))
+        if np.any(lever_u != 0):
+            virt_u = remove_lever_arm(virt_u, lever_u, config.lever_arm_lowpass_hz)
+    att = _thigh_attitude(virt_u, config, attitude_config)
     pitch_lp = lowpass(imu.t_s, att.pitch_rad, config.pitch_lowpass_hz)
     cycles = detect_cycles(imu.t_s, pitch_lp, still, config)
     steps = cycles_to_steps(cycles, step_model)
@@ -566,7 +375,7 @@ def run_imu(
                                      rest_dt, float(config.stop_after_s))
     track = Trajectory(t, x, y, "imu", heading_rad=np.asarray(wrap_angle(h)), extra={"is_step": is_step})
     return ImuResult(att, steps, track, cycles, pl, att.yaw_rad is not None, config, step_model, still,
-                     MAT_WT.T @ lever_w, MAT_WT.T @ estimate_w)
+                     MAT_UT.T @ lever_u, MAT_UT.T @ estimate_u)
 
 
 def start_pose_of(session: Any) -> tuple[float, float, float]:
@@ -590,133 +399,3 @@ def start_pose_of(session: Any) -> tuple[float, float, float]:
                 return float(x[0]), float(y[0]), math.atan2(dy, dx)
     raise InputError("session has no start pose (meta.json start_pose) and no two distinct "
                      "landmarks to derive one from", getattr(session, "path", None))
-
-
-def _segment_rows(session: Any, res: ImuResult) -> list[dict[str, Any]]:
-    """Per landmark segment: known length, sum of delta_theta, number of steps."""
-    lm = session.landmarks
-    rows = []
-    truth = session.truth
-    for k in range(len(lm) - 1):
-        t0, t1 = float(lm.t_s[k]), float(lm.t_s[k + 1])
-        if truth is not None and len(truth) > 1:
-            m = (truth.t_s >= t0) & (truth.t_s <= t1)
-            xy = truth.xy_m[m]
-            length = float(np.sum(np.hypot(*np.diff(xy, axis=0).T))) if len(xy) > 1 else 0.0
-            src = "truth"
-        else:
-            length = float(math.hypot(lm.x_m[k + 1] - lm.x_m[k], lm.y_m[k + 1] - lm.y_m[k]))
-            src = "landmarks"
-        sel = (res.steps.t_s > t0) & (res.steps.t_s <= t1)
-        d = res.steps.delta_pitch_rad
-        rows.append({"t0_s": t0, "t1_s": t1, "length_m": length, "length_source": src,
-                     "sum_delta_pitch_rad": float(np.sum(d[sel])) if d is not None else 0.0,
-                     "n_steps": int(sel.sum())})
-    return rows
-
-
-def fit_step_model_report(
-    sessions: list[Any], config: ImuConfig = ImuConfig(), prior: StepModel = StepModel.DEFAULT
-) -> tuple[StepModel, dict[str, Any]]:
-    """:func:`fit_step_model` plus a JSON-ready report (segments, residuals, inputs).
-
-    Returns
-    -------
-    model : StepModel
-    report : dict
-        ``{"n_sessions", "n_segments", "segments": [...], "rms_residual_m",
-        "total_length_m", "total_fitted_m", "prior": {...}}``.
-    """
-    if not sessions:
-        raise InputError("fit_step_model: no sessions given")
-    rows: list[dict[str, Any]] = []
-    for s in sessions:
-        if s.imu is None:
-            raise InputError("fit_step_model: session has no IMU log", getattr(s, "path", None))
-        if s.landmarks is None or len(s.landmarks) < 2:
-            raise InputError("fit_step_model: session needs at least two landmark presses",
-                             getattr(s, "path", None))
-        res = run_imu(s.imu, start_pose_of(s), StepModel.DEFAULT, config)
-        for r in _segment_rows(s, res):
-            r["session"] = s.name
-            rows.append(r)
-    rows = [r for r in rows if r["n_steps"] > 0 and r["length_m"] > 0]
-    if not rows:
-        raise InputError("fit_step_model: no landmark segment contains detected steps")
-    A = np.array([[r["sum_delta_pitch_rad"], r["n_steps"]] for r in rows], dtype=float)
-    L = np.array([r["length_m"] for r in rows])
-    sig = FIT_SIGMA_M + FIT_SIGMA_REL * L
-    M = np.vstack([A / sig[:, None], np.diag([1.0 / PRIOR_STD_A_M_PER_RAD, 1.0 / PRIOR_STD_B_M])])
-    z = np.concatenate([L / sig, [prior.a_m_per_rad / PRIOR_STD_A_M_PER_RAD, prior.b_m / PRIOR_STD_B_M]])
-    sol, *_ = np.linalg.lstsq(M, z, rcond=None)
-    model = StepModel(float(sol[0]), float(sol[1]))
-    fitted = A @ sol
-    for r, f in zip(rows, fitted, strict=True):
-        r["fitted_m"] = float(f)
-        r["residual_m"] = float(r["length_m"] - f)
-    report = {
-        "n_sessions": len(sessions), "n_segments": len(rows), "segments": rows,
-        "rms_residual_m": float(np.sqrt(np.mean((L - fitted) ** 2))),
-        "total_length_m": float(L.sum()), "total_fitted_m": float(fitted.sum()),
-        "prior": {"mean": prior.to_dict(), "std_a_m_per_rad": PRIOR_STD_A_M_PER_RAD,
-                  "std_b_m": PRIOR_STD_B_M, "sigma_m": FIT_SIGMA_M, "sigma_rel": FIT_SIGMA_REL},
-    }
-    return model, report
-
-
-def fit_step_model(sessions: list[Any], config: ImuConfig = ImuConfig()) -> StepModel:
-    """Fit ``(a, b)`` of ``S = a delta_theta + b`` from walks of known length (see module docstring).
-
-    Parameters
-    ----------
-    sessions : list of Session
-        Each with an IMU log and at least two landmark presses (truth, when present, gives the
-        exact segment lengths).
-
-    Returns
-    -------
-    StepModel
-    """
-    return fit_step_model_report(sessions, config)[0]
-
-
-STEP_MODEL_FORMAT = "pocketnav-step-model"
-STEP_MODEL_VERSION = 1
-
-
-def step_model_document(model: StepModel, report: dict[str, Any], inputs: list[str],
-                        config: ImuConfig = ImuConfig()) -> dict[str, Any]:
-    """The self-describing JSON document ``pocketnav calibrate-steps`` writes."""
-    from pocketnav import __version__
-
-    return {"format": STEP_MODEL_FORMAT, "format_version": STEP_MODEL_VERSION,
-            "created_by": f"pocketnav {__version__}", "step_model": model.to_dict(),
-            "model_equation": "S = a_m_per_rad * delta_pitch_rad + b_m (one step of one foot)",
-            "default": StepModel.DEFAULT.to_dict(), "config": config.to_dict(), "inputs": inputs,
-            "fit": report}
-
-
-def load_step_model(path: Any) -> StepModel:
-    """Read a step model from a ``calibrate-steps`` file (or any JSON with ``step_model``).
-
-    Raises
-    ------
-    InputError
-        Missing / unreadable file, not JSON, or no valid ``step_model``.
-    """
-    import json
-    from pathlib import Path
-
-    from pocketnav.errors import ConfigError
-
-    p = Path(path)
-    try:
-        doc = json.loads(p.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise InputError(f"cannot read step model: {exc.strerror}", p) from None
-    except json.JSONDecodeError as exc:
-        raise InputError(f"not JSON ({exc.msg})", p, exc.lineno) from None
-    try:
-        return StepModel.from_dict(doc)
-    except ConfigError as exc:
-        raise InputError(str(exc), p) from None

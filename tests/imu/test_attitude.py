@@ -20,13 +20,13 @@ from pocketnav.frames import GRAVITY_MPS2
 from pocketnav.imu.attitude import (
     Attitude,
     AttitudeConfig,
-    AttitudeUkf,
     attitude_from_accel,
     estimate_attitude,
     initial_state,
     merwe_weights,
     tilt_from_accel,
 )
+from pocketnav.imu.attitude_stream import AttitudeUkf
 from pocketnav.imu.reference import run_filterpy_attitude
 from pocketnav.records import ImuLog
 
@@ -440,7 +440,7 @@ def test_records_do_not_alias_inputs(walk):
     ukf = AttitudeUkf(AttitudeConfig(), x0)
     ukf.predict([0.1, 0, 0], 0.1)
     assert np.all(x0 == 0)
-    assert Path(__file__).name.startswith("test_imu_attitude")
+    assert Path(__file__).name.startswith("test_attitude")
 
 
 @settings(max_examples=200, deadline=None)
