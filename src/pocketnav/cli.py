@@ -274,7 +274,7 @@ def main(argv: list[str] | None = None) -> int:
         try:
             from click.exceptions import ClickException
         except ImportError:  # typer >= 0.2x vendors click as typer._click
-            from typer._click.exceptions import ClickException  # type: ignore[no-redef]
+            from typer._click.exceptions import ClickException  # type: ignore[no-redef,assignment]
 
         if isinstance(exc, ClickException):
             exc.show()

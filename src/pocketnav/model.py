@@ -121,6 +121,7 @@ class PositioningModel:
             if d.get("step_model") is not None:
                 step = StepModel.from_dict(d["step_model"])
             config = dict(d.get("config", {}))
+            block: Any
             if version == 1:  # the tuned filters lived in the calibration config
                 block = {k: config.pop(k) for k in CONFIG_KEYS if isinstance(config.get(k), dict)}
             else:

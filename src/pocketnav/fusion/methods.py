@@ -394,15 +394,15 @@ def filter_track(inputs: FusionInputs, name: str, config: Any = None) -> tuple[T
     if spec.filter == "tight":
         if spec.wls not in inputs.ranges:
             raise InputError(f"{name}: the inputs have no {spec.wls} ranges (prepare_inputs with {name})")
-        tr, run = tc_track(inputs, inputs.ranges[spec.wls], name, cfg)
+        tr, tc_run = tc_track(inputs, inputs.ranges[spec.wls], name, cfg)
         if spec.smoother == "none":
-            return tr, run
-        run = rts_smooth(run, cfg.q_per_s)
+            return tr, tc_run
+        sm = rts_smooth(tc_run, cfg.q_per_s)
         extra = dict(tr.extra)
-        extra["heading_bias_rad"] = run.x[:, 4]
+        extra["heading_bias_rad"] = sm.x[:, 4]
         if "range_bias_rms_m" in extra:  # the smoothed biases, not the causal filter's
-            extra["range_bias_rms_m"] = np.sqrt(np.mean(run.range_bias_m ** 2, axis=1))
-        return _filter_trajectory(run, name, extra), run
+            extra["range_bias_rms_m"] = np.sqrt(np.mean(sm.range_bias_m ** 2, axis=1))
+        return _filter_trajectory(sm, name, extra), sm
     fx = inputs.fixes[spec.wls]
     z, R, mask = measurement_arrays(usable_fixes(fx), inputs.v_mps, inputs.heading_rad, cfg,
                                     fx.cov_m2)
