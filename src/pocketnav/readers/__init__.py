@@ -14,9 +14,11 @@ A reader is a small object with
 :func:`load_session` asks every registered reader, in registration order, whether it recognises the
 path and loads it with the first that does; when none does it raises an InputError listing the
 known formats. Built-in readers (one module per format in this package): the project's session
-folders, GetSensorData logfiles, and thin adapters over the loaders of the public datasets in
-:mod:`pocketnav.datasets` (registered only when that dataset module is installed). Add a reader with
-:func:`register` (see ``docs/readers.md``).
+folders, GetSensorData logfiles, and thin adapters over the raw-file loaders of the public datasets.
+Those loaders (discovery of a dataset's units, the ``*Info`` records, the file parsers) live here
+too, one private module per dataset (``_<dataset>_files``), so that reading a file never needs the
+dataset checks of :mod:`pocketnav.datasets`, which sit above the readers and re-export the loaders
+under their own names. Add a reader with :func:`register` (see ``docs/readers.md``).
 """
 
 from __future__ import annotations
@@ -58,18 +60,12 @@ class Reader:
 _REGISTRY: list[Reader] = []
 _BUILTINS_LOADED = False
 
-# (module in pocketnav.readers, dataset module it adapts); registered when importable.
-_BUILTIN_MODULES = (
-    ("session_folder", None),
-    ("getsensordata", None),
-    ("oxford_steps", "pocketnav.datasets.oxford_steps"),
-    ("sp_sw_har", "pocketnav.datasets.sp_sw_har"),
-    ("rtt_hku", "pocketnav.datasets.rtt_hku"),
-    ("ble_tetam", "pocketnav.datasets.ble_tetam"),
-)
+# Modules in pocketnav.readers, registered in this order when importable.
+_BUILTIN_MODULES = ("session_folder", "getsensordata", "oxford_steps", "sp_sw_har", "rtt_hku",
+                    "ble_tetam")
 
 PENDING: list[str] = []
-"""Dataset adapters not registered because their dataset module is not installed (filled lazily)."""
+"""Built-in reader modules not registered because they are not installed (filled lazily)."""
 
 
 def register(reader: Reader, replace: bool = False) -> Reader:
@@ -113,15 +109,7 @@ def _load_builtins() -> None:
         return
     _BUILTINS_LOADED = True
     builtin: list[Reader] = []
-    for mod_name, dataset in _BUILTIN_MODULES:
-        if dataset is not None:
-            try:
-                importlib.import_module(dataset)
-            except ModuleNotFoundError as exc:
-                if exc.name == dataset:
-                    PENDING.append(mod_name)
-                    continue
-                raise
+    for mod_name in _BUILTIN_MODULES:
         try:
             mod = importlib.import_module(f"pocketnav.readers.{mod_name}")
         except ModuleNotFoundError as exc:

@@ -1,15 +1,16 @@
 """Registry adapter: a ``ble_tetam`` track file (``trk/*.mbd``) -> a :class:`Session`.
 
-Wraps :func:`pocketnav.datasets.ble_tetam.load`. A track file has no header; each line is
-``ts_s, sensorMAC, beaconMAC, RSSI, x, y, z, R(3x3)`` (16 comma-separated fields); the receivers
-come from ``cnf/tetam.dev`` one folder up from ``trk/``. The session holds the receivers as
-anchors, the RSSI as ``wifi["phone"]`` and the beacon's ground truth.
+Wraps the raw loader :func:`pocketnav.readers._ble_tetam_files.load`. A track file has no
+header; each line is ``ts_s, sensorMAC, beaconMAC, RSSI, x, y, z, R(3x3)`` (16 comma-separated
+fields); the receivers come from ``cnf/tetam.dev`` one folder up from ``trk/``. The session holds
+the receivers as anchors, the RSSI as ``wifi["phone"]`` and the beacon's ground truth.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from pocketnav.readers import _ble_tetam_files as files
 from pocketnav.session import Session
 
 NAME = "ble_tetam"
@@ -32,11 +33,9 @@ def sniff(path: str | Path) -> bool:
 
 
 def load(path: str | Path) -> Session:
-    """Read the track with the dataset loader."""
-    from pocketnav.datasets import ble_tetam as ds
-
+    """Read the track with the raw loader."""
     p = Path(path)
-    return ds.load(ds.TrackInfo(p.stem, p, _dev_file(p)))
+    return files.load(files.TrackInfo(p.stem, p, _dev_file(p)))
 
 
 def _registry_entry():  # noqa: ANN202

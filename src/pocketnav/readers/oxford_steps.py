@@ -1,9 +1,10 @@
 """Registry adapter: an ``oxford_steps`` walk folder -> a :class:`Session`.
 
-Wraps :func:`pocketnav.datasets.oxford_steps.load`. A walk folder holds ``accelerometer.csv`` and
-``stepcounter.csv`` (no header lines). The session gets the accelerometer-only ``imu`` and the
-foot-switch steps as ``truth_steps`` (times of every 0 -> 1 transition of either foot; the step
-length is unknown, so ``step_len_m`` is NaN); no radio, no landmarks.
+Wraps the raw loader :func:`pocketnav.readers._oxford_steps_files.load`. A walk folder holds
+``accelerometer.csv`` and ``stepcounter.csv`` (no header lines). The session gets the
+accelerometer-only ``imu`` and the foot-switch steps as ``truth_steps`` (times of every 0 -> 1
+transition of either foot; the step length is unknown, so ``step_len_m`` is NaN); no radio, no
+landmarks.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pocketnav.readers import _oxford_steps_files as files
 from pocketnav.records import Steps
 from pocketnav.session import Session, new_meta
 
@@ -25,13 +27,11 @@ def sniff(path: str | Path) -> bool:
 
 
 def load(path: str | Path) -> Session:
-    """Read the walk with the dataset loader and wrap it as a session."""
-    from pocketnav.datasets import oxford_steps as ds
-
+    """Read the walk with the raw loader and wrap it as a session."""
     p = Path(path)
-    walk = ds.load(ds.WalkInfo(p.name, p))
+    walk = files.load(files.WalkInfo(p.name, p))
     t = np.asarray(walk.truth_step_t_s, dtype=float)
-    meta = new_meta(name=p.name, source={"format": NAME, "dataset": ds.NAME, "folder": str(p),
+    meta = new_meta(name=p.name, source={"format": NAME, "dataset": files.NAME, "folder": str(p),
                                          "truth_steps": "foot-switch 0->1 transitions, both feet; "
                                                         "step_len_m unknown (NaN)"})
     s = Session(meta=meta, imu=walk.imu, truth_steps=Steps(t, np.full(t.shape, np.nan)), path=p)

@@ -1,6 +1,6 @@
 """Registry adapter: an ``rtt_hku`` cleaned walk file -> a :class:`Session`.
 
-Wraps :func:`pocketnav.datasets.rtt_hku.load`. A walk file lives in
+Wraps the raw loader :func:`pocketnav.readers._rtt_hku_files.load`. A walk file lives in
 ``raw_data/<scene>/<circle>/`` and its header starts with ``M<k> Time Stamp (ms)``; the access points
 come from ``raw_data/<scene>/AP_idx_<scene>.csv`` (two folders up). The session holds the anchors,
 ``wifi["phone"]`` (RSS of each heard AP) and the continuous ground truth.
@@ -11,6 +11,8 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+from pocketnav.errors import InputError
+from pocketnav.readers import _rtt_hku_files as files
 from pocketnav.session import Session
 
 NAME = "rtt_hku"
@@ -34,10 +36,7 @@ def sniff(path: str | Path) -> bool:
 
 
 def load(path: str | Path) -> Session:
-    """Read the walk with the dataset loader."""
-    from pocketnav.datasets import rtt_hku as ds
-    from pocketnav.errors import InputError
-
+    """Read the walk with the raw loader."""
     p = Path(path)
     with p.open("rb") as fh:
         first = fh.readline(256).decode("utf-8", "replace")
@@ -46,7 +45,7 @@ def load(path: str | Path) -> Session:
         raise InputError("expected a header starting with 'M<k> Time Stamp (ms)'", p, 1)
     dev = f"M{m.group(1)}"
     scene, circle = p.parent.parent.name, p.parent.name
-    return ds.load(ds.WalkInfo(f"{scene}/{circle}/{dev}", scene, circle, dev, p, _ap_file(p)))
+    return files.load(files.WalkInfo(f"{scene}/{circle}/{dev}", scene, circle, dev, p, _ap_file(p)))
 
 
 def _registry_entry():  # noqa: ANN202

@@ -228,7 +228,7 @@ def real_gait_segments(root: str | Path, min_s: float = 4.0, mode: str = "bout"
     -------
     list of (execution_id, placement, ImuLog)
     """
-    from pocketnav.datasets import sp_sw_har
+    from pocketnav.readers import _sp_sw_har_files as sp_sw_har
 
     out = []
     for info in sp_sw_har.discover(root):
