@@ -67,12 +67,13 @@ Origin
 The caller passes a :class:`~pocketnav.geo.LocalFrame`; without one, :func:`default_frame` uses the
 first POSI of the file. :func:`read_getsensordata_file` (the registry's entry point) uses the site's
 tie points when a ``references.csv`` (``pointID,Lat,Lon``) sits next to the logfile or one folder up:
-point 9999 if present, else the first point, so every trial of a site shares one frame.
+point 9999 if present, else the first point, so every trial of a site shares one frame. The site
+files (``references.csv``, ``BLE_Locations.csv``) are read by
+:mod:`pocketnav.readers.getsensordata_site`.
 """
 
 from __future__ import annotations
 
-import csv
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -83,8 +84,20 @@ import numpy as np
 from pocketnav.csvio import read_bytes
 from pocketnav.errors import InputError
 from pocketnav.geo import LocalFrame
+from pocketnav.readers.getsensordata_site import (
+    companions,
+    decode_text,
+    frame_from_tie_points,
+    read_ble_locations,
+    read_tie_points,
+)
 from pocketnav.records import Anchors, ImuLog, Landmarks, WifiScans
 from pocketnav.session import Session, new_meta
+
+__all__ = ["NAME", "READ_TYPES", "SKIPPED_TYPES", "FIELDS", "GYRO_GAP_S", "read_getsensordata",
+           "read_getsensordata_file", "default_frame", "sniff", "READER",
+           # re-exported from pocketnav.readers.getsensordata_site (the site files)
+           "read_ble_locations", "read_tie_points", "frame_from_tie_points", "companions"]
 
 NAME = "getsensordata"
 
@@ -108,14 +121,6 @@ _TAG = re.compile(r"[A-Z0-9]{4}$")
 class _Rows:
     lines: list[int]
     fields: list[list[str]]
-
-
-def _decode(raw: bytes) -> str:
-    try:
-        return raw.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        # SSIDs and header comments may be Latin-1 (the IPIN README is); every byte decodes.
-        return raw.decode("latin-1")
 
 
 def _split_lines(text: str, path: Path) -> tuple[dict[str, _Rows], dict[str, int], dict[str, str]]:
@@ -362,73 +367,6 @@ def _read_ble(rows: dict[str, _Rows], path: Path) -> _Ble | None:
     return _Ble(ta, np.array(mac, dtype=str), ra, minor)
 
 
-def read_ble_locations(path: str | Path) -> list[dict[str, Any]]:
-    """Read a ``BLE_Locations.csv`` (``bleID,Lat,Lon,floor``) into dicts.
-
-    Returns
-    -------
-    list of dict
-        ``{"ble_id", "lat_deg", "lon_deg", "floor", "line"}`` per beacon.
-    """
-    path = Path(path)
-    try:
-        text = _decode(path.read_bytes())
-    except OSError as exc:
-        raise InputError(f"cannot read ({exc.strerror})", path) from None
-    out = []
-    rd = csv.reader(text.splitlines())
-    header = next(rd, None)
-    want = ["bleID", "Lat", "Lon", "floor"]
-    if header is None or [h.strip() for h in header][:4] != want:
-        raise InputError(f"expected the header {','.join(want)}, found {header}", path, 1)
-    for ln, row in enumerate(rd, start=2):
-        if not row or not "".join(row).strip():
-            continue
-        if len(row) != 4:
-            raise InputError(f"expected 4 comma-separated fields, found {len(row)}", path, ln)
-        try:
-            lat, lon, fl = float(row[1]), float(row[2]), int(row[3])
-        except ValueError:
-            raise InputError("expected numbers Lat, Lon and an integer floor", path, ln) from None
-        out.append({"ble_id": row[0].strip(), "lat_deg": lat, "lon_deg": lon, "floor": fl,
-                    "line": ln})
-    return out
-
-
-def read_tie_points(path: str | Path) -> list[dict[str, Any]]:
-    """Read a ``references.csv`` of map tie points (``pointID,Lat,Lon``)."""
-    path = Path(path)
-    try:
-        text = _decode(path.read_bytes())
-    except OSError as exc:
-        raise InputError(f"cannot read ({exc.strerror})", path) from None
-    rd = csv.reader(text.splitlines())
-    header = next(rd, None)
-    if header is None or [h.strip() for h in header][:3] != ["pointID", "Lat", "Lon"]:
-        raise InputError(f"expected the header pointID,Lat,Lon, found {header}", path, 1)
-    out = []
-    for ln, row in enumerate(rd, start=2):
-        if not row or not "".join(row).strip():
-            continue
-        if len(row) != 3:
-            raise InputError(f"expected 3 comma-separated fields, found {len(row)}", path, ln)
-        try:
-            out.append({"point_id": row[0].strip(), "lat_deg": float(row[1]),
-                        "lon_deg": float(row[2]), "line": ln})
-        except ValueError:
-            raise InputError("expected numbers Lat, Lon", path, ln) from None
-    if not out:
-        raise InputError("no tie points", path, 2)
-    return out
-
-
-def frame_from_tie_points(path: str | Path) -> LocalFrame:
-    """The site frame: origin at tie point 9999 if present, else the file's first point."""
-    pts = read_tie_points(path)
-    p = next((q for q in pts if q["point_id"] == "9999"), pts[0])
-    return LocalFrame(p["lat_deg"], p["lon_deg"], 0.0, f"{Path(path).name} point {p['point_id']}")
-
-
 # ----------------------------------------------------------------------------------------- POSI
 
 
@@ -478,7 +416,7 @@ def default_frame(path: str | Path) -> LocalFrame:
 
 
 def _read_text(path: Path) -> str:
-    return _decode(read_bytes(path, "a GetSensorData text logfile"))
+    return decode_text(read_bytes(path, "a GetSensorData text logfile"))
 
 
 # --------------------------------------------------------------------------------------- public
@@ -587,17 +525,6 @@ def read_getsensordata(
     }
     s.repairs = repairs
     return s
-
-
-def companions(path: str | Path) -> dict[str, Path]:
-    """Site files next to a logfile or one folder up: ``ble_locations``, ``references``."""
-    path = Path(path)
-    out: dict[str, Path] = {}
-    for d in (path.parent, path.parent.parent):
-        for key, name in (("ble_locations", "BLE_Locations.csv"), ("references", "references.csv")):
-            if key not in out and (d / name).is_file():
-                out[key] = d / name
-    return out
 
 
 def read_getsensordata_file(path: str | Path) -> Session:
