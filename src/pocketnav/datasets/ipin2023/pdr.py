@@ -1,0 +1,147 @@
+"""ipin2023 hand-held PDR: acceleration-norm peaks, Weinberg step length and the gyroscope's turn
+rate about the vertical (package docstring: "Hand-held PDR")."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pocketnav.datasets.ipin2023._common import (
+    DEFAULT,
+    FloatArray,
+    Ipin2023Config,
+    _landmarks,
+    _path_length,
+    _split_time,
+    _stats,
+)
+from pocketnav.epochs import epoch_times, n_epochs
+from pocketnav.frames import GRAVITY_MPS2, wrap_angle
+from pocketnav.session import Session
+
+
+def _butter_lowpass(x: FloatArray, fs_hz: float, fc_hz: float) -> FloatArray:
+    from scipy.signal import butter, filtfilt
+
+    b, a = butter(2, fc_hz / (0.5 * fs_hz))
+    pad = min(3 * max(len(a), len(b)), len(x) - 1)
+    return filtfilt(b, a, x, axis=0, padlen=pad)
+
+
+def handheld_steps(imu: Any, config: Ipin2023Config = DEFAULT) -> dict[str, FloatArray]:
+    """Steps of a hand-held phone from acceleration-norm peaks (module docstring).
+
+    Returns
+    -------
+    dict
+        ``t_s`` (S,) step times, ``weinberg`` (S,) ``(a_max - a_min)^(1/4)`` (m^(1/4) s^(-1/2)),
+        ``grid_t_s`` / ``norm_lp_mps2`` (the filtered norm, for figures).
+    """
+    from scipy.signal import find_peaks
+
+    fs = config.resample_hz
+    tg = np.arange(imu.t_s[0], imu.t_s[-1], 1.0 / fs)
+    norm = np.interp(tg, imu.t_s, np.linalg.norm(imu.acc_b_mps2, axis=1))
+    lp = _butter_lowpass(norm, fs, config.step_lowpass_hz) if len(tg) > 12 else norm
+    pk, _ = find_peaks(lp - GRAVITY_MPS2, height=config.min_peak_mps2,
+                       prominence=config.min_prominence_mps2,
+                       distance=max(int(round(config.min_step_s * fs)), 1))
+    w = np.empty(len(pk))
+    for j, p in enumerate(pk):
+        lo = pk[j - 1] if j else max(p - int(fs), 0)
+        w[j] = max(lp[p] - lp[lo:p + 1].min(), 0.0) ** 0.25
+    return {"t_s": tg[pk], "weinberg": w, "grid_t_s": tg, "norm_lp_mps2": lp}
+
+
+def vertical_rate(imu: Any, config: Ipin2023Config = DEFAULT) -> FloatArray:
+    """Turn rate about the vertical, ``omega_b . u_b`` (rad/s, counter-clockwise from above)."""
+    fs = config.resample_hz
+    tg = np.arange(imu.t_s[0], imu.t_s[-1], 1.0 / fs)
+    acc = np.column_stack([np.interp(tg, imu.t_s, imu.acc_b_mps2[:, k]) for k in range(3)])
+    g = _butter_lowpass(acc, fs, config.gravity_lowpass_hz) if len(tg) > 12 else acc
+    g_at = np.column_stack([np.interp(imu.t_s, tg, g[:, k]) for k in range(3)])
+    u = g_at / np.linalg.norm(g_at, axis=1, keepdims=True)
+    return np.sum(imu.gyr_b_radps * u, axis=1)
+
+
+def _still_mask(imu: Any, config: Ipin2023Config) -> NDArray[np.bool_]:
+    norm = np.linalg.norm(imu.acc_b_mps2, axis=1)
+    dt = float(np.median(np.diff(imu.t_s)))
+    n = max(int(round(config.still_window_s / dt)), 2)
+    k = np.ones(n) / n
+    m1 = np.convolve(norm, k, mode="same")
+    m2 = np.convolve(norm * norm, k, mode="same")
+    return np.sqrt(np.maximum(m2 - m1 * m1, 0.0)) < config.still_std_mps2
+
+
+def check_pdr(session: Session, config: Ipin2023Config = DEFAULT) -> tuple[dict[str, Any], dict]:
+    """Hand-held PDR between the landmarks (K fitted on the outbound half); errors at the presses
+    and along the reference."""
+    from pocketnav.evaluate import reference_positions
+
+    imu, lm = session.imu, _landmarks(session)
+    if imu is None or imu.gyr_b_radps is None:
+        return {"status": "no accelerometer + gyroscope"}, {}
+    t0, tm, t1 = _split_time(session)
+    stp = handheld_steps(imu, config)
+    ts, w = stp["t_s"], stp["weinberg"]
+    inside = (ts > t0) & (ts <= t1)
+    ts, w = ts[inside], w[inside]
+    out: dict[str, Any] = {"step_detector": "acceleration-norm peaks, Weinberg length",
+                           "heading": "gyroscope about the low-passed gravity direction "
+                                      "(AHRS lines not used)"}
+    cal = ts <= tm
+    if cal.sum() < 5:
+        out["status"] = "fewer than 5 steps in the outbound half"
+        return out, {}
+    len_cal_m = _path_length(lm, t0, tm)
+    k_weinberg = len_cal_m / float(np.sum(w[cal]))
+    step_len = k_weinberg * w
+    # heading
+    rate = vertical_rate(imu, config)
+    still = _still_mask(imu, config) & (imu.t_s < t0)
+    bias = float(np.median(rate[still])) if still.sum() >= 25 else 0.0
+    psi_dot = rate - bias
+    psi_int = np.concatenate([[0.0], np.cumsum(0.5 * (psi_dot[1:] + psi_dot[:-1])
+                                               * np.diff(imu.t_s))])
+    psi0 = float(np.arctan2(lm.y_m[1] - lm.y_m[0], lm.x_m[1] - lm.x_m[0]))
+    psi_at = lambda t: psi0 + np.interp(t, imu.t_s, psi_int) - np.interp(t0, imu.t_s, psi_int)  # noqa: E731
+    psi_steps = psi_at(ts)
+    xy: FloatArray = np.vstack([np.array([[lm.x_m[0], lm.y_m[0]]]),
+                    np.column_stack([lm.x_m[0] + np.cumsum(step_len * np.cos(psi_steps)),
+                                     lm.y_m[0] + np.cumsum(step_len * np.sin(psi_steps))])])
+    t_track = np.concatenate([[t0], ts])
+
+    def pos(t: FloatArray) -> FloatArray:
+        return np.column_stack([np.interp(t, t_track, xy[:, 0]), np.interp(t, t_track, xy[:, 1])])
+
+    e_lm = np.hypot(*(pos(lm.t_s) - np.column_stack([lm.x_m, lm.y_m])).T)
+    t_grid = epoch_times(t0, n_epochs(t0, t1))
+    t_grid = t_grid[t_grid <= t1]
+    ref = reference_positions(lm, t_grid)
+    e_grid = np.hypot(*(pos(t_grid) - ref).T)
+    ret = t_grid > tm
+    len_all_m = _path_length(lm, t0, t1)
+    walked = float(np.sum(step_len))
+    out.update({
+        "n_steps": int(len(ts)), "n_steps_outbound": int(cal.sum()),
+        "cadence_steps_per_s": float(len(ts) / (t1 - t0)),
+        "weinberg_k": float(k_weinberg),
+        "gyro_bias_vertical_radps": bias, "n_still_samples_for_bias": int(still.sum()),
+        "reference_length_m": len_all_m, "pdr_length_m": walked,
+        "length_error_return_pct": float(100.0 * (float(np.sum(step_len[~cal]))
+                                                  / _path_length(lm, tm, t1) - 1.0))
+        if _path_length(lm, tm, t1) > 0 else None,
+        "error_at_landmarks_m": [float(v) for v in e_lm],
+        "final_error_m": float(e_lm[-1]),
+        "final_error_pct_of_length": float(100.0 * e_lm[-1] / len_all_m) if len_all_m else None,
+        "along_reference": _stats(e_grid),
+        "along_reference_return": _stats(e_grid[ret]),
+        "heading_change_total_deg": float(np.degrees(psi_at(t1) - psi0)),
+        "heading_at_end_vs_reverse_deg": float(np.degrees(wrap_angle(
+            psi_at(t1) - np.arctan2(lm.y_m[-1] - lm.y_m[-2], lm.x_m[-1] - lm.x_m[-2])))),
+    })
+    return out, {"t_track": t_track, "xy_track": xy, "t_grid": t_grid, "e_grid": e_grid,
+                 "steps": stp}
