@@ -30,7 +30,7 @@ from pocketnav.sim.imu import (
     sample_clock,
 )
 from pocketnav.sim.radio import ShadowingFields, shadowing_fields, simulate_wifi
-from pocketnav.sim.scenario import Scenario
+from pocketnav.sim.scenario_types import Scenario
 from pocketnav.sim.walker import simulate_motion
 
 

@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pocketnav.frames import GRAVITY_MPS2
-from pocketnav.sim.scenario import ImuModel, Walker
+from pocketnav.sim.scenario_types import ImuModel, Walker
 from pocketnav.sim.walker import GRID_DT_S, Motion, gauss_markov
 
 FloatArray = NDArray[np.float64]

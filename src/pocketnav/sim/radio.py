@@ -30,7 +30,7 @@ from scipy.ndimage import gaussian_filter, map_coordinates
 
 from pocketnav.records import WifiScans
 from pocketnav.sim.geometry import wall_loss_db
-from pocketnav.sim.scenario import Scenario, WifiDevice
+from pocketnav.sim.scenario_types import Scenario, WifiDevice
 from pocketnav.sim.walker import Motion
 
 FloatArray = NDArray[np.float64]

@@ -38,7 +38,7 @@ from scipy.ndimage import gaussian_filter1d
 from scipy.signal import butter, lfilter, sosfiltfilt
 
 from pocketnav.sim.geometry import PathGeometry, build_path
-from pocketnav.sim.scenario import Walk, Walker
+from pocketnav.sim.scenario_types import Walk, Walker
 
 FloatArray = NDArray[np.float64]
 
