@@ -47,7 +47,6 @@ import warnings
 from typing import Any
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike, NDArray
 from scipy.special import logsumexp
 from sklearn.exceptions import ConvergenceWarning
@@ -55,6 +54,7 @@ from sklearn.mixture import GaussianMixture
 from threadpoolctl import threadpool_limits
 
 from pocketnav.errors import ConfigError, InputError, NotFittedError
+from pocketnav.rss._gmm_map import _map_kernel
 
 FEATURES = ("log10d", "d")
 LN10 = float(np.log(10.0))
@@ -526,101 +526,3 @@ def select_feature(
                         "n": int(e.size), "folds": int(folds.size)}
     best = min(FEATURES, key=lambda f: (scores[f]["nll"], f != "log10d"))
     return best, scores
-
-
-@njit(cache=True)
-def _mix_ll(f, lw, m, s2, lg):
-    """ln sum_k exp(lw_k) N(f | m_k, s2_k) for one row (lg = ln(2 pi s2))."""
-    k_n = m.size
-    best = -np.inf
-    t = np.empty(k_n)
-    for k in range(k_n):
-        z = f - m[k]
-        t[k] = lw[k] - 0.5 * (lg[k] + z * z / s2[k])
-        if t[k] > best:
-            best = t[k]
-    acc = 0.0
-    for k in range(k_n):
-        acc += np.exp(t[k] - best)
-    return best + np.log(acc)
-
-
-@njit(cache=True)
-def _map_kernel(log_w, m, s2, f_min, grid_size, refine_iter):
-    """Row-wise MAP of a 1-D Gaussian mixture: grid, then mean-shift + safeguarded Newton from
-    every component mean and the best grid point (see the module docstring)."""
-    n, k_n = m.shape
-    out = np.empty(n)
-    lg = np.log(2.0 * np.pi * s2)
-    s = np.sqrt(s2)
-    g = np.empty(k_n)
-    for i in range(n):
-        lw = log_w[i]
-        mm = m[i]
-        lo = np.inf
-        hi = -np.inf
-        for k in range(k_n):
-            lo = min(lo, mm[k] - 3.0 * s[k])
-            hi = max(hi, mm[k] + 3.0 * s[k])
-        lo = max(lo, f_min)
-        hi = max(hi, lo + 1e-9)
-        best_f = lo
-        best_ll = -np.inf
-        for j in range(grid_size):
-            f = lo + (hi - lo) * j / (grid_size - 1)
-            ll = _mix_ll(f, lw, mm, s2, lg)
-            if ll > best_ll:
-                best_ll = ll
-                best_f = f
-        grid_best = best_f
-        for st in range(k_n + 1):
-            f = grid_best if st == k_n else max(mm[st], f_min)
-            for _ in range(refine_iter):
-                gmax = -np.inf
-                for k in range(k_n):
-                    z = f - mm[k]
-                    g[k] = lw[k] - 0.5 * (lg[k] + z * z / s2[k])
-                    gmax = max(gmax, g[k])
-                num = 0.0
-                den = 0.0
-                for k in range(k_n):
-                    e = np.exp(g[k] - gmax)
-                    num += e * mm[k] / s2[k]
-                    den += e / s2[k]
-                f_new = max(num / den, f_min)
-                done = abs(f_new - f) < 1e-12
-                f = f_new
-                if done:
-                    break
-            ll = _mix_ll(f, lw, mm, s2, lg)
-            for _ in range(4):  # safeguarded Newton polish
-                gmax = -np.inf
-                for k in range(k_n):
-                    z = f - mm[k]
-                    g[k] = lw[k] - 0.5 * (lg[k] + z * z / s2[k])
-                    gmax = max(gmax, g[k])
-                tot = 0.0
-                for k in range(k_n):
-                    g[k] = np.exp(g[k] - gmax)
-                    tot += g[k]
-                d1 = 0.0
-                d2 = 0.0
-                for k in range(k_n):
-                    u1 = -(f - mm[k]) / s2[k]
-                    d1 += g[k] / tot * u1
-                    d2 += g[k] / tot * (u1 * u1 - 1.0 / s2[k])
-                d2 -= d1 * d1
-                if not d2 < 0.0:
-                    break
-                f_new = max(f - d1 / d2, f_min)
-                ll_new = _mix_ll(f_new, lw, mm, s2, lg)
-                if ll_new >= ll:
-                    f = f_new
-                    ll = ll_new
-                else:
-                    break
-            if ll > best_ll:
-                best_ll = ll
-                best_f = f
-        out[i] = best_f
-    return out
