@@ -65,7 +65,7 @@ def test_two_receivers_beat_one_and_gmm_beats_pathloss(fitted):
     g1 = GmmRanging(max_components=3).fit(*_two_receivers()[0][:, :1].T, _two_receivers()[1])
     e2 = np.abs(g.distance(r)[0] - d).mean()
     e1 = np.abs(g1.distance(r[:, :1])[0] - d).mean()
-    pl = PathLossModel().fit(_two_receivers()[1], _two_receivers()[0][:, 0])
+    pl = PathLossModel().fit(_two_receivers()[0][:, 0], _two_receivers()[1])
     ep = np.abs(pl.distance(r[:, 0])[0] - d).mean()
     assert e2 < e1 < ep
     em = np.abs(g.distance(r, method="mean")[0] - d).mean()

@@ -18,7 +18,7 @@ def _data(n=4000, p0=-40.0, alpha=2.2, sigma=5.0, seed=1):
 
 def test_fit_recovers_parameters():
     d, rss = _data()
-    m = PathLossModel().fit(d, rss)
+    m = PathLossModel().fit(rss, d)
     assert m.n_ == d.size
     assert abs(m.p0_dbm_ + 40.0) < 0.8
     assert abs(m.alpha_ - 2.2) < 0.08
@@ -27,7 +27,7 @@ def test_fit_recovers_parameters():
 
 def test_inversion_is_inverse_of_prediction_and_sigma_grows_with_distance():
     d, rss = _data()
-    m = PathLossModel().fit(d, rss)
+    m = PathLossModel().fit(rss, d)
     dd = np.array([1.0, 3.0, 10.0, 30.0])
     d_hat, sd = m.distance(m.predict_rss(dd))
     np.testing.assert_allclose(d_hat, dd, rtol=1e-12)
@@ -38,7 +38,7 @@ def test_inversion_is_inverse_of_prediction_and_sigma_grows_with_distance():
 
 def test_interval_coverage():
     d, rss = _data(seed=3)
-    m = PathLossModel(min_distance_m=1e-3).fit(d, rss)
+    m = PathLossModel(min_distance_m=1e-3).fit(rss, d)
     lo, hi = m.distance_interval(rss, 0.8)
     cover = np.mean((d >= lo) & (d <= hi))
     assert abs(cover - 0.8) < 0.03
@@ -48,17 +48,17 @@ def test_clipping_of_tiny_distances():
     d, rss = _data()
     d = np.concatenate([d, [0.0, 0.01]])
     rss = np.concatenate([rss, [-30.0, -30.0]])
-    m = PathLossModel(min_distance_m=0.5).fit(d, rss)
+    m = PathLossModel(min_distance_m=0.5).fit(rss, d)
     assert np.isfinite(m.alpha_)
     d_hat, _ = m.distance(np.array([0.0, -200.0]))
     assert d_hat[0] == 0.5 and d_hat[1] > 1e3
-    m2 = PathLossModel(max_distance_m=100.0).fit(d, rss)
+    m2 = PathLossModel(max_distance_m=100.0).fit(rss, d)
     assert m2.distance(np.array([-200.0]))[0][0] == 100.0
 
 
 def test_fixed_alpha_fits_offset_only():
     d, rss = _data(alpha=2.0)
-    m = PathLossModel(fixed_alpha=2.0).fit(d, rss)
+    m = PathLossModel(fixed_alpha=2.0).fit(rss, d)
     assert m.alpha_ == 2.0 and abs(m.p0_dbm_ + 40) < 0.5
 
 
@@ -67,18 +67,18 @@ def test_not_fitted_and_bad_inputs():
     with pytest.raises(NotFittedError):
         m.distance([-60.0])
     with pytest.raises(InputError):
-        m.fit([1.0, 2.0], [-40.0])
+        m.fit([-40.0], [1.0, 2.0])
     with pytest.raises(InputError):
-        m.fit([1.0, 2.0, np.nan], [-40.0, -45.0, -50.0])
+        m.fit([-40.0, -45.0, -50.0], [1.0, 2.0, np.nan])
     with pytest.raises(InputError):
-        m.fit([2.0, 2.0, 2.0], [-40.0, -45.0, -50.0])
+        m.fit([-40.0, -45.0, -50.0], [2.0, 2.0, 2.0])
     with pytest.raises(InputError, match="alpha"):
-        m.fit([1.0, 5.0, 10.0], [-70.0, -60.0, -50.0])
+        m.fit([-70.0, -60.0, -50.0], [1.0, 5.0, 10.0])
 
 
 def test_dict_round_trip():
     d, rss = _data()
-    m = PathLossModel(max_distance_m=80.0).fit(d, rss)
+    m = PathLossModel(max_distance_m=80.0).fit(rss, d)
     m2 = PathLossModel.from_dict(m.to_dict())
     x = np.linspace(-95, -30, 7)
     np.testing.assert_array_equal(m.distance(x)[0], m2.distance(x)[0])

@@ -7,6 +7,11 @@
 - :mod:`pocketnav.rss.calibrate`: :func:`calibrate` -> :class:`pocketnav.model.PositioningModel`;
 - :mod:`pocketnav.rss.fixes`: :func:`wls_fixes` (methods ``wls-phone``, ``wls-smart``, ``wls-phone-gmm``).
 
+Estimators follow scikit-learn's ``fit(X, y)`` order: the measurements first, what they estimate
+second, i.e. ``PathLossModel().fit(rss_dbm, d_m)`` and ``GmmRanging().fit(rss_dbm, d_m)`` (RSS in
+dBm, the true distances in m). Swapped arguments fail loudly rather than fitting nonsense: RSS in
+dBm is negative and both fits refuse negative distances.
+
 See ``docs/rss.md`` and SPEC "2. RSS processing" (Correa et al. 2016, Sec. 2.2-2.4).
 """
 

@@ -256,7 +256,7 @@ def calibrate(sessions: list[Session], config: CalibrationConfig | None = None) 
         if m.sum() < 3:
             notes.append(f"no path-loss model for {dev}: {int(m.sum())} measurements")
             continue
-        pl = PathLossModel(min_distance_m=cfg.min_distance_m).fit(single.d_m[m], r[:, 0])
+        pl = PathLossModel(min_distance_m=cfg.min_distance_m).fit(r[:, 0], single.d_m[m])
         pathloss[dev] = pl
         est, _ = pl.distance(r[:, 0])
         stats["pathloss"][dev] = {"p0_dbm": pl.p0_dbm_, "alpha": pl.alpha_, "sigma_db": pl.sigma_db_,
@@ -273,7 +273,7 @@ def calibrate(sessions: list[Session], config: CalibrationConfig | None = None) 
                     continue
                 try:
                     per_anchor[dev][str(aid)] = PathLossModel(min_distance_m=cfg.min_distance_m).fit(
-                        dd, r[sel, 0])
+                        r[sel, 0], dd)
                 except InputError as exc:
                     notes.append(f"{dev} anchor {aid}: no own path-loss model ({exc})")
             stats["pathloss"][dev]["per_anchor"] = sorted(per_anchor[dev])

@@ -204,6 +204,9 @@ class GmmRanging:
     def fit(self, rss_dbm: ArrayLike, d_m: ArrayLike) -> GmmRanging:
         """Fit the mixture by EM on ``(rss..., feature(d))``.
 
+        scikit-learn's ``fit(X, y)`` order, as :meth:`pocketnav.rss.PathLossModel.fit`: the
+        measurements (RSS) first, the targets (distances) second.
+
         Parameters
         ----------
         rss_dbm : (n, c) or (n,) float

@@ -1,4 +1,4 @@
-"""Log-distance path-loss model: fit from (distance, RSS) pairs and invert RSS to a distance.
+"""Log-distance path-loss model: fit from (RSS, distance) pairs and invert RSS to a distance.
 
 Model (the classic single-receiver model, Correa et al. 2016, Sec. 2.2; Rappaport, *Wireless
 Communications*, Sec. 4.9)::
@@ -111,7 +111,7 @@ class PathLossModel:
 
     def _check_fitted(self) -> None:
         if not self.is_fitted:
-            raise NotFittedError("PathLossModel is not fitted yet: call fit(d_m, rss_dbm) first")
+            raise NotFittedError("PathLossModel is not fitted yet: call fit(rss_dbm, d_m) first")
 
     def _check_params(self) -> None:
         if not (np.isfinite(self.d0_m) and self.d0_m > 0):
@@ -130,15 +130,18 @@ class PathLossModel:
         return np.log10(np.maximum(d_m, self.min_distance_m) / self.d0_m)
 
     # ------------------------------------------------------------------------------------ fit
-    def fit(self, d_m: ArrayLike, rss_dbm: ArrayLike) -> PathLossModel:
+    def fit(self, rss_dbm: ArrayLike, d_m: ArrayLike) -> PathLossModel:
         """Fit ``P0``, ``alpha`` and ``sigma`` by least squares in ``log10 d``.
+
+        scikit-learn's ``fit(X, y)`` order, as :meth:`pocketnav.rss.GmmRanging.fit`: the
+        measurements (RSS) first, the targets (distances) second.
 
         Parameters
         ----------
-        d_m : (n,) float
-            Distance between receiver and anchor, m (>= 0).
         rss_dbm : (n,) float
             Received signal strength, dBm.
+        d_m : (n,) float
+            Distance between receiver and anchor, m (>= 0).
 
         Returns
         -------
@@ -154,9 +157,9 @@ class PathLossModel:
         d = np.asarray(d_m, dtype=float).ravel()
         p = np.asarray(rss_dbm, dtype=float).ravel()
         if d.shape != p.shape:
-            raise InputError(f"PathLossModel.fit: d_m has {d.size} values, rss_dbm {p.size}")
+            raise InputError(f"PathLossModel.fit: rss_dbm has {p.size} values, d_m {d.size}")
         if not (np.all(np.isfinite(d)) and np.all(np.isfinite(p))):
-            raise InputError("PathLossModel.fit: d_m / rss_dbm contain NaN or inf")
+            raise InputError("PathLossModel.fit: rss_dbm / d_m contain NaN or inf")
         if np.any(d < 0):
             raise InputError("PathLossModel.fit: negative distance in d_m")
         n_par = 1 if self.fixed_alpha is not None else 2

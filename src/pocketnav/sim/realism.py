@@ -64,7 +64,7 @@ def radio_statistics(d_m: FloatArray, rss_dbm: FloatArray) -> dict[str, Any]:
     if ok.sum() < 10:
         raise InputError(f"radio_statistics: expected at least 10 valid pairs, got {int(ok.sum())}")
     d, p = d[ok], p[ok]
-    m = PathLossModel().fit(d, p)
+    m = PathLossModel().fit(p, d)
     q = np.percentile(p, [5, 50, 95])
     return {"p0_dbm": float(m.p0_dbm_), "alpha": float(m.alpha_), "sigma_db": float(m.sigma_db_),
             "n": int(m.n_), "rss_min_dbm": float(p.min()), "rss_p5_dbm": float(q[0]),

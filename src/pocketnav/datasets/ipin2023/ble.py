@@ -165,7 +165,7 @@ def check_ble(session: Session, config: Ipin2023Config = DEFAULT) -> tuple[dict[
     if fit.sum() < 10 or len(np.unique(rg["d_m"][fit])) < 3:
         out["status"] = "too few BLE advertisements with a known beacon in the outbound half"
         return out, arrays
-    model = PathLossModel().fit(rg["d_m"][fit], rg["rss_dbm"][fit])
+    model = PathLossModel().fit(rg["rss_dbm"][fit], rg["d_m"][fit])
     arrays["model"] = model
     out["pathloss"] = {"p0_dbm": float(model.p0_dbm_), "alpha": float(model.alpha_),
                        "sigma_db": float(model.sigma_db_), "n_fit": int(fit.sum())}
