@@ -82,15 +82,6 @@ class Observations:
         """Rows where ``mask`` is true."""
         return Observations(*(getattr(self, f)[mask] for f in self.__dataclass_fields__))
 
-    def rss_of_case(self, case: int) -> NDArray[np.float64]:
-        """(m, c) RSS feature matrix of the rows of ``case``: c = 2 for A, 1 for B / C."""
-        m = self.case == case
-        if case == CASE_A:
-            return np.column_stack([self.rss_phone_dbm[m], self.rss_watch_dbm[m]])
-        if case == CASE_B:
-            return self.rss_phone_dbm[m][:, None]
-        return self.rss_watch_dbm[m][:, None]
-
     def counts(self) -> dict[str, int]:
         return {name: int(np.sum(self.case == c)) for c, name in enumerate(CASES)}
 
