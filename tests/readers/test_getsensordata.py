@@ -22,7 +22,7 @@ from pocketnav.readers.getsensordata import (
     sniff,
 )
 
-FIX = Path(__file__).parent / "fixtures" / "getsensordata"
+FIX = Path(__file__).resolve().parents[1] / "fixtures" / "getsensordata"
 FRAME = LocalFrame(49.461141918996, 11.1109429274493, 0.0, "test")
 
 

@@ -25,7 +25,7 @@ from pocketnav.readers import (
 from pocketnav.records import ImuLog, Landmarks, WifiScans
 from pocketnav.session import Session, new_meta, read_session, write_session
 
-FIX = Path(__file__).parent / "fixtures" / "getsensordata"
+FIX = Path(__file__).resolve().parents[1] / "fixtures" / "getsensordata"
 
 
 def _session_folder(tmp: Path) -> Path:

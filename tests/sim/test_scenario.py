@@ -101,5 +101,5 @@ def test_schema_doc_is_current():
 
     from pocketnav.sim.scenario import schema_markdown
 
-    doc = (Path(__file__).resolve().parents[1] / "docs" / "scenarios.md").read_text(encoding="utf-8")
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "scenarios.md").read_text(encoding="utf-8")
     assert schema_markdown() in doc
