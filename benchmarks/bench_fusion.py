@@ -53,7 +53,7 @@ def _chain(sessions: list[Session], min_duration_s: float) -> Session:
 
 
 def _setup():
-    from pocketnav.rss import calibrate
+    from pocketnav.calibration import calibrate
     from pocketnav.sim import REPLICA, load_scenario, simulate_session
 
     sc = load_scenario(REPLICA)
@@ -71,17 +71,18 @@ def _measured() -> dict:
     """Setup once, then time the five methods, our EKF part and filterpy's EKF loop."""
     if _CACHE:
         return _CACHE
-    from pocketnav.fusion.ekf import EkfConfig
+    from pocketnav.fusion.config import EkfConfig, FusionConfig
     from pocketnav.fusion.methods import METHODS, run_methods
 
     session, model = _setup()
     cfg = EkfConfig()
-    run_methods(session, model, METHODS, cfg)  # compile / warm up
-    ours = best_of(lambda: run_methods(session, model, METHODS, cfg), repeat=3)
-    res = run_methods(session, model, METHODS, cfg)
+    fusion = FusionConfig(ekf=cfg)
+    run_methods(session, model, METHODS, fusion)  # compile / warm up
+    ours = best_of(lambda: run_methods(session, model, METHODS, fusion), repeat=3)
+    res = run_methods(session, model, METHODS, fusion)
     # peak traced (Python + numpy) memory of one run, and the process's max RSS (incl. setup)
     tracemalloc.start()
-    run_methods(session, model, METHODS, cfg)
+    run_methods(session, model, METHODS, fusion)
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     maxrss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
@@ -121,15 +122,15 @@ def bench_ekf_part_1h() -> dict:
 
 
 def _our_ekf(res, cfg, name):
-    from pocketnav.fusion.methods import ekf_track
+    from pocketnav.fusion.methods import filter_track
 
-    return ekf_track(res.inputs, name, cfg)
+    return filter_track(res.inputs, name, cfg)
 
 
 def _filterpy_ekf(res, cfg) -> tuple[float, float]:
     from pocketnav.fusion.ekf import measurement_arrays
+    from pocketnav.fusion.filterpy_models import run_filterpy_ekf
     from pocketnav.fusion.methods import usable_fixes
-    from pocketnav.fusion.reference import run_filterpy_ekf
 
     inp = res.inputs
     x0 = np.array([inp.start_pose[0], inp.start_pose[1], 0.0, inp.start_pose[2]])

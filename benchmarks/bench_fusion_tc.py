@@ -2,9 +2,10 @@
 session (the chained replica walks of ``bench_fusion``).
 
 Ours: :func:`pocketnav.fusion.ekf_tc.tc_track` for the three methods (the compiled batch filter) on
-ranges prepared once by :func:`pocketnav.fusion.ekf_tc.epoch_ranges` (the ranging is timed
+ranges prepared once by :func:`pocketnav.rss.ranges.epoch_ranges` (the ranging is timed
 separately). Baseline measured in the same run: the filterpy reference
-(:func:`pocketnav.fusion.reference.run_filterpy_tc`) on the same inputs; both must agree to 1e-9 m.
+(:func:`pocketnav.fusion.filterpy_models.run_filterpy_tc`) on the same inputs; both must agree
+to 1e-9 m.
 
 ``bench_tc_ekf_range_bias_1h``: the same with the per-anchor range-bias states on
 (``TcEkfConfig(range_bias_sigma_m=2, range_bias_tau_s=30)``, 5 + 14 states), ``ekf-smart-pl-tc``
@@ -26,10 +27,13 @@ def _measured() -> dict:
     if _CACHE:
         return _CACHE
     from bench_fusion import _setup
-    from pocketnav.fusion.ekf_tc import RANGES_OF, TcEkfConfig, epoch_ranges, tc_track
-    from pocketnav.fusion.methods import prepare_inputs
-    from pocketnav.fusion.reference import run_filterpy_tc
+    from pocketnav.fusion.config import TcEkfConfig
+    from pocketnav.fusion.ekf_tc import tc_track
+    from pocketnav.fusion.filterpy_models import run_filterpy_tc
+    from pocketnav.fusion.methods import TABLE, method_names, prepare_inputs
+    from pocketnav.rss.ranges import epoch_ranges
 
+    RANGES_OF = {m: TABLE[m].wls for m in method_names(filter="tight", smoother="none")}
     session, model = _setup()
     inp = prepare_inputs(session, model, ["imu"], strict=True)
     cfg = TcEkfConfig()
@@ -54,7 +58,7 @@ def bench_tc_ekf_1h() -> dict:
     m = _measured()
     return {
         "name": "bench_fusion_tc.tc_ekf_1h", "ours_s": m["ours"],
-        "baseline": "filterpy ExtendedKalmanFilter loop (pocketnav.fusion.reference.run_filterpy_tc), "
+        "baseline": "filterpy ExtendedKalmanFilter loop (pocketnav.fusion.filterpy_models.run_filterpy_tc), "
                     "same model and inputs", "baseline_s": m["filterpy"],
         "target": "<= 0.5 s for the three TC methods on 1 h, faster than filterpy, same answers (< 1e-9 m)",
         "met": bool(m["ours"] <= 0.5 and m["ours"] < m["filterpy"] and m["agree"] < 1e-9),
@@ -69,9 +73,11 @@ _CACHE_RB: dict = {}
 def bench_tc_ekf_range_bias_1h() -> dict:
     if not _CACHE_RB:
         from bench_fusion import _setup
-        from pocketnav.fusion.ekf_tc import TcEkfConfig, epoch_ranges, tc_track
+        from pocketnav.fusion.config import TcEkfConfig
+        from pocketnav.fusion.ekf_tc import tc_track
+        from pocketnav.fusion.filterpy_models import run_filterpy_tc
         from pocketnav.fusion.methods import prepare_inputs
-        from pocketnav.fusion.reference import run_filterpy_tc
+        from pocketnav.rss.ranges import epoch_ranges
 
         session, model = _setup()
         inp = prepare_inputs(session, model, ["imu"], strict=True)
@@ -91,7 +97,7 @@ def bench_tc_ekf_range_bias_1h() -> dict:
     return {
         "name": "bench_fusion_tc.tc_ekf_range_bias_1h", "ours_s": m["ours"],
         "baseline": "filterpy ExtendedKalmanFilter loop with the range-bias states "
-                    "(pocketnav.fusion.reference.run_filterpy_tc), same model and inputs",
+                    "(pocketnav.fusion.filterpy_models.run_filterpy_tc), same model and inputs",
         "baseline_s": m["filterpy"],
         "target": "<= 0.5 s for ekf-smart-pl-tc with range biases on 1 h, faster than filterpy, "
                   "same answers (< 1e-9 m)",

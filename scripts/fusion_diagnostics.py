@@ -20,10 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
-from pocketnav.evaluate import reference_positions
-from pocketnav.fusion.ekf import EkfConfig
-from pocketnav.fusion.methods import ekf_track, imu_track, prepare_inputs
+from pocketnav.fusion.config import EkfConfig
+from pocketnav.fusion.methods import filter_track, imu_track, prepare_inputs
 from pocketnav.model import load_model
+from pocketnav.reference import reference_positions
 from pocketnav.report import md_table
 from pocketnav.session import read_session
 
@@ -51,14 +51,14 @@ def main(argv: list[str]) -> int:
         keys = list(ORACLE_GRID)
         for vals in itertools.product(*ORACLE_GRID.values()):
             c = tuned.replace(**dict(zip(keys, vals, strict=True)))
-            v = rmse(ekf_track(inp, "ekf-smart", c)[0])
+            v = rmse(filter_track(inp, "ekf-smart", c)[0])
             if v < best[0]:
                 best = (v, vals)
         rows.append([name, f"{rmse(imu_track(inp)):.2f}", f"{rmse(inp.fixes['wls-phone']):.2f}",
                      f"{rmse(inp.fixes['wls-smart']):.2f}",
-                     f"{rmse(ekf_track(inp, 'ekf-smart', tuned)[0]):.2f}",
-                     f"{rmse(ekf_track(inp, 'ekf-smart', tuned.replace(adaptive_r=True))[0]):.2f}",
-                     f"{rmse(ekf_track(inp, 'ekf-smart', tuned.replace(gate_nis=9.21))[0]):.2f}",
+                     f"{rmse(filter_track(inp, 'ekf-smart', tuned)[0]):.2f}",
+                     f"{rmse(filter_track(inp, 'ekf-smart', tuned.replace(adaptive_r=True))[0]):.2f}",
+                     f"{rmse(filter_track(inp, 'ekf-smart', tuned.replace(gate_chi2=9.21))[0]):.2f}",
                      f"{best[0]:.2f}", str(dict(zip(keys, best[1], strict=True)))])
     hdr = ["session", "IMU", "WLS-phone", "WLS-smart", "EKF-smart (tuned on calib.)",
            "+ adaptive R", "+ NIS gate", "oracle EKF-smart", "oracle Q/R"]

@@ -14,8 +14,8 @@ import warnings
 
 import numpy as np
 
-from pocketnav.evaluate import truth_positions
-from pocketnav.rss import calibrate
+from pocketnav.calibration import calibrate
+from pocketnav.reference import truth_positions
 from pocketnav.rss.fixes import estimate_ranges, wls_result
 from pocketnav.sim import REPLICA, load_scenario
 from pocketnav.sim.engine import simulate_session

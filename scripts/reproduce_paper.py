@@ -40,17 +40,18 @@ from typing import Any
 import numpy as np
 from scipy.stats import chi2
 
-from pocketnav.evaluate import evaluate_tracks, truth_positions
+from pocketnav.calibration import CalibrationConfig, calibrate
+from pocketnav.datasets.ranging import ranging_errors
 from pocketnav.fusion import methods as fm
-from pocketnav.fusion.tuning import DEFAULT_GRID, tune_on_calibration
+from pocketnav.fusion.config import EkfConfig, FusionConfig
+from pocketnav.pipeline import evaluate_tracks
 from pocketnav.records import Trajectory
-from pocketnav.rss import calibrate
-from pocketnav.rss.calibrate import CalibrationConfig
-from pocketnav.rss.evaluation import ranging_errors
+from pocketnav.reference import truth_positions
 from pocketnav.rss.fixes import wls_result
 from pocketnav.sim import REPLICA
 from pocketnav.sim.engine import simulate_session
 from pocketnav.sim.scenario import parse_scenario
+from pocketnav.tuning import DEFAULT_GRID, tune_filter
 
 PATHS = ("path1", "path2", "path3")
 METHODS = ("imu", "wls-phone", "ekf-phone", "wls-smart", "ekf-smart")
@@ -224,16 +225,17 @@ def run(seed: int | None = None, sets: list[str] | None = None, base: str | None
             return inp
 
         inp_cal = inputs_of(calib)
-        base_cfg = fm.EkfConfig().replace(**(ekf_base or {}))
+        base_cfg = EkfConfig().replace(**(ekf_base or {}))
         if tune:
             g = dict(DEFAULT_GRID, **(grid or {}))
-            config = tune_on_calibration(calib, model, base=base_cfg, grid=g, inputs=inp_cal,
-                                         methods=tune_methods).config
+            config = tune_filter(calib, model, "ekf", inputs=inp_cal, grid=g, base=base_cfg,
+                                 methods=tune_methods).config
         else:
             config = base_cfg
         out: dict[str, Any] = {"seed": seed, "sets": sets, "ekf": config.to_dict(), "paths": {}}
         for p in PATHS:
-            res = fm.run_methods(sessions[p], model, METHODS, config, inputs=inputs_of(sessions[p]))
+            res = fm.run_methods(sessions[p], model, METHODS, FusionConfig(ekf=config),
+                                 inputs=inputs_of(sessions[p]))
             m = evaluate_tracks(sessions[p], res.tracks)
             out["paths"][p] = {
                 "ref": {k: (m["methods"][k]["rmse_m"], m["methods"][k]["p90_m"]) for k in METHODS},

@@ -1,11 +1,11 @@
 """The tightly-coupled EKF (``ekf-*-tc``, :mod:`pocketnav.fusion.ekf_tc`) on the simulated replica.
 
 For each seed: simulate the packaged replica (calibration walk + Paths 1-3), calibrate the RSS and
-step models on the calibration walk (:func:`pocketnav.rss.calibrate`), tune the paper's EKF and the
-heading-bias EKF (:func:`pocketnav.fusion.tuning.tune_model_ekf`) and the tightly-coupled EKF
-(:func:`pocketnav.fusion.ekf_tc.tune_tc_on_calibration`) on the calibration walk only, run every
+step models on the calibration walk (:func:`pocketnav.calibration.calibrate`), tune the paper's EKF
+and the heading-bias EKF (:func:`pocketnav.tuning.tune_fusion`) and the tightly-coupled EKF
+(:func:`pocketnav.tuning.tune_filter`, key ``ekf_tc``) on the calibration walk only, run every
 method on Paths 1-3 and evaluate against the landmark reference
-(:func:`pocketnav.evaluate.evaluate_tracks`). Prints RMSE and p90 per path (mean +- sample std over
+(:func:`pocketnav.pipeline.evaluate_tracks`). Prints RMSE and p90 per path (mean +- sample std over
 the seeds) for ``imu``, ``ekf-smart``, ``ekf-smart-hb``, ``ekf-phone-tc``, ``ekf-smart-tc``,
 ``ekf-smart-pl-tc`` (and its RTS-smoothed ``ekf-smart-pl-tc-rts``) and the ablations ``ekf-smart-tc3`` (the same filter and configuration, ranges used only in epochs with >= 3
 distinct anchors, i.e. where the loosely-coupled filter has a fix) and ``ekf-smart-tc-B`` (only the
@@ -41,29 +41,28 @@ from typing import Any
 import numpy as np
 
 from pocketnav import __version__
-from pocketnav.evaluate import evaluate_tracks, truth_positions
-from pocketnav.fusion.ekf_tc import (
-    RANGES_OF,
-    TC_GRID,
-    EpochRanges,
-    epoch_ranges,
-    tc_track,
-    tune_tc_on_calibration,
-)
-from pocketnav.fusion.methods import prepare_inputs, run_methods
+from pocketnav.calibration import calibrate
+from pocketnav.fusion.ekf_tc import tc_track
+from pocketnav.fusion.methods import TABLE, method_names, prepare_inputs, run_methods
 from pocketnav.fusion.smoother import rts_smooth
-from pocketnav.fusion.tuning import tune_model_ekf
+from pocketnav.pipeline import evaluate_tracks
 from pocketnav.records import Trajectory
+from pocketnav.reference import truth_positions
 from pocketnav.report import paper
-from pocketnav.rss import calibrate
 from pocketnav.rss.pairing import CASE_B
+from pocketnav.rss.ranges import EpochRanges, epoch_ranges
 from pocketnav.session import read_session
 from pocketnav.sim import REPLICA, load_scenario, simulate
+from pocketnav.tuning import TC_GRID, tune_filter, tune_fusion
 
 PATHS = ("path1", "path2", "path3")
 SHOWN = ("imu", "ekf-smart", "ekf-smart-hb", "ekf-phone-tc", "ekf-smart-tc", "ekf-smart-pl-tc",
          "ekf-smart-pl-tc-rts", "ekf-smart-tc3", "ekf-smart-tc-B")
 SHOWN_RB = ("ekf-phone-tc-rb", "ekf-smart-tc-rb", "ekf-smart-pl-tc-rb", "ekf-smart-pl-tc-rb-rts")
+TC_METHODS = method_names(filter="tight", smoother="none")
+"""The tightly-coupled methods (``ekf-phone-tc``, ``ekf-smart-tc``, ``ekf-smart-pl-tc``)."""
+RANGES_OF = {m: TABLE[m].wls for m in TC_METHODS}
+"""TC method -> the WLS method whose devices and ranging give its ranges."""
 
 BIAS_GRID: dict[str, tuple[Any, ...]] = {
     "range_bias_sigma_m": (1.0, 2.0, 4.0),
@@ -149,16 +148,15 @@ def run_seed(seed: int, work: Path, separate: bool, keep: dict[str, Any] | None 
     sessions = {n: read_session(p) for n, p in folders.items()}
     calib = sessions["calibration"]
     model = calibrate([calib])
-    tuned = tune_model_ekf(calib, model)
+    fusion, tuned = tune_fusion(calib, model)
+    model.fusion, model.fusion_tuned = fusion, True
     cfg, cfg_hb = tuned["ekf"].config, tuned["ekf_hb"].config
-    inp_c = prepare_inputs(calib, model, ["imu"], strict=True)
-    rng_c = {m: epoch_ranges(calib, model, w) for m, w in RANGES_OF.items()}
+    inp_c = prepare_inputs(calib, model, TC_METHODS, strict=True)  # with the TC methods' ranges
     if separate:
-        tc = {m: tune_tc_on_calibration(calib, model, grid=STUDY_GRID, methods=(m,),
-                                     inputs=inp_c, ranges=rng_c)
+        tc = {m: tune_filter(calib, model, "ekf_tc", inputs=inp_c, grid=STUDY_GRID, methods=(m,))
               for m in RANGES_OF}
     else:
-        joint = tune_tc_on_calibration(calib, model, grid=STUDY_GRID, inputs=inp_c, ranges=rng_c)
+        joint = tune_filter(calib, model, "ekf_tc", inputs=inp_c, grid=STUDY_GRID)
         tc = {m: joint for m in RANGES_OF}
     out: dict[str, Any] = {"seed": seed, "config": {"ekf": cfg.to_dict(), "ekf_hb": cfg_hb.to_dict()},
                            "tc_config": {m: r.config.to_dict() for m, r in tc.items()},
@@ -168,9 +166,8 @@ def run_seed(seed: int, work: Path, separate: bool, keep: dict[str, Any] | None 
     tc_rb = None
     if range_bias:
         t_rb = time.perf_counter()
-        tc_rb = tune_tc_on_calibration(calib, model, grid=BIAS_GRID, base=tc["ekf-smart-pl-tc"].config,
-                                       inputs=inp_c, ranges=rng_c,
-                                       max_extend=3 if bias_extend else 0)
+        tc_rb = tune_filter(calib, model, "ekf_tc", inputs=inp_c, grid=BIAS_GRID,
+                            base=tc["ekf-smart-pl-tc"].config, max_extend=3 if bias_extend else 0)
         out["rb_config"] = tc_rb.config.to_dict()
         out["rb_calibration_score_m"] = tc_rb.score_m
         out["rb_at_grid_edge"] = tc_rb.at_edge
@@ -179,8 +176,8 @@ def run_seed(seed: int, work: Path, separate: bool, keep: dict[str, Any] | None 
     for p in PATHS:
         s = sessions[p]
         inp = prepare_inputs(s, model, ["imu", "ekf-smart", "ekf-smart-hb"])
-        res = run_methods(s, model, ["imu", "ekf-smart", "ekf-smart-hb"], cfg, inputs=inp,
-                          config_hb=cfg_hb)
+        res = run_methods(s, model, ["imu", "ekf-smart", "ekf-smart-hb"],
+                          fusion.replace(ekf=cfg, ekf_hb=cfg_hb), inputs=inp)
         tracks = dict(res.tracks)
         info: dict[str, Any] = {}
         for m, w in RANGES_OF.items():
@@ -225,21 +222,21 @@ CANDIDATE_BIAS_AXES: dict[str, tuple[Any, ...]] = {"range_bias_sigma_m": (0.0, 2
 
 
 def grid_check(seed: int, work: Path) -> None:
-    """Would the default tuning pick the range-bias states? Time :func:`tune_tc_on_calibration`
-    over :data:`TC_GRID` and over ``TC_GRID`` x :data:`CANDIDATE_BIAS_AXES` on the calibration
+    """Would the default tuning pick the range-bias states? Time :func:`pocketnav.tuning.tune_filter`
+    (key ``ekf_tc``) over :data:`TC_GRID` and over ``TC_GRID`` x :data:`CANDIDATE_BIAS_AXES` on the calibration
     walk of ``seed`` and print both choices and the best point with the biases on."""
     folders = simulate(load_scenario(REPLICA), work / f"check{seed}", seed=seed, overwrite=True)
     calib = read_session(folders["calibration"])
     model = calibrate([calib])
-    inp = prepare_inputs(calib, model, ["imu"], strict=True)
-    rng = {m: epoch_ranges(calib, model, w) for m, w in RANGES_OF.items()}
-    tune_tc_on_calibration(calib, model, grid={"range_k": (2.0,)}, inputs=inp, ranges=rng)  # compile
+    inp = prepare_inputs(calib, model, TC_METHODS, strict=True)  # with the TC methods' ranges
+    rng = {m: inp.ranges[w] for m, w in RANGES_OF.items()}
+    tune_filter(calib, model, "ekf_tc", inputs=inp, grid={"range_k": (2.0,)})  # compile
     chosen = None
     for name, g in (("TC_GRID", TC_GRID), ("TC_GRID x range_bias_sigma_m {0, 2, 4} x "
                                            "range_bias_tau_s {30, 120}",
                                            {**TC_GRID, **CANDIDATE_BIAS_AXES})):
         t0 = time.perf_counter()
-        r = tune_tc_on_calibration(calib, model, grid=g, inputs=inp, ranges=rng)
+        r = tune_filter(calib, model, "ekf_tc", inputs=inp, grid=g)
         dt = time.perf_counter() - t0
         chosen = r.config if chosen is None else chosen
         print(f"- seed {seed}, {name}: {dt:.1f} s, {len(r.table)} points, best calibration RMSE "
@@ -281,7 +278,8 @@ def figures(keep: dict[str, Any], out: Path, seed: int) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from pocketnav.evaluate import error_cdf, reference_positions, track_errors
+    from pocketnav.metrics import error_cdf, track_errors
+    from pocketnav.reference import reference_positions
 
     out.mkdir(parents=True, exist_ok=True)
     shown = ("ekf-smart", "ekf-smart-hb", "ekf-phone-tc", "ekf-smart-tc")
