@@ -465,7 +465,7 @@ def rts(xs: FloatArray, Ps: FloatArray, t_s: FloatArray, q_per_s: FloatArray,
     return xsm, Psm
 
 
-@njit(cache=True)
+@njit(inline="always")
 def run_batch(mode, x0, P0, t0_s, t_s, z, R, mask, q_per_s, par, offsets, anchor_xy, anchor,  # noqa: ANN001, ANN201
               d, sigma):
     """The batch loop of every filter: per epoch ``k``, predict over ``t_s[k] - t_prev`` (when
@@ -479,6 +479,9 @@ def run_batch(mode, x0, P0, t0_s, t_s, z, R, mask, q_per_s, par, offsets, anchor
 
     Returns ``(x (n, m), P (n, m, m), nis (n,), dof (n,), gated (n,), n_used (n,), n_gated (n,),
     used (M,))``.
+
+    The skeleton is inlined into one compiled loop per filter (:data:`LOOPS`), where ``mode`` is a
+    constant: each filter compiles only its own branch (a first run compiles what it uses).
     """
     n = t_s.shape[0]
     m = x0.shape[0]
@@ -536,3 +539,36 @@ def run_batch(mode, x0, P0, t0_s, t_s, z, R, mask, q_per_s, par, offsets, anchor
         xs[k] = x
         Ps[k] = P
     return xs, Ps, nis, dof, gated, n_used, n_gated, used
+
+
+@njit(cache=True)
+def _loop_paper(x0, P0, t0_s, t_s, z, R, mask, q_per_s, par, offsets, anchor_xy, anchor, d,  # noqa: ANN001, ANN202
+                sigma):
+    return run_batch(PAPER, x0, P0, t0_s, t_s, z, R, mask, q_per_s, par, offsets, anchor_xy,
+                     anchor, d, sigma)
+
+
+@njit(cache=True)
+def _loop_heading_bias(x0, P0, t0_s, t_s, z, R, mask, q_per_s, par, offsets, anchor_xy, anchor,  # noqa: ANN001, ANN202
+                       d, sigma):
+    return run_batch(HEADING_BIAS, x0, P0, t0_s, t_s, z, R, mask, q_per_s, par, offsets,
+                     anchor_xy, anchor, d, sigma)
+
+
+@njit(cache=True)
+def _loop_tight(x0, P0, t0_s, t_s, z, R, mask, q_per_s, par, offsets, anchor_xy, anchor, d,  # noqa: ANN001, ANN202
+                sigma):
+    return run_batch(TIGHT, x0, P0, t0_s, t_s, z, R, mask, q_per_s, par, offsets, anchor_xy,
+                     anchor, d, sigma)
+
+
+@njit(cache=True)
+def _loop_tight_bias(x0, P0, t0_s, t_s, z, R, mask, q_per_s, par, offsets, anchor_xy, anchor,  # noqa: ANN001, ANN202
+                     d, sigma):
+    return run_batch(TIGHT_BIAS, x0, P0, t0_s, t_s, z, R, mask, q_per_s, par, offsets, anchor_xy,
+                     anchor, d, sigma)
+
+
+LOOPS = {PAPER: _loop_paper, HEADING_BIAS: _loop_heading_bias, TIGHT: _loop_tight,
+         TIGHT_BIAS: _loop_tight_bias}
+"""The compiled batch loop of each filter: :func:`run_batch` with its ``mode`` fixed."""

@@ -310,7 +310,7 @@ _NO_RANGES = (np.zeros(1, dtype=np.int64), np.zeros((0, 2)), np.zeros(0, dtype=n
 def batch(mode: int, x0: FloatArray, P0: FloatArray, t0_s: float, t_s: FloatArray, z: FloatArray,
           R: FloatArray, mask: NDArray[np.bool_] | None, q_per_s: FloatArray,
           ranges: tuple[Any, ...] | None = None, **par: float) -> tuple[Any, ...]:
-    """Run the one compiled batch loop (:func:`pocketnav.fusion._kernels.run_batch`) for the
+    """Run the compiled batch loop (:func:`pocketnav.fusion._kernels.run_batch`) of the
     filter ``mode`` (checked inputs; ``par`` by name: ``gate_fix``, ``range_k``, ``range_r0_m2``,
     ``gate_chi2``, ``huber_c``, ``nearest``, ``min_dist_m``, ``r_v``, ``r_psi``, ``inv_tau``,
     ``var_b``; absent ones are 0). ``ranges`` = ``(offsets, anchor_xy, anchor, d, sigma)`` for the
@@ -328,4 +328,4 @@ def batch(mode: int, x0: FloatArray, P0: FloatArray, t0_s: float, t_s: FloatArra
     else:
         o, a, ai, d, s = ranges
     mm = np.zeros((n, 4), dtype=np.bool_) if mask is None else mask
-    return K.run_batch(mode, x0, P0, float(t0_s), t_s, z, R, mm, q_per_s, pv, o, a, ai, d, s)
+    return K.LOOPS[mode](x0, P0, float(t0_s), t_s, z, R, mm, q_per_s, pv, o, a, ai, d, s)
