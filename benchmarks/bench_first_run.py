@@ -1,0 +1,67 @@
+"""First-run time: ``pocketnav track`` of one replica path with an empty numba cache (what a new user
+meets first: every kernel it uses compiles) against the same command with that cache warm, each in
+a fresh process, with the resident memory of each. The target (issue 11): cold <= 10 s, warm <=
+1.5 s; the ratio cold / warm is what to compare between runs (timings are noisy)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from pocketnav.calibration import calibrate
+from pocketnav.model import save_model
+from pocketnav.session import read_session
+from pocketnav.sim import REPLICA, load_scenario, simulate
+
+CHILD = """
+import resource, sys
+from pocketnav.cli import main
+rc = main(sys.argv[1:])
+print("MAXRSS_KB", resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)
+sys.exit(rc)
+"""
+
+
+def _run(args: list[str], cache: Path) -> tuple[float, float]:
+    """Wall time (s) and peak resident memory (MB) of ``pocketnav ARGS`` in a fresh process."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
+    t0 = time.perf_counter()
+    r = subprocess.run([sys.executable, "-c", CHILD, *args], env=env, capture_output=True,
+                       text=True, timeout=600)
+    dt = time.perf_counter() - t0
+    if r.returncode != 0:
+        raise RuntimeError(f"pocketnav {' '.join(args)} failed: {r.stderr[-2000:]}")
+    kb = next(int(ln.split()[1]) for ln in r.stderr.splitlines() if ln.startswith("MAXRSS_KB"))
+    return dt, kb / 1024.0
+
+
+def bench_first_run_track() -> dict:
+    with tempfile.TemporaryDirectory() as d:
+        root = Path(d)
+        folders = simulate(load_scenario(REPLICA), root / "sim")
+        model = root / "model.json"
+        save_model(calibrate([read_session(folders["calibration"])]), model)
+        args = ["track", str(folders["path1"]), "--model", str(model), "--method", "ekf-smart",
+                "--out", str(root / "track.csv")]
+        cache = root / "numba-cache"
+        cache.mkdir()
+        cold_s, cold_mb = _run(args, cache)
+        warm = [_run(args, cache) for _ in range(3)]
+        warm_s = min(w[0] for w in warm)
+        warm_mb = max(w[1] for w in warm)
+    return {"name": "cli.track_first_run_cold_vs_warm", "ours_s": cold_s,
+            "baseline": "the same command with a warm numba cache (best of 3)",
+            "baseline_s": warm_s, "target": "cold <= 10 s and warm <= 1.5 s",
+            "met": cold_s <= 10.0 and warm_s <= 1.5, "cold_over_warm": cold_s / warm_s,
+            "rss_cold_mb": round(cold_mb, 1), "rss_warm_mb": round(warm_mb, 1)}
+
+
+BENCHMARKS = [bench_first_run_track]
+
+if __name__ == "__main__":
+    print(json.dumps(bench_first_run_track(), indent=1))
