@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from fusion_synth import _inputs
 from pocketnav.fusion.config import EkfConfig
 from pocketnav.records import Landmarks, Trajectory
 from pocketnav.session import Session
 from pocketnav.tuning import tune_filter
-from test_fusion_methods import _inputs
 
 
 def test_tuning_prefers_the_right_fix_variance_and_extends_the_grid():
