@@ -49,8 +49,14 @@ def test_vertical_rate_is_the_yaw_rate_whatever_the_tilt():
 
 
 @pytest.mark.realdata
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="issue 12: 5 of the 38 shared IPIN 2023 logfiles stop with 'PathLossModel.fit: fitted alpha <= 0' (unknown AP positions, BLE ranging on the larger set)")
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
+    "issue 12: the hand-held PDR checks were set on the two original trials, which walk out and "
+    "back; on the 38 shared logfiles the net heading change is 79-279 deg (TrainingTrial01_"
+    "repetition04 237 deg, Trial25_repetition02 79 deg, Trial24_repetition02 279 deg) against "
+    "180 +- 45 and the final error reaches 29.9 % of the length (> 20 %); not yet separated "
+    "whether those routes are not out-and-back or the gyro-only heading drifts (the PDR of issue "
+    "12). The path-loss stops of 5 logfiles are fixed: reported as 'no BLE path-loss model' "
+    "(alpha <= 0)"))
 def test_validate_on_the_real_trials():
     root = data_dir("ipin2023")
     res = ipin2023.validate(root)
@@ -69,7 +75,10 @@ def test_validate_on_the_real_trials():
         assert w["n_epochs_total"] > 0 and 0 <= w["n_epochs_with_fix"] <= w["n_epochs_total"]
         assert w["fix_share"] == pytest.approx(w["n_epochs_with_fix"] / w["n_epochs_total"])
         if w["n_epochs_with_fix"] == 0:
-            assert w["max_beacons_per_epoch"] < 3 and "reason" in w
+            # no fix for a stated reason: too few beacons heard, or no path-loss model because
+            # the RSS does not fall with the documented beacon distance (alpha <= 0, reported)
+            assert "reason" in w and (w.get("max_beacons_per_epoch", 3) < 3
+                                      or "no BLE path-loss model" in w["reason"])
 
 
 def test_weighted_centroid_baseline():

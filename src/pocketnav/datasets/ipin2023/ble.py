@@ -127,6 +127,11 @@ def weighted_centroid(offsets: NDArray[np.int64], anchor_xy_m: FloatArray,
     return out
 
 
+def _ep_grid(session: Session) -> FloatArray:
+    t_start = session.t_start_s
+    return epoch_times(t_start, n_epochs(t_start, session.t_end_s))
+
+
 def check_ble(session: Session, config: Ipin2023Config = DEFAULT) -> tuple[dict[str, Any], dict]:
     """Path-loss ranging (fit outbound, test return) and WLS fixes against the reference.
 
@@ -158,14 +163,26 @@ def check_ble(session: Session, config: Ipin2023Config = DEFAULT) -> tuple[dict[
                 **_identity_check(session, rg, k, config)}
     fit = rg["t_s"] <= tm
     test = ~fit
+    n_test_epochs = int(np.sum((_ep_grid(session) > tm) & (_ep_grid(session) <= t1)))
     if fit.sum() < 10 or len(np.unique(rg["d_m"][fit])) < 3:
-        out["status"] = "too few BLE advertisements with a known beacon in the outbound half"
+        why = "too few BLE advertisements with a known beacon in the outbound half"
+        out["status"] = why
+        out["wls_test"] = {"n_epochs_total": n_test_epochs, "n_epochs_with_fix": 0,
+                           "fix_share": 0.0, "reason": f"no BLE path-loss model: {why}"}
         return out, arrays
-    model = PathLossModel().fit(rg["rss_dbm"][fit], rg["d_m"][fit])
-    arrays["model"] = model
-    out["pathloss"] = {"p0_dbm": float(model.p0_dbm_), "alpha": float(model.alpha_),
-                       "sigma_db": float(model.sigma_db_), "n_fit": int(fit.sum())}
     corr = np.corrcoef(np.log10(rg["d_m"]), rg["rss_dbm"])[0, 1] if len(rg["d_m"]) > 2 else np.nan
+    try:
+        model = PathLossModel().fit(rg["rss_dbm"][fit], rg["d_m"][fit])
+    except InputError as exc:  # e.g. alpha <= 0: the RSS does not fall with the documented distance
+        why = f"no BLE path-loss model: {exc.detail}"
+        out.update(status=why, corr_rss_log10d=float(corr),
+                   pathloss={"fits": False, "reason": exc.detail, "n_fit": int(fit.sum())})
+        out["wls_test"] = {"n_epochs_total": n_test_epochs, "n_epochs_with_fix": 0,
+                           "fix_share": 0.0, "reason": why}
+        return out, arrays
+    arrays["model"] = model
+    out["pathloss"] = {"fits": True, "p0_dbm": float(model.p0_dbm_), "alpha": float(model.alpha_),
+                       "sigma_db": float(model.sigma_db_), "n_fit": int(fit.sum())}
     out["corr_rss_log10d"] = float(corr)
     if test.any():
         d_hat, _ = model.distance(rg["rss_dbm"][test])
@@ -179,8 +196,7 @@ def check_ble(session: Session, config: Ipin2023Config = DEFAULT) -> tuple[dict[
     # WLS on the 1 s grid of the return half
     from pocketnav.rss.wls import wls_csr
 
-    t_start = session.t_start_s
-    t_ep = epoch_times(t_start, n_epochs(t_start, session.t_end_s))
+    t_ep = _ep_grid(session)
     t_ep = t_ep[(t_ep > tm) & (t_ep <= t1)]
     arrays["t_ep"] = t_ep
     if len(t_ep) == 0:
