@@ -23,6 +23,9 @@ def test_tuning_prefers_the_right_fix_variance_and_extends_the_grid():
     assert any(r.get("extended") == "r_xy_m2" for r in res.table)
     assert res.score_m == min(r["score_m"] for r in res.table)
     full = tune_filter(s, None, "ekf", inputs=inp, methods=("ekf-smart",))
-    assert full.score_m <= res.score_m + 1e-12 or full.score_m < 2.0
+    # the default grid holds the true fix variance (3 m noise: 9 m^2), the restricted one does
+    # not reach it (measured: full 1.278 m at r_xy 9.0, restricted 1.483 m at r_xy 2.56)
+    assert full.score_m <= res.score_m
+    assert full.config.r_xy_m2 == 9.0
     d = full.to_dict()
     assert d["grid_size"] == len(full.table) and len(d["top10"]) == 10

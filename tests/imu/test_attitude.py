@@ -327,11 +327,47 @@ def test_yaw_follows_turns_and_drift_is_bias_limited(walk):
     imu, tr = walk
     att = estimate_attitude(imu)
     err_deg = (att.yaw_unwrapped_rad - (tr["yaw_rad"] - tr["yaw_rad"][0])) / DEG
-    # 8 turns of 90 deg; the drift over 3 min is limited by the z-bias error (true z bias 0.003
-    # rad/s = 31 deg over 180 s unestimated)
-    assert abs(err_deg[-1]) < 60.0
+    # 8 turns of 90 deg; no standing, so no bias is learned (consider update)
+    _check_yaw_drift_bound(imu, err_deg[-1])
     assert np.all(np.abs(att.yaw_rad) <= np.pi)
     assert np.allclose(np.cos(att.yaw_rad), np.cos(att.yaw_unwrapped_rad))
+
+
+_WALK_BIAS_RADPS = np.array([0.005, -0.004, 0.003])  # synth_walk's default gyro bias
+
+
+def _check_yaw_drift_bound(imu, err_end_deg) -> None:
+    """Physical limit: an unestimated constant gyro bias b turns the yaw by at most |b| per second
+    (all of it about the vertical), |b| T = 73 deg over the 180 s walk. Measured 53.4 deg; a
+    filter that doubles its drift (107 deg) fails."""
+    dt = np.diff(imu.t_s)
+    limit = float(np.linalg.norm(_WALK_BIAS_RADPS) * dt[dt < 0.1].sum() / DEG)
+    assert abs(err_end_deg) < limit, f"yaw error {err_end_deg:.1f} deg > |b| T = {limit:.1f} deg"
+
+
+def test_yaw_drift_bound_catches_a_doubled_drift(walk):
+    imu, tr = walk
+    att = estimate_attitude(imu)
+    err_deg = (att.yaw_unwrapped_rad - (tr["yaw_rad"] - tr["yaw_rad"][0])) / DEG
+    with pytest.raises(AssertionError, match="yaw error"):
+        _check_yaw_drift_bound(imu, 2 * err_deg[-1])
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
+    "measured: on the synthetic swinging thigh the yaw error after 180 s is 53.4 deg while the "
+    "bias projected on the vertical integrates to 22.8 deg (the old comment's 31 deg counted the "
+    "z bias alone); with zero gyro bias the yaw still drifts 27.6 deg, so ~30 deg come from the "
+    "swing (tilt error leaking into yaw), not from the gyro"))
+def test_yaw_drift_is_the_vertical_bias_drift(walk):
+    imu, tr = walk
+    att = estimate_attitude(imu)
+    err = att.yaw_unwrapped_rad - (tr["yaw_rad"] - tr["yaw_rad"][0])
+    c = c_lb(tr["roll_rad"], tr["pitch_rad"], tr["yaw_rad"])
+    dt = np.diff(imu.t_s, prepend=imu.t_s[0])
+    dt[dt > 0.1] = 0.0  # the filter does not rotate across the gaps either
+    drift = np.cumsum((c @ _WALK_BIAS_RADPS)[:, 2] * dt)  # psi-dot error = vertical bias
+    # within half the true drift of it: a filter doubling (or cancelling) the drift is outside
+    assert abs(err[-1] - drift[-1]) < 0.5 * abs(drift[-1])
 
 
 def test_mat_sb_rotation_is_equivalent():

@@ -81,9 +81,7 @@ def test_heading_error_follows_the_true_gyro_drift(replica, name: str, record_pr
     record_property("heading_err_end_deg", float(np.degrees(err[-1])))
     record_property("true_drift_end_deg", float(np.degrees(drift[-1])))
     record_property("heading_minus_drift_rms_deg", float(np.sqrt(np.mean(resid**2))))
-    t_min = (t - t[0]) / 60.0
-    slope_err = np.polyfit(t_min, np.degrees(err), 1)[0]
-    slope_drift = np.polyfit(t_min, np.degrees(drift), 1)[0]
+    slope_err, slope_drift = _slopes(t, err, drift)
     record_property("heading_err_slope_deg_per_min", float(slope_err))
     record_property("true_drift_slope_deg_per_min", float(slope_drift))
     # the heading error follows the configured gyro drift: measured RMS deviation 1.7-7.5 deg over
@@ -91,7 +89,61 @@ def test_heading_error_follows_the_true_gyro_drift(replica, name: str, record_pr
     # lever-arm compensation); the rest is the filter's tilt error leaking into yaw and the thigh's
     # own yaw motion
     assert np.sqrt(np.mean(resid**2)) < 9.0
-    assert abs(slope_err - slope_drift) < 5.0
+    if abs(slope_drift) > 1.0:  # paths whose drift is resolvable; all paths: the pooled test below
+        _check_slope_gaps([slope_err], [slope_drift])
+
+
+def _slopes(t, err, drift) -> tuple[float, float]:
+    t_min = (t - t[0]) / 60.0
+    return (float(np.polyfit(t_min, np.degrees(err), 1)[0]),
+            float(np.polyfit(t_min, np.degrees(drift), 1)[0]))
+
+
+def _heading_err_and_drift(s, r):  # noqa: ANN001, ANN202
+    step_rows = r.track.extra["is_step"] == 1
+    t = r.track.t_s[step_rows]
+    true_h = centred_mean(s.truth.t_s, np.unwrap(s.truth.heading_rad), t, HEADING_WINDOW_S)
+    err = np.unwrap(r.track.heading_rad[step_rows]) - true_h
+    err = np.unwrap(err - err[0])
+    drift = np.interp(t, s.truth.t_s, s.truth.extra["heading_drift_rad"])
+    return t, err, drift - drift[0]
+
+
+def _check_slope_gaps(slopes_err, slopes_drift) -> None:
+    """Sum over walks of |heading-error slope - true-drift slope| is below half the sum of |true
+    slope|.
+
+    Bound (derived): a PDR heading that doubles the gyro drift, or cancels it, has a gap equal to
+    the true slope (ratio 1); the midpoint 0.5 separates those from the right drift. Measured
+    (deg/min, error vs true): calibration 3.22 vs 3.46, path1 1.40 vs 1.34, path2 -1.95 vs -1.73,
+    path3 0.70 vs 0.35: gaps 0.87 in all against 6.88 of true slope (ratio 0.13)."""
+    gap = float(np.sum(np.abs(np.subtract(slopes_err, slopes_drift))))
+    true = float(np.sum(np.abs(slopes_drift)))
+    assert gap < 0.5 * true, f"heading slope gap {gap:.2f} deg/min vs true drift {true:.2f} deg/min"
+
+
+def _all_slopes(replica, mutate=None):  # noqa: ANN001, ANN202
+    sessions, _, results = replica
+    se, sd = [], []
+    for name in ("calibration",) + PATHS:
+        t, err, drift = _heading_err_and_drift(sessions[name], results[name])
+        if mutate is not None:
+            err = mutate(err, drift)
+        a, b = _slopes(t, err, drift)
+        se.append(a)
+        sd.append(b)
+    return se, sd
+
+
+def test_heading_slopes_follow_the_true_drift_on_all_walks(replica) -> None:  # noqa: ANN001
+    _check_slope_gaps(*_all_slopes(replica))
+
+
+@pytest.mark.parametrize("mutate", [lambda e, d: e + d, lambda e, d: e - d],
+                         ids=["doubled-drift", "cancelled-drift"])
+def test_slope_check_catches_a_doubled_or_cancelled_drift(replica, mutate) -> None:  # noqa: ANN001
+    with pytest.raises(AssertionError, match="slope gap"):
+        _check_slope_gaps(*_all_slopes(replica, mutate))
 
 
 def test_calibrate_steps_cli_writes_a_self_describing_model(replica, replica_dir, tmp_path) -> None:  # noqa: ANN001

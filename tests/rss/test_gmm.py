@@ -107,10 +107,9 @@ def test_errors_and_warnings():
     with pytest.warns(ConvergenceWarning, match="did not converge"):
         GmmRanging(n_components=4, max_iter=1, tol=1e-12).fit(r, d)
     bad = g.to_dict()
-    bad["weights"] = [0.5] * len(bad["weights"])
-    if len(bad["weights"]) != 2:
-        with pytest.raises(InputError, match="weights"):
-            GmmRanging.from_dict(bad)
+    bad["weights"] = [0.9] * len(bad["weights"])  # sums to 0.9 k != 1 for any k components
+    with pytest.raises(InputError, match="weights"):
+        GmmRanging.from_dict(bad)
     bad = g.to_dict()
     del bad["means"]
     with pytest.raises(InputError, match="means"):
