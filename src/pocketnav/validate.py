@@ -29,8 +29,6 @@ Numbers are plain JSON (NaN and infinities become ``null``).
 
 from __future__ import annotations
 
-import base64
-import html
 import importlib
 import inspect
 import json
@@ -48,6 +46,7 @@ import numpy as np
 from pocketnav import __version__
 from pocketnav.csvio import atomic_dir
 from pocketnav.errors import ConfigError, InputError, PocketnavError
+from pocketnav.report import render
 
 KNOWN_DATASETS = ("oxford_steps", "sp_sw_har", "rtt_hku", "ble_tetam", "ipin2023")
 """Dataset folder names (as in ``shared/data``), each checked by ``pocketnav.datasets.<name>``."""
@@ -316,9 +315,9 @@ def _unit_columns(name: str, units: dict[str, Any], max_cols: int = 9) -> list[s
     return (prio + rest)[:max_cols]
 
 
-def _tables(doc: dict[str, Any]) -> list[tuple[str, Any]]:
-    """The report as a list of blocks: ("h1"/"h2"/"p"/"table"/"img", payload)."""
-    blocks: list[tuple[str, Any]] = [("h1", "pocketnav validation on real recordings")]
+def _tables(doc: dict[str, Any]) -> list[render.Block]:
+    """The report as a list of blocks (:mod:`pocketnav.report.render`)."""
+    blocks: list[render.Block] = [("h", 1, "pocketnav validation on real recordings")]
     inp = doc["inputs"]
     blocks.append(("p", f"pocketnav {doc['version']}, created {doc['created_utc']}, data "
                         f"{inp['data_dir']}; total {doc['timing']['total_s']:.1f} s with "
@@ -328,19 +327,19 @@ def _tables(doc: dict[str, Any]) -> list[tuple[str, Any]]:
         rows.append([name, e["status"], str(len(e.get("units") or {})),
                      f"{e.get('elapsed_s', 0.0):.1f}", e.get("what", ""),
                      e.get("error") or ""])
-    blocks.append(("table", (["dataset", "status", "units", "time (s)", "checks", "error"], rows)))
+    blocks.append(("table", ["dataset", "status", "units", "time (s)", "checks", "error"], rows))
     if inp.get("datasets_absent"):
         blocks.append(("p", "Not found under the data folder (not checked): "
                             + ", ".join(inp["datasets_absent"]) + "."))
     for name, e in doc["datasets"].items():
-        blocks.append(("h2", f"{name}: {e['status']}"))
+        blocks.append(("h", 2, f"{name}: {e['status']}"))
         if e.get("what"):
             blocks.append(("p", e["what"] + "."))
         if e.get("error"):
             blocks.append(("p", f"Error: {e['error']}"))
         summ = _flat(e.get("summary") or {}, depth=4)
         if summ:
-            blocks.append(("table", (["summary", "value"], [[k, _fmt(v)] for k, v in summ.items()])))
+            blocks.append(("table", ["summary", "value"], [[k, _fmt(v)] for k, v in summ.items()]))
         units = e.get("units") or {}
         if units:
             cols = _unit_columns(name, units)
@@ -348,56 +347,10 @@ def _tables(doc: dict[str, Any]) -> list[tuple[str, Any]]:
             for uid, u in units.items():
                 f = _flat(u, depth=3) if isinstance(u, dict) else {}
                 rows.append([uid] + [_fmt(f.get(c)) for c in cols])
-            blocks.append(("table", (["unit"] + cols, rows)))
+            blocks.append(("table", ["unit"] + cols, rows))
         for fig in e.get("figures") or []:
-            blocks.append(("img", fig))
+            blocks.append(("img", fig, Path(fig).stem))
     return blocks
-
-
-def _markdown(blocks: list[tuple[str, Any]]) -> str:
-    out = []
-    for kind, x in blocks:
-        if kind == "h1":
-            out.append(f"# {x}\n")
-        elif kind == "h2":
-            out.append(f"## {x}\n")
-        elif kind == "p":
-            out.append(f"{x}\n")
-        elif kind == "img":
-            out.append(f"![{Path(x).stem}]({x})\n")
-        elif kind == "table":
-            head, rows = x
-            esc = [[str(c).replace("|", "\\|").replace("\n", " ") for c in r] for r in rows]
-            out.append("| " + " | ".join(head) + " |")
-            out.append("|" + "---|" * len(head))
-            out += ["| " + " | ".join(r) + " |" for r in esc]
-            out.append("")
-    return "\n".join(out) + "\n"
-
-
-def _html(blocks: list[tuple[str, Any]], root: Path) -> str:
-    out = ["<!DOCTYPE html><html><head><meta charset='utf-8'><title>pocketnav validation</title>",
-           "<style>body{font-family:sans-serif;max-width:1100px;margin:auto}table{border-collapse:"
-           "collapse;margin:8px 0;font-size:13px}td,th{border:1px solid #bbb;padding:2px 6px}"
-           "img{max-width:100%}</style></head><body>"]
-    for kind, x in blocks:
-        if kind in ("h1", "h2"):
-            out.append(f"<{kind}>{html.escape(x)}</{kind}>")
-        elif kind == "p":
-            out.append(f"<p>{html.escape(x)}</p>")
-        elif kind == "img":
-            data = base64.b64encode((root / x).read_bytes()).decode("ascii")
-            out.append(f"<p><img alt='{html.escape(Path(x).stem)}' "
-                       f"src='data:image/png;base64,{data}'></p>")
-        elif kind == "table":
-            head, rows = x
-            out.append("<table><tr>" + "".join(f"<th>{html.escape(str(h))}</th>" for h in head)
-                       + "</tr>")
-            out += ["<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in r) + "</tr>"
-                    for r in rows]
-            out.append("</table>")
-    out.append("</body></html>")
-    return "\n".join(out) + "\n"
 
 
 # ---------------------------------------------------------------------------------- the driver
@@ -503,8 +456,9 @@ def run_validation(
         (tmp / "validation.json").write_text(json.dumps(doc, indent=1, allow_nan=False) + "\n",
                                              encoding="utf-8")
         blocks = _tables(doc)
-        (tmp / "report.md").write_text(_markdown(blocks), encoding="utf-8")
-        (tmp / "report.html").write_text(_html(blocks, tmp), encoding="utf-8")
+        (tmp / "report.md").write_text(render.markdown(blocks), encoding="utf-8")
+        (tmp / "report.html").write_text(render.html_page(blocks, "pocketnav validation", tmp),
+                                         encoding="utf-8")
     return doc
 
 

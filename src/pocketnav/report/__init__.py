@@ -11,8 +11,6 @@ version. Every other number is read from the run's results.
 
 from __future__ import annotations
 
-import base64
-import html
 import io
 import json
 from collections.abc import Mapping
@@ -21,7 +19,8 @@ from pathlib import Path
 from typing import Any
 
 from pocketnav.records import Trajectory
-from pocketnav.report import paper
+from pocketnav.report import paper, render
+from pocketnav.report.render import Block
 from pocketnav.session import Session
 
 METHODS = ("imu", "wls-phone", "ekf-phone", "wls-smart", "ekf-smart")
@@ -173,15 +172,8 @@ def text_table(header: list[str], rows: list[list[str]]) -> str:
 
 
 def md_table(header: list[str], rows: list[list[str]]) -> str:
-    out = ["| " + " | ".join(header) + " |", "|" + "|".join(["---"] * len(header)) + "|"]
-    out += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(out)
-
-
-def html_table(header: list[str], rows: list[list[str]]) -> str:
-    h = "".join(f"<th>{html.escape(c)}</th>" for c in header)
-    b = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>" for r in rows)
-    return f"<table><thead><tr>{h}</tr></thead><tbody>{b}</tbody></table>"
+    """A Markdown table (the studies' documents use it too)."""
+    return render.markdown([("table", header, rows)]).rstrip("\n")
 
 
 def format_tables(results: Mapping[str, Any]) -> str:
@@ -248,90 +240,64 @@ def write_report(out_dir: str | Path, runs: Mapping[str, PathRun], results: Mapp
                           indent=2, default=str)
     notes = [f"{p}: {n}" for p, r in runs.items() for n in r.notes]
 
-    def body(kind: str) -> str:
-        tab = md_table if kind == "md" else html_table
+    def img(k: str, alt: str) -> Block:
+        return ("img", f"figures/{k}.png", alt)
 
-        def img(k: str, alt: str) -> str:
-            if kind == "md":
-                return f"![{alt}](figures/{k}.png)"
-            b64 = base64.b64encode(figs[k]).decode("ascii")
-            return f'<figure><img alt="{html.escape(alt)}" src="data:image/png;base64,{b64}"/>' \
-                   f"<figcaption>{html.escape(alt)}</figcaption></figure>"
-
-        def h(level: int, text: str) -> str:
-            return ("#" * level + " " + text) if kind == "md" else f"<h{level}>{html.escape(text)}</h{level}>"
-
-        def para(text: str) -> str:
-            return text if kind == "md" else f"<p>{html.escape(text)}</p>"
-
-        parts = [h(1, title),
-                 para(f"pocketnav {results.get('version')}, seed {results.get('seed')}. "
-                      "All numbers are computed by this run, except the columns and lines marked "
-                      "'paper' (published values of Correa et al. 2016, Sensors 16(11):1903)."),
-                 h(2, "Table 1. RMSE (m) per path and method, vs the landmark reference"),
-                 tab(*table_rows(results, "rmse_m")),
-                 para(f"Paper: Table 1 values were not recoverable (image); the text gives the best "
-                      f"RMSE as {paper.BEST_RMSE_M} m (path not stated)."),
-                 h(2, "Table 2. 90th percentile of the error (m) per path and method"),
-                 tab(*table_rows(results, "p90_m")),
-                 h(2, "Improvement percentages (RMSE-based)"),
-                 tab(*improvement_rows(results)),
-                 h(2, "Anchors per epoch (Figure 4)"),
-                 tab(*anchor_rows(results)),
-                 img("anchors_hist", "Figure 4: distinct anchors per 1 s epoch, phone vs phone + watch")]
-        tr = truth_rows(results)
-        if tr is not None:
-            parts += [h(2, "Errors against the exact (simulated) truth"),
-                      para("The landmark reference assumes constant speed between presses; its own "
-                           "error against the truth is the last row."),
-                      tab(*tr)]
-        br = beyond_rows(results)
-        if br is not None:
-            parts += [h(2, "Beyond the paper: heading-bias state, tight coupling, smoothing"),
-                      para("The paper's EKF takes the PDR heading as a direct measurement, so gyro "
-                           "heading drift passes into the filter. The heading-bias variant (-hb) "
-                           "adds the PDR heading bias to the state (psi_pdr = psi + b), made "
-                           "observable by the WLS fixes. The tightly-coupled filter (-tc) has the "
-                           "same state but takes each range to an anchor as its own measurement "
-                           "instead of the WLS fix, so it also corrects with one or two anchors. "
-                           "Each is tuned separately on the same calibration walk. The -rts tracks "
-                           "are the filters' runs smoothed backwards (Rauch-Tung-Striebel): offline "
-                           "results, since an epoch then also uses later measurements. Errors vs "
-                           "the landmark reference, m."),
-                      tab(*br)]
-        nr = nis_rows(results)
-        if nr is not None:
-            parts += [h(2, "EKF consistency (normalised innovations)"),
-                      para("NIS/dof is 1 and the share above the chi-square 95 % point is 0.05 "
-                           "when Q and R match the actual errors; larger values mean the filter "
-                           "is over-confident."),
-                      tab(*nr)]
-        for p in runs:
-            parts += [h(2, f"{p}"),
-                      img(f"tracks_{p}", f"{p}: floor plan, anchors, reference path and tracks "
-                                          "(paper Figures 5-7)"),
-                      img(f"cdf_{p}", f"{p}: error CDFs (paper Figures 8-10)")]
-        parts.append(h(2, "Notes"))
-        if notes:
-            parts += [("- " + n) if kind == "md" else f"<p>{html.escape(n)}</p>" for n in notes]
-        else:
-            parts.append(para("none"))
-        parts += [h(2, "Configuration, seed and version"),
-                  ("```json\n" + cfg_json + "\n```") if kind == "md"
-                  else f"<pre>{html.escape(cfg_json)}</pre>"]
-        return "\n\n".join(parts) + "\n"
+    blocks: list[Block] = [
+        ("h", 1, title),
+        ("p", f"pocketnav {results.get('version')}, seed {results.get('seed')}. All numbers are "
+              "computed by this run, except the columns and lines marked 'paper' (published "
+              "values of Correa et al. 2016, Sensors 16(11):1903)."),
+        ("h", 2, "Table 1. RMSE (m) per path and method, vs the landmark reference"),
+        ("table", *table_rows(results, "rmse_m")),
+        ("p", f"Paper: Table 1 values were not recoverable (image); the text gives the best RMSE "
+              f"as {paper.BEST_RMSE_M} m (path not stated)."),
+        ("h", 2, "Table 2. 90th percentile of the error (m) per path and method"),
+        ("table", *table_rows(results, "p90_m")),
+        ("h", 2, "Improvement percentages (RMSE-based)"),
+        ("table", *improvement_rows(results)),
+        ("h", 2, "Anchors per epoch (Figure 4)"),
+        ("table", *anchor_rows(results)),
+        img("anchors_hist", "Figure 4: distinct anchors per 1 s epoch, phone vs phone + watch")]
+    tr = truth_rows(results)
+    if tr is not None:
+        blocks += [("h", 2, "Errors against the exact (simulated) truth"),
+                   ("p", "The landmark reference assumes constant speed between presses; its own "
+                         "error against the truth is the last row."),
+                   ("table", *tr)]
+    br = beyond_rows(results)
+    if br is not None:
+        blocks += [("h", 2, "Beyond the paper: heading-bias state, tight coupling, smoothing"),
+                   ("p", "The paper's EKF takes the PDR heading as a direct measurement, so gyro "
+                         "heading drift passes into the filter. The heading-bias variant (-hb) "
+                         "adds the PDR heading bias to the state (psi_pdr = psi + b), made "
+                         "observable by the WLS fixes. The tightly-coupled filter (-tc) has the "
+                         "same state but takes each range to an anchor as its own measurement "
+                         "instead of the WLS fix, so it also corrects with one or two anchors. "
+                         "Each is tuned separately on the same calibration walk. The -rts tracks "
+                         "are the filters' runs smoothed backwards (Rauch-Tung-Striebel): offline "
+                         "results, since an epoch then also uses later measurements. Errors vs "
+                         "the landmark reference, m."),
+                   ("table", *br)]
+    nr = nis_rows(results)
+    if nr is not None:
+        blocks += [("h", 2, "EKF consistency (normalised innovations)"),
+                   ("p", "NIS/dof is 1 and the share above the chi-square 95 % point is 0.05 when "
+                         "Q and R match the actual errors; larger values mean the filter is "
+                         "over-confident."),
+                   ("table", *nr)]
+    for p in runs:
+        blocks += [("h", 2, f"{p}"),
+                   img(f"tracks_{p}", f"{p}: floor plan, anchors, reference path and tracks "
+                                      "(paper Figures 5-7)"),
+                   img(f"cdf_{p}", f"{p}: error CDFs (paper Figures 8-10)")]
+    blocks += [("h", 2, "Notes"), ("list", notes), ("h", 2, "Configuration, seed and version"),
+               ("code", cfg_json)]
 
     from pocketnav.csvio import atomic_write_text
 
-    md = body("md")
-    css = ("body{font-family:sans-serif;max-width:1200px;margin:2em auto;padding:0 1em}"
-           "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:3px 8px;"
-           "text-align:right}td:first-child,th:first-child{text-align:left}"
-           "img{max-width:100%}figcaption{font-size:90%;color:#555}pre{background:#f4f4f4;padding:1em}")
-    page = (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
-            f"<style>{css}</style></head><body>\n{body('html')}</body></html>\n")
-    atomic_write_text(out / "report.md", md)
-    atomic_write_text(out / "report.html", page)
+    atomic_write_text(out / "report.md", render.markdown(blocks))
+    atomic_write_text(out / "report.html", render.html_page(blocks, title, out))
     written["markdown"] = out / "report.md"
     written["html"] = out / "report.html"
     return written
