@@ -39,6 +39,13 @@ def wrap(a: float) -> float:
 
 
 @njit(cache=True)
+def wrap_angles(x: FloatArray) -> None:
+    """In place: wrap the heading ``x[3]`` and the heading bias ``x[4]`` after a correction."""
+    x[3] = wrap(x[3])
+    x[4] = wrap(x[4])
+
+
+@njit(cache=True)
 def cv_jacobian(x: FloatArray, dt_s: float) -> FloatArray:
     """Jacobian ``F`` of the polar constant-velocity model at ``x`` over ``dt_s`` (states beyond the
     first four: identity rows)."""
@@ -102,6 +109,22 @@ def joseph_correct(x: FloatArray, P: FloatArray, H: FloatArray, y: FloatArray,
 
 
 @njit(cache=True)
+def mask_rows(mask: NDArray[np.bool_]) -> IntArray:
+    """The measurement rows in ``mask`` (4 long), in order."""
+    m = 0
+    for i in range(4):
+        if mask[i]:
+            m += 1
+    idx = np.empty(m, dtype=np.int64)
+    k = 0
+    for i in range(4):
+        if mask[i]:
+            idx[k] = i
+            k += 1
+    return idx
+
+
+@njit(cache=True)
 def update_paper(
     x: FloatArray, P: FloatArray, z: FloatArray, R: FloatArray, mask: NDArray[np.bool_],
     gate_chi2: float,
@@ -126,18 +149,10 @@ def update_paper(
             mask[0] = False
             mask[1] = False
             gated = 1
-    m = 0
-    for i in range(4):
-        if mask[i]:
-            m += 1
+    idx = mask_rows(mask)
+    m = idx.shape[0]
     if m == 0:
         return np.nan, 0, gated
-    idx = np.empty(m, dtype=np.int64)
-    k = 0
-    for i in range(4):
-        if mask[i]:
-            idx[k] = i
-            k += 1
     H = np.zeros((m, 4))
     y = np.empty(m)
     Rm = np.empty((m, m))
@@ -157,21 +172,13 @@ def update_paper(
 @njit(cache=True)
 def update_hb(x: FloatArray, P: FloatArray, z: FloatArray, R: FloatArray,
                mask: NDArray[np.bool_]) -> tuple[float, int]:
-    m = 0
-    for i in range(4):
-        if mask[i]:
-            m += 1
+    idx = mask_rows(mask)
+    m = idx.shape[0]
     if m == 0:
         return np.nan, 0
     H = np.zeros((m, 5))
     y = np.empty(m)
     Rm = np.empty((m, m))
-    idx = np.empty(m, dtype=np.int64)
-    a = 0
-    for i in range(4):
-        if mask[i]:
-            idx[a] = i
-            a += 1
     for a in range(m):
         i = idx[a]
         H[a, i] = 1.0
@@ -183,9 +190,36 @@ def update_hb(x: FloatArray, P: FloatArray, z: FloatArray, R: FloatArray,
         for b in range(m):
             Rm[a, b] = R[i, idx[b]]
     nis = joseph_correct(x, P, H, y, Rm)
-    x[3] = wrap(x[3])
-    x[4] = wrap(x[4])
+    wrap_angles(x)
     return nis, m
+
+
+@njit(cache=True)
+def range_row(x: FloatArray, anchor_xy: FloatArray, i: int, sigma_i: float, range_k: float,
+              r0: float, min_dist: float) -> tuple[float, float, float, float]:
+    """Range ``i``'s predicted distance ``rho = |p - a_i|``, the position part of its Jacobian
+    ``(dx, dy) / max(rho, min_dist)`` and its noise variance ``(range_k sigma_i)^2 + r0``.
+    Returns ``(rho, h_x, h_y, r)``."""
+    dx = x[0] - anchor_xy[i, 0]
+    dy = x[1] - anchor_xy[i, 1]
+    rho = np.sqrt(dx * dx + dy * dy)
+    rf = max(rho, min_dist)
+    return rho, dx / rf, dy / rf, (range_k * sigma_i) ** 2 + r0
+
+
+@njit(cache=True)
+def gate_huber(y: float, s: float, r: float, gate_chi2: float,
+               huber_c: float) -> tuple[bool, float]:
+    """The gate and Huber decision of one range (residual ``y``, innovation variance ``s``, noise
+    variance ``r``) on its NIS ``nu2 = y^2 / s``: rejected when ``gate_chi2 > 0`` and ``nu2 >
+    gate_chi2``; else applied, with ``r`` inflated to ``r sqrt(nu2) / huber_c`` when ``huber_c >
+    0`` and ``nu2 > huber_c^2``. Returns ``(applied, r_used)``."""
+    nu2 = y * y / s
+    if gate_chi2 > 0.0 and nu2 > gate_chi2:
+        return False, r
+    if huber_c > 0.0 and nu2 > huber_c * huber_c:
+        return True, r * np.sqrt(nu2) / huber_c
+    return True, r
 
 
 @njit(cache=True)
@@ -209,26 +243,17 @@ def update_ranges(
     for j in range(m):
         i = order[j]
         used[i] = False
-        dx = x[0] - anchor_xy[i, 0]
-        dy = x[1] - anchor_xy[i, 1]
-        rho = np.sqrt(dx * dx + dy * dy)
-        rf = max(rho, min_dist)
-        H[0, 0] = dx / rf
-        H[0, 1] = dy / rf
-        r = (range_k * sigma[i]) ** 2 + r0
+        rho, H[0, 0], H[0, 1], r = range_row(x, anchor_xy, i, sigma[i], range_k, r0, min_dist)
         y[0] = d[i] - rho
         s = (H[0, 0] * (P[0, 0] * H[0, 0] + P[0, 1] * H[0, 1])
              + H[0, 1] * (P[1, 0] * H[0, 0] + P[1, 1] * H[0, 1]) + r)
-        nu2 = y[0] * y[0] / s
-        if gate_chi2 > 0.0 and nu2 > gate_chi2:
+        applied, r = gate_huber(y[0], s, r, gate_chi2, huber_c)
+        if not applied:
             n_gated += 1
             continue
-        if huber_c > 0.0 and nu2 > huber_c * huber_c:
-            r = r * np.sqrt(nu2) / huber_c
         Rm[0, 0] = r
         nis += joseph_correct(x, P, H, y, Rm)
-        x[3] = wrap(x[3])
-        x[4] = wrap(x[4])
+        wrap_angles(x)
         used[i] = True
         n_used += 1
     return nis, n_used, n_gated
@@ -246,17 +271,6 @@ def update_pdr(x: FloatArray, P: FloatArray, v: float, psi: float, R4: FloatArra
         z[3] = psi
         mask[3] = True
     return update_hb(x, P, z, R4, mask)
-
-
-@njit(cache=True)
-def update_epoch(x, P, v, psi, R4, anchor_xy, d, sigma, range_k, r0, gate_chi2,  # noqa: ANN001, ANN202
-                  huber_c, nearest, min_dist, used):
-    """One epoch's update: PDR rows then the ranges. Returns ``(nis, dof, n_used, n_gated)``."""
-    e1, d1 = update_pdr(x, P, v, psi, R4)
-    e2, nu, ng = update_ranges(x, P, anchor_xy, d, sigma, range_k, r0, gate_chi2, huber_c,
-                               nearest, min_dist, used)
-    nis, dof = epoch_nis(e1, d1, e2, nu)
-    return nis, dof, nu, ng
 
 
 @njit(cache=True)
@@ -348,14 +362,12 @@ def update_pdr_bias(x: FloatArray, P: FloatArray, v: float, psi: float, r_v: flo
     m = 0
     if np.isfinite(v):
         nis += scalar_correct(x, P, np.array([2]), np.array([1.0]), v - x[2], r_v)
-        x[3] = wrap(x[3])
-        x[4] = wrap(x[4])
+        wrap_angles(x)
         m += 1
     if np.isfinite(psi):
         nis += scalar_correct(x, P, np.array([3, 4]), np.array([1.0, 1.0]),
                                wrap(psi - (x[3] + x[4])), r_psi)
-        x[3] = wrap(x[3])
-        x[4] = wrap(x[4])
+        wrap_angles(x)
         m += 1
     if m == 0:
         return np.nan, 0
@@ -372,50 +384,31 @@ def update_ranges_bias(
     ``5 + anchor[i]``)."""
     m = d.shape[0]
     order = np.argsort(d, kind="mergesort") if nearest else np.arange(m)
-    idx = np.zeros(3, dtype=np.int64)
-    hv = np.zeros(3)
+    idx = np.array([0, 1, 0])
+    hv = np.array([0.0, 0.0, 1.0])
     nis = 0.0
     n_used = 0
     n_gated = 0
     for jj in range(m):
         i = order[jj]
-        used[i] = False
         b = 5 + anchor[i]
-        dx = x[0] - anchor_xy[i, 0]
-        dy = x[1] - anchor_xy[i, 1]
-        rho = np.sqrt(dx * dx + dy * dy)
-        rf = max(rho, min_dist)
-        idx[0], idx[1], idx[2] = 0, 1, b
-        hv[0], hv[1], hv[2] = dx / rf, dy / rf, 1.0
-        r = (range_k * sigma[i]) ** 2 + r0
+        idx[2] = b
+        used[i] = False
+        rho, hv[0], hv[1], r = range_row(x, anchor_xy, i, sigma[i], range_k, r0, min_dist)
         y = d[i] - rho - x[b]
         s = r
         for a in range(3):
             for c in range(3):
                 s += hv[a] * P[idx[a], idx[c]] * hv[c]
-        nu2 = y * y / s
-        if gate_chi2 > 0.0 and nu2 > gate_chi2:
+        applied, r = gate_huber(y, s, r, gate_chi2, huber_c)
+        if not applied:
             n_gated += 1
             continue
-        if huber_c > 0.0 and nu2 > huber_c * huber_c:
-            r = r * np.sqrt(nu2) / huber_c
         nis += scalar_correct(x, P, idx, hv, y, r)
-        x[3] = wrap(x[3])
-        x[4] = wrap(x[4])
+        wrap_angles(x)
         used[i] = True
         n_used += 1
     return nis, n_used, n_gated
-
-
-@njit(cache=True)
-def update_epoch_bias(x, P, v, psi, r_v, r_psi, anchor_xy, anchor, d, sigma, range_k, r0,  # noqa: ANN001, ANN202
-                       gate_chi2, huber_c, nearest, min_dist, used):
-    """:func:`update_epoch` with the range-bias states."""
-    e1, d1 = update_pdr_bias(x, P, v, psi, r_v, r_psi)
-    e2, nu, ng = update_ranges_bias(x, P, anchor_xy, anchor, d, sigma, range_k, r0,
-                                    gate_chi2, huber_c, nearest, min_dist, used)
-    nis, dof = epoch_nis(e1, d1, e2, nu)
-    return nis, dof, nu, ng
 
 
 @njit(cache=True)
@@ -524,14 +517,15 @@ def run_batch(mode, x0, P0, t0_s, t_s, z, R, mask, q_per_s, par, offsets, anchor
             a = offsets[k]
             b = offsets[k + 1]
             if mode == TIGHT:
-                e, dd, nu, ng = update_epoch(x, P, z[k, 2], z[k, 3], R[0], anchor_xy[a:b], d[a:b],
-                                             sigma[a:b], range_k, r0, gate_chi2, huber_c, nearest,
-                                             min_dist, used[a:b])
+                e1, d1 = update_pdr(x, P, z[k, 2], z[k, 3], R[0])
+                e2, nu, ng = update_ranges(x, P, anchor_xy[a:b], d[a:b], sigma[a:b], range_k, r0,
+                                           gate_chi2, huber_c, nearest, min_dist, used[a:b])
             else:
-                e, dd, nu, ng = update_epoch_bias(x, P, z[k, 2], z[k, 3], r_v, r_psi,
-                                                  anchor_xy[a:b], anchor[a:b], d[a:b], sigma[a:b],
-                                                  range_k, r0, gate_chi2, huber_c, nearest,
-                                                  min_dist, used[a:b])
+                e1, d1 = update_pdr_bias(x, P, z[k, 2], z[k, 3], r_v, r_psi)
+                e2, nu, ng = update_ranges_bias(x, P, anchor_xy[a:b], anchor[a:b], d[a:b],
+                                                sigma[a:b], range_k, r0, gate_chi2, huber_c,
+                                                nearest, min_dist, used[a:b])
+            e, dd = epoch_nis(e1, d1, e2, nu)
             n_used[k] = nu
             n_gated[k] = ng
         nis[k] = e
@@ -541,34 +535,17 @@ def run_batch(mode, x0, P0, t0_s, t_s, z, R, mask, q_per_s, par, offsets, anchor
     return xs, Ps, nis, dof, gated, n_used, n_gated, used
 
 
-@njit(cache=True)
-def _loop_paper(x0, P0, t0_s, t_s, z, R, mask, q_per_s, par, offsets, anchor_xy, anchor, d,  # noqa: ANN001, ANN202
-                sigma):
-    return run_batch(PAPER, x0, P0, t0_s, t_s, z, R, mask, q_per_s, par, offsets, anchor_xy,
-                     anchor, d, sigma)
+def _compiled_loop(mode: int):  # noqa: ANN202
+    """:func:`run_batch` with ``mode`` fixed (a closure constant), compiled and cached on its own:
+    one compiled loop per filter, keyed in numba's cache by the closure's value."""
+
+    @njit(cache=True)
+    def loop(x0, P0, t0_s, t_s, z, R, mask, q_per_s, par, offsets, anchor_xy, anchor, d, sigma):  # noqa: ANN001, ANN202
+        return run_batch(mode, x0, P0, t0_s, t_s, z, R, mask, q_per_s, par, offsets, anchor_xy,
+                         anchor, d, sigma)
+
+    return loop
 
 
-@njit(cache=True)
-def _loop_heading_bias(x0, P0, t0_s, t_s, z, R, mask, q_per_s, par, offsets, anchor_xy, anchor,  # noqa: ANN001, ANN202
-                       d, sigma):
-    return run_batch(HEADING_BIAS, x0, P0, t0_s, t_s, z, R, mask, q_per_s, par, offsets,
-                     anchor_xy, anchor, d, sigma)
-
-
-@njit(cache=True)
-def _loop_tight(x0, P0, t0_s, t_s, z, R, mask, q_per_s, par, offsets, anchor_xy, anchor, d,  # noqa: ANN001, ANN202
-                sigma):
-    return run_batch(TIGHT, x0, P0, t0_s, t_s, z, R, mask, q_per_s, par, offsets, anchor_xy,
-                     anchor, d, sigma)
-
-
-@njit(cache=True)
-def _loop_tight_bias(x0, P0, t0_s, t_s, z, R, mask, q_per_s, par, offsets, anchor_xy, anchor,  # noqa: ANN001, ANN202
-                     d, sigma):
-    return run_batch(TIGHT_BIAS, x0, P0, t0_s, t_s, z, R, mask, q_per_s, par, offsets, anchor_xy,
-                     anchor, d, sigma)
-
-
-LOOPS = {PAPER: _loop_paper, HEADING_BIAS: _loop_heading_bias, TIGHT: _loop_tight,
-         TIGHT_BIAS: _loop_tight_bias}
+LOOPS = {mode: _compiled_loop(mode) for mode in (PAPER, HEADING_BIAS, TIGHT, TIGHT_BIAS)}
 """The compiled batch loop of each filter: :func:`run_batch` with its ``mode`` fixed."""

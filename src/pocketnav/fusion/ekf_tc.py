@@ -209,22 +209,36 @@ class TcEkf(StreamingFilter):
         else:
             K.predict(self.x, self.P, dt_s, self._q)
 
+    def _pdr(self, v_mps: float, heading_rad: float) -> tuple[float, int]:
+        """The PDR rows' kernel (with the range-bias states, two scalar updates)."""
+        if self.n_bias:
+            c = self.config
+            e, dof = K.update_pdr_bias(self.x, self.P, v_mps, heading_rad, float(c.r_v_m2ps2),
+                                       float(c.r_psi_rad2))
+        else:
+            e, dof = K.update_pdr(self.x, self.P, v_mps, heading_rad, self._r4)
+        return float(e), int(dof)
+
     def _ranges(self, a: FloatArray, d: FloatArray, s: FloatArray,
-                anchor: ArrayLike | None = None) -> tuple[float, int, int, NDArray[np.bool_]]:
+                ai: IntArray | None) -> tuple[float, int, int, NDArray[np.bool_]]:
+        """The ranges' kernel; ``ai``: the checked anchor rows (with the range-bias states)."""
         c = self.config
         used = np.zeros(len(d), dtype=np.bool_)
-        if self.n_bias:
-            ai = _checked_anchor("TcEkf.update_ranges", anchor, len(d), self.n_bias)
+        if ai is not None:
             e, nu, ng = K.update_ranges_bias(self.x, self.P, a, ai, d, s, float(c.range_k),
-                                                   float(c.range_r0_m2), float(c.gate_chi2),
-                                                   float(c.huber_c), c.order == "nearest",
-                                                   float(c.min_dist_m), used)
+                                             float(c.range_r0_m2), float(c.gate_chi2),
+                                             float(c.huber_c), c.order == "nearest",
+                                             float(c.min_dist_m), used)
         else:
             e, nu, ng = K.update_ranges(self.x, self.P, a, d, s, float(c.range_k),
-                                              float(c.range_r0_m2), float(c.gate_chi2),
-                                              float(c.huber_c), c.order == "nearest",
-                                              float(c.min_dist_m), used)
+                                        float(c.range_r0_m2), float(c.gate_chi2),
+                                        float(c.huber_c), c.order == "nearest",
+                                        float(c.min_dist_m), used)
         return float(e), int(nu), int(ng), used
+
+    def _anchor(self, where: str, anchor: ArrayLike | None, m: int) -> IntArray | None:
+        """The checked anchor rows of ``m`` ranges with the range-bias states, else ``None``."""
+        return _checked_anchor(where, anchor, m, self.n_bias) if self.n_bias else None
 
     def update(self, v_mps: float = np.nan, heading_rad: float = np.nan,
                anchor_xy_m: ArrayLike | None = None, d_m: ArrayLike | None = None,
@@ -250,40 +264,25 @@ class TcEkf(StreamingFilter):
             :attr:`n_gated`.
         """
         a, d, s = _checked_ranges("TcEkf.update", anchor_xy_m, d_m, sigma_m)
-        c = self.config
-        used = np.zeros(len(d), dtype=np.bool_)
-        if self.n_bias:
-            ai = _checked_anchor("TcEkf.update", anchor, len(d), self.n_bias)
-            e, dof, nu, ng = K.update_epoch_bias(
-                self.x, self.P, float(v_mps), float(heading_rad), float(c.r_v_m2ps2),
-                float(c.r_psi_rad2), a, ai, d, s, float(c.range_k), float(c.range_r0_m2),
-                float(c.gate_chi2), float(c.huber_c), c.order == "nearest", float(c.min_dist_m),
-                used)
-            self.nis, self.dof, self.n_used, self.n_gated = float(e), int(dof), int(nu), int(ng)
-            return self.nis
-        e, dof, nu, ng = K.update_epoch(self.x, self.P, float(v_mps), float(heading_rad), self._r4,
-                                       a, d, s, float(c.range_k), float(c.range_r0_m2),
-                                       float(c.gate_chi2), float(c.huber_c), c.order == "nearest",
-                                       float(c.min_dist_m), used)
-        self.nis, self.dof, self.n_used, self.n_gated = float(e), int(dof), int(nu), int(ng)
+        ai = self._anchor("TcEkf.update", anchor, len(d))
+        e1, d1 = self._pdr(float(v_mps), float(heading_rad))
+        e2, nu, ng, _ = self._ranges(a, d, s, ai)
+        e, dof = K.epoch_nis(e1, d1, e2, nu)
+        self.nis, self.dof, self.n_used, self.n_gated = float(e), int(dof), nu, ng
         return self.nis
 
     def update_pdr(self, v_mps: float, heading_rad: float) -> float:
         """Only the PDR speed / heading rows (NaN = absent). Returns their NIS."""
-        if self.n_bias:
-            c = self.config
-            e, dof = K.update_pdr_bias(self.x, self.P, float(v_mps), float(heading_rad),
-                                      float(c.r_v_m2ps2), float(c.r_psi_rad2))
-        else:
-            e, dof = K.update_pdr(self.x, self.P, float(v_mps), float(heading_rad), self._r4)
-        self.nis, self.dof, self.n_used, self.n_gated = float(e), int(dof), 0, 0
+        e, dof = self._pdr(float(v_mps), float(heading_rad))
+        self.nis, self.dof, self.n_used, self.n_gated = e, dof, 0, 0
         return self.nis
 
     def update_ranges(self, anchor_xy_m: ArrayLike, d_m: ArrayLike, sigma_m: ArrayLike,
                       anchor: ArrayLike | None = None) -> tuple[float, int, int]:
         """Only the ranges (see :meth:`update`). Returns ``(nis_sum, n_used, n_gated)``."""
         a, d, s = _checked_ranges("TcEkf.update_ranges", anchor_xy_m, d_m, sigma_m)
-        e, nu, ng, _ = self._ranges(a, d, s, anchor)
+        ai = self._anchor("TcEkf.update_ranges", anchor, len(d))
+        e, nu, ng, _ = self._ranges(a, d, s, ai)
         self.nis = e if nu else np.nan
         self.dof, self.n_used, self.n_gated = nu, nu, ng
         return self.nis, nu, ng
