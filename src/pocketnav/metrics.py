@@ -28,7 +28,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.stats import chi2
 
 from pocketnav.epochs import EPOCH_S, distinct_anchors_per_epoch, histogram, n_epochs
 from pocketnav.records import Trajectory
@@ -122,6 +121,8 @@ def anchor_stats(session: Session, epoch_s: float = EPOCH_S) -> dict[str, Any]:
 def nis_summary(nis: ArrayLike, dof: ArrayLike) -> dict[str, float | None]:
     """Filter consistency from the per-epoch NIS: ``sum(NIS) / sum(dof)`` (1 for a consistent
     filter) and the share of updates whose NIS exceeds its chi-square 95 % point (0.05 expected)."""
+    from scipy.stats import chi2  # imported on use: loading scipy.stats costs ~0.5 s per command
+
     e = np.asarray(nis, dtype=float)
     d = np.asarray(dof, dtype=float)
     ok = np.isfinite(e) & (d > 0)

@@ -44,17 +44,18 @@ density of the distance, :func:`select_feature`; numbers in ``docs/rss.md``).
 from __future__ import annotations
 
 import warnings
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.special import logsumexp
-from sklearn.exceptions import ConvergenceWarning
-from sklearn.mixture import GaussianMixture
 from threadpoolctl import threadpool_limits
 
 from pocketnav.errors import ConfigError, InputError, NotFittedError
 from pocketnav.rss._gmm_map import _map_kernel
+
+if TYPE_CHECKING:  # scikit-learn is imported where a mixture is fitted or restored, so that
+    from sklearn.mixture import GaussianMixture  # ranging with a loaded model does not load it
 
 FEATURES = ("log10d", "d")
 LN10 = float(np.log(10.0))
@@ -157,6 +158,19 @@ class GmmRanging:
     def is_fitted(self) -> bool:
         return hasattr(self, "weights_")
 
+    @property
+    def gmm_(self) -> GaussianMixture:
+        """The fitted mixture as a scikit-learn ``GaussianMixture`` (restored on first use for a
+        model read from a file)."""
+        if getattr(self, "_gmm", None) is None:
+            self._check_fitted()
+            self._gmm = _restore_sklearn(self.weights_, self.means_, self.covariances_)
+        return self._gmm
+
+    @gmm_.setter
+    def gmm_(self, value: GaussianMixture) -> None:
+        self._gmm = value
+
     def _check_fitted(self) -> None:
         if not self.is_fitted:
             raise NotFittedError("GmmRanging is not fitted yet: call fit(rss_dbm, d_m) first")
@@ -223,6 +237,8 @@ class GmmRanging:
         sklearn.exceptions.ConvergenceWarning
             When EM did not converge within ``max_iter`` (naming the number of components).
         """
+        from sklearn.exceptions import ConvergenceWarning
+
         self._check_params()
         r = np.asarray(rss_dbm, dtype=float)
         r = r[:, None] if r.ndim == 1 else r
@@ -266,6 +282,9 @@ class GmmRanging:
         return self
 
     def _em(self, k: int, x: NDArray[np.float64]) -> GaussianMixture:
+        from sklearn.exceptions import ConvergenceWarning
+        from sklearn.mixture import GaussianMixture
+
         g = GaussianMixture(n_components=k, covariance_type="full", reg_covar=self.reg_covar,
                             n_init=self.n_init, max_iter=self.max_iter, tol=self.tol,
                             random_state=self.random_state)
@@ -450,13 +469,13 @@ class GmmRanging:
             if isinstance(exc, InputError):
                 raise
             raise InputError(f"GMM model: bad value ({exc})") from None
-        g.gmm_ = _restore_sklearn(w, mu, cov)
         return g
 
 
 def _restore_sklearn(w: NDArray, mu: NDArray, cov: NDArray) -> GaussianMixture:
     """A fitted-looking GaussianMixture with exactly these parameters (for score_samples etc.)."""
     from scipy.linalg import solve_triangular
+    from sklearn.mixture import GaussianMixture
 
     k, dim = mu.shape
     gm = GaussianMixture(n_components=k, covariance_type="full")

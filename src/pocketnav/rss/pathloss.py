@@ -31,7 +31,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import stats
 
 from pocketnav.errors import ConfigError, InputError, NotFittedError
 
@@ -198,6 +197,8 @@ class PathLossModel:
         """``ln N(rss | P(d), sigma^2)`` elementwise (broadcast), nats."""
         self._check_fitted()
         mu = self.predict_rss(d_m)
+        from scipy import stats  # imported on use: loading it costs ~0.5 s per command
+
         return stats.norm.logpdf(np.asarray(rss_dbm, dtype=float), mu, self.sigma_db_)
 
     def log10_distance(self, rss_dbm: ArrayLike) -> tuple[NDArray[np.float64], float]:
@@ -235,6 +236,8 @@ class PathLossModel:
         if not 0 < level < 1:
             raise ConfigError(f"level must be in (0, 1), got {level!r}")
         mu10, s10 = self.log10_distance(rss_dbm)
+        from scipy import stats
+
         z = stats.norm.ppf(0.5 + level / 2.0)
         return self.d0_m * 10.0 ** (mu10 - z * s10), self.d0_m * 10.0 ** (mu10 + z * s10)
 
