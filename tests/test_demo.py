@@ -50,43 +50,70 @@ def test_demo_writes_everything(demo_out):
     assert (out / "figures" / "cdf_path1.png").is_file()
 
 
-TARGETS_XFAIL = (
-    "issue 6 targets not met on the realistic replica (default seed, docs/simulator.md 'Replica radio "
-    "and calibration survey'): path1 meets the ordering but EKF-smart p90 is 8.3 m > 2.9 m; path2 "
-    "EKF-smart RMSE 7.85 m > EKF-phone 7.57 m and p90 11.1 m > 4.4 m; path3 the PDR alone (RMSE "
-    "2.10 m, p90 3.02 m) beats EKF-smart (2.56 m, 4.22 m; p90 target 6.3 m met). Cause, measured: "
-    "the WLS-smart fixes are 12-14 m RMSE with spatially correlated, wall-induced errors shared by "
-    "phone and watch; the paper's EKF reaches the paper's p90 only with ~4 m independent fixes "
-    "(scripts/reproduce_paper.py --oracle-sigma-m 4 --tune-methods ekf-smart)"
+TARGETS_CAUSE = (
+    "issue 6 target not met on the realistic replica (default seed, docs/simulator.md 'Replica "
+    "radio and calibration survey'). Cause, measured: the WLS-smart fixes are 12-14 m RMSE with "
+    "spatially correlated, wall-induced errors shared by phone and watch; the paper's EKF reaches "
+    "the paper's p90 only with ~4 m independent fixes (scripts/reproduce_paper.py --oracle-sigma-m "
+    "4 --tune-methods ekf-smart)"
 )
 
 
-def test_the_met_part_of_the_targets_holds(demo_out):
-    """What the replica does reproduce (default seed): the second receiver's GMM ranging beats the
-    phone's path loss on every path, and EKF-smart beats the PDR on the two drifting paths."""
-    _, res = demo_out
-    for p in PATHS:
-        m = res["paths"][p]["methods"]
-        assert m["wls-smart"]["rmse_m"] < m["wls-phone"]["rmse_m"], p
-    for p in ("path1", "path2"):
-        m = res["paths"][p]["methods"]
-        assert m["ekf-smart"]["rmse_m"] < m["imu"]["rmse_m"], p
-
-
-@pytest.mark.xfail(reason=TARGETS_XFAIL, strict=False)
-@pytest.mark.parametrize("path", PATHS)
-def test_ekf_smart_is_best_and_meets_the_papers_p90(demo_out, path):
-    _, res = demo_out
+def _rmse_p90(res, path):
     m = res["paths"][path]["methods"]
-    rmse = {k: m[k]["rmse_m"] for k in METHODS}
-    p90 = {k: m[k]["p90_m"] for k in METHODS}
+    return {k: m[k]["rmse_m"] for k in METHODS}, {k: m[k]["p90_m"] for k in METHODS}
+
+
+def _target(res, path, target) -> None:
+    """One of the paper's six targets on one path (issue 6 "Must show")."""
+    rmse, p90 = _rmse_p90(res, path)
     msg = f"{path}: RMSE {rmse}, p90 {p90}"
-    assert min(rmse, key=rmse.get) == "ekf-smart", msg
-    assert min(p90, key=p90.get) == "ekf-smart", msg
-    assert p90["ekf-smart"] <= paper.EKF_SMART_P90_M[path], msg
-    assert rmse["wls-smart"] < rmse["wls-phone"], msg
-    assert rmse["ekf-smart"] < rmse["ekf-phone"], msg
-    assert rmse["ekf-smart"] < rmse["imu"], msg
+    if target == "lowest-rmse":
+        assert min(rmse, key=rmse.get) == "ekf-smart", msg
+    elif target == "lowest-p90":
+        assert min(p90, key=p90.get) == "ekf-smart", msg
+    elif target == "papers-p90":
+        assert p90["ekf-smart"] <= paper.EKF_SMART_P90_M[path], msg
+    elif target == "wls-smart<wls-phone":
+        assert rmse["wls-smart"] < rmse["wls-phone"], msg
+    elif target == "ekf-smart<ekf-phone":
+        assert rmse["ekf-smart"] < rmse["ekf-phone"], msg
+    elif target == "ekf-smart<imu":
+        assert rmse["ekf-smart"] < rmse["imu"], msg
+    else:
+        raise ValueError(target)
+
+
+# Measured on the default seed (RMSE / p90 in m): path1 EKF-smart 5.12 / 8.29, IMU 5.39 / 9.20,
+# EKF-phone 6.00 / 9.01; path2 EKF-smart 7.85 / 11.13, EKF-phone 7.57 / 11.23, IMU 8.40 / 12.75;
+# path3 EKF-smart 2.56 / 4.22, IMU 2.10 / 3.02, EKF-phone 2.83 / 4.31. WLS-smart < WLS-phone on all.
+_NOT_MET = {
+    ("path1", "papers-p90"): "path1 EKF-smart p90 8.29 m > the paper's 2.9 m",
+    ("path2", "lowest-rmse"): "path2 EKF-phone RMSE 7.57 m < EKF-smart 7.85 m",
+    ("path2", "papers-p90"): "path2 EKF-smart p90 11.13 m > the paper's 4.4 m",
+    ("path2", "ekf-smart<ekf-phone"): "path2 EKF-smart RMSE 7.85 m > EKF-phone 7.57 m",
+    ("path3", "lowest-rmse"): "path3 the PDR alone (RMSE 2.10 m) beats EKF-smart (2.56 m)",
+    ("path3", "lowest-p90"): "path3 the PDR alone (p90 3.02 m) beats EKF-smart (4.22 m)",
+    ("path3", "ekf-smart<imu"): "path3 EKF-smart RMSE 2.56 m > IMU 2.10 m",
+}
+_TARGETS = ("lowest-rmse", "lowest-p90", "papers-p90", "wls-smart<wls-phone",
+            "ekf-smart<ekf-phone", "ekf-smart<imu")
+
+
+def _target_params():
+    for path in PATHS:
+        for target in _TARGETS:
+            why = _NOT_MET.get((path, target))
+            marks = () if why is None else pytest.mark.xfail(
+                strict=True, raises=AssertionError, reason=f"measured: {why}. {TARGETS_CAUSE}")
+            yield pytest.param(path, target, marks=marks, id=f"{path}-{target}")
+
+
+@pytest.mark.parametrize(("path", "target"), list(_target_params()))
+def test_papers_target(demo_out, path, target):
+    """The paper's targets, one per test: those met today are ordinary tests, each one not met is
+    a strict expected failure naming the measured numbers."""
+    _target(demo_out[1], path, target)
 
 
 def test_beyond_the_paper_tight_coupling_beats_the_papers_filter(demo_out):

@@ -20,14 +20,25 @@ def test_model_fitted_on_calibration_only(results):
     assert set(results["paths"]) == {"path1", "path2", "path3"}
 
 
-@pytest.mark.xfail(reason="on the current replica radio (phone fading 2.5 dB, watch 4 dB + body loss, "
-                   "shadowing and walls common to both) the watch's RSS adds little distance "
-                   "information: even GMMs fitted on the evaluation paths gain only a few percent "
-                   "from it (docs/rss.md, 'Case A')", strict=False)
-def test_case_a_ranging_beats_case_b(results):
+def _ranging_errors(results):
     a = np.concatenate([np.abs(r["_ranging"]["A"]) for r in results["paths"].values()])
     b = np.concatenate([np.abs(r["_ranging"]["B"]) for r in results["paths"].values()])
+    return a, b
+
+
+def test_case_a_ranging_beats_case_b_in_rms(results):
+    """Case A (phone + watch GMM) has the lower RMS ranging error (measured 10.91 vs 11.03 m)."""
+    a, b = _ranging_errors(results)
     assert np.sqrt(np.mean(a**2)) < np.sqrt(np.mean(b**2))
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
+    "measured: mean ranging error case A 7.354 m > case B 7.301 m. On the current replica radio "
+    "(phone fading 2.5 dB, watch 4 dB + body loss, shadowing and walls common to both) the "
+    "watch's RSS adds little distance information: even GMMs fitted on the evaluation paths gain "
+    "only a few percent from it (docs/rss.md, 'Case A')"))
+def test_case_a_ranging_beats_case_b_in_mean(results):
+    a, b = _ranging_errors(results)
     assert np.mean(a) < np.mean(b)
 
 
