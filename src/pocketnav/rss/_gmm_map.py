@@ -32,6 +32,17 @@ def _mix_ll(f, lw, m, s2, lg):
 
 
 @njit(cache=True)
+def _log_terms(f, lw, m, s2, lg, g):
+    """In place: ``g[k] = log(w_k N(f; m_k, s2_k))`` of every component; returns their maximum."""
+    gmax = -np.inf
+    for k in range(m.shape[0]):
+        z = f - m[k]
+        g[k] = lw[k] - 0.5 * (lg[k] + z * z / s2[k])
+        gmax = max(gmax, g[k])
+    return gmax
+
+
+@njit(cache=True)
 def _map_kernel(log_w, m, s2, f_min, grid_size, refine_iter):
     """Row-wise MAP of a 1-D Gaussian mixture: grid, then mean-shift + safeguarded Newton from
     every component mean and the best grid point (see the module docstring)."""
@@ -62,11 +73,7 @@ def _map_kernel(log_w, m, s2, f_min, grid_size, refine_iter):
         for st in range(k_n + 1):
             f = grid_best if st == k_n else max(mm[st], f_min)
             for _ in range(refine_iter):
-                gmax = -np.inf
-                for k in range(k_n):
-                    z = f - mm[k]
-                    g[k] = lw[k] - 0.5 * (lg[k] + z * z / s2[k])
-                    gmax = max(gmax, g[k])
+                gmax = _log_terms(f, lw, mm, s2, lg, g)
                 num = 0.0
                 den = 0.0
                 for k in range(k_n):
@@ -80,11 +87,7 @@ def _map_kernel(log_w, m, s2, f_min, grid_size, refine_iter):
                     break
             ll = _mix_ll(f, lw, mm, s2, lg)
             for _ in range(4):  # safeguarded Newton polish
-                gmax = -np.inf
-                for k in range(k_n):
-                    z = f - mm[k]
-                    g[k] = lw[k] - 0.5 * (lg[k] + z * z / s2[k])
-                    gmax = max(gmax, g[k])
+                gmax = _log_terms(f, lw, mm, s2, lg, g)
                 tot = 0.0
                 for k in range(k_n):
                     g[k] = np.exp(g[k] - gmax)

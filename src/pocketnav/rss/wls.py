@@ -191,6 +191,19 @@ def _lm(px, py, ax, ay, d, w, max_iter, tol_m):
 
 
 @njit(cache=True)
+def _first_occurrence(ids):
+    """``first[i]``: ``ids[i]`` is not in ``ids[:i]`` (each distinct anchor of an epoch once)."""
+    m = ids.shape[0]
+    first = np.ones(m, dtype=np.bool_)
+    for i in range(m):
+        for j in range(i):
+            if ids[j] == ids[i]:
+                first[i] = False
+                break
+    return first
+
+
+@njit(cache=True)
 def _wls_csr(offsets, anchor, ax_all, ay_all, d_all, s_all, hint_x, hint_y, use_prev_hint,
              min_anchors, max_iter, tol_m, min_spread_m, min_spread_ratio, min_geometry_ratio,
              residual_scale):
@@ -216,16 +229,12 @@ def _wls_csr(offsets, anchor, ax_all, ay_all, d_all, s_all, hint_x, hint_y, use_
         w = 1.0 / (s_all[i0:i1] * s_all[i0:i1])
         # distinct anchors and their scatter
         ids = anchor[i0:i1]
+        first = _first_occurrence(ids)
         nd = 0
         mx = 0.0
         my = 0.0
         for i in range(m):
-            first = True
-            for j in range(i):
-                if ids[j] == ids[i]:
-                    first = False
-                    break
-            if first:
+            if first[i]:
                 nd += 1
                 mx += ax[i]
                 my += ay[i]
@@ -236,12 +245,7 @@ def _wls_csr(offsets, anchor, ax_all, ay_all, d_all, s_all, hint_x, hint_y, use_
         my /= nd
         sxx = sxy = syy = 0.0
         for i in range(m):
-            first = True
-            for j in range(i):
-                if ids[j] == ids[i]:
-                    first = False
-                    break
-            if first:
+            if first[i]:
                 sxx += (ax[i] - mx) ** 2
                 sxy += (ax[i] - mx) * (ay[i] - my)
                 syy += (ay[i] - my) ** 2
