@@ -1,23 +1,8 @@
 """``rtt_hku``: WiFi RSS (and RTT) walks with known access points and continuous ground truth.
 
-Dataset: github.com/haiyaoyu/RTT-Indoor-localization-data-set (MIT). Layout used::
-
-    ROOT/raw_data/<scene>/AP_idx_<scene>.csv      ",x,y" rows "APk,x_m,y_m"; 10000,10000 = unused AP
-    ROOT/raw_data/<scene>/<circle>/<c><u><k>.csv   cleaned walk of one phone (header starts with
-                                                   "M<k> Time Stamp (ms)"): per AP "APk True
-                                                   Distance (m)", "APk RTT Distance (m)", "APk RTT
-                                                   std (m)", "APk RSS (dBm)", IMU columns, and
-                                                   "M<k> Ground Truth" = "[x, y]"
-    ROOT/clean_data/dataset_<scene>.csv            long format of the same walks (counted only)
-
-Every scene folder with an ``AP_idx`` file and every circle folder with cleaned walk files is
-discovered; a walk is ``<scene>/<circle>/M<k>`` (two phones recorded at once, carried by
-different walkers). Rows whose RSS is 0 (or an AP marked unused) mean "not heard" and are
-skipped. The raw ``<n>_<n>_<hh>_<mm>_<ss>.csv`` files (RTT_RESULT lists) and the phone-to-phone
-``rtt-log`` files are not used.
-
-The raw-file loaders (:func:`discover`, :func:`load` and the ``*Info`` records) are
-:mod:`pocketnav.readers._rtt_hku_files`, re-exported here.
+Dataset (github.com/haiyaoyu/RTT-Indoor-localization-data-set, MIT), its file layout and what
+is read: :mod:`pocketnav.readers._rtt_hku_files`, whose raw-file loaders (:func:`discover`,
+:func:`load` and the ``*Info`` records) are re-exported here.
 
 :func:`validate`: per scene, the GMM's distance feature is chosen by leave-one-circle-out
 cross-validation of the predictive density (scores reported), then, leave-one-circle-out again,

@@ -8,10 +8,13 @@ Dataset: github.com/haiyaoyu/RTT-Indoor-localization-data-set (MIT). Layout used
                                                    Distance (m)", "APk RTT Distance (m)", "APk RTT
                                                    std (m)", "APk RSS (dBm)", IMU columns, and
                                                    "M<k> Ground Truth" = "[x, y]"
+    ROOT/clean_data/dataset_<scene>.csv            long format of the same walks (counted only)
 
 Every scene folder with an ``AP_idx`` file and every circle folder with cleaned walk files is
-discovered; a walk is ``<scene>/<circle>/M<k>``. Rows whose RSS is 0 (or an AP marked unused) mean
-"not heard" and are skipped.
+discovered; a walk is ``<scene>/<circle>/M<k>`` (two phones recorded at once, carried by
+different walkers). Rows whose RSS is 0 (or an AP marked unused) mean "not heard" and are
+skipped. The raw ``<n>_<n>_<hh>_<mm>_<ss>.csv`` files (RTT_RESULT lists) and the phone-to-phone
+``rtt-log`` files are not used.
 
 The registry adapter is :mod:`pocketnav.readers.rtt_hku`; the dataset's checks are in
 :mod:`pocketnav.datasets.rtt_hku` (which re-exports these names).
