@@ -16,6 +16,15 @@ epoch by the phone alone and by phone + watch (:func:`pocketnav.epochs.distinct_
 their histograms, the share of epochs with >= 3 anchors, and the extra measurements the watch
 brings, counted as distinct (epoch, anchor) pairs: ``100 * (pairs(phone + watch) / pairs(phone) - 1)``.
 
+Competition scoring (:func:`landmark_errors`, :func:`competition_score`), as the IPIN indoor
+localisation competitions score a track (IPIN 2023 Track 3 technical annex): at each landmark press
+the estimate is the latest one at or before the press (causal), the error is the horizontal error
+plus ``floor_penalty_m`` (15 m) per floor of error, and the score is the 75th percentile of those
+errors computed as MATLAB's ``quantile`` does (``numpy`` ``method="hazen"``). Reported with it: CEP50
+and CEP95 (hazen 50th / 95th percentiles of the horizontal error alone), the floor hit rate, and
+the count. Landmarks used to start the track are not scored; a landmark before the first estimate
+has no error and is counted in ``n_missing``.
+
 Filter consistency (:func:`nis_summary`): the sum of NIS over the sum of degrees of freedom (1 when
 Q and R match the errors) and the share of updates above the chi-square 95 % point (0.05 when
 consistent).
@@ -143,3 +152,82 @@ def improvements(methods: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str
                 "p90": improvement_pct(methods[a].get("p90_m"), methods[b].get("p90_m")),
             }
     return out
+
+
+FLOOR_PENALTY_M = 15.0
+"""The competitions' penalty per floor of error, m."""
+
+
+def landmark_errors(t_est_s: ArrayLike, xy_est_m: ArrayLike, floor_est: ArrayLike | None,
+                    t_lm_s: ArrayLike, xy_lm_m: ArrayLike, floor_lm: ArrayLike | None = None,
+                    skip: int = 1, floor_penalty_m: float = FLOOR_PENALTY_M) -> dict[str, Any]:
+    """Per-landmark errors of a track, scored causally (see the module docstring).
+
+    Parameters
+    ----------
+    t_est_s : (n,) float
+        Times of the estimates, non-decreasing, s.
+    xy_est_m : (n, 2) float
+        Estimated positions (NaN rows are not estimates).
+    floor_est : (n,) int or None
+        Estimated floor; None: the track has no floor (every landmark's floor is taken as hit when
+        ``floor_lm`` is None too, else as floor 0).
+    t_lm_s : (L,) float
+        Landmark press times, s.
+    xy_lm_m : (L, 2) float
+        Landmark positions.
+    floor_lm : (L,) int or None
+        Landmark floors (None: one floor).
+    skip : int
+        The first ``skip`` landmarks started the track and are not scored.
+
+    Returns
+    -------
+    dict
+        ``t_s``, ``horizontal_m``, ``floor_error``, ``error_m`` (arrays over the scored landmarks,
+        NaN where no estimate precedes the press) and ``n_missing``.
+    """
+    t = np.asarray(t_est_s, dtype=float).reshape(-1)
+    xy = np.asarray(xy_est_m, dtype=float).reshape(-1, 2)
+    if len(t) != len(xy) or np.any(np.diff(t) < 0):
+        raise ValueError("landmark_errors: estimate times must be non-decreasing, one per position")
+    ok = np.all(np.isfinite(xy), axis=1)
+    t, xy = t[ok], xy[ok]
+    fl = None if floor_est is None else np.asarray(floor_est, dtype=float).reshape(-1)[ok]
+    tl = np.asarray(t_lm_s, dtype=float).reshape(-1)[skip:]
+    pl = np.asarray(xy_lm_m, dtype=float).reshape(-1, 2)[skip:]
+    fll = np.zeros(len(tl)) if floor_lm is None else \
+        np.asarray(floor_lm, dtype=float).reshape(-1)[skip:]
+    k = np.searchsorted(t, tl, side="right") - 1  # latest estimate at or before each press
+    have = k >= 0
+    kk = np.where(have, k, 0)
+    hor = np.where(have, np.hypot(*(xy[kk] - pl).T) if len(t) else np.nan, np.nan)
+    if fl is None:
+        ferr = np.where(have, np.abs(fll) if floor_lm is not None else 0.0, np.nan)
+    else:
+        ferr = np.where(have, np.abs(np.round(fl[kk] if len(t) else 0.0) - fll), np.nan)
+    return {"t_s": tl, "horizontal_m": hor, "floor_error": ferr,
+            "error_m": hor + floor_penalty_m * ferr, "n_missing": int(np.sum(~have))}
+
+
+def competition_score(errors: dict[str, Any] | list[dict[str, Any]]) -> dict[str, Any]:
+    """The competition's statistics of :func:`landmark_errors` (one trial or several pooled):
+    ``p75_m`` (the score), ``cep50_m``, ``cep95_m``, ``floor_hit``, ``n_points``, ``n_missing``
+    (None where there is no scored landmark)."""
+    parts = [errors] if isinstance(errors, dict) else list(errors)
+    e = np.concatenate([np.asarray(p["error_m"], dtype=float) for p in parts]) if parts else \
+        np.zeros(0)
+    h = np.concatenate([np.asarray(p["horizontal_m"], dtype=float) for p in parts]) if parts else \
+        np.zeros(0)
+    f = np.concatenate([np.asarray(p["floor_error"], dtype=float) for p in parts]) if parts else \
+        np.zeros(0)
+    ok = np.isfinite(e)
+    n_missing = int(sum(p["n_missing"] for p in parts))
+    if not ok.any():
+        return {"p75_m": None, "cep50_m": None, "cep95_m": None, "floor_hit": None, "n_points": 0,
+                "n_missing": n_missing}
+    return {"p75_m": float(np.percentile(e[ok], 75, method="hazen")),
+            "cep50_m": float(np.percentile(h[ok], 50, method="hazen")),
+            "cep95_m": float(np.percentile(h[ok], 95, method="hazen")),
+            "floor_hit": float(np.mean(f[ok] == 0)), "n_points": int(ok.sum()),
+            "n_missing": n_missing}
