@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -10,11 +11,26 @@ REPO = Path(__file__).resolve().parents[1]
 SHARED_DATA = (REPO / ".." / "shared" / "data").resolve()
 
 
+def _missing(msg: str) -> None:
+    """Skip with ``msg``, or FAIL when the environment variable ``CI`` is set (a CI run must not go
+    green on skipped real-data tests)."""
+    if os.environ.get("CI"):
+        pytest.fail(f"CI is set and {msg}", pytrace=False)
+    pytest.skip(msg)
+
+
+def require_data(p: Path, what: str) -> Path:
+    """``p`` when it exists; otherwise skip the test (fail it when ``CI`` is set)."""
+    if not p.exists():
+        _missing(f"{what} not found at {p} (see shared/data/README.md)")
+    return p
+
+
 def data_dir(name: str) -> Path:
-    """Path of a shared dataset folder, or skip the test with a clear reason."""
+    """Path of a shared dataset folder; skips when missing, fails when ``CI`` is set."""
     p = SHARED_DATA / name
     if not p.is_dir():
-        pytest.skip(f"real dataset {name!r} not found at {p} (see shared/data/README.md)")
+        _missing(f"real dataset {name!r} not found at {p} (see shared/data/README.md)")
     return p
 
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import SHARED_DATA
+from conftest import SHARED_DATA, data_dir, require_data
 from pocketnav import validate as v
 from pocketnav.cli import main
 from pocketnav.errors import InputError
@@ -32,8 +32,8 @@ def _link(src: Path, dst: Path) -> None:
 def subset(tmp_path_factory) -> tuple[Path, dict[str, set[str]]]:
     """DATA/ (symlinked files) with one ipin2023 trial, one oxford walk, two sp_sw_har executions, one rtt_hku scene
     with two circles, two ble_tetam tracks, and an unknown extra folder (ignored)."""
-    if not SHARED_DATA.is_dir():
-        pytest.skip(f"shared data not found at {SHARED_DATA}")
+    for name in ("ipin2023", "oxford_steps", "sp_sw_har", "rtt_hku", "ble_tetam"):
+        data_dir(name)  # skips (fails when CI is set) on a missing dataset
     d = tmp_path_factory.mktemp("data")
     expect: dict[str, set[str]] = {}
     ip = SHARED_DATA / "ipin2023"
@@ -79,6 +79,7 @@ def report(subset, tmp_path_factory):
     return code, out
 
 
+@pytest.mark.realdata
 def test_report_structure_on_a_subset(subset, report):
     data, expect = subset
     code, out = report
@@ -107,6 +108,7 @@ def test_report_structure_on_a_subset(subset, report):
     assert doc["timing"]["total_s"] > 0
 
 
+@pytest.mark.realdata
 def test_rerun_replaces_and_foreign_folder_is_refused(subset, report, tmp_path):
     data, _ = subset
     _, out = report
@@ -123,10 +125,10 @@ def test_rerun_replaces_and_foreign_folder_is_refused(subset, report, tmp_path):
     assert main(["validate", "--data", str(tmp_path / "nope"), "--out", str(tmp_path / "o")]) == 2
 
 
+@pytest.mark.realdata
 def test_a_failing_check_is_isolated(subset, tmp_path, monkeypatch):
     data, _ = subset
-    if not (data / "ipin2023").is_dir():
-        pytest.skip("ipin2023 not in the shared data")
+    require_data(data / "ipin2023", "the subset's ipin2023 trial")
     from pocketnav.datasets import ipin2023
 
     def boom(root):
@@ -148,10 +150,10 @@ def test_to_json_and_no_known_dataset(tmp_path):
         v.run_validation(tmp_path / "empty", tmp_path / "o")
 
 
+@pytest.mark.realdata
 def test_a_module_that_fails_to_import_is_an_error_not_a_crash(subset, tmp_path, monkeypatch):
     data, _ = subset
-    if not (data / "ipin2023").is_dir():
-        pytest.skip("ipin2023 not in the shared data")
+    require_data(data / "ipin2023", "the subset's ipin2023 trial")
     real = v.importlib.import_module
 
     def fake(name, *a, **k):

@@ -10,6 +10,7 @@ from pocketnav.datasets import ble_tetam, rtt_hku
 from pocketnav.errors import InputError
 
 
+@pytest.mark.realdata
 def test_rtt_hku_discovers_every_scene_and_walk():
     root = data_dir("rtt_hku")
     walks = rtt_hku.discover(root)
@@ -36,6 +37,7 @@ def test_rtt_hku_unused_ap_and_bad_file(tmp_path):
         rtt_hku.read_aps(ap)
 
 
+@pytest.mark.realdata
 def test_rtt_hku_library_gmm_beats_pathloss():
     r = rtt_hku.validate(data_dir("rtt_hku"), only=["Library"])
     lib = r["summary"]["scenes"]["Library"]
@@ -50,6 +52,7 @@ def test_rtt_hku_library_gmm_beats_pathloss():
     assert lib["pooled"]["wls-phone-gmm"]["rmse_m"] < 6.0
 
 
+@pytest.mark.realdata
 def test_ble_tetam_tracks():
     root = data_dir("ble_tetam")
     tracks = ble_tetam.discover(root)
@@ -78,6 +81,7 @@ def test_unit_figures_from_a_result(tmp_path):
     assert p.stat().st_size > 1000 and q.stat().st_size > 1000 and p != q
 
 
+@pytest.mark.realdata
 def test_ble_tetam_single_track_is_reported_not_an_error(tmp_path):
     root = data_dir("ble_tetam")
     (tmp_path / "trk").mkdir()

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import SHARED_DATA
+from conftest import SHARED_DATA, data_dir
 from pocketnav.cli import main
 from pocketnav.errors import ConfigError, InputError
 from pocketnav.info import summarize
@@ -116,15 +116,21 @@ def test_every_registered_reader_has_a_contract_input(inputs):
     assert not missing, f"add a contract input for reader(s) {missing}"
 
 
-@pytest.mark.parametrize("name", ["session-folder", "getsensordata", "oxford_steps", "sp_sw_har",
-                                  "rtt_hku", "ble_tetam"])
+_REAL = pytest.mark.realdata
+
+
+@pytest.mark.parametrize("name", ["session-folder", "getsensordata",
+                                  pytest.param("oxford_steps", marks=_REAL),
+                                  pytest.param("sp_sw_har", marks=_REAL),
+                                  pytest.param("rtt_hku", marks=_REAL),
+                                  pytest.param("ble_tetam", marks=_REAL)])
 def test_reader_contract(inputs, name, tmp_path):
     reg = {r.name: r for r in readers()}
-    if name not in reg:
-        pytest.skip(f"reader {name} not registered (pending: {PENDING})")
+    assert name in reg, f"reader {name} not registered (pending: {PENDING})"
     path = inputs[name]
     if path is None:
-        pytest.skip(f"no real excerpt for {name}: shared data missing")
+        data_dir(name)  # skips (fails when CI is set) when the dataset folder is missing
+        pytest.fail(f"{SHARED_DATA / name} is there but holds no file for the {name} excerpt")
     r = reg[name]
     assert r.sniff(path) is True
     for other, p in inputs.items():
@@ -177,3 +183,34 @@ def test_info_cli_reads_a_getsensordata_logfile(capsys):
     assert main(["info", str(FIX / "trial21_window.txt"), "--json"]) == 0
     out = capsys.readouterr().out
     assert '"trial21_window"' in out and '"ble"' in out
+
+
+def test_every_builtin_reader_module_is_registered():
+    from pocketnav import readers as reg
+
+    readers()
+    assert PENDING == []
+    names = {r.name for r in readers()}
+    assert len(names) >= len(reg._BUILTIN_MODULES)
+
+
+@pytest.mark.parametrize("exc", [ModuleNotFoundError("No module named 'pocketnav.readers.rtt_hku'",
+                                                     name="pocketnav.readers.rtt_hku"),
+                                 ImportError("a dependency of the reader is missing")])
+def test_a_builtin_reader_that_fails_to_import_fails(monkeypatch, exc):
+    """A missing or broken built-in reader module raises: it is never left out silently."""
+    from pocketnav import readers as reg
+
+    real = reg.importlib.import_module
+
+    def fake(name, *a, **k):
+        if name == "pocketnav.readers.rtt_hku":
+            raise exc
+        return real(name, *a, **k)
+
+    monkeypatch.setattr(reg.importlib, "import_module", fake)
+    monkeypatch.setattr(reg, "_BUILTINS_LOADED", False)
+    monkeypatch.setattr(reg, "_REGISTRY", [])
+    with pytest.raises(ImportError):
+        reg.readers()
+    assert "rtt_hku" not in reg.PENDING

@@ -65,7 +65,8 @@ _BUILTIN_MODULES = ("session_folder", "getsensordata", "oxford_steps", "sp_sw_ha
                     "ble_tetam")
 
 PENDING: list[str] = []
-"""Built-in reader modules not registered because they are not installed (filled lazily)."""
+"""Kept for compatibility and always empty: every built-in reader module ships with the package, so
+one that is missing or fails to import raises ImportError instead of being left out silently."""
 
 
 def register(reader: Reader, replace: bool = False) -> Reader:
@@ -107,19 +108,17 @@ def _load_builtins() -> None:
     global _BUILTINS_LOADED
     if _BUILTINS_LOADED:
         return
-    _BUILTINS_LOADED = True
     builtin: list[Reader] = []
     for mod_name in _BUILTIN_MODULES:
         try:
             mod = importlib.import_module(f"pocketnav.readers.{mod_name}")
-        except ModuleNotFoundError as exc:
-            if exc.name == f"pocketnav.readers.{mod_name}":
-                PENDING.append(mod_name)
-                continue
-            raise
+        except ImportError as exc:  # a broken install: fail loudly, never skip the format
+            raise ImportError(f"built-in reader pocketnav.readers.{mod_name} failed to import: "
+                              f"{exc}") from exc
         builtin.append(mod.READER)
     user = list(_REGISTRY)
     _REGISTRY[:] = builtin + [r for r in user if r.name not in {b.name for b in builtin}]
+    _BUILTINS_LOADED = True
 
 
 def readers() -> tuple[Reader, ...]:
