@@ -21,7 +21,11 @@ Frames
     ``x_m, y_m``. Heading ``heading_rad`` is measured from +x, counter-clockwise (so 0 = east,
     pi/2 = north). Anchors, landmarks, fixes and tracks are all in ``n``.
 ``w`` (watch body)
-    Used only for its WiFi receiver; no attitude is computed for it.
+    Used only for its WiFi receiver; no attitude is computed for it. The letter ``w`` means the
+    watch and nothing else.
+``u`` (the attitude UKF's virtual IMU, inside :mod:`pocketnav.imu`)
+    x right (the thigh's swing axis ``y_t``), y forward (``x_t``), z up the thigh (``-z_t``):
+    ``v_u = MAT_UT @ v_t`` (:data:`pocketnav.imu.pdr.MAT_UT`).
 
 Units
 -----
