@@ -86,3 +86,16 @@ def test_dict_round_trip():
     del bad["alpha"]
     with pytest.raises(InputError, match="alpha"):
         PathLossModel.from_dict(bad)
+
+
+def test_log_likelihood_takes_the_measurements_first():
+    """The normal log-density of the RSS around the model's mean at d, in fit's (rss, d) order."""
+    import math
+
+    from pocketnav.rss import PathLossModel
+
+    m = PathLossModel.from_dict({"params": PathLossModel().get_params(), "p0_dbm": -40.0,
+                                 "alpha": 2.0, "sigma_db": 4.0, "n": 10})
+    # at d = 10 m the mean RSS is -40 - 20 log10(10) = -60 dBm; rss -56 is one sigma above it
+    ll = m.log_likelihood(-56.0, 10.0)
+    assert math.isclose(float(ll), -0.5 - math.log(4.0 * math.sqrt(2.0 * math.pi)), rel_tol=1e-12)

@@ -193,8 +193,9 @@ class PathLossModel:
         d = np.asarray(d_m, dtype=float)
         return self.p0_dbm_ - 10.0 * self.alpha_ * self._u(d)
 
-    def log_likelihood(self, d_m: ArrayLike, rss_dbm: ArrayLike) -> NDArray[np.float64]:
-        """``ln N(rss | P(d), sigma^2)`` elementwise (broadcast), nats."""
+    def log_likelihood(self, rss_dbm: ArrayLike, d_m: ArrayLike) -> NDArray[np.float64]:
+        """``ln N(rss | P(d), sigma^2)`` elementwise (broadcast), nats; the measurements first, as
+        :meth:`fit` and :meth:`pocketnav.rss.GmmRanging.log_likelihood` take them."""
         self._check_fitted()
         mu = self.predict_rss(d_m)
         from scipy import stats  # imported on use: loading it costs ~0.5 s per command
