@@ -1,7 +1,7 @@
 """Configurations of the filters, and :class:`FusionConfig` that holds them all.
 
 Each filter's noise values are a frozen dataclass with a checked dict round trip
-(:class:`ConfigDict`): :class:`EkfConfig` for the paper's EKF and its heading-bias variant,
+(:class:`pocketnav.configdict.ConfigDict`): :class:`EkfConfig` for the paper's EKF and its heading-bias variant,
 :class:`TcEkfConfig` for the tightly-coupled EKF. :class:`FusionConfig` bundles one of each under
 the keys the method table names (:attr:`pocketnav.fusion.methods.MethodSpec.config_key`:
 ``"ekf"``, ``"ekf_hb"``, ``"ekf_tc"``); it is what tuning produces
@@ -16,42 +16,16 @@ tightly-coupled filter); 0 disables it.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field, fields
-from typing import Any, ClassVar, Self
+from dataclasses import dataclass, field, fields
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
+from pocketnav.configdict import ConfigDict
 from pocketnav.errors import ConfigError
 
 FloatArray = NDArray[np.float64]
-
-
-class ConfigDict:
-    """Dict round trip of a frozen configuration dataclass: ``to_dict``, ``from_dict`` (unknown
-    keys refused with a :class:`ConfigError` naming them) and ``replace``. Shared by the filters'
-    configurations."""
-
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)  # type: ignore[call-overload]
-
-    LEGACY_KEYS: ClassVar[dict[str, str]] = {}
-    """Keys of older model files and their current names (read by :meth:`from_dict`)."""
-
-    @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> Self:
-        d = {cls.LEGACY_KEYS.get(k, k): v for k, v in d.items()}
-        known = {f.name for f in fields(cls)}  # type: ignore[arg-type]
-        unknown = set(d) - known
-        if unknown:
-            raise ConfigError(f"{cls.__name__}: unknown key(s) {sorted(unknown)}; expected "
-                              f"{sorted(known)}")
-        return cls(**d)
-
-    def replace(self, **kw: Any) -> Self:
-        d = self.to_dict()
-        d.update(kw)
-        return type(self).from_dict(d)
 
 
 @dataclass(frozen=True)

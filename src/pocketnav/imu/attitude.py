@@ -110,11 +110,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, fields
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from pocketnav.configdict import ConfigDict
 from pocketnav.errors import ConfigError, InputError
 from pocketnav.frames import GRAVITY_MPS2, wrap_angle
 from pocketnav.imu import _ukf_kernels as _k
@@ -137,7 +137,7 @@ BIAS_LEARNING = ("still", "always")
 
 
 @dataclass(frozen=True)
-class AttitudeConfig:
+class AttitudeConfig(ConfigDict):
     """Noise model and tuning of the attitude UKF (all values with units; defaults documented).
 
     Attributes
@@ -288,15 +288,6 @@ class AttitudeConfig:
     def to_dict(self) -> dict[str, float | str]:
         """Plain ``{name: value}`` (for result files)."""
         return {k: (v if isinstance(v, str) else float(v)) for k, v in asdict(self).items()}
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> AttitudeConfig:
-        """Inverse of :meth:`to_dict`; ConfigError on unknown keys."""
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(d) - known)
-        if unknown:
-            raise ConfigError(f"AttitudeConfig: unknown keys {unknown}; known: {sorted(known)}")
-        return cls(**d)
 
 
 def merwe_weights(n: int, alpha: float, beta: float, kappa: float) -> tuple[FloatArray, FloatArray, float]:

@@ -20,9 +20,10 @@ the line gives 0.67 m. Fit ``(a, b)`` per walker with :func:`pocketnav.imu.fit_s
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass, fields
 from typing import Any, ClassVar
 
+from pocketnav.configdict import ConfigDict
 from pocketnav.errors import ConfigError
 
 REF_SLOW_STEP_M = 0.6
@@ -113,7 +114,7 @@ NONNEGATIVE_FIELDS = ("lever_arm_m",)
 
 
 @dataclass(frozen=True)
-class ImuConfig:
+class ImuConfig(ConfigDict):
     """Every threshold of placement, step detection and PDR (attitude noises live in ``attitude``).
 
     Attributes
@@ -259,14 +260,3 @@ class ImuConfig:
             raise ConfigError("ImuConfig: min_cycle_s must be below max_cycle_s")
         if self.still_gyr_std_radps >= self.walk_gyr_std_radps:
             raise ConfigError("ImuConfig: still_gyr_std_radps must be below walk_gyr_std_radps")
-
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> ImuConfig:
-        known = {f.name for f in fields(cls)}
-        bad = sorted(set(d) - known)
-        if bad:
-            raise ConfigError(f"ImuConfig: unknown key(s) {bad}")
-        return cls(**d)
