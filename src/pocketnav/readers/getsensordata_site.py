@@ -14,6 +14,7 @@ a byte-order mark), else Latin-1 (:func:`decode_text`, shared with the logfile r
 from __future__ import annotations
 
 import csv
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +31,26 @@ def decode_text(raw: bytes) -> str:
         return raw.decode("latin-1")
 
 
+def _csv_rows(path: Path, want: list[str]) -> Iterator[tuple[int, list[str]]]:
+    """``(line, fields)`` of every non-blank row of a small CSV whose header starts with ``want``
+    and whose rows have ``len(want)`` fields (InputError naming the file and line otherwise)."""
+    try:
+        text = decode_text(path.read_bytes())
+    except OSError as exc:
+        raise InputError(f"cannot read ({exc.strerror})", path) from None
+    rd = csv.reader(text.splitlines())
+    header = next(rd, None)
+    n = len(want)
+    if header is None or [h.strip() for h in header][:n] != want:
+        raise InputError(f"expected the header {','.join(want)}, found {header}", path, 1)
+    for ln, row in enumerate(rd, start=2):
+        if not row or not "".join(row).strip():
+            continue
+        if len(row) != n:
+            raise InputError(f"expected {n} comma-separated fields, found {len(row)}", path, ln)
+        yield ln, row
+
+
 def read_ble_locations(path: str | Path) -> list[dict[str, Any]]:
     """Read a ``BLE_Locations.csv`` (``bleID,Lat,Lon,floor``) into dicts.
 
@@ -39,21 +60,8 @@ def read_ble_locations(path: str | Path) -> list[dict[str, Any]]:
         ``{"ble_id", "lat_deg", "lon_deg", "floor", "line"}`` per beacon.
     """
     path = Path(path)
-    try:
-        text = decode_text(path.read_bytes())
-    except OSError as exc:
-        raise InputError(f"cannot read ({exc.strerror})", path) from None
     out = []
-    rd = csv.reader(text.splitlines())
-    header = next(rd, None)
-    want = ["bleID", "Lat", "Lon", "floor"]
-    if header is None or [h.strip() for h in header][:4] != want:
-        raise InputError(f"expected the header {','.join(want)}, found {header}", path, 1)
-    for ln, row in enumerate(rd, start=2):
-        if not row or not "".join(row).strip():
-            continue
-        if len(row) != 4:
-            raise InputError(f"expected 4 comma-separated fields, found {len(row)}", path, ln)
+    for ln, row in _csv_rows(path, ["bleID", "Lat", "Lon", "floor"]):
         try:
             lat, lon, fl = float(row[1]), float(row[2]), int(row[3])
         except ValueError:
@@ -66,20 +74,8 @@ def read_ble_locations(path: str | Path) -> list[dict[str, Any]]:
 def read_tie_points(path: str | Path) -> list[dict[str, Any]]:
     """Read a ``references.csv`` of map tie points (``pointID,Lat,Lon``)."""
     path = Path(path)
-    try:
-        text = decode_text(path.read_bytes())
-    except OSError as exc:
-        raise InputError(f"cannot read ({exc.strerror})", path) from None
-    rd = csv.reader(text.splitlines())
-    header = next(rd, None)
-    if header is None or [h.strip() for h in header][:3] != ["pointID", "Lat", "Lon"]:
-        raise InputError(f"expected the header pointID,Lat,Lon, found {header}", path, 1)
     out = []
-    for ln, row in enumerate(rd, start=2):
-        if not row or not "".join(row).strip():
-            continue
-        if len(row) != 3:
-            raise InputError(f"expected 3 comma-separated fields, found {len(row)}", path, ln)
+    for ln, row in _csv_rows(path, ["pointID", "Lat", "Lon"]):
         try:
             out.append({"point_id": row[0].strip(), "lat_deg": float(row[1]),
                         "lon_deg": float(row[2]), "line": ln})
