@@ -117,9 +117,79 @@ def test_covariance_stays_symmetric_positive():
     run = run_ekf([0, 0, 1, 3], 10.0, t, z, R, mask, cfg)
     assert np.array_equal(run.P, np.transpose(run.P, (0, 2, 1)))
     assert np.all(np.linalg.eigvalsh(run.P) > 0)
-    # NIS consistent-ish on a well-modelled synthetic run: mean within a broad band of its dof
-    ok = run.dof > 0
-    assert 0.3 < np.mean(run.nis[ok]) / np.mean(run.dof[ok]) < 3.0
+
+
+# Monte Carlo consistency on walks drawn from the filter's own model (Bar-Shalom, Li & Kirubarajan,
+# "Estimation with Applications to Tracking and Navigation", 5.4): N_RUNS independent runs of
+# N_EPOCHS epochs; the NIS summed over all runs and epochs is chi-square with sum(dof) degrees of
+# freedom, the NEES summed over the post-first-fix epochs chi-square with 4 per epoch. The test
+# asks for both inside the two-sided 99 % chi-square interval (for a rate of false alarms of 1 %
+# per statistic on a correct filter; the seeds are fixed, so the outcome is deterministic).
+# Measured: NIS 12672 in (12352, 13175), NEES 16160 in (15543, 16465); with R and Q told 4 times
+# too small NIS 50343, 4 times too large 3198: both far outside.
+N_RUNS, N_EPOCHS, ALPHA = 40, 100, 0.01
+X0 = np.array([0.0, 0.0, 1.2, 0.5])
+
+
+def _model_walks(cfg, seed=11):
+    """(truth, z, R, mask) per run, drawn from the polar constant-velocity model with the config's
+    own P0, Q (per second, dt = 1 s) and R, fixes in 60 % of the epochs."""
+    rng = np.random.default_rng(seed)
+    q, r = cfg.q_per_s, cfg.r_diag
+    for _ in range(N_RUNS):
+        # the start is drawn from the filter's prior N(X0, P0), as the NEES statistic assumes
+        x = X0 + rng.normal(0.0, np.sqrt(cfg.p0_diag))
+        xs = np.empty((N_EPOCHS, 4))
+        for k in range(N_EPOCHS):
+            x = x + np.array([x[2] * np.cos(x[3]), x[2] * np.sin(x[3]), 0.0, 0.0])
+            x = x + rng.normal(0.0, np.sqrt(q))
+            xs[k] = x
+        z = xs + rng.normal(0.0, np.sqrt(r), xs.shape)
+        z[:, 3] = wrap_angle(z[:, 3])
+        mask = np.ones((N_EPOCHS, 4), bool)
+        mask[rng.random(N_EPOCHS) > 0.6, :2] = False
+        z[~mask] = np.nan
+        yield xs, z, np.broadcast_to(np.diag(r), (N_EPOCHS, 4, 4)).copy(), mask
+
+
+def _nis_nees(cfg_filter, cfg_model):
+    from scipy.stats import chi2
+
+    nis = dof = nees = n_nees = 0.0
+    for xs, z, R, mask in _model_walks(cfg_model):
+        R_f = np.broadcast_to(np.diag(cfg_filter.r_diag), R.shape).copy()
+        run = run_ekf(X0, 0.0, np.arange(1.0, N_EPOCHS + 1.0), z, R_f, mask, cfg_filter)
+        ok = run.dof > 0
+        nis += run.nis[ok].sum()
+        dof += run.dof[ok].sum()
+        e = run.x - xs
+        e[:, 3] = wrap_angle(e[:, 3])
+        nees += np.einsum("ki,kij,kj->", e, np.linalg.inv(run.P), e)
+        n_nees += 4 * N_EPOCHS
+    return (nis, chi2.ppf(ALPHA / 2, dof), chi2.ppf(1 - ALPHA / 2, dof),
+            nees, chi2.ppf(ALPHA / 2, n_nees), chi2.ppf(1 - ALPHA / 2, n_nees))
+
+
+def _check_consistent(stats) -> None:
+    nis, lo, hi, nees, lo_e, hi_e = stats
+    assert lo < nis < hi, f"NIS sum {nis:.0f} outside the 99 % chi-square interval ({lo:.0f}, {hi:.0f})"
+    assert lo_e < nees < hi_e, f"NEES sum {nees:.0f} outside ({lo_e:.0f}, {hi_e:.0f})"
+
+
+def test_nis_and_nees_are_chi_square_on_the_filters_own_model():
+    cfg = EkfConfig()
+    _check_consistent(_nis_nees(cfg, cfg))
+
+
+@pytest.mark.parametrize("scale", [0.25, 4.0])
+def test_consistency_check_catches_a_mis_scaled_noise(scale):
+    """The filter told R and Q 4 times too small or too large: NIS/NEES leave the interval."""
+    cfg = EkfConfig()
+    wrong = EkfConfig(**{k: getattr(cfg, k) * scale for k in
+                         ("r_xy_m2", "r_v_m2ps2", "r_psi_rad2", "q_xy_m2ps", "q_v_m2ps3",
+                          "q_psi_rad2ps")})
+    with pytest.raises(AssertionError, match="outside"):
+        _check_consistent(_nis_nees(wrong, cfg))
 
 
 def test_bad_inputs():
