@@ -27,6 +27,19 @@ def fitted():
     return GmmRanging(max_components=3).fit(r, d), r, d
 
 
+def _joint_logpdf(g, rss, f):
+    """Reference ``ln p(r, f)`` straight from the fitted mixture's weights, means and full
+    covariances (scipy.stats.multivariate_normal; no code of GmmRanging's conditional)."""
+    from scipy.special import logsumexp
+    from scipy.stats import multivariate_normal
+
+    x = np.column_stack([rss, f])
+    gm = g.gmm_
+    comp = [np.log(w) + multivariate_normal(mu, cov).logpdf(x)
+            for w, mu, cov in zip(gm.weights_, gm.means_, gm.covariances_, strict=True)]
+    return logsumexp(np.stack(comp, axis=-1), axis=-1)
+
+
 @pytest.mark.parametrize("feature", ["log10d", "d"])
 def test_map_equals_brute_force(feature):
     r, d = _two_receivers(3000, seed=1)
@@ -35,10 +48,10 @@ def test_map_equals_brute_force(feature):
     f_map = g.map_feature(q)
     lo, hi = (np.log10(0.5), 2.5) if feature == "log10d" else (0.5, 150.0)
     grid = np.linspace(lo, hi, 20001)
-    log_w, m, s2, _ = g.conditional(q)
-    ll = g._loglik_f(log_w, m, s2, np.broadcast_to(grid, (q.shape[0], grid.size)))
+    ll = np.stack([_joint_logpdf(g, np.broadcast_to(row, (grid.size, row.size)), grid)
+                   for row in q])
     best = ll.max(axis=1)
-    ours = g._loglik_f(log_w, m, s2, f_map[:, None])[:, 0]
+    ours = _joint_logpdf(g, q, f_map)
     assert np.all(ours >= best - 1e-7)  # never worse than the dense grid
     step = grid[1] - grid[0]
     assert np.max(np.abs(f_map - grid[ll.argmax(axis=1)])) <= 2 * step + 1e-9
