@@ -18,7 +18,7 @@ $(STAMP): pyproject.toml | $(BIN)/python
 	@touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/pocketnav demo --out pocketnav-demo
+	$(BIN)/pocketnav demo --out pocketnav-demo --force
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q -n 2
@@ -32,7 +32,7 @@ lint: $(STAMP)
 	$(BIN)/lint-imports
 
 validate: $(STAMP)
-	$(BIN)/pocketnav validate --data $(DATA) --out validation-report
+	$(BIN)/pocketnav validate --data $(DATA) --out validation-report --force
 
 clean:
 	rm -rf $(VENV) pocketnav-demo bench-results.json validation-report .pytest_cache

@@ -1,7 +1,8 @@
 """The ``pocketnav`` command line: a thin layer over the public functions.
 
-Exit codes: 0 success, 2 bad input or configuration (one line on stderr; ``--debug`` shows the
-traceback), 1 anything unexpected.
+Exit codes: 0 success; 1 a check failed (``validate``) or anything unexpected; 2 bad input, usage
+or an output that would replace a file pocketnav did not write (one line on stderr naming the path;
+``--debug`` shows the traceback); 130 interrupted (Ctrl-C), with nothing half-written left.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from typing import Annotated
 import typer
 
 from pocketnav import __version__
+from pocketnav.errors import InputError as PocketnavInputError
 from pocketnav.errors import PocketnavError
 
 app = typer.Typer(
@@ -89,10 +91,17 @@ def track(
                                                     "replacing the model's: JSON of EkfConfig "
                                                     "values, a results.json / metrics.json config "
                                                     "block or a model file.")] = None,
+    force: Annotated[bool, typer.Option("--force", help="Replace an earlier pocketnav output at "
+                                        "OUT (a file or folder pocketnav did not write is never "
+                                        "replaced; docs: the output rule).")] = False,
 ) -> None:
     """Compute one method's track on a session and write it as a self-describing CSV."""
+    from pocketnav.outputs import check_output_file
     from pocketnav.pipeline import track_session
 
+    check_output_file(out, [session, model, ekf_config], force)
+    if geojson is not None:
+        check_output_file(geojson, [session, model, ekf_config, out], force)
     tr, notes = track_session(session, model, method, out, geojson, ekf_config, load=load_any_session)
     for n in notes:
         typer.echo(f"pocketnav: note: {n}", err=True)
@@ -111,11 +120,16 @@ def evaluate(
                           ] = None,
     report: Annotated[bool, typer.Option("--report/--no-report", help="Also write report.html/.md.")
                       ] = True,
+    force: Annotated[bool, typer.Option("--force", help="Replace an earlier pocketnav output at "
+                                        "OUT (a file or folder pocketnav did not write is never "
+                                        "replaced; docs: the output rule).")] = False,
 ) -> None:
     """Run every method on a session and evaluate them against its landmark reference."""
     from pocketnav.evaluate import evaluate_session
+    from pocketnav.outputs import check_output_dir
     from pocketnav.report import text_table
 
+    check_output_dir(out, [session, model, ekf_config], force, legacy=("metrics.json",))
     metrics = evaluate_session(session, model, out, ekf_config, report=report, load=load_any_session)
     rows = [[m, f"{v['rmse_m']:.2f}" if v["rmse_m"] is not None else "-",
              f"{v['p90_m']:.2f}" if v["p90_m"] is not None else "-", str(v["n"])]
@@ -134,11 +148,14 @@ def demo(
     tune: Annotated[bool, typer.Option("--tune/--no-tune", help="Tune the EKF Q/R on the calibration "
                                        "walk.")] = True,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
+    force: Annotated[bool, typer.Option("--force", help="Replace an earlier pocketnav output at "
+                                        "OUT (a file or folder pocketnav did not write is never "
+                                        "replaced; docs: the output rule).")] = False,
 ) -> None:
     """Replay the paper's experiment on the simulated replica and write the report."""
     from pocketnav.demo import run_demo
 
-    run_demo(out, seed=seed, tune=tune, progress=not quiet, echo=typer.echo)
+    run_demo(out, seed=seed, tune=tune, progress=not quiet, echo=typer.echo, force=force)
 
 
 @app.command()
@@ -159,8 +176,14 @@ def calibrate(
     tune_ekf: Annotated[bool, typer.Option("--tune-ekf/--no-tune-ekf", help="Tune the EKF's Q/R "
                                            "on the first session (needs IMU, WiFi and truth or "
                                            "landmarks) and store it in the model.")] = True,
+    force: Annotated[bool, typer.Option("--force", help="Replace an earlier pocketnav output at "
+                                        "OUT (a file or folder pocketnav did not write is never "
+                                        "replaced; docs: the output rule).")] = False,
 ) -> None:
     """Fit the path-loss models, the per-case GMMs, the step model and the EKF's Q/R into a model file."""
+    from pocketnav.outputs import check_output_file
+
+    check_output_file(out, sessions, force)
     from pocketnav.calibration import CalibrationConfig
     from pocketnav.model import save_model
     from pocketnav.pipeline import calibrate_and_tune
@@ -201,8 +224,9 @@ def validate(
     jobs: Annotated[int, typer.Option("--jobs", help="Worker processes.")] = 2,
     dataset: Annotated[list[str] | None, typer.Option("--dataset", help="Only this dataset "
                                                       "(repeatable).")] = None,
-    force: Annotated[bool, typer.Option("--force", help="Replace OUT even if it is not a "
-                                        "previous report.")] = False,
+    force: Annotated[bool, typer.Option("--force", help="Replace an earlier pocketnav report at "
+                                        "OUT (a folder pocketnav did not write is never "
+                                        "replaced).")] = False,
 ) -> None:
     """Run every real-data check on the known datasets found under --data; write OUT/validation.json,
     OUT/report.md and OUT/report.html (exit 1 if a check failed to run)."""
@@ -222,13 +246,19 @@ def simulate(
                                              "'replica' for the packaged paper replica.")],
     out: Annotated[Path, typer.Option("--out", help="Parent folder of the session folders.")],
     seed: Annotated[int | None, typer.Option("--seed", help="Seed (default: the scenario's).")] = None,
-    force: Annotated[bool, typer.Option("--force", help="Replace existing session folders.")] = False,
+    force: Annotated[bool, typer.Option("--force", help="Replace session folders that an earlier "
+                                        "pocketnav simulate wrote (never other folders).")] = False,
 ) -> None:
     """Simulate every walk of a scenario: one session folder per walk, with exact truth."""
+    from pocketnav.outputs import check_output_dir
     from pocketnav.sim import REPLICA, load_scenario
     from pocketnav.sim import simulate as run_simulation
 
     sc = load_scenario(REPLICA if str(scenario) == "replica" else scenario)
+    if out.exists() and not out.is_dir():
+        raise PocketnavInputError("is a file, not a folder: choose another --out", out)
+    for name in sc.path_names:
+        check_output_dir(out / name, [] if str(scenario) == "replica" else [scenario], force)
     paths = run_simulation(sc, out, seed=seed, overwrite=force)
     for name, folder in paths.items():
         typer.echo(f"{name}: {folder}")
@@ -240,8 +270,14 @@ def calibrate_steps(
                                                    "presses (walks of known length).")],
     out: Annotated[Path, typer.Option("--out", help="Step-model file to write (JSON).")
                    ] = Path("steps.json"),
+    force: Annotated[bool, typer.Option("--force", help="Replace an earlier pocketnav output at "
+                                        "OUT (a file or folder pocketnav did not write is never "
+                                        "replaced; docs: the output rule).")] = False,
 ) -> None:
     """Fit the step-length model S = a * delta_pitch + b from walks of known length."""
+    from pocketnav.outputs import check_output_file
+
+    check_output_file(out, sessions, force)
     from pocketnav.csvio import atomic_write_text
     from pocketnav.imu.step_model import fit_step_model_report, step_model_document
 
@@ -259,7 +295,7 @@ def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
     debug = "--debug" in args
     try:
-        app(args=args, prog_name="pocketnav", standalone_mode=False)
+        rc = app(args=args, prog_name="pocketnav", standalone_mode=False)
     except PocketnavError as exc:
         if debug:
             traceback.print_exc()
@@ -284,7 +320,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"pocketnav: internal error: {type(exc).__name__}: {exc} (rerun with --debug)",
               file=sys.stderr)
         return 1
-    return 0
+    if rc == 130:  # click turned the interrupt into its exit code
+        print("pocketnav: aborted", file=sys.stderr)
+    return rc if isinstance(rc, int) and not isinstance(rc, bool) else 0
 
 
 if __name__ == "__main__":

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from pocketnav.errors import InputError
+from pocketnav.outputs import MARKER
 
 LINE = "__line__"
 """Key of the per-row line numbers in :func:`read_table`'s result."""
@@ -214,40 +215,101 @@ def format_table(columns: dict[str, np.ndarray]) -> str:
     return buf.getvalue()
 
 
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's live process
+        return True
+    return True
+
+
+def remove_stale_temps(dest: str | Path) -> int:
+    """Remove the temporary siblings (``.NAME.tmp-PID-*``, ``.NAME.old-PID``) that a killed run
+    writing ``dest`` left behind (their process no longer exists). Returns how many were removed."""
+    dest = Path(dest)
+    n = 0
+    if not dest.parent.is_dir():
+        return 0
+    for q in dest.parent.glob(f".{glob_escape(dest.name)}.*"):
+        parts = q.name[len(dest.name) + 2:].split("-")
+        if len(parts) >= 2 and parts[0] in ("tmp", "old") and parts[1].isdigit() \
+                and not _alive(int(parts[1])):
+            if q.is_dir():
+                shutil.rmtree(q, ignore_errors=True)
+            else:
+                q.unlink(missing_ok=True)
+            n += 1
+    return n
+
+
+def glob_escape(name: str) -> str:
+    """``name`` with the glob metacharacters escaped."""
+    return "".join(f"[{c}]" if c in "*?[]" else c for c in name)
+
+
+def _os_error(exc: OSError, dest: Path) -> InputError:
+    return InputError(f"cannot write the output: {exc.strerror or exc}", dest)
+
+
 @contextmanager
 def atomic_dir(dest: str | Path, overwrite: bool = False) -> Iterator[Path]:
     """Build a directory in a temporary sibling and move it into place only on success.
 
-    A failure inside the block leaves no half-written output: the temporary folder is removed and
-    ``dest`` is untouched.
+    A failure inside the block (an exception, Ctrl-C) leaves no half-written output: the temporary
+    folder is removed and ``dest`` is untouched; temporaries of an earlier killed run of the same
+    output are removed first (:func:`remove_stale_temps`). The folder gets the marker file of
+    :mod:`pocketnav.outputs` (so a later run knows pocketnav wrote it). Whether ``dest`` may be
+    replaced is the caller's rule (:func:`pocketnav.outputs.check_output_dir`); ``overwrite`` only
+    allows it here.
     """
+    from pocketnav import __version__
+
     dest = Path(dest)
     if dest.exists() and not overwrite:
         raise InputError("output folder already exists (pass overwrite=True / --force)", dest)
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.tmp-", dir=dest.parent))
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o777 & ~umask)  # mkdtemp's 0700 would survive the rename
+    if dest.exists() and not dest.is_dir():
+        raise InputError("is a file, not a folder", dest)
+    try:
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        remove_stale_temps(dest)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.tmp-{os.getpid()}-", dir=dest.parent))
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o777 & ~umask)  # mkdtemp's 0700 would survive the rename
+        (tmp / MARKER).write_text(f"pocketnav {__version__}\n", encoding="utf-8")
+    except OSError as exc:
+        raise _os_error(exc, dest) from None
     try:
         yield tmp
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    if dest.exists():
-        old = dest.with_name(f".{dest.name}.old-{os.getpid()}")
-        dest.rename(old)
-        tmp.rename(dest)
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        tmp.rename(dest)
+    try:
+        if dest.exists():
+            old = dest.with_name(f".{dest.name}.old-{os.getpid()}")
+            dest.rename(old)
+            tmp.rename(dest)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            tmp.rename(dest)
+    except OSError as exc:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise _os_error(exc, dest) from None
 
 
 def atomic_write_text(dest: str | Path, text: str) -> None:
-    """Write a file via a temporary sibling and an atomic rename."""
+    """Write a file via a temporary sibling and an atomic rename (an OSError becomes an
+    :class:`InputError` naming ``dest``, not the temporary file)."""
     dest = Path(dest)
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.tmp-", dir=dest.parent)
+    if dest.is_dir():
+        raise InputError("is a folder, not a file", dest)
+    try:
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.tmp-{os.getpid()}-", dir=dest.parent)
+    except OSError as exc:
+        raise _os_error(exc, dest) from None
     umask = os.umask(0)
     os.umask(umask)
     os.chmod(tmp, 0o666 & ~umask)  # mkstemp's 0600 would make results unreadable to others
@@ -255,9 +317,11 @@ def atomic_write_text(dest: str | Path, text: str) -> None:
         with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
             fh.write(text)
         os.replace(tmp, dest)
-    except BaseException:
+    except BaseException as exc:
         try:
             os.unlink(tmp)
         except FileNotFoundError:
             pass
+        if isinstance(exc, OSError):
+            raise _os_error(exc, dest) from None
         raise

@@ -26,6 +26,7 @@ from typing import Any
 from pocketnav import __version__
 from pocketnav.csvio import atomic_dir
 from pocketnav.errors import InputError
+from pocketnav.outputs import check_output_dir
 
 
 class Progress:
@@ -60,13 +61,14 @@ def floor_of(scenario: Any) -> dict[str, Any] | None:
 
 def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
              scenario_path: str | Path | None = None, tune: bool = True, progress: bool = True,
-             echo: Callable[[str], None] | None = print, force: bool = True) -> dict[str, Any]:
+             echo: Callable[[str], None] | None = print, force: bool = False) -> dict[str, Any]:
     """Run the experiment (see the module docstring) into ``out_dir``; return ``results.json``'s dict.
 
     Parameters
     ----------
     out_dir : path
-        Output folder (replaced atomically; with ``force=False`` an existing folder is refused).
+        Output folder, written atomically; an existing one is replaced only if pocketnav wrote it
+        and ``force`` is given (:mod:`pocketnav.outputs`).
     seed : int, optional
         Simulation seed (default: the scenario's own seed).
     scenario_path : path, optional
@@ -88,11 +90,7 @@ def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
 
     _plt()  # fail before simulating when matplotlib is missing
     out_dir = Path(out_dir)
-    if out_dir.exists() and not force:
-        raise InputError("output folder exists (use --force)", out_dir)
-    if out_dir.exists() and any(out_dir.iterdir()) and not (out_dir / "results.json").is_file():
-        raise InputError("output folder exists and is not a previous demo output (no results.json);"
-                         " refusing to replace it", out_dir)
+    check_output_dir(out_dir, [scenario_path], force, legacy=("results.json",))
     scen_file = Path(scenario_path) if scenario_path is not None else REPLICA
     scenario = load_scenario(scen_file)
     seed_used = int(scenario.seed if seed is None else seed)

@@ -46,6 +46,7 @@ import numpy as np
 from pocketnav import __version__
 from pocketnav.csvio import atomic_dir
 from pocketnav.errors import ConfigError, InputError, PocketnavError
+from pocketnav.outputs import check_output_dir
 from pocketnav.report import render
 
 KNOWN_DATASETS = ("oxford_steps", "sp_sw_har", "rtt_hku", "ble_tetam", "ipin2023")
@@ -356,23 +357,6 @@ def _tables(doc: dict[str, Any]) -> list[render.Block]:
 # ---------------------------------------------------------------------------------- the driver
 
 
-def _out_is_replaceable(out: Path) -> bool:
-    if not out.exists():
-        return True
-    if not out.is_dir():
-        return False
-    content = list(out.iterdir())
-    if not content:
-        return True
-    p = out / "validation.json"
-    if not p.is_file():
-        return False
-    try:
-        return json.loads(p.read_text(encoding="utf-8")).get("format") == FORMAT_NAME
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError, AttributeError):
-        return False
-
-
 def run_validation(
     data_dir: str | Path,
     out_dir: str | Path,
@@ -415,9 +399,7 @@ def run_validation(
     if not found:
         raise InputError(f"no known dataset folder ({', '.join(KNOWN_DATASETS)}) in the data "
                          "folder", data_dir)
-    if not force and not _out_is_replaceable(out):
-        raise InputError("output folder exists and is not a pocketnav validation report "
-                         "(use --force to replace it)", out)
+    check_output_dir(out, [data_dir], force, legacy=("validation.json",))
     with atomic_dir(out, overwrite=True) as tmp:
         fig_dir = tmp / "figures"
         entries: dict[str, dict[str, Any]] = {}
