@@ -113,14 +113,18 @@ def test_rerun_replaces_and_foreign_folder_is_refused(subset, report, tmp_path):
     data, _ = subset
     _, out = report
     first = json.loads((out / "validation.json").read_text())["created_utc"]
+    # an earlier report is replaced only with --force (the output rule)
     assert main(["validate", "--data", str(data), "--out", str(out), "--dataset", "ipin2023",
-                 "--jobs", "1"]) == 0
+                 "--jobs", "1"]) == 2
+    assert main(["validate", "--data", str(data), "--out", str(out), "--dataset", "ipin2023",
+                 "--jobs", "1", "--force"]) == 0
     doc = json.loads((out / "validation.json").read_text())
     assert list(doc["datasets"]) == ["ipin2023"] and doc["created_utc"] >= first
     foreign = tmp_path / "mine"
     foreign.mkdir()
     (foreign / "notes.txt").write_text("keep me")
     assert main(["validate", "--data", str(data), "--out", str(foreign)]) == 2
+    assert main(["validate", "--data", str(data), "--out", str(foreign), "--force"]) == 2
     assert (foreign / "notes.txt").read_text() == "keep me"
     assert main(["validate", "--data", str(tmp_path / "nope"), "--out", str(tmp_path / "o")]) == 2
 

@@ -19,7 +19,7 @@ def test_simulate_small_scenario(tmp_path, capsys):
     assert s.meta["simulated"]["placement"] == "back_inv"
     assert len(s.anchors) == 4 and len(s.wifi["phone"]) > 0
     assert main(["simulate", str(SMALL), "--out", str(out)]) == 2
-    assert "already exists" in capsys.readouterr().err
+    assert "pass --force to replace it" in capsys.readouterr().err
     assert main(["simulate", str(SMALL), "--out", str(out), "--force"]) == 0
     assert read_session(out / "walk").meta["simulated"]["seed"] == 1  # the scenario's own seed
 
