@@ -64,20 +64,11 @@ from typing import Any
 
 import numpy as np
 
-from pocketnav.datasets.ipin2023._common import (
-    DEFAULT,
-    NAME,
-    FloatArray,
-    Ipin2023Config,
-    _floors,
-    _landmarks,
-    _split_time,
-    _stats,
-    _walk_floor,
-)
-from pocketnav.datasets.ipin2023.ble import ble_ranges, check_ble, weighted_centroid
-from pocketnav.datasets.ipin2023.pdr import check_pdr, handheld_steps, vertical_rate
+from pocketnav.datasets.ipin2023._common import DEFAULT, NAME, Ipin2023Config, _trial_header
+from pocketnav.datasets.ipin2023.ble import ble_ranges, check_ble, plot_ble, weighted_centroid
+from pocketnav.datasets.ipin2023.pdr import check_pdr, handheld_steps, plot_pdr, vertical_rate
 from pocketnav.errors import InputError
+from pocketnav.metrics import error_stats
 from pocketnav.readers._ipin2023_files import TrialInfo, discover, load, site_frame
 from pocketnav.session import Session
 
@@ -95,16 +86,7 @@ REPORT_COLUMNS = ("phone", "floor", "n_landmarks", "pdr.n_steps", "pdr.along_ref
 
 def check_trial(session: Session, config: Ipin2023Config = DEFAULT) -> tuple[dict[str, Any], dict]:
     """Metrics of one trial (JSON-ready) and the arrays behind them."""
-    t0, tm, t1 = _split_time(session)
-    unit: dict[str, Any] = {
-        "phone": session.meta["devices"]["phone"].get("model"),
-        "floor": session.meta.get("floor"),
-        "n_landmarks": len(_landmarks(session)),
-        "reference_s": [t0, t1], "split_at_s": tm,
-        "line_counts": session.meta["source"]["line_counts"],
-        "imu_rates_hz": {k: session.meta["source"]["clock"].get(k)
-                         for k in ("acce_rate_hz", "gyro_rate_hz")},
-    }
+    unit = _trial_header(session)
     ble, a_ble = check_ble(session, config)
     pdr, a_pdr = check_pdr(session, config)
     unit["ble"] = ble
@@ -128,7 +110,7 @@ def validate(root: str | Path, config: Ipin2023Config | None = None) -> dict[str
     if not trials:
         raise InputError(f"{NAME}: no GetSensorData logfile (*.txt) under {root}")
     units: dict[str, dict[str, Any]] = {}
-    pooled: list[FloatArray] = []
+    pooled: list[np.ndarray] = []
     for info in trials:
         try:
             unit, arrays = check_trial(load(info), config)
@@ -136,9 +118,8 @@ def validate(root: str | Path, config: Ipin2023Config | None = None) -> dict[str
             units[info.trial_id] = {"error": str(exc)}
             continue
         units[info.trial_id] = unit
-        b = arrays["ble"]
-        if "fix_xy_m" in b:
-            pooled.append(np.hypot(*(b["fix_xy_m"] - b["ref_xy_m"]).T))
+        if "fix_error_m" in arrays["ble"]:
+            pooled.append(arrays["ble"]["fix_error_m"])
     ok = {k: u for k, u in units.items() if "error" not in u}
     summary: dict[str, Any] = {
         "n_trials": len(units), "n_errors": len(units) - len(ok),
@@ -152,7 +133,7 @@ def validate(root: str | Path, config: Ipin2023Config | None = None) -> dict[str
         "ble_wls_p90_m": {k: u["ble"].get("wls_test", {}).get("p90_m") for k, u in ok.items()},
         "ble_wls_fix_share": {k: u["ble"].get("wls_test", {}).get("fix_share")
                               for k, u in ok.items()},
-        "ble_wls_pooled": _stats(np.concatenate(pooled)) if pooled else _stats(np.zeros(0)),
+        "ble_wls_pooled": error_stats(np.concatenate(pooled) if pooled else np.zeros(0)),
     }
     rmse = [v for v in summary["pdr_rmse_m"].values() if v is not None]
     summary["pdr_rmse_m_worst"] = max(rmse) if rmse else None
@@ -187,44 +168,13 @@ def figures(result: dict[str, Any], out_dir: str | Path, root: str | Path | None
         s = load(info)
         _, arrays = check_trial(s, config)
         fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 5))
-        lm = _landmarks(s)
-        ax.plot(lm.x_m, lm.y_m, "k.-", lw=1, label="POSI reference")
-        pdr = arrays["pdr"]
-        if "xy_track" in pdr:
-            ax.plot(pdr["xy_track"][:, 0], pdr["xy_track"][:, 1], "-", color="tab:blue", lw=1,
-                    label="hand-held PDR")
-        b = arrays["ble"]
-        if "fix_xy_m" in b and np.isfinite(b["fix_xy_m"]).any():
-            ax.plot(b["fix_xy_m"][:, 0], b["fix_xy_m"][:, 1], ".", color="tab:red", ms=4,
-                    label="BLE WLS (return half)")
-        if s.anchors is not None:
-            fl = _walk_floor(s)
-            afl = _floors(s.anchors)
-            for k in range(len(s.anchors)):
-                same = afl[k] == fl
-                ax.plot(s.anchors.x_m[k], s.anchors.y_m[k], "^", ms=9,
-                        color="tab:green" if same else "tab:olive", mfc="none" if not same else None)
-                ax.annotate(f"{s.meta['ble_beacons'][s.anchors.anchor_id[k]]['ble_id']} "
-                            f"(L{afl[k]})", (s.anchors.x_m[k], s.anchors.y_m[k]),
-                            fontsize=7)
         ax.set_aspect("equal")
         ax.set_xlabel("x east (m)")
         ax.set_ylabel("y north (m)")
         ax.set_title(f"{info.trial_id} (level {s.meta.get('floor')})", fontsize=9)
+        plot_pdr(ax, s, arrays["pdr"])
+        plot_ble(ax, bx, s, arrays["ble"])
         ax.legend(fontsize=7)
-        rg = b.get("ranges")
-        if rg is not None and len(rg["t_s"]):
-            bx.semilogx(rg["d_m"], rg["rss_dbm"], ".", ms=3, alpha=0.5)
-            if "model" in b:
-                dd = np.geomspace(max(rg["d_m"].min(), 1.0), rg["d_m"].max(), 50)
-                m = b["model"]
-                bx.semilogx(dd, m.predict_rss(dd), "k-",
-                            label=f"fit outbound: P0={m.p0_dbm_:.1f} dBm, "
-                                  f"alpha={m.alpha_:.2f}, sigma={m.sigma_db_:.1f} dB")
-                bx.legend(fontsize=7)
-        bx.set_xlabel("reference distance to beacon (m, 3-D)")
-        bx.set_ylabel("BLE RSS (dBm)")
-        bx.set_title("BLE RSS vs distance", fontsize=9)
         fig.tight_layout()
         p = out_dir / f"validation_ipin2023_{info.trial_id}.png"
         fig.savefig(p, dpi=110)

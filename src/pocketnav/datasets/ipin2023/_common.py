@@ -81,6 +81,20 @@ def _split_time(session: Session) -> tuple[float, float, float]:
     return float(lm.t_s[0]), float(lm.t_s[m]), float(lm.t_s[-1])
 
 
+def _trial_header(session: Session) -> dict[str, Any]:
+    """The trial's description heading its metrics: phone, level, presses, split, sources."""
+    t0, tm, t1 = _split_time(session)
+    return {
+        "phone": session.meta["devices"]["phone"].get("model"),
+        "floor": session.meta.get("floor"),
+        "n_landmarks": len(_landmarks(session)),
+        "reference_s": [t0, t1], "split_at_s": tm,
+        "line_counts": session.meta["source"]["line_counts"],
+        "imu_rates_hz": {k: session.meta["source"]["clock"].get(k)
+                         for k in ("acce_rate_hz", "gyro_rate_hz")},
+    }
+
+
 def _walk_floor(session: Session) -> int:
     fl = session.meta.get("landmarks_floor") or [0]
     return int(np.median(fl))

@@ -141,7 +141,7 @@ def check_ble(session: Session, config: Ipin2023Config = DEFAULT) -> tuple[dict[
         JSON-ready (see module docstring).
     arrays : dict
         ``ranges`` (from :func:`ble_ranges`), ``model``, ``t_ep``, ``fix_xy_m``, ``ref_xy_m`` (for
-        figures).
+        figures), ``fix_error_m`` (horizontal error of each fix, NaN at an epoch without one).
     """
     from pocketnav.rss import PathLossModel
 
@@ -206,7 +206,7 @@ def check_ble(session: Session, config: Ipin2023Config = DEFAULT) -> tuple[dict[
     res = wls_csr(off, anchor, axy, dh, sh)
     ref = reference_positions(_landmarks(session), t_ep)
     err = np.hypot(*(res.xy_m - ref).T)
-    arrays.update(fix_xy_m=res.xy_m, ref_xy_m=ref)
+    arrays.update(fix_xy_m=res.xy_m, ref_xy_m=ref, fix_error_m=err)
     cen = weighted_centroid(off, axy, rss_med)
     e_cen = np.hypot(*(cen - ref).T)
     out["centroid_test"] = {
@@ -225,3 +225,36 @@ def check_ble(session: Session, config: Ipin2023Config = DEFAULT) -> tuple[dict[
                         "(3 needed)")
     out["wls_test"] = st
     return out, arrays
+
+
+def plot_ble(ax: Any, bx: Any, session: Session, arrays: dict[str, Any]) -> None:
+    """Draw :func:`check_ble`'s WLS fixes and the beacons (filled: on the walk's level) on the map
+    ``ax``, and the RSS against the reference distance with the fitted model on ``bx``."""
+    b = arrays
+    if "fix_xy_m" in b and np.isfinite(b["fix_xy_m"]).any():
+        ax.plot(b["fix_xy_m"][:, 0], b["fix_xy_m"][:, 1], ".", color="tab:red", ms=4,
+                label="BLE WLS (return half)")
+    s = session
+    if s.anchors is not None:
+        fl = _walk_floor(s)
+        afl = _floors(s.anchors)
+        for k in range(len(s.anchors)):
+            same = afl[k] == fl
+            ax.plot(s.anchors.x_m[k], s.anchors.y_m[k], "^", ms=9,
+                    color="tab:green" if same else "tab:olive", mfc="none" if not same else None)
+            ax.annotate(f"{s.meta['ble_beacons'][s.anchors.anchor_id[k]]['ble_id']} "
+                        f"(L{afl[k]})", (s.anchors.x_m[k], s.anchors.y_m[k]),
+                        fontsize=7)
+    rg = b.get("ranges")
+    if rg is not None and len(rg["t_s"]):
+        bx.semilogx(rg["d_m"], rg["rss_dbm"], ".", ms=3, alpha=0.5)
+        if "model" in b:
+            dd = np.geomspace(max(rg["d_m"].min(), 1.0), rg["d_m"].max(), 50)
+            m = b["model"]
+            bx.semilogx(dd, m.predict_rss(dd), "k-",
+                        label=f"fit outbound: P0={m.p0_dbm_:.1f} dBm, "
+                              f"alpha={m.alpha_:.2f}, sigma={m.sigma_db_:.1f} dB")
+            bx.legend(fontsize=7)
+    bx.set_xlabel("reference distance to beacon (m, 3-D)")
+    bx.set_ylabel("BLE RSS (dBm)")
+    bx.set_title("BLE RSS vs distance", fontsize=9)

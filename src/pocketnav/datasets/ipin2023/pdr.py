@@ -144,3 +144,12 @@ def check_pdr(session: Session, config: Ipin2023Config = DEFAULT) -> tuple[dict[
     })
     return out, {"t_track": t_track, "xy_track": xy, "t_grid": t_grid, "e_grid": e_grid,
                  "steps": stp}
+
+
+def plot_pdr(ax: Any, session: Session, arrays: dict[str, Any]) -> None:
+    """Draw the POSI reference and :func:`check_pdr`'s hand-held PDR track on the map ``ax``."""
+    lm = _landmarks(session)
+    ax.plot(lm.x_m, lm.y_m, "k.-", lw=1, label="POSI reference")
+    if "xy_track" in arrays:
+        ax.plot(arrays["xy_track"][:, 0], arrays["xy_track"][:, 1], "-", color="tab:blue", lw=1,
+                label="hand-held PDR")
