@@ -286,6 +286,14 @@ def _table(ctx: _Ctx, prefix: str, data: Any, keys: dict[str, Spec], extra: tupl
     return out
 
 
+def _table_list(ctx: _Ctx, data: dict[str, Any], name: str) -> list[tuple[str, Any]]:
+    """The non-empty array of tables ``[[name]]`` as ``(key, table)`` pairs, key ``name[i]``."""
+    raw = data.get(name)
+    if not isinstance(raw, list) or not raw:
+        raise ctx.err(name, f"expected at least one [[{name}]] table")
+    return [(f"{name}[{i}]", t) for i, t in enumerate(raw)]
+
+
 def _required(ctx: _Ctx, key: str, value: Any) -> Any:
     if value is None:
         raise ctx.err(key, "required key is missing")
@@ -383,13 +391,9 @@ def parse_scenario(data: dict[str, Any], source: str = "<scenario>") -> Scenario
 
     radio = RadioModel(**_table(ctx, "radio", data.get("radio"), RADIO_KEYS))
 
-    anchors_raw = data.get("anchors")
-    if not isinstance(anchors_raw, list) or not anchors_raw:
-        raise ctx.err("anchors", "expected at least one [[anchors]] table")
     anchors = []
     seen: set[str] = set()
-    for i, a in enumerate(anchors_raw):
-        key = f"anchors[{i}]"
+    for key, a in _table_list(ctx, data, "anchors"):
         av = _table(ctx, key, a, ANCHOR_KEYS)
         for k in ("id", "x_m", "y_m"):
             _required(ctx, f"{key}.{k}", av[k])
@@ -438,13 +442,9 @@ def parse_scenario(data: dict[str, Any], source: str = "<scenario>") -> Scenario
     if walker.stop_min_s > walker.stop_max_s:
         raise ctx.err("walker.stop_min_s", "expected stop_min_s <= stop_max_s")
 
-    paths_raw = data.get("paths")
-    if not isinstance(paths_raw, list) or not paths_raw:
-        raise ctx.err("paths", "expected at least one [[paths]] table")
     walks = []
     names: set[str] = set()
-    for i, p in enumerate(paths_raw):
-        key = f"paths[{i}]"
+    for key, p in _table_list(ctx, data, "paths"):
         pv = _table(ctx, key, p, PATH_KEYS, extra=("waypoints", "landmarks", "stops"))
         name = _required(ctx, f"{key}.name", pv["name"])
         if not _NAME_RE.match(name):
