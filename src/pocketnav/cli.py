@@ -29,6 +29,11 @@ app = typer.Typer(
 
 _STATE = {"debug": False}
 
+Force = Annotated[bool, typer.Option("--force", help="Replace an earlier pocketnav output at OUT (a "
+                                     "file or folder pocketnav did not write is never replaced; "
+                                     "docs: the output rule).")]
+"""The ``--force`` option of the commands writing one output (validate and simulate say their own)."""
+
 
 def _version(value: bool) -> None:
     if value:
@@ -91,9 +96,7 @@ def track(
                                                     "replacing the model's: JSON of EkfConfig "
                                                     "values, a results.json / metrics.json config "
                                                     "block or a model file.")] = None,
-    force: Annotated[bool, typer.Option("--force", help="Replace an earlier pocketnav output at "
-                                        "OUT (a file or folder pocketnav did not write is never "
-                                        "replaced; docs: the output rule).")] = False,
+    force: Force = False,
 ) -> None:
     """Compute one method's track on a session and write it as a self-describing CSV."""
     from pocketnav.outputs import check_output_file
@@ -120,9 +123,7 @@ def evaluate(
                           ] = None,
     report: Annotated[bool, typer.Option("--report/--no-report", help="Also write report.html/.md.")
                       ] = True,
-    force: Annotated[bool, typer.Option("--force", help="Replace an earlier pocketnav output at "
-                                        "OUT (a file or folder pocketnav did not write is never "
-                                        "replaced; docs: the output rule).")] = False,
+    force: Force = False,
 ) -> None:
     """Run every method on a session and evaluate them against its landmark reference."""
     from pocketnav.evaluate import evaluate_session
@@ -148,9 +149,7 @@ def demo(
     tune: Annotated[bool, typer.Option("--tune/--no-tune", help="Tune the EKF Q/R on the calibration "
                                        "walk.")] = True,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
-    force: Annotated[bool, typer.Option("--force", help="Replace an earlier pocketnav output at "
-                                        "OUT (a file or folder pocketnav did not write is never "
-                                        "replaced; docs: the output rule).")] = False,
+    force: Force = False,
 ) -> None:
     """Replay the paper's experiment on the simulated replica and write the report."""
     from pocketnav.demo import run_demo
@@ -176,9 +175,7 @@ def calibrate(
     tune_ekf: Annotated[bool, typer.Option("--tune-ekf/--no-tune-ekf", help="Tune the EKF's Q/R "
                                            "on the first session (needs IMU, WiFi and truth or "
                                            "landmarks) and store it in the model.")] = True,
-    force: Annotated[bool, typer.Option("--force", help="Replace an earlier pocketnav output at "
-                                        "OUT (a file or folder pocketnav did not write is never "
-                                        "replaced; docs: the output rule).")] = False,
+    force: Force = False,
 ) -> None:
     """Fit the path-loss models, the per-case GMMs, the step model and the EKF's Q/R into a model file."""
     from pocketnav.outputs import check_output_file
@@ -270,9 +267,7 @@ def calibrate_steps(
                                                    "presses (walks of known length).")],
     out: Annotated[Path, typer.Option("--out", help="Step-model file to write (JSON).")
                    ] = Path("steps.json"),
-    force: Annotated[bool, typer.Option("--force", help="Replace an earlier pocketnav output at "
-                                        "OUT (a file or folder pocketnav did not write is never "
-                                        "replaced; docs: the output rule).")] = False,
+    force: Force = False,
 ) -> None:
     """Fit the step-length model S = a * delta_pitch + b from walks of known length."""
     from pocketnav.outputs import check_output_file
