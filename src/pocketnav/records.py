@@ -11,13 +11,14 @@ records themselves only need numpy.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from pocketnav.errors import InputError
+from pocketnav.errors import ConfigError, InputError
 
 FloatArray = NDArray[np.float64]
 
@@ -34,6 +35,19 @@ def _float_array(name: str, value: ArrayLike, shape_tail: tuple[int, ...] = ()) 
         raise InputError(f"{name}: expected shape {want}, got {a.shape}")
     a.setflags(write=False)
     return a
+
+
+def _positive_float(name: str, value: Any, what: str,
+                    error: type[ConfigError] | type[InputError] = InputError) -> float:
+    """``float(value)`` if it is a finite number > 0, else ``error`` naming ``name`` and ``what`` was
+    expected (e.g. ``"time step > 0 s"``)."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise error(f"{name}: expected a number, got {value!r}") from None
+    if not (x > 0 and math.isfinite(x)):
+        raise error(f"{name}: expected a finite {what}, got {value!r}")
+    return x
 
 
 def _str_array(name: str, value: ArrayLike) -> NDArray[np.str_]:

@@ -119,7 +119,7 @@ from pocketnav.errors import ConfigError, InputError
 from pocketnav.frames import GRAVITY_MPS2, wrap_angle
 from pocketnav.imu import _ukf_kernels as _k
 from pocketnav.imu._kernels import lowpass_zero_phase
-from pocketnav.records import FloatArray, ImuLog, _check_len, _float_array, _Record
+from pocketnav.records import FloatArray, ImuLog, _check_len, _float_array, _positive_float, _Record
 
 __all__ = [
     "AttitudeConfig",
@@ -565,12 +565,7 @@ def attitude_from_accel(imu: ImuLog, cutoff_hz: float = 3.0, *, mat_sb: ArrayLik
         ``method="accel"``; yaw, biases, variances and NIS are NaN.
     """
     imu = _check_imu(imu, need_gyro=False)
-    try:
-        fc = float(cutoff_hz)
-    except (TypeError, ValueError):
-        raise ConfigError(f"cutoff_hz: expected a number, got {cutoff_hz!r}") from None
-    if not (fc > 0 and math.isfinite(fc)):
-        raise ConfigError(f"cutoff_hz: expected a finite frequency > 0 Hz, got {cutoff_hz!r}")
+    fc = _positive_float("cutoff_hz", cutoff_hz, "frequency > 0 Hz", ConfigError)
     acc = _rotate("acc", mat_sb, np.ascontiguousarray(imu.acc_b_mps2))
     t = np.ascontiguousarray(imu.t_s)
     f = lowpass_zero_phase(t, acc, 1.0 / (2.0 * math.pi * fc))

@@ -24,7 +24,7 @@ from pocketnav.imu.attitude import (
     initial_state,
     merwe_weights,
 )
-from pocketnav.records import FloatArray
+from pocketnav.records import FloatArray, _positive_float
 
 __all__ = ["AttitudeUkf"]
 
@@ -145,12 +145,7 @@ class AttitudeUkf:
         """Time update over ``dt_s`` seconds with body rate ``gyr_b_radps`` (3,), rad/s."""
         x, P = self._need_state()
         om = _vec3("gyr_b_radps", gyr_b_radps)
-        try:
-            dt = float(dt_s)
-        except (TypeError, ValueError):
-            raise InputError(f"dt_s: expected a number, got {type(dt_s).__name__}") from None
-        if not (dt > 0.0 and math.isfinite(dt)):
-            raise InputError(f"dt_s: expected a finite time step > 0 s, got {dt_s!r}")
+        dt = _positive_float("dt_s", dt_s, "time step > 0 s")
         st = _k.ukf_predict(x, P, om, dt, self._prm, self._wm, self._wc, self._l, self._t,
                             self._sig, self._sig_f, self._q)
         self._count(st)
