@@ -259,33 +259,31 @@ def write_report(out_dir: str | Path, runs: Mapping[str, PathRun], results: Mapp
         ("h", 2, "Anchors per epoch (Figure 4)"),
         ("table", *anchor_rows(results)),
         img("anchors_hist", "Figure 4: distinct anchors per 1 s epoch, phone vs phone + watch")]
-    tr = truth_rows(results)
-    if tr is not None:
-        blocks += [("h", 2, "Errors against the exact (simulated) truth"),
-                   ("p", "The landmark reference assumes constant speed between presses; its own "
-                         "error against the truth is the last row."),
-                   ("table", *tr)]
-    br = beyond_rows(results)
-    if br is not None:
-        blocks += [("h", 2, "Beyond the paper: heading-bias state, tight coupling, smoothing"),
-                   ("p", "The paper's EKF takes the PDR heading as a direct measurement, so gyro "
-                         "heading drift passes into the filter. The heading-bias variant (-hb) "
-                         "adds the PDR heading bias to the state (psi_pdr = psi + b), made "
-                         "observable by the WLS fixes. The tightly-coupled filter (-tc) has the "
-                         "same state but takes each range to an anchor as its own measurement "
-                         "instead of the WLS fix, so it also corrects with one or two anchors. "
-                         "Each is tuned separately on the same calibration walk. The -rts tracks "
-                         "are the filters' runs smoothed backwards (Rauch-Tung-Striebel): offline "
-                         "results, since an epoch then also uses later measurements. Errors vs "
-                         "the landmark reference, m."),
-                   ("table", *br)]
-    nr = nis_rows(results)
-    if nr is not None:
-        blocks += [("h", 2, "EKF consistency (normalised innovations)"),
-                   ("p", "NIS/dof is 1 and the share above the chi-square 95 % point is 0.05 when "
-                         "Q and R match the actual errors; larger values mean the filter is "
-                         "over-confident."),
-                   ("table", *nr)]
+    # optional sections: heading, explanation, the rows (None: the results have nothing to show)
+    optional = [
+        ("Errors against the exact (simulated) truth",
+         "The landmark reference assumes constant speed between presses; its own error against the "
+         "truth is the last row.",
+         truth_rows),
+        ("Beyond the paper: heading-bias state, tight coupling, smoothing",
+         "The paper's EKF takes the PDR heading as a direct measurement, so gyro heading drift "
+         "passes into the filter. The heading-bias variant (-hb) adds the PDR heading bias to the "
+         "state (psi_pdr = psi + b), made observable by the WLS fixes. The tightly-coupled filter "
+         "(-tc) has the same state but takes each range to an anchor as its own measurement "
+         "instead of the WLS fix, so it also corrects with one or two anchors. Each is tuned "
+         "separately on the same calibration walk. The -rts tracks are the filters' runs smoothed "
+         "backwards (Rauch-Tung-Striebel): offline results, since an epoch then also uses later "
+         "measurements. Errors vs the landmark reference, m.",
+         beyond_rows),
+        ("EKF consistency (normalised innovations)",
+         "NIS/dof is 1 and the share above the chi-square 95 % point is 0.05 when Q and R match "
+         "the actual errors; larger values mean the filter is over-confident.",
+         nis_rows),
+    ]
+    for heading, text, rows_of in optional:
+        rows = rows_of(results)
+        if rows is not None:
+            blocks += [("h", 2, heading), ("p", text), ("table", *rows)]
     for p in runs:
         blocks += [("h", 2, f"{p}"),
                    img(f"tracks_{p}", f"{p}: floor plan, anchors, reference path and tracks "
