@@ -66,7 +66,7 @@ def main(argv: list[str] | None = None) -> int:
             runs[s] = json.loads(prev.read_text())
             continue
         print(f"seed {s} ...", file=sys.stderr, flush=True)
-        runs[s] = run_demo(work / f"seed{s}", seed=s, progress=False, echo=None)
+        runs[s] = run_demo(work / f"seed{s}", seed=s, progress=False, echo=None, force=True)
     elapsed = time.perf_counter() - t0
     if args.reuse:  # the runs' own wall times
         elapsed = float(sum(r.get("elapsed_s", 0.0) for r in runs.values()))
