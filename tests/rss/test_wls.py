@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import least_squares
 
@@ -24,8 +24,7 @@ def _spread_ok(a: np.ndarray) -> bool:
 def test_noiseless_ranges_give_the_true_position(anchor_list, p):
     a = np.array(anchor_list)
     p = np.array(p)
-    if not _spread_ok(a) or np.min(np.hypot(*(a - p).T)) < 0.5:
-        return  # degenerate geometry is the other test's business
+    assume(_spread_ok(a) and np.min(np.hypot(*(a - p).T)) >= 0.5)  # degenerate: the next test's
     d = np.hypot(*(a - p).T)
     res = wls(a, d[None, :])
     assert res.has_fix[0] and not res.degenerate[0]
@@ -38,13 +37,13 @@ def test_noiseless_ranges_give_the_true_position(anchor_list, p):
 def test_collinear_anchors_are_flagged(ts, angle, origin, offset):
     u = np.array([np.cos(angle), np.sin(angle)])
     a = np.array(origin) + np.array(ts)[:, None] * u[None, :]
-    if np.ptp(ts) < 1.0:
-        return
+    assume(np.ptp(ts) >= 1.0)
     p = np.array(origin) + offset * np.array([-u[1], u[0]]) + 3.0 * u
     d = np.hypot(*(a - p).T)
     res = wls(a, d[None, :])
     assert res.degenerate[0]
-    if res.has_fix[0] and abs(offset) > 1.0:
+    if abs(offset) > 1.0:  # off the line, J^T W J is regular: a fix is returned (module docstring)
+        assert res.has_fix[0]
         # mirror ambiguity: the fix is the truth or its reflection across the anchor line
         q = res.xy_m[0] - np.array(origin)
         along, across = q @ u, q @ np.array([-u[1], u[0]])
