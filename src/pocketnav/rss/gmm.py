@@ -44,6 +44,7 @@ density of the distance, :func:`select_feature`; numbers in ``docs/rss.md``).
 from __future__ import annotations
 
 import warnings
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -51,7 +52,8 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.special import logsumexp
 from threadpoolctl import threadpool_limits
 
-from pocketnav.errors import ConfigError, InputError, NotFittedError
+from pocketnav.errors import ConfigError, InputError
+from pocketnav.rss._estimator import FittedModel
 from pocketnav.rss._gmm_map import _map_kernel
 
 if TYPE_CHECKING:  # scikit-learn is imported where a mixture is fitted or restored, so that
@@ -62,7 +64,8 @@ LN10 = float(np.log(10.0))
 _LOG2PI = float(np.log(2.0 * np.pi))
 
 
-class GmmRanging:
+@dataclass(eq=False, repr=False)
+class GmmRanging(FittedModel):
     """GMM over (RSS..., distance feature) and the distance estimate given RSS.
 
     Parameters
@@ -108,47 +111,20 @@ class GmmRanging:
         Number of training observations.
     """
 
-    def __init__(
-        self,
-        n_components: int | None = None,
-        max_components: int = 6,
-        feature: str = "log10d",
-        reg_covar: float = 1e-4,
-        n_init: int = 1,
-        max_iter: int = 200,
-        tol: float = 1e-3,
-        random_state: int | None = 0,
-        min_distance_m: float = 0.5,
-        grid_size: int = 48,
-        refine_iter: int = 40,
-        bic_max_samples: int = 10000,
-    ) -> None:
-        self.n_components = n_components
-        self.max_components = max_components
-        self.feature = feature
-        self.reg_covar = reg_covar
-        self.n_init = n_init
-        self.max_iter = max_iter
-        self.tol = tol
-        self.random_state = random_state
-        self.min_distance_m = min_distance_m
-        self.grid_size = grid_size
-        self.refine_iter = refine_iter
-        self.bic_max_samples = bic_max_samples
+    WHAT = "GMM model"
 
-    # ------------------------------------------------------------------ sklearn-style plumbing
-    _PARAMS = ("n_components", "max_components", "feature", "reg_covar", "n_init", "max_iter",
-               "tol", "random_state", "min_distance_m", "grid_size", "refine_iter", "bic_max_samples")
-
-    def get_params(self, deep: bool = True) -> dict[str, Any]:
-        return {k: getattr(self, k) for k in self._PARAMS}
-
-    def set_params(self, **params: Any) -> GmmRanging:
-        for k, v in params.items():
-            if k not in self._PARAMS:
-                raise ConfigError(f"GmmRanging: unknown parameter {k!r}")
-            setattr(self, k, v)
-        return self
+    n_components: int | None = None
+    max_components: int = 6
+    feature: str = "log10d"
+    reg_covar: float = 1e-4
+    n_init: int = 1
+    max_iter: int = 200
+    tol: float = 1e-3
+    random_state: int | None = 0
+    min_distance_m: float = 0.5
+    grid_size: int = 48
+    refine_iter: int = 40
+    bic_max_samples: int = 10000
 
     def __repr__(self) -> str:
         extra = f", n_components_={self.n_components_}, n_={self.n_}" if self.is_fitted else ""
@@ -170,10 +146,6 @@ class GmmRanging:
     @gmm_.setter
     def gmm_(self, value: GaussianMixture) -> None:
         self._gmm = value
-
-    def _check_fitted(self) -> None:
-        if not self.is_fitted:
-            raise NotFittedError("GmmRanging is not fitted yet: call fit(rss_dbm, d_m) first")
 
     def _check_params(self) -> None:
         if self.feature not in FEATURES:
@@ -422,11 +394,9 @@ class GmmRanging:
         return self.from_feature(self.map_feature(rss_dbm)), sd
 
     # ----------------------------------------------------------------------------- persistence
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready parameters, mixture arrays (explicit lists) and fit statistics."""
-        self._check_fitted()
+    def _fitted_dict(self) -> dict[str, Any]:
+        """The mixture arrays (explicit lists) and fit statistics."""
         return {
-            "params": self.get_params(),
             "n_rss": self.n_rss_,
             "weights": self.weights_.tolist(),
             "means": self.means_.tolist(),
@@ -436,40 +406,28 @@ class GmmRanging:
             "n": self.n_,
         }
 
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> GmmRanging:
-        """Restore a fitted model from :meth:`to_dict` output, exactly (InputError if malformed)."""
+    def _restore_fitted(self, d: dict[str, Any]) -> None:
+        w = np.asarray(d["weights"], dtype=float)
+        mu = np.asarray(d["means"], dtype=float)
+        cov = np.asarray(d["covariances"], dtype=float)
+        n_rss = int(d["n_rss"])
+        k = w.size
+        if mu.shape != (k, n_rss + 1) or cov.shape != (k, n_rss + 1, n_rss + 1):
+            raise InputError(f"GMM arrays have inconsistent shapes: weights {w.shape}, means "
+                             f"{mu.shape}, covariances {cov.shape} for {n_rss} RSS columns")
+        if not (np.all(np.isfinite(w)) and np.all(w > 0) and abs(w.sum() - 1) < 1e-6):
+            raise InputError("GMM weights must be positive and sum to 1")
+        if not np.allclose(cov, np.swapaxes(cov, 1, 2)):
+            raise InputError("GMM covariances must be symmetric")
         try:
-            g = cls(**d["params"])
-            g._check_params()
-            w = np.asarray(d["weights"], dtype=float)
-            mu = np.asarray(d["means"], dtype=float)
-            cov = np.asarray(d["covariances"], dtype=float)
-            n_rss = int(d["n_rss"])
-            k = w.size
-            if mu.shape != (k, n_rss + 1) or cov.shape != (k, n_rss + 1, n_rss + 1):
-                raise InputError(f"GMM arrays have inconsistent shapes: weights {w.shape}, means "
-                                 f"{mu.shape}, covariances {cov.shape} for {n_rss} RSS columns")
-            if not (np.all(np.isfinite(w)) and np.all(w > 0) and abs(w.sum() - 1) < 1e-6):
-                raise InputError("GMM weights must be positive and sum to 1")
-            if not np.allclose(cov, np.swapaxes(cov, 1, 2)):
-                raise InputError("GMM covariances must be symmetric")
-            try:
-                np.linalg.cholesky(cov)
-            except np.linalg.LinAlgError:
-                raise InputError("GMM covariances must be positive definite") from None
-            g.n_rss_ = n_rss
-            g.bic_ = {int(kk): float(v) for kk, v in d.get("bic", {}).items()}
-            g.converged_ = bool(d["converged"])
-            g.n_ = int(d["n"])
-            g._set_params_arrays(w, mu, cov)
-        except KeyError as exc:
-            raise InputError(f"GMM model: missing key {exc}") from None
-        except (TypeError, ValueError, ConfigError) as exc:
-            if isinstance(exc, InputError):
-                raise
-            raise InputError(f"GMM model: bad value ({exc})") from None
-        return g
+            np.linalg.cholesky(cov)
+        except np.linalg.LinAlgError:
+            raise InputError("GMM covariances must be positive definite") from None
+        self.n_rss_ = n_rss
+        self.bic_ = {int(kk): float(v) for kk, v in d.get("bic", {}).items()}
+        self.converged_ = bool(d["converged"])
+        self.n_ = int(d["n"])
+        self._set_params_arrays(w, mu, cov)
 
 
 def _restore_sklearn(w: NDArray, mu: NDArray, cov: NDArray) -> GaussianMixture:

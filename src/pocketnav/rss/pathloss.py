@@ -27,17 +27,20 @@ Inversion
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from pocketnav.errors import ConfigError, InputError, NotFittedError
+from pocketnav.errors import ConfigError, InputError
+from pocketnav.rss._estimator import FittedModel
 
 LN10 = float(np.log(10.0))
 
 
-class PathLossModel:
+@dataclass(eq=False, repr=False)
+class PathLossModel(FittedModel):
     """Log-distance path-loss model (scikit-learn estimator conventions).
 
     Parameters
@@ -66,36 +69,13 @@ class PathLossModel:
         Number of (distance, RSS) pairs used.
     """
 
-    def __init__(
-        self,
-        d0_m: float = 1.0,
-        min_distance_m: float = 0.5,
-        max_distance_m: float | None = None,
-        fixed_alpha: float | None = None,
-        min_sigma_db: float = 0.5,
-    ) -> None:
-        self.d0_m = d0_m
-        self.min_distance_m = min_distance_m
-        self.max_distance_m = max_distance_m
-        self.fixed_alpha = fixed_alpha
-        self.min_sigma_db = min_sigma_db
+    WHAT = "path-loss model"
 
-    # ------------------------------------------------------------------ sklearn-style plumbing
-    def get_params(self, deep: bool = True) -> dict[str, Any]:
-        return {
-            "d0_m": self.d0_m,
-            "min_distance_m": self.min_distance_m,
-            "max_distance_m": self.max_distance_m,
-            "fixed_alpha": self.fixed_alpha,
-            "min_sigma_db": self.min_sigma_db,
-        }
-
-    def set_params(self, **params: Any) -> PathLossModel:
-        for k, v in params.items():
-            if k not in self.get_params():
-                raise ConfigError(f"PathLossModel: unknown parameter {k!r}")
-            setattr(self, k, v)
-        return self
+    d0_m: float = 1.0
+    min_distance_m: float = 0.5
+    max_distance_m: float | None = None
+    fixed_alpha: float | None = None
+    min_sigma_db: float = 0.5
 
     def __repr__(self) -> str:
         fitted = ""
@@ -107,10 +87,6 @@ class PathLossModel:
     @property
     def is_fitted(self) -> bool:
         return hasattr(self, "alpha_")
-
-    def _check_fitted(self) -> None:
-        if not self.is_fitted:
-            raise NotFittedError("PathLossModel is not fitted yet: call fit(rss_dbm, d_m) first")
 
     def _check_params(self) -> None:
         if not (np.isfinite(self.d0_m) and self.d0_m > 0):
@@ -243,32 +219,14 @@ class PathLossModel:
         return self.d0_m * 10.0 ** (mu10 - z * s10), self.d0_m * 10.0 ** (mu10 + z * s10)
 
     # ---------------------------------------------------------------------------- persistence
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready parameters and fitted values."""
-        self._check_fitted()
-        return {
-            "params": self.get_params(),
-            "p0_dbm": self.p0_dbm_,
-            "alpha": self.alpha_,
-            "sigma_db": self.sigma_db_,
-            "n": self.n_,
-        }
+    def _fitted_dict(self) -> dict[str, Any]:
+        return {"p0_dbm": self.p0_dbm_, "alpha": self.alpha_, "sigma_db": self.sigma_db_, "n": self.n_}
 
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> PathLossModel:
-        """Inverse of :meth:`to_dict` (InputError naming the missing key)."""
-        try:
-            m = cls(**d["params"])
-            m._check_params()
-            m.p0_dbm_ = float(d["p0_dbm"])
-            m.alpha_ = float(d["alpha"])
-            m.sigma_db_ = float(d["sigma_db"])
-            m.n_ = int(d["n"])
-        except KeyError as exc:
-            raise InputError(f"path-loss model: missing key {exc}") from None
-        except (TypeError, ValueError, ConfigError) as exc:
-            raise InputError(f"path-loss model: bad value ({exc})") from None
-        if not (np.isfinite(m.alpha_) and m.alpha_ > 0 and np.isfinite(m.p0_dbm_)
-                and np.isfinite(m.sigma_db_) and m.sigma_db_ > 0):
+    def _restore_fitted(self, d: dict[str, Any]) -> None:
+        self.p0_dbm_ = float(d["p0_dbm"])
+        self.alpha_ = float(d["alpha"])
+        self.sigma_db_ = float(d["sigma_db"])
+        self.n_ = int(d["n"])
+        if not (np.isfinite(self.alpha_) and self.alpha_ > 0 and np.isfinite(self.p0_dbm_)
+                and np.isfinite(self.sigma_db_) and self.sigma_db_ > 0):
             raise InputError("path-loss model: alpha and sigma_db must be finite and > 0")
-        return m
