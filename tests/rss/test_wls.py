@@ -86,12 +86,13 @@ def test_matches_scipy_and_covariance_is_calibrated():
     sig = 0.3 + 0.05 * true_d
     d = true_d + rng.normal(0, 1, true_d.shape) * sig
     res = wls(a, d, sig)
-    # same answer as scipy's least_squares from the truth (a far-from-degenerate, unimodal case)
+    # same answer as scipy's least_squares started from the truth (not from our solution): a
+    # far-from-degenerate, unimodal case, so both must land on the same minimum
     worst = 0.0
     for e in range(0, n_ep, 150):
         def fun(x, e=e):
             return (np.hypot(x[0] - a[:, 0], x[1] - a[:, 1]) - d[e]) / sig[e]
-        sol = least_squares(fun, res.xy_m[e] + 0.5, method="lm", xtol=1e-12, ftol=1e-12)
+        sol = least_squares(fun, p[e], method="lm", xtol=1e-12, ftol=1e-12)
         worst = max(worst, float(np.max(np.abs(sol.x - res.xy_m[e]))))
     assert worst < 1e-5
     # normalised errors: (J^T W J)^-1 is the right covariance to first order

@@ -4,10 +4,31 @@ is checked against (tests) and timed against (benchmarks). filterpy is a develop
 
 Same model as :mod:`pocketnav.fusion.ekf`: polar constant velocity, ``Q = diag(q_per_s) * T``,
 measurement rows selected by the mask, heading residual and state heading wrapped.
+
+Independence from the code under test (issue 20). The prediction, the Kalman gain, the covariance
+update and the innovation are filterpy's; the model (``f``, ``F``, ``Q``, ``h``, ``H``, ``R``) is
+written here from the module docstrings of :mod:`pocketnav.fusion.ekf`, :mod:`~pocketnav.fusion.ekf_hb`
+and :mod:`~pocketnav.fusion.ekf_tc`, not imported from :mod:`pocketnav.fusion._kernels`. The
+tightly-coupled filter's per-range decisions are written from ``ekf_tc``'s documented equations in
+a different form than the compiled ``_kernels.update_ranges`` / ``gate_huber``:
+
+- order ``"nearest"``: Python's ``sorted`` of the range indices by measured ``d_i`` (stable, like the
+  documented "by increasing measured d_i", ties in observation order), not ``np.argsort``;
+- gate: the 1-dof chi-square test as an acceptance interval on the innovation, reject when
+  ``|y_i| > sqrt(gate_chi2 * S_i)`` (``S_i`` from filterpy's ``P`` and this module's ``H_i``), not
+  the NIS ``y^2 / S > gate_chi2``;
+- Huber: the documented IRLS weight ``w = min(1, huber_c / |nu_i|)`` and ``R_i / w``, not the
+  code's ``R sqrt(nu2) / huber_c`` branch.
+
+Still shared with the code under test, on purpose: :func:`pocketnav.frames.wrap_angle` (the
+project's one definition of the (-pi, pi] convention, which both must follow), the configuration
+dataclasses :class:`~pocketnav.fusion.config.EkfConfig` / ``TcEkfConfig`` (the inputs and their
+defaults) and the documented update order (PDR rows, then the ranges, each re-linearised).
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -120,7 +141,8 @@ def run_filterpy_ekf(x0: ArrayLike, cfg: EkfConfig, t0_s: float, t_s: ArrayLike,
 class FilterpyTcEkf(FilterpyHeadingBiasEkf):
     """The tightly-coupled variant (:mod:`pocketnav.fusion.ekf_tc`) on filterpy: the heading-bias
     model, each epoch the PDR rows then one scalar filterpy update per range (``h = |p - a|``,
-    Jacobian with the floored distance; gate, Huber inflation and order as in that module).
+    Jacobian with the floored distance; gate, Huber inflation and order from that module's
+    documented equations, see the module docstring for how they differ from the code's).
 
     With ``cfg.range_bias_sigma_m > 0`` the state carries ``n_anchors`` range biases: dense
     ``F = diag(F_cv, exp(-T / tau) I)``, ``Q = diag(q T, sigma^2 (1 - exp(-2 T / tau)) I)``, the
@@ -172,7 +194,8 @@ class FilterpyTcEkf(FilterpyHeadingBiasEkf):
         dof = int(mask.sum())
         if dof:
             nis += self.update(np.where(mask, z, 0.0), c.r_pdr, mask)
-        order = np.argsort(d, kind="stable") if c.order == "nearest" else np.arange(len(d))
+        idx = list(range(len(d)))
+        order = sorted(idx, key=lambda j: float(d[j])) if c.order == "nearest" else idx
         n_used = n_gated = 0
         for i in order:
             f = self.f
@@ -187,11 +210,12 @@ class FilterpyTcEkf(FilterpyHeadingBiasEkf):
             r = (c.range_k * s[i]) ** 2 + c.range_r0_m2
             y = d[i] - rho - (f.x[b, 0] if b >= 0 else 0.0)
             S = float((H @ f.P @ H.T).item()) + r
-            if c.gate_chi2 > 0 and y * y / S > c.gate_chi2:
+            if c.gate_chi2 > 0 and abs(y) > math.sqrt(c.gate_chi2 * S):  # outside the chi2(1) gate
                 n_gated += 1
                 continue
-            if c.huber_c > 0 and y * y / S > c.huber_c ** 2:
-                r *= np.sqrt(y * y / S) / c.huber_c
+            if c.huber_c > 0:  # Huber IRLS weight on the normalised innovation
+                w = min(1.0, c.huber_c / max(abs(y) / math.sqrt(S), 1e-300))
+                r = r / w
 
             def hx(x: NDArray[np.float64], ax: float = ax, ay: float = ay,
                    b: int = b) -> NDArray[np.float64]:
