@@ -99,3 +99,39 @@ def test_nis_summary():
     assert abs(s["mean_per_dof"] - 1.0) < 0.03
     assert abs(s["share_above_chi2_95"] - 0.05) < 0.01
     assert nis_summary([np.nan], [0])["mean_per_dof"] is None
+
+
+# ------------------------------------------------------------------------- error_cdf (issue 20)
+
+
+def _cdf_by_counting(values):
+    """P(e <= v) for each finite v, by counting (no sorting, no numpy)."""
+    fin = [v for v in values if v == v and abs(v) != float("inf")]
+    return {v: sum(1 for w in fin if w <= v) / len(fin) for v in fin}
+
+
+def test_error_cdf_known_values():
+    from pocketnav.metrics import error_cdf
+
+    x, p = error_cdf([3.0, np.nan, 1.0, np.inf, 0.5, -np.inf, 2.0])
+    assert x.tolist() == [0.5, 1.0, 2.0, 3.0]  # the finite errors, sorted
+    assert p.tolist() == [0.25, 0.5, 0.75, 1.0]
+    x, p = error_cdf([])
+    assert x.size == 0 and p.size == 0
+    x, p = error_cdf([np.nan, np.inf])
+    assert x.size == 0 and p.size == 0
+
+
+def test_error_cdf_is_the_counted_cdf_with_ties():
+    from pocketnav.metrics import error_cdf
+
+    rng = np.random.default_rng(5)
+    e = np.round(rng.exponential(2.0, 200), 1)  # many ties
+    e[::17] = np.nan
+    x, p = error_cdf(e)
+    want = _cdf_by_counting(e.tolist())
+    assert len(x) == len(p) == sum(np.isfinite(e))
+    assert np.all(np.diff(x) >= 0) and np.all(np.diff(p) > 0)
+    # the step plot reads the last of equal values: that one is P(e <= v)
+    last = {float(v): float(q) for v, q in zip(x, p, strict=True)}
+    assert last == pytest.approx(want)
