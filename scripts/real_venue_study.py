@@ -333,15 +333,20 @@ def sensitivity(trials: Sequence[Trial], grid: Grid) -> dict[str, list[dict[str,
     return out
 
 
-def _git_commit() -> str | None:
+def _git_state() -> dict[str, Any]:
+    """The commit and the uncommitted changes under src/ and scripts/ (paths) when run."""
     try:
+        here = Path(__file__).resolve().parent
         out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
-                             cwd=Path(__file__).parent, check=True)
+                             cwd=here, check=True)
+        top = subprocess.run(["git", "rev-parse", "--show-toplevel"], capture_output=True,
+                             text=True, cwd=here, check=True).stdout.strip()
         dirty = subprocess.run(["git", "status", "--porcelain", "--", "src", "scripts"],
-                               capture_output=True, text=True, cwd=Path(__file__).parent)
-        return out.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
+                               capture_output=True, text=True, cwd=top, check=True)
+        return {"commit": out.stdout.strip(),
+                "uncommitted": [ln[3:] for ln in dirty.stdout.splitlines() if ln.strip()]}
     except (OSError, subprocess.CalledProcessError):
-        return None
+        return {"commit": None, "uncommitted": None}
 
 
 def _sha256(p: Path) -> str:
@@ -359,6 +364,55 @@ def _table(rows: dict[str, dict[str, Any]], label: str) -> str:
                          f"{s['p75_m']:.1f} m / {100 * s['floor_hit']:.0f} % (n={s['n_points']})")
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def _fmt(v: Any, pct: bool = False) -> str:
+    if v is None:
+        return "-"
+    return f"{100 * v:.0f} %" if pct else f"{v:.1f}"
+
+
+def markdown(res: dict[str, Any]) -> str:
+    """The per-route, pooled and chosen-setting tables of a result, as Markdown."""
+    out = ["| route | logfiles | " + " | ".join(f"{m} p75 (m)" for m in METHODS) + " | "
+           + " | ".join(f"{m} floor hit" for m in METHODS[1:])
+           + " | knn-wifi CEP50 / CEP95 (m) | landmarks | coverage median / max (m) |",
+           "|---" * (2 * len(METHODS) + 4) + "|"]
+    rows = [(f"{r}", v["methods"], len(v["logfiles"]), v["coverage_m"])
+            for r, v in res["routes"].items()]
+    rows.append(("**pooled**", res["pooled"], len(res["trials"]), None))
+    if res.get("pooled_stair_walks"):
+        n = sum(len(set(u["facts"]["floors"])) > 1 for u in res["trials"].values())
+        rows.append(("stair walks (51, 52)", res["pooled_stair_walks"], n, None))
+    for name, st, n, cov in rows:
+        w = st["knn-wifi"]
+        out.append(f"| {name} | {n} | " + " | ".join(_fmt(st[m]["p75_m"]) for m in METHODS)
+                   + " | " + " | ".join(_fmt(st[m]["floor_hit"], True) for m in METHODS[1:])
+                   + f" | {_fmt(w['cep50_m'])} / {_fmt(w['cep95_m'])} | {w['n_points']} | "
+                   + ("" if cov is None else f"{_fmt(cov['median'])} / {_fmt(cov['max'])}") + " |")
+    out += ["", "| left-out route | " + " | ".join(f"{m}: windows (s), k, inner p75 (m)"
+                                                  for m in METHODS[1:]) + " |",
+            "|---" * len(METHODS) + "|"]
+    for r, f in res["folds"].items():
+        out.append(f"| {r} | " + " | ".join(
+            ", ".join(f"{kind} {w:g}" for kind, w in f[m]["windows_s"].items())
+            + f"; k = {f[m]['k']}; {_fmt(f[m]['inner_p75_m'])}" for m in METHODS[1:]) + " |")
+    if "sensitivity" in res:
+        out += ["", "| method | windows (s) | " + " | ".join(
+            f"k={row['k']}" for row in res["sensitivity"]["knn-wifi"]
+            if row["windows_s"] == res["sensitivity"]["knn-wifi"][0]["windows_s"]) + " |"]
+        out.append("|---" * (2 + sum(row["windows_s"] == res["sensitivity"]["knn-wifi"][0][
+            "windows_s"] for row in res["sensitivity"]["knn-wifi"])) + "|")
+        for m, table in res["sensitivity"].items():
+            seen: list[dict[str, float]] = []
+            for row in table:
+                if row["windows_s"] not in seen:
+                    seen.append(row["windows_s"])
+            for w in seen:
+                out.append(f"| {m} | " + ", ".join(f"{kind} {v:g}" for kind, v in w.items())
+                           + " | " + " | ".join(_fmt(row["p75_m"]) for row in table
+                                                if row["windows_s"] == w) + " |")
+    return "\n".join(out) + "\n"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -385,7 +439,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(f"sensitivity {method} windows={w}: p75 by k "
                       + ", ".join(f"{r['k']}: {r['p75_m']:.1f}" for r in rows
                                   if r["windows_s"] == w and r["p75_m"] is not None))
-    res["version"] = {"pocketnav": pocketnav.__version__, "commit": _git_commit()}
+    res["version"] = {"pocketnav": pocketnav.__version__} | _git_state()
     res["config"] = {"grid": {"k": list(grid.k), "wifi_window_s": list(grid.wifi_window_s),
                               "ble_window_s": list(grid.ble_window_s)},
                      "missing_dbm": MISSING_DBM, "eps_db": EPS_DB, "epoch_s": 1.0,
@@ -397,6 +451,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                      "logfiles": {t.name: {"sha256": _sha256(t.path)} for t in trials}}
     res["elapsed_s"] = round(time.perf_counter() - t0, 1)
     (out / "real_venue.json").write_text(json.dumps(res, indent=1))
+    (out / "real_venue_tables.md").write_text(markdown(res))
     print(_table({r: v["methods"] for r, v in res["routes"].items()}, "route"))
     print(_table({"pooled": res["pooled"]}
                  | ({"stair walks": res["pooled_stair_walks"]} if res["pooled_stair_walks"] else {}),

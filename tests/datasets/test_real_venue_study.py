@@ -72,3 +72,5 @@ def test_leave_route_out_core_on_three_routes():
         for m in rv.METHODS[1:]:
             assert fold[m]["k"] in grid.k
     assert set(res["routes"]) == {"04", "05", "23"}
+    assert res["routes"]["23"]["coverage_m"]["n_no_floor"] == len(trials[2].t_lm) - 1  # floor -2
+    assert "**pooled**" in rv.markdown(res)
