@@ -247,11 +247,11 @@ def coverage_m(fmap: FingerprintMap, tr: Trial) -> np.ndarray:
 
 
 def _quantiles(d: np.ndarray) -> dict[str, float | None]:
-    fin = d[np.isfinite(d)]
-    return {"median": round(float(np.median(d)), 2) if len(d) else None,
-            "p75": round(float(np.percentile(d, 75, method="hazen")), 2) if len(fin) == len(d)
-            and len(d) else None,
-            "max": round(float(d.max()), 2) if len(fin) == len(d) and len(d) else None,
+    """Median, p75 and max of coverage distances (None where a landmark's floor has no map)."""
+    ok = len(d) > 0 and bool(np.isfinite(d).all())
+    return {"median": round(float(np.median(d)), 2) if ok else None,
+            "p75": round(float(np.percentile(d, 75, method="hazen")), 2) if ok else None,
+            "max": round(float(d.max()), 2) if ok else None,
             "n_no_floor": int(np.sum(~np.isfinite(d)))}
 
 
@@ -450,7 +450,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     res["inputs"] = {"data": str(args.data.resolve()),
                      "logfiles": {t.name: {"sha256": _sha256(t.path)} for t in trials}}
     res["elapsed_s"] = round(time.perf_counter() - t0, 1)
-    (out / "real_venue.json").write_text(json.dumps(res, indent=1))
+    (out / "real_venue.json").write_text(json.dumps(res, indent=1, allow_nan=False))
     (out / "real_venue_tables.md").write_text(markdown(res))
     print(_table({r: v["methods"] for r, v in res["routes"].items()}, "route"))
     print(_table({"pooled": res["pooled"]}
