@@ -366,6 +366,30 @@ def _table(rows: dict[str, dict[str, Any]], label: str) -> str:
     return "\n".join(lines)
 
 
+def data_summary(trials: Sequence[Trial]) -> dict[str, Any]:
+    """What the radio data hold: per phone the scan interval and transmitters; distinct totals."""
+    cols = {c for tr in trials for v in tr.vectors.values() for c in v.transmitters}
+    phones: dict[str, dict[str, Any]] = {}
+    for tr in trials:
+        f = tr.facts
+        p = phones.setdefault(str(f["phone"]), {"logfiles": 0, "scan_s": [], "bssids": [],
+                                                "beacons": [], "ble_adv_per_s": []})
+        p["logfiles"] += 1
+        p["scan_s"].append(f["wifi_scan_interval_s"])
+        p["bssids"].append(f["wifi_n_bssids"])
+        p["beacons"].append(f["ble_n_beacons"])
+        p["ble_adv_per_s"].append(f["ble_adv_per_s"])
+    return {"n_bssids_total": sum(c.startswith("wifi:") for c in cols),
+            "n_ble_beacons_total": sum(c.startswith("ble:") for c in cols),
+            "floors": sorted({int(x) for tr in trials for x in tr.floor_lm}),
+            "phones": {k: {"logfiles": v["logfiles"],
+                           "wifi_scan_interval_s_median": float(np.median(v["scan_s"])),
+                           "wifi_bssids_per_logfile": [min(v["bssids"]), max(v["bssids"])],
+                           "ble_beacons_per_logfile": [min(v["beacons"]), max(v["beacons"])],
+                           "ble_adv_per_s_median": float(np.median(v["ble_adv_per_s"]))}
+                       for k, v in sorted(phones.items())}}
+
+
 def _fmt(v: Any, pct: bool = False) -> str:
     if v is None:
         return "-"
@@ -412,6 +436,18 @@ def markdown(res: dict[str, Any]) -> str:
                 out.append(f"| {m} | " + ", ".join(f"{kind} {v:g}" for kind, v in w.items())
                            + " | " + " | ".join(_fmt(row["p75_m"]) for row in table
                                                 if row["windows_s"] == w) + " |")
+    if "data" in res:
+        d = res["data"]
+        out += ["", f"Distinct transmitters over these logfiles: {d['n_bssids_total']} WiFi BSSIDs, "
+                f"{d['n_ble_beacons_total']} BLE beacons; landmark floors {d['floors']}.", "",
+                "| phone | logfiles | WiFi scan interval, median (s) | BSSIDs per logfile | "
+                "beacons heard per logfile | BLE advertisements per s, median |",
+                "|---|---|---|---|---|---|"]
+        for ph, v in d["phones"].items():
+            out.append(f"| {ph} | {v['logfiles']} | {v['wifi_scan_interval_s_median']:.2f} | "
+                       f"{v['wifi_bssids_per_logfile'][0]}-{v['wifi_bssids_per_logfile'][1]} | "
+                       f"{v['ble_beacons_per_logfile'][0]}-{v['ble_beacons_per_logfile'][1]} | "
+                       f"{v['ble_adv_per_s_median']:.2f} |")
     return "\n".join(out) + "\n"
 
 
@@ -432,6 +468,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"{len(trials)} logfiles, routes {sorted({t.route for t in trials})}, loaded in "
           f"{time.perf_counter() - t0:.1f} s", flush=True)
     res = run_study(trials, grid, log=lambda s: print(s, flush=True))
+    res["data"] = data_summary(trials)
     if args.sensitivity:
         res["sensitivity"] = sensitivity(trials, grid)
         for method, rows in res["sensitivity"].items():
