@@ -1,0 +1,182 @@
+"""A small mutation check (issue 20): do the tests notice when the code is wrong?
+
+Each mutant changes ONE operator or constant of a target module (``+`` <-> ``-``, ``*`` <-> ``/``,
+``<`` <-> ``<=``, ``>`` <-> ``>=``, ``==`` <-> ``!=``, ``and`` <-> ``or``, a numeric constant x2, or
+0 -> 1), is written into a temporary copy of ``src/pocketnav`` and the tests that target the
+module are run against it (``PYTHONPATH`` puts the copy first; ``-x``, so a killed mutant stops at
+its first failure). A mutant is *killed* when the tests fail, *survives* when they pass; mutants
+whose tests time out count as killed (reported apart). Docstrings are never mutated.
+
+Not part of the default test run (it takes minutes). Usage::
+
+    .venv/bin/python scripts/mutation_check.py                 # every target
+    .venv/bin/python scripts/mutation_check.py metrics --limit 10
+    .venv/bin/python scripts/mutation_check.py --json out.json
+
+Prints the kill rate per target and lists the survivors (line, original -> mutant).
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import copy
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+PY = sys.executable
+
+TARGETS: dict[str, tuple[str, list[str]]] = {
+    "metrics": ("pocketnav/metrics.py",
+                ["tests/test_metrics.py", "tests/datasets/test_ranging.py",
+                 "tests/report/test_figures.py", "tests/test_competition_score.py"]),
+    "imu/steps": ("pocketnav/imu/steps.py",
+                  ["tests/imu/test_steps.py", "tests/imu/test_step_model.py"]),
+}
+
+SWAP_BIN = {ast.Add: ast.Sub, ast.Sub: ast.Add, ast.Mult: ast.Div, ast.Div: ast.Mult,
+            ast.FloorDiv: ast.Mult, ast.Pow: ast.Mult}
+SWAP_CMP = {ast.Lt: ast.LtE, ast.LtE: ast.Lt, ast.Gt: ast.GtE, ast.GtE: ast.Gt, ast.Eq: ast.NotEq,
+            ast.NotEq: ast.Eq}
+SWAP_BOOL = {ast.And: ast.Or, ast.Or: ast.And}
+
+
+@dataclass
+class Mutant:
+    index: int
+    line: int
+    kind: str
+    before: str
+    after: str
+    status: str = ""
+    seconds: float = 0.0
+
+
+def _docstring_nodes(tree: ast.AST) -> set[int]:
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Module, ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            body = getattr(node, "body", [])
+            if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant) \
+                    and isinstance(body[0].value.value, str):
+                out.add(id(body[0].value))
+    return out
+
+
+def _sites(tree: ast.AST) -> list[tuple[ast.AST, str]]:
+    """Every mutable node in a fixed (walk) order, with its kind."""
+    skip = _docstring_nodes(tree)
+    sites: list[tuple[ast.AST, str]] = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.BinOp) and type(node.op) in SWAP_BIN:
+            sites.append((node, "binop"))
+        elif isinstance(node, ast.AugAssign) and type(node.op) in SWAP_BIN:
+            sites.append((node, "augassign"))
+        elif isinstance(node, ast.Compare) and type(node.ops[0]) in SWAP_CMP:
+            sites.append((node, "compare"))
+        elif isinstance(node, ast.BoolOp):
+            sites.append((node, "boolop"))
+        elif isinstance(node, ast.Constant) and id(node) not in skip \
+                and type(node.value) in (int, float) and not isinstance(node.value, bool):
+            sites.append((node, "constant"))
+    return sites
+
+
+def _mutate(node: ast.AST, kind: str) -> None:
+    if kind in ("binop", "augassign"):
+        node.op = SWAP_BIN[type(node.op)]()  # type: ignore[attr-defined]
+    elif kind == "compare":
+        node.ops[0] = SWAP_CMP[type(node.ops[0])]()  # type: ignore[attr-defined]
+    elif kind == "boolop":
+        node.op = SWAP_BOOL[type(node.op)]()  # type: ignore[attr-defined]
+    else:
+        v = node.value  # type: ignore[attr-defined]
+        node.value = 1 if v == 0 else v * 2  # type: ignore[attr-defined]
+
+
+def mutants(source: str) -> list[tuple[Mutant, str]]:
+    """Every single-site mutant of ``source``: (description, mutated module source)."""
+    tree = ast.parse(source)
+    out = []
+    for i, (_, kind) in enumerate(_sites(tree)):
+        t2 = copy.deepcopy(tree)
+        node, _ = _sites(t2)[i]
+        before = ast.unparse(node)
+        _mutate(node, kind)
+        after = ast.unparse(node)
+        out.append((Mutant(i, node.lineno, kind, before[:70], after[:70]), ast.unparse(t2)))
+    return out
+
+
+def run_target(name: str, limit: int | None, timeout_s: float) -> list[Mutant]:
+    rel, tests = TARGETS[name]
+    src = (REPO / "src" / rel).read_text(encoding="utf-8")
+    todo = mutants(src)[:limit]
+    results = []
+    with tempfile.TemporaryDirectory(prefix="pn-mut-") as tmp:
+        root = Path(tmp) / "src"
+        shutil.copytree(REPO / "src" / "pocketnav", root / "pocketnav",
+                        ignore=shutil.ignore_patterns("__pycache__"))
+        target = root / rel
+        env = {**os.environ, "PYTHONPATH": str(root), "PYTHONDONTWRITEBYTECODE": "1",
+               "NUMBA_DISABLE_JIT": os.environ.get("NUMBA_DISABLE_JIT", "0")}
+        cmd = [PY, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", "-p", "no:randomly",
+               "--no-header", "-o", "addopts=", *tests]
+        # the unmutated copy must pass, or every mutant would look killed
+        base = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=timeout_s)
+        if base.returncode != 0:
+            raise SystemExit(f"{name}: the tests fail on the unmutated copy:\n{base.stdout[-2000:]}")
+        for m, code in todo:
+            target.write_text(code, encoding="utf-8")
+            t0 = time.perf_counter()
+            try:
+                r = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True,
+                                   timeout=timeout_s)
+                m.status = "survived" if r.returncode == 0 else "killed"
+            except subprocess.TimeoutExpired:
+                m.status = "timeout"
+            m.seconds = round(time.perf_counter() - t0, 1)
+            results.append(m)
+            print(f"  {name}:{m.line} {m.kind:9s} {m.before!r} -> {m.after!r}: {m.status}",
+                  flush=True)
+        target.write_text(src, encoding="utf-8")
+    return results
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("targets", nargs="*", help=f"some of {list(TARGETS)} (default: all)")
+    ap.add_argument("--limit", type=int, default=None, help="at most this many mutants per target")
+    ap.add_argument("--timeout", type=float, default=120.0, help="seconds per mutant's test run")
+    ap.add_argument("--json", type=Path, default=None, help="write the results here")
+    a = ap.parse_args(argv)
+    bad = [t for t in a.targets if t not in TARGETS]
+    if bad:
+        ap.error(f"unknown target(s) {bad}; choose from {list(TARGETS)}")
+    report = {}
+    for name in a.targets or list(TARGETS):
+        res = run_target(name, a.limit, a.timeout)
+        killed = sum(m.status != "survived" for m in res)
+        rate = killed / len(res) if res else float("nan")
+        report[name] = {"mutants": len(res), "killed": killed,
+                        "timeouts": sum(m.status == "timeout" for m in res),
+                        "kill_rate": rate, "survivors": [asdict(m) for m in res if m.status == "survived"]}
+        print(f"{name}: {killed}/{len(res)} killed ({100 * rate:.0f} %)")
+        for m in res:
+            if m.status == "survived":
+                print(f"    survived  line {m.line}: {m.before}  ->  {m.after}")
+    if a.json:
+        a.json.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
