@@ -56,3 +56,19 @@ def test_missing_estimates_are_counted_and_trials_pool() -> None:
     assert s["p75_m"] == pytest.approx(np.percentile([1.0, 3.0], 75, method="hazen"))
     empty = competition_score(landmark_errors([9.0], [[0, 0]], None, [0.0, 1.0], [[0, 0], [0, 0]]))
     assert empty["p75_m"] is None and empty["n_points"] == 0 and empty["n_missing"] == 1
+
+
+def test_an_empty_pool_and_bad_inputs() -> None:
+    s = competition_score([])
+    assert s["p75_m"] is None and s["n_points"] == 0 and s["n_missing"] == 0
+    with pytest.raises(ValueError, match="non-decreasing"):
+        landmark_errors([2.0, 1.0], [[0, 0], [1, 1]], None, [0.0, 3.0], [[0, 0], [0, 0]])
+    with pytest.raises(ValueError, match="one per position"):
+        landmark_errors([1.0, 2.0], [[0, 0]], None, [0.0, 3.0], [[0, 0], [0, 0]])
+
+
+def test_a_floor_below_counts_as_much_as_a_floor_above() -> None:
+    t = np.array([0.0, 1.0, 2.0])
+    xy = np.zeros((3, 2))
+    e = landmark_errors(t, xy, [0, 1, -1], t, np.zeros((3, 2)), [0, 0, 0])
+    assert e["floor_error"].tolist() == [1.0, 1.0] and e["error_m"].tolist() == [15.0, 15.0]

@@ -135,3 +135,31 @@ def test_error_cdf_is_the_counted_cdf_with_ties():
     # the step plot reads the last of equal values: that one is P(e <= v)
     last = {float(v): float(q) for v, q in zip(x, p, strict=True)}
     assert last == pytest.approx(want)
+
+
+def test_rmse_of_position_differences_by_hand():
+    from pocketnav.metrics import rmse
+
+    d = np.array([[3.0, 4.0], [0.0, 0.0], [np.nan, 1.0], [6.0, 8.0]])  # norms 5, 0, (NaN), 10
+    assert rmse(d) == pytest.approx(np.sqrt((25.0 + 0.0 + 100.0) / 3.0))
+
+
+def test_nis_summary_by_hand():
+    from pocketnav.metrics import nis_summary
+
+    # chi2(2) 95 % point = 5.991; chi2(4) 95 % point = 9.488
+    s = nis_summary([1.0, 6.5, 9.0, 12.0, np.nan], [2.0, 2.0, 4.0, 4.0, 2.0])
+    assert s["n_updates"] == 4
+    assert s["mean_per_dof"] == pytest.approx((1.0 + 6.5 + 9.0 + 12.0) / 12.0)
+    assert s["share_above_chi2_95"] == pytest.approx(2 / 4)  # 6.5 > 5.99 and 12 > 9.49
+    empty = nis_summary([np.nan], [0.0])
+    assert empty == {"mean_per_dof": None, "share_above_chi2_95": None, "n_updates": 0}
+
+
+def test_anchor_stats_share_of_epochs_with_three_or_more():
+    s = _session()
+    a = anchor_stats(s)
+    # the phone hears a, b every epoch (2); phone + watch hear a, b, c in even epochs (3)
+    assert a["phone_hist"] == [0, 0, 100] and a["combined_hist"] == [0, 0, 50, 50]
+    assert a["phone_ge3_share"] == 0.0 and a["combined_ge3_share"] == 0.5
+    assert a["anchor_epoch_pairs_phone"] == 200 and a["anchor_epoch_pairs_combined"] == 250

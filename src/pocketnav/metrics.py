@@ -91,7 +91,8 @@ def track_errors(track: Trajectory, ref_xy_m: FloatArray) -> FloatArray:
 
 
 def error_cdf(err_m: ArrayLike) -> tuple[FloatArray, FloatArray]:
-    """Empirical CDF: sorted finite errors and ``P(e <= value)`` for each."""
+    """Empirical CDF: the sorted finite errors and, for the i-th of them, ``i / n`` (so for tied
+    values only the last of the ties carries ``P(e <= value)``; drawn as a step, that is the CDF)."""
     e = np.sort(np.asarray(err_m, dtype=float)[np.isfinite(err_m)])
     return e, np.arange(1, e.size + 1) / max(e.size, 1)
 

@@ -17,11 +17,11 @@ the exact truth a simulator knows (``truth/``).
 
 Repair rules (applied by :func:`read_session`, each repair counted in ``Session.repairs``):
 
-- IMU rows with NaN/inf in any field are dropped (``imu_nan_rows_dropped``).
-- IMU rows whose time stamp equals the previous one are dropped (``imu_duplicate_t_dropped``).
+- IMU rows with NaN/inf in any field are dropped (``imu_phone_nan_rows_dropped``).
+- IMU rows whose time stamp equals the previous one are dropped (``imu_phone_duplicate_t_dropped``).
 - IMU time going backwards is refused (the order of the samples is then unknown).
 - IMU gaps (an interval > ``GAP_FACTOR`` x the median interval) are kept as they are and counted
-  (``imu_gaps``); the IMU block uses each sample's own time step.
+  (``imu_phone_gaps``); the IMU block uses each sample's own time step.
 - IMU units are checked: the median specific-force norm must lie in [4, 20] m/s^2 (refuses data in
   g or mg), the 99.9th percentile of the gyro norm must be below 20 rad/s (refuses deg/s), and the
   median sampling interval must lie in [0.1 ms, 1 s] (refuses ms or ns time stamps).
