@@ -72,3 +72,13 @@ def test_a_floor_below_counts_as_much_as_a_floor_above() -> None:
     xy = np.zeros((3, 2))
     e = landmark_errors(t, xy, [0, 1, -1], t, np.zeros((3, 2)), [0, 0, 0])
     assert e["floor_error"].tolist() == [1.0, 1.0] and e["error_m"].tolist() == [15.0, 15.0]
+
+
+def test_floors_compare_as_levels_and_equal_times_are_allowed() -> None:
+    """A landmark on floor -2 estimated on floor -2 is a hit (not 4 floors off); two estimates at
+    the same time are legal (non-decreasing), the later row wins."""
+    t = np.array([0.0, 1.0, 1.0])
+    xy = np.array([[0.0, 0.0], [9.0, 9.0], [3.0, 4.0]])
+    e = landmark_errors(t, xy, [-2, -2, -2], [0.0, 1.0], np.zeros((2, 2)), [-2, -2])
+    assert e["floor_error"].tolist() == [0.0] and e["error_m"].tolist() == [5.0]
+    assert competition_score(e)["floor_hit"] == 1.0

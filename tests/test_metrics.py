@@ -163,3 +163,21 @@ def test_anchor_stats_share_of_epochs_with_three_or_more():
     assert a["phone_hist"] == [0, 0, 100] and a["combined_hist"] == [0, 0, 50, 50]
     assert a["phone_ge3_share"] == 0.0 and a["combined_ge3_share"] == 0.5
     assert a["anchor_epoch_pairs_phone"] == 200 and a["anchor_epoch_pairs_combined"] == 250
+
+
+def test_nis_of_an_update_without_rows_is_not_counted():
+    from pocketnav.metrics import nis_summary
+
+    s = nis_summary([0.5, 3.0], [0.0, 2.0])  # a finite value with dof 0 is no update
+    assert s["n_updates"] == 1 and s["mean_per_dof"] == pytest.approx(1.5)
+
+
+def test_an_epoch_with_exactly_three_anchors_counts_as_three_or_more():
+    t0 = 0.0
+    rows = [(k + 0.5, k, a, -60.0) for k in range(4) for a in ("a", "b", "c")[: 3 if k < 2 else 2]]
+    w = WifiScans([r[0] for r in rows], [r[1] for r in rows], [r[2] for r in rows],
+                  [r[3] for r in rows], "phone")
+    s = Session(meta={"name": "x"}, anchors=Anchors(["a", "b", "c"], [0, 1, 2], [0, 0, 1]),
+                wifi={"phone": w}, landmarks=Landmarks([t0, 4.0], [0.0, 1.0], [0.0, 0.0]))
+    a = anchor_stats(s)
+    assert a["phone_hist"][3] == 2 and a["phone_ge3_share"] == pytest.approx(2 / a["n_epochs"])
