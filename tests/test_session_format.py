@@ -203,3 +203,15 @@ def test_columns_in_any_order_and_extra_columns(tmp_path: Path) -> None:
     s = read_session(folder)
     assert s.anchors.anchor_id[0] == rows[1][0]
     assert s.anchors.x_m[0] == float(rows[1][1])
+
+
+def test_meta_json_with_a_utf8_bom_reads_as_the_csv_files_do(tmp_path):
+    """Windows editors write a BOM; the CSV files accept it, and so does meta.json."""
+    from pocketnav.session import read_session, write_session
+
+    from helpers import small_session
+
+    folder = write_session(small_session(), tmp_path / "s")
+    meta = folder / "meta.json"
+    meta.write_bytes(b"\xef\xbb\xbf" + meta.read_bytes())
+    assert read_session(folder).name == "small"

@@ -470,9 +470,6 @@ def _cut_inside_last_number(f: str) -> int:
     raise AssertionError(f"no such cut in {f}")  # pragma: no cover
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="src bug (issue 20): a last line cut inside its last number reads as a "
-                          "changed value, neither refused nor dropped and counted")
 @pytest.mark.parametrize("f", ["imu_phone.csv", "wifi_phone.csv", "wifi_watch.csv"])
 def test_cut_inside_the_last_number_is_refused_or_dropped_and_counted(f):
     k = _cut_inside_last_number(f)
@@ -490,8 +487,6 @@ def test_cut_inside_the_last_number_is_refused_or_dropped_and_counted(f):
         shutil.rmtree(d.parent)
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="src bug (issue 20): read_anchors refuses a bad floor without its line")
 def test_bad_floor_is_refused_at_its_line():
     check(("anchors.csv", _text(HEADER["anchors.csv"],
                                 [r[:3] + (["nan"] if i == 2 else r[3:]) for i, r in enumerate(ROWS["anchors.csv"])]),

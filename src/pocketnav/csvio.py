@@ -55,6 +55,7 @@ def read_table(
     optional: Sequence[str] = (),
     text_columns: Sequence[str] = (),
     allow_empty: bool = False,
+    counts: dict[str, int] | None = None,
 ) -> dict[str, np.ndarray]:
     """Read a headed CSV into ``{column: array}``.
 
@@ -71,6 +72,10 @@ def read_table(
         the caller's repair rules).
     allow_empty : bool
         Whether a file with a header and no rows is acceptable.
+    counts : dict, optional
+        When given, a last data line without its line end (a file cut while it was written: the
+        line may end inside a number, which would read as a changed value) is dropped and counted
+        as ``counts["unterminated_last_line_dropped"] = 1``; without it such a line is read.
 
     Returns
     -------
@@ -87,6 +92,9 @@ def read_table(
     path = Path(path)
     text = _read_text(path)
     lines = text.splitlines()
+    if counts is not None and len(lines) >= 2 and not text.endswith(("\n", "\r")):
+        lines = lines[:-1]
+        counts["unterminated_last_line_dropped"] = 1
     if not lines or not lines[0].strip():
         raise InputError(f"empty file: expected a header line with columns {list(required)}", path, 1)
     try:

@@ -17,6 +17,9 @@ the exact truth a simulator knows (``truth/``).
 
 Repair rules (applied by :func:`read_session`, each repair counted in ``Session.repairs``):
 
+- A last line of ``imu_<dev>.csv`` or ``wifi_<dev>.csv`` without its line end (the file was cut
+  while it was written, possibly inside a number) is dropped and counted
+  (``imu_<dev>_unterminated_last_line_dropped``, ``wifi_<dev>_unterminated_last_line_dropped``).
 - IMU rows with NaN/inf in any field are dropped (``imu_phone_nan_rows_dropped``).
 - IMU rows whose time stamp equals the previous one are dropped (``imu_phone_duplicate_t_dropped``).
 - IMU time going backwards is refused (the order of the samples is then unknown).
@@ -150,7 +153,7 @@ def _read_meta(folder: Path) -> dict[str, Any]:
     if not p.is_file():
         raise InputError("not a pocketnav session folder: meta.json is missing", folder)
     try:
-        text = p.read_text(encoding="utf-8")
+        text = p.read_text(encoding="utf-8-sig")  # a BOM is accepted, as in the CSV files
         meta = json.loads(text)
     except UnicodeDecodeError:
         raise InputError("expected UTF-8 JSON", p) from None
@@ -186,7 +189,10 @@ def read_imu(path: str | Path, repairs: dict[str, int] | None = None, device: st
     """Read ``imu_<device>.csv`` applying the documented repair rules (see module docstring)."""
     path = Path(path)
     repairs = {} if repairs is None else repairs
-    cols = read_table(path, ("t_s",) + IMU_ACC_COLS, IMU_GYR_COLS)
+    cut: dict[str, int] = {}
+    cols = read_table(path, ("t_s",) + IMU_ACC_COLS, IMU_GYR_COLS, counts=cut)
+    if cut:
+        repairs[f"imu_{device}_unterminated_last_line_dropped"] = 1
     have_gyr = [c in cols for c in IMU_GYR_COLS]
     if any(have_gyr) and not all(have_gyr):
         raise InputError(f"expected all of {list(IMU_GYR_COLS)} or none", path, 1)
@@ -248,7 +254,10 @@ def read_wifi(
     """Read ``wifi_<device>.csv`` applying the documented repair rules (see module docstring)."""
     path = Path(path)
     repairs = {} if repairs is None else repairs
-    cols = read_table(path, WIFI_COLS, text_columns=("anchor_id",), allow_empty=True)
+    cut: dict[str, int] = {}
+    cols = read_table(path, WIFI_COLS, text_columns=("anchor_id",), allow_empty=True, counts=cut)
+    if cut:
+        repairs[f"wifi_{device}_unterminated_last_line_dropped"] = 1
     t, sid, aid, rss = cols["t_s"], cols["scan_id"], cols["anchor_id"], cols["rss_dbm"]
     lines = cols[LINE]
     if not np.all(np.isfinite(t)):
@@ -307,8 +316,10 @@ def read_anchors(path: str | Path) -> Anchors:
         line = int(cols[LINE][np.flatnonzero(cols["anchor_id"] == dupe)[1]])
         raise InputError(f"duplicate anchor_id {str(dupe)!r}", path, line)
     floor = cols.get("floor")
-    if floor is not None and (not np.all(np.isfinite(floor)) or np.any(floor != np.round(floor))):
-        raise InputError("floor: expected integers", path)
+    if floor is not None:
+        bad = ~np.isfinite(floor) | (floor != np.round(np.where(np.isfinite(floor), floor, 0.0)))
+        if np.any(bad):
+            raise InputError("floor: expected an integer", path, _first_bad_line(floor, cols[LINE], bad))
     return Anchors(cols["anchor_id"], cols["x_m"], cols["y_m"], floor)
 
 
