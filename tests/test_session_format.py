@@ -215,3 +215,38 @@ def test_meta_json_with_a_utf8_bom_reads_as_the_csv_files_do(tmp_path):
     meta = folder / "meta.json"
     meta.write_bytes(b"\xef\xbb\xbf" + meta.read_bytes())
     assert read_session(folder).name == "small"
+
+
+def _with_wifi_times(tmp_path, scale: float, offset: float = 0.0):
+    from pocketnav.records import WifiScans
+    from pocketnav.session import write_session
+
+    from helpers import small_session
+
+    s = small_session()
+    w = s.wifi["phone"]
+    s.wifi["phone"] = WifiScans(w.t_s * scale + offset, w.scan_id, w.anchor_id, w.rss_dbm, "phone")
+    return write_session(s, tmp_path / f"s{scale}-{offset}")
+
+
+@pytest.mark.parametrize(("scale", "offset", "what"), [
+    (1000.0, 0.0, "ms beside the IMU's seconds"),
+    (1.0, 1.7e9, "Unix seconds beside the recording's own"),
+    (1.0, 7200.0, "two hours after the IMU"),
+])
+def test_logs_on_different_clocks_are_refused_naming_both_spans(tmp_path, scale, offset, what):
+    from pocketnav.errors import InputError
+    from pocketnav.session import read_session
+
+    folder = _with_wifi_times(tmp_path, scale, offset)
+    with pytest.raises(InputError, match=r"do not share one clock: wifi_phone spans .* imu_phone "
+                                         r"spans") as exc:
+        read_session(folder)
+    assert str(folder) in str(exc.value), what
+
+
+def test_logs_on_one_clock_with_a_short_lag_are_accepted(tmp_path):
+    from pocketnav.session import read_session
+
+    s = read_session(_with_wifi_times(tmp_path, 1.0, 30.0))  # 30 s late: the same clock
+    assert s.t_end_s - s.t_start_s < 60.0

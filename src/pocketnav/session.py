@@ -387,7 +387,52 @@ def read_session(folder: str | Path) -> Session:
     if (folder / "landmarks.csv").is_file():
         s.landmarks = read_landmarks(folder / "landmarks.csv")
     s.truth, s.truth_steps = read_truth(folder)
+    check_time_bases(s)
     return s
+
+
+MAX_GAP_S = 3600.0
+"""Largest gap between the span of one log and the span of the reference log (the IMU, else the
+first WiFi/BLE log) that :func:`check_time_bases` accepts, s."""
+
+MAX_DURATION_S = 7 * 86400.0
+"""Longest session accepted, s (a week; every later array is sized by the duration)."""
+
+
+def check_time_bases(session: Session) -> None:
+    """Refuse a session whose logs do not share one clock: every log (IMU, each WiFi/BLE receiver,
+    the landmark presses) must overlap the reference log's span (the IMU, else the first radio
+    log) to within :data:`MAX_GAP_S` and last at most 10 times as long plus 10 min (a log in ms
+    beside one in s lasts 1000 times as long), and the whole session must last at most
+    :data:`MAX_DURATION_S`. A log in milliseconds or in Unix seconds beside an IMU in seconds of
+    the recording fails the first rule; the error names both spans (before anything is sized by
+    the duration)."""
+    spans: list[tuple[str, float, float]] = []
+    if session.imu is not None and len(session.imu):
+        spans.append((f"imu_{session.imu.device}", float(session.imu.t_s[0]),
+                      float(session.imu.t_s[-1])))
+    for dev, w in session.wifi.items():
+        if len(w):
+            spans.append((f"wifi_{dev}", float(np.min(w.t_s)), float(np.max(w.t_s))))
+    if session.landmarks is not None and len(session.landmarks):
+        spans.append(("landmarks", float(session.landmarks.t_s[0]),
+                      float(session.landmarks.t_s[-1])))
+    if len(spans) < 1:
+        return
+    ref, r0, r1 = spans[0]
+    for name, a, b in spans[1:]:
+        gap = max(a - r1, r0 - b, 0.0)
+        longer = (b - a) > 10.0 * (r1 - r0) + 600.0  # ms beside s: 1000x the span
+        if gap > MAX_GAP_S or longer:
+            raise InputError(f"the logs do not share one clock: {name} spans {a:.6g}..{b:.6g} s but "
+                             f"{ref} spans {r0:.6g}..{r1:.6g} s ({gap:.3g} s apart; time stamps "
+                             "in ms, or Unix time beside the recording's own seconds?)",
+                             session.path)
+    t0 = min(sp[1] for sp in spans)
+    t1 = max(sp[2] for sp in spans)
+    if t1 - t0 > MAX_DURATION_S:
+        raise InputError(f"the session lasts {t1 - t0:.3g} s, more than the {MAX_DURATION_S:.0f} s "
+                         "accepted (a clock in the wrong unit?)", session.path)
 
 
 # --------------------------------------------------------------------------------------- writing

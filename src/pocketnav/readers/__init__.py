@@ -29,7 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from pocketnav.errors import ConfigError, InputError
-from pocketnav.session import Session
+from pocketnav.session import Session, check_time_bases
 
 __all__ = ["Reader", "register", "unregister", "readers", "find_reader", "load_session",
            "PENDING"]
@@ -156,4 +156,5 @@ def load_session(path: str | Path) -> Session:
     s = find_reader(p).load(p)
     if not isinstance(s, Session):  # a reader bug, not bad input
         raise TypeError(f"reader returned {type(s).__name__}, expected Session")
+    check_time_bases(s)
     return s
