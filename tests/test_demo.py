@@ -213,3 +213,11 @@ def test_demo_refuses_to_replace_a_foreign_folder(tmp_path):
     (tmp_path / "mine" / "thesis.tex").write_text("precious")
     assert main(["demo", "--out", str(tmp_path / "mine"), "--quiet"]) == 2
     assert (tmp_path / "mine" / "thesis.tex").read_text() == "precious"
+
+
+def test_the_model_names_its_input_inside_the_output(demo_out):
+    """Issue 16 (item 9): the demo's model.json recorded the temporary build folder as its input."""
+    out, _ = demo_out
+    model = json.loads((out / "model.json").read_text())
+    assert [i["path"] for i in model["inputs"]] == ["sessions/calibration"]
+    assert (out / model["inputs"][0]["path"] / "meta.json").is_file()

@@ -106,6 +106,8 @@ def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
         eval_names = [n for n in sessions if n != "calibration"]
         calib = sessions["calibration"]
         model, tuned = calibrate_and_tune([calib], tune=tune)
+        for inp in model.inputs:  # the path inside the output folder, not the temporary one
+            inp["path"] = f"sessions/{inp['name']}"
         bar.step("calibrate")
         fusion = model.fusion  # tuned above (also stored in the model file), else the defaults
         tuning_info = {k: r.to_dict() for k, r in tuned.items()} if tuned else None
