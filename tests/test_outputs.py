@@ -155,3 +155,13 @@ def test_ctrl_c_exits_130_and_leaves_nothing_half_written(tmp_path: Path) -> Non
     assert proc.returncode == 130, err
     assert "aborted" in err
     assert not out.exists() and not list(tmp_path.glob(".demo.*"))
+
+
+def test_a_method_without_its_model_says_what_to_pass(session_dir: Path,
+                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    """Issue 16 (item 10): 'ekf-smart' without --model used to say 'wls-smart: no positioning
+    model given'."""
+    assert main(["track", str(session_dir), "--method", "ekf-smart", "--out",
+                 str(session_dir.parent / "t.csv")]) == 2
+    err = capsys.readouterr().err
+    assert "ekf-smart needs a positioning model: pass --model" in err

@@ -333,7 +333,9 @@ def prepare_inputs(session: Session, model: Any, names: Sequence[str] = METHODS,
         if model is None:
             msg = f"{w}: no positioning model given (pocketnav calibrate ...): no WLS fixes"
             if strict:
-                raise InputError(msg)
+                users = ", ".join(s.name for s in specs if s.wls == w)
+                raise InputError(f"{users} needs a positioning model: pass --model MODEL (made by "
+                                 "pocketnav calibrate on a walk with known positions)")
             inp.notes.append(msg)
             inp.fixes[w] = _empty_fixes(t, w)
         elif not devs or (WLS_METHODS[w][0] == ("phone",) and "phone" not in devs) \
