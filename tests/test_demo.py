@@ -131,14 +131,19 @@ def test_beyond_the_paper_tight_coupling_beats_the_papers_filter(demo_out):
         assert b["ekf-smart-tc-rts"]["rmse_m"] < b["ekf-smart-tc"]["rmse_m"], p
 
 
-def test_cli_track_writes_self_describing_csv_and_geojson(demo_out, tmp_path):
+def test_cli_track_writes_self_describing_csv_and_refuses_geojson_without_a_place(demo_out, tmp_path):
     from pocketnav.cli import main
     from pocketnav.csvio import read_table
 
     out, _ = demo_out
     csv_p, gj = tmp_path / "t.csv", tmp_path / "t.geojson"
+    # the replica has no place on Earth: --geojson is refused before anything is written
     rc = main(["track", str(out / "sessions" / "path3"), "--model", str(out / "model.json"),
                "--method", "ekf-smart", "--out", str(csv_p), "--geojson", str(gj),
+               "--ekf-config", str(out / "results.json")])
+    assert rc == 2 and not csv_p.exists() and not gj.exists()
+    rc = main(["track", str(out / "sessions" / "path3"), "--model", str(out / "model.json"),
+               "--method", "ekf-smart", "--out", str(csv_p),
                "--ekf-config", str(out / "results.json")])
     assert rc == 0
     lines = csv_p.read_text().splitlines()
@@ -154,8 +159,6 @@ def test_cli_track_writes_self_describing_csv_and_geojson(demo_out, tmp_path):
                                    .splitlines() if not ln.startswith("#")) + "\n")
     a, b = read_table(body, ("t_s", "x_m", "y_m")), read_table(demo_body, ("t_s", "x_m", "y_m"))
     assert np.array_equal(a["x_m"], b["x_m"]) and np.array_equal(a["t_s"], b["t_s"])
-    g = json.loads(gj.read_text())
-    assert g["type"] == "FeatureCollection" and g["features"][0]["geometry"]["type"] == "LineString"
 
 
 @pytest.mark.parametrize("method", ["ekf-smart-hb", "ekf-smart-hb-rts"])

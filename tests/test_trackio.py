@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from pocketnav.errors import InputError
 from pocketnav.geo import LocalFrame
 from pocketnav.records import Anchors, Trajectory
 from pocketnav.session import Session
@@ -39,14 +40,21 @@ def test_csv_header_and_table_read_back(tmp_path: Path) -> None:
     assert p.read_text() == track_csv_text(tr, {"method": "ekf-smart"})
 
 
-def test_geojson_local_frame_says_so_and_skips_epochs_without_a_position() -> None:
+def test_geojson_without_a_georeference_is_refused_saying_why() -> None:
+    """Floor metres written as lon/lat put the building in the Gulf of Guinea (issue 16, item 6)."""
     s = Session(meta={}, anchors=Anchors(["a"], [10.0], [20.0]))
+    with pytest.raises(InputError, match="GeoJSON needs the session's georeference"):
+        track_geojson(_track(), s)
+
+
+def test_geojson_skips_epochs_without_a_position_and_adds_the_anchors() -> None:
+    frame = {"lat0_deg": 49.45, "lon0_deg": 11.08}
+    s = Session(meta={"source": {"frame": frame}}, anchors=Anchors(["a"], [0.0], [0.0]))
     fc = track_geojson(_track(), s)
     line = fc["features"][0]
-    assert line["geometry"]["coordinates"] == [[0.0, 0.0], [1.5, -2.0]]
-    assert line["properties"]["t_s"] == [1.0, 2.0]
-    assert fc["features"][1]["geometry"]["coordinates"] == [10.0, 20.0]
-    assert "NOT WGS84" in fc["properties"]["coordinates"]
+    assert len(line["geometry"]["coordinates"]) == 2 and line["properties"]["t_s"] == [1.0, 2.0]
+    assert fc["features"][1]["geometry"]["coordinates"] == pytest.approx([11.08, 49.45])
+    assert fc["features"][1]["properties"]["anchor_id"] == "a"
 
 
 def test_geojson_in_wgs84_with_a_geodetic_frame(tmp_path: Path) -> None:

@@ -40,7 +40,7 @@ from pocketnav.model import FORMAT_NAME, PositioningModel, load_model
 from pocketnav.records import Trajectory
 from pocketnav.reference import reference_positions, truth_positions
 from pocketnav.session import Session, read_session
-from pocketnav.trackio import write_track_csv, write_track_geojson
+from pocketnav.trackio import require_georeference, write_track_csv, write_track_geojson
 from pocketnav.tuning import TuningResult, tune_fusion
 
 __all__ = ["calibrate_and_tune", "can_tune", "evaluate_run", "evaluate_tracks",
@@ -196,6 +196,8 @@ def track_session(session_path: str | Path, model_path: str | Path | None, metho
     (and optionally a GeoJSON). The model is read once. Returns the track and the notes."""
     spec = method_spec(method)
     s = load_session_with(Path(session_path), load)
+    if geojson is not None:
+        require_georeference(s)  # before any work: say why no GeoJSON can be written
     model = load_model(model_path) if model_path is not None else None
     fusion = resolve_fusion(model, ekf_config)
     res = run_methods(s, model, [method], fusion, strict=True)

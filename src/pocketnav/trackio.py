@@ -4,12 +4,14 @@ Track CSV: comment lines starting with ``#`` (``# key: <JSON value>``: pocketnav
 configuration, inputs, notes), then a headed table ``t_s,x_m,y_m[,cov_xx_m2,cov_xy_m2,cov_yy_m2]
 [,v_mps][,heading_rad][,extra columns]`` in the floor frame. Written atomically.
 
-GeoJSON: one ``LineString`` feature of the positions (epochs without a position are skipped) and the
-session's anchors as ``Point`` features. When the session's metadata carries a geodetic floor frame
-(``meta["source"]["frame"]`` with ``lat0_deg`` / ``lon0_deg``, see :class:`pocketnav.geo.LocalFrame`)
-the coordinates are WGS84 longitude/latitude as RFC 7946 requires; otherwise they are the local floor
-frame in metres and the collection says so in ``properties.coordinates`` (not RFC 7946: a viewer
-must be told; a simulated building has no place on Earth).
+GeoJSON (RFC 7946: WGS84 longitude/latitude, nothing else): one ``LineString`` feature of the
+positions (epochs without a position are skipped) and the session's anchors as ``Point`` features.
+It needs the session's georeference, a geodetic origin of the floor frame
+(``meta["source"]["frame"]`` with ``lat0_deg``, ``lon0_deg`` and optionally ``h0_m``, see
+``docs/format.md`` and :class:`pocketnav.geo.LocalFrame`; the GetSensorData reader sets it from
+the logfile's positions). Without one, :func:`track_geojson` refuses and says why: floor metres
+written as longitude/latitude would put the building in the Gulf of Guinea. The CSV is always in
+metres.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from pocketnav.csvio import atomic_write_text, format_table
+from pocketnav.errors import InputError
 from pocketnav.geo import LocalFrame
 from pocketnav.records import Trajectory
 
@@ -47,15 +50,24 @@ def _frame_of(session: Any) -> LocalFrame | None:
     return None
 
 
+def require_georeference(session: Any) -> LocalFrame:
+    """The session's georeference, or an :class:`InputError` saying why GeoJSON cannot be written."""
+    frame = _frame_of(session) if session is not None else None
+    if frame is None:
+        raise InputError("GeoJSON needs the session's georeference (meta.json source.frame with "
+                         "lat0_deg and lon0_deg, docs/format.md): it is WGS84 only (RFC 7946), and "
+                         "this session's positions are floor-frame metres; the CSV has them",
+                         getattr(session, "path", None))
+    return frame
+
+
 def track_geojson(track: Trajectory, session: Any = None, properties: dict[str, Any] | None = None,
                   ) -> dict[str, Any]:
     """GeoJSON FeatureCollection of a track (and the session's anchors); see the module docstring."""
-    frame = _frame_of(session) if session is not None else None
+    frame = require_georeference(session)
     ok = track.has_fix
 
     def coords(x: np.ndarray, y: np.ndarray) -> list[list[float]]:
-        if frame is None:
-            return [[float(a), float(b)] for a, b in zip(x, y, strict=True)]
         lat, lon, _ = frame.to_geodetic(x, y)
         return [[float(a), float(b)] for a, b in zip(np.atleast_1d(lon), np.atleast_1d(lat), strict=True)]
 
@@ -70,8 +82,7 @@ def track_geojson(track: Trajectory, session: Any = None, properties: dict[str, 
             feats.append({"type": "Feature", "geometry": {"type": "Point", "coordinates": c},
                           "properties": {"anchor_id": str(anchors.anchor_id[i])}})
     fc: dict[str, Any] = {"type": "FeatureCollection", "features": feats}
-    fc["properties"] = {"coordinates": "WGS84 lon/lat (RFC 7946)" if frame is not None else
-                        "local floor frame x_m (east), y_m (north), metres: NOT WGS84"}
+    fc["properties"] = {"coordinates": "WGS84 lon/lat (RFC 7946)"}
     return fc
 
 
