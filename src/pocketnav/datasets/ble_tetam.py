@@ -46,21 +46,31 @@ def validate(root: str | Path, config: Any = None) -> dict[str, Any]:
     import dataclasses
 
     from pocketnav.calibration import CalibrationConfig
-    from pocketnav.datasets.ranging import cross_validate, feature_by_groups, pooled_summary
+    from pocketnav.datasets.ranging import (
+        cross_validate,
+        feature_by_groups,
+        load_isolated,
+        pooled_summary,
+    )
 
     tracks = discover(root)
     if len(tracks) < 2:  # like rtt_hku's single-circle scenes: reported, not an error
         return {"dataset": NAME, "units": {},
                 "summary": {"tracks": len(tracks),
                             "note": "only one track: leave-one-track-out needs two, nothing tested"}}
-    sessions = {t.track_id: load(t) for t in tracks}
-    groups = {t.track_id: t.track_id for t in tracks}
+    sessions, failed = load_isolated(tracks, "track_id", load)
+    groups = {k: k for k in sessions}
+    if len(sessions) < 2:
+        return {"dataset": NAME, "units": failed,
+                "summary": {"tracks": len(tracks), "n_errors": len(failed),
+                            "note": "fewer than two readable tracks: nothing tested"}}
     base = config or CalibrationConfig(fit_step_model=False)
     feature, scores = feature_by_groups(sessions, groups, base)
     metrics, errors = cross_validate(sessions, groups, dataclasses.replace(base, feature=feature))
     pooled = pooled_summary(errors)
-    return {"dataset": NAME, "units": metrics,
-            "summary": {"tracks": len(tracks), "feature": feature, "feature_scores": scores,
+    return {"dataset": NAME, "units": {**metrics, **failed},
+            "summary": {"tracks": len(tracks), "n_errors": len(failed), "feature": feature,
+                        "feature_scores": scores,
                         "pooled": pooled,
                         "protocol": "leave-one-track-out calibration; 1 s epochs; horizontal ranges"}}
 

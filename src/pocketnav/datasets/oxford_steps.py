@@ -25,7 +25,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from pocketnav.errors import InputError
+from pocketnav.errors import InputError, PocketnavError
 from pocketnav.readers._oxford_steps_files import NAME, Walk, WalkInfo, discover, load, truth_steps
 
 __all__ = ["NAME", "MAX_COUNT_ERROR", "Walk", "WalkInfo", "discover", "load", "truth_steps",
@@ -58,8 +58,12 @@ def validate(root: str | Path, config: Any = None) -> dict[str, Any]:
         raise InputError(f"{NAME}: no walk (accelerometer.csv + stepcounter.csv) under {root}")
     units: dict[str, dict[str, Any]] = {}
     for w in walks:
-        walk = load(w)
-        res = run_imu(walk.imu, (0.0, 0.0, 0.0), config=cfg)
+        try:  # one walk that cannot be read or tracked is an error entry, not a stopped dataset
+            walk = load(w)
+            res = run_imu(walk.imu, (0.0, 0.0, 0.0), config=cfg)
+        except PocketnavError as exc:
+            units[w.walk_id] = {"error": str(exc), "pass": False}
+            continue
         n_true = int(walk.truth_step_t_s.size)
         n = len(res.steps)
         err = (n - n_true) / n_true if n_true else float("nan")
@@ -69,11 +73,13 @@ def validate(root: str | Path, config: Any = None) -> dict[str, Any]:
             "rate_hz": (len(walk.imu) - 1) / dur, "placement_skewness": res.placement.skewness,
             "pass": bool(abs(err) <= MAX_COUNT_ERROR),
         }
-    errs = [abs(u["count_error"]) for u in units.values()]
+    errs = [abs(u["count_error"]) for u in units.values() if "error" not in u]
     return {
         "dataset": NAME,
         "units": units,
         "summary": {"n_walks": len(units), "n_pass": sum(u["pass"] for u in units.values()),
-                    "max_abs_count_error": max(errs), "threshold": MAX_COUNT_ERROR,
+                    "n_errors": sum("error" in u for u in units.values()),
+                    "max_abs_count_error": max(errs) if errs else None,
+                    "threshold": MAX_COUNT_ERROR,
                     "all_pass": all(u["pass"] for u in units.values())},
     }

@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pocketnav.calibration import CalibrationConfig, calibrate, labelled_observations
-from pocketnav.errors import InputError
+from pocketnav.errors import InputError, PocketnavError
 from pocketnav.metrics import error_stats
 from pocketnav.model import PositioningModel
 from pocketnav.records import Anchors, Trajectory
@@ -270,7 +270,7 @@ def unit_figure(result: dict[str, Any], out_path: str | Path, title: str) -> Pat
     vs GMM) and WLS RMSE / p90 (``wls-phone`` vs ``wls-phone-gmm``). Returns the PNG path."""
     import matplotlib.pyplot as plt
 
-    units = result["units"]
+    units = {k: u for k, u in result["units"].items() if "error" not in u}  # errors: no bars
     names = list(units)
     x = np.arange(len(names))
     fig, axs = plt.subplots(2, 1, figsize=(max(6.0, 0.45 * len(names) + 2), 6.5), sharex=True)
@@ -295,3 +295,18 @@ def unit_figure(result: dict[str, Any], out_path: str | Path, title: str) -> Pat
     fig.savefig(out_path, dpi=100)
     plt.close(fig)
     return out_path
+
+
+def load_isolated(infos: list[Any], key: str, load_one: Any) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Load each unit of a dataset on its own: ``({id: session}, {id: {"error": ...}})``, so one
+    unit that cannot be read (a file in an unexpected layout) is an error entry naming its file and
+    the rest of the dataset is still checked."""
+    sessions: dict[str, Any] = {}
+    failed: dict[str, Any] = {}
+    for info in infos:
+        uid = getattr(info, key)
+        try:
+            sessions[uid] = load_one(info)
+        except PocketnavError as exc:
+            failed[uid] = {"error": str(exc)}
+    return sessions, failed

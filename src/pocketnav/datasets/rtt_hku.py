@@ -42,7 +42,12 @@ def validate(root: str | Path, config: Any = None, only: list[str] | None = None
     import dataclasses
 
     from pocketnav.calibration import CalibrationConfig
-    from pocketnav.datasets.ranging import cross_validate, feature_by_groups, pooled_summary
+    from pocketnav.datasets.ranging import (
+        cross_validate,
+        feature_by_groups,
+        load_isolated,
+        pooled_summary,
+    )
 
     base = config or CalibrationConfig(fit_step_model=False)
 
@@ -56,7 +61,9 @@ def validate(root: str | Path, config: Any = None, only: list[str] | None = None
         if only is not None and scene not in only:
             continue
         ws = [w for w in walks if w.scene == scene]
-        sessions = {w.walk_id: load(w) for w in ws}
+        sessions, failed = load_isolated(ws, "walk_id", load)
+        units.update(failed)
+        ws = [w for w in ws if w.walk_id in sessions]
         groups = {w.walk_id: w.circle for w in ws}
         if len(set(groups.values())) < 2:
             scenes[scene] = {"note": "only one circle: nothing to test on", "walks": len(ws)}
@@ -79,6 +86,7 @@ def validate(root: str | Path, config: Any = None, only: list[str] | None = None
         if (root / "clean_data").is_dir() else []
     return {"dataset": NAME, "units": units,
             "summary": {"scenes": scenes, "walks": len(walks), "clean_data_files": clean,
+                        "n_errors": sum("error" in u for u in units.values()),
                         "protocol": "per scene and phone, leave-one-circle-out calibration; 1 s epochs"}}
 
 
