@@ -224,3 +224,19 @@ def test_the_model_names_its_input_inside_the_output(demo_out):
     model = json.loads((out / "model.json").read_text())
     assert [i["path"] for i in model["inputs"]] == ["sessions/calibration"]
     assert (out / model["inputs"][0]["path"] / "meta.json").is_file()
+
+
+def test_the_same_inputs_give_the_same_bytes(demo_out, tmp_path):
+    """Engineering standard: a second run of the demo writes byte-identical results, metrics,
+    tracks and report.md (the model file differs only in its creation time)."""
+    from pocketnav.demo import run_demo
+
+    out, _ = demo_out
+    again = tmp_path / "again"
+    run_demo(again, progress=False, echo=None)
+    for f in ("results.json", "report.md", "path1/metrics.json", "path2/track_ekf-smart-pl-tc.csv",
+              "path3/track_imu.csv"):
+        assert (again / f).read_bytes() == (out / f).read_bytes(), f
+    m1, m2 = (json.loads((d / "model.json").read_text()) for d in (out, again))
+    m1.pop("created_utc"), m2.pop("created_utc")
+    assert m1 == m2

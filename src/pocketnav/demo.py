@@ -62,7 +62,9 @@ def floor_of(scenario: Any) -> dict[str, Any] | None:
 def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
              scenario_path: str | Path | None = None, tune: bool = True, progress: bool = True,
              echo: Callable[[str], None] | None = print, force: bool = False) -> dict[str, Any]:
-    """Run the experiment (see the module docstring) into ``out_dir``; return ``results.json``'s dict.
+    """Run the experiment (see the module docstring) into ``out_dir``; return ``results.json``'s dict
+    plus ``elapsed_s`` (the wall time, kept out of the file so that the same inputs give the same
+    bytes).
 
     Parameters
     ----------
@@ -140,8 +142,9 @@ def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
         }
         write_report(tmp, runs, results, floor_of(scenario),
                      title=f"pocketnav: the paper's experiment on the simulated replica (seed {seed_used})")
-        results["elapsed_s"] = time.perf_counter() - t_start
+        # no wall time in the file: the same inputs give the same bytes (it is in the return value)
         (tmp / "results.json").write_text(json.dumps(results, indent=2) + "\n", encoding="utf-8")
+        results["elapsed_s"] = time.perf_counter() - t_start
         bar.step("report")
     if echo is not None:
         echo(format_tables(results))
