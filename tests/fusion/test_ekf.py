@@ -31,6 +31,24 @@ def _synthetic(n: int = 300, seed: int = 1, fix_share: float = 0.6):
 _FilterpyPolar = FilterpyPolarEkf
 
 
+def _step_together(ours, ref, t0, t, z, R, mask, run=None) -> None:  # noqa: ANN001
+    """Feed our streaming filter and its filterpy reference the same epochs; they must agree to
+    1e-9 at every epoch (and equal the batch ``run`` bit for bit, when given)."""
+    t_prev = t0
+    for k in range(len(t)):
+        ours.predict(t[k] - t_prev)
+        ref.predict(t[k] - t_prev)
+        t_prev = t[k]
+        e1 = ours.update(z[k], R[k], mask[k])
+        e2 = ref.update(z[k], R[k], mask[k])
+        np.testing.assert_allclose(ours.x, ref.f.x.ravel(), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(ours.P, ref.f.P, rtol=0, atol=1e-9)
+        assert abs(e1 - e2) < 1e-9
+        if run is not None:
+            assert np.array_equal(ours.x, run.x[k]) and np.array_equal(ours.P, run.P[k])
+
+
+
 @pytest.mark.parametrize("adaptive", [False, True])
 def test_ekf_equals_filterpy(adaptive):
     cfg = EkfConfig(adaptive_r=adaptive)
@@ -42,16 +60,7 @@ def test_ekf_equals_filterpy(adaptive):
     t0 = 10.0
     ours = Ekf(x0, cfg)
     ref = _FilterpyPolar(x0, np.diag(cfg.p0_diag), cfg)
-    t_prev = t0
-    for k in range(n):
-        ours.predict(t[k] - t_prev)
-        ref.predict(t[k] - t_prev)
-        t_prev = t[k]
-        e1 = ours.update(z[k], R[k], mask[k])
-        e2 = ref.update(z[k], R[k], mask[k])
-        np.testing.assert_allclose(ours.x, ref.f.x.ravel(), rtol=0, atol=1e-9)
-        np.testing.assert_allclose(ours.P, ref.f.P, rtol=0, atol=1e-9)
-        assert abs(e1 - e2) < 1e-9
+    _step_together(ours, ref, t0, t, z, R, mask)
 
 
 def test_streaming_equals_batch():
@@ -223,17 +232,7 @@ def test_heading_bias_ekf_equals_filterpy_and_batch():
     ours = HeadingBiasEkf(x0, cfg)
     ref = _FilterpyHb(np.r_[x0, 0.0], np.diag(np.r_[cfg.p0_diag, cfg.p0_bias_rad2]), cfg)
     run = run_ekf_hb(x0, 10.0, t, z, R, mask, cfg)
-    t_prev = 10.0
-    for k in range(len(t)):
-        ours.predict(t[k] - t_prev)
-        ref.predict(t[k] - t_prev)
-        t_prev = t[k]
-        e1 = ours.update(z[k], R[k], mask[k])
-        e2 = ref.update(z[k], R[k], mask[k])
-        np.testing.assert_allclose(ours.x, ref.f.x.ravel(), rtol=0, atol=1e-9)
-        np.testing.assert_allclose(ours.P, ref.f.P, rtol=0, atol=1e-9)
-        assert abs(e1 - e2) < 1e-9
-        assert np.array_equal(ours.x, run.x[k]) and np.array_equal(ours.P, run.P[k])
+    _step_together(ours, ref, 10.0, t, z, R, mask, run)
     # the fixes make the 0.2 rad PDR heading bias observable
     assert abs(run.x[-1, 4] - 0.2) < 0.1
 

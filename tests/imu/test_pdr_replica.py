@@ -70,13 +70,7 @@ def test_pitch_error_against_truth(replica, name: str, record_property) -> None:
 def test_heading_error_follows_the_true_gyro_drift(replica, name: str, record_property) -> None:  # noqa: ANN001
     sessions, _, results = replica
     s, r = sessions[name], results[name]
-    step_rows = r.track.extra["is_step"] == 1
-    t = r.track.t_s[step_rows]
-    true_h = centred_mean(s.truth.t_s, np.unwrap(s.truth.heading_rad), t, HEADING_WINDOW_S)
-    err = np.unwrap(r.track.heading_rad[step_rows]) - true_h
-    err = np.unwrap(err - err[0])
-    drift = np.interp(t, s.truth.t_s, s.truth.extra["heading_drift_rad"])
-    drift = drift - drift[0]
+    t, err, drift = _heading_err_and_drift(s, r)
     resid = np.degrees(err - drift)
     record_property("heading_err_end_deg", float(np.degrees(err[-1])))
     record_property("true_drift_end_deg", float(np.degrees(drift[-1])))
