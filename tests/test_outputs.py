@@ -165,3 +165,13 @@ def test_a_method_without_its_model_says_what_to_pass(session_dir: Path,
                  str(session_dir.parent / "t.csv")]) == 2
     err = capsys.readouterr().err
     assert "ekf-smart needs a positioning model: pass --model" in err
+
+
+def test_a_negative_seed_is_a_usage_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Issue 16 (item 5): --seed -1 ended as an internal error (exit 1) naming a ValueError."""
+    for cmd in (["simulate", "replica", "--out", str(tmp_path / "s")],
+                ["demo", "--out", str(tmp_path / "d"), "--quiet"]):
+        assert main([*cmd, "--seed", "-1"]) == 2
+        err = capsys.readouterr().err
+        assert "--seed" in err and "internal error" not in err
+    assert not (tmp_path / "s").exists() and not (tmp_path / "d").exists()

@@ -144,7 +144,7 @@ def evaluate(
 @app.command()
 def demo(
     out: Annotated[Path, typer.Option("--out", help="Output folder (replaced).")] = Path("pocketnav-demo"),
-    seed: Annotated[int | None, typer.Option("--seed", help="Simulation seed (default: the "
+    seed: Annotated[int | None, typer.Option("--seed", min=0, help="Simulation seed (default: the "
                                              "scenario's).")] = None,
     tune: Annotated[bool, typer.Option("--tune/--no-tune", help="Tune the EKF Q/R on the calibration "
                                        "walk.")] = True,
@@ -242,7 +242,8 @@ def simulate(
     scenario: Annotated[Path, typer.Argument(help="Scenario TOML file (see docs/scenarios.md); "
                                              "'replica' for the packaged paper replica.")],
     out: Annotated[Path, typer.Option("--out", help="Parent folder of the session folders.")],
-    seed: Annotated[int | None, typer.Option("--seed", help="Seed (default: the scenario's).")] = None,
+    seed: Annotated[int | None, typer.Option("--seed", min=0,
+                                             help="Seed (default: the scenario's).")] = None,
     force: Annotated[bool, typer.Option("--force", help="Replace session folders that an earlier "
                                         "pocketnav simulate wrote (never other folders).")] = False,
 ) -> None:
@@ -285,6 +286,18 @@ def calibrate_steps(
     typer.echo(f"wrote {out}")
 
 
+def _is_click_usage_error(exc: BaseException) -> bool:
+    """A click usage error (bad option value, missing argument), from click itself or from the
+    copy of click that newer typer versions vendor as ``typer._click`` (either may raise)."""
+    classes: list[type] = []
+    for mod in ("click.exceptions", "typer._click.exceptions"):
+        try:
+            classes.append(__import__(mod, fromlist=["ClickException"]).ClickException)
+        except ImportError:
+            pass
+    return isinstance(exc, tuple(classes))
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: run the app, turning pocketnav errors into one line and exit code 2."""
     args = sys.argv[1:] if argv is None else argv
@@ -302,14 +315,9 @@ def main(argv: list[str] | None = None) -> int:
         print("pocketnav: aborted", file=sys.stderr)
         return 130
     except Exception as exc:  # click usage errors and the unexpected
-        try:
-            from click.exceptions import ClickException
-        except ImportError:  # typer >= 0.2x vendors click as typer._click
-            from typer._click.exceptions import ClickException  # type: ignore[no-redef,assignment]
-
-        if isinstance(exc, ClickException):
-            exc.show()
-            return exc.exit_code
+        if _is_click_usage_error(exc):
+            exc.show()  # type: ignore[attr-defined]
+            return int(exc.exit_code)  # type: ignore[attr-defined]
         if debug:
             traceback.print_exc()
         print(f"pocketnav: internal error: {type(exc).__name__}: {exc} (rerun with --debug)",
