@@ -5,6 +5,7 @@ PathLossModel`, :class:`~pocketnav.rss.GmmRanging`): the parameters are the data
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, fields
 from typing import Any, ClassVar, Self
 
@@ -12,7 +13,7 @@ from pocketnav.errors import ConfigError, InputError, NotFittedError
 
 
 @dataclass(eq=False, repr=False)
-class FittedModel:
+class FittedModel(ABC):
     """Base of the ranging models; a subclass is a dataclass of its parameters and defines
     ``is_fitted``, ``_check_params``, ``_fitted_dict`` and ``_restore_fitted``."""
 
@@ -31,22 +32,26 @@ class FittedModel:
         return self
 
     @property
+    @abstractmethod
     def is_fitted(self) -> bool:
-        raise NotImplementedError
+        """Whether the model holds fitted values."""
 
     def _check_fitted(self) -> None:
         if not self.is_fitted:
             raise NotFittedError(f"{type(self).__name__} is not fitted yet: call fit(rss_dbm, d_m) "
                                  "first")
 
+    @abstractmethod
     def _check_params(self) -> None:
-        raise NotImplementedError
+        """Raise a ConfigError for an invalid parameter."""
 
+    @abstractmethod
     def _fitted_dict(self) -> dict[str, Any]:
-        raise NotImplementedError
+        """The fitted values, JSON-ready (the part of :meth:`to_dict` beside ``params``)."""
 
+    @abstractmethod
     def _restore_fitted(self, d: dict[str, Any]) -> None:
-        raise NotImplementedError
+        """Set the fitted values from :meth:`to_dict` output."""
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready parameters (``params``) and fitted values; :meth:`from_dict` restores the
