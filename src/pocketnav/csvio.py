@@ -8,6 +8,7 @@ other tools stay readable as long as they carry the required names.
 from __future__ import annotations
 
 import csv
+import glob
 import io
 import os
 import shutil
@@ -240,7 +241,7 @@ def remove_stale_temps(dest: str | Path) -> int:
     n = 0
     if not dest.parent.is_dir():
         return 0
-    for q in dest.parent.glob(f".{glob_escape(dest.name)}.*"):
+    for q in dest.parent.glob(f".{glob.escape(dest.name)}.*"):
         parts = q.name[len(dest.name) + 2:].split("-")
         if len(parts) >= 2 and parts[0] in ("tmp", "old") and parts[1].isdigit() \
                 and not _alive(int(parts[1])):
@@ -250,11 +251,6 @@ def remove_stale_temps(dest: str | Path) -> int:
                 q.unlink(missing_ok=True)
             n += 1
     return n
-
-
-def glob_escape(name: str) -> str:
-    """``name`` with the glob metacharacters escaped."""
-    return "".join(f"[{c}]" if c in "*?[]" else c for c in name)
 
 
 def _os_error(exc: OSError, dest: Path) -> InputError:
