@@ -38,7 +38,7 @@ from pocketnav.fusion.methods import MethodsResult, method_spec, run_methods
 from pocketnav.metrics import anchor_stats, error_stats, improvements, nis_summary, track_errors
 from pocketnav.model import FORMAT_NAME, PositioningModel, load_model
 from pocketnav.records import Trajectory
-from pocketnav.reference import reference_positions, truth_positions
+from pocketnav.reference import positions_source, reference_positions, truth_positions
 from pocketnav.session import Session, read_session
 from pocketnav.trackio import require_georeference, write_track_csv, write_track_geojson
 from pocketnav.tuning import TuningResult, tune_fusion
@@ -49,8 +49,7 @@ __all__ = ["calibrate_and_tune", "can_tune", "evaluate_run", "evaluate_tracks",
 
 def can_tune(session: Session) -> bool:
     """Whether a session can tune the filters: IMU, WiFi, and truth or >= 2 landmarks."""
-    return session.imu is not None and bool(session.wifi) and (
-        session.truth is not None or (session.landmarks is not None and len(session.landmarks) >= 2))
+    return session.imu is not None and bool(session.wifi) and positions_source(session) is not None
 
 
 def calibrate_and_tune(sessions: Sequence[Session], config: CalibrationConfig | None = None,

@@ -57,15 +57,26 @@ def truth_positions(truth: Trajectory, t_s: ArrayLike) -> FloatArray:
     return _interp_xy(t_s, truth.t_s, truth.x_m, truth.y_m)
 
 
+def positions_source(session: object) -> str | None:
+    """Where :func:`best_positions` takes a session's positions from: ``"truth"`` (exact, simulated),
+    ``"landmark reference"`` (at least two presses) or None (neither)."""
+    truth = getattr(session, "truth", None)
+    if truth is not None and len(truth):
+        return "truth"
+    lm = getattr(session, "landmarks", None)
+    if lm is not None and len(lm) >= 2:
+        return "landmark reference"
+    return None
+
+
 def best_positions(session: object, t_s: ArrayLike, what: str = "this") -> tuple[FloatArray, str]:
     """The best known position at each time: the exact truth when the session has it, else the
     landmark reference. Returns ``(xy (n, 2), "truth" | "landmark reference")``; InputError (naming
     ``what`` needs it) when the session has neither."""
-    truth = getattr(session, "truth", None)
-    if truth is not None and len(truth):
-        return truth_positions(truth, t_s), "truth"
-    lm = getattr(session, "landmarks", None)
-    if lm is not None and len(lm) >= 2:
-        return reference_positions(lm, t_s), "landmark reference"
+    source = positions_source(session)
+    if source == "truth":
+        return truth_positions(session.truth, t_s), source  # type: ignore[attr-defined]
+    if source == "landmark reference":
+        return reference_positions(session.landmarks, t_s), source  # type: ignore[attr-defined]
     raise InputError(f"{what} needs a session with ground truth (truth/pose.csv) or at least two "
                      "landmark presses", getattr(session, "path", None))

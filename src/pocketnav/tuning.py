@@ -38,7 +38,7 @@ from pocketnav.errors import ConfigError, InputError
 from pocketnav.fusion.config import CONFIG_KEYS, FusionConfig
 from pocketnav.fusion.methods import FusionInputs, filter_track, method_names, prepare_inputs
 from pocketnav.metrics import rmse
-from pocketnav.reference import best_positions
+from pocketnav.reference import best_positions, positions_source
 from pocketnav.session import Session
 
 DEFAULT_GRID: dict[str, tuple[float, ...]] = {
@@ -144,16 +144,18 @@ def tuned_methods(key: str) -> tuple[str, ...]:
 
 def tune_filter(session: Session, model: Any, key: str, inputs: FusionInputs | None = None,
                 grid: Mapping[str, Sequence[Any]] | None = None, base: Any = None,
-                methods: Sequence[str] | None = None, max_extend: int = 3) -> TuningResult:
+                methods: Sequence[str] | None = None, max_extend: int = 3,
+                reference: tuple[np.ndarray, str] | None = None) -> TuningResult:
     """Tune the configuration ``key`` of :class:`FusionConfig` (``"ekf"``, ``"ekf_hb"``,
     ``"ekf_tc"``) on one calibration session: :func:`grid_search` over ``grid`` (default
-    :data:`GRIDS`) scored on ``methods`` (default :func:`tuned_methods`)."""
+    :data:`GRIDS`) scored on ``methods`` (default :func:`tuned_methods`) against ``reference``
+    (``best_positions`` on the inputs' epochs, computed when absent)."""
     if key not in CONFIG_KEYS:
         raise ConfigError(f"tune_filter: unknown configuration {key!r} (expected {CONFIG_KEYS})")
     names = tuple(methods) if methods is not None else tuned_methods(key)
     default_grid, factor = GRIDS[key]
     inp = prepare_inputs(session, model, names, strict=True) if inputs is None else inputs
-    ref, against = best_positions(session, inp.t_s, "tuning")
+    ref, against = best_positions(session, inp.t_s, "tuning") if reference is None else reference
     inside = np.all(np.isfinite(ref), axis=1)
 
     def score(cfg: Any) -> tuple[float, dict[str, float]]:
@@ -172,8 +174,9 @@ def tune_fusion(session: Session, model: Any,
     the inputs prepared once). Returns the :class:`FusionConfig` (defaults for keys not tuned) and
     the tuning result of each key."""
     names = [m for k in keys for m in tuned_methods(k)]
-    if session.truth is None and (session.landmarks is None or len(session.landmarks) < 2):
+    if positions_source(session) is None:  # before the inputs' work
         raise InputError("tuning needs a calibration session with truth or landmarks", session.path)
     inp = prepare_inputs(session, model, names, strict=True)
-    res = {k: tune_filter(session, model, k, inputs=inp) for k in keys}
+    ref = best_positions(session, inp.t_s, "tuning")  # one reference for every filter
+    res = {k: tune_filter(session, model, k, inputs=inp, reference=ref) for k in keys}
     return FusionConfig().replace(**{k: r.config for k, r in res.items()}), res
