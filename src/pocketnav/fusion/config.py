@@ -231,7 +231,11 @@ class TcEkfConfig(ConfigDict):
         return np.diag([1.0, 1.0, self.r_v_m2ps2, self.r_psi_rad2])
 
 
-CONFIG_KEYS = ("ekf", "ekf_hb", "ekf_tc")
+CONFIG_TYPES: dict[str, type[ConfigDict]] = {"ekf": EkfConfig, "ekf_hb": EkfConfig,
+                                             "ekf_tc": TcEkfConfig}
+"""The configuration class stored under each key of :class:`FusionConfig`."""
+
+CONFIG_KEYS = tuple(CONFIG_TYPES)
 """The keys of :class:`FusionConfig`, in order."""
 
 
@@ -255,7 +259,7 @@ class FusionConfig:
     ekf_tc: TcEkfConfig = field(default_factory=TcEkfConfig)
 
     def __post_init__(self) -> None:
-        for k, typ in (("ekf", EkfConfig), ("ekf_hb", EkfConfig), ("ekf_tc", TcEkfConfig)):
+        for k, typ in CONFIG_TYPES.items():
             if not isinstance(getattr(self, k), typ):
                 raise ConfigError(f"FusionConfig.{k}: expected a {typ.__name__}, got "
                                   f"{type(getattr(self, k)).__name__}")

@@ -47,7 +47,7 @@ from numpy.typing import NDArray
 
 from pocketnav.epochs import EPOCH_S, epoch_times, n_epochs
 from pocketnav.errors import InputError
-from pocketnav.fusion.config import FusionConfig
+from pocketnav.fusion.config import CONFIG_TYPES, FusionConfig
 from pocketnav.fusion.ekf import measurement_arrays, run_ekf
 from pocketnav.fusion.ekf_hb import q_per_s_hb, run_ekf_hb
 from pocketnav.fusion.ekf_tc import tc_track
@@ -389,9 +389,10 @@ def filter_track(inputs: FusionInputs, name: str, config: Any = None) -> tuple[T
         raise InputError(f"{name}: needs the phone IMU (speed and heading)")
     key = spec.config_key
     assert key is not None
-    cfg = FusionConfig().of(key) if config is None else config
-    if not isinstance(cfg, type(FusionConfig().of(key))):
-        raise InputError(f"{name}: expected a {type(FusionConfig().of(key)).__name__}, got "
+    typ = CONFIG_TYPES[key]
+    cfg: Any = typ() if config is None else config
+    if not isinstance(cfg, typ):
+        raise InputError(f"{name}: expected a {typ.__name__}, got "
                          f"{type(cfg).__name__}")
     if spec.filter == "tight":
         if spec.wls not in inputs.ranges:
