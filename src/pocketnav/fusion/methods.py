@@ -389,8 +389,8 @@ def filter_track(inputs: FusionInputs, name: str, config: Any = None) -> tuple[T
         raise InputError(f"{name}: needs the phone IMU (speed and heading)")
     key = spec.config_key
     assert key is not None
-    typ = CONFIG_TYPES[key]
-    cfg: Any = typ() if config is None else config
+    typ: Any = CONFIG_TYPES[key]  # EkfConfig or TcEkfConfig, by the spec
+    cfg = typ() if config is None else config
     if not isinstance(cfg, typ):
         raise InputError(f"{name}: expected a {typ.__name__}, got "
                          f"{type(cfg).__name__}")
