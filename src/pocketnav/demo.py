@@ -82,9 +82,9 @@ def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
     echo : callable or None
         Where the tables go (default ``print``).
     """
-    from pocketnav.fusion.methods import TABLE, method_spec, run_methods
+    from pocketnav.fusion.methods import TABLE, run_methods
     from pocketnav.model import save_model
-    from pocketnav.pipeline import calibrate_and_tune, evaluate_run, write_tracks
+    from pocketnav.pipeline import calibrate_and_tune, evaluate_run, paper_tracks, write_tracks
     from pocketnav.report import PathRun, format_tables, write_report
     from pocketnav.report.figures import _plt
     from pocketnav.session import read_session
@@ -128,8 +128,7 @@ def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
             (pdir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
             write_tracks(pdir, res, {"session": name, "seed": seed_used,
                                      "inputs": {"session": f"sessions/{name}", "model": "model.json"}})
-            five = {k: v for k, v in res.tracks.items() if method_spec(k).paper}
-            runs[name] = PathRun(name, s, five, metrics, res.notes)
+            runs[name] = PathRun(name, s, paper_tracks(res), metrics, res.notes)
             paths_out[name] = metrics
             bar.step(name)
         results: dict[str, Any] = {

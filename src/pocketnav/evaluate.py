@@ -12,9 +12,15 @@ from typing import Any
 from pocketnav import __version__
 from pocketnav.csvio import atomic_dir
 from pocketnav.errors import InputError
-from pocketnav.fusion.methods import TABLE, method_spec, run_methods
+from pocketnav.fusion.methods import TABLE, run_methods
 from pocketnav.model import load_model
-from pocketnav.pipeline import evaluate_run, load_session_with, resolve_fusion, write_tracks
+from pocketnav.pipeline import (
+    evaluate_run,
+    load_session_with,
+    paper_tracks,
+    resolve_fusion,
+    write_tracks,
+)
 from pocketnav.report import PathRun, write_report
 from pocketnav.session import Session
 
@@ -48,8 +54,7 @@ def evaluate_session(
         (tmp / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
         write_tracks(tmp, res, {"inputs": inputs})
         if report:
-            five = {k: v for k, v in res.tracks.items() if method_spec(k).paper}
-            write_report(tmp, {s.name: PathRun(s.name, s, five, metrics, res.notes)},
+            write_report(tmp, {s.name: PathRun(s.name, s, paper_tracks(res), metrics, res.notes)},
                          {"paths": {s.name: metrics}, "version": __version__,
                           "seed": metrics["seed"], "config": metrics["config"], "inputs": inputs},
                          title=f"pocketnav evaluation of {s.name}")

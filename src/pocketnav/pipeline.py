@@ -43,7 +43,7 @@ from pocketnav.session import Session, read_session
 from pocketnav.trackio import require_georeference, write_track_csv, write_track_geojson
 from pocketnav.tuning import TuningResult, tune_fusion
 
-__all__ = ["calibrate_and_tune", "can_tune", "evaluate_run", "evaluate_tracks",
+__all__ = ["calibrate_and_tune", "can_tune", "evaluate_run", "evaluate_tracks", "paper_tracks",
            "read_fusion_file", "resolve_fusion", "track_session", "write_tracks"]
 
 
@@ -157,12 +157,16 @@ def evaluate_tracks(session: Session, tracks: Mapping[str, Trajectory], epoch_s:
     return out
 
 
+def paper_tracks(res: MethodsResult, paper: bool = True) -> dict[str, Trajectory]:
+    """The tracks of the paper's five methods (``paper=False``: of the others), in table order."""
+    return {k: v for k, v in res.tracks.items() if method_spec(k).paper == paper}
+
+
 def evaluate_run(session: Session, res: MethodsResult) -> dict[str, Any]:
     """:func:`evaluate_tracks` of the paper's methods, with the other methods' statistics under
     ``beyond_paper.methods``."""
-    five = {k: v for k, v in res.tracks.items() if method_spec(k).paper}
-    metrics = evaluate_tracks(session, five)
-    extra = {k: v for k, v in res.tracks.items() if not method_spec(k).paper}
+    metrics = evaluate_tracks(session, paper_tracks(res))
+    extra = paper_tracks(res, paper=False)
     if extra:
         metrics["beyond_paper"] = {"methods": evaluate_tracks(session, extra)["methods"]}
     return metrics
