@@ -303,8 +303,8 @@ def checked_batch(where: str, t0_s: float, t_s: ArrayLike, z: ArrayLike, R: Arra
     return t, np.where(mm, zz, 0.0), RR, mm
 
 
-_NO_RANGES = (np.zeros(1, dtype=np.int64), np.zeros((0, 2)), np.zeros(0, dtype=np.int64), np.zeros(0),
-              np.zeros(0))
+_NO_RANGES = (np.zeros((0, 2)), np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0))
+"""The empty range arrays (anchor_xy, anchor, d, sigma) of a loosely-coupled batch run."""
 
 
 def batch(mode: int, x0: FloatArray, P0: FloatArray, t0_s: float, t_s: FloatArray, z: FloatArray,
@@ -323,8 +323,8 @@ def batch(mode: int, x0: FloatArray, P0: FloatArray, t0_s: float, t_s: FloatArra
     pv = np.array([float(par.get(k, 0.0)) for k in names])
     n = len(t_s)
     if ranges is None:
-        o, a, ai, d, s = _NO_RANGES
-        o = np.zeros(n + 1, dtype=np.int64)
+        o = np.zeros(n + 1, dtype=np.int64)  # no range in any epoch
+        a, ai, d, s = _NO_RANGES
     else:
         o, a, ai, d, s = ranges
     mm = np.zeros((n, 4), dtype=np.bool_) if mask is None else mask
