@@ -203,10 +203,8 @@ def landmark_errors(t_est_s: ArrayLike, xy_est_m: ArrayLike, floor_est: ArrayLik
     have = k >= 0
     kk = np.where(have, k, 0)
     hor = np.where(have, np.hypot(*(xy[kk] - pl).T) if len(t) else np.nan, np.nan)
-    if fl is None:
-        ferr = np.where(have, np.abs(fll) if floor_lm is not None else 0.0, np.nan)
-    else:
-        ferr = np.where(have, np.abs(np.round(fl[kk] if len(t) else 0.0) - fll), np.nan)
+    fl_k = np.round(fl[kk]) if fl is not None and len(t) else np.zeros(len(tl))  # no floor: 0
+    ferr = np.where(have, np.abs(fl_k - fll), np.nan)
     return {"t_s": tl, "horizontal_m": hor, "floor_error": ferr,
             "error_m": hor + floor_penalty_m * ferr, "n_missing": int(np.sum(~have))}
 
@@ -216,12 +214,11 @@ def competition_score(errors: dict[str, Any] | list[dict[str, Any]]) -> dict[str
     ``p75_m`` (the score), ``cep50_m``, ``cep95_m``, ``floor_hit``, ``n_points``, ``n_missing``
     (None where there is no scored landmark)."""
     parts = [errors] if isinstance(errors, dict) else list(errors)
-    e = np.concatenate([np.asarray(p["error_m"], dtype=float) for p in parts]) if parts else \
-        np.zeros(0)
-    h = np.concatenate([np.asarray(p["horizontal_m"], dtype=float) for p in parts]) if parts else \
-        np.zeros(0)
-    f = np.concatenate([np.asarray(p["floor_error"], dtype=float) for p in parts]) if parts else \
-        np.zeros(0)
+
+    def pooled(key: str) -> FloatArray:
+        return np.concatenate([np.zeros(0)] + [np.asarray(p[key], dtype=float) for p in parts])
+
+    e, h, f = pooled("error_m"), pooled("horizontal_m"), pooled("floor_error")
     ok = np.isfinite(e)
     n_missing = int(sum(p["n_missing"] for p in parts))
     if not ok.any():
