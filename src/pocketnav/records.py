@@ -288,6 +288,56 @@ class Landmarks(_Record):
 
 
 @dataclass(frozen=True, eq=False)
+class Pressure(_Record):
+    """Barometer samples.
+
+    Attributes
+    ----------
+    t_s : (N,) float
+        Time stamps, s, non-decreasing.
+    p_hpa : (N,) float
+        Static pressure, hPa (= mbar), in [300, 1100] (a value in Pa or kPa is refused).
+    """
+
+    t_s: FloatArray
+    p_hpa: FloatArray
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "t_s", _float_array("Pressure.t_s", self.t_s))
+        object.__setattr__(self, "p_hpa", _float_array("Pressure.p_hpa", self.p_hpa))
+        _check_len("Pressure", len(self.t_s), p_hpa=self.p_hpa)
+        _check_time("Pressure", self.t_s, strict=False)
+        if not np.all(np.isfinite(self.p_hpa)) or (
+                len(self.p_hpa) and not (300.0 <= self.p_hpa.min() and self.p_hpa.max() <= 1100.0)):
+            raise InputError("Pressure.p_hpa: expected finite hPa in [300, 1100]")
+
+
+@dataclass(frozen=True, eq=False)
+class Orientation(_Record):
+    """The phone's own fused orientation (Android rotation vector): its yaw.
+
+    Attributes
+    ----------
+    t_s : (N,) float
+        Time stamps, s, non-decreasing.
+    yaw_rad : (N,) float
+        Yaw of the phone about the vertical, rad, counter-clockwise, against the phone's own
+        (magnetic) reference: a constant offset from the floor frame's x axis, learnt per venue.
+    """
+
+    t_s: FloatArray
+    yaw_rad: FloatArray
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "t_s", _float_array("Orientation.t_s", self.t_s))
+        object.__setattr__(self, "yaw_rad", _float_array("Orientation.yaw_rad", self.yaw_rad))
+        _check_len("Orientation", len(self.t_s), yaw_rad=self.yaw_rad)
+        _check_time("Orientation", self.t_s, strict=False)
+        if not np.all(np.isfinite(self.yaw_rad)):
+            raise InputError("Orientation.yaw_rad: contains NaN or inf")
+
+
+@dataclass(frozen=True, eq=False)
 class Steps(_Record):
     """Detected (or true) steps.
 

@@ -47,7 +47,8 @@ import numpy as np
 from pocketnav import __version__
 from pocketnav.csvio import LINE, atomic_dir, format_table, read_table
 from pocketnav.errors import InputError
-from pocketnav.records import Anchors, ImuLog, Landmarks, Steps, Trajectory, WifiScans
+from pocketnav.records import (Anchors, ImuLog, Landmarks, Orientation, Pressure, Steps, Trajectory,
+                               WifiScans)
 
 FORMAT_NAME = "pocketnav-session"
 FORMAT_VERSION = 1
@@ -79,6 +80,10 @@ class Session:
         Exact pose per IMU sample (simulated sessions only), ``method="truth"``.
     truth_steps : Steps or None
         Exact step events (simulated sessions only).
+    pressure : Pressure or None
+        Barometer (GetSensorData ``PRES``; not part of the session folder format yet).
+    orientation : Orientation or None
+        The phone's fused yaw (GetSensorData ``AHRS``; not part of the folder format yet).
     repairs : dict of str -> int
         What the reader repaired, by rule (see the module docstring).
     unknown_anchors : dict of str -> int
@@ -94,6 +99,8 @@ class Session:
     landmarks: Landmarks | None = None
     truth: Trajectory | None = None
     truth_steps: Steps | None = None
+    pressure: Pressure | None = None
+    orientation: Orientation | None = None
     repairs: dict[str, int] = field(default_factory=dict)
     unknown_anchors: dict[str, int] = field(default_factory=dict)
     path: Path | None = None

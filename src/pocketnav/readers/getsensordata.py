@@ -14,7 +14,9 @@ WIFI   AppTs; SensorTs; SSID; BSSID; [frequency (MHz);] RSS (dBm)   read -> ``wi
 BLE4   AppTs; iBeacon; MAC; RSSI; power; major; minor; UUID         read -> ``wifi["ble"]``
 BLE4   AppTs; Eddystone; MAC; RSSI; instance id [; telemetry]       read -> ``wifi["ble"]``
 POSI   Ts; [counter;] lat; lon (deg); floor; building               read -> ``landmarks``
-MAGN, AHRS, PRES, LIGH, PROX, HUMI, TEMP, GNSS, SOUN, BLUE,         counted, skipped
+PRES   AppTs; SensorTs; pressure (mbar = hPa); accuracy               read -> ``pressure``
+AHRS   AppTs; SensorTs; pitch; roll; yaw (deg); q2; q3; q4; accuracy  read -> ``orientation`` (yaw)
+MAGN, LIGH, PROX, HUMI, TEMP, GNSS, SOUN, BLUE,                     counted, skipped
 RFID, IMUX, IMUL, IMUI
 other  any other four-character type                                counted as unknown, skipped
 =====  ==========================================================  ==========================
@@ -84,6 +86,17 @@ import numpy as np
 from pocketnav.csvio import read_bytes
 from pocketnav.errors import InputError
 from pocketnav.geo import LocalFrame
+from pocketnav.readers._getsensordata_env import _read_orientation, _read_pressure
+from pocketnav.readers._getsensordata_lines import (
+    FIELDS,
+    READ_TYPES,
+    SKIPPED_TYPES,
+    _check_nfields,
+    _floats,
+    _monotone,
+    _Rows,
+    _split_lines,
+)
 from pocketnav.readers.getsensordata_site import (
     companions,
     decode_text,
@@ -101,98 +114,10 @@ __all__ = ["NAME", "READ_TYPES", "SKIPPED_TYPES", "FIELDS", "GYRO_GAP_S", "read_
 
 NAME = "getsensordata"
 
-READ_TYPES = ("ACCE", "GYRO", "WIFI", "BLE4", "POSI")
-"""Line types this reader turns into records."""
 
-SKIPPED_TYPES = ("MAGN", "AHRS", "PRES", "LIGH", "PROX", "HUMI", "TEMP", "GNSS", "SOUN", "BLUE",
-                 "RFID", "IMUX", "IMUL", "IMUI")
-"""Line types of the format that are counted and skipped (no record holds them)."""
-
-FIELDS = {"ACCE": (7,), "GYRO": (7,), "POSI": (6, 7)}
-"""Accepted field counts, including the type (a final ``;`` is ignored)."""
 
 GYRO_GAP_S = 0.2
 """A gyroscope interval longer than this is a gap bridged by interpolation (counted)."""
-
-_TAG = re.compile(r"[A-Z0-9]{4}$")
-
-
-@dataclass
-class _Rows:
-    lines: list[int]
-    fields: list[list[str]]
-
-
-def _split_lines(text: str, path: Path) -> tuple[dict[str, _Rows], dict[str, int], dict[str, str]]:
-    """Group the lines by type; return rows per type, counts per type and header key/values."""
-    rows: dict[str, _Rows] = {}
-    counts: dict[str, int] = {}
-    header: dict[str, str] = {}
-    for lineno, line in enumerate(text.splitlines(), start=1):
-        s = line.strip()
-        if not s:
-            continue
-        if s.startswith("%"):
-            counts["%"] = counts.get("%", 0) + 1
-            body = s[1:].strip()
-            if body.startswith("Version ") and "Version" not in header:
-                header["Version"] = body[len("Version "):].strip()
-            elif ":" in body and len(header) < 64:
-                k, _, v = body.partition(":")
-                header.setdefault(k.strip(), v.strip())
-            continue
-        tag = s[:4]
-        if len(s) < 5 or s[4] != ";" or not _TAG.match(tag):
-            raise InputError(f"expected a GetSensorData line 'TYPE;...' (TYPE = four capital "
-                             f"letters/digits) or a '%' comment, found {s[:40]!r}", path, lineno)
-        counts[tag] = counts.get(tag, 0) + 1
-        if tag in READ_TYPES:
-            r = rows.setdefault(tag, _Rows([], []))
-            r.lines.append(lineno)
-            f = s.split(";")
-            if len(f) > 1 and f[-1] == "":
-                f.pop()
-            r.fields.append(f)
-    return rows, counts, header
-
-
-def _check_nfields(tag: str, rows: _Rows, path: Path) -> None:
-    ok = FIELDS[tag]
-    for ln, f in zip(rows.lines, rows.fields, strict=True):
-        n = len(f)
-        if n not in ok:
-            raise InputError(f"{tag}: expected {ok[0]} ';'-separated fields, found {n}", path, ln)
-
-
-def _floats(tag: str, rows: _Rows, cols: list[int], names: list[str], path: Path) -> np.ndarray:
-    """(n, len(cols)) floats from the given field indices, errors naming line and field."""
-    data = [[f[c] for c in cols] for f in rows.fields]
-    try:
-        a = np.array(data, dtype=np.float64).reshape(len(data), len(cols))
-    except ValueError:
-        a = None
-    if a is not None and np.all(np.isfinite(a)):
-        return a
-    for ln, f in zip(rows.lines, rows.fields, strict=True):
-        for c, name in zip(cols, names, strict=True):
-            try:
-                v = float(f[c])
-            except ValueError:
-                raise InputError(f"{tag}: field {c + 1} ({name}) expected a number, found "
-                                 f"{f[c][:40]!r}", path, ln) from None
-            if not np.isfinite(v):
-                raise InputError(f"{tag}: field {c + 1} ({name}) expected a finite number, found "
-                                 f"{f[c][:40]!r}", path, ln)
-    raise InputError(f"{tag}: unparseable numbers", path)  # pragma: no cover
-
-
-def _monotone(tag: str, t: np.ndarray, lines: list[int], path: Path, what: str) -> None:
-    back = np.flatnonzero(np.diff(t) < 0)
-    if back.size:
-        i = int(back[0]) + 1
-        raise InputError(f"{tag}: {what} goes backwards ({t[i]!r} after {t[i - 1]!r}); expected "
-                         "lines in time order", path, lines[i])
-
 
 # ------------------------------------------------------------------------------------------ IMU
 
@@ -464,6 +389,8 @@ def read_getsensordata(
     wifi = _read_wifi(rows, path, repairs, meta)
     ble = _read_ble(rows, path)
     posi = _read_posi(rows, path)
+    pressure = _read_pressure(rows, path, repairs, clock)
+    orientation = _read_orientation(rows, path, repairs, clock)
     if frame is None and (posi is not None or ble_locations):
         if posi is not None:
             frame = LocalFrame(float(posi[0, 1]), float(posi[0, 2]), 0.0, "first POSI")
@@ -472,6 +399,8 @@ def read_getsensordata(
             frame = LocalFrame(b0["lat_deg"], b0["lon_deg"], 0.0, f"beacon {b0['ble_id']}")
     s = Session(meta=meta, path=path)
     s.imu = imu
+    s.pressure = pressure
+    s.orientation = orientation
     if wifi is not None:
         s.wifi["wifi"] = wifi
     if ble is not None:

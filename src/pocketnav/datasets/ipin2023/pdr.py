@@ -18,53 +18,27 @@ from pocketnav.datasets.ipin2023._common import (
     _stats,
 )
 from pocketnav.epochs import epoch_times, n_epochs
-from pocketnav.frames import GRAVITY_MPS2, wrap_angle
+from pocketnav.frames import wrap_angle
+from pocketnav.imu.handheld import HandheldConfig
+from pocketnav.imu.handheld import handheld_steps as _handheld_steps
+from pocketnav.imu.handheld import vertical_rate as _vertical_rate
 from pocketnav.reference import reference_positions
 from pocketnav.session import Session
 
 
-def _butter_lowpass(x: FloatArray, fs_hz: float, fc_hz: float) -> FloatArray:
-    from scipy.signal import butter, filtfilt
-
-    b, a = butter(2, fc_hz / (0.5 * fs_hz))
-    pad = min(3 * max(len(a), len(b)), len(x) - 1)
-    return filtfilt(b, a, x, axis=0, padlen=pad)
+def _handheld(config: Ipin2023Config) -> HandheldConfig:
+    return HandheldConfig(config.resample_hz, config.step_lowpass_hz, config.min_peak_mps2,
+                          config.min_prominence_mps2, config.min_step_s, config.gravity_lowpass_hz)
 
 
 def handheld_steps(imu: Any, config: Ipin2023Config = DEFAULT) -> dict[str, FloatArray]:
-    """Steps of a hand-held phone from acceleration-norm peaks (module docstring).
-
-    Returns
-    -------
-    dict
-        ``t_s`` (S,) step times, ``weinberg`` (S,) ``(a_max - a_min)^(1/4)`` (m^(1/4) s^(-1/2)),
-        ``grid_t_s`` / ``norm_lp_mps2`` (the filtered norm, for figures).
-    """
-    from scipy.signal import find_peaks
-
-    fs = config.resample_hz
-    tg = np.arange(imu.t_s[0], imu.t_s[-1], 1.0 / fs)
-    norm = np.interp(tg, imu.t_s, np.linalg.norm(imu.acc_b_mps2, axis=1))
-    lp = _butter_lowpass(norm, fs, config.step_lowpass_hz) if len(tg) > 12 else norm
-    pk, _ = find_peaks(lp - GRAVITY_MPS2, height=config.min_peak_mps2,
-                       prominence=config.min_prominence_mps2,
-                       distance=max(int(round(config.min_step_s * fs)), 1))
-    w = np.empty(len(pk))
-    for j, p in enumerate(pk):
-        lo = pk[j - 1] if j else max(p - int(fs), 0)
-        w[j] = max(lp[p] - lp[lo:p + 1].min(), 0.0) ** 0.25
-    return {"t_s": tg[pk], "weinberg": w, "grid_t_s": tg, "norm_lp_mps2": lp}
+    """:func:`pocketnav.imu.handheld.handheld_steps` with this check's parameters."""
+    return _handheld_steps(imu, _handheld(config))
 
 
 def vertical_rate(imu: Any, config: Ipin2023Config = DEFAULT) -> FloatArray:
-    """Turn rate about the vertical, ``omega_b . u_b`` (rad/s, counter-clockwise from above)."""
-    fs = config.resample_hz
-    tg = np.arange(imu.t_s[0], imu.t_s[-1], 1.0 / fs)
-    acc = np.column_stack([np.interp(tg, imu.t_s, imu.acc_b_mps2[:, k]) for k in range(3)])
-    g = _butter_lowpass(acc, fs, config.gravity_lowpass_hz) if len(tg) > 12 else acc
-    g_at = np.column_stack([np.interp(imu.t_s, tg, g[:, k]) for k in range(3)])
-    u = g_at / np.linalg.norm(g_at, axis=1, keepdims=True)
-    return np.sum(imu.gyr_b_radps * u, axis=1)
+    """:func:`pocketnav.imu.handheld.vertical_rate` with this check's parameters."""
+    return _vertical_rate(imu, _handheld(config))
 
 
 def _still_mask(imu: Any, config: Ipin2023Config) -> NDArray[np.bool_]:

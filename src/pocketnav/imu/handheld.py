@@ -1,0 +1,197 @@
+"""Hand-held placement: the phone held in front of the body (reading or typing position).
+
+A hand-held phone does not swing with a leg, so the thigh-pitch cycles of :mod:`pocketnav.imu.steps`
+do not exist. Its dead reckoning is built from three other cues:
+
+Steps
+    Every step (either foot) jolts the hand: peaks of the low-passed specific-force norm
+    ``a(t) = |f_b(t)|`` (resampled to ``resample_hz``, zero-phase 2nd-order Butterworth at
+    ``step_lowpass_hz``) higher than ``g + min_peak_mps2``, with prominence ``min_prominence_mps2``,
+    at least ``min_step_s`` apart.
+Step length
+    Weinberg (Analog Devices AN-602, 2002): ``L_k = K (a_max,k - a_min,k)^(1/4)``, with the extremes
+    of the low-passed norm since the previous step; ``K`` is a per-user (per-venue) constant fitted
+    on survey walks (:func:`fit_weinberg_k`).
+Heading
+    The phone's own fused orientation (Android's rotation vector, GetSensorData ``AHRS``) gives an
+    absolute yaw against magnetic north: the walking direction is ``yaw + c`` with a constant ``c``
+    (the floor frame's rotation, the declination and how the phone sits in the hand), learnt per
+    venue from survey walks (:func:`fit_heading_offset`). Indoors the magnetic field is disturbed, so
+    the fused filter of :mod:`pocketnav.fusion.venue_ekf` carries a heading-bias state on top.
+    :func:`vertical_rate` (the gyro about gravity) is the relative alternative when a recording has
+    no orientation lines.
+
+Placement
+    :func:`detect_carry` tells hand-held from pocket by where gravity sits in the phone: held in
+    front, the screen faces up and back (gravity mostly along the body ``z`` axis); in a trouser
+    pocket the phone stands upright (gravity along its long ``y`` axis).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pocketnav.errors import InputError
+from pocketnav.frames import GRAVITY_MPS2
+from pocketnav.records import ImuLog, Landmarks, Orientation
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class HandheldConfig:
+    """Step detector of a hand-held phone (module docstring)."""
+
+    resample_hz: float = 50.0
+    step_lowpass_hz: float = 3.0
+    min_peak_mps2: float = 0.6
+    min_prominence_mps2: float = 0.8
+    min_step_s: float = 0.33
+    gravity_lowpass_hz: float = 0.5
+
+
+HANDHELD = HandheldConfig()
+
+
+def _butter_lowpass(x: FloatArray, fs_hz: float, fc_hz: float) -> FloatArray:
+    from scipy.signal import butter, filtfilt
+
+    b, a = butter(2, fc_hz / (0.5 * fs_hz))
+    pad = min(3 * max(len(a), len(b)), len(x) - 1)
+    return np.asarray(filtfilt(b, a, x, axis=0, padlen=pad))
+
+
+def handheld_steps(imu: ImuLog, config: HandheldConfig = HANDHELD) -> dict[str, FloatArray]:
+    """Steps of a hand-held phone from acceleration-norm peaks (module docstring).
+
+    Returns
+    -------
+    dict
+        ``t_s`` (S,) step times, ``weinberg`` (S,) ``(a_max - a_min)^(1/4)`` (m^(1/4) s^(-1/2)),
+        ``grid_t_s`` / ``norm_lp_mps2`` (the filtered norm, for figures).
+    """
+    from scipy.signal import find_peaks
+
+    fs = config.resample_hz
+    tg = np.arange(imu.t_s[0], imu.t_s[-1], 1.0 / fs)
+    norm = np.interp(tg, imu.t_s, np.linalg.norm(imu.acc_b_mps2, axis=1))
+    lp = _butter_lowpass(norm, fs, config.step_lowpass_hz) if len(tg) > 12 else norm
+    pk, _ = find_peaks(lp - GRAVITY_MPS2, height=config.min_peak_mps2,
+                       prominence=config.min_prominence_mps2,
+                       distance=max(int(round(config.min_step_s * fs)), 1))
+    w = np.empty(len(pk))
+    for j, p in enumerate(pk):
+        lo = pk[j - 1] if j else max(p - int(fs), 0)
+        w[j] = max(lp[p] - lp[lo:p + 1].min(), 0.0) ** 0.25
+    return {"t_s": tg[pk], "weinberg": w, "grid_t_s": tg, "norm_lp_mps2": lp}
+
+
+def gravity_direction(imu: ImuLog, config: HandheldConfig = HANDHELD) -> FloatArray:
+    """(N, 3) unit "up" direction in the body frame at each IMU sample: the low-passed specific
+    force."""
+    fs = config.resample_hz
+    tg = np.arange(imu.t_s[0], imu.t_s[-1], 1.0 / fs)
+    acc = np.column_stack([np.interp(tg, imu.t_s, imu.acc_b_mps2[:, k]) for k in range(3)])
+    g = _butter_lowpass(acc, fs, config.gravity_lowpass_hz) if len(tg) > 12 else acc
+    g_at = np.column_stack([np.interp(imu.t_s, tg, g[:, k]) for k in range(3)])
+    return np.asarray(g_at / np.linalg.norm(g_at, axis=1, keepdims=True))
+
+
+def vertical_rate(imu: ImuLog, config: HandheldConfig = HANDHELD) -> FloatArray:
+    """Turn rate about the vertical, ``omega_b . u_b`` (rad/s, counter-clockwise from above)."""
+    if imu.gyr_b_radps is None:
+        raise InputError("vertical_rate: the IMU log has no gyroscope")
+    return np.asarray(np.sum(imu.gyr_b_radps * gravity_direction(imu, config), axis=1))
+
+
+def yaw_at(orientation: Orientation, t_s: FloatArray) -> FloatArray:
+    """The phone's yaw at times ``t_s`` (rad, unwrapped, linearly interpolated)."""
+    return np.asarray(np.interp(t_s, orientation.t_s, np.unwrap(orientation.yaw_rad)))
+
+
+CARRY_MIN_SHARE = 0.8
+""":func:`detect_carry` names a placement only when this share of the walking time agrees."""
+
+
+def detect_carry(imu: ImuLog, config: HandheldConfig = HANDHELD) -> dict[str, Any]:
+    """Hand-held or pocket, from where gravity sits in the phone (module docstring).
+
+    Returns
+    -------
+    dict
+        ``placement`` (``"hand"``, ``"pocket"`` or ``"unknown"``), ``confidence`` (the share of
+        samples that agree with the named placement; for ``"unknown"`` the larger share) and
+        ``up_body_mean`` (the mean up direction in the body frame).
+    """
+    if len(imu) < 10:
+        return {"placement": "unknown", "confidence": 0.0, "up_body_mean": None,
+                "reason": "fewer than 10 IMU samples"}
+    up = gravity_direction(imu, config)
+    hand = np.abs(up[:, 2]) > np.abs(up[:, 1])  # screen up/back rather than standing upright
+    share = float(hand.mean())
+    if share >= CARRY_MIN_SHARE:
+        name, conf = "hand", share
+    elif 1.0 - share >= CARRY_MIN_SHARE:
+        name, conf = "pocket", 1.0 - share
+    else:
+        name, conf = "unknown", max(share, 1.0 - share)
+    return {"placement": name, "confidence": conf,
+            "up_body_mean": [float(v) for v in up.mean(axis=0)]}
+
+
+def segment_steps(step_t_s: FloatArray, weinberg: FloatArray, landmarks: Landmarks,
+                  ) -> tuple[FloatArray, FloatArray]:
+    """Per landmark-to-landmark segment: its straight length (m) and the sum of the Weinberg
+    factors of the steps inside it (the data of :func:`fit_weinberg_k`)."""
+    lm = landmarks
+    length = np.hypot(np.diff(lm.x_m), np.diff(lm.y_m))
+    k = np.searchsorted(lm.t_s, step_t_s, side="left") - 1  # segment of each step (t0, t1]
+    inside = (k >= 0) & (k < len(lm) - 1)
+    w = np.bincount(k[inside], weights=weinberg[inside], minlength=len(lm) - 1)
+    return np.asarray(length), np.asarray(w[:len(lm) - 1])
+
+
+def fit_weinberg_k(lengths_m: FloatArray, weinberg_sums: FloatArray) -> float:
+    """Weinberg's ``K``: total surveyed length over the total Weinberg factor (InputError if the
+    survey holds no steps)."""
+    den = float(np.sum(weinberg_sums))
+    if not den > 0:
+        raise InputError("fit_weinberg_k: the survey walks hold no steps between landmarks")
+    return float(np.sum(lengths_m)) / den
+
+
+def segment_heading_offsets(orientation: Orientation, landmarks: Landmarks, min_len_m: float = 3.0,
+                            min_coherence: float = 0.9, margin_s: float = 1.0) -> FloatArray:
+    """Length-weighted unit phasors ``L exp(i (psi_seg - mean yaw))`` of the straight segments
+    between landmarks: the data of :func:`fit_heading_offset`.
+
+    A segment counts when it is at least ``min_len_m`` long and the yaw inside it (``margin_s``
+    trimmed at each end, where the walker turns) is coherent: the mean resultant length of
+    ``exp(i yaw)`` is at least ``min_coherence`` (a turn-around inside the segment fails it)."""
+    lm = landmarks
+    out = []
+    for k in range(len(lm) - 1):
+        dx, dy = lm.x_m[k + 1] - lm.x_m[k], lm.y_m[k + 1] - lm.y_m[k]
+        length = float(np.hypot(dx, dy))
+        m = (orientation.t_s > lm.t_s[k] + margin_s) & (orientation.t_s < lm.t_s[k + 1] - margin_s)
+        if length < min_len_m or m.sum() < 10:
+            continue
+        z = np.mean(np.exp(1j * orientation.yaw_rad[m]))
+        if abs(z) < min_coherence:
+            continue
+        out.append(length * np.exp(1j * (np.arctan2(dy, dx) - np.angle(z))))
+    return np.asarray(out, dtype=complex)
+
+
+def fit_heading_offset(phasors: FloatArray) -> tuple[float, float]:
+    """The venue heading offset ``c`` (rad) and its spread (rad, circular standard deviation of the
+    segments, length-weighted) from :func:`segment_heading_offsets` phasors."""
+    z = np.asarray(phasors, dtype=complex)
+    if not len(z):
+        raise InputError("fit_heading_offset: no straight segment with a coherent yaw in the survey")
+    r = abs(np.sum(z)) / float(np.sum(np.abs(z)))
+    return float(np.angle(np.sum(z))), float(np.sqrt(max(-2.0 * np.log(max(r, 1e-12)), 0.0)))
