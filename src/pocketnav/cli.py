@@ -70,28 +70,43 @@ def info(
     typer.echo(json.dumps(s, indent=2) if as_json else format_summary(s))
 
 
-def _method_option(value: str) -> str:
+def _method_option(value: str | None) -> str | None:
+    if value is None:
+        return None
     from pocketnav.fusion.methods import method_spec
+    from pocketnav.venue.track import METHODS as VENUE_METHODS
 
-    method_spec(value)  # an InputError (exit 2) naming the methods of the table
+    if value not in VENUE_METHODS:
+        method_spec(value)  # an InputError (exit 2) naming the methods of the table
     return value
 
 
 def _methods_help() -> str:
     from pocketnav.fusion.methods import methods_help
+    from pocketnav.venue.track import METHODS as VENUE_METHODS
 
-    return "The method (from the method table): " + methods_help() + "."
+    return ("The method (from the method table): " + methods_help() + "; with --venue: " +
+            ", ".join(VENUE_METHODS) + ". Default: ekf-smart, or fused with --venue.")
 
 
 @app.command()
 def track(
-    session: Annotated[Path, typer.Argument(help="Session folder (or any registered format).")],
-    model: Annotated[Path | None, typer.Option("--model", help="Positioning model (pocketnav calibrate); "
-                                               "needed by every method but imu.")] = None,
-    method: Annotated[str, typer.Option("--method", help=_methods_help(),
-                                        callback=_method_option)] = "ekf-smart",
+    session: Annotated[Path, typer.Argument(help="Session folder or GetSensorData logfile (or any "
+                                            "registered format).")],
+    model: Annotated[Path | None, typer.Option("--model", help="Positioning model (pocketnav "
+                                               "calibrate); needed by every method but imu.")
+                     ] = None,
+    venue: Annotated[Path | None, typer.Option("--venue", help="A venue (pocketnav venue build): "
+                                               "track a real recording in it from its first "
+                                               "landmark.")] = None,
+    method: Annotated[str | None, typer.Option("--method", help=_methods_help(),
+                                               callback=_method_option)] = None,
     out: Annotated[Path, typer.Option("--out", help="Track CSV to write.")] = Path("track.csv"),
     geojson: Annotated[Path | None, typer.Option("--geojson", help="Also write a GeoJSON.")] = None,
+    submission: Annotated[Path | None, typer.Option("--submission", help="With --venue: also "
+                                                    "write the IPIN submission format "
+                                                    "(timestamp,longitude,latitude,floor,"
+                                                    "building).")] = None,
     ekf_config: Annotated[Path | None, typer.Option("--ekf-config", help="Filter configurations "
                                                     "replacing the model's: JSON of EkfConfig "
                                                     "values, a results.json / metrics.json config "
@@ -99,9 +114,28 @@ def track(
     force: Force = False,
 ) -> None:
     """Compute one method's track on a session and write it as a self-describing CSV."""
+    from pocketnav.errors import InputError
     from pocketnav.outputs import check_output_file
+
+    if venue is not None:
+        from pocketnav.venue.commands import track_with_venue
+
+        if model is not None or ekf_config is not None or geojson is not None:
+            raise InputError("--venue tracks with the venue: --model, --ekf-config and --geojson "
+                             "do not apply (the CSV carries latitude/longitude)")
+        check_output_file(out, [session, venue], force)
+        if submission is not None:
+            check_output_file(submission, [session, venue, out], force)
+        tr, notes = track_with_venue(session, venue, method or "fused", out, submission)
+        for n in notes:
+            typer.echo(f"pocketnav: note: {n}", err=True)
+        typer.echo(f"{out}: {len(tr)} estimates at 2 Hz ({method or 'fused'})")
+        return
+    if submission is not None:
+        raise InputError("--submission needs --venue")
     from pocketnav.pipeline import track_session
 
+    method = method or "ekf-smart"
     check_output_file(out, [session, model, ekf_config], force)
     if geojson is not None:
         check_output_file(geojson, [session, model, ekf_config, out], force)
@@ -109,6 +143,65 @@ def track(
     for n in notes:
         typer.echo(f"pocketnav: note: {n}", err=True)
     typer.echo(f"{out}: {len(tr)} epochs, {int(tr.has_fix.sum())} with a position ({method})")
+
+
+venue_app = typer.Typer(help="Learn a real venue from survey walks.", no_args_is_help=True)
+app.add_typer(venue_app, name="venue")
+
+
+@venue_app.command("build")
+def venue_build(
+    recordings: Annotated[list[Path], typer.Argument(help="Survey walks: GetSensorData logfiles, "
+                                                     "session folders, or folders of them.")],
+    out: Annotated[Path, typer.Option("--out", help="Venue file to write.")] = Path("venue.json"),
+    references: Annotated[Path | None, typer.Option("--references", help="Map tie points "
+                                                    "(references.csv; default: found beside the "
+                                                    "logfiles).")] = None,
+    ble_locations: Annotated[Path | None, typer.Option("--ble-locations", help="Documented "
+                                                       "beacons (BLE_Locations.csv; default: found "
+                                                       "beside the logfiles).")] = None,
+    force: Force = False,
+) -> None:
+    """Learn a venue (transmitters, fingerprints, floors, step length, heading, filter settings by
+    leave-route-out) from survey walks with landmarks, and write it as one JSON file."""
+    from pocketnav.outputs import check_output_file
+    from pocketnav.venue.commands import venue_build as build
+
+    check_output_file(out, [*recordings, references, ble_locations], force)
+    v, failed = build(recordings, out, references, ble_locations)
+    for f in failed:
+        typer.echo(f"pocketnav: note: {f['file']}: not read ({f['error']})", err=True)
+    for n in v.notes:
+        typer.echo(f"pocketnav: note: {n}", err=True)
+    ch = v.cv.get("chosen")
+    typer.echo(f"{out}: {len(v.survey)} survey walks, {len(v.transmitters)} transmitters, floors "
+               f"{sorted(v.levels_hpa)}" + (f"; leave-route-out p75 {ch['p75_m']:.2f} m" if ch
+                                            else ""))
+
+
+@app.command("ipin-eval")
+def ipin_eval(
+    venue: Annotated[Path, typer.Option("--venue", help="The venue (pocketnav venue build).")],
+    data: Annotated[Path, typer.Option("--data", help="Folder with logfiles/ (or logfiles).")],
+    out: Annotated[Path, typer.Option("--out", help="Output folder (ipin.json, tracks, report).")
+                   ] = Path("ipin-eval"),
+    report: Annotated[bool, typer.Option("--report/--no-report", help="Also write report.md and "
+                                         "figures.")] = True,
+    force: Force = False,
+) -> None:
+    """Track every logfile of a folder with every venue method and score it as the IPIN
+    competition does (exit 1 if a trial could not be read)."""
+    from pocketnav.ipin_eval import ipin_eval as run
+    from pocketnav.outputs import check_output_dir
+
+    check_output_dir(out, [venue, data], force)
+    res = run(venue, data, out, force=force, report=report)
+    for m, s in res["pooled"].items():
+        typer.echo(f"{m:10s} p75 {s['p75_m']:6.2f} m  floor hit {100 * s['floor_hit']:5.1f} %  "
+                   f"({s['n_points']} landmarks)")
+    typer.echo(f"wrote {out / 'ipin.json'}")
+    if any(t.get("error") for t in res["trials"].values()):
+        raise typer.Exit(1)
 
 
 @app.command()

@@ -24,11 +24,11 @@ from pocketnav.errors import InputError
 MARKER = ".pocketnav-output"
 """File that marks a folder as written by pocketnav (its content: the pocketnav version)."""
 
-FILE_SIGNATURES = ("# pocketnav:", '"format": "pocketnav-model"',
+FILE_SIGNATURES = ("# pocketnav:", '"format": "pocketnav-model"', '"format": "pocketnav-venue"',
                    '"format": "pocketnav-step-model"', '"coordinates": "local floor frame x_m',
                    '"coordinates": "WGS84 lon/lat (RFC 7946)"')
-"""Text found in the first or last KiB of the files pocketnav writes (track CSV, model file,
-step-model file, track GeoJSON)."""
+"""Text found in the first or last KiB of the files pocketnav writes (track CSV, model file, venue
+file, step-model file, track GeoJSON)."""
 
 
 def _resolved(paths: Iterable[str | Path | None]) -> list[Path]:

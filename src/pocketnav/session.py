@@ -47,8 +47,16 @@ import numpy as np
 from pocketnav import __version__
 from pocketnav.csvio import LINE, atomic_dir, format_table, read_table
 from pocketnav.errors import InputError
-from pocketnav.records import (Anchors, ImuLog, Landmarks, Orientation, Pressure, Steps, Trajectory,
-                               WifiScans)
+from pocketnav.records import (
+    Anchors,
+    ImuLog,
+    Landmarks,
+    Orientation,
+    Pressure,
+    Steps,
+    Trajectory,
+    WifiScans,
+)
 
 FORMAT_NAME = "pocketnav-session"
 FORMAT_VERSION = 1

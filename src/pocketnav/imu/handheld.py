@@ -22,9 +22,8 @@ Heading
     no orientation lines.
 
 Placement
-    :func:`detect_carry` tells hand-held from pocket by where gravity sits in the phone: held in
-    front, the screen faces up and back (gravity mostly along the body ``z`` axis); in a trouser
-    pocket the phone stands upright (gravity along its long ``y`` axis).
+    :func:`detect_carry` tells hand-held from pocket by how fast the phone turns while the walker
+    moves (a pocket swings with the thigh).
 """
 
 from __future__ import annotations
@@ -113,34 +112,54 @@ def yaw_at(orientation: Orientation, t_s: FloatArray) -> FloatArray:
     return np.asarray(np.interp(t_s, orientation.t_s, np.unwrap(orientation.yaw_rad)))
 
 
-CARRY_MIN_SHARE = 0.8
-""":func:`detect_carry` names a placement only when this share of the walking time agrees."""
+CARRY_MOVING_STD_MPS2 = 0.5
+"""Samples whose 1 s moving standard deviation of ``|f|`` exceeds this count as moving."""
+CARRY_HAND_MAX_RADPS = 0.7
+CARRY_POCKET_MIN_RADPS = 0.9
+"""Median turn rate while moving: below the first, hand-held; above the second, a pocket; between,
+unknown. Measured (``scripts/carry_features.py``): 38 hand-held IPIN 2023 logfiles 0.31-0.65 rad/s,
+95 sp_sw_har pocket executions 0.97-2.31 rad/s; the thresholds split the gap."""
+CARRY_MIN_MOVING_S = 5.0
 
 
-def detect_carry(imu: ImuLog, config: HandheldConfig = HANDHELD) -> dict[str, Any]:
-    """Hand-held or pocket, from where gravity sits in the phone (module docstring).
+def carry_feature(imu: ImuLog) -> tuple[float | None, float]:
+    """Median gyro norm (rad/s) over the moving samples, and the moving time (s)."""
+    if imu.gyr_b_radps is None or len(imu) < 10:
+        return None, 0.0
+    dt = float(np.median(np.diff(imu.t_s)))
+    n = max(int(round(1.0 / dt)), 2)
+    a = np.linalg.norm(imu.acc_b_mps2, axis=1)
+    k = np.ones(n) / n
+    sd = np.sqrt(np.maximum(np.convolve(a * a, k, "same") - np.convolve(a, k, "same") ** 2, 0.0))
+    moving = sd > CARRY_MOVING_STD_MPS2
+    if not moving.any():
+        return None, 0.0
+    return float(np.median(np.linalg.norm(imu.gyr_b_radps[moving], axis=1))), float(moving.sum() * dt)
+
+
+def detect_carry(imu: ImuLog) -> dict[str, Any]:
+    """Hand-held or pocket (module docstring): a phone in a trouser pocket turns with the thigh,
+    ~1-2 rad/s while walking; a phone held in front of the body turns with the hand and the body,
+    well under 1 rad/s.
 
     Returns
     -------
     dict
-        ``placement`` (``"hand"``, ``"pocket"`` or ``"unknown"``), ``confidence`` (the share of
-        samples that agree with the named placement; for ``"unknown"`` the larger share) and
-        ``up_body_mean`` (the mean up direction in the body frame).
+        ``placement`` (``"hand"``, ``"pocket"`` or ``"unknown"``), ``feature_radps`` (the median
+        turn rate while moving), ``moving_s`` and, for ``"unknown"``, the ``reason``.
     """
-    if len(imu) < 10:
-        return {"placement": "unknown", "confidence": 0.0, "up_body_mean": None,
-                "reason": "fewer than 10 IMU samples"}
-    up = gravity_direction(imu, config)
-    hand = np.abs(up[:, 2]) > np.abs(up[:, 1])  # screen up/back rather than standing upright
-    share = float(hand.mean())
-    if share >= CARRY_MIN_SHARE:
-        name, conf = "hand", share
-    elif 1.0 - share >= CARRY_MIN_SHARE:
-        name, conf = "pocket", 1.0 - share
-    else:
-        name, conf = "unknown", max(share, 1.0 - share)
-    return {"placement": name, "confidence": conf,
-            "up_body_mean": [float(v) for v in up.mean(axis=0)]}
+    f, moving_s = carry_feature(imu)
+    out: dict[str, Any] = {"feature_radps": f, "moving_s": moving_s}
+    if f is None:
+        return out | {"placement": "unknown", "reason": "no gyroscope or no movement"}
+    if moving_s < CARRY_MIN_MOVING_S:
+        return out | {"placement": "unknown", "reason": f"moving for {moving_s:.1f} s only"}
+    if f < CARRY_HAND_MAX_RADPS:
+        return out | {"placement": "hand"}
+    if f > CARRY_POCKET_MIN_RADPS:
+        return out | {"placement": "pocket"}
+    return out | {"placement": "unknown", "reason": f"median turn rate {f:.2f} rad/s is between "
+                  f"hand-held (< {CARRY_HAND_MAX_RADPS}) and pocket (> {CARRY_POCKET_MIN_RADPS})"}
 
 
 def segment_steps(step_t_s: FloatArray, weinberg: FloatArray, landmarks: Landmarks,

@@ -1,0 +1,166 @@
+"""Leave-route-out study of the venue methods on the IPIN 2023 logfiles (issue 12, docs/real_venue.md).
+
+For every route (all its repetitions together) a venue is built with ``pocketnav.venue.build_venue``
+from the other routes only -- which itself chooses the filter's settings by an inner leave-route-out
+over those routes -- and every logfile of the left-out route is tracked with every venue method and
+scored like the competition. Nothing is chosen with the route being scored.
+
+    OMP_NUM_THREADS=1 .venv/bin/python scripts/venue_study.py --out OUT [--routes 21 23]
+
+writes ``OUT/venue_study.json`` (per trial, per route and pooled statistics, the settings each fold
+chose, version, commit and the SHA-256 of every input) and ``OUT/venue_study_tables.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import re
+import subprocess
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pocketnav import __version__
+from pocketnav.datasets import ipin2023
+from pocketnav.metrics import competition_score, landmark_errors
+from pocketnav.venue import METHODS, build_venue, prepare, track_walk
+from pocketnav.venue.io import documented_beacons
+
+ROUTE = re.compile(r"TrainingTrial(\d+)_")
+STAIRS = ("51", "52")
+
+
+def route_of(name: str) -> str:
+    m = ROUTE.search(name)
+    if m is None:
+        raise ValueError(f"{name}: not an IPIN 2023 training trial name")
+    return m.group(1)
+
+
+def _stats(errs: list[dict[str, Any]]) -> dict[str, Any]:
+    sc = competition_score(errs)
+    return {k: sc[k] for k in ("p75_m", "cep50_m", "cep95_m", "floor_hit", "n_points")}
+
+
+def run(root: Path, routes: Sequence[str] | None = None, log: Any = None) -> dict[str, Any]:
+    infos = [i for i in ipin2023.discover(root) if ROUTE.search(i.trial_id)]
+    if routes:
+        infos = [i for i in infos if route_of(i.trial_id) in set(routes)]
+    sessions = {i.trial_id: ipin2023.load(i) for i in infos}
+    walks = {n: prepare(s) for n, s in sessions.items()}
+    documented: dict[str, Any] = {}
+    for s in sessions.values():
+        documented.update(documented_beacons(s))
+    frame = ipin2023.site_frame(root)
+    by_route: dict[str, list[str]] = {}
+    for n in walks:
+        by_route.setdefault(route_of(n), []).append(n)
+    trials: dict[str, Any] = {}
+    folds: dict[str, Any] = {}
+    errs: dict[str, dict[str, list[dict[str, Any]]]] = {}
+    for r, names in sorted(by_route.items()):
+        t = time.perf_counter()
+        train = [w for n, w in walks.items() if route_of(n) != r]
+        v = build_venue(train, frame, documented)
+        folds[r] = {"chosen": v.cv.get("chosen"), "weinberg_k": v.weinberg_k,
+                    "heading_offset_deg": float(np.degrees(v.heading_offset_rad)),
+                    "levels_hpa": {str(k): x for k, x in v.levels_hpa.items()},
+                    "build_s": round(time.perf_counter() - t, 1)}
+        if log:
+            log(f"route {r}: venue from {len(train)} walks in {folds[r]['build_s']} s, chosen "
+                f"{v.cv.get('chosen')}")
+        for n in names:
+            w = walks[n]
+            lm = w.landmarks
+            assert lm is not None
+            trials[n] = {"route": r, "methods": {}, "notes": list(w.notes)}
+            for m in METHODS:
+                tr = track_walk(w, v, m)
+                e = landmark_errors(tr.t_s, tr.xy_m, tr.extra["floor"], lm.t_s,
+                                    np.column_stack([lm.x_m, lm.y_m]), w.landmarks_floor, skip=1)
+                errs.setdefault(r, {}).setdefault(m, []).append(e)
+                trials[n]["methods"][m] = _stats([e])
+    per_route = {r: {m: _stats(e) for m, e in d.items()} for r, d in errs.items()}
+    pooled = {m: _stats([e for d in errs.values() for e in d[m]]) for m in METHODS}
+    stairs = {m: _stats([e for r, d in errs.items() if r in STAIRS for e in d[m]])
+              for m in METHODS} if any(r in STAIRS for r in errs) else None
+    return {"trials": trials, "per_route": per_route, "pooled": pooled, "stairs": stairs,
+            "folds": folds, "methods": list(METHODS),
+            "inputs": {n: hashlib.sha256(i.path.read_bytes()).hexdigest()
+                       for n, i in zip(sessions, infos, strict=True)}}
+
+
+def win_share(res: dict[str, Any], better: str, than: str, by: float = 0.0) -> float | None:
+    """Share of trials where ``better``'s p75 is at least ``by`` (fraction) below ``than``'s."""
+    pairs = [(t["methods"][better]["p75_m"], t["methods"][than]["p75_m"])
+             for t in res["trials"].values()]
+    pairs = [(a, b) for a, b in pairs if a is not None and b is not None]
+    return float(np.mean([a <= (1.0 - by) * b for a, b in pairs])) if pairs else None
+
+
+def _f(v: Any, pct: bool = False) -> str:
+    if v is None:
+        return "-"
+    return f"{100 * v:.0f} %" if pct else f"{v:.2f}"
+
+
+def markdown(res: dict[str, Any]) -> str:
+    ms = res["methods"]
+    lines = ["| route | " + " | ".join(f"{m} p75 (m)" for m in ms) + " | fused floor hit |",
+             "|---|" + "---|" * (len(ms) + 1)]
+    for r, d in sorted(res["per_route"].items()):
+        lines.append(f"| {r} | " + " | ".join(_f(d[m]["p75_m"]) for m in ms) + " | "
+                     + _f(d["fused"]["floor_hit"], True) + " |")
+    for label, d in (("**pooled**", res["pooled"]), ("stair walks (51, 52)", res["stairs"])):
+        if d:
+            lines.append(f"| {label} | " + " | ".join(_f(d[m]["p75_m"]) for m in ms) + " | "
+                         + _f(d["fused"]["floor_hit"], True) + " |")
+    lines += ["", "| method | p75 (m) | CEP50 (m) | CEP95 (m) | floor hit | landmarks |",
+              "|---|---|---|---|---|---|"]
+    for m in ms:
+        s = res["pooled"][m]
+        lines.append(f"| {m} | {_f(s['p75_m'])} | {_f(s['cep50_m'])} | {_f(s['cep95_m'])} | "
+                     f"{_f(s['floor_hit'], True)} | {s['n_points']} |")
+    lines += ["", "| left-out route | windows (s) | k | fix sigma (m) | building-direction gate "
+              "(deg) | inner p75 (m) |", "|---|---|---|---|---|---|"]
+    for r, f in sorted(res["folds"].items()):
+        c = f["chosen"] or {}
+        lines.append(f"| {r} | {c.get('windows_s')} | {c.get('k')} | "
+                     f"{c.get('fix_sigma_m') if c.get('fix_sigma_m') is not None else 'off'} | "
+                     f"{c.get('hde_gate_deg')} | {_f(c.get('p75_m'))} |")
+    lines += ["", "Trials where fused's p75 is >= 25 % below: "
+              f"pdr {_f(win_share(res, 'fused', 'pdr', 0.25), True)}, "
+              f"knn {_f(win_share(res, 'fused', 'knn', 0.25), True)}."]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--data", type=Path, default=Path("../shared/data/ipin2023"))
+    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--routes", nargs="*")
+    a = ap.parse_args(argv)
+    res = run(a.data, a.routes, log=lambda s: print(s, file=sys.stderr, flush=True))
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
+                                check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        commit = None
+    res.update({"version": __version__, "commit": commit, "data": str(a.data),
+                "routes": a.routes})
+    a.out.mkdir(parents=True, exist_ok=True)
+    (a.out / "venue_study.json").write_text(json.dumps(res, indent=1) + "\n", encoding="utf-8")
+    md = markdown(res)
+    (a.out / "venue_study_tables.md").write_text(md, encoding="utf-8")
+    print(md)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

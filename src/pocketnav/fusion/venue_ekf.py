@@ -1,0 +1,213 @@
+"""The step-driven EKF of a real venue: hand-held PDR steps, radio position fixes and the building's
+own directions, with its RTS smoother.
+
+State ``s = [x, y, b]``: position in the floor frame (m) and a heading bias ``b`` (rad) that the
+phone's absolute heading carries indoors (magnetic disturbance, how the phone sits in the hand).
+
+Step ``k`` (length ``L_k``, heading ``psi_k`` = the phone's yaw plus the venue offset)::
+
+    x += L_k cos(psi_k + b),   y += L_k sin(psi_k + b),   b += w_b
+    Q_k = G diag((len_frac L_k)^2, psi_var) G^T + diag(0, 0, bias_var)
+
+with ``G`` the Jacobian of the position change in ``(L, psi)``: the length error is a fraction of
+the step, the per-step heading noise and the bias random walk are per step.
+
+Position fix ``z`` (a fingerprint kNN position, variance ``r`` per axis): ``H = [I_2, 0]``, gated at
+``fix_gate_chi2`` (2 degrees of freedom): a fix whose NIS exceeds it is not used.
+
+Building directions (heuristic drift elimination, Borenstein et al., J. Navigation 62(1), 2009):
+corridors run along a few directions, ``theta + j pi/2`` for the venue's dominant direction
+``theta``. After each step, when the corrected heading ``psi_k + b`` is within ``hde_gate_rad`` of one
+of them, that direction is a measurement of the heading with variance ``hde_var``: ``H = [0, 0, 1]``,
+innovation ``wrap(theta_j - psi_k - b)``. ``hde_gate_rad = 0`` switches it off.
+
+:func:`run_venue_ekf` returns the causal estimate after every event (step or fix) and, per step, the
+predicted and updated moments the RTS smoother needs (:func:`rts_venue`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+STEP = 0
+FIX = 1
+
+
+@dataclass(frozen=True)
+class VenueEkfParams:
+    """Noise and gates of the venue EKF (module docstring)."""
+
+    len_frac: float = 0.1
+    psi_sigma_rad: float = float(np.radians(3.0))
+    bias_sigma_rad: float = float(np.radians(0.5))
+    bias0_sigma_rad: float = float(np.radians(10.0))
+    pos0_sigma_m: float = 1.0
+    fix_sigma_m: float = 10.0
+    fix_gate_chi2: float = 9.21
+    hde_gate_rad: float = float(np.radians(25.0))
+    hde_sigma_rad: float = float(np.radians(5.0))
+
+
+@dataclass(frozen=True)
+class VenueEkfRun:
+    """One run: ``t_s``, ``x`` (n, 3), ``P`` (n, 3, 3) after every event; ``kind`` (n,) of each
+    event; ``used`` (n,) whether a fix passed its gate; ``nis`` (n,) of fixes (NaN otherwise); and
+    per step ``s`` (S,) the event index, predicted ``xp``/``Pp``, Jacobian ``F`` (for the RTS)."""
+
+    t_s: FloatArray
+    x: FloatArray
+    P: FloatArray
+    kind: NDArray[np.int64]
+    used: NDArray[np.bool_]
+    nis: FloatArray
+    step_event: NDArray[np.int64]
+    xp: FloatArray
+    Pp: FloatArray
+    F: FloatArray
+
+
+@njit(cache=True)
+def _wrap(a: float) -> float:
+    return (a + np.pi) % (2.0 * np.pi) - np.pi
+
+
+@njit(cache=True)
+def _venue_loop(kind, step_len, step_psi, fix_xy, x0, P0, len_frac, psi_var, bias_var,  # type: ignore[no-untyped-def]
+                fix_var, fix_gate, dom, hde_gate, hde_var):
+    n = len(kind)
+    xs = np.empty((n, 3))
+    Ps = np.empty((n, 3, 3))
+    used = np.zeros(n, dtype=np.bool_)
+    nis = np.full(n, np.nan)
+    n_steps = 0
+    for i in range(n):
+        if kind[i] == 0:
+            n_steps += 1
+    step_event = np.empty(n_steps, dtype=np.int64)
+    xps = np.empty((n_steps, 3))
+    Pps = np.empty((n_steps, 3, 3))
+    Fs = np.empty((n_steps, 3, 3))
+    x = x0.copy()
+    P = P0.copy()
+    j = 0
+    for i in range(n):
+        if kind[i] == 0:
+            L = step_len[i]
+            h = step_psi[i] + x[2]
+            c, s = np.cos(h), np.sin(h)
+            F = np.eye(3)
+            F[0, 2] = -L * s
+            F[1, 2] = L * c
+            x[0] += L * c
+            x[1] += L * s
+            G = np.array([[c, -L * s], [s, L * c], [0.0, 0.0]])
+            Qs = np.array([[(len_frac * L) ** 2, 0.0], [0.0, psi_var]])
+            P = F @ P @ F.T + G @ Qs @ G.T
+            P[2, 2] += bias_var
+            step_event[j] = i
+            xps[j] = x
+            Pps[j] = P
+            Fs[j] = F
+            j += 1
+            if hde_gate > 0.0:
+                hh = step_psi[i] + x[2]
+                best = 1e9
+                for q in range(4):
+                    d = _wrap(dom + q * 0.5 * np.pi - hh)
+                    if abs(d) < abs(best):
+                        best = d
+                if abs(best) < hde_gate:
+                    S = P[2, 2] + hde_var
+                    K = P[:, 2] / S
+                    x = x + K * best
+                    P = P - np.outer(K, P[2, :])
+                    P = 0.5 * (P + P.T)
+        else:
+            r0 = fix_xy[i, 0] - x[0]
+            r1 = fix_xy[i, 1] - x[1]
+            S00 = P[0, 0] + fix_var
+            S11 = P[1, 1] + fix_var
+            S01 = P[0, 1]
+            det = S00 * S11 - S01 * S01
+            d2 = (S11 * r0 * r0 - 2.0 * S01 * r0 * r1 + S00 * r1 * r1) / det
+            nis[i] = d2
+            if d2 <= fix_gate:
+                used[i] = True
+                Si = np.array([[S11, -S01], [-S01, S00]]) / det
+                PHt = np.ascontiguousarray(P[:, :2])
+                K = PHt @ Si
+                x = x + K @ np.array([r0, r1])
+                P = P - K @ np.ascontiguousarray(PHt.T)
+                P = 0.5 * (P + P.T)
+        xs[i] = x
+        Ps[i] = P
+    return xs, Ps, used, nis, step_event, xps, Pps, Fs
+
+
+def run_venue_ekf(t_s: FloatArray, kind: NDArray[np.int64], step_len_m: FloatArray,
+                  step_psi_rad: FloatArray, fix_xy_m: FloatArray, x0: FloatArray,
+                  dominant_rad: float, params: VenueEkfParams = VenueEkfParams()) -> VenueEkfRun:
+    """Run the filter over time-ordered events (module docstring).
+
+    Parameters
+    ----------
+    t_s : (n,) float
+        Event times, non-decreasing.
+    kind : (n,) int
+        :data:`STEP` or :data:`FIX` per event.
+    step_len_m, step_psi_rad : (n,) float
+        Step length and heading (read for steps only).
+    fix_xy_m : (n, 2) float
+        Fix positions (read for fixes only).
+    x0 : (3,) float
+        Start ``[x, y, b]``.
+    dominant_rad : float
+        The venue's dominant direction (for the building-direction measurement).
+    """
+    p = params
+    P0 = np.diag([p.pos0_sigma_m ** 2, p.pos0_sigma_m ** 2, p.bias0_sigma_rad ** 2])
+    fix_var = p.fix_sigma_m ** 2 if np.isfinite(p.fix_sigma_m) else 1e300
+    gate = p.fix_gate_chi2 if np.isfinite(p.fix_sigma_m) else -1.0
+    kind = np.ascontiguousarray(kind, dtype=np.int64)
+    xs, Ps, used, nis, se, xp, Pp, F = _venue_loop(
+        kind, np.ascontiguousarray(step_len_m, dtype=float),
+        np.ascontiguousarray(step_psi_rad, dtype=float),
+        np.ascontiguousarray(fix_xy_m, dtype=float).reshape(-1, 2),
+        np.asarray(x0, dtype=float).copy(), P0, p.len_frac, p.psi_sigma_rad ** 2,
+        p.bias_sigma_rad ** 2, fix_var, gate, float(dominant_rad), p.hde_gate_rad,
+        p.hde_sigma_rad ** 2)
+    return VenueEkfRun(np.asarray(t_s, dtype=float), xs, Ps, kind, used, nis, se, xp, Pp, F)
+
+
+def rts_venue(run: VenueEkfRun) -> tuple[FloatArray, FloatArray]:
+    """RTS-smoothed state (n, 3) and covariance (n, 3, 3) at every event of ``run``.
+
+    The smoother runs over the steps (the only predictions; fixes and heading measurements between
+    two steps are updates of the same stage): ``C_k = P_k F_{k+1}^T Pp_{k+1}^-1``, ``x^s_k = x_k +
+    C_k (x^s_{k+1} - xp_{k+1})``, ``P^s_k = P_k + C_k (P^s_{k+1} - Pp_{k+1}) C_k^T``, with ``x_k``,
+    ``P_k`` the filtered moments at the end of stage ``k`` (just before step ``k + 1``). An event
+    inside a stage takes its stage's smoothed moments moved by the difference between the
+    event's and the stage end's filtered state (events before the first step keep their own)."""
+    se = run.step_event
+    n = len(run.t_s)
+    if not len(se):
+        return run.x.copy(), run.P.copy()
+    end = np.append(se[1:] - 1, n - 1)  # last event of each stage
+    xf, Pf = run.x[end], run.P[end]
+    xs, Ps = xf.copy(), Pf.copy()
+    for k in range(len(se) - 2, -1, -1):
+        C = Pf[k] @ run.F[k + 1].T @ np.linalg.inv(run.Pp[k + 1])
+        xs[k] = xf[k] + C @ (xs[k + 1] - run.xp[k + 1])
+        Ps[k] = Pf[k] + C @ (Ps[k + 1] - run.Pp[k + 1]) @ C.T
+    out_x, out_P = run.x.copy(), run.P.copy()
+    stage = np.searchsorted(se, np.arange(n), side="right") - 1
+    inside = stage >= 0
+    out_x[inside] = run.x[inside] + (xs - xf)[stage[inside]]
+    out_P[inside] = Ps[stage[inside]]
+    return out_x, out_P

@@ -1,0 +1,190 @@
+"""Tracking one recording in a learnt venue, causally, from its first landmark.
+
+Methods (:data:`METHODS`):
+
+``pdr``
+    Hand-held steps (:mod:`pocketnav.imu.handheld`), length ``K w_k``, heading = the phone's yaw +
+    the venue's heading offset; no radio, no building directions. The filter of
+    :mod:`pocketnav.fusion.venue_ekf` with only its steps, i.e. dead reckoning with a covariance.
+``pdr-hde``
+    ``pdr`` with the building's directions as heading measurements (heuristic drift elimination).
+``knn``
+    Radio only: the fingerprint kNN position and floor (all floors' map) of every 1 s epoch that
+    hears a transmitter of the map, held until the next; its covariance is the neighbours'
+    weighted spread (at least 1 m), split equally between the axes.
+``fused``
+    The venue EKF: steps, building directions and the kNN fixes of the current floor's map.
+``fused-rts``
+    Its RTS-smoothed track (offline, not causal: reported apart).
+
+Start (the competition's rule): position and floor of the first landmark at its press time; nothing
+is estimated before it. The initial heading comes from the data (the phone's yaw), never from the
+second landmark. Floor (every method but ``knn``): from the barometer relative to the pressure at
+the start, against the venue's floor levels (:meth:`pocketnav.venue.model.Venue.floor_of`).
+
+Output (:func:`track_walk`): estimates on a 2 Hz grid (``OUTPUT_HZ``) from the start to the end of
+the recording, each the latest estimate at or before its time, with the floor and the position
+covariance.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pocketnav.epochs import EPOCH_S
+from pocketnav.errors import InputError
+from pocketnav.fusion.venue_ekf import FIX, STEP, VenueEkfParams, rts_venue, run_venue_ekf
+from pocketnav.records import Trajectory
+from pocketnav.rss.fingerprint import FingerprintMap, align_columns
+from pocketnav.venue.model import Venue
+from pocketnav.venue.walk import Walk
+
+FloatArray = NDArray[np.float64]
+
+METHODS = ("pdr", "pdr-hde", "knn", "fused", "fused-rts")
+CAUSAL = ("pdr", "pdr-hde", "knn", "fused")
+OUTPUT_HZ = 2.0
+
+
+def start_of(walk: Walk) -> tuple[float, FloatArray, int]:
+    """Start time, position and floor: the first landmark (InputError without one)."""
+    lm = walk.landmarks
+    if lm is None or not len(lm):
+        raise InputError("no landmark to start from (the track starts at the first landmark "
+                         "press)", walk.session.path)
+    fl = 0 if walk.landmarks_floor is None else int(walk.landmarks_floor[0])
+    return float(lm.t_s[0]), np.array([lm.x_m[0], lm.y_m[0]]), fl
+
+
+def baro_floors(walk: Walk, venue: Venue, t_s: FloatArray) -> NDArray[np.int64]:
+    """Floor at times ``t_s`` from the barometer (the start floor without one)."""
+    t0, _, f0 = start_of(walk)
+    p = walk.pressure_at(np.concatenate([[t0], np.asarray(t_s, dtype=float)]))
+    if p is None:
+        return np.full(len(t_s), f0, dtype=np.int64)
+    return venue.floor_of(p[1:], float(p[0]), f0)
+
+
+def knn_fixes(walk: Walk, venue: Venue, maps: dict[int | None, FingerprintMap],
+              t_from_s: float, floors: str = "baro", spread: bool = False) -> Any:
+    """Times, kNN positions and floors of the epochs after ``t_from_s`` that hear the map (and,
+    with ``spread``, the neighbours' weighted spread, m).
+
+    ``floors="baro"``: each epoch queries the map of its barometric floor (all floors when that
+    floor has no map); ``"radio"``: the all-floors map, floor by the neighbours' vote."""
+    fp = venue.fingerprints
+    if fp is None or None not in maps:
+        empty = (np.zeros(0), np.zeros((0, 2)), np.zeros(0, np.int64))
+        return (*empty, np.zeros(0)) if spread else empty
+    v = walk.vectors(fp.windows_s)
+    after = v.t_s > t_from_s
+    t = v.t_s[after]
+    rss = v.rss_dbm[after]
+    fl = baro_floors(walk, venue, t) if floors == "baro" else None
+    xy = np.full((len(t), 2), np.nan)
+    fo = np.zeros(len(t), np.int64)
+    sp = np.full(len(t), np.nan)
+    groups = [None] if fl is None else sorted(set(fl.tolist()))
+    for g in groups:
+        m = maps.get(g) if g is not None else maps[None]
+        m = m if m is not None else maps[None]
+        rows = np.ones(len(t), bool) if g is None else fl == g  # type: ignore[comparison-overlap]
+        assert m.transmitters_ is not None
+        q = align_columns(rss[rows], v.transmitters, m.transmitters_)
+        heard = np.isfinite(q).any(axis=1)
+        idx = np.flatnonzero(rows)[heard]
+        if len(idx):
+            p, f, sd = m.predict(q[heard])
+            xy[idx], fo[idx], sp[idx] = p, f, sd
+    ok = np.isfinite(xy[:, 0])
+    if fl is not None:
+        fo = fl
+    return (t[ok], xy[ok], fo[ok], sp[ok]) if spread else (t[ok], xy[ok], fo[ok])
+
+
+def _events(walk: Walk, venue: Venue, t0: float, fix_t: FloatArray, fix_xy: FloatArray
+            ) -> tuple[FloatArray, NDArray[np.int64], FloatArray, FloatArray, FloatArray]:
+    st = walk.steps_t_s > t0
+    if walk.step_yaw_rad is None:
+        st[:] = False
+    n_s, n_f = int(st.sum()), len(fix_t)
+    t = np.concatenate([walk.steps_t_s[st], fix_t])
+    kind = np.concatenate([np.full(n_s, STEP), np.full(n_f, FIX)]).astype(np.int64)
+    length = np.concatenate([venue.weinberg_k * walk.weinberg[st], np.zeros(n_f)])
+    psi = np.concatenate([(walk.step_yaw_rad[st] + venue.heading_offset_rad)
+                          if walk.step_yaw_rad is not None else np.zeros(0), np.zeros(n_f)])
+    xy = np.vstack([np.zeros((n_s, 2)), fix_xy.reshape(-1, 2)])
+    order = np.argsort(t, kind="stable")  # a step before a fix at the same time
+    return t[order], kind[order], length[order], psi[order], xy[order]
+
+
+def track_events(walk: Walk, venue: Venue, method: str,
+                 maps: dict[int | None, FingerprintMap] | None = None,
+                 params: VenueEkfParams | None = None) -> dict[str, Any]:
+    """Event-level causal (or smoothed) estimates: ``t_s``, ``xy_m``, ``floor``, ``cov_m2``,
+    plus ``n_fixes`` / ``n_fixes_used``. The start is the first row."""
+    if method not in METHODS:
+        raise InputError(f"unknown venue method {method!r}; expected one of {', '.join(METHODS)}")
+    t0, p0, f0 = start_of(walk)
+    maps = venue.fingerprints.maps() if maps is None and venue.fingerprints is not None else \
+        (maps or {})
+    params = params or venue.params
+    if method == "knn":
+        ft, fxy, ffl, fsd = knn_fixes(walk, venue, maps, t0, floors="radio", spread=True)
+        var = np.concatenate([[params.pos0_sigma_m ** 2], np.maximum(fsd, 1.0) ** 2 / 2.0])
+        cov = var[:, None, None] * np.eye(2)[None]
+        return {"t_s": np.concatenate([[t0], ft]), "xy_m": np.vstack([p0, fxy]),
+                "floor": np.concatenate([[f0], ffl]), "cov_m2": cov, "n_fixes": len(ft),
+                "n_fixes_used": len(ft)}
+    if method in ("pdr", "pdr-hde"):
+        ft, fxy = np.zeros(0), np.zeros((0, 2))
+        params = replace(params, fix_sigma_m=float("inf"),
+                         hde_gate_rad=params.hde_gate_rad if method == "pdr-hde" else 0.0)
+    else:
+        ft, fxy, _ = knn_fixes(walk, venue, maps, t0, floors="baro")
+    t, kind, length, psi, xy = _events(walk, venue, t0, ft, fxy)
+    run = run_venue_ekf(t, kind, length, psi, xy, np.array([p0[0], p0[1], 0.0]),
+                        venue.dominant_rad, params)
+    x, P = rts_venue(run) if method == "fused-rts" else (run.x, run.P)
+    tt = np.concatenate([[t0], t])
+    P0 = np.eye(2) * params.pos0_sigma_m ** 2
+    return {"t_s": tt, "xy_m": np.vstack([p0, x[:, :2]]),
+            "floor": baro_floors(walk, venue, tt), "cov_m2": np.concatenate([P0[None],
+                                                                           P[:, :2, :2]]),
+            "n_fixes": int(np.sum(kind == FIX)), "n_fixes_used": int(run.used.sum())}
+
+
+def sample(events: dict[str, Any], t_grid: FloatArray) -> dict[str, Any]:
+    """The latest event estimate at or before each grid time (grid times before the start get
+    none and are dropped)."""
+    k = np.searchsorted(events["t_s"], t_grid, side="right") - 1
+    ok = k >= 0
+    k = k[ok]
+    return {"t_s": t_grid[ok], "xy_m": events["xy_m"][k], "floor": events["floor"][k],
+            "cov_m2": events["cov_m2"][k]}
+
+
+def output_grid(walk: Walk) -> FloatArray:
+    """The 2 Hz output times from the start to the end of the recording."""
+    t0, _, _ = start_of(walk)
+    t1 = max(walk.session.t_end_s, t0)
+    return np.asarray(t0 + np.arange(int(np.floor((t1 - t0) * OUTPUT_HZ)) + 1) / OUTPUT_HZ)
+
+
+def track_walk(walk: Walk, venue: Venue, method: str,
+               maps: dict[int | None, FingerprintMap] | None = None,
+               params: VenueEkfParams | None = None) -> Trajectory:
+    """The 2 Hz track of one recording (module docstring): a Trajectory with ``cov_m2`` and
+    ``extra["floor"]``."""
+    ev = track_events(walk, venue, method, maps, params)
+    s = sample(ev, output_grid(walk))
+    return Trajectory(s["t_s"], s["xy_m"][:, 0], s["xy_m"][:, 1], method, cov_m2=s["cov_m2"],
+                      extra={"floor": s["floor"].astype(float)})
+
+
+__all__ = ["METHODS", "CAUSAL", "OUTPUT_HZ", "EPOCH_S", "track_walk", "track_events", "sample",
+           "output_grid", "knn_fixes", "baro_floors", "start_of"]

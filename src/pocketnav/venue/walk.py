@@ -1,0 +1,141 @@
+"""One recording prepared for a venue: its steps, the phone's yaw at each step, its pressure, its
+per-epoch RSS vectors and, for a survey walk, its landmark reference.
+
+Everything a venue is built from (:mod:`pocketnav.venue.build`) and everything a track is made from
+(:mod:`pocketnav.venue.track`) is computed here once per recording, so that cross-validation over
+many settings never reads or filters a recording twice.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pocketnav.errors import InputError
+from pocketnav.imu.handheld import detect_carry, handheld_steps, yaw_at
+from pocketnav.records import Landmarks
+from pocketnav.reference import reference_positions
+from pocketnav.rss.fingerprint import EpochRss, epoch_rss
+from pocketnav.session import Session
+
+FloatArray = NDArray[np.float64]
+
+PRESSURE_SMOOTH_S = 1.0
+"""Pressure is the median over this window around each time (the sensor's noise is ~0.01 hPa)."""
+
+
+@dataclass
+class Walk:
+    """A prepared recording (module docstring).
+
+    Attributes
+    ----------
+    name : str
+        The session's name (a logfile's stem).
+    session : Session
+    steps_t_s, weinberg : (S,) float
+        Hand-held steps and their Weinberg factors.
+    step_yaw_rad : (S,) float or None
+        The phone's yaw at each step (None without orientation lines).
+    carry : dict
+        :func:`pocketnav.imu.handheld.detect_carry`.
+    landmarks_floor : (L,) int or None
+        The floor of each landmark press.
+    notes : list of str
+        What could not be computed and why.
+    """
+
+    name: str
+    session: Session
+    steps_t_s: FloatArray
+    weinberg: FloatArray
+    step_yaw_rad: FloatArray | None
+    carry: dict[str, Any]
+    landmarks_floor: NDArray[np.int64] | None
+    notes: list[str] = field(default_factory=list)
+    _vectors: dict[tuple[tuple[str, float], ...], EpochRss] = field(default_factory=dict)
+
+    @property
+    def landmarks(self) -> Landmarks | None:
+        return self.session.landmarks
+
+    @property
+    def t_start_s(self) -> float:
+        """Where a track starts: the first landmark press (the competition's rule), else the
+        session start."""
+        lm = self.landmarks
+        return float(lm.t_s[0]) if lm is not None and len(lm) else self.session.t_start_s
+
+    def vectors(self, windows_s: dict[str, float]) -> EpochRss:
+        """Causal per-epoch RSS vectors with these windows (computed once, then cached)."""
+        key = tuple(sorted((k, float(v)) for k, v in windows_s.items()))
+        if key not in self._vectors:
+            s = self.session
+            self._vectors[key] = epoch_rss(s.wifi, dict(key), s.t_start_s, s.t_end_s)
+        return self._vectors[key]
+
+    def pressure_at(self, t_s: FloatArray) -> FloatArray | None:
+        """Median-smoothed pressure (hPa) at times ``t_s`` (None without a barometer)."""
+        pr = self.session.pressure
+        if pr is None or len(pr) < 2:
+            return None
+        t = np.asarray(t_s, dtype=float)
+        lo = np.searchsorted(pr.t_s, t - 0.5 * PRESSURE_SMOOTH_S)
+        hi = np.searchsorted(pr.t_s, t + 0.5 * PRESSURE_SMOOTH_S)
+        out = np.interp(t, pr.t_s, pr.p_hpa)
+        for i in np.flatnonzero(hi > lo):
+            out[i] = np.median(pr.p_hpa[lo[i]:hi[i]])
+        return np.asarray(out)
+
+    def survey_rows(self, windows_s: dict[str, float]) -> tuple[FloatArray, FloatArray,
+                                                                 NDArray[np.int64], list[str]]:
+        """The fingerprint rows of a survey walk: the vectors measured between its first and last
+        landmark press, placed on the landmark reference at the mean time of their measurements,
+        with the floor of the nearest press (on a segment between two floors: the floor of the
+        nearer end)."""
+        lm = self.landmarks
+        if lm is None or len(lm) < 2 or self.landmarks_floor is None:
+            raise InputError("a survey walk needs at least two landmarks with floors",
+                             self.session.path)
+        v = self.vectors(windows_s)
+        ok = v.heard & (v.t_meas_s >= lm.t_s[0]) & (v.t_meas_s <= lm.t_s[-1])
+        t = v.t_meas_s[ok]
+        near = np.abs(t[:, None] - lm.t_s[None, :]).argmin(axis=1)
+        return (v.rss_dbm[ok], reference_positions(lm, t), self.landmarks_floor[near],
+                v.transmitters)
+
+
+def prepare(session: Session) -> Walk:
+    """Prepare a session (module docstring); what is missing becomes a note, not an error."""
+    notes: list[str] = []
+    imu = session.imu
+    if imu is None or len(imu) < 10:
+        notes.append("no accelerometer: no steps, the track holds the start")
+        st = {"t_s": np.zeros(0), "weinberg": np.zeros(0)}
+        carry: dict[str, Any] = {"placement": "unknown", "reason": "no IMU"}
+    else:
+        st = handheld_steps(imu)
+        carry = detect_carry(imu)
+        if carry["placement"] != "hand":
+            why = f" ({carry['reason']})" if "reason" in carry else ""
+            notes.append(f"placement detected as {carry['placement']!r}{why}, not hand-held: "
+                         "the hand-held step model may not fit")
+    ori = session.orientation
+    if ori is None or len(ori) < 2:
+        notes.append("no orientation (AHRS) lines: no absolute heading")
+        yaw = None
+    else:
+        yaw = yaw_at(ori, st["t_s"])
+    if session.pressure is None:
+        notes.append("no barometer (PRES) lines: the floor stays the start floor")
+    if not any(len(w) for w in session.wifi.values()):
+        notes.append("no WiFi or BLE: no radio fixes")
+    fl = session.meta.get("landmarks_floor")
+    lm_floor = None if fl is None else np.asarray(fl, dtype=np.int64)
+    if session.landmarks is None or not len(session.landmarks):
+        notes.append("no landmarks: the track cannot start at a known position nor be scored")
+    return Walk(session.name, session, np.asarray(st["t_s"], dtype=float),
+                np.asarray(st["weinberg"], dtype=float), yaw, carry, lm_floor, notes)
