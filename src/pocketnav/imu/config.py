@@ -109,7 +109,18 @@ LEVER_ARM_AUTO = "auto"
 """The value of :attr:`ImuConfig.lever_arm_m` that estimates the lever arm from each log."""
 
 STRING_FIELDS = ("heading_source", "sign_cue")
-NONNEGATIVE_FIELDS = ("lever_arm_m",)
+NONNEGATIVE_FIELDS = ("lever_arm_m", "swing_rel_amplitude")
+CORRELATION_FIELDS = ("step_harmonic_min_corr",)
+"""Fields that are correlations: any value in [-1, 1]."""
+
+# The step-detection choices of pocketnav.imu.cv.STEP_GRID made on ALL the shared oxford_steps walks
+# and sp_sw_har executions together (most units passing, then the smallest mean |count error| on
+# oxford_steps; printed by scripts/imu_pockets.py, docs/imu.md "Every pocket"). The validation
+# reports each unit with the choice made WITHOUT it (leave-walk-out / leave-subject-out).
+SWING_REL_AMPLITUDE = 0.4
+MIN_PITCH_AMPLITUDE_FLOOR_DEG = 6.0
+STEP_HARMONIC_MIN_CORR = 0.0
+STRIDE_LOWPASS_RATIO = 1.75
 """Fields where 0 is allowed (it switches the feature off)."""
 
 
@@ -208,6 +219,22 @@ class ImuConfig(ConfigDict):
         forward): 3 / 6 / 10 / 15 Hz give 0.13 / 0.28 / 0.29 / 0.30 m down (docs/imu.md).
     lever_arm_max_m : float
         The ``"auto"`` estimate is clipped to this distance from the hip, m (a trouser pocket).
+    cadence_min_steps_per_s, cadence_max_steps_per_s : float
+        The walking cadences the detector expects (steps of both feet per second): they bound the
+        stride period that :mod:`pocketnav.imu.gait` searches (issue 18: 1.2-2.4 steps/s).
+    swing_rel_amplitude : float
+        The minimum cycle amplitude is lowered to this fraction of the log's own swing amplitude
+        when that is below ``min_pitch_amplitude_deg`` (a back pocket's 10-15 deg swing); 0
+        switches the adaptation off. Chosen by cross-validation (:mod:`pocketnav.imu.cv`).
+    min_pitch_amplitude_floor_deg : float
+        The adapted minimum amplitude never goes below this, deg (cross-validated too).
+    step_harmonic_min_corr : float
+        When the walking pitch's autocorrelation half a stride later exceeds this (in [-1, 1]),
+        the pitch has one bump per step rather than one cycle per stride (a phone riding on the
+        buttock) and is low-passed at ``stride_lowpass_ratio / T`` before the cycles are found.
+    stride_lowpass_ratio : float
+        That low-pass cut-off in units of the stride frequency (between the stride fundamental,
+        1, and its second harmonic, the step frequency, 2; cross-validated over 1.5 and 1.75).
     """
 
     motion_window_s: float = 1.0
@@ -235,6 +262,12 @@ class ImuConfig(ConfigDict):
     lever_arm_lowpass_hz: float = 15.0
     lever_arm_fit_lowpass_hz: float = 15.0
     lever_arm_max_m: float = 0.5
+    cadence_min_steps_per_s: float = 1.2
+    cadence_max_steps_per_s: float = 2.4
+    swing_rel_amplitude: float = SWING_REL_AMPLITUDE
+    min_pitch_amplitude_floor_deg: float = MIN_PITCH_AMPLITUDE_FLOOR_DEG
+    step_harmonic_min_corr: float = STEP_HARMONIC_MIN_CORR
+    stride_lowpass_ratio: float = STRIDE_LOWPASS_RATIO
 
     def __post_init__(self) -> None:
         if self.heading_source not in HEADING_SOURCES:
@@ -246,6 +279,10 @@ class ImuConfig(ConfigDict):
             if f.name in STRING_FIELDS or (f.name == "lever_arm_m" and self.lever_arm_m == LEVER_ARM_AUTO):
                 continue
             v = getattr(self, f.name)
+            if f.name in CORRELATION_FIELDS:
+                if isinstance(v, bool) or not isinstance(v, (int, float)) or not -1.0 <= v <= 1.0:
+                    raise ConfigError(f"ImuConfig.{f.name}: expected a number in [-1, 1], got {v!r}")
+                continue
             if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v):
                 floor_ok = False
             else:
@@ -258,5 +295,7 @@ class ImuConfig(ConfigDict):
                 raise ConfigError(f"ImuConfig.{f.name}: expected {what} number, got {v!r}")
         if self.min_cycle_s >= self.max_cycle_s:
             raise ConfigError("ImuConfig: min_cycle_s must be below max_cycle_s")
+        if self.cadence_min_steps_per_s >= self.cadence_max_steps_per_s:
+            raise ConfigError("ImuConfig: cadence_min_steps_per_s must be below cadence_max_steps_per_s")
         if self.still_gyr_std_radps >= self.walk_gyr_std_radps:
             raise ConfigError("ImuConfig: still_gyr_std_radps must be below walk_gyr_std_radps")

@@ -75,7 +75,8 @@ class Cycles:
 
 
 def detect_cycles(
-    t_s: FloatArray, pitch_rad: FloatArray, still: NDArray[np.bool_], config: ImuConfig = ImuConfig()
+    t_s: FloatArray, pitch_rad: FloatArray, still: NDArray[np.bool_], config: ImuConfig = ImuConfig(),
+    min_amplitude_rad: float | None = None,
 ) -> Cycles:
     """Pitch cycles of the instrumented leg from a (low-passed) thigh pitch.
 
@@ -88,6 +89,9 @@ def detect_cycles(
     still : (N,) bool
         Still samples (no step is accepted there).
     config : ImuConfig
+    min_amplitude_rad : float, optional
+        Minimum cycle amplitude, rad (default ``config.min_pitch_amplitude_deg``; :func:`run_imu`
+        passes the one adapted to the log's swing, :func:`pocketnav.imu.gait.adapt_pitch`).
 
     Returns
     -------
@@ -96,7 +100,8 @@ def detect_cycles(
     t = np.ascontiguousarray(t_s, dtype=np.float64)
     p = np.ascontiguousarray(pitch_rad, dtype=np.float64)
     s = np.ascontiguousarray(still, dtype=np.bool_)
-    i_max, i_min = detect_cycles_kernel(t, p, s, np.radians(config.min_pitch_amplitude_deg),
+    amp = np.radians(config.min_pitch_amplitude_deg) if min_amplitude_rad is None else min_amplitude_rad
+    i_max, i_min = detect_cycles_kernel(t, p, s, float(amp),
                                         float(config.min_cycle_s), float(config.max_cycle_s))
     return Cycles(i_max, i_min, t[i_max], t[i_min], p[i_max] - p[i_min], s[i_min])
 

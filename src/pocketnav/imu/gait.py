@@ -1,0 +1,208 @@
+"""Gait rhythm of the thigh pitch: stride period, step-harmonic strength, swing amplitude.
+
+These three numbers let the step detector (:func:`pocketnav.imu.pdr.run_imu`) adapt to where the
+phone sits instead of using front-pocket thresholds everywhere (issue 18):
+
+1. **Stride period** ``T`` (one cycle of the instrumented leg = two steps): the lag of the highest
+   autocorrelation of the walking pitch within ``[2 / cadence_max, 2 / cadence_min]`` (cadence
+   in steps/s of both feet, 1.2-2.4 by default: 0.83-1.67 s). The pitch is resampled on a 50 Hz
+   grid, its slow drift (below 0.3 Hz) removed and the still samples set to zero, so pauses do
+   not count::
+
+       rho(tau) = sum x(t) x(t + tau) / sum x(t)^2,     T = argmax_{tau in [tau_lo, tau_hi]} rho(tau)
+
+2. **Step-harmonic strength** ``rho(T / 2)``: a thigh swing dominated by its fundamental (one
+   cycle per stride, the front pocket) is anti-correlated with itself half a stride later
+   (``rho(T/2)`` ~ -0.5 on the front-pocket walks of ``oxford_steps``); a pitch dominated by its
+   second harmonic, one bump per step of EITHER foot, is positively correlated (+0.03 / +0.32 on
+   the two ``oxford_steps`` back-pocket walks: a phone riding on the buttock tilts with the pelvis
+   at every step). Above ``ImuConfig.step_harmonic_min_corr`` the detector low-passes the pitch
+   at ``stride_lowpass_ratio / T`` (between the fundamental and the second harmonic), so that
+   one cycle per stride remains.
+
+3. **Swing amplitude** ``A``: the median over the walking samples of the peak-to-peak pitch
+   within a sliding window of one stride. The minimum cycle amplitude becomes
+   ``min(min_pitch_amplitude_deg, max(min_pitch_amplitude_floor_deg, swing_rel_amplitude * A))``:
+   unchanged for a front pocket's 25-45 deg swing, lower for a back pocket's 10-15 deg one.
+
+Cadence limits, the correlation threshold, the relative amplitude and its floor are
+:class:`~pocketnav.imu.config.ImuConfig` fields, chosen by leave-subject-out / leave-walk-out
+cross-validation (:mod:`pocketnav.imu.cv`, docs/imu.md).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pocketnav.imu.config import ImuConfig
+
+FloatArray = NDArray[np.float64]
+
+GRID_HZ = 50.0
+"""Rate of the uniform grid the autocorrelation runs on, Hz (the gait is below 5 Hz)."""
+DRIFT_HZ = 0.3
+"""Pitch content below this is drift, not gait, Hz (removed before the autocorrelation)."""
+
+
+@dataclass(frozen=True)
+class GaitRhythm:
+    """Stride period, step-harmonic strength and swing amplitude of one log.
+
+    Attributes
+    ----------
+    stride_period_s : float
+        ``T``, s (NaN when the log has too little walking).
+    stride_corr : float
+        ``rho(T)``, the autocorrelation at the stride period (regularity of the gait).
+    half_stride_corr : float
+        ``rho(T / 2)``: > ``step_harmonic_min_corr`` means one pitch bump per step.
+    swing_amplitude_rad : float
+        ``A``, median peak-to-peak pitch over one stride while walking, rad (of the pitch the
+        detector uses, i.e. after the stride-band low-pass when that is on).
+    stride_band : bool
+        Whether the stride-band low-pass was applied.
+    min_amplitude_rad : float
+        The minimum cycle amplitude the detector used, rad.
+    """
+
+    stride_period_s: float
+    stride_corr: float
+    half_stride_corr: float
+    swing_amplitude_rad: float
+    stride_band: bool
+    min_amplitude_rad: float
+
+    def to_dict(self) -> dict[str, object]:
+        def f(v: float) -> float | None:
+            return float(v) if np.isfinite(v) else None
+
+        return {"stride_period_s": f(self.stride_period_s), "stride_corr": f(self.stride_corr),
+                "half_stride_corr": f(self.half_stride_corr),
+                "swing_amplitude_deg": f(np.degrees(self.swing_amplitude_rad)),
+                "stride_band": self.stride_band,
+                "min_amplitude_deg": f(np.degrees(self.min_amplitude_rad))}
+
+
+def stride_autocorrelation(
+    t_s: FloatArray, pitch_rad: FloatArray, walking: NDArray[np.bool_], config: ImuConfig = ImuConfig()
+) -> tuple[float, float, float]:
+    """``(T, rho(T), rho(T/2))`` of the walking pitch (see the module docstring).
+
+    Parameters
+    ----------
+    t_s : (N,) float
+        Sample times, s.
+    pitch_rad : (N,) float
+        Thigh pitch, rad.
+    walking : (N,) bool
+        Samples that count (the not-still ones).
+    config : ImuConfig
+        ``cadence_min_steps_per_s`` / ``cadence_max_steps_per_s`` bound the lag.
+
+    Returns
+    -------
+    (float, float, float)
+        NaNs when fewer than two strides of walking are available.
+    """
+    from pocketnav.imu.placement import lowpass
+
+    t = np.asarray(t_s, dtype=float)
+    tau_lo = 2.0 / config.cadence_max_steps_per_s
+    tau_hi = 2.0 / config.cadence_min_steps_per_s
+    nan = (float("nan"),) * 3
+    if t.size < 16 or t[-1] - t[0] < 2 * tau_hi:
+        return nan
+    tg = np.arange(t[0], t[-1], 1.0 / GRID_HZ)
+    y = np.interp(tg, t, np.asarray(pitch_rad, dtype=float))
+    on = np.interp(tg, t, np.asarray(walking, dtype=float)) > 0.5
+    if on.sum() < 2 * tau_hi * GRID_HZ:
+        return nan
+    y = y - lowpass(tg, y, DRIFT_HZ)
+    y = np.where(on, y - y[on].mean(), 0.0)
+    n = y.size
+    spec = np.fft.rfft(y, 2 * n)
+    ac = np.fft.irfft(np.abs(spec) ** 2, 2 * n)[:n]
+    if not ac[0] > 0:
+        return nan
+    ac = ac / ac[0]
+    lags = np.arange(n) / GRID_HZ
+    band = (lags >= tau_lo) & (lags <= tau_hi)
+    if not band.any():
+        return nan
+    k = int(np.argmax(np.where(band, ac, -np.inf)))
+    period = float(lags[k])
+    return period, float(ac[k]), float(np.interp(0.5 * period, lags, ac))
+
+
+def swing_amplitude(t_s: FloatArray, pitch_rad: FloatArray, walking: NDArray[np.bool_],
+                    period_s: float) -> float:
+    """Median over the walking samples of the peak-to-peak pitch within one stride, rad."""
+    from scipy.ndimage import maximum_filter1d, minimum_filter1d
+
+    if not np.isfinite(period_s) or not walking.any() or t_s.size < 2:
+        return float("nan")
+    n = max(int(round(period_s / float(np.median(np.diff(t_s))))), 2)
+    pp = maximum_filter1d(pitch_rad, n) - minimum_filter1d(pitch_rad, n)
+    return float(np.median(pp[walking]))
+
+
+def adapt_pitch(
+    t_s: FloatArray, pitch_rad: FloatArray, pitch_lp_rad: FloatArray, still: NDArray[np.bool_],
+    config: ImuConfig = ImuConfig(),
+) -> tuple[FloatArray, GaitRhythm]:
+    """The pitch the cycle detector should use and the rhythm that chose it.
+
+    Parameters
+    ----------
+    t_s : (N,) float
+    pitch_rad : (N,) float
+        Thigh pitch (unfiltered), rad.
+    pitch_lp_rad : (N,) float
+        The same low-passed at ``pitch_lowpass_hz`` (returned unchanged unless the stride band
+        is needed: then the front-pocket path is exactly the old one).
+    still : (N,) bool
+    config : ImuConfig
+
+    Returns
+    -------
+    pitch_for_detection : (N,) float
+    rhythm : GaitRhythm
+    """
+    from pocketnav.imu.placement import lowpass
+
+    walking = ~np.asarray(still, dtype=bool)
+    period, c_full, c_half = stride_autocorrelation(t_s, pitch_rad, walking, config)
+    p = pitch_lp_rad
+    band = bool(np.isfinite(c_half) and c_half > config.step_harmonic_min_corr)
+    if band:
+        p = lowpass(t_s, pitch_rad, config.stride_lowpass_ratio / period)
+    amp = swing_amplitude(t_s, p, walking, period)
+    min_amp = np.radians(config.min_pitch_amplitude_deg)
+    if np.isfinite(amp) and config.swing_rel_amplitude > 0:
+        floor = np.radians(config.min_pitch_amplitude_floor_deg)
+        min_amp = min(min_amp, max(floor, config.swing_rel_amplitude * amp))
+    return p, GaitRhythm(period, c_full, c_half, amp, band, float(min_amp))
+
+
+def detect_steps(t_s: FloatArray, pitch_rad: FloatArray, still: NDArray[np.bool_],
+                 config: ImuConfig = ImuConfig(), pitch_lp_rad: FloatArray | None = None) -> tuple[Any, GaitRhythm]:
+    """The instrumented leg's cycles from the thigh pitch with the thresholds adapted to the log.
+
+    What :func:`pocketnav.imu.pdr.run_imu` runs after the attitude filter (and what the
+    cross-validation re-runs for each candidate configuration without repeating the filter).
+
+    Returns
+    -------
+    cycles : Cycles
+    rhythm : GaitRhythm
+    """
+    from pocketnav.imu.placement import lowpass
+    from pocketnav.imu.steps import detect_cycles
+
+    lp = lowpass(t_s, pitch_rad, config.pitch_lowpass_hz) if pitch_lp_rad is None else pitch_lp_rad
+    p, rhythm = adapt_pitch(t_s, pitch_rad, lp, still, config)
+    return detect_cycles(t_s, p, still, config, rhythm.min_amplitude_rad), rhythm
