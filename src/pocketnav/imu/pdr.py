@@ -63,15 +63,16 @@ from pocketnav.errors import InputError
 from pocketnav.frames import wrap_angle
 from pocketnav.imu._kernels import pdr_kernel
 from pocketnav.imu.config import LEVER_ARM_AUTO, ImuConfig, StepModel
+from pocketnav.imu.gait import GaitRhythm, detect_steps
 from pocketnav.imu.lever_arm import estimate_lever_arm, lever_arm_vector, remove_lever_arm
 from pocketnav.imu.placement import (
     Placement,
     estimate_placement,
-    lowpass,
     motion_masks,
     rotate_rows,
 )
-from pocketnav.imu.steps import Cycles, cycles_to_steps, detect_cycles
+from pocketnav.imu.pocket import PocketPlacement, classify_pocket
+from pocketnav.imu.steps import Cycles, cycles_to_steps
 from pocketnav.records import ImuLog, Steps, Trajectory
 
 FloatArray = NDArray[np.float64]
@@ -262,6 +263,12 @@ class ImuResult:
     lever_arm_estimate_t_m : (3,) float
         The full ``"auto"`` estimate (:func:`estimate_lever_arm`, forward component included) in
         the thigh frame, m; NaN when ``lever_arm_m`` is not ``"auto"`` or there is no gyroscope.
+    rhythm : GaitRhythm
+        Stride period, step-harmonic strength, swing amplitude and the adapted step thresholds
+        (:mod:`pocketnav.imu.gait`).
+    pocket : PocketPlacement
+        The detected pocket (front / back / front_inv / back_inv / unknown) and its confidence
+        (:mod:`pocketnav.imu.pocket`).
     """
 
     attitude: ThighAttitude
@@ -275,6 +282,8 @@ class ImuResult:
     still: NDArray[np.bool_] = field(repr=False, default_factory=lambda: np.zeros(0, bool))
     lever_arm_t_m: FloatArray = field(default_factory=lambda: np.zeros(3))
     lever_arm_estimate_t_m: FloatArray = field(default_factory=lambda: np.full(3, np.nan))
+    rhythm: GaitRhythm | None = None
+    pocket: PocketPlacement | None = None
 
     def speed_heading(self, t_epoch_s: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Per-epoch speed (m/s) and heading (rad) for the filter; see the module docstring."""
@@ -360,8 +369,7 @@ def run_imu(
         if np.any(lever_u != 0):
             virt_u = remove_lever_arm(virt_u, lever_u, config.lever_arm_lowpass_hz)
     att = _thigh_attitude(virt_u, config, attitude_config)
-    pitch_lp = lowpass(imu.t_s, att.pitch_rad, config.pitch_lowpass_hz)
-    cycles = detect_cycles(imu.t_s, pitch_lp, still, config)
+    cycles, rhythm = detect_steps(imu.t_s, att.pitch_rad, still, config)
     steps = cycles_to_steps(cycles, step_model)
     if att.yaw_rad is not None and len(steps):
         yaw_s = centred_mean(imu.t_s, att.yaw_rad, steps.t_s, HEADING_WINDOW_S)
@@ -375,7 +383,7 @@ def run_imu(
                                      rest_dt, float(config.stop_after_s))
     track = Trajectory(t, x, y, "imu", heading_rad=np.asarray(wrap_angle(h)), extra={"is_step": is_step})
     return ImuResult(att, steps, track, cycles, pl, att.yaw_rad is not None, config, step_model, still,
-                     MAT_UT.T @ lever_u, MAT_UT.T @ estimate_u)
+                     MAT_UT.T @ lever_u, MAT_UT.T @ estimate_u, rhythm, classify_pocket(pl, rhythm))
 
 
 def start_pose_of(session: Any) -> tuple[float, float, float]:
