@@ -51,12 +51,18 @@ def validate(root: str | Path, config: Any = None) -> dict[str, Any]:
         "threshold", "all_pass"}}``.
     """
     from pocketnav.imu import ImuConfig, run_imu
+    from pocketnav.imu.cv import grid_configs
+    from pocketnav.imu.gait import detect_steps
+    from pocketnav.imu.placement import lowpass
+    from pocketnav.imu.steps import cycles_to_steps
 
     cfg = ImuConfig() if config is None else config
     walks = discover(root)
     if not walks:
         raise InputError(f"{NAME}: no walk (accelerometer.csv + stepcounter.csv) under {root}")
     units: dict[str, dict[str, Any]] = {}
+    grid = grid_configs(cfg)
+    grid_err: dict[str, list[float]] = {}
     for w in walks:
         try:  # one walk that cannot be read or tracked is an error entry, not a stopped dataset
             walk = load(w)
@@ -68,11 +74,22 @@ def validate(root: str | Path, config: Any = None) -> dict[str, Any]:
         n = len(res.steps)
         err = (n - n_true) / n_true if n_true else float("nan")
         dur = float(walk.imu.t_s[-1] - walk.imu.t_s[0])
+        t, pitch = walk.imu.t_s, res.attitude.pitch_rad
+        lp = lowpass(t, pitch, cfg.pitch_lowpass_hz)
+        grid_err[w.walk_id] = [
+            (len(cycles_to_steps(detect_steps(t, pitch, res.still, g, lp)[0])) - n_true) / n_true
+            for g in grid]
+        true_pocket = pocket_of(w.walk_id)
         units[w.walk_id] = {
             "n_true_steps": n_true, "n_steps": n, "count_error": err, "duration_s": dur,
             "rate_hz": (len(walk.imu) - 1) / dur, "placement_skewness": res.placement.skewness,
+            "pocket": true_pocket, "detected_pocket": res.pocket.to_dict() if res.pocket else None,
+            "pocket_right": (None if true_pocket is None or res.pocket is None
+                             else res.pocket.is_back == (true_pocket == "back")),
+            "rhythm": res.rhythm.to_dict() if res.rhythm else None,
             "pass": bool(abs(err) <= MAX_COUNT_ERROR),
         }
+    cv = _leave_walk_out(units, grid_err)
     errs = [abs(u["count_error"]) for u in units.values() if "error" not in u]
     return {
         "dataset": NAME,
@@ -81,5 +98,48 @@ def validate(root: str | Path, config: Any = None) -> dict[str, Any]:
                     "n_errors": sum("error" in u for u in units.values()),
                     "max_abs_count_error": max(errs) if errs else None,
                     "threshold": MAX_COUNT_ERROR,
-                    "all_pass": all(u["pass"] for u in units.values())},
+                    "all_pass": all(u["pass"] for u in units.values()),
+                    "leave_walk_out": cv,
+                    "per_pocket": _per_pocket(units),
+                    "n_pocket_right": sum(bool(u.get("pocket_right")) for u in units.values()),
+                    "n_pocket_known": sum(u.get("pocket") is not None for u in units.values())},
     }
+
+
+def pocket_of(walk_id: str) -> str | None:
+    """The pocket a walk's folder name states (``..._BackPocket_1`` -> ``"back"``), else None."""
+    low = walk_id.lower()
+    return "back" if "backpocket" in low else "front" if "frontpocket" in low else None
+
+
+def _leave_walk_out(units: dict[str, dict[str, Any]], grid_err: dict[str, list[float]]) -> dict[str, Any]:
+    """Each walk's count error with the step thresholds chosen on the OTHER walks (imu.cv)."""
+    from pocketnav.imu.cv import STEP_GRID, choice_summary, leave_group_out
+
+    ids = list(grid_err)
+    if not ids:
+        return {"n_walks": 0}
+    passed = [[abs(e) <= MAX_COUNT_ERROR for e in grid_err[i]] for i in ids]
+    chosen = leave_group_out(passed, ids, [[abs(e) for e in grid_err[i]] for i in ids])
+    for i, c in zip(ids, chosen, strict=True):
+        units[i]["leave_walk_out"] = {"grid": STEP_GRID[c], "count_error": grid_err[i][c],
+                                      "pass": bool(abs(grid_err[i][c]) <= MAX_COUNT_ERROR)}
+    return {"n_walks": len(ids),
+            "n_pass": sum(units[i]["leave_walk_out"]["pass"] for i in ids),
+            "max_abs_count_error": max(abs(units[i]["leave_walk_out"]["count_error"]) for i in ids),
+            "choices": choice_summary(chosen)}
+
+
+def _per_pocket(units: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for u in units.values():
+        if "error" in u or u.get("pocket") is None:
+            continue
+        s = out.setdefault(u["pocket"], {"n": 0, "n_pass": 0, "n_pass_leave_walk_out": 0,
+                                         "n_pocket_right": 0, "max_abs_count_error": 0.0})
+        s["n"] += 1
+        s["n_pass"] += bool(u["pass"])
+        s["n_pass_leave_walk_out"] += bool(u.get("leave_walk_out", {}).get("pass"))
+        s["n_pocket_right"] += bool(u["pocket_right"])
+        s["max_abs_count_error"] = max(s["max_abs_count_error"], abs(u["count_error"]))
+    return out

@@ -44,7 +44,9 @@ from pocketnav.readers._sp_sw_har_files import (
 __all__ = ["NAME", "PLACEMENTS", "LABELS", "COLUMNS", "ExecutionInfo", "Execution", "discover",
            "load", "check_execution", "validate"]
 
-CADENCE_MIN_STEPS_PER_S = 1.4
+CADENCE_MIN_STEPS_PER_S = 1.2
+"""Issue 18's walking cadence range, steps/s of both feet (was 1.4 before issue 18, which states
+1.2-2.4: subjects s02 and s04 walk at 1.36-1.37 steps/s)."""
 CADENCE_MAX_STEPS_PER_S = 2.4
 TURN_DEG = 180.0
 TURN_TOL_DEG = 45.0
@@ -61,17 +63,49 @@ def check_execution(ex: Execution, config: Any = None) -> dict[str, Any]:
     ``W`` = :data:`pocketnav.imu.pdr.HEADING_WINDOW_S` (the walking directions on either side; the
     labels mark the turn loosely, and the thigh's own yaw swing averages out over a cycle).
     """
+    return _check(ex, config)[0]
+
+
+def _check(ex: Execution, config: Any) -> tuple[dict[str, Any], Any]:
     from pocketnav.imu import ImuConfig, run_imu
-    from pocketnav.imu.pdr import HEADING_WINDOW_S
 
     cfg = ImuConfig() if config is None else config
     res = run_imu(ex.imu, (0.0, 0.0, 0.0), config=cfg)
+    out = step_checks(ex, res.cycles)
+    walk_ok = out.pop("_walk_ok")
+    turn = _turn_checks(ex, res)
+    turns_ok = bool(turn["turn_heading_change_deg"]) and all(
+        abs(abs(d) - TURN_DEG) <= TURN_TOL_DEG for d in turn["turn_heading_change_deg"])
+    pocket = res.pocket.to_dict() if res.pocket else None
+    return {
+        "placement": ex.info.placement,
+        "subject": ex.info.subject,
+        "n_steps": len(res.steps),
+        **out,
+        **turn,
+        "placement_skewness": res.placement.skewness,
+        "sign_cue": res.placement.sign_cue,
+        "gait_sign_agrees": res.placement.gait_sign_agrees,
+        "detected_pocket": pocket,
+        "pocket_right": None if pocket is None else pocket["label"] == ex.info.placement,
+        "rhythm": res.rhythm.to_dict() if res.rhythm else None,
+        "turns_ok": turns_ok,
+        "pass": bool(walk_ok and turns_ok),
+    }, res
+
+
+def step_checks(ex: Execution, cycles: Any) -> dict[str, Any]:
+    """The step checks of one execution for given cycles (steps in WALKING, cadence, SEATED).
+
+    ``"_walk_ok"`` is all three together (the cross-validation re-runs this per candidate).
+    """
+    from pocketnav.imu.steps import cycles_to_steps
+
     segs = ex.segments()
-    t_step = res.steps.t_s
-    t_max = res.cycles.t_max_s
+    t_step = cycles_to_steps(cycles).t_s
+    t_max = cycles.t_max_s
     walk = [(a, b) for lab, a, b in segs if lab == "WALKING" and b - a > 0.5]
     seated = [(a, b) for lab, a, b in segs if lab == "SEATED"]
-    turns = [(a, b) for lab, a, b in segs if lab == "TURNING" and b - a > 0.3]
     steps_per_walk = [int(np.sum((t_step >= a) & (t_step < b))) for a, b in walk]
     mid = 0.5 * (t_max[1:] + t_max[:-1])
     per = np.diff(t_max)
@@ -80,6 +114,17 @@ def check_execution(ex: Execution, config: Any = None) -> dict[str, Any]:
         in_walk |= (mid >= a) & (mid < b)
     cadence = float(2.0 / np.median(per[in_walk])) if in_walk.any() else float("nan")
     n_seated = int(sum(np.sum((t_step >= a) & (t_step < b)) for a, b in seated))
+    steps_ok = bool(walk) and all(n > 0 for n in steps_per_walk)
+    cadence_ok = bool(CADENCE_MIN_STEPS_PER_S <= cadence <= CADENCE_MAX_STEPS_PER_S)
+    return {"steps_per_walking_segment": steps_per_walk, "cadence_walking_steps_per_s": cadence,
+            "n_steps_seated": n_seated, "steps_ok": steps_ok, "cadence_ok": cadence_ok,
+            "seated_ok": n_seated == 0, "_walk_ok": bool(steps_ok and cadence_ok and n_seated == 0)}
+
+
+def _turn_checks(ex: Execution, res: Any) -> dict[str, Any]:
+    from pocketnav.imu.pdr import HEADING_WINDOW_S
+
+    turns = [(a, b) for lab, a, b in ex.segments() if lab == "TURNING" and b - a > 0.3]
     turn_deg: list[float] = []
     turn_dir_ok: list[bool] = []
     if res.attitude.yaw_rad is not None:
@@ -95,27 +140,7 @@ def check_execution(ex: Execution, config: Any = None) -> dict[str, Any]:
             turn_deg.append(d)
             want = (ex.info.first_turn, ex.info.second_turn)[k] if k < 2 else ""
             turn_dir_ok.append((d > 0) == (want == "l") if want in ("l", "r") else True)
-    steps_ok = bool(walk) and all(n > 0 for n in steps_per_walk)
-    cadence_ok = bool(CADENCE_MIN_STEPS_PER_S <= cadence <= CADENCE_MAX_STEPS_PER_S)
-    turns_ok = bool(turn_deg) and all(abs(abs(d) - TURN_DEG) <= TURN_TOL_DEG for d in turn_deg)
-    return {
-        "placement": ex.info.placement,
-        "subject": ex.info.subject,
-        "n_steps": len(res.steps),
-        "steps_per_walking_segment": steps_per_walk,
-        "cadence_walking_steps_per_s": cadence,
-        "n_steps_seated": n_seated,
-        "turn_heading_change_deg": turn_deg,
-        "turn_direction_matches_info": turn_dir_ok,
-        "placement_skewness": res.placement.skewness,
-        "sign_cue": res.placement.sign_cue,
-        "gait_sign_agrees": res.placement.gait_sign_agrees,
-        "steps_ok": steps_ok,
-        "cadence_ok": cadence_ok,
-        "seated_ok": n_seated == 0,
-        "turns_ok": turns_ok,
-        "pass": bool(steps_ok and cadence_ok and n_seated == 0 and turns_ok),
-    }
+    return {"turn_heading_change_deg": turn_deg, "turn_direction_matches_info": turn_dir_ok}
 
 
 def validate(root: str | Path, config: Any = None) -> dict[str, Any]:
@@ -133,13 +158,29 @@ def validate(root: str | Path, config: Any = None) -> dict[str, Any]:
     execs = discover(root)
     if not execs:
         raise InputError(f"{NAME}: no execution (sXX/sXX_YY_sp.csv) under {root}")
+    from pocketnav.imu import ImuConfig
+    from pocketnav.imu.cv import grid_configs
+    from pocketnav.imu.gait import detect_steps
+    from pocketnav.imu.placement import lowpass
+
+    grid = grid_configs(ImuConfig() if config is None else config)
     units: dict[str, dict[str, Any]] = {}
+    grid_pass: dict[str, list[bool]] = {}
     for info in execs:
         try:
-            units[info.execution_id] = check_execution(load(info), config)
+            ex = load(info)
+            u, res = _check(ex, config)
         except InputError as exc:
             units[info.execution_id] = {"placement": info.placement, "subject": info.subject,
                                         "error": str(exc), "pass": False}
+            continue
+        t, pitch = ex.imu.t_s, res.attitude.pitch_rad
+        lp = lowpass(t, pitch, grid[0].pitch_lowpass_hz)
+        grid_pass[info.execution_id] = [
+            bool(step_checks(ex, detect_steps(t, pitch, res.still, g, lp)[0])["_walk_ok"]
+                 and u["turns_ok"]) for g in grid]
+        units[info.execution_id] = u
+    cv = _leave_subject_out(units, grid_pass)
     per: dict[str, dict[str, Any]] = {}
     for pl in PLACEMENTS:
         us = [u for u in units.values() if u["placement"] == pl]
@@ -160,6 +201,12 @@ def validate(root: str | Path, config: Any = None) -> dict[str, Any]:
             "median_cadence_steps_per_s": float(np.median(cad)) if cad else float("nan"),
             "median_abs_turn_deg": float(np.median(turn)) if turn else float("nan"),
             "subjects": sorted({u["subject"] for u in us}),
+            "n_pass_leave_subject_out": sum(bool(u.get("leave_subject_out", {}).get("pass")) for u in us),
+            "share_pass_leave_subject_out": sum(bool(u.get("leave_subject_out", {}).get("pass"))
+                                                for u in us) / len(us),
+            "n_pocket_right": sum(bool(u.get("pocket_right")) for u in us),
+            "n_pocket_unknown": sum((u.get("detected_pocket") or {}).get("label") == "unknown"
+                                    for u in us),
         }
     return {
         "dataset": NAME,
@@ -167,7 +214,23 @@ def validate(root: str | Path, config: Any = None) -> dict[str, Any]:
         "summary": {
             "n_executions": len(units), "n_pass": sum(u["pass"] for u in units.values()),
             "per_placement": per,
+            "leave_subject_out": cv,
+            "n_pocket_right": sum(bool(u.get("pocket_right")) for u in units.values()),
             "thresholds": {"cadence_steps_per_s": [CADENCE_MIN_STEPS_PER_S, CADENCE_MAX_STEPS_PER_S],
                            "turn_deg": TURN_DEG, "turn_tol_deg": TURN_TOL_DEG},
         },
     }
+
+
+def _leave_subject_out(units: dict[str, dict[str, Any]], grid_pass: dict[str, list[bool]]) -> dict[str, Any]:
+    """Each execution's checks with the step thresholds chosen on the OTHER subjects (imu.cv)."""
+    from pocketnav.imu.cv import STEP_GRID, choice_summary, leave_group_out
+
+    ids = list(grid_pass)
+    if not ids:
+        return {"n_executions": 0}
+    chosen = leave_group_out([grid_pass[i] for i in ids], [units[i]["subject"] for i in ids])
+    for i, c in zip(ids, chosen, strict=True):
+        units[i]["leave_subject_out"] = {"grid": STEP_GRID[c], "pass": grid_pass[i][c]}
+    return {"n_executions": len(ids), "n_pass": sum(grid_pass[i][c] for i, c in zip(ids, chosen, strict=True)),
+            "choices": choice_summary(chosen)}
