@@ -23,15 +23,42 @@ def test_oxford_steps_discovers_every_walk_and_loads_it() -> None:
     assert w.imu.t_s[0] <= w.truth_step_t_s[0] <= w.imu.t_s[-1]
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="issue 18: the back-pocket walk Pixel_Jamie_Hard_BackPocket_1 (new in shared/data) counts 226 of 257 steps (-12 %): the front-pocket step thresholds miss steps in a back pocket")
-def test_oxford_steps_count_error_at_most_3_percent_on_every_walk() -> None:
-    r = oxford_steps.validate(data_dir("oxford_steps"))
+@pytest.fixture(scope="module")
+def ox_result() -> dict:
+    return oxford_steps.validate(data_dir("oxford_steps"))
+
+
+def test_oxford_steps_count_error_at_most_3_percent_on_every_walk(ox_result: dict) -> None:
+    r = ox_result
     json.dumps(r)  # JSON-ready
     assert r["summary"]["n_walks"] == len(oxford_steps.discover(data_dir("oxford_steps")))
     for walk_id, u in r["units"].items():
         assert abs(u["count_error"]) <= 0.03, (walk_id, u)
     assert r["summary"]["all_pass"]
+    # the back pockets need the issue-18 stride band: one pitch bump per step (docs/imu.md)
+    bands = {wid: u["rhythm"]["stride_band"] for wid, u in r["units"].items()}
+    assert all(b == ("BackPocket" in wid) for wid, b in bands.items()), bands
+
+
+def test_oxford_steps_pocket_detected_on_every_walk(ox_result: dict) -> None:
+    s = ox_result["summary"]
+    assert s["n_pocket_known"] == s["n_walks"] and s["n_pocket_right"] == s["n_walks"], s["per_pocket"]
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="issue 18: leave-walk-out, Pixel_Jamie_Hard_BackPocket_1 counts -8.9 %: the only other back-pocket walk (Samsung) passes at every grid point, so the tie-break picks stride_lowpass_ratio 1.5 with a 6 deg floor, where Pixel's 7.2 deg stride-band swing loses cycles (docs/imu.md)")
+def test_oxford_steps_leave_walk_out_every_walk_within_3_percent(ox_result: dict) -> None:
+    cv = ox_result["summary"]["leave_walk_out"]
+    assert cv["n_walks"] == ox_result["summary"]["n_walks"]
+    for wid, u in ox_result["units"].items():
+        assert abs(u["leave_walk_out"]["count_error"]) <= 0.03, (wid, u["leave_walk_out"])
+
+
+def test_oxford_steps_leave_walk_out_front_pockets_unchanged(ox_result: dict) -> None:
+    # no front-pocket walk changes with the threshold chosen without it (same count as default)
+    for wid, u in ox_result["units"].items():
+        if u["pocket"] == "front":
+            assert u["leave_walk_out"]["count_error"] == u["count_error"], wid
 
 
 @pytest.fixture(scope="module")
@@ -59,21 +86,36 @@ def test_sp_sw_har_steps_cadence_seated_and_turns_per_placement(sp_result: dict)
         assert s["share_steps_ok"] == 1.0, (pl, s)
         # heading change across each TURNING segment 180 +- 45 deg: every execution
         assert s["share_turns_ok"] == 1.0, (pl, s)
-        # no step while SEATED: every front / front_inv execution; in the back pockets all but
-        # s06_07 (back) and s03_08 (back_inv): they fidget while seated (no still seated sample, so
-        # the pitch sign comes from the gait cue, which is unreliable in a back pocket) and getting
-        # up then looks like a pitch cycle whose minimum lies in the SEATED segment (docs/imu.md)
+        # no step while SEATED: every front / front_inv / back execution; in back_inv all but
+        # s03_08: its walker fidgets while seated (no still seated sample, so the pitch sign comes
+        # from the gait cue, which is unreliable in a back pocket) and getting up then looks like
+        # a pitch cycle whose minimum lies in the SEATED segment (docs/imu.md)
         assert s["share_seated_ok"] >= 0.95, (pl, s)
-        # cadence 1.4-2.4 steps/s: measured 93-100 % per placement (front 21/21, front_inv 1/1,
-        # back 26/28, back_inv 43/45): two slow executions at 1.36-1.37 steps/s, and two back-pocket
-        # ones (s09_01, s10_04) whose 10-15 deg swings drop a cycle below the 10 deg minimum
-        assert s["share_cadence_ok"] >= 0.9, (pl, s)
+        # cadence 1.2-2.4 steps/s (issue 18): every execution but s09_01 (back_inv, 12 deg swing)
+        assert s["share_cadence_ok"] >= 0.95, (pl, s)
         assert 1.6 <= s["median_cadence_steps_per_s"] <= 2.0
-        # all checks together: front 100 %, front_inv 100 %, back 89 %, back_inv 93 %
-        assert s["share_pass"] >= 0.85, (pl, s)
+        # all checks together (issue 18 must-show, placements with >= 5 executions): >= 95 %,
+        # with the default and with the leave-subject-out choice of the step thresholds
+        if s["n"] >= 5:
+            assert s["share_pass"] >= 0.95, (pl, s)
+            assert s["share_pass_leave_subject_out"] >= 0.95, (pl, s)
     assert per["front"]["share_pass"] == 1.0
+    assert per["back"]["share_pass"] == 1.0  # 26/28 before issue 18
     n_pass = sum(s["n_pass"] for s in per.values())
     assert n_pass == sp_result["summary"]["n_pass"]
+
+
+def test_sp_sw_har_pocket_detector(sp_result: dict) -> None:
+    """Issue 18: the detected pocket. Measured: front 21/21, front_inv 1/1, back_inv 45/45, back
+    16/28 (s06's phone lies sideways: unknown or front; docs/imu.md). Floors are those counts."""
+    per = sp_result["summary"]["per_placement"]
+    assert per["front"]["n_pocket_right"] == per["front"]["n"]
+    assert per["front_inv"]["n_pocket_right"] == per["front_inv"]["n"]
+    assert per["back_inv"]["n_pocket_right"] == per["back_inv"]["n"]
+    assert per["back"]["n_pocket_right"] >= 16
+    wrong = [k for k, u in sp_result["units"].items()
+             if not u["pocket_right"] and u["detected_pocket"]["label"] != "unknown"]
+    assert all(k.startswith("s06") for k in wrong), wrong
 
 
 def test_sp_sw_har_turn_direction_matches_the_executions_info(sp_result: dict) -> None:
@@ -109,8 +151,6 @@ def test_sign_cues_against_the_seated_posture() -> None:
     assert len(ox) >= 3 and all(p.impact_sign_agrees for p in ox)
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="issue 18: with the impact sign cue Pixel_Jamie_Hard_BackPocket_1 (new back-pocket walk) still undercounts its steps by more than 3 %")
 def test_oxford_steps_with_the_impact_sign_cue() -> None:
     from pocketnav.imu import ImuConfig
 

@@ -1,0 +1,118 @@
+"""Issue 18: the gait rhythm (imu.gait), the pocket classifier (imu.pocket) and the cross-validation
+selection (imu.cv) on synthetic inputs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pocketnav.errors import ConfigError
+from pocketnav.imu import ImuConfig
+from pocketnav.imu.cv import STEP_GRID, leave_group_out
+from pocketnav.imu.gait import adapt_pitch, detect_steps, stride_autocorrelation
+from pocketnav.imu.placement import Placement, lowpass
+from pocketnav.imu.pocket import classify_pocket
+
+FS = 100.0
+
+
+def _pitch(amp1_deg: float, amp2_deg: float, f1_hz: float = 0.9, dur_s: float = 40.0, seed: int = 1):
+    rng = np.random.default_rng(seed)
+    t = np.arange(0.0, dur_s, 1.0 / FS) + rng.uniform(-1e-3, 1e-3, int(dur_s * FS))
+    t.sort()
+    th = (np.radians(amp1_deg) / 2 * np.sin(2 * np.pi * f1_hz * t)
+          + np.radians(amp2_deg) / 2 * np.sin(4 * np.pi * f1_hz * t + 0.7))
+    return t, th + np.radians(0.3) * rng.standard_normal(t.size)
+
+
+def test_stride_period_and_half_stride_correlation() -> None:
+    t, th = _pitch(30.0, 3.0)
+    period, c_full, c_half = stride_autocorrelation(t, th, np.ones(t.size, bool))
+    assert period == pytest.approx(1 / 0.9, abs=0.03) and c_full > 0.8 and c_half < -0.5
+    t, th = _pitch(6.0, 14.0)  # a back pocket: one bump per step dominates
+    period, _, c_half = stride_autocorrelation(t, th, np.ones(t.size, bool))
+    assert period == pytest.approx(1 / 0.9, abs=0.03) and c_half > 0.0
+    # too short to hold two of the slowest strides
+    assert np.isnan(stride_autocorrelation(t[:200], th[:200], np.ones(200, bool))[0])
+
+
+def test_front_pocket_path_is_unchanged_and_weak_swing_lowers_the_threshold() -> None:
+    cfg = ImuConfig()
+    t, th = _pitch(30.0, 3.0)
+    lp = lowpass(t, th, cfg.pitch_lowpass_hz)
+    p, rh = adapt_pitch(t, th, lp, np.zeros(t.size, bool), cfg)
+    assert p is lp and not rh.stride_band
+    assert rh.min_amplitude_rad == np.radians(cfg.min_pitch_amplitude_deg)
+    t, th = _pitch(16.0, 2.0)
+    lp = lowpass(t, th, cfg.pitch_lowpass_hz)
+    _, rh = adapt_pitch(t, th, lp, np.zeros(t.size, bool), cfg)
+    want = max(np.radians(cfg.min_pitch_amplitude_floor_deg), cfg.swing_rel_amplitude * rh.swing_amplitude_rad)
+    assert rh.min_amplitude_rad == pytest.approx(want) and rh.min_amplitude_rad < np.radians(10.0)
+    off = ImuConfig(swing_rel_amplitude=0.0)
+    assert adapt_pitch(t, th, lp, np.zeros(t.size, bool), off)[1].min_amplitude_rad == np.radians(10.0)
+
+
+def test_stride_band_gives_one_cycle_per_stride() -> None:
+    t, th = _pitch(8.0, 14.0, dur_s=60.0)
+    still = np.zeros(t.size, bool)
+    n_strides = 60.0 * 0.9
+    cycles, rh = detect_steps(t, th, still, ImuConfig())
+    assert rh.stride_band
+    assert abs(len(cycles) - n_strides) <= 2
+    assert rh.min_amplitude_rad < np.radians(10.0)  # the stride-band swing is weak
+
+
+def test_config_checks_the_new_fields() -> None:
+    with pytest.raises(ConfigError, match="step_harmonic_min_corr"):
+        ImuConfig(step_harmonic_min_corr=1.5)
+    with pytest.raises(ConfigError, match="cadence"):
+        ImuConfig(cadence_min_steps_per_s=2.5)
+    with pytest.raises(ConfigError, match="swing_rel_amplitude"):
+        ImuConfig(swing_rel_amplitude=-0.1)
+
+
+def _rot(axis: np.ndarray, ang: float) -> np.ndarray:
+    a = axis / np.linalg.norm(axis)
+    k = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+    return np.eye(3) + np.sin(ang) * k + (1 - np.cos(ang)) * k @ k
+
+
+@pytest.mark.parametrize(("name", "screen", "top"), [
+    ("front", +1, -1), ("back", -1, -1), ("front_inv", +1, +1), ("back_inv", -1, +1)])
+def test_pocket_classifier_on_the_four_placements(name: str, screen: int, top: int) -> None:
+    # phone body axes in thigh coordinates (x fwd, y right, z down): screen normal z_b out of the
+    # body, tilted 10 deg up the thigh at the front and down it at the back; top y_b up or down
+    tilt = np.radians(10.0)
+    z_b = np.array([screen * np.cos(tilt), 0.0, -screen * np.sin(tilt)])
+    y_b = np.array([screen * np.sin(tilt) * top * -1, 0.0, top * np.cos(tilt)]) * 1.0
+    y_b = y_b - np.dot(y_b, z_b) * z_b
+    y_b /= np.linalg.norm(y_b)
+    x_b = np.cross(y_b, z_b)
+    mat_tb = np.column_stack([x_b, y_b, z_b])  # columns: body axes in the thigh frame
+    for extra in (0.0, np.radians(20.0)):  # a 20 deg turn of the phone in its own plane
+        m = mat_tb @ _rot(np.array([0.0, 0.0, 1.0]), extra)
+        got = classify_pocket(Placement(m, 0.5, 100, "gyro"))
+        assert got.label == name and got.confidence > 0.5, (name, got)
+        flipped = np.diag([-1.0, -1.0, 1.0]) @ m  # the thigh frame's forward sign wrong
+        assert classify_pocket(Placement(flipped, 0.5, 100, "gyro")).label == name
+
+
+def test_pocket_classifier_says_unknown_when_it_cannot_tell() -> None:
+    sideways = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])  # screen along the swing axis
+    assert classify_pocket(Placement(sideways, 0.5, 100, "gyro")).label == "unknown"
+    flat = np.array([[0, 0, 1.0], [1.0, 0, 0], [0, 1.0, 0]])  # no tilt of the screen normal
+    got = classify_pocket(Placement(flat, 0.5, 100, "gyro"))
+    assert got.label == "unknown" and "tilted" in got.reason
+
+
+def test_leave_group_out_never_lets_a_group_choose_its_own_point() -> None:
+    # group A passes only at grid point 1, groups B and C only at point 0
+    passed = [[False, True], [False, True], [True, False], [True, False], [True, False]]
+    groups = ["A", "A", "B", "C", "C"]
+    # A held out: B + C pass at 0; B held out: A and C tie (2 each), grid order; C held out: A
+    # (2 at point 1) beats B (1 at point 0). A's own preference (point 1) never decides for A.
+    assert leave_group_out(passed, groups) == [0, 0, 0, 1, 1]
+    # ties broken by the smaller mean error
+    err = [[0.02, 0.01]] * 5
+    assert leave_group_out([[True, True]] * 5, groups, err) == [1] * 5
+    assert len(STEP_GRID) == 32
