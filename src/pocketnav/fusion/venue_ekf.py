@@ -16,10 +16,21 @@ Position fix ``z`` (a fingerprint kNN position, variance ``r`` per axis): ``H = 
 ``fix_gate_chi2`` (2 degrees of freedom): a fix whose NIS exceeds it is not used.
 
 Building directions (heuristic drift elimination, Borenstein et al., J. Navigation 62(1), 2009):
-corridors run along a few directions, ``theta + j pi/2`` for the venue's dominant direction
-``theta``. After each step, when the corrected heading ``psi_k + b`` is within ``hde_gate_rad`` of one
-of them, that direction is a measurement of the heading with variance ``hde_var``: ``H = [0, 0, 1]``,
-innovation ``wrap(theta_j - psi_k - b)``. ``hde_gate_rad = 0`` switches it off.
+corridors run along a few directions ``theta_j`` (modulo pi, learnt from the survey). After a step
+taken while walking straight (``straight[k]``: the heading changed by less than the venue's
+straightness limit over the last steps), when the corrected heading ``psi_k + b`` is within
+``hde_gate_rad`` of some ``theta_j`` or ``theta_j + pi``, that direction is a measurement of the
+heading with variance ``hde_var``: ``H = [0, 0, 1]``, innovation ``wrap(theta_j - psi_k - b)``.
+``hde_gate_rad = 0`` switches it off.
+
+Corridors (map matching on the survey's own paths): the venue keeps the straight segments its survey
+walks went along (``segments``: start, unit direction, length, floor). After a straight step, the
+nearest segment of the current floor that runs along the walking direction (within
+``corridor_dir_tol_rad``, either way) and passes within ``corridor_gate_m`` of the position (its
+along-track coordinate inside the segment, ``CORRIDOR_END_M`` beyond its ends allowed) gives a
+measurement of the cross-track offset: ``H = [n_x, n_y, 0]`` with ``n`` the segment's normal,
+innovation ``-n . (p - a)``, variance ``corridor_sigma_m^2`` (the corridor's half width).
+``corridor_gate_m = 0`` switches it off.
 
 :func:`run_venue_ekf` returns the causal estimate after every event (step or fix) and, per step, the
 predicted and updated moments the RTS smoother needs (:func:`rts_venue`).
@@ -37,6 +48,7 @@ FloatArray = NDArray[np.float64]
 
 STEP = 0
 FIX = 1
+CORRIDOR_END_M = 1.0
 
 
 @dataclass(frozen=True)
@@ -52,6 +64,9 @@ class VenueEkfParams:
     fix_gate_chi2: float = 9.21
     hde_gate_rad: float = float(np.radians(25.0))
     hde_sigma_rad: float = float(np.radians(5.0))
+    corridor_gate_m: float = 0.0
+    corridor_sigma_m: float = 1.0
+    corridor_dir_tol_rad: float = float(np.radians(10.0))
 
 
 @dataclass(frozen=True)
@@ -78,8 +93,9 @@ def _wrap(a: float) -> float:
 
 
 @njit(cache=True)
-def _venue_loop(kind, step_len, step_psi, fix_xy, x0, P0, len_frac, psi_var, bias_var,  # type: ignore[no-untyped-def]
-                fix_var, fix_gate, dom, hde_gate, hde_var):
+def _venue_loop(kind, step_len, step_psi, straight, fix_xy, x0, P0, len_frac, psi_var,  # type: ignore[no-untyped-def]
+                bias_var, fix_var, fix_gate, dirs, hde_gate, hde_var, seg, seg_floor, ev_floor,
+                corr_gate, corr_var, corr_tol):
     n = len(kind)
     xs = np.empty((n, 3))
     Ps = np.empty((n, 3, 3))
@@ -115,18 +131,45 @@ def _venue_loop(kind, step_len, step_psi, fix_xy, x0, P0, len_frac, psi_var, bia
             Pps[j] = P
             Fs[j] = F
             j += 1
-            if hde_gate > 0.0:
+            if hde_gate > 0.0 and straight[i]:
                 hh = step_psi[i] + x[2]
                 best = 1e9
-                for q in range(4):
-                    d = _wrap(dom + q * 0.5 * np.pi - hh)
-                    if abs(d) < abs(best):
-                        best = d
+                for q in range(len(dirs)):
+                    for half in range(2):
+                        d = _wrap(dirs[q] + half * np.pi - hh)
+                        if abs(d) < abs(best):
+                            best = d
                 if abs(best) < hde_gate:
                     S = P[2, 2] + hde_var
                     K = P[:, 2] / S
                     x = x + K * best
                     P = P - np.outer(K, P[2, :])
+                    P = 0.5 * (P + P.T)
+            if corr_gate > 0.0 and straight[i]:
+                hh = step_psi[i] + x[2]
+                best = corr_gate
+                bq = -1
+                for q in range(seg.shape[0]):
+                    if seg_floor[q] != ev_floor[i]:
+                        continue
+                    if abs(np.sin(hh - np.arctan2(seg[q, 3], seg[q, 2]))) > np.sin(corr_tol):
+                        continue
+                    rx = x[0] - seg[q, 0]
+                    ry = x[1] - seg[q, 1]
+                    along = rx * seg[q, 2] + ry * seg[q, 3]
+                    if along < -CORRIDOR_END_M or along > seg[q, 4] + CORRIDOR_END_M:
+                        continue
+                    perp = -rx * seg[q, 3] + ry * seg[q, 2]
+                    if abs(perp) < abs(best):
+                        best = perp
+                        bq = q
+                if bq >= 0:
+                    Hc = np.array([-seg[bq, 3], seg[bq, 2], 0.0])
+                    PH = P @ Hc
+                    S = Hc @ PH + corr_var
+                    K = PH / S
+                    x = x - K * best
+                    P = P - np.outer(K, PH)
                     P = 0.5 * (P + P.T)
         else:
             r0 = fix_xy[i, 0] - x[0]
@@ -152,7 +195,10 @@ def _venue_loop(kind, step_len, step_psi, fix_xy, x0, P0, len_frac, psi_var, bia
 
 def run_venue_ekf(t_s: FloatArray, kind: NDArray[np.int64], step_len_m: FloatArray,
                   step_psi_rad: FloatArray, fix_xy_m: FloatArray, x0: FloatArray,
-                  dominant_rad: float, params: VenueEkfParams = VenueEkfParams()) -> VenueEkfRun:
+                  directions_rad: FloatArray, straight: NDArray[np.bool_] | None = None,
+                  params: VenueEkfParams = VenueEkfParams(), segments: FloatArray | None = None,
+                  segment_floor: NDArray[np.int64] | None = None,
+                  floor: NDArray[np.int64] | None = None) -> VenueEkfRun:
     """Run the filter over time-ordered events (module docstring).
 
     Parameters
@@ -167,21 +213,37 @@ def run_venue_ekf(t_s: FloatArray, kind: NDArray[np.int64], step_len_m: FloatArr
         Fix positions (read for fixes only).
     x0 : (3,) float
         Start ``[x, y, b]``.
-    dominant_rad : float
-        The venue's dominant direction (for the building-direction measurement).
+    directions_rad : (D,) float
+        The venue's corridor directions, modulo pi (for the building-direction measurement).
+    straight : (n,) bool, optional
+        Steps taken while walking straight (default: every step).
+    segments : (S, 5) float, optional
+        Corridor segments ``[a_x, a_y, u_x, u_y, length]`` (module docstring).
+    segment_floor : (S,) int, optional
+    floor : (n,) int, optional
+        The floor at each event (default: all 0).
     """
     p = params
     P0 = np.diag([p.pos0_sigma_m ** 2, p.pos0_sigma_m ** 2, p.bias0_sigma_rad ** 2])
     fix_var = p.fix_sigma_m ** 2 if np.isfinite(p.fix_sigma_m) else 1e300
     gate = p.fix_gate_chi2 if np.isfinite(p.fix_sigma_m) else -1.0
     kind = np.ascontiguousarray(kind, dtype=np.int64)
+    st = np.ones(len(kind), np.bool_) if straight is None else \
+        np.ascontiguousarray(straight, dtype=np.bool_)
     xs, Ps, used, nis, se, xp, Pp, F = _venue_loop(
         kind, np.ascontiguousarray(step_len_m, dtype=float),
-        np.ascontiguousarray(step_psi_rad, dtype=float),
+        np.ascontiguousarray(step_psi_rad, dtype=float), st,
         np.ascontiguousarray(fix_xy_m, dtype=float).reshape(-1, 2),
         np.asarray(x0, dtype=float).copy(), P0, p.len_frac, p.psi_sigma_rad ** 2,
-        p.bias_sigma_rad ** 2, fix_var, gate, float(dominant_rad), p.hde_gate_rad,
-        p.hde_sigma_rad ** 2)
+        p.bias_sigma_rad ** 2, fix_var, gate,
+        np.ascontiguousarray(np.atleast_1d(directions_rad), dtype=float), p.hde_gate_rad,
+        p.hde_sigma_rad ** 2,
+        np.zeros((0, 5)) if segments is None else np.ascontiguousarray(segments, dtype=float),
+        np.zeros(0, np.int64) if segment_floor is None else
+        np.ascontiguousarray(segment_floor, dtype=np.int64),
+        np.zeros(len(kind), np.int64) if floor is None else
+        np.ascontiguousarray(floor, dtype=np.int64),
+        p.corridor_gate_m, p.corridor_sigma_m ** 2, p.corridor_dir_tol_rad)
     return VenueEkfRun(np.asarray(t_s, dtype=float), xs, Ps, kind, used, nis, se, xp, Pp, F)
 
 
@@ -202,7 +264,7 @@ def rts_venue(run: VenueEkfRun) -> tuple[FloatArray, FloatArray]:
     xf, Pf = run.x[end], run.P[end]
     xs, Ps = xf.copy(), Pf.copy()
     for k in range(len(se) - 2, -1, -1):
-        C = Pf[k] @ run.F[k + 1].T @ np.linalg.inv(run.Pp[k + 1])
+        C = Pf[k] @ run.F[k + 1].T @ np.linalg.pinv(run.Pp[k + 1])  # a state may be known exactly
         xs[k] = xf[k] + C @ (xs[k + 1] - run.xp[k + 1])
         Ps[k] = Pf[k] + C @ (Ps[k + 1] - run.Pp[k + 1]) @ C.T
     out_x, out_P = run.x.copy(), run.P.copy()

@@ -118,7 +118,7 @@ CARRY_HAND_MAX_RADPS = 0.7
 CARRY_POCKET_MIN_RADPS = 0.9
 """Median turn rate while moving: below the first, hand-held; above the second, a pocket; between,
 unknown. Measured (``scripts/carry_features.py``): 38 hand-held IPIN 2023 logfiles 0.31-0.65 rad/s,
-95 sp_sw_har pocket executions 0.97-2.31 rad/s; the thresholds split the gap."""
+95 sp_sw_har pocket executions 1.11-2.31 rad/s; the thresholds split the gap."""
 CARRY_MIN_MOVING_S = 5.0
 
 
@@ -128,9 +128,11 @@ def carry_feature(imu: ImuLog) -> tuple[float | None, float]:
         return None, 0.0
     dt = float(np.median(np.diff(imu.t_s)))
     n = max(int(round(1.0 / dt)), 2)
+    from scipy.ndimage import uniform_filter1d
+
     a = np.linalg.norm(imu.acc_b_mps2, axis=1)
-    k = np.ones(n) / n
-    sd = np.sqrt(np.maximum(np.convolve(a * a, k, "same") - np.convolve(a, k, "same") ** 2, 0.0))
+    m1 = uniform_filter1d(a, n, mode="nearest")  # no zero padding: the ends are not "moving"
+    sd = np.sqrt(np.maximum(uniform_filter1d(a * a, n, mode="nearest") - m1 * m1, 0.0))
     moving = sd > CARRY_MOVING_STD_MPS2
     if not moving.any():
         return None, 0.0

@@ -10,22 +10,24 @@ Step length and heading (:func:`calibrate_pdr`)
     ``K`` = total landmark-segment length / total Weinberg factor of the steps inside them;
     heading offset = the length-weighted circular mean of ``segment direction - mean yaw`` over
     straight segments with a coherent yaw (:func:`pocketnav.imu.handheld.segment_heading_offsets`);
-    dominant direction = ``arg(sum L exp(4 i psi_seg)) / 4`` over the segments.
+    corridor directions (:func:`corridor_directions`): the segment directions modulo 180 degrees,
+    clustered.
 Floor levels (:func:`floor_levels`)
     Every walk that changes floor gives the median pressure at each floor's presses; levels and a
-    per-walk offset are solved by least squares, the highest floor at 0.
+    per-walk offset are solved by least squares, the highest floor at 0. A floor that no such walk
+    visits is interpolated linearly in floor number between the known levels (held beyond them);
+    floor numbers are taken as contiguous, so a floor between two surveyed ones is included.
     Without a walk that changes floor, levels follow the standard atmosphere (0.12 hPa/m) at
     ``DEFAULT_FLOOR_HEIGHT_M`` per floor number, and the venue says so.
 Fingerprints (:func:`fingerprints`)
     Every walk's per-epoch RSS vectors between its first and last press, on its landmark reference.
-Transmitters (:func:`transmitter_table`)
-    Per transmitter, its floor (where it is heard strongest) and position: the centroid of the map
-    positions of that floor weighted by ``10^(RSS/10)`` over its ``TX_TOP`` strongest measurements,
-    with the weighted spread as its uncertainty. A documented beacon position is kept as the
-    position and the distance to the estimate is reported.
+Transmitters (:func:`pocketnav.venue.transmitters.transmitter_table`)
+    Per transmitter, its floor, position with uncertainty and log-distance model where one fits.
+Corridors (:func:`corridor_segments`)
+    The survey's straight landmark-to-landmark segments, each kept once.
 Filter settings (:func:`choose_settings`)
-    The fingerprint windows, ``k``, the fix sigma and the building-direction gate of the fused
-    filter are chosen by leave-route-out over the survey walks: each route is tracked with a venue
+    The fingerprint windows, ``k``, the fix sigma, the building-direction gate and the corridor gate
+    of the fused filter are chosen by leave-route-out over the survey walks: each route is tracked with a venue
     learnt from the other routes only, and the setting with the lowest pooled competition score
     (p75 of the landmark errors, :func:`pocketnav.metrics.competition_score`) wins. With a single
     route there is nothing to cross-validate: the defaults are kept and the venue says so.
@@ -54,12 +56,12 @@ from pocketnav.metrics import competition_score, landmark_errors
 from pocketnav.rss.fingerprint import align_columns
 from pocketnav.venue.model import Fingerprints, Venue
 from pocketnav.venue.track import _events, knn_fixes, output_grid, sample, start_of
+from pocketnav.venue.transmitters import transmitter_table
 from pocketnav.venue.walk import Walk
 
 ROUTE_TOL_M = 1.0
 DEFAULT_FLOOR_HEIGHT_M = 4.0
 HPA_PER_M = 0.12
-TX_TOP = 10
 MIN_TX_PER_FLOOR = 3
 
 
@@ -68,15 +70,17 @@ class BuildGrid:
     """The settings :func:`choose_settings` chooses from."""
 
     windows: tuple[tuple[tuple[str, float], ...], ...] = (
-        (("wifi", 4.0),), (("wifi", 8.0),), (("ble", 4.0), ("wifi", 8.0)))
-    k: tuple[int, ...] = (4, 12, 24)
-    fix_sigma_m: tuple[float, ...] = (6.0, 10.0, 16.0, float("inf"))
-    hde_gate_deg: tuple[float, ...] = (0.0, 15.0, 25.0, 35.0)
+        (("wifi", 4.0),), (("ble", 4.0), ("wifi", 8.0)))
+    k: tuple[int, ...] = (4, 12)
+    fix_sigma_m: tuple[float, ...] = (10.0, 16.0, float("inf"))
+    hde_gate_deg: tuple[float, ...] = (0.0, 15.0, 30.0)
+    corridor_gate_m: tuple[float, ...] = (0.0, 2.5, 5.0)
 
     def to_dict(self) -> dict[str, Any]:
         return {"windows": [dict(w) for w in self.windows], "k": list(self.k),
                 "fix_sigma_m": [None if not np.isfinite(s) else s for s in self.fix_sigma_m],
-                "hde_gate_deg": list(self.hde_gate_deg)}
+                "hde_gate_deg": list(self.hde_gate_deg),
+                "corridor_gate_m": list(self.corridor_gate_m)}
 
 
 def _survey(walks: Sequence[Walk]) -> list[Walk]:
@@ -107,8 +111,35 @@ def routes(walks: Sequence[Walk]) -> list[str]:
     return out
 
 
-def calibrate_pdr(walks: Sequence[Walk]) -> dict[str, float]:
-    """``weinberg_k``, ``heading_offset_rad``, ``heading_spread_rad``, ``dominant_rad`` (module
+DIRECTION_TOL_RAD = float(np.radians(10.0))
+DIRECTION_MIN_SHARE = 0.05
+MIN_SEGMENT_M = 3.0
+
+
+def corridor_directions(lengths_m: np.ndarray, angles_rad: np.ndarray) -> list[float]:
+    """The corridors' directions modulo pi: repeatedly, the direction with the most segment length
+    within ``DIRECTION_TOL_RAD`` (its members' length-weighted circular mean), its members removed,
+    while it holds at least ``DIRECTION_MIN_SHARE`` of the surveyed length (segments shorter than
+    ``MIN_SEGMENT_M`` are left out)."""
+    keep = lengths_m >= MIN_SEGMENT_M
+    w, a = lengths_m[keep].astype(float), np.mod(angles_rad[keep], np.pi)
+    total = float(w.sum())
+    out: list[float] = []
+    while total > 0:
+        dist = np.abs(np.angle(np.exp(2j * (a[:, None] - a[None, :])))) / 2.0
+        near = dist < DIRECTION_TOL_RAD
+        dens = near @ w
+        i = int(np.argmax(dens))
+        if dens[i] < DIRECTION_MIN_SHARE * total:
+            break
+        m = near[i] & (w > 0)
+        out.append(float(np.mod(np.angle(np.sum(w[m] * np.exp(2j * a[m]))) / 2.0, np.pi)))
+        w = np.where(m, 0.0, w)
+    return sorted(out)
+
+
+def calibrate_pdr(walks: Sequence[Walk]) -> dict[str, Any]:
+    """``weinberg_k``, ``heading_offset_rad``, ``heading_spread_rad``, ``directions_rad`` (module
     docstring)."""
     lengths, wsum, phasors, dirs = [], [], [], []
     for w in walks:
@@ -119,11 +150,11 @@ def calibrate_pdr(walks: Sequence[Walk]) -> dict[str, float]:
         wsum.append(ws)
         if w.session.orientation is not None:
             phasors.append(segment_heading_offsets(w.session.orientation, lm))
-        dirs.append(ln * np.exp(4j * np.arctan2(np.diff(lm.y_m), np.diff(lm.x_m))))
+        dirs.append(np.arctan2(np.diff(lm.y_m), np.diff(lm.x_m)))
     k = fit_weinberg_k(np.concatenate(lengths), np.concatenate(wsum))
     c, spread = fit_heading_offset(np.concatenate(phasors) if phasors else np.zeros(0, complex))
     return {"weinberg_k": k, "heading_offset_rad": c, "heading_spread_rad": spread,
-            "dominant_rad": float(np.angle(np.sum(np.concatenate(dirs))) / 4.0)}
+            "directions_rad": corridor_directions(np.concatenate(lengths), np.concatenate(dirs))}
 
 
 def floor_levels(walks: Sequence[Walk]) -> tuple[dict[int, float], str]:
@@ -132,8 +163,10 @@ def floor_levels(walks: Sequence[Walk]) -> tuple[dict[int, float], str]:
     Every walk that changes floor gives the median pressure ``m_wf`` at its presses on each floor
     ``f``; ``m_wf = level_f + offset_w`` (the weather and the phone shift a whole walk) is solved by
     least squares with ``level_top = 0``."""
-    floors = sorted({int(f) for w in walks if w.landmarks_floor is not None
-                     for f in w.landmarks_floor})
+    seen_floors = {int(f) for w in walks if w.landmarks_floor is not None for f in w.landmarks_floor}
+    # floors are numbered contiguously: one between two surveyed floors exists even if no survey
+    # walk pressed a landmark on it (it is interpolated below)
+    floors = list(range(min(seen_floors), max(seen_floors) + 1)) if seen_floors else []
     rows: list[tuple[int, int, float]] = []
     n_walks = 0
     for w in walks:
@@ -146,7 +179,7 @@ def floor_levels(walks: Sequence[Walk]) -> tuple[dict[int, float], str]:
         rows += [(n_walks, int(f), float(np.median(p[fl == f]))) for f in sorted(set(fl.tolist()))]
         n_walks += 1
     seen = sorted({f for _, f, _ in rows})
-    if rows and seen == floors:
+    if rows and len(seen) >= 2 and max(seen) == max(floors):
         top = max(floors)
         unk = [f for f in floors if f != top]
         a = np.zeros((len(rows), len(unk) + n_walks))
@@ -156,8 +189,13 @@ def floor_levels(walks: Sequence[Walk]) -> tuple[dict[int, float], str]:
                 a[i, unk.index(f)] = 1.0
             a[i, len(unk) + wi] = 1.0
         sol = np.linalg.lstsq(a, b, rcond=None)[0]
-        levels = {top: 0.0} | {f: float(sol[j]) for j, f in enumerate(unk)}
-        return levels, f"barometer at the presses of {n_walks} walk(s) that change floor"
+        known = {top: 0.0} | {f: float(sol[unk.index(f)]) for f in seen if f != top}
+        kf = np.array(sorted(known))
+        levels = {f: known[f] if f in known else
+                  float(np.interp(f, kf, [known[int(g)] for g in kf])) for f in floors}
+        missing = [f for f in floors if f not in known]
+        return levels, (f"barometer at the presses of {n_walks} walk(s) that change floor" +
+                        (f"; floor(s) {missing} interpolated in floor number" if missing else ""))
     top = max(floors) if floors else 0
     return ({f: (top - f) * DEFAULT_FLOOR_HEIGHT_M * HPA_PER_M for f in floors},
             "no survey walk links all floors: standard atmosphere "
@@ -178,34 +216,30 @@ def fingerprints(walks: Sequence[Walk], windows: dict[str, float], k: int) -> Fi
                         np.concatenate([p[2] for p in parts])[keep], cols, dict(windows), int(k))
 
 
-def transmitter_table(fp: Fingerprints, documented: dict[str, dict[str, Any]] | None = None
-                      ) -> dict[str, dict[str, Any]]:
-    """Per transmitter: floor, position and spread (module docstring)."""
-    out: dict[str, dict[str, Any]] = {}
-    for j, tx in enumerate(fp.transmitters):
-        col = fp.rss_dbm[:, j]
-        heard = np.flatnonzero(np.isfinite(col))
-        if not len(heard):
-            continue
-        floors, counts = np.unique(fp.floor[heard], return_counts=True)
-        best = heard[np.argsort(col[heard])[::-1]]
-        fl = int(fp.floor[best[0]])
-        top = best[fp.floor[best] == fl][:TX_TOP]
-        w = 10.0 ** (col[top] / 10.0)
-        p = (w[:, None] * fp.xy_m[top]).sum(axis=0) / w.sum()
-        spread = float(np.sqrt(np.sum(w * np.sum((fp.xy_m[top] - p) ** 2, axis=1)) / w.sum()))
-        e: dict[str, Any] = {"floor": fl, "x_m": round(float(p[0]), 2),
-                             "y_m": round(float(p[1]), 2), "sigma_m": round(spread, 2),
-                             "n_heard": int(len(heard)), "max_rss_dbm": float(col[best[0]]),
-                             "source": "estimated (RSS-weighted centroid)"}
-        doc = (documented or {}).get(tx)
-        if doc is not None:
-            d = float(np.hypot(doc["x_m"] - p[0], doc["y_m"] - p[1]))
-            e.update({"x_m": doc["x_m"], "y_m": doc["y_m"], "floor": int(doc["floor"]),
-                      "source": "documented", "estimate_xy_m": [round(float(v), 2) for v in p],
-                      "estimate_floor": fl, "documented_vs_estimate_m": round(d, 2)})
-        out[tx] = e
-    return out
+def corridor_segments(walks: Sequence[Walk]) -> tuple[np.ndarray, np.ndarray]:
+    """The survey's straight segments (``[a_x, a_y, u_x, u_y, length]``, floor): consecutive
+    landmarks on one floor at least ``MIN_SEGMENT_M`` apart; a segment walked again (either way,
+    ends within ``ROUTE_TOL_M``) is kept once."""
+    rows: list[list[float]] = []
+    floors: list[int] = []
+    for w in walks:
+        lm, fl = w.landmarks, w.landmarks_floor
+        assert lm is not None and fl is not None
+        for i in range(len(lm) - 1):
+            a = np.array([lm.x_m[i], lm.y_m[i]])
+            b = np.array([lm.x_m[i + 1], lm.y_m[i + 1]])
+            ln = float(np.hypot(*(b - a)))
+            if fl[i] != fl[i + 1] or ln < MIN_SEGMENT_M:
+                continue
+            dup = any(f == fl[i] and (
+                (np.hypot(*(r[:2] - a)) < ROUTE_TOL_M and np.hypot(*(r[:2] + r[4] * r[2:4] - b))
+                 < ROUTE_TOL_M) or (np.hypot(*(r[:2] - b)) < ROUTE_TOL_M and
+                                    np.hypot(*(r[:2] + r[4] * r[2:4] - a)) < ROUTE_TOL_M))
+                for r, f in zip(map(np.asarray, rows), floors, strict=True))
+            if not dup:
+                rows.append([a[0], a[1], (b - a)[0] / ln, (b - a)[1] / ln, ln])
+                floors.append(int(fl[i]))
+    return np.array(rows, dtype=float).reshape(-1, 5), np.array(floors, dtype=np.int64)
 
 
 def venue_from(walks: Sequence[Walk], windows: dict[str, float], k: int,
@@ -213,9 +247,10 @@ def venue_from(walks: Sequence[Walk], windows: dict[str, float], k: int,
     """A venue of these survey walks with given settings (no cross-validation)."""
     cal = calibrate_pdr(walks)
     levels, src = floor_levels(walks)
+    seg, seg_floor = corridor_segments(walks)
     return Venue(frame, levels, src, cal["weinberg_k"], cal["heading_offset_rad"],
-                 cal["heading_spread_rad"], cal["dominant_rad"],
-                 fingerprints(walks, windows, k), params)
+                 cal["heading_spread_rad"], cal["directions_rad"],
+                 fingerprints(walks, windows, k), params, seg, seg_floor)
 
 
 def score_walk(walk: Walk, ev: dict[str, Any]) -> dict[str, Any]:
@@ -248,22 +283,26 @@ def choose_settings(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGri
                 for w in test:
                     t0, p0, _ = start_of(w)
                     ft, fxy, _ = knn_fixes(w, v, maps, t0, floors="baro")
-                    t, kind, length, psi, xy = _events(w, v, t0, ft, fxy)
+                    t, kind, length, psi, xy, straight = _events(w, v, t0, ft, fxy)
                     tt = np.concatenate([[t0], t])
                     fl = baro_floors(w, v, tt)
-                    for sig, gate in product(grid.fix_sigma_m, grid.hde_gate_deg):
-                        prm = replace(base, fix_sigma_m=sig, hde_gate_rad=float(np.radians(gate)))
+                    for sig, gate, cg in product(grid.fix_sigma_m, grid.hde_gate_deg,
+                                                 grid.corridor_gate_m):
+                        prm = replace(base, fix_sigma_m=sig, hde_gate_rad=float(np.radians(gate)),
+                                      corridor_gate_m=cg)
                         run = run_venue_ekf(t, kind, length, psi, xy,
-                                            np.array([p0[0], p0[1], 0.0]), v.dominant_rad, prm)
+                                            np.array([p0[0], p0[1], 0.0]),
+                                            np.array(v.directions_rad), straight, prm,
+                                            v.corridors, v.corridor_floor, fl[1:])
                         ev = {"t_s": tt, "xy_m": np.vstack([p0, run.x[:, :2]]), "floor": fl,
                               "cov_m2": np.zeros((len(tt), 2, 2))}
-                        errs.setdefault((win, k, sig, gate), []).append(score_walk(w, ev))
+                        errs.setdefault((win, k, sig, gate, cg), []).append(score_walk(w, ev))
     table = []
-    for (win, k, sig, gate), e in errs.items():
+    for (win, k, sig, gate, cg), e in errs.items():
         sc = competition_score(e)
         table.append({"windows_s": dict(win), "k": k,
                       "fix_sigma_m": None if not np.isfinite(sig) else sig, "hde_gate_deg": gate,
-                      "p75_m": sc["p75_m"], "floor_hit": sc["floor_hit"],
+                      "corridor_gate_m": cg, "p75_m": sc["p75_m"], "floor_hit": sc["floor_hit"],
                       "n_points": sc["n_points"]})
     ok = [r for r in table if r["p75_m"] is not None]
     if not ok:
@@ -288,7 +327,8 @@ def build_venue(walks: Sequence[Walk], frame: LocalFrame | None = None,
         ch = cv["chosen"]
         windows, k = ch["windows_s"], int(ch["k"])
         sig = float("inf") if ch["fix_sigma_m"] is None else float(ch["fix_sigma_m"])
-        params = replace(base, fix_sigma_m=sig, hde_gate_rad=float(np.radians(ch["hde_gate_deg"])))
+        params = replace(base, fix_sigma_m=sig, hde_gate_rad=float(np.radians(ch["hde_gate_deg"])),
+                         corridor_gate_m=float(ch["corridor_gate_m"]))
     else:
         cv = {"protocol": "none: a single route, nothing to cross-validate (defaults kept)"}
         notes.append("venue built from a single route: the filter's settings are the defaults, "
@@ -307,6 +347,5 @@ def build_venue(walks: Sequence[Walk], frame: LocalFrame | None = None,
     v.cv, v.notes = cv, notes + [f"{w.name}: {n}" for w in walks for n in w.notes]
     v.survey = [dict(info, route=lab) for info, lab in
                 zip(survey_info or [{"name": w.name} for w in sw], labels, strict=False)]
-    v.config = {"pocketnav_version": __version__, "route_tol_m": ROUTE_TOL_M,
-                "tx_top": TX_TOP}
+    v.config = {"pocketnav_version": __version__, "route_tol_m": ROUTE_TOL_M}
     return v

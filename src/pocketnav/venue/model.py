@@ -11,11 +11,15 @@
 ``pdr``
     ``weinberg_k`` (the step-length constant), ``heading_offset_rad`` (walking direction = the
     phone's yaw + offset) with its spread over the survey's straight segments, and
-    ``dominant_rad`` (the direction the building's corridors run along, modulo 90 degrees).
+    ``directions_rad`` (the directions the building's corridors run along, modulo 180 degrees).
 ``fingerprint``
     The map, stored sparse: per row the columns heard (``heard``) and their RSS (``rss_dbm``, dBm)
     with the receivers' windows, the reference position and floor where it was measured; the
     transmitter columns; ``k`` and the windows.
+``corridors``
+    The straight segments between consecutive landmarks of the survey walks (``[a_x, a_y, u_x,
+    u_y, length, floor]``: start, unit direction, length, floor), the walkable space the filter's
+    corridor measurement matches to (:mod:`pocketnav.fusion.venue_ekf`).
 ``transmitters``
     Per transmitter: floor and position (an RSS-weighted centroid of where it was heard strongest)
     with its spread, or the documented position of a beacon with the distance to that estimate.
@@ -98,9 +102,11 @@ class Venue:
     weinberg_k: float
     heading_offset_rad: float
     heading_spread_rad: float
-    dominant_rad: float
+    directions_rad: list[float]
     fingerprints: Fingerprints | None
     params: VenueEkfParams
+    corridors: FloatArray = field(default_factory=lambda: np.zeros((0, 5)))
+    corridor_floor: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, np.int64))
     transmitters: dict[str, dict[str, Any]] = field(default_factory=dict)
     cv: dict[str, Any] = field(default_factory=dict)
     survey: list[dict[str, Any]] = field(default_factory=list)
@@ -129,7 +135,7 @@ class Venue:
                        "source": self.levels_source},
             "pdr": {"weinberg_k": self.weinberg_k, "heading_offset_rad": self.heading_offset_rad,
                     "heading_spread_rad": self.heading_spread_rad,
-                    "dominant_rad": self.dominant_rad},
+                    "directions_rad": self.directions_rad},
             "fingerprint": None if fp is None else {
                 "k": fp.k, "windows_s": fp.windows_s, "transmitters": fp.transmitters,
                 "heard": [np.flatnonzero(np.isfinite(row)).tolist() for row in fp.rss_dbm],
@@ -137,6 +143,8 @@ class Venue:
                             for row in fp.rss_dbm],
                 "xy_m": [[round(float(a), 3), round(float(b), 3)] for a, b in fp.xy_m],
                 "floor": [int(f) for f in fp.floor]},
+            "corridors": [[round(float(v), 3) for v in row] + [int(f)]
+                          for row, f in zip(self.corridors, self.corridor_floor, strict=True)],
             "transmitters": self.transmitters,
             "filter": {k: (None if isinstance(v, float) and not np.isfinite(v) else v)
                        for k, v in asdict(self.params).items()}, "cv": self.cv, "survey": self.survey,
@@ -170,8 +178,10 @@ class Venue:
             return cls(frame, {int(k): float(v) for k, v in d["floors"]["levels_hpa"].items()},
                        str(d["floors"]["source"]), float(pdr["weinberg_k"]),
                        float(pdr["heading_offset_rad"]), float(pdr["heading_spread_rad"]),
-                       float(pdr["dominant_rad"]), fp, VenueEkfParams(**{k: float("inf") if v is None else float(v)
+                       [float(a) for a in pdr["directions_rad"]], fp, VenueEkfParams(**{k: float("inf") if v is None else float(v)
                                                     for k, v in d["filter"].items()}),
+                       np.array([r[:5] for r in d["corridors"]], dtype=float).reshape(-1, 5),
+                       np.array([r[5] for r in d["corridors"]], dtype=np.int64),
                        dict(d.get("transmitters", {})), dict(d.get("cv", {})),
                        list(d.get("survey", [])), list(d.get("notes", [])),
                        dict(d.get("config", {})))

@@ -13,7 +13,8 @@ Methods (:data:`METHODS`):
     hears a transmitter of the map, held until the next; its covariance is the neighbours'
     weighted spread (at least 1 m), split equally between the axes.
 ``fused``
-    The venue EKF: steps, building directions and the kNN fixes of the current floor's map.
+    The venue EKF: steps, building directions, the survey's corridors and the kNN fixes of the
+    current floor's map (each as the venue's settings say).
 ``fused-rts``
     Its RTS-smoothed track (offline, not causal: reported apart).
 
@@ -106,8 +107,24 @@ def knn_fixes(walk: Walk, venue: Venue, maps: dict[int | None, FingerprintMap],
     return (t[ok], xy[ok], fo[ok], sp[ok]) if spread else (t[ok], xy[ok], fo[ok])
 
 
+STRAIGHT_STEPS = 3
+STRAIGHT_TOL_RAD = float(np.radians(10.0))
+"""A step is taken walking straight when the step headings of it and the ``STRAIGHT_STEPS - 1``
+steps before it all lie within ``STRAIGHT_TOL_RAD`` of its own."""
+
+
+def straight_steps(psi: FloatArray) -> NDArray[np.bool_]:
+    """The straight-walking mask of a sequence of step headings (see :data:`STRAIGHT_TOL_RAD`)."""
+    ok = np.zeros(len(psi), bool)
+    for k in range(STRAIGHT_STEPS - 1, len(psi)):
+        d = np.angle(np.exp(1j * (psi[k - STRAIGHT_STEPS + 1:k] - psi[k])))
+        ok[k] = bool(np.all(np.abs(d) < STRAIGHT_TOL_RAD))
+    return ok
+
+
 def _events(walk: Walk, venue: Venue, t0: float, fix_t: FloatArray, fix_xy: FloatArray
-            ) -> tuple[FloatArray, NDArray[np.int64], FloatArray, FloatArray, FloatArray]:
+            ) -> tuple[FloatArray, NDArray[np.int64], FloatArray, FloatArray, FloatArray,
+                       NDArray[np.bool_]]:
     st = walk.steps_t_s > t0
     if walk.step_yaw_rad is None:
         st[:] = False
@@ -118,8 +135,9 @@ def _events(walk: Walk, venue: Venue, t0: float, fix_t: FloatArray, fix_xy: Floa
     psi = np.concatenate([(walk.step_yaw_rad[st] + venue.heading_offset_rad)
                           if walk.step_yaw_rad is not None else np.zeros(0), np.zeros(n_f)])
     xy = np.vstack([np.zeros((n_s, 2)), fix_xy.reshape(-1, 2)])
+    straight = np.concatenate([straight_steps(psi[:n_s]), np.zeros(n_f, bool)])
     order = np.argsort(t, kind="stable")  # a step before a fix at the same time
-    return t[order], kind[order], length[order], psi[order], xy[order]
+    return t[order], kind[order], length[order], psi[order], xy[order], straight[order]
 
 
 def track_events(walk: Walk, venue: Venue, method: str,
@@ -142,19 +160,20 @@ def track_events(walk: Walk, venue: Venue, method: str,
                 "n_fixes_used": len(ft)}
     if method in ("pdr", "pdr-hde"):
         ft, fxy = np.zeros(0), np.zeros((0, 2))
-        params = replace(params, fix_sigma_m=float("inf"),
+        params = replace(params, fix_sigma_m=float("inf"), corridor_gate_m=0.0,
                          hde_gate_rad=params.hde_gate_rad if method == "pdr-hde" else 0.0)
     else:
         ft, fxy, _ = knn_fixes(walk, venue, maps, t0, floors="baro")
-    t, kind, length, psi, xy = _events(walk, venue, t0, ft, fxy)
-    run = run_venue_ekf(t, kind, length, psi, xy, np.array([p0[0], p0[1], 0.0]),
-                        venue.dominant_rad, params)
-    x, P = rts_venue(run) if method == "fused-rts" else (run.x, run.P)
+    t, kind, length, psi, xy, straight = _events(walk, venue, t0, ft, fxy)
     tt = np.concatenate([[t0], t])
+    fl = baro_floors(walk, venue, tt)
+    run = run_venue_ekf(t, kind, length, psi, xy, np.array([p0[0], p0[1], 0.0]),
+                        np.array(venue.directions_rad), straight, params, venue.corridors,
+                        venue.corridor_floor, fl[1:])
+    x, P = rts_venue(run) if method == "fused-rts" else (run.x, run.P)
     P0 = np.eye(2) * params.pos0_sigma_m ** 2
     return {"t_s": tt, "xy_m": np.vstack([p0, x[:, :2]]),
-            "floor": baro_floors(walk, venue, tt), "cov_m2": np.concatenate([P0[None],
-                                                                           P[:, :2, :2]]),
+            "floor": fl, "cov_m2": np.concatenate([P0[None], P[:, :2, :2]]),
             "n_fixes": int(np.sum(kind == FIX)), "n_fixes_used": int(run.used.sum())}
 
 

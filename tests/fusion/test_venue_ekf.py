@@ -1,0 +1,113 @@
+"""The venue EKF: dead reckoning exactly, filterpy's Kalman update for a fix, the gate, the building
+directions, and an RTS smoother equal to filterpy's."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from filterpy.kalman import KalmanFilter, rts_smoother
+
+from pocketnav.fusion.venue_ekf import FIX, STEP, VenueEkfParams, rts_venue, run_venue_ekf
+
+DIRS = np.array([np.radians(20.0), np.radians(110.0)])
+
+
+def _steps(n: int, psi: float, length: float = 0.7, t0: float = 1.0):
+    t = t0 + np.arange(n) * 0.55
+    return (t, np.full(n, STEP), np.full(n, length), np.full(n, psi), np.zeros((n, 2)))
+
+
+def test_steps_alone_are_dead_reckoning_to_the_last_digit():
+    rng = np.random.default_rng(1)
+    n = 50
+    psi = np.cumsum(rng.normal(0, 0.2, n))
+    length = 0.6 + 0.2 * rng.random(n)
+    t = np.arange(n, dtype=float)
+    run = run_venue_ekf(t, np.full(n, STEP), length, psi, np.zeros((n, 2)),
+                        np.array([2.0, -1.0, 0.0]), DIRS,
+                        params=VenueEkfParams(hde_gate_rad=0.0))
+    want = np.array([2.0, -1.0]) + np.cumsum(np.column_stack([length * np.cos(psi),
+                                                              length * np.sin(psi)]), axis=0)
+    np.testing.assert_allclose(run.x[:, :2], want, atol=1e-12)
+    assert np.all(run.x[:, 2] == 0.0)
+    # the position covariance grows with every step
+    tr = np.trace(run.P[:, :2, :2], axis1=1, axis2=2)
+    assert np.all(np.diff(tr) > 0)
+
+
+def test_a_fix_is_filterpys_kalman_update_and_a_far_fix_is_gated():
+    p = VenueEkfParams(hde_gate_rad=0.0, fix_sigma_m=4.0)
+    t, kind, length, psi, xy = _steps(10, 0.3)
+    z = np.array([[9.0, 3.0]])
+    for fix, gated in ((z, False), (np.array([[80.0, 3.0]]), True)):
+        tt = np.concatenate([t, [t[-1] + 0.1]])
+        run = run_venue_ekf(tt, np.concatenate([kind, [FIX]]), np.concatenate([length, [0.0]]),
+                            np.concatenate([psi, [0.0]]), np.vstack([xy, fix]),
+                            np.array([0.0, 0.0, 0.0]), DIRS, params=p)
+        kf = KalmanFilter(dim_x=3, dim_z=2)
+        kf.x, kf.P = run.x[-2].copy(), run.P[-2].copy()
+        kf.H = np.array([[1.0, 0, 0], [0, 1.0, 0]])
+        kf.R = np.eye(2) * p.fix_sigma_m ** 2
+        r = fix[0] - kf.x[:2]
+        nis = float(r @ np.linalg.solve(kf.H @ kf.P @ kf.H.T + kf.R, r))
+        assert run.nis[-1] == pytest.approx(nis, rel=1e-10)
+        assert bool(run.used[-1]) is (not gated)
+        if gated:
+            np.testing.assert_array_equal(run.x[-1], run.x[-2])
+        else:
+            kf.update(fix[0])
+            np.testing.assert_allclose(run.x[-1], kf.x, atol=1e-10)
+            np.testing.assert_allclose(run.P[-1], kf.P, atol=1e-10)
+
+
+def test_building_directions_remove_a_heading_bias_only_on_straight_steps():
+    bias = np.radians(8.0)
+    t, kind, length, psi, xy = _steps(120, DIRS[0] + bias)
+    on = run_venue_ekf(t, kind, length, psi, xy, np.zeros(3), DIRS,
+                       params=VenueEkfParams(hde_gate_rad=np.radians(15.0)))
+    assert abs(on.x[-1, 2] + bias) < np.radians(1.0)  # the bias state cancels the offset
+    off = run_venue_ekf(t, kind, length, psi, xy, np.zeros(3), DIRS,
+                        straight=np.zeros(len(t), bool),
+                        params=VenueEkfParams(hde_gate_rad=np.radians(15.0)))
+    assert np.all(off.x[:, 2] == 0.0)
+    far = run_venue_ekf(t, kind, length, np.full(len(t), DIRS[0] + np.radians(30.0)), xy,
+                        np.zeros(3), DIRS, params=VenueEkfParams(hde_gate_rad=np.radians(15.0)))
+    assert np.all(far.x[:, 2] == 0.0)  # outside the gate: no correction
+
+
+def test_rts_equals_filterpys_filter_and_smoother_on_the_linear_case():
+    """With the heading bias known (zero variance) the model is linear in the position once the
+    known step vectors are taken out: y_k = x_k - sum of the step vectors is a random walk with
+    Q_k = G diag((f L)^2, s_psi^2) G^T. filterpy's KalmanFilter and rts_smoother on y must give
+    our filtered and smoothed positions."""
+    rng = np.random.default_rng(4)
+    n = 40
+    t = np.repeat(np.arange(n, dtype=float), 2)
+    kind = np.tile([STEP, FIX], n)
+    psi_s = np.cumsum(rng.normal(0, 0.1, n))
+    psi = np.repeat(psi_s, 2)
+    length = np.full(2 * n, 0.7)
+    xy = rng.normal(0, 3.0, (2 * n, 2)) + np.repeat(np.arange(n)[:, None] * 0.7, 2, axis=0)
+    p = VenueEkfParams(hde_gate_rad=0.0, fix_sigma_m=3.0, fix_gate_chi2=1e9, bias_sigma_rad=0.0,
+                       bias0_sigma_rad=0.0)
+    run = run_venue_ekf(t, kind, length, psi, xy, np.zeros(3), DIRS, params=p)
+    xs, _ = rts_venue(run)
+    steps = np.cumsum(np.column_stack([0.7 * np.cos(psi_s), 0.7 * np.sin(psi_s)]), axis=0)
+    kf = KalmanFilter(dim_x=2, dim_z=2)
+    kf.x, kf.P = np.zeros(2), np.eye(2) * p.pos0_sigma_m ** 2
+    kf.H, kf.R, kf.F = np.eye(2), np.eye(2) * p.fix_sigma_m ** 2, np.eye(2)
+    fx, fP, Qs = [], [], []
+    for k in range(n):
+        c, s_ = np.cos(psi_s[k]), np.sin(psi_s[k])
+        G = np.array([[c, -0.7 * s_], [s_, 0.7 * c]])
+        Qs.append(G @ np.diag([(p.len_frac * 0.7) ** 2, p.psi_sigma_rad ** 2]) @ G.T)
+        kf.predict(Q=Qs[-1])
+        kf.update(xy[2 * k + 1] - steps[k])
+        fx.append(kf.x.copy())
+        fP.append(kf.P.copy())
+    np.testing.assert_allclose(run.x[1::2, :2] - steps, np.array(fx), atol=1e-9)
+    # filterpy's Qs[k] is the noise of the transition k -> k + 1 (ours: Qs[k + 1])
+    ref, _, _, _ = rts_smoother(np.array(fx), np.array(fP), np.tile(np.eye(2), (n, 1, 1)),
+                                np.array(Qs[1:] + Qs[:1]))
+    np.testing.assert_allclose(xs[1::2, :2] - steps, ref, atol=1e-9)
+    assert np.max(np.abs(xs[1::2, :2] - run.x[1::2, :2])) > 0.1  # the smoother did move them

@@ -1,0 +1,114 @@
+"""Venue build on a simulated surveyed venue (tests/venue_synth.py): every learnt quantity against
+the simulation's truth, the leave-route-out choice, the file round trip, and tracking a walk the
+venue was not built from."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from venue_synth import C_TRUE, DOM_TRUE, LEVEL_HPA, ROUTES, TX, rot, stair_walk, walk
+
+from pocketnav.errors import InputError
+from pocketnav.metrics import competition_score, landmark_errors
+from pocketnav.venue import METHODS, Venue, build_venue, prepare, routes, track_walk
+from pocketnav.venue.build import BuildGrid, calibrate_pdr, corridor_directions, floor_levels
+
+GRID = BuildGrid(windows=((("wifi", 4.0),),), k=(4,), fix_sigma_m=(10.0, float("inf")),
+                 hde_gate_deg=(0.0, 15.0), corridor_gate_m=(0.0, 2.5))
+
+
+@pytest.fixture(scope="module")
+def survey():
+    return [prepare(walk(r, s)) for r in ROUTES for s in (1, 2)] + [prepare(stair_walk(7))]
+
+
+@pytest.fixture(scope="module")
+def venue(survey):
+    return build_venue(survey, grid=GRID)
+
+
+def test_routes_group_the_repetitions(survey):
+    labels = routes(survey)
+    assert labels == ["r1", "r1", "r2", "r2", "r3", "r3", "r4", "r4", "r5"]
+
+
+def test_step_length_heading_offset_and_directions_are_recovered(survey):
+    cal = calibrate_pdr(survey)
+    assert np.degrees(abs(np.angle(np.exp(1j * (cal["heading_offset_rad"] - C_TRUE))))) < 1.0
+    dirs = np.degrees(cal["directions_rad"])
+    np.testing.assert_allclose(sorted(dirs), [np.degrees(DOM_TRUE), np.degrees(DOM_TRUE) + 90],
+                               atol=0.5)
+    # K makes the steps of every walk cover its surveyed length within 2 %
+    for w in survey:
+        lm = w.landmarks
+        inside = (w.steps_t_s > lm.t_s[0]) & (w.steps_t_s <= lm.t_s[-1])
+        length = np.sum(np.hypot(np.diff(lm.x_m), np.diff(lm.y_m)))
+        assert cal["weinberg_k"] * w.weinberg[inside].sum() == pytest.approx(length, rel=0.02)
+
+
+def test_corridor_directions_cluster_and_ignore_short_segments():
+    ang = np.radians([20.0, 21.0, 200.5, 110.0, 111.0, 55.0])
+    got = np.degrees(corridor_directions(np.array([10.0, 10, 10, 10, 10, 1.0]), ang))
+    np.testing.assert_allclose(got, [20.5, 110.5], atol=0.3)
+
+
+def test_floor_levels_from_the_stair_walk_and_the_fallback(survey):
+    levels, src = floor_levels(survey)
+    assert levels[-1] - levels[0] == pytest.approx(LEVEL_HPA[-1] - LEVEL_HPA[0], abs=0.02)
+    assert "barometer" in src
+    levels, src = floor_levels([w for w in survey if not w.name.startswith("stairs")])
+    assert "standard atmosphere" in src and levels[-1] > levels[0]
+
+
+def test_transmitters_are_found_on_their_floor_near_their_position(venue):
+    assert set(venue.transmitters) == {f"wifi:{k}" for k in TX}
+    for tid, (x, y, f) in TX.items():
+        e = venue.transmitters[f"wifi:{tid}"]
+        p = rot(np.array([x, y]))
+        assert e["floor"] == f, tid
+        # the log-distance fit puts even the off-path ones (e, h) within 4 m
+        assert np.hypot(e["x_m"] - p[0], e["y_m"] - p[1]) < 4.0, (tid, e)
+        assert e["source"] == "log-distance fit", (tid, e)
+
+
+def test_settings_come_from_the_leave_route_out_and_the_file_round_trips(venue, tmp_path):
+    cv = venue.cv
+    assert "leave-route-out over 5 routes" in cv["protocol"]
+    assert len(cv["table"]) == 8 and cv["chosen"] == min(cv["table"], key=lambda r: r["p75_m"])
+    venue.save(tmp_path / "v.json")
+    v2 = Venue.load(tmp_path / "v.json")
+    assert v2.to_dict() == venue.to_dict()
+    (tmp_path / "bad.json").write_text('{"format": "pocketnav-venue", "version": 1}')
+    with pytest.raises(InputError, match="incomplete or malformed"):
+        Venue.load(tmp_path / "bad.json")
+    with pytest.raises(InputError, match="not a venue file"):
+        Venue.load(tmp_path / "v.json" if False else _write(tmp_path / "m.json", "{}"))
+
+
+def _write(p, text):
+    p.write_text(text)
+    return p
+
+
+def test_a_single_route_venue_says_it_was_not_cross_validated(survey):
+    v = build_venue(survey[:2], grid=GRID)
+    assert any("single route" in n for n in v.notes)
+    assert v.cv["protocol"].startswith("none")
+
+
+def test_a_new_walk_is_tracked_from_its_first_landmark_with_every_method(venue):
+    w = prepare(walk("loop", 99))
+    lm = w.landmarks
+    scores = {}
+    for m in METHODS:
+        tr = track_walk(w, venue, m)
+        assert tr.t_s[0] == lm.t_s[0] and tr.x_m[0] == lm.x_m[0]  # starts at the first landmark
+        assert np.all(np.diff(tr.t_s) == pytest.approx(0.5))
+        e = landmark_errors(tr.t_s, tr.xy_m, tr.extra["floor"], lm.t_s,
+                            np.column_stack([lm.x_m, lm.y_m]), w.landmarks_floor)
+        scores[m] = competition_score(e)
+    # dead reckoning with the learnt K and offset closes a 100 m loop within 2 m at every corner
+    assert scores["pdr"]["p75_m"] < 2.0 and scores["pdr"]["floor_hit"] == 1.0
+    assert scores["fused"]["p75_m"] < 2.0
+    # the radio alone is far coarser than the steps
+    assert scores["knn"]["p75_m"] > scores["pdr"]["p75_m"]
