@@ -250,3 +250,33 @@ def test_logs_on_one_clock_with_a_short_lag_are_accepted(tmp_path):
 
     s = read_session(_with_wifi_times(tmp_path, 1.0, 30.0))  # 30 s late: the same clock
     assert s.t_end_s - s.t_start_s < 60.0
+
+
+def test_a_floor_plan_in_meta_json_is_checked_and_kept(tmp_path: Path) -> None:
+    """Issue 16 (item 7): evaluate's floor plot had no outline or walls because a session could not
+    carry its floor plan; meta.json's optional 'floor' does (simulated sessions write it)."""
+    s = small_session()
+    floor = {"outline": [[0, 0], [50, 0], [50, 35], [0, 35]], "walls": [[[0, 10], [20, 10]]]}
+    s.meta["floor"] = floor
+    write_session(s, tmp_path / "ok")
+    got = read_session(tmp_path / "ok").meta["floor"]
+    assert got == {"outline": [[0.0, 0.0], [50.0, 0.0], [50.0, 35.0], [0.0, 35.0]],
+                   "walls": [[[0.0, 10.0], [20.0, 10.0]]]}
+    bad = {"outline": [[0, 0], [50, 0]]}, {"outline": [[0, 0], [1, "x"], [2, 2]]}, \
+        {"outline": [[0, 0], [5, 0], [5, 5]], "walls": [[[1, 1]]]}, \
+        {"outline": [[0, 0], [5, 0], [5, 5]], "wall": []}
+    for i, f in enumerate(bad):
+        s.meta["floor"] = f
+        write_session(s, tmp_path / f"bad{i}")
+        with pytest.raises(InputError, match=r"meta\.json.*floor") as exc:
+            read_session(tmp_path / f"bad{i}")
+        assert "floor" in str(exc.value)
+
+
+def test_simulated_sessions_carry_their_floor_plan(replica_dir: Path) -> None:
+    from pocketnav.sim import REPLICA, load_scenario
+
+    sc = load_scenario(REPLICA)
+    floor = read_session(replica_dir / "path1").meta["floor"]
+    assert floor["outline"] == [list(p) for p in sc.floor.outline_m]
+    assert len(floor["walls"]) == len(sc.floor.walls)

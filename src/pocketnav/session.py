@@ -178,7 +178,39 @@ def _read_meta(folder: Path) -> dict[str, Any]:
             raise InputError("start_pose: expected finite numbers", p)
     if not isinstance(meta.get("devices", {}), dict):
         raise InputError("devices: expected an object", p)
+    if meta.get("floor") is not None:
+        meta["floor"] = check_floor_plan(meta["floor"], p)
     return meta
+
+
+def _points(v: Any, what: str, path: Path | None, closed: bool) -> list[list[float]]:
+    msg = f"{what}: expected a list of [x_m, y_m] points, at least {3 if closed else 2}"
+    if not isinstance(v, list) or len(v) < (3 if closed else 2):
+        raise InputError(msg, path)
+    try:
+        a = np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(msg, path) from None
+    if a.ndim != 2 or a.shape[1] != 2 or not np.all(np.isfinite(a)):
+        raise InputError(msg + " (finite numbers)", path)
+    return a.tolist()
+
+
+def check_floor_plan(floor: Any, path: str | Path | None = None) -> dict[str, Any]:
+    """The optional floor plan of a session (``meta.json`` key ``floor``: ``{"outline": [[x_m,
+    y_m], ...], "walls": [[[x_m, y_m], ...], ...]}``, floor-frame metres; the reports draw it),
+    checked; InputError naming ``path`` and the key otherwise."""
+    p = None if path is None else Path(path)
+    if not isinstance(floor, dict) or "outline" not in floor:
+        raise InputError("floor: expected {\"outline\": [[x_m, y_m], ...], \"walls\": [...]}", p)
+    unknown = sorted(set(floor) - {"outline", "walls"})
+    if unknown:
+        raise InputError(f"floor: unknown key(s) {unknown} (expected outline, walls)", p)
+    walls = floor.get("walls") or []
+    if not isinstance(walls, list):
+        raise InputError("floor.walls: expected a list of polylines", p)
+    return {"outline": _points(floor["outline"], "floor.outline", p, closed=True),
+            "walls": [_points(w, f"floor.walls[{i}]", p, closed=False) for i, w in enumerate(walls)]}
 
 
 def _first_bad_line(t_s: np.ndarray, lines: np.ndarray, bad: np.ndarray) -> int:
