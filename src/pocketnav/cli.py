@@ -190,10 +190,14 @@ def calibrate(
     loaded = [load_any_session(p) for p in sessions]
     model, tuned = calibrate_and_tune(loaded, cfg, tune=tune_ekf)
     if tuned:
+        from pocketnav.tuning import edge_advice
+
         r = tuned["ekf"]
         typer.echo(f"EKF Q/R tuned on {loaded[0].name} against its {r.scored_against}: mean RMSE of "
-                   f"ekf-phone/ekf-smart {r.score_m:.2f} m"
-                   + (f" (at the grid edge: {', '.join(r.at_edge)})" if r.at_edge else ""))
+                   f"ekf-phone/ekf-smart {r.score_m:.2f} m")
+        for key, res in tuned.items():
+            for line in edge_advice(key, res.at_edge, res.config.to_dict()):
+                typer.echo(f"note: {line}")
     elif tune_ekf:
         typer.echo("note: EKF not tuned (the first session needs IMU, WiFi and truth or landmarks); "
                    "track/evaluate will use the filters' default configurations")

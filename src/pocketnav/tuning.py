@@ -137,6 +137,37 @@ def grid_search(score: Callable[[Any], tuple[float, dict[str, float]]], base: An
     return TuningResult(best[1], best[0], scored_against, table, edge)
 
 
+def edge_advice(key: str, at_edge: Sequence[str], config: Mapping[str, Any],
+                max_extend: int = 3) -> list[str]:
+    """What to tell the user about the search of configuration ``key`` (a :data:`GRIDS` key) that
+    chose ``config``: one line per value widened beyond its grid (the search did widen it) and,
+    for each value still on the edge after ``max_extend`` widenings (``at_edge``), what it means
+    and what to do."""
+    grid = GRIDS.get(key, ({}, None))[0]
+    out = []
+    for k, vals in grid.items():
+        v = config.get(k)
+        if not isinstance(v, float | int) or isinstance(v, bool) or isinstance(vals[0], str):
+            continue
+        lo, hi = min(vals), max(vals)
+        span = f"grid {lo:g} .. {hi:g}"
+        if k in at_edge:
+            side, more = ("upper", "larger") if v >= hi else ("lower", "smaller")
+            what = ("a measurement noise: at the upper edge the filter all but ignores that "
+                    "measurement" if k.startswith("r_") and side == "upper" else
+                    "a measurement noise" if k.startswith("r_") else
+                    "a process noise" if k.startswith("q_") else "a filter setting")
+            out.append(f"tuning {key}: {k} = {v:g} is still on the {side} edge of its search after "
+                       f"{max_extend} widenings ({span}): the calibration walk kept preferring "
+                       f"{more} values ({what}). What to do: calibrate on a longer walk with more "
+                       f"turns and landmarks, or set {k} yourself in a JSON file given to "
+                       "pocketnav track / evaluate --ekf-config (docs/fusion.md, tuning).")
+        elif v > hi or v < lo:
+            out.append(f"tuning {key}: {k} widened beyond its grid ({span}) to {v:g}, where the "
+                       "search found its best score inside the widened range.")
+    return out
+
+
 def tuned_methods(key: str) -> tuple[str, ...]:
     """The methods tuned together for the configuration ``key`` (method table, ``tuned=True``)."""
     return method_names(tuned=True, config_key=key)
