@@ -240,3 +240,45 @@ def test_the_same_inputs_give_the_same_bytes(demo_out, tmp_path):
     m1, m2 = (json.loads((d / "model.json").read_text()) for d in (out, again))
     m1.pop("created_utc"), m2.pop("created_utc")
     assert m1 == m2
+
+
+def test_the_replica_report_shows_the_best_causal_method_and_the_papers_values(demo_out):
+    """Issue 16 (item 7): the best causal method and its smoothed track are in every table and
+    figure next to the paper's five; the paper's values stay, since this is the replica."""
+    from pocketnav.report import method_label
+
+    out, res = demo_out
+    assert res["paper_replica"] is True
+    assert res["best_causal"]["method"] == "ekf-smart-pl-tc"
+    assert res["best_causal"]["smoothed"] == "ekf-smart-pl-tc-rts"
+    md = (out / "report.md").read_text()
+    t1 = md.split("## Table 1.")[1].split("## ")[0]
+    for m in ("ekf-smart", "ekf-smart-pl-tc", "ekf-smart-pl-tc-rts"):
+        assert f"| {method_label(res, m)} |" in t1
+    assert "path1 paper" in md and "paper Figures 5-7" in md
+    # the heading-bias tuning ends on its grid's edge on the replica: the report says what to do
+    assert any("ekf_hb" in f and "What to do" in f for f in res["findings"])
+    assert "## Findings" in md and "What to do" in md
+
+
+def test_evaluate_draws_the_sessions_floor_plan(demo_out, tmp_path, monkeypatch):
+    """Issue 16 (item 7): evaluate's floor plot had no outline or walls."""
+    import pocketnav.report.figures as figs
+    from pocketnav.evaluate import evaluate_session, format_metrics
+
+    out, _ = demo_out
+    seen = []
+    real = figs.fig_tracks
+
+    def spy(session, tracks, title="", floor=None):
+        seen.append((floor, sorted(tracks)))
+        return real(session, tracks, title, floor)
+
+    monkeypatch.setattr(figs, "fig_tracks", spy)
+    m = evaluate_session(out / "sessions" / "path3", out / "model.json", tmp_path / "ev")
+    (floor, names), = seen
+    assert floor is not None and len(floor["outline"]) >= 3 and floor["walls"]
+    assert "ekf-smart-pl-tc" in names and "ekf-smart-pl-tc-rts" in names
+    assert m["best_causal"]["method"] == "ekf-smart-pl-tc"
+    printed = format_metrics(m)
+    assert "ekf-smart-pl-tc-rts" in printed and "imu" in printed

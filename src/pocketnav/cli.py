@@ -126,16 +126,12 @@ def evaluate(
     force: Force = False,
 ) -> None:
     """Run every method on a session and evaluate them against its landmark reference."""
-    from pocketnav.evaluate import evaluate_session
+    from pocketnav.evaluate import evaluate_session, format_metrics
     from pocketnav.outputs import check_output_dir
-    from pocketnav.report import text_table
 
     check_output_dir(out, [session, model, ekf_config], force, legacy=("metrics.json",))
     metrics = evaluate_session(session, model, out, ekf_config, report=report, load=load_any_session)
-    rows = [[m, f"{v['rmse_m']:.2f}" if v["rmse_m"] is not None else "-",
-             f"{v['p90_m']:.2f}" if v["p90_m"] is not None else "-", str(v["n"])]
-            for m, v in metrics["methods"].items()]
-    typer.echo(text_table(["method", "RMSE m", "p90 m", "epochs"], rows))
+    typer.echo(format_metrics(metrics))
     for n in metrics.get("notes", []):
         typer.echo(f"pocketnav: note: {n}", err=True)
     typer.echo(f"{out / 'metrics.json'}")

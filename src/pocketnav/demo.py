@@ -8,8 +8,9 @@
    :func:`pocketnav.pipeline.calibrate_and_tune`);
 4. run every method of the method table on each path (:func:`pocketnav.fusion.methods.run_methods`);
 5. evaluate against the landmark reference (and the exact truth) (:func:`pocketnav.pipeline.evaluate_run`);
-6. write ``metrics.json`` and the tracks per path, ``results.json``, and the report
-   (``report.html`` self-contained, ``report.md`` + ``figures/``) and print Tables 1 and 2.
+6. write ``metrics.json`` and the tracks per path, ``results.json`` (with the best causal method
+   beyond the paper, whether the run is the paper's replica, and the report's findings), and the
+   report (``report.html`` self-contained, ``report.md`` + ``figures/``) and print Tables 1 and 2.
 
 Nothing from the evaluation paths is used for calibration or tuning.
 """
@@ -84,9 +85,10 @@ def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
     """
     from pocketnav.fusion.methods import TABLE, run_methods
     from pocketnav.model import save_model
-    from pocketnav.pipeline import calibrate_and_tune, evaluate_run, paper_tracks, write_tracks
-    from pocketnav.report import PathRun, format_tables, write_report
+    from pocketnav.pipeline import calibrate_and_tune, evaluate_run, write_tracks
+    from pocketnav.report import METHODS, PathRun, format_tables, write_report
     from pocketnav.report.figures import _plt
+    from pocketnav.report.findings import best_causal, findings, is_paper_replica, shown_methods
     from pocketnav.session import read_session
     from pocketnav.sim import REPLICA, load_scenario, simulate
 
@@ -128,7 +130,7 @@ def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
             (pdir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
             write_tracks(pdir, res, {"session": name, "seed": seed_used,
                                      "inputs": {"session": f"sessions/{name}", "model": "model.json"}})
-            runs[name] = PathRun(name, s, paper_tracks(res), metrics, res.notes)
+            runs[name] = PathRun(name, s, res.tracks, metrics, res.notes)
             paths_out[name] = metrics
             bar.step(name)
         results: dict[str, Any] = {
@@ -138,9 +140,15 @@ def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
             "config": {**fusion.to_dict(), "tuned_on": "calibration" if tuned else None},
             "tuning": tuning_info,
             "inputs": {"calibration": "sessions/calibration", "paths": eval_names},
+            "paper_replica": is_paper_replica(getattr(scenario, "sha256", "")),
+            "best_causal": best_causal(paths_out),
         }
-        write_report(tmp, runs, results, floor_of(scenario),
-                     title=f"pocketnav: the paper's experiment on the simulated replica (seed {seed_used})")
+        results["findings"] = findings(results, shown_methods(results, METHODS))
+        title = (f"pocketnav: the paper's experiment on the simulated replica (seed {seed_used})"
+                 if results["paper_replica"] else
+                 f"pocketnav: the paper's methods and pocketnav's on {scenario.name} (simulated, "
+                 f"seed {seed_used})")
+        write_report(tmp, runs, results, floor_of(scenario), title=title)
         # no wall time in the file: the same inputs give the same bytes (it is in the return value)
         (tmp / "results.json").write_text(json.dumps(results, indent=2) + "\n", encoding="utf-8")
         results["elapsed_s"] = time.perf_counter() - t_start

@@ -164,11 +164,12 @@ def paper_tracks(res: MethodsResult, paper: bool = True) -> dict[str, Trajectory
 
 def evaluate_run(session: Session, res: MethodsResult) -> dict[str, Any]:
     """:func:`evaluate_tracks` of the paper's methods, with the other methods' statistics under
-    ``beyond_paper.methods``."""
+    ``beyond_paper.methods`` (and, when the session has truth, ``beyond_paper.methods_vs_truth``)."""
     metrics = evaluate_tracks(session, paper_tracks(res))
     extra = paper_tracks(res, paper=False)
     if extra:
-        metrics["beyond_paper"] = {"methods": evaluate_tracks(session, extra)["methods"]}
+        ev = evaluate_tracks(session, extra)
+        metrics["beyond_paper"] = {k: ev[k] for k in ("methods", "methods_vs_truth") if k in ev}
     return metrics
 
 

@@ -129,3 +129,38 @@ def test_fig_anchor_hist_bars_are_the_pooled_shares():
     assert [t.get_text() for t in ax.texts] == ["paper: >=3 in 26 % (phone), 72 % (phone + watch)"]
     assert ax.get_xlabel() == "distinct anchors heard in a 1 s epoch"
     assert ax.get_ylabel() == "share of epochs" and list(ax.get_xticks()) == [0, 1, 2, 3]
+
+
+def test_fig_tracks_shows_the_best_method_beyond_the_paper_and_keeps_legends_off_the_floor():
+    """Issue 16 (item 7): the track figures showed only the paper's five methods, the anchor ids
+    were 6 pt and the legend ('best' placement) covered the floor."""
+    s = small_session(duration_s=3.0)
+    tracks = _tracks()
+    t = np.arange(10.0)
+    tracks["ekf-smart-pl-tc"] = Trajectory(t, t + 0.5, t * 0, "ekf-smart-pl-tc")
+    tracks["ekf-smart-pl-tc-rts"] = Trajectory(t, t + 0.25, t * 0, "ekf-smart-pl-tc-rts")
+    floor = {"outline": [[0, -12], [60, -12], [60, 40], [0, 40]], "walls": [[[0, 10], [30, 10]]]}
+    fig = figures.fig_tracks(s, tracks, title="walk", floor=floor)
+    assert len(fig.axes) == 3
+    ax2 = fig.axes[2]
+    assert ax2.get_title() == "walk — best beyond the paper"
+    drawn = {ln.get_label(): ln for ln in ax2.get_lines()}
+    for nm in ("ekf-smart-pl-tc", "ekf-smart-pl-tc-rts"):
+        np.testing.assert_array_equal(drawn[nm].get_xdata(), tracks[nm].x_m)
+    assert drawn["ekf-smart-pl-tc"].get_color() != drawn["ekf-smart-pl-tc-rts"].get_color()
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    for ax in fig.axes:
+        # every panel draws the outline (closed) and the wall
+        xs = [list(ln.get_xdata()) for ln in ax.get_lines()]
+        assert [0, 60, 60, 0, 0] in xs and [0, 30] in xs
+        leg = ax.get_legend().get_window_extent(renderer)
+        box = ax.get_window_extent(renderer)
+        assert leg.y1 <= box.y0 + 1  # the legend is below the axes, not over the building
+        assert min(tx.get_fontsize() for tx in ax.get_legend().get_texts()) >= figures.FONT_PT
+        assert all(tx.get_fontsize() >= 8 for tx in ax.texts)  # anchor ids readable
+    # the legends stay inside the figure (not cut off)
+    fb = fig.bbox
+    for ax in fig.axes:
+        leg = ax.get_legend().get_window_extent(renderer)
+        assert leg.y0 >= fb.y0 - 1 and leg.x0 >= fb.x0 - 1 and leg.x1 <= fb.x1 + 1
