@@ -103,3 +103,97 @@ def test_schema_doc_is_current():
 
     doc = (Path(__file__).resolve().parents[2] / "docs" / "scenarios.md").read_text(encoding="utf-8")
     assert schema_markdown() in doc
+
+
+USERS_BUILDING = """
+[scenario]
+name = "own-building"
+[floor]
+outline = [[0.0, 0.0], [50.0, 0.0], [50.0, 35.0], [0.0, 35.0]]
+[[floor.walls]]
+points = [[0.0, 17.5], [40.0, 17.5]]
+{anchors}
+[devices.phone.wifi]
+[[paths]]
+name = "walk"
+waypoints = {waypoints}
+"""
+
+
+def _users(tmp_path, anchors=None, waypoints="[[2.0, 2.0], [45.0, 2.0], [45.0, 30.0]]"):
+    xs = anchors or [(5.0 + 6 * i, 10.0 + (i % 2) * 15) for i in range(8)]
+    a = "\n".join(f'[[anchors]]\nid = "ap{i}"\nx_m = {x}\ny_m = {y}' for i, (x, y) in enumerate(xs))
+    p = tmp_path / "own.toml"
+    p.write_text(USERS_BUILDING.format(anchors=a, waypoints=waypoints), encoding="utf-8")
+    return p
+
+
+def test_geometry_outside_the_floor_is_refused_naming_file_and_key(tmp_path):
+    """Issue 16 (item 8): waypoints at x = 470 m on a 50 m floor and an access point at x = 4500 m
+    were accepted."""
+    from pocketnav.cli import main
+
+    assert load_scenario(_users(tmp_path)).floor.area_m2 == pytest.approx(1750.0)
+    p = _users(tmp_path, waypoints="[[2.0, 2.0], [470.0, 2.0], [470.0, 30.0]]")
+    with pytest.raises(ConfigError, match=r"own\.toml: paths\[0\]\.waypoints\[1\]: waypoint \(470, "
+                                          r"2\) m is 420\.0 m outside floor\.outline"):
+        load_scenario(p)
+    far = [(5.0 + 6 * i, 10.0) for i in range(7)] + [(4500.0, 10.0)]
+    with pytest.raises(ConfigError, match=r"own\.toml: anchors\[7\]\.x_m: anchor at \(4500, 10\) m "
+                                          r"is 4450 m outside floor\.outline \(at most 61 m"):
+        load_scenario(_users(tmp_path, anchors=far))
+    # an access point next door (20 m outside) is plausible
+    near = [(5.0 + 6 * i, 10.0) for i in range(7)] + [(70.0, 10.0)]
+    assert len(load_scenario(_users(tmp_path, anchors=near)).anchors) == 8
+    # the CLI: one line, exit 2, no output
+    rc = main(["simulate", str(_users(tmp_path, anchors=far)), "--out", str(tmp_path / "sim")])
+    assert rc == 2 and not (tmp_path / "sim").exists()
+
+
+def test_a_walk_that_leaves_an_l_shaped_floor_is_refused(raw):
+    d = copy.deepcopy(raw)
+    d["floor"]["outline"] = [[0, 0], [100, 0], [100, 20], [20, 20], [20, 60], [0, 60]]
+    d["floor"]["walls"] = []
+    d["anchors"] = d["anchors"][:3]
+    for a in d["anchors"]:
+        a["x_m"], a["y_m"] = 10.0, 10.0
+    d["paths"] = [{"name": "walk", "waypoints": [[90, 10], [10, 10], [10, 50]]},
+                  {"name": "cut", "waypoints": [[90, 10], [10, 50]]}]  # both ends inside
+    with pytest.raises(ConfigError, match=r"paths\[1\]\.waypoints: the segment from waypoint 0 to 1 "
+                                          "leaves floor.outline"):
+        parse_scenario(d, "x.toml")
+    d["paths"] = d["paths"][:1]
+    assert parse_scenario(d, "x.toml").path_names == ["walk"]
+
+
+def test_the_doc_lists_every_key_the_scenarios_use_and_the_required_sections():
+    """Issue 16 (item 8): docs/scenarios.md never listed floor.outline or floor.walls[].points, nor
+    said that [floor] and one [[anchors]] are required."""
+    import re
+    from pathlib import Path
+
+    from pocketnav.sim.scenario import SCHEMA_GROUPS
+
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "scenarios.md").read_text(encoding="utf-8")
+    tables = {}
+    for title, body in re.findall(r"### `([^`]+)`[^\n]*\n\n(\|.*?)(?:\n\n|\Z)", doc, re.S):
+        tables[title] = set(re.findall(r"^\| `([^`]+)` \|", body, re.M))
+    assert set(tables) == {t for t, _, _ in SCHEMA_GROUPS}
+    for title, _, keys in SCHEMA_GROUPS:
+        assert tables[title] == set(keys), title  # docs and schema agree, both ways
+    packaged = sorted((Path(__file__).resolve().parents[2] / "src" / "pocketnav" / "scenarios")
+                      .glob("*.toml"))
+    for f in packaged:
+        d = tomllib.loads(f.read_text(encoding="utf-8"))
+        used = {"[floor]": set(d["floor"]), "[[floor.walls]]": {k for w in d["floor"].get("walls", [])
+                                                                 for k in w},
+                "[[paths]]": {k for p in d["paths"] for k in p},
+                "[[anchors]]": {k for a in d["anchors"] for k in a}}
+        for title, keys in used.items():
+            assert keys <= tables[title], (f.name, title, keys - tables[title])
+    for needed in ("outline", "walls"):
+        assert needed in tables["[floor]"]
+    assert "points" in tables["[[floor.walls]]"]
+    assert "### `[floor]` (required)" in doc and "### `[[anchors]]` (at least one required)" in doc
+    assert "Required: `[scenario]` with `name`, `[floor]` with its `outline`, at least one " \
+           "`[[anchors]]`" in doc

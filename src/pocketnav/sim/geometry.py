@@ -12,6 +12,7 @@ intersection, orientation test).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -161,3 +162,71 @@ def wall_loss_db(
     o4 = orient(c, d, b_)
     cross = (o1 * o2 < 0) & (o3 * o4 < 0)
     return cross.astype(np.float64) @ np.asarray(loss_db, float)
+
+
+def outside_distance_m(points_m: FloatArray, polygon_m: FloatArray) -> FloatArray:
+    """Distance of each point outside a polygon (0 inside or on it), m.
+
+    Parameters
+    ----------
+    points_m : (N, 2) array
+        Points, floor frame, m.
+    polygon_m : (K, 2) array
+        Polygon vertices (closed implicitly), floor frame, m.
+    """
+    p = np.asarray(points_m, float).reshape(-1, 2)
+    a = np.asarray(polygon_m, float).reshape(-1, 2)
+    b = np.roll(a, -1, axis=0)
+    x, y = p[:, :1], p[:, 1:]
+    # even-odd rule: a horizontal ray to +x crosses the edges (a, b) an odd number of times
+    straddle = (a[:, 1] > y) != (b[:, 1] > y)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x_cross = a[:, 0] + (y - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
+    inside = np.sum(straddle & (x < x_cross), axis=1) % 2 == 1
+    d = b - a
+    t = np.clip(((x - a[:, 0]) * d[:, 0] + (y - a[:, 1]) * d[:, 1])
+                / np.maximum(np.sum(d * d, axis=1), 1e-300), 0.0, 1.0)
+    dist = np.min(np.hypot(x - (a[:, 0] + t * d[:, 0]), y - (a[:, 1] + t * d[:, 1])), axis=1)
+    return np.where(inside, 0.0, dist)
+
+
+ANCHOR_MAX_OUTSIDE_M = 50.0
+"""An anchor may stand outside the floor outline (a neighbouring room or building) by at most this
+or the outline's bounding-box diagonal, whichever is larger: further away it is a unit or
+coordinate mistake (x = 4500 m on a 50 m floor), not an access point the walker hears."""
+
+WALK_TOLERANCE_M = 0.5
+"""How far outside the floor outline a waypoint or walked segment may be (drawing slack), m."""
+
+
+def anchor_too_far(x_m: float, y_m: float, outline_m: Sequence[Sequence[float]]) -> str:
+    """Why an anchor at ``(x_m, y_m)`` is not plausible for the floor ``outline_m`` (see
+    :data:`ANCHOR_MAX_OUTSIDE_M`), or ``""``."""
+    o = np.asarray(outline_m, float)
+    limit = max(ANCHOR_MAX_OUTSIDE_M, float(np.hypot(*np.ptp(o, axis=0))))
+    d = float(outside_distance_m(np.array([[x_m, y_m]]), o)[0])
+    if d <= limit:
+        return ""
+    return (f"anchor at ({x_m:g}, {y_m:g}) m is {d:.0f} m outside floor.outline (at most "
+            f"{limit:.0f} m: coordinates are metres in the floor frame)")
+
+
+def walk_outside(waypoints_m: Sequence[Sequence[float]], outline_m: Sequence[Sequence[float]]
+                 ) -> tuple[str, str]:
+    """``("[i]", why)`` for the first waypoint more than :data:`WALK_TOLERANCE_M` outside the
+    outline, ``("", why)`` for a segment that leaves it (an L-shaped floor; sampled every 0.5 m),
+    ``("", "")`` when the walk stays inside."""
+    p = np.asarray(waypoints_m, float)
+    o = np.asarray(outline_m, float)
+    d = outside_distance_m(p, o)
+    if np.any(d > WALK_TOLERANCE_M):
+        i = int(np.argmax(d > WALK_TOLERANCE_M))
+        return f"[{i}]", (f"waypoint ({p[i, 0]:g}, {p[i, 1]:g}) m is {d[i]:.1f} m outside "
+                          f"floor.outline (x {o[:, 0].min():g}..{o[:, 0].max():g}, y "
+                          f"{o[:, 1].min():g}..{o[:, 1].max():g} m)")
+    for i in range(len(p) - 1):
+        n = max(2, int(np.ceil(np.hypot(*(p[i + 1] - p[i])) / 0.5)) + 1)
+        seg = p[i] + np.linspace(0.0, 1.0, n)[:, None] * (p[i + 1] - p[i])
+        if np.any(outside_distance_m(seg, o) > WALK_TOLERANCE_M):
+            return "", f"the segment from waypoint {i} to {i + 1} leaves floor.outline"
+    return "", ""

@@ -79,6 +79,30 @@ SCENARIO_KEYS: dict[str, Spec] = {
                        "(15.04 deg/h, vertical part 15.04 sin(lat)).", -90, 90),
 }
 
+REQUIRED = "required"
+"""The default column of a key the file must give."""
+
+FLOOR_LISTS: dict[str, Spec] = {
+    "outline": _s(REQUIRED, "m", "Outline polygon ``[[x_m, y_m], ...]``, at least 3 points, closed "
+                  "implicitly; every waypoint and every walked segment must lie inside it.", kind=list),
+    "walls": _s("none", "", "Array of tables ``[[floor.walls]]``, one per wall polyline (below).",
+                kind=list),
+}
+WALL_LISTS: dict[str, Spec] = {
+    "points": _s(REQUIRED, "m", "The wall polyline ``[[x_m, y_m], ...]``, at least 2 points.",
+                 kind=list),
+}
+PATH_LISTS: dict[str, Spec] = {
+    "waypoints": _s(REQUIRED, "m", "``[[x_m, y_m], ...]``, at least two points inside "
+                    "``floor.outline``, consecutive points >= 0.5 m apart, direction change <= 135 "
+                    "deg (split a U-turn into two turns).", kind=list),
+    "landmarks": _s("every waypoint", "", "Waypoint indices where the walker presses the landmark "
+                    "button.", kind=list),
+    "stops": _s("random", "", "Waypoint indices where the walker pauses (default: "
+                "``walker.stop_prob`` at each interior landmark).", kind=list),
+}
+"""The keys that are lists (not scalars), documented in the same tables."""
+
 FLOOR_KEYS: dict[str, Spec] = {
     "wall_loss_db": _s(5.0, "dB", "Loss of a wall crossed by the anchor-device line, when the wall "
                        "does not give its own ``loss_db``.", 0, 60),
@@ -103,7 +127,8 @@ RADIO_KEYS: dict[str, Spec] = {
 
 ANCHOR_KEYS: dict[str, Spec] = {
     "id": _s(None, "", "Anchor id (as written in the WiFi logs, e.g. a BSSID).", kind=str),
-    "x_m": _s(None, "m", "Position, floor frame x (east)."),
+    "x_m": _s(None, "m", "Position, floor frame x (east); at most max(50 m, the outline's "
+              "bounding-box diagonal) outside ``floor.outline``."),
     "y_m": _s(None, "m", "Position, floor frame y (north)."),
     "p0_dbm": _s(-40.0, "dBm", "RSS at the reference distance (transmit power + antenna gains).",
                  -100, 0),
@@ -360,7 +385,8 @@ def parse_scenario(data: dict[str, Any], source: str = "<scenario>") -> Scenario
     ConfigError
         Naming the key and what was expected.
     """
-    from pocketnav.sim.geometry import walked_length_m  # geometry needs no scenario types
+    # geometry needs no scenario types
+    from pocketnav.sim.geometry import anchor_too_far, walk_outside, walked_length_m
 
     ctx = _Ctx(source)
     top = set(data) - {"scenario", "floor", "radio", "anchors", "devices", "walker", "paths"}
@@ -373,7 +399,7 @@ def parse_scenario(data: dict[str, Any], source: str = "<scenario>") -> Scenario
     fl_raw = data.get("floor")
     if not isinstance(fl_raw, dict):
         raise ctx.err("floor", "required table is missing")
-    fl = _table(ctx, "floor", fl_raw, FLOOR_KEYS, extra=("outline", "walls"))
+    fl = _table(ctx, "floor", fl_raw, FLOOR_KEYS, extra=tuple(FLOOR_LISTS))
     outline = _points(ctx, "floor.outline", fl_raw.get("outline"), 3)
     walls_raw = fl_raw.get("walls", [])
     if not isinstance(walls_raw, list):
@@ -381,7 +407,7 @@ def parse_scenario(data: dict[str, Any], source: str = "<scenario>") -> Scenario
     walls = []
     for i, w in enumerate(walls_raw):
         key = f"floor.walls[{i}]"
-        wv = _table(ctx, key, w, WALL_KEYS, extra=("points",))
+        wv = _table(ctx, key, w, WALL_KEYS, extra=tuple(WALL_LISTS))
         pts = _points(ctx, f"{key}.points", w.get("points"), 2)
         loss = fl["wall_loss_db"] if wv["loss_db"] is None else wv["loss_db"]
         walls.append(Wall(pts, float(loss), wv["kind"]))
@@ -404,6 +430,9 @@ def parse_scenario(data: dict[str, Any], source: str = "<scenario>") -> Scenario
         seen.add(av["id"])
         anchors.append(Anchor(av["id"], av["x_m"], av["y_m"], av["p0_dbm"], av["miss_prob"],
                               av["channel"]))
+        far = anchor_too_far(av["x_m"], av["y_m"], outline)
+        if far:
+            raise ctx.err(f"{key}.x_m", far)
 
     dev_raw = data.get("devices")
     if not isinstance(dev_raw, dict) or "phone" not in dev_raw:
@@ -445,7 +474,7 @@ def parse_scenario(data: dict[str, Any], source: str = "<scenario>") -> Scenario
     walks = []
     names: set[str] = set()
     for key, p in _table_list(ctx, data, "paths"):
-        pv = _table(ctx, key, p, PATH_KEYS, extra=("waypoints", "landmarks", "stops"))
+        pv = _table(ctx, key, p, PATH_KEYS, extra=tuple(PATH_LISTS))
         name = _required(ctx, f"{key}.name", pv["name"])
         if not _NAME_RE.match(name):
             raise ctx.err(f"{key}.name", f"expected letters, digits, - and _ (a folder name), got {name!r}")
@@ -458,6 +487,9 @@ def parse_scenario(data: dict[str, Any], source: str = "<scenario>") -> Scenario
             raise ctx.err(f"{key}.placement", f"expected one of {PLACEMENTS}, got {pv['placement']!r}")
         pts = _points(ctx, f"{key}.waypoints", p.get("waypoints"), 2)
         _check_walk_geometry(ctx, f"{key}.waypoints", pts)
+        where, msg = walk_outside(pts, outline)
+        if msg:
+            raise ctx.err(f"{key}.waypoints{where}", msg)
         n = len(pts)
         lms = _index_list(ctx, f"{key}.landmarks", p["landmarks"], n) if "landmarks" in p \
             else tuple(range(n))
@@ -507,21 +539,32 @@ def load_scenario(path: str | Path) -> Scenario:
     return Scenario(**{**sc.__dict__, "source_path": path, "sha256": hashlib.sha256(raw).hexdigest()})
 
 
+SCHEMA_GROUPS: tuple[tuple[str, str, dict[str, Spec]], ...] = (
+    ("[scenario]", "required: name", SCENARIO_KEYS),
+    ("[floor]", "required", {**FLOOR_LISTS, **FLOOR_KEYS}),
+    ("[[floor.walls]]", "", {**WALL_LISTS, **WALL_KEYS}),
+    ("[radio]", "", RADIO_KEYS),
+    ("[[anchors]]", "at least one required", ANCHOR_KEYS),
+    ("[devices.NAME.wifi]", "[devices.phone] required: it carries the IMU", WIFI_KEYS),
+    ("[devices.phone.imu]", "", IMU_KEYS),
+    ("[walker]", "", WALKER_KEYS),
+    ("[[paths]]", "at least one required", {**PATH_KEYS, **PATH_LISTS}),
+)
+"""The schema's tables: title, what is required, and every key (scalars and lists)."""
+
+
 def schema_markdown() -> str:
     """The key tables of the schema as Markdown (pasted into ``docs/scenarios.md``)."""
-    groups = [
-        ("[scenario]", SCENARIO_KEYS), ("[floor]", FLOOR_KEYS), ("[[floor.walls]]", WALL_KEYS),
-        ("[radio]", RADIO_KEYS), ("[[anchors]]", ANCHOR_KEYS), ("[devices.NAME.wifi]", WIFI_KEYS),
-        ("[devices.phone.imu]", IMU_KEYS), ("[walker]", WALKER_KEYS), ("[[paths]]", PATH_KEYS),
-    ]
     out = []
-    for title, keys in groups:
-        out.append(f"### `{title}`\n\n| key | unit | default | range | meaning |\n|---|---|---|---|---|")
+    for title, need, keys in SCHEMA_GROUPS:
+        out.append(f"### `{title}`{f' ({need})' if need else ''}\n\n"
+                   "| key | unit | default | range | meaning |\n|---|---|---|---|---|")
         for k, s in keys.items():
             rng = ""
             if s.lo is not None or s.hi is not None:
                 rng = f"[{'' if s.lo is None else f'{s.lo:g}'}, {'' if s.hi is None else f'{s.hi:g}'}]"
-            d = "required" if s.default is None and k in ("name", "id", "x_m", "y_m") else (
+            d = REQUIRED if s.default is REQUIRED or (
+                s.default is None and k in ("name", "id", "x_m", "y_m")) else (
                 "-" if s.default is None else f"`{str(s.default).lower() if isinstance(s.default, bool) else s.default}`")
             out.append(f"| `{k}` | {s.unit} | {d} | {rng} | {s.doc} |")
         out.append("")
