@@ -96,16 +96,20 @@ def track(
                                                     "replacing the model's: JSON of EkfConfig "
                                                     "values, a results.json / metrics.json config "
                                                     "block or a model file.")] = None,
+    steps: Annotated[Path | None, typer.Option("--steps", help="Step-length model (pocketnav "
+                                               "calibrate-steps) replacing the model's; with "
+                                               "--method imu no --model is needed.")] = None,
     force: Force = False,
 ) -> None:
     """Compute one method's track on a session and write it as a self-describing CSV."""
     from pocketnav.outputs import check_output_file
     from pocketnav.pipeline import track_session
 
-    check_output_file(out, [session, model, ekf_config], force)
+    check_output_file(out, [session, model, ekf_config, steps], force)
     if geojson is not None:
-        check_output_file(geojson, [session, model, ekf_config, out], force)
-    tr, notes = track_session(session, model, method, out, geojson, ekf_config, load=load_any_session)
+        check_output_file(geojson, [session, model, ekf_config, steps, out], force)
+    tr, notes = track_session(session, model, method, out, geojson, ekf_config, load=load_any_session,
+                              steps=steps)
     for n in notes:
         typer.echo(f"pocketnav: note: {n}", err=True)
     typer.echo(f"{out}: {len(tr)} epochs, {int(tr.has_fix.sum())} with a position ({method})")
@@ -171,12 +175,15 @@ def calibrate(
     tune_ekf: Annotated[bool, typer.Option("--tune-ekf/--no-tune-ekf", help="Tune the EKF's Q/R "
                                            "on the first session (needs IMU, WiFi and truth or "
                                            "landmarks) and store it in the model.")] = True,
+    steps: Annotated[Path | None, typer.Option("--steps", help="Step-length model (pocketnav "
+                                               "calibrate-steps) to store and tune with instead "
+                                               "of fitting one.")] = None,
     force: Force = False,
 ) -> None:
     """Fit the path-loss models, the per-case GMMs, the step model and the EKF's Q/R into a model file."""
     from pocketnav.outputs import check_output_file
 
-    check_output_file(out, sessions, force)
+    check_output_file(out, [*sessions, steps], force)
     from pocketnav.calibration import CalibrationConfig
     from pocketnav.model import save_model
     from pocketnav.pipeline import calibrate_and_tune
@@ -184,7 +191,7 @@ def calibrate(
     cfg = CalibrationConfig(window_s=window_s, feature=feature, gmm_components=components,
                             per_anchor=per_anchor, fit_step_model=step_model)
     loaded = [load_any_session(p) for p in sessions]
-    model, tuned = calibrate_and_tune(loaded, cfg, tune=tune_ekf)
+    model, tuned = calibrate_and_tune(loaded, cfg, tune=tune_ekf, steps=steps)
     if tuned:
         from pocketnav.tuning import edge_advice
 

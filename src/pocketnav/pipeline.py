@@ -22,6 +22,7 @@ counted as ``n_no_fix``; the availability is ``fix_share``); statistics by :mod:
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -35,16 +36,19 @@ from pocketnav.epochs import EPOCH_S, n_epochs
 from pocketnav.errors import ConfigError, InputError
 from pocketnav.fusion.config import CONFIG_KEYS, EkfConfig, FusionConfig
 from pocketnav.fusion.methods import MethodsResult, method_spec, run_methods
+from pocketnav.imu import StepModel
+from pocketnav.imu.step_model import load_step_model
 from pocketnav.metrics import anchor_stats, error_stats, improvements, nis_summary, track_errors
 from pocketnav.model import FORMAT_NAME, PositioningModel, load_model
 from pocketnav.records import Trajectory
 from pocketnav.reference import positions_source, reference_positions, truth_positions
+from pocketnav.rss.models import RssModels
 from pocketnav.session import Session, read_session
 from pocketnav.trackio import require_georeference, write_track_csv, write_track_geojson
 from pocketnav.tuning import TuningResult, tune_fusion
 
 __all__ = ["calibrate_and_tune", "can_tune", "evaluate_run", "evaluate_tracks", "paper_tracks",
-           "read_fusion_file", "resolve_fusion", "track_session", "write_tracks"]
+           "read_fusion_file", "resolve_fusion", "step_model_of", "track_session", "write_tracks"]
 
 
 def can_tune(session: Session) -> bool:
@@ -52,13 +56,34 @@ def can_tune(session: Session) -> bool:
     return session.imu is not None and bool(session.wifi) and positions_source(session) is not None
 
 
+def step_model_of(steps: StepModel | str | Path) -> tuple[StepModel, str | None]:
+    """A step model and the file it came from: a :class:`StepModel`, or the path of a
+    ``pocketnav calibrate-steps`` file (or of a model file, whose step model is taken)."""
+    if isinstance(steps, StepModel):
+        return steps, None
+    return load_step_model(steps), str(steps)
+
+
 def calibrate_and_tune(sessions: Sequence[Session], config: CalibrationConfig | None = None,
-                       tune: bool = True) -> tuple[PositioningModel, dict[str, TuningResult] | None]:
+                       tune: bool = True, steps: StepModel | str | Path | None = None,
+                       ) -> tuple[PositioningModel, dict[str, TuningResult] | None]:
     """Fit the positioning model on ``sessions`` and, with ``tune`` and a first session that
     :func:`can_tune`, tune every filter on the first session and store the configuration in the
     model (``model.fusion``; the summaries in ``model.fit_stats["fusion_tuning"]``). Returns the
-    model and the tuning results (None when not tuned)."""
-    model = calibrate(list(sessions), config)
+    model and the tuning results (None when not tuned).
+
+    ``steps`` (a :class:`StepModel` or a ``calibrate-steps`` file, :func:`step_model_of`) is the
+    step model to use instead of fitting one; the tuning then runs with it, and the model file
+    records where it came from (``fit_stats["step_model_from"]``)."""
+    cfg = config if config is not None else CalibrationConfig()
+    given = None if steps is None else step_model_of(steps)
+    if given is not None:
+        cfg = dataclasses.replace(cfg, fit_step_model=False)
+    model = calibrate(list(sessions), cfg)
+    if given is not None:
+        model.step_model = given[0]
+        model.fit_stats["step_model"] = given[0].to_dict()
+        model.fit_stats["step_model_from"] = given[1] or "given"
     if not tune or not can_tune(sessions[0]):
         return model, None
     fusion, res = tune_fusion(sessions[0], model)
@@ -195,21 +220,31 @@ def load_session_with(path: Path, load: Callable[[Path], Session] | None) -> Ses
 def track_session(session_path: str | Path, model_path: str | Path | None, method: str,
                   out: str | Path, geojson: str | Path | None = None,
                   ekf_config: str | Path | None = None,
-                  load: Callable[[Path], Session] | None = None) -> tuple[Trajectory, list[str]]:
+                  load: Callable[[Path], Session] | None = None,
+                  steps: str | Path | None = None) -> tuple[Trajectory, list[str]]:
     """``pocketnav track``: one method's track on a session, written as a self-describing CSV
-    (and optionally a GeoJSON). The model is read once. Returns the track and the notes."""
+    (and optionally a GeoJSON). The model is read once. ``steps`` (a ``pocketnav calibrate-steps``
+    file) replaces the model's step model, or gives the PDR one without a model. Returns the track
+    and the notes."""
     spec = method_spec(method)
     s = load_session_with(Path(session_path), load)
     if geojson is not None:
         require_georeference(s)  # before any work: say why no GeoJSON can be written
     model = load_model(model_path) if model_path is not None else None
+    if steps is not None:
+        step_model = step_model_of(steps)[0]
+        if model is not None:
+            model = dataclasses.replace(model, step_model=step_model)
+        elif spec.source == "none":  # the PDR alone: a model of nothing but the step model
+            model = PositioningModel(rss=RssModels(), step_model=step_model)
     fusion = resolve_fusion(model, ekf_config)
     res = run_methods(s, model, [method], fusion, strict=True)
     tr = res.tracks[method]
     header = {"pocketnav": __version__, "method": method,
               "config": method_config(method, fusion) if spec.filter != "none" else None,
               "inputs": {"session": str(session_path),
-                         "model": None if model_path is None else str(model_path)},
+                         "model": None if model_path is None else str(model_path),
+                         **({} if steps is None else {"steps": str(steps)})},
               "notes": res.notes,
               "frame": "floor frame n: x_m east, y_m north, heading from +x CCW"}
     write_track_csv(out, tr, header)
