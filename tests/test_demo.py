@@ -257,8 +257,8 @@ def test_the_replica_report_shows_the_best_causal_method_and_the_papers_values(d
         assert f"| {method_label(res, m)} |" in t1
     assert "path1 paper" in md and "paper Figures 5-7" in md
     # the heading-bias tuning ends on its grid's edge on the replica: the report says what to do
-    assert any("ekf_hb" in f and "What to do" in f for f in res["findings"])
-    assert "## Findings" in md and "What to do" in md
+    assert any(f.startswith("tuning ekf_hb: what to do about") for f in res["findings"])
+    assert "## Findings" in md and "tuning ekf_hb: what to do about" in md
 
 
 def test_evaluate_draws_the_sessions_floor_plan(demo_out, tmp_path, monkeypatch):

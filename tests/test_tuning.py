@@ -37,9 +37,11 @@ def test_edge_advice_says_what_to_do_and_what_was_widened():
 
     cfg = EkfConfig().to_dict() | {"q_psi_rad2ps": 12.8, "r_xy_m2": 2304.0, "q_xy_m2ps": 0.05}
     lines = edge_advice("ekf", ["q_psi_rad2ps"], cfg)
-    assert len(lines) == 2
-    edge = next(x for x in lines if "q_psi_rad2ps" in x)
-    assert "upper edge" in edge and "after 3 widenings" in edge and "--ekf-config" in edge
+    assert len(lines) == 3
+    edge = next(x for x in lines if "q_psi_rad2ps =" in x)
+    assert "upper edge" in edge and "after 3 widenings" in edge
+    assert lines[-1].startswith("tuning ekf: what to do about q_psi_rad2ps on an edge")
+    assert "--ekf-config" in lines[-1]
     assert f"grid {min(DEFAULT_GRID['q_psi_rad2ps']):g} .. 0.2" in edge
     wide = next(x for x in lines if "r_xy_m2" in x)
     assert "widened beyond its grid (grid 4 .. 144) to 2304" in wide
@@ -69,4 +71,5 @@ def test_calibrate_prints_what_to_do_when_tuning_ends_on_the_edge(tmp_path, monk
     assert main(["calibrate", str(tmp_path / "walk"), "--out", str(tmp_path / "m.json")]) == 0
     out = capsys.readouterr().out
     assert "note: tuning ekf: q_psi_rad2ps = 12.8 is still on the upper edge" in out
-    assert "What to do:" in out and "--ekf-config" in out
+    assert "note: tuning ekf: what to do about q_psi_rad2ps on an edge" in out
+    assert "--ekf-config" in out

@@ -153,18 +153,19 @@ def edge_advice(key: str, at_edge: Sequence[str], config: Mapping[str, Any],
         span = f"grid {lo:g} .. {hi:g}"
         if k in at_edge:
             side, more = ("upper", "larger") if v >= hi else ("lower", "smaller")
-            what = ("a measurement noise: at the upper edge the filter all but ignores that "
-                    "measurement" if k.startswith("r_") and side == "upper" else
-                    "a measurement noise" if k.startswith("r_") else
-                    "a process noise" if k.startswith("q_") else "a filter setting")
+            what = (" (a measurement noise this large: the filter all but ignores that measurement)"
+                    if k.startswith("r_") and side == "upper" else "")
             out.append(f"tuning {key}: {k} = {v:g} is still on the {side} edge of its search after "
                        f"{max_extend} widenings ({span}): the calibration walk kept preferring "
-                       f"{more} values ({what}). What to do: calibrate on a longer walk with more "
-                       f"turns and landmarks, or set {k} yourself in a JSON file given to "
-                       "pocketnav track / evaluate --ekf-config (docs/fusion.md, tuning).")
+                       f"{more} values{what}.")
         elif v > hi or v < lo:
             out.append(f"tuning {key}: {k} widened beyond its grid ({span}) to {v:g}, where the "
                        "search found its best score inside the widened range.")
+    edge = [k for k in grid if k in at_edge]
+    if edge:
+        out.append(f"tuning {key}: what to do about {', '.join(edge)} on an edge: calibrate on a "
+                   "longer walk with more turns and landmarks, or set the value(s) yourself in a "
+                   "JSON file given to pocketnav track / evaluate --ekf-config (docs/fusion.md).")
     return out
 
 
