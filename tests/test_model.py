@@ -89,3 +89,18 @@ def test_ekf_config_files_replace_the_models_configuration(tmp_path: Path) -> No
     (tmp_path / "bad.json").write_text('{"r_xy_m3": 1}')
     with pytest.raises(Exception, match="bad.json.*r_xy_m3"):
         resolve_fusion(m, tmp_path / "bad.json")
+
+
+def test_the_creation_time_follows_source_date_epoch(monkeypatch):
+    """The same inputs give the same model bytes when SOURCE_DATE_EPOCH is set (reproducible
+    builds' convention; the fault-injection suite compares re-runs byte for byte)."""
+    import pytest as _pytest
+
+    from pocketnav.errors import InputError
+    from pocketnav.model import created_utc
+
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "1700000000")
+    assert created_utc() == "2023-11-14T22:13:20Z"
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "yesterday")
+    with _pytest.raises(InputError, match="SOURCE_DATE_EPOCH"):
+        created_utc()

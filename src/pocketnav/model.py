@@ -54,6 +54,22 @@ __all__ = ["FORMAT_NAME", "FORMAT_VERSION", "GMM_KEYS", "PositioningModel", "Rss
            "load_model", "save_model"]
 
 
+def created_utc() -> str:
+    """The creation time written in a model file: now, or the time given by the environment
+    variable ``SOURCE_DATE_EPOCH`` (Unix seconds; the reproducible-builds convention), so that the
+    same inputs can give the same bytes."""
+    import os
+
+    epoch = os.environ.get("SOURCE_DATE_EPOCH", "").strip()
+    when = _dt.datetime.now(_dt.UTC)
+    if epoch:
+        try:
+            when = _dt.datetime.fromtimestamp(int(epoch), _dt.UTC)
+        except (ValueError, OverflowError, OSError):
+            raise InputError(f"SOURCE_DATE_EPOCH: expected Unix seconds, got {epoch!r}") from None
+    return when.strftime("%Y-%m-%dT%H:%M:%SZ")
+
+
 @dataclass
 class PositioningModel:
     """Calibrated models for positioning (see module docstring).
@@ -86,8 +102,7 @@ class PositioningModel:
     inputs: list[dict[str, Any]] = field(default_factory=list)
     fit_stats: dict[str, Any] = field(default_factory=dict)
     version: str = __version__
-    created_utc: str = field(
-        default_factory=lambda: _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"))
+    created_utc: str = field(default_factory=lambda: created_utc())
 
     def to_dict(self) -> dict[str, Any]:
         return {
