@@ -213,8 +213,40 @@ def simulate(scenario: Scenario, out_dir: str | Path, seed: int | None = None,
 
                 raise InputError("output folder already exists (pass overwrite=True / --force)",
                                  out_dir / name)
+    return _write_all(out_dir, {name: (lambda n=name: simulate_session(scenario, n, seed))
+                                for name in scenario.path_names}, overwrite)
+
+
+def _write_all(out_dir: Path, make: dict[str, Any], overwrite: bool) -> dict[str, Path]:
+    """Write every session ``make[name]()`` into ``out_dir/<name>/``, all or none: they are built in
+    one hidden staging folder inside ``out_dir`` (``.simulate.tmp-PID-*``; an interrupt removes it,
+    the next run removes one a killed run left) and renamed into place only when all are written."""
+    import os
+    import shutil
+    import tempfile
+
+    from pocketnav.csvio import remove_stale_temps
+    from pocketnav.errors import InputError
+
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        remove_stale_temps(out_dir / "simulate")
+        staging = Path(tempfile.mkdtemp(prefix=f".simulate.tmp-{os.getpid()}-", dir=out_dir))
+    except OSError as exc:
+        raise InputError(f"cannot write the output: {exc.strerror or exc}", out_dir) from None
     out = {}
-    for name in scenario.path_names:
-        s = simulate_session(scenario, name, seed)
-        out[name] = write_session(s, out_dir / name, overwrite=overwrite)
+    try:
+        for name, build in make.items():
+            write_session(build(), staging / name)
+        for name in make:  # the quick part: renames inside one folder
+            dest = out_dir / name
+            if dest.exists() and overwrite:
+                old = staging / f".{name}.old"
+                dest.rename(old)
+            (staging / name).rename(dest)
+            out[name] = dest
+    except OSError as exc:
+        raise InputError(f"cannot write the output: {exc.strerror or exc}", out_dir) from None
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
     return out
