@@ -149,12 +149,17 @@ def demo(
     tune: Annotated[bool, typer.Option("--tune/--no-tune", help="Tune the EKF Q/R on the calibration "
                                        "walk.")] = True,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
+    scenario: Annotated[Path | None, typer.Option("--scenario", help="Another building's scenario "
+                                                  "TOML with a 'calibration' walk (default: the "
+                                                  "paper's replica; docs/scenarios.md).")] = None,
     force: Force = False,
 ) -> None:
-    """Replay the paper's experiment on the simulated replica and write the report."""
+    """Replay the paper's experiment on the simulated replica (or another building) and write the
+    report."""
     from pocketnav.demo import run_demo
 
-    run_demo(out, seed=seed, tune=tune, progress=not quiet, echo=typer.echo, force=force)
+    run_demo(out, seed=seed, scenario_path=scenario, tune=tune, progress=not quiet,
+             echo=typer.echo, force=force)
 
 
 @app.command()

@@ -75,7 +75,8 @@ def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
     seed : int, optional
         Simulation seed (default: the scenario's own seed).
     scenario_path : path, optional
-        Another scenario file with the same path names (default the packaged replica).
+        Another building's scenario file (default the packaged replica): its walk named
+        ``calibration`` calibrates and tunes, every other walk is evaluated.
     tune : bool
         Tune the EKF's Q/R on the calibration walk (else :class:`EkfConfig` defaults).
     progress : bool
