@@ -310,6 +310,17 @@ def _is_click_usage_error(exc: BaseException) -> bool:
     return isinstance(exc, tuple(classes))
 
 
+def _forget_unhandled_interrupt() -> None:
+    """Let the interpreter exit with 130 after an interrupt that was handled here.
+
+    A Ctrl-C that lands inside ``eval`` of a string (typer evaluates the commands' string
+    annotations) leaves CPython's "unhandled KeyboardInterrupt" flag set even though the
+    exception is caught here, and the interpreter then ends by killing itself with SIGINT (the
+    parent sees -2, not 130; fault-injection test). Each evaluation of a string starts by clearing
+    that flag, so one trivial ``eval`` after the handled interrupt clears it."""
+    eval("0")  # noqa: S307 - a constant: only its side effect on the interpreter's flag matters
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: run the app, turning pocketnav errors into one line and exit code 2."""
     args = sys.argv[1:] if argv is None else argv
@@ -325,6 +336,7 @@ def main(argv: list[str] | None = None) -> int:
         return int(exc.exit_code or 0)
     except (typer.Abort, KeyboardInterrupt):
         print("pocketnav: aborted", file=sys.stderr)
+        _forget_unhandled_interrupt()
         return 130
     except Exception as exc:  # click usage errors and the unexpected
         if _is_click_usage_error(exc):
