@@ -254,21 +254,21 @@ def test_logs_on_one_clock_with_a_short_lag_are_accepted(tmp_path):
 
 def test_a_floor_plan_in_meta_json_is_checked_and_kept(tmp_path: Path) -> None:
     """Issue 16 (item 7): evaluate's floor plot had no outline or walls because a session could not
-    carry its floor plan; meta.json's optional 'floor' does (simulated sessions write it)."""
+    carry its floor plan; meta.json's optional 'floor_plan' does (simulated sessions write it)."""
     s = small_session()
     floor = {"outline": [[0, 0], [50, 0], [50, 35], [0, 35]], "walls": [[[0, 10], [20, 10]]]}
-    s.meta["floor"] = floor
+    s.meta["floor_plan"] = floor
     write_session(s, tmp_path / "ok")
-    got = read_session(tmp_path / "ok").meta["floor"]
+    got = read_session(tmp_path / "ok").meta["floor_plan"]
     assert got == {"outline": [[0.0, 0.0], [50.0, 0.0], [50.0, 35.0], [0.0, 35.0]],
                    "walls": [[[0.0, 10.0], [20.0, 10.0]]]}
     bad = {"outline": [[0, 0], [50, 0]]}, {"outline": [[0, 0], [1, "x"], [2, 2]]}, \
         {"outline": [[0, 0], [5, 0], [5, 5]], "walls": [[[1, 1]]]}, \
         {"outline": [[0, 0], [5, 0], [5, 5]], "wall": []}
     for i, f in enumerate(bad):
-        s.meta["floor"] = f
+        s.meta["floor_plan"] = f
         write_session(s, tmp_path / f"bad{i}")
-        with pytest.raises(InputError, match=r"meta\.json.*floor") as exc:
+        with pytest.raises(InputError, match=r"meta\.json.*floor_plan") as exc:
             read_session(tmp_path / f"bad{i}")
         assert "floor" in str(exc.value)
 
@@ -277,6 +277,15 @@ def test_simulated_sessions_carry_their_floor_plan(replica_dir: Path) -> None:
     from pocketnav.sim import REPLICA, load_scenario
 
     sc = load_scenario(REPLICA)
-    floor = read_session(replica_dir / "path1").meta["floor"]
+    floor = read_session(replica_dir / "path1").meta["floor_plan"]
     assert floor["outline"] == [list(p) for p in sc.floor.outline_m]
     assert len(floor["walls"]) == len(sc.floor.walls)
+
+
+def test_the_floor_level_key_of_logfile_sessions_is_not_the_floor_plan(tmp_path: Path) -> None:
+    """meta.json 'floor' is the GetSensorData reader's floor level (an integer); the plan is
+    'floor_plan' (the first name collided with it and refused every logfile session)."""
+    s = small_session()
+    s.meta["floor"] = 2
+    write_session(s, tmp_path / "lvl")
+    assert read_session(tmp_path / "lvl").meta["floor"] == 2

@@ -31,7 +31,7 @@ def evaluate_session(
     ``out_dir`` (replaced atomically) receives ``metrics.json`` (the schema of :func:`evaluate_run`
     plus ``version``, ``config``, ``inputs``, ``notes``, ``best_causal`` and ``findings``,
     :mod:`pocketnav.report.findings`), one ``track_<method>.csv`` per method and, with ``report``,
-    ``report.html`` / ``report.md`` (the session's floor plan, ``meta.json`` ``floor``, under the
+    ``report.html`` / ``report.md`` (the session's floor plan, ``meta.json`` ``floor_plan``, under the
     tracks).
     """
     session_path = Path(session_path)
@@ -61,7 +61,7 @@ def evaluate_session(
         write_tracks(tmp, res, {"inputs": inputs})
         if report:
             write_report(tmp, {s.name: PathRun(s.name, s, res.tracks, metrics, res.notes)},
-                         results, s.meta.get("floor"), title=f"pocketnav evaluation of {s.name}")
+                         results, s.meta.get("floor_plan"), title=f"pocketnav evaluation of {s.name}")
     return metrics
 
 

@@ -178,8 +178,8 @@ def _read_meta(folder: Path) -> dict[str, Any]:
             raise InputError("start_pose: expected finite numbers", p)
     if not isinstance(meta.get("devices", {}), dict):
         raise InputError("devices: expected an object", p)
-    if meta.get("floor") is not None:
-        meta["floor"] = check_floor_plan(meta["floor"], p)
+    if meta.get("floor_plan") is not None:
+        meta["floor_plan"] = check_floor_plan(meta["floor_plan"], p)
     return meta
 
 
@@ -197,20 +197,20 @@ def _points(v: Any, what: str, path: Path | None, closed: bool) -> list[list[flo
 
 
 def check_floor_plan(floor: Any, path: str | Path | None = None) -> dict[str, Any]:
-    """The optional floor plan of a session (``meta.json`` key ``floor``: ``{"outline": [[x_m,
+    """The optional floor plan of a session (``meta.json`` key ``floor_plan``: ``{"outline": [[x_m,
     y_m], ...], "walls": [[[x_m, y_m], ...], ...]}``, floor-frame metres; the reports draw it),
     checked; InputError naming ``path`` and the key otherwise."""
     p = None if path is None else Path(path)
     if not isinstance(floor, dict) or "outline" not in floor:
-        raise InputError("floor: expected {\"outline\": [[x_m, y_m], ...], \"walls\": [...]}", p)
+        raise InputError("floor_plan: expected {\"outline\": [[x_m, y_m], ...], \"walls\": [...]}", p)
     unknown = sorted(set(floor) - {"outline", "walls"})
     if unknown:
-        raise InputError(f"floor: unknown key(s) {unknown} (expected outline, walls)", p)
+        raise InputError(f"floor_plan: unknown key(s) {unknown} (expected outline, walls)", p)
     walls = floor.get("walls") or []
     if not isinstance(walls, list):
-        raise InputError("floor.walls: expected a list of polylines", p)
-    return {"outline": _points(floor["outline"], "floor.outline", p, closed=True),
-            "walls": [_points(w, f"floor.walls[{i}]", p, closed=False) for i, w in enumerate(walls)]}
+        raise InputError("floor_plan.walls: expected a list of polylines", p)
+    return {"outline": _points(floor["outline"], "floor_plan.outline", p, closed=True),
+            "walls": [_points(w, f"floor_plan.walls[{i}]", p, closed=False) for i, w in enumerate(walls)]}
 
 
 def _first_bad_line(t_s: np.ndarray, lines: np.ndarray, bad: np.ndarray) -> int:

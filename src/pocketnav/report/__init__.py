@@ -362,7 +362,7 @@ def write_report(out_dir: str | Path, runs: Mapping[str, PathRun], results: Mapp
         blocks += [("h", 2, f"{p}"),
                    img(f"tracks_{p}", f"{p}: floor plan, anchors, reference path and tracks"
                        + (fig_ref if floor else f"{fig_ref}; no floor plan given (a session's "
-                          "meta.json 'floor', docs/format.md)")),
+                          "meta.json 'floor_plan', docs/format.md)")),
                    img(f"cdf_{p}", f"{p}: error CDFs{cdf_ref}")]
     blocks += [("h", 2, "Notes"), ("list", notes), ("h", 2, "Configuration, seed and version"),
                ("code", cfg_json)]

@@ -173,7 +173,7 @@ def simulate_session(scenario: Scenario, path_name: str,
             "simulator": f"pocketnav.sim {__version__}",
         },
         source=f"simulated by pocketnav {__version__} from scenario {scenario.name!r}",
-        floor={"outline": [list(p) for p in scenario.floor.outline_m],
+        floor_plan={"outline": [list(p) for p in scenario.floor.outline_m],
                "walls": [[list(p) for p in w.points_m] for w in scenario.floor.walls]},
     )
     return Session(meta=meta, imu=imu, wifi=wifi, anchors=anchors, landmarks=landmarks, truth=truth,
