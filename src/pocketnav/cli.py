@@ -111,6 +111,9 @@ def track(
                                                     "replacing the model's: JSON of EkfConfig "
                                                     "values, a results.json / metrics.json config "
                                                     "block or a model file.")] = None,
+    steps: Annotated[Path | None, typer.Option("--steps", help="Step-length model (pocketnav "
+                                               "calibrate-steps) replacing the model's; with "
+                                               "--method imu no --model is needed.")] = None,
     force: Force = False,
 ) -> None:
     """Compute one method's track on a session and write it as a self-describing CSV."""
@@ -120,9 +123,10 @@ def track(
     if venue is not None:
         from pocketnav.venue.commands import track_with_venue
 
-        if model is not None or ekf_config is not None or geojson is not None:
-            raise InputError("--venue tracks with the venue: --model, --ekf-config and --geojson "
-                             "do not apply (the CSV carries latitude/longitude)")
+        if model is not None or ekf_config is not None or geojson is not None or \
+                steps is not None:
+            raise InputError("--venue tracks with the venue: --model, --ekf-config, --steps and "
+                             "--geojson do not apply (the CSV carries latitude/longitude)")
         check_output_file(out, [session, venue], force)
         if submission is not None:
             check_output_file(submission, [session, venue, out], force)
@@ -136,10 +140,11 @@ def track(
     from pocketnav.pipeline import track_session
 
     method = method or "ekf-smart"
-    check_output_file(out, [session, model, ekf_config], force)
+    check_output_file(out, [session, model, ekf_config, steps], force)
     if geojson is not None:
-        check_output_file(geojson, [session, model, ekf_config, out], force)
-    tr, notes = track_session(session, model, method, out, geojson, ekf_config, load=load_any_session)
+        check_output_file(geojson, [session, model, ekf_config, steps, out], force)
+    tr, notes = track_session(session, model, method, out, geojson, ekf_config, load=load_any_session,
+                              steps=steps)
     for n in notes:
         typer.echo(f"pocketnav: note: {n}", err=True)
     typer.echo(f"{out}: {len(tr)} epochs, {int(tr.has_fix.sum())} with a position ({method})")
@@ -219,16 +224,12 @@ def evaluate(
     force: Force = False,
 ) -> None:
     """Run every method on a session and evaluate them against its landmark reference."""
-    from pocketnav.evaluate import evaluate_session
+    from pocketnav.evaluate import evaluate_session, format_metrics
     from pocketnav.outputs import check_output_dir
-    from pocketnav.report import text_table
 
     check_output_dir(out, [session, model, ekf_config], force, legacy=("metrics.json",))
     metrics = evaluate_session(session, model, out, ekf_config, report=report, load=load_any_session)
-    rows = [[m, f"{v['rmse_m']:.2f}" if v["rmse_m"] is not None else "-",
-             f"{v['p90_m']:.2f}" if v["p90_m"] is not None else "-", str(v["n"])]
-            for m, v in metrics["methods"].items()]
-    typer.echo(text_table(["method", "RMSE m", "p90 m", "epochs"], rows))
+    typer.echo(format_metrics(metrics))
     for n in metrics.get("notes", []):
         typer.echo(f"pocketnav: note: {n}", err=True)
     typer.echo(f"{out / 'metrics.json'}")
@@ -242,12 +243,17 @@ def demo(
     tune: Annotated[bool, typer.Option("--tune/--no-tune", help="Tune the EKF Q/R on the calibration "
                                        "walk.")] = True,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
+    scenario: Annotated[Path | None, typer.Option("--scenario", help="Another building's scenario "
+                                                  "TOML with a 'calibration' walk (default: the "
+                                                  "paper's replica; docs/scenarios.md).")] = None,
     force: Force = False,
 ) -> None:
-    """Replay the paper's experiment on the simulated replica and write the report."""
+    """Replay the paper's experiment on the simulated replica (or another building) and write the
+    report."""
     from pocketnav.demo import run_demo
 
-    run_demo(out, seed=seed, tune=tune, progress=not quiet, echo=typer.echo, force=force)
+    run_demo(out, seed=seed, scenario_path=scenario, tune=tune, progress=not quiet,
+             echo=typer.echo, force=force)
 
 
 @app.command()
@@ -268,12 +274,15 @@ def calibrate(
     tune_ekf: Annotated[bool, typer.Option("--tune-ekf/--no-tune-ekf", help="Tune the EKF's Q/R "
                                            "on the first session (needs IMU, WiFi and truth or "
                                            "landmarks) and store it in the model.")] = True,
+    steps: Annotated[Path | None, typer.Option("--steps", help="Step-length model (pocketnav "
+                                               "calibrate-steps) to store and tune with instead "
+                                               "of fitting one.")] = None,
     force: Force = False,
 ) -> None:
     """Fit the path-loss models, the per-case GMMs, the step model and the EKF's Q/R into a model file."""
     from pocketnav.outputs import check_output_file
 
-    check_output_file(out, sessions, force)
+    check_output_file(out, [*sessions, steps], force)
     from pocketnav.calibration import CalibrationConfig
     from pocketnav.model import save_model
     from pocketnav.pipeline import calibrate_and_tune
@@ -281,12 +290,16 @@ def calibrate(
     cfg = CalibrationConfig(window_s=window_s, feature=feature, gmm_components=components,
                             per_anchor=per_anchor, fit_step_model=step_model)
     loaded = [load_any_session(p) for p in sessions]
-    model, tuned = calibrate_and_tune(loaded, cfg, tune=tune_ekf)
+    model, tuned = calibrate_and_tune(loaded, cfg, tune=tune_ekf, steps=steps)
     if tuned:
+        from pocketnav.tuning import edge_advice
+
         r = tuned["ekf"]
         typer.echo(f"EKF Q/R tuned on {loaded[0].name} against its {r.scored_against}: mean RMSE of "
-                   f"ekf-phone/ekf-smart {r.score_m:.2f} m"
-                   + (f" (at the grid edge: {', '.join(r.at_edge)})" if r.at_edge else ""))
+                   f"ekf-phone/ekf-smart {r.score_m:.2f} m")
+        for key, res in tuned.items():
+            for line in edge_advice(key, res.at_edge, res.config.to_dict()):
+                typer.echo(f"note: {line}")
     elif tune_ekf:
         typer.echo("note: EKF not tuned (the first session needs IMU, WiFi and truth or landmarks); "
                    "track/evaluate will use the filters' default configurations")
@@ -391,6 +404,17 @@ def _is_click_usage_error(exc: BaseException) -> bool:
     return isinstance(exc, tuple(classes))
 
 
+def _forget_unhandled_interrupt() -> None:
+    """Let the interpreter exit with 130 after an interrupt that was handled here.
+
+    A Ctrl-C that lands inside ``eval`` of a string (typer evaluates the commands' string
+    annotations) leaves CPython's "unhandled KeyboardInterrupt" flag set even though the
+    exception is caught here, and the interpreter then ends by killing itself with SIGINT (the
+    parent sees -2, not 130; fault-injection test). Each evaluation of a string starts by clearing
+    that flag, so one trivial ``eval`` after the handled interrupt clears it."""
+    eval("0")  # noqa: S307 - a constant: only its side effect on the interpreter's flag matters
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: run the app, turning pocketnav errors into one line and exit code 2."""
     args = sys.argv[1:] if argv is None else argv
@@ -406,6 +430,7 @@ def main(argv: list[str] | None = None) -> int:
         return int(exc.exit_code or 0)
     except (typer.Abort, KeyboardInterrupt):
         print("pocketnav: aborted", file=sys.stderr)
+        _forget_unhandled_interrupt()
         return 130
     except Exception as exc:  # click usage errors and the unexpected
         if _is_click_usage_error(exc):

@@ -137,6 +137,38 @@ def grid_search(score: Callable[[Any], tuple[float, dict[str, float]]], base: An
     return TuningResult(best[1], best[0], scored_against, table, edge)
 
 
+def edge_advice(key: str, at_edge: Sequence[str], config: Mapping[str, Any],
+                max_extend: int = 3) -> list[str]:
+    """What to tell the user about the search of configuration ``key`` (a :data:`GRIDS` key) that
+    chose ``config``: one line per value widened beyond its grid (the search did widen it) and,
+    for each value still on the edge after ``max_extend`` widenings (``at_edge``), what it means
+    and what to do."""
+    grid = GRIDS.get(key, ({}, None))[0]
+    out = []
+    for k, vals in grid.items():
+        v = config.get(k)
+        if not isinstance(v, float | int) or isinstance(v, bool) or isinstance(vals[0], str):
+            continue
+        lo, hi = min(vals), max(vals)
+        span = f"grid {lo:g} .. {hi:g}"
+        if k in at_edge:
+            side, more = ("upper", "larger") if v >= hi else ("lower", "smaller")
+            what = (" (a measurement noise this large: the filter all but ignores that measurement)"
+                    if k.startswith("r_") and side == "upper" else "")
+            out.append(f"tuning {key}: {k} = {v:g} is still on the {side} edge of its search after "
+                       f"{max_extend} widenings ({span}): the calibration walk kept preferring "
+                       f"{more} values{what}.")
+        elif v > hi or v < lo:
+            out.append(f"tuning {key}: {k} widened beyond its grid ({span}) to {v:g}, where the "
+                       "search found its best score inside the widened range.")
+    edge = [k for k in grid if k in at_edge]
+    if edge:
+        out.append(f"tuning {key}: what to do about {', '.join(edge)} on an edge: calibrate on a "
+                   "longer walk with more turns and landmarks, or set the value(s) yourself in a "
+                   "JSON file given to pocketnav track / evaluate --ekf-config (docs/fusion.md).")
+    return out
+
+
 def tuned_methods(key: str) -> tuple[str, ...]:
     """The methods tuned together for the configuration ``key`` (method table, ``tuned=True``)."""
     return method_names(tuned=True, config_key=key)

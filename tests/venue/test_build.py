@@ -6,12 +6,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from venue_synth import C_TRUE, DOM_TRUE, LEVEL_HPA, ROUTES, TX, rot, stair_walk, walk
 
 from pocketnav.errors import InputError
 from pocketnav.metrics import competition_score, landmark_errors
 from pocketnav.venue import METHODS, Venue, build_venue, prepare, routes, track_walk
 from pocketnav.venue.build import BuildGrid, calibrate_pdr, corridor_directions, floor_levels
+from venue_synth import C_TRUE, DOM_TRUE, LEVEL_HPA, ROUTES, TX, rot, stair_walk, walk
 
 GRID = BuildGrid(windows=((("wifi", 4.0),),), k=(4,), fix_sigma_m=(10.0, float("inf")),
                  hde_gate_deg=(0.0, 15.0), corridor_gate_m=(0.0, 2.5))
