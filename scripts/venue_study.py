@@ -128,12 +128,16 @@ def markdown(res: dict[str, Any]) -> str:
         lines.append(f"| {m} | {_f(s['p75_m'])} | {_f(s['cep50_m'])} | {_f(s['cep95_m'])} | "
                      f"{_f(s['floor_hit'], True)} | {s['n_points']} |")
     lines += ["", "| left-out route | windows (s) | k | fix sigma (m) | building-direction gate "
-              "(deg) | inner p75 (m) |", "|---|---|---|---|---|---|"]
+              "(deg) | corridor gate (m) | inner p75 (m) | K | heading offset (deg) |",
+              "|---|---|---|---|---|---|---|---|---|"]
     for r, f in sorted(res["folds"].items()):
         c = f["chosen"] or {}
-        lines.append(f"| {r} | {c.get('windows_s')} | {c.get('k')} | "
+        win = ", ".join(f"{k} {v:g}" for k, v in sorted((c.get("windows_s") or {}).items()))
+        lines.append(f"| {r} | {win} | {c.get('k')} | "
                      f"{c.get('fix_sigma_m') if c.get('fix_sigma_m') is not None else 'off'} | "
-                     f"{c.get('hde_gate_deg')} | {_f(c.get('p75_m'))} |")
+                     f"{c.get('hde_gate_deg'):g} | {c.get('corridor_gate_m', 0.0):g} | "
+                     f"{_f(c.get('p75_m'))} | {f['weinberg_k']:.3f} | "
+                     f"{f['heading_offset_deg']:.1f} |")
     lines += ["", "Trials where fused's p75 is >= 25 % below: "
               f"pdr {_f(win_share(res, 'fused', 'pdr', 0.25), True)}, "
               f"knn {_f(win_share(res, 'fused', 'knn', 0.25), True)}."]
@@ -145,7 +149,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--data", type=Path, default=Path("../shared/data/ipin2023"))
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--routes", nargs="*")
+    ap.add_argument("--tables-from", type=Path, help="only regenerate the tables of a JSON")
     a = ap.parse_args(argv)
+    if a.tables_from is not None:
+        md = markdown(json.loads(a.tables_from.read_text(encoding="utf-8")))
+        (a.out / "venue_study_tables.md").write_text(md, encoding="utf-8")
+        print(md)
+        return 0
     res = run(a.data, a.routes, log=lambda s: print(s, file=sys.stderr, flush=True))
     try:
         commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,

@@ -48,28 +48,39 @@ def test_vertical_rate_is_the_yaw_rate_whatever_the_tilt():
         assert np.median(rate) == pytest.approx(0.25, abs=0.01)
 
 
+@pytest.fixture(scope="module")
+def validated():
+    return ipin2023.validate(data_dir("ipin2023"))
+
+
+STAIRS = ("TrainingTrial51", "TrainingTrial52")
+
+
 @pytest.mark.realdata
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "issue 12: the hand-held PDR checks were set on the two original trials, which walk out and "
-    "back; on the 38 shared logfiles the net heading change is 79-279 deg (TrainingTrial01_"
-    "repetition04 237 deg, Trial25_repetition02 79 deg, Trial24_repetition02 279 deg) against "
-    "180 +- 45 and the final error reaches 29.9 % of the length (> 20 %); not yet separated "
-    "whether those routes are not out-and-back or the gyro-only heading drifts (the PDR of issue "
-    "12). The path-loss stops of 5 logfiles are fixed: reported as 'no BLE path-loss model' "
-    "(alpha <= 0)"))
-def test_validate_on_the_real_trials():
+@pytest.mark.parametrize("group", [
+    "level walks",
+    pytest.param("stair walks", marks=pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
+        "issue 12: on the stair walk TrainingTrial52 the heading ends 79 deg off the reference "
+        "(the phone's fused yaw, offset fitted on the outbound half; the gyro-only heading ends "
+        "95 deg off): both headings turn wrongly in the stairwell, where the walker turns on the "
+        "flights with the phone tilted; TrainingTrial51 is within 21 deg")))])
+def test_validate_on_the_real_trials(validated, group):
     root = data_dir("ipin2023")
-    res = ipin2023.validate(root)
+    res = validated
     json.dumps(res, allow_nan=False)  # JSON-ready, no NaN
     assert res["dataset"] == "ipin2023"
     trials = [t.trial_id for t in ipin2023.discover(root)]
     assert sorted(res["units"]) == sorted(trials) and res["summary"]["n_errors"] == 0
-    for u in res["units"].values():
+    for name, u in res["units"].items():
+        if (group == "stair walks") != any(k in name for k in STAIRS):
+            continue
         pdr = u["pdr"]
         # walking at a hand-held cadence while between landmarks (standing pauses included)
         assert 0.5 < pdr["cadence_steps_per_s"] < 2.5
-        # there and back along the same landmarks: ~180 deg of net heading change
-        assert abs(abs(pdr["heading_change_total_deg"]) - 180.0) < 45.0
+        # the net heading change of the reference (out and back: +-180 deg; the stair walks spiral:
+        # +-540 deg), modulo a full turn (the turn-around's direction is not in the landmarks)
+        d = pdr["heading_change_total_deg"] - pdr["heading_change_reference_deg"]
+        assert abs((d + 180.0) % 360.0 - 180.0) < 45.0, (name, d)
         assert pdr["final_error_pct_of_length"] < 20.0
         w = u["ble"]["wls_test"]
         assert w["n_epochs_total"] > 0 and 0 <= w["n_epochs_with_fix"] <= w["n_epochs_total"]

@@ -63,6 +63,9 @@ ROUTE_TOL_M = 1.0
 DEFAULT_FLOOR_HEIGHT_M = 4.0
 HPA_PER_M = 0.12
 MIN_TX_PER_FLOOR = 3
+TX_WINDOW_S = 4.0
+"""The transmitter table is fitted on every receiver's vectors with this window, whatever windows
+the fingerprint filter chose."""
 
 
 @dataclass(frozen=True)
@@ -73,8 +76,8 @@ class BuildGrid:
         (("wifi", 4.0),), (("ble", 4.0), ("wifi", 8.0)))
     k: tuple[int, ...] = (4, 12)
     fix_sigma_m: tuple[float, ...] = (10.0, 16.0, float("inf"))
-    hde_gate_deg: tuple[float, ...] = (0.0, 15.0, 30.0)
-    corridor_gate_m: tuple[float, ...] = (0.0, 2.5, 5.0)
+    hde_gate_deg: tuple[float, ...] = (0.0, 25.0, 35.0)
+    corridor_gate_m: tuple[float, ...] = (0.0, 3.0, 6.0)
 
     def to_dict(self) -> dict[str, Any]:
         return {"windows": [dict(w) for w in self.windows], "k": list(self.k),
@@ -112,7 +115,7 @@ def routes(walks: Sequence[Walk]) -> list[str]:
 
 
 DIRECTION_TOL_RAD = float(np.radians(10.0))
-DIRECTION_MIN_SHARE = 0.05
+DIRECTION_MIN_SHARE = 0.2
 MIN_SEGMENT_M = 3.0
 
 
@@ -335,8 +338,10 @@ def build_venue(walks: Sequence[Walk], frame: LocalFrame | None = None,
                      "not chosen by cross-validation")
         windows, k, params = dict(grid.windows[-1]), grid.k[len(grid.k) // 2], base
     v = venue_from(sw, windows, k, params, frame)
-    if v.fingerprints is not None:
-        v.transmitters = transmitter_table(v.fingerprints, documented)
+    kinds = sorted({k for w in sw for k, sc in w.session.wifi.items() if len(sc)})
+    tx_fp = fingerprints(sw, {k: TX_WINDOW_S for k in kinds}, 1) if kinds else None
+    if v.fingerprints is not None and tx_fp is not None:
+        v.transmitters = transmitter_table(tx_fp, documented)
         for f in sorted(v.levels_hpa):
             n = sum(1 for t in v.transmitters.values() if t["floor"] == f)
             if n < MIN_TX_PER_FLOOR:

@@ -108,7 +108,7 @@ def knn_fixes(walk: Walk, venue: Venue, maps: dict[int | None, FingerprintMap],
 
 
 STRAIGHT_STEPS = 3
-STRAIGHT_TOL_RAD = float(np.radians(10.0))
+STRAIGHT_TOL_RAD = float(np.radians(30.0))
 """A step is taken walking straight when the step headings of it and the ``STRAIGHT_STEPS - 1``
 steps before it all lie within ``STRAIGHT_TOL_RAD`` of its own."""
 

@@ -19,9 +19,15 @@ from pocketnav.datasets.ipin2023._common import (
 )
 from pocketnav.epochs import epoch_times, n_epochs
 from pocketnav.frames import wrap_angle
-from pocketnav.imu.handheld import HandheldConfig
+from pocketnav.imu.handheld import (
+    HandheldConfig,
+    fit_heading_offset,
+    segment_heading_offsets,
+    yaw_at,
+)
 from pocketnav.imu.handheld import handheld_steps as _handheld_steps
 from pocketnav.imu.handheld import vertical_rate as _vertical_rate
+from pocketnav.records import Landmarks
 from pocketnav.reference import reference_positions
 from pocketnav.session import Session
 
@@ -51,6 +57,13 @@ def _still_mask(imu: Any, config: Ipin2023Config) -> NDArray[np.bool_]:
     return np.sqrt(np.maximum(m2 - m1 * m1, 0.0)) < config.still_std_mps2
 
 
+def _reference_turn_deg(lm: Landmarks) -> float:
+    """Net heading change of the landmark reference: the sum of the wrapped turns between its
+    segments longer than 1 m, deg."""
+    d = np.arctan2(np.diff(lm.y_m), np.diff(lm.x_m))[np.hypot(np.diff(lm.x_m), np.diff(lm.y_m)) > 1]
+    return float(np.degrees(np.sum(wrap_angle(np.diff(d))))) if len(d) > 1 else 0.0
+
+
 def check_pdr(session: Session, config: Ipin2023Config = DEFAULT) -> tuple[dict[str, Any], dict]:
     """Hand-held PDR between the landmarks (K fitted on the outbound half); errors at the presses
     and along the reference."""
@@ -72,7 +85,8 @@ def check_pdr(session: Session, config: Ipin2023Config = DEFAULT) -> tuple[dict[
     len_cal_m = _path_length(lm, t0, tm)
     k_weinberg = len_cal_m / float(np.sum(w[cal]))
     step_len = k_weinberg * w
-    # heading
+    # heading: the phone's absolute yaw with an offset fitted on the outbound half when the logfile
+    # has AHRS lines; else the gyro about gravity from the first segment's direction
     rate = vertical_rate(imu, config)
     still = _still_mask(imu, config) & (imu.t_s < t0)
     bias = float(np.median(rate[still])) if still.sum() >= 25 else 0.0
@@ -80,7 +94,19 @@ def check_pdr(session: Session, config: Ipin2023Config = DEFAULT) -> tuple[dict[
     psi_int = np.concatenate([[0.0], np.cumsum(0.5 * (psi_dot[1:] + psi_dot[:-1])
                                                * np.diff(imu.t_s))])
     psi0 = float(np.arctan2(lm.y_m[1] - lm.y_m[0], lm.x_m[1] - lm.x_m[0]))
-    psi_at = lambda t: psi0 + np.interp(t, imu.t_s, psi_int) - np.interp(t0, imu.t_s, psi_int)  # noqa: E731
+    gyro_at = lambda t: psi0 + np.interp(t, imu.t_s, psi_int) - np.interp(t0, imu.t_s, psi_int)  # noqa: E731
+    ori = session.orientation
+    half = np.asarray(lm.t_s <= tm)
+    z = segment_heading_offsets(ori, Landmarks(lm.t_s[half], lm.x_m[half], lm.y_m[half])) \
+        if ori is not None and half.sum() >= 2 else np.zeros(0, complex)
+    if len(z) and ori is not None:
+        c, _ = fit_heading_offset(z)
+        o = ori
+        psi_at = lambda t: c + yaw_at(o, np.atleast_1d(np.asarray(t, float)))  # noqa: E731
+        out["heading"] = ("the phone's fused yaw (AHRS) + an offset fitted on the outbound half's "
+                          "straight segments")
+    else:
+        psi_at = gyro_at
     psi_steps = psi_at(ts)
     xy: FloatArray = np.vstack([np.array([[lm.x_m[0], lm.y_m[0]]]),
                     np.column_stack([lm.x_m[0] + np.cumsum(step_len * np.cos(psi_steps)),
@@ -112,9 +138,13 @@ def check_pdr(session: Session, config: Ipin2023Config = DEFAULT) -> tuple[dict[
         "final_error_pct_of_length": float(100.0 * e_lm[-1] / len_all_m) if len_all_m else None,
         "along_reference": _stats(e_grid),
         "along_reference_return": _stats(e_grid[ret]),
-        "heading_change_total_deg": float(np.degrees(psi_at(t1) - psi0)),
+        "heading_change_total_deg": float(np.degrees(np.ravel(psi_at(t1))[0] - np.ravel(
+            psi_at(float(ts[0])))[0] + wrap_angle(np.ravel(psi_at(float(ts[0])))[0] - psi0))),
+        "heading_change_reference_deg": _reference_turn_deg(lm),
+        "heading_change_gyro_only_deg": float(np.degrees(gyro_at(t1) - psi0)),
         "heading_at_end_vs_reverse_deg": float(np.degrees(wrap_angle(
-            psi_at(t1) - np.arctan2(lm.y_m[-1] - lm.y_m[-2], lm.x_m[-1] - lm.x_m[-2])))),
+            np.ravel(psi_at(t1))[0] - np.arctan2(lm.y_m[-1] - lm.y_m[-2],
+                                                lm.x_m[-1] - lm.x_m[-2])))),
     })
     return out, {"t_track": t_track, "xy_track": xy, "t_grid": t_grid, "e_grid": e_grid,
                  "steps": stp}

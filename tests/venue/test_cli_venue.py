@@ -1,0 +1,102 @@
+"""The real-venue commands on real IPIN 2023 logfiles: venue build, track LOGFILE --venue (CSV and
+the competition's submission format) and ipin-eval on a folder of other routes, with a broken
+logfile in it that must not stop the batch."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import data_dir
+from pocketnav.cli import main
+from pocketnav.venue.track import METHODS
+
+SURVEY = ["IPIN2023_T3_TrainingTrial23_repetition01.txt",
+          "IPIN2023_T3_TrainingTrial23_repetition02.txt",
+          "IPIN2023_T3_TrainingTrial27_repetition01.txt"]
+OTHER = "IPIN2023_T3_TrainingTrial26_repetition01.txt"  # a route the venue was not built from
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory):
+    """The three survey logfiles and the side files, copied as a user would lay them out."""
+    root = data_dir("ipin2023")
+    d = tmp_path_factory.mktemp("site")
+    (d / "survey").mkdir()
+    for name in SURVEY:
+        shutil.copy(root / "logfiles" / name, d / "survey" / name)
+    for name in ("references.csv", "BLE_Locations.csv"):
+        shutil.copy(root / name, d / name)
+    return d
+
+
+@pytest.fixture(scope="module")
+def venue(site):
+    out = site / "venue.json"
+    assert main(["venue", "build", str(site / "survey"), "--out", str(out)]) == 0
+    return out
+
+
+def test_venue_build_writes_a_venue_with_its_survey_and_side_files(venue, site):
+    v = json.loads(venue.read_text())
+    assert v["format"] == "pocketnav-venue"
+    assert [s["name"] for s in v["survey"]] == [Path(n).stem for n in SURVEY]
+    assert {s["route"] for s in v["survey"]} == {"r1", "r2"}  # two repetitions are one route
+    assert v["config"]["side_files"]["references"] == str(site / "references.csv")
+    assert v["frame"]["origin"] == "references.csv point 9999"
+    assert "leave-route-out over 2 routes" in v["cv"]["protocol"]
+    docs = [t for t in v["transmitters"].values() if t.get("position_source") == "documented"]
+    assert docs and all("documented_vs_estimate_m" in t for t in docs)
+
+
+def test_track_a_logfile_in_the_venue_and_write_the_submission(venue, site, tmp_path, capsys):
+    log = data_dir("ipin2023") / "logfiles" / OTHER
+    out, sub = tmp_path / "t.csv", tmp_path / "sub.csv"
+    rc = main(["track", str(log), "--venue", str(venue), "--out", str(out),
+               "--submission", str(sub)])
+    assert rc == 0, capsys.readouterr().err
+    lines = [ln for ln in out.read_text().splitlines() if not ln.startswith("#")]
+    assert lines[0] == ("t_s,x_m,y_m,floor,lat_deg,lon_deg,cov_xx_m2,cov_xy_m2,cov_yy_m2")
+    t = np.array([float(ln.split(",")[0]) for ln in lines[1:]])
+    assert np.allclose(np.diff(t), 0.5)  # 2 Hz
+    rows = [r.split(",") for r in sub.read_text().splitlines()]
+    assert len(rows) == len(t) and all(len(r) == 5 for r in rows)
+    lon, lat = float(rows[0][1]), float(rows[0][2])
+    assert 11.10 < lon < 11.12 and 49.45 < lat < 49.47  # Nuremberg
+    assert {r[3] for r in rows} == {"-2"} and {r[4] for r in rows} == {"100"}
+    # a method of the paper's table is refused with --venue (exit 2, one line)
+    rc = main(["track", str(log), "--venue", str(venue), "--method", "ekf-smart", "--out",
+               str(tmp_path / "x.csv")])
+    assert rc == 2 and "not a venue method" in capsys.readouterr().err
+
+
+def test_ipin_eval_on_other_routes_scores_every_method_and_survives_a_broken_logfile(
+        venue, tmp_path, capsys):
+    data = tmp_path / "data"
+    (data / "logfiles").mkdir(parents=True)
+    src = data_dir("ipin2023") / "logfiles" / OTHER
+    shutil.copy(src, data / "logfiles" / OTHER)
+    lines = src.read_text(encoding="latin-1").splitlines()
+    i = next(k for k, ln in enumerate(lines) if ln.startswith("ACCE;"))
+    lines[i + 5] = "ACCE;1.0;oops;0;0;9.8;3"
+    (data / "logfiles" / "broken.txt").write_text("\n".join(lines) + "\n", encoding="latin-1")
+    out = tmp_path / "ev"
+    rc = main(["ipin-eval", "--venue", str(venue), "--data", str(data), "--out", str(out)])
+    assert rc == 1  # a trial could not be read: a check failed, the others were still scored
+    res = json.loads((out / "ipin.json").read_text())
+    assert set(res) >= {"trials", "pooled", "venue", "version"}
+    t = res["trials"][Path(OTHER).stem]
+    assert set(t["methods"]) == set(METHODS)
+    for m in METHODS:
+        s = t["methods"][m]
+        assert set(s) >= {"p75_m", "cep50_m", "cep95_m", "floor_hit", "n_points"}
+        assert s["n_points"] == 13  # every landmark but the first
+    note = res["trials"]["broken"]["notes"][0]
+    assert res["trials"]["broken"]["error"] and f"broken.txt:{i + 6}: ACCE" in note
+    assert res["pooled"]["pdr"]["p75_m"] == t["methods"]["pdr"]["p75_m"]
+    assert (out / "report.md").is_file() and (out / "cdf.png").is_file()
+    assert len(list((out / "tracks").glob("*.csv"))) == len(METHODS)
