@@ -100,3 +100,27 @@ def test_ipin_eval_on_other_routes_scores_every_method_and_survives_a_broken_log
     assert res["pooled"]["pdr"]["p75_m"] == t["methods"]["pdr"]["p75_m"]
     assert (out / "report.md").is_file() and (out / "cdf.png").is_file()
     assert len(list((out / "tracks").glob("*.csv"))) == len(METHODS)
+
+
+def test_venue_build_survives_garbage_and_truncated_logfiles(site, tmp_path, capsys):
+    d = tmp_path / "survey"
+    shutil.copytree(site / "survey", d)
+    lines = (d / SURVEY[0]).read_text(encoding="latin-1").splitlines()
+    i = next(k for k, ln in enumerate(lines) if ln.startswith("WIFI;"))
+    (d / "garbage.txt").write_text("\n".join(lines[:i] + ["WIFI;1.0;x"]) + "\n",
+                                   encoding="latin-1")
+    (d / "truncated.txt").write_text("\n".join(lines[:i]) + "\n", encoding="latin-1")
+    out = tmp_path / "v.json"
+    assert main(["venue", "build", str(d), "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "garbage.txt" in err and "not read" in err
+    v = json.loads(out.read_text())
+    assert [s["name"] for s in v["survey"]] == [Path(n).stem for n in SURVEY]
+    # nothing readable at all: one clear line, exit 2, no file
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "garbage.txt").write_text("\n".join(lines[:i] + ["WIFI;1.0;x"]) + "\n",
+                                     encoding="latin-1")
+    assert main(["venue", "build", str(bad), "--out", str(tmp_path / "w.json")]) == 2
+    assert "no recording could be read" in capsys.readouterr().err
+    assert not (tmp_path / "w.json").exists()
