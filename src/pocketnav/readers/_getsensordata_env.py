@@ -24,35 +24,34 @@ def _sensor_times(tag: str, a: np.ndarray, lines: list[int], path: Path,
     return t[keep], keep
 
 
-def _read_pressure(rows: dict[str, _Rows], path: Path, repairs: dict[str, int],
-                   clock: dict[str, Any]) -> Pressure | None:
-    r = rows.get("PRES")
+def _read_value(tag: str, col: int, name: str, lo: float, hi: float, unit: str,
+                rows: dict[str, _Rows], path: Path, repairs: dict[str, int],
+                clock: dict[str, Any]) -> tuple[np.ndarray, np.ndarray] | None:
+    """Times and one value column of a ``tag`` line type, the value checked against ``[lo, hi]``
+    (an out-of-range value names the line and the expected ``unit``); repeated times counted."""
+    r = rows.get(tag)
     if r is None:
         return None
-    _check_nfields("PRES", r, path)
-    a = _floats("PRES", r, [1, 2, 3], ["AppTs", "SensorTs", "pressure"], path)
-    bad = np.flatnonzero((a[:, 2] < 300.0) | (a[:, 2] > 1100.0))
+    _check_nfields(tag, r, path)
+    a = _floats(tag, r, [1, 2, col], ["AppTs", "SensorTs", name], path)
+    bad = np.flatnonzero((a[:, 2] < lo) | (a[:, 2] > hi))
     if bad.size:
-        raise InputError(f"PRES: pressure {a[bad[0], 2]!r}; expected mbar (hPa) in [300, 1100]",
+        raise InputError(f"{tag}: {name} {a[bad[0], 2]!r}; expected {unit} in [{lo:g}, {hi:g}]",
                          path, r.lines[int(bad[0])])
-    t, keep = _sensor_times("PRES", a, r.lines, path, clock)
+    t, keep = _sensor_times(tag, a, r.lines, path, clock)
     if (~keep).any():
-        repairs["pres_duplicate_t_dropped"] = int((~keep).sum())
-    return Pressure(t, a[keep, 2])
+        repairs[f"{tag.lower()}_duplicate_t_dropped"] = int((~keep).sum())
+    return t, a[keep, 2]
+
+
+def _read_pressure(rows: dict[str, _Rows], path: Path, repairs: dict[str, int],
+                   clock: dict[str, Any]) -> Pressure | None:
+    got = _read_value("PRES", 3, "pressure", 300.0, 1100.0, "mbar (hPa)", rows, path, repairs,
+                      clock)
+    return None if got is None else Pressure(*got)
 
 
 def _read_orientation(rows: dict[str, _Rows], path: Path, repairs: dict[str, int],
                       clock: dict[str, Any]) -> Orientation | None:
-    r = rows.get("AHRS")
-    if r is None:
-        return None
-    _check_nfields("AHRS", r, path)
-    a = _floats("AHRS", r, [1, 2, 5], ["AppTs", "SensorTs", "yaw"], path)
-    bad = np.flatnonzero(np.abs(a[:, 2]) > 360.0)
-    if bad.size:
-        raise InputError(f"AHRS: yaw {a[bad[0], 2]!r}; expected degrees in [-360, 360]", path,
-                         r.lines[int(bad[0])])
-    t, keep = _sensor_times("AHRS", a, r.lines, path, clock)
-    if (~keep).any():
-        repairs["ahrs_duplicate_t_dropped"] = int((~keep).sum())
-    return Orientation(t, np.radians(a[keep, 2]))
+    got = _read_value("AHRS", 5, "yaw", -360.0, 360.0, "degrees", rows, path, repairs, clock)
+    return None if got is None else Orientation(got[0], np.radians(got[1]))
