@@ -6,7 +6,7 @@ walks this module learns (every quantity named in :mod:`pocketnav.venue.model`):
 Routes
     Walks whose landmark sequences agree (same positions within ``ROUTE_TOL_M`` and floors) are one
     route: repetitions of a route are never split between fitting and scoring.
-Step length and heading (:func:`calibrate_pdr`)
+Step length and heading (:func:`calibrate_pdr`; per phone model with :func:`per_device_pdr`)
     ``K`` = total landmark-segment length / total Weinberg factor of the steps inside them;
     heading offset = the length-weighted circular mean of ``segment direction - mean yaw`` over
     straight segments with a coherent yaw (:func:`pocketnav.imu.handheld.segment_heading_offsets`);
@@ -245,6 +245,25 @@ def corridor_segments(walks: Sequence[Walk]) -> tuple[np.ndarray, np.ndarray]:
     return np.array(rows, dtype=float).reshape(-1, 5), np.array(floors, dtype=np.int64)
 
 
+MIN_DEVICE_WALKS = 4
+"""A phone model gets its own step-length constant and heading offset from at least this many
+survey walks (fewer: the venue's)."""
+
+
+def per_device_pdr(walks: Sequence[Walk]) -> dict[str, dict[str, float]]:
+    """``weinberg_k`` and ``heading_offset_rad`` per phone model with ``MIN_DEVICE_WALKS`` survey
+    walks or more."""
+    out: dict[str, dict[str, float]] = {}
+    for dev in sorted({w.device for w in walks if w.device}):
+        mine = [w for w in walks if w.device == dev]
+        if len(mine) >= MIN_DEVICE_WALKS:
+            cal = calibrate_pdr(mine)
+            out[str(dev)] = {"weinberg_k": cal["weinberg_k"],
+                             "heading_offset_rad": cal["heading_offset_rad"],
+                             "n_walks": float(len(mine))}
+    return out
+
+
 def venue_from(walks: Sequence[Walk], windows: dict[str, float], k: int,
                params: VenueEkfParams, frame: LocalFrame | None = None) -> Venue:
     """A venue of these survey walks with given settings (no cross-validation)."""
@@ -253,7 +272,8 @@ def venue_from(walks: Sequence[Walk], windows: dict[str, float], k: int,
     seg, seg_floor = corridor_segments(walks)
     return Venue(frame, levels, src, cal["weinberg_k"], cal["heading_offset_rad"],
                  cal["heading_spread_rad"], cal["directions_rad"],
-                 fingerprints(walks, windows, k), params, seg, seg_floor)
+                 fingerprints(walks, windows, k), params, seg, seg_floor,
+                 per_device_pdr(walks))
 
 
 def score_walk(walk: Walk, ev: dict[str, Any]) -> dict[str, Any]:

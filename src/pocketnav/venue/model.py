@@ -10,7 +10,9 @@
     lower), from the barometer at the landmark presses of walks that change floor; ``source``.
 ``pdr``
     ``weinberg_k`` (the step-length constant), ``heading_offset_rad`` (walking direction = the
-    phone's yaw + offset) with its spread over the survey's straight segments, and
+    phone's yaw + offset) with its spread over the survey's straight segments, ``per_device``
+    (the same two per phone model with enough survey walks: a phone is held, and often walked, by
+    one person), and
     ``directions_rad`` (the directions the building's corridors run along, modulo 180 degrees).
 ``fingerprint``
     The map, stored sparse: per row the columns heard (``heard``) and their RSS (``rss_dbm``, dBm)
@@ -107,11 +109,20 @@ class Venue:
     params: VenueEkfParams
     corridors: FloatArray = field(default_factory=lambda: np.zeros((0, 5)))
     corridor_floor: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, np.int64))
+    per_device: dict[str, dict[str, float]] = field(default_factory=dict)
     transmitters: dict[str, dict[str, Any]] = field(default_factory=dict)
     cv: dict[str, Any] = field(default_factory=dict)
     survey: list[dict[str, Any]] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     config: dict[str, Any] = field(default_factory=dict)
+
+    def pdr_for(self, device: str | None) -> tuple[float, float]:
+        """``(weinberg_k, heading_offset_rad)`` of a phone model: its own when the survey had
+        enough of its walks, else the venue's."""
+        d = self.per_device.get(device or "")
+        if d is None:
+            return self.weinberg_k, self.heading_offset_rad
+        return d["weinberg_k"], d["heading_offset_rad"]
 
     def floor_of(self, p_hpa: FloatArray, p0_hpa: float, floor0: int) -> NDArray[np.int64]:
         """Floor at pressures ``p_hpa`` of a walk that was at ``p0_hpa`` on ``floor0``: the floor
@@ -135,7 +146,7 @@ class Venue:
                        "source": self.levels_source},
             "pdr": {"weinberg_k": self.weinberg_k, "heading_offset_rad": self.heading_offset_rad,
                     "heading_spread_rad": self.heading_spread_rad,
-                    "directions_rad": self.directions_rad},
+                    "directions_rad": self.directions_rad, "per_device": self.per_device},
             "fingerprint": None if fp is None else {
                 "k": fp.k, "windows_s": fp.windows_s, "transmitters": fp.transmitters,
                 "heard": [np.flatnonzero(np.isfinite(row)).tolist() for row in fp.rss_dbm],
@@ -182,6 +193,8 @@ class Venue:
                                                     for k, v in d["filter"].items()}),
                        np.array([r[:5] for r in d["corridors"]], dtype=float).reshape(-1, 5),
                        np.array([r[5] for r in d["corridors"]], dtype=np.int64),
+                       {str(k): {kk: float(vv) for kk, vv in v.items()}
+                        for k, v in pdr.get("per_device", {}).items()},
                        dict(d.get("transmitters", {})), dict(d.get("cv", {})),
                        list(d.get("survey", [])), list(d.get("notes", [])),
                        dict(d.get("config", {})))

@@ -63,6 +63,14 @@ class Walk:
         return self.session.landmarks
 
     @property
+    def device(self) -> str | None:
+        """The phone's model as the recording names it (the per-device step and heading
+        calibration of a venue is looked up by it)."""
+        d = (self.session.meta.get("devices") or {}).get("phone") or {}
+        m = d.get("model") if isinstance(d, dict) else None
+        return str(m) if m else None
+
+    @property
     def t_start_s(self) -> float:
         """Where a track starts: the first landmark press (the competition's rule), else the
         session start."""
