@@ -39,8 +39,10 @@ ROUTES = {
 }
 
 
-def walk(route: str, seed: int, yaw_noise_deg: float = 3.0, rss_noise_db: float = 3.0) -> Session:
-    """One repetition of a route (module docstring); ``seed`` makes its noise."""
+def walk(route: str, seed: int, yaw_noise_deg: float = 3.0, rss_noise_db: float = 3.0,
+         step_len_m: float = STEP_LEN_M, device: str | None = None) -> Session:
+    """One repetition of a route (module docstring); ``seed`` makes its noise; ``device`` names
+    the phone model (a walker with ``step_len_m`` steps)."""
     rng = np.random.default_rng(seed)
     floor, corners = ROUTES[route]
     corners = rot(corners)
@@ -48,7 +50,7 @@ def walk(route: str, seed: int, yaw_noise_deg: float = 3.0, rss_noise_db: float 
     pts, heads = [corners[0]], []
     for a, b in zip(corners[:-1], corners[1:], strict=True):
         d = b - a
-        n = int(round(np.hypot(*d) / STEP_LEN_M))
+        n = int(round(np.hypot(*d) / step_len_m))
         for j in range(1, n + 1):
             pts.append(a + d * j / n)
             heads.append(np.arctan2(d[1], d[0]))
@@ -76,7 +78,7 @@ def walk(route: str, seed: int, yaw_noise_deg: float = 3.0, rss_noise_db: float 
     corner_idx = [0]
     acc_n = 0
     for a, b in zip(corners[:-1], corners[1:], strict=True):
-        acc_n += int(round(np.hypot(*(b - a)) / STEP_LEN_M))
+        acc_n += int(round(np.hypot(*(b - a)) / step_len_m))
         corner_idx.append(acc_n)
     t_lm = np.array([1.0] + [t_steps[i - 1] + 0.3 for i in corner_idx[1:]])
     lm = Landmarks(t_lm, corners[:, 0], corners[:, 1])
@@ -97,6 +99,8 @@ def walk(route: str, seed: int, yaw_noise_deg: float = 3.0, rss_noise_db: float 
     wifi = WifiScans(np.array(rows_t), np.array(rows_s), np.array(rows_id), np.array(rows_r,
                                                                                       float))
     meta = new_meta(name=f"{route}_{seed}")
+    if device is not None:
+        meta["devices"] = {"phone": {"model": device}}
     meta["landmarks_floor"] = [floor] * len(lm)
     s = Session(meta=meta)
     s.imu, s.orientation, s.pressure, s.landmarks = imu, ori, pres, lm

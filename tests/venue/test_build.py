@@ -112,3 +112,17 @@ def test_a_new_walk_is_tracked_from_its_first_landmark_with_every_method(venue):
     assert scores["fused"]["p75_m"] < 2.0
     # the radio alone is far coarser than the steps
     assert scores["knn"]["p75_m"] > scores["pdr"]["p75_m"]
+
+
+def test_each_phone_model_gets_its_own_step_length_constant():
+    from pocketnav.venue.build import per_device_pdr
+
+    a = [prepare(walk(r, s, device="A")) for r in ("loop", "ell") for s in (1, 2)]
+    b = [prepare(walk(r, s, step_len_m=0.8, device="B")) for r in ("loop", "ell") for s in (3, 4)]
+    few = [prepare(walk("loop", 5, device="C"))]
+    got = per_device_pdr(a + b + few)
+    assert set(got) == {"A", "B"}  # C has fewer than MIN_DEVICE_WALKS survey walks
+    assert got["B"]["weinberg_k"] / got["A"]["weinberg_k"] == pytest.approx(0.8 / 0.7, rel=0.03)
+    v = build_venue(a + b + few, grid=GRID)
+    assert v.pdr_for("B") == (got["B"]["weinberg_k"], v.heading_offset_rad)
+    assert v.pdr_for("C") == (v.weinberg_k, v.heading_offset_rad)

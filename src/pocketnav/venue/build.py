@@ -246,13 +246,13 @@ def corridor_segments(walks: Sequence[Walk]) -> tuple[np.ndarray, np.ndarray]:
 
 
 MIN_DEVICE_WALKS = 4
-"""A phone model gets its own step-length constant and heading offset from at least this many
-survey walks (fewer: the venue's)."""
+"""A phone model gets its own step-length constant from at least this many survey walks (fewer:
+the venue's)."""
 
 
 def per_device_pdr(walks: Sequence[Walk]) -> dict[str, dict[str, float]]:
-    """``weinberg_k`` and ``heading_offset_rad`` per phone model with ``MIN_DEVICE_WALKS`` survey
-    walks or more."""
+    """``weinberg_k`` per phone model with ``MIN_DEVICE_WALKS`` survey walks or more (with its
+    heading offset, reported; the tracker uses the venue's, :meth:`Venue.pdr_for`)."""
     out: dict[str, dict[str, float]] = {}
     for dev in sorted({w.device for w in walks if w.device}):
         mine = [w for w in walks if w.device == dev]

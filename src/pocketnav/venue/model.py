@@ -11,7 +11,7 @@
 ``pdr``
     ``weinberg_k`` (the step-length constant), ``heading_offset_rad`` (walking direction = the
     phone's yaw + offset) with its spread over the survey's straight segments, ``per_device``
-    (the same two per phone model with enough survey walks: a phone is held, and often walked, by
+    (the step-length constant per phone model with enough survey walks: a phone is often walked by
     one person), and
     ``directions_rad`` (the directions the building's corridors run along, modulo 180 degrees).
 ``fingerprint``
@@ -117,12 +117,11 @@ class Venue:
     config: dict[str, Any] = field(default_factory=dict)
 
     def pdr_for(self, device: str | None) -> tuple[float, float]:
-        """``(weinberg_k, heading_offset_rad)`` of a phone model: its own when the survey had
-        enough of its walks, else the venue's."""
+        """``(weinberg_k, heading_offset_rad)`` of a phone model: its own step-length constant
+        when the survey had enough of its walks, else the venue's; the venue's heading offset (a
+        per-phone offset was measured worse, docs/real_venue.md)."""
         d = self.per_device.get(device or "")
-        if d is None:
-            return self.weinberg_k, self.heading_offset_rad
-        return d["weinberg_k"], d["heading_offset_rad"]
+        return (self.weinberg_k if d is None else d["weinberg_k"]), self.heading_offset_rad
 
     def floor_of(self, p_hpa: FloatArray, p0_hpa: float, floor0: int) -> NDArray[np.int64]:
         """Floor at pressures ``p_hpa`` of a walk that was at ``p0_hpa`` on ``floor0``: the floor

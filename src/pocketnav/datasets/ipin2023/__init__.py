@@ -40,7 +40,7 @@ BLE WLS
     ranging model: the power-weighted centroid of the heard beacons, ``p = sum w_k a_k / sum w_k``,
     ``w_k = 10^(RSS_k / 10)`` (:func:`weighted_centroid`), on the same epochs.
 
-Hand-held PDR (acceleration-norm peaks + Weinberg length + gyro heading)
+Hand-held PDR (acceleration-norm peaks + Weinberg length + the phone's yaw or the gyro heading)
     ``a(t) = |f_b(t)|`` resampled to a uniform grid and low-passed (zero-phase 2nd-order
     Butterworth, ``step_lowpass_hz``); each peak of ``a - g`` higher than ``min_peak_mps2`` with
     prominence ``min_prominence_mps2`` and at least ``min_step_s`` after the previous one is a step
@@ -51,8 +51,11 @@ Hand-held PDR (acceleration-norm peaks + Weinberg length + gyro heading)
     ``psi_dot = omega_b . u_b - b``, ``u_b`` = the low-passed specific-force direction (up), bias ``b``
     = the median of ``omega_b . u_b`` while standing still before the first press (the annex's
     trials start with the walker standing), integrated from ``psi_0`` = the direction from the first
-    to the second landmark. The AHRS lines (the phone's fused orientation) are *not* used. The track
-    starts at the first landmark at its press time. Reported: step count and cadence, error at each
+    to the second landmark. When the logfile has AHRS lines (the phone's fused orientation), the
+    heading is instead the phone's yaw plus an offset fitted on the outbound half's straight
+    segments (:func:`pocketnav.imu.handheld.fit_heading_offset`): the gyro-only heading drifted
+    79-279 deg over the 38 shared trials; both net turns are reported, with the reference's own
+    (``heading_change_reference_deg``). The track starts at the first landmark at its press time. Reported: step count and cadence, error at each
     press, RMSE / p90 along the reference on the 1 s grid, for the return half and overall.
 """
 
