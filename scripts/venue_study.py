@@ -69,6 +69,7 @@ def run(root: Path, routes: Sequence[str] | None = None, log: Any = None) -> dic
         train = [w for n, w in walks.items() if route_of(n) != r]
         v = build_venue(train, frame, documented)
         folds[r] = {"chosen": v.cv.get("chosen"), "weinberg_k": v.weinberg_k,
+                    "per_device": v.per_device,
                     "heading_offset_deg": float(np.degrees(v.heading_offset_rad)),
                     "levels_hpa": {str(k): x for k, x in v.levels_hpa.items()},
                     "build_s": round(time.perf_counter() - t, 1)}
@@ -128,14 +129,15 @@ def markdown(res: dict[str, Any]) -> str:
         lines.append(f"| {m} | {_f(s['p75_m'])} | {_f(s['cep50_m'])} | {_f(s['cep95_m'])} | "
                      f"{_f(s['floor_hit'], True)} | {s['n_points']} |")
     lines += ["", "| left-out route | windows (s) | k | fix sigma (m) | building-direction gate "
-              "(deg) | corridor gate (m) | inner p75 (m) | K | heading offset (deg) |",
-              "|---|---|---|---|---|---|---|---|---|"]
+              "(deg) | corridor gate (m) | K per phone | inner p75 (m) | K | heading offset (deg) |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
     for r, f in sorted(res["folds"].items()):
         c = f["chosen"] or {}
         win = ", ".join(f"{k} {v:g}" for k, v in sorted((c.get("windows_s") or {}).items()))
         lines.append(f"| {r} | {win} | {c.get('k')} | "
                      f"{c.get('fix_sigma_m') if c.get('fix_sigma_m') is not None else 'off'} | "
                      f"{c.get('hde_gate_deg'):g} | {c.get('corridor_gate_m', 0.0):g} | "
+                     f"{'yes' if c.get('per_device_k') else 'no'} | "
                      f"{_f(c.get('p75_m'))} | {f['weinberg_k']:.3f} | "
                      f"{f['heading_offset_deg']:.1f} |")
     lines += ["", "Trials where fused's p75 is >= 25 % below: "

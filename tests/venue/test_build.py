@@ -4,6 +4,8 @@ venue was not built from."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -74,7 +76,7 @@ def test_transmitters_are_found_on_their_floor_near_their_position(venue):
 def test_settings_come_from_the_leave_route_out_and_the_file_round_trips(venue, tmp_path):
     cv = venue.cv
     assert "leave-route-out over 5 routes" in cv["protocol"]
-    assert len(cv["table"]) == 8 and cv["chosen"] == min(cv["table"], key=lambda r: r["p75_m"])
+    assert len(cv["table"]) == 16 and cv["chosen"] == min(cv["table"], key=lambda r: r["p75_m"])
     venue.save(tmp_path / "v.json")
     v2 = Venue.load(tmp_path / "v.json")
     assert v2.to_dict() == venue.to_dict()
@@ -123,6 +125,9 @@ def test_each_phone_model_gets_its_own_step_length_constant():
     got = per_device_pdr(a + b + few)
     assert set(got) == {"A", "B"}  # C has fewer than MIN_DEVICE_WALKS survey walks
     assert got["B"]["weinberg_k"] / got["A"]["weinberg_k"] == pytest.approx(0.8 / 0.7, rel=0.03)
-    v = build_venue(a + b + few, grid=GRID)
+    v = build_venue(a + b + few, grid=replace(GRID, per_device_k=(True,)))
     assert v.pdr_for("B") == (got["B"]["weinberg_k"], v.heading_offset_rad)
     assert v.pdr_for("C") == (v.weinberg_k, v.heading_offset_rad)
+    # when the leave-route-out picks one constant, every phone gets it
+    one = build_venue(a + b + few, grid=replace(GRID, per_device_k=(False,)))
+    assert one.per_device == {} and one.pdr_for("B") == (one.weinberg_k, one.heading_offset_rad)

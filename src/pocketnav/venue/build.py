@@ -26,8 +26,8 @@ Transmitters (:func:`pocketnav.venue.transmitters.transmitter_table`)
 Corridors (:func:`corridor_segments`)
     The survey's straight landmark-to-landmark segments, each kept once.
 Filter settings (:func:`choose_settings`)
-    The fingerprint windows, ``k``, the fix sigma, the building-direction gate and the corridor gate
-    of the fused filter are chosen by leave-route-out over the survey walks: each route is tracked with a venue
+    The fingerprint windows, ``k``, one step-length constant or one per phone model, the fix sigma,
+    the building-direction gate and the corridor gate of the fused filter are chosen by leave-route-out over the survey walks: each route is tracked with a venue
     learnt from the other routes only, and the setting with the lowest pooled competition score
     (p75 of the landmark errors, :func:`pocketnav.metrics.competition_score`) wins. With a single
     route there is nothing to cross-validate: the defaults are kept and the venue says so.
@@ -78,12 +78,14 @@ class BuildGrid:
     fix_sigma_m: tuple[float, ...] = (10.0, 16.0, float("inf"))
     hde_gate_deg: tuple[float, ...] = (0.0, 25.0, 35.0)
     corridor_gate_m: tuple[float, ...] = (0.0, 3.0, 6.0)
+    per_device_k: tuple[bool, ...] = (False, True)
 
     def to_dict(self) -> dict[str, Any]:
         return {"windows": [dict(w) for w in self.windows], "k": list(self.k),
                 "fix_sigma_m": [None if not np.isfinite(s) else s for s in self.fix_sigma_m],
                 "hde_gate_deg": list(self.hde_gate_deg),
-                "corridor_gate_m": list(self.corridor_gate_m)}
+                "corridor_gate_m": list(self.corridor_gate_m),
+                "per_device_k": list(self.per_device_k)}
 
 
 def _survey(walks: Sequence[Walk]) -> list[Walk]:
@@ -306,24 +308,27 @@ def choose_settings(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGri
                 for w in test:
                     t0, p0, _ = start_of(w)
                     ft, fxy, _ = knn_fixes(w, v, maps, t0, floors="baro")
-                    t, kind, length, psi, xy, straight = _events(w, v, t0, ft, fxy)
-                    tt = np.concatenate([[t0], t])
-                    fl = baro_floors(w, v, tt)
-                    for sig, gate, cg in product(grid.fix_sigma_m, grid.hde_gate_deg,
-                                                 grid.corridor_gate_m):
-                        prm = replace(base, fix_sigma_m=sig, hde_gate_rad=float(np.radians(gate)),
-                                      corridor_gate_m=cg)
-                        run = run_venue_ekf(t, kind, length, psi, xy,
-                                            np.array([p0[0], p0[1], 0.0]),
-                                            np.array(v.directions_rad), straight, prm,
-                                            v.corridors, v.corridor_floor, fl[1:])
-                        ev = {"t_s": tt, "xy_m": np.vstack([p0, run.x[:, :2]]), "floor": fl,
-                              "cov_m2": np.zeros((len(tt), 2, 2))}
-                        errs.setdefault((win, k, sig, gate, cg), []).append(score_walk(w, ev))
+                    for per_dev in grid.per_device_k:
+                        vd = v if per_dev else replace(v, per_device={})
+                        t, kind, length, psi, xy, straight = _events(w, vd, t0, ft, fxy)
+                        tt = np.concatenate([[t0], t])
+                        fl = baro_floors(w, v, tt)
+                        for sig, gate, cg in product(grid.fix_sigma_m, grid.hde_gate_deg,
+                                                     grid.corridor_gate_m):
+                            prm = replace(base, fix_sigma_m=sig, corridor_gate_m=cg,
+                                          hde_gate_rad=float(np.radians(gate)))
+                            run = run_venue_ekf(t, kind, length, psi, xy,
+                                                np.array([p0[0], p0[1], 0.0]),
+                                                np.array(v.directions_rad), straight, prm,
+                                                v.corridors, v.corridor_floor, fl[1:])
+                            ev = {"t_s": tt, "xy_m": np.vstack([p0, run.x[:, :2]]), "floor": fl,
+                                  "cov_m2": np.zeros((len(tt), 2, 2))}
+                            errs.setdefault((win, k, per_dev, sig, gate, cg), []).append(
+                                score_walk(w, ev))
     table = []
-    for (win, k, sig, gate, cg), e in errs.items():
+    for (win, k, per_dev, sig, gate, cg), e in errs.items():
         sc = competition_score(e)
-        table.append({"windows_s": dict(win), "k": k,
+        table.append({"windows_s": dict(win), "k": k, "per_device_k": per_dev,
                       "fix_sigma_m": None if not np.isfinite(sig) else sig, "hde_gate_deg": gate,
                       "corridor_gate_m": cg, "p75_m": sc["p75_m"], "floor_hit": sc["floor_hit"],
                       "n_points": sc["n_points"]})
@@ -358,6 +363,8 @@ def build_venue(walks: Sequence[Walk], frame: LocalFrame | None = None,
                      "not chosen by cross-validation")
         windows, k, params = dict(grid.windows[-1]), grid.k[len(grid.k) // 2], base
     v = venue_from(sw, windows, k, params, frame)
+    if not cv.get("chosen", {}).get("per_device_k", False):
+        v.per_device = {}  # the leave-route-out chose one constant for every phone
     kinds = sorted({k for w in sw for k, sc in w.session.wifi.items() if len(sc)})
     tx_fp = fingerprints(sw, {k: TX_WINDOW_S for k in kinds}, 1) if kinds else None
     if v.fingerprints is not None and tx_fp is not None:
