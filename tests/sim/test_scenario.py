@@ -52,8 +52,9 @@ def test_validation_names_the_key(raw):
     _bad(raw, lambda d: d["paths"][1].__setitem__("nominal_length_m", 700.0),
          r"paths\[1\]\.nominal_length_m: 700 m but the waypoints")
     _bad(raw, lambda d: d["paths"][2].__setitem__("name", "path1"), r"paths\[2\]\.name: duplicate")
-    _bad(raw, lambda d: d["paths"][0].__setitem__("waypoints", [[0, 0], [10, 0], [0, 0.5]]),
-         r"paths\[0\]\.waypoints: turn of")
+    turnaround = copy.deepcopy(raw)  # a turn-around is a valid walk (walked as two half turns)
+    turnaround["paths"][0]["waypoints"] = [[1, 1], [10, 1], [1, 1.5]]
+    assert parse_scenario(turnaround).paths[0].xy_m.shape == (3, 2)
     _bad(raw, lambda d: d["paths"][0].__setitem__("waypoints", [[0, 0], ["a", 0]]),
          r"paths\[0\]\.waypoints\[1\]")
     _bad(raw, lambda d: d["paths"][0].__setitem__("gyro_turn_on_bias_dps", [1, 2]),

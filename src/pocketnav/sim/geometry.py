@@ -6,6 +6,11 @@ radius ``r`` tangent to both segments (a fillet), so the heading is continuous a
 most 45 % of an adjacent segment). With turn angle ``D`` the arc starts ``r tan(|D|/2)`` before the
 waypoint and cuts the corner by ``(2 tan(|D|/2) - |D|) r`` of length.
 
+A turn sharper than ``MAX_FILLET_DEG`` (up to a 180 deg turn-around) has no usable fillet; it is
+walked as two half turns of ``D / 2`` at two points ``UTURN_WIDTH_M`` apart, centred on the
+waypoint across the bisecting direction (a walker turning round in a corridor steps sideways a
+little): the waypoint's arc length is the middle of that short connecting line.
+
 Wall losses count the walls crossed by the straight segment device -> anchor (proper segment
 intersection, orientation test).
 """
@@ -18,6 +23,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
+
+MAX_FILLET_DEG = 135.0
+"""Sharpest turn walked as one fillet arc; sharper turns are two half turns (module docstring)."""
+UTURN_WIDTH_M = 0.7
+"""Distance between the two half turns of a sharp turn, m."""
 
 
 @dataclass(frozen=True)
@@ -72,9 +82,37 @@ class PathGeometry:
         return self.p0_m[k, 0] + dx, self.p0_m[k, 1] + dy, h
 
 
-def build_path(waypoints_m: FloatArray, turn_radius_m: float) -> PathGeometry:
-    """Lines and fillet arcs through ``waypoints_m`` ((P, 2), m)."""
+def expand_sharp_turns(waypoints_m: FloatArray) -> tuple[FloatArray, list[tuple[int, int]]]:
+    """Replace each waypoint with a turn sharper than ``MAX_FILLET_DEG`` by two points
+    ``UTURN_WIDTH_M`` apart (module docstring).
+
+    Returns
+    -------
+    points_m : (P', 2) float
+    index : list of (first, last)
+        For each original waypoint, its first and last index in ``points_m``.
+    """
     p = np.asarray(waypoints_m, float)
+    d = np.diff(p, axis=0)
+    hd = np.arctan2(d[:, 1], d[:, 0])
+    turn = np.angle(np.exp(1j * np.diff(hd)))
+    out: list[FloatArray] = []
+    index: list[tuple[int, int]] = []
+    for i in range(len(p)):
+        if 0 < i < len(p) - 1 and abs(turn[i - 1]) > np.radians(MAX_FILLET_DEG):
+            h = hd[i - 1] + 0.5 * turn[i - 1]
+            off = 0.5 * UTURN_WIDTH_M * np.array([np.cos(h), np.sin(h)])
+            index.append((len(out), len(out) + 1))
+            out += [p[i] - off, p[i] + off]
+        else:
+            index.append((len(out), len(out)))
+            out.append(p[i])
+    return np.array(out), index
+
+
+def build_path(waypoints_m: FloatArray, turn_radius_m: float) -> PathGeometry:
+    """Lines and fillet arcs through ``waypoints_m`` ((P, 2), m); sharp turns as two half turns."""
+    p, index = expand_sharp_turns(np.asarray(waypoints_m, float))
     d = np.diff(p, axis=0)
     seg = np.hypot(d[:, 0], d[:, 1])
     hd = np.arctan2(d[:, 1], d[:, 0])
@@ -116,8 +154,9 @@ def build_path(waypoints_m: FloatArray, turn_radius_m: float) -> PathGeometry:
             else:
                 wp_s[j] = s
     wp_s[-1] = s
+    wp_orig = np.array([0.5 * (wp_s[a] + wp_s[b]) for a, b in index])
     return PathGeometry(np.array(s0), np.array(ln), np.array(p0), np.unwrap(np.array(h0)),
-                        np.array(kap), wp_s)
+                        np.array(kap), wp_orig)
 
 
 def walked_length_m(waypoints_m: FloatArray, turn_radius_m: float) -> float:

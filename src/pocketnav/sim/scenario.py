@@ -48,8 +48,9 @@ PLACEMENTS = ("front", "back", "front_inv", "back_inv")
 """Pocket placements (as in the sp_sw_har dataset): front / back trouser pocket, screen facing out,
 phone top up; ``_inv``: upside down."""
 
-MAX_TURN_DEG = 135.0
-"""Largest direction change allowed at a waypoint (a walker does not U-turn on a fillet)."""
+MAX_TURN_DEG = 180.0
+"""Largest direction change at a waypoint: any turn up to a turn-around is allowed; turns sharper
+than :data:`pocketnav.sim.geometry.MAX_FILLET_DEG` are walked as two half turns."""
 
 
 @dataclass(frozen=True)
@@ -170,6 +171,9 @@ WALKER_KEYS: dict[str, Spec] = {
     "turn_radius_m": _s(0.9, "m", "Radius of the walked arc at a turn (cut by short segments).",
                         0.05, 10),
     "stop_prob": _s(0.25, "", "Probability of pausing at a turn landmark.", 0, 1),
+    "stop_two_presses_prob": _s(0.0, "", "Probability that a pause at a landmark is pressed on "
+                                "arrival and again on leaving (two presses at the same place), "
+                                "otherwise on arrival only.", 0, 1),
     "stop_min_s": _s(1.0, "s", "Shortest pause.", 0, 600),
     "stop_max_s": _s(4.0, "s", "Longest pause.", 0, 600),
     "start_still_s": _s(5.0, "s", "Standing still before the first step.", 0, 600),
@@ -212,6 +216,10 @@ WALKER_KEYS: dict[str, Spec] = {
     "landmark_delay_s": _s(0.15, "s", "Mean delay of a landmark press after passing the landmark.",
                            -5, 5),
     "landmark_sigma_s": _s(0.25, "s", "Std of the landmark press timing error.", 0, 10),
+    "landmark_spacing_max_m": _s(0.0, "m", "Longest walk between consecutive landmarks: longer "
+                                 "stretches between the path's landmark waypoints get equally "
+                                 "spaced landmarks on the walked path (0 = landmarks at the "
+                                 "landmark waypoints only).", 0, 1e4),
 }
 
 PATH_KEYS: dict[str, Spec] = {
@@ -344,12 +352,6 @@ def _check_walk_geometry(ctx: _Ctx, key: str, pts: tuple[tuple[float, float], ..
     if np.any(seg < 0.5):
         i = int(np.flatnonzero(seg < 0.5)[0])
         raise ctx.err(key, f"waypoints {i} and {i + 1} are {seg[i]:.2f} m apart (expected >= 0.5 m)")
-    h = np.arctan2(d[:, 1], d[:, 0])
-    turn = np.degrees(np.abs(np.angle(np.exp(1j * np.diff(h)))))
-    if np.any(turn > MAX_TURN_DEG):
-        i = int(np.flatnonzero(turn > MAX_TURN_DEG)[0]) + 1
-        raise ctx.err(key, f"turn of {turn[i - 1]:.0f} deg at waypoint {i} (at most {MAX_TURN_DEG:g} "
-                      "deg: split a U-turn into two turns)")
 
 
 def parse_scenario(data: dict[str, Any], source: str = "<scenario>") -> Scenario:

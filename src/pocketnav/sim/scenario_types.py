@@ -137,6 +137,7 @@ class Walker:
     turn_speed_factor: float
     turn_radius_m: float
     stop_prob: float
+    stop_two_presses_prob: float
     stop_min_s: float
     stop_max_s: float
     start_still_s: float
@@ -168,6 +169,7 @@ class Walker:
     placement_tilt_deg: float
     landmark_delay_s: float
     landmark_sigma_s: float
+    landmark_spacing_max_m: float
 
 
 @dataclass(frozen=True)

@@ -50,6 +50,8 @@ DS_M = 0.05
 """Arc-length step of the speed profile, m."""
 REVERSAL_S = 0.015
 """Gaussian smoothing of the thigh pitch (finite angular acceleration at the reversals), s."""
+RAMP_M = 1.5
+"""Distance over which the walker slows to a pause (and speeds up after it), m."""
 IMPACT_OTHER_LEG = 0.4
 """Share of the other leg's heel-strike transient felt by the instrumented thigh."""
 
@@ -79,9 +81,10 @@ class Motion:
     step_instrumented : (S,) bool
         Whether the event is a heel strike of the instrumented leg (a thigh-pitch maximum).
     landmark_t_s : (L,) float
-        When the walker is at each landmark waypoint (before the human press error), s.
+        When the walker is at each landmark (before the human press error), s; a pause pressed on
+        arrival and on leaving gives two.
     landmark_xy_m : (L, 2) float
-        The landmark waypoints, m.
+        The landmarks: the landmark waypoints and the points added between them, m.
     stops_t_s : (Q, 2) float
         Start and end of each pause, s.
     geometry : PathGeometry
@@ -210,7 +213,7 @@ def simulate_motion(walker: Walker, walk: Walk, rng: np.random.Generator) -> Mot
         v *= 1.0 - depth * np.exp(-(((s - wps[j]) / 1.5) ** 2))
     rest = np.concatenate([[0.0, length], wps[stop_idx]])
     dist = np.min(np.abs(s[:, None] - rest[None, :]), axis=1)
-    v *= np.clip(np.sqrt(dist / 1.5), 0.2, 1.0)
+    v *= np.clip(np.sqrt(dist / RAMP_M), 0.2, 1.0)
     dt_s = np.diff(s) * 2.0 / (v[1:] + v[:-1])
     t_of_s = walker.start_still_s + np.concatenate([[0.0], np.cumsum(dt_s)])
     stops = []
@@ -238,16 +241,16 @@ def simulate_motion(walker: Walker, walk: Walk, rng: np.random.Generator) -> Mot
     step_len = np.maximum(0.25, walker.step_length_m + walker.step_length_per_speed_s * (speed - v0))
     freq = speed / step_len
     cum = np.concatenate([[0.0], np.cumsum(0.5 * (freq[1:] + freq[:-1]) * GRID_DT_S)])
-    bounds = [walker.start_still_s] + [0.5 * (a + b) for a, b in stops] + [t_walk_end]
-    bounds[-1] = t_walk_end + 0.5 * walker.end_still_s
-    bounds[0] = max(0.0, walker.start_still_s - 0.5 * min(walker.start_still_s, 1.0))
+    # walking bouts: from the start (or a pause's middle) to the next pause's middle (or the end)
+    bout_t1 = [0.5 * (a + b) for a, b in stops] + [t_walk_end + 0.5 * walker.end_still_s]
+    bout_t0 = [max(0.0, walker.start_still_s - 0.5 * min(walker.start_still_s, 1.0))] + bout_t1[:-1]
     ev_t: list[float] = []
     ev_leg: list[bool] = []
     bout_of: list[int] = []
     phase = np.zeros(n_grid)
     k_done = 0
-    for b in range(len(bounds) - 1):
-        i0, i1 = np.searchsorted(t, [bounds[b], bounds[b + 1]])
+    for b in range(len(bout_t0)):
+        i0, i1 = np.searchsorted(t, [bout_t0[b], bout_t1[b]])
         i1 = min(i1, n_grid - 1)
         c = cum[i0:i1 + 1] - cum[i0]
         total = float(c[-1])
@@ -274,7 +277,7 @@ def simulate_motion(walker: Walker, walk: Walk, rng: np.random.Generator) -> Mot
     d_prev = np.empty_like(d_ev)
     for b in np.unique(bout):
         m = np.flatnonzero(bout == b)
-        start_t = bounds[b]
+        start_t = bout_t0[b]
         d_prev[m[0]] = np.interp(start_t, t, dist_t)
         d_prev[m[1:]] = d_ev[m[:-1]]
     lens = d_ev - d_prev
@@ -287,7 +290,7 @@ def simulate_motion(walker: Walker, walk: Walk, rng: np.random.Generator) -> Mot
     knots_v: list[float] = [0.0]
     for b in np.unique(bout):
         m = np.flatnonzero(bout == b)
-        t0b = bounds[b] if b == 0 else max(bounds[b], knots_t[-1] + 0.01)
+        t0b = bout_t0[b] if b == 0 else max(bout_t0[b], knots_t[-1] + 0.01)
         knots_t.append(t0b)
         knots_v.append(0.0)
         prev_max_t = t0b
@@ -332,16 +335,54 @@ def simulate_motion(walker: Walker, walk: Walk, rng: np.random.Generator) -> Mot
     sway = walker.sway_m * np.sin(np.pi * phase) * walking
     surge = walker.surge_m * np.sin(2 * np.pi * phase) * walking
 
-    lm_idx = np.array(walk.landmarks, int)
-    s_lm = wps[lm_idx]
-    # the time the walker is at a landmark: arrival (first time s reaches it)
-    lm_t = np.interp(s_lm, s + np.arange(len(s)) * 1e-12, t_of_s)
-    lm_t[lm_idx == 0] = walker.start_still_s
     stride = np.pi * phase  # one stride = two steps
     yaw = walker.thigh_yaw_per_pitch * pitch + np.radians(walker.pelvis_yaw_deg) * np.sin(stride) * walking
     roll = walker.thigh_roll_per_pitch * pitch + np.radians(walker.pelvis_roll_deg) * np.cos(
         stride) * walking
     wob = _wobble(rng, len(t), walker, walking)
     pitch, yaw, roll = pitch + wob[0], yaw + wob[1], roll + wob[2]
+    # drawn last, so the walker's other draws do not depend on the landmark protocol
+    lm_t, lm_xy = _landmarks(walker, walk, geom, s, t_of_s, stops, stop_idx, rng)
     return Motion(t, x, y, h, speed, phase, pitch, yaw, roll, hip_up, sway, surge, ev, lens, dpitch_ev, leg,
-                  lm_t, walk.xy_m[lm_idx], np.array(stops, float).reshape(-1, 2), geom)
+                  lm_t, lm_xy, np.array(stops, float).reshape(-1, 2), geom)
+
+
+def _landmarks(walker: Walker, walk: Walk, geom: PathGeometry, s: FloatArray, t_of_s: FloatArray,
+               stops: list[tuple[float, float]], stop_idx: list[int], rng: np.random.Generator
+               ) -> tuple[FloatArray, FloatArray]:
+    """Landmark times (the walker at the landmark, before the press error) and positions.
+
+    The path's landmark waypoints, plus equally spaced points on the walked path wherever two
+    consecutive ones are more than ``landmark_spacing_max_m`` of walk apart; a pause at a landmark
+    waypoint adds a second press at the same place when the walker leaves, with probability
+    ``stop_two_presses_prob``.
+    """
+    wps = geom.waypoint_s_m
+    lm_idx = np.array(walk.landmarks, int)
+    s_lm = list(wps[lm_idx])
+    xy = [walk.xy_m[i] for i in lm_idx]
+    if walker.landmark_spacing_max_m > 0:
+        s_new, xy_new = [s_lm[0]], [xy[0]]
+        for k in range(1, len(s_lm)):
+            gap = s_lm[k] - s_lm[k - 1]
+            n = int(np.ceil(gap / walker.landmark_spacing_max_m - 1e-9))
+            for j in range(1, n):
+                sj = s_lm[k - 1] + gap * j / n
+                px, py, _ = geom.at(np.array([sj]))
+                s_new.append(sj)
+                xy_new.append(np.array([px[0], py[0]]))
+            s_new.append(s_lm[k])
+            xy_new.append(xy[k])
+        s_lm, xy = s_new, xy_new
+    s_arr = np.array(s_lm)
+    # the time the walker is at a landmark: arrival (first time s reaches it)
+    t_lm = np.interp(s_arr, s + np.arange(len(s)) * 1e-12, t_of_s)
+    t_lm[s_arr <= 0.0] = walker.start_still_s
+    u = rng.random(len(wps))
+    t_out, xy_out = list(t_lm), list(xy)
+    for (_, t_leave), i in zip(stops, sorted(stop_idx), strict=True):
+        if i in walk.landmarks and u[i] < walker.stop_two_presses_prob:
+            t_out.append(t_leave)
+            xy_out.append(walk.xy_m[i])
+    order = np.argsort(np.array(t_out), kind="stable")
+    return np.array(t_out)[order], np.array(xy_out, float).reshape(-1, 2)[order]
