@@ -164,11 +164,15 @@ def paper_tracks(res: MethodsResult, paper: bool = True) -> dict[str, Trajectory
 
 def evaluate_run(session: Session, res: MethodsResult) -> dict[str, Any]:
     """:func:`evaluate_tracks` of the paper's methods, with the other methods' statistics under
-    ``beyond_paper.methods``."""
+    ``beyond_paper.methods`` (against the landmark reference) and, when the session has truth,
+    ``beyond_paper.methods_vs_truth`` (the same key layout as ``methods_vs_truth``)."""
     metrics = evaluate_tracks(session, paper_tracks(res))
     extra = paper_tracks(res, paper=False)
     if extra:
-        metrics["beyond_paper"] = {"methods": evaluate_tracks(session, extra)["methods"]}
+        ev = evaluate_tracks(session, extra)
+        metrics["beyond_paper"] = {"methods": ev["methods"]}
+        if "methods_vs_truth" in ev:
+            metrics["beyond_paper"]["methods_vs_truth"] = ev["methods_vs_truth"]
     return metrics
 
 
