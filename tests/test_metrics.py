@@ -63,7 +63,10 @@ def test_anchor_stats():
     assert a["phone_ge3_share"] == 0.0
     assert a["n_epochs"] == 100  # t 0.25 .. 99.75 s (binary-exact offsets)
     assert a["combined_ge3_share"] == pytest.approx(50 / 100)
-    assert a["extra_measurements_pct"] == pytest.approx(100 * 50 / 200)
+    # the paper's "increase in the number of measurements": 100 watch rows on 200 phone rows
+    assert a["extra_measurements_pct"] == pytest.approx(100 * 100 / 200)
+    # distinct (anchor, epoch) pairs: the watch's c adds 50 to the phone's 200 (its b adds none)
+    assert a["extra_anchor_epoch_pairs_pct"] == pytest.approx(100 * 50 / 200)
 
 
 def test_evaluate_tracks_reference_and_truth():

@@ -105,7 +105,17 @@ def improvement_pct(better: float | None, baseline: float | None) -> float | Non
 
 
 def anchor_stats(session: Session, epoch_s: float = EPOCH_S) -> dict[str, Any]:
-    """Distinct anchors per epoch, phone alone and phone + watch (the paper's Figure 4)."""
+    """Distinct anchors per epoch, phone alone and phone + watch (the paper's Figure 4), and the
+    watch's extra measurements.
+
+    ``extra_measurements_pct`` is the paper's "increase in the number of measurements" that the
+    second receiver brings (Correa et al. 2016: 35 / 25 / 28 % on Paths 1-3): every RSS reading
+    of an anchor by a device is a measurement, so the increase is
+    ``100 (N_phone + N_watch - N_phone) / N_phone = 100 N_watch / N_phone`` with ``N`` the
+    devices' RSS rows. ``extra_anchor_epoch_pairs_pct`` is the other count sometimes quoted: the
+    increase in distinct (anchor, epoch) pairs, ``100 (pairs_combined / pairs_phone - 1)``, which is
+    smaller because a watch reading of an anchor the phone also heard in that epoch adds no pair.
+    """
     t0, t1 = session.t_start_s, session.t_end_s
     n = n_epochs(t0, t1, epoch_s)
     phone = [session.wifi["phone"]] if "phone" in session.wifi else []
@@ -123,7 +133,10 @@ def anchor_stats(session: Session, epoch_s: float = EPOCH_S) -> dict[str, Any]:
         "epoch_s": float(epoch_s),
         "anchor_epoch_pairs_phone": pairs_phone,
         "anchor_epoch_pairs_combined": pairs_both,
-        "extra_measurements_pct": (100.0 * (pairs_both / pairs_phone - 1.0)) if pairs_phone else None,
+        "extra_measurements_pct": (100.0 * rows.get("watch", 0) / rows["phone"])
+        if rows.get("phone") else None,
+        "extra_anchor_epoch_pairs_pct": (100.0 * (pairs_both / pairs_phone - 1.0))
+        if pairs_phone else None,
         "rss_rows": rows,
     }
 
