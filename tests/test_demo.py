@@ -84,17 +84,21 @@ def _target(res, path, target) -> None:
         raise ValueError(target)
 
 
-# Measured on the default seed (RMSE / p90 in m): path1 EKF-smart 5.12 / 8.29, IMU 5.39 / 9.20,
-# EKF-phone 6.00 / 9.01; path2 EKF-smart 7.85 / 11.13, EKF-phone 7.57 / 11.23, IMU 8.40 / 12.75;
-# path3 EKF-smart 2.56 / 4.22, IMU 2.10 / 3.02, EKF-phone 2.83 / 4.31. WLS-smart < WLS-phone on all.
+# Measured on the default seed (RMSE / p90 in m, against the landmark reference of issue 13):
+# path1 EKF-smart 5.03 / 8.24, IMU 5.35 / 9.17, EKF-phone 5.89 / 8.76; path2 EKF-smart 7.95 / 11.27,
+# EKF-phone 7.60 / 11.21, IMU 8.41 / 13.27; path3 EKF-smart 2.23 / 3.61, IMU 1.94 / 2.90, EKF-phone
+# 2.31 / 3.77. WLS-smart < WLS-phone on all. The tracks are those of before issue 13 (same walker,
+# IMU and radio draws); only the reference they are scored against moved.
 _NOT_MET = {
-    ("path1", "papers-p90"): "path1 EKF-smart p90 8.29 m > the paper's 2.9 m",
-    ("path2", "lowest-rmse"): "path2 EKF-phone RMSE 7.57 m < EKF-smart 7.85 m",
-    ("path2", "papers-p90"): "path2 EKF-smart p90 11.13 m > the paper's 4.4 m",
-    ("path2", "ekf-smart<ekf-phone"): "path2 EKF-smart RMSE 7.85 m > EKF-phone 7.57 m",
-    ("path3", "lowest-rmse"): "path3 the PDR alone (RMSE 2.10 m) beats EKF-smart (2.56 m)",
-    ("path3", "lowest-p90"): "path3 the PDR alone (p90 3.02 m) beats EKF-smart (4.22 m)",
-    ("path3", "ekf-smart<imu"): "path3 EKF-smart RMSE 2.56 m > IMU 2.10 m",
+    ("path1", "papers-p90"): "path1 EKF-smart p90 8.24 m > the paper's 2.9 m",
+    ("path2", "lowest-rmse"): "path2 EKF-phone RMSE 7.60 m < EKF-smart 7.95 m",
+    ("path2", "lowest-p90"): ("path2 EKF-phone p90 11.21 m < EKF-smart 11.27 m (11.23 > 11.13 m against "
+                              "the reference before issue 13: a 0.1 m coin toss either way)"),
+    ("path2", "papers-p90"): "path2 EKF-smart p90 11.27 m > the paper's 4.4 m",
+    ("path2", "ekf-smart<ekf-phone"): "path2 EKF-smart RMSE 7.95 m > EKF-phone 7.60 m",
+    ("path3", "lowest-rmse"): "path3 the PDR alone (RMSE 1.94 m) beats EKF-smart (2.23 m)",
+    ("path3", "lowest-p90"): "path3 the PDR alone (p90 2.90 m) beats EKF-smart (3.61 m)",
+    ("path3", "ekf-smart<imu"): "path3 EKF-smart RMSE 2.23 m > IMU 1.94 m",
 }
 _TARGETS = ("lowest-rmse", "lowest-p90", "papers-p90", "wls-smart<wls-phone",
             "ekf-smart<ekf-phone", "ekf-smart<imu")
