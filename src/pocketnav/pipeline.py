@@ -189,7 +189,8 @@ def paper_tracks(res: MethodsResult, paper: bool = True) -> dict[str, Trajectory
 
 def evaluate_run(session: Session, res: MethodsResult) -> dict[str, Any]:
     """:func:`evaluate_tracks` of the paper's methods, with the other methods' statistics under
-    ``beyond_paper.methods`` (and, when the session has truth, ``beyond_paper.methods_vs_truth``)."""
+    ``beyond_paper.methods`` (against the landmark reference) and, when the session has truth,
+    ``beyond_paper.methods_vs_truth`` (the same key layout as ``methods_vs_truth``)."""
     metrics = evaluate_tracks(session, paper_tracks(res))
     extra = paper_tracks(res, paper=False)
     if extra:
