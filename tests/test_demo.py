@@ -282,7 +282,15 @@ def test_evaluate_draws_the_sessions_floor_plan(demo_out, tmp_path, monkeypatch)
     m = evaluate_session(out / "sessions" / "path3", out / "model.json", tmp_path / "ev")
     (floor, names), = seen
     assert floor is not None and len(floor["outline"]) >= 3 and floor["walls"]
-    assert "ekf-smart-pl-tc" in names and "ekf-smart-pl-tc-rts" in names
-    assert m["best_causal"]["method"] == "ekf-smart-pl-tc"
+    # the best causal method beyond the paper on this path (lowest RMSE against the reference,
+    # recomputed here from the metrics) and its smoothed track are drawn and printed
+    from pocketnav.fusion.methods import TABLE
+
+    beyond = m["beyond_paper"]["methods"]
+    causal = {k: v["rmse_m"] for k, v in beyond.items()
+              if k in TABLE and not TABLE[k].paper and TABLE[k].smoother == "none"}
+    best = min(causal, key=lambda k: causal[k])
+    assert m["best_causal"]["method"] == best
+    assert best in names and f"{best}-rts" in names
     printed = format_metrics(m)
-    assert "ekf-smart-pl-tc-rts" in printed and "imu" in printed
+    assert f"{best}-rts" in printed and "imu" in printed

@@ -124,3 +124,27 @@ def test_venue_build_survives_garbage_and_truncated_logfiles(site, tmp_path, cap
     assert main(["venue", "build", str(bad), "--out", str(tmp_path / "w.json")]) == 2
     assert "no recording could be read" in capsys.readouterr().err
     assert not (tmp_path / "w.json").exists()
+
+
+def test_a_logfile_missing_sensors_is_tracked_with_notes(venue, tmp_path):
+    """No WiFi/BLE, no barometer: a note for each and the steps still tracked; no landmarks: a
+    note that it cannot start, and the other trials are unaffected."""
+    from pocketnav.ipin_eval import evaluate_folder
+
+    src = (data_dir("ipin2023") / "logfiles" / OTHER).read_text(encoding="latin-1").splitlines()
+    data = tmp_path / "d"
+    data.mkdir()
+    (data / "no_radio_no_baro.txt").write_text(
+        "\n".join(ln for ln in src if not ln.startswith(("WIFI;", "BLE4;", "PRES;"))) + "\n",
+        encoding="latin-1")
+    (data / "no_landmarks.txt").write_text(
+        "\n".join(ln for ln in src if not ln.startswith("POSI;")) + "\n", encoding="latin-1")
+    res, _ = evaluate_folder(venue, data)
+    t = res["trials"]["no_radio_no_baro"]
+    assert any("no barometer" in n for n in t["notes"])
+    assert any("no WiFi or BLE" in n for n in t["notes"])
+    assert t["methods"]["pdr"]["n_points"] == 13 and t["methods"]["fused"]["floor_hit"] == 1.0
+    u = res["trials"]["no_landmarks"]
+    assert not u.get("error") and not u["methods"]
+    assert any("no landmarks" in n for n in u["notes"])
+    assert any("not tracked" in n and "first landmark" in n for n in u["notes"])
