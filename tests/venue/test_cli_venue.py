@@ -41,7 +41,10 @@ def venue(site):
     return out
 
 
-def test_venue_build_writes_a_venue_with_its_survey_and_side_files(venue, site):
+def test_venue_build_writes_a_venue_with_its_survey_and_side_files(venue, site, tmp_path):
+    again = tmp_path / "again.json"
+    assert main(["venue", "build", str(site / "survey"), "--out", str(again)]) == 0
+    assert again.read_bytes() == venue.read_bytes()  # the same inputs give the same bytes
     v = json.loads(venue.read_text())
     assert v["format"] == "pocketnav-venue"
     assert [s["name"] for s in v["survey"]] == [Path(n).stem for n in SURVEY]
