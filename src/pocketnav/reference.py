@@ -52,6 +52,42 @@ def reference_positions(landmarks: Landmarks, t_s: ArrayLike) -> FloatArray:
     return _interp_xy(t_s, landmarks.t_s, landmarks.x_m, landmarks.y_m)
 
 
+def step_reference_positions(landmarks: Landmarks, step_t_s: ArrayLike, t_s: ArrayLike,
+                             min_steps: int = 2) -> FloatArray:
+    """Landmark reference position at each time, advancing with the steps between presses.
+
+    Between two presses the walker's fraction of the segment is the fraction of the segment's
+    steps taken so far (each step at its time, linear in between), so a pause inside a segment
+    holds the position instead of spreading it over the segment at constant speed. A segment with
+    fewer than ``min_steps`` steps falls back to constant speed (:func:`reference_positions`).
+
+    Returns
+    -------
+    (n, 2) float
+        Reference ``(x_m, y_m)``; NaN rows outside ``[first press, last press]``.
+    """
+    if landmarks is None or len(landmarks) < 2:
+        raise InputError("the landmark reference path needs at least two landmark presses")
+    t = np.asarray(t_s, dtype=float).reshape(-1)
+    st = np.sort(np.asarray(step_t_s, dtype=float).reshape(-1))
+    tk = landmarks.t_s
+    out = _interp_xy(t, tk, landmarks.x_m, landmarks.y_m)
+    seg = np.searchsorted(tk, t, side="right") - 1
+    for k in range(len(tk) - 1):
+        inside = st[(st > tk[k]) & (st <= tk[k + 1])]
+        m = (seg == k) | ((seg == k + 1) & (t == tk[-1]) & (k == len(tk) - 2))
+        if len(inside) < min_steps or not m.any():
+            continue
+        # cumulative fraction: 0 at the press, j / n after the j-th of n steps, 1 at the next press
+        ct = np.concatenate([[tk[k]], inside, [tk[k + 1]]])
+        cf = np.concatenate([[0.0], np.arange(1, len(inside) + 1) / len(inside), [1.0]])
+        f = np.interp(t[m], ct, cf)
+        a = np.array([landmarks.x_m[k], landmarks.y_m[k]])
+        b = np.array([landmarks.x_m[k + 1], landmarks.y_m[k + 1]])
+        out[m] = a + f[:, None] * (b - a)
+    return out
+
+
 def truth_positions(truth: Trajectory, t_s: ArrayLike) -> FloatArray:
     """Exact position (linear interpolation of the per-sample truth) at each time; NaN outside."""
     return _interp_xy(t_s, truth.t_s, truth.x_m, truth.y_m)

@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 from pocketnav.errors import InputError
 from pocketnav.imu.handheld import detect_carry, handheld_steps, yaw_at
 from pocketnav.records import Landmarks
-from pocketnav.reference import reference_positions
+from pocketnav.reference import step_reference_positions
 from pocketnav.rss.fingerprint import EpochRss, epoch_rss
 from pocketnav.session import Session
 
@@ -101,7 +101,9 @@ class Walk:
     def survey_rows(self, windows_s: dict[str, float]) -> tuple[FloatArray, FloatArray,
                                                                  NDArray[np.int64], list[str]]:
         """The fingerprint rows of a survey walk: the vectors measured between its first and last
-        landmark press, placed on the landmark reference at the mean time of their measurements,
+        landmark press, placed on the landmark reference at the mean time of their measurements
+        (advancing with the walk's steps between presses,
+        :func:`pocketnav.reference.step_reference_positions`),
         with the floor of the nearest press (on a segment between two floors: the floor of the
         nearer end)."""
         lm = self.landmarks
@@ -112,8 +114,8 @@ class Walk:
         ok = v.heard & (v.t_meas_s >= lm.t_s[0]) & (v.t_meas_s <= lm.t_s[-1])
         t = v.t_meas_s[ok]
         near = np.abs(t[:, None] - lm.t_s[None, :]).argmin(axis=1)
-        return (v.rss_dbm[ok], reference_positions(lm, t), self.landmarks_floor[near],
-                v.transmitters)
+        return (v.rss_dbm[ok], step_reference_positions(lm, self.steps_t_s, t),
+                self.landmarks_floor[near], v.transmitters)
 
 
 def prepare(session: Session) -> Walk:
