@@ -61,17 +61,12 @@ def step_reference_positions(landmarks: Landmarks, step_t_s: ArrayLike, t_s: Arr
     holds the position instead of spreading it over the segment at constant speed. A segment with
     fewer than ``min_steps`` steps falls back to constant speed (:func:`reference_positions`).
 
-    Returns
-    -------
-    (n, 2) float
-        Reference ``(x_m, y_m)``; NaN rows outside ``[first press, last press]``.
+    Returns the same as :func:`reference_positions`.
     """
-    if landmarks is None or len(landmarks) < 2:
-        raise InputError("the landmark reference path needs at least two landmark presses")
     t = np.asarray(t_s, dtype=float).reshape(-1)
     st = np.sort(np.asarray(step_t_s, dtype=float).reshape(-1))
+    out = reference_positions(landmarks, t)
     tk = landmarks.t_s
-    out = _interp_xy(t, tk, landmarks.x_m, landmarks.y_m)
     seg = np.searchsorted(tk, t, side="right") - 1
     for k in range(len(tk) - 1):
         inside = st[(st > tk[k]) & (st <= tk[k + 1])]
