@@ -182,3 +182,18 @@ def test_epoch_rss_inputs_and_helpers():
     assert empty.rss_dbm.shape == (3, 0) and not empty.heard.any()
     out = align_columns([[1.0, 2.0]], ["x", "y"], ["y", "z", "x"])
     np.testing.assert_allclose(out, [[2.0, NAN, 1.0]])
+
+
+def test_a_search_around_a_prior_only_takes_the_vectors_within_its_radius():
+    fmap = FingerprintMap(k=2, eps_db=1.0).fit(_R, _XY, _FL, ["a", "b"])
+    q = [[-55.0, -60.0]]
+    near0 = fmap.predict(q, centers_m=[[0.0, 0.0]], radius_m=1.0)  # only map row 0 is near
+    np.testing.assert_allclose(near0[0], [_XY[0]])
+    assert near0[2][0] == 0.0
+    far = fmap.predict(q, centers_m=[[_XY[1][0], _XY[1][1]]], radius_m=1.0)  # only row 1
+    np.testing.assert_allclose(far[0], [_XY[1]])
+    none = fmap.predict(q, centers_m=[[500.0, 500.0]], radius_m=1.0)
+    assert np.isnan(none[0]).all()
+    # an infinite radius is the global search
+    np.testing.assert_allclose(fmap.predict(q, centers_m=[[500.0, 500.0]],
+                                            radius_m=float("inf"))[0], fmap.predict(q)[0])

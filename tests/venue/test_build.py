@@ -76,7 +76,9 @@ def test_transmitters_are_found_on_their_floor_near_their_position(venue):
 def test_settings_come_from_the_leave_route_out_and_the_file_round_trips(venue, tmp_path):
     cv = venue.cv
     assert "leave-route-out over 5 routes" in cv["protocol"]
-    assert len(cv["table"]) == 16 and cv["chosen"] == min(cv["table"], key=lambda r: r["p75_m"])
+    # 2 searches x 2 step models x (2 sigmas x 2 gates x 2 corridors), less the local search
+    # without radio (it cannot matter)
+    assert len(cv["table"]) == 2 * 8 + 2 * 4 and cv["chosen"] == min(cv["table"], key=lambda r: r["p75_m"])
     venue.save(tmp_path / "v.json")
     v2 = Venue.load(tmp_path / "v.json")
     assert v2.to_dict() == venue.to_dict()

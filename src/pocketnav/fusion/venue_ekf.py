@@ -67,6 +67,7 @@ class VenueEkfParams:
     corridor_gate_m: float = 0.0
     corridor_sigma_m: float = 1.0
     corridor_dir_tol_rad: float = float(np.radians(10.0))
+    knn_radius_m: float = float("inf")
 
 
 @dataclass(frozen=True)

@@ -173,13 +173,22 @@ class FingerprintMap:
         _heard_rows("FingerprintMap.predict", q)
         return q
 
-    def kneighbors(self, rss_rows: ArrayLike, k: int | None = None) -> tuple[FloatArray,
-                                                                            NDArray[np.int64]]:
-        """Distances (dB) and map rows of the ``k`` nearest vectors, nearest first: (m, k) each."""
+    def kneighbors(self, rss_rows: ArrayLike, k: int | None = None,
+                   centers_m: ArrayLike | None = None, radius_m: float | None = None
+                   ) -> tuple[FloatArray, NDArray[np.int64]]:
+        """Distances (dB) and map rows of the ``k`` nearest vectors, nearest first: (m, k) each.
+
+        With ``centers_m`` (m, 2) and ``radius_m``, only map vectors measured within ``radius_m``
+        of each query's center are candidates (a search around a position prior); where fewer
+        than ``k`` are, the rest have an infinite distance."""
         q = self._fill(self._check_query(rss_rows))
         kk = min(self.k if k is None else int(k), len(self.rss_))
         d2 = np.einsum("ij,ij->i", q, q)[:, None] + self._sq[None, :] - 2.0 * (q @ self.rss_.T)
         d2 = np.maximum(d2, 0.0)
+        if centers_m is not None and radius_m is not None and np.isfinite(radius_m):
+            c = np.asarray(centers_m, dtype=float).reshape(-1, 2)
+            far = np.sum((c[:, None, :] - self.xy_m_[None, :, :]) ** 2, axis=2) > radius_m ** 2
+            d2 = np.where(far, np.inf, d2)
         if kk < d2.shape[1]:  # the kk smallest, then sorted by (distance, map row)
             part = np.argpartition(d2, kk - 1, axis=1)[:, :kk]
             cand = np.take_along_axis(d2, part, axis=1)
@@ -195,8 +204,9 @@ class FingerprintMap:
     def _combine(self, dist: FloatArray, idx: NDArray[np.int64]) -> tuple[FloatArray,
                                                                           NDArray[np.int64],
                                                                           FloatArray]:
-        w = 1.0 / (dist + self.eps_db)
+        w = 1.0 / (dist + self.eps_db)  # an infinite distance (outside a search radius) weighs 0
         sw = w.sum(axis=1)
+        sw = np.where(sw > 0, sw, np.nan)  # no candidate at all: NaN position
         p = self.xy_m_[idx]  # (m, k, 2)
         xy = np.einsum("mk,mkc->mc", w, p) / sw[:, None]
         spread = np.sqrt(np.einsum("mk,mk->m", w, np.sum((p - xy[:, None, :]) ** 2, axis=2)) / sw)
@@ -208,15 +218,16 @@ class FingerprintMap:
         first = np.argmax(np.take_along_axis(tied, c, axis=1), axis=1)  # nearest tied neighbour
         return xy, floors[c[np.arange(len(idx)), first]].astype(np.int64), spread
 
-    def predict(self, rss_rows: ArrayLike, k: int | None = None) -> tuple[FloatArray,
-                                                                         NDArray[np.int64],
-                                                                         FloatArray]:
+    def predict(self, rss_rows: ArrayLike, k: int | None = None,
+                centers_m: ArrayLike | None = None, radius_m: float | None = None
+                ) -> tuple[FloatArray, NDArray[np.int64], FloatArray]:
         """Position (m, 2), floor (m,) and spread (m,) of each query row (module docstring).
 
         ``rss_rows`` (m, T) are aligned with :attr:`transmitters_` (NaN = not heard; every row must
-        hear at least one of them). ``k`` overrides the constructor's.
+        hear at least one of them). ``k`` overrides the constructor's; ``centers_m`` / ``radius_m``
+        restrict the search (:meth:`kneighbors`; a query with no candidate gets a NaN position).
         """
-        return self._combine(*self.kneighbors(rss_rows, k))
+        return self._combine(*self.kneighbors(rss_rows, k, centers_m, radius_m))
 
     def predict_ks(self, rss_rows: ArrayLike, ks: Sequence[int]) -> dict[int, tuple[FloatArray,
                                                                                    NDArray[np.int64],

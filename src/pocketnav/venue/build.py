@@ -26,7 +26,8 @@ Transmitters (:func:`pocketnav.venue.transmitters.transmitter_table`)
 Corridors (:func:`corridor_segments`)
     The survey's straight landmark-to-landmark segments, each kept once.
 Filter settings (:func:`choose_settings`)
-    The fingerprint windows, ``k``, one step-length constant or one per phone model, the fix sigma,
+    The fingerprint windows, ``k``, a global or a local kNN search (around the dead-reckoning
+    prior), one step-length constant or one per phone model, the fix sigma,
     the building-direction gate and the corridor gate of the fused filter are chosen by leave-route-out over the survey walks: each route is tracked with a venue
     learnt from the other routes only, and the setting with the lowest pooled competition score
     (p75 of the landmark errors, :func:`pocketnav.metrics.competition_score`) wins. With a single
@@ -55,7 +56,7 @@ from pocketnav.imu.handheld import (
 from pocketnav.metrics import competition_score, landmark_errors
 from pocketnav.rss.fingerprint import align_columns
 from pocketnav.venue.model import Fingerprints, Venue
-from pocketnav.venue.track import _events, knn_fixes, output_grid, sample, start_of
+from pocketnav.venue.track import _events, knn_fixes, output_grid, prior_track, sample, start_of
 from pocketnav.venue.transmitters import transmitter_table
 from pocketnav.venue.walk import Walk
 
@@ -79,13 +80,15 @@ class BuildGrid:
     hde_gate_deg: tuple[float, ...] = (0.0, 25.0, 35.0)
     corridor_gate_m: tuple[float, ...] = (0.0, 3.0, 6.0)
     per_device_k: tuple[bool, ...] = (False, True)
+    knn_radius_m: tuple[float, ...] = (float("inf"), 12.0)
 
     def to_dict(self) -> dict[str, Any]:
         return {"windows": [dict(w) for w in self.windows], "k": list(self.k),
                 "fix_sigma_m": [None if not np.isfinite(s) else s for s in self.fix_sigma_m],
                 "hde_gate_deg": list(self.hde_gate_deg),
                 "corridor_gate_m": list(self.corridor_gate_m),
-                "per_device_k": list(self.per_device_k)}
+                "per_device_k": list(self.per_device_k),
+                "knn_radius_m": [None if not np.isfinite(r) else r for r in self.knn_radius_m]}
 
 
 def _survey(walks: Sequence[Walk]) -> list[Walk]:
@@ -298,6 +301,7 @@ def choose_settings(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGri
     for r in rts:
         train = [w for w, lab in zip(walks, labels, strict=True) if lab != r]
         test = [w for w, lab in zip(walks, labels, strict=True) if lab == r]
+        priors: dict[str, Any] = {}  # per fold: the prior depends on the training venue only
         for win in grid.windows:
             base_v = venue_from(train, dict(win), grid.k[0], base)
             if base_v.fingerprints is None:
@@ -305,9 +309,13 @@ def choose_settings(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGri
             for k in grid.k:
                 v = replace(base_v, fingerprints=replace(base_v.fingerprints, k=k))
                 maps = v.fingerprints.maps()  # type: ignore[union-attr]
-                for w in test:
+                for w, rad in product(test, grid.knn_radius_m):
                     t0, p0, _ = start_of(w)
-                    ft, fxy, _ = knn_fixes(w, v, maps, t0, floors="baro")
+                    if np.isfinite(rad) and w.name not in priors:
+                        priors[w.name] = prior_track(w, v)
+                    prior = priors.get(w.name) if np.isfinite(rad) else None
+                    ft, fxy, _ = knn_fixes(w, v, maps, t0, floors="baro", prior=prior,
+                                           radius_m=rad)
                     for per_dev in grid.per_device_k:
                         vd = v if per_dev else replace(v, per_device={})
                         t, kind, length, psi, xy, straight = _events(w, vd, t0, ft, fxy)
@@ -315,6 +323,8 @@ def choose_settings(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGri
                         fl = baro_floors(w, v, tt)
                         for sig, gate, cg in product(grid.fix_sigma_m, grid.hde_gate_deg,
                                                      grid.corridor_gate_m):
+                            if not np.isfinite(sig) and np.isfinite(rad):
+                                continue  # no radio: the search radius does not matter
                             prm = replace(base, fix_sigma_m=sig, corridor_gate_m=cg,
                                           hde_gate_rad=float(np.radians(gate)))
                             run = run_venue_ekf(t, kind, length, psi, xy,
@@ -323,12 +333,13 @@ def choose_settings(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGri
                                                 v.corridors, v.corridor_floor, fl[1:])
                             ev = {"t_s": tt, "xy_m": np.vstack([p0, run.x[:, :2]]), "floor": fl,
                                   "cov_m2": np.zeros((len(tt), 2, 2))}
-                            errs.setdefault((win, k, per_dev, sig, gate, cg), []).append(
+                            errs.setdefault((win, k, rad, per_dev, sig, gate, cg), []).append(
                                 score_walk(w, ev))
     table = []
-    for (win, k, per_dev, sig, gate, cg), e in errs.items():
+    for (win, k, rad, per_dev, sig, gate, cg), e in errs.items():
         sc = competition_score(e)
         table.append({"windows_s": dict(win), "k": k, "per_device_k": per_dev,
+                      "knn_radius_m": None if not np.isfinite(rad) else rad,
                       "fix_sigma_m": None if not np.isfinite(sig) else sig, "hde_gate_deg": gate,
                       "corridor_gate_m": cg, "p75_m": sc["p75_m"], "floor_hit": sc["floor_hit"],
                       "n_points": sc["n_points"]})
@@ -356,7 +367,9 @@ def build_venue(walks: Sequence[Walk], frame: LocalFrame | None = None,
         windows, k = ch["windows_s"], int(ch["k"])
         sig = float("inf") if ch["fix_sigma_m"] is None else float(ch["fix_sigma_m"])
         params = replace(base, fix_sigma_m=sig, hde_gate_rad=float(np.radians(ch["hde_gate_deg"])),
-                         corridor_gate_m=float(ch["corridor_gate_m"]))
+                         corridor_gate_m=float(ch["corridor_gate_m"]),
+                         knn_radius_m=float("inf") if ch["knn_radius_m"] is None
+                         else float(ch["knn_radius_m"]))
     else:
         cv = {"protocol": "none: a single route, nothing to cross-validate (defaults kept)"}
         notes.append("venue built from a single route: the filter's settings are the defaults, "

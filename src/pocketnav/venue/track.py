@@ -14,7 +14,8 @@ Methods (:data:`METHODS`):
     weighted spread (at least 1 m), split equally between the axes.
 ``fused``
     The venue EKF: steps, building directions, the survey's corridors and the kNN fixes of the
-    current floor's map (each as the venue's settings say).
+    current floor's map (each as the venue's settings say; with a finite ``knn_radius_m`` the kNN
+    searches only around the causal dead-reckoning prior, :func:`prior_track`).
 ``fused-rts``
     Its RTS-smoothed track (offline, not causal: reported apart).
 
@@ -70,13 +71,34 @@ def baro_floors(walk: Walk, venue: Venue, t_s: FloatArray) -> NDArray[np.int64]:
     return venue.floor_of(p[1:], float(p[0]), f0)
 
 
+PRIOR_HDE_GATE_RAD = float(np.radians(30.0))
+"""The building-direction gate of the dead-reckoning prior that centres a local kNN search."""
+
+
+def prior_track(walk: Walk, venue: Venue) -> tuple[FloatArray, FloatArray]:
+    """Causal dead reckoning with the building directions (gate ``PRIOR_HDE_GATE_RAD``), no radio
+    and no corridors: event times and positions, the centres of a local kNN search."""
+    t0, p0, _ = start_of(walk)
+    t, kind, length, psi, xy, straight = _events(walk, venue, t0, np.zeros(0), np.zeros((0, 2)))
+    prm = replace(venue.params, fix_sigma_m=float("inf"), corridor_gate_m=0.0,
+                  hde_gate_rad=PRIOR_HDE_GATE_RAD)
+    run = run_venue_ekf(t, kind, length, psi, xy, np.array([p0[0], p0[1], 0.0]),
+                        np.array(venue.directions_rad), straight, prm)
+    return np.concatenate([[t0], t]), np.vstack([p0, run.x[:, :2]])
+
+
 def knn_fixes(walk: Walk, venue: Venue, maps: dict[int | None, FingerprintMap],
-              t_from_s: float, floors: str = "baro", spread: bool = False) -> Any:
+              t_from_s: float, floors: str = "baro", spread: bool = False,
+              prior: tuple[FloatArray, FloatArray] | None = None,
+              radius_m: float = float("inf")) -> Any:
     """Times, kNN positions and floors of the epochs after ``t_from_s`` that hear the map (and,
     with ``spread``, the neighbours' weighted spread, m).
 
     ``floors="baro"``: each epoch queries the map of its barometric floor (all floors when that
-    floor has no map); ``"radio"``: the all-floors map, floor by the neighbours' vote."""
+    floor has no map); ``"radio"``: the all-floors map, floor by the neighbours' vote. With a
+    ``prior`` (times, positions: :func:`prior_track`) and a finite ``radius_m``, each epoch
+    searches only the map vectors within ``radius_m`` of the prior's latest position at or before
+    it (causal); an epoch with none there gives no fix."""
     fp = venue.fingerprints
     if fp is None or None not in maps:
         empty = (np.zeros(0), np.zeros((0, 2)), np.zeros(0, np.int64))
@@ -99,7 +121,11 @@ def knn_fixes(walk: Walk, venue: Venue, maps: dict[int | None, FingerprintMap],
         heard = np.isfinite(q).any(axis=1)
         idx = np.flatnonzero(rows)[heard]
         if len(idx):
-            p, f, sd = m.predict(q[heard])
+            centers = None
+            if prior is not None and np.isfinite(radius_m):
+                j = np.maximum(np.searchsorted(prior[0], t[idx], side="right") - 1, 0)
+                centers = prior[1][j]
+            p, f, sd = m.predict(q[heard], centers_m=centers, radius_m=radius_m)
             xy[idx], fo[idx], sp[idx] = p, f, sd
     ok = np.isfinite(xy[:, 0])
     if fl is not None:
@@ -164,7 +190,10 @@ def track_events(walk: Walk, venue: Venue, method: str,
         params = replace(params, fix_sigma_m=float("inf"), corridor_gate_m=0.0,
                          hde_gate_rad=params.hde_gate_rad if method == "pdr-hde" else 0.0)
     else:
-        ft, fxy, _ = knn_fixes(walk, venue, maps, t0, floors="baro")
+        local = np.isfinite(params.knn_radius_m)
+        ft, fxy, _ = knn_fixes(walk, venue, maps, t0, floors="baro",
+                               prior=prior_track(walk, venue) if local else None,
+                               radius_m=params.knn_radius_m)
     t, kind, length, psi, xy, straight = _events(walk, venue, t0, ft, fxy)
     tt = np.concatenate([[t0], t])
     fl = baro_floors(walk, venue, tt)
