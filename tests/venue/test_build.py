@@ -114,8 +114,10 @@ def test_a_new_walk_is_tracked_from_its_first_landmark_with_every_method(venue):
     # dead reckoning with the learnt K and offset closes a 100 m loop within 2 m at every corner
     assert scores["pdr"]["p75_m"] < 2.0 and scores["pdr"]["floor_hit"] == 1.0
     assert scores["fused"]["p75_m"] < 2.0
-    # the radio alone is far coarser than the steps
+    # the radio alone is far coarser than the steps; WLS on the learnt transmitters (each within
+    # 4 m, 3 dB RSS noise) stays within a few metres (3.6 m measured; a wrong range model is tens)
     assert scores["knn"]["p75_m"] > scores["pdr"]["p75_m"]
+    assert scores["wls"]["p75_m"] < 5.0 and scores["wls"]["floor_hit"] == 1.0
 
 
 def test_each_phone_model_gets_its_own_step_length_constant():

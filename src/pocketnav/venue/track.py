@@ -12,6 +12,9 @@ Methods (:data:`METHODS`):
     Radio only: the fingerprint kNN position and floor (all floors' map) of every 1 s epoch that
     hears a transmitter of the map, held until the next; its covariance is the neighbours'
     weighted spread (at least 1 m), split equally between the axes.
+``wls``
+    Radio only: WLS on the venue's learnt transmitters of the current (barometric) floor, ranged
+    with their log-distance models (:mod:`pocketnav.venue.radio`), held until the next fix.
 ``fused``
     The venue EKF: steps, building directions, the survey's corridors and the kNN fixes of the
     current floor's map (each as the venue's settings say; with a finite ``knn_radius_m`` the kNN
@@ -47,8 +50,8 @@ from pocketnav.venue.walk import Walk
 
 FloatArray = NDArray[np.float64]
 
-METHODS = ("pdr", "pdr-hde", "knn", "fused", "fused-rts")
-CAUSAL = ("pdr", "pdr-hde", "knn", "fused")
+METHODS = ("pdr", "pdr-hde", "knn", "wls", "fused", "fused-rts")
+CAUSAL = ("pdr", "pdr-hde", "knn", "wls", "fused")
 OUTPUT_HZ = 2.0
 
 
@@ -185,6 +188,17 @@ def track_events(walk: Walk, venue: Venue, method: str,
         return {"t_s": np.concatenate([[t0], ft]), "xy_m": np.vstack([p0, fxy]),
                 "floor": np.concatenate([[f0], ffl]), "cov_m2": cov, "n_fixes": len(ft),
                 "n_fixes_used": len(ft)}
+    if method == "wls":
+        from pocketnav.venue.radio import WINDOW_S, wls_fixes
+
+        kinds = sorted({k.split(":", 1)[0] for k in venue.transmitters})
+        v = walk.vectors({k: WINDOW_S for k in kinds}) if kinds else None
+        te = v.t_s[v.t_s > t0] if v is not None else np.zeros(0)
+        ft, fxy, fcov = wls_fixes(walk, venue, t0, baro_floors(walk, venue, te))
+        tt = np.concatenate([[t0], ft])
+        cov = np.concatenate([np.eye(2)[None] * params.pos0_sigma_m ** 2, fcov])
+        return {"t_s": tt, "xy_m": np.vstack([p0, fxy]), "floor": baro_floors(walk, venue, tt),
+                "cov_m2": cov, "n_fixes": len(ft), "n_fixes_used": len(ft)}
     if method in ("pdr", "pdr-hde"):
         ft, fxy = np.zeros(0), np.zeros((0, 2))
         params = replace(params, fix_sigma_m=float("inf"), corridor_gate_m=0.0,
