@@ -289,3 +289,17 @@ def test_the_floor_level_key_of_logfile_sessions_is_not_the_floor_plan(tmp_path:
     s.meta["floor"] = 2
     write_session(s, tmp_path / "lvl")
     assert read_session(tmp_path / "lvl").meta["floor"] == 2
+
+
+@pytest.mark.parametrize("name", ["imu_phone.csv", "wifi_phone.csv", "anchors.csv",
+                                  "landmarks.csv"])
+def test_a_session_file_that_is_a_directory_is_an_error_not_absent(tmp_path: Path, name) -> None:
+    """Issue 16 (item 10): imu_phone.csv being a directory read as "no IMU"."""
+    folder = _write(tmp_path)
+    p = folder / name
+    if p.exists():
+        p.unlink()
+    p.mkdir()
+    with pytest.raises(InputError, match="expected a CSV file, found a directory") as ei:
+        read_session(folder)
+    assert ei.value.path == str(p)

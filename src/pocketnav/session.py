@@ -423,6 +423,10 @@ def read_session(folder: str | Path) -> Session:
         raise InputError("expected a session folder (a directory with meta.json)", folder)
     meta = _read_meta(folder)
     s = Session(meta=meta, path=folder)
+    for name in ("anchors.csv", "imu_phone.csv", "landmarks.csv", "truth/pose.csv",
+                 "truth/steps.csv", *(p.name for p in folder.glob("wifi_*.csv"))):
+        if (folder / name).is_dir():  # never read as "absent": the user named a file there
+            raise InputError("expected a CSV file, found a directory", folder / name)
     if (folder / "anchors.csv").is_file():
         s.anchors = read_anchors(folder / "anchors.csv")
     imu_path = folder / "imu_phone.csv"
