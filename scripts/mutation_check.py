@@ -35,6 +35,7 @@ REPO = Path(__file__).resolve().parents[1]
 PY = sys.executable
 
 TARGETS: dict[str, tuple[str, list[str]]] = {
+    "fusion/venue_ekf": ("pocketnav/fusion/venue_ekf.py", ["tests/fusion/test_venue_ekf.py"]),
     "metrics": ("pocketnav/metrics.py",
                 ["tests/test_metrics.py", "tests/datasets/test_ranging.py",
                  "tests/report/test_figures.py", "tests/test_competition_score.py"]),

@@ -111,3 +111,58 @@ def test_rts_equals_filterpys_filter_and_smoother_on_the_linear_case():
                                 np.array(Qs[1:] + Qs[:1]))
     np.testing.assert_allclose(xs[1::2, :2] - steps, ref, atol=1e-9)
     assert np.max(np.abs(xs[1::2, :2] - run.x[1::2, :2])) > 0.1  # the smoother did move them
+
+
+def _corridor_run(y0: float, floor: int = 0, psi: float = 0.0, n: int = 30, x0: float = 0.0,
+                  gate: float = 3.0):
+    """Steps along +x from (x0, y0); one corridor segment from (0, 0) along +x, 10 m, floor 0."""
+    t, kind, length, psis, xy = _steps(n, psi, length=0.5)
+    seg = np.array([[0.0, 0.0, 1.0, 0.0, 10.0]])
+    return run_venue_ekf(t, kind, length, psis, xy, np.array([x0, y0, 0.0]), DIRS,
+                         params=VenueEkfParams(hde_gate_rad=0.0, corridor_gate_m=gate,
+                                               corridor_sigma_m=0.5),
+                         segments=seg, segment_floor=np.array([0]),
+                         floor=np.full(n, floor))
+
+
+def test_a_corridor_pulls_the_cross_track_offset_and_only_where_it_applies():
+    on = _corridor_run(1.5)
+    assert on.x[0, 1] < 1.5  # the first step is already pulled towards the line
+    # and the walk then stays on it (the heading bias it learnt bends it by centimetres)
+    assert np.all(np.abs(on.x[5:, 1]) < 0.3)
+    # outside the gate, on another floor, or walking across the corridor: no correction
+    for run in (_corridor_run(3.5), _corridor_run(1.5, floor=-1)):
+        np.testing.assert_allclose(run.x[:, 1], run.x[0, 1])
+    across = _corridor_run(1.5, psi=np.pi / 2, n=3)
+    np.testing.assert_allclose(across.x[:, 0], 0.0, atol=1e-12)
+    # the segment ends CORRIDOR_END_M (1 m) beyond its 10 m: a walk starting 11.5 m along is
+    # not corrected at all, one starting at 10.2 m is on its first step
+    from pocketnav.fusion.venue_ekf import CORRIDOR_END_M
+
+    assert CORRIDOR_END_M == 1.0
+    beyond = _corridor_run(1.5, x0=11.0, n=1)  # the first step lands at 11.5 m
+    assert beyond.x[0, 1] == 1.5
+    inside = _corridor_run(1.5, x0=10.0, n=1)  # lands at 10.5 m: within 1 m of the end
+    assert inside.x[0, 1] < 1.5
+
+
+def test_the_default_gate_is_the_99_percent_chi_square_of_two_dof():
+    """A fix at NIS 12 (between chi2(2) 0.99 = 9.21 and twice it) is refused by the default gate
+    and taken by a gate of 18.42."""
+    from scipy.stats import chi2
+
+    assert VenueEkfParams().fix_gate_chi2 == pytest.approx(chi2.ppf(0.99, 2), abs=0.01)
+    t, kind, length, psi, xy = _steps(10, 0.3)
+    pre = run_venue_ekf(t, kind, length, psi, xy, np.zeros(3), DIRS,
+                        params=VenueEkfParams(hde_gate_rad=0.0))
+    S = pre.P[-1][:2, :2] + np.eye(2) * VenueEkfParams().fix_sigma_m ** 2
+    u = np.array([0.6, 0.8])
+    z = pre.x[-1, :2] + np.sqrt(12.0 / (u @ np.linalg.solve(S, u))) * u
+    for gate, used in ((None, False), (18.42, True)):
+        p = VenueEkfParams(hde_gate_rad=0.0) if gate is None else \
+            VenueEkfParams(hde_gate_rad=0.0, fix_gate_chi2=gate)
+        run = run_venue_ekf(np.append(t, t[-1] + 0.1), np.append(kind, FIX),
+                            np.append(length, 0.0), np.append(psi, 0.0), np.vstack([xy, z]),
+                            np.zeros(3), DIRS, params=p)
+        assert run.nis[-1] == pytest.approx(12.0, rel=1e-9)
+        assert bool(run.used[-1]) is used
