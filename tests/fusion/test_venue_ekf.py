@@ -91,7 +91,7 @@ def test_rts_equals_filterpys_filter_and_smoother_on_the_linear_case():
     p = VenueEkfParams(hde_gate_rad=0.0, fix_sigma_m=3.0, fix_gate_chi2=1e9, bias_sigma_rad=0.0,
                        bias0_sigma_rad=0.0)
     run = run_venue_ekf(t, kind, length, psi, xy, np.zeros(3), DIRS, params=p)
-    xs, _ = rts_venue(run)
+    xs, Ps = rts_venue(run)
     steps = np.cumsum(np.column_stack([0.7 * np.cos(psi_s), 0.7 * np.sin(psi_s)]), axis=0)
     kf = KalmanFilter(dim_x=2, dim_z=2)
     kf.x, kf.P = np.zeros(2), np.eye(2) * p.pos0_sigma_m ** 2
@@ -107,9 +107,10 @@ def test_rts_equals_filterpys_filter_and_smoother_on_the_linear_case():
         fP.append(kf.P.copy())
     np.testing.assert_allclose(run.x[1::2, :2] - steps, np.array(fx), atol=1e-9)
     # filterpy's Qs[k] is the noise of the transition k -> k + 1 (ours: Qs[k + 1])
-    ref, _, _, _ = rts_smoother(np.array(fx), np.array(fP), np.tile(np.eye(2), (n, 1, 1)),
-                                np.array(Qs[1:] + Qs[:1]))
+    ref, ref_P, _, _ = rts_smoother(np.array(fx), np.array(fP), np.tile(np.eye(2), (n, 1, 1)),
+                                    np.array(Qs[1:] + Qs[:1]))
     np.testing.assert_allclose(xs[1::2, :2] - steps, ref, atol=1e-9)
+    np.testing.assert_allclose(Ps[1::2, :2, :2], ref_P, atol=1e-9)
     assert np.max(np.abs(xs[1::2, :2] - run.x[1::2, :2])) > 0.1  # the smoother did move them
 
 
@@ -166,3 +167,45 @@ def test_the_default_gate_is_the_99_percent_chi_square_of_two_dof():
                             np.zeros(3), DIRS, params=p)
         assert run.nis[-1] == pytest.approx(12.0, rel=1e-9)
         assert bool(run.used[-1]) is used
+
+
+def test_one_step_and_each_measurement_are_the_textbook_kalman_equations():
+    """The prediction's covariance, and the building-direction and corridor updates, against the
+    EKF equations written out here with the variances squared from the sigmas."""
+    p = VenueEkfParams(hde_gate_rad=np.radians(20.0), hde_sigma_rad=np.radians(4.0),
+                       corridor_gate_m=3.0, corridor_sigma_m=0.7, bias_sigma_rad=np.radians(2.0))
+    L, psi = 0.8, DIRS[0] + np.radians(5.0)
+    P0 = np.diag([p.pos0_sigma_m ** 2, p.pos0_sigma_m ** 2, p.bias0_sigma_rad ** 2])
+    c, s_ = np.cos(psi), np.sin(psi)
+    F = np.array([[1.0, 0, -L * s_], [0, 1.0, L * c], [0, 0, 1.0]])
+    G = np.array([[c, -L * s_], [s_, L * c], [0, 0]])
+    Pp = F @ P0 @ F.T + G @ np.diag([(p.len_frac * L) ** 2, p.psi_sigma_rad ** 2]) @ G.T
+    Pp[2, 2] += p.bias_sigma_rad ** 2
+    xp = np.array([L * c, L * s_, 0.0])
+    # no measurement applies (walking 5 deg off an axis outside a 1 deg gate, no corridor)
+    only = run_venue_ekf(np.array([1.0]), np.array([STEP]), np.array([L]), np.array([psi]),
+                         np.zeros((1, 2)), np.zeros(3), DIRS,
+                         params=VenueEkfParams(hde_gate_rad=np.radians(1.0),
+                                               bias_sigma_rad=p.bias_sigma_rad))
+    np.testing.assert_allclose(only.Pp[0], Pp, atol=1e-12)
+    np.testing.assert_allclose(only.P[0], Pp, atol=1e-12)
+    # building direction: H = [0, 0, 1], innovation wrap(theta - psi - b) = -5 deg
+    H = np.array([0.0, 0, 1])
+    K = Pp @ H / (H @ Pp @ H + p.hde_sigma_rad ** 2)
+    x1 = xp + K * np.radians(-5.0)
+    P1 = Pp - np.outer(K, H @ Pp)
+    # a corridor along the corridor axis DIRS[0] (within 10 deg of the corrected heading), its
+    # line 0.3 m to the left of the position: H = [n_x, n_y, 0] (the normal), innovation -n.(p - a)
+    u = np.array([np.cos(DIRS[0]), np.sin(DIRS[0])])
+    n_ = np.array([-u[1], u[0]])
+    a = x1[:2] - 5.0 * u + 0.3 * n_
+    seg = np.array([[a[0], a[1], u[0], u[1], 20.0]])
+    Hc = np.array([n_[0], n_[1], 0.0])
+    Kc = P1 @ Hc / (Hc @ P1 @ Hc + p.corridor_sigma_m ** 2)
+    x2 = x1 - Kc * (n_ @ (x1[:2] - a))
+    P2 = P1 - np.outer(Kc, Hc @ P1)
+    run = run_venue_ekf(np.array([1.0]), np.array([STEP]), np.array([L]), np.array([psi]),
+                        np.zeros((1, 2)), np.zeros(3), DIRS, params=p, segments=seg,
+                        segment_floor=np.array([0]), floor=np.array([0]))
+    np.testing.assert_allclose(run.x[0], x2, atol=1e-12)
+    np.testing.assert_allclose(run.P[0], P2, atol=1e-12)
