@@ -42,11 +42,13 @@ def _stats(errors: list[dict[str, Any]]) -> dict[str, Any]:
     return {k: sc[k] for k in STAT_KEYS}
 
 
-def evaluate_folder(venue_path: Path, data: Path, methods: tuple[str, ...] = METHODS
+def evaluate_folder(venue_path: Path, data: Path, methods: tuple[str, ...] = METHODS,
+                    venue: Venue | None = None
                     ) -> tuple[dict[str, Any], dict[str, dict[str, Any]]]:
     """Track and score every recording (module docstring); returns ``ipin.json``'s content and
-    the tracks (stem -> method -> Trajectory) with each walk."""
-    venue = Venue.load(venue_path)
+    the tracks (stem -> method -> Trajectory) with each walk. ``venue``: the venue file already
+    read (default: read ``venue_path``)."""
+    venue = Venue.load(venue_path) if venue is None else venue
     root = data / "logfiles" if (data / "logfiles").is_dir() else data
     recs = expand([root])
     _, locs, side = site_files(recs)
@@ -165,8 +167,8 @@ def _figures(res: dict[str, Any], tracks: dict[str, dict[str, Any]], tmp: Path) 
 def ipin_eval(venue_path: Path, data: Path, out: Path, force: bool = False,
               report: bool = True) -> dict[str, Any]:
     """Run the evaluation and write ``OUT`` atomically (module docstring)."""
-    res, tracks = evaluate_folder(venue_path, data)
     venue = Venue.load(venue_path)
+    res, tracks = evaluate_folder(venue_path, data, venue=venue)
     with atomic_dir(out, overwrite=force) as tmp:
         (tmp / "tracks").mkdir()
         for stem, d in tracks.items():

@@ -86,7 +86,7 @@ def test_settings_come_from_the_leave_route_out_and_the_file_round_trips(venue, 
     with pytest.raises(InputError, match="incomplete or malformed"):
         Venue.load(tmp_path / "bad.json")
     with pytest.raises(InputError, match="not a venue file"):
-        Venue.load(tmp_path / "v.json" if False else _write(tmp_path / "m.json", "{}"))
+        Venue.load(_write(tmp_path / "m.json", "{}"))
 
 
 def _write(p, text):

@@ -45,7 +45,7 @@ import numpy as np
 
 from pocketnav import __version__
 from pocketnav.errors import InputError
-from pocketnav.fusion.venue_ekf import VenueEkfParams, run_venue_ekf
+from pocketnav.fusion.venue_ekf import VenueEkfParams
 from pocketnav.geo import LocalFrame
 from pocketnav.imu.handheld import (
     fit_heading_offset,
@@ -56,7 +56,16 @@ from pocketnav.imu.handheld import (
 from pocketnav.metrics import competition_score, landmark_errors
 from pocketnav.rss.fingerprint import align_columns
 from pocketnav.venue.model import Fingerprints, Venue
-from pocketnav.venue.track import _events, knn_fixes, output_grid, prior_track, sample, start_of
+from pocketnav.venue.track import (
+    _events,
+    baro_floors,
+    filter_events,
+    knn_fixes,
+    output_grid,
+    prior_track,
+    sample,
+    start_of,
+)
 from pocketnav.venue.transmitters import transmitter_table
 from pocketnav.venue.walk import Walk
 
@@ -239,11 +248,14 @@ def corridor_segments(walks: Sequence[Walk]) -> tuple[np.ndarray, np.ndarray]:
             ln = float(np.hypot(*(b - a)))
             if fl[i] != fl[i + 1] or ln < MIN_SEGMENT_M:
                 continue
-            dup = any(f == fl[i] and (
-                (np.hypot(*(r[:2] - a)) < ROUTE_TOL_M and np.hypot(*(r[:2] + r[4] * r[2:4] - b))
-                 < ROUTE_TOL_M) or (np.hypot(*(r[:2] - b)) < ROUTE_TOL_M and
-                                    np.hypot(*(r[:2] + r[4] * r[2:4] - a)) < ROUTE_TOL_M))
-                for r, f in zip(map(np.asarray, rows), floors, strict=True))
+            if rows:  # the kept segments' starts and ends on this floor, against a and b
+                r = np.asarray(rows)
+                start, end = r[:, :2], r[:, :2] + r[:, 4:5] * r[:, 2:4]
+                near = lambda p, q: np.hypot(*(p - q).T) < ROUTE_TOL_M  # noqa: E731
+                dup = bool(np.any((np.asarray(floors) == fl[i]) & (
+                    (near(start, a) & near(end, b)) | (near(start, b) & near(end, a)))))
+            else:
+                dup = False
             if not dup:
                 rows.append([a[0], a[1], (b - a)[0] / ln, (b - a)[1] / ln, ln])
                 floors.append(int(fl[i]))
@@ -294,20 +306,21 @@ def score_walk(walk: Walk, ev: dict[str, Any]) -> dict[str, Any]:
 def choose_settings(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGrid,
                     base: VenueEkfParams = VenueEkfParams()) -> dict[str, Any]:
     """Leave-route-out choice of the fused filter's settings (module docstring)."""
-    from pocketnav.venue.track import baro_floors
-
     rts = sorted(set(labels))
     errs: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
     for r in rts:
         train = [w for w, lab in zip(walks, labels, strict=True) if lab != r]
         test = [w for w, lab in zip(walks, labels, strict=True) if lab == r]
         priors: dict[str, Any] = {}  # per fold: the prior depends on the training venue only
+        # everything but the fingerprints is the same for every window of the fold
+        fold = venue_from(train, dict(grid.windows[0]), grid.k[0], base)
         for win in grid.windows:
-            base_v = venue_from(train, dict(win), grid.k[0], base)
-            if base_v.fingerprints is None:
+            fp = fold.fingerprints if win == grid.windows[0] else \
+                fingerprints(train, dict(win), grid.k[0])
+            if fp is None:
                 continue
             for k in grid.k:
-                v = replace(base_v, fingerprints=replace(base_v.fingerprints, k=k))
+                v = replace(fold, fingerprints=replace(fp, k=k))
                 maps = v.fingerprints.maps()  # type: ignore[union-attr]
                 for w, rad in product(test, grid.knn_radius_m):
                     t0, p0, _ = start_of(w)
@@ -316,25 +329,19 @@ def choose_settings(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGri
                     prior = priors.get(w.name) if np.isfinite(rad) else None
                     ft, fxy, _ = knn_fixes(w, v, maps, t0, floors="baro", prior=prior,
                                            radius_m=rad)
-                    for per_dev in grid.per_device_k:
-                        vd = v if per_dev else replace(v, per_device={})
-                        t, kind, length, psi, xy, straight = _events(w, vd, t0, ft, fxy)
-                        tt = np.concatenate([[t0], t])
-                        fl = baro_floors(w, v, tt)
-                        for sig, gate, cg in product(grid.fix_sigma_m, grid.hde_gate_deg,
-                                                     grid.corridor_gate_m):
-                            if not np.isfinite(sig) and np.isfinite(rad):
-                                continue  # no radio: the search radius does not matter
-                            prm = replace(base, fix_sigma_m=sig, corridor_gate_m=cg,
-                                          hde_gate_rad=float(np.radians(gate)))
-                            run = run_venue_ekf(t, kind, length, psi, xy,
-                                                np.array([p0[0], p0[1], 0.0]),
-                                                np.array(v.directions_rad), straight, prm,
-                                                v.corridors, v.corridor_floor, fl[1:])
-                            ev = {"t_s": tt, "xy_m": np.vstack([p0, run.x[:, :2]]), "floor": fl,
-                                  "cov_m2": np.zeros((len(tt), 2, 2))}
-                            errs.setdefault((win, k, rad, per_dev, sig, gate, cg), []).append(
-                                score_walk(w, ev))
+                    evs = {pd: _events(w, v if pd else replace(v, per_device={}), t0, ft, fxy)
+                           for pd in grid.per_device_k}
+                    # the event times (so the floors) do not depend on the step model
+                    fl = baro_floors(w, v, np.concatenate([[t0], evs[grid.per_device_k[0]][0]]))
+                    for per_dev, sig, gate, cg in product(grid.per_device_k, grid.fix_sigma_m,
+                                                          grid.hde_gate_deg, grid.corridor_gate_m):
+                        if not np.isfinite(sig) and np.isfinite(rad):
+                            continue  # no radio: the search radius does not matter
+                        prm = replace(base, fix_sigma_m=sig, corridor_gate_m=cg,
+                                      hde_gate_rad=float(np.radians(gate)))
+                        ev = filter_events(v, t0, p0, evs[per_dev], fl, prm)
+                        errs.setdefault((win, k, rad, per_dev, sig, gate, cg), []).append(
+                            score_walk(w, ev))
     table = []
     for (win, k, rad, per_dev, sig, gate, cg), e in errs.items():
         sc = competition_score(e)

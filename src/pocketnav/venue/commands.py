@@ -99,9 +99,7 @@ def track_with_venue(path: Path, venue_path: Path, method: str, out: Path,
         raise InputError(f"--method {method!r} is not a venue method; with --venue use one of "
                          f"{', '.join(METHODS)}")
     venue = Venue.load(venue_path)
-    from pocketnav.venue.io import site as _site
-
-    _, locs, _ = _site([path])
+    _, locs, _ = site_files([path])
     walk = prepare(read_recording(path, venue.frame, locs))
     tr = track_walk(walk, venue, method)
     header = {"version": __version__, "method": method, "input": str(path),

@@ -11,6 +11,8 @@ degenerate geometry gives no fix.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -25,11 +27,12 @@ WINDOW_S = 4.0
 MIN_H_M = 1.0
 
 
-def wls_fixes(walk: Walk, venue: Venue, t_from_s: float, floors: NDArray[np.int64] | None = None
+def wls_fixes(walk: Walk, venue: Venue, t_from_s: float,
+              floor_at: Callable[[FloatArray], NDArray[np.int64]] | None = None
               ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Times, WLS positions and their covariances of the epochs after ``t_from_s`` with a fix (module docstring);
-    ``floors`` is the floor of each epoch of the walk's vectors after ``t_from_s`` (default: the
-    transmitters of every floor)."""
+    """Times, WLS positions and their covariances of the epochs after ``t_from_s`` with a fix
+    (module docstring); ``floor_at`` gives the floor at the epochs' times (default: the
+    transmitters of every floor are used)."""
     tx = {k: e for k, e in venue.transmitters.items() if "exponent" in e}
     kinds = sorted({k.split(":", 1)[0] for k in tx})
     if not kinds:
@@ -37,6 +40,7 @@ def wls_fixes(walk: Walk, venue: Venue, t_from_s: float, floors: NDArray[np.int6
     v = walk.vectors({k: WINDOW_S for k in kinds})
     after = v.t_s > t_from_s
     t, rss = v.t_s[after], v.rss_dbm[after]
+    floors = None if floor_at is None else floor_at(t)
     cols = [j for j, c in enumerate(v.transmitters) if c in tx]
     off, anc, axy, d, s = [0], [], [], [], []
     for e in range(len(t)):

@@ -40,12 +40,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from pocketnav.epochs import EPOCH_S
 from pocketnav.errors import InputError
 from pocketnav.fusion.venue_ekf import FIX, STEP, VenueEkfParams, rts_venue, run_venue_ekf
 from pocketnav.records import Trajectory
 from pocketnav.rss.fingerprint import FingerprintMap, align_columns
 from pocketnav.venue.model import Venue
+from pocketnav.venue.radio import wls_fixes
 from pocketnav.venue.walk import Walk
 
 FloatArray = NDArray[np.float64]
@@ -82,12 +82,11 @@ def prior_track(walk: Walk, venue: Venue) -> tuple[FloatArray, FloatArray]:
     """Causal dead reckoning with the building directions (gate ``PRIOR_HDE_GATE_RAD``), no radio
     and no corridors: event times and positions, the centres of a local kNN search."""
     t0, p0, _ = start_of(walk)
-    t, kind, length, psi, xy, straight = _events(walk, venue, t0, np.zeros(0), np.zeros((0, 2)))
+    ev = _events(walk, venue, t0, np.zeros(0), np.zeros((0, 2)))
     prm = replace(venue.params, fix_sigma_m=float("inf"), corridor_gate_m=0.0,
                   hde_gate_rad=PRIOR_HDE_GATE_RAD)
-    run = run_venue_ekf(t, kind, length, psi, xy, np.array([p0[0], p0[1], 0.0]),
-                        np.array(venue.directions_rad), straight, prm)
-    return np.concatenate([[t0], t]), np.vstack([p0, run.x[:, :2]])
+    out = filter_events(venue, t0, p0, ev, np.zeros(len(ev[0]) + 1, np.int64), prm)  # no
+    return out["t_s"], out["xy_m"]  # corridors: the floors are not read
 
 
 def knn_fixes(walk: Walk, venue: Venue, maps: dict[int | None, FingerprintMap],
@@ -116,8 +115,7 @@ def knn_fixes(walk: Walk, venue: Venue, maps: dict[int | None, FingerprintMap],
     sp = np.full(len(t), np.nan)
     groups = [None] if fl is None else sorted(set(fl.tolist()))
     for g in groups:
-        m = maps.get(g) if g is not None else maps[None]
-        m = m if m is not None else maps[None]
+        m = maps.get(g, maps[None])  # a floor without a map of its own: all floors'
         rows = np.ones(len(t), bool) if g is None else fl == g  # type: ignore[comparison-overlap]
         assert m.transmitters_ is not None
         q = align_columns(rss[rows], v.transmitters, m.transmitters_)
@@ -144,10 +142,14 @@ steps before it all lie within ``STRAIGHT_TOL_RAD`` of its own."""
 
 def straight_steps(psi: FloatArray) -> NDArray[np.bool_]:
     """The straight-walking mask of a sequence of step headings (see :data:`STRAIGHT_TOL_RAD`)."""
+    psi = np.asarray(psi, dtype=float)
     ok = np.zeros(len(psi), bool)
-    for k in range(STRAIGHT_STEPS - 1, len(psi)):
-        d = np.angle(np.exp(1j * (psi[k - STRAIGHT_STEPS + 1:k] - psi[k])))
-        ok[k] = bool(np.all(np.abs(d) < STRAIGHT_TOL_RAD))
+    if len(psi) >= STRAIGHT_STEPS:
+        ok[STRAIGHT_STEPS - 1:] = True
+        for lag in range(1, STRAIGHT_STEPS):  # each earlier step against step k, all k at once
+            d = np.angle(np.exp(1j * (psi[STRAIGHT_STEPS - 1 - lag:len(psi) - lag]
+                                      - psi[STRAIGHT_STEPS - 1:])))
+            ok[STRAIGHT_STEPS - 1:] &= np.abs(d) < STRAIGHT_TOL_RAD
     return ok
 
 
@@ -170,6 +172,23 @@ def _events(walk: Walk, venue: Venue, t0: float, fix_t: FloatArray, fix_xy: Floa
     return t[order], kind[order], length[order], psi[order], xy[order], straight[order]
 
 
+def filter_events(venue: Venue, t0: float, p0: FloatArray, events: tuple[Any, ...],
+                  floors: NDArray[np.int64], params: VenueEkfParams, smooth: bool = False
+                  ) -> dict[str, Any]:
+    """Run the venue EKF (and, with ``smooth``, its RTS) from ``p0`` at ``t0`` over
+    :func:`_events`' output; ``floors`` is the floor at ``t0`` and at every event. Returns the
+    event track as :func:`track_events` does."""
+    t, kind, length, psi, xy, straight = events
+    run = run_venue_ekf(t, kind, length, psi, xy, np.array([p0[0], p0[1], 0.0]),
+                        np.array(venue.directions_rad), straight, params, venue.corridors,
+                        venue.corridor_floor, floors[1:])
+    x, P = rts_venue(run) if smooth else (run.x, run.P)
+    P0 = np.eye(2) * params.pos0_sigma_m ** 2
+    return {"t_s": np.concatenate([[t0], t]), "xy_m": np.vstack([p0, x[:, :2]]),
+            "floor": floors, "cov_m2": np.concatenate([P0[None], P[:, :2, :2]]),
+            "n_fixes": int(np.sum(kind == FIX)), "n_fixes_used": int(run.used.sum())}
+
+
 def track_events(walk: Walk, venue: Venue, method: str,
                  maps: dict[int | None, FingerprintMap] | None = None,
                  params: VenueEkfParams | None = None) -> dict[str, Any]:
@@ -189,12 +208,7 @@ def track_events(walk: Walk, venue: Venue, method: str,
                 "floor": np.concatenate([[f0], ffl]), "cov_m2": cov, "n_fixes": len(ft),
                 "n_fixes_used": len(ft)}
     if method == "wls":
-        from pocketnav.venue.radio import WINDOW_S, wls_fixes
-
-        kinds = sorted({k.split(":", 1)[0] for k in venue.transmitters})
-        v = walk.vectors({k: WINDOW_S for k in kinds}) if kinds else None
-        te = v.t_s[v.t_s > t0] if v is not None else np.zeros(0)
-        ft, fxy, fcov = wls_fixes(walk, venue, t0, baro_floors(walk, venue, te))
+        ft, fxy, fcov = wls_fixes(walk, venue, t0, lambda t: baro_floors(walk, venue, t))
         tt = np.concatenate([[t0], ft])
         cov = np.concatenate([np.eye(2)[None] * params.pos0_sigma_m ** 2, fcov])
         return {"t_s": tt, "xy_m": np.vstack([p0, fxy]), "floor": baro_floors(walk, venue, tt),
@@ -208,17 +222,9 @@ def track_events(walk: Walk, venue: Venue, method: str,
         ft, fxy, _ = knn_fixes(walk, venue, maps, t0, floors="baro",
                                prior=prior_track(walk, venue) if local else None,
                                radius_m=params.knn_radius_m)
-    t, kind, length, psi, xy, straight = _events(walk, venue, t0, ft, fxy)
-    tt = np.concatenate([[t0], t])
-    fl = baro_floors(walk, venue, tt)
-    run = run_venue_ekf(t, kind, length, psi, xy, np.array([p0[0], p0[1], 0.0]),
-                        np.array(venue.directions_rad), straight, params, venue.corridors,
-                        venue.corridor_floor, fl[1:])
-    x, P = rts_venue(run) if method == "fused-rts" else (run.x, run.P)
-    P0 = np.eye(2) * params.pos0_sigma_m ** 2
-    return {"t_s": tt, "xy_m": np.vstack([p0, x[:, :2]]),
-            "floor": fl, "cov_m2": np.concatenate([P0[None], P[:, :2, :2]]),
-            "n_fixes": int(np.sum(kind == FIX)), "n_fixes_used": int(run.used.sum())}
+    ev = _events(walk, venue, t0, ft, fxy)
+    fl = baro_floors(walk, venue, np.concatenate([[t0], ev[0]]))
+    return filter_events(venue, t0, p0, ev, fl, params, smooth=method == "fused-rts")
 
 
 def sample(events: dict[str, Any], t_grid: FloatArray) -> dict[str, Any]:
@@ -249,5 +255,5 @@ def track_walk(walk: Walk, venue: Venue, method: str,
                       extra={"floor": s["floor"].astype(float)})
 
 
-__all__ = ["METHODS", "CAUSAL", "OUTPUT_HZ", "EPOCH_S", "track_walk", "track_events", "sample",
-           "output_grid", "knn_fixes", "baro_floors", "start_of"]
+__all__ = ["METHODS", "CAUSAL", "OUTPUT_HZ", "track_walk", "track_events", "filter_events",
+           "sample", "output_grid", "knn_fixes", "baro_floors", "start_of"]

@@ -94,8 +94,11 @@ class Walk:
         lo = np.searchsorted(pr.t_s, t - 0.5 * PRESSURE_SMOOTH_S)
         hi = np.searchsorted(pr.t_s, t + 0.5 * PRESSURE_SMOOTH_S)
         out = np.interp(t, pr.t_s, pr.p_hpa)
-        for i in np.flatnonzero(hi > lo):
-            out[i] = np.median(pr.p_hpa[lo[i]:hi[i]])
+        has = np.flatnonzero(hi > lo)
+        if len(has):  # every window's samples in one NaN-padded row: one median call, not one each
+            j = lo[has, None] + np.arange(int((hi - lo)[has].max()))[None, :]
+            rows = np.where(j < hi[has, None], pr.p_hpa[np.minimum(j, len(pr) - 1)], np.nan)
+            out[has] = np.nanmedian(rows, axis=1)
         return np.asarray(out)
 
     def survey_rows(self, windows_s: dict[str, float]) -> tuple[FloatArray, FloatArray,
