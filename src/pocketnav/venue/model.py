@@ -66,9 +66,14 @@ class Fingerprints:
     transmitters: list[str]
     windows_s: dict[str, float]
     k: int
+    _maps: dict[int | None, FingerprintMap] | None = field(default=None, init=False, repr=False,
+                                                          compare=False)
 
     def maps(self) -> dict[int | None, FingerprintMap]:
-        """One fitted map per floor, and ``None``: all floors together."""
+        """One fitted map per floor, and ``None``: all floors together (fitted on the first call;
+        ``dataclasses.replace`` gives a new map set, e.g. for another ``k``)."""
+        if self._maps is not None:
+            return self._maps
         out: dict[int | None, FingerprintMap] = {}
         for f in [None, *sorted(set(self.floor.tolist()))]:
             m = np.ones(len(self.floor), bool) if f is None else self.floor == f
@@ -79,6 +84,7 @@ class Fingerprints:
                 out[f] = FingerprintMap(k=self.k).fit(
                     rss[:, heard][keep], self.xy_m[m][keep], self.floor[m][keep],
                     [t for t, h in zip(self.transmitters, heard, strict=True) if h])
+        self._maps = out
         return out
 
 

@@ -197,8 +197,8 @@ def track_events(walk: Walk, venue: Venue, method: str,
     if method not in METHODS:
         raise InputError(f"unknown venue method {method!r}; expected one of {', '.join(METHODS)}")
     t0, p0, f0 = start_of(walk)
-    maps = venue.fingerprints.maps() if maps is None and venue.fingerprints is not None else \
-        (maps or {})
+    if maps is None:  # fitted once per venue (Fingerprints.maps), read by the kNN methods only
+        maps = venue.fingerprints.maps() if venue.fingerprints is not None else {}
     params = params or venue.params
     if method == "knn":
         ft, fxy, ffl, fsd = knn_fixes(walk, venue, maps, t0, floors="radio", spread=True)
