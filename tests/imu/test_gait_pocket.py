@@ -116,3 +116,41 @@ def test_leave_group_out_never_lets_a_group_choose_its_own_point() -> None:
     err = [[0.02, 0.01]] * 5
     assert leave_group_out([[True, True]] * 5, groups, err) == [1] * 5
     assert len(STEP_GRID) == 32
+
+
+def test_gap_fill_restores_a_cycle_too_weak_for_the_threshold() -> None:
+    """A stride-band pitch whose cycles every 5th stride are weaker than the minimum amplitude:
+    without the fill each leaves a two-stride gap; the fill restores them, and it does not cross
+    a pause (still samples) nor fire on a regular walk."""
+    from pocketnav.imu.gait import fill_stride_gaps
+    from pocketnav.imu.steps import detect_cycles
+
+    rng = np.random.default_rng(3)
+    t = np.arange(0.0, 60.0, 1.0 / FS)
+    f1 = 0.9
+    k = np.floor(f1 * t + 0.25)  # stride index (cycle from one minimum to the next)
+    amp = np.where(k % 5 == 2, 2.0, 9.0)  # deg peak-to-peak
+    th = np.radians(amp) / 2 * np.sin(2 * np.pi * f1 * t) + np.radians(0.1) * rng.standard_normal(t.size)
+    still = np.zeros(t.size, bool)
+    cfg = ImuConfig()
+    min_amp = np.radians(6.0)
+    c0 = detect_cycles(t, th, still, cfg, min_amp)
+    n_weak = int(np.sum((np.arange(1, 54) % 5) == 2))
+    assert len(c0) <= 54 - n_weak + 1  # the weak strides are lost
+    c1 = fill_stride_gaps(t, th, still, c0, 1 / f1, 0.5 * min_amp, cfg)
+    assert abs(len(c1) - 54) <= 1 and np.all(np.diff(c1.t_max_s) < 1.5 / f1)
+    assert np.all(c1.delta_pitch_rad > 0.5 * min_amp) and np.all(c1.t_min_s < c1.t_max_s)
+    # a pause over the weak stride: the gap is not filled
+    st = (t > 20.0) & (t < 22.5)
+    c2 = fill_stride_gaps(t, th, st, detect_cycles(t, th, st, cfg, min_amp), 1 / f1, 0.5 * min_amp, cfg)
+    assert not np.any((c2.t_max_s > 20.0) & (c2.t_max_s < 22.5))
+    # a regular walk: nothing added, the same object back
+    th_reg = np.radians(9.0) / 2 * np.sin(2 * np.pi * f1 * t)
+    c3 = detect_cycles(t, th_reg, still, cfg, min_amp)
+    assert fill_stride_gaps(t, th_reg, still, c3, 1 / f1, 0.5 * min_amp, cfg) is c3
+    # through detect_steps: the fill is on in the stride band, off with stride_gap_fill_rel=0
+    t2, th2 = _pitch(8.0, 14.0, dur_s=60.0)
+    s2 = np.zeros(t2.size, bool)
+    on = detect_steps(t2, th2, s2, ImuConfig())[0]
+    off = detect_steps(t2, th2, s2, ImuConfig(stride_gap_fill_rel=0.0))[0]
+    assert len(on) >= len(off)

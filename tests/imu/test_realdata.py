@@ -45,9 +45,9 @@ def test_oxford_steps_pocket_detected_on_every_walk(ox_result: dict) -> None:
     assert s["n_pocket_known"] == s["n_walks"] and s["n_pocket_right"] == s["n_walks"], s["per_pocket"]
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="issue 18: leave-walk-out, Pixel_Jamie_Hard_BackPocket_1 counts -8.9 %: the only other back-pocket walk (Samsung) passes at every grid point, so the tie-break picks stride_lowpass_ratio 1.5 with a 6 deg floor, where Pixel's 7.2 deg stride-band swing loses cycles (docs/imu.md)")
 def test_oxford_steps_leave_walk_out_every_walk_within_3_percent(ox_result: dict) -> None:
+    # issue 18 must-show; was -8.9 % on Pixel_Jamie_Hard_BackPocket_1 before the stride-gap fill
+    # (imu.gait.fill_stride_gaps): measured +0.39 % (Pixel back), +1.27 % (Samsung back)
     cv = ox_result["summary"]["leave_walk_out"]
     assert cv["n_walks"] == ox_result["summary"]["n_walks"]
     for wid, u in ox_result["units"].items():

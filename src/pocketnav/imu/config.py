@@ -109,7 +109,7 @@ LEVER_ARM_AUTO = "auto"
 """The value of :attr:`ImuConfig.lever_arm_m` that estimates the lever arm from each log."""
 
 STRING_FIELDS = ("heading_source", "sign_cue")
-NONNEGATIVE_FIELDS = ("lever_arm_m", "swing_rel_amplitude")
+NONNEGATIVE_FIELDS = ("lever_arm_m", "swing_rel_amplitude", "stride_gap_fill_rel")
 CORRELATION_FIELDS = ("step_harmonic_min_corr",)
 """Fields that are correlations: any value in [-1, 1]."""
 
@@ -120,7 +120,7 @@ CORRELATION_FIELDS = ("step_harmonic_min_corr",)
 SWING_REL_AMPLITUDE = 0.4
 MIN_PITCH_AMPLITUDE_FLOOR_DEG = 6.0
 STEP_HARMONIC_MIN_CORR = 0.0
-STRIDE_LOWPASS_RATIO = 1.75
+STRIDE_LOWPASS_RATIO = 1.5
 """Fields where 0 is allowed (it switches the feature off)."""
 
 
@@ -235,6 +235,13 @@ class ImuConfig(ConfigDict):
     stride_lowpass_ratio : float
         That low-pass cut-off in units of the stride frequency (between the stride fundamental,
         1, and its second harmonic, the step frequency, 2; cross-validated over 1.5 and 1.75).
+    stride_gap_fill_rel : float
+        In the stride band, a gap of 1.5-2.5 stride periods between two cycles (no still sample
+        in it: the walker did not stop) is a cycle too weak for the minimum amplitude; the
+        highest maximum at least half a stride from both ends that makes a cycle of this
+        fraction of the minimum amplitude fills it (:func:`pocketnav.imu.gait.fill_stride_gaps`;
+        0 switches it off). The leave-walk-out count of ``oxford_steps`` Pixel back pocket is the
+        same (+0.4 %) for 0.3, 0.5 and 0.7 (docs/imu.md).
     """
 
     motion_window_s: float = 1.0
@@ -268,6 +275,7 @@ class ImuConfig(ConfigDict):
     min_pitch_amplitude_floor_deg: float = MIN_PITCH_AMPLITUDE_FLOOR_DEG
     step_harmonic_min_corr: float = STEP_HARMONIC_MIN_CORR
     stride_lowpass_ratio: float = STRIDE_LOWPASS_RATIO
+    stride_gap_fill_rel: float = 0.5
 
     def __post_init__(self) -> None:
         if self.heading_source not in HEADING_SOURCES:

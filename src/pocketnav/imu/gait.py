@@ -25,6 +25,14 @@ phone sits instead of using front-pocket thresholds everywhere (issue 18):
    ``min(min_pitch_amplitude_deg, max(min_pitch_amplitude_floor_deg, swing_rel_amplitude * A))``:
    unchanged for a front pocket's 25-45 deg swing, lower for a back pocket's 10-15 deg one.
 
+4. **Gap fill** (stride band only): with a weak fundamental a single cycle can fall below the
+   minimum amplitude, and the detector then reports one cycle for two strides. On
+   ``oxford_steps`` Pixel back pocket (stride-band swing 7.2 deg at cut-off 1.5, 10 % of its cycles
+   below 5.9 deg) a 6 deg minimum left 18 gaps of ~2 strides and lost 8.9 % of the steps. A gap
+   of 1.5-2.5 stride periods between two accepted maxima with no still sample in it (the walker
+   did not stop) is filled by the highest maximum at least half a stride from both ends that makes
+   a cycle of ``stride_gap_fill_rel`` times the minimum amplitude (:func:`fill_stride_gaps`).
+
 Cadence limits, the correlation threshold, the relative amplitude and its floor are
 :class:`~pocketnav.imu.config.ImuConfig` fields, chosen by leave-subject-out / leave-walk-out
 cross-validation (:mod:`pocketnav.imu.cv`, docs/imu.md).
@@ -205,4 +213,66 @@ def detect_steps(t_s: FloatArray, pitch_rad: FloatArray, still: NDArray[np.bool_
 
     lp = lowpass(t_s, pitch_rad, config.pitch_lowpass_hz) if pitch_lp_rad is None else pitch_lp_rad
     p, rhythm = adapt_pitch(t_s, pitch_rad, lp, still, config)
-    return detect_cycles(t_s, p, still, config, rhythm.min_amplitude_rad), rhythm
+    cycles = detect_cycles(t_s, p, still, config, rhythm.min_amplitude_rad)
+    if rhythm.stride_band and config.stride_gap_fill_rel > 0:
+        cycles = fill_stride_gaps(t_s, p, still, cycles, rhythm.stride_period_s,
+                                  config.stride_gap_fill_rel * rhythm.min_amplitude_rad, config)
+    return cycles, rhythm
+
+
+def fill_stride_gaps(t_s: FloatArray, pitch_rad: FloatArray, still: NDArray[np.bool_], cycles: Any,
+                     period_s: float, fill_amplitude_rad: float, config: ImuConfig = ImuConfig()) -> Any:
+    """``cycles`` with every gap of 1.5-2.5 strides filled by the best weaker cycle in it.
+
+    Parameters
+    ----------
+    t_s, pitch_rad, still : (N,)
+        The pitch the cycles were detected on.
+    cycles : Cycles
+        The cycles accepted at the minimum amplitude.
+    period_s : float
+        The stride period ``T``.
+    fill_amplitude_rad : float
+        Minimum amplitude of a filling cycle (a detection at this lower threshold supplies the
+        candidates).
+    config : ImuConfig
+
+    Returns
+    -------
+    Cycles
+        The same object when no gap is filled; otherwise the merged cycles, each minimum the
+        lowest pitch since the previous maximum (the first cycle's minimum unchanged).
+    """
+    from pocketnav.imu.steps import Cycles, detect_cycles
+
+    if len(cycles) < 2 or not np.isfinite(period_s):
+        return cycles
+    weak = detect_cycles(t_s, pitch_rad, still, config, fill_amplitude_rad)
+    t_w = weak.t_max_s
+    st = np.asarray(still, dtype=bool)
+    add: list[int] = []
+    for ia, ib in zip(cycles.i_max[:-1].tolist(), cycles.i_max[1:].tolist(), strict=True):
+        a, b = float(t_s[ia]), float(t_s[ib])
+        if not 1.5 * period_s <= b - a <= 2.5 * period_s or st[ia:ib + 1].any():
+            continue
+        j = np.flatnonzero((t_w > a + 0.5 * period_s) & (t_w < b - 0.5 * period_s))
+        if j.size:
+            add.append(int(weak.i_max[j[np.argmax(pitch_rad[weak.i_max[j]])]]))
+    if not add:
+        return cycles
+    i_max = np.sort(np.concatenate([cycles.i_max, np.asarray(add, dtype=np.int64)]))
+    i_min = np.empty_like(i_max)
+    i_min[0] = cycles.i_min[0]
+    for k in range(1, i_max.size):
+        lo, hi = int(i_max[k - 1]), int(i_max[k])
+        i_min[k] = lo + int(np.argmin(pitch_rad[lo:hi + 1]))
+    # a primary cycle whose previous maximum is unchanged keeps its own minimum
+    old = dict(zip(cycles.i_max.tolist(), cycles.i_min.tolist(), strict=True))
+    prev_old = {int(b): int(a) for a, b in zip(cycles.i_max[:-1], cycles.i_max[1:], strict=True)}
+    for k in range(1, i_max.size):
+        m = int(i_max[k])
+        if m in old and prev_old.get(m) == int(i_max[k - 1]):
+            i_min[k] = old[m]
+    t = np.asarray(t_s, dtype=float)
+    p = np.asarray(pitch_rad, dtype=float)
+    return Cycles(i_max, i_min, t[i_max], t[i_min], p[i_max] - p[i_min], st[i_min])
