@@ -40,12 +40,16 @@ def main() -> None:
         print(f"| {wid.split('/')[-1]} | {u['pocket']} | {u['detected_pocket']['label']} | {u['n_true_steps']} "
               f"| {u['n_steps']} | {100 * u['count_error']:+.2f} % | {100 * lwo['count_error']:+.2f} % ({ch}) |")
     sp = sp_sw_har.validate(root / "sp_sw_har", cfg)
-    print("\n| sp_sw_har placement | executions | pass (default) | pass (leave-subject-out) | pocket right | unknown |")
-    print("|---|---|---|---|---|---|")
+    print("\n| sp_sw_har placement | executions | pass (default) | pass (leave-subject-out) | pocket right "
+          "| unknown | pocket right, leave-subject-out | unknown, leave-subject-out |")
+    print("|---|---|---|---|---|---|---|---|")
     for pl, s in sp["summary"]["per_placement"].items():
         print(f"| {pl} | {s['n']} | {s['n_pass']} ({100 * s['share_pass']:.1f} %) | "
               f"{s['n_pass_leave_subject_out']} ({100 * s['share_pass_leave_subject_out']:.1f} %) | "
-              f"{s['n_pocket_right']} | {s['n_pocket_unknown']} |")
+              f"{s['n_pocket_right']} | {s['n_pocket_unknown']} | "
+              f"{s.get('n_pocket_right_leave_subject_out', '-')} | "
+              f"{s.get('n_pocket_unknown_leave_subject_out', '-')} |")
+    print("pocket leave-subject-out:", sp["summary"].get("pocket_leave_subject_out"))
     print("\nfailures:", {k: (u["placement"], u["cadence_walking_steps_per_s"], u["n_steps_seated"])
                           for k, u in sp["units"].items() if not u["pass"]})
     print("pocket wrong / unknown:", {k: (u["placement"], u["detected_pocket"]["label"])

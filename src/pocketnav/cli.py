@@ -63,10 +63,12 @@ def info(
     session: Annotated[Path, typer.Argument(help="Session folder (or any registered format).")],
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
-    """Summarise a session: duration, IMU rate and jitter, WiFi scans, anchors per epoch."""
-    from pocketnav.info import format_summary, summarize
+    """Summarise a session: duration, IMU rate and jitter, WiFi scans, anchors per epoch, and the
+    detected pocket (per walking bout when it changes)."""
+    from pocketnav.info import format_summary
+    from pocketnav.pipeline import session_summary
 
-    s = summarize(load_any_session(session))
+    s = session_summary(load_any_session(session))
     typer.echo(json.dumps(s, indent=2) if as_json else format_summary(s))
 
 

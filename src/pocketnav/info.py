@@ -85,4 +85,16 @@ def format_summary(s: dict[str, Any]) -> str:
         lines.append("  repairs: " + ", ".join(f"{k}={v}" for k, v in rep.items()))
     if s["unknown_anchors"]:
         lines.append(f"  unknown anchors (dropped): {len(s['unknown_anchors'])}")
+    pl = s.get("placement")  # added by pocketnav.pipeline.session_summary (the IMU block's pocket)
+    if pl is not None:
+        lines.append("  pocket   " + _pocket_text(pl))
+        if pl.get("n_segments", 0) > 1:
+            for seg in pl["segments"]:
+                lines.append(f"    {seg['t_start_s']:.1f}-{seg['t_end_s']:.1f} s: " + _pocket_text(seg))
     return "\n".join(lines)
+
+
+def _pocket_text(p: dict[str, Any]) -> str:
+    if p["label"] == "unknown":
+        return f"unknown ({p.get('reason') or 'no cue'})"
+    return f"{p['label']} (confidence {p['confidence']:.2f}, {p.get('cue') or 'geometry'} cue)"

@@ -218,6 +218,22 @@ def load_session_with(path: Path, load: Callable[[Path], Session] | None) -> Ses
     return (load or read_session)(path)
 
 
+def _placement_of(res: MethodsResult) -> dict[str, Any] | None:
+    """The detected pocket and its confidence of the IMU block's run (None without an IMU run)."""
+    imu = res.inputs.imu
+    return None if imu is None or imu.pocket is None else imu.pocket.to_dict()
+
+
+def session_summary(session: Session) -> dict[str, Any]:
+    """``pocketnav info``: :func:`pocketnav.info.summarize` plus the detected pocket of the IMU log
+    (:func:`pocketnav.imu.segments.placement_summary`). Composed here because ``info`` sits below
+    the IMU block in the layer contract."""
+    from pocketnav.imu.segments import placement_summary
+    from pocketnav.info import summarize
+
+    return {**summarize(session), "placement": placement_summary(session.imu)}
+
+
 def track_session(session_path: str | Path, model_path: str | Path | None, method: str,
                   out: str | Path, geojson: str | Path | None = None,
                   ekf_config: str | Path | None = None,
@@ -247,7 +263,8 @@ def track_session(session_path: str | Path, model_path: str | Path | None, metho
                          "model": None if model_path is None else str(model_path),
                          **({} if steps is None else {"steps": str(steps)})},
               "notes": res.notes,
-              "frame": "floor frame n: x_m east, y_m north, heading from +x CCW"}
+              "frame": "floor frame n: x_m east, y_m north, heading from +x CCW",
+              "placement": _placement_of(res)}
     write_track_csv(out, tr, header)
     if geojson is not None:
         write_track_geojson(geojson, tr, s, {"pocketnav": __version__})

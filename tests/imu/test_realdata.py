@@ -106,16 +106,27 @@ def test_sp_sw_har_steps_cadence_seated_and_turns_per_placement(sp_result: dict)
 
 
 def test_sp_sw_har_pocket_detector(sp_result: dict) -> None:
-    """Issue 18: the detected pocket. Measured: front 21/21, front_inv 1/1, back_inv 45/45, back
-    16/28 (s06's phone lies sideways: unknown or front; docs/imu.md). Floors are those counts."""
+    """Issue 18: the detected pocket (geometry + the one-sided gait cue, imu.pocket). Measured:
+    front 21/21, front_inv 1/1, back_inv 45/45, back 24/28, with the default threshold and with
+    the threshold chosen leave-subject-out: 91/95 (95.8 %), 0 wrong, 4 "unknown" (s06_04 / 06 /
+    07 / 08: the screen normal says front, the gait back; docs/imu.md). Was 83/95 with the
+    geometry alone (s06's sideways phone and s10_07 / s10_10's untilted one were unknown or
+    front). Floors are those counts."""
     per = sp_result["summary"]["per_placement"]
-    assert per["front"]["n_pocket_right"] == per["front"]["n"]
-    assert per["front_inv"]["n_pocket_right"] == per["front_inv"]["n"]
-    assert per["back_inv"]["n_pocket_right"] == per["back_inv"]["n"]
-    assert per["back"]["n_pocket_right"] >= 16
+    for pl in ("front", "front_inv", "back_inv"):
+        assert per[pl]["n_pocket_right"] == per[pl]["n"], (pl, per[pl])
+        assert per[pl]["n_pocket_right_leave_subject_out"] == per[pl]["n"], (pl, per[pl])
+    assert per["back"]["n_pocket_right"] >= 24 and per["back"]["n_pocket_right_leave_subject_out"] >= 24
+    n = sp_result["summary"]["n_executions"]
+    cv = sp_result["summary"]["pocket_leave_subject_out"]
+    assert cv["n_executions"] == n and cv["n_right"] >= 0.95 * n and cv["n_wrong"] == 0, cv
+    assert sp_result["summary"]["n_pocket_right"] >= 0.95 * n
+    # it says "unknown" rather than guess: no execution gets a wrong pocket
     wrong = [k for k, u in sp_result["units"].items()
              if not u["pocket_right"] and u["detected_pocket"]["label"] != "unknown"]
-    assert all(k.startswith("s06") for k in wrong), wrong
+    assert wrong == []
+    unknown = [k for k, u in sp_result["units"].items() if u["detected_pocket"]["label"] == "unknown"]
+    assert all(k.startswith("s06") for k in unknown), unknown
 
 
 def test_sp_sw_har_turn_direction_matches_the_executions_info(sp_result: dict) -> None:

@@ -32,6 +32,11 @@ __all__ = ["NAME", "MAX_COUNT_ERROR", "Walk", "WalkInfo", "discover", "load", "t
            "validate"]
 
 MAX_COUNT_ERROR = 0.03
+REPORT_COLUMNS = ("pocket", "detected_pocket.label", "detected_pocket.confidence", "n_true_steps",
+                  "n_steps", "count_error", "leave_walk_out.count_error", "leave_walk_out.pass",
+                  "pass")
+"""The per-walk columns of ``pocketnav validate``'s report (the leave-walk-out count beside the
+default one)."""
 
 
 def validate(root: str | Path, config: Any = None) -> dict[str, Any]:

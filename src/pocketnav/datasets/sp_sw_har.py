@@ -43,6 +43,11 @@ from pocketnav.readers._sp_sw_har_files import (
 
 __all__ = ["NAME", "PLACEMENTS", "LABELS", "COLUMNS", "ExecutionInfo", "Execution", "discover",
            "load", "check_execution", "validate"]
+REPORT_COLUMNS = ("placement", "subject", "detected_pocket.label", "detected_pocket.confidence",
+                  "detected_pocket.cue", "pocket_leave_subject_out.label",
+                  "cadence_walking_steps_per_s", "n_steps_seated", "leave_subject_out.pass", "pass")
+"""The per-execution columns of ``pocketnav validate``'s report (the leave-subject-out choices
+beside the default ones)."""
 
 CADENCE_MIN_STEPS_PER_S = 1.2
 """Issue 18's walking cadence range, steps/s of both feet (was 1.4 before issue 18, which states
@@ -166,6 +171,7 @@ def validate(root: str | Path, config: Any = None) -> dict[str, Any]:
     grid = grid_configs(ImuConfig() if config is None else config)
     units: dict[str, dict[str, Any]] = {}
     grid_pass: dict[str, list[bool]] = {}
+    pocket_score: dict[str, list[float]] = {}
     for info in execs:
         try:
             ex = load(info)
@@ -179,8 +185,10 @@ def validate(root: str | Path, config: Any = None) -> dict[str, Any]:
         grid_pass[info.execution_id] = [
             bool(step_checks(ex, detect_steps(t, pitch, res.still, g, lp)[0])["_walk_ok"]
                  and u["turns_ok"]) for g in grid]
+        pocket_score[info.execution_id] = _pocket_scores(res, info.placement)
         units[info.execution_id] = u
     cv = _leave_subject_out(units, grid_pass)
+    cv_pocket = _pocket_leave_subject_out(units, pocket_score)
     per: dict[str, dict[str, Any]] = {}
     for pl in PLACEMENTS:
         us = [u for u in units.values() if u["placement"] == pl]
@@ -207,6 +215,10 @@ def validate(root: str | Path, config: Any = None) -> dict[str, Any]:
             "n_pocket_right": sum(bool(u.get("pocket_right")) for u in us),
             "n_pocket_unknown": sum((u.get("detected_pocket") or {}).get("label") == "unknown"
                                     for u in us),
+            "n_pocket_right_leave_subject_out": sum(
+                bool(u.get("pocket_leave_subject_out", {}).get("right")) for u in us),
+            "n_pocket_unknown_leave_subject_out": sum(
+                u.get("pocket_leave_subject_out", {}).get("label") == "unknown" for u in us),
         }
     return {
         "dataset": NAME,
@@ -215,6 +227,7 @@ def validate(root: str | Path, config: Any = None) -> dict[str, Any]:
             "n_executions": len(units), "n_pass": sum(u["pass"] for u in units.values()),
             "per_placement": per,
             "leave_subject_out": cv,
+            "pocket_leave_subject_out": cv_pocket,
             "n_pocket_right": sum(bool(u.get("pocket_right")) for u in units.values()),
             "thresholds": {"cadence_steps_per_s": [CADENCE_MIN_STEPS_PER_S, CADENCE_MAX_STEPS_PER_S],
                            "turn_deg": TURN_DEG, "turn_tol_deg": TURN_TOL_DEG},
@@ -234,3 +247,38 @@ def _leave_subject_out(units: dict[str, dict[str, Any]], grid_pass: dict[str, li
         units[i]["leave_subject_out"] = {"grid": STEP_GRID[c], "pass": grid_pass[i][c]}
     return {"n_executions": len(ids), "n_pass": sum(grid_pass[i][c] for i, c in zip(ids, chosen, strict=True)),
             "choices": choice_summary(chosen)}
+
+
+def _pocket_scores(res: Any, placement: str) -> list[float]:
+    """+1 right, 0 unknown, -1 wrong for every gait-cue threshold of imu.pocket.HALF_STRIDE_GRID."""
+    from pocketnav.imu.pocket import HALF_STRIDE_GRID, UNKNOWN, classify_pocket
+
+    out = []
+    for thr in HALF_STRIDE_GRID:
+        lab = classify_pocket(res.placement, res.rhythm, thr).label
+        out.append(1.0 if lab == placement else 0.0 if lab == UNKNOWN else -1.0)
+    return out
+
+
+def _pocket_leave_subject_out(units: dict[str, dict[str, Any]],
+                              scores: dict[str, list[float]]) -> dict[str, Any]:
+    """Each execution's detected pocket with the gait-cue threshold chosen on the OTHER subjects
+    (imu.cv.plateau_leave_group_out)."""
+    from pocketnav.imu.cv import plateau_leave_group_out
+    from pocketnav.imu.pocket import HALF_STRIDE_GRID
+
+    ids = list(scores)
+    if not ids:
+        return {"n_executions": 0}
+    chosen = plateau_leave_group_out([scores[i] for i in ids], [units[i]["subject"] for i in ids])
+    for i, c in zip(ids, chosen, strict=True):
+        sc = scores[i][c]
+        units[i]["pocket_leave_subject_out"] = {
+            "half_stride_back_min": HALF_STRIDE_GRID[c], "right": sc == 1.0,
+            "label": units[i]["placement"] if sc == 1.0 else "unknown" if sc == 0.0 else "wrong"}
+    thr: dict[str, float] = {units[i]["subject"]: HALF_STRIDE_GRID[c] for i, c in zip(ids, chosen, strict=True)}
+    return {"n_executions": len(ids),
+            "n_right": sum(scores[i][c] == 1.0 for i, c in zip(ids, chosen, strict=True)),
+            "n_unknown": sum(scores[i][c] == 0.0 for i, c in zip(ids, chosen, strict=True)),
+            "n_wrong": sum(scores[i][c] == -1.0 for i, c in zip(ids, chosen, strict=True)),
+            "threshold_per_held_out_subject": thr}

@@ -81,3 +81,29 @@ def choice_summary(chosen: Sequence[int]) -> dict[str, Any]:
         key = ", ".join(f"{k}={v:g}" for k, v in STEP_GRID[i].items())
         out[key] = out.get(key, 0) + 1
     return out
+
+
+def plateau_leave_group_out(score: Sequence[Sequence[float]], groups: Sequence[str]) -> list[int]:
+    """For each unit, the index of a 1-D threshold grid chosen without the unit's own group: the
+    middle of the grid points with the best summed score on the OTHER groups (the plateau's
+    centre, i.e. the threshold farthest from where the training units start to fail; used for
+    the pocket detector's gait cue, :mod:`pocketnav.imu.pocket`).
+
+    Parameters
+    ----------
+    score : (U, G) float
+        Per unit and grid point (e.g. +1 pocket right, -1 wrong, 0 unknown).
+    groups : (U,) str
+
+    Returns
+    -------
+    list of int
+    """
+    sc = np.asarray(score, dtype=float)
+    grp = np.asarray(groups)
+    chosen: dict[str, int] = {}
+    for g in dict.fromkeys(grp.tolist()):
+        tot = sc[grp != g].sum(axis=0)
+        best = np.flatnonzero(tot == tot.max())
+        chosen[g] = int(best[(best.size - 1) // 2])
+    return [chosen[g] for g in grp.tolist()]

@@ -21,13 +21,33 @@ every ``oxford_steps`` walk, and on 85 of 95 ``sp_sw_har`` executions: the ten o
 s06 (labelled back), whose phone lies sideways (``|mat_tb[1, 2]|`` ~ 0.97: screen normal along the
 swing axis); they are "unknown" or wrong. The inverted cue is right on all 95.
 
-The label is ``"unknown"`` when ``|g| < MIN_TILT``, ``|u| < MIN_LONG_AXIS`` or the phone lies
-sideways. The confidence is ``min(|g| / TILT_FULL, |u|, 1)``.
+A third cue, from the gait, only ever says "back" (gyroscope logs only):
+
+- **Step harmonic**: ``r = rho(T / 2)``, the walking pitch's autocorrelation half a stride later
+  (:class:`~pocketnav.imu.gait.GaitRhythm`). A front-pocket thigh swing is dominated by its
+  fundamental (``r`` -0.40 to -0.59 on the 21 ``sp_sw_har`` front executions); a phone on the
+  buttock also tilts with the pelvis at every step, which adds the second harmonic and raises
+  ``r`` (-0.05 to -0.34 on s06, +0.03 / +0.32 on the ``oxford_steps`` back walks). Many back
+  pockets swing like a front one (s04 -0.6), so a low ``r`` says nothing: the cue is one-sided,
+  ``r > half_stride_back_min`` means back. Not used without a gyroscope: the accelerometer-only
+  pitch carries the walk's linear accelerations, and one ``oxford_steps`` front walk
+  (Samsung_Carmelo_Hard_FrontPocket_2) reaches ``r`` = -0.22.
+
+Combination: the geometric label when the geometry can tell and the gait cue does not contradict
+it; ``"unknown"`` when the geometry says front and the gait cue says back (the cues disagree:
+four s06 executions whose screen normal tilts up the thigh in a back pocket); when the geometry
+is silent because the phone lies sideways or is not tilted, the gait cue's "back" (with the
+geometric inverted cue), else ``"unknown"``. ``half_stride_back_min`` (:data:`HALF_STRIDE_BACK_MIN`)
+is chosen by leave-subject-out on ``sp_sw_har`` (:func:`pocketnav.imu.cv.plateau_leave_group_out`;
+``sp_sw_har.validate`` reports each execution with the threshold chosen on the other subjects).
+
+The confidence of a geometric label is ``min(|g| / TILT_FULL, |u|, 1)``; of a gait label
+``min((r - half_stride_back_min) / CORR_FULL, |u|, 1)``.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -44,6 +64,14 @@ MIN_LONG_AXIS = 0.3
 """Below this ``|u|`` the phone's long axis is across the thigh and 'inverted' is undefined."""
 MIN_SAGITTAL = 0.25
 """Below this the screen normal lies along the swing axis (the phone sits sideways)."""
+HALF_STRIDE_BACK_MIN = -0.37
+"""Above this ``rho(T / 2)`` the gait says "back" (leave-subject-out choice on all the shared
+``sp_sw_har`` executions: the middle of the best plateau of :data:`HALF_STRIDE_GRID`,
+``scripts/imu_pockets.py``)."""
+CORR_FULL = 0.1
+"""``r - half_stride_back_min`` at which the gait cue counts as fully confident."""
+HALF_STRIDE_GRID = tuple(round(-0.6 + 0.01 * k, 2) for k in range(51))
+"""Candidate ``half_stride_back_min`` values (-0.60 to -0.10)."""
 
 
 @dataclass(frozen=True)
@@ -62,6 +90,10 @@ class PocketPlacement:
         ``u``: > 0 inverted.
     reason : str
         Why the label is ``"unknown"`` (empty otherwise).
+    cue : str
+        Which cue named front/back: ``"geometry"``, ``"gait"`` or ``""`` (unknown).
+    half_stride_corr : float
+        ``rho(T / 2)`` the gait cue read (NaN without one).
     """
 
     label: str
@@ -69,29 +101,59 @@ class PocketPlacement:
     back_score: float
     inverted_score: float
     reason: str = ""
+    cue: str = ""
+    half_stride_corr: float = float("nan")
 
     @property
     def is_back(self) -> bool | None:
         return None if self.label == UNKNOWN else self.label.startswith("back")
 
     def to_dict(self) -> dict[str, Any]:
-        return {"label": self.label, "confidence": self.confidence, "back_score": self.back_score,
-                "inverted_score": self.inverted_score, "reason": self.reason}
+        def f(v: float) -> float | None:
+            return float(v) if np.isfinite(v) else None
+
+        return {"label": self.label, "confidence": self.confidence, "back_score": f(self.back_score),
+                "inverted_score": f(self.inverted_score), "reason": self.reason, "cue": self.cue,
+                "half_stride_corr": f(self.half_stride_corr)}
 
 
-def classify_pocket(placement: Any, rhythm: Any = None) -> PocketPlacement:
-    """Name the pocket from a :class:`~pocketnav.imu.placement.Placement` (``mat_tb``).
+def classify_pocket(placement: Any, rhythm: Any = None,
+                    half_stride_back_min: float = HALF_STRIDE_BACK_MIN) -> PocketPlacement:
+    """Name the pocket from a :class:`~pocketnav.imu.placement.Placement` (``mat_tb``) and the
+    gait rhythm.
 
     Parameters
     ----------
     placement : Placement
     rhythm : GaitRhythm, optional
-        Not used by the geometric cues (kept so that a gait cue can join them).
+        Its ``half_stride_corr`` feeds the gait cue (only when ``placement.source == "gyro"``).
+    half_stride_back_min : float
+        The gait cue's threshold (see the module docstring).
 
     Returns
     -------
     PocketPlacement
     """
+    geo = _geometric(placement)
+    r = float("nan")
+    if rhythm is not None and getattr(placement, "source", "gyro") == "gyro":
+        r = float(rhythm.half_stride_corr)
+    gait_back = bool(np.isfinite(r) and r > half_stride_back_min)
+    g, u = geo.back_score, geo.inverted_score
+    if geo.label != UNKNOWN:
+        if gait_back and not geo.label.startswith("back"):
+            return PocketPlacement(UNKNOWN, 0.0, g, u, f"the cues disagree: the screen normal says "
+                                   f"front, the gait (rho(T/2) = {r:+.2f}) back", "", r)
+        return replace(geo, cue="geometry", half_stride_corr=r)
+    silent = geo.reason.startswith(("the phone lies sideways", "the screen normal is not tilted"))
+    if gait_back and silent and abs(u) >= MIN_LONG_AXIS:
+        conf = float(min((r - half_stride_back_min) / CORR_FULL, abs(u), 1.0))
+        return PocketPlacement("back" + ("_inv" if u > 0 else ""), conf, g, u, "", "gait", r)
+    return replace(geo, half_stride_corr=r)
+
+
+def _geometric(placement: Any) -> PocketPlacement:
+    """The two geometric cues alone (module docstring)."""
     m = np.asarray(placement.mat_tb, dtype=float)
     g = float(m[2, 2])
     u = float(m[2, 1])
