@@ -17,9 +17,12 @@ axis, ``z_t`` down the thigh, in phone-body coordinates), with two geometric cue
   normal along the swing axis, ``sqrt(mat_tb[0,2]^2 + g^2) < MIN_SAGITTAL``) has no tilt to read.
 
 Measured on the real recordings (``scripts/imu_pockets.py``, docs/imu.md): front / back right on
-every ``oxford_steps`` walk, and on 85 of 95 ``sp_sw_har`` executions: the ten others are subject
+every ``oxford_steps`` walk, and on 83 of 95 ``sp_sw_har`` executions: the others are subject
 s06 (labelled back), whose phone lies sideways (``|mat_tb[1, 2]|`` ~ 0.97: screen normal along the
-swing axis); they are "unknown" or wrong. The inverted cue is right on all 95.
+swing axis) or whose screen normal tilts up the thigh in a back pocket, and s10_07 / s10_10
+(tilt below 1 deg). The inverted cue is right on all 95. With the gait cue below: 91 of 95 right,
+none wrong, four "unknown" (the cues disagree), the same with the threshold chosen
+leave-subject-out.
 
 A third cue, from the gait, only ever says "back" (gyroscope logs only):
 
