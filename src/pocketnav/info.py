@@ -87,7 +87,7 @@ def format_summary(s: dict[str, Any]) -> str:
         lines.append(f"  unknown anchors (dropped): {len(s['unknown_anchors'])}")
     pl = s.get("placement")  # added by pocketnav.pipeline.session_summary (the IMU block's pocket)
     if pl is not None:
-        lines.append("  pocket   " + _pocket_text(pl))
+        lines.append("  placement " + _pocket_text(pl))
         if pl.get("n_segments", 0) > 1:
             for seg in pl["segments"]:
                 lines.append(f"    {seg['t_start_s']:.1f}-{seg['t_end_s']:.1f} s: " + _pocket_text(seg))

@@ -114,6 +114,23 @@ def test_walking_bout_cuts_and_bad_gap() -> None:
     assert placement_summary(None)["label"] == "unknown"
 
 
+def test_placement_summary_names_a_hand_held_phone() -> None:
+    """A phone bobbing 2 m/s^2 at the step rate but turning only ~0.3 rad/s is held in the hand
+    (imu.handheld.detect_carry); the same bobbing with a 1.5 rad/s thigh-like swing is a pocket."""
+    rng = np.random.default_rng(5)
+    t = np.arange(0.0, 30.0, 0.01)
+    acc = np.column_stack([np.zeros_like(t), np.zeros_like(t), 9.81 + 2.0 * np.sin(2 * np.pi * 1.8 * t)])
+    acc += 0.05 * rng.standard_normal(acc.shape)
+    hand = np.column_stack([0.3 * np.sin(2 * np.pi * 0.9 * t), 0.1 * np.cos(2 * np.pi * 0.5 * t),
+                            np.zeros_like(t)])
+    s = placement_summary(ImuLog(t, acc, hand))
+    assert s["label"] == "hand" and s["carry"]["placement"] == "hand" and 0 < s["confidence"] <= 1
+    assert s["n_segments"] == 0
+    swing = np.column_stack([2.2 * np.sin(2 * np.pi * 0.9 * t), np.zeros_like(t), np.zeros_like(t)])
+    s = placement_summary(ImuLog(t, acc, swing))
+    assert s["carry"]["placement"] == "pocket" and s["label"] != "hand" and s["n_segments"] >= 1
+
+
 def test_info_shows_the_pocket(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     from pocketnav.cli import main
     from pocketnav.session import write_session
@@ -125,7 +142,7 @@ def test_info_shows_the_pocket(tmp_path: Path, capsys: pytest.CaptureFixture[str
     pl = json.loads(capsys.readouterr().out)["placement"]
     assert pl["label"] == "unknown" and "swinging" in pl["reason"] and pl["n_segments"] == 1
     assert main(["info", str(folder)]) == 0
-    assert "pocket   unknown (" in capsys.readouterr().out
+    assert "placement unknown (" in capsys.readouterr().out
 
 
 def test_track_header_carries_the_detected_pocket(replica_dir: Path, tmp_path: Path) -> None:

@@ -130,14 +130,26 @@ def _merge(segs: list[PocketSegment]) -> list[PocketSegment]:
 
 
 def placement_summary(imu: ImuLog | None, config: ImuConfig = ImuConfig()) -> dict[str, Any]:
-    """JSON-ready pocket of a log for ``pocketnav info``: the pocket of the segment with the most
-    walking (``label``, ``confidence``, ``cue``, ...), ``n_segments`` and every segment.
+    """JSON-ready placement of a log for ``pocketnav info``.
 
-    A log that cannot be placed (none, or too little walking) gives ``label`` ``"unknown"`` and
-    the ``reason``.
+    First hand-held or pocket (:func:`pocketnav.imu.handheld.detect_carry`, under ``carry``): a
+    hand-held log is ``label`` ``"hand"`` with ``confidence`` ``min(1, (h - f) / (h / 2))`` (``f``
+    the median turn rate while moving, ``h`` = ``CARRY_HAND_MAX_RADPS``) and no pocket segments.
+    Otherwise the pocket of the segment with the most walking (``label``, ``confidence``, ``cue``,
+    ...), ``n_segments`` and every segment. A log that cannot be placed (none, or too little
+    walking) gives ``label`` ``"unknown"`` and the ``reason``.
     """
+    from pocketnav.imu.handheld import CARRY_HAND_MAX_RADPS, detect_carry
+
     if imu is None or len(imu) < 2:
         return {**_unknown("no IMU log").to_dict(), "n_segments": 0, "segments": []}
+    carry = detect_carry(imu)
+    if carry["placement"] == "hand":
+        f = float(carry["feature_radps"])
+        conf = float(min(1.0, (CARRY_HAND_MAX_RADPS - f) / (0.5 * CARRY_HAND_MAX_RADPS)))
+        return {"label": "hand", "confidence": conf, "cue": "turn rate", "reason": "",
+                "carry": carry, "n_segments": 0, "segments": []}
     segs = pocket_segments(imu, config)
     main = max(segs, key=lambda s: s.walking_s)
-    return {**main.pocket.to_dict(), "n_segments": len(segs), "segments": [s.to_dict() for s in segs]}
+    return {**main.pocket.to_dict(), "carry": carry, "n_segments": len(segs),
+            "segments": [s.to_dict() for s in segs]}
