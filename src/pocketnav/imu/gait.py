@@ -23,7 +23,8 @@ phone sits instead of using front-pocket thresholds everywhere (issue 18):
 3. **Swing amplitude** ``A``: the median over the walking samples of the peak-to-peak pitch
    within a sliding window of one stride. The minimum cycle amplitude becomes
    ``min(min_pitch_amplitude_deg, max(min_pitch_amplitude_floor_deg, swing_rel_amplitude * A))``:
-   unchanged for a front pocket's 25-45 deg swing, lower for a back pocket's 10-15 deg one.
+   unchanged for a front pocket's 25-45 deg swing, lower for a back pocket's 10-15 deg one; and
+   never above ``MAX_REL_AMPLITUDE * A`` (the floor must not exceed the swing itself).
 
 4. **Gap fill** (stride band only): with a weak fundamental a single cycle can fall below the
    minimum amplitude, and the detector then reports one cycle for two strides. On
@@ -54,6 +55,14 @@ GRID_HZ = 50.0
 """Rate of the uniform grid the autocorrelation runs on, Hz (the gait is below 5 Hz)."""
 DRIFT_HZ = 0.3
 """Pitch content below this is drift, not gait, Hz (removed before the autocorrelation)."""
+MAX_REL_AMPLITUDE = 0.9
+"""The floor never lifts the minimum cycle amplitude above this fraction of the log's own swing
+``A``: a threshold at ``A`` drops about half the cycles of a regular gait. It binds only when
+``A`` < floor / 0.9 (6.7 deg for the 6 deg floor): no ``sp_sw_har`` execution (``A`` >= 12.6 deg)
+nor ``oxford_steps`` walk at the default (Pixel back pocket: 7.2 deg at cut-off 1.5), but the
+accelerometer-only synthetic walker of ``tests/imu/test_steps.py`` (5.9 deg, which kept 9 of its
+36 cycles under the 6 deg floor). Chosen after seeing both: that walker needs <= 0.95, and the
+Pixel leave-walk-out count is +0.4 % for 0.8-1.0 but +3.5 % at 0.7 (docs/imu.md)."""
 
 
 @dataclass(frozen=True)
@@ -192,7 +201,7 @@ def adapt_pitch(
     min_amp = np.radians(config.min_pitch_amplitude_deg)
     if np.isfinite(amp) and config.swing_rel_amplitude > 0:
         floor = np.radians(config.min_pitch_amplitude_floor_deg)
-        min_amp = min(min_amp, max(floor, config.swing_rel_amplitude * amp))
+        min_amp = min(min_amp, max(floor, config.swing_rel_amplitude * amp), MAX_REL_AMPLITUDE * amp)
     return p, GaitRhythm(period, c_full, c_half, amp, band, float(min_amp))
 
 
