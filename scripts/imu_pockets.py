@@ -1,6 +1,7 @@
 """Issue 18: every pocket. Prints the per-placement tables of docs/imu.md ("Every pocket").
 
     OMP_NUM_THREADS=1 .venv/bin/python scripts/imu_pockets.py [--data ../shared/data] [--before]
+    OMP_NUM_THREADS=1 .venv/bin/python scripts/imu_pockets.py --segments   # re-detection check
 
 Runs ``oxford_steps.validate`` and ``sp_sw_har.validate`` (which hold the leave-walk-out /
 leave-subject-out choices of the step thresholds, ``pocketnav.imu.cv``) and prints, per placement:
@@ -26,8 +27,13 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--data", default=str(Path(__file__).resolve().parents[1].parent / "shared" / "data"))
     ap.add_argument("--before", action="store_true")
+    ap.add_argument("--segments", action="store_true",
+                    help="only the re-detection check: pocket segments of every sp_sw_har execution")
     a = ap.parse_args()
     root = Path(a.data)
+    if a.segments:
+        _segments(root / "sp_sw_har")
+        return
     cfg = ImuConfig(swing_rel_amplitude=0.0, step_harmonic_min_corr=1.0) if a.before else ImuConfig()
     if a.before:
         sp_sw_har.CADENCE_MIN_STEPS_PER_S = 1.4
@@ -67,6 +73,24 @@ def main() -> None:
         i = leave_group_out(passed + [[False] * len(STEP_GRID)], ["all"] * len(passed) + ["none"],
                             err + [[np.nan] * len(STEP_GRID)])[-1]
         print("all-data choice:", STEP_GRID[i])
+
+
+def _segments(root: Path) -> None:
+    """Every execution should be one segment (the phone stays in its pocket) with the pocket the
+    whole-log detector names."""
+    from pocketnav.imu import run_imu
+    from pocketnav.imu.segments import pocket_segments
+
+    counts: dict[int, int] = {}
+    odd = []
+    for info in sp_sw_har.discover(root):
+        ex = sp_sw_har.load(info)
+        segs = pocket_segments(ex.imu)
+        whole = run_imu(ex.imu, (0.0, 0.0, 0.0)).pocket
+        counts[len(segs)] = counts.get(len(segs), 0) + 1
+        if len(segs) != 1 or whole is None or segs[0].pocket.label != whole.label:
+            odd.append((info.execution_id, [s.pocket.label for s in segs]))
+    print("segments per execution:", counts, "differing from the whole-log pocket:", odd)
 
 
 def _grid_errors(root: Path) -> list[list[float]]:
