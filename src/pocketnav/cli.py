@@ -392,6 +392,24 @@ def calibrate_steps(
     typer.echo(f"wrote {out}")
 
 
+@app.command("view")
+def view(
+    run_dir: Annotated[Path, typer.Argument(help="A pocketnav demo output folder (results.json) or "
+                                            "a pocketnav ipin-eval output folder (ipin.json).")],
+    out: Annotated[Path, typer.Option("--out", help="The HTML file to write (self-contained: "
+                                      "opens offline).")] = Path("view.html"),
+    venue: Annotated[Path | None, typer.Option("--venue", help="The venue file of an ipin-eval "
+                                               "output (default: the one its ipin.json names).")
+                     ] = None,
+    force: Force = False,
+) -> None:
+    """Write an interactive map of a run: floor plan, tracks, time slider, landmark errors."""
+    from pocketnav.view import write_view
+
+    info = write_view(run_dir, out, force, venue)
+    typer.echo(f"{info['kind']}: {info['trials']} trial(s), {info['bytes'] / 1e6:.1f} MB")
+    typer.echo(f"wrote {out}")
+
 def _is_click_usage_error(exc: BaseException) -> bool:
     """A click usage error (bad option value, missing argument), from click itself or from the
     copy of click that newer typer versions vendor as ``typer._click`` (either may raise)."""

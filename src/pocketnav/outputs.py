@@ -26,9 +26,10 @@ MARKER = ".pocketnav-output"
 
 FILE_SIGNATURES = ("# pocketnav:", '"format": "pocketnav-model"', '"format": "pocketnav-venue"',
                    '"format": "pocketnav-step-model"', '"coordinates": "local floor frame x_m',
-                   '"coordinates": "WGS84 lon/lat (RFC 7946)"')
+                   '"coordinates": "WGS84 lon/lat (RFC 7946)"',
+                   '<meta name="generator" content="pocketnav view">')
 """Text found in the first or last KiB of the files pocketnav writes (track CSV, model file, venue
-file, step-model file, track GeoJSON)."""
+file, step-model file, track GeoJSON, the map page of ``pocketnav view``)."""
 
 
 def _resolved(paths: Iterable[str | Path | None]) -> list[Path]:

@@ -344,6 +344,32 @@ def _read_text(path: Path) -> str:
     return decode_text(read_bytes(path, "a GetSensorData text logfile"))
 
 
+def read_landmarks(path: str | Path, frame: LocalFrame | None = None
+                   ) -> tuple[Landmarks | None, list[int] | None]:
+    """Only the landmark presses of a logfile (its POSI lines, checked as
+    :func:`read_getsensordata` checks them) in ``frame`` (default: :func:`default_frame`), and
+    their floors: the same as that reader's ``session.landmarks`` and ``meta["landmarks_floor"]``,
+    at a fraction of the cost (a map of many trials needs nothing else). ``(None, None)`` when the
+    file has no POSI line."""
+    path = Path(path)
+    rows = _Rows([], [])
+    for lineno, line in enumerate(_read_text(path).splitlines(), start=1):
+        s = line.strip()
+        if s.startswith("POSI;"):
+            f = s.split(";")
+            if len(f) > 1 and f[-1] == "":
+                f.pop()
+            rows.lines.append(lineno)
+            rows.fields.append(f)
+    posi = _read_posi({"POSI": rows} if rows.lines else {}, path)
+    if posi is None:
+        return None, None
+    if frame is None:
+        frame = LocalFrame(float(posi[0, 1]), float(posi[0, 2]), 0.0, "first POSI")
+    x, y = frame.to_local(posi[:, 1], posi[:, 2])
+    return Landmarks(posi[:, 0], x, y), posi[:, 3].astype(int).tolist()
+
+
 # --------------------------------------------------------------------------------------- public
 
 
