@@ -63,6 +63,7 @@ def _plot_html(fig: dict[str, Any], post_script: str) -> str:
 def _page(title: str, body: str) -> str:
     return ("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
             f"{GENERATOR}\n<meta name=\"pocketnav-version\" content=\"{__version__}\">\n"
+            "<link rel=\"icon\" href=\"data:,\">\n"
             f"<title>{html.escape(title)}</title>\n<style>{_STYLE}</style>\n</head>\n<body>\n"
             f"{body}\n</body>\n</html>\n")
 
