@@ -152,17 +152,24 @@ def test_ipin_eval_view_in_chromium_with_the_floor_selector(browser, ipin_run, t
     np.testing.assert_allclose(_markers(d)["fused"],
                                _at(ipin_run / "tracks" / "stairs_8.fused.csv", t_end, 0),
                                atol=1e-3)
-    ref = d.execute_script("return window.pocketnav.gd.data.filter(function (t) { "
-                           "return t.visible === true && t.meta.role === 'refmarker'; })[0].x[0]")
-    assert ref is None  # at the end the walker (the reference) is on floor -1
+    # at the stairs walk's second-last press the walker (the reference) is on floor -1
+    lm = d.execute_script("return window.pocketnav.state && JSON.parse(document.getElementById("
+                          "'pn-scene').textContent).trials[1].lm")
+    assert lm["f"][-2] == -1
+    d.execute_script("var s = document.getElementById('pn-time'); s.value = arguments[0]; "
+                     "s.dispatchEvent(new Event('input'));", lm["t"][-2])
+    time.sleep(0.2)
+    ref = "return window.pocketnav.gd.data.filter(function (t) { return t.visible === true && " \
+          "t.meta.role === 'refmarker'; })[0].x[0]"
+    assert d.execute_script(ref) is None  # not on this floor
     floors.select_by_visible_text("floor -1")
     time.sleep(0.3)
     # session folders carry no barometer, so every track stays on its start floor (ipin.json's
     # notes): on floor -1 the reference and the landmark errors are drawn, no track marker
     assert _markers(d)["fused"] == [None, None]
-    ref = d.execute_script("return window.pocketnav.gd.data.filter(function (t) { "
-                           "return t.visible === true && t.meta.role === 'refmarker'; })[0].x")
-    assert ref[0] is not None
+    t_mid = _slider_t(d)  # the slider's step puts it within 0.5 s of the press
+    assert abs(t_mid - lm["t"][-2]) <= 0.5
+    assert d.execute_script(ref) == pytest.approx(np.interp(t_mid, lm["t"], lm["x"]), abs=1e-6)
     assert _visible(d, "ref") == ["reference"] and _visible(d, "lmerr")
     f1 = _shot(d, "ipin-stairs-floor-1.png")
     assert np.abs(f1 - f0).sum(axis=-1).astype(bool).sum() > 500  # another floor is drawn
@@ -193,10 +200,10 @@ EVENTS = [{"t_s": 10.0 + k, "x_m": 2.0 + k, "y_m": 1.0 + 0.5 * k, "floor": 0,
 
 
 def test_live_page_moves_with_the_event_stream(browser, ipin_run):
+    from selenium.webdriver.support.ui import Select
     from starlette.applications import Starlette
     from starlette.responses import HTMLResponse, StreamingResponse
     from starlette.routing import Route
-    from selenium.webdriver.support.ui import Select
 
     plan = plan_of(ipin_run.parent / "venue.json")
     gate = threading.Event()
