@@ -4,7 +4,7 @@ headless Chromium.
 
 Targets (2 cores): the page written in <= 10 s and <= 15 MB (plotly.js itself is 4.8 MB), and
 ready in Chromium (every trace drawn, the markers placed) in <= 10 s. The baseline is reading the
-same track CSVs with numpy, in the same run. Skipped without the shared data; the render time is
+same track CSVs alone, in the same run. Skipped without the shared data; the render time is
 None (and not judged) without Chromium.
 """
 
@@ -55,11 +55,10 @@ def bench_view_ipin_eval_38() -> dict:
     if not (ROOT / "logfiles").is_dir():
         return {"name": name, "skipped": f"no shared data at {ROOT}", "ours_s": None,
                 "baseline": "-", "baseline_s": None, "target": "-", "met": None}
-    import numpy as np
-
     from pocketnav.ipin_eval import ipin_eval
     from pocketnav.venue.commands import venue_build
     from pocketnav.view import write_view
+    from pocketnav.view.runs import read_track_csv
 
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(tmp)
@@ -69,15 +68,14 @@ def bench_view_ipin_eval_38() -> dict:
         venue_build([d / "survey"], d / "venue.json")
         ipin_eval(d / "venue.json", ROOT, d / "ev", report=False)
         csvs = sorted((d / "ev" / "tracks").glob("*.csv"))
-        base = best_of(lambda: [np.loadtxt(p, delimiter=",", comments="#", skiprows=1)
-                                for p in csvs], repeat=3)
+        base = best_of(lambda: [read_track_csv(p) for p in csvs], repeat=3)
         out = d / "view.html"
         ours = best_of(lambda: write_view(d / "ev", out, force=True), repeat=3)
         size_mb = out.stat().st_size / 1e6
         render = _render_s(out)
     met = ours <= 10.0 and size_mb <= 15.0 and (render is None or render <= 10.0)
     return {"name": name, "ours_s": ours, "baseline": f"reading the {len(csvs)} track CSVs "
-            "with numpy", "baseline_s": base, "target": "<= 10 s, <= 15 MB, ready in Chromium "
+            "alone", "baseline_s": base, "target": "<= 10 s, <= 15 MB, ready in Chromium "
             "<= 10 s", "met": met, "html_mb": round(size_mb, 2),
             "render_s": None if render is None else round(render, 2), "n_tracks": len(csvs)}
 

@@ -18,7 +18,8 @@ import numpy as np
 from pocketnav.view.runs import Scene, Trial
 
 PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
-           "#7f7f7f", "#bcbd22", "#17becf", "#393b79", "#ad494a", "#637939", "#843c39")
+           "#7f7f7f", "#bcbd22", "#17becf", "#393b79", "#ad494a", "#637939", "#843c39",
+           "#7b4173", "#e7ba52", "#3182bd", "#31a354")
 """Method colours, in the scene's method order (plotly's and d3's categorical colours)."""
 
 REFERENCE_COLOR = "#000000"
