@@ -142,3 +142,15 @@ def test_read_landmarks_equals_the_full_reader():
     np.testing.assert_array_equal(lm.t_s, s.landmarks.t_s)
     np.testing.assert_array_equal(lm.x_m, s.landmarks.x_m)
     assert fl == s.meta["landmarks_floor"]
+
+
+def test_read_landmarks_names_the_line_of_a_bad_press(tmp_path):
+    from pocketnav.readers.getsensordata import read_landmarks
+
+    log = tmp_path / "x.txt"
+    log.write_text("% GetSensorData\nACCE;1.0;1.0;0;0;9.8;3\nPOSI;2.0;1;49.46;11.11;0;1\r\n"
+                   "ACCE;2.5;2.5;0;0;9.8;3 POSI;x\n  POSI;3.0;2;49.46;abc;0;1\n")
+    with pytest.raises(InputError, match=r"x\.txt:5: POSI: Ts, Lat, Lon, floor and building"):
+        read_landmarks(log)
+    log.write_text("ACCE;1.0;1.0;0;0;9.8;3\n")
+    assert read_landmarks(log) == (None, None)

@@ -352,15 +352,22 @@ def read_landmarks(path: str | Path, frame: LocalFrame | None = None
     at a fraction of the cost (a map of many trials needs nothing else). ``(None, None)`` when the
     file has no POSI line."""
     path = Path(path)
+    text = _read_text(path)
     rows = _Rows([], [])
-    for lineno, line in enumerate(_read_text(path).splitlines(), start=1):
-        s = line.strip()
-        if s.startswith("POSI;"):
-            f = s.split(";")
+    pos, lineno, i = 0, 1, text.find("POSI;")
+    while i >= 0:
+        start = text.rfind("\n", 0, i) + 1
+        end = text.find("\n", i)
+        end = len(text) if end < 0 else end
+        if not text[start:i].strip():  # a POSI line (not the text inside another line)
+            lineno += text.count("\n", pos, start)
+            pos = start
+            f = text[start:end].strip().split(";")
             if len(f) > 1 and f[-1] == "":
                 f.pop()
             rows.lines.append(lineno)
             rows.fields.append(f)
+        i = text.find("POSI;", end)
     posi = _read_posi({"POSI": rows} if rows.lines else {}, path)
     if posi is None:
         return None, None

@@ -89,6 +89,15 @@ def read_track_csv(path: Path) -> dict[str, FloatArray]:
     if head[:3] != ["t_s", "x_m", "y_m"]:
         raise InputError(f"expected a header starting t_s,x_m,y_m, found {lines[i][:60]!r}",
                          path, i + 1)
+    body = [ln for ln in lines[i + 1:] if ln.strip()]
+    try:  # numpy's parser; the loop below names the line of what it refuses
+        a = np.loadtxt(body, delimiter=",", dtype=float, ndmin=2) if body else None
+        if a is not None and a.shape[1] == len(head):
+            if np.any(np.diff(a[:, 0]) < 0):
+                raise ValueError
+            return {h: a[:, k] for k, h in enumerate(head)}
+    except ValueError:
+        pass
     rows = []
     for j, ln in enumerate(lines[i + 1:], start=i + 2):
         if not ln.strip():
