@@ -100,6 +100,17 @@ def test_demo_view_in_chromium(browser, demo_run, tmp_path):
     tracks = _visible(d, "track")
     assert "ekf-smart" in tracks and "imu" in tracks and len(tracks) >= 5
     assert set(_visible(d, "plan")) >= {"outline", "walls", "transmitters"}
+    # the error at each landmark, per method, in the table under the map
+    from pocketnav.view import load_run
+
+    trial = load_run(demo_run).trials[0]
+    rows = [[c.text for c in r.find_elements("css selector", "td")]
+            for r in d.find_elements("css selector", "#pn-stats tr")]
+    assert [r[0] for r in rows] == list(trial.lm_errors)
+    e = trial.lm_errors["ekf-smart"]["error_m"]
+    row = next(r for r in rows if r[0] == "ekf-smart")
+    assert row[1] == str(len(e)) and float(row[3]) == pytest.approx(
+        np.percentile(e, 75, method="hazen"), abs=0.006)
     before = _markers(d)
     start = _shot(d, "demo-start.png")
     imu_color = PALETTE[0]  # the first method in the demo's table order

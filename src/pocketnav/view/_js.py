@@ -110,11 +110,16 @@ function pocketnavView(gd, scene) {
     });
     var t = scene.trials[st.trial];
     document.getElementById("pn-notes").textContent = t.notes.join("; ");
-    var rows = t.stats.map(function (s) {
-      return "<tr><td>" + s.method + "</td><td>" + s.n + "</td><td>" + s.mean_m + "</td><td>" +
-             s.p75_m + "</td><td>" + s.max_m + "</td></tr>";
+    var body = document.getElementById("pn-stats");
+    body.textContent = "";
+    t.stats.forEach(function (s) {
+      var tr = document.createElement("tr");
+      [s.method, s.n, s.mean_m, s.p75_m, s.max_m].forEach(function (v) {
+        var td = document.createElement("td");
+        td.textContent = v === null ? "-" : String(v); tr.appendChild(td);
+      });
+      body.appendChild(tr);
     });
-    document.getElementById("pn-stats").innerHTML = rows.join("");
     return Plotly.restyle(gd, {visible: vis}, idx).then(markers);
   }
   function setTrial(i) {
