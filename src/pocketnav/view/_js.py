@@ -104,7 +104,9 @@ function pocketnavView(gd, scene) {
       if (m.role === "plan") v = m.floor === st.floor ? (hid ? "legendonly" : true) : false;
       else if (m.role === "track" || m.role === "ref")
         v = (m.trial === st.trial && m.floor === st.floor) ? (hid ? "legendonly" : true) : false;
-      else if (m.role === "lmerr") v = m.trial === st.trial && m.floor === st.floor && !hid;
+      else if (m.role === "lmerr")  // the legend entry when the method has no track on this floor
+        v = (m.trial === st.trial && m.floor === st.floor) ?
+            (hid ? (tr.showlegend ? "legendonly" : false) : true) : false;
       else if (m.role === "marker" || m.role === "refmarker") v = m.trial === st.trial && !hid;
       vis.push(v); idx.push(i);
     });

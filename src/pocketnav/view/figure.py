@@ -113,6 +113,40 @@ def _lm_text(tr: Trial, k: int) -> str:
     return "<br>".join(parts)
 
 
+def _track_trace(m: str, t: Any, on: np.ndarray, c: str, i: int, f: int) -> dict[str, Any]:
+    """A method's track on floor ``f`` (NaN elsewhere: a gap), hover with time and error."""
+    return {"type": "scatter", "mode": "lines", "name": m, "legendgroup": m,
+            "visible": False, "x": f4(np.where(on, t.x_m, np.nan)),
+            "y": f4(np.where(on, t.y_m, np.nan)),
+            "customdata": f4(np.column_stack([t.t_s, t.err_m])),
+            "hovertemplate": (f"{m}<br>t %{{customdata[0]:.1f}} s<br>error "
+                              "%{customdata[1]:.2f} m<extra></extra>"),
+            "line": {"color": c, "width": 1.5},
+            "meta": {"role": "track", "trial": i, "floor": f, "method": m}}
+
+
+def _lmerr_trace(m: str, e: dict[str, Any], lm: Any, lf: Any, c: str, i: int, f: int
+                 ) -> dict[str, Any] | None:
+    """Segments from each scored landmark on floor ``f`` to the estimate it was scored on (which
+    may be on another floor: the error then holds 15 m per floor); None without any."""
+    k = e["index"].astype(int)
+    ok = np.isfinite(e["x_m"]) & ((lf[k] == f) if lf is not None else True)
+    if not ok.any():
+        return None
+    segs = [[[float(lm.x_m[kk]), float(lm.y_m[kk])], [float(ex), float(ey)]]
+            for kk, ex, ey in zip(k[ok], e["x_m"][ok], e["y_m"][ok], strict=True)]
+    txt = [f"{m}: landmark {kk + 1} error {ev:.2f} m"
+           for kk, ev in zip(k[ok], e["error_m"][ok], strict=True)]
+    sx, sy = _line(segs)
+    return {"type": "scatter", "mode": "lines+markers", "name": m, "legendgroup": m,
+            "showlegend": False, "visible": False,
+            "x": [None if v is None else round(v, 3) for v in sx],
+            "y": [None if v is None else round(v, 3) for v in sy],
+            "text": [s for s in txt for _ in range(3)], "hovertemplate": "%{text}<extra></extra>",
+            "line": {"color": c, "width": 1}, "marker": {"size": 3, "color": c},
+            "meta": {"role": "lmerr", "trial": i, "floor": f, "method": m}}
+
+
 def trial_traces(tr: Trial, i: int, colors: dict[str, str]) -> list[dict[str, Any]]:
     """One trial's traces: per floor the reference (the landmarks joined in press order) and per
     method its track and landmark-error segments; per method a time marker."""
@@ -134,35 +168,14 @@ def trial_traces(tr: Trial, i: int, colors: dict[str, str]) -> list[dict[str, An
                             "meta": {"role": "ref", "trial": i, "floor": f}})
         for m, t in tr.tracks.items():
             on = np.round(t.floor) == f
-            if not on.any():
-                continue
-            c = colors[m]
-            out.append({"type": "scatter", "mode": "lines", "name": m, "legendgroup": m,
-                        "visible": False, "x": f4(np.where(on, t.x_m, np.nan)),
-                        "y": f4(np.where(on, t.y_m, np.nan)),
-                        "customdata": f4(np.column_stack([t.t_s, t.err_m])),
-                        "hovertemplate": (f"{m}<br>t %{{customdata[0]:.1f}} s<br>error "
-                                          "%{customdata[1]:.2f} m<extra></extra>"),
-                        "line": {"color": c, "width": 1.5},
-                        "meta": {"role": "track", "trial": i, "floor": f, "method": m}})
+            if on.any():
+                out.append(_track_trace(m, t, on, colors[m], i, f))
             e = tr.lm_errors.get(m)
             if e is not None and lm is not None:
-                k = e["index"].astype(int)
-                ok = np.isfinite(e["x_m"]) & ((lf[k] == f) if lf is not None else True)
-                segs = [[[float(lm.x_m[kk]), float(lm.y_m[kk])],
-                         [float(ex), float(ey)]] for kk, ex, ey in
-                        zip(k[ok], e["x_m"][ok], e["y_m"][ok], strict=True)]
-                txt = [f"{m}: landmark {kk + 1} error {ev:.2f} m" for kk, ev in
-                       zip(k[ok], e["error_m"][ok], strict=True)]
-                sx, sy = _line(segs)
-                out.append({"type": "scatter", "mode": "lines+markers", "name": m,
-                            "legendgroup": m, "showlegend": False, "visible": False,
-                            "x": [None if v is None else round(v, 3) for v in sx],
-                            "y": [None if v is None else round(v, 3) for v in sy],
-                            "text": [s for s in txt for _ in range(3)],
-                            "hovertemplate": "%{text}<extra></extra>",
-                            "line": {"color": c, "width": 1}, "marker": {"size": 3, "color": c},
-                            "meta": {"role": "lmerr", "trial": i, "floor": f, "method": m}})
+                seg = _lmerr_trace(m, e, lm, lf, colors[m], i, f)
+                if seg is not None:
+                    seg["showlegend"] = not on.any()  # the legend entry when no track is here
+                    out.append(seg)
     for m in tr.tracks:
         out.append({"type": "scatter", "mode": "markers", "name": m, "legendgroup": m,
                     "showlegend": False, "visible": False, "x": [None], "y": [None],
