@@ -91,3 +91,13 @@ def browser():
     ARTEFACTS.mkdir(parents=True, exist_ok=True)
     yield d
     d.quit()
+
+
+SHOTS: list[Path] = []
+"""The screenshots this run kept (tests/view/test_browser.py appends)."""
+
+
+def pytest_terminal_summary(terminalreporter) -> None:  # noqa: ANN001 - pytest's reporter
+    if SHOTS:
+        terminalreporter.write_line(f"map screenshots kept ({len(SHOTS)}): {ARTEFACTS}/ "
+                                    f"({', '.join(p.name for p in SHOTS)})")

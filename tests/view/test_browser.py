@@ -25,7 +25,7 @@ import pytest
 from pocketnav.view import live_page_html, plan_of, write_view
 from pocketnav.view.figure import PALETTE
 from pocketnav.view.runs import read_track_csv
-from view.conftest import ARTEFACTS
+from view.conftest import ARTEFACTS, SHOTS
 
 
 def _open(d, url: str, timeout_s: float = 30.0) -> None:
@@ -50,6 +50,7 @@ def _shot(d, name: str) -> np.ndarray:
     png = d.find_element("id", "pocketnav-map").screenshot_as_png
     path = ARTEFACTS / name
     path.write_bytes(png)
+    SHOTS.append(path)
     print(f"screenshot: {path}")
     return np.asarray(imread(io.BytesIO(png), format="png"))[..., :3] * 255.0
 
