@@ -108,6 +108,7 @@ from pocketnav.records import Anchors, ImuLog, Landmarks, WifiScans
 from pocketnav.session import Session, new_meta
 
 __all__ = ["NAME", "READ_TYPES", "SKIPPED_TYPES", "FIELDS", "GYRO_GAP_S", "read_getsensordata",
+           "session_from_rows",
            "read_getsensordata_file", "default_frame", "sniff", "READER",
            # re-exported from pocketnav.readers.getsensordata_site (the site files)
            "read_ble_locations", "read_tie_points", "frame_from_tie_points", "companions"]
@@ -380,8 +381,17 @@ def read_getsensordata(
         Naming the file and line of a malformed line.
     """
     path = Path(path)
-    text = _read_text(path)
-    rows, counts, header = _split_lines(text, path)
+    rows, counts, header = _split_lines(_read_text(path), path)
+    return session_from_rows(rows, counts, header, path, frame, ble_locations)
+
+
+def session_from_rows(rows: dict[str, _Rows], counts: dict[str, int], header: dict[str, str],
+                      path: Path, frame: LocalFrame | None = None,
+                      ble_locations: list[dict[str, Any]] | None = None) -> Session:
+    """The :class:`~pocketnav.session.Session` of already split lines (``_split_lines``'s
+    output): what :func:`read_getsensordata` does after splitting, and what the live tracker
+    (:mod:`pocketnav.live`) runs on the lines received so far. ``path`` names the source in
+    error messages."""
     repairs: dict[str, int] = {}
     clock: dict[str, Any] = {}
     meta = new_meta(name=path.stem)

@@ -177,7 +177,9 @@ def filter_events(venue: Venue, t0: float, p0: FloatArray, events: tuple[Any, ..
                   ) -> dict[str, Any]:
     """Run the venue EKF (and, with ``smooth``, its RTS) from ``p0`` at ``t0`` over
     :func:`_events`' output; ``floors`` is the floor at ``t0`` and at every event. Returns the
-    event track as :func:`track_events` does."""
+    event track as :func:`track_events` does, plus per row the event ``kind`` (-1 for the start),
+    ``step_len_m``, ``step_psi_rad`` (the step's heading before the bias) and the filter's
+    heading bias ``bias_rad`` (what the live tracker's speed and heading are made of)."""
     t, kind, length, psi, xy, straight = events
     run = run_venue_ekf(t, kind, length, psi, xy, np.array([p0[0], p0[1], 0.0]),
                         np.array(venue.directions_rad), straight, params, venue.corridors,
@@ -186,7 +188,10 @@ def filter_events(venue: Venue, t0: float, p0: FloatArray, events: tuple[Any, ..
     P0 = np.eye(2) * params.pos0_sigma_m ** 2
     return {"t_s": np.concatenate([[t0], t]), "xy_m": np.vstack([p0, x[:, :2]]),
             "floor": floors, "cov_m2": np.concatenate([P0[None], P[:, :2, :2]]),
-            "n_fixes": int(np.sum(kind == FIX)), "n_fixes_used": int(run.used.sum())}
+            "n_fixes": int(np.sum(kind == FIX)), "n_fixes_used": int(run.used.sum()),
+            "kind": np.concatenate([[-1], kind]), "step_len_m": np.concatenate([[0.0], length]),
+            "step_psi_rad": np.concatenate([[np.nan], psi]),
+            "bias_rad": np.concatenate([[0.0], x[:, 2]])}
 
 
 def track_events(walk: Walk, venue: Venue, method: str,

@@ -1,0 +1,276 @@
+"""What the live tracker is fed: GetSensorData lines or typed JSON records, checked one by one
+as they arrive, held in a bounded reorder window, released in time order.
+
+Two input forms (a session uses one of them; :class:`InputForm`):
+
+``lines``
+    GetSensorData text lines (``ACCE;AppTs;...``), exactly as a logfile holds them; the JSON
+    form of a line is ``{"type": "ACCE", "fields": [AppTs, SensorTs, ...]}`` (the line's fields
+    after the type, numbers or strings). Every line is checked on arrival with the reader's own
+    rules and messages (:mod:`pocketnav.readers._getsensordata_lines`: the type tag, the field
+    count, the numbers); the rules that compare lines (time order, duplicates) run when the
+    session is assembled from the released lines by the reader itself
+    (:func:`pocketnav.readers.getsensordata.session_from_rows`). A line's time is its AppTs
+    (field 2). ``%`` header lines are taken at once. Line types the reader skips are counted.
+``records``
+    Typed records, the session-folder form (:mod:`pocketnav.session`):
+
+    - ``{"type": "imu", "t_s", "acc_mps2": [3], "gyr_radps": [3]}`` (``gyr_radps`` optional,
+      all or none);
+    - ``{"type": "rss", "t_s", "receiver": "phone", "scan": int, "anchor": str, "rss_dbm"}``
+      (any receiver name; the rows of one scan share ``scan``);
+    - ``{"type": "landmark", "t_s", "x_m", "y_m"}``;
+    - ``{"type": "pressure", "t_s", "hpa"}`` and ``{"type": "yaw", "t_s", "yaw_rad"}``.
+
+Reorder window (:class:`ReorderBuffer`): records may arrive out of order by up to
+``reorder_s`` seconds (default :data:`REORDER_S`). The horizon is the newest time seen minus
+``reorder_s``; records older than the horizon are released, in time order (arrival order among
+equal times), and are final. A record older than the horizon when it arrives cannot be placed
+any more: it is rejected and counted (``rejected_late``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pocketnav.errors import InputError
+from pocketnav.readers._getsensordata_lines import (
+    FIELDS,
+    READ_TYPES,
+    _check_nfields,
+    _floats,
+    _split_lines,
+)
+from pocketnav.records import Anchors, ImuLog, Landmarks, Orientation, Pressure, WifiScans
+from pocketnav.session import Session
+
+REORDER_S = 2.0
+"""Default reorder window, s."""
+
+TYPED = ("imu", "rss", "landmark", "pressure", "yaw")
+
+# the numeric fields of each line type that the reader parses (0-based, the type is field 0)
+_LINE_NUMBERS = {"ACCE": ["AppTs", "SensorTs", "ax", "ay", "az"],
+                 "GYRO": ["AppTs", "SensorTs", "gx", "gy", "gz"],
+                 "PRES": ["AppTs", "SensorTs", "pressure"],
+                 "AHRS": ["AppTs", "SensorTs", "pitch", "roll", "yaw"],
+                 "WIFI": ["AppTs"], "BLE4": ["AppTs"], "POSI": ["AppTs"]}
+
+
+@dataclass
+class InputForm:
+    """Which form a session is fed in (fixed by its first record)."""
+
+    name: str | None = None
+
+    def take(self, form: str, where: str) -> None:
+        if self.name is None:
+            self.name = form
+        elif self.name != form:
+            raise InputError(f"{where}: this session is fed {self.name}, not {form} (one form "
+                             "per session)")
+
+
+def _number(rec: dict[str, Any], key: str, where: str) -> float:
+    v = rec.get(key)
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        raise InputError(f"{where}: {key!r} expected a number, got {type(v).__name__}")
+    if not math.isfinite(v):
+        raise InputError(f"{where}: {key!r} expected a finite number, got {v!r}")
+    return float(v)
+
+
+def _vector(rec: dict[str, Any], key: str, where: str) -> list[float]:
+    v = rec.get(key)
+    if not isinstance(v, list) or len(v) != 3:
+        raise InputError(f"{where}: {key!r} expected a list of 3 numbers, got {v!r:.60}")
+    return [_number({"v": x}, "v", f"{where} {key}") for x in v]
+
+
+def check_record(rec: Any, where: str) -> tuple[float, tuple[Any, ...]]:
+    """A typed JSON record as ``(t_s, (type, values...))``; InputError naming ``where``."""
+    if not isinstance(rec, dict):
+        raise InputError(f"{where}: expected a JSON object, got {type(rec).__name__}")
+    typ = rec.get("type")
+    if typ not in TYPED:
+        raise InputError(f"{where}: 'type' expected one of {', '.join(TYPED)} or a "
+                         f"GetSensorData type (ACCE, WIFI, ...), got {typ!r:.40}")
+    t = _number(rec, "t_s", where)
+    if typ == "imu":
+        gyr = None if rec.get("gyr_radps") is None else _vector(rec, "gyr_radps", where)
+        return t, ("imu", _vector(rec, "acc_mps2", where), gyr)
+    if typ == "rss":
+        rx, aid, scan = rec.get("receiver"), rec.get("anchor"), rec.get("scan")
+        if not isinstance(rx, str) or not rx or not isinstance(aid, str) or not aid:
+            raise InputError(f"{where}: 'receiver' and 'anchor' expected non-empty strings")
+        if isinstance(scan, bool) or not isinstance(scan, int):
+            raise InputError(f"{where}: 'scan' expected an integer, got {scan!r:.40}")
+        rss = _number(rec, "rss_dbm", where)
+        if not -130.0 <= rss <= 0.0:
+            raise InputError(f"{where}: 'rss_dbm' {rss!r} outside [-130, 0] dBm")
+        return t, ("rss", rx, scan, aid, rss)
+    if typ == "landmark":
+        return t, ("landmark", _number(rec, "x_m", where), _number(rec, "y_m", where))
+    if typ == "pressure":
+        return t, ("pressure", _number(rec, "hpa", where))
+    return t, ("yaw", _number(rec, "yaw_rad", where))
+
+
+def json_line(rec: dict[str, Any], where: str) -> str:
+    """The GetSensorData line of a JSON line record ``{"type": "ACCE", "fields": [...]}``."""
+    f = rec.get("fields")
+    if not isinstance(f, list) or not all(isinstance(x, str | int | float)
+                                          and not isinstance(x, bool) for x in f):
+        raise InputError(f"{where}: 'fields' expected a list of numbers or strings")
+    parts = [x if isinstance(x, str) else repr(float(x)) if isinstance(x, float) else str(x)
+             for x in f]
+    if any(";" in p or "\n" in p or "\r" in p for p in parts):
+        raise InputError(f"{where}: a field may not contain ';' or a line break")
+    return ";".join([str(rec["type"]), *parts])
+
+
+@dataclass
+class CheckedLines:
+    """A batch of GetSensorData lines after the per-line checks."""
+
+    timed: list[tuple[float, str]]  # (AppTs, line) of the types the reader reads
+    header: dict[str, str]
+    skipped: dict[str, int]  # line types the reader skips, counted
+
+
+def check_lines(text: str, where: str) -> CheckedLines:
+    """Split and check GetSensorData lines with the reader's rules (errors name ``where`` and the
+    line of the batch)."""
+    rows, counts, header = _split_lines(text, Path(where))
+    timed: list[tuple[float, str]] = []
+    for tag, r in rows.items():
+        if tag in FIELDS:
+            _check_nfields(tag, r, Path(where))
+        for ln, f in zip(r.lines, r.fields, strict=True):
+            if len(f) < 2:
+                raise InputError(f"{tag}: expected AppTs in field 2, found no field", where, ln)
+        names = _LINE_NUMBERS[tag]
+        a = _floats(tag, r, list(range(1, len(names) + 1)), names, Path(where))
+        timed += [(float(a[i, 0]), ";".join(f)) for i, f in enumerate(r.fields)]
+    skipped = {k: v for k, v in counts.items() if k not in READ_TYPES and k != "%"}
+    return CheckedLines(timed, header, skipped)
+
+
+@dataclass
+class ReorderBuffer:
+    """Records held until they are older than the horizon (module docstring)."""
+
+    reorder_s: float = REORDER_S
+    t_max: float = -math.inf
+    horizon: float = -math.inf
+    seq: int = 0
+    pending: list[tuple[float, int, Any]] = field(default_factory=list)
+
+    def late(self, times: Sequence[float]) -> int | None:
+        """Index of the first time older than the horizon (would be rejected), else None."""
+        for i, t in enumerate(times):
+            if t < self.horizon:
+                return i
+        return None
+
+    def add(self, items: Sequence[tuple[float, Any]]) -> int:
+        """Hold ``(t, record)`` items; returns how many were too late (and dropped)."""
+        late = 0
+        for t, rec in items:
+            if t < self.horizon:
+                late += 1
+                continue
+            self.pending.append((t, self.seq, rec))
+            self.seq += 1
+            self.t_max = max(self.t_max, t)
+        self.horizon = max(self.horizon, self.t_max - self.reorder_s)
+        return late
+
+    def release(self, everything: bool = False) -> list[tuple[float, Any]]:
+        """The held records older than the horizon (all with ``everything``), in time order."""
+        if everything:
+            self.horizon = max(self.horizon, self.t_max) if self.pending else self.horizon
+        self.pending.sort(key=lambda p: (p[0], p[1]))
+        n = len(self.pending) if everything else \
+            next((i for i, p in enumerate(self.pending) if p[0] >= self.horizon),
+                 len(self.pending))
+        out = [(t, r) for t, _, r in self.pending[:n]]
+        del self.pending[:n]
+        return out
+
+
+def session_from_records(recs: Sequence[tuple[float, tuple[Any, ...]]], meta: dict[str, Any],
+                         anchors: Anchors | None) -> Session:
+    """The session of released typed records (``(t_s, record)`` in time order), with its meta
+    and anchor table."""
+    s = Session(meta=dict(meta))
+
+    def of(typ: str) -> list[tuple[float, tuple[Any, ...]]]:
+        return [(t, r) for t, r in recs if r[0] == typ]
+
+    imu = of("imu")
+    if imu:
+        gyr = [r[2] for _, r in imu]
+        has = [g is not None for g in gyr]
+        if any(has) and not all(has):
+            raise InputError("imu records: 'gyr_radps' must be given in every record or none")
+        s.imu = ImuLog(np.array([t for t, _ in imu]), np.array([r[1] for _, r in imu]),
+                       np.array(gyr) if all(has) else None, "phone")
+    rss = of("rss")
+    for rx in sorted({r[1] for _, r in rss}):
+        rows = [(t, r) for t, r in rss if r[1] == rx]
+        s.wifi[rx] = WifiScans(np.array([t for t, _ in rows]),
+                               np.array([r[2] for _, r in rows], dtype=np.int64),
+                               np.array([r[3] for _, r in rows], dtype=str),
+                               np.array([r[4] for _, r in rows]), rx)
+    lm = of("landmark")
+    if lm:
+        s.landmarks = Landmarks(np.array([t for t, _ in lm]), np.array([r[1] for _, r in lm]),
+                                np.array([r[2] for _, r in lm]))
+    pr = of("pressure")
+    if pr:
+        s.pressure = Pressure(np.array([t for t, _ in pr]), np.array([r[1] for _, r in pr]))
+    yw = of("yaw")
+    if yw:
+        s.orientation = Orientation(np.array([t for t, _ in yw]), np.array([r[1] for _, r in yw]))
+    s.anchors = anchors
+    return s
+
+
+def records_of_session(session: Session) -> list[dict[str, Any]]:
+    """A session as typed JSON records in time order (what a client would post; the test and
+    replay input)."""
+    out: list[tuple[float, int, dict[str, Any]]] = []
+    k = 0
+
+    def put(t: float, rec: dict[str, Any]) -> None:
+        nonlocal k
+        out.append((t, k, rec))
+        k += 1
+
+    imu = session.imu
+    if imu is not None:
+        for i in range(len(imu)):
+            rec: dict[str, Any] = {"type": "imu", "t_s": float(imu.t_s[i]),
+                                   "acc_mps2": imu.acc_b_mps2[i].tolist()}
+            if imu.gyr_b_radps is not None:
+                rec["gyr_radps"] = imu.gyr_b_radps[i].tolist()
+            put(rec["t_s"], rec)
+    for rx, w in session.wifi.items():
+        for i in range(len(w)):
+            put(float(w.t_s[i]), {"type": "rss", "t_s": float(w.t_s[i]), "receiver": rx,
+                                  "scan": int(w.scan_id[i]), "anchor": str(w.anchor_id[i]),
+                                  "rss_dbm": float(w.rss_dbm[i])})
+    if session.landmarks is not None:
+        lm = session.landmarks
+        for i in range(len(lm)):
+            put(float(lm.t_s[i]), {"type": "landmark", "t_s": float(lm.t_s[i]),
+                                   "x_m": float(lm.x_m[i]), "y_m": float(lm.y_m[i])})
+    out.sort(key=lambda p: (p[0], p[1]))
+    return [r for _, _, r in out]

@@ -1,0 +1,449 @@
+"""The live tracker: fed records as they arrive, it gives the current estimate on demand.
+
+:class:`Tracker` is built from a learnt venue (:class:`pocketnav.venue.model.Venue`, a venue
+method of :data:`pocketnav.venue.track.METHODS`) or a calibrated model
+(:class:`pocketnav.model.PositioningModel`, a method of :data:`pocketnav.fusion.methods.TABLE`).
+Only causal methods run live; the RTS-smoothed ones are refused.
+
+How it stays equal to the batch track
+-------------------------------------
+The batch front-end is not causal: the GetSensorData reader puts the IMU on the AppTs time base
+with the median clock offset of the whole file, the hand-held step detector filters zero-phase
+and keeps peaks by prominence, the pocket IMU block finds the placement, the lever arm and the
+step thresholds from the whole walk. So the batch estimate at a time depends on data after it,
+and no incremental front-end equals it. The tracker therefore keeps every released record
+(:mod:`pocketnav.live.records`: checked on arrival, reordered within a bounded window) and, after
+each batch, runs the batch pipeline itself (the reader's :func:`session_from_rows`, the venue's
+:func:`~pocketnav.venue.track.track_events` or :func:`~pocketnav.fusion.methods.run_methods`:
+the same compiled filter kernels) on everything received so far. The estimate is the latest
+epoch (model) or event (venue) of that run; fed a whole session and :meth:`Tracker.finish`-ed,
+:meth:`Tracker.track` IS the batch track. The price is the cost: each batch re-runs the
+pipeline over the received prefix (``benchmarks/bench_live.py`` measures it).
+
+Estimate (:meth:`Tracker.estimate`, the service's event): ``t_s`` (the epoch or event it
+refers to), ``x_m``, ``y_m``, ``floor``, ``cov`` (2x2, m^2), ``speed_mps``, ``heading_rad``,
+``t_last_s`` (the newest record the run used), plus ``lat``/``lon`` for a georeferenced venue.
+For a venue, speed is the step lengths of the last :data:`SPEED_WINDOW_S` over that window and
+heading the last step's heading plus the filter's bias (null for ``knn`` and ``wls``).
+
+Checkpoint (:meth:`Tracker.checkpoint`, :meth:`Tracker.restore`): versioned JSON holding the
+configuration and every record (released and pending), no pickled objects; restoring rebuilds
+the same state (the run is a function of the records).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pocketnav import __version__
+from pocketnav.errors import InputError
+from pocketnav.fusion.methods import TABLE, method_spec, run_methods
+from pocketnav.live.records import (
+    REORDER_S,
+    TYPED,
+    InputForm,
+    ReorderBuffer,
+    check_lines,
+    check_record,
+    json_line,
+    session_from_records,
+)
+from pocketnav.model import PositioningModel, load_model
+from pocketnav.readers._getsensordata_lines import _Rows, _split_lines
+from pocketnav.readers.getsensordata import session_from_rows
+from pocketnav.records import Anchors, Trajectory
+from pocketnav.session import Session
+from pocketnav.venue.model import Venue
+from pocketnav.venue.track import CAUSAL, METHODS, output_grid, sample, track_events
+from pocketnav.venue.walk import prepare
+
+CHECKPOINT_FORMAT = "pocketnav-live-checkpoint"
+CHECKPOINT_VERSION = 1
+SPEED_WINDOW_S = 2.0
+"""A venue estimate's speed: the step lengths of this many seconds before it, over it."""
+
+
+def _f(v: Any) -> float | None:
+    x = float(v)
+    return x if math.isfinite(x) else None
+
+
+def load_source(path: Path) -> Venue | PositioningModel:
+    """A venue file (``pocketnav-venue``) or a model file, by its ``format``."""
+    try:
+        head = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(f"cannot read a venue or model: {exc}", path) from None
+    if isinstance(head, dict) and head.get("format") == "pocketnav-venue":
+        return Venue.load(path)
+    return load_model(path)
+
+
+class Tracker:
+    """Streaming positioning in a venue or with a model (module docstring).
+
+    Parameters
+    ----------
+    source : Venue or PositioningModel
+    method : str
+        A causal venue method (venue) or a causal method of the method table (model).
+    anchors : Anchors, optional
+        The anchor table of a model session (the venue knows its own transmitters).
+    meta : dict, optional
+        Session meta (e.g. ``start_pose``, ``floor``), as a session folder's ``meta.json``.
+    reorder_s : float
+        The reorder window (:mod:`pocketnav.live.records`).
+    ble_locations : list of dict, optional
+        The site's beacon table for GetSensorData lines (as the reader takes it).
+    name : str
+        Names the stream in error messages.
+    source_sha256 : str, optional
+        The source file's digest, recorded in checkpoints and checked on restore.
+    """
+
+    def __init__(self, source: Venue | PositioningModel, method: str, *,
+                 anchors: Anchors | None = None, meta: dict[str, Any] | None = None,
+                 reorder_s: float = REORDER_S, ble_locations: list[dict[str, Any]] | None = None,
+                 name: str = "live", source_sha256: str | None = None):
+        if isinstance(source, Venue):
+            self.kind = "venue"
+            if method not in METHODS:
+                raise InputError(f"unknown venue method {method!r}; expected one of "
+                                 f"{', '.join(CAUSAL)}")
+            if method not in CAUSAL:
+                raise InputError(f"{method} is smoothed (not causal): the live tracker runs "
+                                 f"causal methods only, one of {', '.join(CAUSAL)}")
+        elif isinstance(source, PositioningModel):
+            self.kind = "model"
+            if not method_spec(method).causal:
+                raise InputError(f"{method} is smoothed (not causal): the live tracker runs "
+                                 "causal methods only, one of "
+                                 f"{', '.join(n for n, s in TABLE.items() if s.causal)}")
+        else:
+            raise InputError(f"Tracker: expected a Venue or a PositioningModel, got "
+                             f"{type(source).__name__}")
+        if not (isinstance(reorder_s, int | float) and 0 <= reorder_s < math.inf):
+            raise InputError(f"reorder_s: expected a finite number >= 0, got {reorder_s!r}")
+        self.source, self.method, self.name = source, method, name
+        self.anchors, self.meta = anchors, dict(meta or {})
+        self.ble_locations, self.source_sha256 = ble_locations, source_sha256
+        self.form = InputForm()
+        self.buffer = ReorderBuffer(float(reorder_s))
+        self.lines: list[str] = []  # released GetSensorData lines, in time order
+        self.rows: dict[str, _Rows] = {}
+        self.header: dict[str, str] = {}
+        self.counts: dict[str, int] = {}
+        self.records: list[tuple[float, tuple[Any, ...]]] = []  # released typed records
+        self.rejected_late = 0
+        self.finished = False
+        self._last: dict[str, tuple[float, ...]] = {}  # per stream: the last released key
+        self._session: Session | None = None
+        self._result: Any = None
+        self._estimate: dict[str, Any] | None = None
+        self.status = "waiting: no data yet"
+        self.t_last_s: float | None = None
+
+    @classmethod
+    def from_file(cls, path: str | Path, method: str, **kw: Any) -> Tracker:
+        """A tracker on a venue or model file (its SHA-256 goes into checkpoints)."""
+        p = Path(path)
+        return cls(load_source(p), method, source_sha256=hashlib.sha256(p.read_bytes())
+                   .hexdigest(), **kw)
+
+    # ------------------------------------------------------------------------------ feeding
+    def feed_lines(self, text: str, where: str = "batch") -> dict[str, int]:
+        """Feed GetSensorData lines (one or many); see :meth:`feed` for the result."""
+        if not isinstance(text, str):
+            raise InputError(f"{where}: expected text lines, got {type(text).__name__}")
+        checked = check_lines(text, where)
+        if checked.timed:
+            self.form.take("lines", where)
+        return self._take([(t, ln) for t, ln in checked.timed], checked.header,
+                          checked.skipped, where)
+
+    def feed(self, records: list[Any], where: str = "batch") -> dict[str, int]:
+        """Feed JSON records (typed, or GetSensorData lines as ``{"type", "fields"}``).
+
+        The whole batch is checked first; a bad record raises InputError naming it and nothing
+        of the batch is kept. Returns ``{"accepted", "rejected_late"}``."""
+        if not isinstance(records, list):
+            raise InputError(f"{where}: expected a list of records, got {type(records).__name__}")
+        typed: list[tuple[float, tuple[Any, ...]]] = []
+        lines: list[str] = []
+        for i, rec in enumerate(records):
+            w = f"{where} record {i + 1}"
+            if isinstance(rec, dict) and isinstance(rec.get("type"), str) \
+                    and rec["type"] not in TYPED:
+                lines.append(json_line(rec, w))
+            else:
+                typed.append(check_record(rec, w))
+        if typed and lines:
+            raise InputError(f"{where}: mixes typed records and GetSensorData lines")
+        if lines:
+            return self.feed_lines("\n".join(lines), where)
+        if typed:
+            self.form.take("records", where)
+        return self._take(typed, {}, {}, where)
+
+    def finish(self) -> None:
+        """The end of the stream: release every held record and run on all of them."""
+        snap = self._snapshot()
+        try:
+            self._release(self.buffer.release(everything=True), "finish")
+        except InputError:
+            self._rollback(snap)
+            raise
+        self.finished = True
+        self._update()
+
+    def _take(self, items: list[tuple[float, Any]], header: dict[str, str],
+              skipped: dict[str, int], where: str) -> dict[str, int]:
+        if self.finished and items:
+            raise InputError(f"{where}: the session is finished; it takes no more records")
+        snap = self._snapshot()
+        try:
+            late = self.buffer.add(items)
+            for hk, hv in header.items():
+                self.header.setdefault(hk, hv)
+            for sk, sv in skipped.items():
+                self.counts[sk] = self.counts.get(sk, 0) + sv
+            self._release(self.buffer.release(), where)
+        except InputError:
+            self._rollback(snap)
+            raise
+        self.rejected_late += late
+        self._update()
+        return {"accepted": len(items) - late, "rejected_late": late}
+
+    def _release(self, out: list[tuple[float, Any]], where: str) -> None:
+        """Append released records, checking the rules that compare records across batches."""
+        if not out:
+            return
+        t_new = max(t for t, _ in out)
+        self.t_last_s = t_new if self.t_last_s is None else max(self.t_last_s, t_new)
+        if self.form.name == "lines":
+            text = [ln for _, ln in out]
+            rows, counts, _ = _split_lines("\n".join(text), Path(self.name))
+            for tag, r in rows.items():
+                key = 2 if tag in ("ACCE", "GYRO") else 1
+                prev = self._last.get(tag, (-math.inf,))[0]
+                for f in r.fields:
+                    v = float(f[key])
+                    if v < prev or (tag == "POSI" and v == prev):
+                        raise InputError(f"{tag}: {'SensorTs' if key == 2 else 'AppTs'} goes "
+                                         f"backwards ({v!r} after {prev!r}); expected lines in "
+                                         "time order", where)
+                    prev = v
+                self._last[tag] = (prev,)
+                dst = self.rows.setdefault(tag, _Rows([], []))
+                dst.lines += [n + len(self.lines) for n in r.lines]
+                dst.fields += r.fields
+            for k, v in counts.items():
+                self.counts[k] = self.counts.get(k, 0) + v
+            self.lines += text
+        else:
+            for t, rec in out:
+                stream = rec[0] if rec[0] != "rss" else f"rss:{rec[1]}"
+                rkey = (t, rec[2]) if rec[0] == "rss" else (t,)
+                rprev = self._last.get(stream)
+                if rprev is not None and (rkey < rprev or (rec[0] in ("imu", "landmark")
+                                                           and rkey == rprev)):
+                    raise InputError(f"{where}: {stream} record at t_s={t!r} after "
+                                     f"{rprev[0]!r}: expected strictly increasing times (and "
+                                     "non-decreasing scan ids)")
+                self._last[stream] = rkey
+            self.records += out
+
+    def _snapshot(self) -> tuple[Any, ...]:
+        b = self.buffer
+        return (len(self.lines), {k: len(r.lines) for k, r in self.rows.items()},
+                dict(self.counts), dict(self.header), len(self.records), dict(self._last),
+                list(b.pending), b.t_max, b.horizon, b.seq, self.form.name)
+
+    def _rollback(self, snap: tuple[Any, ...]) -> None:
+        n_lines, n_rows, counts, header, n_rec, last, pending, t_max, horizon, seq, form = snap
+        del self.lines[n_lines:]
+        for k in list(self.rows):
+            n = n_rows.get(k, 0)
+            if n == 0:
+                del self.rows[k]
+            else:
+                del self.rows[k].lines[n:]
+                del self.rows[k].fields[n:]
+        self.counts, self.header, self._last = counts, header, last
+        del self.records[n_rec:]
+        b = self.buffer
+        b.pending, b.t_max, b.horizon, b.seq = pending, t_max, horizon, seq
+        self.form.name = form
+
+    # ------------------------------------------------------------------------------ running
+    def session(self) -> Session | None:
+        """The session of the records released so far (None before any)."""
+        if self.form.name == "lines" and self.lines:
+            frame = self.source.frame if isinstance(self.source, Venue) else None
+            s = session_from_rows(self.rows, self.counts, self.header, Path(self.name), frame,
+                                  self.ble_locations)
+            s.meta.update(self.meta)
+            s.meta["name"] = self.name
+            return s
+        if self.form.name == "records" and self.records:
+            return session_from_records(self.records, {"name": self.name} | self.meta,
+                                        self.anchors)
+        return None
+
+    def _update(self) -> None:
+        """Run the pipeline on everything released (module docstring)."""
+        if not (self.lines or self.records):
+            return
+        try:
+            s = self.session()
+            assert s is not None
+            if isinstance(self.source, Venue):
+                walk = prepare(s)
+                if walk.landmarks is None or not len(walk.landmarks):
+                    self.status = "waiting: no landmark yet (a venue track starts at the first)"
+                    return
+                maps = self.source.fingerprints.maps() if self.source.fingerprints else {}
+                self._result = (walk, track_events(walk, self.source, self.method, maps))
+            else:
+                res = run_methods(s, self.source, [self.method], strict=True)
+                if self.method not in res.tracks:
+                    self.status = "waiting: " + "; ".join(res.notes or ["no track yet"])
+                    return
+                self._result = res.tracks[self.method]
+            self._session = s
+            self.t_last_s = s.t_end_s
+        except InputError as exc:  # too little data so far (e.g. fewer than 2 IMU samples)
+            self.status = f"waiting: {exc}"
+            return
+        self.status = "tracking"
+        self._estimate = self._make_estimate()
+
+    def _make_estimate(self) -> dict[str, Any]:
+        floor: Any = self.meta.get("floor", 0)
+        if isinstance(self.source, Venue):
+            _, ev = self._result
+            k = len(ev["t_s"]) - 1
+            t, xy, cov = float(ev["t_s"][k]), ev["xy_m"][k], ev["cov_m2"][k]
+            floor = int(ev["floor"][k])
+            speed = heading = None
+            if "kind" in ev:
+                step = ev["kind"] == 0
+                win = step & (ev["t_s"] > t - SPEED_WINDOW_S) & (ev["t_s"] <= t)
+                speed = float(ev["step_len_m"][win].sum() / SPEED_WINDOW_S)
+                j = np.flatnonzero(step[:k + 1])
+                if len(j):
+                    heading = _f(np.angle(np.exp(1j * (ev["step_psi_rad"][j[-1]]
+                                                      + ev["bias_rad"][k]))))
+        else:
+            tr: Trajectory = self._result
+            ok = np.flatnonzero(np.isfinite(tr.x_m))
+            k = int(ok[-1]) if len(ok) else len(tr) - 1
+            t, xy = float(tr.t_s[k]), np.array([tr.x_m[k], tr.y_m[k]])
+            cov = tr.cov_m2[k] if tr.cov_m2 is not None else np.full((2, 2), np.nan)
+            speed = None if tr.v_mps is None else _f(tr.v_mps[k])
+            heading = None if tr.heading_rad is None else _f(tr.heading_rad[k])
+        out: dict[str, Any] = {
+            "t_s": t, "x_m": _f(xy[0]), "y_m": _f(xy[1]), "floor": floor,
+            "cov": [[_f(cov[0, 0]), _f(cov[0, 1])], [_f(cov[1, 0]), _f(cov[1, 1])]],
+            "speed_mps": speed, "heading_rad": heading, "t_last_s": self.t_last_s}
+        frame = getattr(self.source, "frame", None)
+        if frame is not None and out["x_m"] is not None and out["y_m"] is not None:
+            lat, lon, _ = frame.to_geodetic(np.array([xy[0]]), np.array([xy[1]]))
+            out["lat"], out["lon"] = float(np.asarray(lat)[0]), float(np.asarray(lon)[0])
+        return out
+
+    def estimate(self) -> dict[str, Any] | None:
+        """The current estimate (module docstring), None while waiting (see :attr:`status`)."""
+        return None if self._estimate is None else dict(self._estimate)
+
+    def track(self) -> Trajectory:
+        """The track of the records released so far: after :meth:`finish` on a whole session,
+        the batch track (venue: :func:`pocketnav.venue.track.track_walk`'s 2 Hz track; model:
+        the method's epoch track)."""
+        if self._result is None:
+            raise InputError(f"{self.name}: no track yet ({self.status})")
+        if isinstance(self.source, Venue):
+            walk, ev = self._result
+            sm = sample(ev, output_grid(walk))
+            return Trajectory(sm["t_s"], sm["xy_m"][:, 0], sm["xy_m"][:, 1], self.method,
+                              cov_m2=sm["cov_m2"], extra={"floor": sm["floor"].astype(float)})
+        tr: Trajectory = self._result
+        return tr
+
+    def events(self) -> dict[str, Any]:
+        """The venue run's event-level output (:func:`pocketnav.venue.track.track_events`)."""
+        if not isinstance(self.source, Venue) or self._result is None:
+            raise InputError(f"{self.name}: no venue events ({self.status})")
+        return dict(self._result[1])
+
+    # --------------------------------------------------------------------------- checkpoint
+    def checkpoint(self) -> bytes:
+        """The tracker's state as versioned JSON bytes (module docstring)."""
+        a = self.anchors
+        doc = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION,
+               "pocketnav": __version__, "kind": self.kind, "method": self.method,
+               "name": self.name, "source_sha256": self.source_sha256,
+               "reorder_s": self.buffer.reorder_s, "meta": self.meta,
+               "ble_locations": self.ble_locations, "form": self.form.name,
+               "anchors": None if a is None else {
+                   "id": a.anchor_id.tolist(), "x_m": a.x_m.tolist(), "y_m": a.y_m.tolist(),
+                   "floor": None if a.floor is None else a.floor.tolist()},
+               "header": self.header, "lines": self.lines,
+               "records": [[t, list(r)] for t, r in self.records],
+               "pending": [[t, q, r if isinstance(r, str) else list(r)]
+                           for t, q, r in self.buffer.pending],
+               "t_max": _f(self.buffer.t_max), "horizon": _f(self.buffer.horizon),
+               "seq": self.buffer.seq, "rejected_late": self.rejected_late,
+               "finished": self.finished,
+               "skipped": {k: v for k, v in self.counts.items() if k not in self.rows}}
+        return json.dumps(doc, separators=(",", ":"), allow_nan=False).encode()
+
+    @classmethod
+    def restore(cls, blob: bytes, source: Venue | PositioningModel,
+                source_sha256: str | None = None) -> Tracker:
+        """The tracker a :meth:`checkpoint` saved, on its source (InputError when the
+        checkpoint is not one, is of another version, or the source's digest differs)."""
+        try:
+            doc = json.loads(blob)
+            ok = isinstance(doc, dict) and doc.get("format") == CHECKPOINT_FORMAT
+        except (ValueError, UnicodeDecodeError):
+            ok = False
+        if not ok:
+            raise InputError("not a pocketnav live checkpoint")
+        if doc.get("version") != CHECKPOINT_VERSION:
+            raise InputError(f"live checkpoint version {doc.get('version')!r}; this pocketnav "
+                             f"reads version {CHECKPOINT_VERSION}")
+        if source_sha256 and doc["source_sha256"] and source_sha256 != doc["source_sha256"]:
+            raise InputError("the checkpoint was made on another venue or model file "
+                             f"(sha256 {doc['source_sha256'][:12]}..., given "
+                             f"{source_sha256[:12]}...)")
+        a = doc["anchors"]
+        anchors = None if a is None else Anchors(np.array(a["id"], dtype=str),
+                                                 np.array(a["x_m"]), np.array(a["y_m"]),
+                                                 None if a["floor"] is None
+                                                 else np.array(a["floor"]))
+        tr = cls(source, doc["method"], anchors=anchors, meta=doc["meta"],
+                 reorder_s=doc["reorder_s"], ble_locations=doc["ble_locations"],
+                 name=doc["name"], source_sha256=doc["source_sha256"])
+        tr.form.name = doc["form"]
+        tr.header = dict(doc["header"])
+        tr.counts = dict(doc["skipped"])
+        tr._release([(float(ln.split(";")[1]), ln) for ln in doc["lines"]]
+                    if tr.form.name == "lines" else
+                    [(float(t), tuple(r)) for t, r in doc["records"]], "checkpoint")
+        b = tr.buffer
+        b.pending = [(float(t), int(q), r if isinstance(r, str) else tuple(r))
+                     for t, q, r in doc["pending"]]
+        b.t_max = -math.inf if doc["t_max"] is None else float(doc["t_max"])
+        b.horizon = -math.inf if doc["horizon"] is None else float(doc["horizon"])
+        b.seq, tr.rejected_late, tr.finished = int(doc["seq"]), int(doc["rejected_late"]), \
+            bool(doc["finished"])
+        tr._update()
+        return tr

@@ -1,0 +1,138 @@
+"""The live tracker against the batch pipeline: a replica path fed as typed records in shuffled
+chunks, and a real IPIN 2023 logfile fed as GetSensorData lines in a venue built from other
+logfiles; both equal the batch track at every epoch once finished. Plus the reorder window, the
+refusal of smoothed methods, and checkpoint / restore."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from conftest import data_dir
+from pocketnav.errors import InputError
+from pocketnav.live import Tracker, records_of_session
+
+SURVEY = ["IPIN2023_T3_TrainingTrial23_repetition01.txt",
+          "IPIN2023_T3_TrainingTrial27_repetition01.txt"]
+OTHER = "IPIN2023_T3_TrainingTrial26_repetition01.txt"
+
+
+def _shuffled_chunks(recs, n_chunks, rng, jitter):
+    """Chunks of the records, each shuffled within itself (out of order by < ``jitter`` s)."""
+    out = []
+    for ch in np.array_split(np.arange(len(recs)), n_chunks):
+        part = [recs[i] for i in ch]
+        key = [r["t_s"] + rng.uniform(0, jitter) for r in part]
+        out.append([part[i] for i in np.argsort(key)])
+    return out
+
+
+@pytest.fixture(scope="module")
+def replica(replica_dir):
+    from pocketnav.calibration import calibrate
+    from pocketnav.session import read_session
+
+    model = calibrate([read_session(replica_dir / "calibration")])
+    return model, read_session(replica_dir / "path2")
+
+
+@pytest.mark.parametrize("method", ["ekf-smart-pl-tc", "ekf-smart"])
+def test_a_replica_path_streamed_equals_the_batch_track(replica, method):
+    from pocketnav.fusion.methods import run_method
+
+    model, s = replica
+    batch = run_method(s, model, method)
+    tr = Tracker(model, method, anchors=s.anchors, meta={"start_pose": s.meta["start_pose"]})
+    rng = np.random.default_rng(1)
+    recs = records_of_session(s)
+    for ch in _shuffled_chunks(recs, 3, rng, jitter=0.5):
+        tr.feed(json.loads(json.dumps(ch)))  # what a client sends
+    est = tr.estimate()
+    assert est is not None and tr.status == "tracking"
+    assert est["t_s"] <= batch.t_s[-1]
+    tr.finish()
+    got = tr.track()
+    assert tr.rejected_late == 0
+    np.testing.assert_array_equal(got.t_s, batch.t_s)
+    np.testing.assert_allclose(got.xy_m, batch.xy_m, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(got.cov_m2, batch.cov_m2, rtol=0, atol=1e-9)
+    est = tr.estimate()
+    assert est["x_m"] == pytest.approx(batch.x_m[-1], abs=1e-9)
+    assert est["speed_mps"] == pytest.approx(batch.v_mps[-1], abs=1e-9)
+    # a checkpoint restores the same tracker
+    back = Tracker.restore(tr.checkpoint(), model)
+    np.testing.assert_array_equal(back.track().xy_m, got.xy_m)
+
+
+def test_smoothed_methods_and_late_records_are_refused(replica):
+    model, s = replica
+    with pytest.raises(InputError, match="not causal"):
+        Tracker(model, "ekf-smart-rts")
+    tr = Tracker(model, "imu", anchors=s.anchors, meta={"start_pose": s.meta["start_pose"]},
+                 reorder_s=1.0)
+    recs = [r for r in records_of_session(s) if r["type"] == "imu"][:500]
+    assert tr.feed(recs[100:])["rejected_late"] == 0
+    late = tr.feed(recs[:3])  # more than 1 s older than the newest: cannot be placed any more
+    assert late == {"accepted": 0, "rejected_late": 3} and tr.rejected_late == 3
+    with pytest.raises(InputError, match="record 2: 'acc_mps2' expected a list of 3"):
+        tr.feed([recs[-1], {"type": "imu", "t_s": 99.0, "acc_mps2": [1, 2]}])
+    with pytest.raises(InputError, match="strictly increasing"):  # a duplicate sample time
+        tr.feed([recs[-1]] + [dict(recs[-1], t_s=recs[-1]["t_s"] + 5)])
+    before = tr.checkpoint()
+    with pytest.raises(InputError, match="mixes typed records and GetSensorData"):
+        tr.feed([recs[-1], {"type": "ACCE", "fields": [1, 2, 3, 4, 5, 3]}])
+    assert tr.checkpoint() == before  # a refused batch leaves nothing behind
+
+
+@pytest.fixture(scope="module")
+def ipin_venue(tmp_path_factory):
+    from pocketnav.venue.commands import venue_build
+
+    root = data_dir("ipin2023")
+    d = tmp_path_factory.mktemp("live_site")
+    (d / "survey").mkdir()
+    for name in SURVEY:
+        shutil.copy(root / "logfiles" / name, d / "survey" / name)
+    for name in ("references.csv", "BLE_Locations.csv"):
+        shutil.copy(root / name, d / name)
+    venue, _ = venue_build([d / "survey"], d / "venue.json")
+    return venue, d / "venue.json"
+
+
+def test_a_real_logfile_streamed_in_a_venue_equals_the_batch_track(ipin_venue):
+    from pocketnav.venue.io import read_recording, site
+    from pocketnav.venue.track import track_events, track_walk
+    from pocketnav.venue.walk import prepare
+
+    venue, _ = ipin_venue
+    log = data_dir("ipin2023") / "logfiles" / OTHER
+    _, locs, _ = site([log])
+    walk = prepare(read_recording(log, venue.frame, locs))
+    batch = track_walk(walk, venue, "fused")
+    ev = track_events(walk, venue, "fused")
+    lines = log.read_text(encoding="utf-8").splitlines()
+    tr = Tracker(venue, "fused", ble_locations=locs, name=log.stem)
+    rng = np.random.default_rng(2)
+    header = [ln for ln in lines if ln.startswith("%")]
+    body = [ln for ln in lines if not ln.startswith("%") and ln.strip()]
+    tr.feed_lines("\n".join(header))
+    for ch in np.array_split(np.arange(len(body)), 4):
+        part = [body[i] for i in ch]  # out of order by up to 0.5 s (the window is 2 s)
+        key = [float(ln.split(";")[1]) + rng.uniform(0, 0.5) for ln in part]
+        assert tr.feed_lines("\n".join(part[j] for j in np.argsort(key)))["rejected_late"] == 0
+    assert tr.status == "tracking" and tr.estimate()["floor"] == -2
+    tr.finish()
+    got = tr.track()
+    np.testing.assert_array_equal(got.t_s, batch.t_s)
+    np.testing.assert_allclose(got.xy_m, batch.xy_m, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(got.cov_m2, batch.cov_m2, rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(got.extra["floor"], batch.extra["floor"])
+    e = tr.events()  # every event (step or fix), not only the 2 Hz samples
+    np.testing.assert_allclose(e["xy_m"], ev["xy_m"], rtol=0, atol=1e-9)
+    est = tr.estimate()
+    assert 49.45 < est["lat"] < 49.47 and est["t_last_s"] >= est["t_s"] - 1.0
+    with pytest.raises(InputError, match="fused-rts is smoothed"):
+        Tracker(venue, "fused-rts")
