@@ -392,6 +392,55 @@ def calibrate_steps(
     typer.echo(f"wrote {out}")
 
 
+@app.command()
+def serve(
+    venue: Annotated[Path, typer.Option("--venue", help="A learnt venue (pocketnav venue build) "
+                                        "or a calibrated model (model.json).")],
+    host: Annotated[str, typer.Option("--host", help="Address to bind (localhost by default).")
+                    ] = "127.0.0.1",
+    port: Annotated[int, typer.Option("--port", help="TCP port.")] = 8750,
+    state_dir: Annotated[Path | None, typer.Option(
+        "--state-dir", help="Checkpoint every session here after each batch; a restart on the "
+        "same folder resumes them.")] = None,
+) -> None:
+    """Serve live positioning sessions over HTTP (docs/service.md)."""
+    import uvicorn
+
+    from pocketnav.service import create_app
+
+    application = create_app(venue, state_dir)
+    typer.echo(f"pocketnav serve: {venue} on http://{host}:{port} "
+               f"({len(application.state.store.sessions)} sessions resumed)")
+    uvicorn.run(application, host=host, port=port, log_level="warning")
+
+
+@app.command()
+def replay(
+    logfile: Annotated[Path, typer.Argument(help="A GetSensorData logfile to play.")],
+    to: Annotated[str, typer.Option("--to", help="The service, e.g. http://127.0.0.1:8750.")],
+    speed: Annotated[float, typer.Option("--speed", help="Times real time (0: as fast as the "
+                                         "service answers).")] = 10.0,
+    batch_s: Annotated[float, typer.Option("--batch-s", help="Seconds of data per batch.")
+                       ] = 1.0,
+    method: Annotated[str | None, typer.Option("--method", help="The session's method (default: "
+                                               "the service's).")] = None,
+) -> None:
+    """Play a recorded logfile into a running positioning service."""
+    from pocketnav.service.replay import replay as run_replay
+
+    res = run_replay(logfile, to, speed, batch_s, method)
+    lat = sorted(res.latency_s)
+    p99 = lat[min(len(lat) - 1, int(0.99 * len(lat)))] if lat else float("nan")
+    est = res.final.get("estimate") or {}
+    typer.echo(f"session {res.session}: {res.posted} batches, {len(res.errors)} errors, p99 "
+               f"round trip {p99 * 1000:.1f} ms; final estimate t={est.get('t_s')} "
+               f"x={est.get('x_m')} y={est.get('y_m')} floor={est.get('floor')}")
+    for e in res.errors[:5]:
+        typer.echo(f"  {e}", err=True)
+    if res.errors:
+        raise typer.Exit(1)
+
+
 def _is_click_usage_error(exc: BaseException) -> bool:
     """A click usage error (bad option value, missing argument), from click itself or from the
     copy of click that newer typer versions vendor as ``typer._click`` (either may raise)."""

@@ -6,18 +6,12 @@ refusal of smoothed methods, and checkpoint / restore."""
 from __future__ import annotations
 
 import json
-import shutil
 
 import numpy as np
 import pytest
 
-from conftest import data_dir
 from pocketnav.errors import InputError
 from pocketnav.live import Tracker, records_of_session
-
-SURVEY = ["IPIN2023_T3_TrainingTrial23_repetition01.txt",
-          "IPIN2023_T3_TrainingTrial27_repetition01.txt"]
-OTHER = "IPIN2023_T3_TrainingTrial26_repetition01.txt"
 
 
 def _shuffled_chunks(recs, n_chunks, rng, jitter):
@@ -87,28 +81,13 @@ def test_smoothed_methods_and_late_records_are_refused(replica):
     assert tr.checkpoint() == before  # a refused batch leaves nothing behind
 
 
-@pytest.fixture(scope="module")
-def ipin_venue(tmp_path_factory):
-    from pocketnav.venue.commands import venue_build
-
-    root = data_dir("ipin2023")
-    d = tmp_path_factory.mktemp("live_site")
-    (d / "survey").mkdir()
-    for name in SURVEY:
-        shutil.copy(root / "logfiles" / name, d / "survey" / name)
-    for name in ("references.csv", "BLE_Locations.csv"):
-        shutil.copy(root / name, d / name)
-    venue, _ = venue_build([d / "survey"], d / "venue.json")
-    return venue, d / "venue.json"
-
-
-def test_a_real_logfile_streamed_in_a_venue_equals_the_batch_track(ipin_venue):
+def test_a_real_logfile_streamed_in_a_venue_equals_the_batch_track(ipin_venue, other_log):
     from pocketnav.venue.io import read_recording, site
     from pocketnav.venue.track import track_events, track_walk
     from pocketnav.venue.walk import prepare
 
     venue, _ = ipin_venue
-    log = data_dir("ipin2023") / "logfiles" / OTHER
+    log = other_log
     _, locs, _ = site([log])
     walk = prepare(read_recording(log, venue.frame, locs))
     batch = track_walk(walk, venue, "fused")

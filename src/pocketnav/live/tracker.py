@@ -85,6 +85,11 @@ def load_source(path: Path) -> Venue | PositioningModel:
     return load_model(path)
 
 
+class LateRecordsError(InputError):
+    """A batch holds records older than the reorder horizon and the caller asked to refuse it
+    whole (``refuse_late=True``: the service's "time went backwards")."""
+
+
 class Tracker:
     """Streaming positioning in a venue or with a model (module docstring).
 
@@ -157,21 +162,25 @@ class Tracker:
                    .hexdigest(), **kw)
 
     # ------------------------------------------------------------------------------ feeding
-    def feed_lines(self, text: str, where: str = "batch") -> dict[str, int]:
-        """Feed GetSensorData lines (one or many); see :meth:`feed` for the result."""
+    def feed_lines(self, text: str, where: str = "batch",
+                   refuse_late: bool = False) -> dict[str, int]:
+        """Feed GetSensorData lines (one or many); see :meth:`feed`."""
         if not isinstance(text, str):
             raise InputError(f"{where}: expected text lines, got {type(text).__name__}")
         checked = check_lines(text, where)
         if checked.timed:
             self.form.take("lines", where)
         return self._take([(t, ln) for t, ln in checked.timed], checked.header,
-                          checked.skipped, where)
+                          checked.skipped, where, refuse_late)
 
-    def feed(self, records: list[Any], where: str = "batch") -> dict[str, int]:
+    def feed(self, records: list[Any], where: str = "batch",
+             refuse_late: bool = False) -> dict[str, int]:
         """Feed JSON records (typed, or GetSensorData lines as ``{"type", "fields"}``).
 
         The whole batch is checked first; a bad record raises InputError naming it and nothing
-        of the batch is kept. Returns ``{"accepted", "rejected_late"}``."""
+        of the batch is kept. Records older than the reorder horizon are dropped and counted
+        (``rejected_late``), or, with ``refuse_late``, the whole batch is refused with a
+        :class:`LateRecordsError` (still counted). Returns ``{"accepted", "rejected_late"}``."""
         if not isinstance(records, list):
             raise InputError(f"{where}: expected a list of records, got {type(records).__name__}")
         typed: list[tuple[float, tuple[Any, ...]]] = []
@@ -186,10 +195,10 @@ class Tracker:
         if typed and lines:
             raise InputError(f"{where}: mixes typed records and GetSensorData lines")
         if lines:
-            return self.feed_lines("\n".join(lines), where)
+            return self.feed_lines("\n".join(lines), where, refuse_late)
         if typed:
             self.form.take("records", where)
-        return self._take(typed, {}, {}, where)
+        return self._take(typed, {}, {}, where, refuse_late)
 
     def finish(self) -> None:
         """The end of the stream: release every held record and run on all of them."""
@@ -203,9 +212,17 @@ class Tracker:
         self._update()
 
     def _take(self, items: list[tuple[float, Any]], header: dict[str, str],
-              skipped: dict[str, int], where: str) -> dict[str, int]:
+              skipped: dict[str, int], where: str, refuse_late: bool = False) -> dict[str, int]:
         if self.finished and items:
             raise InputError(f"{where}: the session is finished; it takes no more records")
+        i = self.buffer.late([t for t, _ in items]) if refuse_late else None
+        if i is not None:
+            self.rejected_late += len(items)
+            raise LateRecordsError(
+                f"{where} record {i + 1}: t={items[i][0]!r} s is older than the reorder horizon "
+                f"({self.buffer.horizon!r} s = the newest time minus the "
+                f"{self.buffer.reorder_s:g} s window): time went backwards; nothing of this "
+                "batch was kept")
         snap = self._snapshot()
         try:
             late = self.buffer.add(items)
