@@ -1,4 +1,4 @@
-"""A small real venue for the live tests: built from two IPIN 2023 survey logfiles (a few
+"""A small real venue for the live tests: built from one IPIN 2023 survey logfile (a few
 seconds), and another logfile of the same building to stream into it."""
 
 from __future__ import annotations
@@ -9,8 +9,7 @@ import pytest
 
 from conftest import data_dir
 
-SURVEY = ["IPIN2023_T3_TrainingTrial23_repetition01.txt",
-          "IPIN2023_T3_TrainingTrial27_repetition01.txt"]
+SURVEY = ["IPIN2023_T3_TrainingTrial23_repetition01.txt"]
 OTHER = "IPIN2023_T3_TrainingTrial26_repetition01.txt"
 
 

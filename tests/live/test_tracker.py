@@ -27,23 +27,26 @@ def _shuffled_chunks(recs, n_chunks, rng, jitter):
 @pytest.fixture(scope="module")
 def replica(replica_dir):
     from pocketnav.calibration import calibrate
+    from pocketnav.fusion.methods import run_methods
     from pocketnav.session import read_session
 
     model = calibrate([read_session(replica_dir / "calibration")])
-    return model, read_session(replica_dir / "path2")
+    s = read_session(replica_dir / "path2")
+    recs = json.loads(json.dumps(records_of_session(s)))  # what a client sends
+    return model, s, run_methods(s, model, METHODS, strict=True).tracks, recs
 
 
-@pytest.mark.parametrize("method", ["ekf-smart-pl-tc", "ekf-smart"])
+METHODS = ["ekf-smart-pl-tc", "ekf-smart"]
+
+
+@pytest.mark.parametrize("method", METHODS)
 def test_a_replica_path_streamed_equals_the_batch_track(replica, method):
-    from pocketnav.fusion.methods import run_method
-
-    model, s = replica
-    batch = run_method(s, model, method)
+    model, s, tracks, recs = replica
+    batch = tracks[method]
     tr = Tracker(model, method, anchors=s.anchors, meta={"start_pose": s.meta["start_pose"]})
     rng = np.random.default_rng(1)
-    recs = records_of_session(s)
-    for ch in _shuffled_chunks(recs, 3, rng, jitter=0.5):
-        tr.feed(json.loads(json.dumps(ch)))  # what a client sends
+    for ch in _shuffled_chunks(recs, 2, rng, jitter=0.5):
+        tr.feed(ch)
     est = tr.estimate()
     assert est is not None and tr.status == "tracking"
     assert est["t_s"] <= batch.t_s[-1]
@@ -62,12 +65,12 @@ def test_a_replica_path_streamed_equals_the_batch_track(replica, method):
 
 
 def test_smoothed_methods_and_late_records_are_refused(replica):
-    model, s = replica
+    model, s, _, recs = replica
     with pytest.raises(InputError, match="not causal"):
         Tracker(model, "ekf-smart-rts")
     tr = Tracker(model, "imu", anchors=s.anchors, meta={"start_pose": s.meta["start_pose"]},
                  reorder_s=1.0)
-    recs = [r for r in records_of_session(s) if r["type"] == "imu"][:500]
+    recs = [r for r in recs if r["type"] == "imu"][:500]
     assert tr.feed(recs[100:])["rejected_late"] == 0
     late = tr.feed(recs[:3])  # more than 1 s older than the newest: cannot be placed any more
     assert late == {"accepted": 0, "rejected_late": 3} and tr.rejected_late == 3

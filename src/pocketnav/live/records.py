@@ -77,17 +77,25 @@ class InputForm:
                              "per session)")
 
 
+_NUM = (int, float)
+
+
 def _number(rec: dict[str, Any], key: str, where: str) -> float:
     v = rec.get(key)
-    if isinstance(v, bool) or not isinstance(v, int | float):
+    if type(v) not in _NUM:  # bool is not a number here
         raise InputError(f"{where}: {key!r} expected a number, got {type(v).__name__}")
-    if not math.isfinite(v):
+    x = float(v)  # type: ignore[arg-type]
+    if not math.isfinite(x):
         raise InputError(f"{where}: {key!r} expected a finite number, got {v!r}")
-    return float(v)
+    return x
 
 
 def _vector(rec: dict[str, Any], key: str, where: str) -> list[float]:
     v = rec.get(key)
+    if type(v) is list and len(v) == 3 and all(type(x) in _NUM for x in v):
+        out = [float(x) for x in v]
+        if math.isfinite(out[0] + out[1] + out[2]):
+            return out
     if not isinstance(v, list) or len(v) != 3:
         raise InputError(f"{where}: {key!r} expected a list of 3 numbers, got {v!r:.60}")
     return [_number({"v": x}, "v", f"{where} {key}") for x in v]
@@ -139,7 +147,7 @@ def json_line(rec: dict[str, Any], where: str) -> str:
 class CheckedLines:
     """A batch of GetSensorData lines after the per-line checks."""
 
-    timed: list[tuple[float, str]]  # (AppTs, line) of the types the reader reads
+    timed: list[tuple[float, list[str]]]  # (AppTs, fields) of the lines the reader reads
     header: dict[str, str]
     skipped: dict[str, int]  # line types the reader skips, counted
 
@@ -148,7 +156,7 @@ def check_lines(text: str, where: str) -> CheckedLines:
     """Split and check GetSensorData lines with the reader's rules (errors name ``where`` and the
     line of the batch)."""
     rows, counts, header = _split_lines(text, Path(where))
-    timed: list[tuple[float, str]] = []
+    timed: list[tuple[float, list[str]]] = []
     for tag, r in rows.items():
         if tag in FIELDS:
             _check_nfields(tag, r, Path(where))
@@ -157,7 +165,7 @@ def check_lines(text: str, where: str) -> CheckedLines:
                 raise InputError(f"{tag}: expected AppTs in field 2, found no field", where, ln)
         names = _LINE_NUMBERS[tag]
         a = _floats(tag, r, list(range(1, len(names) + 1)), names, Path(where))
-        timed += [(float(a[i, 0]), ";".join(f)) for i, f in enumerate(r.fields)]
+        timed += [(float(a[i, 0]), f) for i, f in enumerate(r.fields)]
     skipped = {k: v for k, v in counts.items() if k not in READ_TYPES and k != "%"}
     return CheckedLines(timed, header, skipped)
 
@@ -181,16 +189,14 @@ class ReorderBuffer:
 
     def add(self, items: Sequence[tuple[float, Any]]) -> int:
         """Hold ``(t, record)`` items; returns how many were too late (and dropped)."""
-        late = 0
-        for t, rec in items:
-            if t < self.horizon:
-                late += 1
-                continue
-            self.pending.append((t, self.seq, rec))
-            self.seq += 1
-            self.t_max = max(self.t_max, t)
+        h = self.horizon
+        keep = [it for it in items if it[0] >= h]
+        if keep:
+            self.pending.extend((t, self.seq + i, rec) for i, (t, rec) in enumerate(keep))
+            self.seq += len(keep)
+            self.t_max = max(self.t_max, max(t for t, _ in keep))
         self.horizon = max(self.horizon, self.t_max - self.reorder_s)
-        return late
+        return len(items) - len(keep)
 
     def release(self, everything: bool = False) -> list[tuple[float, Any]]:
         """The held records older than the horizon (all with ``everything``), in time order."""
@@ -205,42 +211,47 @@ class ReorderBuffer:
         return out
 
 
-def session_from_records(recs: Sequence[tuple[float, tuple[Any, ...]]], meta: dict[str, Any],
-                         anchors: Anchors | None) -> Session:
-    """The session of released typed records (``(t_s, record)`` in time order), with its meta
-    and anchor table."""
-    s = Session(meta=dict(meta))
+@dataclass
+class TypedRecords:
+    """Released typed records, kept as columns per type (what a session is assembled from)."""
 
-    def of(typ: str) -> list[tuple[float, tuple[Any, ...]]]:
-        return [(t, r) for t, r in recs if r[0] == typ]
+    cols: dict[str, list[list[Any]]] = field(default_factory=dict)
 
-    imu = of("imu")
-    if imu:
-        gyr = [r[2] for _, r in imu]
-        has = [g is not None for g in gyr]
-        if any(has) and not all(has):
-            raise InputError("imu records: 'gyr_radps' must be given in every record or none")
-        s.imu = ImuLog(np.array([t for t, _ in imu]), np.array([r[1] for _, r in imu]),
-                       np.array(gyr) if all(has) else None, "phone")
-    rss = of("rss")
-    for rx in sorted({r[1] for _, r in rss}):
-        rows = [(t, r) for t, r in rss if r[1] == rx]
-        s.wifi[rx] = WifiScans(np.array([t for t, _ in rows]),
-                               np.array([r[2] for _, r in rows], dtype=np.int64),
-                               np.array([r[3] for _, r in rows], dtype=str),
-                               np.array([r[4] for _, r in rows]), rx)
-    lm = of("landmark")
-    if lm:
-        s.landmarks = Landmarks(np.array([t for t, _ in lm]), np.array([r[1] for _, r in lm]),
-                                np.array([r[2] for _, r in lm]))
-    pr = of("pressure")
-    if pr:
-        s.pressure = Pressure(np.array([t for t, _ in pr]), np.array([r[1] for _, r in pr]))
-    yw = of("yaw")
-    if yw:
-        s.orientation = Orientation(np.array([t for t, _ in yw]), np.array([r[1] for _, r in yw]))
-    s.anchors = anchors
-    return s
+    def append(self, recs: Sequence[tuple[float, tuple[Any, ...]]]) -> None:
+        for t, r in recs:
+            key = r[0] if r[0] != "rss" else f"rss:{r[1]}"
+            c = self.cols.get(key)
+            if c is None:
+                c = self.cols[key] = [[] for _ in range(len(r))]
+            c[0].append(t)
+            for j in range(1, len(r)):
+                c[j].append(r[j])
+
+    def session(self, meta: dict[str, Any], anchors: Anchors | None) -> Session:
+        """The session of the released records, with its meta and anchor table."""
+        s = Session(meta=dict(meta))
+        c = self.cols
+        if "imu" in c:
+            t, acc, gyr = c["imu"]
+            has = [g is not None for g in gyr]
+            if any(has) and not all(has):
+                raise InputError("imu records: 'gyr_radps' must be given in every record or "
+                                 "none")
+            s.imu = ImuLog(np.array(t), np.array(acc), np.array(gyr) if all(has) else None,
+                           "phone")
+        for key in sorted(k for k in c if k.startswith("rss:")):
+            t, rx, scan, aid, rss = c[key]
+            s.wifi[key[4:]] = WifiScans(np.array(t), np.array(scan, dtype=np.int64),
+                                        np.array(aid, dtype=str), np.array(rss), key[4:])
+        if "landmark" in c:
+            t, x, y = c["landmark"]
+            s.landmarks = Landmarks(np.array(t), np.array(x), np.array(y))
+        if "pressure" in c:
+            s.pressure = Pressure(np.array(c["pressure"][0]), np.array(c["pressure"][1]))
+        if "yaw" in c:
+            s.orientation = Orientation(np.array(c["yaw"][0]), np.array(c["yaw"][1]))
+        s.anchors = anchors
+        return s
 
 
 def records_of_session(session: Session) -> list[dict[str, Any]]:

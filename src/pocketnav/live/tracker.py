@@ -49,13 +49,13 @@ from pocketnav.live.records import (
     TYPED,
     InputForm,
     ReorderBuffer,
+    TypedRecords,
     check_lines,
     check_record,
     json_line,
-    session_from_records,
 )
 from pocketnav.model import PositioningModel, load_model
-from pocketnav.readers._getsensordata_lines import _Rows, _split_lines
+from pocketnav.readers._getsensordata_lines import _Rows
 from pocketnav.readers.getsensordata import session_from_rows
 from pocketnav.records import Anchors, Trajectory
 from pocketnav.session import Session
@@ -145,6 +145,7 @@ class Tracker:
         self.header: dict[str, str] = {}
         self.counts: dict[str, int] = {}
         self.records: list[tuple[float, tuple[Any, ...]]] = []  # released typed records
+        self._typed = TypedRecords()
         self.rejected_late = 0
         self.finished = False
         self._last: dict[str, tuple[float, ...]] = {}  # per stream: the last released key
@@ -170,7 +171,7 @@ class Tracker:
         checked = check_lines(text, where)
         if checked.timed:
             self.form.take("lines", where)
-        return self._take([(t, ln) for t, ln in checked.timed], checked.header,
+        return self._take(checked.timed, checked.header,
                           checked.skipped, where, refuse_late)
 
     def feed(self, records: list[Any], where: str = "batch",
@@ -244,13 +245,14 @@ class Tracker:
             return
         t_new = max(t for t, _ in out)
         self.t_last_s = t_new if self.t_last_s is None else max(self.t_last_s, t_new)
-        if self.form.name == "lines":
-            text = [ln for _, ln in out]
-            rows, counts, _ = _split_lines("\n".join(text), Path(self.name))
-            for tag, r in rows.items():
+        if self.form.name == "lines":  # the fields of each line, checked on arrival
+            by_tag: dict[str, list[tuple[int, list[str]]]] = {}
+            for i, (_, f) in enumerate(out):
+                by_tag.setdefault(f[0], []).append((len(self.lines) + i + 1, f))
+            for tag, got in by_tag.items():
                 key = 2 if tag in ("ACCE", "GYRO") else 1
                 prev = self._last.get(tag, (-math.inf,))[0]
-                for f in r.fields:
+                for _, f in got:
                     v = float(f[key])
                     if v < prev or (tag == "POSI" and v == prev):
                         raise InputError(f"{tag}: {'SensorTs' if key == 2 else 'AppTs'} goes "
@@ -258,12 +260,11 @@ class Tracker:
                                          "time order", where)
                     prev = v
                 self._last[tag] = (prev,)
-                dst = self.rows.setdefault(tag, _Rows([], []))
-                dst.lines += [n + len(self.lines) for n in r.lines]
-                dst.fields += r.fields
-            for k, v in counts.items():
-                self.counts[k] = self.counts.get(k, 0) + v
-            self.lines += text
+                dst = self.rows.setdefault(tag, _Rows([], [], {}))
+                dst.lines += [n for n, _ in got]
+                dst.fields += [f for _, f in got]
+                self.counts[tag] = self.counts.get(tag, 0) + len(got)
+            self.lines += [";".join(f) for _, f in out]
         else:
             for t, rec in out:
                 stream = rec[0] if rec[0] != "rss" else f"rss:{rec[1]}"
@@ -276,6 +277,7 @@ class Tracker:
                                      "non-decreasing scan ids)")
                 self._last[stream] = rkey
             self.records += out
+            self._typed.append(out)
 
     def _snapshot(self) -> tuple[Any, ...]:
         b = self.buffer
@@ -291,10 +293,15 @@ class Tracker:
             if n == 0:
                 del self.rows[k]
             else:
-                del self.rows[k].lines[n:]
-                del self.rows[k].fields[n:]
+                r = self.rows[k]
+                del r.lines[n:]
+                del r.fields[n:]
+                r.memo = {c: a[:n] for c, a in (r.memo or {}).items()}
         self.counts, self.header, self._last = counts, header, last
-        del self.records[n_rec:]
+        if n_rec < len(self.records):
+            del self.records[n_rec:]
+            self._typed = TypedRecords()
+            self._typed.append(self.records)
         b = self.buffer
         b.pending, b.t_max, b.horizon, b.seq = pending, t_max, horizon, seq
         self.form.name = form
@@ -310,8 +317,7 @@ class Tracker:
             s.meta["name"] = self.name
             return s
         if self.form.name == "records" and self.records:
-            return session_from_records(self.records, {"name": self.name} | self.meta,
-                                        self.anchors)
+            return self._typed.session({"name": self.name} | self.meta, self.anchors)
         return None
 
     def _update(self) -> None:
@@ -414,7 +420,7 @@ class Tracker:
                    "floor": None if a.floor is None else a.floor.tolist()},
                "header": self.header, "lines": self.lines,
                "records": [[t, list(r)] for t, r in self.records],
-               "pending": [[t, q, r if isinstance(r, str) else list(r)]
+               "pending": [[t, q, ";".join(r) if isinstance(r, list) else list(r)]
                            for t, q, r in self.buffer.pending],
                "t_max": _f(self.buffer.t_max), "horizon": _f(self.buffer.horizon),
                "seq": self.buffer.seq, "rejected_late": self.rejected_late,
@@ -452,11 +458,11 @@ class Tracker:
         tr.form.name = doc["form"]
         tr.header = dict(doc["header"])
         tr.counts = dict(doc["skipped"])
-        tr._release([(float(ln.split(";")[1]), ln) for ln in doc["lines"]]
+        tr._release([(float(ln.split(";")[1]), ln.split(";")) for ln in doc["lines"]]
                     if tr.form.name == "lines" else
                     [(float(t), tuple(r)) for t, r in doc["records"]], "checkpoint")
         b = tr.buffer
-        b.pending = [(float(t), int(q), r if isinstance(r, str) else tuple(r))
+        b.pending = [(float(t), int(q), r.split(";") if isinstance(r, str) else tuple(r))
                      for t, q, r in doc["pending"]]
         b.t_max = -math.inf if doc["t_max"] is None else float(doc["t_max"])
         b.horizon = -math.inf if doc["horizon"] is None else float(doc["horizon"])

@@ -29,6 +29,9 @@ _TAG = re.compile(r"[A-Z0-9]{4}$")
 class _Rows:
     lines: list[int]
     fields: list[list[str]]
+    memo: dict[tuple[int, ...], np.ndarray] | None = None
+    """Rows that only grow (the live tracker's) keep their checked numbers here, so that the
+    rows are checked and converted once, not again each time the session is assembled."""
 
 
 def _split_lines(text: str, path: Path) -> tuple[dict[str, _Rows], dict[str, int], dict[str, str]]:
@@ -66,7 +69,11 @@ def _split_lines(text: str, path: Path) -> tuple[dict[str, _Rows], dict[str, int
 
 def _check_nfields(tag: str, rows: _Rows, path: Path) -> None:
     ok = FIELDS[tag]
-    for ln, f in zip(rows.lines, rows.fields, strict=True):
+    done = 0
+    if rows.memo is not None:
+        done = len(rows.memo.get((), ()))
+        rows.memo[()] = np.zeros(len(rows.fields), bool)  # the rows checked (all, on return)
+    for ln, f in zip(rows.lines[done:], rows.fields[done:], strict=True):
         n = len(f)
         if n not in ok:
             raise InputError(f"{tag}: expected {ok[0]} ';'-separated fields, found {n}", path, ln)
@@ -74,6 +81,14 @@ def _check_nfields(tag: str, rows: _Rows, path: Path) -> None:
 
 def _floats(tag: str, rows: _Rows, cols: list[int], names: list[str], path: Path) -> np.ndarray:
     """(n, len(cols)) floats from the given field indices, errors naming line and field."""
+    if rows.memo is not None:  # convert only the rows added since the last call
+        done = rows.memo.get(tuple(cols))
+        n0 = 0 if done is None else len(done)
+        if n0 < len(rows.fields) or done is None:
+            new = _floats(tag, _Rows(rows.lines[n0:], rows.fields[n0:]), cols, names, path)
+            done = new if done is None else np.concatenate([done, new])
+            rows.memo[tuple(cols)] = done
+        return done.copy()
     data = [[f[c] for c in cols] for f in rows.fields]
     try:
         a = np.array(data, dtype=np.float64).reshape(len(data), len(cols))

@@ -120,3 +120,43 @@ def replay(path: Path, url: str, speed: float = 10.0, batch_s: float = 1.0,
     finally:
         if own:
             c.close()
+
+
+def free_port(host: str = "127.0.0.1") -> int:
+    """A TCP port nothing listens on now (for a test or load-test server)."""
+    import socket
+
+    with socket.socket() as s:
+        s.bind((host, 0))
+        return int(s.getsockname()[1])
+
+
+def start_server(venue: Path, port: int, state_dir: Path | None = None,
+                 timeout_s: float = 60.0) -> Any:
+    """``pocketnav serve`` in a child process on 127.0.0.1 (the load and restart tests); returns
+    the ``subprocess.Popen`` once ``/health`` answers (InputError if it does not in time)."""
+    import os
+    import subprocess
+    import sys
+
+    import httpx
+
+    cmd = [sys.executable, "-c", "from pocketnav.cli import main; raise SystemExit(main())",
+           "serve", "--venue", str(venue), "--port", str(port)]
+    if state_dir is not None:
+        cmd += ["--state-dir", str(state_dir)]
+    proc = subprocess.Popen(cmd, env=os.environ.copy(), stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE)
+    t_end = time.monotonic() + timeout_s
+    while time.monotonic() < t_end:
+        if proc.poll() is not None:
+            raise InputError(f"pocketnav serve exited with {proc.returncode}: "
+                             f"{proc.stderr.read().decode()[-500:] if proc.stderr else ''}")
+        try:
+            if httpx.get(f"http://127.0.0.1:{port}/health", timeout=1.0).status_code == 200:
+                return proc
+        except httpx.HTTPError:
+            pass
+        time.sleep(0.1)
+    proc.kill()
+    raise InputError(f"pocketnav serve did not answer on port {port} within {timeout_s:g} s")
