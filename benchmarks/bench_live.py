@@ -1,0 +1,99 @@
+"""Live positioning (issue 14): the tracker's per-sample cost against the batch pipeline, and the
+service's load test.
+
+``live.tracker_per_sample``: a 5-minute IPIN 2023 logfile streamed into :class:`Tracker` in 1 s
+batches (the service's pattern: the estimate after every batch) against the batch track of the
+same file (read + prepare + track), both per sensor line. Target: <= 2x batch per sample.
+
+``live.load_50_sessions``: ``scripts/load_test.py`` (50 sessions replaying logfiles at 10x for
+``LOAD_DURATION_S`` s on 127.0.0.1): no error, no lost batch, p99 posted batch -> estimate
+<= 50 ms; memory per session reported. Skipped without the shared data.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent / ".." / "shared" / "data" / "ipin2023"
+FIVE_MIN = "IPIN2023_T3_TrainingTrial51_repetition02.txt"
+LOAD_DURATION_S = float(os.environ.get("POCKETNAV_LOAD_DURATION_S", "60"))
+
+
+def _skip(name: str) -> dict:
+    return {"name": name, "skipped": f"no shared data at {ROOT}", "ours_s": None,
+            "baseline": "-", "baseline_s": None, "target": "-", "met": None}
+
+
+def _load_script():
+    spec = importlib.util.spec_from_file_location("load_test", HERE.parent / "scripts"
+                                                  / "load_test.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def bench_tracker_per_sample() -> dict:
+    name = "live.tracker_per_sample"
+    path = ROOT / "logfiles" / FIVE_MIN
+    if not path.is_file():
+        return _skip(name)
+    from pocketnav.live import Tracker
+    from pocketnav.service.replay import logfile_batches
+    from pocketnav.venue.io import read_recording, site
+    from pocketnav.venue.model import Venue
+    from pocketnav.venue.track import track_walk
+    from pocketnav.venue.walk import prepare
+
+    with tempfile.TemporaryDirectory() as d:
+        venue_file = _load_script().build_venue(Path(d))
+        venue = Venue.load(venue_file)
+        _, locs, _ = site([path])
+        batches = logfile_batches(path, 1.0)
+        n = sum(t.count("\n") + 1 for _, t in batches)
+
+        def batch() -> object:
+            return track_walk(prepare(read_recording(path, venue.frame, locs)), venue, "fused")
+
+        batch()  # compile
+        t0 = time.perf_counter()
+        want = batch()
+        base = time.perf_counter() - t0
+        tr = Tracker(venue, "fused", ble_locations=locs)
+        per_batch = []
+        t0 = time.perf_counter()
+        for _, text in batches:
+            t1 = time.perf_counter()
+            tr.feed_lines(text)
+            tr.estimate()
+            per_batch.append(time.perf_counter() - t1)
+        tr.finish()
+        ours = time.perf_counter() - t0
+        same = bool(np.array_equal(tr.track().xy_m, want.xy_m))  # type: ignore[attr-defined]
+    return {"name": name, "ours_s": ours / n, "baseline": "the batch track of the same file "
+            "(read + prepare + track), per line", "baseline_s": base / n,
+            "target": "<= 2x batch per sample", "met": ours <= 2.0 * base,
+            "slowdown_x": ours / base, "lines": n, "batches": len(batches),
+            "batch_update_ms": {"median": float(np.median(per_batch) * 1e3),
+                                "last": float(per_batch[-1] * 1e3)},
+            "equal_to_batch": same}
+
+
+def bench_load_50_sessions() -> dict:
+    name = "live.load_50_sessions"
+    if not (ROOT / "logfiles").is_dir():
+        return _skip(name)
+    res = _load_script().run(50, 10.0, LOAD_DURATION_S)
+    return {"name": name, "ours_s": res["latency_ms"]["p99"] / 1e3,
+            "baseline": "the 50 ms target", "baseline_s": 0.05,
+            "target": "p99 <= 50 ms, no error, no lost batch", "met": res["met"]} | res
+
+
+BENCHMARKS = [bench_tracker_per_sample, bench_load_50_sessions]
