@@ -193,3 +193,17 @@ def test_the_live_page_route_calls_pocketnav_view_or_says_why_not(client, monkey
     assert r.status_code == 200 and r.text == "<p>map"
     assert calls[0][0]["kind"] == "venue" and calls[0][1] == f"/sessions/{sid}/events?token={token}"
     assert client.get(f"/sessions/{sid}/view").status_code == 401
+
+
+def test_replay_and_serve_commands_fail_in_one_line(tmp_path, capsys, short_log):
+    from pocketnav.cli import main
+
+    rc = main(["replay", str(tmp_path / "none.txt"), "--to", "http://127.0.0.1:9"])
+    assert rc == 2 and "none.txt" in capsys.readouterr().err
+    rc = main(["replay", str(short_log), "--to", "http://127.0.0.1:9", "--speed", "-1"])
+    assert rc == 2 and "--speed must be >= 0" in capsys.readouterr().err
+    rc = main(["replay", str(short_log), "--to", "http://127.0.0.1:9", "--speed", "0"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "http://127.0.0.1:9: ConnectError" in err  # nothing listens there
+    rc = main(["serve", "--venue", str(tmp_path / "none.json")])
+    assert rc == 2 and "none.json" in capsys.readouterr().err
