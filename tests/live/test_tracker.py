@@ -118,3 +118,35 @@ def test_a_real_logfile_streamed_in_a_venue_equals_the_batch_track(ipin_venue, o
     assert 49.45 < est["lat"] < 49.47 and est["t_last_s"] >= est["t_s"] - 1.0
     with pytest.raises(InputError, match="fused-rts is smoothed"):
         Tracker(venue, "fused-rts")
+
+
+def test_a_model_session_over_http_takes_typed_records_with_its_anchor_table(replica, tmp_path):
+    from fastapi.testclient import TestClient
+
+    from pocketnav.model import save_model
+    from pocketnav.service import create_app
+
+    model, s, _, recs = replica
+    path = save_model(model, tmp_path / "model.json")
+    a = s.anchors
+    anchors = [{"id": str(i), "x_m": float(x), "y_m": float(y)}
+               for i, x, y in zip(a.anchor_id, a.x_m, a.y_m, strict=True)]
+    first = [r for r in recs if r["t_s"] < recs[0]["t_s"] + 20.0]
+    with TestClient(create_app(path)) as c:
+        plan = c.get("/venue/plan").json()
+        assert plan["kind"] == "model" and "ekf-smart" in plan["methods"]
+        assert "ekf-smart-rts" not in plan["methods"]
+        d = c.post("/sessions", json={"method": "ekf-smart", "anchors": anchors,
+                                      "meta": {"start_pose": s.meta["start_pose"]}}).json()
+        auth = {"Authorization": f"Bearer {d['token']}"}
+        r = c.post(f"/sessions/{d['id']}/batches", json={"records": first}, headers=auth)
+        assert r.status_code == 200, r.text
+        est = r.json()["estimate"]
+        assert est is not None and "lat" not in est and set(est) == {
+            "t_s", "x_m", "y_m", "floor", "cov", "speed_mps", "heading_rad", "t_last_s"}
+        tr = Tracker(model, "ekf-smart", anchors=s.anchors,
+                     meta={"start_pose": s.meta["start_pose"]})
+        tr.feed(first)
+        assert est == tr.estimate()
+        r = c.post("/sessions", json={"anchors": [{"id": "a", "x_m": "left"}]})
+        assert r.status_code == 422 and "anchors: expected id, x_m, y_m" in r.json()["detail"]
