@@ -49,8 +49,24 @@ def test_the_openapi_schema_lists_every_route(client):
     assert set(body) == {"text/plain", "application/json"}
     plan = client.get("/venue/plan").json()
     assert plan["kind"] == "venue" and plan["frame"]["lat0_deg"] > 49
-    assert "fused" in plan["methods"] and "fused-rts" not in plan["methods"]
-    assert plan["transmitters"] and plan["survey_points"]["xy_m"]
+    live = plan["live"]
+    assert live["source_kind"] == "venue" and live["default_method"] == "fused"
+    assert "fused" in live["methods"] and "fused-rts" not in live["methods"]
+
+
+def test_the_plan_is_the_maps_own_when_pocketnav_view_is_there(client, monkeypatch):
+    monkeypatch.setitem(sys.modules, "pocketnav.view", None)  # not installed
+    plan = client.get("/venue/plan").json()
+    assert plan["floors"] == [] and "pocketnav.view.plan_of is not installed" in plan["note"]
+    fake = types.ModuleType("pocketnav.view")
+    fake.plan_of = lambda p: {"format": "pocketnav-plan", "kind": "venue", "source": str(p),
+                              "frame": None, "floors": [{"floor": -2, "corridors": []}]}
+    monkeypatch.setitem(sys.modules, "pocketnav.view", fake)
+    plan = client.get("/venue/plan").json()
+    assert plan["format"] == "pocketnav-plan" and plan["floors"] == [{"floor": -2,
+                                                                      "corridors": []}]
+    assert plan["source"] == str(client.app.state.store.source_path)
+    assert plan["live"]["methods"][0] == "pdr"
 
 
 def test_a_session_takes_lines_and_json_and_streams_its_estimates(client, short_log):

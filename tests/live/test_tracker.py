@@ -134,8 +134,8 @@ def test_a_model_session_over_http_takes_typed_records_with_its_anchor_table(rep
     first = [r for r in recs if r["t_s"] < recs[0]["t_s"] + 20.0]
     with TestClient(create_app(path)) as c:
         plan = c.get("/venue/plan").json()
-        assert plan["kind"] == "model" and "ekf-smart" in plan["methods"]
-        assert "ekf-smart-rts" not in plan["methods"]
+        assert plan["live"]["source_kind"] == "model" and "ekf-smart" in plan["live"]["methods"]
+        assert "ekf-smart-rts" not in plan["live"]["methods"]
         d = c.post("/sessions", json={"method": "ekf-smart", "anchors": anchors,
                                       "meta": {"start_pose": s.meta["start_pose"]}}).json()
         auth = {"Authorization": f"Bearer {d['token']}"}

@@ -111,22 +111,35 @@ def _anchors(doc: Any) -> Anchors | None:
         raise InputError(f"anchors: expected id, x_m, y_m (and floor) in each ({exc})") from None
 
 
+def _view() -> Any:
+    """:mod:`pocketnav.view` (the map, built apart), or the reason it cannot be had."""
+    try:
+        return importlib.import_module("pocketnav.view")
+    except ImportError as exc:
+        return exc
+
+
 def plan_of(store: SessionStore) -> dict[str, Any]:
-    """The venue or model as JSON for a map (``docs/service.md``)."""
-    doc = json.loads(store.source_path.read_text(encoding="utf-8"))
-    out: dict[str, Any] = {"kind": store.kind, "name": store.source_path.stem,
-                           "default_method": store.default_method,
-                           "pocketnav": __version__, "source_sha256": store.source_sha256}
-    if store.kind == "venue":
-        fp = doc.get("fingerprint") or {}
-        out |= {"methods": list(CAUSAL), "frame": doc.get("frame"), "floors": doc.get("floors"),
-                "transmitters": doc.get("transmitters"), "corridors": doc.get("corridors"),
-                "directions_rad": (doc.get("pdr") or {}).get("directions_rad"),
-                "survey_points": {"xy_m": fp.get("xy_m", []), "floor": fp.get("floor", [])}}
-    else:
-        out |= {"methods": [n for n, s in TABLE.items() if s.causal], "frame": None,
-                "model": {k: v for k, v in doc.items() if k in ("format", "version", "fusion")}}
-    return out
+    """The plan a map draws (``docs/service.md``): :func:`pocketnav.view.plan_of` of the venue
+    or model file when :mod:`pocketnav.view` is there (else its frame and no floors, with the
+    reason in ``note``), plus ``live``: what the service runs."""
+    view = _view()
+    plan: dict[str, Any]
+    try:
+        if isinstance(view, ImportError) or not hasattr(view, "plan_of"):
+            raise InputError(f"no floor plan: pocketnav.view.plan_of is not installed ({view})")
+        plan = dict(view.plan_of(store.source_path))
+    except PocketnavError as exc:
+        doc = json.loads(store.source_path.read_text(encoding="utf-8"))
+        plan = {"format": None, "kind": store.kind, "source": str(store.source_path),
+                "frame": doc.get("frame") if store.kind == "venue" else None, "floors": [],
+                "note": str(exc)}
+    methods = list(CAUSAL) if store.kind == "venue" else \
+        [n for n, s in TABLE.items() if s.causal]
+    plan["live"] = {"source_kind": store.kind, "name": store.source_path.stem,
+                    "methods": methods, "default_method": store.default_method,
+                    "pocketnav": __version__, "source_sha256": store.source_sha256}
+    return plan
 
 
 def create_app(source_path: str | Path, state_dir: str | Path | None = None,
@@ -262,12 +275,10 @@ def create_app(source_path: str | Path, state_dir: str | Path | None = None,
     def view(sid: str, request: Request) -> Any:
         token = _token(request)
         store.get(sid, token)
-        try:  # the map lives in pocketnav.view, built apart; without it, say so
-            mod = importlib.import_module("pocketnav.view")
-            page = mod.live_page_html
-        except (ImportError, AttributeError) as exc:
-            return _error(501, f"the live page needs pocketnav.view.live_page_html, which this "
-                               f"installation does not have ({exc})")
+        page = getattr(_view(), "live_page_html", None)  # the map lives in pocketnav.view
+        if page is None:
+            return _error(501, "the live page needs pocketnav.view.live_page_html, which this "
+                               f"installation does not have ({_view()})")
         return HTMLResponse(page(plan_of(store), f"/sessions/{sid}/events?token={token}"))
 
     return app
