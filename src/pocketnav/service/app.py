@@ -9,7 +9,7 @@ Routes (``docs/service.md``; the OpenAPI schema is served at ``/openapi.json``):
 ``GET /sessions/{id}/events``      Server-Sent Events: one ``data:`` estimate per change
 ``GET /sessions/{id}/view``        the live map page (needs :mod:`pocketnav.view`, else 501)
 ``DELETE /sessions/{id}``          close: release every held record, final estimate
-``GET /venue/plan``                the venue (or model) as JSON, for a map
+``GET /venue/plan``                the floor plan a map draws (:func:`plan_of`)
 ``GET /health``                    liveness
 
 Every session route needs the session's token (``Authorization: Bearer <token>``, or
