@@ -68,7 +68,8 @@ def run(root: Path, routes: Sequence[str] | None = None, log: Any = None) -> dic
         t = time.perf_counter()
         train = [w for n, w in walks.items() if route_of(n) != r]
         v = build_venue(train, frame, documented)
-        folds[r] = {"chosen": v.cv.get("chosen"), "weinberg_k": v.weinberg_k,
+        folds[r] = {"chosen": v.cv.get("chosen"), "best": v.cv.get("best"),
+                    "standard_error_m": v.cv.get("standard_error_m"), "weinberg_k": v.weinberg_k,
                     "per_device": v.per_device,
                     "heading_offset_deg": float(np.degrees(v.heading_offset_rad)),
                     "levels_hpa": {str(k): x for k, x in v.levels_hpa.items()},
@@ -129,8 +130,9 @@ def markdown(res: dict[str, Any]) -> str:
         lines.append(f"| {m} | {_f(s['p75_m'])} | {_f(s['cep50_m'])} | {_f(s['cep95_m'])} | "
                      f"{_f(s['floor_hit'], True)} | {s['n_points']} |")
     lines += ["", "| left-out route | windows (s) | k | fix sigma (m) | building-direction gate "
-              "(deg) | corridor gate (m) | K per phone | inner p75 (m) | K | heading offset (deg) |",
-              "|---|---|---|---|---|---|---|---|---|---|"]
+              "(deg) | corridor gate (m) | K per phone | inner p75 (m) | inner best p75 (m) +- SE | K | "
+              "heading offset (deg) |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r, f in sorted(res["folds"].items()):
         c = f["chosen"] or {}
         win = ", ".join(f"{k} {v:g}" for k, v in sorted((c.get("windows_s") or {}).items()))
@@ -138,7 +140,8 @@ def markdown(res: dict[str, Any]) -> str:
                      f"{c.get('fix_sigma_m') if c.get('fix_sigma_m') is not None else 'off'} | "
                      f"{c.get('hde_gate_deg'):g} | {c.get('corridor_gate_m', 0.0):g} | "
                      f"{'yes' if c.get('per_device_k') else 'no'} | "
-                     f"{_f(c.get('p75_m'))} | {f['weinberg_k']:.3f} | "
+                     f"{_f(c.get('p75_m'))} | {_f((f.get('best') or {}).get('p75_m'))} +- "
+                     f"{_f(f.get('standard_error_m'))} | {f['weinberg_k']:.3f} | "
                      f"{f['heading_offset_deg']:.1f} |")
     lines += ["", "Trials where fused's p75 is >= 25 % below: "
               f"pdr {_f(win_share(res, 'fused', 'pdr', 0.25), True)}, "

@@ -75,6 +75,26 @@ def test_building_directions_remove_a_heading_bias_only_on_straight_steps():
     assert np.all(far.x[:, 2] == 0.0)  # outside the gate: no correction
 
 
+def test_the_yaw_gate_keeps_a_drifted_bias_from_snapping_an_off_axis_corridor():
+    """A walk along a corridor 28 deg off the axes, started with a bias of -20 deg (as after a
+    wrong snap): ``psi + b`` is 8 deg from the axis, inside the 25 deg gate, so without the yaw
+    gate the filter pulls the bias on to -28 deg; the step's own heading is 28 deg off, outside a
+    20 deg yaw gate, so with it the bias is left alone (its state only random-walks)."""
+    t, kind, length, psi, xy = _steps(60, DIRS[0] + np.radians(28.0))
+    x0 = np.array([0.0, 0.0, np.radians(-20.0)])
+    free = run_venue_ekf(t, kind, length, psi, xy, x0, DIRS,
+                         params=VenueEkfParams(hde_gate_rad=np.radians(25.0)))
+    assert abs(free.x[-1, 2] - np.radians(-28.0)) < np.radians(1.0)
+    for yaw_gate, moved in ((20.0, False), (30.0, True)):
+        run = run_venue_ekf(t, kind, length, psi, xy, x0, DIRS,
+                            params=VenueEkfParams(hde_gate_rad=np.radians(25.0),
+                                                  hde_yaw_gate_rad=np.radians(yaw_gate)))
+        if moved:
+            np.testing.assert_array_equal(run.x, free.x)
+        else:
+            assert np.all(run.x[:, 2] == x0[2])
+
+
 def test_rts_equals_filterpys_filter_and_smoother_on_the_linear_case():
     """With the heading bias known (zero variance) the model is linear in the position once the
     known step vectors are taken out: y_k = x_k - sum of the step vectors is a random walk with

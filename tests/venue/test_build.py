@@ -12,7 +12,14 @@ import pytest
 from pocketnav.errors import InputError
 from pocketnav.metrics import competition_score, landmark_errors
 from pocketnav.venue import METHODS, Venue, build_venue, prepare, routes, track_walk
-from pocketnav.venue.build import BuildGrid, calibrate_pdr, corridor_directions, floor_levels
+from pocketnav.venue.build import (
+    BuildGrid,
+    calibrate_pdr,
+    corridor_directions,
+    floor_levels,
+    n_parts,
+    route_bootstrap_se,
+)
 from venue_synth import C_TRUE, DOM_TRUE, LEVEL_HPA, ROUTES, TX, rot, stair_walk, walk
 
 GRID = BuildGrid(windows=((("wifi", 4.0),),), k=(4,), fix_sigma_m=(10.0, float("inf")),
@@ -78,7 +85,16 @@ def test_settings_come_from_the_leave_route_out_and_the_file_round_trips(venue, 
     assert "leave-route-out over 5 routes" in cv["protocol"]
     # 2 searches x 2 step models x (2 sigmas x 2 gates x 2 corridors), less the local search
     # without radio (it cannot matter)
-    assert len(cv["table"]) == 2 * 8 + 2 * 4 and cv["chosen"] == min(cv["table"], key=lambda r: r["p75_m"])
+    assert len(cv["table"]) == 2 * 8 + 2 * 4
+    # the one-standard-error rule: the fewest optional parts within best + SE, then the lowest p75
+    best = min(cv["table"], key=lambda r: r["p75_m"])
+    assert cv["best"] == best and cv["standard_error_m"] > 0
+    parts = [(r["hde_gate_deg"] > 0) + (r["fix_sigma_m"] is not None)
+             + (r["fix_sigma_m"] is not None and r["knn_radius_m"] is not None)
+             + (r["corridor_gate_m"] > 0) + bool(r["per_device_k"]) for r in cv["table"]]
+    within = [(n, r["p75_m"]) for n, r in zip(parts, cv["table"], strict=True)
+              if r["p75_m"] <= best["p75_m"] + cv["standard_error_m"]]
+    assert (n_parts(cv["chosen"]), cv["chosen"]["p75_m"]) == min(within)
     venue.save(tmp_path / "v.json")
     v2 = Venue.load(tmp_path / "v.json")
     assert v2.to_dict() == venue.to_dict()
@@ -87,6 +103,15 @@ def test_settings_come_from_the_leave_route_out_and_the_file_round_trips(venue, 
         Venue.load(tmp_path / "bad.json")
     with pytest.raises(InputError, match="not a venue file"):
         Venue.load(_write(tmp_path / "m.json", "{}"))
+
+
+def test_the_route_bootstrap_standard_error_by_hand():
+    """Route a's errors are all 1 m, route b's all 3 m, as many: a draw of (a, a) has p75 1 m and
+    every other draw 3 m (hazen), so the p75 is 3 - 2 Bernoulli(1/4): SE = 2 sqrt(3/16) = 0.866."""
+    e = [{"error_m": np.ones(8)}, {"error_m": np.full(8, 3.0)}]
+    se = route_bootstrap_se(e, ["a", "b"], ["a", "b"], n=2000, seed=1)
+    assert se == pytest.approx(2 * np.sqrt(3 / 16), abs=0.05)
+    assert route_bootstrap_se([e[0], e[0]], ["a", "b"], ["a", "b"]) == 0.0
 
 
 def _write(p, text):

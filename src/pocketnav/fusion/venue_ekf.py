@@ -21,7 +21,9 @@ taken while walking straight (``straight[k]``: the heading changed by less than 
 straightness limit over the last steps), when the corrected heading ``psi_k + b`` is within
 ``hde_gate_rad`` of some ``theta_j`` or ``theta_j + pi``, that direction is a measurement of the
 heading with variance ``hde_var``: ``H = [0, 0, 1]``, innovation ``wrap(theta_j - psi_k - b)``.
-``hde_gate_rad = 0`` switches it off.
+``hde_gate_rad = 0`` switches it off. The step's own heading ``psi_k`` (the bias left out) must also
+be within ``hde_yaw_gate_rad`` of that axis: a bias that has drifted after a wrong snap (a corridor
+off the building's axes) cannot then keep pulling the heading to the wrong axis.
 
 Corridors (map matching on the survey's own paths): the venue keeps the straight segments its survey
 walks went along (``segments``: start, unit direction, length, floor). After a straight step, the
@@ -63,6 +65,7 @@ class VenueEkfParams:
     fix_sigma_m: float = 10.0
     fix_gate_chi2: float = 9.21
     hde_gate_rad: float = float(np.radians(25.0))
+    hde_yaw_gate_rad: float = float("inf")
     hde_sigma_rad: float = float(np.radians(5.0))
     corridor_gate_m: float = 0.0
     corridor_sigma_m: float = 1.0
@@ -96,7 +99,7 @@ def _wrap(a: float) -> float:
 @njit(cache=True)
 def _venue_loop(kind, step_len, step_psi, straight, fix_xy, x0, P0, len_frac, psi_var,  # type: ignore[no-untyped-def]
                 bias_var, fix_var, fix_gate, dirs, hde_gate, hde_var, seg, seg_floor, ev_floor,
-                corr_gate, corr_var, corr_tol):
+                corr_gate, corr_var, corr_tol, hde_yaw_gate):
     n = len(kind)
     xs = np.empty((n, 3))
     Ps = np.empty((n, 3, 3))
@@ -140,7 +143,13 @@ def _venue_loop(kind, step_len, step_psi, straight, fix_xy, x0, P0, len_frac, ps
                         d = _wrap(dirs[q] + half * np.pi - hh)
                         if abs(d) < abs(best):
                             best = d
-                if abs(best) < hde_gate:
+                raw = 1e9  # the same offset of the step's own heading, without the bias
+                for q in range(len(dirs)):
+                    for half in range(2):
+                        d = _wrap(dirs[q] + half * np.pi - step_psi[i])
+                        if abs(d) < abs(raw):
+                            raw = d
+                if abs(best) < hde_gate and abs(raw) < hde_yaw_gate:
                     S = P[2, 2] + hde_var
                     K = P[:, 2] / S
                     x = x + K * best
@@ -244,7 +253,8 @@ def run_venue_ekf(t_s: FloatArray, kind: NDArray[np.int64], step_len_m: FloatArr
         np.ascontiguousarray(segment_floor, dtype=np.int64),
         np.zeros(len(kind), np.int64) if floor is None else
         np.ascontiguousarray(floor, dtype=np.int64),
-        p.corridor_gate_m, p.corridor_sigma_m ** 2, p.corridor_dir_tol_rad)
+        p.corridor_gate_m, p.corridor_sigma_m ** 2, p.corridor_dir_tol_rad,
+        p.hde_yaw_gate_rad if np.isfinite(p.hde_yaw_gate_rad) else 1e9)
     return VenueEkfRun(np.asarray(t_s, dtype=float), xs, Ps, kind, used, nis, se, xp, Pp, F)
 
 

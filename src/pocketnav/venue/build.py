@@ -29,9 +29,14 @@ Filter settings (:func:`choose_settings`)
     The fingerprint windows, ``k``, a global or a local kNN search (around the dead-reckoning
     prior), one step-length constant or one per phone model, the fix sigma,
     the building-direction gate and the corridor gate of the fused filter are chosen by leave-route-out over the survey walks: each route is tracked with a venue
-    learnt from the other routes only, and the setting with the lowest pooled competition score
-    (p75 of the landmark errors, :func:`pocketnav.metrics.competition_score`) wins. With a single
-    route there is nothing to cross-validate: the defaults are kept and the venue says so.
+    learnt from the other routes only, and each setting gets its pooled competition score (p75 of
+    the landmark errors, :func:`pocketnav.metrics.competition_score`). The one-standard-error rule
+    (Breiman et al. 1984; Hastie et al., *Elements of Statistical Learning*, 7.10) then picks the
+    simplest setting whose score is within one standard error of the best one (the error's standard
+    error from a bootstrap over the routes, :data:`SE_BOOTSTRAP` draws with a fixed seed): simplest
+    is the fewest optional parts switched on (building directions, radio fixes, a local kNN search,
+    corridors, one constant per phone), ties to the lower score. With a single route there is
+    nothing to cross-validate: the defaults are kept and the venue says so.
 """
 
 from __future__ import annotations
@@ -73,6 +78,13 @@ ROUTE_TOL_M = 1.0
 DEFAULT_FLOOR_HEIGHT_M = 4.0
 HPA_PER_M = 0.12
 MIN_TX_PER_FLOOR = 3
+SE_BOOTSTRAP = 200
+"""Bootstrap draws (of whole routes) for the standard error of the best setting's score."""
+HDE_YAW_GATE_SD = 2.5
+"""The building-direction measurement needs the step's own calibrated yaw within this many of the
+survey's heading-offset spreads (``heading_spread_rad``, the circular SD of ``segment direction -
+yaw`` over its straight segments) of a corridor axis (``VenueEkfParams.hde_yaw_gate_rad``): 2.5 SD
+keeps about 99 % of the survey's own segments and drops a corridor 25 deg or more off the axes."""
 TX_WINDOW_S = 4.0
 """The transmitter table is fitted on every receiver's vectors with this window, whatever windows
 the fingerprint filter chose."""
@@ -285,6 +297,7 @@ def venue_from(walks: Sequence[Walk], windows: dict[str, float], k: int,
                params: VenueEkfParams, frame: LocalFrame | None = None) -> Venue:
     """A venue of these survey walks with given settings (no cross-validation)."""
     cal = calibrate_pdr(walks)
+    params = replace(params, hde_yaw_gate_rad=HDE_YAW_GATE_SD * cal["heading_spread_rad"])
     levels, src = floor_levels(walks)
     seg, seg_floor = corridor_segments(walks)
     return Venue(frame, levels, src, cal["weinberg_k"], cal["heading_offset_rad"],
@@ -308,6 +321,7 @@ def choose_settings(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGri
     """Leave-route-out choice of the fused filter's settings (module docstring)."""
     rts = sorted(set(labels))
     errs: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
+    walk_route: dict[tuple[Any, ...], list[str]] = {}  # the route of each entry of errs
     for r in rts:
         train = [w for w, lab in zip(walks, labels, strict=True) if lab != r]
         test = [w for w, lab in zip(walks, labels, strict=True) if lab == r]
@@ -337,11 +351,13 @@ def choose_settings(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGri
                                                           grid.hde_gate_deg, grid.corridor_gate_m):
                         if not np.isfinite(sig) and np.isfinite(rad):
                             continue  # no radio: the search radius does not matter
-                        prm = replace(base, fix_sigma_m=sig, corridor_gate_m=cg,
+                        prm = replace(fold.params, fix_sigma_m=sig, corridor_gate_m=cg,
                                       hde_gate_rad=float(np.radians(gate)))
                         ev = filter_events(v, t0, p0, evs[per_dev], fl, prm)
                         errs.setdefault((win, k, rad, per_dev, sig, gate, cg), []).append(
                             score_walk(w, ev))
+                        walk_route.setdefault((win, k, rad, per_dev, sig, gate, cg),
+                                              []).append(r)
     table = []
     for (win, k, rad, per_dev, sig, gate, cg), e in errs.items():
         sc = competition_score(e)
@@ -350,13 +366,43 @@ def choose_settings(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGri
                       "fix_sigma_m": None if not np.isfinite(sig) else sig, "hde_gate_deg": gate,
                       "corridor_gate_m": cg, "p75_m": sc["p75_m"], "floor_hit": sc["floor_hit"],
                       "n_points": sc["n_points"]})
-    ok = [r for r in table if r["p75_m"] is not None]
+    ok = [i for i, r in enumerate(table) if r["p75_m"] is not None]
     if not ok:
         raise InputError("venue build: no setting could be scored in the leave-route-out")
-    best = min(ok, key=lambda r: r["p75_m"])  # ties: the first in grid order
+    best = min(ok, key=lambda i: table[i]["p75_m"])  # ties: the first in grid order
+    key = list(errs)[best]
+    se = route_bootstrap_se(errs[key], walk_route[key], rts)
+    within = [i for i in ok if table[i]["p75_m"] <= table[best]["p75_m"] + se]
+    chosen = min(within, key=lambda i: (n_parts(table[i]), table[i]["p75_m"]))
     return {"protocol": f"leave-route-out over {len(rts)} routes of {len(walks)} survey walks; "
-                        "the setting with the lowest pooled p75 wins",
-            "grid": grid.to_dict(), "chosen": best, "table": table}
+                        "the simplest setting within one standard error of the lowest pooled p75 "
+                        f"wins (best {table[best]['p75_m']:.3f} m, standard error {se:.3f} m from "
+                        f"{SE_BOOTSTRAP} route bootstrap draws)",
+            "grid": grid.to_dict(), "chosen": table[chosen], "best": table[best],
+            "standard_error_m": se, "table": table}
+
+
+def n_parts(setting: dict[str, Any]) -> int:
+    """How many optional parts of the fused filter a :func:`choose_settings` row switches on."""
+    return (int(setting["hde_gate_deg"] > 0) + int(setting["fix_sigma_m"] is not None)
+            + int(setting["fix_sigma_m"] is not None and setting["knn_radius_m"] is not None)
+            + int(setting["corridor_gate_m"] > 0) + int(bool(setting["per_device_k"])))
+
+
+def route_bootstrap_se(errors: Sequence[dict[str, Any]], labels: Sequence[str],
+                       rts: Sequence[str], n: int = SE_BOOTSTRAP, seed: int = 0) -> float:
+    """Standard error of the pooled p75 of per-walk ``errors`` (one per walk, walk ``i`` of route
+    ``labels[i]``), from ``n`` bootstrap draws of whole routes (``rts``) with a fixed seed."""
+    by = {r: np.concatenate([e["error_m"] for e, lab in zip(errors, labels, strict=True)
+                             if lab == r]) for r in rts}
+    rng = np.random.default_rng(seed)
+    draws = []
+    for _ in range(n):
+        x = np.concatenate([by[rts[j]] for j in rng.integers(0, len(rts), len(rts))])
+        x = x[np.isfinite(x)]
+        if len(x):
+            draws.append(float(np.quantile(x, 0.75, method="hazen")))
+    return float(np.std(draws, ddof=1)) if len(draws) > 1 else 0.0
 
 
 def build_venue(walks: Sequence[Walk], frame: LocalFrame | None = None,
