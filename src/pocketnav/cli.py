@@ -222,13 +222,17 @@ def evaluate(
     report: Annotated[bool, typer.Option("--report/--no-report", help="Also write report.html/.md.")
                       ] = True,
     force: Force = False,
+    map_aware: Annotated[bool, typer.Option("--map-aware", help="Also the map-aware methods (need "
+                                            "the session's floor plan; docs/map_aware.md).")
+                         ] = False,
 ) -> None:
     """Run every method on a session and evaluate them against its landmark reference."""
     from pocketnav.evaluate import evaluate_session, format_metrics
     from pocketnav.outputs import check_output_dir
 
     check_output_dir(out, [session, model, ekf_config], force, legacy=("metrics.json",))
-    metrics = evaluate_session(session, model, out, ekf_config, report=report, load=load_any_session)
+    metrics = evaluate_session(session, model, out, ekf_config, report=report, load=load_any_session,
+                               map_aware=map_aware)
     typer.echo(format_metrics(metrics))
     for n in metrics.get("notes", []):
         typer.echo(f"pocketnav: note: {n}", err=True)
@@ -247,13 +251,16 @@ def demo(
                                                   "TOML with a 'calibration' walk (default: the "
                                                   "paper's replica; docs/scenarios.md).")] = None,
     force: Force = False,
+    map_aware: Annotated[bool, typer.Option("--map-aware", help="Also run the map-aware methods "
+                                            "(particle filter, map matching; docs/map_aware.md)."
+                                            )] = False,
 ) -> None:
     """Replay the paper's experiment on the simulated replica (or another building) and write the
     report."""
     from pocketnav.demo import run_demo
 
     run_demo(out, seed=seed, scenario_path=scenario, tune=tune, progress=not quiet,
-             echo=typer.echo, force=force)
+             echo=typer.echo, force=force, map_aware=map_aware)
 
 
 @app.command()

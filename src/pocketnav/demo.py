@@ -62,7 +62,8 @@ def floor_of(scenario: Any) -> dict[str, Any] | None:
 
 def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
              scenario_path: str | Path | None = None, tune: bool = True, progress: bool = True,
-             echo: Callable[[str], None] | None = print, force: bool = False) -> dict[str, Any]:
+             echo: Callable[[str], None] | None = print, force: bool = False,
+             map_aware: bool = False) -> dict[str, Any]:
     """Run the experiment (see the module docstring) into ``out_dir``; return ``results.json``'s dict
     plus ``elapsed_s`` (the wall time, kept out of the file so that the same inputs give the same
     bytes).
@@ -83,8 +84,12 @@ def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
         Print the progress bar on stderr.
     echo : callable or None
         Where the tables go (default ``print``).
+    map_aware : bool
+        Also run the map-aware methods (the particle filter and map matching in the scenario's
+        floor plan, ``docs/map_aware.md``); off by default, so the default demo's tables and
+        time stay as they were.
     """
-    from pocketnav.fusion.methods import TABLE, run_methods
+    from pocketnav.fusion.methods import TABLE, map_free_names, run_methods
     from pocketnav.model import save_model
     from pocketnav.pipeline import calibrate_and_tune, evaluate_run, write_tracks
     from pocketnav.report import METHODS, PathRun, format_tables, write_report
@@ -122,7 +127,8 @@ def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
         paths_out: dict[str, Any] = {}
         for name in eval_names:
             s = sessions[name]
-            res = run_methods(s, model, list(TABLE), fusion)
+            res = run_methods(s, model, list(TABLE) if map_aware else list(map_free_names()),
+                              fusion)
             metrics = evaluate_run(s, res)
             metrics.update({"version": __version__, "seed": seed_used, "session": name,
                             "notes": res.notes, "config": fusion.to_dict()})

@@ -12,7 +12,7 @@ from typing import Any
 from pocketnav import __version__
 from pocketnav.csvio import atomic_dir
 from pocketnav.errors import InputError
-from pocketnav.fusion.methods import TABLE, run_methods
+from pocketnav.fusion.methods import TABLE, map_free_names, run_methods
 from pocketnav.model import load_model
 from pocketnav.pipeline import evaluate_run, load_session_with, resolve_fusion, write_tracks
 from pocketnav.report import METHODS, PathRun, write_report
@@ -23,7 +23,7 @@ from pocketnav.session import Session
 def evaluate_session(
     session_path: str | Path, model_path: str | Path | None, out_dir: str | Path,
     ekf_config: str | Path | None = None, report: bool = True,
-    load: Callable[[Path], Session] | None = None,
+    load: Callable[[Path], Session] | None = None, map_aware: bool = False,
 ) -> dict[str, Any]:
     """``pocketnav evaluate``: every method of the table on one session, evaluated; writes
     ``out_dir``.
@@ -32,7 +32,8 @@ def evaluate_session(
     plus ``version``, ``config``, ``inputs``, ``notes``, ``best_causal`` and ``findings``,
     :mod:`pocketnav.report.findings`), one ``track_<method>.csv`` per method and, with ``report``,
     ``report.html`` / ``report.md`` (the session's floor plan, ``meta.json`` ``floor_plan``, under the
-    tracks).
+    tracks). ``map_aware``: also the map-aware methods (they need the session's floor plan;
+    ``docs/map_aware.md``).
     """
     session_path = Path(session_path)
     s = load_session_with(session_path, load)
@@ -41,7 +42,7 @@ def evaluate_session(
                          session_path)
     model = load_model(model_path) if model_path is not None else None
     fusion = resolve_fusion(model, ekf_config)
-    res = run_methods(s, model, list(TABLE), fusion)
+    res = run_methods(s, model, list(TABLE) if map_aware else list(map_free_names()), fusion)
     metrics = evaluate_run(s, res)
     inputs = {"session": str(session_path), "model": None if model_path is None else str(model_path),
               "ekf_config": None if ekf_config is None else str(ekf_config)}

@@ -21,6 +21,10 @@ report's tables, tuning, the studies) reads :data:`TABLE`. Adding a method is on
                     with its own path-loss model instead of the paired GMM.
 ``*-rts``           Beyond the paper: the offline RTS-smoothed track of the filter
                     (:mod:`pocketnav.fusion.smoother`).
+``pf-*``            Beyond the paper, map-aware: the particle filter in the session's walkable
+                    space (:mod:`pocketnav.fusion.particle`; needs the ``floor_plan``).
+``*-rts-map``       Beyond the paper, map-aware: the RTS-smoothed track snapped to the walkable
+                    space (map matching, :meth:`pocketnav.walkable.WalkableSpace.match`).
 ==================  ========================================================================
 
 Every track is a :class:`~pocketnav.records.Trajectory` on the session's epoch grid
@@ -51,6 +55,7 @@ from pocketnav.fusion.config import CONFIG_TYPES, FusionConfig
 from pocketnav.fusion.ekf import measurement_arrays, run_ekf
 from pocketnav.fusion.ekf_hb import q_per_s_hb, run_ekf_hb
 from pocketnav.fusion.ekf_tc import tc_track
+from pocketnav.fusion.particle import ParticleConfig, pf_track
 from pocketnav.fusion.smoother import rts_smooth
 from pocketnav.imu import ImuConfig, StepModel, run_imu, start_pose_of
 from pocketnav.records import Trajectory
@@ -58,14 +63,15 @@ from pocketnav.rss.fixes import METHODS as WLS_METHODS
 from pocketnav.rss.fixes import WlsConfig, ranged_observations, wls_fixes
 from pocketnav.rss.ranges import epoch_ranges
 from pocketnav.session import Session
+from pocketnav.walkable import from_session_plan
 
 FloatArray = NDArray[np.float64]
 
 SOURCES = ("none", "fixes", "ranges")
-FILTERS = ("none", "paper", "heading-bias", "tight")
-SMOOTHERS = ("none", "rts")
+FILTERS = ("none", "paper", "heading-bias", "tight", "particle")
+SMOOTHERS = ("none", "rts", "rts-map")
 RANGINGS = ("pathloss", "gmm")
-_FILTER_SUFFIX = {"paper": "", "heading-bias": "-hb", "tight": "-tc"}
+_FILTER_SUFFIX = {"paper": "", "heading-bias": "-hb", "tight": "-tc", "particle": ""}
 _FILTER_CONFIG = {"paper": "ekf", "heading-bias": "ekf_hb", "tight": "ekf_tc"}
 
 
@@ -113,7 +119,9 @@ class MethodSpec:
                or self.smoother not in SMOOTHERS
                or (self.source == "none") != (self.ranging is None and not self.receivers)
                or (self.ranging is not None and self.ranging not in RANGINGS)
-               or (self.source == "ranges") != (self.filter == "tight")
+               or (self.filter == "tight" and self.source != "ranges")
+               or (self.source == "ranges" and self.filter not in ("tight", "particle"))
+               or (self.filter == "particle" and self.smoother != "none")
                or (self.filter == "none" and self.smoother != "none")
                or (self.source != "none" and self.wls not in WLS_METHODS))
         if bad:
@@ -139,13 +147,20 @@ class MethodSpec:
             return "imu"
         if self.filter == "none":
             return self.wls
+        if self.filter == "particle":
+            return "pf" + self.wls[3:] + ("-fix" if self.source == "fixes" else "")
         return ("ekf" + self.wls[3:] + _FILTER_SUFFIX[self.filter]
-                + ("-rts" if self.smoother == "rts" else ""))
+                + {"none": "", "rts": "-rts", "rts-map": "-rts-map"}[self.smoother])
 
     @property
     def config_key(self) -> str | None:
         """Where its configuration lives in :class:`FusionConfig` (None: no filter)."""
         return _FILTER_CONFIG.get(self.filter)
+
+    @property
+    def needs_plan(self) -> bool:
+        """Map-aware: needs the session's floor plan (the particle filter, map matching)."""
+        return self.filter == "particle" or self.smoother == "rts-map"
 
     @property
     def needs_imu(self) -> bool:
@@ -185,6 +200,10 @@ TABLE: dict[str, MethodSpec] = _table(
     MethodSpec("ranges", PH, "pathloss", "tight", "rts", summary="offline RTS-smoothed"),
     MethodSpec("ranges", SM, "gmm", "tight", "rts", summary="offline RTS-smoothed"),
     MethodSpec("ranges", SM, "pathloss", "tight", "rts", summary="offline RTS-smoothed (the best)"),
+    MethodSpec("ranges", SM, "pathloss", "particle",
+               summary="map-aware particle filter on each receiver's path-loss ranges"),
+    MethodSpec("ranges", SM, "pathloss", "tight", "rts-map",
+               summary="offline RTS-smoothed, snapped to the walkable space"),
 )
 """Every method, the paper's five first in the paper's order."""
 
@@ -210,6 +229,11 @@ def method_spec(name: str) -> MethodSpec:
     if spec is None:
         raise InputError(f"unknown method {name!r}; expected one of {', '.join(TABLE)}")
     return spec
+
+
+def map_free_names() -> tuple[str, ...]:
+    """The methods that need no floor plan, in table order (the demo's default set)."""
+    return tuple(n for n, s in TABLE.items() if not s.needs_plan)
 
 
 def method_names(paper: bool | None = None, **parts: Any) -> tuple[str, ...]:
@@ -250,6 +274,8 @@ class FusionInputs:
         WLS fixes (all-NaN when the method had no data).
     ranges : dict WLS method -> pocketnav.rss.ranges.EpochRanges
         Per-epoch ranges, for the tightly-coupled methods.
+    walkable : pocketnav.walkable.WalkableSpace or None
+        The session's walkable space (from its ``floor_plan``), for the map-aware methods.
     notes : list of str
         What could not be computed and why.
     """
@@ -263,6 +289,7 @@ class FusionInputs:
     heading_rad: FloatArray | None = None
     fixes: dict[str, Trajectory] = field(default_factory=dict)
     ranges: dict[str, Any] = field(default_factory=dict)
+    walkable: Any = None
     notes: list[str] = field(default_factory=list)
 
 
@@ -352,6 +379,14 @@ def prepare_inputs(session: Session, model: Any, names: Sequence[str] = METHODS,
             inp.fixes[w] = fx
             if int(fx.has_fix.sum()) == 0:
                 inp.notes.append(f"{w}: no epoch had a fix (fewer than 3 anchors everywhere)")
+    if any(s.needs_plan for s in specs):
+        inp.walkable = from_session_plan(session.meta.get("floor_plan"))
+        if inp.walkable is None:
+            msg = ("no floor plan in the session (meta.json floor_plan): the map-aware methods "
+                   "cannot be computed")
+            if strict:
+                raise InputError(msg, session.path)
+            inp.notes.append(msg)
     for w in sorted({s.wls for s in specs if s.source == "ranges"}):
         r = epoch_ranges(session, model, w, ranged=ranged.get(w))
         inp.ranges[w] = r
@@ -372,6 +407,11 @@ def usable_fixes(fixes: Trajectory) -> FloatArray:
     return xy
 
 
+def _usable_track(fixes: Trajectory) -> Trajectory:
+    xy = usable_fixes(fixes)
+    return Trajectory(fixes.t_s, xy[:, 0], xy[:, 1], fixes.method, cov_m2=fixes.cov_m2)
+
+
 def _filter_trajectory(run: Any, name: str, extra: dict[str, Any]) -> Trajectory:
     return Trajectory(run.t_s, run.x[:, 0], run.x[:, 1], name, cov_m2=run.P[:, :2, :2],
                       v_mps=run.x[:, 2], heading_rad=run.x[:, 3], extra=extra)
@@ -384,6 +424,22 @@ def filter_track(inputs: FusionInputs, name: str, config: Any = None) -> tuple[T
     spec = method_spec(name)
     if spec.filter == "none":
         raise InputError(f"{name}: not a filter method")
+    if spec.needs_plan and inputs.walkable is None:
+        raise InputError(f"{name}: needs the session's floor plan (meta.json floor_plan)")
+    if spec.filter == "particle":
+        if config is not None and not isinstance(config, ParticleConfig):
+            raise InputError(f"{name}: expected a ParticleConfig, got {type(config).__name__}")
+        src = {"ranges": inputs.ranges.get(spec.wls)} if spec.source == "ranges" else \
+            {"fixes": _usable_track(inputs.fixes[spec.wls])}
+        if spec.source == "ranges" and src["ranges"] is None:
+            raise InputError(f"{name}: the inputs have no {spec.wls} ranges (prepare_inputs with {name})")
+        return pf_track(inputs, inputs.walkable, name, config=config, **src)
+    if spec.smoother == "rts-map":  # map matching of the smoothed track
+        base = name[:-len("-map")]
+        tr, run = filter_track(inputs, base, config)
+        xy = inputs.walkable.match(tr.xy_m)
+        return Trajectory(tr.t_s, xy[:, 0], xy[:, 1], name, cov_m2=tr.cov_m2, v_mps=tr.v_mps,
+                          heading_rad=tr.heading_rad, extra=dict(tr.extra)), run
     if inputs.imu is None or inputs.start_pose is None or inputs.v_mps is None \
             or inputs.heading_rad is None:
         raise InputError(f"{name}: needs the phone IMU (speed and heading)")
@@ -462,9 +518,11 @@ def run_methods(session: Session, model: Any, names: Sequence[str] = METHODS,
                 tracks[nm] = imu_track(inp)
         elif spec.filter == "none":
             tracks[nm] = inp.fixes[spec.wls]
+        elif inp.imu is not None and spec.needs_plan and inp.walkable is None:
+            continue  # noted by prepare_inputs
         elif inp.imu is not None:
-            assert spec.config_key is not None
-            tracks[nm], runs[nm] = filter_track(inp, nm, fus.of(spec.config_key))
+            cfg = None if spec.config_key is None else fus.of(spec.config_key)
+            tracks[nm], runs[nm] = filter_track(inp, nm, cfg)
     return MethodsResult(tracks, runs, inp, list(inp.notes), fus)
 
 

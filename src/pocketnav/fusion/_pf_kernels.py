@@ -1,0 +1,282 @@
+"""Compiled kernels of the map-aware particle filter (private; the driver is
+:mod:`pocketnav.fusion.particle`).
+
+Randomness is counter-based: every random number is a hash (splitmix64) of the seed, the epoch,
+the particle and the draw, so a run does not depend on a generator's state, the streaming filter
+and the batch run draw the same numbers, and the same seed gives the same track bit for bit.
+
+The batch run :func:`pf_run` calls :func:`pf_epoch` epoch by epoch exactly as the streaming filter
+does.
+
+Wall rule: :func:`pocketnav.walkable._kernels.step_ok` (a step sampled every quarter cell is
+refused when it goes from a walkable cell into a blocked one; a particle outside walkable space,
+only after the last-resort recovery, may walk until it re-enters).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from pocketnav.walkable._kernels import cell_free, step_ok
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+N_PAR = 12
+"""``par``: ``[sig_len_rel, sig_len_m, sig_head_rad, sig_bias_rad_per_sqrt_s, sig_scale_per_sqrt_s,
+range_k, outlier_eps, fix_k, floor_mismatch_p, resample_frac, n_retry, init_sigma_m]``."""
+N_OUT = 10
+"""Columns of the per-epoch output: ``x, y, cov_xx, cov_xy, cov_yy, floor layer, ess, recovery
+(0 none, 1 retried, 2 walls ignored), n_dead, n_floor_changes``."""
+OUTLIER_SCALE_M = 30.0
+"""Width of the uniform outlier component of a range or fix likelihood, m."""
+
+
+@njit(cache=True)
+def mix64(z: np.uint64) -> np.uint64:
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+@njit(cache=True)
+def uniform(seed: int, k: int, i: int, j: int) -> float:
+    """A uniform number in (0, 1) for (seed, epoch k, particle i, draw j)."""
+    z = mix64(np.uint64(seed) + np.uint64(0x9E3779B97F4A7C15))
+    z = mix64(z ^ (np.uint64(k) * np.uint64(0xD1B54A32D192ED03)))
+    z = mix64(z ^ (np.uint64(i) * np.uint64(0xABC98388FB8FAC03) + np.uint64(j)))
+    return (float(z >> np.uint64(11)) + 0.5) * (1.0 / 9007199254740992.0)
+
+
+@njit(cache=True)
+def normal(seed: int, k: int, i: int, j: int) -> float:
+    """A standard normal number (Box-Muller on draws ``2 j`` and ``2 j + 1``)."""
+    u1 = uniform(seed, k, i, 2 * j)
+    u2 = uniform(seed, k, i, 2 * j + 1)
+    return np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * u2)
+
+
+@njit(cache=True)
+def pf_init(seed: int, px: FloatArray, py: FloatArray, pfl: IntArray, pb: FloatArray,
+            ps: FloatArray, w: FloatArray, x0: float, y0: float, lay0: int, sig_b0: float,
+            sig_s0: float, free: NDArray[np.uint8], ox: float, oy: float, c: float,
+            par: FloatArray) -> None:
+    """Particles around the start (x0, y0) on layer ``lay0``, in walkable cells when the start
+    is walkable (20 tries each, else at the start)."""
+    n = len(px)
+    start_free = cell_free(free, lay0, x0, y0, ox, oy, c)
+    for i in range(n):
+        px[i], py[i] = x0, y0
+        for t in range(20):
+            x = x0 + par[11] * normal(seed, 0, i, 10 + 2 * t)
+            y = y0 + par[11] * normal(seed, 0, i, 11 + 2 * t)
+            if not start_free or cell_free(free, lay0, x, y, ox, oy, c):
+                px[i], py[i] = x, y
+                break
+        pfl[i] = lay0
+        pb[i] = sig_b0 * normal(seed, 0, i, 0)
+        ps[i] = 1.0 + sig_s0 * normal(seed, 0, i, 1)
+        w[i] = 1.0 / n
+
+
+@njit(cache=True)
+def _move(seed: int, k: int, i: int, j0: int, boost: float, px: FloatArray, py: FloatArray,
+          pb: FloatArray, ps: FloatArray, dx: float, dy: float, dt: float, par: FloatArray
+          ) -> tuple[float, float, float, float]:
+    b = pb[i] + par[3] * np.sqrt(dt) * normal(seed, k, i, j0)
+    s = ps[i] + par[4] * np.sqrt(dt) * normal(seed, k, i, j0 + 1)
+    L0 = np.hypot(dx, dy)
+    if L0 <= 0.0:
+        return px[i], py[i], b, s
+    L = max(L0 * s + boost * (par[0] * L0 + par[1]) * normal(seed, k, i, j0 + 2), 0.0)
+    h = np.arctan2(dy, dx) + b + boost * par[2] * normal(seed, k, i, j0 + 3)
+    return px[i] + L * np.cos(h), py[i] + L * np.sin(h), b, s
+
+
+@njit(cache=True)
+def pf_epoch(seed: int, k: int, px: FloatArray, py: FloatArray, pfl: IntArray, pb: FloatArray,
+             ps: FloatArray, w: FloatArray, est: FloatArray, free: NDArray[np.uint8], ox: float,
+             oy: float, c: float, conn: FloatArray, dx: float, dy: float, dt: float,
+             fix_x: float, fix_y: float, fix_sig: float, anc: FloatArray, d: FloatArray,
+             sig: FloatArray, floor_meas: int, par: FloatArray, out: FloatArray) -> None:
+    """One epoch ``k``: move every live particle by the PDR displacement ``(dx, dy)`` (with its
+    heading bias and step scale and noise), kill those whose step breaks the wall rule, change
+    floor only inside a connector, weight by the ranges ``d`` to anchors ``anc`` (std ``sig``),
+    the fix and the floor, recover when all died, estimate (``est`` = previous ``x, y, layer``,
+    updated) and resample (systematic, when the effective size drops below ``resample_frac``).
+    ``out`` gets the :data:`N_OUT` columns."""
+    n = len(px)
+    nx = np.empty(n)
+    ny = np.empty(n)
+    nb = np.empty(n)
+    ns = np.empty(n)
+    nfl = pfl.copy()
+    alive = np.zeros(n, np.bool_)
+    recovery = 0
+    n_dead = 0
+    for attempt in range(int(par[10]) + 2):
+        boost = 1.0 + attempt
+        any_alive = False
+        n_dead = 0
+        for i in range(n):
+            if w[i] <= 0.0:
+                alive[i] = False
+                nx[i], ny[i], nb[i], ns[i] = px[i], py[i], pb[i], ps[i]
+                continue
+            x1, y1, b, s = _move(seed, k, i, 4 * attempt, boost, px, py, pb, ps, dx, dy, dt, par)
+            nx[i], ny[i], nb[i], ns[i] = x1, y1, b, s
+            ok = attempt > par[10] or step_ok(free, pfl[i], px[i], py[i], x1, y1, ox, oy, c)
+            alive[i] = ok
+            if ok:
+                any_alive = True
+            else:
+                n_dead += 1
+        if any_alive:
+            break
+        recovery = 1 if attempt < par[10] else 2
+    n_fc = 0
+    if floor_meas >= 0:  # floor changes only inside a connector joining the two floors
+        for i in range(n):
+            if not alive[i] or pfl[i] == floor_meas:
+                continue
+            for q in range(conn.shape[0]):
+                a, b2 = int(conn[q, 3]), int(conn[q, 4])
+                if not ((a == pfl[i] and b2 == floor_meas) or (b2 == pfl[i] and a == floor_meas)):
+                    continue
+                if np.hypot(nx[i] - conn[q, 0], ny[i] - conn[q, 1]) <= conn[q, 2]:
+                    nfl[i] = floor_meas
+                    n_fc += 1
+                    break
+    ll = np.full(n, -np.inf)
+    llmax = -np.inf
+    eps = par[6]
+    for i in range(n):
+        if not alive[i]:
+            continue
+        v = 0.0
+        for r in range(len(d)):
+            s_r = sig[r] * par[5]
+            e = d[r] - np.hypot(nx[i] - anc[r, 0], ny[i] - anc[r, 1])
+            v += np.log((1.0 - eps) * np.exp(-0.5 * e * e / (s_r * s_r)) / (s_r * 2.5066282746)
+                        + eps / OUTLIER_SCALE_M)
+        if np.isfinite(fix_x) and np.isfinite(fix_y) and fix_sig > 0:
+            s_f = fix_sig * par[7]
+            e2 = (nx[i] - fix_x) ** 2 + (ny[i] - fix_y) ** 2
+            v += np.log((1.0 - eps) * np.exp(-0.5 * e2 / (s_f * s_f)) / (6.283185307 * s_f * s_f)
+                        + eps / OUTLIER_SCALE_M ** 2)
+        if floor_meas >= 0 and nfl[i] != floor_meas:
+            v += np.log(par[8])
+        ll[i] = v + np.log(w[i])
+        if ll[i] > llmax:
+            llmax = ll[i]
+    tot = 0.0
+    for i in range(n):
+        w[i] = np.exp(ll[i] - llmax) if alive[i] else 0.0
+        tot += w[i]
+    qx = px.copy()
+    qy = py.copy()
+    for i in range(n):
+        w[i] /= tot
+        px[i], py[i], pb[i], ps[i], pfl[i] = nx[i], ny[i], nb[i], ns[i], nfl[i]
+    # estimate: the floor with most weight, the weighted mean and covariance on it
+    nl = free.shape[0]
+    wf = np.zeros(nl)
+    for i in range(n):
+        wf[pfl[i]] += w[i]
+    lay = int(np.argmax(wf))
+    mx = 0.0
+    my = 0.0
+    for i in range(n):
+        if pfl[i] == lay:
+            mx += w[i] * px[i]
+            my += w[i] * py[i]
+    mx /= wf[lay]
+    my /= wf[lay]
+    cxx = 0.0
+    cxy = 0.0
+    cyy = 0.0
+    for i in range(n):
+        if pfl[i] == lay:
+            cxx += w[i] * (px[i] - mx) ** 2
+            cxy += w[i] * (px[i] - mx) * (py[i] - my)
+            cyy += w[i] * (py[i] - my) ** 2
+    cxx /= wf[lay]
+    cxy /= wf[lay]
+    cyy /= wf[lay]
+    # the reported position stays walkable: the mean, or the live particle nearest to it that
+    # the previous estimate reaches without crossing a wall, or the nearest such start of this
+    # epoch's steps (else the nearest particle)
+    if recovery < 2 and not (int(est[2]) == lay and step_ok(free, lay, est[0], est[1], mx, my,
+                                                              ox, oy, c)
+                             and cell_free(free, lay, mx, my, ox, oy, c)):
+        best = -1
+        bd = np.inf
+        best_any = -1
+        bd_any = np.inf
+        for i in range(n):
+            if pfl[i] == lay and w[i] > 0.0:
+                dd = (px[i] - mx) ** 2 + (py[i] - my) ** 2
+                if dd < bd_any:
+                    bd_any = dd
+                    best_any = i
+                if dd < bd and int(est[2]) == lay and step_ok(free, lay, est[0], est[1], px[i],
+                                                              py[i], ox, oy, c):
+                    bd = dd
+                    best = i
+        if best < 0 and int(est[2]) == lay:  # none reachable (a corner turned between two
+            for i in range(n):  # epochs): the nearest reachable start of this epoch's steps
+                if pfl[i] == lay and w[i] > 0.0:
+                    dd = (qx[i] - mx) ** 2 + (qy[i] - my) ** 2
+                    if dd < bd and step_ok(free, lay, est[0], est[1], qx[i], qy[i], ox, oy, c):
+                        bd = dd
+                        best = i
+            if best >= 0:
+                mx, my = qx[best], qy[best]
+                best = -2
+        if best >= 0:
+            mx, my = px[best], py[best]
+        elif best == -1 and best_any >= 0:
+            mx, my = px[best_any], py[best_any]
+    est[0], est[1], est[2] = mx, my, lay
+    ess = 0.0
+    for i in range(n):
+        ess += w[i] * w[i]
+    ess = 1.0 / ess
+    out[0], out[1], out[2], out[3], out[4] = mx, my, cxx, cxy, cyy
+    out[5], out[6], out[7], out[8], out[9] = lay, ess, recovery, n_dead, n_fc
+    if ess < par[9] * n:
+        cum = np.cumsum(w)
+        u0 = uniform(seed, k, n, 99) / n
+        idx = np.empty(n, np.int64)
+        j = 0
+        for i in range(n):
+            u = u0 + i / n
+            while j < n - 1 and cum[j] < u:
+                j += 1
+            idx[i] = j
+        px[:] = px[idx]
+        py[:] = py[idx]
+        pb[:] = pb[idx]
+        ps[:] = ps[idx]
+        pfl[:] = pfl[idx]
+        w[:] = 1.0 / n
+
+
+@njit(cache=True)
+def pf_run(seed: int, px: FloatArray, py: FloatArray, pfl: IntArray, pb: FloatArray,
+           ps: FloatArray, w: FloatArray, est: FloatArray, free: NDArray[np.uint8], ox: float,
+           oy: float, c: float, conn: FloatArray, dxy: FloatArray, dt: FloatArray,
+           fix: FloatArray, fix_sig: FloatArray, offsets: IntArray, anc: FloatArray,
+           d: FloatArray, sig: FloatArray, floor_meas: IntArray, par: FloatArray) -> FloatArray:
+    """Every epoch through :func:`pf_epoch` (epoch ``k`` of the arrays is the filter's epoch
+    ``k + 1``; epoch 0 is the initialisation)."""
+    T = dxy.shape[0]
+    out = np.zeros((T, N_OUT))
+    for k in range(T):
+        a, b = offsets[k], offsets[k + 1]
+        pf_epoch(seed, k + 1, px, py, pfl, pb, ps, w, est, free, ox, oy, c, conn,
+                 dxy[k, 0], dxy[k, 1], dt[k], fix[k, 0], fix[k, 1], fix_sig[k], anc[a:b],
+                 d[a:b], sig[a:b], floor_meas[k], par, out[k])
+    return out
