@@ -23,12 +23,13 @@ import numpy as np
 
 from pocketnav import __version__
 from pocketnav.demo import run_demo
-from pocketnav.fusion.methods import METHODS, method_names
+from pocketnav.fusion.methods import METHODS, method_names, method_spec
 from pocketnav.report import LABEL, md_table, paper
 from pocketnav.sim import REPLICA, load_scenario
 
 PATHS = ("path1", "path2", "path3")
-EXTRA_METHODS = method_names(paper=False)
+EXTRA_METHODS = tuple(m for m in method_names(paper=False) if not method_spec(m).needs_plan)
+"""The default demo's methods beyond the paper (the map-aware ones run only with --map-aware)."""
 
 
 def ordering_checks(paths: dict) -> dict[str, bool]:
