@@ -1,7 +1,9 @@
 """Benchmark: the map-aware particle filter, 1,000 particles on a 1-hour replica session.
 
-Target (issue 19): <= 5 s after compilation. Baseline measured in the same run: the tightly-coupled
-EKF (``run_ekf_tc``) on the same epochs and ranges.
+Target (issue 19): <= 5 s after compilation (wall time, ``met``; the CPU time the run got,
+``cpu_s``, and the machine's load are reported beside it: on a shared machine the wall time is
+the CPU time times the contention). Baseline measured in the same run: the tightly-coupled EKF
+(``run_ekf_tc``) on the same epochs and ranges.
 
 The session: the replica's path 1 walked forth and back at 1.25 m/s for 3,600 one-second epochs in
 the replica's walkable space (its plan), the PDR displacements with a 0.1 rad heading bias and 5 %
@@ -11,6 +13,7 @@ std given).
 
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
@@ -75,11 +78,18 @@ def bench_particle_1h() -> dict:
     first = time.perf_counter() - t0
     ours = best_of(pf, repeat=2)
     base = best_of(ekf, repeat=2)
+    c0 = time.process_time()
+    pf()
+    cpu = time.process_time() - c0  # the CPU the run got: on a shared machine far below its wall
+    c0 = time.process_time()
+    ekf()
+    cpu_ekf = time.process_time() - c0
     err = np.hypot(*(run.xy_m - truth[1:]).T)
     return {"name": "particle filter, 1000 particles, 1-hour replica session", "ours_s": ours,
             "baseline": "tightly-coupled EKF (run_ekf_tc) on the same epochs and ranges",
             "baseline_s": base, "target": "<= 5 s after compilation", "met": ours <= 5.0,
-            "first_call_s": first, "n_epochs": N_EPOCHS, "n_ranges": int(len(rr)),
+            "first_call_s": first, "cpu_s": cpu, "baseline_cpu_s": cpu_ekf,
+            "load_avg_1min": os.getloadavg()[0], "n_epochs": N_EPOCHS, "n_ranges": int(len(rr)),
             "pf_rmse_m": float(np.sqrt(np.mean(err ** 2))),
             "pf_wall_crossings": space.wall_crossings(run.xy_m)}
 

@@ -31,6 +31,7 @@ from pocketnav.datasets import ipin2023
 from pocketnav.metrics import competition_score, landmark_errors
 from pocketnav.venue import METHODS, build_venue, prepare, track_walk
 from pocketnav.venue.io import documented_beacons
+from pocketnav.venue.walkable import attach_walkable
 
 ROUTE = re.compile(r"TrainingTrial(\d+)_")
 STAIRS = ("51", "52")
@@ -68,6 +69,7 @@ def run(root: Path, routes: Sequence[str] | None = None, log: Any = None) -> dic
         t = time.perf_counter()
         train = [w for n, w in walks.items() if route_of(n) != r]
         v = build_venue(train, frame, documented)
+        attach_walkable(v, train)  # the pf method's corridor width and stairs: these routes only
         folds[r] = {"chosen": v.cv.get("chosen"), "weinberg_k": v.weinberg_k,
                     "per_device": v.per_device,
                     "heading_offset_deg": float(np.degrees(v.heading_offset_rad)),

@@ -152,15 +152,26 @@ def pf_epoch(seed: int, k: int, px: FloatArray, py: FloatArray, pfl: IntArray, p
     ll = np.full(n, -np.inf)
     llmax = -np.inf
     eps = par[6]
+    nr = len(d)
+    inv2 = np.empty(nr)  # per range: -1 / (2 s^2) and the Gaussian's peak share
+    peak = np.empty(nr)
+    for r in range(nr):
+        s_r = sig[r] * par[5]
+        inv2[r] = -0.5 / (s_r * s_r)
+        peak[r] = (1.0 - eps) / (s_r * 2.5066282746)
+    floor_r = eps / OUTLIER_SCALE_M
     for i in range(n):
         if not alive[i]:
             continue
         v = 0.0
-        for r in range(len(d)):
-            s_r = sig[r] * par[5]
+        prod = 1.0  # the product of the ranges' mixture densities, one log per particle
+        for r in range(nr):
             e = d[r] - np.hypot(nx[i] - anc[r, 0], ny[i] - anc[r, 1])
-            v += np.log((1.0 - eps) * np.exp(-0.5 * e * e / (s_r * s_r)) / (s_r * 2.5066282746)
-                        + eps / OUTLIER_SCALE_M)
+            prod *= peak[r] * np.exp(inv2[r] * e * e) + floor_r
+            if prod < 1e-250:
+                v += np.log(prod)
+                prod = 1.0
+        v += np.log(prod)
         if np.isfinite(fix_x) and np.isfinite(fix_y) and fix_sig > 0:
             s_f = fix_sig * par[7]
             e2 = (nx[i] - fix_x) ** 2 + (ny[i] - fix_y) ** 2

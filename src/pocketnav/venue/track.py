@@ -50,7 +50,7 @@ from pocketnav.venue.walk import Walk
 
 FloatArray = NDArray[np.float64]
 
-METHODS = ("pdr", "pdr-hde", "knn", "wls", "fused", "fused-rts")
+METHODS = ("pdr", "pdr-hde", "knn", "wls", "fused", "fused-rts", "pf")
 CAUSAL = ("pdr", "pdr-hde", "knn", "wls", "fused")
 OUTPUT_HZ = 2.0
 
@@ -200,6 +200,9 @@ def track_events(walk: Walk, venue: Venue, method: str,
     if maps is None:  # fitted once per venue (Fingerprints.maps), read by the kNN methods only
         maps = venue.fingerprints.maps() if venue.fingerprints is not None else {}
     params = params or venue.params
+    if method == "pf":  # the map-aware particle filter: pocketnav.venue.walkable
+        from pocketnav.venue.walkable import track_pf
+        return track_pf(walk, venue, maps, params)
     if method == "knn":
         ft, fxy, ffl, fsd = knn_fixes(walk, venue, maps, t0, floors="radio", spread=True)
         var = np.concatenate([[params.pos0_sigma_m ** 2], np.maximum(fsd, 1.0) ** 2 / 2.0])

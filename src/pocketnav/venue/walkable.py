@@ -1,0 +1,144 @@
+"""The venue's walkable space and the ``pf`` venue method (the map-aware particle filter).
+
+Walkable space (:func:`walkable_of`): the venue's survey corridors (``Venue.corridors``, the
+straight landmark-to-landmark segments) widened by the width learnt from the survey walks
+(:func:`survey_walkable`: how far the dead-reckoned steps between two landmarks, fitted to them,
+stray from the segment, :func:`pocketnav.walkable.survey.learn_width`), per floor, with a connector
+(stairs or lift) at both landmarks of every survey stretch that changes floor. The learnt width
+and connectors are kept in ``venue.config["walkable"]`` (:func:`attach_walkable`); a venue without
+them uses ``DEFAULT_WIDTH_M`` and lets floors change anywhere.
+
+Tracking (:func:`track_pf`): on a 1 s epoch grid from the first landmark, each epoch's
+displacement is the sum of its hand-held steps (length ``K w_k``, heading the yaw plus the venue's
+offset, as the EKF's steps), its fix the latest kNN fix in it (chosen as the ``fused`` method
+chooses them, std the venue's ``fix_sigma_m``; none when that is infinite) and its floor the
+barometer's. The filter is :mod:`pocketnav.fusion.particle`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pocketnav.fusion.particle import ParticleConfig, run_particle
+from pocketnav.fusion.venue_ekf import VenueEkfParams
+from pocketnav.rss.fingerprint import FingerprintMap
+from pocketnav.venue.model import Venue
+from pocketnav.venue.walk import Walk
+from pocketnav.walkable import WalkableSpace
+from pocketnav.walkable.survey import (
+    CONNECTOR_RADIUS_M,
+    fitted_stretch,
+    from_corridors,
+    learn_width,
+)
+
+FloatArray = NDArray[np.float64]
+
+DEFAULT_WIDTH_M = 3.0
+"""Corridor width of a venue whose survey width was not learnt, m."""
+MIN_STRETCH_M = 3.0
+PF_CONFIG = ParticleConfig(n_particles=1000, seed=0)
+"""The venue particle filter's settings (the replica's defaults)."""
+
+
+def _steps(walk: Walk, venue: Venue) -> tuple[FloatArray, FloatArray]:
+    """Step times and (S, 2) step vectors of a walk (no yaw: none)."""
+    if walk.step_yaw_rad is None:
+        return np.zeros(0), np.zeros((0, 2))
+    k_w, off = venue.pdr_for(walk.device)
+    L = k_w * np.asarray(walk.weinberg, float)
+    psi = np.asarray(walk.step_yaw_rad, float) + off
+    return np.asarray(walk.steps_t_s, float), np.column_stack([L * np.cos(psi), L * np.sin(psi)])
+
+
+def survey_walkable(walks: Sequence[Walk], venue: Venue) -> dict[str, Any]:
+    """The learnt width and the connectors of survey walks (module docstring)."""
+    walked, chords, conn = [], [], []
+    for w in walks:
+        lm, fl = w.landmarks, w.landmarks_floor
+        if lm is None or fl is None or len(lm) < 2:
+            continue
+        st, vec = _steps(w, venue)
+        for i in range(len(lm) - 1):
+            a = np.array([lm.x_m[i], lm.y_m[i]])
+            b = np.array([lm.x_m[i + 1], lm.y_m[i + 1]])
+            if fl[i] != fl[i + 1]:
+                conn += [[a[0], a[1], CONNECTOR_RADIUS_M, int(fl[i]), int(fl[i + 1])],
+                         [b[0], b[1], CONNECTOR_RADIUS_M, int(fl[i]), int(fl[i + 1])]]
+                continue
+            if np.hypot(*(b - a)) < MIN_STRETCH_M or not len(st):
+                continue
+            m = (st > lm.t_s[i]) & (st <= lm.t_s[i + 1])
+            if m.sum() < 3:
+                continue
+            rel = np.vstack([np.zeros((1, 2)), np.cumsum(vec[m], axis=0)])
+            walked.append(fitted_stretch(rel, a, b))
+            chords.append((a, b))
+    return {"width_m": learn_width(walked, chords) if walked else DEFAULT_WIDTH_M,
+            "n_stretches": len(walked), "connectors": conn}
+
+
+def attach_walkable(venue: Venue, walks: Sequence[Walk]) -> dict[str, Any]:
+    """Learn the walkable space's width and connectors from ``walks`` into
+    ``venue.config["walkable"]`` (returned)."""
+    venue.config["walkable"] = survey_walkable(walks, venue)
+    return venue.config["walkable"]
+
+
+def walkable_of(venue: Venue, extra_floors: Sequence[int] = ()) -> WalkableSpace:
+    """The venue's walkable space (module docstring)."""
+    info = venue.config.get("walkable") or {}
+    width = float(info.get("width_m", DEFAULT_WIDTH_M))
+    floors = sorted(set(venue.levels_hpa) | set(venue.corridor_floor.tolist()) | set(extra_floors))
+    conn = np.asarray(info.get("connectors") or [], float).reshape(-1, 5)
+    if "connectors" not in info and len(floors) > 1:  # unknown stairs: a change anywhere
+        seg = venue.corridors
+        c = (np.mean(seg[:, :2], axis=0) if len(seg) else np.zeros(2))
+        conn = np.array([[c[0], c[1], 1e9, a, b] for a in floors for b in floors if a < b])
+    return from_corridors(venue.corridors, venue.corridor_floor, width, conn, floors=floors)
+
+
+def track_pf(walk: Walk, venue: Venue, maps: dict[int | None, FingerprintMap],
+             params: VenueEkfParams, config: ParticleConfig | None = None) -> dict[str, Any]:
+    """Event-level estimates of the ``pf`` method (the dict of
+    :func:`pocketnav.venue.track.track_events`)."""
+    from pocketnav.venue.track import baro_floors, knn_fixes, prior_track, start_of
+
+    t0, p0, f0 = start_of(walk)
+    t1 = max(walk.session.t_end_s, t0)
+    n = int(np.floor(t1 - t0))
+    t = t0 + np.arange(1, n + 1, dtype=float)
+    st, vec = _steps(walk, venue)
+    k = np.ceil(st - t0).astype(np.int64) - 1  # step at time s belongs to epoch (t_k-1, t_k]
+    ok = (st > t0) & (k < n)
+    dxy = np.zeros((n, 2))
+    np.add.at(dxy, k[ok], vec[ok])
+    fix = np.full((n, 2), np.nan)
+    n_fix = 0
+    if np.isfinite(params.fix_sigma_m):
+        local = np.isfinite(params.knn_radius_m)
+        ft, fxy, _ = knn_fixes(walk, venue, maps, t0, floors="baro",
+                               prior=prior_track(walk, venue) if local else None,
+                               radius_m=params.knn_radius_m)
+        kf = np.ceil(ft - t0).astype(np.int64) - 1
+        keep = (kf >= 0) & (kf < n)
+        fix[kf[keep]] = fxy[keep]  # the latest fix of each epoch (times increase)
+        n_fix = int(keep.sum())
+    floors = baro_floors(walk, venue, t)
+    space = walkable_of(venue, extra_floors=[f0, *set(floors.tolist())])
+    run = run_particle(space, float(p0[0]), float(p0[1]), t0, t, dxy, config or PF_CONFIG,
+                       floor0=f0, fix_xy_m=fix, fix_sigma_m=np.full(n, params.fix_sigma_m
+                                                                     if n_fix else 0.0),
+                       floor=floors)
+    P0 = np.eye(2) * params.pos0_sigma_m ** 2
+    return {"t_s": np.concatenate([[t0], t]), "xy_m": np.vstack([p0, run.xy_m]),
+            "floor": np.concatenate([[f0], run.floor]).astype(np.int64),
+            "cov_m2": np.concatenate([P0[None], run.cov_m2]), "n_fixes": n_fix,
+            "n_fixes_used": n_fix, "walkable": space.summary()}
+
+
+__all__ = ["walkable_of", "survey_walkable", "attach_walkable", "track_pf", "DEFAULT_WIDTH_M"]
