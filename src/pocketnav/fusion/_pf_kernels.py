@@ -24,9 +24,10 @@ from pocketnav.walkable._kernels import cell_free, step_ok
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
-N_PAR = 12
+N_PAR = 14
 """``par``: ``[sig_len_rel, sig_len_m, sig_head_rad, sig_bias_rad_per_sqrt_s, sig_scale_per_sqrt_s,
-range_k, outlier_eps, fix_k, floor_mismatch_p, resample_frac, n_retry, init_sigma_m]``."""
+range_k, outlier_eps, fix_k, floor_mismatch_p, resample_frac, n_retry, init_sigma_m,
+reset_dead_frac, reset_radius_m]``."""
 N_OUT = 10
 """Columns of the per-epoch output: ``x, y, cov_xx, cov_xy, cov_yy, floor layer, ess, recovery
 (0 none, 1 retried, 2 walls ignored), n_dead, n_floor_changes``."""
@@ -136,6 +137,18 @@ def pf_epoch(seed: int, k: int, px: FloatArray, py: FloatArray, pfl: IntArray, p
         if any_alive:
             break
         recovery = 1 if attempt < par[10] else 2
+    if recovery < 2 and n_dead > par[12] * n:  # the cloud is stuck against walls: the dead
+        for i in range(n):  # respawn in walkable cells around the estimate (sensor resetting)
+            if alive[i] or w[i] <= 0.0:
+                continue
+            for t in range(20):
+                a = 2.0 * np.pi * uniform(seed, k, i, 200 + 2 * t)
+                r = par[13] * np.sqrt(uniform(seed, k, i, 201 + 2 * t))
+                x1, y1 = est[0] + r * np.cos(a), est[1] + r * np.sin(a)
+                if cell_free(free, int(est[2]), x1, y1, ox, oy, c):
+                    nx[i], ny[i], nfl[i] = x1, y1, int(est[2])
+                    alive[i] = True
+                    break
     n_fc = 0
     if floor_meas >= 0:  # floor changes only inside a connector joining the two floors
         for i in range(n):

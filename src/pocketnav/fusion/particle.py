@@ -12,7 +12,8 @@ floor and the measured one.
 
 Recovery when every particle died: the step is drawn again with the noise doubled, tripled ...
 (``n_retry`` times); when still none survives the epoch's step ignores the walls (reported in
-``extra["pf_recovery"]`` = 2) and particles outside walkable space walk back in.
+``extra["pf_recovery"]`` = 2) and particles outside walkable space walk back in. When most died
+(``reset_dead_frac``), the dead are reborn around the estimate (``reset_radius_m``).
 
 Estimate: on the floor with most weight, the weighted mean, or, when the mean is not walkable or
 the way from the previous estimate to it crosses a wall, the live particle nearest to it; the
@@ -76,6 +77,11 @@ class ParticleConfig(ConfigDict):
         Resample when the effective sample size is below this share of the particles.
     n_retry : int
         Redraws of the step when every particle died, before the walls are ignored.
+    reset_dead_frac, reset_radius_m : float
+        When more than this share of the particles died in an epoch (the cloud is stuck against
+        walls, e.g. behind the walker at a turn), the dead ones are reborn in walkable cells
+        within ``reset_radius_m`` of the estimate and weighted like the others (sensor
+        resetting).
     """
 
     n_particles: int = 1000
@@ -94,6 +100,8 @@ class ParticleConfig(ConfigDict):
     floor_mismatch_p: float = 0.05
     resample_frac: float = 0.5
     n_retry: int = 2
+    reset_dead_frac: float = 0.9
+    reset_radius_m: float = 8.0
 
     def __post_init__(self) -> None:
         if int(self.n_particles) != self.n_particles or self.n_particles < 1:
@@ -102,7 +110,8 @@ class ParticleConfig(ConfigDict):
         if int(self.n_retry) != self.n_retry or self.n_retry < 0:
             raise ConfigError(f"ParticleConfig.n_retry: expected an integer >= 0, got {self.n_retry!r}")
         for k in ("sig_len_rel", "sig_len_m", "sig_head_rad", "sig_bias_rad_per_sqrt_s",
-                  "sig_scale_per_sqrt_s", "sig_bias0_rad", "sig_scale0", "init_sigma_m"):
+                  "sig_scale_per_sqrt_s", "sig_bias0_rad", "sig_scale0", "init_sigma_m",
+                  "reset_radius_m"):
             v = getattr(self, k)
             if not (np.isfinite(v) and v >= 0):
                 raise ConfigError(f"ParticleConfig.{k}: expected a finite value >= 0, got {v!r}")
@@ -110,7 +119,7 @@ class ParticleConfig(ConfigDict):
             v = getattr(self, k)
             if not (np.isfinite(v) and v > 0):
                 raise ConfigError(f"ParticleConfig.{k}: expected a finite value > 0, got {v!r}")
-        for k in ("outlier_eps", "floor_mismatch_p", "resample_frac"):
+        for k in ("outlier_eps", "floor_mismatch_p", "resample_frac", "reset_dead_frac"):
             v = getattr(self, k)
             if not (0 < v <= 1):
                 raise ConfigError(f"ParticleConfig.{k}: expected a value in (0, 1], got {v!r}")
@@ -120,7 +129,8 @@ class ParticleConfig(ConfigDict):
         return np.array([self.sig_len_rel, self.sig_len_m, self.sig_head_rad,
                          self.sig_bias_rad_per_sqrt_s, self.sig_scale_per_sqrt_s, self.range_k,
                          min(self.outlier_eps, 0.999999), self.fix_k, self.floor_mismatch_p,
-                         self.resample_frac, float(self.n_retry), self.init_sigma_m])
+                         self.resample_frac, float(self.n_retry), self.init_sigma_m,
+                         self.reset_dead_frac, self.reset_radius_m])
 
 
 @dataclass
