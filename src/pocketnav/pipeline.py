@@ -201,7 +201,11 @@ def evaluate_run(session: Session, res: MethodsResult) -> dict[str, Any]:
 
 def method_config(name: str, fusion: FusionConfig) -> dict[str, Any] | None:
     """The configuration a method ran with, as written in its track's header (None: no filter)."""
-    key = method_spec(name).config_key
+    spec = method_spec(name)
+    if spec.filter == "particle":  # untuned, not in the model file (docs/map_aware.md)
+        from pocketnav.fusion.particle import ParticleConfig
+        return ParticleConfig().to_dict()
+    key = spec.config_key
     return None if key is None else fusion.of(key).to_dict()
 
 
