@@ -25,8 +25,14 @@ OLD_NAMES = ("imu", "wls-phone", "ekf-phone", "wls-smart", "ekf-smart", "ekf-pho
              "ekf-smart-hb-rts", "ekf-phone-tc-rts", "ekf-smart-tc-rts", "ekf-smart-pl-tc-rts")
 
 
+MAP_NAMES = ("pf-smart-pl", "ekf-smart-pl-tc-rts-map")
+
+
 def test_generated_names_are_the_methods_names_in_order() -> None:
-    assert tuple(TABLE) == OLD_NAMES
+    from pocketnav.fusion.methods import map_free_names
+
+    assert tuple(TABLE) == OLD_NAMES + MAP_NAMES
+    assert map_free_names() == OLD_NAMES  # the map-aware ones run only when asked
     assert all(spec.name == name for name, spec in TABLE.items())
     assert PAPER_METHODS == OLD_NAMES[:5]
     s = method_spec("ekf-smart-pl-tc-rts")
@@ -52,6 +58,8 @@ def test_unknown_names_are_refused_with_the_choices(bad: str) -> None:
     {"source": "fixes", "receivers": ("phone",), "ranging": "rtt"},
     {"source": "none", "receivers": ("phone",)},
     {"source": "fixes", "receivers": ("phone",), "ranging": "gmm", "smoother": "rts"},
+    {"source": "ranges", "receivers": ("phone",), "ranging": "pathloss", "filter": "particle",
+     "smoother": "rts"},
 ])
 def test_inconsistent_specs_are_refused(kw: dict) -> None:
     with pytest.raises(InputError, match="inconsistent method spec"):
