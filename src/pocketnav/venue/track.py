@@ -200,9 +200,6 @@ def track_events(walk: Walk, venue: Venue, method: str,
     if maps is None:  # fitted once per venue (Fingerprints.maps), read by the kNN methods only
         maps = venue.fingerprints.maps() if venue.fingerprints is not None else {}
     params = params or venue.params
-    if method == "pf":  # the map-aware particle filter: pocketnav.venue.walkable
-        from pocketnav.venue.walkable import track_pf
-        return track_pf(walk, venue, maps, params)
     if method == "knn":
         ft, fxy, ffl, fsd = knn_fixes(walk, venue, maps, t0, floors="radio", spread=True)
         var = np.concatenate([[params.pos0_sigma_m ** 2], np.maximum(fsd, 1.0) ** 2 / 2.0])
@@ -225,6 +222,10 @@ def track_events(walk: Walk, venue: Venue, method: str,
         ft, fxy, _ = knn_fixes(walk, venue, maps, t0, floors="baro",
                                prior=prior_track(walk, venue) if local else None,
                                radius_m=params.knn_radius_m)
+    if method == "pf":  # the map-aware particle filter (pocketnav.venue.walkable), fused's fixes
+        from pocketnav.venue.walkable import track_pf
+        return track_pf(walk, venue, params, (t0, p0, f0), ft, fxy,
+                        lambda t: baro_floors(walk, venue, t))
     ev = _events(walk, venue, t0, ft, fxy)
     fl = baro_floors(walk, venue, np.concatenate([[t0], ev[0]]))
     return filter_events(venue, t0, p0, ev, fl, params, smooth=method == "fused-rts")

@@ -17,7 +17,7 @@ barometer's. The filter is :mod:`pocketnav.fusion.particle`.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -25,7 +25,6 @@ from numpy.typing import NDArray
 
 from pocketnav.fusion.particle import ParticleConfig, run_particle
 from pocketnav.fusion.venue_ekf import VenueEkfParams
-from pocketnav.rss.fingerprint import FingerprintMap
 from pocketnav.venue.model import Venue
 from pocketnav.venue.walk import Walk
 from pocketnav.walkable import WalkableSpace
@@ -102,13 +101,15 @@ def walkable_of(venue: Venue, extra_floors: Sequence[int] = ()) -> WalkableSpace
     return from_corridors(venue.corridors, venue.corridor_floor, width, conn, floors=floors)
 
 
-def track_pf(walk: Walk, venue: Venue, maps: dict[int | None, FingerprintMap],
-             params: VenueEkfParams, config: ParticleConfig | None = None) -> dict[str, Any]:
+def track_pf(walk: Walk, venue: Venue, params: VenueEkfParams,
+             start: tuple[float, FloatArray, int], fix_t_s: FloatArray, fix_xy_m: FloatArray,
+             floors_at: Callable[[FloatArray], NDArray[np.int64]],
+             config: ParticleConfig | None = None) -> dict[str, Any]:
     """Event-level estimates of the ``pf`` method (the dict of
-    :func:`pocketnav.venue.track.track_events`)."""
-    from pocketnav.venue.track import baro_floors, knn_fixes, prior_track, start_of
-
-    t0, p0, f0 = start_of(walk)
+    :func:`pocketnav.venue.track.track_events`) from the start ``(t0, p0, floor0)``, the kNN fixes
+    (times, positions; used when ``params.fix_sigma_m`` is finite) and the barometric floor at
+    given times."""
+    t0, p0, f0 = start
     t1 = max(walk.session.t_end_s, t0)
     n = int(np.floor(t1 - t0))
     t = t0 + np.arange(1, n + 1, dtype=float)
@@ -119,16 +120,12 @@ def track_pf(walk: Walk, venue: Venue, maps: dict[int | None, FingerprintMap],
     np.add.at(dxy, k[ok], vec[ok])
     fix = np.full((n, 2), np.nan)
     n_fix = 0
-    if np.isfinite(params.fix_sigma_m):
-        local = np.isfinite(params.knn_radius_m)
-        ft, fxy, _ = knn_fixes(walk, venue, maps, t0, floors="baro",
-                               prior=prior_track(walk, venue) if local else None,
-                               radius_m=params.knn_radius_m)
-        kf = np.ceil(ft - t0).astype(np.int64) - 1
+    if np.isfinite(params.fix_sigma_m) and len(fix_t_s):
+        kf = np.ceil(np.asarray(fix_t_s, float) - t0).astype(np.int64) - 1
         keep = (kf >= 0) & (kf < n)
-        fix[kf[keep]] = fxy[keep]  # the latest fix of each epoch (times increase)
+        fix[kf[keep]] = np.asarray(fix_xy_m, float).reshape(-1, 2)[keep]  # each epoch's latest
         n_fix = int(keep.sum())
-    floors = baro_floors(walk, venue, t)
+    floors = floors_at(t)
     space = walkable_of(venue, extra_floors=[f0, *set(floors.tolist())])
     run = run_particle(space, float(p0[0]), float(p0[1]), t0, t, dxy, config or PF_CONFIG,
                        floor0=f0, fix_xy_m=fix, fix_sigma_m=np.full(n, params.fix_sigma_m
