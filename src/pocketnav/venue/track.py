@@ -50,7 +50,7 @@ from pocketnav.venue.walk import Walk
 
 FloatArray = NDArray[np.float64]
 
-METHODS = ("pdr", "pdr-hde", "knn", "wls", "fused", "fused-rts")
+METHODS = ("pdr", "pdr-hde", "knn", "wls", "fused", "fused-rts", "pf")
 CAUSAL = ("pdr", "pdr-hde", "knn", "wls", "fused")
 OUTPUT_HZ = 2.0
 
@@ -227,6 +227,10 @@ def track_events(walk: Walk, venue: Venue, method: str,
         ft, fxy, _ = knn_fixes(walk, venue, maps, t0, floors="baro",
                                prior=prior_track(walk, venue) if local else None,
                                radius_m=params.knn_radius_m)
+    if method == "pf":  # the map-aware particle filter (pocketnav.venue.walkable), fused's fixes
+        from pocketnav.venue.walkable import track_pf
+        return track_pf(walk, venue, params, (t0, p0, f0), ft, fxy,
+                        lambda t: baro_floors(walk, venue, t))
     ev = _events(walk, venue, t0, ft, fxy)
     fl = baro_floors(walk, venue, np.concatenate([[t0], ev[0]]))
     return filter_events(venue, t0, p0, ev, fl, params, smooth=method == "fused-rts")
