@@ -392,6 +392,48 @@ def calibrate_steps(
     typer.echo(f"wrote {out}")
 
 
+@app.command()
+def plan(
+    building: Annotated[str, typer.Argument(help="Scenario TOML, venue JSON (from 'venue build') "
+                                            "or 'replica'.")],
+    out: Annotated[Path, typer.Option("--out", help="Output folder (plan.json, maps_floor<L>.npz, "
+                                      "figures/).")],
+    receivers: Annotated[str, typer.Option("--receivers", help="Receiver set: 'phone' or "
+                                           "'phone,watch'.")] = "phone",
+    resolution: Annotated[float, typer.Option("--resolution", help="Grid cell size, m.")] = 1.0,
+    add: Annotated[int, typer.Option("--add", min=0, help="Place this many more transmitters.")] = 0,
+    candidates: Annotated[str, typer.Option("--candidates", help="'grid' (points along the walls) "
+                                            "or a file of 'x_m,y_m[,floor]' lines.")] = "grid",
+    objective: Annotated[str, typer.Option("--objective", help="mean | p90 (position bound over "
+                                           "the walkable area) | uncovered (area with < 3 heard)."
+                                           )] = "mean",
+    spacing: Annotated[float, typer.Option("--spacing", help="Grid candidates' spacing, m.")] = 2.0,
+    floor: Annotated[int | None, typer.Option("--floor", help="Floor to place on (default the "
+                                              "first).")] = None,
+    out_of_bounds: Annotated[list[str] | None, typer.Option(
+        "--out-of-bounds", help="A room marked out of bounds, 'x0,y0,x1,y1' m (repeatable).")] = None,
+    no_figures: Annotated[bool, typer.Option("--no-figures", help="Skip the figures.")] = False,
+    force: Force = False,
+) -> None:
+    """Deployment planner: accuracy maps of a building's transmitters, and where to add more."""
+    from pocketnav.plan.run import parse_rect, run_plan
+
+    rects = tuple(parse_rect(r) for r in (out_of_bounds or []))
+    res = run_plan(building, out, tuple(r.strip() for r in receivers.split(",") if r.strip()),
+                   resolution, add, candidates, objective, spacing, floor, rects,
+                   not no_figures, force)
+    for lv, f in res["floors"].items():
+        s = f["per_set"][f["objective_set"]]
+        typer.echo(f"floor {lv} ({f['objective_set']}): mean heard {s['mean_heard']}, >= 3 heard "
+                   f"{s['ge3_share']}, position bound mean {s['crlb_mean_m']} m, p90 "
+                   f"{s['crlb_p90_m']} m, uncovered {s['uncovered_m2']} m2")
+    if res["placement"]:
+        pl = res["placement"]
+        typer.echo(f"added {len(pl['added'])}: {pl['objective']} "
+                   + " -> ".join(f"{v:.3g}" for v in pl["objective_curve"]))
+    typer.echo(f"wrote {out}")
+
+
 def _is_click_usage_error(exc: BaseException) -> bool:
     """A click usage error (bad option value, missing argument), from click itself or from the
     copy of click that newer typer versions vendor as ``typer._click`` (either may raise)."""
