@@ -95,13 +95,13 @@ def set_names(rx: tuple[Receiver, ...]) -> list[str]:
     return names + ["+".join(names)] if len(rx) == 2 else names
 
 
-def _rx_arrays(rx: tuple[Receiver, ...]) -> tuple[FloatArray, ...]:
+def rx_arrays(rx: tuple[Receiver, ...]) -> tuple[FloatArray, ...]:
     return (np.array([r.offset_db for r in rx]), np.array([r.sensitivity_dbm for r in rx]),
             np.array([max(r.fading_sigma_db, 0.0) for r in rx]), np.array([r.body_loss_db for r in rx]),
             np.radians([r.body_azimuth_deg for r in rx]), np.array([r.miss_prob for r in rx]))
 
 
-def _gh() -> tuple[FloatArray, FloatArray]:
+def gh_nodes() -> tuple[FloatArray, FloatArray]:
     z, w = np.polynomial.hermite_e.hermegauss(GH_NODES)
     return z, w / w.sum()
 
@@ -133,8 +133,8 @@ def point_terms(b: Building, level: int, xy_m: FloatArray, heading_rad: FloatArr
         hd = np.asarray(heading_rad, float).reshape(-1, 1)
     if wl is None:
         wl = wall_losses(b, level, p, t.xy_m)
-    off, sens, fade, body, az, miss = _rx_arrays(rx)
-    z, w = _gh()
+    off, sens, fade, body, az, miss = rx_arrays(rx)
+    z, w = gh_nodes()
     heard, p3, info, geo, q0 = K.cell_maps(
         p[:, 0].copy(), p[:, 1].copy(), np.ascontiguousarray(hd), t.xy_m[:, 0].copy(),
         t.xy_m[:, 1].copy(), t.p0_dbm, t.exponent, t.sigma_db, t.miss_prob,

@@ -28,8 +28,16 @@ from numpy.typing import NDArray
 from pocketnav.csvio import read_bytes
 from pocketnav.errors import InputError
 from pocketnav.plan import _kernels as K
-from pocketnav.plan.bounds import (CAP_M, HEADINGS, _gh, _rx_arrays, floor_grid, point_terms,
-                                   trace_bound, wall_losses)
+from pocketnav.plan.bounds import (
+    CAP_M,
+    HEADINGS,
+    floor_grid,
+    gh_nodes,
+    point_terms,
+    rx_arrays,
+    trace_bound,
+    wall_losses,
+)
 from pocketnav.plan.building import Building, Receiver, Transmitters, segment_distance_m
 
 FloatArray = NDArray[np.float64]
@@ -74,16 +82,18 @@ def read_candidates(path: str | Path, b: Building, level: int) -> FloatArray:
     text = read_bytes(path, "candidate file").decode("utf-8", errors="replace")
     rows: list[tuple[float, float]] = []
     f = b.floor(level)
+    first = True
     for i, raw in enumerate(text.splitlines(), start=1):
         line = raw.split("#", 1)[0].strip()
         if not line:
             continue
         parts = [s.strip() for s in line.split(",")]
+        header, first = first and len(parts) in (2, 3) and not any(_num(s) for s in parts), False
+        if header:
+            continue
         try:
             vals = [float(s) for s in parts]
         except ValueError:
-            if not rows and i == 1 or (not rows and all(not _num(s) for s in parts)):
-                continue  # a header
             raise InputError(f"expected 'x_m,y_m' or 'x_m,y_m,floor' numbers, got {raw.strip()!r}",
                              path, i) from None
         if len(vals) not in (2, 3) or not all(np.isfinite(vals)):
@@ -176,8 +186,8 @@ def greedy(b: Building, level: int, tx: Transmitters, rx: tuple[Receiver, ...],
     proto = new_transmitters(tx, cand[:1], level)
     c_wl = np.ascontiguousarray(wall_losses(b, level, xy, cand))
     hd = np.ascontiguousarray(np.tile(np.arange(HEADINGS) * (2 * np.pi / HEADINGS), (len(xy), 1)))
-    off, sens, fade, body, az, miss = _rx_arrays(rx)
-    z, w = _gh()
+    off, sens, fade, body, az, miss = rx_arrays(rx)
+    z, w = gh_nodes()
     cell = resolution_m ** 2
     obj_code = OBJECTIVES.index(objective)
     curve = [objective_of(info, heard, objective, cell)]

@@ -1,0 +1,205 @@
+"""The planner checked against the simulator (docs/planner.md, "Checked against the simulator").
+
+For each building (the replica, the packaged small office, scripts/planner_scenarios/two-wing.toml):
+simulate every walk, calibrate and tune on the calibration walk, run the methods, and compare at the
+truth positions of every 1 s epoch:
+
+- the predicted share of epochs with >= 3 anchors heard (phone; phone + watch) with the simulated
+  one (:func:`pocketnav.metrics.anchor_stats`);
+- the one-epoch position bound with the WLS fixes' errors (Spearman rank correlation over the
+  epochs with a fix, and RMSE / RMS bound);
+- the filter's posterior bound (white and correlated shadowing) with the tightly-coupled EKF's RMSE.
+
+Then the placement on the replica: 4 transmitters chosen by the planner (greedy, p90 of the
+phone + watch bound, wall candidates every 2 m) against 4 drawn at random from the same
+candidates (10 draws, seed 0); each layout is simulated (same seed, the baseline's calibrated and
+tuned model) and the best causal method's p90 error is compared per path.
+
+Usage: OMP_NUM_THREADS=1 python scripts/planner_check.py --out planner-check.json [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.stats import spearmanr
+
+from pocketnav import __version__
+from pocketnav.fusion.methods import TABLE, run_methods
+from pocketnav.metrics import anchor_stats
+from pocketnav.pipeline import calibrate_and_tune
+from pocketnav.plan.bounds import point_terms, posterior_bound, shadow_inflation, trace_bound
+from pocketnav.plan.building import from_scenario
+from pocketnav.plan.placement import greedy, grid_candidates
+from pocketnav.reference import truth_positions
+from pocketnav.sim import REPLICA, load_scenario, simulate_session
+from pocketnav.sim.scenario_types import Anchor
+
+HERE = Path(__file__).resolve().parent
+BUILDINGS = {"paper-replica": REPLICA,
+             "small-office": REPLICA.parent / "small-office.toml",
+             "two-wing": HERE / "planner_scenarios" / "two-wing.toml"}
+CAUSAL = [n for n, s in TABLE.items() if not s.paper and s.smoother == "none"]
+
+
+def truth_walk(session: Any, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    xy = truth_positions(session.truth, t)
+    h = np.interp(t, session.truth.t_s, np.unwrap(session.truth.heading_rad))
+    return xy, h
+
+
+def errors(track: Any, xy: np.ndarray) -> np.ndarray:
+    return np.asarray(np.hypot(track.x_m - xy[:, 0], track.y_m - xy[:, 1]))
+
+
+def rms(v: np.ndarray) -> float:
+    v = v[np.isfinite(v)]
+    return float(np.sqrt(np.mean(v ** 2))) if len(v) else float("nan")
+
+
+def path_check(b: Any, session: Any, res: Any) -> dict[str, Any]:
+    t_all = res.tracks["imu"].t_s
+    xy_all, h_all = truth_walk(session, t_all)
+    ok = np.all(np.isfinite(xy_all), axis=1)
+    t, xy, h = t_all[ok], xy_all[ok], h_all[ok]
+    out: dict[str, Any] = {"epochs": int(len(t))}
+    st = anchor_stats(session)
+    infl = shadow_inflation(b, b.speed_mps)
+    for key, names, sim_share, wls, tc in (
+            ("phone", ("phone",), st["phone_ge3_share"], "wls-phone", "ekf-phone-tc"),
+            ("phone+watch", ("phone", "watch"), st["combined_ge3_share"], "wls-smart",
+             "ekf-smart-tc")):
+        rx = b.receiver_set(names)
+        terms = point_terms(b, 0, xy, h, b.transmitters, rx)
+        s = terms["heard"].shape[1] - 1
+        crlb = trace_bound(terms["info"][:, s], cap=np.inf)
+        pc = posterior_bound(xy, h, terms["info"][:, s], b.pdr)
+        corr = point_terms(b, 0, xy, h, b.transmitters, rx, infl=infl)
+        pcc = posterior_bound(xy, h, corr["info"][:, s], b.pdr)
+        e_w = errors(res.tracks[wls], xy_all)[ok]
+        fix = np.isfinite(e_w) & np.isfinite(crlb)
+        rho = spearmanr(crlb[fix], e_w[fix]).statistic if fix.sum() > 5 else float("nan")
+        e_tc = errors(res.tracks[tc], xy_all)[ok]
+        out[key] = {
+            "ge3_predicted": float(np.mean(terms["p3"][:, s])), "ge3_simulated": sim_share,
+            "ge3_diff_points": 100.0 * (float(np.mean(terms["p3"][:, s])) - sim_share),
+            "wls": {"method": wls, "fixes": int(fix.sum()), "rmse_m": rms(e_w[fix]),
+                    "bound_rms_m": rms(crlb[fix]), "ratio": rms(e_w[fix]) / rms(crlb[fix]),
+                    "spearman": float(rho)},
+            "tc": {"method": tc, "rmse_m": rms(e_tc), "pcrlb_rms_m": rms(pc),
+                   "pcrlb_corr_rms_m": rms(pcc), "ratio_white": rms(e_tc) / rms(pc),
+                   "ratio_corr": rms(e_tc) / rms(pcc),
+                   "spearman": float(spearmanr(pc, e_tc).statistic)}}
+    out["methods_rmse_m"] = {n: rms(errors(tr, xy_all)[ok]) for n, tr in res.tracks.items()
+                             if n in CAUSAL or n.startswith("wls")}
+    return out
+
+
+def simulate_all(scen: Any, seed: int) -> dict[str, Any]:
+    return {n: simulate_session(scen, n, seed) for n in scen.path_names}
+
+
+def building_check(name: str, path: Path, seed: int | None) -> tuple[dict[str, Any], Any, Any]:
+    scen = load_scenario(path)
+    seed = int(scen.seed if seed is None else seed)
+    b = from_scenario(scen)
+    sessions = simulate_all(scen, seed)
+    model, _ = calibrate_and_tune([sessions["calibration"]])
+    paths = {}
+    for n, s in sessions.items():
+        if n == "calibration":
+            continue
+        res = run_methods(s, model, list(CAUSAL) + ["wls-phone", "wls-smart", "imu"], model.fusion)
+        paths[n] = path_check(b, s, res)
+    return {"scenario": str(path), "sha256": scen.sha256, "seed": seed, "paths": paths}, scen, model
+
+
+def with_anchors(scen: Any, xy: np.ndarray, tag: str) -> Any:
+    p0 = float(np.median([a.p0_dbm for a in scen.anchors]))
+    miss = float(np.median([a.miss_prob for a in scen.anchors]))
+    new = tuple(Anchor(f"{tag}{i + 1:02d}", float(x), float(y), p0, miss, (1, 6, 11)[i % 3])
+                for i, (x, y) in enumerate(xy))
+    return dataclasses.replace(scen, anchors=scen.anchors + new)
+
+
+def p90_per_path(scen: Any, model: Any, method: str, seed: int) -> dict[str, float]:
+    out = {}
+    for n in scen.path_names:
+        if n == "calibration":
+            continue
+        s = simulate_session(scen, n, seed)
+        res = run_methods(s, model, [method, "imu"], model.fusion)
+        t = res.tracks[method].t_s
+        e = errors(res.tracks[method], truth_positions(s.truth, t))
+        out[n] = float(np.nanpercentile(e, 90))
+    return out
+
+
+def placement_check(scen: Any, model: Any, method: str, n_add: int, draws: int, seed: int
+                    ) -> dict[str, Any]:
+    b = from_scenario(scen)
+    rx = b.receiver_set(("phone", "watch"))
+    cand = grid_candidates(b, 0, 2.0)
+    t0 = time.perf_counter()
+    pl = greedy(b, 0, b.transmitters, rx, cand, n_add, "p90", 1.0)
+    t_greedy = time.perf_counter() - t0
+    base = p90_per_path(scen, model, method, seed)
+    chosen = p90_per_path(with_anchors(scen, pl.chosen_xy_m, "NEW"), model, method, seed)
+    rng = np.random.default_rng(0)
+    rand = []
+    for _ in range(draws):
+        pick = rng.choice(len(cand), n_add, replace=False)
+        rand.append(p90_per_path(with_anchors(scen, cand[pick], "RND"), model, method, seed))
+    mean_rand = {n: float(np.mean([r[n] for r in rand])) for n in base}
+    return {"method": method, "n_add": n_add, "random_draws": draws, "candidates": int(len(cand)),
+            "greedy_s": round(t_greedy, 2), "placement": pl.to_dict(), "p90_baseline_m": base,
+            "p90_planner_m": chosen, "p90_random_mean_m": mean_rand,
+            "p90_random_each_m": rand,
+            "planner_better_on_every_path": all(chosen[n] < mean_rand[n] for n in base)}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", default="planner-check.json")
+    ap.add_argument("--seed", type=int, default=None)
+    ap.add_argument("--draws", type=int, default=10)
+    ap.add_argument("--skip-placement", action="store_true")
+    ap.add_argument("--only", nargs="*", default=list(BUILDINGS), choices=list(BUILDINGS))
+    a = ap.parse_args()
+    t0 = time.perf_counter()
+    doc: dict[str, Any] = {"version": __version__, "config": {"seed": a.seed, "draws": a.draws},
+                           "buildings": {}}
+    rep_scen = rep_model = None
+    for name, path in BUILDINGS.items():
+        if name not in a.only:
+            continue
+        r, scen, model = building_check(name, path, a.seed)
+        doc["buildings"][name] = r
+        if name == "paper-replica":
+            rep_scen, rep_model = scen, model
+        print(name, json.dumps({p: {k: v for k, v in d.items() if k != "methods_rmse_m"}
+                                for p, d in r["paths"].items()}, indent=1), flush=True)
+    if "paper-replica" not in doc["buildings"]:
+        Path(a.out).write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+        return
+    rp = doc["buildings"]["paper-replica"]["paths"]
+    best = min(CAUSAL, key=lambda m: float(np.mean([p["methods_rmse_m"][m] for p in rp.values()])))
+    doc["best_causal"] = best
+    if not a.skip_placement:
+        seed = int(rep_scen.seed if a.seed is None else a.seed)
+        doc["placement"] = placement_check(rep_scen, rep_model, best, 4, a.draws, seed)
+        print(json.dumps({k: v for k, v in doc["placement"].items() if k != "p90_random_each_m"},
+                         indent=1))
+    doc["elapsed_s"] = round(time.perf_counter() - t0, 1)
+    Path(a.out).write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+    print(f"wrote {a.out} ({doc['elapsed_s']} s)")
+
+
+if __name__ == "__main__":
+    main()
