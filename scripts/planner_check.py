@@ -13,7 +13,9 @@ truth positions of every 1 s epoch:
 Then the placement on the replica: 4 transmitters chosen by the planner (greedy, p90 of the
 phone + watch bound, wall candidates every 2 m) against 4 drawn at random from the same
 candidates (10 draws, seed 0); each layout is simulated (same seed, the baseline's calibrated and
-tuned model) and the best causal method's p90 error is compared per path.
+tuned model) with the scenario's seed and seeds 1, 2 (``--placement-seeds``: adding anchors redraws
+every scan's fading, so one seed mixes the layout's effect with a new noise draw) and the best
+causal method's p90 error, averaged over the seeds, is compared per path.
 
 Usage: OMP_NUM_THREADS=1 python scripts/planner_check.py --out planner-check.json [--quick]
 """
@@ -45,6 +47,7 @@ HERE = Path(__file__).resolve().parent
 BUILDINGS = {"paper-replica": REPLICA,
              "small-office": REPLICA.parent / "small-office.toml",
              "two-wing": HERE / "planner_scenarios" / "two-wing.toml"}
+BIN_EPOCHS = 15
 CAUSAL = [n for n, s in TABLE.items() if not s.paper and s.smoother == "none"]
 
 
@@ -86,6 +89,15 @@ def path_check(b: Any, session: Any, res: Any) -> dict[str, Any]:
         fix = np.isfinite(e_w) & np.isfinite(crlb)
         rho = spearmanr(crlb[fix], e_w[fix]).statistic if fix.sum() > 5 else float("nan")
         e_tc = errors(res.tracks[tc], xy_all)[ok]
+        # 15-epoch stretches of the walk (about 18 m): RMS bound and RMS error of each, with and
+        # without the filter, pooled over the building's walks for the rank correlation
+        bins = []
+        for i0 in range(0, len(t), BIN_EPOCHS):
+            sl = slice(i0, i0 + BIN_EPOCHS)
+            f_ = fix[sl]
+            bins.append([rms(crlb[sl][f_]) if f_.sum() >= 3 else None,
+                         rms(e_w[sl][f_]) if f_.sum() >= 3 else None,
+                         rms(pc[sl]), rms(e_tc[sl])])
         out[key] = {
             "ge3_predicted": float(np.mean(terms["p3"][:, s])), "ge3_simulated": sim_share,
             "ge3_diff_points": 100.0 * (float(np.mean(terms["p3"][:, s])) - sim_share),
@@ -95,7 +107,8 @@ def path_check(b: Any, session: Any, res: Any) -> dict[str, Any]:
             "tc": {"method": tc, "rmse_m": rms(e_tc), "pcrlb_rms_m": rms(pc),
                    "pcrlb_corr_rms_m": rms(pcc), "ratio_white": rms(e_tc) / rms(pc),
                    "ratio_corr": rms(e_tc) / rms(pcc),
-                   "spearman": float(spearmanr(pc, e_tc).statistic)}}
+                   "spearman": float(spearmanr(pc, e_tc).statistic)},
+            "bins": bins}
     out["methods_rmse_m"] = {n: rms(errors(tr, xy_all)[ok]) for n, tr in res.tracks.items()
                              if n in CAUSAL or n.startswith("wls")}
     return out
@@ -117,7 +130,17 @@ def building_check(name: str, path: Path, seed: int | None) -> tuple[dict[str, A
             continue
         res = run_methods(s, model, list(CAUSAL) + ["wls-phone", "wls-smart", "imu"], model.fusion)
         paths[n] = path_check(b, s, res)
-    return {"scenario": str(path), "sha256": scen.sha256, "seed": seed, "paths": paths}, scen, model
+    pooled = {}
+    for key in ("phone", "phone+watch"):
+        rows = [r for p in paths.values() for r in p[key]["bins"]]
+        w = np.array([[r[0], r[1]] for r in rows if r[0] is not None], float)
+        f = np.array([[r[2], r[3]] for r in rows], float)
+        pooled[key] = {"stretches_wls": int(len(w)),
+                       "spearman_wls": float(spearmanr(w[:, 0], w[:, 1]).statistic),
+                       "stretches_tc": int(len(f)),
+                       "spearman_tc": float(spearmanr(f[:, 0], f[:, 1]).statistic)}
+    return ({"scenario": str(path), "sha256": scen.sha256, "seed": seed, "paths": paths,
+             "stretches": pooled}, scen, model)
 
 
 def with_anchors(scen: Any, xy: np.ndarray, tag: str) -> Any:
@@ -141,26 +164,30 @@ def p90_per_path(scen: Any, model: Any, method: str, seed: int) -> dict[str, flo
     return out
 
 
-def placement_check(scen: Any, model: Any, method: str, n_add: int, draws: int, seed: int
-                    ) -> dict[str, Any]:
+def placement_check(scen: Any, model: Any, method: str, n_add: int, draws: int,
+                    seeds: list[int]) -> dict[str, Any]:
     b = from_scenario(scen)
     rx = b.receiver_set(("phone", "watch"))
     cand = grid_candidates(b, 0, 2.0)
     t0 = time.perf_counter()
     pl = greedy(b, 0, b.transmitters, rx, cand, n_add, "p90", 1.0)
     t_greedy = time.perf_counter() - t0
-    base = p90_per_path(scen, model, method, seed)
-    chosen = p90_per_path(with_anchors(scen, pl.chosen_xy_m, "NEW"), model, method, seed)
     rng = np.random.default_rng(0)
-    rand = []
-    for _ in range(draws):
-        pick = rng.choice(len(cand), n_add, replace=False)
-        rand.append(p90_per_path(with_anchors(scen, cand[pick], "RND"), model, method, seed))
+    picks = [rng.choice(len(cand), n_add, replace=False) for _ in range(draws)]
+
+    def mean_over_seeds(sc: Any) -> dict[str, float]:
+        runs = [p90_per_path(sc, model, method, s) for s in seeds]
+        return {n: float(np.mean([r[n] for r in runs])) for n in runs[0]}
+
+    base = mean_over_seeds(scen)
+    chosen = mean_over_seeds(with_anchors(scen, pl.chosen_xy_m, "NEW"))
+    rand = [mean_over_seeds(with_anchors(scen, cand[p], "RND")) for p in picks]
     mean_rand = {n: float(np.mean([r[n] for r in rand])) for n in base}
-    return {"method": method, "n_add": n_add, "random_draws": draws, "candidates": int(len(cand)),
-            "greedy_s": round(t_greedy, 2), "placement": pl.to_dict(), "p90_baseline_m": base,
-            "p90_planner_m": chosen, "p90_random_mean_m": mean_rand,
-            "p90_random_each_m": rand,
+    return {"method": method, "n_add": n_add, "random_draws": draws, "seeds": seeds,
+            "candidates": int(len(cand)), "greedy_s": round(t_greedy, 2),
+            "placement": pl.to_dict(), "p90_baseline_m": base, "p90_planner_m": chosen,
+            "p90_random_mean_m": mean_rand, "p90_random_each_m": rand,
+            "random_xy_m": [cand[p].tolist() for p in picks],
             "planner_better_on_every_path": all(chosen[n] < mean_rand[n] for n in base)}
 
 
@@ -169,11 +196,15 @@ def main() -> None:
     ap.add_argument("--out", default="planner-check.json")
     ap.add_argument("--seed", type=int, default=None)
     ap.add_argument("--draws", type=int, default=10)
+    ap.add_argument("--placement-seeds", type=int, default=3,
+                    help="simulation seeds per layout (the scenario's seed, then 1, 2, ...)")
     ap.add_argument("--skip-placement", action="store_true")
     ap.add_argument("--only", nargs="*", default=list(BUILDINGS), choices=list(BUILDINGS))
     a = ap.parse_args()
     t0 = time.perf_counter()
-    doc: dict[str, Any] = {"version": __version__, "config": {"seed": a.seed, "draws": a.draws},
+    doc: dict[str, Any] = {"version": __version__,
+                           "config": {"seed": a.seed, "draws": a.draws,
+                                      "placement_seeds": a.placement_seeds},
                            "buildings": {}}
     rep_scen = rep_model = None
     for name, path in BUILDINGS.items():
@@ -183,8 +214,7 @@ def main() -> None:
         doc["buildings"][name] = r
         if name == "paper-replica":
             rep_scen, rep_model = scen, model
-        print(name, json.dumps({p: {k: v for k, v in d.items() if k != "methods_rmse_m"}
-                                for p, d in r["paths"].items()}, indent=1), flush=True)
+        print(name, json.dumps(r["stretches"]), flush=True)
     if "paper-replica" not in doc["buildings"]:
         Path(a.out).write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
         return
@@ -193,7 +223,8 @@ def main() -> None:
     doc["best_causal"] = best
     if not a.skip_placement:
         seed = int(rep_scen.seed if a.seed is None else a.seed)
-        doc["placement"] = placement_check(rep_scen, rep_model, best, 4, a.draws, seed)
+        seeds = [seed] + list(range(1, a.placement_seeds))
+        doc["placement"] = placement_check(rep_scen, rep_model, best, 4, a.draws, seeds)
         print(json.dumps({k: v for k, v in doc["placement"].items() if k != "p90_random_each_m"},
                          indent=1))
     doc["elapsed_s"] = round(time.perf_counter() - t0, 1)

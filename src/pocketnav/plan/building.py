@@ -266,12 +266,14 @@ def from_venue(venue: Any, path: str | Path,
     cfl = np.asarray(venue.corridor_floor, np.int64)
     seg = np.column_stack([cor[:, 0:2], cor[:, 0:2] + cor[:, 2:4] * cor[:, 4:5]])
     floors = []
-    for lv in sorted(set(tx.floor.tolist()) | set(cfl.tolist())):
+    for lv in sorted(set(cfl.tolist())):  # a floor without surveyed corridors has no walkable area
         s = seg[cfl == lv]
         pts = np.vstack([s[:, 0:2], s[:, 2:4], tx.xy_m[tx.floor == lv]])
         lo, hi = pts.min(axis=0) - VENUE_MARGIN_M, pts.max(axis=0) + VENUE_MARGIN_M
         floors.append(FloorPlan(lv, (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])), None,
                                 np.zeros((0, 4)), np.zeros(0), s, tuple(out_of_bounds)))
+    if not floors:
+        raise InputError("the venue has no surveyed corridor, so no walkable area to map", src)
     fp = venue.fingerprints
     sens = float(np.nanmin(fp.rss_dbm)) if fp is not None and np.isfinite(fp.rss_dbm).any() else -95.0
     rx = (Receiver("phone", 0.0, sens, 0.0, 0.0, 0.0, 0.0),)
