@@ -17,7 +17,8 @@ tuned model) with the scenario's seed and seeds 1, 2 (``--placement-seeds``: add
 every scan's fading, so one seed mixes the layout's effect with a new noise draw) and the best
 causal method's p90 error, averaged over the seeds, is compared per path.
 
-Usage: OMP_NUM_THREADS=1 python scripts/planner_check.py --out planner-check.json [--quick]
+Usage: OMP_NUM_THREADS=1 python scripts/planner_check.py --out planner-check.json
+       (diagnosis: --only paper-replica --skip-placement --variant no-body | no-body-no-shadowing)
 """
 
 from __future__ import annotations
@@ -25,6 +26,8 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import re
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -118,8 +121,30 @@ def simulate_all(scen: Any, seed: int) -> dict[str, Any]:
     return {n: simulate_session(scen, n, seed) for n in scen.path_names}
 
 
-def building_check(name: str, path: Path, seed: int | None) -> tuple[dict[str, Any], Any, Any]:
-    scen = load_scenario(path)
+VARIANTS = {"none": [], "no-body": [(r"(?m)^body_loss_db = .*$", "body_loss_db = 0.0")],
+            "no-body-no-shadowing": [(r"(?m)^body_loss_db = .*$", "body_loss_db = 0.0"),
+                                     (r"(?m)^shadowing_sigma_db = .*$", "shadowing_sigma_db = 0.5")]}
+
+
+def load_variant(path: Path, variant: str) -> Any:
+    """The scenario, or a copy with the body loss off (and the shadowing at 0.5 dB): the
+    diagnosis of docs/planner.md."""
+    if variant == "none":
+        return load_scenario(path)
+    text = path.read_text(encoding="utf-8")
+    for pat, rep in VARIANTS[variant]:
+        text, n = re.subn(pat, rep, text)
+        if not n:  # a building without the key gets it in [radio] / each device's wifi table
+            raise SystemExit(f"{path}: no {rep.split()[0]} to change for --variant {variant}")
+    with tempfile.TemporaryDirectory() as d:
+        p = Path(d) / path.name
+        p.write_text(text, encoding="utf-8")
+        return load_scenario(p)
+
+
+def building_check(name: str, path: Path, seed: int | None, variant: str = "none"
+                   ) -> tuple[dict[str, Any], Any, Any]:
+    scen = load_variant(path, variant)
     seed = int(scen.seed if seed is None else seed)
     b = from_scenario(scen)
     sessions = simulate_all(scen, seed)
@@ -200,17 +225,19 @@ def main() -> None:
                     help="simulation seeds per layout (the scenario's seed, then 1, 2, ...)")
     ap.add_argument("--skip-placement", action="store_true")
     ap.add_argument("--only", nargs="*", default=list(BUILDINGS), choices=list(BUILDINGS))
+    ap.add_argument("--variant", default="none", choices=list(VARIANTS),
+                    help="diagnosis: the buildings with the body loss off (and no shadowing)")
     a = ap.parse_args()
     t0 = time.perf_counter()
     doc: dict[str, Any] = {"version": __version__,
-                           "config": {"seed": a.seed, "draws": a.draws,
+                           "config": {"seed": a.seed, "draws": a.draws, "variant": a.variant,
                                       "placement_seeds": a.placement_seeds},
                            "buildings": {}}
     rep_scen = rep_model = None
     for name, path in BUILDINGS.items():
         if name not in a.only:
             continue
-        r, scen, model = building_check(name, path, a.seed)
+        r, scen, model = building_check(name, path, a.seed, a.variant)
         doc["buildings"][name] = r
         if name == "paper-replica":
             rep_scen, rep_model = scen, model
