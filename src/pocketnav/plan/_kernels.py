@@ -88,15 +88,28 @@ def link_terms(x, y, hds, ax, ay, p0, alpha, sig_s, miss, wl, d0, dmin, h2,
     f0, f1 = math.sqrt(v0), math.sqrt(v1)
     si = infl * ss
     both = (v0 + v1) / (si * (v0 + v1) + v0 * v1)  # 1' C^-1 1, C = si 11' + diag(v0, v1)
+    # facing the transmitter (no body loss): the same value at every such heading
+    m0f = base + r_off[0]
+    q0f = keep0 * phi((m0f - r_sens[0]) / sd0)
+    m1f = base + r_off[nr - 1]
+    q1f = keep1 * phi((m1f - r_sens[nr - 1]) / sd1)
     for h in range(nh):
         hd = hds[h]
-        mu0 = base + r_off[0] - r_body[0] * max(0.0, -math.cos(bearing - (hd + r_az[0])))
-        q0 = keep0 * phi((mu0 - r_sens[0]) / sd0)
+        c0 = -math.cos(bearing - (hd + r_az[0]))
+        if c0 > 0.0 and r_body[0] > 0.0:
+            mu0 = m0f - r_body[0] * c0
+            q0 = keep0 * phi((mu0 - r_sens[0]) / sd0)
+        else:
+            mu0, q0 = m0f, q0f
         out_q[h, 0] = q0
         out_i[h, 0] = q0 * g2 / (si + v0)
         if nr == 2:
-            mu1 = base + r_off[1] - r_body[1] * max(0.0, -math.cos(bearing - (hd + r_az[1])))
-            q1 = keep1 * phi((mu1 - r_sens[1]) / sd1)
+            c1 = -math.cos(bearing - (hd + r_az[1]))
+            if c1 > 0.0 and r_body[1] > 0.0:
+                mu1 = m1f - r_body[1] * c1
+                q1 = keep1 * phi((mu1 - r_sens[1]) / sd1)
+            else:
+                mu1, q1 = m1f, q1f
             out_q[h, 1] = q1
             out_i[h, 1] = q1 * g2 / (si + v1)
             # both receivers: shared shadowing S ~ N(0, sig_s^2), independent fading
