@@ -10,6 +10,8 @@ scaled to 500.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from pocketnav.plan.bounds import floor_grid, floor_maps, point_terms, trace_bound
@@ -19,6 +21,13 @@ from pocketnav.sim import REPLICA, load_scenario
 from pocketnav.sim.geometry import wall_loss_db
 
 from run import best_of
+
+
+def cpu_s(fn) -> float:
+    """CPU time of one call, s (on a shared machine the wall time also counts the other jobs)."""
+    t0 = time.process_time()
+    fn()
+    return time.process_time() - t0
 
 
 def _replica_20():
@@ -33,6 +42,7 @@ def bench_map() -> dict:
     rx = b.receiver_set(("phone",))
     floor_maps(b, 0, tx, rx, 4.0)  # compile
     ours = best_of(lambda: floor_maps(b, 0, tx, rx, 0.5), repeat=3)
+    cpu = cpu_s(lambda: floor_maps(b, 0, tx, rx, 0.5))
     rx2 = b.receiver_set(("phone", "watch"))
     both = best_of(lambda: floor_maps(b, 0, tx, rx2, 0.5), repeat=2)
     xy = floor_grid(b, 0, 0.5).xy_walkable
@@ -48,7 +58,7 @@ def bench_map() -> dict:
     return {"name": "plan.map_6000m2_0.5m_20tx", "ours_s": ours,
             "baseline": "the simulator's numpy wall-crossing test alone on the same pairs",
             "baseline_s": base, "target": "<= 2 s (phone)", "met": ours <= 2.0,
-            "phone_watch_s": both, "cells": int(len(xy)), "transmitters": len(tx)}
+            "phone_watch_s": both, "cells": int(len(xy)), "transmitters": len(tx), "cpu_s": cpu}
 
 
 def bench_greedy_step() -> dict:
@@ -57,6 +67,7 @@ def bench_greedy_step() -> dict:
     cand = grid_candidates(b, 0, 2.0)[:500]
     greedy(b, 0, tx, rx, cand[:3], 1, "p90", 4.0)  # compile
     ours = best_of(lambda: greedy(b, 0, tx, rx, cand, 1, "p90", 1.0), repeat=2)
+    cpu = cpu_s(lambda: greedy(b, 0, tx, rx, cand, 1, "p90", 1.0))
     xy = floor_grid(b, 0, 1.0).xy_walkable
 
     def brute() -> None:
@@ -67,7 +78,7 @@ def bench_greedy_step() -> dict:
     base = best_of(brute, repeat=1) * 50.0
     return {"name": "plan.greedy_step_500_candidates_1m", "ours_s": ours,
             "baseline": "recomputing the map per candidate (10 timed, x 50)", "baseline_s": base,
-            "target": "<= 5 s", "met": ours <= 5.0, "candidates": int(len(cand))}
+            "target": "<= 5 s", "met": ours <= 5.0, "candidates": int(len(cand)), "cpu_s": cpu}
 
 
 BENCHMARKS = [bench_map, bench_greedy_step]

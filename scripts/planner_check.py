@@ -176,7 +176,16 @@ def with_anchors(scen: Any, xy: np.ndarray, tag: str) -> Any:
     return dataclasses.replace(scen, anchors=scen.anchors + new)
 
 
-def p90_per_path(scen: Any, model: Any, method: str, seed: int) -> dict[str, float]:
+def p90_per_path(scen: Any, model: Any, method: str, seed: int, recalibrate: bool = False
+                 ) -> dict[str, float]:
+    """p90 error of ``method`` on every evaluation walk; with ``recalibrate`` the RSS models are
+    refitted on the layout's own calibration walk (the filter settings stay the baseline's tuned
+    ones), as a deployment re-surveys after mounting: the new anchors get their own path-loss
+    models instead of the receiver-wide one."""
+    if recalibrate:
+        fusion = model.fusion
+        model, _ = calibrate_and_tune([simulate_session(scen, "calibration", seed)], tune=False)
+        model.fusion = fusion
     out = {}
     for n in scen.path_names:
         if n == "calibration":
@@ -190,27 +199,34 @@ def p90_per_path(scen: Any, model: Any, method: str, seed: int) -> dict[str, flo
 
 
 def placement_check(scen: Any, model: Any, method: str, n_add: int, draws: int,
-                    seeds: list[int]) -> dict[str, Any]:
+                    seeds: list[int], recalibrate: bool, previous: dict[str, Any] | None
+                    ) -> dict[str, Any]:
     b = from_scenario(scen)
     rx = b.receiver_set(("phone", "watch"))
     cand = grid_candidates(b, 0, 2.0)
     t0 = time.perf_counter()
-    pl = greedy(b, 0, b.transmitters, rx, cand, n_add, "p90", 1.0)
+    if previous is not None:  # the same greedy result (deterministic), from an earlier run
+        pl = None
+        pl_dict = previous["placement"]
+        chosen_xy = np.array([[a["x_m"], a["y_m"]] for a in pl_dict["added"]], float)
+    else:
+        pl = greedy(b, 0, b.transmitters, rx, cand, n_add, "p90", 1.0)
+        pl_dict, chosen_xy = pl.to_dict(), pl.chosen_xy_m
     t_greedy = time.perf_counter() - t0
     rng = np.random.default_rng(0)
     picks = [rng.choice(len(cand), n_add, replace=False) for _ in range(draws)]
 
     def mean_over_seeds(sc: Any) -> dict[str, float]:
-        runs = [p90_per_path(sc, model, method, s) for s in seeds]
+        runs = [p90_per_path(sc, model, method, s, recalibrate) for s in seeds]
         return {n: float(np.mean([r[n] for r in runs])) for n in runs[0]}
 
     base = mean_over_seeds(scen)
-    chosen = mean_over_seeds(with_anchors(scen, pl.chosen_xy_m, "NEW"))
+    chosen = mean_over_seeds(with_anchors(scen, chosen_xy, "NEW"))
     rand = [mean_over_seeds(with_anchors(scen, cand[p], "RND")) for p in picks]
     mean_rand = {n: float(np.mean([r[n] for r in rand])) for n in base}
     return {"method": method, "n_add": n_add, "random_draws": draws, "seeds": seeds,
-            "candidates": int(len(cand)), "greedy_s": round(t_greedy, 2),
-            "placement": pl.to_dict(), "p90_baseline_m": base, "p90_planner_m": chosen,
+            "candidates": int(len(cand)), "recalibrated": recalibrate,
+            "greedy_s": None if pl is None else round(t_greedy, 2), "placement": pl_dict, "p90_baseline_m": base, "p90_planner_m": chosen,
             "p90_random_mean_m": mean_rand, "p90_random_each_m": rand,
             "random_xy_m": [cand[p].tolist() for p in picks],
             "planner_better_on_every_path": all(chosen[n] < mean_rand[n] for n in base)}
@@ -221,6 +237,10 @@ def main() -> None:
     ap.add_argument("--out", default="planner-check.json")
     ap.add_argument("--seed", type=int, default=None)
     ap.add_argument("--draws", type=int, default=10)
+    ap.add_argument("--recalibrate", action="store_true",
+                    help="refit the RSS models on each layout's own calibration walk")
+    ap.add_argument("--placement-from", default=None,
+                    help="reuse the greedy placement of an earlier run's JSON (it is deterministic)")
     ap.add_argument("--placement-seeds", type=int, default=3,
                     help="simulation seeds per layout (the scenario's seed, then 1, 2, ...)")
     ap.add_argument("--skip-placement", action="store_true")
@@ -231,7 +251,8 @@ def main() -> None:
     t0 = time.perf_counter()
     doc: dict[str, Any] = {"version": __version__,
                            "config": {"seed": a.seed, "draws": a.draws, "variant": a.variant,
-                                      "placement_seeds": a.placement_seeds},
+                                      "placement_seeds": a.placement_seeds,
+                                      "recalibrate": a.recalibrate},
                            "buildings": {}}
     rep_scen = rep_model = None
     for name, path in BUILDINGS.items():
@@ -251,7 +272,10 @@ def main() -> None:
     if not a.skip_placement:
         seed = int(rep_scen.seed if a.seed is None else a.seed)
         seeds = [seed] + list(range(1, a.placement_seeds))
-        doc["placement"] = placement_check(rep_scen, rep_model, best, 4, a.draws, seeds)
+        prev = None if a.placement_from is None else json.loads(
+            Path(a.placement_from).read_text(encoding="utf-8"))["placement"]
+        doc["placement"] = placement_check(rep_scen, rep_model, best, 4, a.draws, seeds,
+                                           a.recalibrate, prev)
         print(json.dumps({k: v for k, v in doc["placement"].items() if k != "p90_random_each_m"},
                          indent=1))
     doc["elapsed_s"] = round(time.perf_counter() - t0, 1)
