@@ -39,9 +39,15 @@ from pocketnav import __version__
 from pocketnav.fusion.methods import TABLE, run_methods
 from pocketnav.metrics import anchor_stats
 from pocketnav.pipeline import calibrate_and_tune
-from pocketnav.plan.bounds import point_terms, posterior_bound, shadow_inflation, trace_bound
+from pocketnav.plan.bounds import (
+    point_terms,
+    posterior_bound,
+    shadow_inflation,
+    trace_bound,
+    walk_bound,
+)
 from pocketnav.plan.building import from_scenario
-from pocketnav.plan.placement import greedy, grid_candidates
+from pocketnav.plan.placement import greedy, grid_candidates, new_transmitters
 from pocketnav.reference import truth_positions
 from pocketnav.sim import REPLICA, load_scenario, simulate_session
 from pocketnav.sim.scenario_types import Anchor
@@ -224,7 +230,17 @@ def placement_check(scen: Any, model: Any, method: str, n_add: int, draws: int,
     chosen = mean_over_seeds(with_anchors(scen, chosen_xy, "NEW"))
     rand = [mean_over_seeds(with_anchors(scen, cand[p], "RND")) for p in picks]
     mean_rand = {n: float(np.mean([r[n] for r in rand])) for n in base}
-    return {"method": method, "n_add": n_add, "random_draws": draws, "seeds": seeds,
+    walks = [w for w in b.walks if w.name != "calibration"]
+
+    def predicted(xy: np.ndarray | None) -> dict[str, float]:
+        tx = b.transmitters if xy is None else b.transmitters.plus(
+            new_transmitters(b.transmitters, xy, 0))
+        return {w.name: walk_bound(b, w, tx, rx).summary()["pcrlb_rms_m"] for w in walks}
+
+    rnd_pred = [predicted(cand[p]) for p in picks]
+    pred = {"baseline": predicted(None), "planner": predicted(chosen_xy),
+            "random_mean": {w.name: float(np.mean([r[w.name] for r in rnd_pred])) for w in walks}}
+    return {"predicted_pcrlb_rms_m": pred,"method": method, "n_add": n_add, "random_draws": draws, "seeds": seeds,
             "candidates": int(len(cand)), "recalibrated": recalibrate,
             "greedy_s": None if pl is None else round(t_greedy, 2), "placement": pl_dict, "p90_baseline_m": base, "p90_planner_m": chosen,
             "p90_random_mean_m": mean_rand, "p90_random_each_m": rand,
