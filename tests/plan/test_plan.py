@@ -104,7 +104,8 @@ def _small(oob: tuple = ()) -> Building:
     return from_scenario(load_scenario(SMALL), oob)
 
 
-def test_greedy_takes_the_best_candidate_is_reproducible_and_keeps_to_the_walls() -> None:
+@pytest.mark.parametrize("objective", ["p90", "mean", "uncovered"])
+def test_greedy_takes_the_best_candidate_is_reproducible_and_keeps_to_the_walls(objective) -> None:
     oob = ((20.0, 11.5, 30.0, 20.0),)
     b = _small(oob)
     rx = b.receiver_set(("phone",))
@@ -112,8 +113,8 @@ def test_greedy_takes_the_best_candidate_is_reproducible_and_keeps_to_the_walls(
     f = b.floor(0)
     assert np.all(segment_distance_m(cand, f.segments_m) < 1e-9)
     assert not f.excluded(cand).any()
-    p1 = greedy(b, 0, b.transmitters, rx, cand, 2, "p90", 2.0)
-    p2 = greedy(b, 0, b.transmitters, rx, cand, 2, "p90", 2.0)
+    p1 = greedy(b, 0, b.transmitters, rx, cand, 2, objective, 2.0)
+    p2 = greedy(b, 0, b.transmitters, rx, cand, 2, objective, 2.0)
     assert p1.to_dict() == p2.to_dict()
     assert p1.curve[0] >= p1.curve[1] >= p1.curve[2]
     # the first choice is the brute-force best of adding each candidate alone
@@ -121,10 +122,12 @@ def test_greedy_takes_the_best_candidate_is_reproducible_and_keeps_to_the_walls(
     from pocketnav.plan.placement import new_transmitters
 
     xy = floor_grid(b, 0, 2.0).xy_walkable
-    scores = [objective_of(point_terms(b, 0, xy, None, b.transmitters.plus(
-        new_transmitters(b.transmitters, cand[j:j + 1], 0)), rx)["info"][:, 0],
-        np.zeros(len(xy)), "p90", 4.0) for j in range(len(cand))]
-    assert p1.chosen_index[0] == int(np.argmin(scores))
+    scores = []
+    for j in range(len(cand)):
+        t = point_terms(b, 0, xy, None, b.transmitters.plus(
+            new_transmitters(b.transmitters, cand[j:j + 1], 0)), rx)
+        scores.append(objective_of(t["info"][:, 0], t["heard"][:, 0], objective, 4.0))
+    assert p1.chosen_index[0] == int(np.argmin(scores))  # ties: the first
     assert p1.curve[1] == pytest.approx(min(scores), rel=1e-9)
 
 
