@@ -69,7 +69,7 @@ def run_plan(target: str | Path, out: str | Path, receivers: tuple[str, ...] = (
         placement = greedy(b, level, tx, rx, cand, add, objective, resolution_m)
         tx = tx.plus(placement.added)
     result: dict[str, Any] = {
-        "format": "pocketnav-plan", "version": __version__,
+        "format": "pocketnav-deployment-plan", "version": __version__,
         "config": {"receivers": list(receivers), "resolution_m": resolution_m, "add": add,
                    "candidates": str(candidates), "objective": objective, "spacing_m": spacing_m,
                    "floor": floor, "out_of_bounds": [list(r) for r in out_of_bounds],
