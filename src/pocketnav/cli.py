@@ -536,6 +536,19 @@ def _forget_unhandled_interrupt() -> None:
     eval("0")  # noqa: S307 - a constant: only its side effect on the interpreter's flag matters
 
 
+def _interrupted(exc: BaseException) -> bool:
+    """Whether ``exc`` was raised while handling a Ctrl-C (numba's import turns a
+    KeyboardInterrupt inside it into ``ImportError: numba._devicearray failed to import``)."""
+    seen: set[int] = set()
+    e: BaseException | None = exc
+    while e is not None and id(e) not in seen:
+        if isinstance(e, KeyboardInterrupt):
+            return True
+        seen.add(id(e))
+        e = e.__cause__ or e.__context__
+    return False
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: run the app, turning pocketnav errors into one line and exit code 2."""
     args = sys.argv[1:] if argv is None else argv
@@ -554,6 +567,10 @@ def main(argv: list[str] | None = None) -> int:
         _forget_unhandled_interrupt()
         return 130
     except Exception as exc:  # click usage errors and the unexpected
+        if _interrupted(exc):  # a Ctrl-C inside an import that re-raised it as ImportError
+            print("pocketnav: aborted", file=sys.stderr)
+            _forget_unhandled_interrupt()
+            return 130
         if _is_click_usage_error(exc):
             exc.show()  # type: ignore[attr-defined]
             return int(exc.exit_code)  # type: ignore[attr-defined]

@@ -46,3 +46,18 @@ def test_pf_tracks_a_new_walk_in_the_corridors(venue):
     assert sc["p75_m"] < 2.0 and sc["floor_hit"] == 1.0
     sp = walkable_of(venue)
     assert sp.is_free(tr.xy_m[1:], tr.extra["floor"][1:].astype(int)).mean() > 0.95
+
+
+def test_unknown_stairs_let_the_floor_change_anywhere_without_opening_the_map(venue):
+    """A multi-floor venue whose stairs were not learnt (no attach_walkable): the floor may change
+    anywhere, but the grid stays the corridors' size and only the corridors are walkable."""
+    import copy
+
+    bare = copy.copy(venue)
+    bare.config = {k: x for k, x in venue.config.items() if k != "walkable"}
+    sp, known = walkable_of(bare), walkable_of(venue)
+    assert sp.floors == known.floors == (-1, 0)
+    assert sp.free.size <= 4 * known.free.size  # not a 1e9 m disc's grid
+    share = sp.free.mean(axis=(1, 2))
+    assert np.all(share < 0.5)  # corridors, not the whole grid
+    assert np.all(sp.connectors[:, 2] > 1e5)  # the "anywhere" connector is kept for the filter

@@ -29,6 +29,9 @@ SURVEY_CELL_M = 0.25
 MIN_WIDTH_M = 1.5
 MAX_WIDTH_M = 8.0
 CONNECTOR_RADIUS_M = 4.0
+ANYWHERE_RADIUS_M = 1e6
+"""A connector at least this wide is "a floor change anywhere" (a venue whose stairs are unknown):
+it neither widens the grid nor makes its disc walkable."""
 WALL_CLEARANCE_M = 0.5
 """How far from a wall the outermost walked line runs, m (a shoulder's width)."""
 
@@ -88,16 +91,19 @@ def from_corridors(segments: FloatArray, seg_floor: NDArray[np.int64], width_m: 
     ends = np.column_stack([seg[:, 0], seg[:, 1], seg[:, 0] + seg[:, 4] * seg[:, 2],
                             seg[:, 1] + seg[:, 4] * seg[:, 3]])
     conn = np.zeros((0, 5)) if connectors is None else np.asarray(connectors, float).reshape(-1, 5)
-    pts = np.vstack([ends[:, :2], ends[:, 2:], conn[:, :2]]) if len(ends) else conn[:, :2]
+    disc = conn[conn[:, 2] < ANYWHERE_RADIUS_M]  # the connectors with a place of their own
+    pts = np.vstack([ends[:, :2], ends[:, 2:], disc[:, :2]]) if len(ends) else disc[:, :2]
+    if not len(pts):
+        raise InputError("from_corridors: no corridor segment nor connector to place the grid on")
     r = 0.5 * width_m
     origin, ny, nx = _grid((pts[:, 0].min(), pts[:, 1].min(), pts[:, 0].max(), pts[:, 1].max()),
-                           cell_m, r + max(CONNECTOR_RADIUS_M, float(conn[:, 2].max())
-                                           if len(conn) else 0.0) + 2 * cell_m)
+                           cell_m, r + max(CONNECTOR_RADIUS_M, float(disc[:, 2].max())
+                                           if len(disc) else 0.0) + 2 * cell_m)
     layers = []
     for f in fl:
         free = np.zeros((ny, nx), np.uint8)
         mark_near_segments(free, origin, cell_m, ends[sf == f], r, 1)
-        for cx, cy, cr, fa, fb in conn:  # the connector discs are walkable on both floors
+        for cx, cy, cr, fa, fb in disc:  # the connector discs are walkable on both floors
             if f in (int(fa), int(fb)):
                 mark_near_segments(free, origin, cell_m, np.array([[cx, cy, cx, cy]]), cr, 1)
         layers.append(free)
