@@ -7,11 +7,15 @@ module are run against it (``PYTHONPATH`` puts the copy first; ``-x``, so a kill
 its first failure). A mutant is *killed* when the tests fail, *survives* when they pass; mutants
 whose tests time out count as killed (reported apart). Docstrings are never mutated.
 
-Not part of the default test run (it takes minutes). Usage::
+Not part of the default test run (it takes minutes; a mutant of a numba kernel module recompiles
+every kernel of that module, about a minute). ``--sample N --seed S`` runs a deterministic sample
+of N mutants per target (the same N and S give the same mutants on the same source); the numba
+cache of the checkout is copied into the temporary tree (with its time stamps), so only the
+mutated module's kernels recompile. Usage::
 
-    .venv/bin/python scripts/mutation_check.py                 # every target
+    .venv/bin/python scripts/mutation_check.py                 # every target, every mutant
     .venv/bin/python scripts/mutation_check.py metrics --limit 10
-    .venv/bin/python scripts/mutation_check.py --json out.json
+    .venv/bin/python scripts/mutation_check.py fusion/ekf --sample 25 --seed 20 --json out.json
 
 Prints the kill rate per target and lists the survivors (line, original -> mutant).
 """
@@ -23,6 +27,7 @@ import ast
 import copy
 import json
 import os
+import random
 import shutil
 import subprocess
 import sys
@@ -34,7 +39,16 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 PY = sys.executable
 
+_EKF, _HB_SM, _TC = ("tests/fusion/test_ekf.py", "tests/fusion/test_smoother.py",
+                     "tests/fusion/test_ekf_tc.py")
 TARGETS: dict[str, tuple[str, list[str]]] = {
+    "fusion/ekf": ("pocketnav/fusion/ekf.py", [_EKF, _HB_SM]),
+    "fusion/ekf_hb": ("pocketnav/fusion/ekf_hb.py", [_EKF, _HB_SM, _TC]),
+    "fusion/ekf_tc": ("pocketnav/fusion/ekf_tc.py", [_TC, _HB_SM]),
+    "fusion/smoother": ("pocketnav/fusion/smoother.py", [_HB_SM, _TC]),
+    "fusion/_kernels": ("pocketnav/fusion/_kernels.py", [_EKF, _HB_SM, _TC]),
+    "fusion/methods": ("pocketnav/fusion/methods.py",
+                       ["tests/fusion/test_methods.py", "tests/fusion/test_method_table.py", _TC]),
     "fusion/venue_ekf": ("pocketnav/fusion/venue_ekf.py", ["tests/fusion/test_venue_ekf.py"]),
     "metrics": ("pocketnav/metrics.py",
                 ["tests/test_metrics.py", "tests/datasets/test_ranging.py",
@@ -117,15 +131,38 @@ def mutants(source: str) -> list[tuple[Mutant, str]]:
     return out
 
 
-def run_target(name: str, limit: int | None, timeout_s: float) -> list[Mutant]:
+def select(all_mutants: list, limit: int | None, sample: int | None, seed: int,
+           only: list[int] | None = None) -> list:
+    """The first ``limit`` mutants, a seeded sample of ``sample`` of them in source order, or the
+    mutants numbered ``only`` (a survivor's ``index`` in the JSON, to re-check it)."""
+    if only:
+        return [m for m in all_mutants if m[0].index in set(only)]
+    if sample is not None and sample < len(all_mutants):
+        keep = sorted(random.Random(seed).sample(range(len(all_mutants)), sample))
+        return [all_mutants[i] for i in keep]
+    return all_mutants[:limit]
+
+
+def _copy_tree(dst: Path) -> None:
+    """``src/pocketnav`` without byte code but with numba's cache files (time stamps kept, which
+    numba's index checks against the source's), so unmutated kernels need no recompiling."""
+    def ignore(folder: str, names: list[str]) -> list[str]:
+        if Path(folder).name == "__pycache__":
+            return [n for n in names if not n.endswith((".nbi", ".nbc"))]
+        return []
+    shutil.copytree(REPO / "src" / "pocketnav", dst, ignore=ignore)
+
+
+def run_target(name: str, limit: int | None, timeout_s: float, sample: int | None = None,
+               seed: int = 0, only: list[int] | None = None) -> tuple[list[Mutant], int]:
     rel, tests = TARGETS[name]
     src = (REPO / "src" / rel).read_text(encoding="utf-8")
-    todo = mutants(src)[:limit]
+    every = mutants(src)
+    todo = select(every, limit, sample, seed, only)
     results = []
     with tempfile.TemporaryDirectory(prefix="pn-mut-") as tmp:
         root = Path(tmp) / "src"
-        shutil.copytree(REPO / "src" / "pocketnav", root / "pocketnav",
-                        ignore=shutil.ignore_patterns("__pycache__"))
+        _copy_tree(root / "pocketnav")
         target = root / rel
         env = {**os.environ, "PYTHONPATH": str(root), "PYTHONDONTWRITEBYTECODE": "1",
                "NUMBA_DISABLE_JIT": os.environ.get("NUMBA_DISABLE_JIT", "0")}
@@ -149,13 +186,18 @@ def run_target(name: str, limit: int | None, timeout_s: float) -> list[Mutant]:
             print(f"  {name}:{m.line} {m.kind:9s} {m.before!r} -> {m.after!r}: {m.status}",
                   flush=True)
         target.write_text(src, encoding="utf-8")
-    return results
+    return results, len(every)
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("targets", nargs="*", help=f"some of {list(TARGETS)} (default: all)")
     ap.add_argument("--limit", type=int, default=None, help="at most this many mutants per target")
+    ap.add_argument("--sample", type=int, default=None,
+                    help="a seeded sample of this many mutants per target")
+    ap.add_argument("--seed", type=int, default=20, help="the sample's seed")
+    ap.add_argument("--index", type=int, nargs="+", default=None,
+                    help="only the mutants with these indices (re-check survivors)")
     ap.add_argument("--timeout", type=float, default=120.0, help="seconds per mutant's test run")
     ap.add_argument("--json", type=Path, default=None, help="write the results here")
     a = ap.parse_args(argv)
@@ -164,16 +206,20 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"unknown target(s) {bad}; choose from {list(TARGETS)}")
     report = {}
     for name in a.targets or list(TARGETS):
-        res = run_target(name, a.limit, a.timeout)
+        res, n_all = run_target(name, a.limit, a.timeout, a.sample, a.seed, a.index)
         killed = sum(m.status != "survived" for m in res)
         rate = killed / len(res) if res else float("nan")
-        report[name] = {"mutants": len(res), "killed": killed,
+        report[name] = {"mutants": len(res), "of": n_all, "sample": a.sample, "seed": a.seed,
+                        "killed": killed,
                         "timeouts": sum(m.status == "timeout" for m in res),
                         "kill_rate": rate, "survivors": [asdict(m) for m in res if m.status == "survived"]}
-        print(f"{name}: {killed}/{len(res)} killed ({100 * rate:.0f} %)")
+        print(f"{name}: {killed}/{len(res)} killed ({100 * rate:.0f} %; {len(res)} of {n_all} "
+              f"mutants)")
         for m in res:
             if m.status == "survived":
                 print(f"    survived  line {m.line}: {m.before}  ->  {m.after}")
+        if a.json:  # after each target, so a long run keeps what it measured
+            a.json.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
     if a.json:
         a.json.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
     return 0

@@ -126,7 +126,7 @@ def fault_bad_value(f: str, r: int, c: int, token: str):
             out = Read(rows)
             _drop_unknown(out, {r_[0] for r_ in rows[f]})
             return f, text, out
-        return f, text, Refused(f, line)  # x_m / y_m (floor: see the xfail below)
+        return f, text, Refused(f, line)  # x_m / y_m (a bad floor: refused at its line, the case below)
     return f, text, Refused(f, line)  # landmarks: every column must be finite
 
 

@@ -247,3 +247,51 @@ def test_both_streaming_filters_check_their_inputs_alike():
             f.update([1, 2, 1, 0], mask=[True, True])
         with pytest.raises(InputError, match=rf"{name}: R must be \(4, 4\)"):
             f.update([1, 2, 1, 0], R=np.eye(2))
+
+
+def test_heading_bias_ekf_refuses_a_bad_start_and_reports_no_update():
+    """Mutation survivors of ekf_hb: the start check must refuse a non-finite 5-state and a
+    3-state (each alone), and a filter that has not corrected (new, or ``update(None)``) has
+    dof 0 and NIS NaN, as :class:`Ekf` reports."""
+    from pocketnav.fusion.ekf_hb import HeadingBiasEkf
+
+    with pytest.raises(InputError, match="4 or 5 finite numbers"):
+        HeadingBiasEkf([0.0, 0.0, np.nan, 0.0, 0.0])  # right shape, not finite
+    with pytest.raises(InputError, match="4 or 5 finite numbers"):
+        HeadingBiasEkf([0.0, 0.0, 1.0])  # finite, wrong shape
+    f = HeadingBiasEkf([0.0, 0.0, 1.0, 0.0])
+    assert f.dof == 0 and np.isnan(f.nis)
+    f.update([1.0, 2.0, 1.0, 0.0])
+    assert f.dof == 4
+    assert np.isnan(f.update(None)) and f.dof == 0 and np.isnan(f.nis)
+
+
+def test_measurement_arrays_r_follows_the_config_not_the_covariance_alone():
+    """``R`` written out from the documented rule (mutation survivor: ``adaptive_r and cov`` ->
+    ``or``): the fixed ``diag(r_xy, r_xy, r_v, r_psi)`` unless ``adaptive_r``, then the fix's own
+    variances per axis clipped to ``[r_xy_min_m2, r_xy_max_m2]``; an epoch without a fix keeps the
+    fixed R."""
+    fix = np.array([[1.0, 2.0], [np.nan, np.nan], [3.0, 4.0]])
+    v, h = np.ones(3), np.zeros(3)
+    cov = np.array([[[0.01, 0.0], [0.0, 16.0]], [[5.0, 0.0], [0.0, 5.0]], [[1e6, 0.0], [0.0, 1e6]]])
+    fixed = np.diag([9.0, 9.0, 0.04, 0.01])
+    for adaptive in (False, True):
+        cfg = EkfConfig(r_xy_m2=9.0, r_v_m2ps2=0.04, r_psi_rad2=0.01, adaptive_r=adaptive,
+                        r_xy_min_m2=0.25, r_xy_max_m2=100.0)
+        _, R, _ = measurement_arrays(fix, v, h, cfg, cov)
+        want = np.broadcast_to(fixed, (3, 4, 4)).copy()
+        if adaptive:
+            want[0, 0, 0], want[0, 1, 1] = 0.25, 16.0  # floored, kept
+            want[2, 0, 0], want[2, 1, 1] = 100.0, 100.0  # capped; epoch 1 has no fix
+        np.testing.assert_array_equal(R, want)
+
+
+def test_checked_batch_zeroes_the_values_under_a_false_mask():
+    """The documented contract of the batch input check (a NaN under a False mask must not reach a
+    kernel): values there become exactly 0."""
+    from pocketnav.fusion.ekf import checked_batch
+
+    z = np.array([[1.0, 2.0, np.nan, 7.0]])
+    mask = np.array([[True, True, False, False]])
+    _, zz, _, _ = checked_batch("t", 0.0, [1.0], z, np.zeros((1, 4, 4)), mask)
+    np.testing.assert_array_equal(zz, [[1.0, 2.0, 0.0, 0.0]])
