@@ -446,3 +446,19 @@ def test_range_bias_tc_track_and_bad_inputs():
     with pytest.raises(InputError, match="anchor table"):
         EpochRanges(w["t"], w["offsets"], w["axy"], w["d"], w["s"], w["anchor"], w["anchor"], "x",
                     [], 2)
+
+
+def test_tc_start_state_is_checked_for_shape_and_finiteness_each_alone():
+    """Mutation survivor (``shape != ... or not finite`` -> ``and``): a start state of the right
+    size with a NaN, and a finite one of the wrong size, are each refused; with range biases the
+    state is 5 + n_anchors long, the biases starting at 0."""
+    with pytest.raises(InputError, match="finite numbers"):
+        TcEkf([0.0, 0.0, np.nan, 0.0, 0.0])
+    with pytest.raises(InputError, match="finite numbers"):
+        TcEkf(np.zeros(7))
+    cfg = TcEkfConfig(range_bias_sigma_m=2.0, range_bias_tau_s=25.0)
+    with pytest.raises(InputError, match="finite numbers"):
+        TcEkf(np.zeros(6), cfg, n_anchors=3)
+    f = TcEkf([1.0, 2.0, 1.0, 0.5], cfg, n_anchors=3)
+    np.testing.assert_array_equal(f.x, [1.0, 2.0, 1.0, 0.5, 0.0, 0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(np.diag(f.P)[5:], [4.0, 4.0, 4.0])  # sigma^2 per bias

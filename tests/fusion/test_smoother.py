@@ -162,3 +162,10 @@ def test_rts_with_gauss_markov_range_biases_equals_the_written_out_recursion():
         rts_smooth(run, np.ones(5))
     with pytest.raises(InputError, match="tau_s"):
         rts_smooth(run, tau_s=np.r_[1.0, np.full(10, np.inf)])
+    # the documented domain is tau > 0 (not >= 1 s): a sub-second correlation time is accepted, and
+    # a bias that forgets in 0.5 s against ~1 s epochs is smoothed almost not at all (phi ~ e^-2)
+    fast = rts_smooth(run, tau_s=np.r_[np.full(5, np.inf), np.full(6, 0.5)])
+    assert np.all(np.isfinite(fast.x)) and not np.array_equal(fast.x, sm.x)
+    for bad in (0.0, -1.0, np.nan):
+        with pytest.raises(InputError, match="tau_s"):
+            rts_smooth(run, tau_s=np.r_[np.full(5, np.inf), np.full(6, bad)])
