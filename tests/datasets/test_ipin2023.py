@@ -56,6 +56,12 @@ def validated():
 STAIRS = ("TrainingTrial51", "TrainingTrial52")
 
 
+def _units(validated, group):
+    for name, u in validated["units"].items():
+        if (group == "stair walks") == any(k in name for k in STAIRS):
+            yield name, u
+
+
 @pytest.mark.realdata
 @pytest.mark.parametrize("group", [
     "level walks",
@@ -64,7 +70,21 @@ STAIRS = ("TrainingTrial51", "TrainingTrial52")
         "(the phone's fused yaw, offset fitted on the outbound half; the gyro-only heading ends "
         "95 deg off): both headings turn wrongly in the stairwell, where the walker turns on the "
         "flights with the phone tilted; TrainingTrial51 is within 21 deg")))])
+def test_pdr_heading_change_follows_the_reference(validated, group):
+    """The net heading change of the reference (out and back: +-180 deg; the stair walks spiral:
+    +-540 deg), modulo a full turn (the turn-around's direction is not in the landmarks)."""
+    names = [name for name, _ in _units(validated, group)]
+    assert names
+    for name, u in _units(validated, group):
+        d = u["pdr"]["heading_change_total_deg"] - u["pdr"]["heading_change_reference_deg"]
+        assert abs((d + 180.0) % 360.0 - 180.0) < 45.0, (name, d)
+
+
+@pytest.mark.realdata
+@pytest.mark.parametrize("group", ["level walks", "stair walks"])
 def test_validate_on_the_real_trials(validated, group):
+    """Everything else on every trial (the heading: the test above, one target per expected
+    failure)."""
     root = data_dir("ipin2023")
     res = validated
     json.dumps(res, allow_nan=False)  # JSON-ready, no NaN
@@ -77,10 +97,6 @@ def test_validate_on_the_real_trials(validated, group):
         pdr = u["pdr"]
         # walking at a hand-held cadence while between landmarks (standing pauses included)
         assert 0.5 < pdr["cadence_steps_per_s"] < 2.5
-        # the net heading change of the reference (out and back: +-180 deg; the stair walks spiral:
-        # +-540 deg), modulo a full turn (the turn-around's direction is not in the landmarks)
-        d = pdr["heading_change_total_deg"] - pdr["heading_change_reference_deg"]
-        assert abs((d + 180.0) % 360.0 - 180.0) < 45.0, (name, d)
         assert pdr["final_error_pct_of_length"] < 20.0
         w = u["ble"]["wls_test"]
         assert w["n_epochs_total"] > 0 and 0 <= w["n_epochs_with_fix"] <= w["n_epochs_total"]

@@ -123,10 +123,9 @@ def test_sp_sw_har_turn_direction_matches_the_executions_info(sp_result: dict) -
     assert len(ok) >= 150 and np.mean(ok) >= 0.98
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="issue 18: the impact sign cue disagrees with the seated posture on a new oxford_steps back-pocket walk (the cue was tuned on front pockets)")
 def test_sign_cues_against_the_seated_posture() -> None:
-    """Gait vs impact pitch-sign cue where the seated posture gives the reference (docs/imu.md).
+    """Gait vs impact pitch-sign cue where the seated posture gives the reference (docs/imu.md),
+    on sp_sw_har (oxford_steps: the strict expected failure below).
 
     Measured (scripts/imu_sign_cues.py): sp_sw_har gait 20/20 front, 16/23 back, 24/33 back_inv;
     impact 20/20, 15/23, 30/33; oxford_steps (accelerometer only) gait 1/3, impact 3/3. The
@@ -145,6 +144,15 @@ def test_sign_cues_against_the_seated_posture() -> None:
     assert agree["front"][1] == agree["front"][2] == agree["front"][0]
     assert agree["back"][1] >= 16 and agree["back"][2] >= 15
     assert agree["back_inv"][1] >= 24 and agree["back_inv"][2] >= 30
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="issue 18: the impact sign cue disagrees with the seated posture on a new oxford_steps back-pocket walk (the cue was tuned on front pockets)")
+def test_impact_sign_cue_agrees_with_the_seated_posture_on_oxford_steps() -> None:
+    """The oxford_steps half of the check above, apart so that the sp_sw_har floors stay an
+    ordinary test (one target per expected failure)."""
+    from pocketnav.imu import ImuConfig, estimate_placement
+
     ox = [estimate_placement(oxford_steps.load(w).imu, ImuConfig())
           for w in oxford_steps.discover(data_dir("oxford_steps"))]
     ox = [p for p in ox if p.sign_cue == "seated"]
