@@ -24,6 +24,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from conftest import REPO, data_dir
 
 README = REPO / "README.md"
@@ -52,6 +54,7 @@ def _clone(tmp_path: Path) -> Path:
     return clone
 
 
+@pytest.mark.realdata
 def test_the_readmes_shell_commands_run_from_a_fresh_clone(tmp_path: Path) -> None:
     lines = _shell_lines()
     run = [ln for ln in lines if not any(p.search(ln) for p in SKIPPED)]

@@ -100,7 +100,11 @@ def test_validate_on_the_real_trials(validated, group):
         assert pdr["final_error_pct_of_length"] < 20.0
         w = u["ble"]["wls_test"]
         assert w["n_epochs_total"] > 0 and 0 <= w["n_epochs_with_fix"] <= w["n_epochs_total"]
+        # the share is the count over the grid (two keys of one mask: a consistency check only);
+        # the count itself is bounded by the 2D WLS rule, >= 3 beacons in an epoch for a fix
         assert w["fix_share"] == pytest.approx(w["n_epochs_with_fix"] / w["n_epochs_total"])
+        if w["n_epochs_with_fix"] > 0:
+            assert w["max_beacons_per_epoch"] >= 3, (name, w)
         if w["n_epochs_with_fix"] == 0:
             # no fix for a stated reason: too few beacons heard, or no path-loss model because
             # the RSS does not fall with the documented beacon distance (alpha <= 0, reported)

@@ -80,6 +80,7 @@ def test_carry_detector_says_unknown_without_gyro_or_movement():
     assert got["placement"] == "unknown" and "movement" in got["reason"]
 
 
+@pytest.mark.realdata
 def test_carry_detector_on_the_real_datasets():
     """Hand-held IPIN logfiles and pocket sp_sw_har executions (a subset of each) are named right;
     the thresholds split a gap measured on all shared files (scripts/carry_features.py)."""

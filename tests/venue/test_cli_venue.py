@@ -15,6 +15,8 @@ from conftest import data_dir
 from pocketnav.cli import main
 from pocketnav.venue.track import METHODS
 
+pytestmark = pytest.mark.realdata  # every test reads ../shared/data/ipin2023 (site)
+
 SURVEY = ["IPIN2023_T3_TrainingTrial23_repetition01.txt",
           "IPIN2023_T3_TrainingTrial23_repetition02.txt",
           "IPIN2023_T3_TrainingTrial27_repetition01.txt"]
