@@ -143,3 +143,9 @@ def test_no_wifi_session_tightly_coupled_is_dead_reckoning(replica_dir):
     for tr in res.tracks.values():
         assert np.all(tr.has_fix) and np.all(tr.extra["n_ranges_used"] == 0)
     assert any("no WiFi" in n for n in res.notes)
+    # each WLS method says it had no WiFi, the two-receiver one too (mutation survivor: the note
+    # came only from wls-phone's check, wls-smart went on to range nothing)
+    res = run_methods(s, model, ["wls-smart", "ekf-smart"])
+    assert "wls-smart: no WiFi from phone or watch in the session: no WLS fixes; the EKF runs on " \
+        "PDR speed and heading alone" in res.notes, res.notes
+    assert not res.tracks["wls-smart"].has_fix.any() and np.all(res.tracks["ekf-smart"].has_fix)
