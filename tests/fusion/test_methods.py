@@ -149,3 +149,10 @@ def test_no_wifi_session_tightly_coupled_is_dead_reckoning(replica_dir):
     assert "wls-smart: no WiFi from phone or watch in the session: no WLS fixes; the EKF runs on " \
         "PDR speed and heading alone" in res.notes, res.notes
     assert not res.tracks["wls-smart"].has_fix.any() and np.all(res.tracks["ekf-smart"].has_fix)
+    # the watch alone still gives wls-smart its fixes; wls-phone has none and says so
+    s = read_session(replica_dir / "path3")
+    del s.wifi["phone"]
+    res = run_methods(s, model, ["wls-smart", "wls-phone"])
+    assert res.tracks["wls-smart"].has_fix.any()
+    assert not any(n.startswith("wls-smart:") for n in res.notes), res.notes
+    assert "wls-phone: no WiFi from phone in the session: no WLS fixes" in res.notes, res.notes
