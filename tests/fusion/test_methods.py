@@ -156,3 +156,6 @@ def test_no_wifi_session_tightly_coupled_is_dead_reckoning(replica_dir):
     assert res.tracks["wls-smart"].has_fix.any()
     assert not any(n.startswith("wls-smart:") for n in res.notes), res.notes
     assert "wls-phone: no WiFi from phone in the session: no WLS fixes" in res.notes, res.notes
+    # without a model, strict: the error names the methods that need the missing fixes, only them
+    with pytest.raises(InputError, match=r"^ekf-phone, wls-phone needs a positioning model"):
+        run_methods(s, None, ["ekf-smart", "ekf-phone", "wls-phone"], strict=True)
