@@ -154,8 +154,10 @@ def _copy_tree(dst: Path) -> None:
 
 
 def run_target(name: str, limit: int | None, timeout_s: float, sample: int | None = None,
-               seed: int = 0, only: list[int] | None = None) -> tuple[list[Mutant], int]:
+               seed: int = 0, only: list[int] | None = None,
+               tests_override: list[str] | None = None) -> tuple[list[Mutant], int]:
     rel, tests = TARGETS[name]
+    tests = tests_override or tests
     src = (REPO / "src" / rel).read_text(encoding="utf-8")
     every = mutants(src)
     todo = select(every, limit, sample, seed, only)
@@ -198,6 +200,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=20, help="the sample's seed")
     ap.add_argument("--index", type=int, nargs="+", default=None,
                     help="only the mutants with these indices (re-check survivors)")
+    ap.add_argument("--tests", nargs="+", default=None,
+                    help="run these tests instead of the target's (re-check a survivor against "
+                         "the test written for it)")
     ap.add_argument("--timeout", type=float, default=120.0, help="seconds per mutant's test run")
     ap.add_argument("--json", type=Path, default=None, help="write the results here")
     a = ap.parse_args(argv)
@@ -206,7 +211,8 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"unknown target(s) {bad}; choose from {list(TARGETS)}")
     report = {}
     for name in a.targets or list(TARGETS):
-        res, n_all = run_target(name, a.limit, a.timeout, a.sample, a.seed, a.index)
+        res, n_all = run_target(name, a.limit, a.timeout, a.sample, a.seed, a.index,
+                                  a.tests)
         killed = sum(m.status != "survived" for m in res)
         rate = killed / len(res) if res else float("nan")
         report[name] = {"mutants": len(res), "of": n_all, "sample": a.sample, "seed": a.seed,
