@@ -97,7 +97,12 @@ def test_both_feet_are_reported_and_a_start_from_rest_is_one_step() -> None:
     th2 = np.where(t < 2.0 + 0.4 * 1.1, np.maximum(th, 0.0), th) + rng.normal(0, 0.003, t.size)
     c2 = detect_cycles(t, th2, t < 2.05)
     assert c2.from_rest[0] and not c2.from_rest[1:].any()
-    assert len(cycles_to_steps(c2)) == 2 * len(c2) - 1
+    st2 = cycles_to_steps(c2)
+    assert len(st2) == 2 * len(c2) - 1
+    # the cycle from rest keeps only the instrumented foot's step, at its maximum (the module
+    # docstring); every later cycle gives the other foot's step at its minimum, then the maximum
+    want = np.r_[c2.t_max_s[0], np.column_stack([c2.t_min_s[1:], c2.t_max_s[1:]]).ravel()]
+    np.testing.assert_array_equal(st2.t_s, want)
 
 
 @pytest.mark.parametrize("name", ["front", "back_inv"])
