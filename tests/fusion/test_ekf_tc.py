@@ -63,6 +63,8 @@ def _rmse(a, b):
     TcEkfConfig(),
     TcEkfConfig(huber_c=1.5, order="given", gate_chi2=0.0, range_r0_m2=2.0),
     TcEkfConfig(huber_c=2.0, gate_chi2=3.84, range_k=1.5, min_dist_m=2.0),
+    # a Huber threshold below 1 sigma is still Huber (mutation survivor: huber_c > 1 as the switch)
+    TcEkfConfig(huber_c=0.5, gate_chi2=0.0),
 ])
 def test_tc_equals_filterpy(cfg):
     w = _walk(n=250, seed=2, outlier_share=0.08)
