@@ -295,3 +295,20 @@ def test_checked_batch_zeroes_the_values_under_a_false_mask():
     mask = np.array([[True, True, False, False]])
     _, zz, _, _ = checked_batch("t", 0.0, [1.0], z, np.zeros((1, 4, 4)), mask)
     np.testing.assert_array_equal(zz, [[1.0, 2.0, 0.0, 0.0]])
+
+
+@pytest.mark.parametrize("dxy", [(8.0, 0.0), (6.0, 6.0), (6.0, -6.0), (9.5, 0.0)])
+def test_position_gate_is_the_two_dof_mahalanobis_distance(dxy):
+    """The fix gate written out (mutation survivor of the kernels: an element of S = P + R read
+    from the wrong cell): the fix rows are rejected exactly when d^2 = r^T S^-1 r of the position
+    innovation, S the position block of P + R, exceeds gate_chi2 (9.21, chi2(2) 0.99). The
+    correlated P and R make every cell of S count; the cases lie on both sides of the gate
+    (d^2 = 7.31, 6.86, 9.60, 10.3)."""
+    P0 = np.array([[4.0, 1.0, 0, 0], [1.0, 4.0, 0, 0], [0, 0, 1.0, 0], [0, 0, 0, 1.0]])
+    R = np.diag([5.0, 5.0, 0.04, 0.01])
+    R[0, 1] = R[1, 0] = 0.5
+    r = np.array(dxy)
+    d2 = float(r @ np.linalg.solve(P0[:2, :2] + R[:2, :2], r))
+    f = Ekf([0.0, 0.0, 1.0, 0.0], EkfConfig(gate_chi2=9.21), P0=P0)
+    f.update([r[0], r[1], 1.0, 0.0], R=R)
+    assert f.gated == (d2 > 9.21) and f.dof == (2 if d2 > 9.21 else 4), d2
