@@ -392,6 +392,33 @@ def calibrate_steps(
     typer.echo(f"wrote {out}")
 
 
+@app.command()
+def batch(
+    spec: Annotated[Path, typer.Argument(help="Batch spec (TOML, docs/batch.md): the inputs, the "
+                                         "model or venue, the methods and the evaluation.")],
+    out: Annotated[Path, typer.Option("--out", help="Output folder; a folder of an earlier run "
+                                      "of the same spec is continued (complete recordings are "
+                                      "not run again).")],
+    scheduler: Annotated[str, typer.Option("--scheduler", help="'local' (a LocalCluster) or a "
+                                           "Dask scheduler address tcp://HOST:PORT.")] = "local",
+    workers: Annotated[int, typer.Option("--workers", help="LocalCluster worker processes.")] = 2,
+    force: Annotated[bool, typer.Option("--force", help="Replace an OUT holding a batch of "
+                                        "another spec (a folder pocketnav did not write is "
+                                        "never replaced).")] = False,
+    no_progress: Annotated[bool, typer.Option("--no-progress", help="No progress line.")] = False,
+) -> None:
+    """Run many recordings as tasks on Dask: OUT/table.csv (recording x method), OUT/summary.csv,
+    OUT/report.md, OUT/<recording>/ (exit 1 if a recording failed)."""
+    from pocketnav.batch import format_summary, run_batch
+
+    doc = run_batch(spec, out, scheduler=scheduler, workers=workers, force=force,
+                    progress=not no_progress)
+    typer.echo(format_summary(doc))
+    typer.echo(f"wrote {out / 'table.csv'}, {out / 'summary.csv'}, {out / 'report.md'}")
+    if doc["counts"]["failed"]:
+        raise typer.Exit(1)
+
+
 def _is_click_usage_error(exc: BaseException) -> bool:
     """A click usage error (bad option value, missing argument), from click itself or from the
     copy of click that newer typer versions vendor as ``typer._click`` (either may raise)."""

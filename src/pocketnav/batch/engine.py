@@ -1,0 +1,241 @@
+"""The task engine: Dask distributed, a progress line, bounded retries of dead workers.
+
+:class:`Engine` opens a client on a ``LocalCluster`` (``scheduler="local"``: ``workers`` worker
+processes with one thread each) or on any scheduler address (``tcp://HOST:PORT``: the cluster's own
+workers). Tasks are plain functions run on the workers; a worker that dies during a task has the
+task re-run on another worker up to ``retries`` times (the scheduler's ``allowed-failures``), after
+which the task's result is a :class:`Failed` naming the cause. A task's own exceptions are its
+business: the batch tasks catch them and return an error row, and :func:`map_tasks` turns any
+other into a :class:`Failed`, so one bad task never stops the others.
+
+Compiled kernels: every ``@njit`` kernel has ``cache=True``, so a worker process loads the machine
+code numba wrote to disk (next to the package, or ``NUMBA_CACHE_DIR``) instead of compiling it;
+:func:`kernel_cache_stats` counts, in a worker, the kernels it compiled and the ones it loaded.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import sys
+import time
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
+from typing import Any
+
+from pocketnav.errors import ConfigError
+
+__all__ = ["Engine", "Failed", "Progress", "map_tasks", "kernel_cache_stats", "kernels_cached",
+           "rss_mb"]
+
+KERNEL_MODULES = ("pocketnav.fusion._kernels", "pocketnav.fusion.venue_ekf",
+                  "pocketnav.imu._kernels", "pocketnav.imu._ukf_kernels", "pocketnav.rss._gmm_map",
+                  "pocketnav.rss.wls")
+"""The modules holding ``@njit(cache=True)`` kernels."""
+
+
+@dataclass(frozen=True)
+class Failed:
+    """A task that produced no result: why (``worker died ...`` or the exception)."""
+
+    key: str
+    reason: str
+
+
+def rss_mb() -> float:
+    """This process's resident memory (MB)."""
+    import psutil
+
+    return float(psutil.Process().memory_info().rss) / 1e6
+
+
+def _fmt_s(s: float) -> str:
+    s = max(0.0, s)
+    return f"{int(s // 3600)}h{int(s % 3600 // 60):02d}m" if s >= 3600 else \
+        f"{int(s // 60)}m{int(s % 60):02d}s"
+
+
+class Progress:
+    """Counts, elapsed and time left on stderr: one rewritten line on a terminal, else a plain line
+    at most every ``every_s`` seconds (and at the end), so a CI log stays short."""
+
+    def __init__(self, total: int, what: str = "recordings", enabled: bool = True,
+                 stream: Any = None, every_s: float = 10.0) -> None:
+        self.total, self.what, self.enabled = total, what, enabled
+        self.stream = sys.stderr if stream is None else stream
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.every_s = every_s
+        self.done = self.failed = self.reused = 0
+        self.t0 = time.perf_counter()
+        self._last = -1e9
+
+    def line(self) -> str:
+        el = time.perf_counter() - self.t0
+        ran = self.done - self.reused
+        left = self.total - self.done
+        eta = "?" if ran == 0 else _fmt_s(el / ran * left)
+        w = 24
+        fill = int(w * self.done / max(self.total, 1))
+        return (f"[{'#' * fill}{'.' * (w - fill)}] {self.done}/{self.total} {self.what} "
+                f"({self.reused} reused, {self.failed} failed) elapsed {_fmt_s(el)}, left {eta}")
+
+    def update(self, n: int = 1, failed: bool = False, reused: bool = False) -> None:
+        self.done += n
+        self.failed += n if failed else 0
+        self.reused += n if reused else 0
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        last = self.done >= self.total
+        if self.tty:
+            print("\r" + self.line(), end="\n" if last else "", file=self.stream, flush=True)
+        elif last or now - self._last >= self.every_s:
+            print(self.line(), file=self.stream, flush=True)
+            self._last = now
+
+
+class Engine:
+    """A Dask client for the length of a ``with`` block (module docstring).
+
+    Parameters
+    ----------
+    scheduler : str
+        ``"local"`` (a LocalCluster on this machine) or a scheduler address ``tcp://HOST:PORT``.
+    workers : int
+        Worker processes of the LocalCluster (ignored with an address).
+    retries : int
+        Re-runs of a task whose worker died.
+    processes : bool
+        LocalCluster only: ``False`` runs the workers as threads of this process (tests).
+    """
+
+    def __init__(self, scheduler: str = "local", workers: int = 2, retries: int = 2,
+                 processes: bool = True) -> None:
+        if int(workers) < 1:
+            raise ConfigError(f"workers must be >= 1, got {workers!r}")
+        if scheduler != "local" and not scheduler.startswith(("tcp://", "tls://", "inproc://")):
+            raise ConfigError(f"scheduler must be 'local' or an address tcp://HOST:PORT, got "
+                              f"{scheduler!r}")
+        self.scheduler, self.workers, self.retries = scheduler, int(workers), int(retries)
+        self.processes = processes
+        self.client: Any = None
+        self.cluster: Any = None
+        self._cfg: Any = None
+
+    def __enter__(self) -> Engine:
+        import dask
+        from distributed import Client, LocalCluster
+
+        self._cfg = dask.config.set({"distributed.scheduler.allowed-failures": self.retries,
+                                     "distributed.worker.daemon": False,
+                                     "distributed.admin.tick.limit": "30s",
+                                     "distributed.scheduler.work-stealing": True})
+        self._cfg.__enter__()
+        try:
+            if self.scheduler == "local":
+                # workers inherit this environment: one BLAS thread each, as the studies use
+                os.environ.setdefault("OMP_NUM_THREADS", "1")
+                self.cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
+                                            processes=self.processes, dashboard_address=None,
+                                            memory_limit=0, silence_logs=logging.ERROR)
+                self.client = Client(self.cluster)
+            else:
+                self.client = Client(self.scheduler, timeout="20s")
+        except BaseException:
+            self.__exit__(*sys.exc_info())
+            raise
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        for obj in (self.client, self.cluster):
+            if obj is not None:
+                try:
+                    obj.close()
+                except Exception:  # noqa: BLE001 - closing a broken cluster must not mask exc
+                    pass
+        self.client = self.cluster = None
+        if self._cfg is not None:
+            self._cfg.__exit__(None, None, None)
+            self._cfg = None
+
+    @property
+    def n_workers(self) -> int:
+        return len(self.client.scheduler_info(n_workers=-1)["workers"])
+
+    def submit(self, fn: Callable[..., Any], *args: Any, key: str, priority: int = 0) -> Any:
+        """One task (``args`` may hold other tasks' futures: it waits for them)."""
+        return self.client.submit(fn, *args, key=key, pure=False, priority=priority)
+
+    def results(self, futures: Iterable[Any]) -> Iterator[tuple[str, Any]]:
+        """``(key, result or Failed)`` as the tasks finish, each result released at once."""
+        from distributed import KilledWorker, as_completed
+
+        for fut in as_completed(list(futures)):
+            key = str(fut.key)
+            try:
+                res = fut.result()
+            except KilledWorker:
+                res = Failed(key, f"the worker died {self.retries + 1} time(s) while running it "
+                                  "(out of memory, killed, or a crash in compiled code)")
+            except Exception as exc:  # noqa: BLE001 - the task's own exception: its error entry
+                res = Failed(key, f"{type(exc).__name__}: {exc}")
+            fut.release()
+            yield key, res
+
+    def kernel_stats(self) -> dict[str, dict[str, int]]:
+        """:func:`kernel_cache_stats` of every worker (``{worker: {...}}``)."""
+        return {str(k): v for k, v in self.client.run(kernel_cache_stats).items()}
+
+
+def map_tasks(fn: Callable[..., Any], items: dict[str, tuple[Any, ...]], workers: int = 2,
+              scheduler: str = "local", retries: int = 2, progress: Progress | None = None,
+              processes: bool = True) -> dict[str, Any]:
+    """Run ``fn(*args)`` for every ``key: args`` on an :class:`Engine`; ``{key: result or
+    Failed}`` in the order of ``items``."""
+    out: dict[str, Any] = {}
+    with Engine(scheduler, workers, retries, processes) as eng:
+        futs = [eng.submit(fn, *args, key=k, priority=-i) for i, (k, args) in enumerate(items.items())]
+        for key, res in eng.results(futs):
+            out[key] = res
+            if progress is not None:
+                progress.update(failed=isinstance(res, Failed))
+    return {k: out[k] for k in items}
+
+
+def kernel_cache_stats() -> dict[str, int]:
+    """In this process: the pocketnav ``@njit`` kernels compiled here (a cache miss: machine code
+    built and written to the cache), loaded from the on-disk cache, and the process id."""
+    compiled = loaded = 0
+    for d in _dispatchers([n for n in list(sys.modules) if n.startswith("pocketnav")]):
+        st = d.stats
+        compiled += sum(st.cache_misses.values())
+        loaded += sum(st.cache_hits.values())
+    return {"compiled": compiled, "loaded": loaded, "pid": os.getpid()}
+
+
+def _dispatchers(modules: Iterable[str]) -> list[Any]:
+    from numba.core.registry import CPUDispatcher
+
+    seen: dict[int, Any] = {}
+    for name in modules:
+        mod = sys.modules.get(name)
+        for obj in list(vars(mod).values()) if mod is not None else []:
+            if isinstance(obj, CPUDispatcher):
+                seen.setdefault(id(obj), obj)
+    return list(seen.values())
+
+
+def kernels_cached() -> bool:
+    """Whether every cached kernel already has an on-disk cache index (so a fresh worker loads
+    instead of compiling); when not, the batch runs its first recording alone to fill the cache
+    before the others start (two cold workers would each compile everything)."""
+    import importlib
+
+    for m in KERNEL_MODULES:
+        importlib.import_module(m)
+    for d in _dispatchers(KERNEL_MODULES):
+        cache = getattr(d, "_cache", None)
+        index = getattr(getattr(cache, "_cache_file", None), "_index_path", None)
+        if index is not None and not os.path.exists(index):
+            return False
+    return True
