@@ -1,13 +1,15 @@
 """Five-seed study of the paper's experiment: mean +- std of every Table 1 / Table 2 cell.
 
-Runs ``pocketnav demo`` (:func:`pocketnav.demo.run_demo`) for the replica's own seed and the next
-four, then writes ``docs/results.md`` (tables of mean +- std, the per-seed values, whether the
+Runs the replica's own seed and the next four as one ``pocketnav batch`` (``docs/batch.md``:
+each seed as ``pocketnav demo --seed N`` runs it, the seeds and their walks in parallel on a Dask
+LocalCluster of ``--workers`` processes; a ``--work`` folder of an earlier run is continued), then
+writes ``docs/results.md`` (tables of mean +- std, the per-seed values, whether the
 paper's ordering holds for the mean and for each seed) and ``docs/figures/results_rmse.png`` /
 ``docs/figures/results_p90.png``.
 
 Usage::
 
-    .venv/bin/python scripts/seeds.py [--n 5] [--out docs] [--work /tmp/pocketnav-seeds]
+    .venv/bin/python scripts/seeds.py [--n 5] [--out docs] [--work /tmp/pocketnav-seeds] [--workers 2]
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from pocketnav import __version__
-from pocketnav.demo import run_demo
+from pocketnav.batch import parse_spec, run_batch
 from pocketnav.fusion.methods import METHODS, method_names
 from pocketnav.report import LABEL, md_table, paper
 from pocketnav.sim import REPLICA, load_scenario
@@ -51,25 +53,24 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=5)
     ap.add_argument("--out", default="docs")
-    ap.add_argument("--work", default=None, help="keep each seed's demo output here")
-    ap.add_argument("--reuse", action="store_true",
-                    help="reuse a seed's results.json already in --work instead of re-running it")
+    ap.add_argument("--work", default=None,
+                    help="the batch's output folder (an earlier run's is continued: complete "
+                         "seeds are not run again)")
+    ap.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes")
     args = ap.parse_args(argv)
-    seed0 = load_scenario(REPLICA).seed
-    seeds = [seed0 + i for i in range(args.n)]
+    scenario = load_scenario(REPLICA)
+    seeds = [scenario.seed + i for i in range(args.n)]
     work = Path(args.work) if args.work else Path(tempfile.mkdtemp(prefix="pocketnav-seeds-"))
-    runs = {}
+    spec = parse_spec({"batch": {"name": "seeds", "figures": True},
+                       "inputs": [{"scenario": "paper-replica", "seeds": seeds}]}, "seeds.py")
     t0 = time.perf_counter()
-    for s in seeds:
-        prev = work / f"seed{s}" / "results.json"
-        if args.reuse and prev.is_file():
-            runs[s] = json.loads(prev.read_text())
-            continue
-        print(f"seed {s} ...", file=sys.stderr, flush=True)
-        runs[s] = run_demo(work / f"seed{s}", seed=s, progress=False, echo=None, force=True)
+    doc = run_batch(spec, work, workers=args.workers)
     elapsed = time.perf_counter() - t0
-    if args.reuse:  # the runs' own wall times
-        elapsed = float(sum(r.get("elapsed_s", 0.0) for r in runs.values()))
+    if doc["counts"]["failed"]:
+        print(open(work / "report.md", encoding="utf-8").read(), file=sys.stderr)
+        return 2
+    rec = {s: work / f"{scenario.name}-seed{s}" for s in seeds}
+    runs = {s: json.loads((rec[s] / "results.json").read_text(encoding="utf-8")) for s in seeds}
     vals = {key: {p: {m: np.array([runs[s]["paths"][p]["methods"][m][key] for s in seeds], float)
                       for m in METHODS} for p in PATHS} for key in ("rmse_m", "p90_m")}
     mean_paths = {p: {m: {k: float(vals[k][p][m].mean()) for k in ("rmse_m", "p90_m")}
@@ -108,7 +109,7 @@ def main(argv: list[str] | None = None) -> int:
     # the default seed's report figures, for docs/results.md and docs/fusion.md
     import shutil
 
-    for f in sorted((work / f"seed{seeds[0]}" / "figures").glob("*.png")):
+    for f in sorted((rec[seeds[0]] / "figures").glob("*.png")):
         shutil.copyfile(f, figdir / f"results_seed{seeds[0]}_{f.name}")
 
     def cell(a: np.ndarray) -> str:

@@ -3,8 +3,9 @@
 For each known dataset name (:data:`KNOWN_DATASETS`) whose folder ``DATA/<name>`` exists, the
 dataset's module :mod:`pocketnav.datasets.<name>` runs its ``validate(root) -> dict`` (each module
 discovers the scenes / walks / subjects / trials present, so any subset or superset of the shared
-layout works) and, when it has one, ``figures(result, out_dir)``. The datasets run in parallel
-worker processes (``jobs``, default 2). A dataset whose module is not installed is reported as
+layout works) and, when it has one, ``figures(result, out_dir)``. The datasets run in parallel as
+tasks of the batch engine (:func:`pocketnav.batch.map_tasks`: ``jobs`` worker processes of a Dask
+LocalCluster, default 2; a worker that dies has its dataset retried). A dataset whose module is not installed is reported as
 ``"no-check"``; one whose check raises is reported as ``"error"`` with the message (the others still
 run). The output folder is built in a temporary sibling and moved into place only when complete
 (:func:`pocketnav.csvio.atomic_dir`)::
@@ -36,7 +37,6 @@ import math
 import os
 import time
 import traceback
-from concurrent.futures import ProcessPoolExecutor
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -409,16 +409,16 @@ def run_validation(
         else:
             # the largest checks first so the two workers finish together
             order = sorted(found, key=lambda n: -_inventory(found[n])["n_bytes"])
-            with ProcessPoolExecutor(max_workers=min(int(jobs), len(found))) as pool:
-                futs = {n: pool.submit(run_dataset, n, str(found[n]), str(fig_dir)) for n in order}
-                for n in order:
-                    try:
-                        entries[n] = futs[n].result()
-                    except Exception as exc:  # the worker died (crash, out of memory)
-                        entries[n] = {"status": "error", "root": str(found[n]),
-                                      "what": WHAT.get(n, ""), "summary": {}, "units": {},
-                                      "figures": [], "extra": {},
-                                      "error": f"worker failed: {type(exc).__name__}: {exc}"}
+            from pocketnav.batch import Failed, map_tasks
+
+            done = map_tasks(run_dataset, {n: (n, str(found[n]), str(fig_dir)) for n in order},
+                             workers=min(int(jobs), len(found)))
+            for n, res in done.items():
+                if isinstance(res, Failed):  # the worker died (crash, out of memory) 3 times
+                    res = {"status": "error", "root": str(found[n]), "what": WHAT.get(n, ""),
+                           "summary": {}, "units": {}, "figures": [], "extra": {},
+                           "error": f"worker failed: {res.reason}"}
+                entries[n] = res
         doc: dict[str, Any] = {
             "format": FORMAT_NAME, "format_version": FORMAT_VERSION, "version": __version__,
             "code": code_revision(),

@@ -226,3 +226,21 @@ def test_simulated_seeds_match_the_demo_steps(data: Path, tmp_path: Path):
     direct = evaluate_run(s, run_methods(s, model, ["imu", "ekf-smart"], model.fusion))
     assert res["paths"]["walk"]["methods"] == direct["methods"]
     assert not (tmp_path / "out" / ".batch" / "work" / "tiny-seed3").exists()
+
+
+def test_the_progress_line_without_a_terminal_has_counts_and_time_left():
+    import io
+
+    from pocketnav.batch import Progress
+
+    buf = io.StringIO()  # not a terminal: plain lines, at most one per every_s, and the last
+    bar = Progress(4, stream=buf, every_s=3600.0)
+    bar.update(reused=True)
+    bar.update()
+    bar.update(failed=True)
+    bar.update()
+    lines = buf.getvalue().splitlines()
+    assert len(lines) == 2 and "\r" not in buf.getvalue()
+    assert re.search(r"1/4 recordings \(1 reused, 0 failed\) elapsed 0m00s, left ", lines[0])
+    assert re.search(r"4/4 recordings \(1 reused, 1 failed\) elapsed \d+m\d\ds, left 0m00s$",
+                     lines[1])

@@ -226,9 +226,12 @@ def _dispatchers(modules: Iterable[str]) -> list[Any]:
 
 
 def kernels_cached() -> bool:
-    """Whether every cached kernel already has an on-disk cache index (so a fresh worker loads
-    instead of compiling); when not, the batch runs its first recording alone to fill the cache
-    before the others start (two cold workers would each compile everything)."""
+    """Whether the on-disk kernel cache has been filled (any kernel has a cache index); when it
+    is empty (a fresh install, a new ``NUMBA_CACHE_DIR``) the batch runs its first recording alone
+    so that one worker compiles and the others load (two cold workers would each compile every
+    kernel). A partly filled cache (kernels no run has used yet) is not waited for: a kernel
+    first met by two workers at once may compile in both, which ``kernels`` in ``batch.json``
+    shows."""
     import importlib
 
     for m in KERNEL_MODULES:
@@ -236,6 +239,6 @@ def kernels_cached() -> bool:
     for d in _dispatchers(KERNEL_MODULES):
         cache = getattr(d, "_cache", None)
         index = getattr(getattr(cache, "_cache_file", None), "_index_path", None)
-        if index is not None and not os.path.exists(index):
-            return False
-    return True
+        if index is not None and os.path.exists(index):
+            return True
+    return False

@@ -195,13 +195,20 @@ def run_batch(spec_path: str | Path | BatchSpec, out: str | Path, scheduler: str
            "config": {"scheduler": scheduler, "workers": workers, "retries": spec.retries,
                       "methods": list(spec.methods), "evaluation": spec.evaluation},
            "counts": counts, "kernels": kernels,
-           "scheduler_memory_mb": {"peak": max(mem.samples, default=rss_mb()),
-                                   "first": mem.samples[0] if mem.samples else None,
-                                   "last": mem.samples[-1] if mem.samples else None},
+           "scheduler_memory_mb": _memory(mem.samples),
            "timing": {"total_s": time.perf_counter() - t0}}
     atomic_write_text(out / "batch.json", json.dumps(doc, indent=1, default=str) + "\n")
     atomic_write_text(out / "report.md", _report(doc, rows, summary))
     return doc
+
+
+def _memory(samples: list[float]) -> dict[str, Any]:
+    """Peak, first, quarter-way and last RSS of this process over the run, and 20 samples."""
+    if not samples:
+        return {"peak": rss_mb(), "first": None, "quarter": None, "last": None, "trace": []}
+    step = max(1, len(samples) // 20)
+    return {"peak": max(samples), "first": samples[0], "quarter": samples[len(samples) // 4],
+            "last": samples[-1], "trace": [round(v, 1) for v in samples[::step]]}
 
 
 def _context(spec: BatchSpec, out: Path, run_id: str) -> dict[str, Any]:
@@ -279,7 +286,7 @@ def _submit(eng: Engine, todo: list[Any], ctx: dict[str, Any], start: int = 0) -
     return finals
 
 
-def _stat(vals: list[float]) -> dict[str, float | None]:
+def _stat(vals: list[Any]) -> dict[str, float | None]:
     a = np.array([v for v in vals if v is not None and math.isfinite(v)], float)
     if a.size == 0:
         return {"mean": None, "std": None, "min": None, "max": None}

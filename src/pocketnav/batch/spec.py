@@ -253,12 +253,10 @@ def parse_spec(d: dict[str, Any], file: str = "<spec>", base: Path | None = None
 
 
 def _methods(given: list[Any] | None, venue: bool, file: str) -> tuple[str, ...]:
-    if venue:
-        from pocketnav.venue.track import METHODS as known
-    else:
-        from pocketnav.fusion.methods import TABLE
+    from pocketnav.fusion.methods import TABLE
+    from pocketnav.venue.track import METHODS as VENUE_METHODS
 
-        known = tuple(TABLE)
+    known: tuple[str, ...] = tuple(VENUE_METHODS) if venue else tuple(TABLE)
     if given is None:
         return tuple(known)
     for m in given:

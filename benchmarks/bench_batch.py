@@ -1,0 +1,254 @@
+"""``pocketnav batch`` (issue 15): speed-up, per-task overhead, scale, faults.
+
+- ``batch_five_seeds``: the five-seed replica study (``scripts/seeds.py``'s spec) with 2 workers
+  against 1 worker, both on a LocalCluster, in one run (target >= 1.7x), and the two merged tables
+  byte-identical;
+- ``batch_task_overhead``: recordings run as batch tasks on a warm 1-worker cluster against the
+  same pipeline calls in this process (target <= 5 % per task; the cluster's start is a fixed cost
+  per batch, reported apart);
+- ``batch_scale``: a spec of ``PN_BENCH_BATCH_N`` (default 1,000) short simulated recordings: the
+  merged table's rows and this process's memory (the LocalCluster's scheduler lives here) sampled
+  through the run, peak and growth from the first quarter to the end (target: 1,000 rows and
+  growth <= 50 MB);
+- ``batch_kill_resume``: ``pocketnav batch`` in a subprocess killed (SIGKILL, the whole process
+  group) once half the recordings are complete, then run again: the same ``table.csv`` as an
+  uninterrupted run and only the unfinished recordings run (counted).
+
+The machine these numbers come from may be shared: ``load_avg`` is recorded with each.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from pocketnav.batch import Engine, parse_spec, run_batch
+
+TINY = """
+[scenario]
+name = "tiny"
+seed = 1
+[floor]
+outline = [[0.0, 0.0], [30.0, 0.0], [30.0, 20.0], [0.0, 20.0]]
+[[anchors]]
+id = "a1"
+x_m = 5.0
+y_m = 10.0
+[[anchors]]
+id = "a2"
+x_m = 25.0
+y_m = 10.0
+[[anchors]]
+id = "a3"
+x_m = 15.0
+y_m = 3.0
+[[anchors]]
+id = "a4"
+x_m = 15.0
+y_m = 17.0
+[devices.phone.wifi]
+[[paths]]
+name = "walk"
+waypoints = [[2.0, 4.0], [12.0, 4.0]]
+"""
+CAL = """
+[[paths]]
+name = "calibration"
+role = "calibration"
+waypoints = [[2.0, 10.0], [20.0, 10.0], [20.0, 16.0], [4.0, 16.0]]
+"""
+METHODS = ["imu", "wls-phone", "ekf-phone"]
+
+
+def _load() -> float:
+    return round(os.getloadavg()[0], 2)
+
+
+def _tiny(d: Path) -> tuple[Path, Path]:
+    """The tiny one-walk scenario and a model calibrated (untuned) on its calibration walk."""
+    from pocketnav.model import save_model
+    from pocketnav.pipeline import calibrate_and_tune
+    from pocketnav.session import read_session
+    from pocketnav.sim import load_scenario, simulate
+
+    (d / "tiny.toml").write_text(TINY, encoding="utf-8")
+    (d / "tiny-cal.toml").write_text(TINY + CAL, encoding="utf-8")
+    f = simulate(load_scenario(d / "tiny-cal.toml"), d / "cal", seed=7)
+    model, _ = calibrate_and_tune([read_session(f["calibration"])], tune=False)
+    save_model(model, d / "model.json")
+    return d / "tiny.toml", d / "model.json"
+
+
+def bench_five_seeds() -> dict:
+    from pocketnav.sim import REPLICA, load_scenario
+
+    seed0 = load_scenario(REPLICA).seed
+    spec = parse_spec({"batch": {"name": "seeds"}, "inputs": [
+        {"scenario": "paper-replica", "seeds": [seed0 + i for i in range(5)]}]}, "bench")
+    d = Path(tempfile.mkdtemp(prefix="pn-bench-seeds-"))
+    try:
+        la = _load()
+        t = {}
+        for w in (1, 2):
+            t0 = time.perf_counter()
+            doc = run_batch(spec, d / f"w{w}", workers=w, progress=False)
+            t[w] = time.perf_counter() - t0
+            assert doc["counts"]["failed"] == 0, doc
+        same = all((d / "w1" / f).read_bytes() == (d / "w2" / f).read_bytes()
+                   for f in ("table.csv", "summary.csv"))
+        kernels = json.loads((d / "w2" / "batch.json").read_text())["kernels"]
+    finally:
+        shutil.rmtree(d, ignore_errors=True)
+    return {"name": "batch: five-seed replica study, 2 workers vs 1", "ours_s": t[2],
+            "baseline": "the same spec with --workers 1", "baseline_s": t[1],
+            "target": ">= 1.7x", "met": t[1] / t[2] >= 1.7 and same,
+            "tables_identical": same, "kernels_2_workers": kernels,
+            "load_avg": [la, _load()], "cpus": os.cpu_count()}
+
+
+def bench_task_overhead() -> dict:
+    from pocketnav.fusion.methods import run_methods
+    from pocketnav.model import load_model
+    from pocketnav.pipeline import evaluate_run, write_tracks
+    from pocketnav.readers import load_session
+    from pocketnav.sim import load_scenario, simulate
+
+    d = Path(tempfile.mkdtemp(prefix="pn-bench-ovh-"))
+    try:
+        scen, model_path = _tiny(d)
+        (d / "long.toml").write_text(TINY.replace(
+            "[[2.0, 4.0], [12.0, 4.0]]",
+            "[[2.0, 4.0], [28.0, 4.0], [28.0, 16.0], [2.0, 16.0], [2.0, 6.0], [26.0, 6.0]]"))
+        recs = []
+        for s in range(6):
+            recs.append(simulate(load_scenario(d / "long.toml"), d / f"s{s}", seed=s)["walk"])
+        paths = [str(p) for p in recs]
+        model = load_model(model_path)
+        la = _load()
+
+        def direct() -> float:
+            t0 = time.perf_counter()
+            for i, p in enumerate(paths):
+                s = load_session(Path(p))
+                res = run_methods(s, model, METHODS, model.fusion)
+                m = evaluate_run(s, res)
+                o = d / "direct" / str(i)
+                o.mkdir(parents=True, exist_ok=True)
+                (o / "metrics.json").write_text(json.dumps(m, indent=2, default=str))
+                write_tracks(o, res, {"session": s.name})
+            return time.perf_counter() - t0
+
+        def spec(names: list[str]):
+            return parse_spec({"batch": {"name": "ovh", "methods": METHODS},
+                               "model": {"file": str(model_path)},
+                               "inputs": [{"paths": names}]}, "bench", d)
+
+        direct()  # warm this process
+        t_direct = min(direct() for _ in range(2))
+        t0 = time.perf_counter()
+        with Engine("local", workers=1) as eng:
+            t_start = time.perf_counter() - t0
+            run_batch(spec(paths[:1]), d / "warm", engine=eng, progress=False)  # warm the worker
+            runs = []
+            for k in range(2):
+                t1 = time.perf_counter()
+                run_batch(spec(paths), d / f"b{k}", engine=eng, progress=False)
+                runs.append(time.perf_counter() - t1)
+        t_batch = min(runs)
+    finally:
+        shutil.rmtree(d, ignore_errors=True)
+    ovh = t_batch / t_direct - 1.0
+    return {"name": "batch: per-task overhead over the pipeline called directly",
+            "ours_s": t_batch / len(paths), "baseline": "the same pipeline calls in-process",
+            "baseline_s": t_direct / len(paths), "target": "<= 5 % per task",
+            "met": ovh <= 0.05, "overhead_pct": 100 * ovh, "cluster_start_s": t_start,
+            "n_tasks": len(paths), "load_avg": [la, _load()]}
+
+
+def bench_scale() -> dict:
+    n = int(os.environ.get("PN_BENCH_BATCH_N", "1000"))
+    d = Path(tempfile.mkdtemp(prefix="pn-bench-scale-"))
+    try:
+        scen, model_path = _tiny(d)
+        spec = parse_spec({"batch": {"name": "scale", "methods": METHODS},
+                           "model": {"file": str(model_path)},
+                           "inputs": [{"scenario": str(scen), "first_seed": 0, "n_seeds": n}]},
+                          "bench", d)
+        la = _load()
+        t0 = time.perf_counter()
+        doc = run_batch(spec, d / "out", workers=2, progress=True)
+        dt = time.perf_counter() - t0
+        rows = (d / "out" / "table.csv").read_text().count("\n") - 1
+        mem = doc["scheduler_memory_mb"]
+        samples = json.loads((d / "out" / "batch.json").read_text())["scheduler_memory_mb"]
+    finally:
+        shutil.rmtree(d, ignore_errors=True)
+    growth = (mem["last"] or 0.0) - (mem.get("quarter") or mem["first"] or 0.0)
+    return {"name": f"batch: {n} short simulated recordings", "ours_s": dt,
+            "baseline": "-", "baseline_s": dt, "target": f"{n * len(METHODS)} rows, memory "
+            "growth <= 50 MB", "met": rows == n * len(METHODS) and growth <= 50.0,
+            "rows": rows, "recordings": n, "failed": doc["counts"]["failed"],
+            "scheduler_peak_mb": mem["peak"], "scheduler_memory_mb": samples,
+            "growth_mb": growth, "load_avg": [la, _load()]}
+
+
+def bench_kill_resume() -> dict:
+    d = Path(tempfile.mkdtemp(prefix="pn-bench-kill-"))
+    try:
+        scen, model_path = _tiny(d)
+        n = 12
+        (d / "spec.toml").write_text(f"""
+[batch]
+name = "kill"
+methods = {json.dumps(METHODS)}
+[model]
+file = "{model_path}"
+[[inputs]]
+scenario = "{scen}"
+first_seed = 0
+n_seeds = {n}
+""")
+        ref = run_batch(d / "spec.toml", d / "ref", workers=1, progress=False)
+        assert ref["counts"]["failed"] == 0
+        cmd = [sys.executable, "-c", "from pocketnav.cli import main; raise SystemExit(main())",
+               "batch", str(d / "spec.toml"), "--out", str(d / "out"), "--workers", "1",
+               "--no-progress"]
+        p = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL)
+        t0 = time.perf_counter()
+        done_before = 0
+        while time.perf_counter() - t0 < 900 and p.poll() is None:
+            done_before = len(list((d / "out").glob("*/manifest.json")))
+            if done_before >= n // 2:
+                break
+            time.sleep(0.2)
+        os.killpg(p.pid, signal.SIGKILL)
+        p.wait()
+        done_before = len(list((d / "out").glob("*/manifest.json")))
+        doc = run_batch(d / "spec.toml", d / "out", workers=1, progress=False)
+        same = (d / "out" / "table.csv").read_bytes() == (d / "ref" / "table.csv").read_bytes()
+        counts = doc["counts"]
+    finally:
+        shutil.rmtree(d, ignore_errors=True)
+    ok = same and counts["run"] == n - done_before and counts["reused"] == done_before
+    return {"name": "batch: killed half-way (SIGKILL), then restarted", "ours_s": 0.0,
+            "baseline": "-", "baseline_s": 0.0,
+            "target": "same table.csv as an uninterrupted run; only the unfinished re-run",
+            "met": ok, "complete_when_killed": done_before, "counts_after_restart": counts,
+            "table_identical": same}
+
+
+BENCHMARKS = [bench_five_seeds, bench_task_overhead, bench_scale, bench_kill_resume]
+
+if __name__ == "__main__":
+    only = sys.argv[1:]
+    for fn in BENCHMARKS:
+        if not only or any(k in fn.__name__ for k in only):
+            print(json.dumps(fn(), indent=1, default=str), flush=True)
