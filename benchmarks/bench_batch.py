@@ -71,6 +71,15 @@ def _load() -> float:
     return round(os.getloadavg()[0], 2)
 
 
+def _twice(kernels: dict) -> list[str]:
+    """The kernels more than one worker compiled (the on-disk cache should prevent it)."""
+    seen: dict[str, int] = {}
+    for w in kernels.values():
+        for k in w.get("compiled_kernels", []):
+            seen[k] = seen.get(k, 0) + 1
+    return sorted(k for k, c in seen.items() if c > 1)
+
+
 def _tiny(d: Path) -> tuple[Path, Path]:
     """The tiny one-walk scenario and a model calibrated (untuned) on its calibration walk."""
     from pocketnav.model import save_model
@@ -110,6 +119,7 @@ def bench_five_seeds() -> dict:
             "baseline": "the same spec with --workers 1", "baseline_s": t[1],
             "target": ">= 1.7x", "met": t[1] / t[2] >= 1.7 and same,
             "tables_identical": same, "kernels_2_workers": kernels,
+            "kernels_compiled_by_two_workers": _twice(kernels),
             "load_avg": [la, _load()], "cpus": os.cpu_count()}
 
 
@@ -187,7 +197,7 @@ def bench_scale() -> dict:
         dt = time.perf_counter() - t0
         rows = (d / "out" / "table.csv").read_text().count("\n") - 1
         mem = doc["scheduler_memory_mb"]
-        samples = json.loads((d / "out" / "batch.json").read_text())["scheduler_memory_mb"]
+        kernels = doc["kernels"]
     finally:
         shutil.rmtree(d, ignore_errors=True)
     growth = (mem["last"] or 0.0) - (mem.get("quarter") or mem["first"] or 0.0)
@@ -195,7 +205,8 @@ def bench_scale() -> dict:
             "baseline": "-", "baseline_s": dt, "target": f"{n * len(METHODS)} rows, memory "
             "growth <= 50 MB", "met": rows == n * len(METHODS) and growth <= 50.0,
             "rows": rows, "recordings": n, "failed": doc["counts"]["failed"],
-            "scheduler_peak_mb": mem["peak"], "scheduler_memory_mb": samples,
+            "scheduler_peak_mb": mem["peak"], "scheduler_memory_mb": mem, "kernels": kernels,
+            "kernels_compiled_by_two_workers": _twice(kernels),
             "growth_mb": growth, "load_avg": [la, _load()]}
 
 

@@ -162,15 +162,31 @@ class Engine:
     def n_workers(self) -> int:
         return len(self.client.scheduler_info(n_workers=-1)["workers"])
 
-    def submit(self, fn: Callable[..., Any], *args: Any, key: str, priority: int = 0) -> Any:
+    def submit(self, fn: Callable[..., Any], *args: Any, key: str) -> Any:
         """One task (``args`` may hold other tasks' futures: it waits for them)."""
-        return self.client.submit(fn, *args, key=key, pure=False, priority=priority)
+        return self.client.submit(fn, *args, key=key, pure=False)
 
-    def results(self, futures: Iterable[Any]) -> Iterator[tuple[str, Any]]:
-        """``(key, result or Failed)`` as the tasks finish, each result released at once."""
+    def results(self, submit: Iterable[Callable[[], Any]], window: int = 0
+                ) -> Iterator[tuple[str, Any]]:
+        """``(key, result or Failed)`` as the tasks finish, each result released at once.
+        ``submit`` yields functions that each submit one unit of work and return the future to
+        wait for; at most ``window`` of them are in flight (0: all at once)."""
         from distributed import KilledWorker, as_completed
 
-        for fut in as_completed(list(futures)):
+        pending = iter(submit)
+        ac = as_completed()
+
+        def push() -> bool:
+            nxt = next(pending, None)
+            if nxt is None:
+                return False
+            ac.add(nxt())
+            return True
+
+        n = 0
+        while (window <= 0 or n < window) and push():
+            n += 1
+        for fut in ac:
             key = str(fut.key)
             try:
                 res = fut.result()
@@ -180,9 +196,11 @@ class Engine:
             except Exception as exc:  # noqa: BLE001 - the task's own exception: its error entry
                 res = Failed(key, f"{type(exc).__name__}: {exc}")
             fut.release()
+            del fut
+            push()
             yield key, res
 
-    def kernel_stats(self) -> dict[str, dict[str, int]]:
+    def kernel_stats(self) -> dict[str, dict[str, Any]]:
         """:func:`kernel_cache_stats` of every worker (``{worker: {...}}``)."""
         return {str(k): v for k, v in self.client.run(kernel_cache_stats).items()}
 
@@ -194,23 +212,28 @@ def map_tasks(fn: Callable[..., Any], items: dict[str, tuple[Any, ...]], workers
     Failed}`` in the order of ``items``."""
     out: dict[str, Any] = {}
     with Engine(scheduler, workers, retries, processes) as eng:
-        futs = [eng.submit(fn, *args, key=k, priority=-i) for i, (k, args) in enumerate(items.items())]
-        for key, res in eng.results(futs):
+        thunks = (lambda k=k, a=a: eng.submit(fn, *a, key=k) for k, a in items.items())
+        for key, res in eng.results(thunks):
             out[key] = res
             if progress is not None:
                 progress.update(failed=isinstance(res, Failed))
     return {k: out[k] for k in items}
 
 
-def kernel_cache_stats() -> dict[str, int]:
-    """In this process: the pocketnav ``@njit`` kernels compiled here (a cache miss: machine code
-    built and written to the cache), loaded from the on-disk cache, and the process id."""
+def kernel_cache_stats() -> dict[str, Any]:
+    """In this process: how many pocketnav ``@njit`` kernels (x signatures) were compiled here (a
+    cache miss: machine code built and written to the cache) and loaded from the on-disk cache,
+    the names of the compiled ones, and the process id."""
     compiled = loaded = 0
+    names = []
     for d in _dispatchers([n for n in list(sys.modules) if n.startswith("pocketnav")]):
         st = d.stats
         compiled += sum(st.cache_misses.values())
         loaded += sum(st.cache_hits.values())
-    return {"compiled": compiled, "loaded": loaded, "pid": os.getpid()}
+        if st.cache_misses:
+            names.append(f"{d.py_func.__module__}.{d.py_func.__name__}")
+    return {"compiled": compiled, "loaded": loaded, "pid": os.getpid(),
+            "compiled_kernels": sorted(names)}
 
 
 def _dispatchers(modules: Iterable[str]) -> list[Any]:

@@ -154,9 +154,9 @@ def run_batch(spec_path: str | Path | BatchSpec, out: str | Path, scheduler: str
     atomic_write_text(out / ".batch" / "spec.json", json.dumps(
         {"sha256": spec.sha256, "spec": spec.raw}, indent=1, default=str) + "\n")
     run_id = uuid.uuid4().hex
-    ctx = _context(spec, out, run_id)
+    ctx, keys = _context(spec, out, run_id)
     recs = list(spec.recordings)
-    todo = [r for r in recs if not is_complete(out / r.name, ctx["keys"][r.name])]
+    todo = [r for r in recs if not is_complete(out / r.name, keys[r.name])]
     bar = Progress(len(recs), enabled=progress)
     bar.update(len(recs) - len(todo), reused=True)
     results: dict[str, dict[str, Any]] = {}
@@ -167,12 +167,11 @@ def run_batch(spec_path: str | Path | BatchSpec, out: str | Path, scheduler: str
                 _calibrate(spec, out, ctx)
             with (nullcontext(engine) if engine is not None else
                   Engine(scheduler, workers, spec.retries, processes)) as eng:
-                first: list[Any] = []
-                if len(todo) > 1 and eng.n_workers > 1 and not kernels_cached():
-                    first = _submit(eng, todo[:1], ctx)  # fills the kernel cache (engine doc)
-                    results.update(_collect(eng, first, todo, bar))
-                results.update(_collect(eng, _submit(eng, todo[len(first):], ctx, len(first)),
-                                        todo, bar))
+                n = eng.n_workers
+                first = 1 if len(todo) > 1 and n > 1 and not kernels_cached() else 0
+                if first:  # one worker fills the kernel cache first (engine docstring)
+                    results.update(_collect(eng, todo[:1], ctx, keys, bar, 1))
+                results.update(_collect(eng, todo[first:], ctx, keys, bar, 4 * n + 4))
                 kernels = eng.kernel_stats()
     rows: list[dict[str, Any]] = []
     for r in recs:
@@ -211,7 +210,10 @@ def _memory(samples: list[float]) -> dict[str, Any]:
             "last": samples[-1], "trace": [round(v, 1) for v in samples[::step]]}
 
 
-def _context(spec: BatchSpec, out: Path, run_id: str) -> dict[str, Any]:
+def _context(spec: BatchSpec, out: Path, run_id: str
+             ) -> tuple[dict[str, Any], dict[str, str]]:
+    """What every task gets (kept small: it travels with each task), and the recordings' task
+    keys (:func:`pocketnav.batch.store.task_key`)."""
     msha = _model_sha(spec)
     cal = spec.model.get("calibrate_on")
     ctx: dict[str, Any] = {
@@ -227,7 +229,7 @@ def _context(spec: BatchSpec, out: Path, run_id: str) -> dict[str, Any]:
                                 "calibration_walk")}
     base["model"] = msha or (task_key({"calibrate_on": _cal_shas(cal)}) if cal else None)
     # the input's content, not where it lies: a moved data folder is still complete
-    ctx["keys"] = {r.name: task_key({**base, **r.to_dict(), "path": None,
+    keys = {r.name: task_key({**base, **r.to_dict(), "path": None,
                                      "input": shas.get(r.name)})
                    for r in spec.recordings}
     if ctx["venue"]:
@@ -235,7 +237,7 @@ def _context(spec: BatchSpec, out: Path, run_id: str) -> dict[str, Any]:
 
         _, locs, _ = site([Path(r.path) for r in spec.recordings])
         ctx["ble_locations"] = locs
-    return ctx
+    return ctx, keys
 
 
 def _cal_shas(paths: list[str]) -> list[str]:
@@ -254,12 +256,15 @@ def _calibrate(spec: BatchSpec, out: Path, ctx: dict[str, Any]) -> None:
     save_model(model, out / "model.json")
 
 
-def _collect(eng: Engine, futs: list[Any], todo: list[Any], bar: Progress
-             ) -> dict[str, dict[str, Any]]:
-    """The recordings' results as they finish (a dead worker's task: its error row)."""
+def _collect(eng: Engine, todo: list[Any], ctx: dict[str, Any], keys: dict[str, str],
+             bar: Progress, window: int) -> dict[str, dict[str, Any]]:
+    """Run the recordings, at most ``window`` at a time (so the scheduler holds a bounded number
+    of tasks however long the spec), earliest first (a killed batch leaves the tail unfinished);
+    their results as they finish (a dead worker's task: its error row)."""
     paths = {r.name: r.path for r in todo}
     out: dict[str, dict[str, Any]] = {}
-    for key, res in eng.results(futs):
+    thunks = (lambda r=r: _submit(eng, r, ctx, keys[r.name]) for r in todo)
+    for key, res in eng.results(thunks, window):
         name = key.split("/", 1)[1]
         if isinstance(res, Failed):
             res = {"rows": [{"recording": name, "walk": "", "method": "", "status": "error",
@@ -269,21 +274,14 @@ def _collect(eng: Engine, futs: list[Any], todo: list[Any], bar: Progress
     return out
 
 
-def _submit(eng: Engine, todo: list[Any], ctx: dict[str, Any], start: int = 0) -> list[Any]:
-    """The tasks of the recordings; the results to wait for (one per recording). Earlier
-    recordings first (``priority``), so a killed batch leaves the tail unfinished."""
-    finals = []
-    for i, r in enumerate(todo, start):
-        d = r.to_dict()
-        if r.kind == "file":
-            finals.append(eng.submit(run_file, d, ctx, key=f"run/{r.name}", priority=-i))
-            continue
-        prep = eng.submit(prepare_sim, d, ctx, key=f"prepare/{r.name}", priority=-i)
-        walks = [eng.submit(eval_walk, prep, d, w, ctx, key=f"walk-{w}/{r.name}", priority=-i)
-                 for w in r.walks]
-        finals.append(eng.submit(finish_sim, d, ctx, prep, *walks, key=f"finish/{r.name}",
-                                 priority=-i))
-    return finals
+def _submit(eng: Engine, r: Any, ctx: dict[str, Any], key: str) -> Any:
+    """The tasks of one recording; the one to wait for."""
+    d = {**r.to_dict(), "key": key}
+    if r.kind == "file":
+        return eng.submit(run_file, d, ctx, key=f"run/{r.name}")
+    prep = eng.submit(prepare_sim, d, ctx, key=f"prepare/{r.name}")
+    walks = [eng.submit(eval_walk, prep, d, w, ctx, key=f"walk-{w}/{r.name}") for w in r.walks]
+    return eng.submit(finish_sim, d, ctx, prep, *walks, key=f"finish/{r.name}")
 
 
 def _stat(vals: list[Any]) -> dict[str, float | None]:

@@ -93,7 +93,7 @@ def run_file(rec: dict[str, Any], ctx: dict[str, Any]) -> dict[str, Any]:
     try:
         with atomic_dir(out / rec["name"], overwrite=True) as tmp:
             rows = (_venue_file if ctx.get("venue") else _model_file)(rec, ctx, tmp)
-            _finish(tmp, rows, ctx["keys"][rec["name"]])
+            _finish(tmp, rows, rec["key"])
     except Exception as exc:  # noqa: BLE001 - the recording's failure is its error row
         return {"rows": [error_row(rec, exc)]}
     return {"rows": rows}
@@ -248,7 +248,7 @@ def finish_sim(rec: dict[str, Any], ctx: dict[str, Any], prep: dict[str, Any],
             if ctx["keep_sessions"]:
                 shutil.copytree(work / "sessions", tmp / "sessions")
             _results(rec, ctx, prep, paths, work, tmp)
-            _finish(tmp, rows, ctx["keys"][rec["name"]])
+            _finish(tmp, rows, rec["key"])
     except Exception as exc:  # noqa: BLE001 - the recording's failure is its error row
         return {"rows": [error_row(rec, exc)]}
     finally:
