@@ -138,7 +138,8 @@ def bench_task_overhead() -> dict:
             "[[2.0, 4.0], [28.0, 4.0], [28.0, 16.0], [2.0, 16.0], [2.0, 6.0], [26.0, 6.0]]"))
         recs = []
         for s in range(6):
-            recs.append(simulate(load_scenario(d / "long.toml"), d / f"s{s}", seed=s)["walk"])
+            f = simulate(load_scenario(d / "long.toml"), d / f"s{s}", seed=s)["walk"]
+            recs.append(shutil.move(f, d / "recs" / f"walk{s}"))
         paths = [str(p) for p in recs]
         model = load_model(model_path)
         la = _load()
