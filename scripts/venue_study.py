@@ -5,7 +5,9 @@ from the other routes only -- which itself chooses the filter's settings by an i
 over those routes -- and every logfile of the left-out route is tracked with every venue method and
 scored like the competition. Nothing is chosen with the route being scored.
 
-    OMP_NUM_THREADS=1 .venv/bin/python scripts/venue_study.py --out OUT [--routes 21 23]
+    OMP_NUM_THREADS=1 .venv/bin/python scripts/venue_study.py --out OUT [--routes 21 23] [--workers 2]
+
+The folds run in parallel as tasks of the batch engine (``pocketnav.batch.Engine``, docs/batch.md).
 
 writes ``OUT/venue_study.json`` (per trial, per route and pooled statistics, the settings each fold
 chose, version, commit and the SHA-256 of every input) and ``OUT/venue_study_tables.md``.
@@ -48,7 +50,39 @@ def _stats(errs: list[dict[str, Any]]) -> dict[str, Any]:
     return {k: sc[k] for k in ("p75_m", "cep50_m", "cep95_m", "floor_hit", "n_points")}
 
 
-def run(root: Path, routes: Sequence[str] | None = None, log: Any = None) -> dict[str, Any]:
+def fold(r: str, names: list[str], walks: dict[str, Any], frame: Any,
+         documented: dict[str, Any]) -> dict[str, Any]:
+    """One fold: a venue from every route but ``r``, then ``r``'s walks tracked and scored."""
+    t = time.perf_counter()
+    train = [w for n, w in walks.items() if route_of(n) != r]
+    v = build_venue(train, frame, documented)
+    info = {"chosen": v.cv.get("chosen"), "weinberg_k": v.weinberg_k,
+            "per_device": v.per_device,
+            "heading_offset_deg": float(np.degrees(v.heading_offset_rad)),
+            "levels_hpa": {str(k): x for k, x in v.levels_hpa.items()},
+            "build_s": round(time.perf_counter() - t, 1)}
+    trials: dict[str, Any] = {}
+    errs: dict[str, list[dict[str, Any]]] = {}
+    for n in names:
+        w = walks[n]
+        lm = w.landmarks
+        assert lm is not None
+        trials[n] = {"route": r, "methods": {}, "notes": list(w.notes)}
+        for m in METHODS:
+            tr = track_walk(w, v, m)
+            e = landmark_errors(tr.t_s, tr.xy_m, tr.extra["floor"], lm.t_s,
+                                np.column_stack([lm.x_m, lm.y_m]), w.landmarks_floor, skip=1)
+            errs.setdefault(m, []).append(e)
+            trials[n]["methods"][m] = _stats([e])
+    return {"fold": info, "trials": trials, "errs": errs, "n_train": len(train)}
+
+
+def run(root: Path, routes: Sequence[str] | None = None, log: Any = None,
+        workers: int = 2) -> dict[str, Any]:
+    """The study; the folds run as tasks of the batch engine (``workers`` LocalCluster
+    processes; the prepared walks are sent to each worker once)."""
+    from pocketnav.batch import Engine, Failed
+
     infos = [i for i in ipin2023.discover(root) if ROUTE.search(i.trial_id)]
     if routes:
         infos = [i for i in infos if route_of(i.trial_id) in set(routes)]
@@ -61,32 +95,27 @@ def run(root: Path, routes: Sequence[str] | None = None, log: Any = None) -> dic
     by_route: dict[str, list[str]] = {}
     for n in walks:
         by_route.setdefault(route_of(n), []).append(n)
+    done: dict[str, dict[str, Any]] = {}
+    with Engine("local", workers) as eng:
+        [shared] = eng.client.scatter([walks], broadcast=True)
+        thunks = (lambda r=r, names=names: eng.submit(fold, r, names, shared, frame, documented,
+                                                      key=f"fold/{r}")
+                  for r, names in sorted(by_route.items()))
+        for key, res in eng.results(thunks):
+            r = key.split("/", 1)[1]
+            if isinstance(res, Failed):
+                raise RuntimeError(f"route {r}: {res.reason}")
+            done[r] = res
+            if log:
+                log(f"route {r}: venue from {res['n_train']} walks in {res['fold']['build_s']} s, "
+                    f"chosen {res['fold']['chosen']}")
     trials: dict[str, Any] = {}
     folds: dict[str, Any] = {}
     errs: dict[str, dict[str, list[dict[str, Any]]]] = {}
-    for r, names in sorted(by_route.items()):
-        t = time.perf_counter()
-        train = [w for n, w in walks.items() if route_of(n) != r]
-        v = build_venue(train, frame, documented)
-        folds[r] = {"chosen": v.cv.get("chosen"), "weinberg_k": v.weinberg_k,
-                    "per_device": v.per_device,
-                    "heading_offset_deg": float(np.degrees(v.heading_offset_rad)),
-                    "levels_hpa": {str(k): x for k, x in v.levels_hpa.items()},
-                    "build_s": round(time.perf_counter() - t, 1)}
-        if log:
-            log(f"route {r}: venue from {len(train)} walks in {folds[r]['build_s']} s, chosen "
-                f"{v.cv.get('chosen')}")
-        for n in names:
-            w = walks[n]
-            lm = w.landmarks
-            assert lm is not None
-            trials[n] = {"route": r, "methods": {}, "notes": list(w.notes)}
-            for m in METHODS:
-                tr = track_walk(w, v, m)
-                e = landmark_errors(tr.t_s, tr.xy_m, tr.extra["floor"], lm.t_s,
-                                    np.column_stack([lm.x_m, lm.y_m]), w.landmarks_floor, skip=1)
-                errs.setdefault(r, {}).setdefault(m, []).append(e)
-                trials[n]["methods"][m] = _stats([e])
+    for r in sorted(by_route):  # the serial loop's order, whatever order the folds finished in
+        folds[r] = done[r]["fold"]
+        trials.update(done[r]["trials"])
+        errs[r] = done[r]["errs"]
     per_route = {r: {m: _stats(e) for m, e in d.items()} for r, d in errs.items()}
     pooled = {m: _stats([e for d in errs.values() for e in d[m]]) for m in METHODS}
     stairs = {m: _stats([e for r, d in errs.items() if r in STAIRS for e in d[m]])
@@ -151,6 +180,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--data", type=Path, default=Path("../shared/data/ipin2023"))
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--routes", nargs="*")
+    ap.add_argument("--workers", type=int, default=2, help="batch engine worker processes")
     ap.add_argument("--tables-from", type=Path, help="only regenerate the tables of a JSON")
     a = ap.parse_args(argv)
     if a.tables_from is not None:
@@ -158,7 +188,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         (a.out / "venue_study_tables.md").write_text(md, encoding="utf-8")
         print(md)
         return 0
-    res = run(a.data, a.routes, log=lambda s: print(s, file=sys.stderr, flush=True))
+    res = run(a.data, a.routes, log=lambda s: print(s, file=sys.stderr, flush=True),
+              workers=a.workers)
     try:
         commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
                                 check=True).stdout.strip()

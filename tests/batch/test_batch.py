@@ -244,3 +244,19 @@ def test_the_progress_line_without_a_terminal_has_counts_and_time_left():
     assert re.search(r"1/4 recordings \(1 reused, 0 failed\) elapsed 0m00s, left ", lines[0])
     assert re.search(r"4/4 recordings \(1 reused, 1 failed\) elapsed \d+m\d\ds, left 0m00s$",
                      lines[1])
+
+
+def _square_or_fail(x: int) -> int:
+    if x == 3:
+        raise ValueError("three")
+    return x * x
+
+
+def test_map_tasks_keeps_the_order_and_isolates_a_failing_task():
+    from pocketnav.batch import Failed, map_tasks
+
+    got = map_tasks(_square_or_fail, {f"k{i}": (i,) for i in range(5)}, workers=2,
+                    processes=False)
+    assert list(got) == ["k0", "k1", "k2", "k3", "k4"]
+    assert [got[k] for k in ("k0", "k1", "k2", "k4")] == [0, 1, 4, 16]
+    assert isinstance(got["k3"], Failed) and got["k3"].reason == "ValueError: three"
