@@ -260,3 +260,13 @@ def test_map_tasks_keeps_the_order_and_isolates_a_failing_task():
     assert list(got) == ["k0", "k1", "k2", "k3", "k4"]
     assert [got[k] for k in ("k0", "k1", "k2", "k4")] == [0, 1, 4, 16]
     assert isinstance(got["k3"], Failed) and got["k3"].reason == "ValueError: three"
+
+
+def test_the_default_methods_are_the_demos_not_the_map_aware_ones():
+    from pocketnav.batch import parse_spec
+    from pocketnav.fusion.methods import TABLE, map_free_names
+
+    spec = parse_spec({"batch": {"name": "d"},
+                       "inputs": [{"scenario": "paper-replica", "seeds": [1]}]}, "t.toml")
+    assert spec.methods == map_free_names() and set(TABLE) - set(spec.methods)
+    assert all(not TABLE[m].needs_plan for m in spec.methods)
