@@ -153,10 +153,25 @@ def test_hostile_input_gets_a_4xx_with_the_reason(ipin_venue, short_log):
         assert r.status_code == 409 and "closed" in r.json()["detail"]
 
 
+def test_a_session_over_its_batch_rate_gets_429_and_its_neighbour_does_not(ipin_venue, short_log):
+    good = _batches(short_log, 5.0)[:3]
+    slow = Limits(batches_per_s=1e-6, burst=2)  # two batches, then none for days
+    with TestClient(create_app(ipin_venue[1], limits=slow)) as c:
+        (sid, auth), (other, oauth) = _session(c), _session(c)
+        text = {"Content-Type": "text/plain"}
+        codes = [c.post(f"/sessions/{sid}/batches", content=b, headers=auth | text).status_code
+                 for b in good]
+        assert codes[:2] == [200, 200] and codes[2] == 429
+        r = c.post(f"/sessions/{other}/batches", content=good[0], headers=oauth | text)
+        assert r.status_code == 200
+
+
 def test_fuzzed_bodies_never_break_the_service(ipin_venue, short_log):
     rng = np.random.default_rng(7)
     good = _batches(short_log, 5.0)[:3]
-    with TestClient(create_app(ipin_venue[1]), raise_server_exceptions=False) as c:
+    # the rate limit has its own test: here 150 bodies may come as fast as the machine posts them
+    fast = Limits(batches_per_s=1e9, burst=10**9)
+    with TestClient(create_app(ipin_venue[1], limits=fast), raise_server_exceptions=False) as c:
         sid, auth = _session(c)
         ref_sid, ref = _session(c)
         lines = good[1].splitlines()
