@@ -56,6 +56,9 @@ def test_venue_build_writes_a_venue_with_its_survey_and_side_files(venue, site, 
     assert "leave-route-out over 2 routes" in v["cv"]["protocol"]
     docs = [t for t in v["transmitters"].values() if t.get("position_source") == "documented"]
     assert docs and all("documented_vs_estimate_m" in t for t in docs)
+    # the pf method's corridor width, learnt from the survey's own stretches (not the 3 m default)
+    wk = v["config"]["walkable"]
+    assert wk["n_stretches"] > 0 and 1.0 <= wk["width_m"] <= 8.0 and wk["width_m"] != 3.0
 
 
 def test_track_a_logfile_in_the_venue_and_write_the_submission(venue, site, tmp_path, capsys):

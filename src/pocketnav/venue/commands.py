@@ -30,6 +30,7 @@ from pocketnav.venue.io import site as site_files
 from pocketnav.venue.model import Venue
 from pocketnav.venue.track import METHODS, track_walk
 from pocketnav.venue.walk import prepare
+from pocketnav.venue.walkable import attach_walkable
 
 
 def venue_build(paths: Sequence[Path], out: Path, references: Path | None = None,
@@ -51,6 +52,7 @@ def venue_build(paths: Sequence[Path], out: Path, references: Path | None = None
             for (p, _), w in zip(read, walks, strict=True)
             if w.landmarks is not None and len(w.landmarks) >= 2 and w.landmarks_floor is not None]
     v = build_venue(walks, frame, documented, survey_info=info)
+    attach_walkable(v, walks)  # the pf method's corridor width and stairs, from the same survey
     v.config.update({"side_files": side, "unreadable": failed})
     v.notes += [f"{f['file']}: not read ({f['error']})" for f in failed]
     building = sorted({int(b) for _, s in read for b in s.meta.get("landmarks_building") or []})
