@@ -97,6 +97,19 @@ def _wrap(a: float) -> float:
 
 
 @njit(cache=True)
+def _axis_offset(dirs, h):  # type: ignore[no-untyped-def]
+    """The signed angle from heading ``h`` to the nearest of the directions ``dirs`` taken both
+    ways (``theta_j`` or ``theta_j + pi``); 1e9 without directions."""
+    best = 1e9
+    for q in range(len(dirs)):
+        for half in range(2):
+            d = _wrap(dirs[q] + half * np.pi - h)
+            if abs(d) < abs(best):
+                best = d
+    return best
+
+
+@njit(cache=True)
 def _venue_loop(kind, step_len, step_psi, straight, fix_xy, x0, P0, len_frac, psi_var,  # type: ignore[no-untyped-def]
                 bias_var, fix_var, fix_gate, dirs, hde_gate, hde_var, seg, seg_floor, ev_floor,
                 corr_gate, corr_var, corr_tol, hde_yaw_gate):
@@ -136,19 +149,8 @@ def _venue_loop(kind, step_len, step_psi, straight, fix_xy, x0, P0, len_frac, ps
             Fs[j] = F
             j += 1
             if hde_gate > 0.0 and straight[i]:
-                hh = step_psi[i] + x[2]
-                best = 1e9
-                for q in range(len(dirs)):
-                    for half in range(2):
-                        d = _wrap(dirs[q] + half * np.pi - hh)
-                        if abs(d) < abs(best):
-                            best = d
-                raw = 1e9  # the same offset of the step's own heading, without the bias
-                for q in range(len(dirs)):
-                    for half in range(2):
-                        d = _wrap(dirs[q] + half * np.pi - step_psi[i])
-                        if abs(d) < abs(raw):
-                            raw = d
+                best = _axis_offset(dirs, step_psi[i] + x[2])
+                raw = _axis_offset(dirs, step_psi[i])  # the step's own heading, without the bias
                 if abs(best) < hde_gate and abs(raw) < hde_yaw_gate:
                     S = P[2, 2] + hde_var
                     K = P[:, 2] / S

@@ -156,16 +156,13 @@ def straight_steps(psi: FloatArray) -> NDArray[np.bool_]:
 def _events(walk: Walk, venue: Venue, t0: float, fix_t: FloatArray, fix_xy: FloatArray
             ) -> tuple[FloatArray, NDArray[np.int64], FloatArray, FloatArray, FloatArray,
                        NDArray[np.bool_]]:
-    st = walk.steps_t_s > t0
-    if walk.step_yaw_rad is None:
-        st[:] = False
+    t_st, len_st, psi_st = walk.steps_with(*venue.pdr_for(walk.device))
+    st = t_st > t0
     n_s, n_f = int(st.sum()), len(fix_t)
-    t = np.concatenate([walk.steps_t_s[st], fix_t])
+    t = np.concatenate([t_st[st], fix_t])
     kind = np.concatenate([np.full(n_s, STEP), np.full(n_f, FIX)]).astype(np.int64)
-    k_w, offset = venue.pdr_for(walk.device)
-    length = np.concatenate([k_w * walk.weinberg[st], np.zeros(n_f)])
-    psi = np.concatenate([(walk.step_yaw_rad[st] + offset)
-                          if walk.step_yaw_rad is not None else np.zeros(0), np.zeros(n_f)])
+    length = np.concatenate([len_st[st], np.zeros(n_f)])
+    psi = np.concatenate([psi_st[st], np.zeros(n_f)])
     xy = np.vstack([np.zeros((n_s, 2)), fix_xy.reshape(-1, 2)])
     straight = np.concatenate([straight_steps(psi[:n_s]), np.zeros(n_f, bool)])
     order = np.argsort(t, kind="stable")  # a step before a fix at the same time

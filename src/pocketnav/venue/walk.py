@@ -77,6 +77,16 @@ class Walk:
         lm = self.landmarks
         return float(lm.t_s[0]) if lm is not None and len(lm) else self.session.t_start_s
 
+    def steps_with(self, weinberg_k: float, heading_offset_rad: float
+                   ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Step times, lengths (``weinberg_k`` x the Weinberg factor) and headings (the phone's
+        yaw + ``heading_offset_rad``) of a venue's step model (:meth:`Venue.pdr_for`); no steps
+        without the yaw."""
+        if self.step_yaw_rad is None:
+            return np.zeros(0), np.zeros(0), np.zeros(0)
+        return (self.steps_t_s, weinberg_k * self.weinberg,
+                self.step_yaw_rad + heading_offset_rad)
+
     def vectors(self, windows_s: dict[str, float]) -> EpochRss:
         """Causal per-epoch RSS vectors with these windows (computed once, then cached)."""
         key = tuple(sorted((k, float(v)) for k, v in windows_s.items()))

@@ -47,12 +47,8 @@ PF_CONFIG = ParticleConfig(n_particles=1000, seed=0)
 
 def _steps(walk: Walk, venue: Venue) -> tuple[FloatArray, FloatArray]:
     """Step times and (S, 2) step vectors of a walk (no yaw: none)."""
-    if walk.step_yaw_rad is None:
-        return np.zeros(0), np.zeros((0, 2))
-    k_w, off = venue.pdr_for(walk.device)
-    L = k_w * np.asarray(walk.weinberg, float)
-    psi = np.asarray(walk.step_yaw_rad, float) + off
-    return np.asarray(walk.steps_t_s, float), np.column_stack([L * np.cos(psi), L * np.sin(psi)])
+    t, L, psi = walk.steps_with(*venue.pdr_for(walk.device))
+    return t, np.column_stack([L * np.cos(psi), L * np.sin(psi)])
 
 
 def survey_walkable(walks: Sequence[Walk], venue: Venue) -> dict[str, Any]:
