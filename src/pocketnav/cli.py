@@ -429,6 +429,13 @@ def _forget_unhandled_interrupt() -> None:
     eval("0")  # noqa: S307 - a constant: only its side effect on the interpreter's flag matters
 
 
+def _aborted() -> int:
+    """Say so and give the interrupt's exit code (130)."""
+    print("pocketnav: aborted", file=sys.stderr)
+    _forget_unhandled_interrupt()
+    return 130
+
+
 def _interrupted(exc: BaseException) -> bool:
     """Whether ``exc`` was raised while handling a Ctrl-C (numba's import turns a
     KeyboardInterrupt inside it into ``ImportError: numba._devicearray failed to import``)."""
@@ -456,14 +463,10 @@ def main(argv: list[str] | None = None) -> int:
     except typer.Exit as exc:
         return int(exc.exit_code or 0)
     except (typer.Abort, KeyboardInterrupt):
-        print("pocketnav: aborted", file=sys.stderr)
-        _forget_unhandled_interrupt()
-        return 130
+        return _aborted()
     except Exception as exc:  # click usage errors and the unexpected
         if _interrupted(exc):  # a Ctrl-C inside an import that re-raised it as ImportError
-            print("pocketnav: aborted", file=sys.stderr)
-            _forget_unhandled_interrupt()
-            return 130
+            return _aborted()
         if _is_click_usage_error(exc):
             exc.show()  # type: ignore[attr-defined]
             return int(exc.exit_code)  # type: ignore[attr-defined]
