@@ -29,7 +29,6 @@ from pocketnav.venue.model import Venue
 from pocketnav.venue.walk import Walk
 from pocketnav.walkable import WalkableSpace
 from pocketnav.walkable.survey import (
-    ANYWHERE_RADIUS_M,
     CONNECTOR_RADIUS_M,
     fitted_stretch,
     from_corridors,
@@ -92,10 +91,7 @@ def walkable_of(venue: Venue, extra_floors: Sequence[int] = ()) -> WalkableSpace
     floors = sorted(set(venue.levels_hpa) | set(venue.corridor_floor.tolist()) | set(extra_floors))
     conn = np.asarray(info.get("connectors") or [], float).reshape(-1, 5)
     if "connectors" not in info and len(floors) > 1:  # unknown stairs: a change anywhere
-        seg = venue.corridors
-        c = (np.mean(seg[:, :2], axis=0) if len(seg) else np.zeros(2))
-        conn = np.array([[c[0], c[1], 2 * ANYWHERE_RADIUS_M, a, b]
-                         for a in floors for b in floors if a < b])
+        conn = np.array([[0.0, 0.0, np.inf, a, b] for a in floors for b in floors if a < b])
     return from_corridors(venue.corridors, venue.corridor_floor, width, conn, floors=floors)
 
 

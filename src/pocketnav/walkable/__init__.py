@@ -55,7 +55,8 @@ class WalkableSpace:
         The floor number of each layer of ``free``.
     connectors : (C, 5) float
         ``x_m, y_m, radius_m, floor_a, floor_b``: a particle may change between ``floor_a`` and
-        ``floor_b`` only within ``radius_m`` of ``(x_m, y_m)``.
+        ``floor_b`` only within ``radius_m`` of ``(x_m, y_m)`` (``inf``: anywhere, for a venue
+        whose stairs are unknown).
     walls_m : (W, 5) float
         ``x0, y0, x1, y1, floor`` of the plan's walls (empty for a survey-learnt space).
     source : str

@@ -29,9 +29,6 @@ SURVEY_CELL_M = 0.25
 MIN_WIDTH_M = 1.5
 MAX_WIDTH_M = 8.0
 CONNECTOR_RADIUS_M = 4.0
-ANYWHERE_RADIUS_M = 1e6
-"""A connector at least this wide is "a floor change anywhere" (a venue whose stairs are unknown):
-it neither widens the grid nor makes its disc walkable."""
 WALL_CLEARANCE_M = 0.5
 """How far from a wall the outermost walked line runs, m (a shoulder's width)."""
 
@@ -91,7 +88,7 @@ def from_corridors(segments: FloatArray, seg_floor: NDArray[np.int64], width_m: 
     ends = np.column_stack([seg[:, 0], seg[:, 1], seg[:, 0] + seg[:, 4] * seg[:, 2],
                             seg[:, 1] + seg[:, 4] * seg[:, 3]])
     conn = np.zeros((0, 5)) if connectors is None else np.asarray(connectors, float).reshape(-1, 5)
-    disc = conn[conn[:, 2] < ANYWHERE_RADIUS_M]  # the connectors with a place of their own
+    disc = conn[np.isfinite(conn[:, 2])]  # an infinite radius is "anywhere": no disc, no grid
     pts = np.vstack([ends[:, :2], ends[:, 2:], disc[:, :2]]) if len(ends) else disc[:, :2]
     if not len(pts):
         raise InputError("from_corridors: no corridor segment nor connector to place the grid on")
