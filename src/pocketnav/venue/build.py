@@ -320,8 +320,7 @@ def choose_settings(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGri
                     base: VenueEkfParams = VenueEkfParams()) -> dict[str, Any]:
     """Leave-route-out choice of the fused filter's settings (module docstring)."""
     rts = sorted(set(labels))
-    errs: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
-    walk_route: dict[tuple[Any, ...], list[str]] = {}  # the route of each entry of errs
+    errs: dict[tuple[Any, ...], list[tuple[str, dict[str, Any]]]] = {}  # (route, errors) per walk
     for r in rts:
         train = [w for w, lab in zip(walks, labels, strict=True) if lab != r]
         test = [w for w, lab in zip(walks, labels, strict=True) if lab == r]
@@ -355,12 +354,10 @@ def choose_settings(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGri
                                       hde_gate_rad=float(np.radians(gate)))
                         ev = filter_events(v, t0, p0, evs[per_dev], fl, prm)
                         errs.setdefault((win, k, rad, per_dev, sig, gate, cg), []).append(
-                            score_walk(w, ev))
-                        walk_route.setdefault((win, k, rad, per_dev, sig, gate, cg),
-                                              []).append(r)
+                            (r, score_walk(w, ev)))
     table = []
     for (win, k, rad, per_dev, sig, gate, cg), e in errs.items():
-        sc = competition_score(e)
+        sc = competition_score([x for _, x in e])
         table.append({"windows_s": dict(win), "k": k, "per_device_k": per_dev,
                       "knn_radius_m": None if not np.isfinite(rad) else rad,
                       "fix_sigma_m": None if not np.isfinite(sig) else sig, "hde_gate_deg": gate,
@@ -370,8 +367,8 @@ def choose_settings(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGri
     if not ok:
         raise InputError("venue build: no setting could be scored in the leave-route-out")
     best = min(ok, key=lambda i: table[i]["p75_m"])  # ties: the first in grid order
-    key = list(errs)[best]
-    se = route_bootstrap_se(errs[key], walk_route[key], rts)
+    by_walk = list(errs.values())[best]
+    se = route_bootstrap_se([e for _, e in by_walk], [r for r, _ in by_walk], rts)
     within = [i for i in ok if table[i]["p75_m"] <= table[best]["p75_m"] + se]
     chosen = min(within, key=lambda i: (n_parts(table[i]), table[i]["p75_m"]))
     return {"protocol": f"leave-route-out over {len(rts)} routes of {len(walks)} survey walks; "
