@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import glob
+import hashlib
 import io
 import os
 import shutil
@@ -329,3 +330,18 @@ def atomic_write_text(dest: str | Path, text: str) -> None:
         if isinstance(exc, OSError):
             raise _os_error(exc, dest) from None
         raise
+
+
+def file_sha256(path: str | Path) -> str:
+    """SHA-256 (hex) of a file read in 1 MiB blocks, or of a folder: every file under it in
+    sorted order, each as its relative POSIX path, a NUL byte and its bytes."""
+    path = Path(path)
+    h = hashlib.sha256()
+    files = [(q, q.relative_to(path).as_posix().encode() + b"\0")
+             for q in sorted(path.rglob("*")) if q.is_file()] if path.is_dir() else [(path, b"")]
+    for q, head in files:
+        h.update(head)
+        with open(q, "rb") as fh:
+            while block := fh.read(1 << 20):
+                h.update(block)
+    return h.hexdigest()

@@ -24,11 +24,11 @@ from typing import Any
 import numpy as np
 
 from pocketnav import __version__
-from pocketnav.csvio import atomic_dir
+from pocketnav.csvio import atomic_dir, file_sha256
 from pocketnav.errors import PocketnavError
 from pocketnav.metrics import competition_score, landmark_errors
 from pocketnav.venue.commands import track_text
-from pocketnav.venue.io import expand, read_recording, sha256
+from pocketnav.venue.io import expand, read_recording
 from pocketnav.venue.io import site as site_files
 from pocketnav.venue.model import Venue
 from pocketnav.venue.track import CAUSAL, METHODS, track_walk
@@ -60,7 +60,7 @@ def evaluate_folder(venue_path: Path, data: Path, methods: tuple[str, ...] = MET
         stem = p.stem if p.is_file() else p.name
         entry: dict[str, Any] = {"methods": {}, "notes": []}
         trials[stem] = entry
-        inputs.append({"file": str(p), "sha256": sha256(p)})
+        inputs.append({"file": str(p), "sha256": file_sha256(p)})
         try:
             walk = prepare(read_recording(p, venue.frame, locs))
         except PocketnavError as exc:
@@ -91,7 +91,7 @@ def evaluate_folder(venue_path: Path, data: Path, methods: tuple[str, ...] = MET
     res: dict[str, Any] = {"trials": trials, "pooled": stats,
            "causal_methods": [m for m in methods if m in CAUSAL],
            "offline_methods": [m for m in methods if m not in CAUSAL],
-           "venue": str(venue_path), "venue_sha256": sha256(venue_path), "data": str(data),
+           "venue": str(venue_path), "venue_sha256": file_sha256(venue_path), "data": str(data),
            "side_files": side, "inputs": inputs, "version": __version__,
            "scoring": "IPIN: latest 2 Hz estimate at or before each landmark press but the first; "
                       "horizontal error + 15 m per floor error; p75 with numpy method='hazen'"}

@@ -37,13 +37,12 @@ from pocketnav.batch.store import (
     COLUMNS,
     ROWS,
     attempts,
-    file_sha256,
     format_rows,
     is_complete,
     task_key,
 )
 from pocketnav.batch.tasks import eval_walk, finish_sim, prepare_sim, run_file
-from pocketnav.csvio import atomic_write_text
+from pocketnav.csvio import atomic_write_text, file_sha256
 from pocketnav.errors import InputError
 from pocketnav.outputs import MARKER, written_by_pocketnav
 

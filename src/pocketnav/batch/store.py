@@ -18,8 +18,9 @@ from pathlib import Path
 from typing import Any
 
 from pocketnav import __version__
+from pocketnav.csvio import file_sha256
 
-__all__ = ["MANIFEST", "COLUMNS", "file_sha256", "task_key", "write_manifest", "is_complete",
+__all__ = ["MANIFEST", "COLUMNS", "task_key", "write_manifest", "is_complete",
            "note_attempt", "attempts", "format_rows", "ROWS"]
 
 MANIFEST = "manifest.json"
@@ -30,14 +31,6 @@ COLUMNS = ("recording", "walk", "method", "status", "rmse_m", "p90_m", "p75_m", 
            "error", "file", "line")
 """The merged table's columns (``table.csv``): one row per recording x walk x method, or one
 error row per failed recording (``status`` = ``error``, with ``error``, ``file`` and ``line``)."""
-
-
-def file_sha256(path: str | Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def task_key(parts: dict[str, Any]) -> str:

@@ -33,7 +33,6 @@ the same state (the run is a function of the records).
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 from pathlib import Path
@@ -42,6 +41,7 @@ from typing import Any
 import numpy as np
 
 from pocketnav import __version__
+from pocketnav.csvio import file_sha256
 from pocketnav.errors import InputError
 from pocketnav.fusion.methods import TABLE, method_spec, run_methods
 from pocketnav.live.records import (
@@ -159,8 +159,7 @@ class Tracker:
     def from_file(cls, path: str | Path, method: str, **kw: Any) -> Tracker:
         """A tracker on a venue or model file (its SHA-256 goes into checkpoints)."""
         p = Path(path)
-        return cls(load_source(p), method, source_sha256=hashlib.sha256(p.read_bytes())
-                   .hexdigest(), **kw)
+        return cls(load_source(p), method, source_sha256=file_sha256(p), **kw)
 
     # ------------------------------------------------------------------------------ feeding
     def feed_lines(self, text: str, where: str = "batch",

@@ -19,7 +19,6 @@ floors are those of the transmitters and corridors; the walkable area of a floor
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -27,6 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from pocketnav.csvio import file_sha256
 from pocketnav.errors import InputError
 from pocketnav.sim.geometry import WALK_TOLERANCE_M, build_path, outside_distance_m
 
@@ -281,7 +281,7 @@ def from_venue(venue: Any, path: str | Path,
     pdr = PdrNoise(along_m=0.05, heading_rw_rad=0.01, gyro_bias_radps=float(np.radians(0.05)),
                    bias_rw_radps=float(np.radians(10.0 / 3600.0)), p0_xy_m=1.0,
                    p0_heading_rad=max(spread, 0.02))
-    sha = hashlib.sha256(Path(path).read_bytes()).hexdigest() if Path(path).is_file() else ""
+    sha = file_sha256(path) if Path(path).is_file() else ""
     b = Building(Path(path).stem, "venue", src, sha, tuple(floors), tx, rx, 1.0, 0.5, HEIGHT_M, 4.0,
                  (), pdr, 1.2,
                  ("transmitters with a fitted log-distance model (P0, exponent, sigma_db, floor)",

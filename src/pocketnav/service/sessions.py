@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from pocketnav.csvio import atomic_write_text
+from pocketnav.csvio import atomic_write_text, file_sha256
 from pocketnav.errors import InputError
 from pocketnav.live import Tracker
 from pocketnav.live.tracker import load_source
@@ -95,7 +95,7 @@ class SessionStore:
                  limits: Limits = Limits()):
         self.source_path = Path(source_path)
         self.source: Venue | PositioningModel = load_source(self.source_path)
-        self.source_sha256 = hashlib.sha256(self.source_path.read_bytes()).hexdigest()
+        self.source_sha256 = file_sha256(self.source_path)
         self.kind = "venue" if isinstance(self.source, Venue) else "model"
         self.default_method = "fused" if self.kind == "venue" else "ekf-smart"
         self.state_dir = None if state_dir is None else Path(state_dir)

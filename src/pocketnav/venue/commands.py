@@ -21,11 +21,11 @@ from typing import Any
 import numpy as np
 
 from pocketnav import __version__
-from pocketnav.csvio import atomic_write_text, format_table
+from pocketnav.csvio import atomic_write_text, file_sha256, format_table
 from pocketnav.errors import InputError
 from pocketnav.records import Trajectory
 from pocketnav.venue.build import build_venue
-from pocketnav.venue.io import documented_beacons, expand, read_recording, read_recordings, sha256
+from pocketnav.venue.io import documented_beacons, expand, read_recording, read_recordings
 from pocketnav.venue.io import site as site_files
 from pocketnav.venue.model import Venue
 from pocketnav.venue.track import METHODS, track_walk
@@ -46,7 +46,7 @@ def venue_build(paths: Sequence[Path], out: Path, references: Path | None = None
     documented: dict[str, dict[str, Any]] = {}
     for _, s in read:
         documented.update(documented_beacons(s))
-    info = [{"name": w.name, "file": str(p), "sha256": sha256(p),
+    info = [{"name": w.name, "file": str(p), "sha256": file_sha256(p),
              "n_landmarks": 0 if w.landmarks is None else len(w.landmarks),
              "floors": [] if w.landmarks_floor is None else sorted(set(w.landmarks_floor.tolist()))}
             for (p, _), w in zip(read, walks, strict=True)
@@ -105,8 +105,8 @@ def track_with_venue(path: Path, venue_path: Path, method: str, out: Path,
     walk = prepare(read_recording(path, venue.frame, locs))
     tr = track_walk(walk, venue, method)
     header = {"version": __version__, "method": method, "input": str(path),
-              "input_sha256": sha256(path), "venue": str(venue_path),
-              "venue_sha256": sha256(venue_path), "notes": walk.notes,
+              "input_sha256": file_sha256(path), "venue": str(venue_path),
+              "venue_sha256": file_sha256(venue_path), "notes": walk.notes,
               "placement": walk.carry}
     atomic_write_text(out, track_text(tr, venue, header))
     if submission is not None:

@@ -16,7 +16,6 @@ A recording that cannot be read is reported with its reason; the others are stil
 
 from __future__ import annotations
 
-import hashlib
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -78,16 +77,6 @@ def site(recordings: Sequence[Path], references: Path | None = None,
     locs = read_ble_locations(ble) if ble is not None else None
     return frame, locs, {"references": None if ref is None else str(ref),
                          "ble_locations": None if ble is None else str(ble)}
-
-
-def sha256(path: Path) -> str:
-    if path.is_dir():
-        h = hashlib.sha256()
-        for q in sorted(path.rglob("*")):
-            if q.is_file():
-                h.update(q.relative_to(path).as_posix().encode() + b"\0" + q.read_bytes())
-        return h.hexdigest()
-    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def read_recording(path: Path, frame: LocalFrame | None,
