@@ -22,7 +22,9 @@ pipeline over the received prefix (``benchmarks/bench_live.py`` measures it).
 
 Estimate (:meth:`Tracker.estimate`, the service's event): ``t_s`` (the epoch or event it
 refers to), ``x_m``, ``y_m``, ``floor``, ``cov`` (2x2, m^2), ``speed_mps``, ``heading_rad``,
-``t_last_s`` (the newest record the run used), plus ``lat``/``lon`` for a georeferenced venue.
+``t_last_s`` (the newest record the run used), ``final`` (True only after :meth:`finish`: until
+then a later batch may still revise it, see ``docs/service.md`` "How final is an estimate"),
+plus ``lat``/``lon`` for a georeferenced venue.
 For a venue, speed is the step lengths of the last :data:`SPEED_WINDOW_S` over that window and
 heading the last step's heading plus the filter's bias (null for ``knn`` and ``wls``).
 
@@ -163,7 +165,7 @@ class Tracker:
 
     # ------------------------------------------------------------------------------ feeding
     def feed_lines(self, text: str, where: str = "batch",
-                   refuse_late: bool = False) -> dict[str, int]:
+                   refuse_late: bool = False, update: bool = True) -> dict[str, int]:
         """Feed GetSensorData lines (one or many); see :meth:`feed`."""
         if not isinstance(text, str):
             raise InputError(f"{where}: expected text lines, got {type(text).__name__}")
@@ -171,16 +173,18 @@ class Tracker:
         if checked.timed:
             self.form.take("lines", where)
         return self._take(checked.timed, checked.header,
-                          checked.skipped, where, refuse_late)
+                          checked.skipped, where, refuse_late, update)
 
     def feed(self, records: list[Any], where: str = "batch",
-             refuse_late: bool = False) -> dict[str, int]:
+             refuse_late: bool = False, update: bool = True) -> dict[str, int]:
         """Feed JSON records (typed, or GetSensorData lines as ``{"type", "fields"}``).
 
         The whole batch is checked first; a bad record raises InputError naming it and nothing
         of the batch is kept. Records older than the reorder horizon are dropped and counted
         (``rejected_late``), or, with ``refuse_late``, the whole batch is refused with a
-        :class:`LateRecordsError` (still counted). Returns ``{"accepted", "rejected_late"}``."""
+        :class:`LateRecordsError` (still counted). With ``update=False`` the records are taken
+        but the pipeline is not run (replaying a log of batches: run :meth:`refresh` once after
+        the last). Returns ``{"accepted", "rejected_late"}``."""
         if not isinstance(records, list):
             raise InputError(f"{where}: expected a list of records, got {type(records).__name__}")
         typed: list[tuple[float, tuple[Any, ...]]] = []
@@ -195,10 +199,10 @@ class Tracker:
         if typed and lines:
             raise InputError(f"{where}: mixes typed records and GetSensorData lines")
         if lines:
-            return self.feed_lines("\n".join(lines), where, refuse_late)
+            return self.feed_lines("\n".join(lines), where, refuse_late, update)
         if typed:
             self.form.take("records", where)
-        return self._take(typed, {}, {}, where, refuse_late)
+        return self._take(typed, {}, {}, where, refuse_late, update)
 
     def finish(self) -> None:
         """The end of the stream: release every held record and run on all of them."""
@@ -211,8 +215,13 @@ class Tracker:
         self.finished = True
         self._update()
 
+    def refresh(self) -> None:
+        """Run the pipeline on everything released (after feeding with ``update=False``)."""
+        self._update()
+
     def _take(self, items: list[tuple[float, Any]], header: dict[str, str],
-              skipped: dict[str, int], where: str, refuse_late: bool = False) -> dict[str, int]:
+              skipped: dict[str, int], where: str, refuse_late: bool = False,
+              update: bool = True) -> dict[str, int]:
         if self.finished and items:
             raise InputError(f"{where}: the session is finished; it takes no more records")
         i = self.buffer.late([t for t, _ in items]) if refuse_late else None
@@ -235,7 +244,8 @@ class Tracker:
             self._rollback(snap)
             raise
         self.rejected_late += late
-        self._update()
+        if update:
+            self._update()
         return {"accepted": len(items) - late, "rejected_late": late}
 
     def _release(self, out: list[tuple[float, Any]], where: str) -> None:
@@ -374,7 +384,8 @@ class Tracker:
         out: dict[str, Any] = {
             "t_s": t, "x_m": _f(xy[0]), "y_m": _f(xy[1]), "floor": floor,
             "cov": [[_f(cov[0, 0]), _f(cov[0, 1])], [_f(cov[1, 0]), _f(cov[1, 1])]],
-            "speed_mps": speed, "heading_rad": heading, "t_last_s": self.t_last_s}
+            "speed_mps": speed, "heading_rad": heading, "t_last_s": self.t_last_s,
+            "final": self.finished}
         frame = getattr(self.source, "frame", None)
         if frame is not None and out["x_m"] is not None and out["y_m"] is not None:
             lat, lon, _ = frame.to_geodetic(np.array([xy[0]]), np.array([xy[1]]))

@@ -221,7 +221,7 @@ def create_app(source_path: str | Path, state_dir: str | Path | None = None,
                 got = s.tracker.feed(payload, where, refuse_late=True)
             s.batches += 1
             s.version += 1
-            store.save(s)
+            store.save(s, payload)
             return got | s.state()
 
     @app.get("/sessions/{sid}/estimate")

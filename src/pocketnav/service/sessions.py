@@ -1,10 +1,25 @@
 """The service's sessions: one :class:`~pocketnav.live.Tracker` each, a per-client token, the
 limits, and the checkpoint of every session to ``--state-dir`` after each batch.
 
-A session file ``<state-dir>/<id>.json`` holds the session's id, the SHA-256 of its token (never
-the token), its batch count and the tracker's checkpoint; it is rewritten atomically (a
-temporary sibling and a rename) after each batch, so a killed service leaves every session at
-its last acknowledged batch. On start, every session file in the folder is restored.
+A session's checkpoint is two files, so that a batch costs what it carries and not what the
+session holds:
+
+``<state-dir>/<id>.log``
+    Append-only, one JSON line per accepted batch, in order: ``{"b": k, "lines": text}`` or
+    ``{"b": k, "records": [...]}``, the batch as it was posted. Nothing is ever rewritten.
+``<state-dir>/<id>.json``
+    Small, rewritten atomically (a temporary sibling and a rename) after the batch's line is
+    appended: the session id, the SHA-256 of its token (never the token), its batch count, the
+    log's length in bytes at that count, the tracker's late-record count and the checkpoint of
+    the tracker as it was created (its configuration, no records).
+
+The state file is the commit: a service killed after appending a batch's line but before the
+rename leaves a log longer than the state says (or a torn last line); restoring reads the log
+up to the recorded length only, so every session comes back at its last acknowledged batch. On
+start, every session in the folder is restored by feeding its logged batches to a new tracker
+without running the pipeline between them (the tracker is a function of its batches) and
+running it once at the end. Version 1 files (the whole tracker checkpoint in ``<id>.json``,
+rewritten after every batch) are still read.
 """
 
 from __future__ import annotations
@@ -27,6 +42,7 @@ from pocketnav.model import PositioningModel
 from pocketnav.venue.model import Venue
 
 SESSION_FORMAT = "pocketnav-live-session"
+SESSION_VERSION = 2
 
 
 @dataclass(frozen=True)
@@ -69,6 +85,9 @@ class LiveSession:
     version: int = 0  # bumped on every change of the estimate (the event stream polls it)
     closed: bool = False
     lock: threading.Lock = field(default_factory=threading.Lock)
+    config: dict[str, Any] | None = None  # the tracker's checkpoint at creation (no records)
+    log_bytes: int = 0  # the length of the batch log at ``batches``
+    base: int = 0  # batches already in ``config`` (a migrated version 1 session), not logged
     _tokens: float = 0.0
     _t_refill: float = field(default_factory=time.monotonic)
 
@@ -108,14 +127,58 @@ class SessionStore:
                 self._restore(p)
 
     def _restore(self, path: Path) -> None:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-        if doc.get("format") != SESSION_FORMAT:
+        try:
+            doc = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise InputError(f"cannot read a live session file: {exc}", path) from None
+        if not isinstance(doc, dict) or doc.get("format") != SESSION_FORMAT:
             raise InputError("not a pocketnav live session file", path)
-        tr = Tracker.restore(json.dumps(doc["tracker"]).encode(), self.source,
-                             self.source_sha256)
+        if doc.get("version") not in (1, SESSION_VERSION):
+            raise InputError(f"live session file version {doc.get('version')!r}; this "
+                             f"pocketnav reads versions 1 and {SESSION_VERSION}", path)
+        blob = json.dumps(doc["tracker"]).encode()
+        tr = Tracker.restore(blob, self.source, self.source_sha256)
         s = LiveSession(doc["id"], doc["token_sha256"], tr, int(doc["batches"]),
                         _tokens=float(self.limits.burst))
+        if doc["version"] == SESSION_VERSION:
+            s.config, s.log_bytes = doc["tracker"], int(doc["log_bytes"])
+            s.base = int(doc["base_batches"])
+            self._replay_log(s, path.with_suffix(".log"))
+            tr.rejected_late = int(doc["rejected_late"])
         self.sessions[s.id] = s
+
+    def _replay_log(self, s: LiveSession, log: Path) -> None:
+        """Feed the logged batches ``s.base + 1 .. s.batches`` (the log up to ``s.log_bytes``)
+        to the session's new tracker, run it once, and cut off what the state never
+        acknowledged."""
+        try:
+            raw = b""
+            if s.log_bytes or log.exists():
+                with log.open("rb") as f:
+                    raw = f.read(s.log_bytes)
+        except OSError as exc:
+            raise InputError(f"cannot read the session's batch log: {exc}", log) from None
+        lines = raw.split(b"\n")[:-1] if raw else []
+        if len(raw) != s.log_bytes or len(lines) != s.batches - s.base:
+            raise InputError(f"the batch log holds {len(lines)} whole batches in "
+                             f"{len(raw)} bytes; the session file expects "
+                             f"{s.batches - s.base} in {s.log_bytes}", log)
+        for k, ln in enumerate(lines, start=s.base + 1):
+            try:
+                rec = json.loads(ln)
+            except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+                raise InputError(f"not a JSON batch: {exc}", log, k - s.base) from None
+            where = f"batch {k}"
+            if not isinstance(rec, dict) or rec.get("b") != k:
+                raise InputError(f"expected batch {k} ({{\"b\": {k}, ...}})", log, k - s.base)
+            if "lines" in rec:
+                s.tracker.feed_lines(rec["lines"], where, refuse_late=True, update=False)
+            else:
+                s.tracker.feed(rec["records"], where, refuse_late=True, update=False)
+        s.tracker.refresh()
+        if log.exists():  # what follows the acknowledged batches was never answered
+            with log.open("ab") as f:
+                f.truncate(s.log_bytes)
 
     def create(self, method: str | None, meta: dict[str, Any], anchors: Any,
                reorder_s: float | None) -> tuple[LiveSession, str]:
@@ -132,7 +195,8 @@ class SessionStore:
             sid = secrets.token_hex(8)
             token = secrets.token_urlsafe(24)
             tr.name = f"session {sid}"
-            s = LiveSession(sid, _digest(token), tr, _tokens=float(self.limits.burst))
+            s = LiveSession(sid, _digest(token), tr, _tokens=float(self.limits.burst),
+                            config=json.loads(tr.checkpoint()))  # before any record
             self.sessions[sid] = s
         self.save(s)
         return s, token
@@ -149,15 +213,43 @@ class SessionStore:
                             "apart per client)", 403)
         return s
 
-    def save(self, s: LiveSession) -> None:
-        """Write the session's file atomically (no-op without a state folder)."""
+    def save(self, s: LiveSession, batch: str | list[Any] | None = None) -> None:
+        """Checkpoint the session (module docstring; no-op without a state folder): append
+        ``batch``, the batch just accepted as batch ``s.batches``, to its log, then write the
+        small state file atomically. A closed session's files are removed."""
         if self.state_dir is None:
             return
         path = self.state_dir / f"{s.id}.json"
+        log = path.with_suffix(".log")
         if s.closed:
             path.unlink(missing_ok=True)
+            log.unlink(missing_ok=True)
             return
-        doc = {"format": SESSION_FORMAT, "version": 1, "id": s.id,
+        if s.config is None:  # a session restored from a version 1 file: one full rewrite,
+            # whose checkpoint holds every batch so far (this one too), then an empty log
+            s.config, s.log_bytes, s.base, batch = self._migrate(s, log), 0, s.batches, None
+        if batch is not None:
+            key = "lines" if isinstance(batch, str) else "records"
+            line = json.dumps({"b": s.batches, key: batch}, separators=(",", ":"),
+                              allow_nan=False).encode() + b"\n"
+            try:
+                with log.open("ab") as f:
+                    f.truncate(s.log_bytes)  # a line of a batch that failed to commit
+                    f.write(line)
+            except OSError as exc:
+                raise InputError(f"cannot append to the session's batch log: {exc}",
+                                 log) from None
+            s.log_bytes += len(line)
+        doc = {"format": SESSION_FORMAT, "version": SESSION_VERSION, "id": s.id,
                "token_sha256": s.token_sha256, "batches": s.batches,
-               "tracker": json.loads(s.tracker.checkpoint())}
+               "log_bytes": s.log_bytes, "base_batches": s.base,
+               "rejected_late": s.tracker.rejected_late,
+               "tracker": s.config}
         atomic_write_text(path, json.dumps(doc, separators=(",", ":")))
+
+    def _migrate(self, s: LiveSession, log: Path) -> dict[str, Any]:
+        """A version 1 session as version 2: its whole checkpoint becomes the configuration
+        and the log starts empty (its released and pending records are in the checkpoint)."""
+        atomic_write_text(log, "")
+        blob: dict[str, Any] = json.loads(s.tracker.checkpoint())
+        return blob
