@@ -2,7 +2,10 @@
 
 ``N`` concurrent sessions each replay an IPIN 2023 logfile into one ``pocketnav serve`` child
 process at ``speed`` times real time in ``batch_s`` batches, for ``duration_s`` seconds of wall
-time (a session whose logfile ends sooner stops there). Measured: every batch's round trip
+time (a session whose logfile ends sooner stops there). The run is bounded in count (``duration_s
+* speed / batch_s`` batches per session at most) and in time: no batch is posted after
+``max_wall_s`` of wall time (per wave), so a server that cannot keep up ends the run with fewer
+batches posted (reported) instead of running on. Measured: every batch's round trip
 (posted batch -> its estimate in the answer), the errors, the lost batches (posted by the client
 but not counted by the server), and the server's resident memory before the sessions and at its
 peak (sampled every 0.5 s), per session. With ``--kill-restart`` the server is killed (SIGKILL)
@@ -56,7 +59,7 @@ def _rss_mb(pid: int) -> float:
 
 def run(n_sessions: int = 50, speed: float = 10.0, duration_s: float = 60.0,
         batch_s: float = 1.0, venue: Path | None = None, kill_restart: bool = False,
-        workdir: Path | None = None) -> dict[str, Any]:
+        workdir: Path | None = None, max_wall_s: float = 300.0) -> dict[str, Any]:
     import httpx
 
     from pocketnav.service.replay import free_port, logfile_batches, replay, start_server
@@ -90,10 +93,10 @@ def run(n_sessions: int = 50, speed: float = 10.0, duration_s: float = 60.0,
             d = c.post("/sessions").json()
             sessions.append((d["id"], d["token"]))
 
-    def client(i: int, stop: int, close: bool) -> None:
+    def client(i: int, stop: int, close: bool, deadline: float) -> None:
         with httpx.Client(base_url=url, timeout=120) as c:
             res = replay(logs[i % len(logs)], url, speed, batch_s, client=c,
-                         session=sessions[i], stop_after=stop, close=close)
+                         session=sessions[i], stop_after=stop, close=close, deadline=deadline)
         prev = results[i]
         if prev is not None:
             res.latency_s = prev.latency_s + res.latency_s
@@ -103,7 +106,7 @@ def run(n_sessions: int = 50, speed: float = 10.0, duration_s: float = 60.0,
 
     def wave(stop: int, close: bool) -> float:
         t0 = time.perf_counter()
-        threads = [threading.Thread(target=client, args=(i, stop, close))
+        threads = [threading.Thread(target=client, args=(i, stop, close, t0 + max_wall_s))
                    for i in range(n_sessions)]
         for t in threads:
             t.start()
@@ -127,7 +130,8 @@ def run(n_sessions: int = 50, speed: float = 10.0, duration_s: float = 60.0,
     errors = [e for r in results for e in r.errors]
     out: dict[str, Any] = {
         "sessions": n_sessions, "speed": speed, "duration_s": duration_s, "batch_s": batch_s,
-        "wall_s": wall, "batches_posted": posted, "batches_counted_by_server": counted,
+        "max_wall_s": max_wall_s, "batches_scheduled": n_batches * n_sessions, "wall_s": wall,
+        "batches_posted": posted, "batches_counted_by_server": counted,
         "lost_batches": posted - counted, "errors": len(errors), "first_errors": errors[:3],
         "latency_ms": {"p50": float(np.percentile(lat, 50) * 1e3),
                        "p99": float(np.percentile(lat, 99) * 1e3),
@@ -146,7 +150,8 @@ def run(n_sessions: int = 50, speed: float = 10.0, duration_s: float = 60.0,
                 got = c.get(f"/sessions/{sid}/track",
                             headers={"Authorization": f"Bearer {token}"}).json()
                 ref = Tracker.from_file(venue, "fused")
-                for _, text in logfile_batches(logs[i % len(logs)], batch_s)[:n_batches]:
+                n_i = int(results[i].final.get("batches", 0))  # what the server counted
+                for _, text in logfile_batches(logs[i % len(logs)], batch_s)[:n_i]:
                     ref.feed_lines(text)
                 ref.finish()
                 same += int(np.array_equal(got["x_m"], ref.track().x_m)
@@ -168,12 +173,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--batch-s", type=float, default=1.0)
     ap.add_argument("--venue", type=Path)
     ap.add_argument("--kill-restart", action="store_true")
+    ap.add_argument("--max-wall", type=float, default=300.0,
+                    help="post no batch after this many seconds of wall time (per wave)")
     ap.add_argument("--out", type=Path)
     a = ap.parse_args(argv)
     if not (ROOT / "logfiles").is_dir():
         print(f"no shared data at {ROOT}", file=sys.stderr)
         return 2
-    res = run(a.sessions, a.speed, a.duration, a.batch_s, a.venue, a.kill_restart)
+    res = run(a.sessions, a.speed, a.duration, a.batch_s, a.venue, a.kill_restart,
+              max_wall_s=a.max_wall)
     text = json.dumps(res, indent=2)
     print(text)
     if a.out:

@@ -64,13 +64,15 @@ class ReplayResult:
 def replay(path: Path, url: str, speed: float = 10.0, batch_s: float = 1.0,
            method: str | None = None, client: Any = None,
            stop_after: int | None = None, session: tuple[str, str] | None = None,
-           close: bool = True, on_batch: Callable[[int, dict[str, Any]], None] | None = None
-           ) -> ReplayResult:
+           close: bool = True, on_batch: Callable[[int, dict[str, Any]], None] | None = None,
+           deadline: float | None = None) -> ReplayResult:
     """Replay ``path`` into the service at ``url`` (module docstring).
 
     ``client``: an ``httpx.Client`` (default: a new one on ``url``); ``session``: an existing
     ``(id, token)`` to continue instead of creating one; ``stop_after``: post only that many
-    batches (the kill-and-restart test); ``close``: close the session at the end."""
+    batches (the kill-and-restart test); ``close``: close the session at the end;
+    ``deadline``: a ``time.perf_counter()`` value after which no further batch is posted (a
+    load test bounded in time; the session is still closed when ``close``)."""
     import httpx
 
     if not speed >= 0:
@@ -96,6 +98,8 @@ def replay(path: Path, url: str, speed: float = 10.0, batch_s: float = 1.0,
         for k in range(done, len(batches) if stop_after is None else
                        min(len(batches), done + stop_after)):
             t_rel, text = batches[k]
+            if deadline is not None and time.perf_counter() >= deadline:
+                break
             if speed > 0:
                 wait = start + t_rel / speed - time.perf_counter()
                 if wait > 0:

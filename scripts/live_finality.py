@@ -1,0 +1,105 @@
+"""How long after its time a live estimate stops changing (issue 14): the bounded lag, measured.
+
+A GetSensorData logfile is streamed into :class:`pocketnav.live.Tracker` in ``batch_s`` batches
+(the service's pattern); after every batch the venue track's events (steps and fixes) are kept,
+and at the end compared, event by event (by index: the same step or fix), with the finished
+track, which is the batch track. For every event this finds the stream time after which its
+position stayed within ``tol_m`` of the final one (its lag: that time minus the event's time),
+and how far the time stamp of an event more than 5 s old moved until the end (the reader's clock offset is the median over
+all ACCE lines received, so every IMU time moves when it moves).
+
+    PYTHONPATH=src python scripts/live_finality.py [LOGFILE] [--batch-s 1] [--out F.json]
+
+Prints one JSON document: the version, the inputs and their SHA-256, the lag quantiles, the
+largest time revision, and the clock offset at the first and the last batch.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+DEFAULT = "IPIN2023_T3_TrainingTrial51_repetition02.txt"
+
+
+def measure(log: Path, venue_file: Path, batch_s: float = 1.0, tol_m: float = 1e-9
+            ) -> dict[str, Any]:
+    from pocketnav import __version__
+    from pocketnav.csvio import file_sha256
+    from pocketnav.live import Tracker
+    from pocketnav.service.replay import logfile_batches
+    from pocketnav.venue.io import site
+    from pocketnav.venue.model import Venue
+
+    venue = Venue.load(venue_file)
+    _, locs, _ = site([log])
+    tr = Tracker(venue, "fused", ble_locations=locs)
+    snaps: list[tuple[float, np.ndarray, np.ndarray, float]] = []
+    for _, text in logfile_batches(log, batch_s):
+        tr.feed_lines(text)
+        if tr._result is not None and tr.t_last_s is not None:
+            walk, ev = tr._result
+            off = float(walk.session.meta["source"]["clock"]["offset_s"])
+            snaps.append((tr.t_last_s, ev["t_s"].copy(), ev["xy_m"].copy(), off))
+    tr.finish()
+    walk, ev = tr._result
+    t_fin, xy_fin = ev["t_s"], ev["xy_m"]
+    last_bad = np.full(len(t_fin), -np.inf)  # the last stream time at which it was not final
+    dt_max = 0.0
+    for t_last, t, xy, _ in snaps:
+        n = min(len(t), len(t_fin))
+        far = np.hypot(*(xy[:n] - xy_fin[:n]).T) > tol_m
+        last_bad[:n][far] = t_last
+        last_bad[n:][t_fin[n:] <= t_last] = t_last  # due but not there yet
+        old = np.flatnonzero(t_fin[:n] <= t_last - 5.0)  # the same event for sure
+        if len(old):
+            dt_max = max(dt_max, float(np.abs(t[old] - t_fin[old]).max()))
+    lag = np.maximum(last_bad - t_fin, 0.0)
+    lag[~np.isfinite(last_bad)] = 0.0
+    q = np.percentile(lag, [50, 90, 99, 100]).tolist()
+    return {"pocketnav": __version__, "method": "fused", "batch_s": batch_s, "tol_m": tol_m,
+            "inputs": {"logfile": log.name, "logfile_sha256": file_sha256(log),
+                       "venue_sha256": file_sha256(venue_file)},
+            "events": len(t_fin), "batches_with_a_track": len(snaps),
+            "lag_s": dict(zip(["p50", "p90", "p99", "max"], q, strict=True)),
+            "events_revised_after_5s": int(np.sum(lag > 5.0)),
+            "time_revision_max_s": dt_max,
+            "clock_offset_s": {"first": snaps[0][3] if snaps else None,
+                               "final": float(walk.session.meta["source"]["clock"]["offset_s"])}}
+
+
+def main(argv: list[str] | None = None) -> int:
+    import load_test
+
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("logfile", nargs="?", type=Path)
+    ap.add_argument("--batch-s", type=float, default=1.0)
+    ap.add_argument("--venue", type=Path)
+    ap.add_argument("--out", type=Path)
+    a = ap.parse_args(argv)
+    log = a.logfile or load_test.ROOT / "logfiles" / DEFAULT
+    if not log.is_file():
+        print(f"no logfile {log}", file=sys.stderr)
+        return 2
+    with tempfile.TemporaryDirectory() as d:
+        venue = a.venue or load_test.build_venue(Path(d))
+        res = measure(log, venue, a.batch_s)
+    text = json.dumps(res, indent=2)
+    print(text)
+    if a.out:
+        from pocketnav.csvio import atomic_write_text
+
+        atomic_write_text(a.out, text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
