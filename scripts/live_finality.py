@@ -9,6 +9,12 @@ and how far the time stamp of an event more than 5 s old moved until the end (th
 all ACCE lines received, so every IMU time moves when it moves).
 
     PYTHONPATH=src python scripts/live_finality.py [LOGFILE] [--batch-s 1] [--out F.json]
+    PYTHONPATH=src python scripts/live_finality.py --replica [--method ekf-smart] [--seed 0]
+
+``--replica`` does the same for a model session: the paper replica (``pocketnav.sim``, its
+calibration walk and path 2) streamed as typed records in 5 s batches, every 1 s epoch of
+every run against the finished track, plus how far the IMU block's whole-walk estimates
+(placement, lever arm, swing amplitude) of the first half differ from the whole walk's.
 
 Prints one JSON document: the version, the inputs and their SHA-256, the lag quantiles, the
 largest time revision, and the clock offset at the first and the last batch.
@@ -76,6 +82,64 @@ def measure(log: Path, venue_file: Path, batch_s: float = 1.0, tol_m: float = 1e
                                "final": float(walk.session.meta["source"]["clock"]["offset_s"])}}
 
 
+def measure_model(folder: Path, method: str = "ekf-smart", batch_s: float = 5.0,
+                  tol_m: float = 1e-9) -> dict[str, Any]:
+    """:func:`measure` for a simulated replica folder (``calibration``, ``path2``)."""
+    from pocketnav import __version__
+    from pocketnav.calibration import calibrate
+    from pocketnav.imu.pdr import run_imu
+    from pocketnav.live import Tracker, records_of_session
+    from pocketnav.records import ImuLog
+    from pocketnav.session import read_session
+
+    model = calibrate([read_session(folder / "calibration")])
+    s = read_session(folder / "path2")
+    recs = json.loads(json.dumps(records_of_session(s)))
+    tr = Tracker(model, method, anchors=s.anchors, meta={"start_pose": s.meta["start_pose"]})
+    snaps: list[tuple[float, np.ndarray]] = []
+    t_next, chunk = recs[0]["t_s"] + batch_s, []
+    for r in recs + [None]:
+        if r is None or r["t_s"] >= t_next:
+            tr.feed(chunk)
+            chunk, t_next = [], t_next + batch_s
+            if tr._result is not None and tr.t_last_s is not None:
+                snaps.append((tr.t_last_s, tr._result.xy_m.copy()))
+        if r is not None:
+            chunk.append(r)
+    tr.finish()
+    t_fin, xy_fin = tr._result.t_s, tr._result.xy_m
+    last_bad = np.full(len(t_fin), -np.inf)
+    dev = 0.0
+    for t_last, xy in snaps:
+        n = min(len(xy), len(xy_fin))
+        d = np.hypot(*(xy[:n] - xy_fin[:n]).T)
+        last_bad[:n][~(d <= tol_m)] = t_last
+        dev = max(dev, float(np.nanmax(d)) if n else 0.0)
+    lag = np.maximum(last_bad - t_fin, 0.0)
+    lag[~np.isfinite(last_bad)] = 0.0
+    imu = s.imu
+    assert imu is not None and imu.gyr_b_radps is not None
+    sp = s.start_pose
+    assert sp is not None
+    half = len(imu) // 2
+    a = run_imu(imu, sp)
+    b = run_imu(ImuLog(imu.t_s[:half], imu.acc_b_mps2[:half], imu.gyr_b_radps[:half],
+                       imu.device), sp)
+    assert a.rhythm is not None and b.rhythm is not None
+    return {"pocketnav": __version__, "method": method, "batch_s": batch_s, "tol_m": tol_m,
+            "inputs": {"replica": "pocketnav.sim REPLICA (its own seed), calibration + path2"},
+            "epochs": len(t_fin), "batches_with_a_track": len(snaps),
+            "lag_s": dict(zip(["p50", "p90", "p99", "max"],
+                              np.percentile(lag, [50, 90, 99, 100]).tolist(), strict=True)),
+            "largest_revision_m": dev,
+            "first_half_vs_whole_walk": {
+                "placement_matrix_max_abs_diff": float(np.abs(a.placement.mat_tb
+                                                              - b.placement.mat_tb).max()),
+                "lever_arm_diff_m": float(np.abs(a.lever_arm_t_m - b.lever_arm_t_m).max()),
+                "swing_amplitude_deg": [float(np.degrees(b.rhythm.swing_amplitude_rad)),
+                                        float(np.degrees(a.rhythm.swing_amplitude_rad))]}}
+
+
 def main(argv: list[str] | None = None) -> int:
     import load_test
 
@@ -84,7 +148,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--batch-s", type=float, default=1.0)
     ap.add_argument("--venue", type=Path)
     ap.add_argument("--out", type=Path)
+    ap.add_argument("--replica", action="store_true")
+    ap.add_argument("--method", default="ekf-smart")
     a = ap.parse_args(argv)
+    if a.replica:
+        from pocketnav.sim import REPLICA, load_scenario, simulate
+
+        with tempfile.TemporaryDirectory() as d:
+            simulate(load_scenario(REPLICA), Path(d))
+            res = measure_model(Path(d), a.method)
+        return _emit(res, a.out)
     log = a.logfile or load_test.ROOT / "logfiles" / DEFAULT
     if not log.is_file():
         print(f"no logfile {log}", file=sys.stderr)
@@ -92,12 +165,16 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as d:
         venue = a.venue or load_test.build_venue(Path(d))
         res = measure(log, venue, a.batch_s)
+    return _emit(res, a.out)
+
+
+def _emit(res: dict[str, Any], out: Path | None) -> int:
     text = json.dumps(res, indent=2)
     print(text)
-    if a.out:
+    if out:
         from pocketnav.csvio import atomic_write_text
 
-        atomic_write_text(a.out, text + "\n")
+        atomic_write_text(out, text + "\n")
     return 0
 
 

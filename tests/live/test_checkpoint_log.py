@@ -30,10 +30,10 @@ def _post(c, sid, token, text):
 
 
 def _ref_estimate(venue_file, batches, n):
+    """The estimate after ``n`` batches of an uninterrupted tracker (run after every batch)."""
     ref = Tracker.from_file(venue_file, "fused")
     for _, text in batches[:n]:
-        ref.feed_lines(text, update=False)
-    ref.refresh()
+        ref.feed_lines(text)
     return ref.estimate()
 
 
