@@ -128,7 +128,13 @@ def run(n_sessions: int = 50, speed: float = 10.0, duration_s: float = 60.0,
     posted = sum(r.posted for r in results)
     counted = sum(int(r.final.get("batches", 0)) for r in results)
     errors = [e for r in results for e in r.errors]
+    from pocketnav import __version__
+    from pocketnav.csvio import file_sha256
+
     out: dict[str, Any] = {
+        "pocketnav": __version__, "host": "127.0.0.1",
+        "inputs": {"venue_sha256": file_sha256(venue),
+                   "logfiles": [logs[i % len(logs)].name for i in range(n_sessions)]},
         "sessions": n_sessions, "speed": speed, "duration_s": duration_s, "batch_s": batch_s,
         "max_wall_s": max_wall_s, "batches_scheduled": n_batches * n_sessions, "wall_s": wall,
         "batches_posted": posted, "batches_counted_by_server": counted,
