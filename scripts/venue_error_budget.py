@@ -1,0 +1,157 @@
+"""Error budget of the venue dead reckoning (issue 12): how much of the leave-route-out p75 comes
+from the step length (scale), from the heading and from the start, measured by oracles.
+
+For every route (all its repetitions together) a venue is learnt from the other routes only, with
+fixed settings (no radio, no corridors; building-direction gate ``--hde-deg``), as
+``pocketnav.venue.build.venue_from`` makes it. Every walk of the left-out route is then tracked with
+``pdr`` and ``pdr-hde`` after replacing one component of its steps by the value its own landmarks
+imply (an **oracle**: it reads the scored walk's landmarks, so it is a measurement, never a method):
+
+``scale-walk``   one step-length factor per walk: total landmark path / total step length;
+``scale-seg``    one factor per landmark-to-landmark segment (step length exact per segment);
+``head-walk``    one heading rotation per walk (the walk's own heading offset: the start bias);
+``head-seg``     one rotation per segment (the dead-reckoned displacement along the segment);
+``both-seg``     both per segment (what is left: the press timing and the filter).
+
+    OMP_NUM_THREADS=1 .venv/bin/python scripts/venue_error_budget.py --out OUT [--hde-deg 35]
+
+writes ``OUT/venue_error_budget.json`` (per route and pooled p75, version, commit, settings, input
+SHA-256) and ``OUT/venue_error_budget.md`` (the table of docs/real_venue.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+from collections.abc import Callable, Sequence
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pocketnav import __version__
+from pocketnav.csvio import file_sha256
+from pocketnav.datasets import ipin2023
+from pocketnav.fusion.venue_ekf import VenueEkfParams
+from pocketnav.metrics import competition_score
+from pocketnav.venue import prepare
+from pocketnav.venue.build import score_walk, venue_from
+from pocketnav.venue.model import Venue
+from pocketnav.venue.track import track_events
+from pocketnav.venue.walk import Walk
+
+ROUTE_RE = __import__("re").compile(r"TrainingTrial(\d+)_")
+VARIANTS = ("base", "scale-walk", "scale-seg", "head-walk", "head-seg", "both-seg")
+
+
+def _segments(walk: Walk, venue: Venue) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per step: its segment index (-1 outside the presses); per segment: the landmark vector
+    (complex) and the dead-reckoned displacement ``sum L exp(i psi)`` and path ``sum L``."""
+    lm = walk.landmarks
+    assert lm is not None
+    _, length, psi = walk.steps_with(*venue.pdr_for(walk.device))
+    seg = np.searchsorted(lm.t_s, walk.steps_t_s, side="left") - 1
+    seg[(seg < 0) | (seg >= len(lm) - 1)] = -1
+    n = len(lm) - 1
+    ok = seg >= 0
+    disp = np.zeros(n, complex)
+    np.add.at(disp, seg[ok], length[ok] * np.exp(1j * psi[ok]))
+    path = np.bincount(seg[ok], weights=length[ok], minlength=n)[:n]
+    truth = np.diff(lm.x_m) + 1j * np.diff(lm.y_m)
+    return seg, truth, np.stack([disp, path])
+
+
+def oracle(walk: Walk, venue: Venue, variant: str) -> Walk:
+    """The walk with one component of its steps replaced by its landmarks' value (module
+    docstring)."""
+    if variant == "base" or walk.step_yaw_rad is None:
+        return walk
+    seg, truth, (disp, path) = _segments(walk, venue)
+    scale = np.ones(len(seg))
+    turn = np.zeros(len(seg))
+    ok = seg >= 0
+    useful = (np.abs(truth) > 0.5) & (path > 0)
+    if variant == "scale-walk":
+        scale[ok] = np.abs(truth[useful]).sum() / path[useful].sum()
+    elif variant == "head-walk":
+        turn[ok] = np.angle(np.sum(truth[useful] * np.conj(disp[useful])))
+    else:
+        f = np.where(useful, truth / np.where(useful, disp, 1.0), 1.0)
+        if variant in ("scale-seg", "both-seg"):
+            s = np.where(useful, np.abs(truth) / np.where(path > 0, path, 1.0), 1.0)
+            scale[ok] = (np.abs(f) if variant == "both-seg" else s)[seg[ok]]
+        if variant in ("head-seg", "both-seg"):
+            turn[ok] = np.angle(f)[seg[ok]]
+    return replace(walk, weinberg=walk.weinberg * scale, step_yaw_rad=walk.step_yaw_rad + turn,
+                   _vectors=walk._vectors)
+
+
+def study(walks: dict[str, Walk], frame: Any, hde_deg: float,
+          log: Callable[[str], None] = lambda s: None) -> dict[str, Any]:
+    by_route: dict[str, list[str]] = {}
+    for n in walks:
+        m = ROUTE_RE.search(n)
+        if m:
+            by_route.setdefault(m.group(1), []).append(n)
+    params = replace(VenueEkfParams(), fix_sigma_m=float("inf"),
+                     hde_gate_rad=float(np.radians(hde_deg)))
+    errs: dict[str, dict[str, list[dict[str, Any]]]] = {}
+    for r, names in sorted(by_route.items()):
+        train = [w for n, w in walks.items() if n not in names and ROUTE_RE.search(n)]
+        v = venue_from(train, {"wifi": 4.0}, 4, params, frame)
+        for n in names:
+            for var in VARIANTS:
+                w = oracle(walks[n], v, var)
+                for method in ("pdr", "pdr-hde"):
+                    ev = track_events(w, v, method, maps={})
+                    errs.setdefault(r, {}).setdefault(f"{method} {var}", []).append(
+                        score_walk(w, ev))
+        log(f"route {r}: " + ", ".join(f"{k} {competition_score(e)['p75_m']:.2f}"
+                                       for k, e in errs[r].items() if k.startswith("pdr-hde")))
+    keys = [f"{m} {v}" for m in ("pdr", "pdr-hde") for v in VARIANTS]
+    per_route = {r: {k: competition_score(d[k])["p75_m"] for k in keys} for r, d in errs.items()}
+    pooled = {k: competition_score([e for d in errs.values() for e in d[k]])["p75_m"]
+              for k in keys}
+    return {"per_route": per_route, "pooled": pooled, "columns": keys}
+
+
+def markdown(res: dict[str, Any]) -> str:
+    out = []
+    for m in ("pdr", "pdr-hde"):
+        out += [f"| route ({m}) | " + " | ".join(VARIANTS) + " |", "|---|" + "---|" * len(VARIANTS)]
+        rows = sorted(res["per_route"].items()) + [("**pooled**", res["pooled"])]
+        for r, d in rows:
+            out.append(f"| {r} | " + " | ".join(f"{d[f'{m} {v}']:.2f}" for v in VARIANTS) + " |")
+        out.append("")
+    return "\n".join(out)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--data", type=Path, default=Path("../shared/data/ipin2023"))
+    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--hde-deg", type=float, default=35.0)
+    a = ap.parse_args(argv)
+    infos = [i for i in ipin2023.discover(a.data) if ROUTE_RE.search(i.trial_id)]
+    walks = {i.trial_id: prepare(ipin2023.load(i)) for i in infos}
+    res = study(walks, ipin2023.site_frame(a.data), a.hde_deg, log=print)
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
+                                check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        commit = None
+    res.update({"version": __version__, "commit": commit, "hde_deg": a.hde_deg,
+                "data": str(a.data), "inputs": {i.trial_id: file_sha256(i.path) for i in infos}})
+    a.out.mkdir(parents=True, exist_ok=True)
+    (a.out / "venue_error_budget.json").write_text(json.dumps(res, indent=1) + "\n",
+                                                   encoding="utf-8")
+    md = markdown(res)
+    (a.out / "venue_error_budget.md").write_text(md, encoding="utf-8")
+    print(md)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
