@@ -46,12 +46,13 @@ ROUTE_RE = __import__("re").compile(r"TrainingTrial(\d+)_")
 VARIANTS = ("base", "scale-walk", "scale-seg", "head-walk", "head-seg", "both-seg")
 
 
-def _segments(walk: Walk, venue: Venue) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _segments(walk: Walk, venue: Venue) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                 np.ndarray]:
     """Per step: its segment index (-1 outside the presses); per segment: the landmark vector
     (complex) and the dead-reckoned displacement ``sum L exp(i psi)`` and path ``sum L``."""
     lm = walk.landmarks
     assert lm is not None
-    _, length, psi = walk.steps_with(*venue.pdr_for(walk.device))
+    _, length, psi = walk.steps_with(*venue.pdr_for(walk.device), venue.stair_factor)
     seg = np.searchsorted(lm.t_s, walk.steps_t_s, side="left") - 1
     seg[(seg < 0) | (seg >= len(lm) - 1)] = -1
     n = len(lm) - 1
@@ -60,7 +61,7 @@ def _segments(walk: Walk, venue: Venue) -> tuple[np.ndarray, np.ndarray, np.ndar
     np.add.at(disp, seg[ok], length[ok] * np.exp(1j * psi[ok]))
     path = np.bincount(seg[ok], weights=length[ok], minlength=n)[:n]
     truth = np.diff(lm.x_m) + 1j * np.diff(lm.y_m)
-    return seg, truth, np.stack([disp, path])
+    return seg, truth, disp, path
 
 
 def oracle(walk: Walk, venue: Venue, variant: str) -> Walk:
@@ -68,7 +69,7 @@ def oracle(walk: Walk, venue: Venue, variant: str) -> Walk:
     docstring)."""
     if variant == "base" or walk.step_yaw_rad is None:
         return walk
-    seg, truth, (disp, path) = _segments(walk, venue)
+    seg, truth, disp, path = _segments(walk, venue)
     scale = np.ones(len(seg))
     turn = np.zeros(len(seg))
     ok = seg >= 0

@@ -7,7 +7,9 @@ Routes
     Walks whose landmark sequences agree (same positions within ``ROUTE_TOL_M`` and floors) are one
     route: repetitions of a route are never split between fitting and scoring.
 Step length and heading (:func:`calibrate_pdr`; per phone model with :func:`per_device_pdr`)
-    ``K`` = total landmark-segment length / total Weinberg factor of the steps inside them;
+    ``K`` = total landmark-segment length / total Weinberg factor of the steps inside them, over
+    the segments on one floor; a stair step (the barometer moving, :meth:`Walk.stair_steps`) is
+    ``stair_factor`` times shorter, fitted on the segments that change floor;
     heading offset = the length-weighted circular mean of ``segment direction - mean yaw`` over
     straight segments with a coherent yaw (:func:`pocketnav.imu.handheld.segment_heading_offsets`);
     corridor directions (:func:`corridor_directions`): the segment directions modulo 180 degrees,
@@ -168,22 +170,53 @@ def corridor_directions(lengths_m: np.ndarray, angles_rad: np.ndarray) -> list[f
 
 
 def calibrate_pdr(walks: Sequence[Walk]) -> dict[str, Any]:
-    """``weinberg_k``, ``heading_offset_rad``, ``heading_spread_rad``, ``directions_rad`` (module
-    docstring)."""
-    lengths, wsum, phasors, dirs = [], [], [], []
+    """``weinberg_k``, ``stair_factor``, ``heading_offset_rad``, ``heading_spread_rad``,
+    ``directions_rad`` (module docstring).
+
+    ``K`` is fitted on the segments between two presses on one floor. The segments that change
+    floor (a stairwell: ~45 steps between presses 3.5 m apart, the flights turning back and forth)
+    give the stair factor ``f``: the least-squares fit of their landmark vectors ``d`` by the
+    dead-reckoned displacements ``D_level + f D_stair`` (``D = sum K w exp(i (yaw + offset))`` of
+    their level and stair steps, :meth:`Walk.stair_steps`), clipped to [0, 1]; 1 when the survey
+    has no such segment with stair steps and a yaw."""
+    lengths, wsum, phasors, dirs, seg_len = [], [], [], [], []
     for w in walks:
         lm = w.landmarks
         assert lm is not None
         ln, ws = segment_steps(w.steps_t_s, w.weinberg, lm)
-        lengths.append(ln)
-        wsum.append(ws)
+        fl = w.landmarks_floor
+        change = np.zeros(len(ln), bool) if fl is None else fl[1:] != fl[:-1]
+        seg_len.append(ln)
+        lengths.append(ln[~change])
+        wsum.append(ws[~change])
         if w.session.orientation is not None:
             phasors.append(segment_heading_offsets(w.session.orientation, lm))
         dirs.append(np.arctan2(np.diff(lm.y_m), np.diff(lm.x_m)))
     k = fit_weinberg_k(np.concatenate(lengths), np.concatenate(wsum))
     c, spread = fit_heading_offset(np.concatenate(phasors) if phasors else np.zeros(0, complex))
-    return {"weinberg_k": k, "heading_offset_rad": c, "heading_spread_rad": spread,
-            "directions_rad": corridor_directions(np.concatenate(lengths), np.concatenate(dirs))}
+    num = den = 0.0
+    for w in walks:
+        lm, fl = w.landmarks, w.landmarks_floor
+        assert lm is not None
+        if fl is None or w.step_yaw_rad is None or not np.any(fl[1:] != fl[:-1]):
+            continue
+        seg = np.searchsorted(lm.t_s, w.steps_t_s, side="left") - 1  # as segment_steps
+        inside = (seg >= 0) & (seg < len(lm) - 1)
+        inside[inside] &= fl[seg[inside]] != fl[seg[inside] + 1]
+        z = k * w.weinberg * np.exp(1j * (w.step_yaw_rad + c))
+        st = w.stair_steps()
+        n = len(lm) - 1
+        d_lev = np.zeros(n, complex)
+        d_st = np.zeros(n, complex)
+        np.add.at(d_lev, seg[inside & ~st], z[inside & ~st])
+        np.add.at(d_st, seg[inside & st], z[inside & st])
+        truth = np.diff(lm.x_m) + 1j * np.diff(lm.y_m)
+        num += float(np.sum((np.conj(d_st) * (truth - d_lev)).real))
+        den += float(np.sum(np.abs(d_st) ** 2))
+    stair = float(np.clip(num / den, 0.0, 1.0)) if den > 0 else 1.0
+    return {"weinberg_k": k, "stair_factor": stair, "heading_offset_rad": c,
+            "heading_spread_rad": spread,
+            "directions_rad": corridor_directions(np.concatenate(seg_len), np.concatenate(dirs))}
 
 
 def floor_levels(walks: Sequence[Walk]) -> tuple[dict[int, float], str]:
@@ -303,7 +336,7 @@ def venue_from(walks: Sequence[Walk], windows: dict[str, float], k: int,
     return Venue(frame, levels, src, cal["weinberg_k"], cal["heading_offset_rad"],
                  cal["heading_spread_rad"], cal["directions_rad"],
                  fingerprints(walks, windows, k), params, seg, seg_floor,
-                 per_device_pdr(walks))
+                 per_device_pdr(walks), stair_factor=cal["stair_factor"])
 
 
 def score_walk(walk: Walk, ev: dict[str, Any]) -> dict[str, Any]:

@@ -156,7 +156,7 @@ def straight_steps(psi: FloatArray) -> NDArray[np.bool_]:
 def _events(walk: Walk, venue: Venue, t0: float, fix_t: FloatArray, fix_xy: FloatArray
             ) -> tuple[FloatArray, NDArray[np.int64], FloatArray, FloatArray, FloatArray,
                        NDArray[np.bool_]]:
-    t_st, len_st, psi_st = walk.steps_with(*venue.pdr_for(walk.device))
+    t_st, len_st, psi_st = walk.steps_with(*venue.pdr_for(walk.device), venue.stair_factor)
     st = t_st > t0
     n_s, n_f = int(st.sum()), len(fix_t)
     t = np.concatenate([t_st[st], fix_t])

@@ -25,6 +25,14 @@ FloatArray = NDArray[np.float64]
 
 PRESSURE_SMOOTH_S = 1.0
 """Pressure is the median over this window around each time (the sensor's noise is ~0.01 hPa)."""
+STAIR_WINDOW_S = 6.0
+STAIR_RATE_HPA_S = 0.012
+"""A step is a stair step when the pressure changed by more than ``STAIR_RATE_HPA_S`` per second
+(0.1 m/s vertical at 0.12 hPa/m) over the ``STAIR_WINDOW_S`` before it, the window ending half a
+smoothing window before the step so that no later sample is read (causal). On the 38 IPIN 2023
+logfiles this flags at most 6 % of the steps of any level walk (median 0; a 2 s window flagged
+13-40 %) and 56-76 % of the steps between two presses on different floors (which include the
+landings)."""
 
 
 @dataclass
@@ -57,6 +65,7 @@ class Walk:
     landmarks_floor: NDArray[np.int64] | None
     notes: list[str] = field(default_factory=list)
     _vectors: dict[tuple[tuple[str, float], ...], EpochRss] = field(default_factory=dict)
+    _stairs: NDArray[np.bool_] | None = None
 
     @property
     def landmarks(self) -> Landmarks | None:
@@ -77,15 +86,29 @@ class Walk:
         lm = self.landmarks
         return float(lm.t_s[0]) if lm is not None and len(lm) else self.session.t_start_s
 
-    def steps_with(self, weinberg_k: float, heading_offset_rad: float
+    def steps_with(self, weinberg_k: float, heading_offset_rad: float, stair_factor: float = 1.0
                    ) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Step times, lengths (``weinberg_k`` x the Weinberg factor) and headings (the phone's
-        yaw + ``heading_offset_rad``) of a venue's step model (:meth:`Venue.pdr_for`); no steps
+        """Step times, lengths (``weinberg_k`` x the Weinberg factor, x ``stair_factor`` on a
+        stair step, :meth:`stair_steps`) and headings (the phone's yaw + ``heading_offset_rad``)
+        of a venue's step model (:meth:`Venue.pdr_for`, :attr:`Venue.stair_factor`); no steps
         without the yaw."""
         if self.step_yaw_rad is None:
             return np.zeros(0), np.zeros(0), np.zeros(0)
-        return (self.steps_t_s, weinberg_k * self.weinberg,
-                self.step_yaw_rad + heading_offset_rad)
+        length = weinberg_k * self.weinberg
+        if stair_factor != 1.0:
+            length = np.where(self.stair_steps(), stair_factor * length, length)
+        return self.steps_t_s, length, self.step_yaw_rad + heading_offset_rad
+
+    def stair_steps(self) -> NDArray[np.bool_]:
+        """Which steps are stair steps (:data:`STAIR_RATE_HPA_S`; none without a barometer),
+        computed once."""
+        if self._stairs is None:
+            t = self.steps_t_s - 0.5 * PRESSURE_SMOOTH_S
+            p1 = self.pressure_at(t)
+            p0 = self.pressure_at(t - STAIR_WINDOW_S)
+            self._stairs = np.zeros(len(t), bool) if p1 is None or p0 is None else \
+                np.abs(p1 - p0) > STAIR_RATE_HPA_S * STAIR_WINDOW_S
+        return self._stairs
 
     def vectors(self, windows_s: dict[str, float]) -> EpochRss:
         """Causal per-epoch RSS vectors with these windows (computed once, then cached)."""
