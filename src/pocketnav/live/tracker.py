@@ -54,12 +54,13 @@ from pocketnav.live.records import (
     check_record,
     json_line,
 )
-from pocketnav.model import PositioningModel, load_model
+from pocketnav.model import PositioningModel
 from pocketnav.readers._getsensordata_lines import _Rows
 from pocketnav.readers.getsensordata import session_from_rows
 from pocketnav.records import Anchors, Trajectory
 from pocketnav.session import Session
 from pocketnav.venue.model import Venue
+from pocketnav.venue.source import load_source
 from pocketnav.venue.track import CAUSAL, METHODS, output_grid, sample, track_events
 from pocketnav.venue.walk import prepare
 
@@ -72,17 +73,6 @@ SPEED_WINDOW_S = 2.0
 def _f(v: Any) -> float | None:
     x = float(v)
     return x if math.isfinite(x) else None
-
-
-def load_source(path: Path) -> Venue | PositioningModel:
-    """A venue file (``pocketnav-venue``) or a model file, by its ``format``."""
-    try:
-        head = json.loads(Path(path).read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise InputError(f"cannot read a venue or model: {exc}", path) from None
-    if isinstance(head, dict) and head.get("format") == "pocketnav-venue":
-        return Venue.load(path)
-    return load_model(path)
 
 
 class LateRecordsError(InputError):

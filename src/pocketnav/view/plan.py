@@ -111,9 +111,9 @@ def _read_json(p: Path) -> Any:
         raise InputError(f"not valid JSON ({exc})", p) from None
 
 
-def _model_session(p: Path, doc: dict[str, Any]) -> Path:
+def _model_session(p: Path, inputs: list[dict[str, Any]]) -> Path:
     """The session folder a model was calibrated on (its ``inputs``, relative to the model)."""
-    for inp in doc.get("inputs") or []:
+    for inp in inputs or []:
         q = Path(str(inp.get("path", "")))
         for cand in (q, p.parent / q):
             if (cand / "meta.json").is_file():
@@ -143,13 +143,10 @@ def plan_of(venue_or_model_path: str | Path) -> dict[str, Any]:
             return plan_of(p / "model.json")
         raise InputError("expected a venue file, a model file, a session folder or a pocketnav "
                          "demo output folder (with model.json)", p)
-    doc = _read_json(p)
-    fmt = doc.get("format") if isinstance(doc, dict) else None
-    if fmt == "pocketnav-venue":
-        from pocketnav.venue.model import Venue
+    from pocketnav.venue.model import Venue
+    from pocketnav.venue.source import load_source
 
-        return plan_of_venue(Venue.from_dict(doc, p), str(p))
-    if fmt == "pocketnav-model":
-        return plan_of_session(read_session(_model_session(p, doc)), str(p))
-    raise InputError(f"expected a venue file (\"format\": \"pocketnav-venue\") or a model file "
-                     f"(\"format\": \"pocketnav-model\"), found format {fmt!r}", p)
+    src = load_source(p)
+    if isinstance(src, Venue):
+        return plan_of_venue(src, str(p))
+    return plan_of_session(read_session(_model_session(p, src.inputs)), str(p))
