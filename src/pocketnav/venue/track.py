@@ -3,8 +3,9 @@
 Methods (:data:`METHODS`):
 
 ``pdr``
-    Hand-held steps (:mod:`pocketnav.imu.handheld`), length ``K w_k``, heading = the phone's yaw +
-    the venue's heading offset; no radio, no building directions. The filter of
+    Hand-held steps (:mod:`pocketnav.imu.handheld`), length ``K w_k`` (times the venue's
+    ``stair_factor`` on a stair step, :meth:`pocketnav.venue.walk.Walk.stair_steps`), heading = the
+    phone's yaw + the venue's heading offset; no radio, no building directions. The filter of
     :mod:`pocketnav.fusion.venue_ekf` with only its steps, i.e. dead reckoning with a covariance.
 ``pdr-hde``
     ``pdr`` with the building's directions as heading measurements (heuristic drift elimination).
