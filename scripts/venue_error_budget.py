@@ -14,6 +14,9 @@ imply (an **oracle**: it reads the scored walk's landmarks, so it is a measureme
 ``both-seg``     both per segment (what is left: the press timing and the filter).
 
     OMP_NUM_THREADS=1 .venv/bin/python scripts/venue_error_budget.py --out OUT [--hde-deg 35]
+        [--no-stairs]
+
+``--no-stairs`` sets each fold venue's stair factor to 1 (the step model without stair steps).
 
 writes ``OUT/venue_error_budget.json`` (per route and pooled p75, version, commit, settings, input
 SHA-256) and ``OUT/venue_error_budget.md`` (the table of docs/real_venue.md).
@@ -90,7 +93,7 @@ def oracle(walk: Walk, venue: Venue, variant: str) -> Walk:
 
 
 def study(walks: dict[str, Walk], frame: Any, hde_deg: float,
-          log: Callable[[str], None] = lambda s: None) -> dict[str, Any]:
+          log: Callable[[str], None] = lambda s: None, stairs: bool = True) -> dict[str, Any]:
     by_route: dict[str, list[str]] = {}
     for n in walks:
         m = ROUTE_RE.search(n)
@@ -102,6 +105,8 @@ def study(walks: dict[str, Walk], frame: Any, hde_deg: float,
     for r, names in sorted(by_route.items()):
         train = [w for n, w in walks.items() if n not in names and ROUTE_RE.search(n)]
         v = venue_from(train, {"wifi": 4.0}, 4, params, frame)
+        if not stairs:
+            v = replace(v, stair_factor=1.0)
         for n in names:
             for var in VARIANTS:
                 w = oracle(walks[n], v, var)
@@ -134,16 +139,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--data", type=Path, default=Path("../shared/data/ipin2023"))
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--hde-deg", type=float, default=35.0)
+    ap.add_argument("--no-stairs", action="store_true", help="stair factor 1 in every fold")
     a = ap.parse_args(argv)
     infos = [i for i in ipin2023.discover(a.data) if ROUTE_RE.search(i.trial_id)]
     walks = {i.trial_id: prepare(ipin2023.load(i)) for i in infos}
-    res = study(walks, ipin2023.site_frame(a.data), a.hde_deg, log=print)
+    res = study(walks, ipin2023.site_frame(a.data), a.hde_deg, log=print, stairs=not a.no_stairs)
     try:
         commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
                                 check=True).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         commit = None
     res.update({"version": __version__, "commit": commit, "hde_deg": a.hde_deg,
+                "stair_factor": "1 (--no-stairs)" if a.no_stairs else "fitted",
                 "data": str(a.data), "inputs": {i.trial_id: file_sha256(i.path) for i in infos}})
     a.out.mkdir(parents=True, exist_ok=True)
     (a.out / "venue_error_budget.json").write_text(json.dumps(res, indent=1) + "\n",
