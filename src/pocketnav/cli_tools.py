@@ -106,6 +106,10 @@ def plan(
         "--out-of-bounds", help="A room marked out of bounds, 'x0,y0,x1,y1' m (repeatable).")] = None,
     no_figures: Annotated[bool, typer.Option("--no-figures", help="Skip the figures.")] = False,
     force: Force = False,
+    over: Annotated[str, typer.Option("--over", help="Placement objective over the 'floor' "
+                                      "(walkable area) or the building's 'walks'.")] = "floor",
+    exchange: Annotated[bool, typer.Option("--exchange", help="After the greedy placement, swap "
+                                           "chosen transmitters while that helps.")] = False,
 ) -> None:
     """Deployment planner: accuracy maps of a building's transmitters, and where to add more."""
     from pocketnav.plan.run import parse_rect, run_plan
@@ -113,7 +117,7 @@ def plan(
     rects = tuple(parse_rect(r) for r in (out_of_bounds or []))
     res = run_plan(building, out, tuple(r.strip() for r in receivers.split(",") if r.strip()),
                    resolution, add, candidates, objective, spacing, floor, rects,
-                   not no_figures, force)
+                   not no_figures, force, over, exchange)
     for lv, f in res["floors"].items():
         s = f["per_set"][f["objective_set"]]
         typer.echo(f"floor {lv} ({f['objective_set']}): mean heard {s['mean_heard']}, >= 3 heard "
@@ -123,6 +127,10 @@ def plan(
         pl = res["placement"]
         typer.echo(f"added {len(pl['added'])}: {pl['objective']} "
                    + " -> ".join(f"{v:.3g}" for v in pl["objective_curve"]))
+        if pl["exchange"]:
+            ex = pl["exchange"]
+            typer.echo(f"exchange: {len(ex['swaps'])} swaps, {ex['objective_greedy']:.3g} -> "
+                       f"{ex['objective']:.3g}")
     typer.echo(f"wrote {out}")
 
 

@@ -32,8 +32,9 @@ recursion is the Riccati equation with the expected radio information): state ``
     x+ = x + v T cos(psi + b),  y+ = y + v T sin(psi + b),  b+ = b + T w,  w+ = w
     P+ = F P F^T + Q,   P <- (P+^-1 + J_radio)^-1
 
-``Q`` from the PDR noise (along-track step error, gyro noise and bias random walk), the prior from
-the start pose and the gyro's turn-on bias. With ``correlated=True`` the shadowing variance in
+``Q`` from the PDR noise (along-track step error, gyro noise and bias random walk, and a white
+cross-track error ``cross_m``, zero for a scenario's nominal noise: a white heading error of the
+PDR's output), the prior from the start pose and the gyro's turn-on bias. With ``correlated=True`` the shadowing variance in
 ``J_radio`` is multiplied by ``1 + 2 sum_j exp(-(j v T / dc)^2)``, the effective number of
 epochs that share one shadowing value at walking speed ``v`` (decorrelation distance ``dc``): the
 white-noise bound treats every epoch's shadowing as new, which a walker does not see.
@@ -252,7 +253,9 @@ def posterior_bound(xy_m: FloatArray, heading_rad: FloatArray, info: FloatArray,
             c, s = np.cos(h), np.sin(h)
             q = np.zeros((4, 4))
             a2 = pdr.along_m ** 2  # type: ignore[attr-defined]
-            q[:2, :2] = a2 * np.array([[c * c, c * s], [c * s, s * s]]) + 1e-8 * np.eye(2)
+            x2 = pdr.cross_m ** 2  # type: ignore[attr-defined]
+            q[:2, :2] = (a2 * np.array([[c * c, c * s], [c * s, s * s]])
+                         + x2 * np.array([[s * s, -c * s], [-c * s, c * c]]) + 1e-8 * np.eye(2))
             q[2, 2] = pdr.heading_rw_rad ** 2  # type: ignore[attr-defined]
             q[3, 3] = pdr.bias_rw_radps ** 2  # type: ignore[attr-defined]
             p = f @ p @ f.T + q

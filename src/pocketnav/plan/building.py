@@ -136,6 +136,7 @@ class PdrNoise:
     bias_rw_radps: float  # random walk of that bias per epoch, rad/s
     p0_xy_m: float  # prior std of the start position, m
     p0_heading_rad: float  # prior std of the start heading, rad
+    cross_m: float = 0.0  # cross-track displacement error std per epoch (white heading noise), m
 
 
 @dataclass(frozen=True)

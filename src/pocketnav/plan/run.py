@@ -16,7 +16,7 @@ from pocketnav.errors import InputError
 from pocketnav.outputs import check_output_dir
 from pocketnav.plan.bounds import CAP_M, HEADINGS, floor_maps, walk_bound
 from pocketnav.plan.building import Building, from_scenario, from_venue
-from pocketnav.plan.placement import OBJECTIVES, greedy, grid_candidates, read_candidates
+from pocketnav.plan.placement import OBJECTIVES, OVER, greedy, grid_candidates, read_candidates
 
 
 def load_building(target: str | Path, out_of_bounds: tuple[tuple[float, float, float, float], ...] = ()
@@ -49,10 +49,13 @@ def run_plan(target: str | Path, out: str | Path, receivers: tuple[str, ...] = (
              resolution_m: float = 1.0, add: int = 0, candidates: str = "grid",
              objective: str = "mean", spacing_m: float = 2.0, floor: int | None = None,
              out_of_bounds: tuple[tuple[float, float, float, float], ...] = (),
-             figures: bool = True, force: bool = False) -> dict[str, Any]:
+             figures: bool = True, force: bool = False, over: str = "floor",
+             exchange: bool = False) -> dict[str, Any]:
     """Run the planner (module docstring); returns ``plan.json``'s dict."""
     if objective not in OBJECTIVES:
         raise InputError(f"--objective must be one of {list(OBJECTIVES)}, got {objective!r}")
+    if over not in OVER:
+        raise InputError(f"--over must be one of {list(OVER)}, got {over!r}")
     inputs = [target if str(target) != "replica" else None,
               None if candidates == "grid" else candidates]
     out = check_output_dir(out, inputs, force)
@@ -66,13 +69,14 @@ def run_plan(target: str | Path, out: str | Path, receivers: tuple[str, ...] = (
         b.floor(level)
         cand = grid_candidates(b, level, spacing_m) if candidates == "grid" else \
             read_candidates(candidates, b, level)
-        placement = greedy(b, level, tx, rx, cand, add, objective, resolution_m)
+        placement = greedy(b, level, tx, rx, cand, add, objective, resolution_m, over, exchange)
         tx = tx.plus(placement.added)
     result: dict[str, Any] = {
         "format": "pocketnav-deployment-plan", "version": __version__,
         "config": {"receivers": list(receivers), "resolution_m": resolution_m, "add": add,
                    "candidates": str(candidates), "objective": objective, "spacing_m": spacing_m,
                    "floor": floor, "out_of_bounds": [list(r) for r in out_of_bounds],
+                   "over": over, "exchange": exchange,
                    "headings": HEADINGS, "cap_m": CAP_M},
         "inputs": {"building": b.source, "kind": b.kind, "sha256": b.sha256, "used": list(b.used)},
         "transmitters": tx.to_dict(), "floors": {}, "walks": {},
