@@ -129,12 +129,17 @@ def simulate_all(scen: Any, seed: int) -> dict[str, Any]:
 
 VARIANTS = {"none": [], "no-body": [(r"(?m)^body_loss_db = .*$", "body_loss_db = 0.0")],
             "no-body-no-shadowing": [(r"(?m)^body_loss_db = .*$", "body_loss_db = 0.0"),
-                                     (r"(?m)^shadowing_sigma_db = .*$", "shadowing_sigma_db = 0.5")]}
+                                     (r"(?m)^shadowing_sigma_db = .*$", "shadowing_sigma_db = 0.5")],
+            "no-walls": [(r"(?m)^loss_db = .*$", "loss_db = 0.0"),
+                         (r"(?m)^wall_loss_db = .*$", "wall_loss_db = 0.0")],
+            "no-body-no-walls": [(r"(?m)^body_loss_db = .*$", "body_loss_db = 0.0"),
+                                 (r"(?m)^loss_db = .*$", "loss_db = 0.0"),
+                                 (r"(?m)^wall_loss_db = .*$", "wall_loss_db = 0.0")]}
 
 
 def load_variant(path: Path, variant: str) -> Any:
-    """The scenario, or a copy with the body loss off (and the shadowing at 0.5 dB): the
-    diagnosis of docs/planner.md."""
+    """The scenario, or a copy with the body loss off (and the shadowing at 0.5 dB), or the wall
+    losses off: the diagnoses of docs/planner.md."""
     if variant == "none":
         return load_scenario(path)
     text = path.read_text(encoding="utf-8")
