@@ -11,7 +11,8 @@ truth positions of every 1 s epoch:
 - the filter's posterior bound (white and correlated shadowing) with the tightly-coupled EKF's RMSE.
 
 Then the placement on the replica: 4 transmitters chosen by the planner (greedy, p90 of the
-phone + watch bound, wall candidates every 2 m) against 4 drawn at random from the same
+phone + watch bound, wall candidates every 2 m; over the floor, along the walks, along the survey
+walk alone, and each walk objective refined by the exchange) against 4 drawn at random from the same
 candidates (10 draws, seed 0); each layout is simulated (same seed, the baseline's calibrated and
 tuned model) with the scenario's seed and seeds 1, 2 (``--placement-seeds``: adding anchors redraws
 every scan's fading, so one seed mixes the layout's effect with a new noise draw) and the best
@@ -209,21 +210,33 @@ def p90_per_path(scen: Any, model: Any, method: str, seed: int, recalibrate: boo
     return out
 
 
+def planner_layouts(b: Any, rx: Any, cand: np.ndarray, n_add: int,
+                    previous: dict[str, Any] | None) -> tuple[dict[str, Any], dict[str, float]]:
+    """The planner's layouts (p90 of the phone + watch bound): over the walkable floor (the
+    issue's first objective), along all the building's walks, along the calibration (survey)
+    walk alone (the evaluation paths unseen), and the walks' greedy refined by the exchange."""
+    out, secs = {}, {}
+    survey = dataclasses.replace(b, walks=tuple(w for w in b.walks if w.name == "calibration"))
+    for name, bb, over, ex in (("floor", b, "floor", False), ("walks", b, "walks", False),
+                               ("walks+exchange", b, "walks", True),
+                               ("survey-walk", survey, "walks", False),
+                               ("survey-walk+exchange", survey, "walks", True)):
+        if previous is not None and name in previous:  # deterministic: reuse an earlier run's
+            out[name] = previous[name]
+            continue
+        t0 = time.perf_counter()
+        out[name] = greedy(bb, 0, b.transmitters, rx, cand, n_add, "p90", 1.0, over, ex).to_dict()
+        secs[name] = round(time.perf_counter() - t0, 2)
+    return out, secs
+
+
 def placement_check(scen: Any, model: Any, method: str, n_add: int, draws: int,
                     seeds: list[int], recalibrate: bool, previous: dict[str, Any] | None
                     ) -> dict[str, Any]:
     b = from_scenario(scen)
     rx = b.receiver_set(("phone", "watch"))
     cand = grid_candidates(b, 0, 2.0)
-    t0 = time.perf_counter()
-    if previous is not None:  # the same greedy result (deterministic), from an earlier run
-        pl = None
-        pl_dict = previous["placement"]
-        chosen_xy = np.array([[a["x_m"], a["y_m"]] for a in pl_dict["added"]], float)
-    else:
-        pl = greedy(b, 0, b.transmitters, rx, cand, n_add, "p90", 1.0)
-        pl_dict, chosen_xy = pl.to_dict(), pl.chosen_xy_m
-    t_greedy = time.perf_counter() - t0
+    layouts, secs = planner_layouts(b, rx, cand, n_add, previous)
     rng = np.random.default_rng(0)
     picks = [rng.choice(len(cand), n_add, replace=False) for _ in range(draws)]
 
@@ -231,8 +244,17 @@ def placement_check(scen: Any, model: Any, method: str, n_add: int, draws: int,
         runs = [p90_per_path(sc, model, method, s, recalibrate) for s in seeds]
         return {n: float(np.mean([r[n] for r in runs])) for n in runs[0]}
 
+    def xy_of(pl: dict[str, Any]) -> np.ndarray:
+        return np.array([[a["x_m"], a["y_m"]] for a in pl["added"]], float)
+
     base = mean_over_seeds(scen)
-    chosen = mean_over_seeds(with_anchors(scen, chosen_xy, "NEW"))
+    planner: dict[str, dict[str, float]] = {}
+    done: dict[bytes, dict[str, float]] = {}
+    for name, pl in layouts.items():
+        key = np.round(np.sort(xy_of(pl), axis=0), 3).tobytes()  # a layout simulated once
+        if key not in done:
+            done[key] = mean_over_seeds(with_anchors(scen, xy_of(pl), "NEW"))
+        planner[name] = done[key]
     rand = [mean_over_seeds(with_anchors(scen, cand[p], "RND")) for p in picks]
     mean_rand = {n: float(np.mean([r[n] for r in rand])) for n in base}
     walks = [w for w in b.walks if w.name != "calibration"]
@@ -243,14 +265,18 @@ def placement_check(scen: Any, model: Any, method: str, n_add: int, draws: int,
         return {w.name: walk_bound(b, w, tx, rx).summary()["pcrlb_rms_m"] for w in walks}
 
     rnd_pred = [predicted(cand[p]) for p in picks]
-    pred = {"baseline": predicted(None), "planner": predicted(chosen_xy),
+    pred = {"baseline": predicted(None),
+            **{name: predicted(xy_of(pl)) for name, pl in layouts.items()},
             "random_mean": {w.name: float(np.mean([r[w.name] for r in rnd_pred])) for w in walks}}
-    return {"predicted_pcrlb_rms_m": pred,"method": method, "n_add": n_add, "random_draws": draws, "seeds": seeds,
-            "candidates": int(len(cand)), "recalibrated": recalibrate,
-            "greedy_s": None if pl is None else round(t_greedy, 2), "placement": pl_dict, "p90_baseline_m": base, "p90_planner_m": chosen,
-            "p90_random_mean_m": mean_rand, "p90_random_each_m": rand,
-            "random_xy_m": [cand[p].tolist() for p in picks],
-            "planner_better_on_every_path": all(chosen[n] < mean_rand[n] for n in base)}
+    return {"predicted_pcrlb_rms_m": pred, "method": method, "n_add": n_add,
+            "random_draws": draws, "seeds": seeds, "candidates": int(len(cand)),
+            "recalibrated": recalibrate, "greedy_s": secs, "layouts": layouts,
+            "p90_baseline_m": base, "p90_planner_m": planner, "p90_random_mean_m": mean_rand,
+            "p90_random_each_m": rand, "random_xy_m": [cand[p].tolist() for p in picks],
+            "random_better_count": {name: {n: int(sum(r[n] < v[n] for r in rand)) for n in base}
+                                    for name, v in planner.items()},
+            "planner_better_on_every_path": {name: all(v[n] < mean_rand[n] for n in base)
+                                             for name, v in planner.items()}}
 
 
 def main() -> None:
@@ -261,7 +287,7 @@ def main() -> None:
     ap.add_argument("--recalibrate", action="store_true",
                     help="refit the RSS models on each layout's own calibration walk")
     ap.add_argument("--placement-from", default=None,
-                    help="reuse the greedy placement of an earlier run's JSON (it is deterministic)")
+                    help="reuse the planner's layouts of an earlier run's JSON (deterministic)")
     ap.add_argument("--placement-seeds", type=int, default=3,
                     help="simulation seeds per layout (the scenario's seed, then 1, 2, ...)")
     ap.add_argument("--skip-placement", action="store_true")
@@ -294,7 +320,7 @@ def main() -> None:
         seed = int(rep_scen.seed if a.seed is None else a.seed)
         seeds = [seed] + list(range(1, a.placement_seeds))
         prev = None if a.placement_from is None else json.loads(
-            Path(a.placement_from).read_text(encoding="utf-8"))["placement"]
+            Path(a.placement_from).read_text(encoding="utf-8"))["placement"]["layouts"]
         doc["placement"] = placement_check(rep_scen, rep_model, best, 4, a.draws, seeds,
                                            a.recalibrate, prev)
         print(json.dumps({k: v for k, v in doc["placement"].items() if k != "p90_random_each_m"},

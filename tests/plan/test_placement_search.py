@@ -93,3 +93,26 @@ def test_cross_track_pdr_noise_grows_the_bound_across_the_walk_only() -> None:
     np.testing.assert_allclose(got, np.sqrt(2.0 + k * c ** 2), rtol=1e-6)
     north = posterior_bound(xy[:, ::-1], np.full(n, np.pi / 2), np.zeros((n, 3)), pdr)
     np.testing.assert_allclose(north, got, rtol=1e-6)  # the same across a northward walk
+
+
+def test_maps_and_placement_are_per_floor_on_a_two_floor_venue_like_building() -> None:
+    from pocketnav.plan.bounds import floor_maps
+    from pocketnav.plan.building import Building, FloorPlan, Receiver, Transmitters
+
+    rx = (Receiver("phone", 0.0, -95.0, 0.0, 0.0, 0.0, 0.0),)
+    xy = np.array([[0.0, 0.0], [40.0, 0.0], [20.0, 15.0], [0.0, 0.0], [40.0, 0.0], [20.0, 15.0]])
+    lv = np.array([0, 0, 0, 1, 1, 1])
+    tx = Transmitters(tuple(f"T{i}" for i in range(6)), lv, xy, np.full(6, -40.0), np.full(6, 2.5),
+                      np.full(6, 4.0), np.zeros(6))
+    floors = tuple(FloorPlan(k, (-5.0, -5.0, 45.0, 20.0), None, np.zeros((0, 4)), np.zeros(0),
+                             np.array([[0.0, 5.0, 40.0, 5.0]])) for k in (0, 1))
+    b = Building("two", "venue", "two.json", "", floors, tx, rx, 1.0, 0.5, 1.0, 4.0, (),
+                 PdrNoise(0.05, 0.01, 1e-3, 1e-5, 1.0, 0.05), 1.2)
+    cand = grid_candidates(b, 1, 4.0)
+    pl = greedy(b, 1, tx, rx, cand, 2, "p90", 1.0, exchange=True)
+    assert set(pl.added.floor.tolist()) == {1}
+    before = [floor_maps(b, k, tx, rx, 1.0) for k in (0, 1)]
+    after = [floor_maps(b, k, tx.plus(pl.added), rx, 1.0) for k in (0, 1)]
+    np.testing.assert_array_equal(after[0].crlb_m, before[0].crlb_m)  # the other floor: unchanged
+    p90 = [float(np.nanpercentile(m.crlb_m[0], 90)) for m in (before[1], after[1])]
+    assert p90[1] < p90[0] and p90[1] == pytest.approx(pl.exchange["objective"], abs=1e-3)
