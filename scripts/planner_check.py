@@ -19,6 +19,8 @@ every scan's fading, so one seed mixes the layout's effect with a new noise draw
 causal method's p90 error, averaged over the seeds, is compared per path.
 
 Usage: OMP_NUM_THREADS=1 python scripts/planner_check.py --out planner-check.json
+       (placement only, on a saved model: --only paper-replica --save-model m.json once, then
+       --model m.json --layouts walks ... --draws 0 for the planner's layouts alone)
        (diagnosis: --only paper-replica --skip-placement --variant no-body | no-body-no-shadowing)
 """
 
@@ -37,6 +39,7 @@ import numpy as np
 from scipy.stats import spearmanr
 
 from pocketnav import __version__
+from pocketnav.csvio import file_sha256
 from pocketnav.fusion.methods import TABLE, run_methods
 from pocketnav.metrics import anchor_stats
 from pocketnav.pipeline import calibrate_and_tune
@@ -210,8 +213,12 @@ def p90_per_path(scen: Any, model: Any, method: str, seed: int, recalibrate: boo
     return out
 
 
+LAYOUTS = ("floor", "walks", "walks+exchange", "survey-walk", "survey-walk+exchange")
+
+
 def planner_layouts(b: Any, rx: Any, cand: np.ndarray, n_add: int,
-                    previous: dict[str, Any] | None) -> tuple[dict[str, Any], dict[str, float]]:
+                    previous: dict[str, Any] | None, which: list[str] | None = None
+                    ) -> tuple[dict[str, Any], dict[str, float]]:
     """The planner's layouts (p90 of the phone + watch bound): over the walkable floor (the
     issue's first objective), along all the building's walks, along the calibration (survey)
     walk alone (the evaluation paths unseen), and the walks' greedy refined by the exchange."""
@@ -221,6 +228,8 @@ def planner_layouts(b: Any, rx: Any, cand: np.ndarray, n_add: int,
                                ("walks+exchange", b, "walks", True),
                                ("survey-walk", survey, "walks", False),
                                ("survey-walk+exchange", survey, "walks", True)):
+        if which is not None and name not in which:
+            continue
         if previous is not None and name in previous:  # deterministic: reuse an earlier run's
             out[name] = previous[name]
             continue
@@ -231,12 +240,12 @@ def planner_layouts(b: Any, rx: Any, cand: np.ndarray, n_add: int,
 
 
 def placement_check(scen: Any, model: Any, method: str, n_add: int, draws: int,
-                    seeds: list[int], recalibrate: bool, previous: dict[str, Any] | None
-                    ) -> dict[str, Any]:
+                    seeds: list[int], recalibrate: bool, previous: dict[str, Any] | None,
+                    which: list[str] | None = None) -> dict[str, Any]:
     b = from_scenario(scen)
     rx = b.receiver_set(("phone", "watch"))
     cand = grid_candidates(b, 0, 2.0)
-    layouts, secs = planner_layouts(b, rx, cand, n_add, previous)
+    layouts, secs = planner_layouts(b, rx, cand, n_add, previous, which)
     rng = np.random.default_rng(0)
     picks = [rng.choice(len(cand), n_add, replace=False) for _ in range(draws)]
 
@@ -256,7 +265,7 @@ def placement_check(scen: Any, model: Any, method: str, n_add: int, draws: int,
             done[key] = mean_over_seeds(with_anchors(scen, xy_of(pl), "NEW"))
         planner[name] = done[key]
     rand = [mean_over_seeds(with_anchors(scen, cand[p], "RND")) for p in picks]
-    mean_rand = {n: float(np.mean([r[n] for r in rand])) for n in base}
+    mean_rand = {n: float(np.mean([r[n] for r in rand])) if rand else float("nan") for n in base}
     walks = [w for w in b.walks if w.name != "calibration"]
 
     def predicted(xy: np.ndarray | None) -> dict[str, float]:
@@ -267,7 +276,8 @@ def placement_check(scen: Any, model: Any, method: str, n_add: int, draws: int,
     rnd_pred = [predicted(cand[p]) for p in picks]
     pred = {"baseline": predicted(None),
             **{name: predicted(xy_of(pl)) for name, pl in layouts.items()},
-            "random_mean": {w.name: float(np.mean([r[w.name] for r in rnd_pred])) for w in walks}}
+            "random_mean": {w.name: float(np.mean([r[w.name] for r in rnd_pred])) if rnd_pred
+                            else float("nan") for w in walks}}
     return {"predicted_pcrlb_rms_m": pred, "method": method, "n_add": n_add,
             "random_draws": draws, "seeds": seeds, "candidates": int(len(cand)),
             "recalibrated": recalibrate, "greedy_s": secs, "layouts": layouts,
@@ -294,35 +304,56 @@ def main() -> None:
     ap.add_argument("--only", nargs="*", default=list(BUILDINGS), choices=list(BUILDINGS))
     ap.add_argument("--variant", default="none", choices=list(VARIANTS),
                     help="diagnosis: the buildings with the body loss off (and no shadowing)")
+    ap.add_argument("--model", default=None,
+                    help="placement only: the replica's calibrated and tuned model file (written "
+                         "by an earlier run's --save-model) instead of the building checks; the "
+                         "method is then --method")
+    ap.add_argument("--save-model", default=None, help="write the replica's model to this file")
+    ap.add_argument("--method", default="ekf-smart-pl-tc", help="the method with --model")
+    ap.add_argument("--layouts", nargs="*", default=None, choices=LAYOUTS,
+                    help="the planner's layouts to simulate (default all)")
     a = ap.parse_args()
     t0 = time.perf_counter()
     doc: dict[str, Any] = {"version": __version__,
                            "config": {"seed": a.seed, "draws": a.draws, "variant": a.variant,
                                       "placement_seeds": a.placement_seeds,
-                                      "recalibrate": a.recalibrate},
+                                      "recalibrate": a.recalibrate, "model": a.model,
+                                      "layouts": a.layouts},
                            "buildings": {}}
     rep_scen = rep_model = None
+    if a.model is not None:  # placement only, on a model of an earlier run
+        from pocketnav.model import load_model
+
+        rep_scen, rep_model = load_variant(REPLICA, a.variant), load_model(a.model)
+        doc["inputs"] = {"model": a.model, "model_sha256": file_sha256(a.model)}
+        doc["best_causal"] = a.method
     for name, path in BUILDINGS.items():
-        if name not in a.only:
+        if name not in a.only or a.model is not None:
             continue
         r, scen, model = building_check(name, path, a.seed, a.variant)
         doc["buildings"][name] = r
         if name == "paper-replica":
             rep_scen, rep_model = scen, model
+            if a.save_model:
+                from pocketnav.model import save_model
+
+                save_model(model, a.save_model)
         print(name, json.dumps(r["stretches"]), flush=True)
-    if "paper-replica" not in doc["buildings"]:
+    if rep_model is None:
         Path(a.out).write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
         return
-    rp = doc["buildings"]["paper-replica"]["paths"]
-    best = min(CAUSAL, key=lambda m: float(np.mean([p["methods_rmse_m"][m] for p in rp.values()])))
-    doc["best_causal"] = best
+    if "best_causal" not in doc:
+        rp = doc["buildings"]["paper-replica"]["paths"]
+        doc["best_causal"] = min(CAUSAL, key=lambda m: float(np.mean(
+            [p["methods_rmse_m"][m] for p in rp.values()])))
+    best = doc["best_causal"]
     if not a.skip_placement:
         seed = int(rep_scen.seed if a.seed is None else a.seed)
         seeds = [seed] + list(range(1, a.placement_seeds))
         prev = None if a.placement_from is None else json.loads(
             Path(a.placement_from).read_text(encoding="utf-8"))["placement"]["layouts"]
         doc["placement"] = placement_check(rep_scen, rep_model, best, 4, a.draws, seeds,
-                                           a.recalibrate, prev)
+                                           a.recalibrate, prev, a.layouts)
         print(json.dumps({k: v for k, v in doc["placement"].items() if k != "p90_random_each_m"},
                          indent=1))
     doc["elapsed_s"] = round(time.perf_counter() - t0, 1)
