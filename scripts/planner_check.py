@@ -249,8 +249,12 @@ def placement_check(scen: Any, model: Any, method: str, n_add: int, draws: int,
     rng = np.random.default_rng(0)
     picks = [rng.choice(len(cand), n_add, replace=False) for _ in range(draws)]
 
+    per_seed: list[dict[str, Any]] = []  # every layout's p90 per seed, in the order simulated
+
     def mean_over_seeds(sc: Any) -> dict[str, float]:
         runs = [p90_per_path(sc, model, method, s, recalibrate) for s in seeds]
+        per_seed.append({"added": [a.id for a in sc.anchors[len(scen.anchors):]],
+                         "p90_m": dict(zip(map(str, seeds), runs, strict=True))})
         return {n: float(np.mean([r[n] for r in runs])) for n in runs[0]}
 
     def xy_of(pl: dict[str, Any]) -> np.ndarray:
@@ -283,6 +287,7 @@ def placement_check(scen: Any, model: Any, method: str, n_add: int, draws: int,
             "recalibrated": recalibrate, "greedy_s": secs, "layouts": layouts,
             "p90_baseline_m": base, "p90_planner_m": planner, "p90_random_mean_m": mean_rand,
             "p90_random_each_m": rand, "random_xy_m": [cand[p].tolist() for p in picks],
+            "p90_per_seed_m": per_seed,
             "random_better_count": {name: {n: int(sum(r[n] < v[n] for r in rand)) for n in base}
                                     for name, v in planner.items()},
             "planner_better_on_every_path": {name: all(v[n] < mean_rand[n] for n in base)
