@@ -93,6 +93,12 @@ def test_cross_track_pdr_noise_grows_the_bound_across_the_walk_only() -> None:
     np.testing.assert_allclose(got, np.sqrt(2.0 + k * c ** 2), rtol=1e-6)
     north = posterior_bound(xy[:, ::-1], np.full(n, np.pi / 2), np.zeros((n, 3)), pdr)
     np.testing.assert_allclose(north, got, rtol=1e-6)  # the same across a northward walk
+    # radio that pins y every epoch absorbs an eastward walk's cross-track error, not along-track
+    pinned = posterior_bound(xy, np.zeros(n), np.tile([0.0, 0.0, 1e8], (n, 1)), pdr)
+    np.testing.assert_allclose(pinned, 1.0, rtol=1e-4)
+    along = posterior_bound(xy, np.zeros(n), np.tile([0.0, 0.0, 1e8], (n, 1)),
+                            PdrNoise(c, 0.0, 1e-9, 0.0, 1.0, 1e-9))
+    np.testing.assert_allclose(along, np.sqrt(1.0 + k * c ** 2), rtol=1e-4)
 
 
 def test_maps_and_placement_are_per_floor_on_a_two_floor_venue_like_building() -> None:
