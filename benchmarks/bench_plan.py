@@ -81,4 +81,20 @@ def bench_greedy_step() -> dict:
             "target": "<= 5 s", "met": ours <= 5.0, "candidates": int(len(cand)), "cpu_s": cpu}
 
 
-BENCHMARKS = [bench_map, bench_greedy_step]
+def bench_greedy_step_walks() -> dict:
+    """The same step with the objective along the replica's four walks (``over="walks"``: each
+    epoch at its walk's heading instead of every cell at 8 headings), against the floor's step."""
+    b, tx = _replica_20()
+    rx = b.receiver_set(("phone",))
+    cand = grid_candidates(b, 0, 2.0)[:500]
+    greedy(b, 0, tx, rx, cand[:3], 1, "p90", 4.0, over="walks")  # compile
+    ours = best_of(lambda: greedy(b, 0, tx, rx, cand, 1, "p90", 1.0, over="walks"), repeat=2)
+    cpu = cpu_s(lambda: greedy(b, 0, tx, rx, cand, 1, "p90", 1.0, over="walks"))
+    base = best_of(lambda: greedy(b, 0, tx, rx, cand, 1, "p90", 1.0), repeat=1)
+    return {"name": "plan.greedy_step_500_candidates_walks", "ours_s": ours,
+            "baseline": "the same step over the floor's 6,000 cells x 8 headings",
+            "baseline_s": base, "target": "<= 5 s", "met": ours <= 5.0,
+            "points": int(sum(len(w.xy_m) for w in b.walks)), "cpu_s": cpu}
+
+
+BENCHMARKS = [bench_map, bench_greedy_step, bench_greedy_step_walks]
