@@ -57,10 +57,15 @@ def plot_floor(path: Path, b: Building, m: FloorMaps, tx: Transmitters, placemen
         fig.colorbar(im, ax=ax, shrink=0.8)
     if placement is not None:
         ax = axes[len(panels)]
-        ax.plot(np.arange(len(placement.curve)), placement.curve, "o-")
+        ax.plot(np.arange(len(placement.curve)), placement.curve, "o-", label="greedy")
+        if placement.exchange is not None:  # the layout drawn is the exchanged one
+            ax.plot([len(placement.curve) - 1], [placement.exchange["objective"]], "s",
+                    color="red", label=f"after the exchange ({len(placement.exchange['swaps'])} "
+                    "swaps)")
+            ax.legend(fontsize=7)
         ax.set_xlabel("transmitters added", fontsize=8)
-        ax.set_ylabel(placement.objective, fontsize=8)
-        ax.set_title("greedy placement: objective after each addition", fontsize=9)
+        ax.set_ylabel(f"{placement.objective} over the {placement.over}", fontsize=8)
+        ax.set_title("placement: objective after each addition", fontsize=9)
         ax.grid(alpha=0.3)
     for ax in axes[n:]:
         ax.axis("off")
