@@ -11,13 +11,16 @@ truth positions of every 1 s epoch:
 - the filter's posterior bound (white and correlated shadowing) with the tightly-coupled EKF's RMSE.
 
 Then the placement on the replica: 4 transmitters chosen by the planner (greedy, p90 of the
-phone + watch bound, wall candidates every 2 m) against 4 drawn at random from the same
+phone + watch bound, wall candidates every 2 m; over the floor, along the walks, along the survey
+walk alone, and each walk objective refined by the exchange) against 4 drawn at random from the same
 candidates (10 draws, seed 0); each layout is simulated (same seed, the baseline's calibrated and
 tuned model) with the scenario's seed and seeds 1, 2 (``--placement-seeds``: adding anchors redraws
 every scan's fading, so one seed mixes the layout's effect with a new noise draw) and the best
 causal method's p90 error, averaged over the seeds, is compared per path.
 
 Usage: OMP_NUM_THREADS=1 python scripts/planner_check.py --out planner-check.json
+       (placement only, on a saved model: --only paper-replica --save-model m.json once, then
+       --model m.json --layouts walks ... --draws 0 for the planner's layouts alone)
        (diagnosis: --only paper-replica --skip-placement --variant no-body | no-body-no-shadowing)
 """
 
@@ -36,6 +39,7 @@ import numpy as np
 from scipy.stats import spearmanr
 
 from pocketnav import __version__
+from pocketnav.csvio import file_sha256
 from pocketnav.fusion.methods import TABLE, run_methods
 from pocketnav.metrics import anchor_stats
 from pocketnav.pipeline import calibrate_and_tune
@@ -129,12 +133,17 @@ def simulate_all(scen: Any, seed: int) -> dict[str, Any]:
 
 VARIANTS = {"none": [], "no-body": [(r"(?m)^body_loss_db = .*$", "body_loss_db = 0.0")],
             "no-body-no-shadowing": [(r"(?m)^body_loss_db = .*$", "body_loss_db = 0.0"),
-                                     (r"(?m)^shadowing_sigma_db = .*$", "shadowing_sigma_db = 0.5")]}
+                                     (r"(?m)^shadowing_sigma_db = .*$", "shadowing_sigma_db = 0.5")],
+            "no-walls": [(r"(?m)^loss_db = .*$", "loss_db = 0.0"),
+                         (r"(?m)^wall_loss_db = .*$", "wall_loss_db = 0.0")],
+            "no-body-no-walls": [(r"(?m)^body_loss_db = .*$", "body_loss_db = 0.0"),
+                                 (r"(?m)^loss_db = .*$", "loss_db = 0.0"),
+                                 (r"(?m)^wall_loss_db = .*$", "wall_loss_db = 0.0")]}
 
 
 def load_variant(path: Path, variant: str) -> Any:
-    """The scenario, or a copy with the body loss off (and the shadowing at 0.5 dB): the
-    diagnosis of docs/planner.md."""
+    """The scenario, or a copy with the body loss off (and the shadowing at 0.5 dB), or the wall
+    losses off: the diagnoses of docs/planner.md."""
     if variant == "none":
         return load_scenario(path)
     text = path.read_text(encoding="utf-8")
@@ -204,32 +213,63 @@ def p90_per_path(scen: Any, model: Any, method: str, seed: int, recalibrate: boo
     return out
 
 
+LAYOUTS = ("floor", "walks", "walks+exchange", "survey-walk", "survey-walk+exchange")
+
+
+def planner_layouts(b: Any, rx: Any, cand: np.ndarray, n_add: int,
+                    previous: dict[str, Any] | None, which: list[str] | None = None
+                    ) -> tuple[dict[str, Any], dict[str, float]]:
+    """The planner's layouts (p90 of the phone + watch bound): over the walkable floor (the
+    issue's first objective), along all the building's walks, along the calibration (survey)
+    walk alone (the evaluation paths unseen), and the walks' greedy refined by the exchange."""
+    out, secs = {}, {}
+    survey = dataclasses.replace(b, walks=tuple(w for w in b.walks if w.name == "calibration"))
+    for name, bb, over, ex in (("floor", b, "floor", False), ("walks", b, "walks", False),
+                               ("walks+exchange", b, "walks", True),
+                               ("survey-walk", survey, "walks", False),
+                               ("survey-walk+exchange", survey, "walks", True)):
+        if which is not None and name not in which:
+            continue
+        if previous is not None and name in previous:  # deterministic: reuse an earlier run's
+            out[name] = previous[name]
+            continue
+        t0 = time.perf_counter()
+        out[name] = greedy(bb, 0, b.transmitters, rx, cand, n_add, "p90", 1.0, over, ex).to_dict()
+        secs[name] = round(time.perf_counter() - t0, 2)
+    return out, secs
+
+
 def placement_check(scen: Any, model: Any, method: str, n_add: int, draws: int,
-                    seeds: list[int], recalibrate: bool, previous: dict[str, Any] | None
-                    ) -> dict[str, Any]:
+                    seeds: list[int], recalibrate: bool, previous: dict[str, Any] | None,
+                    which: list[str] | None = None) -> dict[str, Any]:
     b = from_scenario(scen)
     rx = b.receiver_set(("phone", "watch"))
     cand = grid_candidates(b, 0, 2.0)
-    t0 = time.perf_counter()
-    if previous is not None:  # the same greedy result (deterministic), from an earlier run
-        pl = None
-        pl_dict = previous["placement"]
-        chosen_xy = np.array([[a["x_m"], a["y_m"]] for a in pl_dict["added"]], float)
-    else:
-        pl = greedy(b, 0, b.transmitters, rx, cand, n_add, "p90", 1.0)
-        pl_dict, chosen_xy = pl.to_dict(), pl.chosen_xy_m
-    t_greedy = time.perf_counter() - t0
+    layouts, secs = planner_layouts(b, rx, cand, n_add, previous, which)
     rng = np.random.default_rng(0)
     picks = [rng.choice(len(cand), n_add, replace=False) for _ in range(draws)]
 
+    per_seed: list[dict[str, Any]] = []  # every layout's p90 per seed, in the order simulated
+
     def mean_over_seeds(sc: Any) -> dict[str, float]:
         runs = [p90_per_path(sc, model, method, s, recalibrate) for s in seeds]
+        per_seed.append({"added": [a.id for a in sc.anchors[len(scen.anchors):]],
+                         "p90_m": dict(zip(map(str, seeds), runs, strict=True))})
         return {n: float(np.mean([r[n] for r in runs])) for n in runs[0]}
 
+    def xy_of(pl: dict[str, Any]) -> np.ndarray:
+        return np.array([[a["x_m"], a["y_m"]] for a in pl["added"]], float)
+
     base = mean_over_seeds(scen)
-    chosen = mean_over_seeds(with_anchors(scen, chosen_xy, "NEW"))
+    planner: dict[str, dict[str, float]] = {}
+    done: dict[bytes, dict[str, float]] = {}
+    for name, pl in layouts.items():
+        key = np.round(np.sort(xy_of(pl), axis=0), 3).tobytes()  # a layout simulated once
+        if key not in done:
+            done[key] = mean_over_seeds(with_anchors(scen, xy_of(pl), "NEW"))
+        planner[name] = done[key]
     rand = [mean_over_seeds(with_anchors(scen, cand[p], "RND")) for p in picks]
-    mean_rand = {n: float(np.mean([r[n] for r in rand])) for n in base}
+    mean_rand = {n: float(np.mean([r[n] for r in rand])) if rand else float("nan") for n in base}
     walks = [w for w in b.walks if w.name != "calibration"]
 
     def predicted(xy: np.ndarray | None) -> dict[str, float]:
@@ -238,14 +278,20 @@ def placement_check(scen: Any, model: Any, method: str, n_add: int, draws: int,
         return {w.name: walk_bound(b, w, tx, rx).summary()["pcrlb_rms_m"] for w in walks}
 
     rnd_pred = [predicted(cand[p]) for p in picks]
-    pred = {"baseline": predicted(None), "planner": predicted(chosen_xy),
-            "random_mean": {w.name: float(np.mean([r[w.name] for r in rnd_pred])) for w in walks}}
-    return {"predicted_pcrlb_rms_m": pred,"method": method, "n_add": n_add, "random_draws": draws, "seeds": seeds,
-            "candidates": int(len(cand)), "recalibrated": recalibrate,
-            "greedy_s": None if pl is None else round(t_greedy, 2), "placement": pl_dict, "p90_baseline_m": base, "p90_planner_m": chosen,
-            "p90_random_mean_m": mean_rand, "p90_random_each_m": rand,
-            "random_xy_m": [cand[p].tolist() for p in picks],
-            "planner_better_on_every_path": all(chosen[n] < mean_rand[n] for n in base)}
+    pred = {"baseline": predicted(None),
+            **{name: predicted(xy_of(pl)) for name, pl in layouts.items()},
+            "random_mean": {w.name: float(np.mean([r[w.name] for r in rnd_pred])) if rnd_pred
+                            else float("nan") for w in walks}}
+    return {"predicted_pcrlb_rms_m": pred, "method": method, "n_add": n_add,
+            "random_draws": draws, "seeds": seeds, "candidates": int(len(cand)),
+            "recalibrated": recalibrate, "greedy_s": secs, "layouts": layouts,
+            "p90_baseline_m": base, "p90_planner_m": planner, "p90_random_mean_m": mean_rand,
+            "p90_random_each_m": rand, "random_xy_m": [cand[p].tolist() for p in picks],
+            "p90_per_seed_m": per_seed,
+            "random_better_count": {name: {n: int(sum(r[n] < v[n] for r in rand)) for n in base}
+                                    for name, v in planner.items()},
+            "planner_better_on_every_path": {name: all(v[n] < mean_rand[n] for n in base)
+                                             for name, v in planner.items()}}
 
 
 def main() -> None:
@@ -256,42 +302,63 @@ def main() -> None:
     ap.add_argument("--recalibrate", action="store_true",
                     help="refit the RSS models on each layout's own calibration walk")
     ap.add_argument("--placement-from", default=None,
-                    help="reuse the greedy placement of an earlier run's JSON (it is deterministic)")
+                    help="reuse the planner's layouts of an earlier run's JSON (deterministic)")
     ap.add_argument("--placement-seeds", type=int, default=3,
                     help="simulation seeds per layout (the scenario's seed, then 1, 2, ...)")
     ap.add_argument("--skip-placement", action="store_true")
     ap.add_argument("--only", nargs="*", default=list(BUILDINGS), choices=list(BUILDINGS))
     ap.add_argument("--variant", default="none", choices=list(VARIANTS),
                     help="diagnosis: the buildings with the body loss off (and no shadowing)")
+    ap.add_argument("--model", default=None,
+                    help="placement only: the replica's calibrated and tuned model file (written "
+                         "by an earlier run's --save-model) instead of the building checks; the "
+                         "method is then --method")
+    ap.add_argument("--save-model", default=None, help="write the replica's model to this file")
+    ap.add_argument("--method", default="ekf-smart-pl-tc", help="the method with --model")
+    ap.add_argument("--layouts", nargs="*", default=None, choices=LAYOUTS,
+                    help="the planner's layouts to simulate (default all)")
     a = ap.parse_args()
     t0 = time.perf_counter()
     doc: dict[str, Any] = {"version": __version__,
                            "config": {"seed": a.seed, "draws": a.draws, "variant": a.variant,
                                       "placement_seeds": a.placement_seeds,
-                                      "recalibrate": a.recalibrate},
+                                      "recalibrate": a.recalibrate, "model": a.model,
+                                      "layouts": a.layouts},
                            "buildings": {}}
     rep_scen = rep_model = None
+    if a.model is not None:  # placement only, on a model of an earlier run
+        from pocketnav.model import load_model
+
+        rep_scen, rep_model = load_variant(REPLICA, a.variant), load_model(a.model)
+        doc["inputs"] = {"model": a.model, "model_sha256": file_sha256(a.model)}
+        doc["best_causal"] = a.method
     for name, path in BUILDINGS.items():
-        if name not in a.only:
+        if name not in a.only or a.model is not None:
             continue
         r, scen, model = building_check(name, path, a.seed, a.variant)
         doc["buildings"][name] = r
         if name == "paper-replica":
             rep_scen, rep_model = scen, model
+            if a.save_model:
+                from pocketnav.model import save_model
+
+                save_model(model, a.save_model)
         print(name, json.dumps(r["stretches"]), flush=True)
-    if "paper-replica" not in doc["buildings"]:
+    if rep_model is None:
         Path(a.out).write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
         return
-    rp = doc["buildings"]["paper-replica"]["paths"]
-    best = min(CAUSAL, key=lambda m: float(np.mean([p["methods_rmse_m"][m] for p in rp.values()])))
-    doc["best_causal"] = best
+    if "best_causal" not in doc:
+        rp = doc["buildings"]["paper-replica"]["paths"]
+        doc["best_causal"] = min(CAUSAL, key=lambda m: float(np.mean(
+            [p["methods_rmse_m"][m] for p in rp.values()])))
+    best = doc["best_causal"]
     if not a.skip_placement:
         seed = int(rep_scen.seed if a.seed is None else a.seed)
         seeds = [seed] + list(range(1, a.placement_seeds))
         prev = None if a.placement_from is None else json.loads(
-            Path(a.placement_from).read_text(encoding="utf-8"))["placement"]
+            Path(a.placement_from).read_text(encoding="utf-8"))["placement"]["layouts"]
         doc["placement"] = placement_check(rep_scen, rep_model, best, 4, a.draws, seeds,
-                                           a.recalibrate, prev)
+                                           a.recalibrate, prev, a.layouts)
         print(json.dumps({k: v for k, v in doc["placement"].items() if k != "p90_random_each_m"},
                          indent=1))
     doc["elapsed_s"] = round(time.perf_counter() - t0, 1)
