@@ -64,6 +64,7 @@ from pocketnav.frames import wrap_angle
 from pocketnav.imu._kernels import pdr_kernel
 from pocketnav.imu.config import LEVER_ARM_AUTO, ImuConfig, StepModel
 from pocketnav.imu.gait import GaitRhythm, detect_steps
+from pocketnav.imu.handover import carry_state, placement_groups
 from pocketnav.imu.lever_arm import estimate_lever_arm, lever_arm_vector, remove_lever_arm
 from pocketnav.imu.placement import (
     Placement,
@@ -83,6 +84,9 @@ y fwd, z up): ``v_u = MAT_UT @ v_t``. The UKF roll about ``x_u`` is the thigh pi
 
 HEADING_WINDOW_S = 1.0
 """Centred window of the yaw average that gives each step's heading, s (one gait cycle)."""
+
+_ATTITUDE_ROWS = ("t_s", "roll_rad", "pitch_rad", "yaw_rad", "yaw_unwrapped_rad", "bias_radps",
+                  "var_att_rad2", "var_bias_radps2", "nis", "bias_learned")
 
 
 
@@ -113,8 +117,12 @@ class ThighAttitude:
     filter_output: Any = None
 
 
-def _thigh_attitude(virt: ImuLog, config: ImuConfig, attitude_config: Any) -> ThighAttitude:
-    """Run the attitude estimator on the virtual IMU (already in the UKF frame ``u``)."""
+def _thigh_attitude(virt: ImuLog, config: ImuConfig, attitude_config: Any,
+                    carry: tuple[FloatArray, FloatArray] | None = None) -> ThighAttitude:
+    """Run the attitude estimator on the virtual IMU (already in the UKF frame ``u``).
+
+    ``carry``: the initial state and covariance at the first sample, whose row is then dropped
+    (the last sample before a change of placement, see :func:`_run_part`)."""
     from pocketnav.imu import attitude as att
 
     if virt.gyr_b_radps is None:
@@ -122,15 +130,22 @@ def _thigh_attitude(virt: ImuLog, config: ImuConfig, attitude_config: Any) -> Th
         return ThighAttitude(virt.t_s, _fill_nan(virt.t_s, a.pitch_rad), _fill_nan(virt.t_s, a.roll_rad),
                              None, "accel", a)
     cfg = att.AttitudeConfig() if attitude_config is None else attitude_config
-    a = att.estimate_attitude(virt, cfg)
+    t_v, gyr_v = virt.t_s, virt.gyr_b_radps
+    if carry is None:
+        a = att.estimate_attitude(virt, cfg)
+    else:
+        a = att.estimate_attitude(virt, cfg, x0=carry[0], P0=carry[1])
+        a = att.Attitude(**{n: getattr(a, n)[1:] for n in _ATTITUDE_ROWS}, method=a.method,
+                         n_jitter=a.n_jitter)
+        t_v, gyr_v = t_v[1:], gyr_v[1:]
     # thigh pitch = UKF roll in frame u; sideways tilt = UKF pitch
     phi = np.asarray(a.roll_rad, dtype=float)
     theta = np.asarray(a.pitch_rad, dtype=float)
     if config.heading_source == "ukf":
         yaw = np.asarray(a.yaw_unwrapped_rad, dtype=float)
     else:
-        yaw = tilt_heading(virt.t_s, virt.gyr_b_radps, phi, theta)
-    return ThighAttitude(virt.t_s, theta, np.unwrap(phi), yaw, "ukf", a)
+        yaw = tilt_heading(t_v, gyr_v, phi, theta)
+    return ThighAttitude(t_v, theta, np.unwrap(phi), yaw, "ukf", a)
 
 
 def tilt_heading(t_s: FloatArray, gyr_radps: FloatArray, roll_rad: FloatArray,
@@ -269,6 +284,10 @@ class ImuResult:
     pocket : PocketPlacement
         The detected pocket (front / back / front_inv / back_inv / unknown) and its confidence
         (:mod:`pocketnav.imu.pocket`).
+    segments : tuple of PlacementSegment
+        The stretches tracked with one placement each, in time order: one unless the phone
+        changed pocket (:mod:`pocketnav.imu.handover`); ``placement``, ``rhythm``, ``pocket`` and
+        the lever arms above are those of the stretch with the most walking.
     """
 
     attitude: ThighAttitude
@@ -284,6 +303,7 @@ class ImuResult:
     lever_arm_estimate_t_m: FloatArray = field(default_factory=lambda: np.full(3, np.nan))
     rhythm: GaitRhythm | None = None
     pocket: PocketPlacement | None = None
+    segments: tuple[PlacementSegment, ...] = ()
 
     def speed_heading(self, t_epoch_s: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Per-epoch speed (m/s) and heading (rad) for the filter; see the module docstring."""
@@ -350,26 +370,15 @@ def run_imu(
     if len(imu) < 16:
         raise InputError(f"imu: only {len(imu)} samples")
     still, swinging = motion_masks(imu, config)
-    pl = estimate_placement(imu, config, (still, swinging)) if placement is None else placement
-    # the virtual IMU in the UKF frame u, in one rotation (body -> thigh -> u)
-    mat_ub = MAT_UT @ pl.mat_tb
-    virt_u = ImuLog(imu.t_s, rotate_rows(imu.acc_b_mps2, mat_ub),
-                    None if imu.gyr_b_radps is None else rotate_rows(imu.gyr_b_radps, mat_ub),
-                    imu.device)
-    lever_u = np.zeros(3)
-    estimate_u = np.full(3, np.nan)
-    if virt_u.gyr_b_radps is not None:
-        if config.lever_arm_m == LEVER_ARM_AUTO:
-            estimate_u = estimate_lever_arm(virt_u, swinging, config.lever_arm_fit_lowpass_hz,
-                                            config.lever_arm_max_m)
-            # only the component along the thigh is removed (see ImuConfig.lever_arm_m)
-            lever_u = np.array([0.0, 0.0, estimate_u[2]])
-        elif float(config.lever_arm_m) > 0:
-            lever_u = lever_arm_vector(float(config.lever_arm_m))
-        if np.any(lever_u != 0):
-            virt_u = remove_lever_arm(virt_u, lever_u, config.lever_arm_lowpass_hz)
-    att = _thigh_attitude(virt_u, config, attitude_config)
-    cycles, rhythm = detect_steps(imu.t_s, att.pitch_rad, still, config)
+    groups = [(0, len(imu))] if placement is not None else placement_groups(imu, config, still, swinging)
+    parts: list[_Part] = []
+    for k, (i0, i1) in enumerate(groups):
+        parts.append(_run_part(imu, i0, i1, still, swinging, config, attitude_config, placement,
+                               parts[-1] if parts else None, k + 1 < len(groups)))
+    if len(parts) == 1:
+        att, cycles = parts[0].att, parts[0].cycles
+    else:
+        att, cycles = _concat_attitude([p.att for p in parts]), _concat_cycles(parts)
     steps = cycles_to_steps(cycles, step_model)
     if att.yaw_rad is not None and len(steps):
         yaw_s = centred_mean(imu.t_s, att.yaw_rad, steps.t_s, HEADING_WINDOW_S)
@@ -382,8 +391,140 @@ def run_imu(
                                      np.ascontiguousarray(psi), x0, y0, psi0, float(imu.t_s[0]), float(imu.t_s[-1]),
                                      rest_dt, float(config.stop_after_s))
     track = Trajectory(t, x, y, "imu", heading_rad=np.asarray(wrap_angle(h)), extra={"is_step": is_step})
-    return ImuResult(att, steps, track, cycles, pl, att.yaw_rad is not None, config, step_model, still,
-                     MAT_UT.T @ lever_u, MAT_UT.T @ estimate_u, rhythm, classify_pocket(pl, rhythm))
+    main = max(parts, key=lambda p: p.placement.n_walk_samples)
+    segs = tuple(PlacementSegment(float(imu.t_s[p.i0]), float(imu.t_s[p.i1 - 1]), p.placement,
+                                  p.rhythm, classify_pocket(p.placement, p.rhythm),
+                                  MAT_UT.T @ p.lever_u) for p in parts)
+    return ImuResult(att, steps, track, cycles, main.placement, att.yaw_rad is not None, config, step_model,
+                     still, MAT_UT.T @ main.lever_u, MAT_UT.T @ main.estimate_u, main.rhythm,
+                     classify_pocket(main.placement, main.rhythm), segs)
+
+
+@dataclass(frozen=True, eq=False)
+class PlacementSegment:
+    """A stretch of the log tracked with one placement (:func:`pocketnav.imu.handover.placement_groups`).
+
+    ``t_start_s`` / ``t_end_s`` its first and last sample; ``placement``, ``rhythm``, ``pocket``
+    and ``lever_arm_t_m`` as in :class:`ImuResult`, for this stretch alone.
+    """
+
+    t_start_s: float
+    t_end_s: float
+    placement: Placement
+    rhythm: GaitRhythm
+    pocket: PocketPlacement
+    lever_arm_t_m: FloatArray
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"t_start_s": self.t_start_s, "t_end_s": self.t_end_s, **self.pocket.to_dict(),
+                "sign_cue": self.placement.sign_cue,
+                "lever_arm_t_m": [float(v) for v in self.lever_arm_t_m]}
+
+
+@dataclass(frozen=True, eq=False)
+class _Part:
+    i0: int
+    i1: int
+    placement: Placement
+    mat_ub: FloatArray
+    att: ThighAttitude
+    cycles: Cycles
+    rhythm: GaitRhythm
+    lever_u: FloatArray
+    estimate_u: FloatArray
+
+
+def _run_part(imu: ImuLog, i0: int, i1: int, still: NDArray[np.bool_], swinging: NDArray[np.bool_],
+              config: ImuConfig, attitude_config: Any, placement: Placement | None,
+              prev: _Part | None, before_change: bool = False) -> _Part:
+    """Placement, lever arm, attitude and cycles of samples ``[i0, i1)``; after a change of
+    placement (``prev`` given) the attitude filter starts from ``prev``'s state at sample
+    ``i0 - 1`` carried into the new frame (:func:`pocketnav.imu.handover.carry_state`): the filter
+    re-runs that sample in the new frame (its prediction to sample ``i0`` is then the real one)
+    and its row is dropped.
+
+    Next to a change (after it when ``prev`` is given, before it when ``before_change``) a cycle
+    whose maximum lies in the gap without swinging is dropped: the phone is being handled there,
+    and its turn moves the pitch of either frame (on two joined ``sp_sw_har`` executions the
+    handling completed the sit-down's rise into a "step" while seated)."""
+    whole = i0 == 0 and i1 == len(imu)
+    sub = imu if whole else _slice(imu, i0, i1)
+    st, sw = (still, swinging) if whole else (still[i0:i1], swinging[i0:i1])
+    pl = estimate_placement(sub, config, (st, sw)) if placement is None else placement
+    # the virtual IMU in the UKF frame u, in one rotation (body -> thigh -> u)
+    mat_ub = MAT_UT @ pl.mat_tb
+    j0 = i0 - 1 if prev is not None and imu.gyr_b_radps is not None else i0
+    run = sub if j0 == i0 else _slice(imu, j0, i1)
+    virt_u = ImuLog(run.t_s, rotate_rows(run.acc_b_mps2, mat_ub),
+                    None if run.gyr_b_radps is None else rotate_rows(run.gyr_b_radps, mat_ub),
+                    run.device)
+    lever_u = np.zeros(3)
+    estimate_u = np.full(3, np.nan)
+    if virt_u.gyr_b_radps is not None:
+        if config.lever_arm_m == LEVER_ARM_AUTO:
+            estimate_u = estimate_lever_arm(virt_u, swinging[j0:i1], config.lever_arm_fit_lowpass_hz,
+                                            config.lever_arm_max_m)
+            # only the component along the thigh is removed (see ImuConfig.lever_arm_m)
+            lever_u = np.array([0.0, 0.0, estimate_u[2]])
+        elif float(config.lever_arm_m) > 0:
+            lever_u = lever_arm_vector(float(config.lever_arm_m))
+        if np.any(lever_u != 0):
+            virt_u = remove_lever_arm(virt_u, lever_u, config.lever_arm_lowpass_hz)
+    carry = None
+    if j0 < i0 and prev is not None:
+        a = prev.att.filter_output
+        k = len(a.t_s) - 1
+        x1 = np.r_[a.roll_rad[k], a.pitch_rad[k], a.yaw_unwrapped_rad[k], a.bias_radps[k]]
+        carry = carry_state(x1, np.r_[a.var_att_rad2[k], a.var_bias_radps2[k]], prev.mat_ub, mat_ub)
+    att = _thigh_attitude(virt_u, config, attitude_config, carry)
+    if (prev is not None and att.yaw_rad is not None and prev.att.yaw_rad is not None
+            and config.heading_source != "ukf"):
+        att = ThighAttitude(att.t_s, att.roll_rad, att.pitch_rad,
+                            att.yaw_rad + float(prev.att.yaw_rad[-1]), att.source, att.filter_output)
+    cycles, rhythm = detect_steps(sub.t_s, att.pitch_rad, st, config)
+    if prev is not None or before_change:
+        cycles = _cycles_within_walking(cycles, sub.t_s, sw, prev is not None, before_change)
+    return _Part(i0, i1, pl, mat_ub, att, cycles, rhythm, lever_u, estimate_u)
+
+
+def _cycles_within_walking(cycles: Cycles, t_s: FloatArray, swinging: NDArray[np.bool_],
+                           after_change: bool, before_change: bool) -> Cycles:
+    """The cycles whose maximum is not before the first (``after_change``) / after the last
+    (``before_change``) swinging sample."""
+    ts = t_s[swinging]
+    keep = np.ones(len(cycles), dtype=bool)
+    if ts.size and after_change:
+        keep &= cycles.t_max_s >= ts[0]
+    if ts.size and before_change:
+        keep &= cycles.t_max_s <= ts[-1]
+    return Cycles(cycles.i_max[keep], cycles.i_min[keep], cycles.t_max_s[keep], cycles.t_min_s[keep],
+                  cycles.delta_pitch_rad[keep], cycles.from_rest[keep])
+
+
+def _slice(imu: ImuLog, i0: int, i1: int) -> ImuLog:
+    return ImuLog(imu.t_s[i0:i1], imu.acc_b_mps2[i0:i1],
+                  None if imu.gyr_b_radps is None else imu.gyr_b_radps[i0:i1], imu.device)
+
+
+def _concat_attitude(atts: list[ThighAttitude]) -> ThighAttitude:
+    from pocketnav.imu.attitude import Attitude
+
+    yaw = None if atts[0].yaw_rad is None else np.concatenate([a.yaw_rad for a in atts])  # type: ignore[misc]
+    outs = [a.filter_output for a in atts]
+    out = Attitude(**{n: np.concatenate([getattr(o, n) for o in outs]) for n in _ATTITUDE_ROWS},
+                   method=outs[0].method, n_jitter=sum(o.n_jitter for o in outs))
+    return ThighAttitude(np.concatenate([a.t_s for a in atts]),
+                         np.concatenate([a.roll_rad for a in atts]),
+                         np.concatenate([a.pitch_rad for a in atts]), yaw, atts[0].source, out)
+
+
+def _concat_cycles(parts: list[_Part]) -> Cycles:
+    cs = [p.cycles for p in parts]
+    return Cycles(np.concatenate([c.i_max + p.i0 for c, p in zip(cs, parts, strict=True)]),
+                  np.concatenate([c.i_min + p.i0 for c, p in zip(cs, parts, strict=True)]),
+                  np.concatenate([c.t_max_s for c in cs]), np.concatenate([c.t_min_s for c in cs]),
+                  np.concatenate([c.delta_pitch_rad for c in cs]),
+                  np.concatenate([c.from_rest for c in cs]))
 
 
 def start_pose_of(session: Any) -> tuple[float, float, float]:

@@ -24,13 +24,13 @@ import numpy as np
 
 from pocketnav.errors import InputError
 from pocketnav.imu.config import ImuConfig
+from pocketnav.imu.handover import POCKET_CHANGE_GAP_S, walking_bout_cuts
 from pocketnav.imu.placement import motion_masks
 from pocketnav.imu.pocket import UNKNOWN, PocketPlacement
 from pocketnav.records import ImuLog
 
-POCKET_CHANGE_GAP_S = 5.0
-"""Seconds without a swinging sample that may hide a change of pocket (taking the phone out and
-putting it in another pocket takes a few seconds)."""
+__all__ = ["POCKET_CHANGE_GAP_S", "PocketSegment", "placement_summary", "pocket_segments",
+           "walking_bout_cuts"]
 
 
 @dataclass(frozen=True)
@@ -54,16 +54,6 @@ class PocketSegment:
     def to_dict(self) -> dict[str, Any]:
         return {"t_start_s": self.t_start_s, "t_end_s": self.t_end_s, "walking_s": self.walking_s,
                 **self.pocket.to_dict()}
-
-
-def walking_bout_cuts(t_s: np.ndarray, swinging: np.ndarray, gap_s: float) -> list[float]:
-    """Cut times (middle of each gap longer than ``gap_s`` between swinging samples)."""
-    ts = np.asarray(t_s, dtype=float)[np.asarray(swinging, dtype=bool)]
-    if ts.size < 2:
-        return []
-    d = np.diff(ts)
-    k = np.flatnonzero(d > gap_s)
-    return [float(0.5 * (ts[i] + ts[i + 1])) for i in k]
 
 
 def pocket_segments(imu: ImuLog, config: ImuConfig = ImuConfig(),
