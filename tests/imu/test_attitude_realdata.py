@@ -78,7 +78,7 @@ def test_streaming_equals_batch_on_a_real_recording(sp_executions):
 
 
 @pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="issue 18: in the back pocket of Samsung_Carmelo_Hard_BackPocket_1 (new walk) the accelerometer tilt swings twice per stride (1.81 Hz at 1.80 steps/s), not once: the swing-axis model assumes a front pocket")
+                   reason="issue 18, measured (a property of the recording, not of the filter): in the back pocket of Samsung_Carmelo_Hard_BackPocket_1 the accelerometer tilt swings at 1.810 Hz at 1.799 steps/s, i.e. once per STEP (the phone tilts with the pelvis at every heel strike), while Pixel_Jamie_Hard_BackPocket_1 (0.950 Hz at 1.901 steps/s) and the front walks (1.00-1.04 x the stride rate) swing once per stride; the step detector copes through the stride band (imu.gait, +1.27 % on that walk), so the once-per-stride model this asserts holds for front pockets only (docs/imu.md)")
 def test_accel_only_tilt_swings_once_per_stride_on_oxford_steps():
     from pocketnav.datasets import oxford_steps
 

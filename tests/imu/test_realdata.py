@@ -158,7 +158,7 @@ def test_sign_cues_against_the_seated_posture() -> None:
 
 
 @pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="issue 18: the impact sign cue disagrees with the seated posture on a new oxford_steps back-pocket walk (the cue was tuned on front pockets)")
+                   reason="issue 18, measured: the impact cue's ln(E_after_max / E_after_min) is -0.55 (Pixel_Jamie_Hard_BackPocket_1) and -1.36 (Samsung_Carmelo_Hard_BackPocket_1) for the seated posture's sign, against +1.70 to +3.72 on the three seated front walks: in these back pockets the heel strike after the thigh-pitch MINIMUM reaches the phone harder. Not a fixable threshold: reading the cue reversed in back pockets would drop sp_sw_har back from 15/23 to at most 8/23 agreements; the cue is not the default and no step count depends on the sign (docs/imu.md)")
 def test_impact_sign_cue_agrees_with_the_seated_posture_on_oxford_steps() -> None:
     """The oxford_steps half of the check above, apart so that the sp_sw_har floors stay an
     ordinary test (one target per expected failure)."""
