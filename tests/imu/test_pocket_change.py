@@ -209,3 +209,28 @@ def test_a_change_of_pocket_between_two_sp_sw_har_executions() -> None:
         assert len(got) == len(c_alone), (got.t_max_s, c_alone.t_max_s)
         ok_one.append(step_checks(ex, _cycles_between(one, lo, hi, sh))["_walk_ok"])
     assert not all(ok_one)
+
+
+def test_lever_arm_spread_per_placement() -> None:
+    """The validate table's per-placement lever arm: median, min and max of the per-execution
+    estimates down the thigh (z_t) and forward (x_t); executions without one are left out."""
+    from pocketnav.datasets.sp_sw_har import _lever_arm_spread
+
+    units = [{"lever_arm_estimate_t_m": [0.01, 0.5, 0.02]}, {"lever_arm_estimate_t_m": [0.03, 0.5, -0.01]},
+             {"lever_arm_estimate_t_m": [0.02, 0.5, 0.05]}, {"error": "too little walking"},
+             {"lever_arm_estimate_t_m": [float("nan")] * 3}]
+    got = _lever_arm_spread(units)
+    assert got["lever_arm_down_m"] == {"median": 0.02, "min": -0.01, "max": 0.05}
+    assert got["lever_arm_forward_m"] == {"median": 0.02, "min": 0.01, "max": 0.03}
+    assert _lever_arm_spread([{"error": "x"}]) == {"lever_arm_down_m": None, "lever_arm_forward_m": None}
+
+
+@pytest.mark.realdata
+def test_each_sp_sw_har_unit_records_its_lever_arm_estimate() -> None:
+    from pocketnav.datasets.sp_sw_har import check_execution
+
+    ex = _execution("s05_01")
+    u = check_execution(ex)
+    want = run_imu(ex.imu, (0.0, 0.0, 0.0)).lever_arm_estimate_t_m
+    assert u["lever_arm_estimate_t_m"] == [float(v) for v in want]
+    assert abs(u["lever_arm_estimate_t_m"][2]) < 0.05  # ~1 cm on the real data (docs/imu.md)

@@ -176,3 +176,18 @@ def test_oxford_steps_with_the_impact_sign_cue() -> None:
     r = oxford_steps.validate(data_dir("oxford_steps"), ImuConfig(sign_cue="impact"))
     for walk_id, u in r["units"].items():
         assert abs(u["count_error"]) <= 0.03, (walk_id, u)
+
+
+def test_sp_sw_har_lever_arm_per_placement(sp_result: dict) -> None:
+    """Issue 18: the lever arm per placement with its spread (imu.lever_arm, ``"auto"``).
+    Measured, median (min .. max) down the thigh, m: front +0.002 (-0.005 .. +0.010), back -0.004
+    (-0.013 .. +0.009), back_inv +0.011 (+0.001 .. +0.027), front_inv +0.014 (one execution); the
+    replica's simulated phone is 0.30 m down. About 1 cm in every pocket: no placement needs
+    its own lever arm."""
+    per = sp_result["summary"]["per_placement"]
+    for pl, s in per.items():
+        down, fwd = s["lever_arm_down_m"], s["lever_arm_forward_m"]
+        assert down["min"] <= down["median"] <= down["max"] and fwd["min"] <= fwd["median"] <= fwd["max"]
+        assert -0.02 <= down["min"] and down["max"] <= 0.03, (pl, down)
+        if s["n"] >= 5:
+            assert down["min"] < down["max"], (pl, down)  # a spread, not one typed value

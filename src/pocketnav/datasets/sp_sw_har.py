@@ -94,6 +94,7 @@ def _check(ex: Execution, config: Any) -> tuple[dict[str, Any], Any]:
         "detected_pocket": pocket,
         "pocket_right": None if pocket is None else pocket["label"] == ex.info.placement,
         "rhythm": res.rhythm.to_dict() if res.rhythm else None,
+        "lever_arm_estimate_t_m": [float(v) for v in res.lever_arm_estimate_t_m],
         "turns_ok": turns_ok,
         "pass": bool(walk_ok and turns_ok),
     }, res
@@ -219,6 +220,7 @@ def validate(root: str | Path, config: Any = None) -> dict[str, Any]:
                 bool(u.get("pocket_leave_subject_out", {}).get("right")) for u in us),
             "n_pocket_unknown_leave_subject_out": sum(
                 u.get("pocket_leave_subject_out", {}).get("label") == "unknown" for u in us),
+            **_lever_arm_spread(ok),
         }
     return {
         "dataset": NAME,
@@ -233,6 +235,19 @@ def validate(root: str | Path, config: Any = None) -> dict[str, Any]:
                            "turn_deg": TURN_DEG, "turn_tol_deg": TURN_TOL_DEG},
         },
     }
+
+
+def _lever_arm_spread(units: list[dict[str, Any]]) -> dict[str, Any]:
+    """The per-execution lever-arm estimates of one placement (``imu.lever_arm``, thigh frame):
+    median, min and max of the components down the thigh and forward, m."""
+    r = np.array([u["lever_arm_estimate_t_m"] for u in units if "lever_arm_estimate_t_m" in u],
+                 dtype=float).reshape(-1, 3)
+    out: dict[str, Any] = {}
+    for name, k in (("down", 2), ("forward", 0)):
+        v = r[np.isfinite(r[:, k]), k]
+        out[f"lever_arm_{name}_m"] = ({"median": float(np.median(v)), "min": float(v.min()),
+                                       "max": float(v.max())} if v.size else None)
+    return out
 
 
 def _leave_subject_out(units: dict[str, dict[str, Any]], grid_pass: dict[str, list[bool]]) -> dict[str, Any]:
