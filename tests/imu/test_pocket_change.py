@@ -3,14 +3,11 @@ and the attitude filter's state is carried across the change (pocketnav.imu.hand
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
 from conftest import data_dir
-from pocketnav.frames import wrap_angle
 from pocketnav.imu import ImuConfig, estimate_placement, run_imu, start_pose_of
 from pocketnav.imu.handover import (
     carry_state,
@@ -20,79 +17,13 @@ from pocketnav.imu.handover import (
     walking_bout_cuts,
 )
 from pocketnav.imu.placement import motion_masks
-from pocketnav.records import ImuLog
-
-HOLD_S, TURN_S = 6.0, 3.0
-
-
-def _join(a: ImuLog, i_a: int, b: ImuLog, i_b: int, phi: np.ndarray, bias: np.ndarray,
-          seed: int) -> tuple[ImuLog, float]:
-    """``a`` up to sample ``i_a``, then the phone held still for HOLD_S (gyro: ``bias``, in
-    ``a``'s body frame, plus noise), turned by the rotation
-    vector ``phi`` (in ``a``'s body frame: the body axes of ``b`` are ``Rotation(phi)`` of
-    ``a``'s) over TURN_S with a smooth rate ``(1 - cos 2 pi s) phi / TURN_S``, held HOLD_S in the
-    new posture, then ``b`` from sample ``i_b``. Returns the log and the time inserted."""
-    rng = np.random.default_rng(seed)
-    dt = float(np.median(np.diff(a.t_s)))
-    nh, nt = int(HOLD_S / dt), int(TURN_S / dt)
-    f1 = a.acc_b_mps2[max(i_a - 10, 0):i_a + 1].mean(axis=0)
-    g1 = np.asarray(bias, dtype=float)
-    s = (np.arange(nt) + 1.0) / nt
-    turned = Rotation.from_rotvec((s - np.sin(2 * np.pi * s) / (2 * np.pi))[:, None] * phi).as_matrix()
-    rate = (1.0 - np.cos(2 * np.pi * s))[:, None] * phi / TURN_S
-    c_21 = Rotation.from_rotvec(phi).as_matrix().T  # v_b2 = c_21 v_b1
-
-    def noise(n: int, std: float) -> np.ndarray:
-        return std * rng.standard_normal((n, 3))
-
-    acc = np.r_[a.acc_b_mps2[:i_a], f1 + noise(nh, 0.02), np.einsum("nji,j->ni", turned, f1)
-                + noise(nt, 0.02), c_21 @ f1 + noise(nh, 0.02), b.acc_b_mps2[i_b:]]
-    gyr = np.r_[a.gyr_b_radps[:i_a], g1 + noise(nh, 0.003), g1 + rate + noise(nt, 0.003),
-                c_21 @ g1 + noise(nh, 0.003), b.gyr_b_radps[i_b:]]
-    n_ins = 2 * nh + nt
-    t_ins = a.t_s[i_a - 1] + dt * np.arange(1, n_ins + 1)
-    shift = t_ins[-1] + dt - b.t_s[i_b]
-    return ImuLog(np.r_[a.t_s[:i_a], t_ins, b.t_s[i_b:] + shift], acc, gyr, a.device), shift
-
-
-def _replica_pair(p1: str, p2: str) -> tuple[object, ImuLog, float, float]:
-    """The replica's path3 walked with the phone in ``p1`` until its first stop (107 s) and in
-    ``p2`` after it: the simulator's two sessions share the walker's motion and clock (same
-    seed), so the second half is the same walk in another pocket. The turn between the two
-    phone attitudes comes from the two logs' gyroscopes (the thigh's rate seen in both bodies,
-    Kabsch; residual 0.004 rad/s)."""
-    from pocketnav.sim import REPLICA, load_scenario
-    from pocketnav.sim.engine import simulate_session
-
-    base = load_scenario(REPLICA)
-
-    def sess(pl: str) -> object:
-        sc = dataclasses.replace(base, paths=tuple(dataclasses.replace(w, placement=pl)
-                                                   for w in base.paths))
-        return simulate_session(sc, "path3")
-
-    s1, s2 = sess(p1), sess(p2)
-    a, b = s1.imu, s2.imu  # type: ignore[attr-defined]
-    assert np.array_equal(a.t_s, b.t_s)
-    _, sw = motion_masks(a, ImuConfig())
-    cut = walking_bout_cuts(a.t_s, sw, 5.0)[0]
-    h = b.gyr_b_radps[sw].T @ a.gyr_b_radps[sw]
-    u, _, vt = np.linalg.svd(h)
-    c_21 = u @ np.diag([1.0, 1.0, np.linalg.det(u @ vt)]) @ vt  # w_b2 = c_21 w_b1
-    ic = int(np.searchsorted(a.t_s, cut))
-    bias = np.array([s1.truth.extra[f"gyr_bias_{k}_radps"][ic] for k in "xyz"])  # type: ignore[attr-defined]
-    joined, shift = _join(a, ic, b, ic, Rotation.from_matrix(c_21.T).as_rotvec(), bias, 3)
-    return s1, joined, cut, shift
-
-
-def _heading_error_after(res: object, session: object, cut: float, shift: float) -> np.ndarray:
-    tr = res.track  # type: ignore[attr-defined]
-    m = tr.extra["is_step"] == 1
-    t, h = tr.t_s[m], tr.heading_rad[m]
-    after = t > cut
-    truth = session.truth  # type: ignore[attr-defined]
-    true_h = np.interp(t[after] - shift, truth.t_s, truth.heading_rad)
-    return np.degrees(np.abs(np.asarray(wrap_angle(h[after] - true_h))))
+from pocketnav.sim.pocket_change import (
+    HOLD_S,
+    TURN_S,
+    heading_error_after_deg,
+    join_logs,
+    replica_pocket_change,
+)
 
 
 @pytest.mark.parametrize("pockets", [("front", "back"), ("back", "back_inv")])
@@ -103,26 +34,26 @@ def test_a_change_of_pocket_keeps_the_steps_and_the_heading(pockets: tuple[str, 
     heading after the change (measured: 179.1 and 178.1 deg median error, and 2 steps lost); one
     per bout with the attitude carried follows it (1.3 and 1.4 deg median, 2.4 and 3.4 deg p90),
     505 of 505 steps. Without the carry (the filter's state taken over unchanged) it does not."""
-    session, joined, cut, shift = _replica_pair(*pockets)
+    session, joined, cut, shift = replica_pocket_change(*pockets)
     pose = start_pose_of(session)
     res = run_imu(joined, pose)
     assert len(res.segments) == 2
     assert cut < res.segments[0].t_end_s < res.segments[1].t_start_s < cut + 2 * HOLD_S + TURN_S
-    n_true = len(session.truth_steps)  # type: ignore[attr-defined]
+    n_true = len(session.truth_steps)
     assert abs(len(res.steps) - n_true) <= 0.01 * n_true
-    err = _heading_error_after(res, session, cut, shift)
+    err = heading_error_after_deg(res.track, session.truth, cut, shift)
     assert np.median(err) < 5.0, np.median(err)
     # the old way, one placement for the log: the heading after the change is reversed
     one = run_imu(joined, pose, placement=estimate_placement(joined))
     assert len(one.segments) == 1
-    assert np.median(_heading_error_after(one, session, cut, shift)) > 150.0
+    assert np.median(heading_error_after_deg(one.track, session.truth, cut, shift)) > 150.0
     # the state taken over without rewriting it into the new frame (measured 178.6 / 156.8 deg)
     import pocketnav.imu.pdr as pdr
 
     monkeypatch.setattr(pdr, "carry_state", lambda x, v, m1, m2: (np.array(x, dtype=float),
                                                                   carry_state(x, v, m1, m2)[1]))
     res = run_imu(joined, pose)
-    assert np.median(_heading_error_after(res, session, cut, shift)) > 90.0
+    assert np.median(heading_error_after_deg(res.track, session.truth, cut, shift)) > 90.0
 
 
 def test_carry_state_keeps_the_body_attitude_and_the_bias() -> None:
@@ -145,15 +76,15 @@ def test_carry_state_keeps_the_body_attitude_and_the_bias() -> None:
         np.degrees(1e-5), rel=1e-3)
 
 
-def test_one_pocket_is_one_placement_even_where_the_pocket_labels_of_its_bouts_differ(
-        replica_dir) -> None:  # type: ignore[no-untyped-def]
+def test_one_pocket_is_one_placement_even_where_the_pocket_labels_of_its_bouts_differ() -> None:
     """Replica path2 (front pocket): its three walking bouts are labelled back / unknown / back
     (the screen-normal cue reads the simulator's random tilt) but their rotations agree, so the
     track uses one placement (and stays bit-identical to the single-placement run)."""
     from pocketnav.imu.segments import pocket_segments
-    from pocketnav.session import read_session
+    from pocketnav.sim import REPLICA, load_scenario
+    from pocketnav.sim.engine import simulate_session
 
-    imu = read_session(replica_dir / "path2").imu
+    imu = simulate_session(load_scenario(REPLICA), "path2").imu
     cfg = ImuConfig()
     still, sw = motion_masks(imu, cfg)
     assert len(walking_bout_cuts(imu.t_s, sw, 5.0)) == 2
@@ -195,7 +126,7 @@ def test_a_change_of_pocket_between_two_sp_sw_har_executions() -> None:
     a, b = ex_a.imu, ex_b.imu
     f_a, f_b = a.acc_b_mps2[-20:].mean(axis=0), b.acc_b_mps2[:20].mean(axis=0)
     rot, _ = Rotation.align_vectors([f_a], [f_b])  # b's body axes in a's body frame
-    joined, shift = _join(a, len(a), b, 0, rot.as_rotvec(), np.zeros(3), 7)
+    joined, shift = join_logs(a, len(a), b, 0, rot.as_rotvec(), np.zeros(3), 7)
     res = run_imu(joined, (0.0, 0.0, 0.0))
     assert [s.pocket.label for s in res.segments] == ["front", "back_inv"]
     alone = [run_imu(x, (0.0, 0.0, 0.0)).cycles for x in (a, b)]
