@@ -223,9 +223,15 @@ def load_session_with(path: Path, load: Callable[[Path], Session] | None) -> Ses
 
 
 def _placement_of(res: MethodsResult) -> dict[str, Any] | None:
-    """The detected pocket and its confidence of the IMU block's run (None without an IMU run)."""
+    """The detected pocket and its confidence of the IMU block's run (None without an IMU run);
+    after a change of pocket also each placement segment (``segments``, :mod:`pocketnav.imu.handover`)."""
     imu = res.inputs.imu
-    return None if imu is None or imu.pocket is None else imu.pocket.to_dict()
+    if imu is None or imu.pocket is None:
+        return None
+    out = imu.pocket.to_dict()
+    if len(imu.segments) > 1:
+        out["segments"] = [s.to_dict() for s in imu.segments]
+    return out
 
 
 def session_summary(session: Session) -> dict[str, Any]:

@@ -165,3 +165,24 @@ def test_each_sp_sw_har_unit_records_its_lever_arm_estimate() -> None:
     want = run_imu(ex.imu, (0.0, 0.0, 0.0)).lever_arm_estimate_t_m
     assert u["lever_arm_estimate_t_m"] == [float(v) for v in want]
     assert abs(u["lever_arm_estimate_t_m"][2]) < 0.05  # ~1 cm on the real data (docs/imu.md)
+
+
+def test_the_track_header_lists_the_placement_segments_after_a_change() -> None:
+    """The header's ``placement`` (pipeline._placement_of) is the main pocket, plus every
+    placement segment when the pocket changed; a log with one placement keeps the old header."""
+    import json
+    from types import SimpleNamespace
+
+    from pocketnav.pipeline import _placement_of
+
+    session, joined, cut, _ = replica_pocket_change("front", "back_inv")
+    res = run_imu(joined, start_pose_of(session))
+    head = _placement_of(SimpleNamespace(inputs=SimpleNamespace(imu=res)))  # type: ignore[arg-type]
+    assert head is not None
+    segs = head["segments"]
+    assert len(segs) == 2 and segs[0]["t_end_s"] < segs[1]["t_start_s"]
+    assert segs[0]["t_end_s"] > cut and segs[1]["label"] != "unknown"
+    assert {k: head[k] for k in res.pocket.to_dict()} == res.pocket.to_dict()  # type: ignore[union-attr]
+    json.dumps(head, allow_nan=False)
+    one = run_imu(session.imu, start_pose_of(session))
+    assert _placement_of(SimpleNamespace(inputs=SimpleNamespace(imu=one))) == one.pocket.to_dict()  # type: ignore[arg-type, union-attr]
