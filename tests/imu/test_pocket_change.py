@@ -186,3 +186,21 @@ def test_the_track_header_lists_the_placement_segments_after_a_change() -> None:
     json.dumps(head, allow_nan=False)
     one = run_imu(session.imu, start_pose_of(session))
     assert _placement_of(SimpleNamespace(inputs=SimpleNamespace(imu=one))) == one.pocket.to_dict()  # type: ignore[arg-type, union-attr]
+
+
+@pytest.mark.realdata
+def test_a_short_last_bout_does_not_start_a_placement() -> None:
+    """oxford_steps Samsung_Carmelo_Hard_FrontPocket_1 (one front pocket) ends with 2.6 s of
+    walking after a stop; that bout's accelerometer-only rotation is 104 deg off the rest, so
+    without the minimum walking (handover.CHANGE_MIN_WALK_S) the walk would be split and its
+    count drop from 278 to 274 of 277 steps."""
+    from pocketnav.datasets import oxford_steps
+
+    info = next(i for i in oxford_steps.discover(data_dir("oxford_steps"))
+                if i.walk_id.endswith("Samsung_Carmelo_Hard_FrontPocket_1"))
+    imu = oxford_steps.load(info).imu
+    cfg = ImuConfig()
+    still, sw = motion_masks(imu, cfg)
+    assert len(walking_bout_cuts(imu.t_s, sw, 5.0)) == 1
+    assert placement_groups(imu, cfg, still, sw) == [(0, len(imu))]
+    assert len(placement_groups(imu, cfg, still, sw, min_walk_s=0.0)) == 2

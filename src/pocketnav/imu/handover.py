@@ -7,8 +7,8 @@ sample (:func:`walking_bout_cuts`), and every bout gets its own body -> thigh ro
 :func:`placement_groups` joins consecutive bouts whose rotations agree to within
 :data:`CHANGE_ANGLE_DEG`; each group is then one placement for the track
 (:func:`pocketnav.imu.pdr.run_imu`), with its own swing-axis sign, lever arm and step thresholds.
-A bout too short for a placement (handling the phone, a few steps) stays with the bout before it
-(the first ones with the first bout that has a placement).
+A bout with less than :data:`CHANGE_MIN_WALK_S` of walking (handling the phone, a few steps) stays
+with the bout before it (the first ones with the first bout that has a placement).
 
 Why geometry and not the pocket labels of :mod:`pocketnav.imu.segments`: on the simulated replica
 (one pocket per walk) the labels of a walk's bouts differ (path2: back, unknown, back) because
@@ -52,6 +52,13 @@ CHANGE_ANGLE_DEG = 60.0
 differ by at most 20.3 deg on the replica's 64 bouts; a change to or from an inverted pocket by
 ~180 deg."""
 
+CHANGE_MIN_WALK_S = 5.0
+"""A bout with less walking than this (s of swinging samples) cannot start a new placement: it
+stays with the bout before it. Measured: the last bout of oxford_steps
+Samsung_Carmelo_Hard_FrontPocket_1 (2.6 s of walking after a stop, accelerometer only) gets a
+rotation 104 deg from the rest of that walk's; the bouts of the joined sp_sw_har executions
+(``tests/imu/test_pocket_segments.py``) have more than 5 s each."""
+
 def walking_bout_cuts(t_s: np.ndarray, swinging: np.ndarray, gap_s: float) -> list[float]:
     """Cut times (middle of each gap longer than ``gap_s`` between swinging samples)."""
     ts = np.asarray(t_s, dtype=float)[np.asarray(swinging, dtype=bool)]
@@ -75,7 +82,8 @@ def _sub(imu: ImuLog, i0: int, i1: int) -> ImuLog:
 
 def placement_groups(imu: ImuLog, config: ImuConfig, still: NDArray[np.bool_],
                      swinging: NDArray[np.bool_], gap_s: float = POCKET_CHANGE_GAP_S,
-                     change_deg: float = CHANGE_ANGLE_DEG) -> list[tuple[int, int]]:
+                     change_deg: float = CHANGE_ANGLE_DEG,
+                     min_walk_s: float = CHANGE_MIN_WALK_S) -> list[tuple[int, int]]:
     """Sample ranges ``[i0, i1)`` of the log with one placement each, in time order.
 
     One range (the whole log) unless some walking bout's rotation differs from the previous
@@ -88,12 +96,14 @@ def placement_groups(imu: ImuLog, config: ImuConfig, still: NDArray[np.bool_],
         return [(0, t.size)]
     edges = [0, *(int(np.searchsorted(t, c, side="left")) for c in cuts), t.size]
     bouts: list[tuple[int, int, Placement | None]] = []
+    dt = np.diff(t, append=t[-1])
     for i0, i1 in zip(edges[:-1], edges[1:], strict=True):
-        try:
-            pl: Placement | None = estimate_placement(_sub(imu, i0, i1), config,
-                                                      (still[i0:i1], swinging[i0:i1]))
-        except InputError:
-            pl = None
+        pl: Placement | None = None
+        if float(np.sum(dt[i0:i1][swinging[i0:i1]])) >= min_walk_s:
+            try:
+                pl = estimate_placement(_sub(imu, i0, i1), config, (still[i0:i1], swinging[i0:i1]))
+            except InputError:
+                pl = None
         bouts.append((i0, i1, pl))
     groups: list[list[int]] = []  # [i0, i1] per group
     prev: Placement | None = None
