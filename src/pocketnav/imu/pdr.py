@@ -340,6 +340,12 @@ def run_imu(
 ) -> ImuResult:
     """The whole IMU block: placement, thigh attitude, steps, PDR track.
 
+    A log whose walking bouts sit in different placements (a change of pocket,
+    :func:`pocketnav.imu.handover.placement_groups`) is tracked stretch by stretch, each with its
+    own placement, lever arm and step thresholds, the attitude filter's state carried across
+    each change (:func:`pocketnav.imu.handover.carry_state`) and one PDR track over all of them
+    (``ImuResult.segments``); a log with one placement runs as one stretch.
+
     Parameters
     ----------
     imu : ImuLog
@@ -351,7 +357,7 @@ def run_imu(
     attitude_config : AttitudeConfig, optional
         Noise values of the attitude UKF (:mod:`pocketnav.imu.attitude`).
     placement : Placement, optional
-        Skip the placement search and use this one.
+        Skip the placement search and use this one for the whole log.
 
     Returns
     -------
