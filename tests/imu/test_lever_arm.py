@@ -106,16 +106,20 @@ def test_vector_lever_arm_equals_the_distance_form() -> None:
 
 
 def test_auto_in_run_imu_reports_the_estimate(replica_dir) -> None:
-    """On the replica's calibration walk (the simulator puts the phone 0.30 m down the thigh,
-    0.06 m forward) ``"auto"`` finds the along-thigh distance and removes only that component."""
+    """On the replica's calibration walk ``"auto"`` reports its estimate and removes only the
+    along-thigh component. The simulator's phone sits 0.30 m down the femur and 0.06 m in front of
+    it, but the pocket's wobble turns it about itself (issue 13: the real pockets' specific force),
+    so the gyro sees rotations that carry no lever-arm acceleration and the fit lands well below
+    0.30 m, as it does on the real recordings (about 1 cm, docs/imu.md); the rigid case is
+    ``test_estimate_recovers_the_phone_position``."""
     from pocketnav.imu import start_pose_of
     from pocketnav.session import read_session
 
     s = read_session(replica_dir / "calibration")
     res = run_imu(s.imu, start_pose_of(s), config=ImuConfig(lever_arm_m="auto"))
     est = res.lever_arm_estimate_t_m
-    assert est[2] == pytest.approx(0.30, abs=0.05)  # down the thigh (thigh z is down)
-    assert 0.0 < est[0] < 0.12  # forward of the thigh axis: a front pocket
+    assert 0.02 < est[2] < 0.15  # down the thigh (thigh z is down); rigid femur: 0.30 m
+    assert 0.0 < est[0] < 0.06  # forward of the thigh axis: a front pocket
     assert np.array_equal(res.lever_arm_t_m, np.array([0.0, 0.0, est[2]]))
     assert np.allclose(MAT_UT @ res.lever_arm_t_m, [0.0, 0.0, -est[2]])
     fixed = run_imu(s.imu, start_pose_of(s), config=ImuConfig(lever_arm_m=0.3))

@@ -52,11 +52,17 @@ def test_radio_compared_with_rtt_hku(replica_dir):
     assert 4.0 <= sim["sigma_db"] <= 8.0
 
 
+@pytest.fixture(scope="module")
+def real_runs() -> list[tuple[str, dict]]:
+    """(placement, gait statistics) of every real sp_sw_har WALKING run."""
+    return [(pl, gait_statistics(imu))
+            for _, pl, imu in real_gait_segments(data_dir("sp_sw_har"), 1.5, "runs")]
+
+
 @pytest.mark.realdata
-def test_gait_inside_real_range(replica_dir):
+def test_gait_inside_real_range(replica_dir, real_runs):
     """Straight walking: the same statistics on the real WALKING runs and on simulated windows."""
-    real = [gait_statistics(imu)
-            for _, _, imu in real_gait_segments(data_dir("sp_sw_har"), 1.5, "runs")]
+    real = [st for _, st in real_runs]
     assert len(real) >= 50
     sims = []
     for p in ("path1", "path2", "path3"):
@@ -70,3 +76,27 @@ def test_gait_inside_real_range(replica_dir):
         assert lo <= np.median(q) <= hi, (key, lo, np.median(q), hi)
         if not key.startswith("psd"):  # the band shares' tails are looser (see docs/simulator.md)
             assert np.nanmin(r) <= np.nanpercentile(q, 5) and np.nanpercentile(q, 95) <= np.nanmax(r), key
+
+
+@pytest.mark.realdata
+def test_pocket_specific_force_and_gait_bands_inside_the_real_front_pocket_range(replica_dir, real_runs):
+    """Issue 13: the replica's phone rides in a front pocket; its walking specific force
+    (|f| - g RMS, 8.2-8.5 m/s^2 per walk before the pocket's wobble stopped swinging it about the
+    hip) and the gyro's band powers sit inside the real front pockets' range (sp_sw_har WALKING
+    runs, front placement: median inside the real 5-95 %, and for the specific force the
+    simulated 5-95 % inside the real min-max)."""
+    real = [st for pl, st in real_runs if pl == "front"]
+    assert len(real) >= 30
+    sims = []
+    for p in ("path1", "path2", "path3"):
+        s = read_session(replica_dir / p)
+        sims += [gait_statistics(s.imu.slice_time(a, b)) for a, b in walking_windows(s, 2.5)[:30]]
+    for key in ("acc_excess_rms_mps2", "psd_share_0.5_1.5hz", "psd_share_1.5_3hz", "psd_share_3_6hz",
+                "psd_share_6_15hz"):
+        r = np.array([x[key] for x in real])
+        q = np.array([x[key] for x in sims])
+        lo, hi = np.nanpercentile(r, 5), np.nanpercentile(r, 95)
+        assert lo <= np.median(q) <= hi, (key, lo, np.median(q), hi)
+    r = np.array([x["acc_excess_rms_mps2"] for x in real])
+    q = np.array([x["acc_excess_rms_mps2"] for x in sims])
+    assert r.min() <= np.percentile(q, 5) and np.percentile(q, 95) <= r.max(), (r.min(), r.max())

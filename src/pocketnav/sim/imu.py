@@ -9,8 +9,9 @@ random tilt). So ``C_nb = C_nw C_wt C_tb``.
 
 Exact signals (on the 200 Hz motion grid):
 
-- phone position ``p = hip + C_nw (0, hip_lateral + sway, 0) + C_nt (+-forward, 0, along)``, hip =
-  body centre + bounce + surge; acceleration ``a_n = d2p/dt2`` (numerical, 2nd order); specific
+- phone position ``p = hip + C_nw (0, hip_lateral + sway, 0) + C_nf (+-forward, 0, along)``, hip =
+  body centre + bounce + surge, ``C_nf`` the femur: the thigh's angles without the pocket's wobble
+  (soft tissue and a loose pocket turn the phone about itself, they do not swing it about the hip); acceleration ``a_n = d2p/dt2`` (numerical, 2nd order); specific
   force ``f_b = C_bn (a_n + (0, 0, g))``: gravity plus all of the thigh's tangential and centripetal
   accelerations and the body's own.
 - turn rate ``w_b = C_bt (C_tw (0, 0, -psi') + Rx^T Ry^T (0, 0, gamma') + Rx^T (0, theta', 0)
@@ -108,7 +109,11 @@ def pocket_kinematics(motion: Motion, walker: Walker, c_tb: FloatArray, latitude
     r_t = np.array([fwd, 0.0, walker.phone_along_thigh_m])
     hip = np.stack([motion.x_m, motion.y_m, motion.hip_up_m], -1)
     hip = hip + f * motion.surge_m[:, None] + r * (walker.hip_lateral_m + motion.sway_m)[:, None]
-    p = hip + c_nt @ r_t
+    # the pocket's wobble turns the phone about itself: its position follows the femur without it
+    wob = motion.wobble_rad
+    c_femur = c_nw @ (_rz(motion.thigh_yaw_rad - wob[1]) @ _ry(motion.pitch_rad - wob[0])
+                      @ _rx(motion.thigh_roll_rad - wob[2]))
+    p = hip + c_femur @ r_t
     acc_n = np.gradient(np.gradient(p, GRID_DT_S, axis=0), GRID_DT_S, axis=0)
     acc_n[:, 2] += GRAVITY_MPS2
     c_bn = np.swapaxes(c_nb, -1, -2)

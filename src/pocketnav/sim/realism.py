@@ -20,7 +20,9 @@ Gait (:func:`gait_statistics`)
       0.5-1.6 Hz (``stride_peak_hz``);
     - gyroscope spectrum (Welch PSD of the swing rate): shares of the power (up to 15 Hz) in the
       bands 0-0.5 (turns, drift), 0.5-1.5 (stride fundamental), 1.5-3, 3-6, 6-15 Hz (harmonics,
-      heel-strike transients); the swing rate's 99th percentile and the gyro RMS.
+      heel-strike transients); the swing rate's 99th percentile and the gyro RMS;
+    - the accelerometer's walking specific force: RMS of ``|f| - g`` over the samples
+      (``acc_excess_rms_mps2``: how hard the pocket accelerates; NaN without an accelerometer).
 
     Placement-independent (no assumption on how the phone sits in the pocket).
 """
@@ -36,6 +38,7 @@ from numpy.typing import NDArray
 from scipy.signal import butter, find_peaks, sosfiltfilt, welch
 
 from pocketnav.errors import InputError
+from pocketnav.frames import GRAVITY_MPS2
 from pocketnav.records import ImuLog
 from pocketnav.session import Session
 
@@ -121,6 +124,11 @@ def _resample(imu: ImuLog, gyr: FloatArray) -> tuple[FloatArray, FloatArray]:
     return tu, g
 
 
+def _acc_excess_rms(imu: ImuLog) -> float:
+    acc = imu.acc_b_mps2
+    return float(np.sqrt(np.mean((np.linalg.norm(acc, axis=1) - GRAVITY_MPS2) ** 2)))
+
+
 def gait_statistics(imu: ImuLog) -> dict[str, float]:
     """Gait statistics of one walking segment of a pocket IMU log (see the module docstring).
 
@@ -134,8 +142,8 @@ def gait_statistics(imu: ImuLog) -> dict[str, float]:
     -------
     dict
         ``pitch_ptp_deg`` (median thigh swing amplitude), ``cadence_steps_per_s``, ``stride_peak_hz``,
-        ``swing_rate_p99_dps``, ``gyro_rms_dps``, ``psd_share_<lo>_<hi>hz`` per band,
-        ``duration_s``.
+        ``swing_rate_p99_dps``, ``gyro_rms_dps``, ``acc_excess_rms_mps2``,
+        ``psd_share_<lo>_<hi>hz`` per band, ``duration_s``.
     """
     if imu.gyr_b_radps is None:
         raise InputError("gait_statistics: the IMU log has no gyroscope")
@@ -164,6 +172,7 @@ def gait_statistics(imu: ImuLog) -> dict[str, float]:
         "stride_peak_hz": f_stride,
         "swing_rate_p99_dps": float(np.degrees(np.percentile(np.abs(swing), 99))),
         "gyro_rms_dps": float(np.degrees(np.sqrt(np.mean(np.sum(g0 ** 2, axis=1))))),
+        "acc_excess_rms_mps2": _acc_excess_rms(imu),
     }
     for lo, hi in BANDS_HZ:
         m = (fn >= lo) & (fn < hi)

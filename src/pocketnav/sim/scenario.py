@@ -223,8 +223,8 @@ WALKER_KEYS: dict[str, Spec] = {
                           "(adds to the thigh roll).", 0, 45),
     "wobble_rate_dps": _s(35.0, "deg/s", "Std of the band-limited soft-tissue / loose-pocket wobble "
                           "of the phone's turn rate, per axis, while walking.", 0, 500),
-    "wobble_band_hz": _s(None, "Hz", "[low, high] band of the wobble (default [2.5, 8]).", kind=list),
-    "impact_rate_dps": _s(150.0, "deg/s", "Peak turn rate of the heel-strike transient on the thigh "
+    "wobble_band_hz": _s(None, "Hz", "[low, high] band of the wobble (default [1.5, 6]).", kind=list),
+    "impact_rate_dps": _s(110.0, "deg/s", "Peak turn rate of the heel-strike transient on the thigh "
                           "(damped oscillation after each heel strike; 0 = none).", 0, 1000),
     "impact_freq_hz": _s(12.0, "Hz", "Frequency of the heel-strike transient.", 1, 45),
     "impact_tau_s": _s(0.04, "s", "Decay time of the heel-strike transient.", 0.001, 1),
@@ -462,7 +462,7 @@ def parse_scenario(data: dict[str, Any], source: str = "<scenario>") -> Scenario
         devices[name] = Device(name, wifi, imu)
 
     wv = _table(ctx, "walker", data.get("walker"), WALKER_KEYS)
-    band = wv["wobble_band_hz"] if wv["wobble_band_hz"] is not None else [2.5, 8.0]
+    band = wv["wobble_band_hz"] if wv["wobble_band_hz"] is not None else [1.5, 6.0]
     if (not isinstance(band, list) or len(band) != 2
             or not all(isinstance(b, (int, float)) and not isinstance(b, bool) for b in band)
             or not 0 < band[0] < band[1] < 50):

@@ -22,8 +22,9 @@ Model (all on a uniform grid of ``GRID_DT_S``; sensors later sample it at their 
   Interpolation between the extremes: a blend of half-cosine and linear (``pitch_linear_share``). Heel-strike transients (damped oscillation) on the pitch.
   Thigh yaw / roll: multiples of the pitch plus the pelvis rotation / obliquity at the stride
   frequency. A band-limited (``wobble_band_hz``) random wobble of all three angles stands for the
-  soft tissue and the loose pocket (its rate std ``wobble_rate_dps``); all gait terms fade out
-  when standing.
+  soft tissue and the loose pocket (its rate std ``wobble_rate_dps``): it turns the phone about
+  itself, not the femur about the hip (:mod:`pocketnav.sim.imu` keeps it out of the lever arm);
+  all gait terms fade out when standing.
 - Body: hip bounce ``-A_b (1 + cos 2 pi phi) / 2`` (lowest at heel strike), lateral sway
   ``A_l sin(pi phi)`` (stride period), forward surge ``A_s sin(2 pi phi)``.
 """
@@ -76,6 +77,9 @@ class Motion:
         Instrumented-thigh angles (see :mod:`pocketnav.sim.walker`).
     hip_up_m, sway_m, surge_m : (G,) float
         Hip oscillations: vertical, lateral (right positive), forward, m.
+    wobble_rad : (3, G) float
+        The soft-tissue / loose-pocket wobble (pitch, yaw, roll) inside those angles: it turns the
+        phone about itself in the pocket, so it moves the phone's attitude and not its position.
     step_t_s, step_len_m, step_dpitch_rad : (S,) float
         True step events of both legs, their lengths and the instrumented leg's cycle amplitude.
     step_instrumented : (S,) bool
@@ -102,6 +106,7 @@ class Motion:
     hip_up_m: FloatArray
     sway_m: FloatArray
     surge_m: FloatArray
+    wobble_rad: FloatArray
     step_t_s: FloatArray
     step_len_m: FloatArray
     step_dpitch_rad: FloatArray
@@ -343,7 +348,7 @@ def simulate_motion(walker: Walker, walk: Walk, rng: np.random.Generator) -> Mot
     pitch, yaw, roll = pitch + wob[0], yaw + wob[1], roll + wob[2]
     # drawn last, so the walker's other draws do not depend on the landmark protocol
     lm_t, lm_xy = _landmarks(walker, walk, geom, s, t_of_s, stops, stop_idx, rng)
-    return Motion(t, x, y, h, speed, phase, pitch, yaw, roll, hip_up, sway, surge, ev, lens, dpitch_ev, leg,
+    return Motion(t, x, y, h, speed, phase, pitch, yaw, roll, hip_up, sway, surge, wob, ev, lens, dpitch_ev, leg,
                   lm_t, lm_xy, np.array(stops, float).reshape(-1, 2), geom)
 
 
