@@ -133,6 +133,12 @@ def test_a_users_building_shows_no_paper_values_and_the_best_causal_method_every
         assert "path1 paper" not in text and "not recoverable" not in text
         assert labels[5] in text and labels[6] in text
     assert labels[5] in format_tables(results) and labels[6] in format_tables(results)
+    # the printed tables carry the errors against the truth too (issue 13), the same methods
+    printed = format_tables(results)
+    truth_part = printed.split("against the exact (simulated) truth")[1].split("improvement")[0]
+    assert labels[5] in truth_part and labels[6] in truth_part and LABEL["ekf-smart"] in truth_part
+    assert "landmark reference itself" in truth_part
+    assert f"{results['paths']['path1']['beyond_paper']['methods_vs_truth'][BEST]['p90_m']:.2f}" in truth_part
     # the replica keeps the paper's values
     assert "path1 paper" in table_rows({**results, "paper_replica": True}, "p90_m")[0]
 

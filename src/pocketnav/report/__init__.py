@@ -229,13 +229,18 @@ def md_table(header: list[str], rows: list[list[str]]) -> str:
 
 
 def format_tables(results: Mapping[str, Any]) -> str:
-    """Tables 1 and 2 and the improvements as text."""
+    """Tables 1 and 2 (against the landmark reference), the same methods against the exact truth
+    when the sessions have it, and the improvements, as text."""
     parts = ["Table 1. RMSE (m) vs the landmark reference",
              text_table(*table_rows(results, "rmse_m")), "",
              "Table 2. 90th percentile of the error (m)"
              + ("; paper: the published EKF-smart values" if _paper(results) else ""),
-             text_table(*table_rows(results, "p90_m")), "",
-             text_table(*improvement_rows(results))]
+             text_table(*table_rows(results, "p90_m")), ""]
+    truth = truth_rows(results)
+    if truth is not None:
+        parts += ["The same methods against the exact (simulated) truth (m); the last row is the "
+                  "landmark reference's own error", text_table(*truth), ""]
+    parts.append(text_table(*improvement_rows(results)))
     found = findings(results, _shown(results))
     if found:
         parts += ["", "Findings:", *[f"- {f}" for f in found]]
