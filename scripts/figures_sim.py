@@ -3,7 +3,8 @@
 Usage: .venv/bin/python scripts/figures_sim.py [--out docs/figures] [--data ../shared/data]
 
 Simulates the replica with its own seed into a temporary folder, then writes
-sim_floorplan.png, sim_anchor_hist.png, sim_radio_fit.png, sim_gait.png and prints every number the
+sim_floorplan.png, sim_anchor_hist.png, sim_radio_fit.png, sim_gait.png (with the walking specific
+force and the real front pockets apart: the replica's placement) and prints every number the
 document quotes (as JSON).
 """
 
@@ -149,17 +150,22 @@ def gait(sessions, data: Path, out: Path) -> tuple[Path, dict]:  # noqa: ANN001
         sim_runs += [gait_statistics(s.imu.slice_time(a, b)) for a, b in walking_windows(s, 2.5)]
         sim_turn += [gait_statistics(s.imu.slice_time(a, b)) for a, b in turn_windows(s, 7.0)]
     root = data / "sp_sw_har"
-    real_runs = real_bouts = []
+    real_runs: list[dict] = []
+    real_front: list[dict] = []
+    real_bouts: list[dict] = []
     if root.is_dir():
-        real_runs = [gait_statistics(imu) for _, _, imu in real_gait_segments(root, 1.5, "runs")]
+        runs = [(pl, gait_statistics(imu)) for _, pl, imu in real_gait_segments(root, 1.5, "runs")]
+        real_runs = [st for _, st in runs]
+        real_front = [st for pl, st in runs if pl == "front"]  # the replica's placement
         real_bouts = [gait_statistics(imu) for _, _, imu in real_gait_segments(root, 4.0, "bout")]
     keys = [k for k in sim_runs[0] if k != "duration_s"]
-    groups = (("real_runs", real_runs), ("sim_straight_2.5s", sim_runs), ("real_bouts", real_bouts),
-              ("sim_turn_7s", sim_turn))
+    groups = (("real_runs", real_runs), ("real_runs_front", real_front), ("sim_straight_2.5s", sim_runs),
+              ("real_bouts", real_bouts), ("sim_turn_7s", sim_turn))
     summary = {k: {name: _table(rows, k) for name, rows in groups if rows} for k in keys}
     show = ("pitch_ptp_deg", "cadence_steps_per_s", "swing_rate_p99_dps", "gyro_rms_dps",
-            "psd_share_0.5_1.5hz", "psd_share_1.5_3hz", "psd_share_3_6hz", "psd_share_6_15hz")
-    fig, axes = plt.subplots(2, 4, figsize=(16, 7))
+            "acc_excess_rms_mps2", "psd_share_0_0.5hz", "psd_share_0.5_1.5hz", "psd_share_1.5_3hz",
+            "psd_share_3_6hz", "psd_share_6_15hz")
+    fig, axes = plt.subplots(2, 5, figsize=(19, 7.5))
     for ax, k in zip(axes.ravel(), show, strict=True):
         used = [(name, rows) for name, rows in groups if rows]
         vals = [np.array([x[k] for x in rows], float) for _, rows in used]
@@ -167,7 +173,8 @@ def gait(sessions, data: Path, out: Path) -> tuple[Path, dict]:  # noqa: ANN001
         ax.set_title(k)
         ax.tick_params(axis="x", labelsize=7, rotation=20)
     fig.suptitle("Pocket gait statistics, same code on real sp_sw_har and simulated replica walks "
-                 "(whiskers: min-max)")
+                 "(whiskers: min-max; acc_excess_rms_mps2 = walking |f| - g RMS; the replica's phone "
+                 "is in a front pocket)")
     fig.tight_layout()
     p = out / "sim_gait.png"
     fig.savefig(p, dpi=110)
