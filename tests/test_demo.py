@@ -84,21 +84,22 @@ def _target(res, path, target) -> None:
         raise ValueError(target)
 
 
-# Measured on the default seed (RMSE / p90 in m, against the landmark reference of issue 13):
-# path1 EKF-smart 5.03 / 8.24, IMU 5.35 / 9.17, EKF-phone 5.89 / 8.76; path2 EKF-smart 7.95 / 11.27,
-# EKF-phone 7.60 / 11.21, IMU 8.41 / 13.27; path3 EKF-smart 2.23 / 3.61, IMU 1.94 / 2.90, EKF-phone
-# 2.31 / 3.77. WLS-smart < WLS-phone on all. The tracks are those of before issue 13 (same walker,
-# IMU and radio draws); only the reference they are scored against moved.
+# Measured on the default seed (RMSE / p90 in m, against the landmark reference), after issue 13's
+# pocket (the wobble turns the phone about itself; docs/simulator.md "The specific force"): path1
+# EKF-smart 4.16 / 6.06, IMU 4.44 / 7.58, EKF-phone 4.49 / 7.09; path2 EKF-smart 8.73 / 13.18,
+# EKF-phone 8.54 / 12.94, IMU 9.37 / 14.73; path3 EKF-smart 2.13 / 2.75, IMU 1.61 / 2.03, EKF-phone
+# 2.06 / 2.82. WLS-smart < WLS-phone on all (the radio draws did not change).
 _NOT_MET = {
-    ("path1", "papers-p90"): "path1 EKF-smart p90 8.24 m > the paper's 2.9 m",
-    ("path2", "lowest-rmse"): "path2 EKF-phone RMSE 7.60 m < EKF-smart 7.95 m",
-    ("path2", "lowest-p90"): ("path2 EKF-phone p90 11.21 m < EKF-smart 11.27 m (11.23 > 11.13 m against "
-                              "the reference before issue 13: a 0.1 m coin toss either way)"),
-    ("path2", "papers-p90"): "path2 EKF-smart p90 11.27 m > the paper's 4.4 m",
-    ("path2", "ekf-smart<ekf-phone"): "path2 EKF-smart RMSE 7.95 m > EKF-phone 7.60 m",
-    ("path3", "lowest-rmse"): "path3 the PDR alone (RMSE 1.94 m) beats EKF-smart (2.23 m)",
-    ("path3", "lowest-p90"): "path3 the PDR alone (p90 2.90 m) beats EKF-smart (3.61 m)",
-    ("path3", "ekf-smart<imu"): "path3 EKF-smart RMSE 2.23 m > IMU 1.94 m",
+    ("path1", "papers-p90"): "path1 EKF-smart p90 6.06 m > the paper's 2.9 m",
+    ("path2", "lowest-rmse"): "path2 EKF-phone RMSE 8.54 m < EKF-smart 8.73 m",
+    ("path2", "lowest-p90"): "path2 EKF-phone p90 12.94 m < EKF-smart 13.18 m",
+    ("path2", "papers-p90"): "path2 EKF-smart p90 13.18 m > the paper's 4.4 m",
+    ("path2", "ekf-smart<ekf-phone"): "path2 EKF-smart RMSE 8.73 m > EKF-phone 8.54 m",
+    ("path3", "lowest-rmse"): "path3 the PDR alone (RMSE 1.61 m) beats EKF-smart (2.13 m)",
+    ("path3", "lowest-p90"): "path3 the PDR alone (p90 2.03 m) beats EKF-smart (2.75 m)",
+    ("path3", "ekf-smart<ekf-phone"): ("path3 EKF-smart RMSE 2.13 m > EKF-phone 2.06 m (both above "
+                                       "the PDR alone, 1.61 m: the radio only adds error there)"),
+    ("path3", "ekf-smart<imu"): "path3 EKF-smart RMSE 2.13 m > IMU 1.61 m",
 }
 _TARGETS = ("lowest-rmse", "lowest-p90", "papers-p90", "wls-smart<wls-phone",
             "ekf-smart<ekf-phone", "ekf-smart<imu")
@@ -120,19 +121,27 @@ def test_papers_target(demo_out, path, target):
     _target(demo_out[1], path, target)
 
 
-def test_beyond_the_paper_tight_coupling_beats_the_papers_filter(demo_out):
+_TC_NOT_MET = {
+    "path3": ("measured: path3 ekf-smart-tc p90 2.85 m > EKF-smart 2.75 m (RMSE 2.130 vs 2.131 m). "
+              "Both filters sit above the PDR alone (1.61 / 2.03 m) on this path, where the radio "
+              "only adds error; which adds less is a 0.1 m coin toss (on the replica before issue "
+              "13's pocket the tightly-coupled filter won here)"),
+}
+
+
+@pytest.mark.parametrize("path", [
+    pytest.param(p, marks=() if p not in _TC_NOT_MET else pytest.mark.xfail(
+        strict=True, raises=AssertionError, reason=_TC_NOT_MET[p])) for p in PATHS])
+def test_beyond_the_paper_tight_coupling_beats_the_papers_filter(demo_out, path):
     """Beyond the paper (default seed): the tightly-coupled EKF-smart has a lower RMSE and p90 than
-    the paper's EKF-smart on every path, and its offline smoothing lowers its RMSE further. (Against
-    the heading-bias EKF it wins in the five-seed mean on every path, docs/results.md, but not on
-    this seed's path 3: 2.25 vs 2.18 m.)"""
+    the paper's EKF-smart, and its offline smoothing lowers its RMSE further."""
     _, res = demo_out
-    for p in PATHS:
-        r = res["paths"][p]
-        paper_ekf = r["methods"]["ekf-smart"]
-        b = r["beyond_paper"]["methods"]
-        assert b["ekf-smart-tc"]["rmse_m"] < paper_ekf["rmse_m"], p
-        assert b["ekf-smart-tc"]["p90_m"] < paper_ekf["p90_m"], p
-        assert b["ekf-smart-tc-rts"]["rmse_m"] < b["ekf-smart-tc"]["rmse_m"], p
+    r = res["paths"][path]
+    paper_ekf = r["methods"]["ekf-smart"]
+    b = r["beyond_paper"]["methods"]
+    assert b["ekf-smart-tc-rts"]["rmse_m"] < b["ekf-smart-tc"]["rmse_m"], path
+    assert b["ekf-smart-tc"]["rmse_m"] < paper_ekf["rmse_m"], path
+    assert b["ekf-smart-tc"]["p90_m"] < paper_ekf["p90_m"], path
 
 
 def test_cli_track_writes_self_describing_csv_and_refuses_geojson_without_a_place(demo_out, tmp_path):
