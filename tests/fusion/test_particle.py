@@ -45,6 +45,52 @@ def test_no_particle_ends_inside_a_wall_on_an_l_corridor():
     assert out[0] > 12.0 and out[1] < 3.0
 
 
+def test_the_estimate_does_not_cut_a_corner_when_the_cloud_is_out_of_its_sight():
+    """Seed 20161117's path 1 at epoch 337 (docs/map_aware.md): the estimate sat in one leg of a
+    junction while every live particle had gone round the corner into the other; the estimate
+    jumped to the nearest particle and its 1 s segment crossed the corner's two walls. Here the
+    same situation on the L: the estimate in the lower leg, the whole cloud in the upper one."""
+    sp = from_plan([{"outline": L_OUTLINE, "walls": []}])
+    pf = ParticleFilter(sp, 6.0, 2.5, config=CFG)
+    rng = np.random.default_rng(1)
+    pf.px[:] = rng.uniform(1.0, 2.5, len(pf.px))
+    pf.py[:] = rng.uniform(5.0, 7.0, len(pf.px))
+    assert sp.is_free(pf.state()[0][:, :2]).all()
+    prev = pf.est[:2].copy()
+    track = [prev]
+    for _ in range(3):  # standing still: the cloud stays where it is
+        out = pf.update([0.0, 0.0], 1.0)
+        track.append(out[:2].copy())
+    xy = np.array(track)
+    assert sp.wall_crossings(xy) == 0 and sp.is_free(xy).all()
+    assert np.hypot(xy[-1, 0] - 1.75, xy[-1, 1] - 6.0) < 0.5  # and it reached the cloud
+
+
+def test_soft_walkable_space_weights_instead_of_killing():
+    """off_walkable_p > 0 (a survey's corridors): a particle that leaves walkable space lives on
+    with that share of the weight; with 1 the walkable space has no effect at all."""
+    corridor = [[0, 0], [40, 0], [40, 3], [0, 3]]
+    sp = from_plan([{"outline": corridor}])
+    d = np.array([[1.0, 0.35]])  # heading out of the corridor through its side
+    for p in (0.2, 1.0):
+        cfg = CFG.replace(off_walkable_p=p, resample_frac=1e-9)
+        pf = ParticleFilter(sp, 2.0, 1.5, config=cfg)
+        for _ in range(3):
+            out = pf.update(d[0], 1.0)
+            assert out[8] == 0  # nobody died
+        P, w = pf.state()
+        inside = sp.is_free(P[:, :2])
+        assert 0 < inside.sum() < len(w)  # the cloud straddles the corridor's side
+        if p == 1.0:
+            np.testing.assert_allclose(w, 1.0 / len(w))
+            assert abs(out[1] - P[:, 1].mean()) < 1e-9  # the estimate is the plain mean
+            assert out[1] > 2.5  # dead reckoning: the estimate leaves the corridor with it
+        else:
+            assert w[~inside].max() < w[inside].max() * (p + 1e-9)
+    with pytest.raises(ConfigError, match="off_walkable_p"):
+        ParticleConfig(off_walkable_p=1.5)
+
+
 def test_streaming_equals_batch_and_the_seed_decides():
     sp = from_plan([{"outline": L_OUTLINE, "walls": []}])
     start, d = _l_walk()

@@ -11,6 +11,11 @@ does.
 Wall rule: :func:`pocketnav.walkable._kernels.step_ok` (a step sampled every quarter cell is
 refused when it goes from a walkable cell into a blocked one; a particle outside walkable space,
 only after the last-resort recovery, may walk until it re-enters).
+
+Soft walkable space (``off_walkable_p`` > 0, for a space learnt from survey walks, whose edges are
+not walls): no particle dies; one whose position after the step is outside walkable space keeps
+``off_walkable_p`` of its weight, and the estimate is the weighted mean. ``off_walkable_p`` = 0
+(a plan's walls) is the wall rule above.
 """
 
 from __future__ import annotations
@@ -19,20 +24,22 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from pocketnav.walkable._kernels import cell_free, step_ok
+from pocketnav.walkable._kernels import cell_free, nearest_reachable, step_ok
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
-N_PAR = 14
+N_PAR = 15
 """``par``: ``[sig_len_rel, sig_len_m, sig_head_rad, sig_bias_rad_per_sqrt_s, sig_scale_per_sqrt_s,
 range_k, outlier_eps, fix_k, floor_mismatch_p, resample_frac, n_retry, init_sigma_m,
-reset_dead_frac, reset_radius_m]``."""
+reset_dead_frac, reset_radius_m, off_walkable_p]``."""
 N_OUT = 10
 """Columns of the per-epoch output: ``x, y, cov_xx, cov_xy, cov_yy, floor layer, ess, recovery
 (0 none, 1 retried, 2 walls ignored), n_dead, n_floor_changes``."""
 OUTLIER_SCALE_M = 30.0
 """Width of the uniform outlier component of a range or fix likelihood, m."""
+ESTIMATE_SEARCH_M = 4.0
+"""Radius of the last-resort search for a walkable estimate in sight of the previous one, m."""
 
 
 @njit(cache=True)
@@ -117,7 +124,8 @@ def pf_epoch(seed: int, k: int, px: FloatArray, py: FloatArray, pfl: IntArray, p
     alive = np.zeros(n, np.bool_)
     recovery = 0
     n_dead = 0
-    for attempt in range(int(par[10]) + 2):
+    soft = par[14] > 0.0
+    for attempt in range(1 if soft else int(par[10]) + 2):
         boost = 1.0 + attempt
         any_alive = False
         n_dead = 0
@@ -128,7 +136,8 @@ def pf_epoch(seed: int, k: int, px: FloatArray, py: FloatArray, pfl: IntArray, p
                 continue
             x1, y1, b, s = _move(seed, k, i, 4 * attempt, boost, px, py, pb, ps, dx, dy, dt, par)
             nx[i], ny[i], nb[i], ns[i] = x1, y1, b, s
-            ok = attempt > par[10] or step_ok(free, pfl[i], px[i], py[i], x1, y1, ox, oy, c)
+            ok = soft or attempt > par[10] or step_ok(free, pfl[i], px[i], py[i], x1, y1, ox,
+                                                      oy, c)
             alive[i] = ok
             if ok:
                 any_alive = True
@@ -192,6 +201,8 @@ def pf_epoch(seed: int, k: int, px: FloatArray, py: FloatArray, pfl: IntArray, p
                         + eps / OUTLIER_SCALE_M ** 2)
         if floor_meas >= 0 and nfl[i] != floor_meas:
             v += np.log(par[8])
+        if soft and not cell_free(free, nfl[i], nx[i], ny[i], ox, oy, c):
+            v += np.log(par[14])
         ll[i] = v + np.log(w[i])
         if ll[i] > llmax:
             llmax = ll[i]
@@ -229,12 +240,14 @@ def pf_epoch(seed: int, k: int, px: FloatArray, py: FloatArray, pfl: IntArray, p
     cxx /= wf[lay]
     cxy /= wf[lay]
     cyy /= wf[lay]
-    # the reported position stays walkable: the mean, or the live particle nearest to it that
-    # the previous estimate reaches without crossing a wall, or the nearest such start of this
-    # epoch's steps (else the nearest particle)
-    if recovery < 2 and not (int(est[2]) == lay and step_ok(free, lay, est[0], est[1], mx, my,
-                                                              ox, oy, c)
-                             and cell_free(free, lay, mx, my, ox, oy, c)):
+    # the reported position stays walkable and in sight of the previous one (the 1 s track never
+    # cuts through a wall): the mean, or the live particle nearest to it that the previous
+    # estimate reaches without crossing a wall, or the nearest such start of this epoch's steps,
+    # or the walkable point nearest to the mean that it reaches (a lattice within
+    # ESTIMATE_SEARCH_M), else the previous estimate (a cloud gone round a corner in one epoch)
+    if not soft and recovery < 2 and not (
+            int(est[2]) == lay and step_ok(free, lay, est[0], est[1], mx, my, ox, oy, c)
+            and cell_free(free, lay, mx, my, ox, oy, c)):
         best = -1
         bd = np.inf
         best_any = -1
@@ -261,7 +274,10 @@ def pf_epoch(seed: int, k: int, px: FloatArray, py: FloatArray, pfl: IntArray, p
                 best = -2
         if best >= 0:
             mx, my = px[best], py[best]
-        elif best == -1 and best_any >= 0:
+        elif best == -1 and int(est[2]) == lay:
+            mx, my, _ = nearest_reachable(free, lay, est[0], est[1], mx, my, ox, oy, c,
+                                          ESTIMATE_SEARCH_M, 2.0 * c)
+        elif best == -1 and best_any >= 0:  # the estimate changed floor: the nearest particle
             mx, my = px[best_any], py[best_any]
     est[0], est[1], est[2] = mx, my, lay
     ess = 0.0

@@ -82,6 +82,11 @@ class ParticleConfig(ConfigDict):
         walls, e.g. behind the walker at a turn), the dead ones are reborn in walkable cells
         within ``reset_radius_m`` of the estimate and weighted like the others (sensor
         resetting).
+    off_walkable_p : float
+        0 (default): walkable space is walls, a particle whose step crosses one dies. In (0, 1]:
+        soft walkable space, for a space learnt from survey walks (whose edges are not walls): no
+        particle dies, one outside walkable space after its step keeps this share of its weight
+        per epoch, and the estimate is the weighted mean.
     """
 
     n_particles: int = 1000
@@ -102,6 +107,7 @@ class ParticleConfig(ConfigDict):
     n_retry: int = 2
     reset_dead_frac: float = 0.9
     reset_radius_m: float = 8.0
+    off_walkable_p: float = 0.0
 
     def __post_init__(self) -> None:
         if int(self.n_particles) != self.n_particles or self.n_particles < 1:
@@ -124,13 +130,17 @@ class ParticleConfig(ConfigDict):
             if not (0 < v <= 1):
                 raise ConfigError(f"ParticleConfig.{k}: expected a value in (0, 1], got {v!r}")
 
+        if not (0 <= self.off_walkable_p <= 1):
+            raise ConfigError(f"ParticleConfig.off_walkable_p: expected a value in [0, 1], got "
+                              f"{self.off_walkable_p!r}")
+
     def par(self) -> FloatArray:
         """The kernels' parameter vector (:data:`pocketnav.fusion._pf_kernels.N_PAR`)."""
         return np.array([self.sig_len_rel, self.sig_len_m, self.sig_head_rad,
                          self.sig_bias_rad_per_sqrt_s, self.sig_scale_per_sqrt_s, self.range_k,
                          min(self.outlier_eps, 0.999999), self.fix_k, self.floor_mismatch_p,
                          self.resample_frac, float(self.n_retry), self.init_sigma_m,
-                         self.reset_dead_frac, self.reset_radius_m])
+                         self.reset_dead_frac, self.reset_radius_m, self.off_walkable_p])
 
 
 @dataclass

@@ -44,6 +44,28 @@ def step_ok(free: NDArray[np.uint8], lay: int, x0: float, y0: float, x1: float, 
 
 
 @njit(cache=True)
+def nearest_reachable(free: NDArray[np.uint8], lay: int, x0: float, y0: float, x: float, y: float,
+                      ox: float, oy: float, c: float, radius_m: float, grid_m: float
+                      ) -> tuple[float, float, bool]:
+    """The point of a ``grid_m`` lattice within ``radius_m`` around (x, y) nearest to it that is
+    walkable and that (x0, y0) reaches under the wall rule; ``found`` False (and (x0, y0)) when
+    there is none."""
+    m = int(np.ceil(radius_m / grid_m))
+    best = np.inf
+    bx, by = x0, y0
+    for a in range(-m, m + 1):
+        for b in range(-m, m + 1):
+            d2 = (a * grid_m) ** 2 + (b * grid_m) ** 2
+            if d2 > radius_m * radius_m or d2 >= best:
+                continue
+            cx, cy = x + a * grid_m, y + b * grid_m
+            if cell_free(free, lay, cx, cy, ox, oy, c) and step_ok(free, lay, x0, y0, cx, cy, ox,
+                                                                   oy, c):
+                best, bx, by = d2, cx, cy
+    return bx, by, bool(np.isfinite(best))
+
+
+@njit(cache=True)
 def match_track(xy: FloatArray, lay: NDArray[np.int64], free: NDArray[np.uint8], ox: float,
                 oy: float, c: float, radius_m: float, grid_m: float) -> FloatArray:
     """Greedy map matching: each point in turn stays where it is when it is walkable and the
