@@ -10,7 +10,10 @@ default demo runs has the same numbers in the map-aware run.
 
     OMP_NUM_THREADS=1 .venv/bin/python scripts/map_aware_study.py --out OUT [--before DIR]
 
-writes ``OUT/map_aware_study.json`` and prints the tables.
+writes ``OUT/map_aware_study.json`` and prints the tables. With ``--rerun-pf DIR`` (the ``OUT``
+of an earlier run) it runs no demo: it re-runs only ``pf-smart-pl`` on DIR's simulated sessions
+with DIR's model files (the particle filter changed, nothing else did) and reads every other
+method's tracks and numbers from DIR.
 """
 
 from __future__ import annotations
@@ -38,11 +41,34 @@ def _stats(res: dict, path: str, m: str, truth: bool) -> dict:
     return (r.get(key, {}).get(m) or r.get("beyond_paper", {}).get(key, {}).get(m) or {})
 
 
+def _rerun_pf(d: Path) -> dict:
+    """``pf-smart-pl`` on the sessions of the demo folder ``d`` with its model: per path the
+    numbers the study reads (``--rerun-pf``)."""
+    from pocketnav.fusion.methods import run_methods
+    from pocketnav.model import load_model
+    from pocketnav.pipeline import evaluate_run
+    from pocketnav.session import read_session
+
+    model = load_model(d / "model.json")
+    got = {}
+    for p in PATHS:
+        s = read_session(d / "sessions" / p)
+        r = run_methods(s, model, ["pf-smart-pl"], model.fusion)
+        res = {"paths": {p: evaluate_run(s, r)}}
+        space = from_session_plan(s.meta.get("floor_plan"))
+        assert space is not None
+        got[p] = {"truth": _stats(res, p, "pf-smart-pl", True),
+                  "ref": _stats(res, p, "pf-smart-pl", False),
+                  "wall_crossings": space.wall_crossings(r.tracks["pf-smart-pl"].xy_m)}
+    return got
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=5)
     ap.add_argument("--out", required=True)
     ap.add_argument("--before", default=None)
+    ap.add_argument("--rerun-pf", default=None, help="an earlier OUT: re-run pf-smart-pl only")
     args = ap.parse_args(argv)
     scen = load_scenario(REPLICA)
     space = from_session_plan(floor_of(scen))
@@ -53,10 +79,18 @@ def main(argv: list[str] | None = None) -> int:
     same: dict = {}
     for i in range(args.n):
         seed = scen.seed + i
-        d = out / f"seed{seed}"
-        res = run_demo(d, seed=seed, progress=False, echo=None, force=True, map_aware=True)
+        if args.rerun_pf:
+            d = Path(args.rerun_pf) / f"seed{seed}"
+            res = json.loads((d / "results.json").read_text())
+            pf = _rerun_pf(d)
+        else:
+            d = out / f"seed{seed}"
+            res = run_demo(d, seed=seed, progress=False, echo=None, force=True, map_aware=True)
         for p in PATHS:
             for m in SHOWN:
+                if args.rerun_pf and m == "pf-smart-pl":
+                    rows.setdefault(p, {}).setdefault(m, []).append({"seed": seed, **pf[p]})
+                    continue
                 lines = [ln for ln in (d / p / f"track_{m}.csv").read_text().splitlines()
                          if not ln.startswith("#")]
                 tr = np.genfromtxt(lines, delimiter=",", names=True)
@@ -95,6 +129,7 @@ def main(argv: list[str] | None = None) -> int:
                          f"{paper.EKF_SMART_P90_M[p]} | {s['wall_crossings']} |")
     doc = {"version": __version__, "seeds": [scen.seed + i for i in range(args.n)],
            "scenario_sha256": scen.sha256, "summary": summary, "per_seed": rows,
+           "rerun_pf_from": args.rerun_pf,
            "existing_methods_changed": same if args.before else None}
     (out / "map_aware_study.json").write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
     print("\n".join(lines))
