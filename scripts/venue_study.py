@@ -33,7 +33,7 @@ from pocketnav.datasets import ipin2023
 from pocketnav.metrics import competition_score, landmark_errors
 from pocketnav.venue import METHODS, build_venue, prepare, track_walk
 from pocketnav.venue.io import documented_beacons
-from pocketnav.venue.walkable import attach_walkable
+from pocketnav.venue.walkable_learn import attach_walkable
 
 ROUTE = re.compile(r"TrainingTrial(\d+)_")
 STAIRS = ("51", "52")

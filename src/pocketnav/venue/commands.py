@@ -30,7 +30,7 @@ from pocketnav.venue.io import site as site_files
 from pocketnav.venue.model import Venue
 from pocketnav.venue.track import METHODS, track_walk
 from pocketnav.venue.walk import prepare
-from pocketnav.venue.walkable import attach_walkable
+from pocketnav.venue.walkable_learn import attach_walkable
 
 
 def venue_build(paths: Sequence[Path], out: Path, references: Path | None = None,

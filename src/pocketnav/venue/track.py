@@ -227,7 +227,8 @@ def track_events(walk: Walk, venue: Venue, method: str,
     if method == "pf":  # the map-aware particle filter (pocketnav.venue.walkable), fused's fixes
         from pocketnav.venue.walkable import track_pf
         return track_pf(walk, venue, params, (t0, p0, f0), ft, fxy,
-                        lambda t: baro_floors(walk, venue, t))
+                        lambda t: baro_floors(walk, venue, t),
+                        track_events(walk, venue, "pdr-hde", maps, params))
     ev = _events(walk, venue, t0, ft, fxy)
     fl = baro_floors(walk, venue, np.concatenate([[t0], ev[0]]))
     return filter_events(venue, t0, p0, ev, fl, params, smooth=method == "fused-rts")

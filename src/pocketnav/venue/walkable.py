@@ -5,14 +5,27 @@ straight landmark-to-landmark segments) widened by the width learnt from the sur
 (:func:`survey_walkable`: how far the dead-reckoned steps between two landmarks, fitted to them,
 stray from the segment, :func:`pocketnav.walkable.survey.learn_width`), per floor, with a connector
 (stairs or lift) at both landmarks of every survey stretch that changes floor. The learnt width
-and connectors are kept in ``venue.config["walkable"]`` (:func:`attach_walkable`); a venue without
+and connectors are kept in ``venue.config["walkable"]``
+(:func:`pocketnav.venue.walkable_learn.attach_walkable`); a venue without
 them uses ``DEFAULT_WIDTH_M`` and lets floors change anywhere.
 
-Tracking (:func:`track_pf`): on a 1 s epoch grid from the first landmark, each epoch's
-displacement is the sum of its hand-held steps (length ``K w_k``, heading the yaw plus the venue's
-offset, as the EKF's steps), its fix the latest kNN fix in it (chosen as the ``fused`` method
-chooses them, std the venue's ``fix_sigma_m``; none when that is infinite) and its floor the
-barometer's. The filter is :mod:`pocketnav.fusion.particle`.
+Tracking (:func:`track_pf`): on a :data:`EPOCH_S` epoch grid from the first landmark, each epoch's
+displacement is that of the ``pdr-hde`` track over it (the venue EKF on the hand-held steps and
+the building's directions alone: causal, so the epoch's displacement uses nothing after it; its
+heading bias and, through their covariance, its position are corrected by the building's
+directions, which the bias-corrected steps alone miss: 1.83 against 1.65 m p75 on route 23 with
+no particle noise), its fix the latest kNN fix in it (chosen as the ``fused`` method chooses
+them, std the venue's ``fix_sigma_m``; none when that is infinite) and its floor the barometer's.
+The filter is :mod:`pocketnav.fusion.particle`.
+
+Soft corridors: survey-learnt corridors are where the survey walked, not walls, and a tracked
+route may well leave them. So the venue filter does not kill a particle that leaves them; it
+weights it by ``off_walkable_p`` per epoch outside (:class:`~pocketnav.fusion.particle.ParticleConfig`).
+:func:`pocketnav.venue.walkable_learn.choose_off_walkable` learns that share by leave-route-out over the survey walks (each
+route tracked in the corridors, width and stairs of the other routes only, without radio), from
+:data:`OFF_WALKABLE_P` (0 = the corridors as walls, 1 = the corridors unused), the lowest pooled
+p75 (ties to the larger share); it is kept in ``venue.config["walkable"]["off_walkable_p"]``.
+A venue without it (an older file, a single survey route) uses :data:`DEFAULT_OFF_WALKABLE_P`.
 """
 
 from __future__ import annotations
@@ -41,7 +54,16 @@ DEFAULT_WIDTH_M = 3.0
 """Corridor width of a venue whose survey width was not learnt, m."""
 MIN_STRETCH_M = 3.0
 PF_CONFIG = ParticleConfig(n_particles=1000, seed=0)
-"""The venue particle filter's settings (the replica's defaults)."""
+"""The venue particle filter's settings (the replica's defaults; ``off_walkable_p`` from the
+venue)."""
+EPOCH_S = 0.5
+"""The filter's epoch, s: the tracker's output rate (``OUTPUT_HZ``), so that an estimate is not
+older than the output time it is reported at (1 s epochs lagged by up to a second, about 0.6 m
+at walking pace on the synthetic venue)."""
+OFF_WALKABLE_P = (0.0, 0.1, 0.5, 1.0)
+"""The candidate weight shares of a particle outside the survey corridors (module docstring)."""
+DEFAULT_OFF_WALKABLE_P = 1.0
+"""The share of a venue that did not learn it: the corridors unused (no route to learn from)."""
 
 
 def _steps(walk: Walk, venue: Venue) -> tuple[FloatArray, FloatArray]:
@@ -77,13 +99,6 @@ def survey_walkable(walks: Sequence[Walk], venue: Venue) -> dict[str, Any]:
             "n_stretches": len(walked), "connectors": conn}
 
 
-def attach_walkable(venue: Venue, walks: Sequence[Walk]) -> dict[str, Any]:
-    """Learn the walkable space's width and connectors from ``walks`` into
-    ``venue.config["walkable"]`` (returned)."""
-    venue.config["walkable"] = survey_walkable(walks, venue)
-    return venue.config["walkable"]
-
-
 def walkable_of(venue: Venue, extra_floors: Sequence[int] = ()) -> WalkableSpace:
     """The venue's walkable space (module docstring)."""
     info = venue.config.get("walkable") or {}
@@ -97,31 +112,31 @@ def walkable_of(venue: Venue, extra_floors: Sequence[int] = ()) -> WalkableSpace
 
 def track_pf(walk: Walk, venue: Venue, params: VenueEkfParams,
              start: tuple[float, FloatArray, int], fix_t_s: FloatArray, fix_xy_m: FloatArray,
-             floors_at: Callable[[FloatArray], NDArray[np.int64]],
+             floors_at: Callable[[FloatArray], NDArray[np.int64]], hde: dict[str, Any],
              config: ParticleConfig | None = None) -> dict[str, Any]:
     """Event-level estimates of the ``pf`` method (the dict of
     :func:`pocketnav.venue.track.track_events`) from the start ``(t0, p0, floor0)``, the kNN fixes
-    (times, positions; used when ``params.fix_sigma_m`` is finite) and the barometric floor at
-    given times."""
+    (times, positions; used when ``params.fix_sigma_m`` is finite), the barometric floor at
+    given times and the ``pdr-hde`` event track ``hde`` (its ``t_s``, ``xy_m``: the steps)."""
     t0, p0, f0 = start
     t1 = max(walk.session.t_end_s, t0)
-    n = int(np.floor(t1 - t0))
-    t = t0 + np.arange(1, n + 1, dtype=float)
-    st, vec = _steps(walk, venue)
-    k = np.ceil(st - t0).astype(np.int64) - 1  # step at time s belongs to epoch (t_k-1, t_k]
-    ok = (st > t0) & (k < n)
-    dxy = np.zeros((n, 2))
-    np.add.at(dxy, k[ok], vec[ok])
+    n = int(np.floor((t1 - t0) / EPOCH_S))
+    t = t0 + EPOCH_S * np.arange(1, n + 1, dtype=float)
+    pos = hde["xy_m"][np.searchsorted(hde["t_s"], t, side="right") - 1]  # row 0: t0, p0
+    dxy = np.diff(np.vstack([np.asarray(p0, float).reshape(1, 2), pos]), axis=0)
     fix = np.full((n, 2), np.nan)
     n_fix = 0
     if np.isfinite(params.fix_sigma_m) and len(fix_t_s):
-        kf = np.ceil(np.asarray(fix_t_s, float) - t0).astype(np.int64) - 1
+        kf = np.ceil((np.asarray(fix_t_s, float) - t0) / EPOCH_S).astype(np.int64) - 1
         keep = (kf >= 0) & (kf < n)
         fix[kf[keep]] = np.asarray(fix_xy_m, float).reshape(-1, 2)[keep]  # each epoch's latest
         n_fix = int(keep.sum())
     floors = floors_at(t)
     space = walkable_of(venue, extra_floors=[f0, *set(floors.tolist())])
-    run = run_particle(space, float(p0[0]), float(p0[1]), t0, t, dxy, config or PF_CONFIG,
+    p_off = float((venue.config.get("walkable") or {}).get("off_walkable_p",
+                                                             DEFAULT_OFF_WALKABLE_P))
+    cfg = config or PF_CONFIG.replace(off_walkable_p=p_off)
+    run = run_particle(space, float(p0[0]), float(p0[1]), t0, t, dxy, cfg,
                        floor0=f0, fix_xy_m=fix, fix_sigma_m=np.full(n, params.fix_sigma_m
                                                                      if n_fix else 0.0),
                        floor=floors)
@@ -132,4 +147,5 @@ def track_pf(walk: Walk, venue: Venue, params: VenueEkfParams,
             "n_fixes_used": n_fix, "walkable": space.summary()}
 
 
-__all__ = ["walkable_of", "survey_walkable", "attach_walkable", "track_pf", "DEFAULT_WIDTH_M"]
+__all__ = ["walkable_of", "survey_walkable", "track_pf", "DEFAULT_WIDTH_M", "OFF_WALKABLE_P",
+           "DEFAULT_OFF_WALKABLE_P", "EPOCH_S"]

@@ -1,0 +1,75 @@
+"""Learning the venue's walkable space from survey walks (issue 19, docs/map_aware.md): the
+corridors' width and the stairs (:func:`pocketnav.venue.walkable.survey_walkable`) and the weight
+share of a particle off the corridors, ``off_walkable_p``, by leave-route-out
+(:func:`choose_off_walkable`; the module docstring of :mod:`pocketnav.venue.walkable`).
+
+Apart from :mod:`pocketnav.venue.walkable` because it tracks (:func:`pocketnav.venue.track.track_events`)
+and the tracker imports that module for the ``pf`` method.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from pocketnav.metrics import competition_score, landmark_errors
+from pocketnav.venue.build import corridor_segments, routes
+from pocketnav.venue.model import Venue
+from pocketnav.venue.track import track_events
+from pocketnav.venue.walk import Walk
+from pocketnav.venue.walkable import DEFAULT_OFF_WALKABLE_P, OFF_WALKABLE_P, survey_walkable
+
+
+def choose_off_walkable(venue: Venue, walks: Sequence[Walk],
+                        candidates: Sequence[float] = OFF_WALKABLE_P) -> dict[str, Any]:
+    """Leave-route-out choice of ``off_walkable_p`` (module docstring): per candidate, the pooled
+    p75 of every survey route tracked by ``pf`` in the other routes' corridors, width and stairs,
+    without radio fixes. The step model and the filter's settings are the venue's (learnt from
+    every survey walk). Returns ``{"off_walkable_p", "cv"}``; with fewer than two routes the
+    default."""
+    walks = [w for w in walks if w.landmarks is not None and len(w.landmarks) >= 2
+             and w.landmarks_floor is not None]  # the survey walks (as the venue build's)
+    labels = routes(walks)
+    if len(set(labels)) < 2:
+        return {"off_walkable_p": DEFAULT_OFF_WALKABLE_P,
+                "cv": {"protocol": "none: a single route (default kept)"}}
+    errs: dict[float, list[dict[str, Any]]] = {float(p): [] for p in candidates}
+    prm = replace(venue.params, fix_sigma_m=float("inf"))
+    for r in sorted(set(labels)):
+        others = [w for w, lab in zip(walks, labels, strict=True) if lab != r]
+        seg, seg_fl = corridor_segments(others)
+        sub = replace(venue, corridors=seg, corridor_floor=seg_fl, config=dict(venue.config))
+        info = survey_walkable(others, venue)
+        for w, lab in zip(walks, labels, strict=True):
+            if lab != r:
+                continue
+            lm = w.landmarks
+            assert lm is not None
+            for p in errs:
+                sub.config["walkable"] = dict(info, off_walkable_p=p)
+                ev = track_events(w, sub, "pf", maps={}, params=prm)
+                errs[p].append(landmark_errors(ev["t_s"], ev["xy_m"], ev["floor"], lm.t_s,
+                                               np.column_stack([lm.x_m, lm.y_m]),
+                                               w.landmarks_floor, skip=1))
+    score = {p: competition_score(e)["p75_m"] for p, e in errs.items()}
+    scored = [p for p in score if score[p] is not None]
+    best = min(scored, key=lambda p: (score[p], -p)) if scored else DEFAULT_OFF_WALKABLE_P
+    return {"off_walkable_p": float(best),
+            "cv": {"protocol": f"leave-route-out over {len(set(labels))} routes of {len(walks)} "
+                               "survey walks, no radio fixes",
+                   "p75_m": {str(p): score[p] for p in score}}}
+
+
+def attach_walkable(venue: Venue, walks: Sequence[Walk]) -> dict[str, Any]:
+    """Learn the walkable space's width and connectors from ``walks`` and the weight share off
+    them (:func:`choose_off_walkable`) into ``venue.config["walkable"]`` (returned)."""
+    info = survey_walkable(walks, venue)
+    venue.config["walkable"] = info
+    info.update(choose_off_walkable(venue, walks))
+    return info
+
+
+__all__ = ["attach_walkable", "choose_off_walkable"]
