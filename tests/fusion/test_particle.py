@@ -154,3 +154,17 @@ def test_config_and_method_table():
     assert method_spec("pf-smart-pl").needs_plan and method_spec("pf-smart-pl").causal
     assert method_spec("ekf-smart-pl-tc-rts-map").needs_plan
     assert set(TABLE) - set(map_free_names()) == {"pf-smart-pl", "ekf-smart-pl-tc-rts-map"}
+
+
+def test_soft_walkable_space_lets_the_floor_change_off_the_connectors_at_a_price():
+    corridor = [[0, 0], [40, 0], [40, 3], [0, 3]]
+    conn = np.array([[30.0, 1.5, 2.0, 0, 1]])
+    sp = from_plan([{"floor": 0, "outline": corridor}, {"floor": 1, "outline": corridor}],
+                   connectors=conn)
+    for p, expect in ((0.0, 0), (0.3, 1)):
+        pf = ParticleFilter(sp, 2.0, 1.5, 0, CFG.replace(off_walkable_p=p, resample_frac=1e-9))
+        out = pf.update([1.0, 0.0], 1.0, floor=1)  # the barometer says 1, far from the stairs
+        P, w = pf.state()
+        assert int(out[5]) == expect and (P[:, 2] == expect).all()
+        if p:  # every particle paid the off-connector share: the weights stay equal
+            np.testing.assert_allclose(w, 1.0 / len(w))

@@ -150,3 +150,29 @@ def test_a_model_session_over_http_takes_typed_records_with_its_anchor_table(rep
         assert est == tr.estimate()
         r = c.post("/sessions", json={"anchors": [{"id": "a", "x_m": "left"}]})
         assert r.status_code == 422 and "anchors: expected id, x_m, y_m" in r.json()["detail"]
+
+
+def test_the_particle_filter_streamed_equals_the_batch_track(replica):
+    """The map-aware particle filter live: given the session's floor plan in the tracker's meta,
+    pf-smart-pl fed in shuffled chunks equals its batch track at every epoch once finished (the
+    filter's random draws are hashes of the seed, epoch and particle, not a generator's state)."""
+    from pocketnav.fusion.methods import run_methods
+
+    model, s, _, recs = replica
+    batch = run_methods(s, model, ["pf-smart-pl"], strict=True).tracks["pf-smart-pl"]
+    tr = Tracker(model, "pf-smart-pl", anchors=s.anchors,
+                 meta={"start_pose": s.meta["start_pose"], "floor_plan": s.meta["floor_plan"]})
+    rng = np.random.default_rng(3)
+    for ch in _shuffled_chunks(recs, 2, rng, jitter=0.5):
+        tr.feed(ch)
+    assert tr.estimate() is not None and tr.status == "tracking"
+    tr.finish()
+    got = tr.track()
+    np.testing.assert_array_equal(got.t_s, batch.t_s)
+    np.testing.assert_allclose(got.xy_m, batch.xy_m, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(got.cov_m2, batch.cov_m2, rtol=0, atol=1e-9)
+    no_plan = Tracker(model, "pf-smart-pl", anchors=s.anchors,
+                      meta={"start_pose": s.meta["start_pose"]})
+    no_plan.feed(recs[:2000])
+    no_plan.finish()  # without a plan: no track, and the status says why
+    assert no_plan.estimate() is None and "floor_plan" in no_plan.status

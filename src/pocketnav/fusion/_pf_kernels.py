@@ -13,8 +13,10 @@ refused when it goes from a walkable cell into a blocked one; a particle outside
 only after the last-resort recovery, may walk until it re-enters).
 
 Soft walkable space (``off_walkable_p`` > 0, for a space learnt from survey walks, whose edges are
-not walls): no particle dies; one whose position after the step is outside walkable space keeps
-``off_walkable_p`` of its weight, and the estimate is the weighted mean. ``off_walkable_p`` = 0
+not walls and whose stairs are only those the survey took): no particle dies; one whose position
+after the step is outside walkable space keeps ``off_walkable_p`` of its weight, and so does one
+that takes the measured floor outside every connector (it may); the estimate is the weighted
+mean. ``off_walkable_p`` = 0
 (a plan's walls) is the wall rule above.
 """
 
@@ -159,6 +161,7 @@ def pf_epoch(seed: int, k: int, px: FloatArray, py: FloatArray, pfl: IntArray, p
                     alive[i] = True
                     break
     n_fc = 0
+    off_conn = np.zeros(n, np.bool_)
     if floor_meas >= 0:  # floor changes only inside a connector joining the two floors
         for i in range(n):
             if not alive[i] or pfl[i] == floor_meas:
@@ -171,6 +174,10 @@ def pf_epoch(seed: int, k: int, px: FloatArray, py: FloatArray, pfl: IntArray, p
                     nfl[i] = floor_meas
                     n_fc += 1
                     break
+            if soft and nfl[i] != floor_meas:  # soft: elsewhere too, at the off-walkable share
+                nfl[i] = floor_meas
+                off_conn[i] = True
+                n_fc += 1
     ll = np.full(n, -np.inf)
     llmax = -np.inf
     eps = par[6]
@@ -201,7 +208,7 @@ def pf_epoch(seed: int, k: int, px: FloatArray, py: FloatArray, pfl: IntArray, p
                         + eps / OUTLIER_SCALE_M ** 2)
         if floor_meas >= 0 and nfl[i] != floor_meas:
             v += np.log(par[8])
-        if soft and not cell_free(free, nfl[i], nx[i], ny[i], ox, oy, c):
+        if soft and (off_conn[i] or not cell_free(free, nfl[i], nx[i], ny[i], ox, oy, c)):
             v += np.log(par[14])
         ll[i] = v + np.log(w[i])
         if ll[i] > llmax:

@@ -84,9 +84,10 @@ class ParticleConfig(ConfigDict):
         resetting).
     off_walkable_p : float
         0 (default): walkable space is walls, a particle whose step crosses one dies. In (0, 1]:
-        soft walkable space, for a space learnt from survey walks (whose edges are not walls): no
-        particle dies, one outside walkable space after its step keeps this share of its weight
-        per epoch, and the estimate is the weighted mean.
+        soft walkable space, for a space learnt from survey walks (whose edges are not walls and
+        whose stairs are only those the survey took): no particle dies, one outside walkable
+        space after its step keeps this share of its weight per epoch, so does one that takes the
+        measured floor outside every connector (it may), and the estimate is the weighted mean.
     """
 
     n_particles: int = 1000
