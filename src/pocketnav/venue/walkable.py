@@ -21,10 +21,11 @@ The filter is :mod:`pocketnav.fusion.particle`.
 Soft corridors: survey-learnt corridors are where the survey walked, not walls, and a tracked
 route may well leave them. So the venue filter does not kill a particle that leaves them; it
 weights it by ``off_walkable_p`` per epoch outside (:class:`~pocketnav.fusion.particle.ParticleConfig`).
-:func:`pocketnav.venue.walkable_learn.choose_off_walkable` learns that share by leave-route-out over the survey walks (each
-route tracked in the corridors, width and stairs of the other routes only, without radio), from
-:data:`OFF_WALKABLE_P` (0 = the corridors as walls, 1 = the corridors unused), the lowest pooled
-p75 (ties to the larger share); it is kept in ``venue.config["walkable"]["off_walkable_p"]``.
+:func:`pocketnav.venue.walkable_learn.choose_off_walkable` learns that share by leave-route-out
+over the survey walks (each route tracked in the corridors, width and stairs of the other routes
+only, without radio), from :data:`OFF_WALKABLE_P` (0 = the corridors as walls, 1 = the corridors
+unused): the largest share within one standard error (a bootstrap of whole routes) of the lowest
+pooled p75. It is kept in ``venue.config["walkable"]["off_walkable_p"]``.
 A venue without it (an older file, a single survey route) uses :data:`DEFAULT_OFF_WALKABLE_P`.
 """
 

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from pocketnav.metrics import competition_score, landmark_errors
-from pocketnav.venue.build import corridor_segments, routes
+from pocketnav.venue.build import corridor_segments, route_bootstrap_se, routes
 from pocketnav.venue.model import Venue
 from pocketnav.venue.track import track_events
 from pocketnav.venue.walk import Walk
@@ -28,8 +28,9 @@ def choose_off_walkable(venue: Venue, walks: Sequence[Walk],
     """Leave-route-out choice of ``off_walkable_p`` (module docstring): per candidate, the pooled
     p75 of every survey route tracked by ``pf`` in the other routes' corridors, width and stairs,
     without radio fixes. The step model and the filter's settings are the venue's (learnt from
-    every survey walk). Returns ``{"off_walkable_p", "cv"}``; with fewer than two routes the
-    default."""
+    every survey walk). Chosen: the largest share (the corridors least binding) whose p75 is
+    within one standard error (a bootstrap of whole routes, as the venue build's settings) of the
+    best. Returns ``{"off_walkable_p", "cv"}``; with fewer than two routes the default."""
     walks = [w for w in walks if w.landmarks is not None and len(w.landmarks) >= 2
              and w.landmarks_floor is not None]  # the survey walks (as the venue build's)
     labels = routes(walks)
@@ -37,8 +38,10 @@ def choose_off_walkable(venue: Venue, walks: Sequence[Walk],
         return {"off_walkable_p": DEFAULT_OFF_WALKABLE_P,
                 "cv": {"protocol": "none: a single route (default kept)"}}
     errs: dict[float, list[dict[str, Any]]] = {float(p): [] for p in candidates}
+    order: list[str] = []  # the route of each scored walk
     prm = replace(venue.params, fix_sigma_m=float("inf"))
-    for r in sorted(set(labels)):
+    rts = sorted(set(labels))
+    for r in rts:
         others = [w for w, lab in zip(walks, labels, strict=True) if lab != r]
         seg, seg_fl = corridor_segments(others)
         sub = replace(venue, corridors=seg, corridor_floor=seg_fl, config=dict(venue.config))
@@ -48,6 +51,7 @@ def choose_off_walkable(venue: Venue, walks: Sequence[Walk],
                 continue
             lm = w.landmarks
             assert lm is not None
+            order.append(r)
             for p in errs:
                 sub.config["walkable"] = dict(info, off_walkable_p=p)
                 ev = track_events(w, sub, "pf", maps={}, params=prm)
@@ -56,11 +60,18 @@ def choose_off_walkable(venue: Venue, walks: Sequence[Walk],
                                                w.landmarks_floor, skip=1))
     score = {p: competition_score(e)["p75_m"] for p, e in errs.items()}
     scored = [p for p in score if score[p] is not None]
-    best = min(scored, key=lambda p: (score[p], -p)) if scored else DEFAULT_OFF_WALKABLE_P
-    return {"off_walkable_p": float(best),
-            "cv": {"protocol": f"leave-route-out over {len(set(labels))} routes of {len(walks)} "
-                               "survey walks, no radio fixes",
-                   "p75_m": {str(p): score[p] for p in score}}}
+    if not scored:
+        return {"off_walkable_p": DEFAULT_OFF_WALKABLE_P,
+                "cv": {"protocol": "none: no survey landmark could be scored (default kept)"}}
+    best = min(scored, key=lambda p: (score[p], -p))
+    se = route_bootstrap_se(errs[best], order, rts)
+    chosen = max(p for p in scored if score[p] <= score[best] + se)  # the least map-bound
+    return {"off_walkable_p": float(chosen),
+            "cv": {"protocol": f"leave-route-out over {len(rts)} routes of {len(walks)} survey "
+                               "walks, no radio fixes; the largest share within one standard "
+                               "error (route bootstrap) of the best",
+                   "p75_m": {str(p): score[p] for p in score}, "best": float(best),
+                   "standard_error_m": se}}
 
 
 def attach_walkable(venue: Venue, walks: Sequence[Walk]) -> dict[str, Any]:
