@@ -59,8 +59,8 @@ PF_CONFIG = ParticleConfig(n_particles=1000, seed=0)
 venue)."""
 EPOCH_S = 0.5
 """The filter's epoch, s: the tracker's output rate (``OUTPUT_HZ``), so that an estimate is not
-older than the output time it is reported at (1 s epochs lagged by up to a second, about 0.6 m
-at walking pace on the synthetic venue)."""
+older than the output time it is reported at (1 s epochs lagged it by up to a second: one walk of
+the tests' synthetic venue, 0.90 m p75 with 1 s epochs, 0.74 m with 0.5 s)."""
 OFF_WALKABLE_P = (0.0, 0.1, 0.5, 1.0)
 """The candidate weight shares of a particle outside the survey corridors (module docstring)."""
 DEFAULT_OFF_WALKABLE_P = 1.0
