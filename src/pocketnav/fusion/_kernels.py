@@ -32,20 +32,46 @@ N_PAR = 11
 sigma_bias^2]``; entries a filter does not use are ignored."""
 
 
-@njit(cache=True)
+INLINE = "always"
+"""Numba's inlining (at its IR, before typing) of the per-epoch kernels into the compiled loops
+that call them. A called ``@njit`` function is compiled on its own and its code linked into each
+caller, where LLVM optimises and emits it again: every level of the paper EKF's call chain (loop
+-> update -> Joseph correction -> ``np.linalg``) repeated the work of the levels below. Inlined,
+the loop of a filter is one compiled unit (its first run compiles about half as long; the
+arithmetic, and so every result, is the same). The drivers still call these kernels from Python
+(each is then compiled alone, as before)."""
+
+
+@njit(cache=True, inline=INLINE)
+def copy_row(dst: FloatArray, k: int, src: FloatArray) -> None:
+    """``dst[k] = src`` for a 2-d ``dst``, element by element: numba's slice assignment compiles
+    a shape-mismatch error message (its string formatting) into every kernel that uses it."""
+    for i in range(src.shape[0]):
+        dst[k, i] = src[i]
+
+
+@njit(cache=True, inline=INLINE)
+def copy_matrix(dst: FloatArray, k: int, src: FloatArray) -> None:
+    """``dst[k] = src`` for a 3-d ``dst`` (see :func:`copy_row`)."""
+    for i in range(src.shape[0]):
+        for j in range(src.shape[1]):
+            dst[k, i, j] = src[i, j]
+
+
+@njit(cache=True, inline=INLINE)
 def wrap(a: float) -> float:
     # same formula as pocketnav.frames.wrap_angle: (-pi, pi]
     return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
 
 
-@njit(cache=True)
+@njit(cache=True, inline=INLINE)
 def wrap_angles(x: FloatArray) -> None:
     """In place: wrap the heading ``x[3]`` and the heading bias ``x[4]`` after a correction."""
     x[3] = wrap(x[3])
     x[4] = wrap(x[4])
 
 
-@njit(cache=True)
+@njit(cache=True, inline=INLINE)
 def cv_jacobian(x: FloatArray, dt_s: float) -> FloatArray:
     """Jacobian ``F`` of the polar constant-velocity model at ``x`` over ``dt_s`` (states beyond the
     first four: identity rows)."""
@@ -61,7 +87,7 @@ def cv_jacobian(x: FloatArray, dt_s: float) -> FloatArray:
     return F
 
 
-@njit(cache=True)
+@njit(cache=True, inline=INLINE)
 def predict(x: FloatArray, P: FloatArray, dt_s: float, q_per_s: FloatArray) -> None:
     """In place: polar constant-velocity prediction over ``dt_s`` (see module docstring).
 
@@ -82,7 +108,7 @@ def predict(x: FloatArray, P: FloatArray, dt_s: float, q_per_s: FloatArray) -> N
             P[i, j] = 0.5 * (Pn[i, j] + Pn[j, i])
 
 
-@njit(cache=True)
+@njit(cache=True, inline=INLINE)
 def joseph_correct(x: FloatArray, P: FloatArray, H: FloatArray, y: FloatArray,
                     Rm: FloatArray) -> float:
     """In place: ``x += K y``, ``P = (I - K H) P (I - K H)^T + K R K^T`` (symmetrised), with
@@ -108,7 +134,7 @@ def joseph_correct(x: FloatArray, P: FloatArray, H: FloatArray, y: FloatArray,
     return nis
 
 
-@njit(cache=True)
+@njit(cache=True, inline=INLINE)
 def mask_rows(mask: NDArray[np.bool_]) -> IntArray:
     """The measurement rows in ``mask`` (4 long), in order."""
     m = 0
@@ -124,7 +150,7 @@ def mask_rows(mask: NDArray[np.bool_]) -> IntArray:
     return idx
 
 
-@njit(cache=True)
+@njit(cache=True, inline=INLINE)
 def update_paper(
     x: FloatArray, P: FloatArray, z: FloatArray, R: FloatArray, mask: NDArray[np.bool_],
     gate_chi2: float,
@@ -169,7 +195,7 @@ def update_paper(
     return nis, m, gated
 
 
-@njit(cache=True)
+@njit(cache=True, inline=INLINE)
 def update_hb(x: FloatArray, P: FloatArray, z: FloatArray, R: FloatArray,
                mask: NDArray[np.bool_]) -> tuple[float, int]:
     idx = mask_rows(mask)
@@ -422,8 +448,8 @@ def rts(xs: FloatArray, Ps: FloatArray, t_s: FloatArray, q_per_s: FloatArray,
         if dt_s <= 0.0:
             # no prediction between the two epochs (F = I, Q dt_s = 0): the gain is the identity
             # and the later smoothed estimate carries over unchanged
-            xsm[k] = xsm[k + 1]
-            Psm[k] = Psm[k + 1]
+            copy_row(xsm, k, xsm[k + 1])
+            copy_matrix(Psm, k, Psm[k + 1])
             continue
         x = xs[k]
         F = cv_jacobian(x, dt_s)
@@ -450,7 +476,7 @@ def rts(xs: FloatArray, Ps: FloatArray, t_s: FloatArray, q_per_s: FloatArray,
         xn[3] = wrap(xn[3])
         if m > 4:
             xn[4] = wrap(xn[4])
-        xsm[k] = xn
+        copy_row(xsm, k, xn)
         Pn = Ps[k] + C @ (Psm[k + 1] - Pp) @ C.T
         for i in range(m):
             for j in range(m):
@@ -530,8 +556,8 @@ def run_batch(mode, x0, P0, t0_s, t_s, z, R, mask, q_per_s, par, offsets, anchor
             n_gated[k] = ng
         nis[k] = e
         dof[k] = dd
-        xs[k] = x
-        Ps[k] = P
+        copy_row(xs, k, x)
+        copy_matrix(Ps, k, P)
     return xs, Ps, nis, dof, gated, n_used, n_gated, used
 
 
