@@ -1,7 +1,9 @@
 """First-run time: ``pocketnav track`` of one replica path with an empty numba cache (what a new user
 meets first: every kernel it uses compiles) against the same command with that cache warm, each in
 a fresh process, with the resident memory of each. The target (issue 11): cold <= 10 s, warm <=
-1.5 s; the ratio cold / warm is what to compare between runs (timings are noisy)."""
+1.5 s; the ratio cold / warm is what to compare between runs (timings are noisy). Each run's CPU
+time (user + system, of the child process) is reported beside its wall time: on a shared machine
+the wall time counts the other processes' share of the cores too."""
 
 from __future__ import annotations
 
@@ -22,13 +24,16 @@ CHILD = """
 import resource, sys
 from pocketnav.cli import main
 rc = main(sys.argv[1:])
-print("MAXRSS_KB", resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)
+ru = resource.getrusage(resource.RUSAGE_SELF)
+print("MAXRSS_KB", ru.ru_maxrss, file=sys.stderr)
+print("CPU_S", ru.ru_utime + ru.ru_stime, file=sys.stderr)
 sys.exit(rc)
 """
 
 
-def _run(args: list[str], cache: Path) -> tuple[float, float]:
-    """Wall time (s) and peak resident memory (MB) of ``pocketnav ARGS`` in a fresh process."""
+def _run(args: list[str], cache: Path) -> tuple[float, float, float]:
+    """Wall time (s), peak resident memory (MB) and CPU time (s) of ``pocketnav ARGS`` in a fresh
+    process."""
     env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
     t0 = time.perf_counter()
     r = subprocess.run([sys.executable, "-c", CHILD, *args], env=env, capture_output=True,
@@ -37,7 +42,8 @@ def _run(args: list[str], cache: Path) -> tuple[float, float]:
     if r.returncode != 0:
         raise RuntimeError(f"pocketnav {' '.join(args)} failed: {r.stderr[-2000:]}")
     kb = next(int(ln.split()[1]) for ln in r.stderr.splitlines() if ln.startswith("MAXRSS_KB"))
-    return dt, kb / 1024.0
+    cpu = next(float(ln.split()[1]) for ln in r.stderr.splitlines() if ln.startswith("CPU_S"))
+    return dt, kb / 1024.0, cpu
 
 
 def bench_first_run_track() -> dict:
@@ -50,7 +56,7 @@ def bench_first_run_track() -> dict:
                 "--out", str(root / "track.csv")]
         cache = root / "numba-cache"
         cache.mkdir()
-        cold_s, cold_mb = _run(args, cache)
+        cold_s, cold_mb, cold_cpu = _run(args, cache)
         warm = [_run(args, cache) for _ in range(3)]
         warm_s = min(w[0] for w in warm)
         warm_mb = max(w[1] for w in warm)
@@ -58,7 +64,9 @@ def bench_first_run_track() -> dict:
             "baseline": "the same command with a warm numba cache (best of 3)",
             "baseline_s": warm_s, "target": "cold <= 10 s and warm <= 1.5 s",
             "met": cold_s <= 10.0 and warm_s <= 1.5, "cold_over_warm": cold_s / warm_s,
-            "rss_cold_mb": round(cold_mb, 1), "rss_warm_mb": round(warm_mb, 1)}
+            "rss_cold_mb": round(cold_mb, 1), "rss_warm_mb": round(warm_mb, 1),
+            "cpu_cold_s": round(cold_cpu, 2), "cpu_warm_s": round(min(w[2] for w in warm), 2),
+            "load_avg_1min": round(os.getloadavg()[0], 2)}
 
 
 BENCHMARKS = [bench_first_run_track]
