@@ -14,6 +14,8 @@ chi-square threshold on the gated rows' NIS, 0 = off).
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
@@ -32,7 +34,7 @@ N_PAR = 11
 sigma_bias^2]``; entries a filter does not use are ignored."""
 
 
-INLINE = "always"
+INLINE: Literal["always"] = "always"
 """Numba's inlining (at its IR, before typing) of the per-epoch kernels into the compiled loops
 that call them. A called ``@njit`` function is compiled on its own and its code linked into each
 caller, where LLVM optimises and emits it again: every level of the paper EKF's call chain (loop
