@@ -15,7 +15,7 @@ from fastapi.testclient import TestClient
 from pocketnav.service import Limits, create_app
 
 ESTIMATE_KEYS = {"t_s", "x_m", "y_m", "floor", "cov", "speed_mps", "heading_rad", "t_last_s",
-                 "final", "lat", "lon"}
+                 "final", "final_until_s", "lat", "lon"}
 
 
 def _batches(log, batch_s):

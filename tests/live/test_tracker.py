@@ -144,7 +144,7 @@ def test_a_model_session_over_http_takes_typed_records_with_its_anchor_table(rep
         est = r.json()["estimate"]
         assert est is not None and "lat" not in est and set(est) == {
             "t_s", "x_m", "y_m", "floor", "cov", "speed_mps", "heading_rad", "t_last_s",
-            "final"} and est["final"] is False
+            "final", "final_until_s"} and est["final"] is False and est["final_until_s"] is None
         tr = Tracker(model, "ekf-smart", anchors=s.anchors,
                      meta={"start_pose": s.meta["start_pose"]})
         tr.feed(first)

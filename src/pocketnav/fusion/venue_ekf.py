@@ -210,7 +210,8 @@ def run_venue_ekf(t_s: FloatArray, kind: NDArray[np.int64], step_len_m: FloatArr
                   directions_rad: FloatArray, straight: NDArray[np.bool_] | None = None,
                   params: VenueEkfParams = VenueEkfParams(), segments: FloatArray | None = None,
                   segment_floor: NDArray[np.int64] | None = None,
-                  floor: NDArray[np.int64] | None = None) -> VenueEkfRun:
+                  floor: NDArray[np.int64] | None = None, P0: FloatArray | None = None
+                  ) -> VenueEkfRun:
     """Run the filter over time-ordered events (module docstring).
 
     Parameters
@@ -234,9 +235,18 @@ def run_venue_ekf(t_s: FloatArray, kind: NDArray[np.int64], step_len_m: FloatArr
     segment_floor : (S,) int, optional
     floor : (n,) int, optional
         The floor at each event (default: all 0).
+    P0 : (3, 3) float, optional
+        Start covariance (default: ``diag(pos0_sigma_m^2, pos0_sigma_m^2, bias0_sigma_rad^2)``).
+        With ``x0`` and ``P0`` the state after some events, the run continues that filter over the
+        next ones (the live tracker's carried state: the same numbers as one run over all).
     """
     p = params
-    P0 = np.diag([p.pos0_sigma_m ** 2, p.pos0_sigma_m ** 2, p.bias0_sigma_rad ** 2])
+    if P0 is None:
+        P0 = np.diag([p.pos0_sigma_m ** 2, p.pos0_sigma_m ** 2, p.bias0_sigma_rad ** 2])
+    else:
+        P0 = np.ascontiguousarray(P0, dtype=float).copy()
+        if P0.shape != (3, 3):
+            raise ValueError(f"run_venue_ekf: P0 must be (3, 3), got {P0.shape}")
     fix_var = p.fix_sigma_m ** 2 if np.isfinite(p.fix_sigma_m) else 1e300
     gate = p.fix_gate_chi2 if np.isfinite(p.fix_sigma_m) else -1.0
     kind = np.ascontiguousarray(kind, dtype=np.int64)

@@ -56,13 +56,14 @@ from pocketnav.live.records import (
     check_record,
     json_line,
 )
+from pocketnav.live.venue_live import VenueIncremental, incremental_ok
 from pocketnav.model import PositioningModel, load_model
 from pocketnav.readers._getsensordata_lines import _Rows
 from pocketnav.readers.getsensordata import session_from_rows
 from pocketnav.records import Anchors, Trajectory
 from pocketnav.session import Session
 from pocketnav.venue.model import Venue
-from pocketnav.venue.track import CAUSAL, METHODS, output_grid, sample, track_events
+from pocketnav.venue.track import CAUSAL, METHODS, OUTPUT_HZ, output_grid, sample, track_events
 from pocketnav.venue.walk import prepare
 
 CHECKPOINT_FORMAT = "pocketnav-live-checkpoint"
@@ -156,6 +157,10 @@ class Tracker:
         self._estimate: dict[str, Any] | None = None
         self.status = "waiting: no data yet"
         self.t_last_s: float | None = None
+        # the venue path's incremental front-end (GetSensorData lines; pocketnav.live.venue_live)
+        self._inc = VenueIncremental(source, method) \
+            if isinstance(source, Venue) and incremental_ok(source, method) else None
+        self._inc_pending: list[tuple[dict[str, int], float | None]] = []  # update=False batches
 
     @classmethod
     def from_file(cls, path: str | Path, method: str, **kw: Any) -> Tracker:
@@ -216,7 +221,14 @@ class Tracker:
         self._update()
 
     def refresh(self) -> None:
-        """Run the pipeline on everything released (after feeding with ``update=False``)."""
+        """Run the pipeline on everything released (after feeding with ``update=False``); the
+        incremental venue path runs its step at the end of each batch fed so, as if each had
+        been fed with ``update=True`` (the same state)."""
+        if self._inc is not None and not self.finished and self.form.name == "lines":
+            pending, self._inc_pending = self._inc_pending, []
+            for n_rows, t_hi in pending[:-1]:
+                self._step(n_rows, t_hi)
+        self._inc_pending = []
         self._update()
 
     def _take(self, items: list[tuple[float, Any]], header: dict[str, str],
@@ -246,6 +258,9 @@ class Tracker:
         self.rejected_late += late
         if update:
             self._update()
+        elif self._inc is not None:  # refresh() runs the incremental step at each batch's end
+            self._inc_pending.append(({k: len(r.fields) for k, r in self.rows.items()},
+                                      self.t_last_s))
         return {"accepted": len(items) - late, "rejected_late": late}
 
     def _release(self, out: list[tuple[float, Any]], where: str) -> None:
@@ -329,9 +344,26 @@ class Tracker:
             return self._typed.session({"name": self.name} | self.meta, self.anchors)
         return None
 
+    def _step(self, n_rows: dict[str, int] | None, t_hi: float | None) -> None:
+        """The incremental venue step (:mod:`pocketnav.live.venue_live`) up to ``n_rows``."""
+        assert self._inc is not None and t_hi is not None
+        try:
+            self.status = self._inc.step(self.rows, self.counts, self.header, self.name,
+                                         self.meta, self.ble_locations, t_hi, n_rows)
+        except InputError as exc:  # too little data in the window so far
+            self.status = f"waiting: {exc}"
+            return
+        if self.status == "tracking":
+            self._result = self._inc
+            self._estimate = self._make_estimate()
+
     def _update(self) -> None:
-        """Run the pipeline on everything released (module docstring)."""
+        """Run the pipeline on everything released (module docstring): incrementally for the
+        venue path until :meth:`finish`, which re-runs the batch pipeline once."""
         if not (self.lines or self.records):
+            return
+        if self._inc is not None and not self.finished and self.form.name == "lines":
+            self._step(None, self.t_last_s)
             return
         try:
             s = self.session()
@@ -359,7 +391,13 @@ class Tracker:
 
     def _make_estimate(self) -> dict[str, Any]:
         floor: Any = self.meta.get("floor", 0)
-        if isinstance(self.source, Venue):
+        final_until = self.t_last_s if self.finished else None
+        if isinstance(self._result, VenueIncremental):
+            la = self._result.latest(SPEED_WINDOW_S)
+            t, xy, cov, floor = la["t_s"], la["xy"], la["cov"], la["floor"]
+            speed, heading = la["speed"], la["heading"]
+            final_until = _f(self._result.t_fin)
+        elif isinstance(self.source, Venue):
             _, ev = self._result
             k = len(ev["t_s"]) - 1
             t, xy, cov = float(ev["t_s"][k]), ev["xy_m"][k], ev["cov_m2"][k]
@@ -385,7 +423,7 @@ class Tracker:
             "t_s": t, "x_m": _f(xy[0]), "y_m": _f(xy[1]), "floor": floor,
             "cov": [[_f(cov[0, 0]), _f(cov[0, 1])], [_f(cov[1, 0]), _f(cov[1, 1])]],
             "speed_mps": speed, "heading_rad": heading, "t_last_s": self.t_last_s,
-            "final": self.finished}
+            "final": self.finished, "final_until_s": final_until}
         frame = getattr(self.source, "frame", None)
         if frame is not None and out["x_m"] is not None and out["y_m"] is not None:
             lat, lon, _ = frame.to_geodetic(np.array([xy[0]]), np.array([xy[1]]))
@@ -402,6 +440,13 @@ class Tracker:
         the method's epoch track)."""
         if self._result is None:
             raise InputError(f"{self.name}: no track yet ({self.status})")
+        if isinstance(self._result, VenueIncremental):
+            ev = self._result.events()
+            t0 = float(ev["t_s"][0])
+            t1 = max(float(self.t_last_s or t0), t0)
+            sm = sample(ev, t0 + np.arange(int(np.floor((t1 - t0) * OUTPUT_HZ)) + 1) / OUTPUT_HZ)
+            return Trajectory(sm["t_s"], sm["xy_m"][:, 0], sm["xy_m"][:, 1], self.method,
+                              cov_m2=sm["cov_m2"], extra={"floor": sm["floor"].astype(float)})
         if isinstance(self.source, Venue):
             walk, ev = self._result
             sm = sample(ev, output_grid(walk))
@@ -414,6 +459,8 @@ class Tracker:
         """The venue run's event-level output (:func:`pocketnav.venue.track.track_events`)."""
         if not isinstance(self.source, Venue) or self._result is None:
             raise InputError(f"{self.name}: no venue events ({self.status})")
+        if isinstance(self._result, VenueIncremental):
+            return self._result.events()
         return dict(self._result[1])
 
     # --------------------------------------------------------------------------- checkpoint

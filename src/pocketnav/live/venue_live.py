@@ -1,0 +1,454 @@
+"""The venue path's incremental front-end: after each batch, only the new records and a bounded
+trailing window are processed (issue 14).
+
+The batch venue track (:func:`pocketnav.venue.track.track_events`, methods ``pdr``, ``pdr-hde``
+and ``fused`` with an unbounded kNN search) is a causal EKF over events (steps, kNN fixes) made
+by a front-end whose non-causal parts all have a bounded reach:
+
+* the hand-held step detector (:func:`pocketnav.imu.handheld.handheld_steps`) low-passes the
+  acceleration norm zero-phase on a 50 Hz grid that starts at the first IMU sample, and keeps
+  peaks by height, prominence and distance: a step depends on the samples a few seconds around
+  it (the filter's transient, the prominence's bases, the Weinberg factor back to the previous
+  peak);
+* the phone's yaw at a step is interpolated between orientation samples, the pressure is a
+  median over +-0.5 s (:attr:`pocketnav.venue.walk.PRESSURE_SMOOTH_S`);
+* the per-epoch RSS vectors are causal (each epoch's window ends at it), on the 1 s grid from the
+  session's first sample; the kNN fix of an epoch depends on its vector alone;
+* the straight-walking flag of a step looks back two steps.
+
+:class:`VenueIncremental` therefore keeps, per line type, only the rows of the last
+:data:`MARGIN_S` seconds before the last final time (plus what came since), reads them with the
+batch reader (:func:`pocketnav.readers.getsensordata.session_from_rows`: each row converted once),
+runs the step detector on the batch grid (the same grid points: start + i x the grid step, as
+``numpy.arange`` makes them), and makes final every event older than :data:`LAG_S` before the
+newest record (``final_until``). Final events go through the venue EKF once, from the carried
+state and covariance (:func:`pocketnav.fusion.venue_ekf.run_venue_ekf`'s ``x0``/``P0``); the
+events after ``final_until`` are a provisional tail run from the carried state after every batch
+(they are the current estimate, and may still change).
+
+The clock offset: the reader puts the IMU (and the orientation and pressure, the same sensor
+clock) on the AppTs time base with the median of ``AppTs - SensorTs`` over the ACCE lines. The
+incremental front-end uses the running median over every ACCE line received so far
+(:attr:`offset_s`); the batch run uses the whole file's. An event made final early keeps the time
+stamp of the offset then: it differs from the batch's by the change of the median since (up to
+about 1 ms on IPIN 2023 files, ``docs/service.md``). Positions are unaffected to 1e-9 m (steps,
+their yaw and the pressure move together). :meth:`pocketnav.live.Tracker.finish` re-runs the
+batch pipeline once on everything, so the finished track is the batch track exactly.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pocketnav.errors import InputError
+from pocketnav.frames import GRAVITY_MPS2
+from pocketnav.fusion.venue_ekf import FIX, STEP, run_venue_ekf
+from pocketnav.imu.handheld import HANDHELD, yaw_at
+from pocketnav.readers._getsensordata_lines import _Rows
+from pocketnav.readers.getsensordata import session_from_rows
+from pocketnav.rss.fingerprint import align_columns, epoch_rss
+from pocketnav.session import Session
+from pocketnav.venue.model import Venue
+from pocketnav.venue.track import straight_steps
+from pocketnav.venue.walk import Walk
+
+FloatArray = NDArray[np.float64]
+
+LAG_S = 3.0
+"""An event older than this before the newest record is final: equal to the batch's (measured
+1.3 s on a 5-minute IPIN 2023 logfile by ``scripts/live_finality.py``; 3 s leaves room for the
+step detector's right-hand reach: filter, prominence, the next peak)."""
+MARGIN_S = 12.0
+"""The rows kept before the last final time: the step detector's left-hand reach (the filter's
+transient, the prominence's left base, the previous peak of a Weinberg factor) and the RSS
+windows (4 s) fit in it."""
+INCREMENTAL = ("pdr", "pdr-hde", "fused")
+IMU_TAGS = ("ACCE", "GYRO")
+
+
+def incremental_ok(venue: Venue, method: str) -> bool:
+    """Whether the venue method runs incrementally: ``pdr``, ``pdr-hde``, and ``fused`` with an
+    unbounded kNN search (a bounded one centres each epoch's search on a second, dead-reckoning
+    filter; ``knn``, ``wls`` and that case re-run the batch pipeline after each batch)."""
+    return method in INCREMENTAL and (method != "fused"
+                                      or not math.isfinite(venue.params.knn_radius_m))
+
+
+def _restamp(obj: Any, d: float) -> Any:
+    """The record on another clock offset: its times shifted by ``d`` (the reader checked them;
+    a shift keeps them ordered and finite, so the record is not validated again)."""
+    if obj is not None:
+        t = obj.t_s + d
+        t.setflags(write=False)
+        object.__setattr__(obj, "t_s", t)
+    return obj
+
+
+def _median_of_counts(counts: dict[float, int], n: int) -> float:
+    """``numpy.median`` of ``n`` values given as value -> count (the same number: the middle
+    value, or the mean of the two middle ones)."""
+    keys = sorted(counts)
+    mid = [(n - 1) // 2, n // 2]
+    out, seen, j = [], 0, 0
+    for k in keys:
+        seen += counts[k]
+        while j < 2 and mid[j] < seen:
+            out.append(k)
+            j += 1
+        if j == 2:
+            break
+    return float(np.mean(np.array(out))) if out[0] != out[1] else float(out[0])
+
+
+class VenueIncremental:
+    """The incremental venue front-end and its carried EKF state (module docstring)."""
+
+    def __init__(self, venue: Venue, method: str):
+        if not incremental_ok(venue, method):
+            raise InputError(f"{method}: not an incremental venue method ({', '.join(INCREMENTAL)}"
+                             ", fused only with an unbounded kNN search)")
+        self.venue, self.method = venue, method
+        prm = venue.params
+        if method in ("pdr", "pdr-hde"):
+            prm = replace(prm, fix_sigma_m=float("inf"), corridor_gate_m=0.0,
+                          hde_gate_rad=prm.hde_gate_rad if method == "pdr-hde" else 0.0)
+        self.params = prm
+        fp = venue.fingerprints
+        self.maps = fp.maps() if (method == "fused" and fp is not None) else {}
+        self.windows = None if fp is None or None not in self.maps else \
+            dict(sorted((k, float(v)) for k, v in fp.windows_s.items()))
+        self.win: dict[str, tuple[int, _Rows]] = {}  # tag -> (global index of its first row, rows)
+        self.times: dict[str, list[float]] = {}  # tag -> each row's time (SensorTs for the IMU)
+        self._offsets: dict[float, int] = {}  # AppTs - SensorTs of each ACCE line: a count per
+        # value (both clocks tick in ms: few distinct values, so the running median is cheap)
+        self._n_offsets = 0
+        self._acc_seen = 0
+        self._acc_last: float | None = None
+        self.offset_s: float | None = None
+        self.t_fin = -math.inf  # events at or before it are final
+        self.start: tuple[float, FloatArray, int] | None = None
+        self.p_t0: float | None = None
+        self._p_t0_final = False
+        self._imu0_sensor: float | None = None
+        self._radio0: float | None = None
+        self.x: FloatArray | None = None
+        self.P: FloatArray | None = None
+        self.psi_prev = np.zeros(0)
+        self.final: list[dict[str, Any]] = []
+        self.tail: dict[str, Any] | None = None
+        self._cat: dict[str, Any] | None = None
+        self.last_step_psi = math.nan
+        self.last_peak_t = math.inf  # the newest final step (the next step's Weinberg factor
+        # reaches back to it: the window keeps MARGIN_S before it too)
+        self.n_updates = 0
+        from scipy.signal import butter
+
+        self._ba = butter(2, HANDHELD.step_lowpass_hz / (0.5 * HANDHELD.resample_hz))
+
+    # ------------------------------------------------------------------------------ rows
+    def _advance_rows(self, rows: dict[str, _Rows], n_rows: dict[str, int], t_keep: float
+                      ) -> dict[str, _Rows]:
+        """The window's rows: append what was released up to ``n_rows``, drop rows before
+        ``t_keep`` (IMU rows by SensorTs + the offset), keep the converted numbers in step."""
+        out: dict[str, _Rows] = {}
+        for tag, full in rows.items():
+            n = n_rows.get(tag, 0)
+            i0, w = self.win.get(tag, (0, _Rows([], [], {})))
+            key = 2 if tag in IMU_TAGS else 1
+            ts = self.times.setdefault(tag, [])
+            for f in full.fields[len(ts):n]:
+                ts.append(float(f[key]))
+            end = i0 + len(w.fields)
+            if n > end:
+                w.lines += full.lines[end:n]
+                w.fields += full.fields[end:n]
+            thr = t_keep - (self.offset_s or 0.0) if tag in IMU_TAGS else t_keep
+            k = bisect.bisect_left(ts, thr, 0, n)
+            drop = min(max(k - i0, 0), len(w.fields) - 2 if tag in IMU_TAGS else len(w.fields))
+            if drop > 0:
+                del w.lines[:drop]
+                del w.fields[:drop]
+                memo = w.memo or {}
+                for c in list(memo):
+                    if len(memo[c]) >= drop:
+                        memo[c] = memo[c][drop:]
+                    else:
+                        del memo[c]
+                i0 += drop
+            self.win[tag] = (i0, w)
+            if w.fields:
+                out[tag] = w
+        return out
+
+    def _running_offset(self, rows: dict[str, _Rows], n: int) -> float | None:
+        acc = rows.get("ACCE")
+        if acc is not None:
+            for f in acc.fields[self._acc_seen:n]:
+                try:
+                    a, s = float(f[1]), float(f[2])
+                except (ValueError, IndexError):
+                    continue  # the reader names it when the window is read
+                if s != self._acc_last:  # the reader drops a repeated SensorTs
+                    self._offsets[a - s] = self._offsets.get(a - s, 0) + 1
+                    self._n_offsets += 1
+                self._acc_last = s
+            self._acc_seen = max(self._acc_seen, n)
+        if self._offsets:
+            self.offset_s = _median_of_counts(self._offsets, self._n_offsets)
+        return self.offset_s
+
+    # ------------------------------------------------------------------------------ step
+    def step(self, rows: dict[str, _Rows], counts: dict[str, int], header: dict[str, str],
+             name: str, meta: dict[str, Any], ble_locations: list[dict[str, Any]] | None,
+             t_hi: float, n_rows: dict[str, int] | None = None) -> str:
+        """Process the records released up to ``n_rows`` (default: all), the newest at ``t_hi``.
+        Returns the status ("tracking" or "waiting: why"); InputError when the window cannot be
+        read (the caller keeps the state it had)."""
+        n_rows = n_rows or {k: len(r.fields) for k, r in rows.items()}
+        off = self._running_offset(rows, n_rows.get("ACCE", 0))
+        t_fin = t_hi - LAG_S
+        t_keep = min(self.t_fin, t_fin, self.last_peak_t) - MARGIN_S
+        win = self._advance_rows(rows, n_rows, t_keep)
+        # no beacon table: the venue knows its transmitters (the window would re-project it)
+        s = session_from_rows(win, counts, header, Path(name), self.venue.frame, None)
+        s.meta.update(meta)
+        s.meta["name"] = name
+        off_w = (s.meta.get("source") or {}).get("clock", {}).get("offset_s")
+        if off is not None and off_w is not None and s.imu is not None:
+            d = off - float(off_w)
+            s.imu, s.pressure, s.orientation = (_restamp(s.imu, d), _restamp(s.pressure, d),
+                                                _restamp(s.orientation, d))
+        if self._imu0_sensor is None and s.imu is not None and off is not None:
+            self._imu0_sensor = float(s.imu.t_s[0]) - off
+            radio = [float(w.t_s[0]) for w in s.wifi.values() if len(w)]
+            self._radio0 = min(radio) if radio else None
+        walk = Walk(s.name, s, np.zeros(0), np.zeros(0), None, {}, None)  # pressure, device
+        steps = self._steps(walk, s)
+        done = steps[0][steps[0] <= t_fin]
+        if self.start is None:
+            lm = s.landmarks
+            if lm is None or not len(lm):
+                self.t_fin = max(self.t_fin, t_fin)  # nothing to make final before the start
+                if len(done):
+                    self.last_peak_t = float(done[-1])
+                return "waiting: no landmark yet (a venue track starts at the first)"
+            fl = s.meta.get("landmarks_floor")
+            self.start = (float(lm.t_s[0]), np.array([lm.x_m[0], lm.y_m[0]]),
+                          0 if fl is None else int(fl[0]))
+        t0, p0, f0 = self.start
+        if not self._p_t0_final:
+            p = walk.pressure_at(np.array([t0]))
+            self.p_t0 = None if p is None else float(p[0])
+            self._p_t0_final = t_fin >= t0
+        lo = max(self.t_fin, t0)
+        fixes = self._fixes(walk, s, steps[0], lo)
+        fin = self._events(steps, fixes, lo, t_fin, self.psi_prev)
+        psi_after = self.psi_prev
+        if fin is not None:
+            psi_after = np.concatenate([self.psi_prev, fin["step_psi_rad"][fin["kind"] == STEP]]
+                                       )[-2:]
+        x, P = self.x, self.P
+        out_f = self._filter(fin, x, P, p0)
+        if out_f is not None and len(out_f["t_s"]):
+            x, P = out_f["_x"], out_f["_P"]
+        tail = self._events(steps, fixes, max(t_fin, lo), math.inf, psi_after)
+        out_t = self._filter(tail, x, P, p0)
+        # commit
+        if fin is not None and t_fin > self.t_fin:
+            if out_f is not None and len(out_f["t_s"]):
+                self.final.append(out_f)
+                self._cat = None
+                st = out_f["kind"] == STEP
+                if st.any():
+                    self.last_step_psi = float(out_f["step_psi_rad"][st][-1])
+            self.x, self.P, self.psi_prev = x, P, psi_after
+        self.t_fin = max(self.t_fin, t_fin)
+        if len(done):
+            self.last_peak_t = float(done[-1])
+        self.tail = out_t
+        self.n_updates += 1
+        return "tracking"
+
+    def _steps(self, walk: Walk, s: Session) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Step times, lengths and headings of the window on the batch's 50 Hz grid."""
+        imu = s.imu
+        ori = s.orientation
+        if imu is None or len(imu) < 10 or ori is None or len(ori) < 2 \
+                or self._imu0_sensor is None or self.offset_s is None:
+            return np.zeros(0), np.zeros(0), np.zeros(0)
+        cfg = HANDHELD
+        fs = cfg.resample_hz
+        start = self._imu0_sensor + self.offset_s
+        delta = (start + 1.0 / fs) - start  # numpy.arange's step: grid i is start + i * delta
+        i_lo = max(int(math.ceil((float(imu.t_s[0]) - start) / delta)), 0)
+        i_hi = int(math.ceil((float(imu.t_s[-1]) - start) / delta))
+        tg = start + np.arange(i_lo, max(i_hi, i_lo), dtype=float) * delta
+        tg = tg[(tg >= imu.t_s[0]) & (tg < imu.t_s[-1])]
+        if not len(tg):
+            return np.zeros(0), np.zeros(0), np.zeros(0)
+        from scipy.signal import filtfilt, find_peaks
+
+        norm = np.interp(tg, imu.t_s, np.linalg.norm(imu.acc_b_mps2, axis=1))
+        if len(tg) > 12:  # _butter_lowpass with its coefficients designed once
+            b, a = self._ba
+            lp = np.asarray(filtfilt(b, a, norm, axis=0,
+                                     padlen=min(3 * max(len(a), len(b)), len(norm) - 1)))
+        else:
+            lp = norm
+        pk, _ = find_peaks(lp - GRAVITY_MPS2, height=cfg.min_peak_mps2,
+                           prominence=cfg.min_prominence_mps2,
+                           distance=max(int(round(cfg.min_step_s * fs)), 1))
+        w = np.empty(len(pk))
+        for j, p in enumerate(pk):
+            lo = pk[j - 1] if j else max(p - int(fs), 0)
+            w[j] = max(lp[p] - lp[lo:p + 1].min(), 0.0) ** 0.25
+        t_st = tg[pk]
+        k, off = self.venue.pdr_for(walk.device)
+        return t_st, k * w, yaw_at(ori, t_st) + off
+
+    def _floors(self, walk: Walk, t: FloatArray) -> NDArray[np.int64]:
+        """The barometric floor at times ``t`` (as ``baro_floors``, from the pressure at the
+        start)."""
+        assert self.start is not None
+        f0 = self.start[2]
+        p = walk.pressure_at(t) if len(t) else None
+        if p is None or self.p_t0 is None:
+            return np.full(len(t), f0, dtype=np.int64)
+        return self.venue.floor_of(p, self.p_t0, f0)
+
+    def _fixes(self, walk: Walk, s: Session, step_t: FloatArray, lo: float
+               ) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.int64]]:
+        """The kNN fixes (times, positions) of the epochs after ``lo`` (as ``knn_fixes`` with
+        barometric floors), and the floor at every fix and step time after ``lo`` (sorted
+        times, floors: one pressure look-up)."""
+        t = np.zeros(0)
+        rss = np.zeros((0, 0))
+        cols: list[str] = []
+        if self.windows is not None and (self._radio0 is not None
+                                         or self._imu0_sensor is not None):
+            firsts = [] if self._radio0 is None else [self._radio0]
+            if self._imu0_sensor is not None and self.offset_s is not None:
+                firsts.append(self._imu0_sensor + self.offset_s)
+            v = epoch_rss(s.wifi, self.windows, float(min(firsts)), s.t_end_s)
+            sel = v.t_s > lo
+            t, rss, cols = v.t_s[sel], v.rss_dbm[sel], v.transmitters
+        tt = np.unique(np.concatenate([t, step_t[step_t > lo]]))
+        floors = self._floors(walk, tt)
+        fl = floors[np.searchsorted(tt, t)]
+        xy = np.full((len(t), 2), np.nan)
+        for g in sorted(set(fl.tolist())):
+            m = self.maps.get(g, self.maps[None])
+            rows = fl == g
+            assert m.transmitters_ is not None
+            q = align_columns(rss[rows], cols, m.transmitters_)
+            heard = np.isfinite(q).any(axis=1)
+            idx = np.flatnonzero(rows)[heard]
+            if len(idx):
+                xy[idx] = m.predict(q[heard], centers_m=None, radius_m=float("inf"))[0]
+        ok = np.isfinite(xy[:, 0])
+        return t[ok], xy[ok], tt, floors
+
+    def _events(self, steps: tuple[FloatArray, FloatArray, FloatArray],
+                fixes: tuple[FloatArray, FloatArray, FloatArray, NDArray[np.int64]],
+                lo: float, hi: float, psi_prev: FloatArray) -> dict[str, Any] | None:
+        """The events in ``(lo, hi]`` as the batch's ``_events`` orders them."""
+        if hi <= lo:
+            return None
+        t_st, len_st, psi_st = steps
+        m = (t_st > lo) & (t_st <= hi)
+        f_t, f_xy, tt, floors = fixes
+        mf = (f_t > lo) & (f_t <= hi)
+        ft, fxy = f_t[mf], f_xy[mf]
+        n_s, n_f = int(m.sum()), len(ft)
+        psi = np.concatenate([psi_st[m], np.zeros(n_f)])
+        hist = np.concatenate([psi_prev[-2:], psi_st[m]])
+        straight = np.concatenate([straight_steps(hist)[len(psi_prev[-2:]):],
+                                   np.zeros(n_f, bool)])
+        t = np.concatenate([t_st[m], ft])
+        order = np.argsort(t, kind="stable")
+        ev = {"t_s": t, "kind": np.concatenate([np.full(n_s, STEP), np.full(n_f, FIX)]
+                                               ).astype(np.int64),
+              "step_len_m": np.concatenate([len_st[m], np.zeros(n_f)]), "step_psi_rad": psi,
+              "fix_xy": np.vstack([np.zeros((n_s, 2)), fxy.reshape(-1, 2)]),
+              "straight": straight}
+        ev = {k: v[order] for k, v in ev.items()}
+        ev["floor"] = floors[np.searchsorted(tt, ev["t_s"])]
+        return ev
+
+    def _filter(self, ev: dict[str, Any] | None, x: FloatArray | None, P: FloatArray | None,
+                p0: FloatArray) -> dict[str, Any] | None:
+        if ev is None:
+            return None
+        if x is None:
+            x = np.array([p0[0], p0[1], 0.0])
+        if not len(ev["t_s"]):
+            return {k: v for k, v in ev.items() if k not in ("fix_xy", "straight")} | {
+                "xy_m": np.zeros((0, 2)), "cov_m2": np.zeros((0, 2, 2)), "bias_rad": np.zeros(0),
+                "used": np.zeros(0, bool), "_x": x, "_P": P}
+        v = self.venue
+        run = run_venue_ekf(ev["t_s"], ev["kind"], ev["step_len_m"], ev["step_psi_rad"],
+                            ev["fix_xy"], x, np.array(v.directions_rad), ev["straight"],
+                            self.params, v.corridors, v.corridor_floor, ev["floor"], P0=P)
+        return {"t_s": ev["t_s"], "xy_m": run.x[:, :2], "floor": ev["floor"],
+                "cov_m2": run.P[:, :2, :2], "kind": ev["kind"], "step_len_m": ev["step_len_m"],
+                "step_psi_rad": ev["step_psi_rad"], "bias_rad": run.x[:, 2], "used": run.used,
+                "_x": run.x[-1].copy(), "_P": run.P[-1].copy()}
+
+    # ------------------------------------------------------------------------------ output
+    def events(self) -> dict[str, Any]:
+        """The event track so far (the start row, the final events, the provisional tail), as
+        :func:`pocketnav.venue.track.filter_events` gives it, plus ``final_until_s``."""
+        if self.start is None:
+            raise InputError("no venue events yet: no landmark")
+        if self._cat is None:
+            t0, p0, f0 = self.start
+            P0 = np.eye(2) * self.params.pos0_sigma_m ** 2
+            head = {"t_s": np.array([t0]), "xy_m": p0[None], "floor": np.array([f0]),
+                    "cov_m2": P0[None], "kind": np.array([-1]), "step_len_m": np.zeros(1),
+                    "step_psi_rad": np.array([np.nan]), "bias_rad": np.zeros(1),
+                    "used": np.zeros(1, bool)}
+            self._cat = {k: np.concatenate([head[k]] + [c[k] for c in self.final])
+                         for k in head}
+        parts = [self._cat] + ([self.tail] if self.tail is not None else [])
+        out: dict[str, Any] = {k: np.concatenate([p[k] for p in parts]) for k in self._cat}
+        out["n_fixes"] = int(np.sum(out["kind"] == FIX))
+        out["n_fixes_used"] = int(out.pop("used").sum())
+        out["final_until_s"] = self.t_fin
+        return out
+
+    def latest(self, speed_window_s: float) -> dict[str, Any]:
+        """The newest event's time, position, covariance, floor, the step lengths of the last
+        ``speed_window_s`` over it, and the last step's heading plus the filter's bias."""
+        assert self.start is not None
+        chunks = self.final + ([self.tail] if self.tail is not None else [])
+        chunks = [c for c in chunks if len(c["t_s"])]
+        recent: list[dict[str, Any]] = []
+        for c in reversed(chunks):  # back to the first chunk that starts a window before the end
+            recent.insert(0, c)
+            if c["t_s"][0] <= float(chunks[-1]["t_s"][-1]) - speed_window_s:
+                break
+        if not recent:
+            t0, p0, f0 = self.start
+            return {"t_s": t0, "xy": p0, "cov": np.eye(2) * self.params.pos0_sigma_m ** 2,
+                    "floor": f0, "speed": 0.0, "heading": None}
+        last = recent[-1]
+        t = float(last["t_s"][-1])
+        kind = np.concatenate([c["kind"] for c in recent])
+        tt = np.concatenate([c["t_s"] for c in recent])
+        ln = np.concatenate([c["step_len_m"] for c in recent])
+        psi = np.concatenate([c["step_psi_rad"] for c in recent])
+        win = (kind == STEP) & (tt > t - speed_window_s) & (tt <= t)
+        j = np.flatnonzero(kind == STEP)
+        h = float(psi[j[-1]]) if len(j) else self.last_step_psi
+        heading = None if not math.isfinite(h) else \
+            float(np.angle(np.exp(1j * (h + float(last["bias_rad"][-1])))))
+        return {"t_s": t, "xy": last["xy_m"][-1], "cov": last["cov_m2"][-1],
+                "floor": int(last["floor"][-1]), "speed": float(ln[win].sum() / speed_window_s),
+                "heading": heading}

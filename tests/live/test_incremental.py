@@ -1,0 +1,94 @@
+"""The venue path's incremental tracker (pocketnav.live.venue_live): streamed in 1 s batches, every
+event older than the estimate's ``final_until_s`` equals the batch track's (position and
+covariance to 1e-9; its time stamp within the clock-offset re-stamp), the finished track is the
+batch track, and the venue EKF continued from a carried state is the one run."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pocketnav.fusion.venue_ekf import FIX, STEP, VenueEkfParams, run_venue_ekf
+from pocketnav.live import Tracker
+from pocketnav.live.venue_live import LAG_S
+
+RESTAMP_S = 2e-3
+"""How far a final event's time may lie from the batch's: the reader's clock offset is the
+median over the whole file, the live one over the lines received (``docs/service.md``)."""
+
+
+@pytest.fixture(scope="module")
+def streamed(ipin_venue, other_log):
+    from pocketnav.service.replay import logfile_batches
+    from pocketnav.venue.io import read_recording, site
+    from pocketnav.venue.track import track_events, track_walk
+    from pocketnav.venue.walk import prepare
+
+    venue, _ = ipin_venue
+    _, locs, _ = site([other_log])
+    walk = prepare(read_recording(other_log, venue.frame, locs))
+    ref = track_events(walk, venue, "fused")
+    tr = Tracker(venue, "fused", ble_locations=locs, name=other_log.stem)
+    snaps = []
+    for _, text in logfile_batches(other_log, 1.0):
+        tr.feed_lines(text)
+        if tr.status == "tracking":
+            snaps.append((tr.estimate(), tr.events()))
+    tr.finish()
+    return tr, snaps, ref, track_walk(walk, venue, "fused")
+
+
+def test_every_final_event_equals_the_batch_track_while_streaming(streamed):
+    tr, snaps, ref, _ = streamed
+    assert len(snaps) > 60
+    n_final = []
+    for est, ev in snaps:
+        assert est["final"] is False and est["final_until_s"] == ev["final_until_s"]
+        assert est["final_until_s"] == pytest.approx(est["t_last_s"] - LAG_S)
+        n = int(np.sum(ev["t_s"] <= ev["final_until_s"]))
+        n_final.append(n)
+        np.testing.assert_array_equal(ev["kind"][:n], ref["kind"][:n])
+        np.testing.assert_allclose(ev["xy_m"][:n], ref["xy_m"][:n], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(ev["cov_m2"][:n], ref["cov_m2"][:n], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(ev["t_s"][:n], ref["t_s"][:n], rtol=0, atol=RESTAMP_S)
+        np.testing.assert_array_equal(ev["floor"][:n], ref["floor"][:n])
+        # the estimate is the newest event (final or provisional)
+        assert est["t_s"] == ev["t_s"][-1] and est["x_m"] == ev["xy_m"][-1, 0]
+    assert n_final[-1] > 0.9 * len(ref["t_s"])  # nearly every event was made final live
+    assert np.all(np.diff(n_final) >= 0)
+
+
+def test_the_finished_track_is_the_batch_track(streamed):
+    tr, _, ref, batch = streamed
+    est = tr.estimate()
+    assert est["final"] is True and est["final_until_s"] == est["t_last_s"]
+    got = tr.track()
+    np.testing.assert_array_equal(got.t_s, batch.t_s)
+    np.testing.assert_array_equal(got.xy_m, batch.xy_m)
+    np.testing.assert_array_equal(tr.events()["t_s"], ref["t_s"])
+
+
+def test_the_venue_ekf_continued_from_a_carried_state_is_the_one_run():
+    rng = np.random.default_rng(3)
+    n = 200
+    kind = np.where(rng.uniform(size=n) < 0.2, FIX, STEP).astype(np.int64)
+    t = np.cumsum(rng.uniform(0.3, 0.6, n))
+    length = np.where(kind == STEP, rng.uniform(0.5, 0.8, n), 0.0)
+    psi = np.cumsum(rng.normal(0, 0.1, n))
+    xy = np.cumsum(rng.normal(0, 0.5, (n, 2)), axis=0)
+    prm = VenueEkfParams(fix_sigma_m=3.0, fix_gate_chi2=1e6)
+    dirs = np.array([0.0, np.pi / 2])
+    x0 = np.array([0.0, 0.0, 0.0])
+    one = run_venue_ekf(t, kind, length, psi, xy, x0, dirs, params=prm)
+    a = run_venue_ekf(t[:77], kind[:77], length[:77], psi[:77], xy[:77], x0, dirs, params=prm)
+    b = run_venue_ekf(t[77:], kind[77:], length[77:], psi[77:], xy[77:], a.x[-1], dirs,
+                      params=prm, P0=a.P[-1])
+    np.testing.assert_array_equal(np.vstack([a.x, b.x]), one.x)  # bit-identical
+    np.testing.assert_array_equal(np.concatenate([a.P, b.P]), one.P)
+    assert one.used.sum() == np.sum(kind == FIX) > 20
+    # the default start covariance is not the carried one: a run restarted from it differs
+    c = run_venue_ekf(t[77:], kind[77:], length[77:], psi[77:], xy[77:], a.x[-1], dirs,
+                      params=prm)
+    assert not np.allclose(c.P, one.P[77:])
+    with pytest.raises(ValueError, match=r"P0 must be \(3, 3\)"):
+        run_venue_ekf(t, kind, length, psi, xy, x0, dirs, params=prm, P0=np.eye(2))
