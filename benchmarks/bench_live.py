@@ -2,8 +2,11 @@
 service's load test.
 
 ``live.tracker_per_sample``: a 5-minute IPIN 2023 logfile streamed into :class:`Tracker` in 1 s
-batches (the service's pattern: the estimate after every batch) against the batch track of the
-same file (read + prepare + track), both per sensor line. Target: <= 2x batch per sample.
+batches (the service's pattern: the estimate after every batch; the venue path is incremental,
+:mod:`pocketnav.live.venue_live`) against the batch track of the same file (read + prepare +
+track), both per sensor line; the finish (one batch re-run) counts. Target: <= 2x batch per
+sample. Also reported: what feeding the lines alone costs (checked, reordered, no pipeline run)
+and the finish, each over the batch, which is where the ratio goes.
 
 ``live.load_50_sessions``: ``scripts/load_test.py`` (50 sessions replaying logfiles at 10x for
 ``LOAD_DURATION_S`` s on 127.0.0.1): no error, no lost batch, p99 posted batch -> estimate
@@ -74,16 +77,25 @@ def bench_tracker_per_sample() -> dict:
             tr.feed_lines(text)
             tr.estimate()
             per_batch.append(time.perf_counter() - t1)
+        t2 = time.perf_counter()
         tr.finish()
         ours = time.perf_counter() - t0
+        finish = time.perf_counter() - t2
         same = bool(np.array_equal(tr.track().xy_m, want.xy_m))  # type: ignore[attr-defined]
+        feed = Tracker(venue, "fused", ble_locations=locs)
+        t0 = time.perf_counter()
+        for _, text in batches:
+            feed.feed_lines(text, update=False)
+        feed_only = time.perf_counter() - t0
     return {"name": name, "ours_s": ours / n, "baseline": "the batch track of the same file "
             "(read + prepare + track), per line", "baseline_s": base / n,
             "target": "<= 2x batch per sample", "met": ours <= 2.0 * base,
             "slowdown_x": ours / base, "lines": n, "batches": len(batches),
             "batch_update_ms": {"median": float(np.median(per_batch) * 1e3),
                                 "last": float(per_batch[-1] * 1e3)},
-            "equal_to_batch": same}
+            "equal_to_batch": same, "incremental": tr._inc is not None,
+            "finish_x": finish / base, "feed_only_x": feed_only / base,
+            "updates_x": (ours - finish - feed_only) / base}
 
 
 def bench_load_50_sessions() -> dict:

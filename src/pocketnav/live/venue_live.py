@@ -65,10 +65,11 @@ LAG_S = 3.0
 """An event older than this before the newest record is final: equal to the batch's (measured
 1.3 s on a 5-minute IPIN 2023 logfile by ``scripts/live_finality.py``; 3 s leaves room for the
 step detector's right-hand reach: filter, prominence, the next peak)."""
-MARGIN_S = 12.0
-"""The rows kept before the last final time: the step detector's left-hand reach (the filter's
-transient, the prominence's left base, the previous peak of a Weinberg factor) and the RSS
-windows (4 s) fit in it."""
+MARGIN_S = 6.0
+"""The rows kept before the last final time (and before the newest final step, which the next
+step's Weinberg factor reaches back to): the step detector's left-hand reach (the filter's
+transient, the prominence's left base); at least the venue's longest RSS window + 2 s. 0.5 s
+breaks the equality with the batch on the 5-minute IPIN 2023 logfile, 6 s and 12 s keep it."""
 INCREMENTAL = ("pdr", "pdr-hde", "fused")
 IMU_TAGS = ("ACCE", "GYRO")
 
@@ -124,6 +125,7 @@ class VenueIncremental:
         self.maps = fp.maps() if (method == "fused" and fp is not None) else {}
         self.windows = None if fp is None or None not in self.maps else \
             dict(sorted((k, float(v)) for k, v in fp.windows_s.items()))
+        self.margin_s = max([MARGIN_S] + [w + 2.0 for w in (self.windows or {}).values()])
         self.win: dict[str, tuple[int, _Rows]] = {}  # tag -> (global index of its first row, rows)
         self.times: dict[str, list[float]] = {}  # tag -> each row's time (SensorTs for the IMU)
         self._offsets: dict[float, int] = {}  # AppTs - SensorTs of each ACCE line: a count per
@@ -214,7 +216,7 @@ class VenueIncremental:
         n_rows = n_rows or {k: len(r.fields) for k, r in rows.items()}
         off = self._running_offset(rows, n_rows.get("ACCE", 0))
         t_fin = t_hi - LAG_S
-        t_keep = min(self.t_fin, t_fin, self.last_peak_t) - MARGIN_S
+        t_keep = min(self.t_fin, t_fin, self.last_peak_t) - self.margin_s
         win = self._advance_rows(rows, n_rows, t_keep)
         # no beacon table: the venue knows its transmitters (the window would re-project it)
         s = session_from_rows(win, counts, header, Path(name), self.venue.frame, None)
