@@ -48,21 +48,24 @@ def measure(log: Path, venue_file: Path, batch_s: float = 1.0, tol_m: float = 1e
     venue = Venue.load(venue_file)
     _, locs, _ = site([log])
     tr = Tracker(venue, "fused", ble_locations=locs)
-    snaps: list[tuple[float, np.ndarray, np.ndarray, float]] = []
+    snaps: list[tuple[float, np.ndarray, np.ndarray, float, float]] = []
     for _, text in logfile_batches(log, batch_s):
         tr.feed_lines(text)
-        if tr._result is not None and tr.t_last_s is not None:
-            walk, ev = tr._result
-            off = float(walk.session.meta["source"]["clock"]["offset_s"])
-            snaps.append((tr.t_last_s, ev["t_s"].copy(), ev["xy_m"].copy(), off))
+        if tr.status == "tracking" and tr.t_last_s is not None:
+            ev = tr.events()  # incremental: the final events, then the provisional tail
+            assert tr._inc is not None and tr._inc.offset_s is not None
+            snaps.append((tr.t_last_s, ev["t_s"].copy(), ev["xy_m"].copy(), tr._inc.offset_s,
+                          float(ev["final_until_s"])))
     tr.finish()
     walk, ev = tr._result
     t_fin, xy_fin = ev["t_s"], ev["xy_m"]
     last_bad = np.full(len(t_fin), -np.inf)  # the last stream time at which it was not final
     dt_max = 0.0
-    for t_last, t, xy, _ in snaps:
+    broken = 0  # events stated final (t <= final_until_s) that were not
+    for t_last, t, xy, _, until in snaps:
         n = min(len(t), len(t_fin))
         far = np.hypot(*(xy[:n] - xy_fin[:n]).T) > tol_m
+        broken += int(np.sum(far & (t[:n] <= until)))
         last_bad[:n][far] = t_last
         last_bad[n:][t_fin[n:] <= t_last] = t_last  # due but not there yet
         old = np.flatnonzero(t_fin[:n] <= t_last - 5.0)  # the same event for sure
@@ -77,6 +80,7 @@ def measure(log: Path, venue_file: Path, batch_s: float = 1.0, tol_m: float = 1e
             "events": len(t_fin), "batches_with_a_track": len(snaps),
             "lag_s": dict(zip(["p50", "p90", "p99", "max"], q, strict=True)),
             "events_revised_after_5s": int(np.sum(lag > 5.0)),
+            "stated_final_but_revised": broken,
             "time_revision_max_s": dt_max,
             "clock_offset_s": {"first": snaps[0][3] if snaps else None,
                                "final": float(walk.session.meta["source"]["clock"]["offset_s"])}}

@@ -7,30 +7,37 @@ Only causal methods run live; the RTS-smoothed ones are refused.
 
 How it stays equal to the batch track
 -------------------------------------
-The batch front-end is not causal: the GetSensorData reader puts the IMU on the AppTs time base
-with the median clock offset of the whole file, the hand-held step detector filters zero-phase
-and keeps peaks by prominence, the pocket IMU block finds the placement, the lever arm and the
-step thresholds from the whole walk. So the batch estimate at a time depends on data after it,
-and no incremental front-end equals it. The tracker therefore keeps every released record
-(:mod:`pocketnav.live.records`: checked on arrival, reordered within a bounded window) and, after
-each batch, runs the batch pipeline itself (the reader's :func:`session_from_rows`, the venue's
+The tracker keeps every released record (:mod:`pocketnav.live.records`: checked on arrival,
+reordered within a bounded window). For a venue fed GetSensorData lines with ``pdr``,
+``pdr-hde`` or ``fused`` (an unbounded kNN search), each batch is processed incrementally
+(:mod:`pocketnav.live.venue_live`): only the new records and a trailing window of a few seconds
+are read, the events older than :data:`~pocketnav.live.venue_live.LAG_S` before the newest
+record become final (equal to the batch track's to 1e-9 m; their time stamps on the running
+clock offset) and go through the venue EKF once from its carried state, and the newer events
+are a provisional tail. Otherwise (a model, ``knn``, ``wls``, typed records into a venue) the
+batch front-end is not causal in ways that have no bounded reach (the pocket IMU block's
+placement, lever arm and step thresholds from the whole walk), and the tracker runs the batch
+pipeline itself (the reader's :func:`session_from_rows`, the venue's
 :func:`~pocketnav.venue.track.track_events` or :func:`~pocketnav.fusion.methods.run_methods`:
-the same compiled filter kernels) on everything received so far. The estimate is the latest
-epoch (model) or event (venue) of that run; fed a whole session and :meth:`Tracker.finish`-ed,
-:meth:`Tracker.track` IS the batch track. The price is the cost: each batch re-runs the
-pipeline over the received prefix (``benchmarks/bench_live.py`` measures it).
+the same compiled filter kernels) on everything received after each batch. Either way
+:meth:`Tracker.finish` runs the batch pipeline once on everything, so that :meth:`Tracker.track`
+after it IS the batch track. ``benchmarks/bench_live.py`` measures the cost.
 
 Estimate (:meth:`Tracker.estimate`, the service's event): ``t_s`` (the epoch or event it
 refers to), ``x_m``, ``y_m``, ``floor``, ``cov`` (2x2, m^2), ``speed_mps``, ``heading_rad``,
 ``t_last_s`` (the newest record the run used), ``final`` (True only after :meth:`finish`: until
 then a later batch may still revise it, see ``docs/service.md`` "How final is an estimate"),
+``final_until_s`` (incremental venue path: every event at or before it is final, its position
+the batch's; after :meth:`finish` ``t_last_s``; otherwise null: no bound),
 plus ``lat``/``lon`` for a georeferenced venue.
 For a venue, speed is the step lengths of the last :data:`SPEED_WINDOW_S` over that window and
 heading the last step's heading plus the filter's bias (null for ``knn`` and ``wls``).
 
 Checkpoint (:meth:`Tracker.checkpoint`, :meth:`Tracker.restore`): versioned JSON holding the
 configuration and every record (released and pending), no pickled objects; restoring rebuilds
-the same state (the run is a function of the records).
+the same state (the run is a function of the records; on the incremental venue path one step
+over everything restored, whose final events are the batch's: the service's batch log instead
+replays each batch's step, :meth:`refresh`, and so rebuilds the uninterrupted state exactly).
 """
 
 from __future__ import annotations
@@ -349,7 +356,7 @@ class Tracker:
         assert self._inc is not None and t_hi is not None
         try:
             self.status = self._inc.step(self.rows, self.counts, self.header, self.name,
-                                         self.meta, self.ble_locations, t_hi, n_rows)
+                                         self.meta, t_hi, n_rows)
         except InputError as exc:  # too little data in the window so far
             self.status = f"waiting: {exc}"
             return

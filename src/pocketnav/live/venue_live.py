@@ -208,8 +208,8 @@ class VenueIncremental:
 
     # ------------------------------------------------------------------------------ step
     def step(self, rows: dict[str, _Rows], counts: dict[str, int], header: dict[str, str],
-             name: str, meta: dict[str, Any], ble_locations: list[dict[str, Any]] | None,
-             t_hi: float, n_rows: dict[str, int] | None = None) -> str:
+             name: str, meta: dict[str, Any], t_hi: float,
+             n_rows: dict[str, int] | None = None) -> str:
         """Process the records released up to ``n_rows`` (default: all), the newest at ``t_hi``.
         Returns the status ("tracking" or "waiting: why"); InputError when the window cannot be
         read (the caller keeps the state it had)."""
