@@ -92,3 +92,22 @@ def test_the_venue_ekf_continued_from_a_carried_state_is_the_one_run():
     assert not np.allclose(c.P, one.P[77:])
     with pytest.raises(ValueError, match=r"P0 must be \(3, 3\)"):
         run_venue_ekf(t, kind, length, psi, xy, x0, dirs, params=prm, P0=np.eye(2))
+
+
+def test_batches_fed_without_an_update_then_refreshed_give_the_per_batch_state(ipin_venue,
+                                                                               short_log):
+    """The service's restore feeds its batch log with ``update=False`` and refreshes once: the
+    incremental steps run at each batch's end, so the estimate is the uninterrupted one (the
+    first batch, the header, releases nothing)."""
+    from pocketnav.service.replay import logfile_batches
+
+    venue, _ = ipin_venue
+    batches = logfile_batches(short_log, 1.0)
+    ref, back = Tracker(venue, "fused"), Tracker(venue, "fused")
+    for _, text in batches[:75]:
+        ref.feed_lines(text, refuse_late=True)
+        back.feed_lines(text, refuse_late=True, update=False)
+    back.refresh()
+    assert ref.estimate() is not None and ref.estimate()["final_until_s"] > 62.0
+    assert back.estimate() == ref.estimate()
+    np.testing.assert_array_equal(back.events()["xy_m"], ref.events()["xy_m"])

@@ -234,7 +234,8 @@ class Tracker:
         if self._inc is not None and not self.finished and self.form.name == "lines":
             pending, self._inc_pending = self._inc_pending, []
             for n_rows, t_hi in pending[:-1]:
-                self._step(n_rows, t_hi)
+                if t_hi is not None:  # a batch that released nothing (e.g. the header) has no step
+                    self._step(n_rows, t_hi)
         self._inc_pending = []
         self._update()
 
