@@ -7,30 +7,37 @@ Only causal methods run live; the RTS-smoothed ones are refused.
 
 How it stays equal to the batch track
 -------------------------------------
-The batch front-end is not causal: the GetSensorData reader puts the IMU on the AppTs time base
-with the median clock offset of the whole file, the hand-held step detector filters zero-phase
-and keeps peaks by prominence, the pocket IMU block finds the placement, the lever arm and the
-step thresholds from the whole walk. So the batch estimate at a time depends on data after it,
-and no incremental front-end equals it. The tracker therefore keeps every released record
-(:mod:`pocketnav.live.records`: checked on arrival, reordered within a bounded window) and, after
-each batch, runs the batch pipeline itself (the reader's :func:`session_from_rows`, the venue's
+The tracker keeps every released record (:mod:`pocketnav.live.records`: checked on arrival,
+reordered within a bounded window). For a venue fed GetSensorData lines with ``pdr``,
+``pdr-hde`` or ``fused`` (an unbounded kNN search), each batch is processed incrementally
+(:mod:`pocketnav.live.venue_live`): only the new records and a trailing window of a few seconds
+are read, the events older than :data:`~pocketnav.live.venue_live.LAG_S` before the newest
+record become final (equal to the batch track's to 1e-9 m; their time stamps on the running
+clock offset) and go through the venue EKF once from its carried state, and the newer events
+are a provisional tail. Otherwise (a model, ``knn``, ``wls``, typed records into a venue) the
+batch front-end is not causal in ways that have no bounded reach (the pocket IMU block's
+placement, lever arm and step thresholds from the whole walk), and the tracker runs the batch
+pipeline itself (the reader's :func:`session_from_rows`, the venue's
 :func:`~pocketnav.venue.track.track_events` or :func:`~pocketnav.fusion.methods.run_methods`:
-the same compiled filter kernels) on everything received so far. The estimate is the latest
-epoch (model) or event (venue) of that run; fed a whole session and :meth:`Tracker.finish`-ed,
-:meth:`Tracker.track` IS the batch track. The price is the cost: each batch re-runs the
-pipeline over the received prefix (``benchmarks/bench_live.py`` measures it).
+the same compiled filter kernels) on everything received after each batch. Either way
+:meth:`Tracker.finish` runs the batch pipeline once on everything, so that :meth:`Tracker.track`
+after it IS the batch track. ``benchmarks/bench_live.py`` measures the cost.
 
 Estimate (:meth:`Tracker.estimate`, the service's event): ``t_s`` (the epoch or event it
 refers to), ``x_m``, ``y_m``, ``floor``, ``cov`` (2x2, m^2), ``speed_mps``, ``heading_rad``,
 ``t_last_s`` (the newest record the run used), ``final`` (True only after :meth:`finish`: until
 then a later batch may still revise it, see ``docs/service.md`` "How final is an estimate"),
+``final_until_s`` (incremental venue path: every event at or before it is final, its position
+the batch's; after :meth:`finish` ``t_last_s``; otherwise null: no bound),
 plus ``lat``/``lon`` for a georeferenced venue.
 For a venue, speed is the step lengths of the last :data:`SPEED_WINDOW_S` over that window and
 heading the last step's heading plus the filter's bias (null for ``knn`` and ``wls``).
 
 Checkpoint (:meth:`Tracker.checkpoint`, :meth:`Tracker.restore`): versioned JSON holding the
 configuration and every record (released and pending), no pickled objects; restoring rebuilds
-the same state (the run is a function of the records).
+the same state (the run is a function of the records; on the incremental venue path one step
+over everything restored, whose final events are the batch's: the service's batch log instead
+replays each batch's step, :meth:`refresh`, and so rebuilds the uninterrupted state exactly).
 """
 
 from __future__ import annotations
@@ -56,6 +63,7 @@ from pocketnav.live.records import (
     check_record,
     json_line,
 )
+from pocketnav.live.venue_live import VenueIncremental, incremental_ok
 from pocketnav.model import PositioningModel
 from pocketnav.readers._getsensordata_lines import _Rows
 from pocketnav.readers.getsensordata import session_from_rows
@@ -63,7 +71,7 @@ from pocketnav.records import Anchors, Trajectory
 from pocketnav.session import Session
 from pocketnav.venue.model import Venue
 from pocketnav.venue.source import load_source
-from pocketnav.venue.track import CAUSAL, METHODS, output_grid, sample, track_events
+from pocketnav.venue.track import CAUSAL, METHODS, OUTPUT_HZ, output_grid, sample, track_events
 from pocketnav.venue.walk import prepare
 
 CHECKPOINT_FORMAT = "pocketnav-live-checkpoint"
@@ -146,6 +154,10 @@ class Tracker:
         self._estimate: dict[str, Any] | None = None
         self.status = "waiting: no data yet"
         self.t_last_s: float | None = None
+        # the venue path's incremental front-end (GetSensorData lines; pocketnav.live.venue_live)
+        self._inc = VenueIncremental(source, method) \
+            if isinstance(source, Venue) and incremental_ok(source, method) else None
+        self._inc_pending: list[tuple[dict[str, int], float | None]] = []  # update=False batches
 
     @classmethod
     def from_file(cls, path: str | Path, method: str, **kw: Any) -> Tracker:
@@ -206,7 +218,15 @@ class Tracker:
         self._update()
 
     def refresh(self) -> None:
-        """Run the pipeline on everything released (after feeding with ``update=False``)."""
+        """Run the pipeline on everything released (after feeding with ``update=False``); the
+        incremental venue path runs its step at the end of each batch fed so, as if each had
+        been fed with ``update=True`` (the same state)."""
+        if self._inc is not None and not self.finished and self.form.name == "lines":
+            pending, self._inc_pending = self._inc_pending, []
+            for n_rows, t_hi in pending[:-1]:
+                if t_hi is not None:  # a batch that released nothing (e.g. the header) has no step
+                    self._step(n_rows, t_hi)
+        self._inc_pending = []
         self._update()
 
     def _take(self, items: list[tuple[float, Any]], header: dict[str, str],
@@ -236,6 +256,9 @@ class Tracker:
         self.rejected_late += late
         if update:
             self._update()
+        elif self._inc is not None:  # refresh() runs the incremental step at each batch's end
+            self._inc_pending.append(({k: len(r.fields) for k, r in self.rows.items()},
+                                      self.t_last_s))
         return {"accepted": len(items) - late, "rejected_late": late}
 
     def _release(self, out: list[tuple[float, Any]], where: str) -> None:
@@ -319,9 +342,26 @@ class Tracker:
             return self._typed.session({"name": self.name} | self.meta, self.anchors)
         return None
 
+    def _step(self, n_rows: dict[str, int] | None, t_hi: float | None) -> None:
+        """The incremental venue step (:mod:`pocketnav.live.venue_live`) up to ``n_rows``."""
+        assert self._inc is not None and t_hi is not None
+        try:
+            self.status = self._inc.step(self.rows, self.counts, self.header, self.name,
+                                         self.meta, t_hi, n_rows)
+        except InputError as exc:  # too little data in the window so far
+            self.status = f"waiting: {exc}"
+            return
+        if self.status == "tracking":
+            self._result = self._inc
+            self._estimate = self._make_estimate()
+
     def _update(self) -> None:
-        """Run the pipeline on everything released (module docstring)."""
+        """Run the pipeline on everything released (module docstring): incrementally for the
+        venue path until :meth:`finish`, which re-runs the batch pipeline once."""
         if not (self.lines or self.records):
+            return
+        if self._inc is not None and not self.finished and self.form.name == "lines":
+            self._step(None, self.t_last_s)
             return
         try:
             s = self.session()
@@ -349,7 +389,13 @@ class Tracker:
 
     def _make_estimate(self) -> dict[str, Any]:
         floor: Any = self.meta.get("floor", 0)
-        if isinstance(self.source, Venue):
+        final_until = self.t_last_s if self.finished else None
+        if isinstance(self._result, VenueIncremental):
+            la = self._result.latest(SPEED_WINDOW_S)
+            t, xy, cov, floor = la["t_s"], la["xy"], la["cov"], la["floor"]
+            speed, heading = la["speed"], la["heading"]
+            final_until = _f(self._result.t_fin)
+        elif isinstance(self.source, Venue):
             _, ev = self._result
             k = len(ev["t_s"]) - 1
             t, xy, cov = float(ev["t_s"][k]), ev["xy_m"][k], ev["cov_m2"][k]
@@ -375,7 +421,7 @@ class Tracker:
             "t_s": t, "x_m": _f(xy[0]), "y_m": _f(xy[1]), "floor": floor,
             "cov": [[_f(cov[0, 0]), _f(cov[0, 1])], [_f(cov[1, 0]), _f(cov[1, 1])]],
             "speed_mps": speed, "heading_rad": heading, "t_last_s": self.t_last_s,
-            "final": self.finished}
+            "final": self.finished, "final_until_s": final_until}
         frame = getattr(self.source, "frame", None)
         if frame is not None and out["x_m"] is not None and out["y_m"] is not None:
             lat, lon, _ = frame.to_geodetic(np.array([xy[0]]), np.array([xy[1]]))
@@ -392,6 +438,13 @@ class Tracker:
         the method's epoch track)."""
         if self._result is None:
             raise InputError(f"{self.name}: no track yet ({self.status})")
+        if isinstance(self._result, VenueIncremental):
+            ev = self._result.events()
+            t0 = float(ev["t_s"][0])
+            t1 = max(float(self.t_last_s or t0), t0)
+            sm = sample(ev, t0 + np.arange(int(np.floor((t1 - t0) * OUTPUT_HZ)) + 1) / OUTPUT_HZ)
+            return Trajectory(sm["t_s"], sm["xy_m"][:, 0], sm["xy_m"][:, 1], self.method,
+                              cov_m2=sm["cov_m2"], extra={"floor": sm["floor"].astype(float)})
         if isinstance(self.source, Venue):
             walk, ev = self._result
             sm = sample(ev, output_grid(walk))
@@ -404,6 +457,8 @@ class Tracker:
         """The venue run's event-level output (:func:`pocketnav.venue.track.track_events`)."""
         if not isinstance(self.source, Venue) or self._result is None:
             raise InputError(f"{self.name}: no venue events ({self.status})")
+        if isinstance(self._result, VenueIncremental):
+            return self._result.events()
         return dict(self._result[1])
 
     # --------------------------------------------------------------------------- checkpoint
