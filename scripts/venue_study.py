@@ -62,6 +62,9 @@ def fold(r: str, names: list[str], walks: dict[str, Any], frame: Any,
             "standard_error_m": v.cv.get("standard_error_m"), "weinberg_k": v.weinberg_k,
             "per_device": v.per_device,
             "heading_offset_deg": float(np.degrees(v.heading_offset_rad)),
+            "heading_tau_s": v.heading_tau_s,
+            "heading_stage": {k: v.cv.get("heading", {}).get(k)
+                              for k in ("chosen", "best", "standard_error_m")},
             "levels_hpa": {str(k): x for k, x in v.levels_hpa.items()},
             "build_s": round(time.perf_counter() - t, 1)}
     trials: dict[str, Any] = {}
@@ -162,8 +165,8 @@ def markdown(res: dict[str, Any]) -> str:
                      f"{_f(s['floor_hit'], True)} | {s['n_points']} |")
     lines += ["", "| left-out route | windows (s) | k | fix sigma (m) | building-direction gate "
               "(deg) | corridor gate (m) | K per phone | inner p75 (m) | inner best p75 (m) +- SE | K | "
-              "heading offset (deg) |",
-              "|---|---|---|---|---|---|---|---|---|---|---|"]
+              "heading offset (deg) | heading blend tau (s) |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r, f in sorted(res["folds"].items()):
         c = f["chosen"] or {}
         win = ", ".join(f"{k} {v:g}" for k, v in sorted((c.get("windows_s") or {}).items()))
@@ -173,7 +176,8 @@ def markdown(res: dict[str, Any]) -> str:
                      f"{'yes' if c.get('per_device_k') else 'no'} | "
                      f"{_f(c.get('p75_m'))} | {_f((f.get('best') or {}).get('p75_m'))} +- "
                      f"{_f(f.get('standard_error_m'))} | {f['weinberg_k']:.3f} | "
-                     f"{f['heading_offset_deg']:.1f} |")
+                     f"{f['heading_offset_deg']:.1f} | "
+                     f"{'off' if not f.get('heading_tau_s') else format(f['heading_tau_s'], 'g')} |")
     lines += ["", "Trials where fused's p75 is >= 25 % below: "
               f"pdr {_f(win_share(res, 'fused', 'pdr', 0.25), True)}, "
               f"knn {_f(win_share(res, 'fused', 'knn', 0.25), True)}."]

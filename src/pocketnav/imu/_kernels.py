@@ -6,7 +6,8 @@ them validate the inputs and give the results their meaning:
 - :func:`detect_cycles_kernel`: :func:`pocketnav.imu.steps.detect_cycles`;
 - :func:`lowpass_zero_phase`: :func:`pocketnav.imu.attitude.attitude_from_accel`;
 - :func:`lever_arm_kernel`: :func:`pocketnav.imu.lever_arm.remove_lever_arm`;
-- :func:`pdr_kernel`: :func:`pocketnav.imu.pdr.run_imu`.
+- :func:`pdr_kernel`: :func:`pocketnav.imu.pdr.run_imu`;
+- :func:`complementary_yaw_kernel`: :func:`pocketnav.imu.handheld.complementary_heading`.
 """
 
 from __future__ import annotations
@@ -190,3 +191,57 @@ def pdr_kernel(t_step, len_m, psi, x0, y0, psi0, t0, t_end, rest_dt, stop_after)
         h[m] = h[m - 1]
         m += 1
     return t[:m].copy(), x[:m].copy(), y[:m].copy(), h[:m].copy(), st[:m].copy()
+
+
+@njit(cache=True)
+def complementary_yaw_kernel(t, acc, gyr, t_yaw, yaw, tau_s, tau_g_s):  # noqa: ANN001, ANN201
+    """Causal complementary heading at every IMU sample (one pass, forward in time).
+
+    Gravity in the body frame is a one-pole low-pass of the specific force (time constant
+    ``tau_g_s``); the turn rate about it, ``omega . g / |g|``, is integrated and pulled toward the
+    latest yaw sample at or before each IMU time (held; the first yaw before the first sample)
+    with weight ``1 - exp(-dt / tau_s)``. Nothing after sample ``n`` is read for output ``n``.
+
+    Parameters
+    ----------
+    t : (N,) float
+        IMU times, s, non-decreasing.
+    acc, gyr : (N, 3) float
+        Specific force (m/s^2) and angular rate (rad/s) in the body frame.
+    t_yaw, yaw : (M,) float
+        Yaw sample times and unwrapped yaw, rad (M >= 1).
+    tau_s, tau_g_s : float
+        Time constants (> 0), s.
+
+    Returns
+    -------
+    h : (N,) float
+        Blended heading, rad (unwrapped like ``yaw``).
+    """
+    n = t.size
+    h = np.empty(n)
+    g0, g1, g2 = acc[0, 0], acc[0, 1], acc[0, 2]
+    j = 0
+    m = t_yaw.size
+    while j + 1 < m and t_yaw[j + 1] <= t[0]:
+        j += 1
+    cur = yaw[j]
+    h[0] = cur
+    for i in range(1, n):
+        dt = t[i] - t[i - 1]
+        if dt < 0.0:
+            dt = 0.0
+        b = 1.0 - math.exp(-dt / tau_g_s)
+        g0 += b * (acc[i, 0] - g0)
+        g1 += b * (acc[i, 1] - g1)
+        g2 += b * (acc[i, 2] - g2)
+        gn = math.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
+        w = 0.0
+        if gn > 0.0:
+            w = (gyr[i, 0] * g0 + gyr[i, 1] * g1 + gyr[i, 2] * g2) / gn
+        while j + 1 < m and t_yaw[j + 1] <= t[i]:
+            j += 1
+        cur = yaw[j]
+        a = math.exp(-dt / tau_s)
+        h[i] = cur + a * (h[i - 1] + w * dt - cur)
+    return h

@@ -19,7 +19,8 @@ Heading
     venue from survey walks (:func:`fit_heading_offset`). Indoors the magnetic field is disturbed, so
     the fused filter of :mod:`pocketnav.fusion.venue_ekf` carries a heading-bias state on top.
     :func:`vertical_rate` (the gyro about gravity) is the relative alternative when a recording has
-    no orientation lines.
+    no orientation lines. :func:`complementary_heading` blends the two causally: the gyro's turns
+    over seconds, the yaw's level over longer times (a venue setting, its time constant).
 
 Placement
     :func:`detect_carry` tells hand-held from pocket by how fast the phone turns while the walker
@@ -110,6 +111,36 @@ def vertical_rate(imu: ImuLog, config: HandheldConfig = HANDHELD) -> FloatArray:
 def yaw_at(orientation: Orientation, t_s: FloatArray) -> FloatArray:
     """The phone's yaw at times ``t_s`` (rad, unwrapped, linearly interpolated)."""
     return np.asarray(np.interp(t_s, orientation.t_s, np.unwrap(orientation.yaw_rad)))
+
+
+GRAVITY_TAU_S = 1.0 / (2.0 * np.pi * HANDHELD.gravity_lowpass_hz)
+"""The causal gravity estimate of :func:`complementary_heading`: a one-pole low-pass of the specific
+force with the cut-off of :attr:`HandheldConfig.gravity_lowpass_hz`."""
+
+
+def complementary_heading(imu: ImuLog | None, orientation: Orientation, t_s: FloatArray,
+                          tau_s: float) -> FloatArray:
+    """The phone's heading at times ``t_s`` (rad, unwrapped): the yaw blended with the gyro's turn
+    rate about gravity in a causal complementary filter of time constant ``tau_s``.
+
+    ``h' = omega_v`` between IMU samples, pulled toward the latest yaw sample with weight
+    ``1 - exp(-dt / tau_s)`` at each (:func:`pocketnav.imu._kernels.complementary_yaw_kernel`);
+    gravity is the one-pole low-pass of the specific force (:data:`GRAVITY_TAU_S`), so the heading
+    at ``t`` reads nothing recorded after it (the latest IMU sample at or before ``t``).
+    ``tau_s <= 0`` is the yaw alone, exactly :func:`yaw_at`; so is a log without a gyroscope."""
+    if not tau_s > 0 or imu is None or imu.gyr_b_radps is None or len(imu) < 2:
+        return yaw_at(orientation, t_s)
+    from pocketnav.imu._kernels import complementary_yaw_kernel
+
+    h = complementary_yaw_kernel(
+        np.ascontiguousarray(imu.t_s, dtype=float),
+        np.ascontiguousarray(imu.acc_b_mps2, dtype=float),
+        np.ascontiguousarray(imu.gyr_b_radps, dtype=float),
+        np.ascontiguousarray(orientation.t_s, dtype=float),
+        np.ascontiguousarray(np.unwrap(orientation.yaw_rad), dtype=float),
+        float(tau_s), GRAVITY_TAU_S)
+    k = np.searchsorted(imu.t_s, np.asarray(t_s, dtype=float), side="right") - 1
+    return np.asarray(h[np.maximum(k, 0)])
 
 
 CARRY_MOVING_STD_MPS2 = 0.5

@@ -30,15 +30,20 @@ Corridors (:func:`corridor_segments`)
 Filter settings (:func:`choose_settings`)
     The fingerprint windows, ``k``, a global or a local kNN search (around the dead-reckoning
     prior), one step-length constant or one per phone model, the fix sigma,
-    the building-direction gate and the corridor gate of the fused filter are chosen by leave-route-out over the survey walks: each route is tracked with a venue
+    the building-direction gate and the corridor gate of the fused filter, and the time constant of
+    the step heading's blend of the yaw with the gyro (``heading_tau_s``, 0 = the yaw alone,
+    :func:`pocketnav.imu.handheld.complementary_heading`) are chosen by leave-route-out over the
+    survey walks: each route is tracked with a venue
     learnt from the other routes only, and each setting gets its pooled competition score (p75 of
     the landmark errors, :func:`pocketnav.metrics.competition_score`). The one-standard-error rule
     (Breiman et al. 1984; Hastie et al., *Elements of Statistical Learning*, 7.10) then picks the
     simplest setting whose score is within one standard error of the best one (the error's standard
     error from a bootstrap over the routes, :data:`SE_BOOTSTRAP` draws with a fixed seed): simplest
     is the fewest optional parts switched on (building directions, radio fixes, a local kNN search,
-    corridors, one constant per phone), ties to the lower score. With a single route there is
-    nothing to cross-validate: the defaults are kept and the venue says so.
+    corridors, one constant per phone, the gyro blend), ties to the lower score. The heading blend
+    is chosen first, on the dead reckoning alone (:func:`choose_heading_tau`), the other settings
+    then with it. With a single route there is nothing to cross-validate: the defaults are kept
+    (the yaw alone) and the venue says so.
 """
 
 from __future__ import annotations
@@ -104,6 +109,7 @@ class BuildGrid:
     corridor_gate_m: tuple[float, ...] = (0.0, 3.0, 6.0)
     per_device_k: tuple[bool, ...] = (False, True)
     knn_radius_m: tuple[float, ...] = (float("inf"), 12.0)
+    heading_tau_s: tuple[float, ...] = (0.0, 2.0, 5.0, 10.0)
 
     def to_dict(self) -> dict[str, Any]:
         return {"windows": [dict(w) for w in self.windows], "k": list(self.k),
@@ -111,7 +117,8 @@ class BuildGrid:
                 "hde_gate_deg": list(self.hde_gate_deg),
                 "corridor_gate_m": list(self.corridor_gate_m),
                 "per_device_k": list(self.per_device_k),
-                "knn_radius_m": [None if not np.isfinite(r) else r for r in self.knn_radius_m]}
+                "knn_radius_m": [None if not np.isfinite(r) else r for r in self.knn_radius_m],
+                "heading_tau_s": list(self.heading_tau_s)}
 
 
 def _survey(walks: Sequence[Walk]) -> list[Walk]:
@@ -327,7 +334,8 @@ def per_device_pdr(walks: Sequence[Walk]) -> dict[str, dict[str, float]]:
 
 
 def venue_from(walks: Sequence[Walk], windows: dict[str, float], k: int,
-               params: VenueEkfParams, frame: LocalFrame | None = None) -> Venue:
+               params: VenueEkfParams, frame: LocalFrame | None = None,
+               heading_tau_s: float = 0.0) -> Venue:
     """A venue of these survey walks with given settings (no cross-validation)."""
     cal = calibrate_pdr(walks)
     params = replace(params, hde_yaw_gate_rad=HDE_YAW_GATE_SD * cal["heading_spread_rad"])
@@ -336,7 +344,8 @@ def venue_from(walks: Sequence[Walk], windows: dict[str, float], k: int,
     return Venue(frame, levels, src, cal["weinberg_k"], cal["heading_offset_rad"],
                  cal["heading_spread_rad"], cal["directions_rad"],
                  fingerprints(walks, windows, k), params, seg, seg_floor,
-                 per_device_pdr(walks), stair_factor=cal["stair_factor"])
+                 per_device_pdr(walks), stair_factor=cal["stair_factor"],
+                 heading_tau_s=float(heading_tau_s))
 
 
 def score_walk(walk: Walk, ev: dict[str, Any]) -> dict[str, Any]:
@@ -349,20 +358,83 @@ def score_walk(walk: Walk, ev: dict[str, Any]) -> dict[str, Any]:
                            np.column_stack([lm.x_m, lm.y_m]), walk.landmarks_floor, skip=1)
 
 
-def choose_settings(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGrid,
-                    base: VenueEkfParams = VenueEkfParams()) -> dict[str, Any]:
-    """Leave-route-out choice of the fused filter's settings (module docstring)."""
-    rts = sorted(set(labels))
-    errs: dict[tuple[Any, ...], list[tuple[str, dict[str, Any]]]] = {}  # (route, errors) per walk
-    for r in rts:
+def _one_se(errs: dict[tuple[Any, ...], list[tuple[str, dict[str, Any]]]],
+            table: list[dict[str, Any]], rts: Sequence[str]) -> tuple[int, int, float]:
+    """The best row of ``table`` (lowest pooled p75), the chosen one (the fewest parts within one
+    standard error of the best, :func:`n_parts`) and the standard error; ``errs`` holds the
+    per-walk errors of the rows in the same order."""
+    ok = [i for i, r in enumerate(table) if r["p75_m"] is not None]
+    if not ok:
+        raise InputError("venue build: no setting could be scored in the leave-route-out")
+    best = min(ok, key=lambda i: table[i]["p75_m"])  # ties: the first in grid order
+    by_walk = list(errs.values())[best]
+    se = route_bootstrap_se([e for _, e in by_walk], [r for r, _ in by_walk], rts)
+    within = [i for i in ok if table[i]["p75_m"] <= table[best]["p75_m"] + se]
+    return best, min(within, key=lambda i: (n_parts(table[i]), table[i]["p75_m"])), se
+
+
+def _folds(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGrid, base: VenueEkfParams
+           ) -> list[tuple[str, Venue, list[Walk]]]:
+    """Per route: the route, the venue of the other routes (the first window and ``k``; only the
+    fingerprints depend on them) and the route's walks."""
+    out = []
+    for r in sorted(set(labels)):
         train = [w for w, lab in zip(walks, labels, strict=True) if lab != r]
         test = [w for w, lab in zip(walks, labels, strict=True) if lab == r]
+        out.append((r, venue_from(train, dict(grid.windows[0]), grid.k[0], base), test))
+    return out
+
+
+def choose_heading_tau(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGrid,
+                       base: VenueEkfParams = VenueEkfParams()) -> dict[str, Any]:
+    """The first stage of :func:`choose_settings`: the step heading's blend time constant
+    (``grid.heading_tau_s``), chosen by the same leave-route-out and one-standard-error rule on
+    the dead reckoning alone (no radio: every step-model setting, building-direction gate and
+    corridor gate, crossed with every time constant). The blend acts on the steps only, and the
+    radio rows would multiply the search by the number of time constants."""
+    rts = sorted(set(labels))
+    errs: dict[tuple[Any, ...], list[tuple[str, dict[str, Any]]]] = {}
+    for r, fold, test in _folds(walks, labels, grid, base):
+        for w, tau in product(test, grid.heading_tau_s):
+            t0, p0, _ = start_of(w)
+            vt = replace(fold, heading_tau_s=tau)
+            evs = {pd: _events(w, vt if pd else replace(vt, per_device={}), t0, np.zeros(0),
+                               np.zeros((0, 2))) for pd in grid.per_device_k}
+            fl = baro_floors(w, vt, np.concatenate([[t0], evs[grid.per_device_k[0]][0]]))
+            for per_dev, gate, cg in product(grid.per_device_k, grid.hde_gate_deg,
+                                             grid.corridor_gate_m):
+                prm = replace(fold.params, fix_sigma_m=float("inf"), corridor_gate_m=cg,
+                              hde_gate_rad=float(np.radians(gate)))
+                ev = filter_events(vt, t0, p0, evs[per_dev], fl, prm)
+                errs.setdefault((per_dev, gate, cg, tau), []).append((r, score_walk(w, ev)))
+    table = []
+    for (per_dev, gate, cg, tau), e in errs.items():
+        sc = competition_score([x for _, x in e])
+        table.append({"per_device_k": per_dev, "fix_sigma_m": None, "knn_radius_m": None,
+                      "hde_gate_deg": gate, "corridor_gate_m": cg, "heading_tau_s": tau,
+                      "p75_m": sc["p75_m"], "floor_hit": sc["floor_hit"],
+                      "n_points": sc["n_points"]})
+    best, chosen, se = _one_se(errs, table, rts)
+    return {"heading_tau_s": float(table[chosen]["heading_tau_s"]), "chosen": table[chosen],
+            "best": table[best], "standard_error_m": se, "table": table}
+
+
+def choose_settings(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGrid,
+                    base: VenueEkfParams = VenueEkfParams()) -> dict[str, Any]:
+    """Leave-route-out choice of the fused filter's settings (module docstring): first the
+    heading blend (:func:`choose_heading_tau`), then every other setting with it."""
+    rts = sorted(set(labels))
+    heading = choose_heading_tau(walks, labels, grid, base)
+    tau = heading["heading_tau_s"]
+    errs: dict[tuple[Any, ...], list[tuple[str, dict[str, Any]]]] = {}  # (route, errors) per walk
+    for r, fold, test in _folds(walks, labels, grid, base):
+        fold = replace(fold, heading_tau_s=tau)
         priors: dict[str, Any] = {}  # per fold: the prior depends on the training venue only
         # everything but the fingerprints is the same for every window of the fold
-        fold = venue_from(train, dict(grid.windows[0]), grid.k[0], base)
         for win in grid.windows:
             fp = fold.fingerprints if win == grid.windows[0] else \
-                fingerprints(train, dict(win), grid.k[0])
+                fingerprints([w for w, lab in zip(walks, labels, strict=True) if lab != r],
+                             dict(win), grid.k[0])
             if fp is None:
                 continue
             for k in grid.k:
@@ -394,29 +466,25 @@ def choose_settings(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGri
         table.append({"windows_s": dict(win), "k": k, "per_device_k": per_dev,
                       "knn_radius_m": None if not np.isfinite(rad) else rad,
                       "fix_sigma_m": None if not np.isfinite(sig) else sig, "hde_gate_deg": gate,
-                      "corridor_gate_m": cg, "p75_m": sc["p75_m"], "floor_hit": sc["floor_hit"],
-                      "n_points": sc["n_points"]})
-    ok = [i for i, r in enumerate(table) if r["p75_m"] is not None]
-    if not ok:
-        raise InputError("venue build: no setting could be scored in the leave-route-out")
-    best = min(ok, key=lambda i: table[i]["p75_m"])  # ties: the first in grid order
-    by_walk = list(errs.values())[best]
-    se = route_bootstrap_se([e for _, e in by_walk], [r for r, _ in by_walk], rts)
-    within = [i for i in ok if table[i]["p75_m"] <= table[best]["p75_m"] + se]
-    chosen = min(within, key=lambda i: (n_parts(table[i]), table[i]["p75_m"]))
+                      "corridor_gate_m": cg, "heading_tau_s": tau, "p75_m": sc["p75_m"],
+                      "floor_hit": sc["floor_hit"], "n_points": sc["n_points"]})
+    best, chosen, se = _one_se(errs, table, rts)
     return {"protocol": f"leave-route-out over {len(rts)} routes of {len(walks)} survey walks; "
-                        "the simplest setting within one standard error of the lowest pooled p75 "
-                        f"wins (best {table[best]['p75_m']:.3f} m, standard error {se:.3f} m from "
+                        "the heading blend first, on the dead reckoning alone (heading_tau_s: "
+                        f"{tau:g} s), then every other setting with it; each time the simplest "
+                        "setting within one standard error of the lowest pooled p75 wins (best "
+                        f"{table[best]['p75_m']:.3f} m, standard error {se:.3f} m from "
                         f"{SE_BOOTSTRAP} route bootstrap draws)",
             "grid": grid.to_dict(), "chosen": table[chosen], "best": table[best],
-            "standard_error_m": se, "table": table}
+            "standard_error_m": se, "table": table, "heading": heading}
 
 
 def n_parts(setting: dict[str, Any]) -> int:
     """How many optional parts of the fused filter a :func:`choose_settings` row switches on."""
     return (int(setting["hde_gate_deg"] > 0) + int(setting["fix_sigma_m"] is not None)
             + int(setting["fix_sigma_m"] is not None and setting["knn_radius_m"] is not None)
-            + int(setting["corridor_gate_m"] > 0) + int(bool(setting["per_device_k"])))
+            + int(setting["corridor_gate_m"] > 0) + int(bool(setting["per_device_k"]))
+            + int(setting.get("heading_tau_s", 0.0) > 0))
 
 
 def route_bootstrap_se(errors: Sequence[dict[str, Any]], labels: Sequence[str],
@@ -458,7 +526,8 @@ def build_venue(walks: Sequence[Walk], frame: LocalFrame | None = None,
         notes.append("venue built from a single route: the filter's settings are the defaults, "
                      "not chosen by cross-validation")
         windows, k, params = dict(grid.windows[-1]), grid.k[len(grid.k) // 2], base
-    v = venue_from(sw, windows, k, params, frame)
+    tau = float(cv["chosen"].get("heading_tau_s", 0.0)) if "chosen" in cv else 0.0
+    v = venue_from(sw, windows, k, params, frame, heading_tau_s=tau)
     if not cv.get("chosen", {}).get("per_device_k", False):
         v.per_device = {}  # the leave-route-out chose one constant for every phone
     kinds = sorted({k for w in sw for k, sc in w.session.wifi.items() if len(sc)})

@@ -5,7 +5,8 @@ Methods (:data:`METHODS`):
 ``pdr``
     Hand-held steps (:mod:`pocketnav.imu.handheld`), length ``K w_k`` (times the venue's
     ``stair_factor`` on a stair step, :meth:`pocketnav.venue.walk.Walk.stair_steps`), heading = the
-    phone's yaw + the venue's heading offset; no radio, no building directions. The filter of
+    phone's yaw (blended with the gyro about gravity when the venue's ``heading_tau_s`` > 0,
+    :meth:`pocketnav.venue.walk.Walk.step_heading`) + the venue's heading offset; no radio, no building directions. The filter of
     :mod:`pocketnav.fusion.venue_ekf` with only its steps, i.e. dead reckoning with a covariance.
 ``pdr-hde``
     ``pdr`` with the building's directions as heading measurements (heuristic drift elimination).
@@ -157,7 +158,8 @@ def straight_steps(psi: FloatArray) -> NDArray[np.bool_]:
 def _events(walk: Walk, venue: Venue, t0: float, fix_t: FloatArray, fix_xy: FloatArray
             ) -> tuple[FloatArray, NDArray[np.int64], FloatArray, FloatArray, FloatArray,
                        NDArray[np.bool_]]:
-    t_st, len_st, psi_st = walk.steps_with(*venue.pdr_for(walk.device), venue.stair_factor)
+    t_st, len_st, psi_st = walk.steps_with(*venue.pdr_for(walk.device), venue.stair_factor,
+                                           venue.heading_tau_s)
     st = t_st > t0
     n_s, n_f = int(st.sum()), len(fix_t)
     t = np.concatenate([t_st[st], fix_t])

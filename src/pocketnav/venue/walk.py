@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pocketnav.errors import InputError
-from pocketnav.imu.handheld import detect_carry, handheld_steps, yaw_at
+from pocketnav.imu.handheld import complementary_heading, detect_carry, handheld_steps, yaw_at
 from pocketnav.records import Landmarks
 from pocketnav.reference import step_reference_positions
 from pocketnav.rss.fingerprint import EpochRss, epoch_rss
@@ -66,6 +66,7 @@ class Walk:
     notes: list[str] = field(default_factory=list)
     _vectors: dict[tuple[tuple[str, float], ...], EpochRss] = field(default_factory=dict)
     _stairs: NDArray[np.bool_] | None = None
+    _headings: dict[float, FloatArray] = field(default_factory=dict)
 
     @property
     def landmarks(self) -> Landmarks | None:
@@ -86,18 +87,34 @@ class Walk:
         lm = self.landmarks
         return float(lm.t_s[0]) if lm is not None and len(lm) else self.session.t_start_s
 
-    def steps_with(self, weinberg_k: float, heading_offset_rad: float, stair_factor: float = 1.0
-                   ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def steps_with(self, weinberg_k: float, heading_offset_rad: float, stair_factor: float = 1.0,
+                   heading_tau_s: float = 0.0) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Step times, lengths (``weinberg_k`` x the Weinberg factor, x ``stair_factor`` on a
-        stair step, :meth:`stair_steps`) and headings (the phone's yaw + ``heading_offset_rad``)
-        of a venue's step model (:meth:`Venue.pdr_for`, :attr:`Venue.stair_factor`); no steps
-        without the yaw."""
+        stair step, :meth:`stair_steps`) and headings (:meth:`step_heading` with
+        ``heading_tau_s``, + ``heading_offset_rad``) of a venue's step model
+        (:meth:`Venue.pdr_for`, :attr:`Venue.stair_factor`, :attr:`Venue.heading_tau_s`); no
+        steps without the yaw."""
         if self.step_yaw_rad is None:
             return np.zeros(0), np.zeros(0), np.zeros(0)
         length = weinberg_k * self.weinberg
         if stair_factor != 1.0:
             length = np.where(self.stair_steps(), stair_factor * length, length)
-        return self.steps_t_s, length, self.step_yaw_rad + heading_offset_rad
+        return self.steps_t_s, length, self.step_heading(heading_tau_s) + heading_offset_rad
+
+    def step_heading(self, tau_s: float) -> FloatArray:
+        """The phone's heading at each step: its yaw (``tau_s <= 0``, :attr:`step_yaw_rad`) or
+        the yaw blended with the gyro about gravity with time constant ``tau_s``
+        (:func:`pocketnav.imu.handheld.complementary_heading`), computed once per ``tau_s``."""
+        assert self.step_yaw_rad is not None
+        if not tau_s > 0:
+            return self.step_yaw_rad
+        key = float(tau_s)
+        if key not in self._headings:
+            ori = self.session.orientation
+            assert ori is not None
+            self._headings[key] = complementary_heading(self.session.imu, ori, self.steps_t_s,
+                                                        key)
+        return self._headings[key]
 
     def stair_steps(self) -> NDArray[np.bool_]:
         """Which steps are stair steps (:data:`STAIR_RATE_HPA_S`; none without a barometer),

@@ -46,7 +46,8 @@ PF_CONFIG = ParticleConfig(n_particles=1000, seed=0)
 
 def _steps(walk: Walk, venue: Venue) -> tuple[FloatArray, FloatArray]:
     """Step times and (S, 2) step vectors of a walk (no yaw: none)."""
-    t, L, psi = walk.steps_with(*venue.pdr_for(walk.device), venue.stair_factor)
+    t, L, psi = walk.steps_with(*venue.pdr_for(walk.device), venue.stair_factor,
+                                venue.heading_tau_s)
     return t, np.column_stack([L * np.cos(psi), L * np.sin(psi)])
 
 
