@@ -14,9 +14,12 @@ imply (an **oracle**: it reads the scored walk's landmarks, so it is a measureme
 ``both-seg``     both per segment (what is left: the press timing and the filter).
 
     OMP_NUM_THREADS=1 .venv/bin/python scripts/venue_error_budget.py --out OUT [--hde-deg 35]
-        [--no-stairs]
+        [--no-stairs] [--heading-tau 5]
 
 ``--no-stairs`` sets each fold venue's stair factor to 1 (the step model without stair steps).
+``--heading-tau S`` gives each fold venue the step heading blend of time constant ``S`` s (the yaw
+with the gyro about gravity, :meth:`pocketnav.venue.walk.Walk.step_heading`; a fixed setting, not
+the leave-route-out's choice); the oracles then correct the blended heading.
 
 writes ``OUT/venue_error_budget.json`` (per route and pooled p75, version, commit, settings, input
 SHA-256) and ``OUT/venue_error_budget.md`` (the table of docs/real_venue.md).
@@ -55,7 +58,8 @@ def _segments(walk: Walk, venue: Venue) -> tuple[np.ndarray, np.ndarray, np.ndar
     (complex) and the dead-reckoned displacement ``sum L exp(i psi)`` and path ``sum L``."""
     lm = walk.landmarks
     assert lm is not None
-    _, length, psi = walk.steps_with(*venue.pdr_for(walk.device), venue.stair_factor)
+    _, length, psi = walk.steps_with(*venue.pdr_for(walk.device), venue.stair_factor,
+                                     venue.heading_tau_s)
     seg = np.searchsorted(lm.t_s, walk.steps_t_s, side="left") - 1
     seg[(seg < 0) | (seg >= len(lm) - 1)] = -1
     n = len(lm) - 1
@@ -88,12 +92,15 @@ def oracle(walk: Walk, venue: Venue, variant: str) -> Walk:
             scale[ok] = (np.abs(f) if variant == "both-seg" else s)[seg[ok]]
         if variant in ("head-seg", "both-seg"):
             turn[ok] = np.angle(f)[seg[ok]]
+    tau = venue.heading_tau_s
+    head = {tau: walk.step_heading(tau) + turn} if tau > 0 else {}  # the blend, corrected
     return replace(walk, weinberg=walk.weinberg * scale, step_yaw_rad=walk.step_yaw_rad + turn,
-                   _vectors=walk._vectors)
+                   _vectors=walk._vectors, _headings=head)
 
 
 def study(walks: dict[str, Walk], frame: Any, hde_deg: float,
-          log: Callable[[str], None] = lambda s: None, stairs: bool = True) -> dict[str, Any]:
+          log: Callable[[str], None] = lambda s: None, stairs: bool = True,
+          heading_tau_s: float = 0.0) -> dict[str, Any]:
     by_route: dict[str, list[str]] = {}
     for n in walks:
         m = ROUTE_RE.search(n)
@@ -104,7 +111,7 @@ def study(walks: dict[str, Walk], frame: Any, hde_deg: float,
     errs: dict[str, dict[str, list[dict[str, Any]]]] = {}
     for r, names in sorted(by_route.items()):
         train = [w for n, w in walks.items() if n not in names and ROUTE_RE.search(n)]
-        v = venue_from(train, {"wifi": 4.0}, 4, params, frame)
+        v = venue_from(train, {"wifi": 4.0}, 4, params, frame, heading_tau_s=heading_tau_s)
         if not stairs:
             v = replace(v, stair_factor=1.0)
         for n in names:
@@ -140,16 +147,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--hde-deg", type=float, default=35.0)
     ap.add_argument("--no-stairs", action="store_true", help="stair factor 1 in every fold")
+    ap.add_argument("--heading-tau", type=float, default=0.0,
+                    help="fixed step heading blend time constant, s (0 = the yaw alone)")
     a = ap.parse_args(argv)
     infos = [i for i in ipin2023.discover(a.data) if ROUTE_RE.search(i.trial_id)]
     walks = {i.trial_id: prepare(ipin2023.load(i)) for i in infos}
-    res = study(walks, ipin2023.site_frame(a.data), a.hde_deg, log=print, stairs=not a.no_stairs)
+    res = study(walks, ipin2023.site_frame(a.data), a.hde_deg, log=print, stairs=not a.no_stairs,
+                heading_tau_s=a.heading_tau)
     try:
         commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
                                 check=True).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         commit = None
     res.update({"version": __version__, "commit": commit, "hde_deg": a.hde_deg,
+                "heading_tau_s": a.heading_tau,
                 "stair_factor": "1 (--no-stairs)" if a.no_stairs else "fitted",
                 "data": str(a.data), "inputs": {i.trial_id: file_sha256(i.path) for i in infos}})
     a.out.mkdir(parents=True, exist_ok=True)

@@ -91,7 +91,8 @@ def test_settings_come_from_the_leave_route_out_and_the_file_round_trips(venue, 
     assert cv["best"] == best and cv["standard_error_m"] > 0
     parts = [(r["hde_gate_deg"] > 0) + (r["fix_sigma_m"] is not None)
              + (r["fix_sigma_m"] is not None and r["knn_radius_m"] is not None)
-             + (r["corridor_gate_m"] > 0) + bool(r["per_device_k"]) for r in cv["table"]]
+             + (r["corridor_gate_m"] > 0) + bool(r["per_device_k"]) + (r["heading_tau_s"] > 0)
+             for r in cv["table"]]
     within = [(n, r["p75_m"]) for n, r in zip(parts, cv["table"], strict=True)
               if r["p75_m"] <= best["p75_m"] + cv["standard_error_m"]]
     assert (n_parts(cv["chosen"]), cv["chosen"]["p75_m"]) == min(within)
