@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from pocketnav.fusion.venue_ekf import STEP, VenueEkfParams
-from pocketnav.imu.handheld import complementary_heading, yaw_at
+from pocketnav.imu.handheld import BLEND_GATE_RAD, complementary_heading, yaw_at
 from pocketnav.records import ImuLog, Orientation
 from pocketnav.venue import Venue, prepare, routes
 from pocketnav.venue.build import BuildGrid, choose_heading_tau, n_parts, venue_from
@@ -70,6 +70,15 @@ def test_the_blend_follows_the_gyro_through_a_turn_and_the_yaw_over_time():
     h = complementary_heading(imu, ori, imu.t_s, 5.0)
     q = (imu.t_s > 20.0) & (imu.t_s < 38.0)
     assert np.std(np.diff(h[q])) < 0.2 * np.std(np.diff(yaw[q]))
+
+
+def test_the_blend_restarts_at_the_yaw_where_the_gyro_strays():
+    imu, ori = _log(bias=1.0)  # a gyro turning 1 rad/s while the yaw stays: the phone handled
+    yaw = yaw_at(ori, imu.t_s)
+    h = complementary_heading(imu, ori, imu.t_s, 10.0)
+    d = np.abs(np.angle(np.exp(1j * (h - yaw))))
+    assert d.max() <= BLEND_GATE_RAD + np.radians(10.0)  # the yaw's own noise on top
+    assert d.max() > 0.5 * BLEND_GATE_RAD  # it did stray and was held
 
 
 def test_off_is_exactly_the_yaw_and_a_missing_gyro_falls_back_to_it():

@@ -194,13 +194,15 @@ def pdr_kernel(t_step, len_m, psi, x0, y0, psi0, t0, t_end, rest_dt, stop_after)
 
 
 @njit(cache=True)
-def complementary_yaw_kernel(t, acc, gyr, t_yaw, yaw, tau_s, tau_g_s):  # noqa: ANN001, ANN201
+def complementary_yaw_kernel(t, acc, gyr, t_yaw, yaw, tau_s, tau_g_s, gate_rad):  # noqa: ANN001, ANN201
     """Causal complementary heading at every IMU sample (one pass, forward in time).
 
     Gravity in the body frame is a one-pole low-pass of the specific force (time constant
     ``tau_g_s``); the turn rate about it, ``omega . g / |g|``, is integrated and pulled toward the
     latest yaw sample at or before each IMU time (held; the first yaw before the first sample)
-    with weight ``1 - exp(-dt / tau_s)``. Nothing after sample ``n`` is read for output ``n``.
+    with weight ``1 - exp(-dt / tau_s)``; where the result strays more than ``gate_rad`` from
+    that yaw (wrapped), it restarts at the yaw. Nothing after sample ``n`` is read for output
+    ``n``.
 
     Parameters
     ----------
@@ -212,6 +214,8 @@ def complementary_yaw_kernel(t, acc, gyr, t_yaw, yaw, tau_s, tau_g_s):  # noqa: 
         Yaw sample times and unwrapped yaw, rad (M >= 1).
     tau_s, tau_g_s : float
         Time constants (> 0), s.
+    gate_rad : float
+        The largest distance of the blend from the yaw, rad.
 
     Returns
     -------
@@ -243,5 +247,8 @@ def complementary_yaw_kernel(t, acc, gyr, t_yaw, yaw, tau_s, tau_g_s):  # noqa: 
             j += 1
         cur = yaw[j]
         a = math.exp(-dt / tau_s)
-        h[i] = cur + a * (h[i - 1] + w * dt - cur)
+        d = a * (h[i - 1] + w * dt - cur)
+        if abs(math.atan2(math.sin(d), math.cos(d))) > gate_rad:
+            d = 0.0
+        h[i] = cur + d
     return h

@@ -116,6 +116,11 @@ def yaw_at(orientation: Orientation, t_s: FloatArray) -> FloatArray:
 GRAVITY_TAU_S = 1.0 / (2.0 * np.pi * HANDHELD.gravity_lowpass_hz)
 """The causal gravity estimate of :func:`complementary_heading`: a one-pole low-pass of the specific
 force with the cut-off of :attr:`HandheldConfig.gravity_lowpass_hz`."""
+BLEND_GATE_RAD = float(np.radians(30.0))
+"""The blend of :func:`complementary_heading` restarts at the yaw where it strays farther from it:
+the gyro about gravity is then not the walker's turn (on the IPIN 2023 logfiles the two differ by
+hundreds of degrees where the phone is handled; the survey's own heading offset spread is 11.6
+deg, so 30 deg is 2.5 of it, the building-direction gate's yaw gate)."""
 
 
 def complementary_heading(imu: ImuLog | None, orientation: Orientation, t_s: FloatArray,
@@ -126,7 +131,8 @@ def complementary_heading(imu: ImuLog | None, orientation: Orientation, t_s: Flo
     ``h' = omega_v`` between IMU samples, pulled toward the latest yaw sample with weight
     ``1 - exp(-dt / tau_s)`` at each (:func:`pocketnav.imu._kernels.complementary_yaw_kernel`);
     gravity is the one-pole low-pass of the specific force (:data:`GRAVITY_TAU_S`), so the heading
-    at ``t`` reads nothing recorded after it (the latest IMU sample at or before ``t``).
+    at ``t`` reads nothing recorded after it (the latest IMU sample at or before ``t``). The blend
+    never strays more than :data:`BLEND_GATE_RAD` from the yaw (it restarts at the yaw there).
     ``tau_s <= 0`` is the yaw alone, exactly :func:`yaw_at`; so is a log without a gyroscope."""
     if not tau_s > 0 or imu is None or imu.gyr_b_radps is None or len(imu) < 2:
         return yaw_at(orientation, t_s)
@@ -138,7 +144,7 @@ def complementary_heading(imu: ImuLog | None, orientation: Orientation, t_s: Flo
         np.ascontiguousarray(imu.gyr_b_radps, dtype=float),
         np.ascontiguousarray(orientation.t_s, dtype=float),
         np.ascontiguousarray(np.unwrap(orientation.yaw_rad), dtype=float),
-        float(tau_s), GRAVITY_TAU_S)
+        float(tau_s), GRAVITY_TAU_S, BLEND_GATE_RAD)
     k = np.searchsorted(imu.t_s, np.asarray(t_s, dtype=float), side="right") - 1
     return np.asarray(h[np.maximum(k, 0)])
 
