@@ -45,10 +45,11 @@ from pocketnav.reference import positions_source, reference_positions, truth_pos
 from pocketnav.rss.models import RssModels
 from pocketnav.session import Session, read_session
 from pocketnav.trackio import require_georeference, write_track_csv, write_track_geojson
-from pocketnav.tuning import TuningResult, tune_fusion
+from pocketnav.tuning import TuningResult, fusion_of, tune_fusion
 
-__all__ = ["calibrate_and_tune", "can_tune", "evaluate_run", "evaluate_tracks", "paper_tracks",
-           "read_fusion_file", "resolve_fusion", "step_model_of", "track_session", "write_tracks"]
+__all__ = ["apply_tuning", "calibrate_and_tune", "can_tune", "evaluate_run", "evaluate_tracks",
+           "paper_tracks", "read_fusion_file", "resolve_fusion", "step_model_of", "track_session",
+           "write_tracks"]
 
 
 def can_tune(session: Session) -> bool:
@@ -87,9 +88,15 @@ def calibrate_and_tune(sessions: Sequence[Session], config: CalibrationConfig | 
     if not tune or not can_tune(sessions[0]):
         return model, None
     fusion, res = tune_fusion(sessions[0], model)
-    model.fusion, model.fusion_tuned = fusion, True
-    model.fit_stats["fusion_tuning"] = {k: r.to_dict() for k, r in res.items()}
+    apply_tuning(model, res)
     return model, res
+
+
+def apply_tuning(model: PositioningModel, res: Mapping[str, TuningResult]) -> None:
+    """Store the filters' tuning in the model: ``model.fusion`` (:func:`pocketnav.tuning.fusion_of`)
+    and the summaries in ``model.fit_stats["fusion_tuning"]``."""
+    model.fusion, model.fusion_tuned = fusion_of(res), True
+    model.fit_stats["fusion_tuning"] = {k: r.to_dict() for k, r in res.items()}
 
 
 def read_fusion_file(path: str | Path) -> dict[str, Any]:

@@ -205,10 +205,23 @@ def tune_fusion(session: Session, model: Any,
     """Tune every filter's configuration on one calibration session (:func:`tune_filter` per key,
     the inputs prepared once). Returns the :class:`FusionConfig` (defaults for keys not tuned) and
     the tuning result of each key."""
+    inp, ref = tuning_inputs(session, model, keys)
+    res = {k: tune_filter(session, model, k, inputs=inp, reference=ref) for k in keys}
+    return fusion_of(res), res
+
+
+def tuning_inputs(session: Session, model: Any, keys: Sequence[str] = CONFIG_KEYS
+                  ) -> tuple[FusionInputs, tuple[np.ndarray, str]]:
+    """What every :func:`tune_filter` of :func:`tune_fusion` shares: the inputs of the tuned
+    methods of ``keys`` and the one reference (so the keys can also be tuned apart, as the batch
+    does, with the same result)."""
     names = [m for k in keys for m in tuned_methods(k)]
     if positions_source(session) is None:  # before the inputs' work
         raise InputError("tuning needs a calibration session with truth or landmarks", session.path)
     inp = prepare_inputs(session, model, names, strict=True)
-    ref = best_positions(session, inp.t_s, "tuning")  # one reference for every filter
-    res = {k: tune_filter(session, model, k, inputs=inp, reference=ref) for k in keys}
-    return FusionConfig().replace(**{k: r.config for k, r in res.items()}), res
+    return inp, best_positions(session, inp.t_s, "tuning")  # one reference for every filter
+
+
+def fusion_of(res: Mapping[str, TuningResult]) -> FusionConfig:
+    """The :class:`FusionConfig` of the tuning results (defaults for the keys not tuned)."""
+    return FusionConfig().replace(**{k: r.config for k, r in res.items()})

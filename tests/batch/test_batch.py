@@ -270,3 +270,31 @@ def test_the_default_methods_are_the_demos_not_the_map_aware_ones():
                        "inputs": [{"scenario": "paper-replica", "seeds": [1]}]}, "t.toml")
     assert spec.methods == map_free_names() and set(TABLE) - set(spec.methods)
     assert all(not TABLE[m].needs_plan for m in spec.methods)
+
+
+def test_a_seed_tuned_in_parts_gives_the_model_of_calibrate_and_tune(data: Path, tmp_path: Path):
+    """With tuning, a seed runs as simulate + calibrate, one task per filter's grid search (on two
+    workers), the tuned model, then its walks: the model and the metrics are those of
+    ``calibrate_and_tune(tune=True)`` run in one piece."""
+    from pocketnav.fusion.methods import run_methods
+    from pocketnav.model import load_model
+    from pocketnav.pipeline import calibrate_and_tune, evaluate_run
+    from pocketnav.session import read_session
+    from pocketnav.sim import load_scenario, simulate
+
+    spec = parse_spec({"batch": {"name": "tuned", "methods": ["imu", "ekf-smart"]},
+                       "inputs": [{"scenario": "tiny.toml", "seeds": [3]}]}, "sim.toml", data)
+    doc = run_batch(spec, tmp_path / "out", workers=2, processes=False, progress=False)
+    assert doc["counts"]["failed"] == 0
+    f = simulate(load_scenario(data / "tiny.toml"), tmp_path / "direct", seed=3)
+    model, tuned = calibrate_and_tune([read_session(f["calibration"])], tune=True)
+    assert tuned is not None and model.fusion_tuned
+    got = load_model(tmp_path / "out" / "tiny-seed3" / "model.json")
+    assert got.fusion.to_dict() == model.fusion.to_dict() and got.fusion_tuned
+    assert got.fit_stats == json.loads(json.dumps(model.fit_stats))
+    s = read_session(f["walk"])
+    direct = evaluate_run(s, run_methods(s, model, ["imu", "ekf-smart"], model.fusion))
+    res = json.loads((tmp_path / "out" / "tiny-seed3" / "results.json").read_text())
+    assert res["paths"]["walk"]["methods"] == json.loads(json.dumps(direct["methods"]))
+    assert res["tuning"] == json.loads(json.dumps({k: r.to_dict() for k, r in tuned.items()}))
+    assert res["config"]["tuned_on"] == "calibration"

@@ -162,9 +162,10 @@ class Engine:
     def n_workers(self) -> int:
         return len(self.client.scheduler_info(n_workers=-1)["workers"])
 
-    def submit(self, fn: Callable[..., Any], *args: Any, key: str) -> Any:
-        """One task (``args`` may hold other tasks' futures: it waits for them)."""
-        return self.client.submit(fn, *args, key=key, pure=False)
+    def submit(self, fn: Callable[..., Any], *args: Any, key: str, priority: int = 0) -> Any:
+        """One task (``args`` may hold other tasks' futures: it waits for them); of the tasks
+        ready to run, those of higher ``priority`` start first, then the earliest submitted."""
+        return self.client.submit(fn, *args, key=key, pure=False, priority=priority)
 
     def results(self, submit: Iterable[Callable[[], Any]], window: int = 0
                 ) -> Iterator[tuple[str, Any]]:

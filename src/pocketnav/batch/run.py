@@ -41,7 +41,14 @@ from pocketnav.batch.store import (
     is_complete,
     task_key,
 )
-from pocketnav.batch.tasks import eval_walk, finish_sim, prepare_sim, run_file
+from pocketnav.batch.tasks import (
+    eval_walk,
+    finish_sim,
+    prepare_sim,
+    run_file,
+    tune_key,
+    tuned_model,
+)
 from pocketnav.csvio import atomic_write_text, file_sha256
 from pocketnav.errors import InputError
 from pocketnav.outputs import MARKER, written_by_pocketnav
@@ -49,6 +56,9 @@ from pocketnav.outputs import MARKER, written_by_pocketnav
 __all__ = ["run_batch", "summarize", "format_summary"]
 
 FORMAT_NAME = "pocketnav-batch"
+TUNE_ORDER = ("ekf_tc", "ekf", "ekf_hb")
+"""The order a seed's grid searches are submitted in: the longest first (216 tightly-coupled
+points, then the EKF's 384 and the heading-bias filter's 192 cheaper ones)."""
 
 
 def _check_out(out: Path, spec: BatchSpec, force: bool) -> None:
@@ -278,7 +288,17 @@ def _submit(eng: Engine, r: Any, ctx: dict[str, Any], key: str) -> Any:
     d = {**r.to_dict(), "key": key}
     if r.kind == "file":
         return eng.submit(run_file, d, ctx, key=f"run/{r.name}")
-    prep = eng.submit(prepare_sim, d, ctx, key=f"prepare/{r.name}")
+    # the seeds' first steps before the rest (priority), the longest grid search first, so that
+    # no worker waits at the end for one seed's chain
+    prep = eng.submit(prepare_sim, d, ctx, key=f"prepare/{r.name}", priority=1)
+    if not ctx.get("model") and ctx["tune"]:
+        from pocketnav.fusion.config import CONFIG_KEYS
+
+        order = [k for k in TUNE_ORDER if k in CONFIG_KEYS] + \
+            [k for k in CONFIG_KEYS if k not in TUNE_ORDER]
+        tuned = {k: eng.submit(tune_key, prep, k, key=f"tune-{k}/{r.name}") for k in order}
+        prep = eng.submit(tuned_model, d, prep, *(tuned[k] for k in CONFIG_KEYS),
+                          key=f"model/{r.name}")
     walks = [eng.submit(eval_walk, prep, d, w, ctx, key=f"walk-{w}/{r.name}") for w in r.walks]
     return eng.submit(finish_sim, d, ctx, prep, *walks, key=f"finish/{r.name}")
 

@@ -9,11 +9,12 @@ killed task leaves nothing that passes as complete.
 - :func:`run_file`: one logfile or session folder, tracked with the model's methods and evaluated
   (:func:`pocketnav.pipeline.evaluate_run`), or, with a venue, tracked with the venue methods and
   scored like ``ipin-eval``;
-- :func:`prepare_sim`, :func:`eval_walk`, :func:`finish_sim`: one scenario x seed as ``pocketnav
-  demo`` runs it, split so that the walks run in parallel: simulate and calibrate on the
-  calibration walk (or read the model), then each walk's methods and evaluation, then the
-  recording's folder (``results.json`` with the layout of the demo's, and with ``figures`` its
-  report).
+- :func:`prepare_sim`, :func:`tune_key`, :func:`tuned_model`, :func:`eval_walk`,
+  :func:`finish_sim`: one scenario x seed as ``pocketnav demo`` runs it, split so that its parts
+  run in parallel: simulate and calibrate on the calibration walk (or read the model), then each
+  filter's grid search (``ekf``, ``ekf_hb``, ``ekf_tc``: most of a seed's time), then the tuned
+  model, then each walk's methods and evaluation, then the recording's folder (``results.json``
+  with the layout of the demo's, and with ``figures`` its report).
 """
 
 from __future__ import annotations
@@ -30,7 +31,8 @@ from pocketnav.batch.store import ROWS, note_attempt, write_manifest
 from pocketnav.csvio import atomic_dir
 from pocketnav.errors import InputError, PocketnavError
 
-__all__ = ["run_file", "prepare_sim", "eval_walk", "finish_sim", "error_row", "metric_rows"]
+__all__ = ["run_file", "prepare_sim", "tune_key", "tuned_model", "eval_walk", "finish_sim",
+           "error_row", "metric_rows"]
 
 STATS = ("rmse_m", "p90_m", "p75_m", "mean_m", "median_m", "ce95_m", "max_m", "n", "fix_share")
 VENUE_STATS = ("p75_m", "cep50_m", "cep95_m", "floor_hit")
@@ -159,12 +161,15 @@ def _work(ctx: dict[str, Any], rec: dict[str, Any]) -> Path:
 
 
 def prepare_sim(rec: dict[str, Any], ctx: dict[str, Any]) -> dict[str, Any]:
-    """Simulate the scenario with the seed, then calibrate and tune on the calibration walk
-    (unless the spec gives a model); ``{"work", "model"}`` or ``{"rows": [error]}``."""
-    from pocketnav.model import save_model
-    from pocketnav.pipeline import calibrate_and_tune
+    """Simulate the scenario with the seed and calibrate on the calibration walk (unless the spec
+    gives a model); ``{"work", "model", ...}`` or ``{"rows": [error]}``. With the spec's ``tune``
+    (and a walk that :func:`~pocketnav.pipeline.can_tune`) the model is not saved yet: the result carries
+    ``"tuning"`` (the calibrated model and :func:`~pocketnav.tuning.tuning_inputs`) for one
+    :func:`tune_key` task per filter and :func:`tuned_model`; else the model is saved here."""
+    from pocketnav.pipeline import calibrate_and_tune, can_tune
     from pocketnav.session import read_session
     from pocketnav.sim import load_scenario, simulate
+    from pocketnav.tuning import tuning_inputs
 
     note_attempt(Path(ctx["out"]), rec["name"], ctx["run_id"])
     work = _work(ctx, rec)
@@ -176,18 +181,70 @@ def prepare_sim(rec: dict[str, Any], ctx: dict[str, Any]) -> dict[str, Any]:
         calib = ctx["calibration_walk"]
         own = not ctx.get("model")
         folders = simulate(scen, work / "sessions", seed=int(rec["seed"]))
+        prep: dict[str, Any] = {
+            "work": str(work), "model": str(work / "model.json") if own else ctx["model"],
+            "walks": walks, "tuned_on": calib if own and ctx["tune"] else None,
+            "sha256": getattr(scen, "sha256", ""), "scenario": scen.name}
         if own:
-            model, tuned = calibrate_and_tune([read_session(folders[calib])], tune=ctx["tune"])
+            session = read_session(folders[calib])
+            model, _ = calibrate_and_tune([session], tune=False)  # its calibration half
             for inp in model.inputs:  # the path inside the recording folder
                 inp["path"] = f"sessions/{inp['name']}"
-            save_model(model, work / "model.json")
-            info = {k: r.to_dict() for k, r in tuned.items()} if tuned else None
-            (work / "tuning.json").write_text(json.dumps(info, indent=2) + "\n", encoding="utf-8")
-        return {"work": str(work), "model": str(work / "model.json") if own else ctx["model"],
-                "walks": walks, "tuned_on": calib if own and ctx["tune"] else None,
-                "sha256": getattr(scen, "sha256", ""), "scenario": scen.name}
+            if ctx["tune"] and can_tune(session):
+                inputs, reference = tuning_inputs(session, model)
+                prep["tuning"] = {"session": session, "model": model, "inputs": inputs,
+                                  "reference": reference}
+            else:
+                _save_model(work, model, None)
+        return prep
     except Exception as exc:  # noqa: BLE001 - the recording's failure is its error row
         return {"rows": [error_row(rec, exc)]}
+
+
+def _save_model(work: Path, model: Any, tuned: dict[str, Any] | None) -> None:
+    from pocketnav.model import save_model
+
+    save_model(model, work / "model.json")
+    info = {k: r.to_dict() for k, r in tuned.items()} if tuned else None
+    (work / "tuning.json").write_text(json.dumps(info, indent=2) + "\n", encoding="utf-8")
+
+
+def tune_key(prep: dict[str, Any], key: str) -> Any:
+    """One filter's grid search (:func:`pocketnav.tuning.tune_filter` of ``key`` on the inputs
+    :func:`prepare_sim` prepared); None without a tuning, an exception caught in the result."""
+    from pocketnav.tuning import tune_filter
+
+    t = prep.get("tuning")
+    if t is None:
+        return None
+    try:
+        return tune_filter(t["session"], t["model"], key, inputs=t["inputs"],
+                           reference=t["reference"])
+    except Exception as exc:  # noqa: BLE001 - reported by tuned_model as the error row
+        return exc
+
+
+def tuned_model(rec: dict[str, Any], prep: dict[str, Any], *tuned: Any) -> dict[str, Any]:
+    """The model of :func:`prepare_sim` with every filter's tuning (:func:`tune_key`, in
+    ``CONFIG_KEYS`` order), saved as :func:`pocketnav.pipeline.calibrate_and_tune` makes it;
+    ``prep`` without its tuning inputs (what :func:`eval_walk` needs)."""
+    from pocketnav.fusion.config import CONFIG_KEYS
+    from pocketnav.pipeline import apply_tuning
+
+    if "tuning" not in prep:
+        return prep
+    out = {k: v for k, v in prep.items() if k != "tuning"}
+    try:
+        for r in tuned:
+            if isinstance(r, BaseException):
+                raise r
+        res = dict(zip(CONFIG_KEYS, tuned, strict=True))
+        model = prep["tuning"]["model"]
+        apply_tuning(model, res)
+        _save_model(Path(prep["work"]), model, res)
+    except Exception as exc:  # noqa: BLE001 - the recording's failure is its error row
+        return {"rows": [error_row(rec, exc)]}
+    return out
 
 
 def eval_walk(prep: dict[str, Any], rec: dict[str, Any], walk: str, ctx: dict[str, Any]
