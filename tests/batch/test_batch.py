@@ -298,3 +298,49 @@ def test_a_seed_tuned_in_parts_gives_the_model_of_calibrate_and_tune(data: Path,
     assert res["paths"]["walk"]["methods"] == json.loads(json.dumps(direct["methods"]))
     assert res["tuning"] == json.loads(json.dumps({k: r.to_dict() for k, r in tuned.items()}))
     assert res["config"]["tuned_on"] == "calibration"
+
+
+def test_a_batch_killed_half_way_continues_and_reruns_only_the_unfinished(data: Path,
+                                                                          tmp_path: Path):
+    """The batch process is SIGKILLed once half its recordings are complete; the restart runs
+    only the others (counted) and writes the table of an uninterrupted run, byte for byte."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    n = 6
+    spec = data / "kill.toml"
+    spec.write_text(f"""
+[batch]
+name = "kill"
+methods = {METHODS}
+[model]
+file = "model.json"
+[[inputs]]
+scenario = "tiny.toml"
+first_seed = 0
+n_seeds = {n}
+""", encoding="utf-8")
+    ref = tmp_path / "ref"
+    run_batch(spec, ref, workers=1, processes=False, progress=False)
+    out = tmp_path / "out"
+    code = ("import sys; from pocketnav.batch import run_batch; "
+            "run_batch(sys.argv[1], sys.argv[2], workers=1, processes=False, progress=False)")
+    p = subprocess.Popen([sys.executable, "-c", code, str(spec), str(out)],
+                         start_new_session=True, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    t0 = time.perf_counter()
+    while p.poll() is None and time.perf_counter() - t0 < 300:
+        if len(list(out.glob("*/manifest.json"))) >= n // 2:
+            break
+        time.sleep(0.02)
+    os.killpg(p.pid, signal.SIGKILL)
+    p.wait()
+    done = len(list(out.glob("*/manifest.json")))
+    assert 0 < done < n and not (out / "table.csv").exists()  # killed half-way
+    doc = run_batch(spec, out, workers=1, processes=False, progress=False)
+    assert (doc["counts"]["run"], doc["counts"]["reused"]) == (n - done, done)
+    assert doc["counts"]["attempts"] == n - done  # the complete ones were not started again
+    for f in ("table.csv", "summary.csv"):
+        assert (out / f).read_bytes() == (ref / f).read_bytes(), f

@@ -33,6 +33,10 @@ KERNEL_MODULES = ("pocketnav.fusion._kernels", "pocketnav.fusion.venue_ekf",
                   "pocketnav.rss.wls")
 """The modules holding ``@njit(cache=True)`` kernels."""
 
+LOG_LENGTH = 50
+"""``distributed.admin.low-level-log-length`` of the engine's cluster and client: how many recent
+messages, transitions and events each keeps for debugging (dask's default: 1,000)."""
+
 
 @dataclass(frozen=True)
 class Failed:
@@ -126,7 +130,12 @@ class Engine:
         import dask
         from distributed import Client, LocalCluster
 
-        self._cfg = dask.config.set({"distributed.scheduler.allowed-failures": self.retries,
+        # LOG_LENGTH: every client, scheduler and worker stream keeps its last messages (each
+        # update-graph / compute-task message holds the task's arguments) and the scheduler its
+        # last transitions and events; at dask's 1,000 each, a long batch's scheduler process grew
+        # until the logs were full (docs/batch.md, "Scale")
+        self._cfg = dask.config.set({"distributed.admin.low-level-log-length": LOG_LENGTH,
+                                     "distributed.scheduler.allowed-failures": self.retries,
                                      "distributed.worker.daemon": False,
                                      "distributed.admin.tick.limit": "30s",
                                      "distributed.scheduler.work-stealing": True})
