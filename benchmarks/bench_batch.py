@@ -2,10 +2,12 @@
 
 - ``batch_five_seeds``: the five-seed replica study (``scripts/seeds.py``'s spec) with 2 workers
   against 1 worker, both on a LocalCluster, in one run (target >= 1.7x), and the two merged tables
-  byte-identical;
+  byte-identical (``PN_BENCH_BATCH_KEEP=DIR`` keeps both outputs in ``DIR``);
 - ``batch_task_overhead``: recordings run as batch tasks on a warm 1-worker cluster against the
   same pipeline calls in this process (target <= 5 % per task; the cluster's start is a fixed cost
   per batch, reported apart);
+- ``batch_seed_overhead``: tuned simulated seeds, each split into its tasks, on a warm 1-worker
+  cluster against the same steps called in this process (target <= 5 %);
 - ``batch_scale``: a spec of ``PN_BENCH_BATCH_N`` (default 1,000) short simulated recordings: the
   merged table's rows and this process's memory (the LocalCluster's scheduler lives here) sampled
   through the run, peak and growth from the first quarter to the end (target: 1,000 rows and
@@ -113,6 +115,9 @@ def bench_five_seeds() -> dict:
         same = all((d / "w1" / f).read_bytes() == (d / "w2" / f).read_bytes()
                    for f in ("table.csv", "summary.csv"))
         kernels = json.loads((d / "w2" / "batch.json").read_text())["kernels"]
+        keep = os.environ.get("PN_BENCH_BATCH_KEEP")
+        if keep:  # the two runs' outputs, e.g. to compare with another commit's tables
+            shutil.copytree(d, keep, dirs_exist_ok=True)
     finally:
         shutil.rmtree(d, ignore_errors=True)
     return {"name": "batch: five-seed replica study, 2 workers vs 1", "ours_s": t[2],
@@ -181,6 +186,62 @@ def bench_task_overhead() -> dict:
             "baseline_s": t_direct / len(paths), "target": "<= 5 % per task",
             "met": ovh <= 0.05, "overhead_pct": 100 * ovh, "cluster_start_s": t_start,
             "n_tasks": len(paths), "load_avg": [la, _load()]}
+
+
+def bench_seed_overhead() -> dict:
+    """A tuned simulated seed split into tasks (simulate + calibrate, three grid searches, the
+    model, the walk, the folder) on a warm 1-worker cluster, against the same steps called in this
+    process (``calibrate_and_tune`` in one piece); runs interleaved, the fastest of each kept."""
+    from pocketnav.fusion.methods import run_methods
+    from pocketnav.model import save_model
+    from pocketnav.pipeline import calibrate_and_tune, evaluate_run, write_tracks
+    from pocketnav.session import read_session
+    from pocketnav.sim import load_scenario, simulate
+
+    seeds = [11, 12, 13]
+    d = Path(tempfile.mkdtemp(prefix="pn-bench-seed-"))
+    try:
+        (d / "tiny-cal.toml").write_text(TINY + CAL, encoding="utf-8")
+        scen = load_scenario(d / "tiny-cal.toml")
+        la = _load()
+
+        def direct(k: int) -> float:
+            t0 = time.perf_counter()
+            for seed in seeds:
+                o = d / f"direct{k}" / str(seed)
+                f = simulate(scen, o / "sessions", seed=seed)
+                model, _ = calibrate_and_tune([read_session(f["calibration"])], tune=True)
+                save_model(model, o / "model.json")
+                s = read_session(f["walk"])
+                res = run_methods(s, model, METHODS, model.fusion)
+                (o / "metrics.json").write_text(json.dumps(evaluate_run(s, res), indent=2,
+                                                           default=str))
+                write_tracks(o / "walk", res, {"session": s.name})
+            return time.perf_counter() - t0
+
+        spec = parse_spec({"batch": {"name": "seed-ovh", "methods": METHODS},
+                           "inputs": [{"scenario": str(d / "tiny-cal.toml"), "seeds": seeds}]},
+                          "bench", d)
+        t_direct, t_batch = [], []
+        with Engine("local", workers=1) as eng:
+            direct(9)  # warm this process
+            run_batch(parse_spec({**spec.raw, "inputs": [{"scenario": str(d / "tiny-cal.toml"),
+                                                          "seeds": [10]}]}, "bench", d),
+                      d / "warm", engine=eng, progress=False)  # warm the worker
+            for k in range(2):
+                t_direct.append(direct(k))
+                t1 = time.perf_counter()
+                doc = run_batch(spec, d / f"b{k}", engine=eng, progress=False)
+                t_batch.append(time.perf_counter() - t1)
+                assert doc["counts"]["failed"] == 0, doc
+    finally:
+        shutil.rmtree(d, ignore_errors=True)
+    ovh = min(t_batch) / min(t_direct) - 1.0
+    return {"name": "batch: a tuned simulated seed split into tasks, over the steps called directly",
+            "ours_s": min(t_batch) / len(seeds), "baseline": "simulate + calibrate_and_tune + "
+            "the walk's methods in-process", "baseline_s": min(t_direct) / len(seeds),
+            "target": "<= 5 % per seed", "met": ovh <= 0.05, "overhead_pct": 100 * ovh,
+            "runs_direct_s": t_direct, "runs_batch_s": t_batch, "load_avg": [la, _load()]}
 
 
 def bench_scale() -> dict:
@@ -257,7 +318,8 @@ n_seeds = {n}
             "table_identical": same}
 
 
-BENCHMARKS = [bench_five_seeds, bench_task_overhead, bench_scale, bench_kill_resume]
+BENCHMARKS = [bench_five_seeds, bench_task_overhead, bench_seed_overhead, bench_scale,
+              bench_kill_resume]
 
 if __name__ == "__main__":
     only = sys.argv[1:]
