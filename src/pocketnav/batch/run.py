@@ -269,7 +269,8 @@ def _collect(eng: Engine, todo: list[Any], ctx: dict[str, Any], keys: dict[str, 
              bar: Progress, window: int) -> dict[str, dict[str, Any]]:
     """Run the recordings, at most ``window`` at a time (so the scheduler holds a bounded number
     of tasks however long the spec), earliest first (a killed batch leaves the tail unfinished);
-    their results as they finish (a dead worker's task: its error row)."""
+    their results as they finish (a dead worker's task: its error row). Only the failed
+    recordings' rows are kept: the client's memory does not grow with the spec."""
     paths = {r.name: r.path for r in todo}
     out: dict[str, dict[str, Any]] = {}
     thunks = (lambda r=r: _submit(eng, r, ctx, keys[r.name]) for r in todo)
@@ -278,8 +279,10 @@ def _collect(eng: Engine, todo: list[Any], ctx: dict[str, Any], keys: dict[str, 
         if isinstance(res, Failed):
             res = {"rows": [{"recording": name, "walk": "", "method": "", "status": "error",
                              "error": res.reason, "file": paths[name], "line": None}]}
-        out[name] = res
-        bar.update(failed=any(r["status"] == "error" for r in res["rows"]))
+        failed = any(r["status"] == "error" for r in res["rows"])
+        if failed:  # a complete recording's rows are read back from its rows.json at the end
+            out[name] = res
+        bar.update(failed=failed)
     return out
 
 
