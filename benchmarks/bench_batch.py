@@ -12,6 +12,8 @@
   merged table's rows and this process's memory (the LocalCluster's scheduler lives here) sampled
   through the run, peak and growth from the first quarter to the end (target: 1,000 rows and
   growth <= 50 MB);
+- ``batch_engine_memory``: four batches of 40 short recordings on one engine, the memory left
+  after each (dask's debug logs hold every task's arguments unless kept short);
 - ``batch_kill_resume``: ``pocketnav batch`` in a subprocess killed (SIGKILL, the whole process
   group) once half the recordings are complete, then run again: the same ``table.csv`` as an
   uninterrupted run and only the unfinished recordings run (counted).
@@ -272,6 +274,39 @@ def bench_scale() -> dict:
             "growth_mb": growth, "load_avg": [la, _load()]}
 
 
+def bench_engine_memory() -> dict:
+    """Four batches of 40 short recordings on one open engine: this process's memory (the
+    LocalCluster's scheduler lives here) after each, with gc run; what stays from a finished batch
+    (target: < 0.5 MB a batch after the first)."""
+    import gc
+
+    from pocketnav.batch.engine import rss_mb
+
+    d = Path(tempfile.mkdtemp(prefix="pn-bench-mem-"))
+    try:
+        scen, model_path = _tiny(d)
+        la = _load()
+        mem = []
+        t0 = time.perf_counter()
+        with Engine("local", workers=2) as eng:
+            for k in range(4):
+                spec = parse_spec({"batch": {"name": f"mem{k}", "methods": METHODS},
+                                   "model": {"file": str(model_path)},
+                                   "inputs": [{"scenario": str(scen), "first_seed": 1000 * k,
+                                               "n_seeds": 40}]}, "bench", d)
+                run_batch(spec, d / f"out{k}", engine=eng, progress=False)
+                gc.collect()
+                mem.append(rss_mb())
+        dt = time.perf_counter() - t0
+    finally:
+        shutil.rmtree(d, ignore_errors=True)
+    per = (mem[-1] - mem[0]) / (len(mem) - 1)
+    return {"name": "batch: memory left by each finished batch on one engine", "ours_s": dt,
+            "baseline": "-", "baseline_s": dt, "target": "< 0.5 MB a batch of 40",
+            "met": per < 0.5, "rss_after_each_mb": mem, "growth_per_batch_mb": per,
+            "load_avg": [la, _load()]}
+
+
 def bench_kill_resume() -> dict:
     d = Path(tempfile.mkdtemp(prefix="pn-bench-kill-"))
     try:
@@ -319,7 +354,7 @@ n_seeds = {n}
 
 
 BENCHMARKS = [bench_five_seeds, bench_task_overhead, bench_seed_overhead, bench_scale,
-              bench_kill_resume]
+              bench_engine_memory, bench_kill_resume]
 
 if __name__ == "__main__":
     only = sys.argv[1:]
