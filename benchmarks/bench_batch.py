@@ -84,6 +84,19 @@ def _twice(kernels: dict) -> list[str]:
     return sorted(k for k, c in seen.items() if c > 1)
 
 
+def _busy_share(stream: list[dict], wall_s: float) -> dict[str, float]:
+    """Per worker, the share of the run's wall time it spent computing tasks (from the task
+    stream): near 1 on every worker means the tasks kept the workers busy, so a speed-up short of
+    the worker count comes from each task running slower (the machine's other load), not from
+    workers waiting for work."""
+    out: dict[str, float] = {}
+    for r in stream:
+        for ss in r["startstops"]:
+            if ss["action"] == "compute":
+                out[r["worker"]] = out.get(r["worker"], 0.0) + ss["stop"] - ss["start"]
+    return {w: round(v / wall_s, 3) for w, v in sorted(out.items())}
+
+
 def _tiny(d: Path) -> tuple[Path, Path]:
     """The tiny one-walk scenario and a model calibrated (untuned) on its calibration walk."""
     from pocketnav.model import save_model
@@ -107,13 +120,18 @@ def bench_five_seeds() -> dict:
         {"scenario": "paper-replica", "seeds": [seed0 + i for i in range(5)]}]}, "bench")
     d = Path(tempfile.mkdtemp(prefix="pn-bench-seeds-"))
     try:
+        from distributed import get_task_stream
+
         la = _load()
-        t = {}
+        t, busy = {}, {}
         for w in (1, 2):
             t0 = time.perf_counter()
-            doc = run_batch(spec, d / f"w{w}", workers=w, progress=False)
+            with Engine("local", workers=w, retries=spec.retries) as eng, \
+                    get_task_stream(client=eng.client) as stream:
+                doc = run_batch(spec, d / f"w{w}", workers=w, progress=False, engine=eng)
             t[w] = time.perf_counter() - t0
             assert doc["counts"]["failed"] == 0, doc
+            busy[w] = _busy_share(stream.data, t[w])
         same = all((d / "w1" / f).read_bytes() == (d / "w2" / f).read_bytes()
                    for f in ("table.csv", "summary.csv"))
         kernels = json.loads((d / "w2" / "batch.json").read_text())["kernels"]
@@ -126,6 +144,7 @@ def bench_five_seeds() -> dict:
             "baseline": "the same spec with --workers 1", "baseline_s": t[1],
             "target": ">= 1.7x", "met": t[1] / t[2] >= 1.7 and same,
             "tables_identical": same, "kernels_2_workers": kernels,
+            "workers_busy_share": busy,
             "kernels_compiled_by_two_workers": _twice(kernels),
             "load_avg": [la, _load()], "cpus": os.cpu_count()}
 
