@@ -2,14 +2,18 @@
 
 - ``batch_five_seeds``: the five-seed replica study (``scripts/seeds.py``'s spec) with 2 workers
   against 1 worker, both on a LocalCluster, in one run (target >= 1.7x), and the two merged tables
-  byte-identical;
+  byte-identical (``PN_BENCH_BATCH_KEEP=DIR`` keeps both outputs in ``DIR``);
 - ``batch_task_overhead``: recordings run as batch tasks on a warm 1-worker cluster against the
   same pipeline calls in this process (target <= 5 % per task; the cluster's start is a fixed cost
   per batch, reported apart);
+- ``batch_seed_overhead``: tuned simulated seeds, each split into its tasks, on a warm 1-worker
+  cluster against the same steps called in this process (target <= 5 %);
 - ``batch_scale``: a spec of ``PN_BENCH_BATCH_N`` (default 1,000) short simulated recordings: the
   merged table's rows and this process's memory (the LocalCluster's scheduler lives here) sampled
   through the run, peak and growth from the first quarter to the end (target: 1,000 rows and
   growth <= 50 MB);
+- ``batch_engine_memory``: four batches of 40 short recordings on one engine, the memory left
+  after each (dask's debug logs hold every task's arguments unless kept short);
 - ``batch_kill_resume``: ``pocketnav batch`` in a subprocess killed (SIGKILL, the whole process
   group) once half the recordings are complete, then run again: the same ``table.csv`` as an
   uninterrupted run and only the unfinished recordings run (counted).
@@ -80,6 +84,19 @@ def _twice(kernels: dict) -> list[str]:
     return sorted(k for k, c in seen.items() if c > 1)
 
 
+def _busy_share(stream: list[dict], wall_s: float) -> dict[str, float]:
+    """Per worker, the share of the run's wall time it spent computing tasks (from the task
+    stream): near 1 on every worker means the tasks kept the workers busy, so a speed-up short of
+    the worker count comes from each task running slower (the machine's other load), not from
+    workers waiting for work."""
+    out: dict[str, float] = {}
+    for r in stream:
+        for ss in r["startstops"]:
+            if ss["action"] == "compute":
+                out[r["worker"]] = out.get(r["worker"], 0.0) + ss["stop"] - ss["start"]
+    return {w: round(v / wall_s, 3) for w, v in sorted(out.items())}
+
+
 def _tiny(d: Path) -> tuple[Path, Path]:
     """The tiny one-walk scenario and a model calibrated (untuned) on its calibration walk."""
     from pocketnav.model import save_model
@@ -103,22 +120,31 @@ def bench_five_seeds() -> dict:
         {"scenario": "paper-replica", "seeds": [seed0 + i for i in range(5)]}]}, "bench")
     d = Path(tempfile.mkdtemp(prefix="pn-bench-seeds-"))
     try:
+        from distributed import get_task_stream
+
         la = _load()
-        t = {}
+        t, busy = {}, {}
         for w in (1, 2):
             t0 = time.perf_counter()
-            doc = run_batch(spec, d / f"w{w}", workers=w, progress=False)
+            with Engine("local", workers=w, retries=spec.retries) as eng, \
+                    get_task_stream(client=eng.client) as stream:
+                doc = run_batch(spec, d / f"w{w}", workers=w, progress=False, engine=eng)
             t[w] = time.perf_counter() - t0
             assert doc["counts"]["failed"] == 0, doc
+            busy[w] = _busy_share(stream.data, t[w])
         same = all((d / "w1" / f).read_bytes() == (d / "w2" / f).read_bytes()
                    for f in ("table.csv", "summary.csv"))
         kernels = json.loads((d / "w2" / "batch.json").read_text())["kernels"]
+        keep = os.environ.get("PN_BENCH_BATCH_KEEP")
+        if keep:  # the two runs' outputs, e.g. to compare with another commit's tables
+            shutil.copytree(d, keep, dirs_exist_ok=True)
     finally:
         shutil.rmtree(d, ignore_errors=True)
     return {"name": "batch: five-seed replica study, 2 workers vs 1", "ours_s": t[2],
             "baseline": "the same spec with --workers 1", "baseline_s": t[1],
             "target": ">= 1.7x", "met": t[1] / t[2] >= 1.7 and same,
             "tables_identical": same, "kernels_2_workers": kernels,
+            "workers_busy_share": busy,
             "kernels_compiled_by_two_workers": _twice(kernels),
             "load_avg": [la, _load()], "cpus": os.cpu_count()}
 
@@ -183,6 +209,62 @@ def bench_task_overhead() -> dict:
             "n_tasks": len(paths), "load_avg": [la, _load()]}
 
 
+def bench_seed_overhead() -> dict:
+    """A tuned simulated seed split into tasks (simulate + calibrate, three grid searches, the
+    model, the walk, the folder) on a warm 1-worker cluster, against the same steps called in this
+    process (``calibrate_and_tune`` in one piece); runs interleaved, the fastest of each kept."""
+    from pocketnav.fusion.methods import run_methods
+    from pocketnav.model import save_model
+    from pocketnav.pipeline import calibrate_and_tune, evaluate_run, write_tracks
+    from pocketnav.session import read_session
+    from pocketnav.sim import load_scenario, simulate
+
+    seeds = [11, 12, 13]
+    d = Path(tempfile.mkdtemp(prefix="pn-bench-seed-"))
+    try:
+        (d / "tiny-cal.toml").write_text(TINY + CAL, encoding="utf-8")
+        scen = load_scenario(d / "tiny-cal.toml")
+        la = _load()
+
+        def direct(k: int) -> float:
+            t0 = time.perf_counter()
+            for seed in seeds:
+                o = d / f"direct{k}" / str(seed)
+                f = simulate(scen, o / "sessions", seed=seed)
+                model, _ = calibrate_and_tune([read_session(f["calibration"])], tune=True)
+                save_model(model, o / "model.json")
+                s = read_session(f["walk"])
+                res = run_methods(s, model, METHODS, model.fusion)
+                (o / "metrics.json").write_text(json.dumps(evaluate_run(s, res), indent=2,
+                                                           default=str))
+                write_tracks(o / "walk", res, {"session": s.name})
+            return time.perf_counter() - t0
+
+        spec = parse_spec({"batch": {"name": "seed-ovh", "methods": METHODS},
+                           "inputs": [{"scenario": str(d / "tiny-cal.toml"), "seeds": seeds}]},
+                          "bench", d)
+        t_direct, t_batch = [], []
+        with Engine("local", workers=1) as eng:
+            direct(9)  # warm this process
+            run_batch(parse_spec({**spec.raw, "inputs": [{"scenario": str(d / "tiny-cal.toml"),
+                                                          "seeds": [10]}]}, "bench", d),
+                      d / "warm", engine=eng, progress=False)  # warm the worker
+            for k in range(2):
+                t_direct.append(direct(k))
+                t1 = time.perf_counter()
+                doc = run_batch(spec, d / f"b{k}", engine=eng, progress=False)
+                t_batch.append(time.perf_counter() - t1)
+                assert doc["counts"]["failed"] == 0, doc
+    finally:
+        shutil.rmtree(d, ignore_errors=True)
+    ovh = min(t_batch) / min(t_direct) - 1.0
+    return {"name": "batch: a tuned simulated seed split into tasks, over the steps called directly",
+            "ours_s": min(t_batch) / len(seeds), "baseline": "simulate + calibrate_and_tune + "
+            "the walk's methods in-process", "baseline_s": min(t_direct) / len(seeds),
+            "target": "<= 5 % per seed", "met": ovh <= 0.05, "overhead_pct": 100 * ovh,
+            "runs_direct_s": t_direct, "runs_batch_s": t_batch, "load_avg": [la, _load()]}
+
+
 def bench_scale() -> dict:
     n = int(os.environ.get("PN_BENCH_BATCH_N", "1000"))
     d = Path(tempfile.mkdtemp(prefix="pn-bench-scale-"))
@@ -209,6 +291,39 @@ def bench_scale() -> dict:
             "scheduler_peak_mb": mem["peak"], "scheduler_memory_mb": mem, "kernels": kernels,
             "kernels_compiled_by_two_workers": _twice(kernels),
             "growth_mb": growth, "load_avg": [la, _load()]}
+
+
+def bench_engine_memory() -> dict:
+    """Four batches of 40 short recordings on one open engine: this process's memory (the
+    LocalCluster's scheduler lives here) after each, with gc run; what stays from a finished batch
+    (target: < 0.5 MB a batch after the first)."""
+    import gc
+
+    from pocketnav.batch.engine import rss_mb
+
+    d = Path(tempfile.mkdtemp(prefix="pn-bench-mem-"))
+    try:
+        scen, model_path = _tiny(d)
+        la = _load()
+        mem = []
+        t0 = time.perf_counter()
+        with Engine("local", workers=2) as eng:
+            for k in range(4):
+                spec = parse_spec({"batch": {"name": f"mem{k}", "methods": METHODS},
+                                   "model": {"file": str(model_path)},
+                                   "inputs": [{"scenario": str(scen), "first_seed": 1000 * k,
+                                               "n_seeds": 40}]}, "bench", d)
+                run_batch(spec, d / f"out{k}", engine=eng, progress=False)
+                gc.collect()
+                mem.append(rss_mb())
+        dt = time.perf_counter() - t0
+    finally:
+        shutil.rmtree(d, ignore_errors=True)
+    per = (mem[-1] - mem[0]) / (len(mem) - 1)
+    return {"name": "batch: memory left by each finished batch on one engine", "ours_s": dt,
+            "baseline": "-", "baseline_s": dt, "target": "< 0.5 MB a batch of 40",
+            "met": per < 0.5, "rss_after_each_mb": mem, "growth_per_batch_mb": per,
+            "load_avg": [la, _load()]}
 
 
 def bench_kill_resume() -> dict:
@@ -257,7 +372,8 @@ n_seeds = {n}
             "table_identical": same}
 
 
-BENCHMARKS = [bench_five_seeds, bench_task_overhead, bench_scale, bench_kill_resume]
+BENCHMARKS = [bench_five_seeds, bench_task_overhead, bench_seed_overhead, bench_scale,
+              bench_engine_memory, bench_kill_resume]
 
 if __name__ == "__main__":
     only = sys.argv[1:]

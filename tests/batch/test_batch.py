@@ -270,3 +270,77 @@ def test_the_default_methods_are_the_demos_not_the_map_aware_ones():
                        "inputs": [{"scenario": "paper-replica", "seeds": [1]}]}, "t.toml")
     assert spec.methods == map_free_names() and set(TABLE) - set(spec.methods)
     assert all(not TABLE[m].needs_plan for m in spec.methods)
+
+
+def test_a_seed_tuned_in_parts_gives_the_model_of_calibrate_and_tune(data: Path, tmp_path: Path):
+    """With tuning, a seed runs as simulate + calibrate, one task per filter's grid search (on two
+    workers), the tuned model, then its walks: the model and the metrics are those of
+    ``calibrate_and_tune(tune=True)`` run in one piece."""
+    from pocketnav.fusion.methods import run_methods
+    from pocketnav.model import load_model
+    from pocketnav.pipeline import calibrate_and_tune, evaluate_run
+    from pocketnav.session import read_session
+    from pocketnav.sim import load_scenario, simulate
+
+    spec = parse_spec({"batch": {"name": "tuned", "methods": ["imu", "ekf-smart"]},
+                       "inputs": [{"scenario": "tiny.toml", "seeds": [3]}]}, "sim.toml", data)
+    doc = run_batch(spec, tmp_path / "out", workers=2, processes=False, progress=False)
+    assert doc["counts"]["failed"] == 0
+    f = simulate(load_scenario(data / "tiny.toml"), tmp_path / "direct", seed=3)
+    model, tuned = calibrate_and_tune([read_session(f["calibration"])], tune=True)
+    assert tuned is not None and model.fusion_tuned
+    got = load_model(tmp_path / "out" / "tiny-seed3" / "model.json")
+    assert got.fusion.to_dict() == model.fusion.to_dict() and got.fusion_tuned
+    assert got.fit_stats == json.loads(json.dumps(model.fit_stats))
+    s = read_session(f["walk"])
+    direct = evaluate_run(s, run_methods(s, model, ["imu", "ekf-smart"], model.fusion))
+    res = json.loads((tmp_path / "out" / "tiny-seed3" / "results.json").read_text())
+    assert res["paths"]["walk"]["methods"] == json.loads(json.dumps(direct["methods"]))
+    assert res["tuning"] == json.loads(json.dumps({k: r.to_dict() for k, r in tuned.items()}))
+    assert res["config"]["tuned_on"] == "calibration"
+
+
+def test_a_batch_killed_half_way_continues_and_reruns_only_the_unfinished(data: Path,
+                                                                          tmp_path: Path):
+    """The batch process is SIGKILLed once half its recordings are complete; the restart runs
+    only the others (counted) and writes the table of an uninterrupted run, byte for byte."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    n = 6
+    spec = data / "kill.toml"
+    spec.write_text(f"""
+[batch]
+name = "kill"
+methods = {METHODS}
+[model]
+file = "model.json"
+[[inputs]]
+scenario = "tiny.toml"
+first_seed = 0
+n_seeds = {n}
+""", encoding="utf-8")
+    ref = tmp_path / "ref"
+    run_batch(spec, ref, workers=1, processes=False, progress=False)
+    out = tmp_path / "out"
+    code = ("import sys; from pocketnav.batch import run_batch; "
+            "run_batch(sys.argv[1], sys.argv[2], workers=1, processes=False, progress=False)")
+    p = subprocess.Popen([sys.executable, "-c", code, str(spec), str(out)],
+                         start_new_session=True, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    t0 = time.perf_counter()
+    while p.poll() is None and time.perf_counter() - t0 < 300:
+        if len(list(out.glob("*/manifest.json"))) >= n // 2:
+            break
+        time.sleep(0.02)
+    os.killpg(p.pid, signal.SIGKILL)
+    p.wait()
+    done = len(list(out.glob("*/manifest.json")))
+    assert 0 < done < n and not (out / "table.csv").exists()  # killed half-way
+    doc = run_batch(spec, out, workers=1, processes=False, progress=False)
+    assert (doc["counts"]["run"], doc["counts"]["reused"]) == (n - done, done)
+    assert doc["counts"]["attempts"] == n - done  # the complete ones were not started again
+    for f in ("table.csv", "summary.csv"):
+        assert (out / f).read_bytes() == (ref / f).read_bytes(), f
