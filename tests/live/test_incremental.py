@@ -111,3 +111,20 @@ def test_batches_fed_without_an_update_then_refreshed_give_the_per_batch_state(i
     assert ref.estimate() is not None and ref.estimate()["final_until_s"] > 62.0
     assert back.estimate() == ref.estimate()
     np.testing.assert_array_equal(back.events()["xy_m"], ref.events()["xy_m"])
+
+
+def test_a_venue_with_a_stair_factor_or_a_blended_heading_is_not_run_incrementally(ipin_venue):
+    """The window does not carry the stair detector's 7 s of pressure nor the heading blend's
+    state, so such a venue re-runs the batch pipeline (whose streamed track equals the batch
+    one: tests/live/test_tracker.py) instead of giving a wrong incremental step."""
+    from dataclasses import replace
+
+    from pocketnav.live.venue_live import incremental_ok
+
+    venue, _ = ipin_venue
+    assert incremental_ok(venue, "fused") and incremental_ok(venue, "pdr")
+    for changed in (replace(venue, stair_factor=0.4), replace(venue, heading_tau_s=5.0)):
+        assert not incremental_ok(changed, "fused")
+        assert not incremental_ok(changed, "pdr-hde")
+        assert Tracker(changed, "fused")._inc is None
+    assert Tracker(venue, "fused")._inc is not None

@@ -74,12 +74,23 @@ def handheld_steps(imu: ImuLog, config: HandheldConfig = HANDHELD) -> dict[str, 
         ``t_s`` (S,) step times, ``weinberg`` (S,) ``(a_max - a_min)^(1/4)`` (m^(1/4) s^(-1/2)),
         ``grid_t_s`` / ``norm_lp_mps2`` (the filtered norm, for figures).
     """
-    from scipy.signal import find_peaks
-
     fs = config.resample_hz
     tg = np.arange(imu.t_s[0], imu.t_s[-1], 1.0 / fs)
     norm = np.interp(tg, imu.t_s, np.linalg.norm(imu.acc_b_mps2, axis=1))
     lp = _butter_lowpass(norm, fs, config.step_lowpass_hz) if len(tg) > 12 else norm
+    pk, w = norm_peak_steps(lp, config)
+    return {"t_s": tg[pk], "weinberg": w, "grid_t_s": tg, "norm_lp_mps2": lp}
+
+
+def norm_peak_steps(lp: FloatArray, config: HandheldConfig = HANDHELD
+                    ) -> tuple[NDArray[np.intp], FloatArray]:
+    """The steps of a low-passed acceleration norm on the ``config.resample_hz`` grid: the peak
+    indices and each peak's Weinberg factor ``(a_max - a_min)^(1/4)`` (the minimum since the
+    previous peak, or over the second before the first); the batch's and the live tracker's one
+    step rule."""
+    from scipy.signal import find_peaks
+
+    fs = config.resample_hz
     pk, _ = find_peaks(lp - GRAVITY_MPS2, height=config.min_peak_mps2,
                        prominence=config.min_prominence_mps2,
                        distance=max(int(round(config.min_step_s * fs)), 1))
@@ -87,7 +98,7 @@ def handheld_steps(imu: ImuLog, config: HandheldConfig = HANDHELD) -> dict[str, 
     for j, p in enumerate(pk):
         lo = pk[j - 1] if j else max(p - int(fs), 0)
         w[j] = max(lp[p] - lp[lo:p + 1].min(), 0.0) ** 0.25
-    return {"t_s": tg[pk], "weinberg": w, "grid_t_s": tg, "norm_lp_mps2": lp}
+    return pk, w
 
 
 def gravity_direction(imu: ImuLog, config: HandheldConfig = HANDHELD) -> FloatArray:

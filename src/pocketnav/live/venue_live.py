@@ -48,9 +48,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pocketnav.errors import InputError
-from pocketnav.frames import GRAVITY_MPS2
 from pocketnav.fusion.venue_ekf import FIX, STEP, run_venue_ekf
-from pocketnav.imu.handheld import HANDHELD, yaw_at
+from pocketnav.imu.handheld import HANDHELD, norm_peak_steps, yaw_at
 from pocketnav.readers._getsensordata_lines import _Rows
 from pocketnav.readers.getsensordata import session_from_rows
 from pocketnav.rss.fingerprint import align_columns, epoch_rss
@@ -77,7 +76,12 @@ IMU_TAGS = ("ACCE", "GYRO")
 def incremental_ok(venue: Venue, method: str) -> bool:
     """Whether the venue method runs incrementally: ``pdr``, ``pdr-hde``, and ``fused`` with an
     unbounded kNN search (a bounded one centres each epoch's search on a second, dead-reckoning
-    filter; ``knn``, ``wls`` and that case re-run the batch pipeline after each batch)."""
+    filter; ``knn``, ``wls`` and that case re-run the batch pipeline after each batch), in a venue
+    whose step model is the yaw and one length per step: a venue with a stair-step length factor
+    (:attr:`Venue.stair_factor`, read from 7 s of pressure before each step) or a blended heading
+    (:attr:`Venue.heading_tau_s`) re-runs the batch pipeline too, until the window carries them."""
+    if venue.stair_factor != 1.0 or venue.heading_tau_s > 0:
+        return False
     return method in INCREMENTAL and (method != "fused"
                                       or not math.isfinite(venue.params.knn_radius_m))
 
@@ -295,7 +299,7 @@ class VenueIncremental:
         tg = tg[(tg >= imu.t_s[0]) & (tg < imu.t_s[-1])]
         if not len(tg):
             return np.zeros(0), np.zeros(0), np.zeros(0)
-        from scipy.signal import filtfilt, find_peaks
+        from scipy.signal import filtfilt
 
         norm = np.interp(tg, imu.t_s, np.linalg.norm(imu.acc_b_mps2, axis=1))
         if len(tg) > 12:  # _butter_lowpass with its coefficients designed once
@@ -304,13 +308,7 @@ class VenueIncremental:
                                      padlen=min(3 * max(len(a), len(b)), len(norm) - 1)))
         else:
             lp = norm
-        pk, _ = find_peaks(lp - GRAVITY_MPS2, height=cfg.min_peak_mps2,
-                           prominence=cfg.min_prominence_mps2,
-                           distance=max(int(round(cfg.min_step_s * fs)), 1))
-        w = np.empty(len(pk))
-        for j, p in enumerate(pk):
-            lo = pk[j - 1] if j else max(p - int(fs), 0)
-            w[j] = max(lp[p] - lp[lo:p + 1].min(), 0.0) ** 0.25
+        pk, w = norm_peak_steps(lp, cfg)
         t_st = tg[pk]
         k, off = self.venue.pdr_for(walk.device)
         return t_st, k * w, yaw_at(ori, t_st) + off
