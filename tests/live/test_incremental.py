@@ -113,18 +113,51 @@ def test_batches_fed_without_an_update_then_refreshed_give_the_per_batch_state(i
     np.testing.assert_array_equal(back.events()["xy_m"], ref.events()["xy_m"])
 
 
-def test_a_venue_with_a_stair_factor_or_a_blended_heading_is_not_run_incrementally(ipin_venue):
-    """The window does not carry the stair detector's 7 s of pressure nor the heading blend's
-    state, so such a venue re-runs the batch pipeline (whose streamed track equals the batch
-    one: tests/live/test_tracker.py) instead of giving a wrong incremental step."""
+
+def test_a_venue_with_a_blended_heading_is_not_run_incrementally(ipin_venue):
+    """The window does not carry the heading blend's filter state, so such a venue re-runs the
+    batch pipeline (whose streamed track equals the batch one: tests/live/test_tracker.py)
+    instead of giving a wrong incremental step."""
     from dataclasses import replace
 
     from pocketnav.live.venue_live import incremental_ok
 
     venue, _ = ipin_venue
     assert incremental_ok(venue, "fused") and incremental_ok(venue, "pdr")
-    for changed in (replace(venue, stair_factor=0.4), replace(venue, heading_tau_s=5.0)):
-        assert not incremental_ok(changed, "fused")
-        assert not incremental_ok(changed, "pdr-hde")
-        assert Tracker(changed, "fused")._inc is None
+    changed = replace(venue, heading_tau_s=5.0)
+    assert not incremental_ok(changed, "fused") and not incremental_ok(changed, "pdr-hde")
+    assert Tracker(changed, "fused")._inc is None
     assert Tracker(venue, "fused")._inc is not None
+
+
+def test_the_stair_step_factor_is_applied_in_the_window(ipin_venue):
+    """A venue with a stair-step length factor (issue 12) streams incrementally: the window keeps
+    the stair test's reach of pressure before each step, so the final events equal the batch's
+    with the factor (and differ from the batch's without it, where a step is flagged)."""
+    from dataclasses import replace
+
+    from conftest import data_dir
+    from pocketnav.service.replay import logfile_batches
+    from pocketnav.venue.io import read_recording, site
+    from pocketnav.venue.track import track_events
+    from pocketnav.venue.walk import prepare
+
+    log = data_dir("ipin2023") / "logfiles" / "IPIN2023_T3_TrainingTrial51_repetition02.txt"
+    venue = replace(ipin_venue[0], stair_factor=0.3)
+    _, locs, _ = site([log])
+    walk = prepare(read_recording(log, venue.frame, locs))
+    assert walk.stair_steps().sum() > 20  # a stair walk
+    ref = track_events(walk, venue, "pdr-hde")
+    plain = track_events(walk, ipin_venue[0], "pdr-hde")
+    tr = Tracker(venue, "pdr-hde", ble_locations=locs, name=log.stem)
+    assert tr._inc is not None
+    ev = None
+    for _, text in logfile_batches(log, 5.0):
+        tr.feed_lines(text)
+        if tr.status == "tracking":
+            ev = tr.events()
+    assert ev is not None
+    n = int(np.sum(ev["t_s"] <= ev["final_until_s"]))
+    assert n > 0.9 * len(ref["t_s"])
+    np.testing.assert_allclose(ev["xy_m"][:n], ref["xy_m"][:n], rtol=0, atol=1e-9)
+    assert np.abs(plain["xy_m"][:n] - ref["xy_m"][:n]).max() > 0.1

@@ -56,7 +56,7 @@ from pocketnav.rss.fingerprint import align_columns, epoch_rss
 from pocketnav.session import Session
 from pocketnav.venue.model import Venue
 from pocketnav.venue.track import straight_steps
-from pocketnav.venue.walk import Walk
+from pocketnav.venue.walk import STAIR_REACH_S, Walk
 
 FloatArray = NDArray[np.float64]
 
@@ -77,10 +77,10 @@ def incremental_ok(venue: Venue, method: str) -> bool:
     """Whether the venue method runs incrementally: ``pdr``, ``pdr-hde``, and ``fused`` with an
     unbounded kNN search (a bounded one centres each epoch's search on a second, dead-reckoning
     filter; ``knn``, ``wls`` and that case re-run the batch pipeline after each batch), in a venue
-    whose step model is the yaw and one length per step: a venue with a stair-step length factor
-    (:attr:`Venue.stair_factor`, read from 7 s of pressure before each step) or a blended heading
-    (:attr:`Venue.heading_tau_s`) re-runs the batch pipeline too, until the window carries them."""
-    if venue.stair_factor != 1.0 or venue.heading_tau_s > 0:
+    whose step heading is the yaw: a blended heading (:attr:`Venue.heading_tau_s`, a filter
+    state the window does not carry) re-runs the batch pipeline too. The stair-step length factor
+    is applied in the window, which keeps the stair test's reach of pressure before each step."""
+    if venue.heading_tau_s > 0:
         return False
     return method in INCREMENTAL and (method != "fused"
                                       or not math.isfinite(venue.params.knn_radius_m))
@@ -129,7 +129,8 @@ class VenueIncremental:
         self.maps = fp.maps() if (method == "fused" and fp is not None) else {}
         self.windows = None if fp is None or None not in self.maps else \
             dict(sorted((k, float(v)) for k, v in fp.windows_s.items()))
-        self.margin_s = max([MARGIN_S] + [w + 2.0 for w in (self.windows or {}).values()])
+        self.margin_s = max([MARGIN_S, STAIR_REACH_S + 0.5]
+                            + [w + 2.0 for w in (self.windows or {}).values()])
         self.win: dict[str, tuple[int, _Rows]] = {}  # tag -> (global index of its first row, rows)
         self.times: dict[str, list[float]] = {}  # tag -> each row's time (SensorTs for the IMU)
         self._offsets: dict[float, int] = {}  # AppTs - SensorTs of each ACCE line: a count per
@@ -311,7 +312,10 @@ class VenueIncremental:
         pk, w = norm_peak_steps(lp, cfg)
         t_st = tg[pk]
         k, off = self.venue.pdr_for(walk.device)
-        return t_st, k * w, yaw_at(ori, t_st) + off
+        length = k * w
+        if self.venue.stair_factor != 1.0:  # as Walk.steps_with
+            length = np.where(walk.stairs_at(t_st), self.venue.stair_factor * length, length)
+        return t_st, length, yaw_at(ori, t_st) + off
 
     def _floors(self, walk: Walk, t: FloatArray) -> NDArray[np.int64]:
         """The barometric floor at times ``t`` (as ``baro_floors``, from the pressure at the

@@ -33,6 +33,9 @@ smoothing window before the step so that no later sample is read (causal). On th
 logfiles this flags at most 6 % of the steps of any level walk (median 0; a 2 s window flagged
 13-40 %) and 56-76 % of the steps between two presses on different floors (which include the
 landings)."""
+STAIR_REACH_S = STAIR_WINDOW_S + PRESSURE_SMOOTH_S
+"""How far before a step the stair test reads the pressure (its window, half a smoothing window
+before the step, and the median's half window at the far end)."""
 
 
 @dataclass
@@ -120,12 +123,19 @@ class Walk:
         """Which steps are stair steps (:data:`STAIR_RATE_HPA_S`; none without a barometer),
         computed once."""
         if self._stairs is None:
-            t = self.steps_t_s - 0.5 * PRESSURE_SMOOTH_S
-            p1 = self.pressure_at(t)
-            p0 = self.pressure_at(t - STAIR_WINDOW_S)
-            self._stairs = np.zeros(len(t), bool) if p1 is None or p0 is None else \
-                np.abs(p1 - p0) > STAIR_RATE_HPA_S * STAIR_WINDOW_S
+            self._stairs = self.stairs_at(self.steps_t_s)
         return self._stairs
+
+    def stairs_at(self, t_s: FloatArray) -> NDArray[np.bool_]:
+        """Whether a step at each time ``t_s`` is a stair step (:data:`STAIR_RATE_HPA_S`; none
+        without a barometer). It reads the pressure of the :data:`STAIR_REACH_S` before the step
+        only (the live tracker's window keeps that much)."""
+        t = np.asarray(t_s, dtype=float) - 0.5 * PRESSURE_SMOOTH_S
+        p1 = self.pressure_at(t)
+        p0 = self.pressure_at(t - STAIR_WINDOW_S)
+        if p1 is None or p0 is None:
+            return np.zeros(len(t), bool)
+        return np.asarray(np.abs(p1 - p0) > STAIR_RATE_HPA_S * STAIR_WINDOW_S)
 
     def vectors(self, windows_s: dict[str, float]) -> EpochRss:
         """Causal per-epoch RSS vectors with these windows (computed once, then cached)."""
