@@ -30,6 +30,7 @@ Placement
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -57,10 +58,20 @@ class HandheldConfig:
 HANDHELD = HandheldConfig()
 
 
-def _butter_lowpass(x: FloatArray, fs_hz: float, fc_hz: float) -> FloatArray:
-    from scipy.signal import butter, filtfilt
+@lru_cache(maxsize=8)
+def _butter_ba(fs_hz: float, fc_hz: float) -> tuple[FloatArray, FloatArray]:
+    """The 2nd-order Butterworth low-pass's coefficients, designed once per rate and cut-off
+    (the live tracker filters a window after every batch)."""
+    from scipy.signal import butter
 
     b, a = butter(2, fc_hz / (0.5 * fs_hz))
+    return np.asarray(b), np.asarray(a)
+
+
+def _butter_lowpass(x: FloatArray, fs_hz: float, fc_hz: float) -> FloatArray:
+    from scipy.signal import filtfilt
+
+    b, a = _butter_ba(fs_hz, fc_hz)
     pad = min(3 * max(len(a), len(b)), len(x) - 1)
     return np.asarray(filtfilt(b, a, x, axis=0, padlen=pad))
 
@@ -74,23 +85,22 @@ def handheld_steps(imu: ImuLog, config: HandheldConfig = HANDHELD) -> dict[str, 
         ``t_s`` (S,) step times, ``weinberg`` (S,) ``(a_max - a_min)^(1/4)`` (m^(1/4) s^(-1/2)),
         ``grid_t_s`` / ``norm_lp_mps2`` (the filtered norm, for figures).
     """
-    fs = config.resample_hz
-    tg = np.arange(imu.t_s[0], imu.t_s[-1], 1.0 / fs)
-    norm = np.interp(tg, imu.t_s, np.linalg.norm(imu.acc_b_mps2, axis=1))
-    lp = _butter_lowpass(norm, fs, config.step_lowpass_hz) if len(tg) > 12 else norm
-    pk, w = norm_peak_steps(lp, config)
+    tg = np.arange(imu.t_s[0], imu.t_s[-1], 1.0 / config.resample_hz)
+    pk, w, lp = grid_steps(imu, tg, config)
     return {"t_s": tg[pk], "weinberg": w, "grid_t_s": tg, "norm_lp_mps2": lp}
 
 
-def norm_peak_steps(lp: FloatArray, config: HandheldConfig = HANDHELD
-                    ) -> tuple[NDArray[np.intp], FloatArray]:
-    """The steps of a low-passed acceleration norm on the ``config.resample_hz`` grid: the peak
-    indices and each peak's Weinberg factor ``(a_max - a_min)^(1/4)`` (the minimum since the
-    previous peak, or over the second before the first); the batch's and the live tracker's one
-    step rule."""
+def grid_steps(imu: ImuLog, tg: FloatArray, config: HandheldConfig = HANDHELD
+               ) -> tuple[NDArray[np.intp], FloatArray, FloatArray]:
+    """The steps on the ``config.resample_hz`` grid ``tg``: the acceleration norm interpolated
+    onto it and low-passed (zero phase), its peak indices and each peak's Weinberg factor
+    ``(a_max - a_min)^(1/4)`` (the minimum since the previous peak, or over the second before
+    the first), and the low-passed norm; the batch's and the live tracker's one step rule."""
     from scipy.signal import find_peaks
 
     fs = config.resample_hz
+    norm = np.interp(tg, imu.t_s, np.linalg.norm(imu.acc_b_mps2, axis=1))
+    lp = _butter_lowpass(norm, fs, config.step_lowpass_hz) if len(tg) > 12 else norm
     pk, _ = find_peaks(lp - GRAVITY_MPS2, height=config.min_peak_mps2,
                        prominence=config.min_prominence_mps2,
                        distance=max(int(round(config.min_step_s * fs)), 1))
@@ -98,7 +108,7 @@ def norm_peak_steps(lp: FloatArray, config: HandheldConfig = HANDHELD
     for j, p in enumerate(pk):
         lo = pk[j - 1] if j else max(p - int(fs), 0)
         w[j] = max(lp[p] - lp[lo:p + 1].min(), 0.0) ** 0.25
-    return pk, w
+    return pk, w, lp
 
 
 def gravity_direction(imu: ImuLog, config: HandheldConfig = HANDHELD) -> FloatArray:

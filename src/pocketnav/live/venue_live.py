@@ -49,7 +49,7 @@ from numpy.typing import NDArray
 
 from pocketnav.errors import InputError
 from pocketnav.fusion.venue_ekf import FIX, STEP, run_venue_ekf
-from pocketnav.imu.handheld import HANDHELD, norm_peak_steps, yaw_at
+from pocketnav.imu.handheld import HANDHELD, grid_steps, yaw_at
 from pocketnav.readers._getsensordata_lines import _Rows
 from pocketnav.readers.getsensordata import session_from_rows
 from pocketnav.rss.fingerprint import align_columns, epoch_rss
@@ -155,9 +155,6 @@ class VenueIncremental:
         self.last_peak_t = math.inf  # the newest final step (the next step's Weinberg factor
         # reaches back to it: the window keeps MARGIN_S before it too)
         self.n_updates = 0
-        from scipy.signal import butter
-
-        self._ba = butter(2, HANDHELD.step_lowpass_hz / (0.5 * HANDHELD.resample_hz))
 
     # ------------------------------------------------------------------------------ rows
     def _advance_rows(self, rows: dict[str, _Rows], n_rows: dict[str, int], t_keep: float
@@ -300,16 +297,7 @@ class VenueIncremental:
         tg = tg[(tg >= imu.t_s[0]) & (tg < imu.t_s[-1])]
         if not len(tg):
             return np.zeros(0), np.zeros(0), np.zeros(0)
-        from scipy.signal import filtfilt
-
-        norm = np.interp(tg, imu.t_s, np.linalg.norm(imu.acc_b_mps2, axis=1))
-        if len(tg) > 12:  # _butter_lowpass with its coefficients designed once
-            b, a = self._ba
-            lp = np.asarray(filtfilt(b, a, norm, axis=0,
-                                     padlen=min(3 * max(len(a), len(b)), len(norm) - 1)))
-        else:
-            lp = norm
-        pk, w = norm_peak_steps(lp, cfg)
+        pk, w, _ = grid_steps(imu, tg, cfg)
         t_st = tg[pk]
         k, off = self.venue.pdr_for(walk.device)
         length = k * w
