@@ -37,9 +37,9 @@ from typing import Any
 from pocketnav.csvio import atomic_write_text, file_sha256
 from pocketnav.errors import InputError
 from pocketnav.live import Tracker
-from pocketnav.live.tracker import load_source
 from pocketnav.model import PositioningModel
 from pocketnav.venue.model import Venue
+from pocketnav.venue.source import load_source
 
 SESSION_FORMAT = "pocketnav-live-session"
 SESSION_VERSION = 2
