@@ -158,9 +158,12 @@ class ImuLog(_Record):
 
     def slice_time(self, t0_s: float, t1_s: float) -> ImuLog:
         """Samples with ``t0_s <= t_s < t1_s``."""
-        m = (self.t_s >= t0_s) & (self.t_s < t1_s)
-        gyr = None if self.gyr_b_radps is None else self.gyr_b_radps[m]
-        return ImuLog(self.t_s[m], self.acc_b_mps2[m], gyr, self.device)
+        return self.take((self.t_s >= t0_s) & (self.t_s < t1_s))
+
+    def take(self, rows: Any) -> ImuLog:
+        """The samples ``rows`` selects (a slice, indices or a boolean mask), in order."""
+        gyr = None if self.gyr_b_radps is None else self.gyr_b_radps[rows]
+        return ImuLog(self.t_s[rows], self.acc_b_mps2[rows], gyr, self.device)
 
 
 @dataclass(frozen=True, eq=False)

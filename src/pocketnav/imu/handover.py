@@ -75,11 +75,6 @@ def rotation_angle_deg(mat_a: FloatArray, mat_b: FloatArray) -> float:
     return math.degrees(math.acos(min(1.0, max(-1.0, c))))
 
 
-def _sub(imu: ImuLog, i0: int, i1: int) -> ImuLog:
-    return ImuLog(imu.t_s[i0:i1], imu.acc_b_mps2[i0:i1],
-                  None if imu.gyr_b_radps is None else imu.gyr_b_radps[i0:i1], imu.device)
-
-
 def placement_groups(imu: ImuLog, config: ImuConfig, still: NDArray[np.bool_],
                      swinging: NDArray[np.bool_], gap_s: float = POCKET_CHANGE_GAP_S,
                      change_deg: float = CHANGE_ANGLE_DEG,
@@ -101,7 +96,7 @@ def placement_groups(imu: ImuLog, config: ImuConfig, still: NDArray[np.bool_],
         pl: Placement | None = None
         if float(np.sum(dt[i0:i1][swinging[i0:i1]])) >= min_walk_s:
             try:
-                pl = estimate_placement(_sub(imu, i0, i1), config, (still[i0:i1], swinging[i0:i1]))
+                pl = estimate_placement(imu.take(slice(i0, i1)), config, (still[i0:i1], swinging[i0:i1]))
             except InputError:
                 pl = None
         bouts.append((i0, i1, pl))

@@ -454,13 +454,13 @@ def _run_part(imu: ImuLog, i0: int, i1: int, still: NDArray[np.bool_], swinging:
     and its turn moves the pitch of either frame (on two joined ``sp_sw_har`` executions the
     handling completed the sit-down's rise into a "step" while seated)."""
     whole = i0 == 0 and i1 == len(imu)
-    sub = imu if whole else _slice(imu, i0, i1)
+    sub = imu if whole else imu.take(slice(i0, i1))
     st, sw = (still, swinging) if whole else (still[i0:i1], swinging[i0:i1])
     pl = estimate_placement(sub, config, (st, sw)) if placement is None else placement
     # the virtual IMU in the UKF frame u, in one rotation (body -> thigh -> u)
     mat_ub = MAT_UT @ pl.mat_tb
     j0 = i0 - 1 if prev is not None and imu.gyr_b_radps is not None else i0
-    run = sub if j0 == i0 else _slice(imu, j0, i1)
+    run = sub if j0 == i0 else imu.take(slice(j0, i1))
     virt_u = ImuLog(run.t_s, rotate_rows(run.acc_b_mps2, mat_ub),
                     None if run.gyr_b_radps is None else rotate_rows(run.gyr_b_radps, mat_ub),
                     run.device)
@@ -505,11 +505,6 @@ def _cycles_within_walking(cycles: Cycles, t_s: FloatArray, swinging: NDArray[np
         keep &= cycles.t_max_s <= ts[-1]
     return Cycles(cycles.i_max[keep], cycles.i_min[keep], cycles.t_max_s[keep], cycles.t_min_s[keep],
                   cycles.delta_pitch_rad[keep], cycles.from_rest[keep])
-
-
-def _slice(imu: ImuLog, i0: int, i1: int) -> ImuLog:
-    return ImuLog(imu.t_s[i0:i1], imu.acc_b_mps2[i0:i1],
-                  None if imu.gyr_b_radps is None else imu.gyr_b_radps[i0:i1], imu.device)
 
 
 def _concat_attitude(atts: list[ThighAttitude]) -> ThighAttitude:

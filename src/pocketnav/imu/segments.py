@@ -86,8 +86,7 @@ def pocket_segments(imu: ImuLog, config: ImuConfig = ImuConfig(),
         sel = (t >= a) & ((t <= b) if last else (t < b))
         walk_s = float(np.sum(dt[sel & swinging]))
         idx = np.flatnonzero(sel)
-        sub = ImuLog(t[idx], imu.acc_b_mps2[idx],
-                     None if imu.gyr_b_radps is None else imu.gyr_b_radps[idx], imu.device)
+        sub = imu.take(idx)
         try:
             res = run_imu(sub, (0.0, 0.0, 0.0), config=config)
             pocket = res.pocket if res.pocket is not None else _unknown("no pocket detected")
