@@ -374,27 +374,30 @@ def _one_se(errs: dict[tuple[Any, ...], list[tuple[str, dict[str, Any]]]],
 
 
 def _folds(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGrid, base: VenueEkfParams
-           ) -> list[tuple[str, Venue, list[Walk]]]:
-    """Per route: the route, the venue of the other routes (the first window and ``k``; only the
-    fingerprints depend on them) and the route's walks."""
+           ) -> list[tuple[str, list[Walk], Venue, list[Walk]]]:
+    """Per route: the route, the other routes' walks, their venue (the first window and ``k``;
+    only the fingerprints depend on them) and the route's walks."""
     out = []
     for r in sorted(set(labels)):
         train = [w for w, lab in zip(walks, labels, strict=True) if lab != r]
         test = [w for w, lab in zip(walks, labels, strict=True) if lab == r]
-        out.append((r, venue_from(train, dict(grid.windows[0]), grid.k[0], base), test))
+        out.append((r, train, venue_from(train, dict(grid.windows[0]), grid.k[0], base), test))
     return out
 
 
 def choose_heading_tau(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGrid,
-                       base: VenueEkfParams = VenueEkfParams()) -> dict[str, Any]:
+                       base: VenueEkfParams = VenueEkfParams(),
+                       folds: Sequence[tuple[str, list[Walk], Venue, list[Walk]]] | None = None
+                       ) -> dict[str, Any]:
     """The first stage of :func:`choose_settings`: the step heading's blend time constant
     (``grid.heading_tau_s``), chosen by the same leave-route-out and one-standard-error rule on
     the dead reckoning alone (no radio: every step-model setting, building-direction gate and
     corridor gate, crossed with every time constant). The blend acts on the steps only, and the
-    radio rows would multiply the search by the number of time constants."""
+    radio rows would multiply the search by the number of time constants. ``folds``: the folds
+    of the leave-route-out (:func:`_folds`), when the caller has built them already."""
     rts = sorted(set(labels))
     errs: dict[tuple[Any, ...], list[tuple[str, dict[str, Any]]]] = {}
-    for r, fold, test in _folds(walks, labels, grid, base):
+    for r, _, fold, test in folds or _folds(walks, labels, grid, base):
         for w, tau in product(test, grid.heading_tau_s):
             t0, p0, _ = start_of(w)
             vt = replace(fold, heading_tau_s=tau)
@@ -424,17 +427,17 @@ def choose_settings(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGri
     """Leave-route-out choice of the fused filter's settings (module docstring): first the
     heading blend (:func:`choose_heading_tau`), then every other setting with it."""
     rts = sorted(set(labels))
-    heading = choose_heading_tau(walks, labels, grid, base)
+    folds = _folds(walks, labels, grid, base)  # built once for both stages
+    heading = choose_heading_tau(walks, labels, grid, base, folds)
     tau = heading["heading_tau_s"]
     errs: dict[tuple[Any, ...], list[tuple[str, dict[str, Any]]]] = {}  # (route, errors) per walk
-    for r, fold, test in _folds(walks, labels, grid, base):
+    for r, train, fold, test in folds:
         fold = replace(fold, heading_tau_s=tau)
         priors: dict[str, Any] = {}  # per fold: the prior depends on the training venue only
         # everything but the fingerprints is the same for every window of the fold
         for win in grid.windows:
             fp = fold.fingerprints if win == grid.windows[0] else \
-                fingerprints([w for w, lab in zip(walks, labels, strict=True) if lab != r],
-                             dict(win), grid.k[0])
+                fingerprints(train, dict(win), grid.k[0])
             if fp is None:
                 continue
             for k in grid.k:
