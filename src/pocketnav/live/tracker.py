@@ -71,7 +71,7 @@ from pocketnav.records import Anchors, Trajectory
 from pocketnav.session import Session
 from pocketnav.venue.model import Venue
 from pocketnav.venue.source import load_source
-from pocketnav.venue.track import CAUSAL, METHODS, OUTPUT_HZ, output_grid, sample, track_events
+from pocketnav.venue.track import CAUSAL, METHODS, output_grid, output_times, sample, track_events
 from pocketnav.venue.walk import prepare
 
 CHECKPOINT_FORMAT = "pocketnav-live-checkpoint"
@@ -441,8 +441,7 @@ class Tracker:
         if isinstance(self._result, VenueIncremental):
             ev = self._result.events()
             t0 = float(ev["t_s"][0])
-            t1 = max(float(self.t_last_s or t0), t0)
-            sm = sample(ev, t0 + np.arange(int(np.floor((t1 - t0) * OUTPUT_HZ)) + 1) / OUTPUT_HZ)
+            sm = sample(ev, output_times(t0, float(self.t_last_s or t0)))
             return Trajectory(sm["t_s"], sm["xy_m"][:, 0], sm["xy_m"][:, 1], self.method,
                               cov_m2=sm["cov_m2"], extra={"floor": sm["floor"].astype(float)})
         if isinstance(self.source, Venue):

@@ -250,8 +250,13 @@ def sample(events: dict[str, Any], t_grid: FloatArray) -> dict[str, Any]:
 def output_grid(walk: Walk) -> FloatArray:
     """The 2 Hz output times from the start to the end of the recording."""
     t0, _, _ = start_of(walk)
-    t1 = max(walk.session.t_end_s, t0)
-    return np.asarray(t0 + np.arange(int(np.floor((t1 - t0) * OUTPUT_HZ)) + 1) / OUTPUT_HZ)
+    return output_times(t0, walk.session.t_end_s)
+
+
+def output_times(t0_s: float, t1_s: float) -> FloatArray:
+    """The :data:`OUTPUT_HZ` output times from ``t0_s`` to ``t1_s`` (at least ``t0_s``)."""
+    t1 = max(t1_s, t0_s)
+    return np.asarray(t0_s + np.arange(int(np.floor((t1 - t0_s) * OUTPUT_HZ)) + 1) / OUTPUT_HZ)
 
 
 def track_walk(walk: Walk, venue: Venue, method: str,
@@ -265,5 +270,5 @@ def track_walk(walk: Walk, venue: Venue, method: str,
                       extra={"floor": s["floor"].astype(float)})
 
 
-__all__ = ["METHODS", "CAUSAL", "OUTPUT_HZ", "track_walk", "track_events", "filter_events",
+__all__ = ["METHODS", "CAUSAL", "OUTPUT_HZ", "output_times", "track_walk", "track_events", "filter_events",
            "sample", "output_grid", "knn_fixes", "baro_floors", "start_of"]
