@@ -52,10 +52,10 @@ from pocketnav.fusion.venue_ekf import FIX, STEP, run_venue_ekf
 from pocketnav.imu.handheld import HANDHELD, grid_steps, yaw_at
 from pocketnav.readers._getsensordata_lines import _Rows
 from pocketnav.readers.getsensordata import session_from_rows
-from pocketnav.rss.fingerprint import align_columns, epoch_rss
+from pocketnav.rss.fingerprint import epoch_rss
 from pocketnav.session import Session
 from pocketnav.venue.model import Venue
-from pocketnav.venue.track import straight_steps
+from pocketnav.venue.track import knn_by_floor, straight_steps
 from pocketnav.venue.walk import STAIR_REACH_S, Walk
 
 FloatArray = NDArray[np.float64]
@@ -333,17 +333,7 @@ class VenueIncremental:
             t, rss, cols = v.t_s[sel], v.rss_dbm[sel], v.transmitters
         tt = np.unique(np.concatenate([t, step_t[step_t > lo]]))
         floors = self._floors(walk, tt)
-        fl = floors[np.searchsorted(tt, t)]
-        xy = np.full((len(t), 2), np.nan)
-        for g in sorted(set(fl.tolist())):
-            m = self.maps.get(g, self.maps[None])
-            rows = fl == g
-            assert m.transmitters_ is not None
-            q = align_columns(rss[rows], cols, m.transmitters_)
-            heard = np.isfinite(q).any(axis=1)
-            idx = np.flatnonzero(rows)[heard]
-            if len(idx):
-                xy[idx] = m.predict(q[heard], centers_m=None, radius_m=float("inf"))[0]
+        xy, _, _ = knn_by_floor(self.maps, t, rss, cols, floors[np.searchsorted(tt, t)])
         ok = np.isfinite(xy[:, 0])
         return t[ok], xy[ok], tt, floors
 

@@ -36,6 +36,7 @@ covariance.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import replace
 from typing import Any
 
@@ -112,6 +113,22 @@ def knn_fixes(walk: Walk, venue: Venue, maps: dict[int | None, FingerprintMap],
     t = v.t_s[after]
     rss = v.rss_dbm[after]
     fl = baro_floors(walk, venue, t) if floors == "baro" else None
+    xy, fo, sp = knn_by_floor(maps, t, rss, v.transmitters, fl, prior, radius_m)
+    ok = np.isfinite(xy[:, 0])
+    if fl is not None:
+        fo = fl
+    return (t[ok], xy[ok], fo[ok], sp[ok]) if spread else (t[ok], xy[ok], fo[ok])
+
+
+def knn_by_floor(maps: dict[int | None, FingerprintMap], t: FloatArray, rss: FloatArray,
+                 transmitters: Sequence[str], fl: NDArray[np.int64] | None,
+                 prior: tuple[FloatArray, FloatArray] | None = None,
+                 radius_m: float = float("inf")) -> tuple[FloatArray, NDArray[np.int64],
+                                                          FloatArray]:
+    """kNN positions, floors and spreads of the epochs ``t`` (their RSS rows over
+    ``transmitters``; NaN where nothing the map knows is heard): each epoch queries the map of its
+    floor ``fl`` (all floors' map when that floor has none, or when ``fl`` is None), searching
+    within ``radius_m`` of the ``prior``'s latest position at or before it (:func:`knn_fixes`)."""
     xy = np.full((len(t), 2), np.nan)
     fo = np.zeros(len(t), np.int64)
     sp = np.full(len(t), np.nan)
@@ -120,7 +137,7 @@ def knn_fixes(walk: Walk, venue: Venue, maps: dict[int | None, FingerprintMap],
         m = maps.get(g, maps[None])  # a floor without a map of its own: all floors'
         rows = np.ones(len(t), bool) if g is None else fl == g  # type: ignore[comparison-overlap]
         assert m.transmitters_ is not None
-        q = align_columns(rss[rows], v.transmitters, m.transmitters_)
+        q = align_columns(rss[rows], transmitters, m.transmitters_)
         heard = np.isfinite(q).any(axis=1)
         idx = np.flatnonzero(rows)[heard]
         if len(idx):
@@ -130,10 +147,7 @@ def knn_fixes(walk: Walk, venue: Venue, maps: dict[int | None, FingerprintMap],
                 centers = prior[1][j]
             p, f, sd = m.predict(q[heard], centers_m=centers, radius_m=radius_m)
             xy[idx], fo[idx], sp[idx] = p, f, sd
-    ok = np.isfinite(xy[:, 0])
-    if fl is not None:
-        fo = fl
-    return (t[ok], xy[ok], fo[ok], sp[ok]) if spread else (t[ok], xy[ok], fo[ok])
+    return xy, fo, sp
 
 
 STRAIGHT_STEPS = 3
