@@ -55,7 +55,7 @@ from pocketnav.readers.getsensordata import session_from_rows
 from pocketnav.rss.fingerprint import epoch_rss
 from pocketnav.session import Session
 from pocketnav.venue.model import Venue
-from pocketnav.venue.track import knn_by_floor, straight_steps
+from pocketnav.venue.track import knn_by_floor, merge_events, straight_steps
 from pocketnav.venue.walk import STAIR_REACH_S, Walk
 
 FloatArray = NDArray[np.float64]
@@ -347,20 +347,11 @@ class VenueIncremental:
         m = (t_st > lo) & (t_st <= hi)
         f_t, f_xy, tt, floors = fixes
         mf = (f_t > lo) & (f_t <= hi)
-        ft, fxy = f_t[mf], f_xy[mf]
-        n_s, n_f = int(m.sum()), len(ft)
-        psi = np.concatenate([psi_st[m], np.zeros(n_f)])
         hist = np.concatenate([psi_prev[-2:], psi_st[m]])
-        straight = np.concatenate([straight_steps(hist)[len(psi_prev[-2:]):],
-                                   np.zeros(n_f, bool)])
-        t = np.concatenate([t_st[m], ft])
-        order = np.argsort(t, kind="stable")
-        ev = {"t_s": t, "kind": np.concatenate([np.full(n_s, STEP), np.full(n_f, FIX)]
-                                               ).astype(np.int64),
-              "step_len_m": np.concatenate([len_st[m], np.zeros(n_f)]), "step_psi_rad": psi,
-              "fix_xy": np.vstack([np.zeros((n_s, 2)), fxy.reshape(-1, 2)]),
-              "straight": straight}
-        ev = {k: v[order] for k, v in ev.items()}
+        merged = merge_events(t_st[m], len_st[m], psi_st[m],
+                              straight_steps(hist)[len(psi_prev[-2:]):], f_t[mf], f_xy[mf])
+        ev = dict(zip(("t_s", "kind", "step_len_m", "step_psi_rad", "fix_xy", "straight"), merged,
+                      strict=True))
         ev["floor"] = floors[np.searchsorted(tt, ev["t_s"])]
         return ev
 

@@ -175,14 +175,25 @@ def _events(walk: Walk, venue: Venue, t0: float, fix_t: FloatArray, fix_xy: Floa
     t_st, len_st, psi_st = walk.steps_with(*venue.pdr_for(walk.device), venue.stair_factor,
                                            venue.heading_tau_s)
     st = t_st > t0
-    n_s, n_f = int(st.sum()), len(fix_t)
-    t = np.concatenate([t_st[st], fix_t])
+    return merge_events(t_st[st], len_st[st], psi_st[st], straight_steps(psi_st[st]), fix_t,
+                        fix_xy)
+
+
+def merge_events(t_st: FloatArray, len_st: FloatArray, psi_st: FloatArray,
+                 straight_st: NDArray[np.bool_], fix_t: FloatArray, fix_xy: FloatArray
+                 ) -> tuple[FloatArray, NDArray[np.int64], FloatArray, FloatArray, FloatArray,
+                            NDArray[np.bool_]]:
+    """Steps (times, lengths, headings, straight flags) and fixes (times, positions) as the venue
+    EKF's time-ordered events: times, kinds, step lengths, step headings, fix positions, straight
+    flags (a step before a fix at the same time)."""
+    n_s, n_f = len(t_st), len(fix_t)
+    t = np.concatenate([t_st, fix_t])
     kind = np.concatenate([np.full(n_s, STEP), np.full(n_f, FIX)]).astype(np.int64)
-    length = np.concatenate([len_st[st], np.zeros(n_f)])
-    psi = np.concatenate([psi_st[st], np.zeros(n_f)])
-    xy = np.vstack([np.zeros((n_s, 2)), fix_xy.reshape(-1, 2)])
-    straight = np.concatenate([straight_steps(psi[:n_s]), np.zeros(n_f, bool)])
-    order = np.argsort(t, kind="stable")  # a step before a fix at the same time
+    length = np.concatenate([len_st, np.zeros(n_f)])
+    psi = np.concatenate([psi_st, np.zeros(n_f)])
+    xy = np.vstack([np.zeros((n_s, 2)), np.asarray(fix_xy).reshape(-1, 2)])
+    straight = np.concatenate([straight_st, np.zeros(n_f, bool)])
+    order = np.argsort(t, kind="stable")
     return t[order], kind[order], length[order], psi[order], xy[order], straight[order]
 
 
