@@ -50,6 +50,16 @@ def nearest_reachable(free: NDArray[np.uint8], lay: int, x0: float, y0: float, x
     """The point of a ``grid_m`` lattice within ``radius_m`` around (x, y) nearest to it that is
     walkable and that (x0, y0) reaches under the wall rule; ``found`` False (and (x0, y0)) when
     there is none."""
+    return nearest_on_lattice(free, lay, x0, y0, x, y, ox, oy, c, radius_m, grid_m, True)
+
+
+@njit(cache=True)
+def nearest_on_lattice(free: NDArray[np.uint8], lay: int, x0: float, y0: float, x: float,
+                       y: float, ox: float, oy: float, c: float, radius_m: float, grid_m: float,
+                       reach: bool) -> tuple[float, float, bool]:
+    """The point of a ``grid_m`` lattice within ``radius_m`` around (x, y) nearest to it that is
+    walkable and, with ``reach``, that (x0, y0) reaches under the wall rule (the first in lattice
+    order among equals); ``found`` False (and (x0, y0)) when there is none."""
     m = int(np.ceil(radius_m / grid_m))
     best = np.inf
     bx, by = x0, y0
@@ -59,8 +69,8 @@ def nearest_reachable(free: NDArray[np.uint8], lay: int, x0: float, y0: float, x
             if d2 > radius_m * radius_m or d2 >= best:
                 continue
             cx, cy = x + a * grid_m, y + b * grid_m
-            if cell_free(free, lay, cx, cy, ox, oy, c) and step_ok(free, lay, x0, y0, cx, cy, ox,
-                                                                   oy, c):
+            if cell_free(free, lay, cx, cy, ox, oy, c) and (
+                    not reach or step_ok(free, lay, x0, y0, cx, cy, ox, oy, c)):
                 best, bx, by = d2, cx, cy
     return bx, by, bool(np.isfinite(best))
 
@@ -74,7 +84,6 @@ def match_track(xy: FloatArray, lay: NDArray[np.int64], free: NDArray[np.uint8],
     the nearest walkable candidate; else it stays. NaN rows stay NaN and restart the chain."""
     n = xy.shape[0]
     out = xy.copy()
-    m = int(np.ceil(radius_m / grid_m))
     have = False
     px, py, pl = 0.0, 0.0, -1
     for k in range(n):
@@ -86,25 +95,14 @@ def match_track(xy: FloatArray, lay: NDArray[np.int64], free: NDArray[np.uint8],
         if cell_free(free, L, x, y, ox, oy, c) and (
                 not chain or step_ok(free, L, px, py, x, y, ox, oy, c)):
             out[k, 0], out[k, 1] = x, y
-        else:
-            best_r, best_f = np.inf, np.inf
-            rx, ry, fx, fy = x, y, x, y
-            for a in range(-m, m + 1):
-                for b in range(-m, m + 1):
-                    d2 = (a * grid_m) ** 2 + (b * grid_m) ** 2
-                    if d2 > radius_m * radius_m:
-                        continue
-                    cx, cy = x + a * grid_m, y + b * grid_m
-                    if not cell_free(free, L, cx, cy, ox, oy, c):
-                        continue
-                    if d2 < best_f:
-                        best_f, fx, fy = d2, cx, cy
-                    if d2 < best_r and (not chain or step_ok(free, L, px, py, cx, cy, ox, oy, c)):
-                        best_r, rx, ry = d2, cx, cy
-            if np.isfinite(best_r):
-                out[k, 0], out[k, 1] = rx, ry
-            elif np.isfinite(best_f):
-                out[k, 0], out[k, 1] = fx, fy
+        else:  # the nearest reachable lattice point, else the nearest walkable one, else stay
+            bx, by, ok = nearest_on_lattice(free, L, px, py, x, y, ox, oy, c, radius_m, grid_m,
+                                            chain)
+            if not ok and chain:
+                bx, by, ok = nearest_on_lattice(free, L, px, py, x, y, ox, oy, c, radius_m,
+                                                grid_m, False)
+            if ok:
+                out[k, 0], out[k, 1] = bx, by
         px, py, pl = out[k, 0], out[k, 1], L
         have = True
     return out
