@@ -4,8 +4,8 @@
   placement with a positive definite covariance, the streaming class reproduces it bit for bit, the
   biases are never learned while WALKING or TURNING, and the thigh swing it tracks has a gait
   frequency.
-- ``oxford_steps`` (accelerometer only, front pocket, foot-switch truth): the accelerometer-only tilt
-  swings once per two true steps (one thigh cycle per stride).
+- ``oxford_steps`` (accelerometer only, front and back pockets, foot-switch truth): the
+  accelerometer-only tilt swings once per two true steps (one thigh cycle per stride).
 """
 
 from __future__ import annotations
@@ -77,16 +77,21 @@ def test_streaming_equals_batch_on_a_real_recording(sp_executions):
     assert np.array_equal(xs[:, 4:], att.bias_radps)
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="issue 18, measured (a property of the recording, not of the filter): in the back pocket of Samsung_Carmelo_Hard_BackPocket_1 the accelerometer tilt swings at 1.810 Hz at 1.799 steps/s, i.e. once per STEP (the phone tilts with the pelvis at every heel strike), while Pixel_Jamie_Hard_BackPocket_1 (0.950 Hz at 1.901 steps/s) and the front walks (1.00-1.04 x the stride rate) swing once per stride; the step detector copes through the stride band (imu.gait, +1.27 % on that walk), so the once-per-stride model this asserts holds for front pockets only (docs/imu.md)")
 def test_accel_only_tilt_swings_once_per_stride_on_oxford_steps():
+    """Issue 18. Was a strict expected failure: with one 3 Hz pass the tilt of
+    Samsung_Carmelo_Hard_BackPocket_1 swung at 1.810 Hz at 1.799 steps/s (once per STEP). Not a
+    rotation: on sp_sw_har the gyro-integrated thigh pitch peaks at the stride frequency in all 95
+    executions, the 3 Hz tilt at the step frequency in 30, and the tilt's difference from the gyro
+    angle peaks at the step frequency in 64 (linear acceleration). The default gravity estimate
+    (3 passes at 2 Hz, chosen against the gyro, scripts/imu_accel_tilt.py) swings at 0.908 Hz
+    there; now every walk is checked (was the first four)."""
     from pocketnav.datasets import oxford_steps
 
     root = data_dir("oxford_steps")
     infos = oxford_steps.discover(root)
     assert infos
     checked = 0
-    for info in infos[:4]:
+    for info in infos:
         walk = oxford_steps.load(info)
         att = attitude_from_accel(walk.imu)
         steps = walk.truth_step_t_s
@@ -98,4 +103,4 @@ def test_accel_only_tilt_swings_once_per_stride_on_oxford_steps():
         print(f"{info.walk_id}: tilt swing {f_hz:.3f} Hz, true steps {step_rate:.3f} /s")
         assert f_hz == pytest.approx(step_rate / 2.0, rel=0.1), info.walk_id
         checked += 1
-    assert checked > 0
+    assert checked == len(infos)

@@ -536,39 +536,57 @@ def estimate_attitude(imu: ImuLog, config: AttitudeConfig = AttitudeConfig(), *,
         n_jitter=int(n_jit))
 
 
-def attitude_from_accel(imu: ImuLog, cutoff_hz: float = 3.0, *, mat_sb: ArrayLike | None = None,
-                        config: AttitudeConfig = AttitudeConfig()) -> Attitude:
+GRAVITY_CUTOFF_HZ, GRAVITY_PASSES = 2.0, 3
+"""Default gravity estimate of :func:`attitude_from_accel`: 3 zero-phase passes at 2 Hz (gain 0.58
+at a 0.9 Hz stride, 0.17 at a 1.8 Hz step), chosen against the gyro-integrated thigh pitch of the
+95 ``sp_sw_har`` executions (docs/imu.md, "accelerometer-only tilt", scripts/imu_accel_tilt.py)."""
+
+
+def attitude_from_accel(imu: ImuLog, cutoff_hz: float | None = None, *, mat_sb: ArrayLike | None = None,
+                        config: AttitudeConfig = AttitudeConfig(), passes: int | None = None) -> Attitude:
     """Roll and pitch from the accelerometer alone (recordings without a gyroscope).
 
-    The specific force is low-pass filtered (a first-order filter with time constant
-    ``1 / (2 pi cutoff_hz)`` using each sample's own dt, run forward and backward: zero phase,
-    second-order roll-off, no resampling of the irregular clock), then
+    The specific force is low-pass filtered (``passes`` times a first-order filter with time
+    constant ``1 / (2 pi cutoff_hz)`` using each sample's own dt, run forward and backward: zero
+    phase, no resampling of the irregular clock), then
     ``roll = atan2(f_y, f_z)``, ``pitch = atan2(-f_x, hypot(f_y, f_z))`` as in the UKF's
-    measurement model. The thigh's own acceleration is at the swing frequency and is not removed
-    by the filter, so the swing amplitude is less accurate than with the gyroscope.
+    measurement model. The thigh's own and the hip's linear acceleration are not gravity: at the
+    step frequency they outweigh the thigh's rotation in a back pocket, which the default
+    (:data:`GRAVITY_CUTOFF_HZ`, :data:`GRAVITY_PASSES`) suppresses; the swing amplitude is still
+    less accurate than with the gyroscope.
 
     Parameters
     ----------
     imu : ImuLog
         Gyroscope not needed (ignored if present).
-    cutoff_hz : float
-        -3 dB frequency of each of the two passes, Hz. Default 3 (the thigh swings at ~1 Hz).
+    cutoff_hz : float, optional
+        -3 dB frequency of each pass, Hz. Default :data:`GRAVITY_CUTOFF_HZ`.
     mat_sb : (3, 3) float, optional
         Rotation applied to the specific force first (see :func:`estimate_attitude`).
     config : AttitudeConfig
         Only ``min_specific_force_mps2`` is used: samples whose filtered ``|f|`` is below it
         get NaN angles.
+    passes : int, optional
+        Zero-phase passes. Default :data:`GRAVITY_PASSES` when ``cutoff_hz`` is not given, else 1
+        (the step detector's accelerometer pitch, ``ImuConfig.acc_lowpass_hz``, whose thresholds
+        were chosen on one pass).
 
     Returns
     -------
     Attitude
         ``method="accel"``; yaw, biases, variances and NIS are NaN.
     """
+    n_pass = (GRAVITY_PASSES if cutoff_hz is None else 1) if passes is None else passes
+    if isinstance(n_pass, bool) or not isinstance(n_pass, int) or n_pass < 1:
+        raise ConfigError(f"attitude_from_accel: passes must be an integer >= 1, got {passes!r}")
+    cutoff_hz = GRAVITY_CUTOFF_HZ if cutoff_hz is None else cutoff_hz
     imu = _check_imu(imu, need_gyro=False)
     fc = _positive_float("cutoff_hz", cutoff_hz, "frequency > 0 Hz", ConfigError)
     acc = _rotate("acc", mat_sb, np.ascontiguousarray(imu.acc_b_mps2))
     t = np.ascontiguousarray(imu.t_s)
-    f = lowpass_zero_phase(t, acc, 1.0 / (2.0 * math.pi * fc))
+    f = acc
+    for _ in range(n_pass):
+        f = lowpass_zero_phase(t, f, 1.0 / (2.0 * math.pi * fc))
     roll, pitch = tilt_from_accel(f)
     weak = np.linalg.norm(f, axis=1) < config.min_specific_force_mps2
     roll[weak] = np.nan
