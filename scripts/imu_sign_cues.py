@@ -12,6 +12,13 @@ Prints, for each cue of :data:`pocketnav.imu.config.SIGN_CUES`:
 3. real ``oxford_steps`` (front pocket, accelerometer only): the step count errors per walk, and
    each cue's agreement with the seated posture where the walk has one.
 
+``--accel-only`` prints instead why the impact cue fails on accelerometer-only back pockets
+(issue 18): on ``sp_sw_har`` (gyroscope = the thigh's real rotation), the phase of the
+accelerometer-only thigh pitch (:func:`pocketnav.imu.attitude.attitude_from_accel`'s default
+gravity estimate) against the gyro-integrated pitch at the stride fundamental, per placement; and
+a candidate cue that does not use the pitch extrema, the sign of the impact-weighted forward
+specific force (:func:`forward_impact`), against the seated posture on both datasets.
+
 Everything is computed here; docs/imu.md quotes this script's output.
 """
 
@@ -145,10 +152,100 @@ def oxford(root: Path) -> None:
               f"impact agrees {pl.impact_sign_agrees} (log ratio {pl.impact_log_ratio:+.2f})")
 
 
+def _stride_phasors(t: np.ndarray, mask: np.ndarray, *xs: np.ndarray) -> list[complex]:
+    """Fourier coefficients at the stride fundamental (peak 0.6-1.3 Hz of the first signal) of
+    each signal on a 50 Hz grid, 2 s running mean removed, zero outside ``mask``."""
+    tg = np.arange(t[0], t[-1], 0.02)
+    mg = np.interp(tg, t, mask.astype(float)) > 0.5
+    grid = []
+    for x in xs:
+        xg = np.interp(tg, t, x)
+        xg = np.where(mg, xg - np.convolve(xg, np.ones(100) / 100, mode="same"), 0.0)
+        grid.append(xg)
+    f = np.fft.rfftfreq(8 * tg.size, 0.02)
+    s = np.abs(np.fft.rfft(grid[0] * np.hanning(tg.size), 8 * tg.size))
+    band = (f > 0.6) & (f < 1.3)
+    z = np.exp(-2j * np.pi * float(f[band][np.argmax(s[band])]) * tg)
+    return [complex(np.sum(g * z)) for g in grid]
+
+
+def forward_impact(imu, mat_tb: np.ndarray, config: ImuConfig) -> float:  # noqa: ANN001
+    """Impact-weighted mean of the forward specific force ``f_x`` (0.5 Hz high-passed, 0.1 s
+    running mean) over the not-still samples, in units of its RMS; weight: the 8 Hz high-passed
+    ``|f|`` energy, 5 Hz low-passed. Uses no pitch extremum."""
+    from scipy.signal import butter, sosfiltfilt
+
+    from pocketnav.imu.placement import lowpass, motion_masks, rotate_rows
+
+    t = imu.t_s
+    fs = 1.0 / float(np.median(np.diff(t)))
+    fx = rotate_rows(imu.acc_b_mps2, mat_tb)[:, 0]
+    fx = fx - lowpass(t, fx, 0.5)
+    e = sosfiltfilt(butter(2, config.impact_highpass_hz / (0.5 * fs), "high", output="sos"),
+                    np.linalg.norm(imu.acc_b_mps2, axis=1)) ** 2
+    still, _ = motion_masks(imu, config)
+    w = np.where(still, 0.0, lowpass(t, e, 5.0))
+    k = max(int(0.1 * fs), 1)
+    fxs = np.convolve(fx, np.ones(k) / k, mode="same")
+    return float(np.sum(w * fxs) / np.sum(w) / np.sqrt(np.mean(fx[~still] ** 2)))
+
+
+def accel_only(data: Path) -> None:
+    import math
+
+    from pocketnav.imu._kernels import lowpass_zero_phase
+    from pocketnav.imu.attitude import GRAVITY_CUTOFF_HZ, GRAVITY_PASSES
+    from pocketnav.imu.placement import _pitch_from_acc, motion_masks, rotate_rows
+
+    cfg = ImuConfig()
+    phase: dict[str, list[float]] = defaultdict(list)
+    fwd: dict[str, list[int]] = defaultdict(lambda: [0, 0, 0])
+    for info in sp_sw_har.discover(data / "sp_sw_har"):
+        imu = sp_sw_har.load(info).imu
+        pl = estimate_placement(imu, cfg)
+        t = imu.t_s
+        w = imu.gyr_b_radps @ pl.mat_tb[1]
+        th_g = np.concatenate([[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(t))])
+        f = np.ascontiguousarray(imu.acc_b_mps2)
+        for _ in range(GRAVITY_PASSES):
+            f = lowpass_zero_phase(np.ascontiguousarray(t), f, 1.0 / (2.0 * math.pi * GRAVITY_CUTOFF_HZ))
+        th_a = _pitch_from_acc(rotate_rows(f, pl.mat_tb))
+        still, _ = motion_masks(imu, cfg)
+        cg, ca = _stride_phasors(t, ~still, th_g, th_a)
+        phase[info.placement].append(float(np.degrees(np.angle(ca / cg))))
+        if pl.sign_cue == "seated":
+            a = fwd["sp_sw_har " + info.placement]
+            a[0] += 1
+            a[1] += bool(pl.impact_sign_agrees)
+            a[2] += forward_impact(imu, pl.mat_tb, cfg) > 0
+    print("sp_sw_har: phase of the accelerometer-only thigh pitch ahead of the gyro-integrated one at "
+          "the stride fundamental (deg)")
+    print("placement    n  median  |phase| > 60  |phase| > 90  range")
+    for p in sp_sw_har.PLACEMENTS:
+        ph = np.asarray(phase[p])
+        print(f"{p:<10} {ph.size:3d} {np.median(ph):+7.0f} {int(np.sum(np.abs(ph) > 60)):13d} "
+              f"{int(np.sum(np.abs(ph) > 90)):13d}  {ph.min():+.0f} .. {ph.max():+.0f}")
+    for w in oxford_steps.discover(data / "oxford_steps"):
+        imu = oxford_steps.load(w).imu
+        pl = estimate_placement(imu, cfg)
+        if pl.sign_cue == "seated":
+            a = fwd["oxford_steps " + ("back" if "BackPocket" in w.walk_id else "front")]
+            a[0] += 1
+            a[1] += bool(pl.impact_sign_agrees)
+            a[2] += forward_impact(imu, pl.mat_tb, cfg) > 0
+    print("\nagreement with the seated posture: impact cue (log ratio) / forward-impact candidate")
+    for k, (n, i, fi) in fwd.items():
+        print(f"  {k:<22} n {n:3d}  impact {i:3d}  forward impact {fi:3d}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", type=Path, default=(REPO / ".." / "shared" / "data").resolve())
+    ap.add_argument("--accel-only", action="store_true")
     args = ap.parse_args()
+    if args.accel_only:
+        accel_only(args.data)
+        return
     sp_agreement(args.data / "sp_sw_har")
     sp_pass(args.data / "sp_sw_har")
     sim_check()
