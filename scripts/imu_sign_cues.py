@@ -16,8 +16,13 @@ Prints, for each cue of :data:`pocketnav.imu.config.SIGN_CUES`:
 (issue 18): on ``sp_sw_har`` (gyroscope = the thigh's real rotation), the phase of the
 accelerometer-only thigh pitch (:func:`pocketnav.imu.attitude.attitude_from_accel`'s default
 gravity estimate) against the gyro-integrated pitch at the stride fundamental, per placement; and
-a candidate cue that does not use the pitch extrema, the sign of the impact-weighted forward
-specific force (:func:`forward_impact`), against the seated posture on both datasets.
+two candidate cues that do not use the pitch extrema, against the seated posture on both datasets
+(``sp_sw_har`` with its gyroscope and with the gyroscope dropped): the sign of the impact-weighted
+forward specific force (:func:`forward_impact`), and the step phase
+(:func:`pocketnav.imu.placement.step_phase_deg`: right when within 90 deg of a centre, the circular
+mean over the OTHER subjects' seated ``sp_sw_har`` executions; oxford walks use the mean over all
+of them). Also the all-data centre (:data:`pocketnav.imu.placement.STEP_PHASE_CENTRE_DEG`), and
+where each oxford walk's still "seated" samples lie in time.
 
 Everything is computed here; docs/imu.md quotes this script's output.
 """
@@ -34,13 +39,13 @@ import numpy as np
 from pocketnav.datasets import oxford_steps, sp_sw_har
 from pocketnav.imu import ImuConfig, estimate_placement
 from pocketnav.imu.config import SIGN_CUES
-from pocketnav.imu.placement import _pitch_rate
+from pocketnav.imu.placement import STEP_PHASE_CENTRE_DEG, _pitch_rate
 
 REPO = Path(__file__).resolve().parents[1]
 
 
 def sp_agreement(root: Path) -> None:
-    agg: dict[str, list[int]] = defaultdict(lambda: [0, 0, 0, 0, 0])
+    agg: dict[str, list[int]] = defaultdict(lambda: [0, 0, 0, 0, 0, 0])
     margin = ImuConfig().impact_min_log_ratio
     undecided = []
     # forward axis x_t (in the phone frame) of the seated-decided executions, per (subject,
@@ -51,8 +56,11 @@ def sp_agreement(root: Path) -> None:
         pl = estimate_placement(imu, ImuConfig())
         if pl.sign_cue != "seated":
             x_imp = estimate_placement(imu, ImuConfig(sign_cue="impact")).mat_tb[0]
+            # the step phase's choice: keep the gait-chosen axis when within 90 deg of the centre
+            keep = np.cos(np.radians(pl.step_phase_deg - STEP_PHASE_CENTRE_DEG)) > 0
             undecided.append((info.execution_id, info.subject, info.placement, pl.skewness,
-                              pl.impact_log_ratio, pl.mat_tb[0], x_imp))
+                              pl.impact_log_ratio, pl.mat_tb[0], x_imp,
+                              pl.mat_tb[0] * (1.0 if keep else -1.0)))
             continue
         ref[(info.subject, info.placement)].append(pl.mat_tb[0])
         a = agg[info.placement]
@@ -64,31 +72,34 @@ def sp_agreement(root: Path) -> None:
         # beyond the margin, else the gait cue
         decides = pl.impact_sign_agrees is not None and abs(pl.impact_log_ratio) >= margin
         a[4] += bool(pl.impact_sign_agrees) if decides else bool(pl.gait_sign_agrees)
+        a[5] += bool(pl.step_phase_sign_agrees)
     print("sp_sw_har, executions decided by the seated posture: agreement with it")
     print("placement  n(seated)  gait agrees  impact agrees  impact not measured  "
-          "sign_cue='impact' agrees")
+          "sign_cue='impact' agrees  step phase agrees")
     for p in sp_sw_har.PLACEMENTS:
         if p in agg:
-            n, g, i, u, e = agg[p]
-            print(f"{p:<10} {n:>9} {g:>12} {i:>14} {u:>20} {e:>25}")
+            n, g, i, u, e, sp = agg[p]
+            print(f"{p:<10} {n:>9} {g:>12} {i:>14} {u:>20} {e:>25} {sp:>18}")
     print("\nexecutions without a still seated posture: skewness and impact log ratio for the "
           "gait-chosen sign (> 0: the cue says 'forward'); x_t . reference x_t (mean over the same "
           "subject's seated-decided executions in the same placement) with sign_cue 'gait' / 'impact'")
-    n_ok = {"gait": 0, "impact": 0}
+    n_ok = {"gait": 0, "impact": 0, "step phase": 0}
     n_ref = 0
-    for eid, subj, p, sk, r, x_g, x_i in undecided:
+    for eid, subj, p, sk, r, x_g, x_i, x_s in undecided:
         xs = ref.get((subj, p))
         if not xs:
             print(f"  {eid} {p:<10} skew {sk:+.2f}  impact {r:+.2f}  (no reference)")
             continue
         m = np.mean(xs, axis=0)
         m /= np.linalg.norm(m)
-        dg, di = float(x_g @ m), float(x_i @ m)
+        dg, di, ds = float(x_g @ m), float(x_i @ m), float(x_s @ m)
         n_ref += 1
         n_ok["gait"] += dg > 0
         n_ok["impact"] += di > 0
-        print(f"  {eid} {p:<10} skew {sk:+.2f}  impact {r:+.2f}  gait {dg:+.2f}  impact {di:+.2f}")
-    print(f"  same sign as the reference: gait {n_ok['gait']}/{n_ref}, impact {n_ok['impact']}/{n_ref}")
+        n_ok["step phase"] += ds > 0
+        print(f"  {eid} {p:<10} skew {sk:+.2f}  impact {r:+.2f}  gait {dg:+.2f}  impact {di:+.2f}  "
+              f"step phase {ds:+.2f}")
+    print("  same sign as the reference: " + ", ".join(f"{k} {v}/{n_ref}" for k, v in n_ok.items()))
 
 
 def sp_pass(root: Path) -> None:
@@ -103,7 +114,7 @@ def sp_pass(root: Path) -> None:
         print(f"{p:<10} " + "  ".join(f"{x:>16}" for x in cells))
     for c in SIGN_CUES:
         fails = sorted(e for e, u in res[c]["units"].items() if not u["pass"])
-        cues = defaultdict(int)
+        cues: dict[str, int] = defaultdict(int)
         for u in res[c]["units"].values():
             cues[u.get("sign_cue", "error")] += 1
         print(f"  {c}: failures {fails}; sign decided by {dict(cues)}")
@@ -122,6 +133,7 @@ def sim_check() -> None:
             walk = dataclasses.replace(sc.path(name), placement=p)
             sc_p = dataclasses.replace(sc, paths=tuple(walk if w.name == name else w for w in sc.paths))
             s = simulate_session(sc_p, name, rng=1)
+            assert s.truth is not None and s.imu is not None
             true_rate = np.gradient(s.truth.extra["pitch_rad"], s.truth.t_s)
             true_rate = np.interp(s.imu.t_s, s.truth.t_s, true_rate)
             n += 1
@@ -195,15 +207,22 @@ def accel_only(data: Path) -> None:
 
     from pocketnav.imu._kernels import lowpass_zero_phase
     from pocketnav.imu.attitude import GRAVITY_CUTOFF_HZ, GRAVITY_PASSES
-    from pocketnav.imu.placement import _pitch_from_acc, motion_masks, rotate_rows
+    from pocketnav.imu.placement import (
+        STEP_PHASE_CENTRE_DEG,
+        _pitch_from_acc,
+        motion_masks,
+        rotate_rows,
+    )
+    from pocketnav.records import ImuLog
 
     cfg = ImuConfig()
     phase: dict[str, list[float]] = defaultdict(list)
-    fwd: dict[str, list[int]] = defaultdict(lambda: [0, 0, 0])
+    seated: list[dict] = []  # one row per (log, mode) whose sign the seated posture decided
     for info in sp_sw_har.discover(data / "sp_sw_har"):
         imu = sp_sw_har.load(info).imu
         pl = estimate_placement(imu, cfg)
         t = imu.t_s
+        assert imu.gyr_b_radps is not None
         w = imu.gyr_b_radps @ pl.mat_tb[1]
         th_g = np.concatenate([[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(t))])
         f = np.ascontiguousarray(imu.acc_b_mps2)
@@ -213,29 +232,71 @@ def accel_only(data: Path) -> None:
         still, _ = motion_masks(imu, cfg)
         cg, ca = _stride_phasors(t, ~still, th_g, th_a)
         phase[info.placement].append(float(np.degrees(np.angle(ca / cg))))
-        if pl.sign_cue == "seated":
-            a = fwd["sp_sw_har " + info.placement]
-            a[0] += 1
-            a[1] += bool(pl.impact_sign_agrees)
-            a[2] += forward_impact(imu, pl.mat_tb, cfg) > 0
+        for mode, log in (("gyro", imu), ("accel only", ImuLog(imu.t_s, imu.acc_b_mps2))):
+            p_m = pl if mode == "gyro" else estimate_placement(log, cfg)
+            if p_m.sign_cue == "seated":
+                seated.append({"set": f"sp_sw_har ({mode}) {info.placement}", "group": info.subject,
+                               "mode": mode, "impact": bool(p_m.impact_sign_agrees),
+                               "forward": forward_impact(log, p_m.mat_tb, cfg) > 0,
+                               "phase": p_m.step_phase_deg})
     print("sp_sw_har: phase of the accelerometer-only thigh pitch ahead of the gyro-integrated one at "
           "the stride fundamental (deg)")
     print("placement    n  median  |phase| > 60  |phase| > 90  range")
-    for p in sp_sw_har.PLACEMENTS:
-        ph = np.asarray(phase[p])
-        print(f"{p:<10} {ph.size:3d} {np.median(ph):+7.0f} {int(np.sum(np.abs(ph) > 60)):13d} "
+    for plc in sp_sw_har.PLACEMENTS:
+        ph = np.asarray(phase[plc], dtype=float)
+        print(f"{plc:<10} {ph.size:3d} {np.median(ph):+7.0f} {int(np.sum(np.abs(ph) > 60)):13d} "
               f"{int(np.sum(np.abs(ph) > 90)):13d}  {ph.min():+.0f} .. {ph.max():+.0f}")
-    for w in oxford_steps.discover(data / "oxford_steps"):
-        imu = oxford_steps.load(w).imu
+    print("\noxford_steps: the still samples the seated cue reads (pitch beyond seated_pitch_deg), "
+          "against the foot-switch walk")
+    for wi in oxford_steps.discover(data / "oxford_steps"):
+        walk = oxford_steps.load(wi)
+        imu = walk.imu
         pl = estimate_placement(imu, cfg)
+        still, _ = motion_masks(imu, cfg)
+        f_t = rotate_rows(imu.acc_b_mps2, pl.mat_tb)
+        sit = still & (np.abs(_pitch_from_acc(f_t)) > np.radians(cfg.seated_pitch_deg))
+        t0, st = imu.t_s[0], walk.truth_step_t_s
+        if sit.any():
+            u = f_t[sit] / np.linalg.norm(f_t[sit], axis=1, keepdims=True)
+            tilt = float(np.degrees(np.arccos(np.clip(-np.median(u[:, 2]), -1.0, 1.0))))
+            where = (f"{int(sit.sum())} samples ({sit.sum() / np.sum(imu.t_s < imu.t_s[0] + 1.0):.2f} s), "
+                     f"first at {imu.t_s[sit][0] - t0:.1f} s, last at {imu.t_s[sit][-1] - t0:.1f} s, "
+                     f"gravity {tilt:.0f} deg from the walking thigh axis")
+        else:
+            where = "none"
+        print(f"  {wi.walk_id:<50} steps {st[0] - t0:.1f}-{st[-1] - t0:.1f} s of "
+              f"{imu.t_s[-1] - t0:.1f} s; sign by {pl.sign_cue}; seated samples: {where}")
         if pl.sign_cue == "seated":
-            a = fwd["oxford_steps " + ("back" if "BackPocket" in w.walk_id else "front")]
-            a[0] += 1
-            a[1] += bool(pl.impact_sign_agrees)
-            a[2] += forward_impact(imu, pl.mat_tb, cfg) > 0
-    print("\nagreement with the seated posture: impact cue (log ratio) / forward-impact candidate")
-    for k, (n, i, fi) in fwd.items():
-        print(f"  {k:<22} n {n:3d}  impact {i:3d}  forward impact {fi:3d}")
+            seated.append({"set": "oxford_steps " + ("back" if "BackPocket" in wi.walk_id else "front"),
+                           "group": wi.walk_id, "mode": "accel only", "impact": bool(pl.impact_sign_agrees),
+                           "forward": forward_impact(imu, pl.mat_tb, cfg) > 0, "phase": pl.step_phase_deg,
+                           "walk": wi.walk_id})
+
+    def centre(rows: list[dict]) -> float:
+        return float(np.degrees(np.angle(np.mean([np.exp(1j * np.radians(r["phase"])) for r in rows]))))
+
+    sp_gyro = [r for r in seated if r["mode"] == "gyro" and r["set"].startswith("sp_sw_har")]
+    print(f"\nstep-phase centre, all {len(sp_gyro)} seated sp_sw_har executions: {centre(sp_gyro):+.1f} deg "
+          f"(STEP_PHASE_CENTRE_DEG = {STEP_PHASE_CENTRE_DEG:+.1f})")
+    folds = {}
+    for s in sorted({r["group"] for r in sp_gyro}):
+        folds[s] = centre([r for r in sp_gyro if r["group"] != s])
+    print("leave-subject-out centres: " + ", ".join(f"{s} {c:+.0f}" for s, c in folds.items()))
+    agg: dict[str, list[int]] = defaultdict(lambda: [0, 0, 0, 0])
+    for r in seated:
+        c = folds.get(r["group"], centre(sp_gyro))
+        a = agg[r["set"]]
+        a[0] += 1
+        a[1] += r["impact"]
+        a[2] += r["forward"]
+        a[3] += bool(np.isfinite(r["phase"]) and np.cos(np.radians(r["phase"] - c)) > 0)
+        if "walk" in r:
+            print(f"  {r['walk']:<50} step phase {r['phase']:+.0f} deg")
+    print("\nagreement with the seated posture: impact cue (log ratio) / forward impact / step phase "
+          "(held-out centre)")
+    for k in sorted(agg):
+        n, i, fi, n_ph = agg[k]
+        print(f"  {k:<34} n {n:3d}  impact {i:3d}  forward impact {fi:3d}  step phase {n_ph:3d}")
 
 
 def main() -> None:

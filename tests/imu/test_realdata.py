@@ -139,8 +139,10 @@ def test_sign_cues_against_the_seated_posture() -> None:
     on sp_sw_har (oxford_steps: the strict expected failure below).
 
     Measured (scripts/imu_sign_cues.py): sp_sw_har gait 20/20 front, 16/23 back, 24/33 back_inv;
-    impact 20/20, 15/23, 30/33; oxford_steps (accelerometer only) gait 1/3, impact 3/3. The
-    floors below are those counts: a change that loses an agreement fails here.
+    impact 20/20, 15/23, 30/33; oxford_steps (accelerometer only) gait 1/3, impact 3/3. The step
+    phase (issue 18, placement.step_phase_deg, no gyroscope needed; scripts/imu_sign_cues.py
+    --accel-only): 20/20, 21/23, 33/33. The floors below are those counts: a change that loses an
+    agreement fails here.
     """
     from pocketnav.imu import ImuConfig, estimate_placement
 
@@ -148,17 +150,33 @@ def test_sign_cues_against_the_seated_posture() -> None:
     for info in sp_sw_har.discover(data_dir("sp_sw_har")):
         pl = estimate_placement(sp_sw_har.load(info).imu, ImuConfig())
         if pl.sign_cue == "seated":
-            a = agree.setdefault(info.placement, [0, 0, 0])
+            a = agree.setdefault(info.placement, [0, 0, 0, 0])
             a[0] += 1
             a[1] += bool(pl.gait_sign_agrees)
             a[2] += bool(pl.impact_sign_agrees)
-    assert agree["front"][1] == agree["front"][2] == agree["front"][0]
-    assert agree["back"][1] >= 16 and agree["back"][2] >= 15
-    assert agree["back_inv"][1] >= 24 and agree["back_inv"][2] >= 30
+            a[3] += bool(pl.step_phase_sign_agrees)
+    assert agree["front"][1] == agree["front"][2] == agree["front"][3] == agree["front"][0]
+    assert agree["back"][1] >= 16 and agree["back"][2] >= 15 and agree["back"][3] >= 21
+    assert agree["back_inv"][1] >= 24 and agree["back_inv"][2] >= 30 and agree["back_inv"][3] >= 33
+
+
+def test_step_phase_turns_by_half_a_cycle_with_the_forward_axis() -> None:
+    """Flipping the forward axis (180 deg about the thigh axis) flips f_x: the step phase moves by
+    180 deg, which is what makes it a sign cue."""
+    from pocketnav.imu import ImuConfig, estimate_placement
+    from pocketnav.imu.placement import motion_masks, step_phase_deg
+
+    imu = oxford_steps.load(oxford_steps.discover(data_dir("oxford_steps"))[0]).imu
+    pl = estimate_placement(imu, ImuConfig())
+    still, _ = motion_masks(imu, ImuConfig())
+    a = step_phase_deg(imu, pl.mat_tb, ~still)
+    b = step_phase_deg(imu, np.diag([-1.0, -1.0, 1.0]) @ pl.mat_tb, ~still)
+    assert a == pytest.approx(pl.step_phase_deg)
+    assert abs((a - b) % 360.0 - 180.0) < 1e-6
 
 
 @pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="issue 18, measured (scripts/imu_sign_cues.py --accel-only): the impact cue's ln(E_after_max / E_after_min) is -0.55 (Pixel_Jamie_Hard_BackPocket_1) and -1.36 (Samsung_Carmelo_Hard_BackPocket_1) for the seated posture's sign, +1.70 to +3.72 on the three seated front walks. Cause: without a gyroscope the extrema come from the accelerometer pitch, which in a back pocket is not in phase with the thigh's rotation: on sp_sw_har its stride fundamental is ahead of the gyro-integrated pitch by a median 24 deg in back pockets (8 of 28 executions beyond 60 deg, 4 beyond 90; front -22 .. +13 deg), linear acceleration at the stride frequency. A cue without extrema, the sign of the impact-weighted forward specific force, agrees on both oxford back walks and 3/3 front, sp_sw_har back 16/23 and back_inv 30/33, but front only 17/20 (the impact cue 20/20), so it is no cue right in every pocket on both datasets and is not adopted; reading the impact cue reversed in back pockets would drop sp_sw_har back from 15/23 to at most 8/23 (docs/imu.md)")
+                   reason="issue 18, measured (scripts/imu_sign_cues.py --accel-only): the impact cue's ln(E_after_max / E_after_min) is -0.55 (Pixel_Jamie_Hard_BackPocket_1) and -1.36 (Samsung_Carmelo_Hard_BackPocket_1) for the seated posture's sign, +1.70 to +3.72 on the three seated front walks. The reference is the doubtful side: on both back walks the 'seated posture' is 0.24 s / 0.39 s of still samples outside the foot-switch walk (Pixel at 147.2 s, last step 142.4 s; Samsung at 0.0-0.4 s, first step 5.7 s, its gravity 116 deg from the walking thigh axis, more than a seated thigh turns), i.e. the phone being handled; and the step phase (placement.step_phase_deg, no pitch extrema, agreeing with the seated posture on sp_sw_har 20/20 front, 21/23 back, 33/33 back_inv, 3/3 oxford front) also reads both back references reversed (+137, +95 deg against the centre -95). So the failure measures the reference, not the cue; reading the impact cue reversed in back pockets would drop sp_sw_har back from 15/23 to at most 8/23 (docs/imu.md)")
 def test_impact_sign_cue_agrees_with_the_seated_posture_on_oxford_steps() -> None:
     """The oxford_steps half of the check above, apart so that the sp_sw_har floors stay an
     ordinary test (one target per expected failure)."""

@@ -41,6 +41,14 @@ z down along the thigh. Three physical cues fix it (and a fourth the pitch zero)
    ``sp_sw_har`` the impact cue agrees with the seated posture more often than the gait cue in
    the back pockets (docs/imu.md has the table and the command).
 
+   **Step-phase cue** (measured only, :func:`step_phase_deg`; no ``sign_cue`` selects it yet):
+   at each heel strike the forward specific force ``f_x`` and the one along the thigh ``f_z``
+   oscillate at the step frequency with a fixed phase between them; flipping the forward axis
+   flips ``f_x`` and so turns that phase by 180 deg. It uses neither the pitch nor its extrema,
+   so it needs no gyroscope. With the right sign the phase lies within 90 deg of
+   :data:`STEP_PHASE_CENTRE_DEG`; ``Placement.step_phase_sign_agrees`` records whether it agrees
+   with the seated posture (docs/imu.md, "the step-phase cue").
+
 4. **Pitch zero**: when the log holds at least ``standing_min_s`` of standing (still, not seated),
    ``z_t`` is turned about ``y_t`` onto the mean standing gravity direction, so that pitch 0 is the
    thigh vertical as it stands (else the walking mean pitch, a few degrees forward, is the zero).
@@ -88,6 +96,11 @@ class Placement:
         agrees with it); NaN when it could not be measured.
     impact_sign_agrees : bool or None
         When the seated cue decided and the impact cue was measured: whether it agrees.
+    step_phase_deg : float
+        :func:`step_phase_deg` for the final sign (NaN when it could not be measured).
+    step_phase_sign_agrees : bool or None
+        When the seated cue decided and the step phase was measured: whether it is within 90 deg
+        of :data:`STEP_PHASE_CENTRE_DEG`.
     standing_pitch_rad : float
         Pitch of the standing posture relative to the walking-mean long axis (0 when the log had
         too little standing and the walking mean is the pitch zero), rad.
@@ -102,6 +115,8 @@ class Placement:
     standing_pitch_rad: float = 0.0
     impact_log_ratio: float = float("nan")
     impact_sign_agrees: bool | None = None
+    step_phase_deg: float = float("nan")
+    step_phase_sign_agrees: bool | None = None
 
     def to_dict(self) -> dict[str, object]:
         r = self.impact_log_ratio
@@ -109,7 +124,9 @@ class Placement:
                 "n_walk_samples": self.n_walk_samples, "source": self.source,
                 "sign_cue": self.sign_cue, "gait_sign_agrees": self.gait_sign_agrees,
                 "impact_log_ratio": r if np.isfinite(r) else None,
-                "impact_sign_agrees": self.impact_sign_agrees}
+                "impact_sign_agrees": self.impact_sign_agrees,
+                "step_phase_deg": self.step_phase_deg if np.isfinite(self.step_phase_deg) else None,
+                "step_phase_sign_agrees": self.step_phase_sign_agrees}
 
 
 def moving_std(x: FloatArray, n_win: int) -> FloatArray:
@@ -299,7 +316,12 @@ def estimate_placement(
         z_new = _unit(-up)
         mat = np.vstack([np.cross(y, z_new), y, z_new])
         pitch_offset = float(np.median(th[standing]))
-    return Placement(mat, skew, n_sw, source, cue, agrees, pitch_offset, impact_r, impact_agrees)
+    phase = step_phase_deg(imu, mat, ~still)
+    phase_agrees = None
+    if cue == "seated" and np.isfinite(phase):
+        phase_agrees = bool(np.cos(np.radians(phase - STEP_PHASE_CENTRE_DEG)) > 0)
+    return Placement(mat, skew, n_sw, source, cue, agrees, pitch_offset, impact_r, impact_agrees,
+                     phase, phase_agrees)
 
 
 def _pitch_rate(imu: ImuLog, mat_tb: FloatArray, config: ImuConfig) -> FloatArray:
@@ -414,6 +436,61 @@ def impact_log_ratio(
     if not (e_max > 0 and e_min > 0):
         return float("nan")
     return float(np.log(e_max / e_min))
+
+
+STEP_PHASE_CENTRE_DEG = -95.0
+"""Circular mean of :func:`step_phase_deg` over the 77 ``sp_sw_har`` executions whose sign the
+seated posture decided (all-data choice; the leave-subject-out means are -99 to -88 deg,
+``scripts/imu_sign_cues.py --accel-only``)."""
+
+STEP_BAND_HZ = (1.2, 2.6)
+"""Where :func:`step_phase_deg` looks for the step frequency (the 1.2-2.4 steps/s cadence range)."""
+
+
+def step_phase_deg(imu: ImuLog, mat_tb: FloatArray, mask: NDArray[np.bool_]) -> float:
+    """Phase of the forward specific force against the one along the thigh at the step frequency.
+
+    On a 100 Hz grid, ``f_x`` and ``f_z`` of ``mat_tb @ f_b`` minus their 2 s running means, zero
+    outside ``mask``, Hann-windowed; the step frequency is the peak of ``|F(f_z)|`` in
+    :data:`STEP_BAND_HZ`, and the phase is that of ``sum F(f_x) conj(F(f_z))`` within 0.1 Hz of
+    it (zero-padded to at least 8192 points, 0.012 Hz).
+
+    Parameters
+    ----------
+    imu : ImuLog
+    mat_tb : (3, 3) float
+        Body -> thigh rotation whose forward sign is being tested.
+    mask : (N,) bool
+        Samples that may enter (the not-still ones).
+
+    Returns
+    -------
+    float
+        Degrees in (-180, 180]; NaN for a log shorter than 4 s or with fewer than 2 s in ``mask``.
+    """
+    t = imu.t_s
+    if t.size < 2 or t[-1] - t[0] < 4.0:
+        return float("nan")
+    dt = 0.01
+    tg = np.arange(t[0], t[-1], dt)
+    mg = np.interp(tg, t, mask.astype(float)) > 0.5
+    if int(mg.sum()) * dt < 2.0:
+        return float("nan")
+    f_t = rotate_rows(imu.acc_b_mps2, mat_tb)
+    box = np.ones(200) / 200.0
+    spectra = []
+    n_fft = max(8192, 1 << int(np.ceil(np.log2(tg.size))))
+    win = np.hanning(tg.size)
+    for k in (0, 2):
+        x = np.interp(tg, t, f_t[:, k])
+        x = np.where(mg, x - np.convolve(x, box, mode="same"), 0.0)
+        spectra.append(np.fft.rfft(x * win, n_fft))
+    freq = np.fft.rfftfreq(n_fft, dt)
+    band = (freq > STEP_BAND_HZ[0]) & (freq < STEP_BAND_HZ[1])
+    f0 = float(freq[band][np.argmax(np.abs(spectra[1][band]))])
+    near = np.abs(freq - f0) < 0.1
+    cross = complex(np.sum(spectra[0][near] * np.conj(spectra[1][near])))
+    return float(np.degrees(np.angle(cross))) if cross != 0 else float("nan")
 
 
 def rotate_rows(v: FloatArray, mat: FloatArray) -> FloatArray:
