@@ -450,7 +450,7 @@ STEP_BAND_HZ = (1.2, 2.6)
 def step_phase_deg(imu: ImuLog, mat_tb: FloatArray, mask: NDArray[np.bool_]) -> float:
     """Phase of the forward specific force against the one along the thigh at the step frequency.
 
-    On a 100 Hz grid, ``f_x`` and ``f_z`` of ``mat_tb @ f_b`` minus their 2 s running means, zero
+    On a 100 Hz grid, ``f_x`` and ``f_z`` of ``mat_tb @ f_b`` minus their 2 s centred means, zero
     outside ``mask``, Hann-windowed; the step frequency is the peak of ``|F(f_z)|`` in
     :data:`STEP_BAND_HZ`, and the phase is that of ``sum F(f_x) conj(F(f_z))`` within 0.1 Hz of
     it (zero-padded to at least 8192 points, 0.012 Hz).
@@ -477,13 +477,15 @@ def step_phase_deg(imu: ImuLog, mat_tb: FloatArray, mask: NDArray[np.bool_]) -> 
     if int(mg.sum()) * dt < 2.0:
         return float("nan")
     f_t = rotate_rows(imu.acc_b_mps2, mat_tb)
-    box = np.ones(200) / 200.0
     spectra = []
     n_fft = max(8192, 1 << int(np.ceil(np.log2(tg.size))))
     win = np.hanning(tg.size)
+    i = np.arange(tg.size)
+    lo, hi = np.maximum(i - 100, 0), np.minimum(i + 100, tg.size)  # 2 s centred window
     for k in (0, 2):
         x = np.interp(tg, t, f_t[:, k])
-        x = np.where(mg, x - np.convolve(x, box, mode="same"), 0.0)
+        c = np.concatenate([[0.0], np.cumsum(x)])
+        x = np.where(mg, x - (c[hi] - c[lo]) / (hi - lo), 0.0)
         spectra.append(np.fft.rfft(x * win, n_fft))
     freq = np.fft.rfftfreq(n_fft, dt)
     band = (freq > STEP_BAND_HZ[0]) & (freq < STEP_BAND_HZ[1])
