@@ -127,7 +127,7 @@ def sim_check() -> None:
     print("\nsimulated replica: sign right (corr(thigh pitch rate, true pitch rate) > 0) per cue")
     sc = load_scenario(REPLICA)
     n_ok = dict.fromkeys(SIGN_CUES, 0)
-    n = 0
+    n = n_phase = 0
     for name in sc.path_names:
         for p in PLACEMENTS:
             walk = dataclasses.replace(sc.path(name), placement=p)
@@ -145,8 +145,14 @@ def sim_check() -> None:
                 n_ok[c] += ok
                 row.append(f"{c}: {'right' if ok else 'WRONG'} (by {pl.sign_cue}, "
                            f"impact {pl.impact_log_ratio:+.2f})")
+                if c == SIGN_CUES[0]:  # the step phase of this sign: would it keep a right sign?
+                    keep = bool(np.cos(np.radians(pl.step_phase_deg - STEP_PHASE_CENTRE_DEG)) > 0)
+                    ok_phase = keep == ok
+                    n_phase += ok_phase
+                    row.append(f"step phase {pl.step_phase_deg:+.0f} deg: {'right' if ok_phase else 'WRONG'}")
             print(f"  {name:<12} {p:<10} " + "; ".join(row))
-    print("  " + ", ".join(f"{c}: {n_ok[c]}/{n} right" for c in SIGN_CUES))
+    print("  " + ", ".join(f"{c}: {n_ok[c]}/{n} right" for c in SIGN_CUES)
+          + f", step phase: {n_phase}/{n} right")
 
 
 def oxford(root: Path) -> None:
