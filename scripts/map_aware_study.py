@@ -1,19 +1,24 @@
 """Replica study of the map-aware methods (issue 19, docs/map_aware.md): five seeds.
 
 Runs ``pocketnav demo --map-aware`` (:func:`pocketnav.demo.run_demo` with ``map_aware=True``) for
-the replica's seed and the next four, and per path reports ``pf-smart-pl`` and
-``ekf-smart-pl-tc-rts-map`` against ``ekf-smart-pl-tc`` / ``ekf-smart-pl-tc-rts`` (RMSE and p90
-against truth and against the landmark reference) and the wall crossings of every track (exact
-segment crossings of the 1 s track polyline with the plan's walls). With ``--before DIR`` (a
-``scripts/seeds.py --work`` folder of the default demo) it also checks that every method the
-default demo runs has the same numbers in the map-aware run.
+the replica's seed and the next four, and per path reports ``pf-smart-pl``, its smoother
+``pf-smart-pl-smooth`` and ``ekf-smart-pl-tc-rts-map`` against ``ekf-smart-pl-tc`` /
+``ekf-smart-pl-tc-rts`` (RMSE and p90 against truth and against the landmark reference) and the
+wall crossings of every track (exact segment crossings of the 1 s track polyline with the plan's
+walls). Then issue 13's must-show per seed and path (:func:`must_show`): p90 against the
+reference and against the truth of the best causal method (``pf-smart-pl``), of its smoothed
+track and of the paper's EKF-smart, met / not met against the paper's 2.9 / 4.4 / 6.3 m (the
+smoothed track: 0.8 x those); seed 20161116 is the calibration seed, the others are held out.
+With ``--before DIR`` (a ``scripts/seeds.py --work`` folder of the default demo, or the ``OUT``
+of an earlier run of this script) it also checks that every method DIR's results have keeps
+the same numbers in the map-aware run.
 
     OMP_NUM_THREADS=1 .venv/bin/python scripts/map_aware_study.py --out OUT [--before DIR]
 
 writes ``OUT/map_aware_study.json`` and prints the tables. With ``--rerun-pf DIR`` (the ``OUT``
-of an earlier run) it runs no demo: it re-runs only ``pf-smart-pl`` on DIR's simulated sessions
-with DIR's model files (the particle filter changed, nothing else did) and reads every other
-method's tracks and numbers from DIR.
+of an earlier run) it runs no demo: it re-runs only the particle-filter methods (``pf-smart-pl``,
+``pf-smart-pl-smooth``) on DIR's simulated sessions with DIR's model files (the particle filter
+changed, nothing else did) and reads every other method's tracks and numbers from DIR.
 """
 
 from __future__ import annotations
@@ -32,7 +37,15 @@ from pocketnav.sim import REPLICA, load_scenario
 from pocketnav.walkable import from_session_plan
 
 PATHS = ("path1", "path2", "path3")
-SHOWN = ("ekf-smart-pl-tc", "pf-smart-pl", "ekf-smart-pl-tc-rts", "ekf-smart-pl-tc-rts-map")
+SHOWN = ("ekf-smart-pl-tc", "pf-smart-pl", "ekf-smart-pl-tc-rts", "ekf-smart-pl-tc-rts-map",
+         "pf-smart-pl-smooth")
+PF_METHODS = ("pf-smart-pl", "pf-smart-pl-smooth")
+CAUSAL, SMOOTHED, PAPERS = "pf-smart-pl", "pf-smart-pl-smooth", "ekf-smart"
+SMOOTH_SHARE = 0.8
+"""Issue 13's bar for the smoothed track: this share of the paper's p90."""
+CALIBRATION_SEED = 20161116
+"""The particle filter's settings and the smoother's lag were checked on this seed only; the
+others are held out."""
 
 
 def _stats(res: dict, path: str, m: str, truth: bool) -> dict:
@@ -42,8 +55,8 @@ def _stats(res: dict, path: str, m: str, truth: bool) -> dict:
 
 
 def _rerun_pf(d: Path) -> dict:
-    """``pf-smart-pl`` on the sessions of the demo folder ``d`` with its model: per path the
-    numbers the study reads (``--rerun-pf``)."""
+    """The particle-filter methods (:data:`PF_METHODS`) on the sessions of the demo folder ``d``
+    with its model: per path and method the numbers the study reads (``--rerun-pf``)."""
     from pocketnav.fusion.methods import run_methods
     from pocketnav.model import load_model
     from pocketnav.pipeline import evaluate_run
@@ -53,14 +66,44 @@ def _rerun_pf(d: Path) -> dict:
     got = {}
     for p in PATHS:
         s = read_session(d / "sessions" / p)
-        r = run_methods(s, model, ["pf-smart-pl"], model.fusion)
+        r = run_methods(s, model, list(PF_METHODS), model.fusion)
         res = {"paths": {p: evaluate_run(s, r)}}
         space = from_session_plan(s.meta.get("floor_plan"))
         assert space is not None
-        got[p] = {"truth": _stats(res, p, "pf-smart-pl", True),
-                  "ref": _stats(res, p, "pf-smart-pl", False),
-                  "wall_crossings": space.wall_crossings(r.tracks["pf-smart-pl"].xy_m)}
+        got[p] = {m: {"truth": _stats(res, p, m, True), "ref": _stats(res, p, m, False),
+                      "wall_crossings": space.wall_crossings(r.tracks[m].xy_m)}
+                  for m in PF_METHODS}
     return got
+
+
+def must_show(res_by_seed: dict[int, dict]) -> tuple[list[dict], list[str]]:
+    """Issue 13's third must-show, per seed and path: p90 against the landmark reference and
+    against the truth of the best causal method (:data:`CAUSAL`), of its smoothed track
+    (:data:`SMOOTHED`) and of the paper's own EKF-smart, each with met / not met against the
+    paper's p90 (the smoothed track: :data:`SMOOTH_SHARE` of it). ``res_by_seed``: seed -> path ->
+    method -> the study's per-seed entry. Returns the rows and the markdown table."""
+    rows = []
+    lines = ["| seed | path | paper p90 (m) | pf-smart-pl p90 ref / truth (m) | met (<= paper) | "
+             f"pf-smart-pl-smooth p90 ref / truth (m) | met (<= {SMOOTH_SHARE} x paper) | "
+             "ekf-smart p90 ref / truth (m) | met (<= paper) |", "|---|---|---|---|---|---|---|---|---|"]
+    for seed, by_path in res_by_seed.items():
+        for p in PATHS:
+            bar = paper.EKF_SMART_P90_M[p]
+            row: dict = {"seed": seed, "held_out": seed != CALIBRATION_SEED, "path": p,
+                         "paper_p90_m": bar}
+            cells = []
+            for m, lim in ((CAUSAL, bar), (SMOOTHED, SMOOTH_SHARE * bar), (PAPERS, bar)):
+                e = by_path[p][m]
+                ref, tru = float(e["ref"]["p90_m"]), float(e["truth"]["p90_m"])
+                row[m] = {"p90_ref_m": ref, "p90_truth_m": tru, "bar_m": lim,
+                          "met_vs_ref": ref <= lim, "met_vs_truth": tru <= lim}
+                cells += [f"{ref:.2f} / {tru:.2f}",
+                          ("met" if ref <= lim else "**not met**")
+                          + ("" if tru <= lim else " (truth: not met)")]
+            rows.append(row)
+            tag = "" if row["held_out"] else " (calibration)"
+            lines.append(f"| {seed}{tag} | {p} | {bar} | " + " | ".join(cells) + " |")
+    return rows, lines
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -68,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--n", type=int, default=5)
     ap.add_argument("--out", required=True)
     ap.add_argument("--before", default=None)
-    ap.add_argument("--rerun-pf", default=None, help="an earlier OUT: re-run pf-smart-pl only")
+    ap.add_argument("--rerun-pf", default=None, help="an earlier OUT: re-run the pf methods only")
     args = ap.parse_args(argv)
     scen = load_scenario(REPLICA)
     space = from_session_plan(floor_of(scen))
@@ -87,9 +130,9 @@ def main(argv: list[str] | None = None) -> int:
             d = out / f"seed{seed}"
             res = run_demo(d, seed=seed, progress=False, echo=None, force=True, map_aware=True)
         for p in PATHS:
-            for m in SHOWN:
-                if args.rerun_pf and m == "pf-smart-pl":
-                    rows.setdefault(p, {}).setdefault(m, []).append({"seed": seed, **pf[p]})
+            for m in (*SHOWN, PAPERS):
+                if args.rerun_pf and m in PF_METHODS:
+                    rows.setdefault(p, {}).setdefault(m, []).append({"seed": seed, **pf[p][m]})
                     continue
                 lines = [ln for ln in (d / p / f"track_{m}.csv").read_text().splitlines()
                          if not ln.startswith("#")]
@@ -127,12 +170,21 @@ def main(argv: list[str] | None = None) -> int:
                          f"{s['p90_truth_m'][0]:.2f} ± {s['p90_truth_m'][1]:.2f} | "
                          f"{s['p90_ref_m'][0]:.2f} ± {s['p90_ref_m'][1]:.2f} | "
                          f"{paper.EKF_SMART_P90_M[p]} | {s['wall_crossings']} |")
+    by_seed: dict[int, dict] = {}
+    for p in PATHS:
+        for m, entries in rows[p].items():
+            for e in entries:
+                by_seed.setdefault(e["seed"], {}).setdefault(p, {})[m] = e
+    ms_rows, ms_lines = must_show(by_seed)
     doc = {"version": __version__, "seeds": [scen.seed + i for i in range(args.n)],
            "scenario_sha256": scen.sha256, "summary": summary, "per_seed": rows,
+           "must_show_per_seed": ms_rows, "calibration_seed": CALIBRATION_SEED,
            "rerun_pf_from": args.rerun_pf,
            "existing_methods_changed": same if args.before else None}
     (out / "map_aware_study.json").write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
     print("\n".join(lines))
+    print()
+    print("\n".join(ms_lines))
     if args.before:
         print("existing methods changed:", {k: v for k, v in same.items() if v} or "none")
     return 0

@@ -25,7 +25,7 @@ OLD_NAMES = ("imu", "wls-phone", "ekf-phone", "wls-smart", "ekf-smart", "ekf-pho
              "ekf-smart-hb-rts", "ekf-phone-tc-rts", "ekf-smart-tc-rts", "ekf-smart-pl-tc-rts")
 
 
-MAP_NAMES = ("pf-smart-pl", "ekf-smart-pl-tc-rts-map")
+MAP_NAMES = ("pf-smart-pl", "ekf-smart-pl-tc-rts-map", "pf-smart-pl-smooth")
 
 
 def test_generated_names_are_the_methods_names_in_order() -> None:

@@ -153,7 +153,8 @@ def test_config_and_method_table():
         ParticleConfig(outlier_eps=0.0)
     assert method_spec("pf-smart-pl").needs_plan and method_spec("pf-smart-pl").causal
     assert method_spec("ekf-smart-pl-tc-rts-map").needs_plan
-    assert set(TABLE) - set(map_free_names()) == {"pf-smart-pl", "ekf-smart-pl-tc-rts-map"}
+    assert set(TABLE) - set(map_free_names()) == {"pf-smart-pl", "ekf-smart-pl-tc-rts-map",
+                                                  "pf-smart-pl-smooth"}
 
 
 def test_soft_walkable_space_lets_the_floor_change_off_the_connectors_at_a_price():

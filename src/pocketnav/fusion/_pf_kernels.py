@@ -118,6 +118,52 @@ def pf_epoch(seed: int, k: int, px: FloatArray, py: FloatArray, pfl: IntArray, p
     updated) and resample (systematic, when the effective size drops below ``resample_frac``).
     ``out`` gets the :data:`N_OUT` columns."""
     n = len(px)
+    born = np.zeros(n, np.bool_)
+    idx = np.empty(n, np.int64)
+    pf_weigh(seed, k, px, py, pfl, pb, ps, w, est, free, ox, oy, c, conn, dx, dy, dt, fix_x,
+             fix_y, fix_sig, anc, d, sig, floor_meas, par, out, born)
+    pf_resample(seed, k, px, py, pfl, pb, ps, w, par, out, idx)
+
+
+@njit(cache=True)
+def pf_resample(seed: int, k: int, px: FloatArray, py: FloatArray, pfl: IntArray,
+                pb: FloatArray, ps: FloatArray, w: FloatArray, par: FloatArray, out: FloatArray,
+                idx: IntArray) -> None:
+    """The end of epoch ``k``: systematic resampling when the effective sample size ``out[6]``
+    is below ``resample_frac``; ``idx[i]`` = the particle that particle ``i`` is a copy of
+    (``i`` itself when there was no resampling)."""
+    n = len(px)
+    if out[6] < par[9] * n:
+        cum = np.cumsum(w)
+        u0 = uniform(seed, k, n, 99) / n
+        j = 0
+        for i in range(n):
+            u = u0 + i / n
+            while j < n - 1 and cum[j] < u:
+                j += 1
+            idx[i] = j
+        px[:] = px[idx]
+        py[:] = py[idx]
+        pb[:] = pb[idx]
+        ps[:] = ps[idx]
+        pfl[:] = pfl[idx]
+        w[:] = 1.0 / n
+    else:
+        for i in range(n):
+            idx[i] = i
+
+
+@njit(cache=True)
+def pf_weigh(seed: int, k: int, px: FloatArray, py: FloatArray, pfl: IntArray, pb: FloatArray,
+             ps: FloatArray, w: FloatArray, est: FloatArray, free: NDArray[np.uint8], ox: float,
+             oy: float, c: float, conn: FloatArray, dx: float, dy: float, dt: float,
+             fix_x: float, fix_y: float, fix_sig: float, anc: FloatArray, d: FloatArray,
+             sig: FloatArray, floor_meas: int, par: FloatArray, out: FloatArray,
+             born: NDArray[np.bool_]) -> None:
+    """:func:`pf_epoch` up to its resampling: the particles moved and weighted (normalised) and
+    the estimate; ``born[i]`` True for a particle reborn around the estimate (its step is no
+    move of its own)."""
+    n = len(px)
     nx = np.empty(n)
     ny = np.empty(n)
     nb = np.empty(n)
@@ -159,6 +205,7 @@ def pf_epoch(seed: int, k: int, px: FloatArray, py: FloatArray, pfl: IntArray, p
                 if cell_free(free, int(est[2]), x1, y1, ox, oy, c):
                     nx[i], ny[i], nfl[i] = x1, y1, int(est[2])
                     alive[i] = True
+                    born[i] = True
                     break
     n_fc = 0
     off_conn = np.zeros(n, np.bool_)
@@ -293,22 +340,6 @@ def pf_epoch(seed: int, k: int, px: FloatArray, py: FloatArray, pfl: IntArray, p
     ess = 1.0 / ess
     out[0], out[1], out[2], out[3], out[4] = mx, my, cxx, cxy, cyy
     out[5], out[6], out[7], out[8], out[9] = lay, ess, recovery, n_dead, n_fc
-    if ess < par[9] * n:
-        cum = np.cumsum(w)
-        u0 = uniform(seed, k, n, 99) / n
-        idx = np.empty(n, np.int64)
-        j = 0
-        for i in range(n):
-            u = u0 + i / n
-            while j < n - 1 and cum[j] < u:
-                j += 1
-            idx[i] = j
-        px[:] = px[idx]
-        py[:] = py[idx]
-        pb[:] = pb[idx]
-        ps[:] = ps[idx]
-        pfl[:] = pfl[idx]
-        w[:] = 1.0 / n
 
 
 @njit(cache=True)
@@ -327,3 +358,201 @@ def pf_run(seed: int, px: FloatArray, py: FloatArray, pfl: IntArray, pb: FloatAr
                  dxy[k, 0], dxy[k, 1], dt[k], fix[k, 0], fix[k, 1], fix_sig[k], anc[a:b],
                  d[a:b], sig[a:b], floor_meas[k], par, out[k])
     return out
+
+
+# --- the fixed-lag particle smoother (offline ``pf-*-smooth``) --------------------------------
+
+N_SMOOTH = 7
+"""Columns of the smoother's per-epoch output: ``x, y, cov_xx, cov_xy, cov_yy, floor layer,
+n_ancestors`` (the distinct particles of the epoch that carry the lagged epoch's weight)."""
+
+
+@njit(cache=True)
+def _born_parent(seed: int, k: int, i: int, x: float, y: float, lay: int, px0: FloatArray,
+                 py0: FloatArray, pl0: IntArray, pb0: FloatArray, ps0: FloatArray,
+                 w0: FloatArray, dx: float, dy: float, dt: float, free: NDArray[np.uint8],
+                 ox: float, oy: float, c: float, par: FloatArray) -> int:
+    """A parent at epoch ``k - 1`` for the particle ``i`` reborn at (x, y) in epoch ``k``
+    (backward simulation): drawn with probability ~ its weight times the motion density of the
+    step to (x, y) (Gaussian around its predicted position, the step noise's std), among those on
+    the same layer whose straight way there keeps the wall rule (up to 8 draws); -1 when none."""
+    n = len(px0)
+    L0 = np.hypot(dx, dy)
+    s_l = par[0] * L0 + par[1]
+    s_h = L0 * (par[2] + par[3] * np.sqrt(dt))
+    inv = -0.5 / (s_l * s_l + s_h * s_h + 1e-6)
+    h0 = np.arctan2(dy, dx)
+    lg = np.full(n, -np.inf)
+    mx = -np.inf
+    for j in range(n):
+        if w0[j] > 0.0 and pl0[j] == lay:
+            qx = px0[j] + L0 * ps0[j] * np.cos(h0 + pb0[j])
+            qy = py0[j] + L0 * ps0[j] * np.sin(h0 + pb0[j])
+            lg[j] = np.log(w0[j]) + inv * ((qx - x) ** 2 + (qy - y) ** 2)
+            if lg[j] > mx:
+                mx = lg[j]
+    for t in range(8):
+        if not np.isfinite(mx):
+            return -1
+        tot = 0.0
+        for j in range(n):
+            tot += np.exp(lg[j] - mx)
+        u = uniform(seed, k, i, 500 + t) * tot
+        acc = 0.0
+        pick = -1
+        for j in range(n):
+            if np.isfinite(lg[j]):
+                acc += np.exp(lg[j] - mx)
+                pick = j
+                if acc >= u:
+                    break
+        if step_ok(free, lay, px0[pick], py0[pick], x, y, ox, oy, c):
+            return pick
+        lg[pick] = -np.inf
+        mx = -np.inf
+        for j in range(n):
+            mx = max(mx, lg[j])
+    return -1
+
+
+@njit(cache=True)
+def _smoothed_estimate(x: FloatArray, y: FloatArray, lay_p: IntArray, ws: FloatArray,
+                       w_filt: FloatArray, prev: FloatArray, free: NDArray[np.uint8], ox: float,
+                       oy: float, c: float, row: FloatArray) -> None:
+    """The smoothed position of one epoch from its particles ``x, y, lay_p`` and their smoothed
+    weights ``ws`` (the filter's ``w_filt`` when no lineage reached them), by the filter's
+    estimate rule: on the layer with most weight, the weighted mean when it is walkable and in
+    sight of the previous smoothed position ``prev`` (x, y, layer; updated), else the weighted
+    particle nearest to it in sight, else the nearest walkable lattice point in sight, else
+    ``prev`` (after a floor change: the nearest weighted particle). ``row`` gets
+    :data:`N_SMOOTH` columns."""
+    n = len(x)
+    tot = 0.0
+    for i in range(n):
+        tot += ws[i]
+    wv = ws if tot > 0.0 else w_filt
+    nl = free.shape[0]
+    wf = np.zeros(nl)
+    n_anc = 0
+    for i in range(n):
+        wf[lay_p[i]] += wv[i]
+        if wv[i] > 0.0:
+            n_anc += 1
+    lay = int(np.argmax(wf))
+    mx = 0.0
+    my = 0.0
+    for i in range(n):
+        if lay_p[i] == lay:
+            mx += wv[i] * x[i]
+            my += wv[i] * y[i]
+    mx /= wf[lay]
+    my /= wf[lay]
+    cxx = 0.0
+    cxy = 0.0
+    cyy = 0.0
+    for i in range(n):
+        if lay_p[i] == lay:
+            cxx += wv[i] * (x[i] - mx) ** 2
+            cxy += wv[i] * (x[i] - mx) * (y[i] - my)
+            cyy += wv[i] * (y[i] - my) ** 2
+    same = int(prev[2]) == lay
+    if not (same and cell_free(free, lay, mx, my, ox, oy, c)
+            and step_ok(free, lay, prev[0], prev[1], mx, my, ox, oy, c)):
+        best = -1
+        bd = np.inf
+        for i in range(n):
+            if lay_p[i] == lay and wv[i] > 0.0:
+                dd = (x[i] - mx) ** 2 + (y[i] - my) ** 2
+                if dd < bd and (not same or step_ok(free, lay, prev[0], prev[1], x[i], y[i], ox,
+                                                    oy, c)):
+                    bd = dd
+                    best = i
+        if best >= 0:
+            mx, my = x[best], y[best]
+        elif same:
+            mx, my, _ = nearest_reachable(free, lay, prev[0], prev[1], mx, my, ox, oy, c,
+                                          ESTIMATE_SEARCH_M, 2.0 * c)
+    prev[0], prev[1], prev[2] = mx, my, lay
+    row[0], row[1], row[2], row[3] = mx, my, cxx / wf[lay], cxy / wf[lay]
+    row[4], row[5], row[6] = cyy / wf[lay], lay, n_anc
+
+
+@njit(cache=True)
+def _back(ws: FloatArray, parent: IntArray, into: FloatArray) -> None:
+    """Weights one epoch back along the lineage: ``into[parent[i]] += ws[i]``."""
+    into[:] = 0.0
+    for i in range(len(ws)):
+        if ws[i] > 0.0 and parent[i] >= 0:
+            into[parent[i]] += ws[i]
+
+
+@njit(cache=True)
+def pf_smooth_run(seed: int, px: FloatArray, py: FloatArray, pfl: IntArray, pb: FloatArray,
+                  ps: FloatArray, w: FloatArray, est: FloatArray, free: NDArray[np.uint8],
+                  ox: float, oy: float, c: float, conn: FloatArray, dxy: FloatArray,
+                  dt: FloatArray, fix: FloatArray, fix_sig: FloatArray, offsets: IntArray,
+                  anc: FloatArray, d: FloatArray, sig: FloatArray, floor_meas: IntArray,
+                  par: FloatArray, lag: int) -> tuple[FloatArray, FloatArray]:
+    """:func:`pf_run` (the same epochs, the same numbers: its output is the first array) and the
+    fixed-lag smoother of its particle system (the second, :data:`N_SMOOTH` columns).
+
+    Each epoch's particles after their move and weighting (before resampling) go into a ring of
+    ``lag + 1`` epochs with their parents: the particle of the epoch before that each one moved
+    from (through the resampling's copies), a reborn particle's by backward simulation
+    (:func:`_born_parent`). Epoch ``s`` is estimated when epoch ``s + lag`` has been weighted:
+    that epoch's weights carried back along the lineage onto epoch ``s``'s particles
+    (:func:`_back`), then :func:`_smoothed_estimate`; the last ``lag`` epochs from the last
+    epoch's weights. Memory: the ring, ``(lag + 1) x n`` particles, whatever the walk's length."""
+    T = dxy.shape[0]
+    n = len(px)
+    B = lag + 1
+    out = np.zeros((T, N_OUT))
+    sm = np.zeros((T, N_SMOOTH))
+    rx = np.empty((B, n))
+    ry = np.empty((B, n))
+    rb = np.empty((B, n))
+    rs = np.empty((B, n))
+    rw = np.empty((B, n))
+    rl = np.empty((B, n), np.int64)
+    rp = np.empty((B, n), np.int64)
+    wsb = np.empty((B, n))
+    born = np.zeros(n, np.bool_)
+    idx = np.arange(n)
+    prev = est.copy()
+    for k in range(1, T + 1):
+        a, b = offsets[k - 1], offsets[k]
+        born[:] = False
+        pf_weigh(seed, k, px, py, pfl, pb, ps, w, est, free, ox, oy, c, conn, dxy[k - 1, 0],
+                 dxy[k - 1, 1], dt[k - 1], fix[k - 1, 0], fix[k - 1, 1], fix_sig[k - 1],
+                 anc[a:b], d[a:b], sig[a:b], floor_meas[k - 1], par, out[k - 1], born)
+        q = k % B
+        o = (k - 1) % B
+        for i in range(n):
+            rp[q, i] = idx[i]
+            if born[i]:
+                rp[q, i] = -1 if k == 1 else _born_parent(
+                    seed, k, i, px[i], py[i], pfl[i], rx[o], ry[o], rl[o], rb[o], rs[o], rw[o],
+                    dxy[k - 1, 0], dxy[k - 1, 1], dt[k - 1], free, ox, oy, c, par)
+        rx[q, :] = px
+        ry[q, :] = py
+        rb[q, :] = pb
+        rs[q, :] = ps
+        rw[q, :] = w
+        rl[q, :] = pfl
+        pf_resample(seed, k, px, py, pfl, pb, ps, w, par, out[k - 1], idx)
+        s = k - lag
+        if s >= 1:
+            wsb[q, :] = rw[q]
+            for j in range(k, s, -1):
+                _back(wsb[j % B], rp[j % B], wsb[(j - 1) % B])
+            _smoothed_estimate(rx[s % B], ry[s % B], rl[s % B], wsb[s % B], rw[s % B], prev,
+                               free, ox, oy, c, sm[s - 1])
+    s0 = max(1, T - lag + 1)
+    if T >= s0:
+        wsb[T % B, :] = rw[T % B]
+        for j in range(T, s0, -1):
+            _back(wsb[j % B], rp[j % B], wsb[(j - 1) % B])
+        for s in range(s0, T + 1):
+            _smoothed_estimate(rx[s % B], ry[s % B], rl[s % B], wsb[s % B], rw[s % B], prev,
+                               free, ox, oy, c, sm[s - 1])
+    return out, sm

@@ -25,6 +25,8 @@ report's tables, tuning, the studies) reads :data:`TABLE`. Adding a method is on
                     space (:mod:`pocketnav.fusion.particle`; needs the ``floor_plan``).
 ``*-rts-map``       Beyond the paper, map-aware: the RTS-smoothed track snapped to the walkable
                     space (map matching, :meth:`pocketnav.walkable.WalkableSpace.match`).
+``pf-*-smooth``     Beyond the paper, map-aware, offline: the fixed-lag smoother of the particle
+                    filter (:func:`pocketnav.fusion.particle.run_particle_smooth`).
 ==================  ========================================================================
 
 Every track is a :class:`~pocketnav.records.Trajectory` on the session's epoch grid
@@ -69,7 +71,7 @@ FloatArray = NDArray[np.float64]
 
 SOURCES = ("none", "fixes", "ranges")
 FILTERS = ("none", "paper", "heading-bias", "tight", "particle")
-SMOOTHERS = ("none", "rts", "rts-map")
+SMOOTHERS = ("none", "rts", "rts-map", "smooth")
 RANGINGS = ("pathloss", "gmm")
 _FILTER_SUFFIX = {"paper": "", "heading-bias": "-hb", "tight": "-tc", "particle": ""}
 _FILTER_CONFIG = {"paper": "ekf", "heading-bias": "ekf_hb", "tight": "ekf_tc"}
@@ -94,8 +96,9 @@ class MethodSpec:
     filter : {"none", "paper", "heading-bias", "tight"}
         The filter: none (the source itself), the paper's EKF, the heading-bias EKF or the
         tightly-coupled EKF (which needs ``source="ranges"``).
-    smoother : {"none", "rts"}
-        RTS smoothing of the filter's run (an offline track).
+    smoother : {"none", "rts", "rts-map", "smooth"}
+        RTS smoothing of the filter's run (an offline track), also map-matched (``rts-map``), or
+        the particle filter's fixed-lag smoother (``smooth``, particle filter only).
     paper : bool
         One of the paper's five methods (its tables).
     tuned : bool
@@ -121,7 +124,8 @@ class MethodSpec:
                or (self.ranging is not None and self.ranging not in RANGINGS)
                or (self.filter == "tight" and self.source != "ranges")
                or (self.source == "ranges" and self.filter not in ("tight", "particle"))
-               or (self.filter == "particle" and self.smoother != "none")
+               or (self.filter == "particle" and self.smoother not in ("none", "smooth"))
+               or (self.smoother == "smooth" and self.filter != "particle")
                or (self.filter == "none" and self.smoother != "none")
                or (self.source != "none" and self.wls not in WLS_METHODS))
         if bad:
@@ -148,7 +152,8 @@ class MethodSpec:
         if self.filter == "none":
             return self.wls
         if self.filter == "particle":
-            return "pf" + self.wls[3:] + ("-fix" if self.source == "fixes" else "")
+            return "pf" + self.wls[3:] + ("-fix" if self.source == "fixes" else "") \
+                + ("-smooth" if self.smoother == "smooth" else "")
         return ("ekf" + self.wls[3:] + _FILTER_SUFFIX[self.filter]
                 + {"none": "", "rts": "-rts", "rts-map": "-rts-map"}[self.smoother])
 
@@ -204,6 +209,8 @@ TABLE: dict[str, MethodSpec] = _table(
                summary="map-aware particle filter on each receiver's path-loss ranges"),
     MethodSpec("ranges", SM, "pathloss", "tight", "rts-map",
                summary="offline RTS-smoothed, snapped to the walkable space"),
+    MethodSpec("ranges", SM, "pathloss", "particle", "smooth",
+               summary="offline fixed-lag smoother of the map-aware particle filter"),
 )
 """Every method, the paper's five first in the paper's order."""
 
@@ -433,7 +440,8 @@ def filter_track(inputs: FusionInputs, name: str, config: Any = None) -> tuple[T
             {"fixes": _usable_track(inputs.fixes[spec.wls])}
         if spec.source == "ranges" and src["ranges"] is None:
             raise InputError(f"{name}: the inputs have no {spec.wls} ranges (prepare_inputs with {name})")
-        return pf_track(inputs, inputs.walkable, name, config=config, **src)
+        return pf_track(inputs, inputs.walkable, name, config=config,
+                        smooth=spec.smoother == "smooth", **src)
     if spec.smoother == "rts-map":  # map matching of the smoothed track
         base = name[:-len("-map")]
         tr, run = filter_track(inputs, base, config)

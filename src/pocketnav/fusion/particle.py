@@ -23,6 +23,18 @@ the effective sample size drops below ``resample_frac`` of the particles.
 Random draws are hashes of ``(seed, epoch, particle, draw)``: :class:`ParticleFilter` fed epoch by
 epoch equals :func:`run_particle` bit for bit, and the same seed gives the same track.
 
+Smoother (:func:`run_particle_smooth`, the offline ``pf-*-smooth`` methods): a fixed-lag smoother
+of the same particle system. The filter runs unchanged; each epoch's particles after weighting
+(before resampling) are kept with their parents (the particle of the epoch before that each moved
+from; a particle reborn around the estimate gets one by backward simulation: drawn by weight times
+the motion density of its step, among those whose straight way to it keeps the wall rule). Epoch
+``s`` is estimated from the weights of epoch ``s + lag`` carried back along the lineage onto its
+particles, by the filter's estimate rule (weighted mean, else the nearest weighted particle in
+sight of the previous smoothed position, else the nearest walkable point in sight), so every
+smoothed 1 s leg keeps the wall rule. At a turn the particles that went the right way are those
+whose descendants survive; their ancestors carry the turn's weight before the filter's cloud
+knew. Memory: ``lag + 1`` epochs of particles, whatever the walk's length.
+
 The configuration (:class:`ParticleConfig`) is not part of the model file's ``fusion`` section:
 the filter is not tuned (its values are the defaults below, chosen on the replica's calibration
 walk), so the model files and the tuned methods are unchanged by it.
@@ -44,6 +56,12 @@ from pocketnav.walkable import WalkableSpace
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
+
+SMOOTH_LAG_EPOCHS = 20
+"""The fixed-lag smoother's lag, epochs (1 s). Chosen on the replica's calibration seed 20161116
+only (the other seeds of ``scripts/map_aware_study.py`` are held out): the lowest mean p90
+against the landmark reference over its three paths among 0 / 5 / 10 / 20 / 40 s (2.08 / 1.93 /
+1.73 / 1.59 / 1.60 m, docs/map_aware.md)."""
 
 
 @dataclass(frozen=True)
@@ -240,6 +258,39 @@ class ParticleFilter:
         return np.column_stack([self.px, self.py, fl]), self.w.copy()
 
 
+def _batch_args(space: WalkableSpace, x0_m: float, y0_m: float, t0_s: float, t_s: FloatArray,
+                dxy_m: FloatArray, config: ParticleConfig | None, floor0: int,
+                fix_xy_m: FloatArray | None, fix_sig_m: FloatArray | None,
+                offsets: IntArray | None, anchors_m: FloatArray | None, ranges_m: FloatArray | None,
+                range_sigma_m: FloatArray | None, floor: IntArray | None,
+                who: str) -> tuple[FloatArray, tuple[Any, ...]]:
+    """The epoch times and the arguments of :func:`~pocketnav.fusion._pf_kernels.pf_run` (the
+    particles initialised), checked."""
+    t = np.asarray(t_s, float).reshape(-1)
+    n = len(t)
+    dxy = np.asarray(dxy_m, float).reshape(n, 2)
+    if not np.all(np.isfinite(dxy)):
+        raise InputError(f"{who}: the PDR displacements must be finite")
+    dt = np.diff(np.concatenate([[float(t0_s)], t]))
+    if np.any(~np.isfinite(dt)) or np.any(dt < 0):
+        raise InputError(f"{who}: epoch times must increase from t0_s")
+    fx = np.full((n, 2), np.nan) if fix_xy_m is None else np.asarray(fix_xy_m, float).reshape(n, 2)
+    fs = np.zeros(n) if fix_sig_m is None else np.asarray(fix_sig_m, float).reshape(n)
+    off = np.zeros(n + 1, np.int64) if offsets is None else np.asarray(offsets, np.int64)
+    if off.shape != (n + 1,):
+        raise InputError(f"{who}: offsets must have {n + 1} entries, got {off.shape}")
+    anc = np.zeros((0, 2)) if anchors_m is None else np.asarray(anchors_m, float).reshape(-1, 2)
+    d = np.zeros(0) if ranges_m is None else np.asarray(ranges_m, float).reshape(-1)
+    sig = np.zeros(0) if range_sigma_m is None else np.asarray(range_sigma_m, float).reshape(-1)
+    fl_in = np.full(n, -1, np.int64) if floor is None else np.asarray(floor, np.int64).reshape(n)
+    lut = {f: i for i, f in enumerate(space.floors)}
+    fl = np.array([lut.get(int(f), -1) for f in fl_in], np.int64)
+    pf = ParticleFilter(space, x0_m, y0_m, floor0, config)
+    return t, (int(pf.config.seed), pf.px, pf.py, pf.pfl, pf.pb, pf.ps, pf.w, pf.est, space.free,
+               space.origin_m[0], space.origin_m[1], space.cell_m, pf._conn, dxy, dt, fx, fs,
+               off, anc, d, sig, fl, pf._par)
+
+
 def run_particle(space: WalkableSpace, x0_m: float, y0_m: float, t0_s: float, t_s: FloatArray,
                  dxy_m: FloatArray, config: ParticleConfig | None = None, floor0: int = 0,
                  fix_xy_m: FloatArray | None = None, fix_sigma_m: FloatArray | None = None,
@@ -250,30 +301,51 @@ def run_particle(space: WalkableSpace, x0_m: float, y0_m: float, t0_s: float, t_
     displacement of each epoch; optional fixes (n, 2, NaN = none) with their std (n,); ranges in
     CSR layout (``offsets`` (n + 1,) into ``anchors_m`` (M, 2), ``ranges_m``, ``range_sigma_m``);
     the measured floor per epoch (n,; -1 or a floor the space lacks: none)."""
-    t = np.asarray(t_s, float).reshape(-1)
-    n = len(t)
-    dxy = np.asarray(dxy_m, float).reshape(n, 2)
-    if not np.all(np.isfinite(dxy)):
-        raise InputError("run_particle: the PDR displacements must be finite")
-    dt = np.diff(np.concatenate([[float(t0_s)], t]))
-    if np.any(~np.isfinite(dt)) or np.any(dt < 0):
-        raise InputError("run_particle: epoch times must increase from t0_s")
-    fx = np.full((n, 2), np.nan) if fix_xy_m is None else np.asarray(fix_xy_m, float).reshape(n, 2)
-    fs = np.zeros(n) if fix_sigma_m is None else np.asarray(fix_sigma_m, float).reshape(n)
-    off = np.zeros(n + 1, np.int64) if offsets is None else np.asarray(offsets, np.int64)
-    if off.shape != (n + 1,):
-        raise InputError(f"run_particle: offsets must have {n + 1} entries, got {off.shape}")
-    anc = np.zeros((0, 2)) if anchors_m is None else np.asarray(anchors_m, float).reshape(-1, 2)
-    d = np.zeros(0) if ranges_m is None else np.asarray(ranges_m, float).reshape(-1)
-    sig = np.zeros(0) if range_sigma_m is None else np.asarray(range_sigma_m, float).reshape(-1)
-    fl_in = np.full(n, -1, np.int64) if floor is None else np.asarray(floor, np.int64).reshape(n)
-    lut = {f: i for i, f in enumerate(space.floors)}
-    fl = np.array([lut.get(int(f), -1) for f in fl_in], np.int64)
-    pf = ParticleFilter(space, x0_m, y0_m, floor0, config)
-    out = PK.pf_run(int(pf.config.seed), pf.px, pf.py, pf.pfl, pf.pb, pf.ps, pf.w, pf.est,
-                    space.free, space.origin_m[0], space.origin_m[1], space.cell_m, pf._conn,
-                    dxy, dt, fx, fs, off, anc, d, sig, fl, pf._par)
-    return ParticleRun.of(t, out, space.floors)
+    t, args = _batch_args(space, x0_m, y0_m, t0_s, t_s, dxy_m, config, floor0, fix_xy_m,
+                          fix_sigma_m, offsets, anchors_m, ranges_m, range_sigma_m, floor,
+                          "run_particle")
+    return ParticleRun.of(t, PK.pf_run(*args), space.floors)
+
+
+@dataclass
+class SmoothedRun:
+    """The fixed-lag particle smoother's track (:func:`run_particle_smooth`) and the filter run
+    it smoothed."""
+
+    t_s: FloatArray
+    xy_m: FloatArray
+    cov_m2: FloatArray
+    floor: IntArray
+    n_ancestors: IntArray
+    lag_epochs: int
+    filtered: ParticleRun
+
+
+def run_particle_smooth(space: WalkableSpace, x0_m: float, y0_m: float, t0_s: float,
+                        t_s: FloatArray, dxy_m: FloatArray, config: ParticleConfig | None = None,
+                        floor0: int = 0, fix_xy_m: FloatArray | None = None,
+                        fix_sigma_m: FloatArray | None = None, offsets: IntArray | None = None,
+                        anchors_m: FloatArray | None = None, ranges_m: FloatArray | None = None,
+                        range_sigma_m: FloatArray | None = None, floor: IntArray | None = None,
+                        lag_epochs: int | None = None) -> SmoothedRun:
+    """:func:`run_particle` (same arguments, same filter run bit for bit, in ``filtered``) and
+    its fixed-lag smoother (module docstring): each epoch's particles weighted by the weights of
+    ``lag_epochs`` epochs later (default :data:`SMOOTH_LAG_EPOCHS`) carried back along their
+    lineage, each smoothed 1 s leg walkable and in sight of the one before."""
+    lag = SMOOTH_LAG_EPOCHS if lag_epochs is None else lag_epochs
+    if int(lag) != lag or lag < 0:
+        raise ConfigError(f"run_particle_smooth: lag_epochs must be an integer >= 0, got {lag!r}")
+    t, args = _batch_args(space, x0_m, y0_m, t0_s, t_s, dxy_m, config, floor0, fix_xy_m,
+                          fix_sigma_m, offsets, anchors_m, ranges_m, range_sigma_m, floor,
+                          "run_particle_smooth")
+    smooth_run: Any = PK.pf_smooth_run  # a numba dispatcher: its call is not typed
+    out, sm = smooth_run(*args, int(lag))
+    cov = np.empty((len(sm), 2, 2))
+    cov[:, 0, 0], cov[:, 0, 1], cov[:, 1, 0], cov[:, 1, 1] = sm[:, 2], sm[:, 3], sm[:, 3], \
+        sm[:, 4]
+    fl = np.asarray(space.floors, dtype=np.int64)[sm[:, 5].astype(np.int64)]
+    return SmoothedRun(t, sm[:, :2].copy(), cov, fl, sm[:, 6].astype(np.int64), int(lag),
+                       ParticleRun.of(t, out, space.floors))
 
 
 def pdr_displacements(start_xy_m: FloatArray, imu_xy_m: FloatArray) -> FloatArray:
@@ -284,10 +356,13 @@ def pdr_displacements(start_xy_m: FloatArray, imu_xy_m: FloatArray) -> FloatArra
 
 
 def pf_track(inputs: Any, walkable: WalkableSpace, name: str, ranges: Any = None,
-             fixes: Any = None, config: ParticleConfig | None = None) -> tuple[Trajectory, ParticleRun]:
+             fixes: Any = None, config: ParticleConfig | None = None, smooth: bool = False,
+             lag_epochs: int | None = None) -> tuple[Trajectory, Any]:
     """The particle-filter method ``name`` from prepared inputs
     (:class:`pocketnav.fusion.methods.FusionInputs`): the PDR positions, and the ranges
-    (:class:`pocketnav.rss.ranges.EpochRanges`) or the fixes (a Trajectory of usable fixes)."""
+    (:class:`pocketnav.rss.ranges.EpochRanges`) or the fixes (a Trajectory of usable fixes).
+    With ``smooth`` the fixed-lag smoother's track (and its :class:`SmoothedRun`) instead of the
+    filter's."""
     if inputs.imu_xy_m is None or inputs.start_pose is None:
         raise InputError(f"{name}: needs the phone IMU")
     sx, sy, _ = inputs.start_pose
@@ -304,6 +379,15 @@ def pf_track(inputs: Any, walkable: WalkableSpace, name: str, ranges: Any = None
         sd = np.full(len(xy), 3.0) if cov is None else np.sqrt(np.maximum(
             0.5 * (cov[:, 0, 0] + cov[:, 1, 1]), 1e-6))
         kw.update(fix_xy_m=xy, fix_sigma_m=np.where(np.isfinite(sd), sd, 0.0))
+    if smooth:
+        srun = run_particle_smooth(walkable, sx, sy, inputs.t0_s, inputs.t_s, dxy, config,
+                                   lag_epochs=lag_epochs, **kw)
+        f = srun.filtered
+        extra = {"pf_ess": f.ess, "pf_recovery": f.recovery.astype(float),
+                 "pf_dead": f.n_dead.astype(float),
+                 "pf_ancestors": srun.n_ancestors.astype(float)}
+        return Trajectory(srun.t_s, srun.xy_m[:, 0], srun.xy_m[:, 1], name, cov_m2=srun.cov_m2,
+                          extra=extra), srun
     run = run_particle(walkable, sx, sy, inputs.t0_s, inputs.t_s, dxy, config, **kw)
     extra = {"pf_ess": run.ess, "pf_recovery": run.recovery.astype(float),
              "pf_dead": run.n_dead.astype(float)}
@@ -312,5 +396,5 @@ def pf_track(inputs: Any, walkable: WalkableSpace, name: str, ranges: Any = None
     return tr, run
 
 
-__all__ = ["ParticleConfig", "ParticleFilter", "ParticleRun", "run_particle", "pf_track",
-           "pdr_displacements"]
+__all__ = ["SMOOTH_LAG_EPOCHS", "ParticleConfig", "ParticleFilter", "ParticleRun", "SmoothedRun",
+           "pdr_displacements", "pf_track", "run_particle", "run_particle_smooth"]
