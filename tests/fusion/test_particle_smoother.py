@@ -91,6 +91,20 @@ def test_no_smoothed_leg_crosses_a_wall(bias_rad, lag):
     assert sm.xy_m[-1, 1] > 4.0 and np.hypot(*(sm.xy_m[-1] - truth[-1])) < 3.0
 
 
+@pytest.mark.parametrize("lag", [0, 5, 1000])
+def test_a_cloud_split_by_a_wall_is_not_smoothed_onto_it(lag):
+    """Walking west from the end of the 16 m wall, along its line, with no radio: the particles
+    take both sides of it half and half, and their weighted mean lies on the wall. The smoothed
+    position is walkable and in sight of the one before on every epoch."""
+    sp, _, _ = _u_plan_walk(0.0)
+    d = np.tile([[-1.2, 0.0]], (12, 1))
+    t = np.arange(1, len(d) + 1, dtype=float)
+    sm = run_particle_smooth(sp, 18.0, 4.0, 0.0, t, d, CFG, lag_epochs=lag)
+    assert (sm.cov_m2[-4:, 1, 1] > 1.0).all()  # the cloud is split across the wall
+    assert sp.is_free(sm.xy_m).all()
+    assert sp.wall_crossings(np.vstack([[[18.0, 4.0]], sm.xy_m])) == 0
+
+
 def test_same_seed_same_track_and_the_seed_decides():
     sp, truth, d = _u_plan_walk(-0.15)
     n = len(d)
