@@ -83,9 +83,10 @@ def must_show(res_by_seed: dict[int, dict]) -> tuple[list[dict], list[str]]:
     paper's p90 (the smoothed track: :data:`SMOOTH_SHARE` of it). ``res_by_seed``: seed -> path ->
     method -> the study's per-seed entry. Returns the rows and the markdown table."""
     rows = []
-    lines = ["| seed | path | paper p90 (m) | pf-smart-pl p90 ref / truth (m) | met (<= paper) | "
-             f"pf-smart-pl-smooth p90 ref / truth (m) | met (<= {SMOOTH_SHARE} x paper) | "
-             "ekf-smart p90 ref / truth (m) | met (<= paper) |", "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| seed | path | paper p90 (m) | pf-smart-pl p90 ref / truth (m) | met (<= paper) "
+             f"ref / truth | pf-smart-pl-smooth p90 ref / truth (m) | met (<= {SMOOTH_SHARE} x "
+             "paper) ref / truth | ekf-smart p90 ref / truth (m) | met (<= paper) ref / truth |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for seed, by_path in res_by_seed.items():
         for p in PATHS:
             bar = paper.EKF_SMART_P90_M[p]
@@ -97,9 +98,8 @@ def must_show(res_by_seed: dict[int, dict]) -> tuple[list[dict], list[str]]:
                 ref, tru = float(e["ref"]["p90_m"]), float(e["truth"]["p90_m"])
                 row[m] = {"p90_ref_m": ref, "p90_truth_m": tru, "bar_m": lim,
                           "met_vs_ref": ref <= lim, "met_vs_truth": tru <= lim}
-                cells += [f"{ref:.2f} / {tru:.2f}",
-                          ("met" if ref <= lim else "**not met**")
-                          + ("" if tru <= lim else " (truth: not met)")]
+                cells += [f"{ref:.2f} / {tru:.2f}", " / ".join(
+                    "met" if v <= lim else "**not met**" for v in (ref, tru))]
             rows.append(row)
             tag = "" if row["held_out"] else " (calibration)"
             lines.append(f"| {seed}{tag} | {p} | {bar} | " + " | ".join(cells) + " |")
