@@ -18,7 +18,9 @@ the same numbers in the map-aware run.
 writes ``OUT/map_aware_study.json`` and prints the tables. With ``--rerun-pf DIR`` (the ``OUT``
 of an earlier run) it runs no demo: it re-runs only the particle-filter methods (``pf-smart-pl``,
 ``pf-smart-pl-smooth``) on DIR's simulated sessions with DIR's model files (the particle filter
-changed, nothing else did) and reads every other method's tracks and numbers from DIR.
+changed, nothing else did) and reads every other method's tracks and numbers from DIR. With
+``--choose-lag DIR`` it runs only the particle smoother on DIR's calibration seed (20161116) for
+each candidate lag and writes ``OUT/smoother_lag.json`` (:func:`choose_lag`).
 """
 
 from __future__ import annotations
@@ -106,13 +108,60 @@ def must_show(res_by_seed: dict[int, dict]) -> tuple[list[dict], list[str]]:
     return rows, lines
 
 
+LAGS = (0, 5, 10, 20, 40)
+"""Candidate lags of the particle smoother, epochs (``--choose-lag``)."""
+
+
+def choose_lag(d: Path) -> dict:
+    """``pf-smart-pl-smooth`` with each lag of :data:`LAGS` on the calibration seed's sessions
+    only (``d`` = ``OUT/seed20161116`` of an earlier run, its model): per lag the p90 against the
+    reference and the truth and the wall crossings per path; the choice is the lowest mean p90
+    against the reference over the paths."""
+    from pocketnav.fusion.methods import prepare_inputs
+    from pocketnav.fusion.particle import pf_track
+    from pocketnav.model import load_model
+    from pocketnav.pipeline import evaluate_tracks
+    from pocketnav.session import read_session
+
+    model = load_model(d / "model.json")
+    name = "pf-smart-pl-smooth"
+    got: dict = {}
+    for p in PATHS:
+        s = read_session(d / "sessions" / p)
+        inputs = prepare_inputs(s, model, [name])
+        for lag in LAGS:
+            tr, _ = pf_track(inputs, inputs.walkable, name, ranges=inputs.ranges["wls-smart-pl"],
+                             smooth=True, lag_epochs=lag)
+            ev = evaluate_tracks(s, {name: tr})
+            got.setdefault(str(lag), {})[p] = {
+                "p90_ref_m": ev["methods"][name]["p90_m"],
+                "p90_truth_m": ev["methods_vs_truth"][name]["p90_m"],
+                "wall_crossings": inputs.walkable.wall_crossings(tr.xy_m)}
+    mean = {k: float(np.mean([v[p]["p90_ref_m"] for p in PATHS])) for k, v in got.items()}
+    return {"seed_dir": str(d), "per_lag": got, "mean_p90_ref_m": mean,
+            "chosen_lag": int(min(mean, key=lambda k: mean[k]))}
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=5)
     ap.add_argument("--out", required=True)
     ap.add_argument("--before", default=None)
     ap.add_argument("--rerun-pf", default=None, help="an earlier OUT: re-run the pf methods only")
+    ap.add_argument("--choose-lag", default=None,
+                    help="an earlier OUT: the smoother's lag on its calibration seed only")
     args = ap.parse_args(argv)
+    if args.choose_lag:
+        got = choose_lag(Path(args.choose_lag) / f"seed{CALIBRATION_SEED}")
+        Path(args.out).mkdir(parents=True, exist_ok=True)
+        (Path(args.out) / "smoother_lag.json").write_text(json.dumps(got, indent=2) + "\n")
+        for lag, v in got["per_lag"].items():
+            print(f"lag {lag:>3} s: p90 ref " + " / ".join(f"{v[p]['p90_ref_m']:.2f}" for p in PATHS)
+                  + f" (mean {got['mean_p90_ref_m'][lag]:.3f}), truth "
+                  + " / ".join(f"{v[p]['p90_truth_m']:.2f}" for p in PATHS) + ", crossings "
+                  + " / ".join(str(v[p]["wall_crossings"]) for p in PATHS))
+        print("chosen lag:", got["chosen_lag"])
+        return 0
     scen = load_scenario(REPLICA)
     space = from_session_plan(floor_of(scen))
     assert space is not None
