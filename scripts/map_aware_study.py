@@ -20,7 +20,10 @@ of an earlier run) it runs no demo: it re-runs only the particle-filter methods 
 ``pf-smart-pl-smooth``) on DIR's simulated sessions with DIR's model files (the particle filter
 changed, nothing else did) and reads every other method's tracks and numbers from DIR. With
 ``--choose-lag DIR`` it runs only the particle smoother on DIR's calibration seed (20161116) for
-each candidate lag and writes ``OUT/smoother_lag.json`` (:func:`choose_lag`).
+each candidate lag and writes ``OUT/smoother_lag.json`` (:func:`choose_lag`). With
+``--explain-misses`` it runs no demo: for each held-out path run of ``OUT``'s study where a
+particle track misses its bar it writes where and how (``OUT/misses.json``,
+:func:`explain_misses`).
 """
 
 from __future__ import annotations
@@ -142,6 +145,65 @@ def choose_lag(d: Path) -> dict:
             "chosen_lag": int(min(mean, key=lambda k: mean[k]))}
 
 
+def explain_misses(out: Path) -> list[dict]:
+    """For every held-out path run of ``out``'s study (``OUT/map_aware_study.json``) where the
+    causal or the smoothed particle track misses its bar against the reference or the truth:
+    both tracks re-run on the stored session with its model, and per track the epochs beyond the
+    bar (against the truth and the reference) in stretches, each with its largest error along and
+    across the walker's direction (the truth's, over +- 1 s); also the reference's own error
+    against the truth."""
+    from pocketnav.fusion.methods import run_methods
+    from pocketnav.metrics import track_errors
+    from pocketnav.model import load_model
+    from pocketnav.reference import reference_positions, truth_positions
+    from pocketnav.session import read_session
+
+    doc = json.loads((out / "map_aware_study.json").read_text())
+    got = []
+    for row in doc["must_show_per_seed"]:
+        if not row["held_out"] or all(row[m][k] for m in PF_METHODS
+                                      for k in ("met_vs_ref", "met_vs_truth")):
+            continue
+        d = out / f"seed{row['seed']}"
+        s = read_session(d / "sessions" / row["path"])
+        model = load_model(d / "model.json")
+        res = run_methods(s, model, list(PF_METHODS), model.fusion)
+        lm = s.landmarks
+        t = res.tracks[PF_METHODS[0]].t_s
+        inside = (t >= lm.t_s[0]) & (t <= lm.t_s[-1])
+        tp = truth_positions(s.truth, t)
+        u = truth_positions(s.truth, t + 1.0) - truth_positions(s.truth, t - 1.0)
+        u /= np.maximum(np.hypot(u[:, 0], u[:, 1]), 1e-9)[:, None]
+        ref = reference_positions(lm, t)
+        entry: dict = {"seed": row["seed"], "path": row["path"],
+                       "reference_vs_truth_max_m": float(np.hypot(*(ref - tp)[inside].T).max())}
+        for m in PF_METHODS:
+            tr = res.tracks[m]
+            bar = row[m]["bar_m"]
+            et, er = track_errors(tr, tp), track_errors(tr, ref)
+            e = tr.xy_m - tp
+            along = np.abs(e[:, 0] * u[:, 0] + e[:, 1] * u[:, 1])
+            cross = np.abs(e[:, 0] * u[:, 1] - e[:, 1] * u[:, 0])
+            bad_t = np.where(inside & (et > bar))[0]
+            bad_r = np.where(inside & (er > bar))[0]
+
+            def runs(ix: np.ndarray, along: np.ndarray = along, cross: np.ndarray = cross
+                     ) -> list[dict]:
+                """Stretches of consecutive epochs: first, last, largest error along and across."""
+                return [{"epochs": [int(g[0]), int(g[-1])],
+                         "max_along_m": round(float(along[g].max()), 3),
+                         "max_cross_m": round(float(cross[g].max()), 3)}
+                        for g in np.split(ix, np.where(np.diff(ix) > 1)[0] + 1) if len(g)]
+
+            entry[m] = {"bar_m": bar, "n_epochs": int(inside.sum()),
+                        "beyond_vs_truth": runs(bad_t), "beyond_vs_ref": runs(bad_r),
+                        "share_beyond_truth": float(len(bad_t) / inside.sum()),
+                        "share_beyond_ref": float(len(bad_r) / inside.sum())}
+        got.append(entry)
+    (out / "misses.json").write_text(json.dumps(got, indent=2) + "\n", encoding="utf-8")
+    return got
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=5)
@@ -150,7 +212,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rerun-pf", default=None, help="an earlier OUT: re-run the pf methods only")
     ap.add_argument("--choose-lag", default=None,
                     help="an earlier OUT: the smoother's lag on its calibration seed only")
+    ap.add_argument("--explain-misses", action="store_true",
+                    help="no demo: explain the held-out misses of OUT's study (OUT/misses.json)")
     args = ap.parse_args(argv)
+    if args.explain_misses:
+        print(json.dumps(explain_misses(Path(args.out)), indent=1))
+        return 0
     if args.choose_lag:
         got = choose_lag(Path(args.choose_lag) / f"seed{CALIBRATION_SEED}")
         Path(args.out).mkdir(parents=True, exist_ok=True)
