@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pocketnav.errors import ConfigError
-from pocketnav.fusion.methods import method_spec
+from pocketnav.errors import ConfigError, InputError
+from pocketnav.fusion.methods import MethodSpec, method_spec
 from pocketnav.fusion.particle import ParticleConfig, run_particle, run_particle_smooth
 from pocketnav.walkable import from_plan
 
@@ -126,3 +126,5 @@ def test_lag_and_method_table():
         run_particle_smooth(sp, *truth[0], 0.0, t, d, CFG, lag_epochs=-1)
     s = method_spec("pf-smart-pl-smooth")
     assert s.filter == "particle" and s.smoother == "smooth" and s.needs_plan and not s.causal
+    with pytest.raises(InputError, match="inconsistent method spec"):  # a particle smoother only
+        MethodSpec("ranges", ("phone", "watch"), "pathloss", "tight", "smooth")
