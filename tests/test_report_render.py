@@ -163,3 +163,15 @@ def test_the_report_says_when_a_filter_ignores_the_radio(tmp_path):
     results["paths"]["path2"]["methods"]["ekf-smart"]["nis"]["mean_per_dof"] = 0.5
     assert findings(results, shown_methods(results, METHODS)) == []  # not on every path: no claim
 
+
+
+def test_the_smoothed_counterpart_is_the_filters_own_offline_smoother():
+    """The report pairs the best causal method with the same spec's offline smoother: RTS for a
+    Kalman filter, the fixed-lag smoother for the particle filter (not a ``-rts`` name suffix,
+    which the particle filter has not got)."""
+    from pocketnav.report.findings import smoothed_counterpart
+
+    assert smoothed_counterpart("ekf-smart-pl-tc") == "ekf-smart-pl-tc-rts"
+    assert smoothed_counterpart("pf-smart-pl") == "pf-smart-pl-smooth"
+    assert smoothed_counterpart("ekf-phone") is None  # the table has no ekf-phone-rts
+    assert smoothed_counterpart("imu") is None

@@ -45,10 +45,25 @@ def _stats(path_result: Mapping[str, Any], method: str) -> Mapping[str, Any]:
             or path_result.get("beyond_paper", {}).get("methods", {}).get(method) or {})
 
 
+def smoothed_counterpart(method: str) -> str | None:
+    """The table's offline counterpart of a causal method: the same spec with ``rts`` (Kalman
+    filters) or ``smooth`` (the particle filter) as its smoother; None when the table has none."""
+    spec = method_spec(method)
+    same = ("source", "receivers", "ranging", "filter")
+    for smoother in ("rts", "smooth"):
+        for name, other in TABLE.items():
+            if other.smoother == smoother and all(getattr(other, f) == getattr(spec, f)
+                                                  for f in same):
+                return name
+    return None
+
+
 def best_causal(paths: Mapping[str, Mapping[str, Any]]) -> dict[str, Any] | None:
     """The causal (not smoothed) method beyond the paper's five with the lowest mean RMSE over the
-    paths against the landmark reference, and its smoothed (``-rts``) counterpart when the method
-    table has one. None when no such method was evaluated."""
+    paths against the landmark reference, and its smoothed counterpart when the method table has
+    one (the same spec with the filter's own offline smoother: ``rts`` for a Kalman filter,
+    ``smooth`` for the particle filter) and it was evaluated on every path. None when no such
+    method was evaluated."""
     scores: dict[str, float] = {}
     for name, spec in TABLE.items():
         if spec.paper or spec.smoother != "none":
@@ -59,9 +74,8 @@ def best_causal(paths: Mapping[str, Mapping[str, Any]]) -> dict[str, Any] | None
     if not scores:
         return None
     best = min(scores, key=lambda k: scores[k])  # ties: the first in table order
-    smoothed = f"{best}-rts"
-    ok = smoothed in TABLE and method_spec(smoothed).smoother == "rts" and all(
-        _stats(r, smoothed) for r in paths.values())
+    smoothed = smoothed_counterpart(best)
+    ok = smoothed is not None and all(_stats(r, smoothed) for r in paths.values())
     return {"method": best, "smoothed": smoothed if ok else None,
             "mean_rmse_m": scores[best],
             "chosen_by": "lowest mean RMSE over the paths against the landmark reference, among "
