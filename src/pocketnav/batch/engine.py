@@ -111,10 +111,13 @@ class Engine:
         Re-runs of a task whose worker died.
     processes : bool
         LocalCluster only: ``False`` runs the workers as threads of this process (tests).
+    profile : bool
+        Record every task's CPU time and the graph (:mod:`pocketnav.batch.profile`,
+        :meth:`profile`).
     """
 
     def __init__(self, scheduler: str = "local", workers: int = 2, retries: int = 2,
-                 processes: bool = True) -> None:
+                 processes: bool = True, profile: bool = False) -> None:
         if int(workers) < 1:
             raise ConfigError(f"workers must be >= 1, got {workers!r}")
         if scheduler != "local" and not scheduler.startswith(("tcp://", "tls://", "inproc://")):
@@ -122,6 +125,7 @@ class Engine:
                               f"{scheduler!r}")
         self.scheduler, self.workers, self.retries = scheduler, int(workers), int(retries)
         self.processes = processes
+        self._graph: dict[str, dict[str, Any]] | None = {} if profile else None
         self.client: Any = None
         self.cluster: Any = None
         self._cfg: Any = None
@@ -174,7 +178,32 @@ class Engine:
     def submit(self, fn: Callable[..., Any], *args: Any, key: str, priority: int = 0) -> Any:
         """One task (``args`` may hold other tasks' futures: it waits for them); of the tasks
         ready to run, those of higher ``priority`` start first, then the earliest submitted."""
+        if self._graph is not None:
+            from distributed import Future
+
+            from pocketnav.batch.profile import timed
+
+            deps = [str(a.key) for a in args if isinstance(a, Future)]
+            self._graph[key] = {"deps": deps, "priority": priority, "order": len(self._graph)}
+            return self.client.submit(timed, fn, key, *args, key=key, pure=False,
+                                      priority=priority)
         return self.client.submit(fn, *args, key=key, pure=False, priority=priority)
+
+    def profile(self) -> dict[str, dict[str, Any]]:
+        """With ``profile=True``: every task submitted since the last call, ``{key: {"deps",
+        "priority", "order", "cpu_s", "start", "stop", "worker"}}`` (the CPU time and the wall
+        start / stop of the task's function on its worker, :func:`pocketnav.batch.profile.timed`;
+        a task that never ran has no ``cpu_s``)."""
+        from pocketnav.batch.profile import take_times
+
+        if self._graph is None:
+            raise ConfigError("Engine.profile: the engine was not opened with profile=True")
+        out, self._graph = self._graph, {}
+        for w, times in self.client.run(take_times).items():
+            for k, (cpu, t0, t1) in times.items():
+                if k in out:
+                    out[k].update({"cpu_s": cpu, "start": t0, "stop": t1, "worker": str(w)})
+        return out
 
     def results(self, submit: Iterable[Callable[[], Any]], window: int = 0
                 ) -> Iterator[tuple[str, Any]]:
