@@ -344,3 +344,33 @@ n_seeds = {n}
     assert doc["counts"]["attempts"] == n - done  # the complete ones were not started again
     for f in ("table.csv", "summary.csv"):
         assert (out / f).read_bytes() == (ref / f).read_bytes(), f
+
+
+def test_a_seed_split_into_its_walks_tasks_is_the_one_of_one_simulate(data: Path, tmp_path: Path):
+    """The walks of a seed are simulated by tasks apart from its calibration (sim_walk): the
+    session folders (kept) are byte for byte those one ``simulate`` call writes, and 1 worker and
+    2 give byte-identical tables and recording folders."""
+    from pocketnav.sim import load_scenario, simulate
+
+    spec = parse_spec({"batch": {"name": "split", "methods": ["imu", "ekf-smart"],
+                                 "keep_sessions": True},
+                       "inputs": [{"scenario": "tiny.toml", "seeds": [3, 4]}]}, "sim.toml", data)
+    outs = {}
+    for w in (1, 2):
+        outs[w] = tmp_path / f"w{w}"
+        doc = run_batch(spec, outs[w], workers=w, processes=False, progress=False)
+        assert doc["counts"]["failed"] == 0
+    for seed in (3, 4):
+        direct = simulate(load_scenario(data / "tiny.toml"), tmp_path / f"direct{seed}", seed=seed)
+        got = outs[2] / f"tiny-seed{seed}" / "sessions"
+        assert sorted(p.name for p in got.iterdir()) == sorted(direct)
+        for name, folder in direct.items():
+            files = sorted(p.relative_to(folder) for p in folder.rglob("*") if p.is_file())
+            assert files == sorted(p.relative_to(got / name) for p in (got / name).rglob("*")
+                                   if p.is_file())
+            for f in files:
+                assert (got / name / f).read_bytes() == (folder / f).read_bytes(), (name, f)
+    for f in ("table.csv", "summary.csv", "tiny-seed3/rows.json", "tiny-seed3/walk/metrics.json",
+              "tiny-seed4/results.json"):
+        assert (outs[1] / f).read_bytes() == (outs[2] / f).read_bytes(), f
+    assert not (outs[2] / ".batch" / "work" / "tiny-seed3").exists()

@@ -46,6 +46,8 @@ from pocketnav.batch.tasks import (
     finish_sim,
     prepare_sim,
     run_file,
+    sim_walk,
+    sim_walks,
     tune_key,
     tuned_model,
 )
@@ -291,18 +293,22 @@ def _submit(eng: Engine, r: Any, ctx: dict[str, Any], key: str) -> Any:
     d = {**r.to_dict(), "key": key}
     if r.kind == "file":
         return eng.submit(run_file, d, ctx, key=f"run/{r.name}")
-    # the seeds' first steps before the rest (priority), the longest grid search first, so that
-    # no worker waits at the end for one seed's chain
-    prep = eng.submit(prepare_sim, d, ctx, key=f"prepare/{r.name}", priority=1)
+    # the seeds' chains (simulate + calibrate, then the grid searches, the longest first) before
+    # the rest (priority), so that no worker waits at the end for one seed's chain; the walks'
+    # simulations, apart from the chain, fill in
+    prep = eng.submit(prepare_sim, d, ctx, key=f"prepare/{r.name}", priority=2)
     if not ctx.get("model") and ctx["tune"]:
         from pocketnav.fusion.config import CONFIG_KEYS
 
         order = [k for k in TUNE_ORDER if k in CONFIG_KEYS] + \
             [k for k in CONFIG_KEYS if k not in TUNE_ORDER]
-        tuned = {k: eng.submit(tune_key, prep, k, key=f"tune-{k}/{r.name}") for k in order}
+        tuned = {k: eng.submit(tune_key, prep, k, key=f"tune-{k}/{r.name}", priority=1)
+                 for k in order}
         prep = eng.submit(tuned_model, d, prep, *(tuned[k] for k in CONFIG_KEYS),
-                          key=f"model/{r.name}")
-    walks = [eng.submit(eval_walk, prep, d, w, ctx, key=f"walk-{w}/{r.name}") for w in r.walks]
+                          key=f"model/{r.name}", priority=1)
+    sims = {w: eng.submit(sim_walk, d, ctx, w, key=f"sim-{w}/{r.name}") for w in sim_walks(d, ctx)}
+    walks = [eng.submit(eval_walk, prep, sims.get(w), d, w, ctx, key=f"walk-{w}/{r.name}")
+             for w in r.walks]
     return eng.submit(finish_sim, d, ctx, prep, *walks, key=f"finish/{r.name}")
 
 

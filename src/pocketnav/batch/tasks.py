@@ -9,12 +9,16 @@ killed task leaves nothing that passes as complete.
 - :func:`run_file`: one logfile or session folder, tracked with the model's methods and evaluated
   (:func:`pocketnav.pipeline.evaluate_run`), or, with a venue, tracked with the venue methods and
   scored like ``ipin-eval``;
-- :func:`prepare_sim`, :func:`tune_key`, :func:`tuned_model`, :func:`eval_walk`,
-  :func:`finish_sim`: one scenario x seed as ``pocketnav demo`` runs it, split so that its parts
-  run in parallel: simulate and calibrate on the calibration walk (or read the model), then each
-  filter's grid search (``ekf``, ``ekf_hb``, ``ekf_tc``: most of a seed's time), then the tuned
-  model, then each walk's methods and evaluation, then the recording's folder (``results.json``
-  with the layout of the demo's, and with ``figures`` its report).
+- :func:`prepare_sim`, :func:`sim_walk`, :func:`tune_key`, :func:`tuned_model`,
+  :func:`eval_walk`, :func:`finish_sim`: one scenario x seed as ``pocketnav demo`` runs it, split
+  so that its parts run in parallel: simulate the calibration walk and calibrate on it (or read
+  the model), and apart from it simulate each evaluated walk (each walk's draws are its own,
+  :mod:`pocketnav.sim.engine`: the sessions are those ``simulate`` writes); then each filter's
+  grid search (``ekf``, ``ekf_hb``, ``ekf_tc``: most of a seed's time), then the tuned model,
+  then each walk's methods and evaluation, then the recording's folder (``results.json`` with the
+  layout of the demo's, and with ``figures`` its report). Each task writes only its own part of
+  the recording's scratch folder (and clears it first: a retried task starts clean), which the
+  folder task removes.
 """
 
 from __future__ import annotations
@@ -31,7 +35,7 @@ from pocketnav.batch.store import ROWS, note_attempt, write_manifest
 from pocketnav.csvio import atomic_dir
 from pocketnav.errors import InputError, PocketnavError
 
-__all__ = ["run_file", "prepare_sim", "tune_key", "tuned_model", "eval_walk", "finish_sim",
+__all__ = ["run_file", "prepare_sim", "sim_walk", "tune_key", "tuned_model", "eval_walk", "finish_sim",
            "error_row", "metric_rows"]
 
 STATS = ("rmse_m", "p90_m", "p75_m", "mean_m", "median_m", "ce95_m", "max_m", "n", "fix_share")
@@ -160,27 +164,60 @@ def _work(ctx: dict[str, Any], rec: dict[str, Any]) -> Path:
     return Path(ctx["out"]) / ".batch" / "work" / rec["name"]
 
 
+def _write_walk(scen: Any, walk: str, seed: int, work: Path) -> Path:
+    """One walk of the scenario simulated with the seed into ``work/sessions/<walk>`` (replacing
+    what a killed attempt left), as :func:`pocketnav.sim.simulate` writes it."""
+    from pocketnav.session import write_session
+    from pocketnav.sim import simulate_session
+
+    (work / "sessions").mkdir(parents=True, exist_ok=True)
+    return write_session(simulate_session(scen, walk, seed), work / "sessions" / walk,
+                         overwrite=True)
+
+
+def sim_walks(rec: dict[str, Any], ctx: dict[str, Any]) -> list[str]:
+    """The walks of a seed simulated by their own :func:`sim_walk` task: the evaluated ones but
+    the calibration walk (which :func:`prepare_sim` simulates with the walks not evaluated)."""
+    return [w for w in rec["walks"] if w != ctx["calibration_walk"]]
+
+
+def sim_walk(rec: dict[str, Any], ctx: dict[str, Any], walk: str) -> dict[str, Any]:
+    """Simulate one evaluated walk of the scenario with the seed into the scratch folder;
+    ``{"walk"}`` or ``{"error": row}``."""
+    from pocketnav.sim import load_scenario
+
+    try:
+        _write_walk(load_scenario(Path(rec["path"])), walk, int(rec["seed"]), _work(ctx, rec))
+    except Exception as exc:  # noqa: BLE001 - the recording's failure is its error row
+        return {"error": error_row(rec, exc, walk)}
+    return {"walk": walk}
+
+
 def prepare_sim(rec: dict[str, Any], ctx: dict[str, Any]) -> dict[str, Any]:
-    """Simulate the scenario with the seed and calibrate on the calibration walk (unless the spec
-    gives a model); ``{"work", "model", ...}`` or ``{"rows": [error]}``. With the spec's ``tune``
+    """Simulate the calibration walk (and the walks not evaluated: :func:`sim_walks` makes the
+    others) and calibrate on it (unless the spec gives a model); ``{"work", "model", ...}`` or
+    ``{"rows": [error]}``. With the spec's ``tune``
     (and a walk that :func:`~pocketnav.pipeline.can_tune`) the model is not saved yet: the result carries
     ``"tuning"`` (the calibrated model and :func:`~pocketnav.tuning.tuning_inputs`) for one
     :func:`tune_key` task per filter and :func:`tuned_model`; else the model is saved here."""
     from pocketnav.pipeline import calibrate_and_tune, can_tune
     from pocketnav.session import read_session
-    from pocketnav.sim import load_scenario, simulate
+    from pocketnav.sim import load_scenario
     from pocketnav.tuning import tuning_inputs
 
     note_attempt(Path(ctx["out"]), rec["name"], ctx["run_id"])
     work = _work(ctx, rec)
     try:
-        shutil.rmtree(work, ignore_errors=True)
-        work.mkdir(parents=True)
+        work.mkdir(parents=True, exist_ok=True)  # the sim_walk tasks write into it too
+        for f in ("model.json", "tuning.json"):
+            (work / f).unlink(missing_ok=True)
         scen = load_scenario(Path(rec["path"]))
         walks = list(rec["walks"])
         calib = ctx["calibration_walk"]
         own = not ctx.get("model")
-        folders = simulate(scen, work / "sessions", seed=int(rec["seed"]))
+        others = sim_walks(rec, ctx)
+        folders = {w: _write_walk(scen, w, int(rec["seed"]), work) for w in scen.path_names
+                   if w not in others}
         prep: dict[str, Any] = {
             "work": str(work), "model": str(work / "model.json") if own else ctx["model"],
             "walks": walks, "tuned_on": calib if own and ctx["tune"] else None,
@@ -247,9 +284,10 @@ def tuned_model(rec: dict[str, Any], prep: dict[str, Any], *tuned: Any) -> dict[
     return out
 
 
-def eval_walk(prep: dict[str, Any], rec: dict[str, Any], walk: str, ctx: dict[str, Any]
-              ) -> dict[str, Any]:
-    """One simulated walk: every method, evaluated, written to the scratch folder."""
+def eval_walk(prep: dict[str, Any], sim: dict[str, Any] | None, rec: dict[str, Any], walk: str,
+              ctx: dict[str, Any]) -> dict[str, Any]:
+    """One simulated walk (``sim``: its :func:`sim_walk`, None for the calibration walk): every
+    method, evaluated, written to the scratch folder."""
     from pocketnav.fusion.methods import run_methods
     from pocketnav.model import load_model
     from pocketnav.pipeline import write_tracks
@@ -257,6 +295,8 @@ def eval_walk(prep: dict[str, Any], rec: dict[str, Any], walk: str, ctx: dict[st
 
     if "rows" in prep:
         return prep
+    if sim is not None and "error" in sim:
+        return sim
     try:
         s = read_session(Path(prep["work"]) / "sessions" / walk)
         model = load_model(prep["model"])
@@ -266,7 +306,8 @@ def eval_walk(prep: dict[str, Any], rec: dict[str, Any], walk: str, ctx: dict[st
         metrics.update({"version": __version__, "seed": int(rec["seed"]), "session": walk,
                         "notes": res.notes, "config": fusion.to_dict()})
         pdir = Path(prep["work"]) / walk
-        pdir.mkdir(exist_ok=True)
+        shutil.rmtree(pdir, ignore_errors=True)  # what a killed attempt left
+        pdir.mkdir()
         (pdir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
         model_ref = "model.json" if prep["tuned_on"] is not None or not ctx.get("model") \
             else ctx["model"]
@@ -286,6 +327,7 @@ def finish_sim(rec: dict[str, Any], ctx: dict[str, Any], prep: dict[str, Any],
                *walks: dict[str, Any]) -> dict[str, Any]:
     """The recording's folder from its walks (module docstring); ``{"rows": [...]}``."""
     if "rows" in prep:
+        shutil.rmtree(_work(ctx, rec), ignore_errors=True)
         return prep
     errs = [w["error"] for w in walks if "error" in w]
     if errs:
