@@ -226,13 +226,48 @@ def _worker_cpu() -> float:
     return float(c.user + c.system)
 
 
+def _tree_cpu() -> float:
+    """CPU time (user + system) of this process and every live process under it (the
+    LocalCluster's nannies and workers)."""
+    import psutil
+
+    me = psutil.Process()
+    total = 0.0
+    for p in [me, *me.children(recursive=True)]:
+        try:
+            c = p.cpu_times()
+        except psutil.Error:
+            continue
+        total += c.user + c.system
+    return total
+
+
+def bench_cluster_start() -> dict:
+    """The LocalCluster's start with 1 and with 2 workers, twice each: wall time and the CPU of
+    this process and the nanny and worker processes (a fixed cost of every batch, larger with more
+    workers: each is a nanny and a worker process importing dask and pocketnav)."""
+    la = _load()
+    runs: dict[int, list[dict[str, float]]] = {1: [], 2: []}
+    for w in (1, 2, 1, 2):
+        c0, t0 = _tree_cpu(), time.perf_counter()
+        with Engine("local", workers=w):
+            runs[w].append({"wall_s": time.perf_counter() - t0, "cpu_s": _tree_cpu() - c0})
+    return {"name": "batch: the LocalCluster's start", "ours_s": min(r["wall_s"] for r in runs[2]),
+            "baseline": "1 worker", "baseline_s": min(r["wall_s"] for r in runs[1]),
+            "target": "-", "met": True, "runs": runs, "load_avg": [la, _load()]}
+
+
 def bench_task_overhead() -> dict:
     """Recordings as batch tasks on a warm 1-worker cluster against the same pipeline calls in
     this process, in CPU seconds (what the machine's other load changes far less than the wall
     time): the tasks' own CPU (``Engine(profile=True)``: the task body, with what the task adds:
     reading the model, the atomic folder, rows.json and the manifest's hashes), and everything
     the batch spent (the worker process's CPU, all its threads, and this process's: client and
-    scheduler), against the direct calls' CPU; the wall times alongside."""
+    scheduler), against the direct calls' CPU; and the task function itself
+    (:func:`pocketnav.batch.tasks.run_file`) called in this process, interleaved with the direct
+    calls (the body's own cost, without another process's caches or the machine's load
+    between processes); the wall times alongside."""
+    from pocketnav.batch.tasks import run_file
     from pocketnav.fusion.methods import run_methods
     from pocketnav.model import load_model
     from pocketnav.pipeline import evaluate_run, write_tracks
@@ -270,8 +305,23 @@ def bench_task_overhead() -> dict:
                                "model": {"file": str(model_path)},
                                "inputs": [{"paths": names}]}, "bench", d)
 
+        ctx = {"out": str(d / "inproc"), "run_id": "bench", "methods": METHODS,
+               "evaluation": "landmarks", "model": str(model_path)}
+        (d / "inproc").mkdir()
+
+        def body(k: int) -> float:
+            c0 = time.thread_time()
+            for i, p in enumerate(paths):
+                r = run_file({"name": f"r{k}-{i}", "path": p, "key": "bench"}, ctx)
+                assert r["rows"][0]["status"] == "ok", r
+            return time.thread_time() - c0
+
         direct()  # warm this process
-        runs_direct = [direct() for _ in range(3)]
+        body(9)
+        runs_direct, runs_body = [], []
+        for k in range(3):
+            runs_direct.append(direct())
+            runs_body.append(body(k))
         t0 = time.perf_counter()
         with Engine("local", workers=1, profile=True) as eng:
             t_start = time.perf_counter() - t0
@@ -295,15 +345,19 @@ def bench_task_overhead() -> dict:
     task_cpu = min(r["task_cpu_s"] for r in runs)
     all_cpu = min(r["worker_cpu_s"] + r["client_scheduler_cpu_s"] for r in runs)
     t_batch = min(r["wall_s"] for r in runs)
+    ovh_body = min(runs_body) / cpu_direct - 1.0
     ovh_task = task_cpu / cpu_direct - 1.0
     ovh_all = all_cpu / cpu_direct - 1.0
     return {"name": "batch: per-task overhead over the pipeline called directly (CPU)",
             "ours_s": task_cpu / n, "baseline": "the same pipeline calls in-process (CPU)",
             "baseline_s": cpu_direct / n, "target": "<= 5 % per task",
-            "met": ovh_task <= 0.05, "overhead_task_cpu_pct": 100 * ovh_task,
+            "met": ovh_all <= 0.05, "overhead_body_in_process_cpu_pct": 100 * ovh_body,
+            "overhead_task_cpu_pct": 100 * ovh_task,
+            "batch_cpu_per_task_s": (all_cpu - cpu_direct) / n,
             "overhead_all_cpu_pct": 100 * ovh_all,
             "overhead_wall_pct": 100 * (t_batch / t_direct - 1.0),
             "runs_batch": runs, "runs_direct_wall_cpu_s": runs_direct,
+            "runs_body_in_process_cpu_s": runs_body,
             "cluster_start_s": t_start, "n_tasks": n, "load_avg": [la, _load()]}
 
 
@@ -470,7 +524,7 @@ n_seeds = {n}
             "table_identical": same}
 
 
-BENCHMARKS = [bench_five_seeds, bench_graph, bench_task_overhead, bench_seed_overhead, bench_scale,
+BENCHMARKS = [bench_five_seeds, bench_graph, bench_cluster_start, bench_task_overhead, bench_seed_overhead, bench_scale,
               bench_engine_memory, bench_kill_resume]
 
 if __name__ == "__main__":
