@@ -7,6 +7,8 @@
 - :mod:`pocketnav.batch.tasks`: the recording tasks run on the workers;
 - :mod:`pocketnav.batch.store`: the per-recording folders, manifests and the table;
 - :mod:`pocketnav.batch.run`: :func:`run_batch`, the command.
+- :mod:`pocketnav.batch.profile`: each task's CPU time, the graph's critical path and the
+  speed-up its list schedule allows (``Engine(profile=True)``).
 """
 
 from pocketnav.batch.engine import Engine, Failed, Progress, map_tasks
