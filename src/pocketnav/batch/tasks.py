@@ -176,8 +176,13 @@ def _write_walk(scen: Any, walk: str, seed: int, work: Path) -> Path:
 
 
 def sim_walks(rec: dict[str, Any], ctx: dict[str, Any]) -> list[str]:
-    """The walks of a seed simulated by their own :func:`sim_walk` task: the evaluated ones but
-    the calibration walk (which :func:`prepare_sim` simulates with the walks not evaluated)."""
+    """The walks of a seed simulated by their own :func:`sim_walk` task: with the seed's own model
+    (calibrated and tuned on its calibration walk, the long chain), the evaluated ones but the
+    calibration walk, which :func:`prepare_sim` simulates with the walks not evaluated; with a
+    model of the spec none (:func:`prepare_sim` simulates them all: a short recording's
+    simulation is cheaper than one more task)."""
+    if ctx.get("model"):
+        return []
     return [w for w in rec["walks"] if w != ctx["calibration_walk"]]
 
 
