@@ -212,7 +212,7 @@ def bench_graph() -> dict:
     cpu = pred["cpu_total_s"]
     return {"name": "batch: the five-seed graph's structural speed-up on 2 workers",
             "ours_s": pred["makespan_2_workers_s"], "baseline": "the tasks' summed CPU time "
-            "(1 worker)", "baseline_s": cpu, "target": ">= 1.7x predicted, with a margin",
+            "(1 worker)", "baseline_s": cpu, "target": ">= 1.8x predicted (the 1.7x target with a margin)",
             "met": (pred["predicted_speedup"] or 0.0) >= 1.8, **pred,
             "wall_1_worker_s": wall, "cpu_share_of_wall": cpu / wall,
             "load_avg": [la, _load()]}
