@@ -96,6 +96,12 @@ def test_settings_come_from_the_leave_route_out_and_the_file_round_trips(venue, 
     within = [(n, r["p75_m"]) for n, r in zip(parts, cv["table"], strict=True)
               if r["p75_m"] <= best["p75_m"] + cv["standard_error_m"]]
     assert (n_parts(cv["chosen"]), cv["chosen"]["p75_m"]) == min(within)
+    # the heading stage's noise pair is every row's of the second stage, and the venue's filter
+    noise = cv["heading"]["heading_noise_deg"]
+    assert all(r["heading_noise_deg"] == noise for r in cv["table"])
+    assert cv["chosen"]["heading_noise_deg"] == noise
+    assert np.degrees([venue.params.bias_sigma_rad, venue.params.hde_sigma_rad]) == \
+        pytest.approx(noise)
     venue.save(tmp_path / "v.json")
     v2 = Venue.load(tmp_path / "v.json")
     assert v2.to_dict() == venue.to_dict()

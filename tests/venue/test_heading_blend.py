@@ -125,7 +125,7 @@ def test_tau_off_keeps_todays_track_and_old_venue_files_read_as_off(survey, tmp_
 def test_the_leave_route_out_chooses_the_blend_with_the_one_se_rule(survey):
     labels = routes(survey)
     grid = BuildGrid(hde_gate_deg=(15.0,), corridor_gate_m=(0.0,), per_device_k=(False,),
-                     heading_tau_s=(0.0, 5.0))
+                     heading_tau_s=(0.0, 5.0), heading_noise_deg=((0.5, 5.0),))
     res = choose_heading_tau(survey, labels, grid)
     tab = res["table"]
     assert sorted(r["heading_tau_s"] for r in tab) == [0.0, 5.0]
@@ -136,3 +136,30 @@ def test_the_leave_route_out_chooses_the_blend_with_the_one_se_rule(survey):
     assert res["heading_tau_s"] == res["chosen"]["heading_tau_s"]
     # the blend is an optional part: off is simpler
     assert n_parts(tab[1]) == n_parts(tab[0]) + 1
+
+
+def test_the_leave_route_out_chooses_the_heading_noise_pair_by_score(survey):
+    """The heading noise pair (bias random walk, building-direction sigma) is a level, not an
+    optional part: crossed with the gates, skipped where nothing measures the heading, chosen
+    by the lower score within one standard error, and carried into the venue's filter."""
+    labels = routes(survey)
+    pairs = ((0.5, 5.0), (2.0, 2.5))
+    grid = BuildGrid(hde_gate_deg=(0.0, 15.0), corridor_gate_m=(0.0,), per_device_k=(False,),
+                     heading_tau_s=(0.0,), heading_noise_deg=pairs)
+    res = choose_heading_tau(survey, labels, grid)
+    tab = res["table"]
+    # hde off: one row (the noise changes no position); hde on: one row per pair
+    assert sorted((r["hde_gate_deg"], tuple(r["heading_noise_deg"])) for r in tab) == [
+        (0.0, pairs[0]), (15.0, pairs[0]), (15.0, pairs[1])]
+    on = [r for r in tab if r["hde_gate_deg"] > 0]
+    assert n_parts(on[0]) == n_parts(on[1])
+    assert on[0]["p75_m"] != on[1]["p75_m"]  # the pair changes the track
+    best = min(tab, key=lambda r: r["p75_m"])
+    within = [r for r in tab if r["p75_m"] <= best["p75_m"] + res["standard_error_m"]]
+    assert res["chosen"] == min(within, key=lambda r: (n_parts(r), r["p75_m"]))
+    assert res["heading_noise_deg"] == res["chosen"]["heading_noise_deg"]
+    # the pair reaches the filter's parameters
+    from pocketnav.venue.build import with_heading_noise
+    p = with_heading_noise(VenueEkfParams(), pairs[1])
+    assert p.bias_sigma_rad == pytest.approx(np.radians(2.0))
+    assert p.hde_sigma_rad == pytest.approx(np.radians(2.5))

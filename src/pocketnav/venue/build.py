@@ -110,6 +110,9 @@ class BuildGrid:
     per_device_k: tuple[bool, ...] = (False, True)
     knn_radius_m: tuple[float, ...] = (float("inf"), 12.0)
     heading_tau_s: tuple[float, ...] = (0.0, 2.0, 5.0, 10.0)
+    heading_noise_deg: tuple[tuple[float, float], ...] = ((0.5, 5.0), (2.0, 2.5))
+    """(heading-bias random walk per step, building-direction sigma) pairs, degrees
+    (``VenueEkfParams.bias_sigma_rad``, ``hde_sigma_rad``); the first is the filter's default."""
 
     def to_dict(self) -> dict[str, Any]:
         return {"windows": [dict(w) for w in self.windows], "k": list(self.k),
@@ -118,7 +121,8 @@ class BuildGrid:
                 "corridor_gate_m": list(self.corridor_gate_m),
                 "per_device_k": list(self.per_device_k),
                 "knn_radius_m": [None if not np.isfinite(r) else r for r in self.knn_radius_m],
-                "heading_tau_s": list(self.heading_tau_s)}
+                "heading_tau_s": list(self.heading_tau_s),
+                "heading_noise_deg": [list(p) for p in self.heading_noise_deg]}
 
 
 def _survey(walks: Sequence[Walk]) -> list[Walk]:
@@ -385,16 +389,26 @@ def _folds(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGrid, base: 
     return out
 
 
+def with_heading_noise(params: VenueEkfParams, noise_deg: Sequence[float]) -> VenueEkfParams:
+    """``params`` with a ``(bias random walk per step, building-direction sigma)`` pair, degrees
+    (:attr:`BuildGrid.heading_noise_deg`)."""
+    return replace(params, bias_sigma_rad=float(np.radians(noise_deg[0])),
+                   hde_sigma_rad=float(np.radians(noise_deg[1])))
+
+
 def choose_heading_tau(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGrid,
                        base: VenueEkfParams = VenueEkfParams(),
                        folds: Sequence[tuple[str, list[Walk], Venue, list[Walk]]] | None = None
                        ) -> dict[str, Any]:
     """The first stage of :func:`choose_settings`: the step heading's blend time constant
-    (``grid.heading_tau_s``), chosen by the same leave-route-out and one-standard-error rule on
-    the dead reckoning alone (no radio: every step-model setting, building-direction gate and
-    corridor gate, crossed with every time constant). The blend acts on the steps only, and the
-    radio rows would multiply the search by the number of time constants. ``folds``: the folds
-    of the leave-route-out (:func:`_folds`), when the caller has built them already."""
+    (``grid.heading_tau_s``) and the heading filter's noise pair (``grid.heading_noise_deg``:
+    the bias random walk and the building-direction sigma), chosen by the same leave-route-out
+    and one-standard-error rule on the dead reckoning alone (no radio: every step-model setting,
+    building-direction gate and corridor gate, crossed with every time constant and noise pair).
+    Both act on the heading of the steps only, and the radio rows would multiply the search by
+    their number. A noise pair is a level, not an optional part (:func:`n_parts`): within one
+    standard error the lower score decides between two pairs. ``folds``: the folds of the
+    leave-route-out (:func:`_folds`), when the caller has built them already."""
     rts = sorted(set(labels))
     errs: dict[tuple[Any, ...], list[tuple[str, dict[str, Any]]]] = {}
     for r, _, fold, test in folds or _folds(walks, labels, grid, base):
@@ -404,22 +418,27 @@ def choose_heading_tau(walks: Sequence[Walk], labels: Sequence[str], grid: Build
             evs = {pd: _events(w, vt if pd else replace(vt, per_device={}), t0, np.zeros(0),
                                np.zeros((0, 2))) for pd in grid.per_device_k}
             fl = baro_floors(w, vt, np.concatenate([[t0], evs[grid.per_device_k[0]][0]]))
-            for per_dev, gate, cg in product(grid.per_device_k, grid.hde_gate_deg,
-                                             grid.corridor_gate_m):
-                prm = replace(fold.params, fix_sigma_m=float("inf"), corridor_gate_m=cg,
-                              hde_gate_rad=float(np.radians(gate)))
+            for per_dev, gate, cg, noise in product(grid.per_device_k, grid.hde_gate_deg,
+                                                    grid.corridor_gate_m,
+                                                    grid.heading_noise_deg):
+                if gate == 0 and cg == 0 and noise != grid.heading_noise_deg[0]:
+                    continue  # nothing measures the heading: the noise pair changes no position
+                prm = replace(with_heading_noise(fold.params, noise), fix_sigma_m=float("inf"),
+                              corridor_gate_m=cg, hde_gate_rad=float(np.radians(gate)))
                 ev = filter_events(vt, t0, p0, evs[per_dev], fl, prm)
-                errs.setdefault((per_dev, gate, cg, tau), []).append((r, score_walk(w, ev)))
+                errs.setdefault((per_dev, gate, cg, tau, tuple(noise)), []).append(
+                    (r, score_walk(w, ev)))
     table = []
-    for (per_dev, gate, cg, tau), e in errs.items():
+    for (per_dev, gate, cg, tau, noise), e in errs.items():
         sc = competition_score([x for _, x in e])
         table.append({"per_device_k": per_dev, "fix_sigma_m": None, "knn_radius_m": None,
                       "hde_gate_deg": gate, "corridor_gate_m": cg, "heading_tau_s": tau,
-                      "p75_m": sc["p75_m"], "floor_hit": sc["floor_hit"],
-                      "n_points": sc["n_points"]})
+                      "heading_noise_deg": list(noise), "p75_m": sc["p75_m"],
+                      "floor_hit": sc["floor_hit"], "n_points": sc["n_points"]})
     best, chosen, se = _one_se(errs, table, rts)
-    return {"heading_tau_s": float(table[chosen]["heading_tau_s"]), "chosen": table[chosen],
-            "best": table[best], "standard_error_m": se, "table": table}
+    return {"heading_tau_s": float(table[chosen]["heading_tau_s"]),
+            "heading_noise_deg": list(table[chosen]["heading_noise_deg"]),
+            "chosen": table[chosen], "best": table[best], "standard_error_m": se, "table": table}
 
 
 def choose_settings(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGrid,
@@ -429,10 +448,10 @@ def choose_settings(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGri
     rts = sorted(set(labels))
     folds = _folds(walks, labels, grid, base)  # built once for both stages
     heading = choose_heading_tau(walks, labels, grid, base, folds)
-    tau = heading["heading_tau_s"]
+    tau, noise = heading["heading_tau_s"], heading["heading_noise_deg"]
     errs: dict[tuple[Any, ...], list[tuple[str, dict[str, Any]]]] = {}  # (route, errors) per walk
     for r, train, fold, test in folds:
-        fold = replace(fold, heading_tau_s=tau)
+        fold = replace(fold, heading_tau_s=tau, params=with_heading_noise(fold.params, noise))
         priors: dict[str, Any] = {}  # per fold: the prior depends on the training venue only
         # everything but the fingerprints is the same for every window of the fold
         for win in grid.windows:
@@ -469,12 +488,14 @@ def choose_settings(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGri
         table.append({"windows_s": dict(win), "k": k, "per_device_k": per_dev,
                       "knn_radius_m": None if not np.isfinite(rad) else rad,
                       "fix_sigma_m": None if not np.isfinite(sig) else sig, "hde_gate_deg": gate,
-                      "corridor_gate_m": cg, "heading_tau_s": tau, "p75_m": sc["p75_m"],
+                      "corridor_gate_m": cg, "heading_tau_s": tau,
+                      "heading_noise_deg": list(noise), "p75_m": sc["p75_m"],
                       "floor_hit": sc["floor_hit"], "n_points": sc["n_points"]})
     best, chosen, se = _one_se(errs, table, rts)
     return {"protocol": f"leave-route-out over {len(rts)} routes of {len(walks)} survey walks; "
                         "the heading blend first, on the dead reckoning alone (heading_tau_s: "
-                        f"{tau:g} s), then every other setting with it; each time the simplest "
+                        f"{tau:g} s) and the heading noise pair ({noise[0]:g}, {noise[1]:g} deg), "
+                        "then every other setting with them; each time the simplest "
                         "setting within one standard error of the lowest pooled p75 wins (best "
                         f"{table[best]['p75_m']:.3f} m, standard error {se:.3f} m from "
                         f"{SE_BOOTSTRAP} route bootstrap draws)",
@@ -520,7 +541,8 @@ def build_venue(walks: Sequence[Walk], frame: LocalFrame | None = None,
         ch = cv["chosen"]
         windows, k = ch["windows_s"], int(ch["k"])
         sig = float("inf") if ch["fix_sigma_m"] is None else float(ch["fix_sigma_m"])
-        params = replace(base, fix_sigma_m=sig, hde_gate_rad=float(np.radians(ch["hde_gate_deg"])),
+        params = replace(with_heading_noise(base, ch["heading_noise_deg"]), fix_sigma_m=sig,
+                         hde_gate_rad=float(np.radians(ch["hde_gate_deg"])),
                          corridor_gate_m=float(ch["corridor_gate_m"]),
                          knn_radius_m=float("inf") if ch["knn_radius_m"] is None
                          else float(ch["knn_radius_m"]))
