@@ -14,12 +14,15 @@ imply (an **oracle**: it reads the scored walk's landmarks, so it is a measureme
 ``both-seg``     both per segment (what is left: the press timing and the filter).
 
     OMP_NUM_THREADS=1 .venv/bin/python scripts/venue_error_budget.py --out OUT [--hde-deg 35]
-        [--no-stairs] [--heading-tau 5]
+        [--no-stairs] [--heading-tau 5] [--heading-noise 2 2.5]
 
 ``--no-stairs`` sets each fold venue's stair factor to 1 (the step model without stair steps).
 ``--heading-tau S`` gives each fold venue the step heading blend of time constant ``S`` s (the yaw
 with the gyro about gravity, :meth:`pocketnav.venue.walk.Walk.step_heading`; a fixed setting, not
 the leave-route-out's choice); the oracles then correct the blended heading.
+``--heading-noise B H`` sets the filter's heading-bias random walk to ``B`` deg per step and the
+building-direction sigma to ``H`` deg (``pocketnav.venue.build.with_heading_noise``; default the
+filter's 0.5 and 5 deg), a fixed setting as well.
 
 writes ``OUT/venue_error_budget.json`` (per route and pooled p75, version, commit, settings, input
 SHA-256) and ``OUT/venue_error_budget.md`` (the table of docs/real_venue.md).
@@ -43,7 +46,7 @@ from pocketnav.datasets import ipin2023
 from pocketnav.fusion.venue_ekf import VenueEkfParams
 from pocketnav.metrics import competition_score
 from pocketnav.venue import prepare
-from pocketnav.venue.build import score_walk, venue_from
+from pocketnav.venue.build import score_walk, venue_from, with_heading_noise
 from pocketnav.venue.model import Venue
 from pocketnav.venue.track import track_events
 from pocketnav.venue.walk import Walk
@@ -100,13 +103,15 @@ def oracle(walk: Walk, venue: Venue, variant: str) -> Walk:
 
 def study(walks: dict[str, Walk], frame: Any, hde_deg: float,
           log: Callable[[str], None] = lambda s: None, stairs: bool = True,
-          heading_tau_s: float = 0.0) -> dict[str, Any]:
+          heading_tau_s: float = 0.0, heading_noise_deg: Sequence[float] = (0.5, 5.0)
+          ) -> dict[str, Any]:
     by_route: dict[str, list[str]] = {}
     for n in walks:
         m = ROUTE_RE.search(n)
         if m:
             by_route.setdefault(m.group(1), []).append(n)
-    params = replace(VenueEkfParams(), fix_sigma_m=float("inf"),
+    params = replace(with_heading_noise(VenueEkfParams(), heading_noise_deg),
+                     fix_sigma_m=float("inf"),
                      hde_gate_rad=float(np.radians(hde_deg)))
     errs: dict[str, dict[str, list[dict[str, Any]]]] = {}
     for r, names in sorted(by_route.items()):
@@ -149,18 +154,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--no-stairs", action="store_true", help="stair factor 1 in every fold")
     ap.add_argument("--heading-tau", type=float, default=0.0,
                     help="fixed step heading blend time constant, s (0 = the yaw alone)")
+    ap.add_argument("--heading-noise", type=float, nargs=2, default=(0.5, 5.0),
+                    metavar=("BIAS_DEG", "HDE_DEG"),
+                    help="heading-bias random walk per step and building-direction sigma, deg")
     a = ap.parse_args(argv)
     infos = [i for i in ipin2023.discover(a.data) if ROUTE_RE.search(i.trial_id)]
     walks = {i.trial_id: prepare(ipin2023.load(i)) for i in infos}
     res = study(walks, ipin2023.site_frame(a.data), a.hde_deg, log=print, stairs=not a.no_stairs,
-                heading_tau_s=a.heading_tau)
+                heading_tau_s=a.heading_tau, heading_noise_deg=a.heading_noise)
     try:
         commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
                                 check=True).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         commit = None
     res.update({"version": __version__, "commit": commit, "hde_deg": a.hde_deg,
-                "heading_tau_s": a.heading_tau,
+                "heading_tau_s": a.heading_tau, "heading_noise_deg": list(a.heading_noise),
                 "stair_factor": "1 (--no-stairs)" if a.no_stairs else "fitted",
                 "data": str(a.data), "inputs": {i.trial_id: file_sha256(i.path) for i in infos}})
     a.out.mkdir(parents=True, exist_ok=True)
