@@ -6,6 +6,7 @@ over those routes -- and every logfile of the left-out route is tracked with eve
 scored like the competition. Nothing is chosen with the route being scored.
 
     OMP_NUM_THREADS=1 .venv/bin/python scripts/venue_study.py --out OUT [--routes 21 23] [--workers 2]
+        [--heading-noise-pairs]
 
 The folds run in parallel as tasks of the batch engine (``pocketnav.batch.Engine``, docs/batch.md).
 
@@ -32,6 +33,7 @@ from pocketnav import __version__
 from pocketnav.datasets import ipin2023
 from pocketnav.metrics import competition_score, landmark_errors
 from pocketnav.venue import METHODS, build_venue, prepare, track_walk
+from pocketnav.venue.build import HEADING_NOISE_MEASURED, BuildGrid
 from pocketnav.venue.io import documented_beacons
 from pocketnav.venue.walkable_learn import attach_walkable
 
@@ -52,11 +54,11 @@ def _stats(errs: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def fold(r: str, names: list[str], walks: dict[str, Any], frame: Any,
-         documented: dict[str, Any]) -> dict[str, Any]:
+         documented: dict[str, Any], grid: BuildGrid = BuildGrid()) -> dict[str, Any]:
     """One fold: a venue from every route but ``r``, then ``r``'s walks tracked and scored."""
     t = time.perf_counter()
     train = [w for n, w in walks.items() if route_of(n) != r]
-    v = build_venue(train, frame, documented)
+    v = build_venue(train, frame, documented, grid=grid)
     attach_walkable(v, train)  # the pf method's corridor width and stairs: these routes only
     info = {"chosen": v.cv.get("chosen"), "best": v.cv.get("best"),
             "standard_error_m": v.cv.get("standard_error_m"), "weinberg_k": v.weinberg_k,
@@ -84,7 +86,7 @@ def fold(r: str, names: list[str], walks: dict[str, Any], frame: Any,
 
 
 def run(root: Path, routes: Sequence[str] | None = None, log: Any = None,
-        workers: int = 2) -> dict[str, Any]:
+        workers: int = 2, grid: BuildGrid = BuildGrid()) -> dict[str, Any]:
     """The study; the folds run as tasks of the batch engine (``workers`` LocalCluster
     processes; the prepared walks are sent to each worker once)."""
     from pocketnav.batch import Engine, Failed
@@ -105,7 +107,7 @@ def run(root: Path, routes: Sequence[str] | None = None, log: Any = None,
     with Engine("local", workers) as eng:
         [shared] = eng.client.scatter([walks], broadcast=True)
         thunks = (lambda r=r, names=names: eng.submit(fold, r, names, shared, frame, documented,
-                                                      key=f"fold/{r}")
+                                                      grid, key=f"fold/{r}")
                   for r, names in sorted(by_route.items()))
         for key, res in eng.results(thunks):
             r = key.split("/", 1)[1]
@@ -146,6 +148,13 @@ def _f(v: Any, pct: bool = False) -> str:
     return f"{100 * v:.0f} %" if pct else f"{v:.2f}"
 
 
+def _noise(chosen: dict[str, Any]) -> str:
+    """A fold's heading noise pair, "bias / building-direction sigma" (the filter's default
+    0.5 / 5 for a JSON written before the pair was chosen)."""
+    b, h = chosen.get("heading_noise_deg") or (0.5, 5.0)
+    return f"{b:g} / {h:g}"
+
+
 def markdown(res: dict[str, Any]) -> str:
     ms = res["methods"]
     lines = ["| route | " + " | ".join(f"{m} p75 (m)" for m in ms) + " | fused floor hit |",
@@ -165,8 +174,8 @@ def markdown(res: dict[str, Any]) -> str:
                      f"{_f(s['floor_hit'], True)} | {s['n_points']} |")
     lines += ["", "| left-out route | windows (s) | k | fix sigma (m) | building-direction gate "
               "(deg) | corridor gate (m) | K per phone | inner p75 (m) | inner best p75 (m) +- SE | K | "
-              "heading offset (deg) | heading blend tau (s) |",
-              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+              "heading offset (deg) | heading blend tau (s) | heading noise (deg) |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r, f in sorted(res["folds"].items()):
         c = f["chosen"] or {}
         win = ", ".join(f"{k} {v:g}" for k, v in sorted((c.get("windows_s") or {}).items()))
@@ -177,7 +186,8 @@ def markdown(res: dict[str, Any]) -> str:
                      f"{_f(c.get('p75_m'))} | {_f((f.get('best') or {}).get('p75_m'))} +- "
                      f"{_f(f.get('standard_error_m'))} | {f['weinberg_k']:.3f} | "
                      f"{f['heading_offset_deg']:.1f} | "
-                     f"{'off' if not f.get('heading_tau_s') else format(f['heading_tau_s'], 'g')} |")
+                     f"{'off' if not f.get('heading_tau_s') else format(f['heading_tau_s'], 'g')} | "
+                     f"{_noise(c)} |")
     lines += ["", "Trials where fused's p75 is >= 25 % below: "
               f"pdr {_f(win_share(res, 'fused', 'pdr', 0.25), True)}, "
               f"knn {_f(win_share(res, 'fused', 'knn', 0.25), True)}."]
@@ -191,21 +201,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--routes", nargs="*")
     ap.add_argument("--workers", type=int, default=2, help="batch engine worker processes")
     ap.add_argument("--tables-from", type=Path, help="only regenerate the tables of a JSON")
+    ap.add_argument("--heading-noise-pairs", action="store_true",
+                    help="let every fold's venue build choose the heading noise pair from "
+                         "pocketnav.venue.build.HEADING_NOISE_MEASURED (default: the filter's)")
     a = ap.parse_args(argv)
     if a.tables_from is not None:
         md = markdown(json.loads(a.tables_from.read_text(encoding="utf-8")))
         (a.out / "venue_study_tables.md").write_text(md, encoding="utf-8")
         print(md)
         return 0
+    grid = BuildGrid(heading_noise_deg=HEADING_NOISE_MEASURED) if a.heading_noise_pairs \
+        else BuildGrid()
     res = run(a.data, a.routes, log=lambda s: print(s, file=sys.stderr, flush=True),
-              workers=a.workers)
+              workers=a.workers, grid=grid)
     try:
         commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
                                 check=True).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         commit = None
     res.update({"version": __version__, "commit": commit, "data": str(a.data),
-                "routes": a.routes})
+                "routes": a.routes, "grid": grid.to_dict()})
     a.out.mkdir(parents=True, exist_ok=True)
     (a.out / "venue_study.json").write_text(json.dumps(res, indent=1) + "\n", encoding="utf-8")
     md = markdown(res)

@@ -30,9 +30,11 @@ Corridors (:func:`corridor_segments`)
 Filter settings (:func:`choose_settings`)
     The fingerprint windows, ``k``, a global or a local kNN search (around the dead-reckoning
     prior), one step-length constant or one per phone model, the fix sigma,
-    the building-direction gate and the corridor gate of the fused filter, and the time constant of
+    the building-direction gate and the corridor gate of the fused filter, the time constant of
     the step heading's blend of the yaw with the gyro (``heading_tau_s``, 0 = the yaw alone,
-    :func:`pocketnav.imu.handheld.complementary_heading`) are chosen by leave-route-out over the
+    :func:`pocketnav.imu.handheld.complementary_heading`) and the heading filter's noise pair
+    (the bias random walk per step and the building-direction sigma,
+    :attr:`BuildGrid.heading_noise_deg`) are chosen by leave-route-out over the
     survey walks: each route is tracked with a venue
     learnt from the other routes only, and each setting gets its pooled competition score (p75 of
     the landmark errors, :func:`pocketnav.metrics.competition_score`). The one-standard-error rule
@@ -40,9 +42,9 @@ Filter settings (:func:`choose_settings`)
     simplest setting whose score is within one standard error of the best one (the error's standard
     error from a bootstrap over the routes, :data:`SE_BOOTSTRAP` draws with a fixed seed): simplest
     is the fewest optional parts switched on (building directions, radio fixes, a local kNN search,
-    corridors, one constant per phone, the gyro blend), ties to the lower score. The heading blend
-    is chosen first, on the dead reckoning alone (:func:`choose_heading_tau`), the other settings
-    then with it. With a single route there is nothing to cross-validate: the defaults are kept
+    corridors, one constant per phone, the gyro blend), ties to the lower score (a noise pair is a
+    level, not a part). The heading blend and the noise pair are chosen first, on the dead
+    reckoning alone (:func:`choose_heading_tau`), the other settings then with them. With a single route there is nothing to cross-validate: the defaults are kept
     (the yaw alone) and the venue says so.
 """
 
@@ -110,9 +112,12 @@ class BuildGrid:
     per_device_k: tuple[bool, ...] = (False, True)
     knn_radius_m: tuple[float, ...] = (float("inf"), 12.0)
     heading_tau_s: tuple[float, ...] = (0.0, 2.0, 5.0, 10.0)
-    heading_noise_deg: tuple[tuple[float, float], ...] = ((0.5, 5.0), (2.0, 2.5))
+    heading_noise_deg: tuple[tuple[float, float], ...] = ((0.5, 5.0),)
     """(heading-bias random walk per step, building-direction sigma) pairs, degrees
-    (``VenueEkfParams.bias_sigma_rad``, ``hde_sigma_rad``); the first is the filter's default."""
+    (``VenueEkfParams.bias_sigma_rad``, ``hde_sigma_rad``); the first is the filter's default.
+    Only the default by default: with ``(2.0, 2.5)`` offered too (``HEADING_NOISE_MEASURED``) the
+    leave-route-out study chose it in 1 of 11 folds, route 25's, which then lost out of fold (3.89
+    -> 5.06 m; pooled ``fused`` 3.49 -> 3.82 m, docs/real_venue.md)."""
 
     def to_dict(self) -> dict[str, Any]:
         return {"windows": [dict(w) for w in self.windows], "k": list(self.k),
@@ -123,6 +128,11 @@ class BuildGrid:
                 "knn_radius_m": [None if not np.isfinite(r) else r for r in self.knn_radius_m],
                 "heading_tau_s": list(self.heading_tau_s),
                 "heading_noise_deg": [list(p) for p in self.heading_noise_deg]}
+
+
+HEADING_NOISE_MEASURED = ((0.5, 5.0), (2.0, 2.5))
+"""The noise pairs of the leave-route-out study that measured the choice (``scripts/venue_study.py
+--heading-noise-pairs``; docs/real_venue.md)."""
 
 
 def _survey(walks: Sequence[Walk]) -> list[Walk]:
@@ -444,7 +454,7 @@ def choose_heading_tau(walks: Sequence[Walk], labels: Sequence[str], grid: Build
 def choose_settings(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGrid,
                     base: VenueEkfParams = VenueEkfParams()) -> dict[str, Any]:
     """Leave-route-out choice of the fused filter's settings (module docstring): first the
-    heading blend (:func:`choose_heading_tau`), then every other setting with it."""
+    heading blend and noise pair (:func:`choose_heading_tau`), then every other setting with them."""
     rts = sorted(set(labels))
     folds = _folds(walks, labels, grid, base)  # built once for both stages
     heading = choose_heading_tau(walks, labels, grid, base, folds)
