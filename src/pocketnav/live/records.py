@@ -40,13 +40,8 @@ from typing import Any
 import numpy as np
 
 from pocketnav.errors import InputError
-from pocketnav.readers._getsensordata_lines import (
-    FIELDS,
-    READ_TYPES,
-    _check_nfields,
-    _floats,
-    _split_lines,
-)
+from pocketnav.readers._getsensordata_lines import READ_TYPES, _split_lines
+from pocketnav.readers._getsensordata_stream import arrival_numbers
 from pocketnav.records import Anchors, ImuLog, Landmarks, Orientation, Pressure, WifiScans
 from pocketnav.session import Session
 
@@ -54,14 +49,6 @@ REORDER_S = 2.0
 """Default reorder window, s."""
 
 TYPED = ("imu", "rss", "landmark", "pressure", "yaw")
-
-# the numeric fields of each line type that the reader parses (0-based, the type is field 0)
-_LINE_NUMBERS = {"ACCE": ["AppTs", "SensorTs", "ax", "ay", "az"],
-                 "GYRO": ["AppTs", "SensorTs", "gx", "gy", "gz"],
-                 "PRES": ["AppTs", "SensorTs", "pressure"],
-                 "AHRS": ["AppTs", "SensorTs", "pitch", "roll", "yaw"],
-                 "WIFI": ["AppTs"], "BLE4": ["AppTs"], "POSI": ["AppTs"]}
-
 
 @dataclass
 class InputForm:
@@ -143,31 +130,33 @@ def json_line(rec: dict[str, Any], where: str) -> str:
     return ";".join([str(rec["type"]), *parts])
 
 
+Line = tuple[list[str], list[float], tuple[int, ...]]
+"""A checked GetSensorData line: its fields, the numbers converted on arrival and their columns
+(:mod:`pocketnav.readers._getsensordata_stream`: the line is not converted again)."""
+
+
 @dataclass
 class CheckedLines:
     """A batch of GetSensorData lines after the per-line checks."""
 
-    timed: list[tuple[float, list[str]]]  # (AppTs, fields) of the lines the reader reads
+    timed: list[tuple[float, Line]]  # (AppTs, line) of the lines the reader reads, in text order
     header: dict[str, str]
     skipped: dict[str, int]  # line types the reader skips, counted
 
 
 def check_lines(text: str, where: str) -> CheckedLines:
     """Split and check GetSensorData lines with the reader's rules (errors name ``where`` and the
-    line of the batch)."""
+    line of the batch); each line's numbers are converted here, once."""
     rows, counts, header = _split_lines(text, Path(where))
-    timed: list[tuple[float, list[str]]] = []
+    timed: list[tuple[int, float, Line]] = []
     for tag, r in rows.items():
-        if tag in FIELDS:
-            _check_nfields(tag, r, Path(where))
-        for ln, f in zip(r.lines, r.fields, strict=True):
-            if len(f) < 2:
-                raise InputError(f"{tag}: expected AppTs in field 2, found no field", where, ln)
-        names = _LINE_NUMBERS[tag]
-        a = _floats(tag, r, list(range(1, len(names) + 1)), names, Path(where))
-        timed += [(float(a[i, 0]), f) for i, f in enumerate(r.fields)]
+        a, cols = arrival_numbers(tag, r, Path(where))
+        timed += [(ln, v[0], (f, v, cols))
+                  for ln, f, v in zip(r.lines, r.fields, a.tolist(), strict=True)]
+    if len(rows) > 1:
+        timed.sort(key=lambda x: x[0])
     skipped = {k: v for k, v in counts.items() if k not in READ_TYPES and k != "%"}
-    return CheckedLines(timed, header, skipped)
+    return CheckedLines([(t, line) for _, t, line in timed], header, skipped)
 
 
 @dataclass

@@ -65,7 +65,7 @@ from pocketnav.live.records import (
 )
 from pocketnav.live.venue_live import VenueIncremental, incremental_ok
 from pocketnav.model import PositioningModel
-from pocketnav.readers._getsensordata_lines import _Rows
+from pocketnav.readers._getsensordata_stream import TIME_COLUMN, StreamRows
 from pocketnav.readers.getsensordata import session_from_rows
 from pocketnav.records import Anchors, Trajectory
 from pocketnav.session import Session
@@ -140,8 +140,8 @@ class Tracker:
         self.ble_locations, self.source_sha256 = ble_locations, source_sha256
         self.form = InputForm()
         self.buffer = ReorderBuffer(float(reorder_s))
-        self.lines: list[str] = []  # released GetSensorData lines, in time order
-        self.rows: dict[str, _Rows] = {}
+        self._fields: list[list[str]] = []  # released GetSensorData lines' fields, in time order
+        self.rows: dict[str, StreamRows] = {}  # the same per type, with their numbers
         self.header: dict[str, str] = {}
         self.counts: dict[str, int] = {}
         self.records: list[tuple[float, tuple[Any, ...]]] = []  # released typed records
@@ -158,6 +158,11 @@ class Tracker:
         self._inc = VenueIncremental(source, method) \
             if isinstance(source, Venue) and incremental_ok(source, method) else None
         self._inc_pending: list[tuple[dict[str, int], float | None]] = []  # update=False batches
+
+    @property
+    def lines(self) -> list[str]:
+        """The released GetSensorData lines, in time order (joined when asked: a checkpoint)."""
+        return [";".join(f) for f in self._fields]
 
     @classmethod
     def from_file(cls, path: str | Path, method: str, **kw: Any) -> Tracker:
@@ -268,25 +273,37 @@ class Tracker:
         t_new = max(t for t, _ in out)
         self.t_last_s = t_new if self.t_last_s is None else max(self.t_last_s, t_new)
         if self.form.name == "lines":  # the fields of each line, checked on arrival
-            by_tag: dict[str, list[tuple[int, list[str]]]] = {}
-            for i, (_, f) in enumerate(out):
-                by_tag.setdefault(f[0], []).append((len(self.lines) + i + 1, f))
-            for tag, got in by_tag.items():
-                key = 2 if tag in ("ACCE", "GYRO") else 1
+            by_tag: dict[str, list[int]] = {}
+            for i, (_, line) in enumerate(out):
+                by_tag.setdefault(line[0][0], []).append(i)
+            n0 = len(self._fields)
+            for tag, idx in by_tag.items():
+                got = [out[i][1] for i in idx]
+                cols = got[0][2]
+                if any(g[2] != cols for g in got):  # WIFI lines of two layouts: AppTs only
+                    cols = (1,)
+                    nums = np.array([g[1][:1] for g in got])
+                else:
+                    nums = np.array([g[1] for g in got])
+                dst = self.rows.get(tag)
+                key = TIME_COLUMN.get(tag, 0)
+                tt = nums[:, key]
                 prev = self._last.get(tag, (-math.inf,))[0]
-                for _, f in got:
-                    v = float(f[key])
-                    if v < prev or (tag == "POSI" and v == prev):
-                        raise InputError(f"{tag}: {'SensorTs' if key == 2 else 'AppTs'} goes "
-                                         f"backwards ({v!r} after {prev!r}); expected lines in "
-                                         "time order", where)
-                    prev = v
-                self._last[tag] = (prev,)
-                dst = self.rows.setdefault(tag, _Rows([], [], {}))
-                dst.lines += [n for n, _ in got]
-                dst.fields += [f for _, f in got]
+                back = np.flatnonzero(np.diff(np.concatenate([[prev], tt])) < 0)
+                if tag == "POSI" and not back.size:
+                    back = np.flatnonzero(np.diff(np.concatenate([[prev], tt])) <= 0)
+                if back.size:
+                    j = int(back[0])
+                    v, before = float(tt[j]), float(prev if j == 0 else tt[j - 1])
+                    raise InputError(f"{tag}: {'SensorTs' if key == 1 else 'AppTs'} goes "
+                                     f"backwards ({v!r} after {before!r}); expected lines in "
+                                     "time order", where)
+                self._last[tag] = (float(tt[-1]),)
+                if dst is None:
+                    dst = self.rows[tag] = StreamRows(tag)
+                dst.append([n0 + i + 1 for i in idx], [g[0] for g in got], nums, cols)
                 self.counts[tag] = self.counts.get(tag, 0) + len(got)
-            self.lines += [";".join(f) for _, f in out]
+            self._fields += [line[0] for _, line in out]
         else:
             for t, rec in out:
                 stream = rec[0] if rec[0] != "rss" else f"rss:{rec[1]}"
@@ -303,22 +320,19 @@ class Tracker:
 
     def _snapshot(self) -> tuple[Any, ...]:
         b = self.buffer
-        return (len(self.lines), {k: len(r.lines) for k, r in self.rows.items()},
+        return (len(self._fields), {k: len(r.lines) for k, r in self.rows.items()},
                 dict(self.counts), dict(self.header), len(self.records), dict(self._last),
                 list(b.pending), b.t_max, b.horizon, b.seq, self.form.name)
 
     def _rollback(self, snap: tuple[Any, ...]) -> None:
         n_lines, n_rows, counts, header, n_rec, last, pending, t_max, horizon, seq, form = snap
-        del self.lines[n_lines:]
+        del self._fields[n_lines:]
         for k in list(self.rows):
             n = n_rows.get(k, 0)
             if n == 0:
                 del self.rows[k]
             else:
-                r = self.rows[k]
-                del r.lines[n:]
-                del r.fields[n:]
-                r.memo = {c: a[:n] for c, a in (r.memo or {}).items()}
+                self.rows[k].truncate(n)
         self.counts, self.header, self._last = counts, header, last
         if n_rec < len(self.records):
             del self.records[n_rec:]
@@ -331,9 +345,9 @@ class Tracker:
     # ------------------------------------------------------------------------------ running
     def session(self) -> Session | None:
         """The session of the records released so far (None before any)."""
-        if self.form.name == "lines" and self.lines:
+        if self.form.name == "lines" and self._fields:
             frame = self.source.frame if isinstance(self.source, Venue) else None
-            s = session_from_rows(self.rows, self.counts, self.header, Path(self.name), frame,
+            s = session_from_rows(dict(self.rows), self.counts, self.header, Path(self.name), frame,
                                   self.ble_locations)
             s.meta.update(self.meta)
             s.meta["name"] = self.name
@@ -358,7 +372,7 @@ class Tracker:
     def _update(self) -> None:
         """Run the pipeline on everything released (module docstring): incrementally for the
         venue path until :meth:`finish`, which re-runs the batch pipeline once."""
-        if not (self.lines or self.records):
+        if not (self._fields or self.records):
             return
         if self._inc is not None and not self.finished and self.form.name == "lines":
             self._step(None, self.t_last_s)
@@ -474,7 +488,7 @@ class Tracker:
                    "floor": None if a.floor is None else a.floor.tolist()},
                "header": self.header, "lines": self.lines,
                "records": [[t, list(r)] for t, r in self.records],
-               "pending": [[t, q, ";".join(r) if isinstance(r, list) else list(r)]
+               "pending": [[t, q, ";".join(r[0]) if self.form.name == "lines" else list(r)]
                            for t, q, r in self.buffer.pending],
                "t_max": _f(self.buffer.t_max), "horizon": _f(self.buffer.horizon),
                "seq": self.buffer.seq, "rejected_late": self.rejected_late,
@@ -512,12 +526,16 @@ class Tracker:
         tr.form.name = doc["form"]
         tr.header = dict(doc["header"])
         tr.counts = dict(doc["skipped"])
-        tr._release([(float(ln.split(";")[1]), ln.split(";")) for ln in doc["lines"]]
-                    if tr.form.name == "lines" else
+        lines = tr.form.name == "lines"
+        tr._release(check_lines("\n".join(doc["lines"]), "checkpoint").timed if lines else
                     [(float(t), tuple(r)) for t, r in doc["records"]], "checkpoint")
         b = tr.buffer
-        b.pending = [(float(t), int(q), r.split(";") if isinstance(r, str) else tuple(r))
-                     for t, q, r in doc["pending"]]
+        held = check_lines("\n".join(r for _, _, r in doc["pending"]), "checkpoint").timed \
+            if lines else [(t, tuple(r)) for t, _, r in doc["pending"]]
+        if len(held) != len(doc["pending"]):
+            raise InputError("live checkpoint: its held lines are not one line each")
+        b.pending = [(float(t), int(q), r) for (t, q, _), (_, r) in zip(doc["pending"], held,
+                                                                         strict=True)]
         b.t_max = -math.inf if doc["t_max"] is None else float(doc["t_max"])
         b.horizon = -math.inf if doc["horizon"] is None else float(doc["horizon"])
         b.seq, tr.rejected_late, tr.finished = int(doc["seq"]), int(doc["rejected_late"]), \

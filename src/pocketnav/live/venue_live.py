@@ -38,7 +38,6 @@ batch pipeline once on everything, so the finished track is the batch track exac
 
 from __future__ import annotations
 
-import bisect
 import math
 from dataclasses import replace
 from pathlib import Path
@@ -51,6 +50,7 @@ from pocketnav.errors import InputError
 from pocketnav.fusion.venue_ekf import FIX, STEP, run_venue_ekf
 from pocketnav.imu.handheld import HANDHELD, grid_steps, yaw_at
 from pocketnav.readers._getsensordata_lines import _Rows
+from pocketnav.readers._getsensordata_stream import StreamRows
 from pocketnav.readers.getsensordata import session_from_rows
 from pocketnav.rss.fingerprint import epoch_rss
 from pocketnav.session import Session
@@ -131,8 +131,7 @@ class VenueIncremental:
             dict(sorted((k, float(v)) for k, v in fp.windows_s.items()))
         self.margin_s = max([MARGIN_S, STAIR_REACH_S + 0.5]
                             + [w + 2.0 for w in (self.windows or {}).values()])
-        self.win: dict[str, tuple[int, _Rows]] = {}  # tag -> (global index of its first row, rows)
-        self.times: dict[str, list[float]] = {}  # tag -> each row's time (SensorTs for the IMU)
+        self.win: dict[str, int] = {}  # tag -> the index of the window's first row
         self._offsets: dict[float, int] = {}  # AppTs - SensorTs of each ACCE line: a count per
         # value (both clocks tick in ms: few distinct values, so the running median is cheap)
         self._n_offsets = 0
@@ -157,59 +156,46 @@ class VenueIncremental:
         self.n_updates = 0
 
     # ------------------------------------------------------------------------------ rows
-    def _advance_rows(self, rows: dict[str, _Rows], n_rows: dict[str, int], t_keep: float
-                      ) -> dict[str, _Rows]:
-        """The window's rows: append what was released up to ``n_rows``, drop rows before
-        ``t_keep`` (IMU rows by SensorTs + the offset), keep the converted numbers in step."""
+    def _advance_rows(self, rows: dict[str, StreamRows], n_rows: dict[str, int],
+                      t_keep: float) -> dict[str, _Rows]:
+        """The window's rows: per type, the released rows up to ``n_rows`` from the first one at
+        or after ``t_keep`` (IMU rows by SensorTs + the offset; the window's start only moves
+        forward and keeps 2 IMU rows), as slices of the stored rows with their numbers."""
         out: dict[str, _Rows] = {}
         for tag, full in rows.items():
             n = n_rows.get(tag, 0)
-            i0, w = self.win.get(tag, (0, _Rows([], [], {})))
-            key = 2 if tag in IMU_TAGS else 1
-            ts = self.times.setdefault(tag, [])
-            for f in full.fields[len(ts):n]:
-                ts.append(float(f[key]))
-            end = i0 + len(w.fields)
-            if n > end:
-                w.lines += full.lines[end:n]
-                w.fields += full.fields[end:n]
+            i0 = self.win.get(tag, 0)
             thr = t_keep - (self.offset_s or 0.0) if tag in IMU_TAGS else t_keep
-            k = bisect.bisect_left(ts, thr, 0, n)
-            drop = min(max(k - i0, 0), len(w.fields) - 2 if tag in IMU_TAGS else len(w.fields))
+            k = int(np.searchsorted(full.times(n), thr, side="left"))
+            drop = min(max(k - i0, 0), n - i0 - 2 if tag in IMU_TAGS else n - i0)
             if drop > 0:
-                del w.lines[:drop]
-                del w.fields[:drop]
-                memo = w.memo or {}
-                for c in list(memo):
-                    if len(memo[c]) >= drop:
-                        memo[c] = memo[c][drop:]
-                    else:
-                        del memo[c]
                 i0 += drop
-            self.win[tag] = (i0, w)
-            if w.fields:
-                out[tag] = w
+            self.win[tag] = i0
+            if n > i0:
+                out[tag] = full.slice(i0, n)
         return out
 
-    def _running_offset(self, rows: dict[str, _Rows], n: int) -> float | None:
+    def _running_offset(self, rows: dict[str, StreamRows], n: int) -> float | None:
         acc = rows.get("ACCE")
-        if acc is not None:
-            for f in acc.fields[self._acc_seen:n]:
-                try:
-                    a, s = float(f[1]), float(f[2])
-                except (ValueError, IndexError):
-                    continue  # the reader names it when the window is read
-                if s != self._acc_last:  # the reader drops a repeated SensorTs
-                    self._offsets[a - s] = self._offsets.get(a - s, 0) + 1
-                    self._n_offsets += 1
-                self._acc_last = s
-            self._acc_seen = max(self._acc_seen, n)
+        if acc is not None and n > self._acc_seen:
+            a = acc.numbers(n)
+            if a is not None:
+                app, sen = a[self._acc_seen:n, 0], a[self._acc_seen:n, 1]
+                prev = np.concatenate([[np.nan if self._acc_last is None else self._acc_last],
+                                       sen[:-1]])
+                new = sen != prev  # the reader drops a repeated SensorTs
+                vals, cnt = np.unique(app[new] - sen[new], return_counts=True)
+                for v, c in zip(vals.tolist(), cnt.tolist(), strict=True):
+                    self._offsets[v] = self._offsets.get(v, 0) + c
+                self._n_offsets += int(new.sum())
+                self._acc_last = float(sen[-1])
+            self._acc_seen = n
         if self._offsets:
             self.offset_s = _median_of_counts(self._offsets, self._n_offsets)
         return self.offset_s
 
     # ------------------------------------------------------------------------------ step
-    def step(self, rows: dict[str, _Rows], counts: dict[str, int], header: dict[str, str],
+    def step(self, rows: dict[str, StreamRows], counts: dict[str, int], header: dict[str, str],
              name: str, meta: dict[str, Any], t_hi: float,
              n_rows: dict[str, int] | None = None) -> str:
         """Process the records released up to ``n_rows`` (default: all), the newest at ``t_hi``.
