@@ -238,3 +238,14 @@ def test_replay_and_serve_commands_fail_in_one_line(tmp_path, capsys, short_log)
     assert rc == 2 and "http://127.0.0.1:9: ConnectError" in err  # nothing listens there
     rc = main(["serve", "--venue", str(tmp_path / "none.json")])
     assert rc == 2 and "none.json" in capsys.readouterr().err
+
+
+def test_the_service_warms_up_its_default_method_before_taking_sessions(client, ipin_venue):
+    """The warm-up ran the default method's whole path (steps, kNN fixes, the venue EKF, the
+    finish) on synthetic lines before the first session, and /health says so; a second app
+    skips it when asked."""
+    w = client.get("/health").json()["warm_up"]
+    assert w["status"] == "tracking" and w["estimate"], w
+    assert w["steps"] > 0 and w["fixes"] > 0, w
+    with TestClient(create_app(ipin_venue[1], warm=False)) as c:
+        assert c.get("/health").json()["warm_up"] is None

@@ -45,6 +45,7 @@ from pocketnav.service.sessions import (
     LiveSession,
     SessionStore,
 )
+from pocketnav.service.warmup import warm_up
 from pocketnav.venue.track import CAUSAL
 
 EVENT_POLL_S = 0.02
@@ -143,10 +144,14 @@ def plan_of(store: SessionStore) -> dict[str, Any]:
 
 
 def create_app(source_path: str | Path, state_dir: str | Path | None = None,
-               limits: Limits = Limits()) -> FastAPI:
-    """The service on one venue or model file, checkpointing to ``state_dir`` when given."""
+               limits: Limits = Limits(), warm: bool = True) -> FastAPI:
+    """The service on one venue or model file, checkpointing to ``state_dir`` when given. With
+    ``warm`` (the default) a tracker of the default method first runs on synthetic input
+    (:mod:`pocketnav.service.warmup`), so that no client's batch meets the first compile; what
+    it reached is in ``/health`` (``warm_up``)."""
     store = SessionStore(Path(source_path), None if state_dir is None else Path(state_dir),
                          limits)
+    warmed = warm_up(store.source, store.default_method) if warm else None
     app = FastAPI(title="pocketnav positioning service", version=__version__,
                   description="Live indoor positioning sessions over HTTP (docs/service.md).")
     app.state.store = store
@@ -158,7 +163,8 @@ def create_app(source_path: str | Path, state_dir: str | Path | None = None,
 
     @app.get("/health")
     def health() -> dict[str, Any]:
-        return {"ok": True, "sessions": len(store.sessions), "kind": store.kind}
+        return {"ok": True, "sessions": len(store.sessions), "kind": store.kind,
+                "warm_up": warmed}
 
     @app.get("/venue/plan")
     def venue_plan() -> dict[str, Any]:
