@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
 import sys
 import tempfile
@@ -55,6 +56,12 @@ def _rss_mb(pid: int) -> float:
         if ln.startswith("VmRSS:"):
             return float(ln.split()[1]) / 1024.0
     return float("nan")
+
+
+def _cpu_s(pid: int) -> float:
+    """User + system CPU seconds of a process so far (its threads included)."""
+    f = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(f[11]) + int(f[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def run(n_sessions: int = 50, speed: float = 10.0, duration_s: float = 60.0,
@@ -104,17 +111,22 @@ def run(n_sessions: int = 50, speed: float = 10.0, duration_s: float = 60.0,
             res.posted += prev.posted
         results[i] = res
 
+    cpu = {"server_s": 0.0, "load_generator_s": 0.0}
+
     def wave(stop: int, close: bool) -> float:
         t0 = time.perf_counter()
+        c0, g0 = _cpu_s(server["proc"].pid), time.process_time()
         threads = [threading.Thread(target=client, args=(i, stop, close, t0 + max_wall_s))
                    for i in range(n_sessions)]
         for t in threads:
             t.start()
         for t in threads:
             t.join()
+        cpu["server_s"] += _cpu_s(server["proc"].pid) - c0
+        cpu["load_generator_s"] += time.process_time() - g0
         return time.perf_counter() - t0
 
-    wall = wave(stop_first, close=not kill_restart)
+    wall = wave(stop_first, close=False)
     restart_s = None
     if kill_restart:
         server["proc"].kill()
@@ -122,7 +134,16 @@ def run(n_sessions: int = 50, speed: float = 10.0, duration_s: float = 60.0,
         t0 = time.perf_counter()
         server["proc"] = start_server(venue, port, state)
         restart_s = time.perf_counter() - t0
-        wall += wave(n_batches - stop_first, close=True)
+        wall += wave(n_batches - stop_first, close=False)
+    c0 = _cpu_s(server["proc"].pid)  # the closes (each runs the batch pipeline once), apart
+    with httpx.Client(base_url=url, timeout=300) as c:
+        for i, (sid, token) in enumerate(sessions):
+            r = c.delete(f"/sessions/{sid}", headers={"Authorization": f"Bearer {token}"})
+            if r.status_code != 200:
+                results[i].errors.append(f"close: {r.status_code} {r.text[:200]}")
+            else:
+                results[i].final = r.json()
+    cpu["close_s"] = _cpu_s(server["proc"].pid) - c0
     done.set()
     lat = np.array([x for r in results for x in r.latency_s])
     posted = sum(r.posted for r in results)
@@ -143,6 +164,7 @@ def run(n_sessions: int = 50, speed: float = 10.0, duration_s: float = 60.0,
                        "p99": float(np.percentile(lat, 99) * 1e3),
                        "max": float(lat.max() * 1e3)},
         "server_rss_mb": {"before": base_mb, "peak": peak["mb"]},
+        "cpu": _cpu_bound(cpu, counted, posted, wall, n_sessions * speed / batch_s),
         "mb_per_session": (peak["mb"] - base_mb) / n_sessions,
         "targets": {"p99_ms": 50.0, "errors": 0, "lost_batches": 0}}
     out["met"] = (out["errors"] == 0 and out["lost_batches"] == 0
@@ -169,6 +191,24 @@ def run(n_sessions: int = 50, speed: float = 10.0, duration_s: float = 60.0,
     if workdir is None:
         shutil.rmtree(tmp, ignore_errors=True)
     return out
+
+
+def _cpu_bound(cpu: dict[str, float], counted: int, posted: int, wall: float,
+               offered_per_s: float) -> dict[str, Any]:
+    """The CPU the server spent per batch it handled (while the batches were posted; the
+    closes after them are ``close_s``), and what the offered rate needs of the machine's cores
+    at that cost (the load generator runs on the same cores)."""
+    per = cpu["server_s"] / max(counted, 1)
+    cores = os.cpu_count() or 1
+    return {"server_s": cpu["server_s"], "load_generator_s": cpu["load_generator_s"],
+            "close_s": cpu["close_s"],
+            "server_ms_per_batch": per * 1e3,
+            "load_generator_ms_per_batch": cpu["load_generator_s"] / max(posted, 1) * 1e3,
+            "batches_per_s_offered": offered_per_s, "batches_per_s_served": counted / wall,
+            "cores": cores, "server_cores_needed": offered_per_s * per,
+            "cores_needed_with_generator": offered_per_s * (
+                per + cpu["load_generator_s"] / max(posted, 1)),
+            "server_utilisation": cpu["server_s"] / wall}
 
 
 def main(argv: list[str] | None = None) -> int:
