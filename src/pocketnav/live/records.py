@@ -31,7 +31,9 @@ any more: it is rejected and counted (``rejected_late``).
 
 from __future__ import annotations
 
+import bisect
 import math
+import operator
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -154,9 +156,13 @@ def check_lines(text: str, where: str) -> CheckedLines:
         timed += [(ln, v[0], (f, v, cols))
                   for ln, f, v in zip(r.lines, r.fields, a.tolist(), strict=True)]
     if len(rows) > 1:
-        timed.sort(key=lambda x: x[0])
+        timed.sort(key=_time)  # by line number
     skipped = {k: v for k, v in counts.items() if k not in READ_TYPES and k != "%"}
     return CheckedLines([(t, line) for _, t, line in timed], header, skipped)
+
+
+_time_seq = operator.itemgetter(0, 1)
+_time = operator.itemgetter(0)
 
 
 @dataclass
@@ -191,10 +197,9 @@ class ReorderBuffer:
         """The held records older than the horizon (all with ``everything``), in time order."""
         if everything:
             self.horizon = max(self.horizon, self.t_max) if self.pending else self.horizon
-        self.pending.sort(key=lambda p: (p[0], p[1]))
+        self.pending.sort(key=_time_seq)  # (time, arrival): unique, the records never compared
         n = len(self.pending) if everything else \
-            next((i for i, p in enumerate(self.pending) if p[0] >= self.horizon),
-                 len(self.pending))
+            bisect.bisect_left(self.pending, self.horizon, key=_time)
         out = [(t, r) for t, _, r in self.pending[:n]]
         del self.pending[:n]
         return out

@@ -129,7 +129,9 @@ class VenueIncremental:
         self.maps = fp.maps() if (method == "fused" and fp is not None) else {}
         self.windows = None if fp is None or None not in self.maps else \
             dict(sorted((k, float(v)) for k, v in fp.windows_s.items()))
-        self.margin_s = max([MARGIN_S, STAIR_REACH_S + 0.5]
+        stairs = [STAIR_REACH_S + 0.5] if venue.stair_factor != 1.0 else []  # the stair test's
+        # reach of pressure, when the venue has a stair factor (else the test is not run)
+        self.margin_s = max([MARGIN_S, *stairs]
                             + [w + 2.0 for w in (self.windows or {}).values()])
         self.win: dict[str, int] = {}  # tag -> the index of the window's first row
         self._offsets: dict[float, int] = {}  # AppTs - SensorTs of each ACCE line: a count per

@@ -151,7 +151,7 @@ def _read_imu(rows: dict[str, _Rows], path: Path, repairs: dict[str, int],
     drift = _clock_drift(ts, a[:, 0])
     clock.update({"imu": "SensorTs + offset_s (sensor clock intervals on the AppTs time base)",
                   "radio_and_posi": "AppTs", "offset_s": offset_s,
-                  "offset_spread_s": float(np.quantile(off, 0.99) - np.quantile(off, 0.01)),
+                  "offset_spread_s": float(np.subtract(*np.quantile(off, [0.99, 0.01]))),
                   "drift_s_per_s": drift})
     acc = a[:, 2:5]
     gyr = None
@@ -199,10 +199,12 @@ def _dedupe(t: np.ndarray, sid: np.ndarray, aid: np.ndarray, rss: np.ndarray, ke
             repairs: dict[str, int]) -> tuple[np.ndarray, ...]:
     if not len(t):
         return t, sid, aid, rss
-    k = np.char.add(np.char.add(sid.astype(str), "|"), aid)
-    _, first = np.unique(k, return_index=True)
     keep = np.zeros(len(t), bool)
-    keep[first] = True
+    seen: set[tuple[int, str]] = set()  # the first row of each (scan, anchor)
+    for i, key in enumerate(zip(sid.tolist(), aid.tolist(), strict=True)):
+        if key not in seen:
+            seen.add(key)
+            keep[i] = True
     if not keep.all():
         repairs[key] = int((~keep).sum())
     return t[keep], sid[keep], aid[keep], rss[keep]
