@@ -6,7 +6,9 @@ batches (the service's pattern: the estimate after every batch; the venue path i
 :mod:`pocketnav.live.venue_live`) against the batch track of the same file (read + prepare +
 track), both per sensor line; the finish (one batch re-run) counts. Target: <= 2x batch per
 sample. Also reported: what feeding the lines alone costs (checked, reordered, no pipeline run)
-and the finish, each over the batch, which is where the ratio goes.
+and the finish, each over the batch, which is where the ratio goes; and the same ratios in CPU
+time of the process (``*_cpu_*``: one thread, so steadier than wall time when other jobs share
+the cores).
 
 ``live.load_50_sessions``: ``scripts/load_test.py`` (50 sessions replaying logfiles at 10x for
 ``LOAD_DURATION_S`` s on 127.0.0.1): no error, no lost batch, p99 posted batch -> estimate
@@ -66,27 +68,28 @@ def bench_tracker_per_sample() -> dict:
             return track_walk(prepare(read_recording(path, venue.frame, locs)), venue, "fused")
 
         batch()  # compile
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         want = batch()
-        base = time.perf_counter() - t0
+        base, base_cpu = time.perf_counter() - t0, time.process_time() - c0
         tr = Tracker(venue, "fused", ble_locations=locs)
-        per_batch = []
-        t0 = time.perf_counter()
+        per_batch, per_batch_cpu = [], []
+        t0, c0 = time.perf_counter(), time.process_time()
         for _, text in batches:
-            t1 = time.perf_counter()
+            t1, c1 = time.perf_counter(), time.process_time()
             tr.feed_lines(text)
             tr.estimate()
             per_batch.append(time.perf_counter() - t1)
+            per_batch_cpu.append(time.process_time() - c1)
         t2 = time.perf_counter()
         tr.finish()
-        ours = time.perf_counter() - t0
+        ours, ours_cpu = time.perf_counter() - t0, time.process_time() - c0
         finish = time.perf_counter() - t2
         same = bool(np.array_equal(tr.track().xy_m, want.xy_m))  # type: ignore[attr-defined]
         feed = Tracker(venue, "fused", ble_locations=locs)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for _, text in batches:
             feed.feed_lines(text, update=False)
-        feed_only = time.perf_counter() - t0
+        feed_only, feed_cpu = time.perf_counter() - t0, time.process_time() - c0
     return {"name": name, "ours_s": ours / n, "baseline": "the batch track of the same file "
             "(read + prepare + track), per line", "baseline_s": base / n,
             "target": "<= 2x batch per sample", "met": ours <= 2.0 * base,
@@ -95,7 +98,11 @@ def bench_tracker_per_sample() -> dict:
                                 "last": float(per_batch[-1] * 1e3)},
             "equal_to_batch": same, "incremental": tr._inc is not None,
             "finish_x": finish / base, "feed_only_x": feed_only / base,
-            "updates_x": (ours - finish - feed_only) / base}
+            "updates_x": (ours - finish - feed_only) / base,
+            # CPU time of this process (one thread): steadier than wall time on a shared machine
+            "slowdown_cpu_x": ours_cpu / base_cpu, "feed_only_cpu_x": feed_cpu / base_cpu,
+            "batch_update_cpu_ms": {"median": float(np.median(per_batch_cpu) * 1e3)},
+            "batch_cpu_s": base_cpu, "tracker_cpu_s": ours_cpu}
 
 
 def bench_load_50_sessions() -> dict:
