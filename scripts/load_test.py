@@ -69,7 +69,14 @@ def run(n_sessions: int = 50, speed: float = 10.0, duration_s: float = 60.0,
         workdir: Path | None = None, max_wall_s: float = 300.0) -> dict[str, Any]:
     import httpx
 
-    from pocketnav.service.replay import free_port, logfile_batches, replay, start_server
+    from pocketnav.errors import InputError
+    from pocketnav.service.replay import (
+        ReplayResult,
+        free_port,
+        logfile_batches,
+        replay,
+        start_server,
+    )
 
     tmp = Path(tempfile.mkdtemp(prefix="pocketnav-load-")) if workdir is None else workdir
     venue = build_venue(tmp / "site") if venue is None else venue
@@ -101,9 +108,14 @@ def run(n_sessions: int = 50, speed: float = 10.0, duration_s: float = 60.0,
             sessions.append((d["id"], d["token"]))
 
     def client(i: int, stop: int, close: bool, deadline: float) -> None:
-        with httpx.Client(base_url=url, timeout=120) as c:
-            res = replay(logs[i % len(logs)], url, speed, batch_s, client=c,
-                         session=sessions[i], stop_after=stop, close=close, deadline=deadline)
+        try:
+            with httpx.Client(base_url=url, timeout=120) as c:
+                res = replay(logs[i % len(logs)], url, speed, batch_s, client=c,
+                             session=sessions[i], stop_after=stop, close=close,
+                             deadline=deadline)
+        except InputError as exc:  # the connection failed: an error of this session, the run
+            res = ReplayResult(sessions[i][0])  # goes on (its batches posted so far are
+            res.errors.append(f"session {i}: {exc}")  # not known to this client: lost)
         prev = results[i]
         if prev is not None:
             res.latency_s = prev.latency_s + res.latency_s

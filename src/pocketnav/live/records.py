@@ -8,7 +8,9 @@ Two input forms (a session uses one of them; :class:`InputForm`):
     form of a line is ``{"type": "ACCE", "fields": [AppTs, SensorTs, ...]}`` (the line's fields
     after the type, numbers or strings). Every line is checked on arrival with the reader's own
     rules and messages (:mod:`pocketnav.readers._getsensordata_lines`: the type tag, the field
-    count, the numbers); the rules that compare lines (time order, duplicates) run when the
+    count, the numbers: :func:`pocketnav.readers._getsensordata_stream.arrival_numbers`, which
+    converts each line once; the numbers travel with the line, :data:`Line`); the rules that
+    compare lines (time order, duplicates) run when the
     session is assembled from the released lines by the reader itself
     (:func:`pocketnav.readers.getsensordata.session_from_rows`). A line's time is its AppTs
     (field 2). ``%`` header lines are taken at once. Line types the reader skips are counted.

@@ -201,9 +201,9 @@ def _dedupe(t: np.ndarray, sid: np.ndarray, aid: np.ndarray, rss: np.ndarray, ke
         return t, sid, aid, rss
     keep = np.zeros(len(t), bool)
     seen: set[tuple[int, str]] = set()  # the first row of each (scan, anchor)
-    for i, key in enumerate(zip(sid.tolist(), aid.tolist(), strict=True)):
-        if key not in seen:
-            seen.add(key)
+    for i, pair in enumerate(zip(sid.tolist(), aid.tolist(), strict=True)):
+        if pair not in seen:
+            seen.add(pair)
             keep[i] = True
     if not keep.all():
         repairs[key] = int((~keep).sum())
