@@ -8,7 +8,11 @@ time (a session whose logfile ends sooner stops there). The run is bounded in co
 batches posted (reported) instead of running on. Measured: every batch's round trip
 (posted batch -> its estimate in the answer), the errors, the lost batches (posted by the client
 but not counted by the server), and the server's resident memory before the sessions and at its
-peak (sampled every 0.5 s), per session. With ``--kill-restart`` the server is killed (SIGKILL)
+peak (sampled every 0.5 s), per session, and the CPU seconds of the server process (and of this
+load generator) over the posting waves: per batch the server counted, and the cores the offered
+rate (sessions x speed / batch_s batches per second) needs at that cost (``cpu``). The sessions
+are closed after the waves (each close runs the batch pipeline once; its CPU is ``close_s``).
+With ``--kill-restart`` the server is killed (SIGKILL)
 half-way, restarted on the same ``--state-dir`` and every session continues from its checkpoint;
 each final track is then compared with an uninterrupted in-process run of the same batches.
 
