@@ -152,15 +152,17 @@ def check_lines(text: str, where: str) -> CheckedLines:
     """Split and check GetSensorData lines with the reader's rules (errors name ``where`` and the
     line of the batch); each line's numbers are converted here, once."""
     rows, counts, header = _split_lines(text, Path(where))
-    timed: list[tuple[int, float, Line]] = []
+    timed: list[tuple[float, Line]] = []
+    lines: list[int] = []
     for tag, r in rows.items():
         a, cols = arrival_numbers(tag, r, Path(where))
-        timed += [(ln, v[0], (f, v, cols))
-                  for ln, f, v in zip(r.lines, r.fields, a.tolist(), strict=True)]
-    if len(rows) > 1:
-        timed.sort(key=_time)  # by line number
+        timed += zip(a[:, 0].tolist(), zip(r.fields, a.tolist(), [cols] * len(r.fields),
+                                           strict=True), strict=True)
+        lines += r.lines
+    if len(rows) > 1:  # back to the batch's text order (a type's rows are in it already)
+        timed = list(operator.itemgetter(*np.argsort(lines, kind="stable").tolist())(timed))
     skipped = {k: v for k, v in counts.items() if k not in READ_TYPES and k != "%"}
-    return CheckedLines([(t, line) for _, t, line in timed], header, skipped)
+    return CheckedLines(timed, header, skipped)
 
 
 _time_seq = operator.itemgetter(0, 1)

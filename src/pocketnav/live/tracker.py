@@ -273,18 +273,20 @@ class Tracker:
         t_new = max(t for t, _ in out)
         self.t_last_s = t_new if self.t_last_s is None else max(self.t_last_s, t_new)
         if self.form.name == "lines":  # the fields of each line, checked on arrival
+            recs = [line for _, line in out]
             by_tag: dict[str, list[int]] = {}
-            for i, (_, line) in enumerate(out):
+            for i, line in enumerate(recs):
                 by_tag.setdefault(line[0][0], []).append(i)
             n0 = len(self._fields)
             for tag, idx in by_tag.items():
-                got = [out[i][1] for i in idx]
-                cols = got[0][2]
-                if any(g[2] != cols for g in got):  # WIFI lines of two layouts: AppTs only
+                got = [recs[i] for i in idx]
+                fields, vals, layouts = zip(*got, strict=True)
+                cols = layouts[0]
+                if layouts.count(cols) != len(layouts):  # WIFI lines of two layouts: AppTs only
                     cols = (1,)
-                    nums = np.array([g[1][:1] for g in got])
+                    nums = np.array([v[:1] for v in vals])
                 else:
-                    nums = np.array([g[1] for g in got])
+                    nums = np.array(vals)
                 dst = self.rows.get(tag)
                 key = TIME_COLUMN.get(tag, 0)
                 tt = nums[:, key]
@@ -301,9 +303,9 @@ class Tracker:
                 self._last[tag] = (float(tt[-1]),)
                 if dst is None:
                     dst = self.rows[tag] = StreamRows(tag)
-                dst.append([n0 + i + 1 for i in idx], [g[0] for g in got], nums, cols)
+                dst.append([n0 + i + 1 for i in idx], list(fields), nums, cols)
                 self.counts[tag] = self.counts.get(tag, 0) + len(got)
-            self._fields += [line[0] for _, line in out]
+            self._fields += [line[0] for line in recs]
         else:
             for t, rec in out:
                 stream = rec[0] if rec[0] != "rss" else f"rss:{rec[1]}"
