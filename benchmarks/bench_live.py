@@ -8,7 +8,8 @@ track), both per sensor line; the finish (one batch re-run) counts. Target: <= 2
 sample. Also reported: what feeding the lines alone costs (checked, reordered, no pipeline run)
 and the finish, each over the batch, which is where the ratio goes; and the same ratios in CPU
 time of the process (``*_cpu_*``: one thread, so steadier than wall time when other jobs share
-the cores).
+the cores); and the CPU per batch of what the service does with a posted batch apart from
+HTTP (``service_cpu_ms_per_batch``: the tracker, the checkpoint, the state's JSON).
 
 ``live.load_50_sessions``: ``scripts/load_test.py`` (50 sessions replaying logfiles at 10x for
 ``LOAD_DURATION_S`` s on 127.0.0.1): no error, no lost batch, p99 posted batch -> estimate
@@ -43,6 +44,33 @@ def _load_script():
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
+
+
+def _service_batch_cpu(venue_file: Path, batches: list, state: Path) -> dict:
+    """CPU per batch of what the service does with a posted batch, apart from HTTP: the
+    session's tracker (feed + incremental step), its checkpoint (log line + state file) and its
+    state as JSON, over the batches after the first 60 (the session is tracking by then)."""
+    import json
+
+    from pocketnav.service.sessions import SessionStore
+
+    store = SessionStore(venue_file, state)
+    s, _ = store.create(None, {}, None, None)
+    cpu = {"tracker": 0.0, "checkpoint": 0.0, "state_json": 0.0}
+    for k, (_, text) in enumerate(batches):
+        c0 = time.process_time()
+        s.tracker.feed_lines(text, refuse_late=True)
+        s.batches += 1
+        c1 = time.process_time()
+        store.save(s, text)
+        c2 = time.process_time()
+        json.dumps(s.state())
+        if k >= 60:
+            cpu["tracker"] += c1 - c0
+            cpu["checkpoint"] += c2 - c1
+            cpu["state_json"] += time.process_time() - c2
+    n = max(len(batches) - 60, 1)
+    return {k: v / n * 1e3 for k, v in cpu.items()}
 
 
 def bench_tracker_per_sample() -> dict:
@@ -85,6 +113,7 @@ def bench_tracker_per_sample() -> dict:
         ours, ours_cpu = time.perf_counter() - t0, time.process_time() - c0
         finish = time.perf_counter() - t2
         same = bool(np.array_equal(tr.track().xy_m, want.xy_m))  # type: ignore[attr-defined]
+        service = _service_batch_cpu(venue_file, batches, Path(d) / "state")
         feed = Tracker(venue, "fused", ble_locations=locs)
         t0, c0 = time.perf_counter(), time.process_time()
         for _, text in batches:
@@ -102,7 +131,8 @@ def bench_tracker_per_sample() -> dict:
             # CPU time of this process (one thread): steadier than wall time on a shared machine
             "slowdown_cpu_x": ours_cpu / base_cpu, "feed_only_cpu_x": feed_cpu / base_cpu,
             "batch_update_cpu_ms": {"median": float(np.median(per_batch_cpu) * 1e3)},
-            "batch_cpu_s": base_cpu, "tracker_cpu_s": ours_cpu}
+            "batch_cpu_s": base_cpu, "tracker_cpu_s": ours_cpu,
+            "service_cpu_ms_per_batch": service}
 
 
 def bench_load_50_sessions() -> dict:

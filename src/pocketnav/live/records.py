@@ -134,7 +134,7 @@ def json_line(rec: dict[str, Any], where: str) -> str:
     return ";".join([str(rec["type"]), *parts])
 
 
-Line = tuple[list[str], list[float], tuple[int, ...]]
+Line = tuple[Sequence[str], list[float], tuple[int, ...]]
 """A checked GetSensorData line: its fields, the numbers converted on arrival and their columns
 (:mod:`pocketnav.readers._getsensordata_stream`: the line is not converted again)."""
 

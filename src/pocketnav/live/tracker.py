@@ -140,7 +140,9 @@ class Tracker:
         self.ble_locations, self.source_sha256 = ble_locations, source_sha256
         self.form = InputForm()
         self.buffer = ReorderBuffer(float(reorder_s))
-        self._fields: list[list[str]] = []  # released GetSensorData lines' fields, in time order
+        self._fields: list[tuple[str, ...]] = []  # released GetSensorData lines' fields, in
+        # time order: tuples of strings, which the garbage collector stops tracking (a session
+        # holds one per line; lists would be traversed by every full collection)
         self.rows: dict[str, StreamRows] = {}  # the same per type, with their numbers
         self.header: dict[str, str] = {}
         self.counts: dict[str, int] = {}
@@ -273,7 +275,7 @@ class Tracker:
         t_new = max(t for t, _ in out)
         self.t_last_s = t_new if self.t_last_s is None else max(self.t_last_s, t_new)
         if self.form.name == "lines":  # the fields of each line, checked on arrival
-            recs = [line for _, line in out]
+            recs = [(tuple(line[0]), line[1], line[2]) for _, line in out]
             by_tag: dict[str, list[int]] = {}
             for i, line in enumerate(recs):
                 by_tag.setdefault(line[0][0], []).append(i)

@@ -5,6 +5,7 @@ time order, every error naming the file and the 1-based line (used by
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -28,7 +29,7 @@ _TAG = re.compile(r"[A-Z0-9]{4}$")
 @dataclass
 class _Rows:
     lines: list[int]
-    fields: list[list[str]]
+    fields: list[Sequence[str]]  # lists as split; tuples in the live store (not GC-tracked)
     memo: dict[tuple[int, ...], np.ndarray] | None = None
     """Rows that only grow (the live tracker's) keep their checked numbers here, so that the
     rows are checked and converted once, not again each time the session is assembled."""

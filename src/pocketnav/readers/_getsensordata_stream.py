@@ -17,6 +17,7 @@ few lines a second).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -108,7 +109,7 @@ class StreamRows(_Rows):
         self._pick: list[int] = []
         self._lost = False  # WIFI lines of two layouts: not kept, the reader converts them
 
-    def append(self, lines: list[int], fields: list[list[str]], nums: np.ndarray,
+    def append(self, lines: list[int], fields: Sequence[Sequence[str]], nums: np.ndarray,
                cols: tuple[int, ...]) -> None:
         """Append rows (in order) with their arrival numbers over ``cols``."""
         if not fields:
