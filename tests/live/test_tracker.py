@@ -133,6 +133,8 @@ def test_a_model_session_over_http_takes_typed_records_with_its_anchor_table(rep
                for i, x, y in zip(a.anchor_id, a.x_m, a.y_m, strict=True)]
     first = [r for r in recs if r["t_s"] < recs[0]["t_s"] + 20.0]
     with TestClient(create_app(path)) as c:
+        warm = c.get("/health").json()["warm_up"]  # the model's warm-up ran its whole path
+        assert warm["status"] == "tracking" and warm["estimate"], warm
         plan = c.get("/venue/plan").json()
         assert plan["live"]["source_kind"] == "model" and "ekf-smart" in plan["live"]["methods"]
         assert "ekf-smart-rts" not in plan["live"]["methods"]

@@ -60,14 +60,16 @@ def _venue_lines(venue: Venue, seconds: float) -> list[str]:
 
 
 def _model_records(seconds: float) -> list[list[dict[str, Any]]]:
-    """Synthetic typed records for a model (IMU at 50 Hz, two landmarks), per second."""
+    """Synthetic typed records for a model (IMU at 50 Hz with a swinging thigh's gyro, two
+    landmarks), per second; the session starts at the origin heading east."""
     out: list[list[dict[str, Any]]] = [[] for _ in range(int(seconds))]
     for i in range(int(seconds * 50)):
         t = i / 50.0
         az = 9.81 + 2.5 * math.sin(2 * math.pi * STEP_HZ * t)
+        swing = 2.0 * math.sin(math.pi * STEP_HZ * t)  # a thigh swinging at half the cadence
         out[min(int(t), len(out) - 1)].append(
             {"type": "imu", "t_s": t, "acc_mps2": [0.4 * math.sin(math.pi * STEP_HZ * t), 0.1, az],
-             "gyr_radps": [0.01, -0.02, 0.005]})
+             "gyr_radps": [swing, -0.02, 0.005]})
     out[0].insert(0, {"type": "landmark", "t_s": 0.0, "x_m": 0.0, "y_m": 0.0})
     out[-1].append({"type": "landmark", "t_s": seconds - 0.5, "x_m": 5.0, "y_m": 0.0})
     return out
@@ -80,7 +82,9 @@ def warm_up(source: Venue | PositioningModel, method: str,
     and kNN fixes, and the seconds it took. Never
     raises for what the input could not reach (the service starts anyway)."""
     t0 = time.perf_counter()
-    tr = Tracker(source, method, name="warm-up")
+    tr = Tracker(source, method, name="warm-up",
+                 meta=None if isinstance(source, Venue) else {
+                     "start_pose": {"x_m": 0.0, "y_m": 0.0, "heading_rad": 0.0}})
     status = "not run"
     try:
         if isinstance(source, Venue):
