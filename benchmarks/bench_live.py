@@ -6,7 +6,10 @@ batches (the service's pattern: the estimate after every batch; the venue path i
 :mod:`pocketnav.live.venue_live`) against the batch track of the same file (read + prepare +
 track), both per sensor line; the finish (one batch re-run) counts. Target: <= 2x batch per
 sample. Also reported: what feeding the lines alone costs (checked, reordered, no pipeline run)
-and the finish, each over the batch, which is where the ratio goes.
+and the finish, each over the batch, which is where the ratio goes; and the same ratios in CPU
+time of the process (``*_cpu_*``: one thread, so steadier than wall time when other jobs share
+the cores); and the CPU per batch of what the service does with a posted batch apart from
+HTTP (``service_cpu_ms_per_batch``: the tracker, the checkpoint, the state's JSON).
 
 ``live.load_50_sessions``: ``scripts/load_test.py`` (50 sessions replaying logfiles at 10x for
 ``LOAD_DURATION_S`` s on 127.0.0.1): no error, no lost batch, p99 posted batch -> estimate
@@ -43,6 +46,33 @@ def _load_script():
     return mod
 
 
+def _service_batch_cpu(venue_file: Path, batches: list, state: Path) -> dict:
+    """CPU per batch of what the service does with a posted batch, apart from HTTP: the
+    session's tracker (feed + incremental step), its checkpoint (log line + state file) and its
+    state as JSON, over the batches after the first 60 (the session is tracking by then)."""
+    import json
+
+    from pocketnav.service.sessions import SessionStore
+
+    store = SessionStore(venue_file, state)
+    s, _ = store.create(None, {}, None, None)
+    cpu = {"tracker": 0.0, "checkpoint": 0.0, "state_json": 0.0}
+    for k, (_, text) in enumerate(batches):
+        c0 = time.process_time()
+        s.tracker.feed_lines(text, refuse_late=True)
+        s.batches += 1
+        c1 = time.process_time()
+        store.save(s, text)
+        c2 = time.process_time()
+        json.dumps(s.state())
+        if k >= 60:
+            cpu["tracker"] += c1 - c0
+            cpu["checkpoint"] += c2 - c1
+            cpu["state_json"] += time.process_time() - c2
+    n = max(len(batches) - 60, 1)
+    return {k: v / n * 1e3 for k, v in cpu.items()}
+
+
 def bench_tracker_per_sample() -> dict:
     name = "live.tracker_per_sample"
     path = ROOT / "logfiles" / FIVE_MIN
@@ -66,27 +96,29 @@ def bench_tracker_per_sample() -> dict:
             return track_walk(prepare(read_recording(path, venue.frame, locs)), venue, "fused")
 
         batch()  # compile
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         want = batch()
-        base = time.perf_counter() - t0
+        base, base_cpu = time.perf_counter() - t0, time.process_time() - c0
         tr = Tracker(venue, "fused", ble_locations=locs)
-        per_batch = []
-        t0 = time.perf_counter()
+        per_batch, per_batch_cpu = [], []
+        t0, c0 = time.perf_counter(), time.process_time()
         for _, text in batches:
-            t1 = time.perf_counter()
+            t1, c1 = time.perf_counter(), time.process_time()
             tr.feed_lines(text)
             tr.estimate()
             per_batch.append(time.perf_counter() - t1)
+            per_batch_cpu.append(time.process_time() - c1)
         t2 = time.perf_counter()
         tr.finish()
-        ours = time.perf_counter() - t0
+        ours, ours_cpu = time.perf_counter() - t0, time.process_time() - c0
         finish = time.perf_counter() - t2
         same = bool(np.array_equal(tr.track().xy_m, want.xy_m))  # type: ignore[attr-defined]
+        service = _service_batch_cpu(venue_file, batches, Path(d) / "state")
         feed = Tracker(venue, "fused", ble_locations=locs)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for _, text in batches:
             feed.feed_lines(text, update=False)
-        feed_only = time.perf_counter() - t0
+        feed_only, feed_cpu = time.perf_counter() - t0, time.process_time() - c0
     return {"name": name, "ours_s": ours / n, "baseline": "the batch track of the same file "
             "(read + prepare + track), per line", "baseline_s": base / n,
             "target": "<= 2x batch per sample", "met": ours <= 2.0 * base,
@@ -95,7 +127,12 @@ def bench_tracker_per_sample() -> dict:
                                 "last": float(per_batch[-1] * 1e3)},
             "equal_to_batch": same, "incremental": tr._inc is not None,
             "finish_x": finish / base, "feed_only_x": feed_only / base,
-            "updates_x": (ours - finish - feed_only) / base}
+            "updates_x": (ours - finish - feed_only) / base,
+            # CPU time of this process (one thread): steadier than wall time on a shared machine
+            "slowdown_cpu_x": ours_cpu / base_cpu, "feed_only_cpu_x": feed_cpu / base_cpu,
+            "batch_update_cpu_ms": {"median": float(np.median(per_batch_cpu) * 1e3)},
+            "batch_cpu_s": base_cpu, "tracker_cpu_s": ours_cpu,
+            "service_cpu_ms_per_batch": service}
 
 
 def bench_load_50_sessions() -> dict:

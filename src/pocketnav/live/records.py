@@ -8,7 +8,9 @@ Two input forms (a session uses one of them; :class:`InputForm`):
     form of a line is ``{"type": "ACCE", "fields": [AppTs, SensorTs, ...]}`` (the line's fields
     after the type, numbers or strings). Every line is checked on arrival with the reader's own
     rules and messages (:mod:`pocketnav.readers._getsensordata_lines`: the type tag, the field
-    count, the numbers); the rules that compare lines (time order, duplicates) run when the
+    count, the numbers: :func:`pocketnav.readers._getsensordata_stream.arrival_numbers`, which
+    converts each line once; the numbers travel with the line, :data:`Line`); the rules that
+    compare lines (time order, duplicates) run when the
     session is assembled from the released lines by the reader itself
     (:func:`pocketnav.readers.getsensordata.session_from_rows`). A line's time is its AppTs
     (field 2). ``%`` header lines are taken at once. Line types the reader skips are counted.
@@ -31,7 +33,9 @@ any more: it is rejected and counted (``rejected_late``).
 
 from __future__ import annotations
 
+import bisect
 import math
+import operator
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -40,13 +44,8 @@ from typing import Any
 import numpy as np
 
 from pocketnav.errors import InputError
-from pocketnav.readers._getsensordata_lines import (
-    FIELDS,
-    READ_TYPES,
-    _check_nfields,
-    _floats,
-    _split_lines,
-)
+from pocketnav.readers._getsensordata_lines import READ_TYPES, _split_lines
+from pocketnav.readers._getsensordata_stream import arrival_numbers
 from pocketnav.records import Anchors, ImuLog, Landmarks, Orientation, Pressure, WifiScans
 from pocketnav.session import Session
 
@@ -54,14 +53,6 @@ REORDER_S = 2.0
 """Default reorder window, s."""
 
 TYPED = ("imu", "rss", "landmark", "pressure", "yaw")
-
-# the numeric fields of each line type that the reader parses (0-based, the type is field 0)
-_LINE_NUMBERS = {"ACCE": ["AppTs", "SensorTs", "ax", "ay", "az"],
-                 "GYRO": ["AppTs", "SensorTs", "gx", "gy", "gz"],
-                 "PRES": ["AppTs", "SensorTs", "pressure"],
-                 "AHRS": ["AppTs", "SensorTs", "pitch", "roll", "yaw"],
-                 "WIFI": ["AppTs"], "BLE4": ["AppTs"], "POSI": ["AppTs"]}
-
 
 @dataclass
 class InputForm:
@@ -143,31 +134,39 @@ def json_line(rec: dict[str, Any], where: str) -> str:
     return ";".join([str(rec["type"]), *parts])
 
 
+Line = tuple[Sequence[str], list[float], tuple[int, ...]]
+"""A checked GetSensorData line: its fields, the numbers converted on arrival and their columns
+(:mod:`pocketnav.readers._getsensordata_stream`: the line is not converted again)."""
+
+
 @dataclass
 class CheckedLines:
     """A batch of GetSensorData lines after the per-line checks."""
 
-    timed: list[tuple[float, list[str]]]  # (AppTs, fields) of the lines the reader reads
+    timed: list[tuple[float, Line]]  # (AppTs, line) of the lines the reader reads, in text order
     header: dict[str, str]
     skipped: dict[str, int]  # line types the reader skips, counted
 
 
 def check_lines(text: str, where: str) -> CheckedLines:
     """Split and check GetSensorData lines with the reader's rules (errors name ``where`` and the
-    line of the batch)."""
+    line of the batch); each line's numbers are converted here, once."""
     rows, counts, header = _split_lines(text, Path(where))
-    timed: list[tuple[float, list[str]]] = []
+    timed: list[tuple[float, Line]] = []
+    lines: list[int] = []
     for tag, r in rows.items():
-        if tag in FIELDS:
-            _check_nfields(tag, r, Path(where))
-        for ln, f in zip(r.lines, r.fields, strict=True):
-            if len(f) < 2:
-                raise InputError(f"{tag}: expected AppTs in field 2, found no field", where, ln)
-        names = _LINE_NUMBERS[tag]
-        a = _floats(tag, r, list(range(1, len(names) + 1)), names, Path(where))
-        timed += [(float(a[i, 0]), f) for i, f in enumerate(r.fields)]
+        a, cols = arrival_numbers(tag, r, Path(where))
+        timed += zip(a[:, 0].tolist(), zip(r.fields, a.tolist(), [cols] * len(r.fields),
+                                           strict=True), strict=True)
+        lines += r.lines
+    if len(rows) > 1:  # back to the batch's text order (a type's rows are in it already)
+        timed = list(operator.itemgetter(*np.argsort(lines, kind="stable").tolist())(timed))
     skipped = {k: v for k, v in counts.items() if k not in READ_TYPES and k != "%"}
     return CheckedLines(timed, header, skipped)
+
+
+_time_seq = operator.itemgetter(0, 1)
+_time = operator.itemgetter(0)
 
 
 @dataclass
@@ -202,10 +201,9 @@ class ReorderBuffer:
         """The held records older than the horizon (all with ``everything``), in time order."""
         if everything:
             self.horizon = max(self.horizon, self.t_max) if self.pending else self.horizon
-        self.pending.sort(key=lambda p: (p[0], p[1]))
+        self.pending.sort(key=_time_seq)  # (time, arrival): unique, the records never compared
         n = len(self.pending) if everything else \
-            next((i for i, p in enumerate(self.pending) if p[0] >= self.horizon),
-                 len(self.pending))
+            bisect.bisect_left(self.pending, self.horizon, key=_time)
         out = [(t, r) for t, _, r in self.pending[:n]]
         del self.pending[:n]
         return out
