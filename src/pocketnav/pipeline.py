@@ -34,6 +34,7 @@ from pocketnav import __version__
 from pocketnav.calibration import CalibrationConfig, calibrate
 from pocketnav.epochs import EPOCH_S, n_epochs
 from pocketnav.errors import ConfigError, InputError
+from pocketnav.fusion import ahead
 from pocketnav.fusion.config import CONFIG_KEYS, EkfConfig, FusionConfig
 from pocketnav.fusion.methods import MethodsResult, method_spec, run_methods
 from pocketnav.imu import StepModel
@@ -261,6 +262,8 @@ def track_session(session_path: str | Path, model_path: str | Path | None, metho
     file) replaces the model's step model, or gives the PDR one without a model. Returns the track
     and the notes."""
     spec = method_spec(method)
+    if spec.needs_imu and model_path is not None:  # a cold cache: compile the rest meanwhile
+        ahead.start(ahead.kernels_of(spec))
     s = load_session_with(Path(session_path), load)
     if geojson is not None:
         require_georeference(s)  # before any work: say why no GeoJSON can be written

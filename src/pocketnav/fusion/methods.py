@@ -51,6 +51,7 @@ from numpy.typing import NDArray
 
 from pocketnav.epochs import EPOCH_S, epoch_times, n_epochs
 from pocketnav.errors import InputError
+from pocketnav.fusion import ahead
 from pocketnav.fusion.config import CONFIG_TYPES, FusionConfig
 from pocketnav.fusion.ekf import measurement_arrays, run_ekf
 from pocketnav.fusion.ekf_hb import q_per_s_hb, run_ekf_hb
@@ -353,6 +354,7 @@ def prepare_inputs(session: Session, model: Any, names: Sequence[str] = METHODS,
             v, h = inp.imu.speed_heading(t)
             inp.v_mps = np.asarray(v, dtype=float).reshape(-1)
             inp.heading_rad = np.asarray(h, dtype=float).reshape(-1)
+    ahead.wait()  # the kernels below, if a child compiles them (pipeline.track_session)
     need_filters = any(s.filter != "none" for s in specs)
     ranged: dict[str, Any] = {}  # pairing + ranging per WLS method, shared with its ranges
     for w in sorted({s.wls for s in specs if s.source != "none"}):

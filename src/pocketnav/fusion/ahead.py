@@ -1,0 +1,155 @@
+"""Compile ahead: a method's radio and filter kernels compiled in a second process while this one
+runs the IMU block (a first run with an empty numba cache, on a machine with two or more cores).
+
+A first ``pocketnav track`` compiles every kernel it uses, one after the other: the IMU block's
+(the attitude UKF, the PDR), then the WLS fixes', the GMM ranging's and the filter loop's. The
+later ones do not depend on the IMU block's results, only on their argument types, so
+:func:`start` hands them to a child process (:data:`CHILD`) that
+compiles them by signature into numba's on-disk cache (``cache=True``), and :func:`wait` (called
+by :func:`pocketnav.fusion.methods.prepare_inputs` after the IMU block) waits for it: this process
+then loads them from the cache instead of compiling them. The compiled code is the same whichever
+process compiled it, so every result is too.
+
+Nothing is started when the kernels are already in the cache (a warm run), with fewer than two
+usable cores, or with ``POCKETNAV_COMPILE_AHEAD=0``. A child that fails or is still running after
+:data:`WAIT_S` changes nothing but the time: this process compiles what it does not find. A child
+still running when this process exits is terminated (numba writes cache files atomically).
+"""
+
+from __future__ import annotations
+
+import atexit
+import os
+import subprocess
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+WAIT_S = 300.0
+"""Longest wait for the child in :func:`wait`, s."""
+
+ENV = "POCKETNAV_COMPILE_AHEAD"
+"""Environment variable: ``0`` turns compiling ahead off."""
+
+CHILD = "import sys; from pocketnav.fusion.ahead import compile_kernels; compile_kernels(sys.argv[1:])"
+"""The child's program (its arguments: the kernels' names)."""
+
+_child: subprocess.Popen[bytes] | None = None
+
+
+def kernels() -> dict[str, tuple[Any, tuple[Any, ...]]]:
+    """Name -> (dispatcher, argument types) of every kernel that can be compiled ahead: the
+    signature each is called with (``tests/fusion/test_ahead.py`` checks them against a run)."""
+    from importlib import import_module
+
+    from numba import types
+
+    from pocketnav.fusion import _kernels as K
+    from pocketnav.rss import _gmm_map
+
+    wls = import_module("pocketnav.rss.wls")  # the package exports a function of that name
+
+    f64, i64, b = types.float64, types.int64, types.boolean
+    f1, f2, f3 = (types.Array(f64, n, "C") for n in (1, 2, 3))
+    i1 = types.Array(i64, 1, "C")
+    b2 = types.Array(b, 2, "C")
+    loop = (f1, f2, f64, f1, f2, f3, b2, f1, f1, i1, f2, i1, f1, f1)
+    table: dict[str, tuple[Any, tuple[Any, ...]]] = {
+        "wls": (wls._wls_csr, (i1, i1, f1, f1, f1, f1, f1, f1, b, i64, i64, f64, f64, f64, f64, b)),
+        "gmm": (_gmm_map._map_kernel, (f2, f2, f1, f64, i64, i64)),
+        "rts": (K.rts, (f2, f3, f1, f1, f1)),
+    }
+    for mode, fn in K.LOOPS.items():
+        table[f"loop{mode}"] = (fn, loop)
+    return table
+
+
+def kernels_of(spec: Any) -> list[str]:
+    """The kernels a method (a :class:`pocketnav.fusion.methods.MethodSpec`) uses after its IMU
+    block, in the order it calls them (the tightly-coupled loops are left out: which of the two
+    runs depends on the configuration)."""
+    from pocketnav.fusion import _kernels as K
+
+    names = []
+    if spec.source != "none":
+        if spec.ranging == "gmm":
+            names.append("gmm")
+        names.append("wls")
+    loop = {"paper": K.PAPER, "heading-bias": K.HEADING_BIAS}.get(spec.filter)
+    if loop is not None:
+        names.append(f"loop{loop}")
+        if spec.smoother == "rts":
+            names.append("rts")
+    return names
+
+
+def is_cached(name: str) -> bool:
+    """Whether kernel ``name`` of :func:`kernels` is in numba's cache for its signature (read
+    from the cache's index, as the dispatcher's first call would)."""
+    disp, sig = kernels()[name]
+    cache = disp._cache
+    key = cache._index_key(sig, disp.targetctx.codegen())
+    return key in cache._cache_file._load_index()
+
+
+def _cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
+def start(names: Sequence[str]) -> bool:
+    """Start compiling the kernels ``names`` (of :func:`kernels`) that are not in the cache, in a
+    child process; returns whether one was started (see the module docstring for when not)."""
+    global _child
+    if _child is not None or os.environ.get(ENV, "1") == "0" or _cores() < 2 \
+            or not sys.executable:
+        return False
+    try:
+        missing = [nm for nm in names if not is_cached(nm)]
+    except Exception:  # noqa: BLE001 - numba's cache internals changed: compile in this process
+        return False
+    if not missing:
+        return False
+    src = str(Path(__file__).resolve().parents[2])  # the pocketnav package's parent folder
+    path = os.environ.get("PYTHONPATH")
+    env = {**os.environ, "PYTHONPATH": src if not path else src + os.pathsep + path}
+    try:
+        _child = subprocess.Popen([sys.executable, "-c", CHILD, *missing],
+                                  env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.DEVNULL)
+    except OSError:
+        return False
+    atexit.register(_stop)
+    return True
+
+
+def wait() -> None:
+    """Wait for the child started by :func:`start` (at most :data:`WAIT_S`); no-op without one."""
+    global _child
+    if _child is None:
+        return
+    try:
+        _child.wait(timeout=WAIT_S)
+    except subprocess.TimeoutExpired:
+        return  # still running: this process compiles what it needs, the child is stopped at exit
+    _child = None
+
+
+def _stop() -> None:
+    if _child is not None and _child.poll() is None:
+        _child.terminate()
+        try:
+            _child.wait(timeout=5.0)
+        except subprocess.TimeoutExpired:
+            _child.kill()
+
+
+def compile_kernels(names: Sequence[str]) -> None:
+    """Compile the kernels ``names`` into numba's cache (the child's work)."""
+    table = kernels()
+    for nm in names:
+        disp, sig = table[nm]
+        disp.compile(sig)
