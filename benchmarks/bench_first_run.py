@@ -3,7 +3,12 @@ meets first: every kernel it uses compiles) against the same command with that c
 a fresh process, with the resident memory of each. The target (issue 11): cold <= 10 s, warm <=
 1.5 s; the ratio cold / warm is what to compare between runs (timings are noisy). Each run's CPU
 time (user + system, of the child process) is reported beside its wall time: on a shared machine
-the wall time counts the other processes' share of the cores too."""
+the wall time counts the other processes' share of the cores too.
+
+A cold run with two or more cores compiles the WLS and filter kernels in a second process while
+the first runs the IMU block (:mod:`pocketnav.fusion.ahead`): ``cpu_cold_s`` is the command's
+own process, ``cpu_cold_ahead_s`` that helper's. ``cold_serial_s`` is the same cold run with
+compiling ahead turned off (``POCKETNAV_COMPILE_AHEAD=0``, one process), in the same run."""
 
 from __future__ import annotations
 
@@ -25,16 +30,25 @@ import resource, sys
 from pocketnav.cli import main
 rc = main(sys.argv[1:])
 ru = resource.getrusage(resource.RUSAGE_SELF)
-print("MAXRSS_KB", ru.ru_maxrss, file=sys.stderr)
+rc_ = resource.getrusage(resource.RUSAGE_CHILDREN)
+# the peak of this program's own memory: ru_maxrss keeps the forked parent's (the simulation's)
+hwm = ru.ru_maxrss
+try:
+    with open("/proc/self/status") as fh:
+        hwm = next(int(ln.split()[1]) for ln in fh if ln.startswith("VmHWM:"))
+except (OSError, StopIteration):
+    pass
+print("MAXRSS_KB", hwm, file=sys.stderr)
 print("CPU_S", ru.ru_utime + ru.ru_stime, file=sys.stderr)
+print("CPU_CHILDREN_S", rc_.ru_utime + rc_.ru_stime, file=sys.stderr)
 sys.exit(rc)
 """
 
 
-def _run(args: list[str], cache: Path) -> tuple[float, float, float]:
-    """Wall time (s), peak resident memory (MB) and CPU time (s) of ``pocketnav ARGS`` in a fresh
-    process."""
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
+def _run(args: list[str], cache: Path, **env_extra: str) -> tuple[float, float, float, float]:
+    """Wall time (s), peak resident memory (MB), CPU time (s) of ``pocketnav ARGS`` in a fresh
+    process and CPU time (s) of the processes it started (the compile-ahead helper)."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache), **env_extra}
     t0 = time.perf_counter()
     r = subprocess.run([sys.executable, "-c", CHILD, *args], env=env, capture_output=True,
                        text=True, timeout=600)
@@ -42,8 +56,10 @@ def _run(args: list[str], cache: Path) -> tuple[float, float, float]:
     if r.returncode != 0:
         raise RuntimeError(f"pocketnav {' '.join(args)} failed: {r.stderr[-2000:]}")
     kb = next(int(ln.split()[1]) for ln in r.stderr.splitlines() if ln.startswith("MAXRSS_KB"))
-    cpu = next(float(ln.split()[1]) for ln in r.stderr.splitlines() if ln.startswith("CPU_S"))
-    return dt, kb / 1024.0, cpu
+    cpu = next(float(ln.split()[1]) for ln in r.stderr.splitlines() if ln.startswith("CPU_S "))
+    cpu_c = next(float(ln.split()[1]) for ln in r.stderr.splitlines()
+                 if ln.startswith("CPU_CHILDREN_S"))
+    return dt, kb / 1024.0, cpu, cpu_c
 
 
 def bench_first_run_track() -> dict:
@@ -54,9 +70,12 @@ def bench_first_run_track() -> dict:
         save_model(calibrate([read_session(folders["calibration"])]), model)
         args = ["track", str(folders["path1"]), "--model", str(model), "--method", "ekf-smart",
                 "--out", str(root / "track.csv")]
+        serial = root / "numba-cache-serial"
+        serial.mkdir()
+        serial_s, _, serial_cpu, _ = _run(args, serial, POCKETNAV_COMPILE_AHEAD="0")
         cache = root / "numba-cache"
         cache.mkdir()
-        cold_s, cold_mb, cold_cpu = _run(args, cache)
+        cold_s, cold_mb, cold_cpu, cold_ahead_cpu = _run(args, cache)
         warm = [_run(args, cache) for _ in range(3)]
         warm_s = min(w[0] for w in warm)
         warm_mb = max(w[1] for w in warm)
@@ -65,7 +84,9 @@ def bench_first_run_track() -> dict:
             "baseline_s": warm_s, "target": "cold <= 10 s and warm <= 1.5 s",
             "met": cold_s <= 10.0 and warm_s <= 1.5, "cold_over_warm": cold_s / warm_s,
             "rss_cold_mb": round(cold_mb, 1), "rss_warm_mb": round(warm_mb, 1),
-            "cpu_cold_s": round(cold_cpu, 2), "cpu_warm_s": round(min(w[2] for w in warm), 2),
+            "cpu_cold_s": round(cold_cpu, 2), "cpu_cold_ahead_s": round(cold_ahead_cpu, 2),
+            "cold_serial_s": round(serial_s, 2), "cpu_cold_serial_s": round(serial_cpu, 2),
+            "cpu_warm_s": round(min(w[2] for w in warm), 2),
             "load_avg_1min": round(os.getloadavg()[0], 2)}
 
 

@@ -1,14 +1,15 @@
-"""Compile ahead: a method's radio and filter kernels compiled in a second process while this one
+"""Compile ahead: a method's WLS and filter kernels compiled in a second process while this one
 runs the IMU block (a first run with an empty numba cache, on a machine with two or more cores).
 
 A first ``pocketnav track`` compiles every kernel it uses, one after the other: the IMU block's
-(the attitude UKF, the PDR), then the WLS fixes', the GMM ranging's and the filter loop's. The
-later ones do not depend on the IMU block's results, only on their argument types, so
-:func:`start` hands them to a child process (:data:`CHILD`) that
-compiles them by signature into numba's on-disk cache (``cache=True``), and :func:`wait` (called
-by :func:`pocketnav.fusion.methods.prepare_inputs` after the IMU block) waits for it: this process
-then loads them from the cache instead of compiling them. The compiled code is the same whichever
-process compiled it, so every result is too.
+(the attitude UKF, the PDR), then the GMM ranging's, the WLS fixes' and the filter loop's. The
+last two do not depend on the IMU block's results, only on their argument types, so
+:func:`start` hands them (:func:`kernels_of`) to a child process (:data:`CHILD`) that compiles
+them by signature into numba's on-disk cache (``cache=True``), and :func:`wait` (called by
+:func:`pocketnav.fusion.methods.prepare_inputs` before the WLS fixes and by
+:func:`~pocketnav.fusion.methods.run_methods` before the filters) waits for the ones needed
+next: this process then loads them from the cache instead of compiling them. The compiled code
+is the same whichever process compiled it, so every result is too.
 
 Nothing is started when the kernels are already in the cache (a warm run), with fewer than two
 usable cores, or with ``POCKETNAV_COMPILE_AHEAD=0``. A child that fails or is still running after
@@ -20,8 +21,10 @@ from __future__ import annotations
 
 import atexit
 import os
+import select
 import subprocess
 import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -33,9 +36,10 @@ ENV = "POCKETNAV_COMPILE_AHEAD"
 """Environment variable: ``0`` turns compiling ahead off."""
 
 CHILD = "import sys; from pocketnav.fusion.ahead import compile_kernels; compile_kernels(sys.argv[1:])"
-"""The child's program (its arguments: the kernels' names)."""
+"""The child's program (its arguments: the kernels' names; it prints each name once compiled)."""
 
 _child: subprocess.Popen[bytes] | None = None
+_pending: set[str] = set()
 
 
 def kernels() -> dict[str, tuple[Any, tuple[Any, ...]]]:
@@ -66,15 +70,16 @@ def kernels() -> dict[str, tuple[Any, tuple[Any, ...]]]:
 
 
 def kernels_of(spec: Any) -> list[str]:
-    """The kernels a method (a :class:`pocketnav.fusion.methods.MethodSpec`) uses after its IMU
-    block, in the order it calls them (the tightly-coupled loops are left out: which of the two
-    runs depends on the configuration)."""
+    """The kernels of a method (a :class:`pocketnav.fusion.methods.MethodSpec`) that a child
+    compiles while this process runs the IMU block, in the order they are called: the WLS fixes'
+    and the filter loop's (and the smoother's). The GMM ranging's, called first after the IMU
+    block and quick to compile, is left to this process, which would otherwise wait for the
+    child's longer share; so are the tightly-coupled loops (which of the two runs depends on the
+    configuration)."""
     from pocketnav.fusion import _kernels as K
 
     names = []
     if spec.source != "none":
-        if spec.ranging == "gmm":
-            names.append("gmm")
         names.append("wls")
     loop = {"paper": K.PAPER, "heading-bias": K.HEADING_BIAS}.get(spec.filter)
     if loop is not None:
@@ -105,7 +110,7 @@ def start(names: Sequence[str]) -> bool:
     child process; returns whether one was started (see the module docstring for when not)."""
     global _child
     if _child is not None or os.environ.get(ENV, "1") == "0" or _cores() < 2 \
-            or not sys.executable:
+            or not sys.executable or os.name != "posix":
         return False
     try:
         missing = [nm for nm in names if not is_cached(nm)]
@@ -117,25 +122,43 @@ def start(names: Sequence[str]) -> bool:
     path = os.environ.get("PYTHONPATH")
     env = {**os.environ, "PYTHONPATH": src if not path else src + os.pathsep + path}
     try:
-        _child = subprocess.Popen([sys.executable, "-c", CHILD, *missing],
-                                  env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+        _child = subprocess.Popen([sys.executable, "-c", CHILD, *missing], env=env, bufsize=0,
+                                  stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                                   stderr=subprocess.DEVNULL)
     except OSError:
         return False
+    _pending.update(missing)
     atexit.register(_stop)
     return True
 
 
-def wait() -> None:
-    """Wait for the child started by :func:`start` (at most :data:`WAIT_S`); no-op without one."""
+def wait(names: Sequence[str] | None = None) -> None:
+    """Wait until the child started by :func:`start` has compiled ``names`` (default: all it
+    was given), at most :data:`WAIT_S` in all; no-op without a child or for names it was not
+    given."""
     global _child
     if _child is None:
         return
-    try:
-        _child.wait(timeout=WAIT_S)
-    except subprocess.TimeoutExpired:
-        return  # still running: this process compiles what it needs, the child is stopped at exit
-    _child = None
+    want = set(_pending if names is None else names) & _pending
+    deadline = time.monotonic() + WAIT_S
+    out = _child.stdout
+    assert out is not None
+    while want:
+        left = deadline - time.monotonic()
+        if left <= 0 or not select.select([out], [], [], left)[0]:
+            return  # still compiling: this process compiles what it needs, the child stops at exit
+        line = out.readline()
+        if not line:  # the child has finished (or failed: this process compiles the rest)
+            _child.wait()
+            _child = None
+            _pending.clear()
+            return
+        done = line.decode().strip()
+        _pending.discard(done)
+        want.discard(done)
+    if not _pending:
+        _child.wait()
+        _child = None
 
 
 def _stop() -> None:
@@ -153,3 +176,4 @@ def compile_kernels(names: Sequence[str]) -> None:
     for nm in names:
         disp, sig = table[nm]
         disp.compile(sig)
+        print(nm, flush=True)

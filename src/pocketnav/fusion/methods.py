@@ -354,7 +354,6 @@ def prepare_inputs(session: Session, model: Any, names: Sequence[str] = METHODS,
             v, h = inp.imu.speed_heading(t)
             inp.v_mps = np.asarray(v, dtype=float).reshape(-1)
             inp.heading_rad = np.asarray(h, dtype=float).reshape(-1)
-    ahead.wait()  # the kernels below, if a child compiles them (pipeline.track_session)
     need_filters = any(s.filter != "none" for s in specs)
     ranged: dict[str, Any] = {}  # pairing + ranging per WLS method, shared with its ranges
     for w in sorted({s.wls for s in specs if s.source != "none"}):
@@ -377,6 +376,7 @@ def prepare_inputs(session: Session, model: Any, names: Sequence[str] = METHODS,
             inp.fixes[w] = _empty_fixes(t, w)
         else:
             ranged[w] = ranged_observations(session, model, w, wcfg)
+            ahead.wait(["wls"])  # if a child compiles it (pipeline.track_session)
             fx = wls_fixes(session, model, w, wcfg, ranged=ranged[w])
             inp.fixes[w] = fx
             if int(fx.has_fix.sum()) == 0:
@@ -511,6 +511,7 @@ def run_methods(session: Session, model: Any, names: Sequence[str] = METHODS,
         raise InputError(f"run_methods: fusion must be a FusionConfig, got {type(fus).__name__}")
     inp = prepare_inputs(session, model, names, epoch_s, strict, imu_config, wls_config) \
         if inputs is None else inputs
+    ahead.wait()  # the filters' kernels, if a child compiles them (pipeline.track_session)
     tracks: dict[str, Trajectory] = {}
     runs: dict[str, Any] = {}
     for nm in names:
