@@ -70,3 +70,13 @@ def test_child_fills_the_cache_once(tmp_path: Path) -> None:
     assert _run(code, tmp_path / "cache") == "False True True False"
     # a second process finds it: no child
     assert _run(code, tmp_path / "cache") == "True False True False"
+
+
+@pytest.mark.skipif(ahead._cores() < 2, reason="compiling ahead needs two cores")
+def test_a_failed_child_leaves_the_compiling_to_this_process(tmp_path: Path) -> None:
+    code = ("from pocketnav.fusion import ahead\n"
+            "ahead.CHILD = 'raise SystemExit(3)'\n"
+            "started = ahead.start(['gmm'])\n"
+            "ahead.wait(['gmm'])\n"
+            "print(started, ahead._child is None, ahead.is_cached('gmm'))")
+    assert _run(code, tmp_path / "cache") == "True True False"
