@@ -53,6 +53,7 @@ from numpy.typing import NDArray
 
 from pocketnav.epochs import EPOCH_S, epoch_times, n_epochs
 from pocketnav.errors import InputError
+from pocketnav.fusion import ahead
 from pocketnav.fusion.config import CONFIG_TYPES, FusionConfig
 from pocketnav.fusion.ekf import measurement_arrays, run_ekf
 from pocketnav.fusion.ekf_hb import q_per_s_hb, run_ekf_hb
@@ -382,6 +383,7 @@ def prepare_inputs(session: Session, model: Any, names: Sequence[str] = METHODS,
             inp.fixes[w] = _empty_fixes(t, w)
         else:
             ranged[w] = ranged_observations(session, model, w, wcfg)
+            ahead.wait(["wls"])  # if a child compiles it (pipeline.track_session)
             fx = wls_fixes(session, model, w, wcfg, ranged=ranged[w])
             inp.fixes[w] = fx
             if int(fx.has_fix.sum()) == 0:
@@ -517,6 +519,7 @@ def run_methods(session: Session, model: Any, names: Sequence[str] = METHODS,
         raise InputError(f"run_methods: fusion must be a FusionConfig, got {type(fus).__name__}")
     inp = prepare_inputs(session, model, names, epoch_s, strict, imu_config, wls_config) \
         if inputs is None else inputs
+    ahead.wait()  # the filters' kernels, if a child compiles them (pipeline.track_session)
     tracks: dict[str, Trajectory] = {}
     runs: dict[str, Any] = {}
     for nm in names:
