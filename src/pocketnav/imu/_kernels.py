@@ -7,8 +7,7 @@ them validate the inputs and give the results their meaning:
 - :func:`lowpass_zero_phase`: :func:`pocketnav.imu.attitude.attitude_from_accel`;
 - :func:`lever_arm_kernel`: :func:`pocketnav.imu.lever_arm.remove_lever_arm`;
 - :func:`pdr_kernel`: :func:`pocketnav.imu.pdr.run_imu`;
-- :func:`complementary_yaw_kernel`: :func:`pocketnav.imu.handheld.complementary_heading`;
-- :func:`sosfilt_kernel`: :func:`pocketnav.imu.iir.sosfiltfilt`.
+- :func:`complementary_yaw_kernel`: :func:`pocketnav.imu.handheld.complementary_heading`.
 """
 
 from __future__ import annotations
@@ -253,22 +252,3 @@ def complementary_yaw_kernel(t, acc, gyr, t_yaw, yaw, tau_s, tau_g_s, gate_rad):
             d = 0.0
         h[i] = cur + d
     return h
-
-
-@njit(cache=True)
-def sosfilt_kernel(sos, x, zi):  # noqa: ANN001, ANN201
-    """In place: the cascade of second-order sections ``sos`` (n_sections, 6) over each row of
-    ``x`` (n_signals, n_samples), transposed direct form II with the states ``zi``
-    (n_signals, n_sections, 2), in the order of the operations of SciPy's ``_sosfilt`` (so the
-    result is the same to the bit: :mod:`pocketnav.imu.iir`)."""
-    n_signals, n_samples = x.shape
-    n_sections = sos.shape[0]
-    for i in range(n_signals):
-        for n in range(n_samples):
-            x_cur = x[i, n]
-            for s in range(n_sections):
-                x_new = sos[s, 0] * x_cur + zi[i, s, 0]
-                zi[i, s, 0] = sos[s, 1] * x_cur - sos[s, 4] * x_new + zi[i, s, 1]
-                zi[i, s, 1] = sos[s, 2] * x_cur - sos[s, 5] * x_new
-                x_cur = x_new
-            x[i, n] = x_cur
