@@ -388,10 +388,8 @@ def read_truth(folder: Path) -> tuple[Trajectory | None, Steps | None]:
     pose = steps = None
     p = folder / "truth" / "pose.csv"
     if p.is_file():
-        cols = read_table(p, ("t_s", "x_m", "y_m", "heading_rad"))
         extra_names = _extra_columns(p, {"t_s", "x_m", "y_m", "heading_rad"})
-        if extra_names:
-            cols.update(read_table(p, ("t_s",), extra_names))
+        cols = read_table(p, ("t_s", "x_m", "y_m", "heading_rad"), extra_names)
         extra = {k: cols[k] for k in extra_names}
         pose = Trajectory(cols["t_s"], cols["x_m"], cols["y_m"], "truth",
                           heading_rad=cols["heading_rad"], extra=extra)
