@@ -24,6 +24,12 @@ mean over the OTHER subjects' seated ``sp_sw_har`` executions; oxford walks use 
 of them). Also the all-data centre (:data:`pocketnav.imu.placement.STEP_PHASE_CENTRE_DEG`), and
 where each oxford walk's still "seated" samples lie in time.
 
+``--seated-bound`` prints whether an upper bound on the seated posture's pitch can tell handling
+from sitting (issue 18): the median ``|th|`` and full pitch ``|atan2(f_x, -f_z)|`` of the seated
+cue's still samples on every seated ``sp_sw_har`` execution (with the leave-subject-out excess of
+the held-out subject's largest over the others') and every ``oxford_steps`` walk, and each walk's
+step count with the seated cue switched off (``seated_min_s = 1e6``).
+
 Everything is computed here; docs/imu.md quotes this script's output.
 """
 
@@ -40,6 +46,7 @@ from pocketnav.datasets import oxford_steps, sp_sw_har
 from pocketnav.imu import ImuConfig, estimate_placement
 from pocketnav.imu.config import SIGN_CUES
 from pocketnav.imu.placement import STEP_PHASE_CENTRE_DEG, _pitch_rate
+from pocketnav.records import ImuLog
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -219,7 +226,7 @@ def accel_only(data: Path) -> None:
         motion_masks,
         rotate_rows,
     )
-    from pocketnav.records import ImuLog
+
 
     cfg = ImuConfig()
     phase: dict[str, list[float]] = defaultdict(list)
@@ -305,13 +312,77 @@ def accel_only(data: Path) -> None:
         print(f"  {k:<34} n {n:3d}  impact {i:3d}  forward impact {fi:3d}  step phase {n_ph:3d}")
 
 
+def _seated_stretch_deg(imu: ImuLog, cfg: ImuConfig) -> tuple[str, float, float, int]:
+    """The seated cue's still samples (``|th| > seated_pitch_deg``, ``th`` within +-90 deg, in the
+    walking frame that :func:`estimate_placement` reads them in): the sign cue, the median ``|th|``
+    and the median full pitch ``|atan2(f_x, -f_z)|`` (which tells a thigh past horizontal), deg,
+    and the number of those samples."""
+    from pocketnav.imu.placement import (
+        MAX_PLACEMENT_SAMPLES,
+        _pitch_from_acc,
+        motion_masks,
+        rotate_rows,
+    )
+
+    pl = estimate_placement(imu, cfg)
+    still, swinging = motion_masks(imu, cfg)
+    # the walking frame: z_t from the swinging mean (thinned as estimate_placement thins it), y_t
+    # the swing axis (the pitch zero turns about y_t only); |full pitch| does not depend on y_t's sign
+    idx = np.flatnonzero(swinging)
+    idx = idx[:: int(np.ceil(idx.size / MAX_PLACEMENT_SAMPLES))]
+    z_t = -imu.acc_b_mps2[idx].mean(axis=0)
+    z_t /= np.linalg.norm(z_t)
+    y_t = pl.mat_tb[1]
+    f_t = rotate_rows(imu.acc_b_mps2[still], np.vstack([np.cross(y_t, z_t), y_t, z_t]))
+    th = _pitch_from_acc(f_t)
+    sit = np.abs(th) > np.radians(cfg.seated_pitch_deg)
+    if not sit.any():
+        return pl.sign_cue, float("nan"), float("nan"), 0
+    full = np.abs(np.arctan2(f_t[sit, 0], -f_t[sit, 2]))
+    return (pl.sign_cue, float(np.degrees(np.median(np.abs(th[sit])))),
+            float(np.degrees(np.median(full))), int(sit.sum()))
+
+
+def seated_bound(data: Path) -> None:
+    """Issue 18: can an upper bound on the seated posture's pitch tell handling from sitting?"""
+    cfg = ImuConfig()
+    per: dict[str, list[float]] = defaultdict(list)
+    print("sp_sw_har executions decided by the seated posture: median over the seated samples, deg")
+    print("execution  placement  |th|  full pitch  samples")
+    for info in sp_sw_har.discover(data / "sp_sw_har"):
+        cue, th, full, n = _seated_stretch_deg(sp_sw_har.load(info).imu, cfg)
+        if cue == "seated":
+            per[info.subject].append(full)
+            print(f"{info.execution_id:<10} {info.placement:<9} {th:5.1f} {full:11.1f} {n:8d}")
+    allv = np.concatenate([per[s] for s in per])
+    print(f"all {allv.size}: full pitch {allv.min():.1f} .. {allv.max():.1f}")
+    print("leave-subject-out: the held-out subject's largest full pitch minus the other subjects' largest")
+    for s in sorted(per):
+        rest = max(max(v) for k, v in per.items() if k != s)
+        print(f"  {s}: {max(per[s]):.1f} - {rest:.1f} = {max(per[s]) - rest:+.1f}")
+    print("\noxford_steps walks: the same stretch, and the step count with the seated cue off "
+          "(seated_min_s = 1e6: the sign by the gait cue)")
+    counts = oxford_steps.validate(data / "oxford_steps", cfg)["units"]
+    off = oxford_steps.validate(data / "oxford_steps", dataclasses.replace(cfg, seated_min_s=1e6))["units"]
+    for wi in oxford_steps.discover(data / "oxford_steps"):
+        cue, th, full, n = _seated_stretch_deg(oxford_steps.load(wi).imu, cfg)
+        c, o = counts[wi.walk_id], off[wi.walk_id]
+        print(f"  {wi.walk_id:<50} sign by {cue:<6} |th| {th:5.1f}  full pitch {full:5.1f}  samples {n:4d}  "
+              f"steps {c['n_steps']} ({c['count_error']:+.1%}) / seated cue off {o['n_steps']} "
+              f"({o['count_error']:+.1%}) of {c['n_true_steps']}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", type=Path, default=(REPO / ".." / "shared" / "data").resolve())
     ap.add_argument("--accel-only", action="store_true")
+    ap.add_argument("--seated-bound", action="store_true")
     args = ap.parse_args()
     if args.accel_only:
         accel_only(args.data)
+        return
+    if args.seated_bound:
+        seated_bound(args.data)
         return
     sp_agreement(args.data / "sp_sw_har")
     sp_pass(args.data / "sp_sw_har")
