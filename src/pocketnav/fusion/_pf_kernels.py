@@ -154,6 +154,36 @@ def pf_resample(seed: int, k: int, px: FloatArray, py: FloatArray, pfl: IntArray
 
 
 @njit(cache=True)
+def floor_moments(w: FloatArray, x: FloatArray, y: FloatArray, fl: IntArray,
+                  n_floors: int) -> tuple[int, float, float, float, float, float, float]:
+    """The floor with most weight, that weight, the weighted mean of the particles on it and
+    their weighted second moments about it (not yet divided by the weight): the estimate of the
+    filter and of the smoother."""
+    n = len(w)
+    wf = np.zeros(n_floors)
+    for i in range(n):
+        wf[fl[i]] += w[i]
+    lay = int(np.argmax(wf))
+    mx = 0.0
+    my = 0.0
+    for i in range(n):
+        if fl[i] == lay:
+            mx += w[i] * x[i]
+            my += w[i] * y[i]
+    mx /= wf[lay]
+    my /= wf[lay]
+    cxx = 0.0
+    cxy = 0.0
+    cyy = 0.0
+    for i in range(n):
+        if fl[i] == lay:
+            cxx += w[i] * (x[i] - mx) ** 2
+            cxy += w[i] * (x[i] - mx) * (y[i] - my)
+            cyy += w[i] * (y[i] - my) ** 2
+    return lay, wf[lay], mx, my, cxx, cxy, cyy
+
+
+@njit(cache=True)
 def pf_weigh(seed: int, k: int, px: FloatArray, py: FloatArray, pfl: IntArray, pb: FloatArray,
              ps: FloatArray, w: FloatArray, est: FloatArray, free: NDArray[np.uint8], ox: float,
              oy: float, c: float, conn: FloatArray, dx: float, dy: float, dt: float,
@@ -270,30 +300,10 @@ def pf_weigh(seed: int, k: int, px: FloatArray, py: FloatArray, pfl: IntArray, p
         w[i] /= tot
         px[i], py[i], pb[i], ps[i], pfl[i] = nx[i], ny[i], nb[i], ns[i], nfl[i]
     # estimate: the floor with most weight, the weighted mean and covariance on it
-    nl = free.shape[0]
-    wf = np.zeros(nl)
-    for i in range(n):
-        wf[pfl[i]] += w[i]
-    lay = int(np.argmax(wf))
-    mx = 0.0
-    my = 0.0
-    for i in range(n):
-        if pfl[i] == lay:
-            mx += w[i] * px[i]
-            my += w[i] * py[i]
-    mx /= wf[lay]
-    my /= wf[lay]
-    cxx = 0.0
-    cxy = 0.0
-    cyy = 0.0
-    for i in range(n):
-        if pfl[i] == lay:
-            cxx += w[i] * (px[i] - mx) ** 2
-            cxy += w[i] * (px[i] - mx) * (py[i] - my)
-            cyy += w[i] * (py[i] - my) ** 2
-    cxx /= wf[lay]
-    cxy /= wf[lay]
-    cyy /= wf[lay]
+    lay, wl, mx, my, cxx, cxy, cyy = floor_moments(w, px, py, pfl, free.shape[0])
+    cxx /= wl
+    cxy /= wl
+    cyy /= wl
     # the reported position stays walkable and in sight of the previous one (the 1 s track never
     # cuts through a wall): the mean, or the live particle nearest to it that the previous
     # estimate reaches without crossing a wall, or the nearest such start of this epoch's steps,
@@ -431,30 +441,11 @@ def _smoothed_estimate(x: FloatArray, y: FloatArray, lay_p: IntArray, ws: FloatA
     for i in range(n):
         tot += ws[i]
     wv = ws if tot > 0.0 else w_filt
-    nl = free.shape[0]
-    wf = np.zeros(nl)
     n_anc = 0
     for i in range(n):
-        wf[lay_p[i]] += wv[i]
         if wv[i] > 0.0:
             n_anc += 1
-    lay = int(np.argmax(wf))
-    mx = 0.0
-    my = 0.0
-    for i in range(n):
-        if lay_p[i] == lay:
-            mx += wv[i] * x[i]
-            my += wv[i] * y[i]
-    mx /= wf[lay]
-    my /= wf[lay]
-    cxx = 0.0
-    cxy = 0.0
-    cyy = 0.0
-    for i in range(n):
-        if lay_p[i] == lay:
-            cxx += wv[i] * (x[i] - mx) ** 2
-            cxy += wv[i] * (x[i] - mx) * (y[i] - my)
-            cyy += wv[i] * (y[i] - my) ** 2
+    lay, wl, mx, my, cxx, cxy, cyy = floor_moments(wv, x, y, lay_p, free.shape[0])
     same = int(prev[2]) == lay
     if not (same and cell_free(free, lay, mx, my, ox, oy, c)
             and step_ok(free, lay, prev[0], prev[1], mx, my, ox, oy, c)):
@@ -473,8 +464,8 @@ def _smoothed_estimate(x: FloatArray, y: FloatArray, lay_p: IntArray, ws: FloatA
             mx, my, _ = nearest_reachable(free, lay, prev[0], prev[1], mx, my, ox, oy, c,
                                           ESTIMATE_SEARCH_M, 2.0 * c)
     prev[0], prev[1], prev[2] = mx, my, lay
-    row[0], row[1], row[2], row[3] = mx, my, cxx / wf[lay], cxy / wf[lay]
-    row[4], row[5], row[6] = cyy / wf[lay], lay, n_anc
+    row[0], row[1], row[2], row[3] = mx, my, cxx / wl, cxy / wl
+    row[4], row[5], row[6] = cyy / wl, lay, n_anc
 
 
 @njit(cache=True)
