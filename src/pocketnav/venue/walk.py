@@ -155,10 +155,16 @@ class Walk:
         hi = np.searchsorted(pr.t_s, t + 0.5 * PRESSURE_SMOOTH_S)
         out = np.interp(t, pr.t_s, pr.p_hpa)
         has = np.flatnonzero(hi > lo)
-        if len(has):  # every window's samples in one NaN-padded row: one median call, not one each
-            j = lo[has, None] + np.arange(int((hi - lo)[has].max()))[None, :]
-            rows = np.where(j < hi[has, None], pr.p_hpa[np.minimum(j, len(pr) - 1)], np.nan)
-            out[has] = np.nanmedian(rows, axis=1)
+        if len(has):  # every window's samples in one row padded with +inf (the pressure is
+            # finite: the padding sorts last), one sort, and the middle of each row's own count:
+            # numpy.nanmedian's numbers (the mean of the two middle values, (a + b) / 2, for an
+            # even count), without its masked-array path (~1.7 ms a call on a live window)
+            c = (hi - lo)[has]
+            j = lo[has, None] + np.arange(int(c.max()))[None, :]
+            rows = np.sort(np.where(j < hi[has, None], pr.p_hpa[np.minimum(j, len(pr) - 1)],
+                                    np.inf), axis=1)
+            r = np.arange(len(has))
+            out[has] = (rows[r, (c - 1) // 2] + rows[r, c // 2]) / 2.0
         return np.asarray(out)
 
     def survey_rows(self, windows_s: dict[str, float]) -> tuple[FloatArray, FloatArray,
