@@ -11,6 +11,9 @@ time of the process (``*_cpu_*``: one thread, so steadier than wall time when ot
 the cores); and the CPU per batch of what the service does with a posted batch apart from
 HTTP (``service_cpu_ms_per_batch``: the tracker, the checkpoint, the state's JSON).
 
+``python benchmarks/bench_live.py`` (not a benchmark of ``run.py``): where a batch's CPU goes
+on the same stream (:func:`step_parts`).
+
 ``live.load_50_sessions``: ``scripts/load_test.py`` (50 sessions replaying logfiles at 10x for
 ``LOAD_DURATION_S`` s on 127.0.0.1): no error, no lost batch, p99 posted batch -> estimate
 <= 50 ms; memory per session reported. Skipped without the shared data.
@@ -145,4 +148,76 @@ def bench_load_50_sessions() -> dict:
             "target": "p99 <= 50 ms, no error, no lost batch", "met": res["met"]} | res
 
 
+def step_parts() -> dict:
+    """Where a batch's CPU goes on the bench's stream: CPU per batch (ms) of the tracker's and
+    the incremental step's parts (nested: ``step`` holds ``session_from_rows``, ``_steps``,
+    ``_fixes``, ...), after 80 batches of warm-up (the kernels compiled). Each part is timed by
+    a wrapper for the run, which adds its own few microseconds a call."""
+    import collections
+
+    import pocketnav.live.tracker as trm
+    import pocketnav.live.venue_live as vl
+    import pocketnav.readers.getsensordata as gsd
+    from pocketnav.live import Tracker
+    from pocketnav.service.replay import logfile_batches
+    from pocketnav.venue.io import site
+    from pocketnav.venue.model import Venue
+
+    path = ROOT / "logfiles" / FIVE_MIN
+    acc: dict[str, float] = collections.defaultdict(float)
+    saved: list[tuple[object, str, object]] = []
+
+    def wrap(ns: object, name: str) -> None:
+        f = getattr(ns, name)
+
+        def timed(*a: object, **k: object) -> object:
+            c = time.process_time()
+            try:
+                return f(*a, **k)
+            finally:
+                acc[name] += time.process_time() - c
+        saved.append((ns, name, f))
+        setattr(ns, name, timed)
+
+    with tempfile.TemporaryDirectory() as d:
+        venue = Venue.load(_load_script().build_venue(Path(d)))
+        _, locs, _ = site([path])
+        batches = logfile_batches(path, 1.0)
+        for n in ("session_from_rows", "epoch_rss", "knn_by_floor", "grid_steps",
+                  "run_venue_ekf"):
+            wrap(vl, n)
+        for n in ("_read_imu", "_read_wifi", "_read_ble"):
+            wrap(gsd, n)
+        for n in ("step", "_steps", "_fixes", "_filter", "_events", "_running_offset",
+                  "_advance_rows"):
+            wrap(vl.VenueIncremental, n)
+        for n in ("_make_estimate", "_release"):
+            wrap(trm.Tracker, n)
+        wrap(trm, "check_lines")
+        try:
+            warm = Tracker(venue, "fused", ble_locations=locs)
+            for _, text in batches[:80]:
+                warm.feed_lines(text)
+            acc.clear()
+            tr = Tracker(venue, "fused", ble_locations=locs)
+            c0 = time.process_time()
+            for _, text in batches:
+                tr.feed_lines(text)
+                tr.estimate()
+            loop = time.process_time() - c0
+        finally:
+            for ns, name, f in reversed(saved):
+                setattr(ns, name, f)
+    n_b = len(batches)
+    return {"batches": n_b, "loop_cpu_ms_per_batch": loop / n_b * 1e3,
+            "parts_cpu_ms_per_batch": {k: round(v / n_b * 1e3, 3) for k, v in
+                                       sorted(acc.items(), key=lambda kv: -kv[1])}}
+
+
 BENCHMARKS = [bench_tracker_per_sample, bench_load_50_sessions]
+
+
+if __name__ == "__main__":  # python benchmarks/bench_live.py: the parts of a batch's CPU
+    import json
+
+    print(json.dumps(step_parts() if ROOT.is_dir() else _skip("step_parts"), indent=1))
