@@ -98,20 +98,13 @@ def _restamp(obj: Any, d: float) -> Any:
     return obj
 
 
-def _median_of_counts(counts: dict[float, int], n: int) -> float:
-    """``numpy.median`` of ``n`` values given as value -> count (the same number: the middle
-    value, or the mean of the two middle ones)."""
-    keys = sorted(counts)
-    mid = [(n - 1) // 2, n // 2]
-    out, seen, j = [], 0, 0
-    for k in keys:
-        seen += counts[k]
-        while j < 2 and mid[j] < seen:
-            out.append(k)
-            j += 1
-        if j == 2:
-            break
-    return float(np.mean(np.array(out))) if out[0] != out[1] else float(out[0])
+def _median_of_counts(keys: FloatArray, counts: NDArray[np.int64], n: int) -> float:
+    """``numpy.median`` of ``n`` values given as their sorted distinct ``keys`` and a count each
+    (the same number: the middle value, or the mean of the two middle ones)."""
+    cum = np.cumsum(counts)
+    i0, i1 = np.searchsorted(cum, [(n - 1) // 2, n // 2], side="right")  # first cum > mid
+    out = [float(keys[i0]), float(keys[i1])]
+    return float(np.mean(np.array(out))) if out[0] != out[1] else out[0]
 
 
 class VenueIncremental:
@@ -136,8 +129,9 @@ class VenueIncremental:
         self.margin_s = max([MARGIN_S, *stairs]
                             + [w + 2.0 for w in (self.windows or {}).values()])
         self.win: dict[str, int] = {}  # tag -> the index of the window's first row
-        self._offsets: dict[float, int] = {}  # AppTs - SensorTs of each ACCE line: a count per
-        # value (both clocks tick in ms: few distinct values, so the running median is cheap)
+        self._off_keys = np.zeros(0)  # AppTs - SensorTs of the ACCE lines: the distinct values,
+        self._off_counts = np.zeros(0, np.int64)  # sorted, and a count each (both clocks tick in
+        # ms: few distinct values, ~650 over 5 minutes, so the running median is cheap)
         self._n_offsets = 0
         self._acc_seen = 0
         self._acc_last: float | None = None
@@ -189,13 +183,18 @@ class VenueIncremental:
                                        sen[:-1]])
                 new = sen != prev  # the reader drops a repeated SensorTs
                 vals, cnt = np.unique(app[new] - sen[new], return_counts=True)
-                for v, c in zip(vals.tolist(), cnt.tolist(), strict=True):
-                    self._offsets[v] = self._offsets.get(v, 0) + c
+                keys = self._off_keys
+                pos = np.searchsorted(keys, vals)
+                hit = pos < len(keys)
+                hit[hit] = keys[pos[hit]] == vals[hit]
+                self._off_counts[pos[hit]] += cnt[hit]  # vals are distinct: one add each
+                self._off_keys = np.insert(keys, pos[~hit], vals[~hit])  # stays sorted
+                self._off_counts = np.insert(self._off_counts, pos[~hit], cnt[~hit])
                 self._n_offsets += int(new.sum())
                 self._acc_last = float(sen[-1])
             self._acc_seen = n
-        if self._offsets:
-            self.offset_s = _median_of_counts(self._offsets, self._n_offsets)
+        if len(self._off_keys):
+            self.offset_s = _median_of_counts(self._off_keys, self._off_counts, self._n_offsets)
         return self.offset_s
 
     # ------------------------------------------------------------------------------ step

@@ -1,5 +1,5 @@
-"""Walk.pressure_at (the barometric floors and the stair test of the venue path, batch and live):
-its windowed median is numpy.nanmedian's, bit for bit, window by window."""
+"""The medians of the live venue path, bit for bit numpy's: Walk.pressure_at's windowed median
+(the barometric floors and the stair test, batch and live) and the running clock offset's."""
 
 from __future__ import annotations
 
@@ -39,3 +39,15 @@ def test_pressure_at_is_nanmedian_of_each_window():
     counts = np.searchsorted(t_p, t + 0.5) - np.searchsorted(t_p, t - 0.5)
     assert (counts == 0).any() and (counts % 2 == 0).any() and (counts % 2 == 1).any()
     assert got.tobytes() == want.tobytes()
+
+
+def test_running_offset_median_is_numpy_median():
+    """The running clock offset's median of counts (venue_live) is numpy.median of the values."""
+    from pocketnav.live.venue_live import _median_of_counts
+
+    rng = np.random.default_rng(21)
+    for n in (1, 2, 3, 10, 11, 500, 501):
+        vals = np.round(-9609.06 + rng.integers(-40, 40, n) * 1e-3, 4)
+        keys, counts = np.unique(vals, return_counts=True)
+        got = _median_of_counts(keys, counts, n)
+        assert repr(got) == repr(float(np.median(vals))), n
