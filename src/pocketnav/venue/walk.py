@@ -158,7 +158,7 @@ class Walk:
         if len(has):  # every window's samples in one row padded with +inf (the pressure is
             # finite: the padding sorts last), one sort, and the middle of each row's own count:
             # numpy.nanmedian's numbers (the mean of the two middle values, (a + b) / 2, for an
-            # even count), without its masked-array path (~1.7 ms a call on a live window)
+            # even count), without its masked-array path (0.33 ms a call on a live window; 0.05)
             c = (hi - lo)[has]
             j = lo[has, None] + np.arange(int(c.max()))[None, :]
             rows = np.sort(np.where(j < hi[has, None], pr.p_hpa[np.minimum(j, len(pr) - 1)],
