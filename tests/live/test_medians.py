@@ -49,5 +49,5 @@ def test_running_offset_median_is_numpy_median():
     for n in (1, 2, 3, 10, 11, 500, 501):
         vals = np.round(-9609.06 + rng.integers(-40, 40, n) * 1e-3, 4)
         keys, counts = np.unique(vals, return_counts=True)
-        got = _median_of_counts(keys, counts, n)
+        got = _median_of_counts(keys.tolist(), counts.tolist(), n)
         assert repr(got) == repr(float(np.median(vals))), n

@@ -40,6 +40,8 @@ batch pipeline once on everything, so the finished track is the batch track exac
 
 from __future__ import annotations
 
+import bisect
+import itertools
 import math
 from dataclasses import replace
 from pathlib import Path
@@ -98,13 +100,12 @@ def _restamp(obj: Any, d: float) -> Any:
     return obj
 
 
-def _median_of_counts(keys: FloatArray, counts: NDArray[np.int64], n: int) -> float:
+def _median_of_counts(keys: list[float], counts: list[int], n: int) -> float:
     """``numpy.median`` of ``n`` values given as their sorted distinct ``keys`` and a count each
     (the same number: the middle value, or the mean of the two middle ones)."""
-    cum = np.cumsum(counts)
-    i0, i1 = np.searchsorted(cum, [(n - 1) // 2, n // 2], side="right")  # first cum > mid
-    out = [float(keys[i0]), float(keys[i1])]
-    return float(np.mean(np.array(out))) if out[0] != out[1] else out[0]
+    cum = list(itertools.accumulate(counts))
+    out = [keys[bisect.bisect_right(cum, m)] for m in ((n - 1) // 2, n // 2)]  # first cum > m
+    return float(np.mean(np.array(out))) if out[0] != out[1] else float(out[0])
 
 
 class VenueIncremental:
@@ -129,9 +130,9 @@ class VenueIncremental:
         self.margin_s = max([MARGIN_S, *stairs]
                             + [w + 2.0 for w in (self.windows or {}).values()])
         self.win: dict[str, int] = {}  # tag -> the index of the window's first row
-        self._off_keys = np.zeros(0)  # AppTs - SensorTs of the ACCE lines: the distinct values,
-        self._off_counts = np.zeros(0, np.int64)  # sorted, and a count each (both clocks tick in
-        # ms: few distinct values, ~650 over 5 minutes, so the running median is cheap)
+        self._off_keys: list[float] = []  # AppTs - SensorTs of the ACCE lines: the distinct
+        self._off_counts: list[int] = []  # values, sorted, and a count each (both clocks tick in
+        # ms: few distinct values, ~650 over 5 minutes, a few dozen new a batch)
         self._n_offsets = 0
         self._acc_seen = 0
         self._acc_last: float | None = None
@@ -183,13 +184,14 @@ class VenueIncremental:
                                        sen[:-1]])
                 new = sen != prev  # the reader drops a repeated SensorTs
                 vals, cnt = np.unique(app[new] - sen[new], return_counts=True)
-                keys = self._off_keys
-                pos = np.searchsorted(keys, vals)
-                hit = pos < len(keys)
-                hit[hit] = keys[pos[hit]] == vals[hit]
-                self._off_counts[pos[hit]] += cnt[hit]  # vals are distinct: one add each
-                self._off_keys = np.insert(keys, pos[~hit], vals[~hit])  # stays sorted
-                self._off_counts = np.insert(self._off_counts, pos[~hit], cnt[~hit])
+                keys, counts = self._off_keys, self._off_counts
+                for v, c in zip(vals.tolist(), cnt.tolist(), strict=True):
+                    i = bisect.bisect_left(keys, v)
+                    if i < len(keys) and keys[i] == v:
+                        counts[i] += c
+                    else:
+                        keys.insert(i, v)
+                        counts.insert(i, c)
                 self._n_offsets += int(new.sum())
                 self._acc_last = float(sen[-1])
             self._acc_seen = n
