@@ -40,6 +40,8 @@ batch pipeline once on everything, so the finished track is the batch track exac
 
 from __future__ import annotations
 
+import bisect
+import itertools
 import math
 from dataclasses import replace
 from pathlib import Path
@@ -98,19 +100,11 @@ def _restamp(obj: Any, d: float) -> Any:
     return obj
 
 
-def _median_of_counts(counts: dict[float, int], n: int) -> float:
-    """``numpy.median`` of ``n`` values given as value -> count (the same number: the middle
-    value, or the mean of the two middle ones)."""
-    keys = sorted(counts)
-    mid = [(n - 1) // 2, n // 2]
-    out, seen, j = [], 0, 0
-    for k in keys:
-        seen += counts[k]
-        while j < 2 and mid[j] < seen:
-            out.append(k)
-            j += 1
-        if j == 2:
-            break
+def _median_of_counts(keys: list[float], counts: list[int], n: int) -> float:
+    """``numpy.median`` of ``n`` values given as their sorted distinct ``keys`` and a count each
+    (the same number: the middle value, or the mean of the two middle ones)."""
+    cum = list(itertools.accumulate(counts))
+    out = [keys[bisect.bisect_right(cum, m)] for m in ((n - 1) // 2, n // 2)]  # first cum > m
     return float(np.mean(np.array(out))) if out[0] != out[1] else float(out[0])
 
 
@@ -136,8 +130,9 @@ class VenueIncremental:
         self.margin_s = max([MARGIN_S, *stairs]
                             + [w + 2.0 for w in (self.windows or {}).values()])
         self.win: dict[str, int] = {}  # tag -> the index of the window's first row
-        self._offsets: dict[float, int] = {}  # AppTs - SensorTs of each ACCE line: a count per
-        # value (both clocks tick in ms: few distinct values, so the running median is cheap)
+        self._off_keys: list[float] = []  # AppTs - SensorTs of the ACCE lines: the distinct
+        self._off_counts: list[int] = []  # values, sorted, and a count each (both clocks tick in
+        # ms: few distinct values, ~650 over 5 minutes, a few dozen new a batch)
         self._n_offsets = 0
         self._acc_seen = 0
         self._acc_last: float | None = None
@@ -189,13 +184,19 @@ class VenueIncremental:
                                        sen[:-1]])
                 new = sen != prev  # the reader drops a repeated SensorTs
                 vals, cnt = np.unique(app[new] - sen[new], return_counts=True)
+                keys, counts = self._off_keys, self._off_counts
                 for v, c in zip(vals.tolist(), cnt.tolist(), strict=True):
-                    self._offsets[v] = self._offsets.get(v, 0) + c
+                    i = bisect.bisect_left(keys, v)
+                    if i < len(keys) and keys[i] == v:
+                        counts[i] += c
+                    else:
+                        keys.insert(i, v)
+                        counts.insert(i, c)
                 self._n_offsets += int(new.sum())
                 self._acc_last = float(sen[-1])
             self._acc_seen = n
-        if self._offsets:
-            self.offset_s = _median_of_counts(self._offsets, self._n_offsets)
+        if len(self._off_keys):
+            self.offset_s = _median_of_counts(self._off_keys, self._off_counts, self._n_offsets)
         return self.offset_s
 
     # ------------------------------------------------------------------------------ step
