@@ -478,6 +478,13 @@ def bench_engine_memory() -> dict:
             "load_avg": [la, _load()]}
 
 
+def _complete(out: Path) -> int:
+    """Recording folders in place under ``out`` (pathlib's ``*`` also matches the hidden
+    temporary sibling of :func:`pocketnav.csvio.atomic_dir`, whose manifest is written just
+    before it is moved into place)."""
+    return sum(not m.parent.name.startswith(".") for m in out.glob("*/manifest.json"))
+
+
 def bench_kill_resume() -> dict:
     d = Path(tempfile.mkdtemp(prefix="pn-bench-kill-"))
     try:
@@ -504,13 +511,13 @@ n_seeds = {n}
         t0 = time.perf_counter()
         done_before = 0
         while time.perf_counter() - t0 < 900 and p.poll() is None:
-            done_before = len(list((d / "out").glob("*/manifest.json")))
+            done_before = _complete(d / "out")
             if done_before >= n // 2:
                 break
             time.sleep(0.2)
         os.killpg(p.pid, signal.SIGKILL)
         p.wait()
-        done_before = len(list((d / "out").glob("*/manifest.json")))
+        done_before = _complete(d / "out")
         doc = run_batch(d / "spec.toml", d / "out", workers=1, progress=False)
         same = (d / "out" / "table.csv").read_bytes() == (d / "ref" / "table.csv").read_bytes()
         counts = doc["counts"]

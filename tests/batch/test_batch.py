@@ -330,14 +330,19 @@ n_seeds = {n}
             "run_batch(sys.argv[1], sys.argv[2], workers=1, processes=False, progress=False)")
     p = subprocess.Popen([sys.executable, "-c", code, str(spec), str(out)],
                          start_new_session=True, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    def complete() -> int:
+        # recording folders in place; pathlib's "*" also matches the hidden temporary sibling
+        # (csvio.atomic_dir) whose manifest is written just before it is moved into place
+        return sum(not m.parent.name.startswith(".") for m in out.glob("*/manifest.json"))
+
     t0 = time.perf_counter()
     while p.poll() is None and time.perf_counter() - t0 < 300:
-        if len(list(out.glob("*/manifest.json"))) >= n // 2:
+        if complete() >= n // 2:
             break
         time.sleep(0.02)
     os.killpg(p.pid, signal.SIGKILL)
     p.wait()
-    done = len(list(out.glob("*/manifest.json")))
+    done = complete()
     assert 0 < done < n and not (out / "table.csv").exists()  # killed half-way
     doc = run_batch(spec, out, workers=1, processes=False, progress=False)
     assert (doc["counts"]["run"], doc["counts"]["reused"]) == (n - done, done)
