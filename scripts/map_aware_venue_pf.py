@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -35,6 +34,7 @@ from pocketnav import __version__
 from pocketnav.csvio import file_sha256
 from pocketnav.datasets import ipin2023
 from pocketnav.metrics import competition_score, landmark_errors
+from pocketnav.validate import code_revision
 from pocketnav.venue import build_venue, prepare, track_walk
 from pocketnav.venue.build import BuildGrid
 from pocketnav.venue.io import documented_beacons
@@ -116,11 +116,7 @@ def main(argv: list[str] | None = None) -> int:
                                                                                "fused")}
              for r in routes}
     same = all(abs(x - y) < 1e-9 for c in check.values() for x, y in c.values())
-    try:
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
-                                check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        commit = None
+    commit = code_revision()["git_commit"]
     doc = {"version": __version__, "commit": commit, "data": str(a.data),
            "settings_from": {"file": str(a.settings_from),
                              "sha256": file_sha256(a.settings_from)},

@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -45,6 +44,7 @@ from pocketnav.csvio import file_sha256
 from pocketnav.datasets import ipin2023
 from pocketnav.fusion.venue_ekf import VenueEkfParams
 from pocketnav.metrics import competition_score
+from pocketnav.validate import code_revision
 from pocketnav.venue import prepare
 from pocketnav.venue.build import score_walk, venue_from, with_heading_noise
 from pocketnav.venue.model import Venue
@@ -162,11 +162,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     walks = {i.trial_id: prepare(ipin2023.load(i)) for i in infos}
     res = study(walks, ipin2023.site_frame(a.data), a.hde_deg, log=print, stairs=not a.no_stairs,
                 heading_tau_s=a.heading_tau, heading_noise_deg=a.heading_noise)
-    try:
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
-                                check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        commit = None
+    commit = code_revision()["git_commit"]
     res.update({"version": __version__, "commit": commit, "hde_deg": a.hde_deg,
                 "heading_tau_s": a.heading_tau, "heading_noise_deg": list(a.heading_noise),
                 "stair_factor": "1 (--no-stairs)" if a.no_stairs else "fitted",

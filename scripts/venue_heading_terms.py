@@ -26,7 +26,6 @@ from __future__ import annotations
 import argparse
 import json
 import re
-import subprocess
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -37,6 +36,7 @@ from pocketnav import __version__
 from pocketnav.csvio import file_sha256
 from pocketnav.datasets import ipin2023
 from pocketnav.reference import step_reference_positions
+from pocketnav.validate import code_revision
 from pocketnav.venue import prepare
 from pocketnav.venue.build import calibrate_pdr
 from pocketnav.venue.walk import Walk
@@ -153,11 +153,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     infos = [i for i in ipin2023.discover(a.data) if ROUTE_RE.search(i.trial_id)]
     walks = {i.trial_id: prepare(ipin2023.load(i)) for i in infos}
     res = study(walks, a.radius)
-    try:
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
-                                check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        commit = None
+    commit = code_revision()["git_commit"]
     res.update({"version": __version__, "commit": commit, "data": str(a.data),
                 "inputs": {i.trial_id: file_sha256(i.path) for i in infos}})
     a.out.mkdir(parents=True, exist_ok=True)

@@ -20,7 +20,6 @@ import argparse
 import hashlib
 import json
 import re
-import subprocess
 import sys
 import time
 from collections.abc import Sequence
@@ -32,6 +31,7 @@ import numpy as np
 from pocketnav import __version__
 from pocketnav.datasets import ipin2023
 from pocketnav.metrics import competition_score, landmark_errors
+from pocketnav.validate import code_revision
 from pocketnav.venue import METHODS, build_venue, prepare, track_walk
 from pocketnav.venue.build import HEADING_NOISE_MEASURED, BuildGrid
 from pocketnav.venue.io import documented_beacons
@@ -214,11 +214,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         else BuildGrid()
     res = run(a.data, a.routes, log=lambda s: print(s, file=sys.stderr, flush=True),
               workers=a.workers, grid=grid)
-    try:
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
-                                check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        commit = None
+    commit = code_revision()["git_commit"]
     res.update({"version": __version__, "commit": commit, "data": str(a.data),
                 "routes": a.routes, "grid": grid.to_dict()})
     a.out.mkdir(parents=True, exist_ok=True)
