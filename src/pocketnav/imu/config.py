@@ -99,7 +99,7 @@ StepModel.DEFAULT = StepModel.from_reference_gaits(
 )
 
 
-HEADING_SOURCES = ("ukf", "tilt")
+HEADING_SOURCES = ("ukf", "tilt", "stride")
 """Where the PDR heading comes from (see :attr:`ImuConfig.heading_source`)."""
 
 SIGN_CUES = ("gait", "impact")
@@ -176,7 +176,11 @@ class ImuConfig(ConfigDict):
         the measured turn rate about the vertical that the UKF's roll and pitch give,
         ``psi_dot = (q sin(phi) + r cos(phi)) / cos(theta)``, ignoring the UKF's yaw and bias states
         (a fallback that was better than an earlier UKF whose accelerometer updates dragged yaw;
-        on the current replica ``"ukf"`` follows the true gyro drift more closely, see docs/imu.md).
+        on the current replica ``"ukf"`` follows the true gyro drift more closely, see docs/imu.md);
+        ``"stride"``: the heading change of each stride (pitch maximum to pitch maximum of the
+        instrumented thigh) from the gyro's own rotation over it, projected on the UKF's body
+        vertical, so the swing's tilt error is not rectified into yaw; the UKF's yaw increments
+        outside the strides (:mod:`pocketnav.imu.stride_heading`, docs/imu_attitude.md).
     sign_cue : str
         Which cue fixes the sign of the pitch (forward vs backward) when the log has no still
         seated posture (the seated posture always wins when present,

@@ -141,10 +141,10 @@ def _thigh_attitude(virt: ImuLog, config: ImuConfig, attitude_config: Any,
     # thigh pitch = UKF roll in frame u; sideways tilt = UKF pitch
     phi = np.asarray(a.roll_rad, dtype=float)
     theta = np.asarray(a.pitch_rad, dtype=float)
-    if config.heading_source == "ukf":
-        yaw = np.asarray(a.yaw_unwrapped_rad, dtype=float)
-    else:
+    if config.heading_source == "tilt":
         yaw = tilt_heading(t_v, gyr_v, phi, theta)
+    else:  # "ukf"; "stride" replaces it once the strides are known (_run_part)
+        yaw = np.asarray(a.yaw_unwrapped_rad, dtype=float)
     return ThighAttitude(t_v, theta, np.unwrap(phi), yaw, "ukf", a)
 
 
@@ -483,14 +483,32 @@ def _run_part(imu: ImuLog, i0: int, i1: int, still: NDArray[np.bool_], swinging:
         x1 = np.r_[a.roll_rad[k], a.pitch_rad[k], a.yaw_unwrapped_rad[k], a.bias_radps[k]]
         carry = carry_state(x1, np.r_[a.var_att_rad2[k], a.var_bias_radps2[k]], prev.mat_ub, mat_ub)
     att = _thigh_attitude(virt_u, config, attitude_config, carry)
+    cycles, rhythm = detect_steps(sub.t_s, att.pitch_rad, st, config)
+    if config.heading_source == "stride" and att.source == "ukf":
+        att = _with_stride_heading(att, virt_u, j0 < i0, cycles, config, attitude_config)
     if (prev is not None and att.yaw_rad is not None and prev.att.yaw_rad is not None
             and config.heading_source != "ukf"):
         att = ThighAttitude(att.t_s, att.roll_rad, att.pitch_rad,
                             att.yaw_rad + float(prev.att.yaw_rad[-1]), att.source, att.filter_output)
-    cycles, rhythm = detect_steps(sub.t_s, att.pitch_rad, st, config)
     if prev is not None or before_change:
         cycles = _cycles_within_walking(cycles, sub.t_s, sw, prev is not None, before_change)
     return _Part(i0, i1, pl, mat_ub, att, cycles, rhythm, lever_u, estimate_u)
+
+
+def _with_stride_heading(att: ThighAttitude, virt_u: ImuLog, carried: bool, cycles: Cycles,
+                         config: ImuConfig, attitude_config: Any) -> ThighAttitude:
+    """``att`` with the stride-to-stride heading (:mod:`pocketnav.imu.stride_heading`), starting at
+    0 like ``"tilt"`` (the caller adds the previous stretch's last heading)."""
+    from pocketnav.imu.attitude import AttitudeConfig
+    from pocketnav.imu.stride_heading import stride_heading
+
+    a = att.filter_output
+    gyr = virt_u.gyr_b_radps[1:] if carried else virt_u.gyr_b_radps
+    gap_t = (AttitudeConfig() if attitude_config is None else attitude_config).gap_threshold_s
+    yaw, _ = stride_heading(a.t_s, gyr, a.bias_radps, a.roll_rad, a.pitch_rad,
+                            a.yaw_unwrapped_rad - a.yaw_unwrapped_rad[0], cycles.i_max,
+                            max_stride_s=config.max_cycle_s, gap_threshold_s=gap_t)
+    return ThighAttitude(att.t_s, att.roll_rad, att.pitch_rad, yaw, att.source, att.filter_output)
 
 
 def _cycles_within_walking(cycles: Cycles, t_s: FloatArray, swinging: NDArray[np.bool_],

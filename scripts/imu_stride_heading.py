@@ -1,0 +1,165 @@
+"""The stride-to-stride heading (``ImuConfig.heading_source="stride"``) against the UKF's yaw.
+
+    PYTHONPATH=src OMP_NUM_THREADS=1 .venv/bin/python scripts/imu_stride_heading.py \
+        [synth] [replica] [real] [--seeds 20161116 20161117 20161118 20161119] [--data ../shared/data]
+
+Prints (docs/imu_attitude.md, "The stride-to-stride heading"):
+
+- ``synth``: the synthetic swinging thigh of ``tests/imu/test_attitude.py`` (180 s, gaps of 0.4 s
+  and 2 s), with its gyro bias and with none: the yaw error at the end for the UKF, the ``"tilt"``
+  heading and the stride heading, the vertical-bias drift it should equal, and the heading's cost
+  per sample (compiled, after the first call);
+- ``replica``: per seed of the paper replica (``pocketnav.sim``, the scenario's walks simulated
+  with that seed, the step model fitted on its calibration walk), for each heading source, the
+  PDR heading error minus the simulator's true gyro drift at the steps (RMS per walk), the
+  heading-slope gap of ``tests/imu/test_pdr_replica.py`` (sum over the 4 walks of |error slope -
+  true slope| over the sum of |true slope|, must be < 0.5) and the pooled least-squares gain of the
+  heading error on the true drift (the statistic of ``tests/imu/test_attitude_replica.py``, taken
+  at the PDR's steps; must be 1 +- 0.5);
+- ``real``: ``sp_sw_har``'s TURNING checks (180 +- 45 deg, as ``pocketnav validate --dataset
+  sp_sw_har``) per placement for each heading source.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pocketnav.imu import ImuConfig, fit_step_model, run_imu, start_pose_of
+from pocketnav.imu.attitude import estimate_attitude
+from pocketnav.imu.gait import detect_steps
+from pocketnav.imu.pdr import HEADING_WINDOW_S, centred_mean, tilt_heading
+from pocketnav.imu.stride_heading import stride_heading
+
+SOURCES = ("ukf", "tilt", "stride")
+WALKS = ("calibration", "path1", "path2", "path3")
+REPO = Path(__file__).resolve().parents[1]
+
+
+def synth() -> None:
+    sys.path.insert(0, str(REPO / "tests" / "imu"))
+    from test_attitude import _WALK_BIAS_RADPS, DEG, c_lb, synth_walk  # type: ignore[import-not-found]
+
+    for bias in (tuple(float(b) for b in _WALK_BIAS_RADPS), (0.0, 0.0, 0.0)):
+        imu, tr = synth_walk(180.0, 7, gaps=[(60.0, 0.4), (120.0, 2.0)], bias_radps=bias)
+        att = estimate_attitude(imu)
+        cyc, _ = detect_steps(att.t_s, att.pitch_rad, np.zeros(len(imu), bool), ImuConfig())
+        args = (imu.t_s, imu.gyr_b_radps, att.bias_radps, att.roll_rad, att.pitch_rad,
+                att.yaw_unwrapped_rad, cyc.i_max)
+        h, used = stride_heading(*args)
+        reps = 20
+        t0 = time.process_time()
+        for _ in range(reps):
+            stride_heading(*args)
+        us = (time.process_time() - t0) / reps / len(imu) * 1e6
+        tilt = tilt_heading(imu.t_s, imu.gyr_b_radps, att.roll_rad, att.pitch_rad)
+        true = tr["yaw_rad"] - tr["yaw_rad"][0]
+        c = c_lb(tr["roll_rad"], tr["pitch_rad"], tr["yaw_rad"])
+        dt = np.diff(imu.t_s, prepend=imu.t_s[0])
+        dt[dt > 0.1] = 0.0
+        drift = float(np.sum((c @ np.asarray(bias))[:, 2] * dt)) / DEG
+        ends = {n: float((y[-1] - true[-1]) / DEG) for n, y in
+                (("ukf", att.yaw_unwrapped_rad), ("tilt", tilt), ("stride", h))}
+        print(f"synthetic, bias {bias} rad/s: yaw error after {imu.t_s[-1] - imu.t_s[0]:.0f} s "
+              + ", ".join(f"{n} {v:.1f}" for n, v in ends.items())
+              + f" deg; vertical-bias drift {drift:.1f} deg; {used}/{len(cyc) - 1} strides used; "
+              f"stride heading {us:.3f} us/sample (CPU)")
+
+
+def _heading_err_and_drift(s, r):  # noqa: ANN001, ANN202 - as tests/imu/test_pdr_replica.py
+    step_rows = r.track.extra["is_step"] == 1
+    t = r.track.t_s[step_rows]
+    true_h = centred_mean(s.truth.t_s, np.unwrap(s.truth.heading_rad), t, HEADING_WINDOW_S)
+    err = np.unwrap(r.track.heading_rad[step_rows]) - true_h
+    err = np.unwrap(err - err[0])
+    drift = np.interp(t, s.truth.t_s, s.truth.extra["heading_drift_rad"])
+    return t, err, drift - drift[0]
+
+
+def _slope(t, y) -> float:  # noqa: ANN001
+    return float(np.polyfit((t - t[0]) / 60.0, np.degrees(y), 1)[0])
+
+
+def replica(seeds: list[int], cache: Path) -> None:
+    from pocketnav.session import read_session
+    from pocketnav.sim import REPLICA, load_scenario, simulate
+
+    for seed in seeds:
+        d = cache / f"replica_{seed}"
+        if not (d / "path3").is_dir():
+            simulate(load_scenario(REPLICA), d, seed=seed)
+        sessions = {w: read_session(d / w) for w in WALKS}
+        model = fit_step_model([sessions["calibration"]])
+        for src in SOURCES:
+            cfg = ImuConfig(heading_source=src)
+            rms, se, sd, es, ds = [], [], [], [], []
+            for w in WALKS:
+                s = sessions[w]
+                t, err, drift = _heading_err_and_drift(s, run_imu(s.imu, start_pose_of(s), model, cfg))
+                rms.append(float(np.degrees(np.sqrt(np.mean((err - drift) ** 2)))))
+                se.append(_slope(t, err))
+                sd.append(_slope(t, drift))
+                es.append(err[::10])
+                ds.append(drift[::10])
+            gap = float(np.sum(np.abs(np.subtract(se, sd))) / np.sum(np.abs(sd)))
+            e, dd = np.concatenate(es), np.concatenate(ds)
+            beta = float(dd @ e / (dd @ dd))
+            print(f"seed {seed} {src:6s}: RMS(heading error - true drift) "
+                  + " / ".join(f"{v:.1f}" for v in rms) + " deg (cal/p1/p2/p3); slopes err "
+                  + " / ".join(f"{v:+.2f}" for v in se) + " vs true "
+                  + " / ".join(f"{v:+.2f}" for v in sd)
+                  + f" deg/min; slope gap ratio {gap:.2f} (< 0.5); gain {beta:.2f} (1 +- 0.5)")
+
+
+def real(data: Path) -> None:
+    from pocketnav.datasets import sp_sw_har
+
+    rows: dict[str, dict[str, list[float]]] = {s: {} for s in SOURCES}
+    fails: dict[str, list[str]] = {s: [] for s in SOURCES}
+    for info in sp_sw_har.discover(data / "sp_sw_har"):
+        ex = sp_sw_har.load(info)
+        for src in SOURCES:
+            try:
+                u = sp_sw_har.check_execution(ex, ImuConfig(heading_source=src))
+            except Exception as exc:  # noqa: BLE001 - an execution the block refuses is reported
+                fails[src].append(f"{info.execution_id}: {exc}")
+                continue
+            rows[src].setdefault(info.placement, []).extend(u["turn_heading_change_deg"])
+            if not u["turns_ok"]:
+                fails[src].append(info.execution_id)
+    for src in SOURCES:
+        parts = []
+        for pl, d in rows[src].items():
+            a = np.abs(np.asarray(d))
+            ok = np.abs(a - 180.0) <= 45.0
+            parts.append(f"{pl} {int(ok.sum())}/{a.size} ok, |turn| median {np.nanmedian(a):.0f}, "
+                         f"median |err| {np.nanmedian(np.abs(a - 180.0)):.1f}")
+        print(f"sp_sw_har {src:6s}: " + "; ".join(parts) + f"; executions failing a turn: {len(fails[src])}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("what", nargs="*", default=["synth", "replica", "real"])
+    ap.add_argument("--seeds", type=int, nargs="+", default=[20161116, 20161117, 20161118, 20161119])
+    ap.add_argument("--data", type=Path, default=REPO.parent / "shared" / "data")
+    ap.add_argument("--cache", type=Path, default=None, help="folder for the simulated replicas")
+    a = ap.parse_args()
+    if "synth" in a.what:
+        synth()
+    if "replica" in a.what:
+        if a.cache is None:
+            with tempfile.TemporaryDirectory() as tmp:
+                replica(a.seeds, Path(tmp))
+        else:
+            replica(a.seeds, a.cache)
+    if "real" in a.what:
+        real(a.data)
+
+
+if __name__ == "__main__":
+    main()
