@@ -1,7 +1,7 @@
 """The stride-to-stride heading (``ImuConfig.heading_source="stride"``) against the UKF's yaw.
 
     PYTHONPATH=src OMP_NUM_THREADS=1 .venv/bin/python scripts/imu_stride_heading.py \
-        [synth] [replica] [real] [--seeds 20161116 20161117 20161118 20161119] [--data ../shared/data]
+        [synth] [replica] [gaps] [real] [--seeds 20161116 20161117 20161118 20161119] [--data ../shared/data]
 
 Prints (docs/imu_attitude.md, "The stride-to-stride heading"):
 
@@ -16,6 +16,11 @@ Prints (docs/imu_attitude.md, "The stride-to-stride heading"):
   true slope| over the sum of |true slope|, must be < 0.5) and the pooled least-squares gain of the
   heading error on the true drift (the statistic of ``tests/imu/test_attitude_replica.py``, taken
   at the PDR's steps; must be 1 +- 0.5);
+- ``gaps``: how to integrate a sampling gap inside a stride. On 150 gap-free strides of the
+  synthetic thigh (periodic, zero bias) and of the replica's path2 (seed 20161116), 0.25 s of
+  samples are removed at a random place inside the stride (seeded); the stride's heading change
+  is compared with the one from all samples, for the three rules: the held rate over
+  ``gap_threshold_s`` (the UKF's, the default), the held rate over the whole gap, the gait template;
 - ``real``: ``sp_sw_har``'s TURNING checks (180 +- 45 deg, as ``pocketnav validate --dataset
   sp_sw_har``) per placement for each heading source.
 """
@@ -49,8 +54,7 @@ def synth() -> None:
         imu, tr = synth_walk(180.0, 7, gaps=[(60.0, 0.4), (120.0, 2.0)], bias_radps=bias)
         att = estimate_attitude(imu)
         cyc, _ = detect_steps(att.t_s, att.pitch_rad, np.zeros(len(imu), bool), ImuConfig())
-        args = (imu.t_s, imu.gyr_b_radps, att.bias_radps, att.roll_rad, att.pitch_rad,
-                att.yaw_unwrapped_rad, cyc.i_max)
+        args = (imu.t_s, imu.gyr_b_radps, att.bias_radps, att.roll_rad, att.pitch_rad, cyc.i_max)
         h, used = stride_heading(*args)
         reps = 20
         t0 = time.process_time()
@@ -85,17 +89,19 @@ def _slope(t, y) -> float:  # noqa: ANN001
     return float(np.polyfit((t - t[0]) / 60.0, np.degrees(y), 1)[0])
 
 
-def replica(seeds: list[int], cache: Path) -> None:
+def replica(seeds: list[int], cache: Path, scenario: Path | None = None,
+            sources: tuple[str, ...] = SOURCES) -> None:
     from pocketnav.session import read_session
     from pocketnav.sim import REPLICA, load_scenario, simulate
 
+    sc = REPLICA if scenario is None else scenario
     for seed in seeds:
-        d = cache / f"replica_{seed}"
+        d = cache / f"{sc.stem}_{seed}"
         if not (d / "path3").is_dir():
-            simulate(load_scenario(REPLICA), d, seed=seed)
+            simulate(load_scenario(sc), d, seed=seed)
         sessions = {w: read_session(d / w) for w in WALKS}
         model = fit_step_model([sessions["calibration"]])
-        for src in SOURCES:
+        for src in sources:
             cfg = ImuConfig(heading_source=src)
             rms, se, sd, es, ds = [], [], [], [], []
             for w in WALKS:
@@ -109,11 +115,65 @@ def replica(seeds: list[int], cache: Path) -> None:
             gap = float(np.sum(np.abs(np.subtract(se, sd))) / np.sum(np.abs(sd)))
             e, dd = np.concatenate(es), np.concatenate(ds)
             beta = float(dd @ e / (dd @ dd))
-            print(f"seed {seed} {src:6s}: RMS(heading error - true drift) "
+            print(f"{sc.stem} seed {seed} {src:6s}: RMS(heading error - true drift) "
                   + " / ".join(f"{v:.1f}" for v in rms) + " deg (cal/p1/p2/p3); slopes err "
                   + " / ".join(f"{v:+.2f}" for v in se) + " vs true "
                   + " / ".join(f"{v:+.2f}" for v in sd)
                   + f" deg/min; slope gap ratio {gap:.2f} (< 0.5); gain {beta:.2f} (1 +- 0.5)")
+
+
+def _gap_errors(t, gyr, bias, roll, pitch, i_max, rng) -> dict[str, list[float]]:  # noqa: ANN001
+    from pocketnav.imu.stride_heading import stride_rotation_kernel
+
+    rules = {"hold 0.05 s (UKF)": (0.05, False), "hold whole gap": (10.0, False),
+             "template": (0.05, True)}
+    out: dict[str, list[float]] = {k: [] for k in rules}
+    n_gap = 25
+    cand = [k for k in range(2, len(i_max) - 1) if t[i_max[k + 1]] - t[i_max[k]] < 2.0
+            and not np.any(np.diff(t[i_max[k - 2]:i_max[k + 1] + 1]) > 0.05)]
+    for k in rng.choice(cand, min(150, len(cand)), replace=False):
+        i0, i1 = int(i_max[k]), int(i_max[k + 1])
+        g = np.array([-np.sin(pitch[i0]), np.sin(roll[i0]) * np.cos(pitch[i0]),
+                      np.cos(roll[i0]) * np.cos(pitch[i0])])
+        ref = stride_rotation_kernel(t, gyr, bias, i0, i1, 0.05, 0.5, False)[0] @ g
+        j = int(rng.integers(i0 + 2, i1 - n_gap - 2))
+        keep = np.r_[0:j, j + n_gap:len(t)]
+        t2, g2, b2 = t[keep], np.ascontiguousarray(gyr[keep]), np.ascontiguousarray(bias[keep])
+        res = {name: stride_rotation_kernel(t2, g2, b2, i0, i1 - n_gap, gt, 0.5, tp)
+               for name, (gt, tp) in rules.items()}
+        if all(ok for _, ok in res.values()):
+            for name, (rho, _) in res.items():
+                out[name].append(float(np.degrees(rho @ g - ref)))
+    return out
+
+
+def gaps(cache: Path) -> None:
+    from pocketnav.imu.pdr import MAT_UT
+    from pocketnav.session import read_session
+    from pocketnav.sim import REPLICA, load_scenario, simulate
+
+    sys.path.insert(0, str(REPO / "tests" / "imu"))
+    from test_attitude import synth_walk  # type: ignore[import-not-found]
+
+    imu, _ = synth_walk(180.0, 7, bias_radps=(0.0, 0.0, 0.0))
+    att = estimate_attitude(imu)
+    cyc, _ = detect_steps(att.t_s, att.pitch_rad, np.zeros(len(imu), bool), ImuConfig())
+    cases = {"synthetic": (imu.t_s, np.ascontiguousarray(imu.gyr_b_radps), att.bias_radps,
+                           att.roll_rad, att.pitch_rad, cyc.i_max)}
+    d = cache / "paper-replica_20161116"
+    if not (d / "path2").is_dir():
+        simulate(load_scenario(REPLICA), d, seed=20161116)
+    s = read_session(d / "path2")
+    r = run_imu(s.imu, start_pose_of(s))
+    a = r.attitude.filter_output
+    gyr = np.ascontiguousarray(s.imu.gyr_b_radps @ (MAT_UT @ r.placement.mat_tb).T)
+    cases["replica path2"] = (s.imu.t_s, gyr, a.bias_radps, a.roll_rad, a.pitch_rad, r.cycles.i_max)
+    for name, args in cases.items():
+        errs = _gap_errors(*args, np.random.default_rng(20161116))
+        print(f"{name}: a 0.25 s gap inside {len(next(iter(errs.values())))} strides, error of the "
+              "stride's heading change (deg), RMS / max: "
+              + "; ".join(f"{k} {np.sqrt(np.mean(np.square(v))):.2f} / {np.max(np.abs(v)):.1f}"
+                          for k, v in errs.items()))
 
 
 def real(data: Path) -> None:
@@ -148,15 +208,24 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=[20161116, 20161117, 20161118, 20161119])
     ap.add_argument("--data", type=Path, default=REPO.parent / "shared" / "data")
     ap.add_argument("--cache", type=Path, default=None, help="folder for the simulated replicas")
+    ap.add_argument("--sources", nargs="+", default=list(SOURCES), choices=SOURCES)
+    ap.add_argument("--scenario", type=Path, default=None,
+                    help="another scenario file (default: the packaged paper replica)")
     a = ap.parse_args()
     if "synth" in a.what:
         synth()
     if "replica" in a.what:
         if a.cache is None:
             with tempfile.TemporaryDirectory() as tmp:
-                replica(a.seeds, Path(tmp))
+                replica(a.seeds, Path(tmp), a.scenario, tuple(a.sources))
         else:
-            replica(a.seeds, a.cache)
+            replica(a.seeds, a.cache, a.scenario, tuple(a.sources))
+    if "gaps" in a.what:
+        if a.cache is None:
+            with tempfile.TemporaryDirectory() as tmp:
+                gaps(Path(tmp))
+        else:
+            gaps(a.cache)
     if "real" in a.what:
         real(a.data)
 

@@ -505,8 +505,7 @@ def _with_stride_heading(att: ThighAttitude, virt_u: ImuLog, carried: bool, cycl
     a = att.filter_output
     gyr = virt_u.gyr_b_radps[1:] if carried else virt_u.gyr_b_radps
     gap_t = (AttitudeConfig() if attitude_config is None else attitude_config).gap_threshold_s
-    yaw, _ = stride_heading(a.t_s, gyr, a.bias_radps, a.roll_rad, a.pitch_rad,
-                            a.yaw_unwrapped_rad - a.yaw_unwrapped_rad[0], cycles.i_max,
+    yaw, _ = stride_heading(a.t_s, gyr, a.bias_radps, a.roll_rad, a.pitch_rad, cycles.i_max,
                             max_stride_s=config.max_cycle_s, gap_threshold_s=gap_t)
     return ThighAttitude(att.t_s, att.roll_rad, att.pitch_rad, yaw, att.source, att.filter_output)
 

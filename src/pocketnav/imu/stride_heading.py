@@ -28,13 +28,26 @@ only scales it by :math:`\cos\delta`: the swing's rotation is not in :math:`\rho
 nothing is rectified. A constant gyro bias :math:`b` adds :math:`\int (C b)_z\,dt` over the
 stride to first order, exactly the vertical-bias drift of the gyro itself.
 
-The heading is defined at the stride boundaries (cumulative sum of :math:`\Delta\psi_k`) and
-interpolated linearly in time between them. Everywhere else (standing, turning on the spot,
-shuffles, a stride longer than ``max_stride_s`` or holding a sampling gap, or a stride whose
-rotation exceeds ``max_turn_rad``) the heading follows the UKF's own yaw increments, which carry no
-swing there. The gyro is corrected by the UKF's bias estimate and integrated as the UKF does:
-the mean of the two samples that bound each step, held over the step, a gap's step integrated over
-``gap_threshold_s`` only.
+The heading is chained over the stride boundaries (cumulative sum of :math:`\Delta\psi_k`) and
+interpolated linearly in time between them, plus the time mean, over the stride, of the Euler
+kinematics' yaw above its chord: the boundary phase's yaw differs from the thigh's mean yaw (the
+thigh turns about its own axis with the swing; 5 deg on the replica), and without it every change
+between standing and walking offsets the heading by that much. The chord removes any trend of the
+Euler yaw within the stride, so the swing's rectified drift does not enter through it. Everywhere else (standing, turning on the spot,
+shuffles, a stride longer than ``max_stride_s`` or holding a gap longer than ``max_gap_rel``
+strides, or a stride whose rotation exceeds ``max_turn_rad``) the heading integrates the Euler kinematics
+:math:`\dot\psi = (q \sin\phi + r \cos\phi)/\cos\theta` at the UKF's tilt, as the UKF's own
+yaw does (no swing to rectify there). The gyro is corrected by the UKF's bias estimate; each step
+holds the mean of the two samples that bound it.
+
+Sampling gaps (Android drops samples when busy): outside the strides a gap integrates the held
+rate over ``gap_threshold_s`` only, as the UKF does. Inside a stride neither choice is right: the
+whole gap with the held rate turns a thigh twisting about its own axis by the wrong amount (a
+0.28 s gap of the replica, at 1.5 rad/s about the thigh's long axis: 16 deg of heading that was not
+there), ``gap_threshold_s`` of it loses the part of a turn inside the gap (12 deg in another). The
+gait repeats, so the gap is filled with the rate of the same phase one stride earlier plus the
+linearly interpolated difference between the gap's edge rates and their template values (a turn
+that began or ended since; :func:`_fill_gap`).
 
 Cost: one compiled pass over the samples (:func:`stride_heading_kernel`, ``cache=True``).
 Non-causal by one stride: a stride's heading change is known at its end (for the batch PDR).
@@ -56,41 +69,118 @@ MAX_TURN_RAD = math.radians(150.0)
 """A stride whose rotation angle exceeds this is not trusted (its rotation vector would alias
 near 180 deg); the UKF's yaw increments are used over it instead."""
 
-__all__ = ["MAX_TURN_RAD", "stride_heading", "stride_heading_kernel", "stride_rotation_kernel"]
+MAX_GAP_REL = 0.5
+"""A sampling gap inside a stride is filled from the gait's repetition (:func:`_fill_gap`) when it
+is at most this fraction of the stride: the template then covers a different part of the
+previous stride than the gap's neighbours. A stride with a longer gap is not used."""
+
+GAP_FILLS = ("hold", "template")
+"""Values of ``stride_heading(gap_fill=)``."""
+
+__all__ = ["GAP_FILLS", "MAX_GAP_REL", "MAX_TURN_RAD", "stride_heading", "stride_heading_kernel", "stride_rotation_kernel"]
 
 
 @njit(cache=True)
-def stride_rotation_kernel(t, gyr, bias, i0, i1, gap_t):  # noqa: ANN001, ANN201
+def _compose(w, ox, oy, oz, dt):  # noqa: ANN001, ANN201
+    """``w <- w * exp(omega dt / 2)`` in place (quaternion ``w``, increment in the body frame)."""
+    rate = math.sqrt(ox * ox + oy * oy + oz * oz)
+    if rate == 0.0 or dt == 0.0:
+        return
+    half = 0.5 * rate * dt
+    s = math.sin(half) / rate
+    a0, a1, a2, a3 = math.cos(half), ox * s, oy * s, oz * s
+    w0, w1, w2, w3 = w[0], w[1], w[2], w[3]
+    w[0] = w0 * a0 - w1 * a1 - w2 * a2 - w3 * a3
+    w[1] = w0 * a1 + w1 * a0 + w2 * a3 - w3 * a2
+    w[2] = w0 * a2 - w1 * a3 + w2 * a0 + w3 * a1
+    w[3] = w0 * a3 + w1 * a2 - w2 * a1 + w3 * a0
+
+
+@njit(cache=True)
+def _rate_at(t, gyr, tau, c):  # noqa: ANN001, ANN201
+    """Component ``c`` of the turn rate linearly interpolated at time ``tau``."""
+    k = np.searchsorted(t, tau)
+    if k <= 0:
+        return gyr[0, c]
+    if k >= t.size:
+        return gyr[t.size - 1, c]
+    u = (tau - t[k - 1]) / (t[k] - t[k - 1])
+    return gyr[k - 1, c] + u * (gyr[k, c] - gyr[k - 1, c])
+
+
+@njit(cache=True)
+def _fill_gap(w, t, gyr, bias, j, period, gap_t):  # noqa: ANN001, ANN201
+    """Compose into ``w`` the rotation over the sampling gap ``t[j-1] -> t[j]``; False if no template.
+
+    The gait repeats every stride: the rate in the gap is taken from the same phase one stride
+    earlier (or later, at the start of a log), ``omega(tau -/+ period)``, plus the difference
+    between the rates at the gap's two edges and their template values, interpolated linearly
+    across the gap (the part that does not repeat: a turn that began or ended since). The
+    template window must itself be sampled without a gap.
+    """
+    t0, t1 = t[j - 1], t[j]
+    for sign in (-1.0, 1.0):
+        s0, s1 = t0 + sign * period, t1 + sign * period
+        if s0 < t[0] or s1 > t[t.size - 1]:
+            continue
+        k0 = np.searchsorted(t, s0)
+        k1 = np.searchsorted(t, s1)
+        ok = True
+        for k in range(max(k0, 1), min(k1 + 1, t.size)):
+            if t[k] - t[k - 1] > gap_t:
+                ok = False
+                break
+        if not ok:
+            continue
+        r0 = np.empty(3)
+        r1 = np.empty(3)
+        for c in range(3):
+            r0[c] = gyr[j - 1, c] - _rate_at(t, gyr, s0, c)
+            r1[c] = gyr[j, c] - _rate_at(t, gyr, s1, c)
+        span = s1 - s0
+        lo = s0
+        k = k0
+        while lo < s1:
+            hi = t[k] if k < t.size and t[k] < s1 else s1
+            mid = 0.5 * (lo + hi)
+            u = (mid - s0) / span
+            om = np.empty(3)
+            for c in range(3):
+                om[c] = _rate_at(t, gyr, mid, c) + r0[c] + u * (r1[c] - r0[c]) - bias[j - 1, c]
+            _compose(w, om[0], om[1], om[2], hi - lo)
+            lo = hi
+            k += 1
+        return True
+    return False
+
+
+@njit(cache=True)
+def stride_rotation_kernel(t, gyr, bias, i0, i1, gap_t, max_gap_rel, template):  # noqa: ANN001, ANN201
     """Rotation vector (3,) of the body rotation from sample ``i0`` to ``i1`` (body frame at i0).
 
-    The bias-corrected mean rate of each step, held over ``min(dt, gap_t)``, is composed as an
-    exact quaternion rotation; returns ``(rho, has_gap)``.
+    The bias-corrected mean rate of each step, held over the step, is composed as an exact
+    quaternion rotation. A step longer than ``gap_t`` (a sampling gap) holds its rate over
+    ``gap_t`` only, as the UKF does, or, with ``template``, is filled from the gait's own
+    repetition (:func:`_fill_gap`). Returns ``(rho, ok)``: ``ok`` False when a gap is longer than
+    ``max_gap_rel`` strides (or, with ``template``, has no template).
     """
-    w0, w1, w2, w3 = 1.0, 0.0, 0.0, 0.0
-    has_gap = False
+    w = np.array([1.0, 0.0, 0.0, 0.0])
+    period = t[i1] - t[i0]
     for j in range(i0 + 1, i1 + 1):
         dt = t[j] - t[j - 1]
         if dt > gap_t:
-            has_gap = True
+            if dt > max_gap_rel * period:
+                return np.zeros(3), False
+            if template:
+                if not _fill_gap(w, t, gyr, bias, j, period, gap_t):
+                    return np.zeros(3), False
+                continue
             dt = gap_t
-        ox = 0.5 * (gyr[j - 1, 0] + gyr[j, 0]) - bias[j - 1, 0]
-        oy = 0.5 * (gyr[j - 1, 1] + gyr[j, 1]) - bias[j - 1, 1]
-        oz = 0.5 * (gyr[j - 1, 2] + gyr[j, 2]) - bias[j - 1, 2]
-        rate = math.sqrt(ox * ox + oy * oy + oz * oz)
-        half = 0.5 * rate * dt
-        if rate > 0.0:
-            s = math.sin(half) / rate
-            a0, a1, a2, a3 = math.cos(half), ox * s, oy * s, oz * s
-        else:
-            a0, a1, a2, a3 = 1.0, 0.0, 0.0, 0.0
-        # q <- q * dq (increments in the current body frame)
-        n0 = w0 * a0 - w1 * a1 - w2 * a2 - w3 * a3
-        n1 = w0 * a1 + w1 * a0 + w2 * a3 - w3 * a2
-        n2 = w0 * a2 - w1 * a3 + w2 * a0 + w3 * a1
-        n3 = w0 * a3 + w1 * a2 - w2 * a1 + w3 * a0
-        w0, w1, w2, w3 = n0, n1, n2, n3
-    nrm = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2 + w3 * w3)
-    w0, w1, w2, w3 = w0 / nrm, w1 / nrm, w2 / nrm, w3 / nrm
+        _compose(w, 0.5 * (gyr[j - 1, 0] + gyr[j, 0]) - bias[j - 1, 0],
+                 0.5 * (gyr[j - 1, 1] + gyr[j, 1]) - bias[j - 1, 1],
+                 0.5 * (gyr[j - 1, 2] + gyr[j, 2]) - bias[j - 1, 2], dt)
+    nrm = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2] + w[3] * w[3])
+    w0, w1, w2, w3 = w[0] / nrm, w[1] / nrm, w[2] / nrm, w[3] / nrm
     if w0 < 0.0:
         w0, w1, w2, w3 = -w0, -w1, -w2, -w3
     vn = math.sqrt(w1 * w1 + w2 * w2 + w3 * w3)
@@ -100,20 +190,34 @@ def stride_rotation_kernel(t, gyr, bias, i0, i1, gap_t):  # noqa: ANN001, ANN201
         rho[0] = ang * w1 / vn
         rho[1] = ang * w2 / vn
         rho[2] = ang * w3 / vn
-    return rho, has_gap
+    return rho, True
 
 
 @njit(cache=True)
-def stride_heading_kernel(t, gyr, bias, roll, pitch, yaw_fb, i_bound, max_stride_s, gap_t,
-                          max_turn):  # noqa: ANN001, ANN201
-    """Heading per sample (see the module docstring); starts at ``yaw_fb[0]``.
+def _euler_yaw_step(t, gyr, bias, roll, pitch, j, gap_t):  # noqa: ANN001, ANN201
+    """Yaw increment of step ``j - 1 -> j`` by the Euler kinematics at the filter's tilt of
+    sample ``j - 1``: ``(q sin(phi) + r cos(phi)) / cos(theta)`` of the bias-corrected mean rate,
+    held over ``min(dt, gap_t)`` as the UKF holds it."""
+    dt = min(t[j] - t[j - 1], gap_t)
+    q = 0.5 * (gyr[j - 1, 1] + gyr[j, 1]) - bias[j - 1, 1]
+    r = 0.5 * (gyr[j - 1, 2] + gyr[j, 2]) - bias[j - 1, 2]
+    ct = math.cos(pitch[j - 1])
+    if abs(ct) < 1e-6:
+        ct = 1e-6 if ct >= 0.0 else -1e-6
+    return (q * math.sin(roll[j - 1]) + r * math.cos(roll[j - 1])) / ct * dt
 
-    Returns ``(heading, n_strides)``: the number of strides whose rotation was used.
-    """
+
+@njit(cache=True)
+def stride_heading_kernel(t, gyr, bias, roll, pitch, i_bound, max_stride_s, gap_t, max_gap_rel,
+                          max_turn, template):  # noqa: ANN001, ANN201
+    """Heading per sample from 0 (see the module docstring); returns ``(heading, n_strides)``,
+    ``n_strides`` the number of strides whose rotation was used."""
     n = t.size
     out = np.empty(n)
-    out[0] = yaw_fb[0]
+    out[0] = 0.0
+    inst = np.empty(n)  # the Euler kinematics' yaw within a stride, relative to its start
     cur = 0
+    level = 0.0  # the boundary-phase heading at sample cur
     used = 0
     for k in range(i_bound.size - 1):
         a = i_bound[k]
@@ -122,15 +226,16 @@ def stride_heading_kernel(t, gyr, bias, roll, pitch, yaw_fb, i_bound, max_stride
             continue
         if t[b] - t[a] > max_stride_s:
             continue
-        rho, has_gap = stride_rotation_kernel(t, gyr, bias, a, b, gap_t)
-        if has_gap:
+        rho, ok = stride_rotation_kernel(t, gyr, bias, a, b, gap_t, max_gap_rel, template)
+        if not ok:
             continue
         ang = math.sqrt(rho[0] * rho[0] + rho[1] * rho[1] + rho[2] * rho[2])
         if ang > max_turn:
             continue
-        # up to the stride's start: the UKF's increments
+        # up to the stride's start: the Euler kinematics
         for j in range(cur + 1, a + 1):
-            out[j] = out[cur] + (yaw_fb[j] - yaw_fb[cur])
+            level += _euler_yaw_step(t, gyr, bias, roll, pitch, j, gap_t)
+            out[j] = level
         g0 = 0.0
         g1 = 0.0
         g2 = 0.0
@@ -142,12 +247,27 @@ def stride_heading_kernel(t, gyr, bias, roll, pitch, yaw_fb, i_bound, max_stride
         gn = math.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
         dpsi = (rho[0] * g0 + rho[1] * g1 + rho[2] * g2) / gn
         span = t[b] - t[a]
+        # the thigh's own yaw swing within the stride, above its chord: its time mean puts the
+        # heading at the stride's mean yaw rather than at the boundary phase's
+        inst[a] = 0.0
         for j in range(a + 1, b + 1):
-            out[j] = out[a] + dpsi * (t[j] - t[a]) / span
+            inst[j] = inst[j - 1] + _euler_yaw_step(t, gyr, bias, roll, pitch, j, gap_t)
+        area = 0.0
+        for j in range(a + 1, b + 1):
+            u0 = (t[j - 1] - t[a]) / span
+            u1 = (t[j] - t[a]) / span
+            r0 = inst[j - 1] - u0 * inst[b]
+            r1 = inst[j] - u1 * inst[b]
+            area += 0.5 * (r0 + r1) * (t[j] - t[j - 1])
+        mean_above = area / span
+        for j in range(a + 1, b + 1):
+            out[j] = level + dpsi * (t[j] - t[a]) / span + mean_above
+        level += dpsi
         cur = b
         used += 1
     for j in range(cur + 1, n):
-        out[j] = out[cur] + (yaw_fb[j] - yaw_fb[cur])
+        level += _euler_yaw_step(t, gyr, bias, roll, pitch, j, gap_t)
+        out[j] = level
     return out, used
 
 
@@ -162,10 +282,11 @@ def _arr(name: str, v: ArrayLike, n: int, width: int | None = None) -> FloatArra
 
 
 def stride_heading(t_s: ArrayLike, gyr_radps: ArrayLike, bias_radps: ArrayLike, roll_rad: ArrayLike,
-                   pitch_rad: ArrayLike, yaw_rad: ArrayLike, i_stride: ArrayLike, *,
-                   max_stride_s: float = 2.0, gap_threshold_s: float = 0.05,
-                   max_turn_rad: float = MAX_TURN_RAD) -> tuple[FloatArray, int]:
-    """Heading (unwrapped yaw, rad, counter-clockwise, z up) from stride-to-stride rotations.
+                   pitch_rad: ArrayLike, i_stride: ArrayLike, *, max_stride_s: float = 2.0,
+                   gap_threshold_s: float = 0.05, max_gap_rel: float = MAX_GAP_REL,
+                   max_turn_rad: float = MAX_TURN_RAD, gap_fill: str = "hold") -> tuple[FloatArray, int]:
+    """Heading change since the first sample (unwrapped, rad, counter-clockwise, z up) from
+    stride-to-stride rotations.
 
     Parameters
     ----------
@@ -177,24 +298,25 @@ def stride_heading(t_s: ArrayLike, gyr_radps: ArrayLike, bias_radps: ArrayLike, 
         The attitude filter's gyro bias estimate per sample (:attr:`Attitude.bias_radps`).
     roll_rad, pitch_rad : (N,) float
         The filter's roll and pitch (ZYX, z up): they give the body vertical.
-    yaw_rad : (N,) float
-        The filter's unwrapped yaw: the heading follows its increments outside the strides, and
-        the result starts at ``yaw_rad[0]``.
     i_stride : (M,) int
         Sample indices of the stride boundaries, increasing: the same gait phase each (the
         instrumented thigh's pitch maxima, :attr:`pocketnav.imu.steps.Cycles.i_max`).
     max_stride_s : float
         Consecutive boundaries further apart than this are not one stride (a stop between them).
     gap_threshold_s : float
-        A step longer than this is a sampling gap (as ``AttitudeConfig.gap_threshold_s``); a
-        stride holding one is not used.
+        A step longer than this is a sampling gap (as ``AttitudeConfig.gap_threshold_s``).
+    max_gap_rel : float
+        Longest gap inside a stride that is filled, in strides (:data:`MAX_GAP_REL`).
     max_turn_rad : float
         A stride rotating more than this is not used (see :data:`MAX_TURN_RAD`).
+    gap_fill : {"hold", "template"}
+        How a sampling gap inside a stride is integrated (module docstring): ``"hold"`` (default)
+        the held rate over ``gap_threshold_s``, as the UKF; ``"template"`` the gait's repetition.
 
     Returns
     -------
     heading : (N,) float
-        Unwrapped heading per sample, rad.
+        Unwrapped heading change per sample, rad (0 at the first sample).
     n_strides : int
         How many strides' rotations it used.
     """
@@ -208,15 +330,17 @@ def stride_heading(t_s: ArrayLike, gyr_radps: ArrayLike, bias_radps: ArrayLike, 
     bias = _arr("bias_radps", bias_radps, n, 3)
     roll = _arr("roll_rad", roll_rad, n)
     pitch = _arr("pitch_rad", pitch_rad, n)
-    yaw = _arr("yaw_rad", yaw_rad, n)
     idx = np.ascontiguousarray(i_stride, dtype=np.int64).reshape(-1)
     if idx.size and (idx.min() < 0 or idx.max() >= n or np.any(np.diff(idx) <= 0)):
         raise InputError(f"stride_heading: i_stride expected increasing indices in [0, {n}), "
                          f"got min {idx.min()}, max {idx.max()}")
     for name, v in (("max_stride_s", max_stride_s), ("gap_threshold_s", gap_threshold_s),
-                    ("max_turn_rad", max_turn_rad)):
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                    ("max_gap_rel", max_gap_rel), ("max_turn_rad", max_turn_rad)):
+        if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
             raise InputError(f"stride_heading: {name} expected a positive number, got {v!r}")
-    out, used = stride_heading_kernel(t, gyr, bias, roll, pitch, yaw, idx, float(max_stride_s),
-                                      float(gap_threshold_s), float(max_turn_rad))
+    if gap_fill not in GAP_FILLS:
+        raise InputError(f"stride_heading: gap_fill expected one of {GAP_FILLS}, got {gap_fill!r}")
+    out, used = stride_heading_kernel(t, gyr, bias, roll, pitch, idx, float(max_stride_s),
+                                      float(gap_threshold_s), float(max_gap_rel), float(max_turn_rad),
+                                      gap_fill == "template")
     return out, int(used)
