@@ -40,14 +40,21 @@ strides, or a stride whose rotation exceeds ``max_turn_rad``) the heading integr
 yaw does (no swing to rectify there). The gyro is corrected by the UKF's bias estimate; each step
 holds the mean of the two samples that bound it.
 
-Sampling gaps (Android drops samples when busy): outside the strides a gap integrates the held
-rate over ``gap_threshold_s`` only, as the UKF does. Inside a stride neither choice is right: the
-whole gap with the held rate turns a thigh twisting about its own axis by the wrong amount (a
-0.28 s gap of the replica, at 1.5 rad/s about the thigh's long axis: 16 deg of heading that was not
-there), ``gap_threshold_s`` of it loses the part of a turn inside the gap (12 deg in another). The
-gait repeats, so the gap is filled with the rate of the same phase one stride earlier plus the
-linearly interpolated difference between the gap's edge rates and their template values (a turn
-that began or ended since; :func:`_fill_gap`).
+Sampling gaps (Android drops samples when busy) are where a gyro-only heading loses what it
+cannot measure. Outside the strides a gap integrates the held rate over ``gap_threshold_s`` only,
+as the UKF does. Inside a stride of the replica the thigh turns about the vertical by several
+degrees in a quarter of a second (its own twist with the swing and the pocket's wobble), so any
+rule that integrates the gap is off by ~6 deg RMS per 0.25 s gap (``scripts/imu_stride_heading.py
+gaps``). ``gap_fill`` (see :data:`GAP_FILLS`):
+
+- ``"bridge"`` (default): when the strides on either side turn by less than
+  :data:`BRIDGE_STRAIGHT_RAD` (straight walking), the gap's stride gets the heading change that
+  makes the stride mean yaws on either side equal; otherwise (a turn) as ``"hold"``;
+- ``"hold"``: the held rate over ``gap_threshold_s``, as the UKF;
+- ``"template"``: the rate of the same phase one stride earlier plus the linearly interpolated
+  difference between the gap's edge rates and their template values (:func:`_fill_gap`): right for
+  a gait that repeats (0.07 deg RMS on the synthetic thigh), worse than holding on the replica,
+  whose pocket wobble does not repeat.
 
 Cost: one compiled pass over the samples (:func:`stride_heading_kernel`, ``cache=True``).
 Non-causal by one stride: a stride's heading change is known at its end (for the batch PDR).
@@ -70,12 +77,18 @@ MAX_TURN_RAD = math.radians(150.0)
 near 180 deg); the UKF's yaw increments are used over it instead."""
 
 MAX_GAP_REL = 0.5
-"""A sampling gap inside a stride is filled from the gait's repetition (:func:`_fill_gap`) when it
-is at most this fraction of the stride: the template then covers a different part of the
-previous stride than the gap's neighbours. A stride with a longer gap is not used."""
+"""Longest sampling gap inside a usable stride, in strides: a stride with a longer gap is not used
+(the Euler fallback crosses it, holding ``gap_threshold_s``). Half a stride keeps the gait template
+of ``gap_fill="template"`` in a different part of the previous stride than the gap's edges."""
 
-GAP_FILLS = ("hold", "template")
-"""Values of ``stride_heading(gap_fill=)``."""
+BRIDGE_STRAIGHT_RAD = math.radians(15.0)
+"""``gap_fill="bridge"`` joins the strides on either side of a gap only when both turn by less
+than this (straight walking; the replica's straight strides turn by +-5 deg from boundary to
+boundary, the thigh's own yaw at the boundary phase)."""
+
+GAP_FILLS = ("hold", "template", "bridge")
+"""Values of ``stride_heading(gap_fill=)`` (module docstring); the kernel's ``gap_mode`` is the
+index."""
 
 __all__ = ["GAP_FILLS", "MAX_GAP_REL", "MAX_TURN_RAD", "stride_heading", "stride_heading_kernel", "stride_rotation_kernel"]
 
@@ -208,61 +221,87 @@ def _euler_yaw_step(t, gyr, bias, roll, pitch, j, gap_t):  # noqa: ANN001, ANN20
 
 
 @njit(cache=True)
+def _stride_terms(t, gyr, bias, roll, pitch, a, b, gap_t, max_gap_rel, template, inst):  # noqa: ANN001, ANN201
+    """``(dpsi, mean_above, ok, has_gap)`` of the stride ``a -> b`` (module docstring)."""
+    rho, ok = stride_rotation_kernel(t, gyr, bias, a, b, gap_t, max_gap_rel, template)
+    if not ok:
+        return 0.0, 0.0, False, False
+    has_gap = False
+    for j in range(a + 1, b + 1):
+        if t[j] - t[j - 1] > gap_t:
+            has_gap = True
+    g0 = 0.0
+    g1 = 0.0
+    g2 = 0.0
+    for i in (a, b):
+        cp = math.cos(pitch[i])
+        g0 += -math.sin(pitch[i])
+        g1 += math.sin(roll[i]) * cp
+        g2 += math.cos(roll[i]) * cp
+    gn = math.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
+    dpsi = (rho[0] * g0 + rho[1] * g1 + rho[2] * g2) / gn
+    # the thigh's own yaw swing within the stride, above its chord: its time mean puts the
+    # heading at the stride's mean yaw rather than at the boundary phase's
+    span = t[b] - t[a]
+    inst[a] = 0.0
+    for j in range(a + 1, b + 1):
+        inst[j] = inst[j - 1] + _euler_yaw_step(t, gyr, bias, roll, pitch, j, gap_t)
+    area = 0.0
+    for j in range(a + 1, b + 1):
+        r0 = inst[j - 1] - (t[j - 1] - t[a]) / span * inst[b]
+        r1 = inst[j] - (t[j] - t[a]) / span * inst[b]
+        area += 0.5 * (r0 + r1) * (t[j] - t[j - 1])
+    return dpsi, area / span, True, has_gap
+
+
+@njit(cache=True)
 def stride_heading_kernel(t, gyr, bias, roll, pitch, i_bound, max_stride_s, gap_t, max_gap_rel,
-                          max_turn, template):  # noqa: ANN001, ANN201
+                          max_turn, gap_mode, straight_max):  # noqa: ANN001, ANN201
     """Heading per sample from 0 (see the module docstring); returns ``(heading, n_strides)``,
-    ``n_strides`` the number of strides whose rotation was used."""
+    ``n_strides`` the number of strides whose rotation was used. ``gap_mode``: 0 hold, 1 template,
+    2 bridge (:data:`GAP_FILLS`)."""
     n = t.size
+    m = max(i_bound.size - 1, 0)
+    dpsi = np.zeros(m)
+    above = np.zeros(m)
+    valid = np.zeros(m, dtype=np.bool_)
+    gap = np.zeros(m, dtype=np.bool_)
+    inst = np.empty(n)  # the Euler kinematics' yaw within a stride, relative to its start
+    for k in range(m):
+        a = i_bound[k]
+        b = i_bound[k + 1]
+        if b <= a or b >= n or t[b] - t[a] > max_stride_s:
+            continue
+        d, mab, ok, hg = _stride_terms(t, gyr, bias, roll, pitch, a, b, gap_t, max_gap_rel,
+                                       gap_mode == 1, inst)
+        if ok and abs(d) <= max_turn:
+            dpsi[k], above[k], valid[k], gap[k] = d, mab, True, hg
+    if gap_mode == 2:
+        # a gap inside a stride of straight walking: the stride mean yaws on either side equal
+        for k in range(1, m - 1):
+            if not gap[k]:
+                continue
+            if (valid[k - 1] and valid[k + 1] and not gap[k - 1] and not gap[k + 1]
+                    and abs(dpsi[k - 1]) < straight_max and abs(dpsi[k + 1]) < straight_max):
+                dpsi[k] = (above[k - 1] - 0.5 * dpsi[k - 1]) - (above[k + 1] + 0.5 * dpsi[k + 1])
     out = np.empty(n)
     out[0] = 0.0
-    inst = np.empty(n)  # the Euler kinematics' yaw within a stride, relative to its start
     cur = 0
     level = 0.0  # the boundary-phase heading at sample cur
     used = 0
-    for k in range(i_bound.size - 1):
+    for k in range(m):
+        if not valid[k]:
+            continue
         a = i_bound[k]
         b = i_bound[k + 1]
-        if a < cur or b <= a or b >= n:
-            continue
-        if t[b] - t[a] > max_stride_s:
-            continue
-        rho, ok = stride_rotation_kernel(t, gyr, bias, a, b, gap_t, max_gap_rel, template)
-        if not ok:
-            continue
-        ang = math.sqrt(rho[0] * rho[0] + rho[1] * rho[1] + rho[2] * rho[2])
-        if ang > max_turn:
-            continue
         # up to the stride's start: the Euler kinematics
         for j in range(cur + 1, a + 1):
             level += _euler_yaw_step(t, gyr, bias, roll, pitch, j, gap_t)
             out[j] = level
-        g0 = 0.0
-        g1 = 0.0
-        g2 = 0.0
-        for i in (a, b):
-            cp = math.cos(pitch[i])
-            g0 += -math.sin(pitch[i])
-            g1 += math.sin(roll[i]) * cp
-            g2 += math.cos(roll[i]) * cp
-        gn = math.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
-        dpsi = (rho[0] * g0 + rho[1] * g1 + rho[2] * g2) / gn
         span = t[b] - t[a]
-        # the thigh's own yaw swing within the stride, above its chord: its time mean puts the
-        # heading at the stride's mean yaw rather than at the boundary phase's
-        inst[a] = 0.0
         for j in range(a + 1, b + 1):
-            inst[j] = inst[j - 1] + _euler_yaw_step(t, gyr, bias, roll, pitch, j, gap_t)
-        area = 0.0
-        for j in range(a + 1, b + 1):
-            u0 = (t[j - 1] - t[a]) / span
-            u1 = (t[j] - t[a]) / span
-            r0 = inst[j - 1] - u0 * inst[b]
-            r1 = inst[j] - u1 * inst[b]
-            area += 0.5 * (r0 + r1) * (t[j] - t[j - 1])
-        mean_above = area / span
-        for j in range(a + 1, b + 1):
-            out[j] = level + dpsi * (t[j] - t[a]) / span + mean_above
-        level += dpsi
+            out[j] = level + dpsi[k] * (t[j] - t[a]) / span + above[k]
+        level += dpsi[k]
         cur = b
         used += 1
     for j in range(cur + 1, n):
@@ -284,7 +323,7 @@ def _arr(name: str, v: ArrayLike, n: int, width: int | None = None) -> FloatArra
 def stride_heading(t_s: ArrayLike, gyr_radps: ArrayLike, bias_radps: ArrayLike, roll_rad: ArrayLike,
                    pitch_rad: ArrayLike, i_stride: ArrayLike, *, max_stride_s: float = 2.0,
                    gap_threshold_s: float = 0.05, max_gap_rel: float = MAX_GAP_REL,
-                   max_turn_rad: float = MAX_TURN_RAD, gap_fill: str = "hold") -> tuple[FloatArray, int]:
+                   max_turn_rad: float = MAX_TURN_RAD, gap_fill: str = "bridge") -> tuple[FloatArray, int]:
     """Heading change since the first sample (unwrapped, rad, counter-clockwise, z up) from
     stride-to-stride rotations.
 
@@ -309,9 +348,8 @@ def stride_heading(t_s: ArrayLike, gyr_radps: ArrayLike, bias_radps: ArrayLike, 
         Longest gap inside a stride that is filled, in strides (:data:`MAX_GAP_REL`).
     max_turn_rad : float
         A stride rotating more than this is not used (see :data:`MAX_TURN_RAD`).
-    gap_fill : {"hold", "template"}
-        How a sampling gap inside a stride is integrated (module docstring): ``"hold"`` (default)
-        the held rate over ``gap_threshold_s``, as the UKF; ``"template"`` the gait's repetition.
+    gap_fill : {"bridge", "hold", "template"}
+        How a sampling gap inside a stride is bridged (module docstring).
 
     Returns
     -------
@@ -342,5 +380,5 @@ def stride_heading(t_s: ArrayLike, gyr_radps: ArrayLike, bias_radps: ArrayLike, 
         raise InputError(f"stride_heading: gap_fill expected one of {GAP_FILLS}, got {gap_fill!r}")
     out, used = stride_heading_kernel(t, gyr, bias, roll, pitch, idx, float(max_stride_s),
                                       float(gap_threshold_s), float(max_gap_rel), float(max_turn_rad),
-                                      gap_fill == "template")
+                                      GAP_FILLS.index(gap_fill), BRIDGE_STRAIGHT_RAD)
     return out, int(used)
