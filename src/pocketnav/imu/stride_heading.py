@@ -188,10 +188,22 @@ def stride_rotation_kernel(t, gyr, bias, i0, i1, gap_t, max_gap_rel, template): 
                 if not _fill_gap(w, t, gyr, bias, j, period, gap_t):
                     return np.zeros(3), False
                 continue
-            dt = gap_t
-        _compose(w, 0.5 * (gyr[j - 1, 0] + gyr[j, 0]) - bias[j - 1, 0],
-                 0.5 * (gyr[j - 1, 1] + gyr[j, 1]) - bias[j - 1, 1],
-                 0.5 * (gyr[j - 1, 2] + gyr[j, 2]) - bias[j - 1, 2], dt)
+            _compose(w, 0.5 * (gyr[j - 1, 0] + gyr[j, 0]) - bias[j - 1, 0],
+                     0.5 * (gyr[j - 1, 1] + gyr[j, 1]) - bias[j - 1, 1],
+                     0.5 * (gyr[j - 1, 2] + gyr[j, 2]) - bias[j - 1, 2], gap_t)
+            continue
+        # the mean rate plus the two-sample coning term (dt / 12) w_{j-1} x w_j: without it the
+        # swing's rate turning about the sway's rectifies into the vertical (0.9 deg in 180 s on
+        # the exact synthetic thigh)
+        ax = gyr[j - 1, 0] - bias[j - 1, 0]
+        ay = gyr[j - 1, 1] - bias[j - 1, 1]
+        az = gyr[j - 1, 2] - bias[j - 1, 2]
+        bx = gyr[j, 0] - bias[j - 1, 0]
+        by = gyr[j, 1] - bias[j - 1, 1]
+        bz = gyr[j, 2] - bias[j - 1, 2]
+        c = dt / 12.0
+        _compose(w, 0.5 * (ax + bx) + c * (ay * bz - az * by), 0.5 * (ay + by) + c * (az * bx - ax * bz),
+                 0.5 * (az + bz) + c * (ax * by - ay * bx), dt)
     nrm = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2] + w[3] * w[3])
     w0, w1, w2, w3 = w[0] / nrm, w[1] / nrm, w[2] / nrm, w[3] / nrm
     if w0 < 0.0:
