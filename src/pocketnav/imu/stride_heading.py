@@ -49,7 +49,9 @@ gaps``). ``gap_fill`` (see :data:`GAP_FILLS`):
 
 - ``"bridge"`` (default): when the strides on either side turn by less than
   :data:`BRIDGE_STRAIGHT_RAD` (straight walking), the gap's stride gets the heading change that
-  makes the stride mean yaws on either side equal; otherwise (a turn) as ``"hold"``;
+  makes the stride mean yaws on either side equal; otherwise (a turn) as ``"hold"`` plus the time
+  that left out at the neighbouring strides' mean turn rate (the expected rotation of the missing
+  piece: the thigh's twist averages out over a whole stride, the turn does not);
 - ``"hold"``: the held rate over ``gap_threshold_s``, as the UKF;
 - ``"template"``: the rate of the same phase one stride earlier plus the linearly interpolated
   difference between the gap's edge rates and their template values (:func:`_fill_gap`): right for
@@ -293,9 +295,26 @@ def stride_heading_kernel(t, gyr, bias, roll, pitch, i_bound, max_stride_s, gap_
         for k in range(1, m - 1):
             if not gap[k]:
                 continue
-            if (valid[k - 1] and valid[k + 1] and not gap[k - 1] and not gap[k + 1]
-                    and abs(dpsi[k - 1]) < straight_max and abs(dpsi[k + 1]) < straight_max):
+            ok_prev = valid[k - 1] and not gap[k - 1]
+            ok_next = valid[k + 1] and not gap[k + 1]
+            if (ok_prev and ok_next and abs(dpsi[k - 1]) < straight_max
+                    and abs(dpsi[k + 1]) < straight_max):
                 dpsi[k] = (above[k - 1] - 0.5 * dpsi[k - 1]) - (above[k + 1] + 0.5 * dpsi[k + 1])
+                continue
+            # turning: the held part as "hold", plus the time it left out at the neighbouring
+            # strides' mean turn rate (over whole strides the thigh's own twist averages out)
+            rate = 0.0
+            n_ok = 0
+            for kk in (k - 1, k + 1):
+                if valid[kk] and not gap[kk]:
+                    rate += dpsi[kk] / (t[i_bound[kk + 1]] - t[i_bound[kk]])
+                    n_ok += 1
+            if n_ok:
+                missing = 0.0
+                for j in range(i_bound[k] + 1, i_bound[k + 1] + 1):
+                    if t[j] - t[j - 1] > gap_t:
+                        missing += t[j] - t[j - 1] - gap_t
+                dpsi[k] += rate / n_ok * missing
     out = np.empty(n)
     out[0] = 0.0
     cur = 0
