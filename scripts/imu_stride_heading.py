@@ -19,8 +19,9 @@ Prints (docs/imu_attitude.md, "The stride-to-stride heading"):
 - ``gaps``: how to integrate a sampling gap inside a stride. On 150 gap-free strides of the
   synthetic thigh (periodic, zero bias) and of the replica's path2 (seed 20161116), 0.25 s of
   samples are removed at a random place inside the stride (seeded); the stride's heading change
-  is compared with the one from all samples, for the three rules: the held rate over
-  ``gap_threshold_s`` (the UKF's, the default), the held rate over the whole gap, the gait template;
+  is compared with the one from all samples, for two rules: the held rate over
+  ``gap_threshold_s`` (the UKF's) and the held rate over the whole gap (the gait-template rule was
+  measured at commit 04e3050 of this script, see docs/imu_attitude.md);
 - ``real``: ``sp_sw_har``'s TURNING checks (180 +- 45 deg, as ``pocketnav validate --dataset
   sp_sw_har``) per placement for each heading source.
 """
@@ -125,8 +126,7 @@ def replica(seeds: list[int], cache: Path, scenario: Path | None = None,
 def _gap_errors(t, gyr, bias, roll, pitch, i_max, rng) -> dict[str, list[float]]:  # noqa: ANN001
     from pocketnav.imu.stride_heading import stride_rotation_kernel
 
-    rules = {"hold 0.05 s (UKF)": (0.05, False), "hold whole gap": (10.0, False),
-             "template": (0.05, True)}
+    rules = {"hold 0.05 s (UKF)": 0.05, "hold whole gap": 10.0}
     out: dict[str, list[float]] = {k: [] for k in rules}
     n_gap = 25
     cand = [k for k in range(2, len(i_max) - 1) if t[i_max[k + 1]] - t[i_max[k]] < 2.0
@@ -135,15 +135,15 @@ def _gap_errors(t, gyr, bias, roll, pitch, i_max, rng) -> dict[str, list[float]]
         i0, i1 = int(i_max[k]), int(i_max[k + 1])
         g = np.array([-np.sin(pitch[i0]), np.sin(roll[i0]) * np.cos(pitch[i0]),
                       np.cos(roll[i0]) * np.cos(pitch[i0])])
-        ref = stride_rotation_kernel(t, gyr, bias, i0, i1, 0.05, 0.5, False)[0] @ g
+        ref = np.array(stride_rotation_kernel(t, gyr, bias, i0, i1, 0.05, 0.5)[:3]) @ g
         j = int(rng.integers(i0 + 2, i1 - n_gap - 2))
         keep = np.r_[0:j, j + n_gap:len(t)]
         t2, g2, b2 = t[keep], np.ascontiguousarray(gyr[keep]), np.ascontiguousarray(bias[keep])
-        res = {name: stride_rotation_kernel(t2, g2, b2, i0, i1 - n_gap, gt, 0.5, tp)
-               for name, (gt, tp) in rules.items()}
-        if all(ok for _, ok in res.values()):
-            for name, (rho, _) in res.items():
-                out[name].append(float(np.degrees(rho @ g - ref)))
+        res = {name: stride_rotation_kernel(t2, g2, b2, i0, i1 - n_gap, gt, 0.5)
+               for name, gt in rules.items()}
+        if all(r[3] for r in res.values()):
+            for name, r in res.items():
+                out[name].append(float(np.degrees(np.array(r[:3]) @ g - ref)))
     return out
 
 

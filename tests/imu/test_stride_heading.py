@@ -48,7 +48,7 @@ def test_stride_rotation_matches_scipy_composition():
     t = np.cumsum(np.full(120, 0.01))
     gyr = rng.normal(0.0, 2.0, (120, 3))
     bias = np.tile([0.01, -0.02, 0.005], (120, 1))
-    rho, ok = stride_rotation_kernel(t, gyr, bias, 0, 119, 0.05, 0.5, False)
+    *rho, ok = stride_rotation_kernel(t, gyr, bias, 0, 119, 0.05, 0.5)
     assert ok
     r = Rotation.identity()
     for j in range(1, 120):
@@ -57,8 +57,8 @@ def test_stride_rotation_matches_scipy_composition():
         r = r * Rotation.from_rotvec((0.5 * (a + b) + dt / 12.0 * np.cross(a, b)) * dt)
     np.testing.assert_allclose(rho, r.as_rotvec(), atol=1e-12)
     # a constant rate: exactly rate x time
-    rho, _ = stride_rotation_kernel(t, np.tile([0.3, -0.2, 0.5], (120, 1)), np.zeros((120, 3)), 0, 119,
-                                    0.05, 0.5, False)
+    *rho, _ = stride_rotation_kernel(t, np.tile([0.3, -0.2, 0.5], (120, 1)), np.zeros((120, 3)), 0, 119,
+                                     0.05, 0.5)
     np.testing.assert_allclose(rho, np.array([0.3, -0.2, 0.5]) * (t[-1] - t[0]), atol=1e-13)
 
 
@@ -142,21 +142,21 @@ def _cut(imu, tr, i_max, k, n_gap):  # noqa: ANN001, ANN202
 
 
 def test_gap_inside_a_stride(exact_walk):
-    """A 0.25 s gap in a straight stride of the exact walk: the gait template fills it (a gait that
-    repeats exactly), the straight-walking bridge joins the stride means, holding 0.05 s loses the
-    rotation of the swing in the gap."""
+    """A 0.25 s gap in a straight stride of the exact walk: the straight-walking bridge joins the
+    stride means on either side (measured 0.03 deg), holding 0.05 s loses the swing's rotation in
+    the gap as far as it is about the vertical (0.76 deg)."""
     imu, tr, i_max = exact_walk
     t, true = imu.t_s, tr["yaw_rad"]
     k = int(np.searchsorted(t[i_max], 40.0))  # 40 s: straight (turns at 10, 30, 50 s)
     keep, idx = _cut(imu, tr, i_max, k, 100)
     errs = {}
-    for fill in ("hold", "template", "bridge"):
+    for fill in ("hold", "bridge"):
         h, _ = stride_heading(t[keep], imu.gyr_b_radps[keep], np.zeros((keep.size, 3)),
                               tr["roll_rad"][keep], tr["pitch_rad"][keep], idx, gap_fill=fill)
         e = _stride_means(h, idx) - _stride_means(true[keep], idx)
-        errs[fill] = float(np.degrees(abs((e[k + 3] - e[k + 3 - 6]))))
-    assert errs["template"] < 0.1 and errs["bridge"] < 0.2
-    assert errs["hold"] > 5 * max(errs["template"], errs["bridge"])
+        errs[fill] = float(np.degrees(abs(e[k + 3] - e[k - 3])))
+    assert errs["bridge"] < 0.2
+    assert errs["hold"] > 5 * errs["bridge"]
 
 
 def test_without_strides_it_is_the_euler_kinematics(walk):

@@ -52,11 +52,12 @@ gaps``). ``gap_fill`` (see :data:`GAP_FILLS`):
   makes the stride mean yaws on either side equal; otherwise (a turn) as ``"hold"`` plus the time
   that left out at the neighbouring strides' mean turn rate (the expected rotation of the missing
   piece: the thigh's twist averages out over a whole stride, the turn does not);
-- ``"hold"``: the held rate over ``gap_threshold_s``, as the UKF;
-- ``"template"``: the rate of the same phase one stride earlier plus the linearly interpolated
-  difference between the gap's edge rates and their template values (:func:`_fill_gap`): right for
-  a gait that repeats (0.07 deg RMS on the synthetic thigh), worse than holding on the replica,
-  whose pocket wobble does not repeat.
+- ``"hold"``: the held rate over ``gap_threshold_s``, as the UKF.
+
+Tried and dropped (docs/imu_attitude.md): filling the gap from the same gait phase one stride
+earlier (exact for a gait that repeats, 0.07 deg RMS per 0.25 s gap on the synthetic thigh, but
+9.6 deg on the replica, whose pocket wobble does not repeat, against 5.6 deg holding
+``gap_threshold_s`` and 6.5 deg holding the whole gap).
 
 Cost: one compiled pass over the samples (:func:`stride_heading_kernel`, ``cache=True``).
 Non-causal by one stride: a stride's heading change is known at its end (for the batch PDR).
@@ -80,254 +81,166 @@ near 180 deg); the UKF's yaw increments are used over it instead."""
 
 MAX_GAP_REL = 0.5
 """Longest sampling gap inside a usable stride, in strides: a stride with a longer gap is not used
-(the Euler fallback crosses it, holding ``gap_threshold_s``). Half a stride keeps the gait template
-of ``gap_fill="template"`` in a different part of the previous stride than the gap's edges."""
+(the Euler fallback crosses it, holding ``gap_threshold_s``); half a stride still leaves most of
+the stride's rotation measured."""
 
 BRIDGE_STRAIGHT_RAD = math.radians(15.0)
 """``gap_fill="bridge"`` joins the strides on either side of a gap only when both turn by less
 than this (straight walking; the replica's straight strides turn by +-5 deg from boundary to
 boundary, the thigh's own yaw at the boundary phase)."""
 
-GAP_FILLS = ("hold", "template", "bridge")
-"""Values of ``stride_heading(gap_fill=)`` (module docstring); the kernel's ``gap_mode`` is the
-index."""
+GAP_FILLS = ("bridge", "hold")
+"""Values of ``stride_heading(gap_fill=)`` (module docstring)."""
 
-__all__ = ["GAP_FILLS", "MAX_GAP_REL", "MAX_TURN_RAD", "stride_heading", "stride_heading_kernel", "stride_rotation_kernel"]
-
-
-@njit(cache=True)
-def _compose(w, ox, oy, oz, dt):  # noqa: ANN001, ANN201
-    """``w <- w * exp(omega dt / 2)`` in place (quaternion ``w``, increment in the body frame)."""
-    rate = math.sqrt(ox * ox + oy * oy + oz * oz)
-    if rate == 0.0 or dt == 0.0:
-        return
-    half = 0.5 * rate * dt
-    s = math.sin(half) / rate
-    a0, a1, a2, a3 = math.cos(half), ox * s, oy * s, oz * s
-    w0, w1, w2, w3 = w[0], w[1], w[2], w[3]
-    w[0] = w0 * a0 - w1 * a1 - w2 * a2 - w3 * a3
-    w[1] = w0 * a1 + w1 * a0 + w2 * a3 - w3 * a2
-    w[2] = w0 * a2 - w1 * a3 + w2 * a0 + w3 * a1
-    w[3] = w0 * a3 + w1 * a2 - w2 * a1 + w3 * a0
+__all__ = ["GAP_FILLS", "euler_yaw_steps", "MAX_GAP_REL", "MAX_TURN_RAD", "stride_heading", "stride_heading_kernel", "stride_rotation_kernel",
+           "stride_rotations_kernel"]
 
 
 @njit(cache=True)
-def _rate_at(t, gyr, tau, c):  # noqa: ANN001, ANN201
-    """Component ``c`` of the turn rate linearly interpolated at time ``tau``."""
-    k = np.searchsorted(t, tau)
-    if k <= 0:
-        return gyr[0, c]
-    if k >= t.size:
-        return gyr[t.size - 1, c]
-    u = (tau - t[k - 1]) / (t[k] - t[k - 1])
-    return gyr[k - 1, c] + u * (gyr[k, c] - gyr[k - 1, c])
+def stride_rotation_kernel(t, gyr, bias, i0, i1, gap_t, max_gap_rel):  # noqa: ANN001, ANN201
+    """Rotation vector of the body rotation from sample ``i0`` to ``i1`` (body frame at i0).
 
-
-@njit(cache=True)
-def _fill_gap(w, t, gyr, bias, j, period, gap_t):  # noqa: ANN001, ANN201
-    """Compose into ``w`` the rotation over the sampling gap ``t[j-1] -> t[j]``; False if no template.
-
-    The gait repeats every stride: the rate in the gap is taken from the same phase one stride
-    earlier (or later, at the start of a log), ``omega(tau -/+ period)``, plus the difference
-    between the rates at the gap's two edges and their template values, interpolated linearly
-    across the gap (the part that does not repeat: a turn that began or ended since). The
-    template window must itself be sampled without a gap.
+    Each step's bias-corrected mean rate plus the two-sample coning term
+    ``(dt / 12) w_{j-1} x w_j`` is composed as an exact quaternion rotation (without the coning
+    term the swing's rate turning about the sway's rectified 0.9 deg of vertical rotation in 180 s
+    on the exact synthetic thigh; 0.44 with it, the rest shrinks with the rate). A step longer than
+    ``gap_t`` (a sampling gap) holds its mean rate over ``gap_t``. Returns ``(rx, ry, rz, ok)``,
+    ``ok`` False when a gap is longer than ``max_gap_rel`` strides.
     """
-    t0, t1 = t[j - 1], t[j]
-    for sign in (-1.0, 1.0):
-        s0, s1 = t0 + sign * period, t1 + sign * period
-        if s0 < t[0] or s1 > t[t.size - 1]:
-            continue
-        k0 = np.searchsorted(t, s0)
-        k1 = np.searchsorted(t, s1)
-        ok = True
-        for k in range(max(k0, 1), min(k1 + 1, t.size)):
-            if t[k] - t[k - 1] > gap_t:
-                ok = False
-                break
-        if not ok:
-            continue
-        r0 = np.empty(3)
-        r1 = np.empty(3)
-        for c in range(3):
-            r0[c] = gyr[j - 1, c] - _rate_at(t, gyr, s0, c)
-            r1[c] = gyr[j, c] - _rate_at(t, gyr, s1, c)
-        span = s1 - s0
-        lo = s0
-        k = k0
-        while lo < s1:
-            hi = t[k] if k < t.size and t[k] < s1 else s1
-            mid = 0.5 * (lo + hi)
-            u = (mid - s0) / span
-            om = np.empty(3)
-            for c in range(3):
-                om[c] = _rate_at(t, gyr, mid, c) + r0[c] + u * (r1[c] - r0[c]) - bias[j - 1, c]
-            _compose(w, om[0], om[1], om[2], hi - lo)
-            lo = hi
-            k += 1
-        return True
-    return False
-
-
-@njit(cache=True)
-def stride_rotation_kernel(t, gyr, bias, i0, i1, gap_t, max_gap_rel, template):  # noqa: ANN001, ANN201
-    """Rotation vector (3,) of the body rotation from sample ``i0`` to ``i1`` (body frame at i0).
-
-    The bias-corrected mean rate of each step, held over the step, is composed as an exact
-    quaternion rotation. A step longer than ``gap_t`` (a sampling gap) holds its rate over
-    ``gap_t`` only, as the UKF does, or, with ``template``, is filled from the gait's own
-    repetition (:func:`_fill_gap`). Returns ``(rho, ok)``: ``ok`` False when a gap is longer than
-    ``max_gap_rel`` strides (or, with ``template``, has no template).
-    """
-    w = np.array([1.0, 0.0, 0.0, 0.0])
+    w0, w1, w2, w3 = 1.0, 0.0, 0.0, 0.0
     period = t[i1] - t[i0]
     for j in range(i0 + 1, i1 + 1):
         dt = t[j] - t[j - 1]
-        if dt > gap_t:
-            if dt > max_gap_rel * period:
-                return np.zeros(3), False
-            if template:
-                if not _fill_gap(w, t, gyr, bias, j, period, gap_t):
-                    return np.zeros(3), False
-                continue
-            _compose(w, 0.5 * (gyr[j - 1, 0] + gyr[j, 0]) - bias[j - 1, 0],
-                     0.5 * (gyr[j - 1, 1] + gyr[j, 1]) - bias[j - 1, 1],
-                     0.5 * (gyr[j - 1, 2] + gyr[j, 2]) - bias[j - 1, 2], gap_t)
-            continue
-        # the mean rate plus the two-sample coning term (dt / 12) w_{j-1} x w_j: without it the
-        # swing's rate turning about the sway's rectifies into the vertical (0.9 deg in 180 s on
-        # the exact synthetic thigh)
         ax = gyr[j - 1, 0] - bias[j - 1, 0]
         ay = gyr[j - 1, 1] - bias[j - 1, 1]
         az = gyr[j - 1, 2] - bias[j - 1, 2]
         bx = gyr[j, 0] - bias[j - 1, 0]
         by = gyr[j, 1] - bias[j - 1, 1]
         bz = gyr[j, 2] - bias[j - 1, 2]
-        c = dt / 12.0
-        _compose(w, 0.5 * (ax + bx) + c * (ay * bz - az * by), 0.5 * (ay + by) + c * (az * bx - ax * bz),
-                 0.5 * (az + bz) + c * (ax * by - ay * bx), dt)
-    nrm = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2] + w[3] * w[3])
-    w0, w1, w2, w3 = w[0] / nrm, w[1] / nrm, w[2] / nrm, w[3] / nrm
+        ox, oy, oz = 0.5 * (ax + bx), 0.5 * (ay + by), 0.5 * (az + bz)
+        if dt > gap_t:
+            if dt > max_gap_rel * period:
+                return 0.0, 0.0, 0.0, False
+            dt = gap_t
+        else:
+            c = dt / 12.0
+            ox += c * (ay * bz - az * by)
+            oy += c * (az * bx - ax * bz)
+            oz += c * (ax * by - ay * bx)
+        rate = math.sqrt(ox * ox + oy * oy + oz * oz)
+        if rate == 0.0:
+            continue
+        half = 0.5 * rate * dt
+        sr = math.sin(half) / rate
+        a0, a1, a2, a3 = math.cos(half), ox * sr, oy * sr, oz * sr
+        w0, w1, w2, w3 = (w0 * a0 - w1 * a1 - w2 * a2 - w3 * a3, w0 * a1 + w1 * a0 + w2 * a3 - w3 * a2,
+                          w0 * a2 - w1 * a3 + w2 * a0 + w3 * a1, w0 * a3 + w1 * a2 - w2 * a1 + w3 * a0)
     if w0 < 0.0:
         w0, w1, w2, w3 = -w0, -w1, -w2, -w3
     vn = math.sqrt(w1 * w1 + w2 * w2 + w3 * w3)
-    rho = np.zeros(3)
-    if vn > 0.0:
-        ang = 2.0 * math.atan2(vn, w0)
-        rho[0] = ang * w1 / vn
-        rho[1] = ang * w2 / vn
-        rho[2] = ang * w3 / vn
-    return rho, True
+    if vn == 0.0:
+        return 0.0, 0.0, 0.0, True
+    ang = 2.0 * math.atan2(vn, w0) / vn
+    return ang * w1, ang * w2, ang * w3, True
 
 
 @njit(cache=True)
-def _euler_yaw_step(t, gyr, bias, roll, pitch, j, gap_t):  # noqa: ANN001, ANN201
-    """Yaw increment of step ``j - 1 -> j`` by the Euler kinematics at the filter's tilt of
-    sample ``j - 1``: ``(q sin(phi) + r cos(phi)) / cos(theta)`` of the bias-corrected mean rate,
-    held over ``min(dt, gap_t)`` as the UKF holds it."""
-    dt = min(t[j] - t[j - 1], gap_t)
-    q = 0.5 * (gyr[j - 1, 1] + gyr[j, 1]) - bias[j - 1, 1]
-    r = 0.5 * (gyr[j - 1, 2] + gyr[j, 2]) - bias[j - 1, 2]
-    ct = math.cos(pitch[j - 1])
-    if abs(ct) < 1e-6:
-        ct = 1e-6 if ct >= 0.0 else -1e-6
-    return (q * math.sin(roll[j - 1]) + r * math.cos(roll[j - 1])) / ct * dt
+def stride_rotations_kernel(t, gyr, bias, i_bound, gap_t, max_gap_rel):  # noqa: ANN001, ANN201
+    """:func:`stride_rotation_kernel` of every stride ``i_bound[k] -> i_bound[k + 1]``: ``(M - 1, 4)``
+    rows ``rx, ry, rz, ok`` (``ok`` 1.0 or 0.0)."""
+    m = i_bound.size - 1 if i_bound.size > 1 else 0
+    out = np.zeros((m, 4))
+    for k in range(m):
+        rx, ry, rz, ok = stride_rotation_kernel(t, gyr, bias, i_bound[k], i_bound[k + 1], gap_t, max_gap_rel)
+        out[k, 0], out[k, 1], out[k, 2], out[k, 3] = rx, ry, rz, 1.0 if ok else 0.0
+    return out
+
+
+def euler_yaw_steps(t: FloatArray, gyr: FloatArray, bias: FloatArray, roll: FloatArray,
+                    pitch: FloatArray, gap_t: float) -> FloatArray:
+    """Yaw increment of every step ``j - 1 -> j`` (``out[0] = 0``) by the Euler kinematics at the
+    filter's tilt of sample ``j - 1``: ``(q sin(phi) + r cos(phi)) / cos(theta)`` of the
+    bias-corrected mean rate, held over ``min(dt, gap_t)`` as the UKF holds it."""
+    w = 0.5 * (gyr[1:] + gyr[:-1]) - bias[:-1]
+    ct = np.cos(pitch[:-1])
+    ct = np.where(np.abs(ct) < 1e-6, np.where(ct >= 0.0, 1e-6, -1e-6), ct)
+    out = np.zeros(t.size)
+    out[1:] = ((w[:, 1] * np.sin(roll[:-1]) + w[:, 2] * np.cos(roll[:-1])) / ct
+               * np.minimum(np.diff(t), gap_t))
+    return out
 
 
 @njit(cache=True)
-def _stride_terms(t, gyr, bias, roll, pitch, a, b, gap_t, max_gap_rel, template, inst):  # noqa: ANN001, ANN201
-    """``(dpsi, mean_above, ok, has_gap)`` of the stride ``a -> b`` (module docstring)."""
-    rho, ok = stride_rotation_kernel(t, gyr, bias, a, b, gap_t, max_gap_rel, template)
-    if not ok:
-        return 0.0, 0.0, False, False
-    has_gap = False
-    for j in range(a + 1, b + 1):
-        if t[j] - t[j - 1] > gap_t:
-            has_gap = True
-    g0 = 0.0
-    g1 = 0.0
-    g2 = 0.0
-    for i in (a, b):
-        cp = math.cos(pitch[i])
-        g0 += -math.sin(pitch[i])
-        g1 += math.sin(roll[i]) * cp
-        g2 += math.cos(roll[i]) * cp
-    gn = math.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
-    dpsi = (rho[0] * g0 + rho[1] * g1 + rho[2] * g2) / gn
-    # the thigh's own yaw swing within the stride, above its chord: its time mean puts the
-    # heading at the stride's mean yaw rather than at the boundary phase's
-    span = t[b] - t[a]
-    inst[a] = 0.0
-    for j in range(a + 1, b + 1):
-        inst[j] = inst[j - 1] + _euler_yaw_step(t, gyr, bias, roll, pitch, j, gap_t)
-    area = 0.0
-    for j in range(a + 1, b + 1):
-        r0 = inst[j - 1] - (t[j - 1] - t[a]) / span * inst[b]
-        r1 = inst[j] - (t[j] - t[a]) / span * inst[b]
-        area += 0.5 * (r0 + r1) * (t[j] - t[j - 1])
-    return dpsi, area / span, True, has_gap
-
-
-@njit(cache=True)
-def stride_heading_kernel(t, gyr, bias, roll, pitch, i_bound, max_stride_s, gap_t, max_gap_rel,
-                          max_turn, gap_mode, straight_max):  # noqa: ANN001, ANN201
+def stride_heading_kernel(t, roll, pitch, de, i_bound, rot, max_stride_s, gap_t, max_turn, bridge,
+                          straight_max):  # noqa: ANN001, ANN201
     """Heading per sample from 0 (see the module docstring); returns ``(heading, n_strides)``,
-    ``n_strides`` the number of strides whose rotation was used. ``gap_mode``: 0 hold, 1 template,
-    2 bridge (:data:`GAP_FILLS`)."""
+    ``n_strides`` the number of strides whose rotation was used. ``de``: :func:`euler_yaw_steps`;
+    ``rot``: :func:`stride_rotations_kernel`; ``bridge``: ``gap_fill="bridge"``."""
     n = t.size
-    m = max(i_bound.size - 1, 0)
+    m = i_bound.size - 1 if i_bound.size > 1 else 0
     dpsi = np.zeros(m)
-    above = np.zeros(m)
-    valid = np.zeros(m, dtype=np.bool_)
-    gap = np.zeros(m, dtype=np.bool_)
-    inst = np.empty(n)  # the Euler kinematics' yaw within a stride, relative to its start
+    above = np.zeros(m)  # mean of the Euler yaw above its chord over the stride
+    missing = np.zeros(m)  # time the gaps of the stride left out, s
+    valid = np.zeros(m)  # 1.0 where the stride's rotation is used
+    inst = np.empty(n)
     for k in range(m):
         a = i_bound[k]
         b = i_bound[k + 1]
         if b <= a or b >= n or t[b] - t[a] > max_stride_s:
             continue
-        d, mab, ok, hg = _stride_terms(t, gyr, bias, roll, pitch, a, b, gap_t, max_gap_rel,
-                                       gap_mode == 1, inst)
-        if ok and abs(d) <= max_turn:
-            dpsi[k], above[k], valid[k], gap[k] = d, mab, True, hg
-    if gap_mode == 2:
-        # a gap inside a stride of straight walking: the stride mean yaws on either side equal
+        rx, ry, rz = rot[k, 0], rot[k, 1], rot[k, 2]
+        if rot[k, 3] == 0.0 or math.sqrt(rx * rx + ry * ry + rz * rz) > max_turn:
+            continue
+        # the body vertical at the two boundaries (the same axis in a periodic gait)
+        g0 = -math.sin(pitch[a]) - math.sin(pitch[b])
+        g1 = math.sin(roll[a]) * math.cos(pitch[a]) + math.sin(roll[b]) * math.cos(pitch[b])
+        g2 = math.cos(roll[a]) * math.cos(pitch[a]) + math.cos(roll[b]) * math.cos(pitch[b])
+        dpsi[k] = (rx * g0 + ry * g1 + rz * g2) / math.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
+        span = t[b] - t[a]
+        inst[a] = 0.0
+        area = 0.0
+        for j in range(a + 1, b + 1):
+            inst[j] = inst[j - 1] + de[j]
+            if t[j] - t[j - 1] > gap_t:
+                missing[k] += t[j] - t[j - 1] - gap_t
+        for j in range(a + 1, b + 1):
+            area += 0.5 * (inst[j - 1] + inst[j] - (t[j - 1] + t[j] - 2.0 * t[a]) / span * inst[b]) * (
+                t[j] - t[j - 1])
+        above[k] = area / span
+        valid[k] = 1.0
+    if bridge:
         for k in range(1, m - 1):
-            if not gap[k]:
+            if valid[k] == 0.0 or missing[k] == 0.0:
                 continue
-            ok_prev = valid[k - 1] and not gap[k - 1]
-            ok_next = valid[k + 1] and not gap[k + 1]
-            if (ok_prev and ok_next and abs(dpsi[k - 1]) < straight_max
-                    and abs(dpsi[k + 1]) < straight_max):
+            ok_prev = valid[k - 1] == 1.0 and missing[k - 1] == 0.0
+            ok_next = valid[k + 1] == 1.0 and missing[k + 1] == 0.0
+            if ok_prev and ok_next and abs(dpsi[k - 1]) < straight_max and abs(dpsi[k + 1]) < straight_max:
+                # straight walking: the stride mean yaws on either side are equal
                 dpsi[k] = (above[k - 1] - 0.5 * dpsi[k - 1]) - (above[k + 1] + 0.5 * dpsi[k + 1])
                 continue
-            # turning: the held part as "hold", plus the time it left out at the neighbouring
-            # strides' mean turn rate (over whole strides the thigh's own twist averages out)
+            # turning: the time the gap left out at the neighbours' mean turn rate
             rate = 0.0
             n_ok = 0
-            for kk in (k - 1, k + 1):
-                if valid[kk] and not gap[kk]:
-                    rate += dpsi[kk] / (t[i_bound[kk + 1]] - t[i_bound[kk]])
-                    n_ok += 1
-            if n_ok:
-                missing = 0.0
-                for j in range(i_bound[k] + 1, i_bound[k + 1] + 1):
-                    if t[j] - t[j - 1] > gap_t:
-                        missing += t[j] - t[j - 1] - gap_t
-                dpsi[k] += rate / n_ok * missing
+            if ok_prev:
+                rate += dpsi[k - 1] / (t[i_bound[k]] - t[i_bound[k - 1]])
+                n_ok += 1
+            if ok_next:
+                rate += dpsi[k + 1] / (t[i_bound[k + 2]] - t[i_bound[k + 1]])
+                n_ok += 1
+            if n_ok > 0:
+                dpsi[k] += rate / n_ok * missing[k]
     out = np.empty(n)
     out[0] = 0.0
     cur = 0
     level = 0.0  # the boundary-phase heading at sample cur
     used = 0
     for k in range(m):
-        if not valid[k]:
+        if valid[k] == 0.0:
             continue
         a = i_bound[k]
         b = i_bound[k + 1]
-        # up to the stride's start: the Euler kinematics
-        for j in range(cur + 1, a + 1):
-            level += _euler_yaw_step(t, gyr, bias, roll, pitch, j, gap_t)
+        for j in range(cur + 1, a + 1):  # up to the stride's start: the Euler kinematics
+            level += de[j]
             out[j] = level
         span = t[b] - t[a]
         for j in range(a + 1, b + 1):
@@ -336,7 +249,7 @@ def stride_heading_kernel(t, gyr, bias, roll, pitch, i_bound, max_stride_s, gap_
         cur = b
         used += 1
     for j in range(cur + 1, n):
-        level += _euler_yaw_step(t, gyr, bias, roll, pitch, j, gap_t)
+        level += de[j]
         out[j] = level
     return out, used
 
@@ -379,7 +292,7 @@ def stride_heading(t_s: ArrayLike, gyr_radps: ArrayLike, bias_radps: ArrayLike, 
         Longest gap inside a stride that is filled, in strides (:data:`MAX_GAP_REL`).
     max_turn_rad : float
         A stride rotating more than this is not used (see :data:`MAX_TURN_RAD`).
-    gap_fill : {"bridge", "hold", "template"}
+    gap_fill : {"bridge", "hold"}
         How a sampling gap inside a stride is bridged (module docstring).
 
     Returns
@@ -409,7 +322,9 @@ def stride_heading(t_s: ArrayLike, gyr_radps: ArrayLike, bias_radps: ArrayLike, 
             raise InputError(f"stride_heading: {name} expected a positive number, got {v!r}")
     if gap_fill not in GAP_FILLS:
         raise InputError(f"stride_heading: gap_fill expected one of {GAP_FILLS}, got {gap_fill!r}")
-    out, used = stride_heading_kernel(t, gyr, bias, roll, pitch, idx, float(max_stride_s),
-                                      float(gap_threshold_s), float(max_gap_rel), float(max_turn_rad),
-                                      GAP_FILLS.index(gap_fill), BRIDGE_STRAIGHT_RAD)
+    de = euler_yaw_steps(t, gyr, bias, roll, pitch, float(gap_threshold_s))
+    rot = stride_rotations_kernel(t, gyr, bias, idx, float(gap_threshold_s), float(max_gap_rel))
+    out, used = stride_heading_kernel(t, roll, pitch, de, idx, rot, float(max_stride_s),
+                                      float(gap_threshold_s), float(max_turn_rad),
+                                      gap_fill == "bridge", BRIDGE_STRAIGHT_RAD)
     return out, int(used)
