@@ -176,14 +176,14 @@ def gaps(cache: Path) -> None:
                           for k, v in errs.items()))
 
 
-def real(data: Path) -> None:
+def real(data: Path, sources: tuple[str, ...] = SOURCES) -> None:
     from pocketnav.datasets import sp_sw_har
 
-    rows: dict[str, dict[str, list[float]]] = {s: {} for s in SOURCES}
-    fails: dict[str, list[str]] = {s: [] for s in SOURCES}
+    rows: dict[str, dict[str, list[float]]] = {s: {} for s in sources}
+    fails: dict[str, list[str]] = {s: [] for s in sources}
     for info in sp_sw_har.discover(data / "sp_sw_har"):
         ex = sp_sw_har.load(info)
-        for src in SOURCES:
+        for src in sources:
             try:
                 u = sp_sw_har.check_execution(ex, ImuConfig(heading_source=src))
             except Exception as exc:  # noqa: BLE001 - an execution the block refuses is reported
@@ -192,7 +192,7 @@ def real(data: Path) -> None:
             rows[src].setdefault(info.placement, []).extend(u["turn_heading_change_deg"])
             if not u["turns_ok"]:
                 fails[src].append(info.execution_id)
-    for src in SOURCES:
+    for src in sources:
         parts = []
         for pl, d in rows[src].items():
             a = np.abs(np.asarray(d))
@@ -227,7 +227,7 @@ def main() -> None:
         else:
             gaps(a.cache)
     if "real" in a.what:
-        real(a.data)
+        real(a.data, tuple(a.sources))
 
 
 if __name__ == "__main__":

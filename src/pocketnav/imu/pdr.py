@@ -503,7 +503,10 @@ def _with_stride_heading(att: ThighAttitude, virt_u: ImuLog, carried: bool, cycl
     from pocketnav.imu.stride_heading import stride_heading
 
     a = att.filter_output
-    gyr = virt_u.gyr_b_radps[1:] if carried else virt_u.gyr_b_radps
+    gyr_all = virt_u.gyr_b_radps
+    if gyr_all is None:  # not reached: the UKF ran, so the log has a gyroscope
+        raise InputError("stride heading: the log has no gyroscope")
+    gyr = gyr_all[1:] if carried else gyr_all
     gap_t = (AttitudeConfig() if attitude_config is None else attitude_config).gap_threshold_s
     yaw, _ = stride_heading(a.t_s, gyr, a.bias_radps, a.roll_rad, a.pitch_rad, cycles.i_max,
                             max_stride_s=config.max_cycle_s, gap_threshold_s=gap_t)
