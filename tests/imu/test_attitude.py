@@ -357,7 +357,8 @@ def test_yaw_drift_bound_catches_a_doubled_drift(walk):
     "measured: on the synthetic swinging thigh the yaw error after 180 s is 53.4 deg while the "
     "bias projected on the vertical integrates to 22.8 deg (the old comment's 31 deg counted the "
     "z bias alone); with zero gyro bias the yaw still drifts 27.6 deg, so ~30 deg come from the "
-    "swing (tilt error leaking into yaw), not from the gyro"))
+    "swing (tilt error leaking into yaw), not from the gyro; the UKF is unchanged, the stride "
+    "heading (pocketnav.imu.stride_heading) passes this assertion in test_stride_heading.py"))
 def test_yaw_drift_is_the_vertical_bias_drift(walk):
     imu, tr = walk
     att = estimate_attitude(imu)

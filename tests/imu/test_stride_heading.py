@@ -217,3 +217,28 @@ def test_run_imu_with_the_stride_heading(placement):
     assert np.degrees(np.abs(tr.heading_rad[first])).max() < 4.0
     assert np.degrees(tr.heading_rad[last]).mean() == pytest.approx(90.0, abs=5.0)
     assert res.attitude.yaw_rad is not None and np.all(np.isfinite(res.attitude.yaw_rad))
+
+
+def test_a_change_of_pocket_with_the_stride_heading() -> None:
+    """test_pocket_change.py's front -> back change with ``heading_source="stride"``: each stretch's
+    heading continues from the previous one's across the change of frame (without the frame's yaw
+    offset it was reversed: 176 deg median error). The median error after the change is within
+    4 deg of the second pocket's own (measured 4.7 against 2.6 deg), the p90 within 4 deg of the
+    default heading's on the same log (8.5 against 8.0 deg; the second pocket alone has 3.4)."""
+    from test_pocket_change import _second_pocket_alone
+
+    from pocketnav.imu import start_pose_of
+    from pocketnav.sim.pocket_change import heading_error_after_deg, replica_pocket_change
+
+    cfg = ImuConfig(heading_source="stride")
+    session, joined, cut, shift = replica_pocket_change("front", "back")
+    res = run_imu(joined, start_pose_of(session), config=cfg)
+    assert len(res.segments) == 2
+    err = heading_error_after_deg(res.track, session.truth, cut, shift)
+    alone = _second_pocket_alone("back")
+    err_alone = heading_error_after_deg(run_imu(alone.imu, start_pose_of(alone), config=cfg).track,
+                                        alone.truth, cut, 0.0)
+    err_ukf = heading_error_after_deg(run_imu(joined, start_pose_of(session)).track, session.truth,
+                                      cut, shift)
+    assert np.median(err) < np.median(err_alone) + 4.0, (np.median(err), np.median(err_alone))
+    assert np.percentile(err, 90) < np.percentile(err_ukf, 90) + 4.0

@@ -488,8 +488,14 @@ def _run_part(imu: ImuLog, i0: int, i1: int, still: NDArray[np.bool_], swinging:
         att = _with_stride_heading(att, virt_u, j0 < i0, cycles, config, attitude_config)
     if (prev is not None and att.yaw_rad is not None and prev.att.yaw_rad is not None
             and config.heading_source != "ukf"):
+        # continue from the previous stretch, across the change of frame u: the carried UKF's
+        # yaw jump from the last sample before to the first after (the new frame's yaw offset in
+        # the phone, 180 deg from a front to a back pocket; without it the heading after the
+        # change was reversed)
+        jump = float(att.filter_output.yaw_unwrapped_rad[0] - prev.att.filter_output.yaw_unwrapped_rad[-1])
         att = ThighAttitude(att.t_s, att.roll_rad, att.pitch_rad,
-                            att.yaw_rad + float(prev.att.yaw_rad[-1]), att.source, att.filter_output)
+                            att.yaw_rad + float(prev.att.yaw_rad[-1]) + jump, att.source,
+                            att.filter_output)
     if prev is not None or before_change:
         cycles = _cycles_within_walking(cycles, sub.t_s, sw, prev is not None, before_change)
     return _Part(i0, i1, pl, mat_ub, att, cycles, rhythm, lever_u, estimate_u)
