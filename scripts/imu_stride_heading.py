@@ -1,7 +1,7 @@
 """The stride-to-stride heading (``ImuConfig.heading_source="stride"``) against the UKF's yaw.
 
     PYTHONPATH=src OMP_NUM_THREADS=1 .venv/bin/python scripts/imu_stride_heading.py \
-        [synth] [replica] [gaps] [real] [--seeds 20161116 20161117 20161118 20161119] [--data ../shared/data]
+        [synth] [replica] [gaps] [cost] [real] [--seeds 20161116 20161117 20161118 20161119] [--data ../shared/data]
 
 Prints (docs/imu_attitude.md, "The stride-to-stride heading"):
 
@@ -22,6 +22,9 @@ Prints (docs/imu_attitude.md, "The stride-to-stride heading"):
   is compared with the one from all samples, for two rules: the held rate over
   ``gap_threshold_s`` (the UKF's) and the held rate over the whole gap (the gait-template rule was
   measured at commit 04e3050 of this script, see docs/imu_attitude.md);
+- ``cost``: the CPU time of the first call in a fresh process with an empty ``NUMBA_CACHE_DIR``
+  (the kernels compiled) and with that cache filled (loaded), beside a trivial ``@njit`` function
+  compiled in a fresh process (numba's own start-up);
 - ``real``: ``sp_sw_har``'s TURNING checks (180 +- 45 deg, as ``pocketnav validate --dataset
   sp_sw_har``) per placement for each heading source.
 """
@@ -176,6 +179,50 @@ def gaps(cache: Path) -> None:
                           for k, v in errs.items()))
 
 
+_FIRST_CALL = """
+import time, numpy as np
+t0 = time.process_time()
+from pocketnav.imu.stride_heading import stride_heading
+n = 1000
+t = np.arange(n) * 0.01
+z3, z1 = np.zeros((n, 3)), np.zeros(n)
+t1 = time.process_time()
+stride_heading(t, z3, z3, z1, z1, np.arange(0, n, 110))
+print(time.process_time() - t1)
+"""
+_TRIVIAL = """
+import time, numpy as np
+from numba import njit
+t0 = time.process_time()
+@njit
+def f(x):
+    s = 0.0
+    for i in range(x.size):
+        s += x[i] * x[i]
+    return s
+f(np.zeros(3))
+print(time.process_time() - t0)
+"""
+
+
+def cost() -> None:
+    import os
+    import subprocess
+
+    def run(code: str, cache_dir: str) -> float:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
+        out = subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True,
+                             text=True)
+        return float(out.stdout.strip().splitlines()[-1])
+
+    with tempfile.TemporaryDirectory() as tmp:
+        compiled = run(_FIRST_CALL, tmp)
+        loaded = run(_FIRST_CALL, tmp)
+        trivial = run(_TRIVIAL, tmp)
+    print(f"stride heading, first call in a fresh process: compiled {compiled:.2f} s CPU, from the "
+          f"cache {loaded:.2f} s CPU; a trivial @njit function compiled {trivial:.2f} s CPU")
+
+
 def real(data: Path, sources: tuple[str, ...] = SOURCES) -> None:
     from pocketnav.datasets import sp_sw_har
 
@@ -226,6 +273,8 @@ def main() -> None:
                 gaps(Path(tmp))
         else:
             gaps(a.cache)
+    if "cost" in a.what:
+        cost()
     if "real" in a.what:
         real(a.data, tuple(a.sources))
 
