@@ -59,8 +59,11 @@ earlier (exact for a gait that repeats, 0.07 deg RMS per 0.25 s gap on the synth
 9.6 deg on the replica, whose pocket wobble does not repeat, against 5.6 deg holding
 ``gap_threshold_s`` and 6.5 deg holding the whole gap).
 
-Cost: one compiled pass over the samples (:func:`stride_heading_kernel`, ``cache=True``).
-Non-causal by one stride: a stride's heading change is known at its end (for the batch PDR).
+Cost: one compiled pass over the stride samples for the rotations (:func:`stride_rotations_kernel`,
+``cache=True``; the only numba code, so a fresh compile stays short), the rest vectorised
+(:func:`euler_yaw_steps`, :func:`assemble_heading`). Non-causal by one stride (a stride's heading
+change is known at its end) and, for a gap, by two (the bridge looks at the next stride): for the
+batch PDR.
 """
 
 from __future__ import annotations
@@ -92,8 +95,8 @@ boundary, the thigh's own yaw at the boundary phase)."""
 GAP_FILLS = ("bridge", "hold")
 """Values of ``stride_heading(gap_fill=)`` (module docstring)."""
 
-__all__ = ["GAP_FILLS", "euler_yaw_steps", "MAX_GAP_REL", "MAX_TURN_RAD", "stride_heading", "stride_heading_kernel", "stride_rotation_kernel",
-           "stride_rotations_kernel"]
+__all__ = ["BRIDGE_STRAIGHT_RAD", "GAP_FILLS", "MAX_GAP_REL", "MAX_TURN_RAD", "assemble_heading",
+           "euler_yaw_steps", "stride_heading", "stride_rotation_kernel", "stride_rotations_kernel"]
 
 
 @njit(cache=True)
@@ -170,88 +173,58 @@ def euler_yaw_steps(t: FloatArray, gyr: FloatArray, bias: FloatArray, roll: Floa
     return out
 
 
-@njit(cache=True)
-def stride_heading_kernel(t, roll, pitch, de, i_bound, rot, max_stride_s, gap_t, max_turn, bridge,
-                          straight_max):  # noqa: ANN001, ANN201
-    """Heading per sample from 0 (see the module docstring); returns ``(heading, n_strides)``,
-    ``n_strides`` the number of strides whose rotation was used. ``de``: :func:`euler_yaw_steps`;
-    ``rot``: :func:`stride_rotations_kernel`; ``bridge``: ``gap_fill="bridge"``."""
+def assemble_heading(t: FloatArray, roll: FloatArray, pitch: FloatArray, de: FloatArray,
+                     i_bound: NDArray[np.int64], rot: FloatArray, max_stride_s: float, gap_t: float,
+                     max_turn: float, bridge: bool, straight_max: float) -> tuple[FloatArray, int]:
+    """The heading per sample from the strides' rotations (vectorised; see the module docstring).
+
+    ``de``: :func:`euler_yaw_steps`; ``rot``: :func:`stride_rotations_kernel`; ``bridge``:
+    ``gap_fill="bridge"``. Returns ``(heading, n_strides)``.
+    """
     n = t.size
-    m = i_bound.size - 1 if i_bound.size > 1 else 0
-    dpsi = np.zeros(m)
-    above = np.zeros(m)  # mean of the Euler yaw above its chord over the stride
-    missing = np.zeros(m)  # time the gaps of the stride left out, s
-    valid = np.zeros(m)  # 1.0 where the stride's rotation is used
-    inst = np.empty(n)
-    for k in range(m):
-        a = i_bound[k]
-        b = i_bound[k + 1]
-        if b <= a or b >= n or t[b] - t[a] > max_stride_s:
-            continue
-        rx, ry, rz = rot[k, 0], rot[k, 1], rot[k, 2]
-        if rot[k, 3] == 0.0 or math.sqrt(rx * rx + ry * ry + rz * rz) > max_turn:
-            continue
-        # the body vertical at the two boundaries (the same axis in a periodic gait)
-        g0 = -math.sin(pitch[a]) - math.sin(pitch[b])
-        g1 = math.sin(roll[a]) * math.cos(pitch[a]) + math.sin(roll[b]) * math.cos(pitch[b])
-        g2 = math.cos(roll[a]) * math.cos(pitch[a]) + math.cos(roll[b]) * math.cos(pitch[b])
-        dpsi[k] = (rx * g0 + ry * g1 + rz * g2) / math.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
-        span = t[b] - t[a]
-        inst[a] = 0.0
-        area = 0.0
-        for j in range(a + 1, b + 1):
-            inst[j] = inst[j - 1] + de[j]
-            if t[j] - t[j - 1] > gap_t:
-                missing[k] += t[j] - t[j - 1] - gap_t
-        for j in range(a + 1, b + 1):
-            area += 0.5 * (inst[j - 1] + inst[j] - (t[j - 1] + t[j] - 2.0 * t[a]) / span * inst[b]) * (
-                t[j] - t[j - 1])
-        above[k] = area / span
-        valid[k] = 1.0
+    a, b = i_bound[:-1], i_bound[1:]
+    if a.size == 0:
+        return np.cumsum(de), 0
+    span = t[b] - t[a]
+    ok = (span <= max_stride_s) & (rot[:, 3] == 1.0) & (np.linalg.norm(rot[:, :3], axis=1) <= max_turn)
+    # the body vertical at the two boundaries (the same axis in a periodic gait)
+    g = np.stack([-np.sin(pitch), np.sin(roll) * np.cos(pitch), np.cos(roll) * np.cos(pitch)], 1)
+    gv = g[a] + g[b]
+    dpsi = np.einsum("ij,ij->i", rot[:, :3], gv) / np.linalg.norm(gv, axis=1)
+    # the Euler yaw's mean above its chord over each stride: (int E dt - E_a span) / span - (E_b -
+    # E_a) / 2, the integral by the trapezoid rule
+    e = np.cumsum(de)
+    dt = np.diff(t, prepend=t[0])
+    f = np.cumsum(0.5 * (e + np.r_[e[0], e[:-1]]) * dt)
+    above = (f[b] - f[a] - e[a] * span) / span - 0.5 * (e[b] - e[a])
+    lost = np.cumsum(np.maximum(dt - gap_t, 0.0))
+    missing = lost[b] - lost[a]
     if bridge:
-        for k in range(1, m - 1):
-            if valid[k] == 0.0 or missing[k] == 0.0:
+        whole = ok & (missing == 0.0)
+        for k in np.flatnonzero(ok & (missing > 0.0)):
+            if k == 0 or k == a.size - 1:
                 continue
-            ok_prev = valid[k - 1] == 1.0 and missing[k - 1] == 0.0
-            ok_next = valid[k + 1] == 1.0 and missing[k + 1] == 0.0
-            if ok_prev and ok_next and abs(dpsi[k - 1]) < straight_max and abs(dpsi[k + 1]) < straight_max:
+            if whole[k - 1] and whole[k + 1] and max(abs(dpsi[k - 1]), abs(dpsi[k + 1])) < straight_max:
                 # straight walking: the stride mean yaws on either side are equal
                 dpsi[k] = (above[k - 1] - 0.5 * dpsi[k - 1]) - (above[k + 1] + 0.5 * dpsi[k + 1])
                 continue
             # turning: the time the gap left out at the neighbours' mean turn rate
-            rate = 0.0
-            n_ok = 0
-            if ok_prev:
-                rate += dpsi[k - 1] / (t[i_bound[k]] - t[i_bound[k - 1]])
-                n_ok += 1
-            if ok_next:
-                rate += dpsi[k + 1] / (t[i_bound[k + 2]] - t[i_bound[k + 1]])
-                n_ok += 1
-            if n_ok > 0:
-                dpsi[k] += rate / n_ok * missing[k]
-    out = np.empty(n)
-    out[0] = 0.0
-    cur = 0
-    level = 0.0  # the boundary-phase heading at sample cur
-    used = 0
-    for k in range(m):
-        if valid[k] == 0.0:
-            continue
-        a = i_bound[k]
-        b = i_bound[k + 1]
-        for j in range(cur + 1, a + 1):  # up to the stride's start: the Euler kinematics
-            level += de[j]
-            out[j] = level
-        span = t[b] - t[a]
-        for j in range(a + 1, b + 1):
-            out[j] = level + dpsi[k] * (t[j] - t[a]) / span + above[k]
-        level += dpsi[k]
-        cur = b
-        used += 1
-    for j in range(cur + 1, n):
-        level += de[j]
-        out[j] = level
-    return out, used
+            nb = [kk for kk in (k - 1, k + 1) if whole[kk]]
+            if nb:
+                dpsi[k] += float(np.mean([dpsi[kk] / span[kk] for kk in nb])) * missing[k]
+    # stride id per sample over (a_k, b_k] (the strides are disjoint)
+    kk = np.flatnonzero(ok)
+    mark = np.zeros(n + 1)
+    np.add.at(mark, a[kk] + 1, kk + 1.0)
+    np.add.at(mark, b[kk] + 1, -(kk + 1.0))
+    sid = np.rint(np.cumsum(mark[:n])).astype(np.int64) - 1
+    inside = sid >= 0
+    ks = sid[inside]
+    inc = de.copy()
+    inc[inside] = dpsi[ks] * dt[inside] / span[ks]
+    out = np.cumsum(inc)
+    out[inside] += above[ks]
+    return out, int(kk.size)
 
 
 def _arr(name: str, v: ArrayLike, n: int, width: int | None = None) -> FloatArray:
@@ -324,7 +297,7 @@ def stride_heading(t_s: ArrayLike, gyr_radps: ArrayLike, bias_radps: ArrayLike, 
         raise InputError(f"stride_heading: gap_fill expected one of {GAP_FILLS}, got {gap_fill!r}")
     de = euler_yaw_steps(t, gyr, bias, roll, pitch, float(gap_threshold_s))
     rot = stride_rotations_kernel(t, gyr, bias, idx, float(gap_threshold_s), float(max_gap_rel))
-    out, used = stride_heading_kernel(t, roll, pitch, de, idx, rot, float(max_stride_s),
-                                      float(gap_threshold_s), float(max_turn_rad),
-                                      gap_fill == "bridge", BRIDGE_STRAIGHT_RAD)
+    out, used = assemble_heading(t, roll, pitch, de, idx, rot, float(max_stride_s),
+                                 float(gap_threshold_s), float(max_turn_rad), gap_fill == "bridge",
+                                 BRIDGE_STRAIGHT_RAD)
     return out, int(used)
