@@ -33,12 +33,14 @@ interpolated linearly in time between them, plus the time mean, over the stride,
 kinematics' yaw above its chord: the boundary phase's yaw differs from the thigh's mean yaw (the
 thigh turns about its own axis with the swing; 5 deg on the replica), and without it every change
 between standing and walking offsets the heading by that much. The chord removes any trend of the
-Euler yaw within the stride, so the swing's rectified drift does not enter through it. Everywhere else (standing, turning on the spot,
-shuffles, a stride longer than ``max_stride_s`` or holding a gap longer than ``max_gap_rel``
-strides, or a stride whose rotation exceeds ``max_turn_rad``) the heading integrates the Euler kinematics
+Euler yaw within the stride, so the swing's rectified drift does not enter through it.
+Everywhere else (standing, turning on the spot, shuffles, a stride longer than ``max_stride_s``
+or holding a gap longer than ``max_gap_rel`` strides, or a stride whose rotation exceeds
+``max_turn_rad``) the heading integrates the Euler kinematics
 :math:`\dot\psi = (q \sin\phi + r \cos\phi)/\cos\theta` at the UKF's tilt, as the UKF's own
 yaw does (no swing to rectify there). The gyro is corrected by the UKF's bias estimate; each step
-holds the mean of the two samples that bound it.
+holds the mean of the two samples that bound it (plus the two-sample coning term inside the
+strides, :func:`stride_rotation_kernel`).
 
 Sampling gaps (Android drops samples when busy) are where a gyro-only heading loses what it
 cannot measure. Outside the strides a gap integrates the held rate over ``gap_threshold_s`` only,
@@ -80,7 +82,7 @@ FloatArray = NDArray[np.float64]
 
 MAX_TURN_RAD = math.radians(150.0)
 """A stride whose rotation angle exceeds this is not trusted (its rotation vector would alias
-near 180 deg); the UKF's yaw increments are used over it instead."""
+near 180 deg); the Euler fallback crosses it instead."""
 
 MAX_GAP_REL = 0.5
 """Longest sampling gap inside a usable stride, in strides: a stride with a longer gap is not used
