@@ -123,7 +123,7 @@ def test_yaw_drift_is_the_vertical_bias_drift(walk):
 def test_no_rectified_drift_without_gyro_bias():
     """Zero gyro bias: the UKF's yaw drifts 25.9 deg in 180 s (this walk without gaps), the stride
     heading only by the cos(tilt error) of the turns, below sum|turns| (1 - cos 5 deg) = 3.1 deg
-    with 5 deg above the UKF's tilt RMS (1.0 / 0.8 deg here); measured -1.6 deg."""
+    with 5 deg above the UKF's tilt RMS (1.0 / 0.8 deg here); measured -1.1 deg."""
     imu, tr = synth_walk(180.0, 7, bias_radps=(0.0, 0.0, 0.0))
     h, att = _ukf_stride_heading(imu)
     true = tr["yaw_rad"] - tr["yaw_rad"][0]
