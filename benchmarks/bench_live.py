@@ -150,13 +150,17 @@ def bench_load_50_sessions() -> dict:
 
 def step_parts() -> dict:
     """Where a batch's CPU goes on the bench's stream: CPU per batch (ms) of the tracker's and
-    the incremental step's parts (nested: ``step`` holds ``session_from_rows``, ``_steps``,
-    ``_fixes``, ...), after 80 batches of warm-up (the kernels compiled). Each part is timed by
+    the incremental step's parts (nested: ``step`` holds ``session`` (the window's session,
+    :class:`pocketnav.live.window.WindowReader`, which holds ``session_from_rows`` when a
+    window is read by the reader), ``_steps``, ``_fixes``, ...), after 80 batches of warm-up
+    (the kernels compiled); ``windows_lean`` / ``windows_reader`` count how each window's
+    session was made. Each part is timed by
     a wrapper for the run, which adds its own few microseconds a call."""
     import collections
 
     import pocketnav.live.tracker as trm
     import pocketnav.live.venue_live as vl
+    import pocketnav.live.window as lw
     import pocketnav.readers.getsensordata as gsd
     from pocketnav.live import Tracker
     from pocketnav.service.replay import logfile_batches
@@ -183,9 +187,12 @@ def step_parts() -> dict:
         venue = Venue.load(_load_script().build_venue(Path(d)))
         _, locs, _ = site([path])
         batches = logfile_batches(path, 1.0)
-        for n in ("session_from_rows", "epoch_rss", "knn_by_floor", "grid_steps",
-                  "run_venue_ekf"):
+        for n in ("epoch_rss", "knn_by_floor", "grid_steps", "run_venue_ekf"):
             wrap(vl, n)
+        for n in ("session_from_rows", "_read_posi", "_read_pressure", "_read_orientation"):
+            wrap(lw, n)  # the window's session: the reader when a window needs it, and the
+        for n in ("session", "_wifi", "_ble"):  # reader's functions it calls
+            wrap(lw.WindowReader, n)
         for n in ("_read_imu", "_read_wifi", "_read_ble"):
             wrap(gsd, n)
         for n in ("step", "_steps", "_fixes", "_filter", "_events", "_running_offset",
@@ -209,7 +216,9 @@ def step_parts() -> dict:
             for ns, name, f in reversed(saved):
                 setattr(ns, name, f)
     n_b = len(batches)
+    assert tr._inc is not None
     return {"batches": n_b, "loop_cpu_ms_per_batch": loop / n_b * 1e3,
+            "windows_lean": tr._inc.reader.n_lean, "windows_reader": tr._inc.reader.n_reader,
             "parts_cpu_ms_per_batch": {k: round(v / n_b * 1e3, 3) for k, v in
                                        sorted(acc.items(), key=lambda kv: -kv[1])}}
 

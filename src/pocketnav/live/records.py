@@ -134,9 +134,9 @@ def json_line(rec: dict[str, Any], where: str) -> str:
     return ";".join([str(rec["type"]), *parts])
 
 
-Line = tuple[Sequence[str], list[float], tuple[int, ...]]
-"""A checked GetSensorData line: its fields, the numbers converted on arrival and their columns
-(:mod:`pocketnav.readers._getsensordata_stream`: the line is not converted again)."""
+Line = tuple[tuple[str, ...], list[float], tuple[int, ...]]
+"""A checked GetSensorData line: its fields (a tuple), the numbers converted on arrival and their
+columns (:mod:`pocketnav.readers._getsensordata_stream`: the line is not converted again)."""
 
 
 @dataclass
@@ -156,8 +156,9 @@ def check_lines(text: str, where: str) -> CheckedLines:
     lines: list[int] = []
     for tag, r in rows.items():
         a, cols = arrival_numbers(tag, r, Path(where))
-        timed += zip(a[:, 0].tolist(), zip(r.fields, a.tolist(), [cols] * len(r.fields),
-                                           strict=True), strict=True)
+        # the fields as tuples here, in one C-level map (the store keeps tuples: see Tracker)
+        timed += zip(a[:, 0].tolist(), zip(map(tuple, r.fields), a.tolist(),
+                                           [cols] * len(r.fields), strict=True), strict=True)
         lines += r.lines
     if len(rows) > 1:  # back to the batch's text order (a type's rows are in it already)
         timed = list(operator.itemgetter(*np.argsort(lines, kind="stable").tolist())(timed))
@@ -167,6 +168,8 @@ def check_lines(text: str, where: str) -> CheckedLines:
 
 _time_seq = operator.itemgetter(0, 1)
 _time = operator.itemgetter(0)
+_record = operator.itemgetter(1)  # of (t, record)
+_held = operator.itemgetter(2)  # of (t, arrival, record)
 
 
 @dataclass
@@ -189,11 +192,16 @@ class ReorderBuffer:
     def add(self, items: Sequence[tuple[float, Any]]) -> int:
         """Hold ``(t, record)`` items; returns how many were too late (and dropped)."""
         h = self.horizon
-        keep = [it for it in items if it[0] >= h]
+        ts = list(map(_time, items))
+        keep = items if not ts or min(ts) >= h else [it for it in items if it[0] >= h]
         if keep:
-            self.pending.extend((t, self.seq + i, rec) for i, (t, rec) in enumerate(keep))
-            self.seq += len(keep)
-            self.t_max = max(self.t_max, max(t for t, _ in keep))
+            if keep is not items:
+                ts = list(map(_time, keep))
+            n = len(keep)  # (t, arrival number, record), zipped at C level
+            self.pending.extend(zip(ts, range(self.seq, self.seq + n), map(_record, keep),
+                                    strict=True))
+            self.seq += n
+            self.t_max = max(self.t_max, max(ts))
         self.horizon = max(self.horizon, self.t_max - self.reorder_s)
         return len(items) - len(keep)
 
@@ -204,9 +212,9 @@ class ReorderBuffer:
         self.pending.sort(key=_time_seq)  # (time, arrival): unique, the records never compared
         n = len(self.pending) if everything else \
             bisect.bisect_left(self.pending, self.horizon, key=_time)
-        out = [(t, r) for t, _, r in self.pending[:n]]
+        head = self.pending[:n]
         del self.pending[:n]
-        return out
+        return list(zip(map(_time, head), map(_held, head), strict=True))
 
 
 @dataclass

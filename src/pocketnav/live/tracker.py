@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import json
 import math
+import operator
 from pathlib import Path
 from typing import Any
 
@@ -73,6 +74,9 @@ from pocketnav.venue.model import Venue
 from pocketnav.venue.source import load_source
 from pocketnav.venue.track import CAUSAL, METHODS, output_grid, output_times, sample, track_events
 from pocketnav.venue.walk import prepare
+
+_time = operator.itemgetter(0)  # of (t, record); a line's fields, of a line
+_record = operator.itemgetter(1)
 
 CHECKPOINT_FORMAT = "pocketnav-live-checkpoint"
 CHECKPOINT_VERSION = 1
@@ -272,16 +276,17 @@ class Tracker:
         """Append released records, checking the rules that compare records across batches."""
         if not out:
             return
-        t_new = max(t for t, _ in out)
+        t_new = max(map(_time, out))
         self.t_last_s = t_new if self.t_last_s is None else max(self.t_last_s, t_new)
-        if self.form.name == "lines":  # the fields of each line, checked on arrival
-            recs = [(tuple(line[0]), line[1], line[2]) for _, line in out]
+        if self.form.name == "lines":  # the fields of each line (tuples), checked on arrival
+            recs = list(map(_record, out))
             by_tag: dict[str, list[int]] = {}
-            for i, line in enumerate(recs):
-                by_tag.setdefault(line[0][0], []).append(i)
+            for i, fl in enumerate(map(_time, recs)):
+                by_tag.setdefault(fl[0], []).append(i)
             n0 = len(self._fields)
             for tag, idx in by_tag.items():
-                got = [recs[i] for i in idx]
+                got = recs if len(by_tag) == 1 else [recs[idx[0]]] if len(idx) == 1 else \
+                    operator.itemgetter(*idx)(recs)
                 fields, vals, layouts = zip(*got, strict=True)
                 cols = layouts[0]
                 if layouts.count(cols) != len(layouts):  # WIFI lines of two layouts: AppTs only
@@ -305,9 +310,9 @@ class Tracker:
                 self._last[tag] = (float(tt[-1]),)
                 if dst is None:
                     dst = self.rows[tag] = StreamRows(tag)
-                dst.append([n0 + i + 1 for i in idx], list(fields), nums, cols)
+                dst.append((np.asarray(idx) + (n0 + 1)).tolist(), list(fields), nums, cols)
                 self.counts[tag] = self.counts.get(tag, 0) + len(got)
-            self._fields += [line[0] for line in recs]
+            self._fields += map(_time, recs)
         else:
             for t, rec in out:
                 stream = rec[0] if rec[0] != "rss" else f"rss:{rec[1]}"

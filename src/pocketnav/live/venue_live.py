@@ -53,9 +53,9 @@ from numpy.typing import NDArray
 from pocketnav.errors import InputError
 from pocketnav.fusion.venue_ekf import FIX, STEP, run_venue_ekf
 from pocketnav.imu.handheld import HANDHELD, grid_steps, yaw_at
+from pocketnav.live.window import WindowReader
 from pocketnav.readers._getsensordata_lines import _Rows
 from pocketnav.readers._getsensordata_stream import StreamRows
-from pocketnav.readers.getsensordata import session_from_rows
 from pocketnav.rss.fingerprint import epoch_rss
 from pocketnav.session import Session
 from pocketnav.venue.model import Venue
@@ -130,6 +130,8 @@ class VenueIncremental:
         self.margin_s = max([MARGIN_S, *stairs]
                             + [w + 2.0 for w in (self.windows or {}).values()])
         self.win: dict[str, int] = {}  # tag -> the index of the window's first row
+        self.bounds: dict[str, tuple[int, int]] = {}  # tag -> the window's rows (first, end)
+        self.reader = WindowReader()  # the window's session from carried per-row values
         self._off_keys: list[float] = []  # AppTs - SensorTs of the ACCE lines: the distinct
         self._off_counts: list[int] = []  # values, sorted, and a count each (both clocks tick in
         # ms: few distinct values, ~650 over 5 minutes, a few dozen new a batch)
@@ -161,6 +163,7 @@ class VenueIncremental:
         or after ``t_keep`` (IMU rows by SensorTs + the offset; the window's start only moves
         forward and keeps 2 IMU rows), as slices of the stored rows with their numbers."""
         out: dict[str, _Rows] = {}
+        self.bounds = {}
         for tag, full in rows.items():
             n = n_rows.get(tag, 0)
             i0 = self.win.get(tag, 0)
@@ -172,6 +175,7 @@ class VenueIncremental:
             self.win[tag] = i0
             if n > i0:
                 out[tag] = full.slice(i0, n)
+                self.bounds[tag] = (i0, n)
         return out
 
     def _running_offset(self, rows: dict[str, StreamRows], n: int) -> float | None:
@@ -211,8 +215,10 @@ class VenueIncremental:
         t_fin = t_hi - LAG_S
         t_keep = min(self.t_fin, t_fin, self.last_peak_t) - self.margin_s
         win = self._advance_rows(rows, n_rows, t_keep)
-        # no beacon table: the venue knows its transmitters (the window would re-project it)
-        s = session_from_rows(win, counts, header, Path(name), self.venue.frame, None)
+        # no beacon table: the venue knows its transmitters (the window would re-project it);
+        # the reader's session of the window, from per-row values carried (live.window)
+        s = self.reader.session(win, rows, self.bounds, counts, header, Path(name),
+                                self.venue.frame)
         s.meta.update(meta)
         s.meta["name"] = name
         off_w = (s.meta.get("source") or {}).get("clock", {}).get("offset_s")
