@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 import pocketnav.readers._getsensordata_env as env
 import pocketnav.readers._getsensordata_stream as stream
@@ -14,7 +15,9 @@ from pocketnav.readers._getsensordata_lines import _floats, _split_lines
 
 
 def _counting(monkeypatch):
-    """Count the rows ``_floats`` converts from strings (not those it takes from a memo)."""
+    """Count the rows ``_floats`` converts from strings (not those it takes from a memo), and
+    those the arrival check converts at once (``_fast_floats``; a row it cannot convert goes to
+    ``_floats``, which raises: counted twice, never in a stream that tracks)."""
     n: dict[str, int] = {}
 
     def spy(tag, rows, cols, names, path):
@@ -22,8 +25,15 @@ def _counting(monkeypatch):
             n[tag] = n.get(tag, 0) + len(rows.fields)
         return _floats(tag, rows, cols, names, path)
 
+    fast = stream._fast_floats
+
+    def spy_fast(tag, rows, cols, names, path):  # the arrival check's batch conversion
+        n[tag] = n.get(tag, 0) + len(rows.fields)
+        return fast(tag, rows, cols, names, path)
+
     for mod in (stream, gsd, env):
         monkeypatch.setattr(mod, "_floats", spy)
+    monkeypatch.setattr(stream, "_fast_floats", spy_fast)
     return n
 
 
@@ -118,3 +128,76 @@ def test_a_refused_batch_leaves_the_store_as_it_was(ipin_venue, short_log):
         assert r.fields == ref.rows[k].fields
         num = r.numbers()
         assert num is None or np.array_equal(num, ref.rows[k].numbers())
+
+
+def _split_or_error(fn, text):
+    try:
+        rows, counts, header = fn(text, Path("batch 3"))
+    except Exception as exc:  # noqa: BLE001 - the error itself is what is compared
+        return type(exc).__name__, str(exc)
+    return ({k: (r.lines, [list(f) for f in r.fields]) for k, r in rows.items()},
+            list(counts.items()), header)
+
+
+def test_a_batch_split_at_once_is_split_as_the_reader_splits_it(short_log):
+    """split_batch gives _split_lines's rows, counts (in their order) and header, or its error,
+    on a logfile's 1 s batches and on batches with headers, blank lines, bad tags, final ';'."""
+    from pocketnav.service.replay import logfile_batches
+
+    batches = [t for _, t in logfile_batches(short_log, 1.0)]
+    assert len(batches) > 80
+    a = batches[70].splitlines()
+    odd = ["\n".join(a[:3] + ["", "% Version 2.1"] + a[3:]),
+           "\n".join(a[:5] + ["acce;1;2;3"] + a[5:]),
+           "\n".join(a[:5] + ["ACCE"] + a[5:]),
+           "\n".join(a[:5] + ["ACCE,1,2"] + a[5:]),
+           "\n".join(x + ";" for x in a),
+           "\n".join(["  " + x + "  " for x in a]),
+           "\n".join(a[:7] + ["XYZW;1;2", "MAGN;5"] + a[7:]),
+           "ACCE;1;2;3;4;5;6", "ACCE;1;2;3;4;5;6;", "", "\n\n", ";;;;;", "MAGN;1"]
+    for text in batches + odd:
+        assert _split_or_error(stream.split_batch, text) == _split_or_error(_split_lines, text)
+
+
+@pytest.mark.parametrize("line", [
+    "ACCE;1.0;2.0;x;4;5;3", "ACCE;1.0;2.0;3;4;5", "ACCE;1.0;2.0;nan;4;5;3", "WIFI;inf;2;a;b;1;-50",
+    "BLE4;zz;iBeacon;m;-50;1;2;3;4", "PRES;1;2;3;4;5", "AHRS;1;2;3;4;5;6;7;8;9;10", "POSI;1.5",
+    "WIFI;1;2;a;b;1;-50", "WIFI;1"])
+def test_the_arrival_check_at_once_gives_the_readers_numbers_and_messages(line):
+    """arrival_numbers on a batch (a good line of each type and one odd line): the numbers of
+    the reader's _floats, or the same error message as the line by line check."""
+    good = ["ACCE;1.0;2.0;0.1;0.2;9.8;3", "GYRO;1.0;2.0;0.1;0.2;0.3;3",
+            "WIFI;1.5;2;ssid;aa:bb;2412;-60", "PRES;1;2;1000.5;3",
+            "AHRS;1;2;3;4;5;6;7;8;9", "BLE4;1.2;iBeacon;MAC;-70;1;2;3;4", "POSI;2;1;40.3;-3.7;0;0"]
+    for text in ("\n".join(good), "\n".join([*good, line]), "\n".join([line, *good])):
+        rows, _, _ = _split_lines(text, Path("b"))
+        for tag, r in rows.items():
+            got = _numbers_or_error(lambda t=tag, rr=r: stream.arrival_numbers(t, rr, Path("b")))
+            assert got == _numbers_or_error(lambda t=tag, rr=r: _line_by_line(t, rr, Path("b")))
+
+
+def _line_by_line(tag, rows, path):
+    """The arrival check as it was, line by line (the reader's _check_nfields and _floats)."""
+    from pocketnav.errors import InputError
+    from pocketnav.readers._getsensordata_lines import FIELDS, _check_nfields
+
+    if tag in FIELDS:
+        _check_nfields(tag, rows, path)
+    if tag == "WIFI":
+        n_f = {len(f) for f in rows.fields}
+        cols, names = stream.WIFI_NUMBERS.get(n_f.pop(), ([1], ["AppTs"])) if len(n_f) == 1 \
+            else ([1], ["AppTs"])
+    else:
+        cols, names = stream.ARRIVAL_NUMBERS[tag]
+    for ln, f in zip(rows.lines, rows.fields, strict=True):
+        if len(f) < 2:
+            raise InputError(f"{tag}: expected AppTs in field 2, found no field", path, ln)
+    return _floats(tag, rows, cols, names, path), tuple(cols)
+
+
+def _numbers_or_error(fn):
+    try:
+        a, cols = fn()
+    except Exception as exc:  # noqa: BLE001 - the error itself is what is compared
+        return type(exc).__name__, str(exc)
+    return a.tolist(), cols
