@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import pocketnav.live.venue_live as vl
+from pocketnav.live.window import window_rows
 from pocketnav.readers.getsensordata import session_from_rows
 
 
@@ -41,10 +42,11 @@ def test_every_window_of_a_stream_is_the_readers_session(monkeypatch, ipin_venue
     seen = []
     real = vl.WindowReader.session
 
-    def check(self, win, rows, bounds, counts, header, path, frame):
-        s = real(self, win, rows, bounds, counts, header, path, frame)
-        _same_session(s, session_from_rows(win, counts, header, path, frame, None))
-        seen.append(len(win))
+    def check(self, rows, bounds, counts, header, path, frame):
+        s = real(self, rows, bounds, counts, header, path, frame)
+        _same_session(s, session_from_rows(window_rows(rows, bounds), counts, header, path,
+                                           frame, None))
+        seen.append(len(bounds))
         return s
 
     monkeypatch.setattr(vl.WindowReader, "session", check)

@@ -54,7 +54,6 @@ from pocketnav.errors import InputError
 from pocketnav.fusion.venue_ekf import FIX, STEP, run_venue_ekf
 from pocketnav.imu.handheld import HANDHELD, grid_steps, yaw_at
 from pocketnav.live.window import WindowReader
-from pocketnav.readers._getsensordata_lines import _Rows
 from pocketnav.readers._getsensordata_stream import StreamRows
 from pocketnav.rss.fingerprint import epoch_rss
 from pocketnav.session import Session
@@ -130,7 +129,6 @@ class VenueIncremental:
         self.margin_s = max([MARGIN_S, *stairs]
                             + [w + 2.0 for w in (self.windows or {}).values()])
         self.win: dict[str, int] = {}  # tag -> the index of the window's first row
-        self.bounds: dict[str, tuple[int, int]] = {}  # tag -> the window's rows (first, end)
         self.reader = WindowReader()  # the window's session from carried per-row values
         self._off_keys: list[float] = []  # AppTs - SensorTs of the ACCE lines: the distinct
         self._off_counts: list[int] = []  # values, sorted, and a count each (both clocks tick in
@@ -158,12 +156,12 @@ class VenueIncremental:
 
     # ------------------------------------------------------------------------------ rows
     def _advance_rows(self, rows: dict[str, StreamRows], n_rows: dict[str, int],
-                      t_keep: float) -> dict[str, _Rows]:
+                      t_keep: float) -> dict[str, tuple[int, int]]:
         """The window's rows: per type, the released rows up to ``n_rows`` from the first one at
         or after ``t_keep`` (IMU rows by SensorTs + the offset; the window's start only moves
-        forward and keeps 2 IMU rows), as slices of the stored rows with their numbers."""
-        out: dict[str, _Rows] = {}
-        self.bounds = {}
+        forward and keeps 2 IMU rows), as a range of the stored rows (first, end) per type
+        that has rows in it."""
+        out: dict[str, tuple[int, int]] = {}
         for tag, full in rows.items():
             n = n_rows.get(tag, 0)
             i0 = self.win.get(tag, 0)
@@ -174,8 +172,7 @@ class VenueIncremental:
                 i0 += drop
             self.win[tag] = i0
             if n > i0:
-                out[tag] = full.slice(i0, n)
-                self.bounds[tag] = (i0, n)
+                out[tag] = (i0, n)
         return out
 
     def _running_offset(self, rows: dict[str, StreamRows], n: int) -> float | None:
@@ -217,8 +214,7 @@ class VenueIncremental:
         win = self._advance_rows(rows, n_rows, t_keep)
         # no beacon table: the venue knows its transmitters (the window would re-project it);
         # the reader's session of the window, from per-row values carried (live.window)
-        s = self.reader.session(win, rows, self.bounds, counts, header, Path(name),
-                                self.venue.frame)
+        s = self.reader.session(rows, win, counts, header, Path(name), self.venue.frame)
         s.meta.update(meta)
         s.meta["name"] = name
         off_w = (s.meta.get("source") or {}).get("clock", {}).get("offset_s")

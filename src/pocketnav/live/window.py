@@ -82,6 +82,13 @@ def _wifi_rows(fields: Any, t: list[float]) -> list[list[Any]]:
     return [nf, bssid, first]
 
 
+def window_rows(rows: dict[str, StreamRows], bounds: dict[str, tuple[int, int]],
+                tags: tuple[str, ...] | None = None) -> dict[str, _Rows]:
+    """The window's rows as the reader takes them (slices with their numbers), of ``tags``
+    (default: every type in the window)."""
+    return {t: rows[t].slice(*b) for t, b in bounds.items() if tags is None or t in tags}
+
+
 class WindowReader:
     """The venue window's session from carried per-row values (module docstring)."""
 
@@ -114,29 +121,31 @@ class WindowReader:
             pr.last = full.fields[n - 1]
         return pr
 
-    def session(self, win: dict[str, _Rows], rows: dict[str, StreamRows],
-                bounds: dict[str, tuple[int, int]], counts: dict[str, int],
-                header: dict[str, str], path: Path, frame: LocalFrame | None) -> Session:
-        """The window's session (``win``: the window's rows, ``bounds``: their row range in
-        ``rows``): :func:`session_from_rows`'s, for the venue step."""
+    def session(self, rows: dict[str, StreamRows], bounds: dict[str, tuple[int, int]],
+                counts: dict[str, int], header: dict[str, str], path: Path,
+                frame: LocalFrame | None) -> Session:
+        """The session of the window ``bounds`` (per type, its rows' range in ``rows``; a type
+        without rows in the window is not in it): :func:`session_from_rows`'s of those rows, for
+        the venue step."""
         try:
-            s = self._lean(win, rows, bounds, header, path, frame)
+            s = self._lean(rows, bounds, header, path, frame)
         except InputError:
             s = None
         if s is None:
             self.n_reader += 1
-            return session_from_rows(win, counts, header, path, frame, None)
+            return session_from_rows(window_rows(rows, bounds), counts, header, path, frame,
+                                     None)
         self.n_lean += 1
         return s
 
-    def _lean(self, win: dict[str, _Rows], rows: dict[str, StreamRows],
-              bounds: dict[str, tuple[int, int]], header: dict[str, str], path: Path,
-              frame: LocalFrame | None) -> Session | None:
+    def _lean(self, rows: dict[str, StreamRows], bounds: dict[str, tuple[int, int]],
+              header: dict[str, str], path: Path, frame: LocalFrame | None) -> Session | None:
+        win = window_rows(rows, bounds, ("POSI", "PRES", "AHRS"))  # read by the reader's own
         clock: dict[str, Any] = {}
         meta = new_meta(name=path.stem)
         imu = None
         acc_rows = rows.get("ACCE")
-        if "ACCE" in win and acc_rows is not None:  # _read_imu, without the gyro's values
+        if "ACCE" in bounds and acc_rows is not None:  # _read_imu, without the gyro's values
             a = acc_rows.numbers()
             if a is None:
                 return None
@@ -150,7 +159,7 @@ class WindowReader:
             clock["offset_s"] = offset_s
             acc = a[:, 2:5]
             g_rows = rows.get("GYRO")
-            if "GYRO" in win and g_rows is not None:
+            if "GYRO" in bounds and g_rows is not None:
                 g = g_rows.numbers()
                 if g is None:
                     return None
@@ -170,11 +179,11 @@ class WindowReader:
                 return None
             imu = ImuLog(ts + offset_s, acc, None, "phone")
         wifi = ble = None
-        if "WIFI" in win:
+        if "WIFI" in bounds:
             wifi = self._wifi(rows["WIFI"], *bounds["WIFI"])
             if wifi is None:
                 return None
-        if "BLE4" in win:
+        if "BLE4" in bounds:
             ble = self._ble(rows["BLE4"], *bounds["BLE4"])
             if ble is None:
                 return None
