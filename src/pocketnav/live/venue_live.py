@@ -393,12 +393,16 @@ class VenueIncremental:
         """The newest event's time, position, covariance, floor, the step lengths of the last
         ``speed_window_s`` over it, and the last step's heading plus the filter's bias."""
         assert self.start is not None
-        chunks = self.final + ([self.tail] if self.tail is not None else [])
-        chunks = [c for c in chunks if len(c["t_s"])]
         recent: list[dict[str, Any]] = []
-        for c in reversed(chunks):  # back to the first chunk that starts a window before the end
+        t_end = math.nan
+        back = itertools.chain([self.tail] if self.tail is not None else [], reversed(self.final))
+        for c in back:  # the non-empty chunks, from the newest back to the first that starts a
+            if not len(c["t_s"]):  # window before the end (not every chunk of the session)
+                continue
+            if not recent:
+                t_end = float(c["t_s"][-1])
             recent.insert(0, c)
-            if c["t_s"][0] <= float(chunks[-1]["t_s"][-1]) - speed_window_s:
+            if c["t_s"][0] <= t_end - speed_window_s:
                 break
         if not recent:
             t0, p0, f0 = self.start
