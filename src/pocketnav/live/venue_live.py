@@ -17,11 +17,13 @@ by a front-end whose non-causal parts all have a bounded reach:
 * the straight-walking flag of a step looks back two steps.
 
 :class:`VenueIncremental` therefore keeps, per line type, only the rows of the last
-:data:`MARGIN_S` seconds before the last final time (plus what came since), and reads them with
-the batch reader (:func:`pocketnav.readers.getsensordata.session_from_rows`) as a slice of the
+:data:`MARGIN_S` seconds before the last final time (plus what came since): a range of the
 tracker's stored rows (:class:`pocketnav.readers._getsensordata_stream.StreamRows`: every line
-was converted to numbers once, on arrival, and the slice carries them: nothing is parsed again),
-runs the step detector on the batch grid (the same grid points: start + i x the grid step, as
+was converted to numbers once, on arrival). The window's session is the batch reader's
+(:func:`pocketnav.readers.getsensordata.session_from_rows`) of those rows, built from per-row
+values carried from batch to batch (:class:`pocketnav.live.window.WindowReader`: each row looked
+at once; the reader itself reads any window that may hold a row it refuses). It then runs the
+step detector on the batch grid (the same grid points: start + i x the grid step, as
 ``numpy.arange`` makes them), and makes final every event older than :data:`LAG_S` before the
 newest record (``final_until``). Final events go through the venue EKF once, from the carried
 state and covariance (:func:`pocketnav.fusion.venue_ekf.run_venue_ekf`'s ``x0``/``P0``); the
