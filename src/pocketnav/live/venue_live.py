@@ -17,11 +17,13 @@ by a front-end whose non-causal parts all have a bounded reach:
 * the straight-walking flag of a step looks back two steps.
 
 :class:`VenueIncremental` therefore keeps, per line type, only the rows of the last
-:data:`MARGIN_S` seconds before the last final time (plus what came since), and reads them with
-the batch reader (:func:`pocketnav.readers.getsensordata.session_from_rows`) as a slice of the
+:data:`MARGIN_S` seconds before the last final time (plus what came since): a range of the
 tracker's stored rows (:class:`pocketnav.readers._getsensordata_stream.StreamRows`: every line
-was converted to numbers once, on arrival, and the slice carries them: nothing is parsed again),
-runs the step detector on the batch grid (the same grid points: start + i x the grid step, as
+was converted to numbers once, on arrival). The window's session is the batch reader's
+(:func:`pocketnav.readers.getsensordata.session_from_rows`) of those rows, built from per-row
+values carried from batch to batch (:class:`pocketnav.live.window.WindowReader`: each row looked
+at once; the reader itself reads any window that may hold a row it refuses). It then runs the
+step detector on the batch grid (the same grid points: start + i x the grid step, as
 ``numpy.arange`` makes them), and makes final every event older than :data:`LAG_S` before the
 newest record (``final_until``). Final events go through the venue EKF once, from the carried
 state and covariance (:func:`pocketnav.fusion.venue_ekf.run_venue_ekf`'s ``x0``/``P0``); the
@@ -53,9 +55,8 @@ from numpy.typing import NDArray
 from pocketnav.errors import InputError
 from pocketnav.fusion.venue_ekf import FIX, STEP, run_venue_ekf
 from pocketnav.imu.handheld import HANDHELD, grid_steps, yaw_at
-from pocketnav.readers._getsensordata_lines import _Rows
+from pocketnav.live.window import WindowReader
 from pocketnav.readers._getsensordata_stream import StreamRows
-from pocketnav.readers.getsensordata import session_from_rows
 from pocketnav.rss.fingerprint import epoch_rss
 from pocketnav.session import Session
 from pocketnav.venue.model import Venue
@@ -130,6 +131,7 @@ class VenueIncremental:
         self.margin_s = max([MARGIN_S, *stairs]
                             + [w + 2.0 for w in (self.windows or {}).values()])
         self.win: dict[str, int] = {}  # tag -> the index of the window's first row
+        self.reader = WindowReader()  # the window's session from carried per-row values
         self._off_keys: list[float] = []  # AppTs - SensorTs of the ACCE lines: the distinct
         self._off_counts: list[int] = []  # values, sorted, and a count each (both clocks tick in
         # ms: few distinct values, ~650 over 5 minutes, a few dozen new a batch)
@@ -156,11 +158,12 @@ class VenueIncremental:
 
     # ------------------------------------------------------------------------------ rows
     def _advance_rows(self, rows: dict[str, StreamRows], n_rows: dict[str, int],
-                      t_keep: float) -> dict[str, _Rows]:
+                      t_keep: float) -> dict[str, tuple[int, int]]:
         """The window's rows: per type, the released rows up to ``n_rows`` from the first one at
         or after ``t_keep`` (IMU rows by SensorTs + the offset; the window's start only moves
-        forward and keeps 2 IMU rows), as slices of the stored rows with their numbers."""
-        out: dict[str, _Rows] = {}
+        forward and keeps 2 IMU rows), as a range of the stored rows (first, end) per type
+        that has rows in it."""
+        out: dict[str, tuple[int, int]] = {}
         for tag, full in rows.items():
             n = n_rows.get(tag, 0)
             i0 = self.win.get(tag, 0)
@@ -171,7 +174,7 @@ class VenueIncremental:
                 i0 += drop
             self.win[tag] = i0
             if n > i0:
-                out[tag] = full.slice(i0, n)
+                out[tag] = (i0, n)
         return out
 
     def _running_offset(self, rows: dict[str, StreamRows], n: int) -> float | None:
@@ -211,8 +214,9 @@ class VenueIncremental:
         t_fin = t_hi - LAG_S
         t_keep = min(self.t_fin, t_fin, self.last_peak_t) - self.margin_s
         win = self._advance_rows(rows, n_rows, t_keep)
-        # no beacon table: the venue knows its transmitters (the window would re-project it)
-        s = session_from_rows(win, counts, header, Path(name), self.venue.frame, None)
+        # no beacon table: the venue knows its transmitters (the window would re-project it);
+        # the reader's session of the window, from per-row values carried (live.window)
+        s = self.reader.session(rows, win, counts, header, Path(name), self.venue.frame)
         s.meta.update(meta)
         s.meta["name"] = name
         off_w = (s.meta.get("source") or {}).get("clock", {}).get("offset_s")
@@ -391,12 +395,16 @@ class VenueIncremental:
         """The newest event's time, position, covariance, floor, the step lengths of the last
         ``speed_window_s`` over it, and the last step's heading plus the filter's bias."""
         assert self.start is not None
-        chunks = self.final + ([self.tail] if self.tail is not None else [])
-        chunks = [c for c in chunks if len(c["t_s"])]
         recent: list[dict[str, Any]] = []
-        for c in reversed(chunks):  # back to the first chunk that starts a window before the end
+        t_end = math.nan
+        back = itertools.chain([self.tail] if self.tail is not None else [], reversed(self.final))
+        for c in back:  # the non-empty chunks, from the newest back to the first that starts a
+            if not len(c["t_s"]):  # window before the end (not every chunk of the session)
+                continue
+            if not recent:
+                t_end = float(c["t_s"][-1])
             recent.insert(0, c)
-            if c["t_s"][0] <= float(chunks[-1]["t_s"][-1]) - speed_window_s:
+            if c["t_s"][0] <= t_end - speed_window_s:
                 break
         if not recent:
             t0, p0, f0 = self.start
