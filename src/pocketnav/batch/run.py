@@ -165,7 +165,9 @@ def run_batch(spec_path: str | Path | BatchSpec, out: str | Path, scheduler: str
     atomic_write_text(out / ".batch" / "spec.json", json.dumps(
         {"sha256": spec.sha256, "spec": spec.raw}, indent=1, default=str) + "\n")
     run_id = uuid.uuid4().hex
-    ctx, keys = _context(spec, out, run_id)
+    # each input hashed once: the task keys and batch.json's inputs name the same content
+    shas, msha = _inputs_sha(spec), _model_sha(spec)
+    ctx, keys = _context(spec, out, run_id, shas, msha)
     recs = list(spec.recordings)
     todo = [r for r in recs if not is_complete(out / r.name, keys[r.name])]
     bar = Progress(len(recs), enabled=progress)
@@ -200,8 +202,8 @@ def run_batch(spec_path: str | Path | BatchSpec, out: str | Path, scheduler: str
     doc = {"format": FORMAT_NAME, "version": __version__, "name": spec.name,
            "spec": {"file": spec.file, "sha256": spec.sha256, **spec.raw},
            "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
-           "inputs": {"recordings": [r.to_dict() for r in recs], "sha256": _inputs_sha(spec),
-                      "model_sha256": _model_sha(spec)},
+           "inputs": {"recordings": [r.to_dict() for r in recs], "sha256": shas,
+                      "model_sha256": msha},
            "config": {"scheduler": scheduler, "workers": workers, "retries": spec.retries,
                       "methods": list(spec.methods), "evaluation": spec.evaluation},
            "counts": counts, "kernels": kernels,
@@ -221,11 +223,11 @@ def _memory(samples: list[float]) -> dict[str, Any]:
             "last": samples[-1], "trace": [round(v, 1) for v in samples[::step]]}
 
 
-def _context(spec: BatchSpec, out: Path, run_id: str
+def _context(spec: BatchSpec, out: Path, run_id: str, shas: dict[str, str], msha: str | None
              ) -> tuple[dict[str, Any], dict[str, str]]:
     """What every task gets (kept small: it travels with each task), and the recordings' task
-    keys (:func:`pocketnav.batch.store.task_key`)."""
-    msha = _model_sha(spec)
+    keys (:func:`pocketnav.batch.store.task_key`) from the inputs' hashes (``shas``:
+    :func:`_inputs_sha`, ``msha``: :func:`_model_sha`)."""
     cal = spec.model.get("calibrate_on")
     ctx: dict[str, Any] = {
         "out": str(out), "run_id": run_id, "methods": list(spec.methods),
@@ -235,7 +237,6 @@ def _context(spec: BatchSpec, out: Path, run_id: str
         "model": spec.model.get("file") or (str(out / "model.json") if cal else None),
         "venue": spec.model.get("venue"),
     }
-    shas = _inputs_sha(spec)
     base = {k: ctx[k] for k in ("methods", "evaluation", "figures", "keep_sessions", "tune",
                                 "calibration_walk")}
     base["model"] = msha or (task_key({"calibrate_on": _cal_shas(cal)}) if cal else None)
