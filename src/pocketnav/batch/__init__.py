@@ -9,11 +9,38 @@
 - :mod:`pocketnav.batch.run`: :func:`run_batch`, the command.
 - :mod:`pocketnav.batch.profile`: each task's CPU time, the graph's critical path and the
   speed-up its list schedule allows (``Engine(profile=True)``).
+
+The names below are imported on first use (PEP 562): a worker unpickling a task of
+:mod:`pocketnav.batch.tasks` imports this package, and the spec's schema (which imports the
+simulator, SciPy included) is not what a logfile's task needs: ~0.9 s of CPU per worker process
+(``docs/batch.md``, "Per-task overhead").
 """
 
-from pocketnav.batch.engine import Engine, Failed, Progress, map_tasks
-from pocketnav.batch.run import format_summary, run_batch
-from pocketnav.batch.spec import BatchSpec, load_spec, parse_spec
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from pocketnav.batch.engine import Engine, Failed, Progress, map_tasks
+    from pocketnav.batch.run import format_summary, run_batch
+    from pocketnav.batch.spec import BatchSpec, load_spec, parse_spec
 
 __all__ = ["Engine", "Failed", "Progress", "map_tasks", "run_batch", "format_summary",
            "BatchSpec", "load_spec", "parse_spec"]
+
+_WHERE = {"Engine": "engine", "Failed": "engine", "Progress": "engine", "map_tasks": "engine",
+          "run_batch": "run", "format_summary": "run",
+          "BatchSpec": "spec", "load_spec": "spec", "parse_spec": "spec"}
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _WHERE:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"pocketnav.batch.{_WHERE[name]}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(list(globals()) + __all__)
