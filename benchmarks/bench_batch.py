@@ -218,14 +218,6 @@ def bench_graph() -> dict:
             "load_avg": [la, _load()]}
 
 
-def _worker_cpu() -> float:
-    """This process's CPU time (user + system, every thread), for ``client.run``."""
-    import psutil
-
-    c = psutil.Process().cpu_times()
-    return float(c.user + c.system)
-
-
 def _tree_cpu() -> float:
     """CPU time (user + system) of this process and every live process under it (the
     LocalCluster's nannies and workers)."""
@@ -257,16 +249,13 @@ def bench_cluster_start() -> dict:
             "target": "-", "met": True, "runs": runs, "load_avg": [la, _load()]}
 
 
-def bench_task_overhead() -> dict:
-    """Recordings as batch tasks on a warm 1-worker cluster against the same pipeline calls in
-    this process, in CPU seconds (what the machine's other load changes far less than the wall
-    time): the tasks' own CPU (``Engine(profile=True)``: the task body, with what the task adds:
-    reading the model, the atomic folder, rows.json and the manifest's hashes), and everything
-    the batch spent (the worker process's CPU, all its threads, and this process's: client and
-    scheduler), against the direct calls' CPU; and the task function itself
-    (:func:`pocketnav.batch.tasks.run_file`) called in this process, interleaved with the direct
-    calls (the body's own cost, without another process's caches or the machine's load
-    between processes); the wall times alongside."""
+def _overhead_runs(n_rec: int = 6, n_runs: int = 3) -> dict:
+    """One measurement of :func:`bench_task_overhead` with the ``pocketnav`` this process imports:
+    ``n_rec`` recordings, ``n_runs`` rounds of (the pipeline called directly, :func:`run_file`
+    called in this process, the batch on a warm 1-worker cluster), interleaved; every round's
+    CPU, its phase counters and its thread clocks (:mod:`batch_overhead`)."""
+    import batch_overhead as bo
+    import pocketnav
     from pocketnav.batch.tasks import run_file
     from pocketnav.fusion.methods import run_methods
     from pocketnav.model import load_model
@@ -281,7 +270,7 @@ def bench_task_overhead() -> dict:
             "[[2.0, 4.0], [12.0, 4.0]]",
             "[[2.0, 4.0], [28.0, 4.0], [28.0, 16.0], [2.0, 16.0], [2.0, 6.0], [26.0, 6.0]]"))
         recs = []
-        for s in range(6):
+        for s in range(n_rec):
             f = simulate(load_scenario(d / "long.toml"), d / f"s{s}", seed=s)["walk"]
             recs.append(shutil.move(f, d / "recs" / f"walk{s}"))
         paths = [str(p) for p in recs]
@@ -309,56 +298,123 @@ def bench_task_overhead() -> dict:
                "evaluation": "landmarks", "model": str(model_path)}
         (d / "inproc").mkdir()
 
-        def body(k: int) -> float:
+        def body(k: str) -> float:
             c0 = time.thread_time()
             for i, p in enumerate(paths):
                 r = run_file({"name": f"r{k}-{i}", "path": p, "key": "bench"}, ctx)
                 assert r["rows"][0]["status"] == "ok", r
             return time.thread_time() - c0
 
+        bo.install("task")
+        bo.install("client")
         direct()  # warm this process
-        body(9)
-        runs_direct, runs_body = [], []
-        for k in range(3):
-            runs_direct.append(direct())
-            runs_body.append(body(k))
+        body("warm")
+        bo.take()
+        runs, runs_direct, runs_body = [], [], []
         t0 = time.perf_counter()
         with Engine("local", workers=1, profile=True) as eng:
             t_start = time.perf_counter() - t0
             run_batch(spec(paths[:1]), d / "warm", engine=eng, progress=False)  # warm the worker
+            eng.client.run(bo.install, "task")
+            run_batch(spec(paths[:2]), d / "warm2", engine=eng, progress=False)
+            eng.client.run(bo.take)
             eng.profile()
-            runs = []
-            for k in range(3):
-                w0 = sum(eng.client.run(_worker_cpu).values())
+            bo.take()
+            malloc = list(eng.client.run(bo.environ, "MALLOC_TRIM_THRESHOLD_").values())[0]
+            for k in range(n_runs):
+                runs_direct.append(direct())
+                bo.take()  # only run_file's phases (direct may call the counted functions)
+                runs_body.append(body(str(k)))
+                body_phases = bo.take()
+                sp = spec(paths)
+                w0 = list(eng.client.run(bo.process_cpu).values())[0]
+                wt0 = list(eng.client.run(bo.thread_cpu).values())[0]
+                ct0 = bo.thread_cpu()
                 t1, c1 = time.perf_counter(), time.process_time()
-                run_batch(spec(paths), d / f"b{k}", engine=eng, progress=False)
+                run_batch(sp, d / f"b{k}", engine=eng, progress=False)
                 wall, here = time.perf_counter() - t1, time.process_time() - c1
-                work = sum(eng.client.run(_worker_cpu).values()) - w0
-                body = sum(t["cpu_s"] for t in eng.profile().values())
-                runs.append({"wall_s": wall, "task_cpu_s": body, "worker_cpu_s": work,
-                             "client_scheduler_cpu_s": here})
+                ct1 = bo.thread_cpu()
+                wt1 = list(eng.client.run(bo.thread_cpu).values())[0]
+                work = list(eng.client.run(bo.process_cpu).values())[0] - w0
+                body_cpu = sum(t["cpu_s"] for t in eng.profile().values())
+                runs.append({"wall_s": wall, "task_cpu_s": body_cpu, "worker_cpu_s": work,
+                             "client_scheduler_cpu_s": here,
+                             "worker_threads": bo.diff(wt0, wt1),
+                             "client_threads": bo.diff(ct0, ct1),
+                             "worker_phases": list(eng.client.run(bo.take).values())[0],
+                             "client_phases": bo.take(), "body_phases": body_phases})
     finally:
         shutil.rmtree(d, ignore_errors=True)
-    n = len(paths)
-    cpu_direct = min(c for _, c in runs_direct)
-    t_direct = min(w for w, _ in runs_direct)
-    task_cpu = min(r["task_cpu_s"] for r in runs)
-    all_cpu = min(r["worker_cpu_s"] + r["client_scheduler_cpu_s"] for r in runs)
-    t_batch = min(r["wall_s"] for r in runs)
-    ovh_body = min(runs_body) / cpu_direct - 1.0
-    ovh_task = task_cpu / cpu_direct - 1.0
-    ovh_all = all_cpu / cpu_direct - 1.0
-    return {"name": "batch: per-task overhead over the pipeline called directly (CPU)",
-            "ours_s": task_cpu / n, "baseline": "the same pipeline calls in-process (CPU)",
-            "baseline_s": cpu_direct / n, "target": "<= 5 % per task",
-            "met": ovh_all <= 0.05, "overhead_body_in_process_cpu_pct": 100 * ovh_body,
-            "overhead_task_cpu_pct": 100 * ovh_task,
+    return {"pocketnav": str(Path(pocketnav.__file__).parent), "n_tasks": n_rec,
+            "worker_MALLOC_TRIM_THRESHOLD_": malloc, "runs": runs, "direct": runs_direct,
+            "body": runs_body, "cluster_start_s": t_start, "load_avg": [la, _load()]}
+
+
+def _overhead_summary(r: dict) -> dict:
+    n = r["n_tasks"]
+    runs = r["runs"]
+    cpu_direct = min(c for _, c in r["direct"])
+    task_cpu = min(x["task_cpu_s"] for x in runs)
+    all_cpu = min(x["worker_cpu_s"] + x["client_scheduler_cpu_s"] for x in runs)
+    return {"direct_cpu_per_task_s": cpu_direct / n, "task_cpu_per_task_s": task_cpu / n,
+            "overhead_body_in_process_cpu_pct": 100 * (min(r["body"]) / cpu_direct - 1.0),
+            "overhead_task_cpu_pct": 100 * (task_cpu / cpu_direct - 1.0),
+            "overhead_all_cpu_pct": 100 * (all_cpu / cpu_direct - 1.0),
             "batch_cpu_per_task_s": (all_cpu - cpu_direct) / n,
-            "overhead_all_cpu_pct": 100 * ovh_all,
-            "overhead_wall_pct": 100 * (t_batch / t_direct - 1.0),
-            "runs_batch": runs, "runs_direct_wall_cpu_s": runs_direct,
-            "runs_body_in_process_cpu_s": runs_body,
-            "cluster_start_s": t_start, "n_tasks": n, "load_avg": [la, _load()]}
+            "overhead_wall_pct": 100 * (min(x["wall_s"] for x in runs)
+                                        / min(w for w, _ in r["direct"]) - 1.0)}
+
+
+def bench_task_overhead() -> dict:
+    """Recordings as batch tasks on a warm 1-worker cluster against the same pipeline calls in
+    this process, in CPU seconds (what the machine's other load changes far less than the wall
+    time), two ways: the tasks' own CPU (``Engine(profile=True)``: the task body, with what the
+    task adds: reading the model, the atomic folder, rows.json and the manifest's hashes), and
+    everything the batch spent (the worker process's CPU, all its threads, and this process's:
+    client and scheduler); and the task function itself (:func:`pocketnav.batch.tasks.run_file`)
+    called in this process, interleaved with the direct calls. With the per-phase table
+    (:mod:`batch_overhead`: ms of CPU per task by phase and by thread, the median of the runs;
+    printed on stderr and kept as ``phase_table``).
+
+    ``PN_BENCH_BATCH_BASE=SRC`` (the ``src`` folder of another checkout, e.g. ``/tmp/base32/src``)
+    runs the measurement in subprocesses, alternately with that package and with this one
+    (``PN_BENCH_BATCH_ROUNDS`` rounds, default 2), for the before / after in one run.
+    ``PN_BENCH_OVH_N`` recordings (default 6)."""
+    import batch_overhead as bo
+
+    n_rec = int(os.environ.get("PN_BENCH_OVH_N", "6"))
+    base = os.environ.get("PN_BENCH_BATCH_BASE")
+    if not base:
+        results = {"this": _overhead_runs(n_rec)}
+    else:
+        import pocketnav
+
+        own = str(Path(pocketnav.__file__).resolve().parent.parent)
+        results = {}
+        for _ in range(int(os.environ.get("PN_BENCH_BATCH_ROUNDS", "2"))):
+            for label, src in (("base", base), ("this", own)):
+                env = {**os.environ, "PYTHONPATH": src, "OMP_NUM_THREADS": "1"}
+                env.pop("PN_BENCH_BATCH_BASE")
+                env.pop("MALLOC_TRIM_THRESHOLD_", None)  # left by an older engine's nanny
+                out = subprocess.run([sys.executable, __file__, "--overhead-child", str(n_rec)],
+                                     env=env, capture_output=True, text=True, check=True).stdout
+                r = json.loads(out)
+                if label in results:
+                    for k in ("runs", "direct", "body"):
+                        results[label][k] += r[k]
+                    results[label]["load_avg"] += r["load_avg"]
+                else:
+                    results[label] = r
+    tab = bo.table(results, n_rec)
+    print(tab, file=sys.stderr, flush=True)
+    summ = {k: _overhead_summary(v) for k, v in results.items()}
+    me = summ["this"]
+    return {"name": "batch: per-task overhead over the pipeline called directly (CPU)",
+            "ours_s": me["task_cpu_per_task_s"],
+            "baseline": "the same pipeline calls in-process (CPU)",
+            "baseline_s": me["direct_cpu_per_task_s"], "target": "<= 5 % per task",
+            "met": me["overhead_all_cpu_pct"] <= 5.0, **me, "variants": summ,
+            "phase_table": tab, "n_tasks": n_rec, "runs": results}
 
 
 def bench_seed_overhead() -> dict:
@@ -535,6 +591,9 @@ BENCHMARKS = [bench_five_seeds, bench_graph, bench_cluster_start, bench_task_ove
               bench_engine_memory, bench_kill_resume]
 
 if __name__ == "__main__":
+    if sys.argv[1:2] == ["--overhead-child"]:  # bench_task_overhead with PN_BENCH_BATCH_BASE
+        print(json.dumps(_overhead_runs(int(sys.argv[2])), default=str), flush=True)
+        sys.exit(0)
     only = sys.argv[1:]
     for fn in BENCHMARKS:
         if not only or any(k in fn.__name__ for k in only):
