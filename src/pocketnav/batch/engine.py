@@ -26,7 +26,7 @@ from typing import Any
 from pocketnav.errors import ConfigError
 
 __all__ = ["Engine", "Failed", "Progress", "map_tasks", "kernel_cache_stats", "kernels_cached",
-           "rss_mb"]
+           "rss_mb", "DASK_CONFIG", "WORKER_ENVIRON"]
 
 KERNEL_MODULES = ("pocketnav.fusion._kernels", "pocketnav.fusion.venue_ekf",
                   "pocketnav.imu._kernels", "pocketnav.imu._ukf_kernels", "pocketnav.rss._gmm_map",
@@ -36,6 +36,38 @@ KERNEL_MODULES = ("pocketnav.fusion._kernels", "pocketnav.fusion.venue_ekf",
 LOG_LENGTH = 50
 """``distributed.admin.low-level-log-length`` of the engine's cluster and client: how many recent
 messages, transitions and events each keeps for debugging (dask's default: 1,000)."""
+
+DASK_CONFIG: dict[str, Any] = {
+    "distributed.admin.low-level-log-length": LOG_LENGTH,
+    "distributed.worker.daemon": False,
+    "distributed.admin.tick.limit": "30s",
+    "distributed.scheduler.work-stealing": True,
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "500ms",
+}
+"""The dask settings of the engine's cluster and client (with ``allowed-failures`` from
+``retries``). Besides :data:`LOG_LENGTH`: worker processes that are not daemons (a task may start
+processes of its own), a blocked event loop reported only past 30 s (a long grid search holds the
+GIL), work stealing on; and two of dask's periodic jobs, measured per task on short recordings
+(``docs/batch.md``, "Per-task overhead"): the workers' sampling profiler (every 10 ms it walks the
+running task's stack on the worker's event loop, for the dashboard's profile page, which the
+engine's LocalCluster does not serve: ``dashboard_address=None``) is off, and the event loops'
+tick (each server's check that its loop is not blocked, every 20 ms by default; it only feeds
+that warning and the dashboard) runs every 500 ms, as dask's own test clusters run it. The two
+together, chosen among the defaults, a 100 ms or 500 ms tick and a profiler every 100 ms or off
+(two rounds each, ``bench_task_overhead``): the lowest CPU outside the tasks in both rounds."""
+
+WORKER_ENVIRON = {"MALLOC_TRIM_THRESHOLD_": None}
+"""``distributed.nanny.pre-spawn-environ`` entries of the LocalCluster's workers. Dask's default
+sets ``MALLOC_TRIM_THRESHOLD_=65536`` so that a worker hands freed memory back to the system at
+once; setting it also switches off glibc's adaptive ``mmap`` threshold, so every array above
+128 kB a task makes is mapped and unmapped again and its pages faulted in afresh: on a short
+recording ~3,000 page faults and ~10 ms of system CPU per task, the same pipeline calls 10-20 %
+slower on the worker than in this process (``docs/batch.md``, "Per-task overhead"). ``None``
+leaves the variable unset (glibc's default, as in the process calling the pipeline directly); a
+value already in the environment is inherited as before. A batch's worker runs short tasks with
+no memory limit (``memory_limit=0``), so what the trim saves is not needed to pause or restart
+it."""
 
 
 @dataclass(frozen=True)
@@ -138,11 +170,10 @@ class Engine:
         # update-graph / compute-task message holds the task's arguments) and the scheduler its
         # last transitions and events; at dask's 1,000 each, a long batch's scheduler process grew
         # until the logs were full (docs/batch.md, "Scale")
-        self._cfg = dask.config.set({"distributed.admin.low-level-log-length": LOG_LENGTH,
+        self._cfg = dask.config.set({**DASK_CONFIG,
                                      "distributed.scheduler.allowed-failures": self.retries,
-                                     "distributed.worker.daemon": False,
-                                     "distributed.admin.tick.limit": "30s",
-                                     "distributed.scheduler.work-stealing": True})
+                                     **{f"distributed.nanny.pre-spawn-environ.{k}": v
+                                        for k, v in WORKER_ENVIRON.items()}})
         self._cfg.__enter__()
         try:
             if self.scheduler == "local":
