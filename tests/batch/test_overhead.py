@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -57,3 +58,82 @@ def test_a_worker_importing_the_tasks_does_not_import_the_simulator():
 
     with pytest.raises(AttributeError, match="no attribute 'nope'"):
         b.nope  # noqa: B018
+
+
+TINY = """
+[scenario]
+name = "tiny"
+seed = 1
+[floor]
+outline = [[0.0, 0.0], [30.0, 0.0], [30.0, 20.0], [0.0, 20.0]]
+[[anchors]]
+id = "a1"
+x_m = 5.0
+y_m = 10.0
+[[anchors]]
+id = "a2"
+x_m = 25.0
+y_m = 10.0
+[[anchors]]
+id = "a3"
+x_m = 15.0
+y_m = 3.0
+[[anchors]]
+id = "a4"
+x_m = 15.0
+y_m = 17.0
+[devices.phone.wifi]
+[[paths]]
+name = "calibration"
+role = "calibration"
+waypoints = [[2.0, 10.0], [20.0, 10.0], [20.0, 16.0]]
+[[paths]]
+name = "walk"
+waypoints = [[2.0, 4.0], [16.0, 4.0], [16.0, 12.0]]
+"""
+
+
+def _files(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*"))
+            if p.is_file()}
+
+
+def test_the_workers_kept_model_gives_the_bytes_of_a_freshly_read_one(tmp_path: Path):
+    """A recording tracked with the model a worker kept from earlier recordings is the recording
+    tracked with the file read afresh, byte for byte; a changed file is read again."""
+    import pocketnav.batch.tasks as t
+    from pocketnav.csvio import file_sha256
+    from pocketnav.model import save_model
+    from pocketnav.pipeline import calibrate_and_tune
+    from pocketnav.session import read_session
+    from pocketnav.sim import load_scenario, simulate
+
+    (tmp_path / "tiny.toml").write_text(TINY, encoding="utf-8")
+    scen = load_scenario(tmp_path / "tiny.toml")
+    a = simulate(scen, tmp_path / "a", seed=3)
+    b = simulate(scen, tmp_path / "b", seed=4)
+    model, _ = calibrate_and_tune([read_session(a["calibration"])], tune=False)
+    mpath = tmp_path / "model.json"
+    save_model(model, mpath)
+    out = tmp_path / "out"
+    ctx = {"out": str(out), "run_id": "t", "methods": ["imu", "wls-phone", "ekf-phone"],
+           "evaluation": "landmarks", "model": str(mpath), "model_sha256": file_sha256(mpath)}
+
+    def run(path: Path, name: str) -> dict:
+        r = t.run_file({"name": name, "path": str(path), "key": "k"}, ctx)
+        assert [row["status"] for row in r["rows"]] == ["ok"] * 3, r
+        return r
+
+    t._MODEL.clear()
+    run(a["walk"], "rec")
+    kept = next(iter(t._MODEL.values()))
+    (out / "rec").rename(out / "cold")
+    run(b["walk"], "other")
+    run(a["walk"], "rec")
+    assert list(t._MODEL.values()) == [kept]  # the same object: read once
+    assert _files(out / "rec") == _files(out / "cold")
+    save_model(model, mpath)  # the same content written again: a new modification time
+    ctx["model_sha256"] = file_sha256(mpath)
+    os.utime(mpath, ns=(1, 1))
+    run(a["walk"], "third")
+    assert len(t._MODEL) == 1 and next(iter(t._MODEL.values())) is not kept

@@ -236,6 +236,7 @@ def _context(spec: BatchSpec, out: Path, run_id: str, shas: dict[str, str], msha
         "calibration_walk": spec.model.get("calibration_walk", "calibration"),
         "model": spec.model.get("file") or (str(out / "model.json") if cal else None),
         "venue": spec.model.get("venue"),
+        "model_sha256": msha,  # the workers' cache of the parsed model (tasks.spec_model)
     }
     base = {k: ctx[k] for k in ("methods", "evaluation", "figures", "keep_sessions", "tune",
                                 "calibration_walk")}

@@ -24,6 +24,7 @@ killed task leaves nothing that passes as complete.
 from __future__ import annotations
 
 import json
+import os
 import pickle
 import shutil
 import traceback
@@ -36,7 +37,7 @@ from pocketnav.csvio import atomic_dir
 from pocketnav.errors import InputError, PocketnavError
 
 __all__ = ["run_file", "prepare_sim", "sim_walk", "tune_key", "tuned_model", "eval_walk", "finish_sim",
-           "error_row", "metric_rows"]
+           "error_row", "metric_rows", "spec_model"]
 
 STATS = ("rmse_m", "p90_m", "p75_m", "mean_m", "median_m", "ce95_m", "max_m", "n", "fix_share")
 VENUE_STATS = ("p75_m", "cep50_m", "cep95_m", "floor_hit")
@@ -105,14 +106,39 @@ def run_file(rec: dict[str, Any], ctx: dict[str, Any]) -> dict[str, Any]:
     return {"rows": rows}
 
 
+_MODEL: dict[tuple[str, int, int, str | None], Any] = {}
+"""This worker process's last model file read by :func:`spec_model`."""
+
+
+def spec_model(path: str, sha256: str | None) -> Any:
+    """The spec's model file, parsed once per worker process while it is the same file: keyed
+    by its path, size, modification time (ns) and the SHA-256 the client computed for the task
+    keys (``sha256``: a file put in its place with the same size and time, as ``rsync -t`` may,
+    is still read again). Only the last file is kept. The tracking code does not change the model
+    it is given (``tests/batch/test_overhead.py`` checks a recording tracked after others with
+    the kept model against the same recording with a freshly read one)."""
+    from pocketnav.model import load_model
+
+    try:
+        st = os.stat(path)
+    except OSError:
+        return load_model(path)  # its error (model file not found) for the error row
+    key = (str(path), st.st_size, st.st_mtime_ns, sha256)
+    model = _MODEL.get(key)
+    if model is None:
+        model = load_model(path)
+        _MODEL.clear()
+        _MODEL[key] = model
+    return model
+
+
 def _model_file(rec: dict[str, Any], ctx: dict[str, Any], tmp: Path) -> list[dict[str, Any]]:
     from pocketnav.fusion.methods import run_methods
-    from pocketnav.model import load_model
     from pocketnav.pipeline import resolve_fusion, write_tracks
     from pocketnav.readers import load_session
 
     s = load_session(Path(rec["path"]))
-    model = load_model(ctx["model"]) if ctx.get("model") else None
+    model = spec_model(ctx["model"], ctx.get("model_sha256")) if ctx.get("model") else None
     fusion = resolve_fusion(model)
     res = run_methods(s, model, list(ctx["methods"]), fusion)
     metrics = _evaluate(s, res)
