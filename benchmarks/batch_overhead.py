@@ -31,6 +31,7 @@ TASK_PHASES = [
     ("pocketnav.batch.tasks", "_model_file", "_model_file (all of the above from read)"),
 ]
 """``(module, function, label)`` of a logfile task's phases, in the order they run."""
+METHODS_LABEL = "methods (the pipeline)"
 
 CLIENT_PHASES = [
     ("pocketnav.batch.run", "load_spec", "read the spec"),
@@ -53,16 +54,22 @@ _LOCK = threading.Lock()
 
 
 def _wrap(fn: Callable[..., Any], label: str) -> Callable[..., Any]:
+    import resource
+
     def counted(*a: Any, **k: Any) -> Any:
+        r0 = resource.getrusage(resource.RUSAGE_THREAD)
         c0 = time.thread_time()
         try:
             return fn(*a, **k)
         finally:
             dt = time.thread_time() - c0
+            r1 = resource.getrusage(resource.RUSAGE_THREAD)
             with _LOCK:
-                v = _ACC.setdefault(label, [0.0, 0])
+                v = _ACC.setdefault(label, [0.0, 0, 0.0, 0.0])
                 v[0] += dt
                 v[1] += 1
+                v[2] += r1.ru_minflt - r0.ru_minflt  # page faults (minor) of the thread
+                v[3] += r1.ru_stime - r0.ru_stime  # its system CPU
 
     counted.__wrapped__ = fn  # type: ignore[attr-defined]
     counted._pn_counted = True  # type: ignore[attr-defined]
@@ -84,7 +91,8 @@ def install(which: str = "task") -> list[str]:
 
 
 def take() -> dict[str, list[float]]:
-    """The counters since the last call (CPU s, calls) by label, and reset them."""
+    """The counters since the last call (CPU s, calls, minor page faults, system CPU s) by label,
+    and reset them."""
     with _LOCK:
         out = {k: list(v) for k, v in _ACC.items()}
         _ACC.clear()
@@ -139,16 +147,17 @@ def table(runs: dict[str, dict[str, Any]], n: int) -> str:
     names = list(runs)
     rows: list[tuple[str, list[str]]] = []
 
-    def add(label: str, get: Callable[[dict[str, Any]], list[float] | None]) -> None:
+    def add(label: str, get: Callable[[dict[str, Any]], list[float] | None],
+            scale: float = 1000.0) -> None:
         cells = []
         for v in names:
             vals = get(runs[v])
-            cells.append("-" if not vals else f"{1000 * median(vals) / n:.1f}")
+            cells.append("-" if not vals else f"{scale * median(vals) / n:.1f}")
         rows.append((label, cells))
 
-    def phase(where: str, label: str) -> Callable[[dict[str, Any]], list[float] | None]:
+    def phase(where: str, label: str, i: int = 0) -> Callable[[dict[str, Any]], list[float] | None]:
         def get(r: dict[str, Any]) -> list[float] | None:
-            vals = [p[where].get(label, [0.0])[0] for p in r["runs"]]
+            vals = [(p[where].get(label) or [0.0] * 4)[i] for p in r["runs"]]
             return vals if any(vals) else None
         return get
 
@@ -167,6 +176,9 @@ def table(runs: dict[str, dict[str, Any]], n: int) -> str:
     for _, _, label in TASK_PHASES:
         add(f"  {label}", phase("worker_phases", label))
     add("  the task (Engine(profile=True) timed)", field("task_cpu_s"))
+    add("  methods: system CPU", phase("worker_phases", METHODS_LABEL, 3))
+    add("  methods: page faults per task (a count, not ms)",
+        phase("worker_phases", METHODS_LABEL, 2), 1.0)
     rows.append(("**worker, other threads**", [""] * len(names)))
     add("  event loop (heartbeats, comms, dask's profiler)", field("worker_threads", "main"))
     add("  worker process, all threads", field("worker_cpu_s"))
@@ -182,6 +194,9 @@ def table(runs: dict[str, dict[str, Any]], n: int) -> str:
     for _, _, label in TASK_PHASES:
         if label.startswith(("read the recording", "methods")):
             add(f"  run_file in this process: {label}", phase("body_phases", label))
+    add("  run_file in this process: methods: system CPU", phase("body_phases", METHODS_LABEL, 3))
+    add("  run_file in this process: methods: page faults per task (a count)",
+        phase("body_phases", METHODS_LABEL, 2), 1.0)
     w = max(len(r[0]) for r in rows)
     out = [f"| {'ms of CPU per task':<{w}} | " + " | ".join(names) + " |",
            f"|{'-' * (w + 2)}|" + "|".join("-" * (len(v) + 2) for v in names) + "|"]
