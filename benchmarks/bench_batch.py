@@ -365,6 +365,31 @@ def _overhead_summary(r: dict) -> dict:
                                         / min(w for w, _ in r["direct"]) - 1.0)}
 
 
+def _dask_variants(variants: dict[str, dict], n_rec: int) -> dict[str, dict]:
+    """:func:`_overhead_runs` with each ``{name: {dask key: value}}`` in place of the engine's own
+    settings (:data:`pocketnav.batch.engine.DASK_CONFIG`), ``PN_BENCH_BATCH_ROUNDS`` rounds
+    (default 2) of the variants in turn; the engine's settings restored after each."""
+    from pocketnav.batch import engine
+
+    results: dict[str, dict] = {}
+    for _ in range(int(os.environ.get("PN_BENCH_BATCH_ROUNDS", "2"))):
+        for name, cfg in variants.items():
+            saved = dict(engine.DASK_CONFIG)
+            engine.DASK_CONFIG.update(cfg)
+            try:
+                r = _overhead_runs(n_rec, 2)
+            finally:
+                engine.DASK_CONFIG.clear()
+                engine.DASK_CONFIG.update(saved)
+            r["dask"] = cfg
+            if name in results:
+                for k in ("runs", "direct", "body", "load_avg"):
+                    results[name][k] += r[k]
+            else:
+                results[name] = r
+    return results
+
+
 def bench_task_overhead() -> dict:
     """Recordings as batch tasks on a warm 1-worker cluster against the same pipeline calls in
     this process, in CPU seconds (what the machine's other load changes far less than the wall
@@ -379,12 +404,17 @@ def bench_task_overhead() -> dict:
     ``PN_BENCH_BATCH_BASE=SRC`` (the ``src`` folder of another checkout, e.g. ``/tmp/base32/src``)
     runs the measurement in subprocesses, alternately with that package and with this one
     (``PN_BENCH_BATCH_ROUNDS`` rounds, default 2), for the before / after in one run.
-    ``PN_BENCH_OVH_N`` recordings (default 6)."""
+    ``PN_BENCH_BATCH_DASK='{"NAME": {"distributed.KEY": VALUE, ...}, ...}'`` measures the engine
+    with each set of dask settings in place of its own (:func:`_dask_variants`; the first
+    variant's figures are the headline). ``PN_BENCH_OVH_N`` recordings (default 6)."""
     import batch_overhead as bo
 
     n_rec = int(os.environ.get("PN_BENCH_OVH_N", "6"))
     base = os.environ.get("PN_BENCH_BATCH_BASE")
-    if not base:
+    variants = os.environ.get("PN_BENCH_BATCH_DASK")
+    if variants:
+        results = _dask_variants(json.loads(variants), n_rec)
+    elif not base:
         results = {"this": _overhead_runs(n_rec)}
     else:
         import pocketnav
@@ -408,7 +438,7 @@ def bench_task_overhead() -> dict:
     tab = bo.table(results, n_rec)
     print(tab, file=sys.stderr, flush=True)
     summ = {k: _overhead_summary(v) for k, v in results.items()}
-    me = summ["this"]
+    me = summ.get("this") or next(iter(summ.values()))
     return {"name": "batch: per-task overhead over the pipeline called directly (CPU)",
             "ours_s": me["task_cpu_per_task_s"],
             "baseline": "the same pipeline calls in-process (CPU)",
