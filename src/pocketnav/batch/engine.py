@@ -46,9 +46,9 @@ DASK_CONFIG: dict[str, Any] = {
     "distributed.admin.tick.interval": "500ms",
 }
 """The dask settings of the engine's cluster and client (with ``allowed-failures`` from
-``retries``). Besides :data:`LOG_LENGTH`: worker processes that are not daemons (a task may start
-processes of its own), a blocked event loop reported only past 30 s (a long grid search holds the
-GIL), work stealing on; and two of dask's periodic jobs, measured per task on short recordings
+``retries``). Besides :data:`LOG_LENGTH` and the settings the engine had from its start (worker
+processes that are not daemons, dask's blocked-event-loop warning only past 30 s, work stealing
+on), two of dask's periodic jobs, measured per task on short recordings
 (``docs/batch.md``, "Per-task overhead"): the workers' sampling profiler (every 10 ms it walks the
 running task's stack on the worker's event loop, for the dashboard's profile page, which the
 engine's LocalCluster does not serve: ``dashboard_address=None``) is off, and the event loops'
@@ -62,7 +62,7 @@ WORKER_ENVIRON = {"MALLOC_TRIM_THRESHOLD_": None}
 sets ``MALLOC_TRIM_THRESHOLD_=65536`` so that a worker hands freed memory back to the system at
 once; setting it also switches off glibc's adaptive ``mmap`` threshold, so every array above
 128 kB a task makes is mapped and unmapped again and its pages faulted in afresh: on a short
-recording ~3,000 page faults and ~10 ms of system CPU per task, the same pipeline calls 10-20 %
+recording 2,400-2,800 page faults and ~10 ms of system CPU per task, the same pipeline calls 10-20 %
 slower on the worker than in this process (``docs/batch.md``, "Per-task overhead"). ``None``
 leaves the variable unset (glibc's default, as in the process calling the pipeline directly); a
 value already in the environment is inherited as before. A batch's worker runs short tasks with
