@@ -5,7 +5,9 @@
   byte-identical (``PN_BENCH_BATCH_KEEP=DIR`` keeps both outputs in ``DIR``);
 - ``batch_task_overhead``: recordings run as batch tasks on a warm 1-worker cluster against the
   same pipeline calls in this process (target <= 5 % per task; the cluster's start is a fixed cost
-  per batch, reported apart);
+  per batch, reported apart), with the per-phase table of :mod:`batch_overhead` (ms of CPU per
+  task by phase and thread) and, with ``PN_BENCH_BATCH_BASE``, another checkout's figures in the
+  same run;
 - ``batch_seed_overhead``: tuned simulated seeds, each split into its tasks, on a warm 1-worker
   cluster against the same steps called in this process (target <= 5 %);
 - ``batch_scale``: a spec of ``PN_BENCH_BATCH_N`` (default 1,000) short simulated recordings: the
