@@ -372,12 +372,191 @@ def seated_bound(data: Path) -> None:
               f"({o['count_error']:+.1%}) of {c['n_true_steps']}")
 
 
+HOLD_GRID_S = tuple(round(0.05 * k, 2) for k in range(0, 21))
+"""Candidate minimum durations of one contiguous seated still stretch, s (0 to 1 s)."""
+FALLBACKS = ("gait", "impact", "step phase")
+
+
+def _runs(mask: np.ndarray, t: np.ndarray) -> list[tuple[int, int, float]]:
+    """Contiguous runs of ``mask``: (first, last, duration = span + one median interval)."""
+    d = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    first, last = np.flatnonzero(d == 1), np.flatnonzero(d == -1) - 1
+    dt = float(np.median(np.diff(t)))
+    return [(int(a), int(b), float(t[b] - t[a] + dt)) for a, b in zip(first, last, strict=True)]
+
+
+def _hold_unit(imu: ImuLog, cfg: ImuConfig) -> dict:
+    """One log: the seated cue's still tilted samples in the final-sign walking frame, their
+    contiguous runs, and each sign cue's vote (+1 keeps the default's forward axis, -1 flips it)."""
+    from pocketnav.imu.placement import (
+        MAX_PLACEMENT_SAMPLES,
+        _pitch_from_acc,
+        motion_masks,
+        rotate_rows,
+    )
+
+    pl = estimate_placement(imu, cfg)
+    still, swinging = motion_masks(imu, cfg)
+    idx = np.flatnonzero(swinging)
+    idx = idx[:: int(np.ceil(idx.size / MAX_PLACEMENT_SAMPLES))]
+    z_t = -imu.acc_b_mps2[idx].mean(axis=0)
+    z_t /= np.linalg.norm(z_t)
+    y_t = pl.mat_tb[1]  # the default's final sign: th > 0 on a seated thigh means "keep"
+    th = _pitch_from_acc(rotate_rows(imu.acc_b_mps2, np.vstack([np.cross(y_t, z_t), y_t, z_t])))
+    sit = still & (np.abs(th) > np.radians(cfg.seated_pitch_deg))
+    r = pl.impact_log_ratio
+    gait = 1 if pl.skewness >= 0 else -1
+    impact = (1 if r > 0 else -1) if np.isfinite(r) and abs(r) >= cfg.impact_min_log_ratio else gait
+    # each seated stretch with the still stretch around it (any tilt: "a stillness sustained")
+    still_runs = _runs(still, imu.t_s)
+    starts = np.asarray([a for a, _, _ in still_runs], dtype=int)
+    runs = []
+    for a, b, d in _runs(sit, imu.t_s):
+        k = int(np.searchsorted(starts, a, side="right")) - 1
+        runs.append((a, b, d, still_runs[k][2]))
+    return {"cue": pl.sign_cue, "th": th, "sit": sit, "runs": runs, "t": imu.t_s,
+            "x_t": pl.mat_tb[0], "gait": gait, "impact": impact, "phase": pl.step_phase_deg}
+
+
+def _hold_vote(u: dict, hold_s: float, fallback: str, centre_deg: float, measure: int = 2,
+               min_cos: float = ImuConfig().step_phase_min_cos) -> int:
+    """The sign (+1 keep / -1 flip) with the rule "seated = the samples of the contiguous seated
+    still stretches that last at least ``hold_s``" (``measure`` 2: the tilted stretch itself, 3:
+    the still stretch around it) by their median pitch, else ``fallback`` (the step phase: the
+    gait cue when ``|cos(phase - centre)| < min_cos``)."""
+    held = [(r[0], r[1]) for r in u["runs"] if r[measure] >= hold_s - 1e-9]
+    if held:
+        k = np.concatenate([np.arange(a, b + 1) for a, b in held])
+        return 1 if np.median(u["th"][k]) > 0 else -1
+    c = np.cos(np.radians(u["phase"] - centre_deg))
+    if fallback == "step phase" and np.isfinite(c) and abs(c) >= min_cos:
+        return 1 if c > 0 else -1
+    return int(u["impact"] if fallback == "impact" else u["gait"])
+
+
+def seated_hold(data: Path) -> None:
+    """Issue 18: a seated posture must be held. Durations of the seated cue's contiguous still
+    stretches (in and outside the labelled SEATED segments of sp_sw_har, and on oxford), and the
+    leave-subject-out choice of a minimum duration and of the fallback cue."""
+    from pocketnav.imu.cv import plateau_leave_group_out
+
+    cfg = ImuConfig()
+    units: dict[str, dict] = {}
+    print("sp_sw_har: longest contiguous seated still stretch inside the labelled SEATED segments, s "
+          "(and the labelled SEATED segments' durations)")
+    for info in sp_sw_har.discover(data / "sp_sw_har"):
+        ex = sp_sw_har.load(info)
+        u = _hold_unit(ex.imu, cfg)
+        lab = ex.labels
+        in_seated = [r[2] for r in u["runs"] if lab[(r[0] + r[1]) // 2] == "SEATED"]
+        still_in = [r[3] for r in u["runs"] if lab[(r[0] + r[1]) // 2] == "SEATED"]
+        outside = [round(r[2], 2) for r in u["runs"] if lab[(r[0] + r[1]) // 2] != "SEATED"]
+        u.update(subject=info.subject, placement=info.placement, longest=max(in_seated, default=0.0),
+                 longest_still=max(still_in, default=0.0))
+        # the truth: the labelled SEATED still tilted samples' sign, else the same subject's
+        # seated-decided executions' forward axis (below)
+        k = u["sit"] & (lab == "SEATED")
+        u["truth"] = (1 if np.median(u["th"][k]) > 0 else -1) if k.any() else 0
+        units[info.execution_id] = u
+        segs = [round(b - a, 2) for lab_, a, b in ex.segments() if lab_ == "SEATED"]
+        print(f"  {info.execution_id} {info.placement:<9} {u['longest']:.2f} (still around it "
+              f"{u['longest_still']:.2f}; SEATED {segs}; "
+              f"stretches outside SEATED {outside})")
+    ref: dict[tuple[str, str], list[np.ndarray]] = defaultdict(list)
+    for u in units.values():
+        if u["cue"] == "seated" and u["truth"]:
+            ref[(u["subject"], u["placement"])].append(u["x_t"] * u["truth"])
+    for u in units.values():
+        if not u["truth"] and ref.get((u["subject"], u["placement"])):
+            u["truth"] = 1 if float(u["x_t"] @ np.mean(ref[(u["subject"], u["placement"])], axis=0)) > 0 else -1
+    lg = np.asarray([u["longest"] for u in units.values() if u["cue"] == "seated"])
+    print(f"seated-decided executions ({lg.size}): longest stretch in SEATED {lg.min():.2f} .. {lg.max():.2f} s, "
+          f"median {np.median(lg):.2f}; below 0.2 / 0.3 / 0.4 / 0.5 s: "
+          + " / ".join(str(int(np.sum(lg < x))) for x in (0.2, 0.3, 0.4, 0.5)))
+    ids = [e for e, u in units.items() if u["truth"]]
+    groups = [units[e]["subject"] for e in ids]
+    # the step phase's centre per held-out subject (as --accel-only), from the truth signs
+    def centre(keep: list[str]) -> float:
+        z = [np.exp(1j * np.radians(units[e]["phase"] + (0 if units[e]["truth"] > 0 else 180)))
+             for e in keep if np.isfinite(units[e]["phase"])]
+        return float(np.degrees(np.angle(np.mean(z))))
+    folds = {g: centre([e for e, gg in zip(ids, groups, strict=True) if gg != g]) for g in set(groups)}
+    # the step phase's margin: with the seated cue off (every execution signed by the fallback)
+    margins = tuple(round(0.05 * k, 2) for k in range(0, 20))
+    sc_m = np.asarray([[1.0 if _hold_vote(units[e], np.inf, "step phase", folds[units[e]["subject"]],
+                                          min_cos=mc) == units[e]["truth"] else -1.0 for mc in margins]
+                       for e in ids])
+    print("\nstep-phase cue without the seated posture, the gait cue below the margin |cos(phase - "
+          f"centre)| (held-out centre): sign right of {len(ids)} per margin "
+          + ", ".join(f"{mc:g}" for mc in margins))
+    print("  " + " ".join(str(int(c)) for c in (sc_m > 0).sum(axis=0)))
+    ch = plateau_leave_group_out(sc_m, groups)
+    per_g = {g: ch[groups.index(g)] for g in sorted(set(groups))}
+    held = sum(int(np.sum(sc_m[np.asarray(groups) == g, j] > 0)) for g, j in per_g.items())
+    tot = sc_m.sum(axis=0)
+    best = np.flatnonzero(tot == tot.max())
+    print("  leave-subject-out (plateau_leave_group_out): " + ", ".join(f"{g} {margins[j]:g}" for g, j in per_g.items())
+          + f"; held out {held}/{len(ids)} right; all-data choice {margins[int(best[(best.size - 1) // 2])]:g} "
+          f"(ImuConfig.step_phase_min_cos = {cfg.step_phase_min_cos:g}); the gait cue alone: "
+          f"{int(np.sum([_hold_vote(units[e], np.inf, 'gait', 0.0) == units[e]['truth'] for e in ids]))}/{len(ids)}")
+    names = {2: "the seated stretch itself", 3: "the still stretch around it"}
+    all_data: dict[int, float] = {}
+    for m, name in names.items():
+        score = {f: np.asarray([[float(_hold_vote(units[e], h, f, folds[units[e]["subject"]], m)
+                                       == units[e]["truth"]) for h in HOLD_GRID_S] for e in ids])
+                 for f in FALLBACKS}
+        print(f"\nminimum duration of {name}: sign right (of {len(ids)} executions with a reference) "
+              "per grid point " + ", ".join(f"{h:g}" for h in HOLD_GRID_S) + " s")
+        for f in FALLBACKS:
+            print(f"  fallback {f:<10} " + " ".join(f"{int(c)}" for c in score[f].sum(axis=0)))
+        print("  leave-subject-out: the fallback and then the minimum (plateau_leave_group_out) "
+              "chosen on the other subjects, the held-out subject's signs at that choice")
+        n_right = 0
+        for g in sorted(set(groups)):
+            train = np.asarray(groups) != g
+            f = max(FALLBACKS, key=lambda f: (score[f][train].sum(axis=0).max(), -FALLBACKS.index(f)))
+            j = plateau_leave_group_out(score[f], groups)[groups.index(g)]
+            right = int(score[f][~train, j].sum())
+            n_right += right
+            print(f"    {g}: fallback {f}, minimum {HOLD_GRID_S[j]:g} s: {right}/{int((~train).sum())} right")
+        f = max(FALLBACKS, key=lambda f: (score[f].sum(axis=0).max(), -FALLBACKS.index(f)))
+        tot = score[f].sum(axis=0)
+        best = np.flatnonzero(tot == tot.max())
+        all_data[m] = HOLD_GRID_S[int(best[(best.size - 1) // 2])]
+        print(f"    held out: {n_right}/{len(ids)} right; all-data choice: fallback {f}, "
+              f"minimum {all_data[m]:g} s")
+    print("\noxford_steps: contiguous seated still stretches (start s after the log's start, duration s)")
+    ox: dict[str, dict] = {}
+    for wi in oxford_steps.discover(data / "oxford_steps"):
+        walk = oxford_steps.load(wi)
+        u = _hold_unit(walk.imu, cfg)
+        t0, st = u["t"][0], walk.truth_step_t_s
+        stretches = ", ".join(f"{u['t'][r[0]] - t0:.2f} s: {r[2]:.3f} s (still {r[3]:.3f} s)"
+                              for r in u["runs"]) or "none"
+        print(f"  {wi.walk_id:<50} steps {st[0] - t0:.1f}-{st[-1] - t0:.1f} s; sign by {u['cue']}; {stretches}")
+        ox[wi.walk_id] = u
+    for m, name in names.items():
+        print(f"oxford_steps with the all-data minimum of {name} ({all_data[m]:g} s): seated reference kept on "
+              + ", ".join(w.split("/")[-1] for w, u in ox.items() if any(r[m] >= all_data[m] for r in u["runs"])))
+        print(f"  leave-walk-out, every stretch outside the foot-switch walk is handling: the minimum that "
+              f"rejects the OTHER walks' stretches, and the sp_sw_har seated postures ({lg.size}) it keeps")
+        for w in ox:
+            mx = max((r[m] for v, u in ox.items() if v != w for r in u["runs"]), default=0.0)
+            keep = sum(u["cue"] == "seated" and any(r[m] > mx for r in u["runs"]) for u in units.values())
+            own = any(r[m] > mx for r in ox[w]["runs"])
+            print(f"    {w.split('/')[-1]:<40} > {mx:.3f} s: own stretch kept {own}; sp_sw_har kept {keep}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", type=Path, default=(REPO / ".." / "shared" / "data").resolve())
     ap.add_argument("--accel-only", action="store_true")
     ap.add_argument("--seated-bound", action="store_true")
+    ap.add_argument("--seated-hold", action="store_true")
     args = ap.parse_args()
+    if args.seated_hold:
+        seated_hold(args.data)
+        return
     if args.accel_only:
         accel_only(args.data)
         return

@@ -139,7 +139,7 @@ def test_placement_axes_and_sign_in_every_pocket(name: str, gyro: bool) -> None:
     rng = np.random.default_rng(1)
     c_tb = PLACEMENTS[name] @ _rot("x", 0.1) @ _rot("z", -0.15)  # plus a tilt in the pocket
     imu, _ = synth_walk(c_tb, rng, gyro=gyro)
-    pl = estimate_placement(imu)
+    pl = estimate_placement(imu, ImuConfig(sign_cue="gait"))
     # rows of mat_tb are the thigh axes in the body frame; the truth is C_tb's rows
     assert _angle_deg(pl.mat_tb[2], c_tb[2]) < 8.0  # long axis (walking mean gravity)
     assert _angle_deg(pl.mat_tb[1], c_tb[1]) < 5.0  # swing axis AND its sign
@@ -147,6 +147,22 @@ def test_placement_axes_and_sign_in_every_pocket(name: str, gyro: bool) -> None:
     assert np.isclose(np.linalg.det(pl.mat_tb), 1.0)
     assert pl.sign_cue == "gait" and pl.skewness > 0
     assert pl.source == ("gyro" if gyro else "accel")
+
+
+@pytest.mark.parametrize("name", sorted(PLACEMENTS))
+@pytest.mark.parametrize("gyro", [True, False])
+def test_default_step_phase_cue_finds_the_sign_in_every_pocket(name: str, gyro: bool) -> None:
+    """The default fallback without a seated posture (``sign_cue="step_phase"``, issue 18): the
+    phase of f_x against f_z at the step frequency, with or without a gyroscope."""
+    rng = np.random.default_rng(1)
+    c_tb = PLACEMENTS[name] @ _rot("x", 0.1) @ _rot("z", -0.15)
+    imu, _ = synth_walk(c_tb, rng, gyro=gyro)
+    pl = estimate_placement(imu)
+    assert pl.sign_cue == "step_phase" and pl.step_phase_sign_agrees is None
+    assert _angle_deg(pl.mat_tb[1], c_tb[1]) < 5.0 and _angle_deg(pl.mat_tb[0], c_tb[0]) < 8.0
+    # the same sign as the gait cue here; with the whole margin (|cos| >= 1) the gait cue decides
+    gait = estimate_placement(imu, ImuConfig(step_phase_min_cos=1.0))
+    assert gait.sign_cue == "gait" and np.allclose(gait.mat_tb, pl.mat_tb)
 
 
 @pytest.mark.parametrize("seed", [2, 3, 4])

@@ -26,7 +26,7 @@ def test_impact_cue_finds_the_sign_where_the_gait_cue_is_fooled(name: str) -> No
     rng = np.random.default_rng(11)
     c_tb = PLACEMENTS[name] @ _rot("x", 0.1) @ _rot("z", -0.15)
     imu, _ = synth_walk(c_tb, rng, swing_fraction=0.6, impact_mps2=6.0)
-    gait = estimate_placement(imu)
+    gait = estimate_placement(imu, ImuConfig(sign_cue="gait"))
     assert gait.sign_cue == "gait" and _angle_deg(gait.mat_tb[1], c_tb[1]) > 170.0
     pl = estimate_placement(imu, IMPACT)
     assert pl.sign_cue == "impact" and pl.impact_log_ratio > IMPACT.impact_min_log_ratio

@@ -102,14 +102,14 @@ StepModel.DEFAULT = StepModel.from_reference_gaits(
 HEADING_SOURCES = ("ukf", "tilt")
 """Where the PDR heading comes from (see :attr:`ImuConfig.heading_source`)."""
 
-SIGN_CUES = ("gait", "impact")
+SIGN_CUES = ("gait", "impact", "step_phase")
 """Which cue fixes the pitch sign when the log has no seated posture (see :attr:`ImuConfig.sign_cue`)."""
 
 LEVER_ARM_AUTO = "auto"
 """The value of :attr:`ImuConfig.lever_arm_m` that estimates the lever arm from each log."""
 
 STRING_FIELDS = ("heading_source", "sign_cue")
-NONNEGATIVE_FIELDS = ("lever_arm_m", "swing_rel_amplitude", "stride_gap_fill_rel")
+NONNEGATIVE_FIELDS = ("lever_arm_m", "swing_rel_amplitude", "stride_gap_fill_rel", "step_phase_min_cos")
 CORRELATION_FIELDS = ("step_harmonic_min_corr",)
 """Fields that are correlations: any value in [-1, 1]."""
 
@@ -180,13 +180,20 @@ class ImuConfig(ConfigDict):
     sign_cue : str
         Which cue fixes the sign of the pitch (forward vs backward) when the log has no still
         seated posture (the seated posture always wins when present,
-        :mod:`pocketnav.imu.placement`): ``"gait"`` (default): the skewness of the pitch rate (fast
+        :mod:`pocketnav.imu.placement`): ``"gait"``: the skewness of the pitch rate (fast
         forward swing, slow stance); ``"impact"``: the instrumented foot's heel-strike impact, which
         comes just after a pitch *maximum* (the leg has swung forward and lands), while the other
         foot lands near the pitch minimum and reaches the pocket attenuated; the cue compares the
         high-pass energy of the specific-force norm just after the maxima with that just after the
         minima, and falls back to ``"gait"`` when the log's rate cannot carry the band or the
-        energy ratio is within ``impact_min_log_ratio`` of 1.
+        energy ratio is within ``impact_min_log_ratio`` of 1; ``"step_phase"``: the phase of the
+        forward specific force against the one along the thigh at the step frequency
+        (:func:`pocketnav.imu.placement.step_phase_deg`, right within 90 deg of
+        ``STEP_PHASE_CENTRE_DEG``), ``"gait"`` when it cannot be measured or is within
+        ``step_phase_min_cos`` of the 90 deg boundary. ``"step_phase"`` is the default (issue 18):
+        chosen over the other two in every leave-subject-out fold on ``sp_sw_har`` with the
+        seated cue off (94/95 executions right against 73/95 for the gait cue;
+        ``scripts/imu_sign_cues.py --seated-hold``, docs/imu.md).
     impact_highpass_hz : float
         High-pass cut-off of the specific-force norm for the impact cue, Hz (above the gait
         harmonics, below the heel-strike transient's ~10-30 Hz).
@@ -199,6 +206,10 @@ class ImuConfig(ConfigDict):
         The impact energy is summed over this long after each pitch extremum, s.
     impact_min_log_ratio : float
         ``|ln(E_after_max / E_after_min)|`` below this leaves the sign to the gait cue.
+    step_phase_min_cos : float
+        ``|cos(step phase - STEP_PHASE_CENTRE_DEG)|`` below this (a phase near 90 deg from the
+        centre, where the two signs are alike) leaves the sign to the gait cue, in [0, 1]
+        (leave-subject-out choice on ``sp_sw_har``, ``scripts/imu_sign_cues.py --seated-hold``).
     lever_arm_m : float or "auto"
         Distance from the hip joint to the phone along the thigh, m (0 disables the compensation),
         or ``"auto"``: the phone's position ``r`` relative to the hip (along the thigh AND
@@ -260,11 +271,12 @@ class ImuConfig(ConfigDict):
     standing_min_s: float = 1.0
     stop_after_s: float = 1.5
     heading_source: str = "ukf"
-    sign_cue: str = "gait"
+    sign_cue: str = "step_phase"
     impact_highpass_hz: float = 8.0
     impact_min_rise_deg: float = 5.0
     impact_window_s: float = 0.25
     impact_min_log_ratio: float = 0.1
+    step_phase_min_cos: float = 0.45
     lever_arm_m: float | str = LEVER_ARM_AUTO
     lever_arm_lowpass_hz: float = 15.0
     lever_arm_fit_lowpass_hz: float = 15.0
@@ -301,6 +313,9 @@ class ImuConfig(ConfigDict):
                     what += f" number or {LEVER_ARM_AUTO!r}, got {v!r}"
                     raise ConfigError(f"ImuConfig.{f.name}: expected {what}")
                 raise ConfigError(f"ImuConfig.{f.name}: expected {what} number, got {v!r}")
+        if self.step_phase_min_cos > 1.0:
+            raise ConfigError(f"ImuConfig.step_phase_min_cos: expected a number in [0, 1], "
+                              f"got {self.step_phase_min_cos!r}")
         if self.min_cycle_s >= self.max_cycle_s:
             raise ConfigError("ImuConfig: min_cycle_s must be below max_cycle_s")
         if self.cadence_min_steps_per_s >= self.cadence_max_steps_per_s:

@@ -19,7 +19,8 @@ z down along the thigh. Three physical cues fix it (and a fourth the pitch zero)
    (hip extension during stance, ~60 %) is slow (Perry & Burnfield, *Gait Analysis*, 2010; Winter,
    *Biomechanics of Human Movement*, 2009). So the pitch rate ``d theta / dt`` has a large positive
    peak and a shallow negative lobe: its **skewness is positive** when the sign is right. We choose
-   the sign of ``y_t`` that makes the skewness of the pitch rate over the swinging samples positive.
+   the sign of ``y_t`` that makes the skewness of the pitch rate over the swinging samples positive
+   (``ImuConfig.sign_cue = "gait"``, and the fallback of the other cues).
    ``|skewness|`` is reported as the confidence of the choice. When the log also holds a seated
    posture (still samples whose gravity direction is more than ``seated_pitch_deg`` from the
    walking one, about the swing axis), that cue wins: a seated thigh points forward, so its pitch
@@ -41,7 +42,9 @@ z down along the thigh. Three physical cues fix it (and a fourth the pitch zero)
    ``sp_sw_har`` the impact cue agrees with the seated posture more often than the gait cue in
    the back pockets (docs/imu.md has the table and the command).
 
-   **Step-phase cue** (measured only, :func:`step_phase_deg`; no ``sign_cue`` selects it yet):
+   **Step-phase cue** (:func:`step_phase_deg`, ``ImuConfig.sign_cue = "step_phase"``, the default
+   when the log has no seated posture; the gait cue decides when the phase cannot be measured or
+   ``|cos(phase - centre)| < ImuConfig.step_phase_min_cos``):
    at each heel strike the forward specific force ``f_x`` and the one along the thigh ``f_z``
    oscillate at the step frequency with a fixed phase between them; flipping the forward axis
    flips ``f_x`` and so turns that phase by 180 deg. It uses neither the pitch nor its extrema,
@@ -88,7 +91,8 @@ class Placement:
     source : str
         ``"gyro"`` (swing axis from the turn rate) or ``"accel"`` (from the gravity direction).
     sign_cue : str
-        Which cue chose the forward direction: ``"seated"``, ``"impact"`` or ``"gait"``.
+        Which cue chose the forward direction: ``"seated"``, ``"impact"``, ``"step_phase"`` or
+        ``"gait"``.
     gait_sign_agrees : bool or None
         When the seated cue decided: whether the gait cue alone would have chosen the same.
     impact_log_ratio : float
@@ -299,6 +303,12 @@ def estimate_placement(
     elif config.sign_cue == "impact" and impact_ok and abs(impact_r) >= config.impact_min_log_ratio:
         forward = bool(impact_r > 0)
         cue = "impact"
+    elif config.sign_cue == "step_phase":
+        # for +x_t: keep it when the phase is within 90 deg of the centre, unless near the boundary
+        c = np.cos(np.radians(step_phase_deg(imu, mat, ~still) - STEP_PHASE_CENTRE_DEG))
+        if np.isfinite(c) and abs(c) >= config.step_phase_min_cos:
+            forward = bool(c > 0)
+            cue = "step_phase"
     if not forward:
         # 180 deg about z_t: x and y flip, z stays (keeps det = +1).
         mat = np.vstack([-x_t, -y_t, z_t])
