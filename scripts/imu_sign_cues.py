@@ -63,11 +63,13 @@ def sp_agreement(root: Path) -> None:
         pl = estimate_placement(imu, ImuConfig())
         if pl.sign_cue != "seated":
             x_imp = estimate_placement(imu, ImuConfig(sign_cue="impact")).mat_tb[0]
-            # the step phase's choice: keep the gait-chosen axis when within 90 deg of the centre
-            keep = np.cos(np.radians(pl.step_phase_deg - STEP_PHASE_CENTRE_DEG)) > 0
-            undecided.append((info.execution_id, info.subject, info.placement, pl.skewness,
-                              pl.impact_log_ratio, pl.mat_tb[0], x_imp,
-                              pl.mat_tb[0] * (1.0 if keep else -1.0)))
+            p_g = estimate_placement(imu, ImuConfig(sign_cue="gait"))
+            # the step phase's choice without a margin: keep the gait-chosen axis when within 90
+            # deg of the centre; the default (sign_cue="step_phase") leaves |cos| < margin to gait
+            keep = np.cos(np.radians(p_g.step_phase_deg - STEP_PHASE_CENTRE_DEG)) > 0
+            undecided.append((info.execution_id, info.subject, info.placement, p_g.skewness,
+                              p_g.impact_log_ratio, p_g.mat_tb[0], x_imp,
+                              p_g.mat_tb[0] * (1.0 if keep else -1.0), pl.mat_tb[0], pl.sign_cue))
             continue
         ref[(info.subject, info.placement)].append(pl.mat_tb[0])
         a = agg[info.placement]
@@ -89,23 +91,25 @@ def sp_agreement(root: Path) -> None:
             print(f"{p:<10} {n:>9} {g:>12} {i:>14} {u:>20} {e:>25} {sp:>18}")
     print("\nexecutions without a still seated posture: skewness and impact log ratio for the "
           "gait-chosen sign (> 0: the cue says 'forward'); x_t . reference x_t (mean over the same "
-          "subject's seated-decided executions in the same placement) with sign_cue 'gait' / 'impact'")
-    n_ok = {"gait": 0, "impact": 0, "step phase": 0}
+          "subject's seated-decided executions in the same placement) with sign_cue 'gait' / 'impact' / "
+          "the step phase without a margin / the default")
+    n_ok = {"gait": 0, "impact": 0, "step phase": 0, "default (step phase, margin)": 0}
     n_ref = 0
-    for eid, subj, p, sk, r, x_g, x_i, x_s in undecided:
+    for eid, subj, p, sk, r, x_g, x_i, x_s, x_d, cue_d in undecided:
         xs = ref.get((subj, p))
         if not xs:
             print(f"  {eid} {p:<10} skew {sk:+.2f}  impact {r:+.2f}  (no reference)")
             continue
         m = np.mean(xs, axis=0)
         m /= np.linalg.norm(m)
-        dg, di, ds = float(x_g @ m), float(x_i @ m), float(x_s @ m)
+        dg, di, ds, dd = float(x_g @ m), float(x_i @ m), float(x_s @ m), float(x_d @ m)
         n_ref += 1
         n_ok["gait"] += dg > 0
         n_ok["impact"] += di > 0
         n_ok["step phase"] += ds > 0
+        n_ok["default (step phase, margin)"] += dd > 0
         print(f"  {eid} {p:<10} skew {sk:+.2f}  impact {r:+.2f}  gait {dg:+.2f}  impact {di:+.2f}  "
-              f"step phase {ds:+.2f}")
+              f"step phase {ds:+.2f}  default {dd:+.2f} (by {cue_d})")
     print("  same sign as the reference: " + ", ".join(f"{k} {v}/{n_ref}" for k, v in n_ok.items()))
 
 
@@ -509,6 +513,12 @@ def seated_hold(data: Path) -> None:
               "per grid point " + ", ".join(f"{h:g}" for h in HOLD_GRID_S) + " s")
         for f in FALLBACKS:
             print(f"  fallback {f:<10} " + " ".join(f"{int(c)}" for c in score[f].sum(axis=0)))
+        for f in FALLBACKS:  # each fallback on its own: the held-out minimum per subject
+            ch_f = plateau_leave_group_out(score[f], groups)
+            by_g = {g: HOLD_GRID_S[ch_f[groups.index(g)]] for g in sorted(set(groups))}
+            n_f = sum(int(score[f][i, ch_f[i]]) for i in range(len(ids)))
+            print(f"  fallback {f} alone, leave-subject-out minimum: "
+                  + ", ".join(f"{g} {h:g}" for g, h in by_g.items()) + f"; held out {n_f}/{len(ids)} right")
         print("  leave-subject-out: the fallback and then the minimum (plateau_leave_group_out) "
               "chosen on the other subjects, the held-out subject's signs at that choice")
         n_right = 0
@@ -523,8 +533,10 @@ def seated_hold(data: Path) -> None:
         tot = score[f].sum(axis=0)
         best = np.flatnonzero(tot == tot.max())
         all_data[m] = HOLD_GRID_S[int(best[(best.size - 1) // 2])]
+        wrong = [e for e, v in zip(ids, score[f][:, HOLD_GRID_S.index(all_data[m])], strict=True) if v <= 0]
         print(f"    held out: {n_right}/{len(ids)} right; all-data choice: fallback {f}, "
-              f"minimum {all_data[m]:g} s")
+              f"minimum {all_data[m]:g} s (the centre of the best plateau, "
+              f"{HOLD_GRID_S[int(best[0])]:g}-{HOLD_GRID_S[int(best[-1])]:g} s); wrong there: {wrong}")
     print("\noxford_steps: contiguous seated still stretches (start s after the log's start, duration s)")
     ox: dict[str, dict] = {}
     for wi in oxford_steps.discover(data / "oxford_steps"):
@@ -545,6 +557,27 @@ def seated_hold(data: Path) -> None:
             keep = sum(u["cue"] == "seated" and any(r[m] > mx for r in u["runs"]) for u in units.values())
             own = any(r[m] > mx for r in ox[w]["runs"])
             print(f"    {w.split('/')[-1]:<40} > {mx:.3f} s: own stretch kept {own}; sp_sw_har kept {keep}")
+    # the held-posture rule on oxford, measured through seated_min_s (a total): on these walks it
+    # keeps exactly the walks whose longest stretch reaches the minimum (checked here)
+    h = all_data[2]
+    same = all((max((r[2] for r in u["runs"]), default=0.0) >= h) == (sum(r[2] for r in u["runs"]) >= h)
+               for u in ox.values())
+    cfg_h = dataclasses.replace(cfg, seated_min_s=h)
+    print(f"\noxford_steps with seated_min_s = {h:g} s (the same walks keep a seated reference as with "
+          f"the contiguous rule: {same}); steps, error, leave-walk-out error, sign cue, impact cue "
+          "agrees with the seated posture, before -> after")
+    before = oxford_steps.validate(data / "oxford_steps", cfg)["units"]
+    after = oxford_steps.validate(data / "oxford_steps", cfg_h)["units"]
+    for wi in oxford_steps.discover(data / "oxford_steps"):
+        imu = oxford_steps.load(wi).imu
+        cells = []
+        for c, res in ((cfg, before), (cfg_h, after)):
+            pl = estimate_placement(imu, c)
+            u = res[wi.walk_id]
+            cells.append(f"{u['n_steps']}/{u['n_true_steps']} {u['count_error']:+.2%} "
+                         f"(lwo {u['leave_walk_out']['count_error']:+.2%}) {pl.sign_cue} "
+                         f"{pl.impact_sign_agrees}")
+        print(f"  {wi.walk_id.split('/')[-1]:<36} " + " -> ".join(cells))
 
 
 def main() -> None:

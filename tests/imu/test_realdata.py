@@ -86,11 +86,10 @@ def test_sp_sw_har_steps_cadence_seated_and_turns_per_placement(sp_result: dict)
         assert s["share_steps_ok"] == 1.0, (pl, s)
         # heading change across each TURNING segment 180 +- 45 deg: every execution
         assert s["share_turns_ok"] == 1.0, (pl, s)
-        # no step while SEATED: every front / front_inv / back execution; in back_inv all but
-        # s03_08: its walker fidgets while seated (no still seated sample, so the pitch sign comes
-        # from the gait cue, which is unreliable in a back pocket) and getting up then looks like
-        # a pitch cycle whose minimum lies in the SEATED segment (docs/imu.md)
-        assert s["share_seated_ok"] >= 0.95, (pl, s)
+        # no step while SEATED: every execution; s03_08 (back_inv, a walker who fidgets while
+        # seated: no still seated sample) had one while its sign came from the gait cue, the step
+        # phase gives it its seated executions' sign (issue 18, docs/imu.md)
+        assert s["share_seated_ok"] == 1.0, (pl, s)
         # cadence 1.2-2.4 steps/s (issue 18): every execution but s09_01 (back_inv, 12 deg swing)
         assert s["share_cadence_ok"] >= 0.95, (pl, s)
         assert 1.6 <= s["median_cadence_steps_per_s"] <= 2.0
@@ -101,6 +100,7 @@ def test_sp_sw_har_steps_cadence_seated_and_turns_per_placement(sp_result: dict)
             assert s["share_pass_leave_subject_out"] >= 0.95, (pl, s)
     assert per["front"]["share_pass"] == 1.0
     assert per["back"]["share_pass"] == 1.0  # 26/28 before issue 18
+    assert per["back_inv"]["share_pass"] == 1.0  # 44/45 with the gait cue as the fallback (s03_08)
     n_pass = sum(s["n_pass"] for s in per.values())
     assert n_pass == sp_result["summary"]["n_pass"]
 
@@ -142,19 +142,31 @@ def test_sign_cues_against_the_seated_posture() -> None:
     impact 20/20, 15/23, 30/33; oxford_steps (accelerometer only) gait 1/3, impact 3/3. The step
     phase (issue 18, placement.step_phase_deg, no gyroscope needed; scripts/imu_sign_cues.py
     --accel-only): 20/20, 21/23, 33/33. The floors below are those counts: a change that loses an
-    agreement fails here.
+    agreement fails here. Without a seated posture (18 executions) the default step-phase cue
+    agrees with the same subject's seated executions on 17/18 (--seated-hold).
     """
     from pocketnav.imu import ImuConfig, estimate_placement
 
     agree: dict[str, list[int]] = {}
+    ref: dict[tuple[str, str], list[np.ndarray]] = {}
+    unseated: list[tuple[str, str, str, np.ndarray]] = []
     for info in sp_sw_har.discover(data_dir("sp_sw_har")):
         pl = estimate_placement(sp_sw_har.load(info).imu, ImuConfig())
+        if pl.sign_cue != "seated":
+            unseated.append((info.subject, info.placement, pl.sign_cue, pl.mat_tb[0]))
         if pl.sign_cue == "seated":
+            ref.setdefault((info.subject, info.placement), []).append(pl.mat_tb[0])
             a = agree.setdefault(info.placement, [0, 0, 0, 0])
             a[0] += 1
             a[1] += bool(pl.gait_sign_agrees)
             a[2] += bool(pl.impact_sign_agrees)
             a[3] += bool(pl.step_phase_sign_agrees)
+    # without a seated posture the default (step phase, the gait cue within its margin) gives the
+    # forward axis of the same subject's seated executions in the same placement: 17/18 (the gait
+    # cue alone 12/18); s06_06 / s06_07 fall within the margin, and s06_07's gait sign is reversed
+    same = [float(x @ np.mean(ref[(s, p)], axis=0)) > 0 for s, p, _, x in unseated if (s, p) in ref]
+    assert len(same) == 18 and sum(same) >= 17, same
+    assert sum(c == "step_phase" for _, _, c, _ in unseated) == 16
     assert agree["front"][1] == agree["front"][2] == agree["front"][3] == agree["front"][0]
     assert agree["back"][1] >= 16 and agree["back"][2] >= 15 and agree["back"][3] >= 21
     assert agree["back_inv"][1] >= 24 and agree["back_inv"][2] >= 30 and agree["back_inv"][3] >= 33
@@ -176,10 +188,12 @@ def test_step_phase_turns_by_half_a_cycle_with_the_forward_axis() -> None:
 
 
 @pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="issue 18, measured (scripts/imu_sign_cues.py --accel-only): the impact cue's ln(E_after_max / E_after_min) is -0.55 (Pixel_Jamie_Hard_BackPocket_1) and -1.36 (Samsung_Carmelo_Hard_BackPocket_1) for the seated posture's sign, +1.70 to +3.72 on the three seated front walks. The reference is the doubtful side: on both back walks the 'seated posture' is 0.24 s / 0.39 s of still samples outside the foot-switch walk (Pixel at 147.2 s, last step 142.4 s; Samsung at 0.0-0.4 s, first step 5.7 s, its gravity 116 deg from the walking thigh axis, more than a seated thigh turns), i.e. the phone being handled; and the step phase (placement.step_phase_deg, no pitch extrema, agreeing with the seated posture on sp_sw_har 20/20 front, 21/23 back, 33/33 back_inv, 3/3 oxford front) also reads both back references reversed (+137, +95 deg against the centre -95). So the failure measures the reference, not the cue; reading the impact cue reversed in back pockets would drop sp_sw_har back from 15/23 to at most 8/23 (docs/imu.md). No upper bound on the seated pitch rejects both (scripts/imu_sign_cues.py --seated-bound): the full pitch |atan2(f_x, -f_z)| of the seated samples is 31.9-77.9 deg on the 77 seated sp_sw_har executions (leave-subject-out excess up to +3.8 deg), 126.0 deg on Samsung back but 80.5 deg on Pixel back; a 90 deg bound leaves Pixel back seated (still failing) and signs Samsung back by the gait cue, 324 of 314 steps (+3.2 %, was +1.3 %)")
+                   reason="issue 18, measured (scripts/imu_sign_cues.py --accel-only and --seated-hold): the impact cue's ln(E_after_max / E_after_min) is -0.55 (Pixel_Jamie_Hard_BackPocket_1) and -1.36 (Samsung_Carmelo_Hard_BackPocket_1) for the seated posture's sign, +1.70 to +3.72 on the three seated front walks. The reference is the doubtful side: on both back walks the 'seated posture' is ONE still stretch of 0.200 s / 0.386 s outside the foot-switch walk (Pixel at 147.2 s, last step 142.4 s; Samsung at 0.0 s, first step 5.7 s), i.e. the phone being handled, and the step phase reads both reversed as well (+137, +95 deg against the centre -95). A minimum duration of the seated posture does not separate handling from sitting: the longest contiguous seated stretch of the 77 seated sp_sw_har executions is 0.14-2.21 s (11 below 0.4 s; their SEATED segments last at most 2.65 s). Leave-subject-out (plateau_leave_group_out, grid 0-1 s) chooses 0.05 s with the gait fallback (both glimpses stay seated); with the step-phase fallback (the default, 94/95 signs right) every minimum scores the same, so every fold lands on the grid's middle, 0.5 s, which drops both glimpses and keeps the three front references (this test would pass), but the sign the cues then agree on counts Samsung back 324 of 314 steps (+3.18 %) and Pixel back +3.50 % with the step thresholds chosen leave-walk-out, beyond the 3 % must-show. Oxford leave-walk-out cannot choose a minimum either: every walk's stretches, the front walks' too, lie outside its foot-switch walk, and rejecting the other walks' needs > 3.8 s, which keeps no sp_sw_har posture. An upper bound on the seated pitch fails too: 80.5 deg on Pixel back is within the sp_sw_har range (31.9-77.9 deg) plus its leave-subject-out excess (+3.8 deg; docs/imu.md)")
 def test_impact_sign_cue_agrees_with_the_seated_posture_on_oxford_steps() -> None:
     """The oxford_steps half of the check above, apart so that the sp_sw_har floors stay an
-    ordinary test (one target per expected failure)."""
+    ordinary test (one target per expected failure). The filter ``sign_cue == "seated"`` keeps the
+    walks whose sign a seated posture decided; the reason says why a held-posture rule that would
+    drop the two handled back walks cannot be chosen."""
     from pocketnav.imu import ImuConfig, estimate_placement
 
     ox = [estimate_placement(oxford_steps.load(w).imu, ImuConfig())
