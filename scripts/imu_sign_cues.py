@@ -30,6 +30,15 @@ cue's still samples on every seated ``sp_sw_har`` execution (with the leave-subj
 the held-out subject's largest over the others') and every ``oxford_steps`` walk, and each walk's
 step count with the seated cue switched off (``seated_min_s = 1e6``).
 
+``--seated-hold`` asks whether a seated posture must be *held* (issue 18): the longest contiguous
+still seated stretch of every ``sp_sw_har`` execution inside its labelled SEATED segments and of
+every ``oxford_steps`` walk (with the still stretch around it), the signs right per minimum
+duration with each fallback cue (gait, impact, step phase) against the labelled seated posture
+(else the same subject's seated executions' forward axis), the leave-subject-out choices
+(:func:`pocketnav.imu.cv.plateau_leave_group_out`) of the minimum, of the fallback and of the step
+phase's margin (``ImuConfig.step_phase_min_cos``), a leave-walk-out check on ``oxford_steps``, and
+its step counts with the chosen minimum.
+
 Everything is computed here; docs/imu.md quotes this script's output.
 """
 
