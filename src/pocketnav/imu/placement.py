@@ -303,29 +303,29 @@ def estimate_placement(
     elif config.sign_cue == "impact" and impact_ok and abs(impact_r) >= config.impact_min_log_ratio:
         forward = bool(impact_r > 0)
         cue = "impact"
-    elif config.sign_cue == "step_phase":
-        # for +x_t: keep it when the phase is within 90 deg of the centre, unless near the boundary
+    # pitch zero: the standing posture (thigh vertical) when the log has enough of it, else the
+    # walking mean. A rotation about the swing axis only: y_t stays, and it commutes with the
+    # sign flip below (which negates x and y), so it is done on the +y_t frame first.
+    standing = ~seated
+    pitch_offset = 0.0
+    if int(standing.sum()) >= window_samples(imu.t_s, config.standing_min_s):
+        f_st = f_still[standing]
+        up = f_st.mean(axis=0)
+        up = up - np.dot(up, y_t) * y_t
+        z_new = _unit(-up)
+        mat = np.vstack([np.cross(y_t, z_new), y_t, z_new])
+        pitch_offset = float(np.median(th[standing]))
+    if cue == "gait" and config.sign_cue == "step_phase":
+        # for +y_t: keep it when the phase is within 90 deg of the centre, unless near the boundary
         c = np.cos(np.radians(step_phase_deg(imu, mat, ~still) - STEP_PHASE_CENTRE_DEG))
         if np.isfinite(c) and abs(c) >= config.step_phase_min_cos:
             forward = bool(c > 0)
             cue = "step_phase"
     if not forward:
         # 180 deg about z_t: x and y flip, z stays (keeps det = +1).
-        mat = np.vstack([-x_t, -y_t, z_t])
+        mat = np.vstack([-mat[0], -mat[1], mat[2]])
         skew = -skew
         impact_r = -impact_r
-    # pitch zero: the standing posture (thigh vertical) when the log has enough of it, else the
-    # walking mean. A rotation about the swing axis only: y_t stays.
-    standing = ~seated
-    pitch_offset = 0.0
-    if int(standing.sum()) >= window_samples(imu.t_s, config.standing_min_s):
-        f_st = f_still[standing]
-        up = f_st.mean(axis=0)
-        y = mat[1]
-        up = up - np.dot(up, y) * y
-        z_new = _unit(-up)
-        mat = np.vstack([np.cross(y, z_new), y, z_new])
-        pitch_offset = float(np.median(th[standing]))
     phase = step_phase_deg(imu, mat, ~still)
     phase_agrees = None
     if cue == "seated" and np.isfinite(phase):
