@@ -587,6 +587,23 @@ def seated_hold(data: Path) -> None:
                          f"(lwo {u['leave_walk_out']['count_error']:+.2%}) {pl.sign_cue} "
                          f"{pl.impact_sign_agrees}")
         print(f"  {wi.walk_id.split('/')[-1]:<36} " + " -> ".join(cells))
+    print("where the counts differ: our steps more than 0.3 s outside the foot-switch span, and ours "
+          "minus the truth in the first / last 10 s of the log, before -> after")
+    from pocketnav.imu import run_imu
+
+    for wi in oxford_steps.discover(data / "oxford_steps"):
+        if before[wi.walk_id]["n_steps"] == after[wi.walk_id]["n_steps"]:
+            continue
+        walk = oxford_steps.load(wi)
+        tt, t = walk.truth_step_t_s, walk.imu.t_s
+        cells = []
+        for c in (cfg, cfg_h):
+            ts = np.asarray(run_imu(walk.imu, (0.0, 0.0, 0.0), config=c).steps.t_s)
+            out = int(np.sum((ts < tt[0] - 0.3) | (ts > tt[-1] + 0.3)))
+            first = int(np.sum(ts < t[0] + 10.0) - np.sum(tt < t[0] + 10.0))
+            last = int(np.sum(ts > t[-1] - 10.0) - np.sum(tt > t[-1] - 10.0))
+            cells.append(f"outside {out}, first 10 s {first:+d}, last 10 s {last:+d}")
+        print(f"  {wi.walk_id.split('/')[-1]:<36} " + " -> ".join(cells))
 
 
 def main() -> None:
