@@ -165,6 +165,14 @@ def test_default_step_phase_cue_finds_the_sign_in_every_pocket(name: str, gyro: 
     assert gait.sign_cue == "gait" and np.allclose(gait.mat_tb, pl.mat_tb)
 
 
+@pytest.mark.parametrize("bad", [-0.1, 1.5, float("nan")])
+def test_step_phase_margin_outside_0_1_is_a_config_error(bad: float) -> None:
+    from pocketnav.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="step_phase_min_cos"):
+        ImuConfig(step_phase_min_cos=bad)
+
+
 @pytest.mark.parametrize("seed", [2, 3, 4])
 def test_placement_arbitrary_rotation(seed: int) -> None:
     rng = np.random.default_rng(seed)
