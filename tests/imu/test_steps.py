@@ -16,6 +16,7 @@ from pocketnav.imu.config import (
     REF_SLOW_PITCH_DEG,
     REF_SLOW_STEP_M,
 )
+from pocketnav.imu.steps import Cycles, gait_bouts
 
 
 def _clock(n: int, rng: np.random.Generator, rate_hz: float = 100.0) -> np.ndarray:
@@ -103,6 +104,42 @@ def test_both_feet_are_reported_and_a_start_from_rest_is_one_step() -> None:
     # docstring); every later cycle gives the other foot's step at its minimum, then the maximum
     want = np.r_[c2.t_max_s[0], np.column_stack([c2.t_min_s[1:], c2.t_max_s[1:]]).ravel()]
     np.testing.assert_array_equal(st2.t_s, want)
+
+
+def _cycles(t_max: list[float], amp_deg: list[float]) -> Cycles:
+    tm = np.asarray(t_max, dtype=float)
+    i = np.arange(tm.size, dtype=np.int64) * 100 + 50
+    return Cycles(i, i - 30, tm, tm - 0.5, np.radians(np.asarray(amp_deg, dtype=float)),
+                  np.zeros(tm.size, dtype=bool))
+
+
+def test_gait_bouts_drop_handling_at_a_walk_s_edges_but_not_inside_it() -> None:
+    # a walk of 8 strides (1.1 s, 30 deg) with a 100 deg "cycle" 0.9 s before it (the phone going
+    # into the pocket), one inside it (kept: walking brackets it) and one 1.6 s after it; then,
+    # after a 5 s pause, a bout of two ordinary cycles
+    walk = [2.0 + 1.1 * k for k in range(8)]
+    t = [1.1] + walk[:4] + [walk[3] + 1.0] + [x + 1.0 for x in walk[4:]]
+    t = t + [t[-1] + 1.6, t[-1] + 6.6, t[-1] + 7.7]
+    amp = [100.0] + [30.0] * 4 + [100.0] + [30.0] * 4 + [100.0, 28.0, 31.0]
+    c = _cycles(t, amp)
+    cfg = ImuConfig()
+    assert (cfg.gait_bout_min_cycles, cfg.gait_bout_edge_max_rel) == (1, 3.0)
+    kept = gait_bouts(c, cfg)
+    np.testing.assert_array_equal(kept.t_max_s, np.delete(np.asarray(t), [0, 10]))
+    assert np.all(np.isin(kept.i_max, c.i_max)) and kept.i_min.size == kept.i_max.size
+    # a bout must hold at least gait_bout_min_cycles cycles: the two after the pause go at 3
+    k3 = gait_bouts(c, ImuConfig(gait_bout_min_cycles=3))
+    np.testing.assert_array_equal(k3.t_max_s, np.asarray(t)[1:10])
+    # nothing to drop: the same object back
+    assert gait_bouts(kept, cfg) is kept
+    assert len(gait_bouts(_cycles([], []), cfg)) == 0
+    # a gap beyond max_cycle_s splits bouts, so an edge inside a walk with a pause is an edge
+    c2 = _cycles([1.0, 2.1, 3.2, 6.0, 7.1], [30.0, 30.0, 30.0, 100.0, 30.0])
+    np.testing.assert_array_equal(gait_bouts(c2, cfg).t_max_s, [1.0, 2.1, 3.2, 7.1])
+    with pytest.raises(ConfigError, match="gait_bout_min_cycles"):
+        ImuConfig(gait_bout_min_cycles=1.5)  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match="gait_bout_edge_max_rel"):
+        ImuConfig(gait_bout_edge_max_rel=0.0)
 
 
 @pytest.mark.parametrize("name", ["front", "back_inv"])

@@ -253,6 +253,14 @@ class ImuConfig(ConfigDict):
         fraction of the minimum amplitude fills it (:func:`pocketnav.imu.gait.fill_stride_gaps`;
         0 switches it off). The leave-walk-out count of ``oxford_steps`` Pixel back pocket is the
         same (+0.4 %) for 0.3, 0.5 and 0.7 (docs/imu.md).
+    gait_bout_min_cycles : int
+        A step must belong to a gait bout (:func:`pocketnav.imu.steps.gait_bouts`, issue 18): a
+        chain of cycles ``min_cycle_s`` to ``max_cycle_s`` apart with at least this many cycles
+        (1: any cycle; chosen leave-subject-out on ``sp_sw_har``, docs/imu.md).
+    gait_bout_edge_max_rel : float
+        A cycle at a bout's edge whose amplitude exceeds this many times the median cycle
+        amplitude of the log is the phone being handled, not a stride, and is dropped (from both
+        ends until one is not; chosen leave-subject-out on ``sp_sw_har``, docs/imu.md).
     """
 
     motion_window_s: float = 1.0
@@ -288,6 +296,8 @@ class ImuConfig(ConfigDict):
     step_harmonic_min_corr: float = STEP_HARMONIC_MIN_CORR
     stride_lowpass_ratio: float = STRIDE_LOWPASS_RATIO
     stride_gap_fill_rel: float = 0.5
+    gait_bout_min_cycles: int = 1
+    gait_bout_edge_max_rel: float = 3.0
 
     def __post_init__(self) -> None:
         if self.heading_source not in HEADING_SOURCES:
@@ -316,6 +326,9 @@ class ImuConfig(ConfigDict):
         if self.step_phase_min_cos > 1.0:
             raise ConfigError(f"ImuConfig.step_phase_min_cos: expected a number in [0, 1], "
                               f"got {self.step_phase_min_cos!r}")
+        if isinstance(self.gait_bout_min_cycles, bool) or not isinstance(self.gait_bout_min_cycles, int):
+            raise ConfigError(f"ImuConfig.gait_bout_min_cycles: expected a positive integer, "
+                              f"got {self.gait_bout_min_cycles!r}")
         if self.min_cycle_s >= self.max_cycle_s:
             raise ConfigError("ImuConfig: min_cycle_s must be below max_cycle_s")
         if self.cadence_min_steps_per_s >= self.cadence_max_steps_per_s:

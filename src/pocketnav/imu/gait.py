@@ -218,7 +218,7 @@ def detect_steps(t_s: FloatArray, pitch_rad: FloatArray, still: NDArray[np.bool_
     rhythm : GaitRhythm
     """
     from pocketnav.imu.placement import lowpass
-    from pocketnav.imu.steps import detect_cycles
+    from pocketnav.imu.steps import detect_cycles, gait_bouts
 
     lp = lowpass(t_s, pitch_rad, config.pitch_lowpass_hz) if pitch_lp_rad is None else pitch_lp_rad
     p, rhythm = adapt_pitch(t_s, pitch_rad, lp, still, config)
@@ -226,7 +226,7 @@ def detect_steps(t_s: FloatArray, pitch_rad: FloatArray, still: NDArray[np.bool_
     if rhythm.stride_band and config.stride_gap_fill_rel > 0:
         cycles = fill_stride_gaps(t_s, p, still, cycles, rhythm.stride_period_s,
                                   config.stride_gap_fill_rel * rhythm.min_amplitude_rad, config)
-    return cycles, rhythm
+    return gait_bouts(cycles, config), rhythm
 
 
 def fill_stride_gaps(t_s: FloatArray, pitch_rad: FloatArray, still: NDArray[np.bool_], cycles: Any,

@@ -19,7 +19,13 @@ Detection (a compiled single pass over the samples,
    previous cycle (otherwise the higher of the two maxima is kept);
 3. a minimum older than ``max_cycle_s`` before its maximum (the walker stood still in between)
    is replaced by the lowest pitch within ``max_cycle_s`` before the maximum; a minimum at the
-   first sample of the log is no valley and does not open a cycle.
+   first sample of the log is no valley and does not open a cycle;
+4. a cycle must belong to a gait bout (:func:`gait_bouts`, issue 18): consecutive maxima
+   ``min_cycle_s`` to ``max_cycle_s`` apart chain into a bout; a cycle at a bout's edge whose
+   amplitude exceeds ``gait_bout_edge_max_rel`` times the median amplitude of the log's cycles is
+   dropped (repeatedly, from both ends), and so is a bout left with fewer than
+   ``gait_bout_min_cycles`` cycles: the phone going into or out of a pocket at a walk's ends
+   turns the thigh frame through tens of degrees once, which is no stride.
 
 Reporting both feet
 -------------------
@@ -104,6 +110,46 @@ def detect_cycles(
     i_max, i_min = detect_cycles_kernel(t, p, s, float(amp),
                                         float(config.min_cycle_s), float(config.max_cycle_s))
     return Cycles(i_max, i_min, t[i_max], t[i_min], p[i_max] - p[i_min], s[i_min])
+
+
+def gait_bouts(cycles: Cycles, config: ImuConfig = ImuConfig()) -> Cycles:
+    """The cycles that belong to a gait bout (detection rule 4 of the module docstring).
+
+    A bout is a maximal chain of cycles whose consecutive maxima are ``min_cycle_s`` to
+    ``max_cycle_s`` apart (the detector's own stride bounds; a longer gap already starts a new
+    bout for the minimum search). From each end of a bout, cycles with ``delta_pitch >
+    gait_bout_edge_max_rel * median(delta_pitch)`` (the median over all the log's cycles) are
+    dropped until one is not; a bout left with fewer than ``gait_bout_min_cycles`` cycles is
+    dropped whole. A large cycle inside a bout is kept (a bout's walking brackets it).
+
+    Returns
+    -------
+    Cycles
+        The same object when nothing is dropped.
+    """
+    c = len(cycles)
+    n_min = int(config.gait_bout_min_cycles)
+    rel = float(config.gait_bout_edge_max_rel)
+    if c == 0:
+        return cycles
+    amp = cycles.delta_pitch_rad
+    big = amp > rel * float(np.median(amp))
+    dt = np.diff(cycles.t_max_s)
+    link = (dt >= config.min_cycle_s) & (dt <= config.max_cycle_s)
+    starts = np.concatenate([[0], np.flatnonzero(~link) + 1])
+    ends = np.concatenate([starts[1:], [c]])
+    keep = np.zeros(c, dtype=bool)
+    for a, b in zip(starts.tolist(), ends.tolist(), strict=True):
+        while a < b and big[a]:
+            a += 1
+        while b > a and big[b - 1]:
+            b -= 1
+        if b - a >= n_min:
+            keep[a:b] = True
+    if keep.all():
+        return cycles
+    return Cycles(cycles.i_max[keep], cycles.i_min[keep], cycles.t_max_s[keep], cycles.t_min_s[keep],
+                  cycles.delta_pitch_rad[keep], cycles.from_rest[keep])
 
 
 def cycles_to_steps(cycles: Cycles, step_model: StepModel = StepModel.DEFAULT) -> Steps:
