@@ -110,15 +110,23 @@ def oxford(root: Path) -> None:
             walk = oxford_steps.load(wi)
             tt, t = walk.truth_step_t_s, walk.imu.t_s
             cells = []
+            left = ""
             for c, units in runs.values():
                 u = units[wi.walk_id]
-                ts = np.asarray(run_imu(walk.imu, (0.0, 0.0, 0.0), config=c).steps.t_s)
+                res = run_imu(walk.imu, (0.0, 0.0, 0.0), config=c)
+                ts = np.asarray(res.steps.t_s)
+                cy = res.cycles
+                amp = np.degrees(cy.delta_pitch_rad)
+                far = np.flatnonzero((cy.t_max_s < tt[0] - 0.3) | (cy.t_max_s > tt[-1] + 0.3))
+                left = (f"; cycles outside the span (max at s after the log's start: amplitude, median "
+                        f"{np.median(amp):.1f} deg): "
+                        + ", ".join(f"{cy.t_max_s[k] - t[0]:.2f}: {amp[k]:.1f}" for k in far))
                 out = int(np.sum((ts < tt[0] - 0.3) | (ts > tt[-1] + 0.3)))
                 first = int(np.sum(ts < t[0] + 10.0) - np.sum(tt < t[0] + 10.0))
                 last = int(np.sum(ts > t[-1] - 10.0) - np.sum(tt > t[-1] - 10.0))
                 cells.append(f"{u['n_steps']}/{u['n_true_steps']} {u['count_error']:+.2%} "
                              f"(lwo {u['leave_walk_out']['count_error']:+.2%}); out {out}, {first:+d} / {last:+d}")
-            print(f"  {wi.walk_id.split('/')[-1]:<36} " + " -> ".join(cells))
+            print(f"  {wi.walk_id.split('/')[-1]:<36} " + " -> ".join(cells) + left)
         pls = [estimate_placement(oxford_steps.load(w).imu, sign_cfg) for w in oxford_steps.discover(root)]
         seated = [p for p in pls if p.sign_cue == "seated"]
         print(f"  seated-signed walks {len(seated)}, impact cue agrees on all: "
