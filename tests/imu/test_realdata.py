@@ -62,6 +62,33 @@ def test_oxford_steps_leave_walk_out_front_pockets_unchanged(ox_result: dict) ->
             assert u["leave_walk_out"]["count_error"] == u["count_error"], wid
 
 
+def test_oxford_steps_no_step_while_the_phone_is_handled_on_the_back_walks() -> None:
+    """Issue 18: the gait-bout rule (imu.steps.gait_bouts) drops the handling 'cycles' at a walk's
+    ends. Measured (scripts/imu_gait_bouts.py): our steps more than 0.3 s outside the foot-switch
+    span, rule off -> default: Pixel back 8 -> 6, Samsung back 4 -> 2, every dropped cycle outside
+    the span (the count inside it unchanged). Floors are those counts."""
+    import dataclasses
+
+    from pocketnav.imu import ImuConfig, run_imu
+
+    off = dataclasses.replace(ImuConfig(), gait_bout_edge_max_rel=1e9)
+    outside: dict[str, list[int]] = {}
+    for w in oxford_steps.discover(data_dir("oxford_steps")):
+        if "BackPocket" not in w.walk_id:
+            continue
+        walk = oxford_steps.load(w)
+        tt = walk.truth_step_t_s
+        row = []
+        for cfg in (off, ImuConfig()):
+            ts = np.asarray(run_imu(walk.imu, (0.0, 0.0, 0.0), config=cfg).steps.t_s)
+            inside = (ts >= tt[0] - 0.3) & (ts <= tt[-1] + 0.3)
+            row += [int(np.sum(~inside)), int(np.sum(inside))]
+        outside[w.walk_id.split("/")[-1]] = row
+    px, ss = outside["Pixel_Jamie_Hard_BackPocket_1"], outside["Samsung_Carmelo_Hard_BackPocket_1"]
+    assert px[2] <= 6 < px[0] and ss[2] <= 2 < ss[0], outside
+    assert px[1] == px[3] and ss[1] == ss[3], outside
+
+
 @pytest.fixture(scope="module")
 def sp_result() -> dict:
     return sp_sw_har.validate(data_dir("sp_sw_har"))
