@@ -7,13 +7,16 @@ the wall time counts the other processes' share of the cores too.
 
 A cold run with two or more cores compiles the WLS and filter kernels in a second process while
 the first runs the IMU block (:mod:`pocketnav.fusion.ahead`): ``cpu_cold_s`` is the command's
-own process, ``cpu_cold_ahead_s`` that helper's. ``cold_serial_s`` is the same cold run with
+own process, ``cpu_cold_ahead_s`` that helper's (both up to the command's end). The ``*_total_s``
+figures are all the CPU of the run as the parent counts it: the command's process and its helper
+to their exits (the interpreter's exit included). ``cold_serial_s`` is the same cold run with
 compiling ahead turned off (``POCKETNAV_COMPILE_AHEAD=0``, one process), in the same run."""
 
 from __future__ import annotations
 
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -28,7 +31,7 @@ from pocketnav.sim import REPLICA, load_scenario, simulate
 CHILD = """
 import resource, sys
 from pocketnav.cli import main
-rc = main(sys.argv[1:])
+rc = main()  # as the installed program calls it (its arguments: sys.argv[1:])
 ru = resource.getrusage(resource.RUSAGE_SELF)
 rc_ = resource.getrusage(resource.RUSAGE_CHILDREN)
 # the peak of this program's own memory: ru_maxrss keeps the forked parent's (the simulation's)
@@ -45,21 +48,26 @@ sys.exit(rc)
 """
 
 
-def _run(args: list[str], cache: Path, **env_extra: str) -> tuple[float, float, float, float]:
+def _run(args: list[str], cache: Path, **env_extra: str
+         ) -> tuple[float, float, float, float, float]:
     """Wall time (s), peak resident memory (MB), CPU time (s) of ``pocketnav ARGS`` in a fresh
-    process and CPU time (s) of the processes it started (the compile-ahead helper)."""
+    process up to its command's end, CPU time (s) of the processes it started (the compile-ahead
+    helper) and the CPU time (s) of all of them to the end (the interpreter's exit included)."""
     env = {**os.environ, "NUMBA_CACHE_DIR": str(cache), **env_extra}
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     r = subprocess.run([sys.executable, "-c", CHILD, *args], env=env, capture_output=True,
                        text=True, timeout=600)
     dt = time.perf_counter() - t0
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu_all = (r1.ru_utime + r1.ru_stime) - (r0.ru_utime + r0.ru_stime)
     if r.returncode != 0:
         raise RuntimeError(f"pocketnav {' '.join(args)} failed: {r.stderr[-2000:]}")
     kb = next(int(ln.split()[1]) for ln in r.stderr.splitlines() if ln.startswith("MAXRSS_KB"))
     cpu = next(float(ln.split()[1]) for ln in r.stderr.splitlines() if ln.startswith("CPU_S "))
     cpu_c = next(float(ln.split()[1]) for ln in r.stderr.splitlines()
                  if ln.startswith("CPU_CHILDREN_S"))
-    return dt, kb / 1024.0, cpu, cpu_c
+    return dt, kb / 1024.0, cpu, cpu_c, cpu_all
 
 
 def bench_first_run_track() -> dict:
@@ -72,10 +80,10 @@ def bench_first_run_track() -> dict:
                 "--out", str(root / "track.csv")]
         serial = root / "numba-cache-serial"
         serial.mkdir()
-        serial_s, _, serial_cpu, _ = _run(args, serial, POCKETNAV_COMPILE_AHEAD="0")
+        serial_s, _, serial_cpu, _, serial_all = _run(args, serial, POCKETNAV_COMPILE_AHEAD="0")
         cache = root / "numba-cache"
         cache.mkdir()
-        cold_s, cold_mb, cold_cpu, cold_ahead_cpu = _run(args, cache)
+        cold_s, cold_mb, cold_cpu, cold_ahead_cpu, cold_all = _run(args, cache)
         warm = [_run(args, cache) for _ in range(3)]
         warm_s = min(w[0] for w in warm)
         warm_mb = max(w[1] for w in warm)
@@ -85,8 +93,11 @@ def bench_first_run_track() -> dict:
             "met": cold_s <= 10.0 and warm_s <= 1.5, "cold_over_warm": cold_s / warm_s,
             "rss_cold_mb": round(cold_mb, 1), "rss_warm_mb": round(warm_mb, 1),
             "cpu_cold_s": round(cold_cpu, 2), "cpu_cold_ahead_s": round(cold_ahead_cpu, 2),
+            "cpu_cold_total_s": round(cold_all, 2),
             "cold_serial_s": round(serial_s, 2), "cpu_cold_serial_s": round(serial_cpu, 2),
+            "cpu_cold_serial_total_s": round(serial_all, 2),
             "cpu_warm_s": round(min(w[2] for w in warm), 2),
+            "cpu_warm_total_s": round(min(w[4] for w in warm), 2),
             "load_avg_1min": round(os.getloadavg()[0], 2)}
 
 

@@ -7,6 +7,7 @@ or an output that would replace a file pocketnav did not write (one line on stde
 
 from __future__ import annotations
 
+import gc
 import json
 import sys
 import traceback
@@ -450,8 +451,23 @@ def _interrupted(exc: BaseException) -> bool:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point: run the app, turning pocketnav errors into one line and exit code 2."""
-    args = sys.argv[1:] if argv is None else argv
+    """Entry point: run the app, turning pocketnav errors into one line and exit code 2.
+
+    Without ``argv`` (the installed ``pocketnav`` program and ``python -m pocketnav.cli``, whose
+    process ends when this returns) the arguments are ``sys.argv[1:]`` and the garbage collector
+    is frozen before returning (:func:`gc.freeze`): the interpreter's exit otherwise runs full
+    collections over every object the imports made (numba's and SciPy's, some 10^5), about 0.5 s
+    of CPU after a ``track`` (``benchmarks/first_run_parts.py``). A caller passing ``argv``
+    (tests, scripts that go on) keeps its collector as it was."""
+    if argv is not None:
+        return _main(argv)
+    try:
+        return _main(sys.argv[1:])
+    finally:
+        gc.freeze()
+
+
+def _main(args: list[str]) -> int:
     debug = "--debug" in args
     try:
         rc = app(args=args, prog_name="pocketnav", standalone_mode=False)
