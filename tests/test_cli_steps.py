@@ -62,9 +62,7 @@ def test_calibrate_stores_and_tunes_with_the_step_file(replica_dir: Path, tmp_pa
     seen = []
     monkeypatch.setattr(tuning, "tune_fusion", lambda s, m, *a: seen.append(m.step_model) or
                         (m.fusion, {}))
-    import pocketnav.pipeline as pipeline
-
-    monkeypatch.setattr(pipeline, "tune_fusion", tuning.tune_fusion)
+    # pipeline.calibrate_and_tune imports tune_fusion from pocketnav.tuning when it runs
     assert main(["calibrate", str(replica_dir / "path3"), "--steps", str(steps),
                  "--out", str(tmp_path / "m.json")]) == 0
     model = json.loads((tmp_path / "m.json").read_text())

@@ -26,12 +26,11 @@ import dataclasses
 import json
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from pocketnav import __version__
-from pocketnav.calibration import CalibrationConfig, calibrate
 from pocketnav.epochs import EPOCH_S, n_epochs
 from pocketnav.errors import ConfigError, InputError
 from pocketnav.fusion import ahead
@@ -46,7 +45,10 @@ from pocketnav.reference import positions_source, reference_positions, truth_pos
 from pocketnav.rss.models import RssModels
 from pocketnav.session import Session, read_session
 from pocketnav.trackio import require_georeference, write_track_csv, write_track_geojson
-from pocketnav.tuning import TuningResult, fusion_of, tune_fusion
+
+if TYPE_CHECKING:  # imported on use: ``track`` needs neither the calibration nor the tuning
+    from pocketnav.calibration import CalibrationConfig
+    from pocketnav.tuning import TuningResult
 
 __all__ = ["apply_tuning", "calibrate_and_tune", "can_tune", "evaluate_run", "evaluate_tracks",
            "paper_tracks", "read_fusion_file", "resolve_fusion", "step_model_of", "track_session",
@@ -77,6 +79,9 @@ def calibrate_and_tune(sessions: Sequence[Session], config: CalibrationConfig | 
     ``steps`` (a :class:`StepModel` or a ``calibrate-steps`` file, :func:`step_model_of`) is the
     step model to use instead of fitting one; the tuning then runs with it, and the model file
     records where it came from (``fit_stats["step_model_from"]``)."""
+    from pocketnav.calibration import CalibrationConfig, calibrate
+    from pocketnav.tuning import tune_fusion
+
     cfg = config if config is not None else CalibrationConfig()
     given = None if steps is None else step_model_of(steps)
     if given is not None:
@@ -96,6 +101,8 @@ def calibrate_and_tune(sessions: Sequence[Session], config: CalibrationConfig | 
 def apply_tuning(model: PositioningModel, res: Mapping[str, TuningResult]) -> None:
     """Store the filters' tuning in the model: ``model.fusion`` (:func:`pocketnav.tuning.fusion_of`)
     and the summaries in ``model.fit_stats["fusion_tuning"]``."""
+    from pocketnav.tuning import fusion_of
+
     model.fusion, model.fusion_tuned = fusion_of(res), True
     model.fit_stats["fusion_tuning"] = {k: r.to_dict() for k, r in res.items()}
 

@@ -57,8 +57,6 @@ from pocketnav.fusion import ahead
 from pocketnav.fusion.config import CONFIG_TYPES, FusionConfig
 from pocketnav.fusion.ekf import measurement_arrays, run_ekf
 from pocketnav.fusion.ekf_hb import q_per_s_hb, run_ekf_hb
-from pocketnav.fusion.ekf_tc import tc_track
-from pocketnav.fusion.particle import ParticleConfig, pf_track
 from pocketnav.fusion.smoother import rts_smooth
 from pocketnav.imu import ImuConfig, StepModel, run_imu, start_pose_of
 from pocketnav.records import Trajectory
@@ -66,7 +64,6 @@ from pocketnav.rss.fixes import METHODS as WLS_METHODS
 from pocketnav.rss.fixes import WlsConfig, ranged_observations, wls_fixes
 from pocketnav.rss.ranges import epoch_ranges
 from pocketnav.session import Session
-from pocketnav.walkable import from_session_plan
 
 FloatArray = NDArray[np.float64]
 
@@ -382,13 +379,16 @@ def prepare_inputs(session: Session, model: Any, names: Sequence[str] = METHODS,
                                 if need_filters else ""))
             inp.fixes[w] = _empty_fixes(t, w)
         else:
-            ranged[w] = ranged_observations(session, model, w, wcfg)
+            ahead.wait(["gmm"])  # each kernel a child compiles (pipeline.track_session), before
+            ranged[w] = ranged_observations(session, model, w, wcfg)  # its first call
             ahead.wait(["wls"])  # if a child compiles it (pipeline.track_session)
             fx = wls_fixes(session, model, w, wcfg, ranged=ranged[w])
             inp.fixes[w] = fx
             if int(fx.has_fix.sum()) == 0:
                 inp.notes.append(f"{w}: no epoch had a fix (fewer than 3 anchors everywhere)")
     if any(s.needs_plan for s in specs):
+        from pocketnav.walkable import from_session_plan  # on use, like the filters below
+
         inp.walkable = from_session_plan(session.meta.get("floor_plan"))
         if inp.walkable is None:
             msg = ("no floor plan in the session (meta.json floor_plan): the map-aware methods "
@@ -435,7 +435,11 @@ def filter_track(inputs: FusionInputs, name: str, config: Any = None) -> tuple[T
         raise InputError(f"{name}: not a filter method")
     if spec.needs_plan and inputs.walkable is None:
         raise InputError(f"{name}: needs the session's floor plan (meta.json floor_plan)")
+    # the particle filter's and the tightly coupled filter's modules (and their kernels, ~0.1 s
+    # of import) are imported when one of their methods runs, not by every command
     if spec.filter == "particle":
+        from pocketnav.fusion.particle import ParticleConfig, pf_track
+
         if config is not None and not isinstance(config, ParticleConfig):
             raise InputError(f"{name}: expected a ParticleConfig, got {type(config).__name__}")
         src = {"ranges": inputs.ranges.get(spec.wls)} if spec.source == "ranges" else \
@@ -461,6 +465,8 @@ def filter_track(inputs: FusionInputs, name: str, config: Any = None) -> tuple[T
         raise InputError(f"{name}: expected a {typ.__name__}, got "
                          f"{type(cfg).__name__}")
     if spec.filter == "tight":
+        from pocketnav.fusion.ekf_tc import tc_track
+
         if spec.wls not in inputs.ranges:
             raise InputError(f"{name}: the inputs have no {spec.wls} ranges (prepare_inputs with {name})")
         tr, tc_run = tc_track(inputs, inputs.ranges[spec.wls], name, cfg)
