@@ -20,6 +20,7 @@ still running when this process exits is terminated (numba writes cache files at
 from __future__ import annotations
 
 import atexit
+import gc
 import os
 import select
 import subprocess
@@ -71,14 +72,18 @@ def kernels() -> dict[str, tuple[Any, tuple[Any, ...]]]:
 
 def kernels_of(spec: Any) -> list[str]:
     """The kernels of a method (a :class:`pocketnav.fusion.methods.MethodSpec`) that a child
-    compiles while this process runs the IMU block, in the order they are called: the WLS fixes'
-    and the filter loop's (and the smoother's). The GMM ranging's, called first after the IMU
-    block and quick to compile, is left to this process, which would otherwise wait for the
-    child's longer share; so are the tightly-coupled loops (which of the two runs depends on the
-    configuration)."""
+    compiles while this process runs the IMU block, in the order they are called: the GMM
+    ranging's (for a GMM-ranged method), the WLS fixes' and the filter loop's (and the
+    smoother's). The IMU block's kernels stay in this process, which needs them first; so do the
+    tightly-coupled loops (which of the two runs depends on the configuration). The GMM map's
+    kernel went to the child because this process's share (its imports and the IMU block's
+    kernels, the attitude UKF's above all) is the longer one: this process finds it compiled
+    when its IMU block ends (``benchmarks/bench_first_run.py``, docs/architecture.md)."""
     from pocketnav.fusion import _kernels as K
 
     names = []
+    if spec.source != "none" and spec.ranging == "gmm":
+        names.append("gmm")
     if spec.source != "none":
         names.append("wls")
     loop = {"paper": K.PAPER, "heading-bias": K.HEADING_BIAS}.get(spec.filter)
@@ -177,3 +182,6 @@ def compile_kernels(names: Sequence[str]) -> None:
         disp, sig = table[nm]
         disp.compile(sig)
         print(nm, flush=True)
+    # the child exits next (its parent waits for that): spare the interpreter's exit the full
+    # collections over numba's objects (as pocketnav.cli.main does for the program)
+    gc.freeze()
