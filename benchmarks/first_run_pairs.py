@@ -20,6 +20,7 @@ import statistics
 import sys
 import tempfile
 from pathlib import Path
+from typing import Any
 
 HERE = Path(__file__).resolve().parent
 
@@ -39,6 +40,9 @@ def main() -> int:
     ap.add_argument("--pairs", type=int, default=3)
     ap.add_argument("--warm", type=int, default=3)
     ap.add_argument("--method", default="ekf-smart")
+    ap.add_argument("--warm-only", action="store_true",
+                    help="fill each tree's cache once, then alternate warm runs only (each pair: "
+                         "--warm runs per tree); the cold columns are then the filling runs")
     args = ap.parse_args()
     bench = _bench()
     from pocketnav.calibration import calibrate
@@ -47,27 +51,32 @@ def main() -> int:
     from pocketnav.sim import REPLICA, load_scenario, simulate
 
     trees = {"base": args.base.resolve(), "ours": args.ours.resolve()}
-    rows: dict[str, list[dict[str, object]]] = {k: [] for k in trees}
+    rows: dict[str, list[dict[str, Any]]] = {k: [] for k in trees}
     with tempfile.TemporaryDirectory() as d:
         root = Path(d)
         folders = simulate(load_scenario(REPLICA), root / "sim")
         model = root / "model.json"
         save_model(calibrate([read_session(folders["calibration"])]), model)
+        filled: dict[str, tuple[float, float, float, str]] = {}
         for i in range(args.pairs):
             for name, src in trees.items():
-                cache = root / f"cache-{name}-{i}"
-                cache.mkdir()
+                cache = root / (f"cache-{name}" if args.warm_only else f"cache-{name}-{i}")
+                cache.mkdir(exist_ok=True)
                 out = root / f"track-{name}-{i}.csv"
                 cmd = ["track", str(folders["path1"]), "--model", str(model), "--method",
                        args.method, "--out", str(out), "--force"]
-                env = {"PYTHONPATH": str(src)}
-                runs = []
-                for _ in range(1 + args.warm):
-                    os.environ.update(env)
-                    wall, mb, _, _, cpu = bench._run(cmd, cache)
-                    runs.append((wall, cpu, mb, hashlib.sha256(out.read_bytes()).hexdigest()))
+                os.environ["PYTHONPATH"] = str(src)
+
+                def once() -> tuple[float, float, float, str]:
+                    wall, mb, _, _, cpu = bench._run(cmd, cache)  # noqa: B023 - called here
+                    return wall, cpu, mb, hashlib.sha256(out.read_bytes()).hexdigest()  # noqa: B023
+
+                if args.warm_only and name not in filled:
+                    filled[name] = once()
+                runs = [filled[name] if args.warm_only else once()]
+                runs += [once() for _ in range(args.warm)]
                 warm = runs[1:]
-                row = {"pair": i + 1, "cold_s": runs[0][0], "cold_cpu_s": runs[0][1],
+                row: dict[str, Any] = {"pair": i + 1, "cold_s": runs[0][0], "cold_cpu_s": runs[0][1],
                        "cold_mb": runs[0][2], "warm_s": min(w[0] for w in warm),
                        "warm_cpu_s": min(w[1] for w in warm), "warm_mb": max(w[2] for w in warm),
                        "sha": {r[3][:12] for r in runs}, "load": os.getloadavg()[0]}
@@ -79,10 +88,10 @@ def main() -> int:
                       f"load {row['load']:.1f}", flush=True)
     print("\nmedian of the pairs:")
     for name in trees:
-        med = {k: statistics.median(float(r[k]) for r in rows[name])  # type: ignore[arg-type]
+        med = {k: statistics.median(float(r[k]) for r in rows[name])
                for k in ("cold_s", "cold_cpu_s", "cold_mb", "warm_s", "warm_cpu_s", "warm_mb")}
         print(f"{name}: " + ", ".join(f"{k} {v:.2f}" for k, v in med.items()))
-    shas = {s for name in trees for r in rows[name] for s in r["sha"]}  # type: ignore[attr-defined]
+    shas = {s for name in trees for r in rows[name] for s in r["sha"]}
     print(f"distinct track hashes over every run: {len(shas)}")
     return 0 if len(shas) == 1 else 1
 
