@@ -457,7 +457,7 @@ def main(argv: list[str] | None = None) -> int:
     process ends when this returns) the arguments are ``sys.argv[1:]`` and the garbage collector
     is frozen before returning (:func:`gc.freeze`): the interpreter's exit otherwise runs full
     collections over every object the imports made (numba's and SciPy's, some 10^5), about 0.5 s
-    of CPU after a ``track`` (``benchmarks/first_run_parts.py``). A caller passing ``argv``
+    of CPU after a warm ``track`` (``benchmarks/first_run_ab.py``). A caller passing ``argv``
     (tests, scripts that go on) keeps its collector as it was."""
     if argv is not None:
         return _main(argv)
