@@ -60,8 +60,12 @@ def test_calibrate_stores_and_tunes_with_the_step_file(replica_dir: Path, tmp_pa
 
     steps = _steps_file(tmp_path / "steps.json", 0.61, 0.23)
     seen = []
-    monkeypatch.setattr(tuning, "tune_fusion", lambda s, m, *a: seen.append(m.step_model) or
-                        (m.fusion, {}))
+
+    def tune_fusion(s, m, *a):  # noqa: ANN001, ANN002, ANN202 - stands in for tuning.tune_fusion
+        seen.append(m.step_model)
+        return m.fusion, {}
+
+    monkeypatch.setattr(tuning, "tune_fusion", tune_fusion)
     # pipeline.calibrate_and_tune imports tune_fusion from pocketnav.tuning when it runs
     assert main(["calibrate", str(replica_dir / "path3"), "--steps", str(steps),
                  "--out", str(tmp_path / "m.json")]) == 0
