@@ -229,12 +229,16 @@ class FingerprintMap:
         """
         return self._combine(*self.kneighbors(rss_rows, k, centers_m, radius_m))
 
-    def predict_ks(self, rss_rows: ArrayLike, ks: Sequence[int]) -> dict[int, tuple[FloatArray,
-                                                                                   NDArray[np.int64],
-                                                                                   FloatArray]]:
-        """:meth:`predict` for several ``k`` from one neighbour search (for choosing ``k``)."""
-        dist, idx = self.kneighbors(rss_rows, max(int(k) for k in ks))
-        return {int(k): self._combine(dist[:, :k], idx[:, :k]) for k in ks}
+    def predict_ks(self, rss_rows: ArrayLike, ks: Sequence[int],
+                   centers_m: ArrayLike | None = None, radius_m: float | None = None
+                   ) -> dict[int, tuple[FloatArray, NDArray[np.int64], FloatArray]]:
+        """:meth:`predict` for several ``k`` from one neighbour search (for choosing ``k``), each
+        ``k``'s numbers those of :meth:`predict` with that ``k`` to the last bit: the neighbours
+        are ordered by (distance, map row), a total order, so the ``k`` nearest are the first ``k``
+        of the largest ``k``'s (taken as contiguous arrays, as :meth:`kneighbors` returns them)."""
+        dist, idx = self.kneighbors(rss_rows, max(int(k) for k in ks), centers_m, radius_m)
+        return {int(k): self._combine(np.ascontiguousarray(dist[:, :k]),
+                                      np.ascontiguousarray(idx[:, :k])) for k in ks}
 
 
 @dataclass(frozen=True)

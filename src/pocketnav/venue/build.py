@@ -52,7 +52,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from itertools import product
 from typing import Any
 
 import numpy as np
@@ -67,19 +66,11 @@ from pocketnav.imu.handheld import (
     segment_heading_offsets,
     segment_steps,
 )
-from pocketnav.metrics import competition_score, landmark_errors
+from pocketnav.metrics import competition_score
 from pocketnav.rss.fingerprint import align_columns
+from pocketnav.venue.crossval import Search, heading_errors, settings_errors
+from pocketnav.venue.crossval import score_walk as score_walk  # re-exported (its home before)
 from pocketnav.venue.model import Fingerprints, Venue
-from pocketnav.venue.track import (
-    _events,
-    baro_floors,
-    filter_events,
-    knn_fixes,
-    output_grid,
-    prior_track,
-    sample,
-    start_of,
-)
 from pocketnav.venue.transmitters import transmitter_table
 from pocketnav.venue.walk import Walk
 
@@ -362,16 +353,6 @@ def venue_from(walks: Sequence[Walk], windows: dict[str, float], k: int,
                  heading_tau_s=float(heading_tau_s))
 
 
-def score_walk(walk: Walk, ev: dict[str, Any]) -> dict[str, Any]:
-    """Competition landmark errors of an event track sampled at 2 Hz (the first press started
-    it)."""
-    lm = walk.landmarks
-    assert lm is not None
-    s = sample(ev, output_grid(walk))
-    return landmark_errors(s["t_s"], s["xy_m"], s["floor"], lm.t_s,
-                           np.column_stack([lm.x_m, lm.y_m]), walk.landmarks_floor, skip=1)
-
-
 def _one_se(errs: dict[tuple[Any, ...], list[tuple[str, dict[str, Any]]]],
             table: list[dict[str, Any]], rts: Sequence[str]) -> tuple[int, int, float]:
     """The best row of ``table`` (lowest pooled p75), the chosen one (the fewest parts within one
@@ -408,8 +389,8 @@ def with_heading_noise(params: VenueEkfParams, noise_deg: Sequence[float]) -> Ve
 
 def choose_heading_tau(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGrid,
                        base: VenueEkfParams = VenueEkfParams(),
-                       folds: Sequence[tuple[str, list[Walk], Venue, list[Walk]]] | None = None
-                       ) -> dict[str, Any]:
+                       folds: Sequence[tuple[str, list[Walk], Venue, list[Walk]]] | None = None,
+                       search: Search | None = None) -> dict[str, Any]:
     """The first stage of :func:`choose_settings`: the step heading's blend time constant
     (``grid.heading_tau_s``) and the heading filter's noise pair (``grid.heading_noise_deg``:
     the bias random walk and the building-direction sigma), chosen by the same leave-route-out
@@ -418,26 +399,11 @@ def choose_heading_tau(walks: Sequence[Walk], labels: Sequence[str], grid: Build
     Both act on the heading of the steps only, and the radio rows would multiply the search by
     their number. A noise pair is a level, not an optional part (:func:`n_parts`): within one
     standard error the lower score decides between two pairs. ``folds``: the folds of the
-    leave-route-out (:func:`_folds`), when the caller has built them already."""
+    leave-route-out (:func:`_folds`), when the caller has built them already; ``search``: the
+    products shared with the second stage (:class:`pocketnav.venue.crossval.Search`)."""
     rts = sorted(set(labels))
-    errs: dict[tuple[Any, ...], list[tuple[str, dict[str, Any]]]] = {}
-    for r, _, fold, test in folds or _folds(walks, labels, grid, base):
-        for w, tau in product(test, grid.heading_tau_s):
-            t0, p0, _ = start_of(w)
-            vt = replace(fold, heading_tau_s=tau)
-            evs = {pd: _events(w, vt if pd else replace(vt, per_device={}), t0, np.zeros(0),
-                               np.zeros((0, 2))) for pd in grid.per_device_k}
-            fl = baro_floors(w, vt, np.concatenate([[t0], evs[grid.per_device_k[0]][0]]))
-            for per_dev, gate, cg, noise in product(grid.per_device_k, grid.hde_gate_deg,
-                                                    grid.corridor_gate_m,
-                                                    grid.heading_noise_deg):
-                if gate == 0 and cg == 0 and noise != grid.heading_noise_deg[0]:
-                    continue  # nothing measures the heading: the noise pair changes no position
-                prm = replace(with_heading_noise(fold.params, noise), fix_sigma_m=float("inf"),
-                              corridor_gate_m=cg, hde_gate_rad=float(np.radians(gate)))
-                ev = filter_events(vt, t0, p0, evs[per_dev], fl, prm)
-                errs.setdefault((per_dev, gate, cg, tau, tuple(noise)), []).append(
-                    (r, score_walk(w, ev)))
+    errs = heading_errors(folds or _folds(walks, labels, grid, base), grid, search or Search(),
+                          with_heading_noise)
     table = []
     for (per_dev, gate, cg, tau, noise), e in errs.items():
         sc = competition_score([x for _, x in e])
@@ -457,41 +423,10 @@ def choose_settings(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGri
     heading blend and noise pair (:func:`choose_heading_tau`), then every other setting with them."""
     rts = sorted(set(labels))
     folds = _folds(walks, labels, grid, base)  # built once for both stages
-    heading = choose_heading_tau(walks, labels, grid, base, folds)
+    search = Search()  # the walks' scorers and radio-free runs, shared by both stages
+    heading = choose_heading_tau(walks, labels, grid, base, folds, search)
     tau, noise = heading["heading_tau_s"], heading["heading_noise_deg"]
-    errs: dict[tuple[Any, ...], list[tuple[str, dict[str, Any]]]] = {}  # (route, errors) per walk
-    for r, train, fold, test in folds:
-        fold = replace(fold, heading_tau_s=tau, params=with_heading_noise(fold.params, noise))
-        priors: dict[str, Any] = {}  # per fold: the prior depends on the training venue only
-        # everything but the fingerprints is the same for every window of the fold
-        for win in grid.windows:
-            fp = fold.fingerprints if win == grid.windows[0] else \
-                fingerprints(train, dict(win), grid.k[0])
-            if fp is None:
-                continue
-            for k in grid.k:
-                v = replace(fold, fingerprints=replace(fp, k=k))
-                maps = v.fingerprints.maps()  # type: ignore[union-attr]
-                for w, rad in product(test, grid.knn_radius_m):
-                    t0, p0, _ = start_of(w)
-                    if np.isfinite(rad) and w.name not in priors:
-                        priors[w.name] = prior_track(w, v)
-                    prior = priors.get(w.name) if np.isfinite(rad) else None
-                    ft, fxy, _ = knn_fixes(w, v, maps, t0, floors="baro", prior=prior,
-                                           radius_m=rad)
-                    evs = {pd: _events(w, v if pd else replace(v, per_device={}), t0, ft, fxy)
-                           for pd in grid.per_device_k}
-                    # the event times (so the floors) do not depend on the step model
-                    fl = baro_floors(w, v, np.concatenate([[t0], evs[grid.per_device_k[0]][0]]))
-                    for per_dev, sig, gate, cg in product(grid.per_device_k, grid.fix_sigma_m,
-                                                          grid.hde_gate_deg, grid.corridor_gate_m):
-                        if not np.isfinite(sig) and np.isfinite(rad):
-                            continue  # no radio: the search radius does not matter
-                        prm = replace(fold.params, fix_sigma_m=sig, corridor_gate_m=cg,
-                                      hde_gate_rad=float(np.radians(gate)))
-                        ev = filter_events(v, t0, p0, evs[per_dev], fl, prm)
-                        errs.setdefault((win, k, rad, per_dev, sig, gate, cg), []).append(
-                            (r, score_walk(w, ev)))
+    errs = settings_errors(folds, grid, search, tau, noise, with_heading_noise, fingerprints)
     table = []
     for (win, k, rad, per_dev, sig, gate, cg), e in errs.items():
         sc = competition_score([x for _, x in e])

@@ -104,20 +104,34 @@ def knn_fixes(walk: Walk, venue: Venue, maps: dict[int | None, FingerprintMap],
     ``prior`` (times, positions: :func:`prior_track`) and a finite ``radius_m``, each epoch
     searches only the map vectors within ``radius_m`` of the prior's latest position at or before
     it (causal); an epoch with none there gives no fix."""
+    return knn_fixes_ks(walk, venue, maps, t_from_s, None, floors, spread, prior, radius_m)[None]
+
+
+def knn_fixes_ks(walk: Walk, venue: Venue, maps: dict[int | None, FingerprintMap],
+                 t_from_s: float, ks: Sequence[int] | None, floors: str = "baro",
+                 spread: bool = False, prior: tuple[FloatArray, FloatArray] | None = None,
+                 radius_m: float = float("inf")) -> dict[int | None, Any]:
+    """:func:`knn_fixes` for several ``k`` from one neighbour search per floor (the leave-route-out
+    of ``venue build``), each ``k``'s output that of :func:`knn_fixes` with maps of that ``k``
+    (:meth:`FingerprintMap.predict_ks`); ``ks=None``: the maps' own ``k``, as the key None."""
+    keys: list[int | None] = [None] if ks is None else [int(k) for k in ks]
     fp = venue.fingerprints
     if fp is None or None not in maps:
         empty = (np.zeros(0), np.zeros((0, 2)), np.zeros(0, np.int64))
-        return (*empty, np.zeros(0)) if spread else empty
+        return {k: (*empty, np.zeros(0)) if spread else empty for k in keys}
     v = walk.vectors(fp.windows_s)
     after = v.t_s > t_from_s
     t = v.t_s[after]
     rss = v.rss_dbm[after]
     fl = baro_floors(walk, venue, t) if floors == "baro" else None
-    xy, fo, sp = knn_by_floor(maps, t, rss, v.transmitters, fl, prior, radius_m)
-    ok = np.isfinite(xy[:, 0])
-    if fl is not None:
-        fo = fl
-    return (t[ok], xy[ok], fo[ok], sp[ok]) if spread else (t[ok], xy[ok], fo[ok])
+    out: dict[int | None, Any] = {}
+    for k, (xy, fo, sp) in knn_by_floor_ks(maps, t, rss, v.transmitters, fl, ks, prior,
+                                           radius_m).items():
+        ok = np.isfinite(xy[:, 0])
+        if fl is not None:
+            fo = fl
+        out[k] = (t[ok], xy[ok], fo[ok], sp[ok]) if spread else (t[ok], xy[ok], fo[ok])
+    return out
 
 
 def knn_by_floor(maps: dict[int | None, FingerprintMap], t: FloatArray, rss: FloatArray,
@@ -129,9 +143,19 @@ def knn_by_floor(maps: dict[int | None, FingerprintMap], t: FloatArray, rss: Flo
     ``transmitters``; NaN where nothing the map knows is heard): each epoch queries the map of its
     floor ``fl`` (all floors' map when that floor has none, or when ``fl`` is None), searching
     within ``radius_m`` of the ``prior``'s latest position at or before it (:func:`knn_fixes`)."""
-    xy = np.full((len(t), 2), np.nan)
-    fo = np.zeros(len(t), np.int64)
-    sp = np.full(len(t), np.nan)
+    return knn_by_floor_ks(maps, t, rss, transmitters, fl, None, prior, radius_m)[None]
+
+
+def knn_by_floor_ks(maps: dict[int | None, FingerprintMap], t: FloatArray, rss: FloatArray,
+                    transmitters: Sequence[str], fl: NDArray[np.int64] | None,
+                    ks: Sequence[int] | None, prior: tuple[FloatArray, FloatArray] | None = None,
+                    radius_m: float = float("inf")
+                    ) -> dict[int | None, tuple[FloatArray, NDArray[np.int64], FloatArray]]:
+    """:func:`knn_by_floor` per ``k`` of ``ks`` from one search (``None``: the maps' own ``k``,
+    as the key None; :func:`knn_fixes_ks`)."""
+    keys: list[int | None] = [None] if ks is None else [int(k) for k in ks]
+    res = {k: (np.full((len(t), 2), np.nan), np.zeros(len(t), np.int64), np.full(len(t), np.nan))
+           for k in keys}
     groups = [None] if fl is None else sorted(set(fl.tolist()))
     for g in groups:
         m = maps.get(g, maps[None])  # a floor without a map of its own: all floors'
@@ -145,9 +169,12 @@ def knn_by_floor(maps: dict[int | None, FingerprintMap], t: FloatArray, rss: Flo
             if prior is not None and np.isfinite(radius_m):
                 j = np.maximum(np.searchsorted(prior[0], t[idx], side="right") - 1, 0)
                 centers = prior[1][j]
-            p, f, sd = m.predict(q[heard], centers_m=centers, radius_m=radius_m)
-            xy[idx], fo[idx], sp[idx] = p, f, sd
-    return xy, fo, sp
+            got = {None: m.predict(q[heard], centers_m=centers, radius_m=radius_m)} \
+                if ks is None else m.predict_ks(q[heard], keys, centers, radius_m)  # type: ignore[arg-type]
+            for k, (p, f, sd) in got.items():
+                xy, fo, sp = res[k]
+                xy[idx], fo[idx], sp[idx] = p, f, sd
+    return res
 
 
 STRAIGHT_STEPS = 3
