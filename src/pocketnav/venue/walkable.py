@@ -115,11 +115,15 @@ def walkable_of(venue: Venue, extra_floors: Sequence[int] = ()) -> WalkableSpace
 def track_pf(walk: Walk, venue: Venue, params: VenueEkfParams,
              start: tuple[float, FloatArray, int], fix_t_s: FloatArray, fix_xy_m: FloatArray,
              floors_at: Callable[[FloatArray], NDArray[np.int64]], hde: dict[str, Any],
-             config: ParticleConfig | None = None) -> dict[str, Any]:
+             config: ParticleConfig | None = None,
+             spaces: dict[tuple[int, ...], WalkableSpace] | None = None) -> dict[str, Any]:
     """Event-level estimates of the ``pf`` method (the dict of
     :func:`pocketnav.venue.track.track_events`) from the start ``(t0, p0, floor0)``, the kNN fixes
     (times, positions; used when ``params.fix_sigma_m`` is finite), the barometric floor at
-    given times and the ``pdr-hde`` event track ``hde`` (its ``t_s``, ``xy_m``: the steps)."""
+    given times and the ``pdr-hde`` event track ``hde`` (its ``t_s``, ``xy_m``: the steps).
+    ``spaces``: walkable spaces already made of this venue's corridors, width and connectors
+    (:func:`walkable_of`), by their extra floors, used and filled (the leave-route-out of
+    ``off_walkable_p`` tracks a walk with several shares of one space)."""
     t0, p0, f0 = start
     t1 = max(walk.session.t_end_s, t0)
     n = int(np.floor((t1 - t0) / EPOCH_S))
@@ -134,7 +138,12 @@ def track_pf(walk: Walk, venue: Venue, params: VenueEkfParams,
         fix[kf[keep]] = np.asarray(fix_xy_m, float).reshape(-1, 2)[keep]  # each epoch's latest
         n_fix = int(keep.sum())
     floors = floors_at(t)
-    space = walkable_of(venue, extra_floors=[f0, *set(floors.tolist())])
+    extra = (f0, *sorted(set(floors.tolist())))
+    space = None if spaces is None else spaces.get(extra)
+    if space is None:
+        space = walkable_of(venue, extra_floors=extra)
+        if spaces is not None:
+            spaces[extra] = space
     p_off = float((venue.config.get("walkable") or {}).get("off_walkable_p",
                                                              DEFAULT_OFF_WALKABLE_P))
     cfg = config or PF_CONFIG.replace(off_walkable_p=p_off)

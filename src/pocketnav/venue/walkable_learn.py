@@ -18,9 +18,14 @@ import numpy as np
 from pocketnav.metrics import competition_score, landmark_errors
 from pocketnav.venue.build import corridor_segments, route_bootstrap_se, routes
 from pocketnav.venue.model import Venue
-from pocketnav.venue.track import track_events
+from pocketnav.venue.track import baro_floors, start_of, track_events
 from pocketnav.venue.walk import Walk
-from pocketnav.venue.walkable import DEFAULT_OFF_WALKABLE_P, OFF_WALKABLE_P, survey_walkable
+from pocketnav.venue.walkable import (
+    DEFAULT_OFF_WALKABLE_P,
+    OFF_WALKABLE_P,
+    survey_walkable,
+    track_pf,
+)
 
 
 def choose_off_walkable(venue: Venue, walks: Sequence[Walk],
@@ -46,15 +51,21 @@ def choose_off_walkable(venue: Venue, walks: Sequence[Walk],
         seg, seg_fl = corridor_segments(others)
         sub = replace(venue, corridors=seg, corridor_floor=seg_fl, config=dict(venue.config))
         info = survey_walkable(others, venue)
+        spaces: dict[tuple[int, ...], Any] = {}  # the fold's walkable space, whatever the share
         for w, lab in zip(walks, labels, strict=True):
             if lab != r:
                 continue
             lm = w.landmarks
             assert lm is not None
             order.append(r)
+            # track_events(w, sub, "pf", maps={}, params=prm) per share, with what does not
+            # depend on the share made once: no map, so no fix; the pdr-hde track
+            t0, p0, f0 = start_of(w)
+            hde = track_events(w, sub, "pdr-hde", {}, prm)
             for p in errs:
                 sub.config["walkable"] = dict(info, off_walkable_p=p)
-                ev = track_events(w, sub, "pf", maps={}, params=prm)
+                ev = track_pf(w, sub, prm, (t0, p0, f0), np.zeros(0), np.zeros((0, 2)),
+                              lambda t, w=w, v=sub: baro_floors(w, v, t), hde, spaces=spaces)
                 errs[p].append(landmark_errors(ev["t_s"], ev["xy_m"], ev["floor"], lm.t_s,
                                                np.column_stack([lm.x_m, lm.y_m]),
                                                w.landmarks_floor, skip=1))
