@@ -96,6 +96,7 @@ from pocketnav.readers._getsensordata_lines import (
     _monotone,
     _Rows,
     _split_lines,
+    gc_paused,
 )
 from pocketnav.readers.getsensordata_site import (
     companions,
@@ -416,8 +417,10 @@ def read_getsensordata(
         Naming the file and line of a malformed line.
     """
     path = Path(path)
-    rows, counts, header = _split_lines(_read_text(path), path)
-    return session_from_rows(rows, counts, header, path, frame, ble_locations)
+    text = _read_text(path)
+    with gc_paused():  # the lines' fields: many objects, no cycle (gc_paused)
+        rows, counts, header = _split_lines(text, path)
+        return session_from_rows(rows, counts, header, path, frame, ble_locations)
 
 
 def session_from_rows(rows: dict[str, _Rows], counts: dict[str, int], header: dict[str, str],
