@@ -56,14 +56,17 @@ def bench_venue_build_38() -> dict:
         return _skip("venue.build_38_logfiles")
     from pocketnav.venue.commands import venue_build
 
+    c0 = time.process_time()
     base = best_of(_read_all, repeat=1)
+    base_cpu = time.process_time() - c0
     with tempfile.TemporaryDirectory() as d:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         venue_build([ROOT / "logfiles"], Path(d) / "venue.json")
-        ours = time.perf_counter() - t0
-    return {"name": "venue.build_38_logfiles", "ours_s": ours,
+        ours, ours_cpu = time.perf_counter() - t0, time.process_time() - c0
+    # the CPU seconds as well: on a shared machine the wall time is mostly the others' load
+    return {"name": "venue.build_38_logfiles", "ours_s": ours, "ours_cpu_s": ours_cpu,
             "baseline": "reading the 38 logfiles alone", "baseline_s": base,
-            "target": "<= 60 s", "met": ours <= 60.0}
+            "baseline_cpu_s": base_cpu, "target": "<= 60 s", "met": ours <= 60.0}
 
 
 def bench_ipin_eval_38() -> dict:
