@@ -87,10 +87,10 @@ def _split_lines(text: str, path: Path) -> tuple[dict[str, _Rows], dict[str, int
         counts[tag] = n_of[h]
         if tag in READ_TYPES:
             at = [i for i, g in enumerate(heads) if g == h]
-            fields = [lines[i].split(";") for i in at]
+            fields: list[Sequence[str]] = [lines[i].split(";") for i in at]
             for f in fields:
                 if len(f) > 1 and f[-1] == "":
-                    f.pop()
+                    f.pop()  # type: ignore[attr-defined]  # the lists split() made
             rows[tag] = _Rows([i + 1 for i in at], fields)
     for s in (lines[i] for i, g in enumerate(heads) if g[:1] == "%"):
         body = s[1:].strip()

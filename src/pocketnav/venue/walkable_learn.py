@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import replace
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -62,10 +63,11 @@ def choose_off_walkable(venue: Venue, walks: Sequence[Walk],
             # depend on the share made once: no map, so no fix; the pdr-hde track
             t0, p0, f0 = start_of(w)
             hde = track_events(w, sub, "pdr-hde", {}, prm)
+            floors_at = partial(baro_floors, w, sub)
             for p in errs:
                 sub.config["walkable"] = dict(info, off_walkable_p=p)
                 ev = track_pf(w, sub, prm, (t0, p0, f0), np.zeros(0), np.zeros((0, 2)),
-                              lambda t, w=w, v=sub: baro_floors(w, v, t), hde, spaces=spaces)
+                              floors_at, hde, spaces=spaces)
                 errs[p].append(landmark_errors(ev["t_s"], ev["xy_m"], ev["floor"], lm.t_s,
                                                np.column_stack([lm.x_m, lm.y_m]),
                                                w.landmarks_floor, skip=1))
