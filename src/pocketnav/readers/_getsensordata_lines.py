@@ -10,6 +10,7 @@ from collections import Counter
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
+from operator import itemgetter
 from pathlib import Path
 
 import numpy as np
@@ -108,6 +109,8 @@ def _check_nfields(tag: str, rows: _Rows, path: Path) -> None:
     if rows.memo is not None:
         done = len(rows.memo.get((), ()))
         rows.memo[()] = np.zeros(len(rows.fields), bool)  # the rows checked (all, on return)
+    if set(map(len, rows.fields[done:])) <= set(ok):
+        return  # every count accepted; else the first row with another one raises, below
     for ln, f in zip(rows.lines[done:], rows.fields[done:], strict=True):
         n = len(f)
         if n not in ok:
@@ -124,7 +127,7 @@ def _floats(tag: str, rows: _Rows, cols: list[int], names: list[str], path: Path
             done = new if done is None else np.concatenate([done, new])
             rows.memo[tuple(cols)] = done
         return done.copy()
-    data = [[f[c] for c in cols] for f in rows.fields]
+    data = list(map(itemgetter(*cols), rows.fields))  # per row a tuple (one column: a str)
     try:
         a = np.array(data, dtype=np.float64).reshape(len(data), len(cols))
     except ValueError:
