@@ -74,31 +74,52 @@ def _steps(walk: Walk, venue: Venue) -> tuple[FloatArray, FloatArray]:
     return t, np.column_stack([L * np.cos(psi), L * np.sin(psi)])
 
 
-def survey_walkable(walks: Sequence[Walk], venue: Venue) -> dict[str, Any]:
-    """The learnt width and the connectors of survey walks (module docstring)."""
+def survey_walkable(walks: Sequence[Walk], venue: Venue,
+                    parts: dict[int, tuple[list[Any], list[Any], list[Any]]] | None = None
+                    ) -> dict[str, Any]:
+    """The learnt width and the connectors of survey walks (module docstring). ``parts``: each
+    walk's stretches, chords and connectors already found with this venue's step model (by
+    ``id(walk)``), used and filled (the leave-route-out learns them for every fold's walks)."""
     walked, chords, conn = [], [], []
     for w in walks:
-        lm, fl = w.landmarks, w.landmarks_floor
-        if lm is None or fl is None or len(lm) < 2:
-            continue
-        st, vec = _steps(w, venue)
-        for i in range(len(lm) - 1):
-            a = np.array([lm.x_m[i], lm.y_m[i]])
-            b = np.array([lm.x_m[i + 1], lm.y_m[i + 1]])
-            if fl[i] != fl[i + 1]:
-                conn += [[a[0], a[1], CONNECTOR_RADIUS_M, int(fl[i]), int(fl[i + 1])],
-                         [b[0], b[1], CONNECTOR_RADIUS_M, int(fl[i]), int(fl[i + 1])]]
-                continue
-            if np.hypot(*(b - a)) < MIN_STRETCH_M or not len(st):
-                continue
-            m = (st > lm.t_s[i]) & (st <= lm.t_s[i + 1])
-            if m.sum() < 3:
-                continue
-            rel = np.vstack([np.zeros((1, 2)), np.cumsum(vec[m], axis=0)])
-            walked.append(fitted_stretch(rel, a, b))
-            chords.append((a, b))
+        if parts is None or id(w) not in parts:
+            got = _walk_parts(w, venue)
+            if parts is not None:
+                parts[id(w)] = got
+        else:
+            got = parts[id(w)]
+        walked += got[0]
+        chords += got[1]
+        conn += got[2]
     return {"width_m": learn_width(walked, chords) if walked else DEFAULT_WIDTH_M,
             "n_stretches": len(walked), "connectors": conn}
+
+
+def _walk_parts(w: Walk, venue: Venue) -> tuple[list[Any], list[Any], list[Any]]:
+    """One walk's fitted stretches, their chords and its connectors (:func:`survey_walkable`)."""
+    walked: list[Any] = []
+    chords: list[Any] = []
+    conn: list[Any] = []
+    lm, fl = w.landmarks, w.landmarks_floor
+    if lm is None or fl is None or len(lm) < 2:
+        return walked, chords, conn
+    st, vec = _steps(w, venue)
+    for i in range(len(lm) - 1):
+        a = np.array([lm.x_m[i], lm.y_m[i]])
+        b = np.array([lm.x_m[i + 1], lm.y_m[i + 1]])
+        if fl[i] != fl[i + 1]:
+            conn += [[a[0], a[1], CONNECTOR_RADIUS_M, int(fl[i]), int(fl[i + 1])],
+                     [b[0], b[1], CONNECTOR_RADIUS_M, int(fl[i]), int(fl[i + 1])]]
+            continue
+        if np.hypot(*(b - a)) < MIN_STRETCH_M or not len(st):
+            continue
+        m = (st > lm.t_s[i]) & (st <= lm.t_s[i + 1])
+        if m.sum() < 3:
+            continue
+        rel = np.vstack([np.zeros((1, 2)), np.cumsum(vec[m], axis=0)])
+        walked.append(fitted_stretch(rel, a, b))
+        chords.append((a, b))
+    return walked, chords, conn
 
 
 def walkable_of(venue: Venue, extra_floors: Sequence[int] = ()) -> WalkableSpace:

@@ -30,13 +30,16 @@ from pocketnav.venue.walkable import (
 
 
 def choose_off_walkable(venue: Venue, walks: Sequence[Walk],
-                        candidates: Sequence[float] = OFF_WALKABLE_P) -> dict[str, Any]:
+                        candidates: Sequence[float] = OFF_WALKABLE_P,
+                        parts: dict[int, Any] | None = None) -> dict[str, Any]:
     """Leave-route-out choice of ``off_walkable_p`` (module docstring): per candidate, the pooled
     p75 of every survey route tracked by ``pf`` in the other routes' corridors, width and stairs,
     without radio fixes. The step model and the filter's settings are the venue's (learnt from
     every survey walk). Chosen: the largest share (the corridors least binding) whose p75 is
     within one standard error (a bootstrap of whole routes, as the venue build's settings) of the
-    best. Returns ``{"off_walkable_p", "cv"}``; with fewer than two routes the default."""
+    best. Returns ``{"off_walkable_p", "cv"}``; with fewer than two routes the default.
+    ``parts``: the walks' stretches and connectors with this venue
+    (:func:`pocketnav.venue.walkable.survey_walkable`), when the caller has found them."""
     walks = [w for w in walks if w.landmarks is not None and len(w.landmarks) >= 2
              and w.landmarks_floor is not None]  # the survey walks (as the venue build's)
     labels = routes(walks)
@@ -47,11 +50,12 @@ def choose_off_walkable(venue: Venue, walks: Sequence[Walk],
     order: list[str] = []  # the route of each scored walk
     prm = replace(venue.params, fix_sigma_m=float("inf"))
     rts = sorted(set(labels))
+    parts = {} if parts is None else parts  # a walk's stretches are the same in every fold
     for r in rts:
         others = [w for w, lab in zip(walks, labels, strict=True) if lab != r]
         seg, seg_fl = corridor_segments(others)
         sub = replace(venue, corridors=seg, corridor_floor=seg_fl, config=dict(venue.config))
-        info = survey_walkable(others, venue)
+        info = survey_walkable(others, venue, parts)
         spaces: dict[tuple[int, ...], Any] = {}  # the fold's walkable space, whatever the share
         for w, lab in zip(walks, labels, strict=True):
             if lab != r:
@@ -90,9 +94,10 @@ def choose_off_walkable(venue: Venue, walks: Sequence[Walk],
 def attach_walkable(venue: Venue, walks: Sequence[Walk]) -> dict[str, Any]:
     """Learn the walkable space's width and connectors from ``walks`` and the weight share off
     them (:func:`choose_off_walkable`) into ``venue.config["walkable"]`` (returned)."""
-    info = survey_walkable(walks, venue)
+    parts: dict[int, Any] = {}  # each walk's stretches, found once for every fold
+    info = survey_walkable(walks, venue, parts)
     venue.config["walkable"] = info
-    info.update(choose_off_walkable(venue, walks))
+    info.update(choose_off_walkable(venue, walks, parts=parts))
     return info
 
 
