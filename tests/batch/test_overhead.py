@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+from batch.test_batch import TINY  # the batch tests' small scenario (phone and watch)
 from pocketnav.batch import Engine
 from pocketnav.batch.engine import DASK_CONFIG, WORKER_ENVIRON
 
@@ -60,37 +61,6 @@ def test_a_worker_importing_the_tasks_does_not_import_the_simulator():
         b.nope  # noqa: B018
 
 
-TINY = """
-[scenario]
-name = "tiny"
-seed = 1
-[floor]
-outline = [[0.0, 0.0], [30.0, 0.0], [30.0, 20.0], [0.0, 20.0]]
-[[anchors]]
-id = "a1"
-x_m = 5.0
-y_m = 10.0
-[[anchors]]
-id = "a2"
-x_m = 25.0
-y_m = 10.0
-[[anchors]]
-id = "a3"
-x_m = 15.0
-y_m = 3.0
-[[anchors]]
-id = "a4"
-x_m = 15.0
-y_m = 17.0
-[devices.phone.wifi]
-[[paths]]
-name = "calibration"
-role = "calibration"
-waypoints = [[2.0, 10.0], [20.0, 10.0], [20.0, 16.0]]
-[[paths]]
-name = "walk"
-waypoints = [[2.0, 4.0], [16.0, 4.0], [16.0, 12.0]]
-"""
 
 
 def _files(folder: Path) -> dict[str, bytes]:
