@@ -127,9 +127,11 @@ def oxford_numbers(root: Path, out: Path) -> dict:
     x = np.arange(len(names))
     ax.bar(x - 0.2, [r["units"][k]["n_true_steps"] for k in names], 0.4, label="foot switches (truth)")
     ax.bar(x + 0.2, [r["units"][k]["n_steps"] for k in names], 0.4, label="pitch-cycle steps (ours)")
-    ax.set_xticks(x, [k.split("/")[-1] for k in names], fontsize=7)
+    # "Pixel_Jamie_Hard_BackPocket_1" -> "Pixel Jamie\nBackPocket_1": the walks' names side by side
+    ax.set_xticks(x, ["{0} {1}\n{3}".format(*k.split("/")[-1].split("_", 3)) for k in names],
+                  fontsize=7)
     ax.set_ylabel("steps (both feet)")
-    ax.set_title("oxford_steps: step counts, accelerometer only (front pocket)")
+    ax.set_title("oxford_steps: step counts, accelerometer only (front and back pockets)")
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "imu_oxford_counts.png", dpi=110)
