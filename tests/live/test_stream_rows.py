@@ -15,9 +15,8 @@ from pocketnav.readers._getsensordata_lines import _floats, _split_lines
 
 
 def _counting(monkeypatch):
-    """Count the rows ``_floats`` converts from strings (not those it takes from a memo), and
-    those the arrival check converts at once (``_fast_floats``; a row it cannot convert goes to
-    ``_floats``, which raises: counted twice, never in a stream that tracks)."""
+    """Count the rows ``_floats`` converts from strings (not those it takes from a memo): the
+    arrival check's (its rows have no memo) and the readers'."""
     n: dict[str, int] = {}
 
     def spy(tag, rows, cols, names, path):
@@ -25,15 +24,8 @@ def _counting(monkeypatch):
             n[tag] = n.get(tag, 0) + len(rows.fields)
         return _floats(tag, rows, cols, names, path)
 
-    fast = stream._fast_floats
-
-    def spy_fast(tag, rows, cols, names, path):  # the arrival check's batch conversion
-        n[tag] = n.get(tag, 0) + len(rows.fields)
-        return fast(tag, rows, cols, names, path)
-
     for mod in (stream, gsd, env):
         monkeypatch.setattr(mod, "_floats", spy)
-    monkeypatch.setattr(stream, "_fast_floats", spy_fast)
     return n
 
 
@@ -130,19 +122,13 @@ def test_a_refused_batch_leaves_the_store_as_it_was(ipin_venue, short_log):
         assert num is None or np.array_equal(num, ref.rows[k].numbers())
 
 
-def _split_or_error(fn, text):
-    try:
-        rows, counts, header = fn(text, Path("batch 3"))
-    except Exception as exc:  # noqa: BLE001 - the error itself is what is compared
-        return type(exc).__name__, str(exc)
-    return ({k: (r.lines, [list(f) for f in r.fields]) for k, r in rows.items()},
-            list(counts.items()), header)
-
-
-def test_a_batch_split_at_once_is_split_as_the_reader_splits_it(short_log):
-    """split_batch gives _split_lines's rows, counts (in their order) and header, or its error,
-    on a logfile's 1 s batches and on batches with headers, blank lines, bad tags, final ';'."""
+def test_a_logfiles_batches_are_split_as_the_line_by_line_loop_splits_them(short_log):
+    """The live feed splits each batch with the reader's ``_split_lines`` (``check_lines``): on a
+    logfile's 1 s batches and on batches with headers, blank lines, bad tags, final ';', its rows,
+    counts (in their order) and header, or its error, are the line-by-line loop's
+    (``tests/readers/test_split_lines.py``)."""
     from pocketnav.service.replay import logfile_batches
+    from readers.test_split_lines import _outcome, _reference
 
     batches = [t for _, t in logfile_batches(short_log, 1.0)]
     assert len(batches) > 80
@@ -156,7 +142,7 @@ def test_a_batch_split_at_once_is_split_as_the_reader_splits_it(short_log):
            "\n".join(a[:7] + ["XYZW;1;2", "MAGN;5"] + a[7:]),
            "ACCE;1;2;3;4;5;6", "ACCE;1;2;3;4;5;6;", "", "\n\n", ";;;;;", "MAGN;1"]
     for text in batches + odd:
-        assert _split_or_error(stream.split_batch, text) == _split_or_error(_split_lines, text)
+        assert _outcome(_split_lines, text) == _outcome(_reference, text)
 
 
 @pytest.mark.parametrize("line", [

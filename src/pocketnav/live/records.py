@@ -44,8 +44,8 @@ from typing import Any
 import numpy as np
 
 from pocketnav.errors import InputError
-from pocketnav.readers._getsensordata_lines import READ_TYPES
-from pocketnav.readers._getsensordata_stream import arrival_numbers, split_batch
+from pocketnav.readers._getsensordata_lines import READ_TYPES, _split_lines
+from pocketnav.readers._getsensordata_stream import arrival_numbers
 from pocketnav.records import Anchors, ImuLog, Landmarks, Orientation, Pressure, WifiScans
 from pocketnav.session import Session
 
@@ -151,7 +151,7 @@ class CheckedLines:
 def check_lines(text: str, where: str) -> CheckedLines:
     """Split and check GetSensorData lines with the reader's rules (errors name ``where`` and the
     line of the batch); each line's numbers are converted here, once."""
-    rows, counts, header = split_batch(text, Path(where))  # _split_lines's, at once by type
+    rows, counts, header = _split_lines(text, Path(where))
     timed: list[tuple[float, Line]] = []
     lines: list[int] = []
     for tag, r in rows.items():

@@ -17,23 +17,13 @@ few lines a second).
 
 from __future__ import annotations
 
-import operator
-from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 from pocketnav.errors import InputError
-from pocketnav.readers._getsensordata_lines import (
-    _TAG,
-    FIELDS,
-    READ_TYPES,
-    _check_nfields,
-    _floats,
-    _Rows,
-    _split_lines,
-)
+from pocketnav.readers._getsensordata_lines import FIELDS, _check_nfields, _floats, _Rows
 
 IMU_NAMES = ["AppTs", "SensorTs", "ax", "ay", "az"]
 GYRO_NAMES = ["AppTs", "SensorTs", "gx", "gy", "gz"]
@@ -63,53 +53,6 @@ TIME_COLUMN = {"ACCE": 1, "GYRO": 1}
 AppTs (0) for the rest."""
 
 
-_READ = frozenset(READ_TYPES)
-_READ_TAGS = {t + ";": t for t in READ_TYPES}
-
-
-def split_batch(text: str, path: Path) -> tuple[dict[str, _Rows], dict[str, int],
-                                                 dict[str, str]]:
-    """:func:`~pocketnav.readers._getsensordata_lines._split_lines` of a batch of lines: the
-    same rows, counts and header. A batch of data lines only (no ``%`` line, no blank line, each
-    line's type valid) is split by type at once: the type tag checked once per distinct type
-    (not per line), the lines of a type picked and split in C-level maps. Any other batch, or a
-    bad line, is split by ``_split_lines`` itself (its messages)."""
-    ss = list(map(str.strip, text.splitlines()))
-    heads = [x[:5] for x in ss]
-    kinds = Counter(heads)
-    if not all(ss) or any(len(h) < 5 or h[4] != ";" or not _TAG.match(h[:4])
-                          for h in kinds):
-        return _split_lines(text, path)
-    counts = {h[:4]: c for h, c in kinds.items()}
-    rows: dict[str, _Rows] = {}
-    read = [h for h in kinds if h in _READ_TAGS]  # in their first line's order, as the reader
-    by = np.array(heads) if len(kinds) > 1 else None
-    for h in read:
-        idx = list(range(len(ss))) if by is None else np.flatnonzero(by == h).tolist()
-        got = operator.itemgetter(*idx)(ss) if len(idx) > 1 else (ss[idx[0]],)
-        fields = [x.split(";") for x in got]
-        for f in fields:
-            if f[-1] == "":  # a final ';' is ignored (the reader's rule; every split has 2+)
-                f.pop()
-        rows[_READ_TAGS[h]] = _Rows([i + 1 for i in idx], fields)  # type: ignore[arg-type]
-    return rows, counts, {}
-
-
-def _fast_floats(tag: str, rows: _Rows, cols: list[int], names: list[str], path: Path
-                 ) -> np.ndarray:
-    """``_floats`` of rows none of which has a memo: the fields picked by one ``itemgetter``
-    map; anything not a finite number, or a short row, is left to ``_floats`` (its message)."""
-    pick = operator.itemgetter(*cols)
-    try:
-        a = np.array(list(map(pick, rows.fields)), dtype=np.float64).reshape(len(rows.fields),
-                                                                           len(cols))
-    except (ValueError, IndexError):
-        a = None
-    if a is not None and np.isfinite(a).all():
-        return a
-    return _floats(tag, rows, cols, names, path)
-
-
 def arrival_numbers(tag: str, rows: _Rows, path: Path) -> tuple[np.ndarray, tuple[int, ...]]:
     """The arrival check of one type's lines (field count where the reader fixes it, the numbers
     of :data:`ARRIVAL_NUMBERS`), with the reader's messages; returns the numbers and their
@@ -126,8 +69,7 @@ def arrival_numbers(tag: str, rows: _Rows, path: Path) -> tuple[np.ndarray, tupl
         for ln, f in zip(rows.lines, rows.fields, strict=True):
             if len(f) < 2:
                 raise InputError(f"{tag}: expected AppTs in field 2, found no field", path, ln)
-    return (_fast_floats(tag, rows, cols, names, path) if rows.memo is None
-            else _floats(tag, rows, cols, names, path)), tuple(cols)
+    return _floats(tag, rows, cols, names, path), tuple(cols)
 
 
 class _Grow:

@@ -189,8 +189,14 @@ def _read_imu(rows: dict[str, _Rows], path: Path, repairs: dict[str, int],
 # ---------------------------------------------------------------------------------------- radio
 
 
+def _rss_out_of_range(rss: np.ndarray) -> np.ndarray:
+    """Which readings the reader refuses: an RSS outside [-130, 0] dBm (also the live window's
+    test of whether it may build the scans itself, :mod:`pocketnav.live.window`)."""
+    return (rss > 0) | (rss < -130)
+
+
 def _check_rss(tag: str, rss: np.ndarray, lines: list[int], path: Path) -> None:
-    bad = (rss > 0) | (rss < -130)
+    bad = _rss_out_of_range(rss)
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
         raise InputError(f"{tag}: RSS {rss[i]!r} dBm outside [-130, 0]", path, lines[i])
