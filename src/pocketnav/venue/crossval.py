@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from pocketnav.fusion.venue_ekf import STEP, VenueEkfParams, run_venue_ekf
+from pocketnav.fusion.venue_ekf import STEP, VenueEkfParams
 from pocketnav.metrics import FLOOR_PENALTY_M, landmark_errors
 from pocketnav.venue.model import Venue
 from pocketnav.venue.track import (
@@ -43,6 +43,7 @@ from pocketnav.venue.track import (
     knn_fixes_ks,
     output_grid,
     prior_track,
+    run_events,
     sample,
     start_of,
 )
@@ -125,10 +126,7 @@ class WalkScorer:
 def run_states(venue: Venue, p0: FloatArray, events: tuple[Any, ...],
                floors: NDArray[np.int64], params: VenueEkfParams) -> FloatArray:
     """The venue EKF's state per event, as :func:`pocketnav.venue.track.filter_events` runs it."""
-    t, kind, length, psi, xy, straight = events
-    return run_venue_ekf(t, kind, length, psi, xy, np.array([p0[0], p0[1], 0.0]),
-                         np.array(venue.directions_rad), straight, params, venue.corridors,
-                         venue.corridor_floor, floors[1:]).x
+    return run_events(venue, p0, events, floors, params).x
 
 
 class Search:

@@ -44,7 +44,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pocketnav.errors import InputError
-from pocketnav.fusion.venue_ekf import FIX, STEP, VenueEkfParams, rts_venue, run_venue_ekf
+from pocketnav.fusion.venue_ekf import (
+    FIX,
+    STEP,
+    VenueEkfParams,
+    VenueEkfRun,
+    rts_venue,
+    run_venue_ekf,
+)
 from pocketnav.records import Trajectory
 from pocketnav.rss.fingerprint import FingerprintMap, align_columns
 from pocketnav.venue.model import Venue
@@ -224,6 +231,17 @@ def merge_events(t_st: FloatArray, len_st: FloatArray, psi_st: FloatArray,
     return t[order], kind[order], length[order], psi[order], xy[order], straight[order]
 
 
+def run_events(venue: Venue, p0: FloatArray, events: tuple[Any, ...], floors: NDArray[np.int64],
+               params: VenueEkfParams) -> VenueEkfRun:
+    """The venue EKF's run from ``p0`` over :func:`_events`' output with the venue's directions
+    and corridors; ``floors`` is the floor at the start and at every event (:func:`filter_events`,
+    and the leave-route-out's runs, :func:`pocketnav.venue.crossval.run_states`)."""
+    t, kind, length, psi, xy, straight = events
+    return run_venue_ekf(t, kind, length, psi, xy, np.array([p0[0], p0[1], 0.0]),
+                         np.array(venue.directions_rad), straight, params, venue.corridors,
+                         venue.corridor_floor, floors[1:])
+
+
 def filter_events(venue: Venue, t0: float, p0: FloatArray, events: tuple[Any, ...],
                   floors: NDArray[np.int64], params: VenueEkfParams, smooth: bool = False
                   ) -> dict[str, Any]:
@@ -232,10 +250,8 @@ def filter_events(venue: Venue, t0: float, p0: FloatArray, events: tuple[Any, ..
     event track as :func:`track_events` does, plus per row the event ``kind`` (-1 for the start),
     ``step_len_m``, ``step_psi_rad`` (the step's heading before the bias) and the filter's
     heading bias ``bias_rad`` (what the live tracker's speed and heading are made of)."""
-    t, kind, length, psi, xy, straight = events
-    run = run_venue_ekf(t, kind, length, psi, xy, np.array([p0[0], p0[1], 0.0]),
-                        np.array(venue.directions_rad), straight, params, venue.corridors,
-                        venue.corridor_floor, floors[1:])
+    t, kind, length, psi, _, _ = events
+    run = run_events(venue, p0, events, floors, params)
     x, P = rts_venue(run) if smooth else (run.x, run.P)
     P0 = np.eye(2) * params.pos0_sigma_m ** 2
     return {"t_s": np.concatenate([[t0], t]), "xy_m": np.vstack([p0, x[:, :2]]),
@@ -323,4 +339,4 @@ def track_walk(walk: Walk, venue: Venue, method: str,
 
 
 __all__ = ["METHODS", "CAUSAL", "OUTPUT_HZ", "output_times", "track_walk", "track_events", "filter_events",
-           "sample", "output_grid", "knn_fixes", "baro_floors", "start_of"]
+           "run_events", "sample", "output_grid", "knn_fixes", "baro_floors", "start_of"]
