@@ -74,6 +74,7 @@ from pocketnav.imu.placement import (
 )
 from pocketnav.imu.pocket import PocketPlacement, classify_pocket
 from pocketnav.imu.steps import Cycles, cycles_to_steps
+from pocketnav.imu.stride_heading import euler_yaw_rate, stride_heading
 from pocketnav.records import ImuLog, Steps, Trajectory
 
 FloatArray = NDArray[np.float64]
@@ -167,9 +168,7 @@ def tilt_heading(t_s: FloatArray, gyr_radps: FloatArray, roll_rad: FloatArray,
     (N,) float
         Unwrapped heading change since the first sample, rad (counter-clockwise).
     """
-    ct = np.cos(pitch_rad)
-    ct = np.where(np.abs(ct) < 1e-6, np.copysign(1e-6, ct), ct)
-    rate = (gyr_radps[:, 1] * np.sin(roll_rad) + gyr_radps[:, 2] * np.cos(roll_rad)) / ct
+    rate = euler_yaw_rate(gyr_radps, roll_rad, pitch_rad)
     out = np.zeros(t_s.size)
     out[1:] = np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(t_s))
     return out
@@ -506,7 +505,6 @@ def _with_stride_heading(att: ThighAttitude, virt_u: ImuLog, carried: bool, cycl
     """``att`` with the stride-to-stride heading (:mod:`pocketnav.imu.stride_heading`), starting at
     0 like ``"tilt"`` (the caller adds the previous stretch's last heading)."""
     from pocketnav.imu.attitude import AttitudeConfig
-    from pocketnav.imu.stride_heading import stride_heading
 
     a = att.filter_output
     gyr_all = virt_u.gyr_b_radps

@@ -98,7 +98,7 @@ GAP_FILLS = ("bridge", "hold")
 """Values of ``stride_heading(gap_fill=)`` (module docstring)."""
 
 __all__ = ["BRIDGE_STRAIGHT_RAD", "GAP_FILLS", "MAX_GAP_REL", "MAX_TURN_RAD", "assemble_heading",
-           "euler_yaw_steps", "stride_heading", "stride_rotation_kernel", "stride_rotations_kernel"]
+           "euler_yaw_rate", "euler_yaw_steps", "stride_heading", "stride_rotation_kernel", "stride_rotations_kernel"]
 
 
 @njit(cache=True)
@@ -161,17 +161,23 @@ def stride_rotations_kernel(t, gyr, bias, i_bound, gap_t, max_gap_rel):  # noqa:
     return out
 
 
+def euler_yaw_rate(w: FloatArray, roll: FloatArray, pitch: FloatArray) -> FloatArray:
+    """The yaw rate of body rates ``w`` (N, 3) at the tilt ``roll``, ``pitch`` by the ZYX Euler
+    kinematics, ``(q sin(phi) + r cos(phi)) / cos(theta)`` (z up), with ``|cos(theta)|`` held
+    at 1e-6 or more (also :func:`pocketnav.imu.pdr.tilt_heading`'s)."""
+    ct = np.cos(pitch)
+    ct = np.where(np.abs(ct) < 1e-6, np.copysign(1e-6, ct), ct)
+    return (w[:, 1] * np.sin(roll) + w[:, 2] * np.cos(roll)) / ct
+
+
 def euler_yaw_steps(t: FloatArray, gyr: FloatArray, bias: FloatArray, roll: FloatArray,
                     pitch: FloatArray, gap_t: float) -> FloatArray:
     """Yaw increment of every step ``j - 1 -> j`` (``out[0] = 0``) by the Euler kinematics at the
-    filter's tilt of sample ``j - 1``: ``(q sin(phi) + r cos(phi)) / cos(theta)`` of the
-    bias-corrected mean rate, held over ``min(dt, gap_t)`` as the UKF holds it."""
+    filter's tilt of sample ``j - 1`` (:func:`euler_yaw_rate`) of the bias-corrected mean rate,
+    held over ``min(dt, gap_t)`` as the UKF holds it."""
     w = 0.5 * (gyr[1:] + gyr[:-1]) - bias[:-1]
-    ct = np.cos(pitch[:-1])
-    ct = np.where(np.abs(ct) < 1e-6, np.where(ct >= 0.0, 1e-6, -1e-6), ct)
     out = np.zeros(t.size)
-    out[1:] = ((w[:, 1] * np.sin(roll[:-1]) + w[:, 2] * np.cos(roll[:-1])) / ct
-               * np.minimum(np.diff(t), gap_t))
+    out[1:] = euler_yaw_rate(w, roll[:-1], pitch[:-1]) * np.minimum(np.diff(t), gap_t)
     return out
 
 
