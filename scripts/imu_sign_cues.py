@@ -52,7 +52,7 @@ from pathlib import Path
 import numpy as np
 
 from pocketnav.datasets import oxford_steps, sp_sw_har
-from pocketnav.imu import ImuConfig, estimate_placement
+from pocketnav.imu import ImuConfig, Placement, estimate_placement
 from pocketnav.imu.config import SIGN_CUES
 from pocketnav.imu.placement import STEP_PHASE_CENTRE_DEG, _pitch_rate
 from pocketnav.records import ImuLog
@@ -325,28 +325,31 @@ def accel_only(data: Path) -> None:
         print(f"  {k:<34} n {n:3d}  impact {i:3d}  forward impact {fi:3d}  step phase {n_ph:3d}")
 
 
-def _seated_stretch_deg(imu: ImuLog, cfg: ImuConfig) -> tuple[str, float, float, int]:
-    """The seated cue's still samples (``|th| > seated_pitch_deg``, ``th`` within +-90 deg, in the
-    walking frame that :func:`estimate_placement` reads them in): the sign cue, the median ``|th|``
-    and the median full pitch ``|atan2(f_x, -f_z)|`` (which tells a thigh past horizontal), deg,
-    and the number of those samples."""
-    from pocketnav.imu.placement import (
-        MAX_PLACEMENT_SAMPLES,
-        _pitch_from_acc,
-        motion_masks,
-        rotate_rows,
-    )
+def _walking_frame(imu: ImuLog, cfg: ImuConfig) -> tuple[Placement, np.ndarray, np.ndarray]:
+    """The placement, the still samples and the walking frame the seated cue reads them in: z_t
+    from the swinging samples' mean (thinned as :func:`estimate_placement` thins it), y_t the
+    placement's swing axis with its final sign (the pitch zero turns about y_t only)."""
+    from pocketnav.imu.placement import MAX_PLACEMENT_SAMPLES, motion_masks
 
     pl = estimate_placement(imu, cfg)
     still, swinging = motion_masks(imu, cfg)
-    # the walking frame: z_t from the swinging mean (thinned as estimate_placement thins it), y_t
-    # the swing axis (the pitch zero turns about y_t only); |full pitch| does not depend on y_t's sign
     idx = np.flatnonzero(swinging)
     idx = idx[:: int(np.ceil(idx.size / MAX_PLACEMENT_SAMPLES))]
     z_t = -imu.acc_b_mps2[idx].mean(axis=0)
     z_t /= np.linalg.norm(z_t)
     y_t = pl.mat_tb[1]
-    f_t = rotate_rows(imu.acc_b_mps2[still], np.vstack([np.cross(y_t, z_t), y_t, z_t]))
+    return pl, still, np.vstack([np.cross(y_t, z_t), y_t, z_t])
+
+
+def _seated_stretch_deg(imu: ImuLog, cfg: ImuConfig) -> tuple[str, float, float, int]:
+    """The seated cue's still samples (``|th| > seated_pitch_deg``, ``th`` within +-90 deg, in the
+    walking frame that :func:`estimate_placement` reads them in): the sign cue, the median ``|th|``
+    and the median full pitch ``|atan2(f_x, -f_z)|`` (which tells a thigh past horizontal), deg,
+    and the number of those samples."""
+    from pocketnav.imu.placement import _pitch_from_acc, rotate_rows
+
+    pl, still, mat = _walking_frame(imu, cfg)  # |full pitch| does not depend on y_t's sign
+    f_t = rotate_rows(imu.acc_b_mps2[still], mat)
     th = _pitch_from_acc(f_t)
     sit = np.abs(th) > np.radians(cfg.seated_pitch_deg)
     if not sit.any():
@@ -401,21 +404,11 @@ def _runs(mask: np.ndarray, t: np.ndarray) -> list[tuple[int, int, float]]:
 def _hold_unit(imu: ImuLog, cfg: ImuConfig) -> dict:
     """One log: the seated cue's still tilted samples in the final-sign walking frame, their
     contiguous runs, and each sign cue's vote (+1 keeps the default's forward axis, -1 flips it)."""
-    from pocketnav.imu.placement import (
-        MAX_PLACEMENT_SAMPLES,
-        _pitch_from_acc,
-        motion_masks,
-        rotate_rows,
-    )
+    from pocketnav.imu.placement import _pitch_from_acc, rotate_rows
 
-    pl = estimate_placement(imu, cfg)
-    still, swinging = motion_masks(imu, cfg)
-    idx = np.flatnonzero(swinging)
-    idx = idx[:: int(np.ceil(idx.size / MAX_PLACEMENT_SAMPLES))]
-    z_t = -imu.acc_b_mps2[idx].mean(axis=0)
-    z_t /= np.linalg.norm(z_t)
-    y_t = pl.mat_tb[1]  # the default's final sign: th > 0 on a seated thigh means "keep"
-    th = _pitch_from_acc(rotate_rows(imu.acc_b_mps2, np.vstack([np.cross(y_t, z_t), y_t, z_t])))
+    # the default's final sign: th > 0 on a seated thigh means "keep"
+    pl, still, mat = _walking_frame(imu, cfg)
+    th = _pitch_from_acc(rotate_rows(imu.acc_b_mps2, mat))
     sit = still & (np.abs(th) > np.radians(cfg.seated_pitch_deg))
     r = pl.impact_log_ratio
     gait = 1 if pl.skewness >= 0 else -1
