@@ -75,7 +75,8 @@ from pocketnav.venue.source import load_source
 from pocketnav.venue.track import CAUSAL, METHODS, output_grid, output_times, sample, track_events
 from pocketnav.venue.walk import prepare
 
-_time = operator.itemgetter(0)  # of (t, record); a line's fields, of a line
+_time = operator.itemgetter(0)  # of (t, record)
+_fields_of = operator.itemgetter(0)  # of a line (fields, numbers, columns)
 _record = operator.itemgetter(1)
 
 CHECKPOINT_FORMAT = "pocketnav-live-checkpoint"
@@ -281,7 +282,7 @@ class Tracker:
         if self.form.name == "lines":  # the fields of each line (tuples), checked on arrival
             recs = list(map(_record, out))
             by_tag: dict[str, list[int]] = {}
-            for i, fl in enumerate(map(_time, recs)):
+            for i, fl in enumerate(map(_fields_of, recs)):
                 by_tag.setdefault(fl[0], []).append(i)
             n0 = len(self._fields)
             for tag, idx in by_tag.items():
@@ -312,7 +313,7 @@ class Tracker:
                     dst = self.rows[tag] = StreamRows(tag)
                 dst.append((np.asarray(idx) + (n0 + 1)).tolist(), list(fields), nums, cols)
                 self.counts[tag] = self.counts.get(tag, 0) + len(got)
-            self._fields += map(_time, recs)
+            self._fields += map(_fields_of, recs)
         else:
             for t, rec in out:
                 stream = rec[0] if rec[0] != "rss" else f"rss:{rec[1]}"
