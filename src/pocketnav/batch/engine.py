@@ -9,7 +9,8 @@ business: the batch tasks catch them and return an error row, and :func:`map_tas
 other into a :class:`Failed`, so one bad task never stops the others.
 
 Compiled kernels: every ``@njit`` kernel has ``cache=True``, so a worker process loads the machine
-code numba wrote to disk (next to the package, or ``NUMBA_CACHE_DIR``) instead of compiling it;
+code numba wrote to disk (next to the package, or ``NUMBA_CACHE_DIR``) instead of compiling it
+(workers compiling at once are safe: :mod:`pocketnav.jit`);
 :func:`kernel_cache_stats` counts, in a worker, the kernels it compiled and the ones it loaded.
 """
 

@@ -17,8 +17,9 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
+
+from pocketnav.jit import njit
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]

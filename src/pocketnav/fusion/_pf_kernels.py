@@ -23,9 +23,9 @@ mean. ``off_walkable_p`` = 0
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
+from pocketnav.jit import njit
 from pocketnav.walkable._kernels import cell_free, nearest_reachable, step_ok
 
 FloatArray = NDArray[np.float64]

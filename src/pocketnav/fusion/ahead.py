@@ -14,7 +14,9 @@ is the same whichever process compiled it, so every result is too.
 Nothing is started when the kernels are already in the cache (a warm run), with fewer than two
 usable cores, or with ``POCKETNAV_COMPILE_AHEAD=0``. A child that fails or is still running after
 :data:`WAIT_S` changes nothing but the time: this process compiles what it does not find. A child
-still running when this process exits is terminated (numba writes cache files atomically).
+still running when this process exits is terminated: the two processes can save into one
+function's cache at once, and a save cut short leaves the cache as it was, because
+:mod:`pocketnav.jit` saves under a lock and writes the data before the index names it.
 """
 
 from __future__ import annotations

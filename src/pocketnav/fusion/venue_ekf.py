@@ -43,8 +43,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
+
+from pocketnav.jit import njit
 
 FloatArray = NDArray[np.float64]
 

@@ -18,7 +18,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from pocketnav.jit import njit
 
 NX = 6
 """State dimension."""

@@ -73,10 +73,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from pocketnav.errors import InputError
+from pocketnav.jit import njit
 
 FloatArray = NDArray[np.float64]
 

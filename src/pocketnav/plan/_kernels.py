@@ -10,7 +10,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from pocketnav.jit import njit
 
 SQRT2 = math.sqrt(2.0)
 

@@ -11,7 +11,8 @@ best. Plain loops compiled by numba (``cache=True``).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from pocketnav.jit import njit
 
 
 @njit(cache=True)

@@ -49,10 +49,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from pocketnav.errors import ConfigError, InputError
+from pocketnav.jit import njit
 
 DEFAULT_MIN_ANCHORS = 3
 

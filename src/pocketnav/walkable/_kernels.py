@@ -10,8 +10,9 @@ it re-enters.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
+
+from pocketnav.jit import njit
 
 FloatArray = NDArray[np.float64]
 
