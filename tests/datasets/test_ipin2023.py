@@ -63,16 +63,12 @@ def _units(validated, group):
 
 
 @pytest.mark.realdata
-@pytest.mark.parametrize("group", [
-    "level walks",
-    pytest.param("stair walks", marks=pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-        "issue 12: on the stair walk TrainingTrial52 the heading ends 79 deg off the reference "
-        "(the phone's fused yaw, offset fitted on the outbound half; the gyro-only heading ends "
-        "95 deg off): both headings turn wrongly in the stairwell, where the walker turns on the "
-        "flights with the phone tilted; TrainingTrial51 is within 21 deg")))])
+@pytest.mark.parametrize("group", ["level walks", "stair walks"])
 def test_pdr_heading_change_follows_the_reference(validated, group):
     """The net heading change of the reference (out and back: +-180 deg; the stair walks spiral:
-    +-540 deg), modulo a full turn (the turn-around's direction is not in the landmarks)."""
+    +-540 deg), modulo a full turn (the turn-around's direction is not in the landmarks), from the
+    first straight segment to the last (a stair flight's chord is no heading: the stair walks
+    start and end on one; on the level walks these are the first and last segments)."""
     names = [name for name, _ in _units(validated, group)]
     assert names
     for name, u in _units(validated, group):

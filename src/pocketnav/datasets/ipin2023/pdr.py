@@ -57,10 +57,26 @@ def _still_mask(imu: Any, config: Ipin2023Config) -> NDArray[np.bool_]:
     return np.sqrt(np.maximum(m2 - m1 * m1, 0.0)) < config.still_std_mps2
 
 
-def _reference_turn_deg(lm: Landmarks) -> float:
+STRAIGHT_MIN_CHORD_REL = 0.5
+"""A segment between two presses is walked straight when its chord (the landmarks' distance) is at
+least this share of the length the PDR walked between the presses. A stair flight between two
+landings is not: on the stair walks 3.5 m of chord take 28 s and 10 m of steps (chord 0.32-0.38 of
+the steps, every level segment 0.55 or more), and its chord's direction is no heading the walker
+ever had."""
+
+
+def straight_segments(lm: Landmarks, walked_m: FloatArray) -> NDArray[np.bool_]:
+    """Which segments between consecutive presses are walked straight (chord over 1 m and at least
+    :data:`STRAIGHT_MIN_CHORD_REL` of ``walked_m``, the PDR's length of each segment): the
+    segments whose chord direction is the walker's heading."""
+    chord = np.hypot(np.diff(lm.x_m), np.diff(lm.y_m))
+    return np.asarray((chord > 1.0) & (chord >= STRAIGHT_MIN_CHORD_REL * walked_m))
+
+
+def _reference_turn_deg(lm: Landmarks, straight: NDArray[np.bool_]) -> float:
     """Net heading change of the landmark reference: the sum of the wrapped turns between its
-    segments longer than 1 m, deg."""
-    d = np.arctan2(np.diff(lm.y_m), np.diff(lm.x_m))[np.hypot(np.diff(lm.x_m), np.diff(lm.y_m)) > 1]
+    straight segments (:func:`straight_segments`), deg."""
+    d = np.arctan2(np.diff(lm.y_m), np.diff(lm.x_m))[straight]
     return float(np.degrees(np.sum(wrap_angle(np.diff(d))))) if len(d) > 1 else 0.0
 
 
@@ -124,6 +140,19 @@ def check_pdr(session: Session, config: Ipin2023Config = DEFAULT) -> tuple[dict[
     ret = t_grid > tm
     len_all_m = _path_length(lm, t0, t1)
     walked = float(np.sum(step_len))
+    # the net heading change from the first straight segment's start to the last one's end
+    # (for a walk that starts and ends straight: from the first step to the last press)
+    walked_m = np.diff(np.concatenate([[0.0], np.cumsum(step_len)])[
+        np.searchsorted(ts, lm.t_s, side="right")])
+    straight = straight_segments(lm, walked_m)
+    seg = np.flatnonzero(straight)
+    first, last = (int(seg[0]), int(seg[-1])) if len(seg) else (0, len(lm.t_s) - 2)
+    in_first = (ts > lm.t_s[first]) & (ts <= lm.t_s[first + 1])
+    t_a = float(ts[in_first][0]) if in_first.any() else float(ts[0])
+    t_b = float(lm.t_s[last + 1])
+    psi_first = float(np.arctan2(lm.y_m[first + 1] - lm.y_m[first],
+                                 lm.x_m[first + 1] - lm.x_m[first]))
+    psi_a, psi_b = (float(np.ravel(psi_at(t))[0]) for t in (t_a, t_b))
     out.update({
         "n_steps": int(len(ts)), "n_steps_outbound": int(cal.sum()),
         "cadence_steps_per_s": float(len(ts) / (t1 - t0)),
@@ -138,9 +167,12 @@ def check_pdr(session: Session, config: Ipin2023Config = DEFAULT) -> tuple[dict[
         "final_error_pct_of_length": float(100.0 * e_lm[-1] / len_all_m) if len_all_m else None,
         "along_reference": _stats(e_grid),
         "along_reference_return": _stats(e_grid[ret]),
-        "heading_change_total_deg": float(np.degrees(np.ravel(psi_at(t1))[0] - np.ravel(
-            psi_at(float(ts[0])))[0] + wrap_angle(np.ravel(psi_at(float(ts[0])))[0] - psi0))),
-        "heading_change_reference_deg": _reference_turn_deg(lm),
+        "heading_change_total_deg": float(np.degrees(psi_b - psi_a
+                                                     + wrap_angle(psi_a - psi_first))),
+        "heading_change_reference_deg": _reference_turn_deg(lm, straight),
+        "heading_change_span_s": [t_a, t_b],
+        "n_segments_not_straight": int(np.sum(np.hypot(np.diff(lm.x_m), np.diff(lm.y_m)) > 1.0)
+                                       - len(seg)),
         "heading_change_gyro_only_deg": float(np.degrees(gyro_at(t1) - psi0)),
         "heading_at_end_vs_reverse_deg": float(np.degrees(wrap_angle(
             np.ravel(psi_at(t1))[0] - np.arctan2(lm.y_m[-1] - lm.y_m[-2],
