@@ -80,3 +80,40 @@ def test_a_failed_child_leaves_the_compiling_to_this_process(tmp_path: Path) -> 
             "ahead.wait(['gmm'])\n"
             "print(started, ahead._child is None, ahead.is_cached('gmm'))")
     assert _run(code, tmp_path / "cache") == "True True False"
+
+
+def _gone(pid: int) -> bool:
+    """Whether process ``pid`` has ended (gone, or a zombie nobody reaped yet)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] == "Z"
+    except (FileNotFoundError, ProcessLookupError):
+        return True
+
+
+@pytest.mark.skipif(ahead._cores() < 2 or not Path("/proc/self/stat").exists(),
+                    reason="compiling ahead needs two cores; the test reads /proc")
+def test_the_child_ends_when_its_parent_is_killed(tmp_path: Path) -> None:
+    """A parent killed with SIGKILL cannot terminate its child at exit: the child sees it is
+    orphaned and ends instead of compiling on (an empty cache: the four loops take seconds),
+    whether it was still starting or already compiling when the parent died."""
+    import signal
+    import time
+
+    code = ("import time\n"
+            "from pocketnav.fusion import ahead\n"
+            "assert ahead.start(['loop0', 'loop1', 'loop2', 'loop3'])\n"
+            "print(ahead._child.pid, flush=True)\n"
+            "time.sleep(600)\n")
+    parent = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True,
+                              env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"),
+                                   "PYTHONPATH": SRC, ahead.ENV: "1"})
+    assert parent.stdout is not None
+    child = int(parent.stdout.readline())
+    assert not _gone(child)  # compiling (the parent may be gone before the child's first line)
+    parent.send_signal(signal.SIGKILL)
+    parent.wait(timeout=30)
+    t0 = time.monotonic()
+    while not _gone(child) and time.monotonic() - t0 < 20.0:
+        time.sleep(0.1)
+    assert _gone(child), "the orphaned child is still compiling"
+    assert time.monotonic() - t0 < 5.0

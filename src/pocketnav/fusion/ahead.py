@@ -14,7 +14,8 @@ is the same whichever process compiled it, so every result is too.
 Nothing is started when the kernels are already in the cache (a warm run), with fewer than two
 usable cores, or with ``POCKETNAV_COMPILE_AHEAD=0``. A child that fails or is still running after
 :data:`WAIT_S` changes nothing but the time: this process compiles what it does not find. A child
-still running when this process exits is terminated: the two processes can save into one
+still running when this process exits is terminated, and one whose parent was killed (so that
+no exit ran) ends by itself within :data:`ORPHAN_POLL_S`. The two processes can save into one
 function's cache at once, and a save cut short leaves the cache as it was, because
 :mod:`pocketnav.jit` saves under a lock and writes the data before the index names it.
 """
@@ -27,6 +28,7 @@ import os
 import select
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -34,6 +36,12 @@ from typing import Any
 
 WAIT_S = 300.0
 """Longest wait for the child in :func:`wait`, s."""
+
+ORPHAN_POLL_S = 0.2
+"""How often the child checks that its parent still runs, s."""
+
+PARENT_ENV = "POCKETNAV_AHEAD_PARENT"
+"""Environment variable of the child: its parent's process id."""
 
 ENV = "POCKETNAV_COMPILE_AHEAD"
 """Environment variable: ``0`` turns compiling ahead off."""
@@ -127,7 +135,8 @@ def start(names: Sequence[str]) -> bool:
         return False
     src = str(Path(__file__).resolve().parents[2])  # the pocketnav package's parent folder
     path = os.environ.get("PYTHONPATH")
-    env = {**os.environ, "PYTHONPATH": src if not path else src + os.pathsep + path}
+    env = {**os.environ, "PYTHONPATH": src if not path else src + os.pathsep + path,
+           PARENT_ENV: str(os.getpid())}
     try:
         _child = subprocess.Popen([sys.executable, "-c", CHILD, *missing], env=env, bufsize=0,
                                   stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
@@ -178,7 +187,17 @@ def _stop() -> None:
 
 
 def compile_kernels(names: Sequence[str]) -> None:
-    """Compile the kernels ``names`` into numba's cache (the child's work)."""
+    """Compile the kernels ``names`` into numba's cache (the child's work). The child ends as
+    soon as its parent is gone (killed, so its exit could not terminate it): nobody waits for its
+    kernels, and a later run compiles what it did not save."""
+    parent = int(os.environ.get(PARENT_ENV, os.getppid()))  # the parent may be gone already
+
+    def orphaned() -> None:
+        while os.getppid() == parent:
+            time.sleep(ORPHAN_POLL_S)
+        os._exit(0)  # a save cut short leaves the cache as it was (pocketnav.jit)
+
+    threading.Thread(target=orphaned, daemon=True).start()  # LLVM's compile releases the GIL
     table = kernels()
     for nm in names:
         disp, sig = table[nm]
