@@ -49,11 +49,17 @@ def _root(
     _STATE["debug"] = debug
 
 
-def load_any_session(path: Path):  # noqa: ANN201 - returns a Session
-    """Load a session from any registered format (see :mod:`pocketnav.readers`)."""
+def load_any_session(path: Path, truth: bool = True):  # noqa: ANN201 - returns a Session
+    """Load a session from any registered format (see :mod:`pocketnav.readers`); ``truth=False``
+    leaves out its exact truth (a session folder's ``truth/`` is then not read)."""
     from pocketnav.readers import load_session
 
-    return load_session(path)
+    return load_session(path, truth=truth)
+
+
+def load_session_without_truth(path: Path):  # noqa: ANN201 - returns a Session
+    """:func:`load_any_session` without the exact truth: ``track``'s read, which never uses it."""
+    return load_any_session(path, truth=False)
 
 
 @app.command()
@@ -143,8 +149,8 @@ def track(
     check_output_file(out, [session, model, ekf_config, steps], force)
     if geojson is not None:
         check_output_file(geojson, [session, model, ekf_config, steps, out], force)
-    tr, notes = track_session(session, model, method, out, geojson, ekf_config, load=load_any_session,
-                              steps=steps)
+    tr, notes = track_session(session, model, method, out, geojson, ekf_config,
+                              load=load_session_without_truth, steps=steps)
     for n in notes:
         typer.echo(f"pocketnav: note: {n}", err=True)
     typer.echo(f"{out}: {len(tr)} epochs, {int(tr.has_fix.sum())} with a position ({method})")

@@ -233,8 +233,11 @@ def write_tracks(folder: Path, res: MethodsResult, header: Mapping[str, Any]) ->
                                                         "config": method_config(m, res.fusion)})
 
 
-def load_session_with(path: Path, load: Callable[[Path], Session] | None) -> Session:
-    return (load or read_session)(path)
+def load_session_with(path: Path, load: Callable[[Path], Session] | None,
+                      truth: bool = True) -> Session:
+    """``load(path)``, or without ``load`` :func:`~pocketnav.session.read_session` (``truth``:
+    whether it reads the session's exact truth)."""
+    return load(path) if load is not None else read_session(path, truth=truth)
 
 
 def _placement_of(res: MethodsResult) -> dict[str, Any] | None:
@@ -266,12 +269,14 @@ def track_session(session_path: str | Path, model_path: str | Path | None, metho
                   steps: str | Path | None = None) -> tuple[Trajectory, list[str]]:
     """``pocketnav track``: one method's track on a session, written as a self-describing CSV
     (and optionally a GeoJSON). The model is read once. ``steps`` (a ``pocketnav calibrate-steps``
-    file) replaces the model's step model, or gives the PDR one without a model. Returns the track
-    and the notes."""
+    file) replaces the model's step model, or gives the PDR one without a model. ``load`` reads the
+    session (default: :func:`~pocketnav.session.read_session` without the exact truth, which a
+    track never uses; the command passes the reader registry's read without it). Returns the
+    track and the notes."""
     spec = method_spec(method)
     if spec.needs_imu and model_path is not None:  # a cold cache: compile the rest meanwhile
         ahead.start(ahead.kernels_of(spec))
-    s = load_session_with(Path(session_path), load)
+    s = load_session_with(Path(session_path), load, truth=False)
     if geojson is not None:
         require_georeference(s)  # before any work: say why no GeoJSON can be written
     model = load_model(model_path) if model_path is not None else None

@@ -85,9 +85,10 @@ class Session:
     landmarks : Landmarks or None
         Landmark button presses.
     truth : Trajectory or None
-        Exact pose per IMU sample (simulated sessions only), ``method="truth"``.
+        Exact pose per IMU sample (simulated sessions only), ``method="truth"``; None also when
+        the session was read without it (``read_session(..., truth=False)``).
     truth_steps : Steps or None
-        Exact step events (simulated sessions only).
+        Exact step events (simulated sessions only; None when read without the truth).
     pressure : Pressure or None
         Barometer (GetSensorData ``PRES``; not part of the session folder format yet).
     orientation : Orientation or None
@@ -406,14 +407,33 @@ def _extra_columns(path: Path, known: set[str]) -> list[str]:
     return [h.strip() for h in header if h.strip() and h.strip() not in known]
 
 
-def read_session(folder: str | Path) -> Session:
+def read_session(folder: str | Path, truth: bool = True) -> Session:
     """Read a session folder, validating every file and applying the documented repairs.
+
+    Parameters
+    ----------
+    folder : str or Path
+        The session folder.
+    truth : bool
+        Read the simulator's exact truth (``truth/pose.csv``, ``truth/steps.csv``). False leaves
+        ``Session.truth`` and ``Session.truth_steps`` None without opening either file: for a
+        caller that never uses them (``pocketnav track``: the pose file is the largest of a
+        simulated session, about 60% of its read).
 
     Raises
     ------
     InputError
         Naming the file and line for anything that is refused.
     """
+    s = read_folder(folder, truth)
+    check_time_bases(s)
+    return s
+
+
+def read_folder(folder: str | Path, truth: bool = True) -> Session:
+    """:func:`read_session` without its last step, :func:`check_time_bases`: the session-folder
+    reader of :mod:`pocketnav.readers`, whose :func:`~pocketnav.readers.load_session` runs that
+    check once for a session of any format."""
     folder = Path(folder)
     if not folder.exists():
         raise InputError("session folder not found", folder)
@@ -435,8 +455,8 @@ def read_session(folder: str | Path) -> Session:
         s.wifi[dev] = read_wifi(p, dev, s.anchors, s.repairs, s.unknown_anchors)
     if (folder / "landmarks.csv").is_file():
         s.landmarks = read_landmarks(folder / "landmarks.csv")
-    s.truth, s.truth_steps = read_truth(folder)
-    check_time_bases(s)
+    if truth:
+        s.truth, s.truth_steps = read_truth(folder)
     return s
 
 

@@ -9,11 +9,18 @@ A reader is a small object with
     whether the path is in this reader's format,
 ``load(path) -> Session``
     the full read, raising :class:`~pocketnav.errors.InputError` naming the file and line for bad
-    input.
+    input,
+``load_without_truth(path) -> Session`` (optional)
+    the same read leaving out the exact truth, for a format that keeps it in files of its own
+    (the session folder's ``truth/``) and so can skip reading them.
 
 :func:`load_session` asks every registered reader, in registration order, whether it recognises the
 path and loads it with the first that does; when none does it raises an InputError listing the
-known formats. Built-in readers (one module per format in this package): the project's session
+known formats. It then checks that the session's logs share one clock
+(:func:`~pocketnav.session.check_time_bases`), once, whatever the format. ``load_session(path,
+truth=False)`` gives the session without its exact truth (``truth`` and ``truth_steps`` None),
+read with the reader's ``load_without_truth`` when it has one: what ``pocketnav track`` reads,
+which never uses the truth. Built-in readers (one module per format in this package): the project's session
 folders, GetSensorData logfiles, and thin adapters over the raw-file loaders of the public datasets.
 Those loaders (discovery of a dataset's units, the ``*Info`` records, the file parsers) live here
 too, one private module per dataset (``_<dataset>_files``), so that reading a file never needs the
@@ -49,12 +56,17 @@ class Reader:
         Full reader.
     description : str
         One line: what the input looks like (shown when nothing matches).
+    load_without_truth : callable(Path) -> Session, optional
+        The full read without the exact truth (``truth``, ``truth_steps`` left None), for a
+        format whose truth is in files of its own that it can then leave unread; without it
+        ``load_session(path, truth=False)`` calls ``load`` and drops the truth.
     """
 
     name: str
     sniff: Callable[[Path], bool]
     load: Callable[[Path], Session]
     description: str = ""
+    load_without_truth: Callable[[Path], Session] | None = None
 
 
 _REGISTRY: list[Reader] = []
@@ -150,11 +162,16 @@ def find_reader(path: str | Path) -> Reader:
     raise InputError(f"unrecognised input format; known formats: {known}", p)
 
 
-def load_session(path: str | Path) -> Session:
-    """Load a session from any registered format (see the module docstring)."""
+def load_session(path: str | Path, truth: bool = True) -> Session:
+    """Load a session from any registered format (see the module docstring); with ``truth=False``
+    without its exact truth (``Session.truth`` and ``truth_steps`` None, the truth files of a
+    session folder not opened)."""
     p = Path(path)
-    s = find_reader(p).load(p)
+    r = find_reader(p)
+    s = r.load(p) if truth or r.load_without_truth is None else r.load_without_truth(p)
     if not isinstance(s, Session):  # a reader bug, not bad input
         raise TypeError(f"reader returned {type(s).__name__}, expected Session")
+    if not truth:  # the same session whichever reader read it
+        s.truth = s.truth_steps = None
     check_time_bases(s)
     return s

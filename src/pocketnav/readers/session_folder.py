@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from pocketnav.session import FORMAT_NAME, Session, read_session
+from pocketnav.session import FORMAT_NAME, Session, read_folder
 
 NAME = "session-folder"
 
@@ -26,14 +26,21 @@ def sniff(path: str | Path) -> bool:
 
 
 def load(path: str | Path) -> Session:
-    """Read the folder with :func:`pocketnav.session.read_session`."""
-    return read_session(path)
+    """Read the folder as :func:`pocketnav.session.read_session` does, but for its time-base check,
+    which :func:`pocketnav.readers.load_session` runs (once) for every format."""
+    return read_folder(path)
+
+
+def load_without_truth(path: str | Path) -> Session:
+    """:func:`load` leaving ``truth/`` unread (``truth`` and ``truth_steps`` None)."""
+    return read_folder(path, truth=False)
 
 
 def _registry_entry():  # noqa: ANN202
     from pocketnav.readers import Reader
 
-    return Reader(NAME, sniff, load, "pocketnav session folder: a directory with meta.json")
+    return Reader(NAME, sniff, load, "pocketnav session folder: a directory with meta.json",
+                  load_without_truth)
 
 
 READER = _registry_entry()
