@@ -80,7 +80,7 @@ def _method_option(value: str | None) -> str | None:
     if value is None:
         return None
     from pocketnav.fusion.methods import method_spec
-    from pocketnav.venue.track import METHODS as VENUE_METHODS
+    from pocketnav.venue.names import METHODS as VENUE_METHODS
 
     if value not in VENUE_METHODS:
         method_spec(value)  # an InputError (exit 2) naming the methods of the table
@@ -89,7 +89,7 @@ def _method_option(value: str | None) -> str | None:
 
 def _methods_help() -> str:
     from pocketnav.fusion.methods import methods_help
-    from pocketnav.venue.track import METHODS as VENUE_METHODS
+    from pocketnav.venue.names import METHODS as VENUE_METHODS
 
     return ("The method (from the method table): " + methods_help() + "; with --venue: " +
             ", ".join(VENUE_METHODS) + ". Default: ekf-smart, or fused with --venue.")

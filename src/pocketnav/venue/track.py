@@ -55,13 +55,12 @@ from pocketnav.fusion.venue_ekf import (
 from pocketnav.records import Trajectory
 from pocketnav.rss.fingerprint import FingerprintMap, align_columns
 from pocketnav.venue.model import Venue
+from pocketnav.venue.names import CAUSAL, METHODS
 from pocketnav.venue.radio import wls_fixes
 from pocketnav.venue.walk import Walk
 
 FloatArray = NDArray[np.float64]
 
-METHODS = ("pdr", "pdr-hde", "knn", "wls", "fused", "fused-rts", "pf")
-CAUSAL = ("pdr", "pdr-hde", "knn", "wls", "fused")
 OUTPUT_HZ = 2.0
 
 
