@@ -302,7 +302,7 @@ def test_a_line_of_a_type_the_reader_skips_is_counted_in_the_status(ipin_venue, 
     assert got["skipped_lines"]["XYZW"] == k + 1
     assert got["skipped_lines"]["MAGN"] > 0  # the reader's skipped types are counted too
     assert got["status"] == "tracking"
-    tr = Tracker(ipin_venue[0], "fused")
+    tr = Tracker.from_file(ipin_venue[1], "fused")  # the service's venue, read from its file
     for text in texts[:k + 1]:
         tr.feed_lines(text)
     _same_estimate(got["estimate"], tr.estimate())

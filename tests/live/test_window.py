@@ -73,19 +73,21 @@ def _bad(text: str, tag: str, make) -> str:
 
 
 @pytest.mark.parametrize("tag,make,want", [
-    ("WIFI", lambda f: ";".join(f[:6] + ["5"]), "(5.0) dBm outside [-130, 0]"),
+    ("WIFI", lambda f: ";".join(f[:6] + ["5"]), "WIFI: RSS 5.0 dBm outside [-130, 0]"),
     ("WIFI", lambda f: ";".join(f[:4] + [" "] + f[5:]), "WIFI: empty BSSID (field 5)"),
     ("WIFI", lambda f: ";".join(f[:6]), "WIFI: expected 7 (as the file's first WIFI line)"),
     ("BLE4", lambda f: ";".join(f[:2] + ["Other"] + f[3:]), "BLE4: field 3 expected 'iBeacon'"),
-    ("BLE4", lambda f: ";".join(f[:4] + ["-140"] + f[5:]), "(-140.0) dBm outside [-130, 0]"),
-    ("PRES", lambda f: ";".join(f[:3] + ["5000"] + f[4:]), "(5000.0); expected mbar (hPa)"),
+    ("BLE4", lambda f: ";".join(f[:4] + ["-140"] + f[5:]), "BLE4: RSS -140.0 dBm outside"),
+    ("PRES", lambda f: ";".join(f[:3] + ["5000"] + f[4:]), "PRES: pressure 5000.0; expected mbar"),
 ])
-def test_a_bad_line_in_the_window_gets_the_readers_message(ipin_venue, short_log, tmp_path, tag,
+def test_a_line_the_reader_refuses_never_reaches_the_window(ipin_venue, short_log, tmp_path, tag,
                                                             make, want):
-    """A line the arrival check passes but the reader refuses: the stream tracks until the line
-    is released, from then on the status is the reader's message for it (the window read by
-    the reader: the incremental step does not advance past a window it cannot read, as
-    before), and after the finish (the batch reader on everything) too."""
+    """A line the reader refuses when it assembles a session is refused when it arrives, with the
+    reader's message (issue 14: it used to be kept, and from the batch that released it on the
+    status was that message for the rest of the stream): its batch is refused whole, every other
+    batch tracks, no window needed the reader, and the finish (the batch reader on everything
+    kept) tracks too. ``tests/live/test_arrival.py`` has every kind of bad line."""
+    from pocketnav.errors import InputError
     from pocketnav.live import Tracker
     from pocketnav.service.replay import logfile_batches
 
@@ -93,15 +95,18 @@ def test_a_bad_line_in_the_window_gets_the_readers_message(ipin_venue, short_log
     p = tmp_path / "bad.txt"
     p.write_text(_bad(short_log.read_text(encoding="utf-8"), tag, make), encoding="utf-8")
     tr = Tracker(venue, "fused")
-    statuses = []
-    for _, text in logfile_batches(p, 1.0):
-        tr.feed_lines(text)
+    statuses, refused = [], []
+    for k, (_, text) in enumerate(logfile_batches(p, 1.0)):
+        try:
+            tr.feed_lines(text, f"batch {k + 1}")
+        except InputError as exc:
+            refused.append((k, str(exc)))
+            continue
         statuses.append(tr.status)
-    hit = [k for k, s in enumerate(statuses) if want in s]
-    assert hit, statuses[-25:]
-    assert statuses[hit[0] - 1] == "tracking"
-    assert all(want in s for s in statuses[hit[0]:])
-    assert tr._inc is not None and tr._inc.reader.n_reader >= len(hit)
-    tr.finish()  # the batch reader on everything: its message, the same
-    assert want in tr.status and tr.status.startswith("waiting: ")
-
+    assert len(refused) == 1 and want in refused[0][1], refused
+    assert refused[0][1].startswith(f"batch {refused[0][0] + 1}:")
+    first = statuses.index("tracking")
+    assert first < refused[0][0] and all(s == "tracking" for s in statuses[first:])
+    assert tr._inc is not None and tr._inc.reader.n_reader == 0
+    tr.finish()
+    assert tr.status == "tracking"

@@ -9,11 +9,16 @@ Two input forms (a session uses one of them; :class:`InputForm`):
     after the type, numbers or strings). Every line is checked on arrival with the reader's own
     rules and messages (:mod:`pocketnav.readers._getsensordata_lines`: the type tag, the field
     count, the numbers: :func:`pocketnav.readers._getsensordata_stream.arrival_numbers`, which
-    converts each line once; the numbers travel with the line, :data:`Line`); the rules that
-    compare lines (time order, duplicates) run when the
-    session is assembled from the released lines by the reader itself
-    (:func:`pocketnav.readers.getsensordata.session_from_rows`). A line's time is its AppTs
-    (field 2). ``%`` header lines are taken at once. Line types the reader skips are counted.
+    converts each line once; the numbers travel with the line, :data:`Line`; every other rule
+    on a line's own values: :func:`~pocketnav.readers._getsensordata_stream.arrival_values`),
+    and so is the time order the reader asks within a type (:func:`check_order`): a batch with
+    a line the reader would refuse is refused whole, naming the line, and nothing of it is kept
+    (the session is assembled from the released lines by the reader itself,
+    :func:`pocketnav.readers.getsensordata.session_from_rows`, which must not meet a line it
+    refuses: the live session would be stuck on it). What the reader repairs (repeated time
+    stamps, repeated rows of a scan) it repairs and counts as in a file. A line's time is its
+    AppTs (field 2). ``%`` header lines are taken at once. Line types the reader skips are
+    counted (the service's ``skipped_lines``).
 ``records``
     Typed records, the session-folder form (:mod:`pocketnav.session`):
 
@@ -45,7 +50,7 @@ import numpy as np
 
 from pocketnav.errors import InputError
 from pocketnav.readers._getsensordata_lines import READ_TYPES, _split_lines
-from pocketnav.readers._getsensordata_stream import arrival_numbers
+from pocketnav.readers._getsensordata_stream import arrival_numbers, arrival_values
 from pocketnav.records import Anchors, ImuLog, Landmarks, Orientation, Pressure, WifiScans
 from pocketnav.session import Session
 
@@ -146,24 +151,39 @@ class CheckedLines:
     timed: list[tuple[float, Line]]  # (AppTs, line) of the lines the reader reads, in text order
     header: dict[str, str]
     skipped: dict[str, int]  # line types the reader skips, counted
+    line_no: list[int] = field(default_factory=list)  # each timed line's line in the batch
 
 
-def check_lines(text: str, where: str) -> CheckedLines:
+def check_lines(text: str, where: str, wifi_fields: int | None = None) -> CheckedLines:
     """Split and check GetSensorData lines with the reader's rules (errors name ``where`` and the
-    line of the batch); each line's numbers are converted here, once."""
+    line of the batch; of several bad lines, the first); each line's numbers are converted here,
+    once. Every rule of the reader on a line's own values is applied
+    (:func:`~pocketnav.readers._getsensordata_stream.arrival_numbers` and
+    :func:`~pocketnav.readers._getsensordata_stream.arrival_values`; ``wifi_fields``: the
+    session's WIFI field count, when it has WIFI lines)."""
     rows, counts, header = _split_lines(text, Path(where))
     timed: list[tuple[float, Line]] = []
     lines: list[int] = []
+    bad: list[InputError] = []
     for tag, r in rows.items():
-        a, cols = arrival_numbers(tag, r, Path(where))
+        try:
+            a, cols = arrival_numbers(tag, r, Path(where))
+            arrival_values(tag, r, a, cols, Path(where), wifi_fields)
+        except InputError as exc:
+            bad.append(exc)
+            continue
         # the fields as tuples here, in one C-level map (the store keeps tuples: see Tracker)
         timed += zip(a[:, 0].tolist(), zip(map(tuple, r.fields), a.tolist(),
                                            [cols] * len(r.fields), strict=True), strict=True)
         lines += r.lines
+    if bad:
+        raise min(bad, key=lambda e: e.line or 0)
     if len(rows) > 1:  # back to the batch's text order (a type's rows are in it already)
-        timed = list(operator.itemgetter(*np.argsort(lines, kind="stable").tolist())(timed))
+        order = np.argsort(lines, kind="stable").tolist()
+        timed = list(operator.itemgetter(*order)(timed))
+        lines.sort()  # the same order: the line numbers are distinct
     skipped = {k: v for k, v in counts.items() if k not in READ_TYPES and k != "%"}
-    return CheckedLines(timed, header, skipped)
+    return CheckedLines(timed, header, skipped, lines)
 
 
 _time_seq = operator.itemgetter(0, 1)
@@ -215,6 +235,51 @@ class ReorderBuffer:
         head = self.pending[:n]
         del self.pending[:n]
         return list(zip(map(_time, head), map(_held, head), strict=True))
+
+
+ORDER: dict[str, tuple[int, str, bool]] = {
+    "ACCE": (1, "SensorTs", False), "GYRO": (1, "SensorTs", False),
+    "PRES": (1, "SensorTs", False), "AHRS": (1, "SensorTs", False), "POSI": (0, "AppTs", True)}
+"""The time order the reader asks of a line type besides AppTs's (the release order): per type,
+the column of its arrival numbers, its name, and whether it must increase strictly. The reader
+orders PRES and AHRS by their SensorTs when the session has an IMU (their times are then the
+sensor clock's); the live check asks it always (a session without an IMU tracks nothing)."""
+
+
+def check_order(items: Sequence[tuple[float, Line]], line_no: Sequence[int],
+                buffer: ReorderBuffer, last: dict[str, tuple[float, ...]], where: str) -> None:
+    """Refuse a batch of checked lines that would break the reader's time order (:data:`ORDER`)
+    once released: the batch's lines of each such type merged, in release order (AppTs, then
+    arrival), with the ones the reorder window holds, after the last one released (``last``:
+    per type, a tuple whose last item is the :data:`ORDER` value of the last line released).
+    Lines released are a prefix of that order and every batch is checked so, so a line once
+    held never breaks the order when it is released. The error names the batch's line."""
+    new: dict[str, list[tuple[float, int, float, int]]] = {}
+    h = buffer.horizon
+    for i, (t, rec) in enumerate(items):
+        spec = ORDER.get(rec[0][0])
+        if spec is not None and t >= h:  # an older line is dropped as late, never released
+            new.setdefault(rec[0][0], []).append((t, buffer.seq + i, rec[1][spec[0]], i))
+    if not new:
+        return
+    for t, q, rec in buffer.pending:
+        got = new.get(rec[0][0])
+        if got is not None:
+            got.append((t, q, rec[1][ORDER[rec[0][0]][0]], -1))
+    for tag, got in new.items():
+        got.sort(key=_time_seq)
+        col, name, strict = ORDER[tag]
+        v = np.array([g[2] for g in got])
+        prev = np.concatenate([[last.get(tag, (-math.inf,))[-1]], v[:-1]])
+        back = np.flatnonzero(v <= prev if strict else v < prev)
+        if back.size:
+            j = int(back[0])
+            mine = [g[3] for g in (got[j], got[j - 1] if j else got[j]) if g[3] >= 0]
+            how = "increase strictly" if strict else "go forwards"
+            raise InputError(f"{tag}: {name} goes backwards ({float(v[j])!r} after "
+                             f"{float(prev[j])!r}, in AppTs order with the lines held and "
+                             f"released before); expected {name} to {how} with AppTs",
+                             where, line_no[mine[0]] if mine else None)
 
 
 @dataclass

@@ -55,12 +55,14 @@ from pocketnav.csvio import file_sha256
 from pocketnav.errors import InputError
 from pocketnav.fusion.methods import TABLE, method_spec, run_methods
 from pocketnav.live.records import (
+    ORDER,
     REORDER_S,
     TYPED,
     InputForm,
     ReorderBuffer,
     TypedRecords,
     check_lines,
+    check_order,
     check_record,
     json_line,
 )
@@ -166,6 +168,14 @@ class Tracker:
             if isinstance(source, Venue) and incremental_ok(source, method) else None
         self._inc_pending: list[tuple[dict[str, int], float | None]] = []  # update=False batches
 
+    def _wifi_fields(self) -> int | None:
+        """The field count of the session's WIFI lines (one for all; None before the first)."""
+        w = self.rows.get("WIFI")
+        if w is not None and w.fields:
+            return len(w.fields[0])
+        held = (r[0] for _, _, r in self.buffer.pending if self.form.name == "lines")
+        return next((len(f) for f in held if f[0] == "WIFI"), None)
+
     @property
     def lines(self) -> list[str]:
         """The released GetSensorData lines, in time order (joined when asked: a checkpoint)."""
@@ -183,11 +193,11 @@ class Tracker:
         """Feed GetSensorData lines (one or many); see :meth:`feed`."""
         if not isinstance(text, str):
             raise InputError(f"{where}: expected text lines, got {type(text).__name__}")
-        checked = check_lines(text, where)
+        checked = check_lines(text, where, self._wifi_fields())
         if checked.timed:
             self.form.take("lines", where)
         return self._take(checked.timed, checked.header,
-                          checked.skipped, where, refuse_late, update)
+                          checked.skipped, where, refuse_late, update, checked.line_no)
 
     def feed(self, records: list[Any], where: str = "batch",
              refuse_late: bool = False, update: bool = True) -> dict[str, int]:
@@ -243,17 +253,20 @@ class Tracker:
 
     def _take(self, items: list[tuple[float, Any]], header: dict[str, str],
               skipped: dict[str, int], where: str, refuse_late: bool = False,
-              update: bool = True) -> dict[str, int]:
+              update: bool = True, line_no: list[int] | None = None) -> dict[str, int]:
         if self.finished and items:
             raise InputError(f"{where}: the session is finished; it takes no more records")
         i = self.buffer.late([t for t, _ in items]) if refuse_late else None
         if i is not None:
             self.rejected_late += len(items)
+            at = f"{where}:{line_no[i]}" if line_no else f"{where} record {i + 1}"
             raise LateRecordsError(
-                f"{where} record {i + 1}: t={items[i][0]!r} s is older than the reorder horizon "
+                f"{at}: t={items[i][0]!r} s is older than the reorder horizon "
                 f"({self.buffer.horizon!r} s = the newest time minus the "
                 f"{self.buffer.reorder_s:g} s window): time went backwards; nothing of this "
                 "batch was kept")
+        if line_no is not None:
+            check_order(items, line_no, self.buffer, self._last, where)
         snap = self._snapshot()
         try:
             late = self.buffer.add(items)
@@ -308,7 +321,8 @@ class Tracker:
                     raise InputError(f"{tag}: {'SensorTs' if key == 1 else 'AppTs'} goes "
                                      f"backwards ({v!r} after {before!r}); expected lines in "
                                      "time order", where)
-                self._last[tag] = (float(tt[-1]),)
+                self._last[tag] = (float(tt[-1]),) if tag not in ORDER else \
+                    (float(tt[-1]), float(nums[-1, ORDER[tag][0]]))  # check_order's last too
                 if dst is None:
                     dst = self.rows[tag] = StreamRows(tag)
                 dst.append((np.asarray(idx) + (n0 + 1)).tolist(), list(fields), nums, cols)

@@ -24,20 +24,35 @@ def _sensor_times(tag: str, a: np.ndarray, lines: list[int], path: Path,
     return t[keep], keep
 
 
-def _read_value(tag: str, col: int, name: str, lo: float, hi: float, unit: str,
-                rows: dict[str, _Rows], path: Path, repairs: dict[str, int],
+VALUES: dict[str, tuple[int, str, float, float, str]] = {
+    "PRES": (3, "pressure", 300.0, 1100.0, "mbar (hPa)"),
+    "AHRS": (5, "yaw", -360.0, 360.0, "degrees")}
+"""The one value the reader takes of a line type: its field (0-based, the type is field 0), its
+name, the range it must be in and its unit."""
+
+
+def _check_value(tag: str, v: np.ndarray, lines: list[int], path: Path) -> None:
+    """The values ``v`` of a ``tag`` type's lines in :data:`VALUES`' range (an out-of-range value
+    names its line and the expected unit; also the live arrival check,
+    :func:`pocketnav.readers._getsensordata_stream.arrival_values`)."""
+    _, name, lo, hi, unit = VALUES[tag]
+    bad = np.flatnonzero((v < lo) | (v > hi))
+    if bad.size:
+        raise InputError(f"{tag}: {name} {float(v[bad[0]])!r}; expected {unit} in "
+                         f"[{lo:g}, {hi:g}]", path, lines[int(bad[0])])
+
+
+def _read_value(tag: str, rows: dict[str, _Rows], path: Path, repairs: dict[str, int],
                 clock: dict[str, Any]) -> tuple[np.ndarray, np.ndarray] | None:
-    """Times and one value column of a ``tag`` line type, the value checked against ``[lo, hi]``
-    (an out-of-range value names the line and the expected ``unit``); repeated times counted."""
+    """Times and the value column of a ``tag`` line type (:data:`VALUES`), the value checked
+    against its range (:func:`_check_value`); repeated times counted."""
     r = rows.get(tag)
     if r is None:
         return None
+    col, name = VALUES[tag][:2]
     _check_nfields(tag, r, path)
     a = _floats(tag, r, [1, 2, col], ["AppTs", "SensorTs", name], path)
-    bad = np.flatnonzero((a[:, 2] < lo) | (a[:, 2] > hi))
-    if bad.size:
-        raise InputError(f"{tag}: {name} {a[bad[0], 2]!r}; expected {unit} in [{lo:g}, {hi:g}]",
-                         path, r.lines[int(bad[0])])
+    _check_value(tag, a[:, 2], r.lines, path)
     t, keep = _sensor_times(tag, a, r.lines, path, clock)
     if (~keep).any():
         repairs[f"{tag.lower()}_duplicate_t_dropped"] = int((~keep).sum())
@@ -46,12 +61,11 @@ def _read_value(tag: str, col: int, name: str, lo: float, hi: float, unit: str,
 
 def _read_pressure(rows: dict[str, _Rows], path: Path, repairs: dict[str, int],
                    clock: dict[str, Any]) -> Pressure | None:
-    got = _read_value("PRES", 3, "pressure", 300.0, 1100.0, "mbar (hPa)", rows, path, repairs,
-                      clock)
+    got = _read_value("PRES", rows, path, repairs, clock)
     return None if got is None else Pressure(*got)
 
 
 def _read_orientation(rows: dict[str, _Rows], path: Path, repairs: dict[str, int],
                       clock: dict[str, Any]) -> Orientation | None:
-    got = _read_value("AHRS", 5, "yaw", -360.0, 360.0, "degrees", rows, path, repairs, clock)
+    got = _read_value("AHRS", rows, path, repairs, clock)
     return None if got is None else Orientation(got[0], np.radians(got[1]))

@@ -151,5 +151,5 @@ def _monotone(tag: str, t: np.ndarray, lines: list[int], path: Path, what: str) 
     back = np.flatnonzero(np.diff(t) < 0)
     if back.size:
         i = int(back[0]) + 1
-        raise InputError(f"{tag}: {what} goes backwards ({t[i]!r} after {t[i - 1]!r}); expected "
-                         "lines in time order", path, lines[i])
+        raise InputError(f"{tag}: {what} goes backwards ({float(t[i])!r} after "
+                         f"{float(t[i - 1])!r}); expected lines in time order", path, lines[i])

@@ -13,6 +13,10 @@ AppTs, SensorTs and yaw, plus the pitch and roll that the arrival check has alwa
 WIFI: AppTs, frequency and RSS of a 7-field line, AppTs and RSS of a 6-field one), and the AppTs
 of BLE4 and POSI lines (their remaining fields are read by ``_read_ble`` / ``_read_posi``, a
 few lines a second).
+
+The rest of the reader's rules on a line's own values (:func:`arrival_values`) run on arrival
+too, with the reader's own functions, so that no line is kept that the reader would refuse when
+it assembles the session (the live tracker would otherwise be stuck on it, issue 14).
 """
 
 from __future__ import annotations
@@ -23,7 +27,16 @@ from pathlib import Path
 import numpy as np
 
 from pocketnav.errors import InputError
+from pocketnav.readers._getsensordata_env import VALUES, _check_value
 from pocketnav.readers._getsensordata_lines import FIELDS, _check_nfields, _floats, _Rows
+from pocketnav.readers.getsensordata import (
+    _ble_line,
+    _ble_minor,
+    _check_rss,
+    _check_wifi_fields,
+    _posi_line,
+    _wifi_bssid,
+)
 
 IMU_NAMES = ["AppTs", "SensorTs", "ax", "ay", "az"]
 GYRO_NAMES = ["AppTs", "SensorTs", "gx", "gy", "gz"]
@@ -70,6 +83,34 @@ def arrival_numbers(tag: str, rows: _Rows, path: Path) -> tuple[np.ndarray, tupl
             if len(f) < 2:
                 raise InputError(f"{tag}: expected AppTs in field 2, found no field", path, ln)
     return _floats(tag, rows, cols, names, path), tuple(cols)
+
+
+def arrival_values(tag: str, rows: _Rows, nums: np.ndarray, cols: tuple[int, ...], path: Path,
+                   wifi_fields: int | None = None) -> None:
+    """The reader's rules on each line's own values that :func:`arrival_numbers` does not
+    apply, by the reader's own functions and messages (after it, on its numbers ``nums`` over
+    ``cols``): a WIFI line's field count (``wifi_fields``: the session's first WIFI line's, else
+    the batch's first), RSS in [-130, 0] dBm and BSSID; every rule of a BLE4 line, its MinorID
+    an integer on every iBeacon line (the reader reads it from the first line of each MAC, but
+    a live window may start at any line), its RSSI in range; every rule of a POSI line; the
+    pressure and the yaw in range. What compares lines (time order) is the tracker's."""
+    if tag == "WIFI":
+        _check_wifi_fields(rows, path, wifi_fields)
+        _check_rss(tag, nums[:, -1], rows.lines, path)  # one layout: the RSS is the last number
+        _wifi_bssid(rows, path)
+    elif tag == "BLE4":
+        rss = []
+        for ln, f in zip(rows.lines, rows.fields, strict=True):
+            kind, _, rr, _ = _ble_line(f, path, ln)
+            if kind == "iBeacon":
+                _ble_minor(f, path, ln)
+            rss.append(rr)
+        _check_rss(tag, np.array(rss), rows.lines, path)
+    elif tag == "POSI":
+        for ln, f in zip(rows.lines, rows.fields, strict=True):
+            _posi_line(f, path, ln)
+    elif tag in VALUES:
+        _check_value(tag, nums[:, cols.index(VALUES[tag][0])], rows.lines, path)
 
 
 class _Grow:

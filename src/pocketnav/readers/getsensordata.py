@@ -77,6 +77,7 @@ files (``references.csv``, ``BLE_Locations.csv``) are read by
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -196,10 +197,12 @@ def _rss_out_of_range(rss: np.ndarray) -> np.ndarray:
 
 
 def _check_rss(tag: str, rss: np.ndarray, lines: list[int], path: Path) -> None:
+    """The reader's RSS rule, naming the first reading out of range (also the live arrival
+    check, :func:`pocketnav.readers._getsensordata_stream.arrival_values`)."""
     bad = _rss_out_of_range(rss)
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
-        raise InputError(f"{tag}: RSS {rss[i]!r} dBm outside [-130, 0]", path, lines[i])
+        raise InputError(f"{tag}: RSS {float(rss[i])!r} dBm outside [-130, 0]", path, lines[i])
 
 
 def _dedupe(t: np.ndarray, sid: np.ndarray, aid: np.ndarray, rss: np.ndarray, key: str,
@@ -217,16 +220,33 @@ def _dedupe(t: np.ndarray, sid: np.ndarray, aid: np.ndarray, rss: np.ndarray, ke
     return t[keep], sid[keep], aid[keep], rss[keep]
 
 
+def _check_wifi_fields(r: _Rows, path: Path, n0: int | None = None) -> int:
+    """The WIFI lines' field count: 7 (or 6, logfiles before the frequency field), the same on
+    every line as on the first (``n0``: the first WIFI line's count, default ``r``'s first;
+    the live arrival check gives its session's); returns it."""
+    n0 = len(r.fields[0]) if n0 is None else n0
+    for ln, f in zip(r.lines, r.fields, strict=True):
+        if len(f) != n0 or n0 not in (6, 7):
+            want = "7" if n0 not in (6, 7) else f"{n0} (as the file's first WIFI line)"
+            raise InputError(f"WIFI: expected {want} ';'-separated fields, found {len(f)}", path, ln)
+    return n0
+
+
+def _wifi_bssid(r: _Rows, path: Path) -> np.ndarray:
+    """The WIFI lines' BSSIDs (field 5, lower case), none of them empty."""
+    bssid = np.array([f[4].strip().lower() for f in r.fields], dtype=str)
+    for ln, b in zip(r.lines, bssid.tolist(), strict=True):
+        if not b:
+            raise InputError("WIFI: empty BSSID (field 5)", path, ln)
+    return bssid
+
+
 def _read_wifi(rows: dict[str, _Rows], path: Path, repairs: dict[str, int],
                meta: dict[str, Any]) -> WifiScans | None:
     r = rows.get("WIFI")
     if r is None:
         return None
-    n0 = len(r.fields[0])
-    for ln, f in zip(r.lines, r.fields, strict=True):
-        if len(f) != n0 or n0 not in (6, 7):
-            want = "7" if n0 not in (6, 7) else f"{n0} (as the file's first WIFI line)"
-            raise InputError(f"WIFI: expected {want} ';'-separated fields, found {len(f)}", path, ln)
+    n0 = _check_wifi_fields(r, path)
     if n0 == 7:
         v = _floats("WIFI", r, [1, 5, 6], ["AppTs", "frequency", "RSS"], path)
         t, freq, rss = v[:, 0], v[:, 1], v[:, 2]
@@ -235,10 +255,7 @@ def _read_wifi(rows: dict[str, _Rows], path: Path, repairs: dict[str, int],
         t, freq, rss = v[:, 0], np.full(len(v), np.nan), v[:, 1]
     _monotone("WIFI", t, r.lines, path, "AppTs")
     _check_rss("WIFI", rss, r.lines, path)
-    bssid = np.array([f[4].strip().lower() for f in r.fields], dtype=str)
-    for ln, b in zip(r.lines, bssid.tolist(), strict=True):
-        if not b:
-            raise InputError("WIFI: empty BSSID (field 5)", path, ln)
+    bssid = _wifi_bssid(r, path)
     aps: dict[str, dict[str, Any]] = {}
     for f, b, fr in zip(r.fields, bssid.tolist(), freq.tolist(), strict=True):
         if b not in aps:
@@ -258,6 +275,45 @@ class _Ble:
     minor: dict[str, int]
 
 
+def _ble_line(f: Sequence[str], path: Path, ln: int) -> tuple[str, float, float, str]:
+    """One BLE4 line's kind (iBeacon or Eddystone, with its field count), AppTs, RSSI (finite
+    numbers) and MAC (not empty)."""
+    kind = f[2] if len(f) > 2 else ""
+    if kind == "iBeacon":
+        if len(f) != 9:
+            raise InputError(f"BLE4 iBeacon: expected 9 ';'-separated fields, found {len(f)}",
+                             path, ln)
+    elif kind == "Eddystone":
+        if len(f) < 6:
+            raise InputError(f"BLE4 Eddystone: expected at least 6 ';'-separated fields, "
+                             f"found {len(f)}", path, ln)
+    else:
+        raise InputError(f"BLE4: field 3 expected 'iBeacon' or 'Eddystone', found "
+                         f"{kind[:40]!r}", path, ln)
+    try:
+        tt, rr = float(f[1]), float(f[4])
+    except ValueError:
+        raise InputError("BLE4: AppTs (field 2) and RSSI (field 5) must be numbers", path,
+                         ln) from None
+    if not (np.isfinite(tt) and np.isfinite(rr)):
+        raise InputError("BLE4: AppTs and RSSI must be finite", path, ln)
+    m = f[3].strip().upper()
+    if not m:
+        raise InputError("BLE4: empty MAC (field 4)", path, ln)
+    return kind, tt, rr, m
+
+
+def _ble_minor(f: Sequence[str], path: Path, ln: int) -> int:
+    """An iBeacon line's MinorID (field 8), an integer. The reader reads it from the first line
+    of each MAC; the live arrival check from every iBeacon line (any line may be the first of
+    its MAC in the live window)."""
+    try:
+        return int(f[7])
+    except ValueError:
+        raise InputError(f"BLE4 iBeacon: MinorID (field 8) expected an integer, found "
+                         f"{f[7][:40]!r}", path, ln) from None
+
+
 def _read_ble(rows: dict[str, _Rows], path: Path) -> _Ble | None:
     r = rows.get("BLE4")
     if r is None:
@@ -265,34 +321,9 @@ def _read_ble(rows: dict[str, _Rows], path: Path) -> _Ble | None:
     t, rss, mac = [], [], []
     minor: dict[str, int] = {}
     for ln, f in zip(r.lines, r.fields, strict=True):
-        kind = f[2] if len(f) > 2 else ""
-        if kind == "iBeacon":
-            if len(f) != 9:
-                raise InputError(f"BLE4 iBeacon: expected 9 ';'-separated fields, found {len(f)}",
-                                 path, ln)
-        elif kind == "Eddystone":
-            if len(f) < 6:
-                raise InputError(f"BLE4 Eddystone: expected at least 6 ';'-separated fields, "
-                                 f"found {len(f)}", path, ln)
-        else:
-            raise InputError(f"BLE4: field 3 expected 'iBeacon' or 'Eddystone', found "
-                             f"{kind[:40]!r}", path, ln)
-        try:
-            tt, rr = float(f[1]), float(f[4])
-        except ValueError:
-            raise InputError("BLE4: AppTs (field 2) and RSSI (field 5) must be numbers", path,
-                             ln) from None
-        if not (np.isfinite(tt) and np.isfinite(rr)):
-            raise InputError("BLE4: AppTs and RSSI must be finite", path, ln)
-        m = f[3].strip().upper()
-        if not m:
-            raise InputError("BLE4: empty MAC (field 4)", path, ln)
+        kind, tt, rr, m = _ble_line(f, path, ln)
         if kind == "iBeacon" and m not in minor:
-            try:
-                minor[m] = int(f[7])
-            except ValueError:
-                raise InputError(f"BLE4 iBeacon: MinorID (field 8) expected an integer, found "
-                                 f"{f[7][:40]!r}", path, ln) from None
+            minor[m] = _ble_minor(f, path, ln)
         t.append(tt)
         rss.append(rr)
         mac.append(m)
@@ -305,6 +336,30 @@ def _read_ble(rows: dict[str, _Rows], path: Path) -> _Ble | None:
 # ----------------------------------------------------------------------------------------- POSI
 
 
+def _posi_line(g: Sequence[str], path: Path, ln: int) -> list[float]:
+    """One POSI line's Ts, lat, lon (deg, in range), floor and building (integers)."""
+    if len(g) == 7:
+        vals = [g[1], g[3], g[4], g[5], g[6]]
+    elif len(g) == 6:
+        vals = [g[1], g[2], g[3], g[4], g[5]]
+    else:
+        raise InputError(f"POSI: expected 'POSI;Ts;Counter;Lat;Lon;floor;building', found "
+                         f"{len(g)} fields", path, ln)
+    try:
+        out = [float(v) for v in vals]
+    except ValueError:
+        raise InputError("POSI: Ts, Lat, Lon, floor and building must be numbers", path,
+                         ln) from None
+    if not np.all(np.isfinite(out)):
+        raise InputError("POSI: values must be finite", path, ln)
+    if abs(out[1]) > 90 or abs(out[2]) > 360:
+        raise InputError(f"POSI: latitude/longitude out of range ({vals[1]}, {vals[2]})", path,
+                         ln)
+    if out[3] != round(out[3]) or out[4] != round(out[4]):
+        raise InputError("POSI: floor and building must be integers", path, ln)
+    return out
+
+
 def _read_posi(rows: dict[str, _Rows], path: Path) -> np.ndarray | None:
     """(L, 5) array: t_s, lat_deg, lon_deg, floor, building."""
     r = rows.get("POSI")
@@ -313,26 +368,7 @@ def _read_posi(rows: dict[str, _Rows], path: Path) -> np.ndarray | None:
     _check_nfields("POSI", r, path)
     out = np.empty((len(r.fields), 5))
     for i, (ln, f) in enumerate(zip(r.lines, r.fields, strict=True)):
-        g = f
-        if len(g) == 7:
-            vals = [g[1], g[3], g[4], g[5], g[6]]
-        elif len(g) == 6:
-            vals = [g[1], g[2], g[3], g[4], g[5]]
-        else:
-            raise InputError(f"POSI: expected 'POSI;Ts;Counter;Lat;Lon;floor;building', found "
-                             f"{len(g)} fields", path, ln)
-        try:
-            out[i] = [float(v) for v in vals]
-        except ValueError:
-            raise InputError("POSI: Ts, Lat, Lon, floor and building must be numbers", path,
-                             ln) from None
-        if not np.all(np.isfinite(out[i])):
-            raise InputError("POSI: values must be finite", path, ln)
-        if abs(out[i, 1]) > 90 or abs(out[i, 2]) > 360:
-            raise InputError(f"POSI: latitude/longitude out of range ({vals[1]}, {vals[2]})", path,
-                             ln)
-        if out[i, 3] != round(out[i, 3]) or out[i, 4] != round(out[i, 4]):
-            raise InputError("POSI: floor and building must be integers", path, ln)
+        out[i] = _posi_line(f, path, ln)
     d = np.diff(out[:, 0])
     if np.any(d <= 0):
         i = int(np.flatnonzero(d <= 0)[0]) + 1

@@ -38,6 +38,7 @@ from pocketnav.csvio import atomic_write_text, file_sha256
 from pocketnav.errors import InputError
 from pocketnav.live import Tracker
 from pocketnav.model import PositioningModel
+from pocketnav.readers.getsensordata import READ_TYPES
 from pocketnav.venue.model import Venue
 from pocketnav.venue.source import load_source
 
@@ -92,9 +93,11 @@ class LiveSession:
     _t_refill: float = field(default_factory=time.monotonic)
 
     def state(self) -> dict[str, Any]:
-        return {"id": self.id, "method": self.tracker.method, "status": self.tracker.status,
-                "batches": self.batches, "rejected_late": self.tracker.rejected_late,
-                "closed": self.closed, "estimate": self.tracker.estimate()}
+        tr = self.tracker
+        return {"id": self.id, "method": tr.method, "status": tr.status,
+                "batches": self.batches, "rejected_late": tr.rejected_late,
+                "skipped_lines": {k: v for k, v in tr.counts.items() if k not in READ_TYPES},
+                "closed": self.closed, "estimate": tr.estimate()}
 
     def take_rate(self, limits: Limits) -> None:
         now = time.monotonic()
