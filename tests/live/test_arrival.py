@@ -72,6 +72,16 @@ def _sensor_ts_back(f, same):
     return ";".join(f)
 
 
+def _among_held(lines, log_lines):
+    """A copy of the batch's first ACCE line 0.5 s earlier (among the lines the window still
+    holds from the batch before) with its SensorTs 5 s ahead: after it, in AppTs order, come
+    held lines with earlier SensorTs."""
+    i = next(j for j, ln in enumerate(lines) if ln.startswith("ACCE;"))
+    f = lines[i].split(";")
+    f[1], f[2] = repr(float(f[1]) - 0.5), repr(float(f[2]) + 5.0)
+    return [*lines[:i], ";".join(f), *lines[i:]], i + 1
+
+
 def _late(f, _):
     f = list(f)
     f[1] = repr(float(f[1]) - 10.0)  # 10 s back: older than the 2 s window's horizon
@@ -115,6 +125,8 @@ CASES = {  # name: (make the bad batch, a part of the message, the service's sta
                       "ACCE: expected 7 ';'-separated fields, found 6", 422),
     "acce sensor time backwards": (_mutate("ACCE", _sensor_ts_back, last=True),
                                    "ACCE: SensorTs goes backwards", 422),
+    "acce sensor time ahead of held lines": (_among_held, "ACCE: SensorTs goes backwards",
+                                             422),
     "pres sensor time backwards": (_mutate("PRES", _sensor_ts_back, last=True),
                                    "PRES: SensorTs goes backwards", 422),
     "acce beyond the window": (_inject("ACCE", _late), "time went backwards", 409),

@@ -144,6 +144,15 @@ Line = tuple[tuple[str, ...], list[float], tuple[int, ...]]
 columns (:mod:`pocketnav.readers._getsensordata_stream`: the line is not converted again)."""
 
 
+ORDER: dict[str, tuple[int, str, bool]] = {
+    "ACCE": (1, "SensorTs", False), "GYRO": (1, "SensorTs", False),
+    "PRES": (1, "SensorTs", False), "AHRS": (1, "SensorTs", False), "POSI": (0, "AppTs", True)}
+"""The time order the reader asks of a line type besides AppTs's (the release order): per type,
+the column of its arrival numbers, its name, and whether it must increase strictly. The reader
+orders PRES and AHRS by their SensorTs when the session has an IMU (their times are then the
+sensor clock's); the live check asks it always (a session without an IMU tracks nothing)."""
+
+
 @dataclass
 class CheckedLines:
     """A batch of GetSensorData lines after the per-line checks."""
@@ -152,6 +161,9 @@ class CheckedLines:
     header: dict[str, str]
     skipped: dict[str, int]  # line types the reader skips, counted
     line_no: list[int] = field(default_factory=list)  # each timed line's line in the batch
+    order: dict[str, tuple[np.ndarray, np.ndarray, list[int]]] = field(default_factory=dict)
+    """Per type of :data:`ORDER` in the batch: its lines' AppTs, their ORDER value and their line
+    numbers, in text order (what :func:`check_order` reads)."""
 
 
 def check_lines(text: str, where: str, wifi_fields: int | None = None) -> CheckedLines:
@@ -165,6 +177,7 @@ def check_lines(text: str, where: str, wifi_fields: int | None = None) -> Checke
     timed: list[tuple[float, Line]] = []
     lines: list[int] = []
     bad: list[InputError] = []
+    in_order: dict[str, tuple[np.ndarray, np.ndarray, list[int]]] = {}
     for tag, r in rows.items():
         try:
             a, cols = arrival_numbers(tag, r, Path(where))
@@ -172,6 +185,8 @@ def check_lines(text: str, where: str, wifi_fields: int | None = None) -> Checke
         except InputError as exc:
             bad.append(exc)
             continue
+        if tag in ORDER:
+            in_order[tag] = (a[:, 0], a[:, ORDER[tag][0]], r.lines)
         # the fields as tuples here, in one C-level map (the store keeps tuples: see Tracker)
         timed += zip(a[:, 0].tolist(), zip(map(tuple, r.fields), a.tolist(),
                                            [cols] * len(r.fields), strict=True), strict=True)
@@ -183,7 +198,7 @@ def check_lines(text: str, where: str, wifi_fields: int | None = None) -> Checke
         timed = list(operator.itemgetter(*order)(timed))
         lines.sort()  # the same order: the line numbers are distinct
     skipped = {k: v for k, v in counts.items() if k not in READ_TYPES and k != "%"}
-    return CheckedLines(timed, header, skipped, lines)
+    return CheckedLines(timed, header, skipped, lines, in_order)
 
 
 _time_seq = operator.itemgetter(0, 1)
@@ -237,49 +252,51 @@ class ReorderBuffer:
         return list(zip(map(_time, head), map(_held, head), strict=True))
 
 
-ORDER: dict[str, tuple[int, str, bool]] = {
-    "ACCE": (1, "SensorTs", False), "GYRO": (1, "SensorTs", False),
-    "PRES": (1, "SensorTs", False), "AHRS": (1, "SensorTs", False), "POSI": (0, "AppTs", True)}
-"""The time order the reader asks of a line type besides AppTs's (the release order): per type,
-the column of its arrival numbers, its name, and whether it must increase strictly. The reader
-orders PRES and AHRS by their SensorTs when the session has an IMU (their times are then the
-sensor clock's); the live check asks it always (a session without an IMU tracks nothing)."""
-
-
-def check_order(items: Sequence[tuple[float, Line]], line_no: Sequence[int],
-                buffer: ReorderBuffer, last: dict[str, tuple[float, ...]], where: str) -> None:
+def check_order(checked: CheckedLines, buffer: ReorderBuffer,
+                last: dict[str, tuple[float, ...]], where: str) -> None:
     """Refuse a batch of checked lines that would break the reader's time order (:data:`ORDER`)
     once released: the batch's lines of each such type merged, in release order (AppTs, then
     arrival), with the ones the reorder window holds, after the last one released (``last``:
     per type, a tuple whose last item is the :data:`ORDER` value of the last line released).
     Lines released are a prefix of that order and every batch is checked so, so a line once
-    held never breaks the order when it is released. The error names the batch's line."""
-    new: dict[str, list[tuple[float, int, float, int]]] = {}
+    held never breaks the order when it is released. The error names the batch's line.
+
+    The held lines are sorted in release order between batches (:meth:`ReorderBuffer.release`
+    sorts them), so when a type's new lines all come after its last held one (a stream in
+    order) only that one is looked at; otherwise the type's held lines are merged."""
     h = buffer.horizon
-    for i, (t, rec) in enumerate(items):
-        spec = ORDER.get(rec[0][0])
-        if spec is not None and t >= h:  # an older line is dropped as late, never released
-            new.setdefault(rec[0][0], []).append((t, buffer.seq + i, rec[1][spec[0]], i))
-    if not new:
-        return
-    for t, q, rec in buffer.pending:
-        got = new.get(rec[0][0])
-        if got is not None:
-            got.append((t, q, rec[1][ORDER[rec[0][0]][0]], -1))
-    for tag, got in new.items():
-        got.sort(key=_time_seq)
+    for tag, (t, v, lines) in checked.order.items():
         col, name, strict = ORDER[tag]
-        v = np.array([g[2] for g in got])
-        prev = np.concatenate([[last.get(tag, (-math.inf,))[-1]], v[:-1]])
-        back = np.flatnonzero(v <= prev if strict else v < prev)
+        ln = np.asarray(lines)
+        keep = t >= h  # an older line is dropped as late, never released
+        if not keep.all():
+            t, v, ln = t[keep], v[keep], ln[keep]
+        if not len(t):
+            continue
+        o = np.argsort(t, kind="stable")  # release order within the batch
+        t, v, ln = t[o], v[o], ln[o]
+        tail = next(((pt, r) for pt, _, r in reversed(buffer.pending) if r[0][0] == tag), None)
+        prev_v = last.get(tag, (-math.inf,))[-1]
+        if tail is None or t[0] >= tail[0]:  # after every held line of the type
+            seq = np.concatenate([[prev_v if tail is None else tail[1][1][col]], v])
+            mine = np.arange(-1, len(v))
+        else:  # merged with the held ones, which come first at equal times
+            # (AppTs, held first, arrival, value, the batch's index or -1)
+            held = [(pt, 0, q, r[1][col], -1) for pt, q, r in buffer.pending if r[0][0] == tag]
+            got = sorted(held + [(a, 1, k, b, k) for k, (a, b) in enumerate(zip(t.tolist(),
+                                                                                  v.tolist(),
+                                                                                  strict=True))])
+            seq = np.array([prev_v] + [g[3] for g in got])
+            mine = np.array([-1] + [g[4] for g in got])
+        back = np.flatnonzero(seq[1:] <= seq[:-1] if strict else seq[1:] < seq[:-1]) + 1
         if back.size:
             j = int(back[0])
-            mine = [g[3] for g in (got[j], got[j - 1] if j else got[j]) if g[3] >= 0]
+            k = [int(m) for m in (mine[j], mine[j - 1]) if m >= 0]  # the batch's line of the pair
             how = "increase strictly" if strict else "go forwards"
-            raise InputError(f"{tag}: {name} goes backwards ({float(v[j])!r} after "
-                             f"{float(prev[j])!r}, in AppTs order with the lines held and "
+            raise InputError(f"{tag}: {name} goes backwards ({float(seq[j])!r} after "
+                             f"{float(seq[j - 1])!r}, in AppTs order with the lines held and "
                              f"released before); expected {name} to {how} with AppTs",
-                             where, line_no[mine[0]] if mine else None)
+                             where, int(ln[k[0]]) if k else None)
 
 
 @dataclass

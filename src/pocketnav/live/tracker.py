@@ -58,6 +58,7 @@ from pocketnav.live.records import (
     ORDER,
     REORDER_S,
     TYPED,
+    CheckedLines,
     InputForm,
     ReorderBuffer,
     TypedRecords,
@@ -197,7 +198,7 @@ class Tracker:
         if checked.timed:
             self.form.take("lines", where)
         return self._take(checked.timed, checked.header,
-                          checked.skipped, where, refuse_late, update, checked.line_no)
+                          checked.skipped, where, refuse_late, update, checked)
 
     def feed(self, records: list[Any], where: str = "batch",
              refuse_late: bool = False, update: bool = True) -> dict[str, int]:
@@ -253,20 +254,20 @@ class Tracker:
 
     def _take(self, items: list[tuple[float, Any]], header: dict[str, str],
               skipped: dict[str, int], where: str, refuse_late: bool = False,
-              update: bool = True, line_no: list[int] | None = None) -> dict[str, int]:
+              update: bool = True, checked: CheckedLines | None = None) -> dict[str, int]:
         if self.finished and items:
             raise InputError(f"{where}: the session is finished; it takes no more records")
         i = self.buffer.late([t for t, _ in items]) if refuse_late else None
         if i is not None:
             self.rejected_late += len(items)
-            at = f"{where}:{line_no[i]}" if line_no else f"{where} record {i + 1}"
+            at = f"{where}:{checked.line_no[i]}" if checked else f"{where} record {i + 1}"
             raise LateRecordsError(
                 f"{at}: t={items[i][0]!r} s is older than the reorder horizon "
                 f"({self.buffer.horizon!r} s = the newest time minus the "
                 f"{self.buffer.reorder_s:g} s window): time went backwards; nothing of this "
                 "batch was kept")
-        if line_no is not None:
-            check_order(items, line_no, self.buffer, self._last, where)
+        if checked is not None:
+            check_order(checked, self.buffer, self._last, where)
         snap = self._snapshot()
         try:
             late = self.buffer.add(items)
