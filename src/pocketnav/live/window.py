@@ -15,7 +15,9 @@ Whenever a window may hold a row the reader would refuse (a WIFI row of another 
 empty BSSID, an RSS out of range, a BLE4 row breaking any rule, too few IMU samples or a median
 specific force out of range, WIFI lines of two layouts), or anything raises, the window is read by
 the reader itself (:func:`session_from_rows`), which raises its own message or returns its own
-session. The barometer, the orientation and the landmark presses are read by the reader's own
+session. (A line breaking a rule of its own is refused when it arrives,
+:func:`pocketnav.live.records.check_lines`, so only the rules over many rows can still fail
+here; the tests on single rows stay, as a guard.) The barometer, the orientation and the landmark presses are read by the reader's own
 functions on the window (``_read_posi``, ``_read_pressure``, ``_read_orientation``: few rows,
 window-relative checks), in the reader's order after the IMU and the radio. Only what the venue
 step reads is built: the IMU without its gyro (the step detector reads the specific force), no
