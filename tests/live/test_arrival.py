@@ -318,3 +318,65 @@ def test_a_line_of_a_type_the_reader_skips_is_counted_in_the_status(ipin_venue, 
     for text in texts[:k + 1]:
         tr.feed_lines(text)
     _same_estimate(got["estimate"], tr.estimate())
+
+
+def _typed_batches():
+    """10 s of typed records in 1 s batches: IMU at 50 Hz with its gyro, a WiFi scan of two
+    anchors every second, a landmark at 0.5 s."""
+    out = []
+    for b in range(10):
+        recs = [{"type": "imu", "t_s": b + i / 50, "acc_mps2": [0.1, 0.2, 9.8],
+                 "gyr_radps": [0.0, 0.01 * i, 0.0]} for i in range(50)]
+        recs += [{"type": "rss", "t_s": b + 0.3, "receiver": "phone", "scan": b, "anchor": a,
+                  "rss_dbm": -60.0 - k} for k, a in enumerate(("ap1", "ap2"))]
+        if b == 0:
+            recs.append({"type": "landmark", "t_s": 0.5, "x_m": 1.0, "y_m": 2.0})
+        out.append(recs)
+    return out
+
+
+def _imu_again(recs):  # the batch's last IMU time once more (held: released by a later batch)
+    return [*recs, dict(recs[49], acc_mps2=[0.0, 0.0, 9.7])], 53, \
+        "imu record at t_s=5.98 after 5.98: expected strictly increasing times"
+
+
+def _scan_back(recs):  # a row of the batch's scan time with an earlier scan id
+    return [*recs, dict(recs[50], scan=1, anchor="ap3")], 53, \
+        "rss:phone record at t_s=5.3 after 5.3: expected strictly increasing times (and " \
+        "non-decreasing scan ids)"
+
+
+def _no_gyro(recs):  # an IMU record without the gyro in a session whose IMU records have it
+    r = {k: v for k, v in recs[10].items() if k != "gyr_radps"}
+    return [*recs[:10], r, *recs[11:]], 11, "'gyr_radps' must be given in every imu record " \
+        "or none (this session's have it)"
+
+
+def _landmark_again(recs):
+    return [*recs, {"type": "landmark", "t_s": 0.5, "x_m": 3.0, "y_m": 2.0}], 54, \
+        "landmark record at t_s=0.5 after 0.5"
+
+
+@pytest.mark.parametrize("spoil", [_imu_again, _scan_back, _no_gyro, _landmark_again])
+def test_a_typed_record_the_session_would_refuse_later_is_refused_on_arrival(ipin_venue, spoil):
+    """Typed records (the session-folder form): a record that would only break a rule once
+    released (a repeated IMU or landmark time, a scan id going back at one time) or once the
+    session is assembled (the gyro in some IMU records only) is refused with its batch, named by
+    its record; the later batches are taken, and the session ends as one never sent that batch
+    (its records, released and held, the same)."""
+    batches = _typed_batches()
+    k = 0 if spoil is _landmark_again else 5
+    bad, rec_no, want = spoil(batches[k])
+    tr, ref = Tracker(ipin_venue[0], "knn"), Tracker(ipin_venue[0], "knn")
+    for i, recs in enumerate(batches):
+        if i == k:
+            with pytest.raises(InputError) as err:
+                tr.feed(bad, f"batch {i + 1}", refuse_late=True, update=False)
+            assert str(err.value).startswith(f"batch {i + 1} record {rec_no}: "), str(err.value)
+            assert want in str(err.value), str(err.value)
+            continue
+        tr.feed(recs, f"batch {i + 1}", refuse_late=True, update=False)
+        ref.feed(recs, f"batch {i + 1}", refuse_late=True, update=False)
+    tr.finish()
+    ref.finish()
+    assert json_without_late(tr.checkpoint()) == json_without_late(ref.checkpoint())

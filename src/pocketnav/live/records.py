@@ -299,6 +299,54 @@ def check_order(checked: CheckedLines, buffer: ReorderBuffer,
                              where, int(ln[k[0]]) if k else None)
 
 
+def typed_stream(rec: tuple[Any, ...]) -> tuple[str, tuple[Any, ...]]:
+    """A typed record's stream (its type; ``rss:<receiver>``) and the part of its order key after
+    its time (an RSS row's scan id)."""
+    return (f"rss:{rec[1]}", (rec[2],)) if rec[0] == "rss" else (rec[0], ())
+
+
+def check_typed(items: Sequence[tuple[float, tuple[Any, ...]]], buffer: ReorderBuffer,
+                last: dict[str, tuple[float, ...]], gyro: bool | None, where: str) -> None:
+    """Refuse a batch of typed records that would break a rule once released or assembled: per
+    stream, in release order (time, then arrival) with the records the window holds and after
+    the last one released (``last``), strictly increasing times for ``imu`` and ``landmark``
+    and non-decreasing scan ids at one time for ``rss``; and the gyro in every IMU record or in
+    none (``gyro``: whether the session's IMU records have it, None before the first). The
+    :func:`check_order` of typed records; the error names the batch's record."""
+    h = buffer.horizon
+    new: dict[str, list[tuple[Any, ...]]] = {}
+    for i, (t, rec) in enumerate(items):
+        if t < h:  # dropped as late, never released
+            continue
+        if rec[0] == "imu":
+            has = rec[2] is not None
+            if gyro is None:
+                gyro = has
+            elif has != gyro:
+                raise InputError(f"{where} record {i + 1}: 'gyr_radps' must be given in every "
+                                 f"imu record or none (this session's {'have' if gyro else 'lack'}"
+                                 " it)")
+        if rec[0] in ("imu", "landmark", "rss"):
+            key, rest = typed_stream(rec)
+            new.setdefault(key, []).append((t, 1, i, (t, *rest), i))
+    for t, q, rec in buffer.pending if new else ():
+        key, rest = typed_stream(rec)
+        if key in new:
+            new[key].append((t, 0, q, (t, *rest), -1))
+    for key, got in new.items():
+        got.sort(key=operator.itemgetter(0, 1, 2))
+        strict = not key.startswith("rss:")
+        prev = last.get(key)
+        for j, g in enumerate(got):
+            before = got[j - 1] if j else None
+            pk = before[3] if before is not None else prev
+            if pk is not None and (g[3] < pk or (strict and g[3] == pk)):
+                i = g[4] if g[4] >= 0 else before[4] if before is not None else -1
+                raise InputError(f"{where} record {i + 1}: {key} record at t_s={g[0]!r} after "
+                                 f"{pk[0]!r}: expected strictly increasing times (and "
+                                 "non-decreasing scan ids)")
+
+
 @dataclass
 class TypedRecords:
     """Released typed records, kept as columns per type (what a session is assembled from)."""

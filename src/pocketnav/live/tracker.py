@@ -65,6 +65,7 @@ from pocketnav.live.records import (
     check_lines,
     check_order,
     check_record,
+    check_typed,
     json_line,
 )
 from pocketnav.live.venue_live import VenueIncremental, incremental_ok
@@ -227,7 +228,17 @@ class Tracker:
             return self.feed_lines("\n".join(lines), where, refuse_late, update)
         if typed:
             self.form.take("records", where)
+            if not (refuse_late and self.buffer.late([t for t, _ in typed]) is not None):
+                check_typed(typed, self.buffer, self._last, self._gyro(), where)
         return self._take(typed, {}, {}, where, refuse_late, update)
+
+    def _gyro(self) -> bool | None:
+        """Whether the session's IMU records carry the gyro (None before the first)."""
+        imu = self._typed.cols.get("imu")
+        if imu is not None:
+            return imu[2][0] is not None
+        return next((r[2] is not None for _, _, r in self.buffer.pending
+                     if self.form.name == "records" and r[0] == "imu"), None)
 
     def finish(self) -> None:
         """The end of the stream: release every held record and run on all of them."""
