@@ -267,19 +267,18 @@ def check_order(checked: CheckedLines, buffer: ReorderBuffer,
     h = buffer.horizon
     for tag, (t, v, lines) in checked.order.items():
         col, name, strict = ORDER[tag]
-        ln = np.asarray(lines)
-        keep = t >= h  # an older line is dropped as late, never released
-        if not keep.all():
-            t, v, ln = t[keep], v[keep], ln[keep]
-        if not len(t):
-            continue
-        o = np.argsort(t, kind="stable")  # release order within the batch
-        t, v, ln = t[o], v[o], ln[o]
+        pos: np.ndarray | None = None  # the batch's lines in release order (None: as they are)
+        if t[0] < h or (len(t) > 1 and bool((t[1:] < t[:-1]).any())):
+            pos = np.argsort(t, kind="stable")  # release order within the batch
+            pos = pos[t[pos] >= h]  # an older line is dropped as late, never released
+            if not len(pos):
+                continue
+            t, v = t[pos], v[pos]
         tail = next(((pt, r) for pt, _, r in reversed(buffer.pending) if r[0][0] == tag), None)
         prev_v = last.get(tag, (-math.inf,))[-1]
         if tail is None or t[0] >= tail[0]:  # after every held line of the type
             seq = np.concatenate([[prev_v if tail is None else tail[1][1][col]], v])
-            mine = np.arange(-1, len(v))
+            mine = None  # seq[j] is the batch's line j - 1
         else:  # merged with the held ones, which come first at equal times
             # (AppTs, held first, arrival, value, the batch's index or -1)
             held = [(pt, 0, q, r[1][col], -1) for pt, q, r in buffer.pending if r[0][0] == tag]
@@ -287,16 +286,18 @@ def check_order(checked: CheckedLines, buffer: ReorderBuffer,
                                                                                   v.tolist(),
                                                                                   strict=True))])
             seq = np.array([prev_v] + [g[3] for g in got])
-            mine = np.array([-1] + [g[4] for g in got])
-        back = np.flatnonzero(seq[1:] <= seq[:-1] if strict else seq[1:] < seq[:-1]) + 1
+            mine = [-1] + [g[4] for g in got]
+        back = np.flatnonzero(seq[1:] <= seq[:-1] if strict else seq[1:] < seq[:-1])
         if back.size:
-            j = int(back[0])
-            k = [int(m) for m in (mine[j], mine[j - 1]) if m >= 0]  # the batch's line of the pair
+            j = int(back[0]) + 1
+            pair = (j - 1, j - 2) if mine is None else (mine[j], mine[j - 1])
+            k = [m for m in pair if m >= 0]  # the batch's line of the pair, in release order
+            at = None if not k else lines[k[0] if pos is None else int(pos[k[0]])]
             how = "increase strictly" if strict else "go forwards"
             raise InputError(f"{tag}: {name} goes backwards ({float(seq[j])!r} after "
                              f"{float(seq[j - 1])!r}, in AppTs order with the lines held and "
                              f"released before); expected {name} to {how} with AppTs",
-                             where, int(ln[k[0]]) if k else None)
+                             where, at)
 
 
 def typed_stream(rec: tuple[Any, ...]) -> tuple[str, tuple[Any, ...]]:
