@@ -8,7 +8,10 @@ The 5-minute IPIN 2023 logfile ``Trial51_repetition02`` cut into 1 s batches
 - ``check_order`` (the time order within a type, against the lines held) on every batch, the
   batches going through a reorder buffer as the tracker's do.
 
-Prints the CPU per batch (``time.thread_time``, ms) of each round and the medians as JSON.
+Prints the CPU per batch (``time.thread_time``, ms) of each round and the medians as JSON, and
+the lines the checks refuse in the 38 IPIN 2023 logfiles, each checked as one batch
+(``refused``: none expected; the two rules the live check asks on more lines than the batch
+reader, an iBeacon's MinorID on every line and the SensorTs order of PRES and AHRS, included).
 
     PYTHONPATH=src OMP_NUM_THREADS=1 python scripts/live_arrival_cost.py
 """
@@ -21,7 +24,9 @@ import time
 from pathlib import Path
 
 import pocketnav.live.records as rec
+from pocketnav.errors import InputError
 from pocketnav.live.records import ORDER, ReorderBuffer, check_lines, check_order
+from pocketnav.readers.getsensordata_site import decode_text
 from pocketnav.service.replay import logfile_batches
 
 LOG = (Path(__file__).resolve().parent.parent / ".." / "shared" / "data" / "ipin2023" / "logfiles"
@@ -57,6 +62,19 @@ def _check_order_ms(texts: list[str]) -> float:
     return total / len(texts) * 1e3
 
 
+def _refused() -> dict[str, str]:
+    """Each IPIN 2023 logfile through ``check_lines`` and ``check_order`` as one batch: the
+    message of each one refused."""
+    out = {}
+    for p in sorted(LOG.parent.glob("*.txt")):
+        try:
+            c = check_lines(decode_text(p.read_bytes()), p.name)
+            check_order(c, ReorderBuffer(), {}, p.name)
+        except InputError as exc:
+            out[p.name] = str(exc)
+    return out
+
+
 def main() -> None:
     texts = [text for _, text in logfile_batches(LOG, 1.0)]
     out: dict[str, list[float]] = {"check_lines_ms": [], "check_lines_without_values_ms": [],
@@ -67,7 +85,8 @@ def main() -> None:
             out[key].append(_check_lines_ms(texts, values))
         out["check_order_ms"].append(_check_order_ms(texts))
     print(json.dumps({"batches": len(texts), "rounds": out,
-                      "median": {k: statistics.median(v) for k, v in out.items()}}))
+                      "median": {k: statistics.median(v) for k, v in out.items()},
+                      "logfiles": len(list(LOG.parent.glob("*.txt"))), "refused": _refused()}))
 
 
 if __name__ == "__main__":
