@@ -9,11 +9,16 @@ Two input forms (a session uses one of them; :class:`InputForm`):
     after the type, numbers or strings). Every line is checked on arrival with the reader's own
     rules and messages (:mod:`pocketnav.readers._getsensordata_lines`: the type tag, the field
     count, the numbers: :func:`pocketnav.readers._getsensordata_stream.arrival_numbers`, which
-    converts each line once; the numbers travel with the line, :data:`Line`); the rules that
-    compare lines (time order, duplicates) run when the
-    session is assembled from the released lines by the reader itself
-    (:func:`pocketnav.readers.getsensordata.session_from_rows`). A line's time is its AppTs
-    (field 2). ``%`` header lines are taken at once. Line types the reader skips are counted.
+    converts each line once; the numbers travel with the line, :data:`Line`; every other rule
+    on a line's own values: :func:`~pocketnav.readers._getsensordata_stream.arrival_values`),
+    and so is the time order the reader asks within a type (:func:`check_order`): a batch with
+    a line the reader would refuse is refused whole, naming the line, and nothing of it is kept
+    (the session is assembled from the released lines by the reader itself,
+    :func:`pocketnav.readers.getsensordata.session_from_rows`, which must not meet a line it
+    refuses: the live session would be stuck on it). What the reader repairs (repeated time
+    stamps, repeated rows of a scan) it repairs and counts as in a file. A line's time is its
+    AppTs (field 2). ``%`` header lines are taken at once. Line types the reader skips are
+    counted (the service's ``skipped_lines``).
 ``records``
     Typed records, the session-folder form (:mod:`pocketnav.session`):
 
@@ -45,7 +50,7 @@ import numpy as np
 
 from pocketnav.errors import InputError
 from pocketnav.readers._getsensordata_lines import READ_TYPES, _split_lines
-from pocketnav.readers._getsensordata_stream import arrival_numbers
+from pocketnav.readers._getsensordata_stream import arrival_numbers, arrival_values
 from pocketnav.records import Anchors, ImuLog, Landmarks, Orientation, Pressure, WifiScans
 from pocketnav.session import Session
 
@@ -139,6 +144,15 @@ Line = tuple[tuple[str, ...], list[float], tuple[int, ...]]
 columns (:mod:`pocketnav.readers._getsensordata_stream`: the line is not converted again)."""
 
 
+ORDER: dict[str, tuple[int, str, bool]] = {
+    "ACCE": (1, "SensorTs", False), "GYRO": (1, "SensorTs", False),
+    "PRES": (1, "SensorTs", False), "AHRS": (1, "SensorTs", False), "POSI": (0, "AppTs", True)}
+"""The time order the reader asks of a line type besides AppTs's (the release order): per type,
+the column of its arrival numbers, its name, and whether it must increase strictly. The reader
+orders PRES and AHRS by their SensorTs when the session has an IMU (their times are then the
+sensor clock's); the live check asks it always (a session without an IMU tracks nothing)."""
+
+
 @dataclass
 class CheckedLines:
     """A batch of GetSensorData lines after the per-line checks."""
@@ -146,24 +160,45 @@ class CheckedLines:
     timed: list[tuple[float, Line]]  # (AppTs, line) of the lines the reader reads, in text order
     header: dict[str, str]
     skipped: dict[str, int]  # line types the reader skips, counted
+    line_no: list[int] = field(default_factory=list)  # each timed line's line in the batch
+    order: dict[str, tuple[np.ndarray, np.ndarray, list[int]]] = field(default_factory=dict)
+    """Per type of :data:`ORDER` in the batch: its lines' AppTs, their ORDER value and their line
+    numbers, in text order (what :func:`check_order` reads)."""
 
 
-def check_lines(text: str, where: str) -> CheckedLines:
+def check_lines(text: str, where: str, wifi_fields: int | None = None) -> CheckedLines:
     """Split and check GetSensorData lines with the reader's rules (errors name ``where`` and the
-    line of the batch); each line's numbers are converted here, once."""
+    line of the batch; of several bad lines, the first); each line's numbers are converted here,
+    once. Every rule of the reader on a line's own values is applied
+    (:func:`~pocketnav.readers._getsensordata_stream.arrival_numbers` and
+    :func:`~pocketnav.readers._getsensordata_stream.arrival_values`; ``wifi_fields``: the
+    session's WIFI field count, when it has WIFI lines)."""
     rows, counts, header = _split_lines(text, Path(where))
     timed: list[tuple[float, Line]] = []
     lines: list[int] = []
+    bad: list[InputError] = []
+    in_order: dict[str, tuple[np.ndarray, np.ndarray, list[int]]] = {}
     for tag, r in rows.items():
-        a, cols = arrival_numbers(tag, r, Path(where))
+        try:
+            a, cols = arrival_numbers(tag, r, Path(where))
+            arrival_values(tag, r, a, cols, Path(where), wifi_fields)
+        except InputError as exc:
+            bad.append(exc)
+            continue
+        if tag in ORDER:
+            in_order[tag] = (a[:, 0], a[:, ORDER[tag][0]], r.lines)
         # the fields as tuples here, in one C-level map (the store keeps tuples: see Tracker)
         timed += zip(a[:, 0].tolist(), zip(map(tuple, r.fields), a.tolist(),
                                            [cols] * len(r.fields), strict=True), strict=True)
         lines += r.lines
+    if bad:
+        raise min(bad, key=lambda e: e.line or 0)
     if len(rows) > 1:  # back to the batch's text order (a type's rows are in it already)
-        timed = list(operator.itemgetter(*np.argsort(lines, kind="stable").tolist())(timed))
+        order = np.argsort(lines, kind="stable").tolist()
+        timed = list(operator.itemgetter(*order)(timed))
+        lines.sort()  # the same order: the line numbers are distinct
     skipped = {k: v for k, v in counts.items() if k not in READ_TYPES and k != "%"}
-    return CheckedLines(timed, header, skipped)
+    return CheckedLines(timed, header, skipped, lines, in_order)
 
 
 _time_seq = operator.itemgetter(0, 1)
@@ -215,6 +250,102 @@ class ReorderBuffer:
         head = self.pending[:n]
         del self.pending[:n]
         return list(zip(map(_time, head), map(_held, head), strict=True))
+
+
+def check_order(checked: CheckedLines, buffer: ReorderBuffer,
+                last: dict[str, tuple[float, ...]], where: str) -> None:
+    """Refuse a batch of checked lines that would break the reader's time order (:data:`ORDER`)
+    once released: the batch's lines of each such type merged, in release order (AppTs, then
+    arrival), with the ones the reorder window holds, after the last one released (``last``:
+    per type, a tuple whose last item is the :data:`ORDER` value of the last line released).
+    Lines released are a prefix of that order and every batch is checked so, so a line once
+    held never breaks the order when it is released. The error names the batch's line.
+
+    The held lines are sorted in release order between batches (:meth:`ReorderBuffer.release`
+    sorts them), so when a type's new lines all come after its last held one (a stream in
+    order) only that one is looked at; otherwise the type's held lines are merged."""
+    h = buffer.horizon
+    for tag, (t, v, lines) in checked.order.items():
+        col, name, strict = ORDER[tag]
+        pos: np.ndarray | None = None  # the batch's lines in release order (None: as they are)
+        if t[0] < h or (len(t) > 1 and bool((t[1:] < t[:-1]).any())):
+            pos = np.argsort(t, kind="stable")  # release order within the batch
+            pos = pos[t[pos] >= h]  # an older line is dropped as late, never released
+            if not len(pos):
+                continue
+            t, v = t[pos], v[pos]
+        tail = next(((pt, r) for pt, _, r in reversed(buffer.pending) if r[0][0] == tag), None)
+        prev_v = last.get(tag, (-math.inf,))[-1]
+        if tail is None or t[0] >= tail[0]:  # after every held line of the type
+            seq = np.concatenate([[prev_v if tail is None else tail[1][1][col]], v])
+            mine = None  # seq[j] is the batch's line j - 1
+        else:  # merged with the held ones, which come first at equal times
+            # (AppTs, held first, arrival, value, the batch's index or -1)
+            held = [(pt, 0, q, r[1][col], -1) for pt, q, r in buffer.pending if r[0][0] == tag]
+            got = sorted(held + [(a, 1, k, b, k) for k, (a, b) in enumerate(zip(t.tolist(),
+                                                                                  v.tolist(),
+                                                                                  strict=True))])
+            seq = np.array([prev_v] + [g[3] for g in got])
+            mine = [-1] + [g[4] for g in got]
+        back = np.flatnonzero(seq[1:] <= seq[:-1] if strict else seq[1:] < seq[:-1])
+        if back.size:
+            j = int(back[0]) + 1
+            pair = (j - 1, j - 2) if mine is None else (mine[j], mine[j - 1])
+            k = [m for m in pair if m >= 0]  # the batch's line of the pair, in release order
+            at = None if not k else lines[k[0] if pos is None else int(pos[k[0]])]
+            how = "increase strictly" if strict else "go forwards"
+            raise InputError(f"{tag}: {name} goes backwards ({float(seq[j])!r} after "
+                             f"{float(seq[j - 1])!r}, in AppTs order with the lines held and "
+                             f"released before); expected {name} to {how} with AppTs",
+                             where, at)
+
+
+def typed_stream(rec: tuple[Any, ...]) -> tuple[str, tuple[Any, ...]]:
+    """A typed record's stream (its type; ``rss:<receiver>``) and the part of its order key after
+    its time (an RSS row's scan id)."""
+    return (f"rss:{rec[1]}", (rec[2],)) if rec[0] == "rss" else (rec[0], ())
+
+
+def check_typed(items: Sequence[tuple[float, tuple[Any, ...]]], buffer: ReorderBuffer,
+                last: dict[str, tuple[float, ...]], gyro: bool | None, where: str) -> None:
+    """Refuse a batch of typed records that would break a rule once released or assembled: per
+    stream, in release order (time, then arrival) with the records the window holds and after
+    the last one released (``last``), strictly increasing times for ``imu`` and ``landmark``
+    and non-decreasing scan ids at one time for ``rss``; and the gyro in every IMU record or in
+    none (``gyro``: whether the session's IMU records have it, None before the first). The
+    :func:`check_order` of typed records; the error names the batch's record."""
+    h = buffer.horizon
+    new: dict[str, list[tuple[Any, ...]]] = {}
+    for i, (t, rec) in enumerate(items):
+        if t < h:  # dropped as late, never released
+            continue
+        if rec[0] == "imu":
+            has = rec[2] is not None
+            if gyro is None:
+                gyro = has
+            elif has != gyro:
+                raise InputError(f"{where} record {i + 1}: 'gyr_radps' must be given in every "
+                                 f"imu record or none (this session's {'have' if gyro else 'lack'}"
+                                 " it)")
+        if rec[0] in ("imu", "landmark", "rss"):
+            key, rest = typed_stream(rec)
+            new.setdefault(key, []).append((t, 1, i, (t, *rest), i))
+    for t, q, rec in buffer.pending if new else ():
+        key, rest = typed_stream(rec)
+        if key in new:
+            new[key].append((t, 0, q, (t, *rest), -1))
+    for key, got in new.items():
+        got.sort(key=operator.itemgetter(0, 1, 2))
+        strict = not key.startswith("rss:")
+        prev = last.get(key)
+        for j, g in enumerate(got):
+            before = got[j - 1] if j else None
+            pk = before[3] if before is not None else prev
+            if pk is not None and (g[3] < pk or (strict and g[3] == pk)):
+                i = g[4] if g[4] >= 0 else before[4] if before is not None else -1
+                raise InputError(f"{where} record {i + 1}: {key} record at t_s={g[0]!r} after "
+                                 f"{pk[0]!r}: expected strictly increasing times (and "
+                                 "non-decreasing scan ids)")
 
 
 @dataclass

@@ -55,13 +55,17 @@ from pocketnav.csvio import file_sha256
 from pocketnav.errors import InputError
 from pocketnav.fusion.methods import TABLE, method_spec, run_methods
 from pocketnav.live.records import (
+    ORDER,
     REORDER_S,
     TYPED,
+    CheckedLines,
     InputForm,
     ReorderBuffer,
     TypedRecords,
     check_lines,
+    check_order,
     check_record,
+    check_typed,
     json_line,
 )
 from pocketnav.live.venue_live import VenueIncremental, incremental_ok
@@ -166,6 +170,14 @@ class Tracker:
             if isinstance(source, Venue) and incremental_ok(source, method) else None
         self._inc_pending: list[tuple[dict[str, int], float | None]] = []  # update=False batches
 
+    def _wifi_fields(self) -> int | None:
+        """The field count of the session's WIFI lines (one for all; None before the first)."""
+        w = self.rows.get("WIFI")
+        if w is not None and w.fields:
+            return len(w.fields[0])
+        held = (r[0] for _, _, r in self.buffer.pending if self.form.name == "lines")
+        return next((len(f) for f in held if f[0] == "WIFI"), None)
+
     @property
     def lines(self) -> list[str]:
         """The released GetSensorData lines, in time order (joined when asked: a checkpoint)."""
@@ -183,11 +195,11 @@ class Tracker:
         """Feed GetSensorData lines (one or many); see :meth:`feed`."""
         if not isinstance(text, str):
             raise InputError(f"{where}: expected text lines, got {type(text).__name__}")
-        checked = check_lines(text, where)
+        checked = check_lines(text, where, self._wifi_fields())
         if checked.timed:
             self.form.take("lines", where)
         return self._take(checked.timed, checked.header,
-                          checked.skipped, where, refuse_late, update)
+                          checked.skipped, where, refuse_late, update, checked)
 
     def feed(self, records: list[Any], where: str = "batch",
              refuse_late: bool = False, update: bool = True) -> dict[str, int]:
@@ -216,7 +228,17 @@ class Tracker:
             return self.feed_lines("\n".join(lines), where, refuse_late, update)
         if typed:
             self.form.take("records", where)
+            if not (refuse_late and self.buffer.late([t for t, _ in typed]) is not None):
+                check_typed(typed, self.buffer, self._last, self._gyro(), where)
         return self._take(typed, {}, {}, where, refuse_late, update)
+
+    def _gyro(self) -> bool | None:
+        """Whether the session's IMU records carry the gyro (None before the first)."""
+        imu = self._typed.cols.get("imu")
+        if imu is not None:
+            return imu[2][0] is not None
+        return next((r[2] is not None for _, _, r in self.buffer.pending
+                     if self.form.name == "records" and r[0] == "imu"), None)
 
     def finish(self) -> None:
         """The end of the stream: release every held record and run on all of them."""
@@ -243,17 +265,20 @@ class Tracker:
 
     def _take(self, items: list[tuple[float, Any]], header: dict[str, str],
               skipped: dict[str, int], where: str, refuse_late: bool = False,
-              update: bool = True) -> dict[str, int]:
+              update: bool = True, checked: CheckedLines | None = None) -> dict[str, int]:
         if self.finished and items:
             raise InputError(f"{where}: the session is finished; it takes no more records")
         i = self.buffer.late([t for t, _ in items]) if refuse_late else None
         if i is not None:
             self.rejected_late += len(items)
+            at = f"{where}:{checked.line_no[i]}" if checked else f"{where} record {i + 1}"
             raise LateRecordsError(
-                f"{where} record {i + 1}: t={items[i][0]!r} s is older than the reorder horizon "
+                f"{at}: t={items[i][0]!r} s is older than the reorder horizon "
                 f"({self.buffer.horizon!r} s = the newest time minus the "
                 f"{self.buffer.reorder_s:g} s window): time went backwards; nothing of this "
                 "batch was kept")
+        if checked is not None:
+            check_order(checked, self.buffer, self._last, where)
         snap = self._snapshot()
         try:
             late = self.buffer.add(items)
@@ -308,7 +333,8 @@ class Tracker:
                     raise InputError(f"{tag}: {'SensorTs' if key == 1 else 'AppTs'} goes "
                                      f"backwards ({v!r} after {before!r}); expected lines in "
                                      "time order", where)
-                self._last[tag] = (float(tt[-1]),)
+                self._last[tag] = (float(tt[-1]),) if tag not in ORDER else \
+                    (float(tt[-1]), float(nums[-1, ORDER[tag][0]]))  # check_order's last too
                 if dst is None:
                     dst = self.rows[tag] = StreamRows(tag)
                 dst.append((np.asarray(idx) + (n0 + 1)).tolist(), list(fields), nums, cols)
