@@ -115,3 +115,37 @@ def test_a_version_1_session_file_is_read_and_continues_as_version_2(ipin_venue,
         assert got["batches"] == 5 and got["estimate"] is not None
         assert got["estimate"] == _ref_estimate(venue_file, batches, 5)
     assert json.loads((state / "00ff.log").read_bytes())["b"] == 5
+
+
+def test_a_logged_batch_the_arrival_checks_now_refuse_is_left_out_and_named(ipin_venue,
+                                                                           short_log, tmp_path):
+    """A batch an older pocketnav accepted (here a WIFI line at +5 dBm, which the arrival checks
+    of issue 14 refuse) does not stop the service from restoring: the session comes back without
+    it, as if it had never been sent, and its state names it."""
+    venue_file = ipin_venue[1]
+    state = tmp_path / "state"
+    batches = logfile_batches(short_log, BATCH_S)
+    c = TestClient(create_app(venue_file, state))
+    d = c.post("/sessions").json()
+    sid, token = d["id"], d["token"]
+    for _, text in batches[:5]:
+        _post(c, sid, token, text)
+    del c
+    log, doc = state / f"{sid}.log", state / f"{sid}.json"
+    lines = log.read_bytes().splitlines()
+    text = batches[2][1].splitlines()
+    k = next(i for i, ln in enumerate(text) if ln.startswith("WIFI;"))
+    text[k] = ";".join(text[k].split(";")[:-1] + ["5"])  # the RSS field
+    lines[2] = json.dumps({"b": 3, "lines": "\n".join(text)}).encode()
+    log.write_bytes(b"\n".join(lines) + b"\n")  # as the older service would have logged it
+    meta = json.loads(doc.read_text())
+    meta["log_bytes"] = log.stat().st_size
+    doc.write_text(json.dumps(meta))
+    with TestClient(create_app(venue_file, state)) as c2:
+        got = c2.get(f"/sessions/{sid}/estimate",
+                     headers={"Authorization": f"Bearer {token}"}).json()
+    assert got["batches"] == 5
+    (msg,) = got["refused_on_restore"]
+    assert msg.startswith(f"batch 3:{k + 1}:") and "RSS 5.0 dBm" in msg, msg
+    kept = [b for i, b in enumerate(batches[:5]) if i != 2]
+    assert got["estimate"] == _ref_estimate(venue_file, kept, 4)

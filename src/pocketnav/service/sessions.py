@@ -89,6 +89,7 @@ class LiveSession:
     config: dict[str, Any] | None = None  # the tracker's checkpoint at creation (no records)
     log_bytes: int = 0  # the length of the batch log at ``batches``
     base: int = 0  # batches already in ``config`` (a migrated version 1 session), not logged
+    refused_on_restore: list[str] = field(default_factory=list)  # logged batches refused on restore
     _tokens: float = 0.0
     _t_refill: float = field(default_factory=time.monotonic)
 
@@ -97,7 +98,9 @@ class LiveSession:
         return {"id": self.id, "method": tr.method, "status": tr.status,
                 "batches": self.batches, "rejected_late": tr.rejected_late,
                 "skipped_lines": {k: v for k, v in tr.counts.items() if k not in READ_TYPES},
-                "closed": self.closed, "estimate": tr.estimate()}
+                "closed": self.closed, "estimate": tr.estimate(),
+                **({"refused_on_restore": self.refused_on_restore}
+                   if self.refused_on_restore else {})}
 
     def take_rate(self, limits: Limits) -> None:
         now = time.monotonic()
@@ -174,10 +177,15 @@ class SessionStore:
             where = f"batch {k}"
             if not isinstance(rec, dict) or rec.get("b") != k:
                 raise InputError(f"expected batch {k} ({{\"b\": {k}, ...}})", log, k - s.base)
-            if "lines" in rec:
-                s.tracker.feed_lines(rec["lines"], where, refuse_late=True, update=False)
-            else:
-                s.tracker.feed(rec["records"], where, refuse_late=True, update=False)
+            try:
+                if "lines" in rec:
+                    s.tracker.feed_lines(rec["lines"], where, refuse_late=True, update=False)
+                else:
+                    s.tracker.feed(rec["records"], where, refuse_late=True, update=False)
+            except InputError as exc:
+                # a batch an older pocketnav accepted and this one's arrival checks refuse: it
+                # is left out (a refused batch changes nothing) and named in the session's state
+                s.refused_on_restore.append(str(exc))
         s.tracker.refresh()
         if log.exists():  # what follows the acknowledged batches was never answered
             with log.open("ab") as f:
