@@ -18,8 +18,9 @@ simulator, SciPy included) is not what a logfile's task needs: ~0.9 s of CPU per
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from pocketnav.lazy import lazy_exports
 
 if TYPE_CHECKING:
     from pocketnav.batch.engine import Engine, Failed, Progress, map_tasks
@@ -34,13 +35,4 @@ _WHERE = {"Engine": "engine", "Failed": "engine", "Progress": "engine", "map_tas
           "BatchSpec": "spec", "load_spec": "spec", "parse_spec": "spec"}
 
 
-def __getattr__(name: str) -> Any:
-    if name not in _WHERE:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"pocketnav.batch.{_WHERE[name]}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(list(globals()) + __all__)
+__getattr__, __dir__ = lazy_exports(__name__, _WHERE, __all__)

@@ -12,8 +12,9 @@ The names below are imported on first use (PEP 562, as :mod:`pocketnav.batch` do
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from pocketnav.lazy import lazy_exports
 
 if TYPE_CHECKING:
     from pocketnav.venue.build import BuildGrid, build_venue, routes
@@ -30,13 +31,4 @@ _WHERE = {"Venue": "model", "Walk": "walk", "prepare": "walk", "build_venue": "b
           "CAUSAL": "names"}
 
 
-def __getattr__(name: str) -> Any:
-    if name not in _WHERE:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"pocketnav.venue.{_WHERE[name]}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_exports(__name__, _WHERE, __all__)
