@@ -112,6 +112,19 @@ def test_settings_come_from_the_leave_route_out_and_the_file_round_trips(venue, 
         Venue.load(_write(tmp_path / "m.json", "{}"))
 
 
+def test_a_walk_tracked_with_the_built_venue_equals_one_tracked_with_its_file(venue, tmp_path):
+    """The file rounds the fingerprints (0.01 dB, 1 mm) and corridors (1 mm): build_venue returns
+    the venue as its file holds it, so that a study or batch tracking with the venue in memory
+    gets the numbers ``pocketnav track --venue FILE`` gets, to the last bit."""
+    venue.save(tmp_path / "v.json")
+    v2 = Venue.load(tmp_path / "v.json")
+    w = prepare(walk("loop", 99))
+    for m in METHODS:
+        a, b = track_walk(w, venue, m), track_walk(w, v2, m)
+        assert np.array_equal(a.xy_m, b.xy_m, equal_nan=True), m
+        assert np.array_equal(a.extra["floor"], b.extra["floor"]), m
+
+
 def test_the_route_bootstrap_standard_error_by_hand():
     """Route a's errors are all 1 m, route b's all 3 m, as many: a draw of (a, a) has p75 1 m and
     every other draw 3 m (hazen), so the p75 is 3 - 2 Bernoulli(1/4): SE = 2 sqrt(3/16) = 0.866."""

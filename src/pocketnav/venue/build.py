@@ -515,4 +515,6 @@ def build_venue(walks: Sequence[Walk], frame: LocalFrame | None = None,
     v.survey = [dict(info, route=lab) for info, lab in
                 zip(survey_info or [{"name": w.name} for w in sw], labels, strict=False)]
     v.config = {"pocketnav_version": __version__, "route_tol_m": ROUTE_TOL_M}
-    return v
+    # the venue as its file holds it (RSS to 0.01 dB, positions to 1 mm): a walk tracked with
+    # the venue in memory (the leave-route-out study, a batch) equals one tracked with the file
+    return Venue.from_dict(v.to_dict())
