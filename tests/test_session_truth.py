@@ -189,3 +189,17 @@ def test_track_of_a_walk_with_a_broken_truth_file_works(office: dict[str, Path],
     assert main(["evaluate", str(walk), "--model", str(office["model"]), "--out",
                  str(tmp_path / "ev"), "--no-report"]) != 0  # evaluate reads it, and says so
     assert str(walk / "truth" / "pose.csv") in capsys.readouterr().err
+
+
+def test_a_venue_recording_is_read_without_its_truth(tmp_path: Path) -> None:
+    """``venue build``, ``track --venue``, ``ipin-eval`` and the batch's venue tasks read a session
+    folder through :func:`pocketnav.venue.io.read_recording`, and no venue step uses the truth:
+    its files are not opened."""
+    from pocketnav.venue.io import read_recording
+
+    folder = _with_truth(tmp_path)
+    with opened() as seen:
+        s = read_recording(folder, None, None)
+    assert (folder / "imu_phone.csv").resolve() in seen
+    assert not _truth_files(folder) & set(seen)
+    assert s.truth is None and s.truth_steps is None

@@ -81,9 +81,10 @@ def site(recordings: Sequence[Path], references: Path | None = None,
 
 def read_recording(path: Path, frame: LocalFrame | None,
                    ble_locations: list[dict[str, Any]] | None) -> Session:
-    """One recording in the venue's frame."""
+    """One recording in the venue's frame; a session folder without its exact truth, which no
+    venue step uses (scored by its landmarks)."""
     if path.is_dir():
-        return read_session(path)
+        return read_session(path, truth=False)
     s = read_getsensordata(path, frame, ble_locations)
     s.meta["name"] = path.stem
     return s
