@@ -29,7 +29,9 @@ def _config(key: str) -> object:
 def test_local_workers_keep_glibcs_adaptive_malloc_and_an_inherited_setting(
         monkeypatch: pytest.MonkeyPatch):
     """Dask's nanny sets MALLOC_TRIM_THRESHOLD_=65536 in every worker (and in this process's
-    environment) unless told not to; the engine leaves it unset, but keeps a value the user set."""
+    environment) unless told not to; the engine leaves it unset, but keeps a value the user set.
+    Whatever the engine and the nanny put into this process's environment for the workers is
+    taken out again when the engine closes."""
     assert WORKER_ENVIRON == {"MALLOC_TRIM_THRESHOLD_": None}
     monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
     with Engine("local", workers=1) as eng:
@@ -38,8 +40,14 @@ def test_local_workers_keep_glibcs_adaptive_malloc_and_an_inherited_setting(
             assert set(map(str, eng.client.run(_config, key).values())) == {str(value)}, key
     assert "MALLOC_TRIM_THRESHOLD_" not in os.environ
     monkeypatch.setenv("MALLOC_TRIM_THRESHOLD_", "262144")
+    monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+    before = dict(os.environ)
     with Engine("local", workers=1) as eng:
         assert set(eng.client.run(_environ, "MALLOC_TRIM_THRESHOLD_").values()) == {"262144"}
+        assert set(eng.client.run(_environ, "OMP_NUM_THREADS").values()) == {"1"}
+    # what the engine and dask's nanny set here for the workers (OMP_NUM_THREADS,
+    # PYTHONHASHSEED, ...) does not outlive the engine: the caller's environment is as it was
+    assert dict(os.environ) == before
 
 
 def test_a_worker_importing_the_tasks_does_not_import_the_simulator():

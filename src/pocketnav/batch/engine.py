@@ -162,10 +162,16 @@ class Engine:
         self.client: Any = None
         self.cluster: Any = None
         self._cfg: Any = None
+        self._environ: dict[str, str] | None = None
 
     def __enter__(self) -> Engine:
         import dask
         from distributed import Client, LocalCluster
+
+        # the caller's environment as it was: dask's nanny writes its pre-spawn variables
+        # (PYTHONHASHSEED, the thread counts, ...) into this process's os.environ to pass them
+        # to its worker, and left them there; __exit__ puts the environment back
+        self._environ = dict(os.environ)
 
         # LOG_LENGTH: every client, scheduler and worker stream keeps its last messages (each
         # update-graph / compute-task message holds the task's arguments) and the scheduler its
@@ -202,6 +208,11 @@ class Engine:
         if self._cfg is not None:
             self._cfg.__exit__(None, None, None)
             self._cfg = None
+        if self._environ is not None:
+            for key in set(os.environ) - set(self._environ):
+                del os.environ[key]
+            os.environ.update(self._environ)
+            self._environ = None
 
     @property
     def n_workers(self) -> int:
