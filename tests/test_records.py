@@ -69,3 +69,29 @@ def test_wrap_angle() -> None:
     assert np.allclose(np.cos(w), np.cos(a)) and np.allclose(np.sin(w), np.sin(a))
     assert wrap_angle(-np.pi) == np.pi
     assert isinstance(wrap_angle(0.5), float)
+
+
+def test_the_rss_range_is_one_definition_used_by_every_reader() -> None:
+    """[-130, 0] dBm: the records, the session folder, the GetSensorData reader, the live records and
+    the fingerprint map all refuse what :func:`pocketnav.records.rss_out_of_range` marks."""
+    import numpy as np
+    import pytest
+
+    from pocketnav.errors import InputError
+    from pocketnav.live.records import check_record
+    from pocketnav.records import RSS_RANGE_DBM, RSS_RANGE_TEXT, WifiScans, rss_out_of_range
+    from pocketnav.rss.fingerprint import FingerprintMap
+
+    assert RSS_RANGE_DBM == (-130.0, 0.0) and RSS_RANGE_TEXT == "[-130, 0]"
+    v = np.array([-130.5, -130.0, -60.0, 0.0, 0.5, np.nan])
+    assert rss_out_of_range(v).tolist() == [True, False, False, False, True, False]
+    for bad in (-130.5, 0.5):
+        with pytest.raises(InputError, match=r"\[-130, 0\]"):
+            WifiScans(np.zeros(1), np.zeros(1, dtype=np.int64), np.array(["a"]), np.array([bad]))
+        with pytest.raises(InputError, match=r"outside \[-130, 0\]"):
+            check_record({"type": "rss", "t_s": 1.0, "receiver": "phone", "scan": 0,
+                          "anchor": "a", "rss_dbm": bad}, "r")
+        with pytest.raises(InputError, match=r"\[-130, 0\]"):
+            FingerprintMap(missing_dbm=bad)
+    for ok in RSS_RANGE_DBM:
+        WifiScans(np.zeros(1), np.zeros(1, dtype=np.int64), np.array(["a"]), np.array([ok]))

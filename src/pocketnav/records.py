@@ -76,6 +76,21 @@ def _int_array(name: str, value: ArrayLike) -> NDArray[np.int64]:
     return a
 
 
+RSS_RANGE_DBM = (-130.0, 0.0)
+"""The RSS every reader and record accepts, dBm (:func:`rss_out_of_range`); a reading outside it is
+refused, or dropped and counted where a dataset documents the repair."""
+
+RSS_RANGE_TEXT = f"[{RSS_RANGE_DBM[0]:g}, {RSS_RANGE_DBM[1]:g}]"
+""":data:`RSS_RANGE_DBM` as the messages write it: ``[-130, 0]``."""
+
+
+def rss_out_of_range(rss: ArrayLike) -> NDArray[np.bool_]:
+    """Which readings lie outside :data:`RSS_RANGE_DBM` (NaN is not out of range: each reader says
+    what a missing reading is)."""
+    a = np.asarray(rss, dtype=float)
+    return np.asarray((a < RSS_RANGE_DBM[0]) | (a > RSS_RANGE_DBM[1]))
+
+
 def _check_len(record: str, n: int, **arrays: Any) -> None:
     for name, a in arrays.items():
         if a is not None and len(a) != n:
@@ -202,8 +217,8 @@ class WifiScans(_Record):
             raise InputError("WifiScans.scan_id: expected non-decreasing scan ids")
         if not np.all(np.isfinite(self.rss_dbm)):
             raise InputError("WifiScans.rss_dbm: contains NaN or inf")
-        if np.any((self.rss_dbm > 0) | (self.rss_dbm < -130)):
-            raise InputError("WifiScans.rss_dbm: expected dBm in [-130, 0]")
+        if np.any(rss_out_of_range(self.rss_dbm)):
+            raise InputError(f"WifiScans.rss_dbm: expected dBm in {RSS_RANGE_TEXT}")
 
     @classmethod
     def empty(cls, device: str = "phone") -> WifiScans:

@@ -48,6 +48,7 @@ from pocketnav import __version__
 from pocketnav.csvio import LINE, atomic_dir, format_table, read_table
 from pocketnav.errors import InputError
 from pocketnav.records import (
+    RSS_RANGE_TEXT,
     Anchors,
     ImuLog,
     Landmarks,
@@ -56,6 +57,7 @@ from pocketnav.records import (
     Steps,
     Trajectory,
     WifiScans,
+    rss_out_of_range,
 )
 
 FORMAT_NAME = "pocketnav-session"
@@ -318,10 +320,11 @@ def read_wifi(
         repairs[f"wifi_{device}_nan_rows_dropped"] = int(nan.sum())
         keep = ~nan
         t, sid, aid, rss, lines = t[keep], sid[keep], aid[keep], rss[keep], lines[keep]
-    out_of_range = ~np.isfinite(rss) | (rss > 0) | (rss < -130)
+    out_of_range = ~np.isfinite(rss) | rss_out_of_range(rss)
     if np.any(out_of_range):
         i = int(np.flatnonzero(out_of_range)[0])
-        raise InputError(f"rss_dbm={float(rss[i])!r}: expected dBm in [-130, 0]", path, int(lines[i]))
+        raise InputError(f"rss_dbm={float(rss[i])!r}: expected dBm in {RSS_RANGE_TEXT}", path,
+                         int(lines[i]))
     back = np.flatnonzero(np.diff(t) < 0)
     if back.size:
         i = int(back[0]) + 1

@@ -51,7 +51,16 @@ import numpy as np
 from pocketnav.errors import InputError
 from pocketnav.readers._getsensordata_lines import READ_TYPES, _split_lines
 from pocketnav.readers._getsensordata_stream import arrival_numbers, arrival_values
-from pocketnav.records import Anchors, ImuLog, Landmarks, Orientation, Pressure, WifiScans
+from pocketnav.records import (
+    RSS_RANGE_DBM,
+    RSS_RANGE_TEXT,
+    Anchors,
+    ImuLog,
+    Landmarks,
+    Orientation,
+    Pressure,
+    WifiScans,
+)
 from pocketnav.session import Session
 
 REORDER_S = 2.0
@@ -116,8 +125,8 @@ def check_record(rec: Any, where: str) -> tuple[float, tuple[Any, ...]]:
         if isinstance(scan, bool) or not isinstance(scan, int):
             raise InputError(f"{where}: 'scan' expected an integer, got {scan!r:.40}")
         rss = _number(rec, "rss_dbm", where)
-        if not -130.0 <= rss <= 0.0:
-            raise InputError(f"{where}: 'rss_dbm' {rss!r} outside [-130, 0] dBm")
+        if not RSS_RANGE_DBM[0] <= rss <= RSS_RANGE_DBM[1]:
+            raise InputError(f"{where}: 'rss_dbm' {rss!r} outside {RSS_RANGE_TEXT} dBm")
         return t, ("rss", rx, scan, aid, rss)
     if typ == "landmark":
         return t, ("landmark", _number(rec, "x_m", where), _number(rec, "y_m", where))

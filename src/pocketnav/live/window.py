@@ -37,8 +37,8 @@ from pocketnav.geo import LocalFrame
 from pocketnav.readers._getsensordata_env import _read_orientation, _read_pressure
 from pocketnav.readers._getsensordata_lines import _Rows
 from pocketnav.readers._getsensordata_stream import StreamRows
-from pocketnav.readers.getsensordata import _read_posi, _rss_out_of_range, session_from_rows
-from pocketnav.records import ImuLog, Landmarks, WifiScans
+from pocketnav.readers.getsensordata import _read_posi, session_from_rows
+from pocketnav.records import ImuLog, Landmarks, WifiScans, rss_out_of_range
 from pocketnav.session import Session, new_meta
 
 
@@ -222,7 +222,7 @@ class WindowReader:
             return None  # another layout, or lines of two: the reader names them
         v = v[i0:n]
         t, rss = v[:, 0], v[:, -1]
-        if _rss_out_of_range(rss).any():
+        if rss_out_of_range(rss).any():
             return None
         bssid = pr.cols[1][i0 - pr.base:n - pr.base]
         if "" in bssid:
@@ -241,7 +241,7 @@ class WindowReader:
         if not all(pr.cols[3][k0:k1]):
             return None
         ra = np.array(pr.cols[1][k0:k1])
-        if _rss_out_of_range(ra).any():
+        if rss_out_of_range(ra).any():
             return None
         ta = np.array(pr.cols[0][k0:k1])
         return WifiScans(ta, np.arange(len(ta), dtype=np.int64),

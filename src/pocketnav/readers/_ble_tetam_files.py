@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from pocketnav.errors import InputError
-from pocketnav.records import Anchors, Trajectory, WifiScans
+from pocketnav.records import Anchors, Trajectory, WifiScans, rss_out_of_range
 from pocketnav.session import Session, new_meta
 
 NAME = "ble_tetam"
@@ -115,7 +115,7 @@ def load(info: TrackInfo) -> Session:
     ok = anchors.index_of(sensor) >= 0
     if not ok.all():
         raise InputError(f"unknown receiver {sensor[~ok][0]!r} (not in tetam.dev)", info.path)
-    bad = (rssi > 0) | (rssi < -130)
+    bad = rss_out_of_range(rssi)
     repairs = {"rssi_out_of_range_rows_dropped": int(bad.sum())} if bad.any() else {}
     wifi = WifiScans(t[~bad], np.arange(int((~bad).sum())), sensor[~bad], rssi[~bad], "phone")
     first = np.concatenate([[True], np.diff(t) > 0])

@@ -106,7 +106,14 @@ from pocketnav.readers.getsensordata_site import (
     read_ble_locations,
     read_tie_points,
 )
-from pocketnav.records import Anchors, ImuLog, Landmarks, WifiScans
+from pocketnav.records import (
+    RSS_RANGE_TEXT,
+    Anchors,
+    ImuLog,
+    Landmarks,
+    WifiScans,
+    rss_out_of_range,
+)
 from pocketnav.session import Session, new_meta
 
 __all__ = ["NAME", "READ_TYPES", "SKIPPED_TYPES", "FIELDS", "GYRO_GAP_S", "read_getsensordata",
@@ -190,19 +197,14 @@ def _read_imu(rows: dict[str, _Rows], path: Path, repairs: dict[str, int],
 # ---------------------------------------------------------------------------------------- radio
 
 
-def _rss_out_of_range(rss: np.ndarray) -> np.ndarray:
-    """Which readings the reader refuses: an RSS outside [-130, 0] dBm (also the live window's
-    test of whether it may build the scans itself, :mod:`pocketnav.live.window`)."""
-    return (rss > 0) | (rss < -130)
-
-
 def _check_rss(tag: str, rss: np.ndarray, lines: list[int], path: Path) -> None:
     """The reader's RSS rule, naming the first reading out of range (also the live arrival
     check, :func:`pocketnav.readers._getsensordata_stream.arrival_values`)."""
-    bad = _rss_out_of_range(rss)
+    bad = rss_out_of_range(rss)
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
-        raise InputError(f"{tag}: RSS {float(rss[i])!r} dBm outside [-130, 0]", path, lines[i])
+        raise InputError(f"{tag}: RSS {float(rss[i])!r} dBm outside {RSS_RANGE_TEXT}", path,
+                         lines[i])
 
 
 def _dedupe(t: np.ndarray, sid: np.ndarray, aid: np.ndarray, rss: np.ndarray, key: str,

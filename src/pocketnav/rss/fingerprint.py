@@ -43,7 +43,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from pocketnav.epochs import EPOCH_S, epoch_times, n_epochs
 from pocketnav.errors import InputError, NotFittedError
-from pocketnav.records import WifiScans
+from pocketnav.records import RSS_RANGE_DBM, RSS_RANGE_TEXT, WifiScans, rss_out_of_range
 
 __all__ = ["MISSING_DBM", "EPS_DB", "FingerprintMap", "EpochRss", "epoch_rss", "scan_interval_s",
            "align_columns"]
@@ -68,8 +68,8 @@ def _matrix(name: str, rss: ArrayLike) -> FloatArray:
     if np.isinf(a).any():
         raise InputError(f"{name}: RSS contains inf; use NaN for a transmitter not heard")
     fin = a[np.isfinite(a)]
-    if fin.size and (fin.max() > 0 or fin.min() < -130):
-        raise InputError(f"{name}: RSS expected in dBm within [-130, 0], found "
+    if fin.size and rss_out_of_range(fin).any():
+        raise InputError(f"{name}: RSS expected in dBm within {RSS_RANGE_TEXT}, found "
                          f"[{fin.min():.4g}, {fin.max():.4g}]")
     return a
 
@@ -106,8 +106,8 @@ class FingerprintMap:
     def __init__(self, k: int = 5, missing_dbm: float = MISSING_DBM, eps_db: float = EPS_DB):
         if int(k) != k or k < 1:
             raise InputError(f"FingerprintMap: k must be an integer >= 1, got {k!r}")
-        if not -130.0 <= float(missing_dbm) <= 0.0:
-            raise InputError(f"FingerprintMap: missing_dbm must be dBm in [-130, 0], got "
+        if not RSS_RANGE_DBM[0] <= float(missing_dbm) <= RSS_RANGE_DBM[1]:
+            raise InputError(f"FingerprintMap: missing_dbm must be dBm in {RSS_RANGE_TEXT}, got "
                              f"{missing_dbm!r}")
         if not float(eps_db) > 0:
             raise InputError(f"FingerprintMap: eps_db must be > 0, got {eps_db!r}")
