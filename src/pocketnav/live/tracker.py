@@ -67,6 +67,7 @@ from pocketnav.live.records import (
     check_record,
     check_typed,
     json_line,
+    typed_stream,
 )
 from pocketnav.live.venue_live import VenueIncremental, incremental_ok
 from pocketnav.model import PositioningModel
@@ -342,8 +343,8 @@ class Tracker:
             self._fields += map(_fields_of, recs)
         else:
             for t, rec in out:
-                stream = rec[0] if rec[0] != "rss" else f"rss:{rec[1]}"
-                rkey = (t, rec[2]) if rec[0] == "rss" else (t,)
+                stream, rest = typed_stream(rec)
+                rkey = (t, *rest)
                 rprev = self._last.get(stream)
                 if rprev is not None and (rkey < rprev or (rec[0] in ("imu", "landmark")
                                                            and rkey == rprev)):
