@@ -37,7 +37,13 @@ from pocketnav.geo import LocalFrame
 from pocketnav.readers._getsensordata_env import _read_orientation, _read_pressure
 from pocketnav.readers._getsensordata_lines import _Rows
 from pocketnav.readers._getsensordata_stream import StreamRows
-from pocketnav.readers.getsensordata import _read_posi, session_from_rows
+from pocketnav.readers.getsensordata import (
+    ACC_NORM_MPS2,
+    _ble_line,
+    _ble_minor,
+    _read_posi,
+    session_from_rows,
+)
 from pocketnav.records import ImuLog, Landmarks, WifiScans, rss_out_of_range
 from pocketnav.session import Session, new_meta
 
@@ -57,18 +63,19 @@ class _PerRow:
 
 def _ble_row(f: Any) -> tuple[float, float, str, bool]:
     """A BLE4 row's AppTs, RSSI and MAC, and whether :func:`_read_ble`'s rules all hold for it
-    (its MinorID an integer for an iBeacon, wherever it is in the window)."""
-    kind = f[2] if len(f) > 2 else ""
-    if not ((kind == "iBeacon" and len(f) == 9) or (kind == "Eddystone" and len(f) >= 6)):
-        return 0.0, 0.0, "", False
+    (the reader's own :func:`_ble_line`; its MinorID an integer for an iBeacon, :func:`_ble_minor`,
+    wherever it is in the window)."""
     try:
-        tt, rr = float(f[1]), float(f[4])
+        kind, tt, rr, m = _ble_line(f, _NOWHERE, 0)
         if kind == "iBeacon":
-            int(f[7])
-    except ValueError:
+            _ble_minor(f, _NOWHERE, 0)
+    except InputError:
         return 0.0, 0.0, "", False
-    m = f[3].strip().upper()
-    return tt, rr, m, bool(m) and np.isfinite(tt) and np.isfinite(rr)
+    return tt, rr, m, True
+
+
+_NOWHERE = Path("live window")
+"""The path of the messages :func:`_ble_row` turns into False (never shown)."""
 
 
 def _wifi_rows(fields: Any, t: list[float]) -> list[list[Any]]:
@@ -177,7 +184,7 @@ class WindowReader:
             if len(ts) < 2:
                 return None
             norm = float(np.median(np.linalg.norm(acc, axis=1)))
-            if not 4.0 <= norm <= 20.0:
+            if not ACC_NORM_MPS2[0] <= norm <= ACC_NORM_MPS2[1]:
                 return None
             imu = ImuLog(ts + offset_s, acc, None, "phone")
         wifi = ble = None

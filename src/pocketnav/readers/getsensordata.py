@@ -129,6 +129,10 @@ NAME = "getsensordata"
 GYRO_GAP_S = 0.2
 """A gyroscope interval longer than this is a gap bridged by interpolation (counted)."""
 
+ACC_NORM_MPS2 = (4.0, 20.0)
+"""The range of the median specific-force norm of an ACCE log, m/s^2: outside it the log is not in
+m/s^2 (refused; also the live window's test of whether it may build the IMU itself)."""
+
 # ------------------------------------------------------------------------------------------ IMU
 
 
@@ -188,7 +192,7 @@ def _read_imu(rows: dict[str, _Rows], path: Path, repairs: dict[str, int],
         raise InputError(f"expected at least 2 ACCE samples, found {len(ts)}", path)
     clock["acce_rate_hz"] = float((len(ts) - 1) / (ts[-1] - ts[0]))
     norm = float(np.median(np.linalg.norm(acc, axis=1)))
-    if not 4.0 <= norm <= 20.0:
+    if not ACC_NORM_MPS2[0] <= norm <= ACC_NORM_MPS2[1]:
         raise InputError(f"ACCE: median specific-force norm {norm:.3g}; expected m/s^2 near 9.81",
                          path, int(lines[0]))
     return ImuLog(ts + offset_s, acc, gyr, "phone")
