@@ -527,8 +527,7 @@ def _cycles_within_walking(cycles: Cycles, t_s: FloatArray, swinging: NDArray[np
         keep &= cycles.t_max_s >= ts[0]
     if ts.size and before_change:
         keep &= cycles.t_max_s <= ts[-1]
-    return Cycles(cycles.i_max[keep], cycles.i_min[keep], cycles.t_max_s[keep], cycles.t_min_s[keep],
-                  cycles.delta_pitch_rad[keep], cycles.from_rest[keep])
+    return cycles.take(keep)
 
 
 def _concat_attitude(atts: list[ThighAttitude]) -> ThighAttitude:

@@ -79,6 +79,11 @@ class Cycles:
     def __len__(self) -> int:
         return int(self.i_max.size)
 
+    def take(self, keep: NDArray[np.bool_]) -> Cycles:
+        """The cycles where ``keep`` (a (C,) mask) is true."""
+        return Cycles(self.i_max[keep], self.i_min[keep], self.t_max_s[keep], self.t_min_s[keep],
+                      self.delta_pitch_rad[keep], self.from_rest[keep])
+
 
 def detect_cycles(
     t_s: FloatArray, pitch_rad: FloatArray, still: NDArray[np.bool_], config: ImuConfig = ImuConfig(),
@@ -148,8 +153,7 @@ def gait_bouts(cycles: Cycles, config: ImuConfig = ImuConfig()) -> Cycles:
             keep[a:b] = True
     if keep.all():
         return cycles
-    return Cycles(cycles.i_max[keep], cycles.i_min[keep], cycles.t_max_s[keep], cycles.t_min_s[keep],
-                  cycles.delta_pitch_rad[keep], cycles.from_rest[keep])
+    return cycles.take(keep)
 
 
 def cycles_to_steps(cycles: Cycles, step_model: StepModel = StepModel.DEFAULT) -> Steps:
