@@ -130,8 +130,7 @@ GYRO_GAP_S = 0.2
 """A gyroscope interval longer than this is a gap bridged by interpolation (counted)."""
 
 ACC_NORM_MPS2 = (4.0, 20.0)
-"""The range of the median specific-force norm of an ACCE log, m/s^2: outside it the log is not in
-m/s^2 (refused; also the live window's test of whether it may build the IMU itself)."""
+"""An ACCE log's median specific-force norm, m/s^2 (outside: not m/s^2, refused; the live window's)."""
 
 # ------------------------------------------------------------------------------------------ IMU
 
