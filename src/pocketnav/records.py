@@ -332,7 +332,8 @@ class Pressure(_Record):
 
 @dataclass(frozen=True, eq=False)
 class Orientation(_Record):
-    """The phone's own fused orientation (Android rotation vector): its yaw.
+    """The phone's own fused orientation (Android rotation vector): its yaw, and optionally the
+    rotation vector itself.
 
     Attributes
     ----------
@@ -341,10 +342,15 @@ class Orientation(_Record):
     yaw_rad : (N,) float
         Yaw of the phone about the vertical, rad, counter-clockwise, against the phone's own
         (magnetic) reference: a constant offset from the floor frame's x axis, learnt per venue.
+    quat_xyz : (N, 3) float or None
+        The rotation vector's ``x, y, z`` (GetSensorData ``AHRS`` ``Quat(2..4)``): the unit
+        quaternion of the device-to-world rotation (world: east, north, up) with the scalar part
+        ``sqrt(1 - |v|^2)``; norm at most :data:`QUAT_NORM_MAX`. None when not recorded.
     """
 
     t_s: FloatArray
     yaw_rad: FloatArray
+    quat_xyz: FloatArray | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "t_s", _float_array("Orientation.t_s", self.t_s))
@@ -353,6 +359,19 @@ class Orientation(_Record):
         _check_time("Orientation", self.t_s, strict=False)
         if not np.all(np.isfinite(self.yaw_rad)):
             raise InputError("Orientation.yaw_rad: contains NaN or inf")
+        if self.quat_xyz is not None:
+            q = _float_array("Orientation.quat_xyz", self.quat_xyz, (3,))
+            _check_len("Orientation", len(self.t_s), quat_xyz=q)
+            if not np.all(np.isfinite(q)) or (len(q) and np.max(np.sum(q * q, axis=1))
+                                              > QUAT_NORM_MAX ** 2):
+                raise InputError(f"Orientation.quat_xyz: expected finite rotation-vector "
+                                 f"components of norm <= {QUAT_NORM_MAX:g}")
+            object.__setattr__(self, "quat_xyz", q)
+
+
+QUAT_NORM_MAX = 1.001
+"""The largest norm of a rotation vector's ``x, y, z`` (a unit quaternion's vector part: at most
+1; GetSensorData prints 8 decimals, so a little over 1 is rounding)."""
 
 
 @dataclass(frozen=True, eq=False)

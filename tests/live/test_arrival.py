@@ -119,6 +119,8 @@ CASES = {  # name: (make the bad batch, a part of the message, the service's sta
                        "PRES: pressure 5000.0; expected mbar (hPa) in [300, 1100]", 422),
     "ahrs yaw 400 deg": (_mutate("AHRS", _set(5, "400")),
                          "AHRS: yaw 400.0; expected degrees in [-360, 360]", 422),
+    "ahrs rotation vector norm 1.2": (_mutate("AHRS", _set(7, "0.95")),
+                                      "AHRS: rotation vector norm", 422),
     "acce nan": (_mutate("ACCE", _set(3, "nan")),
                  "ACCE: field 4 (ax) expected a finite number, found 'nan'", 422),
     "acce 6 fields": (_mutate("ACCE", lambda f, _: ";".join(f[:6])),

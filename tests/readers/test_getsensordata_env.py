@@ -26,6 +26,9 @@ def test_pressure_and_yaw_are_read_as_written_on_the_imu_time_base():
     np.testing.assert_allclose(s.pressure.t_s, pres[:, 0] + offset, atol=1e-9)
     np.testing.assert_allclose(s.orientation.yaw_rad, np.radians(ahrs[:, 1]), atol=1e-12)
     np.testing.assert_allclose(s.orientation.t_s, ahrs[:, 0] + offset, atol=1e-9)
+    quat = np.array([[float(v) for v in f[6:9]] for f in rows["AHRS"]])
+    assert s.orientation.quat_xyz is not None
+    np.testing.assert_array_equal(s.orientation.quat_xyz, quat)  # the rotation vector's x, y, z
     assert s.meta["source"]["read"]["PRES"] == len(pres)
 
 
@@ -35,6 +38,8 @@ def test_pressure_and_yaw_are_read_as_written_on_the_imu_time_base():
     ("PRES", lambda f: f[:3], "PRES: expected 5"),
     ("AHRS", lambda f: f[:5] + ["543.0"] + f[6:], "expected degrees"),
     ("AHRS", lambda f: f[:5] + ["north"] + f[6:], "expected a number"),
+    ("AHRS", lambda f: f[:6] + ["0.9", "0.5", "0.1"] + f[9:], "rotation vector norm 1.0344"),
+    ("AHRS", lambda f: f[:7] + ["nan"] + f[8:], "expected a finite number"),
 ])
 def test_bad_pressure_or_orientation_line_names_file_and_line(tmp_path: Path, tag, mutate, expect):
     lines = _lines()

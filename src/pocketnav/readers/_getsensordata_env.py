@@ -10,7 +10,7 @@ import numpy as np
 
 from pocketnav.errors import InputError
 from pocketnav.readers._getsensordata_lines import _check_nfields, _floats, _monotone, _Rows
-from pocketnav.records import Orientation, Pressure
+from pocketnav.records import QUAT_NORM_MAX, Orientation, Pressure
 
 
 def _sensor_times(tag: str, a: np.ndarray, lines: list[int], path: Path,
@@ -65,7 +65,34 @@ def _read_pressure(rows: dict[str, _Rows], path: Path, repairs: dict[str, int],
     return None if got is None else Pressure(*got)
 
 
+def _check_quat(q: np.ndarray, lines: list[int], path: Path) -> None:
+    """``AHRS`` rotation-vector parts ``q`` (n, 3) of norm at most
+    :data:`~pocketnav.records.QUAT_NORM_MAX` (else the first other line is named; also the live
+    arrival check)."""
+    bad = np.flatnonzero(np.sum(q ** 2, axis=1) > QUAT_NORM_MAX ** 2)
+    if bad.size:
+        raise InputError(f"AHRS: rotation vector norm {float(np.linalg.norm(q[bad[0]])):.4f}; "
+                         f"expected Quat(2..4) of a unit quaternion, norm <= {QUAT_NORM_MAX:g}",
+                         path, lines[int(bad[0])])
+
+
+AHRS_COLUMNS = ([1, 2, 5, 6, 7, 8], ["AppTs", "SensorTs", "yaw", "q2", "q3", "q4"])
+"""The fields of an ``AHRS`` line the reader converts: the times, the yaw and the rotation vector's
+``x, y, z`` (``Quat(2..4)``; :class:`~pocketnav.records.Orientation`)."""
+
+
 def _read_orientation(rows: dict[str, _Rows], path: Path, repairs: dict[str, int],
                       clock: dict[str, Any]) -> Orientation | None:
-    got = _read_value("AHRS", rows, path, repairs, clock)
-    return None if got is None else Orientation(got[0], np.radians(got[1]))
+    """The yaw and the rotation vector of the ``AHRS`` lines (a vector part of norm above
+    :data:`~pocketnav.records.QUAT_NORM_MAX` names its line)."""
+    r = rows.get("AHRS")
+    if r is None:
+        return None
+    _check_nfields("AHRS", r, path)
+    a = _floats("AHRS", r, *AHRS_COLUMNS, path)
+    _check_value("AHRS", a[:, 2], r.lines, path)
+    _check_quat(a[:, 3:6], r.lines, path)
+    t, keep = _sensor_times("AHRS", a, r.lines, path, clock)
+    if (~keep).any():
+        repairs["ahrs_duplicate_t_dropped"] = int((~keep).sum())
+    return Orientation(t, np.radians(a[keep, 2]), a[keep, 3:6])

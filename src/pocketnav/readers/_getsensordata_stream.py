@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from pocketnav.errors import InputError
-from pocketnav.readers._getsensordata_env import VALUES, _check_value
+from pocketnav.readers._getsensordata_env import AHRS_COLUMNS, VALUES, _check_quat, _check_value
 from pocketnav.readers._getsensordata_lines import FIELDS, _check_nfields, _floats, _Rows
 from pocketnav.readers.getsensordata import (
     _ble_line,
@@ -45,7 +45,8 @@ ARRIVAL_NUMBERS: dict[str, tuple[list[int], list[str]]] = {
     "ACCE": ([1, 2, 3, 4, 5], IMU_NAMES),
     "GYRO": ([1, 2, 3, 4, 5], GYRO_NAMES),
     "PRES": ([1, 2, 3], ["AppTs", "SensorTs", "pressure"]),
-    "AHRS": ([1, 2, 3, 4, 5], ["AppTs", "SensorTs", "pitch", "roll", "yaw"]),
+    "AHRS": ([1, 2, 3, 4, 5, 6, 7, 8], ["AppTs", "SensorTs", "pitch", "roll", "yaw", "q2", "q3",
+                                        "q4"]),
     "BLE4": ([1], ["AppTs"]), "POSI": ([1], ["AppTs"])}
 """The fields converted when a line arrives, per type (0-based, the type is field 0). WIFI lines
 take :data:`WIFI_NUMBERS` by their field count."""
@@ -57,7 +58,7 @@ gets its AppTs converted and the reader names the count when the session is asse
 
 READER_NUMBERS: dict[str, tuple[tuple[int, ...], list[int]]] = {
     "ACCE": ((1, 2, 3, 4, 5), [0, 1, 2, 3, 4]), "GYRO": ((1, 2, 3, 4, 5), [0, 1, 2, 3, 4]),
-    "PRES": ((1, 2, 3), [0, 1, 2]), "AHRS": ((1, 2, 5), [0, 1, 4])}
+    "PRES": ((1, 2, 3), [0, 1, 2]), "AHRS": ((1, 2, 5, 6, 7, 8), [0, 1, 4, 5, 6, 7])}
 """Per type: the columns the batch reader converts (its ``_floats`` memo key) and where they are
 in the arrival numbers."""
 
@@ -93,7 +94,7 @@ def arrival_values(tag: str, rows: _Rows, nums: np.ndarray, cols: tuple[int, ...
     the batch's first), RSS in [-130, 0] dBm and BSSID; every rule of a BLE4 line, its MinorID
     an integer on every iBeacon line (the reader reads it from the first line of each MAC, but
     a live window may start at any line), its RSSI in range; every rule of a POSI line; the
-    pressure and the yaw in range. What compares lines (time order) is the tracker's."""
+    pressure and the yaw in range, the rotation vector's norm. What compares lines (time order) is the tracker's."""
     if tag == "WIFI":
         _check_wifi_fields(rows, path, wifi_fields)
         _check_rss(tag, nums[:, -1], rows.lines, path)  # one layout: the RSS is the last number
@@ -111,6 +112,8 @@ def arrival_values(tag: str, rows: _Rows, nums: np.ndarray, cols: tuple[int, ...
             _posi_line(f, path, ln)
     elif tag in VALUES:
         _check_value(tag, nums[:, cols.index(VALUES[tag][0])], rows.lines, path)
+        if tag == "AHRS":
+            _check_quat(nums[:, [cols.index(c) for c in AHRS_COLUMNS[0][3:]]], rows.lines, path)
 
 
 class _Grow:
