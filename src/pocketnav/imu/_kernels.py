@@ -7,7 +7,8 @@ them validate the inputs and give the results their meaning:
 - :func:`lowpass_zero_phase`: :func:`pocketnav.imu.attitude.attitude_from_accel`;
 - :func:`lever_arm_kernel`: :func:`pocketnav.imu.lever_arm.remove_lever_arm`;
 - :func:`pdr_kernel`: :func:`pocketnav.imu.pdr.run_imu`;
-- :func:`complementary_yaw_kernel`: :func:`pocketnav.imu.handheld.complementary_heading`.
+- :func:`complementary_yaw_kernel`: :func:`pocketnav.imu.handheld.complementary_heading`;
+- :func:`attitude_heading_kernel`: :func:`pocketnav.imu.handheld.gyro_heading`.
 """
 
 from __future__ import annotations
@@ -253,3 +254,125 @@ def complementary_yaw_kernel(t, acc, gyr, t_yaw, yaw, tau_s, tau_g_s, gate_rad):
             d = 0.0
         h[i] = cur + d
     return h
+
+
+@njit(cache=True)
+def attitude_heading_kernel(t, gyr, t_o, quat, yaw, t0, lam_radps, min_span_s, pre_s):  # noqa: ANN001, ANN201
+    """Causal gyro heading at every orientation sample (one pass, forward in time).
+
+    Between orientation samples ``k-1`` and ``k`` the gyro's rotation vector (the trapezoid
+    integral of ``gyr`` over the IMU samples, linear between them) turns the rotation-vector
+    attitude of sample ``k-1``; the heading moves by the change of the phone's y axis azimuth
+    that this gives (so the yaw's magnetic reference cancels and the tilt comes from the phone's
+    fusion). From ``t0 - pre_s`` on, the least-squares slope of ``yaw - gyro heading`` (their
+    drift) over the samples since then is the vertical gyro bias once they span ``min_span_s``,
+    used only where it exceeds ``lam_radps`` (a magnetic disturbance moves the yaw by less than
+    that on average); the bias is integrated out from then on. The heading is then anchored at
+    the yaw: the circular mean of ``yaw - heading`` over ``(t0 - pre_s, t0]`` (the first sample
+    after ``t0`` without one), added to every sample. Output ``k`` reads nothing after sample
+    ``k`` except that anchor, which reads nothing after ``t0``.
+
+    Parameters
+    ----------
+    t : (N,) float
+        IMU times, s, non-decreasing (N >= 2).
+    gyr : (N, 3) float
+        Angular rate in the body frame, rad/s.
+    t_o : (M,) float
+        Orientation times, s, non-decreasing.
+    quat : (M, 3) float
+        Rotation-vector ``x, y, z`` of the device-to-world (east, north, up) rotation.
+    yaw : (M,) float
+        The phone's yaw (rad, counter-clockwise, unwrapped).
+    t0, lam_radps, min_span_s, pre_s : float
+
+    Returns
+    -------
+    h : (M,) float
+        Heading, rad, counter-clockwise (on the yaw's branch at the anchor).
+    """
+    n = t.size
+    m = t_o.size
+    cum = np.zeros((n, 3))
+    for i in range(1, n):
+        dt = t[i] - t[i - 1]
+        for c in range(3):
+            cum[i, c] = cum[i - 1, c] + 0.5 * (gyr[i, c] + gyr[i - 1, c]) * dt
+    ci = np.empty((m, 3))
+    for c in range(3):
+        ci[:, c] = np.interp(t_o, t, cum[:, c])
+    g = np.empty(m)  # the gyro's heading, unanchored
+    h = np.empty(m)  # ... less the integrated bias
+    g[0] = 0.0
+    b = 0.0
+    corr = 0.0
+    s0 = s1 = s2 = sy = sty = 0.0
+    e_prev = 0.0
+    started = False
+    ts = t0 - pre_s
+    for k in range(m):
+        if k > 0:
+            x, y, z = quat[k - 1, 0], quat[k - 1, 1], quat[k - 1, 2]
+            w = math.sqrt(max(1.0 - x * x - y * y - z * z, 0.0))
+            r00 = 1.0 - 2.0 * (y * y + z * z)
+            r01 = 2.0 * (x * y - z * w)
+            r02 = 2.0 * (x * z + y * w)
+            r10 = 2.0 * (x * y + z * w)
+            r11 = 1.0 - 2.0 * (x * x + z * z)
+            r12 = 2.0 * (y * z - x * w)
+            p0 = ci[k, 0] - ci[k - 1, 0]
+            p1 = ci[k, 1] - ci[k - 1, 1]
+            p2 = ci[k, 2] - ci[k - 1, 2]
+            th = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
+            if th > 1e-12:  # exp([p]x) e_y, Rodrigues
+                u0, u1, u2 = p0 / th, p1 / th, p2 / th
+                sn, cs = math.sin(th), 1.0 - math.cos(th)
+                e0 = -sn * u2 + cs * u0 * u1
+                e1 = 1.0 + cs * (u1 * u1 - 1.0)
+                e2 = sn * u0 + cs * u2 * u1
+            else:
+                e0, e1, e2 = -p2, 1.0, p0
+            az0 = math.atan2(r01, r11)
+            az1 = math.atan2(r00 * e0 + r01 * e1 + r02 * e2, r10 * e0 + r11 * e1 + r12 * e2)
+            d = az1 - az0
+            g[k] = g[k - 1] - math.atan2(math.sin(d), math.cos(d))
+            corr += b * (t_o[k] - t_o[k - 1])
+        if t_o[k] >= ts:  # the drift of yaw - g since ts, unwrapped sample to sample
+            e = yaw[k] - g[k]
+            if started:
+                de = e - e_prev
+                e = e_prev + math.atan2(math.sin(de), math.cos(de))
+            started = True
+            e_prev = e
+            u = t_o[k] - ts
+            s0 += 1.0
+            s1 += u
+            s2 += u * u
+            sy += e
+            sty += u * e
+            den = s0 * s2 - s1 * s1
+            if u >= min_span_s and den > 0.0:
+                sl = (s0 * sty - s1 * sy) / den
+                b = sl if abs(sl) > lam_radps else 0.0
+        h[k] = g[k] + corr
+    # the anchor: the circular mean of yaw - h over (t0 - pre_s, t0], else the first after t0
+    cs_ = 0.0
+    sn_ = 0.0
+    kref = -1
+    for k in range(m):
+        if t0 - pre_s < t_o[k] <= t0:
+            cs_ += math.cos(yaw[k] - h[k])
+            sn_ += math.sin(yaw[k] - h[k])
+            kref = k
+    if kref < 0:
+        kref = m - 1
+        for k in range(m):
+            if t_o[k] > t0:
+                kref = k
+                break
+        cs_ = math.cos(yaw[kref] - h[kref])
+        sn_ = math.sin(yaw[kref] - h[kref])
+    a = math.atan2(sn_, cs_)
+    # on the yaw's branch at the anchor sample
+    a += 2.0 * math.pi * round((yaw[kref] - h[kref] - a) / (2.0 * math.pi))
+    return h + a

@@ -170,6 +170,44 @@ def complementary_heading(imu: ImuLog | None, orientation: Orientation, t_s: Flo
     return np.asarray(h[np.maximum(k, 0)])
 
 
+GYRO_BIAS_SPAN_S = 30.0
+""":func:`gyro_heading` estimates the gyro's vertical bias once its samples span this long."""
+GYRO_ANCHOR_S = 10.0
+""":func:`gyro_heading` anchors the heading at the yaw over this long before the track's start,
+and its bias estimate starts there."""
+
+
+def gyro_heading(imu: ImuLog | None, orientation: Orientation, t_s: FloatArray, t0_s: float,
+                 bias_dps: float) -> FloatArray | None:
+    """The phone's heading at times ``t_s`` (rad, counter-clockwise) from the gyroscope, anchored
+    at the yaw before ``t0_s`` (the track's start): None without a gyroscope or the rotation
+    vector (:attr:`~pocketnav.records.Orientation.quat_xyz`).
+
+    Each interval between two orientation samples turns the phone's own attitude by the gyro's
+    rotation; the heading moves as the phone's y axis azimuth does
+    (:func:`pocketnav.imu._kernels.attitude_heading_kernel`), so the yaw's magnetic error (11.6
+    deg RMS from segment to segment on the IPIN 2023 logfiles) does not enter, and neither does
+    the wrong turn of the rate about gravity (:func:`vertical_rate` follows a hand-held phone's
+    yaw with a slope of 0.3-0.6: a tilted phone's azimuth is not the integral of its rate about
+    the vertical). A drift of ``yaw - heading`` faster than ``bias_dps`` deg/s over the samples
+    since :data:`GYRO_ANCHOR_S` before ``t0_s`` (once they span :data:`GYRO_BIAS_SPAN_S`) is
+    taken for the gyro's bias and integrated out (a few walks of the set have 3-4 deg/s).
+    Linear between the orientation samples, like :func:`yaw_at`."""
+    if imu is None or imu.gyr_b_radps is None or len(imu) < 2 or orientation.quat_xyz is None \
+            or len(orientation) < 2:
+        return None
+    from pocketnav.imu._kernels import attitude_heading_kernel
+
+    h = attitude_heading_kernel(
+        np.ascontiguousarray(imu.t_s, dtype=float),
+        np.ascontiguousarray(imu.gyr_b_radps, dtype=float),
+        np.ascontiguousarray(orientation.t_s, dtype=float),
+        np.ascontiguousarray(orientation.quat_xyz, dtype=float),
+        np.ascontiguousarray(np.unwrap(orientation.yaw_rad), dtype=float),
+        float(t0_s), float(np.radians(bias_dps)), GYRO_BIAS_SPAN_S, GYRO_ANCHOR_S)
+    return np.asarray(np.interp(np.asarray(t_s, dtype=float), orientation.t_s, h))
+
+
 CARRY_MOVING_STD_MPS2 = 0.5
 """Samples whose 1 s moving standard deviation of ``|f|`` exceeds this count as moving."""
 CARRY_HAND_MAX_RADPS = 0.7

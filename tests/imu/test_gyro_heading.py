@@ -1,0 +1,127 @@
+"""The gyro step heading of a hand-held phone (``pocketnav.imu.handheld.gyro_heading``, issue 12):
+the phone's own attitude turned by the gyro, so that the yaw's magnetic error does not enter;
+a large gyro bias found from the drift against the yaw; causal; and on the IPIN 2023 logfiles
+nearer the landmark segments' directions than the yaw is."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from conftest import data_dir
+from pocketnav.imu.handheld import GYRO_ANCHOR_S, GYRO_BIAS_SPAN_S, gyro_heading
+from pocketnav.records import ImuLog, Orientation
+
+FS = 50.0
+
+
+def _phone(turn_rad, pitch_deg=50.0, bias_radps=0.0, mag_deg=0.0, seed=0):
+    """A phone held at ``pitch_deg`` (y axis up from the horizontal) whose walker heads
+    ``turn_rad(t)`` (counter-clockwise): its rotation vector with a magnetic heading error
+    ``mag_deg * sin(2 pi t / 40 s)``, its yaw (the same error) and its gyro (+ ``bias_radps``
+    on every axis)."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(0.0, 120.0, 1.0 / FS)
+    psi = turn_rad(t)
+    err = np.radians(mag_deg) * np.sin(2 * np.pi * t / 40.0)
+    tilt = Rotation.from_euler("x", pitch_deg, degrees=True)
+    true = Rotation.from_euler("z", psi[:, None]) * tilt  # device to world (east, north, up)
+    seen = Rotation.from_euler("z", (psi + err)[:, None]) * tilt
+    # body rates of the true attitude: R_k^T R_{k+1} = exp([w dt])
+    rel = (true[:-1].inv() * true[1:]).as_rotvec() * FS
+    gyr = np.vstack([rel, rel[-1]]) + bias_radps + rng.normal(0, 0.002, (len(t), 3))
+    acc = true.inv().apply(np.tile([0.0, 0.0, 9.81], (len(t), 1)))
+    q = seen.as_quat()  # x, y, z, w
+    q[q[:, 3] < 0] *= -1.0
+    yaw = psi + err  # the GetSensorData yaw: counter-clockwise, = -azimuth of the y axis
+    return t, psi, ImuLog(t, acc, gyr, "phone"), Orientation(t, yaw, q[:, :3])
+
+
+def _err_deg(h, psi, t, lo):
+    d = np.angle(np.exp(1j * (h - psi)))[t >= lo]
+    return np.degrees(np.abs(d - np.angle(np.mean(np.exp(1j * d))))).max()
+
+
+def turns(t):
+    """Four 90 deg turns and a turn-around: a walk of corridors."""
+    return np.radians(90.0) * np.clip((t - 20) / 2, 0, 1) - np.radians(90.0) * np.clip(
+        (t - 45) / 2, 0, 1) + np.pi * np.clip((t - 70) / 3, 0, 1) + np.radians(90.0) * np.clip(
+        (t - 95) / 2, 0, 1)
+
+
+def test_the_tilted_phone_s_turns_are_the_gyro_s_and_the_magnetic_error_stays_out():
+    t, psi, imu, ori = _phone(turns, mag_deg=15.0)
+    h = gyro_heading(imu, ori, t, 10.0, 1.0)
+    assert h is not None
+    # the yaw carries the +-15 deg disturbance; the gyro heading is the walk's own within ~1 deg
+    assert _err_deg(ori.yaw_rad, psi, t, 10.0) > 12.0
+    assert _err_deg(h, psi, t, 10.0) < 1.5
+    # anchored at the yaw over the GYRO_ANCHOR_S before the start: its mean there
+    m = (t > 10.0 - GYRO_ANCHOR_S) & (t <= 10.0)
+    anchor = np.angle(np.mean(np.exp(1j * (ori.yaw_rad[m] - h[m]))))
+    assert abs(anchor) < 1e-9
+
+
+def test_a_large_gyro_bias_is_found_from_the_drift_against_the_yaw():
+    # 0.06 rad/s on each axis: ~4.4 deg/s about the vertical of a phone at 50 deg pitch
+    t, psi, imu, ori = _phone(turns, bias_radps=0.06, mag_deg=10.0)
+    h = gyro_heading(imu, ori, t, 10.0, 1.0)
+    # found once the samples since the anchor span GYRO_BIAS_SPAN_S: the drift stops there
+    late = t > 10.0 - GYRO_ANCHOR_S + GYRO_BIAS_SPAN_S + 5.0
+    rate = np.polyfit(t[late], np.unwrap(h[late] - psi[late]), 1)[0]
+    assert abs(np.degrees(rate)) < 0.3
+    raw = gyro_heading(imu, ori, t, 10.0, 100.0)  # a threshold no drift exceeds: no bias taken
+    rate_raw = np.polyfit(t[late], np.unwrap(raw[late] - psi[late]), 1)[0]
+    assert abs(np.degrees(rate_raw)) > 3.0
+    # a small bias (below the threshold) is left alone: the heading is the gyro's
+    t, psi, imu, ori = _phone(turns, bias_radps=0.004, mag_deg=10.0)
+    h = gyro_heading(imu, ori, t, 10.0, 1.0)
+    raw = gyro_heading(imu, ori, t, 10.0, 100.0)
+    np.testing.assert_array_equal(h, raw)
+
+
+def test_the_heading_reads_nothing_after_its_time():
+    t, psi, imu, ori = _phone(turns, bias_radps=0.06, mag_deg=10.0)
+    full = gyro_heading(imu, ori, t, 10.0, 1.0)
+    for cut in (30.0, 47.0, 80.0):
+        k = t <= cut
+        part = gyro_heading(ImuLog(t[k], imu.acc_b_mps2[k], imu.gyr_b_radps[k], "phone"),
+                            Orientation(t[k], ori.yaw_rad[k], ori.quat_xyz[k]), t[k], 10.0, 1.0)
+        np.testing.assert_allclose(part, full[k], rtol=0, atol=1e-12)
+
+
+def test_no_gyro_heading_without_a_gyroscope_or_a_rotation_vector():
+    t, _, imu, ori = _phone(turns)
+    assert gyro_heading(ImuLog(t, imu.acc_b_mps2, None, "phone"), ori, t, 10.0, 1.0) is None
+    assert gyro_heading(imu, Orientation(t, ori.yaw_rad), t, 10.0, 1.0) is None
+
+
+def _segment_offsets(t, h, lm):
+    out = []
+    for k in range(len(lm) - 1):
+        dx, dy = lm.x_m[k + 1] - lm.x_m[k], lm.y_m[k + 1] - lm.y_m[k]
+        m = (t > lm.t_s[k] + 1) & (t < lm.t_s[k + 1] - 1)
+        if np.hypot(dx, dy) < 3 or m.sum() < 10:
+            continue
+        z = np.mean(np.exp(1j * h[m]))
+        if abs(z) >= 0.9:
+            out.append(np.arctan2(dy, dx) - np.angle(z))
+    o = np.unwrap(np.array(out))
+    return np.degrees(np.sqrt(np.mean((o - o.mean()) ** 2)))
+
+
+@pytest.mark.parametrize("trial", ["TrainingTrial24_repetition01", "TrainingTrial21_repetition02"])
+def test_on_ipin_logfiles_the_gyro_heading_follows_the_segments_better_than_the_yaw(trial):
+    """Measured on all 38 logfiles (docs/real_venue.md): the straight segments' heading offset
+    less the walk's mean is 11.6 deg RMS with the yaw; with the gyro heading 2-8 deg on the walks
+    whose gyro is not biased (24_01: 17.6 -> 5.7 deg, 21_02: 10.1 -> 2.9 deg)."""
+    from pocketnav.readers.getsensordata import read_getsensordata_file
+
+    s = read_getsensordata_file(data_dir("ipin2023") / "logfiles" / f"IPIN2023_T3_{trial}.txt")
+    ori, lm = s.orientation, s.landmarks
+    assert ori is not None and ori.quat_xyz is not None and lm is not None
+    h = gyro_heading(s.imu, ori, ori.t_s, float(lm.t_s[0]), 1.0)
+    yaw_rms = _segment_offsets(ori.t_s, np.unwrap(ori.yaw_rad), lm)
+    gyro_rms = _segment_offsets(ori.t_s, h, lm)
+    assert gyro_rms < 0.5 * yaw_rms, (gyro_rms, yaw_rms)
