@@ -14,12 +14,14 @@ imply (an **oracle**: it reads the scored walk's landmarks, so it is a measureme
 ``both-seg``     both per segment (what is left: the press timing and the filter).
 
     OMP_NUM_THREADS=1 .venv/bin/python scripts/venue_error_budget.py --out OUT [--hde-deg 35]
-        [--no-stairs] [--heading-tau 5] [--heading-noise 2 2.5]
+        [--no-stairs] [--heading-tau 5] [--heading-gyro 1] [--heading-noise 2 2.5]
 
 ``--no-stairs`` sets each fold venue's stair factor to 1 (the step model without stair steps).
 ``--heading-tau S`` gives each fold venue the step heading blend of time constant ``S`` s (the yaw
 with the gyro about gravity, :meth:`pocketnav.venue.walk.Walk.step_heading`; a fixed setting, not
 the leave-route-out's choice); the oracles then correct the blended heading.
+``--heading-gyro DPS`` gives each fold venue the gyro step heading with bias threshold ``DPS``
+deg/s (:func:`pocketnav.imu.handheld.gyro_heading`), a fixed setting as well.
 ``--heading-noise B H`` sets the filter's heading-bias random walk to ``B`` deg per step and the
 building-direction sigma to ``H`` deg (``pocketnav.venue.build.with_heading_noise``; default the
 filter's 0.5 and 5 deg), a fixed setting as well.
@@ -62,7 +64,7 @@ def _segments(walk: Walk, venue: Venue) -> tuple[np.ndarray, np.ndarray, np.ndar
     lm = walk.landmarks
     assert lm is not None
     _, length, psi = walk.steps_with(*venue.pdr_for(walk.device), venue.stair_factor,
-                                     venue.heading_tau_s)
+                                     venue.heading_tau_s, venue.heading_gyro_dps)
     seg = np.searchsorted(lm.t_s, walk.steps_t_s, side="left") - 1
     seg[(seg < 0) | (seg >= len(lm) - 1)] = -1
     n = len(lm) - 1
@@ -95,16 +97,16 @@ def oracle(walk: Walk, venue: Venue, variant: str) -> Walk:
             scale[ok] = (np.abs(f) if variant == "both-seg" else s)[seg[ok]]
         if variant in ("head-seg", "both-seg"):
             turn[ok] = np.angle(f)[seg[ok]]
-    tau = venue.heading_tau_s
-    head = {tau: walk.step_heading(tau) + turn} if tau > 0 else {}  # the blend, corrected
+    key = (venue.heading_tau_s, venue.heading_gyro_dps)
+    head = {key: walk.step_heading(*key) + turn} if max(key) > 0 else {}  # corrected
     return replace(walk, weinberg=walk.weinberg * scale, step_yaw_rad=walk.step_yaw_rad + turn,
                    _vectors=walk._vectors, _headings=head)
 
 
 def study(walks: dict[str, Walk], frame: Any, hde_deg: float,
           log: Callable[[str], None] = lambda s: None, stairs: bool = True,
-          heading_tau_s: float = 0.0, heading_noise_deg: Sequence[float] = (0.5, 5.0)
-          ) -> dict[str, Any]:
+          heading_tau_s: float = 0.0, heading_noise_deg: Sequence[float] = (0.5, 5.0),
+          heading_gyro_dps: float = 0.0) -> dict[str, Any]:
     by_route: dict[str, list[str]] = {}
     for n in walks:
         m = ROUTE_RE.search(n)
@@ -116,7 +118,8 @@ def study(walks: dict[str, Walk], frame: Any, hde_deg: float,
     errs: dict[str, dict[str, list[dict[str, Any]]]] = {}
     for r, names in sorted(by_route.items()):
         train = [w for n, w in walks.items() if n not in names and ROUTE_RE.search(n)]
-        v = venue_from(train, {"wifi": 4.0}, 4, params, frame, heading_tau_s=heading_tau_s)
+        v = venue_from(train, {"wifi": 4.0}, 4, params, frame, heading_tau_s=heading_tau_s,
+                       heading_gyro_dps=heading_gyro_dps)
         if not stairs:
             v = replace(v, stair_factor=1.0)
         for n in names:
@@ -154,6 +157,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--no-stairs", action="store_true", help="stair factor 1 in every fold")
     ap.add_argument("--heading-tau", type=float, default=0.0,
                     help="fixed step heading blend time constant, s (0 = the yaw alone)")
+    ap.add_argument("--heading-gyro", type=float, default=0.0, metavar="DPS",
+                    help="fixed gyro step heading with this bias threshold, deg/s (0 = off)")
     ap.add_argument("--heading-noise", type=float, nargs=2, default=(0.5, 5.0),
                     metavar=("BIAS_DEG", "HDE_DEG"),
                     help="heading-bias random walk per step and building-direction sigma, deg")
@@ -161,10 +166,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     infos = [i for i in ipin2023.discover(a.data) if ROUTE_RE.search(i.trial_id)]
     walks = {i.trial_id: prepare(ipin2023.load(i)) for i in infos}
     res = study(walks, ipin2023.site_frame(a.data), a.hde_deg, log=print, stairs=not a.no_stairs,
-                heading_tau_s=a.heading_tau, heading_noise_deg=a.heading_noise)
+                heading_tau_s=a.heading_tau, heading_noise_deg=a.heading_noise,
+                heading_gyro_dps=a.heading_gyro)
     commit = code_revision()["git_commit"]
     res.update({"version": __version__, "commit": commit, "hde_deg": a.hde_deg,
-                "heading_tau_s": a.heading_tau, "heading_noise_deg": list(a.heading_noise),
+                "heading_tau_s": a.heading_tau, "heading_gyro_dps": a.heading_gyro,
+                "heading_noise_deg": list(a.heading_noise),
                 "stair_factor": "1 (--no-stairs)" if a.no_stairs else "fitted",
                 "data": str(a.data), "inputs": {i.trial_id: file_sha256(i.path) for i in infos}})
     a.out.mkdir(parents=True, exist_ok=True)

@@ -128,6 +128,9 @@ def test_a_venue_with_a_blended_heading_is_not_run_incrementally(ipin_venue):
     assert not incremental_ok(changed, "fused") and not incremental_ok(changed, "pdr-hde")
     assert Tracker(changed, "fused")._inc is None
     assert Tracker(venue, "fused")._inc is not None
+    # the gyro heading likewise (its bias estimate reads every sample since the start)
+    gyro = replace(venue, heading_gyro_dps=1.0)
+    assert not incremental_ok(gyro, "fused") and Tracker(gyro, "pdr")._inc is None
 
 
 def test_the_stair_step_factor_is_applied_in_the_window(ipin_venue):

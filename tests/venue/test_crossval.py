@@ -14,7 +14,13 @@ import pytest
 
 from pocketnav.fusion.venue_ekf import VenueEkfParams
 from pocketnav.venue import build_venue, prepare, routes
-from pocketnav.venue.build import BuildGrid, _folds, fingerprints, with_heading_noise
+from pocketnav.venue.build import (
+    BuildGrid,
+    _folds,
+    fingerprints,
+    venue_with_heading,
+    with_heading_noise,
+)
 from pocketnav.venue.crossval import (
     Search,
     heading_errors,
@@ -40,13 +46,13 @@ GRID = BuildGrid(windows=((("wifi", 4.0),), (("ble", 4.0), ("wifi", 8.0))), k=(2
                  fix_sigma_m=(10.0, float("inf")), hde_gate_deg=(0.0, 15.0),
                  corridor_gate_m=(0.0, 2.5), per_device_k=(False, True),
                  knn_radius_m=(float("inf"), 12.0), heading_tau_s=(0.0, 2.0),
-                 heading_noise_deg=((0.5, 5.0), (2.0, 2.5)))
+                 heading_gyro_dps=(1.0,), heading_noise_deg=((0.5, 5.0), (2.0, 2.5)))
 
 
 @pytest.fixture(scope="module")
 def survey():
     # two phone models, so that a fold's training walks give one of them its own K
-    return [prepare(walk(r, s, device="A" if s % 2 else "B")) for r in ROUTES
+    return [prepare(walk(r, s, device="A" if s % 2 else "B", attitude=True)) for r in ROUTES
             for s in (1, 2, 3)] + [prepare(stair_walk(7))]
 
 
@@ -58,10 +64,10 @@ def folds(survey):
 def _heading_reference(folds, grid):
     """choose_heading_tau's loops at ec50562."""
     errs = {}
-    for r, _, fold, test in folds:
-        for w, tau in product(test, grid.heading_tau_s):
+    for r, train, fold, test in folds:
+        for w, (tau, gyro) in product(test, grid.heading_options()):
             t0, p0, _ = start_of(w)
-            vt = replace(fold, heading_tau_s=tau)
+            vt = venue_with_heading(fold, train, tau, gyro)
             evs = {pd: _events(w, vt if pd else replace(vt, per_device={}), t0, np.zeros(0),
                                np.zeros((0, 2))) for pd in grid.per_device_k}
             fl = baro_floors(w, vt, np.concatenate([[t0], evs[grid.per_device_k[0]][0]]))
@@ -70,19 +76,20 @@ def _heading_reference(folds, grid):
                                                     grid.heading_noise_deg):
                 if gate == 0 and cg == 0 and noise != grid.heading_noise_deg[0]:
                     continue
-                prm = replace(with_heading_noise(fold.params, noise), fix_sigma_m=float("inf"),
+                prm = replace(with_heading_noise(vt.params, noise), fix_sigma_m=float("inf"),
                               corridor_gate_m=cg, hde_gate_rad=float(np.radians(gate)))
                 ev = filter_events(vt, t0, p0, evs[per_dev], fl, prm)
-                errs.setdefault((per_dev, gate, cg, tau, tuple(noise)), []).append(
+                errs.setdefault((per_dev, gate, cg, tau, gyro, tuple(noise)), []).append(
                     (r, score_walk(w, ev)))
     return errs
 
 
-def _settings_reference(folds, grid, tau, noise):
+def _settings_reference(folds, grid, heading, noise):
     """choose_settings' loops at ec50562."""
     errs = {}
     for r, train, fold, test in folds:
-        fold = replace(fold, heading_tau_s=tau, params=with_heading_noise(fold.params, noise))
+        fold = venue_with_heading(fold, train, *heading)
+        fold = replace(fold, params=with_heading_noise(fold.params, noise))
         priors = {}
         for win in grid.windows:
             fp = fold.fingerprints if win == grid.windows[0] else \
@@ -129,14 +136,14 @@ def test_both_stages_give_the_plain_loops_errors_to_the_last_bit(survey, folds):
     fold_venues = [f[2] for f in folds]
     assert any(v.per_device for v in fold_venues)  # a fold has a phone with its own K
     search = Search()
-    got = heading_errors(folds, GRID, search, with_heading_noise)
+    got = heading_errors(folds, GRID, search, with_heading_noise, venue_with_heading)
     _same_errors(got, _heading_reference(folds, GRID))
     # the second stage with a blend and the second noise pair: the radio-free rows read from
     # the heading stage's runs of the same setting
     before = set(search.steps_only)
-    got = settings_errors(folds, GRID, search, 2.0, [2.0, 2.5], with_heading_noise,
-                          fingerprints)
-    _same_errors(got, _settings_reference(folds, GRID, 2.0, [2.0, 2.5]))
+    got = settings_errors(folds, GRID, search, (2.0, 0.0), [2.0, 2.5], with_heading_noise,
+                          fingerprints, venue_with_heading)
+    _same_errors(got, _settings_reference(folds, GRID, (2.0, 0.0), [2.0, 2.5]))
     # every radio-free row came from the first stage but where it skipped the second noise pair
     # (nothing measures the heading): those steps-only runs are made here, once per walk and
     # step model
@@ -146,9 +153,14 @@ def test_both_stages_give_the_plain_loops_errors_to_the_last_bit(survey, folds):
     # and without the first stage's runs at all (another noise grid there)
     other = replace(GRID, heading_noise_deg=((0.5, 5.0),))
     search = Search()
-    heading_errors(folds, other, search, with_heading_noise)
-    got = settings_errors(folds, GRID, search, 0.0, [2.0, 2.5], with_heading_noise, fingerprints)
-    _same_errors(got, _settings_reference(folds, GRID, 0.0, [2.0, 2.5]))
+    heading_errors(folds, other, search, with_heading_noise, venue_with_heading)
+    got = settings_errors(folds, GRID, search, (0.0, 0.0), [2.0, 2.5], with_heading_noise,
+                          fingerprints, venue_with_heading)
+    _same_errors(got, _settings_reference(folds, GRID, (0.0, 0.0), [2.0, 2.5]))
+    # the second stage with the gyro heading
+    got = settings_errors(folds, GRID, Search(), (0.0, 1.0), [0.5, 5.0], with_heading_noise,
+                          fingerprints, venue_with_heading)
+    _same_errors(got, _settings_reference(folds, GRID, (0.0, 1.0), [0.5, 5.0]))
 
 
 def test_the_knn_of_several_k_from_one_search_is_each_k_alone(survey, folds):

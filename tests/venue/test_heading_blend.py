@@ -125,7 +125,7 @@ def test_tau_off_keeps_todays_track_and_old_venue_files_read_as_off(survey, tmp_
 def test_the_leave_route_out_chooses_the_blend_with_the_one_se_rule(survey):
     labels = routes(survey)
     grid = BuildGrid(hde_gate_deg=(15.0,), corridor_gate_m=(0.0,), per_device_k=(False,),
-                     heading_tau_s=(0.0, 5.0), heading_noise_deg=((0.5, 5.0),))
+                     heading_tau_s=(0.0, 5.0), heading_gyro_dps=(), heading_noise_deg=((0.5, 5.0),))
     res = choose_heading_tau(survey, labels, grid)
     tab = res["table"]
     assert sorted(r["heading_tau_s"] for r in tab) == [0.0, 5.0]
@@ -145,7 +145,7 @@ def test_the_leave_route_out_chooses_the_heading_noise_pair_by_score(survey):
     labels = routes(survey)
     pairs = ((0.5, 5.0), (2.0, 2.5))
     grid = BuildGrid(hde_gate_deg=(0.0, 15.0), corridor_gate_m=(0.0,), per_device_k=(False,),
-                     heading_tau_s=(0.0,), heading_noise_deg=pairs)
+                     heading_tau_s=(0.0,), heading_gyro_dps=(), heading_noise_deg=pairs)
     res = choose_heading_tau(survey, labels, grid)
     tab = res["table"]
     # hde off: one row (the noise changes no position); hde on: one row per pair

@@ -85,7 +85,7 @@ def incremental_ok(venue: Venue, method: str) -> bool:
     whose step heading is the yaw: a blended heading (:attr:`Venue.heading_tau_s`, a filter
     state the window does not carry) re-runs the batch pipeline too. The stair-step length factor
     is applied in the window, which keeps the stair test's reach of pressure before each step."""
-    if venue.heading_tau_s > 0:
+    if venue.heading_tau_s > 0 or venue.heading_gyro_dps > 0:
         return False
     return method in INCREMENTAL and (method != "fused"
                                       or not math.isfinite(venue.params.knn_radius_m))

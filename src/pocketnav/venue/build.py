@@ -103,12 +103,21 @@ class BuildGrid:
     per_device_k: tuple[bool, ...] = (False, True)
     knn_radius_m: tuple[float, ...] = (float("inf"), 12.0)
     heading_tau_s: tuple[float, ...] = (0.0, 2.0, 5.0, 10.0)
+    heading_gyro_dps: tuple[float, ...] = (0.5, 1.0, 2.0)
+    """The gyro heading's bias thresholds, deg/s (:attr:`Venue.heading_gyro_dps`): each an option
+    of the heading stage beside the yaw and its blends (:meth:`heading_options`)."""
     heading_noise_deg: tuple[tuple[float, float], ...] = ((0.5, 5.0),)
     """(heading-bias random walk per step, building-direction sigma) pairs, degrees
     (``VenueEkfParams.bias_sigma_rad``, ``hde_sigma_rad``); the first is the filter's default.
     Only the default by default: with ``(2.0, 2.5)`` offered too (``HEADING_NOISE_MEASURED``) the
     leave-route-out study chose it in 1 of 11 folds, route 25's, which then lost out of fold (3.89
     -> 5.06 m; pooled ``fused`` 3.49 -> 3.82 m, docs/real_venue.md)."""
+
+    def heading_options(self) -> list[tuple[float, float]]:
+        """The heading stage's step headings ``(heading_tau_s, heading_gyro_dps)``: the yaw and
+        its blends, then the gyro heading of each threshold."""
+        return [(float(t), 0.0) for t in self.heading_tau_s] + \
+            [(0.0, float(g)) for g in self.heading_gyro_dps if g > 0]
 
     def to_dict(self) -> dict[str, Any]:
         return {"windows": [dict(w) for w in self.windows], "k": list(self.k),
@@ -118,6 +127,7 @@ class BuildGrid:
                 "per_device_k": list(self.per_device_k),
                 "knn_radius_m": [None if not np.isfinite(r) else r for r in self.knn_radius_m],
                 "heading_tau_s": list(self.heading_tau_s),
+                "heading_gyro_dps": list(self.heading_gyro_dps),
                 "heading_noise_deg": [list(p) for p in self.heading_noise_deg]}
 
 
@@ -181,9 +191,11 @@ def corridor_directions(lengths_m: np.ndarray, angles_rad: np.ndarray) -> list[f
     return sorted(out)
 
 
-def calibrate_pdr(walks: Sequence[Walk]) -> dict[str, Any]:
+def calibrate_pdr(walks: Sequence[Walk], heading_gyro_dps: float = 0.0) -> dict[str, Any]:
     """``weinberg_k``, ``stair_factor``, ``heading_offset_rad``, ``heading_spread_rad``,
-    ``directions_rad`` (module docstring).
+    ``directions_rad`` (module docstring); with ``heading_gyro_dps > 0`` the offset, its spread
+    and the stair factor are those of the gyro step heading
+    (:meth:`Walk.heading_orientation`, :meth:`Walk.step_heading`), else of the yaw.
 
     ``K`` is fitted on the segments between two presses on one floor. The segments that change
     floor (a stairwell: ~45 steps between presses 3.5 m apart, the flights turning back and forth)
@@ -201,8 +213,9 @@ def calibrate_pdr(walks: Sequence[Walk]) -> dict[str, Any]:
         seg_len.append(ln)
         lengths.append(ln[~change])
         wsum.append(ws[~change])
-        if w.session.orientation is not None:
-            phasors.append(segment_heading_offsets(w.session.orientation, lm))
+        ori = w.heading_orientation(heading_gyro_dps)
+        if ori is not None:
+            phasors.append(segment_heading_offsets(ori, lm))
         dirs.append(np.arctan2(np.diff(lm.y_m), np.diff(lm.x_m)))
     k = fit_weinberg_k(np.concatenate(lengths), np.concatenate(wsum))
     c, spread = fit_heading_offset(np.concatenate(phasors) if phasors else np.zeros(0, complex))
@@ -215,7 +228,7 @@ def calibrate_pdr(walks: Sequence[Walk]) -> dict[str, Any]:
         seg = np.searchsorted(lm.t_s, w.steps_t_s, side="left") - 1  # as segment_steps
         inside = (seg >= 0) & (seg < len(lm) - 1)
         inside[inside] &= fl[seg[inside]] != fl[seg[inside] + 1]
-        z = k * w.weinberg * np.exp(1j * (w.step_yaw_rad + c))
+        z = k * w.weinberg * np.exp(1j * (w.step_heading(0.0, heading_gyro_dps) + c))
         st = w.stair_steps()
         n = len(lm) - 1
         d_lev = np.zeros(n, complex)
@@ -340,9 +353,9 @@ def per_device_pdr(walks: Sequence[Walk]) -> dict[str, dict[str, float]]:
 
 def venue_from(walks: Sequence[Walk], windows: dict[str, float], k: int,
                params: VenueEkfParams, frame: LocalFrame | None = None,
-               heading_tau_s: float = 0.0) -> Venue:
+               heading_tau_s: float = 0.0, heading_gyro_dps: float = 0.0) -> Venue:
     """A venue of these survey walks with given settings (no cross-validation)."""
-    cal = calibrate_pdr(walks)
+    cal = calibrate_pdr(walks, heading_gyro_dps)
     params = replace(params, hde_yaw_gate_rad=HDE_YAW_GATE_SD * cal["heading_spread_rad"])
     levels, src = floor_levels(walks)
     seg, seg_floor = corridor_segments(walks)
@@ -350,7 +363,23 @@ def venue_from(walks: Sequence[Walk], windows: dict[str, float], k: int,
                  cal["heading_spread_rad"], cal["directions_rad"],
                  fingerprints(walks, windows, k), params, seg, seg_floor,
                  per_device_pdr(walks), stair_factor=cal["stair_factor"],
-                 heading_tau_s=float(heading_tau_s))
+                 heading_tau_s=float(heading_tau_s), heading_gyro_dps=float(heading_gyro_dps))
+
+
+def venue_with_heading(venue: Venue, walks: Sequence[Walk], heading_tau_s: float,
+                       heading_gyro_dps: float) -> Venue:
+    """``venue`` (of the survey ``walks``, made with the yaw, :func:`venue_from`) with another
+    step heading: a blend keeps the yaw's offset, spread and stair factor (as
+    :func:`venue_from` makes it); the gyro heading has its own (:func:`calibrate_pdr`)."""
+    v = replace(venue, heading_tau_s=float(heading_tau_s),
+                heading_gyro_dps=float(heading_gyro_dps))
+    if not heading_gyro_dps > 0:
+        return v
+    cal = calibrate_pdr(walks, heading_gyro_dps)
+    return replace(v, heading_offset_rad=cal["heading_offset_rad"],
+                   heading_spread_rad=cal["heading_spread_rad"], stair_factor=cal["stair_factor"],
+                   params=replace(v.params, hde_yaw_gate_rad=HDE_YAW_GATE_SD
+                                  * cal["heading_spread_rad"]))
 
 
 def _one_se(errs: dict[tuple[Any, ...], list[tuple[str, dict[str, Any]]]],
@@ -403,16 +432,18 @@ def choose_heading_tau(walks: Sequence[Walk], labels: Sequence[str], grid: Build
     products shared with the second stage (:class:`pocketnav.venue.crossval.Search`)."""
     rts = sorted(set(labels))
     errs = heading_errors(folds or _folds(walks, labels, grid, base), grid, search or Search(),
-                          with_heading_noise)
+                          with_heading_noise, venue_with_heading)
     table = []
-    for (per_dev, gate, cg, tau, noise), e in errs.items():
+    for (per_dev, gate, cg, tau, gyro, noise), e in errs.items():
         sc = competition_score([x for _, x in e])
         table.append({"per_device_k": per_dev, "fix_sigma_m": None, "knn_radius_m": None,
                       "hde_gate_deg": gate, "corridor_gate_m": cg, "heading_tau_s": tau,
-                      "heading_noise_deg": list(noise), "p75_m": sc["p75_m"],
-                      "floor_hit": sc["floor_hit"], "n_points": sc["n_points"]})
+                      "heading_gyro_dps": gyro, "heading_noise_deg": list(noise),
+                      "p75_m": sc["p75_m"], "floor_hit": sc["floor_hit"],
+                      "n_points": sc["n_points"]})
     best, chosen, se = _one_se(errs, table, rts)
     return {"heading_tau_s": float(table[chosen]["heading_tau_s"]),
+            "heading_gyro_dps": float(table[chosen]["heading_gyro_dps"]),
             "heading_noise_deg": list(table[chosen]["heading_noise_deg"]),
             "chosen": table[chosen], "best": table[best], "standard_error_m": se, "table": table}
 
@@ -426,20 +457,22 @@ def choose_settings(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGri
     search = Search()  # the walks' scorers and radio-free runs, shared by both stages
     heading = choose_heading_tau(walks, labels, grid, base, folds, search)
     tau, noise = heading["heading_tau_s"], heading["heading_noise_deg"]
-    errs = settings_errors(folds, grid, search, tau, noise, with_heading_noise, fingerprints)
+    gyro = heading["heading_gyro_dps"]
+    errs = settings_errors(folds, grid, search, (tau, gyro), noise, with_heading_noise,
+                           fingerprints, venue_with_heading)
     table = []
     for (win, k, rad, per_dev, sig, gate, cg), e in errs.items():
         sc = competition_score([x for _, x in e])
         table.append({"windows_s": dict(win), "k": k, "per_device_k": per_dev,
                       "knn_radius_m": None if not np.isfinite(rad) else rad,
                       "fix_sigma_m": None if not np.isfinite(sig) else sig, "hde_gate_deg": gate,
-                      "corridor_gate_m": cg, "heading_tau_s": tau,
+                      "corridor_gate_m": cg, "heading_tau_s": tau, "heading_gyro_dps": gyro,
                       "heading_noise_deg": list(noise), "p75_m": sc["p75_m"],
                       "floor_hit": sc["floor_hit"], "n_points": sc["n_points"]})
     best, chosen, se = _one_se(errs, table, rts)
     return {"protocol": f"leave-route-out over {len(rts)} routes of {len(walks)} survey walks; "
-                        "the heading blend first, on the dead reckoning alone (heading_tau_s: "
-                        f"{tau:g} s) and the heading noise pair ({noise[0]:g}, {noise[1]:g} deg), "
+                        "the step heading first, on the dead reckoning alone (heading_tau_s: "
+                        f"{tau:g} s, heading_gyro_dps: {gyro:g} deg/s) and the heading noise pair ({noise[0]:g}, {noise[1]:g} deg), "
                         "then every other setting with them; each time the simplest "
                         "setting within one standard error of the lowest pooled p75 wins (best "
                         f"{table[best]['p75_m']:.3f} m, standard error {se:.3f} m from "
@@ -449,7 +482,10 @@ def choose_settings(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGri
 
 
 def n_parts(setting: dict[str, Any]) -> int:
-    """How many optional parts of the fused filter a :func:`choose_settings` row switches on."""
+    """How many optional parts of the fused filter a :func:`choose_settings` row switches on.
+    The step heading's source (the yaw or the gyro, ``heading_gyro_dps``) is a level, not a
+    part: one heading either way, so within one standard error the lower score decides (the
+    blend of the two, ``heading_tau_s``, adds a part)."""
     return (int(setting["hde_gate_deg"] > 0) + int(setting["fix_sigma_m"] is not None)
             + int(setting["fix_sigma_m"] is not None and setting["knn_radius_m"] is not None)
             + int(setting["corridor_gate_m"] > 0) + int(bool(setting["per_device_k"]))
@@ -497,7 +533,8 @@ def build_venue(walks: Sequence[Walk], frame: LocalFrame | None = None,
                      "not chosen by cross-validation")
         windows, k, params = dict(grid.windows[-1]), grid.k[len(grid.k) // 2], base
     tau = float(cv["chosen"].get("heading_tau_s", 0.0)) if "chosen" in cv else 0.0
-    v = venue_from(sw, windows, k, params, frame, heading_tau_s=tau)
+    gyro = float(cv["chosen"].get("heading_gyro_dps", 0.0)) if "chosen" in cv else 0.0
+    v = venue_from(sw, windows, k, params, frame, heading_tau_s=tau, heading_gyro_dps=gyro)
     if not cv.get("chosen", {}).get("per_device_k", False):
         v.per_device = {}  # the leave-route-out chose one constant for every phone
     kinds = sorted({k for w in sw for k, sc in w.session.wifi.items() if len(sc)})

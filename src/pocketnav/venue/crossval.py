@@ -158,7 +158,7 @@ class Search:
     def dead_reckoning(self, key: tuple[Any, ...], walk: Walk, venue: Venue,
                        params: VenueEkfParams) -> FloatArray:
         """The steps-only run of a radio-free setting (``key``: fold, walk, step model, gates,
-        blend time constant, noise pair), run once."""
+        blend time constant, gyro heading threshold, noise pair), run once."""
         if key not in self.steps_only:
             t0, p0, _ = start_of(walk)
             ev = _events(walk, venue, t0, np.zeros(0), np.zeros((0, 2)))
@@ -168,14 +168,17 @@ class Search:
 
 
 def heading_errors(folds: Sequence[Fold], grid: Any, search: Search,
-                   with_noise: Any) -> Errors:
+                   with_noise: Any, with_heading: Any) -> Errors:
     """The heading stage's errors per setting ``(per_device_k, gate, corridor gate, tau,
-    noise)`` (:func:`pocketnav.venue.build.choose_heading_tau`), in its grid order."""
+    gyro, noise)`` (:func:`pocketnav.venue.build.choose_heading_tau`; ``(tau, gyro)`` of
+    ``grid.heading_options()``; the fold's venue with it by ``with_heading``,
+    :func:`pocketnav.venue.build.venue_with_heading`), in its grid order."""
     errs: Errors = {}
-    for r, _, fold, test in folds:
-        for w, tau in product(test, grid.heading_tau_s):
+    for r, train, fold, test in folds:
+        heads = {h: with_heading(fold, train, *h) for h in grid.heading_options()}
+        for w, (tau, gyro) in product(test, grid.heading_options()):
             sc = search.scorer(w)
-            vt = replace(fold, heading_tau_s=tau)
+            vt = heads[tau, gyro]
             venues = {pd: vt if pd else replace(vt, per_device={}) for pd in grid.per_device_k}
             evs = {pd: _events(w, venues[pd], sc.t0, np.zeros(0), np.zeros((0, 2)))
                    for pd in grid.per_device_k}
@@ -186,23 +189,28 @@ def heading_errors(folds: Sequence[Fold], grid: Any, search: Search,
                                                     grid.heading_noise_deg):
                 if gate == 0 and cg == 0 and noise != grid.heading_noise_deg[0]:
                     continue  # nothing measures the heading: the noise pair changes no position
-                prm = replace(with_noise(fold.params, noise), fix_sigma_m=float("inf"),
+                prm = replace(with_noise(vt.params, noise), fix_sigma_m=float("inf"),
                               corridor_gate_m=cg, hde_gate_rad=float(np.radians(gate)))
                 x = run_states(vt, sc.p0, evs[per_dev], fl, prm)
-                search.steps_only[(r, id(w), per_dev, gate, cg, tau, tuple(noise))] = x
-                errs.setdefault((per_dev, gate, cg, tau, tuple(noise)), []).append(
+                search.steps_only[(r, id(w), per_dev, gate, cg, tau, gyro, tuple(noise))] = x
+                errs.setdefault((per_dev, gate, cg, tau, gyro, tuple(noise)), []).append(
                     (r, search.score(w, vt, evs[per_dev], es[per_dev], fl, prm, x)))
     return errs
 
 
-def settings_errors(folds: Sequence[Fold], grid: Any, search: Search, tau: float,
-                    noise: Sequence[float], with_noise: Any, fingerprints: Any) -> Errors:
+def settings_errors(folds: Sequence[Fold], grid: Any, search: Search,
+                    heading: tuple[float, float], noise: Sequence[float], with_noise: Any,
+                    fingerprints: Any, with_heading: Any) -> Errors:
     """The second stage's errors per setting ``(windows, k, radius, per_device_k, fix sigma,
-    gate, corridor gate)`` (:func:`pocketnav.venue.build.choose_settings`), in its grid order.
-    ``fingerprints``: :func:`pocketnav.venue.build.fingerprints`."""
+    gate, corridor gate)`` (:func:`pocketnav.venue.build.choose_settings`), in its grid order,
+    with the step heading ``(heading_tau_s, heading_gyro_dps)`` the first stage chose.
+    ``fingerprints``: :func:`pocketnav.venue.build.fingerprints`; ``with_heading``:
+    :func:`pocketnav.venue.build.venue_with_heading`."""
     errs: Errors = {}
+    tau, gyro = heading
     for r, train, fold, test in folds:
-        fold = replace(fold, heading_tau_s=tau, params=with_noise(fold.params, noise))
+        fold = with_heading(fold, train, tau, gyro)
+        fold = replace(fold, params=with_noise(fold.params, noise))
         venues = {pd: fold if pd else replace(fold, per_device={}) for pd in grid.per_device_k}
         priors: dict[int, Any] = {}  # per fold: the prior depends on the training venue only
         # everything but the fingerprints is the same for every window of the fold
@@ -236,7 +244,8 @@ def settings_errors(folds: Sequence[Fold], grid: Any, search: Search, tau: float
                     if np.isfinite(sig):
                         e = search.score(w, fold, evs[per_dev], es[per_dev], fl, prm)
                     else:
-                        x = search.dead_reckoning((r, id(w), per_dev, gate, cg, tau, tuple(noise)),
+                        x = search.dead_reckoning((r, id(w), per_dev, gate, cg, tau, gyro,
+                                                   tuple(noise)),
                                                   w, venues[per_dev], prm)
                         e = search.score(w, fold, evs[per_dev], es[per_dev], fl, prm, x,
                                          steps=True)

@@ -16,7 +16,11 @@
     Weinberg factor, fitted on the survey's floor-changing segments; 1 in a venue file without it),
     ``heading_tau_s`` (the time constant of the step heading's complementary blend of the yaw with
     the gyro, :func:`pocketnav.imu.handheld.complementary_heading`, chosen by the leave-route-out;
-    0 = the yaw alone, also in a venue file without it) and ``directions_rad`` (the directions the building's corridors run along, modulo 180 degrees).
+    0 = the yaw alone, also in a venue file without it), ``heading_gyro_dps`` (when > 0 the step
+    heading is the gyroscope's, anchored at the yaw, with a drift faster than this many deg/s
+    taken for the gyro's bias, :func:`pocketnav.imu.handheld.gyro_heading`, chosen by the
+    leave-route-out; 0, also in a venue file without it, = the yaw or its blend) and
+    ``directions_rad`` (the directions the building's corridors run along, modulo 180 degrees).
 ``fingerprint``
     The map, stored sparse: per row the columns heard (``heard``) and their RSS (``rss_dbm``, dBm)
     with the receivers' windows, the reference position and floor where it was measured; the
@@ -121,6 +125,7 @@ class Venue:
     per_device: dict[str, dict[str, float]] = field(default_factory=dict)
     stair_factor: float = 1.0
     heading_tau_s: float = 0.0
+    heading_gyro_dps: float = 0.0
     transmitters: dict[str, dict[str, Any]] = field(default_factory=dict)
     cv: dict[str, Any] = field(default_factory=dict)
     survey: list[dict[str, Any]] = field(default_factory=list)
@@ -157,7 +162,8 @@ class Venue:
             "pdr": {"weinberg_k": self.weinberg_k, "heading_offset_rad": self.heading_offset_rad,
                     "heading_spread_rad": self.heading_spread_rad,
                     "directions_rad": self.directions_rad, "per_device": self.per_device,
-                    "stair_factor": self.stair_factor, "heading_tau_s": self.heading_tau_s},
+                    "stair_factor": self.stair_factor, "heading_tau_s": self.heading_tau_s,
+                    "heading_gyro_dps": self.heading_gyro_dps},
             "fingerprint": None if fp is None else {
                 "k": fp.k, "windows_s": fp.windows_s, "transmitters": fp.transmitters,
                 "heard": [np.flatnonzero(np.isfinite(row)).tolist() for row in fp.rss_dbm],
@@ -207,6 +213,7 @@ class Venue:
                        {str(k): {kk: float(vv) for kk, vv in v.items()}
                         for k, v in pdr.get("per_device", {}).items()},
                        float(pdr.get("stair_factor", 1.0)), float(pdr.get("heading_tau_s", 0.0)),
+                       float(pdr.get("heading_gyro_dps", 0.0)),
                        dict(d.get("transmitters", {})), dict(d.get("cv", {})),
                        list(d.get("survey", [])), list(d.get("notes", [])),
                        dict(d.get("config", {})))

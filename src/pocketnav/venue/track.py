@@ -206,7 +206,7 @@ def _events(walk: Walk, venue: Venue, t0: float, fix_t: FloatArray, fix_xy: Floa
             ) -> tuple[FloatArray, NDArray[np.int64], FloatArray, FloatArray, FloatArray,
                        NDArray[np.bool_]]:
     t_st, len_st, psi_st = walk.steps_with(*venue.pdr_for(walk.device), venue.stair_factor,
-                                           venue.heading_tau_s)
+                                           venue.heading_tau_s, venue.heading_gyro_dps)
     st = t_st > t0
     return merge_events(t_st[st], len_st[st], psi_st[st], straight_steps(psi_st[st]), fix_t,
                         fix_xy)

@@ -15,8 +15,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pocketnav.errors import InputError
-from pocketnav.imu.handheld import complementary_heading, detect_carry, handheld_steps, yaw_at
-from pocketnav.records import Landmarks
+from pocketnav.imu.handheld import (
+    complementary_heading,
+    detect_carry,
+    gyro_heading,
+    handheld_steps,
+    yaw_at,
+)
+from pocketnav.records import Landmarks, Orientation
 from pocketnav.reference import step_reference_positions
 from pocketnav.rss.fingerprint import EpochRss, epoch_rss
 from pocketnav.session import Session
@@ -69,7 +75,7 @@ class Walk:
     notes: list[str] = field(default_factory=list)
     _vectors: dict[tuple[tuple[str, float], ...], EpochRss] = field(default_factory=dict)
     _stairs: NDArray[np.bool_] | None = None
-    _headings: dict[float, FloatArray] = field(default_factory=dict)
+    _headings: dict[tuple[float, float], FloatArray] = field(default_factory=dict)
 
     @property
     def landmarks(self) -> Landmarks | None:
@@ -91,33 +97,62 @@ class Walk:
         return float(lm.t_s[0]) if lm is not None and len(lm) else self.session.t_start_s
 
     def steps_with(self, weinberg_k: float, heading_offset_rad: float, stair_factor: float = 1.0,
-                   heading_tau_s: float = 0.0) -> tuple[FloatArray, FloatArray, FloatArray]:
+                   heading_tau_s: float = 0.0, heading_gyro_dps: float = 0.0
+                   ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Step times, lengths (``weinberg_k`` x the Weinberg factor, x ``stair_factor`` on a
         stair step, :meth:`stair_steps`) and headings (:meth:`step_heading` with
-        ``heading_tau_s``, + ``heading_offset_rad``) of a venue's step model
-        (:meth:`Venue.pdr_for`, :attr:`Venue.stair_factor`, :attr:`Venue.heading_tau_s`); no
-        steps without the yaw."""
+        ``heading_tau_s`` and ``heading_gyro_dps``, + ``heading_offset_rad``) of a venue's step
+        model (:meth:`Venue.pdr_for`, :attr:`Venue.stair_factor`, :attr:`Venue.heading_tau_s`,
+        :attr:`Venue.heading_gyro_dps`); no steps without the yaw."""
         if self.step_yaw_rad is None:
             return np.zeros(0), np.zeros(0), np.zeros(0)
         length = weinberg_k * self.weinberg
         if stair_factor != 1.0:
             length = np.where(self.stair_steps(), stair_factor * length, length)
-        return self.steps_t_s, length, self.step_heading(heading_tau_s) + heading_offset_rad
+        return self.steps_t_s, length, \
+            self.step_heading(heading_tau_s, heading_gyro_dps) + heading_offset_rad
 
-    def step_heading(self, tau_s: float) -> FloatArray:
-        """The phone's heading at each step: its yaw (``tau_s <= 0``, :attr:`step_yaw_rad`) or
-        the yaw blended with the gyro about gravity with time constant ``tau_s``
-        (:func:`pocketnav.imu.handheld.complementary_heading`), computed once per ``tau_s``."""
+    def step_heading(self, tau_s: float, gyro_dps: float = 0.0) -> FloatArray:
+        """The phone's heading at each step, computed once per setting: with ``gyro_dps > 0``
+        the gyroscope's, anchored at the yaw before the track's start and with a drift faster
+        than ``gyro_dps`` deg/s taken out (:func:`pocketnav.imu.handheld.gyro_heading`; the yaw,
+        and a note, when the recording has no gyroscope or no rotation vector); else the yaw
+        (``tau_s <= 0``, :attr:`step_yaw_rad`) or the yaw blended with the gyro about gravity
+        with time constant ``tau_s`` (:func:`pocketnav.imu.handheld.complementary_heading`)."""
         assert self.step_yaw_rad is not None
-        if not tau_s > 0:
+        if not (tau_s > 0 or gyro_dps > 0):
             return self.step_yaw_rad
-        key = float(tau_s)
+        key = (float(tau_s), float(gyro_dps))
         if key not in self._headings:
             ori = self.session.orientation
             assert ori is not None
-            self._headings[key] = complementary_heading(self.session.imu, ori, self.steps_t_s,
-                                                        key)
+            h = None
+            if gyro_dps > 0:
+                h = gyro_heading(self.session.imu, ori, self.steps_t_s, self.t_start_s, gyro_dps)
+                if h is None:
+                    note = ("no gyroscope or no rotation vector (AHRS Quat): the step heading is "
+                            "the yaw, not the gyro's")
+                    if note not in self.notes:
+                        self.notes.append(note)
+                    h = self.step_yaw_rad
+            else:
+                h = complementary_heading(self.session.imu, ori, self.steps_t_s, float(tau_s))
+            self._headings[key] = h
         return self._headings[key]
+
+    def heading_orientation(self, gyro_dps: float = 0.0) -> Orientation | None:
+        """The heading the venue's offset and spread are fitted on (:func:`calibrate_pdr
+        <pocketnav.venue.build.calibrate_pdr>`), at the orientation samples: the gyro heading
+        of :meth:`step_heading` with ``gyro_dps > 0`` (computed once), else the recording's
+        orientation (also where the gyro heading cannot be made)."""
+        ori = self.session.orientation
+        if ori is None or not gyro_dps > 0:
+            return ori
+        key = (-1.0, float(gyro_dps))  # the samples' series, apart from the steps' (tau >= 0)
+        if key not in self._headings:
+            h = gyro_heading(self.session.imu, ori, ori.t_s, self.t_start_s, gyro_dps)
+            self._headings[key] = np.unwrap(ori.yaw_rad) if h is None else h
+        return Orientation(ori.t_s, self._headings[key])
 
     def stair_steps(self) -> NDArray[np.bool_]:
         """Which steps are stair steps (:data:`STAIR_RATE_HPA_S`; none without a barometer),

@@ -70,7 +70,7 @@ DEFAULT_OFF_WALKABLE_P = 1.0
 def _steps(walk: Walk, venue: Venue) -> tuple[FloatArray, FloatArray]:
     """Step times and (S, 2) step vectors of a walk (no yaw: none)."""
     t, L, psi = walk.steps_with(*venue.pdr_for(walk.device), venue.stair_factor,
-                                venue.heading_tau_s)
+                                venue.heading_tau_s, venue.heading_gyro_dps)
     return t, np.column_stack([L * np.cos(psi), L * np.sin(psi)])
 
 

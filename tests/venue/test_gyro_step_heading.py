@@ -1,0 +1,86 @@
+"""The gyro step heading as a venue setting (issue 12): chosen by the leave-route-out beside the
+yaw and its blends, with its own heading offset, spread and stair factor, kept in the venue file
+(an older file reads as off), and the yaw with a note where a recording cannot make it."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from pocketnav.fusion.venue_ekf import VenueEkfParams
+from pocketnav.imu.handheld import gyro_heading
+from pocketnav.venue import prepare, routes
+from pocketnav.venue.build import (
+    BuildGrid,
+    choose_heading_tau,
+    n_parts,
+    venue_from,
+    venue_with_heading,
+)
+from pocketnav.venue.model import Venue
+from pocketnav.venue.track import STEP, track_events
+from venue_synth import ROUTES, walk
+
+
+@pytest.fixture(scope="module")
+def survey():
+    return [prepare(walk(r, s, attitude=True, yaw_wander_deg=12.0)) for r in ROUTES
+            for s in (1, 2)]
+
+
+def test_the_gyro_heading_tracks_with_its_own_calibration_and_round_trips(survey, tmp_path):
+    w = prepare(walk("loop", 11, attitude=True, yaw_wander_deg=12.0))
+    v = venue_from(survey, {"wifi": 4.0}, 4, VenueEkfParams())
+    g = venue_with_heading(v, survey, 0.0, 1.0)
+    # its own offset, spread and stair factor: the survey's gyro headings', as venue_from makes
+    direct = venue_from(survey, {"wifi": 4.0}, 4, VenueEkfParams(), heading_gyro_dps=1.0)
+    for f in ("heading_offset_rad", "heading_spread_rad", "stair_factor", "heading_gyro_dps"):
+        assert getattr(g, f) == getattr(direct, f), f
+    assert g.params.hde_yaw_gate_rad == direct.params.hde_yaw_gate_rad
+    assert g.heading_spread_rad < v.heading_spread_rad  # only the anchor's share of the wander
+    ev = track_events(w, g, "pdr-hde")
+    st = ev["kind"] == STEP
+    ori = w.session.orientation
+    want = gyro_heading(w.session.imu, ori, ev["t_s"][st], w.t_start_s, 1.0) \
+        + g.pdr_for(w.device)[1]
+    np.testing.assert_array_equal(ev["step_psi_rad"][st], want)
+    g.save(tmp_path / "gyro.json")
+    back = Venue.load(tmp_path / "gyro.json")
+    assert back.heading_gyro_dps == 1.0
+    np.testing.assert_array_equal(track_events(w, back, "pdr-hde")["xy_m"], ev["xy_m"])
+    # a venue file written before the setting existed reads as the yaw
+    d = v.to_dict()
+    assert d["pdr"].pop("heading_gyro_dps") == 0.0
+    (tmp_path / "old.json").write_text(json.dumps(d, allow_nan=False))
+    assert Venue.load(tmp_path / "old.json").heading_gyro_dps == 0.0
+
+
+def test_a_recording_without_the_rotation_vector_keeps_the_yaw_and_says_so(survey):
+    v = venue_with_heading(venue_from(survey, {"wifi": 4.0}, 4, VenueEkfParams()), survey,
+                           0.0, 1.0)
+    w = prepare(walk("loop", 12))  # no rotation vector
+    ev = track_events(w, v, "pdr-hde")
+    st = ev["kind"] == STEP
+    assert any("not the gyro's" in n for n in w.notes)
+    plain = track_events(w, replace(v, heading_gyro_dps=0.0), "pdr-hde")
+    np.testing.assert_array_equal(ev["step_psi_rad"][st], plain["step_psi_rad"][st])
+
+
+def test_the_leave_route_out_scores_the_gyro_heading_beside_the_yaw(survey):
+    labels = routes(survey)
+    grid = BuildGrid(hde_gate_deg=(15.0,), corridor_gate_m=(0.0,), per_device_k=(False,),
+                     heading_tau_s=(0.0,), heading_gyro_dps=(1.0,),
+                     heading_noise_deg=((0.5, 5.0),))
+    assert grid.heading_options() == [(0.0, 0.0), (0.0, 1.0)]
+    res = choose_heading_tau(survey, labels, grid)
+    tab = res["table"]
+    assert [(r["heading_tau_s"], r["heading_gyro_dps"]) for r in tab] == [(0.0, 0.0), (0.0, 1.0)]
+    # the yaw here wanders by 12 deg, the gyro has 0.01 rad/s of noise: the gyro scores lower
+    assert tab[1]["p75_m"] < tab[0]["p75_m"]
+    assert res["heading_gyro_dps"] == res["chosen"]["heading_gyro_dps"]
+    # the heading's source is a level, not an optional part: one heading either way
+    assert n_parts(tab[1]) == n_parts(tab[0])
+    assert n_parts(dict(tab[0], heading_tau_s=5.0)) == n_parts(tab[0]) + 1  # a blend adds one
