@@ -8,7 +8,7 @@ Per logfile it prints and writes
 - the slope and correlation of each gyro heading's turn on the yaw's turn over 1 s windows where
   the yaw turns by more than 0.3 rad (a turn the walker makes shows in both);
 - the straight landmark segments' heading offset less the walk's mean, RMS, for the yaw and for
-  the gyro heading (``--bias-dps``; the offset of a segment: its direction minus the circular mean
+  the gyro heading (``--bias-dps``) without and with its hand-over to the yaw (the offset of a segment: its direction minus the circular mean
   heading inside it, the first and last second left out, as
   ``pocketnav.imu.handheld.segment_heading_offsets`` takes it);
 - the drift of ``yaw - gyro heading`` fitted over the walk (deg/s, a large one is a gyro bias).
@@ -59,9 +59,10 @@ def check(path: Path, bias_dps: float) -> dict[str, object]:
         return {"note": "no orientation, IMU or landmarks"}
     t0 = float(lm.t_s[0])
     yaw = np.unwrap(o.yaw_rad)
-    raw = gyro_heading(imu, o, o.t_s, t0, float("inf"))
+    raw = gyro_heading(imu, o, o.t_s, t0, float("inf"), float("inf"))  # no bias, no hand-over
+    free = gyro_heading(imu, o, o.t_s, t0, bias_dps, float("inf"))  # the bias, no hand-over
     h = gyro_heading(imu, o, o.t_s, t0, bias_dps)
-    if raw is None or h is None:
+    if raw is None or free is None or h is None:
         return {"note": "no gyroscope or no rotation vector"}
     wv = vertical_rate(imu)
     g = np.interp(o.t_s, imu.t_s, np.concatenate(
@@ -75,9 +76,11 @@ def check(path: Path, bias_dps: float) -> dict[str, object]:
         res[f"{name}_slope"] = float(np.polyfit(dy[turn], dx, 1)[0])
         res[f"{name}_corr"] = float(np.corrcoef(dy[turn], dx)[0, 1])
     oy, og = segment_offsets_deg(o.t_s, yaw, lm), segment_offsets_deg(o.t_s, h, lm)
+    of = segment_offsets_deg(o.t_s, free, lm)
     inside = (o.t_s >= lm.t_s[0]) & (o.t_s <= lm.t_s[-1])
     res.update({"segments": len(oy), "yaw_offset_rms_deg": float(np.sqrt(np.mean(oy ** 2))),
                 "gyro_offset_rms_deg": float(np.sqrt(np.mean(og ** 2))),
+                "gyro_no_handover_offset_rms_deg": float(np.sqrt(np.mean(of ** 2))),
                 "drift_dps": float(np.degrees(np.polyfit(o.t_s[inside],
                                                          (yaw - raw)[inside], 1)[0]))})
     return res
@@ -92,15 +95,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     files = sorted((a.data / "logfiles").glob("*.txt"))
     per = {p.stem: check(p, a.bias_dps) for p in files}
     print("logfile | attitude-gyro slope / corr | rate-about-gravity slope / corr | "
-          "segment offset RMS yaw -> gyro (deg) | drift (deg/s)")
-    pooled: dict[str, list[float]] = {"yaw": [], "gyro": []}
+          "segment offset RMS yaw -> gyro without / with the hand-over (deg) | drift (deg/s)")
+    pooled: dict[str, list[float]] = {"yaw": [], "gyro_no_handover": [], "gyro": []}
     for name, r in per.items():
         if "note" in r:
             print(f"{name} | {r['note']}")
             continue
         print(f"{name} | {r['attitude_gyro_slope']:.2f} / {r['attitude_gyro_corr']:.2f} | "
               f"{r['rate_about_gravity_slope']:.2f} / {r['rate_about_gravity_corr']:.2f} | "
-              f"{r['yaw_offset_rms_deg']:.1f} -> {r['gyro_offset_rms_deg']:.1f} | "
+              f"{r['yaw_offset_rms_deg']:.1f} -> {r['gyro_no_handover_offset_rms_deg']:.1f} / "
+              f"{r['gyro_offset_rms_deg']:.1f} | "
               f"{r['drift_dps']:+.2f}")
         for k in pooled:
             n_seg = r["segments"]

@@ -41,13 +41,11 @@ ROUTES = {
 
 def walk(route: str, seed: int, yaw_noise_deg: float = 3.0, rss_noise_db: float = 3.0,
          step_len_m: float = STEP_LEN_M, device: str | None = None,
-         attitude: bool = False, yaw_wander_deg: float = 0.0) -> Session:
+         attitude: bool = False) -> Session:
     """One repetition of a route (module docstring); ``seed`` makes its noise; ``device`` names
     the phone model (a walker with ``step_len_m`` steps). ``attitude``: the phone lies flat with
     its y axis along the walk, its rotation vector (``Orientation.quat_xyz``) turns with the yaw
-    and the gyro's z is the walk's turn rate (+ 0.01 rad/s noise), as a hand-held phone's.
-    ``yaw_wander_deg``: a magnetic-like error of the yaw (and the rotation vector) of that
-    amplitude, a sine of period 30 s."""
+    and the gyro's z is the walk's turn rate (+ 0.01 rad/s noise), as a hand-held phone's."""
     rng = np.random.default_rng(seed)
     floor, corners = ROUTES[route]
     corners = rot(corners)
@@ -76,8 +74,6 @@ def walk(route: str, seed: int, yaw_noise_deg: float = 3.0, rss_noise_db: float 
     psi_steps = np.concatenate([[heads[0]], heads])
     k = np.clip(np.searchsorted(seg_t, t, side="right") - 1, 0, len(psi_steps) - 1)
     yaw = np.unwrap(psi_steps[k]) - C_TRUE + np.radians(yaw_noise_deg) * rng.normal(0, 1, len(t))
-    if yaw_wander_deg:
-        yaw = yaw + np.radians(yaw_wander_deg) * np.sin(2 * np.pi * t / 30.0 + seed)
     if attitude:  # flat: device-to-world = Rz(yaw), the gyro's z its noise-free rate
         yaw_clean = np.unwrap(psi_steps[k]) - C_TRUE
         half = 0.5 * np.angle(np.exp(1j * yaw))

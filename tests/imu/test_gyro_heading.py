@@ -10,10 +10,16 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from conftest import data_dir
-from pocketnav.imu.handheld import GYRO_ANCHOR_S, GYRO_BIAS_SPAN_S, gyro_heading
+from pocketnav.imu.handheld import (
+    GYRO_ANCHOR_S,
+    GYRO_BIAS_SPAN_S,
+    GYRO_FALLBACK_RAD,
+    gyro_heading,
+)
 from pocketnav.records import ImuLog, Orientation
 
 FS = 50.0
+GYRO_FALLBACK_DEG = float(np.degrees(GYRO_FALLBACK_RAD))
 
 
 def _phone(turn_rad, pitch_deg=50.0, bias_radps=0.0, mag_deg=0.0, seed=0):
@@ -63,22 +69,32 @@ def test_the_tilted_phone_s_turns_are_the_gyro_s_and_the_magnetic_error_stays_ou
     assert abs(anchor) < 1e-9
 
 
-def test_a_large_gyro_bias_is_found_from_the_drift_against_the_yaw():
-    # 0.06 rad/s on each axis: ~4.4 deg/s about the vertical of a phone at 50 deg pitch
-    t, psi, imu, ori = _phone(turns, bias_radps=0.06, mag_deg=10.0)
+def test_a_gyro_bias_is_found_from_the_drift_against_the_yaw():
+    # 0.016 rad/s on each axis: 1.3 deg/s about the vertical of a phone at 50 deg pitch, found
+    # once the samples since the anchor span GYRO_BIAS_SPAN_S, before the drift reaches the gate
+    t, psi, imu, ori = _phone(turns, bias_radps=0.016, mag_deg=3.0)
     h = gyro_heading(imu, ori, t, 10.0, 1.0)
-    # found once the samples since the anchor span GYRO_BIAS_SPAN_S: the drift stops there
     late = t > 10.0 - GYRO_ANCHOR_S + GYRO_BIAS_SPAN_S + 5.0
     rate = np.polyfit(t[late], np.unwrap(h[late] - psi[late]), 1)[0]
-    assert abs(np.degrees(rate)) < 0.3
-    raw = gyro_heading(imu, ori, t, 10.0, 100.0)  # a threshold no drift exceeds: no bias taken
-    rate_raw = np.polyfit(t[late], np.unwrap(raw[late] - psi[late]), 1)[0]
-    assert abs(np.degrees(rate_raw)) > 3.0
+    assert abs(np.degrees(rate)) < 0.2
+    assert _err_deg(h, psi, t, 10.0) < GYRO_FALLBACK_DEG  # never handed to the yaw
     # a small bias (below the threshold) is left alone: the heading is the gyro's
-    t, psi, imu, ori = _phone(turns, bias_radps=0.004, mag_deg=10.0)
+    t, psi, imu, ori = _phone(turns, bias_radps=0.004, mag_deg=3.0)
     h = gyro_heading(imu, ori, t, 10.0, 1.0)
     raw = gyro_heading(imu, ori, t, 10.0, 100.0)
     np.testing.assert_array_equal(h, raw)
+
+
+def test_a_heading_that_strays_past_the_gate_is_the_yaw_from_there_on():
+    # 4.4 deg/s about the vertical: 30 deg off within 7 s, before the bias can be estimated
+    t, psi, imu, ori = _phone(turns, bias_radps=0.06, mag_deg=10.0)
+    h = gyro_heading(imu, ori, t, 10.0, 1.0)
+    e = np.angle(np.exp(1j * (ori.yaw_rad - h)))
+    assert not np.any((t > 10.0) & (np.abs(e) > GYRO_FALLBACK_RAD))  # the yaw after the gate
+    d = np.unwrap(ori.yaw_rad - h)
+    after = t > 20.0
+    assert np.ptp(d[after]) < 1e-9 and abs(d[after][0]) < 1e-9
+    assert np.ptp(d[(t > 5.0) & (t < 10.0)]) > 0.01  # before, the gyro's own turns
 
 
 def test_the_heading_reads_nothing_after_its_time():
@@ -111,11 +127,14 @@ def _segment_offsets(t, h, lm):
     return np.degrees(np.sqrt(np.mean((o - o.mean()) ** 2)))
 
 
-@pytest.mark.parametrize("trial", ["TrainingTrial24_repetition01", "TrainingTrial21_repetition02"])
-def test_on_ipin_logfiles_the_gyro_heading_follows_the_segments_better_than_the_yaw(trial):
-    """Measured on all 38 logfiles (docs/real_venue.md): the straight segments' heading offset
-    less the walk's mean is 11.6 deg RMS with the yaw; with the gyro heading 2-8 deg on the walks
-    whose gyro is not biased (24_01: 17.6 -> 5.7 deg, 21_02: 10.1 -> 2.9 deg)."""
+@pytest.mark.parametrize("trial,ratio", [("TrainingTrial21_repetition02", 0.5),
+                                         ("TrainingTrial27_repetition04", 0.5),
+                                         ("TrainingTrial25_repetition03", 1.05)])
+def test_on_ipin_logfiles_the_gyro_heading_follows_the_segments_better_than_the_yaw(trial, ratio):
+    """Measured on all 38 logfiles (scripts/gyro_heading_check.py, docs/real_venue.md): the
+    straight segments' heading offset less the walk's mean, RMS, with the yaw and the gyro
+    heading: 21_02 10.1 -> 2.9 deg, 27_04 6.3 -> 1.6 deg; 25_03, whose gyro drifts 4 deg/s
+    against the yaw, 12.2 deg either way (the hand-over to the yaw; without it 20.4 deg)."""
     from pocketnav.readers.getsensordata import read_getsensordata_file
 
     s = read_getsensordata_file(data_dir("ipin2023") / "logfiles" / f"IPIN2023_T3_{trial}.txt")
@@ -124,4 +143,7 @@ def test_on_ipin_logfiles_the_gyro_heading_follows_the_segments_better_than_the_
     h = gyro_heading(s.imu, ori, ori.t_s, float(lm.t_s[0]), 1.0)
     yaw_rms = _segment_offsets(ori.t_s, np.unwrap(ori.yaw_rad), lm)
     gyro_rms = _segment_offsets(ori.t_s, h, lm)
-    assert gyro_rms < 0.5 * yaw_rms, (gyro_rms, yaw_rms)
+    assert gyro_rms < ratio * yaw_rms, (gyro_rms, yaw_rms)
+    if ratio > 1:  # the hand-over is what bounds it
+        free = gyro_heading(s.imu, ori, ori.t_s, float(lm.t_s[0]), 1.0, float("inf"))
+        assert _segment_offsets(ori.t_s, free, lm) > 1.5 * yaw_rms

@@ -172,13 +172,16 @@ def complementary_heading(imu: ImuLog | None, orientation: Orientation, t_s: Flo
 
 GYRO_BIAS_SPAN_S = 30.0
 """:func:`gyro_heading` estimates the gyro's vertical bias once its samples span this long."""
+GYRO_FALLBACK_RAD = BLEND_GATE_RAD
+""":func:`gyro_heading` gives the yaw from the first sample after the start where the gyro heading
+strays farther than this from it: the blend's gate, 2.5 of the survey's heading offset spread."""
 GYRO_ANCHOR_S = 10.0
 """:func:`gyro_heading` anchors the heading at the yaw over this long before the track's start,
 and its bias estimate starts there."""
 
 
 def gyro_heading(imu: ImuLog | None, orientation: Orientation, t_s: FloatArray, t0_s: float,
-                 bias_dps: float) -> FloatArray | None:
+                 bias_dps: float, fallback_rad: float = GYRO_FALLBACK_RAD) -> FloatArray | None:
     """The phone's heading at times ``t_s`` (rad, counter-clockwise) from the gyroscope, anchored
     at the yaw before ``t0_s`` (the track's start): None without a gyroscope or the rotation
     vector (:attr:`~pocketnav.records.Orientation.quat_xyz`).
@@ -192,7 +195,10 @@ def gyro_heading(imu: ImuLog | None, orientation: Orientation, t_s: FloatArray, 
     the vertical). A drift of ``yaw - heading`` faster than ``bias_dps`` deg/s over the samples
     since :data:`GYRO_ANCHOR_S` before ``t0_s`` (once they span :data:`GYRO_BIAS_SPAN_S`) is
     taken for the gyro's bias and integrated out (a few walks of the set have 3-4 deg/s).
-    Linear between the orientation samples, like :func:`yaw_at`."""
+    Where, after ``t0_s``, the heading first strays farther than ``fallback_rad`` (default
+    :data:`GYRO_FALLBACK_RAD`; ``inf``: never) from the yaw, the rest of the heading is the yaw: a
+    bias found too late would otherwise carry the walk off (docs/real_venue.md: route 25 of the
+    error budget 7.97 -> 3.83 m). Linear between the orientation samples, like :func:`yaw_at`."""
     if imu is None or imu.gyr_b_radps is None or len(imu) < 2 or orientation.quat_xyz is None \
             or len(orientation) < 2:
         return None
@@ -205,6 +211,14 @@ def gyro_heading(imu: ImuLog | None, orientation: Orientation, t_s: FloatArray, 
         np.ascontiguousarray(orientation.quat_xyz, dtype=float),
         np.ascontiguousarray(np.unwrap(orientation.yaw_rad), dtype=float),
         float(t0_s), float(np.radians(bias_dps)), GYRO_BIAS_SPAN_S, GYRO_ANCHOR_S)
+    # the first sample after t0 where the heading strays farther than the gate from the yaw
+    # (a gyro bias the estimate has not caught, or the phone handled): the yaw from there on
+    yaw = np.unwrap(orientation.yaw_rad)
+    e = np.angle(np.exp(1j * (yaw - h)))
+    off = np.flatnonzero((orientation.t_s > t0_s) & (np.abs(e) > fallback_rad))
+    if off.size:
+        k = int(off[0])
+        h = np.concatenate([h[:k], yaw[k:] + (h[k] + e[k] - yaw[k])])  # on the heading's branch
     return np.asarray(np.interp(np.asarray(t_s, dtype=float), orientation.t_s, h))
 
 

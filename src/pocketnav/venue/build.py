@@ -105,7 +105,8 @@ class BuildGrid:
     heading_tau_s: tuple[float, ...] = (0.0, 2.0, 5.0, 10.0)
     heading_gyro_dps: tuple[float, ...] = (0.5, 1.0, 2.0)
     """The gyro heading's bias thresholds, deg/s (:attr:`Venue.heading_gyro_dps`): each an option
-    of the heading stage beside the yaw and its blends (:meth:`heading_options`)."""
+    of the heading stage beside the yaw and its blends (:meth:`heading_options`). The
+    leave-route-out study chose 0.5 in all 11 folds (docs/real_venue.md)."""
     heading_noise_deg: tuple[tuple[float, float], ...] = ((0.5, 5.0),)
     """(heading-bias random walk per step, building-direction sigma) pairs, degrees
     (``VenueEkfParams.bias_sigma_rad``, ``hde_sigma_rad``); the first is the filter's default.
