@@ -53,6 +53,13 @@ def _stats(errs: list[dict[str, Any]]) -> dict[str, Any]:
     return {k: sc[k] for k in ("p75_m", "cep50_m", "cep95_m", "floor_hit", "n_points")}
 
 
+def _heading(c: dict[str, Any]) -> str:
+    """A fold's step heading: the yaw, its blend (time constant) or the gyro (bias threshold)."""
+    if c.get("heading_gyro_dps"):
+        return f"gyro, {c['heading_gyro_dps']:g} deg/s"
+    return f"yaw + gyro blend {c['heading_tau_s']:g} s" if c.get("heading_tau_s") else "yaw"
+
+
 def fold(r: str, names: list[str], walks: dict[str, Any], frame: Any,
          documented: dict[str, Any], grid: BuildGrid = BuildGrid()) -> dict[str, Any]:
     """One fold: a venue from every route but ``r``, then ``r``'s walks tracked and scored."""
@@ -64,7 +71,7 @@ def fold(r: str, names: list[str], walks: dict[str, Any], frame: Any,
             "standard_error_m": v.cv.get("standard_error_m"), "weinberg_k": v.weinberg_k,
             "per_device": v.per_device,
             "heading_offset_deg": float(np.degrees(v.heading_offset_rad)),
-            "heading_tau_s": v.heading_tau_s,
+            "heading_tau_s": v.heading_tau_s, "heading_gyro_dps": v.heading_gyro_dps,
             "heading_stage": {k: v.cv.get("heading", {}).get(k)
                               for k in ("chosen", "best", "standard_error_m")},
             "levels_hpa": {str(k): x for k, x in v.levels_hpa.items()},
@@ -174,7 +181,7 @@ def markdown(res: dict[str, Any]) -> str:
                      f"{_f(s['floor_hit'], True)} | {s['n_points']} |")
     lines += ["", "| left-out route | windows (s) | k | fix sigma (m) | building-direction gate "
               "(deg) | corridor gate (m) | K per phone | inner p75 (m) | inner best p75 (m) +- SE | K | "
-              "heading offset (deg) | heading blend tau (s) | heading noise (deg) |",
+              "heading offset (deg) | step heading | heading noise (deg) |",
               "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r, f in sorted(res["folds"].items()):
         c = f["chosen"] or {}
@@ -186,7 +193,7 @@ def markdown(res: dict[str, Any]) -> str:
                      f"{_f(c.get('p75_m'))} | {_f((f.get('best') or {}).get('p75_m'))} +- "
                      f"{_f(f.get('standard_error_m'))} | {f['weinberg_k']:.3f} | "
                      f"{f['heading_offset_deg']:.1f} | "
-                     f"{'off' if not f.get('heading_tau_s') else format(f['heading_tau_s'], 'g')} | "
+                     f"{_heading(c)} | "
                      f"{_noise(c)} |")
     lines += ["", "Trials where fused's p75 is >= 25 % below: "
               f"pdr {_f(win_share(res, 'fused', 'pdr', 0.25), True)}, "
