@@ -29,26 +29,16 @@ import numpy as np
 
 from pocketnav import __version__
 from pocketnav.csvio import file_sha256
-from pocketnav.imu.handheld import gyro_heading, vertical_rate
+from pocketnav.imu.handheld import gyro_heading, segment_heading_offsets, vertical_rate
 from pocketnav.readers.getsensordata import read_getsensordata_file
-from pocketnav.records import Landmarks
+from pocketnav.records import Landmarks, Orientation
 from pocketnav.validate import code_revision
 
 
 def segment_offsets_deg(t: np.ndarray, h: np.ndarray, lm: Landmarks) -> np.ndarray:
     """Per straight segment (>= 3 m, coherent heading): direction - mean heading, deg, less
-    the walk's mean."""
-    out = []
-    for k in range(len(lm.t_s) - 1):
-        dx = lm.x_m[k + 1] - lm.x_m[k]
-        dy = lm.y_m[k + 1] - lm.y_m[k]
-        m = (t > lm.t_s[k] + 1) & (t < lm.t_s[k + 1] - 1)
-        if np.hypot(dx, dy) < 3 or m.sum() < 10:
-            continue
-        z = np.mean(np.exp(1j * h[m]))
-        if abs(z) >= 0.9:
-            out.append(np.arctan2(dy, dx) - np.angle(z))
-    o = np.unwrap(np.array(out))
+    the walk's mean (:func:`pocketnav.imu.handheld.segment_heading_offsets`)."""
+    o = np.unwrap(np.angle(segment_heading_offsets(Orientation(t, h), lm)))
     return np.degrees(o - o.mean()) if len(o) else o
 
 

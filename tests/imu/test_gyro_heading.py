@@ -15,6 +15,7 @@ from pocketnav.imu.handheld import (
     GYRO_BIAS_SPAN_S,
     GYRO_FALLBACK_RAD,
     gyro_heading,
+    segment_heading_offsets,
 )
 from pocketnav.records import ImuLog, Orientation
 
@@ -114,16 +115,8 @@ def test_no_gyro_heading_without_a_gyroscope_or_a_rotation_vector():
 
 
 def _segment_offsets(t, h, lm):
-    out = []
-    for k in range(len(lm) - 1):
-        dx, dy = lm.x_m[k + 1] - lm.x_m[k], lm.y_m[k + 1] - lm.y_m[k]
-        m = (t > lm.t_s[k] + 1) & (t < lm.t_s[k + 1] - 1)
-        if np.hypot(dx, dy) < 3 or m.sum() < 10:
-            continue
-        z = np.mean(np.exp(1j * h[m]))
-        if abs(z) >= 0.9:
-            out.append(np.arctan2(dy, dx) - np.angle(z))
-    o = np.unwrap(np.array(out))
+    """RMS of the straight segments' heading offsets less the walk's mean, deg."""
+    o = np.unwrap(np.angle(segment_heading_offsets(Orientation(t, h), lm)))
     return np.degrees(np.sqrt(np.mean((o - o.mean()) ** 2)))
 
 
