@@ -174,7 +174,12 @@ GYRO_BIAS_SPAN_S = 30.0
 """:func:`gyro_heading` estimates the gyro's vertical bias once its samples span this long."""
 GYRO_FALLBACK_RAD = BLEND_GATE_RAD
 """:func:`gyro_heading` gives the yaw from the first sample after the start where the gyro heading
-strays farther than this from it: the blend's gate, 2.5 of the survey's heading offset spread."""
+strays farther than this from it (the blend's gate, 2.5 of the survey's heading offset spread)
+and has drifted since the anchor faster than :data:`GYRO_FALLBACK_RATE`."""
+GYRO_FALLBACK_RATE = GYRO_FALLBACK_RAD / GYRO_BIAS_SPAN_S
+"""rad/s: a drift that reaches the gate before the bias estimate's span has passed, which the
+estimate cannot catch in time (1 deg/s); a slower one is the estimate's, or the yaw's own
+disturbance (the yaw of route 24 is 30 deg off for tens of seconds)."""
 GYRO_ANCHOR_S = 10.0
 """:func:`gyro_heading` anchors the heading at the yaw over this long before the track's start,
 and its bias estimate starts there."""
@@ -196,9 +201,10 @@ def gyro_heading(imu: ImuLog | None, orientation: Orientation, t_s: FloatArray, 
     since :data:`GYRO_ANCHOR_S` before ``t0_s`` (once they span :data:`GYRO_BIAS_SPAN_S`) is
     taken for the gyro's bias and integrated out (a few walks of the set have 3-4 deg/s).
     Where, after ``t0_s``, the heading first strays farther than ``fallback_rad`` (default
-    :data:`GYRO_FALLBACK_RAD`; ``inf``: never) from the yaw, the rest of the heading is the yaw: a
-    bias found too late would otherwise carry the walk off (docs/real_venue.md: route 25 of the
-    error budget 7.97 -> 3.83 m). Linear between the orientation samples, like :func:`yaw_at`."""
+    :data:`GYRO_FALLBACK_RAD`; ``inf``: never) from the yaw at a mean drift since the anchor
+    faster than :data:`GYRO_FALLBACK_RATE`, the rest of the heading is the yaw: a bias the
+    estimate finds too late would otherwise carry the walk off (docs/real_venue.md). Linear
+    between the orientation samples, like :func:`yaw_at`."""
     if imu is None or imu.gyr_b_radps is None or len(imu) < 2 or orientation.quat_xyz is None \
             or len(orientation) < 2:
         return None
@@ -215,7 +221,9 @@ def gyro_heading(imu: ImuLog | None, orientation: Orientation, t_s: FloatArray, 
     # (a gyro bias the estimate has not caught, or the phone handled): the yaw from there on
     yaw = np.unwrap(orientation.yaw_rad)
     e = np.angle(np.exp(1j * (yaw - h)))
-    off = np.flatnonzero((orientation.t_s > t0_s) & (np.abs(e) > fallback_rad))
+    since = orientation.t_s - (t0_s - 0.5 * GYRO_ANCHOR_S)  # from the anchor window's middle
+    off = np.flatnonzero((orientation.t_s > t0_s) & (np.abs(e) > fallback_rad)
+                         & (np.abs(e) > GYRO_FALLBACK_RATE * since))
     if off.size:
         k = int(off[0])
         h = np.concatenate([h[:k], yaw[k:] + (h[k] + e[k] - yaw[k])])  # on the heading's branch
