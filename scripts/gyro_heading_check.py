@@ -11,7 +11,8 @@ Per logfile it prints and writes
   the gyro heading (``--bias-dps``) without and with its hand-over to the yaw (the offset of a segment: its direction minus the circular mean
   heading inside it, the first and last second left out, as
   ``pocketnav.imu.handheld.segment_heading_offsets`` takes it);
-- the drift of ``yaw - gyro heading`` fitted over the walk (deg/s, a large one is a gyro bias).
+- the drift of ``yaw - gyro heading`` fitted over the walk (deg/s, a large one is a gyro bias),
+  and over the 40 s before the start where the phone is not being handled.
 
     .venv/bin/python scripts/gyro_heading_check.py --out OUT [--bias-dps 1]
 
@@ -68,11 +69,20 @@ def check(path: Path, bias_dps: float) -> dict[str, object]:
     oy, og = segment_offsets_deg(o.t_s, yaw, lm), segment_offsets_deg(o.t_s, h, lm)
     of = segment_offsets_deg(o.t_s, free, lm)
     inside = (o.t_s >= lm.t_s[0]) & (o.t_s <= lm.t_s[-1])
+    # the 40 s before the start where the phone is not being handled: its y axis more than 26 deg
+    # from the vertical (|R_zy| < 0.9), its screen up (R_zz > 0.1), the gyro norm below 1 rad/s
+    qx, qy, qz = o.quat_xyz.T  # type: ignore[union-attr]
+    qw = np.sqrt(np.clip(1.0 - qx * qx - qy * qy - qz * qz, 0.0, None))
+    r_zy, r_zz = 2.0 * (qy * qz + qx * qw), 1.0 - 2.0 * (qx * qx + qy * qy)
+    gn = np.interp(o.t_s, imu.t_s, np.linalg.norm(imu.gyr_b_radps, axis=1))  # type: ignore[arg-type]
+    pre = (o.t_s > t0 - 40.0) & (o.t_s <= t0) & (np.abs(r_zy) < 0.9) & (r_zz > 0.1) & (gn < 1.0)
+    drift = np.unwrap(yaw - raw)
     res.update({"segments": len(oy), "yaw_offset_rms_deg": float(np.sqrt(np.mean(oy ** 2))),
                 "gyro_offset_rms_deg": float(np.sqrt(np.mean(og ** 2))),
                 "gyro_no_handover_offset_rms_deg": float(np.sqrt(np.mean(of ** 2))),
-                "drift_dps": float(np.degrees(np.polyfit(o.t_s[inside],
-                                                         (yaw - raw)[inside], 1)[0]))})
+                "drift_dps": float(np.degrees(np.polyfit(o.t_s[inside], drift[inside], 1)[0])),
+                "pre_start_drift_dps": float(np.degrees(np.polyfit(o.t_s[pre], drift[pre], 1)[0]))
+                if pre.sum() > 50 else None})
     return res
 
 
@@ -85,7 +95,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     files = sorted((a.data / "logfiles").glob("*.txt"))
     per = {p.stem: check(p, a.bias_dps) for p in files}
     print("logfile | attitude-gyro slope / corr | rate-about-gravity slope / corr | "
-          "segment offset RMS yaw -> gyro without / with the hand-over (deg) | drift (deg/s)")
+          "segment offset RMS yaw -> gyro without / with the hand-over (deg) | drift in the walk / "
+          "before it (deg/s)")
     pooled: dict[str, list[float]] = {"yaw": [], "gyro_no_handover": [], "gyro": []}
     for name, r in per.items():
         if "note" in r:
@@ -95,7 +106,7 @@ def main(argv: Sequence[str] | None = None) -> int:
               f"{r['rate_about_gravity_slope']:.2f} / {r['rate_about_gravity_corr']:.2f} | "
               f"{r['yaw_offset_rms_deg']:.1f} -> {r['gyro_no_handover_offset_rms_deg']:.1f} / "
               f"{r['gyro_offset_rms_deg']:.1f} | "
-              f"{r['drift_dps']:+.2f}")
+              f"{r['drift_dps']:+.2f} / {r['pre_start_drift_dps'] or float('nan'):+.2f}")
         for k in pooled:
             n_seg = r["segments"]
             assert isinstance(n_seg, int)

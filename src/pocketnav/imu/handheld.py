@@ -20,7 +20,11 @@ Heading
     the fused filter of :mod:`pocketnav.fusion.venue_ekf` carries a heading-bias state on top.
     :func:`vertical_rate` (the gyro about gravity) is the relative alternative when a recording has
     no orientation lines. :func:`complementary_heading` blends the two causally: the gyro's turns
-    over seconds, the yaw's level over longer times (a venue setting, its time constant).
+    over seconds, the yaw's level over longer times (a venue setting, its time constant); but the
+    rate about gravity is not a tilted hand-held phone's turn. :func:`gyro_heading` turns the
+    phone's own attitude (the rotation vector) by the gyro, anchored at the yaw, with a gyro bias
+    found from its drift against the yaw (a venue setting, the leave-route-out's choice on the
+    IPIN 2023 venue).
 
 Placement
     :func:`detect_carry` tells hand-held from pocket by how fast the phone turns while the walker
@@ -195,9 +199,9 @@ def gyro_heading(imu: ImuLog | None, orientation: Orientation, t_s: FloatArray, 
     rotation; the heading moves as the phone's y axis azimuth does
     (:func:`pocketnav.imu._kernels.attitude_heading_kernel`), so the yaw's magnetic error (11.6
     deg RMS from segment to segment on the IPIN 2023 logfiles) does not enter, and neither does
-    the wrong turn of the rate about gravity (:func:`vertical_rate` follows a hand-held phone's
-    yaw with a slope of 0.3-0.6: a tilted phone's azimuth is not the integral of its rate about
-    the vertical). A drift of ``yaw - heading`` faster than ``bias_dps`` deg/s over the samples
+    the wrong turn of the rate about gravity (:func:`vertical_rate` turns by 0.04-0.83 of a
+    hand-held phone's yaw turn on the 38 logfiles, this heading by 0.79-1.17: a tilted phone's
+    azimuth is not the integral of its rate about the vertical). A drift of ``yaw - heading`` faster than ``bias_dps`` deg/s over the samples
     since :data:`GYRO_ANCHOR_S` before ``t0_s`` (once they span :data:`GYRO_BIAS_SPAN_S`) is
     taken for the gyro's bias and integrated out (a few walks of the set have 3-4 deg/s).
     Where, after ``t0_s``, the heading first strays farther than ``fallback_rad`` (default
