@@ -76,6 +76,7 @@ class Walk:
     _vectors: dict[tuple[tuple[str, float], ...], EpochRss] = field(default_factory=dict)
     _stairs: NDArray[np.bool_] | None = None
     _headings: dict[tuple[float, float], FloatArray] = field(default_factory=dict)
+    _gyro: dict[float, FloatArray | None] = field(default_factory=dict)
 
     @property
     def landmarks(self) -> Landmarks | None:
@@ -126,33 +127,41 @@ class Walk:
         if key not in self._headings:
             ori = self.session.orientation
             assert ori is not None
-            h = None
             if gyro_dps > 0:
-                h = gyro_heading(self.session.imu, ori, self.steps_t_s, self.t_start_s, gyro_dps)
-                if h is None:
+                g = self._gyro_series(gyro_dps)
+                if g is None:
                     note = ("no gyroscope or no rotation vector (AHRS Quat): the step heading is "
                             "the yaw, not the gyro's")
                     if note not in self.notes:
                         self.notes.append(note)
                     h = self.step_yaw_rad
+                else:  # gyro_heading's own interpolation of its series (exact at the samples)
+                    h = np.asarray(np.interp(self.steps_t_s, ori.t_s, g))
             else:
                 h = complementary_heading(self.session.imu, ori, self.steps_t_s, float(tau_s))
             self._headings[key] = h
         return self._headings[key]
 
+    def _gyro_series(self, gyro_dps: float) -> FloatArray | None:
+        """:func:`pocketnav.imu.handheld.gyro_heading` at the orientation samples (None where it
+        cannot be made), computed once per threshold for the steps and the calibration."""
+        key = float(gyro_dps)
+        if key not in self._gyro:
+            ori = self.session.orientation
+            assert ori is not None
+            self._gyro[key] = gyro_heading(self.session.imu, ori, ori.t_s, self.t_start_s, key)
+        return self._gyro[key]
+
     def heading_orientation(self, gyro_dps: float = 0.0) -> Orientation | None:
         """The heading the venue's offset and spread are fitted on (:func:`calibrate_pdr
         <pocketnav.venue.build.calibrate_pdr>`), at the orientation samples: the gyro heading
-        of :meth:`step_heading` with ``gyro_dps > 0`` (computed once), else the recording's
-        orientation (also where the gyro heading cannot be made)."""
+        of :meth:`step_heading` with ``gyro_dps > 0``, else the recording's orientation (also
+        where the gyro heading cannot be made)."""
         ori = self.session.orientation
         if ori is None or not gyro_dps > 0:
             return ori
-        key = (-1.0, float(gyro_dps))  # the samples' series, apart from the steps' (tau >= 0)
-        if key not in self._headings:
-            h = gyro_heading(self.session.imu, ori, ori.t_s, self.t_start_s, gyro_dps)
-            self._headings[key] = np.unwrap(ori.yaw_rad) if h is None else h
-        return Orientation(ori.t_s, self._headings[key])
+        g = self._gyro_series(gyro_dps)
+        return ori if g is None else Orientation(ori.t_s, g)
 
     def stair_steps(self) -> NDArray[np.bool_]:
         """Which steps are stair steps (:data:`STAIR_RATE_HPA_S`; none without a barometer),
