@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -42,33 +43,9 @@ def _check_value(tag: str, v: np.ndarray, lines: list[int], path: Path) -> None:
                          f"[{lo:g}, {hi:g}]", path, lines[int(bad[0])])
 
 
-def _read_value(tag: str, rows: dict[str, _Rows], path: Path, repairs: dict[str, int],
-                clock: dict[str, Any]) -> tuple[np.ndarray, np.ndarray] | None:
-    """Times and the value column of a ``tag`` line type (:data:`VALUES`), the value checked
-    against its range (:func:`_check_value`); repeated times counted."""
-    r = rows.get(tag)
-    if r is None:
-        return None
-    col, name = VALUES[tag][:2]
-    _check_nfields(tag, r, path)
-    a = _floats(tag, r, [1, 2, col], ["AppTs", "SensorTs", name], path)
-    _check_value(tag, a[:, 2], r.lines, path)
-    t, keep = _sensor_times(tag, a, r.lines, path, clock)
-    if (~keep).any():
-        repairs[f"{tag.lower()}_duplicate_t_dropped"] = int((~keep).sum())
-    return t, a[keep, 2]
-
-
-def _read_pressure(rows: dict[str, _Rows], path: Path, repairs: dict[str, int],
-                   clock: dict[str, Any]) -> Pressure | None:
-    got = _read_value("PRES", rows, path, repairs, clock)
-    return None if got is None else Pressure(*got)
-
-
 def _check_quat(q: np.ndarray, lines: list[int], path: Path) -> None:
     """``AHRS`` rotation-vector parts ``q`` (n, 3) of norm at most
-    :data:`~pocketnav.records.QUAT_NORM_MAX` (else the first other line is named; also the live
-    arrival check)."""
+    :data:`~pocketnav.records.QUAT_NORM_MAX` (else the first other line is named)."""
     bad = np.flatnonzero(np.sum(q ** 2, axis=1) > QUAT_NORM_MAX ** 2)
     if bad.size:
         raise InputError(f"AHRS: rotation vector norm {float(np.linalg.norm(q[bad[0]])):.4f}; "
@@ -76,23 +53,54 @@ def _check_quat(q: np.ndarray, lines: list[int], path: Path) -> None:
                          path, lines[int(bad[0])])
 
 
-AHRS_COLUMNS = ([1, 2, 5, 6, 7, 8], ["AppTs", "SensorTs", "yaw", "q2", "q3", "q4"])
-"""The fields of an ``AHRS`` line the reader converts: the times, the yaw and the rotation vector's
-``x, y, z`` (``Quat(2..4)``; :class:`~pocketnav.records.Orientation`)."""
+MORE: dict[str, tuple[list[int], list[str], Callable[[np.ndarray, list[int], Path], None]]] = {
+    "AHRS": ([6, 7, 8], ["q2", "q3", "q4"], _check_quat)}
+"""What the reader takes of a :data:`VALUES` type beside its value: the fields, their names and
+their check (the ``AHRS`` rotation vector's ``x, y, z``, ``Quat(2..4)``;
+:class:`~pocketnav.records.Orientation`)."""
+
+
+def value_columns(tag: str) -> list[int]:
+    """The fields of a :data:`VALUES` type the reader checks: its value's, then :data:`MORE`'s."""
+    return [VALUES[tag][0], *(MORE[tag][0] if tag in MORE else [])]
+
+
+def _check_values(tag: str, a: np.ndarray, lines: list[int], path: Path) -> None:
+    """The columns :func:`value_columns` of a ``tag`` type's lines: the value in range
+    (:func:`_check_value`), then :data:`MORE`'s check (also the live arrival check,
+    :func:`pocketnav.readers._getsensordata_stream.arrival_values`)."""
+    _check_value(tag, a[:, 0], lines, path)
+    if tag in MORE:
+        MORE[tag][2](a[:, 1:], lines, path)
+
+
+def _read_value(tag: str, rows: dict[str, _Rows], path: Path, repairs: dict[str, int],
+                clock: dict[str, Any]) -> tuple[np.ndarray, np.ndarray] | None:
+    """Times and the :func:`value_columns` of a ``tag`` line type (:data:`VALUES`, :data:`MORE`),
+    checked (:func:`_check_values`); repeated times counted."""
+    r = rows.get(tag)
+    if r is None:
+        return None
+    more_names = MORE[tag][1] if tag in MORE else []
+    _check_nfields(tag, r, path)
+    a = _floats(tag, r, [1, 2, *value_columns(tag)],
+                ["AppTs", "SensorTs", VALUES[tag][1], *more_names], path)
+    _check_values(tag, a[:, 2:], r.lines, path)
+    t, keep = _sensor_times(tag, a, r.lines, path, clock)
+    if (~keep).any():
+        repairs[f"{tag.lower()}_duplicate_t_dropped"] = int((~keep).sum())
+    return t, a[keep, 2:]
+
+
+def _read_pressure(rows: dict[str, _Rows], path: Path, repairs: dict[str, int],
+                   clock: dict[str, Any]) -> Pressure | None:
+    got = _read_value("PRES", rows, path, repairs, clock)
+    return None if got is None else Pressure(got[0], got[1][:, 0])
 
 
 def _read_orientation(rows: dict[str, _Rows], path: Path, repairs: dict[str, int],
                       clock: dict[str, Any]) -> Orientation | None:
     """The yaw and the rotation vector of the ``AHRS`` lines (a vector part of norm above
     :data:`~pocketnav.records.QUAT_NORM_MAX` names its line)."""
-    r = rows.get("AHRS")
-    if r is None:
-        return None
-    _check_nfields("AHRS", r, path)
-    a = _floats("AHRS", r, *AHRS_COLUMNS, path)
-    _check_value("AHRS", a[:, 2], r.lines, path)
-    _check_quat(a[:, 3:6], r.lines, path)
-    t, keep = _sensor_times("AHRS", a, r.lines, path, clock)
-    if (~keep).any():
-        repairs["ahrs_duplicate_t_dropped"] = int((~keep).sum())
-    return Orientation(t, np.radians(a[keep, 2]), a[keep, 3:6])
+    got = _read_value("AHRS", rows, path, repairs, clock)
+    return None if got is None else Orientation(got[0], np.radians(got[1][:, 0]), got[1][:, 1:])

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from pocketnav.errors import InputError
-from pocketnav.readers._getsensordata_env import AHRS_COLUMNS, VALUES, _check_quat, _check_value
+from pocketnav.readers._getsensordata_env import VALUES, _check_values, value_columns
 from pocketnav.readers._getsensordata_lines import FIELDS, _check_nfields, _floats, _Rows
 from pocketnav.readers.getsensordata import (
     _ble_line,
@@ -111,9 +111,7 @@ def arrival_values(tag: str, rows: _Rows, nums: np.ndarray, cols: tuple[int, ...
         for ln, f in zip(rows.lines, rows.fields, strict=True):
             _posi_line(f, path, ln)
     elif tag in VALUES:
-        _check_value(tag, nums[:, cols.index(VALUES[tag][0])], rows.lines, path)
-        if tag == "AHRS":
-            _check_quat(nums[:, [cols.index(c) for c in AHRS_COLUMNS[0][3:]]], rows.lines, path)
+        _check_values(tag, nums[:, [cols.index(c) for c in value_columns(tag)]], rows.lines, path)
 
 
 class _Grow:
