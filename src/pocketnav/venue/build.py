@@ -357,7 +357,7 @@ def venue_from(walks: Sequence[Walk], windows: dict[str, float], k: int,
                heading_tau_s: float = 0.0, heading_gyro_dps: float = 0.0) -> Venue:
     """A venue of these survey walks with given settings (no cross-validation)."""
     cal = calibrate_pdr(walks, heading_gyro_dps)
-    params = replace(params, hde_yaw_gate_rad=HDE_YAW_GATE_SD * cal["heading_spread_rad"])
+    params = _with_yaw_gate(params, cal)
     levels, src = floor_levels(walks)
     seg, seg_floor = corridor_segments(walks)
     return Venue(frame, levels, src, cal["weinberg_k"], cal["heading_offset_rad"],
@@ -379,8 +379,13 @@ def venue_with_heading(venue: Venue, walks: Sequence[Walk], heading_tau_s: float
     cal = calibrate_pdr(walks, heading_gyro_dps)
     return replace(v, heading_offset_rad=cal["heading_offset_rad"],
                    heading_spread_rad=cal["heading_spread_rad"], stair_factor=cal["stair_factor"],
-                   params=replace(v.params, hde_yaw_gate_rad=HDE_YAW_GATE_SD
-                                  * cal["heading_spread_rad"]))
+                   params=_with_yaw_gate(v.params, cal))
+
+
+def _with_yaw_gate(params: VenueEkfParams, cal: dict[str, Any]) -> VenueEkfParams:
+    """``params`` with the building-direction yaw gate of a calibration (:func:`calibrate_pdr`):
+    :data:`HDE_YAW_GATE_SD` of its heading spread."""
+    return replace(params, hde_yaw_gate_rad=HDE_YAW_GATE_SD * cal["heading_spread_rad"])
 
 
 def _one_se(errs: dict[tuple[Any, ...], list[tuple[str, dict[str, Any]]]],
