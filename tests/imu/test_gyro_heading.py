@@ -1,7 +1,8 @@
 """The gyro step heading of a hand-held phone (``pocketnav.imu.handheld.gyro_heading``, issue 12):
 the phone's own attitude turned by the gyro, so that the yaw's magnetic error does not enter;
-a large gyro bias found from the drift against the yaw; causal; and on the IPIN 2023 logfiles
-nearer the landmark segments' directions than the yaw is."""
+a large gyro bias found from the drift against the yaw; causal; fed batch by batch
+(``GyroHeadingStream``, the live tracker's) the same numbers as one run; and on the IPIN 2023
+logfiles nearer the landmark segments' directions than the yaw is."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from pocketnav.imu.handheld import (
     GYRO_ANCHOR_S,
     GYRO_BIAS_SPAN_S,
     GYRO_FALLBACK_RAD,
+    GyroHeadingStream,
     gyro_heading,
     segment_heading_offsets,
 )
@@ -106,6 +108,59 @@ def test_the_heading_reads_nothing_after_its_time():
         part = gyro_heading(ImuLog(t[k], imu.acc_b_mps2[k], imu.gyr_b_radps[k], "phone"),
                             Orientation(t[k], ori.yaw_rad[k], ori.quat_xyz[k]), t[k], 10.0, 1.0)
         np.testing.assert_allclose(part, full[k], rtol=0, atol=1e-12)
+
+
+def _fed_in_batches(imu, ori, t0, bias_dps, step_s, start_at_s=None):
+    """The stream fed ``step_s`` batches (each with the last 0.3 s of orientation samples again,
+    which it skips), its start set once the batches reach ``start_at_s`` (default: at once)."""
+    s = GyroHeadingStream(bias_dps, t0_s=None)
+    if start_at_s is None:
+        s.set_start(t0)
+    out = []
+    edges = np.arange(imu.t_s[0], imu.t_s[-1] + step_s, step_s)
+    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+        if s.t0_s is None and hi >= start_at_s:
+            s.set_start(t0)
+        mi = (imu.t_s >= lo) & (imu.t_s < hi)
+        mo = (ori.t_s >= lo - 0.3) & (ori.t_s < hi)
+        out.append(s.feed(imu.t_s[mi], imu.gyr_b_radps[mi], ori.t_s[mo], ori.quat_xyz[mo],
+                          ori.yaw_rad[mo]))
+    out.append(s.finish())
+    return np.concatenate([o[0] for o in out]), np.concatenate([o[1] for o in out])
+
+
+@pytest.mark.parametrize("step_s,start_at_s", [(0.7, None), (5.0, 40.0), (1e3, None)])
+def test_the_heading_fed_batch_by_batch_is_the_one_run_to_the_last_bit(step_s, start_at_s):
+    """The live tracker's stream (issue 14): a gyro that drifts (the bias estimate acts) and
+    strays (the hand-over fires), fed in 0.7 s batches, in 5 s batches with the start learnt
+    30 s late (the samples wait for it), or at once: every orientation sample's heading is the
+    batch's, bit for bit."""
+    t, psi, imu, ori = _phone(turns, bias_radps=0.06, mag_deg=10.0)
+    for bias_dps, t0 in ((1.0, 10.0), (0.5, 30.0)):
+        ref = gyro_heading(imu, ori, ori.t_s, t0, bias_dps)
+        tt, h = _fed_in_batches(imu, ori, t0, bias_dps, step_s, start_at_s)
+        np.testing.assert_array_equal(tt, ori.t_s)
+        np.testing.assert_array_equal(h, ref)
+    assert np.ptp(np.unwrap(ori.yaw_rad - ref)[t > 60.0]) < 1e-9  # the hand-over fired
+    s = GyroHeadingStream(1.0, t0_s=10.0)
+    with pytest.raises(ValueError, match="already set"):
+        s.set_start(20.0)
+
+
+def test_a_real_logfile_fed_batch_by_batch_gives_the_one_run():
+    """IPIN 2023 route 25's fourth walk (its gyro drifts 3 deg/s against the yaw), its yaw
+    unwrapped across the batches as over the whole series."""
+    from pocketnav.readers.getsensordata import read_getsensordata_file
+
+    s = read_getsensordata_file(data_dir("ipin2023") / "logfiles"
+                                / "IPIN2023_T3_TrainingTrial25_repetition04.txt")
+    ori, lm = s.orientation, s.landmarks
+    assert ori is not None and ori.quat_xyz is not None and lm is not None
+    t0 = float(lm.t_s[0])
+    ref = gyro_heading(s.imu, ori, ori.t_s, t0, 0.5)
+    tt, h = _fed_in_batches(s.imu, ori, t0, 0.5, 1.0, t0 + 2.0)
+    np.testing.assert_array_equal(tt, ori.t_s)
+    np.testing.assert_array_equal(h, ref)
 
 
 def test_no_gyro_heading_without_a_gyroscope_or_a_rotation_vector():

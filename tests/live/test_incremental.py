@@ -117,7 +117,8 @@ def test_batches_fed_without_an_update_then_refreshed_give_the_per_batch_state(i
 def test_a_venue_with_a_blended_heading_is_not_run_incrementally(ipin_venue):
     """The window does not carry the heading blend's filter state, so such a venue re-runs the
     batch pipeline (whose streamed track equals the batch one: tests/live/test_tracker.py)
-    instead of giving a wrong incremental step."""
+    instead of giving a wrong incremental step; the gyro heading's state is carried, so a gyro
+    venue runs incrementally (below)."""
     from dataclasses import replace
 
     from pocketnav.live.venue_live import incremental_ok
@@ -128,9 +129,53 @@ def test_a_venue_with_a_blended_heading_is_not_run_incrementally(ipin_venue):
     assert not incremental_ok(changed, "fused") and not incremental_ok(changed, "pdr-hde")
     assert Tracker(changed, "fused")._inc is None
     assert Tracker(venue, "fused")._inc is not None
-    # the gyro heading likewise (its bias estimate reads every sample since the start)
     gyro = replace(venue, heading_gyro_dps=1.0)
-    assert not incremental_ok(gyro, "fused") and Tracker(gyro, "pdr")._inc is None
+    assert incremental_ok(gyro, "fused") and Tracker(gyro, "pdr")._inc is not None
+
+
+def test_a_gyro_venue_streams_incrementally_as_the_batch_track(ipin_venue):
+    """Issue 14 with issue 12's gyro step heading: route 25's fourth walk (a gyro that drifts
+    3 deg/s against the yaw: the bias estimate takes it out and the hand-over to the yaw fires)
+    streamed in 5 s batches gives every final event of the batch track to 1e-9 m (and its step
+    heading to 1e-9 rad), where the yaw's track differs by decimetres."""
+    from dataclasses import replace
+
+    from conftest import data_dir
+    from pocketnav.imu.handheld import gyro_heading
+    from pocketnav.service.replay import logfile_batches
+    from pocketnav.venue.io import read_recording, site
+    from pocketnav.venue.track import track_events
+    from pocketnav.venue.walk import prepare
+
+    log = data_dir("ipin2023") / "logfiles" / "IPIN2023_T3_TrainingTrial25_repetition04.txt"
+    venue = replace(ipin_venue[0], heading_gyro_dps=0.5)
+    _, locs, _ = site([log])
+    walk = prepare(read_recording(log, venue.frame, locs))
+    ori = walk.session.orientation
+    free = gyro_heading(walk.session.imu, ori, ori.t_s, walk.t_start_s, 0.5, float("inf"))
+    kept = gyro_heading(walk.session.imu, ori, ori.t_s, walk.t_start_s, float("inf"),
+                        float("inf"))
+    assert np.abs(free - kept).max() > 1.0  # the bias estimate acts (rad)
+    assert not np.array_equal(walk._gyro_series(0.5), free)  # and the hand-over fires
+    ref = track_events(walk, venue, "pdr-hde")
+    plain = track_events(walk, ipin_venue[0], "pdr-hde")
+    tr = Tracker(venue, "pdr-hde", ble_locations=locs, name=log.stem)
+    assert tr._inc is not None and tr._inc.gyro is not None
+    ev = None
+    for _, text in logfile_batches(log, 5.0):
+        tr.feed_lines(text)
+        if tr.status == "tracking":
+            ev = tr.events()
+    assert ev is not None
+    n = int(np.sum(ev["t_s"] <= ev["final_until_s"]))
+    assert n > 0.9 * len(ref["t_s"])
+    np.testing.assert_array_equal(ev["kind"][:n], ref["kind"][:n])
+    np.testing.assert_allclose(ev["xy_m"][:n], ref["xy_m"][:n], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(ev["step_psi_rad"][:n], ref["step_psi_rad"][:n], rtol=0,
+                               atol=1e-9)
+    # the yaw's track is another one (its step headings differ by up to 0.5 rad)
+    assert np.nanmax(np.abs(plain["step_psi_rad"][:n] - ref["step_psi_rad"][:n])) > 0.1
+    assert np.abs(plain["xy_m"][:n] - ref["xy_m"][:n]).max() > 0.5
 
 
 def test_the_stair_step_factor_is_applied_in_the_window(ipin_venue):

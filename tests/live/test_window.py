@@ -17,12 +17,15 @@ def _same_session(a, b) -> None:
     if a.imu is not None:
         assert np.array_equal(a.imu.t_s, b.imu.t_s)
         assert np.array_equal(a.imu.acc_b_mps2, b.imu.acc_b_mps2)
+        if a.imu.gyr_b_radps is not None:  # a gyro venue's window (its step heading's)
+            assert np.array_equal(a.imu.gyr_b_radps, b.imu.gyr_b_radps)
     assert list(a.wifi) == list(b.wifi)
     for k in a.wifi:
         x, y = a.wifi[k], b.wifi[k]
         for f in ("t_s", "scan_id", "anchor_id", "rss_dbm"):
             assert np.array_equal(getattr(x, f), getattr(y, f)), (k, f)
-    for rec, fs in (("pressure", ("t_s", "p_hpa")), ("orientation", ("t_s", "yaw_rad")),
+    for rec, fs in (("pressure", ("t_s", "p_hpa")),
+                    ("orientation", ("t_s", "yaw_rad", "quat_xyz")),
                     ("landmarks", ("t_s", "x_m", "y_m"))):
         x, y = getattr(a, rec), getattr(b, rec)
         assert (x is None) == (y is None), rec
@@ -33,9 +36,14 @@ def _same_session(a, b) -> None:
     assert a.meta["devices"]["phone"]["model"] == b.meta["devices"]["phone"]["model"]
 
 
-def test_every_window_of_a_stream_is_the_readers_session(monkeypatch, ipin_venue, short_log):
+@pytest.mark.parametrize("gyro_dps", [0.0, 0.5])
+def test_every_window_of_a_stream_is_the_readers_session(monkeypatch, ipin_venue, short_log,
+                                                         gyro_dps):
     """90 s of a logfile in 1 s batches: each window's session built from the carried values
-    equals the reader's session of the same rows, and none of them needed the reader."""
+    equals the reader's session of the same rows (a gyro venue's with the gyro's values), and
+    none of them needed the reader."""
+    from dataclasses import replace
+
     from pocketnav.live import Tracker
     from pocketnav.service.replay import logfile_batches
 
@@ -46,17 +54,18 @@ def test_every_window_of_a_stream_is_the_readers_session(monkeypatch, ipin_venue
         s = real(self, rows, bounds, counts, header, path, frame)
         _same_session(s, session_from_rows(window_rows(rows, bounds), counts, header, path,
                                            frame, None))
-        seen.append(len(bounds))
+        seen.append(s.imu is not None and s.imu.gyr_b_radps is not None)
         return s
 
     monkeypatch.setattr(vl.WindowReader, "session", check)
-    venue, _ = ipin_venue
+    venue = replace(ipin_venue[0], heading_gyro_dps=gyro_dps)
     tr = Tracker(venue, "fused")
     for _, text in logfile_batches(short_log, 1.0):
         tr.feed_lines(text)
     assert tr.status == "tracking"
     assert tr._inc is not None
     assert len(seen) > 60 and tr._inc.reader.n_reader == 0
+    assert all(seen) if gyro_dps else not any(seen)  # the gyro's values if asked
     assert tr._inc.reader.n_lean == len(seen)
 
 

@@ -8,7 +8,8 @@ them validate the inputs and give the results their meaning:
 - :func:`lever_arm_kernel`: :func:`pocketnav.imu.lever_arm.remove_lever_arm`;
 - :func:`pdr_kernel`: :func:`pocketnav.imu.pdr.run_imu`;
 - :func:`complementary_yaw_kernel`: :func:`pocketnav.imu.handheld.complementary_heading`;
-- :func:`attitude_heading_kernel`: :func:`pocketnav.imu.handheld.gyro_heading`.
+- :func:`gyro_cum_kernel`, :func:`interp_cols_kernel`, :func:`attitude_chunk_kernel` and
+  :func:`attitude_anchor`: :class:`pocketnav.imu.handheld.GyroHeadingStream`.
 """
 
 from __future__ import annotations
@@ -256,63 +257,123 @@ def complementary_yaw_kernel(t, acc, gyr, t_yaw, yaw, tau_s, tau_g_s, gate_rad):
     return h
 
 
-@njit(cache=True)
-def attitude_heading_kernel(t, gyr, t_o, quat, yaw, t0, lam_radps, min_span_s, pre_s):  # noqa: ANN001, ANN201
-    """Causal gyro heading at every orientation sample (one pass, forward in time).
+GYRO_STATE = 24
+"""The length of :func:`attitude_chunk_kernel`'s carried state (its docstring lists the slots)."""
 
-    Between orientation samples ``k-1`` and ``k`` the gyro's rotation vector (the trapezoid
-    integral of ``gyr`` over the IMU samples, linear between them) turns the rotation-vector
+
+@njit(cache=True)
+def gyro_cum_kernel(t, gyr, cum0, t_prev, gyr_prev, has_prev):  # noqa: ANN001, ANN201
+    """The trapezoid integral of the body rate ``gyr`` (N, 3) at the times ``t`` (N,): from 0 at
+    the first sample, or continued from a previous sample (``has_prev``: its time ``t_prev``,
+    rate ``gyr_prev`` (3,) and integral ``cum0`` (3,)), the same sums as one pass over both."""
+    n = t.size
+    cum = np.empty((n, 3))
+    for i in range(n):
+        for c in range(3):
+            if i == 0:
+                cum[0, c] = cum0[c] + 0.5 * (gyr[0, c] + gyr_prev[c]) * (t[0] - t_prev) \
+                    if has_prev else 0.0
+            else:
+                cum[i, c] = cum[i - 1, c] + 0.5 * (gyr[i, c] + gyr[i - 1, c]) * (t[i] - t[i - 1])
+    return cum
+
+
+@njit(cache=True)
+def interp_cols_kernel(x, xp, fp):  # noqa: ANN001, ANN201
+    """``numpy.interp`` of each of the three columns of ``fp`` at ``x``."""
+    out = np.empty((x.size, 3))
+    for c in range(3):
+        out[:, c] = np.interp(x, xp, fp[:, c])
+    return out
+
+
+@njit(cache=True)
+def _drift_and_anchor(st, t_k, yaw_k, g_k, h_k, t0, lam_radps, min_span_s, pre_s):  # noqa: ANN001, ANN202
+    """One orientation sample's share of the bias estimate and of the anchor (the state slots of
+    :func:`attitude_chunk_kernel`)."""
+    ts = t0 - pre_s
+    if t_k >= ts:  # the drift of yaw - g since ts, unwrapped sample to sample
+        e = yaw_k - g_k
+        if st[17] > 0.0:
+            de = e - st[16]
+            e = st[16] + math.atan2(math.sin(de), math.cos(de))
+        st[17] = 1.0
+        st[16] = e
+        u = t_k - ts
+        st[11] += 1.0
+        st[12] += u
+        st[13] += u * u
+        st[14] += e
+        st[15] += u * e
+        den = st[11] * st[13] - st[12] * st[12]
+        if u >= min_span_s and den > 0.0:
+            sl = (st[11] * st[15] - st[12] * st[14]) / den
+            st[10] = sl if abs(sl) > lam_radps else 0.0
+    if ts < t_k <= t0:
+        st[18] += math.cos(yaw_k - h_k)
+        st[19] += math.sin(yaw_k - h_k)
+        st[20] += 1.0
+        st[21] = yaw_k - h_k
+    elif t_k > t0 and st[23] == 0.0:
+        st[22] = yaw_k - h_k
+        st[23] = 1.0
+
+
+@njit(cache=True)
+def attitude_chunk_kernel(t_o, quat, yaw, ci, t0, lam_radps, min_span_s, pre_s, st):  # noqa: ANN001, ANN201
+    """The causal gyro heading at the next orientation samples, before its anchor (one pass,
+    forward in time, continued from the carried state ``st``, :data:`GYRO_STATE` floats).
+
+    Between orientation samples ``k-1`` and ``k`` the gyro's rotation vector (``ci``: the gyro's
+    integral, :func:`gyro_cum_kernel`, interpolated at each sample) turns the rotation-vector
     attitude of sample ``k-1``; the heading moves by the change of the phone's y axis azimuth
     that this gives (so the yaw's magnetic reference cancels and the tilt comes from the phone's
     fusion). From ``t0 - pre_s`` on, the least-squares slope of ``yaw - gyro heading`` (their
     drift) over the samples since then is the vertical gyro bias once they span ``min_span_s``,
     used only where it exceeds ``lam_radps`` (a magnetic disturbance moves the yaw by less than
-    that on average); the bias is integrated out from then on. The heading is then anchored at
-    the yaw: the circular mean of ``yaw - heading`` over ``(t0 - pre_s, t0]`` (the first sample
-    after ``t0`` without one), added to every sample. Output ``k`` reads nothing after sample
-    ``k`` except that anchor, which reads nothing after ``t0``.
+    that on average); the bias is integrated out from then on. The anchor's sums (the circular
+    mean of ``yaw - heading`` over ``(t0 - pre_s, t0]``, else the first sample after ``t0``) are
+    kept for :func:`attitude_anchor`. Output ``k`` reads nothing after sample ``k``.
+
+    ``st`` (updated in place): 0 samples seen (0/1), 1-3 the previous sample's rotation vector,
+    4-6 its gyro integral, 7 its time, 8 its unbiased heading ``g``, 9 the integrated bias, 10
+    the bias, 11-15 the drift's least-squares sums, 16 the previous drift, 17 drift started,
+    18-21 the anchor's cosine and sine sums, count and latest ``yaw - h``, 22-23 ``yaw - h`` at
+    the first sample after ``t0`` and whether there is one.
 
     Parameters
     ----------
-    t : (N,) float
-        IMU times, s, non-decreasing (N >= 2).
-    gyr : (N, 3) float
-        Angular rate in the body frame, rad/s.
     t_o : (M,) float
-        Orientation times, s, non-decreasing.
+        Orientation times, s, non-decreasing, after the state's.
     quat : (M, 3) float
         Rotation-vector ``x, y, z`` of the device-to-world (east, north, up) rotation.
     yaw : (M,) float
         The phone's yaw (rad, counter-clockwise, unwrapped).
+    ci : (M, 3) float
+        The gyro's integral at ``t_o``.
     t0, lam_radps, min_span_s, pre_s : float
 
     Returns
     -------
     h : (M,) float
-        Heading, rad, counter-clockwise (on the yaw's branch at the anchor).
+        Heading before the anchor, rad, counter-clockwise.
     """
-    n = t.size
     m = t_o.size
-    cum = np.zeros((n, 3))
-    for i in range(1, n):
-        dt = t[i] - t[i - 1]
-        for c in range(3):
-            cum[i, c] = cum[i - 1, c] + 0.5 * (gyr[i, c] + gyr[i - 1, c]) * dt
-    ci = np.empty((m, 3))
-    for c in range(3):
-        ci[:, c] = np.interp(t_o, t, cum[:, c])
-    g = np.empty(m)  # the gyro's heading, unanchored
-    h = np.empty(m)  # ... less the integrated bias
-    g[0] = 0.0
-    b = 0.0
-    corr = 0.0
-    s0 = s1 = s2 = sy = sty = 0.0
-    e_prev = 0.0
-    started = False
-    ts = t0 - pre_s
+    h = np.empty(m)
     for k in range(m):
-        if k > 0:
-            x, y, z = quat[k - 1, 0], quat[k - 1, 1], quat[k - 1, 2]
+        if st[0] == 0.0:
+            g = 0.0
+        else:
+            if k == 0:
+                x, y, z = st[1], st[2], st[3]
+                p0, p1, p2 = ci[0, 0] - st[4], ci[0, 1] - st[5], ci[0, 2] - st[6]
+                dt_o = t_o[0] - st[7]
+            else:
+                x, y, z = quat[k - 1, 0], quat[k - 1, 1], quat[k - 1, 2]
+                p0 = ci[k, 0] - ci[k - 1, 0]
+                p1 = ci[k, 1] - ci[k - 1, 1]
+                p2 = ci[k, 2] - ci[k - 1, 2]
+                dt_o = t_o[k] - t_o[k - 1]
             w = math.sqrt(max(1.0 - x * x - y * y - z * z, 0.0))
             r00 = 1.0 - 2.0 * (y * y + z * z)
             r01 = 2.0 * (x * y - z * w)
@@ -320,9 +381,6 @@ def attitude_heading_kernel(t, gyr, t_o, quat, yaw, t0, lam_radps, min_span_s, p
             r10 = 2.0 * (x * y + z * w)
             r11 = 1.0 - 2.0 * (x * x + z * z)
             r12 = 2.0 * (y * z - x * w)
-            p0 = ci[k, 0] - ci[k - 1, 0]
-            p1 = ci[k, 1] - ci[k - 1, 1]
-            p2 = ci[k, 2] - ci[k - 1, 2]
             th = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
             if th > 1e-12:  # exp([p]x) e_y, Rodrigues
                 u0, u1, u2 = p0 / th, p1 / th, p2 / th
@@ -335,44 +393,27 @@ def attitude_heading_kernel(t, gyr, t_o, quat, yaw, t0, lam_radps, min_span_s, p
             az0 = math.atan2(r01, r11)
             az1 = math.atan2(r00 * e0 + r01 * e1 + r02 * e2, r10 * e0 + r11 * e1 + r12 * e2)
             d = az1 - az0
-            g[k] = g[k - 1] - math.atan2(math.sin(d), math.cos(d))
-            corr += b * (t_o[k] - t_o[k - 1])
-        if t_o[k] >= ts:  # the drift of yaw - g since ts, unwrapped sample to sample
-            e = yaw[k] - g[k]
-            if started:
-                de = e - e_prev
-                e = e_prev + math.atan2(math.sin(de), math.cos(de))
-            started = True
-            e_prev = e
-            u = t_o[k] - ts
-            s0 += 1.0
-            s1 += u
-            s2 += u * u
-            sy += e
-            sty += u * e
-            den = s0 * s2 - s1 * s1
-            if u >= min_span_s and den > 0.0:
-                sl = (s0 * sty - s1 * sy) / den
-                b = sl if abs(sl) > lam_radps else 0.0
-        h[k] = g[k] + corr
-    # the anchor: the circular mean of yaw - h over (t0 - pre_s, t0], else the first after t0
-    cs_ = 0.0
-    sn_ = 0.0
-    kref = -1
-    for k in range(m):
-        if t0 - pre_s < t_o[k] <= t0:
-            cs_ += math.cos(yaw[k] - h[k])
-            sn_ += math.sin(yaw[k] - h[k])
-            kref = k
-    if kref < 0:
-        kref = m - 1
-        for k in range(m):
-            if t_o[k] > t0:
-                kref = k
-                break
-        cs_ = math.cos(yaw[kref] - h[kref])
-        sn_ = math.sin(yaw[kref] - h[kref])
-    a = math.atan2(sn_, cs_)
-    # on the yaw's branch at the anchor sample
-    a += 2.0 * math.pi * round((yaw[kref] - h[kref] - a) / (2.0 * math.pi))
-    return h + a
+            g = st[8] - math.atan2(math.sin(d), math.cos(d))
+            st[9] += st[10] * dt_o
+        h[k] = g + st[9]
+        _drift_and_anchor(st, t_o[k], yaw[k], g, h[k], t0, lam_radps, min_span_s, pre_s)
+        st[0] = 1.0
+        st[1], st[2], st[3] = quat[k, 0], quat[k, 1], quat[k, 2]
+        st[4], st[5], st[6] = ci[k, 0], ci[k, 1], ci[k, 2]
+        st[7] = t_o[k]
+        st[8] = g
+    return h
+
+
+@njit(cache=True)
+def attitude_anchor(st, d_last):  # noqa: ANN001, ANN201
+    """The anchor of :func:`attitude_chunk_kernel`'s heading from its state: the circular mean
+    of ``yaw - h`` over ``(t0 - pre_s, t0]``, else ``yaw - h`` at the first sample after ``t0``,
+    else ``d_last`` (the last sample's), on the yaw's branch at that sample."""
+    if st[20] > 0.0:
+        a = math.atan2(st[19], st[18])
+        d = st[21]
+    else:
+        d = st[22] if st[23] > 0.0 else d_last
+        a = math.atan2(math.sin(d), math.cos(d))
+    return a + 2.0 * math.pi * round((d - a) / (2.0 * math.pi))

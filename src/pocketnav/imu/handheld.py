@@ -197,41 +197,177 @@ def gyro_heading(imu: ImuLog | None, orientation: Orientation, t_s: FloatArray, 
 
     Each interval between two orientation samples turns the phone's own attitude by the gyro's
     rotation; the heading moves as the phone's y axis azimuth does
-    (:func:`pocketnav.imu._kernels.attitude_heading_kernel`), so the yaw's magnetic error (11.6
+    (:func:`pocketnav.imu._kernels.attitude_chunk_kernel`), so the yaw's magnetic error (11.6
     deg RMS from segment to segment on the IPIN 2023 logfiles) does not enter, and neither does
     the wrong turn of the rate about gravity (:func:`vertical_rate` turns by 0.04-0.83 of a
     hand-held phone's yaw turn on the 38 logfiles, this heading by 0.79-1.17: a tilted phone's
-    azimuth is not the integral of its rate about the vertical). A drift of ``yaw - heading`` faster than ``bias_dps`` deg/s over the samples
-    since :data:`GYRO_ANCHOR_S` before ``t0_s`` (once they span :data:`GYRO_BIAS_SPAN_S`) is
-    taken for the gyro's bias and integrated out (a few walks of the set have 3-4 deg/s).
-    Where, after ``t0_s``, the heading first strays farther than ``fallback_rad`` (default
-    :data:`GYRO_FALLBACK_RAD`; ``inf``: never) from the yaw at a mean drift since the anchor
-    faster than :data:`GYRO_FALLBACK_RATE`, the rest of the heading is the yaw: a bias the
-    estimate finds too late would otherwise carry the walk off (docs/real_venue.md). Linear
-    between the orientation samples, like :func:`yaw_at`."""
+    azimuth is not the integral of its rate about the vertical). A drift of ``yaw - heading``
+    faster than ``bias_dps`` deg/s over the samples since :data:`GYRO_ANCHOR_S` before ``t0_s``
+    (once they span :data:`GYRO_BIAS_SPAN_S`) is taken for the gyro's bias and integrated out (a
+    few walks of the set have 3-4 deg/s). Where, after ``t0_s``, the heading first strays
+    farther than ``fallback_rad`` (default :data:`GYRO_FALLBACK_RAD`; ``inf``: never) from the
+    yaw at a mean drift since the anchor faster than :data:`GYRO_FALLBACK_RATE`, the rest of the
+    heading is the yaw: a bias the estimate finds too late would otherwise carry the walk off
+    (docs/real_venue.md). Linear between the orientation samples, like :func:`yaw_at`. The
+    whole recording fed at once to :class:`GyroHeadingStream`, which the live tracker feeds
+    batch by batch."""
     if imu is None or imu.gyr_b_radps is None or len(imu) < 2 or orientation.quat_xyz is None \
             or len(orientation) < 2:
         return None
-    from pocketnav.imu._kernels import attitude_heading_kernel
+    s = GyroHeadingStream(bias_dps, fallback_rad, t0_s)
+    t1, h1 = s.feed(imu.t_s, imu.gyr_b_radps, orientation.t_s, orientation.quat_xyz,
+                    orientation.yaw_rad)
+    t2, h2 = s.finish()
+    t, h = np.concatenate([t1, t2]), np.concatenate([h1, h2])
+    return np.asarray(np.interp(np.asarray(t_s, dtype=float), t, h))
 
-    h = attitude_heading_kernel(
-        np.ascontiguousarray(imu.t_s, dtype=float),
-        np.ascontiguousarray(imu.gyr_b_radps, dtype=float),
-        np.ascontiguousarray(orientation.t_s, dtype=float),
-        np.ascontiguousarray(orientation.quat_xyz, dtype=float),
-        np.ascontiguousarray(np.unwrap(orientation.yaw_rad), dtype=float),
-        float(t0_s), float(np.radians(bias_dps)), GYRO_BIAS_SPAN_S, GYRO_ANCHOR_S)
-    # the first sample after t0 where the heading strays farther than the gate from the yaw
-    # (a gyro bias the estimate has not caught, or the phone handled): the yaw from there on
-    yaw = np.unwrap(orientation.yaw_rad)
-    e = np.angle(np.exp(1j * (yaw - h)))
-    since = orientation.t_s - (t0_s - 0.5 * GYRO_ANCHOR_S)  # from the anchor window's middle
-    off = np.flatnonzero((orientation.t_s > t0_s) & (np.abs(e) > fallback_rad)
-                         & (np.abs(e) > GYRO_FALLBACK_RATE * since))
-    if off.size:
-        k = int(off[0])
-        h = np.concatenate([h[:k], yaw[k:] + (h[k] + e[k] - yaw[k])])  # on the heading's branch
-    return np.asarray(np.interp(np.asarray(t_s, dtype=float), orientation.t_s, h))
+
+def _unwrap_steps(p: FloatArray) -> FloatArray:
+    """``numpy.unwrap``'s correction of each step of ``p`` (its ``ph_correct``)."""
+    dd = np.diff(p)
+    ddmod = np.mod(dd + np.pi, 2.0 * np.pi) - np.pi
+    np.copyto(ddmod, np.pi, where=(ddmod == -np.pi) & (dd > 0))
+    ph = ddmod - dd
+    np.copyto(ph, 0.0, where=np.abs(dd) < np.pi)
+    return ph
+
+
+class GyroHeadingStream:
+    """:func:`gyro_heading` fed in time order, batch by batch (the live tracker): the same
+    numbers at every orientation sample as one run over the whole recording.
+
+    :meth:`feed` takes the IMU and orientation samples after the ones fed before (older ones are
+    skipped); an orientation sample is processed once the track's start ``t0_s`` is known
+    (:meth:`set_start`: the live tracker learns it from the first landmark) and an IMU sample at
+    or after it has come (the gyro's integral is interpolated there), and given out once the
+    heading's anchor is known (a sample after ``t0_s`` processed) with the hand-over to the yaw
+    applied. The state carried
+    from batch to batch is the kernel's (:data:`pocketnav.imu._kernels.GYRO_STATE` floats), the
+    last IMU sample, the orientation samples waiting for the IMU or for the anchor, and the
+    yaw's unwrapping."""
+
+    def __init__(self, bias_dps: float, fallback_rad: float = GYRO_FALLBACK_RAD,
+                 t0_s: float | None = None):
+        from pocketnav.imu._kernels import GYRO_STATE
+
+        self.t0_s = None if t0_s is None else float(t0_s)
+        self.fallback_rad = float(fallback_rad)
+        self.lam_radps = float(np.radians(bias_dps))
+        self.state = np.zeros(GYRO_STATE)
+        self._imu_t = np.zeros(0)  # the IMU samples from the one at or before the newest
+        self._imu_cum = np.zeros((0, 3))  # processed orientation sample (the interpolation's)
+        self._gyr_last = np.zeros(3)
+        self._wait = (np.zeros(0), np.zeros((0, 3)), np.zeros(0))  # orientation: t, quat, yaw
+        self._yaw_raw: float | None = None  # the last yaw fed and the unwrapping's running sum
+        self._yaw_sum = 0.0
+        self._held = (np.zeros(0), np.zeros(0), np.zeros(0))  # processed: t, h, yaw (no anchor)
+        self.anchor: float | None = None
+        self._handover: float | None = None  # yaw + this after the hand-over
+
+    def _unwrap(self, yaw: FloatArray) -> FloatArray:
+        """The yaw unwrapped as ``numpy.unwrap`` unwraps the whole series."""
+        if not len(yaw):
+            return yaw
+        if self._yaw_raw is None:
+            ph = _unwrap_steps(yaw)
+            run = np.cumsum(ph)
+            up = yaw.copy()
+            up[1:] = yaw[1:] + run
+        else:
+            ph = _unwrap_steps(np.concatenate([[self._yaw_raw], yaw]))
+            run = np.cumsum(np.concatenate([[self._yaw_sum], ph]))[1:]
+            up = yaw + run
+        if len(run):
+            self._yaw_sum = float(run[-1])
+        self._yaw_raw = float(yaw[-1])
+        return np.asarray(up)
+
+    def feed(self, imu_t_s: FloatArray, gyr_b_radps: FloatArray, ori_t_s: FloatArray,
+             quat_xyz: FloatArray, yaw_rad: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Feed the next samples; returns the times and headings (rad) given out by this call."""
+        from pocketnav.imu._kernels import gyro_cum_kernel
+
+        t = np.ascontiguousarray(imu_t_s, dtype=float)
+        g = np.ascontiguousarray(gyr_b_radps, dtype=float).reshape(-1, 3)
+        if len(self._imu_t):
+            new = t > self._imu_t[-1]
+            t, g = t[new], g[new]
+        if len(t):
+            has = len(self._imu_t) > 0
+            cum0 = self._imu_cum[-1] if has else np.zeros(3)
+            cum = gyro_cum_kernel(t, g, cum0, float(self._imu_t[-1]) if has else 0.0,
+                                  self._gyr_last, has)
+            self._imu_t = np.concatenate([self._imu_t, t])
+            self._imu_cum = np.concatenate([self._imu_cum, cum])
+            self._gyr_last = g[-1].copy()
+        to = np.ascontiguousarray(ori_t_s, dtype=float)
+        q = np.ascontiguousarray(quat_xyz, dtype=float).reshape(-1, 3)
+        y = np.asarray(yaw_rad, dtype=float)
+        last = self._wait[0][-1] if len(self._wait[0]) else self.state[7] if self.state[0] else None
+        if last is not None:
+            new = to > last
+            to, q, y = to[new], q[new], y[new]
+        wt, wq, wy = self._wait
+        self._wait = (np.concatenate([wt, to]), np.concatenate([wq, q]),
+                      np.concatenate([wy, self._unwrap(y)]))
+        return self._process(final=False)
+
+    def set_start(self, t0_s: float) -> None:
+        """The track's start (once; the samples fed so far wait for it)."""
+        if self.t0_s is not None:
+            raise ValueError("GyroHeadingStream: the start is already set")
+        self.t0_s = float(t0_s)
+
+    def finish(self) -> tuple[FloatArray, FloatArray]:
+        """Every sample not given out yet (the ones after the last IMU sample as well, the
+        anchor made from what there is): the recording is complete."""
+        return self._process(final=True)
+
+    def _process(self, final: bool) -> tuple[FloatArray, FloatArray]:
+        from pocketnav.imu._kernels import (
+            attitude_anchor,
+            attitude_chunk_kernel,
+            interp_cols_kernel,
+        )
+
+        t0 = self.t0_s
+        if t0 is None:
+            return np.zeros(0), np.zeros(0)
+        wt, wq, wy = self._wait
+        n = len(wt) if final else int(np.searchsorted(wt, self._imu_t[-1], side="right")) \
+            if len(self._imu_t) else 0
+        if n and len(self._imu_t):
+            ci = interp_cols_kernel(np.ascontiguousarray(wt[:n]), self._imu_t, self._imu_cum)
+            h = attitude_chunk_kernel(wt[:n], np.ascontiguousarray(wq[:n]),
+                                      np.ascontiguousarray(wy[:n]), ci, t0,
+                                      self.lam_radps, GYRO_BIAS_SPAN_S, GYRO_ANCHOR_S,
+                                      self.state)
+            ht, hh, hy = self._held
+            self._held = (np.concatenate([ht, wt[:n]]), np.concatenate([hh, h]),
+                          np.concatenate([hy, wy[:n]]))
+            self._wait = (wt[n:], wq[n:], wy[n:])
+            k = max(int(np.searchsorted(self._imu_t, wt[n - 1], side="right")) - 1, 0)
+            self._imu_t, self._imu_cum = self._imu_t[k:], self._imu_cum[k:]
+        ht, hh, hy = self._held
+        if self.anchor is None and len(ht) and (self.state[23] > 0.0 or final):
+            self.anchor = float(attitude_anchor(self.state, float(hy[-1] - hh[-1])))
+        if self.anchor is None or not len(ht):
+            return np.zeros(0), np.zeros(0)
+        self._held = (np.zeros(0), np.zeros(0), np.zeros(0))
+        h = hh + self.anchor
+        if self._handover is not None:
+            return ht, hy + self._handover
+        # the first sample after t0 where the heading strays farther than the gate from the yaw
+        # (a gyro bias the estimate has not caught, or the phone handled): the yaw from there on
+        e = np.angle(np.exp(1j * (hy - h)))
+        since = ht - (t0 - 0.5 * GYRO_ANCHOR_S)  # from the anchor window's middle
+        off = np.flatnonzero((ht > t0) & (np.abs(e) > self.fallback_rad)
+                             & (np.abs(e) > GYRO_FALLBACK_RATE * since))
+        if off.size:
+            k = int(off[0])
+            self._handover = float(h[k] + e[k] - hy[k])  # on the heading's branch
+            h = np.concatenate([h[:k], hy[k:] + self._handover])
+        return ht, h
 
 
 CARRY_MOVING_STD_MPS2 = 0.5

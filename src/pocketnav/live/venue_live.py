@@ -54,7 +54,7 @@ from numpy.typing import NDArray
 
 from pocketnav.errors import InputError
 from pocketnav.fusion.venue_ekf import FIX, STEP, run_venue_ekf
-from pocketnav.imu.handheld import HANDHELD, grid_steps, yaw_at
+from pocketnav.imu.handheld import HANDHELD, GyroHeadingStream, grid_steps, yaw_at
 from pocketnav.live.window import WindowReader
 from pocketnav.readers._getsensordata_stream import StreamRows
 from pocketnav.rss.fingerprint import epoch_rss
@@ -82,10 +82,12 @@ def incremental_ok(venue: Venue, method: str) -> bool:
     """Whether the venue method runs incrementally: ``pdr``, ``pdr-hde``, and ``fused`` with an
     unbounded kNN search (a bounded one centres each epoch's search on a second, dead-reckoning
     filter; ``knn``, ``wls`` and that case re-run the batch pipeline after each batch), in a venue
-    whose step heading is the yaw: a blended heading (:attr:`Venue.heading_tau_s`, a filter
-    state the window does not carry) re-runs the batch pipeline too. The stair-step length factor
-    is applied in the window, which keeps the stair test's reach of pressure before each step."""
-    if venue.heading_tau_s > 0 or venue.heading_gyro_dps > 0:
+    whose step heading is the yaw or the gyro heading (carried from batch to batch,
+    :class:`pocketnav.imu.handheld.GyroHeadingStream`): a blended heading
+    (:attr:`Venue.heading_tau_s`, a filter state the window does not carry) re-runs the batch
+    pipeline. The stair-step length factor is applied in the window, which keeps the stair
+    test's reach of pressure before each step."""
+    if venue.heading_tau_s > 0:
         return False
     return method in INCREMENTAL and (method != "fused"
                                       or not math.isfinite(venue.params.knn_radius_m))
@@ -131,7 +133,8 @@ class VenueIncremental:
         self.margin_s = max([MARGIN_S, *stairs]
                             + [w + 2.0 for w in (self.windows or {}).values()])
         self.win: dict[str, int] = {}  # tag -> the index of the window's first row
-        self.reader = WindowReader()  # the window's session from carried per-row values
+        self.reader = WindowReader(venue.heading_gyro_dps > 0)  # the window's session from
+        # carried per-row values
         self._off_keys: list[float] = []  # AppTs - SensorTs of the ACCE lines: the distinct
         self._off_counts: list[int] = []  # values, sorted, and a count each (both clocks tick in
         # ms: few distinct values, ~650 over 5 minutes, a few dozen new a batch)
@@ -155,6 +158,13 @@ class VenueIncremental:
         self.last_peak_t = math.inf  # the newest final step (the next step's Weinberg factor
         # reaches back to it: the window keeps MARGIN_S before it too)
         self.n_updates = 0
+        # the gyro step heading (a gyro venue), on the sensor clock: the stream, the times of
+        # the last IMU and orientation samples fed, and the headings it gave out (kept back to
+        # the window's start)
+        self.gyro = GyroHeadingStream(venue.heading_gyro_dps) if venue.heading_gyro_dps > 0 \
+            else None
+        self._gyro_fed = (-math.inf, -math.inf)
+        self._gyro_out = (np.zeros(0), np.zeros(0))
 
     # ------------------------------------------------------------------------------ rows
     def _advance_rows(self, rows: dict[str, StreamRows], n_rows: dict[str, int],
@@ -229,6 +239,7 @@ class VenueIncremental:
             radio = [float(w.t_s[0]) for w in s.wifi.values() if len(w)]
             self._radio0 = min(radio) if radio else None
         walk = Walk(s.name, s, np.zeros(0), np.zeros(0), None, {}, None)  # pressure, device
+        self._feed_gyro(s)
         steps = self._steps(walk, s)
         done = steps[0][steps[0] <= t_fin]
         if self.start is None:
@@ -298,7 +309,38 @@ class VenueIncremental:
         length = k * w
         if self.venue.stair_factor != 1.0:  # as Walk.steps_with
             length = np.where(walk.stairs_at(t_st), self.venue.stair_factor * length, length)
-        return t_st, length, yaw_at(ori, t_st) + off
+        gt, gh = self._gyro_out
+        if self.gyro is None or not len(gt):  # the yaw (a gyro venue's before its anchor, or
+            return t_st, length, yaw_at(ori, t_st) + off  # a recording without a gyroscope)
+        # the gyro heading's interpolation (gyro_heading's); a step after its newest sample
+        # takes that sample's (provisional: the tail)
+        return t_st, length, np.interp(t_st - self.offset_s, gt, gh) + off
+
+    def _feed_gyro(self, s: Session) -> None:
+        """Feed the window's new IMU and orientation samples to the gyro heading (a gyro venue
+        whose recording has a gyroscope and the rotation vector), on the sensor clock (the
+        window's times less the running offset, which may still move); its start is the first
+        landmark's time on that clock."""
+        imu, ori, off = s.imu, s.orientation, self.offset_s
+        if self.gyro is None or off is None or imu is None or imu.gyr_b_radps is None \
+                or ori is None or ori.quat_xyz is None:
+            return
+        lm = s.landmarks
+        if self.gyro.t0_s is None and (self.start is not None or (lm is not None and len(lm))):
+            t0 = self.start[0] if self.start is not None else float(lm.t_s[0])  # type: ignore[union-attr]
+            self.gyro.set_start(t0 - off)
+        ti, to = imu.t_s - off, ori.t_s - off
+        # a sample fed before comes back from the window with its time re-made (1e-13 s apart)
+        mi, mo = ti > self._gyro_fed[0] + 1e-6, to > self._gyro_fed[1] + 1e-6
+        if not (mi.any() or mo.any()):
+            return
+        self._gyro_fed = (float(ti[mi][-1]) if mi.any() else self._gyro_fed[0],
+                          float(to[mo][-1]) if mo.any() else self._gyro_fed[1])
+        t, h = self.gyro.feed(ti[mi], imu.gyr_b_radps[mi], to[mo], ori.quat_xyz[mo],
+                              ori.yaw_rad[mo])
+        gt, gh = self._gyro_out
+        keep = gt >= min(float(ti[0]), float(to[0])) - 1.0  # back to the window's start
+        self._gyro_out = (np.concatenate([gt[keep], t]), np.concatenate([gh[keep], h]))
 
     def _floors(self, walk: Walk, t: FloatArray) -> NDArray[np.int64]:
         """The barometric floor at times ``t`` (as ``baro_floors``, from the pressure at the

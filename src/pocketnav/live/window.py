@@ -101,7 +101,8 @@ def window_rows(rows: dict[str, StreamRows], bounds: dict[str, tuple[int, int]],
 class WindowReader:
     """The venue window's session from carried per-row values (module docstring)."""
 
-    def __init__(self) -> None:
+    def __init__(self, gyro: bool = False) -> None:
+        self.gyro = gyro  # the gyro's values in the window's IMU (a gyro step heading's)
         self.per_row: dict[str, _PerRow] = {}
         self.n_lean = 0  # windows built here
         self.n_reader = 0  # windows read by the reader
@@ -154,7 +155,7 @@ class WindowReader:
         meta = new_meta(name=path.stem)
         imu = None
         acc_rows = rows.get("ACCE")
-        if "ACCE" in bounds and acc_rows is not None:  # _read_imu, without the gyro's values
+        if "ACCE" in bounds and acc_rows is not None:  # _read_imu (the gyro's values if asked)
             a = acc_rows.numbers()
             if a is None:
                 return None
@@ -167,26 +168,31 @@ class WindowReader:
             offset_s = float(np.median(a[:, 0] - ts))
             clock["offset_s"] = offset_s
             acc = a[:, 2:5]
+            gyr = None
             g_rows = rows.get("GYRO")
             if "GYRO" in bounds and g_rows is not None:
                 g = g_rows.numbers()
                 if g is None:
                     return None
                 j0, m = bounds["GYRO"]
-                gts = g[j0:m, 1]
+                gv = g[j0:m]
+                gts = gv[:, 1]
                 gdup = np.concatenate([[False], np.diff(gts) == 0])
                 if gdup.any():
-                    gts = gts[~gdup]
+                    gv, gts = gv[~gdup], gts[~gdup]
                 if len(gts) >= 2:
                     inside = (ts >= gts[0]) & (ts <= gts[-1])
                     if not inside.all():
                         acc, ts = acc[inside], ts[inside]
+                    if self.gyro:
+                        gyr = np.column_stack([np.interp(ts, gts, gv[:, 2 + k])
+                                               for k in range(3)])
             if len(ts) < 2:
                 return None
             norm = float(np.median(np.linalg.norm(acc, axis=1)))
             if not ACC_NORM_MPS2[0] <= norm <= ACC_NORM_MPS2[1]:
                 return None
-            imu = ImuLog(ts + offset_s, acc, None, "phone")
+            imu = ImuLog(ts + offset_s, acc, gyr, "phone")
         wifi = ble = None
         if "WIFI" in bounds:
             wifi = self._wifi(rows["WIFI"], *bounds["WIFI"])
