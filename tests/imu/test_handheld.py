@@ -1,5 +1,5 @@
-"""Hand-held placement: step-length constant, heading offset, corridor directions, and the
-hand-held / pocket detector on synthetic IMU logs and on the shared real datasets."""
+"""Hand-held placement: step-length constant, heading offset, corridor directions, walking bouts,
+and the hand-held / pocket detector on synthetic IMU logs and on the shared real datasets."""
 
 from __future__ import annotations
 
@@ -15,6 +15,7 @@ from pocketnav.imu.handheld import (
     fit_weinberg_k,
     segment_heading_offsets,
     segment_steps,
+    walking_bouts,
 )
 from pocketnav.records import ImuLog, Landmarks, Orientation
 
@@ -96,3 +97,43 @@ def test_carry_detector_on_the_real_datasets():
         for info in infos[:2]:
             assert detect_carry(sp_sw_har.load(info).imu)["placement"] == "pocket", \
                 info.execution_id
+
+
+def test_walking_bouts_drop_lone_steps_and_know_a_bout_at_its_third_step():
+    """Hand-computed: a lone step, a pair, a bout of five at 0.6 s, a step 1.0 s after (a gap
+    of exactly the limit joins), and a bout of three; the first two steps of a bout are known
+    at its third, the rest at their own time, a dropped step keeps its own."""
+    t = np.array([1.0, 5.0, 5.6, 10.0, 10.6, 11.2, 11.8, 12.4, 13.4, 20.0, 20.9, 21.8])
+    keep, known = walking_bouts(t, 3, 1.0)
+    np.testing.assert_array_equal(
+        keep, [False, False, False, True, True, True, True, True, True, True, True, True])
+    np.testing.assert_array_equal(
+        known, [1.0, 5.0, 5.6, 11.2, 11.2, 11.2, 11.8, 12.4, 13.4, 21.8, 21.8, 21.8])
+    assert np.all(np.diff(known[keep]) >= 0)  # still in time order
+    k1, n1 = walking_bouts(t, 1, 1.0)  # one step is a bout: every step at its own time
+    assert k1.all() and np.array_equal(n1, t)
+    k0, n0 = walking_bouts(np.zeros(0))
+    assert len(k0) == 0 and len(n0) == 0
+
+
+def test_the_steps_of_a_walker_standing_at_a_mark_are_mostly_dropped():
+    """IPIN 2023 route 27's fourth walk: its walker stands 33 s at one landmark mid-walk
+    (pressed twice, 0 m apart), where the detector finds 10 steps (5.5 m at the venue's step
+    length); 5 of them are in walking bouts (the first, 0.1 s after the press, ends the walk
+    there; four 0.5-0.9 s apart 4-6 s after it), and the walk elsewhere loses at most 1 % of
+    its steps."""
+    from conftest import data_dir
+    from pocketnav.imu.handheld import handheld_steps
+    from pocketnav.readers.getsensordata import read_getsensordata_file
+
+    s = read_getsensordata_file(data_dir("ipin2023") / "logfiles"
+                                / "IPIN2023_T3_TrainingTrial27_repetition04.txt")
+    lm = s.landmarks
+    t = handheld_steps(s.imu)["t_s"]
+    keep, _ = walking_bouts(t)
+    d = np.hypot(np.diff(lm.x_m), np.diff(lm.y_m))
+    k = int(np.flatnonzero(d < 0.5)[0])
+    pause = (t > lm.t_s[k]) & (t <= lm.t_s[k + 1])
+    walk = (t > lm.t_s[0]) & (t <= lm.t_s[-1]) & ~pause
+    assert pause.sum() == 10 and (pause & keep).sum() == 5
+    assert (walk & ~keep).sum() <= 0.01 * walk.sum()

@@ -94,6 +94,48 @@ def handheld_steps(imu: ImuLog, config: HandheldConfig = HANDHELD) -> dict[str, 
     return {"t_s": tg[pk], "weinberg": w, "grid_t_s": tg, "norm_lp_mps2": lp}
 
 
+BOUT_MIN_STEPS = 3
+"""A step is walking when it is one of at least this many in a row (:func:`walking_bouts`)."""
+BOUT_MAX_GAP_S = 1.0
+"""Steps in a row are at most this far apart: above the step interval of the slowest cadence
+the step detectors are asked to follow (1.2 steps/s, 0.83 s; issue 18)."""
+
+
+def walking_bouts(t_s: FloatArray, min_steps: int = BOUT_MIN_STEPS,
+                  max_gap_s: float = BOUT_MAX_GAP_S) -> tuple[NDArray[np.bool_], FloatArray]:
+    """Which steps are walking, and when each becomes known: a step counts when it is one of at
+    least ``min_steps`` consecutive steps no more than ``max_gap_s`` apart (a walking bout).
+
+    A walker standing at a landmark still jolts the hand now and then: on the IPIN 2023 logfiles
+    the acceleration-norm detector finds 0-11 steps (up to 5.5 m) in the 30-40 s the protocol's
+    walker stands at one mark mid-walk, isolated or two or three together; a walk's steps come in
+    bouts of many. The first ``min_steps - 1`` steps of a bout are only known to be walking
+    when its ``min_steps``-th step comes: their known time is that step's (a causal track
+    applies them then); every later step of the bout is known at its own time.
+
+    Returns
+    -------
+    keep : (S,) bool
+        The steps of bouts of at least ``min_steps``.
+    known_t_s : (S,) float
+        When each step is known to be walking (its own time, or the time of its bout's
+        ``min_steps``-th step); a dropped step's own time.
+    """
+    t = np.asarray(t_s, dtype=float)
+    if not len(t):
+        return np.zeros(0, bool), t.copy()
+    new = np.concatenate([[True], np.diff(t) > max_gap_s])
+    start = np.flatnonzero(new)
+    bout = np.cumsum(new) - 1
+    size = np.diff(np.append(start, len(t)))[bout]
+    keep = size >= min_steps
+    pos = np.arange(len(t)) - start[bout]
+    known = t.copy()
+    early = keep & (pos < min_steps - 1)
+    known[early] = t[start[bout[early]] + min_steps - 1]
+    return keep, known
+
+
 def grid_steps(imu: ImuLog, tg: FloatArray, config: HandheldConfig = HANDHELD
                ) -> tuple[NDArray[np.intp], FloatArray, FloatArray]:
     """The steps on the ``config.resample_hz`` grid ``tg``: the acceleration norm interpolated

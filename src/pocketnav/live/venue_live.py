@@ -54,7 +54,15 @@ from numpy.typing import NDArray
 
 from pocketnav.errors import InputError
 from pocketnav.fusion.venue_ekf import FIX, STEP, run_venue_ekf
-from pocketnav.imu.handheld import HANDHELD, GyroHeadingStream, grid_steps, yaw_at
+from pocketnav.imu.handheld import (
+    BOUT_MAX_GAP_S,
+    BOUT_MIN_STEPS,
+    HANDHELD,
+    GyroHeadingStream,
+    grid_steps,
+    walking_bouts,
+    yaw_at,
+)
 from pocketnav.live.window import WindowReader
 from pocketnav.readers._getsensordata_stream import StreamRows
 from pocketnav.rss.fingerprint import epoch_rss
@@ -91,6 +99,25 @@ def incremental_ok(venue: Venue, method: str) -> bool:
         return False
     return method in INCREMENTAL and (method != "fused"
                                       or not math.isfinite(venue.params.knn_radius_m))
+
+
+def _weinberg_reach(detected: FloatArray, t_fin: float) -> float | None:
+    """The detected step whose time the window keeps :data:`MARGIN_S` before (None: no step up
+    to ``t_fin`` yet): the newest detected step up to ``t_fin`` (the next step's Weinberg factor
+    reaches back to it), or, while the walking bout of the newest ones is still open (its last
+    step within ``BOUT_MAX_GAP_S`` of ``t_fin``) and shorter than ``BOUT_MIN_STEPS`` (none of
+    its steps is known yet to be walking, :func:`pocketnav.imu.handheld.walking_bouts`), the
+    step before that bout, which its first step's Weinberg factor reaches back to."""
+    done = detected[detected <= t_fin]
+    if not len(done):
+        return None
+    if t_fin - done[-1] > BOUT_MAX_GAP_S:
+        return float(done[-1])
+    gaps = np.flatnonzero(np.diff(done) > BOUT_MAX_GAP_S)
+    first = int(gaps[-1]) + 1 if len(gaps) else 0  # the newest bout's first step
+    if len(done) - first >= BOUT_MIN_STEPS:
+        return float(done[-1])
+    return float(done[first - 1] if first > 0 else done[first])
 
 
 def _restamp(obj: Any, d: float) -> Any:
@@ -240,14 +267,14 @@ class VenueIncremental:
             self._radio0 = min(radio) if radio else None
         walk = Walk(s.name, s, np.zeros(0), np.zeros(0), None, {}, None)  # pressure, device
         self._feed_gyro(s)
-        steps = self._steps(walk, s)
-        done = steps[0][steps[0] <= t_fin]
+        detected, steps = self._steps(walk, s)
+        reach = _weinberg_reach(detected, t_fin)
         if self.start is None:
             lm = s.landmarks
             if lm is None or not len(lm):
                 self.t_fin = max(self.t_fin, t_fin)  # nothing to make final before the start
-                if len(done):
-                    self.last_peak_t = float(done[-1])
+                if reach is not None:
+                    self.last_peak_t = reach
                 return "waiting: no landmark yet (a venue track starts at the first)"
             fl = s.meta.get("landmarks_floor")
             self.start = (float(lm.t_s[0]), np.array([lm.x_m[0], lm.y_m[0]]),
@@ -280,19 +307,26 @@ class VenueIncremental:
                     self.last_step_psi = float(out_f["step_psi_rad"][st][-1])
             self.x, self.P, self.psi_prev = x, P, psi_after
         self.t_fin = max(self.t_fin, t_fin)
-        if len(done):
-            self.last_peak_t = float(done[-1])
+        if reach is not None:
+            self.last_peak_t = reach
         self.tail = out_t
         self.n_updates += 1
         return "tracking"
 
-    def _steps(self, walk: Walk, s: Session) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Step times, lengths and headings of the window on the batch's 50 Hz grid."""
+    def _steps(self, walk: Walk, s: Session
+               ) -> tuple[FloatArray, tuple[FloatArray, FloatArray, FloatArray, FloatArray]]:
+        """The detected steps' times, and the walking steps' known times, lengths, headings
+        (as :meth:`pocketnav.venue.walk.Walk.steps_with`) and own times of the window on the batch's 50 Hz
+        grid. A walking bout (:func:`pocketnav.imu.handheld.walking_bouts`) reaches back by
+        ``BOUT_MIN_STEPS - 1`` gaps of at most ``BOUT_MAX_GAP_S`` (2 s), inside the window's
+        6 s before the last final time; a bout not yet long enough at the window's end has no
+        step yet (its steps come when it is, with that time)."""
+        none = (np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0))
         imu = s.imu
         ori = s.orientation
         if imu is None or len(imu) < 10 or ori is None or len(ori) < 2 \
                 or self._imu0_sensor is None or self.offset_s is None:
-            return np.zeros(0), np.zeros(0), np.zeros(0)
+            return np.zeros(0), none
         cfg = HANDHELD
         fs = cfg.resample_hz
         start = self._imu0_sensor + self.offset_s
@@ -302,19 +336,22 @@ class VenueIncremental:
         tg = start + np.arange(i_lo, max(i_hi, i_lo), dtype=float) * delta
         tg = tg[(tg >= imu.t_s[0]) & (tg < imu.t_s[-1])]
         if not len(tg):
-            return np.zeros(0), np.zeros(0), np.zeros(0)
+            return np.zeros(0), none
         pk, w, _ = grid_steps(imu, tg, cfg)
-        t_st = tg[pk]
+        t_all = tg[pk]
+        keep, known = walking_bouts(t_all)
+        t_st, w, known = t_all[keep], w[keep], known[keep]
         k, off = self.venue.pdr_for(walk.device)
         length = k * w
         if self.venue.stair_factor != 1.0:  # as Walk.steps_with
             length = np.where(walk.stairs_at(t_st), self.venue.stair_factor * length, length)
         gt, gh = self._gyro_out
         if self.gyro is None or not len(gt):  # the yaw (a gyro venue's before its anchor, or
-            return t_st, length, yaw_at(ori, t_st) + off  # a recording without a gyroscope)
-        # the gyro heading's interpolation (gyro_heading's); a step after its newest sample
-        # takes that sample's (provisional: the tail)
-        return t_st, length, np.interp(t_st - self.offset_s, gt, gh) + off
+            psi = yaw_at(ori, t_st) + off  # a recording without a gyroscope)
+        else:  # the gyro heading's interpolation (gyro_heading's); a step after its newest
+            psi = np.interp(t_st - self.offset_s, gt, gh) + off  # sample takes that sample's
+            # (provisional: the tail)
+        return t_all, (known, length, psi, t_st)
 
     def _feed_gyro(self, s: Session) -> None:
         """Feed the window's new IMU and orientation samples to the gyro heading (a gyro venue
@@ -374,14 +411,16 @@ class VenueIncremental:
         ok = np.isfinite(xy[:, 0])
         return t[ok], xy[ok], tt, floors
 
-    def _events(self, steps: tuple[FloatArray, FloatArray, FloatArray],
+    def _events(self, steps: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
                 fixes: tuple[FloatArray, FloatArray, FloatArray, NDArray[np.int64]],
                 lo: float, hi: float, psi_prev: FloatArray) -> dict[str, Any] | None:
-        """The events in ``(lo, hi]`` as the batch's ``_events`` orders them."""
+        """The events in ``(lo, hi]`` as the batch's ``_events`` orders them (steps by the time
+        they are known, taken after the start)."""
         if hi <= lo:
             return None
-        t_st, len_st, psi_st = steps
-        m = (t_st > lo) & (t_st <= hi)
+        assert self.start is not None
+        t_st, len_st, psi_st, own = steps
+        m = (t_st > lo) & (t_st <= hi) & (own > self.start[0])
         f_t, f_xy, tt, floors = fixes
         mf = (f_t > lo) & (f_t <= hi)
         hist = np.concatenate([psi_prev[-2:], psi_st[m]])

@@ -207,7 +207,8 @@ def _events(walk: Walk, venue: Venue, t0: float, fix_t: FloatArray, fix_xy: Floa
                        NDArray[np.bool_]]:
     t_st, len_st, psi_st = walk.steps_with(*venue.pdr_for(walk.device), venue.stair_factor,
                                            venue.heading_tau_s, venue.heading_gyro_dps)
-    st = t_st > t0
+    st = walk.steps_t_s > t0 if len(t_st) else t_st > t0  # taken after the start (a bout's
+    # first steps before it are not applied when the bout is known after it)
     return merge_events(t_st[st], len_st[st], psi_st[st], straight_steps(psi_st[st]), fix_t,
                         fix_xy)
 

@@ -20,6 +20,7 @@ from pocketnav.imu.handheld import (
     detect_carry,
     gyro_heading,
     handheld_steps,
+    walking_bouts,
     yaw_at,
 )
 from pocketnav.records import Landmarks, Orientation
@@ -54,7 +55,8 @@ class Walk:
         The session's name (a logfile's stem).
     session : Session
     steps_t_s, weinberg : (S,) float
-        Hand-held steps and their Weinberg factors.
+        Hand-held steps and their Weinberg factors: the steps of walking bouts
+        (:func:`pocketnav.imu.handheld.walking_bouts`; :attr:`steps_known_s` when each is known).
     step_yaw_rad : (S,) float or None
         The phone's yaw at each step (None without orientation lines).
     carry : dict
@@ -77,6 +79,9 @@ class Walk:
     _stairs: NDArray[np.bool_] | None = None
     _headings: dict[tuple[float, float], FloatArray] = field(default_factory=dict)
     _gyro: dict[float, FloatArray | None] = field(default_factory=dict)
+    steps_known_s: FloatArray | None = None
+    """When each step is known to be walking (:func:`pocketnav.imu.handheld.walking_bouts`):
+    the time a causal track applies it (None: :attr:`steps_t_s`)."""
 
     @property
     def landmarks(self) -> Landmarks | None:
@@ -100,7 +105,8 @@ class Walk:
     def steps_with(self, weinberg_k: float, heading_offset_rad: float, stair_factor: float = 1.0,
                    heading_tau_s: float = 0.0, heading_gyro_dps: float = 0.0
                    ) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Step times, lengths (``weinberg_k`` x the Weinberg factor, x ``stair_factor`` on a
+        """Step times (when each is known to be walking, :attr:`steps_known_s`: the events of a
+        causal track), lengths (``weinberg_k`` x the Weinberg factor, x ``stair_factor`` on a
         stair step, :meth:`stair_steps`) and headings (:meth:`step_heading` with
         ``heading_tau_s`` and ``heading_gyro_dps``, + ``heading_offset_rad``) of a venue's step
         model (:meth:`Venue.pdr_for`, :attr:`Venue.stair_factor`, :attr:`Venue.heading_tau_s`,
@@ -110,7 +116,8 @@ class Walk:
         length = weinberg_k * self.weinberg
         if stair_factor != 1.0:
             length = np.where(self.stair_steps(), stair_factor * length, length)
-        return self.steps_t_s, length, \
+        t = self.steps_t_s if self.steps_known_s is None else self.steps_known_s
+        return t, length, \
             self.step_heading(heading_tau_s, heading_gyro_dps) + heading_offset_rad
 
     def step_heading(self, tau_s: float, gyro_dps: float = 0.0) -> FloatArray:
@@ -241,6 +248,8 @@ def prepare(session: Session) -> Walk:
         carry: dict[str, Any] = {"placement": "unknown", "reason": "no IMU"}
     else:
         st = handheld_steps(imu)
+        keep, known = walking_bouts(st["t_s"])
+        st = {"t_s": st["t_s"][keep], "weinberg": st["weinberg"][keep], "known": known[keep]}
         carry = detect_carry(imu)
         if carry["placement"] != "hand":
             why = f" ({carry['reason']})" if "reason" in carry else ""
@@ -261,4 +270,5 @@ def prepare(session: Session) -> Walk:
     if session.landmarks is None or not len(session.landmarks):
         notes.append("no landmarks: the track cannot start at a known position nor be scored")
     return Walk(session.name, session, np.asarray(st["t_s"], dtype=float),
-                np.asarray(st["weinberg"], dtype=float), yaw, carry, lm_floor, notes)
+                np.asarray(st["weinberg"], dtype=float), yaw, carry, lm_floor, notes,
+                steps_known_s=st.get("known"))
