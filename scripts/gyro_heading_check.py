@@ -12,7 +12,11 @@ Per logfile it prints and writes
   heading inside it, the first and last second left out, as
   ``pocketnav.imu.handheld.segment_heading_offsets`` takes it);
 - the drift of ``yaw - gyro heading`` fitted over the walk (deg/s, a large one is a gyro bias),
-  and over the 40 s before the start where the phone is not being handled.
+  and over the 40 s before the start where the phone is not being handled;
+- the gyro's mean over the still seconds before the start (:func:`still_gyro`: 1 s blocks where
+  the acceleration norm's and every gyro axis's standard deviation are below 0.15 m/s^2 and
+  0.06 rad/s), its norm and its ratio to its standard error (a bias stands out of the hand's
+  slow turning).
 
     .venv/bin/python scripts/gyro_heading_check.py --out OUT [--bias-dps 1]
 
@@ -32,7 +36,7 @@ from pocketnav import __version__
 from pocketnav.csvio import file_sha256
 from pocketnav.imu.handheld import gyro_heading, segment_heading_offsets, vertical_rate
 from pocketnav.readers.getsensordata import read_getsensordata_file
-from pocketnav.records import Landmarks, Orientation
+from pocketnav.records import ImuLog, Landmarks, Orientation
 from pocketnav.validate import code_revision
 
 
@@ -41,6 +45,30 @@ def segment_offsets_deg(t: np.ndarray, h: np.ndarray, lm: Landmarks) -> np.ndarr
     the walk's mean (:func:`pocketnav.imu.handheld.segment_heading_offsets`)."""
     o = np.unwrap(np.angle(segment_heading_offsets(Orientation(t, h), lm)))
     return np.degrees(o - o.mean()) if len(o) else o
+
+
+def still_gyro(imu: ImuLog, t_end_s: float, acc_sd: float = 0.15, gyr_sd: float = 0.06
+               ) -> tuple[int, float, float]:
+    """The still 1 s blocks before ``t_end_s`` (non-overlapping, trailing), the norm of the mean
+    gyro over them (deg/s) and that norm over its standard error (the blocks' spread / sqrt n)."""
+    t, w = imu.t_s, imu.gyr_b_radps
+    assert w is not None
+    n = max(int(round(1.0 / float(np.median(np.diff(t))))), 2)
+    blocks, i = [], n - 1
+    a = np.linalg.norm(imu.acc_b_mps2, axis=1)
+    while i < len(t) and t[i] <= t_end_s:
+        sl = slice(i - n + 1, i + 1)
+        if a[sl].std() < acc_sd and w[sl].std(axis=0).max() < gyr_sd:
+            blocks.append(w[sl].mean(axis=0))
+            i += n
+        else:
+            i += 1
+    if len(blocks) < 2:
+        return len(blocks), float("nan"), float("nan")
+    b = np.array(blocks)
+    m = float(np.linalg.norm(b.mean(axis=0)))
+    se = float(np.linalg.norm(b.std(axis=0, ddof=1))) / np.sqrt(len(b))
+    return len(b), float(np.degrees(m)), m / se
 
 
 def check(path: Path, bias_dps: float) -> dict[str, object]:
@@ -77,6 +105,8 @@ def check(path: Path, bias_dps: float) -> dict[str, object]:
     gn = np.interp(o.t_s, imu.t_s, np.linalg.norm(imu.gyr_b_radps, axis=1))  # type: ignore[arg-type]
     pre = (o.t_s > t0 - 40.0) & (o.t_s <= t0) & (np.abs(r_zy) < 0.9) & (r_zz > 0.1) & (gn < 1.0)
     drift = np.unwrap(yaw - raw)
+    nb, still_dps, still_ratio = still_gyro(imu, t0)
+    res.update({"still_blocks": nb, "still_gyro_dps": still_dps, "still_ratio": still_ratio})
     res.update({"segments": len(oy), "yaw_offset_rms_deg": float(np.sqrt(np.mean(oy ** 2))),
                 "gyro_offset_rms_deg": float(np.sqrt(np.mean(og ** 2))),
                 "gyro_no_handover_offset_rms_deg": float(np.sqrt(np.mean(of ** 2))),
@@ -96,7 +126,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     per = {p.stem: check(p, a.bias_dps) for p in files}
     print("logfile | attitude-gyro slope / corr | rate-about-gravity slope / corr | "
           "segment offset RMS yaw -> gyro without / with the hand-over (deg) | drift in the walk / "
-          "before it (deg/s)")
+          "before it (deg/s) | still seconds before it: blocks, mean gyro (deg/s), / its SE")
     pooled: dict[str, list[float]] = {"yaw": [], "gyro_no_handover": [], "gyro": []}
     for name, r in per.items():
         if "note" in r:
@@ -106,7 +136,8 @@ def main(argv: Sequence[str] | None = None) -> int:
               f"{r['rate_about_gravity_slope']:.2f} / {r['rate_about_gravity_corr']:.2f} | "
               f"{r['yaw_offset_rms_deg']:.1f} -> {r['gyro_no_handover_offset_rms_deg']:.1f} / "
               f"{r['gyro_offset_rms_deg']:.1f} | "
-              f"{r['drift_dps']:+.2f} / {r['pre_start_drift_dps'] or float('nan'):+.2f}")
+              f"{r['drift_dps']:+.2f} / {r['pre_start_drift_dps'] or float('nan'):+.2f} | "
+              f"{r['still_blocks']}, {r['still_gyro_dps']:.2f}, {r['still_ratio']:.1f}")
         for k in pooled:
             n_seg = r["segments"]
             assert isinstance(n_seg, int)
