@@ -44,8 +44,10 @@ def test_the_gyro_heading_tracks_with_its_own_calibration_and_round_trips(survey
     ev = track_events(w, g, "pdr-hde")
     st = ev["kind"] == STEP
     ori = w.session.orientation
-    want = gyro_heading(w.session.imu, ori, ev["t_s"][st], w.t_start_s, 1.0) \
-        + g.pdr_for(w.device)[1]
+    own = w.steps_t_s[w.steps_t_s > w.t_start_s]  # each step's own time (an event is at the
+    # time its walking bout is known: the first two of a bout at its third)
+    assert len(own) == st.sum() and np.all(ev["t_s"][st] >= own)
+    want = gyro_heading(w.session.imu, ori, own, w.t_start_s, 1.0) + g.pdr_for(w.device)[1]
     np.testing.assert_array_equal(ev["step_psi_rad"][st], want)
     g.save(tmp_path / "gyro.json")
     back = Venue.load(tmp_path / "gyro.json")

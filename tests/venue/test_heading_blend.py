@@ -102,7 +102,9 @@ def test_tau_off_keeps_todays_track_and_old_venue_files_read_as_off(survey, tmp_
     st = ev["kind"] == STEP
     # today's headings: the phone's yaw at each step (interpolated) + the venue's offset
     k, c = v.pdr_for(w.device)
-    t_st = ev["t_s"][st]
+    t_st = w.steps_t_s[w.steps_t_s > w.t_start_s]  # each step's own time (its event is when
+    # its walking bout is known, walking_bouts)
+    assert len(t_st) == st.sum() and np.all(ev["t_s"][st] >= t_st)
     ori = w.session.orientation
     assert ori is not None
     np.testing.assert_array_equal(ev["step_psi_rad"][st], yaw_at(ori, t_st) + c)
