@@ -133,6 +133,25 @@ def test_a_venue_with_a_blended_heading_is_not_run_incrementally(ipin_venue):
     assert incremental_ok(gyro, "fused") and Tracker(gyro, "pdr")._inc is not None
 
 
+def _streamed_final(venue, log, locs, n_ref):
+    """``log`` streamed into an incremental ``pdr-hde`` tracker in 5 s batches: the tracker, its
+    last events while tracking and how many of them are final (more than 90 % of the batch
+    track's ``n_ref``)."""
+    from pocketnav.service.replay import logfile_batches
+
+    tr = Tracker(venue, "pdr-hde", ble_locations=locs, name=log.stem)
+    assert tr._inc is not None
+    ev = None
+    for _, text in logfile_batches(log, 5.0):
+        tr.feed_lines(text)
+        if tr.status == "tracking":
+            ev = tr.events()
+    assert ev is not None
+    n = int(np.sum(ev["t_s"] <= ev["final_until_s"]))
+    assert n > 0.9 * n_ref
+    return tr, ev, n
+
+
 def test_a_gyro_venue_streams_incrementally_as_the_batch_track(ipin_venue):
     """Issue 14 with issue 12's gyro step heading: route 25's fourth walk (a gyro that drifts
     3 deg/s against the yaw: the bias estimate takes it out and the hand-over to the yaw fires)
@@ -142,7 +161,6 @@ def test_a_gyro_venue_streams_incrementally_as_the_batch_track(ipin_venue):
 
     from conftest import data_dir
     from pocketnav.imu.handheld import gyro_heading
-    from pocketnav.service.replay import logfile_batches
     from pocketnav.venue.io import read_recording, site
     from pocketnav.venue.track import track_events
     from pocketnav.venue.walk import prepare
@@ -159,16 +177,8 @@ def test_a_gyro_venue_streams_incrementally_as_the_batch_track(ipin_venue):
     assert not np.array_equal(walk._gyro_series(0.5), free)  # and the hand-over fires
     ref = track_events(walk, venue, "pdr-hde")
     plain = track_events(walk, ipin_venue[0], "pdr-hde")
-    tr = Tracker(venue, "pdr-hde", ble_locations=locs, name=log.stem)
-    assert tr._inc is not None and tr._inc.gyro is not None
-    ev = None
-    for _, text in logfile_batches(log, 5.0):
-        tr.feed_lines(text)
-        if tr.status == "tracking":
-            ev = tr.events()
-    assert ev is not None
-    n = int(np.sum(ev["t_s"] <= ev["final_until_s"]))
-    assert n > 0.9 * len(ref["t_s"])
+    tr, ev, n = _streamed_final(venue, log, locs, len(ref["t_s"]))
+    assert tr._inc.gyro is not None
     np.testing.assert_array_equal(ev["kind"][:n], ref["kind"][:n])
     np.testing.assert_allclose(ev["xy_m"][:n], ref["xy_m"][:n], rtol=0, atol=1e-9)
     np.testing.assert_allclose(ev["step_psi_rad"][:n], ref["step_psi_rad"][:n], rtol=0,
@@ -185,7 +195,6 @@ def test_the_stair_step_factor_is_applied_in_the_window(ipin_venue):
     from dataclasses import replace
 
     from conftest import data_dir
-    from pocketnav.service.replay import logfile_batches
     from pocketnav.venue.io import read_recording, site
     from pocketnav.venue.track import track_events
     from pocketnav.venue.walk import prepare
@@ -197,15 +206,6 @@ def test_the_stair_step_factor_is_applied_in_the_window(ipin_venue):
     assert walk.stair_steps().sum() > 20  # a stair walk
     ref = track_events(walk, venue, "pdr-hde")
     plain = track_events(walk, ipin_venue[0], "pdr-hde")
-    tr = Tracker(venue, "pdr-hde", ble_locations=locs, name=log.stem)
-    assert tr._inc is not None
-    ev = None
-    for _, text in logfile_batches(log, 5.0):
-        tr.feed_lines(text)
-        if tr.status == "tracking":
-            ev = tr.events()
-    assert ev is not None
-    n = int(np.sum(ev["t_s"] <= ev["final_until_s"]))
-    assert n > 0.9 * len(ref["t_s"])
+    _, ev, n = _streamed_final(venue, log, locs, len(ref["t_s"]))
     np.testing.assert_allclose(ev["xy_m"][:n], ref["xy_m"][:n], rtol=0, atol=1e-9)
     assert np.abs(plain["xy_m"][:n] - ref["xy_m"][:n]).max() > 0.1
