@@ -14,7 +14,13 @@ by a front-end whose non-causal parts all have a bounded reach:
   median over +-0.5 s (:attr:`pocketnav.venue.walk.PRESSURE_SMOOTH_S`);
 * the per-epoch RSS vectors are causal (each epoch's window ends at it), on the 1 s grid from the
   session's first sample; the kNN fix of an epoch depends on its vector alone;
-* the straight-walking flag of a step looks back two steps.
+* the straight-walking flag of a step looks back two steps;
+* a step counts inside a walking bout (:func:`pocketnav.imu.handheld.walking_bouts`: three in a
+  row at most 1 s apart), as an event at the time its bout is known: its reach is two steps
+  either side; while the newest bout is too short to be known, the window keeps the step
+  before it (its first step's Weinberg factor reaches back there, :func:`_weinberg_reach`);
+* the gyro step heading of a gyro venue is carried from batch to batch
+  (:class:`pocketnav.imu.handheld.GyroHeadingStream`, fed every new IMU and orientation sample).
 
 :class:`VenueIncremental` therefore keeps, per line type, only the rows of the last
 :data:`MARGIN_S` seconds before the last final time (plus what came since): a range of the
@@ -182,8 +188,8 @@ class VenueIncremental:
         self.tail: dict[str, Any] | None = None
         self._cat: dict[str, Any] | None = None
         self.last_step_psi = math.nan
-        self.last_peak_t = math.inf  # the newest final step (the next step's Weinberg factor
-        # reaches back to it: the window keeps MARGIN_S before it too)
+        self.last_peak_t = math.inf  # the step the next final step's Weinberg factor reaches
+        # back to (_weinberg_reach): the window keeps MARGIN_S before it too
         self.n_updates = 0
         # the gyro step heading (a gyro venue), on the sensor clock: the stream, the times of
         # the last IMU and orientation samples fed, and the headings it gave out (kept back to
