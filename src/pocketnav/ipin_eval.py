@@ -69,6 +69,7 @@ def evaluate_folder(venue_path: Path, data: Path, methods: tuple[str, ...] = MET
             continue
         entry["notes"] += walk.notes
         entry["placement"] = walk.carry.get("placement")
+        entry["steps"] = walk.step_counts()
         lm = walk.landmarks
         tracks[stem] = {"walk": walk}
         for m in methods:

@@ -67,8 +67,13 @@ def test_track_a_logfile_in_the_venue_and_write_the_submission(venue, site, tmp_
     rc = main(["track", str(log), "--venue", str(venue), "--out", str(out),
                "--submission", str(sub)])
     assert rc == 0, capsys.readouterr().err
-    lines = [ln for ln in out.read_text().splitlines() if not ln.startswith("#")]
+    text = out.read_text()
+    lines = [ln for ln in text.splitlines() if not ln.startswith("#")]
     assert lines[0] == ("t_s,x_m,y_m,floor,lat_deg,lon_deg,cov_xx_m2,cov_xy_m2,cov_yy_m2")
+    # the header counts the steps outside walking bouts, which the track leaves out
+    steps = json.loads(next(ln for ln in text.splitlines()
+                            if ln.startswith("# pocketnav: steps = ")).split(" = ", 1)[1])
+    assert steps["detected"] > steps["in_walking_bouts"] > 0.9 * steps["detected"]
     t = np.array([float(ln.split(",")[0]) for ln in lines[1:]])
     assert np.allclose(np.diff(t), 0.5)  # 2 Hz
     rows = [r.split(",") for r in sub.read_text().splitlines()]
@@ -99,6 +104,7 @@ def test_ipin_eval_on_other_routes_scores_every_method_and_survives_a_broken_log
     assert set(res) >= {"trials", "pooled", "venue", "version"}
     t = res["trials"][Path(OTHER).stem]
     assert set(t["methods"]) == set(METHODS)
+    assert t["steps"]["detected"] >= t["steps"]["in_walking_bouts"] > 0
     for m in METHODS:
         s = t["methods"][m]
         assert set(s) >= {"p75_m", "cep50_m", "cep95_m", "floor_hit", "n_points"}

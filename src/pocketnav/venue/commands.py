@@ -107,7 +107,7 @@ def track_with_venue(path: Path, venue_path: Path, method: str, out: Path,
     header = {"version": __version__, "method": method, "input": str(path),
               "input_sha256": file_sha256(path), "venue": str(venue_path),
               "venue_sha256": file_sha256(venue_path), "notes": walk.notes,
-              "placement": walk.carry}
+              "placement": walk.carry, "steps": walk.step_counts()}
     atomic_write_text(out, track_text(tr, venue, header))
     if submission is not None:
         atomic_write_text(submission, submission_text(tr, venue))

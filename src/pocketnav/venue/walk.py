@@ -82,6 +82,14 @@ class Walk:
     steps_known_s: FloatArray | None = None
     """When each step is known to be walking (:func:`pocketnav.imu.handheld.walking_bouts`):
     the time a causal track applies it (None: :attr:`steps_t_s`)."""
+    n_steps_detected: int | None = None
+    """The steps the detector found, walking bouts or not (None: :attr:`steps_t_s`'s)."""
+
+    def step_counts(self) -> dict[str, int]:
+        """The detected steps and those in walking bouts (the track files' ``steps``)."""
+        n = len(self.steps_t_s)
+        return {"detected": n if self.n_steps_detected is None else self.n_steps_detected,
+                "in_walking_bouts": n}
 
     @property
     def landmarks(self) -> Landmarks | None:
@@ -244,12 +252,14 @@ def prepare(session: Session) -> Walk:
     imu = session.imu
     if imu is None or len(imu) < 10:
         notes.append("no accelerometer: no steps, the track holds the start")
-        st = {"t_s": np.zeros(0), "weinberg": np.zeros(0)}
+        st = {"t_s": np.zeros(0), "weinberg": np.zeros(0), "known": np.zeros(0)}
+        n_detected = 0
         carry: dict[str, Any] = {"placement": "unknown", "reason": "no IMU"}
     else:
         st = handheld_steps(imu)
         keep, known = walking_bouts(st["t_s"])
         st = {"t_s": st["t_s"][keep], "weinberg": st["weinberg"][keep], "known": known[keep]}
+        n_detected = len(keep)
         carry = detect_carry(imu)
         if carry["placement"] != "hand":
             why = f" ({carry['reason']})" if "reason" in carry else ""
@@ -271,4 +281,4 @@ def prepare(session: Session) -> Walk:
         notes.append("no landmarks: the track cannot start at a known position nor be scored")
     return Walk(session.name, session, np.asarray(st["t_s"], dtype=float),
                 np.asarray(st["weinberg"], dtype=float), yaw, carry, lm_floor, notes,
-                steps_known_s=st.get("known"))
+                steps_known_s=st["known"], n_steps_detected=n_detected)
