@@ -209,3 +209,33 @@ def test_the_stair_step_factor_is_applied_in_the_window(ipin_venue):
     _, ev, n = _streamed_final(venue, log, locs, len(ref["t_s"]))
     np.testing.assert_allclose(ev["xy_m"][:n], ref["xy_m"][:n], rtol=0, atol=1e-9)
     assert np.abs(plain["xy_m"][:n] - ref["xy_m"][:n]).max() > 0.1
+
+
+def test_a_gyro_venue_tracker_restored_from_its_checkpoint_goes_on_as_the_uninterrupted(
+        ipin_venue, short_log):
+    """A checkpoint holds the records, not the gyro heading's stream: the restored tracker
+    feeds its stream everything at once (one step), then batch by batch; its final events
+    equal the uninterrupted tracker's to 1e-9 m at the restore and at the end."""
+    from dataclasses import replace
+
+    from pocketnav.service.replay import logfile_batches
+
+    venue = replace(ipin_venue[0], heading_gyro_dps=0.5)
+    batches = logfile_batches(short_log, 1.0)
+    ref = Tracker(venue, "pdr-hde")
+    for _, text in batches[:75]:
+        ref.feed_lines(text)
+    back = Tracker.restore(ref.checkpoint(), venue)
+    assert back._inc is not None and back._inc.gyro is not None
+    assert back._inc.gyro.anchor is not None and len(back._inc._gyro_out[0])  # the gyro's
+    for stage in ("restored", "end"):
+        a, b = ref.events(), back.events()
+        n = int(np.sum(a["t_s"] <= a["final_until_s"]))
+        assert n > 10 and b["final_until_s"] == a["final_until_s"], stage
+        np.testing.assert_allclose(b["xy_m"][:n], a["xy_m"][:n], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(b["step_psi_rad"][:n], a["step_psi_rad"][:n], rtol=0,
+                                   atol=1e-9)
+        if stage == "restored":
+            for _, text in batches[75:]:
+                ref.feed_lines(text)
+                back.feed_lines(text)
