@@ -180,3 +180,20 @@ def test_each_phone_model_gets_its_own_step_length_constant():
     # when the leave-route-out picks one constant, every phone gets it
     one = build_venue(a + b + few, grid=replace(GRID, per_device_k=(False,)))
     assert one.per_device == {} and one.pdr_for("B") == (one.weinberg_k, one.heading_offset_rad)
+
+
+def test_a_step_and_a_fix_at_the_same_time_to_a_microsecond_are_ordered_step_first():
+    """A step on the 50 Hz grid and an epoch of the 1 s grid from the same first sample meet up
+    to rounding, and the live tracker's clock offset changes that rounding: within
+    ``TIE_S`` the step comes first whichever time is the larger, farther apart time decides."""
+    from pocketnav.fusion.venue_ekf import FIX, STEP
+    from pocketnav.venue.track import TIE_S, merge_events
+
+    t_fix = np.array([71.0113, 80.0])
+    for d in (1e-14, -1e-14, 0.0):
+        t, kind, *_ = merge_events(np.array([71.0113 + d, 79.0]), np.ones(2), np.zeros(2),
+                                   np.ones(2, bool), t_fix, np.zeros((2, 2)))
+        assert list(kind) == [STEP, FIX, STEP, FIX], d
+    t, kind, *_ = merge_events(np.array([71.0113 + 3 * TIE_S]), np.ones(1), np.zeros(1),
+                               np.ones(1, bool), t_fix[:1], np.zeros((1, 2)))
+    assert list(kind) == [FIX, STEP]

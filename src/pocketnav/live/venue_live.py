@@ -126,6 +126,18 @@ def _weinberg_reach(detected: FloatArray, t_fin: float) -> float | None:
     return float(done[first - 1] if first > 0 else done[first])
 
 
+def _offset_until(acc: StreamRows | None, n: int, t_s: float, default: float) -> float:
+    """The median of ``AppTs - SensorTs`` over the first ``n`` ACCE rows with AppTs up to
+    ``t_s`` (a repeated SensorTs dropped, as the reader drops it); ``default`` without any."""
+    a = acc.numbers(n) if acc is not None and n else None
+    if a is None:
+        return default
+    a = a[:n]
+    keep = np.concatenate([[True], np.diff(a[:, 1]) != 0])
+    a = a[keep & (a[:, 0] <= t_s)]
+    return float(np.median(a[:, 0] - a[:, 1])) if len(a) else default
+
+
 def _restamp(obj: Any, d: float) -> Any:
     """The record on another clock offset: its times shifted by ``d`` (the reader checked them;
     a shift keeps them ordered and finite, so the record is not validated again)."""
@@ -272,7 +284,7 @@ class VenueIncremental:
             radio = [float(w.t_s[0]) for w in s.wifi.values() if len(w)]
             self._radio0 = min(radio) if radio else None
         walk = Walk(s.name, s, np.zeros(0), np.zeros(0), None, {}, None)  # pressure, device
-        self._feed_gyro(s)
+        self._feed_gyro(s, rows.get("ACCE"), n_rows.get("ACCE", 0))
         detected, steps = self._steps(walk, s)
         reach = _weinberg_reach(detected, t_fin)
         if self.start is None:
@@ -359,11 +371,13 @@ class VenueIncremental:
             # (provisional: the tail)
         return t_all, (known, length, psi, t_st)
 
-    def _feed_gyro(self, s: Session) -> None:
+    def _feed_gyro(self, s: Session, acc: StreamRows | None, n_acc: int) -> None:
         """Feed the window's new IMU and orientation samples to the gyro heading (a gyro venue
         whose recording has a gyroscope and the rotation vector), on the sensor clock (the
         window's times less the running offset, which may still move); its start is the first
-        landmark's time on that clock."""
+        landmark's time on that clock, with the median of ``AppTs - SensorTs`` over the ACCE
+        lines up to it (every one of them has been released: the batch reader's
+        ``clock["offset_at_start_s"]``, :attr:`pocketnav.venue.walk.Walk.gyro_start_s`)."""
         imu, ori, off = s.imu, s.orientation, self.offset_s
         if self.gyro is None or off is None or imu is None or imu.gyr_b_radps is None \
                 or ori is None or ori.quat_xyz is None:
@@ -371,7 +385,7 @@ class VenueIncremental:
         lm = s.landmarks
         if self.gyro.t0_s is None and (self.start is not None or (lm is not None and len(lm))):
             t0 = self.start[0] if self.start is not None else float(lm.t_s[0])  # type: ignore[union-attr]
-            self.gyro.set_start(t0 - off)
+            self.gyro.set_start(t0 - _offset_until(acc, n_acc, t0, off))
         ti, to = imu.t_s - off, ori.t_s - off
         # a sample fed before comes back from the window with its time re-made (1e-13 s apart)
         mi, mo = ti > self._gyro_fed[0] + 1e-6, to > self._gyro_fed[1] + 1e-6

@@ -145,7 +145,7 @@ def _clock_drift(sensor_s: np.ndarray, app_s: np.ndarray) -> float | None:
 
 
 def _read_imu(rows: dict[str, _Rows], path: Path, repairs: dict[str, int],
-              clock: dict[str, Any]) -> ImuLog | None:
+              clock: dict[str, Any], t_start_s: float | None = None) -> ImuLog | None:
     acc_rows = rows.get("ACCE")
     if acc_rows is None:
         return None
@@ -165,6 +165,9 @@ def _read_imu(rows: dict[str, _Rows], path: Path, repairs: dict[str, int],
                   "radio_and_posi": "AppTs", "offset_s": offset_s,
                   "offset_spread_s": float(np.subtract(*np.quantile(off, [0.99, 0.01]))),
                   "drift_s_per_s": drift})
+    before = a[:, 0] <= t_start_s if t_start_s is not None else np.zeros(0, bool)
+    if before.any():  # what a live tracker knows of the offset at the first landmark
+        clock["offset_at_start_s"] = float(np.median(off[before]))
     acc = a[:, 2:5]
     gyr = None
     g_rows = rows.get("GYRO")
@@ -480,10 +483,10 @@ def session_from_rows(rows: dict[str, _Rows], counts: dict[str, int], header: di
     repairs: dict[str, int] = {}
     clock: dict[str, Any] = {}
     meta = new_meta(name=path.stem)
-    imu = _read_imu(rows, path, repairs, clock)
+    posi = _read_posi(rows, path)
+    imu = _read_imu(rows, path, repairs, clock, None if posi is None else float(posi[0, 0]))
     wifi = _read_wifi(rows, path, repairs, meta)
     ble = _read_ble(rows, path)
-    posi = _read_posi(rows, path)
     pressure = _read_pressure(rows, path, repairs, clock)
     orientation = _read_orientation(rows, path, repairs, clock)
     if frame is None and (posi is not None or ble_locations):

@@ -189,6 +189,10 @@ STRAIGHT_TOL_RAD = float(np.radians(30.0))
 steps before it all lie within ``STRAIGHT_TOL_RAD`` of its own."""
 
 
+TIE_S = 1e-6
+"""Events this close are at the same time for their order (:func:`merge_events`)."""
+
+
 def straight_steps(psi: FloatArray) -> NDArray[np.bool_]:
     """The straight-walking mask of a sequence of step headings (see :data:`STRAIGHT_TOL_RAD`)."""
     psi = np.asarray(psi, dtype=float)
@@ -219,7 +223,9 @@ def merge_events(t_st: FloatArray, len_st: FloatArray, psi_st: FloatArray,
                             NDArray[np.bool_]]:
     """Steps (times, lengths, headings, straight flags) and fixes (times, positions) as the venue
     EKF's time-ordered events: times, kinds, step lengths, step headings, fix positions, straight
-    flags (a step before a fix at the same time)."""
+    flags (a step before a fix at the same time, to :data:`TIE_S`: a step on the 50 Hz grid
+    and an epoch of the 1 s grid from the same first sample meet up to rounding, which the live
+    tracker's clock offset changes)."""
     n_s, n_f = len(t_st), len(fix_t)
     t = np.concatenate([t_st, fix_t])
     kind = np.concatenate([np.full(n_s, STEP), np.full(n_f, FIX)]).astype(np.int64)
@@ -227,7 +233,7 @@ def merge_events(t_st: FloatArray, len_st: FloatArray, psi_st: FloatArray,
     psi = np.concatenate([psi_st, np.zeros(n_f)])
     xy = np.vstack([np.zeros((n_s, 2)), np.asarray(fix_xy).reshape(-1, 2)])
     straight = np.concatenate([straight_st, np.zeros(n_f, bool)])
-    order = np.argsort(t, kind="stable")
+    order = np.lexsort((kind, np.round(t / TIE_S)))  # time to TIE_S, then steps first
     return t[order], kind[order], length[order], psi[order], xy[order], straight[order]
 
 

@@ -110,6 +110,20 @@ class Walk:
         lm = self.landmarks
         return float(lm.t_s[0]) if lm is not None and len(lm) else self.session.t_start_s
 
+    @property
+    def gyro_start_s(self) -> float:
+        """The gyro heading's start (:meth:`step_heading`): :attr:`t_start_s` on the sensor
+        clock as a live tracker puts it there when the first landmark comes, with the median of
+        ``AppTs - SensorTs`` over the ACCE lines up to it (the reader's
+        ``clock["offset_at_start_s"]``), not over the whole file (``offset_s``): the anchor's
+        window and the bias estimate's span are then the same samples live and after the fact
+        (the two medians differ by up to ~1 ms)."""
+        clock = (self.session.meta.get("source") or {}).get("clock") or {}
+        at, whole = clock.get("offset_at_start_s"), clock.get("offset_s")
+        if at is None or whole is None:
+            return self.t_start_s
+        return self.t_start_s + (float(whole) - float(at))
+
     def steps_with(self, weinberg_k: float, heading_offset_rad: float, stair_factor: float = 1.0,
                    heading_tau_s: float = 0.0, heading_gyro_dps: float = 0.0
                    ) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -164,7 +178,8 @@ class Walk:
         if key not in self._gyro:
             ori = self.session.orientation
             assert ori is not None
-            self._gyro[key] = gyro_heading(self.session.imu, ori, ori.t_s, self.t_start_s, key)
+            self._gyro[key] = gyro_heading(self.session.imu, ori, ori.t_s, self.gyro_start_s,
+                                           key)
         return self._gyro[key]
 
     def heading_orientation(self, gyro_dps: float = 0.0) -> Orientation | None:
