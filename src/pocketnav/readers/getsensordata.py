@@ -159,14 +159,12 @@ def _read_imu(rows: dict[str, _Rows], path: Path, repairs: dict[str, int],
         repairs["imu_acce_duplicate_t_dropped"] = int(dup.sum())
         a, ts, lines = a[~dup], ts[~dup], lines[~dup]
     off = a[:, 0] - ts
-    offset_s = float(np.median(off))
-    drift = _clock_drift(ts, a[:, 0])
     clock.update({"imu": "SensorTs + offset_s (sensor clock intervals on the AppTs time base)",
-                  "radio_and_posi": "AppTs", "offset_s": offset_s,
+                  "radio_and_posi": "AppTs", "offset_s": (offset_s := float(np.median(off))),
                   "offset_spread_s": float(np.subtract(*np.quantile(off, [0.99, 0.01]))),
-                  "drift_s_per_s": drift})
-    before = a[:, 0] <= t_start_s if t_start_s is not None else np.zeros(0, bool)
-    if before.any():  # what a live tracker knows of the offset at the first landmark
+                  "drift_s_per_s": _clock_drift(ts, a[:, 0])})
+    before = a[:, 0] <= (-np.inf if t_start_s is None else t_start_s)  # what a live tracker
+    if before.any():  # knows of the offset at the first landmark
         clock["offset_at_start_s"] = float(np.median(off[before]))
     acc = a[:, 2:5]
     gyr = None
@@ -478,8 +476,7 @@ def session_from_rows(rows: dict[str, _Rows], counts: dict[str, int], header: di
                       ble_locations: list[dict[str, Any]] | None = None) -> Session:
     """The :class:`~pocketnav.session.Session` of already split lines (``_split_lines``'s
     output): what :func:`read_getsensordata` does after splitting, and what the live tracker
-    (:mod:`pocketnav.live`) runs on the lines received so far. ``path`` names the source in
-    error messages."""
+    (:mod:`pocketnav.live`) runs on the lines received so far; ``path`` names the source."""
     repairs: dict[str, int] = {}
     clock: dict[str, Any] = {}
     meta = new_meta(name=path.stem)
