@@ -345,14 +345,19 @@ class GyroHeadingStream:
         to = np.ascontiguousarray(ori_t_s, dtype=float)
         q = np.ascontiguousarray(quat_xyz, dtype=float).reshape(-1, 3)
         y = np.asarray(yaw_rad, dtype=float)
-        last = self._wait[0][-1] if len(self._wait[0]) else self.state[7] if self.state[0] else None
-        if last is not None:
-            new = to > last
-            to, q, y = to[new], q[new], y[new]
+        new = to > self.fed_until[1]
+        to, q, y = to[new], q[new], y[new]
         wt, wq, wy = self._wait
         self._wait = (np.concatenate([wt, to]), np.concatenate([wq, q]),
                       np.concatenate([wy, self._unwrap(y)]))
         return self._process(final=False)
+
+    @property
+    def fed_until(self) -> tuple[float, float]:
+        """The times of the last IMU and the last orientation sample fed (-inf before any)."""
+        t_o = self._wait[0][-1] if len(self._wait[0]) else self.state[7] if self.state[0] \
+            else -np.inf
+        return (float(self._imu_t[-1]) if len(self._imu_t) else -np.inf), float(t_o)
 
     def set_start(self, t0_s: float) -> None:
         """The track's start (once; the samples fed so far wait for it)."""

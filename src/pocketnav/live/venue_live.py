@@ -70,6 +70,7 @@ from pocketnav.imu.handheld import (
     yaw_at,
 )
 from pocketnav.live.window import WindowReader
+from pocketnav.readers._getsensordata_env import offset_until
 from pocketnav.readers._getsensordata_stream import StreamRows
 from pocketnav.rss.fingerprint import epoch_rss
 from pocketnav.session import Session
@@ -124,18 +125,6 @@ def _weinberg_reach(detected: FloatArray, t_fin: float) -> float | None:
     if len(done) - first >= BOUT_MIN_STEPS:
         return float(done[-1])
     return float(done[first - 1] if first > 0 else done[first])
-
-
-def _offset_until(acc: StreamRows | None, n: int, t_s: float, default: float) -> float:
-    """The median of ``AppTs - SensorTs`` over the first ``n`` ACCE rows with AppTs up to
-    ``t_s`` (a repeated SensorTs dropped, as the reader drops it); ``default`` without any."""
-    a = acc.numbers(n) if acc is not None and n else None
-    if a is None:
-        return default
-    a = a[:n]
-    keep = np.concatenate([[True], np.diff(a[:, 1]) != 0])
-    a = a[keep & (a[:, 0] <= t_s)]
-    return float(np.median(a[:, 0] - a[:, 1])) if len(a) else default
 
 
 def _restamp(obj: Any, d: float) -> Any:
@@ -203,12 +192,10 @@ class VenueIncremental:
         self.last_peak_t = math.inf  # the step the next final step's Weinberg factor reaches
         # back to (_weinberg_reach): the window keeps MARGIN_S before it too
         self.n_updates = 0
-        # the gyro step heading (a gyro venue), on the sensor clock: the stream, the times of
-        # the last IMU and orientation samples fed, and the headings it gave out (kept back to
-        # the window's start)
+        # the gyro step heading (a gyro venue), on the sensor clock: the stream and the headings
+        # it gave out (kept back to the window's start)
         self.gyro = GyroHeadingStream(venue.heading_gyro_dps) if venue.heading_gyro_dps > 0 \
             else None
-        self._gyro_fed = (-math.inf, -math.inf)
         self._gyro_out = (np.zeros(0), np.zeros(0))
 
     # ------------------------------------------------------------------------------ rows
@@ -385,14 +372,15 @@ class VenueIncremental:
         lm = s.landmarks
         if self.gyro.t0_s is None and (self.start is not None or (lm is not None and len(lm))):
             t0 = self.start[0] if self.start is not None else float(lm.t_s[0])  # type: ignore[union-attr]
-            self.gyro.set_start(t0 - _offset_until(acc, n_acc, t0, off))
+            a = acc.numbers(n_acc) if acc is not None and n_acc else None
+            at = None if a is None else offset_until(a[:n_acc, 0], a[:n_acc, 1], t0)
+            self.gyro.set_start(t0 - (off if at is None else at))
         ti, to = imu.t_s - off, ori.t_s - off
         # a sample fed before comes back from the window with its time re-made (1e-13 s apart)
-        mi, mo = ti > self._gyro_fed[0] + 1e-6, to > self._gyro_fed[1] + 1e-6
+        last_i, last_o = self.gyro.fed_until
+        mi, mo = ti > last_i + 1e-6, to > last_o + 1e-6
         if not (mi.any() or mo.any()):
             return
-        self._gyro_fed = (float(ti[mi][-1]) if mi.any() else self._gyro_fed[0],
-                          float(to[mo][-1]) if mo.any() else self._gyro_fed[1])
         t, h = self.gyro.feed(ti[mi], imu.gyr_b_radps[mi], to[mo], ori.quat_xyz[mo],
                               ori.yaw_rad[mo])
         gt, gh = self._gyro_out

@@ -25,6 +25,15 @@ def _sensor_times(tag: str, a: np.ndarray, lines: list[int], path: Path,
     return t[keep], keep
 
 
+def offset_until(app_s: np.ndarray, sensor_s: np.ndarray, t_s: float) -> float | None:
+    """The median of ``AppTs - SensorTs`` over the ACCE lines with AppTs up to ``t_s`` (a
+    repeated SensorTs dropped, as the reader drops it); None without any: the clock offset a
+    live tracker knows at ``t_s`` (the reader's ``clock["offset_at_start_s"]`` at the first
+    POSI press, :func:`pocketnav.live.venue_live.VenueIncremental` at the track's start)."""
+    keep = np.concatenate([[True], np.diff(sensor_s) != 0]) & (app_s <= t_s)
+    return float(np.median(app_s[keep] - sensor_s[keep])) if keep.any() else None
+
+
 VALUES: dict[str, tuple[int, str, float, float, str]] = {
     "PRES": (3, "pressure", 300.0, 1100.0, "mbar (hPa)"),
     "AHRS": (5, "yaw", -360.0, 360.0, "degrees")}

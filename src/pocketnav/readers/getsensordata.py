@@ -87,7 +87,7 @@ import numpy as np
 from pocketnav.csvio import read_bytes
 from pocketnav.errors import InputError
 from pocketnav.geo import LocalFrame
-from pocketnav.readers._getsensordata_env import _read_orientation, _read_pressure
+from pocketnav.readers._getsensordata_env import _read_orientation, _read_pressure, offset_until
 from pocketnav.readers._getsensordata_lines import (
     FIELDS,
     READ_TYPES,
@@ -159,13 +159,13 @@ def _read_imu(rows: dict[str, _Rows], path: Path, repairs: dict[str, int],
         repairs["imu_acce_duplicate_t_dropped"] = int(dup.sum())
         a, ts, lines = a[~dup], ts[~dup], lines[~dup]
     off = a[:, 0] - ts
+    offset_s = float(np.median(off))
     clock.update({"imu": "SensorTs + offset_s (sensor clock intervals on the AppTs time base)",
-                  "radio_and_posi": "AppTs", "offset_s": (offset_s := float(np.median(off))),
+                  "radio_and_posi": "AppTs", "offset_s": offset_s,
                   "offset_spread_s": float(np.subtract(*np.quantile(off, [0.99, 0.01]))),
                   "drift_s_per_s": _clock_drift(ts, a[:, 0])})
-    before = a[:, 0] <= (-np.inf if t_start_s is None else t_start_s)  # what a live tracker
-    if before.any():  # knows of the offset at the first landmark
-        clock["offset_at_start_s"] = float(np.median(off[before]))
+    if t_start_s is not None and (o := offset_until(a[:, 0], ts, t_start_s)) is not None:
+        clock["offset_at_start_s"] = o  # what a live tracker knows at the first landmark
     acc = a[:, 2:5]
     gyr = None
     g_rows = rows.get("GYRO")
