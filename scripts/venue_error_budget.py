@@ -15,6 +15,7 @@ imply (an **oracle**: it reads the scored walk's landmarks, so it is a measureme
 
     OMP_NUM_THREADS=1 .venv/bin/python scripts/venue_error_budget.py --out OUT [--hde-deg 35]
         [--no-stairs] [--heading-tau 5] [--heading-gyro 1] [--heading-noise 2 2.5]
+        [--arbiter-steps N]
 
 ``--no-stairs`` sets each fold venue's stair factor to 1 (the step model without stair steps).
 ``--heading-tau S`` gives each fold venue the step heading blend of time constant ``S`` s (the yaw
@@ -25,6 +26,8 @@ deg/s (:func:`pocketnav.imu.handheld.gyro_heading`), a fixed setting as well.
 ``--heading-noise B H`` sets the filter's heading-bias random walk to ``B`` deg per step and the
 building-direction sigma to ``H`` deg (``pocketnav.venue.build.with_heading_noise``; default the
 filter's 0.5 and 5 deg), a fixed setting as well.
+``--arbiter-steps N`` gives the gyro heading's arbiter (:func:`pocketnav.venue.steps.arbitrate_heading`)
+a half-life of ``N`` straight steps (0: the hand-over alone, the venues before the arbiter).
 
 writes ``OUT/venue_error_budget.json`` (per route and pooled p75, version, commit, settings, input
 SHA-256) and ``OUT/venue_error_budget.md`` (the table of docs/real_venue.md).
@@ -36,6 +39,7 @@ import argparse
 import json
 from collections.abc import Callable, Sequence
 from dataclasses import replace
+from itertools import product
 from pathlib import Path
 from typing import Any
 
@@ -50,7 +54,8 @@ from pocketnav.validate import code_revision
 from pocketnav.venue import prepare
 from pocketnav.venue.build import score_walk, venue_from, with_heading_noise
 from pocketnav.venue.model import Venue
-from pocketnav.venue.track import track_events
+from pocketnav.venue.steps import arbiter_of, step_headings
+from pocketnav.venue.track import start_of, track_events
 from pocketnav.venue.walk import Walk
 
 ROUTE_RE = __import__("re").compile(r"TrainingTrial(\d+)_")
@@ -63,8 +68,7 @@ def _segments(walk: Walk, venue: Venue) -> tuple[np.ndarray, np.ndarray, np.ndar
     (complex) and the dead-reckoned displacement ``sum L exp(i psi)`` and path ``sum L``."""
     lm = walk.landmarks
     assert lm is not None
-    _, length, psi = walk.steps_with(*venue.pdr_for(walk.device), venue.stair_factor,
-                                     venue.heading_tau_s, venue.heading_gyro_dps)
+    length, psi = _step_model(walk, venue)
     seg = np.searchsorted(lm.t_s, walk.steps_t_s, side="left") - 1
     seg[(seg < 0) | (seg >= len(lm) - 1)] = -1
     n = len(lm) - 1
@@ -74,6 +78,17 @@ def _segments(walk: Walk, venue: Venue) -> tuple[np.ndarray, np.ndarray, np.ndar
     path = np.bincount(seg[ok], weights=length[ok], minlength=n)[:n]
     truth = np.diff(lm.x_m) + 1j * np.diff(lm.y_m)
     return seg, truth, disp, path
+
+
+def _step_model(walk: Walk, venue: Venue) -> tuple[np.ndarray, np.ndarray]:
+    """Step lengths and headings as the track takes them: the venue's step model, the headings
+    of the steps after the start arbitrated (:func:`pocketnav.venue.steps.step_headings`)."""
+    _, length, psi = walk.steps_with(*venue.pdr_for(walk.device), venue.stair_factor,
+                                     venue.heading_tau_s, venue.heading_gyro_dps)
+    after = walk.steps_t_s > start_of(walk)[0]
+    psi = psi.copy()
+    psi[after] = step_headings(walk, venue, after, psi)
+    return length, psi
 
 
 def oracle(walk: Walk, venue: Venue, variant: str) -> Walk:
@@ -98,15 +113,19 @@ def oracle(walk: Walk, venue: Venue, variant: str) -> Walk:
         if variant in ("head-seg", "both-seg"):
             turn[ok] = np.angle(f)[seg[ok]]
     key = (venue.heading_tau_s, venue.heading_gyro_dps)
-    head = {key: walk.step_heading(*key) + turn} if max(key) > 0 else {}  # corrected
+    # the heading the track takes (arbitrated), corrected; the arbiter's two candidates both
+    # that, so that it takes it as it is
+    h = _step_model(walk, venue)[1] - venue.pdr_for(walk.device)[1] + turn
+    head = {key: h} if max(key) > 0 else {}
+    only = {float(key[1]): h} if key[1] > 0 else {}
     return replace(walk, weinberg=walk.weinberg * scale, step_yaw_rad=walk.step_yaw_rad + turn,
-                   _vectors=walk._vectors, _headings=head)
+                   _vectors=walk._vectors, _headings=head, _gyro_only=only)
 
 
 def study(walks: dict[str, Walk], frame: Any, hde_deg: float,
           log: Callable[[str], None] = lambda s: None, stairs: bool = True,
           heading_tau_s: float = 0.0, heading_noise_deg: Sequence[float] = (0.5, 5.0),
-          heading_gyro_dps: float = 0.0) -> dict[str, Any]:
+          heading_gyro_dps: float = 0.0, arbiter_steps: float | None = None) -> dict[str, Any]:
     by_route: dict[str, list[str]] = {}
     for n in walks:
         m = ROUTE_RE.search(n)
@@ -120,15 +139,17 @@ def study(walks: dict[str, Walk], frame: Any, hde_deg: float,
         train = [w for n, w in walks.items() if n not in names and ROUTE_RE.search(n)]
         v = venue_from(train, {"wifi": 4.0}, 4, params, frame, heading_tau_s=heading_tau_s,
                        heading_gyro_dps=heading_gyro_dps)
+        if arbiter_steps is not None:
+            v = replace(v, heading_arbiter_steps=float(arbiter_steps))
         if not stairs:
             v = replace(v, stair_factor=1.0)
         for n in names:
-            for var in VARIANTS:
-                w = oracle(walks[n], v, var)
-                for method in ("pdr", "pdr-hde"):
-                    ev = track_events(w, v, method, maps={})
-                    errs.setdefault(r, {}).setdefault(f"{method} {var}", []).append(
-                        score_walk(w, ev))
+            for var, method in product(VARIANTS, ("pdr", "pdr-hde")):
+                # the heading each method takes (pdr's without the arbiter), corrected
+                w = oracle(walks[n], arbiter_of(v, method != "pdr"), var)
+                ev = track_events(w, v, method, maps={})
+                errs.setdefault(r, {}).setdefault(f"{method} {var}", []).append(
+                    score_walk(w, ev))
         log(f"route {r}: " + ", ".join(f"{k} {competition_score(e)['p75_m']:.2f}"
                                        for k, e in errs[r].items() if k.startswith("pdr-hde")))
     keys = [f"{m} {v}" for m in ("pdr", "pdr-hde") for v in VARIANTS]
@@ -162,16 +183,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--heading-noise", type=float, nargs=2, default=(0.5, 5.0),
                     metavar=("BIAS_DEG", "HDE_DEG"),
                     help="heading-bias random walk per step and building-direction sigma, deg")
+    ap.add_argument("--arbiter-steps", type=float, default=None, metavar="N",
+                    help="the gyro heading's arbiter half-life in straight steps (0 = the "
+                         "hand-over alone; default: the venue's, "
+                         "pocketnav.venue.steps.ARBITER_HALF_LIFE_STEPS)")
     a = ap.parse_args(argv)
     infos = [i for i in ipin2023.discover(a.data) if ROUTE_RE.search(i.trial_id)]
     walks = {i.trial_id: prepare(ipin2023.load(i)) for i in infos}
     res = study(walks, ipin2023.site_frame(a.data), a.hde_deg, log=print, stairs=not a.no_stairs,
                 heading_tau_s=a.heading_tau, heading_noise_deg=a.heading_noise,
-                heading_gyro_dps=a.heading_gyro)
+                heading_gyro_dps=a.heading_gyro, arbiter_steps=a.arbiter_steps)
     commit = code_revision()["git_commit"]
     res.update({"version": __version__, "commit": commit, "hde_deg": a.hde_deg,
                 "heading_tau_s": a.heading_tau, "heading_gyro_dps": a.heading_gyro,
-                "heading_noise_deg": list(a.heading_noise),
+                "heading_noise_deg": list(a.heading_noise), "arbiter_steps": a.arbiter_steps,
                 "stair_factor": "1 (--no-stairs)" if a.no_stairs else "fitted",
                 "data": str(a.data), "inputs": {i.trial_id: file_sha256(i.path) for i in infos}})
     a.out.mkdir(parents=True, exist_ok=True)

@@ -17,6 +17,7 @@ from pocketnav.imu.handheld import (
     GYRO_FALLBACK_RAD,
     GyroHeadingStream,
     gyro_heading,
+    gyro_heading_pair,
     segment_heading_offsets,
 )
 from pocketnav.records import ImuLog, Orientation
@@ -126,7 +127,7 @@ def _fed_in_batches(imu, ori, t0, bias_dps, step_s, start_at_s=None):
         out.append(s.feed(imu.t_s[mi], imu.gyr_b_radps[mi], ori.t_s[mo], ori.quat_xyz[mo],
                           ori.yaw_rad[mo]))
     out.append(s.finish())
-    return np.concatenate([o[0] for o in out]), np.concatenate([o[1] for o in out])
+    return tuple(np.concatenate([o[k] for o in out]) for k in range(3))
 
 
 @pytest.mark.parametrize("step_s,start_at_s", [(0.7, None), (5.0, 40.0), (1e3, None)])
@@ -137,10 +138,13 @@ def test_the_heading_fed_batch_by_batch_is_the_one_run_to_the_last_bit(step_s, s
     batch's, bit for bit."""
     t, psi, imu, ori = _phone(turns, bias_radps=0.06, mag_deg=10.0)
     for bias_dps, t0 in ((1.0, 10.0), (0.5, 30.0)):
-        ref = gyro_heading(imu, ori, ori.t_s, t0, bias_dps)
-        tt, h = _fed_in_batches(imu, ori, t0, bias_dps, step_s, start_at_s)
+        ref = gyro_heading_pair(imu, ori, ori.t_s, t0, bias_dps)
+        assert ref is not None
+        tt, h, g = _fed_in_batches(imu, ori, t0, bias_dps, step_s, start_at_s)
         np.testing.assert_array_equal(tt, ori.t_s)
-        np.testing.assert_array_equal(h, ref)
+        np.testing.assert_array_equal(h, ref[0])
+        np.testing.assert_array_equal(g, ref[1])  # and without the hand-over
+    ref = ref[0]
     assert np.ptp(np.unwrap(ori.yaw_rad - ref)[t > 60.0]) < 1e-9  # the hand-over fired
     s = GyroHeadingStream(1.0, t0_s=10.0)
     with pytest.raises(ValueError, match="already set"):
@@ -157,10 +161,26 @@ def test_a_real_logfile_fed_batch_by_batch_gives_the_one_run():
     ori, lm = s.orientation, s.landmarks
     assert ori is not None and ori.quat_xyz is not None and lm is not None
     t0 = float(lm.t_s[0])
-    ref = gyro_heading(s.imu, ori, ori.t_s, t0, 0.5)
-    tt, h = _fed_in_batches(s.imu, ori, t0, 0.5, 1.0, t0 + 2.0)
+    ref = gyro_heading_pair(s.imu, ori, ori.t_s, t0, 0.5)
+    assert ref is not None
+    tt, h, g = _fed_in_batches(s.imu, ori, t0, 0.5, 1.0, t0 + 2.0)
     np.testing.assert_array_equal(tt, ori.t_s)
-    np.testing.assert_array_equal(h, ref)
+    np.testing.assert_array_equal(h, ref[0])
+    np.testing.assert_array_equal(g, ref[1])
+
+
+def test_the_gyro_only_heading_is_the_heading_without_the_hand_over():
+    """``gyro_heading_pair``'s second heading (the heading arbiter's other candidate,
+    :func:`pocketnav.venue.steps.arbitrate_heading`) is the gyro heading with the hand-over
+    switched off, and the first is ``gyro_heading``: the same before the hand-over, apart after."""
+    t, psi, imu, ori = _phone(turns, bias_radps=0.06, mag_deg=10.0)
+    pair = gyro_heading_pair(imu, ori, t, 10.0, 1.0)
+    assert pair is not None
+    np.testing.assert_array_equal(pair[0], gyro_heading(imu, ori, t, 10.0, 1.0))
+    np.testing.assert_array_equal(pair[1], gyro_heading(imu, ori, t, 10.0, 1.0, float("inf")))
+    apart = np.abs(pair[0] - pair[1]) > 1e-9
+    first = int(np.argmax(apart))
+    assert apart.any() and not apart[:first].any() and t[first] > 10.0
 
 
 def test_no_gyro_heading_without_a_gyroscope_or_a_rotation_vector():

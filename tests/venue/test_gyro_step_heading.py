@@ -85,3 +85,46 @@ def test_the_leave_route_out_scores_the_gyro_heading_beside_the_yaw(survey):
     # the heading's source is a level, not an optional part: one heading either way
     assert n_parts(tab[1]) == n_parts(tab[0])
     assert n_parts(dict(tab[0], heading_tau_s=5.0)) == n_parts(tab[0]) + 1  # a blend adds one
+
+
+@pytest.mark.realdata
+def test_the_arbiter_referees_the_hand_over_on_a_biased_gyro(tmp_path):
+    """IPIN 2023 route 25's fourth walk (its gyro drifts ~3 deg/s against the yaw, so the
+    hand-over to the yaw fires): a gyro venue arbitrates every step after the start between the
+    gyro heading with the hand-over and without it (:func:`pocketnav.venue.steps.step_headings`),
+    the venue file keeps the setting, and a venue file without it (or 0) is the hand-over alone."""
+    from conftest import data_dir
+    from pocketnav.datasets import ipin2023
+    from pocketnav.venue.steps import ARBITER_HALF_LIFE_STEPS, arbitrate_heading
+
+    root = data_dir("ipin2023")
+    infos = {i.trial_id[-24:]: i for i in ipin2023.discover(root)}
+    survey = [prepare(ipin2023.load(infos[f"ningTrial{r}_repetition01"])) for r in ("24", "26", "27")]
+    w = prepare(ipin2023.load(infos["ningTrial25_repetition04"]))
+    v = venue_from(survey, {"wifi": 4.0}, 4, VenueEkfParams(), ipin2023.site_frame(root),
+                   heading_gyro_dps=0.5)
+    assert v.heading_arbiter_steps == ARBITER_HALF_LIFE_STEPS
+    t0 = w.t_start_s
+    after = w.steps_t_s > t0
+    off = v.pdr_for(w.device)[1]
+    a = w.step_heading(0.0, 0.5)[after] + off
+    only = w.step_heading_gyro_only(0.5)
+    assert only is not None
+    b = only[after] + off
+    apart = np.abs(a - b) > 1e-9
+    assert apart.sum() > 50 and not apart[0]  # the hand-over fired, after the start
+    want = arbitrate_heading(a, b, v.directions_rad, ARBITER_HALF_LIFE_STEPS)[0]
+    assert np.any(want != a)  # the arbiter takes the gyro's own heading back somewhere
+    ev = track_events(w, v, "pdr-hde")
+    np.testing.assert_array_equal(ev["step_psi_rad"][ev["kind"] == STEP], want)
+    v.save(tmp_path / "v.json")
+    back = Venue.load(tmp_path / "v.json")
+    assert back.heading_arbiter_steps == ARBITER_HALF_LIFE_STEPS
+    np.testing.assert_array_equal(track_events(w, back, "pdr-hde")["xy_m"], ev["xy_m"])
+    d = v.to_dict()
+    d["pdr"].pop("heading_arbiter_steps")
+    (tmp_path / "old.json").write_text(json.dumps(d, allow_nan=False))
+    old = Venue.load(tmp_path / "old.json")
+    assert old.heading_arbiter_steps == 0.0
+    ev0 = track_events(w, old, "pdr-hde")
+    np.testing.assert_array_equal(ev0["step_psi_rad"][ev0["kind"] == STEP], a)

@@ -253,15 +253,27 @@ def gyro_heading(imu: ImuLog | None, orientation: Orientation, t_s: FloatArray, 
     (docs/real_venue.md). Linear between the orientation samples, like :func:`yaw_at`. The
     whole recording fed at once to :class:`GyroHeadingStream`, which the live tracker feeds
     batch by batch."""
+    pair = gyro_heading_pair(imu, orientation, t_s, t0_s, bias_dps, fallback_rad)
+    return None if pair is None else pair[0]
+
+
+def gyro_heading_pair(imu: ImuLog | None, orientation: Orientation, t_s: FloatArray, t0_s: float,
+                      bias_dps: float, fallback_rad: float = GYRO_FALLBACK_RAD
+                      ) -> tuple[FloatArray, FloatArray] | None:
+    """:func:`gyro_heading` and the same heading without the hand-over to the yaw (the gyro's
+    own after its bias estimate: the second candidate of :func:`pocketnav.venue.steps.arbitrate_heading`),
+    from one run (None without a gyroscope or the rotation vector)."""
     if imu is None or imu.gyr_b_radps is None or len(imu) < 2 or orientation.quat_xyz is None \
             or len(orientation) < 2:
         return None
     s = GyroHeadingStream(bias_dps, fallback_rad, t0_s)
-    t1, h1 = s.feed(imu.t_s, imu.gyr_b_radps, orientation.t_s, orientation.quat_xyz,
-                    orientation.yaw_rad)
-    t2, h2 = s.finish()
-    t, h = np.concatenate([t1, t2]), np.concatenate([h1, h2])
-    return np.asarray(np.interp(np.asarray(t_s, dtype=float), t, h))
+    t1, h1, g1 = s.feed(imu.t_s, imu.gyr_b_radps, orientation.t_s, orientation.quat_xyz,
+                        orientation.yaw_rad)
+    t2, h2, g2 = s.finish()
+    t = np.concatenate([t1, t2])
+    q = np.asarray(t_s, dtype=float)
+    return (np.asarray(np.interp(q, t, np.concatenate([h1, h2]))),
+            np.asarray(np.interp(q, t, np.concatenate([g1, g2]))))
 
 
 def _unwrap_steps(p: FloatArray) -> FloatArray:
@@ -325,8 +337,10 @@ class GyroHeadingStream:
         return np.asarray(up)
 
     def feed(self, imu_t_s: FloatArray, gyr_b_radps: FloatArray, ori_t_s: FloatArray,
-             quat_xyz: FloatArray, yaw_rad: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Feed the next samples; returns the times and headings (rad) given out by this call."""
+             quat_xyz: FloatArray, yaw_rad: FloatArray
+             ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Feed the next samples; returns the times and headings (rad) given out by this call,
+        and the same headings without the hand-over to the yaw."""
         from pocketnav.imu._kernels import gyro_cum_kernel
 
         t = np.ascontiguousarray(imu_t_s, dtype=float)
@@ -365,12 +379,12 @@ class GyroHeadingStream:
             raise ValueError("GyroHeadingStream: the start is already set")
         self.t0_s = float(t0_s)
 
-    def finish(self) -> tuple[FloatArray, FloatArray]:
+    def finish(self) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Every sample not given out yet (the ones after the last IMU sample as well, the
         anchor made from what there is): the recording is complete."""
         return self._process(final=True)
 
-    def _process(self, final: bool) -> tuple[FloatArray, FloatArray]:
+    def _process(self, final: bool) -> tuple[FloatArray, FloatArray, FloatArray]:
         from pocketnav.imu._kernels import (
             attitude_anchor,
             attitude_chunk_kernel,
@@ -379,7 +393,7 @@ class GyroHeadingStream:
 
         t0 = self.t0_s
         if t0 is None:
-            return np.zeros(0), np.zeros(0)
+            return np.zeros(0), np.zeros(0), np.zeros(0)
         wt, wq, wy = self._wait
         n = len(wt) if final else int(np.searchsorted(wt, self._imu_t[-1], side="right")) \
             if len(self._imu_t) else 0
@@ -399,11 +413,11 @@ class GyroHeadingStream:
         if self.anchor is None and len(ht) and (self.state[23] > 0.0 or final):
             self.anchor = float(attitude_anchor(self.state, float(hy[-1] - hh[-1])))
         if self.anchor is None or not len(ht):
-            return np.zeros(0), np.zeros(0)
+            return np.zeros(0), np.zeros(0), np.zeros(0)
         self._held = (np.zeros(0), np.zeros(0), np.zeros(0))
         h = hh + self.anchor
         if self._handover is not None:
-            return ht, hy + self._handover
+            return ht, hy + self._handover, h
         # the first sample after t0 where the heading strays farther than the gate from the yaw
         # (a gyro bias the estimate has not caught, or the phone handled): the yaw from there on
         e = np.angle(np.exp(1j * (hy - h)))
@@ -413,8 +427,8 @@ class GyroHeadingStream:
         if off.size:
             k = int(off[0])
             self._handover = float(h[k] + e[k] - hy[k])  # on the heading's branch
-            h = np.concatenate([h[:k], hy[k:] + self._handover])
-        return ht, h
+            return ht, np.concatenate([h[:k], hy[k:] + self._handover]), h
+        return ht, h, h
 
 
 CARRY_MOVING_STD_MPS2 = 0.5

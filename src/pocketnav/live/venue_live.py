@@ -75,7 +75,8 @@ from pocketnav.readers._getsensordata_stream import StreamRows
 from pocketnav.rss.fingerprint import epoch_rss
 from pocketnav.session import Session
 from pocketnav.venue.model import Venue
-from pocketnav.venue.track import knn_by_floor, merge_events, straight_steps
+from pocketnav.venue.steps import arbiter_state, arbitrate_heading, straight_steps
+from pocketnav.venue.track import knn_by_floor, merge_events
 from pocketnav.venue.walk import STAIR_REACH_S, Walk
 
 FloatArray = NDArray[np.float64]
@@ -196,7 +197,8 @@ class VenueIncremental:
         # it gave out (kept back to the window's start)
         self.gyro = GyroHeadingStream(venue.heading_gyro_dps) if venue.heading_gyro_dps > 0 \
             else None
-        self._gyro_out = (np.zeros(0), np.zeros(0))
+        self._gyro_out = (np.zeros(0), np.zeros(0), np.zeros(0))  # t, heading, gyro's only
+        self.arb = arbiter_state()  # the heading arbiter's after the last final step
 
     # ------------------------------------------------------------------------------ rows
     def _advance_rows(self, rows: dict[str, StreamRows], n_rows: dict[str, int],
@@ -291,16 +293,17 @@ class VenueIncremental:
             self._p_t0_final = t_fin >= t0
         lo = max(self.t_fin, t0)
         fixes = self._fixes(walk, s, steps[0], lo)
-        fin = self._events(steps, fixes, lo, t_fin, self.psi_prev)
-        psi_after = self.psi_prev
+        fin = self._events(steps, fixes, lo, t_fin, self.psi_prev, self.arb)
+        psi_after, arb_after = self.psi_prev, self.arb
         if fin is not None:
+            arb_after = fin["_arb"]
             psi_after = np.concatenate([self.psi_prev, fin["step_psi_rad"][fin["kind"] == STEP]]
                                        )[-2:]
         x, P = self.x, self.P
         out_f = self._filter(fin, x, P, p0)
         if out_f is not None and len(out_f["t_s"]):
             x, P = out_f["_x"], out_f["_P"]
-        tail = self._events(steps, fixes, max(t_fin, lo), math.inf, psi_after)
+        tail = self._events(steps, fixes, max(t_fin, lo), math.inf, psi_after, arb_after)
         out_t = self._filter(tail, x, P, p0)
         # commit
         if fin is not None and t_fin > self.t_fin:
@@ -310,7 +313,7 @@ class VenueIncremental:
                 st = out_f["kind"] == STEP
                 if st.any():
                     self.last_step_psi = float(out_f["step_psi_rad"][st][-1])
-            self.x, self.P, self.psi_prev = x, P, psi_after
+            self.x, self.P, self.psi_prev, self.arb = x, P, psi_after, arb_after
         self.t_fin = max(self.t_fin, t_fin)
         if reach is not None:
             self.last_peak_t = reach
@@ -319,14 +322,16 @@ class VenueIncremental:
         return "tracking"
 
     def _steps(self, walk: Walk, s: Session
-               ) -> tuple[FloatArray, tuple[FloatArray, FloatArray, FloatArray, FloatArray]]:
+               ) -> tuple[FloatArray, tuple[FloatArray, FloatArray, FloatArray, FloatArray,
+                                            FloatArray]]:
         """The detected steps' times, and the walking steps' known times, lengths, headings
-        (as :meth:`pocketnav.venue.walk.Walk.steps_with`) and own times of the window on the batch's 50 Hz
+        (as :meth:`pocketnav.venue.walk.Walk.steps_with`), own times and headings without the
+        gyro's hand-over (the heading arbiter's other candidate) of the window on the batch's 50 Hz
         grid. A walking bout (:func:`pocketnav.imu.handheld.walking_bouts`) reaches back by
         ``BOUT_MIN_STEPS - 1`` gaps of at most ``BOUT_MAX_GAP_S`` (2 s), inside the window's
         6 s before the last final time; a bout not yet long enough at the window's end has no
         step yet (its steps come when it is, with that time)."""
-        none = (np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0))
+        none = (np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0))
         imu = s.imu
         ori = s.orientation
         if imu is None or len(imu) < 10 or ori is None or len(ori) < 2 \
@@ -350,13 +355,15 @@ class VenueIncremental:
         length = k * w
         if self.venue.stair_factor != 1.0:  # as Walk.steps_with
             length = np.where(walk.stairs_at(t_st), self.venue.stair_factor * length, length)
-        gt, gh = self._gyro_out
+        gt, gh, gg = self._gyro_out
         if self.gyro is None or not len(gt):  # the yaw (a gyro venue's before its anchor, or
             psi = yaw_at(ori, t_st) + off  # a recording without a gyroscope)
+            psi_b = psi
         else:  # the gyro heading's interpolation (gyro_heading's); a step after its newest
             psi = np.interp(t_st - self.offset_s, gt, gh) + off  # sample takes that sample's
-            # (provisional: the tail)
-        return t_all, (known, length, psi, t_st)
+            # (provisional: the tail); and without the hand-over (the arbiter's other candidate)
+            psi_b = np.interp(t_st - self.offset_s, gt, gg) + off
+        return t_all, (known, length, psi, t_st, psi_b)
 
     def _feed_gyro(self, s: Session, acc: StreamRows | None, n_acc: int) -> None:
         """Feed the window's new IMU and orientation samples to the gyro heading (a gyro venue
@@ -381,11 +388,12 @@ class VenueIncremental:
         mi, mo = ti > last_i + 1e-6, to > last_o + 1e-6
         if not (mi.any() or mo.any()):
             return
-        t, h = self.gyro.feed(ti[mi], imu.gyr_b_radps[mi], to[mo], ori.quat_xyz[mo],
-                              ori.yaw_rad[mo])
-        gt, gh = self._gyro_out
+        t, h, g = self.gyro.feed(ti[mi], imu.gyr_b_radps[mi], to[mo], ori.quat_xyz[mo],
+                                 ori.yaw_rad[mo])
+        gt, gh, gg = self._gyro_out
         keep = gt >= min(float(ti[0]), float(to[0])) - 1.0  # back to the window's start
-        self._gyro_out = (np.concatenate([gt[keep], t]), np.concatenate([gh[keep], h]))
+        self._gyro_out = (np.concatenate([gt[keep], t]), np.concatenate([gh[keep], h]),
+                          np.concatenate([gg[keep], g]))
 
     def _floors(self, walk: Walk, t: FloatArray) -> NDArray[np.int64]:
         """The barometric floor at times ``t`` (as ``baro_floors``, from the pressure at the
@@ -419,24 +427,34 @@ class VenueIncremental:
         ok = np.isfinite(xy[:, 0])
         return t[ok], xy[ok], tt, floors
 
-    def _events(self, steps: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+    def _events(self, steps: tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray],
                 fixes: tuple[FloatArray, FloatArray, FloatArray, NDArray[np.int64]],
-                lo: float, hi: float, psi_prev: FloatArray) -> dict[str, Any] | None:
+                lo: float, hi: float, psi_prev: FloatArray, arb: FloatArray
+                ) -> dict[str, Any] | None:
         """The events in ``(lo, hi]`` as the batch's ``_events`` orders them (steps by the time
-        they are known, taken after the start)."""
+        they are known, taken after the start), their headings arbitrated as the batch's
+        (:func:`pocketnav.venue.steps.step_headings`) from the arbiter's state ``arb`` after the
+        steps before (``_arb``: its state after these)."""
         if hi <= lo:
             return None
         assert self.start is not None
-        t_st, len_st, psi_st, own = steps
+        t_st, len_st, psi_st, own, psi_b = steps
         m = (t_st > lo) & (t_st <= hi) & (own > self.start[0])
         f_t, f_xy, tt, floors = fixes
         mf = (f_t > lo) & (f_t <= hi)
-        hist = np.concatenate([psi_prev[-2:], psi_st[m]])
-        merged = merge_events(t_st[m], len_st[m], psi_st[m],
-                              straight_steps(hist)[len(psi_prev[-2:]):], f_t[mf], f_xy[mf])
+        v = self.venue
+        psi = psi_st[m]
+        if v.heading_arbiter_steps > 0 and self.gyro is not None \
+                and self.params.hde_gate_rad > 0:  # as the batch: with the directions only
+            psi, arb = arbitrate_heading(psi, psi_b[m], v.directions_rad, v.heading_arbiter_steps,
+                                         arb)
+        hist = np.concatenate([psi_prev[-2:], psi])
+        merged = merge_events(t_st[m], len_st[m], psi, straight_steps(hist)[len(psi_prev[-2:]):],
+                              f_t[mf], f_xy[mf])
         ev = dict(zip(("t_s", "kind", "step_len_m", "step_psi_rad", "fix_xy", "straight"), merged,
                       strict=True))
         ev["floor"] = floors[np.searchsorted(tt, ev["t_s"])]
+        ev["_arb"] = arb
         return ev
 
     def _filter(self, ev: dict[str, Any] | None, x: FloatArray | None, P: FloatArray | None,
@@ -446,7 +464,7 @@ class VenueIncremental:
         if x is None:
             x = np.array([p0[0], p0[1], 0.0])
         if not len(ev["t_s"]):
-            return {k: v for k, v in ev.items() if k not in ("fix_xy", "straight")} | {
+            return {k: v for k, v in ev.items() if k not in ("fix_xy", "straight", "_arb")} | {
                 "xy_m": np.zeros((0, 2)), "cov_m2": np.zeros((0, 2, 2)), "bias_rad": np.zeros(0),
                 "used": np.zeros(0, bool), "_x": x, "_P": P}
         v = self.venue

@@ -71,6 +71,7 @@ from pocketnav.rss.fingerprint import align_columns
 from pocketnav.venue.crossval import Search, heading_errors, settings_errors
 from pocketnav.venue.crossval import score_walk as score_walk  # re-exported (its home before)
 from pocketnav.venue.model import Fingerprints, Venue
+from pocketnav.venue.steps import ARBITER_HALF_LIFE_STEPS
 from pocketnav.venue.transmitters import transmitter_table
 from pocketnav.venue.walk import Walk
 
@@ -364,7 +365,14 @@ def venue_from(walks: Sequence[Walk], windows: dict[str, float], k: int,
                  cal["heading_spread_rad"], cal["directions_rad"],
                  fingerprints(walks, windows, k), params, seg, seg_floor,
                  per_device_pdr(walks), stair_factor=cal["stair_factor"],
-                 heading_tau_s=float(heading_tau_s), heading_gyro_dps=float(heading_gyro_dps))
+                 heading_tau_s=float(heading_tau_s), heading_gyro_dps=float(heading_gyro_dps),
+                 heading_arbiter_steps=arbiter_steps(heading_gyro_dps))
+
+
+def arbiter_steps(heading_gyro_dps: float) -> float:
+    """The heading arbiter's half-life of a venue with this gyro setting
+    (:data:`pocketnav.venue.steps.ARBITER_HALF_LIFE_STEPS` with the gyro heading, else 0)."""
+    return ARBITER_HALF_LIFE_STEPS if heading_gyro_dps > 0 else 0.0
 
 
 def venue_with_heading(venue: Venue, walks: Sequence[Walk], heading_tau_s: float,
@@ -373,7 +381,8 @@ def venue_with_heading(venue: Venue, walks: Sequence[Walk], heading_tau_s: float
     step heading: a blend keeps the yaw's offset, spread and stair factor (as
     :func:`venue_from` makes it); the gyro heading has its own (:func:`calibrate_pdr`)."""
     v = replace(venue, heading_tau_s=float(heading_tau_s),
-                heading_gyro_dps=float(heading_gyro_dps))
+                heading_gyro_dps=float(heading_gyro_dps),
+                heading_arbiter_steps=arbiter_steps(heading_gyro_dps))
     if not heading_gyro_dps > 0:
         return v
     cal = calibrate_pdr(walks, heading_gyro_dps)

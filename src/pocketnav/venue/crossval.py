@@ -36,6 +36,7 @@ from numpy.typing import NDArray
 from pocketnav.fusion.venue_ekf import STEP, VenueEkfParams
 from pocketnav.metrics import FLOOR_PENALTY_M, landmark_errors
 from pocketnav.venue.model import Venue
+from pocketnav.venue.steps import arbiter_of
 from pocketnav.venue.track import (
     _events,
     baro_floors,
@@ -161,7 +162,8 @@ class Search:
         blend time constant, gyro heading threshold, noise pair), run once."""
         if key not in self.steps_only:
             t0, p0, _ = start_of(walk)
-            ev = _events(walk, venue, t0, np.zeros(0), np.zeros((0, 2)))
+            ev = _events(walk, arbiter_of(venue, params.hde_gate_rad > 0), t0, np.zeros(0),
+                         np.zeros((0, 2)))
             fl = baro_floors(walk, venue, np.concatenate([[t0], ev[0]]))
             self.steps_only[key] = run_states(venue, p0, ev, fl, params)
         return self.steps_only[key]
@@ -180,10 +182,12 @@ def heading_errors(folds: Sequence[Fold], grid: Any, search: Search,
             sc = search.scorer(w)
             vt = heads[tau, gyro]
             venues = {pd: vt if pd else replace(vt, per_device={}) for pd in grid.per_device_k}
-            evs = {pd: _events(w, venues[pd], sc.t0, np.zeros(0), np.zeros((0, 2)))
-                   for pd in grid.per_device_k}
-            fl = baro_floors(w, vt, np.concatenate([[sc.t0], evs[grid.per_device_k[0]][0]]))
-            es = {pd: sc.event_set(evs[pd], fl) for pd in grid.per_device_k}
+            # the step headings with and without the arbiter (a gate of 0 reads no direction)
+            evs = {(pd, on): _events(w, arbiter_of(venues[pd], on), sc.t0, np.zeros(0),
+                                     np.zeros((0, 2)))
+                   for pd in grid.per_device_k for on in {g > 0 for g in grid.hde_gate_deg}}
+            fl = baro_floors(w, vt, np.concatenate([[sc.t0], next(iter(evs.values()))[0]]))
+            es = {pd: sc.event_set(ev, fl) for pd, ev in evs.items()}
             for per_dev, gate, cg, noise in product(grid.per_device_k, grid.hde_gate_deg,
                                                     grid.corridor_gate_m,
                                                     grid.heading_noise_deg):
@@ -191,10 +195,11 @@ def heading_errors(folds: Sequence[Fold], grid: Any, search: Search,
                     continue  # nothing measures the heading: the noise pair changes no position
                 prm = replace(with_noise(vt.params, noise), fix_sigma_m=float("inf"),
                               corridor_gate_m=cg, hde_gate_rad=float(np.radians(gate)))
-                x = run_states(vt, sc.p0, evs[per_dev], fl, prm)
+                ek = (per_dev, gate > 0)
+                x = run_states(vt, sc.p0, evs[ek], fl, prm)
                 search.steps_only[(r, id(w), per_dev, gate, cg, tau, gyro, tuple(noise))] = x
                 errs.setdefault((per_dev, gate, cg, tau, gyro, tuple(noise)), []).append(
-                    (r, search.score(w, vt, evs[per_dev], es[per_dev], fl, prm, x)))
+                    (r, search.score(w, vt, evs[ek], es[ek], fl, prm, x)))
     return errs
 
 
@@ -231,24 +236,25 @@ def settings_errors(folds: Sequence[Fold], grid: Any, search: Search,
             for k, w, rad in product(grid.k, test, grid.knn_radius_m):
                 sc = search.scorer(w)
                 ft, fxy, _ = fixes[id(w), rad][k]
-                evs = {pd: _events(w, venues[pd], sc.t0, ft, fxy) for pd in grid.per_device_k}
+                evs = {(pd, on): _events(w, arbiter_of(venues[pd], on), sc.t0, ft, fxy)
+                       for pd in grid.per_device_k for on in {g > 0 for g in grid.hde_gate_deg}}
                 # the event times (so the floors) do not depend on the step model
-                fl = baro_floors(w, fold, np.concatenate([[sc.t0], evs[grid.per_device_k[0]][0]]))
-                es = {pd: sc.event_set(evs[pd], fl) for pd in grid.per_device_k}
+                fl = baro_floors(w, fold, np.concatenate([[sc.t0], next(iter(evs.values()))[0]]))
+                es = {pd: sc.event_set(ev, fl) for pd, ev in evs.items()}
                 for per_dev, sig, gate, cg in product(grid.per_device_k, grid.fix_sigma_m,
                                                       grid.hde_gate_deg, grid.corridor_gate_m):
                     if not np.isfinite(sig) and np.isfinite(rad):
                         continue  # no radio: the search radius does not matter
                     prm = replace(fold.params, fix_sigma_m=sig, corridor_gate_m=cg,
                                   hde_gate_rad=float(np.radians(gate)))
+                    ek = (per_dev, gate > 0)
                     if np.isfinite(sig):
-                        e = search.score(w, fold, evs[per_dev], es[per_dev], fl, prm)
+                        e = search.score(w, fold, evs[ek], es[ek], fl, prm)
                     else:
                         x = search.dead_reckoning((r, id(w), per_dev, gate, cg, tau, gyro,
                                                    tuple(noise)),
                                                   w, venues[per_dev], prm)
-                        e = search.score(w, fold, evs[per_dev], es[per_dev], fl, prm, x,
-                                         steps=True)
+                        e = search.score(w, fold, evs[ek], es[ek], fl, prm, x, steps=True)
                     errs.setdefault((win, k, rad, per_dev, sig, gate, cg), []).append((r, e))
     return errs
 

@@ -19,8 +19,11 @@
     0 = the yaw alone, also in a venue file without it), ``heading_gyro_dps`` (when > 0 the step
     heading is the gyroscope's, anchored at the yaw, with a drift faster than this many deg/s
     taken for the gyro's bias, :func:`pocketnav.imu.handheld.gyro_heading`, chosen by the
-    leave-route-out; 0, also in a venue file without it, = the yaw or its blend) and
-    ``directions_rad`` (the directions the building's corridors run along, modulo 180 degrees).
+    leave-route-out; 0, also in a venue file without it, = the yaw or its blend),
+    ``heading_arbiter_steps`` (with the gyro heading: the half-life, in straight steps, of the
+    building-direction arbiter between the gyro heading with its hand-over to the yaw and without
+    it, :func:`pocketnav.venue.steps.arbitrate_heading`; 0, also in a venue file without it, =
+    the hand-over alone) and ``directions_rad`` (the directions the building's corridors run along, modulo 180 degrees).
 ``fingerprint``
     The map, stored sparse: per row the columns heard (``heard``) and their RSS (``rss_dbm``, dBm)
     with the receivers' windows, the reference position and floor where it was measured; the
@@ -131,6 +134,7 @@ class Venue:
     survey: list[dict[str, Any]] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     config: dict[str, Any] = field(default_factory=dict)
+    heading_arbiter_steps: float = 0.0
 
     def pdr_for(self, device: str | None) -> tuple[float, float]:
         """``(weinberg_k, heading_offset_rad)`` of a phone model: its own step-length constant
@@ -163,7 +167,8 @@ class Venue:
                     "heading_spread_rad": self.heading_spread_rad,
                     "directions_rad": self.directions_rad, "per_device": self.per_device,
                     "stair_factor": self.stair_factor, "heading_tau_s": self.heading_tau_s,
-                    "heading_gyro_dps": self.heading_gyro_dps},
+                    "heading_gyro_dps": self.heading_gyro_dps,
+                    "heading_arbiter_steps": self.heading_arbiter_steps},
             "fingerprint": None if fp is None else {
                 "k": fp.k, "windows_s": fp.windows_s, "transmitters": fp.transmitters,
                 "heard": [np.flatnonzero(np.isfinite(row)).tolist() for row in fp.rss_dbm],
@@ -216,7 +221,8 @@ class Venue:
                        float(pdr.get("heading_gyro_dps", 0.0)),
                        dict(d.get("transmitters", {})), dict(d.get("cv", {})),
                        list(d.get("survey", [])), list(d.get("notes", [])),
-                       dict(d.get("config", {})))
+                       dict(d.get("config", {})),
+                       heading_arbiter_steps=float(pdr.get("heading_arbiter_steps", 0.0)))
         except (KeyError, TypeError, ValueError) as exc:
             raise InputError(f"venue file is incomplete or malformed ({type(exc).__name__}: "
                              f"{exc})", path) from None

@@ -57,6 +57,7 @@ from pocketnav.rss.fingerprint import FingerprintMap, align_columns
 from pocketnav.venue.model import Venue
 from pocketnav.venue.names import CAUSAL, METHODS
 from pocketnav.venue.radio import wls_fixes
+from pocketnav.venue.steps import arbiter_of, step_headings, straight_steps
 from pocketnav.venue.walk import Walk
 
 FloatArray = NDArray[np.float64]
@@ -183,27 +184,8 @@ def knn_by_floor_ks(maps: dict[int | None, FingerprintMap], t: FloatArray, rss: 
     return res
 
 
-STRAIGHT_STEPS = 3
-STRAIGHT_TOL_RAD = float(np.radians(30.0))
-"""A step is taken walking straight when the step headings of it and the ``STRAIGHT_STEPS - 1``
-steps before it all lie within ``STRAIGHT_TOL_RAD`` of its own."""
-
-
 TIE_S = 1e-6
 """Events this close are at the same time for their order (:func:`merge_events`)."""
-
-
-def straight_steps(psi: FloatArray) -> NDArray[np.bool_]:
-    """The straight-walking mask of a sequence of step headings (see :data:`STRAIGHT_TOL_RAD`)."""
-    psi = np.asarray(psi, dtype=float)
-    ok = np.zeros(len(psi), bool)
-    if len(psi) >= STRAIGHT_STEPS:
-        ok[STRAIGHT_STEPS - 1:] = True
-        for lag in range(1, STRAIGHT_STEPS):  # each earlier step against step k, all k at once
-            d = np.angle(np.exp(1j * (psi[STRAIGHT_STEPS - 1 - lag:len(psi) - lag]
-                                      - psi[STRAIGHT_STEPS - 1:])))
-            ok[STRAIGHT_STEPS - 1:] &= np.abs(d) < STRAIGHT_TOL_RAD
-    return ok
 
 
 def _events(walk: Walk, venue: Venue, t0: float, fix_t: FloatArray, fix_xy: FloatArray
@@ -213,8 +195,8 @@ def _events(walk: Walk, venue: Venue, t0: float, fix_t: FloatArray, fix_xy: Floa
                                            venue.heading_tau_s, venue.heading_gyro_dps)
     st = walk.steps_t_s > t0 if len(t_st) else t_st > t0  # taken after the start (a bout's
     # first steps before it are not applied when the bout is known after it)
-    return merge_events(t_st[st], len_st[st], psi_st[st], straight_steps(psi_st[st]), fix_t,
-                        fix_xy)
+    psi = step_headings(walk, venue, st, psi_st)
+    return merge_events(t_st[st], len_st[st], psi, straight_steps(psi), fix_t, fix_xy)
 
 
 def merge_events(t_st: FloatArray, len_st: FloatArray, psi_st: FloatArray,
@@ -306,7 +288,7 @@ def track_events(walk: Walk, venue: Venue, method: str,
         return track_pf(walk, venue, params, (t0, p0, f0), ft, fxy,
                         lambda t: baro_floors(walk, venue, t),
                         track_events(walk, venue, "pdr-hde", maps, params))
-    ev = _events(walk, venue, t0, ft, fxy)
+    ev = _events(walk, arbiter_of(venue, params.hde_gate_rad > 0), t0, ft, fxy)
     fl = baro_floors(walk, venue, np.concatenate([[t0], ev[0]]))
     return filter_events(venue, t0, p0, ev, fl, params, smooth=method == "fused-rts")
 
@@ -344,5 +326,5 @@ def track_walk(walk: Walk, venue: Venue, method: str,
                       extra={"floor": s["floor"].astype(float)})
 
 
-__all__ = ["METHODS", "CAUSAL", "OUTPUT_HZ", "output_times", "track_walk", "track_events", "filter_events",
+__all__ = ["METHODS", "CAUSAL", "OUTPUT_HZ", "straight_steps", "output_times", "track_walk", "track_events", "filter_events",
            "run_events", "sample", "output_grid", "knn_fixes", "baro_floors", "start_of"]

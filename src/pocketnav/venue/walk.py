@@ -18,7 +18,7 @@ from pocketnav.errors import InputError
 from pocketnav.imu.handheld import (
     complementary_heading,
     detect_carry,
-    gyro_heading,
+    gyro_heading_pair,
     handheld_steps,
     walking_bouts,
     yaw_at,
@@ -78,7 +78,8 @@ class Walk:
     _vectors: dict[tuple[tuple[str, float], ...], EpochRss] = field(default_factory=dict)
     _stairs: NDArray[np.bool_] | None = None
     _headings: dict[tuple[float, float], FloatArray] = field(default_factory=dict)
-    _gyro: dict[float, FloatArray | None] = field(default_factory=dict)
+    _gyro: dict[float, tuple[FloatArray, FloatArray] | None] = field(default_factory=dict)
+    _gyro_only: dict[float, FloatArray | None] = field(default_factory=dict)
     steps_known_s: FloatArray | None = None
     """When each step is known to be walking (:func:`pocketnav.imu.handheld.walking_bouts`):
     the time a causal track applies it (None: :attr:`steps_t_s`)."""
@@ -171,16 +172,34 @@ class Walk:
             self._headings[key] = h
         return self._headings[key]
 
-    def _gyro_series(self, gyro_dps: float) -> FloatArray | None:
-        """:func:`pocketnav.imu.handheld.gyro_heading` at the orientation samples (None where it
-        cannot be made), computed once per threshold for the steps and the calibration."""
+    def _gyro_pair(self, gyro_dps: float) -> tuple[FloatArray, FloatArray] | None:
+        """:func:`pocketnav.imu.handheld.gyro_heading_pair` at the orientation samples (None
+        where it cannot be made), computed once per threshold for the steps and the calibration."""
         key = float(gyro_dps)
         if key not in self._gyro:
             ori = self.session.orientation
             assert ori is not None
-            self._gyro[key] = gyro_heading(self.session.imu, ori, ori.t_s, self.gyro_start_s,
-                                           key)
+            self._gyro[key] = gyro_heading_pair(self.session.imu, ori, ori.t_s,
+                                                self.gyro_start_s, key)
         return self._gyro[key]
+
+    def _gyro_series(self, gyro_dps: float) -> FloatArray | None:
+        """:func:`pocketnav.imu.handheld.gyro_heading` at the orientation samples (None where it
+        cannot be made)."""
+        pair = self._gyro_pair(gyro_dps)
+        return None if pair is None else pair[0]
+
+    def step_heading_gyro_only(self, gyro_dps: float) -> FloatArray | None:
+        """The gyro heading at each step without its hand-over to the yaw (the arbiter's second
+        candidate, :func:`pocketnav.venue.steps.arbitrate_heading`; None where the gyro heading
+        cannot be made), interpolated as :meth:`step_heading` interpolates the first."""
+        key = float(gyro_dps)
+        if key not in self._gyro_only:
+            ori = self.session.orientation
+            pair = None if ori is None else self._gyro_pair(key)
+            self._gyro_only[key] = None if pair is None or ori is None else \
+                np.asarray(np.interp(self.steps_t_s, ori.t_s, pair[1]))
+        return self._gyro_only[key]
 
     def heading_orientation(self, gyro_dps: float = 0.0) -> Orientation | None:
         """The heading the venue's offset and spread are fitted on (:func:`calibrate_pdr

@@ -40,6 +40,7 @@ from numpy.typing import NDArray
 from pocketnav.fusion.particle import ParticleConfig, run_particle
 from pocketnav.fusion.venue_ekf import VenueEkfParams
 from pocketnav.venue.model import Venue
+from pocketnav.venue.steps import step_headings
 from pocketnav.venue.walk import Walk
 from pocketnav.walkable import WalkableSpace
 from pocketnav.walkable.survey import (
@@ -68,9 +69,11 @@ DEFAULT_OFF_WALKABLE_P = 1.0
 
 
 def _steps(walk: Walk, venue: Venue) -> tuple[FloatArray, FloatArray]:
-    """Step times and (S, 2) step vectors of a walk (no yaw: none)."""
+    """Step times and (S, 2) step vectors of a walk (no yaw: none), with the headings of the
+    venue's step model (:func:`pocketnav.venue.steps.step_headings`)."""
     t, L, psi = walk.steps_with(*venue.pdr_for(walk.device), venue.stair_factor,
                                 venue.heading_tau_s, venue.heading_gyro_dps)
+    psi = step_headings(walk, venue, np.ones(len(psi), bool), psi)
     return t, np.column_stack([L * np.cos(psi), L * np.sin(psi)])
 
 
