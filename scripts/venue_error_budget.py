@@ -54,7 +54,7 @@ from pocketnav.validate import code_revision
 from pocketnav.venue import prepare
 from pocketnav.venue.build import score_walk, venue_from, with_heading_noise
 from pocketnav.venue.model import Venue
-from pocketnav.venue.steps import arbiter_of, step_headings
+from pocketnav.venue.steps import step_headings
 from pocketnav.venue.track import start_of, track_events
 from pocketnav.venue.walk import Walk
 
@@ -62,13 +62,13 @@ ROUTE_RE = __import__("re").compile(r"TrainingTrial(\d+)_")
 VARIANTS = ("base", "scale-walk", "scale-seg", "head-walk", "head-seg", "both-seg")
 
 
-def _segments(walk: Walk, venue: Venue) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                 np.ndarray]:
+def _segments(walk: Walk, venue: Venue, directions: bool = True
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Per step: its segment index (-1 outside the presses); per segment: the landmark vector
     (complex) and the dead-reckoned displacement ``sum L exp(i psi)`` and path ``sum L``."""
     lm = walk.landmarks
     assert lm is not None
-    length, psi = _step_model(walk, venue)
+    length, psi = _step_model(walk, venue, directions)
     seg = np.searchsorted(lm.t_s, walk.steps_t_s, side="left") - 1
     seg[(seg < 0) | (seg >= len(lm) - 1)] = -1
     n = len(lm) - 1
@@ -80,23 +80,25 @@ def _segments(walk: Walk, venue: Venue) -> tuple[np.ndarray, np.ndarray, np.ndar
     return seg, truth, disp, path
 
 
-def _step_model(walk: Walk, venue: Venue) -> tuple[np.ndarray, np.ndarray]:
-    """Step lengths and headings as the track takes them: the venue's step model, the headings
-    of the steps after the start arbitrated (:func:`pocketnav.venue.steps.step_headings`)."""
+def _step_model(walk: Walk, venue: Venue, directions: bool = True
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Step lengths and headings as a track that measures the building's ``directions`` (or
+    not) takes them: the venue's step model, the headings of the steps after the start
+    arbitrated (:func:`pocketnav.venue.steps.step_headings`)."""
     _, length, psi = walk.steps_with(*venue.pdr_for(walk.device), venue.stair_factor,
                                      venue.heading_tau_s, venue.heading_gyro_dps)
     after = walk.steps_t_s > start_of(walk)[0]
     psi = psi.copy()
-    psi[after] = step_headings(walk, venue, after, psi)
+    psi[after] = step_headings(walk, venue, after, psi, directions)
     return length, psi
 
 
-def oracle(walk: Walk, venue: Venue, variant: str) -> Walk:
+def oracle(walk: Walk, venue: Venue, variant: str, directions: bool = True) -> Walk:
     """The walk with one component of its steps replaced by its landmarks' value (module
     docstring)."""
     if variant == "base" or walk.step_yaw_rad is None:
         return walk
-    seg, truth, disp, path = _segments(walk, venue)
+    seg, truth, disp, path = _segments(walk, venue, directions)
     scale = np.ones(len(seg))
     turn = np.zeros(len(seg))
     ok = seg >= 0
@@ -115,7 +117,7 @@ def oracle(walk: Walk, venue: Venue, variant: str) -> Walk:
     key = (venue.heading_tau_s, venue.heading_gyro_dps)
     # the heading the track takes (arbitrated), corrected; the arbiter's two candidates both
     # that, so that it takes it as it is
-    h = _step_model(walk, venue)[1] - venue.pdr_for(walk.device)[1] + turn
+    h = _step_model(walk, venue, directions)[1] - venue.pdr_for(walk.device)[1] + turn
     head = {key: h} if max(key) > 0 else {}
     only = {float(key[1]): h} if key[1] > 0 else {}
     return replace(walk, weinberg=walk.weinberg * scale, step_yaw_rad=walk.step_yaw_rad + turn,
@@ -146,7 +148,7 @@ def study(walks: dict[str, Walk], frame: Any, hde_deg: float,
         for n in names:
             for var, method in product(VARIANTS, ("pdr", "pdr-hde")):
                 # the heading each method takes (pdr's without the arbiter), corrected
-                w = oracle(walks[n], arbiter_of(v, method != "pdr"), var)
+                w = oracle(walks[n], v, var, directions=method != "pdr")
                 ev = track_events(w, v, method, maps={})
                 errs.setdefault(r, {}).setdefault(f"{method} {var}", []).append(
                     score_walk(w, ev))

@@ -75,7 +75,12 @@ from pocketnav.readers._getsensordata_stream import StreamRows
 from pocketnav.rss.fingerprint import epoch_rss
 from pocketnav.session import Session
 from pocketnav.venue.model import Venue
-from pocketnav.venue.steps import arbiter_state, arbitrate_heading, straight_steps
+from pocketnav.venue.steps import (
+    arbiter_half_life,
+    arbiter_state,
+    arbitrate_heading,
+    straight_steps,
+)
 from pocketnav.venue.track import knn_by_floor, merge_events
 from pocketnav.venue.walk import STAIR_REACH_S, Walk
 
@@ -199,6 +204,7 @@ class VenueIncremental:
             else None
         self._gyro_out = (np.zeros(0), np.zeros(0), np.zeros(0))  # t, heading, gyro's only
         self.arb = arbiter_state()  # the heading arbiter's after the last final step
+        self.arbiter_steps = arbiter_half_life(venue, prm.hde_gate_rad > 0)  # as the batch
 
     # ------------------------------------------------------------------------------ rows
     def _advance_rows(self, rows: dict[str, StreamRows], n_rows: dict[str, int],
@@ -442,12 +448,10 @@ class VenueIncremental:
         m = (t_st > lo) & (t_st <= hi) & (own > self.start[0])
         f_t, f_xy, tt, floors = fixes
         mf = (f_t > lo) & (f_t <= hi)
-        v = self.venue
         psi = psi_st[m]
-        if v.heading_arbiter_steps > 0 and self.gyro is not None \
-                and self.params.hde_gate_rad > 0:  # as the batch: with the directions only
-            psi, arb = arbitrate_heading(psi, psi_b[m], v.directions_rad, v.heading_arbiter_steps,
-                                         arb)
+        if self.arbiter_steps > 0:
+            psi, arb = arbitrate_heading(psi, psi_b[m], self.venue.directions_rad,
+                                         self.arbiter_steps, arb)
         hist = np.concatenate([psi_prev[-2:], psi])
         merged = merge_events(t_st[m], len_st[m], psi, straight_steps(hist)[len(psi_prev[-2:]):],
                               f_t[mf], f_xy[mf])

@@ -36,7 +36,7 @@ from numpy.typing import NDArray
 from pocketnav.fusion.venue_ekf import STEP, VenueEkfParams
 from pocketnav.metrics import FLOOR_PENALTY_M, landmark_errors
 from pocketnav.venue.model import Venue
-from pocketnav.venue.steps import arbiter_of
+from pocketnav.venue.steps import arbiter_half_life
 from pocketnav.venue.track import (
     _events,
     baro_floors,
@@ -162,11 +162,42 @@ class Search:
         blend time constant, gyro heading threshold, noise pair), run once."""
         if key not in self.steps_only:
             t0, p0, _ = start_of(walk)
-            ev = _events(walk, arbiter_of(venue, params.hde_gate_rad > 0), t0, np.zeros(0),
-                         np.zeros((0, 2)))
+            ev = _events(walk, venue, t0, np.zeros(0), np.zeros((0, 2)),
+                         params.hde_gate_rad > 0)
             fl = baro_floors(walk, venue, np.concatenate([[t0], ev[0]]))
             self.steps_only[key] = run_states(venue, p0, ev, fl, params)
         return self.steps_only[key]
+
+
+def gate_events(walk: Walk, venues: dict[bool, Venue], gates_deg: Sequence[float],
+                t0: float, fix_t: FloatArray, fix_xy: FloatArray
+                ) -> dict[tuple[bool, bool], tuple[Any, ...]]:
+    """The event lists of ``walk`` per (per-phone step length, building directions measured)
+    for the gates ``gates_deg``: a gate of 0 measures no direction, so it reads the step
+    headings without the heading arbiter (:func:`pocketnav.venue.steps.arbiter_half_life`);
+    where the venue has no arbiter, one list serves both."""
+    out: dict[tuple[bool, bool], tuple[Any, ...]] = {}
+    ons = {g > 0 for g in gates_deg}
+    for pd, v in venues.items():
+        if arbiter_half_life(v, True) == arbiter_half_life(v, False):
+            ev = _events(walk, v, t0, fix_t, fix_xy)
+            out.update({(pd, on): ev for on in ons})
+        else:
+            out.update({(pd, on): _events(walk, v, t0, fix_t, fix_xy, on) for on in ons})
+    return out
+
+
+def _event_sets(sc: WalkScorer, evs: dict[Any, tuple[Any, ...]], floors: NDArray[np.int64]
+                ) -> dict[Any, EventSet]:
+    """:meth:`WalkScorer.event_set` of the event lists ``evs``, once per distinct list (the
+    lists :func:`gate_events` shares)."""
+    done: dict[int, EventSet] = {}
+    out: dict[Any, EventSet] = {}
+    for k, ev in evs.items():
+        if id(ev) not in done:
+            done[id(ev)] = sc.event_set(ev, floors)
+        out[k] = done[id(ev)]
+    return out
 
 
 def heading_errors(folds: Sequence[Fold], grid: Any, search: Search,
@@ -182,12 +213,9 @@ def heading_errors(folds: Sequence[Fold], grid: Any, search: Search,
             sc = search.scorer(w)
             vt = heads[tau, gyro]
             venues = {pd: vt if pd else replace(vt, per_device={}) for pd in grid.per_device_k}
-            # the step headings with and without the arbiter (a gate of 0 reads no direction)
-            evs = {(pd, on): _events(w, arbiter_of(venues[pd], on), sc.t0, np.zeros(0),
-                                     np.zeros((0, 2)))
-                   for pd in grid.per_device_k for on in {g > 0 for g in grid.hde_gate_deg}}
+            evs = gate_events(w, venues, grid.hde_gate_deg, sc.t0, np.zeros(0), np.zeros((0, 2)))
             fl = baro_floors(w, vt, np.concatenate([[sc.t0], next(iter(evs.values()))[0]]))
-            es = {pd: sc.event_set(ev, fl) for pd, ev in evs.items()}
+            es = _event_sets(sc, evs, fl)
             for per_dev, gate, cg, noise in product(grid.per_device_k, grid.hde_gate_deg,
                                                     grid.corridor_gate_m,
                                                     grid.heading_noise_deg):
@@ -236,11 +264,10 @@ def settings_errors(folds: Sequence[Fold], grid: Any, search: Search,
             for k, w, rad in product(grid.k, test, grid.knn_radius_m):
                 sc = search.scorer(w)
                 ft, fxy, _ = fixes[id(w), rad][k]
-                evs = {(pd, on): _events(w, arbiter_of(venues[pd], on), sc.t0, ft, fxy)
-                       for pd in grid.per_device_k for on in {g > 0 for g in grid.hde_gate_deg}}
+                evs = gate_events(w, venues, grid.hde_gate_deg, sc.t0, ft, fxy)
                 # the event times (so the floors) do not depend on the step model
                 fl = baro_floors(w, fold, np.concatenate([[sc.t0], next(iter(evs.values()))[0]]))
-                es = {pd: sc.event_set(ev, fl) for pd, ev in evs.items()}
+                es = _event_sets(sc, evs, fl)
                 for per_dev, sig, gate, cg in product(grid.per_device_k, grid.fix_sigma_m,
                                                       grid.hde_gate_deg, grid.corridor_gate_m):
                     if not np.isfinite(sig) and np.isfinite(rad):

@@ -23,7 +23,8 @@
     ``heading_arbiter_steps`` (with the gyro heading: the half-life, in straight steps, of the
     building-direction arbiter between the gyro heading with its hand-over to the yaw and without
     it, :func:`pocketnav.venue.steps.arbitrate_heading`; 0, also in a venue file without it, =
-    the hand-over alone) and ``directions_rad`` (the directions the building's corridors run along, modulo 180 degrees).
+    the hand-over alone) and ``directions_rad`` (the directions the building's corridors run
+    along, modulo 180 degrees).
 ``fingerprint``
     The map, stored sparse: per row the columns heard (``heard``) and their RSS (``rss_dbm``, dBm)
     with the receivers' windows, the reference position and floor where it was measured; the

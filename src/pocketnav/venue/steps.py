@@ -9,7 +9,6 @@ definition without importing the tracker.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -97,24 +96,23 @@ def arbitrate_heading(psi_a: FloatArray, psi_b: FloatArray, directions_rad: Sequ
     return out, np.array([acc[0], wt[0], acc[1], wt[1], *pad[0], *pad[1]])
 
 
-def arbiter_of(venue: Venue, directions: bool) -> Venue:
-    """The venue whose step headings a filter reads that measures the building's directions
-    (``directions``) or not: the arbiter referees with those directions, so a track without them
-    (``pdr``, or a building-direction gate of 0) keeps the gyro heading's hand-over alone."""
-    if venue.heading_arbiter_steps > 0 and not directions:
-        return replace(venue, heading_arbiter_steps=0.0)
-    return venue
+def arbiter_half_life(venue: Venue, directions: bool) -> float:
+    """The arbiter's half-life in effect for a filter that measures the building's directions
+    (``directions``) or not; 0 where there is no arbiter: a venue without the gyro heading or
+    without the setting, and a track without the directions (``pdr``, or a building-direction
+    gate of 0), which keeps the gyro heading's hand-over alone, since the arbiter referees with
+    those very directions."""
+    return venue.heading_arbiter_steps if directions and venue.heading_gyro_dps > 0 else 0.0
 
 
-def step_headings(walk: Walk, venue: Venue, after: NDArray[np.bool_], psi: FloatArray
-                  ) -> FloatArray:
+def step_headings(walk: Walk, venue: Venue, after: NDArray[np.bool_], psi: FloatArray,
+                  directions: bool = True) -> FloatArray:
     """The step headings ``psi`` (the venue's step model, :meth:`Walk.steps_with`) of the steps
-    ``after`` the start, arbitrated (:func:`arbitrate_heading`) where the venue says so."""
-    if not (venue.heading_arbiter_steps > 0 and venue.heading_gyro_dps > 0):
-        return psi[after]
-    raw = walk.step_heading_gyro_only(venue.heading_gyro_dps)
+    ``after`` the start, arbitrated (:func:`arbitrate_heading`) where :func:`arbiter_half_life`
+    says so."""
+    half = arbiter_half_life(venue, directions)
+    raw = walk.step_heading_gyro_only(venue.heading_gyro_dps) if half > 0 else None
     if raw is None:
         return psi[after]
     off = venue.pdr_for(walk.device)[1]
-    return arbitrate_heading(psi[after], raw[after] + off, venue.directions_rad,
-                             venue.heading_arbiter_steps)[0]
+    return arbitrate_heading(psi[after], raw[after] + off, venue.directions_rad, half)[0]

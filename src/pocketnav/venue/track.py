@@ -57,7 +57,7 @@ from pocketnav.rss.fingerprint import FingerprintMap, align_columns
 from pocketnav.venue.model import Venue
 from pocketnav.venue.names import CAUSAL, METHODS
 from pocketnav.venue.radio import wls_fixes
-from pocketnav.venue.steps import arbiter_of, step_headings, straight_steps
+from pocketnav.venue.steps import step_headings, straight_steps
 from pocketnav.venue.walk import Walk
 
 FloatArray = NDArray[np.float64]
@@ -188,14 +188,17 @@ TIE_S = 1e-6
 """Events this close are at the same time for their order (:func:`merge_events`)."""
 
 
-def _events(walk: Walk, venue: Venue, t0: float, fix_t: FloatArray, fix_xy: FloatArray
+def _events(walk: Walk, venue: Venue, t0: float, fix_t: FloatArray, fix_xy: FloatArray,
+            directions: bool = True
             ) -> tuple[FloatArray, NDArray[np.int64], FloatArray, FloatArray, FloatArray,
                        NDArray[np.bool_]]:
+    """The events of a track with the venue's step model; ``directions``: whether its filter
+    measures the building's directions (the heading arbiter's referee, :func:`step_headings`)."""
     t_st, len_st, psi_st = walk.steps_with(*venue.pdr_for(walk.device), venue.stair_factor,
                                            venue.heading_tau_s, venue.heading_gyro_dps)
     st = walk.steps_t_s > t0 if len(t_st) else t_st > t0  # taken after the start (a bout's
     # first steps before it are not applied when the bout is known after it)
-    psi = step_headings(walk, venue, st, psi_st)
+    psi = step_headings(walk, venue, st, psi_st, directions)
     return merge_events(t_st[st], len_st[st], psi, straight_steps(psi), fix_t, fix_xy)
 
 
@@ -288,7 +291,7 @@ def track_events(walk: Walk, venue: Venue, method: str,
         return track_pf(walk, venue, params, (t0, p0, f0), ft, fxy,
                         lambda t: baro_floors(walk, venue, t),
                         track_events(walk, venue, "pdr-hde", maps, params))
-    ev = _events(walk, arbiter_of(venue, params.hde_gate_rad > 0), t0, ft, fxy)
+    ev = _events(walk, venue, t0, ft, fxy, params.hde_gate_rad > 0)
     fl = baro_floors(walk, venue, np.concatenate([[t0], ev[0]]))
     return filter_events(venue, t0, p0, ev, fl, params, smooth=method == "fused-rts")
 
@@ -326,5 +329,5 @@ def track_walk(walk: Walk, venue: Venue, method: str,
                       extra={"floor": s["floor"].astype(float)})
 
 
-__all__ = ["METHODS", "CAUSAL", "OUTPUT_HZ", "straight_steps", "output_times", "track_walk", "track_events", "filter_events",
+__all__ = ["METHODS", "CAUSAL", "OUTPUT_HZ", "output_times", "track_walk", "track_events", "filter_events",
            "run_events", "sample", "output_grid", "knn_fixes", "baro_floors", "start_of"]
