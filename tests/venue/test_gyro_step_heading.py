@@ -87,6 +87,39 @@ def test_the_leave_route_out_scores_the_gyro_heading_beside_the_yaw(survey):
     assert n_parts(dict(tab[0], heading_tau_s=5.0)) == n_parts(tab[0]) + 1  # a blend adds one
 
 
+def _row(tau: float, gyro: float, per_dev: bool, p75: float) -> dict:
+    return {"per_device_k": per_dev, "fix_sigma_m": None, "knn_radius_m": None,
+            "hde_gate_deg": 35.0, "corridor_gate_m": 0.0, "heading_tau_s": tau,
+            "heading_gyro_dps": gyro, "heading_noise_deg": [0.5, 5.0], "p75_m": p75}
+
+
+def test_the_heading_stage_profiles_out_the_settings_the_second_stage_chooses_again():
+    """Route 24's fold at 7b84149, by hand: the best row is the gyro heading with one step-length
+    constant per phone; with one constant the yaw scores below the gyro. The heading stage hands
+    on the heading only (the step model is chosen again by the second stage), so each heading
+    option scores its best row and the gyro, the lower within one standard error, is chosen;
+    counting the per-phone constant as a part would have chosen the yaw."""
+    from pocketnav.venue.build import _one_se, _one_se_heading
+
+    table = [_row(0.0, 0.0, False, 2.80), _row(0.0, 0.0, True, 2.90),
+             _row(0.0, 0.5, False, 2.85), _row(0.0, 0.5, True, 2.72),
+             _row(5.0, 0.0, False, 2.73)]  # a blend: one part more, so after the levels
+    rng = np.random.default_rng(3)
+    rts = [f"{i:02d}" for i in range(8)]
+    errs = {i: [(r, {"error_m": rng.gamma(2.0, 1.0 + 0.2 * j, 20)}) for j, r in enumerate(rts)]
+            for i in range(len(table))}
+    best, chosen, se = _one_se_heading(errs, table, rts)
+    assert best == 3 and se > 0.2  # every row within one standard error of the best
+    assert chosen == 3  # the gyro, by its best row
+    assert _one_se(errs, table, rts)[1] == 0  # the parts' rule: the yaw with one constant
+    # the blend's part still counts: a blend below every level is not chosen within one SE
+    table[4]["p75_m"] = 2.60
+    assert _one_se_heading(errs, table, rts)[:2] == (4, 3)
+    # and each option is scored by its best row: the yaw's best row alone lower -> the yaw
+    table[1]["p75_m"] = 2.65
+    assert _one_se_heading(errs, table, rts)[1] == 1
+
+
 @pytest.mark.realdata
 def test_the_arbiter_referees_the_hand_over_on_a_biased_gyro(tmp_path):
     """IPIN 2023 route 25's fourth walk (its gyro drifts ~3 deg/s against the yaw, so the

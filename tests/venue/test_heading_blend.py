@@ -157,8 +157,12 @@ def test_the_leave_route_out_chooses_the_heading_noise_pair_by_score(survey):
     assert n_parts(on[0]) == n_parts(on[1])
     assert on[0]["p75_m"] != on[1]["p75_m"]  # the pair changes the track
     best = min(tab, key=lambda r: r["p75_m"])
-    within = [r for r in tab if r["p75_m"] <= best["p75_m"] + res["standard_error_m"]]
-    assert res["chosen"] == min(within, key=lambda r: (n_parts(r), r["p75_m"]))
+    # each pair scores its best row (the gate is chosen again by the second stage); within one
+    # standard error the lower of the pairs' scores decides
+    pair_best = [min((r for r in tab if r["heading_noise_deg"] == list(q)),
+                     key=lambda r: r["p75_m"]) for q in pairs]
+    within = [r for r in pair_best if r["p75_m"] <= best["p75_m"] + res["standard_error_m"]]
+    assert res["chosen"] == min(within, key=lambda r: r["p75_m"])
     assert res["heading_noise_deg"] == res["chosen"]["heading_noise_deg"]
     # the pair reaches the filter's parameters
     from pocketnav.venue.build import with_heading_noise

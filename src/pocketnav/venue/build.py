@@ -44,7 +44,9 @@ Filter settings (:func:`choose_settings`)
     is the fewest optional parts switched on (building directions, radio fixes, a local kNN search,
     corridors, one constant per phone, the gyro blend), ties to the lower score (a noise pair is a
     level, not a part). The heading blend and the noise pair are chosen first, on the dead
-    reckoning alone (:func:`choose_heading_tau`), the other settings then with them. With a single route there is nothing to cross-validate: the defaults are kept
+    reckoning alone (:func:`choose_heading_tau`: each heading option scored by its best row, the
+    step-model and gate settings profiled out, since the second stage chooses them again), the
+    other settings then with them. With a single route there is nothing to cross-validate: the defaults are kept
     (the yaw alone) and the venue says so.
 """
 
@@ -412,6 +414,33 @@ def _one_se(errs: dict[tuple[Any, ...], list[tuple[str, dict[str, Any]]]],
     return best, min(within, key=lambda i: (n_parts(table[i]), table[i]["p75_m"])), se
 
 
+def _one_se_heading(errs: dict[tuple[Any, ...], list[tuple[str, dict[str, Any]]]],
+                    table: list[dict[str, Any]], rts: Sequence[str]) -> tuple[int, int, float]:
+    """:func:`_one_se` for the heading stage, whose output is the step heading and the noise
+    pair only: the step-model, gate and corridor settings of its rows are chosen again by the
+    second stage, so they are profiled out. Each heading option (time constant, gyro threshold,
+    noise pair) scores its best row, and the one-standard-error rule picks among the options
+    (the blend its one part; levels by the lower score). Counting the other rows' parts instead
+    let a setting that the second stage does not keep decide the heading: route 24's fold took
+    the yaw because, with one step-length constant instead of one per phone, the yaw scored
+    lowest, while its best row (and the best with the gyro) was the gyro heading."""
+    ok = [i for i, r in enumerate(table) if r["p75_m"] is not None]
+    if not ok:
+        raise InputError("venue build: no setting could be scored in the leave-route-out")
+    best = min(ok, key=lambda i: table[i]["p75_m"])  # ties: the first in grid order
+    by_walk = list(errs.values())[best]
+    se = route_bootstrap_se([e for _, e in by_walk], [r for r, _ in by_walk], rts)
+    option_best: dict[tuple[Any, ...], int] = {}
+    for i in ok:  # grid order: the first of equal scores stays
+        key = (table[i]["heading_tau_s"], table[i]["heading_gyro_dps"],
+               tuple(table[i]["heading_noise_deg"]))
+        if key not in option_best or table[i]["p75_m"] < table[option_best[key]]["p75_m"]:
+            option_best[key] = i
+    within = [i for i in option_best.values() if table[i]["p75_m"] <= table[best]["p75_m"] + se]
+    return best, min(within, key=lambda i: (int(table[i]["heading_tau_s"] > 0),
+                                           table[i]["p75_m"])), se
+
+
 def _folds(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGrid, base: VenueEkfParams
            ) -> list[tuple[str, list[Walk], Venue, list[Walk]]]:
     """Per route: the route, the other routes' walks, their venue (the first window and ``k``;
@@ -441,8 +470,10 @@ def choose_heading_tau(walks: Sequence[Walk], labels: Sequence[str], grid: Build
     and one-standard-error rule on the dead reckoning alone (no radio: every step-model setting,
     building-direction gate and corridor gate, crossed with every time constant and noise pair).
     Both act on the heading of the steps only, and the radio rows would multiply the search by
-    their number. A noise pair is a level, not an optional part (:func:`n_parts`): within one
-    standard error the lower score decides between two pairs. ``folds``: the folds of the
+    their number. Only the heading is handed on, so each heading option (time constant, gyro
+    threshold, noise pair) is scored by its best row and the rule picks among the options
+    (:func:`_one_se_heading`). A noise pair is a level, not an optional part (:func:`n_parts`):
+    within one standard error the lower score decides between two pairs. ``folds``: the folds of the
     leave-route-out (:func:`_folds`), when the caller has built them already; ``search``: the
     products shared with the second stage (:class:`pocketnav.venue.crossval.Search`)."""
     rts = sorted(set(labels))
@@ -456,7 +487,7 @@ def choose_heading_tau(walks: Sequence[Walk], labels: Sequence[str], grid: Build
                       "heading_gyro_dps": gyro, "heading_noise_deg": list(noise),
                       "p75_m": sc["p75_m"], "floor_hit": sc["floor_hit"],
                       "n_points": sc["n_points"]})
-    best, chosen, se = _one_se(errs, table, rts)
+    best, chosen, se = _one_se_heading(errs, table, rts)
     return {"heading_tau_s": float(table[chosen]["heading_tau_s"]),
             "heading_gyro_dps": float(table[chosen]["heading_gyro_dps"]),
             "heading_noise_deg": list(table[chosen]["heading_noise_deg"]),
