@@ -182,7 +182,7 @@ def test_meta_validation(tmp_path: Path) -> None:
     folder = _write(tmp_path)
     m = folder / "meta.json"
     m.write_text("{not json")
-    with pytest.raises(InputError, match="malformed JSON"):
+    with pytest.raises(InputError, match="not valid JSON"):
         read_session(folder)
     m.write_text(json.dumps({"format": "pocketnav-session", "format_version": 99}))
     with pytest.raises(InputError, match="unsupported format_version"):

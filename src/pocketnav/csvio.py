@@ -11,12 +11,14 @@ import csv
 import glob
 import hashlib
 import io
+import json
 import os
 import shutil
 import tempfile
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -42,13 +44,25 @@ def read_bytes(path: Path, what: str = "CSV text") -> bytes:
     return raw
 
 
-def _read_text(path: Path) -> str:
-    raw = read_bytes(path)
+def read_text(path: Path, what: str = "CSV text") -> str:
+    """A text file's UTF-8 text (a leading byte-order mark dropped), or an InputError naming the
+    file (:func:`read_bytes`) and, for bytes that are not UTF-8, the line."""
+    raw = read_bytes(path, what)
     try:
         return raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         line = raw[: exc.start].count(b"\n") + 1
         raise InputError("expected UTF-8 text", path, line) from None
+
+
+def read_json(path: Path, what: str = "JSON text") -> Any:
+    """A JSON file's document (:func:`read_text`), or an InputError naming the file and the line
+    of a syntax error."""
+    text = read_text(path, what)
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"not valid JSON ({exc.msg})", path, exc.lineno) from None
 
 
 def read_table(
@@ -92,7 +106,7 @@ def read_table(
         the file and 1-based line number.
     """
     path = Path(path)
-    text = _read_text(path)
+    text = read_text(path)
     lines = text.splitlines()
     if counts is not None and len(lines) >= 2 and not text.endswith(("\n", "\r")):
         lines = lines[:-1]

@@ -40,7 +40,7 @@ from pathlib import Path
 from typing import Any
 
 from pocketnav import __version__
-from pocketnav.csvio import atomic_write_text
+from pocketnav.csvio import atomic_write_text, read_json
 from pocketnav.errors import ConfigError, InputError
 from pocketnav.fusion.config import CONFIG_KEYS, FusionConfig
 from pocketnav.imu import StepModel
@@ -170,12 +170,4 @@ def save_model(model: PositioningModel, path: str | Path) -> Path:
 def load_model(path: str | Path) -> PositioningModel:
     """Read a model file written by :func:`save_model` (InputError on bad / other-version files)."""
     path = Path(path)
-    if not path.is_file():
-        raise InputError("model file not found", path)
-    try:
-        d = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise InputError(f"not valid JSON ({exc.msg})", path, exc.lineno) from None
-    except UnicodeDecodeError:
-        raise InputError("not a text (UTF-8) file", path) from None
-    return PositioningModel.from_dict(d, path)
+    return PositioningModel.from_dict(read_json(path, "a model file"), path)

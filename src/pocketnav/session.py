@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 
 from pocketnav import __version__
-from pocketnav.csvio import LINE, atomic_dir, format_table, read_table
+from pocketnav.csvio import LINE, atomic_dir, format_table, read_json, read_table
 from pocketnav.errors import InputError
 from pocketnav.records import (
     RSS_RANGE_TEXT,
@@ -170,13 +170,7 @@ def _read_meta(folder: Path) -> dict[str, Any]:
     p = folder / "meta.json"
     if not p.is_file():
         raise InputError("not a pocketnav session folder: meta.json is missing", folder)
-    try:
-        text = p.read_text(encoding="utf-8-sig")  # a BOM is accepted, as in the CSV files
-        meta = json.loads(text)
-    except UnicodeDecodeError:
-        raise InputError("expected UTF-8 JSON", p) from None
-    except json.JSONDecodeError as exc:
-        raise InputError(f"malformed JSON ({exc.msg})", p, exc.lineno) from None
+    meta = read_json(p, "a session's meta.json")  # a BOM is accepted, as in the CSV files
     if not isinstance(meta, dict):
         raise InputError("expected a JSON object", p, 1)
     if meta.get("format") != FORMAT_NAME:

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from pocketnav.csvio import read_text
 from pocketnav.errors import ConfigError, InputError
 from pocketnav.sim.scenario import REQUIRED, Spec
 
@@ -270,14 +271,10 @@ def _methods(given: list[Any] | None, venue: bool, file: str) -> tuple[str, ...]
 def load_spec(path: str | Path) -> BatchSpec:
     """Read and validate a spec file (:func:`parse_spec`)."""
     p = Path(path)
-    if not p.is_file():
-        raise InputError("batch spec not found", p)
     try:
-        d = tomllib.loads(p.read_text(encoding="utf-8"))
+        d = tomllib.loads(read_text(p, "a batch spec (TOML)"))
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{p}: not valid TOML: {exc}") from None
-    except UnicodeDecodeError:
-        raise InputError("not UTF-8 text", p) from None
     return parse_spec(d, str(p), p.resolve().parent)
 
 
@@ -288,13 +285,10 @@ def schema_markdown() -> str:
         out.append(f"### `{title}` ({need})\n\n| key | type | default | range | meaning |\n"
                    "|---|---|---|---|---|")
         for k, s in keys.items():
-            rng = ""
-            if s.lo is not None or s.hi is not None:
-                rng = f"[{'' if s.lo is None else f'{s.lo:g}'}, {'' if s.hi is None else f'{s.hi:g}'}]"
             d = s.default if s.default in (REQUIRED, "-") else (
                 f"`{str(s.default).lower()}`" if isinstance(s.default, bool) else f"`{s.default}`")
             if isinstance(s.default, str) and " " in s.default:
                 d = s.default
-            out.append(f"| `{k}` | {s.kind.__name__} | {d} | {rng} | {s.doc} |")
+            out.append(f"| `{k}` | {s.kind.__name__} | {d} | {s.range_text} | {s.doc} |")
         out.append("")
     return "\n".join(out)

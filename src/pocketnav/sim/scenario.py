@@ -64,6 +64,14 @@ class Spec:
     hi: float | None = None
     kind: type = float
 
+    @property
+    def range_text(self) -> str:
+        """The bounds as the schema tables print them (``[lo, hi]``, a side left empty when
+        open; empty without bounds)."""
+        if self.lo is None and self.hi is None:
+            return ""
+        return f"[{'' if self.lo is None else f'{self.lo:g}'}, {'' if self.hi is None else f'{self.hi:g}'}]"
+
 
 def _s(default: Any, unit: str, doc: str, lo: float | None = None, hi: float | None = None,
        kind: type = float) -> Spec:
@@ -562,12 +570,9 @@ def schema_markdown() -> str:
         out.append(f"### `{title}`{f' ({need})' if need else ''}\n\n"
                    "| key | unit | default | range | meaning |\n|---|---|---|---|---|")
         for k, s in keys.items():
-            rng = ""
-            if s.lo is not None or s.hi is not None:
-                rng = f"[{'' if s.lo is None else f'{s.lo:g}'}, {'' if s.hi is None else f'{s.hi:g}'}]"
             d = REQUIRED if s.default is REQUIRED or (
                 s.default is None and k in ("name", "id", "x_m", "y_m")) else (
                 "-" if s.default is None else f"`{str(s.default).lower() if isinstance(s.default, bool) else s.default}`")
-            out.append(f"| `{k}` | {s.unit} | {d} | {rng} | {s.doc} |")
+            out.append(f"| `{k}` | {s.unit} | {d} | {s.range_text} | {s.doc} |")
         out.append("")
     return "\n".join(out)

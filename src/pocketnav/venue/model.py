@@ -55,7 +55,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pocketnav import __version__
-from pocketnav.csvio import atomic_write_text, read_bytes
+from pocketnav.csvio import atomic_write_text, read_json
 from pocketnav.errors import InputError
 from pocketnav.fusion.venue_ekf import VenueEkfParams
 from pocketnav.geo import LocalFrame
@@ -231,8 +231,4 @@ class Venue:
     @classmethod
     def load(cls, path: str | Path) -> Venue:
         p = Path(path)
-        try:
-            d = json.loads(read_bytes(p, "a venue JSON file").decode("utf-8-sig"))
-        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise InputError(f"not a JSON venue file ({exc})", p) from None
-        return cls.from_dict(d, p)
+        return cls.from_dict(read_json(p, "a venue JSON file"), p)

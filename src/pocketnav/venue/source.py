@@ -11,10 +11,9 @@ the type, not on a string they sniff themselves.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
-from pocketnav.csvio import read_bytes
+from pocketnav.csvio import read_json
 from pocketnav.errors import InputError
 from pocketnav.model import FORMAT_NAME as MODEL_FORMAT
 from pocketnav.model import PositioningModel
@@ -27,12 +26,7 @@ Source = Venue | PositioningModel
 def load_source(path: str | Path) -> Source:
     """The venue or the model in ``path`` (InputError naming the file on anything else)."""
     p = Path(path)
-    try:
-        doc = json.loads(read_bytes(p, "a venue or model file").decode("utf-8-sig"))
-    except UnicodeDecodeError:
-        raise InputError("not a text (UTF-8) file", p) from None
-    except json.JSONDecodeError as exc:
-        raise InputError(f"not valid JSON ({exc.msg})", p, exc.lineno) from None
+    doc = read_json(p, "a venue or model file")
     fmt = doc.get("format") if isinstance(doc, dict) else None
     if fmt == VENUE_FORMAT:
         return Venue.from_dict(doc, p)

@@ -22,7 +22,6 @@ venue filter matches to), the landmarks that end them and the transmitters with 
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -103,12 +102,9 @@ def plan_of_session(session: Any, source: str, floor_plan: dict[str, Any] | None
 
 
 def _read_json(p: Path) -> Any:
-    from pocketnav.csvio import read_bytes
+    from pocketnav.csvio import read_json
 
-    try:
-        return json.loads(read_bytes(p, "a JSON file").decode("utf-8-sig"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise InputError(f"not valid JSON ({exc})", p) from None
+    return read_json(p, "a JSON file")
 
 
 def _model_session(p: Path, inputs: list[dict[str, Any]]) -> Path:

@@ -20,13 +20,13 @@ Every error names the file, the line where JSON allows and what was expected.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from pocketnav.csvio import read_json
 from pocketnav.errors import InputError
 from pocketnav.walkable import (
     CELL_M,
@@ -120,16 +120,7 @@ def read_plan(path: str | Path, cell_m: float | None = None) -> WalkableSpace:
     """The walkable space of a plan file (module docstring); InputError naming the file and what
     was expected for anything malformed."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("plan file not found", path) from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise InputError(f"cannot read the plan file as UTF-8 text ({e})", path) from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise InputError(f"not valid JSON: {e.msg} (column {e.colno})", path, e.lineno) from None
+    data = read_json(path, "a plan file (JSON)")
     if not isinstance(data, dict) or data.get("format") != FORMAT_NAME:
         raise InputError(f"expected a JSON object with \"format\": \"{FORMAT_NAME}\"", path)
     if data.get("version") != FORMAT_VERSION:
