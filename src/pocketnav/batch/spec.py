@@ -21,7 +21,7 @@ from typing import Any
 
 from pocketnav.csvio import read_text
 from pocketnav.errors import ConfigError, InputError
-from pocketnav.sim.scenario import REQUIRED, Spec
+from pocketnav.sim.scenario import REQUIRED, Spec, schema_tables
 
 __all__ = ["BATCH_KEYS", "MODEL_KEYS", "INPUT_KEYS", "SCHEMA_GROUPS", "Recording", "BatchSpec",
            "parse_spec", "load_spec", "schema_markdown", "SCENARIOS"]
@@ -280,15 +280,11 @@ def load_spec(path: str | Path) -> BatchSpec:
 
 def schema_markdown() -> str:
     """The key tables of the schema as Markdown (pasted into ``docs/batch.md``)."""
-    out = []
-    for title, need, keys in SCHEMA_GROUPS:
-        out.append(f"### `{title}` ({need})\n\n| key | type | default | range | meaning |\n"
-                   "|---|---|---|---|---|")
-        for k, s in keys.items():
-            d = s.default if s.default in (REQUIRED, "-") else (
-                f"`{str(s.default).lower()}`" if isinstance(s.default, bool) else f"`{s.default}`")
-            if isinstance(s.default, str) and " " in s.default:
-                d = s.default
-            out.append(f"| `{k}` | {s.kind.__name__} | {d} | {s.range_text} | {s.doc} |")
-        out.append("")
-    return "\n".join(out)
+    def cells(k: str, s: Spec) -> tuple[str, str]:
+        d = s.default if s.default in (REQUIRED, "-") else (
+            f"`{str(s.default).lower()}`" if isinstance(s.default, bool) else f"`{s.default}`")
+        if isinstance(s.default, str) and " " in s.default:
+            d = s.default
+        return s.kind.__name__, d
+
+    return schema_tables(SCHEMA_GROUPS, "type", cells)

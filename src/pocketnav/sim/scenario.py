@@ -17,6 +17,7 @@ import hashlib
 import math
 import re
 import tomllib
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -563,16 +564,29 @@ SCHEMA_GROUPS: tuple[tuple[str, str, dict[str, Spec]], ...] = (
 """The schema's tables: title, what is required, and every key (scalars and lists)."""
 
 
-def schema_markdown() -> str:
-    """The key tables of the schema as Markdown (pasted into ``docs/scenarios.md``)."""
+def schema_tables(groups: Sequence[tuple[str, str, dict[str, Spec]]], column: str,
+                  cells: Callable[[str, Spec], tuple[str, str]]) -> str:
+    """Markdown key tables of a TOML schema: per group (title, what is required, keys) a heading
+    and a row per key: the key, ``column`` and the default (``cells(key, spec)``), the range and
+    the meaning. The scenario schema's here and the batch spec's
+    (:func:`pocketnav.batch.spec.schema_markdown`) are made by it."""
     out = []
-    for title, need, keys in SCHEMA_GROUPS:
+    for title, need, keys in groups:
         out.append(f"### `{title}`{f' ({need})' if need else ''}\n\n"
-                   "| key | unit | default | range | meaning |\n|---|---|---|---|---|")
+                   f"| key | {column} | default | range | meaning |\n|---|---|---|---|---|")
         for k, s in keys.items():
-            d = REQUIRED if s.default is REQUIRED or (
-                s.default is None and k in ("name", "id", "x_m", "y_m")) else (
-                "-" if s.default is None else f"`{str(s.default).lower() if isinstance(s.default, bool) else s.default}`")
-            out.append(f"| `{k}` | {s.unit} | {d} | {s.range_text} | {s.doc} |")
+            c, d = cells(k, s)
+            out.append(f"| `{k}` | {c} | {d} | {s.range_text} | {s.doc} |")
         out.append("")
     return "\n".join(out)
+
+
+def schema_markdown() -> str:
+    """The key tables of the schema as Markdown (pasted into ``docs/scenarios.md``)."""
+    def cells(k: str, s: Spec) -> tuple[str, str]:
+        d = REQUIRED if s.default is REQUIRED or (
+            s.default is None and k in ("name", "id", "x_m", "y_m")) else (
+            "-" if s.default is None else f"`{str(s.default).lower() if isinstance(s.default, bool) else s.default}`")
+        return s.unit, d
+
+    return schema_tables(SCHEMA_GROUPS, "unit", cells)

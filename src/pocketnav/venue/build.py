@@ -404,14 +404,21 @@ def _one_se(errs: dict[tuple[Any, ...], list[tuple[str, dict[str, Any]]]],
     """The best row of ``table`` (lowest pooled p75), the chosen one (the fewest parts within one
     standard error of the best, :func:`n_parts`) and the standard error; ``errs`` holds the
     per-walk errors of the rows in the same order."""
+    ok, best, se = _best_row(errs, table, rts)
+    within = [i for i in ok if table[i]["p75_m"] <= table[best]["p75_m"] + se]
+    return best, min(within, key=lambda i: (n_parts(table[i]), table[i]["p75_m"])), se
+
+
+def _best_row(errs: dict[tuple[Any, ...], list[tuple[str, dict[str, Any]]]],
+              table: list[dict[str, Any]], rts: Sequence[str]) -> tuple[list[int], int, float]:
+    """The scored rows of ``table``, the best (lowest pooled p75; ties: the first in grid order)
+    and its standard error (:func:`route_bootstrap_se`)."""
     ok = [i for i, r in enumerate(table) if r["p75_m"] is not None]
     if not ok:
         raise InputError("venue build: no setting could be scored in the leave-route-out")
-    best = min(ok, key=lambda i: table[i]["p75_m"])  # ties: the first in grid order
+    best = min(ok, key=lambda i: table[i]["p75_m"])
     by_walk = list(errs.values())[best]
-    se = route_bootstrap_se([e for _, e in by_walk], [r for r, _ in by_walk], rts)
-    within = [i for i in ok if table[i]["p75_m"] <= table[best]["p75_m"] + se]
-    return best, min(within, key=lambda i: (n_parts(table[i]), table[i]["p75_m"])), se
+    return ok, best, route_bootstrap_se([e for _, e in by_walk], [r for r, _ in by_walk], rts)
 
 
 def _one_se_heading(errs: dict[tuple[Any, ...], list[tuple[str, dict[str, Any]]]],
@@ -424,12 +431,7 @@ def _one_se_heading(errs: dict[tuple[Any, ...], list[tuple[str, dict[str, Any]]]
     let a setting that the second stage does not keep decide the heading: route 24's fold took
     the yaw because, with one step-length constant instead of one per phone, the yaw scored
     lowest, while its best row (and the best with the gyro) was the gyro heading."""
-    ok = [i for i, r in enumerate(table) if r["p75_m"] is not None]
-    if not ok:
-        raise InputError("venue build: no setting could be scored in the leave-route-out")
-    best = min(ok, key=lambda i: table[i]["p75_m"])  # ties: the first in grid order
-    by_walk = list(errs.values())[best]
-    se = route_bootstrap_se([e for _, e in by_walk], [r for r, _ in by_walk], rts)
+    ok, best, se = _best_row(errs, table, rts)
     option_best: dict[tuple[Any, ...], int] = {}
     for i in ok:  # grid order: the first of equal scores stays
         key = (table[i]["heading_tau_s"], table[i]["heading_gyro_dps"],
