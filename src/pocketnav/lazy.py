@@ -27,3 +27,20 @@ def lazy_exports(package: str, where: Mapping[str, str],
         return sorted(set(namespace) | set(exported))
 
     return __getattr__, __dir__
+
+
+def pyplot(needed_by: str, without: str) -> Any:
+    """``matplotlib.pyplot`` on the file-only Agg backend (unless a backend was chosen), imported
+    on first use; a ConfigError naming ``needed_by`` and the ``without`` option when matplotlib
+    is not installed (it is the ``plot`` extra)."""
+    try:
+        import matplotlib
+    except ImportError:
+        from pocketnav.errors import ConfigError
+
+        raise ConfigError(f"{needed_by} need matplotlib: pip install 'pocketnav[plot]' "
+                          f"(or pass {without})") from None
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt

@@ -8,21 +8,13 @@ from typing import Any
 
 import numpy as np
 
-from pocketnav.errors import ConfigError
+from pocketnav.lazy import pyplot
 from pocketnav.plan.bounds import FloorMaps
 from pocketnav.plan.building import Building, Transmitters
 
 
 def _plt() -> Any:
-    try:
-        import matplotlib
-    except ImportError:
-        raise ConfigError("the planner's figures need matplotlib: pip install 'pocketnav[plot]' "
-                          "(or pass --no-figures)") from None
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
+    return pyplot("the planner's figures", "--no-figures")
 
 
 def plot_floor(path: Path, b: Building, m: FloorMaps, tx: Transmitters, placement: Any) -> None:

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from pocketnav.lazy import pyplot
 from pocketnav.metrics import error_cdf, track_errors
 from pocketnav.records import Trajectory
 from pocketnav.reference import reference_positions
@@ -38,18 +39,7 @@ FONT_PT = 8
 
 
 def _plt():
-    try:
-        import matplotlib
-    except ImportError:
-        from pocketnav.errors import ConfigError
-
-        raise ConfigError("the report's figures need matplotlib: pip install 'pocketnav[plot]' "
-                          "(or pass --no-report)") from None
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
+    return pyplot("the report's figures", "--no-report")
 
 
 def draw_floor(ax: Any, floor: Mapping[str, Any] | None) -> None:
