@@ -99,7 +99,7 @@ def test_the_heading_stage_profiles_out_the_settings_the_second_stage_chooses_ag
     on the heading only (the step model is chosen again by the second stage), so each heading
     option scores its best row and the gyro, the lower within one standard error, is chosen;
     counting the per-phone constant as a part would have chosen the yaw."""
-    from pocketnav.venue.build import _one_se, _one_se_heading
+    from pocketnav.venue.select import one_se, one_se_heading
 
     table = [_row(0.0, 0.0, False, 2.80), _row(0.0, 0.0, True, 2.90),
              _row(0.0, 0.5, False, 2.85), _row(0.0, 0.5, True, 2.72),
@@ -108,16 +108,16 @@ def test_the_heading_stage_profiles_out_the_settings_the_second_stage_chooses_ag
     rts = [f"{i:02d}" for i in range(8)]
     errs = {i: [(r, {"error_m": rng.gamma(2.0, 1.0 + 0.2 * j, 20)}) for j, r in enumerate(rts)]
             for i in range(len(table))}
-    best, chosen, se = _one_se_heading(errs, table, rts)
+    best, chosen, se = one_se_heading(errs, table, rts)
     assert best == 3 and se > 0.2  # every row within one standard error of the best
     assert chosen == 3  # the gyro, by its best row
-    assert _one_se(errs, table, rts)[1] == 0  # the parts' rule: the yaw with one constant
+    assert one_se(errs, table, rts)[1] == 0  # the parts' rule: the yaw with one constant
     # the blend's part still counts: a blend below every level is not chosen within one SE
     table[4]["p75_m"] = 2.60
-    assert _one_se_heading(errs, table, rts)[:2] == (4, 3)
+    assert one_se_heading(errs, table, rts)[:2] == (4, 3)
     # and each option is scored by its best row: the yaw's best row alone lower -> the yaw
     table[1]["p75_m"] = 2.65
-    assert _one_se_heading(errs, table, rts)[1] == 1
+    assert one_se_heading(errs, table, rts)[1] == 1
 
 
 @pytest.mark.realdata

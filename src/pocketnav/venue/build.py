@@ -73,6 +73,9 @@ from pocketnav.rss.fingerprint import align_columns
 from pocketnav.venue.crossval import Search, heading_errors, settings_errors
 from pocketnav.venue.crossval import score_walk as score_walk  # re-exported (its home before)
 from pocketnav.venue.model import Fingerprints, Venue
+from pocketnav.venue.select import SE_BOOTSTRAP, one_se, one_se_heading
+from pocketnav.venue.select import n_parts as n_parts  # re-exported (its home before)
+from pocketnav.venue.select import route_bootstrap_se as route_bootstrap_se  # re-exported
 from pocketnav.venue.steps import ARBITER_HALF_LIFE_STEPS
 from pocketnav.venue.transmitters import transmitter_table
 from pocketnav.venue.walk import Walk
@@ -81,8 +84,6 @@ ROUTE_TOL_M = 1.0
 DEFAULT_FLOOR_HEIGHT_M = 4.0
 HPA_PER_M = 0.12
 MIN_TX_PER_FLOOR = 3
-SE_BOOTSTRAP = 200
-"""Bootstrap draws (of whole routes) for the standard error of the best setting's score."""
 HDE_YAW_GATE_SD = 2.5
 """The building-direction measurement needs the step's own calibrated yaw within this many of the
 survey's heading-offset spreads (``heading_spread_rad``, the circular SD of ``segment direction -
@@ -399,50 +400,6 @@ def _with_yaw_gate(params: VenueEkfParams, cal: dict[str, Any]) -> VenueEkfParam
     return replace(params, hde_yaw_gate_rad=HDE_YAW_GATE_SD * cal["heading_spread_rad"])
 
 
-def _one_se(errs: dict[tuple[Any, ...], list[tuple[str, dict[str, Any]]]],
-            table: list[dict[str, Any]], rts: Sequence[str]) -> tuple[int, int, float]:
-    """The best row of ``table`` (lowest pooled p75), the chosen one (the fewest parts within one
-    standard error of the best, :func:`n_parts`) and the standard error; ``errs`` holds the
-    per-walk errors of the rows in the same order."""
-    ok, best, se = _best_row(errs, table, rts)
-    within = [i for i in ok if table[i]["p75_m"] <= table[best]["p75_m"] + se]
-    return best, min(within, key=lambda i: (n_parts(table[i]), table[i]["p75_m"])), se
-
-
-def _best_row(errs: dict[tuple[Any, ...], list[tuple[str, dict[str, Any]]]],
-              table: list[dict[str, Any]], rts: Sequence[str]) -> tuple[list[int], int, float]:
-    """The scored rows of ``table``, the best (lowest pooled p75; ties: the first in grid order)
-    and its standard error (:func:`route_bootstrap_se`)."""
-    ok = [i for i, r in enumerate(table) if r["p75_m"] is not None]
-    if not ok:
-        raise InputError("venue build: no setting could be scored in the leave-route-out")
-    best = min(ok, key=lambda i: table[i]["p75_m"])
-    by_walk = list(errs.values())[best]
-    return ok, best, route_bootstrap_se([e for _, e in by_walk], [r for r, _ in by_walk], rts)
-
-
-def _one_se_heading(errs: dict[tuple[Any, ...], list[tuple[str, dict[str, Any]]]],
-                    table: list[dict[str, Any]], rts: Sequence[str]) -> tuple[int, int, float]:
-    """:func:`_one_se` for the heading stage, whose output is the step heading and the noise
-    pair only: the step-model, gate and corridor settings of its rows are chosen again by the
-    second stage, so they are profiled out. Each heading option (time constant, gyro threshold,
-    noise pair) scores its best row, and the one-standard-error rule picks among the options
-    (the blend its one part; levels by the lower score). Counting the other rows' parts instead
-    let a setting that the second stage does not keep decide the heading: route 24's fold took
-    the yaw because, with one step-length constant instead of one per phone, the yaw scored
-    lowest, while its best row (and the best with the gyro) was the gyro heading."""
-    ok, best, se = _best_row(errs, table, rts)
-    option_best: dict[tuple[Any, ...], int] = {}
-    for i in ok:  # grid order: the first of equal scores stays
-        key = (table[i]["heading_tau_s"], table[i]["heading_gyro_dps"],
-               tuple(table[i]["heading_noise_deg"]))
-        if key not in option_best or table[i]["p75_m"] < table[option_best[key]]["p75_m"]:
-            option_best[key] = i
-    within = [i for i in option_best.values() if table[i]["p75_m"] <= table[best]["p75_m"] + se]
-    return best, min(within, key=lambda i: (int(table[i]["heading_tau_s"] > 0),
-                                           table[i]["p75_m"])), se
-
-
 def _folds(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGrid, base: VenueEkfParams
            ) -> list[tuple[str, list[Walk], Venue, list[Walk]]]:
     """Per route: the route, the other routes' walks, their venue (the first window and ``k``;
@@ -474,7 +431,7 @@ def choose_heading_tau(walks: Sequence[Walk], labels: Sequence[str], grid: Build
     Both act on the heading of the steps only, and the radio rows would multiply the search by
     their number. Only the heading is handed on, so each heading option (time constant, gyro
     threshold, noise pair) is scored by its best row and the rule picks among the options
-    (:func:`_one_se_heading`). A noise pair is a level, not an optional part (:func:`n_parts`):
+    (:func:`pocketnav.venue.select.one_se_heading`). A noise pair is a level, not an optional part (:func:`pocketnav.venue.select.n_parts`):
     within one standard error the lower score decides between two pairs. ``folds``: the folds of the
     leave-route-out (:func:`_folds`), when the caller has built them already; ``search``: the
     products shared with the second stage (:class:`pocketnav.venue.crossval.Search`)."""
@@ -489,7 +446,7 @@ def choose_heading_tau(walks: Sequence[Walk], labels: Sequence[str], grid: Build
                       "heading_gyro_dps": gyro, "heading_noise_deg": list(noise),
                       "p75_m": sc["p75_m"], "floor_hit": sc["floor_hit"],
                       "n_points": sc["n_points"]})
-    best, chosen, se = _one_se_heading(errs, table, rts)
+    best, chosen, se = one_se_heading(errs, table, rts)
     return {"heading_tau_s": float(table[chosen]["heading_tau_s"]),
             "heading_gyro_dps": float(table[chosen]["heading_gyro_dps"]),
             "heading_noise_deg": list(table[chosen]["heading_noise_deg"]),
@@ -517,7 +474,7 @@ def choose_settings(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGri
                       "corridor_gate_m": cg, "heading_tau_s": tau, "heading_gyro_dps": gyro,
                       "heading_noise_deg": list(noise), "p75_m": sc["p75_m"],
                       "floor_hit": sc["floor_hit"], "n_points": sc["n_points"]})
-    best, chosen, se = _one_se(errs, table, rts)
+    best, chosen, se = one_se(errs, table, rts)
     return {"protocol": f"leave-route-out over {len(rts)} routes of {len(walks)} survey walks; "
                         "the step heading first, on the dead reckoning alone (heading_tau_s: "
                         f"{tau:g} s, heading_gyro_dps: {gyro:g} deg/s) and the heading noise pair ({noise[0]:g}, {noise[1]:g} deg), "
@@ -527,33 +484,6 @@ def choose_settings(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGri
                         f"{SE_BOOTSTRAP} route bootstrap draws)",
             "grid": grid.to_dict(), "chosen": table[chosen], "best": table[best],
             "standard_error_m": se, "table": table, "heading": heading}
-
-
-def n_parts(setting: dict[str, Any]) -> int:
-    """How many optional parts of the fused filter a :func:`choose_settings` row switches on.
-    The step heading's source (the yaw or the gyro, ``heading_gyro_dps``) is a level, not a
-    part: one heading either way, so within one standard error the lower score decides (the
-    blend of the two, ``heading_tau_s``, adds a part)."""
-    return (int(setting["hde_gate_deg"] > 0) + int(setting["fix_sigma_m"] is not None)
-            + int(setting["fix_sigma_m"] is not None and setting["knn_radius_m"] is not None)
-            + int(setting["corridor_gate_m"] > 0) + int(bool(setting["per_device_k"]))
-            + int(setting.get("heading_tau_s", 0.0) > 0))
-
-
-def route_bootstrap_se(errors: Sequence[dict[str, Any]], labels: Sequence[str],
-                       rts: Sequence[str], n: int = SE_BOOTSTRAP, seed: int = 0) -> float:
-    """Standard error of the pooled p75 of per-walk ``errors`` (one per walk, walk ``i`` of route
-    ``labels[i]``), from ``n`` bootstrap draws of whole routes (``rts``) with a fixed seed."""
-    by = {r: np.concatenate([e["error_m"] for e, lab in zip(errors, labels, strict=True)
-                             if lab == r]) for r in rts}
-    rng = np.random.default_rng(seed)
-    draws = []
-    for _ in range(n):
-        x = np.concatenate([by[rts[j]] for j in rng.integers(0, len(rts), len(rts))])
-        x = x[np.isfinite(x)]
-        if len(x):
-            draws.append(float(np.quantile(x, 0.75, method="hazen")))
-    return float(np.std(draws, ddof=1)) if len(draws) > 1 else 0.0
 
 
 def build_venue(walks: Sequence[Walk], frame: LocalFrame | None = None,
