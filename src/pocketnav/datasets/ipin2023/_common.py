@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pocketnav.errors import InputError
+from pocketnav.imu.handheld import HANDHELD, HandheldConfig
 from pocketnav.metrics import error_stats
 from pocketnav.records import Anchors, Landmarks
 from pocketnav.reference import reference_positions
@@ -37,12 +38,9 @@ class Ipin2023Config:
         BLE RSS window before each epoch end, s.
     min_h_m : float
         Floor of the horizontal range, m.
-    step_lowpass_hz, min_peak_mps2, min_prominence_mps2, min_step_s : float
-        Step detector (module docstring).
-    resample_hz : float
-        Uniform grid for filtering the accelerometer norm, Hz.
-    gravity_lowpass_hz : float
-        Low-pass of the specific force giving the vertical direction, Hz.
+    steps : HandheldConfig
+        The hand-held step detector (module docstring; :mod:`pocketnav.imu.handheld`, whose
+        defaults it is).
     still_std_mps2, still_window_s : float
         Standing still = moving standard deviation of the norm below this over this window.
     """
@@ -50,12 +48,7 @@ class Ipin2023Config:
     level_height_m: float = 4.0
     window_s: float = 3.0
     min_h_m: float = 1.0
-    step_lowpass_hz: float = 3.0
-    min_peak_mps2: float = 0.6
-    min_prominence_mps2: float = 0.8
-    min_step_s: float = 0.33
-    resample_hz: float = 50.0
-    gravity_lowpass_hz: float = 0.5
+    steps: HandheldConfig = HANDHELD
     still_std_mps2: float = 0.25
     still_window_s: float = 1.0
 

@@ -20,7 +20,6 @@ from pocketnav.datasets.ipin2023._common import (
 from pocketnav.epochs import epoch_times, n_epochs
 from pocketnav.frames import wrap_angle
 from pocketnav.imu.handheld import (
-    HandheldConfig,
     fit_heading_offset,
     segment_heading_offsets,
     yaw_at,
@@ -32,19 +31,14 @@ from pocketnav.reference import reference_positions
 from pocketnav.session import Session
 
 
-def _handheld(config: Ipin2023Config) -> HandheldConfig:
-    return HandheldConfig(config.resample_hz, config.step_lowpass_hz, config.min_peak_mps2,
-                          config.min_prominence_mps2, config.min_step_s, config.gravity_lowpass_hz)
-
-
 def handheld_steps(imu: Any, config: Ipin2023Config = DEFAULT) -> dict[str, FloatArray]:
     """:func:`pocketnav.imu.handheld.handheld_steps` with this check's parameters."""
-    return _handheld_steps(imu, _handheld(config))
+    return _handheld_steps(imu, config.steps)
 
 
 def vertical_rate(imu: Any, config: Ipin2023Config = DEFAULT) -> FloatArray:
     """:func:`pocketnav.imu.handheld.vertical_rate` with this check's parameters."""
-    return _vertical_rate(imu, _handheld(config))
+    return _vertical_rate(imu, config.steps)
 
 
 def _still_mask(imu: Any, config: Ipin2023Config) -> NDArray[np.bool_]:
