@@ -6,8 +6,8 @@ repetition of one route is left out together. For each left-out route:
 1. the fingerprint maps (:class:`pocketnav.rss.fingerprint.FingerprintMap`) are built from the other
    routes' logfiles only: one per-epoch RSS vector per 1 s epoch (causal windows,
    :func:`pocketnav.rss.fingerprint.epoch_rss`) at the landmark reference position of the vector's
-   mean measurement time (:func:`pocketnav.reference.reference_positions`, constant speed between
-   presses), with the floor of the press nearest in time (a stair segment between presses on two
+   mean measurement time (:func:`pocketnav.reference.step_reference_positions`, advancing with the
+   hand-held steps between presses, as the venue's fingerprint map does), with the floor of the press nearest in time (a stair segment between presses on two
    floors changes floor at its middle);
 2. ``k`` and the windows of each method are chosen by an inner leave-route-out over those training
    routes only (each training route in turn tracked with a map of the remaining ones; the setting
@@ -48,7 +48,7 @@ import pocketnav
 from pocketnav.datasets import ipin2023
 from pocketnav.metrics import FLOOR_PENALTY_M, competition_score, landmark_errors
 from pocketnav.records import Landmarks
-from pocketnav.reference import reference_positions
+from pocketnav.reference import step_reference_positions
 from pocketnav.rss.fingerprint import (
     EPS_DB,
     MISSING_DBM,
@@ -58,6 +58,7 @@ from pocketnav.rss.fingerprint import (
     epoch_rss,
     scan_interval_s,
 )
+from pocketnav.venue import prepare
 
 DEFAULT_DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "ipin2023"
 ROUTE = re.compile(r"TrainingTrial(\d+)")
@@ -90,6 +91,8 @@ class Trial:
     xy_lm: np.ndarray
     floor_lm: np.ndarray
     facts: dict[str, Any]
+    steps_t_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    """The hand-held steps (:func:`pocketnav.venue.prepare`), which the reference advances with."""
     vectors: dict[tuple[tuple[str, float], ...], EpochRss] = field(default_factory=dict)
 
 
@@ -146,7 +149,8 @@ def load_trials(root: Path, grid: Grid, routes: Sequence[str] | None = None,
         }
         tr = Trial(info.trial_id, route_of(info.trial_id), info.path, lm.t_s.copy(),
                    np.column_stack([lm.x_m, lm.y_m]),
-                   np.asarray(s.meta["landmarks_floor"], dtype=np.int64), facts)
+                   np.asarray(s.meta["landmarks_floor"], dtype=np.int64), facts,
+                   prepare(s).steps_t_s)
         for key in settings:
             tr.vectors[key] = epoch_rss(s.wifi, dict(key), s.t_start_s, s.t_end_s)
         trials.append(tr)
@@ -159,7 +163,8 @@ def map_rows(tr: Trial, key: tuple[tuple[str, float], ...]) -> tuple[np.ndarray,
     ok = v.heard & (v.t_meas_s >= tr.t_lm[0]) & (v.t_meas_s <= tr.t_lm[-1])
     t = v.t_meas_s[ok]
     lm = Landmarks(tr.t_lm, tr.xy_lm[:, 0], tr.xy_lm[:, 1])
-    return v.rss_dbm[ok], reference_positions(lm, t), reference_floor(tr.t_lm, tr.floor_lm, t)
+    return (v.rss_dbm[ok], step_reference_positions(lm, tr.steps_t_s, t),
+            reference_floor(tr.t_lm, tr.floor_lm, t))
 
 
 def build_map(train: Sequence[Trial], key: tuple[tuple[str, float], ...],
