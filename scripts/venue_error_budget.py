@@ -62,6 +62,13 @@ ROUTE_RE = __import__("re").compile(r"TrainingTrial(\d+)_")
 VARIANTS = ("base", "scale-walk", "scale-seg", "head-walk", "head-seg", "both-seg")
 
 
+def training_walks(root: Path) -> dict[str, Walk]:
+    """The prepared walks of the IPIN 2023 training logfiles under ``root``, by logfile stem
+    (the venue studies' inputs)."""
+    return {i.trial_id: prepare(ipin2023.load(i)) for i in ipin2023.discover(root)
+            if ROUTE_RE.search(i.trial_id)}
+
+
 def _segments(walk: Walk, venue: Venue, directions: bool = True
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Per step: its segment index (-1 outside the presses); per segment: the landmark vector
@@ -191,7 +198,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                          "pocketnav.venue.steps.ARBITER_HALF_LIFE_STEPS)")
     a = ap.parse_args(argv)
     infos = [i for i in ipin2023.discover(a.data) if ROUTE_RE.search(i.trial_id)]
-    walks = {i.trial_id: prepare(ipin2023.load(i)) for i in infos}
+    walks = training_walks(a.data)
     res = study(walks, ipin2023.site_frame(a.data), a.hde_deg, log=print, stairs=not a.no_stairs,
                 heading_tau_s=a.heading_tau, heading_noise_deg=a.heading_noise,
                 heading_gyro_dps=a.heading_gyro, arbiter_steps=a.arbiter_steps)

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -37,11 +37,12 @@ from pocketnav.csvio import file_sha256
 from pocketnav.datasets import ipin2023
 from pocketnav.reference import step_reference_positions
 from pocketnav.validate import code_revision
-from pocketnav.venue import prepare
 from pocketnav.venue.build import calibrate_pdr
 from pocketnav.venue.walk import Walk
 
-ROUTE_RE = re.compile(r"TrainingTrial(\d+)_")
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from venue_error_budget import ROUTE_RE, training_walks  # noqa: E402
+
 MIN_SEGMENT_M = 3.0
 MIN_NEAR_STEPS = 5
 
@@ -151,7 +152,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--radius", type=float, nargs="+", default=[2.0, 4.0, 8.0])
     a = ap.parse_args(argv)
     infos = [i for i in ipin2023.discover(a.data) if ROUTE_RE.search(i.trial_id)]
-    walks = {i.trial_id: prepare(ipin2023.load(i)) for i in infos}
+    walks = training_walks(a.data)
     res = study(walks, a.radius)
     commit = code_revision()["git_commit"]
     res.update({"version": __version__, "commit": commit, "data": str(a.data),

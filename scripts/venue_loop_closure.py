@@ -49,14 +49,13 @@ from pocketnav.datasets import ipin2023
 from pocketnav.fusion.venue_ekf import VenueEkfParams
 from pocketnav.metrics import competition_score
 from pocketnav.reference import step_reference_positions
-from pocketnav.venue import prepare
 from pocketnav.venue.build import score_walk, venue_from, with_heading_noise
 from pocketnav.venue.model import Venue
 from pocketnav.venue.track import _events, baro_floors, filter_events, start_of, track_events
 from pocketnav.venue.walk import Walk
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from venue_error_budget import ROUTE_RE  # noqa: E402
+from venue_error_budget import ROUTE_RE, training_walks  # noqa: E402
 
 MIN_DT_S = 30.0
 MIN_PATH_M = 20.0
@@ -159,8 +158,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--ble", type=float, default=0.0, help="BLE window, s (0: WiFi alone)")
     ap.add_argument("--oracle", action="store_true")
     a = ap.parse_args(argv)
-    infos = [i for i in ipin2023.discover(a.data) if ROUTE_RE.search(i.trial_id)]
-    walks = {i.trial_id: prepare(ipin2023.load(i)) for i in infos}
+    walks = training_walks(a.data)
     frame = ipin2023.site_frame(a.data)
     params = replace(with_heading_noise(VenueEkfParams(), (0.5, 5.0)), fix_sigma_m=float("inf"),
                      hde_gate_rad=float(np.radians(35.0)))

@@ -24,13 +24,11 @@ from pathlib import Path
 
 import numpy as np
 
-from pocketnav.datasets import ipin2023
 from pocketnav.imu.handheld import gravity_direction
-from pocketnav.venue import prepare
 from pocketnav.venue.build import calibrate_pdr
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from venue_error_budget import ROUTE_RE  # noqa: E402
+from venue_error_budget import training_walks  # noqa: E402
 
 
 def magnetometer(path: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -44,8 +42,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--data", type=Path, default=Path("../shared/data/ipin2023"))
     a = ap.parse_args(argv)
-    walks = {i.trial_id: prepare(ipin2023.load(i)) for i in ipin2023.discover(a.data)
-             if ROUTE_RE.search(i.trial_id)}
+    walks = training_walks(a.data)
     cal = calibrate_pdr(list(walks.values()), 0.5)
     rows = []
     for _, w in sorted(walks.items()):
