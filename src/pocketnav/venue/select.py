@@ -18,7 +18,7 @@ SE_BOOTSTRAP = 200
 
 
 def one_se(errs: dict[tuple[Any, ...], list[tuple[str, dict[str, Any]]]],
-            table: list[dict[str, Any]], rts: Sequence[str]) -> tuple[int, int, float]:
+           table: list[dict[str, Any]], rts: Sequence[str]) -> tuple[int, int, float]:
     """The best row of ``table`` (lowest pooled p75), the chosen one (the fewest parts within one
     standard error of the best, :func:`n_parts`) and the standard error; ``errs`` holds the
     per-walk errors of the rows in the same order."""
@@ -28,7 +28,7 @@ def one_se(errs: dict[tuple[Any, ...], list[tuple[str, dict[str, Any]]]],
 
 
 def best_row(errs: dict[tuple[Any, ...], list[tuple[str, dict[str, Any]]]],
-              table: list[dict[str, Any]], rts: Sequence[str]) -> tuple[list[int], int, float]:
+             table: list[dict[str, Any]], rts: Sequence[str]) -> tuple[list[int], int, float]:
     """The scored rows of ``table``, the best (lowest pooled p75; ties: the first in grid order)
     and its standard error (:func:`route_bootstrap_se`)."""
     ok = [i for i, r in enumerate(table) if r["p75_m"] is not None]
@@ -40,7 +40,7 @@ def best_row(errs: dict[tuple[Any, ...], list[tuple[str, dict[str, Any]]]],
 
 
 def one_se_heading(errs: dict[tuple[Any, ...], list[tuple[str, dict[str, Any]]]],
-                    table: list[dict[str, Any]], rts: Sequence[str]) -> tuple[int, int, float]:
+                   table: list[dict[str, Any]], rts: Sequence[str]) -> tuple[int, int, float]:
     """:func:`one_se` for the heading stage, whose output is the step heading and the noise
     pair only: the step-model, gate and corridor settings of its rows are chosen again by the
     second stage, so they are profiled out. Each heading option (time constant, gyro threshold,
@@ -58,11 +58,11 @@ def one_se_heading(errs: dict[tuple[Any, ...], list[tuple[str, dict[str, Any]]]]
             option_best[key] = i
     within = [i for i in option_best.values() if table[i]["p75_m"] <= table[best]["p75_m"] + se]
     return best, min(within, key=lambda i: (int(table[i]["heading_tau_s"] > 0),
-                                           table[i]["p75_m"])), se
+                                            table[i]["p75_m"])), se
 
 
 def n_parts(setting: dict[str, Any]) -> int:
-    """How many optional parts of the fused filter a :func:`choose_settings` row switches on.
+    """How many optional parts of the fused filter a :func:`pocketnav.venue.build.choose_settings` row switches on.
     The step heading's source (the yaw or the gyro, ``heading_gyro_dps``) is a level, not a
     part: one heading either way, so within one standard error the lower score decides (the
     blend of the two, ``heading_tau_s``, adds a part)."""
