@@ -6,7 +6,7 @@ over those routes -- and every logfile of the left-out route is tracked with eve
 scored like the competition. Nothing is chosen with the route being scored.
 
     OMP_NUM_THREADS=1 .venv/bin/python scripts/venue_study.py --out OUT [--routes 21 23] [--workers 2]
-        [--heading-noise-pairs]
+        [--heading-noise-pairs] [--fix-sigmas 10 16 24 32 48]
 
 The folds run in parallel as tasks of the batch engine (``pocketnav.batch.Engine``, docs/batch.md).
 
@@ -23,6 +23,7 @@ import re
 import sys
 import time
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -211,6 +212,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--heading-noise-pairs", action="store_true",
                     help="let every fold's venue build choose the heading noise pair from "
                          "pocketnav.venue.build.HEADING_NOISE_MEASURED (default: the filter's)")
+    ap.add_argument("--fix-sigmas", type=float, nargs="+", metavar="M",
+                    help="the radio fix sigmas every fold's venue build chooses from, m, besides "
+                         "no radio (default: BuildGrid's)")
     a = ap.parse_args(argv)
     if a.tables_from is not None:
         md = markdown(json.loads(a.tables_from.read_text(encoding="utf-8")))
@@ -219,6 +223,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     grid = BuildGrid(heading_noise_deg=HEADING_NOISE_MEASURED) if a.heading_noise_pairs \
         else BuildGrid()
+    if a.fix_sigmas:
+        grid = replace(grid, fix_sigma_m=(*map(float, a.fix_sigmas), float("inf")))
     res = run(a.data, a.routes, log=lambda s: print(s, file=sys.stderr, flush=True),
               workers=a.workers, grid=grid)
     commit = code_revision()["git_commit"]

@@ -101,7 +101,7 @@ class BuildGrid:
     windows: tuple[tuple[tuple[str, float], ...], ...] = (
         (("wifi", 4.0),), (("ble", 4.0), ("wifi", 8.0)))
     k: tuple[int, ...] = (4, 12)
-    fix_sigma_m: tuple[float, ...] = (10.0, 16.0, float("inf"))
+    fix_sigma_m: tuple[float, ...] = (10.0, 16.0, 24.0, 32.0, 48.0, float("inf"))
     hde_gate_deg: tuple[float, ...] = (0.0, 25.0, 35.0)
     corridor_gate_m: tuple[float, ...] = (0.0, 3.0, 6.0)
     per_device_k: tuple[bool, ...] = (False, True)
