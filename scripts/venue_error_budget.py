@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import argparse
 import json
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import replace
 from itertools import product
 from pathlib import Path
@@ -60,6 +60,17 @@ from pocketnav.venue.walk import Walk
 
 ROUTE_RE = __import__("re").compile(r"TrainingTrial(\d+)_")
 VARIANTS = ("base", "scale-walk", "scale-seg", "head-walk", "head-seg", "both-seg")
+
+
+def by_route(names: Iterable[str]) -> dict[str, list[str]]:
+    """The IPIN 2023 training logfile stems ``names`` by route (``TrainingTrialNN``), in order;
+    a name without a route is left out."""
+    out: dict[str, list[str]] = {}
+    for n in names:
+        m = ROUTE_RE.search(n)
+        if m:
+            out.setdefault(m.group(1), []).append(n)
+    return out
 
 
 def training_walks(root: Path) -> dict[str, Walk]:
@@ -135,16 +146,12 @@ def study(walks: dict[str, Walk], frame: Any, hde_deg: float,
           log: Callable[[str], None] = lambda s: None, stairs: bool = True,
           heading_tau_s: float = 0.0, heading_noise_deg: Sequence[float] = (0.5, 5.0),
           heading_gyro_dps: float = 0.0, arbiter_steps: float | None = None) -> dict[str, Any]:
-    by_route: dict[str, list[str]] = {}
-    for n in walks:
-        m = ROUTE_RE.search(n)
-        if m:
-            by_route.setdefault(m.group(1), []).append(n)
+    routes = by_route(walks)
     params = replace(with_heading_noise(VenueEkfParams(), heading_noise_deg),
                      fix_sigma_m=float("inf"),
                      hde_gate_rad=float(np.radians(hde_deg)))
     errs: dict[str, dict[str, list[dict[str, Any]]]] = {}
-    for r, names in sorted(by_route.items()):
+    for r, names in sorted(routes.items()):
         train = [w for n, w in walks.items() if n not in names and ROUTE_RE.search(n)]
         v = venue_from(train, {"wifi": 4.0}, 4, params, frame, heading_tau_s=heading_tau_s,
                        heading_gyro_dps=heading_gyro_dps)

@@ -55,7 +55,7 @@ from pocketnav.venue.track import _events, baro_floors, filter_events, start_of,
 from pocketnav.venue.walk import Walk
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from venue_error_budget import ROUTE_RE, training_walks  # noqa: E402
+from venue_error_budget import by_route, training_walks  # noqa: E402
 
 MIN_DT_S = 30.0
 MIN_PATH_M = 20.0
@@ -162,9 +162,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     frame = ipin2023.site_frame(a.data)
     params = replace(with_heading_noise(VenueEkfParams(), (0.5, 5.0)), fix_sigma_m=float("inf"),
                      hde_gate_rad=float(np.radians(35.0)))
-    by: dict[str, list[str]] = {}
-    for n in walks:
-        by.setdefault(ROUTE_RE.search(n).group(1), []).append(n)  # type: ignore[union-attr]
+    by = by_route(walks)
     venues = {r: venue_from([w for n, w in walks.items() if n not in names], {"wifi": 4.0}, 4,
                             params, frame, heading_gyro_dps=0.5) for r, names in sorted(by.items())}
     base = [score_walk(walks[n], track_events(walks[n], venues[r], "pdr-hde", maps={}))
