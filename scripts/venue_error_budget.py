@@ -15,7 +15,7 @@ imply (an **oracle**: it reads the scored walk's landmarks, so it is a measureme
 
     OMP_NUM_THREADS=1 .venv/bin/python scripts/venue_error_budget.py --out OUT [--hde-deg 35]
         [--no-stairs] [--heading-tau 5] [--heading-gyro 1] [--heading-noise 2 2.5]
-        [--arbiter-steps N]
+        [--arbiter-steps N] [--own-path-gate M]
 
 ``--no-stairs`` sets each fold venue's stair factor to 1 (the step model without stair steps).
 ``--heading-tau S`` gives each fold venue the step heading blend of time constant ``S`` s (the yaw
@@ -28,6 +28,8 @@ building-direction sigma to ``H`` deg (``pocketnav.venue.build.with_heading_nois
 filter's 0.5 and 5 deg), a fixed setting as well.
 ``--arbiter-steps N`` gives the gyro heading's arbiter (:func:`pocketnav.venue.steps.arbitrate_heading`)
 a half-life of ``N`` straight steps (0: the hand-over alone, the venues before the arbiter).
+``--own-path-gate M`` tracks the ``pdr-hde`` rows with the walk's own path as well, matched within
+``M`` m (``VenueEkfParams.own_path_gate_m``: the ``fused`` filter without radio), a fixed setting.
 
 writes ``OUT/venue_error_budget.json`` (per route and pooled p75, version, commit, settings, input
 SHA-256) and ``OUT/venue_error_budget.md`` (the table of docs/real_venue.md).
@@ -55,7 +57,14 @@ from pocketnav.venue import prepare
 from pocketnav.venue.build import score_walk, venue_from, with_heading_noise
 from pocketnav.venue.model import Venue
 from pocketnav.venue.steps import step_headings
-from pocketnav.venue.track import start_of, track_events
+from pocketnav.venue.track import (
+    _events,
+    baro_floors,
+    filter_events,
+    method_params,
+    start_of,
+    track_events,
+)
 from pocketnav.venue.walk import Walk
 
 ROUTE_RE = __import__("re").compile(r"TrainingTrial(\d+)_")
@@ -142,10 +151,22 @@ def oracle(walk: Walk, venue: Venue, variant: str, directions: bool = True) -> W
                    _vectors=walk._vectors, _headings=head, _gyro_only=only)
 
 
+def _track(walk: Walk, venue: Venue, method: str, own_path_gate_m: float) -> dict[str, Any]:
+    """``method``'s event track; ``pdr-hde`` with the own path as well when its gate is > 0."""
+    if method != "pdr-hde" or own_path_gate_m <= 0:
+        return track_events(walk, venue, method, maps={})
+    prm = replace(method_params(venue.params, method), own_path_gate_m=own_path_gate_m)
+    t0, p0, _ = start_of(walk)
+    ev = _events(walk, venue, t0, np.zeros(0), np.zeros((0, 2)), prm.hde_gate_rad > 0)
+    return filter_events(venue, t0, p0, ev, baro_floors(walk, venue, np.concatenate([[t0], ev[0]])),
+                         prm)
+
+
 def study(walks: dict[str, Walk], frame: Any, hde_deg: float,
           log: Callable[[str], None] = lambda s: None, stairs: bool = True,
           heading_tau_s: float = 0.0, heading_noise_deg: Sequence[float] = (0.5, 5.0),
-          heading_gyro_dps: float = 0.0, arbiter_steps: float | None = None) -> dict[str, Any]:
+          heading_gyro_dps: float = 0.0, arbiter_steps: float | None = None,
+          own_path_gate_m: float = 0.0) -> dict[str, Any]:
     routes = by_route(walks)
     params = replace(with_heading_noise(VenueEkfParams(), heading_noise_deg),
                      fix_sigma_m=float("inf"),
@@ -163,7 +184,7 @@ def study(walks: dict[str, Walk], frame: Any, hde_deg: float,
             for var, method in product(VARIANTS, ("pdr", "pdr-hde")):
                 # the heading each method takes (pdr's without the arbiter), corrected
                 w = oracle(walks[n], v, var, directions=method != "pdr")
-                ev = track_events(w, v, method, maps={})
+                ev = _track(w, v, method, own_path_gate_m)
                 errs.setdefault(r, {}).setdefault(f"{method} {var}", []).append(
                     score_walk(w, ev))
         log(f"route {r}: " + ", ".join(f"{k} {competition_score(e)['p75_m']:.2f}"
@@ -203,16 +224,20 @@ def main(argv: Sequence[str] | None = None) -> int:
                     help="the gyro heading's arbiter half-life in straight steps (0 = the "
                          "hand-over alone; default: the venue's, "
                          "pocketnav.venue.steps.ARBITER_HALF_LIFE_STEPS)")
+    ap.add_argument("--own-path-gate", type=float, default=0.0, metavar="M",
+                    help="track pdr-hde with the walk's own path within M m as well (0 = off)")
     a = ap.parse_args(argv)
     infos = [i for i in ipin2023.discover(a.data) if ROUTE_RE.search(i.trial_id)]
     walks = training_walks(a.data)
     res = study(walks, ipin2023.site_frame(a.data), a.hde_deg, log=print, stairs=not a.no_stairs,
                 heading_tau_s=a.heading_tau, heading_noise_deg=a.heading_noise,
-                heading_gyro_dps=a.heading_gyro, arbiter_steps=a.arbiter_steps)
+                heading_gyro_dps=a.heading_gyro, arbiter_steps=a.arbiter_steps,
+                own_path_gate_m=a.own_path_gate)
     commit = code_revision()["git_commit"]
     res.update({"version": __version__, "commit": commit, "hde_deg": a.hde_deg,
                 "heading_tau_s": a.heading_tau, "heading_gyro_dps": a.heading_gyro,
                 "heading_noise_deg": list(a.heading_noise), "arbiter_steps": a.arbiter_steps,
+                "own_path_gate_m": a.own_path_gate,
                 "stair_factor": "1 (--no-stairs)" if a.no_stairs else "fitted",
                 "data": str(a.data), "inputs": {i.trial_id: file_sha256(i.path) for i in infos}})
     a.out.mkdir(parents=True, exist_ok=True)

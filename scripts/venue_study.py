@@ -6,7 +6,7 @@ over those routes -- and every logfile of the left-out route is tracked with eve
 scored like the competition. Nothing is chosen with the route being scored.
 
     OMP_NUM_THREADS=1 .venv/bin/python scripts/venue_study.py --out OUT [--routes 21 23] [--workers 2]
-        [--heading-noise-pairs] [--fix-sigmas 10 16 24 32 48]
+        [--heading-noise-pairs] [--fix-sigmas 10 16 24 32 48] [--own-path-gates 0 3]
 
 The folds run in parallel as tasks of the batch engine (``pocketnav.batch.Engine``, docs/batch.md).
 
@@ -181,15 +181,16 @@ def markdown(res: dict[str, Any]) -> str:
         lines.append(f"| {m} | {_f(s['p75_m'])} | {_f(s['cep50_m'])} | {_f(s['cep95_m'])} | "
                      f"{_f(s['floor_hit'], True)} | {s['n_points']} |")
     lines += ["", "| left-out route | windows (s) | k | fix sigma (m) | building-direction gate "
-              "(deg) | corridor gate (m) | K per phone | inner p75 (m) | inner best p75 (m) +- SE | K | "
+              "(deg) | corridor gate (m) | own-path gate (m) | K per phone | inner p75 (m) | inner best p75 (m) +- SE | K | "
               "heading offset (deg) | step heading | heading noise (deg) |",
-              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r, f in sorted(res["folds"].items()):
         c = f["chosen"] or {}
         win = ", ".join(f"{k} {v:g}" for k, v in sorted((c.get("windows_s") or {}).items()))
         lines.append(f"| {r} | {win} | {c.get('k')} | "
                      f"{c.get('fix_sigma_m') if c.get('fix_sigma_m') is not None else 'off'} | "
                      f"{c.get('hde_gate_deg'):g} | {c.get('corridor_gate_m', 0.0):g} | "
+                     f"{c.get('own_path_gate_m', 0.0):g} | "
                      f"{'yes' if c.get('per_device_k') else 'no'} | "
                      f"{_f(c.get('p75_m'))} | {_f((f.get('best') or {}).get('p75_m'))} +- "
                      f"{_f(f.get('standard_error_m'))} | {f['weinberg_k']:.3f} | "
@@ -215,6 +216,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--fix-sigmas", type=float, nargs="+", metavar="M",
                     help="the radio fix sigmas every fold's venue build chooses from, m, besides "
                          "no radio (default: BuildGrid's)")
+    ap.add_argument("--own-path-gates", type=float, nargs="+", metavar="M",
+                    help="the own-path gates offered, m, 0 = off (default: BuildGrid's)")
     a = ap.parse_args(argv)
     if a.tables_from is not None:
         md = markdown(json.loads(a.tables_from.read_text(encoding="utf-8")))
@@ -225,6 +228,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         else BuildGrid()
     if a.fix_sigmas:
         grid = replace(grid, fix_sigma_m=(*map(float, a.fix_sigmas), float("inf")))
+    if a.own_path_gates:
+        grid = replace(grid, own_path_gate_m=tuple(map(float, a.own_path_gates)))
     res = run(a.data, a.routes, log=lambda s: print(s, file=sys.stderr, flush=True),
               workers=a.workers, grid=grid)
     commit = code_revision()["git_commit"]

@@ -189,6 +189,17 @@ def test_the_default_gate_is_the_99_percent_chi_square_of_two_dof():
         assert bool(run.used[-1]) is used
 
 
+def _predicted(L: float, psi: float, P0: np.ndarray, p: VenueEkfParams):
+    """One step of length ``L`` and heading ``psi`` from the origin with covariance ``P0``: the
+    EKF's predicted state and covariance, written out."""
+    c, s_ = np.cos(psi), np.sin(psi)
+    F = np.array([[1.0, 0, -L * s_], [0, 1.0, L * c], [0, 0, 1.0]])
+    G = np.array([[c, -L * s_], [s_, L * c], [0, 0]])
+    Pp = F @ P0 @ F.T + G @ np.diag([(p.len_frac * L) ** 2, p.psi_sigma_rad ** 2]) @ G.T
+    Pp[2, 2] += p.bias_sigma_rad ** 2
+    return np.array([L * c, L * s_, 0.0]), Pp
+
+
 def test_one_step_and_each_measurement_are_the_textbook_kalman_equations():
     """The prediction's covariance, and the building-direction and corridor updates, against the
     EKF equations written out here with the variances squared from the sigmas."""
@@ -196,12 +207,7 @@ def test_one_step_and_each_measurement_are_the_textbook_kalman_equations():
                        corridor_gate_m=3.0, corridor_sigma_m=0.7, bias_sigma_rad=np.radians(2.0))
     L, psi = 0.8, DIRS[0] + np.radians(5.0)
     P0 = np.diag([p.pos0_sigma_m ** 2, p.pos0_sigma_m ** 2, p.bias0_sigma_rad ** 2])
-    c, s_ = np.cos(psi), np.sin(psi)
-    F = np.array([[1.0, 0, -L * s_], [0, 1.0, L * c], [0, 0, 1.0]])
-    G = np.array([[c, -L * s_], [s_, L * c], [0, 0]])
-    Pp = F @ P0 @ F.T + G @ np.diag([(p.len_frac * L) ** 2, p.psi_sigma_rad ** 2]) @ G.T
-    Pp[2, 2] += p.bias_sigma_rad ** 2
-    xp = np.array([L * c, L * s_, 0.0])
+    xp, Pp = _predicted(L, psi, P0, p)
     # no measurement applies (walking 5 deg off an axis outside a 1 deg gate, no corridor)
     only = run_venue_ekf(np.array([1.0]), np.array([STEP]), np.array([L]), np.array([psi]),
                          np.zeros((1, 2)), np.zeros(3), DIRS,
@@ -229,3 +235,95 @@ def test_one_step_and_each_measurement_are_the_textbook_kalman_equations():
                         segment_floor=np.array([0]), floor=np.array([0]))
     np.testing.assert_allclose(run.x[0], x2, atol=1e-12)
     np.testing.assert_allclose(run.P[0], P2, atol=1e-12)
+
+
+def _out_and_back(gate: float, drift_deg: float = 5.0, floor_back: int = 0, n: int = 20,
+                  back_psi: float = np.pi, across_m: float = 0.0):
+    """20 straight steps of 0.7 m along +x, a turn-around of 3 short steps (not straight) that
+    moves ``across_m`` to the left, then 20 straight steps back whose heading is ``drift_deg`` off
+    the way out: the dead reckoning drifts off the outward path; the own path
+    (``own_path_gate_m``) keeps it on."""
+    psi = np.concatenate([np.zeros(n), np.radians([90.0, 90.0, 180.0]),
+                          np.full(n, back_psi + np.radians(drift_deg))])
+    length = np.concatenate([np.full(n, 0.7), [across_m / 2, across_m / 2, 0.05],
+                             np.full(n, 0.7)])
+    m = len(psi)
+    straight = np.ones(m, bool)
+    straight[n:n + 3] = False
+    floor = np.concatenate([np.zeros(n + 3, np.int64), np.full(n, floor_back, np.int64)])
+    return run_venue_ekf(np.arange(m) * 0.55, np.full(m, STEP), length, psi, np.zeros((m, 2)),
+                         np.zeros(3), DIRS, straight,
+                         VenueEkfParams(hde_gate_rad=0.0, own_path_gate_m=gate), floor=floor)
+
+
+def test_the_own_path_keeps_a_walk_back_on_the_way_it_came():
+    off, on = _out_and_back(0.0), _out_and_back(3.0)
+    # the same until the walk back's first straight step
+    np.testing.assert_array_equal(on.x[:23], off.x[:23])
+    # 20 steps of 0.7 m at 5 deg: the dead reckoning ends ~1.2 m off the way out, the own path
+    # holds it within 30 % of that (its pull weighs the old steps' own variance)
+    assert off.x[-1, 1] < -1.1
+    assert abs(on.x[-1, 1]) < 0.3 * abs(off.x[-1, 1])
+    # a walk back 2 m to the side: taken within a 3 m gate, not within 1 m
+    assert abs(_out_and_back(3.0, 0.0, across_m=2.0).x[-1, 1]) < 1.5
+    np.testing.assert_array_equal(_out_and_back(1.0, 0.0, across_m=2.0).x,
+                                  _out_and_back(0.0, 0.0, across_m=2.0).x)
+    # on another floor, or walking across the way out: nothing matches
+    np.testing.assert_array_equal(_out_and_back(3.0, floor_back=-1).x,
+                                  _out_and_back(0.0, floor_back=-1).x)
+    np.testing.assert_array_equal(_out_and_back(3.0, 0.0, back_psi=np.pi / 2).x,
+                                  _out_and_back(0.0, 0.0, back_psi=np.pi / 2).x)
+
+
+def test_a_straight_walk_never_matches_its_own_run():
+    t, kind, length, psi, xy = _steps(60, 0.3)
+    runs = [run_venue_ekf(t, kind, length, psi, xy, np.zeros(3), DIRS,
+                          params=VenueEkfParams(hde_gate_rad=0.0, own_path_gate_m=g))
+            for g in (0.0, 3.0)]
+    np.testing.assert_array_equal(runs[0].x, runs[1].x)
+    np.testing.assert_array_equal(runs[0].P, runs[1].P)
+    # the path holds one row per step: position, heading, variance, floor, straight
+    path = runs[1].path
+    assert path.shape == (60, 7)
+    np.testing.assert_array_equal(path[:, :2], runs[1].x[:, :2])
+    np.testing.assert_allclose(np.arctan2(path[:, 3], path[:, 2]), 0.3, atol=1e-12)
+    np.testing.assert_allclose(path[:, 4], 0.5 * (runs[1].P[:, 0, 0] + runs[1].P[:, 1, 1]))
+    assert np.all(path[:, 5] == 0) and np.all(path[:, 6] == 1)
+
+
+def test_the_own_path_update_is_the_textbook_equation_and_a_carried_path_continues_the_run():
+    """One straight step next to one earlier straight step of the path: H = the old step's normal,
+    innovation -n.(p - q), variance corridor_sigma_m^2 + the old step's own variance. And a run
+    split in two, the second given the first's state and path, is the run over all."""
+    p = VenueEkfParams(hde_gate_rad=0.0, own_path_gate_m=3.0, corridor_sigma_m=0.7)
+    L, psi = 0.8, np.radians(3.0)
+    q = np.array([0.5, 0.4])  # the old step: heading 0, position variance 0.6 m^2
+    path0 = np.array([[q[0], q[1], 1.0, 0.0, 0.6, 0.0, 1.0], [0, 0, 1.0, 0.0, 0.1, 0.0, 0.0]])
+    P0 = np.diag([0.3, 0.4, 0.01])
+    xp, Pp = _predicted(L, psi, P0, p)
+    H = np.array([0.0, 1.0, 0.0])  # the normal of a step along +x
+    K = Pp @ H / (H @ Pp @ H + p.corridor_sigma_m ** 2 + 0.6)
+    want = xp - K * (xp[1] - q[1])
+    run = run_venue_ekf(np.array([1.0]), np.array([STEP]), np.array([L]), np.array([psi]),
+                        np.zeros((1, 2)), np.zeros(3), DIRS, params=p, P0=P0, path=path0)
+    np.testing.assert_allclose(run.x[0], want, atol=1e-12)
+    np.testing.assert_allclose(run.P[0], Pp - np.outer(K, H @ Pp), atol=1e-12)
+    assert run.path.shape == (3, 7)
+    np.testing.assert_array_equal(run.path[:2], path0)
+    # a run split in two (the live tracker's batches)
+    whole = _out_and_back(3.0)
+    n = len(whole.x)
+    psi_all = np.concatenate([np.zeros(20), np.radians([90.0, 90.0, 180.0]),
+                              np.full(20, np.pi + np.radians(5.0))])
+    st = np.ones(n, bool)
+    st[20:23] = False
+    prm = VenueEkfParams(hde_gate_rad=0.0, own_path_gate_m=3.0)
+    t = np.arange(n) * 0.55
+    length = np.concatenate([np.full(20, 0.7), [0.0, 0.0, 0.05], np.full(20, 0.7)])
+    args = (np.full(n, STEP), length, psi_all, np.zeros((n, 2)))
+    a = run_venue_ekf(t[:30], *(v[:30] for v in args), np.zeros(3), DIRS, st[:30], prm,
+                      floor=np.zeros(30, np.int64))
+    b = run_venue_ekf(t[30:], *(v[30:] for v in args), a.x[-1], DIRS, st[30:], prm,
+                      floor=np.zeros(n - 30, np.int64), P0=a.P[-1], path=a.path)
+    np.testing.assert_array_equal(np.vstack([a.x, b.x]), whole.x)
+    np.testing.assert_array_equal(b.path, whole.path)

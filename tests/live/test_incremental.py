@@ -133,13 +133,13 @@ def test_a_venue_with_a_blended_heading_is_not_run_incrementally(ipin_venue):
     assert incremental_ok(gyro, "fused") and Tracker(gyro, "pdr")._inc is not None
 
 
-def _streamed_final(venue, log, locs, n_ref):
-    """``log`` streamed into an incremental ``pdr-hde`` tracker in 5 s batches: the tracker, its
+def _streamed_final(venue, log, locs, n_ref, method="pdr-hde"):
+    """``log`` streamed into an incremental ``method`` tracker in 5 s batches: the tracker, its
     last events while tracking and how many of them are final (more than 90 % of the batch
     track's ``n_ref``)."""
     from pocketnav.service.replay import logfile_batches
 
-    tr = Tracker(venue, "pdr-hde", ble_locations=locs, name=log.stem)
+    tr = Tracker(venue, method, ble_locations=locs, name=log.stem)
     assert tr._inc is not None
     ev = None
     for _, text in logfile_batches(log, 5.0):
@@ -239,3 +239,29 @@ def test_a_gyro_venue_tracker_restored_from_its_checkpoint_goes_on_as_the_uninte
             for _, text in batches[75:]:
                 ref.feed_lines(text)
                 back.feed_lines(text)
+
+
+def test_a_venue_with_the_own_path_streams_as_the_batch_track(ipin_venue, other_log):
+    """The own-path measurement (``VenueEkfParams.own_path_gate_m``) reads every earlier step of
+    the walk: the live tracker carries that path from batch to batch, so each final event of a
+    ``fused`` stream in 5 s batches is the batch track's to 1e-9 m, where the track without it
+    differs by decimetres (route 26 walks back along its way out)."""
+    from dataclasses import replace
+
+    from pocketnav.venue.io import read_recording, site
+    from pocketnav.venue.track import track_events
+    from pocketnav.venue.walk import prepare
+
+    base = ipin_venue[0]
+    venue = replace(base, params=replace(base.params, own_path_gate_m=3.0))
+    _, locs, _ = site([other_log])
+    walk = prepare(read_recording(other_log, venue.frame, locs))
+    ref = track_events(walk, venue, "fused")
+    plain = track_events(walk, base, "fused")
+    tr, ev, n = _streamed_final(venue, other_log, locs, len(ref["t_s"]), "fused")
+    np.testing.assert_array_equal(ev["kind"][:n], ref["kind"][:n])
+    np.testing.assert_allclose(ev["xy_m"][:n], ref["xy_m"][:n], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(ev["cov_m2"][:n], ref["cov_m2"][:n], rtol=0, atol=1e-9)
+    assert np.abs(plain["xy_m"][:n] - ref["xy_m"][:n]).max() > 0.3
+    tr.finish()
+    np.testing.assert_array_equal(tr.events()["xy_m"], ref["xy_m"])

@@ -83,15 +83,16 @@ def test_transmitters_are_found_on_their_floor_near_their_position(venue):
 def test_settings_come_from_the_leave_route_out_and_the_file_round_trips(venue, tmp_path):
     cv = venue.cv
     assert "leave-route-out over 5 routes" in cv["protocol"]
-    # 2 searches x 2 step models x (2 sigmas x 2 gates x 2 corridors), less the local search
-    # without radio (it cannot matter)
-    assert len(cv["table"]) == 2 * 8 + 2 * 4
+    # 2 searches x 2 step models x (2 sigmas x 2 gates x 2 corridors x 2 own-path gates), less
+    # the local search without radio (it cannot matter)
+    assert len(cv["table"]) == 2 * 16 + 2 * 8
     # the one-standard-error rule: the fewest optional parts within best + SE, then the lowest p75
     best = min(cv["table"], key=lambda r: r["p75_m"])
     assert cv["best"] == best and cv["standard_error_m"] > 0
     parts = [(r["hde_gate_deg"] > 0) + (r["fix_sigma_m"] is not None)
              + (r["fix_sigma_m"] is not None and r["knn_radius_m"] is not None)
-             + (r["corridor_gate_m"] > 0) + bool(r["per_device_k"]) + (r["heading_tau_s"] > 0)
+             + (r["corridor_gate_m"] > 0) + (r["own_path_gate_m"] > 0) + bool(r["per_device_k"])
+             + (r["heading_tau_s"] > 0)
              for r in cv["table"]]
     within = [(n, r["p75_m"]) for n, r in zip(parts, cv["table"], strict=True)
               if r["p75_m"] <= best["p75_m"] + cv["standard_error_m"]]

@@ -44,7 +44,8 @@ from venue_synth import ROUTES, stair_walk, walk
 
 GRID = BuildGrid(windows=((("wifi", 4.0),), (("ble", 4.0), ("wifi", 8.0))), k=(2, 4),
                  fix_sigma_m=(10.0, float("inf")), hde_gate_deg=(0.0, 15.0),
-                 corridor_gate_m=(0.0, 2.5), per_device_k=(False, True),
+                 corridor_gate_m=(0.0, 2.5), own_path_gate_m=(0.0, 3.0),
+                 per_device_k=(False, True),
                  knn_radius_m=(float("inf"), 12.0), heading_tau_s=(0.0, 2.0),
                  heading_gyro_dps=(1.0,), heading_noise_deg=((0.5, 5.0), (2.0, 2.5)))
 
@@ -109,14 +110,15 @@ def _settings_reference(folds, grid, heading, noise):
                     evs = {pd: _events(w, v if pd else replace(v, per_device={}), t0, ft, fxy)
                            for pd in grid.per_device_k}
                     fl = baro_floors(w, v, np.concatenate([[t0], evs[grid.per_device_k[0]][0]]))
-                    for per_dev, sig, gate, cg in product(grid.per_device_k, grid.fix_sigma_m,
-                                                          grid.hde_gate_deg, grid.corridor_gate_m):
+                    for per_dev, sig, gate, cg, own in product(
+                            grid.per_device_k, grid.fix_sigma_m, grid.hde_gate_deg,
+                            grid.corridor_gate_m, grid.own_path_gate_m):
                         if not np.isfinite(sig) and np.isfinite(rad):
                             continue
                         prm = replace(fold.params, fix_sigma_m=sig, corridor_gate_m=cg,
-                                      hde_gate_rad=float(np.radians(gate)))
+                                      own_path_gate_m=own, hde_gate_rad=float(np.radians(gate)))
                         ev = filter_events(v, t0, p0, evs[per_dev], fl, prm)
-                        errs.setdefault((win, k, rad, per_dev, sig, gate, cg), []).append(
+                        errs.setdefault((win, k, rad, per_dev, sig, gate, cg, own), []).append(
                             (r, score_walk(w, ev)))
     return errs
 
@@ -145,11 +147,15 @@ def test_both_stages_give_the_plain_loops_errors_to_the_last_bit(survey, folds):
                           fingerprints, venue_with_heading)
     _same_errors(got, _settings_reference(folds, GRID, (2.0, 0.0), [2.0, 2.5]))
     # every radio-free row came from the first stage but where it skipped the second noise pair
-    # (nothing measures the heading): those steps-only runs are made here, once per walk and
-    # step model
+    # (nothing measures the heading) and the own path's (not in the first stage): those
+    # steps-only runs are made here, once per walk, step model (and gates, with the own path)
     made = set(search.steps_only) - before
-    assert made and all(key[3] == 0 and key[4] == 0 for key in made)
-    assert len(made) == len(survey) * len(GRID.per_device_k)
+    plain = {key for key in made if key[5] == 0}
+    assert plain and all(key[3] == 0 and key[4] == 0 for key in plain)
+    assert len(plain) == len(survey) * len(GRID.per_device_k)
+    own = [g for g in GRID.own_path_gate_m if g > 0]
+    assert len(made - plain) == len(survey) * len(GRID.per_device_k) * len(GRID.hde_gate_deg) \
+        * len(GRID.corridor_gate_m) * len(own)
     # and without the first stage's runs at all (another noise grid there)
     other = replace(GRID, heading_noise_deg=((0.5, 5.0),))
     search = Search()

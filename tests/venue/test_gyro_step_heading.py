@@ -73,7 +73,8 @@ def test_a_recording_without_the_rotation_vector_keeps_the_yaw_and_says_so(surve
 
 def test_the_leave_route_out_scores_the_gyro_heading_beside_the_yaw(survey):
     labels = routes(survey)
-    grid = BuildGrid(hde_gate_deg=(15.0,), corridor_gate_m=(0.0,), per_device_k=(False,),
+    grid = BuildGrid(hde_gate_deg=(15.0,), corridor_gate_m=(0.0,), own_path_gate_m=(0.0,),
+                     per_device_k=(False,),
                      heading_tau_s=(0.0,), heading_gyro_dps=(1.0,),
                      heading_noise_deg=((0.5, 5.0),))
     assert grid.heading_options() == [(0.0, 0.0), (0.0, 1.0)]

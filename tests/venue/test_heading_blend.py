@@ -126,7 +126,8 @@ def test_tau_off_keeps_todays_track_and_old_venue_files_read_as_off(survey, tmp_
 
 def test_the_leave_route_out_chooses_the_blend_with_the_one_se_rule(survey):
     labels = routes(survey)
-    grid = BuildGrid(hde_gate_deg=(15.0,), corridor_gate_m=(0.0,), per_device_k=(False,),
+    grid = BuildGrid(hde_gate_deg=(15.0,), corridor_gate_m=(0.0,), own_path_gate_m=(0.0,),
+                     per_device_k=(False,),
                      heading_tau_s=(0.0, 5.0), heading_gyro_dps=(), heading_noise_deg=((0.5, 5.0),))
     res = choose_heading_tau(survey, labels, grid)
     tab = res["table"]
@@ -146,7 +147,8 @@ def test_the_leave_route_out_chooses_the_heading_noise_pair_by_score(survey):
     by the lower score within one standard error, and carried into the venue's filter."""
     labels = routes(survey)
     pairs = ((0.5, 5.0), (2.0, 2.5))
-    grid = BuildGrid(hde_gate_deg=(0.0, 15.0), corridor_gate_m=(0.0,), per_device_k=(False,),
+    grid = BuildGrid(hde_gate_deg=(0.0, 15.0), corridor_gate_m=(0.0,), own_path_gate_m=(0.0,),
+                     per_device_k=(False,),
                      heading_tau_s=(0.0,), heading_gyro_dps=(), heading_noise_deg=pairs)
     res = choose_heading_tau(survey, labels, grid)
     tab = res["table"]

@@ -34,6 +34,18 @@ measurement of the cross-track offset: ``H = [n_x, n_y, 0]`` with ``n`` the segm
 innovation ``-n . (p - a)``, variance ``corridor_sigma_m^2`` (the corridor's half width).
 ``corridor_gate_m = 0`` switches it off.
 
+The walk's own path (a loop closure on geometry alone): a walker comes back along corridors it
+has walked, and the track it made there then was nearer the truth than the dead reckoning now
+(errors grow with the distance walked). Every step adds its updated position, heading, position
+variance, floor and straightness to ``path``. After a straight step, the nearest earlier step of
+the current floor that was itself straight, was taken before the current straight run began (the
+run's own steps would only echo the state), ran along the walking direction (within
+``corridor_dir_tol_rad``, either way) and lies within ``CORRIDOR_END_M`` along and
+``own_path_gate_m`` across of the position gives a measurement of the cross-track offset as a
+corridor does: ``H = [n_x, n_y, 0]`` with ``n`` the old step's normal, variance
+``corridor_sigma_m^2`` plus that step's own position variance (the mean of its two axes; its
+correlation with the state now is left out). ``own_path_gate_m = 0`` switches it off.
+
 :func:`run_venue_ekf` returns the causal estimate after every event (step or fix) and, per step, the
 predicted and updated moments the RTS smoother needs (:func:`rts_venue`).
 """
@@ -52,6 +64,9 @@ FloatArray = NDArray[np.float64]
 STEP = 0
 FIX = 1
 CORRIDOR_END_M = 1.0
+PATH_COLUMNS = 7
+"""A row of the own path (``VenueEkfRun.path``): x, y, cos and sin of the heading, the position
+variance, the floor, 1 where the step was straight (else 0)."""
 
 
 @dataclass(frozen=True)
@@ -72,13 +87,16 @@ class VenueEkfParams:
     corridor_sigma_m: float = 1.0
     corridor_dir_tol_rad: float = float(np.radians(10.0))
     knn_radius_m: float = float("inf")
+    own_path_gate_m: float = 0.0
 
 
 @dataclass(frozen=True)
 class VenueEkfRun:
     """One run: ``t_s``, ``x`` (n, 3), ``P`` (n, 3, 3) after every event; ``kind`` (n,) of each
     event; ``used`` (n,) whether a fix passed its gate; ``nis`` (n,) of fixes (NaN otherwise); and
-    per step ``s`` (S,) the event index, predicted ``xp``/``Pp``, Jacobian ``F`` (for the RTS)."""
+    per step ``s`` (S,) the event index, predicted ``xp``/``Pp``, Jacobian ``F`` (for the RTS);
+    ``path`` (m, :data:`PATH_COLUMNS`) the own path after the run (the ``path`` it was given, then
+    one row per step)."""
 
     t_s: FloatArray
     x: FloatArray
@@ -90,6 +108,7 @@ class VenueEkfRun:
     xp: FloatArray
     Pp: FloatArray
     F: FloatArray
+    path: FloatArray
 
 
 @njit(cache=True)
@@ -111,9 +130,42 @@ def _axis_offset(dirs, h):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
+def _own_path(path, n_rows, x, P, h, floor, gate, var, tol):  # type: ignore[no-untyped-def]
+    """The own-path measurement (module docstring) against ``path[:n_rows]``: the updated state
+    and covariance (unchanged when no row matches)."""
+    c, s = np.cos(h), np.sin(h)
+    reach = gate * gate + CORRIDOR_END_M * CORRIDOR_END_M
+    best = gate
+    bq = -1
+    for q in range(n_rows):
+        if path[q, 6] == 0.0 or path[q, 5] != floor:
+            continue
+        rx = x[0] - path[q, 0]
+        ry = x[1] - path[q, 1]
+        if rx * rx + ry * ry > reach:
+            continue
+        if abs(s * path[q, 2] - c * path[q, 3]) > np.sin(tol):  # |sin| of the angle between
+            continue
+        if abs(rx * path[q, 2] + ry * path[q, 3]) > CORRIDOR_END_M:
+            continue
+        perp = -rx * path[q, 3] + ry * path[q, 2]
+        if abs(perp) < abs(best):
+            best = perp
+            bq = q
+    if bq < 0:
+        return x, P
+    Hc = np.array([-path[bq, 3], path[bq, 2], 0.0])
+    PH = P @ Hc
+    K = PH / (Hc @ PH + var + path[bq, 4])
+    x = x - K * best
+    P = P - np.outer(K, PH)
+    return x, 0.5 * (P + P.T)
+
+
+@njit(cache=True)
 def _venue_loop(kind, step_len, step_psi, straight, fix_xy, x0, P0, len_frac, psi_var,  # type: ignore[no-untyped-def]
                 bias_var, fix_var, fix_gate, dirs, hde_gate, hde_var, seg, seg_floor, ev_floor,
-                corr_gate, corr_var, corr_tol, hde_yaw_gate):
+                corr_gate, corr_var, corr_tol, hde_yaw_gate, own_gate, path0):
     n = len(kind)
     xs = np.empty((n, 3))
     Ps = np.empty((n, 3, 3))
@@ -127,6 +179,14 @@ def _venue_loop(kind, step_len, step_psi, straight, fix_xy, x0, P0, len_frac, ps
     xps = np.empty((n_steps, 3))
     Pps = np.empty((n_steps, 3, 3))
     Fs = np.empty((n_steps, 3, 3))
+    m0 = path0.shape[0]
+    path = np.empty((m0 + n_steps, 7))
+    run0 = 0  # the first row of the current straight run: rows before it may be matched
+    for q in range(m0):
+        for c in range(7):
+            path[q, c] = path0[q, c]
+        if path0[q, 6] == 0.0:
+            run0 = q
     x = x0.copy()
     P = P0.copy()
     j = 0
@@ -184,6 +244,19 @@ def _venue_loop(kind, step_len, step_psi, straight, fix_xy, x0, P0, len_frac, ps
                     x = x - K * best
                     P = P - np.outer(K, PH)
                     P = 0.5 * (P + P.T)
+            m = m0 + j - 1  # this step's row
+            if not straight[i]:
+                run0 = m
+            elif own_gate > 0.0:
+                x, P = _own_path(path, run0, x, P, step_psi[i] + x[2], ev_floor[i], own_gate,
+                                 corr_var, corr_tol)
+            path[m, 0] = x[0]
+            path[m, 1] = x[1]
+            path[m, 2] = np.cos(step_psi[i] + x[2])
+            path[m, 3] = np.sin(step_psi[i] + x[2])
+            path[m, 4] = 0.5 * (P[0, 0] + P[1, 1])
+            path[m, 5] = ev_floor[i]
+            path[m, 6] = 1.0 if straight[i] else 0.0
         else:
             r0 = fix_xy[i, 0] - x[0]
             r1 = fix_xy[i, 1] - x[1]
@@ -203,7 +276,7 @@ def _venue_loop(kind, step_len, step_psi, straight, fix_xy, x0, P0, len_frac, ps
                 P = 0.5 * (P + P.T)
         xs[i] = x
         Ps[i] = P
-    return xs, Ps, used, nis, step_event, xps, Pps, Fs
+    return xs, Ps, used, nis, step_event, xps, Pps, Fs, path
 
 
 def run_venue_ekf(t_s: FloatArray, kind: NDArray[np.int64], step_len_m: FloatArray,
@@ -211,8 +284,8 @@ def run_venue_ekf(t_s: FloatArray, kind: NDArray[np.int64], step_len_m: FloatArr
                   directions_rad: FloatArray, straight: NDArray[np.bool_] | None = None,
                   params: VenueEkfParams = VenueEkfParams(), segments: FloatArray | None = None,
                   segment_floor: NDArray[np.int64] | None = None,
-                  floor: NDArray[np.int64] | None = None, P0: FloatArray | None = None
-                  ) -> VenueEkfRun:
+                  floor: NDArray[np.int64] | None = None, P0: FloatArray | None = None,
+                  path: FloatArray | None = None) -> VenueEkfRun:
     """Run the filter over time-ordered events (module docstring).
 
     Parameters
@@ -240,6 +313,9 @@ def run_venue_ekf(t_s: FloatArray, kind: NDArray[np.int64], step_len_m: FloatArr
         Start covariance (default: ``diag(pos0_sigma_m^2, pos0_sigma_m^2, bias0_sigma_rad^2)``).
         With ``x0`` and ``P0`` the state after some events, the run continues that filter over the
         next ones (the live tracker's carried state: the same numbers as one run over all).
+    path : (m, 7) float, optional
+        The own path so far (``VenueEkfRun.path`` of the run before, with ``x0`` and ``P0``);
+        default none.
     """
     p = params
     if P0 is None:
@@ -253,7 +329,9 @@ def run_venue_ekf(t_s: FloatArray, kind: NDArray[np.int64], step_len_m: FloatArr
     kind = np.ascontiguousarray(kind, dtype=np.int64)
     st = np.ones(len(kind), np.bool_) if straight is None else \
         np.ascontiguousarray(straight, dtype=np.bool_)
-    xs, Ps, used, nis, se, xp, Pp, F = _venue_loop(
+    path0 = np.zeros((0, PATH_COLUMNS)) if path is None else \
+        np.ascontiguousarray(path, dtype=float).reshape(-1, PATH_COLUMNS)
+    xs, Ps, used, nis, se, xp, Pp, F, path1 = _venue_loop(
         kind, np.ascontiguousarray(step_len_m, dtype=float),
         np.ascontiguousarray(step_psi_rad, dtype=float), st,
         np.ascontiguousarray(fix_xy_m, dtype=float).reshape(-1, 2),
@@ -267,8 +345,9 @@ def run_venue_ekf(t_s: FloatArray, kind: NDArray[np.int64], step_len_m: FloatArr
         np.zeros(len(kind), np.int64) if floor is None else
         np.ascontiguousarray(floor, dtype=np.int64),
         p.corridor_gate_m, p.corridor_sigma_m ** 2, p.corridor_dir_tol_rad,
-        p.hde_yaw_gate_rad if np.isfinite(p.hde_yaw_gate_rad) else 1e9)
-    return VenueEkfRun(np.asarray(t_s, dtype=float), xs, Ps, kind, used, nis, se, xp, Pp, F)
+        p.hde_yaw_gate_rad if np.isfinite(p.hde_yaw_gate_rad) else 1e9, p.own_path_gate_m, path0)
+    return VenueEkfRun(np.asarray(t_s, dtype=float), xs, Ps, kind, used, nis, se, xp, Pp, F,
+                       path1)
 
 
 def rts_venue(run: VenueEkfRun) -> tuple[FloatArray, FloatArray]:

@@ -32,7 +32,8 @@ at once; the reader itself reads any window that may hold a row it refuses). It 
 step detector on the batch grid (the same grid points: start + i x the grid step, as
 ``numpy.arange`` makes them), and makes final every event older than :data:`LAG_S` before the
 newest record (``final_until``). Final events go through the venue EKF once, from the carried
-state and covariance (:func:`pocketnav.fusion.venue_ekf.run_venue_ekf`'s ``x0``/``P0``); the
+state, covariance and own path (:func:`pocketnav.fusion.venue_ekf.run_venue_ekf`'s ``x0``/``P0``/
+``path``: every final step's row, 7 floats, which the own-path measurement reads); the
 events after ``final_until`` are a provisional tail run from the carried state after every batch
 (they are the current estimate, and may still change).
 
@@ -51,7 +52,6 @@ from __future__ import annotations
 import bisect
 import itertools
 import math
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -81,7 +81,7 @@ from pocketnav.venue.steps import (
     arbitrate_heading,
     straight_steps,
 )
-from pocketnav.venue.track import knn_by_floor, merge_events
+from pocketnav.venue.track import knn_by_floor, merge_events, method_params
 from pocketnav.venue.walk import STAIR_REACH_S, Walk
 
 FloatArray = NDArray[np.float64]
@@ -159,11 +159,7 @@ class VenueIncremental:
             raise InputError(f"{method}: not an incremental venue method ({', '.join(INCREMENTAL)}"
                              ", fused only with an unbounded kNN search)")
         self.venue, self.method = venue, method
-        prm = venue.params
-        if method in ("pdr", "pdr-hde"):
-            prm = replace(prm, fix_sigma_m=float("inf"), corridor_gate_m=0.0,
-                          hde_gate_rad=prm.hde_gate_rad if method == "pdr-hde" else 0.0)
-        self.params = prm
+        self.params = method_params(venue.params, method)
         fp = venue.fingerprints
         self.maps = fp.maps() if (method == "fused" and fp is not None) else {}
         self.windows = None if fp is None or None not in self.maps else \
@@ -190,6 +186,7 @@ class VenueIncremental:
         self._radio0: float | None = None
         self.x: FloatArray | None = None
         self.P: FloatArray | None = None
+        self.path: FloatArray | None = None  # the filter's own path (venue_ekf's ``path``)
         self.psi_prev = np.zeros(0)
         self.final: list[dict[str, Any]] = []
         self.tail: dict[str, Any] | None = None
@@ -204,7 +201,7 @@ class VenueIncremental:
             else None
         self._gyro_out = (np.zeros(0), np.zeros(0), np.zeros(0))  # t, heading, gyro's only
         self.arb = arbiter_state()  # the heading arbiter's after the last final step
-        self.arbiter_steps = arbiter_half_life(venue, prm.hde_gate_rad > 0)  # as the batch
+        self.arbiter_steps = arbiter_half_life(venue, self.params.hde_gate_rad > 0)  # as the batch
 
     # ------------------------------------------------------------------------------ rows
     def _advance_rows(self, rows: dict[str, StreamRows], n_rows: dict[str, int],
@@ -305,12 +302,12 @@ class VenueIncremental:
             arb_after = fin["_arb"]
             psi_after = np.concatenate([self.psi_prev, fin["step_psi_rad"][fin["kind"] == STEP]]
                                        )[-2:]
-        x, P = self.x, self.P
-        out_f = self._filter(fin, x, P, p0)
+        x, P, path = self.x, self.P, self.path
+        out_f = self._filter(fin, x, P, path, p0)
         if out_f is not None and len(out_f["t_s"]):
-            x, P = out_f["_x"], out_f["_P"]
+            x, P, path = out_f["_x"], out_f["_P"], out_f["_path"]
         tail = self._events(steps, fixes, max(t_fin, lo), math.inf, psi_after, arb_after)
-        out_t = self._filter(tail, x, P, p0)
+        out_t = self._filter(tail, x, P, path, p0)
         # commit
         if fin is not None and t_fin > self.t_fin:
             if out_f is not None and len(out_f["t_s"]):
@@ -319,7 +316,8 @@ class VenueIncremental:
                 st = out_f["kind"] == STEP
                 if st.any():
                     self.last_step_psi = float(out_f["step_psi_rad"][st][-1])
-            self.x, self.P, self.psi_prev, self.arb = x, P, psi_after, arb_after
+            self.x, self.P, self.path = x, P, path
+            self.psi_prev, self.arb = psi_after, arb_after
         self.t_fin = max(self.t_fin, t_fin)
         if reach is not None:
             self.last_peak_t = reach
@@ -462,7 +460,7 @@ class VenueIncremental:
         return ev
 
     def _filter(self, ev: dict[str, Any] | None, x: FloatArray | None, P: FloatArray | None,
-                p0: FloatArray) -> dict[str, Any] | None:
+                path: FloatArray | None, p0: FloatArray) -> dict[str, Any] | None:
         if ev is None:
             return None
         if x is None:
@@ -470,15 +468,16 @@ class VenueIncremental:
         if not len(ev["t_s"]):
             return {k: v for k, v in ev.items() if k not in ("fix_xy", "straight", "_arb")} | {
                 "xy_m": np.zeros((0, 2)), "cov_m2": np.zeros((0, 2, 2)), "bias_rad": np.zeros(0),
-                "used": np.zeros(0, bool), "_x": x, "_P": P}
+                "used": np.zeros(0, bool), "_x": x, "_P": P, "_path": path}
         v = self.venue
         run = run_venue_ekf(ev["t_s"], ev["kind"], ev["step_len_m"], ev["step_psi_rad"],
                             ev["fix_xy"], x, np.array(v.directions_rad), ev["straight"],
-                            self.params, v.corridors, v.corridor_floor, ev["floor"], P0=P)
+                            self.params, v.corridors, v.corridor_floor, ev["floor"], P0=P,
+                            path=path)
         return {"t_s": ev["t_s"], "xy_m": run.x[:, :2], "floor": ev["floor"],
                 "cov_m2": run.P[:, :2, :2], "kind": ev["kind"], "step_len_m": ev["step_len_m"],
                 "step_psi_rad": ev["step_psi_rad"], "bias_rad": run.x[:, 2], "used": run.used,
-                "_x": run.x[-1].copy(), "_P": run.P[-1].copy()}
+                "_x": run.x[-1].copy(), "_P": run.P[-1].copy(), "_path": run.path}
 
     # ------------------------------------------------------------------------------ output
     def events(self) -> dict[str, Any]:

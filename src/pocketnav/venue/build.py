@@ -30,7 +30,8 @@ Corridors (:func:`corridor_segments`)
 Filter settings (:func:`choose_settings`)
     The fingerprint windows, ``k``, a global or a local kNN search (around the dead-reckoning
     prior), one step-length constant or one per phone model, the fix sigma,
-    the building-direction gate and the corridor gate of the fused filter, the time constant of
+    the building-direction gate, the corridor gate and the own-path gate (the walk's own earlier
+    steps as corridors, ``VenueEkfParams.own_path_gate_m``) of the fused filter, the time constant of
     the step heading's blend of the yaw with the gyro (``heading_tau_s``, 0 = the yaw alone,
     :func:`pocketnav.imu.handheld.complementary_heading`) and the heading filter's noise pair
     (the bias random walk per step and the building-direction sigma,
@@ -42,10 +43,11 @@ Filter settings (:func:`choose_settings`)
     simplest setting whose score is within one standard error of the best one (the error's standard
     error from a bootstrap over the routes, :data:`SE_BOOTSTRAP` draws with a fixed seed): simplest
     is the fewest optional parts switched on (building directions, radio fixes, a local kNN search,
-    corridors, one constant per phone, the gyro blend), ties to the lower score (a noise pair is a
+    corridors, the own path, one constant per phone, the gyro blend), ties to the lower score (a noise pair is a
     level, not a part). The heading blend and the noise pair are chosen first, on the dead
     reckoning alone (:func:`choose_heading_tau`: each heading option scored by its best row, the
-    step-model and gate settings profiled out, since the second stage chooses them again), the
+    step-model and gate settings profiled out, since the second stage chooses them again; the own
+    path is not in it: a position measurement, chosen with the radio in the second stage), the
     other settings then with them. With a single route there is nothing to cross-validate: the defaults are kept
     (the yaw alone) and the venue says so.
 """
@@ -104,6 +106,9 @@ class BuildGrid:
     fix_sigma_m: tuple[float, ...] = (10.0, 16.0, 24.0, 32.0, 48.0, float("inf"))
     hde_gate_deg: tuple[float, ...] = (0.0, 25.0, 35.0)
     corridor_gate_m: tuple[float, ...] = (0.0, 3.0, 6.0)
+    own_path_gate_m: tuple[float, ...] = (0.0, 3.0)
+    """The walk's own path as a corridor (``VenueEkfParams.own_path_gate_m``): off, or matched
+    within 3 m across (the survey corridors' smaller gate, about a corridor's width)."""
     per_device_k: tuple[bool, ...] = (False, True)
     knn_radius_m: tuple[float, ...] = (float("inf"), 12.0)
     heading_tau_s: tuple[float, ...] = (0.0, 2.0, 5.0, 10.0)
@@ -129,6 +134,7 @@ class BuildGrid:
                 "fix_sigma_m": [None if not np.isfinite(s) else s for s in self.fix_sigma_m],
                 "hde_gate_deg": list(self.hde_gate_deg),
                 "corridor_gate_m": list(self.corridor_gate_m),
+                "own_path_gate_m": list(self.own_path_gate_m),
                 "per_device_k": list(self.per_device_k),
                 "knn_radius_m": [None if not np.isfinite(r) else r for r in self.knn_radius_m],
                 "heading_tau_s": list(self.heading_tau_s),
@@ -442,7 +448,8 @@ def choose_heading_tau(walks: Sequence[Walk], labels: Sequence[str], grid: Build
     for (per_dev, gate, cg, tau, gyro, noise), e in errs.items():
         sc = competition_score([x for _, x in e])
         table.append({"per_device_k": per_dev, "fix_sigma_m": None, "knn_radius_m": None,
-                      "hde_gate_deg": gate, "corridor_gate_m": cg, "heading_tau_s": tau,
+                      "hde_gate_deg": gate, "corridor_gate_m": cg, "own_path_gate_m": 0.0,
+                      "heading_tau_s": tau,
                       "heading_gyro_dps": gyro, "heading_noise_deg": list(noise),
                       "p75_m": sc["p75_m"], "floor_hit": sc["floor_hit"],
                       "n_points": sc["n_points"]})
@@ -466,12 +473,13 @@ def choose_settings(walks: Sequence[Walk], labels: Sequence[str], grid: BuildGri
     errs = settings_errors(folds, grid, search, (tau, gyro), noise, with_heading_noise,
                            fingerprints, venue_with_heading)
     table = []
-    for (win, k, rad, per_dev, sig, gate, cg), e in errs.items():
+    for (win, k, rad, per_dev, sig, gate, cg, own), e in errs.items():
         sc = competition_score([x for _, x in e])
         table.append({"windows_s": dict(win), "k": k, "per_device_k": per_dev,
                       "knn_radius_m": None if not np.isfinite(rad) else rad,
                       "fix_sigma_m": None if not np.isfinite(sig) else sig, "hde_gate_deg": gate,
-                      "corridor_gate_m": cg, "heading_tau_s": tau, "heading_gyro_dps": gyro,
+                      "corridor_gate_m": cg, "own_path_gate_m": own, "heading_tau_s": tau,
+                      "heading_gyro_dps": gyro,
                       "heading_noise_deg": list(noise), "p75_m": sc["p75_m"],
                       "floor_hit": sc["floor_hit"], "n_points": sc["n_points"]})
     best, chosen, se = one_se(errs, table, rts)
@@ -503,6 +511,7 @@ def build_venue(walks: Sequence[Walk], frame: LocalFrame | None = None,
         params = replace(with_heading_noise(base, ch["heading_noise_deg"]), fix_sigma_m=sig,
                          hde_gate_rad=float(np.radians(ch["hde_gate_deg"])),
                          corridor_gate_m=float(ch["corridor_gate_m"]),
+                         own_path_gate_m=float(ch["own_path_gate_m"]),
                          knn_radius_m=float("inf") if ch["knn_radius_m"] is None
                          else float(ch["knn_radius_m"]))
     else:

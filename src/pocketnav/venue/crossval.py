@@ -159,7 +159,7 @@ class Search:
     def dead_reckoning(self, key: tuple[Any, ...], walk: Walk, venue: Venue,
                        params: VenueEkfParams) -> FloatArray:
         """The steps-only run of a radio-free setting (``key``: fold, walk, step model, gates,
-        blend time constant, gyro heading threshold, noise pair), run once."""
+        own-path gate, blend time constant, gyro heading threshold, noise pair), run once."""
         if key not in self.steps_only:
             t0, p0, _ = start_of(walk)
             ev = _events(walk, venue, t0, np.zeros(0), np.zeros((0, 2)),
@@ -203,7 +203,8 @@ def _event_sets(sc: WalkScorer, evs: dict[Any, tuple[Any, ...]], floors: NDArray
 def heading_errors(folds: Sequence[Fold], grid: Any, search: Search,
                    with_noise: Any, with_heading: Any) -> Errors:
     """The heading stage's errors per setting ``(per_device_k, gate, corridor gate, tau,
-    gyro, noise)`` (:func:`pocketnav.venue.build.choose_heading_tau`; ``(tau, gyro)`` of
+    gyro, noise)``, without the own path (a position measurement, chosen by the second stage
+    as the radio is) (:func:`pocketnav.venue.build.choose_heading_tau`; ``(tau, gyro)`` of
     ``grid.heading_options()``; the fold's venue with it by ``with_heading``,
     :func:`pocketnav.venue.build.venue_with_heading`), in its grid order."""
     errs: Errors = {}
@@ -222,10 +223,12 @@ def heading_errors(folds: Sequence[Fold], grid: Any, search: Search,
                 if gate == 0 and cg == 0 and noise != grid.heading_noise_deg[0]:
                     continue  # nothing measures the heading: the noise pair changes no position
                 prm = replace(with_noise(vt.params, noise), fix_sigma_m=float("inf"),
-                              corridor_gate_m=cg, hde_gate_rad=float(np.radians(gate)))
+                              corridor_gate_m=cg, own_path_gate_m=0.0,
+                              hde_gate_rad=float(np.radians(gate)))
                 ek = (per_dev, gate > 0)
                 x = run_states(vt, sc.p0, evs[ek], fl, prm)
-                search.steps_only[(r, id(w), per_dev, gate, cg, tau, gyro, tuple(noise))] = x
+                search.steps_only[(r, id(w), per_dev, gate, cg, 0.0, tau, gyro,
+                                   tuple(noise))] = x
                 errs.setdefault((per_dev, gate, cg, tau, gyro, tuple(noise)), []).append(
                     (r, search.score(w, vt, evs[ek], es[ek], fl, prm, x)))
     return errs
@@ -235,7 +238,7 @@ def settings_errors(folds: Sequence[Fold], grid: Any, search: Search,
                     heading: tuple[float, float], noise: Sequence[float], with_noise: Any,
                     fingerprints: Any, with_heading: Any) -> Errors:
     """The second stage's errors per setting ``(windows, k, radius, per_device_k, fix sigma,
-    gate, corridor gate)`` (:func:`pocketnav.venue.build.choose_settings`), in its grid order,
+    gate, corridor gate, own-path gate)`` (:func:`pocketnav.venue.build.choose_settings`), in its grid order,
     with the step heading ``(heading_tau_s, heading_gyro_dps)`` the first stage chose.
     ``fingerprints``: :func:`pocketnav.venue.build.fingerprints`; ``with_heading``:
     :func:`pocketnav.venue.build.venue_with_heading`."""
@@ -268,21 +271,23 @@ def settings_errors(folds: Sequence[Fold], grid: Any, search: Search,
                 # the event times (so the floors) do not depend on the step model
                 fl = baro_floors(w, fold, np.concatenate([[sc.t0], next(iter(evs.values()))[0]]))
                 es = _event_sets(sc, evs, fl)
-                for per_dev, sig, gate, cg in product(grid.per_device_k, grid.fix_sigma_m,
-                                                      grid.hde_gate_deg, grid.corridor_gate_m):
+                for per_dev, sig, gate, cg, own in product(
+                        grid.per_device_k, grid.fix_sigma_m, grid.hde_gate_deg,
+                        grid.corridor_gate_m, grid.own_path_gate_m):
                     if not np.isfinite(sig) and np.isfinite(rad):
                         continue  # no radio: the search radius does not matter
                     prm = replace(fold.params, fix_sigma_m=sig, corridor_gate_m=cg,
-                                  hde_gate_rad=float(np.radians(gate)))
+                                  own_path_gate_m=own, hde_gate_rad=float(np.radians(gate)))
                     ek = (per_dev, gate > 0)
                     if np.isfinite(sig):
                         e = search.score(w, fold, evs[ek], es[ek], fl, prm)
                     else:
-                        x = search.dead_reckoning((r, id(w), per_dev, gate, cg, tau, gyro,
+                        x = search.dead_reckoning((r, id(w), per_dev, gate, cg, own, tau, gyro,
                                                    tuple(noise)),
                                                   w, venues[per_dev], prm)
                         e = search.score(w, fold, evs[ek], es[ek], fl, prm, x, steps=True)
-                    errs.setdefault((win, k, rad, per_dev, sig, gate, cg), []).append((r, e))
+                    errs.setdefault((win, k, rad, per_dev, sig, gate, cg, own), []).append(
+                        (r, e))
     return errs
 
 

@@ -68,7 +68,8 @@ def n_parts(setting: dict[str, Any]) -> int:
     blend of the two, ``heading_tau_s``, adds a part)."""
     return (int(setting["hde_gate_deg"] > 0) + int(setting["fix_sigma_m"] is not None)
             + int(setting["fix_sigma_m"] is not None and setting["knn_radius_m"] is not None)
-            + int(setting["corridor_gate_m"] > 0) + int(bool(setting["per_device_k"]))
+            + int(setting["corridor_gate_m"] > 0) + int(setting.get("own_path_gate_m", 0.0) > 0)
+            + int(bool(setting["per_device_k"]))
             + int(setting.get("heading_tau_s", 0.0) > 0))
 
 

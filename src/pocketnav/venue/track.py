@@ -253,6 +253,16 @@ def filter_events(venue: Venue, t0: float, p0: FloatArray, events: tuple[Any, ..
             "bias_rad": np.concatenate([[0.0], x[:, 2]])}
 
 
+def method_params(params: VenueEkfParams, method: str) -> VenueEkfParams:
+    """The filter settings a method runs with: ``pdr`` is the steps alone, ``pdr-hde`` the
+    steps and the building's directions (no radio, no corridors, no own path); the others take
+    the venue's."""
+    if method not in ("pdr", "pdr-hde"):
+        return params
+    return replace(params, fix_sigma_m=float("inf"), corridor_gate_m=0.0, own_path_gate_m=0.0,
+                   hde_gate_rad=params.hde_gate_rad if method == "pdr-hde" else 0.0)
+
+
 def track_events(walk: Walk, venue: Venue, method: str,
                  maps: dict[int | None, FingerprintMap] | None = None,
                  params: VenueEkfParams | None = None) -> dict[str, Any]:
@@ -279,8 +289,7 @@ def track_events(walk: Walk, venue: Venue, method: str,
                 "cov_m2": cov, "n_fixes": len(ft), "n_fixes_used": len(ft)}
     if method in ("pdr", "pdr-hde"):
         ft, fxy = np.zeros(0), np.zeros((0, 2))
-        params = replace(params, fix_sigma_m=float("inf"), corridor_gate_m=0.0,
-                         hde_gate_rad=params.hde_gate_rad if method == "pdr-hde" else 0.0)
+        params = method_params(params, method)
     else:
         local = np.isfinite(params.knn_radius_m)
         ft, fxy, _ = knn_fixes(walk, venue, maps, t0, floors="baro",
@@ -329,5 +338,6 @@ def track_walk(walk: Walk, venue: Venue, method: str,
                       extra={"floor": s["floor"].astype(float)})
 
 
-__all__ = ["METHODS", "CAUSAL", "OUTPUT_HZ", "output_times", "track_walk", "track_events", "filter_events",
+__all__ = ["METHODS", "CAUSAL", "OUTPUT_HZ", "output_times", "track_walk", "track_events",
+           "method_params", "filter_events",
            "run_events", "sample", "output_grid", "knn_fixes", "baro_floors", "start_of"]
