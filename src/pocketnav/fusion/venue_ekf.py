@@ -130,9 +130,75 @@ def _axis_offset(dirs, h):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
+def _predict(P, a, b, c, s, var_len, var_psi, var_bias):  # type: ignore[no-untyped-def]
+    """``P <- F P F^T + G diag(var_len, var_psi) G^T + diag(0, 0, var_bias)`` in place, for the
+    step's ``F = [[1, 0, a], [0, 1, b], [0, 0, 1]]`` and ``G = [[c, a], [s, b], [0, 0]]``
+    (``a = -L sin h``, ``b = L cos h``) written out: no small matrix products to allocate."""
+    fp = np.empty((3, 3))
+    for q in range(3):
+        fp[0, q] = P[0, q] + a * P[2, q]
+        fp[1, q] = P[1, q] + b * P[2, q]
+        fp[2, q] = P[2, q]
+    f = (a, b, 0.0)  # column 2 of F less the identity
+    g0 = (c, s, 0.0)
+    g1 = (a, b, 0.0)
+    for r in range(3):  # the upper triangle, mirrored: P stays exactly symmetric
+        for q in range(r, 3):
+            v = fp[r, q] + f[q] * fp[r, 2] + var_len * g0[r] * g0[q] + var_psi * g1[r] * g1[q]
+            P[r, q] = v
+            P[q, r] = v
+    P[2, 2] += var_bias
+
+
+@njit(cache=True)
+def _update(x, P, h0, h1, h2, innov, var):  # type: ignore[no-untyped-def]
+    """The Kalman update of one scalar measurement ``h . s`` with innovation ``innov`` and
+    variance ``var``, in place: ``K = P h / (h^T P h + var)``, ``x += K innov``, ``P -= K (P
+    h)^T``, then symmetrised, written out (no small arrays to allocate)."""
+    ph = np.empty(3)
+    for r in range(3):
+        ph[r] = P[r, 0] * h0 + P[r, 1] * h1 + P[r, 2] * h2
+    S = h0 * ph[0] + h1 * ph[1] + h2 * ph[2] + var
+    for r in range(3):
+        k = ph[r] / S
+        x[r] += k * innov
+        for q in range(3):
+            P[r, q] -= k * ph[q]
+    for r in range(3):
+        for q in range(r + 1, 3):
+            m = 0.5 * (P[r, q] + P[q, r])
+            P[r, q] = m
+            P[q, r] = m
+
+
+@njit(cache=True)
+def _update_fix(x, P, r0, r1, a, d, b):  # type: ignore[no-untyped-def]
+    """The update by a position fix, in place: ``H = [I_2, 0]``, innovation ``(r0, r1)``,
+    ``S^-1 = [[d, -b], [-b, a]]`` (``S = [[a, b], [b, d]] det``), ``K = P H^T S^-1``,
+    ``P -= K H P``, symmetrised, written out."""
+    k = np.empty((3, 2))
+    for r in range(3):
+        k[r, 0] = P[r, 0] * d - P[r, 1] * b
+        k[r, 1] = -P[r, 0] * b + P[r, 1] * a
+    hp = np.empty((2, 3))
+    for q in range(3):
+        hp[0, q] = P[0, q]
+        hp[1, q] = P[1, q]
+    for r in range(3):
+        x[r] += k[r, 0] * r0 + k[r, 1] * r1
+        for q in range(3):
+            P[r, q] -= k[r, 0] * hp[0, q] + k[r, 1] * hp[1, q]
+    for r in range(3):
+        for q in range(r + 1, 3):
+            m = 0.5 * (P[r, q] + P[q, r])
+            P[r, q] = m
+            P[q, r] = m
+
+
+@njit(cache=True)
 def _own_path(path, n_rows, x, P, h, floor, gate, var, tol):  # type: ignore[no-untyped-def]
-    """The own-path measurement (module docstring) against ``path[:n_rows]``: the updated state
-    and covariance (unchanged when no row matches)."""
+    """The own-path measurement (module docstring) against ``path[:n_rows]``: ``x`` and ``P``
+    updated in place (unchanged when no row matches)."""
     c, s = np.cos(h), np.sin(h)
     reach = gate * gate + CORRIDOR_END_M * CORRIDOR_END_M
     best = gate
@@ -152,14 +218,8 @@ def _own_path(path, n_rows, x, P, h, floor, gate, var, tol):  # type: ignore[no-
         if abs(perp) < abs(best):
             best = perp
             bq = q
-    if bq < 0:
-        return x, P
-    Hc = np.array([-path[bq, 3], path[bq, 2], 0.0])
-    PH = P @ Hc
-    K = PH / (Hc @ PH + var + path[bq, 4])
-    x = x - K * best
-    P = P - np.outer(K, PH)
-    return x, 0.5 * (P + P.T)
+    if bq >= 0:
+        _update(x, P, -path[bq, 3], path[bq, 2], 0.0, -best, var + path[bq, 4])
 
 
 @njit(cache=True)
@@ -195,29 +255,23 @@ def _venue_loop(kind, step_len, step_psi, straight, fix_xy, x0, P0, len_frac, ps
             L = step_len[i]
             h = step_psi[i] + x[2]
             c, s = np.cos(h), np.sin(h)
-            F = np.eye(3)
-            F[0, 2] = -L * s
-            F[1, 2] = L * c
             x[0] += L * c
             x[1] += L * s
-            G = np.array([[c, -L * s], [s, L * c], [0.0, 0.0]])
-            Qs = np.array([[(len_frac * L) ** 2, 0.0], [0.0, psi_var]])
-            P = F @ P @ F.T + G @ Qs @ G.T
-            P[2, 2] += bias_var
+            _predict(P, -L * s, L * c, c, s, (len_frac * L) ** 2, psi_var, bias_var)
             step_event[j] = i
-            xps[j] = x
-            Pps[j] = P
-            Fs[j] = F
+            for r in range(3):
+                xps[j, r] = x[r]
+                for q in range(3):
+                    Pps[j, r, q] = P[r, q]
+                    Fs[j, r, q] = 1.0 if r == q else 0.0
+            Fs[j, 0, 2] = -L * s
+            Fs[j, 1, 2] = L * c
             j += 1
             if hde_gate > 0.0 and straight[i]:
                 best = _axis_offset(dirs, step_psi[i] + x[2])
                 raw = _axis_offset(dirs, step_psi[i])  # the step's own heading, without the bias
                 if abs(best) < hde_gate and abs(raw) < hde_yaw_gate:
-                    S = P[2, 2] + hde_var
-                    K = P[:, 2] / S
-                    x = x + K * best
-                    P = P - np.outer(K, P[2, :])
-                    P = 0.5 * (P + P.T)
+                    _update(x, P, 0.0, 0.0, 1.0, best, hde_var)
             if corr_gate > 0.0 and straight[i]:
                 hh = step_psi[i] + x[2]
                 best = corr_gate
@@ -237,19 +291,13 @@ def _venue_loop(kind, step_len, step_psi, straight, fix_xy, x0, P0, len_frac, ps
                         best = perp
                         bq = q
                 if bq >= 0:
-                    Hc = np.array([-seg[bq, 3], seg[bq, 2], 0.0])
-                    PH = P @ Hc
-                    S = Hc @ PH + corr_var
-                    K = PH / S
-                    x = x - K * best
-                    P = P - np.outer(K, PH)
-                    P = 0.5 * (P + P.T)
+                    _update(x, P, -seg[bq, 3], seg[bq, 2], 0.0, -best, corr_var)
             m = m0 + j - 1  # this step's row
             if not straight[i]:
                 run0 = m
             elif own_gate > 0.0:
-                x, P = _own_path(path, run0, x, P, step_psi[i] + x[2], ev_floor[i], own_gate,
-                                 corr_var, corr_tol)
+                _own_path(path, run0, x, P, step_psi[i] + x[2], ev_floor[i], own_gate, corr_var,
+                          corr_tol)
             path[m, 0] = x[0]
             path[m, 1] = x[1]
             path[m, 2] = np.cos(step_psi[i] + x[2])
@@ -268,14 +316,11 @@ def _venue_loop(kind, step_len, step_psi, straight, fix_xy, x0, P0, len_frac, ps
             nis[i] = d2
             if d2 <= fix_gate:
                 used[i] = True
-                Si = np.array([[S11, -S01], [-S01, S00]]) / det
-                PHt = np.ascontiguousarray(P[:, :2])
-                K = PHt @ Si
-                x = x + K @ np.array([r0, r1])
-                P = P - K @ np.ascontiguousarray(PHt.T)
-                P = 0.5 * (P + P.T)
-        xs[i] = x
-        Ps[i] = P
+                _update_fix(x, P, r0, r1, S00 / det, S11 / det, S01 / det)
+        for r in range(3):
+            xs[i, r] = x[r]
+            for q in range(3):
+                Ps[i, r, q] = P[r, q]
     return xs, Ps, used, nis, step_event, xps, Pps, Fs, path
 
 
