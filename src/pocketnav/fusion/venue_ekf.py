@@ -151,6 +151,29 @@ def _predict(P, a, b, c, s, var_len, var_psi, var_bias):  # type: ignore[no-unty
 
 
 @njit(cache=True)
+def _cross_track(x, ax, ay, ux, uy, length):  # type: ignore[no-untyped-def]
+    """The signed offset of the position ``x[:2]`` across the line from ``(ax, ay)`` along the unit
+    ``(ux, uy)``, where its along-track coordinate lies within ``[-CORRIDOR_END_M, length +
+    CORRIDOR_END_M]``; 1e9 elsewhere."""
+    rx = x[0] - ax
+    ry = x[1] - ay
+    along = rx * ux + ry * uy
+    if along < -CORRIDOR_END_M or along > length + CORRIDOR_END_M:
+        return 1e9
+    return -rx * uy + ry * ux
+
+
+@njit(cache=True)
+def _symmetrize(P):  # type: ignore[no-untyped-def]
+    """``P <- (P + P^T) / 2`` in place."""
+    for r in range(3):
+        for q in range(r + 1, 3):
+            m = 0.5 * (P[r, q] + P[q, r])
+            P[r, q] = m
+            P[q, r] = m
+
+
+@njit(cache=True)
 def _update(x, P, h0, h1, h2, innov, var):  # type: ignore[no-untyped-def]
     """The Kalman update of one scalar measurement ``h . s`` with innovation ``innov`` and
     variance ``var``, in place: ``K = P h / (h^T P h + var)``, ``x += K innov``, ``P -= K (P
@@ -164,11 +187,7 @@ def _update(x, P, h0, h1, h2, innov, var):  # type: ignore[no-untyped-def]
         x[r] += k * innov
         for q in range(3):
             P[r, q] -= k * ph[q]
-    for r in range(3):
-        for q in range(r + 1, 3):
-            m = 0.5 * (P[r, q] + P[q, r])
-            P[r, q] = m
-            P[q, r] = m
+    _symmetrize(P)
 
 
 @njit(cache=True)
@@ -188,11 +207,7 @@ def _update_fix(x, P, r0, r1, a, d, b):  # type: ignore[no-untyped-def]
         x[r] += k[r, 0] * r0 + k[r, 1] * r1
         for q in range(3):
             P[r, q] -= k[r, 0] * hp[0, q] + k[r, 1] * hp[1, q]
-    for r in range(3):
-        for q in range(r + 1, 3):
-            m = 0.5 * (P[r, q] + P[q, r])
-            P[r, q] = m
-            P[q, r] = m
+    _symmetrize(P)
 
 
 @njit(cache=True)
@@ -212,9 +227,7 @@ def _own_path(path, n_rows, x, P, h, floor, gate, var, tol):  # type: ignore[no-
             continue
         if abs(s * path[q, 2] - c * path[q, 3]) > np.sin(tol):  # |sin| of the angle between
             continue
-        if abs(rx * path[q, 2] + ry * path[q, 3]) > CORRIDOR_END_M:
-            continue
-        perp = -rx * path[q, 3] + ry * path[q, 2]
+        perp = _cross_track(x, path[q, 0], path[q, 1], path[q, 2], path[q, 3], 0.0)
         if abs(perp) < abs(best):
             best = perp
             bq = q
@@ -281,12 +294,8 @@ def _venue_loop(kind, step_len, step_psi, straight, fix_xy, x0, P0, len_frac, ps
                         continue
                     if abs(np.sin(hh - np.arctan2(seg[q, 3], seg[q, 2]))) > np.sin(corr_tol):
                         continue
-                    rx = x[0] - seg[q, 0]
-                    ry = x[1] - seg[q, 1]
-                    along = rx * seg[q, 2] + ry * seg[q, 3]
-                    if along < -CORRIDOR_END_M or along > seg[q, 4] + CORRIDOR_END_M:
-                        continue
-                    perp = -rx * seg[q, 3] + ry * seg[q, 2]
+                    perp = _cross_track(x, seg[q, 0], seg[q, 1], seg[q, 2], seg[q, 3],
+                                        seg[q, 4])
                     if abs(perp) < abs(best):
                         best = perp
                         bq = q
