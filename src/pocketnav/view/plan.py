@@ -101,12 +101,6 @@ def plan_of_session(session: Any, source: str, floor_plan: dict[str, Any] | None
     return _plan("simulated", source, None, {0: fl})
 
 
-def _read_json(p: Path) -> Any:
-    from pocketnav.csvio import read_json
-
-    return read_json(p, "a JSON file")
-
-
 def _model_session(p: Path, inputs: list[dict[str, Any]]) -> Path:
     """The session folder a model was calibrated on (its ``inputs``, relative to the model)."""
     for inp in inputs or []:

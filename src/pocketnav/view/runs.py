@@ -18,11 +18,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from pocketnav.csvio import read_json, read_text
 from pocketnav.errors import InputError, PocketnavError
 from pocketnav.metrics import FLOOR_PENALTY_M, landmark_errors
 from pocketnav.records import Landmarks
 from pocketnav.reference import reference_positions
-from pocketnav.view.plan import _read_json, plan_of_session, plan_of_venue
+from pocketnav.view.plan import plan_of_session, plan_of_venue
 
 FloatArray = NDArray[np.float64]
 
@@ -76,9 +77,7 @@ class Scene:
 
 def read_track_csv(path: Path) -> dict[str, FloatArray]:
     """A pocketnav track CSV (``# key: value`` lines, then a headed numeric table) as columns."""
-    from pocketnav.csvio import read_bytes
-
-    lines = read_bytes(path, "a track CSV").decode("utf-8-sig").splitlines()
+    lines = read_text(path, "a track CSV").splitlines()
     i = 0
     while i < len(lines) and lines[i].startswith("#"):
         i += 1
@@ -267,7 +266,7 @@ def load_run(run_dir: str | Path, venue: str | Path | None = None) -> Scene:
     for name, kind in (("results.json", "demo"), ("ipin.json", "ipin-eval")):
         p = run / name
         if p.is_file():
-            doc = _read_json(p)
+            doc = read_json(p, "a JSON file")
             if kind == "demo" and isinstance(doc, dict) and "paths" in doc and "scenario" in doc:
                 return _demo(run, doc)
             if kind == "ipin-eval" and isinstance(doc, dict) and "trials" in doc and "venue" in doc:
