@@ -5,9 +5,9 @@ the rule the venue build uses.
 
     OMP_NUM_THREADS=1 .venv/bin/python scripts/venue_rule_sensitivity.py [--data DIR]
 
-The folds run serially in this process (``pocketnav.venue.select.n_parts`` replaced here), each
-route tracked with a venue of the other routes; prints each fold's choice, the pooled ``fused``
-and ``pdr`` p75 and the trials where ``fused`` is >= 25 % below ``pdr``. About 5 minutes.
+The folds are ``venue_study.fold`` run serially in this process (``pocketnav.venue.select.n_parts``
+replaced here); prints each fold's choice, the pooled ``fused`` and ``pdr`` p75 and the share of
+trials where ``fused`` is >= 25 % below ``pdr``. About 5 minutes.
 """
 
 from __future__ import annotations
@@ -15,17 +15,13 @@ from __future__ import annotations
 import argparse
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
-import numpy as np
-from venue_study import ROUTE, route_of
+from venue_study import ROUTE, fold, route_of, win_share
 
 import pocketnav.venue.select as select
 from pocketnav.datasets import ipin2023
-from pocketnav.metrics import competition_score, landmark_errors
+from pocketnav.metrics import competition_score
 from pocketnav.venue import prepare
-from pocketnav.venue.build import build_venue
-from pocketnav.venue.track import track_walk
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -40,32 +36,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     by: dict[str, list[str]] = {}
     for n in walks:
         by.setdefault(route_of(n), []).append(n)
-    pooled: dict[str, list[dict[str, Any]]] = {"fused": [], "pdr": []}
-    below = 0
+    res: dict[str, dict] = {"trials": {}}
+    errs: dict[str, list] = {"fused": [], "pdr": []}
     for r, names in sorted(by.items()):
-        v = build_venue([w for n, w in walks.items() if route_of(n) != r], frame, {})
-        c = v.cv["chosen"]
-        fused = []
-        for n in names:
-            w = walks[n]
-            lm = w.landmarks
-            assert lm is not None
-            p75 = {}
-            for m in ("fused", "pdr"):
-                tr = track_walk(w, v, m)
-                e = landmark_errors(tr.t_s, tr.xy_m, tr.extra["floor"], lm.t_s,
-                                    np.column_stack([lm.x_m, lm.y_m]), w.landmarks_floor, skip=1)
-                pooled[m].append(e)
-                p75[m] = competition_score([e])["p75_m"]
-                if m == "fused":
-                    fused.append(e)
-            below += p75["fused"] <= 0.75 * p75["pdr"]
+        f = fold(r, names, walks, frame, {})
+        c = f["fold"]["chosen"]
+        res["trials"].update(f["trials"])
+        for m in errs:
+            errs[m] += f["errs"][m]
         print(f"route {r}: K per phone {c['per_device_k']}, own path {c['own_path_gate_m']:g} m, "
-              f"fix sigma {c['fix_sigma_m']}, fused p75 {competition_score(fused)['p75_m']:.2f} m",
-              flush=True)
-    print(f"pooled: fused {competition_score(pooled['fused'])['p75_m']:.3f} m, pdr "
-          f"{competition_score(pooled['pdr'])['p75_m']:.3f} m; fused >= 25 % below pdr on "
-          f"{below} of {len(walks)} trials")
+              f"fix sigma {c['fix_sigma_m']}, fused p75 "
+              f"{competition_score(f['errs']['fused'])['p75_m']:.2f} m", flush=True)
+    share = win_share(res, "fused", "pdr", 0.25)
+    print(f"pooled: fused {competition_score(errs['fused'])['p75_m']:.3f} m, pdr "
+          f"{competition_score(errs['pdr'])['p75_m']:.3f} m; fused >= 25 % below pdr on "
+          f"{share:.0%} of {len(res['trials'])} trials")
     select.n_parts = plain
     return 0
 
