@@ -57,14 +57,7 @@ from pocketnav.venue import prepare
 from pocketnav.venue.build import score_walk, venue_from, with_heading_noise
 from pocketnav.venue.model import Venue
 from pocketnav.venue.steps import step_headings
-from pocketnav.venue.track import (
-    _events,
-    baro_floors,
-    filter_events,
-    method_params,
-    start_of,
-    track_events,
-)
+from pocketnav.venue.track import method_params, start_of, track_events
 from pocketnav.venue.walk import Walk
 
 ROUTE_RE = __import__("re").compile(r"TrainingTrial(\d+)_")
@@ -155,11 +148,9 @@ def _track(walk: Walk, venue: Venue, method: str, own_path_gate_m: float) -> dic
     """``method``'s event track; ``pdr-hde`` with the own path as well when its gate is > 0."""
     if method != "pdr-hde" or own_path_gate_m <= 0:
         return track_events(walk, venue, method, maps={})
+    # the fused filter with pdr-hde's settings and the own path: no map, so no radio fix
     prm = replace(method_params(venue.params, method), own_path_gate_m=own_path_gate_m)
-    t0, p0, _ = start_of(walk)
-    ev = _events(walk, venue, t0, np.zeros(0), np.zeros((0, 2)), prm.hde_gate_rad > 0)
-    return filter_events(venue, t0, p0, ev, baro_floors(walk, venue, np.concatenate([[t0], ev[0]])),
-                         prm)
+    return track_events(walk, venue, "fused", maps={}, params=prm)
 
 
 def study(walks: dict[str, Walk], frame: Any, hde_deg: float,
