@@ -23,7 +23,7 @@ from pocketnav.venue.build import (
 from venue_synth import C_TRUE, DOM_TRUE, LEVEL_HPA, ROUTES, TX, rot, stair_walk, walk
 
 GRID = BuildGrid(windows=((("wifi", 4.0),),), k=(4,), fix_sigma_m=(10.0, float("inf")),
-                 hde_gate_deg=(0.0, 15.0), corridor_gate_m=(0.0, 2.5))
+                 hde_gate_deg=(0.0, 15.0), corridor_gate_m=(0.0, 2.5), per_device_k=(False, True))
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,8 @@ walks this module learns (every quantity named in :mod:`pocketnav.venue.model`):
 Routes
     Walks whose landmark sequences agree (same positions within ``ROUTE_TOL_M`` and floors) are one
     route: repetitions of a route are never split between fitting and scoring.
-Step length and heading (:func:`calibrate_pdr`; per phone model with :func:`per_device_pdr`)
+Step length and heading (:func:`calibrate_pdr`; per phone model, partially pooled towards the
+venue's, with :func:`per_device_pdr`)
     ``K`` = total landmark-segment length / total Weinberg factor of the steps inside them, over
     the segments on one floor; a stair step (the barometer moving, :meth:`Walk.stair_steps`) is
     ``stair_factor`` times shorter, fitted on the segments that change floor;
@@ -29,7 +30,7 @@ Corridors (:func:`corridor_segments`)
     The survey's straight landmark-to-landmark segments, each kept once.
 Filter settings (:func:`choose_settings`)
     The fingerprint windows, ``k``, a global or a local kNN search (around the dead-reckoning
-    prior), one step-length constant or one per phone model, the fix sigma,
+    prior), the fix sigma,
     the building-direction gate, the corridor gate and the own-path gate (the walk's own earlier
     steps as corridors, ``VenueEkfParams.own_path_gate_m``) of the fused filter, the time constant of
     the step heading's blend of the yaw with the gyro (``heading_tau_s``, 0 = the yaw alone,
@@ -43,7 +44,8 @@ Filter settings (:func:`choose_settings`)
     simplest setting whose score is within one standard error of the best one (the error's standard
     error from a bootstrap over the routes, :data:`SE_BOOTSTRAP` draws with a fixed seed): simplest
     is the fewest optional parts switched on (building directions, radio fixes, a local kNN search,
-    corridors, the own path, one constant per phone, the gyro blend), ties to the lower score (a noise pair is a
+    corridors, the own path, the gyro blend; the per-phone constants where
+    :attr:`BuildGrid.per_device_k` offers one for every phone as well), ties to the lower score (a noise pair is a
     level, not a part). The heading blend and the noise pair are chosen first, on the dead
     reckoning alone (:func:`choose_heading_tau`: each heading option scored by its best row, the
     step-model and gate settings profiled out, since the second stage chooses them again; the own
@@ -59,6 +61,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from pocketnav import __version__
 from pocketnav.errors import InputError
@@ -75,12 +78,15 @@ from pocketnav.rss.fingerprint import align_columns
 from pocketnav.venue.crossval import Search, heading_errors, settings_errors
 from pocketnav.venue.crossval import score_walk as score_walk  # re-exported (its home before)
 from pocketnav.venue.model import Fingerprints, Venue
+from pocketnav.venue.pooling import between_variance, ratio_variance, shrink
 from pocketnav.venue.select import SE_BOOTSTRAP, one_se, one_se_heading
 from pocketnav.venue.select import n_parts as n_parts  # re-exported (its home before)
 from pocketnav.venue.select import route_bootstrap_se as route_bootstrap_se  # re-exported
 from pocketnav.venue.steps import ARBITER_HALF_LIFE_STEPS
 from pocketnav.venue.transmitters import transmitter_table
 from pocketnav.venue.walk import Walk
+
+FloatArray = NDArray[np.float64]
 
 ROUTE_TOL_M = 1.0
 DEFAULT_FLOOR_HEIGHT_M = 4.0
@@ -109,7 +115,15 @@ class BuildGrid:
     own_path_gate_m: tuple[float, ...] = (0.0, 3.0)
     """The walk's own path as a corridor (``VenueEkfParams.own_path_gate_m``): off, or matched
     within 3 m across (the survey corridors' smaller gate, about a corridor's width)."""
-    per_device_k: tuple[bool, ...] = (False, True)
+    per_device_k: tuple[bool, ...] = (True,)
+    """A step-length constant per phone model, partially pooled towards the venue's
+    (:func:`per_device_pdr`, :mod:`pocketnav.venue.pooling`), or one for every phone. A
+    calibration of the step model, which the survey decides by itself (how far each phone's
+    constant stands from the venue's against its sampling error), so the default does not cross
+    it; ``(False, True)`` offers both to the leave-route-out, counted as a part. Before the
+    pooling the default offered both, and with the own path as one more part the
+    one-standard-error rule dropped the per-phone constant in 9 of 11 folds although the two
+    phones of the shared survey differ by 6.2 standard errors (all 38 walks) (docs/real_venue.md)."""
     knn_radius_m: tuple[float, ...] = (float("inf"), 12.0)
     heading_tau_s: tuple[float, ...] = (0.0, 2.0, 5.0, 10.0)
     heading_gyro_dps: tuple[float, ...] = (0.5, 1.0, 2.0)
@@ -218,9 +232,7 @@ def calibrate_pdr(walks: Sequence[Walk], heading_gyro_dps: float = 0.0) -> dict[
     for w in walks:
         lm = w.landmarks
         assert lm is not None
-        ln, ws = segment_steps(w.steps_t_s, w.weinberg, lm)
-        fl = w.landmarks_floor
-        change = np.zeros(len(ln), bool) if fl is None else fl[1:] != fl[:-1]
+        ln, ws, change = level_sums(w)
         seg_len.append(ln)
         lengths.append(ln[~change])
         wsum.append(ws[~change])
@@ -344,21 +356,51 @@ def corridor_segments(walks: Sequence[Walk]) -> tuple[np.ndarray, np.ndarray]:
 
 
 MIN_DEVICE_WALKS = 4
-"""A phone model gets its own step-length constant from at least this many survey walks (fewer:
-the venue's)."""
+"""A phone model gets its own step-length constant from at least this many survey walks with
+steps between landmarks (fewer: the venue's)."""
+K_SE_FLOOR = 1e-6
+"""The smallest relative standard error of a phone's ``K`` (:func:`per_device_pdr`): walks that
+agree to the last digit (a simulated survey) would otherwise give a zero sampling variance."""
 
 
-def per_device_pdr(walks: Sequence[Walk]) -> dict[str, dict[str, float]]:
-    """``weinberg_k`` per phone model with ``MIN_DEVICE_WALKS`` survey walks or more (with its
-    heading offset, reported; the tracker uses the venue's, :meth:`Venue.pdr_for`)."""
-    out: dict[str, dict[str, float]] = {}
+def level_sums(w: Walk) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+    """A survey walk's per-segment landmark lengths and Weinberg sums
+    (:func:`pocketnav.imu.handheld.segment_steps`) and which segments change floor (those are
+    not the data of ``K``)."""
+    lm, fl = w.landmarks, w.landmarks_floor
+    assert lm is not None
+    ln, ws = segment_steps(w.steps_t_s, w.weinberg, lm)
+    return ln, ws, (np.zeros(len(ln), bool) if fl is None else fl[1:] != fl[:-1])
+
+
+def per_device_pdr(walks: Sequence[Walk], venue_k: float | None = None
+                   ) -> dict[str, dict[str, float]]:
+    """``weinberg_k`` per phone model with ``MIN_DEVICE_WALKS`` survey walks or more, partially
+    pooled towards the venue's ``venue_k`` (:mod:`pocketnav.venue.pooling`; ``None``: fitted on
+    ``walks``). Each entry also holds the phone's own ratio estimate (``weinberg_k_own``), its
+    standard error (``weinberg_k_se``), the share of its own estimate in the pooled one
+    (``pooling_weight``), and its heading offset (reported; the tracker uses the venue's,
+    :meth:`Venue.pdr_for`)."""
+    if venue_k is None:
+        venue_k = calibrate_pdr(walks)["weinberg_k"]
+    sums = {}
     for dev in sorted({w.device for w in walks if w.device}):
         mine = [w for w in walks if w.device == dev]
-        if len(mine) >= MIN_DEVICE_WALKS:
-            cal = calibrate_pdr(mine)
-            out[str(dev)] = {"weinberg_k": cal["weinberg_k"],
-                             "heading_offset_rad": cal["heading_offset_rad"],
-                             "n_walks": float(len(mine))}
+        per_walk = [(float(ln[~ch].sum()), float(ws[~ch].sum()))
+                    for ln, ws, ch in map(level_sums, mine)]
+        if sum(ws > 0 for _, ws in per_walk) >= MIN_DEVICE_WALKS:
+            length, wsum = np.array(per_walk).T
+            own = float(length.sum() / wsum.sum())
+            sums[str(dev)] = (mine, own, max(ratio_variance(length[wsum > 0], wsum[wsum > 0]),
+                                             (K_SE_FLOOR * own) ** 2))
+    tau2 = between_variance([s[1] for s in sums.values()], [s[2] for s in sums.values()])
+    out: dict[str, dict[str, float]] = {}
+    for dev, (mine, own, var) in sums.items():
+        k, b = shrink(own, var, float(venue_k), tau2)
+        out[dev] = {"weinberg_k": k, "weinberg_k_own": own, "weinberg_k_se": float(np.sqrt(var)),
+                    "pooling_weight": b,
+                    "heading_offset_rad": calibrate_pdr(mine)["heading_offset_rad"],
+                    "n_walks": float(len(mine))}
     return out
 
 
@@ -373,7 +415,7 @@ def venue_from(walks: Sequence[Walk], windows: dict[str, float], k: int,
     return Venue(frame, levels, src, cal["weinberg_k"], cal["heading_offset_rad"],
                  cal["heading_spread_rad"], cal["directions_rad"],
                  fingerprints(walks, windows, k), params, seg, seg_floor,
-                 per_device_pdr(walks), stair_factor=cal["stair_factor"],
+                 per_device_pdr(walks, cal["weinberg_k"]), stair_factor=cal["stair_factor"],
                  heading_tau_s=float(heading_tau_s), heading_gyro_dps=float(heading_gyro_dps),
                  heading_arbiter_steps=arbiter_steps(heading_gyro_dps))
 
