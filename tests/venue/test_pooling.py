@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from pocketnav.venue import prepare
-from pocketnav.venue.build import per_device_pdr
+from pocketnav.venue.build import calibrate_pdr, per_device_pdr
 from pocketnav.venue.pooling import between_variance, ratio_variance, shrink
 from venue_synth import walk
 
@@ -95,3 +95,16 @@ def test_pooling_beats_the_own_constants_when_phones_agree_and_keeps_them_when_t
         assert pooled_rms < 0.85 * own_rms
     else:
         assert pooled_rms < 1.05 * own_rms and one_rms > 3.0 * pooled_rms
+
+
+def test_a_phone_with_too_few_walks_still_counts_in_the_spread_between_phones():
+    """Phone B has 2 walks (fewer than MIN_DEVICE_WALKS: no constant of its own) with longer
+    steps: the venue's constant is off for phone A, and B's walks show that phones differ, so A
+    keeps its own."""
+    a = [prepare(walk(r, s, device="A")) for r in ("loop", "ell") for s in (1, 2)]
+    b = [prepare(walk(r, 3, step_len_m=0.8, device="B")) for r in ("loop", "ell")]
+    got = per_device_pdr(a + b)
+    assert set(got) == {"A"}
+    venue_k = calibrate_pdr(a + b)["weinberg_k"]
+    assert abs(venue_k / got["A"]["weinberg_k_own"] - 1.0) > 0.03
+    assert got["A"]["pooling_weight"] > 0.99

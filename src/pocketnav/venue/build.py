@@ -377,25 +377,28 @@ def per_device_pdr(walks: Sequence[Walk], venue_k: float | None = None
                    ) -> dict[str, dict[str, float]]:
     """``weinberg_k`` per phone model with ``MIN_DEVICE_WALKS`` survey walks or more, partially
     pooled towards the venue's ``venue_k`` (:mod:`pocketnav.venue.pooling`; ``None``: fitted on
-    ``walks``). Each entry also holds the phone's own ratio estimate (``weinberg_k_own``), its
+    ``walks``; the spread between phones from every phone with two such walks or more). Each
+    entry also holds the phone's own ratio estimate (``weinberg_k_own``), its
     standard error (``weinberg_k_se``), the share of its own estimate in the pooled one
     (``pooling_weight``), and its heading offset (reported; the tracker uses the venue's,
     :meth:`Venue.pdr_for`)."""
     if venue_k is None:
         venue_k = calibrate_pdr(walks)["weinberg_k"]
-    sums = {}
+    sums: dict[str, tuple[list[Walk], float, float, int]] = {}
     for dev in sorted({w.device for w in walks if w.device}):
         mine = [w for w in walks if w.device == dev]
         per_walk = [(float(ln[~ch].sum()), float(ws[~ch].sum()))
                     for ln, ws, ch in map(level_sums, mine)]
-        if sum(ws > 0 for _, ws in per_walk) >= MIN_DEVICE_WALKS:
-            length, wsum = np.array(per_walk).T
+        length, wsum = np.array(per_walk).reshape(-1, 2).T
+        if np.sum(wsum > 0) >= 2:  # a sampling variance: a group of the between-phone spread
             own = float(length.sum() / wsum.sum())
             sums[str(dev)] = (mine, own, max(ratio_variance(length[wsum > 0], wsum[wsum > 0]),
-                                             (K_SE_FLOOR * own) ** 2))
+                                             (K_SE_FLOOR * own) ** 2), int(np.sum(wsum > 0)))
     tau2 = between_variance([s[1] for s in sums.values()], [s[2] for s in sums.values()])
     out: dict[str, dict[str, float]] = {}
-    for dev, (mine, own, var) in sums.items():
+    for dev, (mine, own, var, n) in sums.items():
+        if n < MIN_DEVICE_WALKS:
+            continue
         k, b = shrink(own, var, float(venue_k), tau2)
         out[dev] = {"weinberg_k": k, "weinberg_k_own": own, "weinberg_k_se": float(np.sqrt(var)),
                     "pooling_weight": b,
