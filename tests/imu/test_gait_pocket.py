@@ -154,3 +154,23 @@ def test_gap_fill_restores_a_cycle_too_weak_for_the_threshold() -> None:
     on = detect_steps(t2, th2, s2, ImuConfig())[0]
     off = detect_steps(t2, th2, s2, ImuConfig(stride_gap_fill_rel=0.0))[0]
     assert len(on) >= len(off)
+
+
+def test_the_stride_peak_to_peak_is_scipys_running_max_minus_min():
+    """``swing_amplitude`` takes the stride's max and min with numpy's sliding windows; they are
+    ``scipy.ndimage``'s ``maximum_filter1d`` / ``minimum_filter1d`` value for value, edges
+    included, windows longer than the log as well."""
+    from scipy.ndimage import maximum_filter1d, minimum_filter1d
+
+    from pocketnav.imu.gait import swing_amplitude
+
+    rng = np.random.default_rng(2)
+    for size in (3, 40, 333):
+        t = np.arange(size) / 100.0
+        x = rng.standard_normal(size).cumsum()
+        walking = rng.uniform(size=size) < 0.7
+        walking[0] = True
+        for period_s in (0.02, 0.37, 1.1, 5.0):
+            n = max(int(round(period_s / 0.01)), 2)
+            want = np.median((maximum_filter1d(x, n) - minimum_filter1d(x, n))[walking])
+            assert swing_amplitude(t, x, walking, period_s) == want, (size, period_s)

@@ -9,7 +9,8 @@ them validate the inputs and give the results their meaning:
 - :func:`pdr_kernel`: :func:`pocketnav.imu.pdr.run_imu`;
 - :func:`complementary_yaw_kernel`: :func:`pocketnav.imu.handheld.complementary_heading`;
 - :func:`gyro_cum_kernel`, :func:`interp_cols_kernel`, :func:`attitude_chunk_kernel` and
-  :func:`attitude_anchor`: :class:`pocketnav.imu.handheld.GyroHeadingStream`.
+  :func:`attitude_anchor`: :class:`pocketnav.imu.handheld.GyroHeadingStream`;
+- :func:`biquad_kernel`: :func:`pocketnav.imu.iir.sosfiltfilt`.
 """
 
 from __future__ import annotations
@@ -417,3 +418,23 @@ def attitude_anchor(st, d_last):  # noqa: ANN001, ANN201
         d = st[22] if st[23] > 0.0 else d_last
         a = math.atan2(math.sin(d), math.cos(d))
     return a + 2.0 * math.pi * round((d - a) / (2.0 * math.pi))
+
+
+@njit(cache=True)
+def biquad_kernel(sos, x, zi0, zi1):  # noqa: ANN001, ANN201
+    """One second-order section ``sos`` (``b0 b1 b2 1 a1 a2``) run along axis 0 of ``x`` (N, M),
+    direct form II transposed from the state ``(zi0, zi1)`` times each column's first sample:
+    scipy's ``sosfilt`` to the bit (:mod:`pocketnav.imu.iir`)."""
+    n, m = x.shape
+    y = np.empty_like(x)
+    b0, b1, b2, a1, a2 = sos[0], sos[1], sos[2], sos[4], sos[5]
+    for c in range(m):
+        z0 = zi0 * x[0, c]
+        z1 = zi1 * x[0, c]
+        for i in range(n):
+            xi = x[i, c]
+            yi = b0 * xi + z0
+            z0 = b1 * xi - a1 * yi + z1
+            z1 = b2 * xi - a2 * yi
+            y[i, c] = yi
+    return y

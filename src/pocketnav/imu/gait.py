@@ -45,6 +45,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import NDArray
 
 from pocketnav.imu.config import ImuConfig
@@ -157,13 +158,18 @@ def stride_autocorrelation(
 
 def swing_amplitude(t_s: FloatArray, pitch_rad: FloatArray, walking: NDArray[np.bool_],
                     period_s: float) -> float:
-    """Median over the walking samples of the peak-to-peak pitch within one stride, rad."""
-    from scipy.ndimage import maximum_filter1d, minimum_filter1d
+    """Median over the walking samples of the peak-to-peak pitch within one stride, rad.
 
+    The stride's maximum and minimum are ``scipy.ndimage.maximum_filter1d`` / ``minimum_filter1d``
+    of ``n`` samples (their default ``reflect`` edges: numpy's ``symmetric`` padding), taken with
+    numpy's sliding windows so that the pocket block does not import ``scipy.ndimage`` (~0.05 s
+    a command; the same values, ``tests/imu/test_gait_pocket.py``)."""
     if not np.isfinite(period_s) or not walking.any() or t_s.size < 2:
         return float("nan")
     n = max(int(round(period_s / float(np.median(np.diff(t_s))))), 2)
-    pp = maximum_filter1d(pitch_rad, n) - minimum_filter1d(pitch_rad, n)
+    win = sliding_window_view(np.pad(np.asarray(pitch_rad, dtype=float), (n // 2, n - 1 - n // 2),
+                                     mode="symmetric"), n)
+    pp = win.max(axis=1) - win.min(axis=1)
     return float(np.median(pp[walking]))
 
 

@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pocketnav.imu._kernels import lever_arm_kernel
+from pocketnav.imu.iir import butter2, sosfiltfilt
 from pocketnav.imu.placement import lowpass
 from pocketnav.records import ImuLog
 
@@ -86,8 +87,6 @@ def estimate_lever_arm(virt_u: ImuLog, swinging: NDArray[np.bool_], lowpass_hz: 
     (3,) float
         ``r`` in ``u``, m (x component 0); zeros when there is no gyroscope or too few samples.
     """
-    from scipy.signal import butter, sosfiltfilt
-
     k = np.flatnonzero(swinging)
     if virt_u.gyr_b_radps is None or k.size < 32 or virt_u.t_s.size < 32:
         return np.zeros(3)
@@ -101,7 +100,7 @@ def estimate_lever_arm(virt_u: ImuLog, swinging: NDArray[np.bool_], lowpass_hz: 
     ax = np.gradient(omega[:, 0], t)
     th = np.concatenate([[0.0], np.cumsum(0.5 * (omega[1:, 0] + omega[:-1, 0]) * np.diff(t))])
     fs = 1.0 / float(np.median(np.diff(t)))
-    th = sosfiltfilt(butter(2, LEVER_FIT_HIGHPASS_HZ / (0.5 * fs), "high", output="sos"), th)
+    th = sosfiltfilt(butter2(LEVER_FIT_HIGHPASS_HZ / (0.5 * fs), "high"), th)
     ox, oy, oz, a = omega[k, 0], omega[k, 1], omega[k, 2], ax[k]
     n2 = ox * ox + oy * oy + oz * oz
     sn, cs = np.sin(th[k]), np.cos(th[k])

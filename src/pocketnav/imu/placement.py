@@ -70,6 +70,7 @@ from numpy.typing import NDArray
 
 from pocketnav.errors import InputError
 from pocketnav.imu.config import ImuConfig
+from pocketnav.imu.iir import butter2, sosfiltfilt
 from pocketnav.records import ImuLog
 
 FloatArray = NDArray[np.float64]
@@ -193,16 +194,13 @@ def lowpass(t_s: FloatArray, x: FloatArray, cutoff_hz: float) -> FloatArray:
     Irregular sampling is tolerated: the filter is designed at the median rate, which only shifts
     the cut-off by the rate's jitter (a few %).
     """
-    from scipy.signal import butter, sosfiltfilt
-
     x = np.asarray(x, dtype=float)
     if x.shape[0] < 16 or t_s.size < 2:
         return x.copy()
     fs = 1.0 / float(np.median(np.diff(t_s)))
     wn = min(cutoff_hz / (0.5 * fs), 0.99)
-    sos = butter(2, wn, output="sos")
     padlen = min(3 * 2 * 2, x.shape[0] - 1)
-    return sosfiltfilt(sos, x, axis=0, padlen=padlen)
+    return sosfiltfilt(butter2(wn), x, padlen=padlen)
 
 
 def _skewness(x: FloatArray) -> float:
@@ -423,8 +421,6 @@ def impact_log_ratio(
         NaN when the log's median rate is below ``2.5 * impact_highpass_hz``, there are fewer than
         :data:`MIN_IMPACT_RISES` rises or an energy is zero.
     """
-    from scipy.signal import butter, sosfiltfilt
-
     t = imu.t_s
     if t.size < 32:
         return float("nan")
@@ -434,7 +430,7 @@ def impact_log_ratio(
     i_max, i_min = pitch_extrema(t, rate_radps, mask, np.radians(config.impact_min_rise_deg))
     if i_max.size < MIN_IMPACT_RISES:
         return float("nan")
-    sos = butter(2, config.impact_highpass_hz / (0.5 * fs), "high", output="sos")
+    sos = butter2(config.impact_highpass_hz / (0.5 * fs), "high")
     e = sosfiltfilt(sos, np.linalg.norm(imu.acc_b_mps2, axis=1)) ** 2
     c = np.concatenate([[0.0], np.cumsum(e)])
 
