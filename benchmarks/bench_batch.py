@@ -29,6 +29,7 @@ import json
 import os
 import shutil
 import signal
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -449,10 +450,18 @@ def bench_task_overhead() -> dict:
             "phase_table": tab, "n_tasks": n_rec, "runs": results}
 
 
+N_SEED_ROUNDS = int(os.environ.get("PN_BENCH_SEED_ROUNDS", "2"))
+"""Interleaved rounds of :func:`bench_seed_overhead` (each: the direct steps, then the batch)."""
+
+
 def bench_seed_overhead() -> dict:
     """A tuned simulated seed split into tasks (simulate + calibrate, three grid searches, the
     model, the walk, the folder) on a warm 1-worker cluster, against the same steps called in this
-    process (``calibrate_and_tune`` in one piece); runs interleaved, the fastest of each kept."""
+    process (``calibrate_and_tune`` in one piece); runs interleaved, the fastest of each kept.
+    Beside the wall times, the CPU of each: the direct steps' in this thread (the LocalCluster's
+    scheduler runs in this process, and its threads' CPU is not the steps'), the batch's in this
+    process and the cluster's processes (:func:`_tree_cpu`: the client, the scheduler, the nanny
+    and the worker), which a loaded machine does not swing as it swings the walls."""
     from pocketnav.fusion.methods import run_methods
     from pocketnav.model import save_model
     from pocketnav.pipeline import calibrate_and_tune, evaluate_run, write_tracks
@@ -466,8 +475,11 @@ def bench_seed_overhead() -> dict:
         scen = load_scenario(d / "tiny-cal.toml")
         la = _load()
 
+        cpu_direct: list[float] = []
+        cpu_batch: list[float] = []
+
         def direct(k: int) -> float:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.thread_time()
             for seed in seeds:
                 o = d / f"direct{k}" / str(seed)
                 f = simulate(scen, o / "sessions", seed=seed)
@@ -478,6 +490,7 @@ def bench_seed_overhead() -> dict:
                 (o / "metrics.json").write_text(json.dumps(evaluate_run(s, res), indent=2,
                                                            default=str))
                 write_tracks(o / "walk", res, {"session": s.name})
+            cpu_direct.append(time.thread_time() - c0)
             return time.perf_counter() - t0
 
         spec = parse_spec({"batch": {"name": "seed-ovh", "methods": METHODS},
@@ -489,20 +502,28 @@ def bench_seed_overhead() -> dict:
             run_batch(parse_spec({**spec.raw, "inputs": [{"scenario": str(d / "tiny-cal.toml"),
                                                           "seeds": [10]}]}, "bench", d),
                       d / "warm", engine=eng, progress=False)  # warm the worker
-            for k in range(2):
+            cpu_direct.clear()
+            for k in range(N_SEED_ROUNDS):
                 t_direct.append(direct(k))
-                t1 = time.perf_counter()
+                t1, c1 = time.perf_counter(), _tree_cpu()
                 doc = run_batch(spec, d / f"b{k}", engine=eng, progress=False)
                 t_batch.append(time.perf_counter() - t1)
+                cpu_batch.append(_tree_cpu() - c1)
                 assert doc["counts"]["failed"] == 0, doc
     finally:
         shutil.rmtree(d, ignore_errors=True)
     ovh = min(t_batch) / min(t_direct) - 1.0
+    # rounds paired (each round's batch against the direct steps just before it): the work itself
+    # drifts from round to round by more than the overhead
+    ovh_cpu = statistics.median(b / a for a, b in zip(cpu_direct, cpu_batch, strict=True)) - 1.0
     return {"name": "batch: a tuned simulated seed split into tasks, over the steps called directly",
             "ours_s": min(t_batch) / len(seeds), "baseline": "simulate + calibrate_and_tune + "
             "the walk's methods in-process", "baseline_s": min(t_direct) / len(seeds),
-            "target": "<= 5 % per seed", "met": ovh <= 0.05, "overhead_pct": 100 * ovh,
-            "runs_direct_s": t_direct, "runs_batch_s": t_batch, "load_avg": [la, _load()]}
+            "target": "<= 5 % per seed (CPU)", "met": ovh_cpu <= 0.05,
+            "overhead_pct": 100 * ovh, "overhead_cpu_pct": 100 * ovh_cpu,
+            "runs_direct_s": t_direct, "runs_batch_s": t_batch,
+            "runs_direct_cpu_s": cpu_direct, "runs_batch_cpu_s": cpu_batch,
+            "load_avg": [la, _load()]}
 
 
 def bench_scale() -> dict:
