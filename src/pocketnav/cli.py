@@ -185,9 +185,11 @@ def venue_build(
     for n in v.notes:
         typer.echo(f"pocketnav: note: {n}", err=True)
     ch = v.cv.get("chosen")
+    phones = ", ".join(f"{d} {e['weinberg_k']:.3f}" for d, e in sorted(v.per_device.items()))
     typer.echo(f"{out}: {len(v.survey)} survey walks, {len(v.transmitters)} transmitters, floors "
-               f"{sorted(v.levels_hpa)}" + (f"; leave-route-out p75 {ch['p75_m']:.2f} m" if ch
-                                            else ""))
+               f"{sorted(v.levels_hpa)}; step-length constant {v.weinberg_k:.3f}"
+               + (f" ({phones})" if phones else "")
+               + (f"; leave-route-out p75 {ch['p75_m']:.2f} m" if ch else ""))
 
 
 @app.command("ipin-eval")

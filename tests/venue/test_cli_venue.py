@@ -43,11 +43,16 @@ def venue(site):
     return out
 
 
-def test_venue_build_writes_a_venue_with_its_survey_and_side_files(venue, site, tmp_path):
+def test_venue_build_writes_a_venue_with_its_survey_and_side_files(venue, site, tmp_path, capsys):
     again = tmp_path / "again.json"
     assert main(["venue", "build", str(site / "survey"), "--out", str(again)]) == 0
     assert again.read_bytes() == venue.read_bytes()  # the same inputs give the same bytes
     v = json.loads(venue.read_text())
+    # the summary names the step-length constant (and each phone's where it has one)
+    said = capsys.readouterr().out
+    assert f"step-length constant {v['pdr']['weinberg_k']:.3f}" in said, said
+    for dev, e in v["pdr"]["per_device"].items():
+        assert f"{dev} {e['weinberg_k']:.3f}" in said
     assert v["format"] == "pocketnav-venue"
     assert [s["name"] for s in v["survey"]] == [Path(n).stem for n in SURVEY]
     assert {s["route"] for s in v["survey"]} == {"r1", "r2"}  # two repetitions are one route
