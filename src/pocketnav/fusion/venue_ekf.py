@@ -253,10 +253,10 @@ def _venue_loop(kind, step_len, step_psi, straight, fix_xy, x0, P0, len_frac, ps
     Pps = np.empty((n_steps, 3, 3))
     Fs = np.empty((n_steps, 3, 3))
     m0 = path0.shape[0]
-    path = np.empty((m0 + n_steps, 7))
+    path = np.empty((m0 + n_steps, PATH_COLUMNS))
     run0 = 0  # the first row of the current straight run: rows before it may be matched
     for q in range(m0):
-        for c in range(7):
+        for c in range(PATH_COLUMNS):
             path[q, c] = path0[q, c]
         if path0[q, 6] == 0.0:
             run0 = q

@@ -163,7 +163,9 @@ def swing_amplitude(t_s: FloatArray, pitch_rad: FloatArray, walking: NDArray[np.
     The stride's maximum and minimum are ``scipy.ndimage.maximum_filter1d`` / ``minimum_filter1d``
     of ``n`` samples (their default ``reflect`` edges: numpy's ``symmetric`` padding), taken with
     numpy's sliding windows so that the pocket block does not import ``scipy.ndimage`` (~0.05 s
-    a command; the same values, ``tests/imu/test_gait_pocket.py``)."""
+    a command; the same values, ``tests/imu/test_gait_pocket.py``). The windows cost ``n`` per
+    sample where scipy's filters cost a constant: 0.06 s against 0.03 s on an hour at 100 Hz with
+    a 1.1 s stride, once per log."""
     if not np.isfinite(period_s) or not walking.any() or t_s.size < 2:
         return float("nan")
     n = max(int(round(period_s / float(np.median(np.diff(t_s))))), 2)
