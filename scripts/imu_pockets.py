@@ -63,15 +63,15 @@ def main() -> None:
     print("oxford choices:", ox["summary"]["leave_walk_out"]["choices"])
     print("sp_sw_har choices:", sp["summary"]["leave_subject_out"]["choices"])
     if not a.before:
-        # the all-data choice: passes on both datasets, then the mean |oxford error|
-        from pocketnav.imu.cv import leave_group_out
+        # the all-data choice: passes on both datasets, then the flatness (imu.cv)
+        from pocketnav.imu.cv import STEP_NEIGHBOURS, leave_group_out
 
         ox_err = _grid_errors(root / "oxford_steps")
         sp_ok = _grid_passes(root / "sp_sw_har")
         passed = [[abs(e) <= oxford_steps.MAX_COUNT_ERROR for e in r] for r in ox_err] + sp_ok
         err = [[abs(e) for e in r] for r in ox_err] + [[np.nan] * len(STEP_GRID)] * len(sp_ok)
         i = leave_group_out(passed + [[False] * len(STEP_GRID)], ["all"] * len(passed) + ["none"],
-                            err + [[np.nan] * len(STEP_GRID)])[-1]
+                            err + [[np.nan] * len(STEP_GRID)], STEP_NEIGHBOURS)[-1]
         print("all-data choice:", STEP_GRID[i])
 
 

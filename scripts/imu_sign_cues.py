@@ -565,9 +565,10 @@ def seated_hold(data: Path) -> None:
     same = all((max((r[2] for r in u["runs"]), default=0.0) >= h) == (sum(r[2] for r in u["runs"]) >= h)
                for u in ox.values())
     cfg_h = dataclasses.replace(cfg, seated_min_s=h)
+    cfg = dataclasses.replace(cfg, seated_min_s=0.2)  # "before": the minimum until issue 18's 4th round
     print(f"\noxford_steps with seated_min_s = {h:g} s (the same walks keep a seated reference as with "
           f"the contiguous rule: {same}); steps, error, leave-walk-out error, sign cue, impact cue "
-          "agrees with the seated posture, before -> after")
+          "agrees with the seated posture, before (0.2 s) -> after")
     before = oxford_steps.validate(data / "oxford_steps", cfg)["units"]
     after = oxford_steps.validate(data / "oxford_steps", cfg_h)["units"]
     for wi in oxford_steps.discover(data / "oxford_steps"):

@@ -8,7 +8,7 @@ import pytest
 
 from pocketnav.errors import ConfigError
 from pocketnav.imu import ImuConfig
-from pocketnav.imu.cv import STEP_GRID, leave_group_out
+from pocketnav.imu.cv import STEP_GRID, STEP_NEIGHBOURS, grid_neighbours, leave_group_out
 from pocketnav.imu.gait import adapt_pitch, detect_steps, stride_autocorrelation
 from pocketnav.imu.placement import Placement, lowpass
 from pocketnav.imu.pocket import classify_pocket
@@ -116,6 +116,37 @@ def test_leave_group_out_never_lets_a_group_choose_its_own_point() -> None:
     err = [[0.02, 0.01]] * 5
     assert leave_group_out([[True, True]] * 5, groups, err) == [1] * 5
     assert len(STEP_GRID) == 32
+
+
+def test_leave_group_out_breaks_ties_towards_the_flat_part_of_the_optimum() -> None:
+    """One training unit on a 1-D grid of 7 points counts right (<= 3 %) everywhere but at 1, with
+    its lowest error, 1.5 %, at 0 and at 4: the passes tie and the points' own errors tie, so the
+    old rule took the grid's first point, 0, next to the failure; the flatness (the passes, then
+    the errors, averaged over each point and its neighbours on the grid) takes 4, inside the
+    stretch where every neighbour passes."""
+    err = [[1.5, 9.0, 2.75, 2.5, 1.5, 2.5, 2.75]]
+    passed = [[e <= 3.0 for e in err[0]]]
+    line = grid_neighbours([7])
+    assert line[0] == (0, 1) and line[3] == (2, 3, 4) and line[6] == (5, 6)
+    held_out = [[True] * 7]  # the unit being chosen for: its own values never count
+    got = leave_group_out(passed + held_out, ["train", "out"], err + [[0.0] * 7], line)
+    assert got[1] == 4
+    assert leave_group_out(passed + held_out, ["train", "out"], err + [[0.0] * 7])[1] == 0
+    with pytest.raises(ValueError, match="7 neighbourhoods for a grid of 32"):
+        leave_group_out([[True] * 32], ["a"], neighbours=line)
+
+
+def test_step_grid_neighbourhoods_are_the_boxes_around_each_point() -> None:
+    # 4 amplitudes x 4 floors x 2 cut-offs: a corner has 2 x 2 x 2, an inner point 3 x 3 x 2
+    assert len(STEP_NEIGHBOURS) == len(STEP_GRID) == 32
+    sizes = sorted({len(v) for v in STEP_NEIGHBOURS})
+    assert sizes == [8, 12, 18]
+    for i, nb in enumerate(STEP_NEIGHBOURS):
+        assert i in nb
+        for j in nb:
+            a, b = STEP_GRID[i], STEP_GRID[j]
+            assert abs(a["swing_rel_amplitude"] - b["swing_rel_amplitude"]) < 0.15
+            assert abs(a["min_pitch_amplitude_floor_deg"] - b["min_pitch_amplitude_floor_deg"]) < 1.5
 
 
 def test_gap_fill_restores_a_cycle_too_weak_for_the_threshold() -> None:

@@ -65,8 +65,10 @@ def test_oxford_steps_leave_walk_out_front_pockets_unchanged(ox_result: dict) ->
 def test_oxford_steps_no_step_while_the_phone_is_handled_on_the_back_walks() -> None:
     """Issue 18: the gait-bout rule (imu.steps.gait_bouts) drops the handling 'cycles' at a walk's
     ends. Measured (scripts/imu_gait_bouts.py): our steps more than 0.3 s outside the foot-switch
-    span, rule off -> default: Pixel back 8 -> 6, Samsung back 4 -> 2, every dropped cycle outside
-    the span (the count inside it unchanged). Floors are those counts."""
+    span, rule off -> default: Pixel back 10 -> 6, Samsung back 7 -> 3, every dropped cycle outside
+    the span (the count inside it unchanged). Floors are those counts. (With the seated cue's
+    0.2 s minimum, which let a handling glimpse sign both back walks, they were 8 -> 6 and 4 -> 2;
+    the 0.5 s minimum gives them the sign of the step phase, docs/imu.md "A seated posture held".)"""
     import dataclasses
 
     from pocketnav.imu import ImuConfig, run_imu
@@ -85,7 +87,7 @@ def test_oxford_steps_no_step_while_the_phone_is_handled_on_the_back_walks() -> 
             row += [int(np.sum(~inside)), int(np.sum(inside))]
         outside[w.walk_id.split("/")[-1]] = row
     px, ss = outside["Pixel_Jamie_Hard_BackPocket_1"], outside["Samsung_Carmelo_Hard_BackPocket_1"]
-    assert px[2] <= 6 < px[0] and ss[2] <= 2 < ss[0], outside
+    assert px[2] <= 6 < px[0] and ss[2] <= 3 < ss[0], outside
     assert px[1] == px[3] and ss[1] == ss[3], outside
 
 
@@ -164,14 +166,17 @@ def test_sp_sw_har_turn_direction_matches_the_executions_info(sp_result: dict) -
 
 def test_sign_cues_against_the_seated_posture() -> None:
     """Gait vs impact pitch-sign cue where the seated posture gives the reference (docs/imu.md),
-    on sp_sw_har (oxford_steps: the strict expected failure below).
+    on sp_sw_har (oxford_steps: the test below).
 
-    Measured (scripts/imu_sign_cues.py): sp_sw_har gait 20/20 front, 16/23 back, 24/33 back_inv;
-    impact 20/20, 15/23, 30/33; oxford_steps (accelerometer only) gait 1/3, impact 3/3. The step
-    phase (issue 18, placement.step_phase_deg, no gyroscope needed; scripts/imu_sign_cues.py
-    --accel-only): 20/20, 21/23, 33/33. The floors below are those counts: a change that loses an
-    agreement fails here. Without a seated posture (18 executions) the default step-phase cue
-    agrees with the same subject's seated executions on 17/18 (--seated-hold).
+    Measured (scripts/imu_sign_cues.py) on the executions a seated posture held for
+    ``ImuConfig.seated_min_s`` (0.5 s) signs, 64 of 95: gait 18/18 front, 14/20 back, 19/25
+    back_inv; impact 18/18, 15/20, 22/25; the step phase (issue 18, placement.step_phase_deg, no
+    gyroscope needed) 18/18, 19/20, 25/25. The floors below are those counts: a change that loses
+    an agreement fails here. Without a held seated posture (31 executions: 28 signed by the step
+    phase, 3 by the gait cue within its margin) the default agrees with the same subject's seated
+    executions on 30/31 (s06_07, within the margin, keeps the gait cue's reversed sign). With the
+    0.2 s minimum of before: 77 seated, the step phase 20/20, 21/23, 33/33, and 17 of the 18
+    others.
     """
     from pocketnav.imu import ImuConfig, estimate_placement
 
@@ -189,15 +194,15 @@ def test_sign_cues_against_the_seated_posture() -> None:
             a[1] += bool(pl.gait_sign_agrees)
             a[2] += bool(pl.impact_sign_agrees)
             a[3] += bool(pl.step_phase_sign_agrees)
-    # without a seated posture the default (step phase, the gait cue within its margin) gives the
-    # forward axis of the same subject's seated executions in the same placement: 17/18 (the gait
-    # cue alone 12/18); s06_06 / s06_07 fall within the margin, and s06_07's gait sign is reversed
+    # without a held seated posture the default (step phase, the gait cue within its margin) gives
+    # the forward axis of the same subject's seated executions in the same placement: 30/31;
+    # s06_07 falls within the margin and its gait sign is reversed
     same = [float(x @ np.mean(ref[(s, p)], axis=0)) > 0 for s, p, _, x in unseated if (s, p) in ref]
-    assert len(same) == 18 and sum(same) >= 17, same
-    assert sum(c == "step_phase" for _, _, c, _ in unseated) == 16
-    assert agree["front"][1] == agree["front"][2] == agree["front"][3] == agree["front"][0]
-    assert agree["back"][1] >= 16 and agree["back"][2] >= 15 and agree["back"][3] >= 21
-    assert agree["back_inv"][1] >= 24 and agree["back_inv"][2] >= 30 and agree["back_inv"][3] >= 33
+    assert len(same) == 31 and sum(same) >= 30, same
+    assert sum(c == "step_phase" for _, _, c, _ in unseated) == 28
+    assert agree["front"][1] == agree["front"][2] == agree["front"][3] == agree["front"][0] == 18
+    assert agree["back"][1] >= 14 and agree["back"][2] >= 15 and agree["back"][3] >= 19
+    assert agree["back_inv"][1] >= 19 and agree["back_inv"][2] >= 22 and agree["back_inv"][3] >= 25
 
 
 def test_step_phase_turns_by_half_a_cycle_with_the_forward_axis() -> None:
@@ -215,19 +220,32 @@ def test_step_phase_turns_by_half_a_cycle_with_the_forward_axis() -> None:
     assert abs((a - b) % 360.0 - 180.0) < 1e-6
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="issue 18, measured (scripts/imu_sign_cues.py --accel-only / --seated-hold, scripts/imu_gait_bouts.py): the impact cue's ln(E_after_max / E_after_min) is -0.55 (Pixel_Jamie_Hard_BackPocket_1) and -1.36 (Samsung_Carmelo_Hard_BackPocket_1) for the seated posture's sign, +1.70 to +3.72 on the three seated front walks. The reference is the doubtful side: on both back walks the 'seated posture' is ONE still stretch of 0.200 s / 0.386 s outside the foot-switch walk (the phone being handled), and the step phase reads both reversed as well. sp_sw_har's real sitting is as short (longest seated stretch 0.14-2.21 s), and leave-subject-out with the step-phase fallback lands on a 0.5 s minimum, which drops both glimpses (this assertion would hold), but the back walks then count, even with the steps of the handling removed by the gait-bout rule (imu.steps.gait_bouts: edge cycles above 3x the median amplitude dropped, chosen leave-subject-out on sp_sw_har; Samsung back 7 -> 3 steps outside the foot-switch span, Pixel back 10 -> 6), Pixel back 250/257 (-2.72 %, +1.95 % leave-walk-out) and Samsung back 320/314 (+1.91 %, but +5.10 % leave-walk-out; without the bout rule Samsung back +3.18 % and Pixel back +3.50 % leave-walk-out): Pixel back with that sign undercounts inside its walk (244 of 257 steps within the span), so the fold that holds Samsung out picks the lowest relative amplitude (0.4, floor 4 deg), which overcounts Samsung. The handling cycles left (Pixel: two of 9-16 deg before the walk) are ordinary in amplitude; a minimum bout of 2 cycles leaves Samsung at +4.46 % leave-walk-out and loses one sp_sw_har execution (94/95), 3 cycles lose 16. An upper bound on the seated pitch fails too: 80.5 deg on Pixel back is within the sp_sw_har range (31.9-77.9 deg) plus its leave-subject-out excess (+3.8 deg; docs/imu.md)")
 def test_impact_sign_cue_agrees_with_the_seated_posture_on_oxford_steps() -> None:
-    """The oxford_steps half of the check above, apart so that the sp_sw_har floors stay an
-    ordinary test (one target per expected failure). The filter ``sign_cue == "seated"`` keeps the
-    walks whose sign a seated posture decided; the reason says why a held-posture rule that would
-    drop the two handled back walks cannot be chosen."""
+    """The oxford_steps half of the check above. The filter ``sign_cue == "seated"`` keeps the
+    walks whose sign a seated posture decided. Until the seated cue needed 0.5 s (the
+    leave-subject-out choice on sp_sw_har, ``ImuConfig.seated_min_s``) this failed: on both back
+    walks a single still stretch of 0.200 s / 0.386 s outside the foot-switch walk (the phone being
+    handled) decided the sign, and the impact cue read it reversed (ln ratio -0.55 / -1.36)."""
     from pocketnav.imu import ImuConfig, estimate_placement
 
     ox = [estimate_placement(oxford_steps.load(w).imu, ImuConfig())
           for w in oxford_steps.discover(data_dir("oxford_steps"))]
     ox = [p for p in ox if p.sign_cue == "seated"]
     assert len(ox) >= 3 and all(p.impact_sign_agrees for p in ox)
+
+
+def test_oxford_steps_back_walks_signed_by_the_step_phase_with_the_impact_cue_agreeing() -> None:
+    """The two oxford back walks, without a held seated posture, take the step phase's sign, and
+    the impact cue (an independent cue: the heel strike's energy after the pitch extrema) agrees
+    with it; with a handling glimpse deciding (the 0.2 s minimum of before) it read the sign
+    reversed on both."""
+    from pocketnav.imu import ImuConfig, estimate_placement
+
+    back = [estimate_placement(oxford_steps.load(w).imu, ImuConfig())
+            for w in oxford_steps.discover(data_dir("oxford_steps")) if "BackPocket" in w.walk_id]
+    assert len(back) == 2
+    assert all(p.sign_cue == "step_phase" and p.impact_log_ratio > 0.0 for p in back), \
+        [(p.sign_cue, p.impact_log_ratio) for p in back]
 
 
 def test_oxford_steps_with_the_impact_sign_cue() -> None:

@@ -119,13 +119,14 @@ def pocket_of(walk_id: str) -> str | None:
 
 def _leave_walk_out(units: dict[str, dict[str, Any]], grid_err: dict[str, list[float]]) -> dict[str, Any]:
     """Each walk's count error with the step thresholds chosen on the OTHER walks (imu.cv)."""
-    from pocketnav.imu.cv import STEP_GRID, choice_summary, leave_group_out
+    from pocketnav.imu.cv import STEP_GRID, STEP_NEIGHBOURS, choice_summary, leave_group_out
 
     ids = list(grid_err)
     if not ids:
         return {"n_walks": 0}
     passed = [[abs(e) <= MAX_COUNT_ERROR for e in grid_err[i]] for i in ids]
-    chosen = leave_group_out(passed, ids, [[abs(e) for e in grid_err[i]] for i in ids])
+    chosen = leave_group_out(passed, ids, [[abs(e) for e in grid_err[i]] for i in ids],
+                             STEP_NEIGHBOURS)
     for i, c in zip(ids, chosen, strict=True):
         units[i]["leave_walk_out"] = {"grid": STEP_GRID[c], "count_error": grid_err[i][c],
                                       "pass": bool(abs(grid_err[i][c]) <= MAX_COUNT_ERROR)}

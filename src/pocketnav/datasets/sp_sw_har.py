@@ -252,12 +252,13 @@ def _lever_arm_spread(units: list[dict[str, Any]]) -> dict[str, Any]:
 
 def _leave_subject_out(units: dict[str, dict[str, Any]], grid_pass: dict[str, list[bool]]) -> dict[str, Any]:
     """Each execution's checks with the step thresholds chosen on the OTHER subjects (imu.cv)."""
-    from pocketnav.imu.cv import STEP_GRID, choice_summary, leave_group_out
+    from pocketnav.imu.cv import STEP_GRID, STEP_NEIGHBOURS, choice_summary, leave_group_out
 
     ids = list(grid_pass)
     if not ids:
         return {"n_executions": 0}
-    chosen = leave_group_out([grid_pass[i] for i in ids], [units[i]["subject"] for i in ids])
+    chosen = leave_group_out([grid_pass[i] for i in ids], [units[i]["subject"] for i in ids],
+                             neighbours=STEP_NEIGHBOURS)
     for i, c in zip(ids, chosen, strict=True):
         units[i]["leave_subject_out"] = {"grid": STEP_GRID[c], "pass": grid_pass[i][c]}
     return {"n_executions": len(ids), "n_pass": sum(grid_pass[i][c] for i, c in zip(ids, chosen, strict=True)),

@@ -165,6 +165,11 @@ class ImuConfig(ConfigDict):
         (a seated thigh is near 90 deg; standing near 0); they fix the sign of the pitch.
     seated_min_s : float
         At least this much seated-posture time is needed for the seated cue to decide the sign, s.
+        0.5 s is the leave-subject-out choice on ``sp_sw_har`` (``scripts/imu_sign_cues.py
+        --seated-hold``: every fold, with the step phase as the fallback); shorter still glimpses
+        are the phone being handled (both ``oxford_steps`` back walks: one of 0.20 / 0.39 s
+        outside the walk, against which the step phase and the impact cue agree), and are left to
+        the fallback cue.
     standing_min_s : float
         At least this much standing (still, not seated) time makes the standing posture the pitch
         zero, s.
@@ -256,7 +261,8 @@ class ImuConfig(ConfigDict):
         highest maximum at least half a stride from both ends that makes a cycle of this
         fraction of the minimum amplitude fills it (:func:`pocketnav.imu.gait.fill_stride_gaps`;
         0 switches it off). The leave-walk-out count of ``oxford_steps`` Pixel back pocket is the
-        same (+0.4 %) for 0.3, 0.5 and 0.7 (docs/imu.md).
+        same (+0.4 %) for 0.3, 0.5 and 0.7 (docs/imu.md); with the seated cue's 0.5 s minimum
+        +2.72 / +1.95 / +1.95 / +1.95 % for 0.3 / 0.5 / 0.7 / 0.9.
     gait_bout_min_cycles : int
         A step must belong to a gait bout (:func:`pocketnav.imu.steps.gait_bouts`, issue 18): a
         chain of cycles ``min_cycle_s`` to ``max_cycle_s`` apart with at least this many cycles
@@ -279,7 +285,7 @@ class ImuConfig(ConfigDict):
     max_cycle_s: float = 2.0
     placement_min_walk_s: float = 2.0
     seated_pitch_deg: float = 30.0
-    seated_min_s: float = 0.2
+    seated_min_s: float = 0.5
     standing_min_s: float = 1.0
     stop_after_s: float = 1.5
     heading_source: str = "ukf"

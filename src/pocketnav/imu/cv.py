@@ -10,9 +10,14 @@ every held-out group (a walk, a subject), the grid point that is best on the OTH
 reports the held-out unit's result at that point: the walk being scored never chooses its own
 threshold.
 
-Score of a grid point on the training units: the number of units that pass, then (ties) the
-smallest mean ``|count error|`` where one is known (``oxford_steps``), then the grid order
-(smaller relative amplitude first, i.e. the threshold closest to the front-pocket one).
+Score of a grid point on the training units: the number of units that pass; then (ties) the
+flatness of the optimum around it, with :data:`STEP_NEIGHBOURS`: the mean number of passes over
+the point and its neighbours on the grid, then the mean over them of the mean ``|count error|``
+where one is known (``oxford_steps``); then the grid order (smaller relative amplitude first,
+i.e. the threshold closest to the front-pocket one). The flatness is the 3-D form of the plateau
+centre that :func:`plateau_leave_group_out` takes on a 1-D grid: when one training walk decides a
+fold (an ``oxford_steps`` back walk, whose count is the only one the grid moves), a point at the
+edge of the region where it counts right is the choice a walk of another gait falls off first.
 """
 
 from __future__ import annotations
@@ -26,11 +31,29 @@ import numpy as np
 
 from pocketnav.imu.config import ImuConfig
 
+STEP_AXES: dict[str, tuple[float, ...]] = {
+    "swing_rel_amplitude": (0.4, 0.5, 0.6, 0.7),
+    "min_pitch_amplitude_floor_deg": (3.0, 4.0, 5.0, 6.0),
+    "stride_lowpass_ratio": (1.5, 1.75),
+}
+"""The values of each threshold the grid crosses."""
+
 STEP_GRID: tuple[dict[str, float], ...] = tuple(
-    {"swing_rel_amplitude": k, "min_pitch_amplitude_floor_deg": f, "stride_lowpass_ratio": r}
-    for k, f, r in itertools.product((0.4, 0.5, 0.6, 0.7), (3.0, 4.0, 5.0, 6.0), (1.5, 1.75))
-)
-"""The candidate values (32 points)."""
+    dict(zip(STEP_AXES, values, strict=True)) for values in itertools.product(*STEP_AXES.values()))
+"""The candidate values (32 points), the last axis fastest."""
+
+
+def grid_neighbours(axes: Sequence[int]) -> tuple[tuple[int, ...], ...]:
+    """For the grid ``itertools.product`` makes of axes of ``axes`` values each: every point's
+    neighbourhood, the indices of the points at most one step away along every axis (itself
+    included; a box of up to 3 x 3 x ... points, cut at the grid's edges)."""
+    idx = np.array(list(itertools.product(*(range(n) for n in axes))), dtype=np.int64)
+    return tuple(tuple(np.flatnonzero(np.all(np.abs(idx - p) <= 1, axis=1)).tolist())
+                 for p in idx)
+
+
+STEP_NEIGHBOURS = grid_neighbours([len(v) for v in STEP_AXES.values()])
+""":func:`grid_neighbours` of :data:`STEP_GRID`, for :func:`leave_group_out`'s flatness."""
 
 
 def grid_configs(base: ImuConfig = ImuConfig()) -> list[ImuConfig]:
@@ -41,8 +64,9 @@ def grid_configs(base: ImuConfig = ImuConfig()) -> list[ImuConfig]:
 def leave_group_out(
     passed: Sequence[Sequence[bool]], groups: Sequence[str],
     abs_error: Sequence[Sequence[float]] | None = None,
+    neighbours: Sequence[Sequence[int]] | None = None,
 ) -> list[int]:
-    """For each unit, the grid index chosen without the unit's own group.
+    """For each unit, the grid index chosen without the unit's own group (module docstring).
 
     Parameters
     ----------
@@ -52,6 +76,10 @@ def leave_group_out(
         The group of each unit (walk id, subject).
     abs_error : (U, G) float, optional
         ``|count error|`` per unit and grid point (NaN where unknown), the tie-breaker.
+    neighbours : (G,) sequences of int, optional
+        Each grid point's neighbourhood (:data:`STEP_NEIGHBOURS` for :data:`STEP_GRID`), over which
+        ties are broken by the flatness; None: each point alone (the passes, then its own mean
+        error).
 
     Returns
     -------
@@ -61,6 +89,11 @@ def leave_group_out(
     ok = np.asarray(passed, dtype=float)
     err = np.zeros_like(ok) if abs_error is None else np.asarray(abs_error, dtype=float)
     grp = np.asarray(groups)
+    n_grid = ok.shape[1]
+    nb = [[i] for i in range(n_grid)] if neighbours is None else [list(v) for v in neighbours]
+    if len(nb) != n_grid:
+        raise ValueError(f"leave_group_out: {len(nb)} neighbourhoods for a grid of {n_grid} "
+                         "points")
     chosen: dict[str, int] = {}
     for g in dict.fromkeys(grp.tolist()):
         train = grp != g
@@ -69,7 +102,9 @@ def leave_group_out(
         known = np.isfinite(e)
         mean_e = np.where(known.any(axis=0), np.nansum(np.where(known, e, 0.0), axis=0)
                           / np.maximum(known.sum(axis=0), 1), 0.0)
-        order = np.lexsort((np.arange(ok.shape[1]), mean_e, -n_ok))
+        flat_ok = np.array([n_ok[v].mean() for v in nb])
+        flat_e = np.array([mean_e[v].mean() for v in nb])
+        order = np.lexsort((np.arange(n_grid), flat_e, -flat_ok, -n_ok))
         chosen[g] = int(order[0])
     return [chosen[g] for g in grp.tolist()]
 

@@ -63,7 +63,8 @@ MAX_REL_AMPLITUDE = 0.9
 nor ``oxford_steps`` walk at the default (Pixel back pocket: 7.2 deg at cut-off 1.5), but the
 accelerometer-only synthetic walker of ``tests/imu/test_steps.py`` (5.9 deg, which kept 9 of its
 36 cycles under the 6 deg floor). Chosen after seeing both: that walker needs <= 0.95, and the
-Pixel leave-walk-out count is +0.4 % for 0.8-1.0 but +3.5 % at 0.7 (docs/imu.md)."""
+Pixel leave-walk-out count is +0.4 % for 0.8-1.0 but +3.5 % at 0.7 (docs/imu.md); with the
+seated cue's 0.5 s minimum (the back walks' sign from the step phase) +1.95 % for 0.7-1.0."""
 
 
 @dataclass(frozen=True)
