@@ -265,3 +265,60 @@ def test_a_venue_with_the_own_path_streams_as_the_batch_track(ipin_venue, other_
     assert np.abs(plain["xy_m"][:n] - ref["xy_m"][:n]).max() > 0.3
     tr.finish()
     np.testing.assert_array_equal(tr.events()["xy_m"], ref["xy_m"])
+
+
+def test_a_venue_with_the_radio_off_streams_without_radio_rows(ipin_venue, other_log):
+    """The fixture's venue keeps the radio on (kNN fixes, ``fix_sigma_m`` 10 m: its window holds
+    the WIFI rows, as the streaming tests above use it). With the radio switched off, as the
+    38-logfile venue's every fold chooses, the window holds no radio rows at all and every final
+    event is still the batch track's to 1e-9 m."""
+    from dataclasses import replace
+
+    from pocketnav.venue.io import read_recording, site
+    from pocketnav.venue.track import track_events
+    from pocketnav.venue.walk import prepare
+
+    base = ipin_venue[0]
+    assert np.isfinite(base.params.fix_sigma_m)
+    venue = replace(base, params=replace(base.params, fix_sigma_m=float("inf")))
+    _, locs, _ = site([other_log])
+    walk = prepare(read_recording(other_log, venue.frame, locs))
+    on, _, _ = _streamed_final(base, other_log, locs, len(track_events(walk, base, "fused")["t_s"]),
+                               "fused")
+    assert on._inc is not None and "WIFI" in on._inc.win
+    ref = track_events(walk, venue, "fused")
+    tr, ev, n = _streamed_final(venue, other_log, locs, len(ref["t_s"]), "fused")
+    assert tr._inc is not None and not set(tr._inc.win) & {"WIFI", "BLE4"}
+    np.testing.assert_array_equal(ev["kind"][:n], ref["kind"][:n])
+    np.testing.assert_allclose(ev["xy_m"][:n], ref["xy_m"][:n], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(ev["cov_m2"][:n], ref["cov_m2"][:n], rtol=0, atol=1e-9)
+    tr.finish()
+    np.testing.assert_array_equal(tr.events()["xy_m"], ref["xy_m"])
+
+
+def test_with_the_radio_off_its_fixes_would_change_nothing(ipin_venue, other_log):
+    """``track_events`` skips the kNN search when the venue's radio is off (``fix_sigma_m``
+    infinite): run with those fixes as events, every one is gated with no update, and the 2 Hz
+    track, its covariance and floors are the same as without them."""
+    from dataclasses import replace
+
+    from pocketnav.venue import track as T
+    from pocketnav.venue.io import read_recording, site
+    from pocketnav.venue.walk import prepare
+
+    base = ipin_venue[0]
+    venue = replace(base, params=replace(base.params, fix_sigma_m=float("inf")))
+    _, locs, _ = site([other_log])
+    walk = prepare(read_recording(other_log, venue.frame, locs))
+    t0, p0, _ = T.start_of(walk)
+    ft, fxy, _ = T.knn_fixes(walk, venue, venue.fingerprints.maps(), t0, floors="baro")
+    assert len(ft) > 20
+    ev = T._events(walk, venue, t0, ft, fxy, venue.params.hde_gate_rad > 0)
+    fl = T.baro_floors(walk, venue, np.concatenate([[t0], ev[0]]))
+    grid = T.output_grid(walk)
+    with_fixes = T.sample(T.filter_events(venue, t0, p0, ev, fl, venue.params), grid)
+    without = T.sample(T.track_events(walk, venue, "fused"), grid)
+    for k in ("t_s", "xy_m", "cov_m2", "floor"):
+        np.testing.assert_array_equal(with_fixes[k], without[k])
+    radio = T.sample(T.track_events(walk, base, "fused"), grid)
+    assert np.abs(radio["xy_m"] - without["xy_m"]).max() > 0.3

@@ -97,6 +97,8 @@ transient, the prominence's left base); at least the venue's longest RSS window 
 breaks the equality with the batch on the 5-minute IPIN 2023 logfile, 6 s and 12 s keep it."""
 INCREMENTAL = ("pdr", "pdr-hde", "fused")
 IMU_TAGS = ("ACCE", "GYRO")
+RADIO_TAGS = ("WIFI", "BLE4")
+"""The radio's stored line types (left out of the window when the method does not use them)."""
 
 
 def incremental_ok(venue: Venue, method: str) -> bool:
@@ -161,7 +163,10 @@ class VenueIncremental:
         self.venue, self.method = venue, method
         self.params = method_params(venue.params, method)
         fp = venue.fingerprints
-        self.maps = fp.maps() if (method == "fused" and fp is not None) else {}
+        # the radio only where the method's filter uses it (as the batch track: no kNN fixes,
+        # and no WIFI / BLE4 rows in the window, when the venue switched the radio off)
+        radio = method == "fused" and fp is not None and math.isfinite(self.params.fix_sigma_m)
+        self.maps = fp.maps() if radio and fp is not None else {}
         self.windows = None if fp is None or None not in self.maps else \
             dict(sorted((k, float(v)) for k, v in fp.windows_s.items()))
         stairs = [STAIR_REACH_S + 0.5] if venue.stair_factor != 1.0 else []  # the stair test's
@@ -212,6 +217,8 @@ class VenueIncremental:
         that has rows in it."""
         out: dict[str, tuple[int, int]] = {}
         for tag, full in rows.items():
+            if self.windows is None and tag in RADIO_TAGS:
+                continue  # no radio in the window: the filter does not use it
             n = n_rows.get(tag, 0)
             i0 = self.win.get(tag, 0)
             thr = t_keep - (self.offset_s or 0.0) if tag in IMU_TAGS else t_keep
