@@ -64,11 +64,15 @@ def load_session_without_truth(path: Path):  # noqa: ANN201 - returns a Session
 
 @app.command()
 def info(
-    session: Annotated[Path, typer.Argument(help="Session folder (or any registered format).")],
+    session: Annotated[Path, typer.Argument(help="Session folder (or any registered format), or "
+                                            "a venue file.")],
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Summarise a session: duration, IMU rate and jitter, WiFi scans, anchors per epoch, and the
-    detected pocket (per walking bout when it changes)."""
+    detected pocket (per walking bout when it changes); or a venue (as pocketnav venue info)."""
+    if session.is_file() and session.suffix.lower() == ".json":
+        venue_info(session, as_json)
+        return
     from pocketnav.info import format_summary
     from pocketnav.pipeline import session_summary
 
@@ -190,6 +194,20 @@ def venue_build(
                f"{sorted(v.levels_hpa)}; step-length constant {v.weinberg_k:.3f}"
                + (f" ({phones})" if phones else "")
                + (f"; leave-route-out p75 {ch['p75_m']:.2f} m" if ch else ""))
+
+
+@venue_app.command("info")
+def venue_info(
+    venue: Annotated[Path, typer.Argument(help="A venue file (pocketnav venue build).")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Summarise a venue: survey, floors, step model, heading, transmitters and documented beacons,
+    the fingerprint map, and the filter settings the leave-route-out chose."""
+    from pocketnav.venue.model import Venue
+    from pocketnav.venue.summary import format_venue_summary, venue_summary
+
+    s = venue_summary(Venue.load(venue), venue)
+    typer.echo(json.dumps(s, indent=2) if as_json else format_venue_summary(s))
 
 
 @app.command("ipin-eval")

@@ -167,3 +167,37 @@ def test_a_logfile_missing_sensors_is_tracked_with_notes(venue, tmp_path):
     assert not u.get("error") and not u["methods"]
     assert any("no landmarks" in n for n in u["notes"])
     assert any("not tracked" in n and "first landmark" in n for n in u["notes"])
+
+
+def test_venue_info_summarises_the_venue_file(venue, capsys):
+    """``pocketnav venue info`` (and ``pocketnav info`` given a venue file) reads the venue alone
+    and prints its survey, floors, step model, heading, radio, documented beacons and chosen
+    filter settings; ``--json`` gives the same as one object; a file of another kind is refused
+    with exit 2, naming it."""
+    v = json.loads(venue.read_text())
+    assert main(["venue", "info", str(venue)]) == 0
+    text = capsys.readouterr().out
+    assert main(["info", str(venue)]) == 0
+    assert capsys.readouterr().out == text
+    assert f"survey: {len(SURVEY)} walks, 2 routes" in text, text
+    assert f"Weinberg constant {v['pdr']['weinberg_k']:.3f}" in text
+    assert f"{len(v['transmitters'])} transmitters" in text
+    own = v["filter"]["own_path_gate_m"]
+    assert ("own path off" if not own else f"own path {own:g} m") in text
+    assert f"leave-route-out: p75 {v['cv']['chosen']['p75_m']:.2f} m" in text
+    assert main(["venue", "info", str(venue), "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["survey"]["walks"] == len(SURVEY) and s["format"] == "pocketnav-venue"
+    assert s["radio"]["transmitters"] == len(v["transmitters"])
+    assert sum(s["radio"]["by_kind"].values()) == len(v["transmitters"])
+    assert s["floors"]["levels_hpa"] == v["floors"]["levels_hpa"]  # JSON keys: strings
+    beacons = s["radio"]["documented_beacons"]
+    assert len(beacons) == sum(e.get("position_source") == "documented"
+                               for e in v["transmitters"].values())
+    assert all(b["disagrees"] == (b["estimate_floor"] != b["floor"] or
+                                  b["documented_vs_estimate_m"] > 3 * b["sigma_m"])
+               for b in beacons)
+    bad = venue.parent / "not-a-venue.json"
+    bad.write_text('{"format": "pocketnav-model"}\n')
+    assert main(["venue", "info", str(bad)]) == 2
+    assert "not-a-venue.json" in capsys.readouterr().err
