@@ -104,3 +104,28 @@ def test_the_creation_time_follows_source_date_epoch(monkeypatch):
     monkeypatch.setenv("SOURCE_DATE_EPOCH", "yesterday")
     with _pytest.raises(InputError, match="SOURCE_DATE_EPOCH"):
         created_utc()
+
+
+def test_info_summarises_a_model_file(tmp_path: Path, capsys) -> None:
+    """``pocketnav info MODEL`` reads a model file and says what calibration learnt: the sessions,
+    each device's path-loss model, the GMMs, the step model and whether the filters were tuned;
+    ``--json`` the same as one object."""
+    from pocketnav.cli import main
+    from pocketnav.imu import StepModel
+
+    m = _model(tuned=True)
+    m.step_model = StepModel(0.75, 0.2)
+    m.inputs = [{"name": "cal", "positions": "truth", "observations": {"B": 10}}]
+    path = save_model(m, tmp_path / "model.json")
+    assert main(["info", str(path)]) == 0
+    text = capsys.readouterr().out
+    assert "fitted on 1 session(s): cal (truth positions)" in text, text
+    assert "phone P0 -40.0 dBm, exponent 2.50, sigma 4.0 dB (100 measurements)" in text
+    assert "S = 0.750 m/rad x thigh-pitch amplitude + 0.200 m" in text
+    assert "filters: tuned on the calibration walk" in text
+    assert main(["info", str(path), "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["fusion_tuned"] is True and s["step_model"] == {"a_m_per_rad": 0.75, "b_m": 0.2}
+    assert set(s["pathloss"]) == set(m.rss.pathloss)
+    assert main(["info", str(save_model(_model(tuned=False), tmp_path / "m2.json"))]) == 0
+    assert "filters: the defaults (not tuned)" in capsys.readouterr().out

@@ -65,13 +65,24 @@ def load_session_without_truth(path: Path):  # noqa: ANN201 - returns a Session
 @app.command()
 def info(
     session: Annotated[Path, typer.Argument(help="Session folder (or any registered format), or "
-                                            "a venue file.")],
+                                            "a venue or model file.")],
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Summarise a session: duration, IMU rate and jitter, WiFi scans, anchors per epoch, and the
-    detected pocket (per walking bout when it changes); or a venue (as pocketnav venue info)."""
-    if session.is_file() and session.suffix.lower() == ".json":
-        venue_info(session, as_json)
+    detected pocket (per walking bout when it changes); or what a venue file (as pocketnav venue
+    info) or a model file (pocketnav calibrate) holds."""
+    if session.is_file() and session.suffix.lower() == ".json":  # a venue or a model file
+        from pocketnav.model import PositioningModel, format_model_summary, model_summary
+        from pocketnav.venue.source import load_source
+        from pocketnav.venue.summary import format_venue_summary, venue_summary
+
+        src = load_source(session)
+        if isinstance(src, PositioningModel):
+            m = model_summary(src, session)
+            typer.echo(json.dumps(m, indent=2) if as_json else format_model_summary(m))
+        else:
+            v = venue_summary(src, session)
+            typer.echo(json.dumps(v, indent=2) if as_json else format_venue_summary(v))
         return
     from pocketnav.info import format_summary
     from pocketnav.pipeline import session_summary

@@ -171,3 +171,55 @@ def load_model(path: str | Path) -> PositioningModel:
     """Read a model file written by :func:`save_model` (InputError on bad / other-version files)."""
     path = Path(path)
     return PositioningModel.from_dict(read_json(path, "a model file"), path)
+
+
+def model_summary(model: PositioningModel, path: str | Path | None = None) -> dict[str, Any]:
+    """What ``pocketnav info MODEL`` prints: the model at a glance, from its file alone (the
+    sessions it was fitted on, each device's path-loss model, the ranging GMMs, the step model,
+    whether the filters were tuned, and the calibration's notes), one JSON-able dict."""
+    d = model.to_dict()
+    rss = d["rss"]
+    return {
+        "file": None if path is None else str(path), "format": FORMAT_NAME,
+        "format_version": FORMAT_VERSION, "written_by": model.version,
+        "created_utc": model.created_utc,
+        "inputs": [{k: i.get(k) for k in ("name", "positions", "observations")}
+                   for i in model.inputs],
+        "pathloss": {dev: {k: p.get(k) for k in ("p0_dbm", "alpha", "sigma_db", "n")}
+                     for dev, p in sorted(rss["pathloss"].items())},
+        "pathloss_per_anchor": {dev: len(v) for dev, v in sorted(
+            rss["pathloss_per_anchor"].items())},
+        "gmm": {case: {"components": len(g["weights"]), "n": g.get("n"),
+                       "converged": g.get("converged")} for case, g in sorted(rss["gmm"].items())},
+        "window_s": rss["window_s"], "epoch_s": rss["epoch_s"],
+        "step_model": d["step_model"],
+        "fusion_tuned": model.fusion_tuned,
+        "notes": list(model.fit_stats.get("notes") or []),
+    }
+
+
+def format_model_summary(s: dict[str, Any]) -> str:
+    """:func:`model_summary` as text, one topic a line."""
+    ins = "; ".join(f"{i['name']}" + (f" ({i['positions']} positions)" if i.get("positions")
+                                       else "") for i in s["inputs"])
+    lines = [f"{s['file'] or 'model'}: {s['format']} v{s['format_version']} (written by "
+             f"pocketnav {s['written_by']}, {s['created_utc']}), fitted on "
+             f"{len(s['inputs'])} session(s)" + (f": {ins}" if ins else "")]
+    lines.append("path loss: " + ("; ".join(
+        f"{dev} P0 {p['p0_dbm']:.1f} dBm, exponent {p['alpha']:.2f}, sigma {p['sigma_db']:.1f} dB"
+        f" ({p['n']} measurements)" for dev, p in s["pathloss"].items()) or "none")
+        + "; per anchor: " + (", ".join(f"{dev} {n}" for dev, n in
+                                        s["pathloss_per_anchor"].items() if n) or "none"))
+    lines.append("ranging GMMs: " + (", ".join(
+        f"case {c} {g['components']} component(s) ({g['n']} observations"
+        + ("" if g["converged"] is not False else ", not converged") + ")"
+        for c, g in s["gmm"].items()) or "none")
+        + f"; pairing window {s['window_s']:g} s, epoch {s['epoch_s']:g} s")
+    sm = s["step_model"]
+    lines.append("steps: " + ("none fitted (the default step model)" if sm is None else
+                              f"S = {sm['a_m_per_rad']:.3f} m/rad x thigh-pitch amplitude + "
+                              f"{sm['b_m']:.3f} m"))
+    lines.append("filters: " + ("tuned on the calibration walk" if s["fusion_tuned"] else
+                                "the defaults (not tuned)"))
+    lines += [f"note: {n}" for n in s["notes"]]
+    return "\n".join(lines)
