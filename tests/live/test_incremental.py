@@ -281,6 +281,10 @@ def test_a_venue_with_the_radio_off_streams_without_radio_rows(ipin_venue, other
     base = ipin_venue[0]
     assert np.isfinite(base.params.fix_sigma_m)
     venue = replace(base, params=replace(base.params, fix_sigma_m=float("inf")))
+    bounded = replace(base, params=replace(base.params, knn_radius_m=12.0))
+    assert Tracker(bounded, "fused")._inc is None  # a bounded search re-runs the batch pipeline
+    assert Tracker(replace(bounded, params=replace(bounded.params, fix_sigma_m=float("inf"))),
+                   "fused")._inc is not None  # unless the radio is off
     _, locs, _ = site([other_log])
     walk = prepare(read_recording(other_log, venue.frame, locs))
     on, _, _ = _streamed_final(base, other_log, locs, len(track_events(walk, base, "fused")["t_s"]),

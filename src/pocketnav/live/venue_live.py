@@ -103,8 +103,9 @@ RADIO_TAGS = ("WIFI", "BLE4")
 
 def incremental_ok(venue: Venue, method: str) -> bool:
     """Whether the venue method runs incrementally: ``pdr``, ``pdr-hde``, and ``fused`` with an
-    unbounded kNN search (a bounded one centres each epoch's search on a second, dead-reckoning
-    filter; ``knn``, ``wls`` and that case re-run the batch pipeline after each batch), in a venue
+    unbounded kNN search or the radio off (a bounded search centres each epoch's search on a
+    second, dead-reckoning filter; ``knn``, ``wls`` and that case re-run the batch pipeline after
+    each batch), in a venue
     whose step heading is the yaw or the gyro heading (carried from batch to batch,
     :class:`pocketnav.imu.handheld.GyroHeadingStream`): a blended heading
     (:attr:`Venue.heading_tau_s`, a filter state the window does not carry) re-runs the batch
@@ -112,8 +113,9 @@ def incremental_ok(venue: Venue, method: str) -> bool:
     test's reach of pressure before each step."""
     if venue.heading_tau_s > 0:
         return False
-    return method in INCREMENTAL and (method != "fused"
-                                      or not math.isfinite(venue.params.knn_radius_m))
+    prm = venue.params  # a bounded search matters only with the radio on
+    return method in INCREMENTAL and (method != "fused" or not math.isfinite(prm.knn_radius_m)
+                                      or not math.isfinite(prm.fix_sigma_m))
 
 
 def _weinberg_reach(detected: FloatArray, t_fin: float) -> float | None:
