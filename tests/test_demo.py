@@ -308,15 +308,16 @@ def test_evaluate_draws_the_sessions_floor_plan(demo_out, tmp_path, monkeypatch)
 def test_a_track_of_a_replica_path_does_not_import_scipy_signal(demo_out, tmp_path):
     """Issue 11's warm first run: a ``pocketnav track`` of a replica path imports none of
     ``scipy.signal``, ``scipy.stats`` and ``scipy.ndimage`` (0.7-0.9 s a command; the pocket
-    block's filters are ``pocketnav.imu.iir``'s). Checked in a fresh process, by what it has
-    imported when the command ends: a guard on the import, not a timing."""
+    block's filters are ``pocketnav.imu.iir``'s) nor ``scipy.special`` (0.06 s; the GMM's
+    logsumexp is ``pocketnav.rss.gmm``'s). Checked in a fresh process, by what it has imported
+    when the command ends: a guard on the import, not a timing."""
     import subprocess
     import sys
 
     out, _ = demo_out
     child = ("import sys; from pocketnav.cli import main; rc = main(sys.argv[1:]); "
-             "print(sorted(m for m in ('scipy.signal', 'scipy.stats', 'scipy.ndimage') "
-             "if m in sys.modules)); sys.exit(rc)")
+             "print(sorted(m for m in ('scipy.signal', 'scipy.stats', 'scipy.ndimage', "
+             "'scipy.special') if m in sys.modules)); sys.exit(rc)")
     r = subprocess.run([sys.executable, "-c", child, "track", str(out / "sessions" / "path1"),
                         "--model", str(out / "model.json"), "--method", "ekf-smart",
                         "--out", str(tmp_path / "t.csv")],

@@ -151,3 +151,24 @@ def test_conditional_logpdf_is_a_density(fitted):
     gd = GmmRanging(feature="d", n_components=2).fit(*_two_receivers(2000)[::1])
     pd_ = np.exp(gd.conditional_logpdf(r, d))
     assert np.trapezoid(pd_, d) == pytest.approx(1.0, abs=2e-2)
+
+
+def test_logsumexp_is_scipys():
+    """The GMM's own logsumexp (scipy.special's import cost more than the ranging) against
+    scipy's: within 4 ulp of the result over random rows of 1-6 terms spanning 1e3 in log,
+    exactly the term for one term, and -inf / +inf rows as scipy gives them."""
+    from scipy.special import logsumexp as ref
+
+    from pocketnav.rss.gmm import logsumexp
+
+    rng = np.random.default_rng(7)
+    for k in range(1, 7):
+        a = rng.uniform(-500.0, 500.0, (400, k)) * rng.uniform(0.0, 1.0, (400, 1))
+        got, want = logsumexp(a, axis=1), ref(a, axis=1)
+        assert np.all(np.abs(got - want) <= 4 * np.spacing(np.abs(want))), k
+        a3 = a.reshape(20, 20, k)
+        np.testing.assert_array_equal(logsumexp(a3, axis=2).shape, (20, 20))
+    one = rng.normal(size=(50, 1)) * 100
+    np.testing.assert_array_equal(logsumexp(one, axis=1), one[:, 0])
+    edge = np.array([[-np.inf, -np.inf], [np.inf, 1.0], [-np.inf, 2.0]])
+    np.testing.assert_array_equal(logsumexp(edge, axis=1), ref(edge, axis=1))

@@ -49,7 +49,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.special import logsumexp
 from threadpoolctl import threadpool_limits
 
 from pocketnav.errors import ConfigError, InputError
@@ -58,6 +57,18 @@ from pocketnav.rss._gmm_map import _map_kernel
 
 if TYPE_CHECKING:  # scikit-learn is imported where a mixture is fitted or restored, so that
     from sklearn.mixture import GaussianMixture  # ranging with a loaded model does not load it
+
+
+def logsumexp(a: NDArray[np.float64], axis: int) -> NDArray[np.float64]:
+    """``ln sum exp(a)`` along ``axis``, the largest term taken out first (a row of ``-inf`` gives
+    ``-inf``; one term gives that term exactly). ``scipy.special.logsumexp`` computes the same to
+    4 ulp (``tests/rss/test_gmm.py``); importing it cost 0.06 s of every ``track`` (0.11 s on its
+    own: ``scipy.special``'s array-API layer; docs/architecture.md), more than all the ranging."""
+    m = np.max(a, axis=axis, keepdims=True)
+    m = np.where(np.isfinite(m), m, 0.0)
+    with np.errstate(divide="ignore"):
+        out = np.log(np.sum(np.exp(a - m), axis=axis, keepdims=True)) + m
+    return np.squeeze(out, axis=axis)
 
 FEATURES = ("log10d", "d")
 LN10 = float(np.log(10.0))
