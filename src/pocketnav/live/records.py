@@ -182,15 +182,16 @@ def check_lines(text: str, where: str, wifi_fields: int | None = None) -> Checke
     (:func:`~pocketnav.readers._getsensordata_stream.arrival_numbers` and
     :func:`~pocketnav.readers._getsensordata_stream.arrival_values`; ``wifi_fields``: the
     session's WIFI field count, when it has WIFI lines)."""
-    rows, counts, header = _split_lines(text, Path(where))
+    path = Path(where)  # once: a Path per line type cost a tenth of the check (cProfile)
+    rows, counts, header = _split_lines(text, path)
     timed: list[tuple[float, Line]] = []
     lines: list[int] = []
     bad: list[InputError] = []
     in_order: dict[str, tuple[np.ndarray, np.ndarray, list[int]]] = {}
     for tag, r in rows.items():
         try:
-            a, cols = arrival_numbers(tag, r, Path(where))
-            arrival_values(tag, r, a, cols, Path(where), wifi_fields)
+            a, cols = arrival_numbers(tag, r, path)
+            arrival_values(tag, r, a, cols, path, wifi_fields)
         except InputError as exc:
             bad.append(exc)
             continue
