@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from pocketnav import __version__
+from pocketnav.csvio import atomic_write_text
 from pocketnav.datasets import ipin2023
 from pocketnav.metrics import competition_score, landmark_errors
 from pocketnav.validate import code_revision
@@ -199,7 +200,10 @@ def markdown(res: dict[str, Any]) -> str:
                      f"{_noise(c)} |")
     lines += ["", "Trials where fused's p75 is >= 25 % below: "
               f"pdr {_f(win_share(res, 'fused', 'pdr', 0.25), True)}, "
-              f"knn {_f(win_share(res, 'fused', 'knn', 0.25), True)}."]
+              f"knn {_f(win_share(res, 'fused', 'knn', 0.25), True)}; "
+              "at or below at all: "
+              f"pdr {_f(win_share(res, 'fused', 'pdr'), True)}, "
+              f"knn {_f(win_share(res, 'fused', 'knn'), True)}."]
     return "\n".join(lines) + "\n"
 
 
@@ -221,7 +225,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     a = ap.parse_args(argv)
     if a.tables_from is not None:
         md = markdown(json.loads(a.tables_from.read_text(encoding="utf-8")))
-        (a.out / "venue_study_tables.md").write_text(md, encoding="utf-8")
+        a.out.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(a.out / "venue_study_tables.md", md)
         print(md)
         return 0
     grid = BuildGrid(heading_noise_deg=HEADING_NOISE_MEASURED) if a.heading_noise_pairs \
