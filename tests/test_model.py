@@ -129,3 +129,22 @@ def test_info_summarises_a_model_file(tmp_path: Path, capsys) -> None:
     assert set(s["pathloss"]) == set(m.rss.pathloss)
     assert main(["info", str(save_model(_model(tuned=False), tmp_path / "m2.json"))]) == 0
     assert "filters: the defaults (not tuned)" in capsys.readouterr().out
+
+
+def test_a_results_config_block_records_the_imu_and_wls_configs_and_reads_back_as_filters(
+        tmp_path: Path) -> None:
+    """``run_config``: the filters by key, the IMU block's and the WLS fixes' configurations; a
+    results file holding it reads back (``--ekf-config``) as the same filters."""
+    from dataclasses import asdict
+
+    from pocketnav.fusion.methods import run_config
+    from pocketnav.imu import ImuConfig
+    from pocketnav.rss.fixes import WlsConfig
+
+    fusion = _model(tuned=True).fusion
+    cfg = run_config(fusion, ImuConfig(seated_min_s=0.7))
+    assert cfg["imu"]["seated_min_s"] == 0.7 and ImuConfig.from_dict(cfg["imu"]).seated_min_s == 0.7
+    assert cfg["wls"] == asdict(WlsConfig())
+    f = tmp_path / "results.json"
+    f.write_text(json.dumps({"paths": {}, "config": {**cfg, "tuned_on": "calibration"}}))
+    assert resolve_fusion(None, f) == fusion

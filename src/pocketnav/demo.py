@@ -89,7 +89,7 @@ def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
         floor plan, ``docs/map_aware.md``); off by default, so the default demo's tables and
         time stay as they were.
     """
-    from pocketnav.fusion.methods import TABLE, map_free_names, run_methods
+    from pocketnav.fusion.methods import TABLE, map_free_names, run_config, run_methods
     from pocketnav.model import save_model
     from pocketnav.pipeline import calibrate_and_tune, evaluate_run, write_tracks
     from pocketnav.report import METHODS, PathRun, format_tables, write_report
@@ -131,7 +131,7 @@ def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
                               fusion)
             metrics = evaluate_run(s, res)
             metrics.update({"version": __version__, "seed": seed_used, "session": name,
-                            "notes": res.notes, "config": fusion.to_dict()})
+                            "notes": res.notes, "config": run_config(fusion)})
             pdir = tmp / name
             pdir.mkdir()
             (pdir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
@@ -144,7 +144,7 @@ def run_demo(out_dir: str | Path = "pocketnav-demo", seed: int | None = None,
             "paths": paths_out, "seed": seed_used, "version": __version__,
             "scenario": {"file": str(scen_file), "name": scenario.name,
                          "sha256": getattr(scenario, "sha256", "")},
-            "config": {**fusion.to_dict(), "tuned_on": "calibration" if tuned else None},
+            "config": {**run_config(fusion), "tuned_on": "calibration" if tuned else None},
             "tuning": tuning_info,
             "inputs": {"calibration": "sessions/calibration", "paths": eval_names},
             "paper_replica": is_paper_replica(getattr(scenario, "sha256", "")),

@@ -12,7 +12,7 @@ from typing import Any
 from pocketnav import __version__
 from pocketnav.csvio import atomic_dir
 from pocketnav.errors import InputError
-from pocketnav.fusion.methods import TABLE, map_free_names, run_methods
+from pocketnav.fusion.methods import TABLE, map_free_names, run_config, run_methods
 from pocketnav.model import load_model
 from pocketnav.pipeline import evaluate_run, load_session_with, resolve_fusion, write_tracks
 from pocketnav.report import METHODS, PathRun, write_report
@@ -46,7 +46,7 @@ def evaluate_session(
     metrics = evaluate_run(s, res)
     inputs = {"session": str(session_path), "model": None if model_path is None else str(model_path),
               "ekf_config": None if ekf_config is None else str(ekf_config)}
-    metrics.update({"version": __version__, "config": fusion.to_dict(), "inputs": inputs,
+    metrics.update({"version": __version__, "config": run_config(fusion), "inputs": inputs,
                     "notes": res.notes, "seed": (s.meta.get("simulated") or {}).get("seed")})
     sim = s.meta.get("simulated") or {}
     paths = {s.name: metrics}

@@ -133,7 +133,7 @@ def spec_model(path: str, sha256: str | None) -> Any:
 
 
 def _model_file(rec: dict[str, Any], ctx: dict[str, Any], tmp: Path) -> list[dict[str, Any]]:
-    from pocketnav.fusion.methods import run_methods
+    from pocketnav.fusion.methods import run_config, run_methods
     from pocketnav.pipeline import resolve_fusion, write_tracks
     from pocketnav.readers import load_session
 
@@ -143,7 +143,7 @@ def _model_file(rec: dict[str, Any], ctx: dict[str, Any], tmp: Path) -> list[dic
     res = run_methods(s, model, list(ctx["methods"]), fusion)
     metrics = _evaluate(s, res)
     metrics.update({"version": __version__, "session": s.name, "notes": res.notes,
-                    "config": fusion.to_dict(),
+                    "config": run_config(fusion),
                     "inputs": {"session": rec["path"], "model": ctx.get("model")}})
     (tmp / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
     write_tracks(tmp, res, {"session": s.name, "inputs": metrics["inputs"]})
@@ -319,7 +319,7 @@ def eval_walk(prep: dict[str, Any], sim: dict[str, Any] | None, rec: dict[str, A
               ctx: dict[str, Any]) -> dict[str, Any]:
     """One simulated walk (``sim``: its :func:`sim_walk`, None for the calibration walk): every
     method, evaluated, written to the scratch folder."""
-    from pocketnav.fusion.methods import run_methods
+    from pocketnav.fusion.methods import run_config, run_methods
     from pocketnav.model import load_model
     from pocketnav.pipeline import write_tracks
     from pocketnav.session import read_session
@@ -335,7 +335,7 @@ def eval_walk(prep: dict[str, Any], sim: dict[str, Any] | None, rec: dict[str, A
         res = run_methods(s, model, list(ctx["methods"]), fusion)
         metrics = _evaluate(s, res)
         metrics.update({"version": __version__, "seed": int(rec["seed"]), "session": walk,
-                        "notes": res.notes, "config": fusion.to_dict()})
+                        "notes": res.notes, "config": run_config(fusion)})
         pdir = Path(prep["work"]) / walk
         shutil.rmtree(pdir, ignore_errors=True)  # what a killed attempt left
         pdir.mkdir()
@@ -389,6 +389,7 @@ def finish_sim(rec: dict[str, Any], ctx: dict[str, Any], prep: dict[str, Any],
 def _results(rec: dict[str, Any], ctx: dict[str, Any], prep: dict[str, Any],
              paths: dict[str, Any], work: Path, tmp: Path) -> None:
     """``results.json`` with the layout of the demo's (and, with ``figures``, its report)."""
+    from pocketnav.fusion.methods import run_config
     from pocketnav.model import load_model
     from pocketnav.report.findings import best_causal, findings, is_paper_replica, shown_methods
 
@@ -397,7 +398,7 @@ def _results(rec: dict[str, Any], ctx: dict[str, Any], prep: dict[str, Any],
     results: dict[str, Any] = {
         "paths": paths, "seed": int(rec["seed"]), "version": __version__,
         "scenario": {"file": rec["path"], "name": prep["scenario"], "sha256": prep["sha256"]},
-        "config": {**fusion.to_dict(), "tuned_on": prep["tuned_on"]},
+        "config": {**run_config(fusion), "tuned_on": prep["tuned_on"]},
         "tuning": json.loads(tuning.read_text()) if tuning.is_file() else None,
         "inputs": {"calibration": f"sessions/{ctx['calibration_walk']}", "paths": list(paths)},
         "paper_replica": is_paper_replica(prep["sha256"]),

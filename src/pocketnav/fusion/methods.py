@@ -45,7 +45,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
@@ -307,6 +307,17 @@ class MethodsResult:
     inputs: FusionInputs
     notes: list[str]
     fusion: FusionConfig
+
+
+def run_config(fusion: FusionConfig, imu_config: ImuConfig | None = None,
+               wls_config: WlsConfig | None = None) -> dict[str, Any]:
+    """The configuration a results file records for :func:`run_methods`: every filter's (by
+    :class:`FusionConfig` key), the IMU block's (``imu``) and the WLS fixes' (``wls``); the
+    defaults where none is given, as :func:`run_methods` then uses them. A results file's
+    ``config`` block read back as filter configurations (``pocketnav track --ekf-config``) takes
+    the filter keys only."""
+    return {**fusion.to_dict(), "imu": (imu_config or ImuConfig()).to_dict(),
+            "wls": asdict(wls_config or WlsConfig())}
 
 
 def _empty_fixes(t_s: FloatArray, name: str) -> Trajectory:
