@@ -216,6 +216,20 @@ def corridor_directions(lengths_m: np.ndarray, angles_rad: np.ndarray) -> list[f
     return sorted(out)
 
 
+def heading_offset(walks: Sequence[Walk], heading_gyro_dps: float = 0.0) -> tuple[float, float]:
+    """The venue's heading offset and its spread (:func:`calibrate_pdr`'s ``heading_offset_rad``
+    and ``heading_spread_rad``): the length-weighted circular mean of ``segment direction -
+    heading`` over the walks' coherent straight segments, with the yaw (``heading_gyro_dps`` 0)
+    or the gyro step heading."""
+    phasors = []
+    for w in walks:
+        ori = w.heading_orientation(heading_gyro_dps)
+        if ori is not None:
+            assert w.landmarks is not None
+            phasors.append(segment_heading_offsets(ori, w.landmarks))
+    return fit_heading_offset(np.concatenate(phasors) if phasors else np.zeros(0, complex))
+
+
 def calibrate_pdr(walks: Sequence[Walk], heading_gyro_dps: float = 0.0) -> dict[str, Any]:
     """``weinberg_k``, ``stair_factor``, ``heading_offset_rad``, ``heading_spread_rad``,
     ``directions_rad`` (module docstring); with ``heading_gyro_dps > 0`` the offset, its spread
@@ -228,7 +242,7 @@ def calibrate_pdr(walks: Sequence[Walk], heading_gyro_dps: float = 0.0) -> dict[
     dead-reckoned displacements ``D_level + f D_stair`` (``D = sum K w exp(i (yaw + offset))`` of
     their level and stair steps, :meth:`Walk.stair_steps`), clipped to [0, 1]; 1 when the survey
     has no such segment with stair steps and a yaw."""
-    lengths, wsum, phasors, dirs, seg_len = [], [], [], [], []
+    lengths, wsum, dirs, seg_len = [], [], [], []
     for w in walks:
         lm = w.landmarks
         assert lm is not None
@@ -236,12 +250,9 @@ def calibrate_pdr(walks: Sequence[Walk], heading_gyro_dps: float = 0.0) -> dict[
         seg_len.append(ln)
         lengths.append(ln[~change])
         wsum.append(ws[~change])
-        ori = w.heading_orientation(heading_gyro_dps)
-        if ori is not None:
-            phasors.append(segment_heading_offsets(ori, lm))
         dirs.append(np.arctan2(np.diff(lm.y_m), np.diff(lm.x_m)))
     k = fit_weinberg_k(np.concatenate(lengths), np.concatenate(wsum))
-    c, spread = fit_heading_offset(np.concatenate(phasors) if phasors else np.zeros(0, complex))
+    c, spread = heading_offset(walks, heading_gyro_dps)
     num = den = 0.0
     for w in walks:
         lm, fl = w.landmarks, w.landmarks_floor
@@ -402,7 +413,7 @@ def per_device_pdr(walks: Sequence[Walk], venue_k: float | None = None
         k, b = shrink(own, var, float(venue_k), tau2)
         out[dev] = {"weinberg_k": k, "weinberg_k_own": own, "weinberg_k_se": float(np.sqrt(var)),
                     "pooling_weight": b,
-                    "heading_offset_rad": calibrate_pdr(mine)["heading_offset_rad"],
+                    "heading_offset_rad": heading_offset(mine)[0],
                     "n_walks": float(len(mine))}
     return out
 
