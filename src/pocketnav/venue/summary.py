@@ -63,7 +63,7 @@ def venue_summary(v: Venue, path: str | Path | None = None) -> dict[str, Any]:
     chosen = v.cv.get("chosen") or {}
     tx = v.transmitters
     levels = {int(k): float(p) for k, p in sorted(v.levels_hpa.items())}
-    top = max(levels.values()) if levels else 0.0
+    p_lowest = max(levels.values()) if levels else 0.0  # the highest pressure: the lowest floor
     return {
         "file": None if path is None else str(path),
         "format": FORMAT_NAME, "version": FORMAT_VERSION,
@@ -76,7 +76,7 @@ def venue_summary(v: Venue, path: str | Path | None = None) -> dict[str, Any]:
                    "floors": sorted({int(f) for w in v.survey for f in w.get("floors", [])}),
                    "unreadable": len(v.config.get("unreadable") or [])},
         "floors": {"levels_hpa": levels, "source": v.levels_source,  # heights above the lowest
-                   "height_m": {f: round((top - p) * M_PER_HPA, 1) for f, p in levels.items()}},
+                   "height_m": {f: round((p_lowest - p) * M_PER_HPA, 1) for f, p in levels.items()}},
         "steps": {"weinberg_k": v.weinberg_k, "stair_factor": v.stair_factor,
                   "per_device": {d: {k: e[k] for k in ("weinberg_k", "weinberg_k_own",
                                                        "weinberg_k_se", "pooling_weight",
