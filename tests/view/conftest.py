@@ -9,6 +9,7 @@ having opened the pages); ``.ci/run`` installs them when missing.
 
 from __future__ import annotations
 
+import os
 import shutil
 from pathlib import Path
 
@@ -69,8 +70,11 @@ def ipin_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture(scope="session")
-def browser():
-    """One headless Chromium (selenium) for the session; FAILS with the install hint without."""
+def browser(tmp_path_factory):
+    """One headless Chromium (selenium) for the session; FAILS with the install hint without.
+    Chromium and its driver get this run's temporary folder as ``TMPDIR``: Chromium leaves its
+    process-singleton folder (``org.chromium.Chromium.*``) in ``TMPDIR`` when it quits, and each
+    run left one in ``/tmp``; pytest's own clean-up of old runs now takes them."""
     try:
         from selenium import webdriver
         from selenium.webdriver.chrome.service import Service
@@ -86,7 +90,9 @@ def browser():
               "--window-size=1280,1000", "--hide-scrollbars"):
         opts.add_argument(a)
     opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
-    d = webdriver.Chrome(service=Service(driver), options=opts)
+    tmp = tmp_path_factory.mktemp("chromium-tmp")
+    d = webdriver.Chrome(service=Service(driver, env={**os.environ, "TMPDIR": str(tmp)}),
+                         options=opts)
     d.set_page_load_timeout(60)
     ARTEFACTS.mkdir(parents=True, exist_ok=True)
     yield d
