@@ -82,18 +82,17 @@ def kernels() -> dict[str, tuple[Any, tuple[Any, ...]]]:
 
 def kernels_of(spec: Any) -> list[str]:
     """The kernels of a method (a :class:`pocketnav.fusion.methods.MethodSpec`) that a child
-    compiles while this process runs the IMU block, in the order they are called: the GMM
-    ranging's (for a GMM-ranged method), the WLS fixes' and the filter loop's (and the
-    smoother's). The IMU block's kernels stay in this process, which needs them first; so do the
-    tightly-coupled loops (which of the two runs depends on the configuration). The GMM map's
-    kernel went to the child because this process's share (its imports and the IMU block's
-    kernels, the attitude UKF's above all) is the longer one: this process finds it compiled
-    when its IMU block ends (``benchmarks/bench_first_run.py``, docs/architecture.md)."""
+    compiles while this process runs the IMU block, in the order they are called: the WLS
+    fixes' and the filter loop's (and the smoother's). The IMU block's kernels stay in this
+    process, which needs them first; so do the tightly-coupled loops (which of the two runs
+    depends on the configuration) and the GMM map's: with it in the child, the child's share
+    (its imports, the GMM map, WLS and the filter loop) was the longer one, and a cold ``track``
+    of a replica path waited for it (``benchmarks/first_run_pairs.py``: 12.98 -> 12.19 s at the
+    median of 3 alternated pairs, lower in each; docs/architecture.md). :func:`kernels` still
+    offers ``"gmm"`` by name."""
     from pocketnav.fusion import _kernels as K
 
     names = []
-    if spec.source != "none" and spec.ranging == "gmm":
-        names.append("gmm")
     if spec.source != "none":
         names.append("wls")
     loop = {"paper": K.PAPER, "heading-bias": K.HEADING_BIAS}.get(spec.filter)
