@@ -28,7 +28,8 @@ Heading
 
 Placement
     :func:`detect_carry` tells hand-held from pocket by how fast the phone turns while the walker
-    moves (a pocket swings with the thigh).
+    moves (a pocket swings with the thigh); :func:`carry_changes` finds the stretches of a
+    recording carried the other way (a phone put into a pocket mid-walk).
 """
 
 from __future__ import annotations
@@ -481,6 +482,62 @@ def detect_carry(imu: ImuLog) -> dict[str, Any]:
         return out | {"placement": "pocket"}
     return out | {"placement": "unknown", "reason": f"median turn rate {f:.2f} rad/s is between "
                   f"hand-held (< {CARRY_HAND_MAX_RADPS}) and pocket (> {CARRY_POCKET_MIN_RADPS})"}
+
+
+CARRY_WINDOW_S = 5.0
+"""Windows of :func:`carry_changes`, s."""
+CARRY_HANDLED_RADPS = 3.0
+"""A window of :func:`carry_changes` whose median turn rate is above this is the phone being
+handled (waved, turned over), neither placement: sp_sw_har's pocket windows reach 2.93 rad/s,
+the phone-calibration motion that starts the IPIN 2023 logfiles 4-9 rad/s."""
+CARRY_CHANGE_MIN_S = 15.0
+"""The least walking time of another placement that :func:`carry_changes` reports (three
+windows): a shorter stretch is the hand turning the phone for a moment."""
+
+
+def carry_changes(imu: ImuLog, step_t_s: FloatArray,
+                  t_from_s: float = -np.inf) -> list[dict[str, Any]]:
+    """The stretches of a recording, from ``t_from_s`` on, in each placement, where it holds
+    more than one (a phone put into a pocket mid-walk); empty where it holds one.
+
+    The recording from ``t_from_s`` is cut into windows of :data:`CARRY_WINDOW_S`; a window
+    with at least a step a second (``step_t_s``: the walking steps) is hand-held when its
+    median turn rate is below :data:`CARRY_HAND_MAX_RADPS`, in a pocket between
+    :data:`CARRY_POCKET_MIN_RADPS` and :data:`CARRY_HANDLED_RADPS`, and says nothing otherwise,
+    as a window without walking does. Consecutive windows that say the same form a stretch,
+    and the stretches with :data:`CARRY_CHANGE_MIN_S` of walking or more count. Where both
+    placements have one, every counted stretch is returned, in time order: ``placement``,
+    ``t0_s``, ``t1_s`` (its first window's start, its last window's end) and ``walking_s``.
+    Nothing for a recording without a gyroscope. Measured (``scripts/carry_features.py
+    --changes``, docs/real_venue.md): nothing on the 38 hand-held IPIN 2023 logfiles from their
+    first landmark on, and a pocket stretch of 20 s spliced into each of them found in all 38.
+    """
+    if imu.gyr_b_radps is None or len(imu) < 10:
+        return []
+    t = imu.t_s
+    g = np.linalg.norm(imu.gyr_b_radps, axis=1)
+    steps = np.sort(np.asarray(step_t_s, dtype=float))
+    a0 = max(float(t[0]), float(t_from_s))
+    edges = a0 + CARRY_WINDOW_S * np.arange(max(int((t[-1] - a0) // CARRY_WINDOW_S), 0) + 1)
+    i = np.searchsorted(t, edges)
+    n_steps = np.diff(np.searchsorted(steps, edges))
+    runs: list[dict[str, Any]] = []
+    for k in range(len(edges) - 1):
+        if n_steps[k] < CARRY_WINDOW_S or i[k + 1] - i[k] < 10:
+            continue  # not walking (or too few samples): no evidence
+        f = float(np.median(g[i[k]:i[k + 1]]))
+        c = "hand" if f < CARRY_HAND_MAX_RADPS else \
+            "pocket" if CARRY_POCKET_MIN_RADPS < f <= CARRY_HANDLED_RADPS else None
+        if c is None:
+            continue
+        if runs and runs[-1]["placement"] == c:
+            runs[-1]["t1_s"] = float(edges[k + 1])
+            runs[-1]["walking_s"] += CARRY_WINDOW_S
+        else:
+            runs.append({"placement": c, "t0_s": float(edges[k]), "t1_s": float(edges[k + 1]),
+                         "walking_s": CARRY_WINDOW_S})
+    kept = [r for r in runs if r["walking_s"] >= CARRY_CHANGE_MIN_S]
+    return kept if len({r["placement"] for r in kept}) > 1 else []
 
 
 def segment_steps(step_t_s: FloatArray, weinberg: FloatArray, landmarks: Landmarks,
