@@ -88,7 +88,7 @@ def kernels_of(spec: Any) -> list[str]:
     depends on the configuration) and the GMM map's: with it in the child, the child's share
     (its imports, the GMM map, WLS and the filter loop) was the longer one, and a cold ``track``
     of a replica path waited for it (``benchmarks/first_run_pairs.py``: 12.98 -> 12.19 s at the
-    median of 3 alternated pairs, lower in each; docs/architecture.md). :func:`kernels` still
+    median of 3 alternated pairs, lower in each; docs/first_run.md). :func:`kernels` still
     offers ``"gmm"`` by name."""
     from pocketnav.fusion import _kernels as K
 

@@ -63,7 +63,7 @@ def logsumexp(a: NDArray[np.float64], axis: int) -> NDArray[np.float64]:
     """``ln sum exp(a)`` along ``axis``, the largest term taken out first (a row of ``-inf`` gives
     ``-inf``; one term gives that term exactly). ``scipy.special.logsumexp`` computes the same to
     4 ulp (``tests/rss/test_gmm.py``); importing it cost 0.06 s of every ``track`` (0.11 s on its
-    own: ``scipy.special``'s array-API layer; docs/architecture.md), more than all the ranging."""
+    own: ``scipy.special``'s array-API layer; docs/first_run.md), more than all the ranging."""
     m = np.max(a, axis=axis, keepdims=True)
     m = np.where(np.isfinite(m), m, 0.0)
     with np.errstate(divide="ignore"):
