@@ -34,6 +34,22 @@ def data_dir(name: str) -> Path:
     return p
 
 
+def load_script(name: str):  # noqa: ANN201 - the script's module
+    """``scripts/<name>.py`` imported as a module (once: ``sys.modules`` keeps it), for the
+    tests of a script's functions."""
+    import importlib.util
+    import sys
+
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.spec_from_file_location(name, REPO / "scripts" / f"{name}.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
 @pytest.fixture(scope="session")
 def replica_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The paper-replica scenario simulated with its own seed: folders calibration, path1..3."""

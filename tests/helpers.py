@@ -33,3 +33,16 @@ def small_session(seed: int = 0, duration_s: float = 20.0, rate_hz: float = 100.
                                            "watch": {"wifi": True}},
                     start_pose={"x_m": 0.0, "y_m": 0.0, "heading_rad": 0.0})
     return Session(meta=meta, imu=ImuLog(t, acc, gyr), wifi=wifi, anchors=anchors, landmarks=lm)
+
+
+def walk_with_stretch(rate_radps: float, t0: float, t1: float, gyro: bool = True
+                       ) -> tuple[ImuLog, np.ndarray]:
+    """120 s of walking at 1.8 steps/s turning at 0.3 rad/s (hand-held), ``rate_radps`` from
+    ``t0`` to ``t1``; and its step times."""
+    t = np.arange(0.0, 120.0, 0.02)
+    acc = np.column_stack([np.zeros(len(t)), np.zeros(len(t)),
+                           9.81 + 2.0 * np.sin(2 * np.pi * 1.8 * t)])
+    rate = np.where((t >= t0) & (t < t1), rate_radps, 0.3)
+    w = rate[:, None] * np.column_stack([np.sin(2 * np.pi * 0.9 * t),
+                                         np.cos(2 * np.pi * 0.9 * t), np.zeros(len(t))])
+    return ImuLog(t, acc, w if gyro else None), np.arange(0.1, 120.0, 1 / 1.8)

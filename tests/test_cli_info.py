@@ -16,7 +16,7 @@ from pocketnav.info import summarize
 from pocketnav.records import WifiScans
 from pocketnav.session import write_session
 
-from helpers import small_session
+from helpers import small_session, walk_with_stretch
 
 
 def test_version(capsys) -> None:
@@ -50,6 +50,28 @@ def test_info_text(tmp_path: Path, capsys) -> None:
     assert main(["info", str(folder)]) == 0
     out = capsys.readouterr().out
     assert "phone+watch" in out and "Hz mean" in out
+
+
+def test_info_names_a_change_between_hand_and_pocket(tmp_path: Path, capsys) -> None:
+    """A hand-held walk with a pocket from 40 to 80 s (imu.handheld.carry_changes): the text names
+    each stretch, the JSON has them under placement.changes; a walk in one hand has none."""
+    import dataclasses
+
+    imu, _ = walk_with_stretch(1.6, 40.0, 80.0)
+    s = dataclasses.replace(small_session(), imu=imu)
+    t0 = float(s.landmarks.t_s[0])  # the windows start at the first landmark, as a venue walk's
+    folder = write_session(s, tmp_path / "s")
+    assert main(["info", str(folder)]) == 0
+    out = capsys.readouterr().out
+    assert "placement changes" in out
+    assert f"{t0 + 40:.1f}-{t0 + 80:.1f} s: pocket (40 s of walking)" in out
+    assert main(["info", str(folder), "--json"]) == 0
+    got = json.loads(capsys.readouterr().out)["placement"]["changes"]
+    assert [c["placement"] for c in got] == ["hand", "pocket", "hand"]
+    one, _ = walk_with_stretch(0.3, 40.0, 80.0)
+    folder = write_session(dataclasses.replace(small_session(), imu=one), tmp_path / "one")
+    assert main(["info", str(folder), "--json"]) == 0
+    assert "changes" not in json.loads(capsys.readouterr().out)["placement"]
 
 
 def test_bad_input_exit_2_one_line(tmp_path: Path) -> None:

@@ -3,26 +3,16 @@ logfiles (skipped without ../shared/data/ipin2023), and its floor rule for stair
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from conftest import data_dir
-
-_SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "real_venue_study.py"
+from conftest import data_dir, load_script
 
 
 def _study():
-    spec = importlib.util.spec_from_file_location("real_venue_study", _SCRIPT)
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("real_venue_study", mod)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("real_venue_study")
 
 
 def test_route_and_stair_floor_rules():

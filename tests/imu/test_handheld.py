@@ -22,6 +22,8 @@ from pocketnav.imu.handheld import (
 )
 from pocketnav.records import ImuLog, Landmarks, Orientation
 
+from helpers import walk_with_stretch
+
 
 def test_weinberg_k_makes_the_steps_cover_the_surveyed_length():
     lm = Landmarks([0.0, 10.0, 25.0], [0.0, 12.0, 12.0], [0.0, 0.0, 9.0])
@@ -102,24 +104,11 @@ def test_carry_detector_on_the_real_datasets():
                 info.execution_id
 
 
-def _walk_with_stretch(rate_radps: float, t0: float, t1: float, gyro: bool = True
-                       ) -> tuple[ImuLog, np.ndarray]:
-    """120 s of walking at 1.8 steps/s turning at 0.3 rad/s (hand-held), ``rate_radps`` from
-    ``t0`` to ``t1``; and its step times."""
-    t = np.arange(0.0, 120.0, 0.02)
-    acc = np.column_stack([np.zeros(len(t)), np.zeros(len(t)),
-                           9.81 + 2.0 * np.sin(2 * np.pi * 1.8 * t)])
-    rate = np.where((t >= t0) & (t < t1), rate_radps, 0.3)
-    w = rate[:, None] * np.column_stack([np.sin(2 * np.pi * 0.9 * t),
-                                         np.cos(2 * np.pi * 0.9 * t), np.zeros(len(t))])
-    return ImuLog(t, acc, w if gyro else None), np.arange(0.1, 120.0, 1 / 1.8)
-
-
 def test_carry_changes_name_each_placement_of_a_phone_put_into_a_pocket_mid_walk():
     """A pocket from 40 to 80 s of a hand-held walk: three stretches, on the 5 s windows; from
     50 s on, two; none where the other placement lasts less than CARRY_CHANGE_MIN_S, turns
     faster than a pocket (handled), or the log has no gyro or no steps."""
-    imu, steps = _walk_with_stretch(1.6, 40.0, 80.0)
+    imu, steps = walk_with_stretch(1.6, 40.0, 80.0)
     got = carry_changes(imu, steps)
     assert [(c["placement"], c["t0_s"], c["t1_s"], c["walking_s"]) for c in got] == [
         ("hand", 0.0, 40.0, 40.0), ("pocket", 40.0, 80.0, 40.0), ("hand", 80.0, 115.0, 35.0)]
@@ -127,26 +116,12 @@ def test_carry_changes_name_each_placement_of_a_phone_put_into_a_pocket_mid_walk
     assert [(c["placement"], c["t0_s"], c["t1_s"]) for c in late] == [
         ("pocket", 50.0, 80.0), ("hand", 80.0, 115.0)]
     assert carry_changes(imu, steps, 70.0) == []  # 10 s of pocket left: too short
-    short, st = _walk_with_stretch(1.6, 40.0, 40.0 + CARRY_CHANGE_MIN_S - 5.0)
+    short, st = walk_with_stretch(1.6, 40.0, 40.0 + CARRY_CHANGE_MIN_S - 5.0)
     assert carry_changes(short, st) == []
-    waved, st = _walk_with_stretch(CARRY_HANDLED_RADPS + 2.0, 40.0, 80.0)
+    waved, st = walk_with_stretch(CARRY_HANDLED_RADPS + 2.0, 40.0, 80.0)
     assert carry_changes(waved, st) == []  # handled: neither placement
-    assert carry_changes(_walk_with_stretch(1.6, 40.0, 80.0, gyro=False)[0], steps) == []
+    assert carry_changes(walk_with_stretch(1.6, 40.0, 80.0, gyro=False)[0], steps) == []
     assert carry_changes(imu, np.zeros(0)) == []  # no walking: no evidence
-
-
-def _carry_script():
-    import importlib.util
-    import sys
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[2] / "scripts" / "carry_features.py"
-    spec = importlib.util.spec_from_file_location("carry_features", path)
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("carry_features", mod)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 @pytest.mark.realdata
@@ -157,11 +132,11 @@ def test_a_pocket_stretch_spliced_into_a_real_hand_held_walk_is_reported():
     all 38 logfiles)."""
     import dataclasses
 
-    from conftest import data_dir
+    from conftest import data_dir, load_script
     from pocketnav.datasets import ipin2023, sp_sw_har
     from pocketnav.venue import prepare
 
-    cf = _carry_script()
+    cf = load_script("carry_features")
     info = next(i for i in ipin2023.discover(data_dir("ipin2023"))
                 if i.trial_id.endswith("Trial24_repetition02"))
     s = ipin2023.load(info)
