@@ -23,7 +23,9 @@ changed, nothing else did) and reads every other method's tracks and numbers fro
 each candidate lag and writes ``OUT/smoother_lag.json`` (:func:`choose_lag`). With
 ``--explain-misses`` it runs no demo: for each held-out path run of ``OUT``'s study where a
 particle track misses its bar it writes where and how (``OUT/misses.json``,
-:func:`explain_misses`).
+:func:`explain_misses`). With ``--monte-carlo DIR ...`` (demo folders) it runs the particle methods
+with several of their own seeds and particle counts (``--pf-seeds``, ``--particles``) and writes
+``OUT/monte_carlo.json`` (:func:`monte_carlo`).
 """
 
 from __future__ import annotations
@@ -145,6 +147,50 @@ def choose_lag(d: Path) -> dict:
             "chosen_lag": int(min(mean, key=lambda k: mean[k]))}
 
 
+def monte_carlo(dirs: list[Path], particles: list[int], n_seeds: int,
+                paths: tuple[str, ...] = PATHS) -> dict:
+    """The particle methods (:data:`PF_METHODS`) re-run on each demo folder of ``dirs`` (a
+    ``pocketnav demo --map-aware`` output or an ``OUT/seed<N>`` of this script: its sessions and
+    model) with the particle filter's seeds ``0 .. n_seeds - 1`` and each particle count of
+    ``particles``: per folder, path, count and method the mean, sample standard deviation, least
+    and largest p90 against the reference and against the truth. What a single run's p90 (seed 0,
+    1000 particles, the default) owes to the Monte Carlo draw, and whether more particles move
+    its mean."""
+    from pocketnav.fusion.methods import prepare_inputs
+    from pocketnav.fusion.particle import ParticleConfig, pf_track
+    from pocketnav.model import load_model
+    from pocketnav.pipeline import evaluate_tracks
+    from pocketnav.session import read_session
+
+    def summary(v: list[float]) -> dict:
+        a = np.asarray(v)
+        return {"mean_m": float(a.mean()), "sd_m": float(a.std(ddof=1)) if len(a) > 1 else 0.0,
+                "min_m": float(a.min()), "max_m": float(a.max())}
+
+    got: dict = {}
+    for d in dirs:
+        model = load_model(d / "model.json")
+        for p in paths:
+            s = read_session(d / "sessions" / p)
+            inputs = prepare_inputs(s, model, list(PF_METHODS))
+            for n in particles:
+                p90: dict = {m: {"ref": [], "truth": []} for m in PF_METHODS}
+                for k in range(n_seeds):
+                    cfg = ParticleConfig(n_particles=n, seed=k)
+                    for m in PF_METHODS:
+                        tr, _ = pf_track(inputs, inputs.walkable, m, config=cfg,
+                                         ranges=inputs.ranges["wls-smart-pl"],
+                                         smooth=m == SMOOTHED)
+                        ev = evaluate_tracks(s, {m: tr})
+                        p90[m]["ref"].append(ev["methods"][m]["p90_m"])
+                        p90[m]["truth"].append(ev["methods_vs_truth"][m]["p90_m"])
+                got.setdefault(str(d), {}).setdefault(p, {})[str(n)] = {
+                    m: {"ref": summary(v["ref"]), "truth": summary(v["truth"]),
+                        "p90_ref_m": v["ref"], "p90_truth_m": v["truth"]}
+                    for m, v in p90.items()}
+    return {"particles": particles, "pf_seeds": n_seeds, "folders": got, "version": __version__}
+
+
 def explain_misses(out: Path) -> list[dict]:
     """For every held-out path run of ``out``'s study (``OUT/map_aware_study.json``) where the
     causal or the smoothed particle track misses its bar against the reference or the truth:
@@ -214,7 +260,27 @@ def main(argv: list[str] | None = None) -> int:
                     help="an earlier OUT: the smoother's lag on its calibration seed only")
     ap.add_argument("--explain-misses", action="store_true",
                     help="no demo: explain the held-out misses of OUT's study (OUT/misses.json)")
+    ap.add_argument("--monte-carlo", nargs="+", default=None, metavar="DIR",
+                    help="no demo: the particle methods on these demo folders with PF seeds 0.. "
+                    "--pf-seeds - 1 and each of --particles (OUT/monte_carlo.json)")
+    ap.add_argument("--particles", type=int, nargs="+", default=[1000])
+    ap.add_argument("--pf-seeds", type=int, default=10)
+    ap.add_argument("--paths", nargs="+", default=list(PATHS), choices=PATHS)
     args = ap.parse_args(argv)
+    if args.monte_carlo:
+        got = monte_carlo([Path(d) for d in args.monte_carlo], args.particles, args.pf_seeds,
+                          tuple(args.paths))
+        Path(args.out).mkdir(parents=True, exist_ok=True)
+        (Path(args.out) / "monte_carlo.json").write_text(json.dumps(got, indent=1) + "\n")
+        for d, by_path in got["folders"].items():
+            for p, by_n in by_path.items():
+                for n, by_m in by_n.items():
+                    print(f"{Path(d).name} {p} n={n}: " + "; ".join(
+                        f"{m} p90 ref {v['ref']['mean_m']:.2f} +- {v['ref']['sd_m']:.2f} "
+                        f"({v['ref']['min_m']:.2f}-{v['ref']['max_m']:.2f}), truth "
+                        f"{v['truth']['mean_m']:.2f} +- {v['truth']['sd_m']:.2f}"
+                        for m, v in by_m.items()))
+        return 0
     if args.explain_misses:
         print(json.dumps(explain_misses(Path(args.out)), indent=1))
         return 0
