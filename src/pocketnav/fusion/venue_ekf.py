@@ -89,6 +89,12 @@ class VenueEkfParams:
     knn_radius_m: float = float("inf")
     own_path_gate_m: float = 0.0
 
+    @property
+    def takes_fixes(self) -> bool:
+        """Whether the filter takes radio fixes: an infinite ``fix_sigma_m`` is the radio off
+        (every fix would be gated with no update), which callers may skip computing."""
+        return bool(np.isfinite(self.fix_sigma_m))
+
 
 @dataclass(frozen=True)
 class VenueEkfRun:
@@ -378,8 +384,8 @@ def run_venue_ekf(t_s: FloatArray, kind: NDArray[np.int64], step_len_m: FloatArr
         P0 = np.ascontiguousarray(P0, dtype=float).copy()
         if P0.shape != (3, 3):
             raise ValueError(f"run_venue_ekf: P0 must be (3, 3), got {P0.shape}")
-    fix_var = p.fix_sigma_m ** 2 if np.isfinite(p.fix_sigma_m) else 1e300
-    gate = p.fix_gate_chi2 if np.isfinite(p.fix_sigma_m) else -1.0
+    fix_var = p.fix_sigma_m ** 2 if p.takes_fixes else 1e300
+    gate = p.fix_gate_chi2 if p.takes_fixes else -1.0
     kind = np.ascontiguousarray(kind, dtype=np.int64)
     st = np.ones(len(kind), np.bool_) if straight is None else \
         np.ascontiguousarray(straight, dtype=np.bool_)

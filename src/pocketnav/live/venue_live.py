@@ -115,7 +115,7 @@ def incremental_ok(venue: Venue, method: str) -> bool:
         return False
     prm = venue.params  # a bounded search matters only with the radio on
     return method in INCREMENTAL and (method != "fused" or not math.isfinite(prm.knn_radius_m)
-                                      or not math.isfinite(prm.fix_sigma_m))
+                                      or not prm.takes_fixes)
 
 
 def _weinberg_reach(detected: FloatArray, t_fin: float) -> float | None:
@@ -167,8 +167,8 @@ class VenueIncremental:
         fp = venue.fingerprints
         # the radio only where the method's filter uses it (as the batch track: no kNN fixes,
         # and no WIFI / BLE4 rows in the window, when the venue switched the radio off)
-        radio = method == "fused" and fp is not None and math.isfinite(self.params.fix_sigma_m)
-        self.maps = fp.maps() if radio and fp is not None else {}
+        self.maps = fp.maps() if method == "fused" and fp is not None \
+            and self.params.takes_fixes else {}
         self.windows = None if fp is None or None not in self.maps else \
             dict(sorted((k, float(v)) for k, v in fp.windows_s.items()))
         stairs = [STAIR_REACH_S + 0.5] if venue.stair_factor != 1.0 else []  # the stair test's

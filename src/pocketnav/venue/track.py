@@ -290,7 +290,7 @@ def track_events(walk: Walk, venue: Venue, method: str,
     if method in ("pdr", "pdr-hde"):
         ft, fxy = np.zeros(0), np.zeros((0, 2))
         params = method_params(params, method)
-    elif not np.isfinite(params.fix_sigma_m):
+    elif not params.takes_fixes:
         # the radio off (the venue's choice): every fix would be gated with no update, and the
         # 2 Hz track, its covariance and floors are the same without them (tests/live/
         # test_incremental.py), so the kNN search is not run

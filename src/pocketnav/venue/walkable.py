@@ -156,7 +156,7 @@ def track_pf(walk: Walk, venue: Venue, params: VenueEkfParams,
     dxy = np.diff(np.vstack([np.asarray(p0, float).reshape(1, 2), pos]), axis=0)
     fix = np.full((n, 2), np.nan)
     n_fix = 0
-    if np.isfinite(params.fix_sigma_m) and len(fix_t_s):
+    if params.takes_fixes and len(fix_t_s):
         kf = np.ceil((np.asarray(fix_t_s, float) - t0) / EPOCH_S).astype(np.int64) - 1
         keep = (kf >= 0) & (kf < n)
         fix[kf[keep]] = np.asarray(fix_xy_m, float).reshape(-1, 2)[keep]  # each epoch's latest
