@@ -17,13 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from pocketnav.datasets import ipin2023, oxford_steps, sp_sw_har
-from pocketnav.imu.handheld import (
-    carry_changes,
-    carry_feature,
-    detect_carry,
-    handheld_steps,
-    walking_bouts,
-)
+from pocketnav.imu.handheld import carry_feature, detect_carry, walk_carry_changes
 from pocketnav.records import ImuLog
 
 
@@ -63,20 +57,13 @@ def splice_pocket(imu: ImuLog, pocket: tuple[np.ndarray, ...], t_start_s: float,
     return ImuLog(imu.t_s, acc, gyr), d
 
 
-def changes_of(imu: ImuLog, t_from_s: float) -> list[dict]:
-    """:func:`carry_changes` as the venue's walk preparation calls it."""
-    st = handheld_steps(imu)
-    keep, _ = walking_bouts(st["t_s"])
-    return carry_changes(imu, st["t_s"][keep], t_from_s)
-
-
 def changes(data: Path, splices: list[float]) -> int:
     walks = [ipin2023.load(i) for i in ipin2023.discover(data / "ipin2023")]
     subjects: dict[str, list] = collections.defaultdict(list)
     for info in sp_sw_har.discover(data / "sp_sw_har"):
         subjects[info.execution_id.split("_")[0]].append(info)
     names = sorted(subjects)
-    alarms = [(w.name, c) for w in walks for c in changes_of(w.imu, float(w.landmarks.t_s[0]))]
+    alarms = [(w.name, c) for w in walks for c in walk_carry_changes(w.imu, w.landmarks)]
     print(f"hand-held logfiles: {len(walks)}, stretches reported after the first landmark: "
           f"{len(alarms)}" + "".join(f"\n  {n}: {c}" for n, c in alarms))
     for seconds in splices:
@@ -85,7 +72,7 @@ def changes(data: Path, splices: list[float]) -> int:
             ex = [sp_sw_har.load(i) for i in subjects[names[k % len(names)]]]
             t0 = float(w.imu.t_s[0] + 0.45 * (w.imu.t_s[-1] - w.imu.t_s[0]))
             imu, d = splice_pocket(w.imu, pocket_walking(ex, seconds), t0, seconds)
-            hit = [c for c in changes_of(imu, float(w.landmarks.t_s[0]))
+            hit = [c for c in walk_carry_changes(imu, w.landmarks)
                    if c["placement"] == "pocket" and c["t0_s"] < t0 + d and c["t1_s"] > t0]
             if hit:
                 found += 1

@@ -262,12 +262,9 @@ def session_summary(session: Session) -> dict[str, Any]:
     placement = placement_summary(session.imu)
     imu = session.imu
     if imu is not None and imu.gyr_b_radps is not None and len(imu) >= 10:
-        from pocketnav.imu.handheld import carry_changes, handheld_steps, walking_bouts
+        from pocketnav.imu.handheld import walk_carry_changes
 
-        st = handheld_steps(imu)["t_s"]
-        lm = session.landmarks  # as a venue walk: from the first landmark on, if it has one
-        changes = carry_changes(imu, st[walking_bouts(st)[0]],
-                                float(lm.t_s[0]) if lm is not None and len(lm) else -np.inf)
+        changes = walk_carry_changes(imu, session.landmarks)  # as a venue walk's
         if changes:
             placement["changes"] = changes
     return {**summarize(session), "placement": placement}

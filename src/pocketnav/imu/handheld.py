@@ -540,6 +540,19 @@ def carry_changes(imu: ImuLog, step_t_s: FloatArray,
     return kept if len({r["placement"] for r in kept}) > 1 else []
 
 
+def walk_carry_changes(imu: ImuLog, landmarks: Landmarks | None,
+                       step_t_s: FloatArray | None = None) -> list[dict[str, Any]]:
+    """:func:`carry_changes` of a walk as its track sees it: from the first landmark on, where a
+    track starts (before it, the IPIN protocol's phone-calibration motion turns as fast as a
+    pocket; the whole log without landmarks), on the walking-bout steps (``step_t_s``, or
+    :func:`handheld_steps` kept by :func:`walking_bouts`)."""
+    if step_t_s is None:
+        st = handheld_steps(imu)["t_s"]
+        step_t_s = st[walking_bouts(st)[0]]
+    t_from = float(landmarks.t_s[0]) if landmarks is not None and len(landmarks) else -np.inf
+    return carry_changes(imu, step_t_s, t_from)
+
+
 def segment_steps(step_t_s: FloatArray, weinberg: FloatArray, landmarks: Landmarks,
                   ) -> tuple[FloatArray, FloatArray]:
     """Per landmark-to-landmark segment: its straight length (m) and the sum of the Weinberg

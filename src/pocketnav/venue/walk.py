@@ -16,11 +16,11 @@ from numpy.typing import NDArray
 
 from pocketnav.errors import InputError
 from pocketnav.imu.handheld import (
-    carry_changes,
     complementary_heading,
     detect_carry,
     gyro_heading_pair,
     handheld_steps,
+    walk_carry_changes,
     walking_bouts,
     yaw_at,
 )
@@ -300,11 +300,7 @@ def prepare(session: Session) -> Walk:
             why = f" ({carry['reason']})" if "reason" in carry else ""
             notes.append(f"placement detected as {carry['placement']!r}{why}, not hand-held: "
                          "the hand-held step model may not fit")
-        # from the first landmark on, where the track starts (before it, the protocol's
-        # phone-calibration motion turns as fast as a pocket)
-        lm = session.landmarks
-        changes = carry_changes(imu, st["t_s"],
-                                float(lm.t_s[0]) if lm is not None and len(lm) else -np.inf)
+        changes = walk_carry_changes(imu, session.landmarks, st["t_s"])
         if changes:
             carry["changes"] = changes
             where = ", ".join(f"{c['placement']} {c['t0_s']:.0f}-{c['t1_s']:.0f} s "
