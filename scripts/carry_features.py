@@ -1,6 +1,6 @@
-"""Measure the hand-held / pocket feature of :func:`pocketnav.imu.handheld.detect_carry` on the
+"""Measure the hand-held / pocket feature of :func:`pocketnav.imu.carry.detect_carry` on the
 shared datasets: per class the range of the median turn rate while moving, and the detector's
-answer per recording. With ``--changes``, :func:`pocketnav.imu.handheld.carry_changes` instead:
+answer per recording. With ``--changes``, :func:`pocketnav.imu.carry.carry_changes` instead:
 the stretches it reports on the hand-held IPIN 2023 logfiles after their first landmark (a false
 alarm each), and whether it finds a pocket stretch of each ``--splice`` length spliced into every
 one of them (:func:`splice_pocket`: one sp_sw_har subject's walking, in turn, at 45 % of the walk).
@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from pocketnav.datasets import ipin2023, oxford_steps, sp_sw_har
-from pocketnav.imu.handheld import carry_feature, detect_carry, walk_carry_changes
+from pocketnav.imu.carry import carry_feature, detect_carry, walk_carry_changes
 from pocketnav.records import ImuLog
 
 

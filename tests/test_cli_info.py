@@ -53,7 +53,7 @@ def test_info_text(tmp_path: Path, capsys) -> None:
 
 
 def test_info_names_a_change_between_hand_and_pocket(tmp_path: Path, capsys) -> None:
-    """A hand-held walk with a pocket from 40 to 80 s (imu.handheld.carry_changes): the text names
+    """A hand-held walk with a pocket from 40 to 80 s (imu.carry.carry_changes): the text names
     each stretch, the JSON has them under placement.changes; a walk in one hand has none."""
     import dataclasses
 

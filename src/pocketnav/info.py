@@ -91,7 +91,7 @@ def format_summary(s: dict[str, Any]) -> str:
         if pl.get("n_segments", 0) > 1:
             for seg in pl["segments"]:
                 lines.append(f"    {seg['t_start_s']:.1f}-{seg['t_end_s']:.1f} s: " + _pocket_text(seg))
-        if pl.get("changes"):  # hand and pocket within one log (imu.handheld.carry_changes)
+        if pl.get("changes"):  # hand and pocket within one log (imu.carry.carry_changes)
             lines.append("  placement changes (hand / pocket, by the turn rate while walking):")
             for c in pl["changes"]:
                 lines.append(f"    {c['t0_s']:.1f}-{c['t1_s']:.1f} s: {c['placement']} "

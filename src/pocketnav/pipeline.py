@@ -262,7 +262,7 @@ def session_summary(session: Session) -> dict[str, Any]:
     placement = placement_summary(session.imu)
     imu = session.imu
     if imu is not None and imu.gyr_b_radps is not None and len(imu) >= 10:
-        from pocketnav.imu.handheld import walk_carry_changes
+        from pocketnav.imu.carry import walk_carry_changes
 
         changes = walk_carry_changes(imu, session.landmarks)  # as a venue walk's
         if changes:

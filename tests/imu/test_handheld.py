@@ -1,5 +1,5 @@
 """Hand-held placement: step-length constant, heading offset, corridor directions, walking bouts,
-and the hand-held / pocket detector on synthetic IMU logs and on the shared real datasets."""
+and the hand-held / pocket detector (imu.carry) on synthetic IMU logs and on the shared real datasets."""
 
 from __future__ import annotations
 
@@ -7,13 +7,15 @@ import numpy as np
 import pytest
 
 from pocketnav.errors import InputError
-from pocketnav.imu.handheld import (
+from pocketnav.imu.carry import (
     CARRY_CHANGE_MIN_S,
     CARRY_HAND_MAX_RADPS,
     CARRY_HANDLED_RADPS,
     CARRY_POCKET_MIN_RADPS,
     carry_changes,
     detect_carry,
+)
+from pocketnav.imu.handheld import (
     fit_heading_offset,
     fit_weinberg_k,
     segment_heading_offsets,

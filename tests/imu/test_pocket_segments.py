@@ -116,7 +116,7 @@ def test_walking_bout_cuts_and_bad_gap() -> None:
 
 def test_placement_summary_names_a_hand_held_phone() -> None:
     """A phone bobbing 2 m/s^2 at the step rate but turning only ~0.3 rad/s is held in the hand
-    (imu.handheld.detect_carry); the same bobbing with a 1.5 rad/s thigh-like swing is a pocket."""
+    (imu.carry.detect_carry); the same bobbing with a 1.5 rad/s thigh-like swing is a pocket."""
     rng = np.random.default_rng(5)
     t = np.arange(0.0, 30.0, 0.01)
     acc = np.column_stack([np.zeros_like(t), np.zeros_like(t), 9.81 + 2.0 * np.sin(2 * np.pi * 1.8 * t)])

@@ -121,14 +121,14 @@ def _merge(segs: list[PocketSegment]) -> list[PocketSegment]:
 def placement_summary(imu: ImuLog | None, config: ImuConfig = ImuConfig()) -> dict[str, Any]:
     """JSON-ready placement of a log for ``pocketnav info``.
 
-    First hand-held or pocket (:func:`pocketnav.imu.handheld.detect_carry`, under ``carry``): a
+    First hand-held or pocket (:func:`pocketnav.imu.carry.detect_carry`, under ``carry``): a
     hand-held log is ``label`` ``"hand"`` with ``confidence`` ``min(1, (h - f) / (h / 2))`` (``f``
     the median turn rate while moving, ``h`` = ``CARRY_HAND_MAX_RADPS``) and no pocket segments.
     Otherwise the pocket of the segment with the most walking (``label``, ``confidence``, ``cue``,
     ...), ``n_segments`` and every segment. A log that cannot be placed (none, or too little
     walking) gives ``label`` ``"unknown"`` and the ``reason``.
     """
-    from pocketnav.imu.handheld import CARRY_HAND_MAX_RADPS, detect_carry
+    from pocketnav.imu.carry import CARRY_HAND_MAX_RADPS, detect_carry
 
     if imu is None or len(imu) < 2:
         return {**_unknown("no IMU log").to_dict(), "n_segments": 0, "segments": []}

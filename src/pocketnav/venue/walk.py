@@ -15,12 +15,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pocketnav.errors import InputError
+from pocketnav.imu.carry import detect_carry, walk_carry_changes
 from pocketnav.imu.handheld import (
     complementary_heading,
-    detect_carry,
     gyro_heading_pair,
     handheld_steps,
-    walk_carry_changes,
     walking_bouts,
     yaw_at,
 )
@@ -61,7 +60,7 @@ class Walk:
     step_yaw_rad : (S,) float or None
         The phone's yaw at each step (None without orientation lines).
     carry : dict
-        :func:`pocketnav.imu.handheld.detect_carry`.
+        :func:`pocketnav.imu.carry.detect_carry`.
     landmarks_floor : (L,) int or None
         The floor of each landmark press.
     notes : list of str
