@@ -12,6 +12,7 @@ repair counters (``Session.repairs``, what ``pocketnav info`` prints) and unknow
 
 from __future__ import annotations
 
+import atexit
 import shutil
 import string
 import tempfile
@@ -29,6 +30,7 @@ from pocketnav.session import read_session, write_session
 from helpers import small_session
 
 _TEMPLATE = Path(tempfile.mkdtemp(prefix="pn-template-")) / "s"
+atexit.register(shutil.rmtree, _TEMPLATE.parent, True)  # made at import: removed at exit
 write_session(small_session(duration_s=3.0), _TEMPLATE)
 CSV_FILES = ["imu_phone.csv", "wifi_phone.csv", "wifi_watch.csv", "anchors.csv", "landmarks.csv"]
 FILES = CSV_FILES + ["meta.json"]
