@@ -2,7 +2,8 @@
 public: :mod:`pocketnav.fusion.ekf`, :mod:`~pocketnav.fusion.ekf_hb`,
 :mod:`~pocketnav.fusion.ekf_tc`, :mod:`~pocketnav.fusion.smoother`).
 
-Convention of the package: every ``@njit`` function lives here, without a leading underscore
+Convention of the package: every ``@njit`` function lives here (and the covariance algebra of
+the updates in :mod:`pocketnav.fusion._covariance`), without a leading underscore
 (the module is private); a driver validates its inputs in Python and calls them. The streaming
 filters call the per-epoch kernels (``predict`` / ``predict_bias_step`` and the ``update_*``), and
 every batch run goes through the one loop :func:`run_batch`, which calls the same kernels in the
@@ -19,6 +20,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from pocketnav.fusion._covariance import joseph_correct, scalar_correct
 from pocketnav.jit import njit
 
 FloatArray = NDArray[np.float64]
@@ -42,7 +44,14 @@ caller, where LLVM optimises and emits it again: every level of the paper EKF's 
 -> update -> Joseph correction -> ``np.linalg``) repeated the work of the levels below. Inlined,
 the loop of a filter is one compiled unit (its first run compiles about half as long; the
 arithmetic, and so every result, is the same). The drivers still call these kernels from Python
-(each is then compiled alone, as before)."""
+(each is then compiled alone, as before).
+
+The covariance algebra (:func:`predict` here, the updates' in :mod:`pocketnav.fusion._covariance`)
+is written out as loops instead, and is NOT inlined: with ``F @ P @ F.T`` and ``np.linalg.inv``
+every loop compiled numba's BLAS and LAPACK bindings (``dot_2``, ``dot_3``, ``inv`` and their
+helpers, ~1.5 s of a first run's CPU), and the loops inlined made the paper EKF's loop compile
+3.5x longer (14.0 against 4.0 s: LLVM optimises every nest again in the loop); compiled once each
+and called, they cost 1.6 s in all (``docs/first_run.md``)."""
 
 
 @njit(cache=True, inline=INLINE)
@@ -90,51 +99,40 @@ def cv_jacobian(x: FloatArray, dt_s: float) -> FloatArray:
     return F
 
 
-@njit(cache=True, inline=INLINE)
+@njit(cache=True)
 def predict(x: FloatArray, P: FloatArray, dt_s: float, q_per_s: FloatArray) -> None:
     """In place: polar constant-velocity prediction over ``dt_s`` (see module docstring).
 
-    States beyond the first four (the heading-bias variant's bias) are constant (random walk)."""
+    States beyond the first four (the heading-bias variant's bias) are constant (random walk).
+    ``F P F^T`` is written out for the Jacobian's four off-identity entries (:func:`cv_jacobian`:
+    rows 0 and 1, columns 2 and 3): no matrix product to compile (issue 11, first run)."""
     n = x.shape[0]
     v = x[2]
     c = np.cos(x[3])
     s = np.sin(x[3])
-    F = cv_jacobian(x, dt_s)
+    f02 = dt_s * c
+    f03 = -dt_s * v * s
+    f12 = dt_s * s
+    f13 = dt_s * v * c
     x[0] = x[0] + dt_s * v * c
     x[1] = x[1] + dt_s * v * s
-    Pn = F @ P @ F.T
+    fp = np.empty((n, n))  # F P
+    for j in range(n):
+        fp[0, j] = P[0, j] + f02 * P[2, j] + f03 * P[3, j]
+        fp[1, j] = P[1, j] + f12 * P[2, j] + f13 * P[3, j]
+        for i in range(2, n):
+            fp[i, j] = P[i, j]
+    Pn = np.empty((n, n))  # (F P) F^T
     for i in range(n):
+        Pn[i, 0] = fp[i, 0] + fp[i, 2] * f02 + fp[i, 3] * f03
+        Pn[i, 1] = fp[i, 1] + fp[i, 2] * f12 + fp[i, 3] * f13
+        for j in range(2, n):
+            Pn[i, j] = fp[i, j]
         Pn[i, i] += q_per_s[i] * dt_s
     # keep exactly symmetric
     for i in range(n):
         for j in range(n):
             P[i, j] = 0.5 * (Pn[i, j] + Pn[j, i])
-
-
-@njit(cache=True, inline=INLINE)
-def joseph_correct(x: FloatArray, P: FloatArray, H: FloatArray, y: FloatArray,
-                    Rm: FloatArray) -> float:
-    """In place: ``x += K y``, ``P = (I - K H) P (I - K H)^T + K R K^T`` (symmetrised), with
-    ``K = P H^T S^-1``, ``S = H P H^T + R``; returns the NIS ``y^T S^-1 y``. Shared by both EKFs
-    (the caller wraps its angle states afterwards)."""
-    n = x.shape[0]
-    PHT = P @ H.T
-    S = H @ PHT + Rm
-    SI = np.linalg.inv(S)
-    K = PHT @ SI
-    xn = x + K @ y
-    IKH = np.eye(n) - K @ H
-    Pn = IKH @ P @ IKH.T + K @ Rm @ K.T
-    for i in range(n):
-        x[i] = xn[i]
-    for i in range(n):
-        for j in range(n):
-            P[i, j] = 0.5 * (Pn[i, j] + Pn[j, i])
-    nis = 0.0
-    Sy = SI @ y
-    for a in range(y.shape[0]):
-        nis += y[a] * Sy[a]
-    return nis
 
 
 @njit(cache=True, inline=INLINE)
@@ -347,38 +345,6 @@ def predict_bias_step(x: FloatArray, P: FloatArray, dt_s: float, q_per_s: FloatA
     (one compiled place for both drivers, so streaming == batch bit for bit)."""
     phi = np.exp(-dt_s * inv_tau)
     predict_bias(x, P, dt_s, q_per_s, phi, var_b * (1.0 - phi * phi))
-
-
-@njit(cache=True)
-def scalar_correct(x: FloatArray, P: FloatArray, idx: IntArray, hv: FloatArray, y: float,
-                    r: float) -> float:
-    """In place: scalar EKF update with a sparse row ``H`` (values ``hv`` at columns ``idx``).
-
-    The Joseph form ``(I - K H) P (I - K H)^T + K r K^T`` expanded for one row, ``P - K u^T - u
-    K^T + s K K^T`` with ``u = P H^T``, ``s = H u + r``, ``K = u / s`` (O(n^2) instead of the
-    dense O(n^3)), symmetrised. Returns the NIS ``y^2 / s``."""
-    n = x.shape[0]
-    u = np.zeros(n)
-    for i in range(n):
-        acc = 0.0
-        for a in range(idx.shape[0]):
-            acc += P[i, idx[a]] * hv[a]
-        u[i] = acc
-    hph = 0.0
-    for a in range(idx.shape[0]):
-        hph += hv[a] * u[idx[a]]
-    s = hph + r
-    K = u / s
-    for i in range(n):
-        x[i] = x[i] + K[i] * y
-    for i in range(n):
-        for j in range(i, n):
-            a1 = P[i, j] - K[i] * u[j] - u[i] * K[j] + s * K[i] * K[j]
-            a2 = P[j, i] - K[j] * u[i] - u[j] * K[i] + s * K[j] * K[i]
-            v = 0.5 * (a1 + a2)
-            P[i, j] = v
-            P[j, i] = v
-    return y * y / s
 
 
 @njit(cache=True)

@@ -41,7 +41,7 @@ Measurements of one epoch, processed in this order:
      (short ranges are the accurate ones, so later, longer ranges are linearised at a better
      position); ``"given"`` keeps the observation order.
 
-Each scalar update is the Joseph form of :func:`pocketnav.fusion._kernels.joseph_correct`, the state
+Each scalar update is the Joseph form of :func:`pocketnav.fusion._covariance.joseph_correct`, the state
 heading and bias wrapped to (-pi, pi] after it.
 
 Option: per-anchor range biases (``range_bias_sigma_m > 0``; off by default)
