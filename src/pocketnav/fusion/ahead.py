@@ -61,16 +61,19 @@ def kernels() -> dict[str, tuple[Any, tuple[Any, ...]]]:
     from numba import types
 
     from pocketnav.fusion import _kernels as K
+    from pocketnav.imu import _kernels as imu_k
     from pocketnav.rss import _gmm_map
 
     wls = import_module("pocketnav.rss.wls")  # the package exports a function of that name
 
     f64, i64, b = types.float64, types.int64, types.boolean
     f1, f2, f3 = (types.Array(f64, n, "C") for n in (1, 2, 3))
+    r1 = types.Array(f64, 1, "C", readonly=True)  # the steps' times and lengths (a record's)
     i1 = types.Array(i64, 1, "C")
     b2 = types.Array(b, 2, "C")
     loop = (f1, f2, f64, f1, f2, f3, b2, f1, f1, i1, f2, i1, f1, f1)
     table: dict[str, tuple[Any, tuple[Any, ...]]] = {
+        "pdr": (imu_k.pdr_kernel, (r1, r1, f1, f64, f64, f64, f64, f64, f64, f64)),
         "wls": (wls._wls_csr, (i1, i1, f1, f1, f1, f1, f1, f1, b, i64, i64, f64, f64, f64, f64, b)),
         "gmm": (_gmm_map._map_kernel, (f2, f2, f1, f64, i64, i64)),
         "rts": (K.rts, (f2, f3, f1, f1, f1)),
@@ -82,14 +85,17 @@ def kernels() -> dict[str, tuple[Any, tuple[Any, ...]]]:
 
 def kernels_of(spec: Any) -> list[str]:
     """The kernels of a method (a :class:`pocketnav.fusion.methods.MethodSpec`) that a child
-    compiles while this process runs the IMU block, in the order they are called: the WLS
-    fixes' and the filter loop's (and the smoother's). The IMU block's kernels stay in this
-    process, which needs them first; so do the tightly-coupled loops (which of the two runs
-    depends on the configuration) and the GMM map's: with it in the child, the child's share
-    (its imports, the GMM map, WLS and the filter loop) was the longer one, and a cold ``track``
-    of a replica path waited for it (``benchmarks/first_run_pairs.py``: 12.98 -> 12.19 s at the
-    median of 3 alternated pairs, lower in each; docs/first_run.md). :func:`kernels` still
-    offers ``"gmm"`` by name."""
+    compiles while this process runs the IMU block, in the order they are called: the PDR
+    kernel, the WLS fixes' and the filter loop's (and the smoother's). The rest of the IMU block
+    stays in this process, which needs it first, but the PDR kernel is the block's last call: the
+    child has it in the cache long before this process, busy with the attitude UKF, reaches it,
+    and it evens the two shares (the child's became the shorter when the filter loop's covariance
+    algebra was written out; docs/first_run.md). The tightly-coupled loops stay here too (which
+    of the two runs depends on the configuration), and so does the GMM map's: with it in the
+    child, the child's share (its imports, the GMM map, WLS and the filter loop) was the longer
+    one, and a cold ``track`` of a replica path waited for it (``benchmarks/first_run_pairs.py``: 12.98 -> 12.19 s
+    at the median of 3 alternated pairs, lower in each). :func:`kernels` still offers ``"gmm"``
+    by name. A method with nothing else for the child (the PDR alone) starts none."""
     from pocketnav.fusion import _kernels as K
 
     names = []
@@ -100,7 +106,7 @@ def kernels_of(spec: Any) -> list[str]:
         names.append(f"loop{loop}")
         if spec.smoother == "rts":
             names.append("rts")
-    return names
+    return ["pdr", *names] if names else names
 
 
 def is_cached(name: str) -> bool:
