@@ -51,7 +51,7 @@ is written out as loops instead, and is NOT inlined: with ``F @ P @ F.T`` and ``
 every loop compiled numba's BLAS and LAPACK bindings (``dot_2``, ``dot_3``, ``inv`` and their
 helpers, ~1.5 s of a first run's CPU), and the loops inlined made the paper EKF's loop compile
 3.5x longer (14.0 against 4.0 s: LLVM optimises every nest again in the loop); compiled once each
-and called, they cost 1.6 s in all (``docs/first_run.md``)."""
+and called, they cost 1.6-1.9 s in all (``docs/first_run.md``)."""
 
 
 @njit(cache=True, inline=INLINE)
