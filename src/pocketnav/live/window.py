@@ -48,6 +48,18 @@ from pocketnav.records import ImuLog, Landmarks, WifiScans, rss_out_of_range
 from pocketnav.session import Session, new_meta
 
 
+def _sensor_window(rows: StreamRows, bound: tuple[int, int]) -> np.ndarray | None:
+    """An IMU type's kept numbers (``AppTs, SensorTs, x, y, z``) in the window's rows ``bound``,
+    without the rows that repeat the previous SensorTs (the reader's repair: the first is kept);
+    None when the numbers were not kept (the reader reads the window)."""
+    a = rows.numbers()
+    if a is None:
+        return None
+    a = a[bound[0]:bound[1]]
+    dup = np.concatenate([[False], np.diff(a[:, 1]) == 0])
+    return a[~dup] if dup.any() else a
+
+
 class _PerRow:
     """Values derived from each row of one stored type, from row ``base`` on (lists)."""
 
@@ -156,30 +168,20 @@ class WindowReader:
         imu = None
         acc_rows = rows.get("ACCE")
         if "ACCE" in bounds and acc_rows is not None:  # _read_imu (the gyro's values if asked)
-            a = acc_rows.numbers()
+            a = _sensor_window(acc_rows, bounds["ACCE"])
             if a is None:
                 return None
-            i0, n = bounds["ACCE"]
-            a = a[i0:n]
             ts = a[:, 1]
-            dup = np.concatenate([[False], np.diff(ts) == 0])
-            if dup.any():
-                a, ts = a[~dup], ts[~dup]
             offset_s = float(np.median(a[:, 0] - ts))
             clock["offset_s"] = offset_s
             acc = a[:, 2:5]
             gyr = None
             g_rows = rows.get("GYRO")
             if "GYRO" in bounds and g_rows is not None:
-                g = g_rows.numbers()
-                if g is None:
+                gv = _sensor_window(g_rows, bounds["GYRO"])
+                if gv is None:
                     return None
-                j0, m = bounds["GYRO"]
-                gv = g[j0:m]
                 gts = gv[:, 1]
-                gdup = np.concatenate([[False], np.diff(gts) == 0])
-                if gdup.any():
-                    gv, gts = gv[~gdup], gts[~gdup]
                 if len(gts) >= 2:
                     inside = (ts >= gts[0]) & (ts <= gts[-1])
                     if not inside.all():

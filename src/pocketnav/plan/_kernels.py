@@ -53,6 +53,18 @@ def phi(z):
     return 0.5 * math.erfc(-z / SQRT2)
 
 
+@njit(cache=True, inline="always")
+def _heard(bearing, hd, r, m_face, q_face, keep, sd, r_az, r_body, r_sens):  # noqa: ANN001, ANN202
+    """Receiver ``r`` at heading ``hd``: its mean RSS (the body loss when the transmitter is
+    behind it, ``bearing`` the direction to it) and the probability that it hears it; facing the
+    transmitter, the precomputed ``m_face``, ``q_face``."""
+    c = -math.cos(bearing - (hd + r_az[r]))
+    if c > 0.0 and r_body[r] > 0.0:
+        mu = m_face - r_body[r] * c
+        return mu, keep * phi((mu - r_sens[r]) / sd)
+    return m_face, q_face
+
+
 @njit(cache=True)
 def link_terms(x, y, hds, ax, ay, p0, alpha, sig_s, miss, wl, d0, dmin, h2,
                r_off, r_sens, r_fade, r_body, r_az, r_miss, gh_z, gh_w, infl, out_q, out_i, out_u):
@@ -96,21 +108,11 @@ def link_terms(x, y, hds, ax, ay, p0, alpha, sig_s, miss, wl, d0, dmin, h2,
     q1f = keep1 * phi((m1f - r_sens[nr - 1]) / sd1)
     for h in range(nh):
         hd = hds[h]
-        c0 = -math.cos(bearing - (hd + r_az[0]))
-        if c0 > 0.0 and r_body[0] > 0.0:
-            mu0 = m0f - r_body[0] * c0
-            q0 = keep0 * phi((mu0 - r_sens[0]) / sd0)
-        else:
-            mu0, q0 = m0f, q0f
+        mu0, q0 = _heard(bearing, hd, 0, m0f, q0f, keep0, sd0, r_az, r_body, r_sens)
         out_q[h, 0] = q0
         out_i[h, 0] = q0 * g2 / (si + v0)
         if nr == 2:
-            c1 = -math.cos(bearing - (hd + r_az[1]))
-            if c1 > 0.0 and r_body[1] > 0.0:
-                mu1 = m1f - r_body[1] * c1
-                q1 = keep1 * phi((mu1 - r_sens[1]) / sd1)
-            else:
-                mu1, q1 = m1f, q1f
+            mu1, q1 = _heard(bearing, hd, 1, m1f, q1f, keep1, sd1, r_az, r_body, r_sens)
             out_q[h, 1] = q1
             out_i[h, 1] = q1 * g2 / (si + v1)
             # both receivers: shared shadowing S ~ N(0, sig_s^2), independent fading
