@@ -4,11 +4,26 @@ filters' configurations (:mod:`pocketnav.fusion.config`)."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import math
+from collections.abc import Callable, Collection, Mapping
 from dataclasses import asdict, fields
+from numbers import Integral, Real
 from typing import Any, ClassVar, Self
 
 from pocketnav.errors import ConfigError
+
+RULES: dict[str, tuple[Callable[[Any], bool], str]] = {
+    "any": (lambda v: True, "a finite number"),
+    "positive": (lambda v: v > 0, "a finite positive number"),
+    "non-negative": (lambda v: v >= 0, "a finite non-negative number"),
+    "correlation": (lambda v: -1 <= v <= 1, "a number in [-1, 1]"),
+    "share": (lambda v: 0 < v <= 1, "a number in (0, 1]"),
+    "probability": (lambda v: 0 <= v <= 1, "a number in [0, 1]"),
+    "count": (lambda v: isinstance(v, Integral) and int(v) >= 0, "an integer >= 0"),
+    "positive count": (lambda v: isinstance(v, Integral) and int(v) >= 1, "a positive integer"),
+}
+"""The rules of :meth:`ConfigDict.check_numbers`: name -> (test of a finite real number, what the
+error message says was expected)."""
 
 
 class ConfigDict:
@@ -31,6 +46,25 @@ class ConfigDict:
             raise ConfigError(f"{cls.__name__}: unknown key(s) {sorted(unknown)}; expected "
                               f"{sorted(known)}")
         return cls(**d)
+
+    def check_numbers(self, default: str, rules: Mapping[str, str] | None = None,
+                      skip: Collection[str] = ()) -> None:
+        """The numeric fields' one check (each configuration's ``__post_init__``): every field
+        but ``skip`` (its own check) is a real number (an ``int``, a ``float`` or numpy's;
+        ``bool`` and strings refused: JSON ``"0.5"`` or ``true`` is not a number) and finite, and
+        meets its rule,
+        ``rules.get(name, default)``, one of :data:`RULES`. A :class:`ConfigError` names the
+        class, the field, what was expected and the value."""
+        rules = rules or {}
+        for f in fields(self):  # type: ignore[arg-type]
+            if f.name in skip:
+                continue
+            v = getattr(self, f.name)
+            rule = rules.get(f.name, default)
+            test, what = RULES[rule]
+            number = isinstance(v, Real) and not isinstance(v, bool) and math.isfinite(v)
+            if not (number and test(v)):
+                raise ConfigError(f"{type(self).__name__}.{f.name}: expected {what}, got {v!r}")
 
     def replace(self, **kw: Any) -> Self:
         d = self.to_dict()

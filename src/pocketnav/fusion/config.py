@@ -88,18 +88,11 @@ class EkfConfig(ConfigDict):
     p0_bias_rad2: float = 0.01
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if f.name == "adaptive_r":
-                if not isinstance(v, bool):
-                    raise ConfigError(f"EkfConfig.adaptive_r: expected true/false, got {v!r}")
-                continue
-            try:
-                fv = float(v)
-            except (TypeError, ValueError):
-                raise ConfigError(f"EkfConfig.{f.name}: expected a number, got {v!r}") from None
-            if not np.isfinite(fv) or fv < 0 or (fv == 0 and f.name.startswith(("r_", "p0_"))):
-                raise ConfigError(f"EkfConfig.{f.name}: expected a finite positive number, got {v!r}")
+        if not isinstance(self.adaptive_r, bool):
+            raise ConfigError(f"EkfConfig.adaptive_r: expected true/false, got {self.adaptive_r!r}")
+        self.check_numbers("non-negative", {f.name: "positive" for f in fields(self)
+                                            if f.name.startswith(("r_", "p0_"))},
+                           skip=("adaptive_r",))
         if self.r_xy_min_m2 > self.r_xy_max_m2:
             raise ConfigError("EkfConfig: r_xy_min_m2 must not exceed r_xy_max_m2")
 
@@ -178,23 +171,13 @@ class TcEkfConfig(ConfigDict):
     range_bias_tau_s: float = 60.0
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if f.name == "order":
-                if v not in ORDERS:
-                    raise ConfigError(f"TcEkfConfig.order: expected one of {ORDERS}, got {v!r}")
-                continue
-            if isinstance(v, bool):
-                raise ConfigError(f"TcEkfConfig.{f.name}: expected a number, got {v!r}")
-            try:
-                fv = float(v)
-            except (TypeError, ValueError):
-                raise ConfigError(f"TcEkfConfig.{f.name}: expected a number, got {v!r}") from None
-            positive = f.name.startswith(("r_v", "r_psi", "p0_")) or f.name in ("range_k", "min_dist_m",
-                                                                      "range_bias_tau_s")
-            if not np.isfinite(fv) or fv < 0 or (fv == 0 and positive):
-                raise ConfigError(f"TcEkfConfig.{f.name}: expected a finite "
-                                  f"{'positive' if positive else 'non-negative'} number, got {v!r}")
+        if self.order not in ORDERS:
+            raise ConfigError(f"TcEkfConfig.order: expected one of {ORDERS}, got {self.order!r}")
+        self.check_numbers("non-negative", {f.name: "positive" for f in fields(self)
+                                            if f.name.startswith(("r_v", "r_psi", "p0_"))
+                                            or f.name in ("range_k", "min_dist_m",
+                                                          "range_bias_tau_s")},
+                           skip=("order",))
 
     @property
     def q_per_s(self) -> FloatArray:

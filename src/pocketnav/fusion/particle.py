@@ -129,29 +129,11 @@ class ParticleConfig(ConfigDict):
     off_walkable_p: float = 0.0
 
     def __post_init__(self) -> None:
-        if int(self.n_particles) != self.n_particles or self.n_particles < 1:
-            raise ConfigError(f"ParticleConfig.n_particles: expected a positive integer, got "
-                              f"{self.n_particles!r}")
-        if int(self.n_retry) != self.n_retry or self.n_retry < 0:
-            raise ConfigError(f"ParticleConfig.n_retry: expected an integer >= 0, got {self.n_retry!r}")
-        for k in ("sig_len_rel", "sig_len_m", "sig_head_rad", "sig_bias_rad_per_sqrt_s",
-                  "sig_scale_per_sqrt_s", "sig_bias0_rad", "sig_scale0", "init_sigma_m",
-                  "reset_radius_m"):
-            v = getattr(self, k)
-            if not (np.isfinite(v) and v >= 0):
-                raise ConfigError(f"ParticleConfig.{k}: expected a finite value >= 0, got {v!r}")
-        for k in ("range_k", "fix_k"):
-            v = getattr(self, k)
-            if not (np.isfinite(v) and v > 0):
-                raise ConfigError(f"ParticleConfig.{k}: expected a finite value > 0, got {v!r}")
-        for k in ("outlier_eps", "floor_mismatch_p", "resample_frac", "reset_dead_frac"):
-            v = getattr(self, k)
-            if not (0 < v <= 1):
-                raise ConfigError(f"ParticleConfig.{k}: expected a value in (0, 1], got {v!r}")
-
-        if not (0 <= self.off_walkable_p <= 1):
-            raise ConfigError(f"ParticleConfig.off_walkable_p: expected a value in [0, 1], got "
-                              f"{self.off_walkable_p!r}")
+        self.check_numbers("non-negative", {
+            "n_particles": "positive count", "seed": "count", "n_retry": "count",
+            "range_k": "positive", "fix_k": "positive", "outlier_eps": "share",
+            "floor_mismatch_p": "share", "resample_frac": "share", "reset_dead_frac": "share",
+            "off_walkable_p": "probability"})
 
     def par(self) -> FloatArray:
         """The kernels' parameter vector (:data:`pocketnav.fusion._pf_kernels.N_PAR`)."""

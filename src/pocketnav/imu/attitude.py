@@ -109,7 +109,7 @@ The streaming filter, one sample at a time, is :class:`pocketnav.imu.attitude_st
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -272,16 +272,9 @@ class AttitudeConfig(ConfigDict):
         if self.bias_learning not in BIAS_LEARNING:
             raise ConfigError(f"AttitudeConfig.bias_learning: expected one of {BIAS_LEARNING}, "
                               f"got {self.bias_learning!r}")
-        for f in fields(self):
-            if f.name == "bias_learning":
-                continue
-            v = getattr(self, f.name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ConfigError(f"AttitudeConfig.{f.name}: expected a finite number, got {v!r}")
-            if f.name in positive and not v > 0:
-                raise ConfigError(f"AttitudeConfig.{f.name}: expected > 0, got {v!r}")
-            if f.name in nonneg and not v >= 0:
-                raise ConfigError(f"AttitudeConfig.{f.name}: expected >= 0, got {v!r}")
+        self.check_numbers("any", {**dict.fromkeys(positive, "positive"),
+                                   **dict.fromkeys(nonneg, "non-negative")},
+                           skip=("bias_learning",))
         if _k.NX + self.kappa <= 0:
             raise ConfigError(f"AttitudeConfig.kappa: expected > -{_k.NX}, got {self.kappa!r}")
 

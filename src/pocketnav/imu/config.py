@@ -20,7 +20,7 @@ the line gives 0.67 m. Fit ``(a, b)`` per walker with :func:`pocketnav.imu.fit_s
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from pocketnav.configdict import ConfigDict
@@ -315,24 +315,13 @@ class ImuConfig(ConfigDict):
                               f"got {self.heading_source!r}")
         if self.sign_cue not in SIGN_CUES:
             raise ConfigError(f"ImuConfig.sign_cue: expected one of {SIGN_CUES}, got {self.sign_cue!r}")
-        for f in fields(self):
-            if f.name in STRING_FIELDS or (f.name == "lever_arm_m" and self.lever_arm_m == LEVER_ARM_AUTO):
-                continue
-            v = getattr(self, f.name)
-            if f.name in CORRELATION_FIELDS:
-                if isinstance(v, bool) or not isinstance(v, (int, float)) or not -1.0 <= v <= 1.0:
-                    raise ConfigError(f"ImuConfig.{f.name}: expected a number in [-1, 1], got {v!r}")
-                continue
-            if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v):
-                floor_ok = False
-            else:
-                floor_ok = (v >= 0) if f.name in NONNEGATIVE_FIELDS else (v > 0)
-            if not floor_ok:
-                what = "a non-negative" if f.name in NONNEGATIVE_FIELDS else "a positive"
-                if f.name == "lever_arm_m":
-                    what += f" number or {LEVER_ARM_AUTO!r}, got {v!r}"
-                    raise ConfigError(f"ImuConfig.{f.name}: expected {what}")
-                raise ConfigError(f"ImuConfig.{f.name}: expected {what} number, got {v!r}")
+        auto = isinstance(self.lever_arm_m, str) and self.lever_arm_m == LEVER_ARM_AUTO
+        if isinstance(self.lever_arm_m, str) and not auto:
+            raise ConfigError(f"ImuConfig.lever_arm_m: expected a non-negative number or "
+                              f"{LEVER_ARM_AUTO!r}, got {self.lever_arm_m!r}")
+        self.check_numbers("positive", {**dict.fromkeys(NONNEGATIVE_FIELDS, "non-negative"),
+                                        **dict.fromkeys(CORRELATION_FIELDS, "correlation")},
+                           skip=(*STRING_FIELDS, *(("lever_arm_m",) if auto else ())))
         if self.step_phase_min_cos > 1.0:
             raise ConfigError(f"ImuConfig.step_phase_min_cos: expected a number in [0, 1], "
                               f"got {self.step_phase_min_cos!r}")
