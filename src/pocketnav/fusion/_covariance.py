@@ -25,9 +25,8 @@ def invert_small(S: FloatArray) -> FloatArray:
     elimination with partial pivoting (as LAPACK's ``getrf``: an ill-conditioned covariance,
     e.g. a tuning grid's smallest noise on correlated states, keeps its pivots), written out, so
     that no LAPACK binding is compiled (issue 11, first run). Nothing is raised: an exactly
-    singular matrix gives infinities. (A first version without pivoting raised on a pivot <= 0;
-    the heading-bias EKF's tuning grid met one, and the exception came out of the filter loop as
-    numba's ``SystemError: ... returned a result with an exception set``.)"""
+    singular matrix gives infinities (``docs/first_run.md``, "The filters' covariance algebra
+    written out", on a first version that raised)."""
     m = S.shape[0]
     a = S.copy()
     inv = np.zeros((m, m))
