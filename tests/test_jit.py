@@ -112,14 +112,27 @@ def test_a_save_holds_the_lock_and_writes_the_data_before_the_index_names_it(
     assert files.load("key-a") == b"code a" and files.load("key-b") == b"code b"
 
 
-def test_a_stale_index_is_replaced_and_its_data_files_overwritten_before_being_named(
+def test_a_stale_index_is_replaced_and_the_data_files_it_names_are_never_overwritten(
         tmp_path: Path) -> None:
+    """Two versions of one source saving into one cache (a module edited while processes that
+    imported it run): neither loads the other's code, and neither overwrites a data file that the
+    index on disk names, which the other version's processes load."""
     old = jit.SharedIndexDataCacheFile(str(tmp_path), "kern.f-1.py311", ("old source", 1))
     old.save("key-a", b"old code")
     new = jit.SharedIndexDataCacheFile(str(tmp_path), "kern.f-1.py311", ("new source", 2))
     assert new.load("key-a") is None  # the source changed: the old entry is not loaded
-    new.save("key-b", b"new code")
-    assert new.load("key-b") == b"new code" and new.load("key-a") is None
+    data_of_old = sorted(tmp_path.glob("kern.f-1.py311.*.nbc"))
+    assert len(data_of_old) == 1
+    new.save("key-a", b"new code")  # the same key, for the new source
+    assert old._load_data(data_of_old[0].name) == b"old code"  # not overwritten
+    assert old.load("key-a") is None  # the index is the new source's now
+    assert new.load("key-a") == b"new code"
+    assert len(list(tmp_path.glob("kern.f-1.py311.*.nbc"))) == 2  # its own file, not the old one
+    # the old version saves again (its processes still run): the new index's file is left alone
+    old.save("key-a", b"old code")
+    assert old.load("key-a") == b"old code" and new.load("key-a") is None
+    new.save("key-b", b"new code b")
+    assert new.load("key-b") == b"new code b" and old.load("key-a") is None
 
 
 def test_njit_takes_no_signatures() -> None:

@@ -19,7 +19,13 @@ the index, picks the first free number, writes the index, and only then writes t
   loop ended with ``SystemError: CPUDispatcher(...) returned a result with an exception set`` in
   every later run. A swap of two loops with one signature could as well give a wrong number;
 * a process killed between the two writes leaves an index that names a data file it never wrote.
-  A data file left by an earlier version of the source then loads as this one's.
+  A data file left by an earlier version of the source then loads as this one's;
+* two versions of the source at once (a module edited while processes that imported it run, a
+  package upgraded under a running batch): numba reads another source's index as empty, so a
+  process of one version saves into data file 1, which the other version's index on disk names,
+  and the other version's processes then load this one's machine code (for good, if the saving
+  process dies before it writes its index). A save here never takes a number the index on disk
+  names, whatever source it was written for.
 
 :class:`SharedCache` saves under an exclusive lock on the index (``fcntl.flock`` on
 ``<index>.lock``, which the kernel releases when a process dies). It reads the index again inside
@@ -34,6 +40,7 @@ from __future__ import annotations
 import contextlib
 import itertools
 import os
+import pickle
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -69,14 +76,28 @@ class SharedIndexDataCacheFile(IndexDataCacheFile):
         """The file whose lock serialises the saves of this function's cache."""
         return self._index_path + ".lock"
 
+    def _named_on_disk(self) -> set[str]:
+        """The data files the index on disk names, whatever source it was written for (numba's
+        ``_load_index`` gives nothing for another source's index)."""
+        try:
+            with open(self._index_path, "rb") as f:
+                if pickle.load(f) != self._version:
+                    return set()
+                _stamp, overloads = pickle.loads(f.read())
+        except (OSError, EOFError, pickle.UnpicklingError, ValueError, TypeError):
+            return set()
+        return set(overloads.values()) if isinstance(overloads, dict) else set()
+
     def save(self, key: Any, data: Any) -> None:
         """Save a cache entry: under the lock, read the index, write the data to the key's file
-        (its own, or the first number no entry uses), then the index if it changed."""
+        (its own, or the first number that neither this index nor the one on disk names: a
+        process of another version of the source, its index on disk, still loads those), then
+        the index if it changed."""
         with exclusive(self.lock_path):
             overloads = self._load_index()
             data_name = overloads.get(key)
             if data_name is None:
-                taken = set(overloads.values())
+                taken = set(overloads.values()) | self._named_on_disk()
                 data_name = next(name for name in map(self._data_name, itertools.count(1))
                                  if name not in taken)
             self._save_data(data_name, data)
