@@ -50,11 +50,10 @@ class ConfigDict:
     def check_numbers(self, default: str, rules: Mapping[str, str] | None = None,
                       skip: Collection[str] = ()) -> None:
         """The numeric fields' one check (each configuration's ``__post_init__``): every field
-        but ``skip`` (its own check) is a real number (an ``int``, a ``float`` or numpy's;
-        ``bool`` and strings refused: JSON ``"0.5"`` or ``true`` is not a number) and finite, and
-        meets its rule,
-        ``rules.get(name, default)``, one of :data:`RULES`. A :class:`ConfigError` names the
-        class, the field, what was expected and the value."""
+        but ``skip`` (its own check) is a finite real number (an ``int``, a ``float`` or numpy's;
+        ``bool`` and strings refused: JSON ``"0.5"`` or ``true`` is not a number) and meets its
+        rule, ``rules.get(name, default)``, one of :data:`RULES`. A :class:`ConfigError` names
+        the class, the field, what was expected and the value."""
         rules = rules or {}
         for f in fields(self):  # type: ignore[arg-type]
             if f.name in skip:

@@ -68,7 +68,7 @@ def kernels() -> dict[str, tuple[Any, tuple[Any, ...]]]:
 
     f64, i64, b = types.float64, types.int64, types.boolean
     f1, f2, f3 = (types.Array(f64, n, "C") for n in (1, 2, 3))
-    r1 = types.Array(f64, 1, "C", readonly=True)  # the steps' times and lengths (a record's)
+    r1 = types.Array(f64, 1, "C", readonly=True)  # the Steps record's arrays are read-only
     i1 = types.Array(i64, 1, "C")
     b2 = types.Array(b, 2, "C")
     loop = (f1, f2, f64, f1, f2, f3, b2, f1, f1, i1, f2, i1, f1, f1)
@@ -93,9 +93,10 @@ def kernels_of(spec: Any) -> list[str]:
     algebra was written out; docs/first_run.md). The tightly-coupled loops stay here too (which
     of the two runs depends on the configuration), and so does the GMM map's: with it in the
     child, the child's share (its imports, the GMM map, WLS and the filter loop) was the longer
-    one, and a cold ``track`` of a replica path waited for it (``benchmarks/first_run_pairs.py``: 12.98 -> 12.19 s
-    at the median of 3 alternated pairs, lower in each). :func:`kernels` still offers ``"gmm"``
-    by name. A method with nothing else for the child (the PDR alone) starts none."""
+    one, and a cold ``track`` of a replica path waited for it (``benchmarks/first_run_pairs.py``:
+    12.98 -> 12.19 s at the median of 3 alternated pairs, lower in each). :func:`kernels` still
+    offers ``"gmm"`` by name. A method with nothing else for the child (the PDR alone) starts
+    none."""
     from pocketnav.fusion import _kernels as K
 
     names = []
