@@ -4,6 +4,7 @@ venue was not built from."""
 
 from __future__ import annotations
 
+import json
 from dataclasses import replace
 
 import numpy as np
@@ -111,6 +112,12 @@ def test_settings_come_from_the_leave_route_out_and_the_file_round_trips(venue, 
         Venue.load(tmp_path / "bad.json")
     with pytest.raises(InputError, match="not a venue file"):
         Venue.load(_write(tmp_path / "m.json", "{}"))
+    doc = venue.to_dict()  # a filter value that is not a number is refused, not converted
+    for bad in (True, "0.5"):
+        doc["filter"] = dict(venue.to_dict()["filter"], hde_gate_rad=bad)
+        with pytest.raises(InputError, match=rf"filter\.hde_gate_rad: expected a number or "
+                                             rf"null, got {bad!r}"):
+            Venue.from_dict(json.loads(json.dumps(doc)))
 
 
 def test_a_walk_tracked_with_the_built_venue_equals_one_tracked_with_its_file(venue, tmp_path):

@@ -111,6 +111,18 @@ def _dense(heard: list[list[int]], rss: list[list[float]], n_tx: int) -> FloatAr
     return out
 
 
+def _filter_params(d: dict[str, Any]) -> VenueEkfParams:
+    """The venue file's ``filter`` block: each value a number, or null for infinite (a gate or
+    sigma switched off); a boolean or a string is refused (ValueError naming the key), not
+    converted."""
+    out = {}
+    for k, v in d.items():
+        if v is not None and (isinstance(v, bool) or not isinstance(v, int | float)):
+            raise ValueError(f"filter.{k}: expected a number or null, got {v!r}")
+        out[k] = float("inf") if v is None else float(v)
+    return VenueEkfParams(**out)
+
+
 @dataclass
 class Venue:
     """A venue (module docstring)."""
@@ -212,8 +224,7 @@ class Venue:
             return cls(frame, {int(k): float(v) for k, v in d["floors"]["levels_hpa"].items()},
                        str(d["floors"]["source"]), float(pdr["weinberg_k"]),
                        float(pdr["heading_offset_rad"]), float(pdr["heading_spread_rad"]),
-                       [float(a) for a in pdr["directions_rad"]], fp, VenueEkfParams(**{k: float("inf") if v is None else float(v)
-                                                    for k, v in d["filter"].items()}),
+                       [float(a) for a in pdr["directions_rad"]], fp, _filter_params(d["filter"]),
                        np.array([r[:5] for r in d["corridors"]], dtype=float).reshape(-1, 5),
                        np.array([r[5] for r in d["corridors"]], dtype=np.int64),
                        {str(k): {kk: float(vv) for kk, vv in v.items()}
