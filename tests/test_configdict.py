@@ -12,7 +12,7 @@ from pocketnav.errors import ConfigError
 from pocketnav.fusion.config import EkfConfig, FusionConfig, TcEkfConfig
 from pocketnav.fusion.particle import ParticleConfig
 from pocketnav.imu.attitude import AttitudeConfig
-from pocketnav.imu.config import ImuConfig
+from pocketnav.imu.config import ImuConfig, StepModel
 
 CONFIGS = [(EkfConfig, "q_xy_m2ps"), (TcEkfConfig, "q_xy_m2ps"), (AttitudeConfig, "bias_tau_s"),
            (ImuConfig, "min_cycle_s"), (ParticleConfig, "sig_len_rel")]
@@ -70,3 +70,10 @@ def test_a_fusion_block_with_a_quoted_number_names_the_field() -> None:
         FusionConfig.from_dict({"ekf": {"q_xy_m2ps": "0.5"}})
     with pytest.raises(ConfigError, match=r"TcEkfConfig\.gate_chi2: .* got True"):
         FusionConfig.from_dict({"ekf_tc": {"gate_chi2": True}})
+
+
+@pytest.mark.parametrize("bad", [True, "0.2", float("nan")])
+def test_a_step_model_file_takes_numbers_only(bad: object) -> None:
+    """``--steps`` files (``calibrate-steps``' output, or the user's own)."""
+    with pytest.raises(ConfigError, match=r"StepModel\.b_m: expected a finite number"):
+        StepModel.from_dict({"a_m_per_rad": 0.75, "b_m": bad})

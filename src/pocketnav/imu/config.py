@@ -55,7 +55,7 @@ class StepModel:
     def __post_init__(self) -> None:
         for f in ("a_m_per_rad", "b_m"):
             v = getattr(self, f)
-            if not isinstance(v, (int, float)) or not math.isfinite(v):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ConfigError(f"StepModel.{f}: expected a finite number, got {v!r}")
             object.__setattr__(self, f, float(v))
 
