@@ -84,7 +84,7 @@ class SharedIndexDataCacheFile(IndexDataCacheFile):
                 if pickle.load(f) != self._version:
                     return set()
                 _stamp, overloads = pickle.loads(f.read())
-        except (OSError, EOFError, pickle.UnpicklingError, ValueError, TypeError):
+        except Exception:  # noqa: BLE001 - an index that cannot be read names nothing loadable
             return set()
         return set(overloads.values()) if isinstance(overloads, dict) else set()
 
