@@ -26,6 +26,20 @@ RULES: dict[str, tuple[Callable[[Any], bool], str]] = {
 error message says was expected)."""
 
 
+def is_real(v: Any) -> bool:
+    """Whether ``v`` is a real number: an ``int``, a ``float`` or numpy's, not a ``bool`` (JSON's
+    ``true``) nor a string (JSON's ``"0.5"``)."""
+    return isinstance(v, Real) and not isinstance(v, bool)
+
+
+def check_number(where: str, v: Any, rule: str = "any") -> None:
+    """A finite real number (:func:`is_real`) meeting ``rule`` (one of :data:`RULES`), else a
+    :class:`ConfigError` naming ``where`` (``Class.field``), what was expected and the value."""
+    test, what = RULES[rule]
+    if not (is_real(v) and math.isfinite(v) and test(v)):
+        raise ConfigError(f"{where}: expected {what}, got {v!r}")
+
+
 class ConfigDict:
     """Dict round trip of a frozen configuration dataclass: ``to_dict``, ``from_dict`` (unknown
     keys refused with a :class:`ConfigError` naming them) and ``replace``. Shared by the filters' and
@@ -50,20 +64,13 @@ class ConfigDict:
     def check_numbers(self, default: str, rules: Mapping[str, str] | None = None,
                       skip: Collection[str] = ()) -> None:
         """The numeric fields' one check (each configuration's ``__post_init__``): every field
-        but ``skip`` (its own check) is a finite real number (an ``int``, a ``float`` or numpy's;
-        ``bool`` and strings refused: JSON ``"0.5"`` or ``true`` is not a number) and meets its
-        rule, ``rules.get(name, default)``, one of :data:`RULES`. A :class:`ConfigError` names
-        the class, the field, what was expected and the value."""
+        but ``skip`` (its own check) passes :func:`check_number` with its rule,
+        ``rules.get(name, default)``."""
         rules = rules or {}
         for f in fields(self):  # type: ignore[arg-type]
-            if f.name in skip:
-                continue
-            v = getattr(self, f.name)
-            rule = rules.get(f.name, default)
-            test, what = RULES[rule]
-            number = isinstance(v, Real) and not isinstance(v, bool) and math.isfinite(v)
-            if not (number and test(v)):
-                raise ConfigError(f"{type(self).__name__}.{f.name}: expected {what}, got {v!r}")
+            if f.name not in skip:
+                check_number(f"{type(self).__name__}.{f.name}", getattr(self, f.name),
+                             rules.get(f.name, default))
 
     def replace(self, **kw: Any) -> Self:
         d = self.to_dict()

@@ -260,11 +260,10 @@ def session_summary(session: Session) -> dict[str, Any]:
     from pocketnav.info import summarize
 
     placement = placement_summary(session.imu)
-    imu = session.imu
-    if imu is not None and imu.gyr_b_radps is not None and len(imu) >= 10:
+    if session.imu is not None:
         from pocketnav.imu.carry import walk_carry_changes
 
-        changes = walk_carry_changes(imu, session.landmarks)  # as a venue walk's
+        changes = walk_carry_changes(session.imu, session.landmarks)  # as a venue walk's
         if changes:
             placement["changes"] = changes
     return {**summarize(session), "placement": placement}

@@ -133,6 +133,8 @@ def walk_carry_changes(imu: ImuLog, landmarks: Landmarks | None,
     track starts (before it, the IPIN protocol's phone-calibration motion turns as fast as a
     pocket; the whole log without landmarks), on the walking-bout steps (``step_t_s``, or
     :func:`handheld_steps` kept by :func:`walking_bouts`)."""
+    if imu.gyr_b_radps is None or len(imu) < 10:
+        return []  # as carry_changes, before the steps are detected for it
     if step_t_s is None:
         st = handheld_steps(imu)["t_s"]
         step_t_s = st[walking_bouts(st)[0]]

@@ -23,7 +23,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
-from pocketnav.configdict import ConfigDict
+from pocketnav.configdict import ConfigDict, check_number
 from pocketnav.errors import ConfigError
 
 REF_SLOW_STEP_M = 0.6
@@ -55,8 +55,7 @@ class StepModel:
     def __post_init__(self) -> None:
         for f in ("a_m_per_rad", "b_m"):
             v = getattr(self, f)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ConfigError(f"StepModel.{f}: expected a finite number, got {v!r}")
+            check_number(f"StepModel.{f}", v)
             object.__setattr__(self, f, float(v))
 
     def length_m(self, delta_pitch_rad):  # noqa: ANN001, ANN201 - float or array in, same out

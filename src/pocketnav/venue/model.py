@@ -55,6 +55,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pocketnav import __version__
+from pocketnav.configdict import is_real
 from pocketnav.csvio import atomic_write_text, read_json
 from pocketnav.errors import InputError
 from pocketnav.fusion.venue_ekf import VenueEkfParams
@@ -117,7 +118,7 @@ def _filter_params(d: dict[str, Any]) -> VenueEkfParams:
     converted."""
     out = {}
     for k, v in d.items():
-        if v is not None and (isinstance(v, bool) or not isinstance(v, int | float)):
+        if v is not None and not is_real(v):
             raise ValueError(f"filter.{k}: expected a number or null, got {v!r}")
         out[k] = float("inf") if v is None else float(v)
     return VenueEkfParams(**out)
