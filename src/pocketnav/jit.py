@@ -76,28 +76,30 @@ class SharedIndexDataCacheFile(IndexDataCacheFile):
         """The file whose lock serialises the saves of this function's cache."""
         return self._index_path + ".lock"
 
-    def _named_on_disk(self) -> set[str]:
-        """The data files the index on disk names, whatever source it was written for (numba's
-        ``_load_index`` gives nothing for another source's index)."""
+    def _index_on_disk(self) -> tuple[Any, dict[Any, str]]:
+        """The index on disk as ``(source stamp, {key: data file})``, whatever source it was
+        written for (numba's ``_load_index`` gives nothing for another source's); ``(None, {})``
+        without one, or for another numba version's (whose pickle may not load)."""
         try:
             with open(self._index_path, "rb") as f:
                 if pickle.load(f) != self._version:
-                    return set()
-                _stamp, overloads = pickle.loads(f.read())
-        except Exception:  # noqa: BLE001 - an index that cannot be read names nothing loadable
-            return set()
-        return set(overloads.values()) if isinstance(overloads, dict) else set()
+                    return None, {}
+                stamp, overloads = pickle.loads(f.read())
+        except FileNotFoundError:
+            return None, {}
+        return stamp, overloads
 
     def save(self, key: Any, data: Any) -> None:
         """Save a cache entry: under the lock, read the index, write the data to the key's file
-        (its own, or the first number that neither this index nor the one on disk names: a
-        process of another version of the source, its index on disk, still loads those), then
-        the index if it changed."""
+        (its own, or the first number the index on disk does not name, whatever source it was
+        written for: a process of another version of the source still loads those), then the
+        index if it changed."""
         with exclusive(self.lock_path):
-            overloads = self._load_index()
+            stamp, on_disk = self._index_on_disk()
+            overloads = dict(on_disk) if stamp == self._source_stamp else {}
             data_name = overloads.get(key)
             if data_name is None:
-                taken = set(overloads.values()) | self._named_on_disk()
+                taken = set(on_disk.values())
                 data_name = next(name for name in map(self._data_name, itertools.count(1))
                                  if name not in taken)
             self._save_data(data_name, data)
